@@ -18,14 +18,16 @@ Entries are addressed 1-based, as in the textbooks:
 
 from __future__ import annotations
 
+import math
 import re
 
+import numpy as np
 import sympy as sp
 from sympy.printing.latex import LatexPrinter
 from sympy.printing.precedence import PRECEDENCE
 
 from . import __version__
-from .kernel import Straightline, name_trig
+from .kernel import Straightline, name_trig, numpy_function
 from .kinematics import fold, rpy_rate_matrix
 from .symbols import PARAMETER_NAMES
 
@@ -336,9 +338,65 @@ def document(models, codes: dict, banner: str) -> tuple:
         shape = code.kernel.outputs[0].shape
         out += [f"\\section{{{title}}}"]
         out += _align(straightline_latex(code, matrix_label(symbol, shape)))
+    out += _base_parameters_section(d, codes["regressor"])
     out += _inverse_kinematics_section(d)
     out += ["\\end{document}", ""]
     return "equations.tex", "\n".join(out)
+
+
+#: Significant digits of the regrouping coefficients in the document.
+COEFFICIENT_DIGITS = 10
+
+
+def base_parameters(description, regressor_code):
+    """The regrouping of the standard parameters into base parameters
+    (:class:`kr16_models.identification.BaseParameters`), found from the emitted regressor
+    evaluated in numpy on the same random states as the runtime's ``base_parameters``."""
+    from kr16_models.identification import observation_states, parameter_names, regroup
+
+    joints = description.joints
+    q, qd, qdd = observation_states(
+        [-math.inf if j.q_min is None else j.q_min for j in joints],
+        [math.inf if j.q_max is None else j.q_max for j in joints],
+        [j.max_speed for j in joints], [j.max_accel for j in joints])
+    gravity0 = description.base.matrix()[:3, :3].T * sp.Matrix(description.gravity)
+    Y = numpy_function(regressor_code)(q, qd, qdd, np.array(gravity0, dtype=float).ravel())["Y"]
+    return regroup(Y.reshape(-1, 13 * description.n), parameter_names(description.n))
+
+
+def base_parameter_lines(base) -> list:
+    """``XX_{2}^{R} = XX_{2} - YY_{2} + 0.4624 M_{2}``, one per base parameter, in the standard
+    order, the coefficients to :data:`COEFFICIENT_DIGITS` significant digits."""
+    lines = []
+    for row, index in enumerate(base.independent):
+        head = symbol_latex(base.names[index])
+        terms = [head]
+        for column, dependent in enumerate(base.dependent):
+            k = float(f"{base.K[row, column]:.{COEFFICIENT_DIGITS}g}")
+            if abs(k) > 1e-9:
+                factor = "" if abs(k) == 1 else f"{abs(k)!r} "
+                terms.append(f"{'-' if k < 0 else '+'} {factor}{symbol_latex(base.names[dependent])}")
+        label = head + ("^{R}" if len(terms) > 1 else "")
+        lines.append(f"{label} = {' '.join(terms)}")
+    return lines
+
+
+def _base_parameters_section(description, regressor_code) -> list:
+    base = base_parameters(description, regressor_code)
+    unused = [symbol_latex(base.names[j]) for j in base.dependent
+              if not np.any(np.abs(base.K[:, list(base.dependent).index(j)]) > 1e-9)]
+    g = ", ".join(repr(float(x)) for x in description.gravity)
+    out = ["\\section{Base parameters}",
+           f"The torques depend on the ${13 * description.n}$ standard parameters only through "
+           f"these ${base.rank}$ base parameters (Gautier's numerical method: the columns of the "
+           "regressor $Y$, stacked over random states within the limits, taken in the standard "
+           "order, and kept when independent of the ones kept before; $\\tau = Y_b \\beta$ "
+           f"with $Y_b$ the kept columns). Gravity $({g})$ in the world frame. "
+           "A superscript $R$ marks a regrouped parameter."]
+    out += _align(base_parameter_lines(base))
+    if unused:
+        out.append("No effect on the torques (not identifiable): $" + "$, $".join(unused) + "$.")
+    return out
 
 
 def inverse_kinematics_steps(description) -> list:

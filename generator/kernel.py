@@ -166,3 +166,31 @@ def optimise(kernel: Kernel, joint_symbols) -> Straightline:
     # Only keep the trig values that are used after CSE.
     trig = tuple((s, e) for s, e in trig if s in used)
     return Straightline(kernel, reads, trig, tuple(temporaries), writes)
+
+
+def numpy_function(code: Straightline):
+    """The straight-line code as a numpy function of the kernel's inputs, evaluated over a batch.
+
+    Each batched input is passed as an array of shape (N, size) and each unbatched one as
+    (size,); the result maps each output name to an array (N, size). The generator uses it to
+    evaluate a model numerically (the regrouping of the base parameters) from exactly the code
+    it emits, without a compiler.
+    """
+    from sympy.printing.numpy import NumPyPrinter
+
+    printer = NumPyPrinter({"fully_qualified_modules": True})
+    inputs = [arg.name for arg in code.kernel.inputs]
+    lines = [f"def {code.kernel.name}({', '.join(inputs)}):"]
+    lines += [f"    {symbol} = {name}[..., {index}]" for symbol, name, index in code.reads]
+    lines += [f"    {symbol} = {printer.doprint(e)}" for symbol, e in code.trig + code.temporaries]
+    batch = " * ".join(f"{arg.name}[..., 0]" for arg in code.kernel.inputs if arg.batched)
+    lines.append(f"    shape = numpy.shape({batch or '0.0'})")
+    lines.append("    out = {}")
+    for arg in code.kernel.outputs:
+        lines.append(f"    out[{arg.name!r}] = numpy.zeros(shape + ({arg.size},))")
+    lines += [f"    out[{name!r}][..., {index}] = {printer.doprint(e)}"
+              for name, index, e in code.writes if e != 0]
+    lines.append("    return out")
+    namespace = {"numpy": __import__("numpy")}
+    exec("\n".join(lines), namespace)  # noqa: S102 - source printed from the model above
+    return namespace[code.kernel.name]

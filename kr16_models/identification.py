@@ -2,9 +2,9 @@
 
 The model is linear in the standard parameters, tau = Y(q, qd, qdd) pi. Some columns of Y are
 zero or linear combinations of others for every motion, so only the base parameters
-beta = pi_b + K pi_d can be identified. They are found numerically, as in Gautier's method: a
-QR decomposition with column pivoting of Y stacked over random states gives the rank r, the
-independent columns b and the dependent columns d, and K = R_bb^-1 R_bd.
+beta = pi_b + K pi_d can be identified. They are found numerically, as in Gautier's method, from
+Y stacked over random states: the independent columns b, taken in the standard order, and the
+dependent columns d = b K.
 """
 
 from __future__ import annotations
@@ -12,7 +12,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import qr
 
 from .model import PARAMETER_NAMES
 
@@ -50,14 +49,15 @@ class BaseParameters:
         return np.asarray(Y)[..., self.independent]
 
     def describe(self, threshold: float = 1e-9) -> list:
-        """One line per base parameter: ``ZZ1R = ZZ1 + 0.4624 M2 + ...``."""
+        """One line per base parameter: ``ZZ2R = ZZ2 + Ia2 - 0.4624 M2 ...``."""
         lines = []
         for row, index in enumerate(self.independent):
             terms = [self.names[index]]
             for column, dependent in enumerate(self.dependent):
                 k = self.K[row, column]
                 if abs(k) > threshold:
-                    terms.append(f"{'-' if k < 0 else '+'} {abs(k):.6g} {self.names[dependent]}")
+                    factor = "" if abs(abs(k) - 1) <= threshold else f"{abs(k):.6g} "
+                    terms.append(f"{'-' if k < 0 else '+'} {factor}{self.names[dependent]}")
             suffix = "R" if len(terms) > 1 else ""
             lines.append(f"{self.names[index]}{suffix} = {' '.join(terms)}")
         return lines
@@ -67,33 +67,59 @@ def parameter_names(n: int) -> tuple:
     return tuple(f"{name}{j}" for j in range(1, n + 1) for name in PARAMETER_NAMES)
 
 
+def regroup(W, names, tolerance: float = 1e-8) -> BaseParameters:
+    """The base parameters of the stacked observation matrix ``W`` (rows: torques, columns: the
+    standard parameters ``names`` in their standard order).
+
+    The columns are taken in the standard order and a column is kept when it is not a linear
+    combination of the ones kept before it (relative residual above ``tolerance``), so the
+    parameters of link j are regrouped onto link j - 1 and, within a link, YY, MZ and M onto the
+    ones before them, as in Khalil and Dombre's rules. The choice depends on nothing but the rank
+    decisions, which are far from the tolerance, so the generator (from the symbolic regressor)
+    and the runtime (from the compiled one) find the same regrouping.
+    """
+    W = np.asarray(W, dtype=float)
+    if W.ndim != 2 or W.shape[1] != len(names):
+        raise ValueError(f"W: expected shape (rows, {len(names)}), got {W.shape}")
+    norms = np.linalg.norm(W, axis=0)
+    basis = np.zeros((W.shape[0], 0))
+    independent = []
+    for column in np.flatnonzero(norms > tolerance * norms.max()):
+        w = W[:, column] / norms[column]
+        for _ in range(2):  # Gram-Schmidt, twice for orthogonality to round-off
+            w = w - basis @ (basis.T @ w)
+        residual = np.linalg.norm(w)
+        if residual > tolerance:
+            independent.append(column)
+            basis = np.column_stack([basis, w / residual])
+    independent = np.array(independent, dtype=int)
+    dependent = np.setdiff1d(np.arange(len(names)), independent)
+    # W[:, dependent] = W[:, independent] K exactly, so beta = pi_b + K pi_d.
+    K, *_ = np.linalg.lstsq(W[:, independent] / norms[independent],
+                            W[:, dependent], rcond=None)
+    K = K / norms[independent][:, None]
+    return BaseParameters(tuple(names), independent, dependent, K)
+
+
+def observation_states(q_min, q_max, qd_max, qdd_max, samples: int = 400, rng=0):
+    """Random (q, qd, qdd), (samples, n) each, within the limits (endless joints in
+    [-pi, pi]): the states on which the regrouping is found."""
+    rng = np.random.default_rng(rng)
+    low, high = (np.nan_to_num(np.asarray(bound, dtype=float), nan=value, posinf=np.pi,
+                               neginf=-np.pi) for bound, value in ((q_min, -np.pi), (q_max, np.pi)))
+    shape = (samples, len(low))
+    q = rng.uniform(low, high, shape)
+    qd = rng.uniform(-1, 1, shape) * np.asarray(qd_max)
+    qdd = rng.uniform(-1, 1, shape) * np.asarray(qdd_max)
+    return q, qd, qdd
+
+
 def base_parameters(robot, samples: int = 400, rng=0, tolerance: float = 1e-8) -> BaseParameters:
     """Find the base parameters of ``robot`` from its regressor on random states."""
-    rng = np.random.default_rng(rng)
-    q = robot.random_q(samples, rng)
-    qd = rng.uniform(-1, 1, q.shape) * robot.qd_max
-    qdd = rng.uniform(-1, 1, q.shape) * robot.qdd_max
+    q, qd, qdd = observation_states(robot.q_min, robot.q_max, robot.qd_max, robot.qdd_max,
+                                    samples, rng)
     W = robot.regressor(q, qd, qdd).reshape(-1, 13 * robot.n)
-    # Scale the columns so that the rank decision does not depend on the units.
-    scale = np.linalg.norm(W, axis=0)
-    nonzero = scale > tolerance * scale.max()
-    Ws = W[:, nonzero] / scale[nonzero]
-    _, R, order = qr(Ws, mode="economic", pivoting=True)
-    diagonal = np.abs(np.diag(R))
-    rank = int(np.sum(diagonal > tolerance * diagonal[0]))
-    columns = np.flatnonzero(nonzero)
-    independent = columns[order[:rank]]
-    dependent_scaled = columns[order[rank:]]
-    K_scaled = np.linalg.solve(R[:rank, :rank], R[:rank, rank:])
-    # Undo the column scaling: beta_i = pi_i + sum_j K_ij pi_j in the original units.
-    K = K_scaled * scale[dependent_scaled][None, :] / scale[independent][:, None]
-    zero = np.flatnonzero(~nonzero)
-    dependent = np.concatenate([dependent_scaled, zero])
-    K = np.hstack([K, np.zeros((rank, len(zero)))])
-    # Sort the base parameters in the standard order, for readable output.
-    by_index = np.argsort(independent)
-    return BaseParameters(parameter_names(robot.n), independent[by_index], dependent,
-                          K[by_index])
+    return regroup(W, parameter_names(robot.n), tolerance)
 
 
 @dataclass(frozen=True)

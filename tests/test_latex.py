@@ -179,3 +179,36 @@ def test_entries_are_addressed_as_in_the_textbooks():
     for bad in ("M[7,1]", "X[1]", "T_1_3", "M", "IK[9]"):
         with pytest.raises(EntryError):
             entry_latex(models, bad)
+
+
+@pytest.mark.parametrize("name", ["kr16", "kr16_arc_hw", "kr16_mdh", "puma560"])
+def test_exported_base_parameters_reproduce_the_torques(name):
+    """tau = Y_b beta with beta read from the document: the printed regrouping is exact (to
+    the printed digits) for random parameter sets, and it is the runtime's regrouping."""
+    from kr16_models.identification import base_parameters
+
+    robot = Robot(name)
+    lines = sections((GENERATED / name / "equations.tex").read_text())["Base parameters"]
+    kept, rows = [], []
+    for lhs, rhs in lines:
+        stem, link = re.fullmatch(r"([A-Za-z]+)_\{(\d+)\}(?:\^\{R\})?", lhs).groups()
+        kept.append(13 * (int(link) - 1) + PARAMETER_NAMES.index(stem))
+        expr = parse_latex(_rename(rhs))
+        row = np.zeros(13 * robot.n)
+        for symbol in expr.free_symbols:  # beta_i is linear in the parameters
+            row[int(re.fullmatch(r"p_\{(\d+)\}", symbol.name).group(1))] = float(expr.diff(symbol))
+        rows.append(row)
+    regrouping = np.array(rows)  # beta = regrouping @ pi
+    runtime = base_parameters(robot)
+    assert kept == list(runtime.independent)
+    rng = np.random.default_rng(11)
+    q = robot.random_q(50, rng)
+    qd, qdd = rng.uniform(-1, 1, (2,) + q.shape)
+    Y = robot.regressor(q, qd, qdd)
+    for _ in range(5):
+        pi = rng.uniform(-1, 1, 13 * robot.n)
+        tau = Y @ pi
+        beta = regrouping @ pi
+        np.testing.assert_allclose(Y[..., kept] @ beta, tau, rtol=0,
+                                   atol=1e-8 * np.abs(tau).max())
+        np.testing.assert_allclose(beta, runtime.project(pi), rtol=0, atol=1e-8)
