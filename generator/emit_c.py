@@ -129,7 +129,7 @@ class ForwardDynamics:
     the Cython wrappers and the manifest treat it like any other.
     """
 
-    def __init__(self, inertia: Kernel, rne: Kernel, joint_symbols):
+    def __init__(self, inertia: Kernel, rne: Kernel, joint_symbols, name: str = "accel"):
         n = inertia.outputs[0].shape[0]
         self.n = n
         arguments = {a.name: a for a in rne.inputs}
@@ -145,8 +145,10 @@ class ForwardDynamics:
                             "joint accelerations (rad/s^2 or m/s^2); NaN if M(q) is not "
                             "positive definite"),)
         self.kernel = Kernel(
-            "accel", "Forward dynamics: qdd = M(q)^-1 (tau - C(q, qd) qd - Q(q) - friction + "
-            "J^T f_ext),\nby a Cholesky solve of M(q) qdd = tau - rne(q, qd, 0, f_ext).",
+            name, "Forward dynamics: qdd = M(q)^-1 (tau - C(q, qd) qd - Q(q) - friction + "
+            "J^T f_ext),\nby a Cholesky solve of M(q) qdd = tau - rne(q, qd, 0, f_ext)." +
+            ("" if "parameters" in arguments else
+             "\nSpecialised on the description's dynamic parameters and gravity (compiled in)."),
             inputs, outputs)
 
     @property
@@ -190,4 +192,4 @@ def forward_dynamics_source(robot: str, code: ForwardDynamics, banner: str) -> t
         f"        qdd[i] = s / L[i * {n} + i];",
         "    }",
     ]
-    return "accel.c", _source(robot, code, banner, statements)
+    return f"{code.kernel.name}.c", _source(robot, code, banner, statements)

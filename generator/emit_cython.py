@@ -81,13 +81,19 @@ def pyx(robot: str, codes, metadata: dict, banner: str) -> tuple:
     } for code in codes}
     lines = [_DIRECTIVES, banner,
              f'"""Compiled kernels of the {metadata["title"]} (generated; see METADATA)."""', "",
-             "cimport numpy as cnp", "",
+             "cimport numpy as cnp", "from cpython.pycapsule cimport PyCapsule_New", "",
              "from kr16_models._checks cimport as_shared, as_states, data, empty_output, same_count",
              f"from _{robot}_kernels cimport *", "", "cnp.import_array()", "",
              "#: What the generator knew about the robot: DH table, limits, speeds, parameters.",
              f"METADATA = {json.dumps(json.dumps(metadata, sort_keys=True))}",
              "#: Argument layout of every kernel.",
-             f"KERNELS = {json.dumps(json.dumps(kernels, sort_keys=True))}", ""]
+             f"KERNELS = {json.dumps(json.dumps(kernels, sort_keys=True))}",
+             "#: The single-state C kernels as function pointers, for C code written against this",
+             "#: module (kr16_models._integrate); arguments in the order of KERNELS.",
+             "CAPSULES = {"]
+    lines += [f'    "{code.kernel.name}": PyCapsule_New(<void *> {c_name(robot, code.kernel.name)}, '
+              f'b"kr16_models.kernel", NULL),' for code in codes]
+    lines += ["}", ""]
     for code in codes:
         lines += [""] + _wrapper(robot, code) + [""]
     return f"_{robot}.pyx", "\n".join(lines)

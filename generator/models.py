@@ -6,7 +6,11 @@ argument layout; the names are the same in C, Cython, Python, the manifest and t
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import sympy as sp
+
+from kr16_models.model import PARAMETER_NAMES
 
 from .description import LINK_NAMES, Description
 from .kernel import Argument, Kernel
@@ -122,6 +126,35 @@ class Models:
                    (Argument("E", (dyn.kinetic_energy, dyn.potential_energy), (2,), True,
                              "kinetic, potential (J)"),)),
         ]
+
+    #: The dynamic models that get a variant specialised on the description's parameters.
+    SPECIALISED = ("inertia", "coriolis", "gravload", "rne")
+
+    def nominal_values(self) -> dict:
+        """{symbol: number}: the description's dynamic parameters and its gravity in frame 0
+        (zeros exact, so that the terms they multiply vanish)."""
+        d = self.description
+
+        def number(x):
+            x = sp.sympify(x)
+            return sp.Integer(0) if x == 0 else sp.Float(x)
+
+        values = [getattr(link, name) for link in d.links for name in PARAMETER_NAMES]
+        gravity0 = d.base.matrix()[:3, :3].T * sp.Matrix(d.gravity)
+        return {**dict(zip(self.symbols.parameters, map(number, values))),
+                **dict(zip(self.symbols.gravity, map(number, gravity0)))}
+
+    def specialised(self, kernel: Kernel) -> Kernel:
+        """``<kernel>_nominal``: the kernel with the description's parameters and gravity
+        compiled in as numbers (their inputs removed); the runtime calls it while a robot
+        keeps those values."""
+        values = self.nominal_values()
+        inputs = tuple(a for a in kernel.inputs if a.name not in ("parameters", "gravity"))
+        outputs = tuple(replace(a, entries=tuple(sp.sympify(e).xreplace(values) for e in a.entries))
+                        for a in kernel.outputs)
+        doc = (kernel.doc.rstrip() + "\nSpecialised on the description's dynamic parameters and "
+               "gravity (compiled in).")
+        return Kernel(f"{kernel.name}_nominal", doc, inputs, outputs)
 
     def kernels(self) -> list:
         return self.kinematic_kernels() + self.dynamic_kernels() + inverse_kinematic_kernels(self)

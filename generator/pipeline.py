@@ -57,6 +57,15 @@ def banner(description: Description, comment: str) -> str:
     return "\n".join(f"{comment} {line}" for line in text)
 
 
+#: A kernel specialised on the description's parameters is emitted when it needs at most this
+#: fraction of the operations of the general one (so that it is measurably faster).
+SPECIALISED_MAX_FRACTION = 0.9
+
+
+def worth_specialising(specialised, general) -> bool:
+    return specialised.operation_count <= SPECIALISED_MAX_FRACTION * general.operation_count
+
+
 def generate(description: Description, progress: Progress | None = None) -> dict:
     """Return {file name: text} of everything generated/<robot>/ holds, manifest included."""
     progress = progress or Progress(description.name, enabled=False)
@@ -73,10 +82,28 @@ def generate(description: Description, progress: Progress | None = None) -> dict
     with progress.step("optimising accel (M and rne at qdd = 0 together)"):
         accel = emit_c.ForwardDynamics(kernel_by_name["inertia"], kernel_by_name["rne"],
                                        models.symbols.q)
+    specialised, specialised_accel = [], None
+    for name in models.SPECIALISED:
+        kernel = models.specialised(kernel_by_name[name])
+        with progress.step(f"optimising {kernel.name}"):
+            code = optimise(kernel, models.symbols.q)
+        kernel_by_name[kernel.name] = kernel
+        if worth_specialising(code, by_name[name]):
+            specialised.append(code)
+    with progress.step("optimising accel_nominal"):
+        candidate = emit_c.ForwardDynamics(kernel_by_name["inertia_nominal"],
+                                           kernel_by_name["rne_nominal"], models.symbols.q,
+                                           "accel_nominal")
+    if worth_specialising(candidate, accel):
+        specialised_accel = candidate
     c_banner, hash_banner = banner(description, "/*"), banner(description, "#")
-    files = dict(emit_c.kernel_source(robot, code, c_banner) for code in codes)
+    files = dict(emit_c.kernel_source(robot, code, c_banner) for code in codes + specialised)
     files.update([emit_c.forward_dynamics_source(robot, accel, c_banner)])
     codes.append(accel)
+    codes += specialised
+    if specialised_accel is not None:
+        files.update([emit_c.forward_dynamics_source(robot, specialised_accel, c_banner)])
+        codes.append(specialised_accel)
     files.update([emit_latex.document(models, by_name, banner(description, "%")),
                   emit_c.header(robot, codes, c_banner),
                   emit_cython.pxd(robot, codes, hash_banner),

@@ -29,7 +29,7 @@ def available() -> list:
     import kr16_models
 
     names = [m.name[1:] for m in pkgutil.iter_modules(kr16_models.__path__)
-             if m.name.startswith("_") and m.name not in ("_checks",) and not m.ispkg]
+             if m.name.startswith("_") and m.name not in ("_checks", "_integrate") and not m.ispkg]
     return sorted(names)
 
 
@@ -73,6 +73,28 @@ class Robot:
         self._gravity = np.array(self.model.gravity)
         self._gravity0 = self._base[:3, :3].T @ self._gravity
         self._parameters = np.ascontiguousarray(self.model.parameters.reshape(-1))
+        self._nominal = (self._parameters.copy(), self._gravity0.copy())
+        self._select_kernels()
+
+    #: Dynamic models that may have a kernel specialised on the description's parameters.
+    _SPECIALISED = ("inertia", "coriolis", "gravload", "rne", "accel")
+
+    def _select_kernels(self):
+        """After any change of the parameters, base or gravity: while the robot keeps the
+        description's parameters and gravity (in frame 0), the dynamics call the kernels
+        specialised on them (``<model>_nominal``, generated where they are faster), which take
+        neither as an input."""
+        nominal = (np.array_equal(self._parameters, self._nominal[0])
+                   and np.array_equal(self._gravity0, self._nominal[1]))
+        self._specialised = {name: getattr(self._kernels, f"{name}_nominal")
+                             for name in self._SPECIALISED
+                             if nominal and hasattr(self._kernels, f"{name}_nominal")}
+
+    @property
+    def specialised(self) -> tuple:
+        """The dynamic models currently computed by a kernel specialised on the description's
+        parameters and gravity (empty once either is changed)."""
+        return tuple(sorted(self._specialised))
 
     # Metadata ---------------------------------------------------------------------------
     @property
@@ -130,6 +152,7 @@ class Robot:
     def base(self, value):
         self._base = _transform(value, "base")
         self._gravity0 = self._base[:3, :3].T @ self._gravity
+        self._select_kernels()
 
     @property
     def gravity(self) -> np.ndarray:
@@ -143,6 +166,7 @@ class Robot:
             raise ValueError(f"gravity: expected 3 finite numbers, got {value!r}")
         self._gravity = g
         self._gravity0 = self._base[:3, :3].T @ g
+        self._select_kernels()
 
     @property
     def parameters(self) -> np.ndarray:
@@ -153,6 +177,7 @@ class Robot:
     @parameters.setter
     def parameters(self, value):
         self._parameters = check_parameters(value, self.n).reshape(-1)
+        self._select_kernels()
 
     @property
     def tool(self) -> np.ndarray:
@@ -201,12 +226,14 @@ class Robot:
         """
         other = copy.copy(self)
         other._parameters = add_payload(self.parameters, self._tool, mass, com, inertia).reshape(-1)
+        other._select_kernels()
         return other
 
     def load_parameters(self, path) -> None:
         """Replace the dynamic parameters by those of a parameter file (see
         :func:`kr16_models.parameters.load`)."""
         self._parameters = load_parameters(path, self.n).reshape(-1)
+        self._select_kernels()
 
     # Dynamics ---------------------------------------------------------------------------
     _NO_WRENCH = np.zeros(6)
@@ -226,14 +253,23 @@ class Robot:
 
     def inertia(self, q) -> np.ndarray:
         """Inertia matrix M(q) (rotor inertias on the diagonal): (n, n) or (N, n, n)."""
+        specialised = self._specialised.get("inertia")
+        if specialised is not None:
+            return specialised(q)
         return self._kernels.inertia(q, self._parameters)
 
     def coriolis(self, q, qd) -> np.ndarray:
         """Coriolis/centrifugal matrix C(q, qd) (Christoffel symbols): (n, n) or (N, n, n)."""
+        specialised = self._specialised.get("coriolis")
+        if specialised is not None:
+            return specialised(q, qd)
         return self._kernels.coriolis(q, qd, self._parameters)
 
     def gravload(self, q) -> np.ndarray:
         """Gravity torques Q(q): (n,) or (N, n)."""
+        specialised = self._specialised.get("gravload")
+        if specialised is not None:
+            return specialised(q)
         return self._kernels.gravload(q, self._parameters, self._gravity0)
 
     def friction(self, qd) -> np.ndarray:
@@ -246,6 +282,9 @@ class Robot:
         ``f_ext``: wrench (fx, fy, fz, mx, my, mz) applied by the environment on the tool, in
         the world frame, moment about the tool point; (6,) or (N, 6); zero by default.
         """
+        specialised = self._specialised.get("rne")
+        if specialised is not None:
+            return specialised(q, qd, qdd, self._wrench(f_ext, q), self._base, self._tool)
         return self._kernels.rne(q, qd, qdd, self._wrench(f_ext, q), self._parameters,
                                  self._gravity0, self._base, self._tool)
 
@@ -255,8 +294,12 @@ class Robot:
         For a batch, a state whose M(q) is not positive definite (non-physical parameters)
         gets NaN accelerations; for one state it raises ValueError.
         """
-        qdd = self._kernels.accel(q, qd, tau, self._wrench(f_ext, q), self._parameters,
-                                  self._gravity0, self._base, self._tool)
+        specialised = self._specialised.get("accel")
+        if specialised is not None:
+            qdd = specialised(q, qd, tau, self._wrench(f_ext, q), self._base, self._tool)
+        else:
+            qdd = self._kernels.accel(q, qd, tau, self._wrench(f_ext, q), self._parameters,
+                                      self._gravity0, self._base, self._tool)
         if qdd.ndim == 1 and qdd[0] != qdd[0]:  # NaN: the Cholesky factorisation failed
             raise ValueError("accel: M(q) is not positive definite at this state; "
                              "check the dynamic parameters")

@@ -5,6 +5,7 @@
 """Compiled kernels of the KUKA KR 16-2 (generated; see METADATA)."""
 
 cimport numpy as cnp
+from cpython.pycapsule cimport PyCapsule_New
 
 from kr16_models._checks cimport as_shared, as_states, data, empty_output, same_count
 from _kr16_kernels cimport *
@@ -14,7 +15,30 @@ cnp.import_array()
 #: What the generator knew about the robot: DH table, limits, speeds, parameters.
 METADATA = "{\"base\": [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]], \"convention\": \"standard\", \"description_sha256\": \"d77c46594a955576d5ea421fa2f5fa65e89a836e60a71d9fba0b3e2c157e919b\", \"gravity\": [0.0, 0.0, -9.81], \"joints\": [{\"a\": 0.26, \"alpha\": -1.5707963267948966, \"d\": 0.675, \"max_accel\": 5.445427266222308, \"max_speed\": 2.722713633111154, \"name\": \"A1\", \"q_max\": 3.2288591161895095, \"q_min\": -3.2288591161895095, \"sign\": -1, \"theta\": 0.0, \"type\": \"revolute\"}, {\"a\": 0.68, \"alpha\": 0.0, \"d\": 0.0, \"max_accel\": 5.445427266222308, \"max_speed\": 2.722713633111154, \"name\": \"A2\", \"q_max\": 0.6108652381980153, \"q_min\": -2.705260340591211, \"sign\": 1, \"theta\": 0.0, \"type\": \"revolute\"}, {\"a\": 0.035, \"alpha\": 1.5707963267948966, \"d\": 0.0, \"max_accel\": 5.445427266222308, \"max_speed\": 2.722713633111154, \"name\": \"A3\", \"q_max\": 2.6878070480712677, \"q_min\": -2.2689280275926285, \"sign\": 1, \"theta\": 1.5707963267948966, \"type\": \"revolute\"}, {\"a\": 0.0, \"alpha\": -1.5707963267948966, \"d\": 0.67, \"max_accel\": 11.519173063162574, \"max_speed\": 5.759586531581287, \"name\": \"A4\", \"q_max\": 6.1086523819801535, \"q_min\": -6.1086523819801535, \"sign\": -1, \"theta\": 0.0, \"type\": \"revolute\"}, {\"a\": 0.0, \"alpha\": 1.5707963267948966, \"d\": 0.0, \"max_accel\": 11.519173063162574, \"max_speed\": 5.759586531581287, \"name\": \"A5\", \"q_max\": 2.2689280275926285, \"q_min\": -2.2689280275926285, \"sign\": 1, \"theta\": 0.0, \"type\": \"revolute\"}, {\"a\": 0.0, \"alpha\": 0.0, \"d\": 0.158, \"max_accel\": 21.467549799530254, \"max_speed\": 10.733774899765127, \"name\": \"A6\", \"q_max\": 6.1086523819801535, \"q_min\": -6.1086523819801535, \"sign\": -1, \"theta\": 0.0, \"type\": \"revolute\"}], \"links\": [{\"Fc\": 23.1, \"Fv\": 5.929, \"Ia\": 7.1148, \"M\": 100.317, \"MX\": -17.8116, \"MY\": 18.804, \"MZ\": -0.771094, \"XX\": 8.34955, \"XY\": 4.70485, \"XZ\": -0.114, \"YY\": 7.47091, \"YZ\": 0.0525, \"ZZ\": 12.5792, \"gear_ratio\": 154.0}, {\"Fc\": 23.1, \"Fv\": 5.929, \"Ia\": 7.1148, \"M\": 30.49, \"MX\": -11.0021, \"MY\": -0.25, \"MZ\": -7.6225, \"XX\": 2.10514, \"XY\": -0.085, \"XZ\": -2.75051, \"YY\": 8.00081, \"YZ\": -0.0625, \"ZZ\": 6.22606, \"gear_ratio\": 154.0}, {\"Fc\": 23.1, \"Fv\": 5.929, \"Ia\": 7.1148, \"M\": 45.0276, \"MX\": -0.989233, \"MY\": 0.555, \"MZ\": -3.78583, \"XX\": 1.97265, \"XY\": 0.019425, \"XZ\": -0.038452, \"YY\": 1.51891, \"YZ\": 0.1575, \"ZZ\": 0.88413, \"gear_ratio\": 154.0}, {\"Fc\": 4.55, \"Fv\": 0.99372, \"Ia\": 0.8281, \"M\": 12.5625, \"MX\": 0.0, \"MY\": 2.24574, \"MZ\": -0.084, \"XX\": 0.803595, \"XY\": 0.0, \"XZ\": 0.0, \"YY\": 0.0640006, \"YZ\": 0.0, \"ZZ\": 0.795255, \"gear_ratio\": 91.0}, {\"Fc\": 4.55, \"Fv\": 0.99372, \"Ia\": 0.8281, \"M\": 4.45713, \"MX\": 0.0, \"MY\": 0.0, \"MZ\": 0.264614, \"XX\": 0.0361169, \"XY\": 0.0, \"XZ\": 0.0, \"YY\": 0.0364953, \"YZ\": 0.0, \"ZZ\": 0.0105222, \"gear_ratio\": 91.0}, {\"Fc\": 2.45, \"Fv\": 0.28812, \"Ia\": 0.2401, \"M\": 1.45306, \"MX\": 0.0, \"MY\": 0.0, \"MZ\": -0.0371846, \"XX\": 0.0019203, \"XY\": 0.0, \"XZ\": 0.0, \"YY\": 0.0019203, \"YZ\": 0.0, \"ZZ\": 0.00116921, \"gear_ratio\": 49.0}], \"name\": \"kr16\", \"sources\": {\"accelerations\": \"roboticsapi/kuka-kr-api software limits for the KR 16-2\", \"dynamics\": \"ESTIMATES, not KUKA data: KUKA publishes no link masses or inertias. Built from the geometry with simple solids scaled to a total mass of 235 kg; see docs/dynamic-parameters.md and tools/estimate_dynamics.py. Replace them with a payload, a parameter file or identification.\", \"geometry\": \"ROS-Industrial kuka_experimental, kuka_kr16_support/urdf/kr16_2_macro.xacro (joint origins and axes), cross-checked with roboticsapi/kuka-kr-api Kr16_2.java; the DH rows below reproduce that joint chain (tests/test_kr16_facts.py)\", \"limits\": \"kr16_2_macro.xacro (whose notes say they follow the KUKA data sheet)\", \"speeds\": \"kr16_2_macro.xacro (KUKA data sheet)\", \"tool\": \"frame 6 is ROS-Industrial's tool0: the flange, z out of the flange, 0.158 m from the wrist point\"}, \"title\": \"KUKA KR 16-2\", \"tool\": [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]]}"
 #: Argument layout of every kernel.
-KERNELS = "{\"accel\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"tau\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"qdd\", \"shape\": [6]}]}, \"coriolis\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}], \"outputs\": [{\"name\": \"C\", \"shape\": [6, 6]}]}, \"energy\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"E\", \"shape\": [2]}]}, \"fkine\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"T\", \"shape\": [4, 4]}]}, \"friction\": {\"inputs\": [{\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}, \"gravload\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"Q\", \"shape\": [6]}]}, \"ikine\": {\"inputs\": [{\"batched\": true, \"name\": \"T\", \"size\": 16}, {\"batched\": true, \"name\": \"q_ref\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"solutions\", \"shape\": [8, 6]}, {\"name\": \"valid\", \"shape\": [8]}, {\"name\": \"status\", \"shape\": [8]}]}, \"inertia\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}], \"outputs\": [{\"name\": \"M\", \"shape\": [6, 6]}]}, \"jacob0\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacob_analytic\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacobe\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jdot_qd\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"a\", \"shape\": [6]}]}, \"link_frames\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}], \"outputs\": [{\"name\": \"frames\", \"shape\": [6, 4, 4]}]}, \"pose_rpy\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"x\", \"shape\": [6]}]}, \"regressor\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"Y\", \"shape\": [6, 78]}]}, \"rne\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}}"
+KERNELS = "{\"accel\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"tau\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"qdd\", \"shape\": [6]}]}, \"coriolis\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}], \"outputs\": [{\"name\": \"C\", \"shape\": [6, 6]}]}, \"coriolis_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}], \"outputs\": [{\"name\": \"C\", \"shape\": [6, 6]}]}, \"energy\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"E\", \"shape\": [2]}]}, \"fkine\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"T\", \"shape\": [4, 4]}]}, \"friction\": {\"inputs\": [{\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}, \"gravload\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"Q\", \"shape\": [6]}]}, \"gravload_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"Q\", \"shape\": [6]}]}, \"ikine\": {\"inputs\": [{\"batched\": true, \"name\": \"T\", \"size\": 16}, {\"batched\": true, \"name\": \"q_ref\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"solutions\", \"shape\": [8, 6]}, {\"name\": \"valid\", \"shape\": [8]}, {\"name\": \"status\", \"shape\": [8]}]}, \"inertia\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}], \"outputs\": [{\"name\": \"M\", \"shape\": [6, 6]}]}, \"inertia_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"M\", \"shape\": [6, 6]}]}, \"jacob0\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacob_analytic\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacobe\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jdot_qd\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"a\", \"shape\": [6]}]}, \"link_frames\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}], \"outputs\": [{\"name\": \"frames\", \"shape\": [6, 4, 4]}]}, \"pose_rpy\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"x\", \"shape\": [6]}]}, \"regressor\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"Y\", \"shape\": [6, 78]}]}, \"rne\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}}"
+#: The single-state C kernels as function pointers, for C code written against this
+#: module (kr16_models._integrate); arguments in the order of KERNELS.
+CAPSULES = {
+    "fkine": PyCapsule_New(<void *> kr16_fkine, b"kr16_models.kernel", NULL),
+    "link_frames": PyCapsule_New(<void *> kr16_link_frames, b"kr16_models.kernel", NULL),
+    "pose_rpy": PyCapsule_New(<void *> kr16_pose_rpy, b"kr16_models.kernel", NULL),
+    "jacob0": PyCapsule_New(<void *> kr16_jacob0, b"kr16_models.kernel", NULL),
+    "jacobe": PyCapsule_New(<void *> kr16_jacobe, b"kr16_models.kernel", NULL),
+    "jacob_analytic": PyCapsule_New(<void *> kr16_jacob_analytic, b"kr16_models.kernel", NULL),
+    "jdot_qd": PyCapsule_New(<void *> kr16_jdot_qd, b"kr16_models.kernel", NULL),
+    "inertia": PyCapsule_New(<void *> kr16_inertia, b"kr16_models.kernel", NULL),
+    "coriolis": PyCapsule_New(<void *> kr16_coriolis, b"kr16_models.kernel", NULL),
+    "gravload": PyCapsule_New(<void *> kr16_gravload, b"kr16_models.kernel", NULL),
+    "friction": PyCapsule_New(<void *> kr16_friction, b"kr16_models.kernel", NULL),
+    "rne": PyCapsule_New(<void *> kr16_rne, b"kr16_models.kernel", NULL),
+    "regressor": PyCapsule_New(<void *> kr16_regressor, b"kr16_models.kernel", NULL),
+    "energy": PyCapsule_New(<void *> kr16_energy, b"kr16_models.kernel", NULL),
+    "ikine": PyCapsule_New(<void *> kr16_ikine, b"kr16_models.kernel", NULL),
+    "accel": PyCapsule_New(<void *> kr16_accel, b"kr16_models.kernel", NULL),
+    "inertia_nominal": PyCapsule_New(<void *> kr16_inertia_nominal, b"kr16_models.kernel", NULL),
+    "coriolis_nominal": PyCapsule_New(<void *> kr16_coriolis_nominal, b"kr16_models.kernel", NULL),
+    "gravload_nominal": PyCapsule_New(<void *> kr16_gravload_nominal, b"kr16_models.kernel", NULL),
+}
 
 
 def fkine(q, base, tool):
@@ -591,3 +615,90 @@ def accel(q, qd, tau, f_ext, parameters, gravity, base, tool):
         with nogil:
             kr16_accel_batch(count, q_data, qd_data, tau_data, f_ext_data, parameters_data, gravity_data, base_data, tool_data, qdd_data)
     return qdd_array
+
+
+def inertia_nominal(q):
+    """Inertia matrix M(q) from the kinetic energy (Lagrange), rotor
+    inertias Ia on the diagonal.
+    Specialised on the description's dynamic parameters and gravity (compiled in).
+
+    Parameters (float64; lists and other dtypes are converted)
+    ----------
+    q : (6,) or (N, 6), joint positions (rad or m)
+
+    Returns
+    -------
+    M : (6, 6) for one state, (N, 6, 6) for a batch; inertia matrix
+    """
+    cdef Py_ssize_t count, other
+    cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+    cdef cnp.npy_intp M_shape[3]
+    M_shape[:] = [0, 6, 6]
+    cdef cnp.ndarray M_array = empty_output(count, 2, M_shape)
+    cdef double *q_data = data(q_array)
+    cdef double *M_data = data(M_array)
+    if count < 0:
+        kr16_inertia_nominal(q_data, M_data)
+    elif count > 0:
+        with nogil:
+            kr16_inertia_nominal_batch(count, q_data, M_data)
+    return M_array
+
+
+def coriolis_nominal(q, qd):
+    """Coriolis/centrifugal matrix C(q, qd) from the Christoffel symbols
+    of M: C_ij = sum_k 1/2 (dM_ij/dq_k + dM_ik/dq_j - dM_jk/dq_i) qd_k.
+    Specialised on the description's dynamic parameters and gravity (compiled in).
+
+    Parameters (float64; lists and other dtypes are converted)
+    ----------
+    q : (6,) or (N, 6), joint positions (rad or m)
+    qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
+
+    Returns
+    -------
+    C : (6, 6) for one state, (N, 6, 6) for a batch; Coriolis matrix
+    """
+    cdef Py_ssize_t count, other
+    cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+    cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
+    same_count(other, count, "qd", "q")
+    cdef cnp.npy_intp C_shape[3]
+    C_shape[:] = [0, 6, 6]
+    cdef cnp.ndarray C_array = empty_output(count, 2, C_shape)
+    cdef double *q_data = data(q_array)
+    cdef double *qd_data = data(qd_array)
+    cdef double *C_data = data(C_array)
+    if count < 0:
+        kr16_coriolis_nominal(q_data, qd_data, C_data)
+    elif count > 0:
+        with nogil:
+            kr16_coriolis_nominal_batch(count, q_data, qd_data, C_data)
+    return C_array
+
+
+def gravload_nominal(q):
+    """Gravity torques Q(q) = dU/dq.
+    Specialised on the description's dynamic parameters and gravity (compiled in).
+
+    Parameters (float64; lists and other dtypes are converted)
+    ----------
+    q : (6,) or (N, 6), joint positions (rad or m)
+
+    Returns
+    -------
+    Q : (6) for one state, (N, 6) for a batch; gravity torques
+    """
+    cdef Py_ssize_t count, other
+    cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+    cdef cnp.npy_intp Q_shape[2]
+    Q_shape[:] = [0, 6]
+    cdef cnp.ndarray Q_array = empty_output(count, 1, Q_shape)
+    cdef double *q_data = data(q_array)
+    cdef double *Q_data = data(Q_array)
+    if count < 0:
+        kr16_gravload_nominal(q_data, Q_data)
+    elif count > 0:
+        with nogil:
+            kr16_gravload_nominal_batch(count, q_data, Q_data)
+    return Q_array

@@ -38,5 +38,11 @@ void kr16_mdh_ikine(const double *restrict T, const double *restrict q_ref, cons
 void kr16_mdh_ikine_batch(size_t count, const double *restrict T, const double *restrict q_ref, const double *restrict base, const double *restrict tool, double *restrict solutions, double *restrict valid, double *restrict status);
 void kr16_mdh_accel(const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, const double *restrict parameters, const double *restrict gravity, const double *restrict base, const double *restrict tool, double *restrict qdd);
 void kr16_mdh_accel_batch(size_t count, const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, const double *restrict parameters, const double *restrict gravity, const double *restrict base, const double *restrict tool, double *restrict qdd);
+void kr16_mdh_inertia_nominal(const double *restrict q, double *restrict M);
+void kr16_mdh_inertia_nominal_batch(size_t count, const double *restrict q, double *restrict M);
+void kr16_mdh_coriolis_nominal(const double *restrict q, const double *restrict qd, double *restrict C);
+void kr16_mdh_coriolis_nominal_batch(size_t count, const double *restrict q, const double *restrict qd, double *restrict C);
+void kr16_mdh_gravload_nominal(const double *restrict q, double *restrict Q);
+void kr16_mdh_gravload_nominal_batch(size_t count, const double *restrict q, double *restrict Q);
 
 #endif /* KR16_MDH_KERNELS_H */
