@@ -38,7 +38,7 @@ def robot_extensions():
 
 extensions = [Extension(f"kr16_models.{name}", [f"kr16_models/{name}.pyx"],
                         include_dirs=[numpy.get_include()], extra_compile_args=COMPILE_ARGS)
-              for name in ("_checks", "ikine_select")] + robot_extensions()
+              for name in ("_checks", "_integrate", "ikine_select")] + robot_extensions()
 
 setup(
     ext_modules=cythonize(

@@ -34,6 +34,7 @@ from kr16_models import KR16  # noqa: E402
 from kr16_models.interop.pinocchio import TOOL_FRAME, build_pinocchio_model, pin_fkine  # noqa: E402
 from kr16_models.reference import dynamics as refd  # noqa: E402
 from kr16_models.reference import kinematics as refk  # noqa: E402
+from kr16_models.simulation import simulate  # noqa: E402
 
 #: Batch sizes of the per-state timing of kr16_models's batch call.
 BATCH_SIZES = (10_000, 100_000)
@@ -215,19 +216,27 @@ def bench(case, robot, namespace, batches, pool, budget, repeats):
     print(f"check on {CHECK_STATES} states: max |ours - Pinocchio| = {pin_error:.1e}, "
           f"max |ours - reference| = {ref_error:.1e}")
 
+    # With the description's parameters the robot calls the kernel specialised on them, if
+    # one was generated; "general" holds the same numbers a few ulps off, so it runs the
+    # kernel that takes the parameters at run time.
+    specialised = case.name in robot.specialised
+    general = f"general.{case.name}({case.args})"
+    ours_label = "kr16_models, specialised" if specialised else "kr16_models"
+    statements = [(ours_label, ours)]
+    if specialised:
+        statements.append(("kr16_models, parameters at run time", general))
+    statements += [("Pinocchio", case.pin), ("numpy reference", case.ref)]
     single = {**namespace, **{name: checked[name][0].copy() for name in names}}
-    seconds = {label: median_time(stmt, single, budget, repeats)
-               for label, stmt in (("kr16_models", ours), ("Pinocchio", case.pin),
-                                   ("numpy reference", case.ref))}
-    ratio = seconds["Pinocchio"] / seconds["kr16_models"]
+    seconds = {label: median_time(stmt, single, budget, repeats) for label, stmt in statements}
+    ratio = seconds["Pinocchio"] / seconds[ours_label]
     met = ratio > 1.0 if case.faster_by == 1.0 else ratio >= case.faster_by
     target = ("faster than Pinocchio" if case.faster_by == 1.0
               else f">= {case.faster_by:g}x faster than Pinocchio")
     print(f"{'per call from Python':<36}{'µs':>10}{'/ ours':>10}   target")
     for label, value in seconds.items():
         line = f"  {label:<34}{value * 1e6:>10.3f}"
-        if label != "kr16_models":
-            line += f"{value / seconds['kr16_models']:>10.2f}"
+        if label != ours_label:
+            line += f"{value / seconds[ours_label]:>10.2f}"
         if label == "Pinocchio":
             line += f"   {target}: {verdict(met)}"
         print(line)
@@ -235,9 +244,11 @@ def bench(case, robot, namespace, batches, pool, budget, repeats):
     print(f"{'per state in a batch':<36}{'ns':>10}")
     for count in BATCH_SIZES:
         batch = {**namespace, **{name: batches[count][name] for name in names}}
-        ns = median_time(ours, batch, budget, repeats) / count * 1e9
-        print(f"  {f'kr16_models, N = {count}':<34}{ns:>10.0f}{'':>10}   "
-              f"<= {case.max_ns:g} ns: {verdict(ns <= case.max_ns)}")
+        for label, stmt in statements[:2 if specialised else 1]:
+            ns = median_time(stmt, batch, budget, repeats) / count * 1e9
+            label = label.replace("kr16_models, ", "") if specialised else label
+            print(f"  {f'{label}, N = {count}':<34}{ns:>10.0f}{'':>10}   "
+                  f"<= {case.max_ns:g} ns: {verdict(ns <= case.max_ns)}")
     loop = {**namespace, "states": list(zip(*(batches[PINOCCHIO_LOOP][n] for n in names)))}
     seconds = median_time(f"for {case.args}, in states: {case.pin}", loop, budget, repeats)
     print(f"  {f'Pinocchio, Python loop, N = {PINOCCHIO_LOOP}':<34}"
@@ -344,22 +355,61 @@ def bench_ikine(robot, rng, budget, repeats):
           f"(its fkine vs ours: {fk_gap:.1e})")
 
 
+def bench_simulate(robot, budget, repeats):
+    """RK4 in C (sampled torques) against the same RK4 stepping in Python (a torque function)
+    and against Pinocchio's aba in a Python RK4 loop: the study's fall from the zero pose."""
+    steps = 1000
+    t = np.linspace(0.0, 1.0, steps + 1)
+    zero = np.zeros(robot.n)
+    pm = build_pinocchio_model(robot.model)
+    pd = pm.createData()
+
+    def pinocchio_rk4():
+        q, qd = zero.copy(), zero.copy()
+        for k in range(steps):
+            h = t[k + 1] - t[k]
+            k1v = pin.aba(pm, pd, q, qd, zero)
+            k2q, k2v = qd + h / 2 * k1v, pin.aba(pm, pd, q + h / 2 * qd, qd + h / 2 * k1v, zero)
+            k3q, k3v = qd + h / 2 * k2v, pin.aba(pm, pd, q + h / 2 * k2q, qd + h / 2 * k2v, zero)
+            k4q, k4v = qd + h * k3v, pin.aba(pm, pd, q + h * k3q, qd + h * k3v, zero)
+            q = q + h / 6 * (qd + 2 * k2q + 2 * k3q + k4q)
+            qd = qd + h / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
+        return q
+
+    namespace = {"simulate": simulate, "robot": robot, "t": t, "zero": zero,
+                 "torque": lambda time, q, qd: zero, "pinocchio_rk4": pinocchio_rk4}
+    rows = [("kr16_models, RK4 in C", "simulate(robot, zero, zero, t)"),
+            ("kr16_models, RK4 in Python", "simulate(robot, zero, zero, t, torque)"),
+            ("Pinocchio aba, RK4 in Python", "pinocchio_rk4()")]
+    print(f"\n== simulate: {steps} RK4 steps (4 accelerations each), released from the zero pose ==")
+    print("  (Pinocchio without friction, ours with it: the same arithmetic per step otherwise)")
+    print(f"{'':<36}{'µs/step':>10}{'/ C':>10}")
+    first = None
+    for label, stmt in rows:
+        seconds = median_time(stmt, namespace, budget, repeats) / steps
+        first = first or seconds
+        print(f"  {label:<34}{seconds * 1e6:>10.2f}{seconds / first:>10.1f}")
+
+
 def main(argv=None):
     """Parse the options, print the machine and versions, and benchmark each model."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="shorter loops, 5 repeats")
-    parser.add_argument("--models", default=",".join([case.name for case in CASES] + ["ikine"]),
+    parser.add_argument("--models", default=",".join([case.name for case in CASES] +
+                                                     ["ikine", "simulate"]),
                         help="comma-separated subset of: %(default)s")
     options = parser.parse_args(argv)
     selected = options.models.split(",")
-    unknown = set(selected) - {case.name for case in CASES} - {"ikine"}
+    unknown = set(selected) - {case.name for case in CASES} - {"ikine", "simulate"}
     if unknown:
         parser.error(f"unknown models: {', '.join(sorted(unknown))}")
     budget, repeats = (0.02, 5) if options.quick else (0.1, 7)
 
     robot = KR16()
+    general = KR16()
+    general.parameters = general.parameters * (1 + 4 * np.finfo(float).eps)
     pm = build_pinocchio_model(robot.model)
-    namespace = {"robot": robot, "model": robot.model, "pm": pm, "pd": pm.createData(),
+    namespace = {"robot": robot, "general": general, "model": robot.model, "pm": pm, "pd": pm.createData(),
                  "tool": pm.getFrameId(TOOL_FRAME), "LWA": pin.LOCAL_WORLD_ALIGNED, "pin": pin,
                  "pin_fkine": pin_fkine, "refk": refk, "refd": refd, "np": np}
     rng = np.random.default_rng(20261214)
@@ -378,6 +428,8 @@ def main(argv=None):
                 bench(case, robot, namespace, batches, pool, budget, repeats)
     if "ikine" in selected:
         bench_ikine(robot, rng, budget, repeats)
+    if "simulate" in selected:
+        bench_simulate(robot, budget, repeats)
 
 
 if __name__ == "__main__":

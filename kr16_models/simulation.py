@@ -1,6 +1,8 @@
 """Simulation of the forward dynamics: fixed-step fourth-order Runge-Kutta.
 
-The state is (q, qd); each step evaluates the compiled forward-dynamics kernel four times.
+The state is (q, qd); each step evaluates the compiled forward-dynamics kernel four times. With
+no torque or sampled torques the whole integration runs in C (:mod:`kr16_models._integrate`);
+a torque function of the state (a control law) is called from Python at each stage.
 """
 
 from __future__ import annotations
@@ -8,6 +10,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
+from . import _integrate
 
 
 @dataclass(frozen=True)
@@ -31,8 +35,10 @@ def simulate(robot, q0, qd0, t, torque=None, f_ext=None) -> Trajectory:
         Initial state (rad, rad/s).
     t : array_like, shape (T,)
         Increasing sample times (s); the step is the spacing between them.
-    torque : callable ``torque(t, q, qd) -> (n,)``, optional
-        Applied joint torques (N m); zero (a robot left to itself) by default.
+    torque : callable ``torque(t, q, qd) -> (n,)``, or array_like (T, n), optional
+        Applied joint torques (N m): a function of time and state (called at every RK4
+        stage), or samples at the times ``t``, linear in between (integrated in C); zero (a
+        robot left to itself, integrated in C) by default.
     f_ext : array_like, shape (6,), optional
         Constant wrench on the tool (world frame).
 
@@ -48,8 +54,11 @@ def simulate(robot, q0, qd0, t, torque=None, f_ext=None) -> Trajectory:
     qd = np.array(qd0, dtype=float)
     if q.shape != (n,) or qd.shape != (n,):
         raise ValueError(f"q0, qd0: expected shape ({n},), got {q.shape} and {qd.shape}")
-    torque = torque or (lambda time, q, qd: np.zeros(n))
     wrench = np.zeros(6) if f_ext is None else np.asarray(f_ext, dtype=float)
+    if wrench.shape != (6,) or not np.all(np.isfinite(wrench)):
+        raise ValueError(f"f_ext: expected 6 finite numbers, got {f_ext!r}")
+    if not callable(torque):
+        return _simulate_in_c(robot, q, qd, t, torque, wrench)
 
     def derivative(time, q, qd):
         tau = np.asarray(torque(time, q, qd), dtype=float)
@@ -69,3 +78,23 @@ def simulate(robot, q0, qd0, t, torque=None, f_ext=None) -> Trajectory:
         q = q + h / 6 * (k1q + 2 * k2q + 2 * k3q + k4q)
         qd = qd + h / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
     return Trajectory(t, Q, QD, QDD, TAU)
+
+
+def _simulate_in_c(robot, q, qd, t, torque, wrench) -> Trajectory:
+    """RK4 in C over the kernel that takes the parameters at run time."""
+    n = robot.n
+    tau = np.zeros((t.size, n)) if torque is None else np.array(torque, dtype=float)
+    if tau.shape != (t.size, n) or not np.all(np.isfinite(tau)):
+        raise ValueError(f"torque: expected a function or {t.size} x {n} finite samples "
+                         f"(one row per time), got shape {tau.shape}")
+    for name, value in (("q0", q), ("qd0", qd)):
+        if not np.all(np.isfinite(value)):
+            raise ValueError(f"{name}: expected finite numbers, got {value.tolist()}")
+    Q, QD, QDD, failed = _integrate.rk4(robot._kernels.CAPSULES["accel"], q, qd, t, tau, wrench,
+                                        robot._parameters, robot._gravity0, robot._base,
+                                        robot._tool)
+    if failed >= 0:
+        raise ValueError(f"simulate: the acceleration is not finite at t = {t[failed]:g} s "
+                         "(M(q) not positive definite, or the motion diverged); check the "
+                         "dynamic parameters and the step")
+    return Trajectory(t, Q, QD, QDD, tau)
