@@ -15,8 +15,9 @@ from setuptools import Extension, setup
 ROOT = Path(__file__).resolve().parent
 GENERATED = "generated"
 # -O3 lets the compiler vectorise the batch loops; no -ffast-math: NaN/inf and IEEE rounding
-# must behave as in the numpy reference.
-COMPILE_ARGS = ["-O3", "-std=c99"] if os.name != "nt" else ["/O2"]
+# must behave as in the numpy reference. -fno-math-errno only stops sqrt and the like from
+# setting errno (nothing reads it), so sqrt becomes one instruction; results are unchanged.
+COMPILE_ARGS = ["-O3", "-std=c99", "-fno-math-errno"] if os.name != "nt" else ["/O2"]
 
 
 def robot_extensions():

@@ -2,6 +2,8 @@
 cimport numpy as cnp
 
 cdef cnp.ndarray as_states(object value, Py_ssize_t width, str name, Py_ssize_t *count)
+cdef cnp.ndarray as_matrices(object value, Py_ssize_t rows, Py_ssize_t cols, str name,
+                             str what, Py_ssize_t *count)
 cdef cnp.ndarray as_shared(object value, Py_ssize_t size, str name)
 cdef int same_count(Py_ssize_t count, Py_ssize_t expected, str name, str first) except -1
 cdef cnp.ndarray empty_output(Py_ssize_t count, int nd, cnp.npy_intp *shape)

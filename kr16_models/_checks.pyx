@@ -63,6 +63,23 @@ cdef cnp.ndarray as_states(object value, Py_ssize_t width, str name, Py_ssize_t 
     return array
 
 
+cdef cnp.ndarray as_matrices(object value, Py_ssize_t rows, Py_ssize_t cols, str name,
+                             str what, Py_ssize_t *count):
+    """One (rows, cols) matrix or a batch (N, rows, cols) as a C-contiguous float64 array of
+    finite numbers; ``count`` receives -1 for one matrix, N for a batch."""
+    cdef cnp.ndarray array = _as_float_array(value, name)
+    cdef int nd = cnp.PyArray_NDIM(array)
+    if (nd == 2 and cnp.PyArray_DIM(array, 0) == rows and cnp.PyArray_DIM(array, 1) == cols):
+        count[0] = -1
+    elif (nd == 3 and cnp.PyArray_DIM(array, 1) == rows and cnp.PyArray_DIM(array, 2) == cols):
+        count[0] = cnp.PyArray_DIM(array, 0)
+    else:
+        raise ValueError(f"{name}: expected a {rows}x{cols} {what} or a batch of shape "
+                         f"(N, {rows}, {cols}), got shape {np.shape(array)}")
+    _check_finite(array, name)
+    return array
+
+
 cdef cnp.ndarray as_shared(object value, Py_ssize_t size, str name):
     """``size`` finite numbers shared by a whole batch (any shape holding that many)."""
     cdef cnp.ndarray array = _as_float_array(value, name)

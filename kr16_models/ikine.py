@@ -59,6 +59,7 @@ unreachable pose: ``success`` is False, ``q`` is NaN and ``status`` says why.
 
 from __future__ import annotations
 
+import json
 from typing import NamedTuple
 
 import numpy as np
@@ -118,12 +119,11 @@ class AllSolutions(NamedTuple):
 class _Limits:
     """Per-robot arrays of the selection, built once per robot object."""
 
-    __slots__ = ("kernel", "n", "q_min", "q_max", "periodic", "weights", "middle")
+    __slots__ = ("solver", "n", "q_min", "q_max", "periodic", "weights", "middle")
 
     def __init__(self, robot):
         model = robot.model
         self.n = model.n
-        self.kernel = getattr(robot._kernels, "ikine", None)
         self.q_min = np.ascontiguousarray(model.q_min, dtype=float)
         self.q_max = np.ascontiguousarray(model.q_max, dtype=float)
         self.periodic = np.array([t == "revolute" for t in model.joint_types], dtype=np.uint8)
@@ -133,6 +133,13 @@ class _Limits:
         middle = np.where(bounded, (np.where(bounded, self.q_min, 0.0)
                                     + np.where(bounded, self.q_max, 0.0)) / 2, 0.0)
         self.middle = np.ascontiguousarray(middle)
+        self.solver = None
+        capsule = getattr(robot._kernels, "CAPSULES", {}).get("ikine")
+        if capsule is not None:
+            layout = json.loads(robot._kernels.KERNELS)["ikine"]
+            branches = layout["outputs"][1]["shape"][0]  # valid: one flag per branch
+            self.solver = ikine_select.Solver(capsule, branches, self.q_min, self.q_max,
+                                              self.periodic, self.weights, self.middle)
 
 
 def _limits(robot) -> _Limits:
@@ -144,7 +151,7 @@ def _limits(robot) -> _Limits:
 
 def has_closed_form(robot) -> bool:
     """Whether the robot was generated with a closed-form ``ikine`` kernel."""
-    return _limits(robot).kernel is not None
+    return _limits(robot).solver is not None
 
 
 def _poses(T):
@@ -169,14 +176,6 @@ def _reference(limits, q_ref, count, n):
     if count >= 0 and ref.shape == (n,):
         return np.ascontiguousarray(np.broadcast_to(ref, (count, n)))
     return ref
-
-
-def _kernel(limits, robot, T, q_ref):
-    """The closed-form kernel on T: (solutions, valid, status, reference, count)."""
-    poses, count = _poses(T)
-    ref = _reference(limits, q_ref, count, limits.n)
-    solutions, valid, status = limits.kernel(poses, ref, robot._base, robot._tool)
-    return solutions, valid, status, ref, count
 
 
 def ikine_all(robot, T, q_ref=None) -> AllSolutions:
@@ -206,19 +205,11 @@ def ikine_all(robot, T, q_ref=None) -> AllSolutions:
         solver).
     """
     limits = robot.__dict__.get("_ikine_limits") or _limits(robot)
-    if limits.kernel is None:
+    if limits.solver is None:
         raise NotImplementedError(f"robot: {robot.name} has no closed-form inverse kinematics "
                                   "(no spherical wrist); ikine() falls back to the numeric "
                                   "solver")
-    pose = np.asarray(T, dtype=float)
-    if pose.shape == (4, 4):
-        ref = limits.middle if q_ref is None else q_ref
-        solutions, valid, status = limits.kernel(pose.ravel(), ref, robot._base, robot._tool)
-    else:
-        solutions, valid, status, ref, _ = _kernel(limits, robot, pose, q_ref)
-    flags, codes, _ = ikine_select.select_all(solutions, valid, status, ref, limits.q_min,
-                                              limits.q_max, limits.periodic)
-    return tuple.__new__(AllSolutions, (solutions, flags, codes))
+    return tuple.__new__(AllSolutions, limits.solver.all(T, q_ref, robot._base, robot._tool))
 
 
 def ikine(robot, T, q_ref=None) -> IKSolution:
@@ -254,24 +245,15 @@ def ikine(robot, T, q_ref=None) -> IKSolution:
     (True, True, 2)
     """
     limits = robot.__dict__.get("_ikine_limits") or _limits(robot)
-    if limits.kernel is None:
+    if limits.solver is None:
         return _numeric(robot, T, q_ref)
-    pose = np.asarray(T, dtype=float)
-    if pose.shape == (4, 4):
-        # One pose, inline: this path is what a controller calls, about 1.5 µs in all.
-        ref = limits.middle if q_ref is None else q_ref
-        solutions, valid, status = limits.kernel(pose.ravel(), ref, robot._base, robot._tool)
-        q, branch, configuration, reachable = ikine_select.select_nearest(
-            solutions, valid, status, ref, limits.q_min, limits.q_max, limits.periodic,
-            limits.weights)
+    q, branch, configuration, reachable = limits.solver.nearest(T, q_ref, robot._base,
+                                                                robot._tool)
+    if q.ndim == 1:  # one pose: what a controller calls, about a microsecond in all
         if branch >= 0:
             return tuple.__new__(IKSolution, (q, True, SOLVED, configuration))
         return tuple.__new__(IKSolution, (q, False, OUTSIDE_LIMITS if reachable else UNREACHABLE,
                                           -1))
-    solutions, valid, status, ref, count = _kernel(limits, robot, pose, q_ref)
-    q, branch, configuration, reachable = ikine_select.select_nearest(
-        solutions, valid, status, ref, limits.q_min, limits.q_max, limits.periodic,
-        limits.weights)
     solved = branch >= 0
     code = np.where(solved, SOLVED, np.where(reachable > 0, OUTSIDE_LIMITS, UNREACHABLE))
     return IKSolution(q, solved, code, configuration)

@@ -4,16 +4,20 @@
 Hand-written (not generated, the same for every robot): the compiled ``ikine`` kernel returns
 every branch with its joint values in (-pi, pi] or so, regardless of the joint limits; this
 module moves each revolute joint value by a multiple of 2 pi to the representative nearest the
-reference within the limits, drops branches that have none, and picks the nearest branch. Its
-inputs come from :mod:`kr16_models.ikine`: the kernel outputs and C-contiguous float64 (uint8
-for ``periodic``) arrays of the documented shapes; nothing is checked here, and the loops run
-without the GIL. One call per request keeps the per-call cost of ``ikine`` low.
+reference within the limits, drops branches that have none, and picks the nearest branch.
+:class:`Solver` calls the kernel itself, through the function pointer its module exports
+(``CAPSULES["ikine"]``), pose by pose into scratch memory, with the GIL released for a batch:
+one call per request checks the poses and the reference once and allocates only the results,
+which keeps the per-call cost of ``ikine`` low and a batch free of intermediate arrays.
 """
 
 import numpy as np
 
 cimport numpy as cnp
+from cpython.pycapsule cimport PyCapsule_GetPointer
 from libc.math cimport INFINITY, NAN, fabs, floor
+
+from kr16_models._checks cimport as_matrices, as_states, same_count
 
 cnp.import_array()
 
@@ -35,8 +39,11 @@ cdef inline bint _representative(double *q, double ref, double low, double high,
             return False
         q[0] = min(max(q[0], low), high)
         return True
-    # Common case: q within the limits and within pi of ref is the nearest representative.
-    if low <= q[0] <= high and fabs(q[0] - ref) <= 3.141592653589793:
+    # Common cases: q within the limits and within pi of ref is the nearest representative;
+    # so is q within the limits when q - 2 pi and q + 2 pi are both outside them (a range
+    # shorter than 2 pi, or q near its middle).
+    if low <= q[0] <= high and (fabs(q[0] - ref) <= 3.141592653589793 or (
+            q[0] - TWO_PI < low - _TOLERANCE and q[0] + TWO_PI > high + _TOLERANCE)):
         return True
     # The representative nearest ref clamped into the limits, and its two neighbours: any value
     # within the limits is among them when the range is shorter than 2 pi, and one of them is
@@ -114,114 +121,136 @@ cdef inline double *_data(cnp.ndarray array):
     return <double *> cnp.PyArray_DATA(array)
 
 
-cdef cnp.ndarray _as_doubles(object value):
-    """``value`` as a C-contiguous native float64 array (copied only if it is not one): the
-    reference configuration, whose shape and values the kernel has already checked."""
-    cdef cnp.ndarray array
-    if cnp.PyArray_Check(value):
-        array = <cnp.ndarray> value
-        if (cnp.PyArray_TYPE(array) == cnp.NPY_DOUBLE and cnp.PyArray_ISCARRAY_RO(array)
-                and cnp.PyArray_ISNOTSWAPPED(array)):
-            return array
-    return np.ascontiguousarray(value, dtype=np.float64)
+# The kernel and the selection in one call ---------------------------------------------------
+ctypedef void (*ikine_kernel)(const double *T, const double *q_ref, const double *base,
+                              const double *tool, double *solutions, double *valid,
+                              double *status) noexcept nogil
+
+# Room for one pose's kernel outputs (the KR16: 8 branches of 6 joints).
+cdef enum:
+    MAX_BRANCHES = 8
+    MAX_JOINTS = 16
 
 
-cdef inline cnp.ndarray _empty_like_valid(cnp.ndarray valid, int typenum):
-    return cnp.PyArray_EMPTY(cnp.PyArray_NDIM(valid), cnp.PyArray_DIMS(valid), typenum, 0)
+cdef class Solver:
+    """A robot's closed-form kernel (from its module's ``CAPSULES["ikine"]``) and its joint
+    limits: :meth:`nearest` and :meth:`all` check the poses and the reference, run the kernel
+    pose by pose into scratch memory and apply the selection, so that only the results are
+    allocated."""
 
+    cdef ikine_kernel kernel
+    cdef Py_ssize_t n, branches
+    cdef cnp.ndarray q_min, q_max, periodic, weights, middle
 
-def select_all(cnp.ndarray solutions, cnp.ndarray valid, cnp.ndarray status, object q_ref,
-               cnp.ndarray q_min, cnp.ndarray q_max, cnp.ndarray periodic):
-    """Apply the joint limits to the kernel outputs, in place (solutions (8, n) or (N, 8, n),
-    valid and status (8,) or (N, 8), q_ref (n,) or (N, n)); return ``(valid, configuration,
-    reachable)`` as bool, int64 (shaped like valid) and uint8 (N,) arrays.
+    def __init__(self, capsule, Py_ssize_t branches, q_min, q_max, periodic, weights, middle):
+        """q_min, q_max, weights, middle: (n,) float64; periodic (n,) uint8."""
+        self.kernel = <ikine_kernel> PyCapsule_GetPointer(capsule, b"kr16_models.kernel")
+        self.n = cnp.PyArray_DIM(q_min, 0)
+        if branches > MAX_BRANCHES or self.n > MAX_JOINTS:
+            raise ValueError(f"ikine: {branches} branches of {self.n} joints exceed the "
+                             f"{MAX_BRANCHES} x {MAX_JOINTS} of the selection")
+        self.branches = branches
+        self.q_min, self.q_max, self.weights, self.middle = (
+            np.ascontiguousarray(a, dtype=np.float64) for a in (q_min, q_max, weights, middle))
+        self.periodic = np.ascontiguousarray(periodic, dtype=np.uint8)
 
-    Each revolute joint value moves by 2 pi k to the representative nearest q_ref within
-    [q_min, q_max] (periodic[j] = 1), a branch with a joint outside its limits becomes invalid,
-    Status bit 2 (A5 <= 0) follows the representative of A5, and ``reachable[k]`` says whether
-    pose k had a real branch before the limits. ``q_ref`` may be any array-like the kernel
-    accepted (it is converted if it is not C-contiguous float64).
-    """
-    cdef Py_ssize_t n = cnp.PyArray_DIM(q_min, 0)
-    cdef Py_ssize_t size = cnp.PyArray_SIZE(valid)
-    cdef Py_ssize_t count = 1 if cnp.PyArray_NDIM(valid) == 1 else cnp.PyArray_DIM(valid, 0)
-    cdef Py_ssize_t branches = size // count if count else 0
-    cdef cnp.npy_intp rows = count
-    cdef cnp.ndarray reachable = cnp.PyArray_EMPTY(1, &rows, cnp.NPY_UINT8, 0)
-    cdef cnp.ndarray flags = _empty_like_valid(valid, cnp.NPY_BOOL)
-    cdef cnp.ndarray codes = _empty_like_valid(valid, cnp.NPY_INT64)
-    cdef double *s = _data(solutions)
-    cdef double *v = _data(valid)
-    cdef double *st = _data(status)
-    cdef cnp.ndarray ref = _as_doubles(q_ref)
-    cdef const double *r = _data(ref)
-    cdef const double *low = _data(q_min)
-    cdef const double *high = _data(q_max)
-    cdef const unsigned char *p = <const unsigned char *> cnp.PyArray_DATA(periodic)
-    cdef unsigned char *out = <unsigned char *> cnp.PyArray_DATA(reachable)
-    cdef unsigned char *f = <unsigned char *> cnp.PyArray_DATA(flags)
-    cdef cnp.int64_t *c = <cnp.int64_t *> cnp.PyArray_DATA(codes)
-    cdef Py_ssize_t i
-    with nogil:
-        _limits(count, branches, n, s, v, st, r, low, high, p, out)
-        for i in range(size):
-            f[i] = v[i] != 0.0
-            c[i] = <cnp.int64_t> st[i]
-    return flags, codes, reachable
+    cdef cnp.ndarray _reference(self, object q_ref, Py_ssize_t count, Py_ssize_t *stride):
+        """q_ref checked: one configuration (for every pose) or one per pose (stride n)."""
+        cdef Py_ssize_t other
+        cdef cnp.ndarray ref = as_states(self.middle if q_ref is None else q_ref, self.n,
+                                         "q_ref", &other)
+        if other >= 0:
+            same_count(other, count, "q_ref", "T")
+        stride[0] = 0 if other < 0 else self.n
+        return ref
 
+    cdef inline void _one(self, const double *T, const double *ref, const double *base,
+                          const double *tool, double *solutions, double *valid,
+                          double *status, unsigned char *reachable) noexcept nogil:
+        self.kernel(T, ref, base, tool, solutions, valid, status)
+        _limits(1, self.branches, self.n, solutions, valid, status, ref,
+                <const double *> cnp.PyArray_DATA(self.q_min),
+                <const double *> cnp.PyArray_DATA(self.q_max),
+                <const unsigned char *> cnp.PyArray_DATA(self.periodic), reachable)
 
-def select_nearest(cnp.ndarray solutions, cnp.ndarray valid, cnp.ndarray status,
-                   object q_ref, cnp.ndarray q_min, cnp.ndarray q_max, cnp.ndarray periodic,
-                   cnp.ndarray weights):
-    """As :func:`select_all`, then the valid branch nearest q_ref by
-    ``sum_j weights[j] (q_j - q_ref_j)^2``: return ``(q, branch, configuration, reachable)``.
+    def nearest(self, T, q_ref, cnp.ndarray base, cnp.ndarray tool):
+        """The valid branch nearest q_ref (None: the middle of the ranges) for one pose
+        (4, 4) or a batch (N, 4, 4): ``(q, branch, configuration, reachable)`` as
+        they are documented in :func:`kr16_models.ikine.ikine` (the branch index too, -1 if
+        none; ``reachable``: the pose had a real branch before the limits), as Python scalars
+        for one pose and (N,) int64 / uint8 arrays for a batch. ``base`` and ``tool``: the robot's poses, C-contiguous
+        float64 (4, 4), as the Robot keeps them (not checked here)."""
+        cdef Py_ssize_t count, stride, k, n = self.n
+        cdef cnp.ndarray poses = as_matrices(T, 4, 4, "T", "transform", &count)
+        cdef cnp.ndarray ref = self._reference(q_ref, count, &stride)
+        cdef bint single = count < 0
+        cdef Py_ssize_t poses_count = 1 if single else count
+        cdef cnp.npy_intp shape[2]
+        shape[0], shape[1] = poses_count, n
+        cdef cnp.ndarray q = (cnp.PyArray_EMPTY(1, shape + 1, cnp.NPY_DOUBLE, 0) if single
+                              else cnp.PyArray_EMPTY(2, shape, cnp.NPY_DOUBLE, 0))
+        cdef cnp.int64_t one_branch, one_code
+        cdef unsigned char one_reachable
+        cdef cnp.ndarray branch, codes, reachable
+        cdef cnp.int64_t *b = &one_branch
+        cdef cnp.int64_t *c = &one_code
+        cdef unsigned char *out = &one_reachable
+        if not single:
+            branch = cnp.PyArray_EMPTY(1, shape, cnp.NPY_INT64, 0)
+            codes = cnp.PyArray_EMPTY(1, shape, cnp.NPY_INT64, 0)
+            reachable = cnp.PyArray_EMPTY(1, shape, cnp.NPY_UINT8, 0)
+            b = <cnp.int64_t *> cnp.PyArray_DATA(branch)
+            c = <cnp.int64_t *> cnp.PyArray_DATA(codes)
+            out = <unsigned char *> cnp.PyArray_DATA(reachable)
+        cdef const double *T_data = _data(poses)
+        cdef const double *r = _data(ref)
+        cdef const double *B = _data(base)
+        cdef const double *E = _data(tool)
+        cdef const double *w = _data(self.weights)
+        cdef double *best = _data(q)
+        cdef double solutions[MAX_BRANCHES * MAX_JOINTS]
+        cdef double valid[MAX_BRANCHES]
+        cdef double status[MAX_BRANCHES]
+        with nogil:
+            for k in range(poses_count):
+                self._one(T_data + 16 * k, r + stride * k, B, E, solutions, valid, status, out + k)
+                _nearest(1, self.branches, n, solutions, valid, r + stride * k, w, best + n * k,
+                         b + k)
+                c[k] = -1 if b[k] < 0 else <cnp.int64_t> status[b[k]]
+        if single:
+            return q, one_branch, one_code, one_reachable
+        return q, branch, codes, reachable
 
-    For one pose (valid of shape (8,)): q (n,) (NaN if none), and Python ints for the branch
-    (-1 if none), its Status bits (-1 if none) and reachability. For N poses: q (N, n), branch
-    and configuration (N,) int64, reachable (N,) uint8.
-    """
-    cdef Py_ssize_t n = cnp.PyArray_DIM(q_min, 0)
-    cdef bint single = cnp.PyArray_NDIM(valid) == 1
-    cdef Py_ssize_t count = 1 if single else cnp.PyArray_DIM(valid, 0)
-    cdef Py_ssize_t branches = cnp.PyArray_SIZE(valid) // count if count else 0
-    cdef cnp.npy_intp shape[2]
-    shape[0] = count
-    shape[1] = n
-    cdef cnp.ndarray q = (cnp.PyArray_EMPTY(1, shape + 1, cnp.NPY_DOUBLE, 0) if single
-                          else cnp.PyArray_EMPTY(2, shape, cnp.NPY_DOUBLE, 0))
-    # One pose: the scalars live here and are returned as Python ints.
-    cdef cnp.int64_t one_branch, one_code
-    cdef unsigned char one_reachable
-    cdef cnp.ndarray branch, codes, reachable
-    cdef cnp.int64_t *b = &one_branch
-    cdef cnp.int64_t *c = &one_code
-    cdef unsigned char *out = &one_reachable
-    if not single:
-        branch = cnp.PyArray_EMPTY(1, shape, cnp.NPY_INT64, 0)
-        codes = cnp.PyArray_EMPTY(1, shape, cnp.NPY_INT64, 0)
-        reachable = cnp.PyArray_EMPTY(1, shape, cnp.NPY_UINT8, 0)
-        b = <cnp.int64_t *> cnp.PyArray_DATA(branch)
-        c = <cnp.int64_t *> cnp.PyArray_DATA(codes)
-        out = <unsigned char *> cnp.PyArray_DATA(reachable)
-    cdef double *s = _data(solutions)
-    cdef double *v = _data(valid)
-    cdef double *st = _data(status)
-    cdef cnp.ndarray ref = _as_doubles(q_ref)
-    cdef const double *r = _data(ref)
-    cdef const double *low = _data(q_min)
-    cdef const double *high = _data(q_max)
-    cdef const unsigned char *p = <const unsigned char *> cnp.PyArray_DATA(periodic)
-    cdef const double *w = _data(weights)
-    cdef double *best = _data(q)
-    cdef Py_ssize_t k
-    if single:
-        _limits(1, branches, n, s, v, st, r, low, high, p, out)
-        _nearest(1, branches, n, s, v, r, w, best, b)
-        c[0] = -1 if b[0] < 0 else <cnp.int64_t> st[b[0]]
-        return q, b[0], c[0], out[0]
-    with nogil:
-        _limits(count, branches, n, s, v, st, r, low, high, p, out)
-        _nearest(count, branches, n, s, v, r, w, best, b)
-        for k in range(count):
-            c[k] = -1 if b[k] < 0 else <cnp.int64_t> st[k * branches + b[k]]
-    return q, branch, codes, reachable
+    def all(self, T, q_ref, cnp.ndarray base, cnp.ndarray tool):
+        """Every branch after the joint limits for one pose (4, 4) or a batch (N, 4, 4):
+        ``(solutions, valid, configuration)``, (8, n), (8,) bool, (8,) int64 with a leading N
+        for a batch. Arguments as for :meth:`nearest`."""
+        cdef Py_ssize_t count, stride, k, i, n = self.n, m = self.branches
+        cdef cnp.ndarray poses = as_matrices(T, 4, 4, "T", "transform", &count)
+        cdef cnp.ndarray ref = self._reference(q_ref, count, &stride)
+        cdef bint single = count < 0
+        cdef Py_ssize_t poses_count = 1 if single else count
+        cdef cnp.npy_intp shape[3]
+        shape[0], shape[1], shape[2] = poses_count, m, n
+        cdef int first = 1 if single else 0
+        cdef cnp.ndarray solutions = cnp.PyArray_EMPTY(3 - first, shape + first, cnp.NPY_DOUBLE, 0)
+        cdef cnp.ndarray flags = cnp.PyArray_EMPTY(2 - first, shape + first, cnp.NPY_BOOL, 0)
+        cdef cnp.ndarray codes = cnp.PyArray_EMPTY(2 - first, shape + first, cnp.NPY_INT64, 0)
+        cdef const double *T_data = _data(poses)
+        cdef const double *r = _data(ref)
+        cdef const double *B = _data(base)
+        cdef const double *E = _data(tool)
+        cdef double *s = _data(solutions)
+        cdef unsigned char *f = <unsigned char *> cnp.PyArray_DATA(flags)
+        cdef cnp.int64_t *c = <cnp.int64_t *> cnp.PyArray_DATA(codes)
+        cdef double valid[MAX_BRANCHES]
+        cdef double status[MAX_BRANCHES]
+        cdef unsigned char reachable
+        with nogil:
+            for k in range(poses_count):
+                self._one(T_data + 16 * k, r + stride * k, B, E, s + m * n * k, valid, status,
+                          &reachable)
+                for i in range(m):
+                    f[m * k + i] = valid[i] != 0.0
+                    c[m * k + i] = <cnp.int64_t> status[i]
+        return solutions, flags, codes

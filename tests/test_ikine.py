@@ -364,6 +364,7 @@ def without_closed_form(robot):
     other.__dict__.pop("_ikine_limits", None)
     other._kernels = types.SimpleNamespace(**{name: getattr(kernels, name) for name in dir(kernels)
                                               if name != "ikine" and not name.startswith("__")})
+    other._kernels.CAPSULES = {k: v for k, v in kernels.CAPSULES.items() if k != "ikine"}
     return other
 
 
