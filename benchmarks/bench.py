@@ -216,15 +216,15 @@ def bench(case, robot, namespace, batches, pool, budget, repeats):
     print(f"check on {CHECK_STATES} states: max |ours - Pinocchio| = {pin_error:.1e}, "
           f"max |ours - reference| = {ref_error:.1e}")
 
-    # With the description's parameters the robot calls the kernel specialised on them, if
-    # one was generated; "general" holds the same numbers a few ulps off, so it runs the
-    # kernel that takes the parameters at run time.
+    # With the description's constants the robot calls the kernel specialised on them, if one
+    # was generated; "general" holds them a hair off, so it runs the kernel that takes them at
+    # run time.
     specialised = case.name in robot.specialised
     general = f"general.{case.name}({case.args})"
     ours_label = "kr16_models, specialised" if specialised else "kr16_models"
     statements = [(ours_label, ours)]
     if specialised:
-        statements.append(("kr16_models, parameters at run time", general))
+        statements.append(("kr16_models, constants at run time", general))
     statements += [("Pinocchio", case.pin), ("numpy reference", case.ref)]
     single = {**namespace, **{name: checked[name][0].copy() for name in names}}
     seconds = {label: median_time(stmt, single, budget, repeats) for label, stmt in statements}
@@ -406,8 +406,13 @@ def main(argv=None):
     budget, repeats = (0.02, 5) if options.quick else (0.1, 7)
 
     robot = KR16()
+    # The same robot with its constants a hair off (parameters 4 ulps, tool 1 nm), so that it
+    # runs the general kernels, which take them at run time.
     general = KR16()
     general.parameters = general.parameters * (1 + 4 * np.finfo(float).eps)
+    nanometre = np.eye(4)
+    nanometre[2, 3] = 1e-9
+    general.tool = nanometre
     pm = build_pinocchio_model(robot.model)
     namespace = {"robot": robot, "general": general, "model": robot.model, "pm": pm, "pd": pm.createData(),
                  "tool": pm.getFrameId(TOOL_FRAME), "LWA": pin.LOCAL_WORLD_ALIGNED, "pin": pin,

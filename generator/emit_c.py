@@ -147,8 +147,7 @@ class ForwardDynamics:
         self.kernel = Kernel(
             name, "Forward dynamics: qdd = M(q)^-1 (tau - C(q, qd) qd - Q(q) - friction + "
             "J^T f_ext),\nby a Cholesky solve of M(q) qdd = tau - rne(q, qd, 0, f_ext)." +
-            ("" if "parameters" in arguments else
-             "\nSpecialised on the description's dynamic parameters and gravity (compiled in)."),
+            "".join("\n" + line for line in rne.doc.splitlines() if line.startswith("Specialised")),
             inputs, outputs)
 
     @property

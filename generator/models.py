@@ -24,6 +24,27 @@ def _flat(matrix: sp.Matrix) -> tuple:
     return tuple(matrix[r, c] for r in range(matrix.rows) for c in range(matrix.cols))
 
 
+def _substitution(values: dict):
+    """``expr.xreplace(values)`` visiting each distinct subexpression once: ``xreplace`` walks
+    the tree, which grows exponentially with the depth of shared subexpressions (the composed
+    inverse kinematics)."""
+    done = dict(values)
+
+    def substitute(expr):
+        result = done.get(expr)
+        if result is None:
+            args = expr.args
+            if args:
+                new = tuple(substitute(a) for a in args)
+                result = expr.func(*new) if new != args else expr
+            else:
+                result = expr
+            done[expr] = result
+        return result
+
+    return substitute
+
+
 class Models:
     """Symbolic models of one robot and the kernels emitted from them."""
 
@@ -127,33 +148,42 @@ class Models:
                              "kinetic, potential (J)"),)),
         ]
 
-    #: The dynamic models that get a variant specialised on the description's parameters.
-    SPECIALISED = ("inertia", "coriolis", "gravload", "rne")
+    #: Inputs that hold the description's constants: a kernel taking any of them also gets a
+    #: variant with them compiled in (``<kernel>_nominal``, taking only the state arguments).
+    CONSTANT_INPUTS = ("parameters", "gravity", "base", "tool")
 
     def nominal_values(self) -> dict:
-        """{symbol: number}: the description's dynamic parameters and its gravity in frame 0
-        (zeros exact, so that the terms they multiply vanish)."""
+        """{symbol: number}: the description's dynamic parameters, its gravity in frame 0 and
+        its base and tool transforms (integers exact, so that a zero removes the terms it
+        multiplies and a one the product)."""
         d = self.description
 
         def number(x):
             x = sp.sympify(x)
-            return sp.Integer(0) if x == 0 else sp.Float(x)
+            return sp.Integer(int(x)) if x == int(x) else sp.Float(x)
 
-        values = [getattr(link, name) for link in d.links for name in PARAMETER_NAMES]
-        gravity0 = d.base.matrix()[:3, :3].T * sp.Matrix(d.gravity)
-        return {**dict(zip(self.symbols.parameters, map(number, values))),
-                **dict(zip(self.symbols.gravity, map(number, gravity0)))}
+        values = dict(zip(self.symbols.parameters, (number(getattr(link, name))
+                                                    for link in d.links for name in PARAMETER_NAMES)))
+        values.update(zip(self.symbols.gravity,
+                          map(number, d.base.matrix()[:3, :3].T * sp.Matrix(d.gravity))))
+        for symbols, frame in ((self.symbols.base, d.base), (self.symbols.tool, d.tool)):
+            matrix = frame.matrix()
+            values.update((symbols[r, c], number(matrix[r, c])) for r in range(3) for c in range(4))
+        return values
 
-    def specialised(self, kernel: Kernel) -> Kernel:
-        """``<kernel>_nominal``: the kernel with the description's parameters and gravity
-        compiled in as numbers (their inputs removed); the runtime calls it while a robot
-        keeps those values."""
-        values = self.nominal_values()
-        inputs = tuple(a for a in kernel.inputs if a.name not in ("parameters", "gravity"))
-        outputs = tuple(replace(a, entries=tuple(sp.sympify(e).xreplace(values) for e in a.entries))
+    def specialised(self, kernel: Kernel):
+        """``<kernel>_nominal``: the kernel with the description's constants compiled in as
+        numbers and their inputs removed (None if it takes none); the runtime calls it while a
+        robot keeps those values."""
+        constant = [a.name for a in kernel.inputs if a.name in self.CONSTANT_INPUTS]
+        if not constant:
+            return None
+        substitute = _substitution(self.nominal_values())
+        inputs = tuple(a for a in kernel.inputs if a.name not in constant)
+        outputs = tuple(replace(a, entries=tuple(substitute(sp.sympify(e)) for e in a.entries))
                         for a in kernel.outputs)
-        doc = (kernel.doc.rstrip() + "\nSpecialised on the description's dynamic parameters and "
-               "gravity (compiled in).")
+        doc = (kernel.doc.rstrip() + f"\nSpecialised on the description's {', '.join(constant)} "
+               "(compiled in).")
         return Kernel(f"{kernel.name}_nominal", doc, inputs, outputs)
 
     def kernels(self) -> list:

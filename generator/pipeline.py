@@ -83,12 +83,14 @@ def generate(description: Description, progress: Progress | None = None) -> dict
         accel = emit_c.ForwardDynamics(kernel_by_name["inertia"], kernel_by_name["rne"],
                                        models.symbols.q)
     specialised, specialised_accel = [], None
-    for name in models.SPECIALISED:
-        kernel = models.specialised(kernel_by_name[name])
+    for general in list(codes):
+        kernel = models.specialised(kernel_by_name[general.kernel.name])
+        if kernel is None:
+            continue
         with progress.step(f"optimising {kernel.name}"):
             code = optimise(kernel, models.symbols.q)
         kernel_by_name[kernel.name] = kernel
-        if worth_specialising(code, by_name[name]):
+        if worth_specialising(code, general):
             specialised.append(code)
     with progress.step("optimising accel_nominal"):
         candidate = emit_c.ForwardDynamics(kernel_by_name["inertia_nominal"],

@@ -119,7 +119,7 @@ class AllSolutions(NamedTuple):
 class _Limits:
     """Per-robot arrays of the selection, built once per robot object."""
 
-    __slots__ = ("solver", "n", "q_min", "q_max", "periodic", "weights", "middle")
+    __slots__ = ("solver", "nominal", "n", "q_min", "q_max", "periodic", "weights", "middle")
 
     def __init__(self, robot):
         model = robot.model
@@ -133,13 +133,22 @@ class _Limits:
         middle = np.where(bounded, (np.where(bounded, self.q_min, 0.0)
                                     + np.where(bounded, self.q_max, 0.0)) / 2, 0.0)
         self.middle = np.ascontiguousarray(middle)
-        self.solver = None
-        capsule = getattr(robot._kernels, "CAPSULES", {}).get("ikine")
-        if capsule is not None:
+        self.solver = self.nominal = None
+        capsules = getattr(robot._kernels, "CAPSULES", {})
+        if "ikine" in capsules:
             layout = json.loads(robot._kernels.KERNELS)["ikine"]
             branches = layout["outputs"][1]["shape"][0]  # valid: one flag per branch
-            self.solver = ikine_select.Solver(capsule, branches, self.q_min, self.q_max,
-                                              self.periodic, self.weights, self.middle)
+            limits = (self.q_min, self.q_max, self.periodic, self.weights, self.middle)
+            self.solver = ikine_select.Solver(capsules["ikine"], branches, *limits)
+            if "ikine_nominal" in capsules:  # the description's base and tool compiled in
+                self.nominal = ikine_select.Solver(capsules["ikine_nominal"], branches, *limits,
+                                                   frames=False)
+
+    def for_robot(self, robot):
+        """The solver for the robot's current base and tool."""
+        if self.nominal is not None and "ikine" in robot._specialised:
+            return self.nominal
+        return self.solver
 
 
 def _limits(robot) -> _Limits:
@@ -209,7 +218,8 @@ def ikine_all(robot, T, q_ref=None) -> AllSolutions:
         raise NotImplementedError(f"robot: {robot.name} has no closed-form inverse kinematics "
                                   "(no spherical wrist); ikine() falls back to the numeric "
                                   "solver")
-    return tuple.__new__(AllSolutions, limits.solver.all(T, q_ref, robot._base, robot._tool))
+    return tuple.__new__(AllSolutions, limits.for_robot(robot).all(T, q_ref, robot._base,
+                                                                     robot._tool))
 
 
 def ikine(robot, T, q_ref=None) -> IKSolution:
@@ -247,8 +257,8 @@ def ikine(robot, T, q_ref=None) -> IKSolution:
     limits = robot.__dict__.get("_ikine_limits") or _limits(robot)
     if limits.solver is None:
         return _numeric(robot, T, q_ref)
-    q, branch, configuration, reachable = limits.solver.nearest(T, q_ref, robot._base,
-                                                                robot._tool)
+    q, branch, configuration, reachable = limits.for_robot(robot).nearest(T, q_ref, robot._base,
+                                                                          robot._tool)
     if q.ndim == 1:  # one pose: what a controller calls, about a microsecond in all
         if branch >= 0:
             return tuple.__new__(IKSolution, (q, True, SOLVED, configuration))

@@ -125,6 +125,9 @@ cdef inline double *_data(cnp.ndarray array):
 ctypedef void (*ikine_kernel)(const double *T, const double *q_ref, const double *base,
                               const double *tool, double *solutions, double *valid,
                               double *status) noexcept nogil
+# ikine_nominal: the description's base and tool compiled in.
+ctypedef void (*ikine_nominal_kernel)(const double *T, const double *q_ref, double *solutions,
+                                      double *valid, double *status) noexcept nogil
 
 # Room for one pose's kernel outputs (the KR16: 8 branches of 6 joints).
 cdef enum:
@@ -133,18 +136,26 @@ cdef enum:
 
 
 cdef class Solver:
-    """A robot's closed-form kernel (from its module's ``CAPSULES["ikine"]``) and its joint
-    limits: :meth:`nearest` and :meth:`all` check the poses and the reference, run the kernel
-    pose by pose into scratch memory and apply the selection, so that only the results are
-    allocated."""
+    """A robot's closed-form kernel (from its module's ``CAPSULES["ikine"]``, or
+    ``CAPSULES["ikine_nominal"]`` with ``frames=False``: the description's base and tool
+    compiled in) and its joint limits: :meth:`nearest` and :meth:`all` check the poses and the
+    reference, run the kernel pose by pose into scratch memory and apply the selection, so that
+    only the results are allocated."""
 
     cdef ikine_kernel kernel
+    cdef ikine_nominal_kernel nominal
+    cdef bint frames
     cdef Py_ssize_t n, branches
     cdef cnp.ndarray q_min, q_max, periodic, weights, middle
 
-    def __init__(self, capsule, Py_ssize_t branches, q_min, q_max, periodic, weights, middle):
-        """q_min, q_max, weights, middle: (n,) float64; periodic (n,) uint8."""
-        self.kernel = <ikine_kernel> PyCapsule_GetPointer(capsule, b"kr16_models.kernel")
+    def __init__(self, capsule, Py_ssize_t branches, q_min, q_max, periodic, weights, middle,
+                 bint frames=True):
+        """q_min, q_max, weights, middle: (n,) float64; periodic (n,) uint8; frames: whether
+        the kernel takes the base and tool poses."""
+        cdef void *pointer = PyCapsule_GetPointer(capsule, b"kr16_models.kernel")
+        self.frames = frames
+        self.kernel = <ikine_kernel> pointer
+        self.nominal = <ikine_nominal_kernel> pointer
         self.n = cnp.PyArray_DIM(q_min, 0)
         if branches > MAX_BRANCHES or self.n > MAX_JOINTS:
             raise ValueError(f"ikine: {branches} branches of {self.n} joints exceed the "
@@ -167,7 +178,10 @@ cdef class Solver:
     cdef inline void _one(self, const double *T, const double *ref, const double *base,
                           const double *tool, double *solutions, double *valid,
                           double *status, unsigned char *reachable) noexcept nogil:
-        self.kernel(T, ref, base, tool, solutions, valid, status)
+        if self.frames:
+            self.kernel(T, ref, base, tool, solutions, valid, status)
+        else:
+            self.nominal(T, ref, solutions, valid, status)
         _limits(1, self.branches, self.n, solutions, valid, status, ref,
                 <const double *> cnp.PyArray_DATA(self.q_min),
                 <const double *> cnp.PyArray_DATA(self.q_max),

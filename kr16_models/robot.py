@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import copy
 import importlib
+import json
 import pkgutil
 
 import numpy as np
@@ -73,27 +74,35 @@ class Robot:
         self._gravity = np.array(self.model.gravity)
         self._gravity0 = self._base[:3, :3].T @ self._gravity
         self._parameters = np.ascontiguousarray(self.model.parameters.reshape(-1))
-        self._nominal = (self._parameters.copy(), self._gravity0.copy())
+        self._nominal = {"parameters": self._parameters.copy(), "gravity": self._gravity0.copy(),
+                         "base": self._base.copy(), "tool": self._tool.copy()}
+        layout = json.loads(self._kernels.KERNELS)
+        # <model>_nominal has the description's constants compiled in: those of the inputs of
+        # <model> it lacks.
+        self._constants_of = {
+            name[:-len("_nominal")]: tuple(
+                {a["name"] for a in layout[name[:-len("_nominal")]]["inputs"]}
+                - {a["name"] for a in layout[name]["inputs"]})
+            for name in sorted(layout) if name.endswith("_nominal")}
         self._select_kernels()
 
-    #: Dynamic models that may have a kernel specialised on the description's parameters.
-    _SPECIALISED = ("inertia", "coriolis", "gravload", "rne", "accel")
-
     def _select_kernels(self):
-        """After any change of the parameters, base or gravity: while the robot keeps the
-        description's parameters and gravity (in frame 0), the dynamics call the kernels
-        specialised on them (``<model>_nominal``, generated where they are faster), which take
-        neither as an input."""
-        nominal = (np.array_equal(self._parameters, self._nominal[0])
-                   and np.array_equal(self._gravity0, self._nominal[1]))
-        self._specialised = {name: getattr(self._kernels, f"{name}_nominal")
-                             for name in self._SPECIALISED
-                             if nominal and hasattr(self._kernels, f"{name}_nominal")}
+        """After any change of the parameters, base, tool or gravity: a model whose kernel
+        has a variant specialised on the description's constants (``<model>_nominal``,
+        generated where it is faster) calls it while the robot keeps the constants it compiled
+        in (parameters, gravity in frame 0, base, tool); it takes only the state arguments."""
+        current = {"parameters": self._parameters, "gravity": self._gravity0,
+                   "base": self._base, "tool": self._tool}
+        kept = {name for name, value in current.items()
+                if np.array_equal(value, self._nominal[name])}
+        self._specialised = {model: getattr(self._kernels, f"{model}_nominal")
+                             for model, constants in self._constants_of.items()
+                             if kept.issuperset(constants)}
 
     @property
     def specialised(self) -> tuple:
-        """The dynamic models currently computed by a kernel specialised on the description's
-        parameters and gravity (empty once either is changed)."""
+        """The models currently computed by a kernel specialised on the description's
+        constants (a model drops out once a constant it compiled in is changed)."""
         return tuple(sorted(self._specialised))
 
     # Metadata ---------------------------------------------------------------------------
@@ -187,35 +196,57 @@ class Robot:
     @tool.setter
     def tool(self, value):
         self._tool = _transform(value, "tool")
+        self._select_kernels()
 
     # Kinematics -------------------------------------------------------------------------
     def fkine(self, q) -> np.ndarray:
         """World pose of the tool, ``base . 0T_n(q) . tool``: (4, 4) or (N, 4, 4)."""
+        specialised = self._specialised.get("fkine")
+        if specialised is not None:
+            return specialised(q)
         return self._kernels.fkine(q, self._base, self._tool)
 
     def link_frames(self, q) -> np.ndarray:
         """World poses of the DH frames 1..n: (n, 4, 4) or (N, n, 4, 4)."""
+        specialised = self._specialised.get("link_frames")
+        if specialised is not None:
+            return specialised(q)
         return self._kernels.link_frames(q, self._base)
 
     def pose_rpy(self, q) -> np.ndarray:
         """Operational coordinates (x, y, z, roll, pitch, yaw), R = Rz(yaw) Ry(pitch) Rx(roll):
         (6,) or (N, 6); at pitch = +-pi/2, roll is 0."""
+        specialised = self._specialised.get("pose_rpy")
+        if specialised is not None:
+            return specialised(q)
         return self._kernels.pose_rpy(q, self._base, self._tool)
 
     def jacob0(self, q) -> np.ndarray:
         """Geometric Jacobian in the world frame, rows (v, w) of the tool: (6, n) or (N, 6, n)."""
+        specialised = self._specialised.get("jacob0")
+        if specialised is not None:
+            return specialised(q)
         return self._kernels.jacob0(q, self._base, self._tool)
 
     def jacobe(self, q) -> np.ndarray:
         """Geometric Jacobian in the tool frame: (6, n) or (N, 6, n)."""
+        specialised = self._specialised.get("jacobe")
+        if specialised is not None:
+            return specialised(q)
         return self._kernels.jacobe(q, self._tool)
 
     def jacob_analytic(self, q) -> np.ndarray:
         """Analytic Jacobian of (x, y, z, roll, pitch, yaw): (6, n) or (N, 6, n)."""
+        specialised = self._specialised.get("jacob_analytic")
+        if specialised is not None:
+            return specialised(q)
         return self._kernels.jacob_analytic(q, self._base, self._tool)
 
     def jdot_qd(self, q, qd) -> np.ndarray:
         """J0_dot(q, qd) qd, the tool acceleration at qdd = 0 (world frame): (6,) or (N, 6)."""
+        specialised = self._specialised.get("jdot_qd")
+        if specialised is not None:
+            return specialised(q, qd)
         return self._kernels.jdot_qd(q, qd, self._base, self._tool)
 
     def with_payload(self, mass, com, inertia=None) -> "Robot":
@@ -274,6 +305,9 @@ class Robot:
 
     def friction(self, qd) -> np.ndarray:
         """Friction torques Fc sign(qd) + Fv qd: (n,) or (N, n)."""
+        specialised = self._specialised.get("friction")
+        if specialised is not None:
+            return specialised(qd)
         return self._kernels.friction(qd, self._parameters)
 
     def rne(self, q, qd, qdd, f_ext=None) -> np.ndarray:
@@ -284,7 +318,7 @@ class Robot:
         """
         specialised = self._specialised.get("rne")
         if specialised is not None:
-            return specialised(q, qd, qdd, self._wrench(f_ext, q), self._base, self._tool)
+            return specialised(q, qd, qdd, self._wrench(f_ext, q))
         return self._kernels.rne(q, qd, qdd, self._wrench(f_ext, q), self._parameters,
                                  self._gravity0, self._base, self._tool)
 
@@ -296,7 +330,7 @@ class Robot:
         """
         specialised = self._specialised.get("accel")
         if specialised is not None:
-            qdd = specialised(q, qd, tau, self._wrench(f_ext, q), self._base, self._tool)
+            qdd = specialised(q, qd, tau, self._wrench(f_ext, q))
         else:
             qdd = self._kernels.accel(q, qd, tau, self._wrench(f_ext, q), self._parameters,
                                       self._gravity0, self._base, self._tool)
@@ -307,10 +341,16 @@ class Robot:
 
     def regressor(self, q, qd, qdd) -> np.ndarray:
         """Regressor Y(q, qd, qdd), tau = Y @ parameters.ravel(): (n, 13n) or (N, n, 13n)."""
+        specialised = self._specialised.get("regressor")
+        if specialised is not None:
+            return specialised(q, qd, qdd)
         return self._kernels.regressor(q, qd, qdd, self._gravity0)
 
     def energy(self, q, qd) -> np.ndarray:
         """(kinetic, potential) energy in J: (2,) or (N, 2)."""
+        specialised = self._specialised.get("energy")
+        if specialised is not None:
+            return specialised(q, qd)
         return self._kernels.energy(q, qd, self._parameters, self._gravity0)
 
     # Inverse kinematics -----------------------------------------------------------------

@@ -4,6 +4,8 @@ They must equal the general kernels at those values, and the robot must fall bac
 general kernels as soon as its parameters, base (so gravity in frame 0) or gravity change.
 """
 
+import json
+
 import numpy as np
 import pytest
 
@@ -14,6 +16,8 @@ from kr16_models.reference import dynamics as ref
 #: Specialised against general kernel: relative to max(1, |general|). The two differ only by
 #: the order in which constants were folded.
 SPECIALISED_RTOL = 1e-12
+#: The models whose kernels take the dynamic parameters.
+DYNAMICS = {"inertia", "coriolis", "gravload", "friction", "rne", "accel", "energy"}
 STATES = 2000
 
 
@@ -25,52 +29,83 @@ def states(robot, rng, count=STATES):
 
 
 def test_the_kr16_has_specialised_kernels():
-    assert {"inertia", "coriolis", "gravload"} <= set(Robot("kr16").specialised)
+    assert {"fkine", "jacob0", "ikine", "inertia", "coriolis", "gravload", "accel"} <= \
+        set(Robot("kr16").specialised)
 
 
 def test_specialised_kernels_equal_the_general_ones(robot, rng):
-    kernels, P, g0 = robot._kernels, robot.parameters.ravel(), robot.base[:3, :3].T @ robot.gravity
+    """Every ``<model>_nominal`` against ``<model>`` given the description's constants, on
+    random states (inputs matched by name from the kernels' layout)."""
+    kernels = robot._kernels
+    layout = json.loads(kernels.KERNELS)
     q, qd, qdd = states(robot, rng)
-    tau = rng.normal(size=q.shape) * 100
-    f_ext = rng.normal(size=(len(q), 6)) * [100, 100, 100, 10, 10, 10]
-    base, tool = robot.base, robot.tool
-    general = {
-        "inertia": (lambda: kernels.inertia(q, P), lambda f: f(q)),
-        "coriolis": (lambda: kernels.coriolis(q, qd, P), lambda f: f(q, qd)),
-        "gravload": (lambda: kernels.gravload(q, P, g0), lambda f: f(q)),
-        "rne": (lambda: kernels.rne(q, qd, qdd, f_ext, P, g0, base, tool),
-                lambda f: f(q, qd, qdd, f_ext, base, tool)),
-        "accel": (lambda: kernels.accel(q, qd, tau, f_ext, P, g0, base, tool),
-                  lambda f: f(q, qd, tau, f_ext, base, tool)),
-    }
-    assert robot.specialised, f"{robot.name}: no specialised kernel"
-    for name in robot.specialised:
-        expected, call = general[name]
-        expected = expected()
-        actual = call(getattr(kernels, f"{name}_nominal"))
-        assert actual.shape == expected.shape
-        error = np.max(np.abs(actual - expected)) / max(1.0, np.max(np.abs(expected)))
-        assert error <= SPECIALISED_RTOL, f"{robot.name} {name}: relative error {error:.2e}"
+    values = {"q": q, "qd": qd, "qdd": qdd, "tau": rng.normal(size=q.shape) * 100,
+              "f_ext": rng.normal(size=(len(q), 6)) * [100, 100, 100, 10, 10, 10],
+              "T": robot.fkine(q).reshape(-1, 16), "q_ref": robot.random_q(len(q), rng),
+              "parameters": robot.parameters.ravel(),
+              "gravity": robot.base[:3, :3].T @ robot.gravity,
+              "base": robot.base, "tool": robot.tool}
+    names = [name for name in layout if name.endswith("_nominal")]
+    assert sorted(robot.specialised) == sorted(name[:-len("_nominal")] for name in names)
+    for name in names:
+        general = name[:-len("_nominal")]
+        expected = getattr(kernels, general)(*(values[a["name"]] for a in layout[general]["inputs"]))
+        actual = getattr(kernels, name)(*(values[a["name"]] for a in layout[name]["inputs"]))
+        expected = expected if isinstance(expected, tuple) else (expected,)
+        actual = actual if isinstance(actual, tuple) else (actual,)
+        for output, e, a in zip(layout[general]["outputs"], expected, actual):
+            assert a.shape == e.shape
+            if general == "ikine" and output["name"] == "solutions":
+                # Branches that are not valid hold no solution; the rest agree (in (-pi, pi],
+                # so compare angles modulo 2 pi: a value near +-pi may come out on either side).
+                valid = expected[1].astype(bool)
+                e, a = e[valid], a[valid]
+                a = e + np.angle(np.exp(1j * (a - e)))
+            error = np.max(np.abs(a - e)) / max(1.0, np.max(np.abs(e)))
+            assert error <= SPECIALISED_RTOL, \
+                f"{robot.name} {name} {output['name']}: relative error {error:.2e}"
 
 
-def test_changed_parameters_or_gravity_use_the_general_kernels(rng):
+def test_changed_constants_use_the_general_kernels(rng):
     robot = Robot("kr16")
-    nominal = robot.specialised
+    nominal = set(robot.specialised)
+    kinematic = {"fkine", "link_frames", "pose_rpy", "jacob0", "jacobe", "jacob_analytic",
+                 "jdot_qd", "ikine"} & nominal
     P = robot.parameters
     heavier = P.copy()
     heavier[2, :10] *= 1.3
     robot.parameters = heavier
-    assert robot.specialised == ()
+    assert set(robot.specialised) == kinematic  # the kinematics keep theirs
     robot.parameters = P
-    assert robot.specialised == nominal
-    assert robot.with_payload(5.0, [0, 0, 0.1]).specialised == ()
-    assert robot.specialised == nominal  # the copy changed, not the robot
+    assert set(robot.specialised) == nominal
+    assert set(robot.with_payload(5.0, [0, 0, 0.1]).specialised) == kinematic
+    assert set(robot.specialised) == nominal  # the copy changed, not the robot
+    robot.tool = random_rigid(rng)
+    assert not {"fkine", "jacob0", "jacobe", "ikine", "accel"} & set(robot.specialised)
+    assert {"inertia", "coriolis", "gravload"} <= set(robot.specialised)
+    robot.tool = np.eye(4)
+    assert set(robot.specialised) == nominal
     robot.base = random_rigid(rng)
-    assert robot.specialised == ()
+    assert not {"fkine", "link_frames", "gravload", "accel"} & set(robot.specialised)
     robot.base = np.eye(4)
-    assert robot.specialised == nominal
+    assert set(robot.specialised) == nominal
     robot.gravity = [0, 0, -9.80665]
-    assert robot.specialised == ()
+    assert not {"gravload", "accel", "energy"} & set(robot.specialised)
+    assert {"inertia", "fkine"} <= set(robot.specialised)
+
+
+def test_kinematics_and_ikine_follow_a_changed_tool(rng):
+    """With a tool set, the general kernels (and the general IK) give the tool's pose."""
+    robot, plain = Robot("kr16"), Robot("kr16")
+    tool = random_rigid(rng)
+    robot.tool = tool
+    q = robot.random_q(200, rng)
+    np.testing.assert_allclose(robot.fkine(q), plain.fkine(q) @ tool, rtol=0, atol=1e-12)
+    solution = robot.ikine(robot.fkine(q), q)
+    assert solution.success.all()
+    np.testing.assert_allclose(robot.fkine(solution.q), robot.fkine(q), rtol=0, atol=1e-10)
+    robot.tool = np.eye(4)
+    np.testing.assert_array_equal(robot.fkine(q), plain.fkine(q))
 
 
 def test_general_kernels_with_other_parameters_match_the_reference(robot, rng):
@@ -80,7 +115,7 @@ def test_general_kernels_with_other_parameters_match_the_reference(robot, rng):
     P[:, 10:] *= rng.uniform(0.5, 2.0, (robot.n, 3))
     robot.parameters = P
     robot.base = random_rigid(rng)
-    assert robot.specialised == ()
+    assert not DYNAMICS & set(robot.specialised)
     # The reference takes gravity in the world frame of the description's base.
     g = robot.model.base[:3, :3] @ (robot.base[:3, :3].T @ robot.gravity)
     q, qd, qdd = states(robot, rng, 100)
@@ -102,7 +137,7 @@ def test_general_kernels_with_other_parameters_match_the_reference(robot, rng):
 def test_specialised_and_general_robot_agree_through_the_api(name, rng):
     nominal, general = Robot(name), Robot(name)
     general.parameters = general.parameters * (1 + 1e-15)  # a few ulps off: general kernels
-    assert general.specialised == ()
+    assert not DYNAMICS & set(general.specialised)
     q, qd, qdd = states(nominal, rng, 200)
     for method, args in (("inertia", (q,)), ("gravload", (q,)), ("coriolis", (q, qd)),
                          ("rne", (q, qd, qdd)), ("accel", (q, qd, qdd * 100))):

@@ -15,7 +15,7 @@ cnp.import_array()
 #: What the generator knew about the robot: DH table, limits, speeds, parameters.
 METADATA = "{\"base\": [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]], \"convention\": \"standard\", \"description_sha256\": \"d77c46594a955576d5ea421fa2f5fa65e89a836e60a71d9fba0b3e2c157e919b\", \"gravity\": [0.0, 0.0, -9.81], \"joints\": [{\"a\": 0.26, \"alpha\": -1.5707963267948966, \"d\": 0.675, \"max_accel\": 5.445427266222308, \"max_speed\": 2.722713633111154, \"name\": \"A1\", \"q_max\": 3.2288591161895095, \"q_min\": -3.2288591161895095, \"sign\": -1, \"theta\": 0.0, \"type\": \"revolute\"}, {\"a\": 0.68, \"alpha\": 0.0, \"d\": 0.0, \"max_accel\": 5.445427266222308, \"max_speed\": 2.722713633111154, \"name\": \"A2\", \"q_max\": 0.6108652381980153, \"q_min\": -2.705260340591211, \"sign\": 1, \"theta\": 0.0, \"type\": \"revolute\"}, {\"a\": 0.035, \"alpha\": 1.5707963267948966, \"d\": 0.0, \"max_accel\": 5.445427266222308, \"max_speed\": 2.722713633111154, \"name\": \"A3\", \"q_max\": 2.6878070480712677, \"q_min\": -2.2689280275926285, \"sign\": 1, \"theta\": 1.5707963267948966, \"type\": \"revolute\"}, {\"a\": 0.0, \"alpha\": -1.5707963267948966, \"d\": 0.67, \"max_accel\": 11.519173063162574, \"max_speed\": 5.759586531581287, \"name\": \"A4\", \"q_max\": 6.1086523819801535, \"q_min\": -6.1086523819801535, \"sign\": -1, \"theta\": 0.0, \"type\": \"revolute\"}, {\"a\": 0.0, \"alpha\": 1.5707963267948966, \"d\": 0.0, \"max_accel\": 11.519173063162574, \"max_speed\": 5.759586531581287, \"name\": \"A5\", \"q_max\": 2.2689280275926285, \"q_min\": -2.2689280275926285, \"sign\": 1, \"theta\": 0.0, \"type\": \"revolute\"}, {\"a\": 0.0, \"alpha\": 0.0, \"d\": 0.158, \"max_accel\": 21.467549799530254, \"max_speed\": 10.733774899765127, \"name\": \"A6\", \"q_max\": 6.1086523819801535, \"q_min\": -6.1086523819801535, \"sign\": -1, \"theta\": 0.0, \"type\": \"revolute\"}], \"links\": [{\"Fc\": 23.1, \"Fv\": 5.929, \"Ia\": 7.1148, \"M\": 100.317, \"MX\": -17.8116, \"MY\": 18.804, \"MZ\": -0.771094, \"XX\": 8.34955, \"XY\": 4.70485, \"XZ\": -0.114, \"YY\": 7.47091, \"YZ\": 0.0525, \"ZZ\": 12.5792, \"gear_ratio\": 154.0}, {\"Fc\": 23.1, \"Fv\": 5.929, \"Ia\": 7.1148, \"M\": 30.49, \"MX\": -11.0021, \"MY\": -0.25, \"MZ\": -7.6225, \"XX\": 2.10514, \"XY\": -0.085, \"XZ\": -2.75051, \"YY\": 8.00081, \"YZ\": -0.0625, \"ZZ\": 6.22606, \"gear_ratio\": 154.0}, {\"Fc\": 23.1, \"Fv\": 5.929, \"Ia\": 7.1148, \"M\": 45.0276, \"MX\": -0.989233, \"MY\": 0.555, \"MZ\": -3.78583, \"XX\": 1.97265, \"XY\": 0.019425, \"XZ\": -0.038452, \"YY\": 1.51891, \"YZ\": 0.1575, \"ZZ\": 0.88413, \"gear_ratio\": 154.0}, {\"Fc\": 4.55, \"Fv\": 0.99372, \"Ia\": 0.8281, \"M\": 12.5625, \"MX\": 0.0, \"MY\": 2.24574, \"MZ\": -0.084, \"XX\": 0.803595, \"XY\": 0.0, \"XZ\": 0.0, \"YY\": 0.0640006, \"YZ\": 0.0, \"ZZ\": 0.795255, \"gear_ratio\": 91.0}, {\"Fc\": 4.55, \"Fv\": 0.99372, \"Ia\": 0.8281, \"M\": 4.45713, \"MX\": 0.0, \"MY\": 0.0, \"MZ\": 0.264614, \"XX\": 0.0361169, \"XY\": 0.0, \"XZ\": 0.0, \"YY\": 0.0364953, \"YZ\": 0.0, \"ZZ\": 0.0105222, \"gear_ratio\": 91.0}, {\"Fc\": 2.45, \"Fv\": 0.28812, \"Ia\": 0.2401, \"M\": 1.45306, \"MX\": 0.0, \"MY\": 0.0, \"MZ\": -0.0371846, \"XX\": 0.0019203, \"XY\": 0.0, \"XZ\": 0.0, \"YY\": 0.0019203, \"YZ\": 0.0, \"ZZ\": 0.00116921, \"gear_ratio\": 49.0}], \"name\": \"kr16\", \"sources\": {\"accelerations\": \"roboticsapi/kuka-kr-api software limits for the KR 16-2\", \"dynamics\": \"ESTIMATES, not KUKA data: KUKA publishes no link masses or inertias. Built from the geometry with simple solids scaled to a total mass of 235 kg; see docs/dynamic-parameters.md and tools/estimate_dynamics.py. Replace them with a payload, a parameter file or identification.\", \"geometry\": \"ROS-Industrial kuka_experimental, kuka_kr16_support/urdf/kr16_2_macro.xacro (joint origins and axes), cross-checked with roboticsapi/kuka-kr-api Kr16_2.java; the DH rows below reproduce that joint chain (tests/test_kr16_facts.py)\", \"limits\": \"kr16_2_macro.xacro (whose notes say they follow the KUKA data sheet)\", \"speeds\": \"kr16_2_macro.xacro (KUKA data sheet)\", \"tool\": \"frame 6 is ROS-Industrial's tool0: the flange, z out of the flange, 0.158 m from the wrist point\"}, \"title\": \"KUKA KR 16-2\", \"tool\": [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]]}"
 #: Argument layout of every kernel.
-KERNELS = "{\"accel\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"tau\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"qdd\", \"shape\": [6]}]}, \"coriolis\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}], \"outputs\": [{\"name\": \"C\", \"shape\": [6, 6]}]}, \"coriolis_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}], \"outputs\": [{\"name\": \"C\", \"shape\": [6, 6]}]}, \"energy\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"E\", \"shape\": [2]}]}, \"fkine\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"T\", \"shape\": [4, 4]}]}, \"friction\": {\"inputs\": [{\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}, \"gravload\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"Q\", \"shape\": [6]}]}, \"gravload_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"Q\", \"shape\": [6]}]}, \"ikine\": {\"inputs\": [{\"batched\": true, \"name\": \"T\", \"size\": 16}, {\"batched\": true, \"name\": \"q_ref\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"solutions\", \"shape\": [8, 6]}, {\"name\": \"valid\", \"shape\": [8]}, {\"name\": \"status\", \"shape\": [8]}]}, \"inertia\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}], \"outputs\": [{\"name\": \"M\", \"shape\": [6, 6]}]}, \"inertia_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"M\", \"shape\": [6, 6]}]}, \"jacob0\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacob_analytic\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacobe\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jdot_qd\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"a\", \"shape\": [6]}]}, \"link_frames\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}], \"outputs\": [{\"name\": \"frames\", \"shape\": [6, 4, 4]}]}, \"pose_rpy\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"x\", \"shape\": [6]}]}, \"regressor\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"Y\", \"shape\": [6, 78]}]}, \"rne\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}}"
+KERNELS = "{\"accel\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"tau\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"qdd\", \"shape\": [6]}]}, \"accel_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"tau\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}], \"outputs\": [{\"name\": \"qdd\", \"shape\": [6]}]}, \"coriolis\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}], \"outputs\": [{\"name\": \"C\", \"shape\": [6, 6]}]}, \"coriolis_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}], \"outputs\": [{\"name\": \"C\", \"shape\": [6, 6]}]}, \"energy\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"E\", \"shape\": [2]}]}, \"energy_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}], \"outputs\": [{\"name\": \"E\", \"shape\": [2]}]}, \"fkine\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"T\", \"shape\": [4, 4]}]}, \"fkine_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"T\", \"shape\": [4, 4]}]}, \"friction\": {\"inputs\": [{\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}, \"gravload\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"Q\", \"shape\": [6]}]}, \"gravload_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"Q\", \"shape\": [6]}]}, \"ikine\": {\"inputs\": [{\"batched\": true, \"name\": \"T\", \"size\": 16}, {\"batched\": true, \"name\": \"q_ref\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"solutions\", \"shape\": [8, 6]}, {\"name\": \"valid\", \"shape\": [8]}, {\"name\": \"status\", \"shape\": [8]}]}, \"ikine_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"T\", \"size\": 16}, {\"batched\": true, \"name\": \"q_ref\", \"size\": 6}], \"outputs\": [{\"name\": \"solutions\", \"shape\": [8, 6]}, {\"name\": \"valid\", \"shape\": [8]}, {\"name\": \"status\", \"shape\": [8]}]}, \"inertia\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}], \"outputs\": [{\"name\": \"M\", \"shape\": [6, 6]}]}, \"inertia_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"M\", \"shape\": [6, 6]}]}, \"jacob0\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacob0_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacob_analytic\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacob_analytic_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacobe\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacobe_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jdot_qd\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"a\", \"shape\": [6]}]}, \"jdot_qd_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}], \"outputs\": [{\"name\": \"a\", \"shape\": [6]}]}, \"link_frames\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}], \"outputs\": [{\"name\": \"frames\", \"shape\": [6, 4, 4]}]}, \"link_frames_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"frames\", \"shape\": [6, 4, 4]}]}, \"pose_rpy\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"x\", \"shape\": [6]}]}, \"pose_rpy_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"x\", \"shape\": [6]}]}, \"regressor\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"Y\", \"shape\": [6, 78]}]}, \"rne\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}}"
 #: The single-state C kernels as function pointers, for C code written against this
 #: module (kr16_models._integrate); arguments in the order of KERNELS.
 CAPSULES = {
@@ -35,9 +35,19 @@ CAPSULES = {
     "energy": PyCapsule_New(<void *> kr16_energy, b"kr16_models.kernel", NULL),
     "ikine": PyCapsule_New(<void *> kr16_ikine, b"kr16_models.kernel", NULL),
     "accel": PyCapsule_New(<void *> kr16_accel, b"kr16_models.kernel", NULL),
+    "fkine_nominal": PyCapsule_New(<void *> kr16_fkine_nominal, b"kr16_models.kernel", NULL),
+    "link_frames_nominal": PyCapsule_New(<void *> kr16_link_frames_nominal, b"kr16_models.kernel", NULL),
+    "pose_rpy_nominal": PyCapsule_New(<void *> kr16_pose_rpy_nominal, b"kr16_models.kernel", NULL),
+    "jacob0_nominal": PyCapsule_New(<void *> kr16_jacob0_nominal, b"kr16_models.kernel", NULL),
+    "jacobe_nominal": PyCapsule_New(<void *> kr16_jacobe_nominal, b"kr16_models.kernel", NULL),
+    "jacob_analytic_nominal": PyCapsule_New(<void *> kr16_jacob_analytic_nominal, b"kr16_models.kernel", NULL),
+    "jdot_qd_nominal": PyCapsule_New(<void *> kr16_jdot_qd_nominal, b"kr16_models.kernel", NULL),
     "inertia_nominal": PyCapsule_New(<void *> kr16_inertia_nominal, b"kr16_models.kernel", NULL),
     "coriolis_nominal": PyCapsule_New(<void *> kr16_coriolis_nominal, b"kr16_models.kernel", NULL),
     "gravload_nominal": PyCapsule_New(<void *> kr16_gravload_nominal, b"kr16_models.kernel", NULL),
+    "energy_nominal": PyCapsule_New(<void *> kr16_energy_nominal, b"kr16_models.kernel", NULL),
+    "ikine_nominal": PyCapsule_New(<void *> kr16_ikine_nominal, b"kr16_models.kernel", NULL),
+    "accel_nominal": PyCapsule_New(<void *> kr16_accel_nominal, b"kr16_models.kernel", NULL),
 }
 
 
@@ -617,10 +627,205 @@ def accel(q, qd, tau, f_ext, parameters, gravity, base, tool):
     return qdd_array
 
 
+def fkine_nominal(q):
+    """World pose of the tool: T = base . 0T_n(q) . tool.
+    Specialised on the description's base, tool (compiled in).
+
+    Parameters (float64; lists and other dtypes are converted)
+    ----------
+    q : (6,) or (N, 6), joint positions (rad or m)
+
+    Returns
+    -------
+    T : (4, 4) for one state, (N, 4, 4) for a batch; tool pose
+    """
+    cdef Py_ssize_t count, other
+    cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+    cdef cnp.npy_intp T_shape[3]
+    T_shape[:] = [0, 4, 4]
+    cdef cnp.ndarray T_array = empty_output(count, 2, T_shape)
+    cdef double *q_data = data(q_array)
+    cdef double *T_data = data(T_array)
+    if count < 0:
+        kr16_fkine_nominal(q_data, T_data)
+    elif count > 0:
+        with nogil:
+            kr16_fkine_nominal_batch(count, q_data, T_data)
+    return T_array
+
+
+def link_frames_nominal(q):
+    """World poses of the DH frames 1..n: base . 0T_i(q).
+    Specialised on the description's base (compiled in).
+
+    Parameters (float64; lists and other dtypes are converted)
+    ----------
+    q : (6,) or (N, 6), joint positions (rad or m)
+
+    Returns
+    -------
+    frames : (6, 4, 4) for one state, (N, 6, 4, 4) for a batch; frame poses
+    """
+    cdef Py_ssize_t count, other
+    cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+    cdef cnp.npy_intp frames_shape[4]
+    frames_shape[:] = [0, 6, 4, 4]
+    cdef cnp.ndarray frames_array = empty_output(count, 3, frames_shape)
+    cdef double *q_data = data(q_array)
+    cdef double *frames_data = data(frames_array)
+    if count < 0:
+        kr16_link_frames_nominal(q_data, frames_data)
+    elif count > 0:
+        with nogil:
+            kr16_link_frames_nominal_batch(count, q_data, frames_data)
+    return frames_array
+
+
+def pose_rpy_nominal(q):
+    """Operational coordinates x = (x, y, z, roll, pitch, yaw) of the tool,
+    R = Rz(yaw) Ry(pitch) Rx(roll); at pitch = +-pi/2 roll is set to 0.
+    Specialised on the description's base, tool (compiled in).
+
+    Parameters (float64; lists and other dtypes are converted)
+    ----------
+    q : (6,) or (N, 6), joint positions (rad or m)
+
+    Returns
+    -------
+    x : (6) for one state, (N, 6) for a batch; position (m), rpy (rad)
+    """
+    cdef Py_ssize_t count, other
+    cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+    cdef cnp.npy_intp x_shape[2]
+    x_shape[:] = [0, 6]
+    cdef cnp.ndarray x_array = empty_output(count, 1, x_shape)
+    cdef double *q_data = data(q_array)
+    cdef double *x_data = data(x_array)
+    if count < 0:
+        kr16_pose_rpy_nominal(q_data, x_data)
+    elif count > 0:
+        with nogil:
+            kr16_pose_rpy_nominal_batch(count, q_data, x_data)
+    return x_array
+
+
+def jacob0_nominal(q):
+    """Geometric Jacobian in the world frame: [v; w] = J0(q) qd.
+    Specialised on the description's base, tool (compiled in).
+
+    Parameters (float64; lists and other dtypes are converted)
+    ----------
+    q : (6,) or (N, 6), joint positions (rad or m)
+
+    Returns
+    -------
+    J : (6, 6) for one state, (N, 6, 6) for a batch; jacobian
+    """
+    cdef Py_ssize_t count, other
+    cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+    cdef cnp.npy_intp J_shape[3]
+    J_shape[:] = [0, 6, 6]
+    cdef cnp.ndarray J_array = empty_output(count, 2, J_shape)
+    cdef double *q_data = data(q_array)
+    cdef double *J_data = data(J_array)
+    if count < 0:
+        kr16_jacob0_nominal(q_data, J_data)
+    elif count > 0:
+        with nogil:
+            kr16_jacob0_nominal_batch(count, q_data, J_data)
+    return J_array
+
+
+def jacobe_nominal(q):
+    """Geometric Jacobian in the tool frame: [v; w]_tool = Je(q) qd.
+    Specialised on the description's tool (compiled in).
+
+    Parameters (float64; lists and other dtypes are converted)
+    ----------
+    q : (6,) or (N, 6), joint positions (rad or m)
+
+    Returns
+    -------
+    J : (6, 6) for one state, (N, 6, 6) for a batch; jacobian
+    """
+    cdef Py_ssize_t count, other
+    cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+    cdef cnp.npy_intp J_shape[3]
+    J_shape[:] = [0, 6, 6]
+    cdef cnp.ndarray J_array = empty_output(count, 2, J_shape)
+    cdef double *q_data = data(q_array)
+    cdef double *J_data = data(J_array)
+    if count < 0:
+        kr16_jacobe_nominal(q_data, J_data)
+    elif count > 0:
+        with nogil:
+            kr16_jacobe_nominal_batch(count, q_data, J_data)
+    return J_array
+
+
+def jacob_analytic_nominal(q):
+    """Analytic Jacobian for (x, y, z, roll, pitch, yaw) rates: blockdiag(I, E^-1) J0;
+    singular at pitch = +-pi/2.
+    Specialised on the description's base, tool (compiled in).
+
+    Parameters (float64; lists and other dtypes are converted)
+    ----------
+    q : (6,) or (N, 6), joint positions (rad or m)
+
+    Returns
+    -------
+    J : (6, 6) for one state, (N, 6, 6) for a batch; jacobian
+    """
+    cdef Py_ssize_t count, other
+    cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+    cdef cnp.npy_intp J_shape[3]
+    J_shape[:] = [0, 6, 6]
+    cdef cnp.ndarray J_array = empty_output(count, 2, J_shape)
+    cdef double *q_data = data(q_array)
+    cdef double *J_data = data(J_array)
+    if count < 0:
+        kr16_jacob_analytic_nominal(q_data, J_data)
+    elif count > 0:
+        with nogil:
+            kr16_jacob_analytic_nominal_batch(count, q_data, J_data)
+    return J_array
+
+
+def jdot_qd_nominal(q, qd):
+    """J0_dot(q, qd) qd in the world frame (tool acceleration at qdd = 0).
+    Specialised on the description's base, tool (compiled in).
+
+    Parameters (float64; lists and other dtypes are converted)
+    ----------
+    q : (6,) or (N, 6), joint positions (rad or m)
+    qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
+
+    Returns
+    -------
+    a : (6) for one state, (N, 6) for a batch; linear (m/s^2) then angular (rad/s^2)
+    """
+    cdef Py_ssize_t count, other
+    cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+    cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
+    same_count(other, count, "qd", "q")
+    cdef cnp.npy_intp a_shape[2]
+    a_shape[:] = [0, 6]
+    cdef cnp.ndarray a_array = empty_output(count, 1, a_shape)
+    cdef double *q_data = data(q_array)
+    cdef double *qd_data = data(qd_array)
+    cdef double *a_data = data(a_array)
+    if count < 0:
+        kr16_jdot_qd_nominal(q_data, qd_data, a_data)
+    elif count > 0:
+        with nogil:
+            kr16_jdot_qd_nominal_batch(count, q_data, qd_data, a_data)
+    return a_array
+
+
 def inertia_nominal(q):
     """Inertia matrix M(q) from the kinetic energy (Lagrange), rotor
     inertias Ia on the diagonal.
-    Specialised on the description's dynamic parameters and gravity (compiled in).
+    Specialised on the description's parameters (compiled in).
 
     Parameters (float64; lists and other dtypes are converted)
     ----------
@@ -648,7 +853,7 @@ def inertia_nominal(q):
 def coriolis_nominal(q, qd):
     """Coriolis/centrifugal matrix C(q, qd) from the Christoffel symbols
     of M: C_ij = sum_k 1/2 (dM_ij/dq_k + dM_ik/dq_j - dM_jk/dq_i) qd_k.
-    Specialised on the description's dynamic parameters and gravity (compiled in).
+    Specialised on the description's parameters (compiled in).
 
     Parameters (float64; lists and other dtypes are converted)
     ----------
@@ -679,7 +884,7 @@ def coriolis_nominal(q, qd):
 
 def gravload_nominal(q):
     """Gravity torques Q(q) = dU/dq.
-    Specialised on the description's dynamic parameters and gravity (compiled in).
+    Specialised on the description's parameters, gravity (compiled in).
 
     Parameters (float64; lists and other dtypes are converted)
     ----------
@@ -702,3 +907,120 @@ def gravload_nominal(q):
         with nogil:
             kr16_gravload_nominal_batch(count, q_data, Q_data)
     return Q_array
+
+
+def energy_nominal(q, qd):
+    """Kinetic energy 1/2 qd^T M qd and potential energy U(q).
+    Specialised on the description's parameters, gravity (compiled in).
+
+    Parameters (float64; lists and other dtypes are converted)
+    ----------
+    q : (6,) or (N, 6), joint positions (rad or m)
+    qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
+
+    Returns
+    -------
+    E : (2) for one state, (N, 2) for a batch; kinetic, potential (J)
+    """
+    cdef Py_ssize_t count, other
+    cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+    cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
+    same_count(other, count, "qd", "q")
+    cdef cnp.npy_intp E_shape[2]
+    E_shape[:] = [0, 2]
+    cdef cnp.ndarray E_array = empty_output(count, 1, E_shape)
+    cdef double *q_data = data(q_array)
+    cdef double *qd_data = data(qd_array)
+    cdef double *E_data = data(E_array)
+    if count < 0:
+        kr16_energy_nominal(q_data, qd_data, E_data)
+    elif count > 0:
+        with nogil:
+            kr16_energy_nominal_batch(count, q_data, qd_data, E_data)
+    return E_array
+
+
+def ikine_nominal(T, q_ref):
+    """Every closed-form inverse kinematics solution (Paul's method, wrist decoupling):
+    the joint values q with base . 0T_n(q) . tool = T, 8 branches b = 4 i1 + 2 i3 + i4
+    (shoulder, elbow, wrist root). valid[b] = 0 where the pose is out of reach (then
+    solutions[b] = 0). status[b]: KUKA Status bits (1: wrist centre behind axis 1,
+    2: A3 at or above its stretched-arm angle, 4: A5 <= 0). Shoulder singularity: q1
+    from q_ref; wrist singularity (q5 = 0): q4 = q_ref[3]. Joint limits not applied.
+    Specialised on the description's base, tool (compiled in).
+
+    Parameters (float64; lists and other dtypes are converted)
+    ----------
+    T : (16,) or (N, 16), tool pose (4x4)
+    q_ref : (6,) or (N, 6), reference joint values for the singular branches (rad)
+
+    Returns
+    -------
+    solutions : (8, 6) for one state, (N, 8, 6) for a batch; joint values per branch (rad)
+    valid : (8) for one state, (N, 8) for a batch; 1.0 if reachable
+    status : (8) for one state, (N, 8) for a batch; KUKA Status bits of each branch
+    """
+    cdef Py_ssize_t count, other
+    cdef cnp.ndarray T_array = as_states(T, 16, "T", &count)
+    cdef cnp.ndarray q_ref_array = as_states(q_ref, 6, "q_ref", &other)
+    same_count(other, count, "q_ref", "T")
+    cdef cnp.npy_intp solutions_shape[3]
+    solutions_shape[:] = [0, 8, 6]
+    cdef cnp.ndarray solutions_array = empty_output(count, 2, solutions_shape)
+    cdef cnp.npy_intp valid_shape[2]
+    valid_shape[:] = [0, 8]
+    cdef cnp.ndarray valid_array = empty_output(count, 1, valid_shape)
+    cdef cnp.npy_intp status_shape[2]
+    status_shape[:] = [0, 8]
+    cdef cnp.ndarray status_array = empty_output(count, 1, status_shape)
+    cdef double *T_data = data(T_array)
+    cdef double *q_ref_data = data(q_ref_array)
+    cdef double *solutions_data = data(solutions_array)
+    cdef double *valid_data = data(valid_array)
+    cdef double *status_data = data(status_array)
+    if count < 0:
+        kr16_ikine_nominal(T_data, q_ref_data, solutions_data, valid_data, status_data)
+    elif count > 0:
+        with nogil:
+            kr16_ikine_nominal_batch(count, T_data, q_ref_data, solutions_data, valid_data, status_data)
+    return solutions_array, valid_array, status_array
+
+
+def accel_nominal(q, qd, tau, f_ext):
+    """Forward dynamics: qdd = M(q)^-1 (tau - C(q, qd) qd - Q(q) - friction + J^T f_ext),
+    by a Cholesky solve of M(q) qdd = tau - rne(q, qd, 0, f_ext).
+    Specialised on the description's parameters, gravity, base, tool (compiled in).
+
+    Parameters (float64; lists and other dtypes are converted)
+    ----------
+    q : (6,) or (N, 6), joint positions (rad or m)
+    qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
+    tau : (6,) or (N, 6), joint torques (N m or N)
+    f_ext : (6,) or (N, 6), wrench on the tool by the environment: force (N), moment about the tool point (N m), world frame
+
+    Returns
+    -------
+    qdd : (6) for one state, (N, 6) for a batch; joint accelerations (rad/s^2 or m/s^2); NaN if M(q) is not positive definite
+    """
+    cdef Py_ssize_t count, other
+    cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+    cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
+    same_count(other, count, "qd", "q")
+    cdef cnp.ndarray tau_array = as_states(tau, 6, "tau", &other)
+    same_count(other, count, "tau", "q")
+    cdef cnp.ndarray f_ext_array = as_states(f_ext, 6, "f_ext", &other)
+    same_count(other, count, "f_ext", "q")
+    cdef cnp.npy_intp qdd_shape[2]
+    qdd_shape[:] = [0, 6]
+    cdef cnp.ndarray qdd_array = empty_output(count, 1, qdd_shape)
+    cdef double *q_data = data(q_array)
+    cdef double *qd_data = data(qd_array)
+    cdef double *tau_data = data(tau_array)
+    cdef double *f_ext_data = data(f_ext_array)
+    cdef double *qdd_data = data(qdd_array)
+    if count < 0:
+        kr16_accel_nominal(q_data, qd_data, tau_data, f_ext_data, qdd_data)
+    elif count > 0:
+        with nogil:
+            kr16_accel_nominal_batch(count, q_data, qd_data, tau_data, f_ext_data, qdd_data)
+    return qdd_array

@@ -8,7 +8,7 @@
 /*
  * Coriolis/centrifugal matrix C(q, qd) from the Christoffel symbols
  * of M: C_ij = sum_k 1/2 (dM_ij/dq_k + dM_ik/dq_j - dM_jk/dq_i) qd_k.
- * Specialised on the description's dynamic parameters and gravity (compiled in).
+ * Specialised on the description's parameters (compiled in).
  *
  *   in  q[6] (6, row-major, per state): joint positions (rad or m)
  *   in  qd[6] (6, row-major, per state): joint velocities (rad/s or m/s)

@@ -7,7 +7,7 @@
 
 /*
  * Gravity torques Q(q) = dU/dq.
- * Specialised on the description's dynamic parameters and gravity (compiled in).
+ * Specialised on the description's parameters, gravity (compiled in).
  *
  *   in  q[6] (6, row-major, per state): joint positions (rad or m)
  *   out Q[6] (6, row-major, per state): gravity torques

@@ -8,7 +8,7 @@
 /*
  * Inertia matrix M(q) from the kinetic energy (Lagrange), rotor
  * inertias Ia on the diagonal.
- * Specialised on the description's dynamic parameters and gravity (compiled in).
+ * Specialised on the description's parameters (compiled in).
  *
  *   in  q[6] (6, row-major, per state): joint positions (rad or m)
  *   out M[36] (6x6, row-major, per state): inertia matrix

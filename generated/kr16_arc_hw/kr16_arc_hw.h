@@ -38,11 +38,31 @@ void kr16_arc_hw_ikine(const double *restrict T, const double *restrict q_ref, c
 void kr16_arc_hw_ikine_batch(size_t count, const double *restrict T, const double *restrict q_ref, const double *restrict base, const double *restrict tool, double *restrict solutions, double *restrict valid, double *restrict status);
 void kr16_arc_hw_accel(const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, const double *restrict parameters, const double *restrict gravity, const double *restrict base, const double *restrict tool, double *restrict qdd);
 void kr16_arc_hw_accel_batch(size_t count, const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, const double *restrict parameters, const double *restrict gravity, const double *restrict base, const double *restrict tool, double *restrict qdd);
+void kr16_arc_hw_fkine_nominal(const double *restrict q, double *restrict T);
+void kr16_arc_hw_fkine_nominal_batch(size_t count, const double *restrict q, double *restrict T);
+void kr16_arc_hw_link_frames_nominal(const double *restrict q, double *restrict frames);
+void kr16_arc_hw_link_frames_nominal_batch(size_t count, const double *restrict q, double *restrict frames);
+void kr16_arc_hw_pose_rpy_nominal(const double *restrict q, double *restrict x);
+void kr16_arc_hw_pose_rpy_nominal_batch(size_t count, const double *restrict q, double *restrict x);
+void kr16_arc_hw_jacob0_nominal(const double *restrict q, double *restrict J);
+void kr16_arc_hw_jacob0_nominal_batch(size_t count, const double *restrict q, double *restrict J);
+void kr16_arc_hw_jacobe_nominal(const double *restrict q, double *restrict J);
+void kr16_arc_hw_jacobe_nominal_batch(size_t count, const double *restrict q, double *restrict J);
+void kr16_arc_hw_jacob_analytic_nominal(const double *restrict q, double *restrict J);
+void kr16_arc_hw_jacob_analytic_nominal_batch(size_t count, const double *restrict q, double *restrict J);
+void kr16_arc_hw_jdot_qd_nominal(const double *restrict q, const double *restrict qd, double *restrict a);
+void kr16_arc_hw_jdot_qd_nominal_batch(size_t count, const double *restrict q, const double *restrict qd, double *restrict a);
 void kr16_arc_hw_inertia_nominal(const double *restrict q, double *restrict M);
 void kr16_arc_hw_inertia_nominal_batch(size_t count, const double *restrict q, double *restrict M);
 void kr16_arc_hw_coriolis_nominal(const double *restrict q, const double *restrict qd, double *restrict C);
 void kr16_arc_hw_coriolis_nominal_batch(size_t count, const double *restrict q, const double *restrict qd, double *restrict C);
 void kr16_arc_hw_gravload_nominal(const double *restrict q, double *restrict Q);
 void kr16_arc_hw_gravload_nominal_batch(size_t count, const double *restrict q, double *restrict Q);
+void kr16_arc_hw_energy_nominal(const double *restrict q, const double *restrict qd, double *restrict E);
+void kr16_arc_hw_energy_nominal_batch(size_t count, const double *restrict q, const double *restrict qd, double *restrict E);
+void kr16_arc_hw_ikine_nominal(const double *restrict T, const double *restrict q_ref, double *restrict solutions, double *restrict valid, double *restrict status);
+void kr16_arc_hw_ikine_nominal_batch(size_t count, const double *restrict T, const double *restrict q_ref, double *restrict solutions, double *restrict valid, double *restrict status);
+void kr16_arc_hw_accel_nominal(const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, double *restrict qdd);
+void kr16_arc_hw_accel_nominal_batch(size_t count, const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, double *restrict qdd);
 
 #endif /* KR16_ARC_HW_KERNELS_H */

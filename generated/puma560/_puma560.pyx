@@ -15,7 +15,7 @@ cnp.import_array()
 #: What the generator knew about the robot: DH table, limits, speeds, parameters.
 METADATA = "{\"base\": [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]], \"convention\": \"standard\", \"description_sha256\": \"44946025e14783f1957d8915fef69104eadb9049758956c0d53758b6cf3437c7\", \"gravity\": [0.0, 0.0, -9.81], \"joints\": [{\"a\": 0.0, \"alpha\": 1.5707963267948966, \"d\": 0.67183, \"max_accel\": 6.283185307179586, \"max_speed\": 3.141592653589793, \"name\": \"q1\", \"q_max\": 2.792526803190927, \"q_min\": -2.792526803190927, \"sign\": 1, \"theta\": 0.0, \"type\": \"revolute\"}, {\"a\": 0.4318, \"alpha\": 0.0, \"d\": 0.0, \"max_accel\": 6.283185307179586, \"max_speed\": 3.141592653589793, \"name\": \"q2\", \"q_max\": 3.9269908169872414, \"q_min\": -0.7853981633974483, \"sign\": 1, \"theta\": 0.0, \"type\": \"revolute\"}, {\"a\": 0.0203, \"alpha\": -1.5707963267948966, \"d\": 0.15005, \"max_accel\": 6.283185307179586, \"max_speed\": 3.141592653589793, \"name\": \"q3\", \"q_max\": 0.7853981633974483, \"q_min\": -3.9269908169872414, \"sign\": 1, \"theta\": 0.0, \"type\": \"revolute\"}, {\"a\": 0.0, \"alpha\": 1.5707963267948966, \"d\": 0.4318, \"max_accel\": 6.283185307179586, \"max_speed\": 3.141592653589793, \"name\": \"q4\", \"q_max\": 2.9670597283903604, \"q_min\": -1.9198621771937625, \"sign\": 1, \"theta\": 0.0, \"type\": \"revolute\"}, {\"a\": 0.0, \"alpha\": -1.5707963267948966, \"d\": 0.0, \"max_accel\": 6.283185307179586, \"max_speed\": 3.141592653589793, \"name\": \"q5\", \"q_max\": 1.7453292519943295, \"q_min\": -1.7453292519943295, \"sign\": 1, \"theta\": 0.0, \"type\": \"revolute\"}, {\"a\": 0.0, \"alpha\": 0.0, \"d\": 0.0, \"max_accel\": 6.283185307179586, \"max_speed\": 3.141592653589793, \"name\": \"q6\", \"q_max\": 4.642575810304916, \"q_min\": -4.642575810304916, \"sign\": 1, \"theta\": 0.0, \"type\": \"revolute\"}], \"links\": [{\"Fc\": 25.9836, \"Fv\": 5.80182, \"Ia\": 0.78403, \"M\": 1.0, \"MX\": 0.0, \"MY\": 0.0, \"MZ\": 0.0, \"XX\": 0.35, \"XY\": 0.0, \"XZ\": 0.0, \"YY\": 0.35, \"YZ\": 0.0, \"ZZ\": 0.35, \"gear_ratio\": 62.6111}, {\"Fc\": 10.6198, \"Fv\": 9.49687, \"Ia\": 2.32481, \"M\": 17.4, \"MX\": -6.33012, \"MY\": 0.1044, \"MZ\": 3.9585, \"XX\": 1.02619, \"XY\": 0.0379807, \"XZ\": 1.4401, \"YY\": 3.72246, \"YZ\": -0.023751, \"ZZ\": 2.84252, \"gear_ratio\": 107.815}, {\"Fc\": 6.3642, \"Fv\": 3.98043, \"Ia\": 0.576873, \"M\": 4.8, \"MX\": -0.09744, \"MY\": -0.06768, \"MZ\": 0.336, \"XX\": 0.0954743, \"XY\": -0.0013739, \"XZ\": 0.0068208, \"YY\": 0.111498, \"YZ\": 0.0047376, \"ZZ\": 0.0204323, \"gear_ratio\": 53.7063}, {\"Fc\": 1.06831, \"Fv\": 0.411645, \"Ia\": 0.190791, \"M\": 0.82, \"MX\": 0.0, \"MY\": 0.01558, \"MZ\": 0.0, \"XX\": 0.00209602, \"XY\": 0.0, \"XZ\": 0.0, \"YY\": 0.0013, \"YZ\": 0.0, \"ZZ\": 0.00209602, \"gear_ratio\": 76.0364}, {\"Fc\": 0.854445, \"Fv\": 0.427283, \"Ia\": 0.170706, \"M\": 0.34, \"MX\": 0.0, \"MY\": 0.0, \"MZ\": 0.0, \"XX\": 0.0003, \"XY\": 0.0, \"XZ\": 0.0, \"YY\": 0.0004, \"YZ\": 0.0, \"ZZ\": 0.0003, \"gear_ratio\": 71.923}, {\"Fc\": 0.55444, \"Fv\": 0.215823, \"Ia\": 0.194065, \"M\": 0.09, \"MX\": 0.0, \"MY\": 0.0, \"MZ\": 0.00288, \"XX\": 0.00024216, \"XY\": 0.0, \"XZ\": 0.0, \"YY\": 0.00024216, \"YZ\": 0.0, \"ZZ\": 4e-05, \"gear_ratio\": 76.686}], \"name\": \"puma560\", \"sources\": {\"accelerations\": \"PLACEHOLDERS: Corke gives no acceleration limits; 360 deg/s^2 on every joint, for kinematic checks only\", \"dynamics\": \"Corke's parameters from Puma560.py (m, r, I about the COM in [Ixx Iyy Izz Ixy Iyz Ixz] order, Jm, G, B, Tc = [Tc+ Tc-], motor-referred) converted by tools/estimate_dynamics.py --puma: MX..MZ = m r; XX..ZZ = I + m (|r|^2 E - r r^T); Ia = Jm G^2; gear_ratio = |G|; Fv = B G^2; SIMPLIFICATION: Fc = |G| (|Tc+| + |Tc-|) / 2, the toolbox's asymmetric Coulomb friction made symmetric. Corke's set is not physically consistent (link1: m = 0 with I = diag(0, 0.35, 0); link3: Iyy > Ixx + Izz), so two COMPLETIONS that change no joint torque are applied: link1 Ixx = Izz = 0.35 and m = 1 kg at its origin, which is fixed in space (only Iyy, about the joint-1 axis, enters the dynamics); 0.005 kg m^2 moved from link2 (Ixx, Iyy) to link3 (Ixx, Izz), a massless tensor symmetric about the joint-3 axis, whose kinetic energy is the same on either link. The toolbox's rne, inertia, coriolis and gravload are reproduced exactly; `--puma --raw` gives the verbatim conversion. The toolbox's rne includes Ia and friction; its gravload and coriolis include neither.\", \"geometry\": \"roboticstoolbox-python 1.5.0 (PyPI), roboticstoolbox/models/DH/Puma560.py, which cites Corke and Armstrong-Helouvry, \\\"A search for consensus among model parameters reported for the PUMA 560 robot\\\", ICRA 1994. d1 = 26.45 inch = 0.67183 m is the pedestal (mounting surface to shoulder axis) that the Python model includes and the MATLAB mdl_puma560 does not; no joint offsets, no flipped joints.\", \"limits\": \"Puma560.py qlim (Wang and Chen, IEEE Trans. RA 7(4) 1991), as released in 1.5.0; some development versions of the file carried other limits for q2..q4 (-110..110, -135..135, -266..266 deg)\", \"speeds\": \"PLACEHOLDERS: Corke gives no speed limits; 180 deg/s on every joint, for kinematic checks only\", \"tool\": \"none: frame 6 is the toolbox's end-effector frame\"}, \"title\": \"Unimation PUMA 560 (Corke)\", \"tool\": [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]]}"
 #: Argument layout of every kernel.
-KERNELS = "{\"accel\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"tau\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"qdd\", \"shape\": [6]}]}, \"accel_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"tau\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"qdd\", \"shape\": [6]}]}, \"coriolis\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}], \"outputs\": [{\"name\": \"C\", \"shape\": [6, 6]}]}, \"coriolis_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}], \"outputs\": [{\"name\": \"C\", \"shape\": [6, 6]}]}, \"energy\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"E\", \"shape\": [2]}]}, \"fkine\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"T\", \"shape\": [4, 4]}]}, \"friction\": {\"inputs\": [{\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}, \"gravload\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"Q\", \"shape\": [6]}]}, \"gravload_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"Q\", \"shape\": [6]}]}, \"ikine\": {\"inputs\": [{\"batched\": true, \"name\": \"T\", \"size\": 16}, {\"batched\": true, \"name\": \"q_ref\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"solutions\", \"shape\": [8, 6]}, {\"name\": \"valid\", \"shape\": [8]}, {\"name\": \"status\", \"shape\": [8]}]}, \"inertia\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}], \"outputs\": [{\"name\": \"M\", \"shape\": [6, 6]}]}, \"inertia_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"M\", \"shape\": [6, 6]}]}, \"jacob0\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacob_analytic\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacobe\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jdot_qd\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"a\", \"shape\": [6]}]}, \"link_frames\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}], \"outputs\": [{\"name\": \"frames\", \"shape\": [6, 4, 4]}]}, \"pose_rpy\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"x\", \"shape\": [6]}]}, \"regressor\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"Y\", \"shape\": [6, 78]}]}, \"rne\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}}"
+KERNELS = "{\"accel\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"tau\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"qdd\", \"shape\": [6]}]}, \"accel_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"tau\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}], \"outputs\": [{\"name\": \"qdd\", \"shape\": [6]}]}, \"coriolis\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}], \"outputs\": [{\"name\": \"C\", \"shape\": [6, 6]}]}, \"coriolis_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}], \"outputs\": [{\"name\": \"C\", \"shape\": [6, 6]}]}, \"energy\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"E\", \"shape\": [2]}]}, \"energy_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}], \"outputs\": [{\"name\": \"E\", \"shape\": [2]}]}, \"fkine\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"T\", \"shape\": [4, 4]}]}, \"fkine_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"T\", \"shape\": [4, 4]}]}, \"friction\": {\"inputs\": [{\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}, \"gravload\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"Q\", \"shape\": [6]}]}, \"gravload_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"Q\", \"shape\": [6]}]}, \"ikine\": {\"inputs\": [{\"batched\": true, \"name\": \"T\", \"size\": 16}, {\"batched\": true, \"name\": \"q_ref\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"solutions\", \"shape\": [8, 6]}, {\"name\": \"valid\", \"shape\": [8]}, {\"name\": \"status\", \"shape\": [8]}]}, \"ikine_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"T\", \"size\": 16}, {\"batched\": true, \"name\": \"q_ref\", \"size\": 6}], \"outputs\": [{\"name\": \"solutions\", \"shape\": [8, 6]}, {\"name\": \"valid\", \"shape\": [8]}, {\"name\": \"status\", \"shape\": [8]}]}, \"inertia\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}], \"outputs\": [{\"name\": \"M\", \"shape\": [6, 6]}]}, \"inertia_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"M\", \"shape\": [6, 6]}]}, \"jacob0\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacob0_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacob_analytic\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacob_analytic_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacobe\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacobe_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jdot_qd\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"a\", \"shape\": [6]}]}, \"jdot_qd_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}], \"outputs\": [{\"name\": \"a\", \"shape\": [6]}]}, \"link_frames\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}], \"outputs\": [{\"name\": \"frames\", \"shape\": [6, 4, 4]}]}, \"link_frames_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"frames\", \"shape\": [6, 4, 4]}]}, \"pose_rpy\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"x\", \"shape\": [6]}]}, \"pose_rpy_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"x\", \"shape\": [6]}]}, \"regressor\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"Y\", \"shape\": [6, 78]}]}, \"rne\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}}"
 #: The single-state C kernels as function pointers, for C code written against this
 #: module (kr16_models._integrate); arguments in the order of KERNELS.
 CAPSULES = {
@@ -35,9 +35,18 @@ CAPSULES = {
     "energy": PyCapsule_New(<void *> puma560_energy, b"kr16_models.kernel", NULL),
     "ikine": PyCapsule_New(<void *> puma560_ikine, b"kr16_models.kernel", NULL),
     "accel": PyCapsule_New(<void *> puma560_accel, b"kr16_models.kernel", NULL),
+    "fkine_nominal": PyCapsule_New(<void *> puma560_fkine_nominal, b"kr16_models.kernel", NULL),
+    "link_frames_nominal": PyCapsule_New(<void *> puma560_link_frames_nominal, b"kr16_models.kernel", NULL),
+    "pose_rpy_nominal": PyCapsule_New(<void *> puma560_pose_rpy_nominal, b"kr16_models.kernel", NULL),
+    "jacob0_nominal": PyCapsule_New(<void *> puma560_jacob0_nominal, b"kr16_models.kernel", NULL),
+    "jacobe_nominal": PyCapsule_New(<void *> puma560_jacobe_nominal, b"kr16_models.kernel", NULL),
+    "jacob_analytic_nominal": PyCapsule_New(<void *> puma560_jacob_analytic_nominal, b"kr16_models.kernel", NULL),
+    "jdot_qd_nominal": PyCapsule_New(<void *> puma560_jdot_qd_nominal, b"kr16_models.kernel", NULL),
     "inertia_nominal": PyCapsule_New(<void *> puma560_inertia_nominal, b"kr16_models.kernel", NULL),
     "coriolis_nominal": PyCapsule_New(<void *> puma560_coriolis_nominal, b"kr16_models.kernel", NULL),
     "gravload_nominal": PyCapsule_New(<void *> puma560_gravload_nominal, b"kr16_models.kernel", NULL),
+    "energy_nominal": PyCapsule_New(<void *> puma560_energy_nominal, b"kr16_models.kernel", NULL),
+    "ikine_nominal": PyCapsule_New(<void *> puma560_ikine_nominal, b"kr16_models.kernel", NULL),
     "accel_nominal": PyCapsule_New(<void *> puma560_accel_nominal, b"kr16_models.kernel", NULL),
 }
 
@@ -618,10 +627,205 @@ def accel(q, qd, tau, f_ext, parameters, gravity, base, tool):
     return qdd_array
 
 
+def fkine_nominal(q):
+    """World pose of the tool: T = base . 0T_n(q) . tool.
+    Specialised on the description's base, tool (compiled in).
+
+    Parameters (float64; lists and other dtypes are converted)
+    ----------
+    q : (6,) or (N, 6), joint positions (rad or m)
+
+    Returns
+    -------
+    T : (4, 4) for one state, (N, 4, 4) for a batch; tool pose
+    """
+    cdef Py_ssize_t count, other
+    cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+    cdef cnp.npy_intp T_shape[3]
+    T_shape[:] = [0, 4, 4]
+    cdef cnp.ndarray T_array = empty_output(count, 2, T_shape)
+    cdef double *q_data = data(q_array)
+    cdef double *T_data = data(T_array)
+    if count < 0:
+        puma560_fkine_nominal(q_data, T_data)
+    elif count > 0:
+        with nogil:
+            puma560_fkine_nominal_batch(count, q_data, T_data)
+    return T_array
+
+
+def link_frames_nominal(q):
+    """World poses of the DH frames 1..n: base . 0T_i(q).
+    Specialised on the description's base (compiled in).
+
+    Parameters (float64; lists and other dtypes are converted)
+    ----------
+    q : (6,) or (N, 6), joint positions (rad or m)
+
+    Returns
+    -------
+    frames : (6, 4, 4) for one state, (N, 6, 4, 4) for a batch; frame poses
+    """
+    cdef Py_ssize_t count, other
+    cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+    cdef cnp.npy_intp frames_shape[4]
+    frames_shape[:] = [0, 6, 4, 4]
+    cdef cnp.ndarray frames_array = empty_output(count, 3, frames_shape)
+    cdef double *q_data = data(q_array)
+    cdef double *frames_data = data(frames_array)
+    if count < 0:
+        puma560_link_frames_nominal(q_data, frames_data)
+    elif count > 0:
+        with nogil:
+            puma560_link_frames_nominal_batch(count, q_data, frames_data)
+    return frames_array
+
+
+def pose_rpy_nominal(q):
+    """Operational coordinates x = (x, y, z, roll, pitch, yaw) of the tool,
+    R = Rz(yaw) Ry(pitch) Rx(roll); at pitch = +-pi/2 roll is set to 0.
+    Specialised on the description's base, tool (compiled in).
+
+    Parameters (float64; lists and other dtypes are converted)
+    ----------
+    q : (6,) or (N, 6), joint positions (rad or m)
+
+    Returns
+    -------
+    x : (6) for one state, (N, 6) for a batch; position (m), rpy (rad)
+    """
+    cdef Py_ssize_t count, other
+    cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+    cdef cnp.npy_intp x_shape[2]
+    x_shape[:] = [0, 6]
+    cdef cnp.ndarray x_array = empty_output(count, 1, x_shape)
+    cdef double *q_data = data(q_array)
+    cdef double *x_data = data(x_array)
+    if count < 0:
+        puma560_pose_rpy_nominal(q_data, x_data)
+    elif count > 0:
+        with nogil:
+            puma560_pose_rpy_nominal_batch(count, q_data, x_data)
+    return x_array
+
+
+def jacob0_nominal(q):
+    """Geometric Jacobian in the world frame: [v; w] = J0(q) qd.
+    Specialised on the description's base, tool (compiled in).
+
+    Parameters (float64; lists and other dtypes are converted)
+    ----------
+    q : (6,) or (N, 6), joint positions (rad or m)
+
+    Returns
+    -------
+    J : (6, 6) for one state, (N, 6, 6) for a batch; jacobian
+    """
+    cdef Py_ssize_t count, other
+    cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+    cdef cnp.npy_intp J_shape[3]
+    J_shape[:] = [0, 6, 6]
+    cdef cnp.ndarray J_array = empty_output(count, 2, J_shape)
+    cdef double *q_data = data(q_array)
+    cdef double *J_data = data(J_array)
+    if count < 0:
+        puma560_jacob0_nominal(q_data, J_data)
+    elif count > 0:
+        with nogil:
+            puma560_jacob0_nominal_batch(count, q_data, J_data)
+    return J_array
+
+
+def jacobe_nominal(q):
+    """Geometric Jacobian in the tool frame: [v; w]_tool = Je(q) qd.
+    Specialised on the description's tool (compiled in).
+
+    Parameters (float64; lists and other dtypes are converted)
+    ----------
+    q : (6,) or (N, 6), joint positions (rad or m)
+
+    Returns
+    -------
+    J : (6, 6) for one state, (N, 6, 6) for a batch; jacobian
+    """
+    cdef Py_ssize_t count, other
+    cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+    cdef cnp.npy_intp J_shape[3]
+    J_shape[:] = [0, 6, 6]
+    cdef cnp.ndarray J_array = empty_output(count, 2, J_shape)
+    cdef double *q_data = data(q_array)
+    cdef double *J_data = data(J_array)
+    if count < 0:
+        puma560_jacobe_nominal(q_data, J_data)
+    elif count > 0:
+        with nogil:
+            puma560_jacobe_nominal_batch(count, q_data, J_data)
+    return J_array
+
+
+def jacob_analytic_nominal(q):
+    """Analytic Jacobian for (x, y, z, roll, pitch, yaw) rates: blockdiag(I, E^-1) J0;
+    singular at pitch = +-pi/2.
+    Specialised on the description's base, tool (compiled in).
+
+    Parameters (float64; lists and other dtypes are converted)
+    ----------
+    q : (6,) or (N, 6), joint positions (rad or m)
+
+    Returns
+    -------
+    J : (6, 6) for one state, (N, 6, 6) for a batch; jacobian
+    """
+    cdef Py_ssize_t count, other
+    cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+    cdef cnp.npy_intp J_shape[3]
+    J_shape[:] = [0, 6, 6]
+    cdef cnp.ndarray J_array = empty_output(count, 2, J_shape)
+    cdef double *q_data = data(q_array)
+    cdef double *J_data = data(J_array)
+    if count < 0:
+        puma560_jacob_analytic_nominal(q_data, J_data)
+    elif count > 0:
+        with nogil:
+            puma560_jacob_analytic_nominal_batch(count, q_data, J_data)
+    return J_array
+
+
+def jdot_qd_nominal(q, qd):
+    """J0_dot(q, qd) qd in the world frame (tool acceleration at qdd = 0).
+    Specialised on the description's base, tool (compiled in).
+
+    Parameters (float64; lists and other dtypes are converted)
+    ----------
+    q : (6,) or (N, 6), joint positions (rad or m)
+    qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
+
+    Returns
+    -------
+    a : (6) for one state, (N, 6) for a batch; linear (m/s^2) then angular (rad/s^2)
+    """
+    cdef Py_ssize_t count, other
+    cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+    cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
+    same_count(other, count, "qd", "q")
+    cdef cnp.npy_intp a_shape[2]
+    a_shape[:] = [0, 6]
+    cdef cnp.ndarray a_array = empty_output(count, 1, a_shape)
+    cdef double *q_data = data(q_array)
+    cdef double *qd_data = data(qd_array)
+    cdef double *a_data = data(a_array)
+    if count < 0:
+        puma560_jdot_qd_nominal(q_data, qd_data, a_data)
+    elif count > 0:
+        with nogil:
+            puma560_jdot_qd_nominal_batch(count, q_data, qd_data, a_data)
+    return a_array
+
+
 def inertia_nominal(q):
     """Inertia matrix M(q) from the kinetic energy (Lagrange), rotor
     inertias Ia on the diagonal.
-    Specialised on the description's dynamic parameters and gravity (compiled in).
+    Specialised on the description's parameters (compiled in).
 
     Parameters (float64; lists and other dtypes are converted)
     ----------
@@ -649,7 +853,7 @@ def inertia_nominal(q):
 def coriolis_nominal(q, qd):
     """Coriolis/centrifugal matrix C(q, qd) from the Christoffel symbols
     of M: C_ij = sum_k 1/2 (dM_ij/dq_k + dM_ik/dq_j - dM_jk/dq_i) qd_k.
-    Specialised on the description's dynamic parameters and gravity (compiled in).
+    Specialised on the description's parameters (compiled in).
 
     Parameters (float64; lists and other dtypes are converted)
     ----------
@@ -680,7 +884,7 @@ def coriolis_nominal(q, qd):
 
 def gravload_nominal(q):
     """Gravity torques Q(q) = dU/dq.
-    Specialised on the description's dynamic parameters and gravity (compiled in).
+    Specialised on the description's parameters, gravity (compiled in).
 
     Parameters (float64; lists and other dtypes are converted)
     ----------
@@ -705,10 +909,87 @@ def gravload_nominal(q):
     return Q_array
 
 
-def accel_nominal(q, qd, tau, f_ext, base, tool):
+def energy_nominal(q, qd):
+    """Kinetic energy 1/2 qd^T M qd and potential energy U(q).
+    Specialised on the description's parameters, gravity (compiled in).
+
+    Parameters (float64; lists and other dtypes are converted)
+    ----------
+    q : (6,) or (N, 6), joint positions (rad or m)
+    qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
+
+    Returns
+    -------
+    E : (2) for one state, (N, 2) for a batch; kinetic, potential (J)
+    """
+    cdef Py_ssize_t count, other
+    cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+    cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
+    same_count(other, count, "qd", "q")
+    cdef cnp.npy_intp E_shape[2]
+    E_shape[:] = [0, 2]
+    cdef cnp.ndarray E_array = empty_output(count, 1, E_shape)
+    cdef double *q_data = data(q_array)
+    cdef double *qd_data = data(qd_array)
+    cdef double *E_data = data(E_array)
+    if count < 0:
+        puma560_energy_nominal(q_data, qd_data, E_data)
+    elif count > 0:
+        with nogil:
+            puma560_energy_nominal_batch(count, q_data, qd_data, E_data)
+    return E_array
+
+
+def ikine_nominal(T, q_ref):
+    """Every closed-form inverse kinematics solution (Paul's method, wrist decoupling):
+    the joint values q with base . 0T_n(q) . tool = T, 8 branches b = 4 i1 + 2 i3 + i4
+    (shoulder, elbow, wrist root). valid[b] = 0 where the pose is out of reach (then
+    solutions[b] = 0). status[b]: KUKA Status bits (1: wrist centre behind axis 1,
+    2: A3 at or above its stretched-arm angle, 4: A5 <= 0). Shoulder singularity: q1
+    from q_ref; wrist singularity (q5 = 0): q4 = q_ref[3]. Joint limits not applied.
+    Specialised on the description's base, tool (compiled in).
+
+    Parameters (float64; lists and other dtypes are converted)
+    ----------
+    T : (16,) or (N, 16), tool pose (4x4)
+    q_ref : (6,) or (N, 6), reference joint values for the singular branches (rad)
+
+    Returns
+    -------
+    solutions : (8, 6) for one state, (N, 8, 6) for a batch; joint values per branch (rad)
+    valid : (8) for one state, (N, 8) for a batch; 1.0 if reachable
+    status : (8) for one state, (N, 8) for a batch; KUKA Status bits of each branch
+    """
+    cdef Py_ssize_t count, other
+    cdef cnp.ndarray T_array = as_states(T, 16, "T", &count)
+    cdef cnp.ndarray q_ref_array = as_states(q_ref, 6, "q_ref", &other)
+    same_count(other, count, "q_ref", "T")
+    cdef cnp.npy_intp solutions_shape[3]
+    solutions_shape[:] = [0, 8, 6]
+    cdef cnp.ndarray solutions_array = empty_output(count, 2, solutions_shape)
+    cdef cnp.npy_intp valid_shape[2]
+    valid_shape[:] = [0, 8]
+    cdef cnp.ndarray valid_array = empty_output(count, 1, valid_shape)
+    cdef cnp.npy_intp status_shape[2]
+    status_shape[:] = [0, 8]
+    cdef cnp.ndarray status_array = empty_output(count, 1, status_shape)
+    cdef double *T_data = data(T_array)
+    cdef double *q_ref_data = data(q_ref_array)
+    cdef double *solutions_data = data(solutions_array)
+    cdef double *valid_data = data(valid_array)
+    cdef double *status_data = data(status_array)
+    if count < 0:
+        puma560_ikine_nominal(T_data, q_ref_data, solutions_data, valid_data, status_data)
+    elif count > 0:
+        with nogil:
+            puma560_ikine_nominal_batch(count, T_data, q_ref_data, solutions_data, valid_data, status_data)
+    return solutions_array, valid_array, status_array
+
+
+def accel_nominal(q, qd, tau, f_ext):
     """Forward dynamics: qdd = M(q)^-1 (tau - C(q, qd) qd - Q(q) - friction + J^T f_ext),
     by a Cholesky solve of M(q) qdd = tau - rne(q, qd, 0, f_ext).
-    Specialised on the description's dynamic parameters and gravity (compiled in).
+    Specialised on the description's parameters, gravity, base, tool (compiled in).
 
     Parameters (float64; lists and other dtypes are converted)
     ----------
@@ -716,8 +997,6 @@ def accel_nominal(q, qd, tau, f_ext, base, tool):
     qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
     tau : (6,) or (N, 6), joint torques (N m or N)
     f_ext : (6,) or (N, 6), wrench on the tool by the environment: force (N), moment about the tool point (N m), world frame
-    base : 16 numbers, world pose of frame 0 (4x4)
-    tool : 16 numbers, pose of the tool in frame n (4x4)
 
     Returns
     -------
@@ -731,8 +1010,6 @@ def accel_nominal(q, qd, tau, f_ext, base, tool):
     same_count(other, count, "tau", "q")
     cdef cnp.ndarray f_ext_array = as_states(f_ext, 6, "f_ext", &other)
     same_count(other, count, "f_ext", "q")
-    cdef cnp.ndarray base_array = as_shared(base, 16, "base")
-    cdef cnp.ndarray tool_array = as_shared(tool, 16, "tool")
     cdef cnp.npy_intp qdd_shape[2]
     qdd_shape[:] = [0, 6]
     cdef cnp.ndarray qdd_array = empty_output(count, 1, qdd_shape)
@@ -740,12 +1017,10 @@ def accel_nominal(q, qd, tau, f_ext, base, tool):
     cdef double *qd_data = data(qd_array)
     cdef double *tau_data = data(tau_array)
     cdef double *f_ext_data = data(f_ext_array)
-    cdef double *base_data = data(base_array)
-    cdef double *tool_data = data(tool_array)
     cdef double *qdd_data = data(qdd_array)
     if count < 0:
-        puma560_accel_nominal(q_data, qd_data, tau_data, f_ext_data, base_data, tool_data, qdd_data)
+        puma560_accel_nominal(q_data, qd_data, tau_data, f_ext_data, qdd_data)
     elif count > 0:
         with nogil:
-            puma560_accel_nominal_batch(count, q_data, qd_data, tau_data, f_ext_data, base_data, tool_data, qdd_data)
+            puma560_accel_nominal_batch(count, q_data, qd_data, tau_data, f_ext_data, qdd_data)
     return qdd_array

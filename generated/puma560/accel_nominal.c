@@ -8,17 +8,15 @@
 /*
  * Forward dynamics: qdd = M(q)^-1 (tau - C(q, qd) qd - Q(q) - friction + J^T f_ext),
  * by a Cholesky solve of M(q) qdd = tau - rne(q, qd, 0, f_ext).
- * Specialised on the description's dynamic parameters and gravity (compiled in).
+ * Specialised on the description's parameters, gravity, base, tool (compiled in).
  *
  *   in  q[6] (6, row-major, per state): joint positions (rad or m)
  *   in  qd[6] (6, row-major, per state): joint velocities (rad/s or m/s)
  *   in  tau[6] (6, row-major, per state): joint torques (N m or N)
  *   in  f_ext[6] (6, row-major, per state): wrench on the tool by the environment: force (N), moment about the tool point (N m), world frame
- *   in  base[16] (4x4, row-major, shared by a batch): world pose of frame 0 (4x4)
- *   in  tool[16] (4x4, row-major, shared by a batch): pose of the tool in frame n (4x4)
  *   out qdd[6] (6, row-major, per state): joint accelerations (rad/s^2 or m/s^2); NaN if M(q) is not positive definite
  */
-static inline void puma560_accel_nominal_one(const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, const double *restrict base, const double *restrict tool, double *restrict qdd)
+static inline void puma560_accel_nominal_one(const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, double *restrict qdd)
 {
     double L[36], h[6];
     /* M(q) into L, rne(q, qd, 0, f_ext) into h. */
@@ -40,18 +38,6 @@ static inline void puma560_accel_nominal_one(const double *restrict q, const dou
     const double mx = f_ext[3];
     const double my = f_ext[4];
     const double mz = f_ext[5];
-    const double base11 = base[0];
-    const double base12 = base[1];
-    const double base13 = base[2];
-    const double base21 = base[4];
-    const double base22 = base[5];
-    const double base23 = base[6];
-    const double base31 = base[8];
-    const double base32 = base[9];
-    const double base33 = base[10];
-    const double tool14 = tool[3];
-    const double tool24 = tool[7];
-    const double tool34 = tool[11];
     const double s1 = sin(q1);
     const double s2 = sin(q2);
     const double s3 = sin(q3);
@@ -276,141 +262,126 @@ static inline void puma560_accel_nominal_one(const double *restrict q, const dou
     const double t207 = c2*t199 - t162*t201 + t175*t192 - 0.15005*t180 - 0.15005*t181 - t206;
     const double t208 = s3*t207;
     const double t209 = -t174*t197 - 0.4318*t196 + t205 + t208;
-    const double t210 = c5*t174;
-    const double t211 = s4*t176;
-    const double t212 = c4*t169;
-    const double t213 = t211 + t212;
-    const double t214 = s5*t213;
-    const double t215 = t210 - t214;
-    const double t216 = qd6 + t215;
-    const double t217 = -qd5 - t170 + t177;
-    const double t218 = s6*t217;
-    const double t219 = s5*t174;
-    const double t220 = c5*t213;
-    const double t221 = t219 + t220;
-    const double t222 = c6*t221;
-    const double t223 = -0.00288*t218 - 0.00288*t222;
-    const double t224 = c3*t185 - qd5*t213 - t188;
-    const double t225 = s5*t224;
-    const double t226 = c4*t187;
-    const double t227 = qd5*t174 - t171 + t226;
-    const double t228 = c5*t227;
-    const double t229 = qd6*t217 + t225 + t228;
-    const double t230 = 0.00288*s6;
-    const double t231 = t176*t193;
-    const double t232 = c3*t207;
-    const double t233 = s3*t204;
-    const double t234 = t169*t197 - t231 + t232 - t233;
-    const double t235 = s5*t234;
-    const double t236 = s4*t194;
-    const double t237 = c4*t209;
-    const double t238 = t236 + t237;
-    const double t239 = c5*t238;
-    const double t240 = t235 + t239;
-    const double t241 = s4*t209;
-    const double t242 = t195 - t241;
-    const double t243 = qd4*t212;
-    const double t244 = s4*t187;
-    const double t245 = -qd6*t221 - t243 - t244;
-    const double t246 = c5*s23;
-    const double t247 = c23*t130 - s23*t88 + t112*t246;
-    const double t248 = c1*t114;
-    const double t249 = c23*t88;
-    const double t250 = s23*t130;
-    const double t251 = c23*c5;
-    const double t252 = s1*t112;
-    const double t253 = c1*t115 - s1*t249 - s1*t250 + t248 + t251*t252;
-    const double t254 = s1*t114;
-    const double t255 = c1*c23*c4*c5*c6 - c1*t249 - c1*t250 - s1*t115 - t254;
-    const double t256 = base11*t255 + base12*t253 + base13*t247;
-    const double t257 = base21*t255 + base22*t253 + base23*t247;
-    const double t258 = base31*t255 + base32*t253 + base33*t247;
-    const double t259 = fx*t256 + fy*t257 + fz*t258;
-    const double t260 = 0.09*c6*t240 + 0.00288*c6*t245 + 0.09*s6*t242 - t216*t223 - t229*t230 - t259;
-    const double t261 = c6*t217;
-    const double t262 = s6*t221;
+    const double t210 = c5*s23;
+    const double t211 = c23*t130 - s23*t88 + t112*t210;
+    const double t212 = c1*t114;
+    const double t213 = c23*t88;
+    const double t214 = s23*t130;
+    const double t215 = c23*c5;
+    const double t216 = s1*t112;
+    const double t217 = c1*t115 - s1*t213 - s1*t214 + t212 + t215*t216;
+    const double t218 = s1*t114;
+    const double t219 = c1*c23*c4*c5*c6 - c1*t213 - c1*t214 - s1*t115 - t218;
+    const double t220 = c4*t169;
+    const double t221 = qd4*t220;
+    const double t222 = s4*t187;
+    const double t223 = s5*t174;
+    const double t224 = s4*t176;
+    const double t225 = t220 + t224;
+    const double t226 = c5*t225;
+    const double t227 = t223 + t226;
+    const double t228 = -qd6*t227 - t221 - t222;
+    const double t229 = c5*t174;
+    const double t230 = s5*t225;
+    const double t231 = t229 - t230;
+    const double t232 = qd6 + t231;
+    const double t233 = -qd5 - t170 + t177;
+    const double t234 = s6*t233;
+    const double t235 = c6*t227;
+    const double t236 = -0.00288*t234 - 0.00288*t235;
+    const double t237 = c3*t185 - qd5*t225 - t188;
+    const double t238 = s5*t237;
+    const double t239 = c4*t187;
+    const double t240 = qd5*t174 - t171 + t239;
+    const double t241 = c5*t240;
+    const double t242 = qd6*t233 + t238 + t241;
+    const double t243 = 0.00288*s6;
+    const double t244 = s4*t209;
+    const double t245 = t195 - t244;
+    const double t246 = t176*t193;
+    const double t247 = c3*t207;
+    const double t248 = s3*t204;
+    const double t249 = t169*t197 - t246 + t247 - t248;
+    const double t250 = s5*t249;
+    const double t251 = s4*t194;
+    const double t252 = c4*t209;
+    const double t253 = t251 + t252;
+    const double t254 = c5*t253;
+    const double t255 = t250 + t254;
+    const double t256 = 0.00288*c6*t228 + 0.09*c6*t255 - fx*t219 - fy*t217 - fz*t211 + 0.09*s6*t245 - t232*t236 - t242*t243;
+    const double t257 = -c23*t131 - s23*t97 - t114*t210;
+    const double t258 = c23*t97;
+    const double t259 = c1*s23*s5*s6 - c1*t258 + c5*s1*s4*s6 - t212*t215 - t216;
+    const double t260 = c1*c4*c6 - c1*c5*t88 + s1*s23*s5*s6 - s1*t258 - t215*t218;
+    const double t261 = c6*t233;
+    const double t262 = s6*t227;
     const double t263 = 0.00288*t261 - 0.00288*t262;
-    const double t264 = -c23*t131 - s23*t97 - t114*t246;
-    const double t265 = c23*t97;
-    const double t266 = c1*s23*s5*s6 - c1*t265 + c5*s1*s4*s6 - t248*t251 - t252;
-    const double t267 = c1*c4*c6 - c1*c5*t88 + s1*s23*s5*s6 - s1*t265 - t251*t254;
-    const double t268 = base11*t266 + base12*t267 + base13*t264;
-    const double t269 = base21*t266 + base22*t267 + base23*t264;
-    const double t270 = base31*t266 + base32*t267 + base33*t264;
-    const double t271 = fx*t268 + fy*t269 + fz*t270;
-    const double t272 = -0.00288*c6*t229 + 0.09*c6*t242 - 0.09*s6*t240 + t216*t263 - t230*t245 - t271;
-    const double t273 = 0.01558*c4*t187 - c6*t272 + 1.16*s4*t209 - s6*t260 - 0.01558*t171 - t174*t178 - 1.16*t195;
-    const double t274 = c4*t273;
-    const double t275 = -0.09744*qd2 - 0.09744*qd3 - 0.06768*t167 - 0.06768*t168;
-    const double t276 = 0.01558*t211 + 0.01558*t212;
-    const double t277 = t261 - t262;
-    const double t278 = t218 + t222;
-    const double t279 = c4*s5;
-    const double t280 = -s23*t279 + t251;
-    const double t281 = c23*t279;
-    const double t282 = -c1*t246 - c1*t281 + s1*s4*s5;
-    const double t283 = -c1*t117 - s1*t246 - s1*t281;
-    const double t284 = base11*t282 + base12*t283 + base13*t280;
-    const double t285 = base21*t282 + base22*t283 + base23*t280;
-    const double t286 = base31*t282 + base32*t283 + base33*t280;
-    const double t287 = fx*t284 + fy*t285 + fz*t286;
-    const double t288 = 0.43000000000000005*c5*t234 - 0.43000000000000005*s5*t238 + t223*t278 - t263*t277 - t287;
-    const double t289 = c6*t260 - s6*t272 + 0.34*t235 + 0.34*t239;
-    const double t290 = c5*t289 - s5*t288 + t174*t276 + 0.82*t236 + 0.82*t237 - 0.01558*t243 - 0.01558*t244;
-    const double t291 = s4*t290;
-    const double t292 = 0.06768*c2*c3*qd1 - 0.336*qd2 - 0.336*qd3 - 0.06768*t172;
-    const double t293 = c3*t185;
-    const double t294 = t164*t192;
-    const double t295 = t169*t275 - t173*t292 + 0.336*t183 + 0.336*t186 - 2.3852447794681098e-18*t188 + 4.8*t190 + t274 - t291 + 2.3852447794681098e-18*t293 - 4.8*t294;
-    const double t296 = qd1*t3;
-    const double t297 = 1.4401*qd2;
-    const double t298 = qd1*t4 + t296 + t297;
-    const double t299 = qd1*t80 - qd1*t81 + 2.84252*qd2;
-    const double t300 = 0.09744*qd1*s2*s3 - qd1*t35 - qd1*t36 - qd1*t37;
-    const double t301 = t170 - t177;
-    const double t302 = 5.62*c3*t207 + c5*t288 + s5*t289 + 0.82*t169*t197 + t169*t300 - t176*t292 + t178*t301 - 0.06768*t183 - 0.06768*t186 - t213*t276 - 0.82*t231 - 5.62*t233;
-    const double t303 = s3*t302;
-    const double t304 = 0.0047376*c2*c3*qd1 - 0.111498*qd2 - 0.111498*qd3 - 0.0013739*t167 - 0.0013739*t168 - 0.0047376*t172;
-    const double t305 = qd1*t27 + qd1*t28 + qd1*t29 - qd1*t30 + 0.0013739*qd2 + 0.0013739*qd3;
-    const double t306 = 0.0003*t219 + 0.0003*t220;
-    const double t307 = 0.0004*c4*t176 - 0.0004*qd5 - 0.0004*t170;
-    const double t308 = s5*t227;
-    const double t309 = -t259;
-    const double t310 = 0.00024216*t218 + 0.00024216*t222;
-    const double t311 = -t271;
-    const double t312 = 0.00024216*t261 - 0.00024216*t262;
-    const double t313 = mx*t284 + my*t285 + mz*t286 + t277*t310 - t278*t312 + t309*tool24 - t311*tool14;
-    const double t314 = 0.00033999999999999997*c5*t224 - t217*t306 + t221*t307 - 0.00033999999999999997*t308 - t313;
-    const double t315 = 0.0003*t210 - 0.0003*t214;
-    const double t316 = 4e-05*qd6 + t161*t174 - 4e-05*t214;
-    const double t317 = -t287;
-    const double t318 = 0.00024216*c6*t229 - 0.00288*c6*t242 - mx*t256 - my*t257 - mz*t258 + 0.00288*s6*t240 + 0.00024216*s6*t245 - t216*t312 + t277*t316 - t311*tool34 + t317*tool24;
-    const double t319 = 0.00288*c6*t240 + 0.00024216*c6*t245 - mx*t268 - my*t269 - mz*t270 - 0.00024216*s6*t229 + 0.00288*s6*t242 + t216*t310 - t278*t316 + t309*tool34 - t317*tool14;
-    const double t320 = c6*t318 - s6*t319 - t215*t307 + t217*t315 + 0.0003*t225 + 0.0003*t228;
-    const double t321 = 0.00209602*t211 + 0.00209602*t212;
-    const double t322 = 0.00209602*s4*t169 - 0.00209602*t177;
-    const double t323 = c5*t314 + s5*t320 - t213*t322 + t301*t321;
-    const double t324 = 0.084149184*t166 + t169*t304 - t176*t305 + 0.0068208*t183 + 0.0068208*t186 - 0.019754268000000002*t188 + 0.09744*t190 + 0.06768*t205 + 0.06768*t208 + 0.019754268000000002*t293 - 0.09744*t294 + t323;
-    const double t325 = 4.14528*t166 + t295;
-    const double t326 = s4*t273;
-    const double t327 = c4*t290;
-    const double t328 = -t173*t300 + t176*t275 - 0.06768*t188 + 4.8*t205 + 4.8*t208 + 0.06768*t293 + t326 + t327;
-    const double t329 = c3*t328;
-    const double t330 = qd1*t31 + qd1*t32 + qd1*t33 - qd1*t34 - 0.0047376*qd2 - 0.0047376*qd3;
-    const double t331 = qd1*t22 - qd1*t23 + 0.0013*qd4;
-    const double t332 = t215*t306;
-    const double t333 = c6*t319;
-    const double t334 = s6*t318;
-    const double t335 = 0.0024960200000000003*c4*qd4*t169 + 0.0024960200000000003*s4*t187 - t174*t321 + t213*t331 + t221*t315 - 0.01558*t236 - 0.01558*t237 - t332 - t333 - t334;
-    const double t336 = c5*t320 - s5*t314 - 0.00209602*t171 + t174*t322 - 0.01558*t195 + 0.00209602*t226 + 0.01558*t241 - t301*t331;
-    const double t337 = c4*t336 + s4*t335 + 0.2901696*t166 - t173*t304 + t176*t330 + 0.0954743*t183 + 0.0954743*t186 + 2.981555974335137e-19*t188 + 0.336*t190 - 0.06768*t232 + 0.06768*t233 + 0.4318*t274 - 0.4318*t291 - 2.981555974335137e-19*t293 - 0.336*t294;
-    const double t338 = c2*t199;
-    const double t339 = 0.023751*qd2;
-    const double t340 = qd1*t1 + qd1*t2 - t339;
-    const double t341 = c3*t302;
-    const double t342 = s3*t328;
-    const double t343 = t341 + t342;
-    const double t344 = c4*t335 - s4*t336 + t169*t330 - t173*t305 + 0.0013739*t183 + 0.0013739*t186 + 0.0047376*t188 - 0.336*t205 - 0.336*t208 - 0.09744*t232 + 0.09744*t233 - 0.0047376*t293 - 0.4318*t326 - 0.4318*t327;
+    const double t264 = -0.00288*c6*t242 + 0.09*c6*t245 - fx*t259 - fy*t260 - fz*t257 - 0.09*s6*t255 - t228*t243 + t232*t263;
+    const double t265 = 0.01558*c4*t187 - c6*t264 + 1.16*s4*t209 - s6*t256 - 0.01558*t171 - t174*t178 - 1.16*t195;
+    const double t266 = c4*t265;
+    const double t267 = -0.09744*qd2 - 0.09744*qd3 - 0.06768*t167 - 0.06768*t168;
+    const double t268 = 0.01558*t220 + 0.01558*t224;
+    const double t269 = c4*s5;
+    const double t270 = -s23*t269 + t215;
+    const double t271 = c23*t269;
+    const double t272 = -c1*t210 - c1*t271 + s1*s4*s5;
+    const double t273 = -c1*t117 - s1*t210 - s1*t271;
+    const double t274 = t234 + t235;
+    const double t275 = t261 - t262;
+    const double t276 = 0.43000000000000005*c5*t249 - fx*t272 - fy*t273 - fz*t270 - 0.43000000000000005*s5*t253 + t236*t274 - t263*t275;
+    const double t277 = c6*t256 - s6*t264 + 0.34*t250 + 0.34*t254;
+    const double t278 = c5*t277 - s5*t276 + t174*t268 - 0.01558*t221 - 0.01558*t222 + 0.82*t251 + 0.82*t252;
+    const double t279 = s4*t278;
+    const double t280 = 0.06768*c2*c3*qd1 - 0.336*qd2 - 0.336*qd3 - 0.06768*t172;
+    const double t281 = c3*t185;
+    const double t282 = t164*t192;
+    const double t283 = t169*t267 - t173*t280 + 0.336*t183 + 0.336*t186 - 2.3852447794681098e-18*t188 + 4.8*t190 + t266 - t279 + 2.3852447794681098e-18*t281 - 4.8*t282;
+    const double t284 = qd1*t3;
+    const double t285 = 1.4401*qd2;
+    const double t286 = qd1*t4 + t284 + t285;
+    const double t287 = qd1*t80 - qd1*t81 + 2.84252*qd2;
+    const double t288 = 0.0047376*c2*c3*qd1 - 0.111498*qd2 - 0.111498*qd3 - 0.0013739*t167 - 0.0013739*t168 - 0.0047376*t172;
+    const double t289 = qd1*t27 + qd1*t28 + qd1*t29 - qd1*t30 + 0.0013739*qd2 + 0.0013739*qd3;
+    const double t290 = 0.0003*t223 + 0.0003*t226;
+    const double t291 = 0.0004*c4*t176 - 0.0004*qd5 - 0.0004*t170;
+    const double t292 = s5*t240;
+    const double t293 = 0.00024216*t234 + 0.00024216*t235;
+    const double t294 = 0.00024216*t261 - 0.00024216*t262;
+    const double t295 = mx*t272 + my*t273 + mz*t270 - t274*t294 + t275*t293;
+    const double t296 = 0.00033999999999999997*c5*t237 + t227*t291 - t233*t290 - 0.00033999999999999997*t292 - t295;
+    const double t297 = 0.0003*t229 - 0.0003*t230;
+    const double t298 = 4e-05*qd6 + t161*t174 - 4e-05*t230;
+    const double t299 = 0.00024216*c6*t242 - 0.00288*c6*t245 - mx*t219 - my*t217 - mz*t211 + 0.00024216*s6*t228 + 0.00288*s6*t255 - t232*t294 + t275*t298;
+    const double t300 = 0.00024216*c6*t228 + 0.00288*c6*t255 - mx*t259 - my*t260 - mz*t257 - 0.00024216*s6*t242 + 0.00288*s6*t245 + t232*t293 - t274*t298;
+    const double t301 = c6*t299 - s6*t300 - t231*t291 + t233*t297 + 0.0003*t238 + 0.0003*t241;
+    const double t302 = t170 - t177;
+    const double t303 = 0.00209602*t220 + 0.00209602*t224;
+    const double t304 = 0.00209602*s4*t169 - 0.00209602*t177;
+    const double t305 = c5*t296 + s5*t301 - t225*t304 + t302*t303;
+    const double t306 = 0.084149184*t166 + t169*t288 - t176*t289 + 0.0068208*t183 + 0.0068208*t186 - 0.019754268000000002*t188 + 0.09744*t190 + 0.06768*t205 + 0.06768*t208 + 0.019754268000000002*t281 - 0.09744*t282 + t305;
+    const double t307 = 0.09744*qd1*s2*s3 - qd1*t35 - qd1*t36 - qd1*t37;
+    const double t308 = 5.62*c3*t207 + c5*t276 + s5*t277 + 0.82*t169*t197 + t169*t307 - t176*t280 + t178*t302 - 0.06768*t183 - 0.06768*t186 - t225*t268 - 0.82*t246 - 5.62*t248;
+    const double t309 = s3*t308;
+    const double t310 = 4.14528*t166 + t283;
+    const double t311 = s4*t265;
+    const double t312 = c4*t278;
+    const double t313 = -t173*t307 + t176*t267 - 0.06768*t188 + 4.8*t205 + 4.8*t208 + 0.06768*t281 + t311 + t312;
+    const double t314 = c3*t313;
+    const double t315 = qd1*t31 + qd1*t32 + qd1*t33 - qd1*t34 - 0.0047376*qd2 - 0.0047376*qd3;
+    const double t316 = qd1*t22 - qd1*t23 + 0.0013*qd4;
+    const double t317 = t231*t290;
+    const double t318 = s6*t299;
+    const double t319 = c6*t300;
+    const double t320 = 0.0024960200000000003*c4*qd4*t169 + 0.0024960200000000003*s4*t187 - t174*t303 + t225*t316 + t227*t297 - 0.01558*t251 - 0.01558*t252 - t317 - t318 - t319;
+    const double t321 = c5*t301 - s5*t296 - 0.00209602*t171 + t174*t304 - 0.01558*t195 + 0.00209602*t239 + 0.01558*t244 - t302*t316;
+    const double t322 = c4*t321 + s4*t320 + 0.2901696*t166 - t173*t288 + t176*t315 + 0.0954743*t183 + 0.0954743*t186 + 2.981555974335137e-19*t188 + 0.336*t190 - 0.06768*t247 + 0.06768*t248 + 0.4318*t266 - 0.4318*t279 - 2.981555974335137e-19*t281 - 0.336*t282;
+    const double t323 = c2*t199;
+    const double t324 = 0.023751*qd2;
+    const double t325 = qd1*t1 + qd1*t2 - t324;
+    const double t326 = c3*t308;
+    const double t327 = s3*t313;
+    const double t328 = t326 + t327;
+    const double t329 = c4*t320 - s4*t321 + t169*t315 - t173*t289 + 0.0013739*t183 + 0.0013739*t186 + 0.0047376*t188 - 0.336*t205 - 0.336*t208 - 0.09744*t247 + 0.09744*t248 - 0.0047376*t281 - 0.4318*t311 - 0.4318*t312;
     L[0] = -0.04507992*c2*s2 + c2*(t1 + t2) + s2*(t3 + t4) + 0.5109057599999998*t0 + 4.8*t10*t10 + t10*t26 + 5.62*t13*t13 - t13*t21 + 0.00209602*t14*t16 + t15*(t27 + t28 + t29 - t30) - t15*(0.0068208*c2*c3 + 0.1450848*c2 - 0.010155384*t11 - 0.010155384*t12 - 0.0068208*t9) + 0.0024960200000000003*t16*t17 + 4.8*t20*t20 + t20*(0.09744*s2*s3 - t35 - t36 - t37) + t24*t25 - t25*(0.042074592*c2 - 0.008177352*t8 + 0.008177352*t9) + t25*(t31 + t32 + t33 - t34) + 0.82*t43*t43 - 0.01558*t43*t48 + 0.34*t46*t46 + 0.82*t47*t47 + 0.01558*t47*t49 - t48*t51 - t49*t50 + t54*t55 + t57*t58 + t57*t59 + 0.34*t60*t60 + 0.43000000000000005*t61*t61 + t64*t65 - t65*t78 + t68*t69 - t69*t79 - t7*(t5 + t6) + 0.09*t72*t72 + t72*t76 + 0.09*t75*t75 + t75*t77 + 1.13403;
     L[1] = t119;
     L[2] = t129;
@@ -447,12 +418,12 @@ static inline void puma560_accel_nominal_one(const double *restrict q, const dou
     L[33] = t161;
     L[34] = 0.0;
     L[35] = 0.194105;
-    h[0] = c2*(c3*t324 + qd2*t296 + qd2*t298 + s3*t337 - t162*t299 + 1.744231632*t166 + 3.9585*t200 + 3.9585*t203 - 0.15005*t303 - t325*t82 + 0.15005*t329) + 5.80182*qd1 + s2*(c3*t337 - qd2*t340 - s3*t324 + t164*t299 + 0.052179140000000006*t166 + 1.02619*t180 + t191*t325 + 3.9585*t206 - 3.9585*t338 - 0.15005*t341 - 0.15005*t342) - t7*(t162*(-qd1*t108 - 6.33012*qd2) + t163*t164 - t164*t165 + 12.8418*t166 + t295) + 25.9836*(((qd1) > 0) - ((qd1) < 0));
-    h[1] = 9.49687*qd2 + t162*t339 + t162*t340 + t164*t297 - t164*t298 - t191*(-t303 + t329) - t199*t5 - t199*t6 - 0.1044*t203 + 6.33012*t206 + t343*t82 + t344 + t84*(qd2*t165 - t162*(qd1*t5 + qd1*t6) - 3.9585*t180 - 17.4*t206 + 17.4*t338 + t343) + 10.6198*(((qd2) > 0) - ((qd2) < 0));
-    h[2] = 3.98043*qd3 + t122*t302 + t344 + 6.3642*(((qd3) > 0) - ((qd3) < 0));
-    h[3] = 0.411645*qd4 - 0.0013*t188 + 0.0013*t293 + t323 + 1.06831*(((qd4) > 0) - ((qd4) < 0));
-    h[4] = 0.427283*qd5 + t109*t196 + t221*t315 + 0.0004*t244 - t332 - t333 - t334 + 0.854445*(((qd5) > 0) - ((qd5) < 0));
-    h[5] = 4e-05*c5*t224 + 0.215823*qd6 - 4e-05*t308 - t313 + 0.55444*(((qd6) > 0) - ((qd6) < 0));
+    h[0] = c2*(c3*t306 + qd2*t284 + qd2*t286 + s3*t322 - t162*t287 + 1.744231632*t166 + 3.9585*t200 + 3.9585*t203 - 0.15005*t309 - t310*t82 + 0.15005*t314) + 5.80182*qd1 + s2*(c3*t322 - qd2*t325 - s3*t306 + t164*t287 + 0.052179140000000006*t166 + 1.02619*t180 + t191*t310 + 3.9585*t206 - 3.9585*t323 - 0.15005*t326 - 0.15005*t327) - t7*(t162*(-qd1*t108 - 6.33012*qd2) + t163*t164 - t164*t165 + 12.8418*t166 + t283) + 25.9836*(((qd1) > 0) - ((qd1) < 0));
+    h[1] = 9.49687*qd2 + t162*t324 + t162*t325 + t164*t285 - t164*t286 - t191*(-t309 + t314) - t199*t5 - t199*t6 - 0.1044*t203 + 6.33012*t206 + t328*t82 + t329 + t84*(qd2*t165 - t162*(qd1*t5 + qd1*t6) - 3.9585*t180 - 17.4*t206 + 17.4*t323 + t328) + 10.6198*(((qd2) > 0) - ((qd2) < 0));
+    h[2] = 3.98043*qd3 + t122*t308 + t329 + 6.3642*(((qd3) > 0) - ((qd3) < 0));
+    h[3] = 0.411645*qd4 - 0.0013*t188 + 0.0013*t281 + t305 + 1.06831*(((qd4) > 0) - ((qd4) < 0));
+    h[4] = 0.427283*qd5 + t109*t196 + 0.0004*t222 + t227*t297 - t317 - t318 - t319 + 0.854445*(((qd5) > 0) - ((qd5) < 0));
+    h[5] = 4e-05*c5*t237 + 0.215823*qd6 - 4e-05*t292 - t295 + 0.55444*(((qd6) > 0) - ((qd6) < 0));
     for (int i = 0; i < 6; ++i) qdd[i] = tau[i] - h[i];
     /* M = L L^T in place (lower triangle), then L y = b and L^T x = y. */
     for (int j = 0; j < 6; ++j) {
@@ -482,14 +453,14 @@ static inline void puma560_accel_nominal_one(const double *restrict q, const dou
     }
 }
 
-void puma560_accel_nominal(const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, const double *restrict base, const double *restrict tool, double *restrict qdd)
+void puma560_accel_nominal(const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, double *restrict qdd)
 {
-    puma560_accel_nominal_one(q, qd, tau, f_ext, base, tool, qdd);
+    puma560_accel_nominal_one(q, qd, tau, f_ext, qdd);
 }
 
-void puma560_accel_nominal_batch(size_t count, const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, const double *restrict base, const double *restrict tool, double *restrict qdd)
+void puma560_accel_nominal_batch(size_t count, const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, double *restrict qdd)
 {
     for (size_t k = 0; k < count; ++k) {
-        puma560_accel_nominal_one(q + k * 6, qd + k * 6, tau + k * 6, f_ext + k * 6, base, tool, qdd + k * 6);
+        puma560_accel_nominal_one(q + k * 6, qd + k * 6, tau + k * 6, f_ext + k * 6, qdd + k * 6);
     }
 }

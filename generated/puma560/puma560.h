@@ -38,13 +38,31 @@ void puma560_ikine(const double *restrict T, const double *restrict q_ref, const
 void puma560_ikine_batch(size_t count, const double *restrict T, const double *restrict q_ref, const double *restrict base, const double *restrict tool, double *restrict solutions, double *restrict valid, double *restrict status);
 void puma560_accel(const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, const double *restrict parameters, const double *restrict gravity, const double *restrict base, const double *restrict tool, double *restrict qdd);
 void puma560_accel_batch(size_t count, const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, const double *restrict parameters, const double *restrict gravity, const double *restrict base, const double *restrict tool, double *restrict qdd);
+void puma560_fkine_nominal(const double *restrict q, double *restrict T);
+void puma560_fkine_nominal_batch(size_t count, const double *restrict q, double *restrict T);
+void puma560_link_frames_nominal(const double *restrict q, double *restrict frames);
+void puma560_link_frames_nominal_batch(size_t count, const double *restrict q, double *restrict frames);
+void puma560_pose_rpy_nominal(const double *restrict q, double *restrict x);
+void puma560_pose_rpy_nominal_batch(size_t count, const double *restrict q, double *restrict x);
+void puma560_jacob0_nominal(const double *restrict q, double *restrict J);
+void puma560_jacob0_nominal_batch(size_t count, const double *restrict q, double *restrict J);
+void puma560_jacobe_nominal(const double *restrict q, double *restrict J);
+void puma560_jacobe_nominal_batch(size_t count, const double *restrict q, double *restrict J);
+void puma560_jacob_analytic_nominal(const double *restrict q, double *restrict J);
+void puma560_jacob_analytic_nominal_batch(size_t count, const double *restrict q, double *restrict J);
+void puma560_jdot_qd_nominal(const double *restrict q, const double *restrict qd, double *restrict a);
+void puma560_jdot_qd_nominal_batch(size_t count, const double *restrict q, const double *restrict qd, double *restrict a);
 void puma560_inertia_nominal(const double *restrict q, double *restrict M);
 void puma560_inertia_nominal_batch(size_t count, const double *restrict q, double *restrict M);
 void puma560_coriolis_nominal(const double *restrict q, const double *restrict qd, double *restrict C);
 void puma560_coriolis_nominal_batch(size_t count, const double *restrict q, const double *restrict qd, double *restrict C);
 void puma560_gravload_nominal(const double *restrict q, double *restrict Q);
 void puma560_gravload_nominal_batch(size_t count, const double *restrict q, double *restrict Q);
-void puma560_accel_nominal(const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, const double *restrict base, const double *restrict tool, double *restrict qdd);
-void puma560_accel_nominal_batch(size_t count, const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, const double *restrict base, const double *restrict tool, double *restrict qdd);
+void puma560_energy_nominal(const double *restrict q, const double *restrict qd, double *restrict E);
+void puma560_energy_nominal_batch(size_t count, const double *restrict q, const double *restrict qd, double *restrict E);
+void puma560_ikine_nominal(const double *restrict T, const double *restrict q_ref, double *restrict solutions, double *restrict valid, double *restrict status);
+void puma560_ikine_nominal_batch(size_t count, const double *restrict T, const double *restrict q_ref, double *restrict solutions, double *restrict valid, double *restrict status);
+void puma560_accel_nominal(const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, double *restrict qdd);
+void puma560_accel_nominal_batch(size_t count, const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, double *restrict qdd);
 
 #endif /* PUMA560_KERNELS_H */
