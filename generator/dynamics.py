@@ -128,7 +128,10 @@ class Dynamics:
     def christoffel(self) -> tuple:
         """Gamma[i][j][k] = 1/2 (dM_ij/dq_k + dM_ik/dq_j - dM_jk/dq_i), symmetric in j, k."""
         n, q, M = self.n, self.symbols.q, self.inertia
-        dM = [[[M[i, j].diff(q[k]) for k in range(n)] for j in range(n)] for i in range(n)]
+        # M is symmetric: differentiate each distinct entry once.
+        upper = {(i, j): [M[i, j].diff(q[k]) for k in range(n)]
+                 for i in range(n) for j in range(i, n)}
+        dM = [[upper[min(i, j), max(i, j)] for j in range(n)] for i in range(n)]
         return tuple(tuple(tuple((dM[i][j][k] + dM[i][k][j] - dM[j][k][i]) / 2
                                  for k in range(n)) for j in range(n)) for i in range(n))
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 from dataclasses import replace
 
 import sympy as sp
+from sympy.core.parameters import distribute
 
 from kr16_models.model import PARAMETER_NAMES
 
@@ -25,17 +26,22 @@ def _flat(matrix: sp.Matrix) -> tuple:
 
 
 def _substitution(values: dict):
-    """``expr.xreplace(values)`` visiting each distinct subexpression once: ``xreplace`` walks
-    the tree, which grows exponentially with the depth of shared subexpressions (the composed
-    inverse kinematics)."""
+    """``expr.xreplace(values)`` visiting each distinct subexpression once (``xreplace`` walks
+    the tree, which grows exponentially with the depth of shared subexpressions: the composed
+    inverse kinematics), and without distributing a number over a sum (SymPy turns
+    ``0.68*(x + y)`` into ``0.68*x + 0.68*y``, which costs operations and common factors)."""
     done = dict(values)
 
     def substitute(expr):
+        with distribute(False):
+            return visit(expr)
+
+    def visit(expr):
         result = done.get(expr)
         if result is None:
             args = expr.args
             if args:
-                new = tuple(substitute(a) for a in args)
+                new = tuple(visit(a) for a in args)
                 result = expr.func(*new) if new != args else expr
             else:
                 result = expr

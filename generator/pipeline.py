@@ -57,13 +57,11 @@ def banner(description: Description, comment: str) -> str:
     return "\n".join(f"{comment} {line}" for line in text)
 
 
-#: A kernel specialised on the description's parameters is emitted when it needs at most this
-#: fraction of the operations of the general one (so that it is measurably faster).
-SPECIALISED_MAX_FRACTION = 0.9
-
-
 def worth_specialising(specialised, general) -> bool:
-    return specialised.operation_count <= SPECIALISED_MAX_FRACTION * general.operation_count
+    """A kernel specialised on the description's constants is emitted unless it needs more
+    operations than the general one: then it is never slower on a batch, and faster per call
+    from Python, where it checks and passes fewer inputs."""
+    return specialised.operation_count <= general.operation_count
 
 
 def generate(description: Description, progress: Progress | None = None) -> dict:

@@ -66,32 +66,47 @@ def test_specialised_kernels_equal_the_general_ones(robot, rng):
                 f"{robot.name} {name} {output['name']}: relative error {error:.2e}"
 
 
+def compiled_in(robot) -> dict:
+    """{model: the constants its specialised kernel compiled in}, from the kernels' layout."""
+    layout = json.loads(robot._kernels.KERNELS)
+    return {name[:-len("_nominal")]:
+            {a["name"] for a in layout[name[:-len("_nominal")]]["inputs"]}
+            - {a["name"] for a in layout[name]["inputs"]}
+            for name in layout if name.endswith("_nominal")}
+
+
 def test_changed_constants_use_the_general_kernels(rng):
     robot = Robot("kr16")
+    constants = compiled_in(robot)
     nominal = set(robot.specialised)
-    kinematic = {"fkine", "link_frames", "pose_rpy", "jacob0", "jacobe", "jacob_analytic",
-                 "jdot_qd", "ikine"} & nominal
+    assert nominal == set(constants)
+
+    def without(*changed):
+        return {model for model in nominal if not constants[model] & set(changed)}
+
     P = robot.parameters
     heavier = P.copy()
     heavier[2, :10] *= 1.3
     robot.parameters = heavier
-    assert set(robot.specialised) == kinematic  # the kinematics keep theirs
+    assert set(robot.specialised) == without("parameters")
+    assert {"fkine", "jacob0", "ikine", "regressor"} <= without("parameters")
     robot.parameters = P
     assert set(robot.specialised) == nominal
-    assert set(robot.with_payload(5.0, [0, 0, 0.1]).specialised) == kinematic
+    assert set(robot.with_payload(5.0, [0, 0, 0.1]).specialised) == without("parameters")
     assert set(robot.specialised) == nominal  # the copy changed, not the robot
     robot.tool = random_rigid(rng)
-    assert not {"fkine", "jacob0", "jacobe", "ikine", "accel"} & set(robot.specialised)
-    assert {"inertia", "coriolis", "gravload"} <= set(robot.specialised)
+    assert set(robot.specialised) == without("tool")
+    assert {"inertia", "coriolis", "gravload"} <= without("tool")
+    assert not {"fkine", "jacob0", "jacobe", "ikine", "accel"} & without("tool")
     robot.tool = np.eye(4)
     assert set(robot.specialised) == nominal
-    robot.base = random_rigid(rng)
-    assert not {"fkine", "link_frames", "gravload", "accel"} & set(robot.specialised)
+    robot.base = random_rigid(rng)  # moves gravity in frame 0 too
+    assert set(robot.specialised) == without("base", "gravity")
     robot.base = np.eye(4)
     assert set(robot.specialised) == nominal
     robot.gravity = [0, 0, -9.80665]
-    assert not {"gravload", "accel", "energy"} & set(robot.specialised)
-    assert {"inertia", "fkine"} <= set(robot.specialised)
+    assert set(robot.specialised) == without("gravity")
+    assert not {"gravload", "accel", "energy"} & without("gravity")
 
 
 def test_kinematics_and_ikine_follow_a_changed_tool(rng):

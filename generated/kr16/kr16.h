@@ -58,6 +58,12 @@ void kr16_coriolis_nominal(const double *restrict q, const double *restrict qd, 
 void kr16_coriolis_nominal_batch(size_t count, const double *restrict q, const double *restrict qd, double *restrict C);
 void kr16_gravload_nominal(const double *restrict q, double *restrict Q);
 void kr16_gravload_nominal_batch(size_t count, const double *restrict q, double *restrict Q);
+void kr16_friction_nominal(const double *restrict qd, double *restrict tau);
+void kr16_friction_nominal_batch(size_t count, const double *restrict qd, double *restrict tau);
+void kr16_rne_nominal(const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict f_ext, double *restrict tau);
+void kr16_rne_nominal_batch(size_t count, const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict f_ext, double *restrict tau);
+void kr16_regressor_nominal(const double *restrict q, const double *restrict qd, const double *restrict qdd, double *restrict Y);
+void kr16_regressor_nominal_batch(size_t count, const double *restrict q, const double *restrict qd, const double *restrict qdd, double *restrict Y);
 void kr16_energy_nominal(const double *restrict q, const double *restrict qd, double *restrict E);
 void kr16_energy_nominal_batch(size_t count, const double *restrict q, const double *restrict qd, double *restrict E);
 void kr16_ikine_nominal(const double *restrict T, const double *restrict q_ref, double *restrict solutions, double *restrict valid, double *restrict status);

@@ -58,6 +58,10 @@ void kr16_arc_hw_coriolis_nominal(const double *restrict q, const double *restri
 void kr16_arc_hw_coriolis_nominal_batch(size_t count, const double *restrict q, const double *restrict qd, double *restrict C);
 void kr16_arc_hw_gravload_nominal(const double *restrict q, double *restrict Q);
 void kr16_arc_hw_gravload_nominal_batch(size_t count, const double *restrict q, double *restrict Q);
+void kr16_arc_hw_friction_nominal(const double *restrict qd, double *restrict tau);
+void kr16_arc_hw_friction_nominal_batch(size_t count, const double *restrict qd, double *restrict tau);
+void kr16_arc_hw_regressor_nominal(const double *restrict q, const double *restrict qd, const double *restrict qdd, double *restrict Y);
+void kr16_arc_hw_regressor_nominal_batch(size_t count, const double *restrict q, const double *restrict qd, const double *restrict qdd, double *restrict Y);
 void kr16_arc_hw_energy_nominal(const double *restrict q, const double *restrict qd, double *restrict E);
 void kr16_arc_hw_energy_nominal_batch(size_t count, const double *restrict q, const double *restrict qd, double *restrict E);
 void kr16_arc_hw_ikine_nominal(const double *restrict T, const double *restrict q_ref, double *restrict solutions, double *restrict valid, double *restrict status);

@@ -15,7 +15,7 @@ cnp.import_array()
 #: What the generator knew about the robot: DH table, limits, speeds, parameters.
 METADATA = "{\"base\": [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]], \"convention\": \"modified\", \"description_sha256\": \"c98af84b635fa07376a727f9ed7a3a455d217c1da557deca230c9f007356201e\", \"gravity\": [0.0, 0.0, -9.81], \"joints\": [{\"a\": 0.0, \"alpha\": 0.0, \"d\": 0.675, \"max_accel\": 5.445427266222308, \"max_speed\": 2.722713633111154, \"name\": \"A1\", \"q_max\": 3.2288591161895095, \"q_min\": -3.2288591161895095, \"sign\": -1, \"theta\": 0.0, \"type\": \"revolute\"}, {\"a\": 0.26, \"alpha\": -1.5707963267948966, \"d\": 0.0, \"max_accel\": 5.445427266222308, \"max_speed\": 2.722713633111154, \"name\": \"A2\", \"q_max\": 0.6108652381980153, \"q_min\": -2.705260340591211, \"sign\": 1, \"theta\": 0.0, \"type\": \"revolute\"}, {\"a\": 0.68, \"alpha\": 0.0, \"d\": 0.0, \"max_accel\": 5.445427266222308, \"max_speed\": 2.722713633111154, \"name\": \"A3\", \"q_max\": 2.6878070480712677, \"q_min\": -2.2689280275926285, \"sign\": 1, \"theta\": 1.5707963267948966, \"type\": \"revolute\"}, {\"a\": 0.035, \"alpha\": 1.5707963267948966, \"d\": 0.67, \"max_accel\": 11.519173063162574, \"max_speed\": 5.759586531581287, \"name\": \"A4\", \"q_max\": 6.1086523819801535, \"q_min\": -6.1086523819801535, \"sign\": -1, \"theta\": 0.0, \"type\": \"revolute\"}, {\"a\": 0.0, \"alpha\": -1.5707963267948966, \"d\": 0.0, \"max_accel\": 11.519173063162574, \"max_speed\": 5.759586531581287, \"name\": \"A5\", \"q_max\": 2.2689280275926285, \"q_min\": -2.2689280275926285, \"sign\": 1, \"theta\": 0.0, \"type\": \"revolute\"}, {\"a\": 0.0, \"alpha\": 1.5707963267948966, \"d\": 0.0, \"max_accel\": 21.467549799530254, \"max_speed\": 10.733774899765127, \"name\": \"A6\", \"q_max\": 6.1086523819801535, \"q_min\": -6.1086523819801535, \"sign\": -1, \"theta\": 0.0, \"type\": \"revolute\"}], \"links\": [{\"Fc\": 23.1, \"Fv\": 5.929, \"Ia\": 7.1148, \"M\": 100.317, \"MX\": 8.27083, \"MY\": -0.771094, \"MZ\": -18.804, \"XX\": 8.34955, \"XY\": 0.0864844, \"XZ\": 0.184196, \"YY\": 10.0986, \"YZ\": -0.0525, \"ZZ\": 4.99031, \"gear_ratio\": 154.0}, {\"Fc\": 23.1, \"Fv\": 5.929, \"Ia\": 7.1148, \"M\": 30.49, \"MX\": 9.73115, \"MY\": -0.25, \"MZ\": -7.6225, \"XX\": 2.10514, \"XY\": 0.085, \"XZ\": 2.43279, \"YY\": 7.13659, \"YZ\": -0.0625, \"ZZ\": 5.36184, \"gear_ratio\": 154.0}, {\"Fc\": 23.1, \"Fv\": 5.929, \"Ia\": 7.1148, \"M\": 45.0276, \"MX\": 0.586733, \"MY\": 3.78583, \"MZ\": 0.555, \"XX\": 1.97265, \"XY\": -0.094052, \"XZ\": 0.0, \"YY\": 0.870043, \"YZ\": -0.1575, \"ZZ\": 1.50483, \"gear_ratio\": 154.0}, {\"Fc\": 4.55, \"Fv\": 0.99372, \"Ia\": 0.8281, \"M\": 12.5625, \"MX\": 0.0, \"MY\": -0.084, \"MZ\": -2.24574, \"XX\": 0.803595, \"XY\": 0.0, \"XZ\": 0.0, \"YY\": 0.795255, \"YZ\": 0.0, \"ZZ\": 0.0640006, \"gear_ratio\": 91.0}, {\"Fc\": 4.55, \"Fv\": 0.99372, \"Ia\": 0.8281, \"M\": 4.45713, \"MX\": 0.0, \"MY\": -0.264614, \"MZ\": 0.0, \"XX\": 0.0361169, \"XY\": 0.0, \"XZ\": 0.0, \"YY\": 0.0105222, \"YZ\": 0.0, \"ZZ\": 0.0364953, \"gear_ratio\": 91.0}, {\"Fc\": 2.45, \"Fv\": 0.28812, \"Ia\": 0.2401, \"M\": 1.45306, \"MX\": 0.0, \"MY\": 0.0, \"MZ\": 0.192398, \"XX\": 0.026444, \"XY\": 0.0, \"XZ\": 0.0, \"YY\": 0.026444, \"YZ\": 0.0, \"ZZ\": 0.00116921, \"gear_ratio\": 49.0}], \"name\": \"kr16_mdh\", \"sources\": {\"accelerations\": \"roboticsapi/kuka-kr-api software limits for the KR 16-2\", \"dynamics\": \"ESTIMATES, not KUKA data: KUKA publishes no link masses or inertias. Built from the geometry with simple solids scaled to a total mass of 235 kg; see docs/dynamic-parameters.md and tools/estimate_dynamics.py. Replace them with a payload, a parameter file or identification.\", \"geometry\": \"ROS-Industrial kuka_experimental, kuka_kr16_support/urdf/kr16_2_macro.xacro (joint origins and axes), cross-checked with roboticsapi/kuka-kr-api Kr16_2.java; the DH rows below reproduce that joint chain; the modified rows are checked against kr16.toml (tests/test_kr16_facts.py)\", \"limits\": \"kr16_2_macro.xacro (whose notes say they follow the KUKA data sheet)\", \"speeds\": \"kr16_2_macro.xacro (KUKA data sheet)\", \"tool\": \"frame 6 sits at the wrist point; the tool transform (0.158 m along z6) gives ROS-Industrial's tool0\"}, \"title\": \"KUKA KR 16-2 (modified DH)\", \"tool\": [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.158], [0.0, 0.0, 0.0, 1.0]]}"
 #: Argument layout of every kernel.
-KERNELS = "{\"accel\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"tau\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"qdd\", \"shape\": [6]}]}, \"accel_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"tau\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}], \"outputs\": [{\"name\": \"qdd\", \"shape\": [6]}]}, \"coriolis\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}], \"outputs\": [{\"name\": \"C\", \"shape\": [6, 6]}]}, \"coriolis_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}], \"outputs\": [{\"name\": \"C\", \"shape\": [6, 6]}]}, \"energy\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"E\", \"shape\": [2]}]}, \"energy_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}], \"outputs\": [{\"name\": \"E\", \"shape\": [2]}]}, \"fkine\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"T\", \"shape\": [4, 4]}]}, \"fkine_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"T\", \"shape\": [4, 4]}]}, \"friction\": {\"inputs\": [{\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}, \"gravload\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"Q\", \"shape\": [6]}]}, \"gravload_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"Q\", \"shape\": [6]}]}, \"ikine\": {\"inputs\": [{\"batched\": true, \"name\": \"T\", \"size\": 16}, {\"batched\": true, \"name\": \"q_ref\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"solutions\", \"shape\": [8, 6]}, {\"name\": \"valid\", \"shape\": [8]}, {\"name\": \"status\", \"shape\": [8]}]}, \"ikine_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"T\", \"size\": 16}, {\"batched\": true, \"name\": \"q_ref\", \"size\": 6}], \"outputs\": [{\"name\": \"solutions\", \"shape\": [8, 6]}, {\"name\": \"valid\", \"shape\": [8]}, {\"name\": \"status\", \"shape\": [8]}]}, \"inertia\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}], \"outputs\": [{\"name\": \"M\", \"shape\": [6, 6]}]}, \"inertia_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"M\", \"shape\": [6, 6]}]}, \"jacob0\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacob0_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacob_analytic\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacob_analytic_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacobe\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacobe_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jdot_qd\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"a\", \"shape\": [6]}]}, \"jdot_qd_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}], \"outputs\": [{\"name\": \"a\", \"shape\": [6]}]}, \"link_frames\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}], \"outputs\": [{\"name\": \"frames\", \"shape\": [6, 4, 4]}]}, \"link_frames_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"frames\", \"shape\": [6, 4, 4]}]}, \"pose_rpy\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"x\", \"shape\": [6]}]}, \"pose_rpy_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"x\", \"shape\": [6]}]}, \"regressor\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"Y\", \"shape\": [6, 78]}]}, \"rne\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}}"
+KERNELS = "{\"accel\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"tau\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"qdd\", \"shape\": [6]}]}, \"accel_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"tau\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}], \"outputs\": [{\"name\": \"qdd\", \"shape\": [6]}]}, \"coriolis\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}], \"outputs\": [{\"name\": \"C\", \"shape\": [6, 6]}]}, \"coriolis_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}], \"outputs\": [{\"name\": \"C\", \"shape\": [6, 6]}]}, \"energy\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"E\", \"shape\": [2]}]}, \"energy_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}], \"outputs\": [{\"name\": \"E\", \"shape\": [2]}]}, \"fkine\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"T\", \"shape\": [4, 4]}]}, \"fkine_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"T\", \"shape\": [4, 4]}]}, \"friction\": {\"inputs\": [{\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}, \"friction_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"qd\", \"size\": 6}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}, \"gravload\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"Q\", \"shape\": [6]}]}, \"gravload_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"Q\", \"shape\": [6]}]}, \"ikine\": {\"inputs\": [{\"batched\": true, \"name\": \"T\", \"size\": 16}, {\"batched\": true, \"name\": \"q_ref\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"solutions\", \"shape\": [8, 6]}, {\"name\": \"valid\", \"shape\": [8]}, {\"name\": \"status\", \"shape\": [8]}]}, \"ikine_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"T\", \"size\": 16}, {\"batched\": true, \"name\": \"q_ref\", \"size\": 6}], \"outputs\": [{\"name\": \"solutions\", \"shape\": [8, 6]}, {\"name\": \"valid\", \"shape\": [8]}, {\"name\": \"status\", \"shape\": [8]}]}, \"inertia\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}], \"outputs\": [{\"name\": \"M\", \"shape\": [6, 6]}]}, \"inertia_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"M\", \"shape\": [6, 6]}]}, \"jacob0\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacob0_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacob_analytic\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacob_analytic_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacobe\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacobe_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jdot_qd\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"a\", \"shape\": [6]}]}, \"jdot_qd_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}], \"outputs\": [{\"name\": \"a\", \"shape\": [6]}]}, \"link_frames\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}], \"outputs\": [{\"name\": \"frames\", \"shape\": [6, 4, 4]}]}, \"link_frames_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"frames\", \"shape\": [6, 4, 4]}]}, \"pose_rpy\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"x\", \"shape\": [6]}]}, \"pose_rpy_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"x\", \"shape\": [6]}]}, \"regressor\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"Y\", \"shape\": [6, 78]}]}, \"regressor_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}], \"outputs\": [{\"name\": \"Y\", \"shape\": [6, 78]}]}, \"rne\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}, \"rne_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}}"
 #: The single-state C kernels as function pointers, for C code written against this
 #: module (kr16_models._integrate); arguments in the order of KERNELS.
 CAPSULES = {
@@ -45,6 +45,9 @@ CAPSULES = {
     "inertia_nominal": PyCapsule_New(<void *> kr16_mdh_inertia_nominal, b"kr16_models.kernel", NULL),
     "coriolis_nominal": PyCapsule_New(<void *> kr16_mdh_coriolis_nominal, b"kr16_models.kernel", NULL),
     "gravload_nominal": PyCapsule_New(<void *> kr16_mdh_gravload_nominal, b"kr16_models.kernel", NULL),
+    "friction_nominal": PyCapsule_New(<void *> kr16_mdh_friction_nominal, b"kr16_models.kernel", NULL),
+    "rne_nominal": PyCapsule_New(<void *> kr16_mdh_rne_nominal, b"kr16_models.kernel", NULL),
+    "regressor_nominal": PyCapsule_New(<void *> kr16_mdh_regressor_nominal, b"kr16_models.kernel", NULL),
     "energy_nominal": PyCapsule_New(<void *> kr16_mdh_energy_nominal, b"kr16_models.kernel", NULL),
     "ikine_nominal": PyCapsule_New(<void *> kr16_mdh_ikine_nominal, b"kr16_models.kernel", NULL),
     "accel_nominal": PyCapsule_New(<void *> kr16_mdh_accel_nominal, b"kr16_models.kernel", NULL),
@@ -907,6 +910,109 @@ def gravload_nominal(q):
         with nogil:
             kr16_mdh_gravload_nominal_batch(count, q_data, Q_data)
     return Q_array
+
+
+def friction_nominal(qd):
+    """Friction torques Fc sign(qd) + Fv qd.
+    Specialised on the description's parameters (compiled in).
+
+    Parameters (float64; lists and other dtypes are converted)
+    ----------
+    qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
+
+    Returns
+    -------
+    tau : (6) for one state, (N, 6) for a batch; friction torques
+    """
+    cdef Py_ssize_t count, other
+    cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &count)
+    cdef cnp.npy_intp tau_shape[2]
+    tau_shape[:] = [0, 6]
+    cdef cnp.ndarray tau_array = empty_output(count, 1, tau_shape)
+    cdef double *qd_data = data(qd_array)
+    cdef double *tau_data = data(tau_array)
+    if count < 0:
+        kr16_mdh_friction_nominal(qd_data, tau_data)
+    elif count > 0:
+        with nogil:
+            kr16_mdh_friction_nominal_batch(count, qd_data, tau_data)
+    return tau_array
+
+
+def rne_nominal(q, qd, qdd, f_ext):
+    """Inverse dynamics by recursive Newton-Euler:
+    tau = M(q) qdd + C(q, qd) qd + Q(q) + Fc sign(qd) + Fv qd - J(q)^T f_ext.
+    Specialised on the description's parameters, gravity, base, tool (compiled in).
+
+    Parameters (float64; lists and other dtypes are converted)
+    ----------
+    q : (6,) or (N, 6), joint positions (rad or m)
+    qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
+    qdd : (6,) or (N, 6), joint accelerations (rad/s^2 or m/s^2)
+    f_ext : (6,) or (N, 6), wrench on the tool by the environment: force (N), moment about the tool point (N m), world frame
+
+    Returns
+    -------
+    tau : (6) for one state, (N, 6) for a batch; joint torques
+    """
+    cdef Py_ssize_t count, other
+    cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+    cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
+    same_count(other, count, "qd", "q")
+    cdef cnp.ndarray qdd_array = as_states(qdd, 6, "qdd", &other)
+    same_count(other, count, "qdd", "q")
+    cdef cnp.ndarray f_ext_array = as_states(f_ext, 6, "f_ext", &other)
+    same_count(other, count, "f_ext", "q")
+    cdef cnp.npy_intp tau_shape[2]
+    tau_shape[:] = [0, 6]
+    cdef cnp.ndarray tau_array = empty_output(count, 1, tau_shape)
+    cdef double *q_data = data(q_array)
+    cdef double *qd_data = data(qd_array)
+    cdef double *qdd_data = data(qdd_array)
+    cdef double *f_ext_data = data(f_ext_array)
+    cdef double *tau_data = data(tau_array)
+    if count < 0:
+        kr16_mdh_rne_nominal(q_data, qd_data, qdd_data, f_ext_data, tau_data)
+    elif count > 0:
+        with nogil:
+            kr16_mdh_rne_nominal_batch(count, q_data, qd_data, qdd_data, f_ext_data, tau_data)
+    return tau_array
+
+
+def regressor_nominal(q, qd, qdd):
+    """Regressor Y(q, qd, qdd): tau = Y pi, linear in the parameters
+    (no external wrench).
+    Specialised on the description's gravity (compiled in).
+
+    Parameters (float64; lists and other dtypes are converted)
+    ----------
+    q : (6,) or (N, 6), joint positions (rad or m)
+    qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
+    qdd : (6,) or (N, 6), joint accelerations (rad/s^2 or m/s^2)
+
+    Returns
+    -------
+    Y : (6, 78) for one state, (N, 6, 78) for a batch; regressor
+    """
+    cdef Py_ssize_t count, other
+    cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+    cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
+    same_count(other, count, "qd", "q")
+    cdef cnp.ndarray qdd_array = as_states(qdd, 6, "qdd", &other)
+    same_count(other, count, "qdd", "q")
+    cdef cnp.npy_intp Y_shape[3]
+    Y_shape[:] = [0, 6, 78]
+    cdef cnp.ndarray Y_array = empty_output(count, 2, Y_shape)
+    cdef double *q_data = data(q_array)
+    cdef double *qd_data = data(qd_array)
+    cdef double *qdd_data = data(qdd_array)
+    cdef double *Y_data = data(Y_array)
+    if count < 0:
+        kr16_mdh_regressor_nominal(q_data, qd_data, qdd_data, Y_data)
+    elif count > 0:
+        with nogil:
+            kr16_mdh_regressor_nominal_batch(count, q_data, qd_data, qdd_data, Y_data)
+    return Y_array
 
 
 def energy_nominal(q, qd):

@@ -12,7 +12,7 @@
  *
  *   in  q[6] (6, row-major, per state): joint positions (rad or m)
  *   out J[36] (6x6, row-major, per state): jacobian
- * Operations after CSE: 292.
+ * Operations after CSE: 293.
  */
 static inline void kr16_mdh_jacob_analytic_nominal_one(const double *restrict q, double *restrict J)
 {
@@ -105,8 +105,8 @@ static inline void kr16_mdh_jacob_analytic_nominal_one(const double *restrict q,
     const double t68 = t46*t66;
     const double t69 = c1*t67 - s1*t68;
     const double t70 = c23*s1;
-    const double t71 = c23*c4*c5*c6 - s23*t47 - s6*t39;
-    const double t72 = t52*t71 + t54*t71;
+    const double t71 = -c4*c6*t4 + s23*t47 + s6*t39;
+    const double t72 = -t52*t71 - t54*t71;
     J[0] = 0.158*c4*s1*s23*s5 + 0.035*s1*s23 - s1*t0 - s1*t1 - 0.26*s1 - 0.158*t3 - 0.158*t5;
     J[1] = -c1*t6 - t14;
     J[2] = -t14;
@@ -140,9 +140,9 @@ static inline void kr16_mdh_jacob_analytic_nominal_one(const double *restrict q,
     J[30] = -1.0;
     J[31] = t72;
     J[32] = t72;
-    J[33] = s23 + t51*t70*t71 - t57*t71;
-    J[34] = -t39 + t59*t71 + t61*t71;
-    J[35] = c4*t12 + t63*t71 + t65*t71 + t9;
+    J[33] = s23 - t51*t70*t71 + t57*t71;
+    J[34] = -t39 - t59*t71 - t61*t71;
+    J[35] = c4*t12 - t63*t71 - t65*t71 + t9;
 }
 
 void kr16_mdh_jacob_analytic_nominal(const double *restrict q, double *restrict J)

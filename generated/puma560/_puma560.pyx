@@ -15,7 +15,7 @@ cnp.import_array()
 #: What the generator knew about the robot: DH table, limits, speeds, parameters.
 METADATA = "{\"base\": [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]], \"convention\": \"standard\", \"description_sha256\": \"44946025e14783f1957d8915fef69104eadb9049758956c0d53758b6cf3437c7\", \"gravity\": [0.0, 0.0, -9.81], \"joints\": [{\"a\": 0.0, \"alpha\": 1.5707963267948966, \"d\": 0.67183, \"max_accel\": 6.283185307179586, \"max_speed\": 3.141592653589793, \"name\": \"q1\", \"q_max\": 2.792526803190927, \"q_min\": -2.792526803190927, \"sign\": 1, \"theta\": 0.0, \"type\": \"revolute\"}, {\"a\": 0.4318, \"alpha\": 0.0, \"d\": 0.0, \"max_accel\": 6.283185307179586, \"max_speed\": 3.141592653589793, \"name\": \"q2\", \"q_max\": 3.9269908169872414, \"q_min\": -0.7853981633974483, \"sign\": 1, \"theta\": 0.0, \"type\": \"revolute\"}, {\"a\": 0.0203, \"alpha\": -1.5707963267948966, \"d\": 0.15005, \"max_accel\": 6.283185307179586, \"max_speed\": 3.141592653589793, \"name\": \"q3\", \"q_max\": 0.7853981633974483, \"q_min\": -3.9269908169872414, \"sign\": 1, \"theta\": 0.0, \"type\": \"revolute\"}, {\"a\": 0.0, \"alpha\": 1.5707963267948966, \"d\": 0.4318, \"max_accel\": 6.283185307179586, \"max_speed\": 3.141592653589793, \"name\": \"q4\", \"q_max\": 2.9670597283903604, \"q_min\": -1.9198621771937625, \"sign\": 1, \"theta\": 0.0, \"type\": \"revolute\"}, {\"a\": 0.0, \"alpha\": -1.5707963267948966, \"d\": 0.0, \"max_accel\": 6.283185307179586, \"max_speed\": 3.141592653589793, \"name\": \"q5\", \"q_max\": 1.7453292519943295, \"q_min\": -1.7453292519943295, \"sign\": 1, \"theta\": 0.0, \"type\": \"revolute\"}, {\"a\": 0.0, \"alpha\": 0.0, \"d\": 0.0, \"max_accel\": 6.283185307179586, \"max_speed\": 3.141592653589793, \"name\": \"q6\", \"q_max\": 4.642575810304916, \"q_min\": -4.642575810304916, \"sign\": 1, \"theta\": 0.0, \"type\": \"revolute\"}], \"links\": [{\"Fc\": 25.9836, \"Fv\": 5.80182, \"Ia\": 0.78403, \"M\": 1.0, \"MX\": 0.0, \"MY\": 0.0, \"MZ\": 0.0, \"XX\": 0.35, \"XY\": 0.0, \"XZ\": 0.0, \"YY\": 0.35, \"YZ\": 0.0, \"ZZ\": 0.35, \"gear_ratio\": 62.6111}, {\"Fc\": 10.6198, \"Fv\": 9.49687, \"Ia\": 2.32481, \"M\": 17.4, \"MX\": -6.33012, \"MY\": 0.1044, \"MZ\": 3.9585, \"XX\": 1.02619, \"XY\": 0.0379807, \"XZ\": 1.4401, \"YY\": 3.72246, \"YZ\": -0.023751, \"ZZ\": 2.84252, \"gear_ratio\": 107.815}, {\"Fc\": 6.3642, \"Fv\": 3.98043, \"Ia\": 0.576873, \"M\": 4.8, \"MX\": -0.09744, \"MY\": -0.06768, \"MZ\": 0.336, \"XX\": 0.0954743, \"XY\": -0.0013739, \"XZ\": 0.0068208, \"YY\": 0.111498, \"YZ\": 0.0047376, \"ZZ\": 0.0204323, \"gear_ratio\": 53.7063}, {\"Fc\": 1.06831, \"Fv\": 0.411645, \"Ia\": 0.190791, \"M\": 0.82, \"MX\": 0.0, \"MY\": 0.01558, \"MZ\": 0.0, \"XX\": 0.00209602, \"XY\": 0.0, \"XZ\": 0.0, \"YY\": 0.0013, \"YZ\": 0.0, \"ZZ\": 0.00209602, \"gear_ratio\": 76.0364}, {\"Fc\": 0.854445, \"Fv\": 0.427283, \"Ia\": 0.170706, \"M\": 0.34, \"MX\": 0.0, \"MY\": 0.0, \"MZ\": 0.0, \"XX\": 0.0003, \"XY\": 0.0, \"XZ\": 0.0, \"YY\": 0.0004, \"YZ\": 0.0, \"ZZ\": 0.0003, \"gear_ratio\": 71.923}, {\"Fc\": 0.55444, \"Fv\": 0.215823, \"Ia\": 0.194065, \"M\": 0.09, \"MX\": 0.0, \"MY\": 0.0, \"MZ\": 0.00288, \"XX\": 0.00024216, \"XY\": 0.0, \"XZ\": 0.0, \"YY\": 0.00024216, \"YZ\": 0.0, \"ZZ\": 4e-05, \"gear_ratio\": 76.686}], \"name\": \"puma560\", \"sources\": {\"accelerations\": \"PLACEHOLDERS: Corke gives no acceleration limits; 360 deg/s^2 on every joint, for kinematic checks only\", \"dynamics\": \"Corke's parameters from Puma560.py (m, r, I about the COM in [Ixx Iyy Izz Ixy Iyz Ixz] order, Jm, G, B, Tc = [Tc+ Tc-], motor-referred) converted by tools/estimate_dynamics.py --puma: MX..MZ = m r; XX..ZZ = I + m (|r|^2 E - r r^T); Ia = Jm G^2; gear_ratio = |G|; Fv = B G^2; SIMPLIFICATION: Fc = |G| (|Tc+| + |Tc-|) / 2, the toolbox's asymmetric Coulomb friction made symmetric. Corke's set is not physically consistent (link1: m = 0 with I = diag(0, 0.35, 0); link3: Iyy > Ixx + Izz), so two COMPLETIONS that change no joint torque are applied: link1 Ixx = Izz = 0.35 and m = 1 kg at its origin, which is fixed in space (only Iyy, about the joint-1 axis, enters the dynamics); 0.005 kg m^2 moved from link2 (Ixx, Iyy) to link3 (Ixx, Izz), a massless tensor symmetric about the joint-3 axis, whose kinetic energy is the same on either link. The toolbox's rne, inertia, coriolis and gravload are reproduced exactly; `--puma --raw` gives the verbatim conversion. The toolbox's rne includes Ia and friction; its gravload and coriolis include neither.\", \"geometry\": \"roboticstoolbox-python 1.5.0 (PyPI), roboticstoolbox/models/DH/Puma560.py, which cites Corke and Armstrong-Helouvry, \\\"A search for consensus among model parameters reported for the PUMA 560 robot\\\", ICRA 1994. d1 = 26.45 inch = 0.67183 m is the pedestal (mounting surface to shoulder axis) that the Python model includes and the MATLAB mdl_puma560 does not; no joint offsets, no flipped joints.\", \"limits\": \"Puma560.py qlim (Wang and Chen, IEEE Trans. RA 7(4) 1991), as released in 1.5.0; some development versions of the file carried other limits for q2..q4 (-110..110, -135..135, -266..266 deg)\", \"speeds\": \"PLACEHOLDERS: Corke gives no speed limits; 180 deg/s on every joint, for kinematic checks only\", \"tool\": \"none: frame 6 is the toolbox's end-effector frame\"}, \"title\": \"Unimation PUMA 560 (Corke)\", \"tool\": [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]]}"
 #: Argument layout of every kernel.
-KERNELS = "{\"accel\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"tau\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"qdd\", \"shape\": [6]}]}, \"accel_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"tau\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}], \"outputs\": [{\"name\": \"qdd\", \"shape\": [6]}]}, \"coriolis\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}], \"outputs\": [{\"name\": \"C\", \"shape\": [6, 6]}]}, \"coriolis_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}], \"outputs\": [{\"name\": \"C\", \"shape\": [6, 6]}]}, \"energy\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"E\", \"shape\": [2]}]}, \"energy_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}], \"outputs\": [{\"name\": \"E\", \"shape\": [2]}]}, \"fkine\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"T\", \"shape\": [4, 4]}]}, \"fkine_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"T\", \"shape\": [4, 4]}]}, \"friction\": {\"inputs\": [{\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}, \"gravload\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"Q\", \"shape\": [6]}]}, \"gravload_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"Q\", \"shape\": [6]}]}, \"ikine\": {\"inputs\": [{\"batched\": true, \"name\": \"T\", \"size\": 16}, {\"batched\": true, \"name\": \"q_ref\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"solutions\", \"shape\": [8, 6]}, {\"name\": \"valid\", \"shape\": [8]}, {\"name\": \"status\", \"shape\": [8]}]}, \"ikine_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"T\", \"size\": 16}, {\"batched\": true, \"name\": \"q_ref\", \"size\": 6}], \"outputs\": [{\"name\": \"solutions\", \"shape\": [8, 6]}, {\"name\": \"valid\", \"shape\": [8]}, {\"name\": \"status\", \"shape\": [8]}]}, \"inertia\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}], \"outputs\": [{\"name\": \"M\", \"shape\": [6, 6]}]}, \"inertia_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"M\", \"shape\": [6, 6]}]}, \"jacob0\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacob0_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacob_analytic\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacob_analytic_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacobe\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacobe_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jdot_qd\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"a\", \"shape\": [6]}]}, \"jdot_qd_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}], \"outputs\": [{\"name\": \"a\", \"shape\": [6]}]}, \"link_frames\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}], \"outputs\": [{\"name\": \"frames\", \"shape\": [6, 4, 4]}]}, \"link_frames_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"frames\", \"shape\": [6, 4, 4]}]}, \"pose_rpy\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"x\", \"shape\": [6]}]}, \"pose_rpy_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"x\", \"shape\": [6]}]}, \"regressor\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"Y\", \"shape\": [6, 78]}]}, \"rne\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}}"
+KERNELS = "{\"accel\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"tau\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"qdd\", \"shape\": [6]}]}, \"accel_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"tau\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}], \"outputs\": [{\"name\": \"qdd\", \"shape\": [6]}]}, \"coriolis\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}], \"outputs\": [{\"name\": \"C\", \"shape\": [6, 6]}]}, \"coriolis_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}], \"outputs\": [{\"name\": \"C\", \"shape\": [6, 6]}]}, \"energy\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"E\", \"shape\": [2]}]}, \"energy_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}], \"outputs\": [{\"name\": \"E\", \"shape\": [2]}]}, \"fkine\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"T\", \"shape\": [4, 4]}]}, \"fkine_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"T\", \"shape\": [4, 4]}]}, \"friction\": {\"inputs\": [{\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}, \"friction_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"qd\", \"size\": 6}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}, \"gravload\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"Q\", \"shape\": [6]}]}, \"gravload_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"Q\", \"shape\": [6]}]}, \"ikine\": {\"inputs\": [{\"batched\": true, \"name\": \"T\", \"size\": 16}, {\"batched\": true, \"name\": \"q_ref\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"solutions\", \"shape\": [8, 6]}, {\"name\": \"valid\", \"shape\": [8]}, {\"name\": \"status\", \"shape\": [8]}]}, \"ikine_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"T\", \"size\": 16}, {\"batched\": true, \"name\": \"q_ref\", \"size\": 6}], \"outputs\": [{\"name\": \"solutions\", \"shape\": [8, 6]}, {\"name\": \"valid\", \"shape\": [8]}, {\"name\": \"status\", \"shape\": [8]}]}, \"inertia\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}], \"outputs\": [{\"name\": \"M\", \"shape\": [6, 6]}]}, \"inertia_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"M\", \"shape\": [6, 6]}]}, \"jacob0\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacob0_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacob_analytic\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacob_analytic_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacobe\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacobe_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jdot_qd\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"a\", \"shape\": [6]}]}, \"jdot_qd_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}], \"outputs\": [{\"name\": \"a\", \"shape\": [6]}]}, \"link_frames\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}], \"outputs\": [{\"name\": \"frames\", \"shape\": [6, 4, 4]}]}, \"link_frames_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"frames\", \"shape\": [6, 4, 4]}]}, \"pose_rpy\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"x\", \"shape\": [6]}]}, \"pose_rpy_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"x\", \"shape\": [6]}]}, \"regressor\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"Y\", \"shape\": [6, 78]}]}, \"regressor_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}], \"outputs\": [{\"name\": \"Y\", \"shape\": [6, 78]}]}, \"rne\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}, \"rne_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}}"
 #: The single-state C kernels as function pointers, for C code written against this
 #: module (kr16_models._integrate); arguments in the order of KERNELS.
 CAPSULES = {
@@ -45,6 +45,9 @@ CAPSULES = {
     "inertia_nominal": PyCapsule_New(<void *> puma560_inertia_nominal, b"kr16_models.kernel", NULL),
     "coriolis_nominal": PyCapsule_New(<void *> puma560_coriolis_nominal, b"kr16_models.kernel", NULL),
     "gravload_nominal": PyCapsule_New(<void *> puma560_gravload_nominal, b"kr16_models.kernel", NULL),
+    "friction_nominal": PyCapsule_New(<void *> puma560_friction_nominal, b"kr16_models.kernel", NULL),
+    "rne_nominal": PyCapsule_New(<void *> puma560_rne_nominal, b"kr16_models.kernel", NULL),
+    "regressor_nominal": PyCapsule_New(<void *> puma560_regressor_nominal, b"kr16_models.kernel", NULL),
     "energy_nominal": PyCapsule_New(<void *> puma560_energy_nominal, b"kr16_models.kernel", NULL),
     "ikine_nominal": PyCapsule_New(<void *> puma560_ikine_nominal, b"kr16_models.kernel", NULL),
     "accel_nominal": PyCapsule_New(<void *> puma560_accel_nominal, b"kr16_models.kernel", NULL),
@@ -907,6 +910,109 @@ def gravload_nominal(q):
         with nogil:
             puma560_gravload_nominal_batch(count, q_data, Q_data)
     return Q_array
+
+
+def friction_nominal(qd):
+    """Friction torques Fc sign(qd) + Fv qd.
+    Specialised on the description's parameters (compiled in).
+
+    Parameters (float64; lists and other dtypes are converted)
+    ----------
+    qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
+
+    Returns
+    -------
+    tau : (6) for one state, (N, 6) for a batch; friction torques
+    """
+    cdef Py_ssize_t count, other
+    cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &count)
+    cdef cnp.npy_intp tau_shape[2]
+    tau_shape[:] = [0, 6]
+    cdef cnp.ndarray tau_array = empty_output(count, 1, tau_shape)
+    cdef double *qd_data = data(qd_array)
+    cdef double *tau_data = data(tau_array)
+    if count < 0:
+        puma560_friction_nominal(qd_data, tau_data)
+    elif count > 0:
+        with nogil:
+            puma560_friction_nominal_batch(count, qd_data, tau_data)
+    return tau_array
+
+
+def rne_nominal(q, qd, qdd, f_ext):
+    """Inverse dynamics by recursive Newton-Euler:
+    tau = M(q) qdd + C(q, qd) qd + Q(q) + Fc sign(qd) + Fv qd - J(q)^T f_ext.
+    Specialised on the description's parameters, gravity, base, tool (compiled in).
+
+    Parameters (float64; lists and other dtypes are converted)
+    ----------
+    q : (6,) or (N, 6), joint positions (rad or m)
+    qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
+    qdd : (6,) or (N, 6), joint accelerations (rad/s^2 or m/s^2)
+    f_ext : (6,) or (N, 6), wrench on the tool by the environment: force (N), moment about the tool point (N m), world frame
+
+    Returns
+    -------
+    tau : (6) for one state, (N, 6) for a batch; joint torques
+    """
+    cdef Py_ssize_t count, other
+    cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+    cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
+    same_count(other, count, "qd", "q")
+    cdef cnp.ndarray qdd_array = as_states(qdd, 6, "qdd", &other)
+    same_count(other, count, "qdd", "q")
+    cdef cnp.ndarray f_ext_array = as_states(f_ext, 6, "f_ext", &other)
+    same_count(other, count, "f_ext", "q")
+    cdef cnp.npy_intp tau_shape[2]
+    tau_shape[:] = [0, 6]
+    cdef cnp.ndarray tau_array = empty_output(count, 1, tau_shape)
+    cdef double *q_data = data(q_array)
+    cdef double *qd_data = data(qd_array)
+    cdef double *qdd_data = data(qdd_array)
+    cdef double *f_ext_data = data(f_ext_array)
+    cdef double *tau_data = data(tau_array)
+    if count < 0:
+        puma560_rne_nominal(q_data, qd_data, qdd_data, f_ext_data, tau_data)
+    elif count > 0:
+        with nogil:
+            puma560_rne_nominal_batch(count, q_data, qd_data, qdd_data, f_ext_data, tau_data)
+    return tau_array
+
+
+def regressor_nominal(q, qd, qdd):
+    """Regressor Y(q, qd, qdd): tau = Y pi, linear in the parameters
+    (no external wrench).
+    Specialised on the description's gravity (compiled in).
+
+    Parameters (float64; lists and other dtypes are converted)
+    ----------
+    q : (6,) or (N, 6), joint positions (rad or m)
+    qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
+    qdd : (6,) or (N, 6), joint accelerations (rad/s^2 or m/s^2)
+
+    Returns
+    -------
+    Y : (6, 78) for one state, (N, 6, 78) for a batch; regressor
+    """
+    cdef Py_ssize_t count, other
+    cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+    cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
+    same_count(other, count, "qd", "q")
+    cdef cnp.ndarray qdd_array = as_states(qdd, 6, "qdd", &other)
+    same_count(other, count, "qdd", "q")
+    cdef cnp.npy_intp Y_shape[3]
+    Y_shape[:] = [0, 6, 78]
+    cdef cnp.ndarray Y_array = empty_output(count, 2, Y_shape)
+    cdef double *q_data = data(q_array)
+    cdef double *qd_data = data(qd_array)
+    cdef double *qdd_data = data(qdd_array)
+    cdef double *Y_data = data(Y_array)
+    if count < 0:
+        puma560_regressor_nominal(q_data, qd_data, qdd_data, Y_data)
+    elif count > 0:
+        with nogil:
+            puma560_regressor_nominal_batch(count, q_data, qd_data, qdd_data, Y_data)
+    return Y_array
 
 
 def energy_nominal(q, qd):

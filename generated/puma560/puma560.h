@@ -58,6 +58,12 @@ void puma560_coriolis_nominal(const double *restrict q, const double *restrict q
 void puma560_coriolis_nominal_batch(size_t count, const double *restrict q, const double *restrict qd, double *restrict C);
 void puma560_gravload_nominal(const double *restrict q, double *restrict Q);
 void puma560_gravload_nominal_batch(size_t count, const double *restrict q, double *restrict Q);
+void puma560_friction_nominal(const double *restrict qd, double *restrict tau);
+void puma560_friction_nominal_batch(size_t count, const double *restrict qd, double *restrict tau);
+void puma560_rne_nominal(const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict f_ext, double *restrict tau);
+void puma560_rne_nominal_batch(size_t count, const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict f_ext, double *restrict tau);
+void puma560_regressor_nominal(const double *restrict q, const double *restrict qd, const double *restrict qdd, double *restrict Y);
+void puma560_regressor_nominal_batch(size_t count, const double *restrict q, const double *restrict qd, const double *restrict qdd, double *restrict Y);
 void puma560_energy_nominal(const double *restrict q, const double *restrict qd, double *restrict E);
 void puma560_energy_nominal_batch(size_t count, const double *restrict q, const double *restrict qd, double *restrict E);
 void puma560_ikine_nominal(const double *restrict T, const double *restrict q_ref, double *restrict solutions, double *restrict valid, double *restrict status);
