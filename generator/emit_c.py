@@ -148,7 +148,9 @@ class ForwardDynamics:
             name, "Forward dynamics: qdd = M(q)^-1 (tau - C(q, qd) qd - Q(q) - friction + "
             "J^T f_ext),\nby a Cholesky solve of M(q) qdd = tau - rne(q, qd, 0, f_ext)." +
             "".join("\n" + line for line in rne.doc.splitlines() if line.startswith("Specialised")),
-            inputs, outputs)
+            inputs, outputs,
+            nan_error="accel: M(q) is not positive definite at this state; check the dynamic "
+                      "parameters")
 
     @property
     def operation_count(self) -> int:

@@ -37,7 +37,12 @@ def _wrapper(robot: str, code) -> list:
     shared = [a for a in kernel.inputs if not a.batched]
     first = states[0].name
     doc = kernel.doc.strip().splitlines()
-    lines = [f"def {kernel.name}({', '.join(a.name for a in kernel.inputs)}):", f'    """{doc[0]}']
+    # Optional inputs at the end of the list may be left out.
+    trailing = len(kernel.inputs)
+    while trailing and kernel.inputs[trailing - 1].optional:
+        trailing -= 1
+    parameters = [a.name if i < trailing else f"{a.name}=None" for i, a in enumerate(kernel.inputs)]
+    lines = [f"def {kernel.name}({', '.join(parameters)}):", f'    """{doc[0]}']
     lines += [f"    {line}".rstrip() for line in doc[1:]]
     lines += ["", "    Parameters (float64; lists and other dtypes are converted)", "    ----------"]
     for a in kernel.inputs:
@@ -51,9 +56,18 @@ def _wrapper(robot: str, code) -> list:
     lines.append("    cdef Py_ssize_t count, other")
     for a in states:
         target = "count" if a.name == first else "other"
-        lines.append(f'    cdef cnp.ndarray {a.name}_array = as_states({a.name}, {a.size}, "{a.name}", &{target})')
+        check = [f'{a.name}_array = as_states({a.name}, {a.size}, "{a.name}", &{target})']
         if a.name != first:
-            lines.append(f'    same_count(other, count, "{a.name}", "{first}")')
+            check.append(f'same_count(other, count, "{a.name}", "{first}")')
+        if a.optional and a.name != first:
+            lines.append(f"    cdef cnp.ndarray {a.name}_array")
+            lines.append(f"    if {a.name} is None:")
+            lines.append(f"        {a.name}_array = zero_states(count, {a.size})")
+            lines.append("    else:")
+            lines += [f"        {line}" for line in check]
+        else:
+            lines.append(f"    cdef cnp.ndarray {check[0]}")
+            lines += [f"    {line}" for line in check[1:]]
     for a in shared:
         lines.append(f'    cdef cnp.ndarray {a.name}_array = as_shared({a.name}, {a.size}, "{a.name}")')
     for a in kernel.outputs:
@@ -66,6 +80,10 @@ def _wrapper(robot: str, code) -> list:
     call = ", ".join(f"{a.name}_data" for a in kernel.inputs + kernel.outputs)
     lines.append("    if count < 0:")
     lines.append(f"        {c_name(robot, kernel.name)}({call})")
+    if kernel.nan_error:
+        out = kernel.outputs[0].name
+        lines.append(f"        if {out}_data[0] != {out}_data[0]:")
+        lines.append(f"            raise ValueError({kernel.nan_error!r})")
     lines.append("    elif count > 0:")
     lines.append("        with nogil:")
     lines.append(f"            {c_name(robot, kernel.name)}_batch(count, {call})")
@@ -82,7 +100,8 @@ def pyx(robot: str, codes, metadata: dict, banner: str) -> tuple:
     lines = [_DIRECTIVES, banner,
              f'"""Compiled kernels of the {metadata["title"]} (generated; see METADATA)."""', "",
              "cimport numpy as cnp", "from cpython.pycapsule cimport PyCapsule_New", "",
-             "from kr16_models._checks cimport as_shared, as_states, data, empty_output, same_count",
+             "from kr16_models._checks cimport as_shared, as_states, data, empty_output, same_count, "
+             "zero_states",
              f"from _{robot}_kernels cimport *", "", "cnp.import_array()", "",
              "#: What the generator knew about the robot: DH table, limits, speeds, parameters.",
              f"METADATA = {json.dumps(json.dumps(metadata, sort_keys=True))}",

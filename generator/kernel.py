@@ -24,7 +24,8 @@ class Argument:
     ``entries`` lists, index by index, the symbol read from (inputs) or the expression written
     to (outputs) that index; input entries that are not symbols (the constant last row of a
     transform) are never read. ``shape`` is the per-state shape the Python API returns;
-    ``batched`` says whether the array has one copy per state in a batch.
+    ``batched`` says whether the array has one copy per state in a batch; an ``optional``
+    input may be given as None, which stands for zeros.
     """
 
     name: str
@@ -32,6 +33,7 @@ class Argument:
     shape: tuple
     batched: bool
     doc: str
+    optional: bool = False
 
     @property
     def size(self) -> int:
@@ -40,10 +42,14 @@ class Argument:
 
 @dataclass(frozen=True)
 class Kernel:
+    """A model to emit. ``nan_error``, if set, is the ValueError a single-state call raises when
+    the kernel returns NaN (a batch keeps the NaN rows)."""
+
     name: str
     doc: str
     inputs: tuple
     outputs: tuple
+    nan_error: str = ""
 
 
 @dataclass(frozen=True)

@@ -121,7 +121,7 @@ class Models:
     def _f_ext(self):
         return Argument("f_ext", self.dynamics.f_ext, (6,), True,
                         "wrench on the tool by the environment: force (N), moment about the "
-                        "tool point (N m), world frame")
+                        "tool point (N m), world frame; None for none", optional=True)
 
     def dynamic_kernels(self) -> list:
         n = self.description.n

@@ -6,6 +6,7 @@ cdef cnp.ndarray as_matrices(object value, Py_ssize_t rows, Py_ssize_t cols, str
                              str what, Py_ssize_t *count)
 cdef cnp.ndarray as_shared(object value, Py_ssize_t size, str name)
 cdef int same_count(Py_ssize_t count, Py_ssize_t expected, str name, str first) except -1
+cdef cnp.ndarray zero_states(Py_ssize_t count, Py_ssize_t width)
 cdef cnp.ndarray empty_output(Py_ssize_t count, int nd, cnp.npy_intp *shape)
 
 cdef inline double *data(cnp.ndarray array) noexcept:

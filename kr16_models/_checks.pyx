@@ -99,6 +99,16 @@ cdef int same_count(Py_ssize_t count, Py_ssize_t expected, str name, str first) 
     return 0
 
 
+cdef cnp.ndarray zero_states(Py_ssize_t count, Py_ssize_t width):
+    """Zeros for an optional per-state input left out: (width,) for one state (count < 0),
+    (count, width) for a batch."""
+    cdef cnp.npy_intp shape[2]
+    shape[0], shape[1] = count, width
+    if count < 0:
+        return cnp.PyArray_ZEROS(1, shape + 1, cnp.NPY_DOUBLE, 0)
+    return cnp.PyArray_ZEROS(2, shape, cnp.NPY_DOUBLE, 0)
+
+
 cdef cnp.ndarray empty_output(Py_ssize_t count, int nd, cnp.npy_intp *shape):
     """An uninitialised float64 array of ``shape`` (one state, count < 0) or (count,) + shape.
 

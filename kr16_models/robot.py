@@ -86,18 +86,31 @@ class Robot:
             for name in sorted(layout) if name.endswith("_nominal")}
         self._select_kernels()
 
+    #: The methods that are a call of one kernel with the robot's constants.
+    _KERNEL_METHODS = ("fkine", "link_frames", "pose_rpy", "jacob0", "jacobe", "jacob_analytic",
+                       "jdot_qd", "inertia", "coriolis", "gravload", "friction", "rne", "accel",
+                       "regressor", "energy")
+
     def _select_kernels(self):
-        """After any change of the parameters, base, tool or gravity: a model whose kernel
-        has a variant specialised on the description's constants (``<model>_nominal``,
-        generated where it is faster) calls it while the robot keeps the constants it compiled
-        in (parameters, gravity in frame 0, base, tool); it takes only the state arguments."""
+        """After any change of the parameters, base, tool or gravity.
+
+        A model whose kernel has a variant specialised on the description's constants
+        (``<model>_nominal``, with them compiled in) uses it while the robot keeps the constants
+        it compiled in (parameters, gravity in frame 0, base, tool): the method is then that
+        compiled function itself, set on the instance, which takes the same arguments; otherwise
+        the class's method calls the general kernel with the robot's constants.
+        """
         current = {"parameters": self._parameters, "gravity": self._gravity0,
                    "base": self._base, "tool": self._tool}
         kept = {name for name, value in current.items()
                 if np.array_equal(value, self._nominal[name])}
-        self._specialised = {model: getattr(self._kernels, f"{model}_nominal")
-                             for model, constants in self._constants_of.items()
-                             if kept.issuperset(constants)}
+        self._specialised = frozenset(model for model, constants in self._constants_of.items()
+                                      if kept.issuperset(constants))
+        for model in self._KERNEL_METHODS:
+            if model in self._specialised:
+                self.__dict__[model] = getattr(self._kernels, f"{model}_nominal")
+            else:
+                self.__dict__.pop(model, None)
 
     @property
     def specialised(self) -> tuple:
@@ -201,52 +214,31 @@ class Robot:
     # Kinematics -------------------------------------------------------------------------
     def fkine(self, q) -> np.ndarray:
         """World pose of the tool, ``base . 0T_n(q) . tool``: (4, 4) or (N, 4, 4)."""
-        specialised = self._specialised.get("fkine")
-        if specialised is not None:
-            return specialised(q)
         return self._kernels.fkine(q, self._base, self._tool)
 
     def link_frames(self, q) -> np.ndarray:
         """World poses of the DH frames 1..n: (n, 4, 4) or (N, n, 4, 4)."""
-        specialised = self._specialised.get("link_frames")
-        if specialised is not None:
-            return specialised(q)
         return self._kernels.link_frames(q, self._base)
 
     def pose_rpy(self, q) -> np.ndarray:
         """Operational coordinates (x, y, z, roll, pitch, yaw), R = Rz(yaw) Ry(pitch) Rx(roll):
         (6,) or (N, 6); at pitch = +-pi/2, roll is 0."""
-        specialised = self._specialised.get("pose_rpy")
-        if specialised is not None:
-            return specialised(q)
         return self._kernels.pose_rpy(q, self._base, self._tool)
 
     def jacob0(self, q) -> np.ndarray:
         """Geometric Jacobian in the world frame, rows (v, w) of the tool: (6, n) or (N, 6, n)."""
-        specialised = self._specialised.get("jacob0")
-        if specialised is not None:
-            return specialised(q)
         return self._kernels.jacob0(q, self._base, self._tool)
 
     def jacobe(self, q) -> np.ndarray:
         """Geometric Jacobian in the tool frame: (6, n) or (N, 6, n)."""
-        specialised = self._specialised.get("jacobe")
-        if specialised is not None:
-            return specialised(q)
         return self._kernels.jacobe(q, self._tool)
 
     def jacob_analytic(self, q) -> np.ndarray:
         """Analytic Jacobian of (x, y, z, roll, pitch, yaw): (6, n) or (N, 6, n)."""
-        specialised = self._specialised.get("jacob_analytic")
-        if specialised is not None:
-            return specialised(q)
         return self._kernels.jacob_analytic(q, self._base, self._tool)
 
     def jdot_qd(self, q, qd) -> np.ndarray:
         """J0_dot(q, qd) qd, the tool acceleration at qdd = 0 (world frame): (6,) or (N, 6)."""
-        specialised = self._specialised.get("jdot_qd")
-        if specialised is not None:
-            return specialised(q, qd)
         return self._kernels.jdot_qd(q, qd, self._base, self._tool)
 
     def with_payload(self, mass, com, inertia=None) -> "Robot":
@@ -267,47 +259,20 @@ class Robot:
         self._select_kernels()
 
     # Dynamics ---------------------------------------------------------------------------
-    _NO_WRENCH = np.zeros(6)
-    _NO_WRENCH.flags.writeable = False
-
-    def _wrench(self, f_ext, q):
-        """f_ext, or zeros shaped like the states in q (a shared read-only one for one state)."""
-        if f_ext is not None:
-            return f_ext
-        if getattr(q, "ndim", None) == 1:
-            return self._NO_WRENCH
-        try:
-            shape = np.shape(q)
-        except ValueError:  # not an array: the kernel's check of q reports it
-            return self._NO_WRENCH
-        return np.zeros(shape[:-1] + (6,))
-
     def inertia(self, q) -> np.ndarray:
         """Inertia matrix M(q) (rotor inertias on the diagonal): (n, n) or (N, n, n)."""
-        specialised = self._specialised.get("inertia")
-        if specialised is not None:
-            return specialised(q)
         return self._kernels.inertia(q, self._parameters)
 
     def coriolis(self, q, qd) -> np.ndarray:
         """Coriolis/centrifugal matrix C(q, qd) (Christoffel symbols): (n, n) or (N, n, n)."""
-        specialised = self._specialised.get("coriolis")
-        if specialised is not None:
-            return specialised(q, qd)
         return self._kernels.coriolis(q, qd, self._parameters)
 
     def gravload(self, q) -> np.ndarray:
         """Gravity torques Q(q): (n,) or (N, n)."""
-        specialised = self._specialised.get("gravload")
-        if specialised is not None:
-            return specialised(q)
         return self._kernels.gravload(q, self._parameters, self._gravity0)
 
     def friction(self, qd) -> np.ndarray:
         """Friction torques Fc sign(qd) + Fv qd: (n,) or (N, n)."""
-        specialised = self._specialised.get("friction")
-        if specialised is not None:
-            return specialised(qd)
         return self._kernels.friction(qd, self._parameters)
 
     def rne(self, q, qd, qdd, f_ext=None) -> np.ndarray:
@@ -316,11 +281,8 @@ class Robot:
         ``f_ext``: wrench (fx, fy, fz, mx, my, mz) applied by the environment on the tool, in
         the world frame, moment about the tool point; (6,) or (N, 6); zero by default.
         """
-        specialised = self._specialised.get("rne")
-        if specialised is not None:
-            return specialised(q, qd, qdd, self._wrench(f_ext, q))
-        return self._kernels.rne(q, qd, qdd, self._wrench(f_ext, q), self._parameters,
-                                 self._gravity0, self._base, self._tool)
+        return self._kernels.rne(q, qd, qdd, f_ext, self._parameters, self._gravity0,
+                                 self._base, self._tool)
 
     def accel(self, q, qd, tau, f_ext=None) -> np.ndarray:
         """Forward dynamics qdd = M^-1 (tau - C qd - Q - friction + J0^T f_ext): (n,) or (N, n).
@@ -328,29 +290,15 @@ class Robot:
         For a batch, a state whose M(q) is not positive definite (non-physical parameters)
         gets NaN accelerations; for one state it raises ValueError.
         """
-        specialised = self._specialised.get("accel")
-        if specialised is not None:
-            qdd = specialised(q, qd, tau, self._wrench(f_ext, q))
-        else:
-            qdd = self._kernels.accel(q, qd, tau, self._wrench(f_ext, q), self._parameters,
-                                      self._gravity0, self._base, self._tool)
-        if qdd.ndim == 1 and qdd[0] != qdd[0]:  # NaN: the Cholesky factorisation failed
-            raise ValueError("accel: M(q) is not positive definite at this state; "
-                             "check the dynamic parameters")
-        return qdd
+        return self._kernels.accel(q, qd, tau, f_ext, self._parameters, self._gravity0,
+                                   self._base, self._tool)
 
     def regressor(self, q, qd, qdd) -> np.ndarray:
         """Regressor Y(q, qd, qdd), tau = Y @ parameters.ravel(): (n, 13n) or (N, n, 13n)."""
-        specialised = self._specialised.get("regressor")
-        if specialised is not None:
-            return specialised(q, qd, qdd)
         return self._kernels.regressor(q, qd, qdd, self._gravity0)
 
     def energy(self, q, qd) -> np.ndarray:
         """(kinetic, potential) energy in J: (2,) or (N, 2)."""
-        specialised = self._specialised.get("energy")
-        if specialised is not None:
-            return specialised(q, qd)
         return self._kernels.energy(q, qd, self._parameters, self._gravity0)
 
     # Inverse kinematics -----------------------------------------------------------------

@@ -7,7 +7,7 @@
 cimport numpy as cnp
 from cpython.pycapsule cimport PyCapsule_New
 
-from kr16_models._checks cimport as_shared, as_states, data, empty_output, same_count
+from kr16_models._checks cimport as_shared, as_states, data, empty_output, same_count, zero_states
 from _kr16_kernels cimport *
 
 cnp.import_array()
@@ -412,7 +412,7 @@ def rne(q, qd, qdd, f_ext, parameters, gravity, base, tool):
     q : (6,) or (N, 6), joint positions (rad or m)
     qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
     qdd : (6,) or (N, 6), joint accelerations (rad/s^2 or m/s^2)
-    f_ext : (6,) or (N, 6), wrench on the tool by the environment: force (N), moment about the tool point (N m), world frame
+    f_ext : (6,) or (N, 6), wrench on the tool by the environment: force (N), moment about the tool point (N m), world frame; None for none
     parameters : 78 numbers, dynamic parameters, per link XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc Fv
     gravity : 3 numbers, gravity acceleration in frame 0 (m/s^2)
     base : 16 numbers, world pose of frame 0 (4x4)
@@ -428,8 +428,12 @@ def rne(q, qd, qdd, f_ext, parameters, gravity, base, tool):
     same_count(other, count, "qd", "q")
     cdef cnp.ndarray qdd_array = as_states(qdd, 6, "qdd", &other)
     same_count(other, count, "qdd", "q")
-    cdef cnp.ndarray f_ext_array = as_states(f_ext, 6, "f_ext", &other)
-    same_count(other, count, "f_ext", "q")
+    cdef cnp.ndarray f_ext_array
+    if f_ext is None:
+        f_ext_array = zero_states(count, 6)
+    else:
+        f_ext_array = as_states(f_ext, 6, "f_ext", &other)
+        same_count(other, count, "f_ext", "q")
     cdef cnp.ndarray parameters_array = as_shared(parameters, 78, "parameters")
     cdef cnp.ndarray gravity_array = as_shared(gravity, 3, "gravity")
     cdef cnp.ndarray base_array = as_shared(base, 16, "base")
@@ -588,7 +592,7 @@ def accel(q, qd, tau, f_ext, parameters, gravity, base, tool):
     q : (6,) or (N, 6), joint positions (rad or m)
     qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
     tau : (6,) or (N, 6), joint torques (N m or N)
-    f_ext : (6,) or (N, 6), wrench on the tool by the environment: force (N), moment about the tool point (N m), world frame
+    f_ext : (6,) or (N, 6), wrench on the tool by the environment: force (N), moment about the tool point (N m), world frame; None for none
     parameters : 78 numbers, dynamic parameters, per link XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc Fv
     gravity : 3 numbers, gravity acceleration in frame 0 (m/s^2)
     base : 16 numbers, world pose of frame 0 (4x4)
@@ -604,8 +608,12 @@ def accel(q, qd, tau, f_ext, parameters, gravity, base, tool):
     same_count(other, count, "qd", "q")
     cdef cnp.ndarray tau_array = as_states(tau, 6, "tau", &other)
     same_count(other, count, "tau", "q")
-    cdef cnp.ndarray f_ext_array = as_states(f_ext, 6, "f_ext", &other)
-    same_count(other, count, "f_ext", "q")
+    cdef cnp.ndarray f_ext_array
+    if f_ext is None:
+        f_ext_array = zero_states(count, 6)
+    else:
+        f_ext_array = as_states(f_ext, 6, "f_ext", &other)
+        same_count(other, count, "f_ext", "q")
     cdef cnp.ndarray parameters_array = as_shared(parameters, 78, "parameters")
     cdef cnp.ndarray gravity_array = as_shared(gravity, 3, "gravity")
     cdef cnp.ndarray base_array = as_shared(base, 16, "base")
@@ -624,6 +632,8 @@ def accel(q, qd, tau, f_ext, parameters, gravity, base, tool):
     cdef double *qdd_data = data(qdd_array)
     if count < 0:
         kr16_accel(q_data, qd_data, tau_data, f_ext_data, parameters_data, gravity_data, base_data, tool_data, qdd_data)
+        if qdd_data[0] != qdd_data[0]:
+            raise ValueError('accel: M(q) is not positive definite at this state; check the dynamic parameters')
     elif count > 0:
         with nogil:
             kr16_accel_batch(count, q_data, qd_data, tau_data, f_ext_data, parameters_data, gravity_data, base_data, tool_data, qdd_data)
@@ -939,7 +949,7 @@ def friction_nominal(qd):
     return tau_array
 
 
-def rne_nominal(q, qd, qdd, f_ext):
+def rne_nominal(q, qd, qdd, f_ext=None):
     """Inverse dynamics by recursive Newton-Euler:
     tau = M(q) qdd + C(q, qd) qd + Q(q) + Fc sign(qd) + Fv qd - J(q)^T f_ext.
     Specialised on the description's parameters, gravity, base, tool (compiled in).
@@ -949,7 +959,7 @@ def rne_nominal(q, qd, qdd, f_ext):
     q : (6,) or (N, 6), joint positions (rad or m)
     qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
     qdd : (6,) or (N, 6), joint accelerations (rad/s^2 or m/s^2)
-    f_ext : (6,) or (N, 6), wrench on the tool by the environment: force (N), moment about the tool point (N m), world frame
+    f_ext : (6,) or (N, 6), wrench on the tool by the environment: force (N), moment about the tool point (N m), world frame; None for none
 
     Returns
     -------
@@ -961,8 +971,12 @@ def rne_nominal(q, qd, qdd, f_ext):
     same_count(other, count, "qd", "q")
     cdef cnp.ndarray qdd_array = as_states(qdd, 6, "qdd", &other)
     same_count(other, count, "qdd", "q")
-    cdef cnp.ndarray f_ext_array = as_states(f_ext, 6, "f_ext", &other)
-    same_count(other, count, "f_ext", "q")
+    cdef cnp.ndarray f_ext_array
+    if f_ext is None:
+        f_ext_array = zero_states(count, 6)
+    else:
+        f_ext_array = as_states(f_ext, 6, "f_ext", &other)
+        same_count(other, count, "f_ext", "q")
     cdef cnp.npy_intp tau_shape[2]
     tau_shape[:] = [0, 6]
     cdef cnp.ndarray tau_array = empty_output(count, 1, tau_shape)
@@ -1092,7 +1106,7 @@ def ikine_nominal(T, q_ref):
     return solutions_array, valid_array, status_array
 
 
-def accel_nominal(q, qd, tau, f_ext):
+def accel_nominal(q, qd, tau, f_ext=None):
     """Forward dynamics: qdd = M(q)^-1 (tau - C(q, qd) qd - Q(q) - friction + J^T f_ext),
     by a Cholesky solve of M(q) qdd = tau - rne(q, qd, 0, f_ext).
     Specialised on the description's parameters, gravity, base, tool (compiled in).
@@ -1102,7 +1116,7 @@ def accel_nominal(q, qd, tau, f_ext):
     q : (6,) or (N, 6), joint positions (rad or m)
     qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
     tau : (6,) or (N, 6), joint torques (N m or N)
-    f_ext : (6,) or (N, 6), wrench on the tool by the environment: force (N), moment about the tool point (N m), world frame
+    f_ext : (6,) or (N, 6), wrench on the tool by the environment: force (N), moment about the tool point (N m), world frame; None for none
 
     Returns
     -------
@@ -1114,8 +1128,12 @@ def accel_nominal(q, qd, tau, f_ext):
     same_count(other, count, "qd", "q")
     cdef cnp.ndarray tau_array = as_states(tau, 6, "tau", &other)
     same_count(other, count, "tau", "q")
-    cdef cnp.ndarray f_ext_array = as_states(f_ext, 6, "f_ext", &other)
-    same_count(other, count, "f_ext", "q")
+    cdef cnp.ndarray f_ext_array
+    if f_ext is None:
+        f_ext_array = zero_states(count, 6)
+    else:
+        f_ext_array = as_states(f_ext, 6, "f_ext", &other)
+        same_count(other, count, "f_ext", "q")
     cdef cnp.npy_intp qdd_shape[2]
     qdd_shape[:] = [0, 6]
     cdef cnp.ndarray qdd_array = empty_output(count, 1, qdd_shape)
@@ -1126,6 +1144,8 @@ def accel_nominal(q, qd, tau, f_ext):
     cdef double *qdd_data = data(qdd_array)
     if count < 0:
         kr16_accel_nominal(q_data, qd_data, tau_data, f_ext_data, qdd_data)
+        if qdd_data[0] != qdd_data[0]:
+            raise ValueError('accel: M(q) is not positive definite at this state; check the dynamic parameters')
     elif count > 0:
         with nogil:
             kr16_accel_nominal_batch(count, q_data, qd_data, tau_data, f_ext_data, qdd_data)

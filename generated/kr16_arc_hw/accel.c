@@ -12,7 +12,7 @@
  *   in  q[6] (6, row-major, per state): joint positions (rad or m)
  *   in  qd[6] (6, row-major, per state): joint velocities (rad/s or m/s)
  *   in  tau[6] (6, row-major, per state): joint torques (N m or N)
- *   in  f_ext[6] (6, row-major, per state): wrench on the tool by the environment: force (N), moment about the tool point (N m), world frame
+ *   in  f_ext[6] (6, row-major, per state): wrench on the tool by the environment: force (N), moment about the tool point (N m), world frame; None for none
  *   in  parameters[78] (78, row-major, shared by a batch): dynamic parameters, per link XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc Fv
  *   in  gravity[3] (3, row-major, shared by a batch): gravity acceleration in frame 0 (m/s^2)
  *   in  base[16] (4x4, row-major, shared by a batch): world pose of frame 0 (4x4)
