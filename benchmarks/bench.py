@@ -310,9 +310,13 @@ def bench_ikine(robot, rng, budget, repeats):
           f"per pose, max |fkine(solution) - T| = {error:.1e}")
 
     kernel, base, tool = robot._kernels.ikine, robot.base, robot.tool
-    single = {"kernel": kernel, "robot": robot, "T": T[0].copy(), "T16": T[0].reshape(16).copy(),
-              "q_ref": q[0].copy(), "base": base, "tool": tool}
-    calls = (("compiled kernel, 8 branches", "kernel(T16, q_ref, base, tool)"),
+    nominal = getattr(robot._kernels, "ikine_nominal", None)
+    single = {"kernel": kernel, "nominal": nominal, "robot": robot, "T": T[0].copy(),
+              "T16": T[0].reshape(16).copy(), "q_ref": q[0].copy(), "base": base, "tool": tool}
+    calls = (("compiled kernel, 8 branches", "kernel(T16, q_ref, base, tool)"),)
+    if nominal is not None and "ikine" in robot.specialised:  # what robot.ikine runs
+        calls += (("same, base and tool compiled in", "nominal(T16, q_ref)"),)
+    calls += (
              ("robot.ikine_all (joint limits)", "robot.ikine_all(T, q_ref)"),
              ("robot.ikine (nearest valid)", "robot.ikine(T, q_ref)"))
     print(f"{'per call from Python':<40}{'µs':>10}   target")
@@ -323,7 +327,7 @@ def bench_ikine(robot, rng, budget, repeats):
 
     print(f"{'per pose in a batch':<40}{'ns':>10}")
     for count in BATCH_SIZES:
-        batch = {"kernel": kernel, "robot": robot, "T": T[:count],
+        batch = {"kernel": kernel, "nominal": nominal, "robot": robot, "T": T[:count],
                  "T16": T[:count].reshape(count, 16), "q_ref": q[:count], "base": base,
                  "tool": tool}
         for label, stmt in calls:

@@ -99,12 +99,20 @@ cdef int same_count(Py_ssize_t count, Py_ssize_t expected, str name, str first) 
     return 0
 
 
+# Read-only zeros shared by every single-state call that leaves an optional input out (the
+# kernels only read it): no allocation on that path.
+cdef cnp.ndarray _ZEROS = np.zeros(64)
+_ZEROS.flags.writeable = False
+
+
 cdef cnp.ndarray zero_states(Py_ssize_t count, Py_ssize_t width):
-    """Zeros for an optional per-state input left out: (width,) for one state (count < 0),
-    (count, width) for a batch."""
+    """Zeros for an optional per-state input left out: at least (width,) for one state
+    (count < 0), (count, width) for a batch."""
     cdef cnp.npy_intp shape[2]
     shape[0], shape[1] = count, width
     if count < 0:
+        if width <= cnp.PyArray_SIZE(_ZEROS):
+            return _ZEROS
         return cnp.PyArray_ZEROS(1, shape + 1, cnp.NPY_DOUBLE, 0)
     return cnp.PyArray_ZEROS(2, shape, cnp.NPY_DOUBLE, 0)
 
