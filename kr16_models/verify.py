@@ -1,10 +1,14 @@
 """Compare the compiled kernels of each robot with the numpy reference on random states.
 
 Used by ``kr16-models verify``; prints the largest error of every model and returns a process
-exit status (0 when every error is within its bound).
+exit status (0 when every error is within its bound). Each robot is checked twice: with the
+description's constants, so with the kernels specialised on them, and with another base, tool
+and parameter set, so with the general kernels (the reference gets the same constants).
 """
 
 from __future__ import annotations
+
+from dataclasses import replace
 
 import numpy as np
 
@@ -18,8 +22,8 @@ BOUNDS = {"fkine": 1e-12, "link_frames": 1e-12, "jacob0": 1e-12, "jacobe": 1e-12
           "rne": 1e-10, "accel": 1e-9}
 
 
-def _errors(robot: Robot, states: int, rng) -> dict:
-    m = robot.model
+def _errors(robot: Robot, m, states: int, rng) -> dict:
+    """Largest error per model of ``robot`` against the reference on the model ``m``."""
     q = robot.random_q(states, rng)
     qd = rng.uniform(-1, 1, q.shape) * robot.qd_max
     qdd = rng.uniform(-1, 1, q.shape) * robot.qdd_max
@@ -53,18 +57,57 @@ def _errors(robot: Robot, states: int, rng) -> dict:
     return errors
 
 
+def _pose(axis, angle, translation) -> np.ndarray:
+    """A rigid transform: rotation about ``axis`` by ``angle`` (Rodrigues), then translation."""
+    axis = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
+    K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    T = np.eye(4)
+    T[:3, :3] = np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * K @ K
+    T[:3, 3] = translation
+    return T
+
+
+def with_other_constants(robot: Robot):
+    """``robot`` on a tilted base with a tool and heavier links (inertial parameters x 1.2,
+    rotor inertia and friction x 0.8: still physically consistent), and the model the
+    reference needs for it."""
+    parameters = robot.parameters
+    parameters[:, :10] *= 1.2
+    parameters[:, 10:] *= 0.8
+    robot.parameters = parameters
+    robot.base = _pose([1, 2, 3], 0.3, [0.1, -0.2, 0.3])
+    robot.tool = _pose([0, 1, 1], -0.5, [0.02, 0.0, 0.15])
+    return robot, replace(robot.model, parameters=robot.parameters, base=robot.base,
+                          tool=robot.tool)
+
+
+def _as_described(name):
+    robot = Robot(name)
+    return robot, robot.model
+
+
 def verify(robots=None, states: int = 1000, seed: int = 0) -> int:
     """Print the largest error per model and robot; return 0 if all are within BOUNDS."""
     rng = np.random.default_rng(seed)
     status = 0
     for name in robots or available():
-        robot = Robot(name)
-        print(f"{name} ({robot.model.title}), {states} random states within the joint limits:")
-        for model, error in _errors(robot, states, rng).items():
-            ok = error <= BOUNDS[model]
-            status |= not ok
-            kind = "relative" if model in ("inertia", "gravload", "coriolis qd", "rne", "accel") \
-                else "absolute"
-            print(f"  {model:12s} max {kind} error {error:.2e}  (bound {BOUNDS[model]:.0e})"
-                  f"{'' if ok else '  EXCEEDED'}")
+        for label, (robot, m) in (
+                ("the description's constants", _as_described(name)),
+                ("another base, tool and parameters", with_other_constants(Robot(name)))):
+            print(f"{name} ({robot.model.title}), {label}, {states} random states within the "
+                  f"joint limits; specialised kernels: {', '.join(robot.specialised) or 'none'}")
+            status |= _print_errors(_errors(robot, m, states, rng))
+    return status
+
+
+def _print_errors(errors: dict) -> int:
+    """Print one line per model; return 1 if an error exceeds its bound."""
+    status = 0
+    for model, error in errors.items():
+        ok = error <= BOUNDS[model]
+        status |= not ok
+        kind = "relative" if model in ("inertia", "gravload", "coriolis qd", "rne", "accel") \
+            else "absolute"
+        print(f"  {model:12s} max {kind} error {error:.2e}  (bound {BOUNDS[model]:.0e})"
+              f"{'' if ok else '  EXCEEDED'}")
     return status

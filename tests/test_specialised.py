@@ -163,3 +163,17 @@ def test_specialised_and_general_robot_agree_through_the_api(name, rng):
     assert general.specialised == nominal.specialised
     np.testing.assert_array_equal(general.inertia(q), nominal.inertia(q))
     np.testing.assert_array_equal(general.rne(q, qd, qdd), nominal.rne(q, qd, qdd))
+
+
+def test_verify_checks_the_specialised_and_the_general_kernels(capsys):
+    from kr16_models.verify import verify, with_other_constants
+
+    assert verify(["kr16"], states=20) == 0
+    out = capsys.readouterr().out
+    assert "the description's constants" in out and "specialised kernels: accel" in out
+    assert "another base, tool and parameters" in out and "specialised kernels: none" in out
+    assert out.count("max absolute error") == 2 * 5 and "EXCEEDED" not in out
+    robot, model = with_other_constants(Robot("kr16"))
+    assert robot.specialised == ()
+    np.testing.assert_array_equal(model.tool, robot.tool)
+    np.testing.assert_array_equal(model.parameters, robot.parameters)
