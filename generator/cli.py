@@ -33,13 +33,13 @@ def _load_all(names) -> list:
 
 
 def cmd_generate(args) -> int:
-    from .pipeline import Progress, generate
+    from .pipeline import generate_all
     from .writer import write_robot
 
     start = time.perf_counter()
     loaded = _load_all(args.robots)  # validate every description before writing anything
-    for description in loaded:
-        files = generate(description, Progress(description.name, enabled=not args.quiet))
+    # Every robot is generated before any is written.
+    for description, files in zip(loaded, generate_all(loaded, not args.quiet, args.jobs)):
         changed = write_robot(args.output / description.name, files)
         print(f"{description.name}: {'written' if changed else 'up to date'} "
               f"({args.output / description.name})")
@@ -48,12 +48,12 @@ def cmd_generate(args) -> int:
 
 
 def cmd_check(args) -> int:
-    from .pipeline import Progress, generate
+    from .pipeline import generate_all
     from .writer import differences
 
     status = 0
-    for description in _load_all(args.robots):
-        files = generate(description, Progress(description.name, enabled=not args.quiet))
+    loaded = _load_all(args.robots)
+    for description, files in zip(loaded, generate_all(loaded, not args.quiet, args.jobs)):
         different = differences(args.output / description.name, files)
         if different:
             print(f"{description.name}: generated/ is out of date, first differing file: "
@@ -138,12 +138,16 @@ def main(argv=None) -> int:
     generate.add_argument("robots", nargs="*", help="shipped robot names or description files")
     generate.add_argument("--output", type=Path, default=default_output())
     generate.add_argument("--quiet", action="store_true")
+    generate.add_argument("--jobs", type=int, help="robots generated side by side (default: "
+                          "one per CPU)")
     generate.set_defaults(run=cmd_generate)
 
     check = sub.add_parser("check", help="is generated/ what the generator produces?")
     check.add_argument("robots", nargs="*")
     check.add_argument("--output", type=Path, default=default_output())
     check.add_argument("--quiet", action="store_true")
+    check.add_argument("--jobs", type=int, help="robots generated side by side (default: "
+                       "one per CPU)")
     check.set_defaults(run=cmd_check)
 
     verify = sub.add_parser("verify", help="compare the compiled kernels with the numpy reference")

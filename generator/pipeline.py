@@ -4,8 +4,11 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import sys
 import time
+from concurrent.futures import ProcessPoolExecutor
+from multiprocessing import get_context
 from pathlib import Path
 
 import sympy as sp
@@ -17,10 +20,13 @@ from .models import Models
 
 
 class Progress:
-    """Prints each step that takes more than a moment, with its duration, to stderr."""
+    """Prints each step that takes more than a moment, with its duration, to stderr: the label
+    when the step starts and the duration when it ends, or with ``whole_lines`` (robots
+    generated side by side) one line when it ends."""
 
-    def __init__(self, robot: str, enabled: bool = True, stream=None):
+    def __init__(self, robot: str, enabled: bool = True, stream=None, whole_lines: bool = False):
         self.robot, self.enabled, self.stream = robot, enabled, stream or sys.stderr
+        self.whole_lines = whole_lines
 
     def step(self, label: str):
         return _Step(self, label)
@@ -32,15 +38,17 @@ class _Step:
 
     def __enter__(self):
         self.start = time.perf_counter()
-        if self.progress.enabled:
+        if self.progress.enabled and not self.progress.whole_lines:
             print(f"[{self.progress.robot}] {self.label} ...", end="", flush=True,
                   file=self.progress.stream)
         return self
 
     def __exit__(self, *exc):
         if self.progress.enabled:
-            print(f" {time.perf_counter() - self.start:.1f} s", file=self.progress.stream,
-                  flush=True)
+            seconds = f"{time.perf_counter() - self.start:.1f} s"
+            text = (f"[{self.progress.robot}] {self.label}: {seconds}" if self.progress.whole_lines
+                    else f" {seconds}")
+            print(text, file=self.progress.stream, flush=True)
         return False
 
 
@@ -120,3 +128,23 @@ def generate(description: Description, progress: Progress | None = None) -> dict
     }
     files["manifest.json"] = json.dumps(manifest, indent=2, sort_keys=True) + "\n"
     return files
+
+
+def _generate_in_worker(path, progress: bool) -> dict:
+    from .description import load
+
+    description = load(path)
+    return generate(description, Progress(description.name, progress, whole_lines=True))
+
+
+def generate_all(descriptions, progress: bool = True, jobs: int | None = None) -> list:
+    """``[generate(d) for d in descriptions]``, robots side by side in up to ``jobs`` processes
+    (default: one per CPU). Each robot's output depends on its description alone, so running
+    them in parallel changes nothing but the time; an error in any robot is raised here."""
+    descriptions = list(descriptions)
+    jobs = min(jobs or os.cpu_count() or 1, len(descriptions))
+    if jobs <= 1:
+        return [generate(d, Progress(d.name, progress)) for d in descriptions]
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn")) as pool:
+        futures = [pool.submit(_generate_in_worker, d.path, progress) for d in descriptions]
+        return [future.result() for future in futures]

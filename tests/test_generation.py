@@ -359,6 +359,15 @@ def test_generate_is_deterministic_in_process(small_arm):
     assert generate(description) == files
 
 
+def test_robots_generated_side_by_side_equal_one_by_one(small_arm, tmp_path):
+    from generator.pipeline import generate_all
+
+    path, description, files = small_arm
+    other = load(write_arm(tmp_path, "planar_mdh", name="arm2m"))
+    assert generate_all([description, other], progress=False, jobs=2) == \
+        [files, generate(other)]
+
+
 def test_generate_does_not_depend_on_hash_seed(small_arm):
     path, _, files = small_arm
     digests = set()
