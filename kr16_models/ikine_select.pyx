@@ -15,13 +15,14 @@ import numpy as np
 
 cimport numpy as cnp
 from cpython.pycapsule cimport PyCapsule_GetPointer
-from libc.math cimport INFINITY, NAN, fabs, floor
+from libc.math cimport INFINITY, NAN, ceil, fabs, floor
 
 from kr16_models._checks cimport as_matrices, as_states, same_count
 
 cnp.import_array()
 
 cdef double TWO_PI = 6.283185307179586
+cdef double _INVERSE_TWO_PI = 1.0 / 6.283185307179586
 #: A joint value this far (rad or m) beyond a limit is put on the limit (rounding of a pose
 #: computed from joint values at a limit), not rejected.
 LIMIT_TOLERANCE = 1e-10
@@ -33,7 +34,6 @@ cdef double _A5_BIT = 4.0
 cdef inline bint _representative(double *q, double ref, double low, double high,
                                  bint periodic) noexcept nogil:
     """Move q to the value q + 2 pi k within [low, high] nearest ref; False if none."""
-    cdef double best = NAN, best_distance = INFINITY, candidate, distance, centre, k0, k
     if not periodic:
         if q[0] < low - _TOLERANCE or q[0] > high + _TOLERANCE:
             return False
@@ -45,22 +45,17 @@ cdef inline bint _representative(double *q, double ref, double low, double high,
     if low <= q[0] <= high and (fabs(q[0] - ref) <= 3.141592653589793 or (
             q[0] - TWO_PI < low - _TOLERANCE and q[0] + TWO_PI > high + _TOLERANCE)):
         return True
-    # The representative nearest ref clamped into the limits, and its two neighbours: any value
-    # within the limits is among them when the range is shorter than 2 pi, and one of them is
-    # when it is longer.
-    centre = min(max(ref, low), high)
-    k0 = floor((centre - q[0]) / TWO_PI + 0.5)
-    for k in (k0 - 1.0, k0, k0 + 1.0):
-        candidate = q[0] + k * TWO_PI
-        if candidate < low - _TOLERANCE or candidate > high + _TOLERANCE:
-            continue
-        candidate = min(max(candidate, low), high)
-        distance = fabs(candidate - ref)
-        if distance < best_distance:
-            best, best_distance = candidate, distance
-    if best_distance == INFINITY:
+    # The representative nearest ref; if it lies beyond a limit, the first one inside that
+    # limit (all the others inside are farther from ref), if it is within the other limit.
+    cdef double lowest = low - _TOLERANCE, highest = high + _TOLERANCE
+    cdef double x = q[0] + TWO_PI * floor((ref - q[0]) * _INVERSE_TWO_PI + 0.5)
+    if x < lowest:
+        x += TWO_PI * ceil((lowest - x) * _INVERSE_TWO_PI)
+    elif x > highest:
+        x -= TWO_PI * ceil((x - highest) * _INVERSE_TWO_PI)
+    if x < lowest or x > highest:
         return False
-    q[0] = best
+    q[0] = min(max(x, low), high)
     return True
 
 
