@@ -39,8 +39,9 @@ def cmd_generate(args) -> int:
     start = time.perf_counter()
     loaded = _load_all(args.robots)  # validate every description before writing anything
     # Every robot is generated before any is written.
-    for description, files in zip(loaded, generate_all(loaded, not args.quiet, args.jobs)):
-        changed = write_robot(args.output / description.name, files)
+    for description, (files, seconds) in zip(loaded, generate_all(loaded, not args.quiet,
+                                                                   args.jobs)):
+        changed = write_robot(args.output / description.name, files, seconds)
         print(f"{description.name}: {'written' if changed else 'up to date'} "
               f"({args.output / description.name})")
     print(f"done in {time.perf_counter() - start:.1f} s")
@@ -53,7 +54,7 @@ def cmd_check(args) -> int:
 
     status = 0
     loaded = _load_all(args.robots)
-    for description, files in zip(loaded, generate_all(loaded, not args.quiet, args.jobs)):
+    for description, (files, _) in zip(loaded, generate_all(loaded, not args.quiet, args.jobs)):
         different = differences(args.output / description.name, files)
         if different:
             print(f"{description.name}: generated/ is out of date, first differing file: "
@@ -89,13 +90,13 @@ def cmd_export(args) -> int:
     import shutil
     import subprocess
 
-    from .pipeline import Progress, generate
+    from .pipeline import generate_all
     from .writer import write_robot
 
     status = 0
-    for description in _load_all(args.robots):
-        files = generate(description, Progress(description.name, enabled=not args.quiet))
-        write_robot(args.generated / description.name, files)
+    loaded = _load_all(args.robots)
+    for description, (files, seconds) in zip(loaded, generate_all(loaded, not args.quiet)):
+        write_robot(args.generated / description.name, files, seconds)
         tex = args.generated / description.name / "equations.tex"
         print(f"{description.name}: {tex}")
         engine = shutil.which("pdflatex")

@@ -130,21 +130,28 @@ def generate(description: Description, progress: Progress | None = None) -> dict
     return files
 
 
-def _generate_in_worker(path, progress: bool) -> dict:
+def _timed(description: Description, progress: Progress) -> tuple:
+    start = time.perf_counter()
+    files = generate(description, progress)
+    return files, time.perf_counter() - start
+
+
+def _generate_in_worker(path, progress: bool) -> tuple:
     from .description import load
 
     description = load(path)
-    return generate(description, Progress(description.name, progress, whole_lines=True))
+    return _timed(description, Progress(description.name, progress, whole_lines=True))
 
 
 def generate_all(descriptions, progress: bool = True, jobs: int | None = None) -> list:
-    """``[generate(d) for d in descriptions]``, robots side by side in up to ``jobs`` processes
-    (default: one per CPU). Each robot's output depends on its description alone, so running
-    them in parallel changes nothing but the time; an error in any robot is raised here."""
+    """``[(generate(d), seconds it took) for d in descriptions]``, robots side by side in up to
+    ``jobs`` processes (default: one per CPU). Each robot's output depends on its description
+    alone, so running them in parallel changes nothing but the time; an error in any robot is
+    raised here."""
     descriptions = list(descriptions)
     jobs = min(jobs or os.cpu_count() or 1, len(descriptions))
     if jobs <= 1:
-        return [generate(d, Progress(d.name, progress)) for d in descriptions]
+        return [_timed(d, Progress(d.name, progress)) for d in descriptions]
     with ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn")) as pool:
         futures = [pool.submit(_generate_in_worker, d.path, progress) for d in descriptions]
         return [future.result() for future in futures]

@@ -364,8 +364,33 @@ def test_robots_generated_side_by_side_equal_one_by_one(small_arm, tmp_path):
 
     path, description, files = small_arm
     other = load(write_arm(tmp_path, "planar_mdh", name="arm2m"))
-    assert generate_all([description, other], progress=False, jobs=2) == \
-        [files, generate(other)]
+    results = generate_all([description, other], progress=False, jobs=2)
+    assert [files for files, _ in results] == [files, generate(other)]
+    assert all(seconds > 0 for _, seconds in results)
+
+
+def test_generation_time_is_recorded_and_regeneration_is_byte_identical(tmp_path):
+    """The manifest records how long the generation took; regenerating keeps the folder
+    byte-identical (and its recorded time), and check ignores only that line."""
+    path = write_arm(tmp_path, "planar_std", name="arm2")
+    output = tmp_path / "out"
+    generate_command = ["-m", "generator.cli", "generate", str(path), "--output", str(output),
+                        "--quiet"]
+    assert run(generate_command).returncode == 0
+    manifest = output / "arm2" / "manifest.json"
+    seconds = json.loads(manifest.read_text())["generation_seconds"]
+    assert isinstance(seconds, float) and seconds >= 0
+    before = snapshot(output / "arm2")
+    result = run(generate_command)
+    assert result.returncode == 0 and "arm2: up to date" in result.stdout
+    assert snapshot(output / "arm2") == before
+    check = ["-m", "generator.cli", "check", str(path), "--output", str(output), "--quiet"]
+    manifest.write_text(manifest.read_text().replace(f'"generation_seconds": {seconds}',
+                                                     '"generation_seconds": 1234.5'))
+    assert run(check).returncode == 0
+    manifest.write_text(manifest.read_text().replace('"robot": "arm2"', '"robot": "arm3"'))
+    result = run(check)
+    assert result.returncode == 1 and "first differing file: manifest.json" in result.stdout
 
 
 def test_generate_does_not_depend_on_hash_seed(small_arm):
