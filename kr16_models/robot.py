@@ -60,6 +60,10 @@ class Robot:
     ----------
     model : RobotModel
         DH table, limits, speeds, default parameters, as generated.
+
+    The kernels take the parameters, gravity, base and tool at run time; while the robot keeps
+    the description's values, its methods are the faster kernels generated with those values
+    compiled in (see :attr:`specialised`). Both give the same results to rounding.
     """
 
     def __init__(self, name: str = DEFAULT_ROBOT):
