@@ -83,33 +83,49 @@ cdef void _limits(Py_ssize_t count, Py_ssize_t branches, Py_ssize_t n, double *s
             if not ok:
                 valid[k * branches + b] = 0.0
                 continue
-            # Bit 2 of the Status word (A5 <= 0) follows the representative of A5.
-            if n > 4:
-                if (q[4] <= 0.0) != ((<cnp.int64_t> status[k * branches + b]) & 4 != 0):
-                    status[k * branches + b] += _A5_BIT if q[4] <= 0.0 else -_A5_BIT
+            _a5_bit(q, n, status + k * branches + b)
 
 
-cdef void _nearest(Py_ssize_t count, Py_ssize_t branches, Py_ssize_t n, const double *solutions,
-                   const double *valid, const double *q_ref, const double *weights,
-                   double *q_out, cnp.int64_t *branch_out) noexcept nogil:
-    cdef Py_ssize_t k, b, j, best
-    cdef double distance, best_distance, d
-    cdef const double *q
-    for k in range(count):
-        best, best_distance = -1, INFINITY
-        for b in range(branches):
-            if valid[k * branches + b] == 0.0:
-                continue
-            q = solutions + (k * branches + b) * n
-            distance = 0.0
-            for j in range(n):
-                d = q[j] - q_ref[k * n + j]
-                distance += weights[j] * d * d
-            if distance < best_distance:
-                best, best_distance = b, distance
-        branch_out[k] = best
+cdef inline void _a5_bit(const double *q, Py_ssize_t n, double *status) noexcept nogil:
+    """Bit 2 of the Status word (A5 <= 0) follows the representative of A5."""
+    if n > 4 and (q[4] <= 0.0) != ((<cnp.int64_t> status[0]) & 4 != 0):
+        status[0] += _A5_BIT if q[4] <= 0.0 else -_A5_BIT
+
+
+cdef Py_ssize_t _nearest_within_limits(Py_ssize_t branches, Py_ssize_t n, double *solutions,
+                                       const double *valid, double *status, const double *ref,
+                                       const double *q_min, const double *q_max,
+                                       const unsigned char *periodic, const double *weights,
+                                       unsigned char *reachable) noexcept nogil:
+    """The valid branch within the limits nearest ref by sum_j weights[j] (q_j - ref_j)^2, its
+    joints moved to their representatives (-1 if none). A branch is dropped as soon as its
+    partial distance reaches the best one, so the losers' remaining joints are never moved;
+    on a tie the first branch wins."""
+    cdef Py_ssize_t b, j, best = -1
+    cdef double distance, best_distance = INFINITY, d
+    cdef double *q
+    cdef bint candidate
+    reachable[0] = 0
+    for b in range(branches):
+        if valid[b] == 0.0:
+            continue
+        reachable[0] = 1
+        q = solutions + b * n
+        distance, candidate = 0.0, True
         for j in range(n):
-            q_out[k * n + j] = NAN if best < 0 else solutions[(k * branches + best) * n + j]
+            if not _representative(q + j, ref[j], q_min[j], q_max[j], periodic[j]):
+                candidate = False
+                break
+            d = q[j] - ref[j]
+            distance += weights[j] * d * d
+            if distance >= best_distance:
+                candidate = False
+                break
+        if candidate:
+            best, best_distance = b, distance
+    if best >= 0:
+        _a5_bit(solutions + best * n, n, status + best)
+    return best
 
 
 cdef inline double *_data(cnp.ndarray array):
@@ -170,17 +186,13 @@ cdef class Solver:
         stride[0] = 0 if other < 0 else self.n
         return ref
 
-    cdef inline void _one(self, const double *T, const double *ref, const double *base,
-                          const double *tool, double *solutions, double *valid,
-                          double *status, unsigned char *reachable) noexcept nogil:
+    cdef inline void _solve(self, const double *T, const double *ref, const double *base,
+                            const double *tool, double *solutions, double *valid,
+                            double *status) noexcept nogil:
         if self.frames:
             self.kernel(T, ref, base, tool, solutions, valid, status)
         else:
             self.nominal(T, ref, solutions, valid, status)
-        _limits(1, self.branches, self.n, solutions, valid, status, ref,
-                <const double *> cnp.PyArray_DATA(self.q_min),
-                <const double *> cnp.PyArray_DATA(self.q_max),
-                <const unsigned char *> cnp.PyArray_DATA(self.periodic), reachable)
 
     def nearest(self, T, q_ref, cnp.ndarray base, cnp.ndarray tool):
         """The valid branch nearest q_ref (None: the middle of the ranges) for one pose
@@ -216,16 +228,22 @@ cdef class Solver:
         cdef const double *B = _data(base)
         cdef const double *E = _data(tool)
         cdef const double *w = _data(self.weights)
+        cdef const double *low = _data(self.q_min)
+        cdef const double *high = _data(self.q_max)
+        cdef const unsigned char *p = <const unsigned char *> cnp.PyArray_DATA(self.periodic)
         cdef double *best = _data(q)
         cdef double solutions[MAX_BRANCHES * MAX_JOINTS]
         cdef double valid[MAX_BRANCHES]
         cdef double status[MAX_BRANCHES]
+        cdef Py_ssize_t j
         with nogil:
             for k in range(poses_count):
-                self._one(T_data + 16 * k, r + stride * k, B, E, solutions, valid, status, out + k)
-                _nearest(1, self.branches, n, solutions, valid, r + stride * k, w, best + n * k,
-                         b + k)
+                self._solve(T_data + 16 * k, r + stride * k, B, E, solutions, valid, status)
+                b[k] = _nearest_within_limits(self.branches, n, solutions, valid, status,
+                                              r + stride * k, low, high, p, w, out + k)
                 c[k] = -1 if b[k] < 0 else <cnp.int64_t> status[b[k]]
+                for j in range(n):
+                    best[n * k + j] = NAN if b[k] < 0 else solutions[n * b[k] + j]
         if single:
             return q, one_branch, one_code, one_reachable
         return q, branch, codes, reachable
@@ -252,13 +270,17 @@ cdef class Solver:
         cdef double *s = _data(solutions)
         cdef unsigned char *f = <unsigned char *> cnp.PyArray_DATA(flags)
         cdef cnp.int64_t *c = <cnp.int64_t *> cnp.PyArray_DATA(codes)
+        cdef const double *low = _data(self.q_min)
+        cdef const double *high = _data(self.q_max)
+        cdef const unsigned char *p = <const unsigned char *> cnp.PyArray_DATA(self.periodic)
         cdef double valid[MAX_BRANCHES]
         cdef double status[MAX_BRANCHES]
         cdef unsigned char reachable
         with nogil:
             for k in range(poses_count):
-                self._one(T_data + 16 * k, r + stride * k, B, E, s + m * n * k, valid, status,
-                          &reachable)
+                self._solve(T_data + 16 * k, r + stride * k, B, E, s + m * n * k, valid, status)
+                _limits(1, m, n, s + m * n * k, valid, status, r + stride * k, low, high, p,
+                        &reachable)
                 for i in range(m):
                     f[m * k + i] = valid[i] != 0.0
                     c[m * k + i] = <cnp.int64_t> status[i]
