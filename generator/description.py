@@ -124,6 +124,10 @@ class Description:
     def n(self) -> int:
         return len(self.joints)
 
+    def gravity_in_frame0(self) -> sp.Matrix:
+        """The gravity vector (given in the world frame) in frame 0: R_base^T g, exact."""
+        return self.base.matrix()[:3, :3].T * sp.Matrix(self.gravity)
+
 
 def _is_pi_multiple(x: float) -> bool:
     ratio = x / math.pi * 12

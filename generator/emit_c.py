@@ -129,7 +129,8 @@ class ForwardDynamics:
     the Cython wrappers and the manifest treat it like any other.
     """
 
-    def __init__(self, inertia: Kernel, rne: Kernel, joint_symbols, name: str = "accel"):
+    def __init__(self, inertia: Kernel, rne: Kernel, joint_symbols):
+        name = rne.name.replace("rne", "accel", 1)  # accel, or accel_nominal from rne_nominal
         n = inertia.outputs[0].shape[0]
         self.n = n
         arguments = {a.name: a for a in rne.inputs}

@@ -26,6 +26,9 @@ import sympy as sp
 from sympy.printing.latex import LatexPrinter
 from sympy.printing.precedence import PRECEDENCE
 
+from kr16_models.identification import (REGROUPING_THRESHOLD, observation_states,
+                                        parameter_names, regroup)
+
 from . import __version__
 from .kernel import Straightline, name_trig, numpy_function
 from .kinematics import fold, rpy_rate_matrix
@@ -352,15 +355,13 @@ def base_parameters(description, regressor_code):
     """The regrouping of the standard parameters into base parameters
     (:class:`kr16_models.identification.BaseParameters`), found from the emitted regressor
     evaluated in numpy on the same random states as the runtime's ``base_parameters``."""
-    from kr16_models.identification import observation_states, parameter_names, regroup
-
     joints = description.joints
     q, qd, qdd = observation_states(
         [-math.inf if j.q_min is None else j.q_min for j in joints],
         [math.inf if j.q_max is None else j.q_max for j in joints],
         [j.max_speed for j in joints], [j.max_accel for j in joints])
-    gravity0 = description.base.matrix()[:3, :3].T * sp.Matrix(description.gravity)
-    Y = numpy_function(regressor_code)(q, qd, qdd, np.array(gravity0, dtype=float).ravel())["Y"]
+    gravity0 = np.array(description.gravity_in_frame0(), dtype=float).ravel()
+    Y = numpy_function(regressor_code)(q, qd, qdd, gravity0)["Y"]
     return regroup(Y.reshape(-1, 13 * description.n), parameter_names(description.n))
 
 
@@ -371,11 +372,10 @@ def base_parameter_lines(base) -> list:
     for row, index in enumerate(base.independent):
         head = symbol_latex(base.names[index])
         terms = [head]
-        for column, dependent in enumerate(base.dependent):
-            k = float(f"{base.K[row, column]:.{COEFFICIENT_DIGITS}g}")
-            if abs(k) > 1e-9:
-                factor = "" if abs(k) == 1 else f"{abs(k)!r} "
-                terms.append(f"{'-' if k < 0 else '+'} {factor}{symbol_latex(base.names[dependent])}")
+        for k, name in base.regrouped(row):
+            k = float(f"{k:.{COEFFICIENT_DIGITS}g}")
+            factor = "" if abs(k) == 1 else f"{abs(k)!r} "
+            terms.append(f"{'-' if k < 0 else '+'} {factor}{symbol_latex(name)}")
         label = head + ("^{R}" if len(terms) > 1 else "")
         lines.append(f"{label} = {' '.join(terms)}")
     return lines
@@ -383,8 +383,8 @@ def base_parameter_lines(base) -> list:
 
 def _base_parameters_section(description, regressor_code) -> list:
     base = base_parameters(description, regressor_code)
-    unused = [symbol_latex(base.names[j]) for j in base.dependent
-              if not np.any(np.abs(base.K[:, list(base.dependent).index(j)]) > 1e-9)]
+    unused = [symbol_latex(base.names[j]) for column, j in enumerate(base.dependent)
+              if not np.any(np.abs(base.K[:, column]) > REGROUPING_THRESHOLD)]
     g = ", ".join(repr(float(x)) for x in description.gravity)
     out = ["\\section{Base parameters}",
            f"The torques depend on the ${13 * description.n}$ standard parameters only through "

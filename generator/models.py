@@ -171,7 +171,7 @@ class Models:
         values = dict(zip(self.symbols.parameters, (number(getattr(link, name))
                                                     for link in d.links for name in PARAMETER_NAMES)))
         values.update(zip(self.symbols.gravity,
-                          map(number, d.base.matrix()[:3, :3].T * sp.Matrix(d.gravity))))
+                          map(number, d.gravity_in_frame0())))
         for symbols, frame in ((self.symbols.base, d.base), (self.symbols.tool, d.tool)):
             matrix = frame.matrix()
             values.update((symbols[r, c], number(matrix[r, c])) for r in range(3) for c in range(4))

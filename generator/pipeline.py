@@ -100,8 +100,7 @@ def generate(description: Description, progress: Progress | None = None) -> dict
             specialised.append(code)
     with progress.step("optimising accel_nominal"):
         candidate = emit_c.ForwardDynamics(kernel_by_name["inertia_nominal"],
-                                           kernel_by_name["rne_nominal"], models.symbols.q,
-                                           "accel_nominal")
+                                           kernel_by_name["rne_nominal"], models.symbols.q)
     if worth_specialising(candidate, accel):
         specialised_accel = candidate
     c_banner, hash_banner = banner(description, "/*"), banner(description, "#")

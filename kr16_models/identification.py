@@ -16,6 +16,10 @@ import numpy as np
 from .model import PARAMETER_NAMES
 
 
+#: Regrouping coefficients at most this large are rounding left-overs of a zero.
+REGROUPING_THRESHOLD = 1e-9
+
+
 @dataclass(frozen=True)
 class BaseParameters:
     """The regrouping pi -> beta = pi[independent] + K pi[dependent].
@@ -48,16 +52,20 @@ class BaseParameters:
         """The base regressor: the independent columns of Y, (..., n, r)."""
         return np.asarray(Y)[..., self.independent]
 
-    def describe(self, threshold: float = 1e-9) -> list:
+    def regrouped(self, row: int, threshold: float = REGROUPING_THRESHOLD) -> list:
+        """``[(coefficient, name), ...]``: the standard parameters regrouped into base
+        parameter ``row``, beyond its own (coefficients above ``threshold`` in size)."""
+        return [(float(k), self.names[dependent])
+                for k, dependent in zip(self.K[row], self.dependent) if abs(k) > threshold]
+
+    def describe(self, threshold: float = REGROUPING_THRESHOLD) -> list:
         """One line per base parameter: ``ZZ2R = ZZ2 + Ia2 - 0.4624 M2 ...``."""
         lines = []
         for row, index in enumerate(self.independent):
             terms = [self.names[index]]
-            for column, dependent in enumerate(self.dependent):
-                k = self.K[row, column]
-                if abs(k) > threshold:
-                    factor = "" if abs(abs(k) - 1) <= threshold else f"{abs(k):.6g} "
-                    terms.append(f"{'-' if k < 0 else '+'} {factor}{self.names[dependent]}")
+            for k, name in self.regrouped(row, threshold):
+                factor = "" if abs(abs(k) - 1) <= threshold else f"{abs(k):.6g} "
+                terms.append(f"{'-' if k < 0 else '+'} {factor}{name}")
             suffix = "R" if len(terms) > 1 else ""
             lines.append(f"{self.names[index]}{suffix} = {' '.join(terms)}")
         return lines

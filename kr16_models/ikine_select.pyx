@@ -59,37 +59,31 @@ cdef inline bint _representative(double *q, double ref, double low, double high,
     return True
 
 
-cdef void _limits(Py_ssize_t count, Py_ssize_t branches, Py_ssize_t n, double *solutions,
-                  double *valid, double *status, const double *q_ref, const double *q_min,
-                  const double *q_max, const unsigned char *periodic,
-                  unsigned char *reachable) noexcept nogil:
-    cdef Py_ssize_t k, b, j
-    cdef double *q
-    cdef const double *ref
-    cdef bint ok
-    for k in range(count):
-        ref = q_ref + k * n
-        reachable[k] = 0
-        for b in range(branches):
-            if valid[k * branches + b] == 0.0:
-                continue
-            reachable[k] = 1
-            q = solutions + (k * branches + b) * n
-            ok = True
-            for j in range(n):
-                if not _representative(q + j, ref[j], q_min[j], q_max[j], periodic[j]):
-                    ok = False
-                    break
-            if not ok:
-                valid[k * branches + b] = 0.0
-                continue
-            _a5_bit(q, n, status + k * branches + b)
-
-
 cdef inline void _a5_bit(const double *q, Py_ssize_t n, double *status) noexcept nogil:
     """Bit 2 of the Status word (A5 <= 0) follows the representative of A5."""
     if n > 4 and (q[4] <= 0.0) != ((<cnp.int64_t> status[0]) & 4 != 0):
         status[0] += _A5_BIT if q[4] <= 0.0 else -_A5_BIT
+
+
+cdef void _limits(Py_ssize_t branches, Py_ssize_t n, double *solutions, double *valid,
+                  double *status, const double *ref, const double *q_min, const double *q_max,
+                  const unsigned char *periodic, unsigned char *reachable) noexcept nogil:
+    """Every branch of one pose after the joint limits, in place: its joints moved to their
+    representatives, valid = 0 if one has none; reachable: the pose had a real branch."""
+    cdef Py_ssize_t b, j
+    cdef double *q
+    reachable[0] = 0
+    for b in range(branches):
+        if valid[b] == 0.0:
+            continue
+        reachable[0] = 1
+        q = solutions + b * n
+        for j in range(n):
+            if not _representative(q + j, ref[j], q_min[j], q_max[j], periodic[j]):
+                valid[b] = 0.0
+                break
+        else:
+            _a5_bit(q, n, status + b)
 
 
 cdef Py_ssize_t _nearest_within_limits(Py_ssize_t branches, Py_ssize_t n, double *solutions,
@@ -279,7 +273,7 @@ cdef class Solver:
         with nogil:
             for k in range(poses_count):
                 self._solve(T_data + 16 * k, r + stride * k, B, E, s + m * n * k, valid, status)
-                _limits(1, m, n, s + m * n * k, valid, status, r + stride * k, low, high, p,
+                _limits(m, n, s + m * n * k, valid, status, r + stride * k, low, high, p,
                         &reachable)
                 for i in range(m):
                     f[m * k + i] = valid[i] != 0.0

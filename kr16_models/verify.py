@@ -57,7 +57,7 @@ def _errors(robot: Robot, m, states: int, rng) -> dict:
     return errors
 
 
-def _pose(axis, angle, translation) -> np.ndarray:
+def rigid_transform(axis, angle, translation) -> np.ndarray:
     """A rigid transform: rotation about ``axis`` by ``angle`` (Rodrigues), then translation."""
     axis = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
     K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
@@ -75,8 +75,8 @@ def with_other_constants(robot: Robot):
     parameters[:, :10] *= 1.2
     parameters[:, 10:] *= 0.8
     robot.parameters = parameters
-    robot.base = _pose([1, 2, 3], 0.3, [0.1, -0.2, 0.3])
-    robot.tool = _pose([0, 1, 1], -0.5, [0.02, 0.0, 0.15])
+    robot.base = rigid_transform([1, 2, 3], 0.3, [0.1, -0.2, 0.3])
+    robot.tool = rigid_transform([0, 1, 1], -0.5, [0.02, 0.0, 0.15])
     return robot, replace(robot.model, parameters=robot.parameters, base=robot.base,
                           tool=robot.tool)
 

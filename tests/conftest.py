@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from kr16_models import Robot, available
+from kr16_models.verify import rigid_transform
 
 #: Compiled kernels against the numpy reference (absolute, SI units).
 KERNEL_ATOL = 1e-12
@@ -25,14 +26,8 @@ def compiled_robots():
 def random_rigid(rng, translation=0.3):
     """A random rigid transform (axis-angle rotation, translation within +-``translation`` m),
     so that base and tool poses really enter the checks."""
-    axis = rng.normal(size=3)
-    axis /= np.linalg.norm(axis)
-    angle = rng.uniform(-np.pi, np.pi)
-    K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
-    T = np.eye(4)
-    T[:3, :3] = np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * K @ K
-    T[:3, 3] = rng.uniform(-translation, translation, 3)
-    return T
+    return rigid_transform(rng.normal(size=3), rng.uniform(-np.pi, np.pi),
+                           rng.uniform(-translation, translation, 3))
 
 
 @pytest.fixture(params=compiled_robots())
