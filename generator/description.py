@@ -21,6 +21,7 @@ from pathlib import Path
 import sympy as sp
 
 from kr16_models.model import PARAMETER_NAMES
+from kr16_models.naming import label_problem, robot_name_problem
 from kr16_models.parameters import consistency_problem
 
 DESCRIPTIONS_DIR = Path(__file__).resolve().parent / "descriptions"
@@ -31,7 +32,12 @@ INERTIAL_NAMES = PARAMETER_NAMES[:10]  # XX .. M
 LINK_NAMES = INERTIAL_NAMES + ("Ia", "gear_ratio", "Fc", "Fv")
 # A DH angle written as text: an exact multiple of pi ("-pi/2", "3*pi/4", "pi").
 _PI_MULTIPLE = re.compile(r"^\s*([+-])?\s*(?:(\d+)\s*\*\s*)?pi\s*(?:/\s*(\d+))?\s*$")
-_NAME = re.compile(r"^[a-z][a-z0-9_]*$")
+#: Most joints a description may have: the closed-form dynamics grow with n^3 or faster (the
+#: Christoffel symbols), and up to this many the generation is measured to finish in bounded
+#: time (benchmarks/generation.py).
+MAX_JOINTS = 8
+#: Longest text of one [sources] entry.
+MAX_SOURCE_LENGTH = 100_000
 
 
 class DescriptionError(ValueError):
@@ -167,6 +173,14 @@ class _Reader:
             self.error(key, f"must be one of {', '.join(choices)}", value)
         return value
 
+    def label(self, key):
+        """A single-line text (a title, a joint name): no control or format characters."""
+        value = self.string(key)
+        problem = label_problem(value)
+        if problem:
+            self.error(key, problem, value)
+        return value
+
     def number(self, key, required=True, default=None, minimum=None, positive=False):
         value = self.get(key, required, default)
         if value is None:
@@ -245,7 +259,7 @@ def _joint(path, index, table) -> Joint:
     scale = math.radians(1.0) if joint_type == "revolute" else 1.0
     r.unknown(("name", "type", "a", "alpha", "d", "theta", "sign", f"range_{unit}", "endless",
                f"max_speed_{speed_unit}", f"max_accel_{accel_unit}"))
-    name = r.string("name")
+    name = r.label("name")
     sign = r.get("sign")
     if sign not in (1, -1) or isinstance(sign, bool):
         r.error("sign", "must be 1 or -1", sign)
@@ -305,11 +319,16 @@ def load(path) -> Description:
     r.unknown(("name", "title", "convention", "gravity", "sources", "base", "tool", "joints",
                "links"))
     name = r.string("name")
-    if not _NAME.match(name):
-        r.error("name", "must be a lowercase identifier (letters, digits, _)", name)
+    problem = robot_name_problem(name)
+    if problem:
+        r.error("name", problem, name)
+    title = r.label("title")
     joints = r.get("joints")
     if not isinstance(joints, list) or not joints:
         r.error("joints", "must be a non-empty array of tables ([[joints]])", joints)
+    if len(joints) > MAX_JOINTS:
+        r.error("joints", f"the generator derives closed-form models of at most {MAX_JOINTS} "
+                "joints in bounded time (docs/description-format.md)", len(joints))
     joints = tuple(_joint(path, i, table) for i, table in enumerate(joints))
     names = [j.name for j in joints]
     for i, joint_name in enumerate(names):
@@ -323,9 +342,16 @@ def load(path) -> Description:
     sources = r.get("sources", required=False, default={})
     if not isinstance(sources, dict) or not all(isinstance(v, str) for v in sources.values()):
         r.error("sources", "must be a table of strings", sources)
+    for key, text in sources.items():
+        problem = label_problem(key)
+        if problem:
+            r.error("sources", f"a key {problem}", key)
+        problem = label_problem(text, multiline=True, limit=MAX_SOURCE_LENGTH)
+        if problem:
+            r.error(f"sources.{key}", problem)
     return Description(
         name=name,
-        title=r.string("title"),
+        title=title,
         convention=r.string("convention", CONVENTIONS),
         gravity=r.vector("gravity", 3),
         base=_frame(r, "base"),

@@ -15,6 +15,27 @@ _DIRECTIVES = ("# cython: language_level=3, boundscheck=False, wraparound=False,
                "initializedcheck=False, cdivision=True")
 
 
+def python_string_body(text: str) -> str:
+    """``text`` as the inside of a double-quoted (or triple-double-quoted) Python string literal
+    of plain ASCII: printable ASCII as it is, a backslash and a double quote escaped, anything
+    else (newlines, non-ASCII) as a \\x, \\u or \\U escape. Evaluating the literal gives
+    ``text`` back exactly, and no character of ``text`` can end the literal."""
+    out = []
+    for char in text:
+        code = ord(char)
+        if char in '\\"':
+            out.append("\\" + char)
+        elif 0x20 <= code < 0x7F:
+            out.append(char)
+        elif code < 0x100:
+            out.append(f"\\x{code:02x}")
+        elif code < 0x10000:
+            out.append(f"\\u{code:04x}")
+        else:
+            out.append(f"\\U{code:08x}")
+    return "".join(out)
+
+
 def _c_arguments(kernel, typed: bool) -> str:
     args = [("const double *" if typed else "") + a.name for a in kernel.inputs]
     args += [("double *" if typed else "") + a.name for a in kernel.outputs]
@@ -98,12 +119,15 @@ def pyx(robot: str, codes, metadata: dict, banner: str) -> tuple:
         "outputs": [{"name": a.name, "shape": list(a.shape)} for a in code.kernel.outputs],
     } for code in codes}
     lines = [_DIRECTIVES, banner,
-             f'"""Compiled kernels of the {metadata["title"]} (generated; see METADATA)."""', "",
+             f'"""Compiled kernels of the {python_string_body(metadata["title"])} (generated; '
+             'see METADATA)."""', "",
              "cimport numpy as cnp", "from cpython.pycapsule cimport PyCapsule_New", "",
              "from kr16_models._checks cimport as_shared, as_states, data, empty_output, same_count, "
              "zero_states",
              f"from _{robot}_kernels cimport *", "", "cnp.import_array()", "",
              "#: What the generator knew about the robot: DH table, limits, speeds, parameters.",
+             # The JSON text is ASCII (ensure_ascii); as a JSON string it is also a Python
+             # string literal with the same value, since JSON's escapes are Python's.
              f"METADATA = {json.dumps(json.dumps(metadata, sort_keys=True))}",
              "#: Argument layout of every kernel.",
              f"KERNELS = {json.dumps(json.dumps(kernels, sort_keys=True))}",

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 import re
+import unicodedata
 
 import numpy as np
 import sympy as sp
@@ -276,9 +277,63 @@ _PREAMBLE = r"""\documentclass[10pt]{article}
 """
 
 
+#: How text-mode LaTeX writes the ASCII characters it treats specially: escaped, or (those
+#: that LaTeX's default OT1 text fonts have no glyph for) by their code in the typewriter font,
+#: which has every ASCII glyph and needs no other font encoding.
+_TEXT_SPECIALS = {
+    "{": r"\{", "}": r"\}", "$": r"\$", "&": r"\&", "#": r"\#", "%": r"\%", "_": r"\_",
+    **{char: rf"\texttt{{\char{ord(char)}}}" for char in '\\^~<>|"'},
+}
+#: Combining accents that LaTeX's text accent commands write (base letter + accent).
+_ACCENTS = {
+    "\u0300": "`", "\u0301": "'", "\u0302": "^", "\u0303": "~", "\u0304": "=", "\u0306": "u",
+    "\u0307": ".", "\u0308": '"', "\u030a": "r", "\u030b": "H", "\u030c": "v", "\u0327": "c",
+}
+#: A character LaTeX has no glyph for by default, written by its code point.
+_CODEPOINT_MACRO = r"\newcommand{\codepoint}[1]{\texttt{<U+#1>}}"
+
+
 def _escape(value: str) -> str:
-    return (value.replace("\\", r"\textbackslash{}").replace("_", r"\_").replace("&", r"\&")
-            .replace("%", r"\%").replace("#", r"\#").replace("^", r"\^{}"))
+    """Text from a description (a title, a joint name) as LaTeX that prints it and runs nothing:
+    printable ASCII as it is but the specials (``\\ { } $ & # % _ ^ ~ < > | "``, so that
+    ``\\input`` is text: its backslash is character 92 of the typewriter font), a letter
+    with an accent that LaTeX writes by its accent commands (``\\'{e}``), any other character as ``\\codepoint{XXXX}`` (defined in the preamble of a
+    document that uses it). :func:`unescape` reads it back exactly."""
+    out = []
+    for char in value:
+        if char in _TEXT_SPECIALS:
+            out.append(_TEXT_SPECIALS[char])
+        elif 0x20 <= ord(char) < 0x7F:
+            out.append(char)
+        else:
+            parts = unicodedata.normalize("NFD", char)
+            if (len(parts) == 2 and 0x20 < ord(parts[0]) < 0x7F and parts[0].isalpha()
+                    and parts[1] in _ACCENTS and unicodedata.normalize("NFC", parts) == char):
+                out.append(f"\\{_ACCENTS[parts[1]]}{{{parts[0]}}}")
+            else:
+                out.append(f"\\codepoint{{{ord(char):04X}}}")
+    return "".join(out)
+
+
+_UNESCAPE = re.compile(r"\\codepoint\{([0-9A-F]{4,6})\}|\\(.)\{([A-Za-z])\}|"
+                       + "|".join(re.escape(v) for v in sorted(_TEXT_SPECIALS.values(), key=len,
+                                                               reverse=True)) + "|.", re.S)
+
+
+def unescape(latex_text: str) -> str:
+    """The text that :func:`_escape` wrote as ``latex_text``."""
+    specials = {v: k for k, v in _TEXT_SPECIALS.items()}
+    accents = {v: k for k, v in _ACCENTS.items()}
+
+    def one(match):
+        code, accent, letter = match.groups()
+        if code:
+            return chr(int(code, 16))
+        if accent is not None:
+            return unicodedata.normalize("NFC", letter + accents[accent])
+        return specials.get(match.group(0), match.group(0))
+
+    return _UNESCAPE.sub(one, latex_text)
 
 
 def _align(lines) -> list:
@@ -344,6 +399,8 @@ def document(models, codes: dict, banner: str) -> tuple:
     out += _base_parameters_section(d, codes["regressor"])
     out += _inverse_kinematics_section(d)
     out += ["\\end{document}", ""]
+    if any("\\codepoint{" in line for line in out):
+        out.insert(2, _CODEPOINT_MACRO)  # after the banner and the preamble
     return "equations.tex", "\n".join(out)
 
 

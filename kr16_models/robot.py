@@ -18,6 +18,7 @@ import numpy as np
 from . import ikine as _inverse_kinematics
 from . import ikine_numeric as _numeric_inverse_kinematics
 from .model import PARAMETERS_PER_LINK, RobotModel
+from .naming import runtime_modules
 from .parameters import add_payload, real_array
 from .parameters import check as check_parameters
 from .parameters import load as load_parameters
@@ -29,8 +30,9 @@ def available() -> list:
     """Names of the robots compiled into this installation, sorted."""
     import kr16_models
 
+    runtime = runtime_modules()
     names = [m.name[1:] for m in pkgutil.iter_modules(kr16_models.__path__)
-             if m.name.startswith("_") and m.name not in ("_checks", "_integrate") and not m.ispkg]
+             if m.name.startswith("_") and m.name not in runtime and not m.ispkg]
     return sorted(names)
 
 

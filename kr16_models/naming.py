@@ -1,0 +1,119 @@
+"""What a robot may be called, and which strings of a description may hold what.
+
+A robot's name becomes file names (``generated/<robot>/<robot>.h``, ``_<robot>.pyx``,
+``_<robot>_kernels.pxd``, staging folders, the compiled module ``kr16_models._<robot>`` and its
+shared library), C identifiers (``<robot>_<kernel>_batch``) and a Python module name, so it is
+held to an identifier, to a length every one of those takes, and away from the names the
+runtime already uses. The other strings of a description (title, joint names, sources, the
+file's own name) are data: the emitters write them only as escaped literals, and the rules
+here keep them free of the characters that a single-line field has no business holding.
+
+This module is plain Python (no NumPy, no SymPy): the generator, the runtime and the build all
+use it.
+"""
+
+from __future__ import annotations
+
+import re
+import unicodedata
+from pathlib import Path
+
+#: A robot name: a lowercase identifier.
+ROBOT_NAME = re.compile(r"^[a-z][a-z0-9_]*$")
+
+#: Longest robot name. The longest things a name ends up in are the compiled module's file name
+#: (``_<robot>`` + a platform tag of about 40 characters, + a cache key where a user arm is
+#: built into the cache) and the C identifiers (``<robot>_jacob_analytic_nominal_batch``,
+#: name + 29); 64 keeps all of them far below the 255 bytes a file name may take and the 63
+#: significant characters C99 guarantees for an internal identifier are only exceeded by the
+#: fixed suffix, which every compiler the project builds with distinguishes.
+MAX_NAME_LENGTH = 64
+#: Longest joint name and title (they appear in tables of the document and in messages).
+MAX_LABEL_LENGTH = 500
+
+#: Header names a robot may not take: ``generated/<robot>/`` is on the include path of the
+#: robot's build, so ``<robot>.h`` would shadow a system header of that name (the C standard
+#: headers, the POSIX and glibc ones that Python.h and numpy include, and the kernels' own).
+#: Python.h is listed in lower case because some file systems ignore case.
+RESERVED_HEADERS = frozenset("""
+    assert complex ctype errno fenv float inttypes iso646 limits locale math setjmp signal
+    stdalign stdarg stdatomic stdbool stddef stdint stdio stdlib stdnoreturn string tgmath
+    threads time uchar wchar wctype
+    alloca dirent dlfcn endian fcntl features grp langinfo libintl malloc memory netdb poll
+    pthread pwd sched semaphore strings syslog termios unistd utime
+    python pyconfig pyport kernel_math
+""".split())
+
+#: Suffix of the Cython declaration file of a robot's kernels (``_<robot>_kernels.pxd``): a
+#: robot named ``<other>_kernels`` would own the file name of ``<other>``'s declarations.
+KERNELS_SUFFIX = "_kernels"
+
+_PACKAGE = Path(__file__).resolve().parent
+_SOURCE_SUFFIXES = (".py", ".pyx", ".pxd")
+
+
+def runtime_modules() -> frozenset:
+    """Names of the modules and subpackages the runtime package ships, robots excluded.
+
+    They are the package's own sources (``.py``, ``.pyx``, ``.pxd`` files, and folders with an
+    ``__init__.py``); a robot's compiled module has its sources in ``generated/<robot>/``, never
+    in the package, so this is derived from what is shipped rather than listed by hand.
+    """
+    names = set()
+    for path in _PACKAGE.iterdir():
+        if path.is_file() and path.suffix in _SOURCE_SUFFIXES:
+            names.add(path.name.split(".")[0])
+        elif path.is_dir() and (path / "__init__.py").is_file():
+            names.add(path.name)
+    return frozenset(names)
+
+
+def module_name(robot: str) -> str:
+    """The compiled module of a shipped robot, inside the package: ``_<robot>``."""
+    return f"_{robot}"
+
+
+def robot_name_problem(name) -> str | None:
+    """Why ``name`` cannot name a robot, or None when it can."""
+    if not isinstance(name, str):
+        return "must be a string"
+    if len(name) > MAX_NAME_LENGTH:
+        return f"must be at most {MAX_NAME_LENGTH} characters (it names files and C functions)"
+    if not ROBOT_NAME.match(name):
+        return "must be a lowercase identifier (a letter, then letters, digits, _)"
+    if module_name(name) in runtime_modules():
+        return (f"is taken: the runtime has a module named {module_name(name)!r} "
+                f"(kr16_models.{module_name(name)})")
+    if name in RESERVED_HEADERS:
+        return f"is taken: {name}.h would shadow the C header of that name"
+    if name.endswith(KERNELS_SUFFIX):
+        return (f"must not end in {KERNELS_SUFFIX!r} (the declarations of robot "
+                f"{name[:-len(KERNELS_SUFFIX)]!r} use that file name)")
+    return None
+
+
+def _unprintable(char: str) -> bool:
+    """Control and format characters, and the line and paragraph separators: what a
+    single-line field cannot hold without changing how it reads (or where a line ends)."""
+    return unicodedata.category(char) in ("Cc", "Cf", "Cs", "Co", "Cn", "Zl", "Zp")
+
+
+def label_problem(text, multiline: bool = False, limit: int | None = MAX_LABEL_LENGTH) -> str | None:
+    """Why ``text`` cannot be a title, joint name or source text, or None when it can.
+
+    ``multiline`` texts (the ``[sources]`` entries) may hold newlines and tabs; no text may hold
+    other control or format characters (a right-to-left override, a zero-width joiner, an
+    escape sequence), which would make the text read differently from what it holds.
+    """
+    if not isinstance(text, str):
+        return "must be a string"
+    if limit is not None and len(text) > limit:
+        return f"must be at most {limit} characters"
+    allowed = "\n\t" if multiline else ""
+    for char in text:
+        if char not in allowed and _unprintable(char):
+            return (f"must not hold the control or format character U+{ord(char):04X} "
+                    f"({unicodedata.name(char, 'unnamed')})")
+    if not multiline and not text.strip():
+        return "must not be empty"
+    return None
