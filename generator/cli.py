@@ -36,8 +36,14 @@ def cmd_generate(args) -> int:
     from .pipeline import generate_all
     from .writer import write_robot
 
+    from .writer import writable_problem
+
     start = time.perf_counter()
     loaded = _load_all(args.robots)  # validate every description before writing anything
+    problem = writable_problem(args.output)  # and the output, before any derivation
+    if problem:
+        print(f"error: --output: {problem}", file=sys.stderr)
+        return 2
     # Every robot is generated before any is written.
     for description, (files, seconds) in zip(loaded, generate_all(loaded, not args.quiet,
                                                                    args.jobs)):
@@ -52,8 +58,14 @@ def cmd_check(args) -> int:
     from .pipeline import generate_all
     from .writer import differences
 
+    from kr16_models.layout import leftovers
+
     status = 0
     loaded = _load_all(args.robots)
+    for leftover in leftovers(args.output):
+        print(f"{leftover}: left by an interrupted `kr16-models generate` (the next generate "
+              "removes it)")
+        status = 1
     for description, (files, _) in zip(loaded, generate_all(loaded, not args.quiet, args.jobs)):
         different = differences(args.output / description.name, files)
         if different:

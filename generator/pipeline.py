@@ -8,7 +8,6 @@ import os
 import re
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
 from pathlib import Path
 
@@ -165,11 +164,21 @@ def generate_all(descriptions, progress: bool = True, jobs: int | None = None) -
     """``[(generate(d), seconds it took) for d in descriptions]``, robots side by side in up to
     ``jobs`` processes (default: one per CPU). Each robot's output depends on its description
     alone, so running them in parallel changes nothing but the time; an error in any robot is
-    raised here."""
+    raised here. On an error or an interrupt (Ctrl-C) the worker processes are terminated at
+    once, not left to finish their derivations."""
     descriptions = list(descriptions)
     jobs = min(jobs or os.cpu_count() or 1, len(descriptions))
     if jobs <= 1:
         return [_timed(d, Progress(d.name, progress)) for d in descriptions]
-    with ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn")) as pool:
-        futures = [pool.submit(_generate_in_worker, d.path, progress) for d in descriptions]
-        return [future.result() for future in futures]
+    pool = get_context("spawn").Pool(jobs)
+    try:
+        pending = [pool.apply_async(_generate_in_worker, (d.path, progress)) for d in descriptions]
+        results = [result.get() for result in pending]
+    except BaseException:
+        pool.terminate()
+        raise
+    else:
+        pool.close()
+    finally:
+        pool.join()
+    return results

@@ -19,6 +19,23 @@ __version__ = "0.1.0"
 _LAZY = {"KR16": "robot", "KR16ArcHW": "robot", "Robot": "robot", "available": "robot"}
 
 
+def _compiled(module: str):
+    """The compiled module ``kr16_models.<module>``, or an ImportError saying how to build it
+    (a source tree whose extensions were never built has none)."""
+    try:
+        return importlib.import_module(f".{module}", __name__)
+    except ModuleNotFoundError as error:
+        if error.name != f"{__name__}.{module}":
+            raise
+        from pathlib import Path
+
+        root = Path(__file__).resolve().parent.parent
+        how = ("`pip install -e .` (or `python setup.py build_ext --inplace`) in " + str(root)
+               if (root / "setup.py").is_file() else "`pip install --force-reinstall kr16-models`")
+        raise ImportError(f"kr16_models: the compiled module {module!r} is not built in "
+                          f"{Path(__file__).parent}; build the extensions with {how}") from None
+
+
 def __getattr__(name):
     if name in _LAZY:
         return getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)

@@ -64,7 +64,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-from . import ikine_select
+from . import _compiled
+
+ikine_select = _compiled("ikine_select")
 from .ikine_numeric import ikine_lm
 
 #: ``status`` of a solution: solved, pose out of reach, out of the joint limits, numeric

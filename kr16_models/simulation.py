@@ -11,7 +11,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import _integrate
+from . import _compiled
+
+_integrate = _compiled("_integrate")
 
 
 @dataclass(frozen=True)
