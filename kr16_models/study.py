@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import analysis, control, plots, trajectory, workspace
+from . import analysis, control, plots, thesis, trajectory, workspace
 from .robot import Robot
 from .simulation import simulate
 
@@ -350,6 +350,11 @@ def run_study(robot_name="kr16", folder=None, quick=False) -> StudyResult:
                "M^-1 dQ / omega^2 (no integral action): the gains scale with the model's inertia, and "
                "16 kg at the flange is heavy next to the wrist links, so the wrist yields most.", ""]
     done("Control")
+
+    if robot_name == thesis.STUDY_ROBOT:  # the study's own model: chapter III's printed numbers beside it
+        comparison = thesis.report_lines()
+        print("\n".join(comparison))
+        report += comparison
 
     total = time.perf_counter() - started
     report += ["## Timing", ""]
