@@ -19,10 +19,12 @@ chapter I.6.3 of the study:
    joint 6 seen in frame 4 gives theta5 (type 3) and the axis of joint 5 seen in frame 6 gives
    theta6 (type 3).
 
-Degenerate cases are resolved inside the kernel, without NaN: a negative discriminant (pose out
-of reach) gives ``valid = 0`` and zeros in that branch; the shoulder singularity (wrist centre on
-axis 1: theta1 undetermined) takes q1 from ``q_ref``; the wrist singularity (q5 = 0: only
-q4 +- q6 is determined) takes q4 from ``q_ref``.
+Degenerate cases are resolved inside the kernel: a negative discriminant (pose out of reach)
+gives ``valid = 0``, NaN joint values and status -1 in that branch (so that a branch without a
+solution cannot be mistaken for a pose; the arithmetic itself never makes a NaN, the square
+roots take clamped discriminants); the shoulder singularity (wrist centre on axis 1: theta1
+undetermined) takes q1 from ``q_ref``; the wrist singularity (q5 = 0: only q4 +- q6 is
+determined) takes q4 from ``q_ref``.
 
 Every step works on small template expressions in local symbols (the wrist centre, ``c1``,
 ``s1``, the entries of ``^3R_6``, ...), which are then composed by substitution: the composed
@@ -675,15 +677,18 @@ def inverse_kinematic_kernels(models) -> list:
     branches = solver.solve(T, q_ref, models.symbols.base, models.symbols.tool)
     solutions, valid, status = [], [], []
     for q, real, code in branches:
-        solutions += [Select(real, angle, 0) for angle in q]
+        # A branch without a real solution: NaN joint values (never a plausible pose) and
+        # status -1 (no configuration).
+        solutions += [Select(real, angle, sp.nan) for angle in q]
         valid.append(Select(real, 1, 0))
-        status.append(Select(real, code, 0))
+        status.append(Select(real, code, -1))
     doc = ("Every closed-form inverse kinematics solution (Paul's method, wrist decoupling):\n"
            "the joint values q with base . 0T_n(q) . tool = T, 8 branches b = 4 i1 + 2 i3 + i4\n"
-           "(shoulder, elbow, wrist root). valid[b] = 0 where the pose is out of reach (then\n"
-           "solutions[b] = 0). status[b]: KUKA Status bits (1: wrist centre behind axis 1,\n"
-           "2: A3 at or above its stretched-arm angle, 4: A5 <= 0). Shoulder singularity: q1\n"
-           "from q_ref; wrist singularity (q5 = 0): q4 = q_ref[3]. Joint limits not applied.")
+           "(shoulder, elbow, wrist root). valid[b] = 0 where the branch has no solution (then\n"
+           "solutions[b] is NaN and status[b] = -1). status[b]: KUKA Status bits (1: wrist\n"
+           "centre behind axis 1, 2: A3 at or above its stretched-arm angle, 4: A5 <= 0).\n"
+           "Shoulder singularity: q1 from q_ref; wrist singularity (q5 = 0): q4 = q_ref[3].\n"
+           "Joint limits not applied.")
     return [Kernel("ikine", doc,
                    (Argument("T", transform_entries(T), (4, 4), True, "tool pose (4x4)"),
                     Argument("q_ref", q_ref, (n,), True,
@@ -693,4 +698,4 @@ def inverse_kinematic_kernels(models) -> list:
                              "joint values per branch (rad)"),
                     Argument("valid", tuple(valid), (BRANCHES,), True, "1.0 if reachable"),
                     Argument("status", tuple(status), (BRANCHES,), True,
-                             "KUKA Status bits of each branch")))]
+                             "KUKA Status bits per branch (-1: no solution)")))]

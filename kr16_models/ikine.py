@@ -39,10 +39,12 @@ command a KUKA robot.
 
 Degenerate cases
 ----------------
-* Out of reach: a branch whose discriminant is negative is not valid; no valid branch gives
-  status UNREACHABLE.
-* Joint limits: a branch with a joint outside its limits is not valid; if real branches exist
-  but none is within the limits, status OUTSIDE_LIMITS.
+* Out of reach: a branch whose discriminant is negative has no solution: it is not valid and
+  its row of :func:`ikine_all` is NaN (in the C kernel too: ``solutions`` NaN, ``valid`` 0,
+  ``status`` -1); no branch with a solution gives status UNREACHABLE.
+* Joint limits: a branch with a joint outside its limits is not valid but keeps its angles
+  in :func:`ikine_all` (``reason`` OUTSIDE_LIMITS); if branches with a solution exist but
+  none is within the limits, status OUTSIDE_LIMITS.
 * Shoulder singularity (wrist centre on axis 1): q1 = q_ref[0] (and q_ref[0] + pi overhead).
 * Wrist singularity (q5 = 0, axes 4 and 6 aligned: only q4 + q6 is defined): q4 = q_ref[3]
   (and q_ref[3] + pi for the flipped branch).
@@ -106,16 +108,35 @@ class AllSolutions(NamedTuple):
     ----------
     solutions : ndarray, (8, n) or (N, 8, n)
         Joint values per branch (rad or m), each revolute joint the representative nearest the
-        reference; meaningless where not valid.
+        reference within its limits. A branch without a solution (pose out of its reach) is a
+        row of NaN, never a plausible configuration. A branch that solves the pose only
+        outside the joint limits keeps its angles: the joints without a value within their
+        limits take the value nearest the reference (beyond a limit), the others their
+        representative.
     valid : ndarray of bool, (8,) or (N, 8)
         The branch solves the pose within the joint limits.
     configuration : ndarray of int, (8,) or (N, 8)
-        KUKA Status bits of each branch (module docstring).
+        KUKA Status bits of each branch (module docstring), also for a branch outside the
+        limits; -1 for a branch without a solution.
+
+    Notes
+    -----
+    :attr:`reason` says why each branch is not valid: SOLVED (valid), UNREACHABLE (no
+    solution: NaN row) or OUTSIDE_LIMITS, the codes of :data:`STATUS_TEXT`. A branch outside
+    the limits shows which joints are at fault by ``(q < q_min) | (q > q_max)``.
     """
 
     solutions: np.ndarray
     valid: np.ndarray
     configuration: np.ndarray
+
+    @property
+    def reason(self) -> np.ndarray:
+        """Why each branch is not valid, (8,) or (N, 8) int: SOLVED, UNREACHABLE (the branch
+        has no solution, its row is NaN) or OUTSIDE_LIMITS (it solves the pose with a joint
+        beyond its limits)."""
+        no_solution = np.isnan(self.solutions).any(axis=-1)
+        return np.where(self.valid, SOLVED, np.where(no_solution, UNREACHABLE, OUTSIDE_LIMITS))
 
 
 class _Limits:
@@ -207,7 +228,10 @@ def ikine_all(robot, T, q_ref=None) -> AllSolutions:
     -------
     AllSolutions
         ``(solutions, valid, configuration)``: (8, n), (8,), (8,) for one pose, with a leading
-        N for a batch. Never raises for an unreachable pose (no valid branch).
+        N for a batch, and ``reason`` (8,) or (N, 8): SOLVED, UNREACHABLE or OUTSIDE_LIMITS per
+        branch. A branch without a solution is a row of NaN (configuration -1); a branch
+        outside the joint limits keeps the angles that solve the pose. Never raises for an
+        unreachable pose (no valid branch).
 
     Raises
     ------

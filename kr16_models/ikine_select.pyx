@@ -65,11 +65,20 @@ cdef inline void _a5_bit(const double *q, Py_ssize_t n, double *status) noexcept
         status[0] += _A5_BIT if q[4] <= 0.0 else -_A5_BIT
 
 
+cdef inline void _nearest_reference(double *q, double ref, bint periodic) noexcept nogil:
+    """Move a revolute q to the value q + 2 pi k nearest ref, limits ignored."""
+    if periodic:
+        q[0] += TWO_PI * floor((ref - q[0]) * _INVERSE_TWO_PI + 0.5)
+
+
 cdef void _limits(Py_ssize_t branches, Py_ssize_t n, double *solutions, double *valid,
                   double *status, const double *ref, const double *q_min, const double *q_max,
                   const unsigned char *periodic, unsigned char *reachable) noexcept nogil:
     """Every branch of one pose after the joint limits, in place: its joints moved to their
-    representatives, valid = 0 if one has none; reachable: the pose had a real branch."""
+    representatives, valid = 0 if one has none (that joint then the value nearest ref, beyond
+    its limits, so the branch keeps the angles that solve the pose); reachable: the pose had
+    a real branch. A branch without a solution (valid = 0 from the kernel) is left as it is
+    (NaN)."""
     cdef Py_ssize_t b, j
     cdef double *q
     reachable[0] = 0
@@ -80,10 +89,9 @@ cdef void _limits(Py_ssize_t branches, Py_ssize_t n, double *solutions, double *
         q = solutions + b * n
         for j in range(n):
             if not _representative(q + j, ref[j], q_min[j], q_max[j], periodic[j]):
+                _nearest_reference(q + j, ref[j], periodic[j])
                 valid[b] = 0.0
-                break
-        else:
-            _a5_bit(q, n, status + b)
+        _a5_bit(q, n, status + b)
 
 
 cdef Py_ssize_t _nearest_within_limits(Py_ssize_t branches, Py_ssize_t n, double *solutions,
@@ -254,7 +262,8 @@ cdef class Solver:
     def all(self, T, q_ref, cnp.ndarray base, cnp.ndarray tool):
         """Every branch after the joint limits for one pose (4, 4) or a batch (N, 4, 4):
         ``(solutions, valid, configuration)``, (8, n), (8,) bool, (8,) int64 with a leading N
-        for a batch. Arguments as for :meth:`nearest`."""
+        for a batch, as documented in :class:`kr16_models.ikine.AllSolutions` (NaN rows and
+        configuration -1 where a branch has no solution). Arguments as for :meth:`nearest`."""
         cdef Py_ssize_t count, stride, k, i, n = self.n, m = self.branches
         cdef cnp.ndarray poses = as_matrices(T, 4, 4, "T", "transform", &count)
         cdef cnp.ndarray ref = self._reference(q_ref, count, &stride)

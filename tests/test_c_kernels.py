@@ -12,6 +12,7 @@ import pytest
 
 from conftest import C_COMPILERS, MATH_BUILDS, compile_c, compiled_robots, wrap
 from kr16_models import Robot
+from kr16_models.ikine import UNREACHABLE
 
 ROOT = Path(__file__).resolve().parents[1]
 GENERATED = ROOT / "generated"
@@ -43,9 +44,10 @@ def example(request, tmp_path_factory):
     return program
 
 
-def _run(program, q):
-    result = subprocess.run([str(program), *(repr(float(x)) for x in q)], capture_output=True,
-                            text=True, check=True)
+def _run(program, q, displacement=()):
+    arguments = [repr(float(x)) for x in (*q, *displacement)]
+    result = subprocess.run([str(program), *arguments], capture_output=True, text=True,
+                            check=True)
     rows = [[float(x) for x in line.split()] for line in result.stdout.splitlines()]
     T = np.array(rows[:4])
     branches = np.array(rows[4:])
@@ -70,8 +72,33 @@ def test_example_program_matches_the_python_api(example):
             valid.sum(), 4, 4)), rtol=0, atol=1e-10)
 
 
+def test_example_program_branches_without_a_solution_are_nan(example):
+    """Poses moved outwards by up to a metre: some branches (the overhead ones first) lose
+    their solution. Those print valid 0, Status -1 and NaN, and are exactly the branches the
+    Python API reports as UNREACHABLE; the others still solve the moved pose."""
+    robot = Robot("kr16")
+    rng = np.random.default_rng(5)
+    mixed = 0
+    for q in robot.random_q(POSES, rng):
+        displacement = rng.uniform(-1.0, 1.0, 3)
+        T, valid, status, solutions = _run(example, q, displacement)
+        expected = robot.fkine(q)
+        expected[:3, 3] += displacement
+        np.testing.assert_allclose(T, expected, rtol=0, atol=1e-15)
+        assert np.all(np.isnan(solutions[~valid])) and np.all(status[~valid] == -1)
+        assert np.all(np.isfinite(solutions[valid])) and np.all(status[valid] >= 0)
+        reason = robot.ikine_all(T, q).reason
+        np.testing.assert_array_equal(~valid, reason == UNREACHABLE)
+        if valid.any():
+            np.testing.assert_allclose(robot.fkine(solutions[valid]), np.broadcast_to(T, (
+                valid.sum(), 4, 4)), rtol=0, atol=1e-10)
+        mixed += 0 < valid.sum() < 8
+    assert mixed > 0
+
+
 def test_example_program_rejects_bad_arguments(example):
-    for arguments in ([], ["1", "2"], ["0", "0", "0", "0", "0", "x"]):
+    for arguments in ([], ["1", "2"], ["0", "0", "0", "0", "0", "x"], ["0"] * 8,
+                      ["0"] * 8 + ["1e"], ["0"] * 6 + [""] * 3):
         result = subprocess.run([str(example), *arguments], capture_output=True, text=True)
         assert result.returncode == 2 and result.stdout == ""
         assert "usage" in result.stderr or "not a number" in result.stderr

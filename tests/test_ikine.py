@@ -69,9 +69,13 @@ def kuka_status(robot, q):
 def test_recovers_every_configuration_and_every_solution_is_exact(robot, rng):
     q = robot.random_q(IK_STATES, rng)
     T = robot.fkine(q)
-    solutions, valid, configuration = robot.ikine_all(T)
+    every = robot.ikine_all(T)
+    solutions, valid, configuration = every
     assert solutions.shape == (IK_STATES, BRANCHES, robot.n) and valid.shape == (IK_STATES, 8)
-    assert np.all(np.isfinite(solutions))
+    # A branch is finite where it has a solution and a whole row of NaN where it has none.
+    finite = np.isfinite(solutions)
+    np.testing.assert_array_equal(finite.all(axis=2), finite.any(axis=2))
+    np.testing.assert_array_equal(finite.all(axis=2), every.reason != UNREACHABLE)
     assert fk_error(robot, solutions, valid, T) <= FK_ATOL
     chosen = solutions[np.nonzero(valid)]
     assert np.all(robot.within_limits(chosen))
@@ -124,13 +128,20 @@ def test_unreachable_poses_give_a_status_not_an_exception(robot, rng):
     q = robot.random_q(10, rng)
     T = robot.fkine(q)
     T[::2, :3, 3] *= 10.0                           # every other pose far out of reach
-    raw = robot._kernels.ikine(T.reshape(-1, 16), q, robot.base, robot.tool)
-    assert np.all(np.isfinite(raw[0])) and np.all(raw[0][raw[1] == 0] == 0)
+    raw_solutions, raw_valid, raw_status = robot._kernels.ikine(T.reshape(-1, 16), q,
+                                                                 robot.base, robot.tool)
+    # The kernel: a branch without a solution is NaN with Status -1, the others finite.
+    none = raw_valid == 0
+    assert none[::2].all()
+    assert np.all(np.isnan(raw_solutions[none])) and np.all(raw_status[none] == -1)
+    assert np.all(np.isfinite(raw_solutions[~none])) and np.all(raw_status[~none] >= 0)
     result = robot.ikine(T, q)
     assert list(result.success) == [False, True] * 5
     assert list(result.status) == [UNREACHABLE, SOLVED] * 5
     assert np.all(np.isnan(result.q[::2])) and np.all(result.configuration[::2] == -1)
-    assert not robot.ikine_all(T).valid[::2].any()
+    every = robot.ikine_all(T)
+    assert not every.valid[::2].any() and np.all(np.isnan(every.solutions[::2]))
+    assert np.all(every.configuration[::2] == -1) and np.all(every.reason[::2] == UNREACHABLE)
     one = robot.ikine(T[0])
     assert not one.success and one.status == UNREACHABLE and np.all(np.isnan(one.q))
 
@@ -151,6 +162,32 @@ def test_joint_limits_filter_the_solutions(robot, rng):
     assert not result.success.any() and np.all(result.status == OUTSIDE_LIMITS)
     one = robot.ikine(T[np.nonzero(outside)[0][0]])
     assert not one.success and one.status == OUTSIDE_LIMITS
+
+
+def test_branches_outside_the_limits_keep_their_angles(robot, rng):
+    """ikine_all's reason per branch: SOLVED where valid; OUTSIDE_LIMITS where the branch
+    solves the pose (its angles kept, finite, with a joint beyond its limits and Status bits
+    from its geometry); UNREACHABLE exactly where the kernel has no solution (NaN)."""
+    q = rng.uniform(-np.pi, np.pi, (20_000, robot.n))
+    T = robot.fkine(q)
+    every = robot.ikine_all(T, q)
+    _, raw_valid, _ = robot._kernels.ikine(T.reshape(-1, 16), q, robot.base, robot.tool)
+    reason = every.reason
+    assert reason.shape == every.valid.shape
+    np.testing.assert_array_equal(reason == SOLVED, every.valid)
+    np.testing.assert_array_equal(reason == UNREACHABLE, raw_valid == 0)
+    outside = np.nonzero(reason == OUTSIDE_LIMITS)
+    assert len(outside[0]) > 0
+    kept = every.solutions[outside]
+    assert np.all(np.isfinite(kept)) and not np.any(robot.within_limits(kept))
+    np.testing.assert_allclose(robot.fkine(kept), T[outside[0]], rtol=0, atol=FK_ATOL)
+    np.testing.assert_array_equal(every.configuration[outside], kuka_status(robot, kept))
+    # A revolute joint beyond its limits takes the value nearest the reference.
+    revolute = np.array([t == "revolute" for t in robot.model.joint_types])
+    beyond = ((kept < robot.q_min) | (kept > robot.q_max)) & revolute
+    assert np.all(np.abs(kept - q[outside[0]])[beyond] <= np.pi + 1e-9)
+    one = robot.ikine_all(T[outside[0][0]], q[outside[0][0]])
+    assert one.reason[outside[1][0]] == OUTSIDE_LIMITS
 
 
 def test_wrist_singularity_keeps_q4_at_the_reference(robot, rng):
