@@ -9,10 +9,11 @@
 /*
  * Every closed-form inverse kinematics solution (Paul's method, wrist decoupling):
  * the joint values q with base . 0T_n(q) . tool = T, 8 branches b = 4 i1 + 2 i3 + i4
- * (shoulder, elbow, wrist root). valid[b] = 0 where the pose is out of reach (then
- * solutions[b] = 0). status[b]: KUKA Status bits (1: wrist centre behind axis 1,
- * 2: A3 at or above its stretched-arm angle, 4: A5 <= 0). Shoulder singularity: q1
- * from q_ref; wrist singularity (q5 = 0): q4 = q_ref[3]. Joint limits not applied.
+ * (shoulder, elbow, wrist root). valid[b] = 0 where the branch has no solution (then
+ * solutions[b] is NaN and status[b] = -1). status[b]: KUKA Status bits (1: wrist
+ * centre behind axis 1, 2: A3 at or above its stretched-arm angle, 4: A5 <= 0).
+ * Shoulder singularity: q1 from q_ref; wrist singularity (q5 = 0): q4 = q_ref[3].
+ * Joint limits not applied.
  *
  *   in  T[16] (4x4, row-major, per state): tool pose (4x4)
  *   in  q_ref[6] (6, row-major, per state): reference joint values for the singular branches (rad)
@@ -20,8 +21,8 @@
  *   in  tool[16] (4x4, row-major, shared by a batch): pose of the tool in frame n (4x4)
  *   out solutions[48] (8x6, row-major, per state): joint values per branch (rad)
  *   out valid[8] (8, row-major, per state): 1.0 if reachable
- *   out status[8] (8, row-major, per state): KUKA Status bits of each branch
- * Operations after CSE: 656.
+ *   out status[8] (8, row-major, per state): KUKA Status bits per branch (-1: no solution)
+ * Operations after CSE: 664.
  */
 static inline void kr16_arc_hw_ikine_one(const double *restrict T, const double *restrict q_ref, const double *restrict base, const double *restrict tool, double *restrict solutions, double *restrict valid, double *restrict status)
 {
@@ -233,30 +234,30 @@ static inline void kr16_arc_hw_ikine_one(const double *restrict T, const double 
     double atan2_0[20];
     kernel_atan2(19, atan2_0_y, atan2_0_x, atan2_0);
     const double t39 = ((t18) ? (t19) : (atan2_0[0]));
-    const double t40 = ((t38) ? (-t39) : (0.0));
-    const double t51 = ((t38) ? (atan2_0[1]) : (0.0));
+    const double t40 = ((t38) ? (-t39) : (NAN));
+    const double t51 = ((t38) ? (atan2_0[1]) : (NAN));
     const double t52 = atan2_0[2];
-    const double t53 = ((t38) ? (t52 + 0.24672082164305653) : (0.0));
+    const double t53 = ((t38) ? (t52 + 0.24672082164305653) : (NAN));
     const double t79 = ((t77) ? (t78) : (atan2_0[3]));
     const double t83 = atan2_0[4];
     const double t96 = atan2_0[5];
     const double t97 = -t83;
-    const double t100 = ((t38) ? (atan2_0[6]) : (0.0));
-    const double t101 = ((t38) ? (0.24672082164305653 - t52) : (0.0));
+    const double t100 = ((t38) ? (atan2_0[6]) : (NAN));
+    const double t101 = ((t38) ? (0.24672082164305653 - t52) : (NAN));
     const double t111 = ((t110) ? (t78) : (atan2_0[7]));
     const double t115 = atan2_0[8];
     const double t118 = atan2_0[9];
     const double t119 = -t115;
-    const double t125 = ((t124) ? (-t39 - 3.141592653589793) : (0.0));
-    const double t135 = ((t124) ? (atan2_0[10]) : (0.0));
+    const double t125 = ((t124) ? (-t39 - 3.141592653589793) : (NAN));
+    const double t135 = ((t124) ? (atan2_0[10]) : (NAN));
     const double t136 = atan2_0[11];
-    const double t137 = ((t124) ? (t136 + 0.24672082164305653) : (0.0));
+    const double t137 = ((t124) ? (t136 + 0.24672082164305653) : (NAN));
     const double t153 = ((t152) ? (t78) : (atan2_0[12]));
     const double t157 = atan2_0[13];
     const double t160 = atan2_0[14];
     const double t161 = -t157;
-    const double t164 = ((t124) ? (atan2_0[15]) : (0.0));
-    const double t165 = ((t124) ? (0.24672082164305653 - t136) : (0.0));
+    const double t164 = ((t124) ? (atan2_0[15]) : (NAN));
+    const double t165 = ((t124) ? (0.24672082164305653 - t136) : (NAN));
     const double t175 = ((t174) ? (t78) : (atan2_0[16]));
     const double t179 = atan2_0[17];
     const double t182 = atan2_0[18];
@@ -264,51 +265,51 @@ static inline void kr16_arc_hw_ikine_one(const double *restrict T, const double 
     solutions[0] = t40;
     solutions[1] = t51;
     solutions[2] = t53;
-    solutions[3] = ((t38) ? (((t77) ? (q_ref4) : (-t79))) : (0.0));
-    solutions[4] = ((t38) ? (t83) : (0.0));
-    solutions[5] = ((t38) ? (-t96) : (0.0));
+    solutions[3] = ((t38) ? (((t77) ? (q_ref4) : (-t79))) : (NAN));
+    solutions[4] = ((t38) ? (t83) : (NAN));
+    solutions[5] = ((t38) ? (-t96) : (NAN));
     solutions[6] = t40;
     solutions[7] = t51;
     solutions[8] = t53;
-    solutions[9] = ((t38) ? (-t79 - 3.141592653589793) : (0.0));
-    solutions[10] = ((t38) ? (t97) : (0.0));
-    solutions[11] = ((t38) ? (-t96 - 3.141592653589793) : (0.0));
+    solutions[9] = ((t38) ? (-t79 - 3.141592653589793) : (NAN));
+    solutions[10] = ((t38) ? (t97) : (NAN));
+    solutions[11] = ((t38) ? (-t96 - 3.141592653589793) : (NAN));
     solutions[12] = t40;
     solutions[13] = t100;
     solutions[14] = t101;
-    solutions[15] = ((t38) ? (((t110) ? (q_ref4) : (-t111))) : (0.0));
-    solutions[16] = ((t38) ? (t115) : (0.0));
-    solutions[17] = ((t38) ? (-t118) : (0.0));
+    solutions[15] = ((t38) ? (((t110) ? (q_ref4) : (-t111))) : (NAN));
+    solutions[16] = ((t38) ? (t115) : (NAN));
+    solutions[17] = ((t38) ? (-t118) : (NAN));
     solutions[18] = t40;
     solutions[19] = t100;
     solutions[20] = t101;
-    solutions[21] = ((t38) ? (-t111 - 3.141592653589793) : (0.0));
-    solutions[22] = ((t38) ? (t119) : (0.0));
-    solutions[23] = ((t38) ? (-t118 - 3.141592653589793) : (0.0));
+    solutions[21] = ((t38) ? (-t111 - 3.141592653589793) : (NAN));
+    solutions[22] = ((t38) ? (t119) : (NAN));
+    solutions[23] = ((t38) ? (-t118 - 3.141592653589793) : (NAN));
     solutions[24] = t125;
     solutions[25] = t135;
     solutions[26] = t137;
-    solutions[27] = ((t124) ? (((t152) ? (q_ref4) : (-t153))) : (0.0));
-    solutions[28] = ((t124) ? (t157) : (0.0));
-    solutions[29] = ((t124) ? (-t160) : (0.0));
+    solutions[27] = ((t124) ? (((t152) ? (q_ref4) : (-t153))) : (NAN));
+    solutions[28] = ((t124) ? (t157) : (NAN));
+    solutions[29] = ((t124) ? (-t160) : (NAN));
     solutions[30] = t125;
     solutions[31] = t135;
     solutions[32] = t137;
-    solutions[33] = ((t124) ? (-t153 - 3.141592653589793) : (0.0));
-    solutions[34] = ((t124) ? (t161) : (0.0));
-    solutions[35] = ((t124) ? (-t160 - 3.141592653589793) : (0.0));
+    solutions[33] = ((t124) ? (-t153 - 3.141592653589793) : (NAN));
+    solutions[34] = ((t124) ? (t161) : (NAN));
+    solutions[35] = ((t124) ? (-t160 - 3.141592653589793) : (NAN));
     solutions[36] = t125;
     solutions[37] = t164;
     solutions[38] = t165;
-    solutions[39] = ((t124) ? (((t174) ? (q_ref4) : (-t175))) : (0.0));
-    solutions[40] = ((t124) ? (t179) : (0.0));
-    solutions[41] = ((t124) ? (-t182) : (0.0));
+    solutions[39] = ((t124) ? (((t174) ? (q_ref4) : (-t175))) : (NAN));
+    solutions[40] = ((t124) ? (t179) : (NAN));
+    solutions[41] = ((t124) ? (-t182) : (NAN));
     solutions[42] = t125;
     solutions[43] = t164;
     solutions[44] = t165;
-    solutions[45] = ((t124) ? (-t175 - 3.141592653589793) : (0.0));
-    solutions[46] = ((t124) ? (t183) : (0.0));
-    solutions[47] = ((t124) ? (-t182 - 3.141592653589793) : (0.0));
+    solutions[45] = ((t124) ? (-t175 - 3.141592653589793) : (NAN));
+    solutions[46] = ((t124) ? (t183) : (NAN));
+    solutions[47] = ((t124) ? (-t182 - 3.141592653589793) : (NAN));
     valid[0] = t184;
     valid[1] = t184;
     valid[2] = t184;
@@ -317,14 +318,14 @@ static inline void kr16_arc_hw_ikine_one(const double *restrict T, const double 
     valid[5] = t185;
     valid[6] = t185;
     valid[7] = t185;
-    status[0] = ((t38) ? (t188 + 4.0*((t83 <= 0.0) ? (1.0) : (0.0))) : (0.0));
-    status[1] = ((t38) ? (t188 + 4.0*((t97 <= 0.0) ? (1.0) : (0.0))) : (0.0));
-    status[2] = ((t38) ? (t189 + 4.0*((t115 <= 0.0) ? (1.0) : (0.0))) : (0.0));
-    status[3] = ((t38) ? (t189 + 4.0*((t119 <= 0.0) ? (1.0) : (0.0))) : (0.0));
-    status[4] = ((t124) ? (t191 + 4.0*((t157 <= 0.0) ? (1.0) : (0.0))) : (0.0));
-    status[5] = ((t124) ? (t191 + 4.0*((t161 <= 0.0) ? (1.0) : (0.0))) : (0.0));
-    status[6] = ((t124) ? (t192 + 4.0*((t179 <= 0.0) ? (1.0) : (0.0))) : (0.0));
-    status[7] = ((t124) ? (t192 + 4.0*((t183 <= 0.0) ? (1.0) : (0.0))) : (0.0));
+    status[0] = ((t38) ? (t188 + 4.0*((t83 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
+    status[1] = ((t38) ? (t188 + 4.0*((t97 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
+    status[2] = ((t38) ? (t189 + 4.0*((t115 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
+    status[3] = ((t38) ? (t189 + 4.0*((t119 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
+    status[4] = ((t124) ? (t191 + 4.0*((t157 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
+    status[5] = ((t124) ? (t191 + 4.0*((t161 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
+    status[6] = ((t124) ? (t192 + 4.0*((t179 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
+    status[7] = ((t124) ? (t192 + 4.0*((t183 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
 }
 
 void kr16_arc_hw_ikine(const double *restrict T, const double *restrict q_ref, const double *restrict base, const double *restrict tool, double *restrict solutions, double *restrict valid, double *restrict status)

@@ -9,18 +9,19 @@
 /*
  * Every closed-form inverse kinematics solution (Paul's method, wrist decoupling):
  * the joint values q with base . 0T_n(q) . tool = T, 8 branches b = 4 i1 + 2 i3 + i4
- * (shoulder, elbow, wrist root). valid[b] = 0 where the pose is out of reach (then
- * solutions[b] = 0). status[b]: KUKA Status bits (1: wrist centre behind axis 1,
- * 2: A3 at or above its stretched-arm angle, 4: A5 <= 0). Shoulder singularity: q1
- * from q_ref; wrist singularity (q5 = 0): q4 = q_ref[3]. Joint limits not applied.
+ * (shoulder, elbow, wrist root). valid[b] = 0 where the branch has no solution (then
+ * solutions[b] is NaN and status[b] = -1). status[b]: KUKA Status bits (1: wrist
+ * centre behind axis 1, 2: A3 at or above its stretched-arm angle, 4: A5 <= 0).
+ * Shoulder singularity: q1 from q_ref; wrist singularity (q5 = 0): q4 = q_ref[3].
+ * Joint limits not applied.
  * Specialised on the description's base, tool (compiled in).
  *
  *   in  T[16] (4x4, row-major, per state): tool pose (4x4)
  *   in  q_ref[6] (6, row-major, per state): reference joint values for the singular branches (rad)
  *   out solutions[48] (8x6, row-major, per state): joint values per branch (rad)
  *   out valid[8] (8, row-major, per state): 1.0 if reachable
- *   out status[8] (8, row-major, per state): KUKA Status bits of each branch
- * Operations after CSE: 489.
+ *   out status[8] (8, row-major, per state): KUKA Status bits per branch (-1: no solution)
+ * Operations after CSE: 497.
  */
 static inline void kr16_arc_hw_ikine_nominal_one(const double *restrict T, const double *restrict q_ref, double *restrict solutions, double *restrict valid, double *restrict status)
 {
@@ -176,30 +177,30 @@ static inline void kr16_arc_hw_ikine_nominal_one(const double *restrict T, const
     double atan2_0[20];
     kernel_atan2(19, atan2_0_y, atan2_0_x, atan2_0);
     const double t18 = ((t5) ? (t6) : (atan2_0[0]));
-    const double t19 = ((t17) ? (-t18) : (0.0));
-    const double t30 = ((t17) ? (atan2_0[1]) : (0.0));
+    const double t19 = ((t17) ? (-t18) : (NAN));
+    const double t30 = ((t17) ? (atan2_0[1]) : (NAN));
     const double t31 = atan2_0[2];
-    const double t32 = ((t17) ? (t31 + 0.24672082164305653) : (0.0));
+    const double t32 = ((t17) ? (t31 + 0.24672082164305653) : (NAN));
     const double t55 = ((t53) ? (t54) : (atan2_0[3]));
     const double t59 = atan2_0[4];
     const double t66 = atan2_0[5];
     const double t67 = -t59;
-    const double t70 = ((t17) ? (atan2_0[6]) : (0.0));
-    const double t71 = ((t17) ? (0.24672082164305653 - t31) : (0.0));
+    const double t70 = ((t17) ? (atan2_0[6]) : (NAN));
+    const double t71 = ((t17) ? (0.24672082164305653 - t31) : (NAN));
     const double t80 = ((t79) ? (t54) : (atan2_0[7]));
     const double t84 = atan2_0[8];
     const double t87 = atan2_0[9];
     const double t88 = -t84;
-    const double t94 = ((t93) ? (-t18 - 3.141592653589793) : (0.0));
-    const double t104 = ((t93) ? (atan2_0[10]) : (0.0));
+    const double t94 = ((t93) ? (-t18 - 3.141592653589793) : (NAN));
+    const double t104 = ((t93) ? (atan2_0[10]) : (NAN));
     const double t105 = atan2_0[11];
-    const double t106 = ((t93) ? (t105 + 0.24672082164305653) : (0.0));
+    const double t106 = ((t93) ? (t105 + 0.24672082164305653) : (NAN));
     const double t122 = ((t121) ? (t54) : (atan2_0[12]));
     const double t126 = atan2_0[13];
     const double t129 = atan2_0[14];
     const double t130 = -t126;
-    const double t133 = ((t93) ? (atan2_0[15]) : (0.0));
-    const double t134 = ((t93) ? (0.24672082164305653 - t105) : (0.0));
+    const double t133 = ((t93) ? (atan2_0[15]) : (NAN));
+    const double t134 = ((t93) ? (0.24672082164305653 - t105) : (NAN));
     const double t143 = ((t142) ? (t54) : (atan2_0[16]));
     const double t147 = atan2_0[17];
     const double t150 = atan2_0[18];
@@ -207,51 +208,51 @@ static inline void kr16_arc_hw_ikine_nominal_one(const double *restrict T, const
     solutions[0] = t19;
     solutions[1] = t30;
     solutions[2] = t32;
-    solutions[3] = ((t17) ? (((t53) ? (q_ref4) : (-t55))) : (0.0));
-    solutions[4] = ((t17) ? (t59) : (0.0));
-    solutions[5] = ((t17) ? (-t66) : (0.0));
+    solutions[3] = ((t17) ? (((t53) ? (q_ref4) : (-t55))) : (NAN));
+    solutions[4] = ((t17) ? (t59) : (NAN));
+    solutions[5] = ((t17) ? (-t66) : (NAN));
     solutions[6] = t19;
     solutions[7] = t30;
     solutions[8] = t32;
-    solutions[9] = ((t17) ? (-t55 - 3.141592653589793) : (0.0));
-    solutions[10] = ((t17) ? (t67) : (0.0));
-    solutions[11] = ((t17) ? (-t66 - 3.141592653589793) : (0.0));
+    solutions[9] = ((t17) ? (-t55 - 3.141592653589793) : (NAN));
+    solutions[10] = ((t17) ? (t67) : (NAN));
+    solutions[11] = ((t17) ? (-t66 - 3.141592653589793) : (NAN));
     solutions[12] = t19;
     solutions[13] = t70;
     solutions[14] = t71;
-    solutions[15] = ((t17) ? (((t79) ? (q_ref4) : (-t80))) : (0.0));
-    solutions[16] = ((t17) ? (t84) : (0.0));
-    solutions[17] = ((t17) ? (-t87) : (0.0));
+    solutions[15] = ((t17) ? (((t79) ? (q_ref4) : (-t80))) : (NAN));
+    solutions[16] = ((t17) ? (t84) : (NAN));
+    solutions[17] = ((t17) ? (-t87) : (NAN));
     solutions[18] = t19;
     solutions[19] = t70;
     solutions[20] = t71;
-    solutions[21] = ((t17) ? (-t80 - 3.141592653589793) : (0.0));
-    solutions[22] = ((t17) ? (t88) : (0.0));
-    solutions[23] = ((t17) ? (-t87 - 3.141592653589793) : (0.0));
+    solutions[21] = ((t17) ? (-t80 - 3.141592653589793) : (NAN));
+    solutions[22] = ((t17) ? (t88) : (NAN));
+    solutions[23] = ((t17) ? (-t87 - 3.141592653589793) : (NAN));
     solutions[24] = t94;
     solutions[25] = t104;
     solutions[26] = t106;
-    solutions[27] = ((t93) ? (((t121) ? (q_ref4) : (-t122))) : (0.0));
-    solutions[28] = ((t93) ? (t126) : (0.0));
-    solutions[29] = ((t93) ? (-t129) : (0.0));
+    solutions[27] = ((t93) ? (((t121) ? (q_ref4) : (-t122))) : (NAN));
+    solutions[28] = ((t93) ? (t126) : (NAN));
+    solutions[29] = ((t93) ? (-t129) : (NAN));
     solutions[30] = t94;
     solutions[31] = t104;
     solutions[32] = t106;
-    solutions[33] = ((t93) ? (-t122 - 3.141592653589793) : (0.0));
-    solutions[34] = ((t93) ? (t130) : (0.0));
-    solutions[35] = ((t93) ? (-t129 - 3.141592653589793) : (0.0));
+    solutions[33] = ((t93) ? (-t122 - 3.141592653589793) : (NAN));
+    solutions[34] = ((t93) ? (t130) : (NAN));
+    solutions[35] = ((t93) ? (-t129 - 3.141592653589793) : (NAN));
     solutions[36] = t94;
     solutions[37] = t133;
     solutions[38] = t134;
-    solutions[39] = ((t93) ? (((t142) ? (q_ref4) : (-t143))) : (0.0));
-    solutions[40] = ((t93) ? (t147) : (0.0));
-    solutions[41] = ((t93) ? (-t150) : (0.0));
+    solutions[39] = ((t93) ? (((t142) ? (q_ref4) : (-t143))) : (NAN));
+    solutions[40] = ((t93) ? (t147) : (NAN));
+    solutions[41] = ((t93) ? (-t150) : (NAN));
     solutions[42] = t94;
     solutions[43] = t133;
     solutions[44] = t134;
-    solutions[45] = ((t93) ? (-t143 - 3.141592653589793) : (0.0));
-    solutions[46] = ((t93) ? (t151) : (0.0));
-    solutions[47] = ((t93) ? (-t150 - 3.141592653589793) : (0.0));
+    solutions[45] = ((t93) ? (-t143 - 3.141592653589793) : (NAN));
+    solutions[46] = ((t93) ? (t151) : (NAN));
+    solutions[47] = ((t93) ? (-t150 - 3.141592653589793) : (NAN));
     valid[0] = t152;
     valid[1] = t152;
     valid[2] = t152;
@@ -260,14 +261,14 @@ static inline void kr16_arc_hw_ikine_nominal_one(const double *restrict T, const
     valid[5] = t153;
     valid[6] = t153;
     valid[7] = t153;
-    status[0] = ((t17) ? (t156 + 4.0*((t59 <= 0.0) ? (1.0) : (0.0))) : (0.0));
-    status[1] = ((t17) ? (t156 + 4.0*((t67 <= 0.0) ? (1.0) : (0.0))) : (0.0));
-    status[2] = ((t17) ? (t157 + 4.0*((t84 <= 0.0) ? (1.0) : (0.0))) : (0.0));
-    status[3] = ((t17) ? (t157 + 4.0*((t88 <= 0.0) ? (1.0) : (0.0))) : (0.0));
-    status[4] = ((t93) ? (t159 + 4.0*((t126 <= 0.0) ? (1.0) : (0.0))) : (0.0));
-    status[5] = ((t93) ? (t159 + 4.0*((t130 <= 0.0) ? (1.0) : (0.0))) : (0.0));
-    status[6] = ((t93) ? (t160 + 4.0*((t147 <= 0.0) ? (1.0) : (0.0))) : (0.0));
-    status[7] = ((t93) ? (t160 + 4.0*((t151 <= 0.0) ? (1.0) : (0.0))) : (0.0));
+    status[0] = ((t17) ? (t156 + 4.0*((t59 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
+    status[1] = ((t17) ? (t156 + 4.0*((t67 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
+    status[2] = ((t17) ? (t157 + 4.0*((t84 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
+    status[3] = ((t17) ? (t157 + 4.0*((t88 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
+    status[4] = ((t93) ? (t159 + 4.0*((t126 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
+    status[5] = ((t93) ? (t159 + 4.0*((t130 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
+    status[6] = ((t93) ? (t160 + 4.0*((t147 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
+    status[7] = ((t93) ? (t160 + 4.0*((t151 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
 }
 
 void kr16_arc_hw_ikine_nominal(const double *restrict T, const double *restrict q_ref, double *restrict solutions, double *restrict valid, double *restrict status)

@@ -9,10 +9,11 @@
 /*
  * Every closed-form inverse kinematics solution (Paul's method, wrist decoupling):
  * the joint values q with base . 0T_n(q) . tool = T, 8 branches b = 4 i1 + 2 i3 + i4
- * (shoulder, elbow, wrist root). valid[b] = 0 where the pose is out of reach (then
- * solutions[b] = 0). status[b]: KUKA Status bits (1: wrist centre behind axis 1,
- * 2: A3 at or above its stretched-arm angle, 4: A5 <= 0). Shoulder singularity: q1
- * from q_ref; wrist singularity (q5 = 0): q4 = q_ref[3]. Joint limits not applied.
+ * (shoulder, elbow, wrist root). valid[b] = 0 where the branch has no solution (then
+ * solutions[b] is NaN and status[b] = -1). status[b]: KUKA Status bits (1: wrist
+ * centre behind axis 1, 2: A3 at or above its stretched-arm angle, 4: A5 <= 0).
+ * Shoulder singularity: q1 from q_ref; wrist singularity (q5 = 0): q4 = q_ref[3].
+ * Joint limits not applied.
  *
  *   in  T[16] (4x4, row-major, per state): tool pose (4x4)
  *   in  q_ref[6] (6, row-major, per state): reference joint values for the singular branches (rad)
@@ -20,8 +21,8 @@
  *   in  tool[16] (4x4, row-major, shared by a batch): pose of the tool in frame n (4x4)
  *   out solutions[48] (8x6, row-major, per state): joint values per branch (rad)
  *   out valid[8] (8, row-major, per state): 1.0 if reachable
- *   out status[8] (8, row-major, per state): KUKA Status bits of each branch
- * Operations after CSE: 635.
+ *   out status[8] (8, row-major, per state): KUKA Status bits per branch (-1: no solution)
+ * Operations after CSE: 643.
  */
 static inline void kr16_mdh_ikine_one(const double *restrict T, const double *restrict q_ref, const double *restrict base, const double *restrict tool, double *restrict solutions, double *restrict valid, double *restrict status)
 {
@@ -219,30 +220,30 @@ static inline void kr16_mdh_ikine_one(const double *restrict T, const double *re
     double atan2_0[20];
     kernel_atan2(19, atan2_0_y, atan2_0_x, atan2_0);
     const double t28 = ((t12) ? (t13) : (atan2_0[0]));
-    const double t29 = ((t27) ? (-t28) : (0.0));
-    const double t40 = ((t27) ? (atan2_0[1]) : (0.0));
+    const double t29 = ((t27) ? (-t28) : (NAN));
+    const double t40 = ((t27) ? (atan2_0[1]) : (NAN));
     const double t41 = atan2_0[2];
-    const double t42 = ((t27) ? (t41 - 0.0521913655871038) : (0.0));
+    const double t42 = ((t27) ? (t41 - 0.0521913655871038) : (NAN));
     const double t67 = ((t65) ? (t66) : (atan2_0[3]));
     const double t71 = atan2_0[4];
     const double t84 = atan2_0[5];
     const double t85 = -t71;
-    const double t88 = ((t27) ? (atan2_0[6]) : (0.0));
-    const double t89 = ((t27) ? (-t41 - 0.0521913655871038) : (0.0));
+    const double t88 = ((t27) ? (atan2_0[6]) : (NAN));
+    const double t89 = ((t27) ? (-t41 - 0.0521913655871038) : (NAN));
     const double t99 = ((t98) ? (t66) : (atan2_0[7]));
     const double t103 = atan2_0[8];
     const double t106 = atan2_0[9];
     const double t107 = -t103;
-    const double t113 = ((t112) ? (-t28 - 3.141592653589793) : (0.0));
-    const double t123 = ((t112) ? (atan2_0[10]) : (0.0));
+    const double t113 = ((t112) ? (-t28 - 3.141592653589793) : (NAN));
+    const double t123 = ((t112) ? (atan2_0[10]) : (NAN));
     const double t124 = atan2_0[11];
-    const double t125 = ((t112) ? (t124 - 0.0521913655871038) : (0.0));
+    const double t125 = ((t112) ? (t124 - 0.0521913655871038) : (NAN));
     const double t140 = ((t139) ? (t66) : (atan2_0[12]));
     const double t144 = atan2_0[13];
     const double t147 = atan2_0[14];
     const double t148 = -t144;
-    const double t151 = ((t112) ? (atan2_0[15]) : (0.0));
-    const double t152 = ((t112) ? (-t124 - 0.0521913655871038) : (0.0));
+    const double t151 = ((t112) ? (atan2_0[15]) : (NAN));
+    const double t152 = ((t112) ? (-t124 - 0.0521913655871038) : (NAN));
     const double t162 = ((t161) ? (t66) : (atan2_0[16]));
     const double t166 = atan2_0[17];
     const double t169 = atan2_0[18];
@@ -250,51 +251,51 @@ static inline void kr16_mdh_ikine_one(const double *restrict T, const double *re
     solutions[0] = t29;
     solutions[1] = t40;
     solutions[2] = t42;
-    solutions[3] = ((t27) ? (((t65) ? (q_ref4) : (-t67))) : (0.0));
-    solutions[4] = ((t27) ? (t71) : (0.0));
-    solutions[5] = ((t27) ? (-t84) : (0.0));
+    solutions[3] = ((t27) ? (((t65) ? (q_ref4) : (-t67))) : (NAN));
+    solutions[4] = ((t27) ? (t71) : (NAN));
+    solutions[5] = ((t27) ? (-t84) : (NAN));
     solutions[6] = t29;
     solutions[7] = t40;
     solutions[8] = t42;
-    solutions[9] = ((t27) ? (-t67 - 3.141592653589793) : (0.0));
-    solutions[10] = ((t27) ? (t85) : (0.0));
-    solutions[11] = ((t27) ? (-t84 - 3.141592653589793) : (0.0));
+    solutions[9] = ((t27) ? (-t67 - 3.141592653589793) : (NAN));
+    solutions[10] = ((t27) ? (t85) : (NAN));
+    solutions[11] = ((t27) ? (-t84 - 3.141592653589793) : (NAN));
     solutions[12] = t29;
     solutions[13] = t88;
     solutions[14] = t89;
-    solutions[15] = ((t27) ? (((t98) ? (q_ref4) : (-t99))) : (0.0));
-    solutions[16] = ((t27) ? (t103) : (0.0));
-    solutions[17] = ((t27) ? (-t106) : (0.0));
+    solutions[15] = ((t27) ? (((t98) ? (q_ref4) : (-t99))) : (NAN));
+    solutions[16] = ((t27) ? (t103) : (NAN));
+    solutions[17] = ((t27) ? (-t106) : (NAN));
     solutions[18] = t29;
     solutions[19] = t88;
     solutions[20] = t89;
-    solutions[21] = ((t27) ? (-t99 - 3.141592653589793) : (0.0));
-    solutions[22] = ((t27) ? (t107) : (0.0));
-    solutions[23] = ((t27) ? (-t106 - 3.141592653589793) : (0.0));
+    solutions[21] = ((t27) ? (-t99 - 3.141592653589793) : (NAN));
+    solutions[22] = ((t27) ? (t107) : (NAN));
+    solutions[23] = ((t27) ? (-t106 - 3.141592653589793) : (NAN));
     solutions[24] = t113;
     solutions[25] = t123;
     solutions[26] = t125;
-    solutions[27] = ((t112) ? (((t139) ? (q_ref4) : (-t140))) : (0.0));
-    solutions[28] = ((t112) ? (t144) : (0.0));
-    solutions[29] = ((t112) ? (-t147) : (0.0));
+    solutions[27] = ((t112) ? (((t139) ? (q_ref4) : (-t140))) : (NAN));
+    solutions[28] = ((t112) ? (t144) : (NAN));
+    solutions[29] = ((t112) ? (-t147) : (NAN));
     solutions[30] = t113;
     solutions[31] = t123;
     solutions[32] = t125;
-    solutions[33] = ((t112) ? (-t140 - 3.141592653589793) : (0.0));
-    solutions[34] = ((t112) ? (t148) : (0.0));
-    solutions[35] = ((t112) ? (-t147 - 3.141592653589793) : (0.0));
+    solutions[33] = ((t112) ? (-t140 - 3.141592653589793) : (NAN));
+    solutions[34] = ((t112) ? (t148) : (NAN));
+    solutions[35] = ((t112) ? (-t147 - 3.141592653589793) : (NAN));
     solutions[36] = t113;
     solutions[37] = t151;
     solutions[38] = t152;
-    solutions[39] = ((t112) ? (((t161) ? (q_ref4) : (-t162))) : (0.0));
-    solutions[40] = ((t112) ? (t166) : (0.0));
-    solutions[41] = ((t112) ? (-t169) : (0.0));
+    solutions[39] = ((t112) ? (((t161) ? (q_ref4) : (-t162))) : (NAN));
+    solutions[40] = ((t112) ? (t166) : (NAN));
+    solutions[41] = ((t112) ? (-t169) : (NAN));
     solutions[42] = t113;
     solutions[43] = t151;
     solutions[44] = t152;
-    solutions[45] = ((t112) ? (-t162 - 3.141592653589793) : (0.0));
-    solutions[46] = ((t112) ? (t170) : (0.0));
-    solutions[47] = ((t112) ? (-t169 - 3.141592653589793) : (0.0));
+    solutions[45] = ((t112) ? (-t162 - 3.141592653589793) : (NAN));
+    solutions[46] = ((t112) ? (t170) : (NAN));
+    solutions[47] = ((t112) ? (-t169 - 3.141592653589793) : (NAN));
     valid[0] = t171;
     valid[1] = t171;
     valid[2] = t171;
@@ -303,14 +304,14 @@ static inline void kr16_mdh_ikine_one(const double *restrict T, const double *re
     valid[5] = t172;
     valid[6] = t172;
     valid[7] = t172;
-    status[0] = ((t27) ? (t174 + 4.0*((t71 <= 0.0) ? (1.0) : (0.0))) : (0.0));
-    status[1] = ((t27) ? (t174 + 4.0*((t85 <= 0.0) ? (1.0) : (0.0))) : (0.0));
-    status[2] = ((t27) ? (t175 + 4.0*((t103 <= 0.0) ? (1.0) : (0.0))) : (0.0));
-    status[3] = ((t27) ? (t175 + 4.0*((t107 <= 0.0) ? (1.0) : (0.0))) : (0.0));
-    status[4] = ((t112) ? (t177 + 4.0*((t144 <= 0.0) ? (1.0) : (0.0))) : (0.0));
-    status[5] = ((t112) ? (t177 + 4.0*((t148 <= 0.0) ? (1.0) : (0.0))) : (0.0));
-    status[6] = ((t112) ? (t178 + 4.0*((t166 <= 0.0) ? (1.0) : (0.0))) : (0.0));
-    status[7] = ((t112) ? (t178 + 4.0*((t170 <= 0.0) ? (1.0) : (0.0))) : (0.0));
+    status[0] = ((t27) ? (t174 + 4.0*((t71 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
+    status[1] = ((t27) ? (t174 + 4.0*((t85 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
+    status[2] = ((t27) ? (t175 + 4.0*((t103 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
+    status[3] = ((t27) ? (t175 + 4.0*((t107 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
+    status[4] = ((t112) ? (t177 + 4.0*((t144 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
+    status[5] = ((t112) ? (t177 + 4.0*((t148 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
+    status[6] = ((t112) ? (t178 + 4.0*((t166 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
+    status[7] = ((t112) ? (t178 + 4.0*((t170 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
 }
 
 void kr16_mdh_ikine(const double *restrict T, const double *restrict q_ref, const double *restrict base, const double *restrict tool, double *restrict solutions, double *restrict valid, double *restrict status)

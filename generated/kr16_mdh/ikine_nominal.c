@@ -9,18 +9,19 @@
 /*
  * Every closed-form inverse kinematics solution (Paul's method, wrist decoupling):
  * the joint values q with base . 0T_n(q) . tool = T, 8 branches b = 4 i1 + 2 i3 + i4
- * (shoulder, elbow, wrist root). valid[b] = 0 where the pose is out of reach (then
- * solutions[b] = 0). status[b]: KUKA Status bits (1: wrist centre behind axis 1,
- * 2: A3 at or above its stretched-arm angle, 4: A5 <= 0). Shoulder singularity: q1
- * from q_ref; wrist singularity (q5 = 0): q4 = q_ref[3]. Joint limits not applied.
+ * (shoulder, elbow, wrist root). valid[b] = 0 where the branch has no solution (then
+ * solutions[b] is NaN and status[b] = -1). status[b]: KUKA Status bits (1: wrist
+ * centre behind axis 1, 2: A3 at or above its stretched-arm angle, 4: A5 <= 0).
+ * Shoulder singularity: q1 from q_ref; wrist singularity (q5 = 0): q4 = q_ref[3].
+ * Joint limits not applied.
  * Specialised on the description's base, tool (compiled in).
  *
  *   in  T[16] (4x4, row-major, per state): tool pose (4x4)
  *   in  q_ref[6] (6, row-major, per state): reference joint values for the singular branches (rad)
  *   out solutions[48] (8x6, row-major, per state): joint values per branch (rad)
  *   out valid[8] (8, row-major, per state): 1.0 if reachable
- *   out status[8] (8, row-major, per state): KUKA Status bits of each branch
- * Operations after CSE: 486.
+ *   out status[8] (8, row-major, per state): KUKA Status bits per branch (-1: no solution)
+ * Operations after CSE: 494.
  */
 static inline void kr16_mdh_ikine_nominal_one(const double *restrict T, const double *restrict q_ref, double *restrict solutions, double *restrict valid, double *restrict status)
 {
@@ -169,30 +170,30 @@ static inline void kr16_mdh_ikine_nominal_one(const double *restrict T, const do
     double atan2_0[20];
     kernel_atan2(19, atan2_0_y, atan2_0_x, atan2_0);
     const double t16 = ((t3) ? (t4) : (atan2_0[0]));
-    const double t17 = ((t15) ? (-t16) : (0.0));
-    const double t28 = ((t15) ? (atan2_0[1]) : (0.0));
+    const double t17 = ((t15) ? (-t16) : (NAN));
+    const double t28 = ((t15) ? (atan2_0[1]) : (NAN));
     const double t29 = atan2_0[2];
-    const double t30 = ((t15) ? (t29 - 0.0521913655871038) : (0.0));
+    const double t30 = ((t15) ? (t29 - 0.0521913655871038) : (NAN));
     const double t51 = ((t49) ? (t50) : (atan2_0[3]));
     const double t55 = atan2_0[4];
     const double t62 = atan2_0[5];
     const double t63 = -t55;
-    const double t66 = ((t15) ? (atan2_0[6]) : (0.0));
-    const double t67 = ((t15) ? (-t29 - 0.0521913655871038) : (0.0));
+    const double t66 = ((t15) ? (atan2_0[6]) : (NAN));
+    const double t67 = ((t15) ? (-t29 - 0.0521913655871038) : (NAN));
     const double t76 = ((t75) ? (t50) : (atan2_0[7]));
     const double t80 = atan2_0[8];
     const double t83 = atan2_0[9];
     const double t84 = -t80;
-    const double t90 = ((t89) ? (-t16 - 3.141592653589793) : (0.0));
-    const double t100 = ((t89) ? (atan2_0[10]) : (0.0));
+    const double t90 = ((t89) ? (-t16 - 3.141592653589793) : (NAN));
+    const double t100 = ((t89) ? (atan2_0[10]) : (NAN));
     const double t101 = atan2_0[11];
-    const double t102 = ((t89) ? (t101 - 0.0521913655871038) : (0.0));
+    const double t102 = ((t89) ? (t101 - 0.0521913655871038) : (NAN));
     const double t116 = ((t115) ? (t50) : (atan2_0[12]));
     const double t120 = atan2_0[13];
     const double t123 = atan2_0[14];
     const double t124 = -t120;
-    const double t127 = ((t89) ? (atan2_0[15]) : (0.0));
-    const double t128 = ((t89) ? (-t101 - 0.0521913655871038) : (0.0));
+    const double t127 = ((t89) ? (atan2_0[15]) : (NAN));
+    const double t128 = ((t89) ? (-t101 - 0.0521913655871038) : (NAN));
     const double t137 = ((t136) ? (t50) : (atan2_0[16]));
     const double t141 = atan2_0[17];
     const double t144 = atan2_0[18];
@@ -200,51 +201,51 @@ static inline void kr16_mdh_ikine_nominal_one(const double *restrict T, const do
     solutions[0] = t17;
     solutions[1] = t28;
     solutions[2] = t30;
-    solutions[3] = ((t15) ? (((t49) ? (q_ref4) : (-t51))) : (0.0));
-    solutions[4] = ((t15) ? (t55) : (0.0));
-    solutions[5] = ((t15) ? (-t62) : (0.0));
+    solutions[3] = ((t15) ? (((t49) ? (q_ref4) : (-t51))) : (NAN));
+    solutions[4] = ((t15) ? (t55) : (NAN));
+    solutions[5] = ((t15) ? (-t62) : (NAN));
     solutions[6] = t17;
     solutions[7] = t28;
     solutions[8] = t30;
-    solutions[9] = ((t15) ? (-t51 - 3.141592653589793) : (0.0));
-    solutions[10] = ((t15) ? (t63) : (0.0));
-    solutions[11] = ((t15) ? (-t62 - 3.141592653589793) : (0.0));
+    solutions[9] = ((t15) ? (-t51 - 3.141592653589793) : (NAN));
+    solutions[10] = ((t15) ? (t63) : (NAN));
+    solutions[11] = ((t15) ? (-t62 - 3.141592653589793) : (NAN));
     solutions[12] = t17;
     solutions[13] = t66;
     solutions[14] = t67;
-    solutions[15] = ((t15) ? (((t75) ? (q_ref4) : (-t76))) : (0.0));
-    solutions[16] = ((t15) ? (t80) : (0.0));
-    solutions[17] = ((t15) ? (-t83) : (0.0));
+    solutions[15] = ((t15) ? (((t75) ? (q_ref4) : (-t76))) : (NAN));
+    solutions[16] = ((t15) ? (t80) : (NAN));
+    solutions[17] = ((t15) ? (-t83) : (NAN));
     solutions[18] = t17;
     solutions[19] = t66;
     solutions[20] = t67;
-    solutions[21] = ((t15) ? (-t76 - 3.141592653589793) : (0.0));
-    solutions[22] = ((t15) ? (t84) : (0.0));
-    solutions[23] = ((t15) ? (-t83 - 3.141592653589793) : (0.0));
+    solutions[21] = ((t15) ? (-t76 - 3.141592653589793) : (NAN));
+    solutions[22] = ((t15) ? (t84) : (NAN));
+    solutions[23] = ((t15) ? (-t83 - 3.141592653589793) : (NAN));
     solutions[24] = t90;
     solutions[25] = t100;
     solutions[26] = t102;
-    solutions[27] = ((t89) ? (((t115) ? (q_ref4) : (-t116))) : (0.0));
-    solutions[28] = ((t89) ? (t120) : (0.0));
-    solutions[29] = ((t89) ? (-t123) : (0.0));
+    solutions[27] = ((t89) ? (((t115) ? (q_ref4) : (-t116))) : (NAN));
+    solutions[28] = ((t89) ? (t120) : (NAN));
+    solutions[29] = ((t89) ? (-t123) : (NAN));
     solutions[30] = t90;
     solutions[31] = t100;
     solutions[32] = t102;
-    solutions[33] = ((t89) ? (-t116 - 3.141592653589793) : (0.0));
-    solutions[34] = ((t89) ? (t124) : (0.0));
-    solutions[35] = ((t89) ? (-t123 - 3.141592653589793) : (0.0));
+    solutions[33] = ((t89) ? (-t116 - 3.141592653589793) : (NAN));
+    solutions[34] = ((t89) ? (t124) : (NAN));
+    solutions[35] = ((t89) ? (-t123 - 3.141592653589793) : (NAN));
     solutions[36] = t90;
     solutions[37] = t127;
     solutions[38] = t128;
-    solutions[39] = ((t89) ? (((t136) ? (q_ref4) : (-t137))) : (0.0));
-    solutions[40] = ((t89) ? (t141) : (0.0));
-    solutions[41] = ((t89) ? (-t144) : (0.0));
+    solutions[39] = ((t89) ? (((t136) ? (q_ref4) : (-t137))) : (NAN));
+    solutions[40] = ((t89) ? (t141) : (NAN));
+    solutions[41] = ((t89) ? (-t144) : (NAN));
     solutions[42] = t90;
     solutions[43] = t127;
     solutions[44] = t128;
-    solutions[45] = ((t89) ? (-t137 - 3.141592653589793) : (0.0));
-    solutions[46] = ((t89) ? (t145) : (0.0));
-    solutions[47] = ((t89) ? (-t144 - 3.141592653589793) : (0.0));
+    solutions[45] = ((t89) ? (-t137 - 3.141592653589793) : (NAN));
+    solutions[46] = ((t89) ? (t145) : (NAN));
+    solutions[47] = ((t89) ? (-t144 - 3.141592653589793) : (NAN));
     valid[0] = t146;
     valid[1] = t146;
     valid[2] = t146;
@@ -253,14 +254,14 @@ static inline void kr16_mdh_ikine_nominal_one(const double *restrict T, const do
     valid[5] = t147;
     valid[6] = t147;
     valid[7] = t147;
-    status[0] = ((t15) ? (t149 + 4.0*((t55 <= 0.0) ? (1.0) : (0.0))) : (0.0));
-    status[1] = ((t15) ? (t149 + 4.0*((t63 <= 0.0) ? (1.0) : (0.0))) : (0.0));
-    status[2] = ((t15) ? (t150 + 4.0*((t80 <= 0.0) ? (1.0) : (0.0))) : (0.0));
-    status[3] = ((t15) ? (t150 + 4.0*((t84 <= 0.0) ? (1.0) : (0.0))) : (0.0));
-    status[4] = ((t89) ? (t152 + 4.0*((t120 <= 0.0) ? (1.0) : (0.0))) : (0.0));
-    status[5] = ((t89) ? (t152 + 4.0*((t124 <= 0.0) ? (1.0) : (0.0))) : (0.0));
-    status[6] = ((t89) ? (t153 + 4.0*((t141 <= 0.0) ? (1.0) : (0.0))) : (0.0));
-    status[7] = ((t89) ? (t153 + 4.0*((t145 <= 0.0) ? (1.0) : (0.0))) : (0.0));
+    status[0] = ((t15) ? (t149 + 4.0*((t55 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
+    status[1] = ((t15) ? (t149 + 4.0*((t63 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
+    status[2] = ((t15) ? (t150 + 4.0*((t80 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
+    status[3] = ((t15) ? (t150 + 4.0*((t84 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
+    status[4] = ((t89) ? (t152 + 4.0*((t120 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
+    status[5] = ((t89) ? (t152 + 4.0*((t124 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
+    status[6] = ((t89) ? (t153 + 4.0*((t141 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
+    status[7] = ((t89) ? (t153 + 4.0*((t145 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
 }
 
 void kr16_mdh_ikine_nominal(const double *restrict T, const double *restrict q_ref, double *restrict solutions, double *restrict valid, double *restrict status)

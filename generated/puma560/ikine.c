@@ -9,10 +9,11 @@
 /*
  * Every closed-form inverse kinematics solution (Paul's method, wrist decoupling):
  * the joint values q with base . 0T_n(q) . tool = T, 8 branches b = 4 i1 + 2 i3 + i4
- * (shoulder, elbow, wrist root). valid[b] = 0 where the pose is out of reach (then
- * solutions[b] = 0). status[b]: KUKA Status bits (1: wrist centre behind axis 1,
- * 2: A3 at or above its stretched-arm angle, 4: A5 <= 0). Shoulder singularity: q1
- * from q_ref; wrist singularity (q5 = 0): q4 = q_ref[3]. Joint limits not applied.
+ * (shoulder, elbow, wrist root). valid[b] = 0 where the branch has no solution (then
+ * solutions[b] is NaN and status[b] = -1). status[b]: KUKA Status bits (1: wrist
+ * centre behind axis 1, 2: A3 at or above its stretched-arm angle, 4: A5 <= 0).
+ * Shoulder singularity: q1 from q_ref; wrist singularity (q5 = 0): q4 = q_ref[3].
+ * Joint limits not applied.
  *
  *   in  T[16] (4x4, row-major, per state): tool pose (4x4)
  *   in  q_ref[6] (6, row-major, per state): reference joint values for the singular branches (rad)
@@ -20,8 +21,8 @@
  *   in  tool[16] (4x4, row-major, shared by a batch): pose of the tool in frame n (4x4)
  *   out solutions[48] (8x6, row-major, per state): joint values per branch (rad)
  *   out valid[8] (8, row-major, per state): 1.0 if reachable
- *   out status[8] (8, row-major, per state): KUKA Status bits of each branch
- * Operations after CSE: 697.
+ *   out status[8] (8, row-major, per state): KUKA Status bits per branch (-1: no solution)
+ * Operations after CSE: 705.
  */
 static inline void puma560_ikine_one(const double *restrict T, const double *restrict q_ref, const double *restrict base, const double *restrict tool, double *restrict solutions, double *restrict valid, double *restrict status)
 {
@@ -253,30 +254,30 @@ static inline void puma560_ikine_one(const double *restrict T, const double *res
     const double atan2_0_x[20] = {t37, t64, t51 - 0.37331457, -t89, t73*t86 - t85*t87 - t85*t88, t105*t95 - t94*(t101*t103 + t102*t104 + t106*t85), t110, -t119, -t117*t87 - t117*t88 + t118*t73, t105*t125 - t124*(t103*t127 + t104*t128 + t106*t117), t131, t149, t137 - 0.37331457, -t169, -t165*t167 - t165*t168 + t166*t73, -t174*(t103*t178 + t104*t179 + t106*t165) + t175*t180, t184, -t193, -t167*t191 - t168*t191 + t192*t73, t180*t199 - t198*(t103*t201 + t104*t202 + t106*t191)};
     double atan2_0[20];
     kernel_atan2(20, atan2_0_y, atan2_0_x, atan2_0);
-    const double t54 = ((t53) ? (((t31) ? (q_ref1) : (atan2_0[0]))) : (0.0));
-    const double t65 = ((t53) ? (atan2_0[1]) : (0.0));
+    const double t54 = ((t53) ? (((t31) ? (q_ref1) : (atan2_0[0]))) : (NAN));
+    const double t65 = ((t53) ? (atan2_0[1]) : (NAN));
     const double t66 = atan2_0[2];
-    const double t67 = ((t53) ? (t66 - 1.5238184104468135) : (0.0));
+    const double t67 = ((t53) ? (t66 - 1.5238184104468135) : (NAN));
     const double t92 = ((t91) ? (q_ref4) : (atan2_0[3]));
     const double t96 = atan2_0[4];
     const double t107 = atan2_0[5];
     const double t108 = -t96;
-    const double t111 = ((t53) ? (atan2_0[6]) : (0.0));
-    const double t112 = ((t53) ? (-t66 - 1.5238184104468135) : (0.0));
+    const double t111 = ((t53) ? (atan2_0[6]) : (NAN));
+    const double t112 = ((t53) ? (-t66 - 1.5238184104468135) : (NAN));
     const double t122 = ((t121) ? (q_ref4) : (atan2_0[7]));
     const double t126 = atan2_0[8];
     const double t129 = atan2_0[9];
     const double t130 = -t126;
-    const double t140 = ((t139) ? (((t31) ? (q_ref1 + 3.141592653589793) : (atan2_0[10]))) : (0.0));
-    const double t150 = ((t139) ? (atan2_0[11]) : (0.0));
+    const double t140 = ((t139) ? (((t31) ? (q_ref1 + 3.141592653589793) : (atan2_0[10]))) : (NAN));
+    const double t150 = ((t139) ? (atan2_0[11]) : (NAN));
     const double t151 = atan2_0[12];
-    const double t152 = ((t139) ? (t151 - 1.5238184104468135) : (0.0));
+    const double t152 = ((t139) ? (t151 - 1.5238184104468135) : (NAN));
     const double t172 = ((t171) ? (q_ref4) : (atan2_0[13]));
     const double t176 = atan2_0[14];
     const double t181 = atan2_0[15];
     const double t182 = -t176;
-    const double t185 = ((t139) ? (atan2_0[16]) : (0.0));
-    const double t186 = ((t139) ? (-t151 - 1.5238184104468135) : (0.0));
+    const double t185 = ((t139) ? (atan2_0[16]) : (NAN));
+    const double t186 = ((t139) ? (-t151 - 1.5238184104468135) : (NAN));
     const double t196 = ((t195) ? (q_ref4) : (atan2_0[17]));
     const double t200 = atan2_0[18];
     const double t203 = atan2_0[19];
@@ -284,51 +285,51 @@ static inline void puma560_ikine_one(const double *restrict T, const double *res
     solutions[0] = t54;
     solutions[1] = t65;
     solutions[2] = t67;
-    solutions[3] = ((t53) ? (((t91) ? (q_ref4) : (t92))) : (0.0));
-    solutions[4] = ((t53) ? (t96) : (0.0));
-    solutions[5] = ((t53) ? (t107) : (0.0));
+    solutions[3] = ((t53) ? (((t91) ? (q_ref4) : (t92))) : (NAN));
+    solutions[4] = ((t53) ? (t96) : (NAN));
+    solutions[5] = ((t53) ? (t107) : (NAN));
     solutions[6] = t54;
     solutions[7] = t65;
     solutions[8] = t67;
-    solutions[9] = ((t53) ? (t92 + 3.141592653589793) : (0.0));
-    solutions[10] = ((t53) ? (t108) : (0.0));
-    solutions[11] = ((t53) ? (t107 + 3.141592653589793) : (0.0));
+    solutions[9] = ((t53) ? (t92 + 3.141592653589793) : (NAN));
+    solutions[10] = ((t53) ? (t108) : (NAN));
+    solutions[11] = ((t53) ? (t107 + 3.141592653589793) : (NAN));
     solutions[12] = t54;
     solutions[13] = t111;
     solutions[14] = t112;
-    solutions[15] = ((t53) ? (((t121) ? (q_ref4) : (t122))) : (0.0));
-    solutions[16] = ((t53) ? (t126) : (0.0));
-    solutions[17] = ((t53) ? (t129) : (0.0));
+    solutions[15] = ((t53) ? (((t121) ? (q_ref4) : (t122))) : (NAN));
+    solutions[16] = ((t53) ? (t126) : (NAN));
+    solutions[17] = ((t53) ? (t129) : (NAN));
     solutions[18] = t54;
     solutions[19] = t111;
     solutions[20] = t112;
-    solutions[21] = ((t53) ? (t122 + 3.141592653589793) : (0.0));
-    solutions[22] = ((t53) ? (t130) : (0.0));
-    solutions[23] = ((t53) ? (t129 + 3.141592653589793) : (0.0));
+    solutions[21] = ((t53) ? (t122 + 3.141592653589793) : (NAN));
+    solutions[22] = ((t53) ? (t130) : (NAN));
+    solutions[23] = ((t53) ? (t129 + 3.141592653589793) : (NAN));
     solutions[24] = t140;
     solutions[25] = t150;
     solutions[26] = t152;
-    solutions[27] = ((t139) ? (((t171) ? (q_ref4) : (t172))) : (0.0));
-    solutions[28] = ((t139) ? (t176) : (0.0));
-    solutions[29] = ((t139) ? (t181) : (0.0));
+    solutions[27] = ((t139) ? (((t171) ? (q_ref4) : (t172))) : (NAN));
+    solutions[28] = ((t139) ? (t176) : (NAN));
+    solutions[29] = ((t139) ? (t181) : (NAN));
     solutions[30] = t140;
     solutions[31] = t150;
     solutions[32] = t152;
-    solutions[33] = ((t139) ? (t172 + 3.141592653589793) : (0.0));
-    solutions[34] = ((t139) ? (t182) : (0.0));
-    solutions[35] = ((t139) ? (t181 + 3.141592653589793) : (0.0));
+    solutions[33] = ((t139) ? (t172 + 3.141592653589793) : (NAN));
+    solutions[34] = ((t139) ? (t182) : (NAN));
+    solutions[35] = ((t139) ? (t181 + 3.141592653589793) : (NAN));
     solutions[36] = t140;
     solutions[37] = t185;
     solutions[38] = t186;
-    solutions[39] = ((t139) ? (((t195) ? (q_ref4) : (t196))) : (0.0));
-    solutions[40] = ((t139) ? (t200) : (0.0));
-    solutions[41] = ((t139) ? (t203) : (0.0));
+    solutions[39] = ((t139) ? (((t195) ? (q_ref4) : (t196))) : (NAN));
+    solutions[40] = ((t139) ? (t200) : (NAN));
+    solutions[41] = ((t139) ? (t203) : (NAN));
     solutions[42] = t140;
     solutions[43] = t185;
     solutions[44] = t186;
-    solutions[45] = ((t139) ? (t196 + 3.141592653589793) : (0.0));
-    solutions[46] = ((t139) ? (t204) : (0.0));
-    solutions[47] = ((t139) ? (t203 + 3.141592653589793) : (0.0));
+    solutions[45] = ((t139) ? (t196 + 3.141592653589793) : (NAN));
+    solutions[46] = ((t139) ? (t204) : (NAN));
+    solutions[47] = ((t139) ? (t203 + 3.141592653589793) : (NAN));
     valid[0] = t205;
     valid[1] = t205;
     valid[2] = t205;
@@ -337,14 +338,14 @@ static inline void puma560_ikine_one(const double *restrict T, const double *res
     valid[5] = t206;
     valid[6] = t206;
     valid[7] = t206;
-    status[0] = ((t53) ? (t208 + 4.0*((t96 <= 0.0) ? (1.0) : (0.0))) : (0.0));
-    status[1] = ((t53) ? (t208 + 4.0*((t108 <= 0.0) ? (1.0) : (0.0))) : (0.0));
-    status[2] = ((t53) ? (t209 + 4.0*((t126 <= 0.0) ? (1.0) : (0.0))) : (0.0));
-    status[3] = ((t53) ? (t209 + 4.0*((t130 <= 0.0) ? (1.0) : (0.0))) : (0.0));
-    status[4] = ((t139) ? (t211 + 4.0*((t176 <= 0.0) ? (1.0) : (0.0))) : (0.0));
-    status[5] = ((t139) ? (t211 + 4.0*((t182 <= 0.0) ? (1.0) : (0.0))) : (0.0));
-    status[6] = ((t139) ? (t212 + 4.0*((t200 <= 0.0) ? (1.0) : (0.0))) : (0.0));
-    status[7] = ((t139) ? (t212 + 4.0*((t204 <= 0.0) ? (1.0) : (0.0))) : (0.0));
+    status[0] = ((t53) ? (t208 + 4.0*((t96 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
+    status[1] = ((t53) ? (t208 + 4.0*((t108 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
+    status[2] = ((t53) ? (t209 + 4.0*((t126 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
+    status[3] = ((t53) ? (t209 + 4.0*((t130 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
+    status[4] = ((t139) ? (t211 + 4.0*((t176 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
+    status[5] = ((t139) ? (t211 + 4.0*((t182 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
+    status[6] = ((t139) ? (t212 + 4.0*((t200 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
+    status[7] = ((t139) ? (t212 + 4.0*((t204 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
 }
 
 void puma560_ikine(const double *restrict T, const double *restrict q_ref, const double *restrict base, const double *restrict tool, double *restrict solutions, double *restrict valid, double *restrict status)

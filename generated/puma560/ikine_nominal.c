@@ -9,18 +9,19 @@
 /*
  * Every closed-form inverse kinematics solution (Paul's method, wrist decoupling):
  * the joint values q with base . 0T_n(q) . tool = T, 8 branches b = 4 i1 + 2 i3 + i4
- * (shoulder, elbow, wrist root). valid[b] = 0 where the pose is out of reach (then
- * solutions[b] = 0). status[b]: KUKA Status bits (1: wrist centre behind axis 1,
- * 2: A3 at or above its stretched-arm angle, 4: A5 <= 0). Shoulder singularity: q1
- * from q_ref; wrist singularity (q5 = 0): q4 = q_ref[3]. Joint limits not applied.
+ * (shoulder, elbow, wrist root). valid[b] = 0 where the branch has no solution (then
+ * solutions[b] is NaN and status[b] = -1). status[b]: KUKA Status bits (1: wrist
+ * centre behind axis 1, 2: A3 at or above its stretched-arm angle, 4: A5 <= 0).
+ * Shoulder singularity: q1 from q_ref; wrist singularity (q5 = 0): q4 = q_ref[3].
+ * Joint limits not applied.
  * Specialised on the description's base, tool (compiled in).
  *
  *   in  T[16] (4x4, row-major, per state): tool pose (4x4)
  *   in  q_ref[6] (6, row-major, per state): reference joint values for the singular branches (rad)
  *   out solutions[48] (8x6, row-major, per state): joint values per branch (rad)
  *   out valid[8] (8, row-major, per state): 1.0 if reachable
- *   out status[8] (8, row-major, per state): KUKA Status bits of each branch
- * Operations after CSE: 507.
+ *   out status[8] (8, row-major, per state): KUKA Status bits per branch (-1: no solution)
+ * Operations after CSE: 515.
  */
 static inline void puma560_ikine_nominal_one(const double *restrict T, const double *restrict q_ref, double *restrict solutions, double *restrict valid, double *restrict status)
 {
@@ -188,30 +189,30 @@ static inline void puma560_ikine_nominal_one(const double *restrict T, const dou
     const double atan2_0_x[20] = {t13, t35, t22 - 0.37331457, -t57, T33*t54 - t53*t55 - t53*t56, -t62*(T12*t66 + T22*t67 + T32*t53) + t63*t68, -t72, -t80, T33*t79 - t55*t78 - t56*t78, t68*t86 - t85*(T12*t88 + T22*t89 + T32*t78), t92, t110, t98 - 0.37331457, -t130, T33*t127 - t126*t128 - t126*t129, -t135*(T12*t139 + T22*t140 + T32*t126) + t136*t141, -t145, -t153, T33*t152 - t128*t151 - t129*t151, t141*t159 - t158*(T12*t161 + T22*t162 + T32*t151)};
     double atan2_0[20];
     kernel_atan2(20, atan2_0_y, atan2_0_x, atan2_0);
-    const double t25 = ((t24) ? (((t7) ? (q_ref1) : (atan2_0[0]))) : (0.0));
-    const double t36 = ((t24) ? (atan2_0[1]) : (0.0));
+    const double t25 = ((t24) ? (((t7) ? (q_ref1) : (atan2_0[0]))) : (NAN));
+    const double t36 = ((t24) ? (atan2_0[1]) : (NAN));
     const double t37 = atan2_0[2];
-    const double t38 = ((t24) ? (t37 - 1.5238184104468135) : (0.0));
+    const double t38 = ((t24) ? (t37 - 1.5238184104468135) : (NAN));
     const double t60 = ((t59) ? (q_ref4) : (atan2_0[3]));
     const double t64 = atan2_0[4];
     const double t69 = atan2_0[5];
     const double t70 = -t64;
-    const double t73 = ((t24) ? (atan2_0[6]) : (0.0));
-    const double t74 = ((t24) ? (-t37 - 1.5238184104468135) : (0.0));
+    const double t73 = ((t24) ? (atan2_0[6]) : (NAN));
+    const double t74 = ((t24) ? (-t37 - 1.5238184104468135) : (NAN));
     const double t83 = ((t82) ? (q_ref4) : (atan2_0[7]));
     const double t87 = atan2_0[8];
     const double t90 = atan2_0[9];
     const double t91 = -t87;
-    const double t101 = ((t100) ? (((t7) ? (q_ref1 + 3.141592653589793) : (atan2_0[10]))) : (0.0));
-    const double t111 = ((t100) ? (atan2_0[11]) : (0.0));
+    const double t101 = ((t100) ? (((t7) ? (q_ref1 + 3.141592653589793) : (atan2_0[10]))) : (NAN));
+    const double t111 = ((t100) ? (atan2_0[11]) : (NAN));
     const double t112 = atan2_0[12];
-    const double t113 = ((t100) ? (t112 - 1.5238184104468135) : (0.0));
+    const double t113 = ((t100) ? (t112 - 1.5238184104468135) : (NAN));
     const double t133 = ((t132) ? (q_ref4) : (atan2_0[13]));
     const double t137 = atan2_0[14];
     const double t142 = atan2_0[15];
     const double t143 = -t137;
-    const double t146 = ((t100) ? (atan2_0[16]) : (0.0));
-    const double t147 = ((t100) ? (-t112 - 1.5238184104468135) : (0.0));
+    const double t146 = ((t100) ? (atan2_0[16]) : (NAN));
+    const double t147 = ((t100) ? (-t112 - 1.5238184104468135) : (NAN));
     const double t156 = ((t155) ? (q_ref4) : (atan2_0[17]));
     const double t160 = atan2_0[18];
     const double t163 = atan2_0[19];
@@ -219,51 +220,51 @@ static inline void puma560_ikine_nominal_one(const double *restrict T, const dou
     solutions[0] = t25;
     solutions[1] = t36;
     solutions[2] = t38;
-    solutions[3] = ((t24) ? (((t59) ? (q_ref4) : (t60))) : (0.0));
-    solutions[4] = ((t24) ? (t64) : (0.0));
-    solutions[5] = ((t24) ? (t69) : (0.0));
+    solutions[3] = ((t24) ? (((t59) ? (q_ref4) : (t60))) : (NAN));
+    solutions[4] = ((t24) ? (t64) : (NAN));
+    solutions[5] = ((t24) ? (t69) : (NAN));
     solutions[6] = t25;
     solutions[7] = t36;
     solutions[8] = t38;
-    solutions[9] = ((t24) ? (t60 + 3.141592653589793) : (0.0));
-    solutions[10] = ((t24) ? (t70) : (0.0));
-    solutions[11] = ((t24) ? (t69 + 3.141592653589793) : (0.0));
+    solutions[9] = ((t24) ? (t60 + 3.141592653589793) : (NAN));
+    solutions[10] = ((t24) ? (t70) : (NAN));
+    solutions[11] = ((t24) ? (t69 + 3.141592653589793) : (NAN));
     solutions[12] = t25;
     solutions[13] = t73;
     solutions[14] = t74;
-    solutions[15] = ((t24) ? (((t82) ? (q_ref4) : (t83))) : (0.0));
-    solutions[16] = ((t24) ? (t87) : (0.0));
-    solutions[17] = ((t24) ? (t90) : (0.0));
+    solutions[15] = ((t24) ? (((t82) ? (q_ref4) : (t83))) : (NAN));
+    solutions[16] = ((t24) ? (t87) : (NAN));
+    solutions[17] = ((t24) ? (t90) : (NAN));
     solutions[18] = t25;
     solutions[19] = t73;
     solutions[20] = t74;
-    solutions[21] = ((t24) ? (t83 + 3.141592653589793) : (0.0));
-    solutions[22] = ((t24) ? (t91) : (0.0));
-    solutions[23] = ((t24) ? (t90 + 3.141592653589793) : (0.0));
+    solutions[21] = ((t24) ? (t83 + 3.141592653589793) : (NAN));
+    solutions[22] = ((t24) ? (t91) : (NAN));
+    solutions[23] = ((t24) ? (t90 + 3.141592653589793) : (NAN));
     solutions[24] = t101;
     solutions[25] = t111;
     solutions[26] = t113;
-    solutions[27] = ((t100) ? (((t132) ? (q_ref4) : (t133))) : (0.0));
-    solutions[28] = ((t100) ? (t137) : (0.0));
-    solutions[29] = ((t100) ? (t142) : (0.0));
+    solutions[27] = ((t100) ? (((t132) ? (q_ref4) : (t133))) : (NAN));
+    solutions[28] = ((t100) ? (t137) : (NAN));
+    solutions[29] = ((t100) ? (t142) : (NAN));
     solutions[30] = t101;
     solutions[31] = t111;
     solutions[32] = t113;
-    solutions[33] = ((t100) ? (t133 + 3.141592653589793) : (0.0));
-    solutions[34] = ((t100) ? (t143) : (0.0));
-    solutions[35] = ((t100) ? (t142 + 3.141592653589793) : (0.0));
+    solutions[33] = ((t100) ? (t133 + 3.141592653589793) : (NAN));
+    solutions[34] = ((t100) ? (t143) : (NAN));
+    solutions[35] = ((t100) ? (t142 + 3.141592653589793) : (NAN));
     solutions[36] = t101;
     solutions[37] = t146;
     solutions[38] = t147;
-    solutions[39] = ((t100) ? (((t155) ? (q_ref4) : (t156))) : (0.0));
-    solutions[40] = ((t100) ? (t160) : (0.0));
-    solutions[41] = ((t100) ? (t163) : (0.0));
+    solutions[39] = ((t100) ? (((t155) ? (q_ref4) : (t156))) : (NAN));
+    solutions[40] = ((t100) ? (t160) : (NAN));
+    solutions[41] = ((t100) ? (t163) : (NAN));
     solutions[42] = t101;
     solutions[43] = t146;
     solutions[44] = t147;
-    solutions[45] = ((t100) ? (t156 + 3.141592653589793) : (0.0));
-    solutions[46] = ((t100) ? (t164) : (0.0));
-    solutions[47] = ((t100) ? (t163 + 3.141592653589793) : (0.0));
+    solutions[45] = ((t100) ? (t156 + 3.141592653589793) : (NAN));
+    solutions[46] = ((t100) ? (t164) : (NAN));
+    solutions[47] = ((t100) ? (t163 + 3.141592653589793) : (NAN));
     valid[0] = t165;
     valid[1] = t165;
     valid[2] = t165;
@@ -272,14 +273,14 @@ static inline void puma560_ikine_nominal_one(const double *restrict T, const dou
     valid[5] = t166;
     valid[6] = t166;
     valid[7] = t166;
-    status[0] = ((t24) ? (t168 + 4.0*((t64 <= 0.0) ? (1.0) : (0.0))) : (0.0));
-    status[1] = ((t24) ? (t168 + 4.0*((t70 <= 0.0) ? (1.0) : (0.0))) : (0.0));
-    status[2] = ((t24) ? (t169 + 4.0*((t87 <= 0.0) ? (1.0) : (0.0))) : (0.0));
-    status[3] = ((t24) ? (t169 + 4.0*((t91 <= 0.0) ? (1.0) : (0.0))) : (0.0));
-    status[4] = ((t100) ? (t171 + 4.0*((t137 <= 0.0) ? (1.0) : (0.0))) : (0.0));
-    status[5] = ((t100) ? (t171 + 4.0*((t143 <= 0.0) ? (1.0) : (0.0))) : (0.0));
-    status[6] = ((t100) ? (t172 + 4.0*((t160 <= 0.0) ? (1.0) : (0.0))) : (0.0));
-    status[7] = ((t100) ? (t172 + 4.0*((t164 <= 0.0) ? (1.0) : (0.0))) : (0.0));
+    status[0] = ((t24) ? (t168 + 4.0*((t64 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
+    status[1] = ((t24) ? (t168 + 4.0*((t70 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
+    status[2] = ((t24) ? (t169 + 4.0*((t87 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
+    status[3] = ((t24) ? (t169 + 4.0*((t91 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
+    status[4] = ((t100) ? (t171 + 4.0*((t137 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
+    status[5] = ((t100) ? (t171 + 4.0*((t143 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
+    status[6] = ((t100) ? (t172 + 4.0*((t160 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
+    status[7] = ((t100) ? (t172 + 4.0*((t164 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
 }
 
 void puma560_ikine_nominal(const double *restrict T, const double *restrict q_ref, double *restrict solutions, double *restrict valid, double *restrict status)
