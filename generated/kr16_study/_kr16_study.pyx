@@ -535,10 +535,11 @@ def energy(q, qd, parameters, gravity):
 def ikine(T, q_ref, base, tool):
     """Every closed-form inverse kinematics solution (Paul's method, wrist decoupling):
     the joint values q with base . 0T_n(q) . tool = T, 8 branches b = 4 i1 + 2 i3 + i4
-    (shoulder, elbow, wrist root). valid[b] = 0 where the pose is out of reach (then
-    solutions[b] = 0). status[b]: KUKA Status bits (1: wrist centre behind axis 1,
-    2: A3 at or above its stretched-arm angle, 4: A5 <= 0). Shoulder singularity: q1
-    from q_ref; wrist singularity (q5 = 0): q4 = q_ref[3]. Joint limits not applied.
+    (shoulder, elbow, wrist root). valid[b] = 0 where the branch has no solution (then
+    solutions[b] is NaN and status[b] = -1). status[b]: KUKA Status bits (1: wrist
+    centre behind axis 1, 2: A3 at or above its stretched-arm angle, 4: A5 <= 0).
+    Shoulder singularity: q1 from q_ref; wrist singularity (q5 = 0): q4 = q_ref[3].
+    Joint limits not applied.
 
     Parameters (float64; lists and other dtypes are converted)
     ----------
@@ -551,7 +552,7 @@ def ikine(T, q_ref, base, tool):
     -------
     solutions : (8, 6) for one state, (N, 8, 6) for a batch; joint values per branch (rad)
     valid : (8) for one state, (N, 8) for a batch; 1.0 if reachable
-    status : (8) for one state, (N, 8) for a batch; KUKA Status bits of each branch
+    status : (8) for one state, (N, 8) for a batch; KUKA Status bits per branch (-1: no solution)
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray T_array = as_states(T, 16, "T", &count)
@@ -1063,10 +1064,11 @@ def energy_nominal(q, qd):
 def ikine_nominal(T, q_ref):
     """Every closed-form inverse kinematics solution (Paul's method, wrist decoupling):
     the joint values q with base . 0T_n(q) . tool = T, 8 branches b = 4 i1 + 2 i3 + i4
-    (shoulder, elbow, wrist root). valid[b] = 0 where the pose is out of reach (then
-    solutions[b] = 0). status[b]: KUKA Status bits (1: wrist centre behind axis 1,
-    2: A3 at or above its stretched-arm angle, 4: A5 <= 0). Shoulder singularity: q1
-    from q_ref; wrist singularity (q5 = 0): q4 = q_ref[3]. Joint limits not applied.
+    (shoulder, elbow, wrist root). valid[b] = 0 where the branch has no solution (then
+    solutions[b] is NaN and status[b] = -1). status[b]: KUKA Status bits (1: wrist
+    centre behind axis 1, 2: A3 at or above its stretched-arm angle, 4: A5 <= 0).
+    Shoulder singularity: q1 from q_ref; wrist singularity (q5 = 0): q4 = q_ref[3].
+    Joint limits not applied.
     Specialised on the description's base, tool (compiled in).
 
     Parameters (float64; lists and other dtypes are converted)
@@ -1078,7 +1080,7 @@ def ikine_nominal(T, q_ref):
     -------
     solutions : (8, 6) for one state, (N, 8, 6) for a batch; joint values per branch (rad)
     valid : (8) for one state, (N, 8) for a batch; 1.0 if reachable
-    status : (8) for one state, (N, 8) for a batch; KUKA Status bits of each branch
+    status : (8) for one state, (N, 8) for a batch; KUKA Status bits per branch (-1: no solution)
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray T_array = as_states(T, 16, "T", &count)

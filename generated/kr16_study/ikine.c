@@ -9,10 +9,11 @@
 /*
  * Every closed-form inverse kinematics solution (Paul's method, wrist decoupling):
  * the joint values q with base . 0T_n(q) . tool = T, 8 branches b = 4 i1 + 2 i3 + i4
- * (shoulder, elbow, wrist root). valid[b] = 0 where the pose is out of reach (then
- * solutions[b] = 0). status[b]: KUKA Status bits (1: wrist centre behind axis 1,
- * 2: A3 at or above its stretched-arm angle, 4: A5 <= 0). Shoulder singularity: q1
- * from q_ref; wrist singularity (q5 = 0): q4 = q_ref[3]. Joint limits not applied.
+ * (shoulder, elbow, wrist root). valid[b] = 0 where the branch has no solution (then
+ * solutions[b] is NaN and status[b] = -1). status[b]: KUKA Status bits (1: wrist
+ * centre behind axis 1, 2: A3 at or above its stretched-arm angle, 4: A5 <= 0).
+ * Shoulder singularity: q1 from q_ref; wrist singularity (q5 = 0): q4 = q_ref[3].
+ * Joint limits not applied.
  *
  *   in  T[16] (4x4, row-major, per state): tool pose (4x4)
  *   in  q_ref[6] (6, row-major, per state): reference joint values for the singular branches (rad)
@@ -20,8 +21,8 @@
  *   in  tool[16] (4x4, row-major, shared by a batch): pose of the tool in frame n (4x4)
  *   out solutions[48] (8x6, row-major, per state): joint values per branch (rad)
  *   out valid[8] (8, row-major, per state): 1.0 if reachable
- *   out status[8] (8, row-major, per state): KUKA Status bits of each branch
- * Operations after CSE: 636.
+ *   out status[8] (8, row-major, per state): KUKA Status bits per branch (-1: no solution)
+ * Operations after CSE: 644.
  */
 static inline void kr16_study_ikine_one(const double *restrict T, const double *restrict q_ref, const double *restrict base, const double *restrict tool, double *restrict solutions, double *restrict valid, double *restrict status)
 {
@@ -218,30 +219,30 @@ static inline void kr16_study_ikine_one(const double *restrict T, const double *
     double atan2_0[20];
     kernel_atan2(19, atan2_0_y, atan2_0_x, atan2_0);
     const double t38 = ((t18) ? (q_ref1) : (atan2_0[0]));
-    const double t39 = ((t37) ? (t38) : (0.0));
-    const double t50 = ((t37) ? (atan2_0[1]) : (0.0));
+    const double t39 = ((t37) ? (t38) : (NAN));
+    const double t50 = ((t37) ? (atan2_0[1]) : (NAN));
     const double t51 = atan2_0[2];
-    const double t52 = ((t37) ? (t51 - 1.5707963267948966) : (0.0));
+    const double t52 = ((t37) ? (t51 - 1.5707963267948966) : (NAN));
     const double t71 = ((t70) ? (q_ref4) : (atan2_0[3]));
     const double t75 = atan2_0[4];
     const double t88 = atan2_0[5];
     const double t89 = -t75;
-    const double t92 = ((t37) ? (atan2_0[6]) : (0.0));
-    const double t93 = ((t37) ? (-t51 - 1.5707963267948966) : (0.0));
+    const double t92 = ((t37) ? (atan2_0[6]) : (NAN));
+    const double t93 = ((t37) ? (-t51 - 1.5707963267948966) : (NAN));
     const double t101 = ((t100) ? (q_ref4) : (atan2_0[7]));
     const double t105 = atan2_0[8];
     const double t108 = atan2_0[9];
     const double t109 = -t105;
-    const double t115 = ((t114) ? (t38 + 3.141592653589793) : (0.0));
-    const double t125 = ((t114) ? (atan2_0[10]) : (0.0));
+    const double t115 = ((t114) ? (t38 + 3.141592653589793) : (NAN));
+    const double t125 = ((t114) ? (atan2_0[10]) : (NAN));
     const double t126 = atan2_0[11];
-    const double t127 = ((t114) ? (t126 - 1.5707963267948966) : (0.0));
+    const double t127 = ((t114) ? (t126 - 1.5707963267948966) : (NAN));
     const double t139 = ((t138) ? (q_ref4) : (atan2_0[12]));
     const double t143 = atan2_0[13];
     const double t146 = atan2_0[14];
     const double t147 = -t143;
-    const double t150 = ((t114) ? (atan2_0[15]) : (0.0));
-    const double t151 = ((t114) ? (-t126 - 1.5707963267948966) : (0.0));
+    const double t150 = ((t114) ? (atan2_0[15]) : (NAN));
+    const double t151 = ((t114) ? (-t126 - 1.5707963267948966) : (NAN));
     const double t160 = ((t159) ? (q_ref4) : (atan2_0[16]));
     const double t164 = atan2_0[17];
     const double t167 = atan2_0[18];
@@ -249,51 +250,51 @@ static inline void kr16_study_ikine_one(const double *restrict T, const double *
     solutions[0] = t39;
     solutions[1] = t50;
     solutions[2] = t52;
-    solutions[3] = ((t37) ? (((t70) ? (q_ref4) : (t71))) : (0.0));
-    solutions[4] = ((t37) ? (t75) : (0.0));
-    solutions[5] = ((t37) ? (t88) : (0.0));
+    solutions[3] = ((t37) ? (((t70) ? (q_ref4) : (t71))) : (NAN));
+    solutions[4] = ((t37) ? (t75) : (NAN));
+    solutions[5] = ((t37) ? (t88) : (NAN));
     solutions[6] = t39;
     solutions[7] = t50;
     solutions[8] = t52;
-    solutions[9] = ((t37) ? (t71 + 3.141592653589793) : (0.0));
-    solutions[10] = ((t37) ? (t89) : (0.0));
-    solutions[11] = ((t37) ? (t88 + 3.141592653589793) : (0.0));
+    solutions[9] = ((t37) ? (t71 + 3.141592653589793) : (NAN));
+    solutions[10] = ((t37) ? (t89) : (NAN));
+    solutions[11] = ((t37) ? (t88 + 3.141592653589793) : (NAN));
     solutions[12] = t39;
     solutions[13] = t92;
     solutions[14] = t93;
-    solutions[15] = ((t37) ? (((t100) ? (q_ref4) : (t101))) : (0.0));
-    solutions[16] = ((t37) ? (t105) : (0.0));
-    solutions[17] = ((t37) ? (t108) : (0.0));
+    solutions[15] = ((t37) ? (((t100) ? (q_ref4) : (t101))) : (NAN));
+    solutions[16] = ((t37) ? (t105) : (NAN));
+    solutions[17] = ((t37) ? (t108) : (NAN));
     solutions[18] = t39;
     solutions[19] = t92;
     solutions[20] = t93;
-    solutions[21] = ((t37) ? (t101 + 3.141592653589793) : (0.0));
-    solutions[22] = ((t37) ? (t109) : (0.0));
-    solutions[23] = ((t37) ? (t108 + 3.141592653589793) : (0.0));
+    solutions[21] = ((t37) ? (t101 + 3.141592653589793) : (NAN));
+    solutions[22] = ((t37) ? (t109) : (NAN));
+    solutions[23] = ((t37) ? (t108 + 3.141592653589793) : (NAN));
     solutions[24] = t115;
     solutions[25] = t125;
     solutions[26] = t127;
-    solutions[27] = ((t114) ? (((t138) ? (q_ref4) : (t139))) : (0.0));
-    solutions[28] = ((t114) ? (t143) : (0.0));
-    solutions[29] = ((t114) ? (t146) : (0.0));
+    solutions[27] = ((t114) ? (((t138) ? (q_ref4) : (t139))) : (NAN));
+    solutions[28] = ((t114) ? (t143) : (NAN));
+    solutions[29] = ((t114) ? (t146) : (NAN));
     solutions[30] = t115;
     solutions[31] = t125;
     solutions[32] = t127;
-    solutions[33] = ((t114) ? (t139 + 3.141592653589793) : (0.0));
-    solutions[34] = ((t114) ? (t147) : (0.0));
-    solutions[35] = ((t114) ? (t146 + 3.141592653589793) : (0.0));
+    solutions[33] = ((t114) ? (t139 + 3.141592653589793) : (NAN));
+    solutions[34] = ((t114) ? (t147) : (NAN));
+    solutions[35] = ((t114) ? (t146 + 3.141592653589793) : (NAN));
     solutions[36] = t115;
     solutions[37] = t150;
     solutions[38] = t151;
-    solutions[39] = ((t114) ? (((t159) ? (q_ref4) : (t160))) : (0.0));
-    solutions[40] = ((t114) ? (t164) : (0.0));
-    solutions[41] = ((t114) ? (t167) : (0.0));
+    solutions[39] = ((t114) ? (((t159) ? (q_ref4) : (t160))) : (NAN));
+    solutions[40] = ((t114) ? (t164) : (NAN));
+    solutions[41] = ((t114) ? (t167) : (NAN));
     solutions[42] = t115;
     solutions[43] = t150;
     solutions[44] = t151;
-    solutions[45] = ((t114) ? (t160 + 3.141592653589793) : (0.0));
-    solutions[46] = ((t114) ? (t168) : (0.0));
-    solutions[47] = ((t114) ? (t167 + 3.141592653589793) : (0.0));
+    solutions[45] = ((t114) ? (t160 + 3.141592653589793) : (NAN));
+    solutions[46] = ((t114) ? (t168) : (NAN));
+    solutions[47] = ((t114) ? (t167 + 3.141592653589793) : (NAN));
     valid[0] = t169;
     valid[1] = t169;
     valid[2] = t169;
@@ -302,14 +303,14 @@ static inline void kr16_study_ikine_one(const double *restrict T, const double *
     valid[5] = t170;
     valid[6] = t170;
     valid[7] = t170;
-    status[0] = ((t37) ? (t173 + 4.0*((t75 <= 0.0) ? (1.0) : (0.0))) : (0.0));
-    status[1] = ((t37) ? (t173 + 4.0*((t89 <= 0.0) ? (1.0) : (0.0))) : (0.0));
-    status[2] = ((t37) ? (t174 + 4.0*((t105 <= 0.0) ? (1.0) : (0.0))) : (0.0));
-    status[3] = ((t37) ? (t174 + 4.0*((t109 <= 0.0) ? (1.0) : (0.0))) : (0.0));
-    status[4] = ((t114) ? (t176 + 4.0*((t143 <= 0.0) ? (1.0) : (0.0))) : (0.0));
-    status[5] = ((t114) ? (t176 + 4.0*((t147 <= 0.0) ? (1.0) : (0.0))) : (0.0));
-    status[6] = ((t114) ? (t177 + 4.0*((t164 <= 0.0) ? (1.0) : (0.0))) : (0.0));
-    status[7] = ((t114) ? (t177 + 4.0*((t168 <= 0.0) ? (1.0) : (0.0))) : (0.0));
+    status[0] = ((t37) ? (t173 + 4.0*((t75 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
+    status[1] = ((t37) ? (t173 + 4.0*((t89 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
+    status[2] = ((t37) ? (t174 + 4.0*((t105 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
+    status[3] = ((t37) ? (t174 + 4.0*((t109 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
+    status[4] = ((t114) ? (t176 + 4.0*((t143 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
+    status[5] = ((t114) ? (t176 + 4.0*((t147 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
+    status[6] = ((t114) ? (t177 + 4.0*((t164 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
+    status[7] = ((t114) ? (t177 + 4.0*((t168 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
 }
 
 void kr16_study_ikine(const double *restrict T, const double *restrict q_ref, const double *restrict base, const double *restrict tool, double *restrict solutions, double *restrict valid, double *restrict status)

@@ -9,18 +9,19 @@
 /*
  * Every closed-form inverse kinematics solution (Paul's method, wrist decoupling):
  * the joint values q with base . 0T_n(q) . tool = T, 8 branches b = 4 i1 + 2 i3 + i4
- * (shoulder, elbow, wrist root). valid[b] = 0 where the pose is out of reach (then
- * solutions[b] = 0). status[b]: KUKA Status bits (1: wrist centre behind axis 1,
- * 2: A3 at or above its stretched-arm angle, 4: A5 <= 0). Shoulder singularity: q1
- * from q_ref; wrist singularity (q5 = 0): q4 = q_ref[3]. Joint limits not applied.
+ * (shoulder, elbow, wrist root). valid[b] = 0 where the branch has no solution (then
+ * solutions[b] is NaN and status[b] = -1). status[b]: KUKA Status bits (1: wrist
+ * centre behind axis 1, 2: A3 at or above its stretched-arm angle, 4: A5 <= 0).
+ * Shoulder singularity: q1 from q_ref; wrist singularity (q5 = 0): q4 = q_ref[3].
+ * Joint limits not applied.
  * Specialised on the description's base, tool (compiled in).
  *
  *   in  T[16] (4x4, row-major, per state): tool pose (4x4)
  *   in  q_ref[6] (6, row-major, per state): reference joint values for the singular branches (rad)
  *   out solutions[48] (8x6, row-major, per state): joint values per branch (rad)
  *   out valid[8] (8, row-major, per state): 1.0 if reachable
- *   out status[8] (8, row-major, per state): KUKA Status bits of each branch
- * Operations after CSE: 471.
+ *   out status[8] (8, row-major, per state): KUKA Status bits per branch (-1: no solution)
+ * Operations after CSE: 479.
  */
 static inline void kr16_study_ikine_nominal_one(const double *restrict T, const double *restrict q_ref, double *restrict solutions, double *restrict valid, double *restrict status)
 {
@@ -165,30 +166,30 @@ static inline void kr16_study_ikine_nominal_one(const double *restrict T, const 
     double atan2_0[20];
     kernel_atan2(19, atan2_0_y, atan2_0_x, atan2_0);
     const double t17 = ((t5) ? (q_ref1) : (atan2_0[0]));
-    const double t18 = ((t16) ? (t17) : (0.0));
-    const double t29 = ((t16) ? (atan2_0[1]) : (0.0));
+    const double t18 = ((t16) ? (t17) : (NAN));
+    const double t29 = ((t16) ? (atan2_0[1]) : (NAN));
     const double t30 = atan2_0[2];
-    const double t31 = ((t16) ? (t30 - 1.5707963267948966) : (0.0));
+    const double t31 = ((t16) ? (t30 - 1.5707963267948966) : (NAN));
     const double t49 = ((t48) ? (q_ref4) : (atan2_0[3]));
     const double t53 = atan2_0[4];
     const double t60 = atan2_0[5];
     const double t61 = -t53;
-    const double t64 = ((t16) ? (atan2_0[6]) : (0.0));
-    const double t65 = ((t16) ? (-t30 - 1.5707963267948966) : (0.0));
+    const double t64 = ((t16) ? (atan2_0[6]) : (NAN));
+    const double t65 = ((t16) ? (-t30 - 1.5707963267948966) : (NAN));
     const double t72 = ((t71) ? (q_ref4) : (atan2_0[7]));
     const double t76 = atan2_0[8];
     const double t79 = atan2_0[9];
     const double t80 = -t76;
-    const double t86 = ((t85) ? (t17 + 3.141592653589793) : (0.0));
-    const double t96 = ((t85) ? (atan2_0[10]) : (0.0));
+    const double t86 = ((t85) ? (t17 + 3.141592653589793) : (NAN));
+    const double t96 = ((t85) ? (atan2_0[10]) : (NAN));
     const double t97 = atan2_0[11];
-    const double t98 = ((t85) ? (t97 - 1.5707963267948966) : (0.0));
+    const double t98 = ((t85) ? (t97 - 1.5707963267948966) : (NAN));
     const double t112 = ((t111) ? (q_ref4) : (atan2_0[12]));
     const double t116 = atan2_0[13];
     const double t119 = atan2_0[14];
     const double t120 = -t116;
-    const double t123 = ((t85) ? (atan2_0[15]) : (0.0));
-    const double t124 = ((t85) ? (-t97 - 1.5707963267948966) : (0.0));
+    const double t123 = ((t85) ? (atan2_0[15]) : (NAN));
+    const double t124 = ((t85) ? (-t97 - 1.5707963267948966) : (NAN));
     const double t132 = ((t131) ? (q_ref4) : (atan2_0[16]));
     const double t136 = atan2_0[17];
     const double t139 = atan2_0[18];
@@ -196,51 +197,51 @@ static inline void kr16_study_ikine_nominal_one(const double *restrict T, const 
     solutions[0] = t18;
     solutions[1] = t29;
     solutions[2] = t31;
-    solutions[3] = ((t16) ? (((t48) ? (q_ref4) : (t49))) : (0.0));
-    solutions[4] = ((t16) ? (t53) : (0.0));
-    solutions[5] = ((t16) ? (t60) : (0.0));
+    solutions[3] = ((t16) ? (((t48) ? (q_ref4) : (t49))) : (NAN));
+    solutions[4] = ((t16) ? (t53) : (NAN));
+    solutions[5] = ((t16) ? (t60) : (NAN));
     solutions[6] = t18;
     solutions[7] = t29;
     solutions[8] = t31;
-    solutions[9] = ((t16) ? (t49 + 3.141592653589793) : (0.0));
-    solutions[10] = ((t16) ? (t61) : (0.0));
-    solutions[11] = ((t16) ? (t60 + 3.141592653589793) : (0.0));
+    solutions[9] = ((t16) ? (t49 + 3.141592653589793) : (NAN));
+    solutions[10] = ((t16) ? (t61) : (NAN));
+    solutions[11] = ((t16) ? (t60 + 3.141592653589793) : (NAN));
     solutions[12] = t18;
     solutions[13] = t64;
     solutions[14] = t65;
-    solutions[15] = ((t16) ? (((t71) ? (q_ref4) : (t72))) : (0.0));
-    solutions[16] = ((t16) ? (t76) : (0.0));
-    solutions[17] = ((t16) ? (t79) : (0.0));
+    solutions[15] = ((t16) ? (((t71) ? (q_ref4) : (t72))) : (NAN));
+    solutions[16] = ((t16) ? (t76) : (NAN));
+    solutions[17] = ((t16) ? (t79) : (NAN));
     solutions[18] = t18;
     solutions[19] = t64;
     solutions[20] = t65;
-    solutions[21] = ((t16) ? (t72 + 3.141592653589793) : (0.0));
-    solutions[22] = ((t16) ? (t80) : (0.0));
-    solutions[23] = ((t16) ? (t79 + 3.141592653589793) : (0.0));
+    solutions[21] = ((t16) ? (t72 + 3.141592653589793) : (NAN));
+    solutions[22] = ((t16) ? (t80) : (NAN));
+    solutions[23] = ((t16) ? (t79 + 3.141592653589793) : (NAN));
     solutions[24] = t86;
     solutions[25] = t96;
     solutions[26] = t98;
-    solutions[27] = ((t85) ? (((t111) ? (q_ref4) : (t112))) : (0.0));
-    solutions[28] = ((t85) ? (t116) : (0.0));
-    solutions[29] = ((t85) ? (t119) : (0.0));
+    solutions[27] = ((t85) ? (((t111) ? (q_ref4) : (t112))) : (NAN));
+    solutions[28] = ((t85) ? (t116) : (NAN));
+    solutions[29] = ((t85) ? (t119) : (NAN));
     solutions[30] = t86;
     solutions[31] = t96;
     solutions[32] = t98;
-    solutions[33] = ((t85) ? (t112 + 3.141592653589793) : (0.0));
-    solutions[34] = ((t85) ? (t120) : (0.0));
-    solutions[35] = ((t85) ? (t119 + 3.141592653589793) : (0.0));
+    solutions[33] = ((t85) ? (t112 + 3.141592653589793) : (NAN));
+    solutions[34] = ((t85) ? (t120) : (NAN));
+    solutions[35] = ((t85) ? (t119 + 3.141592653589793) : (NAN));
     solutions[36] = t86;
     solutions[37] = t123;
     solutions[38] = t124;
-    solutions[39] = ((t85) ? (((t131) ? (q_ref4) : (t132))) : (0.0));
-    solutions[40] = ((t85) ? (t136) : (0.0));
-    solutions[41] = ((t85) ? (t139) : (0.0));
+    solutions[39] = ((t85) ? (((t131) ? (q_ref4) : (t132))) : (NAN));
+    solutions[40] = ((t85) ? (t136) : (NAN));
+    solutions[41] = ((t85) ? (t139) : (NAN));
     solutions[42] = t86;
     solutions[43] = t123;
     solutions[44] = t124;
-    solutions[45] = ((t85) ? (t132 + 3.141592653589793) : (0.0));
-    solutions[46] = ((t85) ? (t140) : (0.0));
-    solutions[47] = ((t85) ? (t139 + 3.141592653589793) : (0.0));
+    solutions[45] = ((t85) ? (t132 + 3.141592653589793) : (NAN));
+    solutions[46] = ((t85) ? (t140) : (NAN));
+    solutions[47] = ((t85) ? (t139 + 3.141592653589793) : (NAN));
     valid[0] = t141;
     valid[1] = t141;
     valid[2] = t141;
@@ -249,14 +250,14 @@ static inline void kr16_study_ikine_nominal_one(const double *restrict T, const 
     valid[5] = t142;
     valid[6] = t142;
     valid[7] = t142;
-    status[0] = ((t16) ? (t145 + 4.0*((t53 <= 0.0) ? (1.0) : (0.0))) : (0.0));
-    status[1] = ((t16) ? (t145 + 4.0*((t61 <= 0.0) ? (1.0) : (0.0))) : (0.0));
-    status[2] = ((t16) ? (t146 + 4.0*((t76 <= 0.0) ? (1.0) : (0.0))) : (0.0));
-    status[3] = ((t16) ? (t146 + 4.0*((t80 <= 0.0) ? (1.0) : (0.0))) : (0.0));
-    status[4] = ((t85) ? (t148 + 4.0*((t116 <= 0.0) ? (1.0) : (0.0))) : (0.0));
-    status[5] = ((t85) ? (t148 + 4.0*((t120 <= 0.0) ? (1.0) : (0.0))) : (0.0));
-    status[6] = ((t85) ? (t149 + 4.0*((t136 <= 0.0) ? (1.0) : (0.0))) : (0.0));
-    status[7] = ((t85) ? (t149 + 4.0*((t140 <= 0.0) ? (1.0) : (0.0))) : (0.0));
+    status[0] = ((t16) ? (t145 + 4.0*((t53 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
+    status[1] = ((t16) ? (t145 + 4.0*((t61 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
+    status[2] = ((t16) ? (t146 + 4.0*((t76 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
+    status[3] = ((t16) ? (t146 + 4.0*((t80 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
+    status[4] = ((t85) ? (t148 + 4.0*((t116 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
+    status[5] = ((t85) ? (t148 + 4.0*((t120 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
+    status[6] = ((t85) ? (t149 + 4.0*((t136 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
+    status[7] = ((t85) ? (t149 + 4.0*((t140 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
 }
 
 void kr16_study_ikine_nominal(const double *restrict T, const double *restrict q_ref, double *restrict solutions, double *restrict valid, double *restrict status)
