@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import os
 import sys
+from pathlib import Path
 
 import numpy as np
 
@@ -23,8 +24,23 @@ from .analysis import wrist_point
 AXIS_COLOURS = ("tab:red", "tab:green", "tab:blue")
 
 
+#: The extra that installs what this module draws with.
+PLOT_EXTRA = "pip install 'kr16-models[plot]'"
+
+
+def require_matplotlib() -> None:
+    """Raise ImportError, one line naming the extra to install, if matplotlib is missing (the
+    study calls this before any work)."""
+    try:
+        import matplotlib  # noqa: F401
+    except ImportError:
+        raise ImportError(f"the figures need matplotlib, which is not installed: {PLOT_EXTRA}",
+                          name="matplotlib") from None
+
+
 def _pyplot():
     """matplotlib.pyplot, with the Agg backend when there is no display to draw on."""
+    require_matplotlib()
     import matplotlib
 
     headless = sys.platform.startswith("linux") and not (
@@ -92,7 +108,11 @@ def plot_joints(t, q=None, qd=None, qdd=None, tau=None, joints=None, names=None,
 
 
 def plot_tool_path(robot, t, q, title=None):
-    """Tool position against time and the path in the x-z plane (the study's III.4 and III.5).
+    """Tool position against time and the path in 3-D (the study's III.4 and III.5).
+
+    The path is drawn at equal scale in every direction, with its shadow on the plane below
+    it, so that a motion along any axis shows (a straight line along y as well as an arc in
+    the x-z plane).
 
     Parameters
     ----------
@@ -102,25 +122,46 @@ def plot_tool_path(robot, t, q, title=None):
     """
     plt = _pyplot()
     p = robot.fkine(q)[:, :3, 3]
-    figure, (left, right) = plt.subplots(1, 2, figsize=(10, 3.8))
+    figure = plt.figure(figsize=(11, 5))
+    grid = figure.add_gridspec(1, 2, width_ratios=(1, 1))
+    left = figure.add_subplot(grid[0])
     for k, axis in enumerate("xyz"):
         left.plot(t, p[:, k], label=axis)
     left.set_xlabel("t (s)")
     left.set_ylabel("tool position (m)")
     left.legend()
     left.grid(True, alpha=0.3)
-    right.plot(p[:, 0], p[:, 2], "k-")
-    right.plot(p[0, 0], p[0, 2], "go", label="start")
-    right.plot(p[-1, 0], p[-1, 2], "rs", label="end")
+    right = figure.add_subplot(grid[1], projection="3d")
+    low, high = _cube(p)
+    right.plot(p[:, 0], p[:, 1], np.full(len(p), low[2]), "-", color="0.7", lw=1.5,
+               label="shadow")
+    right.plot(*p.T, "k-", lw=1.5, label="tool path")
+    right.plot(*p[0], "go", label="start")
+    right.plot(*p[-1], "rs", label="end")
+    right.set_xlim(low[0], high[0])
+    right.set_ylim(low[1], high[1])
+    right.set_zlim(low[2], high[2])
+    right.set_box_aspect((1, 1, 1))
     right.set_xlabel("x (m)")
-    right.set_ylabel("z (m)")
-    right.set_aspect("equal", adjustable="datalim")
-    right.legend()
-    right.grid(True, alpha=0.3)
+    right.set_ylabel("y (m)")
+    right.set_zlabel("z (m)")
+    right.legend(fontsize="small", loc="upper center", bbox_to_anchor=(0.5, 1.02), ncol=4,
+                 frameon=False)
+    length = float(np.sum(np.linalg.norm(np.diff(p, axis=0), axis=1)))
+    right.set_title(f"path in 3-D, equal scale: {length:.3f} m long, "
+                    f"{np.linalg.norm(p[-1] - p[0]):.3f} m from start to end", fontsize="small",
+                    pad=18)
     if title:
         figure.suptitle(title)
-    figure.tight_layout()
+    figure.subplots_adjust(left=0.08, right=0.97, bottom=0.12, top=0.85, wspace=0.08)
     return figure
+
+
+def _cube(points, pad=0.08):
+    """(low, high) of a cube around ``points`` (K, 3), for an equal-scale 3-D axis."""
+    low, high = points.min(axis=0), points.max(axis=0)
+    centre, span = (low + high) / 2, max(float(np.max(high - low)), 1e-3) * (1 + 2 * pad)
+    return centre - span / 2, centre + span / 2
 
 
 # The arm in 3-D ------------------------------------------------------------------------------
@@ -330,7 +371,7 @@ def plot_scene(robots, qs, labels=None, title=None):
     return figure
 
 
-def animate(robot, q, path, fps=12, max_frames=48, title=None) -> str:
+def animate(robot, q, path, fps=12, max_frames=48, title=None, t=None, progress=None) -> str:
     """Save the arm moving along a joint trajectory as an animated GIF (the study's III.17).
 
     Parameters
@@ -343,6 +384,11 @@ def animate(robot, q, path, fps=12, max_frames=48, title=None) -> str:
         Frames per second of the GIF.
     max_frames : int
         The trajectory is subsampled evenly to at most this many frames (GIF size).
+    title : str, optional
+    t : array_like, shape (T,), optional
+        Time of each state (s): each frame is stamped with it.
+    progress : kr16_models.progress.Progress, optional
+        Shows a bar while the frames are drawn.
 
     Returns
     -------
@@ -352,17 +398,43 @@ def animate(robot, q, path, fps=12, max_frames=48, title=None) -> str:
     plt = _pyplot()
     from matplotlib.animation import FuncAnimation, PillowWriter
 
+    figure, draw, frames = animation_frames(robot, q, max_frames, title, t)
+    animation = FuncAnimation(figure, draw, frames=frames, blit=False)
+    bar = progress.bar(f"frames of {Path(path).name}", len(frames)) if progress else None
+    callback = None if bar is None else (lambda done, total: bar.update())
+    try:
+        animation.save(str(path), writer=PillowWriter(fps=fps), progress_callback=callback)
+    finally:
+        if bar is not None:
+            bar.close()
+        plt.close(figure)
+    return str(path)
+
+
+def animation_frames(robot, q, max_frames=48, title=None, t=None):
+    """The figure of :func:`animate`, its ``draw(k)`` (the arm at state k, stamped with
+    ``t[k]``) and the state indices of the frames."""
+    plt = _pyplot()
     q = np.asarray(q, dtype=float)
+    if t is not None:
+        t = np.asarray(t, dtype=float)
+        if t.shape != (len(q),):
+            raise ValueError(f"t: expected one time per state, shape ({len(q)},), got {t.shape}")
     frames = np.unique(np.linspace(0, len(q) - 1, min(max_frames, len(q))).round().astype(int))
     figure = plt.figure(figsize=(5, 5))
     ax = figure.add_subplot(projection="3d")
     stick = StickFigure(ax, robot, q[frames[0]], frames="tool")
     _fit_scene(ax, [robot], [q[frames]])
     ax.set_title(title or robot.model.title, fontsize="small")
-    animation = FuncAnimation(figure, lambda k: stick.update(q[k]), frames=frames, blit=False)
-    animation.save(str(path), writer=PillowWriter(fps=fps))
-    plt.close(figure)
-    return str(path)
+    figure.stamp = figure.text(0.03, 0.03, "", family="monospace")
+
+    def draw(k):
+        if t is not None:
+            figure.stamp.set_text(f"t = {t[k]:6.3f} s")
+        return stick.update(q[k]) + [figure.stamp]
+
+    draw(frames[0])
+    return figure, draw, frames
 
 
 def teach(robot, q=None):
@@ -432,11 +504,16 @@ def plot_workspace(cloud, section, top, title=None, max_points=20000):
         The cloud is subsampled evenly to at most this many points.
     """
     plt = _pyplot()
-    figure = plt.figure(figsize=(15, 5))
-    ax = figure.add_subplot(1, 3, 1, projection="3d")
+    figure = plt.figure(figsize=(16, 5.2))
+    grid = figure.add_gridspec(1, 3, width_ratios=(1.35, 1, 1))
+    ax = figure.add_subplot(grid[0], projection="3d")
     stride = max(1, len(cloud) // max_points)
     sample = cloud[::stride]
-    ax.scatter(*sample.T, s=0.5, c=sample[:, 2], cmap="viridis", alpha=0.4)
+    cloud_points = ax.scatter(*sample.T, s=0.5, c=sample[:, 2], cmap="viridis", alpha=0.4)
+    # Opaque in the colour bar, which reads the colours as heights.
+    colours = figure.colorbar(cloud_points, ax=ax, shrink=0.6, pad=0.16)
+    colours.solids.set_alpha(1.0)
+    colours.set_label("wrist height z (m)")
     half = top.rho_max * 1.05
     ax.set_xlim(-half, half)
     ax.set_ylim(-half, half)
@@ -446,7 +523,7 @@ def plot_workspace(cloud, section, top, title=None, max_points=20000):
     ax.set_zlabel("z (m)")
     ax.set_title(f"wrist point, {len(cloud)} samples")
 
-    side = figure.add_subplot(1, 3, 2)
+    side = figure.add_subplot(grid[1])
     side.pcolormesh(section.x_edges, section.z_edges, section.occupied.T, cmap="Blues", vmin=0, vmax=1.6)
     xc = (section.x_edges[:-1] + section.x_edges[1:]) / 2
     zc = (section.z_edges[:-1] + section.z_edges[1:]) / 2
@@ -457,7 +534,7 @@ def plot_workspace(cloud, section, top, title=None, max_points=20000):
     side.set_ylabel("z (m)")
     side.set_title(f"side section ({1e3 * section.cell:.0f} mm cells)")
 
-    plan = figure.add_subplot(1, 3, 3)
+    plan = figure.add_subplot(grid[2])
     plan.pcolormesh(top.edges, top.edges, top.occupied.T, cmap="Blues", vmin=0, vmax=1.6)
     centres = (top.edges[:-1] + top.edges[1:]) / 2
     plan.contour(centres, centres, top.occupied.T.astype(float), levels=[0.5], colors="k", linewidths=1)
@@ -467,7 +544,8 @@ def plot_workspace(cloud, section, top, title=None, max_points=20000):
     plan.set_title(f"top section: radius {top.rho_min:.3f} .. {top.rho_max:.3f} m")
     if title:
         figure.suptitle(title)
-    figure.tight_layout()
+    # tight_layout leaves no room for the labels of the 3-D axis and clips the bottom ones.
+    figure.subplots_adjust(left=0.01, right=0.98, bottom=0.12, top=0.86, wspace=0.25)
     return figure
 
 
@@ -498,6 +576,54 @@ def plot_measures(t, measures, title=None, ylabel=None, log=False):
     return figure
 
 
+#: The axis of gravity's share of the torque: beyond it the ratio is marked, not drawn.
+SHARE_RANGE = (-1.5, 2.5)
+
+
+def plot_manipulability(t, q, robot, title=None):
+    """Manipulability and singularity measures along a trajectory, grouped by unit: the
+    dimensionless ratios (1 = isotropic or far from the singularity, 0 = singular), Yoshikawa's
+    measure (m^3 for a 6R arm), both on log scales, and the wrist point's distance from axis 1
+    (m), each panel with its unit.
+
+    Parameters
+    ----------
+    t : array_like, shape (T,)
+    q : array_like, shape (T, n)
+    robot : Robot
+    """
+    from . import analysis
+
+    plt = _pyplot()
+    measures = analysis.singularity_measures(robot, q)
+    linear_rows = 3  # J0's rows that carry metres: three for a spatial arm
+    panels = [
+        ("ratio (dimensionless)", True, {
+            "1 / cond(J0)": analysis.manipulability(robot, q, "invcondition"),
+            "Asada (translation)": analysis.manipulability(robot, q, "asada", "trans"),
+            "wrist abs(sin theta5)": np.abs(measures.wrist),
+            "elbow abs(sin beta)": np.abs(measures.elbow)}),
+        (f"sqrt(det J0 J0$^T$) (m$^{linear_rows}$)", True, {
+            "Yoshikawa": analysis.manipulability(robot, q)}),
+        ("distance (m)", False, {"wrist point from axis 1 (shoulder)": measures.shoulder})]
+    figure, axes = plt.subplots(len(panels), 1, sharex=True, figsize=(7.5, 7.5))
+    for ax, (ylabel, log, curves) in zip(axes, panels):
+        for name, values in curves.items():
+            values = np.asarray(values, dtype=float)
+            # A measure that is exactly 0 (singular) is drawn at the floor of the log axis.
+            ax.plot(t, np.maximum(values, 1e-12) if log else values, label=name)
+        if log:
+            ax.set_yscale("log")
+        ax.set_ylabel(ylabel)
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize="small", loc="lower left")
+    axes[-1].set_xlabel("t (s)")
+    if title:
+        figure.suptitle(title)
+    figure.tight_layout()
+    return figure
+
+
 def plot_gravity_share(t, share, joints=(0, 1, 2), names=None, title=None):
     """Total and gravity torques, and gravity's share, along a trajectory (III.12 - III.14).
 
@@ -517,11 +643,22 @@ def plot_gravity_share(t, share, joints=(0, 1, 2), names=None, title=None):
         top.set_title(f"{names[j]}")
         top.set_ylabel("torque (N m)")
         top.grid(True, alpha=0.3)
-        bottom.plot(t, share.share[:, j])
+        # The ratio grows without bound where the total torque crosses zero: the curve is
+        # clipped to the axis and the samples beyond it are marked on its edge.
+        ratio = np.asarray(share.share[:, j], dtype=float)
+        bottom.plot(t, np.clip(ratio, *SHARE_RANGE), color="tab:blue")
+        for beyond, edge, marker, text in ((ratio > SHARE_RANGE[1], SHARE_RANGE[1], "^", "above"),
+                                           (ratio < SHARE_RANGE[0], SHARE_RANGE[0], "v", "below")):
+            if beyond.any():
+                bottom.plot(np.asarray(t)[beyond], np.full(beyond.sum(), edge), marker,
+                            color="tab:red", ms=4, label=f"{text} {edge:g} (off the axis)")
         bottom.set_ylabel("gravity / total")
         bottom.set_xlabel("t (s)")
-        bottom.set_ylim(-1.5, 2.5)
+        span = SHARE_RANGE[1] - SHARE_RANGE[0]
+        bottom.set_ylim(SHARE_RANGE[0] - 0.05 * span, SHARE_RANGE[1] + 0.05 * span)
         bottom.grid(True, alpha=0.3)
+        if not np.all((ratio >= SHARE_RANGE[0]) & (ratio <= SHARE_RANGE[1]) | np.isnan(ratio)):
+            bottom.legend(fontsize="x-small", loc="lower right")
     axes[0, 0].legend(fontsize="small")
     if title:
         figure.suptitle(title)
@@ -590,8 +727,13 @@ def plot_tracking(results, title=None):
     return figure
 
 
+#: Singular values below this are drawn as a marker on the axis floor ("about 0").
+SINGULAR_FLOOR = 1e-6
+
+
 def plot_singular_values(labels, sigma, title=None):
-    """Singular values of J at a few poses, as grouped bars (log scale).
+    """Singular values of J at a few poses, as grouped bars (log scale); a value below
+    SINGULAR_FLOOR (a lost direction: the pose is singular) is marked on the axis floor.
 
     Parameters
     ----------
@@ -600,18 +742,30 @@ def plot_singular_values(labels, sigma, title=None):
     """
     plt = _pyplot()
     sigma = np.asarray(sigma, dtype=float)
-    figure, ax = plt.subplots(figsize=(7, 3.8))
-    width = 0.8 / sigma.shape[1]
-    for k in range(sigma.shape[1]):
-        ax.bar(np.arange(len(labels)) + (k - (sigma.shape[1] - 1) / 2) * width,
-               np.maximum(sigma[:, k], 1e-12), width, label=f"$\\sigma_{k + 1}$")
+    figure, ax = plt.subplots(figsize=(8, 4.2))
+    count = sigma.shape[1]
+    width = 0.8 / count
+    zero_label = f"$\\sigma$ < {SINGULAR_FLOOR:g} (singular)"
+    for k in range(count):
+        x = np.arange(len(labels)) + (k - (count - 1) / 2) * width
+        bars = ax.bar(x, np.maximum(sigma[:, k], SINGULAR_FLOOR), width,
+                      label=f"$\\sigma_{k + 1}$")
+        small = sigma[:, k] < SINGULAR_FLOOR
+        if small.any():
+            ax.plot(x[small], np.full(small.sum(), 2 * SINGULAR_FLOOR), "x", color="k", ms=8,
+                    mew=2, label=zero_label)
+            zero_label = None
+            for xk in x[small]:
+                ax.annotate("0", (xk, 3 * SINGULAR_FLOOR), ha="center", va="bottom",
+                            fontsize="small", color=bars.patches[0].get_facecolor())
     ax.set_yscale("log")
-    ax.set_ylim(1e-6, None)
+    ax.set_ylim(SINGULAR_FLOOR, None)
     ax.set_xticks(np.arange(len(labels)), labels)
-    ax.legend(fontsize="small", ncol=sigma.shape[1])
-    ax.set_ylabel("singular value of J$_0$")
+    # Beside the bars, not over them.
+    ax.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    ax.set_ylabel("singular value of J$_0$\n(m per rad and rad per rad: mixed rows)")
+    ax.grid(True, axis="y", alpha=0.3)
     if title:
         ax.set_title(title)
     figure.tight_layout()
     return figure
-
