@@ -6,50 +6,19 @@ import hashlib
 import json
 import os
 import re
-import sys
 import time
 from multiprocessing import get_context
 from pathlib import Path
 
 import sympy as sp
 
+# The command line's one way of reporting steps (the study's too): pure Python.
+from kr16_models.progress import Progress
+
 from . import __version__, emit_c, emit_cython, emit_latex
 from .description import Description
 from .kernel import optimise
 from .models import Models
-
-
-class Progress:
-    """Prints each step that takes more than a moment, with its duration, to stderr: the label
-    when the step starts and the duration when it ends, or with ``whole_lines`` (robots
-    generated side by side) one line when it ends."""
-
-    def __init__(self, robot: str, enabled: bool = True, stream=None, whole_lines: bool = False):
-        self.robot, self.enabled, self.stream = robot, enabled, stream or sys.stderr
-        self.whole_lines = whole_lines
-
-    def step(self, label: str):
-        return _Step(self, label)
-
-
-class _Step:
-    def __init__(self, progress, label):
-        self.progress, self.label = progress, label
-
-    def __enter__(self):
-        self.start = time.perf_counter()
-        if self.progress.enabled and not self.progress.whole_lines:
-            print(f"[{self.progress.robot}] {self.label} ...", end="", flush=True,
-                  file=self.progress.stream)
-        return self
-
-    def __exit__(self, *exc):
-        if self.progress.enabled:
-            seconds = f"{time.perf_counter() - self.start:.1f} s"
-            text = (f"[{self.progress.robot}] {self.label}: {seconds}" if self.progress.whole_lines
-                    else f" {seconds}")
-            print(text, file=self.progress.stream, flush=True)
-        return False
 
 
 #: A file name the banners print as it is; any other is printed as a JSON string literal.

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from . import analysis, control, plots, thesis, trajectory, workspace
+from .progress import SILENT, Progress
 from .robot import Robot
 from .simulation import simulate
 
@@ -72,7 +73,8 @@ def _frictionless(robot) -> Robot:
     return other
 
 
-def run_study(robot_name="kr16", folder=None, quick=False) -> StudyResult:
+def run_study(robot_name="kr16", folder=None, quick=False,
+              progress: Progress = SILENT) -> StudyResult:
     """Run every part of the study for one robot and write its figures and report.
 
     Parameters
@@ -83,14 +85,35 @@ def run_study(robot_name="kr16", folder=None, quick=False) -> StudyResult:
         Output folder (created), ``./study-<robot>`` by default.
     quick : bool
         Coarse grids and short simulations (a few seconds, for tests).
+    progress : Progress, optional
+        Reports each section as it starts and ends, and bars over the long loops (the
+        animations, the controlled runs); silent by default.
 
     Returns
     -------
     StudyResult
+
+    Raises
+    ------
+    ImportError
+        If matplotlib (the ``plot`` extra) is missing: checked before anything is computed or
+        any folder made.
     """
+    plots.require_matplotlib()
     robot = Robot(robot_name)
     folder = Path(folder or f"study-{robot_name}")
+    made = not folder.exists()
     folder.mkdir(parents=True, exist_ok=True)
+    try:
+        return _run(robot, robot_name, folder, quick, progress)
+    except BaseException:
+        if made and not any(folder.iterdir()):  # leave no empty folder behind
+            folder.rmdir()
+        raise
+
+
+def _run(robot, robot_name, folder, quick, progress) -> StudyResult:
+    """The body of :func:`run_study`, into an existing folder."""
     result = StudyResult(folder)
     report = [f"# Study of the {robot.model.title} (`{robot_name}`)", "",
               "Figures and numbers of the study's chapter III (see docs/study.md for the mapping). "
@@ -101,11 +124,11 @@ def run_study(robot_name="kr16", folder=None, quick=False) -> StudyResult:
         result.files.append(plots.save(fig, folder / name))
 
     def section(title):
-        result.timings[title] = time.perf_counter()
+        progress.begin(title)
         report.extend([f"## {title}", ""])
 
     def done(title):
-        result.timings[title] = time.perf_counter() - result.timings[title]
+        result.timings[title] = progress.end(title)
 
     names = list(robot.model.joint_names)
     q_zero, q_home, q_work = _pose(robot, "zero"), _pose(robot, "home"), _pose(robot, "work")
@@ -155,7 +178,8 @@ def run_study(robot_name="kr16", folder=None, quick=False) -> StudyResult:
     teach_figure, _sliders = plots.teach(robot, q_work)
     figure(teach_figure, "fig_III9_teach.png")
     result.files.append(plots.animate(robot, jt.q, folder / "jtraj_animation.gif",
-                                      max_frames=12 if quick else 36, title="jtraj zero -> home"))
+                                      max_frames=12 if quick else 36, title="jtraj zero -> home",
+                                      t=jt.t, progress=progress))
     report += ["Stick figures follow the DH displacements (column, shoulder offset, links); the x mark is "
                "the wrist point. `plots.teach` opens the slider window interactively; here it is saved "
                "as a still.", ""]
@@ -210,16 +234,9 @@ def run_study(robot_name="kr16", folder=None, quick=False) -> StudyResult:
     figure(plots.plot_singular_values(list(poses), sigmas, title="Singular values of J0"), "singular_values.png")
     # Along the line through the wrist singularity: the measures dip where it is crossed. (The
     # jtraj zero -> home keeps A5 = 0, so it is wrist-singular from end to end.)
-    sq = singular_path.q
-    measures = analysis.singularity_measures(robot, sq)
-    figure(plots.plot_measures(singular_path.t, {
-        "Yoshikawa sqrt(det J J^T)": analysis.manipulability(robot, sq),
-        "Asada (translation)": analysis.manipulability(robot, sq, "asada", "trans"),
-        "1 / cond(J0)": analysis.manipulability(robot, sq, "invcondition"),
-        "wrist abs(sin)": np.abs(measures.wrist), "elbow abs(sin)": np.abs(measures.elbow),
-        "shoulder (m)": measures.shoulder},
-        title="Measures along the line through the wrist singularity", log=True),
-        "manipulability.png")
+    figure(plots.plot_manipulability(singular_path.t, singular_path.q, robot,
+                                     title="Measures along the line through the wrist singularity"),
+           "manipulability.png")
     report += [f"Along the jtraj zero -> home A5 stays 0: Yoshikawa's measure is "
                f"{np.max(analysis.manipulability(robot, jt.q)):.1e} at most (wrist-singular throughout).", ""]
     load = np.array([0, 0, -16 * 9.81, 0, 0, 0])  # the rated payload's weight, held at the tool
@@ -269,7 +286,8 @@ def run_study(robot_name="kr16", folder=None, quick=False) -> StudyResult:
                              title="Released at rest from the zero pose, zero torque, no friction (III.16)"),
            "fig_III16_free_fall.png")
     result.files.append(plots.animate(free, fall.q, folder / "fig_III17_free_fall.gif",
-                                      max_frames=12 if quick else 36, title="Falling under gravity (III.17)"))
+                                      max_frames=12 if quick else 36, title="Falling under gravity (III.17)",
+                                      t=fall.t, progress=progress))
     report += _table(["quantity", "value"], [
         ["RK4 step (ms)", 1e3 * (fall_t[1] - fall_t[0])],
         ["final A2, A3 (deg)", ", ".join(f"{v:.1f}" for v in np.degrees(fall.q[-1, 1:3]))],
@@ -330,7 +348,8 @@ def run_study(robot_name="kr16", folder=None, quick=False) -> StudyResult:
             ("resolved rate, line", lambda: control.ResolvedRate(robot, line_ref), line_ref)]
     rows = []
     for plant, label in ((robot, "exact model"), (plant_payload, "16 kg payload not in the model")):
-        runs = [control.track(plant, make(), ref, sim_t, q_start, name=name) for name, make, ref in laws]
+        runs = [control.track(plant, make(), ref, sim_t, q_start, name=name)
+                for name, make, ref in progress.iterate(laws, f"controlled runs, {label}")]
         figure(plots.plot_tracking(runs, title=f"Tracking errors, {label}"),
                "control_tracking.png" if plant is robot else "control_tracking_payload.png")
         for run in runs:
