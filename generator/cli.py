@@ -7,24 +7,138 @@
     kr16-models export [ROBOT ...]          the whole model as a LaTeX document (and PDF)
     kr16-models demo                        a short tour of the KR16 models
     kr16-models study [ROBOT] [--output F]  the study's figures and report (default ./study-<robot>)
+    kr16-models --version
+
+A user error (a bad argument, an unknown robot, an output that cannot be written, a missing
+optional dependency) is one line on stderr, ``error: ...``, and exit status 2; a
+failed check or verification exits with 1. Long commands report their steps on stderr
+(:mod:`kr16_models.progress`).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
+from importlib import metadata
 from pathlib import Path
 
+from . import __version__
 from . import description as descriptions
 from .description import DescriptionError
+
+#: Exit status of a user error (bad arguments, unknown robot, unwritable output, missing extra).
+USAGE_ERROR = 2
+
+
+class UsageError(Exception):
+    """A mistake in how a command was called or in what it was given: :func:`main` prints it as
+    one line on stderr and exits with status 2. Every subcommand reports user errors this way
+    (or through the argument types below, which argparse turns into the same one line)."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with its errors as UsageError (one line, no usage block); the subcommands'
+    parsers are of this class too."""
+
+    def error(self, message):
+        # "argument --states: expected ..." -> "--states: expected ...", as the commands say it.
+        raise UsageError(f"{message.removeprefix('argument ')} (see `{self.prog} --help`)")
+
+
+# Argument types: checked when the command line is read, before any work. -------------------
+def positive_int(text: str) -> int:
+    """An integer >= 1 (--states, --jobs)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {value}")
+    return value
+
+
+def nonnegative_int(text: str) -> int:
+    """An integer >= 0 (--seed)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {value}")
+    return value
+
+
+def output_folder(text: str) -> Path:
+    """A folder that exists or can be created: its nearest existing ancestor is a writable
+    folder (so that a command fails before its work, not after)."""
+    path = Path(text)
+    existing = path
+    while not existing.exists() and existing.parent != existing:
+        existing = existing.parent
+    if not existing.is_dir():
+        raise argparse.ArgumentTypeError(f"cannot write into {text}: {existing} is not a folder")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise argparse.ArgumentTypeError(f"cannot write into {text}: {existing} is not writable")
+    return path
+
+
+def _shipped_text() -> str:
+    return ", ".join(descriptions.shipped())
+
+
+def description_name(text: str) -> str:
+    """A shipped robot's name or a description file."""
+    path = Path(text)
+    if path.suffix or path.exists() or text in descriptions.shipped():
+        return text
+    raise argparse.ArgumentTypeError(f"unknown robot {text!r}: the shipped robots are "
+                                     f"{_shipped_text()} (or give a description file, .toml)")
+
+
+def built_robots() -> list:
+    """Names of the robots compiled into this installation."""
+    try:
+        from kr16_models.robot import available
+    except ImportError as error:
+        raise UsageError(f"the compiled extensions of kr16_models cannot be imported ({error}): "
+                         "build them with `pip install -e .` or `python setup.py build_ext "
+                         "--inplace`") from None
+    return available()
+
+
+def built_robot(text: str) -> str:
+    """A robot compiled into this installation (verify, study)."""
+    built = built_robots()
+    if text in built:
+        return text
+    shipped = descriptions.shipped()
+    more = "" if text not in shipped else f" ({text} is shipped but not built)"
+    raise argparse.ArgumentTypeError(
+        f"unknown robot {text!r}{more}: the built robots are {', '.join(built) or 'none'}; "
+        f"shipped: {', '.join(shipped)}")
+
+
+def _version() -> str:
+    """This package's version and those of the libraries its output depends on."""
+    parts = []
+    for library in ("sympy", "numpy"):
+        try:
+            parts.append(f"{library} {metadata.version(library)}")
+        except metadata.PackageNotFoundError:
+            pass
+    return f"kr16-models {__version__} ({', '.join(parts)})"
+
+
+def _in_source_tree() -> bool:
+    return (Path(__file__).resolve().parent.parent / "pyproject.toml").is_file()
 
 
 def default_output() -> Path:
     """generated/ of the source tree this package lives in, else ./generated."""
-    root = Path(__file__).resolve().parent.parent
-    if (root / "pyproject.toml").is_file():
-        return root / "generated"
+    if _in_source_tree():
+        return Path(__file__).resolve().parent.parent / "generated"
     return Path.cwd() / "generated"
 
 
@@ -34,16 +148,13 @@ def _load_all(names) -> list:
 
 def cmd_generate(args) -> int:
     from .pipeline import generate_all
-    from .writer import write_robot
-
-    from .writer import writable_problem
+    from .writer import writable_problem, write_robot
 
     start = time.perf_counter()
     loaded = _load_all(args.robots)  # validate every description before writing anything
     problem = writable_problem(args.output)  # and the output, before any derivation
     if problem:
-        print(f"error: --output: {problem}", file=sys.stderr)
-        return 2
+        raise UsageError(f"--output: {problem}")
     # Every robot is generated before any is written.
     for description, (files, seconds) in zip(loaded, generate_all(loaded, not args.quiet,
                                                                    args.jobs)):
@@ -60,6 +171,14 @@ def cmd_check(args) -> int:
 
     from kr16_models.layout import leftovers
 
+    if not args.output.is_dir():
+        where = ("the generated/ folder of this source tree" if _in_source_tree()
+                 else "./generated (kr16-models is installed, not run from a source tree)")
+        raise UsageError(f"nothing to compare against: {args.output} is not a folder; check "
+                         f"compares the generator's output with {where}: run it in a source "
+                         "tree or give --output FOLDER")
+    if not args.quiet:
+        print(f"comparing the generator's output with {args.output}")
     status = 0
     loaded = _load_all(args.robots)
     for leftover in leftovers(args.output):
@@ -67,9 +186,10 @@ def cmd_check(args) -> int:
               "removes it)")
         status = 1
     for description, (files, _) in zip(loaded, generate_all(loaded, not args.quiet, args.jobs)):
-        different = differences(args.output / description.name, files)
+        folder = args.output / description.name
+        different = differences(folder, files)
         if different:
-            print(f"{description.name}: generated/ is out of date, first differing file: "
+            print(f"{description.name}: {folder} is out of date, first differing file: "
                   f"{different[0]} (run `kr16-models generate {description.name}`)")
             status = 1
         else:
@@ -91,8 +211,7 @@ def cmd_latex(args) -> int:
     try:
         print(entry_latex(models, args.entry, simplify=args.simplify, plain=args.text))
     except EntryError as error:
-        print(f"error: {error}", file=sys.stderr)
-        return 2
+        raise UsageError(str(error)) from None
     return 0
 
 
@@ -136,41 +255,55 @@ def cmd_demo(args) -> int:
 
 
 def cmd_study(args) -> int:
+    from kr16_models import plots
+    from kr16_models.progress import Progress
+
+    try:
+        plots.require_matplotlib()  # before any work, and before the folder is made
+    except ImportError as error:
+        raise UsageError(str(error)) from None
     from kr16_models.study import run_study
 
-    result = run_study(args.robot, args.output or Path(f"study-{args.robot}"))
-    print(f"{len(result.files)} files written to {result.folder}")
+    progress = Progress(args.robot, enabled=not args.quiet)
+    result = run_study(args.robot, args.output or Path(f"study-{args.robot}"), progress=progress)
+    print(f"{len(result.files)} files written to {result.folder} "
+          f"({result.timings['total']:.1f} s)")
     return 0
 
 
-def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="kr16-models", description=__doc__.split("\n\n")[0])
-    sub = parser.add_subparsers(dest="command", required=True)
+def build_parser() -> argparse.ArgumentParser:
+    """The command line: every subcommand's parser is a :class:`_Parser`, so that argparse's
+    errors are one line, and its arguments are typed by the checks above."""
+    parser = _Parser(prog="kr16-models", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--version", action="version", version=_version())
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    jobs_help = "robots generated side by side (default: one per CPU)"
 
     generate = sub.add_parser("generate", help="regenerate generated/<robot>/ from descriptions")
-    generate.add_argument("robots", nargs="*", help="shipped robot names or description files")
-    generate.add_argument("--output", type=Path, default=default_output())
+    generate.add_argument("robots", nargs="*", type=description_name,
+                          help="shipped robot names or description files")
+    generate.add_argument("--output", type=output_folder, default=default_output())
     generate.add_argument("--quiet", action="store_true")
-    generate.add_argument("--jobs", type=int, help="robots generated side by side (default: "
-                          "one per CPU)")
+    generate.add_argument("--jobs", type=positive_int, help=jobs_help)
     generate.set_defaults(run=cmd_generate)
 
     check = sub.add_parser("check", help="is generated/ what the generator produces?")
-    check.add_argument("robots", nargs="*")
-    check.add_argument("--output", type=Path, default=default_output())
+    check.add_argument("robots", nargs="*", type=description_name)
+    check.add_argument("--output", type=Path, default=default_output(),
+                       help="the folder compared with (default: generated/ of the source tree)")
     check.add_argument("--quiet", action="store_true")
-    check.add_argument("--jobs", type=int, help="robots generated side by side (default: "
-                       "one per CPU)")
+    check.add_argument("--jobs", type=positive_int, help=jobs_help)
     check.set_defaults(run=cmd_check)
 
     verify = sub.add_parser("verify", help="compare the compiled kernels with the numpy reference")
-    verify.add_argument("robots", nargs="*")
-    verify.add_argument("--states", type=int, default=1000)
-    verify.add_argument("--seed", type=int, default=0)
+    verify.add_argument("robots", nargs="*", type=built_robot)
+    verify.add_argument("--states", type=positive_int, default=1000)
+    verify.add_argument("--seed", type=nonnegative_int, default=0)
     verify.set_defaults(run=cmd_verify)
 
     latex = sub.add_parser("latex", help="print one equation as LaTeX (1-based indices)")
-    latex.add_argument("robot", help="robot name or description file, e.g. kr16")
+    latex.add_argument("robot", type=description_name,
+                       help="robot name or description file, e.g. kr16")
     latex.add_argument("entry", help="T_2_3, T_0_6[1,4], J[1,1], M[1,1], C[1,2], "
                        "Gamma[1,2,3], Q[2], F[1], Y[1,4], tau[1], IK[1] (an IK step)")
     latex.add_argument("--text", action="store_true", help="plain text instead of LaTeX")
@@ -180,9 +313,9 @@ def main(argv=None) -> int:
 
     export = sub.add_parser("export", help="write generated/<robot>/equations.tex; build the PDF "
                             "when pdflatex is installed")
-    export.add_argument("robots", nargs="*")
-    export.add_argument("--generated", type=Path, default=default_output())
-    export.add_argument("--output", type=Path, default=Path("build/latex"))
+    export.add_argument("robots", nargs="*", type=description_name)
+    export.add_argument("--generated", type=output_folder, default=default_output())
+    export.add_argument("--output", type=output_folder, default=Path("build/latex"))
     export.add_argument("--quiet", action="store_true")
     export.set_defaults(run=cmd_export)
 
@@ -190,18 +323,32 @@ def main(argv=None) -> int:
     demo.set_defaults(run=cmd_demo)
 
     study = sub.add_parser("study", help="run the KR16 study: figures and report.md into a folder")
-    study.add_argument("robot", nargs="?", default="kr16")
-    study.add_argument("--output", type=Path, help="output folder (default ./study-<robot>)")
+    study.add_argument("robot", nargs="?", default="kr16", type=built_robot)
+    study.add_argument("--output", type=output_folder,
+                       help="output folder (default ./study-<robot>)")
+    study.add_argument("--quiet", action="store_true", help="no progress lines")
     study.set_defaults(run=cmd_study)
+    return parser
 
-    args = parser.parse_args(argv)
+
+def main(argv=None) -> int:
+    """Run one subcommand; user errors are one line on stderr and exit status 2."""
+    args = None
     try:
+        args = build_parser().parse_args(argv)
         return args.run(args)
-    except DescriptionError as error:
+    except (UsageError, DescriptionError) as error:
         print(f"error: {error}", file=sys.stderr)
-        return 2
+        return USAGE_ERROR
+    except OSError as error:  # an output that cannot be written, an input that cannot be read
+        where = f": {error.filename}" if error.filename else ""
+        print(f"error: {error.strerror or error}{where}", file=sys.stderr)
+        return USAGE_ERROR
     except KeyboardInterrupt:
-        print("interrupted: generated/ was left as it was", file=sys.stderr)
+        # generate and export write each robot's folder atomically (generator/writer.py).
+        writes = args is not None and args.command in ("generate", "export")
+        print("interrupted" + (": generated/ was left as it was" if writes else ""),
+              file=sys.stderr)
         return 130
 
 
