@@ -421,8 +421,9 @@ def animation_frames(robot, q, max_frames=48, title=None, t=None):
         if t.shape != (len(q),):
             raise ValueError(f"t: expected one time per state, shape ({len(q)},), got {t.shape}")
     frames = np.unique(np.linspace(0, len(q) - 1, min(max_frames, len(q))).round().astype(int))
-    figure = plt.figure(figsize=(5, 5))
+    figure = plt.figure(figsize=(5.4, 5))
     ax = figure.add_subplot(projection="3d")
+    figure.subplots_adjust(left=0.0, right=0.84, bottom=0.06, top=0.92)  # room for "z (m)"
     stick = StickFigure(ax, robot, q[frames[0]], frames="tool")
     _fit_scene(ax, [robot], [q[frames]])
     ax.set_title(title or robot.model.title, fontsize="small")

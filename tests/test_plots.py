@@ -205,6 +205,12 @@ def test_animation_frames_are_stamped_with_their_time(headless, kr16, motion, tm
     for k in frames:
         draw(k)
         assert figure.stamp.get_text() == f"t = {motion.t[k]:6.3f} s"
+    figure.canvas.draw()
+    ax = figure.axes[0]
+    for text in (ax.xaxis.label, ax.yaxis.label, ax.zaxis.label, ax.title, figure.stamp):
+        extent = text.get_window_extent(figure.canvas.get_renderer())
+        assert figure.bbox.x0 <= extent.x0 and extent.x1 <= figure.bbox.x1, text.get_text()
+        assert figure.bbox.y0 <= extent.y0 and extent.y1 <= figure.bbox.y1, text.get_text()
     plots._pyplot().close(figure)
     with pytest.raises(ValueError, match="t: expected one time per state"):
         plots.animation_frames(kr16, motion.q, t=motion.t[:-1])
