@@ -58,10 +58,11 @@ MATH = ({"define_macros": [("KERNEL_MATH_LIBMVEC", "1")], "libraries": ["mvec", 
 def build_problem() -> str | None:
     """What this machine lacks to compile the extensions (a C compiler, Python's headers), or
     None: said before the build starts, so that the message is not lost in pip's output."""
-    compiler = (sysconfig.get_config_var("CC") or "cc").split()[0]
+    # The compiler setuptools will call: $CC, else the one Python was built with.
+    compiler = (os.environ.get("CC") or sysconfig.get_config_var("CC") or "cc").split()[0]
     if os.name != "nt" and shutil.which(compiler) is None:
-        return (f"no C compiler: `{compiler}` (the compiler Python was built with) was not found; "
-                "install one (Debian/Ubuntu: apt-get install build-essential)")
+        return (f"no C compiler: `{compiler}` was not found; install one "
+                "(Debian/Ubuntu: apt-get install build-essential) or set CC")
     header = Path(sysconfig.get_paths()["include"]) / "Python.h"
     if not header.is_file():
         version = sysconfig.get_python_version()

@@ -190,3 +190,29 @@ def test_a_live_writer_is_waited_for_and_its_staging_kept(tmp_path):
         live.rmdir()  # the live writer finishes
     second.join(30)
     assert done.is_set() and _picked(generated) == _files("new")
+
+
+def _setup_py(env=None, patch=""):
+    script = (f"import runpy, sys, sysconfig\n{patch}\n"
+              f"sys.argv = ['setup.py', 'build_ext']\n"
+              f"runpy.run_path({str(ROOT / 'setup.py')!r}, run_name='__main__')\n")
+    return subprocess.run([sys.executable, "-c", script], cwd=ROOT, capture_output=True,
+                          text=True, timeout=600, env=dict(os.environ, **(env or {})))
+
+
+def test_build_names_a_missing_compiler_first():
+    result = _setup_py(env={"CC": "no-such-compiler"})
+    assert result.returncode != 0
+    assert result.stderr.splitlines()[0] == (
+        "kr16-models: cannot build the compiled kernels: no C compiler: `no-such-compiler` was "
+        "not found; install one (Debian/Ubuntu: apt-get install build-essential) or set CC")
+
+
+def test_build_names_missing_python_headers_first(tmp_path):
+    patch = (f"paths = sysconfig.get_paths()\n"
+             f"sysconfig.get_paths = lambda *a, **k: dict(paths, include={str(tmp_path)!r})")
+    result = _setup_py(patch=patch)
+    assert result.returncode != 0
+    assert result.stderr.splitlines()[0].startswith(
+        f"kr16-models: cannot build the compiled kernels: no Python headers: "
+        f"{tmp_path / 'Python.h'} is missing; install them")
