@@ -8,6 +8,9 @@ returns arrays of shape ``shape`` (one state) or ``(N,) + shape`` (a batch).
 from __future__ import annotations
 
 import json
+import math
+
+from kr16_models.naming import capsule_name
 
 from .emit_c import c_name
 
@@ -113,6 +116,11 @@ def _wrapper(robot: str, code) -> list:
     return lines
 
 
+def _capsule_name(kernel) -> str:
+    return capsule_name(kernel.name, [(a.name, a.size) for a in kernel.inputs],
+                        [(a.name, math.prod(a.shape)) for a in kernel.outputs])
+
+
 def pyx(robot: str, codes, metadata: dict, banner: str) -> tuple:
     kernels = {code.kernel.name: {
         "inputs": [{"name": a.name, "size": a.size, "batched": a.batched} for a in code.kernel.inputs],
@@ -132,10 +140,11 @@ def pyx(robot: str, codes, metadata: dict, banner: str) -> tuple:
              "#: Argument layout of every kernel.",
              f"KERNELS = {json.dumps(json.dumps(kernels, sort_keys=True))}",
              "#: The single-state C kernels as function pointers, for C code written against this",
-             "#: module (kr16_models._integrate); arguments in the order of KERNELS.",
+             "#: module (kr16_models._integrate); arguments in the order of KERNELS, the capsule",
+             "#: named by the signature (kr16_models.naming.capsule_name).",
              "CAPSULES = {"]
     lines += [f'    "{code.kernel.name}": PyCapsule_New(<void *> {c_name(robot, code.kernel.name)}, '
-              f'b"kr16_models.kernel", NULL),' for code in codes]
+              f'b"{_capsule_name(code.kernel)}", NULL),' for code in codes]
     lines += ["}", ""]
     for code in codes:
         lines += [""] + _wrapper(robot, code) + [""]

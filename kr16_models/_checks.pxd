@@ -11,3 +11,4 @@ cdef cnp.ndarray empty_output(Py_ssize_t count, int nd, cnp.npy_intp *shape)
 
 cdef inline double *data(cnp.ndarray array) noexcept:
     return <double *> cnp.PyArray_DATA(array)
+cdef void *kernel_pointer(object capsule, str kernel, list inputs, list outputs) except NULL

@@ -11,7 +11,11 @@ out of bounds.
 import numpy as np
 
 cimport numpy as cnp
+from cpython.pycapsule cimport (PyCapsule_CheckExact, PyCapsule_GetName, PyCapsule_GetPointer,
+                                PyCapsule_IsValid)
 from libc.math cimport isfinite
+
+from kr16_models.naming import capsule_name
 
 cnp.import_array()
 
@@ -126,3 +130,18 @@ cdef cnp.ndarray empty_output(Py_ssize_t count, int nd, cnp.npy_intp *shape):
         return cnp.PyArray_EMPTY(nd, shape + 1, cnp.NPY_DOUBLE, 0)
     shape[0] = count
     return cnp.PyArray_EMPTY(nd + 1, shape, cnp.NPY_DOUBLE, 0)
+
+
+cdef void *kernel_pointer(object capsule, str kernel, list inputs, list outputs) except NULL:
+    """The C function in ``capsule`` if it is the kernel ``kernel`` with exactly the signature
+    ``inputs`` -> ``outputs`` (``(name, number of doubles)``, the sizes the caller will read
+    and write), else ValueError: a capsule of another kernel, robot or parameter count is
+    never called."""
+    expected = capsule_name(kernel, inputs, outputs).encode()
+    if PyCapsule_IsValid(capsule, expected):
+        return PyCapsule_GetPointer(capsule, expected)
+    if PyCapsule_CheckExact(capsule) and PyCapsule_GetName(capsule) != NULL:
+        found = f"the capsule {(<bytes> PyCapsule_GetName(capsule)).decode(errors='replace')}"
+    else:
+        found = f"{type(capsule).__name__}"
+    raise ValueError(f"capsule: expected the kernel {expected.decode()}, got {found}")

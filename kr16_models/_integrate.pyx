@@ -11,13 +11,10 @@ the piecewise-linear signals a sampled controller or a measurement log gives).
 import numpy as np
 
 cimport numpy as cnp
-from cpython.pycapsule cimport PyCapsule_GetPointer
+from kr16_models._checks cimport kernel_pointer
 from libc.math cimport isfinite
 
 cnp.import_array()
-
-# The name the generated modules give the capsules of their kernels.
-cdef const char *CAPSULE_NAME = b"kr16_models.kernel"
 
 ctypedef void (*accel_kernel)(const double *q, const double *qd, const double *tau,
                               const double *f_ext, const double *parameters,
@@ -85,7 +82,6 @@ def rk4(object capsule, q0, qd0, t, tau, f_ext, parameters, gravity, base, tool)
     and the first sample whose acceleration is not finite (-1 if none; the rows from there on
     are not integrated).
     """
-    cdef accel_kernel accel = <accel_kernel> PyCapsule_GetPointer(capsule, CAPSULE_NAME)
     cdef double[::1] t_ = np.ascontiguousarray(t, dtype=np.float64)
     cdef double[:, ::1] tau_ = np.ascontiguousarray(tau, dtype=np.float64)
     cdef double[::1] f_ext_ = np.ascontiguousarray(f_ext, dtype=np.float64)
@@ -94,6 +90,21 @@ def rk4(object capsule, q0, qd0, t, tau, f_ext, parameters, gravity, base, tool)
     cdef double[::1] base_ = np.ascontiguousarray(base, dtype=np.float64).ravel()
     cdef double[::1] tool_ = np.ascontiguousarray(tool, dtype=np.float64).ravel()
     cdef Py_ssize_t count = t_.shape[0], n = tau_.shape[1]
+    # The C below reads every array at the sizes of the kernel's signature: the capsule must be
+    # an accel kernel of exactly these sizes, and every array as long as the kernel reads it.
+    if count < 1 or tau_.shape[0] != count:
+        raise ValueError(f"t, tau: expected T >= 1 times and (T, n) torques, got {count} and "
+                         f"{tau_.shape[0]} rows")
+    for name, got, wanted in (("q0", np.shape(q0), (n,)), ("qd0", np.shape(qd0), (n,)),
+                              ("f_ext", (f_ext_.shape[0],), (6,)),
+                              ("gravity", (gravity_.shape[0],), (3,)),
+                              ("base", (base_.shape[0],), (16,)), ("tool", (tool_.shape[0],), (16,))):
+        if tuple(got) != wanted:
+            raise ValueError(f"{name}: expected shape {wanted}, got {tuple(got)}")
+    cdef accel_kernel accel = <accel_kernel> kernel_pointer(
+        capsule, "accel", [("q", n), ("qd", n), ("tau", n), ("f_ext", 6),
+                           ("parameters", parameters_.shape[0]), ("gravity", 3), ("base", 16),
+                           ("tool", 16)], [("qdd", n)])
     Q, QD = np.zeros((count, n)), np.zeros((count, n))
     QDD = np.full((count, n), np.nan)
     Q[0], QD[0] = q0, qd0

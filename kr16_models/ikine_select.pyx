@@ -14,10 +14,9 @@ which keeps the per-call cost of ``ikine`` low and a batch free of intermediate 
 import numpy as np
 
 cimport numpy as cnp
-from cpython.pycapsule cimport PyCapsule_GetPointer
 from libc.math cimport INFINITY, NAN, ceil, fabs, floor
 
-from kr16_models._checks cimport as_matrices, as_states, same_count
+from kr16_models._checks cimport as_matrices, as_states, kernel_pointer, same_count
 
 cnp.import_array()
 
@@ -165,18 +164,29 @@ cdef class Solver:
                  bint frames=True):
         """q_min, q_max, weights, middle: (n,) float64; periodic (n,) uint8; frames: whether
         the kernel takes the base and tool poses."""
-        cdef void *pointer = PyCapsule_GetPointer(capsule, b"kr16_models.kernel")
         self.frames = frames
-        self.kernel = <ikine_kernel> pointer
-        self.nominal = <ikine_nominal_kernel> pointer
-        self.n = cnp.PyArray_DIM(q_min, 0)
-        if branches > MAX_BRANCHES or self.n > MAX_JOINTS:
-            raise ValueError(f"ikine: {branches} branches of {self.n} joints exceed the "
-                             f"{MAX_BRANCHES} x {MAX_JOINTS} of the selection")
+        self.n = np.shape(q_min)[0] if np.ndim(q_min) == 1 else -1
+        if self.n < 1 or branches < 1 or branches > MAX_BRANCHES or self.n > MAX_JOINTS:
+            raise ValueError(f"ikine: {branches} branches of {self.n} joints: expected 1 to "
+                             f"{MAX_BRANCHES} branches of 1 to {MAX_JOINTS} joints")
         self.branches = branches
         self.q_min, self.q_max, self.weights, self.middle = (
             np.ascontiguousarray(a, dtype=np.float64) for a in (q_min, q_max, weights, middle))
         self.periodic = np.ascontiguousarray(periodic, dtype=np.uint8)
+        for name, array in (("q_min", self.q_min), ("q_max", self.q_max),
+                            ("periodic", self.periodic), ("weights", self.weights),
+                            ("middle", self.middle)):
+            if array.ndim != 1 or array.shape[0] != self.n:
+                raise ValueError(f"{name}: expected shape ({self.n},), got {array.shape}")
+        # The kernel writes branches x n solutions and reads 16-double poses: only a capsule of
+        # exactly that signature is called.
+        outputs = [("solutions", branches * self.n), ("valid", branches), ("status", branches)]
+        frames_in = [("base", 16), ("tool", 16)] if frames else []
+        cdef void *pointer = kernel_pointer(
+            capsule, "ikine" if frames else "ikine_nominal",
+            [("T", 16), ("q_ref", self.n)] + frames_in, outputs)
+        self.kernel = <ikine_kernel> pointer
+        self.nominal = <ikine_nominal_kernel> pointer
 
     cdef cnp.ndarray _reference(self, object q_ref, Py_ssize_t count, Py_ssize_t *stride):
         """q_ref checked: one configuration (for every pose) or one per pose (stride n)."""
@@ -187,6 +197,16 @@ cdef class Solver:
             same_count(other, count, "q_ref", "T")
         stride[0] = 0 if other < 0 else self.n
         return ref
+
+    cdef int _check_frames(self, cnp.ndarray base, cnp.ndarray tool) except -1:
+        """The C reads 16 doubles of each: float64, C-contiguous, (4, 4) (the Robot keeps them
+        so; anything else is refused rather than read out of bounds)."""
+        for name, array in (("base", base), ("tool", tool)):
+            if (array.dtype != np.float64 or array.ndim != 2 or array.shape[0] != 4
+                    or array.shape[1] != 4 or not array.flags.c_contiguous):
+                raise ValueError(f"{name}: expected a C-contiguous float64 (4, 4) array, got "
+                                 f"{array.dtype} {tuple(array.shape)}")
+        return 0
 
     cdef inline void _solve(self, const double *T, const double *ref, const double *base,
                             const double *tool, double *solutions, double *valid,
@@ -202,9 +222,9 @@ cdef class Solver:
         they are documented in :func:`kr16_models.ikine.ikine` (the branch index too, -1 if
         none; ``reachable``: the pose had a real branch before the limits), as Python scalars
         for one pose and (N,) int64 / uint8 arrays for a batch. ``base`` and ``tool``: the
-        robot's poses, C-contiguous float64 (4, 4), as the Robot keeps them (not checked
-        here). ``follow``: a path, each pose solved nearest the last solved pose's solution,
+        robot's poses, C-contiguous float64 (4, 4), as the Robot keeps them (checked). ``follow``: a path, each pose solved nearest the last solved pose's solution,
         the first nearest q_ref (then one configuration)."""
+        self._check_frames(base, tool)
         cdef Py_ssize_t count, stride, k, n = self.n
         cdef cnp.ndarray poses = as_matrices(T, 4, 4, "T", "transform", &count)
         cdef cnp.ndarray ref = self._reference(q_ref, count, &stride)
@@ -264,6 +284,7 @@ cdef class Solver:
         ``(solutions, valid, configuration)``, (8, n), (8,) bool, (8,) int64 with a leading N
         for a batch, as documented in :class:`kr16_models.ikine.AllSolutions` (NaN rows and
         configuration -1 where a branch has no solution). Arguments as for :meth:`nearest`."""
+        self._check_frames(base, tool)
         cdef Py_ssize_t count, stride, k, i, n = self.n, m = self.branches
         cdef cnp.ndarray poses = as_matrices(T, 4, 4, "T", "transform", &count)
         cdef cnp.ndarray ref = self._reference(q_ref, count, &stride)

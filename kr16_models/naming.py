@@ -68,6 +68,19 @@ def runtime_modules() -> frozenset:
     return frozenset(names)
 
 
+def capsule_name(kernel: str, inputs, outputs) -> str:
+    """The name of the capsule that holds a kernel's C function: the kernel's name and its
+    signature, ``kr16_models.kernel.accel(q[6],qd[6],...)->(qdd[6])`` (``inputs`` and
+    ``outputs``: ``(name, number of doubles)`` in the order of the C arguments). Compiled code
+    that calls a kernel through its capsule asks for the name of the signature it will call
+    with (PyCapsule_IsValid), so a capsule of another kernel, robot size or parameter count is
+    refused instead of called."""
+    def listed(arguments):
+        return ",".join(f"{name}[{size}]" for name, size in arguments)
+
+    return f"kr16_models.kernel.{kernel}({listed(inputs)})->({listed(outputs)})"
+
+
 def module_name(robot: str) -> str:
     """The compiled module of a shipped robot, inside the package: ``_<robot>``."""
     return f"_{robot}"
