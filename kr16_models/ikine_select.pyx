@@ -173,11 +173,12 @@ cdef class Solver:
         self.q_min, self.q_max, self.weights, self.middle = (
             np.ascontiguousarray(a, dtype=np.float64) for a in (q_min, q_max, weights, middle))
         self.periodic = np.ascontiguousarray(periodic, dtype=np.uint8)
-        for name, array in (("q_min", self.q_min), ("q_max", self.q_max),
+        cdef object limit
+        for name, limit in (("q_min", self.q_min), ("q_max", self.q_max),
                             ("periodic", self.periodic), ("weights", self.weights),
                             ("middle", self.middle)):
-            if array.ndim != 1 or array.shape[0] != self.n:
-                raise ValueError(f"{name}: expected shape ({self.n},), got {array.shape}")
+            if np.shape(limit) != (self.n,):
+                raise ValueError(f"{name}: expected shape ({self.n},), got {np.shape(limit)}")
         # The kernel writes branches x n solutions and reads 16-double poses: only a capsule of
         # exactly that signature is called.
         outputs = [("solutions", branches * self.n), ("valid", branches), ("status", branches)]
@@ -201,11 +202,12 @@ cdef class Solver:
     cdef int _check_frames(self, cnp.ndarray base, cnp.ndarray tool) except -1:
         """The C reads 16 doubles of each: float64, C-contiguous, (4, 4) (the Robot keeps them
         so; anything else is refused rather than read out of bounds)."""
-        for name, array in (("base", base), ("tool", tool)):
-            if (array.dtype != np.float64 or array.ndim != 2 or array.shape[0] != 4
-                    or array.shape[1] != 4 or not array.flags.c_contiguous):
+        cdef object frame
+        for name, frame in (("base", base), ("tool", tool)):
+            if (frame.dtype != np.float64 or np.shape(frame) != (4, 4)
+                    or not frame.flags.c_contiguous):
                 raise ValueError(f"{name}: expected a C-contiguous float64 (4, 4) array, got "
-                                 f"{array.dtype} {tuple(array.shape)}")
+                                 f"{frame.dtype} {np.shape(frame)}")
         return 0
 
     cdef inline void _solve(self, const double *T, const double *ref, const double *base,
