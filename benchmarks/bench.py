@@ -36,6 +36,7 @@ from kr16_models.interop.pinocchio import TOOL_FRAME, build_pinocchio_model, pin
 from kr16_models.reference import dynamics as refd  # noqa: E402
 from kr16_models.reference import kinematics as refk  # noqa: E402
 from kr16_models.simulation import simulate  # noqa: E402
+from pinocchio_cpp import aligned_model, run_loop  # noqa: E402
 
 #: Batch sizes of the per-state timing of kr16_models's batch call.
 BATCH_SIZES = (10_000, 100_000)
@@ -93,28 +94,48 @@ class Case:
 
 
 NO_FRICTION = "Pinocchio has no joint friction; ours adds Fv qd + Fc sign(qd)"
+#: Pinocchio's model has RZ joints, the axis signs S folded into its coordinates: its states
+#: are ``q_p = S q`` (and so on), its results mapped back in the checks (``S tau``, ``S M S``).
 CASES = (
     Case("fkine", "q",
-         "pin.forwardKinematics(pm, pd, q); pin.updateFramePlacement(pm, pd, tool).homogeneous",
-         "refk.fkine(model, q)", 1.0, 200, check="pin_fkine(pm, pd, q)"),
-    Case("jacob0", "q", "pin.computeFrameJacobian(pm, pd, q, tool, LWA)",
-         "refk.jacob0(model, q)", 1.0, 300,
+         "pin.forwardKinematics(pm, pd, q_p); pin.updateFramePlacement(pm, pd, tool).homogeneous",
+         "refk.fkine(model, q)", 4.0, 200, check="pin_fkine(pm, pd, q_p)"),
+    Case("jacob0", "q", "pin.computeFrameJacobian(pm, pd, q_p, tool, LWA)",
+         "refk.jacob0(model, q)", 4.0, 300,
+         check="pin.computeFrameJacobian(pm, pd, q_p, tool, LWA) * S",
          remark="LWA = pin.LOCAL_WORLD_ALIGNED (the tool-point Jacobian in world axes)"),
-    Case("inertia", "q", "pin.crba(pm, pd, q)", "refd.inertia(model, q)", 3.0, 330,
+    Case("jacobe", "q", "pin.computeFrameJacobian(pm, pd, q_p, tool, LOCAL)",
+         "refk.jacobe(model, q)", 1.0, 300,
+         check="pin.computeFrameJacobian(pm, pd, q_p, tool, LOCAL) * S"),
+    Case("inertia", "q", "pin.crba(pm, pd, q_p)", "refd.inertia(model, q)", 4.0, 330,
+         check="S[:, None] * pin.crba(pm, pd, q_p) * S",
          remark="pin.crba's Python binding returns the full symmetric M (the check compares all "
                 "n*n entries), so no symmetrisation is timed"),
-    Case("coriolis", "q, qd", "pin.computeCoriolisMatrix(pm, pd, q, qd)",
-         "refd.coriolis_matrix(model, q, qd)", 3.0, 1300,
+    Case("coriolis", "q, qd", "pin.computeCoriolisMatrix(pm, pd, q_p, qd_p)",
+         "refd.coriolis_matrix(model, q, qd)", 4.0, 1300,
+         check="S[:, None] * pin.computeCoriolisMatrix(pm, pd, q_p, qd_p) * S",
          remark="reference: Christoffel symbols of M by central finite differences"),
-    Case("gravload", "q", "pin.computeGeneralizedGravity(pm, pd, q)", "refd.gravload(model, q)",
-         3.0, 390),
-    Case("rne", "q, qd, qdd", "pin.rnea(pm, pd, q, qd, qdd)", "refd.rne(model, q, qd, qdd)",
-         3.0, 600, check="pin.rnea(pm, pd, q, qd, qdd) + refd.friction(model, qd)",
+    Case("gravload", "q", "pin.computeGeneralizedGravity(pm, pd, q_p)", "refd.gravload(model, q)",
+         4.0, 390, check="S * pin.computeGeneralizedGravity(pm, pd, q_p)"),
+    Case("rne", "q, qd, qdd", "pin.rnea(pm, pd, q_p, qd_p, qdd_p)", "refd.rne(model, q, qd, qdd)",
+         4.0, 600, check="S * pin.rnea(pm, pd, q_p, qd_p, qdd_p) + refd.friction(model, qd)",
          remark=f"{NO_FRICTION}: the check adds it to rnea, the timing does not"),
-    Case("accel", "q, qd, tau", "pin.aba(pm, pd, q, qd, tau)", "refd.accel(model, q, qd, tau)",
-         3.0, 1200, check="pin.aba(pm, pd, q, qd, tau - refd.friction(model, qd))",
+    Case("accel", "q, qd, tau", "pin.aba(pm, pd, q_p, qd_p, tau_p)", "refd.accel(model, q, qd, tau)",
+         4.0, 1200,
+         check="S * pin.aba(pm, pd, q_p, qd_p, S * (tau - refd.friction(model, qd)))",
          remark=f"{NO_FRICTION}: the check gives aba tau - friction, the timing tau"),
 )
+#: Target of Pinocchio's compiled C++ loop time / ours per state in a batch.
+BATCH_FASTER_BY = 6.0
+#: Agreement with Pinocchio's C++ loop required before its figures are printed (absolute).
+LOOP_AGREEMENT = 1e-9
+
+
+def folded(name: str) -> str:
+    """The Pinocchio statement on the unaligned model: its states are the axis values."""
+    import re
+
+    return re.sub(r"\b(q|qd|qdd|tau)_p\b", r"\1", name).replace("pm, pd", "pmu, pdu")
 
 
 def median_time(stmt, namespace, budget, repeats):
@@ -211,8 +232,14 @@ def bench(case, robot, namespace, batches, pool, budget, repeats):
     names = [name.strip() for name in case.args.split(",")]
     checked = batches[CHECK_STATES]
     pin_error = ref_error = 0.0
+    S = namespace["S"]
+
+    def with_folded(values):
+        """The states and Pinocchio's folded ones (``q_p = S q``, ...)."""
+        return {**values, **{f"{name}_p": S * value for name, value in values.items()}}
+
     for i in range(CHECK_STATES):
-        single = {**namespace, **{name: checked[name][i] for name in names}}
+        single = {**namespace, **with_folded({name: checked[name][i] for name in names})}
         value = eval(ours, single)
         pin_error = max(pin_error, np.abs(value - eval(case.check or case.pin, single)).max())
         ref_error = max(ref_error, np.abs(value - eval(case.ref, single)).max())
@@ -228,8 +255,10 @@ def bench(case, robot, namespace, batches, pool, budget, repeats):
     statements = [(ours_label, ours)]
     if specialised:
         statements.append(("kr16_models, constants at run time", general))
-    statements += [("Pinocchio", case.pin), ("numpy reference", case.ref)]
-    single = {**namespace, **{name: checked[name][0].copy() for name in names}}
+    statements += [("Pinocchio", case.pin),
+                   ("Pinocchio, RevoluteUnaligned joints", folded(case.pin)),
+                   ("numpy reference", case.ref)]
+    single = {**namespace, **with_folded({name: checked[name][0].copy() for name in names})}
     seconds = {label: median_time(stmt, single, budget, repeats) for label, stmt in statements}
     ratio = seconds["Pinocchio"] / seconds[ours_label]
     met = ratio > 1.0 if case.faster_by == 1.0 else ratio >= case.faster_by
@@ -244,16 +273,22 @@ def bench(case, robot, namespace, batches, pool, budget, repeats):
             line += f"   {target}: {verdict(met)}"
         print(line)
 
-    print(f"{'per state in a batch':<36}{'ns':>10}")
+    print(f"{'per state in a batch':<36}{'ns':>10}{'C++ / ours':>12}   target")
     for count in BATCH_SIZES:
         batch = {**namespace, **{name: batches[count][name] for name in names}}
+        loop_ns = namespace["loop_seconds"][count].get(case.name, float("nan")) * 1e9
         for label, stmt in statements[:2 if specialised else 1]:
             ns = median_time(stmt, batch, budget, repeats) / count * 1e9
             label = label.replace("kr16_models, ", "") if specialised else label
-            print(f"  {f'{label}, N = {count}':<34}{ns:>10.0f}{'':>10}   "
+            ratio = loop_ns / ns
+            print(f"  {f'{label}, N = {count}':<34}{ns:>10.0f}{ratio:>12.2f}   "
+                  f">= {BATCH_FASTER_BY:g}x the C++ loop: {verdict(ratio >= BATCH_FASTER_BY)}; "
                   f"<= {case.max_ns:g} ns: {verdict(ns <= case.max_ns)}")
-    loop = {**namespace, "states": list(zip(*(batches[PINOCCHIO_LOOP][n] for n in names)))}
-    seconds = median_time(f"for {case.args}, in states: {case.pin}", loop, budget, repeats)
+        print(f"  {f'Pinocchio C++ loop, N = {count}':<34}{loop_ns:>10.0f}")
+    folded_names = [f"{name}_p" for name in names]
+    loop = {**namespace, "states": list(zip(*(S * batches[PINOCCHIO_LOOP][n] for n in names)))}
+    seconds = median_time(f"for {', '.join(folded_names)}, in states: {case.pin}", loop, budget,
+                          repeats)
     print(f"  {f'Pinocchio, Python loop, N = {PINOCCHIO_LOOP}':<34}"
           f"{seconds / PINOCCHIO_LOOP * 1e9:>10.0f}")
 
@@ -404,6 +439,25 @@ def bench_simulate(robot, budget, repeats):
         print(f"  {label:<34}{seconds * 1e6:>10.2f}{seconds / first:>10.1f}")
 
 
+def pinocchio_loop(robot, batch, repeats):
+    """Best seconds per state of Pinocchio's compiled loop on these states, after checking that
+    it agrees with ``robot`` (the general kernels: Pinocchio takes every constant at run time)
+    on the first of them."""
+    names = {"fkine": "q", "jacob0": "q", "jacobe": "q", "inertia": "q", "coriolis": "q, qd",
+             "gravload": "q", "rne": "q, qd, qdd", "accel": "q, qd, tau"}
+    seconds, results = run_loop(robot, batch["q"], batch["qd"], batch["qdd"], batch["tau"],
+                                repeats=repeats, check=CHECK_STATES)
+    count = len(batch["q"])
+    for name, args in names.items():
+        ours = getattr(robot, name)(*(batch[a.strip()][:CHECK_STATES] for a in args.split(",")))
+        error = np.abs(ours - results[name]).max()
+        if not error <= LOOP_AGREEMENT * max(1.0, np.abs(ours).max()):
+            raise SystemExit(f"Pinocchio's C++ loop disagrees on {name}: max error {error:.1e}")
+    print(f"Pinocchio C++ loop, N = {count}: agrees on every algorithm within "
+          f"{LOOP_AGREEMENT:g} (relative to the largest entry) on {CHECK_STATES} states")
+    return seconds
+
+
 def main(argv=None):
     """Parse the options, print the machine and versions, and benchmark each model."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -426,13 +480,19 @@ def main(argv=None):
     nanometre = np.eye(4)
     nanometre[2, 3] = 1e-9
     general.tool = nanometre
-    pm = build_pinocchio_model(robot.model)
-    namespace = {"robot": robot, "general": general, "model": robot.model, "pm": pm, "pd": pm.createData(),
-                 "tool": pm.getFrameId(TOOL_FRAME), "LWA": pin.LOCAL_WORLD_ALIGNED, "pin": pin,
-                 "pin_fkine": pin_fkine, "refk": refk, "refd": refd, "np": np}
+    pm, S = aligned_model(robot)
+    pmu = build_pinocchio_model(robot.model)
+    assert pm.getFrameId(TOOL_FRAME) == pmu.getFrameId(TOOL_FRAME)
+    namespace = {"robot": robot, "general": general, "model": robot.model, "pm": pm,
+                 "pd": pm.createData(), "pmu": pmu, "pdu": pmu.createData(), "S": S,
+                 "tool": pm.getFrameId(TOOL_FRAME), "LWA": pin.LOCAL_WORLD_ALIGNED,
+                 "LOCAL": pin.LOCAL, "pin": pin, "pin_fkine": pin_fkine, "refk": refk,
+                 "refd": refd, "np": np}
     rng = np.random.default_rng(20261214)
     batches = {count: states(robot, count, rng)
                for count in {CHECK_STATES, PINOCCHIO_LOOP, THREADED_BATCH, *BATCH_SIZES}}
+    namespace["loop_seconds"] = {count: pinocchio_loop(general, batches[count], repeats)
+                                 for count in BATCH_SIZES}
 
     print(f"machine: {platform.platform()}, {machine()}, {os.cpu_count()} CPUs, "
           f"load average {os.getloadavg()[0]:.2f} (other work skews the figures)")

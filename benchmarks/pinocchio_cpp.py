@@ -1,0 +1,160 @@
+"""Pinocchio at its best, for benchmarks/bench.py: the aligned model and the compiled C++ loop.
+
+* :func:`aligned_model`: the robot as a Pinocchio model whose joints are Pinocchio's fastest
+  types for it (``JointModelRZ`` / ``JointModelPZ``: every DH joint moves about or along its
+  local z), the axis sign folded into the coordinate (Pinocchio's ``q`` is ``S q`` with
+  ``S = diag(sign)``), so that results map back as ``tau = S tau_pin``, ``M = S M_pin S``,
+  ``J = J_pin S``.
+* :func:`loop_binary`: ``pinocchio_loop.cpp`` compiled with ``-O3 -march=native`` against the
+  headers of the ``pin`` wheel (Eigen from ``cmeel-eigen``, in the ``bench`` extra), cached in
+  ``build/bench/`` by a hash of the source and the command.
+* :func:`run_loop`: the loop on given states: best seconds per state of each algorithm, and the
+  results of the first states mapped back to the robot's convention for the agreement check.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import shlex
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from kr16_models.interop.pinocchio import TOOL_FRAME, build_pinocchio_model
+
+HERE = Path(__file__).resolve().parent
+SOURCE = HERE / "pinocchio_loop.cpp"
+BUILD = HERE.parent / "build" / "bench"
+#: The algorithms of the loop, in the order it prints and checks them.
+ALGORITHMS = ("fkine", "jacob0", "jacobe", "inertia", "coriolis", "gravload", "rne", "accel")
+#: Pinocchio's Boost.MPL limits, as its CMake config sets them (its joint variant needs them).
+DEFINES = ["BOOST_MPL_LIMIT_LIST_SIZE=30", "BOOST_MPL_LIMIT_VECTOR_SIZE=30",
+           "BOOST_MPL_CFG_NO_PREPROCESSED_HEADERS", "BOOST_FUSION_INVOKE_MAX_ARITY=12"]
+
+
+def aligned_model(robot):
+    """``(model, S)``: the robot as a Pinocchio model with RZ/PZ joints, and its signs (n,).
+
+    The joint placements, inertias, armature, gravity and frames are those of
+    :func:`kr16_models.interop.pinocchio.build_pinocchio_model` with the robot's current
+    parameters, base and tool; only the joint type changes (``RevoluteUnaligned`` about
+    ``(0, 0, s)`` is ``RZ`` at ``s q``).
+    """
+    model = robot.model
+    unaligned = build_pinocchio_model(_with_frames(robot),
+                                      robot.parameters.reshape(model.n, -1)[:, :13])
+    aligned = pin.Model()
+    aligned.name = unaligned.name
+    for j in range(1, unaligned.njoints):
+        kind = (pin.JointModelRZ() if model.joint_types[j - 1] == "revolute"
+                else pin.JointModelPZ())
+        index = aligned.addJoint(unaligned.parents[j], kind, unaligned.jointPlacements[j],
+                                 unaligned.names[j])
+        aligned.appendBodyToJoint(index, unaligned.inertias[j], pin.SE3.Identity())
+    for frame in unaligned.frames[1:]:
+        if frame.type == pin.FrameType.OP_FRAME:
+            aligned.addFrame(pin.Frame(frame.name, frame.parentJoint, frame.placement,
+                                       pin.FrameType.OP_FRAME))
+    aligned.armature = unaligned.armature.copy()
+    aligned.gravity = unaligned.gravity
+    return aligned, np.asarray(model.sign, dtype=float)
+
+
+def _with_frames(robot):
+    """The robot's model with its current base and tool (they may differ from the
+    description's)."""
+    import dataclasses
+
+    return dataclasses.replace(robot.model, base=robot._base.copy(), tool=robot._tool.copy())
+
+
+def _include_dirs() -> tuple:
+    """``([include folders], library folder)`` of the cmeel prefix the ``pin`` wheel lives in."""
+    prefix = Path(pin.__file__).resolve()
+    while prefix.name != "cmeel.prefix":
+        if prefix == prefix.parent:
+            raise RuntimeError(f"pinocchio at {pin.__file__} is not from the `pin` wheel")
+        prefix = prefix.parent
+    return [prefix / "include", prefix / "include" / "eigen3"], prefix / "lib"
+
+
+def loop_binary() -> Path:
+    """The compiled loop (built once per source and command, into build/bench/)."""
+    compiler = shutil.which("g++") or shutil.which("c++") or shutil.which("clang++")
+    if compiler is None:
+        raise RuntimeError("the Pinocchio C++ loop needs a C++ compiler (g++ or clang++)")
+    includes, lib = _include_dirs()
+    if not (includes[1] / "Eigen").is_dir():
+        raise RuntimeError("Eigen's headers are missing: pip install cmeel-eigen "
+                           "(kr16-models[bench])")
+    command = [compiler, "-O3", "-march=native", "-std=c++17", "-DNDEBUG",
+               *[f"-D{d}" for d in DEFINES], *[f"-I{p}" for p in includes], str(SOURCE),
+               f"-L{lib}", f"-Wl,-rpath,{lib}", "-lboost_serialization"]
+    key = hashlib.sha256(SOURCE.read_bytes() + " ".join(command).encode()).hexdigest()[:16]
+    binary = BUILD / f"pinocchio_loop-{key}"
+    if not binary.exists():
+        BUILD.mkdir(parents=True, exist_ok=True)
+        staging = binary.with_suffix(".tmp")
+        result = subprocess.run(command + ["-o", str(staging)], capture_output=True, text=True)
+        if result.returncode:
+            raise RuntimeError(f"{shlex.join(command)}\n{result.stderr[-3000:]}")
+        staging.replace(binary)
+    return binary
+
+
+def _sizes(n: int) -> dict:
+    return {"fkine": (4, 4), "jacob0": (6, n), "jacobe": (6, n), "inertia": (n, n),
+            "coriolis": (n, n), "gravload": (n,), "rne": (n,), "accel": (n,)}
+
+
+def run_loop(robot, q, qd, qdd, tau, repeats: int = 5, check: int = 10) -> tuple:
+    """Run the compiled loop on the states (each (N, n)) with the robot's current constants.
+
+    Pinocchio has no joint friction: its aba is given ``tau - friction(qd)`` so that it solves
+    the same problem as ``robot.accel(q, qd, tau)``, and the check adds the friction to its
+    rnea.
+
+    Returns
+    -------
+    seconds : dict
+        Best seconds per state of each algorithm.
+    results : dict
+        ``{algorithm: (check,) + shape}`` for the first ``check`` states, in the robot's
+        convention (signs mapped back).
+    """
+    model, S = aligned_model(robot)
+    count, n = q.shape
+    friction = robot.friction(qd)
+    folded = [S * q, S * qd, S * qdd, S * (tau - friction)]
+    with tempfile.TemporaryDirectory() as folder:
+        folder = Path(folder)
+        model.saveToText(str(folder / "model.txt"))
+        np.concatenate([np.ascontiguousarray(x, dtype=np.float64).ravel()
+                        for x in folded]).tofile(folder / "states.bin")
+        result = subprocess.run([str(loop_binary()), str(folder / "model.txt"),
+                                 str(folder / "states.bin"), str(count), str(repeats), str(check),
+                                 str(folder / "check.bin"), TOOL_FRAME],
+                                capture_output=True, text=True, check=True)
+        values = np.fromfile(folder / "check.bin")
+    seconds = {name: float(value) for name, value in
+               (line.split() for line in result.stdout.splitlines())}
+    results, offset = {}, 0
+    for name in ALGORITHMS:
+        shape = _sizes(n)[name]
+        size = check * int(np.prod(shape))
+        block = values[offset:offset + size].reshape((check,) + shape)
+        offset += size
+        if name in ("jacob0", "jacobe"):
+            block = block * S
+        elif name in ("inertia", "coriolis"):
+            block = S[:, None] * block * S
+        elif name in ("gravload", "accel"):
+            block = S * block
+        elif name == "rne":
+            block = S * block + friction[:check]
+        results[name] = block
+    return seconds, results
