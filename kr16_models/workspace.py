@@ -130,6 +130,73 @@ class ArmSection:
         return ArmSection(x_edges[::2], z_edges[::2], blocks.any(axis=(1, 3)), 2 * h)
 
 
+@dataclass(frozen=True)
+class SectionFrame:
+    """Where the wrist point of the arm plane is rasterised: the cells of :class:`ArmSection`.
+
+    Attributes
+    ----------
+    x_edges, z_edges : ndarray, shape (nx + 1,), (nz + 1,)
+        Cell boundaries (m), as in :class:`ArmSection`.
+    cell : float
+        Cell size (m).
+    step : float
+        Joint step (rad) of A2 and A3 that puts neighbouring samples at most half a cell apart.
+    q_rest : ndarray, shape (n,)
+        The joints that are not sampled (A1 = 0, A4..A6).
+    wrist : Robot
+        A copy of the robot whose tool is the wrist point, valid while A4..A6 are ``q_rest``.
+    """
+
+    x_edges: np.ndarray
+    z_edges: np.ndarray
+    cell: float
+    step: float
+    q_rest: np.ndarray
+    wrist: object
+
+    def empty(self) -> np.ndarray:
+        """No cell occupied: bool, shape (nx, nz)."""
+        return np.zeros((self.x_edges.size - 1, self.z_edges.size - 1), dtype=bool)
+
+
+def section_frame(robot, cell=0.01, q_rest=None) -> SectionFrame:
+    """The cells and the joint step of :func:`arm_section` (see its Notes)."""
+    q_rest = np.zeros(robot.n) if q_rest is None else np.array(q_rest, dtype=float)
+    q_rest[0] = 0.0
+    probe = joint_grid(robot, np.radians(10.0), joints=(1, 2), q_rest=q_rest)
+    points, directions = joint_axes(robot, probe)
+    w = wrist_point(robot, probe)
+    reach = max(np.max(np.linalg.norm(np.cross(w - points[:, k], directions[:, k]), axis=-1))
+                for k in (1, 2))
+    probe_base = _to_base(robot, w)
+    half_width = np.ceil(1.05 * np.max(np.abs(probe_base[:, 0])) / cell) * cell
+    z_low = np.floor((probe_base[:, 2].min() - 0.05 * reach) / cell) * cell
+    z_high = np.ceil((probe_base[:, 2].max() + 0.05 * reach) / cell) * cell
+    x_edges = np.arange(-half_width, half_width + cell / 2, cell)
+    z_edges = np.arange(z_low, z_high + cell / 2, cell)
+    return SectionFrame(x_edges, z_edges, cell, cell / (2 * reach), q_rest,
+                        _wrist_robot(robot, q_rest))
+
+
+def rasterise(robot, frame: SectionFrame, states, occupied=None) -> np.ndarray:
+    """Mark the cells of ``frame`` the wrist point reaches at ``states`` (N, n), whose A1 and
+    A4..A6 must be those of ``frame.q_rest``; into ``occupied`` (bool, (nx, nz)) if given.
+
+    Every state must fall inside the frame, which spans the reach of A2 and A3 within their
+    limits (IndexError otherwise).
+    """
+    occupied = frame.empty() if occupied is None else occupied
+    p = _to_base(robot, frame.wrist.fkine(states)[:, :3, 3])
+    if np.max(np.abs(p[:, 1]), initial=0.0) > 1e-9:
+        raise ValueError("robot: the wrist point leaves the plane of axis 1 at A1 = 0 "
+                         "(lateral offset); arm_section needs a planar arm")
+    ix = np.floor((p[:, 0] - frame.x_edges[0]) / frame.cell).astype(np.intp)
+    iz = np.floor((p[:, 2] - frame.z_edges[0]) / frame.cell).astype(np.intp)
+    occupied[ix, iz] = True
+    return occupied
+
+
 def arm_section(robot, cell=0.01, q_rest=None, chunk=1_000_000) -> ArmSection:
     """Rasterise the wrist point's reach in the arm plane at A1 = 0.
 
@@ -149,33 +216,12 @@ def arm_section(robot, cell=0.01, q_rest=None, chunk=1_000_000) -> ArmSection:
     the wrist point can reach is hit. Raises ValueError if the arm plane does not contain axis 1
     (a lateral offset would make the swept solid depend on more than this section).
     """
-    q_rest = np.zeros(robot.n) if q_rest is None else np.array(q_rest, dtype=float)
-    q_rest[0] = 0.0
-    probe = joint_grid(robot, np.radians(10.0), joints=(1, 2), q_rest=q_rest)
-    points, directions = joint_axes(robot, probe)
-    w = wrist_point(robot, probe)
-    reach = max(np.max(np.linalg.norm(np.cross(w - points[:, k], directions[:, k]), axis=-1))
-                for k in (1, 2))
-    dq = cell / (2 * reach)
-    states = joint_grid(robot, dq, joints=(1, 2), q_rest=q_rest)
-    wrist = _wrist_robot(robot, q_rest)
-
-    probe_base = _to_base(robot, w)
-    half_width = np.ceil(1.05 * np.max(np.abs(probe_base[:, 0])) / cell) * cell
-    z_low = np.floor((probe_base[:, 2].min() - 0.05 * reach) / cell) * cell
-    z_high = np.ceil((probe_base[:, 2].max() + 0.05 * reach) / cell) * cell
-    x_edges = np.arange(-half_width, half_width + cell / 2, cell)
-    z_edges = np.arange(z_low, z_high + cell / 2, cell)
-    occupied = np.zeros((x_edges.size - 1, z_edges.size - 1), dtype=bool)
+    frame = section_frame(robot, cell, q_rest)
+    states = joint_grid(robot, frame.step, joints=(1, 2), q_rest=frame.q_rest)
+    occupied = frame.empty()
     for start in range(0, states.shape[0], chunk):
-        p = _to_base(robot, wrist.fkine(states[start:start + chunk])[:, :3, 3])
-        if np.max(np.abs(p[:, 1])) > 1e-9:
-            raise ValueError("robot: the wrist point leaves the plane of axis 1 at A1 = 0 "
-                             "(lateral offset); arm_section needs a planar arm")
-        ix = np.floor((p[:, 0] - x_edges[0]) / cell).astype(np.intp)
-        iz = np.floor((p[:, 2] - z_edges[0]) / cell).astype(np.intp)
-        occupied[ix, iz] = True
-    return ArmSection(x_edges, z_edges, occupied, cell)
+        rasterise(robot, frame, states[start:start + chunk], occupied)
+    return ArmSection(frame.x_edges, frame.z_edges, occupied, cell)
 
 
 def axis1_sweep(robot) -> float:
