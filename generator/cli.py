@@ -7,6 +7,9 @@
     kr16-models export [ROBOT ...]          the whole model as a LaTeX document (and PDF)
     kr16-models demo                        a short tour of the KR16 models
     kr16-models study [ROBOT] [--output F]  the study's figures and report (default ./study-<robot>)
+    kr16-models workspace [ROBOT] --samples 1e9  envelope and volume from sampled states (Dask)
+    kr16-models dataset OUTPUT --samples 1e6  (q, qd, qdd, tau) into a Zarr store (Dask)
+    kr16-models identify DATASET            base parameters from a data set, by a TSQR (Dask)
     kr16-models --version
 
 A user error (a bad argument, an unknown robot, an output that cannot be written, a missing
@@ -68,6 +71,39 @@ def nonnegative_int(text: str) -> int:
     if value < 0:
         raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {value}")
     return value
+
+
+def state_count(text: str) -> int:
+    """A number of states >= 1, written 1000000, 1e6 or 2**20 (--samples, --chunk)."""
+    try:
+        base, _, power = text.partition("**")
+        value = float(int(base) ** int(power)) if power else float(text)
+    except (ValueError, OverflowError):
+        raise argparse.ArgumentTypeError(f"expected a number of states, got {text!r}") from None
+    if not (value >= 1 and value == int(value)):
+        raise argparse.ArgumentTypeError(f"expected a positive whole number, got {text!r}")
+    return int(value)
+
+
+def _real(text: str, low: float, inclusive: bool) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not (value >= low if inclusive else value > low) or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a finite number {'>=' if inclusive else '>'} "
+                                         f"{low:g}, got {text!r}")
+    return value
+
+
+def positive_float(text: str) -> float:
+    """A finite number > 0 (--cell)."""
+    return _real(text, 0.0, inclusive=False)
+
+
+def nonnegative_float(text: str) -> float:
+    """A finite number >= 0 (--noise)."""
+    return _real(text, 0.0, inclusive=True)
 
 
 def output_folder(text: str) -> Path:
@@ -271,6 +307,51 @@ def cmd_study(args) -> int:
     return 0
 
 
+def _distributed():
+    """kr16_models.distributed, or a UsageError naming the extra it needs."""
+    try:
+        from kr16_models import distributed
+    except ImportError as error:
+        raise UsageError(f"this command runs on Dask ({error}): install the extra with "
+                         "`pip install kr16-models[dask]`") from None
+    return distributed
+
+
+def cmd_workspace(args) -> int:
+    from kr16_models.robot import Robot
+
+    start = time.perf_counter()
+    result = _distributed().workspace(Robot(args.robot), args.samples, args.cell, args.chunk,
+                                      args.seed, scheduler=args.scheduler,
+                                      progress=not args.quiet)
+    print(result.report())
+    print(f"done in {time.perf_counter() - start:.1f} s")
+    return 0
+
+
+def cmd_dataset(args) -> int:
+    from kr16_models.robot import Robot
+
+    start = time.perf_counter()
+    _distributed().write_dataset(Robot(args.robot), args.output, args.samples, args.chunk,
+                                 args.seed, args.noise, scheduler=args.scheduler,
+                                 progress=not args.quiet)
+    print(f"{args.output}: {args.samples} states of {args.robot} in chunks of {args.chunk} "
+          f"({time.perf_counter() - start:.1f} s)")
+    return 0
+
+
+def cmd_identify(args) -> int:
+    distributed = _distributed()
+    try:
+        distributed.open_dataset(args.dataset)
+    except ValueError as error:
+        raise UsageError(str(error).replace("path: ", "DATASET: ", 1)) from None
+    print(distributed.identify_dataset(args.dataset, chunk=args.chunk, scheduler=args.scheduler,
+                                       progress=not args.quiet).report())
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The command line: every subcommand's parser is a :class:`_Parser`, so that argparse's
     errors are one line, and its arguments are typed by the checks above."""
@@ -328,6 +409,42 @@ def build_parser() -> argparse.ArgumentParser:
                        help="output folder (default ./study-<robot>)")
     study.add_argument("--quiet", action="store_true", help="no progress lines")
     study.set_defaults(run=cmd_study)
+
+    scheduler = {"metavar": "ADDRESS", "help": "a running Dask scheduler (tcp://host:8786); "
+                 "default: the local cores, in threads"}
+    workspace = sub.add_parser("workspace", help="working volume and envelope of the wrist "
+                               "point from sampled states, on Dask")
+    workspace.add_argument("robot", nargs="?", default="kr16", type=built_robot)
+    workspace.add_argument("--samples", type=state_count, default=10**8,
+                           help="sampled states (default 1e8)")
+    workspace.add_argument("--cell", type=positive_float, default=0.005,
+                           help="cell size in m (default 0.005)")
+    workspace.add_argument("--chunk", type=state_count, default=2**19, help="states per task")
+    workspace.add_argument("--seed", type=nonnegative_int, default=0)
+    workspace.add_argument("--scheduler", **scheduler)
+    workspace.add_argument("--quiet", action="store_true", help="no progress bar")
+    workspace.set_defaults(run=cmd_workspace)
+
+    dataset = sub.add_parser("dataset", help="a data set of (q, qd, qdd, tau) into a Zarr store, "
+                             "on Dask")
+    dataset.add_argument("output", type=output_folder, help="the Zarr store (a folder; replaced)")
+    dataset.add_argument("--robot", default="kr16", type=built_robot)
+    dataset.add_argument("--samples", type=state_count, default=10**6)
+    dataset.add_argument("--chunk", type=state_count, default=2**16, help="states per chunk")
+    dataset.add_argument("--seed", type=nonnegative_int, default=0)
+    dataset.add_argument("--noise", type=nonnegative_float, default=0.0,
+                         help="standard deviation of the torque noise (N m)")
+    dataset.add_argument("--scheduler", **scheduler)
+    dataset.add_argument("--quiet", action="store_true", help="no progress bar")
+    dataset.set_defaults(run=cmd_dataset)
+
+    identify = sub.add_parser("identify", help="base parameters from a data set of `dataset`, "
+                              "by a TSQR over its chunks, on Dask")
+    identify.add_argument("dataset", type=Path)
+    identify.add_argument("--chunk", type=state_count, default=2**13, help="states per task")
+    identify.add_argument("--scheduler", **scheduler)
+    identify.add_argument("--quiet", action="store_true", help="no progress bar")
+    identify.set_defaults(run=cmd_identify)
     return parser
 
 

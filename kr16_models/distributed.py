@@ -47,6 +47,7 @@ import hashlib
 import math
 import os
 import pickle
+import time
 from dataclasses import dataclass, replace
 
 import dask
@@ -347,8 +348,11 @@ def _compute(client, collections, progress):
     if progress:
         from distributed import progress as progress_bar
 
-        progress_bar(futures)
+        progress_bar(futures, interval="100ms")
         print()
+        # The scheduler feeds the bar until its next write finds the bar's connection closed;
+        # a cluster closed before that logs the feed's cancellation as an error.
+        time.sleep(0.3)
     return client.gather(futures)
 
 
