@@ -568,7 +568,10 @@ def open_dataset(path) -> tuple:
     ``{"q", "qd", "qdd", "tau"}`` lazy dask arrays with the store's chunks."""
     import zarr
 
-    group = zarr.open_group(str(path), mode="r")
+    try:
+        group = zarr.open_group(str(path), mode="r")
+    except (FileNotFoundError, zarr.errors.GroupNotFoundError):
+        raise ValueError(f"path: {path} is not a data set (no Zarr group)") from None
     missing = [name for name in ("q", "qd", "qdd", "tau") if name not in group]
     if missing:
         raise ValueError(f"path: {path} is not a data set (no array {missing[0]!r})")
