@@ -461,11 +461,11 @@ def workspace(robot, samples=10**9, cell=0.005, chunk=2**19, seed=0, q_rest=None
     sizes = _chunk_sizes(samples, chunk)
     frame = _workspace.section_frame(robot, cell, q_rest)
     shape = frame.empty().shape
-    blocks = da.map_blocks(_section_block, _robot_node(robot), _robot_node(frame.wrist),
-                           replace(frame, wrist=None), seed, sizes,
-                           chunks=((1,) * len(sizes), (shape[0],), (shape[1],)),
-                           meta=np.empty((0, 0, 0), dtype=bool),
-                           name=f"workspace-{dask.base.tokenize(robot.name, samples, cell, chunk, seed, frame.q_rest)}")
+    robot_node, wrist_node = _robot_node(robot), _robot_node(frame.wrist)
+    token = dask.base.tokenize(robot_node.key, wrist_node.key, samples, cell, chunk, seed)
+    blocks = da.map_blocks(_section_block, robot_node, wrist_node, replace(frame, wrist=None),
+                           seed, sizes, chunks=((1,) * len(sizes), (shape[0],), (shape[1],)),
+                           meta=np.empty((0, 0, 0), dtype=bool), name=f"workspace-{token}")
     with connected(client, scheduler) as active:
         (occupied,) = _compute(active, [blocks.any(axis=0)], progress)
     section = _workspace.ArmSection(frame.x_edges, frame.z_edges, occupied, frame.cell)
@@ -509,8 +509,9 @@ def dataset_arrays(robot, samples, chunk=2**16, seed=0, noise=0.0) -> dict:
     if not (noise >= 0 and math.isfinite(noise)):
         raise ValueError(f"noise: expected a finite standard deviation >= 0, got {noise}")
     sizes = _chunk_sizes(samples, chunk)
-    token = dask.base.tokenize(_robot_node(robot).key, samples, chunk, seed, noise)
-    packed = da.map_blocks(_dataset_block, _robot_node(robot), seed, noise, sizes,
+    robot_node = _robot_node(robot)
+    token = dask.base.tokenize(robot_node.key, samples, chunk, seed, noise)
+    packed = da.map_blocks(_dataset_block, robot_node, seed, noise, sizes,
                            chunks=(sizes,), meta=np.empty((0,), dtype=object),
                            name=f"dataset-{token}")
     return {name: packed.map_blocks(_pick, k, new_axis=[1], chunks=(sizes, (robot.n,)),
