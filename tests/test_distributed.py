@@ -3,6 +3,7 @@ equal the numpy calls bit for bit, the workloads equal their in-memory counterpa
 whose worker dies is recomputed to the same result."""
 
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -236,3 +237,23 @@ def test_a_killed_worker_is_retried_to_the_same_result(client, robots, tmp_path)
     result = client.compute(torques, sync=True)
     assert marker.exists()
     assert np.array_equal(result[300:600], kd.dataset_chunk(robot, 1, 300, 3, 0.1)[3])
+
+
+def test_command_line_on_a_running_scheduler(client, tmp_path, capsys):
+    from generator.cli import main
+
+    address = client.scheduler.address
+    store = tmp_path / "set.zarr"
+    assert main(["dataset", str(store), "--samples", "3e3", "--chunk", "2**10", "--noise",
+                 "0.3", "--seed", "2", "--scheduler", address, "--quiet"]) == 0
+    arrays, attributes = kd.open_dataset(store)
+    assert arrays["tau"].chunks[0] == (1024, 1024, 952) and attributes["noise"] == 0.3
+    assert main(["identify", str(store), "--scheduler", address, "--quiet"]) == 0
+    residual = re.search(r"residual RMS: (\S+) N m", capsys.readouterr().out)
+    assert 0.27 < float(residual.group(1)) < 0.33  # the noise the data set was made with
+    assert main(["workspace", "--samples", "1e5", "--cell", "0.05", "--scheduler", address,
+                 "--quiet"]) == 0
+    assert "working volume:" in capsys.readouterr().out
+    with pytest.raises(SystemExit):
+        main(["workspace", "--samples", "0.5"])
+    assert "--samples: expected a positive whole number, got '0.5'" in capsys.readouterr().err
