@@ -131,6 +131,25 @@ def test_lazy_methods_start_no_cluster():
     assert result.stdout.strip() == "no client"
 
 
+def test_workloads_start_a_threaded_local_cluster_when_no_client_is_active():
+    """Without a client, a workload runs on a local cluster of one process with a thread per
+    core, closed after it (a fresh interpreter: this module's cluster would be used here)."""
+    code = ("import os\n"
+            "from distributed import default_client\n"
+            "from kr16_models.distributed import connected\n"
+            "with connected() as client:\n"
+            "    workers = client.scheduler_info()['workers'].values()\n"
+            "    assert [w['nthreads'] for w in workers] == [os.cpu_count()]\n"
+            "    assert client.cluster.processes is False\n"
+            "try:\n"
+            "    default_client()\n"
+            "except ValueError:\n"
+            "    print('closed')\n")
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                            env=os.environ, check=True)
+    assert result.stdout.strip() == "closed"
+
+
 def test_sequential_and_malformed_input_errors(robots):
     lazy = kd.lazy(robots["nominal"])
     with pytest.raises(TypeError, match="sequential"):
