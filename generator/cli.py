@@ -318,37 +318,42 @@ def _distributed():
 
 
 def cmd_workspace(args) -> int:
+    from kr16_models.progress import Progress
     from kr16_models.robot import Robot
 
     start = time.perf_counter()
     result = _distributed().workspace(Robot(args.robot), args.samples, args.cell, args.chunk,
                                       args.seed, scheduler=args.scheduler,
-                                      progress=not args.quiet)
+                                      progress=Progress(args.robot, enabled=not args.quiet))
     print(result.report())
     print(f"done in {time.perf_counter() - start:.1f} s")
     return 0
 
 
 def cmd_dataset(args) -> int:
+    from kr16_models.progress import Progress
     from kr16_models.robot import Robot
 
     start = time.perf_counter()
     _distributed().write_dataset(Robot(args.robot), args.output, args.samples, args.chunk,
                                  args.seed, args.noise, scheduler=args.scheduler,
-                                 progress=not args.quiet)
+                                 progress=Progress(args.robot, enabled=not args.quiet))
     print(f"{args.output}: {args.samples} states of {args.robot} in chunks of {args.chunk} "
           f"({time.perf_counter() - start:.1f} s)")
     return 0
 
 
 def cmd_identify(args) -> int:
+    from kr16_models.progress import Progress
+
     distributed = _distributed()
     try:
         distributed.open_dataset(args.dataset)
     except ValueError as error:
         raise UsageError(str(error).replace("path: ", "DATASET: ", 1)) from None
-    print(distributed.identify_dataset(args.dataset, chunk=args.chunk, scheduler=args.scheduler,
-                                       progress=not args.quiet).report())
+    fit = distributed.identify_dataset(args.dataset, chunk=args.chunk, scheduler=args.scheduler,
+                                       progress=Progress(enabled=not args.quiet))
+    print(fit.report())
     return 0
 
 
@@ -422,7 +427,7 @@ def build_parser() -> argparse.ArgumentParser:
     workspace.add_argument("--chunk", type=state_count, default=2**19, help="states per task")
     workspace.add_argument("--seed", type=nonnegative_int, default=0)
     workspace.add_argument("--scheduler", **scheduler)
-    workspace.add_argument("--quiet", action="store_true", help="no progress bar")
+    workspace.add_argument("--quiet", action="store_true", help="no progress lines")
     workspace.set_defaults(run=cmd_workspace)
 
     dataset = sub.add_parser("dataset", help="a data set of (q, qd, qdd, tau) into a Zarr store, "
@@ -435,7 +440,7 @@ def build_parser() -> argparse.ArgumentParser:
     dataset.add_argument("--noise", type=nonnegative_float, default=0.0,
                          help="standard deviation of the torque noise (N m)")
     dataset.add_argument("--scheduler", **scheduler)
-    dataset.add_argument("--quiet", action="store_true", help="no progress bar")
+    dataset.add_argument("--quiet", action="store_true", help="no progress lines")
     dataset.set_defaults(run=cmd_dataset)
 
     identify = sub.add_parser("identify", help="base parameters from a data set of `dataset`, "
@@ -443,7 +448,7 @@ def build_parser() -> argparse.ArgumentParser:
     identify.add_argument("dataset", type=Path)
     identify.add_argument("--chunk", type=state_count, default=2**13, help="states per task")
     identify.add_argument("--scheduler", **scheduler)
-    identify.add_argument("--quiet", action="store_true", help="no progress bar")
+    identify.add_argument("--quiet", action="store_true", help="no progress lines")
     identify.set_defaults(run=cmd_identify)
     return parser
 

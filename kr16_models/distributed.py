@@ -56,6 +56,7 @@ import numpy as np
 
 from . import identification as _identification
 from . import workspace as _workspace
+from .progress import SILENT
 
 # Lazy arrays ----------------------------------------------------------------------------------
 
@@ -342,18 +343,34 @@ def connected(client=None, scheduler=None):
         yield own
 
 
-def _compute(client, collections, progress):
-    """Compute ``collections`` (a list) on ``client``, with a progress bar if asked."""
-    futures = client.compute(collections)
-    if progress:
-        from distributed import progress as progress_bar
+def _compute(client, collections, progress, title):
+    """Compute ``collections`` (a list) on ``client`` as a step of ``progress``, with a bar
+    over the graph's tasks where it draws bars."""
+    with progress.step(title):
+        futures = client.compute(collections)
+        if progress.draws_bars:
+            with progress.bar("tasks", total=0) as bar:
+                _follow_tasks(futures, bar)
+            # The scheduler feeds the bar until its next write finds the bar's connection
+            # closed; a cluster closed before that logs the feed's cancellation as an error.
+            time.sleep(0.3)
+        return client.gather(futures)
 
-        progress_bar(futures, interval="100ms")
-        print()
-        # The scheduler feeds the bar until its next write finds the bar's connection closed;
-        # a cluster closed before that logs the feed's cancellation as an error.
-        time.sleep(0.3)
-    return client.gather(futures)
+
+def _follow_tasks(futures, bar):
+    """Follow the scheduler's count of the tasks ``futures`` need, on ``bar`` (tqdm), until
+    they are done: dask.distributed's console progress bar, drawn by tqdm on stderr."""
+    from distributed.diagnostics.progressbar import TextProgressBar
+
+    class Bar(TextProgressBar):
+        def _draw_bar(self, remaining, all, **kwargs):
+            bar.total = all
+            bar.update(all - remaining - bar.n)
+
+        def _draw_stop(self, **kwargs):
+            pass
+
+    return Bar(futures, interval="100ms")
 
 
 def _chunk_sizes(samples, chunk, name="samples"):
@@ -429,7 +446,7 @@ class SampledWorkspace:
 
 
 def workspace(robot, samples=10**9, cell=0.005, chunk=2**19, seed=0, q_rest=None, *,
-              client=None, scheduler=None, progress=False) -> SampledWorkspace:
+              client=None, scheduler=None, progress=SILENT) -> SampledWorkspace:
     """Envelope and working volume of the wrist point from ``samples`` random states.
 
     The states (:func:`workspace_samples`) are drawn and rasterised on the workers, chunk by
@@ -448,8 +465,8 @@ def workspace(robot, samples=10**9, cell=0.005, chunk=2**19, seed=0, q_rest=None
         A4..A6 (A1 is set to 0), as in :func:`kr16_models.workspace.arm_section`.
     client, scheduler
         See :func:`connected`.
-    progress : bool
-        Show a progress bar.
+    progress : Progress, optional
+        Where to report the computation (:mod:`kr16_models.progress`); silent by default.
 
     Returns
     -------
@@ -467,7 +484,8 @@ def workspace(robot, samples=10**9, cell=0.005, chunk=2**19, seed=0, q_rest=None
                            seed, sizes, chunks=((1,) * len(sizes), (shape[0],), (shape[1],)),
                            meta=np.empty((0, 0, 0), dtype=bool), name=f"workspace-{token}")
     with connected(client, scheduler) as active:
-        (occupied,) = _compute(active, [blocks.any(axis=0)], progress)
+        (occupied,) = _compute(active, [blocks.any(axis=0)], progress,
+                               f"workspace: {samples:.3g} states in {len(sizes)} chunks")
     section = _workspace.ArmSection(frame.x_edges, frame.z_edges, occupied, frame.cell)
     return SampledWorkspace(section, _workspace.working_volume(robot, section=section),
                             _workspace.top_section(robot, section), int(samples), int(chunk),
@@ -520,7 +538,7 @@ def dataset_arrays(robot, samples, chunk=2**16, seed=0, noise=0.0) -> dict:
 
 
 def write_dataset(robot, path, samples, chunk=2**16, seed=0, noise=0.0, *, client=None,
-                  scheduler=None, progress=False):
+                  scheduler=None, progress=SILENT):
     """Generate a data set on the workers and write it to a Zarr store, chunk by chunk.
 
     Parameters
@@ -560,7 +578,8 @@ def write_dataset(robot, path, samples, chunk=2**16, seed=0, noise=0.0, *, clien
                                   dtype="float64") for name, array in arrays.items()]
     stored = da.store(list(arrays.values()), targets, lock=False, compute=False)
     with connected(client, scheduler) as active:
-        _compute(active, [stored], progress)
+        _compute(active, [stored], progress,
+                 f"data set: {samples:.3g} states in {len(arrays['q'].chunks[0])} chunks")
     return group
 
 
@@ -590,7 +609,7 @@ def _observation_block(payload, independent, q, qd, qdd, tau):
 
 
 def identify(robot, q, qd, qdd, tau, base=None, *, chunk=2**13, client=None, scheduler=None,
-             progress=False):
+             progress=SILENT):
     """:func:`kr16_models.identification.identify` on dask arrays, by a TSQR over chunks.
 
     Parameters
@@ -639,7 +658,8 @@ def identify(robot, q, qd, qdd, tau, base=None, *, chunk=2**13, client=None, sch
                                  meta=np.empty((0, 0)))
     _, R = da.linalg.tsqr(observations)
     with connected(client, scheduler) as active:
-        (R,) = _compute(active, [R], progress)
+        (R,) = _compute(active, [R], progress,
+                        f"identification: TSQR over {len(rows)} chunks")
     R11, r12, r22 = R[:rank, :rank], R[:rank, rank], abs(R[rank, rank])
     scale = np.linalg.norm(R11, axis=0)
     scaled = R11 / scale
@@ -655,7 +675,7 @@ def identify(robot, q, qd, qdd, tau, base=None, *, chunk=2**13, client=None, sch
 
 
 def identify_dataset(path, robot=None, *, chunk=2**13, client=None, scheduler=None,
-                     progress=False):
+                     progress=SILENT):
     """:func:`identify` on a data set of :func:`write_dataset` (its robot by default, with the
     gravity, base and tool it was written with)."""
     from .robot import Robot

@@ -273,6 +273,7 @@ def test_command_line_on_a_running_scheduler(client, tmp_path, capsys):
     assert main(["workspace", "--samples", "1e5", "--cell", "0.05", "--scheduler", address,
                  "--quiet"]) == 0
     assert "working volume:" in capsys.readouterr().out
-    with pytest.raises(SystemExit):
-        main(["workspace", "--samples", "0.5"])
+    assert main(["workspace", "--samples", "0.5"]) == 2
     assert "--samples: expected a positive whole number, got '0.5'" in capsys.readouterr().err
+    assert main(["identify", str(tmp_path), "--scheduler", address]) == 2
+    assert "is not a data set" in capsys.readouterr().err
