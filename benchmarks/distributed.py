@@ -15,7 +15,7 @@ through :func:`kr16_models.distributed.lazy` and the results are summed on the w
 tree reduction): only sums travel, so the figure is compute, not transfer. The per-chunk
 overhead is the time per task of the same graph on chunks of 16 states (scheduling, not
 compute), from which the chosen chunk size keeps the overhead below a few per cent. Each figure
-is the best of ``--repeats`` runs after a warm-up run.
+is the best of ``--repeats`` runs after a warm-up run on one or two chunks.
 """
 
 from __future__ import annotations
@@ -92,8 +92,8 @@ def in_process(robot, model, states, chunk, seed=0):
     return total
 
 
-def best_time(function, repeats):
-    function()  # warm-up: imports, the robot unpickled on the workers
+def best_time(function, repeats, warm_up):
+    warm_up()  # imports, the robot unpickled on the workers, the kernels' pages touched
     times = []
     for _ in range(repeats):
         start = time.perf_counter()
@@ -106,16 +106,16 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--states", type=_count, default=10**7)
     parser.add_argument("--chunk", type=_count, default=2**18)
-    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--repeats", type=int, default=2)
     args = parser.parse_args(argv)
     robot = KR16()
     print(f"{platform.platform()}, {os.cpu_count()} CPUs, load average "
           f"{', '.join(f'{x:.1f}' for x in os.getloadavg())}")
     print(f"dask {dask.__version__}; {args.states:.3g} states, chunks of {args.chunk} states "
-          f"({-(-args.states // args.chunk)} chunks); best of {args.repeats} after a warm-up\n")
+          f"({-(-args.states // args.chunk)} chunks); best of {args.repeats}\n")
     rows = {model: {"in process": best_time(
-        lambda: in_process(robot, model, args.states, args.chunk), args.repeats)}
-        for model in MODELS}
+        lambda: in_process(robot, model, args.states, args.chunk), args.repeats,
+        lambda: in_process(robot, model, args.chunk, args.chunk))} for model in MODELS}
     overheads = {}
     clusters = {"2 threads": dict(n_workers=1, threads_per_worker=2, processes=False),
                 "2 processes": dict(n_workers=2, threads_per_worker=1, processes=True)}
@@ -123,9 +123,10 @@ def main(argv=None) -> int:
         with LocalCluster(dashboard_address=None, **options) as cluster, Client(cluster):
             for model in MODELS:
                 work = lazy_work(robot, model, args.states, args.chunk)
-                rows[model][label] = best_time(work.compute, args.repeats)
+                warm_up = lazy_work(robot, model, 2 * args.chunk, args.chunk)
+                rows[model][label] = best_time(work.compute, args.repeats, warm_up.compute)
             tiny = lazy_work(robot, "fkine", TINY_CHUNK * TINY_CHUNKS, TINY_CHUNK)
-            overheads[label] = best_time(tiny.compute, args.repeats) / TINY_CHUNKS
+            overheads[label] = best_time(tiny.compute, args.repeats, tiny.compute) / TINY_CHUNKS
     header = ["model", "in process", *clusters]
     print(" | ".join(f"{h:>22}" for h in header))
     for model, times in rows.items():
