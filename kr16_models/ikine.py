@@ -57,6 +57,17 @@ Results
 :func:`ikine` and :func:`ikine_path` return an :class:`IKSolution`; for one pose its fields
 are a (n,) array and scalars, for a batch (N, n) and (N,) arrays. They never raise for an
 unreachable pose: ``success`` is False, ``q`` is NaN and ``status`` says why.
+
+What a success means
+--------------------
+Every pose must be a rigid transform (the check of the robot's ``base`` and ``tool``: rotation
+orthonormal within 1e-9, determinant +1, last row 0 0 0 1), or ValueError names it. A returned
+solution (``success`` True, a ``valid`` branch) has been checked: ``fkine(q)`` reproduces the
+pose within :data:`IK_TOLERANCE` (1e-9, m and per rotation entry). The reference of a limited
+revolute joint must lie within a turn of its range (ValueError otherwise); that of an endless
+joint is reduced exactly modulo 2 pi for the kernel and its turns added back, so the solution
+is still the representative nearest it (beyond :data:`ENDLESS_REFERENCE_BOUND`, 2^20 rad, a
+joint value cannot hold those turns to 1e-9: the reference then counts modulo 2 pi only).
 """
 
 from __future__ import annotations
@@ -66,17 +77,24 @@ from typing import NamedTuple
 
 import numpy as np
 
-from . import _compiled
+from . import _compiled, validation
 
 ikine_select = _compiled("ikine_select")
 from .ikine_numeric import ikine_lm
 
+#: A returned solution's FK reproduces its pose within this (m, and per rotation entry).
+IK_TOLERANCE = ikine_select.IK_TOLERANCE
+#: Beyond this (rad) an endless joint's reference counts modulo 2 pi only.
+ENDLESS_REFERENCE_BOUND = ikine_select.ENDLESS_REFERENCE_BOUND
+
 #: ``status`` of a solution: solved, pose out of reach, out of the joint limits, numeric
-#: solver not converged.
-SOLVED, UNREACHABLE, OUTSIDE_LIMITS, NOT_CONVERGED = 0, 1, 2, 3
+#: solver not converged, closed-form solutions within the limits that fail the FK check (their
+#: FK misses the pose by more than IK_TOLERANCE; never returned as a success).
+SOLVED, UNREACHABLE, OUTSIDE_LIMITS, NOT_CONVERGED, INACCURATE = 0, 1, 2, 3, 4
 STATUS_TEXT = {SOLVED: "solved", UNREACHABLE: "pose out of reach",
                OUTSIDE_LIMITS: "pose reachable only outside the joint limits",
-               NOT_CONVERGED: "numeric solver did not converge"}
+               NOT_CONVERGED: "numeric solver did not converge",
+               INACCURATE: "no solution reproduces the pose within IK_TOLERANCE"}
 #: Branches of the closed form: shoulder x elbow x wrist.
 BRANCHES = 8
 
@@ -162,9 +180,11 @@ class _Limits:
             layout = json.loads(robot._kernels.KERNELS)["ikine"]
             branches = layout["outputs"][1]["shape"][0]  # valid: one flag per branch
             limits = (self.q_min, self.q_max, self.periodic, self.weights, self.middle)
-            self.solver = ikine_select.Solver(capsules["ikine"], branches, *limits)
+            self.solver = ikine_select.Solver(capsules["ikine"], capsules["fkine"], branches,
+                                              *limits)
             if "ikine_nominal" in capsules:  # the description's base and tool compiled in
-                self.nominal = ikine_select.Solver(capsules["ikine_nominal"], branches, *limits,
+                self.nominal = ikine_select.Solver(capsules["ikine_nominal"],
+                                                   capsules["fkine_nominal"], branches, *limits,
                                                    frames=False)
 
     def for_robot(self, robot):
@@ -187,24 +207,30 @@ def has_closed_form(robot) -> bool:
 
 
 def _poses(T):
-    """(poses as (16,) or (N, 16), count or -1 for one pose)."""
-    T = np.asarray(T, dtype=float)
-    shape = T.shape
-    if shape == (4, 4):
+    """(poses as (16,) or (N, 16), count or -1 for one pose), each a rigid transform."""
+    T = np.asarray(validation.transforms(T, "T"))
+    if T.shape == (4, 4):
         return T.ravel(), -1
-    if len(shape) == 3 and shape[1:] == (4, 4):
-        return T.reshape(shape[0], 16), shape[0]
-    raise ValueError(f"T: expected a 4x4 transform or a batch of shape (N, 4, 4), got shape "
-                     f"{shape}")
+    return T.reshape(T.shape[0], 16), T.shape[0]
 
 
 def _reference(limits, q_ref, count, n):
     """q_ref as a C-contiguous float64 array, (n,) for one pose and (N, n) for a batch (the
-    middle of the ranges by default). Its shape and values are checked by the kernel."""
+    middle of the ranges by default), a limited revolute joint's value within a turn of its
+    range."""
     if q_ref is None:
         ref = limits.middle
     else:
-        ref = np.ascontiguousarray(q_ref, dtype=float)
+        ref = np.ascontiguousarray(validation.states(q_ref, n, "q_ref"))
+        if ref.ndim == 2 and ref.shape[0] != max(count, 1):
+            raise ValueError(f"q_ref: expected {'one state' if count < 0 else f'{count} states'}"
+                             f" like T, got {ref.shape[0]} states")
+        limited = limits.periodic.astype(bool)
+        outside = limited & ((ref < limits.q_min - 2 * np.pi) | (ref > limits.q_max + 2 * np.pi))
+        if np.any(outside):
+            j = int(np.flatnonzero(outside.reshape(-1, n).any(axis=0))[0])
+            raise ValueError(f"q_ref: joint {j + 1} is more than a turn outside its range "
+                             f"[{limits.q_min[j]!r}, {limits.q_max[j]!r}]")
     if count >= 0 and ref.shape == (n,):
         return np.ascontiguousarray(np.broadcast_to(ref, (count, n)))
     return ref
@@ -288,15 +314,17 @@ def ikine(robot, T, q_ref=None) -> IKSolution:
     if q.ndim == 1:  # one pose: what a controller calls, about a microsecond in all
         if branch >= 0:
             return tuple.__new__(IKSolution, (q, True, SOLVED, configuration))
-        return tuple.__new__(IKSolution, (q, False, OUTSIDE_LIMITS if reachable else UNREACHABLE,
-                                          -1))
+        code = INACCURATE if reachable == 2 else OUTSIDE_LIMITS if reachable else UNREACHABLE
+        return tuple.__new__(IKSolution, (q, False, code, -1))
     return _batch_solution(q, branch, configuration, reachable)
 
 
 def _batch_solution(q, branch, configuration, reachable) -> IKSolution:
     """The IKSolution of a batch from :meth:`ikine_select.Solver.nearest`."""
     solved = branch >= 0
-    code = np.where(solved, SOLVED, np.where(reachable > 0, OUTSIDE_LIMITS, UNREACHABLE))
+    code = np.where(solved, SOLVED, np.where(reachable == 2, INACCURATE,
+                                             np.where(reachable > 0, OUTSIDE_LIMITS,
+                                                      UNREACHABLE)))
     return IKSolution(q, solved, code, configuration)
 
 
@@ -333,12 +361,8 @@ def ikine_path(robot, Ts, q0) -> IKSolution:
         Batch fields ((N, n), (N,)...). A pose without a solution gets a NaN row and the path
         continues from the last solved configuration.
     """
-    poses = np.asarray(Ts, dtype=float)
-    if poses.ndim != 3 or poses.shape[1:] != (4, 4):
-        raise ValueError(f"Ts: expected a batch of poses of shape (N, 4, 4), got {poses.shape}")
-    previous = np.asarray(q0, dtype=float)
-    if previous.shape != (robot.n,) or not np.all(np.isfinite(previous)):
-        raise ValueError(f"q0: expected {robot.n} finite joint values, got {q0!r}")
+    poses = np.asarray(validation.transforms(validation.array(Ts, "Ts", [(None, 4, 4)]), "Ts"))
+    previous = np.asarray(validation.vector(q0, robot.n, "q0"))
     limits = _limits(robot)
     if limits.solver is not None:  # the closed form, the whole path in one compiled loop
         return _batch_solution(*limits.for_robot(robot).nearest(poses, previous, robot._base,

@@ -12,6 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import validation
+
 
 @dataclass(frozen=True)
 class NumericSolution:
@@ -23,7 +25,11 @@ class NumericSolution:
 
 
 def pose_error(T_target, T) -> np.ndarray:
-    """(p* - p, theta u) with R* R^T = exp(theta [u]x): the world-frame twist taking T to T*."""
+    """(p* - p, theta u) with R* R^T = exp(theta [u]x): the world-frame twist taking T to T*.
+
+    Both are rigid transforms (4, 4); they are not checked here (this is the inner loop of
+    :func:`ikine_lm` and of the controllers, whose poses come from ``fkine``).
+    """
     R_err = T_target[:3, :3] @ T[:3, :3].T
     cos_theta = np.clip((np.trace(R_err) - 1) / 2, -1.0, 1.0)
     theta = np.arccos(cos_theta)
@@ -46,21 +52,36 @@ def ikine_lm(robot, T, q0=None, max_iterations=200, tol_position=1e-10, tol_rota
 
     Levenberg-Marquardt with an adaptive damping: a step that reduces the error is taken and
     the damping decreased, otherwise the damping grows (robust near singularities).
+
+    Parameters
+    ----------
+    robot : Robot
+    T : array_like, (4, 4)
+        A rigid transform (the check of the robot's ``base`` and ``tool``).
+    q0 : array_like, (n,), optional
+        Finite real start configuration, clipped into the joint limits.
+    max_iterations : int
+        At least 1.
+    tol_position, tol_rotation : float
+        Positive: the solution is a success when ``|p* - p| <= tol_position`` (m) and the
+        rotation angle of ``R* R^T`` is at most ``tol_rotation`` (rad), both measured on
+        ``fkine`` of the returned q.
+    damping : float
+        Positive initial damping.
     """
-    T = np.asarray(T, dtype=float)
-    if T.shape != (4, 4) or not np.all(np.isfinite(T)):
-        raise ValueError(f"T: expected a finite 4x4 transform, got shape {T.shape}")
+    T = np.asarray(validation.transforms(T, "T", batch=False))
+    max_iterations = validation.integer(max_iterations, "max_iterations", minimum=1,
+                                        maximum=10**7)
+    tol_position = validation.positive(tol_position, "tol_position")
+    tol_rotation = validation.positive(tol_rotation, "tol_rotation")
+    damping = validation.positive(damping, "damping")
     low = np.where(np.isfinite(robot.q_min), robot.q_min, -np.inf)
     high = np.where(np.isfinite(robot.q_max), robot.q_max, np.inf)
     if q0 is None:
         bounded = np.isfinite(low) & np.isfinite(high)
         q = np.where(bounded, (np.where(bounded, low, 0) + np.where(bounded, high, 0)) / 2, 0.0)
     else:
-        q = np.asarray(q0, dtype=float)
-        if q.shape != (robot.n,) or not np.all(np.isfinite(q)):
-            raise ValueError(f"q0: expected {robot.n} finite joint values, got shape "
-                             f"{q.shape}")
-        q = np.clip(q, low, high)
+        q = np.clip(np.asarray(validation.vector(q0, robot.n, "q0")), low, high)
     error = pose_error(T, robot.fkine(q))
     cost = error @ error
     lam = damping

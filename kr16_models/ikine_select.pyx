@@ -14,9 +14,10 @@ which keeps the per-call cost of ``ikine`` low and a batch free of intermediate 
 import numpy as np
 
 cimport numpy as cnp
-from libc.math cimport INFINITY, NAN, ceil, fabs, floor
+from libc.math cimport INFINITY, NAN, ceil, fabs, floor, fmod
 
 from kr16_models._checks cimport as_matrices, as_states, kernel_pointer, same_count
+from kr16_models.validation import RIGID_TOLERANCE
 
 cnp.import_array()
 
@@ -28,6 +29,57 @@ LIMIT_TOLERANCE = 1e-10
 cdef double _TOLERANCE = LIMIT_TOLERANCE
 #: Bit of the KUKA Status word for A5 <= 0.
 cdef double _A5_BIT = 4.0
+#: A returned solution's FK reproduces the pose within this (m, and per rotation entry).
+IK_TOLERANCE = 1e-9
+cdef double _IK_TOLERANCE = IK_TOLERANCE
+#: An endless joint's reference beyond this (rad) counts modulo 2 pi only: the turns it holds
+#: cannot be added to a solution without losing more than IK_TOLERANCE to rounding (a double
+#: of this size is spaced 2.3e-10 apart).
+ENDLESS_REFERENCE_BOUND = 2.0 ** 20
+cdef double _ENDLESS_BOUND = ENDLESS_REFERENCE_BOUND
+cdef double _RIGID_TOLERANCE = RIGID_TOLERANCE
+
+
+cdef inline double _reduced(double angle, double *turns) noexcept nogil:
+    """angle - 2 pi k in [-pi, pi], computed exactly (fmod is exact, and so is the one
+    subtraction of 2 pi, by Sterbenz's lemma); turns receives the 2 pi k taken off (0 beyond
+    ENDLESS_REFERENCE_BOUND, where the reference counts modulo 2 pi only)."""
+    cdef double r = fmod(angle, TWO_PI)
+    if r > 3.141592653589793:
+        r -= TWO_PI
+    elif r < -3.141592653589793:
+        r += TWO_PI
+    turns[0] = angle - r if fabs(angle) <= _ENDLESS_BOUND else 0.0
+    return r
+
+
+cdef inline bint _is_rigid(const double *T) noexcept nogil:
+    """The 4x4 row-major T is a rigid transform: R R^T = I within RIGID_TOLERANCE entry-wise,
+    det R > 0, last row exactly 0 0 0 1 (the check of the robot's base and tool)."""
+    cdef Py_ssize_t i, j
+    cdef double dot
+    if T[12] != 0.0 or T[13] != 0.0 or T[14] != 0.0 or T[15] != 1.0:
+        return False
+    for i in range(3):
+        for j in range(i, 3):
+            dot = T[4 * i] * T[4 * j] + T[4 * i + 1] * T[4 * j + 1] + T[4 * i + 2] * T[4 * j + 2]
+            if fabs(dot - (1.0 if i == j else 0.0)) > _RIGID_TOLERANCE:
+                return False
+    return (T[0] * (T[5] * T[10] - T[6] * T[9]) - T[1] * (T[4] * T[10] - T[6] * T[8])
+            + T[2] * (T[4] * T[9] - T[5] * T[8])) > 0.0
+
+
+cdef int _check_rigid(cnp.ndarray poses, Py_ssize_t count) except -1:
+    """ValueError naming the first pose of T that is not a rigid transform."""
+    cdef const double *T = <const double *> cnp.PyArray_DATA(poses)
+    cdef Py_ssize_t k
+    for k in range(1 if count < 0 else count):
+        if not _is_rigid(T + 16 * k):
+            where = "" if count < 0 else f" (pose {k})"
+            raise ValueError(f"T: expected a rigid transform (orthonormal rotation with "
+                             f"determinant +1, last row 0 0 0 1){where}, got "
+                             f"{np.asarray(poses).reshape(-1, 4, 4)[k].tolist()}")
+    return 0
 
 
 cdef inline bint _representative(double *q, double ref, double low, double high,
@@ -141,6 +193,11 @@ ctypedef void (*ikine_kernel)(const double *T, const double *q_ref, const double
 ctypedef void (*ikine_nominal_kernel)(const double *T, const double *q_ref, double *solutions,
                                       double *valid, double *status) noexcept nogil
 
+# fkine and fkine_nominal: what every returned solution is checked with.
+ctypedef void (*fkine_kernel)(const double *q, const double *base, const double *tool,
+                              double *T) noexcept nogil
+ctypedef void (*fkine_nominal_kernel)(const double *q, double *T) noexcept nogil
+
 # Room for one pose's kernel outputs (the KR16: 8 branches of 6 joints).
 cdef enum:
     MAX_BRANCHES = 8
@@ -150,18 +207,26 @@ cdef enum:
 cdef class Solver:
     """A robot's closed-form kernel (from its module's ``CAPSULES["ikine"]``, or
     ``CAPSULES["ikine_nominal"]`` with ``frames=False``: the description's base and tool
-    compiled in) and its joint limits: :meth:`nearest` and :meth:`all` check the poses and the
-    reference, run the kernel pose by pose into scratch memory and apply the selection, so that
-    only the results are allocated."""
+    compiled in), its forward kinematics (``CAPSULES["fkine"]`` or ``"fkine_nominal"``, the
+    same frames) and its joint limits: :meth:`nearest` and :meth:`all` check the poses (rigid
+    transforms) and the reference, run the kernel pose by pose into scratch memory, apply the
+    selection and check that the FK of every solution they return reproduces its pose within
+    IK_TOLERANCE, so that only the results are allocated.
+
+    The reference of a limited revolute joint must lie within a turn of its range; that of an
+    endless one is reduced exactly to [-pi, pi] for the kernel and the selection, and its turns
+    added back to the solutions (beyond ENDLESS_REFERENCE_BOUND it counts modulo 2 pi only)."""
 
     cdef ikine_kernel kernel
     cdef ikine_nominal_kernel nominal
-    cdef bint frames
+    cdef fkine_kernel forward
+    cdef fkine_nominal_kernel forward_nominal
+    cdef bint frames, any_endless
     cdef Py_ssize_t n, branches
-    cdef cnp.ndarray q_min, q_max, periodic, weights, middle
+    cdef cnp.ndarray q_min, q_max, periodic, weights, middle, endless
 
-    def __init__(self, capsule, Py_ssize_t branches, q_min, q_max, periodic, weights, middle,
-                 bint frames=True):
+    def __init__(self, capsule, fkine_capsule, Py_ssize_t branches, q_min, q_max, periodic,
+                 weights, middle, bint frames=True):
         """q_min, q_max, weights, middle: (n,) float64; periodic (n,) uint8; frames: whether
         the kernel takes the base and tool poses."""
         self.frames = frames
@@ -188,15 +253,38 @@ cdef class Solver:
             [("T", 16), ("q_ref", self.n)] + frames_in, outputs)
         self.kernel = <ikine_kernel> pointer
         self.nominal = <ikine_nominal_kernel> pointer
+        cdef void *forward = kernel_pointer(
+            fkine_capsule, "fkine" if frames else "fkine_nominal",
+            [("q", self.n)] + frames_in, [("T", 16)])
+        self.forward = <fkine_kernel> forward
+        self.forward_nominal = <fkine_nominal_kernel> forward
+        self.endless = np.ascontiguousarray(
+            (self.periodic != 0) & ~np.isfinite(self.q_min) & ~np.isfinite(self.q_max),
+            dtype=np.uint8)
+        self.any_endless = bool(self.endless.any())
 
     cdef cnp.ndarray _reference(self, object q_ref, Py_ssize_t count, Py_ssize_t *stride):
-        """q_ref checked: one configuration (for every pose) or one per pose (stride n)."""
-        cdef Py_ssize_t other
+        """q_ref checked: one configuration (for every pose) or one per pose (stride n); a
+        limited revolute joint's value within a turn of its range."""
+        cdef Py_ssize_t other, k, j, n = self.n
         cdef cnp.ndarray ref = as_states(self.middle if q_ref is None else q_ref, self.n,
                                          "q_ref", &other)
         if other >= 0:
             same_count(other, count, "q_ref", "T")
         stride[0] = 0 if other < 0 else self.n
+        if q_ref is None:
+            return ref
+        cdef const double *r = _data(ref)
+        cdef const double *low = _data(self.q_min)
+        cdef const double *high = _data(self.q_max)
+        cdef const unsigned char *p = <const unsigned char *> cnp.PyArray_DATA(self.periodic)
+        for k in range(1 if other < 0 else other):
+            for j in range(n):
+                if p[j] and (r[n * k + j] < low[j] - TWO_PI or r[n * k + j] > high[j] + TWO_PI):
+                    where = "" if other < 0 else f"state {k}, "
+                    raise ValueError(
+                        f"q_ref: {where}joint {j + 1} is {r[n * k + j]!r} rad, more than a turn "
+                        f"outside its range [{low[j]!r}, {high[j]!r}]")
         return ref
 
     cdef int _check_frames(self, cnp.ndarray base, cnp.ndarray tool) except -1:
@@ -218,17 +306,53 @@ cdef class Solver:
         else:
             self.nominal(T, ref, solutions, valid, status)
 
+    cdef inline const double *_reduce(self, const double *ref, double *reduced,
+                                      double *turns) noexcept nogil:
+        """The reference the kernel and the selection see: endless joints reduced to
+        [-pi, pi], the 2 pi k taken off in turns (zero for every other joint)."""
+        cdef Py_ssize_t j
+        if not self.any_endless:
+            return ref
+        cdef const unsigned char *e = <const unsigned char *> cnp.PyArray_DATA(self.endless)
+        for j in range(self.n):
+            if e[j]:
+                reduced[j] = _reduced(ref[j], turns + j)
+            else:
+                reduced[j], turns[j] = ref[j], 0.0
+        return reduced
+
+    cdef inline bint _reproduces(self, double *q, const double *turns, const double *T,
+                                 const double *base, const double *tool) noexcept nogil:
+        """Add the reference's turns to q (endless joints), then whether fkine(q) = T within
+        IK_TOLERANCE (rotation and position entries)."""
+        cdef double pose[16]
+        cdef Py_ssize_t i
+        if self.any_endless:
+            for i in range(self.n):
+                q[i] += turns[i]
+        if self.frames:
+            self.forward(q, base, tool, pose)
+        else:
+            self.forward_nominal(q, pose)
+        for i in range(12):
+            if not fabs(pose[i] - T[i]) <= _IK_TOLERANCE:
+                return False
+        return True
+
     def nearest(self, T, q_ref, cnp.ndarray base, cnp.ndarray tool, bint follow=False):
         """The valid branch nearest q_ref (None: the middle of the ranges) for one pose
         (4, 4) or a batch (N, 4, 4): ``(q, branch, configuration, reachable)`` as
         they are documented in :func:`kr16_models.ikine.ikine` (the branch index too, -1 if
-        none; ``reachable``: the pose had a real branch before the limits), as Python scalars
-        for one pose and (N,) int64 / uint8 arrays for a batch. ``base`` and ``tool``: the
-        robot's poses, C-contiguous float64 (4, 4), as the Robot keeps them (checked). ``follow``: a path, each pose solved nearest the last solved pose's solution,
-        the first nearest q_ref (then one configuration)."""
+        none; ``reachable``: 1 if the pose had a real branch before the limits, 2 if a branch
+        within the limits failed the FK check), as Python scalars for one pose and (N,) int64
+        / uint8 arrays for a batch. ``base`` and ``tool``: the robot's poses, C-contiguous
+        float64 (4, 4), as the Robot keeps them (checked). ``follow``: a path, each
+        pose solved nearest the last solved pose's solution, the first nearest q_ref (then one
+        configuration); base and tool are checked."""
         self._check_frames(base, tool)
         cdef Py_ssize_t count, stride, k, n = self.n
         cdef cnp.ndarray poses = as_matrices(T, 4, 4, "T", "transform", &count)
+        _check_rigid(poses, count)
         cdef cnp.ndarray ref = self._reference(q_ref, count, &stride)
         if follow and stride != 0:
             raise ValueError(f"q_ref: a path starts from one configuration of {n} joint "
@@ -264,14 +388,28 @@ cdef class Solver:
         cdef double solutions[MAX_BRANCHES * MAX_JOINTS]
         cdef double valid[MAX_BRANCHES]
         cdef double status[MAX_BRANCHES]
+        cdef double reduced[MAX_JOINTS]
+        cdef double turns[MAX_JOINTS]
         cdef Py_ssize_t j
+        cdef bint inaccurate
         cdef const double *reference
         with nogil:
             for k in range(poses_count):
-                reference = r + stride * k
+                reference = self._reduce(r + stride * k, reduced, turns)
                 self._solve(T_data + 16 * k, reference, B, E, solutions, valid, status)
-                b[k] = _nearest_within_limits(self.branches, n, solutions, valid, status,
-                                              reference, low, high, p, w, out + k)
+                inaccurate = False
+                while True:
+                    b[k] = _nearest_within_limits(self.branches, n, solutions, valid, status,
+                                                  reference, low, high, p, w, out + k)
+                    if b[k] < 0 or self._reproduces(solutions + n * b[k], turns,
+                                                    T_data + 16 * k, B, E):
+                        break
+                    valid[b[k]] = 0.0  # a rounding failure of the closed form: never returned
+                    inaccurate = True
+                if b[k] < 0 and inaccurate:
+                    out[k] = 2
+                elif inaccurate:
+                    out[k] = 1
                 c[k] = -1 if b[k] < 0 else <cnp.int64_t> status[b[k]]
                 for j in range(n):
                     best[n * k + j] = NAN if b[k] < 0 else solutions[n * b[k] + j]
@@ -285,10 +423,12 @@ cdef class Solver:
         """Every branch after the joint limits for one pose (4, 4) or a batch (N, 4, 4):
         ``(solutions, valid, configuration)``, (8, n), (8,) bool, (8,) int64 with a leading N
         for a batch, as documented in :class:`kr16_models.ikine.AllSolutions` (NaN rows and
-        configuration -1 where a branch has no solution). Arguments as for :meth:`nearest`."""
+        configuration -1 where a branch has no solution); a branch is valid only if its FK
+        reproduces the pose within IK_TOLERANCE. Arguments as for :meth:`nearest`."""
         self._check_frames(base, tool)
         cdef Py_ssize_t count, stride, k, i, n = self.n, m = self.branches
         cdef cnp.ndarray poses = as_matrices(T, 4, 4, "T", "transform", &count)
+        _check_rigid(poses, count)
         cdef cnp.ndarray ref = self._reference(q_ref, count, &stride)
         cdef bint single = count < 0
         cdef Py_ssize_t poses_count = 1 if single else count
@@ -310,13 +450,20 @@ cdef class Solver:
         cdef const unsigned char *p = <const unsigned char *> cnp.PyArray_DATA(self.periodic)
         cdef double valid[MAX_BRANCHES]
         cdef double status[MAX_BRANCHES]
+        cdef double reduced[MAX_JOINTS]
+        cdef double turns[MAX_JOINTS]
+        cdef const double *reference
         cdef unsigned char reachable
         with nogil:
             for k in range(poses_count):
-                self._solve(T_data + 16 * k, r + stride * k, B, E, s + m * n * k, valid, status)
-                _limits(m, n, s + m * n * k, valid, status, r + stride * k, low, high, p,
+                reference = self._reduce(r + stride * k, reduced, turns)
+                self._solve(T_data + 16 * k, reference, B, E, s + m * n * k, valid, status)
+                _limits(m, n, s + m * n * k, valid, status, reference, low, high, p,
                         &reachable)
                 for i in range(m):
+                    if valid[i] != 0.0 and not self._reproduces(s + m * n * k + n * i, turns,
+                                                                 T_data + 16 * k, B, E):
+                        valid[i] = 0.0
                     f[m * k + i] = valid[i] != 0.0
                     c[m * k + i] = <cnp.int64_t> status[i]
         return solutions, flags, codes
