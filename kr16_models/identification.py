@@ -13,7 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .model import PARAMETER_NAMES
+from . import validation
+from .model import PARAMETER_NAMES, PARAMETERS_PER_LINK
 
 
 #: Regrouping coefficients at most this large are rounding left-overs of a zero.
@@ -45,12 +46,18 @@ class BaseParameters:
 
     def project(self, parameters) -> np.ndarray:
         """Base parameters beta (r,) of a standard parameter set ((n, 13) or (13n,))."""
-        pi = np.asarray(parameters, dtype=float).ravel()
+        pi = np.asarray(validation.array(parameters, "parameters")).ravel()
+        if pi.size != len(self.names):
+            raise ValueError(f"parameters: expected {len(self.names)} numbers, got shape "
+                             f"{np.shape(parameters)}")
         return pi[self.independent] + self.K @ pi[self.dependent]
 
     def reduce(self, Y) -> np.ndarray:
         """The base regressor: the independent columns of Y, (..., n, r)."""
-        return np.asarray(Y)[..., self.independent]
+        Y = validation.array(Y, "Y")
+        if Y.ndim < 1 or Y.shape[-1] != len(self.names):
+            raise ValueError(f"Y: expected shape (..., {len(self.names)}), got {Y.shape}")
+        return Y[..., self.independent]
 
     def regrouped(self, row: int, threshold: float = REGROUPING_THRESHOLD) -> list:
         """``[(coefficient, name), ...]``: the standard parameters regrouped into base
@@ -86,9 +93,11 @@ def regroup(W, names, tolerance: float = 1e-8) -> BaseParameters:
     decisions, which are far from the tolerance, so the generator (from the symbolic regressor)
     and the runtime (from the compiled one) find the same regrouping.
     """
-    W = np.asarray(W, dtype=float)
-    if W.ndim != 2 or W.shape[1] != len(names):
-        raise ValueError(f"W: expected shape (rows, {len(names)}), got {W.shape}")
+    W = np.asarray(validation.array(W, "W", [(None, len(names))]))
+    tolerance = validation.real(tolerance, "tolerance", positive=True, maximum=0.5)
+    if W.shape[0] < W.shape[1]:
+        raise ValueError(f"W: expected at least as many rows as the {W.shape[1]} parameters "
+                         f"(else the rank is bounded by the rows), got {W.shape[0]}")
     norms = np.linalg.norm(W, axis=0)
     basis = np.zeros((W.shape[0], 0))
     independent = []
@@ -112,6 +121,13 @@ def regroup(W, names, tolerance: float = 1e-8) -> BaseParameters:
 def observation_states(q_min, q_max, qd_max, qdd_max, samples: int = 400, rng=0):
     """Random (q, qd, qdd), (samples, n) each, within the limits (endless joints in
     [-pi, pi]): the states on which the regrouping is found."""
+    samples = validation.integer(samples, "samples", minimum=1)
+    n = np.size(q_min)
+    validation.result_size(samples, 3 * 8 * n, "samples", "the observation states")
+    q_min, q_max = (np.asarray(validation.array(v, name, [(n,)], finite=False))
+                    for v, name in ((q_min, "q_min"), (q_max, "q_max")))
+    qd_max, qdd_max = (np.asarray(validation.vector(v, n, name))
+                       for v, name in ((qd_max, "qd_max"), (qdd_max, "qdd_max")))
     rng = np.random.default_rng(rng)
     low, high = (np.nan_to_num(np.asarray(bound, dtype=float), nan=value, posinf=np.pi,
                                neginf=-np.pi) for bound, value in ((q_min, -np.pi), (q_max, np.pi)))
@@ -123,7 +139,21 @@ def observation_states(q_min, q_max, qd_max, qdd_max, samples: int = 400, rng=0)
 
 
 def base_parameters(robot, samples: int = 400, rng=0, tolerance: float = 1e-8) -> BaseParameters:
-    """Find the base parameters of ``robot`` from its regressor on random states."""
+    """Find the base parameters of ``robot`` from its regressor on random states.
+
+    Parameters
+    ----------
+    robot : Robot
+    samples : int
+        Random states; their n torques each must at least match the 13 n standard parameters
+        (``samples >= 13``), so that the rank found is the model's and not the number of rows.
+    rng : seed or numpy Generator
+    tolerance : float
+        Relative residual below which a column counts as dependent, in (0, 0.5].
+    """
+    samples = validation.integer(samples, "samples", minimum=PARAMETERS_PER_LINK)
+    validation.result_size(samples, 8 * robot.n * PARAMETERS_PER_LINK * robot.n, "samples",
+                           "the stacked regressor")
     q, qd, qdd = observation_states(robot.q_min, robot.q_max, robot.qd_max, robot.qdd_max,
                                     samples, rng)
     W = robot.regressor(q, qd, qdd).reshape(-1, 13 * robot.n)
@@ -159,15 +189,32 @@ def identify(robot, q, qd, qdd, tau, base: BaseParameters | None = None) -> Fit:
         Joint positions, velocities, accelerations and torques (SI).
     base : BaseParameters, optional
         The regrouping; computed from ``robot`` if not given.
+
+    The four arrays must have the same shape (N, n), one row per sample (a transposed tau,
+    (n, N), is a ValueError), finite values, and N n > r (the number of base parameters) so
+    that the residual variance is defined. A motion that leaves a base parameter unexcited
+    (the base regressor loses rank) is a ValueError too.
     """
-    base = base or base_parameters(robot)
-    tau = np.asarray(tau, dtype=float)
+    n = robot.n
+    q = np.asarray(validation.batch(q, n, "q"))
+    count = q.shape[0]
+    qd, qdd, tau = (np.asarray(validation.batch(value, n, name, count, "q"))
+                    for value, name in ((qd, "qd"), (qdd, "qdd"), (tau, "tau")))
+    if base is None:
+        base = base_parameters(robot)
+    elif not isinstance(base, BaseParameters) or len(base.names) != PARAMETERS_PER_LINK * n:
+        raise TypeError(f"base: expected the BaseParameters of a {n}-joint robot, got "
+                        f"{type(base).__name__}")
+    if count * n <= base.rank:
+        raise ValueError(f"tau: need more than {base.rank // n} samples (N n > {base.rank}) to "
+                         f"identify {base.rank} base parameters, got {count}")
+    validation.result_size(count, 8 * n * len(base.names), "tau", "the stacked regressor")
     W = base.reduce(robot.regressor(q, qd, qdd)).reshape(-1, base.rank)
     y = tau.reshape(-1)
-    if W.shape[0] <= base.rank:
-        raise ValueError(f"tau: need more than {base.rank // robot.n + 1} samples to identify "
-                         f"{base.rank} base parameters, got {tau.shape[0]}")
     scale = np.linalg.norm(W, axis=0)
+    if not np.all(scale > 0):
+        raise ValueError(f"q, qd, qdd: the motion does not excite base parameter "
+                         f"{base.names[base.independent[int(np.argmin(scale))]]}")
     beta_scaled, *_ = np.linalg.lstsq(W / scale, y, rcond=None)
     beta = beta_scaled / scale
     residual = y - W @ beta
@@ -175,6 +222,10 @@ def identify(robot, q, qd, qdd, tau, base: BaseParameters | None = None) -> Fit:
     variance = residual @ residual / dof
     covariance = variance * np.linalg.inv(W.T @ W)
     singular = np.linalg.svd(W / scale, compute_uv=False)
+    if not singular[-1] > singular[0] * W.shape[0] * np.finfo(float).eps:
+        raise ValueError("q, qd, qdd: the motion does not excite every base parameter (the "
+                         f"base regressor is rank deficient, condition number "
+                         f"{singular[0] / singular[-1]:.3g})")
     return Fit(base, beta, np.sqrt(np.diag(covariance)),
                float(np.sqrt(np.mean(residual ** 2))),
                float(np.linalg.norm(residual) / np.linalg.norm(y)),

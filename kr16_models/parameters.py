@@ -6,21 +6,18 @@ A parameter set is an array of shape (n, 13), one row per link, columns
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 
+from . import validation
 from .model import PARAMETER_NAMES, PARAMETERS_PER_LINK
 
 
 def real_array(value, name) -> np.ndarray:
-    """A float64 copy of ``value``; TypeError/ValueError naming ``name`` if it is not real."""
-    try:
-        array = np.asarray(value)
-    except ValueError as error:
-        raise ValueError(f"{name}: cannot be read as an array of numbers ({error})") from None
-    if array.dtype.kind not in "iuf":
-        raise TypeError(f"{name}: expected real numbers, got {type(value).__name__} "
-                        f"of dtype {array.dtype}")
-    return np.array(array, dtype=float)
+    """A float64 copy of ``value``; TypeError/ValueError naming ``name`` if it is not real
+    (see :func:`kr16_models.validation.array`; NaN and inf are left to the caller)."""
+    return np.array(validation.array(value, name, finite=False), dtype=float)
 
 
 def inertia_about_com(row) -> np.ndarray:
@@ -109,16 +106,14 @@ def add_payload(parameters, tool, mass, com, inertia=None) -> np.ndarray:
     With c the centre of mass and I_G the inertia in the last frame:
     M += m, MS += m c, I_O += I_G + m (|c|^2 E - c c^T) (parallel-axis theorem).
     """
-    p = np.array(parameters, dtype=float).reshape(-1, PARAMETERS_PER_LINK)
-    if not (np.isfinite(mass) and mass >= 0):
-        raise ValueError(f"mass: expected a finite number >= 0, got {mass!r}")
-    com = np.asarray(com, dtype=float)
-    if com.shape != (3,) or not np.all(np.isfinite(com)):
-        raise ValueError(f"com: expected 3 finite numbers, got {com!r}")
-    I_G = np.zeros((3, 3)) if inertia is None else np.asarray(inertia, dtype=float)
-    if I_G.shape != (3, 3) or not np.all(np.isfinite(I_G)) or not np.allclose(I_G, I_G.T):
-        raise ValueError(f"inertia: expected a symmetric 3x3 matrix, got {inertia!r}")
-    T = np.asarray(tool, dtype=float)
+    p = real_array(parameters, "parameters").reshape(-1, PARAMETERS_PER_LINK)
+    mass = validation.real(mass, "mass", minimum=0.0)
+    com = np.asarray(validation.vector(com, 3, "com"))
+    I_G = np.zeros((3, 3)) if inertia is None else np.asarray(
+        validation.array(inertia, "inertia", [(3, 3)]))
+    if not np.allclose(I_G, I_G.T):
+        raise ValueError(f"inertia: expected a symmetric 3x3 matrix, got {I_G.tolist()}")
+    T = np.asarray(validation.transforms(tool, "tool", batch=False))
     R = T[:3, :3]
     c = R @ com + T[:3, 3]
     I_O = R @ I_G @ R.T + mass * (c @ c * np.eye(3) - np.outer(c, c))
@@ -134,24 +129,43 @@ def load(path, n: int) -> np.ndarray:
     ``XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc Fv`` (the format of the robot descriptions)."""
     import tomllib
 
-    with open(path, "rb") as stream:
-        data = tomllib.load(stream)
+    if not isinstance(path, (str, os.PathLike)):
+        raise TypeError(f"path: expected a file name (str or os.PathLike), got "
+                        f"{type(path).__name__}")
+    try:
+        with open(path, "rb") as stream:
+            data = tomllib.load(stream)
+    except tomllib.TOMLDecodeError as error:
+        raise ValueError(f"{path}: not a valid TOML file ({error})") from None
+    except UnicodeDecodeError as error:
+        raise ValueError(f"{path}: not a UTF-8 text file ({error})") from None
     links = data.get("links")
     if not isinstance(links, list) or len(links) != n:
         raise ValueError(f"{path}: links: expected {n} [[links]] tables, got "
                          f"{len(links) if isinstance(links, list) else links!r}")
     rows = []
     for j, link in enumerate(links):
+        if not isinstance(link, dict):
+            raise ValueError(f"{path}: links[{j}]: expected a table, got {link!r}")
         missing = [key for key in PARAMETER_NAMES if key not in link]
         if missing:
             raise ValueError(f"{path}: links[{j}]: missing {', '.join(missing)}")
+        for key in PARAMETER_NAMES:
+            value = link[key]
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ValueError(f"{path}: links[{j}].{key}: expected a number, got {value!r}")
         rows.append([link[key] for key in PARAMETER_NAMES])
     return check(rows, n, str(path))
 
 
 def save(path, parameters) -> None:
     """Write a parameter file that :func:`load` reads back exactly (repr of each float)."""
-    p = np.asarray(parameters, dtype=float).reshape(-1, PARAMETERS_PER_LINK)
+    p = real_array(parameters, "parameters")
+    validation.check_finite(p, "parameters")
+    if p.size == 0 or p.size % PARAMETERS_PER_LINK:
+        raise ValueError(f"parameters: expected n x {PARAMETERS_PER_LINK} numbers, got shape "
+                         f"{p.shape}")
+    p = p.reshape(-1, PARAMETERS_PER_LINK)
     with open(path, "w", encoding="utf-8") as stream:
         for row in p:
             stream.write("[[links]]\n")

@@ -17,6 +17,7 @@ import numpy as np
 
 from . import ikine as _inverse_kinematics
 from . import ikine_numeric as _numeric_inverse_kinematics
+from . import validation
 from .model import PARAMETERS_PER_LINK, RobotModel
 from .naming import runtime_modules
 from .parameters import add_payload, real_array
@@ -37,17 +38,9 @@ def available() -> list:
 
 
 def _transform(value, name) -> np.ndarray:
-    T = real_array(value, name)
-    if T.shape != (4, 4):
-        raise ValueError(f"{name}: expected a 4x4 homogeneous transform, got shape {T.shape}")
-    if not np.all(np.isfinite(T)):
-        raise ValueError(f"{name}: expected finite numbers, got {T.tolist()}")
-    R = T[:3, :3]
-    orthonormal = np.allclose(R @ R.T, np.eye(3), rtol=0, atol=1e-9)
-    if not np.array_equal(T[3], [0, 0, 0, 1]) or not orthonormal or np.linalg.det(R) < 0:
-        raise ValueError(f"{name}: expected a rigid transform (orthonormal rotation, "
-                         f"last row 0 0 0 1), got {T.tolist()}")
-    return np.ascontiguousarray(T)
+    """A rigid transform (4, 4), checked by :func:`kr16_models.validation.transforms` (the
+    check every pose given to the inverse kinematics goes through too)."""
+    return np.array(validation.transforms(value, name, batch=False), dtype=float, order="C")
 
 
 class Robot:
@@ -94,7 +87,7 @@ class Robot:
 
     #: The methods that are a call of one kernel with the robot's constants.
     _KERNEL_METHODS = ("fkine", "link_frames", "pose_rpy", "jacob0", "jacobe", "jacob_analytic",
-                       "jdot_qd", "inertia", "coriolis", "gravload", "friction", "rne", "accel",
+                       "jdot_qd", "inertia", "coriolis", "gravload", "friction", "rne",
                        "regressor", "energy")
 
     def _select_kernels(self):
@@ -158,12 +151,17 @@ class Robot:
                 "type": m.joint_types}
 
     def within_limits(self, q) -> np.ndarray:
-        """Whether each state lies within the joint limits: bool, shape () or (N,)."""
-        q = np.asarray(q, dtype=float)
+        """Whether each state lies within the joint limits: bool, shape () or (N,); q is (n,)
+        or (N, n) finite joint values."""
+        q = np.asarray(validation.states(q, self.n, "q"))
         return np.all((q >= self.model.q_min) & (q <= self.model.q_max), axis=-1)
 
     def random_q(self, count=None, rng=None) -> np.ndarray:
-        """Uniform random states within the limits (endless joints in [-pi, pi])."""
+        """Uniform random states within the limits (endless joints in [-pi, pi]): (n,) if
+        ``count`` is None, else (count, n), count a non-negative integer."""
+        if count is not None:
+            count = validation.integer(count, "count", minimum=0)
+            validation.result_size(count, 8 * self.n, "count", "the states")
         rng = np.random.default_rng(rng)
         low = np.where(np.isfinite(self.model.q_min), self.model.q_min, -np.pi)
         high = np.where(np.isfinite(self.model.q_max), self.model.q_max, np.pi)
@@ -293,11 +291,36 @@ class Robot:
     def accel(self, q, qd, tau, f_ext=None) -> np.ndarray:
         """Forward dynamics qdd = M^-1 (tau - C qd - Q - friction + J0^T f_ext): (n,) or (N, n).
 
-        For a batch, a state whose M(q) is not positive definite (non-physical parameters)
-        gets NaN accelerations; for one state it raises ValueError.
+        For a batch, a state whose accelerations are not finite (M(q) not positive definite,
+        from non-physical parameters, or an intermediate that overflowed, from velocities or
+        torques too large for double precision) gets NaN accelerations; for one state it
+        raises ValueError saying which of the two it is.
         """
-        return self._kernels.accel(q, qd, tau, f_ext, self._parameters, self._gravity0,
-                                   self._base, self._tool)
+        try:
+            if "accel" in self._specialised:
+                return self._kernels.accel_nominal(q, qd, tau, f_ext)
+            return self._kernels.accel(q, qd, tau, f_ext, self._parameters, self._gravity0,
+                                       self._base, self._tool)
+        except ValueError as error:
+            if not str(error).startswith("accel: M(q)"):
+                raise
+            self._diagnose_accel(q, qd, tau, f_ext)
+            raise
+
+    def _diagnose_accel(self, q, qd, tau, f_ext):
+        """The kernel found no finite qdd for one state: if M(q) is positive definite, say
+        that an intermediate overflowed instead of blaming M."""
+        M = self.inertia(q)
+        try:
+            np.linalg.cholesky(M)
+        except np.linalg.LinAlgError:
+            return
+        largest = {name: float(np.max(np.abs(value))) for name, value in
+                   (("qd", qd), ("tau", tau), ("f_ext", np.zeros(6) if f_ext is None else f_ext))}
+        raise ValueError("accel: the accelerations overflow to a non-finite value at this state "
+                         "(M(q) is positive definite; largest |qd| "
+                         f"{largest['qd']:.3g}, |tau| {largest['tau']:.3g}, |f_ext| "
+                         f"{largest['f_ext']:.3g}: too large for double precision)") from None
 
     def regressor(self, q, qd, qdd) -> np.ndarray:
         """Regressor Y(q, qd, qdd), tau = Y @ parameters.ravel(): (n, 13n) or (N, n, 13n)."""
