@@ -13,13 +13,21 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import validation
+
 _AXES = {"all": slice(0, 6), "trans": slice(0, 3), "rot": slice(3, 6)}
+_METHODS = ("yoshikawa", "asada", "dynamic", "invcondition")
+
+
+def _states(robot, q, name="q"):
+    """q checked: (n,) or (N, n) finite real joint values (the kernels' rule; masked arrays
+    refused); a lazy array is passed on uncomputed."""
+    return validation.states(q, robot.n, name)
 
 
 def _jacobian(robot, q, axes):
-    if axes not in _AXES:
-        raise ValueError(f"axes: expected one of {sorted(_AXES)}, got {axes!r}")
-    return robot.jacob0(q)[..., _AXES[axes], :]
+    validation.choice(axes, "axes", sorted(_AXES))
+    return robot.jacob0(_states(robot, q))[..., _AXES[axes], :]
 
 
 def manipulability(robot, q, method="yoshikawa", axes="all") -> np.ndarray:
@@ -68,6 +76,7 @@ def manipulability(robot, q, method="yoshikawa", axes="all") -> np.ndarray:
     representation of manipulator dynamics and its application to arm design", ASME J. Dyn. Sys.
     Meas. Control 105(3), 1983. P. Corke, Robotics, Vision and Control, section 8.2.2.
     """
+    validation.choice(method, "method", _METHODS)
     J = _jacobian(robot, q, axes)
     if method == "yoshikawa":
         return np.sqrt(np.maximum(np.linalg.det(J @ np.swapaxes(J, -1, -2)), 0.0))
@@ -119,7 +128,7 @@ def joint_axes(robot, q):
     Standard DH: axis i is z_(i-1) through the origin of frame i-1 (frame 0 is the base);
     modified DH: axis i is z_i through the origin of frame i.
     """
-    frames = robot.link_frames(q)
+    frames = robot.link_frames(_states(robot, q))
     if robot.model.convention == "modified":
         axes_frames = frames
     else:
@@ -230,6 +239,9 @@ def singularities(robot, q, wrist_tol=np.radians(2.0), elbow_tol=np.radians(2.0)
     >>> singularities(KR16(), np.radians([0, -90, 90, 0, 0, 0]))  # home: A5 = 0
     ('wrist',)
     """
+    wrist_tol = validation.real(wrist_tol, "wrist_tol", minimum=0.0, maximum=np.pi / 2)
+    elbow_tol = validation.real(elbow_tol, "elbow_tol", minimum=0.0, maximum=np.pi / 2)
+    shoulder_tol = validation.real(shoulder_tol, "shoulder_tol", minimum=0.0)
     m = singularity_measures(robot, q)
     flags = np.stack([np.abs(m.wrist) < np.sin(wrist_tol), np.abs(m.elbow) < np.sin(elbow_tol),
                       m.shoulder < shoulder_tol], axis=-1)
@@ -255,8 +267,11 @@ def static_torques(robot, q, wrench) -> np.ndarray:
     Virtual work: tau = J0(q)^T F. Gravity is not included (add ``robot.gravload(q)``); this is
     the same as ``rne(q, 0, 0, f_ext=-F) - gravload(q)``.
     """
+    q = np.asarray(_states(robot, q))
+    wrench = np.asarray(validation.array(wrench, "wrench", [(6,)] if q.ndim == 1 else
+                                         [(6,), (q.shape[0], 6)]))
     J = robot.jacob0(q)
-    return np.einsum("...ij,...i->...j", J, np.asarray(wrench, dtype=float))
+    return np.einsum("...ij,...i->...j", J, wrench)
 
 
 @dataclass(frozen=True)
@@ -293,6 +308,9 @@ def gravity_share(robot, q, qd, qdd) -> GravityShare:
     -----
     tau = M(q) qdd + C(q, qd) qd + Q(q) + friction(qd): Q is ``gravload``, tau is ``rne``.
     """
+    q = validation.batch(q, robot.n, "q")
+    qd, qdd = (validation.batch(value, robot.n, name, q.shape[0], "q")
+               for value, name in ((qd, "qd"), (qdd, "qdd")))
     tau = robot.rne(q, qd, qdd)
     gravity = robot.gravload(q)
     floor = 0.01 * np.max(np.abs(tau), axis=0)
@@ -311,4 +329,5 @@ def joint_inertia(robot, q, joint=0) -> np.ndarray:
     (the study's M_11, axis A1) it changes with the reach of the arm, by a factor of several over
     the workspace, which is what makes a fixed-gain joint controller hard to tune.
     """
-    return robot.inertia(q)[..., joint, joint]
+    joint = validation.integer(joint, "joint", minimum=0, maximum=robot.n - 1)
+    return robot.inertia(_states(robot, q))[..., joint, joint]

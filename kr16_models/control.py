@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import validation
 from .ikine_numeric import pose_error
 from .simulation import simulate
 from .trajectory import quaternion_to_rotation, quintic
@@ -33,6 +34,7 @@ from .trajectory import quaternion_to_rotation, quintic
 # Orientation coordinates ---------------------------------------------------------------------
 def rpy_from_rotation(R) -> np.ndarray:
     """(roll, pitch, yaw) of R = Rz(yaw) Ry(pitch) Rx(roll), the convention of ``pose_rpy``: (3,)."""
+    R = np.asarray(validation.rotations(R, "R", batch=False))
     return np.array([np.arctan2(R[2, 1], R[2, 2]), np.arctan2(-R[2, 0], np.hypot(R[0, 0], R[1, 0])),
                      np.arctan2(R[1, 0], R[0, 0])])
 
@@ -92,6 +94,7 @@ def jdot_qd_analytic(robot, q, qd, rpy=None) -> np.ndarray:
 
 def wrap_angle(angle):
     """Angles wrapped to (-pi, pi]."""
+    angle = np.asarray(validation.array(angle, "angle"))
     return np.pi - np.mod(np.pi - angle, 2 * np.pi)
 
 
@@ -113,6 +116,9 @@ def damped_pinv(J, epsilon=0.04, damping_max=0.04) -> np.ndarray:
     bounded joint rates |qd| <= |x_dot| / (2 lambda) at them, at the price of a tracking error
     along the lost direction.
     """
+    J = np.asarray(validation.array(J, "J", [(None, None)]))
+    epsilon = validation.positive(epsilon, "epsilon")
+    damping_max = validation.real(damping_max, "damping_max", minimum=0.0)
     U, sigma, Vt = np.linalg.svd(J, full_matrices=False)
     smallest = sigma[-1]
     lam2 = (1 - (smallest / epsilon) ** 2) * damping_max**2 if smallest < epsilon else 0.0
@@ -144,9 +150,9 @@ class JointReference:
 
     def __init__(self, robot, q0, qf, duration):
         self.robot = robot
-        self.q0 = np.asarray(q0, dtype=float)
-        self.qf = np.asarray(qf, dtype=float)
-        self.duration = float(duration)
+        self.q0 = np.asarray(validation.vector(q0, robot.n, "q0"))
+        self.qf = np.asarray(validation.vector(qf, robot.n, "qf"))
+        self.duration = validation.positive(duration, "duration")
 
     def __call__(self, t) -> Desired:
         q, qd, qdd = quintic(self.q0, self.qf, self.duration, t)
@@ -165,9 +171,9 @@ class LineReference:
     """
 
     def __init__(self, T0, T1, duration):
-        self.T0 = np.asarray(T0, dtype=float)
-        self.T1 = np.asarray(T1, dtype=float)
-        self.duration = float(duration)
+        self.T0 = np.asarray(validation.transforms(T0, "T0", batch=False))
+        self.T1 = np.asarray(validation.transforms(T1, "T1", batch=False))
+        self.duration = validation.positive(duration, "duration")
         self.rotation = pose_error(self.T1, self.T0)[3:]  # theta u, world frame
 
     def __call__(self, t) -> Desired:
@@ -184,9 +190,21 @@ class LineReference:
 
 
 # Control laws --------------------------------------------------------------------------------
+def _gains(**gains) -> list:
+    """Each gain a finite positive number (a zero or negative gain is no feedback)."""
+    return [validation.positive(value, name) for name, value in gains.items()]
+
+
+def _reference(reference):
+    if not callable(reference):
+        raise TypeError(f"reference: expected a callable reference(t) -> Desired, got "
+                        f"{type(reference).__name__}")
+    return reference
+
+
 def _joint_reference(reference, law):
     """The reference, checked to give joint values (a Cartesian line does not)."""
-    if reference(0.0).q is None:
+    if _reference(reference)(0.0).q is None:
         raise ValueError(f"reference: {law} needs a reference with joint values (JointReference)")
     return reference
 
@@ -218,6 +236,7 @@ class ComputedTorque:
 
     def __init__(self, model, reference, omega=20.0, zeta=1.0):
         self.model, self.reference = model, _joint_reference(reference, "ComputedTorque")
+        omega, zeta = _gains(omega=omega, zeta=zeta)
         self.kp, self.kd = omega**2, 2 * zeta * omega
 
     def command(self, t, q, qd) -> np.ndarray:
@@ -253,6 +272,7 @@ class PDGravity:
 
     def __init__(self, model, reference, omega=20.0, zeta=1.0):
         self.model, self.reference = model, _joint_reference(reference, "PDGravity")
+        omega, zeta = _gains(omega=omega, zeta=zeta)
         scale = np.diag(model.inertia(reference(0.0).q))
         self.kp, self.kd = omega**2 * scale, 2 * zeta * omega * scale
 
@@ -288,7 +308,9 @@ class OperationalSpace:
     """
 
     def __init__(self, model, reference, omega=20.0, zeta=1.0, epsilon=0.04, damping_max=0.04):
-        self.model, self.reference = model, reference
+        self.model, self.reference = model, _reference(reference)
+        omega, zeta, epsilon, damping_max = _gains(omega=omega, zeta=zeta, epsilon=epsilon,
+                                                   damping_max=damping_max)
         self.kp, self.kd = omega**2, 2 * zeta * omega
         self.epsilon, self.damping_max = epsilon, damping_max
 
@@ -335,7 +357,9 @@ class ResolvedRate:
     """
 
     def __init__(self, model, reference, gain=10.0, velocity_gain=40.0, epsilon=0.04, damping_max=0.04):
-        self.model, self.reference = model, reference
+        self.model, self.reference = model, _reference(reference)
+        gain, velocity_gain, epsilon, damping_max = _gains(
+            gain=gain, velocity_gain=velocity_gain, epsilon=epsilon, damping_max=damping_max)
         self.gain, self.velocity_gain = gain, velocity_gain
         self.epsilon, self.damping_max = epsilon, damping_max
 
@@ -403,7 +427,11 @@ def track(plant, law, reference, t, q0, qd0=None, name=None) -> Tracking:
     q0, qd0 : array_like, shape (n,)
         Initial state (qd0 zero by default).
     """
-    t = np.asarray(t, dtype=float)
+    if not callable(law):
+        raise TypeError(f"law: expected a callable law(t, q, qd) -> tau, got "
+                        f"{type(law).__name__}")
+    _reference(reference)
+    t = np.asarray(validation.array(t, "t", [(None,)]))
     motion = simulate(plant, q0, np.zeros(plant.n) if qd0 is None else qd0, t, torque=law)
     T = plant.fkine(motion.q)
     desired = [reference(time) for time in t]

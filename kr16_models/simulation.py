@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import _compiled
+from . import _compiled, validation
 
 _integrate = _compiled("_integrate")
 
@@ -48,22 +48,23 @@ def simulate(robot, q0, qd0, t, torque=None, f_ext=None) -> Trajectory:
     -------
     Trajectory
     """
-    t = np.asarray(t, dtype=float)
-    if t.ndim != 1 or t.size < 2 or np.any(np.diff(t) <= 0):
-        raise ValueError(f"t: expected an increasing 1-D array of at least 2 times, got shape {t.shape}")
     n = robot.n
-    q = np.array(q0, dtype=float)
-    qd = np.array(qd0, dtype=float)
-    if q.shape != (n,) or qd.shape != (n,):
-        raise ValueError(f"q0, qd0: expected shape ({n},), got {q.shape} and {qd.shape}")
-    wrench = np.zeros(6) if f_ext is None else np.asarray(f_ext, dtype=float)
-    if wrench.shape != (6,) or not np.all(np.isfinite(wrench)):
-        raise ValueError(f"f_ext: expected 6 finite numbers, got {f_ext!r}")
+    t = np.asarray(validation.array(t, "t", [(None,)]))
+    if t.size < 2 or np.any(np.diff(t) <= 0):
+        raise ValueError(f"t: expected an increasing 1-D array of at least 2 times, got shape {t.shape}")
+    validation.result_size(t.size, 8 * (4 * n + 1), "t", "the simulation")
+    q = np.array(validation.vector(q0, n, "q0"), dtype=float)
+    qd = np.array(validation.vector(qd0, n, "qd0"), dtype=float)
+    wrench = np.zeros(6) if f_ext is None else np.asarray(validation.vector(f_ext, 6, "f_ext"))
     if not callable(torque):
         return _simulate_in_c(robot, q, qd, t, torque, wrench)
 
     def derivative(time, q, qd):
-        tau = np.asarray(torque(time, q, qd), dtype=float)
+        try:
+            tau = np.asarray(validation.vector(torque(time, q, qd), n, "torque"))
+        except (TypeError, ValueError) as error:
+            raise type(error)(f"{error} (returned by the torque function at t = {time:g} s)") \
+                from None
         return qd, robot.accel(q, qd, tau, wrench), tau
 
     Q, QD, QDD, TAU = (np.empty((t.size, n)) for _ in range(4))
@@ -85,13 +86,14 @@ def simulate(robot, q0, qd0, t, torque=None, f_ext=None) -> Trajectory:
 def _simulate_in_c(robot, q, qd, t, torque, wrench) -> Trajectory:
     """RK4 in C over the kernel that takes the parameters at run time."""
     n = robot.n
-    tau = np.zeros((t.size, n)) if torque is None else np.array(torque, dtype=float)
-    if tau.shape != (t.size, n) or not np.all(np.isfinite(tau)):
-        raise ValueError(f"torque: expected a function or {t.size} x {n} finite samples "
-                         f"(one row per time), got shape {tau.shape}")
-    for name, value in (("q0", q), ("qd0", qd)):
-        if not np.all(np.isfinite(value)):
-            raise ValueError(f"{name}: expected finite numbers, got {value.tolist()}")
+    if torque is None:
+        tau = np.zeros((t.size, n))
+    else:
+        try:
+            tau = np.array(validation.array(torque, "torque", [(t.size, n)]), dtype=float)
+        except ValueError as error:
+            raise ValueError(f"{error} (a function or {t.size} x {n} samples, one row per "
+                             "time)") from None
     Q, QD, QDD, failed = _integrate.rk4(robot._kernels.CAPSULES["accel"], q, qd, t, tau, wrench,
                                         robot._parameters, robot._gravity0, robot._base,
                                         robot._tool)

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import validation
 from .analysis import singularities
 from .ikine import ikine_path
 
@@ -48,25 +49,38 @@ class JointTrajectory:
 
 
 def _times(t, name="t") -> np.ndarray:
-    t = np.asarray(t, dtype=float)
-    if t.ndim != 1 or t.size < 2 or not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
+    t = np.asarray(validation.array(t, name, [(None,)]))
+    if t.size < 2 or np.any(np.diff(t) <= 0):
         raise ValueError(f"{name}: expected an increasing 1-D array of at least 2 finite times, "
                          f"got shape {t.shape}")
     return t
 
 
 def _vector(value, n, name) -> np.ndarray:
-    v = np.asarray(value, dtype=float)
-    if v.shape != (n,) or not np.all(np.isfinite(v)):
-        raise ValueError(f"{name}: expected {n} finite numbers, got shape {v.shape}")
+    return np.asarray(validation.vector(value, n, name))
+
+
+def _positions(value, name) -> np.ndarray:
+    """A start position: a non-empty 1-D array of finite numbers (it sets n)."""
+    v = np.asarray(validation.array(value, name, [(None,)]))
+    if v.size == 0:
+        raise ValueError(f"{name}: expected at least one joint value, got shape {v.shape}")
     return v
 
 
-def _uniform_times(duration, dt) -> np.ndarray:
+def _sample_count(duration, dt, n, arrays=3) -> int:
+    """Samples of a uniform grid of spacing at most ``dt`` over ``duration``, checked against
+    :data:`kr16_models.validation.MAX_RESULT_BYTES` (``arrays`` (T, n) results and t)."""
+    count = max(2.0, np.ceil(duration / dt - 1e-9) + 1)
+    return validation.result_size(count, 8 * (arrays * n + 1), "dt",
+                                  f"a {duration:.6g} s motion sampled every {dt:.3g} s")
+
+
+def _uniform_times(duration, dt, n=1) -> np.ndarray:
     """At least two samples from 0 to ``duration`` inclusive, spacing at most ``dt``."""
-    if not dt > 0:
-        raise ValueError(f"dt: expected a positive time step, got {dt!r}")
-    return np.linspace(0.0, duration, max(2, int(np.ceil(duration / dt - 1e-9)) + 1))
+    dt = validation.positive(dt, "dt")
+    duration = validation.real(duration, "duration", minimum=0.0)
+    return np.linspace(0.0, duration, _sample_count(duration, dt, n))
 
 
 # Quintic polynomials (jtraj) -----------------------------------------------------------------
@@ -101,15 +115,16 @@ def quintic(q0, qf, duration, tau, qd0=None, qd1=None):
 
     which meets q, q' and q'' = 0 at both ends.
     """
-    q0 = np.asarray(q0, dtype=float)
+    q0 = _positions(q0, "q0")
     n = q0.size
     qf = _vector(qf, n, "qf")
     qd0 = np.zeros(n) if qd0 is None else _vector(qd0, n, "qd0")
     qd1 = np.zeros(n) if qd1 is None else _vector(qd1, n, "qd1")
-    if not duration > 0:
-        raise ValueError(f"duration: expected a positive time, got {duration!r}")
-    scalar = np.ndim(tau) == 0
-    s = np.clip(np.atleast_1d(np.asarray(tau, dtype=float)) / duration, 0.0, 1.0)[:, None]
+    duration = validation.positive(duration, "duration")
+    tau = np.asarray(validation.array(tau, "tau", [(), (None,)]))
+    validation.result_size(tau.size, 8 * 3 * n, "tau", "the evaluation")
+    scalar = tau.ndim == 0
+    s = np.clip(np.atleast_1d(tau) / duration, 0.0, 1.0)[:, None]
     D = qf - q0
     A = 6 * D - 3 * (qd0 + qd1) * duration
     B = -15 * D + (8 * qd0 + 7 * qd1) * duration
@@ -150,9 +165,7 @@ def jtraj(q0, qf, t, qd0=None, qd1=None) -> JointTrajectory:
     ([[0.0, 0.0], [1.0, -1.0]], [[0.0, 0.0], [0.0, 0.0]])
     """
     t = _times(t)
-    q0 = np.asarray(q0, dtype=float)
-    if q0.ndim != 1 or not np.all(np.isfinite(q0)):
-        raise ValueError(f"q0: expected a 1-D array of finite numbers, got shape {q0.shape}")
+    q0 = _positions(q0, "q0")
     q, qd, qdd = quintic(q0, qf, t[-1] - t[0], t - t[0], qd0, qd1)
     return JointTrajectory(t, q, qd, qdd)
 
@@ -187,13 +200,11 @@ def trapezoidal_timing(q0, qf, qd_max, qdd_max):
     (T = 2 sqrt(c_a)) when sqrt(c_a) >= c_v, else it cruises: u = c_v, t_b = c_a / c_v. The
     leading joint reaches its speed or acceleration limit, the others are slowed to arrive with it.
     """
-    q0 = np.asarray(q0, dtype=float)
+    q0 = _positions(q0, "q0")
     n = q0.size
     D = np.abs(_vector(qf, n, "qf") - q0)
-    v = _vector(qd_max, n, "qd_max")
-    a = _vector(qdd_max, n, "qdd_max")
-    if np.any(v <= 0) or np.any(a <= 0):
-        raise ValueError("qd_max, qdd_max: expected positive limits")
+    v = _limits(qd_max, n, "qd_max")
+    a = _limits(qdd_max, n, "qdd_max")
     c_v = float(np.max(D / v))
     c_a = float(np.max(D / a))
     if c_a == 0.0:
@@ -201,6 +212,15 @@ def trapezoidal_timing(q0, qf, qd_max, qdd_max):
     if np.sqrt(c_a) >= c_v:
         return 2 * np.sqrt(c_a), np.sqrt(c_a)
     return c_a / c_v + c_v, c_a / c_v
+
+
+def _limits(value, n, name) -> np.ndarray:
+    """n finite positive limits (speeds or accelerations)."""
+    limit = _vector(value, n, name)
+    if np.any(limit <= 0):
+        j = int(np.flatnonzero(limit <= 0)[0])
+        raise ValueError(f"{name}: expected positive limits, got {limit[j]} for joint {j + 1}")
+    return limit
 
 
 def _trapezoid_profile(tau, duration, ramp):
@@ -245,8 +265,11 @@ def trapezoidal(q0, qf, qd_max, qdd_max, dt=0.01, duration=None) -> JointTraject
     q(t) = q0 + (qf - q0) s(t), with the normalised trapezoid s of :func:`trapezoidal_timing`:
     s'' = +A on [0, t_b], 0 while cruising, -A on [T - t_b, T].
     """
-    q0 = np.asarray(q0, dtype=float)
+    q0 = _positions(q0, "q0")
     qf = _vector(qf, q0.size, "qf")
+    dt = validation.positive(dt, "dt")
+    if duration is not None:
+        duration = validation.positive(duration, "duration")
     minimum, ramp = trapezoidal_timing(q0, qf, qd_max, qdd_max)
     if minimum == 0.0:
         zeros = np.zeros((1, q0.size))
@@ -257,7 +280,7 @@ def trapezoidal(q0, qf, qd_max, qdd_max, dt=0.01, duration=None) -> JointTraject
         raise ValueError(f"duration: {duration:.6g} s is shorter than the minimum "
                          f"{minimum:.6g} s the joint limits allow")
     ramp *= duration / minimum
-    t = _uniform_times(duration, dt)
+    t = _uniform_times(duration, dt, q0.size)
     s, sd, sdd = _trapezoid_profile(t, duration, ramp)
     D = qf - q0
     return JointTrajectory(t, q0 + s[:, None] * D, sd[:, None] * D, sdd[:, None] * D)
@@ -281,11 +304,23 @@ def via_velocities(via, durations) -> np.ndarray:
         adjacent segments when they have the same sign, else zero (the joint reverses there,
         so it should stop rather than overshoot).
     """
+    via = np.asarray(validation.array(via, "via", [(None, None)]))
+    if via.shape[0] < 2:
+        raise ValueError(f"via: expected at least 2 points, got shape {via.shape}")
+    durations = _durations(durations, via.shape[0] - 1)
     slopes = np.diff(via, axis=0) / durations[:, None]
     velocity = np.zeros_like(via)
     before, after = slopes[:-1], slopes[1:]
     velocity[1:-1] = np.where(np.sign(before) == np.sign(after), (before + after) / 2, 0.0)
     return velocity
+
+
+def _durations(value, count) -> np.ndarray:
+    """``count`` finite positive segment times."""
+    durations = np.asarray(validation.vector(value, count, "durations"))
+    if np.any(durations <= 0):
+        raise ValueError(f"durations: expected {count} positive times, got {durations.tolist()}")
+    return durations
 
 
 def jtraj_via(via, qd_max, qdd_max, dt=0.01, durations=None) -> JointTrajectory:
@@ -316,17 +351,16 @@ def jtraj_via(via, qd_max, qdd_max, dt=0.01, durations=None) -> JointTrajectory:
     (peaks found on a fine grid): a uniform time scaling q(t / k) divides velocities by k and
     accelerations by k^2, keeps the shape and passes through the same points.
     """
-    via = np.asarray(via, dtype=float)
-    if via.ndim != 2 or via.shape[0] < 2 or not np.all(np.isfinite(via)):
+    via = np.asarray(validation.array(via, "via", [(None, None)]))
+    if via.shape[0] < 2 or via.shape[1] < 1:
         raise ValueError(f"via: expected a (K, n) array of K >= 2 finite points, got shape {via.shape}")
     K, n = via.shape
-    v = _vector(qd_max, n, "qd_max")
-    a = _vector(qdd_max, n, "qdd_max")
+    v = _limits(qd_max, n, "qd_max")
+    a = _limits(qdd_max, n, "qdd_max")
+    dt = validation.positive(dt, "dt")
     if durations is None:
         durations = [max(trapezoidal_timing(via[k], via[k + 1], v, a)[0], dt) for k in range(K - 1)]
-    durations = np.asarray(durations, dtype=float)
-    if durations.shape != (K - 1,) or np.any(~(durations > 0)):
-        raise ValueError(f"durations: expected {K - 1} positive times, got {durations!r}")
+    durations = _durations(durations, K - 1)
 
     def peaks(durations):
         velocity = via_velocities(via, durations)
@@ -338,6 +372,8 @@ def jtraj_via(via, qd_max, qdd_max, dt=0.01, durations=None) -> JointTrajectory:
         return ratio
 
     durations = durations * peaks(durations)
+    validation.result_size(float(np.sum(np.ceil(durations / dt - 1e-9) + 1)), 8 * (3 * n + 1),
+                           "dt", f"{K - 1} segments sampled every {dt:.3g} s")
     velocity = via_velocities(via, durations)
     starts = np.concatenate([[0.0], np.cumsum(durations)])
     # Each segment is sampled on its own uniform grid, so the via points are samples exactly.
@@ -361,7 +397,7 @@ def rotation_to_quaternion(R) -> np.ndarray:
     diagonal entry, q_j = P_kj / sqrt(4 P_kk), divides by at least 1/2 for every rotation
     (Shepperd's method), so no rotation is ill conditioned.
     """
-    R = np.asarray(R, dtype=float)
+    R = np.asarray(validation.rotations(R, "R"))
     single = R.ndim == 2
     R = R.reshape(-1, 3, 3)
     trace = np.trace(R, axis1=1, axis2=2)
@@ -385,7 +421,7 @@ def rotation_to_quaternion(R) -> np.ndarray:
 
 def quaternion_to_rotation(quat) -> np.ndarray:
     """Rotation matrices of quaternions (w, x, y, z) (normalised first): (3, 3) or (N, 3, 3)."""
-    quat = np.asarray(quat, dtype=float)
+    quat = _quaternions(quat, "quat", batch=True)
     single = quat.ndim == 1
     w, x, y, z = (quat.reshape(-1, 4) / np.linalg.norm(quat.reshape(-1, 4), axis=1, keepdims=True)).T
     R = np.stack([
@@ -393,6 +429,15 @@ def quaternion_to_rotation(quat) -> np.ndarray:
         2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
         2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=1).reshape(-1, 3, 3)
     return R[0] if single else R
+
+
+def _quaternions(value, name, batch=False) -> np.ndarray:
+    """A quaternion (4,) (or a batch (N, 4)) of finite numbers, none of them zero."""
+    quat = np.asarray(validation.array(value, name, [(4,), (None, 4)] if batch else [(4,)]))
+    norms = np.linalg.norm(quat.reshape(-1, 4), axis=1)
+    if not np.all(norms > 0):
+        raise ValueError(f"{name}: expected non-zero quaternions, got a zero one")
+    return quat
 
 
 def slerp(quat0, quat1, s) -> np.ndarray:
@@ -407,11 +452,11 @@ def slerp(quat0, quat1, s) -> np.ndarray:
     rotation). The rotation turns about a fixed axis at a constant rate in s. Near Omega = 0 the
     normalised linear interpolation is used (it agrees to O(Omega^2)).
     """
-    q0 = np.asarray(quat0, dtype=float)
-    q1 = np.asarray(quat1, dtype=float)
+    q0 = _quaternions(quat0, "quat0")
+    q1 = _quaternions(quat1, "quat1")
     q0 = q0 / np.linalg.norm(q0)
     q1 = q1 / np.linalg.norm(q1)
-    s = np.atleast_1d(np.asarray(s, dtype=float))[:, None]
+    s = np.atleast_1d(np.asarray(validation.array(s, "s", [(), (None,)])))[:, None]
     cos_omega = float(q0 @ q1)
     if cos_omega < 0:
         q1, cos_omega = -q1, -cos_omega
@@ -443,9 +488,10 @@ def ctraj(T0, T1, s) -> np.ndarray:
     p(s) = p0 + s (p1 - p0); R(s) from :func:`slerp` of the two orientations, so the tool
     point moves on the segment and the tool turns about one fixed axis.
     """
-    T0 = np.asarray(T0, dtype=float)
-    T1 = np.asarray(T1, dtype=float)
-    s = np.atleast_1d(np.asarray(s, dtype=float))
+    T0 = np.asarray(validation.transforms(T0, "T0", batch=False))
+    T1 = np.asarray(validation.transforms(T1, "T1", batch=False))
+    s = np.atleast_1d(np.asarray(validation.array(s, "s", [(), (None,)])))
+    validation.result_size(s.size, 8 * 16, "s", "the path")
     if np.any((s < -1e-12) | (s > 1 + 1e-12)):
         raise ValueError("s: expected path parameters in [0, 1]")
     T = np.tile(np.eye(4), (s.size, 1, 1))
@@ -550,12 +596,20 @@ def ctraj_joints(robot, T0, T1, t, q_start, max_step=np.radians(10), **singulari
     without bound, which the ``speed`` and ``singularity`` events show.
     """
     t = _times(t)
+    validation.result_size(t.size, 8 * (16 + 4 * robot.n), "t", "the path")
+    q_start = np.asarray(validation.vector(q_start, robot.n, "q_start"))
+    max_step = validation.positive(max_step, "max_step")
     s = quintic(np.zeros(1), np.ones(1), t[-1] - t[0], t - t[0])[0][:, 0]
     T = ctraj(T0, T1, s)
     q, ok = _solve_path(robot, T, q_start)
-    qd = np.gradient(q, t, axis=0, edge_order=2)
-    qdd = np.gradient(qd, t, axis=0, edge_order=2)
-    ratio = np.abs(qd) / robot.qd_max
+    if t.size > 2:
+        qd = np.gradient(q, t, axis=0, edge_order=2)
+        qdd = np.gradient(qd, t, axis=0, edge_order=2)
+    else:  # two samples: the straight difference (second order needs three)
+        qd = np.gradient(q, t, axis=0)
+        qdd = np.gradient(qd, t, axis=0)
+    with np.errstate(invalid="ignore"):  # NaN rows where a pose has no solution
+        ratio = np.abs(qd) / robot.qd_max
     events = []
 
     def add(kind, detail, mask, peak=None):
@@ -568,7 +622,14 @@ def ctraj_joints(robot, T0, T1, t, q_start, max_step=np.radians(10), **singulari
     add("branch", "joint jump", jumps)
     for j in range(robot.n):
         add("speed", robot.model.joint_names[j], ratio[:, j] > 1, ratio[:, j])
-    kinds = singularities(robot, q, **singularity_tolerances)
+    # Singularities of the solved samples only (an unsolved one is an "ik" event already).
+    kinds = [()] * t.size
+    if np.any(ok):
+        for index, found in zip(np.flatnonzero(ok), singularities(robot, q[ok],
+                                                                  **singularity_tolerances)):
+            kinds[index] = found
+    else:
+        singularities(robot, q_start, **singularity_tolerances)  # still check the tolerances
     for kind in ("wrist", "elbow", "shoulder"):
         add("singularity", kind, np.array([kind in k for k in kinds]))
     return CartesianPath(t, q, qd, qdd, T=T, ik_ok=ok, speed_ratio=ratio, events=events)

@@ -130,7 +130,13 @@ def check_finite(values: np.ndarray, name) -> None:
 
 def vector(value, size, name, finite=True):
     """Exactly ``size`` numbers, shape (size,)."""
-    return array(value, name, [(size,)], finite)
+    result = array(value, name, None, finite=False)
+    if tuple(result.shape) != (size,):
+        raise ValueError(f"{name}: expected {size} finite numbers, shape ({size},), got shape "
+                         f"{tuple(result.shape)}")
+    if finite and not is_lazy(result):
+        check_finite(result, name)
+    return result
 
 
 def states(value, n, name, batch=True):

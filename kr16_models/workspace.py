@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import validation
 from .analysis import joint_axes, wrist_point
 
 #: Joints the wrist point depends on (A1, A2, A3).
@@ -50,13 +51,21 @@ def joint_grid(robot, step, joints=ARM_JOINTS, q_rest=None) -> np.ndarray:
         The study's nested loops ``for A1: for A2: for A3:`` flattened, the last joint fastest.
     """
     low, high = _ranges(robot)
-    steps = np.broadcast_to(np.asarray(step, dtype=float), (len(joints),))
+    if isinstance(joints, (str, bytes)) or not hasattr(joints, "__len__") or not len(joints):
+        raise TypeError(f"joints: expected a sequence of joint indices, got {joints!r}")
+    joints = [validation.integer(j, "joints", minimum=0, maximum=robot.n - 1) for j in joints]
+    if len(set(joints)) != len(joints):
+        raise ValueError(f"joints: expected distinct joints, got {joints}")
+    steps = np.asarray(validation.array(step, "step", [(), (len(joints),)]))
     if np.any(~(steps > 0)):
         raise ValueError(f"step: expected positive angles, got {step!r}")
-    values = [np.linspace(low[j], high[j], int(np.ceil((high[j] - low[j]) / h - 1e-9)) + 1)
-              for j, h in zip(joints, steps)]
-    q = np.tile(np.zeros(robot.n) if q_rest is None else np.asarray(q_rest, dtype=float),
-                (int(np.prod([v.size for v in values])), 1))
+    steps = np.broadcast_to(steps, (len(joints),))
+    rest = np.zeros(robot.n) if q_rest is None else np.asarray(
+        validation.vector(q_rest, robot.n, "q_rest"))
+    counts = [np.ceil((high[j] - low[j]) / h - 1e-9) + 1 for j, h in zip(joints, steps)]
+    validation.result_size(float(np.prod(counts)), 8 * robot.n, "step", "the grid")
+    values = [np.linspace(low[j], high[j], int(count)) for j, count in zip(joints, counts)]
+    q = np.tile(rest, (int(np.prod([v.size for v in values])), 1))
     for j, column in zip(joints, np.meshgrid(*values, indexing="ij")):
         q[:, j] = column.ravel()
     return q
@@ -162,7 +171,9 @@ class SectionFrame:
 
 def section_frame(robot, cell=0.01, q_rest=None) -> SectionFrame:
     """The cells and the joint step of :func:`arm_section` (see its Notes)."""
-    q_rest = np.zeros(robot.n) if q_rest is None else np.array(q_rest, dtype=float)
+    cell = validation.positive(cell, "cell")
+    q_rest = np.zeros(robot.n) if q_rest is None else np.array(
+        validation.vector(q_rest, robot.n, "q_rest"), dtype=float)
     q_rest[0] = 0.0
     probe = joint_grid(robot, np.radians(10.0), joints=(1, 2), q_rest=q_rest)
     points, directions = joint_axes(robot, probe)
@@ -216,6 +227,7 @@ def arm_section(robot, cell=0.01, q_rest=None, chunk=1_000_000) -> ArmSection:
     the wrist point can reach is hit. Raises ValueError if the arm plane does not contain axis 1
     (a lateral offset would make the swept solid depend on more than this section).
     """
+    chunk = validation.integer(chunk, "chunk", minimum=1)
     frame = section_frame(robot, cell, q_rest)
     states = joint_grid(robot, frame.step, joints=(1, 2), q_rest=frame.q_rest)
     occupied = frame.empty()
@@ -288,6 +300,8 @@ def working_volume(robot, cell=0.005, section=None) -> WorkspaceVolume:
     section : ArmSection, optional
         An already computed :func:`arm_section` (its cell size is used).
     """
+    if section is not None and not isinstance(section, ArmSection):
+        raise TypeError(f"section: expected an ArmSection, got {type(section).__name__}")
     section = arm_section(robot, cell) if section is None else section
     sweep = axis1_sweep(robot)
     fine = section_volume(section, sweep)
@@ -324,6 +338,8 @@ def top_section(robot, section: ArmSection) -> TopSection:
     has an occupied cell there; the front half-plane turns with A1 through the azimuths
     theta1(A1) = theta1_0 + s1 A1 (s1 the DH axis sign), the back one half a turn later.
     """
+    if not isinstance(section, ArmSection):
+        raise TypeError(f"section: expected an ArmSection, got {type(section).__name__}")
     model = robot.model
     h = section.cell
     half = section.occupied.shape[0] // 2
