@@ -22,8 +22,16 @@ cnp.import_array()
 _NUMERIC_KINDS = frozenset("iuf")
 
 
+_MASKED = np.ma.MaskedArray
+
+
 cdef cnp.ndarray _as_float_array(object value, str name):
     cdef cnp.ndarray array
+    if not cnp.PyArray_CheckExact(value) and isinstance(value, _MASKED):
+        # The kernels read every element: a mask would be silently ignored.
+        raise TypeError(f"{name}: masked arrays are not accepted (every element would be "
+                        "used, the mask ignored); pass value.filled(...) or drop the masked "
+                        "samples")
     if cnp.PyArray_Check(value):
         array = <cnp.ndarray> value
         if (cnp.PyArray_TYPE(array) == cnp.NPY_DOUBLE and cnp.PyArray_ISCARRAY_RO(array)

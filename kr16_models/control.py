@@ -51,7 +51,7 @@ def rpy_rate_matrix(rpy):
 
     singular at theta = +-pi/2 (the representation singularity of the RPY angles).
     """
-    _, theta, psi = rpy
+    _, theta, psi = validation.vector(rpy, 3, "rpy")
     ct, st, cp, sp = np.cos(theta), np.sin(theta), np.cos(psi), np.sin(psi)
     E = np.array([[cp * ct, -sp, 0.0], [sp * ct, cp, 0.0], [-st, 0.0, 1.0]])
     dE_dtheta = np.array([[-cp * st, 0.0, 0.0], [-sp * st, 0.0, 0.0], [-ct, 0.0, 0.0]])
@@ -72,7 +72,12 @@ def twist_to_rpy(rpy, twist, twist_dot):
     -----
     phi' = E^-1 omega and phi'' = E^-1 (omega' - E' phi') with E' = dE/dtheta theta' + dE/dpsi psi'.
     """
+    twist = np.asarray(validation.vector(twist, 6, "twist"))
+    twist_dot = np.asarray(validation.vector(twist_dot, 6, "twist_dot"))
     E, dE_dtheta, dE_dpsi = rpy_rate_matrix(rpy)
+    if abs(np.linalg.det(E)) < 1e-12:
+        raise ValueError(f"rpy: pitch {rpy[1]!r} is at the representation singularity of the "
+                         "roll-pitch-yaw angles (+-pi/2)")
     rate = np.linalg.solve(E, twist[3:])
     E_dot = dE_dtheta * rate[1] + dE_dpsi * rate[2]
     accel = np.linalg.solve(E, twist_dot[3:] - E_dot @ rate)
@@ -87,7 +92,9 @@ def jdot_qd_analytic(robot, q, qd, rpy=None) -> np.ndarray:
     J_a = blockdiag(I, E^-1) J0, so x_ddot = J_a qdd + J_a_dot qd with
     J_a_dot qd = blockdiag(I, E^-1) (J0_dot qd - (0, E' phi')) (:func:`twist_to_rpy` at qdd = 0).
     """
-    rpy = robot.pose_rpy(q)[3:] if rpy is None else rpy
+    q = np.asarray(validation.vector(q, robot.n, "q"))
+    qd = np.asarray(validation.vector(qd, robot.n, "qd"))
+    rpy = robot.pose_rpy(q)[3:] if rpy is None else np.asarray(validation.vector(rpy, 3, "rpy"))
     twist = robot.jacob0(q) @ qd
     return twist_to_rpy(rpy, twist, robot.jdot_qd(q, qd))[1]
 

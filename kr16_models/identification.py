@@ -122,10 +122,13 @@ def observation_states(q_min, q_max, qd_max, qdd_max, samples: int = 400, rng=0)
     """Random (q, qd, qdd), (samples, n) each, within the limits (endless joints in
     [-pi, pi]): the states on which the regrouping is found."""
     samples = validation.integer(samples, "samples", minimum=1)
-    n = np.size(q_min)
+    q_min = np.asarray(validation.array(q_min, "q_min", [(None,)], finite=False))
+    n = q_min.size
+    q_max = np.asarray(validation.array(q_max, "q_max", [(n,)], finite=False))
+    for bound, name in ((q_min, "q_min"), (q_max, "q_max")):
+        if np.any(np.isnan(bound)):
+            raise ValueError(f"{name}: expected numbers or +-inf (endless), got nan")
     validation.result_size(samples, 3 * 8 * n, "samples", "the observation states")
-    q_min, q_max = (np.asarray(validation.array(v, name, [(n,)], finite=False))
-                    for v, name in ((q_min, "q_min"), (q_max, "q_max")))
     qd_max, qdd_max = (np.asarray(validation.vector(v, n, name))
                        for v, name in ((qd_max, "qd_max"), (qdd_max, "qdd_max")))
     rng = np.random.default_rng(rng)

@@ -106,7 +106,10 @@ def add_payload(parameters, tool, mass, com, inertia=None) -> np.ndarray:
     With c the centre of mass and I_G the inertia in the last frame:
     M += m, MS += m c, I_O += I_G + m (|c|^2 E - c c^T) (parallel-axis theorem).
     """
-    p = real_array(parameters, "parameters").reshape(-1, PARAMETERS_PER_LINK)
+    p = np.array(validation.array(parameters, "parameters", [(None, PARAMETERS_PER_LINK)]),
+                 dtype=float)
+    if p.shape[0] == 0:
+        raise ValueError("parameters: expected at least one link, got shape (0, 13)")
     mass = validation.real(mass, "mass", minimum=0.0)
     com = np.asarray(validation.vector(com, 3, "com"))
     I_G = np.zeros((3, 3)) if inertia is None else np.asarray(

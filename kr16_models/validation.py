@@ -209,9 +209,8 @@ def choice(value, name, options) -> str:
 def result_size(count, bytes_per_sample, name, what) -> int:
     """``count`` samples of ``bytes_per_sample`` bytes, refused above :data:`MAX_RESULT_BYTES`
     before anything is allocated. ``count`` may be a float (from a ratio like duration / dt)."""
-    if not count <= MAX_RESULT_BYTES:  # NaN and inf too
-        raise ValueError(f"{name}: {what} would need {count:.3g} samples, more than can be "
-                         f"allocated")
+    if not np.isfinite(count):
+        raise ValueError(f"{name}: {what} would need {count} samples")
     needed = float(count) * bytes_per_sample
     if needed > MAX_RESULT_BYTES:
         raise ValueError(f"{name}: {what} would need {count:.4g} samples ({needed / 1024**3:.3g} "
