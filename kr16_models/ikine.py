@@ -78,9 +78,9 @@ from typing import NamedTuple
 import numpy as np
 
 from . import _compiled, validation
+from .ikine_numeric import ikine_lm
 
 ikine_select = _compiled("ikine_select")
-from .ikine_numeric import ikine_lm
 
 #: A returned solution's FK reproduces its pose within this (m, and per rotation entry).
 IK_TOLERANCE = ikine_select.IK_TOLERANCE
