@@ -180,12 +180,12 @@ class _Limits:
             layout = json.loads(robot._kernels.KERNELS)["ikine"]
             branches = layout["outputs"][1]["shape"][0]  # valid: one flag per branch
             limits = (self.q_min, self.q_max, self.periodic, self.weights, self.middle)
-            self.solver = ikine_select.Solver(capsules["ikine"], capsules["fkine"], branches,
-                                              *limits)
+            # Every returned solution is checked with the FK of the same frames.
+            self.solver = ikine_select.Solver(capsules["ikine"], branches, *limits,
+                                              fkine=capsules["fkine"])
             if "ikine_nominal" in capsules:  # the description's base and tool compiled in
-                self.nominal = ikine_select.Solver(capsules["ikine_nominal"],
-                                                   capsules["fkine_nominal"], branches, *limits,
-                                                   frames=False)
+                self.nominal = ikine_select.Solver(capsules["ikine_nominal"], branches, *limits,
+                                                   frames=False, fkine=capsules["fkine_nominal"])
 
     def for_robot(self, robot):
         """The solver for the robot's current base and tool."""

@@ -221,14 +221,17 @@ cdef class Solver:
     cdef ikine_nominal_kernel nominal
     cdef fkine_kernel forward
     cdef fkine_nominal_kernel forward_nominal
-    cdef bint frames, any_endless
+    cdef bint frames, any_endless, verify
     cdef Py_ssize_t n, branches
     cdef cnp.ndarray q_min, q_max, periodic, weights, middle, endless
 
-    def __init__(self, capsule, fkine_capsule, Py_ssize_t branches, q_min, q_max, periodic,
-                 weights, middle, bint frames=True):
+    def __init__(self, capsule, Py_ssize_t branches, q_min, q_max, periodic, weights, middle,
+                 bint frames=True, fkine=None):
         """q_min, q_max, weights, middle: (n,) float64; periodic (n,) uint8; frames: whether
-        the kernel takes the base and tool poses."""
+        the kernel takes the base and tool poses; fkine: the capsule of ``fkine`` (or
+        ``fkine_nominal`` with ``frames=False``) every returned solution is checked with
+        (:mod:`kr16_models.ikine` always passes it; without it, the kernel's answer is
+        returned unchecked)."""
         self.frames = frames
         self.n = np.shape(q_min)[0] if np.ndim(q_min) == 1 else -1
         if self.n < 1 or branches < 1 or branches > MAX_BRANCHES or self.n > MAX_JOINTS:
@@ -253,9 +256,11 @@ cdef class Solver:
             [("T", 16), ("q_ref", self.n)] + frames_in, outputs)
         self.kernel = <ikine_kernel> pointer
         self.nominal = <ikine_nominal_kernel> pointer
-        cdef void *forward = kernel_pointer(
-            fkine_capsule, "fkine" if frames else "fkine_nominal",
-            [("q", self.n)] + frames_in, [("T", 16)])
+        cdef void *forward = NULL
+        self.verify = fkine is not None
+        if self.verify:
+            forward = kernel_pointer(fkine, "fkine" if frames else "fkine_nominal",
+                                     [("q", self.n)] + frames_in, [("T", 16)])
         self.forward = <fkine_kernel> forward
         self.forward_nominal = <fkine_nominal_kernel> forward
         self.endless = np.ascontiguousarray(
@@ -330,6 +335,8 @@ cdef class Solver:
         if self.any_endless:
             for i in range(self.n):
                 q[i] += turns[i]
+        if not self.verify:
+            return True
         if self.frames:
             self.forward(q, base, tool, pose)
         else:
