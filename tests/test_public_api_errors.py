@@ -276,6 +276,9 @@ SPECS = {
                              {"step": ("scalar", {"array", "list"}), "q_rest": ("array", {"None"})}),
     "workspace.wrist_cloud": (lambda **k: workspace.wrist_cloud(ROBOT, **k), dict(step=0.5),
                               {"step": ("scalar", {"list"})}),
+    "workspace.section_frame": (lambda **k: workspace.section_frame(ROBOT, **k),
+                                dict(cell=0.1, q_rest=np.zeros(6)),
+                                {"cell": "scalar", "q_rest": ("array", {"None"})}),
     "workspace.arm_section": (lambda **k: workspace.arm_section(ROBOT, **k),
                               dict(cell=0.1, q_rest=np.zeros(6), chunk=1000),
                               {"cell": "scalar", "q_rest": ("array", {"None"}),
@@ -417,9 +420,12 @@ def test_every_public_function_is_swept():
         # Data classes, their methods and helpers without array arguments of their own.
         "JointTrajectory", "CartesianPath", "PathEvent", "SingularityMeasures", "GravityShare",
         "BaseParameters", "Fit", "Trajectory", "Desired", "Tracking", "ArmSection",
-        "TopSection", "WorkspaceVolume", "parameter_names", "consistency_problem",
+        "TopSection", "WorkspaceVolume", "SectionFrame", "parameter_names",
+        "consistency_problem",
         "inertia_about_com", "real_array", "load", "save", "axis1_sweep", "reach_bound",
         "section_volume", "working_volume", "top_section",
+        # The inner step of arm_section: a frame it made and states on that frame's grid.
+        "rasterise",
         # The inner loop of ikine_lm and of the controllers, documented as unchecked.
         "pose_error",
     }
