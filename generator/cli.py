@@ -1,6 +1,7 @@
 """The ``kr16-models`` command line.
 
     kr16-models generate [ROBOT|FILE ...]   regenerate generated/<robot>/ (all shipped robots by default)
+    kr16-models build DIR|FILE ...          compile generated folders (or descriptions) into the per-user cache
     kr16-models check [ROBOT ...]           exit 1 if generated/ is not what the generator produces
     kr16-models verify [ROBOT ...]          compare the compiled module with the numpy reference
     kr16-models latex ROBOT ENTRY           print one equation (T_0_6[1,4], M[1,1], ...) as LaTeX
@@ -21,15 +22,38 @@ failed check or verification exits with 1. Long commands report their steps on s
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import sys
 import time
 from importlib import metadata
 from pathlib import Path
 
+from kr16_models.build import INSTALL_EXTRA, BuildError
+
 from . import __version__
-from . import description as descriptions
-from .description import DescriptionError
+
+#: The shipped descriptions (read without the generator, which needs SymPy).
+DESCRIPTIONS_DIR = Path(__file__).resolve().parent / "descriptions"
+
+def _descriptions():
+    """generator.description, imported on first use: it needs SymPy (the `generate` extra),
+    which the commands that only read compiled robots (verify, study, demo, build of a
+    generated folder) do without."""
+    try:
+        from . import description
+    except ModuleNotFoundError as error:
+        if error.name != "sympy":
+            raise
+        raise UsageError(f"this command needs sympy, part of the 'generate' extra: "
+                         f"{INSTALL_EXTRA}") from None
+    return description
+
+
+def _shipped() -> list:
+    """Names of the shipped descriptions, sorted (as generator.description.shipped)."""
+    return sorted(path.stem for path in DESCRIPTIONS_DIR.glob("*.toml"))
+
 
 #: Exit status of a user error (bad arguments, unknown robot, unwritable output, missing extra).
 USAGE_ERROR = 2
@@ -121,13 +145,13 @@ def output_folder(text: str) -> Path:
 
 
 def _shipped_text() -> str:
-    return ", ".join(descriptions.shipped())
+    return ", ".join(_shipped())
 
 
 def description_name(text: str) -> str:
     """A shipped robot's name or a description file."""
     path = Path(text)
-    if path.suffix or path.exists() or text in descriptions.shipped():
+    if path.suffix or path.exists() or text in _shipped():
         return text
     raise argparse.ArgumentTypeError(f"unknown robot {text!r}: the shipped robots are "
                                      f"{_shipped_text()} (or give a description file, .toml)")
@@ -149,7 +173,7 @@ def built_robot(text: str) -> str:
     built = built_robots()
     if text in built:
         return text
-    shipped = descriptions.shipped()
+    shipped = _shipped()
     more = "" if text not in shipped else f" ({text} is shipped but not built)"
     raise argparse.ArgumentTypeError(
         f"unknown robot {text!r}{more}: the built robots are {', '.join(built) or 'none'}; "
@@ -179,7 +203,7 @@ def default_output() -> Path:
 
 
 def _load_all(names) -> list:
-    return [descriptions.load(name) for name in (names or descriptions.shipped())]
+    return [_descriptions().load(name) for name in (names or _shipped())]
 
 
 def cmd_generate(args) -> int:
@@ -233,6 +257,47 @@ def cmd_check(args) -> int:
     return status
 
 
+def _generated_folders(path: Path) -> list:
+    """The robot folders to build: ``path`` itself (DIR/<robot>/) or every robot folder in it
+    (DIR/), each checked against its manifest."""
+    from kr16_models.layout import LayoutError, folder_problem, robot_folders
+
+    if (path / "manifest.json").is_file():
+        problem = folder_problem(path)
+        if problem:
+            raise UsageError(f"{problem}: regenerate it with `kr16-models generate`")
+        return [path]
+    try:
+        folders = list(robot_folders(path).values())
+    except LayoutError as error:
+        raise UsageError(str(error)) from None
+    if not folders:
+        raise UsageError(f"{path}: holds no generated robot folder (manifest.json): write one "
+                         "with `kr16-models generate FILE --output DIR`")
+    return folders
+
+
+def cmd_build(args) -> int:
+    """Compile each generated folder (DIR/<robot>/ or a folder holding such folders, as
+    ``generate --output DIR`` writes them) or description file into the per-user cache."""
+    from kr16_models import cache
+
+    for path in args.paths:
+        try:
+            if path.is_file():
+                entries = [cache.load_description(cache.read_description(path), not args.quiet,
+                                                  origin=path)[1]]
+            else:
+                entries = [cache.load_generated(folder, not args.quiet)[1]
+                           for folder in _generated_folders(path)]
+        except (TypeError, ValueError) as error:
+            raise UsageError(str(error)) from None
+        for entry in entries:
+            robot = json.loads((entry / "entry.json").read_text(encoding="utf-8"))["robot"]
+            print(f"{robot}: {entry} (Robot({robot!r}) loads it)")
+    return 0
+
+
 def cmd_verify(args) -> int:
     from kr16_models.verify import verify
 
@@ -243,7 +308,7 @@ def cmd_latex(args) -> int:
     from .emit_latex import EntryError, entry_latex
     from .models import Models
 
-    models = Models(descriptions.load(args.robot))
+    models = Models(_descriptions().load(args.robot))
     try:
         print(entry_latex(models, args.entry, simplify=args.simplify, plain=args.text))
     except EntryError as error:
@@ -373,6 +438,13 @@ def build_parser() -> argparse.ArgumentParser:
     generate.add_argument("--jobs", type=positive_int, help=jobs_help)
     generate.set_defaults(run=cmd_generate)
 
+    build = sub.add_parser("build", help="compile generated folders or descriptions into the "
+                           "per-user cache (kr16_models.cache)")
+    build.add_argument("paths", nargs="+", type=Path,
+                       help="DIR/<robot>/, DIR, or a description file")
+    build.add_argument("--quiet", action="store_true")
+    build.set_defaults(run=cmd_build)
+
     check = sub.add_parser("check", help="is generated/ what the generator produces?")
     check.add_argument("robots", nargs="*", type=description_name)
     check.add_argument("--output", type=Path, default=default_output(),
@@ -459,7 +531,21 @@ def main(argv=None) -> int:
     try:
         args = build_parser().parse_args(argv)
         return args.run(args)
-    except (UsageError, DescriptionError) as error:
+    except (UsageError, BuildError) as error:
+        print(f"error: {error}", file=sys.stderr)
+        return USAGE_ERROR
+    except ModuleNotFoundError as error:
+        if error.name != "sympy":
+            raise
+        command = f"`kr16-models {args.command}`" if args is not None else "this command"
+        print(f"error: {command} needs sympy, part of the 'generate' extra: {INSTALL_EXTRA}",
+              file=sys.stderr)
+        return USAGE_ERROR
+    except ValueError as error:
+        # A DescriptionError (a ValueError) can only come from the loaded description module.
+        loaded = sys.modules.get(f"{__package__}.description")
+        if loaded is None or not isinstance(error, loaded.DescriptionError):
+            raise
         print(f"error: {error}", file=sys.stderr)
         return USAGE_ERROR
     except OSError as error:  # an output that cannot be written, an input that cannot be read

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import copy
 import importlib
+import importlib.util
 import json
 import pkgutil
 
@@ -56,17 +57,30 @@ class Robot:
     model : RobotModel
         DH table, limits, speeds, default parameters, as generated.
 
+    Notes
+    -----
+    ``Robot(name)`` imports the shipped robot of that name (``kr16_models._<name>``); a name
+    that no shipped robot has is looked up in the per-user cache (:mod:`kr16_models.cache`):
+    the most recently built arm of that name that this interpreter can import, as
+    :meth:`from_description` or ``kr16-models build`` left it. A shipped robot always wins, so
+    an arm of one's own named ``kr16`` is loaded by :meth:`from_description` only.
+
+    Robots pickle and deep-copy with their run-time state (parameters, payload, gravity, base,
+    tool): a shipped robot by name; an arm of one's own with its description's text, so a
+    process on another machine builds it into its own cache.
+
     The kernels take the parameters, gravity, base and tool at run time; while the robot keeps
     the description's values, its methods are the faster kernels generated with those values
     compiled in (see :attr:`specialised`). Both give the same results to rounding.
     """
 
     def __init__(self, name: str = DEFAULT_ROBOT):
-        try:
-            self._kernels = importlib.import_module(f"kr16_models._{name}")
-        except ModuleNotFoundError:
-            raise ValueError(f"robot: no compiled robot named {name!r}; "
-                             f"available: {', '.join(available())}") from None
+        self._attach(*_find_kernels(name))
+
+    def _attach(self, kernels, source):
+        """Set up the robot on a compiled module; ``source`` says where the module comes from
+        (what pickling carries: see :meth:`__reduce__`)."""
+        self._kernels, self._source = kernels, source
         self.model = RobotModel.from_metadata(self._kernels.METADATA)
         self._base = np.ascontiguousarray(self.model.base)
         self._tool = np.ascontiguousarray(self.model.tool)
@@ -349,8 +363,108 @@ class Robot:
         the joint limits) from ``q0``. See :func:`kr16_models.ikine_numeric.ikine_lm`."""
         return _numeric_inverse_kinematics.ikine_lm(self, T, q0)
 
+    # Arms of one's own, copies and pickling ----------------------------------------------
+    @classmethod
+    def from_description(cls, path, *, progress: bool = True, **import_options) -> "Robot":
+        """The robot of a description file, generated and compiled on first use.
+
+        Parameters
+        ----------
+        path : str or path-like
+            A description: TOML (``docs/description-format.md``) or URDF.
+        progress : bool
+            Print the steps of a first build (derivation, compilation) to stderr.
+        **import_options
+            Import options of a URDF (see ``kr16-models import-urdf``); part of the cache key.
+
+        Returns
+        -------
+        Robot
+            The same API as a shipped robot.
+
+        Notes
+        -----
+        The first call for a description generates its kernels and compiles them into the
+        per-user cache (:mod:`kr16_models.cache`: ``$KR16_MODELS_CACHE``, else
+        ``~/.cache/kr16-models``), which needs the ``generate`` extra (SymPy, Cython,
+        setuptools) and a C compiler; later calls, in any process, import the compiled module,
+        which needs only the installed package. Any change of the description's text, of the
+        generator, or of the tools that built it builds a new entry beside the old one.
+        """
+        from . import cache
+
+        description = cache.read_description(path, **import_options)
+        kernels, _ = cache.load_description(description, progress, origin=path)
+        robot = cls.__new__(cls)
+        robot._attach(kernels, description)
+        return robot
+
+    #: Attributes made from the compiled module (not carried by pickling, made again).
+    _DERIVED = frozenset({"_kernels", "_source", "model", "_nominal", "_constants_of",
+                          "_specialised", *_KERNEL_METHODS})
+
+    def __reduce__(self):
+        """Pickle as where the module comes from (a shipped robot's name, an arm's
+        description text, or a cache entry's module name) and the run-time state."""
+        state = {key: value for key, value in self.__dict__.items() if key not in self._DERIVED}
+        return _restore, (type(self), self._source, state)
+
+    def __copy__(self) -> "Robot":
+        other = type(self).__new__(type(self))
+        other.__dict__.update(self.__dict__)
+        return other
+
+    def __deepcopy__(self, memo) -> "Robot":
+        other = type(self).__new__(type(self))
+        memo[id(self)] = other
+        for key, value in self.__dict__.items():
+            # The compiled module and its functions are shared, never copied.
+            shared = key == "_kernels" or key in self._KERNEL_METHODS
+            other.__dict__[key] = value if shared else copy.deepcopy(value, memo)
+        return other
+
     def __repr__(self) -> str:
         return f"<Robot {self.name}: {self.model.title}, {self.n} joints, {self.model.convention} DH>"
+
+
+def _find_kernels(name):
+    """The compiled module of the robot ``name`` and its source (see :class:`Robot`): shipped
+    first, then the per-user cache."""
+    if not isinstance(name, str) or not name.isidentifier():
+        raise ValueError(f"robot: expected the name of a robot (an identifier), got {name!r}")
+    try:
+        return importlib.import_module(f"kr16_models._{name}"), name
+    except ModuleNotFoundError:
+        pass
+    from . import cache
+
+    found = cache.find_built(name)
+    if found is None:
+        raise ValueError(f"robot: no compiled robot named {name!r}; available: "
+                         f"{', '.join(available())}; an arm of one's own loads with "
+                         "Robot.from_description(path) or after `kr16-models build`")
+    kernels, folder = found
+    return kernels, cache.description_of(folder) or kernels.__name__
+
+
+def _kernels_of(source):
+    """The compiled module a pickled robot's source names."""
+    from . import cache
+
+    if isinstance(source, cache.Description):
+        return cache.load_description(source, progress=True)[0]
+    if importlib.util.find_spec(f"kr16_models._{source}") is not None:
+        return importlib.import_module(f"kr16_models._{source}")
+    return cache.import_entry(source)
+
+
+def _restore(cls, source, state):
+    """Unpickle a :class:`Robot`: the module of ``source``, then the run-time state."""
+    robot = cls.__new__(cls)
+    robot._attach(_kernels_of(source), source)
+    robot.__dict__.update(state)
+    robot._select_kernels()
+    return robot
 
 
 class KR16(Robot):
