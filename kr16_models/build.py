@@ -11,6 +11,7 @@ to install.
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import os
 import platform
@@ -146,8 +147,12 @@ def _compiler_version(executable: str) -> str:
 def check_toolchain(python_include=None) -> None:
     """Raise :class:`BuildError`, naming what to install, unless a C compiler, the Python
     headers, setuptools and Cython are all here (``python_include``: where Python.h should be,
-    the running interpreter's include folder by default)."""
-    _setuptools()
+    the running interpreter's include folder by default). Imports nothing: loading a model
+    already built asks this too."""
+    for module in ("setuptools", "Cython", "numpy"):
+        if importlib.util.find_spec(module) is None:
+            raise BuildError(f"compiling a model needs {module}, part of the '{EXTRA}' extra: "
+                             f"{INSTALL_EXTRA}")
     if os.name == "nt":
         return  # setuptools finds MSVC itself and says so if it is missing
     command = compiler_command()
