@@ -39,8 +39,13 @@ _CHECK_ARM = textwrap.dedent("""
 
 _RUNTIME_ONLY = textwrap.dedent("""
     import sys
-    from kr16_models import KR16
+    from kr16_models import KR16, Robot
+    from kr16_models.build import BuildError
     print(KR16().fkine([0.0] * 6)[:3, 3].round(3).tolist(), "sympy" in sys.modules)
+    try:
+        Robot.from_description(sys.argv[1])
+    except BuildError as error:
+        print(error)
 """)
 
 
@@ -91,8 +96,10 @@ def test_the_wheel_installs_elsewhere_and_builds_an_arm_of_ones_own(tmp_path):
 
     # The runtime alone: no SymPy; a command that needs it names the extra.
     _run([python, "-m", "pip", "install", "--quiet", str(wheel)], work, env)
-    runtime = _run([python, "-c", _RUNTIME_ONLY], work, env)
-    assert runtime.stdout.split() == ["[1.768,", "0.0,", "0.64]", "False"]
+    runtime = _run([python, "-c", _RUNTIME_ONLY, str(TWO_LINK)], work, env)
+    pose, refusal = runtime.stdout.splitlines()
+    assert pose == "[1.768, 0.0, 0.64] False"
+    assert refusal.startswith("generating a model needs sympy") and "kr16-models[generate]" in refusal
     refused = _run([command, "generate", str(TWO_LINK), "--output", "gen"], work, env,
                    check=False)
     assert refused.returncode == 2 and "kr16-models[generate]" in refused.stderr
