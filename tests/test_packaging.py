@@ -71,7 +71,8 @@ def test_the_wheel_installs_elsewhere_and_builds_an_arm_of_ones_own(tmp_path):
     (sdist,), (wheel,) = dist.glob("*.tar.gz"), dist.glob("*.whl")
     with tarfile.open(sdist) as archive:
         names = {name.split("/", 1)[1] for name in archive.getnames() if "/" in name}
-    for robot in ("kr16", "kr16_arc_hw", "kr16_mdh", "puma560"):
+    shipped = sorted(path.parent.name for path in (ROOT / "generated").glob("*/manifest.json"))
+    for robot in shipped:
         assert {f"generated/{robot}/manifest.json", f"generated/{robot}/kernel_math.h",
                 f"generated/{robot}/_{robot}.pyx", f"generated/{robot}/_{robot}_kernels.pxd"} <= names
     assert {"LICENSE", "kr16_models/_checks.pxd", "kr16_models/_checks.pyx",
@@ -82,7 +83,9 @@ def test_the_wheel_installs_elsewhere_and_builds_an_arm_of_ones_own(tmp_path):
         assert {"kr16_models/_checks.pxd", "generator/templates/kernel_math.h",
                 "generator/descriptions/kr16.toml", "kr16_models/build.py"} <= names
         assert any(name.endswith(".dist-info/licenses/LICENSE") for name in names)
-        assert len(modules) == 3 + 4  # the package's own modules and one per shipped robot
+        # The package's own modules and one per shipped robot.
+        assert sorted(Path(name).name.split(".")[0] for name in modules) == sorted(
+            ["_checks", "_integrate", "ikine_select"] + [f"_{robot}" for robot in shipped])
         for name in modules:  # built without debug information
             assert b".debug_info" not in archive.read(name), name
 
