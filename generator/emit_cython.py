@@ -1,8 +1,9 @@
 """Cython emitter: the ``.pxd`` declaring the C kernels and the thin ``.pyx`` wrappers.
 
 Each wrapper validates its arguments once (``kr16_models._checks``), allocates full float64
-outputs, calls the single-state kernel directly or the batch kernel with the GIL released, and
-returns arrays of shape ``shape`` (one state) or ``(N,) + shape`` (a batch).
+outputs (or, for a kernel with one output, writes into a checked ``out=``), calls the single-state kernel directly or the batch kernel with the GIL released, and
+returns arrays of shape ``shape`` (one state) or ``(N,) + shape`` (a batch). The class
+``Bound`` holds the robot's shared inputs and has the general one-output kernels as methods.
 """
 
 from __future__ import annotations
@@ -55,23 +56,39 @@ def pxd(robot: str, codes, banner: str) -> tuple:
     return f"_{robot}_kernels.pxd", "\n".join(lines) + "\n"
 
 
-def _wrapper(robot: str, code) -> list:
+_OUT_DOC = ("    out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and "
+            "sharing no memory with an input: the result is written into it and it is returned")
+
+
+def _wrapper(robot: str, code, bound: bool = False) -> list:
+    """The ``def`` of one kernel: module-level (every input an argument), or with ``bound`` a
+    method of ``Bound`` (the shared inputs taken from the instance, checked when it was made).
+    A kernel with one output takes ``out=`` (keyword only)."""
     kernel = code.kernel
     states = [a for a in kernel.inputs if a.batched]
     shared = [a for a in kernel.inputs if not a.batched]
+    arguments = states if bound else kernel.inputs
+    single = len(kernel.outputs) == 1
     first = states[0].name
     doc = kernel.doc.strip().splitlines()
     # Optional inputs at the end of the list may be left out.
-    trailing = len(kernel.inputs)
-    while trailing and kernel.inputs[trailing - 1].optional:
+    trailing = len(arguments)
+    while trailing and arguments[trailing - 1].optional:
         trailing -= 1
-    parameters = [a.name if i < trailing else f"{a.name}=None" for i, a in enumerate(kernel.inputs)]
+    parameters = ["self"] if bound else []
+    parameters += [a.name if i < trailing else f"{a.name}=None" for i, a in enumerate(arguments)]
+    if single:
+        parameters += ["*", "out=None"]
     lines = [f"def {kernel.name}({', '.join(parameters)}):", f'    """{doc[0]}']
     lines += [f"    {line}".rstrip() for line in doc[1:]]
+    if bound and shared:
+        lines += ["    With the " + ", ".join(a.name for a in shared) + " bound in this object."]
     lines += ["", "    Parameters (float64; lists and other dtypes are converted)", "    ----------"]
-    for a in kernel.inputs:
+    for a in arguments:
         shape = f"({a.size},) or (N, {a.size})" if a.batched else f"{a.size} numbers"
         lines.append(f"    {a.name} : {shape}, {a.doc}")
+    if single:
+        lines.append(_OUT_DOC)
     lines += ["", "    Returns", "    -------"]
     for a in kernel.outputs:
         shape = ", ".join(str(s) for s in a.shape)
@@ -93,12 +110,23 @@ def _wrapper(robot: str, code) -> list:
             lines.append(f"    cdef cnp.ndarray {check[0]}")
             lines += [f"    {line}" for line in check[1:]]
     for a in shared:
-        lines.append(f'    cdef cnp.ndarray {a.name}_array = as_shared({a.name}, {a.size}, "{a.name}")')
+        value = f"self.{a.name}" if bound else f'as_shared({a.name}, {a.size}, "{a.name}")'
+        lines.append(f"    cdef cnp.ndarray {a.name}_array = {value}")
+    if single:
+        inputs = kernel.inputs
+        lines.append(f"    cdef PyObject *inputs[{len(inputs)}]")
+        lines += [f"    inputs[{i}] = <PyObject *> {a.name}_array" for i, a in enumerate(inputs)]
+        names = "".join(f'"{a.name}", ' for a in inputs)
     for a in kernel.outputs:
         dims = ", ".join(["0"] + [str(s) for s in a.shape])
         lines.append(f"    cdef cnp.npy_intp {a.name}_shape[{len(a.shape) + 1}]")
         lines.append(f"    {a.name}_shape[:] = [{dims}]")
-        lines.append(f"    cdef cnp.ndarray {a.name}_array = empty_output(count, {len(a.shape)}, {a.name}_shape)")
+        if single:
+            lines.append(f"    cdef cnp.ndarray {a.name}_array = output(out, count, {len(a.shape)}, "
+                         f"{a.name}_shape, inputs, {len(inputs)}, ({names.rstrip()}))")
+        else:
+            lines.append(f"    cdef cnp.ndarray {a.name}_array = empty_output(count, "
+                         f"{len(a.shape)}, {a.name}_shape)")
     for a in kernel.inputs + kernel.outputs:
         lines.append(f"    cdef double *{a.name}_data = data({a.name}_array)")
     call = ", ".join(f"{a.name}_data" for a in kernel.inputs + kernel.outputs)
@@ -116,6 +144,39 @@ def _wrapper(robot: str, code) -> list:
     return lines
 
 
+def _bound_class(robot: str, codes) -> list:
+    """``Bound``: the general one-output kernels as methods taking only the per-state inputs,
+    the shared ones (parameters, gravity, base, tool) copied and checked once when it is made.
+    A robot whose constants differ from the description's calls these, compiled, as it calls
+    the specialised kernels: no Python function between the caller and the kernel."""
+    general = [code for code in codes if len(code.kernel.outputs) == 1
+               and not code.kernel.name.endswith("_nominal")]
+    sizes = {}
+    for code in general:
+        for a in code.kernel.inputs:
+            if not a.batched:
+                if sizes.setdefault(a.name, a.size) != a.size:
+                    raise ValueError(f"{a.name}: {sizes[a.name]} numbers in one kernel, "
+                                     f"{a.size} in {code.kernel.name}")
+    lines = ["@cython.binding(False)", "@cython.final", "cdef class Bound:",
+             '    """The general kernels with the shared inputs bound: each method takes the '
+             "per-state",
+             "    arguments (and ``out=``) of the module-level kernel of its name.", "",
+             "    Parameters", "    ----------"]
+    lines += [f"    {name} : {size} numbers, copied and checked here" for name, size in sizes.items()]
+    lines += ['    """', ""]
+    lines += [f"    cdef cnp.ndarray {name}" for name in sizes]
+    lines += ["", f"    def __init__(self, {', '.join(sizes)}):"]
+    lines += [f'        self.{name} = as_shared({name}, {size}, "{name}").copy()'
+              for name, size in sizes.items()]
+    lines += ["", "    def __reduce__(self):",
+              f"        return Bound, ({''.join(f'self.{name}.copy(), ' for name in sizes)})", ""]
+    for code in general:
+        lines += [f"    {line}" if line else "" for line in _wrapper(robot, code, bound=True)]
+        lines.append("")
+    return lines
+
+
 def _capsule_name(kernel) -> str:
     return capsule_name(kernel.name, [(a.name, a.size) for a in kernel.inputs],
                         [(a.name, math.prod(a.shape)) for a in kernel.outputs])
@@ -129,9 +190,10 @@ def pyx(robot: str, codes, metadata: dict, banner: str) -> tuple:
     lines = [_DIRECTIVES, banner,
              f'"""Compiled kernels of the {python_string_body(metadata["title"])} (generated; '
              'see METADATA)."""', "",
-             "cimport numpy as cnp", "from cpython.pycapsule cimport PyCapsule_New", "",
-             "from kr16_models._checks cimport as_shared, as_states, data, empty_output, same_count, "
-             "zero_states",
+             "cimport cython", "cimport numpy as cnp", "from cpython.object cimport PyObject",
+             "from cpython.pycapsule cimport PyCapsule_New", "",
+             "from kr16_models._checks cimport as_shared, as_states, data, empty_output, output, "
+             "same_count, zero_states",
              f"from _{robot}_kernels cimport *", "", "cnp.import_array()", "",
              "#: What the generator knew about the robot: DH table, limits, speeds, parameters.",
              # The JSON text is ASCII (ensure_ascii); as a JSON string it is also a Python
@@ -148,4 +210,5 @@ def pyx(robot: str, codes, metadata: dict, banner: str) -> tuple:
     lines += ["}", ""]
     for code in codes:
         lines += [""] + _wrapper(robot, code) + [""]
+    lines += [""] + _bound_class(robot, codes)
     return f"_{robot}.pyx", "\n".join(lines)

@@ -2,7 +2,8 @@
 """Input validation and output allocation shared by the generated kernel wrappers.
 
 Written once by hand and cimported by every generated ``_<robot>.pyx``: a wrapper checks each
-argument once, here, then calls C with plain pointers. Errors name the argument and say what
+argument once, here, then calls C with plain pointers. The result goes into a new array, or
+into the caller's ``out`` once :func:`output` has checked it. Errors name the argument and say what
 was received. Arrays that are not C-contiguous float64 (lists, integer arrays, strided views)
 (byte-swapped or misaligned ones too) are copied into one, never rejected and never read
 out of bounds.
@@ -11,6 +12,7 @@ out of bounds.
 import numpy as np
 
 cimport numpy as cnp
+from cpython.object cimport PyObject
 from cpython.pycapsule cimport (PyCapsule_CheckExact, PyCapsule_GetName, PyCapsule_GetPointer,
                                 PyCapsule_IsValid)
 from libc.math cimport isfinite
@@ -138,6 +140,71 @@ cdef cnp.ndarray empty_output(Py_ssize_t count, int nd, cnp.npy_intp *shape):
         return cnp.PyArray_EMPTY(nd, shape + 1, cnp.NPY_DOUBLE, 0)
     shape[0] = count
     return cnp.PyArray_EMPTY(nd + 1, shape, cnp.NPY_DOUBLE, 0)
+
+
+cdef cnp.ndarray output(object out, Py_ssize_t count, int nd, cnp.npy_intp *shape,
+                        PyObject **inputs, Py_ssize_t input_count, tuple names):
+    """The array a kernel writes its result into: a new one (``out`` None, see
+    :func:`empty_output`) or ``out`` itself once checked.
+
+    ``out`` must be a float64 ndarray (native byte order) of exactly the result's shape,
+    ``shape[1:nd + 1]`` for one state (count < 0) or ``(count,) + shape[1:nd + 1]`` for a
+    batch, C-contiguous, aligned, writeable, and must not share memory with any of the
+    ``input_count`` converted inputs (C-contiguous arrays, named by ``names``): the kernels
+    read their inputs while they write, so an overlap would corrupt the result. The cheap
+    checks come first; the overlap test compares address ranges, which for C-contiguous arrays
+    is what ``numpy.may_share_memory`` does.
+    """
+    if out is None:
+        return empty_output(count, nd, shape)
+    if not cnp.PyArray_Check(out):
+        raise TypeError(f"out: expected a float64 numpy array, got {type(out).__name__}")
+    cdef cnp.ndarray array = <cnp.ndarray> out
+    if cnp.PyArray_TYPE(array) != cnp.NPY_DOUBLE or not cnp.PyArray_ISNOTSWAPPED(array):
+        raise TypeError(f"out: expected dtype float64, got {array.dtype}")
+    cdef cnp.npy_intp *expected = shape + 1
+    cdef int expected_nd = nd
+    cdef int i
+    if count >= 0:
+        shape[0] = count
+        expected, expected_nd = shape, nd + 1
+    if cnp.PyArray_NDIM(array) != expected_nd:
+        _wrong_shape(array, expected, expected_nd)
+    for i in range(expected_nd):
+        if cnp.PyArray_DIM(array, i) != expected[i]:
+            _wrong_shape(array, expected, expected_nd)
+    if not cnp.PyArray_IS_C_CONTIGUOUS(array):
+        layout = "Fortran-ordered" if cnp.PyArray_IS_F_CONTIGUOUS(array) else "non-contiguous"
+        raise ValueError(f"out: expected a C-contiguous array, got a {layout} one "
+                         f"(strides {(<object> array).strides})")
+    if not cnp.PyArray_ISWRITEABLE(array):
+        raise ValueError("out: expected a writeable array, got a read-only one")
+    if not cnp.PyArray_ISALIGNED(array):
+        raise ValueError("out: expected an aligned array, got a misaligned one")
+    cdef char *start = <char *> cnp.PyArray_DATA(array)
+    cdef char *end = start + cnp.PyArray_NBYTES(array)
+    cdef char *input_start
+    cdef cnp.ndarray source
+    cdef Py_ssize_t k
+    for k in range(input_count):
+        source = <cnp.ndarray> inputs[k]
+        input_start = <char *> cnp.PyArray_DATA(source)
+        if (start < end and cnp.PyArray_NBYTES(source) > 0 and start < input_start
+                + cnp.PyArray_NBYTES(source) and input_start < end):
+            raise ValueError(f"out: shares memory with the input {names[k]}; "
+                             f"give a separate array")
+    return array
+
+
+cdef int _wrong_shape(cnp.ndarray array, cnp.npy_intp *expected, int nd) except -1:
+    shape = tuple(expected[i] for i in range(nd))
+    raise ValueError(f"out: expected shape {shape}, got {np.shape(array)}")
+
+
+def no_op(a, b=None, c=None, d=None, *, out=None):
+    """Parse one to four arguments and ``out=`` like a kernel wrapper, and do nothing: the
+    floor under the time of any compiled call from Python (benchmarks/bench.py)."""
+    return out
 
 
 cdef void *kernel_pointer(object capsule, str kernel, list inputs, list outputs) except NULL:
