@@ -5,7 +5,8 @@ Run from the repository root::
     .venv/bin/python benchmarks/bench.py [--quick] [--models fkine,jacob0,...]
 
 For each model it prints the time per call from Python (kr16_models, Pinocchio on the same arm,
-the numpy reference), the time per state of kr16_models's batch call, and the speed-up of a
+the numpy reference; ours also with ``out=`` and beside the floor, a compiled call that parses
+the same arguments and does nothing), the time per state of kr16_models's batch call, and the speed-up of a
 batch split over two threads, each beside its target. The ``ikine`` section times the closed-form
 inverse kinematics (all solutions) beside the numeric solver and, if it is installed,
 roboticstoolbox-python's ``ikine_LM`` on the same arm. See ``benchmarks/README.md``.
@@ -31,6 +32,7 @@ import pinocchio as pin
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import kr16_models  # noqa: E402
 from kr16_models import KR16  # noqa: E402
+from kr16_models._checks import no_op  # noqa: E402
 from kr16_models.ikine import ikine_path  # noqa: E402
 from kr16_models.interop.pinocchio import TOOL_FRAME, build_pinocchio_model, pin_fkine  # noqa: E402
 from kr16_models.reference import dynamics as refd  # noqa: E402
@@ -125,6 +127,8 @@ CASES = (
          check="S * pin.aba(pm, pd, q_p, qd_p, S * (tau - refd.friction(model, qd)))",
          remark=f"{NO_FRICTION}: the check gives aba tau - friction, the timing tau"),
 )
+#: Target per call from Python, with out=: Pinocchio's time / ours.
+OUT_FASTER_BY = 4.0
 #: Target of Pinocchio's compiled C++ loop time / ours per state in a batch.
 BATCH_FASTER_BY = 6.0
 #: Agreement with Pinocchio's C++ loop required before its figures are printed (absolute).
@@ -255,11 +259,17 @@ def bench(case, robot, namespace, batches, pool, budget, repeats):
     statements = [(ours_label, ours)]
     if specialised:
         statements.append(("kr16_models, constants at run time", general))
-    statements += [("Pinocchio", case.pin),
-                   ("Pinocchio, RevoluteUnaligned joints", folded(case.pin)),
-                   ("numpy reference", case.ref)]
+    # Per call only: the same calls writing into a preallocated result (out=), and the floor
+    # under any compiled call, one that parses the same arguments and does nothing.
+    with_out = [(f"{label}, with out=", f"{stmt[:-1]}, out=result)") for label, stmt in statements]
+    floor = ("floor: compiled no-op, same arguments", f"no_op({case.args}, out=result)")
+    pinocchio = [("Pinocchio", case.pin), ("Pinocchio, RevoluteUnaligned joints", folded(case.pin)),
+                 ("numpy reference", case.ref)]
     single = {**namespace, **with_folded({name: checked[name][0].copy() for name in names})}
-    seconds = {label: median_time(stmt, single, budget, repeats) for label, stmt in statements}
+    single["result"] = np.empty_like(eval(ours, single))
+    single["no_op"] = no_op
+    seconds = {label: median_time(stmt, single, budget, repeats)
+               for label, stmt in statements + with_out + [floor] + pinocchio}
     ratio = seconds["Pinocchio"] / seconds[ours_label]
     met = ratio > 1.0 if case.faster_by == 1.0 else ratio >= case.faster_by
     target = ("faster than Pinocchio" if case.faster_by == 1.0
@@ -272,6 +282,11 @@ def bench(case, robot, namespace, batches, pool, budget, repeats):
         if label == "Pinocchio":
             line += f"   {target}: {verdict(met)}"
         print(line)
+    for label, _ in with_out:
+        ratio = seconds["Pinocchio"] / seconds[label]
+        print(f"  Pinocchio / ({label}): {ratio:.2f}x   >= {OUT_FASTER_BY:g}x: "
+              f"{verdict(ratio >= OUT_FASTER_BY)}; above the floor by "
+              f"{(seconds[label] - seconds[floor[0]]) * 1e9:.0f} ns")
 
     print(f"{'per state in a batch':<36}{'ns':>10}{'C++ / ours':>12}   target")
     for count in BATCH_SIZES:

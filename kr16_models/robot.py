@@ -1,8 +1,10 @@
 """The numpy API over one robot's compiled kernels.
 
 Every method takes one state (shape ``(n,)``) or a batch (shape ``(N, n)``) and returns full
-float64 arrays: ``shape`` for one state, ``(N,) + shape`` for a batch. Inputs are checked once,
-in the compiled wrapper, with errors that name the argument and the shape received. Joint values
+float64 arrays: ``shape`` for one state, ``(N,) + shape`` for a batch; a method returning one
+array also takes ``out=``, an array of exactly that shape (float64, C order, writeable, sharing
+no memory with an input) that the result is written into and that is returned. Inputs are
+checked once, in the compiled wrapper, with errors that name the argument and the shape received. Joint values
 are the controller's axis values (KUKA A1..A6 in radians for the KR16).
 """
 
@@ -107,11 +109,15 @@ class Robot:
     def _select_kernels(self):
         """After any change of the parameters, base, tool or gravity.
 
-        A model whose kernel has a variant specialised on the description's constants
-        (``<model>_nominal``, with them compiled in) uses it while the robot keeps the constants
-        it compiled in (parameters, gravity in frame 0, base, tool): the method is then that
-        compiled function itself, set on the instance, which takes the same arguments; otherwise
-        the class's method calls the general kernel with the robot's constants.
+        Each kernel method is set on the instance as a compiled function taking the method's
+        arguments (and ``out=``), so that no Python function sits between the caller and the
+        kernel. A model whose kernel has a variant specialised on the description's constants
+        (``<model>_nominal``, with them compiled in) uses it while the robot keeps the
+        constants it compiled in (parameters, gravity in frame 0, base, tool); otherwise the
+        method of a ``Bound`` object holding the robot's current constants (checked once, here)
+        calls the general kernel. The class's methods document them and call the general
+        kernels where a module has no ``Bound``. ``accel`` stays a method, so that it can say
+        why a state has no finite accelerations, and calls the same compiled functions.
         """
         current = {"parameters": self._parameters, "gravity": self._gravity0,
                    "base": self._base, "tool": self._tool}
@@ -119,9 +125,13 @@ class Robot:
                 if np.array_equal(value, self._nominal[name])}
         self._specialised = frozenset(model for model, constants in self._constants_of.items()
                                       if kept.issuperset(constants))
+        bound_class = getattr(self._kernels, "Bound", None)
+        self._bound = None if bound_class is None else bound_class(**current)
         for model in self._KERNEL_METHODS:
             if model in self._specialised:
                 self.__dict__[model] = getattr(self._kernels, f"{model}_nominal")
+            elif hasattr(self._bound, model):
+                self.__dict__[model] = getattr(self._bound, model)
             else:
                 self.__dict__.pop(model, None)
 
@@ -230,34 +240,34 @@ class Robot:
         self._select_kernels()
 
     # Kinematics -------------------------------------------------------------------------
-    def fkine(self, q) -> np.ndarray:
+    def fkine(self, q, *, out=None) -> np.ndarray:
         """World pose of the tool, ``base . 0T_n(q) . tool``: (4, 4) or (N, 4, 4)."""
-        return self._kernels.fkine(q, self._base, self._tool)
+        return self._kernels.fkine(q, self._base, self._tool, out=out)
 
-    def link_frames(self, q) -> np.ndarray:
+    def link_frames(self, q, *, out=None) -> np.ndarray:
         """World poses of the DH frames 1..n: (n, 4, 4) or (N, n, 4, 4)."""
-        return self._kernels.link_frames(q, self._base)
+        return self._kernels.link_frames(q, self._base, out=out)
 
-    def pose_rpy(self, q) -> np.ndarray:
+    def pose_rpy(self, q, *, out=None) -> np.ndarray:
         """Operational coordinates (x, y, z, roll, pitch, yaw), R = Rz(yaw) Ry(pitch) Rx(roll):
         (6,) or (N, 6); at pitch = +-pi/2, roll is 0."""
-        return self._kernels.pose_rpy(q, self._base, self._tool)
+        return self._kernels.pose_rpy(q, self._base, self._tool, out=out)
 
-    def jacob0(self, q) -> np.ndarray:
+    def jacob0(self, q, *, out=None) -> np.ndarray:
         """Geometric Jacobian in the world frame, rows (v, w) of the tool: (6, n) or (N, 6, n)."""
-        return self._kernels.jacob0(q, self._base, self._tool)
+        return self._kernels.jacob0(q, self._base, self._tool, out=out)
 
-    def jacobe(self, q) -> np.ndarray:
+    def jacobe(self, q, *, out=None) -> np.ndarray:
         """Geometric Jacobian in the tool frame: (6, n) or (N, 6, n)."""
-        return self._kernels.jacobe(q, self._tool)
+        return self._kernels.jacobe(q, self._tool, out=out)
 
-    def jacob_analytic(self, q) -> np.ndarray:
+    def jacob_analytic(self, q, *, out=None) -> np.ndarray:
         """Analytic Jacobian of (x, y, z, roll, pitch, yaw): (6, n) or (N, 6, n)."""
-        return self._kernels.jacob_analytic(q, self._base, self._tool)
+        return self._kernels.jacob_analytic(q, self._base, self._tool, out=out)
 
-    def jdot_qd(self, q, qd) -> np.ndarray:
+    def jdot_qd(self, q, qd, *, out=None) -> np.ndarray:
         """J0_dot(q, qd) qd, the tool acceleration at qdd = 0 (world frame): (6,) or (N, 6)."""
-        return self._kernels.jdot_qd(q, qd, self._base, self._tool)
+        return self._kernels.jdot_qd(q, qd, self._base, self._tool, out=out)
 
     def with_payload(self, mass, com, inertia=None) -> "Robot":
         """A copy of this robot carrying a rigid payload fixed to the tool.
@@ -277,32 +287,32 @@ class Robot:
         self._select_kernels()
 
     # Dynamics ---------------------------------------------------------------------------
-    def inertia(self, q) -> np.ndarray:
+    def inertia(self, q, *, out=None) -> np.ndarray:
         """Inertia matrix M(q) (rotor inertias on the diagonal): (n, n) or (N, n, n)."""
-        return self._kernels.inertia(q, self._parameters)
+        return self._kernels.inertia(q, self._parameters, out=out)
 
-    def coriolis(self, q, qd) -> np.ndarray:
+    def coriolis(self, q, qd, *, out=None) -> np.ndarray:
         """Coriolis/centrifugal matrix C(q, qd) (Christoffel symbols): (n, n) or (N, n, n)."""
-        return self._kernels.coriolis(q, qd, self._parameters)
+        return self._kernels.coriolis(q, qd, self._parameters, out=out)
 
-    def gravload(self, q) -> np.ndarray:
+    def gravload(self, q, *, out=None) -> np.ndarray:
         """Gravity torques Q(q): (n,) or (N, n)."""
-        return self._kernels.gravload(q, self._parameters, self._gravity0)
+        return self._kernels.gravload(q, self._parameters, self._gravity0, out=out)
 
-    def friction(self, qd) -> np.ndarray:
+    def friction(self, qd, *, out=None) -> np.ndarray:
         """Friction torques Fc sign(qd) + Fv qd: (n,) or (N, n)."""
-        return self._kernels.friction(qd, self._parameters)
+        return self._kernels.friction(qd, self._parameters, out=out)
 
-    def rne(self, q, qd, qdd, f_ext=None) -> np.ndarray:
+    def rne(self, q, qd, qdd, f_ext=None, *, out=None) -> np.ndarray:
         """Inverse dynamics tau = M qdd + C qd + Q + friction - J0^T f_ext (Newton-Euler).
 
         ``f_ext``: wrench (fx, fy, fz, mx, my, mz) applied by the environment on the tool, in
         the world frame, moment about the tool point; (6,) or (N, 6); zero by default.
         """
         return self._kernels.rne(q, qd, qdd, f_ext, self._parameters, self._gravity0,
-                                 self._base, self._tool)
+                                 self._base, self._tool, out=out)
 
-    def accel(self, q, qd, tau, f_ext=None) -> np.ndarray:
+    def accel(self, q, qd, tau, f_ext=None, *, out=None) -> np.ndarray:
         """Forward dynamics qdd = M^-1 (tau - C qd - Q - friction + J0^T f_ext): (n,) or (N, n).
 
         For a batch, a state whose accelerations are not finite (M(q) not positive definite,
@@ -312,9 +322,11 @@ class Robot:
         """
         try:
             if "accel" in self._specialised:
-                return self._kernels.accel_nominal(q, qd, tau, f_ext)
+                return self._kernels.accel_nominal(q, qd, tau, f_ext, out=out)
+            if self._bound is not None:
+                return self._bound.accel(q, qd, tau, f_ext, out=out)
             return self._kernels.accel(q, qd, tau, f_ext, self._parameters, self._gravity0,
-                                       self._base, self._tool)
+                                       self._base, self._tool, out=out)
         except ValueError as error:
             if not str(error).startswith("accel: M(q)"):
                 raise
@@ -336,13 +348,13 @@ class Robot:
                          f"{largest['qd']:.3g}, |tau| {largest['tau']:.3g}, |f_ext| "
                          f"{largest['f_ext']:.3g}: too large for double precision)") from None
 
-    def regressor(self, q, qd, qdd) -> np.ndarray:
+    def regressor(self, q, qd, qdd, *, out=None) -> np.ndarray:
         """Regressor Y(q, qd, qdd), tau = Y @ parameters.ravel(): (n, 13n) or (N, n, 13n)."""
-        return self._kernels.regressor(q, qd, qdd, self._gravity0)
+        return self._kernels.regressor(q, qd, qdd, self._gravity0, out=out)
 
-    def energy(self, q, qd) -> np.ndarray:
+    def energy(self, q, qd, *, out=None) -> np.ndarray:
         """(kinetic, potential) energy in J: (2,) or (N, 2)."""
-        return self._kernels.energy(q, qd, self._parameters, self._gravity0)
+        return self._kernels.energy(q, qd, self._parameters, self._gravity0, out=out)
 
     # Inverse kinematics -----------------------------------------------------------------
     def ikine(self, T, q_ref=None):
