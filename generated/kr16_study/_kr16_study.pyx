@@ -4,10 +4,12 @@
 # (description sha256 7dccb02e80143e30e5eb4b74dcdbd06ff95f09381c086dd70b59baa54095d67f).
 """Compiled kernels of the KR16 model of the study (reconstructed) (generated; see METADATA)."""
 
+cimport cython
 cimport numpy as cnp
+from cpython.object cimport PyObject
 from cpython.pycapsule cimport PyCapsule_New
 
-from kr16_models._checks cimport as_shared, as_states, data, empty_output, same_count, zero_states
+from kr16_models._checks cimport as_shared, as_states, data, empty_output, output, same_count, zero_states
 from _kr16_study_kernels cimport *
 
 cnp.import_array()
@@ -55,7 +57,7 @@ CAPSULES = {
 }
 
 
-def fkine(q, base, tool):
+def fkine(q, base, tool, *, out=None):
     """World pose of the tool: T = base . 0T_n(q) . tool.
 
     Parameters (float64; lists and other dtypes are converted)
@@ -63,6 +65,7 @@ def fkine(q, base, tool):
     q : (6,) or (N, 6), joint positions (rad or m)
     base : 16 numbers, world pose of frame 0 (4x4)
     tool : 16 numbers, pose of the tool in frame n (4x4)
+    out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
 
     Returns
     -------
@@ -72,9 +75,13 @@ def fkine(q, base, tool):
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
     cdef cnp.ndarray base_array = as_shared(base, 16, "base")
     cdef cnp.ndarray tool_array = as_shared(tool, 16, "tool")
+    cdef PyObject *inputs[3]
+    inputs[0] = <PyObject *> q_array
+    inputs[1] = <PyObject *> base_array
+    inputs[2] = <PyObject *> tool_array
     cdef cnp.npy_intp T_shape[3]
     T_shape[:] = [0, 4, 4]
-    cdef cnp.ndarray T_array = empty_output(count, 2, T_shape)
+    cdef cnp.ndarray T_array = output(out, count, 2, T_shape, inputs, 3, ("q", "base", "tool",))
     cdef double *q_data = data(q_array)
     cdef double *base_data = data(base_array)
     cdef double *tool_data = data(tool_array)
@@ -87,13 +94,14 @@ def fkine(q, base, tool):
     return T_array
 
 
-def link_frames(q, base):
+def link_frames(q, base, *, out=None):
     """World poses of the DH frames 1..n: base . 0T_i(q).
 
     Parameters (float64; lists and other dtypes are converted)
     ----------
     q : (6,) or (N, 6), joint positions (rad or m)
     base : 16 numbers, world pose of frame 0 (4x4)
+    out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
 
     Returns
     -------
@@ -102,9 +110,12 @@ def link_frames(q, base):
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
     cdef cnp.ndarray base_array = as_shared(base, 16, "base")
+    cdef PyObject *inputs[2]
+    inputs[0] = <PyObject *> q_array
+    inputs[1] = <PyObject *> base_array
     cdef cnp.npy_intp frames_shape[4]
     frames_shape[:] = [0, 6, 4, 4]
-    cdef cnp.ndarray frames_array = empty_output(count, 3, frames_shape)
+    cdef cnp.ndarray frames_array = output(out, count, 3, frames_shape, inputs, 2, ("q", "base",))
     cdef double *q_data = data(q_array)
     cdef double *base_data = data(base_array)
     cdef double *frames_data = data(frames_array)
@@ -116,7 +127,7 @@ def link_frames(q, base):
     return frames_array
 
 
-def pose_rpy(q, base, tool):
+def pose_rpy(q, base, tool, *, out=None):
     """Operational coordinates x = (x, y, z, roll, pitch, yaw) of the tool,
     R = Rz(yaw) Ry(pitch) Rx(roll); at pitch = +-pi/2 roll is set to 0.
 
@@ -125,6 +136,7 @@ def pose_rpy(q, base, tool):
     q : (6,) or (N, 6), joint positions (rad or m)
     base : 16 numbers, world pose of frame 0 (4x4)
     tool : 16 numbers, pose of the tool in frame n (4x4)
+    out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
 
     Returns
     -------
@@ -134,9 +146,13 @@ def pose_rpy(q, base, tool):
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
     cdef cnp.ndarray base_array = as_shared(base, 16, "base")
     cdef cnp.ndarray tool_array = as_shared(tool, 16, "tool")
+    cdef PyObject *inputs[3]
+    inputs[0] = <PyObject *> q_array
+    inputs[1] = <PyObject *> base_array
+    inputs[2] = <PyObject *> tool_array
     cdef cnp.npy_intp x_shape[2]
     x_shape[:] = [0, 6]
-    cdef cnp.ndarray x_array = empty_output(count, 1, x_shape)
+    cdef cnp.ndarray x_array = output(out, count, 1, x_shape, inputs, 3, ("q", "base", "tool",))
     cdef double *q_data = data(q_array)
     cdef double *base_data = data(base_array)
     cdef double *tool_data = data(tool_array)
@@ -149,7 +165,7 @@ def pose_rpy(q, base, tool):
     return x_array
 
 
-def jacob0(q, base, tool):
+def jacob0(q, base, tool, *, out=None):
     """Geometric Jacobian in the world frame: [v; w] = J0(q) qd.
 
     Parameters (float64; lists and other dtypes are converted)
@@ -157,6 +173,7 @@ def jacob0(q, base, tool):
     q : (6,) or (N, 6), joint positions (rad or m)
     base : 16 numbers, world pose of frame 0 (4x4)
     tool : 16 numbers, pose of the tool in frame n (4x4)
+    out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
 
     Returns
     -------
@@ -166,9 +183,13 @@ def jacob0(q, base, tool):
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
     cdef cnp.ndarray base_array = as_shared(base, 16, "base")
     cdef cnp.ndarray tool_array = as_shared(tool, 16, "tool")
+    cdef PyObject *inputs[3]
+    inputs[0] = <PyObject *> q_array
+    inputs[1] = <PyObject *> base_array
+    inputs[2] = <PyObject *> tool_array
     cdef cnp.npy_intp J_shape[3]
     J_shape[:] = [0, 6, 6]
-    cdef cnp.ndarray J_array = empty_output(count, 2, J_shape)
+    cdef cnp.ndarray J_array = output(out, count, 2, J_shape, inputs, 3, ("q", "base", "tool",))
     cdef double *q_data = data(q_array)
     cdef double *base_data = data(base_array)
     cdef double *tool_data = data(tool_array)
@@ -181,13 +202,14 @@ def jacob0(q, base, tool):
     return J_array
 
 
-def jacobe(q, tool):
+def jacobe(q, tool, *, out=None):
     """Geometric Jacobian in the tool frame: [v; w]_tool = Je(q) qd.
 
     Parameters (float64; lists and other dtypes are converted)
     ----------
     q : (6,) or (N, 6), joint positions (rad or m)
     tool : 16 numbers, pose of the tool in frame n (4x4)
+    out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
 
     Returns
     -------
@@ -196,9 +218,12 @@ def jacobe(q, tool):
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
     cdef cnp.ndarray tool_array = as_shared(tool, 16, "tool")
+    cdef PyObject *inputs[2]
+    inputs[0] = <PyObject *> q_array
+    inputs[1] = <PyObject *> tool_array
     cdef cnp.npy_intp J_shape[3]
     J_shape[:] = [0, 6, 6]
-    cdef cnp.ndarray J_array = empty_output(count, 2, J_shape)
+    cdef cnp.ndarray J_array = output(out, count, 2, J_shape, inputs, 2, ("q", "tool",))
     cdef double *q_data = data(q_array)
     cdef double *tool_data = data(tool_array)
     cdef double *J_data = data(J_array)
@@ -210,7 +235,7 @@ def jacobe(q, tool):
     return J_array
 
 
-def jacob_analytic(q, base, tool):
+def jacob_analytic(q, base, tool, *, out=None):
     """Analytic Jacobian for (x, y, z, roll, pitch, yaw) rates: blockdiag(I, E^-1) J0;
     singular at pitch = +-pi/2.
 
@@ -219,6 +244,7 @@ def jacob_analytic(q, base, tool):
     q : (6,) or (N, 6), joint positions (rad or m)
     base : 16 numbers, world pose of frame 0 (4x4)
     tool : 16 numbers, pose of the tool in frame n (4x4)
+    out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
 
     Returns
     -------
@@ -228,9 +254,13 @@ def jacob_analytic(q, base, tool):
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
     cdef cnp.ndarray base_array = as_shared(base, 16, "base")
     cdef cnp.ndarray tool_array = as_shared(tool, 16, "tool")
+    cdef PyObject *inputs[3]
+    inputs[0] = <PyObject *> q_array
+    inputs[1] = <PyObject *> base_array
+    inputs[2] = <PyObject *> tool_array
     cdef cnp.npy_intp J_shape[3]
     J_shape[:] = [0, 6, 6]
-    cdef cnp.ndarray J_array = empty_output(count, 2, J_shape)
+    cdef cnp.ndarray J_array = output(out, count, 2, J_shape, inputs, 3, ("q", "base", "tool",))
     cdef double *q_data = data(q_array)
     cdef double *base_data = data(base_array)
     cdef double *tool_data = data(tool_array)
@@ -243,7 +273,7 @@ def jacob_analytic(q, base, tool):
     return J_array
 
 
-def jdot_qd(q, qd, base, tool):
+def jdot_qd(q, qd, base, tool, *, out=None):
     """J0_dot(q, qd) qd in the world frame (tool acceleration at qdd = 0).
 
     Parameters (float64; lists and other dtypes are converted)
@@ -252,6 +282,7 @@ def jdot_qd(q, qd, base, tool):
     qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
     base : 16 numbers, world pose of frame 0 (4x4)
     tool : 16 numbers, pose of the tool in frame n (4x4)
+    out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
 
     Returns
     -------
@@ -263,9 +294,14 @@ def jdot_qd(q, qd, base, tool):
     same_count(other, count, "qd", "q")
     cdef cnp.ndarray base_array = as_shared(base, 16, "base")
     cdef cnp.ndarray tool_array = as_shared(tool, 16, "tool")
+    cdef PyObject *inputs[4]
+    inputs[0] = <PyObject *> q_array
+    inputs[1] = <PyObject *> qd_array
+    inputs[2] = <PyObject *> base_array
+    inputs[3] = <PyObject *> tool_array
     cdef cnp.npy_intp a_shape[2]
     a_shape[:] = [0, 6]
-    cdef cnp.ndarray a_array = empty_output(count, 1, a_shape)
+    cdef cnp.ndarray a_array = output(out, count, 1, a_shape, inputs, 4, ("q", "qd", "base", "tool",))
     cdef double *q_data = data(q_array)
     cdef double *qd_data = data(qd_array)
     cdef double *base_data = data(base_array)
@@ -279,7 +315,7 @@ def jdot_qd(q, qd, base, tool):
     return a_array
 
 
-def inertia(q, parameters):
+def inertia(q, parameters, *, out=None):
     """Inertia matrix M(q) from the kinetic energy (Lagrange), rotor
     inertias Ia on the diagonal.
 
@@ -287,6 +323,7 @@ def inertia(q, parameters):
     ----------
     q : (6,) or (N, 6), joint positions (rad or m)
     parameters : 78 numbers, dynamic parameters, per link XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc Fv
+    out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
 
     Returns
     -------
@@ -295,9 +332,12 @@ def inertia(q, parameters):
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
     cdef cnp.ndarray parameters_array = as_shared(parameters, 78, "parameters")
+    cdef PyObject *inputs[2]
+    inputs[0] = <PyObject *> q_array
+    inputs[1] = <PyObject *> parameters_array
     cdef cnp.npy_intp M_shape[3]
     M_shape[:] = [0, 6, 6]
-    cdef cnp.ndarray M_array = empty_output(count, 2, M_shape)
+    cdef cnp.ndarray M_array = output(out, count, 2, M_shape, inputs, 2, ("q", "parameters",))
     cdef double *q_data = data(q_array)
     cdef double *parameters_data = data(parameters_array)
     cdef double *M_data = data(M_array)
@@ -309,7 +349,7 @@ def inertia(q, parameters):
     return M_array
 
 
-def coriolis(q, qd, parameters):
+def coriolis(q, qd, parameters, *, out=None):
     """Coriolis/centrifugal matrix C(q, qd) from the Christoffel symbols
     of M: C_ij = sum_k 1/2 (dM_ij/dq_k + dM_ik/dq_j - dM_jk/dq_i) qd_k.
 
@@ -318,6 +358,7 @@ def coriolis(q, qd, parameters):
     q : (6,) or (N, 6), joint positions (rad or m)
     qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
     parameters : 78 numbers, dynamic parameters, per link XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc Fv
+    out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
 
     Returns
     -------
@@ -328,9 +369,13 @@ def coriolis(q, qd, parameters):
     cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
     same_count(other, count, "qd", "q")
     cdef cnp.ndarray parameters_array = as_shared(parameters, 78, "parameters")
+    cdef PyObject *inputs[3]
+    inputs[0] = <PyObject *> q_array
+    inputs[1] = <PyObject *> qd_array
+    inputs[2] = <PyObject *> parameters_array
     cdef cnp.npy_intp C_shape[3]
     C_shape[:] = [0, 6, 6]
-    cdef cnp.ndarray C_array = empty_output(count, 2, C_shape)
+    cdef cnp.ndarray C_array = output(out, count, 2, C_shape, inputs, 3, ("q", "qd", "parameters",))
     cdef double *q_data = data(q_array)
     cdef double *qd_data = data(qd_array)
     cdef double *parameters_data = data(parameters_array)
@@ -343,7 +388,7 @@ def coriolis(q, qd, parameters):
     return C_array
 
 
-def gravload(q, parameters, gravity):
+def gravload(q, parameters, gravity, *, out=None):
     """Gravity torques Q(q) = dU/dq.
 
     Parameters (float64; lists and other dtypes are converted)
@@ -351,6 +396,7 @@ def gravload(q, parameters, gravity):
     q : (6,) or (N, 6), joint positions (rad or m)
     parameters : 78 numbers, dynamic parameters, per link XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc Fv
     gravity : 3 numbers, gravity acceleration in frame 0 (m/s^2)
+    out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
 
     Returns
     -------
@@ -360,9 +406,13 @@ def gravload(q, parameters, gravity):
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
     cdef cnp.ndarray parameters_array = as_shared(parameters, 78, "parameters")
     cdef cnp.ndarray gravity_array = as_shared(gravity, 3, "gravity")
+    cdef PyObject *inputs[3]
+    inputs[0] = <PyObject *> q_array
+    inputs[1] = <PyObject *> parameters_array
+    inputs[2] = <PyObject *> gravity_array
     cdef cnp.npy_intp Q_shape[2]
     Q_shape[:] = [0, 6]
-    cdef cnp.ndarray Q_array = empty_output(count, 1, Q_shape)
+    cdef cnp.ndarray Q_array = output(out, count, 1, Q_shape, inputs, 3, ("q", "parameters", "gravity",))
     cdef double *q_data = data(q_array)
     cdef double *parameters_data = data(parameters_array)
     cdef double *gravity_data = data(gravity_array)
@@ -375,13 +425,14 @@ def gravload(q, parameters, gravity):
     return Q_array
 
 
-def friction(qd, parameters):
+def friction(qd, parameters, *, out=None):
     """Friction torques Fc sign(qd) + Fv qd.
 
     Parameters (float64; lists and other dtypes are converted)
     ----------
     qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
     parameters : 78 numbers, dynamic parameters, per link XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc Fv
+    out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
 
     Returns
     -------
@@ -390,9 +441,12 @@ def friction(qd, parameters):
     cdef Py_ssize_t count, other
     cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &count)
     cdef cnp.ndarray parameters_array = as_shared(parameters, 78, "parameters")
+    cdef PyObject *inputs[2]
+    inputs[0] = <PyObject *> qd_array
+    inputs[1] = <PyObject *> parameters_array
     cdef cnp.npy_intp tau_shape[2]
     tau_shape[:] = [0, 6]
-    cdef cnp.ndarray tau_array = empty_output(count, 1, tau_shape)
+    cdef cnp.ndarray tau_array = output(out, count, 1, tau_shape, inputs, 2, ("qd", "parameters",))
     cdef double *qd_data = data(qd_array)
     cdef double *parameters_data = data(parameters_array)
     cdef double *tau_data = data(tau_array)
@@ -404,7 +458,7 @@ def friction(qd, parameters):
     return tau_array
 
 
-def rne(q, qd, qdd, f_ext, parameters, gravity, base, tool):
+def rne(q, qd, qdd, f_ext, parameters, gravity, base, tool, *, out=None):
     """Inverse dynamics by recursive Newton-Euler:
     tau = M(q) qdd + C(q, qd) qd + Q(q) + Fc sign(qd) + Fv qd - J(q)^T f_ext.
 
@@ -418,6 +472,7 @@ def rne(q, qd, qdd, f_ext, parameters, gravity, base, tool):
     gravity : 3 numbers, gravity acceleration in frame 0 (m/s^2)
     base : 16 numbers, world pose of frame 0 (4x4)
     tool : 16 numbers, pose of the tool in frame n (4x4)
+    out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
 
     Returns
     -------
@@ -439,9 +494,18 @@ def rne(q, qd, qdd, f_ext, parameters, gravity, base, tool):
     cdef cnp.ndarray gravity_array = as_shared(gravity, 3, "gravity")
     cdef cnp.ndarray base_array = as_shared(base, 16, "base")
     cdef cnp.ndarray tool_array = as_shared(tool, 16, "tool")
+    cdef PyObject *inputs[8]
+    inputs[0] = <PyObject *> q_array
+    inputs[1] = <PyObject *> qd_array
+    inputs[2] = <PyObject *> qdd_array
+    inputs[3] = <PyObject *> f_ext_array
+    inputs[4] = <PyObject *> parameters_array
+    inputs[5] = <PyObject *> gravity_array
+    inputs[6] = <PyObject *> base_array
+    inputs[7] = <PyObject *> tool_array
     cdef cnp.npy_intp tau_shape[2]
     tau_shape[:] = [0, 6]
-    cdef cnp.ndarray tau_array = empty_output(count, 1, tau_shape)
+    cdef cnp.ndarray tau_array = output(out, count, 1, tau_shape, inputs, 8, ("q", "qd", "qdd", "f_ext", "parameters", "gravity", "base", "tool",))
     cdef double *q_data = data(q_array)
     cdef double *qd_data = data(qd_array)
     cdef double *qdd_data = data(qdd_array)
@@ -459,7 +523,7 @@ def rne(q, qd, qdd, f_ext, parameters, gravity, base, tool):
     return tau_array
 
 
-def regressor(q, qd, qdd, gravity):
+def regressor(q, qd, qdd, gravity, *, out=None):
     """Regressor Y(q, qd, qdd): tau = Y pi, linear in the parameters
     (no external wrench).
 
@@ -469,6 +533,7 @@ def regressor(q, qd, qdd, gravity):
     qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
     qdd : (6,) or (N, 6), joint accelerations (rad/s^2 or m/s^2)
     gravity : 3 numbers, gravity acceleration in frame 0 (m/s^2)
+    out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
 
     Returns
     -------
@@ -481,9 +546,14 @@ def regressor(q, qd, qdd, gravity):
     cdef cnp.ndarray qdd_array = as_states(qdd, 6, "qdd", &other)
     same_count(other, count, "qdd", "q")
     cdef cnp.ndarray gravity_array = as_shared(gravity, 3, "gravity")
+    cdef PyObject *inputs[4]
+    inputs[0] = <PyObject *> q_array
+    inputs[1] = <PyObject *> qd_array
+    inputs[2] = <PyObject *> qdd_array
+    inputs[3] = <PyObject *> gravity_array
     cdef cnp.npy_intp Y_shape[3]
     Y_shape[:] = [0, 6, 78]
-    cdef cnp.ndarray Y_array = empty_output(count, 2, Y_shape)
+    cdef cnp.ndarray Y_array = output(out, count, 2, Y_shape, inputs, 4, ("q", "qd", "qdd", "gravity",))
     cdef double *q_data = data(q_array)
     cdef double *qd_data = data(qd_array)
     cdef double *qdd_data = data(qdd_array)
@@ -497,7 +567,7 @@ def regressor(q, qd, qdd, gravity):
     return Y_array
 
 
-def energy(q, qd, parameters, gravity):
+def energy(q, qd, parameters, gravity, *, out=None):
     """Kinetic energy 1/2 qd^T M qd and potential energy U(q).
 
     Parameters (float64; lists and other dtypes are converted)
@@ -506,6 +576,7 @@ def energy(q, qd, parameters, gravity):
     qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
     parameters : 78 numbers, dynamic parameters, per link XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc Fv
     gravity : 3 numbers, gravity acceleration in frame 0 (m/s^2)
+    out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
 
     Returns
     -------
@@ -517,9 +588,14 @@ def energy(q, qd, parameters, gravity):
     same_count(other, count, "qd", "q")
     cdef cnp.ndarray parameters_array = as_shared(parameters, 78, "parameters")
     cdef cnp.ndarray gravity_array = as_shared(gravity, 3, "gravity")
+    cdef PyObject *inputs[4]
+    inputs[0] = <PyObject *> q_array
+    inputs[1] = <PyObject *> qd_array
+    inputs[2] = <PyObject *> parameters_array
+    inputs[3] = <PyObject *> gravity_array
     cdef cnp.npy_intp E_shape[2]
     E_shape[:] = [0, 2]
-    cdef cnp.ndarray E_array = empty_output(count, 1, E_shape)
+    cdef cnp.ndarray E_array = output(out, count, 1, E_shape, inputs, 4, ("q", "qd", "parameters", "gravity",))
     cdef double *q_data = data(q_array)
     cdef double *qd_data = data(qd_array)
     cdef double *parameters_data = data(parameters_array)
@@ -585,7 +661,7 @@ def ikine(T, q_ref, base, tool):
     return solutions_array, valid_array, status_array
 
 
-def accel(q, qd, tau, f_ext, parameters, gravity, base, tool):
+def accel(q, qd, tau, f_ext, parameters, gravity, base, tool, *, out=None):
     """Forward dynamics: qdd = M(q)^-1 (tau - C(q, qd) qd - Q(q) - friction + J^T f_ext),
     by a Cholesky solve of M(q) qdd = tau - rne(q, qd, 0, f_ext).
 
@@ -599,6 +675,7 @@ def accel(q, qd, tau, f_ext, parameters, gravity, base, tool):
     gravity : 3 numbers, gravity acceleration in frame 0 (m/s^2)
     base : 16 numbers, world pose of frame 0 (4x4)
     tool : 16 numbers, pose of the tool in frame n (4x4)
+    out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
 
     Returns
     -------
@@ -620,9 +697,18 @@ def accel(q, qd, tau, f_ext, parameters, gravity, base, tool):
     cdef cnp.ndarray gravity_array = as_shared(gravity, 3, "gravity")
     cdef cnp.ndarray base_array = as_shared(base, 16, "base")
     cdef cnp.ndarray tool_array = as_shared(tool, 16, "tool")
+    cdef PyObject *inputs[8]
+    inputs[0] = <PyObject *> q_array
+    inputs[1] = <PyObject *> qd_array
+    inputs[2] = <PyObject *> tau_array
+    inputs[3] = <PyObject *> f_ext_array
+    inputs[4] = <PyObject *> parameters_array
+    inputs[5] = <PyObject *> gravity_array
+    inputs[6] = <PyObject *> base_array
+    inputs[7] = <PyObject *> tool_array
     cdef cnp.npy_intp qdd_shape[2]
     qdd_shape[:] = [0, 6]
-    cdef cnp.ndarray qdd_array = empty_output(count, 1, qdd_shape)
+    cdef cnp.ndarray qdd_array = output(out, count, 1, qdd_shape, inputs, 8, ("q", "qd", "tau", "f_ext", "parameters", "gravity", "base", "tool",))
     cdef double *q_data = data(q_array)
     cdef double *qd_data = data(qd_array)
     cdef double *tau_data = data(tau_array)
@@ -642,13 +728,14 @@ def accel(q, qd, tau, f_ext, parameters, gravity, base, tool):
     return qdd_array
 
 
-def fkine_nominal(q):
+def fkine_nominal(q, *, out=None):
     """World pose of the tool: T = base . 0T_n(q) . tool.
     Specialised on the description's base, tool (compiled in).
 
     Parameters (float64; lists and other dtypes are converted)
     ----------
     q : (6,) or (N, 6), joint positions (rad or m)
+    out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
 
     Returns
     -------
@@ -656,9 +743,11 @@ def fkine_nominal(q):
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+    cdef PyObject *inputs[1]
+    inputs[0] = <PyObject *> q_array
     cdef cnp.npy_intp T_shape[3]
     T_shape[:] = [0, 4, 4]
-    cdef cnp.ndarray T_array = empty_output(count, 2, T_shape)
+    cdef cnp.ndarray T_array = output(out, count, 2, T_shape, inputs, 1, ("q",))
     cdef double *q_data = data(q_array)
     cdef double *T_data = data(T_array)
     if count < 0:
@@ -669,13 +758,14 @@ def fkine_nominal(q):
     return T_array
 
 
-def link_frames_nominal(q):
+def link_frames_nominal(q, *, out=None):
     """World poses of the DH frames 1..n: base . 0T_i(q).
     Specialised on the description's base (compiled in).
 
     Parameters (float64; lists and other dtypes are converted)
     ----------
     q : (6,) or (N, 6), joint positions (rad or m)
+    out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
 
     Returns
     -------
@@ -683,9 +773,11 @@ def link_frames_nominal(q):
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+    cdef PyObject *inputs[1]
+    inputs[0] = <PyObject *> q_array
     cdef cnp.npy_intp frames_shape[4]
     frames_shape[:] = [0, 6, 4, 4]
-    cdef cnp.ndarray frames_array = empty_output(count, 3, frames_shape)
+    cdef cnp.ndarray frames_array = output(out, count, 3, frames_shape, inputs, 1, ("q",))
     cdef double *q_data = data(q_array)
     cdef double *frames_data = data(frames_array)
     if count < 0:
@@ -696,7 +788,7 @@ def link_frames_nominal(q):
     return frames_array
 
 
-def pose_rpy_nominal(q):
+def pose_rpy_nominal(q, *, out=None):
     """Operational coordinates x = (x, y, z, roll, pitch, yaw) of the tool,
     R = Rz(yaw) Ry(pitch) Rx(roll); at pitch = +-pi/2 roll is set to 0.
     Specialised on the description's base, tool (compiled in).
@@ -704,6 +796,7 @@ def pose_rpy_nominal(q):
     Parameters (float64; lists and other dtypes are converted)
     ----------
     q : (6,) or (N, 6), joint positions (rad or m)
+    out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
 
     Returns
     -------
@@ -711,9 +804,11 @@ def pose_rpy_nominal(q):
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+    cdef PyObject *inputs[1]
+    inputs[0] = <PyObject *> q_array
     cdef cnp.npy_intp x_shape[2]
     x_shape[:] = [0, 6]
-    cdef cnp.ndarray x_array = empty_output(count, 1, x_shape)
+    cdef cnp.ndarray x_array = output(out, count, 1, x_shape, inputs, 1, ("q",))
     cdef double *q_data = data(q_array)
     cdef double *x_data = data(x_array)
     if count < 0:
@@ -724,13 +819,14 @@ def pose_rpy_nominal(q):
     return x_array
 
 
-def jacob0_nominal(q):
+def jacob0_nominal(q, *, out=None):
     """Geometric Jacobian in the world frame: [v; w] = J0(q) qd.
     Specialised on the description's base, tool (compiled in).
 
     Parameters (float64; lists and other dtypes are converted)
     ----------
     q : (6,) or (N, 6), joint positions (rad or m)
+    out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
 
     Returns
     -------
@@ -738,9 +834,11 @@ def jacob0_nominal(q):
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+    cdef PyObject *inputs[1]
+    inputs[0] = <PyObject *> q_array
     cdef cnp.npy_intp J_shape[3]
     J_shape[:] = [0, 6, 6]
-    cdef cnp.ndarray J_array = empty_output(count, 2, J_shape)
+    cdef cnp.ndarray J_array = output(out, count, 2, J_shape, inputs, 1, ("q",))
     cdef double *q_data = data(q_array)
     cdef double *J_data = data(J_array)
     if count < 0:
@@ -751,13 +849,14 @@ def jacob0_nominal(q):
     return J_array
 
 
-def jacobe_nominal(q):
+def jacobe_nominal(q, *, out=None):
     """Geometric Jacobian in the tool frame: [v; w]_tool = Je(q) qd.
     Specialised on the description's tool (compiled in).
 
     Parameters (float64; lists and other dtypes are converted)
     ----------
     q : (6,) or (N, 6), joint positions (rad or m)
+    out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
 
     Returns
     -------
@@ -765,9 +864,11 @@ def jacobe_nominal(q):
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+    cdef PyObject *inputs[1]
+    inputs[0] = <PyObject *> q_array
     cdef cnp.npy_intp J_shape[3]
     J_shape[:] = [0, 6, 6]
-    cdef cnp.ndarray J_array = empty_output(count, 2, J_shape)
+    cdef cnp.ndarray J_array = output(out, count, 2, J_shape, inputs, 1, ("q",))
     cdef double *q_data = data(q_array)
     cdef double *J_data = data(J_array)
     if count < 0:
@@ -778,7 +879,7 @@ def jacobe_nominal(q):
     return J_array
 
 
-def jacob_analytic_nominal(q):
+def jacob_analytic_nominal(q, *, out=None):
     """Analytic Jacobian for (x, y, z, roll, pitch, yaw) rates: blockdiag(I, E^-1) J0;
     singular at pitch = +-pi/2.
     Specialised on the description's base, tool (compiled in).
@@ -786,6 +887,7 @@ def jacob_analytic_nominal(q):
     Parameters (float64; lists and other dtypes are converted)
     ----------
     q : (6,) or (N, 6), joint positions (rad or m)
+    out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
 
     Returns
     -------
@@ -793,9 +895,11 @@ def jacob_analytic_nominal(q):
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+    cdef PyObject *inputs[1]
+    inputs[0] = <PyObject *> q_array
     cdef cnp.npy_intp J_shape[3]
     J_shape[:] = [0, 6, 6]
-    cdef cnp.ndarray J_array = empty_output(count, 2, J_shape)
+    cdef cnp.ndarray J_array = output(out, count, 2, J_shape, inputs, 1, ("q",))
     cdef double *q_data = data(q_array)
     cdef double *J_data = data(J_array)
     if count < 0:
@@ -806,7 +910,7 @@ def jacob_analytic_nominal(q):
     return J_array
 
 
-def jdot_qd_nominal(q, qd):
+def jdot_qd_nominal(q, qd, *, out=None):
     """J0_dot(q, qd) qd in the world frame (tool acceleration at qdd = 0).
     Specialised on the description's base, tool (compiled in).
 
@@ -814,6 +918,7 @@ def jdot_qd_nominal(q, qd):
     ----------
     q : (6,) or (N, 6), joint positions (rad or m)
     qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
+    out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
 
     Returns
     -------
@@ -823,9 +928,12 @@ def jdot_qd_nominal(q, qd):
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
     cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
     same_count(other, count, "qd", "q")
+    cdef PyObject *inputs[2]
+    inputs[0] = <PyObject *> q_array
+    inputs[1] = <PyObject *> qd_array
     cdef cnp.npy_intp a_shape[2]
     a_shape[:] = [0, 6]
-    cdef cnp.ndarray a_array = empty_output(count, 1, a_shape)
+    cdef cnp.ndarray a_array = output(out, count, 1, a_shape, inputs, 2, ("q", "qd",))
     cdef double *q_data = data(q_array)
     cdef double *qd_data = data(qd_array)
     cdef double *a_data = data(a_array)
@@ -837,7 +945,7 @@ def jdot_qd_nominal(q, qd):
     return a_array
 
 
-def inertia_nominal(q):
+def inertia_nominal(q, *, out=None):
     """Inertia matrix M(q) from the kinetic energy (Lagrange), rotor
     inertias Ia on the diagonal.
     Specialised on the description's parameters (compiled in).
@@ -845,6 +953,7 @@ def inertia_nominal(q):
     Parameters (float64; lists and other dtypes are converted)
     ----------
     q : (6,) or (N, 6), joint positions (rad or m)
+    out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
 
     Returns
     -------
@@ -852,9 +961,11 @@ def inertia_nominal(q):
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+    cdef PyObject *inputs[1]
+    inputs[0] = <PyObject *> q_array
     cdef cnp.npy_intp M_shape[3]
     M_shape[:] = [0, 6, 6]
-    cdef cnp.ndarray M_array = empty_output(count, 2, M_shape)
+    cdef cnp.ndarray M_array = output(out, count, 2, M_shape, inputs, 1, ("q",))
     cdef double *q_data = data(q_array)
     cdef double *M_data = data(M_array)
     if count < 0:
@@ -865,7 +976,7 @@ def inertia_nominal(q):
     return M_array
 
 
-def coriolis_nominal(q, qd):
+def coriolis_nominal(q, qd, *, out=None):
     """Coriolis/centrifugal matrix C(q, qd) from the Christoffel symbols
     of M: C_ij = sum_k 1/2 (dM_ij/dq_k + dM_ik/dq_j - dM_jk/dq_i) qd_k.
     Specialised on the description's parameters (compiled in).
@@ -874,6 +985,7 @@ def coriolis_nominal(q, qd):
     ----------
     q : (6,) or (N, 6), joint positions (rad or m)
     qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
+    out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
 
     Returns
     -------
@@ -883,9 +995,12 @@ def coriolis_nominal(q, qd):
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
     cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
     same_count(other, count, "qd", "q")
+    cdef PyObject *inputs[2]
+    inputs[0] = <PyObject *> q_array
+    inputs[1] = <PyObject *> qd_array
     cdef cnp.npy_intp C_shape[3]
     C_shape[:] = [0, 6, 6]
-    cdef cnp.ndarray C_array = empty_output(count, 2, C_shape)
+    cdef cnp.ndarray C_array = output(out, count, 2, C_shape, inputs, 2, ("q", "qd",))
     cdef double *q_data = data(q_array)
     cdef double *qd_data = data(qd_array)
     cdef double *C_data = data(C_array)
@@ -897,13 +1012,14 @@ def coriolis_nominal(q, qd):
     return C_array
 
 
-def gravload_nominal(q):
+def gravload_nominal(q, *, out=None):
     """Gravity torques Q(q) = dU/dq.
     Specialised on the description's parameters, gravity (compiled in).
 
     Parameters (float64; lists and other dtypes are converted)
     ----------
     q : (6,) or (N, 6), joint positions (rad or m)
+    out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
 
     Returns
     -------
@@ -911,9 +1027,11 @@ def gravload_nominal(q):
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+    cdef PyObject *inputs[1]
+    inputs[0] = <PyObject *> q_array
     cdef cnp.npy_intp Q_shape[2]
     Q_shape[:] = [0, 6]
-    cdef cnp.ndarray Q_array = empty_output(count, 1, Q_shape)
+    cdef cnp.ndarray Q_array = output(out, count, 1, Q_shape, inputs, 1, ("q",))
     cdef double *q_data = data(q_array)
     cdef double *Q_data = data(Q_array)
     if count < 0:
@@ -924,13 +1042,14 @@ def gravload_nominal(q):
     return Q_array
 
 
-def friction_nominal(qd):
+def friction_nominal(qd, *, out=None):
     """Friction torques Fc sign(qd) + Fv qd.
     Specialised on the description's parameters (compiled in).
 
     Parameters (float64; lists and other dtypes are converted)
     ----------
     qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
+    out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
 
     Returns
     -------
@@ -938,9 +1057,11 @@ def friction_nominal(qd):
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &count)
+    cdef PyObject *inputs[1]
+    inputs[0] = <PyObject *> qd_array
     cdef cnp.npy_intp tau_shape[2]
     tau_shape[:] = [0, 6]
-    cdef cnp.ndarray tau_array = empty_output(count, 1, tau_shape)
+    cdef cnp.ndarray tau_array = output(out, count, 1, tau_shape, inputs, 1, ("qd",))
     cdef double *qd_data = data(qd_array)
     cdef double *tau_data = data(tau_array)
     if count < 0:
@@ -951,7 +1072,7 @@ def friction_nominal(qd):
     return tau_array
 
 
-def rne_nominal(q, qd, qdd, f_ext=None):
+def rne_nominal(q, qd, qdd, f_ext=None, *, out=None):
     """Inverse dynamics by recursive Newton-Euler:
     tau = M(q) qdd + C(q, qd) qd + Q(q) + Fc sign(qd) + Fv qd - J(q)^T f_ext.
     Specialised on the description's parameters, gravity, base, tool (compiled in).
@@ -962,6 +1083,7 @@ def rne_nominal(q, qd, qdd, f_ext=None):
     qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
     qdd : (6,) or (N, 6), joint accelerations (rad/s^2 or m/s^2)
     f_ext : (6,) or (N, 6), wrench on the tool by the environment: force (N), moment about the tool point (N m), world frame; None for none
+    out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
 
     Returns
     -------
@@ -979,9 +1101,14 @@ def rne_nominal(q, qd, qdd, f_ext=None):
     else:
         f_ext_array = as_states(f_ext, 6, "f_ext", &other)
         same_count(other, count, "f_ext", "q")
+    cdef PyObject *inputs[4]
+    inputs[0] = <PyObject *> q_array
+    inputs[1] = <PyObject *> qd_array
+    inputs[2] = <PyObject *> qdd_array
+    inputs[3] = <PyObject *> f_ext_array
     cdef cnp.npy_intp tau_shape[2]
     tau_shape[:] = [0, 6]
-    cdef cnp.ndarray tau_array = empty_output(count, 1, tau_shape)
+    cdef cnp.ndarray tau_array = output(out, count, 1, tau_shape, inputs, 4, ("q", "qd", "qdd", "f_ext",))
     cdef double *q_data = data(q_array)
     cdef double *qd_data = data(qd_array)
     cdef double *qdd_data = data(qdd_array)
@@ -995,7 +1122,7 @@ def rne_nominal(q, qd, qdd, f_ext=None):
     return tau_array
 
 
-def regressor_nominal(q, qd, qdd):
+def regressor_nominal(q, qd, qdd, *, out=None):
     """Regressor Y(q, qd, qdd): tau = Y pi, linear in the parameters
     (no external wrench).
     Specialised on the description's gravity (compiled in).
@@ -1005,6 +1132,7 @@ def regressor_nominal(q, qd, qdd):
     q : (6,) or (N, 6), joint positions (rad or m)
     qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
     qdd : (6,) or (N, 6), joint accelerations (rad/s^2 or m/s^2)
+    out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
 
     Returns
     -------
@@ -1016,9 +1144,13 @@ def regressor_nominal(q, qd, qdd):
     same_count(other, count, "qd", "q")
     cdef cnp.ndarray qdd_array = as_states(qdd, 6, "qdd", &other)
     same_count(other, count, "qdd", "q")
+    cdef PyObject *inputs[3]
+    inputs[0] = <PyObject *> q_array
+    inputs[1] = <PyObject *> qd_array
+    inputs[2] = <PyObject *> qdd_array
     cdef cnp.npy_intp Y_shape[3]
     Y_shape[:] = [0, 6, 78]
-    cdef cnp.ndarray Y_array = empty_output(count, 2, Y_shape)
+    cdef cnp.ndarray Y_array = output(out, count, 2, Y_shape, inputs, 3, ("q", "qd", "qdd",))
     cdef double *q_data = data(q_array)
     cdef double *qd_data = data(qd_array)
     cdef double *qdd_data = data(qdd_array)
@@ -1031,7 +1163,7 @@ def regressor_nominal(q, qd, qdd):
     return Y_array
 
 
-def energy_nominal(q, qd):
+def energy_nominal(q, qd, *, out=None):
     """Kinetic energy 1/2 qd^T M qd and potential energy U(q).
     Specialised on the description's parameters, gravity (compiled in).
 
@@ -1039,6 +1171,7 @@ def energy_nominal(q, qd):
     ----------
     q : (6,) or (N, 6), joint positions (rad or m)
     qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
+    out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
 
     Returns
     -------
@@ -1048,9 +1181,12 @@ def energy_nominal(q, qd):
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
     cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
     same_count(other, count, "qd", "q")
+    cdef PyObject *inputs[2]
+    inputs[0] = <PyObject *> q_array
+    inputs[1] = <PyObject *> qd_array
     cdef cnp.npy_intp E_shape[2]
     E_shape[:] = [0, 2]
-    cdef cnp.ndarray E_array = empty_output(count, 1, E_shape)
+    cdef cnp.ndarray E_array = output(out, count, 1, E_shape, inputs, 2, ("q", "qd",))
     cdef double *q_data = data(q_array)
     cdef double *qd_data = data(qd_array)
     cdef double *E_data = data(E_array)
@@ -1109,7 +1245,7 @@ def ikine_nominal(T, q_ref):
     return solutions_array, valid_array, status_array
 
 
-def accel_nominal(q, qd, tau, f_ext=None):
+def accel_nominal(q, qd, tau, f_ext=None, *, out=None):
     """Forward dynamics: qdd = M(q)^-1 (tau - C(q, qd) qd - Q(q) - friction + J^T f_ext),
     by a Cholesky solve of M(q) qdd = tau - rne(q, qd, 0, f_ext).
     Specialised on the description's parameters, gravity, base, tool (compiled in).
@@ -1120,6 +1256,7 @@ def accel_nominal(q, qd, tau, f_ext=None):
     qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
     tau : (6,) or (N, 6), joint torques (N m or N)
     f_ext : (6,) or (N, 6), wrench on the tool by the environment: force (N), moment about the tool point (N m), world frame; None for none
+    out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
 
     Returns
     -------
@@ -1137,9 +1274,14 @@ def accel_nominal(q, qd, tau, f_ext=None):
     else:
         f_ext_array = as_states(f_ext, 6, "f_ext", &other)
         same_count(other, count, "f_ext", "q")
+    cdef PyObject *inputs[4]
+    inputs[0] = <PyObject *> q_array
+    inputs[1] = <PyObject *> qd_array
+    inputs[2] = <PyObject *> tau_array
+    inputs[3] = <PyObject *> f_ext_array
     cdef cnp.npy_intp qdd_shape[2]
     qdd_shape[:] = [0, 6]
-    cdef cnp.ndarray qdd_array = empty_output(count, 1, qdd_shape)
+    cdef cnp.ndarray qdd_array = output(out, count, 1, qdd_shape, inputs, 4, ("q", "qd", "tau", "f_ext",))
     cdef double *q_data = data(q_array)
     cdef double *qd_data = data(qd_array)
     cdef double *tau_data = data(tau_array)
@@ -1153,3 +1295,623 @@ def accel_nominal(q, qd, tau, f_ext=None):
         with nogil:
             kr16_study_accel_nominal_batch(count, q_data, qd_data, tau_data, f_ext_data, qdd_data)
     return qdd_array
+
+
+@cython.binding(False)
+@cython.final
+cdef class Bound:
+    """The general kernels with the shared inputs bound: each method takes the per-state
+    arguments (and ``out=``) of the module-level kernel of its name.
+
+    Parameters
+    ----------
+    base : 16 numbers, copied and checked here
+    tool : 16 numbers, copied and checked here
+    parameters : 78 numbers, copied and checked here
+    gravity : 3 numbers, copied and checked here
+    """
+
+    cdef cnp.ndarray base
+    cdef cnp.ndarray tool
+    cdef cnp.ndarray parameters
+    cdef cnp.ndarray gravity
+
+    def __init__(self, base, tool, parameters, gravity):
+        self.base = as_shared(base, 16, "base").copy()
+        self.tool = as_shared(tool, 16, "tool").copy()
+        self.parameters = as_shared(parameters, 78, "parameters").copy()
+        self.gravity = as_shared(gravity, 3, "gravity").copy()
+
+    def __reduce__(self):
+        return Bound, (self.base.copy(), self.tool.copy(), self.parameters.copy(), self.gravity.copy(), )
+
+    def fkine(self, q, *, out=None):
+        """World pose of the tool: T = base . 0T_n(q) . tool.
+        With the base, tool bound in this object.
+
+        Parameters (float64; lists and other dtypes are converted)
+        ----------
+        q : (6,) or (N, 6), joint positions (rad or m)
+        out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
+
+        Returns
+        -------
+        T : (4, 4) for one state, (N, 4, 4) for a batch; tool pose
+        """
+        cdef Py_ssize_t count, other
+        cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+        cdef cnp.ndarray base_array = self.base
+        cdef cnp.ndarray tool_array = self.tool
+        cdef PyObject *inputs[3]
+        inputs[0] = <PyObject *> q_array
+        inputs[1] = <PyObject *> base_array
+        inputs[2] = <PyObject *> tool_array
+        cdef cnp.npy_intp T_shape[3]
+        T_shape[:] = [0, 4, 4]
+        cdef cnp.ndarray T_array = output(out, count, 2, T_shape, inputs, 3, ("q", "base", "tool",))
+        cdef double *q_data = data(q_array)
+        cdef double *base_data = data(base_array)
+        cdef double *tool_data = data(tool_array)
+        cdef double *T_data = data(T_array)
+        if count < 0:
+            kr16_study_fkine(q_data, base_data, tool_data, T_data)
+        elif count > 0:
+            with nogil:
+                kr16_study_fkine_batch(count, q_data, base_data, tool_data, T_data)
+        return T_array
+
+    def link_frames(self, q, *, out=None):
+        """World poses of the DH frames 1..n: base . 0T_i(q).
+        With the base bound in this object.
+
+        Parameters (float64; lists and other dtypes are converted)
+        ----------
+        q : (6,) or (N, 6), joint positions (rad or m)
+        out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
+
+        Returns
+        -------
+        frames : (6, 4, 4) for one state, (N, 6, 4, 4) for a batch; frame poses
+        """
+        cdef Py_ssize_t count, other
+        cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+        cdef cnp.ndarray base_array = self.base
+        cdef PyObject *inputs[2]
+        inputs[0] = <PyObject *> q_array
+        inputs[1] = <PyObject *> base_array
+        cdef cnp.npy_intp frames_shape[4]
+        frames_shape[:] = [0, 6, 4, 4]
+        cdef cnp.ndarray frames_array = output(out, count, 3, frames_shape, inputs, 2, ("q", "base",))
+        cdef double *q_data = data(q_array)
+        cdef double *base_data = data(base_array)
+        cdef double *frames_data = data(frames_array)
+        if count < 0:
+            kr16_study_link_frames(q_data, base_data, frames_data)
+        elif count > 0:
+            with nogil:
+                kr16_study_link_frames_batch(count, q_data, base_data, frames_data)
+        return frames_array
+
+    def pose_rpy(self, q, *, out=None):
+        """Operational coordinates x = (x, y, z, roll, pitch, yaw) of the tool,
+        R = Rz(yaw) Ry(pitch) Rx(roll); at pitch = +-pi/2 roll is set to 0.
+        With the base, tool bound in this object.
+
+        Parameters (float64; lists and other dtypes are converted)
+        ----------
+        q : (6,) or (N, 6), joint positions (rad or m)
+        out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
+
+        Returns
+        -------
+        x : (6) for one state, (N, 6) for a batch; position (m), rpy (rad)
+        """
+        cdef Py_ssize_t count, other
+        cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+        cdef cnp.ndarray base_array = self.base
+        cdef cnp.ndarray tool_array = self.tool
+        cdef PyObject *inputs[3]
+        inputs[0] = <PyObject *> q_array
+        inputs[1] = <PyObject *> base_array
+        inputs[2] = <PyObject *> tool_array
+        cdef cnp.npy_intp x_shape[2]
+        x_shape[:] = [0, 6]
+        cdef cnp.ndarray x_array = output(out, count, 1, x_shape, inputs, 3, ("q", "base", "tool",))
+        cdef double *q_data = data(q_array)
+        cdef double *base_data = data(base_array)
+        cdef double *tool_data = data(tool_array)
+        cdef double *x_data = data(x_array)
+        if count < 0:
+            kr16_study_pose_rpy(q_data, base_data, tool_data, x_data)
+        elif count > 0:
+            with nogil:
+                kr16_study_pose_rpy_batch(count, q_data, base_data, tool_data, x_data)
+        return x_array
+
+    def jacob0(self, q, *, out=None):
+        """Geometric Jacobian in the world frame: [v; w] = J0(q) qd.
+        With the base, tool bound in this object.
+
+        Parameters (float64; lists and other dtypes are converted)
+        ----------
+        q : (6,) or (N, 6), joint positions (rad or m)
+        out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
+
+        Returns
+        -------
+        J : (6, 6) for one state, (N, 6, 6) for a batch; jacobian
+        """
+        cdef Py_ssize_t count, other
+        cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+        cdef cnp.ndarray base_array = self.base
+        cdef cnp.ndarray tool_array = self.tool
+        cdef PyObject *inputs[3]
+        inputs[0] = <PyObject *> q_array
+        inputs[1] = <PyObject *> base_array
+        inputs[2] = <PyObject *> tool_array
+        cdef cnp.npy_intp J_shape[3]
+        J_shape[:] = [0, 6, 6]
+        cdef cnp.ndarray J_array = output(out, count, 2, J_shape, inputs, 3, ("q", "base", "tool",))
+        cdef double *q_data = data(q_array)
+        cdef double *base_data = data(base_array)
+        cdef double *tool_data = data(tool_array)
+        cdef double *J_data = data(J_array)
+        if count < 0:
+            kr16_study_jacob0(q_data, base_data, tool_data, J_data)
+        elif count > 0:
+            with nogil:
+                kr16_study_jacob0_batch(count, q_data, base_data, tool_data, J_data)
+        return J_array
+
+    def jacobe(self, q, *, out=None):
+        """Geometric Jacobian in the tool frame: [v; w]_tool = Je(q) qd.
+        With the tool bound in this object.
+
+        Parameters (float64; lists and other dtypes are converted)
+        ----------
+        q : (6,) or (N, 6), joint positions (rad or m)
+        out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
+
+        Returns
+        -------
+        J : (6, 6) for one state, (N, 6, 6) for a batch; jacobian
+        """
+        cdef Py_ssize_t count, other
+        cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+        cdef cnp.ndarray tool_array = self.tool
+        cdef PyObject *inputs[2]
+        inputs[0] = <PyObject *> q_array
+        inputs[1] = <PyObject *> tool_array
+        cdef cnp.npy_intp J_shape[3]
+        J_shape[:] = [0, 6, 6]
+        cdef cnp.ndarray J_array = output(out, count, 2, J_shape, inputs, 2, ("q", "tool",))
+        cdef double *q_data = data(q_array)
+        cdef double *tool_data = data(tool_array)
+        cdef double *J_data = data(J_array)
+        if count < 0:
+            kr16_study_jacobe(q_data, tool_data, J_data)
+        elif count > 0:
+            with nogil:
+                kr16_study_jacobe_batch(count, q_data, tool_data, J_data)
+        return J_array
+
+    def jacob_analytic(self, q, *, out=None):
+        """Analytic Jacobian for (x, y, z, roll, pitch, yaw) rates: blockdiag(I, E^-1) J0;
+        singular at pitch = +-pi/2.
+        With the base, tool bound in this object.
+
+        Parameters (float64; lists and other dtypes are converted)
+        ----------
+        q : (6,) or (N, 6), joint positions (rad or m)
+        out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
+
+        Returns
+        -------
+        J : (6, 6) for one state, (N, 6, 6) for a batch; jacobian
+        """
+        cdef Py_ssize_t count, other
+        cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+        cdef cnp.ndarray base_array = self.base
+        cdef cnp.ndarray tool_array = self.tool
+        cdef PyObject *inputs[3]
+        inputs[0] = <PyObject *> q_array
+        inputs[1] = <PyObject *> base_array
+        inputs[2] = <PyObject *> tool_array
+        cdef cnp.npy_intp J_shape[3]
+        J_shape[:] = [0, 6, 6]
+        cdef cnp.ndarray J_array = output(out, count, 2, J_shape, inputs, 3, ("q", "base", "tool",))
+        cdef double *q_data = data(q_array)
+        cdef double *base_data = data(base_array)
+        cdef double *tool_data = data(tool_array)
+        cdef double *J_data = data(J_array)
+        if count < 0:
+            kr16_study_jacob_analytic(q_data, base_data, tool_data, J_data)
+        elif count > 0:
+            with nogil:
+                kr16_study_jacob_analytic_batch(count, q_data, base_data, tool_data, J_data)
+        return J_array
+
+    def jdot_qd(self, q, qd, *, out=None):
+        """J0_dot(q, qd) qd in the world frame (tool acceleration at qdd = 0).
+        With the base, tool bound in this object.
+
+        Parameters (float64; lists and other dtypes are converted)
+        ----------
+        q : (6,) or (N, 6), joint positions (rad or m)
+        qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
+        out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
+
+        Returns
+        -------
+        a : (6) for one state, (N, 6) for a batch; linear (m/s^2) then angular (rad/s^2)
+        """
+        cdef Py_ssize_t count, other
+        cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+        cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
+        same_count(other, count, "qd", "q")
+        cdef cnp.ndarray base_array = self.base
+        cdef cnp.ndarray tool_array = self.tool
+        cdef PyObject *inputs[4]
+        inputs[0] = <PyObject *> q_array
+        inputs[1] = <PyObject *> qd_array
+        inputs[2] = <PyObject *> base_array
+        inputs[3] = <PyObject *> tool_array
+        cdef cnp.npy_intp a_shape[2]
+        a_shape[:] = [0, 6]
+        cdef cnp.ndarray a_array = output(out, count, 1, a_shape, inputs, 4, ("q", "qd", "base", "tool",))
+        cdef double *q_data = data(q_array)
+        cdef double *qd_data = data(qd_array)
+        cdef double *base_data = data(base_array)
+        cdef double *tool_data = data(tool_array)
+        cdef double *a_data = data(a_array)
+        if count < 0:
+            kr16_study_jdot_qd(q_data, qd_data, base_data, tool_data, a_data)
+        elif count > 0:
+            with nogil:
+                kr16_study_jdot_qd_batch(count, q_data, qd_data, base_data, tool_data, a_data)
+        return a_array
+
+    def inertia(self, q, *, out=None):
+        """Inertia matrix M(q) from the kinetic energy (Lagrange), rotor
+        inertias Ia on the diagonal.
+        With the parameters bound in this object.
+
+        Parameters (float64; lists and other dtypes are converted)
+        ----------
+        q : (6,) or (N, 6), joint positions (rad or m)
+        out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
+
+        Returns
+        -------
+        M : (6, 6) for one state, (N, 6, 6) for a batch; inertia matrix
+        """
+        cdef Py_ssize_t count, other
+        cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+        cdef cnp.ndarray parameters_array = self.parameters
+        cdef PyObject *inputs[2]
+        inputs[0] = <PyObject *> q_array
+        inputs[1] = <PyObject *> parameters_array
+        cdef cnp.npy_intp M_shape[3]
+        M_shape[:] = [0, 6, 6]
+        cdef cnp.ndarray M_array = output(out, count, 2, M_shape, inputs, 2, ("q", "parameters",))
+        cdef double *q_data = data(q_array)
+        cdef double *parameters_data = data(parameters_array)
+        cdef double *M_data = data(M_array)
+        if count < 0:
+            kr16_study_inertia(q_data, parameters_data, M_data)
+        elif count > 0:
+            with nogil:
+                kr16_study_inertia_batch(count, q_data, parameters_data, M_data)
+        return M_array
+
+    def coriolis(self, q, qd, *, out=None):
+        """Coriolis/centrifugal matrix C(q, qd) from the Christoffel symbols
+        of M: C_ij = sum_k 1/2 (dM_ij/dq_k + dM_ik/dq_j - dM_jk/dq_i) qd_k.
+        With the parameters bound in this object.
+
+        Parameters (float64; lists and other dtypes are converted)
+        ----------
+        q : (6,) or (N, 6), joint positions (rad or m)
+        qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
+        out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
+
+        Returns
+        -------
+        C : (6, 6) for one state, (N, 6, 6) for a batch; Coriolis matrix
+        """
+        cdef Py_ssize_t count, other
+        cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+        cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
+        same_count(other, count, "qd", "q")
+        cdef cnp.ndarray parameters_array = self.parameters
+        cdef PyObject *inputs[3]
+        inputs[0] = <PyObject *> q_array
+        inputs[1] = <PyObject *> qd_array
+        inputs[2] = <PyObject *> parameters_array
+        cdef cnp.npy_intp C_shape[3]
+        C_shape[:] = [0, 6, 6]
+        cdef cnp.ndarray C_array = output(out, count, 2, C_shape, inputs, 3, ("q", "qd", "parameters",))
+        cdef double *q_data = data(q_array)
+        cdef double *qd_data = data(qd_array)
+        cdef double *parameters_data = data(parameters_array)
+        cdef double *C_data = data(C_array)
+        if count < 0:
+            kr16_study_coriolis(q_data, qd_data, parameters_data, C_data)
+        elif count > 0:
+            with nogil:
+                kr16_study_coriolis_batch(count, q_data, qd_data, parameters_data, C_data)
+        return C_array
+
+    def gravload(self, q, *, out=None):
+        """Gravity torques Q(q) = dU/dq.
+        With the parameters, gravity bound in this object.
+
+        Parameters (float64; lists and other dtypes are converted)
+        ----------
+        q : (6,) or (N, 6), joint positions (rad or m)
+        out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
+
+        Returns
+        -------
+        Q : (6) for one state, (N, 6) for a batch; gravity torques
+        """
+        cdef Py_ssize_t count, other
+        cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+        cdef cnp.ndarray parameters_array = self.parameters
+        cdef cnp.ndarray gravity_array = self.gravity
+        cdef PyObject *inputs[3]
+        inputs[0] = <PyObject *> q_array
+        inputs[1] = <PyObject *> parameters_array
+        inputs[2] = <PyObject *> gravity_array
+        cdef cnp.npy_intp Q_shape[2]
+        Q_shape[:] = [0, 6]
+        cdef cnp.ndarray Q_array = output(out, count, 1, Q_shape, inputs, 3, ("q", "parameters", "gravity",))
+        cdef double *q_data = data(q_array)
+        cdef double *parameters_data = data(parameters_array)
+        cdef double *gravity_data = data(gravity_array)
+        cdef double *Q_data = data(Q_array)
+        if count < 0:
+            kr16_study_gravload(q_data, parameters_data, gravity_data, Q_data)
+        elif count > 0:
+            with nogil:
+                kr16_study_gravload_batch(count, q_data, parameters_data, gravity_data, Q_data)
+        return Q_array
+
+    def friction(self, qd, *, out=None):
+        """Friction torques Fc sign(qd) + Fv qd.
+        With the parameters bound in this object.
+
+        Parameters (float64; lists and other dtypes are converted)
+        ----------
+        qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
+        out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
+
+        Returns
+        -------
+        tau : (6) for one state, (N, 6) for a batch; friction torques
+        """
+        cdef Py_ssize_t count, other
+        cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &count)
+        cdef cnp.ndarray parameters_array = self.parameters
+        cdef PyObject *inputs[2]
+        inputs[0] = <PyObject *> qd_array
+        inputs[1] = <PyObject *> parameters_array
+        cdef cnp.npy_intp tau_shape[2]
+        tau_shape[:] = [0, 6]
+        cdef cnp.ndarray tau_array = output(out, count, 1, tau_shape, inputs, 2, ("qd", "parameters",))
+        cdef double *qd_data = data(qd_array)
+        cdef double *parameters_data = data(parameters_array)
+        cdef double *tau_data = data(tau_array)
+        if count < 0:
+            kr16_study_friction(qd_data, parameters_data, tau_data)
+        elif count > 0:
+            with nogil:
+                kr16_study_friction_batch(count, qd_data, parameters_data, tau_data)
+        return tau_array
+
+    def rne(self, q, qd, qdd, f_ext=None, *, out=None):
+        """Inverse dynamics by recursive Newton-Euler:
+        tau = M(q) qdd + C(q, qd) qd + Q(q) + Fc sign(qd) + Fv qd - J(q)^T f_ext.
+        With the parameters, gravity, base, tool bound in this object.
+
+        Parameters (float64; lists and other dtypes are converted)
+        ----------
+        q : (6,) or (N, 6), joint positions (rad or m)
+        qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
+        qdd : (6,) or (N, 6), joint accelerations (rad/s^2 or m/s^2)
+        f_ext : (6,) or (N, 6), wrench on the tool by the environment: force (N), moment about the tool point (N m), world frame; None for none
+        out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
+
+        Returns
+        -------
+        tau : (6) for one state, (N, 6) for a batch; joint torques
+        """
+        cdef Py_ssize_t count, other
+        cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+        cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
+        same_count(other, count, "qd", "q")
+        cdef cnp.ndarray qdd_array = as_states(qdd, 6, "qdd", &other)
+        same_count(other, count, "qdd", "q")
+        cdef cnp.ndarray f_ext_array
+        if f_ext is None:
+            f_ext_array = zero_states(count, 6)
+        else:
+            f_ext_array = as_states(f_ext, 6, "f_ext", &other)
+            same_count(other, count, "f_ext", "q")
+        cdef cnp.ndarray parameters_array = self.parameters
+        cdef cnp.ndarray gravity_array = self.gravity
+        cdef cnp.ndarray base_array = self.base
+        cdef cnp.ndarray tool_array = self.tool
+        cdef PyObject *inputs[8]
+        inputs[0] = <PyObject *> q_array
+        inputs[1] = <PyObject *> qd_array
+        inputs[2] = <PyObject *> qdd_array
+        inputs[3] = <PyObject *> f_ext_array
+        inputs[4] = <PyObject *> parameters_array
+        inputs[5] = <PyObject *> gravity_array
+        inputs[6] = <PyObject *> base_array
+        inputs[7] = <PyObject *> tool_array
+        cdef cnp.npy_intp tau_shape[2]
+        tau_shape[:] = [0, 6]
+        cdef cnp.ndarray tau_array = output(out, count, 1, tau_shape, inputs, 8, ("q", "qd", "qdd", "f_ext", "parameters", "gravity", "base", "tool",))
+        cdef double *q_data = data(q_array)
+        cdef double *qd_data = data(qd_array)
+        cdef double *qdd_data = data(qdd_array)
+        cdef double *f_ext_data = data(f_ext_array)
+        cdef double *parameters_data = data(parameters_array)
+        cdef double *gravity_data = data(gravity_array)
+        cdef double *base_data = data(base_array)
+        cdef double *tool_data = data(tool_array)
+        cdef double *tau_data = data(tau_array)
+        if count < 0:
+            kr16_study_rne(q_data, qd_data, qdd_data, f_ext_data, parameters_data, gravity_data, base_data, tool_data, tau_data)
+        elif count > 0:
+            with nogil:
+                kr16_study_rne_batch(count, q_data, qd_data, qdd_data, f_ext_data, parameters_data, gravity_data, base_data, tool_data, tau_data)
+        return tau_array
+
+    def regressor(self, q, qd, qdd, *, out=None):
+        """Regressor Y(q, qd, qdd): tau = Y pi, linear in the parameters
+        (no external wrench).
+        With the gravity bound in this object.
+
+        Parameters (float64; lists and other dtypes are converted)
+        ----------
+        q : (6,) or (N, 6), joint positions (rad or m)
+        qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
+        qdd : (6,) or (N, 6), joint accelerations (rad/s^2 or m/s^2)
+        out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
+
+        Returns
+        -------
+        Y : (6, 78) for one state, (N, 6, 78) for a batch; regressor
+        """
+        cdef Py_ssize_t count, other
+        cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+        cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
+        same_count(other, count, "qd", "q")
+        cdef cnp.ndarray qdd_array = as_states(qdd, 6, "qdd", &other)
+        same_count(other, count, "qdd", "q")
+        cdef cnp.ndarray gravity_array = self.gravity
+        cdef PyObject *inputs[4]
+        inputs[0] = <PyObject *> q_array
+        inputs[1] = <PyObject *> qd_array
+        inputs[2] = <PyObject *> qdd_array
+        inputs[3] = <PyObject *> gravity_array
+        cdef cnp.npy_intp Y_shape[3]
+        Y_shape[:] = [0, 6, 78]
+        cdef cnp.ndarray Y_array = output(out, count, 2, Y_shape, inputs, 4, ("q", "qd", "qdd", "gravity",))
+        cdef double *q_data = data(q_array)
+        cdef double *qd_data = data(qd_array)
+        cdef double *qdd_data = data(qdd_array)
+        cdef double *gravity_data = data(gravity_array)
+        cdef double *Y_data = data(Y_array)
+        if count < 0:
+            kr16_study_regressor(q_data, qd_data, qdd_data, gravity_data, Y_data)
+        elif count > 0:
+            with nogil:
+                kr16_study_regressor_batch(count, q_data, qd_data, qdd_data, gravity_data, Y_data)
+        return Y_array
+
+    def energy(self, q, qd, *, out=None):
+        """Kinetic energy 1/2 qd^T M qd and potential energy U(q).
+        With the parameters, gravity bound in this object.
+
+        Parameters (float64; lists and other dtypes are converted)
+        ----------
+        q : (6,) or (N, 6), joint positions (rad or m)
+        qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
+        out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
+
+        Returns
+        -------
+        E : (2) for one state, (N, 2) for a batch; kinetic, potential (J)
+        """
+        cdef Py_ssize_t count, other
+        cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+        cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
+        same_count(other, count, "qd", "q")
+        cdef cnp.ndarray parameters_array = self.parameters
+        cdef cnp.ndarray gravity_array = self.gravity
+        cdef PyObject *inputs[4]
+        inputs[0] = <PyObject *> q_array
+        inputs[1] = <PyObject *> qd_array
+        inputs[2] = <PyObject *> parameters_array
+        inputs[3] = <PyObject *> gravity_array
+        cdef cnp.npy_intp E_shape[2]
+        E_shape[:] = [0, 2]
+        cdef cnp.ndarray E_array = output(out, count, 1, E_shape, inputs, 4, ("q", "qd", "parameters", "gravity",))
+        cdef double *q_data = data(q_array)
+        cdef double *qd_data = data(qd_array)
+        cdef double *parameters_data = data(parameters_array)
+        cdef double *gravity_data = data(gravity_array)
+        cdef double *E_data = data(E_array)
+        if count < 0:
+            kr16_study_energy(q_data, qd_data, parameters_data, gravity_data, E_data)
+        elif count > 0:
+            with nogil:
+                kr16_study_energy_batch(count, q_data, qd_data, parameters_data, gravity_data, E_data)
+        return E_array
+
+    def accel(self, q, qd, tau, f_ext=None, *, out=None):
+        """Forward dynamics: qdd = M(q)^-1 (tau - C(q, qd) qd - Q(q) - friction + J^T f_ext),
+        by a Cholesky solve of M(q) qdd = tau - rne(q, qd, 0, f_ext).
+        With the parameters, gravity, base, tool bound in this object.
+
+        Parameters (float64; lists and other dtypes are converted)
+        ----------
+        q : (6,) or (N, 6), joint positions (rad or m)
+        qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
+        tau : (6,) or (N, 6), joint torques (N m or N)
+        f_ext : (6,) or (N, 6), wrench on the tool by the environment: force (N), moment about the tool point (N m), world frame; None for none
+        out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
+
+        Returns
+        -------
+        qdd : (6) for one state, (N, 6) for a batch; joint accelerations (rad/s^2 or m/s^2); NaN if M(q) is not positive definite
+        """
+        cdef Py_ssize_t count, other
+        cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+        cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
+        same_count(other, count, "qd", "q")
+        cdef cnp.ndarray tau_array = as_states(tau, 6, "tau", &other)
+        same_count(other, count, "tau", "q")
+        cdef cnp.ndarray f_ext_array
+        if f_ext is None:
+            f_ext_array = zero_states(count, 6)
+        else:
+            f_ext_array = as_states(f_ext, 6, "f_ext", &other)
+            same_count(other, count, "f_ext", "q")
+        cdef cnp.ndarray parameters_array = self.parameters
+        cdef cnp.ndarray gravity_array = self.gravity
+        cdef cnp.ndarray base_array = self.base
+        cdef cnp.ndarray tool_array = self.tool
+        cdef PyObject *inputs[8]
+        inputs[0] = <PyObject *> q_array
+        inputs[1] = <PyObject *> qd_array
+        inputs[2] = <PyObject *> tau_array
+        inputs[3] = <PyObject *> f_ext_array
+        inputs[4] = <PyObject *> parameters_array
+        inputs[5] = <PyObject *> gravity_array
+        inputs[6] = <PyObject *> base_array
+        inputs[7] = <PyObject *> tool_array
+        cdef cnp.npy_intp qdd_shape[2]
+        qdd_shape[:] = [0, 6]
+        cdef cnp.ndarray qdd_array = output(out, count, 1, qdd_shape, inputs, 8, ("q", "qd", "tau", "f_ext", "parameters", "gravity", "base", "tool",))
+        cdef double *q_data = data(q_array)
+        cdef double *qd_data = data(qd_array)
+        cdef double *tau_data = data(tau_array)
+        cdef double *f_ext_data = data(f_ext_array)
+        cdef double *parameters_data = data(parameters_array)
+        cdef double *gravity_data = data(gravity_array)
+        cdef double *base_data = data(base_array)
+        cdef double *tool_data = data(tool_array)
+        cdef double *qdd_data = data(qdd_array)
+        if count < 0:
+            kr16_study_accel(q_data, qd_data, tau_data, f_ext_data, parameters_data, gravity_data, base_data, tool_data, qdd_data)
+            if qdd_data[0] != qdd_data[0]:
+                raise ValueError('accel: M(q) is not positive definite at this state; check the dynamic parameters')
+        elif count > 0:
+            with nogil:
+                kr16_study_accel_batch(count, q_data, qd_data, tau_data, f_ext_data, parameters_data, gravity_data, base_data, tool_data, qdd_data)
+        return qdd_array
