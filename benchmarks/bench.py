@@ -274,9 +274,9 @@ def bench(case, robot, namespace, batches, pool, budget, repeats):
     met = ratio > 1.0 if case.faster_by == 1.0 else ratio >= case.faster_by
     target = ("faster than Pinocchio" if case.faster_by == 1.0
               else f">= {case.faster_by:g}x faster than Pinocchio")
-    print(f"{'per call from Python':<36}{'µs':>10}{'/ ours':>10}   target")
+    print(f"{'per call from Python':<50}{'µs':>10}{'/ ours':>10}   target")
     for label, value in seconds.items():
-        line = f"  {label:<34}{value * 1e6:>10.3f}"
+        line = f"  {label:<48}{value * 1e6:>10.3f}"
         if label != ours_label:
             line += f"{value / seconds[ours_label]:>10.2f}"
         if label == "Pinocchio":
