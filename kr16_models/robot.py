@@ -413,7 +413,7 @@ class Robot:
 
     #: Attributes made from the compiled module (not carried by pickling, made again).
     _DERIVED = frozenset({"_kernels", "_source", "model", "_nominal", "_constants_of",
-                          "_specialised", *_KERNEL_METHODS})
+                          "_specialised", "_bound", *_KERNEL_METHODS})
 
     def __reduce__(self):
         """Pickle as where the module comes from (a shipped robot's name, an arm's
@@ -430,8 +430,9 @@ class Robot:
         other = type(self).__new__(type(self))
         memo[id(self)] = other
         for key, value in self.__dict__.items():
-            # The compiled module and its functions are shared, never copied.
-            shared = key == "_kernels" or key in self._KERNEL_METHODS
+            # The compiled module and its functions are shared, never copied; so is the Bound
+            # (its constants are its own copies, never changed).
+            shared = key in ("_kernels", "_bound") or key in self._KERNEL_METHODS
             other.__dict__[key] = value if shared else copy.deepcopy(value, memo)
         return other
 

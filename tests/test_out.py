@@ -224,3 +224,16 @@ def test_no_op_parses_like_a_wrapper():
     assert _checks.no_op(1) is None and _checks.no_op(1, 2, 3, 4, out=out) is out
     with pytest.raises(TypeError):
         _checks.no_op(1, 2, 3, 4, 5)
+
+
+def test_a_general_robot_pickles_and_copies_with_its_bound_kernels(rng):
+    """The Bound is made again from the carried constants (pickle) or shared (deepcopy)."""
+    import copy
+    import pickle
+
+    robot = general_robot("kr16", rng)
+    q = robot.random_q(BATCH, rng)
+    for other in (pickle.loads(pickle.dumps(robot)), copy.deepcopy(robot)):
+        assert other.specialised == ()
+        assert isinstance(other.__dict__["inertia"].__self__, other._kernels.Bound)
+        assert same_bits(other.inertia(q), robot.inertia(q))
