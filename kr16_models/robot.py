@@ -412,8 +412,9 @@ class Robot:
         return robot
 
     #: Attributes made from the compiled module (not carried by pickling, made again).
+    #: The inverse kinematics' solver (``_ikine_limits``) is made again on first use.
     _DERIVED = frozenset({"_kernels", "_source", "model", "_nominal", "_constants_of",
-                          "_specialised", "_bound", *_KERNEL_METHODS})
+                          "_specialised", "_bound", "_ikine_limits", *_KERNEL_METHODS})
 
     def __reduce__(self):
         """Pickle as where the module comes from (a shipped robot's name, an arm's

@@ -218,6 +218,15 @@ def test_a_shipped_robot_pickles_with_its_run_time_state():
     assert b"kr16.toml" not in data and len(data) < 20_000
 
 
+def test_a_robot_pickles_after_its_inverse_kinematics_ran():
+    """The solver ikine caches on the robot is not carried: it is made again on first use."""
+    original = KR16()
+    T = original.fkine(original.random_q(5, np.random.default_rng(7)))
+    solution = original.ikine(T)
+    restored = pickle.loads(pickle.dumps(original))
+    np.testing.assert_array_equal(restored.ikine(T).q, solution.q)
+
+
 def test_a_users_arm_pickles_as_its_description_text(two_link):
     original = _changed(two_link, np.random.default_rng(6))
     data = pickle.dumps(original)
