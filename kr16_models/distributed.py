@@ -76,35 +76,17 @@ def _is_dask_array(value) -> bool:
     return isinstance(value, da.Array)
 
 
-class _ShippedRobot:
-    """A shipped robot by name with its run-time state, for a Robot that does not pickle."""
-
-    def __init__(self, robot):
-        self.state = (robot.name, robot.parameters, robot.gravity, robot.base, robot.tool)
-
-    def robot(self):
-        from .robot import Robot
-
-        name, parameters, gravity, base, tool = self.state
-        robot = Robot(name)
-        robot.parameters, robot.gravity, robot.base, robot.tool = parameters, gravity, base, tool
-        return robot
-
-
 def _payload(robot) -> bytes:
-    """The robot pickled, with its run-time state."""
-    try:
-        return pickle.dumps(robot, protocol=pickle.HIGHEST_PROTOCOL)
-    except TypeError:
-        return pickle.dumps(_ShippedRobot(robot), protocol=pickle.HIGHEST_PROTOCOL)
+    """The robot pickled, with its run-time state (a shipped robot by name, an arm of one's own
+    with its description's text: see :class:`~kr16_models.robot.Robot`)."""
+    return pickle.dumps(robot, protocol=pickle.HIGHEST_PROTOCOL)
 
 
 @functools.lru_cache(maxsize=16)
 def _robot_from(payload: bytes):
     """The robot of a pickle, unpickled once per process (the compiled module is imported and
     the description's metadata parsed once, not once per chunk)."""
-    robot = pickle.loads(payload)
-    return robot.robot() if isinstance(robot, _ShippedRobot) else robot
+    return pickle.loads(payload)
 
 
 def _robot_node(robot):
