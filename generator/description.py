@@ -24,14 +24,14 @@ from kr16_models.model import PARAMETER_NAMES
 from kr16_models.naming import label_problem, robot_name_problem
 from kr16_models.parameters import consistency_problem
 
+from . import numbers
+
 DESCRIPTIONS_DIR = Path(__file__).resolve().parent / "descriptions"
 
 CONVENTIONS = ("standard", "modified")
 JOINT_TYPES = ("revolute", "prismatic")
 INERTIAL_NAMES = PARAMETER_NAMES[:10]  # XX .. M
 LINK_NAMES = INERTIAL_NAMES + ("Ia", "gear_ratio", "Fc", "Fv")
-# A DH angle written as text: an exact multiple of pi ("-pi/2", "3*pi/4", "pi").
-_PI_MULTIPLE = re.compile(r"^\s*([+-])?\s*(?:(\d+)\s*\*\s*)?pi\s*(?:/\s*(\d+))?\s*$")
 #: Most joints a description may have: the closed-form dynamics grow with n^3 or faster (the
 #: Christoffel symbols), and up to this many the generation is measured to finish in bounded
 #: time (benchmarks/generation.py).
@@ -62,8 +62,8 @@ class Joint:
     sign: int
     q_min: float | None  # None: endless joint
     q_max: float | None
-    max_speed: float
-    max_accel: float
+    max_speed: float | None  # None: not given (kinematics and dynamics need none)
+    max_accel: float | None
 
     @property
     def revolute(self) -> bool:
@@ -94,19 +94,22 @@ class Link:
 @dataclass(frozen=True)
 class Frame:
     """A constant pose given as a translation (m) and roll-pitch-yaw angles (rad),
-    R = Rz(yaw) Ry(pitch) Rx(roll)."""
+    R = Rz(yaw) Ry(pitch) Rx(roll).
+
+    Entries are SymPy numbers as :mod:`generator.numbers` reads them (exact where the text is
+    exact or snaps to a multiple of 15 degrees); plain floats are read by the same rules."""
 
     xyz: tuple
     rpy: tuple
 
     def matrix(self) -> sp.Matrix:
-        roll, pitch, yaw = (sp.nsimplify(x, [sp.pi]) if _is_pi_multiple(x) else sp.Float(x)
+        roll, pitch, yaw = (x if isinstance(x, sp.Basic) else numbers.angle(x)[0]
                             for x in self.rpy)
         rotation = sp.rot_axis3(-yaw) * sp.rot_axis2(-pitch) * sp.rot_axis1(-roll)
         T = sp.eye(4)
         T[:3, :3] = rotation
         for i, x in enumerate(self.xyz):
-            T[i, 3] = _number(x)
+            T[i, 3] = x if isinstance(x, sp.Basic) else numbers.length(x)
         return T
 
 
@@ -125,6 +128,8 @@ class Description:
     sources: tuple  # ((key, text), ...) sorted by key
     path: str
     sha256: str
+    #: ((field, as written, exact value), ...): the angles snapped to a multiple of 15 degrees.
+    snapped: tuple = ()
 
     @property
     def n(self) -> int:
@@ -135,23 +140,16 @@ class Description:
         return self.base.matrix()[:3, :3].T * sp.Matrix(self.gravity)
 
 
-def _is_pi_multiple(x: float) -> bool:
-    ratio = x / math.pi * 12
-    return x != 0 and abs(ratio - round(ratio)) < 1e-12
-
-
-def _number(x):
-    """Exact zero and integers stay exact; other floats become SymPy Floats (printed by repr)."""
-    if float(x) == int(x):
-        return sp.Integer(int(x))
-    return sp.Float(repr(float(x)), 17)
-
-
 class _Reader:
-    """Reads fields of one TOML table, recording the dotted path for error messages."""
+    """Reads fields of one TOML table, recording the dotted path for error messages.
 
-    def __init__(self, path, table, where=""):
+    The TOML is parsed with ``parse_float=numbers.WrittenFloat``, so that an angle is read from
+    its digits as written; every angle snapped to a multiple of 15 degrees is recorded in
+    ``snapped`` (shared by the readers of one file)."""
+
+    def __init__(self, path, table, where="", snapped=None):
         self.path, self.table, self.where = path, table, where
+        self.snapped = [] if snapped is None else snapped
 
     def error(self, key, message, value=None):
         raise DescriptionError(self.path, f"{self.where}{key}", message, value)
@@ -206,23 +204,34 @@ class _Reader:
                 self.error(key, f"must be a list of {length} finite numbers", value)
         return tuple(float(x) for x in value)
 
-    def angle(self, key):
-        """A DH angle in radians: a number or an exact multiple of pi as text."""
-        value = self.get(key)
-        if isinstance(value, str):
-            match = _PI_MULTIPLE.match(value)
-            if not match:
-                self.error(key, "must be a number (rad) or a multiple of pi such as \"-pi/2\"",
-                           value)
-            sign, numerator, denominator = match.groups()
-            if denominator is not None and int(denominator) == 0:
-                self.error(key, "divides by zero", value)
-            expr = sp.pi * int(numerator or 1) / int(denominator or 1)
-            return -expr if sign == "-" else expr
-        return _number(self.number(key))
+    def angle(self, key, unit="rad", value=None, field=None):
+        """An angle in radians (SymPy): a number, or (in radians) an exact multiple of pi as
+        text; snapped to a multiple of 15 degrees by the rule of :mod:`generator.numbers`."""
+        field = field or key
+        value = self.get(key) if value is None else value
+        if isinstance(value, str) and not isinstance(value, numbers.WrittenFloat):
+            try:
+                result, snapped = numbers.angle(value, unit)
+            except numbers.NumberError as error:
+                if "zero" in str(error):
+                    self.error(field, "divides by zero", value)
+                self.error(field, "must be a number (rad) or a multiple of pi such as "
+                           "\"-pi/2\"", value)
+        else:
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                self.error(field, "must be a number", value)
+            if not math.isfinite(value):
+                self.error(field, "must be finite", value)
+            result, snapped = numbers.angle(value, unit)
+        if snapped:
+            self.snapped.append((f"{self.where}{field}", numbers.written(value) + f" {unit}",
+                                 sp.sstr(result)))
+        return result
 
     def length(self, key):
-        return _number(self.number(key))
+        """A length (m), exact when written as an integer (see :func:`numbers.length`)."""
+        self.number(key)  # a finite number, or the error naming the field
+        return numbers.length(self.get(key))
 
     def sub(self, key, required=True):
         value = self.get(key, required)
@@ -230,7 +239,7 @@ class _Reader:
             return None
         if not isinstance(value, dict):
             self.error(key, "must be a table", value)
-        return _Reader(self.path, value, f"{self.where}{key}.")
+        return _Reader(self.path, value, f"{self.where}{key}.", self.snapped)
 
     def unknown(self, allowed):
         for key in self.table:
@@ -239,20 +248,24 @@ class _Reader:
 
 
 def _frame(reader: _Reader, key: str) -> Frame:
+    zero = (sp.Integer(0),) * 3
     table = reader.sub(key, required=False)
     if table is None:
-        return Frame((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+        return Frame(zero, zero)
     table.unknown(("xyz", "rpy_deg"))
-    xyz = table.vector("xyz", 3, required=False, default=[0.0, 0.0, 0.0])
-    rpy = table.vector("rpy_deg", 3, required=False, default=[0.0, 0.0, 0.0])
-    return Frame(xyz, tuple(math.radians(x) for x in rpy))
+    xyz = table.get("xyz", required=False, default=[0, 0, 0])
+    rpy = table.get("rpy_deg", required=False, default=[0, 0, 0])
+    table.vector("xyz", 3, required=False)
+    table.vector("rpy_deg", 3, required=False)
+    return Frame(tuple(numbers.length(x) for x in xyz),
+                 tuple(table.angle("rpy_deg", "deg", x, f"rpy_deg[{i}]") for i, x in enumerate(rpy)))
 
 
-def _joint(path, index, table) -> Joint:
+def _joint(path, index, table, snapped=None) -> Joint:
     where = f"joints[{index}]."
     if not isinstance(table, dict):
         raise DescriptionError(path, f"joints[{index}]", "must be a table", table)
-    r = _Reader(path, table, where)
+    r = _Reader(path, table, where, snapped)
     joint_type = r.string("type", JOINT_TYPES)
     unit, speed_unit, accel_unit = (("deg", "deg_s", "deg_s2") if joint_type == "revolute"
                                     else ("m", "m_s", "m_s2"))
@@ -267,12 +280,17 @@ def _joint(path, index, table) -> Joint:
     if not isinstance(endless, bool):
         r.error("endless", "must be true or false", endless)
     if endless and joint_type != "revolute":
-        r.error("endless", "only a revolute joint can be endless", endless)
+        r.error("endless", "only a revolute joint can be endless; a prismatic joint needs "
+                "range_m", endless)
     if endless:
         if f"range_{unit}" in table:
             r.error(f"range_{unit}", "an endless joint has no range", table[f"range_{unit}"])
         q_min = q_max = None
     else:
+        if f"range_{unit}" not in table:
+            r.error(f"range_{unit}", "missing field (a revolute joint without stops says "
+                    "endless = true)" if joint_type == "revolute" else
+                    "missing field (a prismatic joint needs a range)")
         low, high = r.vector(f"range_{unit}", 2)
         if low > high:
             r.error(f"range_{unit}", "minimum is greater than maximum", [low, high])
@@ -281,9 +299,16 @@ def _joint(path, index, table) -> Joint:
         name=name, type=joint_type,
         a=r.length("a"), alpha=r.angle("alpha"), d=r.length("d"), theta=r.angle("theta"),
         sign=int(sign), q_min=q_min, q_max=q_max,
-        max_speed=r.number(f"max_speed_{speed_unit}", positive=True) * scale,
-        max_accel=r.number(f"max_accel_{accel_unit}", positive=True) * scale,
+        max_speed=_scaled(r.number(f"max_speed_{speed_unit}", required=False, positive=True),
+                          scale),
+        max_accel=_scaled(r.number(f"max_accel_{accel_unit}", required=False, positive=True),
+                          scale),
     )
+
+
+def _scaled(value, scale):
+    """An optional limit in SI units (None stays None)."""
+    return None if value is None else value * scale
 
 
 def _link(path, index, table) -> Link:
@@ -312,7 +337,7 @@ def load(path) -> Description:
     except OSError as error:
         raise DescriptionError(path, "(file)", f"cannot be read: {error.strerror}") from None
     try:
-        data = tomllib.loads(raw.decode("utf-8"))
+        data = tomllib.loads(raw.decode("utf-8"), parse_float=numbers.WrittenFloat)
     except (UnicodeDecodeError, tomllib.TOMLDecodeError) as error:
         raise DescriptionError(path, "(file)", f"is not valid TOML: {error}") from None
     r = _Reader(path, data)
@@ -329,7 +354,7 @@ def load(path) -> Description:
     if len(joints) > MAX_JOINTS:
         r.error("joints", f"the generator derives closed-form models of at most {MAX_JOINTS} "
                 "joints in bounded time (docs/description-format.md)", len(joints))
-    joints = tuple(_joint(path, i, table) for i, table in enumerate(joints))
+    joints = tuple(_joint(path, i, table, r.snapped) for i, table in enumerate(joints))
     names = [j.name for j in joints]
     for i, joint_name in enumerate(names):
         if names.index(joint_name) != i:
@@ -349,18 +374,22 @@ def load(path) -> Description:
         problem = label_problem(text, multiline=True, limit=MAX_SOURCE_LENGTH)
         if problem:
             r.error(f"sources.{key}", problem)
+    convention = r.string("convention", CONVENTIONS)
+    gravity = r.vector("gravity", 3)
+    base, tool = _frame(r, "base"), _frame(r, "tool")
     return Description(
         name=name,
         title=title,
-        convention=r.string("convention", CONVENTIONS),
-        gravity=r.vector("gravity", 3),
-        base=_frame(r, "base"),
-        tool=_frame(r, "tool"),
+        convention=convention,
+        gravity=gravity,
+        base=base,
+        tool=tool,
         joints=joints,
         links=links,
         sources=tuple(sorted(sources.items())),
         path=str(path),
         sha256=hashlib.sha256(raw).hexdigest(),
+        snapped=tuple(r.snapped),
     )
 
 

@@ -17,8 +17,29 @@ from sympy.printing.c import C99CodePrinter
 from .kernel import Argument, Kernel, Straightline, optimise
 
 
+#: Nodes that, when they hold no symbol, are printed as one numeric literal.
+_NUMERIC_NODES = (sp.Add, sp.Mul, sp.Pow, sp.NumberSymbol, sp.sin, sp.cos, sp.tan, sp.asin,
+                  sp.acos, sp.atan, sp.atan2, sp.exp, sp.log)
+
+
 class KernelPrinter(C99CodePrinter):
-    """C99 printer: shortest round-trip floats, small powers expanded, no ``pow(x, 2)``."""
+    """C99 printer: shortest round-trip floats, small powers expanded, no ``pow(x, 2)``.
+
+    An exact constant (``sqrt(2)/2`` of a 45 degree rotation, ``pi`` in an offset) is printed as
+    the double nearest its value: C99 defines no ``M_PI``, and a literal costs no operation.
+    """
+
+    def _print(self, expr, **kwargs):
+        if isinstance(expr, _NUMERIC_NODES) and expr.is_number:
+            return self._print_Float(sp.Float(sp.N(expr, 30), 30))
+        if isinstance(expr, sp.Mul):
+            numeric = [a for a in expr.args if a.is_number]
+            if any(not a.is_Rational and not a.is_Float for a in numeric):
+                # sqrt(2)/2 * x: one literal for the constant factors.
+                rest = [a for a in expr.args if not a.is_number]
+                factor = sp.Float(sp.N(sp.Mul(*numeric), 30), 30)
+                return super()._print(sp.Mul(factor, *rest, evaluate=False), **kwargs)
+        return super()._print(expr, **kwargs)
 
     def _print_Float(self, expr):
         text = repr(float(expr))
@@ -271,15 +292,17 @@ class ForwardDynamics:
         tau = Argument("tau", arguments["qdd"].entries, (n,), True, "joint torques (N m or N)")
         inputs = tuple(tau if a.name == "qdd" else a for a in rne.inputs)
         outputs = (Argument("qdd", arguments["qdd"].entries, (n,), True,
-                            "joint accelerations (rad/s^2 or m/s^2); NaN if M(q) is not "
-                            "positive definite"),)
+                            "joint accelerations (rad/s^2 or m/s^2); NaN if M(q) is singular "
+                            "or not positive definite"),)
         self.kernel = Kernel(
             name, "Forward dynamics: qdd = M(q)^-1 (tau - C(q, qd) qd - Q(q) - friction + "
             "J^T f_ext),\nby a Cholesky solve of M(q) qdd = tau - rne(q, qd, 0, f_ext)." +
             "".join("\n" + line for line in rne.doc.splitlines() if line.startswith("Specialised")),
             inputs, outputs,
-            nan_error="accel: M(q) is not positive definite at this state; check the dynamic "
-                      "parameters")
+            nan_error="accel: M(q) is singular (or not positive definite) at this state, so the "
+                      "accelerations are undefined: some joint moves no mass or inertia (a "
+                      "point mass on its axis, a massless link without rotor inertia Ia); give "
+                      "that link inertia or its joint a rotor inertia")
 
     @property
     def operation_count(self) -> int:

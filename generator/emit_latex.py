@@ -459,11 +459,11 @@ def _base_parameters_section(description, regressor_code) -> list:
 def inverse_kinematics_steps(description) -> list:
     """[(title, [equation, ...]), ...]: the closed-form inverse kinematics step by step, as the
     equation types it solves (empty for an arm without a spherical wrist)."""
-    from .inverse_kinematics import InverseKinematics, spherical_wrist
+    from .inverse_kinematics import recognise
 
-    if not spherical_wrist(description):
+    ik = recognise(description)[0]
+    if ik is None:  # numeric inverse kinematics only
         return []
-    ik = InverseKinematics(description)
     shoulder, elbow = ik.shoulder, ik.elbow
     steps = [
         ("Step 1, $\\theta_1$ (type 2, $p_x, p_y, p_z$ standing for $P$):",

@@ -661,15 +661,53 @@ def _related(template, flipped, first_angle):
     return None
 
 
-def inverse_kinematic_kernels(models) -> list:
-    """``[ikine]`` for an arm with a spherical wrist that this solver recognises, else ``[]``."""
-    description = models.description
+#: ``kind`` of :func:`recognise`: the emitted closed form, or none (the runtime's numeric solver).
+CLOSED_FORM, NUMERIC_ONLY = "closed form", "numeric only"
+
+
+def recognise(description: Description):
+    """Which inverse kinematics an arm gets: ``(solver, kind, reason)``.
+
+    ``solver`` is an :class:`InverseKinematics` (``kind`` :data:`CLOSED_FORM`) or None
+    (:data:`NUMERIC_ONLY`: the runtime solves numerically); ``reason`` says why in a sentence.
+    Never raises for a valid description: an arm the recogniser cannot solve, whatever the
+    cause (a degenerate geometry such as every a = d = 0, an equation of no known type), gets
+    the numeric solver, and the rest of its models are generated as for any arm.
+    """
     if not spherical_wrist(description):
-        return []
+        return None, NUMERIC_ONLY, ("not a six-joint revolute arm whose last three axes meet "
+                                    "in one point (spherical wrist)")
     try:
         solver = InverseKinematics(description)
-    except NotRecognised:
+    except NotRecognised as error:
+        return None, NUMERIC_ONLY, f"spherical wrist, but {error}"
+    except (ArithmeticError, TypeError, ValueError) as error:
+        # A geometry the derivation does not expect (a zero length it divides by, an equation
+        # of another form): no closed form, never a failed generation.
+        return None, NUMERIC_ONLY, (f"spherical wrist, but the closed form could not be derived "
+                                    f"({type(error).__name__}: {error})")
+    return solver, CLOSED_FORM, ("six revolute joints with a spherical wrist: Paul's method, "
+                                 "decoupled at the wrist centre, 8 branches")
+
+
+def inverse_kinematic_kernels(models) -> list:
+    """``[ikine]`` for an arm with a spherical wrist that this solver recognises, else ``[]``
+    (see :func:`recognise`; the outcome is ``models.inverse_kinematics``)."""
+    description = models.description
+    solver, kind, reason = models.inverse_kinematics
+    if solver is None:
         return []
+    try:
+        return _ikine_kernels(models, solver)
+    except (NotRecognised, ArithmeticError, TypeError, ValueError) as error:
+        models.inverse_kinematics = (None, NUMERIC_ONLY, (
+            f"spherical wrist, but composing the closed form failed ({type(error).__name__}: "
+            f"{error})"))
+        return []
+
+
+def _ikine_kernels(models, solver) -> list:
+    description = models.description
     n = description.n
     T = matrix_symbols("T")
     q_ref = joint_symbols("q_ref", n)

@@ -24,8 +24,31 @@ from .symbols import Symbols
 
 
 def fold(expr: sp.Expr) -> sp.Expr:
-    """Expand, then fold products of sines and cosines into functions of angle sums."""
-    return TR10i(sp.expand(expr))
+    """Expand, then fold products of sines and cosines into functions of angle sums.
+
+    SymPy's ``TR10i`` pairs the terms of a sum whose coefficients agree (``a c1 c2 - a s1 s2 =
+    a c12``), trying every pair: quadratic in the number of terms, each test a slow comparison
+    of coefficients when they are Floats. An arm with numeric twists has many terms, each with
+    its own Float (a 6R arm's tool point took 13 s). Terms whose numeric coefficients differ in
+    magnitude, or whose factors other than sines and cosines differ, never pair, so the sum is
+    folded group by group (:func:`_pairing_groups`), which gives the same result.
+    """
+    expanded = sp.expand(expr)
+    if not expanded.is_Add:
+        return TR10i(expanded)
+    return sp.Add(*(TR10i(sp.Add(*terms)) for terms in _pairing_groups(expanded)))
+
+
+def _pairing_groups(total: sp.Add) -> list:
+    """The terms of ``total`` grouped by the magnitude of their numeric coefficient and their
+    factors that are not a sine or cosine (or a power of one), in a deterministic order."""
+    groups = {}
+    for term in total.args:
+        coefficient, rest = term.as_coeff_Mul()
+        others = tuple(sorted((factor for factor in sp.Mul.make_args(rest)
+                               if not factor.has(sp.sin, sp.cos)), key=sp.default_sort_key))
+        groups.setdefault((abs(coefficient), others), []).append(term)
+    return list(groups.values())
 
 
 def rot_z(angle) -> sp.Matrix:
@@ -53,6 +76,33 @@ def dh_transform(convention: str, a, alpha, d, theta) -> sp.Matrix:
 
 def skew(v) -> sp.Matrix:
     return sp.Matrix([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
+
+
+#: Largest number of terms (an upper bound: products of the terms of the factors) of the expanded
+#: cross product ``z x (p - o)`` for which a Jacobian column is folded from it, as the shipped
+#: arms are; a larger column is the derivative of the tool point (see ``jacobian_frame0``).
+CROSS_PRODUCT_TERMS = 100
+
+
+def _terms(expr) -> int:
+    """An upper bound on the number of terms of ``expand(expr)``, without expanding."""
+    if expr.is_Add:
+        return sum(_terms(a) for a in expr.args)
+    if expr.is_Mul:
+        count = 1
+        for a in expr.args:
+            count *= _terms(a)
+        return count
+    if expr.is_Pow and expr.exp.is_Integer and expr.exp > 0:
+        return _terms(expr.base) ** int(expr.exp)
+    return 1
+
+
+def _expanded_terms(z, r) -> int:
+    """The upper bound of :func:`_terms` for the largest entry of ``z x r``."""
+    return max(_terms(z[1]) * _terms(r[2]) + _terms(z[2]) * _terms(r[1]),
+               _terms(z[2]) * _terms(r[0]) + _terms(z[0]) * _terms(r[2]),
+               _terms(z[0]) * _terms(r[1]) + _terms(z[1]) * _terms(r[0]))
 
 
 #: Below this value of cos(pitch) the roll-pitch-yaw extraction takes its singular branch.
@@ -133,18 +183,25 @@ class Kinematics:
 
     @cached_property
     def jacobian_frame0(self) -> sp.Matrix:
-        """Geometric Jacobian of the tool point in frame 0 (cross-product rule).
+        """Geometric Jacobian of the tool point in frame 0.
 
-        Column i: revolute ``[sign_i z x (p - o); sign_i z]``, prismatic ``[sign_i z; 0]``.
+        Column i: revolute ``[sign_i z x (p - o); sign_i z]``, prismatic ``[sign_i z; 0]`` (the
+        cross-product rule). Written as sums of angle functions (``fold``), the product
+        ``z x (p - o)`` expands to many terms before they fold again; for an arm of seven joints
+        or numeric twists that takes minutes. It equals ``dp/dq_i`` (p depends on q_i through
+        ``theta_i = theta + sign_i q_i`` or ``d_i = d + sign_i q_i``), and the derivative of
+        the folded ``p`` is already folded, so the linear rows are taken as that derivative
+        when the product would be large (:data:`CROSS_PRODUCT_TERMS`).
         """
         p = self.tool_point
         columns = []
-        for joint, (z, o) in zip(self.description.joints, self.axes):
-            if joint.revolute:
-                linear, angular = z.cross(p - o), z
+        for joint, q, (z, o) in zip(self.description.joints, self.symbols.q, self.axes):
+            angular = joint.sign * z if joint.revolute else sp.zeros(3, 1)
+            if joint.revolute and _expanded_terms(z, p - o) <= CROSS_PRODUCT_TERMS:
+                linear = (joint.sign * z.cross(p - o)).applyfunc(fold)
             else:
-                linear, angular = z, sp.zeros(3, 1)
-            columns.append((joint.sign * linear.col_join(angular)).applyfunc(fold))
+                linear = p.diff(q)
+            columns.append(linear.col_join(angular))
         return sp.Matrix.hstack(*columns)
 
     @cached_property
@@ -199,12 +256,53 @@ class Kinematics:
 
     @cached_property
     def jdot_qd(self) -> sp.Matrix:
-        """J_dot(q, qd) qd in the world frame: sum_k d(J qd)/dq_k qd_k (tool acceleration at
-        qdd = 0: linear acceleration of the tool point, then angular acceleration)."""
+        """J_dot(q, qd) qd in the world frame: the time derivative of J qd at qdd = 0,
+        ``sum_k d(J qd)/dq_k qd_k`` (tool acceleration at qdd = 0: linear acceleration of the
+        tool point, then angular acceleration), taken in one pass (:func:`time_derivative`)."""
         q, qd = self.symbols.q, self.symbols.qd
         Jqd = self.jacobian_frame0 * sp.Matrix(qd)
-        derivative = sp.zeros(6, 1)
-        for qk, qdk in zip(q, qd):
-            derivative += Jqd.diff(qk) * qdk
+        rates = dict(zip(q, qd))
+        memo = {}
+        derivative = Jqd.applyfunc(lambda e: time_derivative(e, rates, memo))
         R = self.symbols.base[:3, :3]
         return sp.Matrix.vstack(R * derivative[:3, :], R * derivative[3:, :])
+
+
+def time_derivative(expr, rates: dict, memo: dict | None = None) -> sp.Expr:
+    """``sum_k d(expr)/dq_k rates[q_k]``, the total time derivative of ``expr`` along the joint
+    rates, in one walk of the expression: a sine or cosine of a sum of joint variables
+    (``c23``) gives ``-s23 (qd2 + qd3)`` once, where differentiating by each q_k and summing
+    rebuilds the whole expression once per joint and sums n large expressions."""
+    memo = {} if memo is None else memo
+    variables = set(rates)
+
+    def walk(e):
+        if e in rates:
+            return rates[e]
+        if not (e.free_symbols & variables):
+            return sp.Integer(0)
+        result = memo.get(e)
+        if result is not None:
+            return result
+        if e.is_Add:
+            result = sp.Add(*(walk(a) for a in e.args))
+        elif e.is_Mul:
+            args = e.args
+            terms = []
+            for i, a in enumerate(args):
+                da = walk(a)
+                if da != 0:
+                    terms.append(sp.Mul(*args[:i], da, *args[i + 1:]))
+            result = sp.Add(*terms)
+        elif e.is_Pow and not (e.exp.free_symbols & variables):
+            result = e.exp * e.base ** (e.exp - 1) * walk(e.base)
+        elif isinstance(e, sp.sin):
+            result = sp.cos(e.args[0]) * walk(e.args[0])
+        elif isinstance(e, sp.cos):
+            result = -sp.sin(e.args[0]) * walk(e.args[0])
+        else:
+            result = sp.Add(*(e.diff(v) * rate for v, rate in rates.items()))
+        memo[e] = result
+        return result
+
+    return walk(sp.sympify(expr))

@@ -7,6 +7,7 @@ argument layout; the names are the same in C, Cython, Python, the manifest and t
 from __future__ import annotations
 
 from dataclasses import replace
+from functools import cached_property
 
 import sympy as sp
 from sympy.core.parameters import distribute
@@ -16,7 +17,7 @@ from kr16_models.model import PARAMETER_NAMES
 from .description import LINK_NAMES, Description
 from .kernel import Argument, Kernel
 from .dynamics import Dynamics
-from .inverse_kinematics import inverse_kinematic_kernels
+from .inverse_kinematics import inverse_kinematic_kernels, recognise
 from .kinematics import Kinematics
 from .symbols import Symbols, transform_entries
 
@@ -59,6 +60,12 @@ class Models:
         self.symbols = Symbols(description.n)
         self.kinematics = Kinematics(description, self.symbols)
         self.dynamics = Dynamics(self.kinematics)
+
+    @cached_property
+    def inverse_kinematics(self) -> tuple:
+        """(solver or None, kind, reason) of the inverse kinematics (see
+        :func:`~generator.inverse_kinematics.recognise`); replaced if composing it fails."""
+        return recognise(self.description)
 
     # Inputs shared by every kernel of the same kind.
     def _q(self):
@@ -165,8 +172,10 @@ class Models:
         d = self.description
 
         def number(x):
+            # Exact integers stay exact; any other constant (a Float, or an exact sqrt(2)/2 of a
+            # rotated base or tool) becomes the Float of its value.
             x = sp.sympify(x)
-            return sp.Integer(int(x)) if x == int(x) else sp.Float(x)
+            return sp.Integer(int(x)) if x == int(x) else sp.Float(sp.N(x, 30), 17)
 
         values = dict(zip(self.symbols.parameters, (number(getattr(link, name))
                                                     for link in d.links for name in PARAMETER_NAMES)))
@@ -221,4 +230,8 @@ class Models:
             } for j in d.joints],
             "links": [{name: getattr(link, name) for name in LINK_NAMES} for link in d.links],
             "sources": dict(d.sources),
+            "inverse_kinematics": {"kind": self.inverse_kinematics[1],
+                                   "reason": self.inverse_kinematics[2]},
+            "snapped_angles": [{"field": field, "written": text, "value": value}
+                               for field, text, value in d.snapped],
         }

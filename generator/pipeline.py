@@ -63,8 +63,12 @@ def generate(description: Description, progress: Progress | None = None) -> dict
     progress = progress or Progress(description.name, enabled=False)
     robot = description.name
     models = Models(description)
+    for field, written, value in description.snapped:
+        progress.message(f"{field} = {written} taken as exactly {value} (its digits round to it)")
     with progress.step("deriving the models (kinematics, dynamics, inverse kinematics)"):
         kernels = models.kernels()
+    _, ik_kind, ik_reason = models.inverse_kinematics
+    progress.message(f"inverse kinematics: {ik_kind} ({ik_reason})")
     codes = []
     for kernel in kernels:
         with progress.step(f"optimising {kernel.name}"):
@@ -110,6 +114,9 @@ def generate(description: Description, progress: Progress | None = None) -> dict
         "sources": sorted(name for name in files if name.endswith(".c")),
         "extension": f"_{robot}.pyx",
         "kernels": {code.kernel.name: {"operations": code.operation_count} for code in codes},
+        "inverse_kinematics": {"kind": ik_kind, "reason": ik_reason},
+        "snapped_angles": [{"field": field, "written": written, "value": value}
+                           for field, written, value in description.snapped],
         "files": {name: hashlib.sha256(text.encode()).hexdigest() for name, text in sorted(files.items())},
     }
     files["manifest.json"] = json.dumps(manifest, indent=2, sort_keys=True) + "\n"

@@ -30,10 +30,15 @@ def inertia_about_com(row) -> np.ndarray:
 
 def consistency_problem(row) -> str | None:
     """Why one link's inertial parameters (XX..M, the first 10 of a row) are not physical, or
-    None. A massless link may carry no first moments; otherwise the inertia about the centre of
-    mass must be positive definite and satisfy the triangle inequality (each principal moment
-    at most the sum of the other two). A massless link's inertia must be positive
-    semi-definite and satisfy the triangle inequality (a rotor whose mass does not matter)."""
+    None.
+
+    A link is physical when its inertia about the centre of mass is positive semi-definite and
+    satisfies the triangle inequality (each principal moment at most the sum of the other two);
+    a massless link carries no first moments and its tensor (a rotor whose mass does not
+    matter) satisfies the same conditions. Semi-definite admits point masses and zero inertias
+    (the textbook 2R, roboticstoolbox's UR5 data): kinematics, inverse dynamics and gravity
+    need nothing more, and the forward dynamics reports a singular M(q) where one results.
+    """
     M = row[9]
     if M < 0:
         return f"mass M must be >= 0, got {M}"
@@ -46,12 +51,12 @@ def consistency_problem(row) -> str | None:
         tensor = inertia_about_com(row)
     moments = np.linalg.eigvalsh(tensor)
     # Decisions are made relative to the size of the given tensor, so that rounding (a point
-    # mass has I_G = 0 up to 1e-17) never decides: a point mass is consistently rejected.
+    # mass has I_G = 0 up to 1e-17 of its moments about the origin) never decides.
     XX, XY, XZ, YY, YZ, ZZ = row[:6]
     scale = max(abs(XX) + abs(YY) + abs(ZZ), float(np.abs(moments).max()), 1e-300)
     margin = 1e-12 * scale
-    if moments[0] < -margin or (M > 0 and moments[0] <= margin):
-        return ("inertia about the centre of mass is not positive definite "
+    if moments[0] < -margin:
+        return ("inertia about the centre of mass is not positive semi-definite "
                 f"(principal moments {moments.tolist()})")
     if 2 * moments.max() > moments.sum() + margin:
         return ("inertia about the centre of mass violates the triangle inequality "
@@ -64,7 +69,7 @@ def check(parameters, n: int, name: str = "parameters") -> np.ndarray:
 
     Raises ValueError naming the link and the parameter at fault: wrong length, non-finite,
     negative mass, rotor inertia or friction, inertia about the centre of mass not positive
-    definite or violating the triangle inequality.
+    semi-definite or violating the triangle inequality.
     """
     array = real_array(parameters, name)
     if array.size != n * PARAMETERS_PER_LINK:

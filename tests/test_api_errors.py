@@ -231,7 +231,7 @@ def test_parameters_complex_rejected(fresh):
     (4, "Fc", -1.0, ["link 5 Fc must be >= 0"]),
     (1, "Fv", -2.0, ["link 2 Fv must be >= 0"]),
     (5, "ZZ", 0.005, ["link 6", "triangle inequality", "principal moments"]),
-    (5, "XX", 0.0005, ["link 6", "not positive definite", "principal moments"]),
+    (5, "XX", 0.0005, ["link 6", "not positive semi-definite", "principal moments"]),
     (3, "XX", np.nan, ["link 4 XX is not finite"]),
     (3, "MY", np.inf, ["link 4 MY is not finite"]),
 ])

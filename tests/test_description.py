@@ -147,7 +147,7 @@ def test_inertia_not_positive_definite(tmp_path):
     # Link 6: XX about the centre of mass = XX - MZ^2 / M < 0.
     path = edited(tmp_path, lambda d: d["links"][5].update(XX=0.0005))
     error = load_error(path)
-    assert_names(error, path, "links[5]", "not positive definite", "principal moments")
+    assert_names(error, path, "links[5]", "not positive semi-definite", "principal moments")
 
 
 def test_inertia_violates_triangle_inequality(tmp_path):
