@@ -168,8 +168,10 @@ class _Limits:
         self.q_min = np.ascontiguousarray(model.q_min, dtype=float)
         self.q_max = np.ascontiguousarray(model.q_max, dtype=float)
         self.periodic = np.array([t == "revolute" for t in model.joint_types], dtype=np.uint8)
-        # Distance weights 1 / qd_max^2: the nearest solution is about the quickest to reach.
-        self.weights = np.ascontiguousarray(1.0 / model.qd_max ** 2)
+        # Distance weights 1 / qd_max^2: the nearest solution is about the quickest to reach
+        # (weight 1 for a joint whose description gives no speed limit).
+        speeds = np.where(np.isfinite(model.qd_max), model.qd_max, 1.0)
+        self.weights = np.ascontiguousarray(1.0 / speeds ** 2)
         bounded = np.isfinite(self.q_min) & np.isfinite(self.q_max)
         middle = np.where(bounded, (np.where(bounded, self.q_min, 0.0)
                                     + np.where(bounded, self.q_max, 0.0)) / 2, 0.0)

@@ -56,7 +56,8 @@ class RobotModel:
     q_min, q_max : ndarray, shape (n,)
         Joint limits (rad or m); ``-inf``/``inf`` for an endless joint.
     qd_max, qdd_max : ndarray, shape (n,)
-        Maximum speed (rad/s or m/s) and acceleration (rad/s^2 or m/s^2).
+        Maximum speed (rad/s or m/s) and acceleration (rad/s^2 or m/s^2); NaN where the
+        description gives none (they are optional).
     base, tool : ndarray, shape (4, 4)
         World-to-frame-0 and frame-n-to-tool transforms.
     gravity : ndarray, shape (3,)
@@ -66,6 +67,13 @@ class RobotModel:
     gear_ratio : ndarray, shape (n,)
     sources : dict
         Where the numbers come from, as stated in the description.
+    inverse_kinematics : str
+        ``"closed form"`` (an ``ikine`` kernel was generated) or ``"numeric only"``.
+    inverse_kinematics_reason : str
+        Why, in a sentence (the recogniser's verdict, as the generation log printed it).
+    snapped_angles : tuple of dict
+        The angles whose written digits were taken as a multiple of 15 degrees: ``field``,
+        ``written`` and ``value`` (as in the manifest).
     """
 
     name: str
@@ -88,6 +96,9 @@ class RobotModel:
     parameters: np.ndarray
     gear_ratio: np.ndarray
     sources: dict = field(default_factory=dict)
+    inverse_kinematics: str = ""
+    inverse_kinematics_reason: str = ""
+    snapped_angles: tuple = ()
 
     @property
     def n(self) -> int:
@@ -131,4 +142,7 @@ class RobotModel:
             parameters=parameters,
             gear_ratio=_array([link["gear_ratio"] for link in links], (n,), "gear_ratio"),
             sources=dict(metadata.get("sources", {})),
+            inverse_kinematics=metadata.get("inverse_kinematics", {}).get("kind", ""),
+            inverse_kinematics_reason=metadata.get("inverse_kinematics", {}).get("reason", ""),
+            snapped_angles=tuple(metadata.get("snapped_angles", ())),
         )

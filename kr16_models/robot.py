@@ -161,11 +161,24 @@ class Robot:
 
     @property
     def qd_max(self) -> np.ndarray:
-        return self.model.qd_max.copy()
+        """Maximum joint speeds (rad/s or m/s), shape (n,). Speed limits are optional in a
+        description: ValueError naming the joints if it gives none for some (a method that
+        needs them, such as a time-optimal trajectory, fails with that message)."""
+        return self._limit(self.model.qd_max, "qd_max", "max_speed_deg_s / max_speed_m_s")
 
     @property
     def qdd_max(self) -> np.ndarray:
-        return self.model.qdd_max.copy()
+        """Maximum joint accelerations (rad/s^2 or m/s^2), shape (n,); optional like
+        :attr:`qd_max`."""
+        return self._limit(self.model.qdd_max, "qdd_max", "max_accel_deg_s2 / max_accel_m_s2")
+
+    def _limit(self, values, name, fields) -> np.ndarray:
+        missing = [joint for joint, value in zip(self.model.joint_names, values)
+                   if not np.isfinite(value)]
+        if missing:
+            raise ValueError(f"{name}: robot {self.name} has no such limit for joint(s) "
+                             f"{', '.join(missing)}; give {fields} in its description")
+        return values.copy()
 
     def dh_table(self) -> dict:
         """The DH rows: convention, and arrays a, alpha, d, theta (offsets), sign, type."""
@@ -300,7 +313,15 @@ class Robot:
         return self._kernels.gravload(q, self._parameters, self._gravity0, out=out)
 
     def friction(self, qd, *, out=None) -> np.ndarray:
-        """Friction torques Fc sign(qd) + Fv qd: (n,) or (N, n)."""
+        """Friction torques Fc sign(qd) + Fv qd: (n,) or (N, n).
+
+        The torque friction asks of the drives, with the sign of ``qd``: the term that enters
+        the dynamic model with a plus sign, ``rne = M qdd + C qd + Q + friction(qd)``. This is
+        the opposite sign of roboticstoolbox's ``Link.friction`` (the torque friction applies
+        to the joint, negative for ``qd > 0``): ``friction(qd)[j] == -links[j].friction(qd[j])``
+        for the same parameters.
+        Coulomb friction ``Fc`` is the same in both directions.
+        """
         return self._kernels.friction(qd, self._parameters, out=out)
 
     def rne(self, q, qd, qdd, f_ext=None, *, out=None) -> np.ndarray:
@@ -438,7 +459,9 @@ class Robot:
         return other
 
     def __repr__(self) -> str:
-        return f"<Robot {self.name}: {self.model.title}, {self.n} joints, {self.model.convention} DH>"
+        ik = self.model.inverse_kinematics or "unknown"
+        return (f"<Robot {self.name}: {self.model.title}, {self.n} joints, "
+                f"{self.model.convention} DH, {ik} inverse kinematics>")
 
 
 def _find_kernels(name):
