@@ -693,8 +693,7 @@ def recognise(description: Description):
 def inverse_kinematic_kernels(models) -> list:
     """``[ikine]`` for an arm with a spherical wrist that this solver recognises, else ``[]``
     (see :func:`recognise`; the outcome is ``models.inverse_kinematics``)."""
-    description = models.description
-    solver, kind, reason = models.inverse_kinematics
+    solver = models.inverse_kinematics[0]
     if solver is None:
         return []
     try:

@@ -84,6 +84,11 @@ def skew(v) -> sp.Matrix:
 CROSS_PRODUCT_TERMS = 100
 
 
+#: Largest ``J qd`` entry (in :func:`_terms`) whose derivative is summed over the joints; a
+#: larger one is differentiated in one pass (see ``jdot_qd``).
+ONE_PASS_TERMS = 150
+
+
 def _terms(expr) -> int:
     """An upper bound on the number of terms of ``expand(expr)``, without expanding."""
     if expr.is_Add:
@@ -256,14 +261,22 @@ class Kinematics:
 
     @cached_property
     def jdot_qd(self) -> sp.Matrix:
-        """J_dot(q, qd) qd in the world frame: the time derivative of J qd at qdd = 0,
-        ``sum_k d(J qd)/dq_k qd_k`` (tool acceleration at qdd = 0: linear acceleration of the
-        tool point, then angular acceleration), taken in one pass (:func:`time_derivative`)."""
+        """J_dot(q, qd) qd in the world frame: ``sum_k d(J qd)/dq_k qd_k`` (tool acceleration
+        at qdd = 0: linear acceleration of the tool point, then angular acceleration).
+
+        Summed over k for the arms of the size the project ships; for a larger ``J qd`` (seven
+        joints, numeric twists: more than :data:`ONE_PASS_TERMS` terms) taken in one pass
+        (:func:`time_derivative`), which is the same derivative in a fraction of the time.
+        """
         q, qd = self.symbols.q, self.symbols.qd
         Jqd = self.jacobian_frame0 * sp.Matrix(qd)
-        rates = dict(zip(q, qd))
-        memo = {}
-        derivative = Jqd.applyfunc(lambda e: time_derivative(e, rates, memo))
+        if max(_terms(e) for e in Jqd) <= ONE_PASS_TERMS:
+            derivative = sp.zeros(6, 1)
+            for qk, qdk in zip(q, qd):
+                derivative += Jqd.diff(qk) * qdk
+        else:
+            rates, memo = dict(zip(q, qd)), {}
+            derivative = Jqd.applyfunc(lambda e: time_derivative(e, rates, memo))
         R = self.symbols.base[:3, :3]
         return sp.Matrix.vstack(R * derivative[:3, :], R * derivative[3:, :])
 

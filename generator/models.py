@@ -175,7 +175,9 @@ class Models:
             # Exact integers stay exact; any other constant (a Float, or an exact sqrt(2)/2 of a
             # rotated base or tool) becomes the Float of its value.
             x = sp.sympify(x)
-            return sp.Integer(int(x)) if x == int(x) else sp.Float(sp.N(x, 30), 17)
+            if x == int(x):
+                return sp.Integer(int(x))
+            return sp.Float(x) if x.is_Float else sp.Float(sp.N(x, 17), 17)
 
         values = dict(zip(self.symbols.parameters, (number(getattr(link, name))
                                                     for link in d.links for name in PARAMETER_NAMES)))

@@ -190,11 +190,6 @@ def length(text):
     return _numeric(_decimal(text))
 
 
-def describe(text, unit: str, value) -> str:
-    """``"1.5708 rad -> pi/2"``: how a snapped angle is reported (progress output, manifest)."""
-    return f"{written(text)} {unit} -> {sp.sstr(value)}"
-
-
 class WrittenFloat(float):
     """A float that keeps the text it was written with: ``tomllib.loads(s,
     parse_float=WrittenFloat)`` gives floats that behave as floats everywhere and still hold
