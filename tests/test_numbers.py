@@ -192,18 +192,22 @@ def test_time_derivative_is_the_sum_of_partial_derivatives():
         assert float(one_pass.subs(values)) == pytest.approx(float(summed.subs(values)), abs=1e-12)
 
 
-def test_jacobian_by_derivative_equals_cross_product_rule(tmp_path, monkeypatch):
+def test_large_arm_routes_equal_the_small_arm_routes(tmp_path, monkeypatch):
+    """The Jacobian by differentiation equals the cross-product rule, and jdot_qd in one
+    pass equals the sum over the joints."""
     import generator.kinematics as kinematics
 
     description = load(_arm(tmp_path, THREE_R + [("prismatic", 0.1, 0.4, 0.2, 0.3, -1)]))
-    by_cross = Models(description).kinematics.jacobian_frame0
+    small = Models(description).kinematics
     monkeypatch.setattr(kinematics, "CROSS_PRODUCT_TERMS", 0)
-    by_derivative = Models(description).kinematics.jacobian_frame0
-    symbols = by_cross.free_symbols | by_derivative.free_symbols
+    monkeypatch.setattr(kinematics, "ONE_PASS_TERMS", 0)
+    large = Models(description).kinematics
     rng = np.random.default_rng(4)
-    values = {s: rng.uniform(-1, 1) for s in symbols}
-    difference = (by_cross - by_derivative).subs(values)
-    assert max(abs(float(x)) for x in difference) < 1e-12
+    for name in ("jacobian_frame0", "jdot_qd"):
+        a, b = getattr(small, name), getattr(large, name)
+        values = {s: rng.uniform(-1, 1) for s in a.free_symbols | b.free_symbols}
+        difference = (a - b).subs(values)
+        assert max(abs(float(x)) for x in difference) < 1e-12, name
 
 
 # Emitted C: rotated frames and exact offsets ---------------------------------------------------
