@@ -416,7 +416,8 @@ def base_parameters(description, regressor_code):
     q, qd, qdd = observation_states(
         [-math.inf if j.q_min is None else j.q_min for j in joints],
         [math.inf if j.q_max is None else j.q_max for j in joints],
-        [j.max_speed for j in joints], [j.max_accel for j in joints])
+        # Optional limits: the regrouping does not depend on the scale of the states.
+        [j.max_speed or 1.0 for j in joints], [j.max_accel or 1.0 for j in joints])
     gravity0 = np.array(description.gravity_in_frame0(), dtype=float).ravel()
     Y = numpy_function(regressor_code)(q, qd, qdd, gravity0)["Y"]
     return regroup(Y.reshape(-1, 13 * description.n), parameter_names(description.n))

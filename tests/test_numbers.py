@@ -130,6 +130,7 @@ def test_speed_and_acceleration_limits_are_optional(tmp_path):
     assert description.joints[0].max_speed is None and description.joints[0].max_accel is None
     model = RobotModel.from_metadata(Models(description).metadata())
     assert np.isnan(model.qd_max).all() and np.isnan(model.qdd_max).all()
+    assert "manifest.json" in generate(description)  # every model, the document included
 
 
 def test_robot_without_speed_limits_says_so(monkeypatch):
