@@ -32,7 +32,8 @@ from kr16_models.identification import (REGROUPING_THRESHOLD, observation_states
 
 from . import __version__
 from .kernel import Straightline, name_trig, numpy_function
-from .kinematics import fold, rpy_rate_matrix
+from .kinematics import rpy_rate_matrix
+from .simplification import BudgetExceeded, simplify_trig
 from .symbols import PARAMETER_NAMES
 
 _NAME = re.compile(r"^([A-Za-z]+?)(\d+)$")
@@ -120,13 +121,14 @@ def named(expr, joint_symbols):
 
 
 def straightline_latex(code: Straightline, label) -> list:
-    """The lines ``lhs = rhs`` of an optimised kernel: trig values, temporaries, outputs.
+    """The equations ``(lhs, rhs)`` of an optimised kernel: trig values, temporaries, outputs;
+    ``lhs`` is LaTeX, ``rhs`` the expression.
 
     ``label(argument, index)`` gives the LaTeX of an output entry (``M_{11}``).
     """
-    lines = [f"{latex(symbol)} = {latex(value)}" for symbol, value in code.trig]
-    lines += [f"{latex(symbol)} = {latex(value)}" for symbol, value in code.temporaries]
-    lines += [f"{label(argument, index)} = {latex(value)}" for argument, index, value in code.writes]
+    lines = [(latex(symbol), value) for symbol, value in code.trig]
+    lines += [(latex(symbol), value) for symbol, value in code.temporaries]
+    lines += [(label(argument, index), value) for argument, index, value in code.writes]
     return lines
 
 
@@ -185,10 +187,10 @@ def entry_expression(models, entry: str, simplify: bool = False):
         r, c = _indices(match, 2, (4, 4), entry)
         return f"{label}\\left[{r + 1},{c + 1}\\right]", matrix[r, c]
     tables = {
-        "J": (lambda i: kin.jacobian_frame0[i[0], i[1]], 2, (6, n), "J"),
+        "J": (lambda i: jacobian_entry(models, *i), 2, (6, n), "J"),
         "M": (lambda i: dyn.inertia[i[0], i[1]], 2, (n, n), "M"),
-        "C": (lambda i: dyn.coriolis[i[0], i[1]], 2, (n, n), "C"),
-        "Gamma": (lambda i: dyn.christoffel[i[0]][i[1]][i[2]], 3, (n, n, n), "\\Gamma"),
+        "C": (lambda i: coriolis_entry(models, *i), 2, (n, n), "C"),
+        "Gamma": (lambda i: christoffel_entry(models, *i), 3, (n, n, n), "\\Gamma"),
         "Q": (lambda i: dyn.gravity[i[0]], 1, (n,), "Q"),
         "F": (lambda i: dyn.friction[i[0]], 1, (n,), "F"),
         "Y": (lambda i: dyn.regressor[i[0], i[1]], 2, (n, 13 * n), "Y"),
@@ -210,59 +212,268 @@ def entry_expression(models, entry: str, simplify: bool = False):
     index = _indices(match, count, limits, entry)
     expr = getter(index)
     if simplify:
-        expr = simplified(expr, models)
+        expr = simplified(expr, models)  # BudgetExceeded is for the caller to handle
     return f"{symbol}_{{{','.join(str(i + 1) for i in index)}}}", expr
 
 
-def simplified(expr, models):
-    """Collected by dynamic parameter, each coefficient expanded and folded (products of sines
-    and cosines into angle sums, C^2 + S^2 = 1)."""
+def jacobian_entry(models, row: int, column: int):
+    """J[row, column] of the tool point in frame 0 by the cross-product rule, for this entry
+    only (the whole Jacobian is derived and folded in :mod:`generator.kinematics`)."""
+    kin = models.kinematics
+    joint = models.description.joints[column]
+    z, o = kin.axes[column]
+    if joint.revolute:
+        vector = z.cross(kin.tool_point - o).col_join(z)
+    else:
+        vector = z.col_join(sp.zeros(3, 1))
+    return sp.expand(joint.sign * vector[row])
+
+
+def christoffel_entry(models, i: int, j: int, k: int):
+    """Gamma_ijk = 1/2 (dM_ij/dq_k + dM_ik/dq_j - dM_jk/dq_i), from three entries of M."""
+    M, q = models.dynamics.inertia, models.symbols.q
+    return (M[i, j].diff(q[k]) + M[i, k].diff(q[j]) - M[j, k].diff(q[i])) / 2
+
+
+def coriolis_entry(models, i: int, j: int):
+    """C_ij = sum_k Gamma_ijk qd_k, from the entries of M it needs."""
+    qd = models.symbols.qd
+    return sp.Add(*[christoffel_entry(models, i, j, k) * qd[k] for k in range(len(qd))])
+
+
+def simplified(expr, models, budget=None):
+    """``expr`` expanded and collected by dynamic parameter, with S^2 + C^2 = 1 and the
+    angle sums applied to each coefficient (:func:`generator.simplification.simplify_trig`).
+
+    Raises :class:`generator.simplification.BudgetExceeded` past the budget of term
+    operations."""
     parameters = [p for p in models.symbols.parameters if p in expr.free_symbols]
-    if not parameters:
-        return _pythagoras(fold(expr))
-    # The models are linear in the parameters: each coefficient is a derivative.
-    rest = expr.subs({p: 0 for p in parameters})
-    terms = [_pythagoras(fold(expr.diff(p))) * p for p in parameters]
-    return sp.Add(*terms, _pythagoras(fold(rest)))
-
-
-def _pythagoras(expr):
-    """sin^2k x -> (1 - cos^2 x)^k, expanded and folded, so that C^2 + S^2 terms cancel."""
-    expr = expr.replace(
-        lambda e: e.is_Pow and isinstance(e.base, sp.sin) and e.exp.is_Integer and e.exp > 0
-        and e.exp % 2 == 0,
-        lambda e: (1 - sp.cos(e.base.args[0]) ** 2) ** (e.exp // 2))
-    return _chop(fold(expr))
-
-
-def _chop(expr, tolerance=1e-15):
-    """Drop float coefficients below ``tolerance``: rounding left-overs of cancelled terms."""
-    return expr.xreplace({f: 0 for f in expr.atoms(sp.Float) if abs(f) < tolerance})
+    options = {} if budget is None else {"budget": budget}
+    return simplify_trig(expr, models.symbols.q, parameters, **options)
 
 
 def entry_latex(models, entry: str, simplify: bool = False, plain: bool = False) -> str:
     """The LaTeX (or plain text) of one entry: ``label = expression``, long ones through named
-    common subexpressions (``t_k``) unless ``simplify`` asks for the expanded, collected form."""
+    common subexpressions (``t_k``) unless ``simplify`` asks for the expanded, collected form.
+
+    The Jacobian is always simplified. An entry too large for the simplification budget
+    (:data:`generator.simplification.SIMPLIFICATION_BUDGET`) is printed through common
+    subexpressions, after a comment line that says so.
+    """
     from .kernel import Argument, Kernel, optimise
 
-    label, expr = entry_expression(models, entry, simplify)
+    label, expr = entry_expression(models, entry)
     name = _ENTRY.match(entry.replace(" ", "")).group("name")
     if name == "IK":
-        return label + "\n" + " \\\\\n".join(expr)
+        return label + "\n" + " \\\\\n".join(f"{lhs} = {latex(rhs)}" for lhs, rhs in expr)
     if isinstance(expr, sp.MatrixBase):
         body = named(expr, models.symbols.q)
         return (f"{label} = {text(body)}" if plain else f"{label} = {latex(body)}")
-    expr = sp.sympify(expr)
+    expr, note = sp.sympify(expr), ""
+    if simplify or name == "J":
+        try:
+            expr = simplified(expr, models)
+        except BudgetExceeded:
+            simplify = False
+            note = (f"{'#' if plain else '%'} {entry}: too large to simplify within the budget; "
+                    "printed through common subexpressions\n")
     if simplify or name in ("T", "J") or sp.count_ops(expr) < 60:
         body = named(expr, models.symbols.q)
-        return f"{label} = {text(body) if plain else latex(body)}"
+        return f"{note}{label} = {text(body) if plain else latex(body)}"
     kernel = Kernel("entry", entry, (), (Argument("out", (expr,), (1,), True, ""),))
     inputs = tuple(Argument(str(s), (s,), (1,), True, "") for s in sorted(expr.free_symbols, key=str))
     code = optimise(Kernel("entry", entry, inputs, kernel.outputs), models.symbols.q)
     if plain:
         lines = [f"{s} = {text(v)}" for s, v in code.trig + code.temporaries]
-        return "\n".join(lines + [f"{entry} = {text(code.writes[0][2])}"])
-    return " \\\\\n".join(straightline_latex(code, lambda a, i: label))
+        return note + "\n".join(lines + [f"{entry} = {text(code.writes[0][2])}"])
+    return note + " \\\\\n".join(f"{lhs} = {latex(rhs)}" for lhs, rhs in
+                                  straightline_latex(code, lambda a, i: label))
+
+
+# --------------------------------------------------------------------------------------------
+# Equations that fit the page
+# --------------------------------------------------------------------------------------------
+
+#: Width of the document's text block: A4 less two 18 mm margins, in TeX points.
+TEXT_WIDTH_PT = (210 - 2 * 18) / 25.4 * 72.27
+
+#: Share of the text width an estimated line may fill (the estimate is an approximation of
+#: TeX's metrics; the test of the document checks the real widths in pdflatex's log).
+FILL = 0.86
+
+#: Indentation of a continuation line (``&\quad``, after the ``lhs =`` column) in points.
+CONTINUATION_INDENT_PT = 10.0
+
+# Approximate widths, in points at 10 pt, of what a printed equation is made of (Computer
+# Modern math italic; subscripts at 70 %).
+_GLYPH = {"upper": 7.6, "lower": 5.2, "digit": 5.0, ".": 2.8, ",": 2.8, "(": 3.9, ")": 3.9,
+          "[": 2.8, "]": 2.8, "-": 7.8, "+": 7.8, "=": 7.8, "&": 0.0, "{": 0.0, "}": 0.0,
+          "'": 2.8, "|": 2.8, "/": 5.0}
+_BINARY_PT = 4.4  # the medium spaces around a binary + or - and around =
+_COMMAND_PT = {"left": 0.0, "right": 0.0, "cdot": 7.2, "operatorname": 0.0, "dot": 0.0,
+               "ddot": 0.0, "quad": 10.0, "qquad": 20.0, "pi": 5.7, "Gamma": 6.3, "tau": 4.4,
+               "omega": 6.2, "theta": 4.7, "phi": 5.9, "psi": 6.9, "alpha": 6.4, "sqrt": 8.3,
+               "operatorname{sign}": 17.0, "operatorname{atan2}": 27.0, "ldots": 13.0}
+_COMMAND = re.compile(r"\\([A-Za-z]+(?:\{sign\}|\{atan2\})?)")
+
+
+def _group(text: str, start: int) -> int:
+    """Index just past the brace group that opens at ``text[start] == '{'``."""
+    depth = 0
+    for k in range(start, len(text)):
+        depth += {"{": 1, "}": -1}.get(text[k], 0)
+        if depth == 0:
+            return k + 1
+    return len(text)
+
+
+def latex_width(text: str, scale: float = 1.0) -> float:
+    """Estimated width in points of a math-mode LaTeX string as this module prints it."""
+    width, k = 0.0, 0
+    while k < len(text):
+        char = text[k]
+        if char in "_^":
+            if k + 1 < len(text) and text[k + 1] == "{":
+                end = _group(text, k + 1)
+                width += latex_width(text[k + 2:end - 1], scale * 0.7)
+                k = end
+            else:
+                width += _GLYPH["digit"] * scale * 0.7
+                k += 2
+            continue
+        if char == "\\":
+            match = _COMMAND.match(text, k)
+            if match is None:  # "\\" or "\," and the like
+                k += 2
+                continue
+            name = match.group(1)
+            k = match.end()
+            if name == "frac":
+                numerator_end = _group(text, k)
+                denominator_end = _group(text, numerator_end)
+                width += max(latex_width(text[k + 1:numerator_end - 1], scale),
+                             latex_width(text[numerator_end + 1:denominator_end - 1], scale))
+                k = denominator_end
+                continue
+            width += _COMMAND_PT.get(name, 6.0) * scale
+            continue
+        if char == " ":
+            nxt = text[k + 1:k + 3]
+            if nxt in ("+ ", "- ", "= "):
+                width += 2 * _BINARY_PT * scale
+            k += 1
+            continue
+        if char.isupper():
+            width += _GLYPH["upper"] * scale
+        elif char.islower():
+            width += _GLYPH["lower"] * scale
+        elif char.isdigit():
+            width += _GLYPH["digit"] * scale
+        else:
+            width += _GLYPH.get(char, 5.0) * scale
+        k += 1
+    return width
+
+
+def _terms(expr) -> list:
+    """The pieces of a sum as the printer writes it: the first term, then ``+ term`` or
+    ``- term`` (the printer's order)."""
+    pieces = []
+    for k, term in enumerate(_PRINTER._as_ordered_terms(expr, order=None)):
+        if k == 0:
+            pieces.append(("", term))
+        elif term.could_extract_minus_sign():
+            pieces.append(("- ", -term))
+        else:
+            pieces.append(("+ ", term))
+    return pieces
+
+
+def _pieces(expr, room: float) -> list:
+    """LaTeX pieces of ``expr`` between which a line may break, each narrower than ``room``
+    where the expression allows it: a sum breaks before its terms, a product whose printed
+    width exceeds ``room`` inside its widest parenthesised sum (with plain parentheses, which
+    may span lines), a quotient by a number as that number's reciprocal times the numerator."""
+    text = latex(expr)
+    if latex_width(text) <= room or not (expr.is_Add or expr.is_Mul):
+        return [text]
+    if expr.is_Add:
+        out = []
+        for sign, term in _terms(expr):
+            inner = _pieces(term, room)
+            out += [sign + inner[0]] + inner[1:]
+        return out
+    # A product: sign, numeric reciprocal, factors in the printer's order.
+    if expr.could_extract_minus_sign():
+        inner = _pieces(-expr, room)
+        return ["- " + inner[0]] + inner[1:]
+    numerator, denominator = sp.fraction(expr, exact=True)
+    prefix = ""
+    if denominator != 1:
+        if not denominator.is_Number:
+            return [text]
+        prefix, expr = f"\\frac{{1}}{{{latex(denominator)}}} ", numerator
+    coefficient, rest = expr.as_coeff_Mul()
+    factors = list(_PRINTER._as_ordered_factors(rest)) if rest != 1 else []
+    sums = [f for f in factors if f.is_Add]
+    if not sums:
+        return [text]
+    widest = max(sums, key=lambda f: latex_width(latex(f)))
+    before, after = [], []
+    if float(coefficient) != 1.0:
+        before.append(latex(coefficient))
+    seen = False
+    for factor in factors:
+        if factor is widest and not seen:
+            seen = True
+            continue
+        printed = _PRINTER.parenthesize(factor, PRECEDENCE["Mul"])
+        (after if seen else before).append(printed)
+    inner = _pieces(widest, room)
+    head = prefix + " ".join(before)
+    opening = (head + " \\cdot (" if head.strip() else "(")
+    out = [opening + inner[0]] + inner[1:]
+    out[-1] += ")" + ("".join(" " + a for a in after))
+    return out
+
+
+def _string_pieces(text: str) -> list:
+    """A preformatted sum of simple terms (no parentheses across terms) split before its
+    top-level ``+`` and ``-``."""
+    pieces, depth, start = [], 0, 0
+    for k, char in enumerate(text):
+        depth += {"{": 1, "}": -1, "(": 1, ")": -1}.get(char, 0)
+        if depth == 0 and k > start and text[k - 1:k + 2] in (" + ", " - "):
+            pieces.append(text[start:k - 1])
+            start = k
+    pieces.append(text[start:])
+    return pieces
+
+
+def broken_lines(lhs: str, rhs, width: float = TEXT_WIDTH_PT * FILL) -> list:
+    """The align* rows of ``lhs = rhs``: ``lhs &= ...`` then ``&\\quad ...`` continuation
+    rows, each estimated narrower than ``width`` points where the expression allows it.
+
+    ``rhs`` is an expression or an already printed LaTeX string (split at its top-level
+    sums only). The rows read back as the one equation when joined (what the document's
+    parse-back test does)."""
+    head = latex_width(lhs) + _GLYPH["="] + 2 * _BINARY_PT
+    room = width - head
+    continuation = width - head - CONTINUATION_INDENT_PT
+    if isinstance(rhs, str):
+        pieces = _string_pieces(rhs) if latex_width(rhs) > room else [rhs]
+    else:
+        pieces = _pieces(rhs, min(room, continuation))
+    rows, current, limit = [], "", room
+    for piece in pieces:
+        candidate = f"{current} {piece}" if current else piece
+        if current and latex_width(candidate) > limit:
+            rows.append(current)
+            current, limit = piece, continuation
+        else:
+            current = candidate
+    rows.append(current)
+    return [f"{lhs} &= {rows[0]}"] + [f"&\\quad {row}" for row in rows[1:]]
 
 
 # --------------------------------------------------------------------------------------------
@@ -336,12 +547,32 @@ def unescape(latex_text: str) -> str:
     return _UNESCAPE.sub(one, latex_text)
 
 
-def _align(lines) -> list:
-    """One align* block, one equation per line."""
-    if not lines:
+def _align(equations) -> list:
+    """One align* block, one equation ``(lhs, rhs)`` per row, long ones broken over rows."""
+    if not equations:
         return []
-    return ["\\begin{align*}"] + [f"  {line.replace(' = ', ' &= ', 1)} \\\\" for line in lines] + \
-        ["\\end{align*}"]
+    rows = [row for lhs, rhs in equations for row in broken_lines(lhs, rhs)]
+    return ["\\begin{align*}"] + [f"  {row} \\\\" for row in rows] + ["\\end{align*}"]
+
+
+def _display(lhs: str, matrix) -> list:
+    """A matrix as one display when it fits the line, else entry by entry."""
+    printed = latex(matrix)
+    if latex_width(f"{lhs} = {printed}") <= TEXT_WIDTH_PT * FILL:
+        return ["\\[", f"{lhs} = {printed}", "\\]"]
+    rows, columns = matrix.shape
+    return _align([(f"{lhs}[{r + 1},{c + 1}]", matrix[r, c])
+                   for r in range(rows) for c in range(columns)])
+
+
+def _document_entry(expr, models):
+    """An entry of the pose or the Jacobian as the document prints it: simplified
+    (:func:`simplified`) unless that is over the budget, with named sines and cosines."""
+    try:
+        expr = simplified(expr, models)
+    except BudgetExceeded:
+        pass
+    return named(expr, models.symbols.q)
 
 
 def document(models, codes: dict, banner: str) -> tuple:
@@ -368,16 +599,16 @@ def document(models, codes: dict, banner: str) -> tuple:
                    f"${joint.sign:+d}$ \\\\")
     out += ["\\end{tabular}", "", "\\section{Transforms}"]
     for i, T in enumerate(kin.transforms, start=1):
-        out += ["\\[", f"{{}}^{{{i - 1}}}T_{{{i}}} = {latex(named(T, q))}", "\\]"]
+        out += _display(f"{{}}^{{{i - 1}}}T_{{{i}}}", named(T, q))
     out += ["\\section{Tool pose}",
             f"World pose of the tool: $T = B\\,{{}}^{{0}}T_{{{n}}}\\,E$, with"]
     chain = kin.chain[-1]
-    out += _align([f"{{}}^{{0}}T_{{{n}}}[{r + 1},{c + 1}] = {latex(named(chain[r, c], q))}"
+    out += _align([(f"{{}}^{{0}}T_{{{n}}}[{r + 1},{c + 1}]", _document_entry(chain[r, c], models))
                    for r in range(3) for c in range(4)])
     out += ["\\section{Geometric Jacobian}",
             "Tool point, frame 0 ($[v;\\omega] = J\\dot q$; world frame: rotate both halves by $B$):"]
     J = kin.jacobian_frame0
-    out += _align([f"J_{{{r + 1},{c + 1}}} = {latex(named(J[r, c], q))}"
+    out += _align([(f"J_{{{r + 1},{c + 1}}}", _document_entry(J[r, c], models))
                    for c in range(n) for r in range(6) if J[r, c] != 0])
     roll, pitch, yaw = sp.symbols("phi theta psi", real=True)
     E = rpy_rate_matrix(roll, pitch, yaw)
@@ -424,8 +655,8 @@ def base_parameters(description, regressor_code):
 
 
 def base_parameter_lines(base) -> list:
-    """``XX_{2}^{R} = XX_{2} - YY_{2} + 0.4624 M_{2}``, one per base parameter, in the standard
-    order, the coefficients to :data:`COEFFICIENT_DIGITS` significant digits."""
+    """``(XX_{2}^{R}, XX_{2} - YY_{2} + 0.4624 M_{2})``, one per base parameter, in the
+    standard order, the coefficients to :data:`COEFFICIENT_DIGITS` significant digits."""
     lines = []
     for row, index in enumerate(base.independent):
         head = symbol_latex(base.names[index])
@@ -435,7 +666,7 @@ def base_parameter_lines(base) -> list:
             factor = "" if abs(k) == 1 else f"{abs(k)!r} "
             terms.append(f"{'-' if k < 0 else '+'} {factor}{symbol_latex(name)}")
         label = head + ("^{R}" if len(terms) > 1 else "")
-        lines.append(f"{label} = {' '.join(terms)}")
+        lines.append((label, " ".join(terms)))
     return lines
 
 
@@ -458,8 +689,9 @@ def _base_parameters_section(description, regressor_code) -> list:
 
 
 def inverse_kinematics_steps(description) -> list:
-    """[(title, [equation, ...]), ...]: the closed-form inverse kinematics step by step, as the
-    equation types it solves (empty for an arm without a spherical wrist)."""
+    """([(title, [(lhs, rhs), ...]), ...], w): the closed-form inverse kinematics step by step,
+    as the equation types it solves, and the wrist centre in frame n (empty for an arm
+    without a spherical wrist)."""
     from .inverse_kinematics import recognise
 
     ik = recognise(description)[0]
@@ -468,15 +700,13 @@ def inverse_kinematics_steps(description) -> list:
     shoulder, elbow = ik.shoulder, ik.elbow
     steps = [
         ("Step 1, $\\theta_1$ (type 2, $p_x, p_y, p_z$ standing for $P$):",
-         [f"X = {latex(shoulder.X)}", f"Y = {latex(shoulder.Y)}", f"Z = {latex(shoulder.Z)}"]),
+         [("X", shoulder.X), ("Y", shoulder.Y), ("Z", shoulder.Z)]),
         ("Step 2, $\\theta_2$ and $\\theta_2 + \\theta_3$ (type 8) in the plane of the arm:",
-         [f"u_{{a}} = {latex(named(ik.plane[0], ik.theta))}",
-          f"u_{{b}} = {latex(named(ik.plane[1], ik.theta))}",
-          f"X = {latex(elbow.X)}", f"Y_{{1}} = {latex(elbow.Y1)}",
-          f"Y_{{2}} = {latex(elbow.Y2)}", f"Z_{{1}} = {latex(elbow.Z1)}",
-          f"Z_{{2}} = {latex(elbow.Z2)}"]),
+         [("u_{a}", named(ik.plane[0], ik.theta)), ("u_{b}", named(ik.plane[1], ik.theta)),
+          ("X", elbow.X), ("Y_{1}", elbow.Y1), ("Y_{2}", elbow.Y2), ("Z_{1}", elbow.Z1),
+          ("Z_{2}", elbow.Z2)]),
         ("Step 3, the wrist: ${}^{3}R_{6} = ({}^{0}R_{3})^T r = f$, with",
-         [f"f_{{{i + 1}{j + 1}}} = {latex(ik.R36[i, j])}" for i in range(3) for j in range(3)]),
+         [(f"f_{{{i + 1}{j + 1}}}", ik.R36[i, j]) for i in range(3) for j in range(3)]),
     ]
     for label, equation in (("$\\theta_4$ (type 2)", ik.wrist_first),
                             ("$\\theta_5$ (type 3)", ik.wrist_middle),
@@ -484,9 +714,8 @@ def inverse_kinematics_steps(description) -> list:
         names = ("X", "Y", "Z") if len(equation.__dataclass_fields__) == 3 else \
             ("X1", "Y1", "Z1", "X2", "Y2", "Z2")
         steps.append((f"Then {label}:",
-                      [f"{name[0]}_{{{name[1:]}}} = {latex(getattr(equation, name))}"
-                       if len(name) > 1 else f"{name} = {latex(getattr(equation, name))}"
-                       for name in names]))
+                      [(f"{name[0]}_{{{name[1:]}}}" if len(name) > 1 else name,
+                        sp.sympify(getattr(equation, name))) for name in names]))
     return [(title, lines) for title, lines in steps], ik.wrist_in_frame6
 
 

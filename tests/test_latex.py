@@ -24,6 +24,8 @@ GENERATED = Path(__file__).resolve().parents[1] / "generated"
 LATEX_ATOL = 1e-9
 #: Parsing is slow (~60 ms a line): C is checked on a sample of entries and what they need.
 CORIOLIS_SAMPLE = ("C_{1,1}", "C_{2,3}", "C_{6,5}")
+#: How a continuation row of a broken equation opens.
+CONTINUATION = "&\\quad"
 _PARAMETER = re.compile(r"\b(" + "|".join(PARAMETER_NAMES) + r")_\{(\d+)\}")
 
 
@@ -36,14 +38,21 @@ def _rename(latex: str) -> str:
 
 
 def sections(text: str) -> dict:
-    """{section title: [(lhs, rhs), ...]} of the align* blocks of the document."""
+    """{section title: [(lhs, rhs), ...]} of the align* blocks of the document; a long
+    equation continues on rows that open with ``&\\quad``, joined here into one right-hand
+    side."""
     result, title = {}, None
     for line in text.splitlines():
+        row = line.strip()
         if line.startswith("\\section{"):
             title = line[len("\\section{"):-1]
             result[title] = []
+        elif title is not None and row.startswith(CONTINUATION):
+            lhs, rhs = result[title][-1]
+            continued = row[len(CONTINUATION):].removesuffix("\\\\").strip()
+            result[title][-1] = (lhs, rhs + " " + continued)
         elif "&=" in line and title is not None:
-            lhs, rhs = line.strip().rstrip("\\").split("&=")
+            lhs, rhs = row.removesuffix("\\\\").split("&=")
             result[title].append((lhs.strip(), rhs.strip()))
     return result
 
@@ -145,15 +154,34 @@ def test_exported_equations_evaluate_to_the_kernels(name, models):
                 assert abs(value - target[index]) <= LATEX_ATOL * scale, f"{name} {lhs}"
 
 
-@pytest.mark.parametrize("name", ["kr16", "kr16_arc_hw"])
-def test_document_compiles_with_pdflatex(name, tmp_path):
-    """The document builds with pdflatex (CI installs texlive-latex-base; see the README)."""
+#: An overfull box narrower than this (TeX points) is invisible; anything wider runs off the page.
+OVERFULL_TOLERANCE_PT = 1.0
+_OVERFULL = re.compile(r"^Overfull \\[hv]box \(([\d.]+)pt too (?:wide|high)\) (.*)$", re.MULTILINE)
+
+
+def overfull_boxes(log: str) -> list:
+    """[(points, where)] of pdflatex's overfull box warnings."""
+    return [(float(points), where) for points, where in _OVERFULL.findall(log)]
+
+
+def test_overfull_boxes_are_read_from_the_log():
+    log = ("Overfull \\hbox (2176.92442pt too wide) detected at line 488\n"
+           "[]\\OT1/cmr/m/n/10 x\n"
+           "Overfull \\hbox (0.5pt too wide) in paragraph at lines 12--14\n"
+           "Underfull \\hbox (badness 10000) in paragraph at lines 3--4\n")
+    assert overfull_boxes(log) == [(2176.92442, "detected at line 488"),
+                                   (0.5, "in paragraph at lines 12--14")]
+
+
+@pytest.mark.parametrize("name", ["kr16", "kr16_arc_hw", "kr16_mdh", "puma560"])
+def test_document_compiles_and_fits_the_page(name, tmp_path):
+    """The document builds with pdflatex and no box is wider than the text (pdflatex's log
+    names every overfull box). .ci/run installs the TeX packages."""
     import shutil
     import subprocess
 
     engine = shutil.which("pdflatex")
-    if engine is None:
-        pytest.skip("no LaTeX engine on this machine (apt-get install texlive-latex-base)")
+    assert engine is not None, "pdflatex not found: apt-get install texlive-latex-base"
     source = GENERATED / name / "equations.tex"
     result = subprocess.run([engine, "-interaction=nonstopmode", "-halt-on-error",
                              f"-output-directory={tmp_path}", str(source)],
@@ -161,6 +189,10 @@ def test_document_compiles_with_pdflatex(name, tmp_path):
     assert result.returncode == 0, result.stdout[-3000:]
     pdf = (tmp_path / "equations.pdf").read_bytes()
     assert pdf.startswith(b"%PDF") and len(pdf) > 10000
+    log = (tmp_path / "equations.log").read_text(errors="replace")
+    wide = [(points, where) for points, where in overfull_boxes(log)
+            if points > OVERFULL_TOLERANCE_PT]
+    assert not wide, f"{name}: {len(wide)} boxes run off the page, widest {max(wide)}"
 
 
 def test_entries_are_addressed_as_in_the_textbooks():
