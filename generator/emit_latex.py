@@ -194,8 +194,7 @@ def entry_expression(models, entry: str, simplify: bool = False):
         "Q": (lambda i: dyn.gravity[i[0]], 1, (n,), "Q"),
         "F": (lambda i: dyn.friction[i[0]], 1, (n,), "F"),
         "Y": (lambda i: dyn.regressor[i[0], i[1]], 2, (n, 13 * n), "Y"),
-        "tau": (lambda i: (dyn.regressor[i[0], :] * sp.Matrix(models.symbols.parameters))[0],
-                1, (n,), "\\tau"),
+        "tau": (lambda i: torque_entry(models, i[0]), 1, (n,), "\\tau"),
     }
     if name == "IK":
         found = inverse_kinematics_steps(models.description)
@@ -227,6 +226,13 @@ def jacobian_entry(models, row: int, column: int):
     else:
         vector = z.col_join(sp.zeros(3, 1))
     return sp.expand(joint.sign * vector[row])
+
+
+def torque_entry(models, i: int):
+    """tau_i = (Y pi)_i without external wrench: Newton-Euler plus friction (the same sum as
+    the regressor row times the parameters, derived without the regressor's 13 n passes)."""
+    s, dyn = models.symbols, models.dynamics
+    return dyn.newton_euler(s.qd, s.qdd, s.gravity)[i] + dyn.friction[i]
 
 
 def christoffel_entry(models, i: int, j: int, k: int):

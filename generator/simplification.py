@@ -28,9 +28,10 @@ import sympy as sp
 from sympy.polys.domains import QQ
 from sympy.polys.rings import PolyRing
 
-#: Term operations one simplification may spend (a product of polynomials with m and n terms
-#: costs m n, a sum m + n, one pass of a rule over a polynomial its number of terms).
-SIMPLIFICATION_BUDGET = 3_000_000
+#: Work one simplification may spend, in exponent entries touched: a term operation (in a
+#: product of polynomials with m and n terms, m n of them; in a sum, m + n; in one pass of a
+#: rule, one per term) costs the number of generators, the length of a monomial.
+SIMPLIFICATION_BUDGET = 40_000_000
 
 #: Rounds of (Pythagoras, angle sums) at most; each round only removes terms.
 MAX_ROUNDS = 4
@@ -46,9 +47,10 @@ class BudgetExceeded(Exception):
 class _Counter:
     def __init__(self, budget: int):
         self.left = budget
+        self.width = 1
 
-    def spend(self, amount: int) -> None:
-        self.left -= amount
+    def spend(self, term_operations: int) -> None:
+        self.left -= term_operations * self.width
         if self.left < 0:
             raise BudgetExceeded
 
@@ -95,6 +97,7 @@ class _Trigonometric:
         self.generators = [f(a) for a in angles for f in (sp.cos, sp.sin)] + others
         self.ring = PolyRing([sp.Dummy() for _ in self.generators], QQ)
         self.index = {g: k for k, g in enumerate(self.generators)}
+        counter.width = len(self.generators)
         self.group = {a: (2 * k, 2 * k + 1) for k, a in enumerate(angles)}
         # Angle sums: (a, b, a + b) with a and b consecutive runs of joints.
         position = {q: i for i, q in enumerate(joint_symbols)}
