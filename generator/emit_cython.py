@@ -56,8 +56,44 @@ def pxd(robot: str, codes, banner: str) -> tuple:
     return f"_{robot}_kernels.pxd", "\n".join(lines) + "\n"
 
 
-_OUT_DOC = ("    out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and "
-            "sharing no memory with an input: the result is written into it and it is returned")
+#: The ``out`` argument of a wrapper with one output, in numpydoc layout.
+_OUT_DOC = ("    out : ndarray, optional",
+            "        Float64, C-contiguous, writeable, of the result's shape and sharing no memory "
+            "with an",
+            "        input: the result is written into it and it is returned.")
+
+
+def _sentence(text: str) -> str:
+    """An argument's description as a numpydoc sentence: capitalised, with a full stop."""
+    text = text.strip()
+    return text[:1].upper() + text[1:] + ("" if text.endswith(".") else ".")
+
+
+def _docstring(kernel, doc: list, arguments, trailing: int, note: str = "") -> list:
+    """The numpydoc docstring of a wrapper: summary, Parameters, Returns, Notes."""
+    lines = [f'    """{doc[0]}']
+    body = doc[1:] + ([note] if note else [])
+    if body and body[0].strip():
+        lines.append("")  # numpydoc: the summary is the first paragraph
+    lines += [f"    {line}".rstrip() for line in body]
+    lines += ["", "    Parameters", "    ----------"]
+    for k, a in enumerate(arguments):
+        kind = (f"array_like, shape ({a.size},) or (N, {a.size})" if a.batched
+                else f"array_like, {a.size} numbers")
+        lines += [f"    {a.name} : {kind}{', optional' if k >= trailing else ''}",
+                  f"        {_sentence(a.doc)}"]
+    if len(kernel.outputs) == 1:
+        lines += list(_OUT_DOC)
+    lines += ["", "    Returns", "    -------"]
+    for a in kernel.outputs:
+        shape = ", ".join(str(s) for s in a.shape)
+        lines += [f"    {a.name} : ndarray, shape ({shape}) or (N, {shape})",
+                  f"        {_sentence(a.doc)}"]
+    lines += ["", "    Notes", "    -----",
+              "    Inputs are read as float64 (lists and other dtypes are converted). A batch of N",
+              "    states stacks them along a first axis and returns one result per state; the",
+              "    GIL is released while the batch runs.", '    """']
+    return lines
 
 
 def _wrapper(robot: str, code, bound: bool = False) -> list:
@@ -79,21 +115,10 @@ def _wrapper(robot: str, code, bound: bool = False) -> list:
     parameters += [a.name if i < trailing else f"{a.name}=None" for i, a in enumerate(arguments)]
     if single:
         parameters += ["*", "out=None"]
-    lines = [f"def {kernel.name}({', '.join(parameters)}):", f'    """{doc[0]}']
-    lines += [f"    {line}".rstrip() for line in doc[1:]]
-    if bound and shared:
-        lines += ["    With the " + ", ".join(a.name for a in shared) + " bound in this object."]
-    lines += ["", "    Parameters (float64; lists and other dtypes are converted)", "    ----------"]
-    for a in arguments:
-        shape = f"({a.size},) or (N, {a.size})" if a.batched else f"{a.size} numbers"
-        lines.append(f"    {a.name} : {shape}, {a.doc}")
-    if single:
-        lines.append(_OUT_DOC)
-    lines += ["", "    Returns", "    -------"]
-    for a in kernel.outputs:
-        shape = ", ".join(str(s) for s in a.shape)
-        lines.append(f"    {a.name} : ({shape}) for one state, (N, {shape}) for a batch; {a.doc}")
-    lines.append('    """')
+    note = ("With the " + ", ".join(a.name for a in shared) + " bound in this object."
+            if bound and shared else "")
+    lines = [f"def {kernel.name}({', '.join(parameters)}):"] + \
+        _docstring(kernel, doc, arguments, trailing, note)
     lines.append("    cdef Py_ssize_t count, other")
     for a in states:
         target = "count" if a.name == first else "other"
