@@ -31,7 +31,7 @@ from kr16_models.identification import (REGROUPING_THRESHOLD, observation_states
                                         parameter_names, regroup)
 
 from . import __version__
-from .kernel import Straightline, name_trig, numpy_function
+from .kernel import Straightline, name_trig, numpy_function, trig_name
 from .kinematics import rpy_rate_matrix
 from .simplification import BudgetExceeded, simplify_trig
 from .symbols import PARAMETER_NAMES
@@ -253,9 +253,10 @@ def simplified(expr, models, budget=None):
 
     Raises :class:`generator.simplification.BudgetExceeded` past the budget of term
     operations."""
-    parameters = [p for p in models.symbols.parameters if p in expr.free_symbols]
+    # The parameters absent from expr are skipped by simplify_trig (expr.free_symbols would
+    # walk the whole tree of a Newton-Euler torque, whose subexpressions are shared).
     options = {} if budget is None else {"budget": budget}
-    return simplify_trig(expr, models.symbols.q, parameters, **options)
+    return simplify_trig(expr, models.symbols.q, models.symbols.parameters, **options)
 
 
 def entry_latex(models, entry: str, simplify: bool = False, plain: bool = False) -> str:
@@ -275,25 +276,88 @@ def entry_latex(models, entry: str, simplify: bool = False, plain: bool = False)
     if isinstance(expr, sp.MatrixBase):
         body = named(expr, models.symbols.q)
         return (f"{label} = {text(body)}" if plain else f"{label} = {latex(body)}")
-    expr, note = sp.sympify(expr), ""
+    expr = sp.sympify(expr)
     if simplify or name == "J":
         try:
             expr = simplified(expr, models)
         except BudgetExceeded:
-            simplify = False
             note = (f"{'#' if plain else '%'} {entry}: too large to simplify within the budget; "
-                    "printed through common subexpressions\n")
+                    "printed through the subexpressions its derivation shares\n")
+            lines = shared_subexpressions(expr, models.symbols.q) + [(label, None)]
+            return note + _print_lines(lines, plain)
     if simplify or name in ("T", "J") or sp.count_ops(expr) < 60:
         body = named(expr, models.symbols.q)
-        return f"{note}{label} = {text(body) if plain else latex(body)}"
+        return f"{label} = {text(body) if plain else latex(body)}"
     kernel = Kernel("entry", entry, (), (Argument("out", (expr,), (1,), True, ""),))
     inputs = tuple(Argument(str(s), (s,), (1,), True, "") for s in sorted(expr.free_symbols, key=str))
     code = optimise(Kernel("entry", entry, inputs, kernel.outputs), models.symbols.q)
     if plain:
         lines = [f"{s} = {text(v)}" for s, v in code.trig + code.temporaries]
-        return note + "\n".join(lines + [f"{entry} = {text(code.writes[0][2])}"])
-    return note + " \\\\\n".join(f"{lhs} = {latex(rhs)}" for lhs, rhs in
+        return "\n".join(lines + [f"{entry} = {text(code.writes[0][2])}"])
+    return " \\\\\n".join(f"{lhs} = {latex(rhs)}" for lhs, rhs in
                                   straightline_latex(code, lambda a, i: label))
+
+
+def shared_subexpressions(expr, joint_symbols) -> list:
+    """``[(symbol, value), ..., (None, root)]``: ``expr`` as a sequence of assignments, one per
+    subexpression its derivation shares (a node used twice or more), sines and cosines named.
+
+    One pass over the distinct nodes (the expression is a DAG: Newton-Euler reuses each link's
+    velocities and forces), so it costs what the derivation built, not the size of the tree,
+    and the numbering follows the expression's canonical argument order: deterministic.
+    """
+    joint_index = {q: i + 1 for i, q in enumerate(joint_symbols)}
+    wide = len(joint_symbols) >= 10
+    uses, order, seen, stack = {}, [], set(), [(sp.sympify(expr), False)]
+    while stack:  # post-order over the distinct nodes, counting the uses of each
+        node, done = stack.pop()
+        if done:
+            order.append(node)
+            continue
+        if node in seen:
+            continue
+        seen.add(node)
+        stack.append((node, True))
+        if not node.is_Atom and not isinstance(node, (sp.sin, sp.cos)):
+            for arg in node.args:
+                uses[arg] = uses.get(arg, 0) + 1
+                stack.append((arg, False))
+    names, lines, numbered = {}, [], 0
+    for node in order:
+        if isinstance(node, (sp.sin, sp.cos)):
+            name = trig_name(node.func, node.args[0], joint_index, wide)
+            if name is None:
+                name = f"{'c' if node.func is sp.cos else 's'}_{numbered}"
+                numbered += 1
+            names[node] = sp.Symbol(name, real=True)
+            lines.append((names[node], node))
+            continue
+        if node.is_Atom:
+            continue
+        rebuilt = node.func(*[names.get(arg, arg) for arg in node.args])
+        if uses.get(node, 0) >= 2 and sp.count_ops(rebuilt) > 1:
+            symbol = sp.Symbol(f"t{len(lines)}", real=True)
+            lines.append((symbol, rebuilt))
+            names[node] = symbol
+        else:
+            names[node] = rebuilt
+    root = names.get(sp.sympify(expr), sp.sympify(expr))
+    return lines + [(None, root)]
+
+
+def _print_lines(lines, plain: bool) -> str:
+    """``lhs = rhs`` rows; the row whose lhs is a string is the label of the last value."""
+    rows, label = [], None
+    for lhs, rhs in lines:
+        if lhs is None:
+            value = rhs
+            continue
+        if rhs is None:
+            label = lhs
+            continue
+        rows.append(f"{text(lhs) if plain else latex(lhs)} = {text(rhs) if plain else latex(rhs)}")
+    rows.append(f"{label} = {text(value) if plain else latex(value)}")
+    return ("\n" if plain else " \\\\\n").join(rows)
 
 
 # --------------------------------------------------------------------------------------------
