@@ -31,7 +31,7 @@ from sympy.polys.rings import PolyRing
 #: Work one simplification may spend, in exponent entries touched: a term operation (in a
 #: product of polynomials with m and n terms, m n of them; in a sum, m + n; in one pass of a
 #: rule, one per term) costs the number of generators, the length of a monomial.
-SIMPLIFICATION_BUDGET = 40_000_000
+SIMPLIFICATION_BUDGET = 30_000_000
 
 #: Rounds of (Pythagoras, angle sums) at most; each round only removes terms.
 MAX_ROUNDS = 4
