@@ -173,7 +173,7 @@ def test_overfull_boxes_are_read_from_the_log():
                                    (0.5, "in paragraph at lines 12--14")]
 
 
-@pytest.mark.parametrize("name", ["kr16", "kr16_arc_hw", "kr16_mdh", "puma560"])
+@pytest.mark.parametrize("name", sorted(p.name for p in GENERATED.iterdir() if p.is_dir()))
 def test_document_compiles_and_fits_the_page(name, tmp_path):
     """The document builds with pdflatex and no box is wider than the text (pdflatex's log
     names every overfull box). .ci/run installs the TeX packages."""
