@@ -60,16 +60,28 @@ CAPSULES = {
 def fkine(q, base, tool, *, out=None):
     """World pose of the tool: T = base . 0T_n(q) . tool.
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    q : (6,) or (N, 6), joint positions (rad or m)
-    base : 16 numbers, world pose of frame 0 (4x4)
-    tool : 16 numbers, pose of the tool in frame n (4x4)
-    out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    base : array_like, 16 numbers
+        World pose of frame 0 (4x4).
+    tool : array_like, 16 numbers
+        Pose of the tool in frame n (4x4).
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
 
     Returns
     -------
-    T : (4, 4) for one state, (N, 4, 4) for a batch; tool pose
+    T : ndarray, shape (4, 4) or (N, 4, 4)
+        Tool pose.
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
@@ -97,15 +109,26 @@ def fkine(q, base, tool, *, out=None):
 def link_frames(q, base, *, out=None):
     """World poses of the DH frames 1..n: base . 0T_i(q).
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    q : (6,) or (N, 6), joint positions (rad or m)
-    base : 16 numbers, world pose of frame 0 (4x4)
-    out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    base : array_like, 16 numbers
+        World pose of frame 0 (4x4).
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
 
     Returns
     -------
-    frames : (6, 4, 4) for one state, (N, 6, 4, 4) for a batch; frame poses
+    frames : ndarray, shape (6, 4, 4) or (N, 6, 4, 4)
+        Frame poses.
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
@@ -129,18 +152,31 @@ def link_frames(q, base, *, out=None):
 
 def pose_rpy(q, base, tool, *, out=None):
     """Operational coordinates x = (x, y, z, roll, pitch, yaw) of the tool,
+
     R = Rz(yaw) Ry(pitch) Rx(roll); at pitch = +-pi/2 roll is set to 0.
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    q : (6,) or (N, 6), joint positions (rad or m)
-    base : 16 numbers, world pose of frame 0 (4x4)
-    tool : 16 numbers, pose of the tool in frame n (4x4)
-    out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    base : array_like, 16 numbers
+        World pose of frame 0 (4x4).
+    tool : array_like, 16 numbers
+        Pose of the tool in frame n (4x4).
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
 
     Returns
     -------
-    x : (6) for one state, (N, 6) for a batch; position (m), rpy (rad)
+    x : ndarray, shape (6) or (N, 6)
+        Position (m), rpy (rad).
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
@@ -168,16 +204,28 @@ def pose_rpy(q, base, tool, *, out=None):
 def jacob0(q, base, tool, *, out=None):
     """Geometric Jacobian in the world frame: [v; w] = J0(q) qd.
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    q : (6,) or (N, 6), joint positions (rad or m)
-    base : 16 numbers, world pose of frame 0 (4x4)
-    tool : 16 numbers, pose of the tool in frame n (4x4)
-    out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    base : array_like, 16 numbers
+        World pose of frame 0 (4x4).
+    tool : array_like, 16 numbers
+        Pose of the tool in frame n (4x4).
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
 
     Returns
     -------
-    J : (6, 6) for one state, (N, 6, 6) for a batch; jacobian
+    J : ndarray, shape (6, 6) or (N, 6, 6)
+        Jacobian.
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
@@ -205,15 +253,26 @@ def jacob0(q, base, tool, *, out=None):
 def jacobe(q, tool, *, out=None):
     """Geometric Jacobian in the tool frame: [v; w]_tool = Je(q) qd.
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    q : (6,) or (N, 6), joint positions (rad or m)
-    tool : 16 numbers, pose of the tool in frame n (4x4)
-    out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    tool : array_like, 16 numbers
+        Pose of the tool in frame n (4x4).
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
 
     Returns
     -------
-    J : (6, 6) for one state, (N, 6, 6) for a batch; jacobian
+    J : ndarray, shape (6, 6) or (N, 6, 6)
+        Jacobian.
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
@@ -237,18 +296,31 @@ def jacobe(q, tool, *, out=None):
 
 def jacob_analytic(q, base, tool, *, out=None):
     """Analytic Jacobian for (x, y, z, roll, pitch, yaw) rates: blockdiag(I, E^-1) J0;
+
     singular at pitch = +-pi/2.
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    q : (6,) or (N, 6), joint positions (rad or m)
-    base : 16 numbers, world pose of frame 0 (4x4)
-    tool : 16 numbers, pose of the tool in frame n (4x4)
-    out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    base : array_like, 16 numbers
+        World pose of frame 0 (4x4).
+    tool : array_like, 16 numbers
+        Pose of the tool in frame n (4x4).
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
 
     Returns
     -------
-    J : (6, 6) for one state, (N, 6, 6) for a batch; jacobian
+    J : ndarray, shape (6, 6) or (N, 6, 6)
+        Jacobian.
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
@@ -276,17 +348,30 @@ def jacob_analytic(q, base, tool, *, out=None):
 def jdot_qd(q, qd, base, tool, *, out=None):
     """J0_dot(q, qd) qd in the world frame (tool acceleration at qdd = 0).
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    q : (6,) or (N, 6), joint positions (rad or m)
-    qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
-    base : 16 numbers, world pose of frame 0 (4x4)
-    tool : 16 numbers, pose of the tool in frame n (4x4)
-    out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    qd : array_like, shape (6,) or (N, 6)
+        Joint velocities (rad/s or m/s).
+    base : array_like, 16 numbers
+        World pose of frame 0 (4x4).
+    tool : array_like, 16 numbers
+        Pose of the tool in frame n (4x4).
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
 
     Returns
     -------
-    a : (6) for one state, (N, 6) for a batch; linear (m/s^2) then angular (rad/s^2)
+    a : ndarray, shape (6) or (N, 6)
+        Linear (m/s^2) then angular (rad/s^2).
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
@@ -317,17 +402,29 @@ def jdot_qd(q, qd, base, tool, *, out=None):
 
 def inertia(q, parameters, *, out=None):
     """Inertia matrix M(q) from the kinetic energy (Lagrange), rotor
+
     inertias Ia on the diagonal.
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    q : (6,) or (N, 6), joint positions (rad or m)
-    parameters : 78 numbers, dynamic parameters, per link XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc Fv
-    out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    parameters : array_like, 78 numbers
+        Dynamic parameters, per link XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc Fv.
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
 
     Returns
     -------
-    M : (6, 6) for one state, (N, 6, 6) for a batch; inertia matrix
+    M : ndarray, shape (6, 6) or (N, 6, 6)
+        Inertia matrix.
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
@@ -351,18 +448,31 @@ def inertia(q, parameters, *, out=None):
 
 def coriolis(q, qd, parameters, *, out=None):
     """Coriolis/centrifugal matrix C(q, qd) from the Christoffel symbols
+
     of M: C_ij = sum_k 1/2 (dM_ij/dq_k + dM_ik/dq_j - dM_jk/dq_i) qd_k.
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    q : (6,) or (N, 6), joint positions (rad or m)
-    qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
-    parameters : 78 numbers, dynamic parameters, per link XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc Fv
-    out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    qd : array_like, shape (6,) or (N, 6)
+        Joint velocities (rad/s or m/s).
+    parameters : array_like, 78 numbers
+        Dynamic parameters, per link XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc Fv.
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
 
     Returns
     -------
-    C : (6, 6) for one state, (N, 6, 6) for a batch; Coriolis matrix
+    C : ndarray, shape (6, 6) or (N, 6, 6)
+        Coriolis matrix.
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
@@ -391,16 +501,28 @@ def coriolis(q, qd, parameters, *, out=None):
 def gravload(q, parameters, gravity, *, out=None):
     """Gravity torques Q(q) = dU/dq.
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    q : (6,) or (N, 6), joint positions (rad or m)
-    parameters : 78 numbers, dynamic parameters, per link XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc Fv
-    gravity : 3 numbers, gravity acceleration in frame 0 (m/s^2)
-    out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    parameters : array_like, 78 numbers
+        Dynamic parameters, per link XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc Fv.
+    gravity : array_like, 3 numbers
+        Gravity acceleration in frame 0 (m/s^2).
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
 
     Returns
     -------
-    Q : (6) for one state, (N, 6) for a batch; gravity torques
+    Q : ndarray, shape (6) or (N, 6)
+        Gravity torques.
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
@@ -428,15 +550,26 @@ def gravload(q, parameters, gravity, *, out=None):
 def friction(qd, parameters, *, out=None):
     """Friction torques Fc sign(qd) + Fv qd.
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
-    parameters : 78 numbers, dynamic parameters, per link XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc Fv
-    out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
+    qd : array_like, shape (6,) or (N, 6)
+        Joint velocities (rad/s or m/s).
+    parameters : array_like, 78 numbers
+        Dynamic parameters, per link XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc Fv.
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
 
     Returns
     -------
-    tau : (6) for one state, (N, 6) for a batch; friction torques
+    tau : ndarray, shape (6) or (N, 6)
+        Friction torques.
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &count)
@@ -460,23 +593,41 @@ def friction(qd, parameters, *, out=None):
 
 def rne(q, qd, qdd, f_ext, parameters, gravity, base, tool, *, out=None):
     """Inverse dynamics by recursive Newton-Euler:
+
     tau = M(q) qdd + C(q, qd) qd + Q(q) + Fc sign(qd) + Fv qd - J(q)^T f_ext.
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    q : (6,) or (N, 6), joint positions (rad or m)
-    qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
-    qdd : (6,) or (N, 6), joint accelerations (rad/s^2 or m/s^2)
-    f_ext : (6,) or (N, 6), wrench on the tool by the environment: force (N), moment about the tool point (N m), world frame; None for none
-    parameters : 78 numbers, dynamic parameters, per link XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc Fv
-    gravity : 3 numbers, gravity acceleration in frame 0 (m/s^2)
-    base : 16 numbers, world pose of frame 0 (4x4)
-    tool : 16 numbers, pose of the tool in frame n (4x4)
-    out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    qd : array_like, shape (6,) or (N, 6)
+        Joint velocities (rad/s or m/s).
+    qdd : array_like, shape (6,) or (N, 6)
+        Joint accelerations (rad/s^2 or m/s^2).
+    f_ext : array_like, shape (6,) or (N, 6)
+        Wrench on the tool by the environment: force (N), moment about the tool point (N m), world frame; None for none.
+    parameters : array_like, 78 numbers
+        Dynamic parameters, per link XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc Fv.
+    gravity : array_like, 3 numbers
+        Gravity acceleration in frame 0 (m/s^2).
+    base : array_like, 16 numbers
+        World pose of frame 0 (4x4).
+    tool : array_like, 16 numbers
+        Pose of the tool in frame n (4x4).
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
 
     Returns
     -------
-    tau : (6) for one state, (N, 6) for a batch; joint torques
+    tau : ndarray, shape (6) or (N, 6)
+        Joint torques.
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
@@ -525,19 +676,33 @@ def rne(q, qd, qdd, f_ext, parameters, gravity, base, tool, *, out=None):
 
 def regressor(q, qd, qdd, gravity, *, out=None):
     """Regressor Y(q, qd, qdd): tau = Y pi, linear in the parameters
+
     (no external wrench).
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    q : (6,) or (N, 6), joint positions (rad or m)
-    qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
-    qdd : (6,) or (N, 6), joint accelerations (rad/s^2 or m/s^2)
-    gravity : 3 numbers, gravity acceleration in frame 0 (m/s^2)
-    out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    qd : array_like, shape (6,) or (N, 6)
+        Joint velocities (rad/s or m/s).
+    qdd : array_like, shape (6,) or (N, 6)
+        Joint accelerations (rad/s^2 or m/s^2).
+    gravity : array_like, 3 numbers
+        Gravity acceleration in frame 0 (m/s^2).
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
 
     Returns
     -------
-    Y : (6, 78) for one state, (N, 6, 78) for a batch; regressor
+    Y : ndarray, shape (6, 78) or (N, 6, 78)
+        Regressor.
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
@@ -570,17 +735,30 @@ def regressor(q, qd, qdd, gravity, *, out=None):
 def energy(q, qd, parameters, gravity, *, out=None):
     """Kinetic energy 1/2 qd^T M qd and potential energy U(q).
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    q : (6,) or (N, 6), joint positions (rad or m)
-    qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
-    parameters : 78 numbers, dynamic parameters, per link XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc Fv
-    gravity : 3 numbers, gravity acceleration in frame 0 (m/s^2)
-    out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    qd : array_like, shape (6,) or (N, 6)
+        Joint velocities (rad/s or m/s).
+    parameters : array_like, 78 numbers
+        Dynamic parameters, per link XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc Fv.
+    gravity : array_like, 3 numbers
+        Gravity acceleration in frame 0 (m/s^2).
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
 
     Returns
     -------
-    E : (2) for one state, (N, 2) for a batch; kinetic, potential (J)
+    E : ndarray, shape (2) or (N, 2)
+        Kinetic, potential (J).
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
@@ -611,6 +789,7 @@ def energy(q, qd, parameters, gravity, *, out=None):
 
 def ikine(T, q_ref, base, tool):
     """Every closed-form inverse kinematics solution (Paul's method, wrist decoupling):
+
     the joint values q with base . 0T_n(q) . tool = T, 8 branches b = 4 i1 + 2 i3 + i4
     (shoulder, elbow, wrist root). valid[b] = 0 where the branch has no solution (then
     solutions[b] is NaN and status[b] = -1). status[b]: KUKA Status bits (1: wrist
@@ -618,18 +797,31 @@ def ikine(T, q_ref, base, tool):
     Shoulder singularity: q1 from q_ref; wrist singularity (q5 = 0): q4 = q_ref[3].
     Joint limits not applied.
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    T : (16,) or (N, 16), tool pose (4x4)
-    q_ref : (6,) or (N, 6), reference joint values for the singular branches (rad)
-    base : 16 numbers, world pose of frame 0 (4x4)
-    tool : 16 numbers, pose of the tool in frame n (4x4)
+    T : array_like, shape (16,) or (N, 16)
+        Tool pose (4x4).
+    q_ref : array_like, shape (6,) or (N, 6)
+        Reference joint values for the singular branches (rad).
+    base : array_like, 16 numbers
+        World pose of frame 0 (4x4).
+    tool : array_like, 16 numbers
+        Pose of the tool in frame n (4x4).
 
     Returns
     -------
-    solutions : (8, 6) for one state, (N, 8, 6) for a batch; joint values per branch (rad)
-    valid : (8) for one state, (N, 8) for a batch; 1.0 if reachable
-    status : (8) for one state, (N, 8) for a batch; KUKA Status bits per branch (-1: no solution)
+    solutions : ndarray, shape (8, 6) or (N, 8, 6)
+        Joint values per branch (rad).
+    valid : ndarray, shape (8) or (N, 8)
+        1.0 if reachable.
+    status : ndarray, shape (8) or (N, 8)
+        KUKA Status bits per branch (-1: no solution).
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray T_array = as_states(T, 16, "T", &count)
@@ -663,23 +855,41 @@ def ikine(T, q_ref, base, tool):
 
 def accel(q, qd, tau, f_ext, parameters, gravity, base, tool, *, out=None):
     """Forward dynamics: qdd = M(q)^-1 (tau - C(q, qd) qd - Q(q) - friction + J^T f_ext),
+
     by a Cholesky solve of M(q) qdd = tau - rne(q, qd, 0, f_ext).
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    q : (6,) or (N, 6), joint positions (rad or m)
-    qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
-    tau : (6,) or (N, 6), joint torques (N m or N)
-    f_ext : (6,) or (N, 6), wrench on the tool by the environment: force (N), moment about the tool point (N m), world frame; None for none
-    parameters : 78 numbers, dynamic parameters, per link XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc Fv
-    gravity : 3 numbers, gravity acceleration in frame 0 (m/s^2)
-    base : 16 numbers, world pose of frame 0 (4x4)
-    tool : 16 numbers, pose of the tool in frame n (4x4)
-    out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    qd : array_like, shape (6,) or (N, 6)
+        Joint velocities (rad/s or m/s).
+    tau : array_like, shape (6,) or (N, 6)
+        Joint torques (N m or N).
+    f_ext : array_like, shape (6,) or (N, 6)
+        Wrench on the tool by the environment: force (N), moment about the tool point (N m), world frame; None for none.
+    parameters : array_like, 78 numbers
+        Dynamic parameters, per link XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc Fv.
+    gravity : array_like, 3 numbers
+        Gravity acceleration in frame 0 (m/s^2).
+    base : array_like, 16 numbers
+        World pose of frame 0 (4x4).
+    tool : array_like, 16 numbers
+        Pose of the tool in frame n (4x4).
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
 
     Returns
     -------
-    qdd : (6) for one state, (N, 6) for a batch; joint accelerations (rad/s^2 or m/s^2); NaN if M(q) is not positive definite
+    qdd : ndarray, shape (6) or (N, 6)
+        Joint accelerations (rad/s^2 or m/s^2); NaN if M(q) is not positive definite.
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
@@ -730,16 +940,27 @@ def accel(q, qd, tau, f_ext, parameters, gravity, base, tool, *, out=None):
 
 def fkine_nominal(q, *, out=None):
     """World pose of the tool: T = base . 0T_n(q) . tool.
+
     Specialised on the description's base, tool (compiled in).
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    q : (6,) or (N, 6), joint positions (rad or m)
-    out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
 
     Returns
     -------
-    T : (4, 4) for one state, (N, 4, 4) for a batch; tool pose
+    T : ndarray, shape (4, 4) or (N, 4, 4)
+        Tool pose.
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
@@ -760,16 +981,27 @@ def fkine_nominal(q, *, out=None):
 
 def link_frames_nominal(q, *, out=None):
     """World poses of the DH frames 1..n: base . 0T_i(q).
+
     Specialised on the description's base (compiled in).
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    q : (6,) or (N, 6), joint positions (rad or m)
-    out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
 
     Returns
     -------
-    frames : (6, 4, 4) for one state, (N, 6, 4, 4) for a batch; frame poses
+    frames : ndarray, shape (6, 4, 4) or (N, 6, 4, 4)
+        Frame poses.
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
@@ -790,17 +1022,28 @@ def link_frames_nominal(q, *, out=None):
 
 def pose_rpy_nominal(q, *, out=None):
     """Operational coordinates x = (x, y, z, roll, pitch, yaw) of the tool,
+
     R = Rz(yaw) Ry(pitch) Rx(roll); at pitch = +-pi/2 roll is set to 0.
     Specialised on the description's base, tool (compiled in).
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    q : (6,) or (N, 6), joint positions (rad or m)
-    out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
 
     Returns
     -------
-    x : (6) for one state, (N, 6) for a batch; position (m), rpy (rad)
+    x : ndarray, shape (6) or (N, 6)
+        Position (m), rpy (rad).
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
@@ -821,16 +1064,27 @@ def pose_rpy_nominal(q, *, out=None):
 
 def jacob0_nominal(q, *, out=None):
     """Geometric Jacobian in the world frame: [v; w] = J0(q) qd.
+
     Specialised on the description's base, tool (compiled in).
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    q : (6,) or (N, 6), joint positions (rad or m)
-    out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
 
     Returns
     -------
-    J : (6, 6) for one state, (N, 6, 6) for a batch; jacobian
+    J : ndarray, shape (6, 6) or (N, 6, 6)
+        Jacobian.
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
@@ -851,16 +1105,27 @@ def jacob0_nominal(q, *, out=None):
 
 def jacobe_nominal(q, *, out=None):
     """Geometric Jacobian in the tool frame: [v; w]_tool = Je(q) qd.
+
     Specialised on the description's tool (compiled in).
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    q : (6,) or (N, 6), joint positions (rad or m)
-    out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
 
     Returns
     -------
-    J : (6, 6) for one state, (N, 6, 6) for a batch; jacobian
+    J : ndarray, shape (6, 6) or (N, 6, 6)
+        Jacobian.
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
@@ -881,17 +1146,28 @@ def jacobe_nominal(q, *, out=None):
 
 def jacob_analytic_nominal(q, *, out=None):
     """Analytic Jacobian for (x, y, z, roll, pitch, yaw) rates: blockdiag(I, E^-1) J0;
+
     singular at pitch = +-pi/2.
     Specialised on the description's base, tool (compiled in).
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    q : (6,) or (N, 6), joint positions (rad or m)
-    out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
 
     Returns
     -------
-    J : (6, 6) for one state, (N, 6, 6) for a batch; jacobian
+    J : ndarray, shape (6, 6) or (N, 6, 6)
+        Jacobian.
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
@@ -912,17 +1188,29 @@ def jacob_analytic_nominal(q, *, out=None):
 
 def jdot_qd_nominal(q, qd, *, out=None):
     """J0_dot(q, qd) qd in the world frame (tool acceleration at qdd = 0).
+
     Specialised on the description's base, tool (compiled in).
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    q : (6,) or (N, 6), joint positions (rad or m)
-    qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
-    out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    qd : array_like, shape (6,) or (N, 6)
+        Joint velocities (rad/s or m/s).
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
 
     Returns
     -------
-    a : (6) for one state, (N, 6) for a batch; linear (m/s^2) then angular (rad/s^2)
+    a : ndarray, shape (6) or (N, 6)
+        Linear (m/s^2) then angular (rad/s^2).
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
@@ -947,17 +1235,28 @@ def jdot_qd_nominal(q, qd, *, out=None):
 
 def inertia_nominal(q, *, out=None):
     """Inertia matrix M(q) from the kinetic energy (Lagrange), rotor
+
     inertias Ia on the diagonal.
     Specialised on the description's parameters (compiled in).
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    q : (6,) or (N, 6), joint positions (rad or m)
-    out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
 
     Returns
     -------
-    M : (6, 6) for one state, (N, 6, 6) for a batch; inertia matrix
+    M : ndarray, shape (6, 6) or (N, 6, 6)
+        Inertia matrix.
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
@@ -978,18 +1277,30 @@ def inertia_nominal(q, *, out=None):
 
 def coriolis_nominal(q, qd, *, out=None):
     """Coriolis/centrifugal matrix C(q, qd) from the Christoffel symbols
+
     of M: C_ij = sum_k 1/2 (dM_ij/dq_k + dM_ik/dq_j - dM_jk/dq_i) qd_k.
     Specialised on the description's parameters (compiled in).
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    q : (6,) or (N, 6), joint positions (rad or m)
-    qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
-    out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    qd : array_like, shape (6,) or (N, 6)
+        Joint velocities (rad/s or m/s).
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
 
     Returns
     -------
-    C : (6, 6) for one state, (N, 6, 6) for a batch; Coriolis matrix
+    C : ndarray, shape (6, 6) or (N, 6, 6)
+        Coriolis matrix.
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
@@ -1014,16 +1325,27 @@ def coriolis_nominal(q, qd, *, out=None):
 
 def gravload_nominal(q, *, out=None):
     """Gravity torques Q(q) = dU/dq.
+
     Specialised on the description's parameters, gravity (compiled in).
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    q : (6,) or (N, 6), joint positions (rad or m)
-    out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
 
     Returns
     -------
-    Q : (6) for one state, (N, 6) for a batch; gravity torques
+    Q : ndarray, shape (6) or (N, 6)
+        Gravity torques.
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
@@ -1044,16 +1366,27 @@ def gravload_nominal(q, *, out=None):
 
 def friction_nominal(qd, *, out=None):
     """Friction torques Fc sign(qd) + Fv qd.
+
     Specialised on the description's parameters (compiled in).
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
-    out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
+    qd : array_like, shape (6,) or (N, 6)
+        Joint velocities (rad/s or m/s).
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
 
     Returns
     -------
-    tau : (6) for one state, (N, 6) for a batch; friction torques
+    tau : ndarray, shape (6) or (N, 6)
+        Friction torques.
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &count)
@@ -1074,20 +1407,34 @@ def friction_nominal(qd, *, out=None):
 
 def rne_nominal(q, qd, qdd, f_ext=None, *, out=None):
     """Inverse dynamics by recursive Newton-Euler:
+
     tau = M(q) qdd + C(q, qd) qd + Q(q) + Fc sign(qd) + Fv qd - J(q)^T f_ext.
     Specialised on the description's parameters, gravity, base, tool (compiled in).
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    q : (6,) or (N, 6), joint positions (rad or m)
-    qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
-    qdd : (6,) or (N, 6), joint accelerations (rad/s^2 or m/s^2)
-    f_ext : (6,) or (N, 6), wrench on the tool by the environment: force (N), moment about the tool point (N m), world frame; None for none
-    out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    qd : array_like, shape (6,) or (N, 6)
+        Joint velocities (rad/s or m/s).
+    qdd : array_like, shape (6,) or (N, 6)
+        Joint accelerations (rad/s^2 or m/s^2).
+    f_ext : array_like, shape (6,) or (N, 6), optional
+        Wrench on the tool by the environment: force (N), moment about the tool point (N m), world frame; None for none.
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
 
     Returns
     -------
-    tau : (6) for one state, (N, 6) for a batch; joint torques
+    tau : ndarray, shape (6) or (N, 6)
+        Joint torques.
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
@@ -1124,19 +1471,32 @@ def rne_nominal(q, qd, qdd, f_ext=None, *, out=None):
 
 def regressor_nominal(q, qd, qdd, *, out=None):
     """Regressor Y(q, qd, qdd): tau = Y pi, linear in the parameters
+
     (no external wrench).
     Specialised on the description's gravity (compiled in).
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    q : (6,) or (N, 6), joint positions (rad or m)
-    qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
-    qdd : (6,) or (N, 6), joint accelerations (rad/s^2 or m/s^2)
-    out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    qd : array_like, shape (6,) or (N, 6)
+        Joint velocities (rad/s or m/s).
+    qdd : array_like, shape (6,) or (N, 6)
+        Joint accelerations (rad/s^2 or m/s^2).
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
 
     Returns
     -------
-    Y : (6, 78) for one state, (N, 6, 78) for a batch; regressor
+    Y : ndarray, shape (6, 78) or (N, 6, 78)
+        Regressor.
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
@@ -1165,17 +1525,29 @@ def regressor_nominal(q, qd, qdd, *, out=None):
 
 def energy_nominal(q, qd, *, out=None):
     """Kinetic energy 1/2 qd^T M qd and potential energy U(q).
+
     Specialised on the description's parameters, gravity (compiled in).
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    q : (6,) or (N, 6), joint positions (rad or m)
-    qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
-    out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    qd : array_like, shape (6,) or (N, 6)
+        Joint velocities (rad/s or m/s).
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
 
     Returns
     -------
-    E : (2) for one state, (N, 2) for a batch; kinetic, potential (J)
+    E : ndarray, shape (2) or (N, 2)
+        Kinetic, potential (J).
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
@@ -1200,6 +1572,7 @@ def energy_nominal(q, qd, *, out=None):
 
 def ikine_nominal(T, q_ref):
     """Every closed-form inverse kinematics solution (Paul's method, wrist decoupling):
+
     the joint values q with base . 0T_n(q) . tool = T, 8 branches b = 4 i1 + 2 i3 + i4
     (shoulder, elbow, wrist root). valid[b] = 0 where the branch has no solution (then
     solutions[b] is NaN and status[b] = -1). status[b]: KUKA Status bits (1: wrist
@@ -1208,16 +1581,27 @@ def ikine_nominal(T, q_ref):
     Joint limits not applied.
     Specialised on the description's base, tool (compiled in).
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    T : (16,) or (N, 16), tool pose (4x4)
-    q_ref : (6,) or (N, 6), reference joint values for the singular branches (rad)
+    T : array_like, shape (16,) or (N, 16)
+        Tool pose (4x4).
+    q_ref : array_like, shape (6,) or (N, 6)
+        Reference joint values for the singular branches (rad).
 
     Returns
     -------
-    solutions : (8, 6) for one state, (N, 8, 6) for a batch; joint values per branch (rad)
-    valid : (8) for one state, (N, 8) for a batch; 1.0 if reachable
-    status : (8) for one state, (N, 8) for a batch; KUKA Status bits per branch (-1: no solution)
+    solutions : ndarray, shape (8, 6) or (N, 8, 6)
+        Joint values per branch (rad).
+    valid : ndarray, shape (8) or (N, 8)
+        1.0 if reachable.
+    status : ndarray, shape (8) or (N, 8)
+        KUKA Status bits per branch (-1: no solution).
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray T_array = as_states(T, 16, "T", &count)
@@ -1247,20 +1631,34 @@ def ikine_nominal(T, q_ref):
 
 def accel_nominal(q, qd, tau, f_ext=None, *, out=None):
     """Forward dynamics: qdd = M(q)^-1 (tau - C(q, qd) qd - Q(q) - friction + J^T f_ext),
+
     by a Cholesky solve of M(q) qdd = tau - rne(q, qd, 0, f_ext).
     Specialised on the description's parameters, gravity, base, tool (compiled in).
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    q : (6,) or (N, 6), joint positions (rad or m)
-    qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
-    tau : (6,) or (N, 6), joint torques (N m or N)
-    f_ext : (6,) or (N, 6), wrench on the tool by the environment: force (N), moment about the tool point (N m), world frame; None for none
-    out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    qd : array_like, shape (6,) or (N, 6)
+        Joint velocities (rad/s or m/s).
+    tau : array_like, shape (6,) or (N, 6)
+        Joint torques (N m or N).
+    f_ext : array_like, shape (6,) or (N, 6), optional
+        Wrench on the tool by the environment: force (N), moment about the tool point (N m), world frame; None for none.
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
 
     Returns
     -------
-    qdd : (6) for one state, (N, 6) for a batch; joint accelerations (rad/s^2 or m/s^2); NaN if M(q) is not positive definite
+    qdd : ndarray, shape (6) or (N, 6)
+        Joint accelerations (rad/s^2 or m/s^2); NaN if M(q) is not positive definite.
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
@@ -1327,16 +1725,27 @@ cdef class Bound:
 
     def fkine(self, q, *, out=None):
         """World pose of the tool: T = base . 0T_n(q) . tool.
+
         With the base, tool bound in this object.
 
-        Parameters (float64; lists and other dtypes are converted)
+        Parameters
         ----------
-        q : (6,) or (N, 6), joint positions (rad or m)
-        out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
+        q : array_like, shape (6,) or (N, 6)
+            Joint positions (rad or m).
+        out : ndarray, optional
+            Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+            input: the result is written into it and it is returned.
 
         Returns
         -------
-        T : (4, 4) for one state, (N, 4, 4) for a batch; tool pose
+        T : ndarray, shape (4, 4) or (N, 4, 4)
+            Tool pose.
+
+        Notes
+        -----
+        Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+        states stacks them along a first axis and returns one result per state; the
+        GIL is released while the batch runs.
         """
         cdef Py_ssize_t count, other
         cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
@@ -1362,16 +1771,27 @@ cdef class Bound:
 
     def link_frames(self, q, *, out=None):
         """World poses of the DH frames 1..n: base . 0T_i(q).
+
         With the base bound in this object.
 
-        Parameters (float64; lists and other dtypes are converted)
+        Parameters
         ----------
-        q : (6,) or (N, 6), joint positions (rad or m)
-        out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
+        q : array_like, shape (6,) or (N, 6)
+            Joint positions (rad or m).
+        out : ndarray, optional
+            Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+            input: the result is written into it and it is returned.
 
         Returns
         -------
-        frames : (6, 4, 4) for one state, (N, 6, 4, 4) for a batch; frame poses
+        frames : ndarray, shape (6, 4, 4) or (N, 6, 4, 4)
+            Frame poses.
+
+        Notes
+        -----
+        Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+        states stacks them along a first axis and returns one result per state; the
+        GIL is released while the batch runs.
         """
         cdef Py_ssize_t count, other
         cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
@@ -1394,17 +1814,28 @@ cdef class Bound:
 
     def pose_rpy(self, q, *, out=None):
         """Operational coordinates x = (x, y, z, roll, pitch, yaw) of the tool,
+
         R = Rz(yaw) Ry(pitch) Rx(roll); at pitch = +-pi/2 roll is set to 0.
         With the base, tool bound in this object.
 
-        Parameters (float64; lists and other dtypes are converted)
+        Parameters
         ----------
-        q : (6,) or (N, 6), joint positions (rad or m)
-        out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
+        q : array_like, shape (6,) or (N, 6)
+            Joint positions (rad or m).
+        out : ndarray, optional
+            Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+            input: the result is written into it and it is returned.
 
         Returns
         -------
-        x : (6) for one state, (N, 6) for a batch; position (m), rpy (rad)
+        x : ndarray, shape (6) or (N, 6)
+            Position (m), rpy (rad).
+
+        Notes
+        -----
+        Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+        states stacks them along a first axis and returns one result per state; the
+        GIL is released while the batch runs.
         """
         cdef Py_ssize_t count, other
         cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
@@ -1430,16 +1861,27 @@ cdef class Bound:
 
     def jacob0(self, q, *, out=None):
         """Geometric Jacobian in the world frame: [v; w] = J0(q) qd.
+
         With the base, tool bound in this object.
 
-        Parameters (float64; lists and other dtypes are converted)
+        Parameters
         ----------
-        q : (6,) or (N, 6), joint positions (rad or m)
-        out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
+        q : array_like, shape (6,) or (N, 6)
+            Joint positions (rad or m).
+        out : ndarray, optional
+            Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+            input: the result is written into it and it is returned.
 
         Returns
         -------
-        J : (6, 6) for one state, (N, 6, 6) for a batch; jacobian
+        J : ndarray, shape (6, 6) or (N, 6, 6)
+            Jacobian.
+
+        Notes
+        -----
+        Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+        states stacks them along a first axis and returns one result per state; the
+        GIL is released while the batch runs.
         """
         cdef Py_ssize_t count, other
         cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
@@ -1465,16 +1907,27 @@ cdef class Bound:
 
     def jacobe(self, q, *, out=None):
         """Geometric Jacobian in the tool frame: [v; w]_tool = Je(q) qd.
+
         With the tool bound in this object.
 
-        Parameters (float64; lists and other dtypes are converted)
+        Parameters
         ----------
-        q : (6,) or (N, 6), joint positions (rad or m)
-        out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
+        q : array_like, shape (6,) or (N, 6)
+            Joint positions (rad or m).
+        out : ndarray, optional
+            Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+            input: the result is written into it and it is returned.
 
         Returns
         -------
-        J : (6, 6) for one state, (N, 6, 6) for a batch; jacobian
+        J : ndarray, shape (6, 6) or (N, 6, 6)
+            Jacobian.
+
+        Notes
+        -----
+        Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+        states stacks them along a first axis and returns one result per state; the
+        GIL is released while the batch runs.
         """
         cdef Py_ssize_t count, other
         cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
@@ -1497,17 +1950,28 @@ cdef class Bound:
 
     def jacob_analytic(self, q, *, out=None):
         """Analytic Jacobian for (x, y, z, roll, pitch, yaw) rates: blockdiag(I, E^-1) J0;
+
         singular at pitch = +-pi/2.
         With the base, tool bound in this object.
 
-        Parameters (float64; lists and other dtypes are converted)
+        Parameters
         ----------
-        q : (6,) or (N, 6), joint positions (rad or m)
-        out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
+        q : array_like, shape (6,) or (N, 6)
+            Joint positions (rad or m).
+        out : ndarray, optional
+            Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+            input: the result is written into it and it is returned.
 
         Returns
         -------
-        J : (6, 6) for one state, (N, 6, 6) for a batch; jacobian
+        J : ndarray, shape (6, 6) or (N, 6, 6)
+            Jacobian.
+
+        Notes
+        -----
+        Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+        states stacks them along a first axis and returns one result per state; the
+        GIL is released while the batch runs.
         """
         cdef Py_ssize_t count, other
         cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
@@ -1533,17 +1997,29 @@ cdef class Bound:
 
     def jdot_qd(self, q, qd, *, out=None):
         """J0_dot(q, qd) qd in the world frame (tool acceleration at qdd = 0).
+
         With the base, tool bound in this object.
 
-        Parameters (float64; lists and other dtypes are converted)
+        Parameters
         ----------
-        q : (6,) or (N, 6), joint positions (rad or m)
-        qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
-        out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
+        q : array_like, shape (6,) or (N, 6)
+            Joint positions (rad or m).
+        qd : array_like, shape (6,) or (N, 6)
+            Joint velocities (rad/s or m/s).
+        out : ndarray, optional
+            Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+            input: the result is written into it and it is returned.
 
         Returns
         -------
-        a : (6) for one state, (N, 6) for a batch; linear (m/s^2) then angular (rad/s^2)
+        a : ndarray, shape (6) or (N, 6)
+            Linear (m/s^2) then angular (rad/s^2).
+
+        Notes
+        -----
+        Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+        states stacks them along a first axis and returns one result per state; the
+        GIL is released while the batch runs.
         """
         cdef Py_ssize_t count, other
         cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
@@ -1573,17 +2049,28 @@ cdef class Bound:
 
     def inertia(self, q, *, out=None):
         """Inertia matrix M(q) from the kinetic energy (Lagrange), rotor
+
         inertias Ia on the diagonal.
         With the parameters bound in this object.
 
-        Parameters (float64; lists and other dtypes are converted)
+        Parameters
         ----------
-        q : (6,) or (N, 6), joint positions (rad or m)
-        out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
+        q : array_like, shape (6,) or (N, 6)
+            Joint positions (rad or m).
+        out : ndarray, optional
+            Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+            input: the result is written into it and it is returned.
 
         Returns
         -------
-        M : (6, 6) for one state, (N, 6, 6) for a batch; inertia matrix
+        M : ndarray, shape (6, 6) or (N, 6, 6)
+            Inertia matrix.
+
+        Notes
+        -----
+        Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+        states stacks them along a first axis and returns one result per state; the
+        GIL is released while the batch runs.
         """
         cdef Py_ssize_t count, other
         cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
@@ -1606,18 +2093,30 @@ cdef class Bound:
 
     def coriolis(self, q, qd, *, out=None):
         """Coriolis/centrifugal matrix C(q, qd) from the Christoffel symbols
+
         of M: C_ij = sum_k 1/2 (dM_ij/dq_k + dM_ik/dq_j - dM_jk/dq_i) qd_k.
         With the parameters bound in this object.
 
-        Parameters (float64; lists and other dtypes are converted)
+        Parameters
         ----------
-        q : (6,) or (N, 6), joint positions (rad or m)
-        qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
-        out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
+        q : array_like, shape (6,) or (N, 6)
+            Joint positions (rad or m).
+        qd : array_like, shape (6,) or (N, 6)
+            Joint velocities (rad/s or m/s).
+        out : ndarray, optional
+            Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+            input: the result is written into it and it is returned.
 
         Returns
         -------
-        C : (6, 6) for one state, (N, 6, 6) for a batch; Coriolis matrix
+        C : ndarray, shape (6, 6) or (N, 6, 6)
+            Coriolis matrix.
+
+        Notes
+        -----
+        Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+        states stacks them along a first axis and returns one result per state; the
+        GIL is released while the batch runs.
         """
         cdef Py_ssize_t count, other
         cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
@@ -1644,16 +2143,27 @@ cdef class Bound:
 
     def gravload(self, q, *, out=None):
         """Gravity torques Q(q) = dU/dq.
+
         With the parameters, gravity bound in this object.
 
-        Parameters (float64; lists and other dtypes are converted)
+        Parameters
         ----------
-        q : (6,) or (N, 6), joint positions (rad or m)
-        out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
+        q : array_like, shape (6,) or (N, 6)
+            Joint positions (rad or m).
+        out : ndarray, optional
+            Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+            input: the result is written into it and it is returned.
 
         Returns
         -------
-        Q : (6) for one state, (N, 6) for a batch; gravity torques
+        Q : ndarray, shape (6) or (N, 6)
+            Gravity torques.
+
+        Notes
+        -----
+        Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+        states stacks them along a first axis and returns one result per state; the
+        GIL is released while the batch runs.
         """
         cdef Py_ssize_t count, other
         cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
@@ -1679,16 +2189,27 @@ cdef class Bound:
 
     def friction(self, qd, *, out=None):
         """Friction torques Fc sign(qd) + Fv qd.
+
         With the parameters bound in this object.
 
-        Parameters (float64; lists and other dtypes are converted)
+        Parameters
         ----------
-        qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
-        out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
+        qd : array_like, shape (6,) or (N, 6)
+            Joint velocities (rad/s or m/s).
+        out : ndarray, optional
+            Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+            input: the result is written into it and it is returned.
 
         Returns
         -------
-        tau : (6) for one state, (N, 6) for a batch; friction torques
+        tau : ndarray, shape (6) or (N, 6)
+            Friction torques.
+
+        Notes
+        -----
+        Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+        states stacks them along a first axis and returns one result per state; the
+        GIL is released while the batch runs.
         """
         cdef Py_ssize_t count, other
         cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &count)
@@ -1711,20 +2232,34 @@ cdef class Bound:
 
     def rne(self, q, qd, qdd, f_ext=None, *, out=None):
         """Inverse dynamics by recursive Newton-Euler:
+
         tau = M(q) qdd + C(q, qd) qd + Q(q) + Fc sign(qd) + Fv qd - J(q)^T f_ext.
         With the parameters, gravity, base, tool bound in this object.
 
-        Parameters (float64; lists and other dtypes are converted)
+        Parameters
         ----------
-        q : (6,) or (N, 6), joint positions (rad or m)
-        qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
-        qdd : (6,) or (N, 6), joint accelerations (rad/s^2 or m/s^2)
-        f_ext : (6,) or (N, 6), wrench on the tool by the environment: force (N), moment about the tool point (N m), world frame; None for none
-        out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
+        q : array_like, shape (6,) or (N, 6)
+            Joint positions (rad or m).
+        qd : array_like, shape (6,) or (N, 6)
+            Joint velocities (rad/s or m/s).
+        qdd : array_like, shape (6,) or (N, 6)
+            Joint accelerations (rad/s^2 or m/s^2).
+        f_ext : array_like, shape (6,) or (N, 6), optional
+            Wrench on the tool by the environment: force (N), moment about the tool point (N m), world frame; None for none.
+        out : ndarray, optional
+            Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+            input: the result is written into it and it is returned.
 
         Returns
         -------
-        tau : (6) for one state, (N, 6) for a batch; joint torques
+        tau : ndarray, shape (6) or (N, 6)
+            Joint torques.
+
+        Notes
+        -----
+        Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+        states stacks them along a first axis and returns one result per state; the
+        GIL is released while the batch runs.
         """
         cdef Py_ssize_t count, other
         cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
@@ -1772,19 +2307,32 @@ cdef class Bound:
 
     def regressor(self, q, qd, qdd, *, out=None):
         """Regressor Y(q, qd, qdd): tau = Y pi, linear in the parameters
+
         (no external wrench).
         With the gravity bound in this object.
 
-        Parameters (float64; lists and other dtypes are converted)
+        Parameters
         ----------
-        q : (6,) or (N, 6), joint positions (rad or m)
-        qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
-        qdd : (6,) or (N, 6), joint accelerations (rad/s^2 or m/s^2)
-        out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
+        q : array_like, shape (6,) or (N, 6)
+            Joint positions (rad or m).
+        qd : array_like, shape (6,) or (N, 6)
+            Joint velocities (rad/s or m/s).
+        qdd : array_like, shape (6,) or (N, 6)
+            Joint accelerations (rad/s^2 or m/s^2).
+        out : ndarray, optional
+            Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+            input: the result is written into it and it is returned.
 
         Returns
         -------
-        Y : (6, 78) for one state, (N, 6, 78) for a batch; regressor
+        Y : ndarray, shape (6, 78) or (N, 6, 78)
+            Regressor.
+
+        Notes
+        -----
+        Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+        states stacks them along a first axis and returns one result per state; the
+        GIL is released while the batch runs.
         """
         cdef Py_ssize_t count, other
         cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
@@ -1815,17 +2363,29 @@ cdef class Bound:
 
     def energy(self, q, qd, *, out=None):
         """Kinetic energy 1/2 qd^T M qd and potential energy U(q).
+
         With the parameters, gravity bound in this object.
 
-        Parameters (float64; lists and other dtypes are converted)
+        Parameters
         ----------
-        q : (6,) or (N, 6), joint positions (rad or m)
-        qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
-        out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
+        q : array_like, shape (6,) or (N, 6)
+            Joint positions (rad or m).
+        qd : array_like, shape (6,) or (N, 6)
+            Joint velocities (rad/s or m/s).
+        out : ndarray, optional
+            Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+            input: the result is written into it and it is returned.
 
         Returns
         -------
-        E : (2) for one state, (N, 2) for a batch; kinetic, potential (J)
+        E : ndarray, shape (2) or (N, 2)
+            Kinetic, potential (J).
+
+        Notes
+        -----
+        Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+        states stacks them along a first axis and returns one result per state; the
+        GIL is released while the batch runs.
         """
         cdef Py_ssize_t count, other
         cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
@@ -1855,20 +2415,34 @@ cdef class Bound:
 
     def accel(self, q, qd, tau, f_ext=None, *, out=None):
         """Forward dynamics: qdd = M(q)^-1 (tau - C(q, qd) qd - Q(q) - friction + J^T f_ext),
+
         by a Cholesky solve of M(q) qdd = tau - rne(q, qd, 0, f_ext).
         With the parameters, gravity, base, tool bound in this object.
 
-        Parameters (float64; lists and other dtypes are converted)
+        Parameters
         ----------
-        q : (6,) or (N, 6), joint positions (rad or m)
-        qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
-        tau : (6,) or (N, 6), joint torques (N m or N)
-        f_ext : (6,) or (N, 6), wrench on the tool by the environment: force (N), moment about the tool point (N m), world frame; None for none
-        out : ndarray, optional; float64, C-contiguous, writeable, of the result's shape and sharing no memory with an input: the result is written into it and it is returned
+        q : array_like, shape (6,) or (N, 6)
+            Joint positions (rad or m).
+        qd : array_like, shape (6,) or (N, 6)
+            Joint velocities (rad/s or m/s).
+        tau : array_like, shape (6,) or (N, 6)
+            Joint torques (N m or N).
+        f_ext : array_like, shape (6,) or (N, 6), optional
+            Wrench on the tool by the environment: force (N), moment about the tool point (N m), world frame; None for none.
+        out : ndarray, optional
+            Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+            input: the result is written into it and it is returned.
 
         Returns
         -------
-        qdd : (6) for one state, (N, 6) for a batch; joint accelerations (rad/s^2 or m/s^2); NaN if M(q) is not positive definite
+        qdd : ndarray, shape (6) or (N, 6)
+            Joint accelerations (rad/s^2 or m/s^2); NaN if M(q) is not positive definite.
+
+        Notes
+        -----
+        Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+        states stacks them along a first axis and returns one result per state; the
+        GIL is released while the batch runs.
         """
         cdef Py_ssize_t count, other
         cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
