@@ -46,19 +46,69 @@ def numeric_variant(path: Path, folder: Path) -> Path:
     return copy
 
 
+#: The joint and the link that put the Panda on a horizontal linear rail: the 8-joint arm of
+#: the size guard (generator/description.py MAX_JOINTS), measured here rather than assumed.
+RAIL_JOINT = """[[joints]]
+name = "rail"
+type = "prismatic"
+a = 0.0
+alpha = 0.0
+d = 0.0
+theta = 0
+sign = 1
+range_m = [0.0, 2.0]
+
+"""
+RAIL_LINK = """[[links]]
+XX = 0.2
+XY = 0.0
+XZ = 0.0
+YY = 0.2
+YZ = 0.0
+ZZ = 0.3
+MX = 0.0
+MY = 0.0
+MZ = 0.5
+M = 10.0
+Ia = 0.0
+gear_ratio = 1.0
+Fc = 0.0
+Fv = 0.0
+
+"""
+
+
+def rail_variant(path: Path, folder: Path) -> Path:
+    """The Panda carried by a prismatic rail (8 joints): the rail along z0, the Panda's first
+    axis turned to the horizontal (alpha = -pi/2) on the carriage."""
+    text = path.read_text(encoding="utf-8")
+    head, joints = text.split("[[joints]]", 1)
+    joints = "[[joints]]" + joints
+    joints = joints.replace('alpha = 0.0\n', 'alpha = "-pi/2"\n', 1)
+    links = joints.index("[[links]]")
+    text = head + RAIL_JOINT + joints[:links] + RAIL_LINK + joints[links:]
+    name = re.search(r'^name = "(\w+)"', text, flags=re.M).group(1)
+    text = text.replace(f'name = "{name}"', f'name = "{name}_rail"', 1)
+    copy = folder / f"{name}_rail.toml"
+    copy.write_text(text, encoding="utf-8")
+    return copy
+
+
 def arms(folder: Path) -> dict:
     return {
         "ur5": DATA / "ur5_rtb.toml",
         "ur5_numeric": numeric_variant(DATA / "ur5_rtb.toml", folder),
         "panda": DATA / "panda_mdh.toml",
         "panda_numeric": numeric_variant(DATA / "panda_mdh.toml", folder),
+        "panda_rail": rail_variant(DATA / "panda_mdh.toml", folder),
     }
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--arms", default="ur5,ur5_numeric,panda,panda_numeric",
-                        help="comma-separated: ur5, ur5_numeric, panda, panda_numeric")
+    parser.add_argument("--arms", default="ur5,ur5_numeric,panda,panda_numeric,panda_rail",
+                        help="comma-separated: ur5, ur5_numeric, panda, panda_numeric, "
+                             "panda_rail (8 joints)")
     args = parser.parse_args(argv)
     print(f"{'arm':<16} {'joints':>6} {'snapped':>7} {'wall (s)':>9} {'CPU (s)':>8} "
           f"{'target (s)':>10} {'CPU / target':>12}")
