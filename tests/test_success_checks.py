@@ -220,7 +220,8 @@ def test_accel_says_what_overflowed(kr16):
     parameters[:, :10] = 0  # massless arm, no rotor inertia: M(q) = 0
     parameters[:, 10] = 0
     light.parameters = parameters
-    with pytest.raises(ValueError, match="M\\(q\\) is not positive definite"):
+    # Not an overflow: M(q) = 0 is singular, and the message says which links to fix.
+    with pytest.raises(ValueError, match="^accel: M\\(q\\) is singular at this state"):
         light.accel(np.zeros(6), np.zeros(6), np.zeros(6))
 
 
