@@ -22,12 +22,16 @@ from pathlib import Path
 MANIFEST = "manifest.json"
 
 
+#: What follows ``.<robot>`` in a staging folder's name, and in the backup's.
+STAGING_MARK, BACKUP_SUFFIX = ".new-", ".old"
+
+
 def staging_prefix(robot: str) -> str:
-    return f".{robot}.new-"
+    return f".{robot}{STAGING_MARK}"
 
 
 def backup_name(robot: str) -> str:
-    return f".{robot}.old"
+    return f".{robot}{BACKUP_SUFFIX}"
 
 
 class LayoutError(RuntimeError):
@@ -67,8 +71,8 @@ def robot_folders(generated) -> dict:
         if entry.name.startswith(".") or not (entry / MANIFEST).is_file():
             continue
         folders[entry.name] = entry
-    for entry in sorted(generated.glob(".*.old")):
-        robot = entry.name[1:-len(".old")]
+    for entry in sorted(generated.glob(backup_name("*"))):
+        robot = entry.name[1:-len(BACKUP_SUFFIX)]
         if robot not in folders and (entry / MANIFEST).is_file():
             folders[robot] = entry
     for robot, folder in folders.items():
@@ -87,4 +91,5 @@ def leftovers(generated) -> list:
     if not generated.is_dir():
         return []
     return sorted(p for p in generated.iterdir()
-                  if p.name.startswith(".") and (".new-" in p.name or p.name.endswith(".old")))
+                  if p.name.startswith(".")
+                  and (STAGING_MARK in p.name or p.name.endswith(BACKUP_SUFFIX)))
