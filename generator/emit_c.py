@@ -292,15 +292,17 @@ class ForwardDynamics:
         tau = Argument("tau", arguments["qdd"].entries, (n,), True, "joint torques (N m or N)")
         inputs = tuple(tau if a.name == "qdd" else a for a in rne.inputs)
         outputs = (Argument("qdd", arguments["qdd"].entries, (n,), True,
-                            "joint accelerations (rad/s^2 or m/s^2); NaN if M(q) is not "
-                            "positive definite"),)
+                            "joint accelerations (rad/s^2 or m/s^2); NaN if M(q) is singular "
+                            "or not positive definite"),)
         self.kernel = Kernel(
             name, "Forward dynamics: qdd = M(q)^-1 (tau - C(q, qd) qd - Q(q) - friction + "
             "J^T f_ext),\nby a Cholesky solve of M(q) qdd = tau - rne(q, qd, 0, f_ext)." +
             "".join("\n" + line for line in rne.doc.splitlines() if line.startswith("Specialised")),
             inputs, outputs,
-            nan_error="accel: M(q) is not positive definite at this state; check the dynamic "
-                      "parameters")
+            nan_error="accel: M(q) is singular (or not positive definite) at this state, so the "
+                      "accelerations are undefined: some joint moves no mass or inertia (a "
+                      "point mass on its axis, a massless link without rotor inertia Ia); give "
+                      "that link inertia or its joint a rotor inertia")
 
     @property
     def operation_count(self) -> int:

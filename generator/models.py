@@ -232,4 +232,8 @@ class Models:
             } for j in d.joints],
             "links": [{name: getattr(link, name) for name in LINK_NAMES} for link in d.links],
             "sources": dict(d.sources),
+            "inverse_kinematics": {"kind": self.inverse_kinematics[1],
+                                   "reason": self.inverse_kinematics[2]},
+            "snapped_angles": [{"field": field, "written": text, "value": value}
+                               for field, text, value in d.snapped],
         }

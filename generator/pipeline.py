@@ -114,6 +114,9 @@ def generate(description: Description, progress: Progress | None = None) -> dict
         "sources": sorted(name for name in files if name.endswith(".c")),
         "extension": f"_{robot}.pyx",
         "kernels": {code.kernel.name: {"operations": code.operation_count} for code in codes},
+        "inverse_kinematics": {"kind": ik_kind, "reason": ik_reason},
+        "snapped_angles": [{"field": field, "written": written, "value": value}
+                           for field, written, value in description.snapped],
         "files": {name: hashlib.sha256(text.encode()).hexdigest() for name, text in sorted(files.items())},
     }
     files["manifest.json"] = json.dumps(manifest, indent=2, sort_keys=True) + "\n"

@@ -361,14 +361,6 @@ class Robot:
         try:
             np.linalg.cholesky(M)
         except np.linalg.LinAlgError:
-            moments = np.linalg.eigvalsh(M)
-            if moments[0] <= 1e-12 * max(moments[-1], 1e-300):
-                # Point masses and zero inertias are valid parameters: say what is singular.
-                raise ValueError(
-                    "accel: M(q) is singular at this state, so the accelerations are "
-                    "undefined: some joint moves no mass or inertia (a point mass on its axis, "
-                    "a massless link without rotor inertia Ia); give that link inertia or its "
-                    "joint a rotor inertia") from None
             return
         largest = {name: float(np.max(np.abs(value))) for name, value in
                    (("qd", qd), ("tau", tau), ("f_ext", np.zeros(6) if f_ext is None else f_ext))}
@@ -467,7 +459,7 @@ class Robot:
         return other
 
     def __repr__(self) -> str:
-        ik = "closed form" if hasattr(self._kernels, "ikine") else "numeric only"
+        ik = self.model.inverse_kinematics or "unknown"
         return (f"<Robot {self.name}: {self.model.title}, {self.n} joints, "
                 f"{self.model.convention} DH, {ik} inverse kinematics>")
 

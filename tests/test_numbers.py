@@ -302,7 +302,9 @@ def test_degenerate_wrist_arm_gets_the_numeric_solver(tmp_path):
     assert solver is None and kind == NUMERIC_ONLY and "spherical wrist" in reason
     models = Models(description)
     assert "ikine" not in [k.name for k in models.kernels()]
-    assert models.inverse_kinematics[1] == NUMERIC_ONLY
+    metadata = models.metadata()
+    assert metadata["inverse_kinematics"]["kind"] == NUMERIC_ONLY
+    assert RobotModel.from_metadata(metadata).inverse_kinematics == NUMERIC_ONLY
 
 
 def test_a_failing_recogniser_means_numeric_inverse_kinematics(monkeypatch):
@@ -318,5 +320,26 @@ def test_a_failing_recogniser_means_numeric_inverse_kinematics(monkeypatch):
 
 def test_shipped_robots_say_which_inverse_kinematics_they_have():
     robot = Robot("kr16")
+    assert robot.model.inverse_kinematics == CLOSED_FORM
     assert "closed form inverse kinematics" in repr(robot)
     assert recognise(load("kr16"))[1] == CLOSED_FORM
+
+
+# The PUMA 560 at full precision ----------------------------------------------------------------
+def test_puma560_links_are_corkes_values_at_full_precision():
+    """The shipped PUMA 560 holds the conversion of Corke's published numbers as doubles (with
+    the torque-neutral completions of links 1 to 3), not rounded to 6 digits."""
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tools"))
+    try:
+        import estimate_dynamics
+    finally:
+        sys.path.pop(0)
+    expected = [estimate_dynamics.corke_to_standard(link)
+                for link in estimate_dynamics.puma_consistent()]
+    for link, values in zip(load("puma560").links, expected):
+        for key, value in values.items():
+            assert getattr(link, key) == (0.0 if abs(value) < 1e-12 else value), key
+    # Corke's link 3 as published breaks the triangle inequality; the correction keeps it.
+    assert estimate_dynamics.puma_links(raw=True)[1]

@@ -690,22 +690,24 @@ def consistency_problems(params, name=""):
 # TOML output
 # --------------------------------------------------------------------------------------------
 
-def format_number(value):
-    """Deterministic TOML float with :data:`SIGNIFICANT_DIGITS` significant digits."""
+def format_number(value, exact=False):
+    """Deterministic TOML float with :data:`SIGNIFICANT_DIGITS` significant digits, or with
+    ``exact`` the shortest text that reads back as the same double (published values kept at
+    full precision)."""
     if abs(value) < 1e-12:
         return "0.0"
-    text = f"{value:.{SIGNIFICANT_DIGITS}g}"
+    text = repr(float(value)) if exact else f"{value:.{SIGNIFICANT_DIGITS}g}"
     if not any(c in text for c in ".eEn"):
         text += ".0"          # keep it a TOML float, not an integer
     return text
 
 
-def rounded(params):
+def rounded(params, exact=False):
     """The parameters as they will be read back from the written text."""
-    return {key: float(format_number(value)) for key, value in params.items()}
+    return {key: float(format_number(value, exact)) for key, value in params.items()}
 
 
-def links_block(links, comment):
+def links_block(links, comment, exact=False):
     """Text of the ``[[links]]`` section, the marker line first.
 
     Parameters
@@ -720,7 +722,7 @@ def links_block(links, comment):
     for j, link in enumerate(links, start=1):
         lines += ["", "[[links]]", f'name = "link{j}"']
         for key, note in FIELDS:
-            entry = f"{key} = {format_number(link[key])}"
+            entry = f"{key} = {format_number(link[key], exact)}"
             lines.append(f"{entry:<24}# {note}" if note else entry)
     return "\n".join(lines) + "\n"
 
@@ -900,7 +902,7 @@ NOT physically consistent: link1 (m = 0, I = diag(0, 0.35, 0)) and link3 (Iyy > 
 
 
 def puma_links(raw=False):
-    """Converted PUMA 560 parameters (rounded as written) and their consistency problems.
+    """Converted PUMA 560 parameters (at full precision) and their consistency problems.
 
     Parameters
     ----------
@@ -909,7 +911,8 @@ def puma_links(raw=False):
         dynamics-neutral completions of :func:`puma_consistent`.
     """
     records = CORKE_PUMA560 if raw else puma_consistent()
-    links = [rounded(corke_to_standard(link)) for link in records]
+    # Full precision: the published values, not rounded to SIGNIFICANT_DIGITS.
+    links = [rounded(corke_to_standard(link), exact=True) for link in records]
     problems = [msg for j, link in enumerate(links, start=1)
                 for msg in consistency_problems(link, f"puma560 link{j}")]
     return links, problems
@@ -922,7 +925,7 @@ def puma_block(raw=False):
             print(f"warning: {msg}", file=sys.stderr)
     else:
         assert not problems, problems
-    return links_block(links, PUMA_RAW_COMMENT if raw else PUMA_COMMENT)
+    return links_block(links, PUMA_RAW_COMMENT if raw else PUMA_COMMENT, exact=True)
 
 
 # --------------------------------------------------------------------------------------------
