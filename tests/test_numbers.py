@@ -327,8 +327,8 @@ def test_shipped_robots_say_which_inverse_kinematics_they_have():
 
 # The PUMA 560 at full precision ----------------------------------------------------------------
 def test_puma560_links_are_corkes_values_at_full_precision():
-    """The shipped PUMA 560 holds the conversion of Corke's published numbers as doubles (with
-    the torque-neutral completions of links 1 to 3), not rounded to 6 digits."""
+    """The shipped PUMA 560 holds the conversion of Corke's published numbers to 15 significant
+    digits (with the torque-neutral completions of links 1 to 3), not rounded to 6 digits."""
     import sys
 
     sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tools"))
@@ -340,6 +340,11 @@ def test_puma560_links_are_corkes_values_at_full_precision():
                 for link in estimate_dynamics.puma_consistent()]
     for link, values in zip(load("puma560").links, expected):
         for key, value in values.items():
-            assert getattr(link, key) == (0.0 if abs(value) < 1e-12 else value), key
+            written = 0.0 if abs(value) < 1e-12 else float(f"{value:.15g}")
+            assert getattr(link, key) == written, key
+            assert abs(written - value) <= 1e-14 * abs(value), key
+    # Full precision: some values differ from their 6-digit rounding (as shipped before).
+    assert any(getattr(link, key) != float(f"{getattr(link, key):.6g}")
+               for link in load("puma560").links for key in ("XX", "ZZ", "Ia", "Fv"))
     # Corke's link 3 as published breaks the triangle inequality; the correction keeps it.
     assert estimate_dynamics.puma_links(raw=True)[1]

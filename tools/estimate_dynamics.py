@@ -67,6 +67,7 @@ FIELDS = (
 )
 
 SIGNIFICANT_DIGITS = 6
+EXACT_DIGITS = 15        # --puma: published values at full precision (see format_number)
 
 
 # --------------------------------------------------------------------------------------------
@@ -692,11 +693,12 @@ def consistency_problems(params, name=""):
 
 def format_number(value, exact=False):
     """Deterministic TOML float with :data:`SIGNIFICANT_DIGITS` significant digits, or with
-    ``exact`` the shortest text that reads back as the same double (published values kept at
-    full precision)."""
+    ``exact`` 15 (published values kept at full precision: 15 digits hold every digit of a
+    product of published decimals, without the last bits of the product's rounding, so
+    17.4 * 0.006 is written 0.1044, not 0.10439999999999999)."""
     if abs(value) < 1e-12:
         return "0.0"
-    text = repr(float(value)) if exact else f"{value:.{SIGNIFICANT_DIGITS}g}"
+    text = f"{value:.{EXACT_DIGITS if exact else SIGNIFICANT_DIGITS}g}"
     if not any(c in text for c in ".eEn"):
         text += ".0"          # keep it a TOML float, not an integer
     return text
@@ -723,7 +725,7 @@ def links_block(links, comment, exact=False):
         lines += ["", "[[links]]", f'name = "link{j}"']
         for key, note in FIELDS:
             entry = f"{key} = {format_number(link[key], exact)}"
-            lines.append(f"{entry:<24}# {note}" if note else entry)
+            lines.append(f"{entry:<23} # {note}" if note else entry)
     return "\n".join(lines) + "\n"
 
 
@@ -893,7 +895,8 @@ Peter Corke's PUMA 560 parameters (roboticstoolbox-python 1.5.0, models/DH/Puma5
 Armstrong-Helouvry 1994), converted by `python tools/estimate_dynamics.py --puma --write`, with
 two completions that change no joint torque but make every link physically consistent:
 link1 Ixx = Izz = 0.35 and m = 1 kg at its fixed origin; 0.005 kg m^2 moved from link2 (Ixx, Iyy)
-to link3 (Ixx, Izz) about the joint-3 axis. See [sources] and the script."""
+to link3 (Ixx, Izz) about the joint-3 axis. Values to 15 significant digits, not rounded.
+See [sources] and the script."""
 
 PUMA_RAW_COMMENT = """\
 Peter Corke's PUMA 560 parameters (roboticstoolbox-python 1.5.0, models/DH/Puma560.py; Corke and
