@@ -461,6 +461,17 @@ class InverseKinematics:
     Raises :class:`NotRecognised` if the arm is not of the decoupled form this solver handles.
     """
 
+    KIND = "closed form (spherical wrist)"
+    KERNEL_DOC = (
+        "Every closed-form inverse kinematics solution (Paul's method, wrist decoupling):\n"
+        "the joint values q with base . 0T_n(q) . tool = T, 8 branches b = 4 i1 + 2 i3 + i4\n"
+        "(shoulder, elbow, wrist root). valid[b] = 0 where the branch has no solution (then\n"
+        "solutions[b] is NaN and status[b] = -1). status[b]: KUKA Status bits (1: wrist\n"
+        "centre behind axis 1, 2: A3 at or above its stretched-arm angle, 4: A5 <= 0).\n"
+        "Shoulder singularity: q1 from q_ref; wrist singularity (q5 = 0): q4 = q_ref[3].\n"
+        "Joint limits not applied.")
+    STATUS_DOC = "KUKA Status bits per branch (-1: no solution)"
+
     def __init__(self, description: Description):
         if not spherical_wrist(description):
             raise NotRecognised(f"{description.name}: no spherical wrist")
@@ -624,6 +635,229 @@ class InverseKinematics:
         return result
 
 
+# The UR family: axes 2, 3 and 4 parallel ------------------------------------------------------
+def parallel_axes(description: Description) -> bool:
+    """Whether the arm is of the UR family: six revolute joints in standard DH whose axes 2, 3
+    and 4 are parallel (sin alpha2 = sin alpha3 = 0), with axis 2 not parallel to axis 1 and
+    axes 5 and 6 not parallel to their predecessors (sin alpha1, sin alpha4, sin alpha5 != 0).
+    The derivation checks the rest of the UR form (the wrist point's offset along axis 2 free
+    of theta2..theta5: a5 = 0 or cos alpha4 = 0; a4 = 0)."""
+    joints = description.joints
+    if (description.convention != "standard" or len(joints) != 6
+            or not all(j.revolute for j in joints)):
+        return False
+    alpha = [j.alpha for j in joints]
+    return (sp.sin(alpha[1]) == 0 and sp.sin(alpha[2]) == 0 and sp.sin(alpha[0]) != 0
+            and sp.sin(alpha[3]) != 0 and sp.sin(alpha[4]) != 0)
+
+
+def _free_of(expr, symbols) -> bool:
+    return not any(expr.has(s) for s in symbols)
+
+
+def _row_free_of(vector, symbols, needed=None):
+    """The single row of ``vector`` free of ``symbols`` (and holding ``needed``, if given)."""
+    rows = [k for k in range(len(vector)) if _free_of(vector[k], symbols)
+            and (needed is None or vector[k].has(needed))]
+    if len(rows) != 1:
+        raise NotRecognised(f"no single row free of {', '.join(map(str, symbols))}")
+    return rows[0]
+
+
+class ParallelAxesInverseKinematics:
+    """The closed-form inverse kinematics of one UR-family arm (axes 2, 3, 4 parallel), as
+    template derivations by Paul's method (Khalil and Dombre's equation types), in the order of
+    Hawkins's UR5 solution:
+
+    1. The wrist point ``P``: the origin of frame 5 (axes 5 and 6 meet there when a5 = 0), a
+       constant in frame 6. Its coordinate along axis 2 in frame 1, ``(^1T_0 P)_z``, is the
+       offset of the arm's plane (d2 + d3 + d4 for the UR), free of theta2..theta5: type 2 in
+       theta1 (two roots: shoulder left and right).
+    2. The axis of joint 6 against the axis of joint 2, ``z1 . z5``, depends on theta5 alone (the
+       parallel axes do not turn z1): type 2 in theta5 (two roots: wrist up and down).
+    3. The axis of joint 2 seen in frame 6: a type-3 system in theta6, whose determinant is
+       sin theta5 (at the wrist singularity, axes 2, 3, 4 and 6 parallel, theta6 from q_ref).
+    4. ``^1T_4 = ^1T_0 T (^4T_6)^-1``: its origin is a type-8 pair in (theta2, theta2 + theta3)
+       (two roots: elbow up and down), then ``^3R_4`` a type-3 system in theta4.
+
+    Raises :class:`NotRecognised` if the arm is not of this form.
+    """
+
+    KIND = "closed form (UR family)"
+    KERNEL_DOC = (
+        "Every closed-form inverse kinematics solution of an arm with axes 2, 3, 4 parallel\n"
+        "(the UR family; Paul's method in the order of Hawkins's UR5 solution): the joint\n"
+        "values q with base . 0T_n(q) . tool = T, 8 branches b = 4 i1 + 2 i5 + i3 (shoulder,\n"
+        "wrist, elbow root). valid[b] = 0 where the branch has no solution (then solutions[b]\n"
+        "is NaN and status[b] = -1). status[b]: configuration bits (1: shoulder right,\n"
+        "2: elbow down, 4: wrist down, sin q5 < 0). Wrist singularity (sin q5 = 0):\n"
+        "q6 = q_ref[5]. Joint limits not applied.")
+    STATUS_DOC = ("configuration bits per branch (1 shoulder right, 2 elbow down, 4 wrist down; "
+                  "-1: no solution)")
+
+    def __init__(self, description: Description):
+        if not parallel_axes(description):
+            raise NotRecognised(f"{description.name}: axes 2, 3 and 4 are not parallel")
+        self.description = description
+        self.theta = joint_symbols("theta", 6)
+        self.frames = tuple(dh_transform("standard", j.a, j.alpha, j.d, th)
+                            for j, th in zip(description.joints, self.theta))
+        # Offsets as floats: an exact pi/2 would print as M_PI, which C99 does not define.
+        self.offsets = tuple(sp.Float(float(j.theta), 17) if j.theta != 0 else sp.Integer(0)
+                             for j in description.joints)
+        self.signs = tuple(j.sign for j in description.joints)
+        t1, t2, t3, t4, t5, t6 = self.theta
+        A1, A2, A3, A4, A5, A6 = self.frames
+        z = sp.Matrix([0, 0, 1])
+
+        # Step 1: the wrist point (origin of frame 5) in frame 6, and theta1.
+        self.wrist_in_frame6 = _rigid_inverse(A6)[:3, 3].applyfunc(sp.simplify)
+        if self.wrist_in_frame6.has(t6):
+            raise NotRecognised("the origin of frame 5 moves with theta6")
+        self.p = sp.Matrix(sp.symbols("px py pz", real=True))
+        self.c1, self.s1 = sp.symbols("c1 s1", real=True)
+        trig1 = {sp.cos(t1): self.c1, sp.sin(t1): self.s1}
+        left = (_rigid_inverse(A1) * self.p.col_join(sp.Matrix([1])))[:3, 0].applyfunc(
+            lambda e: sp.expand(sp.trigsimp(e)))
+        right = fold_vector((A2 * A3 * A4 * A5)[:3, 3])
+        k = _row_free_of(right, (t2, t3, t4, t5))
+        self.shoulder = classify(left[k] - right[k], t1)
+        # Shoulder side: seen from above (along -z0), facing the wrist point, the arm's plane
+        # lies to the right of axis 1 when the offset h (along z1) and (P x z0) . z1 agree.
+        h = right[k]
+        z1 = (A1[:3, :3] * z).xreplace(trig1)
+        if h != 0:
+            side = h * (self.p[1] * z1[0] - self.p[0] * z1[1])
+            self.shoulder_right = sp.StrictGreaterThan(sp.expand(side), 0)
+        else:  # no offset: the two roots differ by pi; the second puts P behind axis 1
+            front = sp.expand((self.p.T * A1[:3, 0])[0, 0]).xreplace(trig1)
+            self.shoulder_right = sp.StrictLessThan(front, 0)
+
+        # Step 2: z1 . z5 = f(theta5). Template symbols: the rotation r_ij of ^0T_6.
+        self.R = matrix_symbols("r", 3, 3)
+        axis6_in_6 = (A6[:3, :3].T * z).applyfunc(sp.simplify)
+        if axis6_in_6.has(t6):
+            raise NotRecognised("the axis of joint 6 moves with theta6")
+        R15 = (A2 * A3 * A4 * A5)[:3, :3].applyfunc(fold)
+        axis6_in_1 = (R15 * z).applyfunc(fold)
+        known_axis6 = (A1[:3, :3].T * self.R * axis6_in_6).xreplace(trig1)
+        m = _row_free_of(axis6_in_1, (t2, t3, t4), needed=t5)
+        self.wrist_middle = classify(known_axis6[m] - axis6_in_1[m], t5)
+
+        # Step 3: row m of ^1R_6 = (row m of ^1R_5) ^5R_6, a type-3 system in theta6.
+        self.c5, self.s5 = sp.symbols("c5 s5", real=True)
+        trig5 = {sp.cos(t5): self.c5, sp.sin(t5): self.s5}
+        row_model = (R15[m, :] * A6[:3, :3]).applyfunc(
+            lambda e: sp.expand(e).xreplace(trig5)).T
+        if not _free_of(row_model, (t2, t3, t4)) or row_model.has(t5):
+            raise NotRecognised("the axis of joint 2 in frame 6 is not a function of theta5, theta6")
+        row_known = (A1[:3, :3].T * self.R)[m, :].xreplace(trig1).T
+        self.wrist_last = _system(row_model, row_known, t6)
+
+        # Step 4: ^1T_4 = ^1T_0 T06 (^4T_6)^-1 (template symbols: r_ij and the origin o of ^0T_6).
+        self.o = sp.Matrix(sp.symbols("ox oy oz", real=True))
+        self.c6, self.s6 = sp.symbols("c6 s6", real=True)
+        trig6 = {**trig5, sp.cos(t6): self.c6, sp.sin(t6): self.s6}
+        T06 = self.R.row_join(self.o).col_join(sp.Matrix([[0, 0, 0, 1]]))
+        T14 = (_rigid_inverse(A1) * T06 * _rigid_inverse(A5 * A6)).applyfunc(
+            lambda e: sp.expand(e).xreplace({**trig1, **trig6}))
+        if T14.has(t1) or T14.has(t5) or T14.has(t6):
+            raise NotRecognised("^1T_4 is not a function of sines and cosines of theta1, 5, 6")
+        self.T14 = T14
+        origin4 = fold_vector((A2 * A3 * A4)[:3, 3])
+        if any(e.has(t4) for e in origin4):
+            raise NotRecognised("the origin of frame 4 moves with theta4 (a4 != 0)")
+        plane = [r for r in range(3) if r != k]
+        if not _free_of(origin4[k], (t2, t3)):
+            raise NotRecognised("axes 2, 3 and 4 are not perpendicular to the rows of frame 1")
+        self.u = sp.symbols("u_a u_b", real=True)
+        self.plane = plane
+        self.elbow = classify_type8(origin4[plane[0]] - self.u[0], origin4[plane[1]] - self.u[1],
+                                    t2, t3)
+        self.arm_trig = sp.symbols("c2 s2 c3 s3 c23 s23", real=True)
+        c2, s2, c3, s3, c23, s23 = self.arm_trig
+        trig23 = {sp.cos(t2 + t3): c23, sp.sin(t2 + t3): s23, sp.cos(t2): c2, sp.sin(t2): s2,
+                  sp.cos(t3): c3, sp.sin(t3): s3}
+        R13 = (A2 * A3)[:3, :3].applyfunc(fold).xreplace(trig23)
+        if R13.has(t2) or R13.has(t3):
+            raise NotRecognised("^1R_3 is not a function of theta2, theta3 sums")
+        self.F = matrix_symbols("f", 3, 3)
+        self.wrist_first = _system(A4[:3, :3].reshape(9, 1), (R13.T * self.F).reshape(9, 1), t4)
+        # Elbow side: the elbow (axis 3, origin of frame 2) above the line from axis 2 (origin
+        # of frame 1) to axis 4 (origin of frame 3), "above" along z0, in the plane of the arm.
+        elbow = fold_vector(A2[:3, 3]).xreplace(trig23)
+        wrist = fold_vector((A2 * A3)[:3, 3]).xreplace(trig23)
+        up = A1[:3, :3].T * z
+        if up.has(t1):
+            raise NotRecognised("axis 1 turns in frame 1")
+        (a, b) = plane
+        normal = wrist[a] * elbow[b] - wrist[b] * elbow[a]      # (u x v) . z1
+        lift = wrist[a] * up[b] - wrist[b] * up[a]              # (u x z0) . z1
+        self.elbow_down = sp.StrictLessThan(sp.expand(normal * lift), 0)
+
+    def solve(self, T: sp.Matrix, q_ref, base: sp.Matrix, tool: sp.Matrix):
+        """Per branch ``b = 4 i1 + 2 i5 + i3`` (shoulder, wrist, elbow root): (q, valid,
+        status) as expressions of the kernel inputs."""
+        T06 = _rigid_inverse(base) * T * _rigid_inverse(tool)
+        R = T06[:3, :3]
+        P = T06[:3, 3] + R * self.wrist_in_frame6
+        rotation = {self.R[i, j]: R[i, j] for i in range(3) for j in range(3)}
+        position = dict(zip(self.p, P))
+        origin = dict(zip(self.o, T06[:3, 3]))
+        theta_ref = [o + s * q for o, s, q in zip(self.offsets, self.signs, q_ref)]
+
+        reference1 = sp.Symbol("theta_ref1", real=True)
+        shoulder_roots = [_compose_root(r, {**position, reference1: theta_ref[0]})
+                          for r in self.shoulder.roots(reference1, SHOULDER_SINGULAR_DISTANCE)]
+        wrist_roots = self.wrist_middle.roots()
+        r6 = self.wrist_last.root()
+        r4 = self.wrist_first.root()
+        elbow_roots = self.elbow.roots()
+        sign5, offset5 = self.signs[4], self.offsets[4]
+        branches = []
+        for r1 in shoulder_roots:
+            arm = {self.c1: r1.cos, self.s1: r1.sin}
+            right = _substitute(self.shoulder_right, {**position, **arm})
+            for r5 in wrist_roots:
+                r5 = _compose_root(r5, {**rotation, **arm})
+                c5, s5 = r5.cos, r5.sin
+                wrist = {**rotation, **arm, self.c5: c5, self.s5: s5}
+                # Wrist singularity (sin theta5 = 0: axis 6 parallel to axes 2, 3, 4): theta6
+                # from q_ref, labelled per branch so that its sine stays inside the ternary.
+                singular = sp.StrictLessThan(s5 ** 2, sp.Float(WRIST_SINGULAR_SIN) ** 2)
+                label = len(branches) // 2
+                angle6 = Select(singular, theta_ref[5], _substitute(r6.angle, wrist))
+                c6 = Select(singular, ReferenceCos(theta_ref[5], label),
+                            _substitute(r6.cos, wrist))
+                s6 = Select(singular, ReferenceSin(theta_ref[5], label),
+                            _substitute(r6.sin, wrist))
+                frame = {**wrist, **origin, self.c6: c6, self.s6: s6}
+                T14 = {(i, j): _substitute(self.T14[i, j], frame)
+                       for i in range(3) for j in range(4)}
+                plane = {self.u[0]: T14[self.plane[0], 3], self.u[1]: T14[self.plane[1], 3]}
+                F = {self.F[i, j]: T14[i, j] for i in range(3) for j in range(3)}
+                # sin q5 = sign5 sin(theta5 - offset5): the wrist is down where it is negative.
+                sin_q5 = sign5 * (s5 * sp.cos(offset5) - c5 * sp.sin(offset5))
+                down = sp.StrictLessThan(sin_q5, 0)
+                angle5 = r5.angle
+                for r2, r3, _ in elbow_roots:
+                    c2, s2 = _substitute(r2.cos, plane), _substitute(r2.sin, plane)
+                    c3, s3 = _substitute(r3.cos, plane), _substitute(r3.sin, plane)
+                    trig = dict(zip(self.arm_trig, (c2, s2, c3, s3, c2 * c3 - s2 * s3,
+                                                    s2 * c3 + c2 * s3)))
+                    angle4 = _substitute(r4.angle, {**F, **trig})
+                    angles = (r1.angle, _substitute(r2.angle, plane),
+                              _substitute(r3.angle, plane), angle4, angle5, angle6)
+                    q = [s * (a - o) for a, o, s in zip(angles, self.offsets, self.signs)]
+                    q[5] = Select(singular, q_ref[5], q[5])  # exactly q_ref6 when singular
+                    real = _all([r1.real, r5.real, _substitute(r3.real, plane)])
+                    elbow_down = _substitute(self.elbow_down, trig)
+                    status = sum(weight * Select(bit, 1, 0)
+                                 for weight, bit in ((1, right), (2, elbow_down), (4, down)))
+                    branches.append((q, real, status))
+        return branches
+
+
 def _compose_root(root: Root, mapping) -> Root:
     return Root(*(_substitute(getattr(root, name), mapping)
                   for name in ("sin", "cos", "angle", "real", "discriminant")))
@@ -661,16 +895,37 @@ def _related(template, flipped, first_angle):
     return None
 
 
-def inverse_kinematic_kernels(models) -> list:
-    """``[ikine]`` for an arm with a spherical wrist that this solver recognises, else ``[]``."""
-    description = models.description
-    if not spherical_wrist(description):
-        return []
+#: What the manifest, the runtime's ``repr`` and the generation log say of an arm without a
+#: closed form: the runtime uses the numeric solver.
+NUMERIC_ONLY = "numeric only"
+
+
+def closed_form_solver(description: Description):
+    """The closed-form solver of the arm's family (:class:`InverseKinematics` for a spherical
+    wrist, :class:`ParallelAxesInverseKinematics` for the UR family), or None."""
+    if spherical_wrist(description):
+        family = InverseKinematics
+    elif parallel_axes(description):
+        family = ParallelAxesInverseKinematics
+    else:
+        return None
     try:
-        solver = InverseKinematics(description)
+        return family(description)
     except NotRecognised:
+        return None
+
+
+def inverse_kinematics_kind(solver) -> str:
+    """``"closed form (spherical wrist)"``, ``"closed form (UR family)"`` or ``"numeric only"``."""
+    return NUMERIC_ONLY if solver is None else solver.KIND
+
+
+def inverse_kinematic_kernels(models) -> list:
+    """``[ikine]`` for an arm with a closed form that this solver recognises, else ``[]``."""
+    solver = models.inverse_kinematics
+    if solver is None:
         return []
-    n = description.n
+    n = models.description.n
     T = matrix_symbols("T")
     q_ref = joint_symbols("q_ref", n)
     base, tool = models._base(), models._tool()
@@ -682,14 +937,7 @@ def inverse_kinematic_kernels(models) -> list:
         solutions += [Select(real, angle, sp.nan) for angle in q]
         valid.append(Select(real, 1, 0))
         status.append(Select(real, code, -1))
-    doc = ("Every closed-form inverse kinematics solution (Paul's method, wrist decoupling):\n"
-           "the joint values q with base . 0T_n(q) . tool = T, 8 branches b = 4 i1 + 2 i3 + i4\n"
-           "(shoulder, elbow, wrist root). valid[b] = 0 where the branch has no solution (then\n"
-           "solutions[b] is NaN and status[b] = -1). status[b]: KUKA Status bits (1: wrist\n"
-           "centre behind axis 1, 2: A3 at or above its stretched-arm angle, 4: A5 <= 0).\n"
-           "Shoulder singularity: q1 from q_ref; wrist singularity (q5 = 0): q4 = q_ref[3].\n"
-           "Joint limits not applied.")
-    return [Kernel("ikine", doc,
+    return [Kernel("ikine", solver.KERNEL_DOC,
                    (Argument("T", transform_entries(T), (4, 4), True, "tool pose (4x4)"),
                     Argument("q_ref", q_ref, (n,), True,
                              "reference joint values for the singular branches (rad)"),
@@ -698,4 +946,4 @@ def inverse_kinematic_kernels(models) -> list:
                              "joint values per branch (rad)"),
                     Argument("valid", tuple(valid), (BRANCHES,), True, "1.0 if reachable"),
                     Argument("status", tuple(status), (BRANCHES,), True,
-                             "KUKA Status bits per branch (-1: no solution)")))]
+                             solver.STATUS_DOC)))]

@@ -7,6 +7,7 @@ argument layout; the names are the same in C, Cython, Python, the manifest and t
 from __future__ import annotations
 
 from dataclasses import replace
+from functools import cached_property
 
 import sympy as sp
 from sympy.core.parameters import distribute
@@ -16,7 +17,8 @@ from kr16_models.model import PARAMETER_NAMES
 from .description import LINK_NAMES, Description
 from .kernel import Argument, Kernel
 from .dynamics import Dynamics
-from .inverse_kinematics import inverse_kinematic_kernels
+from .inverse_kinematics import (closed_form_solver, inverse_kinematic_kernels,
+                                 inverse_kinematics_kind)
 from .kinematics import Kinematics
 from .symbols import Symbols, transform_entries
 
@@ -192,6 +194,17 @@ class Models:
                "(compiled in).")
         return Kernel(f"{kernel.name}_nominal", doc, inputs, outputs)
 
+    @cached_property
+    def inverse_kinematics(self):
+        """The closed-form inverse kinematics solver of the arm's family, or None."""
+        return closed_form_solver(self.description)
+
+    @property
+    def inverse_kinematics_kind(self) -> str:
+        """Which inverse kinematics the arm gets: ``"closed form (spherical wrist)"``,
+        ``"closed form (UR family)"`` or ``"numeric only"`` (manifest, metadata, log)."""
+        return inverse_kinematics_kind(self.inverse_kinematics)
+
     def kernels(self) -> list:
         return self.kinematic_kernels() + self.dynamic_kernels() + inverse_kinematic_kernels(self)
 
@@ -221,4 +234,5 @@ class Models:
             } for j in d.joints],
             "links": [{name: getattr(link, name) for name in LINK_NAMES} for link in d.links],
             "sources": dict(d.sources),
+            "inverse_kinematics": self.inverse_kinematics_kind,
         }

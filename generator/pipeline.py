@@ -65,6 +65,7 @@ def generate(description: Description, progress: Progress | None = None) -> dict
     models = Models(description)
     with progress.step("deriving the models (kinematics, dynamics, inverse kinematics)"):
         kernels = models.kernels()
+    progress.message(f"inverse kinematics: {models.inverse_kinematics_kind}")
     codes = []
     for kernel in kernels:
         with progress.step(f"optimising {kernel.name}"):
@@ -109,6 +110,7 @@ def generate(description: Description, progress: Progress | None = None) -> dict
         "description": {"file": Path(description.path).name, "sha256": description.sha256},
         "sources": sorted(name for name in files if name.endswith(".c")),
         "extension": f"_{robot}.pyx",
+        "inverse_kinematics": models.inverse_kinematics_kind,
         "kernels": {code.kernel.name: {"operations": code.operation_count} for code in codes},
         "files": {name: hashlib.sha256(text.encode()).hexdigest() for name, text in sorted(files.items())},
     }
