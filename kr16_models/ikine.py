@@ -1,16 +1,19 @@
 """Inverse kinematics: every closed-form solution, joint limits, the nearest one, paths.
 
-For an arm with a spherical wrist the generator emits a closed-form kernel ``ikine`` (Paul's
-method with decoupling at the wrist centre, ``generator/inverse_kinematics.py``) that returns
-all eight branches of ``base . 0T_n(q) . tool = T`` at once. This module applies the joint
+For an arm with a spherical wrist, and for an arm of the UR family (axes 2, 3 and 4 parallel),
+the generator emits a closed-form kernel ``ikine`` (Paul's method, ``generator/
+inverse_kinematics.py``; for a spherical wrist with decoupling at the wrist centre) that
+returns all eight branches of ``base . 0T_n(q) . tool = T`` at once. ``robot.model.
+inverse_kinematics`` says which (``"closed form (spherical wrist)"``, ``"closed form (UR
+family)"`` or ``"numeric only"``), as do the manifest and ``repr(robot)``. This module applies the joint
 limits to them, moves each revolute joint by a multiple of 2 pi to the representative nearest a
 reference configuration (so that the wide A4, A6 of the KR 16-2, +-350 deg, and the endless A6
 of the KR 16 arc HW come back near where the arm is), and picks the solution nearest the
 reference. An arm without a closed form falls back to the numeric solver
 (:func:`kr16_models.ikine_numeric.ikine_lm`).
 
-Branches and configurations
----------------------------
+Branches and configurations: spherical wrist
+--------------------------------------------
 Branch ``b = 4 i1 + 2 i3 + i4`` of the kernel: ``i1`` the root of the shoulder equation (type
 2 in q1), ``i3`` the root of the elbow equation (type 8), ``i4`` the root of the wrist equation
 (type 2 in q4; the second root is the wrist flip: q4 + pi, q5 -> -q5, q6 + pi). Each solution
@@ -37,6 +40,28 @@ which we read as the stretched-arm angle; bit 2: Siemens writes A5 < 0, KUKA's m
 module A5 <= 0). Check the polarity of bits 1 and 2 on a controller before using them to
 command a KUKA robot.
 
+Branches and configurations: the UR family
+------------------------------------------
+Branch ``b = 4 i1 + 2 i5 + i3`` (the order of Hawkins's solution and of ROS-Industrial's
+ur_kinematics): ``i1`` the root of the shoulder equation (type 2 in q1), ``i5`` the root of the
+wrist equation (q5 = +-acos of the angle between axes 2 and 6), ``i3`` the elbow root (type 8).
+The configuration bits, computed from each solution's geometry in the robot's base frame (all
+functions of sines and cosines, so the same for every 2 pi representative):
+
+* bit 0 (1, :data:`UR_SHOULDER_RIGHT`): shoulder right. Seen from above (looking down axis 1),
+  facing the wrist point (the origin of frame 5, where axes 5 and 6 meet), the plane in which
+  the upper arm and the forearm move lies to the right of axis 1; 0 is shoulder left;
+* bit 1 (2, :data:`UR_ELBOW_DOWN`): elbow down. The elbow (axis 3) lies below the line from the
+  shoulder (axis 2) to the wrist (axis 4), "below" along axis 1, in the plane of the arm; 0 is
+  elbow up;
+* bit 2 (4, :data:`UR_WRIST_DOWN`): wrist down, sin q5 < 0 (q5 in (-pi, 0) modulo 2 pi: axis 6
+  tilted to the other side of the plane of axes 4 and 5); 0 is wrist up, Hawkins's
+  q5 = +acos(...) root.
+
+For the UR5 at q = 0 (arm stretched along -x0), the configuration is 0 (shoulder left, and the
+elbow and the wrist on their boundaries, counted as up). :data:`CONFIGURATION_BITS` names the
+bits of both families; :func:`configuration_names` spells a configuration out.
+
 Degenerate cases
 ----------------
 * Out of reach: a branch whose discriminant is negative has no solution: it is not valid and
@@ -47,7 +72,8 @@ Degenerate cases
   none is within the limits, status OUTSIDE_LIMITS.
 * Shoulder singularity (wrist centre on axis 1): q1 = q_ref[0] (and q_ref[0] + pi overhead).
 * Wrist singularity (q5 = 0, axes 4 and 6 aligned: only q4 + q6 is defined): q4 = q_ref[3]
-  (and q_ref[3] + pi for the flipped branch).
+  (and q_ref[3] + pi for the flipped branch). UR family: sin q5 = 0 (axis 6 parallel to axes
+  2, 3 and 4: only q2 + q3 + q4 + q6 is defined): q6 = q_ref[5].
 * Workspace boundary (arm stretched or folded): the two elbow roots meet; a discriminant down
   to -1e-12 (relative) counts as zero, so that poses computed from such configurations are
   reached despite rounding.
@@ -97,6 +123,40 @@ STATUS_TEXT = {SOLVED: "solved", UNREACHABLE: "pose out of reach",
                INACCURATE: "no solution reproduces the pose within IK_TOLERANCE"}
 #: Branches of the closed form: shoulder x elbow x wrist.
 BRANCHES = 8
+#: The kinds of inverse kinematics (``robot.model.inverse_kinematics``).
+SPHERICAL_WRIST, UR_FAMILY, NUMERIC_ONLY = ("closed form (spherical wrist)",
+                                            "closed form (UR family)", "numeric only")
+#: Configuration bits of the UR family (module docstring).
+UR_SHOULDER_RIGHT, UR_ELBOW_DOWN, UR_WRIST_DOWN = 1, 2, 4
+#: Per kind of closed form, (bit, meaning when set, meaning when clear) of its configuration.
+CONFIGURATION_BITS = {
+    SPHERICAL_WRIST: ((1, "overhead area", "basic area"),
+                      (2, "A3 at or above its stretched-arm angle", "A3 below it"),
+                      (4, "A5 <= 0", "A5 > 0")),
+    UR_FAMILY: ((UR_SHOULDER_RIGHT, "shoulder right", "shoulder left"),
+                (UR_ELBOW_DOWN, "elbow down", "elbow up"),
+                (UR_WRIST_DOWN, "wrist down", "wrist up")),
+}
+
+
+def configuration_names(robot, configuration) -> tuple:
+    """The meaning of a configuration code of ``robot`` (an ``IKSolution.configuration`` or an
+    entry of ``AllSolutions.configuration``), one phrase per bit.
+
+    Examples
+    --------
+    >>> from kr16_models import Robot
+    >>> configuration_names(Robot("ur5"), 3)
+    ('shoulder right', 'elbow down', 'wrist up')
+    """
+    bits = CONFIGURATION_BITS.get(robot.model.inverse_kinematics)
+    if bits is None:
+        raise ValueError(f"robot: {robot.name} has no closed-form configurations "
+                         f"({robot.model.inverse_kinematics})")
+    code = int(configuration)
+    if code < 0 or code >= 8:
+        raise ValueError(f"configuration: expected a code in 0..7, got {configuration!r}")
+    return tuple(when_set if code & bit else when_clear for bit, when_set, when_clear in bits)
 
 
 class IKSolution(NamedTuple):
@@ -110,7 +170,9 @@ class IKSolution(NamedTuple):
     status : int or ndarray of int, () or (N,)
         SOLVED, UNREACHABLE, OUTSIDE_LIMITS or NOT_CONVERGED (see STATUS_TEXT).
     configuration : int or ndarray of int, () or (N,)
-        KUKA Status bits of q (module docstring); -1 if not solved or from the numeric solver.
+        Configuration bits of q, per family (module docstring: KUKA's Status bits for a
+        spherical wrist, shoulder/elbow/wrist for the UR family); -1 if not solved or from the
+        numeric solver.
     """
 
     q: np.ndarray
@@ -134,8 +196,8 @@ class AllSolutions(NamedTuple):
     valid : ndarray of bool, (8,) or (N, 8)
         The branch solves the pose within the joint limits.
     configuration : ndarray of int, (8,) or (N, 8)
-        KUKA Status bits of each branch (module docstring), also for a branch outside the
-        limits; -1 for a branch without a solution.
+        Configuration bits of each branch, per family (module docstring), also for a branch
+        outside the limits; -1 for a branch without a solution.
 
     Notes
     -----
@@ -180,12 +242,15 @@ class _Limits:
             layout = json.loads(robot._kernels.KERNELS)["ikine"]
             branches = layout["outputs"][1]["shape"][0]  # valid: one flag per branch
             limits = (self.q_min, self.q_max, self.periodic, self.weights, self.middle)
-            # Every returned solution is checked with the FK of the same frames.
+            # Every returned solution is checked with the FK of the same frames. KUKA's A5 bit
+            # follows A5's representative; the UR family's bits are periodic.
+            a5_bit = model.inverse_kinematics != UR_FAMILY
             self.solver = ikine_select.Solver(capsules["ikine"], branches, *limits,
-                                              fkine=capsules["fkine"])
+                                              fkine=capsules["fkine"], a5_bit=a5_bit)
             if "ikine_nominal" in capsules:  # the description's base and tool compiled in
                 self.nominal = ikine_select.Solver(capsules["ikine_nominal"], branches, *limits,
-                                                   frames=False, fkine=capsules["fkine_nominal"])
+                                                   frames=False, fkine=capsules["fkine_nominal"],
+                                                   a5_bit=a5_bit)
 
     def for_robot(self, robot):
         """The solver for the robot's current base and tool."""
@@ -242,7 +307,7 @@ def ikine_all(robot, T, q_ref=None) -> AllSolutions:
     Parameters
     ----------
     robot : Robot
-        An arm generated with a closed form (a spherical wrist).
+        An arm generated with a closed form (a spherical wrist or the UR family).
     T : array_like, (4, 4) or (N, 4, 4)
         Tool pose(s) in the world frame.
     q_ref : array_like, (n,) or (N, n), optional
@@ -268,8 +333,8 @@ def ikine_all(robot, T, q_ref=None) -> AllSolutions:
     limits = robot.__dict__.get("_ikine_limits") or _limits(robot)
     if limits.solver is None:
         raise NotImplementedError(f"robot: {robot.name} has no closed-form inverse kinematics "
-                                  "(no spherical wrist); ikine() falls back to the numeric "
-                                  "solver")
+                                  f"({robot.model.inverse_kinematics}); ikine() falls back to "
+                                  "the numeric solver")
     return tuple.__new__(AllSolutions, limits.for_robot(robot).all(T, q_ref, robot._base,
                                                                      robot._tool))
 

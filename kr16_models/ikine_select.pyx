@@ -27,7 +27,9 @@ cdef double _INVERSE_TWO_PI = 1.0 / 6.283185307179586
 #: computed from joint values at a limit), not rejected.
 LIMIT_TOLERANCE = 1e-10
 cdef double _TOLERANCE = LIMIT_TOLERANCE
-#: Bit of the KUKA Status word for A5 <= 0.
+#: Bit of the KUKA Status word for A5 <= 0 (spherical-wrist arms: the kernel computes it from
+#: the kernel's A5, so it follows A5's representative). The UR family's bits are functions of
+#: sines and cosines, the same for every representative.
 cdef double _A5_BIT = 4.0
 #: A returned solution's FK reproduces the pose within this (m, and per rotation entry).
 IK_TOLERANCE = 1e-9
@@ -124,12 +126,13 @@ cdef inline void _nearest_reference(double *q, double ref, bint periodic) noexce
 
 cdef void _limits(Py_ssize_t branches, Py_ssize_t n, double *solutions, double *valid,
                   double *status, const double *ref, const double *q_min, const double *q_max,
-                  const unsigned char *periodic, unsigned char *reachable) noexcept nogil:
+                  const unsigned char *periodic, bint a5_bit,
+                  unsigned char *reachable) noexcept nogil:
     """Every branch of one pose after the joint limits, in place: its joints moved to their
     representatives, valid = 0 if one has none (that joint then the value nearest ref, beyond
     its limits, so the branch keeps the angles that solve the pose); reachable: the pose had
     a real branch. A branch without a solution (valid = 0 from the kernel) is left as it is
-    (NaN)."""
+    (NaN). a5_bit: the status has KUKA's A5 bit, updated to the representative of A5."""
     cdef Py_ssize_t b, j
     cdef double *q
     reachable[0] = 0
@@ -142,14 +145,15 @@ cdef void _limits(Py_ssize_t branches, Py_ssize_t n, double *solutions, double *
             if not _representative(q + j, ref[j], q_min[j], q_max[j], periodic[j]):
                 _nearest_reference(q + j, ref[j], periodic[j])
                 valid[b] = 0.0
-        _a5_bit(q, n, status + b)
+        if a5_bit:
+            _a5_bit(q, n, status + b)
 
 
 cdef Py_ssize_t _nearest_within_limits(Py_ssize_t branches, Py_ssize_t n, double *solutions,
                                        const double *valid, double *status, const double *ref,
                                        const double *q_min, const double *q_max,
                                        const unsigned char *periodic, const double *weights,
-                                       unsigned char *reachable) noexcept nogil:
+                                       bint a5_bit, unsigned char *reachable) noexcept nogil:
     """The valid branch within the limits nearest ref by sum_j weights[j] (q_j - ref_j)^2, its
     joints moved to their representatives (-1 if none). A branch is dropped as soon as its
     partial distance reaches the best one, so the losers' remaining joints are never moved;
@@ -176,7 +180,7 @@ cdef Py_ssize_t _nearest_within_limits(Py_ssize_t branches, Py_ssize_t n, double
                 break
         if candidate:
             best, best_distance = b, distance
-    if best >= 0:
+    if best >= 0 and a5_bit:
         _a5_bit(solutions + best * n, n, status + best)
     return best
 
@@ -211,7 +215,9 @@ cdef class Solver:
     same frames) and its joint limits: :meth:`nearest` and :meth:`all` check the poses (rigid
     transforms) and the reference, run the kernel pose by pose into scratch memory, apply the
     selection and check that the FK of every solution they return reproduces its pose within
-    IK_TOLERANCE, so that only the results are allocated.
+    IK_TOLERANCE, so that only the results are allocated. ``a5_bit``: the kernel's status
+    holds KUKA's A5 <= 0 bit (4), to be recomputed for A5's representative (spherical-wrist
+    arms).
 
     The reference of a limited revolute joint must lie within a turn of its range; that of an
     endless one is reduced exactly to [-pi, pi] for the kernel and the selection, and its turns
@@ -221,18 +227,19 @@ cdef class Solver:
     cdef ikine_nominal_kernel nominal
     cdef fkine_kernel forward
     cdef fkine_nominal_kernel forward_nominal
-    cdef bint frames, any_endless, verify
+    cdef bint frames, any_endless, verify, a5_bit
     cdef Py_ssize_t n, branches
     cdef cnp.ndarray q_min, q_max, periodic, weights, middle, endless
 
     def __init__(self, capsule, Py_ssize_t branches, q_min, q_max, periodic, weights, middle,
-                 bint frames=True, fkine=None):
+                 bint frames=True, fkine=None, bint a5_bit=False):
         """q_min, q_max, weights, middle: (n,) float64; periodic (n,) uint8; frames: whether
         the kernel takes the base and tool poses; fkine: the capsule of ``fkine`` (or
         ``fkine_nominal`` with ``frames=False``) every returned solution is checked with
         (:mod:`kr16_models.ikine` always passes it; without it, the kernel's answer is
-        returned unchecked)."""
+        returned unchecked); a5_bit: see the class."""
         self.frames = frames
+        self.a5_bit = a5_bit
         self.n = np.shape(q_min)[0] if np.ndim(q_min) == 1 else -1
         if self.n < 1 or branches < 1 or branches > MAX_BRANCHES or self.n > MAX_JOINTS:
             raise ValueError(f"ikine: {branches} branches of {self.n} joints: expected 1 to "
@@ -407,7 +414,8 @@ cdef class Solver:
                 inaccurate = False
                 while True:
                     b[k] = _nearest_within_limits(self.branches, n, solutions, valid, status,
-                                                  reference, low, high, p, w, out + k)
+                                                  reference, low, high, p, w, self.a5_bit,
+                                                  out + k)
                     if b[k] < 0 or self._reproduces(solutions + n * b[k], turns,
                                                     T_data + 16 * k, B, E):
                         break
@@ -466,7 +474,7 @@ cdef class Solver:
                 reference = self._reduce(r + stride * k, reduced, turns)
                 self._solve(T_data + 16 * k, reference, B, E, s + m * n * k, valid, status)
                 _limits(m, n, s + m * n * k, valid, status, reference, low, high, p,
-                        &reachable)
+                        self.a5_bit, &reachable)
                 for i in range(m):
                     if valid[i] != 0.0 and not self._reproduces(s + m * n * k + n * i, turns,
                                                                  T_data + 16 * k, B, E):

@@ -66,6 +66,9 @@ class RobotModel:
     gear_ratio : ndarray, shape (n,)
     sources : dict
         Where the numbers come from, as stated in the description.
+    inverse_kinematics : str
+        Which inverse kinematics the generator found: ``"closed form (spherical wrist)"``,
+        ``"closed form (UR family)"`` or ``"numeric only"``.
     """
 
     name: str
@@ -88,6 +91,7 @@ class RobotModel:
     parameters: np.ndarray
     gear_ratio: np.ndarray
     sources: dict = field(default_factory=dict)
+    inverse_kinematics: str = "numeric only"
 
     @property
     def n(self) -> int:
@@ -131,4 +135,5 @@ class RobotModel:
             parameters=parameters,
             gear_ratio=_array([link["gear_ratio"] for link in links], (n,), "gear_ratio"),
             sources=dict(metadata.get("sources", {})),
+            inverse_kinematics=metadata.get("inverse_kinematics", "numeric only"),
         )

@@ -424,7 +424,9 @@ class Robot:
         return other
 
     def __repr__(self) -> str:
-        return f"<Robot {self.name}: {self.model.title}, {self.n} joints, {self.model.convention} DH>"
+        return (f"<Robot {self.name}: {self.model.title}, {self.n} joints, "
+                f"{self.model.convention} DH, inverse kinematics: "
+                f"{self.model.inverse_kinematics}>")
 
 
 def _find_kernels(name):
