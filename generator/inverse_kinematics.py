@@ -1,5 +1,14 @@
-"""Closed-form inverse geometric model (MGI) by Paul's method, decoupled at the wrist centre.
+"""Closed-form inverse geometric model (MGI) by Paul's method: arms with a spherical wrist
+(decoupled at the wrist centre) and arms of the UR family (axes 2, 3 and 4 parallel).
 
+:func:`closed_form_solver` picks the family: :class:`InverseKinematics` (below) for a spherical
+wrist, :class:`ParallelAxesInverseKinematics` for the UR family (its docstring has the
+derivation), or None, and :func:`inverse_kinematics_kind` names the result for the manifest,
+the runtime metadata and the generation log ("closed form (spherical wrist)", "closed form (UR
+family)", "numeric only").
+
+The spherical wrist
+-------------------
 For a six-joint revolute arm whose last three axes meet in one point (a spherical wrist,
 detected from the DH rows in either convention: :func:`spherical_wrist`), the derivation
 follows Khalil and Dombre (Modeling, Identification and Control of Robots, 2002, section 4.4:
@@ -680,6 +689,14 @@ class ParallelAxesInverseKinematics:
     4. ``^1T_4 = ^1T_0 T (^4T_6)^-1``: its origin is a type-8 pair in (theta2, theta2 + theta3)
        (two roots: elbow up and down), then ``^3R_4`` a type-3 system in theta4.
 
+    Degenerate cases, inside the kernel and without NaN: a negative discriminant (the wrist
+    point within the shoulder offset of axis 1, or out of the arm's reach) gives ``valid = 0``;
+    at the wrist singularity (|sin theta5| < WRIST_SINGULAR_SIN) q6 = q_ref[5], and the pose is
+    valid if the arm reaches it with that q6 (the end of axis 4 then lies on a circle of radius
+    d5 about axis 6); theta6's sine and cosine are normalised (:func:`_unit_root`) so that they
+    stay accurate near it. The configuration bits of each solution (``status``): 1 shoulder
+    right, 2 elbow down, 4 wrist down (sin q5 < 0); kr16_models/ikine.py defines them.
+
     Raises :class:`NotRecognised` if the arm is not of this form.
     """
 
@@ -810,7 +827,7 @@ class ParallelAxesInverseKinematics:
         shoulder_roots = [_compose_root(r, {**position, reference1: theta_ref[0]})
                           for r in self.shoulder.roots(reference1, SHOULDER_SINGULAR_DISTANCE)]
         wrist_roots = self.wrist_middle.roots()
-        r6 = self.wrist_last.root()
+        r6 = _unit_root(self.wrist_last)
         r4 = self.wrist_first.root()
         elbow_roots = self.elbow.roots()
         sign5, offset5 = self.signs[4], self.offsets[4]
@@ -856,6 +873,22 @@ class ParallelAxesInverseKinematics:
                                  for weight, bit in ((1, right), (2, elbow_down), (4, down)))
                     branches.append((q, real, status))
         return branches
+
+
+def _unit_root(system: Type3) -> Root:
+    """The root of a type-3 system with its sine and cosine scaled by the norm of their
+    numerators instead of the determinant: a unit vector however small the determinant, so
+    that near a singularity (sin theta5 -> 0 for theta6 of the UR family) the angle and its
+    sine and cosine stay consistent and what is composed from them stays a rotation."""
+    det = sp.expand(system.determinant)
+    s = system.Z1 * system.Y2 - system.Z2 * system.Y1
+    c = system.X1 * system.Z2 - system.X2 * system.Z1
+    if det.is_nonpositive and not det.is_zero:
+        s, c = -s, -c
+    elif not det.is_nonnegative:
+        s, c = s * det, c * det
+    inverse = Reciprocal(Sqrt(s ** 2 + c ** 2))
+    return Root(s * inverse, c * inverse, sp.atan2(s, c), sp.true, det)
 
 
 def _compose_root(root: Root, mapping) -> Root:
