@@ -58,8 +58,9 @@ functions of sines and cosines, so the same for every 2 pi representative):
   tilted to the other side of the plane of axes 4 and 5); 0 is wrist up, Hawkins's
   q5 = +acos(...) root.
 
-For the UR5 at q = 0 (arm stretched along -x0), the configuration is 0 (shoulder left, and the
-elbow and the wrist on their boundaries, counted as up). :data:`CONFIGURATION_BITS` names the
+For the UR5 at q = 0 (arm stretched along -x0) the configuration is 0 (shoulder left; the elbow
+and the wrist on their boundaries count as up); at q = (0, -90, 90, -90, -90, 0) deg (upper arm
+up, forearm forward, tool down) it is 4: shoulder left, elbow up, wrist down. :data:`CONFIGURATION_BITS` names the
 bits of both families; :func:`configuration_names` spells a configuration out.
 
 Degenerate cases
