@@ -691,10 +691,11 @@ class ParallelAxesInverseKinematics:
 
     Degenerate cases, inside the kernel and without NaN: a negative discriminant (the wrist
     point within the shoulder offset of axis 1, or out of the arm's reach) gives ``valid = 0``;
-    at the wrist singularity (|sin theta5| < WRIST_SINGULAR_SIN) q6 = q_ref[5], and the pose is
-    valid if the arm reaches it with that q6 (the end of axis 4 then lies on a circle of radius
-    d5 about axis 6); theta6's sine and cosine are normalised (:func:`_unit_root`) so that they
-    stay accurate near it. The configuration bits of each solution (``status``): 1 shoulder
+    at the wrist singularity (|sin theta5| < WRIST_SINGULAR_SIN) q6 = q_ref[5] (q_ref[5] + pi on
+    the second wrist root, the flip of the first), and the pose is valid if the arm reaches it
+    with that q6 (the end of axis 4 then lies on a circle of radius d5 about axis 6); |sin
+    theta5| comes from the components of axis 2 across axis 6, and theta6's sine and cosine are
+    normalised (:func:`_unit_root`), so that both stay accurate near it. The configuration bits of each solution (``status``): 1 shoulder
     right, 2 elbow down, 4 wrist down (sin q5 < 0); kr16_models/ikine.py defines them.
 
     Raises :class:`NotRecognised` if the arm is not of this form.
@@ -708,7 +709,7 @@ class ParallelAxesInverseKinematics:
         "wrist, elbow root). valid[b] = 0 where the branch has no solution (then solutions[b]\n"
         "is NaN and status[b] = -1). status[b]: configuration bits (1: shoulder right,\n"
         "2: elbow down, 4: wrist down, sin q5 < 0). Wrist singularity (sin q5 = 0):\n"
-        "q6 = q_ref[5]. Joint limits not applied.")
+        "q6 = q_ref[5] (+ pi on the second wrist root). Joint limits not applied.")
     STATUS_DOC = ("configuration bits per branch (1 shoulder right, 2 elbow down, 4 wrist down; "
                   "-1: no solution)")
 
@@ -760,6 +761,16 @@ class ParallelAxesInverseKinematics:
         known_axis6 = (A1[:3, :3].T * self.R * axis6_in_6).xreplace(trig1)
         m = _row_free_of(axis6_in_1, (t2, t3, t4), needed=t5)
         self.wrist_middle = classify(known_axis6[m] - axis6_in_1[m], t5)
+        # Axis 2 seen in frame 6 (row m of ^1R_6): its component along axis 6 is cos theta5
+        # when axes 4, 5 and 5, 6 are perpendicular (X = 0, Y = +-1: the UR). Then |sin theta5|
+        # is its component across axis 6, accurate near theta5 = 0 where sqrt(1 - cos^2) keeps
+        # only half the digits.
+        axis2_in_6 = (A1[:3, :3].T * self.R)[m, :].xreplace(trig1).T
+        self.sin5_squared = None
+        if self.wrist_middle.X == 0 and self.wrist_middle.Y ** 2 == 1:
+            across = axis2_in_6.cross(axis6_in_6)
+            # A sum of squares as it stands: expanded, it would cancel where it is small.
+            self.sin5_squared = sp.Add(*(e ** 2 for e in across))
 
         # Step 3: row m of ^1R_6 = (row m of ^1R_5) ^5R_6, a type-3 system in theta6.
         self.c5, self.s5 = sp.symbols("c5 s5", real=True)
@@ -768,8 +779,7 @@ class ParallelAxesInverseKinematics:
             lambda e: sp.expand(e).xreplace(trig5)).T
         if not _free_of(row_model, (t2, t3, t4)) or row_model.has(t5):
             raise NotRecognised("the axis of joint 2 in frame 6 is not a function of theta5, theta6")
-        row_known = (A1[:3, :3].T * self.R)[m, :].xreplace(trig1).T
-        self.wrist_last = _system(row_model, row_known, t6)
+        self.wrist_last = _system(row_model, axis2_in_6, t6)
 
         # Step 4: ^1T_4 = ^1T_0 T06 (^4T_6)^-1 (template symbols: r_ij and the origin o of ^0T_6).
         self.o = sp.Matrix(sp.symbols("ox oy oz", real=True))
@@ -812,6 +822,16 @@ class ParallelAxesInverseKinematics:
         lift = wrist[a] * up[b] - wrist[b] * up[a]              # (u x z0) . z1
         self.elbow_down = sp.StrictLessThan(sp.expand(normal * lift), 0)
 
+    def _wrist_middle_roots(self) -> tuple:
+        """Both roots of theta5: ``cos = Z / Y``, ``sin = +-Y |z1 x z6|`` where axes 4, 5 and
+        5, 6 are perpendicular (see ``sin5_squared``), else the type-2 roots."""
+        if self.sin5_squared is None:
+            return self.wrist_middle.roots()
+        Y, Z = self.wrist_middle.Y, self.wrist_middle.Z
+        root = Sqrt(self.sin5_squared)
+        return tuple(Root(e * Y * root, Y * Z, sp.atan2(e * Y * root, Y * Z), sp.true,
+                          self.sin5_squared) for e in (1, -1))
+
     def solve(self, T: sp.Matrix, q_ref, base: sp.Matrix, tool: sp.Matrix):
         """Per branch ``b = 4 i1 + 2 i5 + i3`` (shoulder, wrist, elbow root): (q, valid,
         status) as expressions of the kernel inputs."""
@@ -826,7 +846,7 @@ class ParallelAxesInverseKinematics:
         reference1 = sp.Symbol("theta_ref1", real=True)
         shoulder_roots = [_compose_root(r, {**position, reference1: theta_ref[0]})
                           for r in self.shoulder.roots(reference1, SHOULDER_SINGULAR_DISTANCE)]
-        wrist_roots = self.wrist_middle.roots()
+        wrist_roots = self._wrist_middle_roots()
         r6 = _unit_root(self.wrist_last)
         r4 = self.wrist_first.root()
         elbow_roots = self.elbow.roots()
@@ -835,19 +855,24 @@ class ParallelAxesInverseKinematics:
         for r1 in shoulder_roots:
             arm = {self.c1: r1.cos, self.s1: r1.sin}
             right = _substitute(self.shoulder_right, {**position, **arm})
-            for r5 in wrist_roots:
+            for flip, r5 in enumerate(wrist_roots):
                 r5 = _compose_root(r5, {**rotation, **arm})
                 c5, s5 = r5.cos, r5.sin
                 wrist = {**rotation, **arm, self.c5: c5, self.s5: s5}
                 # Wrist singularity (sin theta5 = 0: axis 6 parallel to axes 2, 3, 4): theta6
-                # from q_ref, labelled per branch so that its sine stays inside the ternary.
+                # from q_ref, plus pi for the second root (the wrist flip (-theta5, theta6 +
+                # pi) of the first), so that q_ref's own configuration is reproduced on both;
+                # labelled per branch so that the sine stays inside the ternary.
                 singular = sp.StrictLessThan(s5 ** 2, sp.Float(WRIST_SINGULAR_SIN) ** 2)
                 label = len(branches) // 2
-                angle6 = Select(singular, theta_ref[5], _substitute(r6.angle, wrist))
-                c6 = Select(singular, ReferenceCos(theta_ref[5], label),
+                turn = -1 if flip else 1
+                angle6 = Select(singular, theta_ref[5] + flip * _PI,
+                                _substitute(r6.angle, wrist))
+                c6 = Select(singular, turn * ReferenceCos(theta_ref[5], label),
                             _substitute(r6.cos, wrist))
-                s6 = Select(singular, ReferenceSin(theta_ref[5], label),
+                s6 = Select(singular, turn * ReferenceSin(theta_ref[5], label),
                             _substitute(r6.sin, wrist))
+                q6_singular = q_ref[5] + flip * self.signs[5] * _PI
                 frame = {**wrist, **origin, self.c6: c6, self.s6: s6}
                 T14 = {(i, j): _substitute(self.T14[i, j], frame)
                        for i in range(3) for j in range(4)}
@@ -866,7 +891,7 @@ class ParallelAxesInverseKinematics:
                     angles = (r1.angle, _substitute(r2.angle, plane),
                               _substitute(r3.angle, plane), angle4, angle5, angle6)
                     q = [s * (a - o) for a, o, s in zip(angles, self.offsets, self.signs)]
-                    q[5] = Select(singular, q_ref[5], q[5])  # exactly q_ref6 when singular
+                    q[5] = Select(singular, q6_singular, q[5])  # exactly q_ref6 (+ pi)
                     real = _all([r1.real, r5.real, _substitute(r3.real, plane)])
                     elbow_down = _substitute(self.elbow_down, trig)
                     status = sum(weight * Select(bit, 1, 0)

@@ -74,7 +74,8 @@ Degenerate cases
 * Shoulder singularity (wrist centre on axis 1): q1 = q_ref[0] (and q_ref[0] + pi overhead).
 * Wrist singularity (q5 = 0, axes 4 and 6 aligned: only q4 + q6 is defined): q4 = q_ref[3]
   (and q_ref[3] + pi for the flipped branch). UR family: sin q5 = 0 (axis 6 parallel to axes
-  2, 3 and 4: only q2 + q3 + q4 + q6 is defined): q6 = q_ref[5].
+  2, 3 and 4: only q2 + q3 + q4 +- q6 is defined): q6 = q_ref[5], and q_ref[5] + pi on the
+  second wrist root (the flip of the first).
 * Workspace boundary (arm stretched or folded): the two elbow roots meet; a discriminant down
   to -1e-12 (relative) counts as zero, so that poses computed from such configurations are
   reached despite rounding.

@@ -21,7 +21,7 @@ FD_ATOL = 1e-7
 STATES = 2000
 
 #: Every robot shipped and compiled; the KR16 first.
-ROBOTS = ["kr16", "kr16_arc_hw", "kr16_mdh", "puma560"]
+ROBOTS = ["kr16", "kr16_arc_hw", "kr16_mdh", "puma560", "ur5"]
 
 
 def compiled_robots():

@@ -8,6 +8,7 @@ committed ``generated/kr16`` with ``python -m generator.cli check kr16`` (about 
 
 import dataclasses
 import hashlib
+import io
 import json
 import os
 import subprocess
@@ -447,6 +448,29 @@ def test_committed_manifests_match_committed_files(robot):
     assert present == set(manifest["files"])
     for name, digest in manifest["files"].items():
         assert hashlib.sha256((folder / name).read_bytes()).hexdigest() == digest, name
+
+
+@pytest.mark.parametrize("robot", sorted(p.name for p in (ROOT / "generated").iterdir()
+                                         if (p / "manifest.json").is_file()))
+def test_committed_manifests_say_which_inverse_kinematics(robot):
+    manifest = json.loads((ROOT / "generated" / robot / "manifest.json").read_text())
+    kind = manifest["inverse_kinematics"]
+    assert kind in ("closed form (spherical wrist)", "closed form (UR family)", "numeric only")
+    assert ("ikine" in manifest["kernels"]) == kind.startswith("closed form")
+    expected = {"kr16": "spherical wrist", "puma560": "spherical wrist", "ur5": "UR family"}
+    if robot in expected:
+        assert kind == f"closed form ({expected[robot]})"
+
+
+def test_small_arm_is_numeric_only_in_manifest_metadata_and_log(small_arm):
+    from generator.pipeline import Progress
+
+    path, description, files = small_arm
+    assert json.loads(files["manifest.json"])["inverse_kinematics"] == "numeric only"
+    assert Models(description).metadata()["inverse_kinematics"] == "numeric only"
+    stream = io.StringIO()
+    Progress("arm3", stream=stream).note("inverse kinematics: numeric only")
+    assert stream.getvalue() == "[arm3] inverse kinematics: numeric only\n"
 
 
 # (c) Atomic writes ---------------------------------------------------------------------------

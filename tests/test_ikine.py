@@ -12,10 +12,11 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq, minimize_scalar
 
-from conftest import random_rigid, wrap
+from conftest import compiled_robots, random_rigid, wrap
 from kr16_models import Robot
-from kr16_models.ikine import (BRANCHES, NOT_CONVERGED, OUTSIDE_LIMITS, SOLVED, UNREACHABLE,
-                               has_closed_form, ikine, ikine_all, ikine_path)
+from kr16_models.ikine import (BRANCHES, NOT_CONVERGED, OUTSIDE_LIMITS, SOLVED, SPHERICAL_WRIST,
+                               UNREACHABLE, UR_FAMILY, has_closed_form, ikine, ikine_all,
+                               ikine_path)
 
 #: FK of every returned solution against the pose (absolute: m and rotation entries).
 FK_ATOL = 1e-10
@@ -25,6 +26,24 @@ RECOVERY_ATOL = 1e-8
 IK_STATES = 100_000
 #: Configuration bits for the KR16 variants: the kernel's branch b has KUKA Status KR16_STATUS[b].
 KR16_STATUS = [2, 6, 0, 4, 3, 7, 1, 5]
+#: The robots with a spherical wrist (KUKA's Status bits, q4 from q_ref at the wrist
+#: singularity); the UR family's own checks are in test_ur_ikine.py.
+SPHERICAL_WRIST_ROBOTS = [name for name in compiled_robots()
+                          if Robot(name).model.inverse_kinematics == SPHERICAL_WRIST]
+#: The robots with a joint whose range is less than a full turn (a pose can be reachable only
+#: outside the limits).
+LIMITED_ROBOTS = [name for name in compiled_robots()
+                  if np.any(Robot(name).q_max - Robot(name).q_min < 2 * np.pi)]
+
+
+@pytest.fixture(params=SPHERICAL_WRIST_ROBOTS)
+def wrist_robot(request):
+    return Robot(request.param)
+
+
+@pytest.fixture(params=LIMITED_ROBOTS)
+def limited_robot(request):
+    return Robot(request.param)
 
 
 def fk_error(robot, solutions, valid, T):
@@ -113,7 +132,8 @@ def test_one_pose_is_the_batch_of_one(robot, rng):
         assert single.configuration == nearest.configuration[k]
 
 
-def test_configuration_bits_match_the_geometry(robot, rng):
+def test_configuration_bits_match_the_geometry(wrist_robot, rng):
+    robot = wrist_robot
     q = robot.random_q(20_000, rng)
     solutions, valid, configuration = robot.ikine_all(robot.fkine(q))
     index = np.nonzero(valid)
@@ -146,9 +166,10 @@ def test_unreachable_poses_give_a_status_not_an_exception(robot, rng):
     assert not one.success and one.status == UNREACHABLE and np.all(np.isnan(one.q))
 
 
-def test_joint_limits_filter_the_solutions(robot, rng):
+def test_joint_limits_filter_the_solutions(limited_robot, rng):
     """Configurations anywhere in [-pi, pi]^n: every returned solution is within the limits,
     and a pose reachable only outside them has status OUTSIDE_LIMITS."""
+    robot = limited_robot
     q = rng.uniform(-np.pi, np.pi, (20_000, robot.n))
     T = robot.fkine(q)
     solutions, valid, _ = robot.ikine_all(T)
@@ -164,10 +185,11 @@ def test_joint_limits_filter_the_solutions(robot, rng):
     assert not one.success and one.status == OUTSIDE_LIMITS
 
 
-def test_branches_outside_the_limits_keep_their_angles(robot, rng):
+def test_branches_outside_the_limits_keep_their_angles(wrist_robot, rng):
     """ikine_all's reason per branch: SOLVED where valid; OUTSIDE_LIMITS where the branch
     solves the pose (its angles kept, finite, with a joint beyond its limits and Status bits
     from its geometry); UNREACHABLE exactly where the kernel has no solution (NaN)."""
+    robot = wrist_robot
     q = rng.uniform(-np.pi, np.pi, (20_000, robot.n))
     T = robot.fkine(q)
     every = robot.ikine_all(T, q)
@@ -190,7 +212,8 @@ def test_branches_outside_the_limits_keep_their_angles(robot, rng):
     assert one.reason[outside[1][0]] == OUTSIDE_LIMITS
 
 
-def test_wrist_singularity_keeps_q4_at_the_reference(robot, rng):
+def test_wrist_singularity_keeps_q4_at_the_reference(wrist_robot, rng):
+    robot = wrist_robot
     q = robot.random_q(1000, rng)
     q[:, 4] = 0.0
     T = robot.fkine(q)
@@ -287,7 +310,8 @@ def stretched_a3(robot, q):
                            method="bounded", options={"xatol": 1e-12}).x
 
 
-def test_workspace_boundary_arm_stretched(robot, rng):
+def test_workspace_boundary_arm_stretched(wrist_robot, rng):
+    robot = wrist_robot
     checked = 0
     while checked < 10:
         q = robot.random_q(rng=rng)
@@ -408,12 +432,14 @@ def test_path_through_the_wrist_singularity_does_not_flip(robot, rng):
     assert result.success.all()
     np.testing.assert_allclose(robot.fkine(result.q), robot.fkine(q), rtol=0, atol=FK_ATOL)
     assert np.abs(np.diff(result.q, axis=0)).max() < 0.05
-    # At the singular pose A4 stays at the previous value (A6 compensates); elsewhere the path
-    # is the one the poses came from.
+    # At the singular pose A4 (UR family: q6) stays at the previous value (A6, or q4, q2, q3
+    # compensate); elsewhere the path is the one the poses came from.
     regular_poses = np.abs(q[:, 4]) > 1e-9
     np.testing.assert_allclose(result.q[regular_poses], q[regular_poses], rtol=0, atol=1e-6)
     middle = np.nonzero(~regular_poses)[0]
-    np.testing.assert_allclose(result.q[middle, 3], result.q[middle - 1, 3], rtol=0, atol=1e-12)
+    held = 5 if robot.model.inverse_kinematics == UR_FAMILY else 3
+    np.testing.assert_allclose(result.q[middle, held], result.q[middle - 1, held], rtol=0,
+                               atol=1e-12)
 
 
 # Arms without a closed form ------------------------------------------------------------------

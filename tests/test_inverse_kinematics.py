@@ -1,5 +1,5 @@
 """The generator's inverse kinematics: the equation-type recogniser on textbook equations, the
-spherical-wrist detection in both conventions, arms without a closed form, reproducibility."""
+spherical-wrist and UR-family detection, arms without a closed form, reproducibility."""
 
 import hashlib
 import os
@@ -12,9 +12,12 @@ import pytest
 import sympy as sp
 
 from generator.description import load
-from generator.inverse_kinematics import (InverseKinematics, NotRecognised, Type2, Type3, Type8,
+from generator.inverse_kinematics import (InverseKinematics, NotRecognised,
+                                          ParallelAxesInverseKinematics, Type2, Type3, Type8,
                                           classify, classify_system, classify_type8,
-                                          inverse_kinematic_kernels, spherical_wrist)
+                                          closed_form_solver, inverse_kinematic_kernels,
+                                          inverse_kinematics_kind, parallel_axes,
+                                          spherical_wrist)
 from generator.models import Models
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -127,6 +130,40 @@ def test_wrist_detection_from_the_dh_rows(tmp_path):
     assert not spherical_wrist(_arm(tmp_path, "modified", modified))
 
 
+def test_the_ur5_is_of_the_ur_family():
+    description = load("ur5")
+    assert parallel_axes(description) and not spherical_wrist(description)
+    solver = closed_form_solver(description)
+    assert isinstance(solver, ParallelAxesInverseKinematics)
+    assert inverse_kinematics_kind(solver) == "closed form (UR family)"
+    # The wrist point (origin of frame 5) is d6 behind the flange on the axis of joint 6.
+    assert [float(x) for x in solver.wrist_in_frame6] == [0.0, 0.0, -0.0823]
+    # The shoulder equation's constant is the offset of the arm's plane, d4.
+    assert float(solver.shoulder.Z) == pytest.approx(0.10915)
+    models = Models(description)
+    assert [k.name for k in inverse_kinematic_kernels(models)] == ["ikine"]
+    assert models.metadata()["inverse_kinematics"] == "closed form (UR family)"
+
+
+def test_ur_family_detection_from_the_dh_rows(tmp_path):
+    ur10 = [(0, "pi/2", 0.1273), (-0.612, 0, 0), (-0.5723, 0, 0), (0, "pi/2", 0.163941),
+            (0, "-pi/2", 0.1157), (0, 0, 0.0922)]
+    assert parallel_axes(_arm(tmp_path, "standard", ur10))
+    assert ParallelAxesInverseKinematics(_arm(tmp_path, "standard", ur10)).KIND == \
+        "closed form (UR family)"
+    tilted = list(ur10)
+    tilted[1] = (-0.612, "pi/6", 0)                 # axes 2 and 3 not parallel
+    assert not parallel_axes(_arm(tmp_path, "standard", tilted))
+    assert closed_form_solver(_arm(tmp_path, "standard", tilted)) is None
+    offset = list(ur10)
+    offset[4] = (0.05, "-pi/2", 0.1157)             # a5 != 0: the wrist point moves with q5
+    assert parallel_axes(_arm(tmp_path, "standard", offset))
+    with pytest.raises(NotRecognised):
+        ParallelAxesInverseKinematics(_arm(tmp_path, "standard", offset))
+    assert inverse_kinematics_kind(closed_form_solver(_arm(tmp_path, "standard", offset))) == \
+        "numeric only"
+
+
 def test_arm_without_a_closed_form_gets_no_kernel(tmp_path):
     rows = [(0.26, "-pi/2", 0.675), (0.68, "pi/3", 0), (0.035, "pi/2", 0), (0, "-pi/2", 0.67),
             (0, "pi/2", 0), (0, 0, 0.158)]          # axes 2 and 3 not parallel: no type 8
@@ -150,16 +187,17 @@ print(hashlib.sha256(kernel_source("kr16", code, "")[1].encode()).hexdigest())
 """
 
 
-def test_ikine_source_does_not_depend_on_hash_seed():
+@pytest.mark.parametrize("name", ["kr16", "ur5"])
+def test_ikine_source_does_not_depend_on_hash_seed(name):
     from generator.emit_c import kernel_source
     from generator.kernel import optimise
 
-    models = Models(load("kr16"))
+    models = Models(load(name))
     code = optimise(inverse_kinematic_kernels(models)[0], models.symbols.q)
     here = hashlib.sha256(kernel_source("kr16", code, "")[1].encode()).hexdigest()
     digests = set()
     for seed in ("0", "4242"):
-        result = subprocess.run([sys.executable, "-c", HASH_SCRIPT, "kr16"], cwd=ROOT,
+        result = subprocess.run([sys.executable, "-c", HASH_SCRIPT, name], cwd=ROOT,
                                 capture_output=True, text=True, timeout=600,
                                 env=dict(os.environ, PYTHONHASHSEED=seed))
         assert result.returncode == 0, result.stderr
