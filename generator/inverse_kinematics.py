@@ -744,8 +744,10 @@ class ParallelAxesInverseKinematics:
         # lies to the right of axis 1 when the offset h (along z1) and (P x z0) . z1 agree.
         h = right[k]
         z1 = (A1[:3, :3] * z).xreplace(trig1)
+        # (P x z0) . z1: positive where the wrist point lies to the right of axis 1 along z1.
+        self.facing = sp.expand(self.p[1] * z1[0] - self.p[0] * z1[1])
         if h != 0:
-            side = h * (self.p[1] * z1[0] - self.p[0] * z1[1])
+            side = h * self.facing
             self.shoulder_right = sp.StrictGreaterThan(sp.expand(side), 0)
         else:  # no offset: the two roots differ by pi; the second puts P behind axis 1
             front = sp.expand((self.p.T * A1[:3, 0])[0, 0]).xreplace(trig1)
@@ -810,17 +812,16 @@ class ParallelAxesInverseKinematics:
             raise NotRecognised("^1R_3 is not a function of theta2, theta3 sums")
         self.F = matrix_symbols("f", 3, 3)
         self.wrist_first = _system(A4[:3, :3].reshape(9, 1), (R13.T * self.F).reshape(9, 1), t4)
-        # Elbow side: the elbow (axis 3, origin of frame 2) above the line from axis 2 (origin
-        # of frame 1) to axis 4 (origin of frame 3), "above" along z0, in the plane of the arm.
+        # Elbow side: the turn from the shoulder-wrist line (axis 2 to axis 4: origins of
+        # frames 1 and 3) to the elbow (axis 3, origin of frame 2) about z1, against the side
+        # the arm faces ((P x z0) . z1): the elbow below that line for an arm reaching out in
+        # front, mirrored for one reaching back over, so that the bit changes only where the
+        # arm is stretched or folded, or at the shoulder singularity.
         elbow = fold_vector(A2[:3, 3]).xreplace(trig23)
         wrist = fold_vector((A2 * A3)[:3, 3]).xreplace(trig23)
-        up = A1[:3, :3].T * z
-        if up.has(t1):
-            raise NotRecognised("axis 1 turns in frame 1")
         (a, b) = plane
-        normal = wrist[a] * elbow[b] - wrist[b] * elbow[a]      # (u x v) . z1
-        lift = wrist[a] * up[b] - wrist[b] * up[a]              # (u x z0) . z1
-        self.elbow_down = sp.StrictLessThan(sp.expand(normal * lift), 0)
+        normal = sp.expand(wrist[a] * elbow[b] - wrist[b] * elbow[a])   # (u x v) . z1
+        self.elbow_down = sp.StrictLessThan(normal * self.facing, 0)
 
     def _wrist_middle_roots(self) -> tuple:
         """Both roots of theta5: ``cos = Z / Y``, ``sin = +-Y |z1 x z6|`` where axes 4, 5 and
@@ -893,7 +894,7 @@ class ParallelAxesInverseKinematics:
                     q = [s * (a - o) for a, o, s in zip(angles, self.offsets, self.signs)]
                     q[5] = Select(singular, q6_singular, q[5])  # exactly q_ref6 (+ pi)
                     real = _all([r1.real, r5.real, _substitute(r3.real, plane)])
-                    elbow_down = _substitute(self.elbow_down, trig)
+                    elbow_down = _substitute(self.elbow_down, {**trig, **position})
                     status = sum(weight * Select(bit, 1, 0)
                                  for weight, bit in ((1, right), (2, elbow_down), (4, down)))
                     branches.append((q, real, status))

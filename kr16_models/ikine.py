@@ -51,9 +51,11 @@ functions of sines and cosines, so the same for every 2 pi representative):
 * bit 0 (1, :data:`UR_SHOULDER_RIGHT`): shoulder right. Seen from above (looking down axis 1),
   facing the wrist point (the origin of frame 5, where axes 5 and 6 meet), the plane in which
   the upper arm and the forearm move lies to the right of axis 1; 0 is shoulder left;
-* bit 1 (2, :data:`UR_ELBOW_DOWN`): elbow down. The elbow (axis 3) lies below the line from the
-  shoulder (axis 2) to the wrist (axis 4), "below" along axis 1, in the plane of the arm; 0 is
-  elbow up;
+* bit 1 (2, :data:`UR_ELBOW_DOWN`): elbow down. For an arm reaching out in front (the wrist
+  point on the side the shoulder faces), the elbow (axis 3) lies below the line from the
+  shoulder (axis 2) to the wrist (axis 4), "below" along axis 1; mirrored for an arm reaching
+  back over its base; 0 is elbow up. The bit changes only where the arm is stretched or folded
+  (sin q3 = 0) or at the shoulder singularity, so that a branch keeps its configuration;
 * bit 2 (4, :data:`UR_WRIST_DOWN`): wrist down, sin q5 < 0 (q5 in (-pi, 0) modulo 2 pi: axis 6
   tilted to the other side of the plane of axes 4 and 5); 0 is wrist up, Hawkins's
   q5 = +acos(...) root.

@@ -242,7 +242,8 @@ def test_wrist_singularity_keeps_q4_at_the_reference(wrist_robot, rng):
     np.testing.assert_allclose(robot.fkine(result.q), T, rtol=0, atol=FK_ATOL)
 
 
-def test_near_the_wrist_singularity(robot, rng):
+def test_near_the_wrist_singularity(wrist_robot, rng):
+    robot = wrist_robot
     q = robot.random_q(1000, rng)
     q[:, 4] = rng.choice([-1, 1], 1000) * 10.0 ** rng.uniform(-12, -6, 1000)
     T = robot.fkine(q)

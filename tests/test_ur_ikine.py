@@ -120,10 +120,10 @@ def ur_configuration(model, q):
         return v - np.sum(v * axis2, axis=1, keepdims=True) * axis2
 
     to_wrist, to_elbow = in_plane(wrist - shoulder), in_plane(elbow - shoulder)
-    # The elbow's height above the shoulder-wrist line, along z0 within the plane.
-    across = to_elbow - (np.sum(to_elbow * to_wrist, axis=1, keepdims=True)
-                         / np.sum(to_wrist * to_wrist, axis=1, keepdims=True)) * to_wrist
-    down = np.sum(across * in_plane(np.broadcast_to(z0, across.shape)), axis=1) < 0
+    # The turn from the shoulder-wrist line to the elbow about axis 2, against the side the
+    # arm faces: for an arm reaching out in front, the elbow below the line.
+    turn = np.sum(np.cross(to_wrist, to_elbow) * axis2, axis=1)
+    down = turn * np.sum(facing_right * axis2, axis=1) < 0
     wrist_down = np.sin(q[:, 4]) < 0
     return right * UR_SHOULDER_RIGHT + down * UR_ELBOW_DOWN + wrist_down * UR_WRIST_DOWN
 
