@@ -894,7 +894,7 @@ class ParallelAxesInverseKinematics:
                     q = [s * (a - o) for a, o, s in zip(angles, self.offsets, self.signs)]
                     q[5] = Select(singular, q6_singular, q[5])  # exactly q_ref6 (+ pi)
                     real = _all([r1.real, r5.real, _substitute(r3.real, plane)])
-                    elbow_down = _substitute(self.elbow_down, {**trig, **position})
+                    elbow_down = _substitute(self.elbow_down, {**trig, **position, **arm})
                     status = sum(weight * Select(bit, 1, 0)
                                  for weight, bit in ((1, right), (2, elbow_down), (4, down)))
                     branches.append((q, real, status))
