@@ -259,7 +259,9 @@ def test_out_of_reach_is_a_status(ur5, rng):
     T = ur5.fkine(q)
     T[::2, :3, 3] *= 10.0                            # every other pose far out of reach
     raw = ur5._kernels.ikine(T.reshape(-1, 16), q, ur5.base, ur5.tool)
-    assert np.all(np.isfinite(raw[0])) and np.all(raw[0][raw[1] == 0] == 0)
+    # A branch without a solution: a NaN row and status -1, never a plausible pose.
+    assert np.all(np.isnan(raw[0][raw[1] == 0])) and np.all(raw[2][raw[1] == 0] == -1)
+    assert np.all(np.isfinite(raw[0][raw[1] != 0]))
     result = ur5.ikine(T, q)
     assert list(result.status) == [UNREACHABLE, SOLVED] * 5
     assert np.all(np.isnan(result.q[::2])) and np.all(result.configuration[::2] == -1)
