@@ -375,8 +375,16 @@ def regular(robot, q, margin=0.1):
     shoulder, elbow, wrist, z3 = axis_points(robot, q)
     u, v = elbow - shoulder, wrist - elbow
     elbow_angle = np.arctan2(np.sum(np.cross(u, v) * z3, axis=-1), np.sum(u * v, axis=-1))
-    return ((np.abs(np.sin(q[..., 4])) > margin) & (np.abs(np.sin(elbow_angle)) > margin)
+    away = ((np.abs(np.sin(q[..., 4])) > margin) & (np.abs(np.sin(elbow_angle)) > margin)
             & (np.linalg.norm(np.cross(axis1, offset), axis=-1) > margin))
+    if "UR family" in robot.model.inverse_kinematics:
+        # The UR shoulder singularity: the origin of frame 5 at distance |d4| from axis 1 (the
+        # two shoulder branches meet there), and the stretched or folded elbow (sin q3 = 0).
+        p5 = frames[..., 4, :3, 3] - on_axis1
+        distance = np.linalg.norm(np.cross(axis1, p5), axis=-1)
+        away &= np.abs(distance - abs(robot.model.d[3])) > margin
+        away &= np.abs(np.sin(q[..., 2])) > margin
+    return away
 
 
 def smooth_path(robot, rng, count=400):
