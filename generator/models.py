@@ -203,6 +203,12 @@ class Models:
                "(compiled in).")
         return Kernel(f"{kernel.name}_nominal", doc, inputs, outputs)
 
+    @property
+    def inverse_kinematics_kind(self) -> str:
+        """Which inverse kinematics the arm gets: ``"closed form (spherical wrist)"``,
+        ``"closed form (UR family)"`` or ``"numeric only"`` (manifest, metadata, log)."""
+        return self.inverse_kinematics[1]
+
     def kernels(self) -> list:
         return self.kinematic_kernels() + self.dynamic_kernels() + inverse_kinematic_kernels(self)
 

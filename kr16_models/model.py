@@ -68,7 +68,8 @@ class RobotModel:
     sources : dict
         Where the numbers come from, as stated in the description.
     inverse_kinematics : str
-        ``"closed form"`` (an ``ikine`` kernel was generated) or ``"numeric only"``.
+        Which inverse kinematics the generator found: ``"closed form (spherical wrist)"``,
+        ``"closed form (UR family)"`` (an ``ikine`` kernel was generated) or ``"numeric only"``.
     inverse_kinematics_reason : str
         Why, in a sentence (the recogniser's verdict, as the generation log printed it).
     snapped_angles : tuple of dict
@@ -96,7 +97,7 @@ class RobotModel:
     parameters: np.ndarray
     gear_ratio: np.ndarray
     sources: dict = field(default_factory=dict)
-    inverse_kinematics: str = ""
+    inverse_kinematics: str = "numeric only"
     inverse_kinematics_reason: str = ""
     snapped_angles: tuple = ()
 
@@ -142,7 +143,7 @@ class RobotModel:
             parameters=parameters,
             gear_ratio=_array([link["gear_ratio"] for link in links], (n,), "gear_ratio"),
             sources=dict(metadata.get("sources", {})),
-            inverse_kinematics=metadata.get("inverse_kinematics", {}).get("kind", ""),
+            inverse_kinematics=metadata.get("inverse_kinematics", {}).get("kind", "numeric only"),
             inverse_kinematics_reason=metadata.get("inverse_kinematics", {}).get("reason", ""),
             snapped_angles=tuple(metadata.get("snapped_angles", ())),
         )

@@ -459,9 +459,9 @@ class Robot:
         return other
 
     def __repr__(self) -> str:
-        ik = self.model.inverse_kinematics or "unknown"
         return (f"<Robot {self.name}: {self.model.title}, {self.n} joints, "
-                f"{self.model.convention} DH, {ik} inverse kinematics>")
+                f"{self.model.convention} DH, inverse kinematics: "
+                f"{self.model.inverse_kinematics}>")
 
 
 def _find_kernels(name):

@@ -320,9 +320,9 @@ def test_a_failing_recogniser_means_numeric_inverse_kinematics(monkeypatch):
 
 def test_shipped_robots_say_which_inverse_kinematics_they_have():
     robot = Robot("kr16")
-    assert robot.model.inverse_kinematics == CLOSED_FORM
-    assert "closed form inverse kinematics" in repr(robot)
-    assert recognise(load("kr16"))[1] == CLOSED_FORM
+    assert robot.model.inverse_kinematics == f"{CLOSED_FORM} (spherical wrist)"
+    assert "inverse kinematics: closed form (spherical wrist)" in repr(robot)
+    assert recognise(load("kr16"))[1] == robot.model.inverse_kinematics
 
 
 # The PUMA 560 at full precision ----------------------------------------------------------------
