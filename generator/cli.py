@@ -10,6 +10,8 @@
     kr16-models workspace [ROBOT] --samples 1e9  envelope and volume from sampled states (Dask)
     kr16-models dataset OUTPUT --samples 1e6  (q, qd, qdd, tau) into a Zarr store (Dask)
     kr16-models identify DATASET            base parameters from a data set, by a TSQR (Dask)
+    kr16-models import-urdf FILE [--base LINK] [--tip LINK] [--name NAME] [--output FILE]
+                                            a description (chain form) of a URDF arm
     kr16-models --version
 
 A user error (a bad argument, an unknown robot, an output that cannot be written, a missing
@@ -357,6 +359,38 @@ def cmd_identify(args) -> int:
     return 0
 
 
+def cmd_import_urdf(args) -> int:
+    """Write the description of a URDF arm; nothing is written unless it imports and the
+    description it gives loads."""
+    import tempfile
+    import tomllib
+
+    from .urdf import URDFError, import_urdf
+
+    try:
+        text = import_urdf(args.urdf, args.base, args.tip, args.name)
+    except URDFError as error:
+        raise UsageError(str(error)) from None
+    output = args.output or Path(tomllib.loads(text)["name"] + ".toml")
+    output.parent.mkdir(parents=True, exist_ok=True)
+    handle, staging = tempfile.mkstemp(dir=output.parent, prefix=f".{output.name}.", suffix=".toml")
+    try:
+        with os.fdopen(handle, "w", encoding="utf-8") as stream:
+            stream.write(text)
+        loaded = descriptions.load(staging)  # the written description must load
+        os.replace(staging, output)
+    except DescriptionError as error:
+        os.unlink(staging)
+        reason = str(error)[len(f"{error.path}: {error.field}: "):]
+        raise UsageError(f"{args.urdf}: gives an invalid description: {error.field}: "
+                         f"{reason}") from None
+    except BaseException:
+        os.unlink(staging)
+        raise
+    print(f"{loaded.name}: {loaded.n} joints, written to {output}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The command line: every subcommand's parser is a :class:`_Parser`, so that argparse's
     errors are one line, and its arguments are typed by the checks above."""
@@ -450,6 +484,16 @@ def build_parser() -> argparse.ArgumentParser:
     identify.add_argument("--scheduler", **scheduler)
     identify.add_argument("--quiet", action="store_true", help="no progress lines")
     identify.set_defaults(run=cmd_identify)
+
+    urdf = sub.add_parser("import-urdf", help="write a description (chain form) of a URDF arm")
+    urdf.add_argument("urdf", type=Path, help="URDF file (xacro expanded)")
+    urdf.add_argument("--base", help="first link of the chain (default: the root link)")
+    urdf.add_argument("--tip", help="last link: fixed joints after the last moving joint "
+                      "become the tool (default: the deepest leaf)")
+    urdf.add_argument("--name", help="robot name (default: the URDF robot name, as an "
+                      "identifier)")
+    urdf.add_argument("--output", type=Path, help="description file (default ./<name>.toml)")
+    urdf.set_defaults(run=cmd_import_urdf)
     return parser
 
 

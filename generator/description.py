@@ -26,8 +26,10 @@ from kr16_models.parameters import consistency_problem
 
 DESCRIPTIONS_DIR = Path(__file__).resolve().parent / "descriptions"
 
-CONVENTIONS = ("standard", "modified")
+CONVENTIONS = ("standard", "modified", "chain")
 JOINT_TYPES = ("revolute", "prismatic")
+#: Joint types of the chain form: a continuous joint is a revolute joint without stops.
+CHAIN_JOINT_TYPES = ("revolute", "continuous", "prismatic")
 INERTIAL_NAMES = PARAMETER_NAMES[:10]  # XX .. M
 LINK_NAMES = INERTIAL_NAMES + ("Ia", "gear_ratio", "Fc", "Fv")
 # A DH angle written as text: an exact multiple of pi ("-pi/2", "3*pi/4", "pi").
@@ -51,19 +53,23 @@ class DescriptionError(ValueError):
 
 @dataclass(frozen=True)
 class Joint:
-    """One DH row and the limits of its joint (SI units: m, rad)."""
+    """One joint and its limits (SI units: m, rad): a DH row, or in the chain form
+    (``origin``, ``axis``; the DH fields are then None) the joint's constant pose in the frame
+    of its parent link and its unit axis in its own frame, with ``sign`` 1."""
 
     name: str
     type: str
-    a: sp.Expr
-    alpha: sp.Expr
-    d: sp.Expr
-    theta: sp.Expr
+    a: sp.Expr | None
+    alpha: sp.Expr | None
+    d: sp.Expr | None
+    theta: sp.Expr | None
     sign: int
     q_min: float | None  # None: endless joint
     q_max: float | None
-    max_speed: float
-    max_accel: float
+    max_speed: float | None  # None: not given (chain form)
+    max_accel: float | None
+    origin: "Frame | None" = None
+    axis: tuple | None = None
 
     @property
     def revolute(self) -> bool:
@@ -302,6 +308,80 @@ def _link(path, index, table) -> Link:
     return Link(**values)
 
 
+# The chain form -------------------------------------------------------------------------------
+# Per joint: its constant pose in the frame of the parent link (``xyz``, ``rpy``: as a URDF
+# <origin>), its axis in its own frame and its type; the joint moves its frame by a rotation
+# about (revolute) or a translation along (prismatic) that axis. Link frames are the joint
+# frames (the URDF child link frames).
+
+def _axis(reader: _Reader, key: str) -> tuple:
+    """A joint axis: three finite numbers, not all zero, returned as a unit vector (an axis
+    along a coordinate axis stays exactly +-1)."""
+    axis = reader.vector(key, 3)
+    norm = math.sqrt(sum(x * x for x in axis))
+    if norm == 0:
+        reader.error(key, "must not be the zero vector", list(axis))
+    if sum(x != 0 for x in axis) == 1:
+        return tuple(float(math.copysign(1.0, x)) if x != 0 else 0.0 for x in axis)
+    return tuple(x / norm for x in axis)
+
+
+def _angles(reader: _Reader, key: str) -> tuple:
+    """Three angles in radians, each a number or an exact multiple of pi as text."""
+    value = reader.get(key, required=False, default=[0.0, 0.0, 0.0])
+    if not isinstance(value, list) or len(value) != 3:
+        reader.error(key, "must be a list of 3 angles (rad, or multiples of pi such as "
+                     "\"pi/2\")", value)
+    angles = []
+    for i, x in enumerate(value):
+        item = _Reader(reader.path, {f"{key}[{i}]": x}, reader.where)
+        angles.append(float(item.angle(f"{key}[{i}]")))
+    return tuple(angles)
+
+
+def _chain_joint(path, index, table) -> Joint:
+    """One ``[[joints]]`` table of the chain form (``convention = "chain"``)."""
+    where = f"joints[{index}]."
+    if not isinstance(table, dict):
+        raise DescriptionError(path, f"joints[{index}]", "must be a table", table)
+    r = _Reader(path, table, where)
+    joint_type = r.string("type", CHAIN_JOINT_TYPES)
+    revolute = joint_type != "prismatic"
+    unit, speed_unit, accel_unit = (("deg", "deg_s", "deg_s2") if revolute
+                                    else ("m", "m_s", "m_s2"))
+    scale = math.radians(1.0) if revolute else 1.0
+    r.unknown(("name", "type", "xyz", "rpy", "axis", f"range_{unit}", "endless",
+               f"max_speed_{speed_unit}", f"max_accel_{accel_unit}"))
+    name = r.label("name")
+    endless = r.get("endless", required=False, default=joint_type == "continuous")
+    if not isinstance(endless, bool):
+        r.error("endless", "must be true or false", endless)
+    if joint_type == "continuous" and not endless:
+        r.error("endless", "a continuous joint is endless", endless)
+    if endless and not revolute:
+        r.error("endless", "only a revolute joint can be endless", endless)
+    if endless:
+        if f"range_{unit}" in table:
+            r.error(f"range_{unit}", "an endless joint has no range", table[f"range_{unit}"])
+        q_min = q_max = None
+    else:
+        low, high = r.vector(f"range_{unit}", 2)
+        if low > high:
+            r.error(f"range_{unit}", "minimum is greater than maximum", [low, high])
+        q_min, q_max = low * scale, high * scale
+    speed = r.number(f"max_speed_{speed_unit}", required=False, positive=True)
+    accel = r.number(f"max_accel_{accel_unit}", required=False, positive=True)
+    origin = Frame(r.vector("xyz", 3, required=False, default=[0.0, 0.0, 0.0]),
+                   _angles(r, "rpy"))
+    return Joint(
+        name=name, type="revolute" if revolute else "prismatic",
+        a=None, alpha=None, d=None, theta=None, sign=1, q_min=q_min, q_max=q_max,
+        max_speed=None if speed is None else speed * scale,
+        max_accel=None if accel is None else accel * scale,
+        origin=origin, axis=_axis(r, "axis"),
+    )
+
+
 def load(path) -> Description:
     """Read and validate a description file (a path, or a name of a shipped description)."""
     path = Path(path)
@@ -329,7 +409,9 @@ def load(path) -> Description:
     if len(joints) > MAX_JOINTS:
         r.error("joints", f"the generator derives closed-form models of at most {MAX_JOINTS} "
                 "joints in bounded time (docs/description-format.md)", len(joints))
-    joints = tuple(_joint(path, i, table) for i, table in enumerate(joints))
+    convention = r.string("convention", CONVENTIONS)
+    read_joint = _chain_joint if convention == "chain" else _joint
+    joints = tuple(read_joint(path, i, table) for i, table in enumerate(joints))
     names = [j.name for j in joints]
     for i, joint_name in enumerate(names):
         if names.index(joint_name) != i:
@@ -352,7 +434,7 @@ def load(path) -> Description:
     return Description(
         name=name,
         title=title,
-        convention=r.string("convention", CONVENTIONS),
+        convention=convention,
         gravity=r.vector("gravity", 3),
         base=_frame(r, "base"),
         tool=_frame(r, "tool"),

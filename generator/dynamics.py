@@ -30,7 +30,7 @@ from functools import cached_property
 
 import sympy as sp
 
-from .kinematics import Kinematics, skew
+from .kinematics import Kinematics, axis_vector, skew
 
 E_Z = sp.Matrix([0, 0, 1])
 
@@ -77,12 +77,20 @@ class Dynamics:
         return T[:3, :3], T[:3, 3]
 
     def _axis_terms(self, j: int, rate):
-        """(angular, linear) joint contributions along z: sign * rate for the joint's kind."""
+        """(angular, linear) joint contributions along the joint axis (z in DH, the joint's own
+        axis in the chain form): sign * rate for the joint's kind."""
         joint = self.description.joints[j]
-        contribution = joint.sign * rate * E_Z
+        contribution = joint.sign * rate * self._axis(j)
         if joint.revolute:
             return contribution, sp.zeros(3, 1)
         return sp.zeros(3, 1), contribution
+
+    def _axis(self, j: int) -> sp.Matrix:
+        """The axis of joint j in its frame (0-based j): z in DH, the given axis in the chain
+        form (whose joints act at O_j, as in modified DH)."""
+        if self.description.convention == "chain":
+            return axis_vector(self.description.joints[j])
+        return E_Z
 
     # Lagrange ---------------------------------------------------------------------------
     @cached_property
@@ -227,6 +235,8 @@ class Dynamics:
             if standard:  # joint j acts at O_{j-1} along z_{j-1}
                 moment = m + _cross(R.T * P, f)
                 along = (R * (moment if joint.revolute else f))[2]
+            elif self.description.convention == "chain":  # at O_j along its axis
+                along = (self._axis(j).T * (m if joint.revolute else f))[0]
             else:  # joint j acts at O_j along z_j
                 along = (m if joint.revolute else f)[2]
             torques[j] = joint.sign * along

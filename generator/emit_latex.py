@@ -344,6 +344,30 @@ def _align(lines) -> list:
         ["\\end{align*}"]
 
 
+def _angle_latex(x: float) -> str:
+    """An angle as a multiple of pi where it is one (to 1e-12), else its value."""
+    k = round(x / math.pi * 12)
+    return latex(sp.Rational(k, 12) * sp.pi) if abs(x - k * math.pi / 12) < 1e-12 else repr(x)
+
+
+def _chain_table(description) -> list:
+    """The joint table of a chain-form description: origin (translation, roll-pitch-yaw) in
+    the parent link frame and axis in the joint frame; ^{i-1}T_i = origin . motion(q_i)."""
+    out = ["\\section{Joint chain}",
+           "${}^{i-1}T_i = T(x, y, z)\\,R_z(\\psi) R_y(\\theta) R_x(\\phi)\\,X_i(q_i)$, with "
+           "$X_i$ a rotation by $q_i$ about (revolute) or a translation by $q_i$ along "
+           "(prismatic) the axis $u$.", "",
+           "\\begin{tabular}{lllll}", "joint & type & $(x, y, z)$ (m) & $(\\phi, \\theta, "
+           "\\psi)$ & $u$ \\\\ \\hline"]
+    for joint in description.joints:
+        xyz = ", ".join(repr(float(x)) for x in joint.origin.xyz)
+        rpy = ", ".join(_angle_latex(x) for x in joint.origin.rpy)
+        axis = ", ".join(repr(x) for x in joint.axis)
+        out.append(f"{_escape(joint.name)} & {joint.type} & $({xyz})$ & $({rpy})$ & "
+                   f"$({axis})$ \\\\")
+    return out
+
+
 def document(models, codes: dict, banner: str) -> tuple:
     """(file name, text) of the LaTeX document of one robot's models."""
     d, kin = models.description, models.kinematics
@@ -359,10 +383,12 @@ def document(models, codes: dict, banner: str) -> tuple:
            "controller's axis values: $\\theta_i = \\theta_i^0 + s_i q_i$. The long models are "
            "printed as the sequence the compiled kernels evaluate ($t_k$: common "
            "subexpressions).", "",
-           f"\\section{{DH table ({d.convention} convention)}}",
-           "\\begin{tabular}{lllllll}", "joint & type & $a$ (m) & $\\alpha$ & $d$ (m) & "
-           "$\\theta^0$ & $s$ \\\\ \\hline"]
-    for joint in d.joints:
+           ]
+    out += _chain_table(d) if d.convention == "chain" else [
+        f"\\section{{DH table ({d.convention} convention)}}",
+        "\\begin{tabular}{lllllll}", "joint & type & $a$ (m) & $\\alpha$ & $d$ (m) & "
+        "$\\theta^0$ & $s$ \\\\ \\hline"]
+    for joint in d.joints if d.convention != "chain" else ():
         out.append(f"{_escape(joint.name)} & {joint.type} & ${latex(joint.a)}$ & "
                    f"${latex(joint.alpha)}$ & ${latex(joint.d)}$ & ${latex(joint.theta)}$ & "
                    f"${joint.sign:+d}$ \\\\")

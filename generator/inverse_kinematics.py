@@ -49,7 +49,7 @@ import sympy as sp
 
 from .description import Description
 from .kernel import Argument, Kernel
-from .kinematics import dh_transform, fold
+from .kinematics import axis_vector, chain_transform, dh_transform, fold
 from .symbols import joint_symbols, matrix_symbols, transform_entries
 
 #: Wrist centre closer than this to axis 1 (m): shoulder singularity, q1 taken from q_ref.
@@ -441,10 +441,40 @@ def spherical_wrist(description: Description) -> bool:
     joints = description.joints
     if len(joints) != 6 or not all(j.revolute for j in joints):
         return False
+    if description.convention == "chain":
+        return _chain_axes_meet(description)
     first, second = joints[3:5] if description.convention == "standard" else joints[4:6]
     middle = joints[4]
     return (first.a == 0 and second.a == 0 and middle.d == 0
             and sp.sin(first.alpha) != 0 and sp.sin(second.alpha) != 0)
+
+
+#: Chain form: axes 4, 5 and 6 meet when their common normals are shorter than this (m).
+AXES_MEET_DISTANCE = 1e-12
+
+
+def _chain_axes_meet(description: Description) -> bool:
+    """Whether the axes of joints 4, 5 and 6 of a chain-form arm meet in one point, none
+    parallel to the next (checked at q = 0: the three axes move together with joint 4's
+    frame, so their geometry does not depend on q)."""
+    import numpy as np
+
+    T, lines = np.eye(4), []
+    for joint in description.joints:
+        T = T @ np.array(joint.origin.matrix(), dtype=float)
+        lines.append((T[:3, :3] @ np.array(joint.axis), T[:3, 3]))
+    (u4, o4), (u5, o5), (u6, o6) = lines[3:]
+    for (u, o), (v, p) in (((u4, o4), (u5, o5)), ((u5, o5), (u6, o6))):
+        normal = np.cross(u, v)
+        if np.linalg.norm(normal) < 1e-9:
+            return False
+        if abs(np.dot(p - o, normal)) / np.linalg.norm(normal) > AXES_MEET_DISTANCE:
+            return False
+    # The meeting point of 4 and 5 lies on axis 6.
+    normal = np.cross(u4, u5)
+    t = np.dot(np.cross(o5 - o4, u5), normal) / np.dot(normal, normal)
+    point = o4 + t * u4
+    return bool(np.linalg.norm(np.cross(point - o6, u6)) < AXES_MEET_DISTANCE)
 
 
 def _rigid_inverse(T: sp.Matrix) -> sp.Matrix:
@@ -468,12 +498,19 @@ class InverseKinematics:
         self.n = description.n
         self.theta = joint_symbols("theta", self.n)
         conv = description.convention
-        self.frames = tuple(dh_transform(conv, j.a, j.alpha, j.d, th)
-                            for j, th in zip(description.joints, self.theta))
-        # Offsets as floats: an exact pi/2 would print as M_PI, which C99 does not define.
-        self.offsets = tuple(sp.Float(float(j.theta), 17) if j.theta != 0 else sp.Integer(0)
-                             for j in description.joints)
-        self.signs = tuple(j.sign for j in description.joints)
+        if conv == "chain":
+            # The joint value is the angle of the joint's motion itself: theta_i = q_i.
+            self.frames = tuple(chain_transform(j, th)
+                                for j, th in zip(description.joints, self.theta))
+            self.offsets = (sp.Integer(0),) * self.n
+            self.signs = (1,) * self.n
+        else:
+            self.frames = tuple(dh_transform(conv, j.a, j.alpha, j.d, th)
+                                for j, th in zip(description.joints, self.theta))
+            # Offsets as floats: an exact pi/2 would print as M_PI, which C99 does not define.
+            self.offsets = tuple(sp.Float(float(j.theta), 17) if j.theta != 0 else sp.Integer(0)
+                                 for j in description.joints)
+            self.signs = tuple(j.sign for j in description.joints)
         t1, t2, t3, t4, t5, t6 = self.theta
         A1, A2, A3, A4, A5, A6 = self.frames
 
@@ -529,6 +566,9 @@ class InverseKinematics:
         z = sp.Matrix([0, 0, 1])
         if conv == "standard":
             u, w = z, (A6[:3, :3].T * z).applyfunc(sp.simplify)      # axis 5 in 4, axis 6 in 6
+        elif conv == "chain":  # each joint's own axis, in its frame
+            axis5, axis6 = (axis_vector(j) for j in description.joints[4:6])
+            u, w = (A5[:3, :3] * axis5).applyfunc(sp.simplify), axis6
         else:
             u, w = (A5[:3, :3] * z).applyfunc(sp.simplify), z
         R46 = (A5 * A6)[:3, :3]

@@ -51,6 +51,44 @@ def dh_transform(convention: str, a, alpha, d, theta) -> sp.Matrix:
     return rot_x(alpha) * translation(x=a) * rot_z(theta) * translation(z=d)
 
 
+def rot_y(angle) -> sp.Matrix:
+    c, s = sp.cos(angle), sp.sin(angle)
+    return sp.Matrix([[c, 0, s, 0], [0, 1, 0, 0], [-s, 0, c, 0], [0, 0, 0, 1]])
+
+
+_ROTATIONS = (rot_x, rot_y, rot_z)
+
+
+def axis_vector(joint) -> sp.Matrix:
+    """The unit axis of a chain-form joint in its own frame, exact where it is +-1 or 0."""
+    return sp.Matrix([sp.Integer(int(x)) if x == int(x) else sp.Float(repr(x), 17)
+                      for x in joint.axis])
+
+
+def joint_motion(joint, variable) -> sp.Matrix:
+    """The motion of a chain-form joint: a rotation by ``variable`` about its axis (revolute)
+    or a translation by ``variable`` along it (prismatic). An axis along a coordinate axis
+    gives the elementary rotation (``Ry(-q)`` for the axis -y); another axis, Rodrigues'
+    formula R = c I + s [u]x + (1 - c) u u^T."""
+    u = axis_vector(joint)
+    if joint.type == "prismatic":
+        return translation(*(u * variable))
+    along = [k for k in range(3) if u[k] != 0]
+    if len(along) == 1:
+        k = along[0]
+        return _ROTATIONS[k](u[k] * variable)
+    c, s = sp.cos(variable), sp.sin(variable)
+    T = sp.eye(4)
+    T[:3, :3] = c * sp.eye(3) + s * skew(u) + (1 - c) * (u * u.T)
+    return T
+
+
+def chain_transform(joint, variable) -> sp.Matrix:
+    """^{i-1}T_i of a chain-form joint: its constant origin (pose in the parent link frame)
+    times its motion."""
+    return joint.origin.matrix() * joint_motion(joint, variable)
+
+
 def skew(v) -> sp.Matrix:
     return sp.Matrix([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
 
@@ -94,6 +132,9 @@ class Kinematics:
     def transforms(self) -> tuple:
         """^{i-1}T_i for i = 1..n."""
         convention = self.description.convention
+        if convention == "chain":
+            return tuple(chain_transform(joint, q)
+                         for joint, q in zip(self.description.joints, self.symbols.q))
         return tuple(dh_transform(convention, joint.a, joint.alpha, d, theta)
                      for joint, (theta, d) in zip(self.description.joints, self.joint_variables))
 
@@ -109,7 +150,11 @@ class Kinematics:
     @cached_property
     def axes(self) -> tuple:
         """(z, o) per joint in frame 0: the unit vector of joint i's motion axis and a point on
-        it (z_{i-1}, o_{i-1} in standard DH; z_i, o_i in modified DH)."""
+        it (z_{i-1}, o_{i-1} in standard DH; z_i, o_i in modified DH; in the chain form the
+        joint's own axis in frame i, and o_i)."""
+        if self.description.convention == "chain":
+            return tuple(((F[:3, :3] * axis_vector(joint)).applyfunc(fold), F[:3, 3])
+                         for joint, F in zip(self.description.joints, self.chain))
         if self.description.convention == "standard":
             frames = (sp.eye(4),) + self.chain[:-1]
         else:

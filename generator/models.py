@@ -51,6 +51,22 @@ def _substitution(values: dict):
     return substitute
 
 
+def _joint_metadata(joint) -> dict:
+    """One joint as the runtime reads it: its DH row, or in the chain form its origin (pose in
+    the parent link frame, 4x4) and axis, with the DH fields null."""
+    if joint.origin is None:
+        row = {key: float(getattr(joint, key)) for key in ("a", "alpha", "d", "theta")}
+    else:
+        row = {key: None for key in ("a", "alpha", "d", "theta")}
+        matrix = joint.origin.matrix()
+        row["origin"] = [[float(x) for x in matrix.row(r)] for r in range(4)]
+        row["axis"] = list(joint.axis)
+    row.update({"name": joint.name, "type": joint.type, "sign": joint.sign,
+                "q_min": joint.q_min, "q_max": joint.q_max,
+                "max_speed": joint.max_speed, "max_accel": joint.max_accel})
+    return row
+
+
 class Models:
     """Symbolic models of one robot and the kernels emitted from them."""
 
@@ -199,9 +215,6 @@ class Models:
         """What the runtime needs about the robot, as plain JSON data (SI units)."""
         d = self.description
 
-        def number(x):
-            return float(x)
-
         def matrix(frame):
             return [[float(x) for x in frame.matrix().row(r)] for r in range(4)]
 
@@ -213,12 +226,7 @@ class Models:
             "gravity": list(d.gravity),
             "base": matrix(d.base),
             "tool": matrix(d.tool),
-            "joints": [{
-                "name": j.name, "type": j.type, "a": number(j.a), "alpha": number(j.alpha),
-                "d": number(j.d), "theta": number(j.theta), "sign": j.sign,
-                "q_min": j.q_min, "q_max": j.q_max,
-                "max_speed": j.max_speed, "max_accel": j.max_accel,
-            } for j in d.joints],
+            "joints": [_joint_metadata(j) for j in d.joints],
             "links": [{name: getattr(link, name) for name in LINK_NAMES} for link in d.links],
             "sources": dict(d.sources),
         }

@@ -118,9 +118,21 @@ def regroup(W, names, tolerance: float = 1e-8) -> BaseParameters:
     return BaseParameters(tuple(names), independent, dependent, K)
 
 
+def _unit_where_not_given(limits):
+    """Speed or acceleration limits with those not given (None in the metadata, NaN in the
+    model: a URDF has no acceleration limits) as 1, a unit scale; anything else unchanged."""
+    if isinstance(limits, (list, tuple)):
+        limits = [np.nan if x is None else x for x in limits]
+    array = np.asarray(limits)
+    if array.dtype.kind == "f":
+        return np.where(np.isnan(array), 1.0, array)
+    return limits
+
+
 def observation_states(q_min, q_max, qd_max, qdd_max, samples: int = 400, rng=0):
     """Random (q, qd, qdd), (samples, n) each, within the limits (endless joints in
-    [-pi, pi]): the states on which the regrouping is found."""
+    [-pi, pi]; a speed or acceleration limit not given, None or NaN, counts as 1): the states
+    on which the regrouping is found."""
     samples = validation.integer(samples, "samples", minimum=1)
     q_min = np.asarray(validation.array(q_min, "q_min", [(None,)], finite=False))
     n = q_min.size
@@ -129,7 +141,7 @@ def observation_states(q_min, q_max, qd_max, qdd_max, samples: int = 400, rng=0)
         if np.any(np.isnan(bound)):
             raise ValueError(f"{name}: expected numbers or +-inf (endless), got nan")
     validation.result_size(samples, 3 * 8 * n, "samples", "the observation states")
-    qd_max, qdd_max = (np.asarray(validation.vector(v, n, name))
+    qd_max, qdd_max = (np.asarray(validation.vector(_unit_where_not_given(v), n, name))
                        for v, name in ((qd_max, "qd_max"), (qdd_max, "qdd_max")))
     rng = np.random.default_rng(rng)
     low, high = (np.nan_to_num(np.asarray(bound, dtype=float), nan=value, posinf=np.pi,

@@ -10,6 +10,10 @@ Conventions
 * ``convention`` is ``"standard"`` (distal: ``T = Rz(theta) Tz(d) Tx(a) Rx(alpha)``) or
   ``"modified"`` (Khalil-Kleinfinger / Craig, proximal: ``T = Rx(alpha) Tx(a) Rz(theta) Tz(d)``;
   row ``i`` then holds ``alpha_(i-1)`` and ``a_(i-1)``).
+* ``convention`` ``"chain"`` (a description in the chain form, a URDF import): joint ``i`` has a
+  constant ``origin`` (its pose in link frame ``i-1``) and a unit ``axis`` in its own frame;
+  ``T = origin @ X(q)`` with ``X`` a rotation by ``q`` about (or a translation by ``q`` along)
+  the axis. The DH arrays are then NaN and ``sign`` is 1. Link frames are the joint frames.
 * Joint values ``q`` are the controller's axis values. For a revolute joint the DH angle is
   ``theta_i + sign_i * q_i``; for a prismatic joint the DH offset is ``d_i + sign_i * q_i``.
 * Poses are reported in the world frame: ``T_world_tool = base @ T_0_n(q) @ tool``; ``gravity``
@@ -47,7 +51,7 @@ class RobotModel:
     name, title : str
         Identifier (``"kr16"``) and human name (``"KUKA KR 16-2"``).
     convention : str
-        ``"standard"`` or ``"modified"`` DH.
+        ``"standard"`` or ``"modified"`` DH, or ``"chain"``.
     joint_names : tuple of str, length n
     joint_types : tuple of str, length n
         ``"revolute"`` or ``"prismatic"``.
@@ -66,6 +70,10 @@ class RobotModel:
     gear_ratio : ndarray, shape (n,)
     sources : dict
         Where the numbers come from, as stated in the description.
+    origins : ndarray, shape (n, 4, 4), or None
+        Chain form: the pose of each joint frame in the previous link frame at ``q = 0``.
+    axes : ndarray, shape (n, 3), or None
+        Chain form: each joint's unit axis in its own frame.
     """
 
     name: str
@@ -88,6 +96,8 @@ class RobotModel:
     parameters: np.ndarray
     gear_ratio: np.ndarray
     sources: dict = field(default_factory=dict)
+    origins: np.ndarray | None = None
+    axes: np.ndarray | None = None
 
     @property
     def n(self) -> int:
@@ -131,4 +141,8 @@ class RobotModel:
             parameters=parameters,
             gear_ratio=_array([link["gear_ratio"] for link in links], (n,), "gear_ratio"),
             sources=dict(metadata.get("sources", {})),
+            origins=(_array([j["origin"] for j in joints], (n, 4, 4), "origin")
+                     if metadata["convention"] == "chain" else None),
+            axes=(_array([j["axis"] for j in joints], (n, 3), "axis")
+                  if metadata["convention"] == "chain" else None),
         )

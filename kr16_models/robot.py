@@ -349,6 +349,15 @@ class Robot:
         the joint limits) from ``q0``. See :func:`kr16_models.ikine_numeric.ikine_lm`."""
         return _numeric_inverse_kinematics.ikine_lm(self, T, q0)
 
+    # Export ------------------------------------------------------------------------------
+    def to_urdf(self) -> str:
+        """URDF text of the robot's kinematics, limits and current parameters, base and tool;
+        its first comment says what URDF cannot hold (rotor inertia, Coulomb friction,
+        acceleration limits, DH frames and axis signs). See :func:`kr16_models.urdf.to_urdf`."""
+        from .urdf import to_urdf
+
+        return to_urdf(self.model, self.parameters, self.base, self.tool)
+
     def __repr__(self) -> str:
         return f"<Robot {self.name}: {self.model.title}, {self.n} joints, {self.model.convention} DH>"
 

@@ -19,7 +19,8 @@ modified, either      ``Rx(alpha) Tx(a) Rz(theta) Tz(d)``     identity
 (``Rz(theta)`` and ``Tz(d)`` commute, so a revolute joint may sit on either side of ``Tz(d)``.)
 
 Pinocchio joint ``i`` is placed at ``A_(i-1) B_i`` in the frame of its parent joint (``A_0`` is
-the ``base`` pose, in the world frame = Pinocchio's universe), and its axis is ``(0, 0, s_i)``
+the ``base`` pose, in the world frame = Pinocchio's universe; a chain-form arm has
+``B_i`` = its joint origin, ``A_i`` = identity and its own axis), and its axis is ``(0, 0, s_i)``
 (``JointModelRevoluteUnaligned`` / ``JointModelPrismaticUnaligned``), so Pinocchio's
 configuration is the axis value ``q`` itself and the joint frame rotates (or slides) about its
 local z. DH frame ``i`` is then ``A_i`` in that joint frame: in modified DH the joint frame *is*
@@ -124,15 +125,18 @@ def build_pinocchio_model(model, parameters=None):
         sign, joint_type = float(model.sign[i]), model.joint_types[i]
         if abs(sign) != 1.0:
             raise ValueError(f"sign[{i}]: expected +1 or -1, got {sign}")
-        axis = np.array([0.0, 0.0, sign])
+        axis = np.array([0.0, 0.0, sign]) if model.convention != "chain" else model.axes[i]
         if joint_type == "revolute":
             joint = pin.JointModelRevoluteUnaligned(axis)
         elif joint_type == "prismatic":
             joint = pin.JointModelPrismaticUnaligned(axis)
         else:
             raise ValueError(f"joint_types[{i}]: unknown joint type {joint_type!r}")
-        before, after = _split_row(pin, model.convention, joint_type, model.a[i],
-                                   model.alpha[i], model.d[i], model.theta[i])
+        if model.convention == "chain":  # the joint frame is the link frame
+            before, after = pin.SE3(np.asarray(model.origins[i], dtype=float)), pin.SE3.Identity()
+        else:
+            before, after = _split_row(pin, model.convention, joint_type, model.a[i],
+                                       model.alpha[i], model.d[i], model.theta[i])
         parent = pin_model.addJoint(parent, joint, after_previous * before, model.joint_names[i])
         pin_model.appendBodyToJoint(parent, _link_inertia(pin, parameters[i]), after)
         pin_model.addFrame(pin.Frame(f"link_{i + 1}", parent, after, pin.FrameType.OP_FRAME))

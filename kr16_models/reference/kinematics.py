@@ -141,6 +141,11 @@ def joint_transforms(model, q):
     """
     q = _check_q(model, q)
     transforms = np.empty((model.n, 4, 4))
+    if model.convention == "chain":
+        for i in range(model.n):
+            transforms[i] = model.origins[i] @ chain_motion(model.joint_types[i],
+                                                            model.axes[i], q[i])
+        return transforms
     for i in range(model.n):
         theta, d = model.theta[i], model.d[i]
         if model.joint_types[i] == "revolute":
@@ -151,6 +156,39 @@ def joint_transforms(model, q):
             raise ValueError(f"joint_types[{i}]: unknown joint type {model.joint_types[i]!r}")
         transforms[i] = dh_transform(model.convention, model.a[i], model.alpha[i], d, theta)
     return transforms
+
+
+def chain_motion(joint_type, axis, value):
+    """The motion of a chain-form joint: rotation by ``value`` about the unit ``axis``
+    (Rodrigues) or translation by ``value`` along it.
+
+    Parameters
+    ----------
+    joint_type : {"revolute", "prismatic"}
+    axis : ndarray, shape (3,)
+        Unit axis in the joint frame.
+    value : float
+        Joint value (rad or m).
+
+    Returns
+    -------
+    X : ndarray, shape (4, 4)
+
+    Notes
+    -----
+    .. math:: R = \\cos q\\, I + \\sin q\\, [u]_\\times + (1 - \\cos q)\\, u u^T
+    """
+    u = np.asarray(axis, dtype=float)
+    X = np.eye(4)
+    if joint_type == "prismatic":
+        X[:3, 3] = value * u
+        return X
+    if joint_type != "revolute":
+        raise ValueError(f"joint_type: unknown joint type {joint_type!r}")
+    c, s = np.cos(value), np.sin(value)
+    cross_matrix = np.array([[0.0, -u[2], u[1]], [u[2], 0.0, -u[0]], [-u[1], u[0], 0.0]])
+    X[:3, :3] = c * np.eye(3) + s * cross_matrix + (1.0 - c) * np.outer(u, u)
+    return X
 
 
 def base_frames(model, q):
@@ -233,9 +271,13 @@ def joint_axes(model, frames):
     -------
     axes, points : ndarray, shape (n, 3)
         Unit axis ``z`` of the DH frame that joint ``i`` moves about, and that frame's origin,
-        in the coordinates of ``frames``. Standard DH: frame ``i-1``; modified: frame ``i``.
-        The axis sign of the controller is *not* applied.
+        in the coordinates of ``frames``. Standard DH: frame ``i-1``; modified: frame ``i``;
+        chain form: the joint's own axis in frame ``i``. The axis sign of the controller is *not* applied.
     """
+    if model.convention == "chain":  # the joint's own axis in frame i, at O_i
+        selected = frames[1:model.n + 1]
+        axes = np.einsum("nij,nj->ni", selected[:, :3, :3], model.axes)
+        return axes, selected[:, :3, 3].copy()
     offset = 0 if model.convention == "standard" else 1
     selected = frames[offset:offset + model.n]
     return selected[:, :3, 2].copy(), selected[:, :3, 3].copy()
