@@ -362,7 +362,8 @@ def chain(robot: URDFRobot, base: str | None = None, tip: str | None = None) -> 
 
 def _rigid_subtree(robot: URDFRobot, link: str, chain_joints: set) -> list:
     """(link, pose in ``link``'s frame) of every link attached to ``link`` by fixed joints, the
-    link itself first; a moving joint off the chain is an error."""
+    link itself first, stopping at the moving joints of the chain; a moving joint off the chain
+    is an error."""
     found, stack = [], [(link, np.eye(4))]
     while stack:
         current, pose = stack.pop()
@@ -411,7 +412,8 @@ def extract(robot: URDFRobot, base: str | None = None, tip: str | None = None,
             name: str | None = None) -> ImportedChain:
     """The serial chain from ``base`` to ``tip``, fixed joints folded and inertias merged."""
     joints = chain(robot, base, tip)
-    on_chain = {j.name for j in joints}
+    # Fixed joints of the chain are rigid like any other: only its moving joints cut the tree.
+    on_chain = {j.name for j in joints if j.type != "fixed"}
     result, pending, used = [], np.eye(4), set()
     folded = False
     for joint in joints:
@@ -432,6 +434,7 @@ def extract(robot: URDFRobot, base: str | None = None, tip: str | None = None,
         used.add(label)
         result.append(ChainJoint(label, joint, origin, parameters))
     base_link = joints[0].parent
+    # The links before the first moving joint are fixed to the world: not part of the model.
     dropped = [link for link, _ in _rigid_subtree(robot, base_link, on_chain)
                if robot.links[link] is not None and robot.links[link].mass > 0]
     return ImportedChain(
