@@ -477,6 +477,21 @@ def _chain_axes_meet(description: Description) -> bool:
     return bool(np.linalg.norm(np.cross(point - o6, u6)) < AXES_MEET_DISTANCE)
 
 
+def _wrist_point(description: Description) -> sp.Matrix:
+    """Chain form: the point where axes 4 and 5 meet, in frame 4 (homogeneous, exact), or None
+    when it is the origin of frame 4. Axis 4 passes through that origin along the joint's
+    axis; axis 5 through the origin p of joint 5 along u (its axis seen in frame 4)."""
+    joint4, joint5 = description.joints[3:5]
+    a4, a5 = axis_vector(joint4), axis_vector(joint5)
+    origin5 = joint5.origin.matrix()
+    p, u = origin5[:3, 3], origin5[:3, :3] * a5
+    normal = a4.cross(u)
+    t = sp.simplify(p.cross(u).dot(normal) / normal.dot(normal))
+    if t == 0:
+        return None
+    return (t * a4).col_join(sp.Matrix([1]))
+
+
 def _rigid_inverse(T: sp.Matrix) -> sp.Matrix:
     R, p = T[:3, :3], T[:3, 3]
     inverse = sp.eye(4)
@@ -516,11 +531,21 @@ class InverseKinematics:
 
         # Wrist centre: the origin of frame 4 (standard: o4 = o5 on axes 4, 5, 6; modified:
         # o4 = o5 too), a function of theta1..3 only; in frame 6 it is a constant.
-        wrist = fold_vector((A1 * A2 * A3 * A4)[:3, 3])
+        # Chain form: the point where axes 4 and 5 meet, a constant of frame 4 on axis 4 (a
+        # URDF may place joint 5 anywhere along axis 4); DH: the origin of frame 4.
+        centre = _wrist_point(description) if conv == "chain" else None
+        if centre is None:
+            wrist = fold_vector((A1 * A2 * A3 * A4)[:3, 3])
+        else:
+            wrist = fold_vector((A1 * A2 * A3 * A4 * centre)[:3, 0])
         if any(e.has(t4) for e in wrist):
             raise NotRecognised("the wrist centre depends on theta4")
         W = A5 * A6
-        self.wrist_in_frame6 = (-(W[:3, :3].T * W[:3, 3])).applyfunc(sp.simplify)
+        if centre is None:
+            self.wrist_in_frame6 = (-(W[:3, :3].T * W[:3, 3])).applyfunc(sp.simplify)
+        else:
+            self.wrist_in_frame6 = (W[:3, :3].T * (centre[:3, 0] - W[:3, 3])).applyfunc(
+                sp.simplify)
         if self.wrist_in_frame6.has(t5) or self.wrist_in_frame6.has(t6):
             raise NotRecognised("the wrist centre moves with theta5 or theta6")
 
@@ -529,7 +554,8 @@ class InverseKinematics:
         self.c1, self.s1 = sp.symbols("c1 s1", real=True)
         left = (_rigid_inverse(A1) * self.p.col_join(sp.Matrix([1])))[:3, 0].applyfunc(
             lambda e: sp.expand(sp.trigsimp(e)))
-        right = fold_vector((A2 * A3 * A4)[:3, 3])
+        right = fold_vector((A2 * A3 * A4)[:3, 3] if centre is None
+                            else (A2 * A3 * A4 * centre)[:3, 0])
         constant = [k for k in range(3) if not right[k].has(t2) and not right[k].has(t3)]
         if len(constant) != 1:
             raise NotRecognised("no single row of ^1T_4 O free of theta2, theta3")

@@ -126,9 +126,13 @@ def joint_axes(robot, q):
     Notes
     -----
     Standard DH: axis i is z_(i-1) through the origin of frame i-1 (frame 0 is the base);
-    modified DH: axis i is z_i through the origin of frame i.
+    modified DH: axis i is z_i through the origin of frame i; chain form: the joint's own axis
+    in frame i, through its origin.
     """
     frames = robot.link_frames(_states(robot, q))
+    if robot.model.convention == "chain":
+        directions = np.einsum("...nij,nj->...ni", frames[..., :3, :3], robot.model.axes)
+        return frames[..., :3, 3], directions
     if robot.model.convention == "modified":
         axes_frames = frames
     else:

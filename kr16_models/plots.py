@@ -179,7 +179,9 @@ def _skeleton(robot, q):
     d = model.d + np.where(prismatic, model.sign * np.asarray(q, dtype=float), 0.0)
     points = [frames[0, :3, 3]]
     for i in range(robot.n):
-        if model.convention == "modified":
+        if model.convention == "chain":  # no DH displacements: straight to the joint
+            corner = frames[i, :3, 3]
+        elif model.convention == "modified":
             corner = frames[i, :3, 3] + model.a[i] * frames[i, :3, 0]
         else:
             corner = frames[i, :3, 3] + d[i] * frames[i, :3, 2]

@@ -359,7 +359,9 @@ class Robot:
         return to_urdf(self.model, self.parameters, self.base, self.tool)
 
     def __repr__(self) -> str:
-        return f"<Robot {self.name}: {self.model.title}, {self.n} joints, {self.model.convention} DH>"
+        kinematics = ("joint chain" if self.model.convention == "chain"
+                      else f"{self.model.convention} DH")
+        return f"<Robot {self.name}: {self.model.title}, {self.n} joints, {kinematics}>"
 
 
 class KR16(Robot):

@@ -1,13 +1,15 @@
 """URDF in and out: ``kr16-models import-urdf`` and the chain form of the description, checked
 against the shipped KR 16-2 and against Pinocchio's own URDF parser; ``Robot.to_urdf``.
 
-Three URDF files in tests/data/ are imported, generated and compiled once per session into a
-temporary folder (a few minutes: generation and compilation of a 6- and a 7-joint arm): the
-KR 16-2 as the ROS-Industrial description writes it, a 7-joint iiwa-like arm with fixed links
-to merge, and a 4-joint arm with prismatic joints on skew axes.
+Four URDF files in tests/data/ are imported, generated and compiled once per session into a
+temporary folder (several minutes: generation and compilation of two 6- and a 7-joint arm): the
+KR 16-2 as the ROS-Industrial description writes it, the same arm with its wrist joints placed
+elsewhere on their axes (kinematics only), a 7-joint iiwa-like arm with fixed links to merge,
+and a 4-joint arm with prismatic joints on skew axes.
 """
 
 import importlib.util
+import re
 import sys
 from pathlib import Path
 
@@ -28,7 +30,10 @@ ROOT = Path(__file__).resolve().parent.parent
 DATA = Path(__file__).resolve().parent / "data"
 #: Imported arms: (URDF file, robot name, tip link).
 ARMS = {"kr16_urdf": ("kr16_2.urdf", "tool0"), "arm7_urdf": ("arm7.urdf", "tool0"),
-        "rprp_urdf": ("rprp.urdf", "tip")}
+        "rprp_urdf": ("rprp.urdf", "tip"),
+        "kr16_offset_urdf": ("kr16_2_offset_wrist.urdf", "tool0")}
+#: The arms with inertials (the offset-wrist KR 16-2 is kinematics only).
+DYNAMIC_ARMS = ["kr16_urdf", "arm7_urdf", "rprp_urdf"]
 #: The imported KR 16-2 against the shipped one (same geometry, two derivations).
 SAME_ROBOT_ATOL = 1e-12
 #: Against Pinocchio, relative to the size of each quantity.
@@ -81,15 +86,21 @@ def imported(tmp_path_factory):
 
 
 @pytest.fixture(scope="session")
-def built(imported, tmp_path_factory):
-    """The imported arms generated and compiled: {robot name: Robot}."""
+def generated(imported, tmp_path_factory):
+    """The folder the imported arms are generated into (generated/<robot>/ each)."""
     folder = tmp_path_factory.mktemp("generated")
     descriptions = [load(imported[name]) for name in ARMS]
     for description, (files, seconds) in zip(descriptions,
                                              generate_all(descriptions, False, jobs=2)):
         write_robot(folder / description.name, files, seconds)
-    for description in descriptions:
-        _compile(folder / description.name, description.name, folder / "build")
+    return folder
+
+
+@pytest.fixture(scope="session")
+def built(generated):
+    """The imported arms compiled: {robot name: Robot}."""
+    for name in ARMS:
+        _compile(generated / name, name, generated / "build")
     return {name: Robot(name) for name in ARMS}
 
 
@@ -109,6 +120,8 @@ def _relative(a, b):
 def test_kr16_urdf_equals_the_shipped_kr16_at_flange_and_tool0(built, imported, tmp_path, rng):
     robot, shipped = built["kr16_urdf"], Robot("kr16")
     q = shipped.random_q(STATES, rng)
+    np.testing.assert_allclose(built["kr16_offset_urdf"].fkine(q), shipped.fkine(q), rtol=0,
+                               atol=SAME_ROBOT_ATOL)
     # tool0 is the tip of the import and frame 6 of the shipped DH table.
     np.testing.assert_allclose(robot.fkine(q), shipped.fkine(q), rtol=0, atol=SAME_ROBOT_ATOL)
     # The flange: imported with --tip flange its tool is the flange pose in link 6.
@@ -134,8 +147,9 @@ def test_kr16_urdf_dynamics_equal_the_shipped_estimates(built, rng):
                                rtol=0, atol=1e-9)
 
 
-def test_kr16_urdf_has_closed_form_ik_with_the_shipped_solutions(built, rng):
-    robot, shipped = built["kr16_urdf"], Robot("kr16")
+@pytest.mark.parametrize("name", ["kr16_urdf", "kr16_offset_urdf"])
+def test_kr16_urdf_has_closed_form_ik_with_the_shipped_solutions(built, name, rng):
+    robot, shipped = built[name], Robot("kr16")
     assert "ikine" in robot._kernels.KERNELS
     for q in shipped.random_q(200, rng):
         T = shipped.fkine(q)
@@ -151,7 +165,7 @@ def test_kr16_urdf_has_closed_form_ik_with_the_shipped_solutions(built, rng):
 
 
 # Against Pinocchio ----------------------------------------------------------------------------
-@pytest.mark.parametrize("name", list(ARMS))
+@pytest.mark.parametrize("name", DYNAMIC_ARMS)
 def test_imported_arm_agrees_with_pinocchio(built, name, rng):
     """FK and J of the tip, M, C, g, rne and aba against pin.buildModelFromUrdf of the same
     file (which merges fixed links as the importer does). Pinocchio has no friction: it is
@@ -230,6 +244,36 @@ def _metadata(description):
     return Models(description).metadata()
 
 
+@pytest.mark.parametrize("name", DYNAMIC_ARMS)
+def test_chain_form_kernels_agree_with_the_numpy_reference_and_the_bridge(built, name, rng):
+    """The numpy reference and the Pinocchio bridge read the chain form from the metadata."""
+    from kr16_models.interop.pinocchio import TOOL_FRAME, build_pinocchio_model
+    from kr16_models.reference import dynamics, kinematics
+
+    robot = built[name]
+    model = build_pinocchio_model(robot.model)
+    data = model.createData()
+    for q in robot.random_q(50, rng):
+        qd, qdd = rng.normal(size=robot.n), rng.normal(size=robot.n)
+        np.testing.assert_allclose(robot.fkine(q), kinematics.fkine(robot.model, q), rtol=0,
+                                   atol=1e-12)
+        np.testing.assert_allclose(robot.jacob0(q), kinematics.jacob0(robot.model, q), rtol=0,
+                                   atol=1e-12)
+        np.testing.assert_allclose(robot.rne(q, qd, qdd), dynamics.rne(robot.model, q, qd, qdd),
+                                   rtol=0, atol=1e-10)
+        pin.framesForwardKinematics(model, data, q)
+        frame = model.getFrameId(TOOL_FRAME)
+        assert _relative(robot.fkine(q), data.oMf[frame].homogeneous) < PINOCCHIO_RTOL
+        assert _relative(robot.rne(q, qd, qdd) - robot.friction(qd),
+                         pin.rnea(model, data, q, qd, qdd)) < PINOCCHIO_RTOL
+
+
+def test_chain_form_document_and_repr(generated, built):
+    tex = (generated / "arm7_urdf" / "equations.tex").read_text()
+    assert "\\section{Joint chain}" in tex and "DH table" not in tex
+    assert "joint chain" in repr(built["arm7_urdf"])
+
+
 # The import itself ----------------------------------------------------------------------------
 def test_import_maps_limits_friction_and_names(imported):
     kr16 = load(imported["kr16_urdf"])
@@ -251,7 +295,8 @@ def test_import_maps_limits_friction_and_names(imported):
 def test_fixed_links_are_merged_as_pinocchio_merges_them(imported):
     """Link inertias of the import (fixed links merged, URDF inertial frames converted) equal
     Pinocchio's body inertias, which it keeps in the same joint frames."""
-    for name, (urdf, _) in ARMS.items():
+    for name in DYNAMIC_ARMS:
+        urdf, _ = ARMS[name]
         description = load(imported[name])
         model, _ = _pinocchio(DATA / urdf)
         for j, link in enumerate(description.links, start=1):
@@ -337,6 +382,48 @@ def test_malformed_urdf_gets_one_line_naming_the_element_and_writes_nothing(case
     assert cli(["import-urdf", str(urdf), "--output", str(output)]) == 2
     assert not output.exists() and list(tmp_path.iterdir()) == [urdf]
     assert named in capsys.readouterr().err
+
+
+#: A chain-form joint table with one field replaced: (field, value, what the error says).
+CHAIN_JOINT = {"name": '"j1"', "type": '"revolute"', "xyz": "[0.0, 0.0, 0.5]",
+               "rpy": '[0.0, "pi/2", 0.0]', "axis": "[0.0, 0.0, 1.0]", "range_deg": "[-90.0, 90.0]"}
+BAD_CHAIN = [("axis", "[0.0, 0.0, 0.0]", "joints[0].axis: must not be the zero vector"),
+             ("axis", "[0.0, 1.0]", "joints[0].axis: must be a list of 3"),
+             ("rpy", '["pi/2", "half", 0.0]', "joints[0].rpy[1]: must be a number"),
+             ("type", '"planar"', "joints[0].type: must be one of revolute, continuous, prismatic"),
+             ("sign", "1", "joints[0].sign: unknown field")]
+
+
+@pytest.mark.parametrize("field, value, message", BAD_CHAIN)
+def test_chain_form_errors_name_the_field(tmp_path, field, value, message):
+    from generator.description import DescriptionError
+
+    joint = dict(CHAIN_JOINT, **{field: value})
+    lines = ['name = "bad"', 'title = "bad"', 'convention = "chain"', "gravity = [0.0, 0.0, -9.81]",
+             "[[joints]]"] + [f"{key} = {text}" for key, text in joint.items()]
+    lines += ["[[links]]"] + [f"{key} = 0.0" for key in ("XX", "XY", "XZ", "YY", "YZ", "ZZ",
+                                                         "MX", "MY", "MZ", "M", "Ia", "Fc", "Fv")]
+    lines.append("gear_ratio = 1.0")
+    path = tmp_path / "bad.toml"
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(DescriptionError, match=re.escape(message)):
+        load(path)
+
+
+def test_chain_form_reads_a_continuous_joint_and_a_skew_axis(tmp_path):
+    joint = dict(CHAIN_JOINT, type='"continuous"', axis="[0.0, 3.0, 4.0]")
+    del joint["range_deg"]
+    lines = ['name = "ok"', 'title = "ok"', 'convention = "chain"', "gravity = [0.0, 0.0, -9.81]",
+             "[[joints]]"] + [f"{key} = {text}" for key, text in joint.items()]
+    lines += ["[[links]]"] + [f"{key} = 0.0" for key in ("XX", "XY", "XZ", "YY", "YZ", "ZZ",
+                                                         "MX", "MY", "MZ", "M", "Ia", "Fc", "Fv")]
+    lines.append("gear_ratio = 1.0")
+    path = tmp_path / "ok.toml"
+    path.write_text("\n".join(lines) + "\n")
+    (joint,) = load(path).joints
+    assert joint.type == "revolute" and joint.q_min is None and joint.max_speed is None
+    assert joint.axis == pytest.approx((0.0, 0.6, 0.8), abs=1e-15)
+    assert joint.origin.rpy == pytest.approx((0.0, np.pi / 2, 0.0), abs=1e-15)
 
 
 def test_tip_not_below_base_is_refused(tmp_path):
