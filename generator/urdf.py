@@ -437,9 +437,11 @@ def extract(robot: URDFRobot, base: str | None = None, tip: str | None = None,
     # The links before the first moving joint are fixed to the world: not part of the model.
     dropped = [link for link, _ in _rigid_subtree(robot, base_link, on_chain)
                if robot.links[link] is not None and robot.links[link].mass > 0]
+    # The title is data: one line of printable characters.
+    title = " ".join("".join(c if c.isprintable() else " " for c in robot.name).split())
     return ImportedChain(
         name=identifier(name if name is not None else robot.name, "robot"),
-        title=robot.name, path=robot.path, base=base_link, tip=joints[-1].child,
+        title=title or "robot", path=robot.path, base=base_link, tip=joints[-1].child,
         joints=result, tool=pending, dropped=dropped)
 
 
