@@ -35,6 +35,8 @@ from pathlib import Path
 
 import numpy as np
 
+from kr16_models.naming import MAX_LABEL_LENGTH, robot_name_problem
+
 #: Joint types of the URDF specification.
 URDF_JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "planar")
 #: Those a serial chain of the description can hold (besides fixed joints, which are folded).
@@ -439,9 +441,14 @@ def extract(robot: URDFRobot, base: str | None = None, tip: str | None = None,
                if robot.links[link] is not None and robot.links[link].mass > 0]
     # The title is data: one line of printable characters.
     title = " ".join("".join(c if c.isprintable() else " " for c in robot.name).split())
+    label = identifier(name if name is not None else robot.name, "robot")
+    problem = robot_name_problem(label)
+    if problem:
+        raise URDFError(robot.path, "--name" if name is not None else "<robot name=...>",
+                        f"the robot name {label!r} {problem}: choose another with --name")
     return ImportedChain(
-        name=identifier(name if name is not None else robot.name, "robot"),
-        title=title or "robot", path=robot.path, base=base_link, tip=joints[-1].child,
+        name=label,
+        title=title[:MAX_LABEL_LENGTH] or "robot", path=robot.path, base=base_link, tip=joints[-1].child,
         joints=result, tool=pending, dropped=dropped)
 
 

@@ -433,6 +433,11 @@ def test_tip_not_below_base_is_refused(tmp_path):
         import_urdf(DATA / "kr16_2.urdf", base="nowhere")
 
 
+def test_robot_name_that_cannot_name_a_module_is_refused():
+    with pytest.raises(URDFError, match="--name: the robot name 'checks' is taken"):
+        import_urdf(DATA / "kr16_2.urdf", name="checks")
+
+
 def test_moving_joint_off_the_chain_is_refused():
     """A chain to link_3 leaves joints a4..a6 below it: they cannot be folded."""
     with pytest.raises(URDFError, match="<joint name='joint_a4'>: revolute joint off the chain"):
