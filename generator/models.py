@@ -182,7 +182,11 @@ class Models:
 
         def number(x):
             x = sp.sympify(x)
-            return sp.Integer(int(x)) if x == int(x) else sp.Float(x)
+            if x == int(x):
+                return sp.Integer(int(x))
+            # An exact irrational (sqrt(2)/2 of a base or tool turned by 45 degrees, a URDF
+            # flange) becomes the Float of its value.
+            return sp.Float(x) if x.is_Float else sp.Float(sp.N(x, 30), 17)
 
         values = dict(zip(self.symbols.parameters, (number(getattr(link, name))
                                                     for link in d.links for name in PARAMETER_NAMES)))
