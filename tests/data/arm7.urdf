@@ -7,7 +7,7 @@
 <robot name="arm7 (iiwa-like)">
   <link name="world"/>
   <joint name="world-base" type="fixed">
-    <origin xyz="0.1 -0.2 0.05" rpy="0 0 0.5235987755982988"/>
+    <origin xyz="0.1 -0.2 0.05" rpy="0 0 1.5707963267948966"/>
     <parent link="world"/>
     <child link="link_0"/>
   </joint>
