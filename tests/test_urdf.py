@@ -112,6 +112,18 @@ def _pinocchio(text_or_path):
     return model, model.createData()
 
 
+def _configuration(model, q):
+    """Pinocchio's configuration of the joint values q: a continuous joint is (cos q, sin q)."""
+    config = np.empty(model.nq)
+    for joint in list(model.joints)[1:]:
+        value = q[joint.idx_v]
+        if joint.nq == 2:
+            config[joint.idx_q:joint.idx_q + 2] = np.cos(value), np.sin(value)
+        else:
+            config[joint.idx_q] = value
+    return config
+
+
 def _relative(a, b):
     return np.abs(a - b).max() / max(np.abs(b).max(), 1.0)
 
@@ -155,7 +167,8 @@ def test_kr16_urdf_has_closed_form_ik_with_the_shipped_solutions(built, name, rn
         T = shipped.fkine(q)
         mine, valid, _ = robot.ikine_all(T, q)
         theirs, valid_shipped, _ = shipped.ikine_all(T, q)
-        assert valid.any() and np.array_equal(valid, valid_shipped)
+        # The same solutions, in a branch order of each derivation's own.
+        assert valid.any() and valid.sum() == valid_shipped.sum()
         for solution in mine[valid]:
             np.testing.assert_allclose(robot.fkine(solution), T, rtol=0, atol=1e-9)
         key = lambda s: tuple(np.round(s, 6))
@@ -173,7 +186,7 @@ def test_imported_arm_agrees_with_pinocchio(built, name, rng):
     robot = built[name]
     urdf, tip = ARMS[name]
     model, data = _pinocchio(DATA / urdf)
-    assert model.nq == robot.n
+    assert model.nv == robot.n
     frame = model.getFrameId(tip)
     q = robot.random_q(STATES, rng)
     qd, qdd = rng.normal(size=q.shape), rng.normal(size=q.shape)
@@ -182,16 +195,17 @@ def test_imported_arm_agrees_with_pinocchio(built, name, rng):
     tau = robot.rne(q, qd, qdd) - robot.friction(qd)
     accel = robot.accel(q, qd, tau + robot.friction(qd))
     for k in range(STATES):
-        pin.framesForwardKinematics(model, data, q[k])
+        x = _configuration(model, q[k])
+        pin.framesForwardKinematics(model, data, x)
         assert _relative(T[k], data.oMf[frame].homogeneous) < PINOCCHIO_RTOL
-        J_pin = pin.computeFrameJacobian(model, data, q[k], frame, pin.LOCAL_WORLD_ALIGNED)
+        J_pin = pin.computeFrameJacobian(model, data, x, frame, pin.LOCAL_WORLD_ALIGNED)
         assert _relative(J[k], J_pin) < PINOCCHIO_RTOL
-        M_pin = pin.crba(model, data, q[k])
+        M_pin = pin.crba(model, data, x)
         assert _relative(M[k], np.triu(M_pin) + np.triu(M_pin, 1).T) < PINOCCHIO_RTOL
-        assert _relative(C[k], pin.computeCoriolisMatrix(model, data, q[k], qd[k])) < PINOCCHIO_RTOL
-        assert _relative(g[k], pin.computeGeneralizedGravity(model, data, q[k])) < PINOCCHIO_RTOL
-        assert _relative(tau[k], pin.rnea(model, data, q[k], qd[k], qdd[k])) < PINOCCHIO_RTOL
-        assert _relative(accel[k], pin.aba(model, data, q[k], qd[k], tau[k])) < PINOCCHIO_RTOL
+        assert _relative(C[k], pin.computeCoriolisMatrix(model, data, x, qd[k])) < PINOCCHIO_RTOL
+        assert _relative(g[k], pin.computeGeneralizedGravity(model, data, x)) < PINOCCHIO_RTOL
+        assert _relative(tau[k], pin.rnea(model, data, x, qd[k], qdd[k])) < PINOCCHIO_RTOL
+        assert _relative(accel[k], pin.aba(model, data, x, qd[k], tau[k])) < PINOCCHIO_RTOL
 
 
 @pytest.mark.parametrize("name", ["kr16", "kr16_mdh", "puma560", "arm7_urdf", "rprp_urdf"])
@@ -199,7 +213,7 @@ def test_to_urdf_loads_in_pinocchio_and_agrees(built, name, rng):
     """Any robot written back as URDF (DH robots by splitting each row around its motion):
     Pinocchio's model of the text has the robot's FK, M and rne (rotor inertia and friction,
     which URDF or Pinocchio's rnea cannot hold, set to zero here)."""
-    robot = built[name] if name in built else Robot(name)
+    robot = Robot(name)  # a robot of its own: its parameters are changed here
     parameters = robot.parameters
     parameters[:, 10:] = 0.0
     robot.parameters = parameters
@@ -209,11 +223,12 @@ def test_to_urdf_loads_in_pinocchio_and_agrees(built, name, rng):
     frame = model.getFrameId("tool")
     for q in robot.random_q(100, rng):
         qd, qdd = rng.normal(size=robot.n), rng.normal(size=robot.n)
-        pin.framesForwardKinematics(model, data, q)
+        x = _configuration(model, q)
+        pin.framesForwardKinematics(model, data, x)
         assert _relative(robot.fkine(q), data.oMf[frame].homogeneous) < PINOCCHIO_RTOL
-        M = pin.crba(model, data, q)
+        M = pin.crba(model, data, x)
         assert _relative(robot.inertia(q), np.triu(M) + np.triu(M, 1).T) < PINOCCHIO_RTOL
-        assert _relative(robot.rne(q, qd, qdd), pin.rnea(model, data, q, qd, qdd)) < PINOCCHIO_RTOL
+        assert _relative(robot.rne(q, qd, qdd), pin.rnea(model, data, x, qd, qdd)) < PINOCCHIO_RTOL
 
 
 def test_to_urdf_says_what_urdf_cannot_hold():
@@ -255,17 +270,18 @@ def test_chain_form_kernels_agree_with_the_numpy_reference_and_the_bridge(built,
     data = model.createData()
     for q in robot.random_q(50, rng):
         qd, qdd = rng.normal(size=robot.n), rng.normal(size=robot.n)
+        x = _configuration(model, q)
         np.testing.assert_allclose(robot.fkine(q), kinematics.fkine(robot.model, q), rtol=0,
                                    atol=1e-12)
         np.testing.assert_allclose(robot.jacob0(q), kinematics.jacob0(robot.model, q), rtol=0,
                                    atol=1e-12)
         np.testing.assert_allclose(robot.rne(q, qd, qdd), dynamics.rne(robot.model, q, qd, qdd),
                                    rtol=0, atol=1e-10)
-        pin.framesForwardKinematics(model, data, q)
+        pin.framesForwardKinematics(model, data, x)
         frame = model.getFrameId(TOOL_FRAME)
         assert _relative(robot.fkine(q), data.oMf[frame].homogeneous) < PINOCCHIO_RTOL
         assert _relative(robot.rne(q, qd, qdd) - robot.friction(qd),
-                         pin.rnea(model, data, q, qd, qdd)) < PINOCCHIO_RTOL
+                         pin.rnea(model, data, x, qd, qdd)) < PINOCCHIO_RTOL
 
 
 def test_chain_form_document_and_repr(generated, built):
