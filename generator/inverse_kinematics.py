@@ -57,7 +57,7 @@ import sympy as sp
 
 from .description import Description
 from .kernel import Argument, Kernel
-from .kinematics import dh_transform, fold
+from .kinematics import axis_vector, chain_transform, dh_transform, fold
 from .symbols import joint_symbols, matrix_symbols, transform_entries
 
 #: Wrist centre closer than this to axis 1 (m): shoulder singularity, q1 taken from q_ref.
@@ -449,10 +449,55 @@ def spherical_wrist(description: Description) -> bool:
     joints = description.joints
     if len(joints) != 6 or not all(j.revolute for j in joints):
         return False
+    if description.convention == "chain":
+        return _chain_axes_meet(description)
     first, second = joints[3:5] if description.convention == "standard" else joints[4:6]
     middle = joints[4]
     return (first.a == 0 and second.a == 0 and middle.d == 0
             and sp.sin(first.alpha) != 0 and sp.sin(second.alpha) != 0)
+
+
+#: Chain form: axes 4, 5 and 6 meet when their common normals are shorter than this (m).
+AXES_MEET_DISTANCE = 1e-12
+
+
+def _chain_axes_meet(description: Description) -> bool:
+    """Whether the axes of joints 4, 5 and 6 of a chain-form arm meet in one point, none
+    parallel to the next (checked at q = 0: the three axes move together with joint 4's
+    frame, so their geometry does not depend on q)."""
+    import numpy as np
+
+    T, lines = np.eye(4), []
+    for joint in description.joints:
+        T = T @ np.array(joint.origin.matrix(), dtype=float)
+        lines.append((T[:3, :3] @ np.array(joint.axis), T[:3, 3]))
+    (u4, o4), (u5, o5), (u6, o6) = lines[3:]
+    for (u, o), (v, p) in (((u4, o4), (u5, o5)), ((u5, o5), (u6, o6))):
+        normal = np.cross(u, v)
+        if np.linalg.norm(normal) < 1e-9:
+            return False
+        if abs(np.dot(p - o, normal)) / np.linalg.norm(normal) > AXES_MEET_DISTANCE:
+            return False
+    # The meeting point of 4 and 5 lies on axis 6.
+    normal = np.cross(u4, u5)
+    t = np.dot(np.cross(o5 - o4, u5), normal) / np.dot(normal, normal)
+    point = o4 + t * u4
+    return bool(np.linalg.norm(np.cross(point - o6, u6)) < AXES_MEET_DISTANCE)
+
+
+def _wrist_point(description: Description) -> sp.Matrix:
+    """Chain form: the point where axes 4 and 5 meet, in frame 4 (homogeneous, exact), or None
+    when it is the origin of frame 4. Axis 4 passes through that origin along the joint's
+    axis; axis 5 through the origin p of joint 5 along u (its axis seen in frame 4)."""
+    joint4, joint5 = description.joints[3:5]
+    a4, a5 = axis_vector(joint4), axis_vector(joint5)
+    origin5 = joint5.origin.matrix()
+    p, u = origin5[:3, 3], origin5[:3, :3] * a5
+    normal = a4.cross(u)
+    t = sp.simplify(p.cross(u).dot(normal) / normal.dot(normal))
+    if t == 0:
+        return None
+    return (t * a4).col_join(sp.Matrix([1]))
 
 
 def _rigid_inverse(T: sp.Matrix) -> sp.Matrix:
@@ -487,22 +532,39 @@ class InverseKinematics:
         self.n = description.n
         self.theta = joint_symbols("theta", self.n)
         conv = description.convention
-        self.frames = tuple(dh_transform(conv, j.a, j.alpha, j.d, th)
-                            for j, th in zip(description.joints, self.theta))
-        # Offsets as floats: an exact pi/2 would print as M_PI, which C99 does not define.
-        self.offsets = tuple(sp.Float(float(j.theta), 17) if j.theta != 0 else sp.Integer(0)
-                             for j in description.joints)
-        self.signs = tuple(j.sign for j in description.joints)
+        if conv == "chain":
+            # The joint value is the angle of the joint's motion itself: theta_i = q_i.
+            self.frames = tuple(chain_transform(j, th)
+                                for j, th in zip(description.joints, self.theta))
+            self.offsets = (sp.Integer(0),) * self.n
+            self.signs = (1,) * self.n
+        else:
+            self.frames = tuple(dh_transform(conv, j.a, j.alpha, j.d, th)
+                                for j, th in zip(description.joints, self.theta))
+            # Offsets as floats: an exact pi/2 would print as M_PI, which C99 does not define.
+            self.offsets = tuple(sp.Float(float(j.theta), 17) if j.theta != 0 else sp.Integer(0)
+                                 for j in description.joints)
+            self.signs = tuple(j.sign for j in description.joints)
         t1, t2, t3, t4, t5, t6 = self.theta
         A1, A2, A3, A4, A5, A6 = self.frames
 
         # Wrist centre: the origin of frame 4 (standard: o4 = o5 on axes 4, 5, 6; modified:
         # o4 = o5 too), a function of theta1..3 only; in frame 6 it is a constant.
-        wrist = fold_vector((A1 * A2 * A3 * A4)[:3, 3])
+        # Chain form: the point where axes 4 and 5 meet, a constant of frame 4 on axis 4 (a
+        # URDF may place joint 5 anywhere along axis 4); DH: the origin of frame 4.
+        centre = _wrist_point(description) if conv == "chain" else None
+        if centre is None:
+            wrist = fold_vector((A1 * A2 * A3 * A4)[:3, 3])
+        else:
+            wrist = fold_vector((A1 * A2 * A3 * A4 * centre)[:3, 0])
         if any(e.has(t4) for e in wrist):
             raise NotRecognised("the wrist centre depends on theta4")
         W = A5 * A6
-        self.wrist_in_frame6 = (-(W[:3, :3].T * W[:3, 3])).applyfunc(sp.simplify)
+        if centre is None:
+            self.wrist_in_frame6 = (-(W[:3, :3].T * W[:3, 3])).applyfunc(sp.simplify)
+        else:
+            self.wrist_in_frame6 = (W[:3, :3].T * (centre[:3, 0] - W[:3, 3])).applyfunc(
+                sp.simplify)
         if self.wrist_in_frame6.has(t5) or self.wrist_in_frame6.has(t6):
             raise NotRecognised("the wrist centre moves with theta5 or theta6")
 
@@ -511,7 +573,8 @@ class InverseKinematics:
         self.c1, self.s1 = sp.symbols("c1 s1", real=True)
         left = (_rigid_inverse(A1) * self.p.col_join(sp.Matrix([1])))[:3, 0].applyfunc(
             lambda e: sp.expand(sp.trigsimp(e)))
-        right = fold_vector((A2 * A3 * A4)[:3, 3])
+        right = fold_vector((A2 * A3 * A4)[:3, 3] if centre is None
+                            else (A2 * A3 * A4 * centre)[:3, 0])
         constant = [k for k in range(3) if not right[k].has(t2) and not right[k].has(t3)]
         if len(constant) != 1:
             raise NotRecognised("no single row of ^1T_4 O free of theta2, theta3")
@@ -548,6 +611,9 @@ class InverseKinematics:
         z = sp.Matrix([0, 0, 1])
         if conv == "standard":
             u, w = z, (A6[:3, :3].T * z).applyfunc(sp.simplify)      # axis 5 in 4, axis 6 in 6
+        elif conv == "chain":  # each joint's own axis, in its frame
+            axis5, axis6 = (axis_vector(j) for j in description.joints[4:6])
+            u, w = (A5[:3, :3] * axis5).applyfunc(sp.simplify), axis6
         else:
             u, w = (A5[:3, :3] * z).applyfunc(sp.simplify), z
         R46 = (A5 * A6)[:3, :3]

@@ -198,10 +198,9 @@ class Description:
 def description_from_urdf(urdf_text: str, options: dict) -> str:
     """The description (TOML text) of a URDF with its import options.
 
-    This is the hook of the URDF importer: ``<generator>.urdf.description_text(urdf_text,
-    **options)``, the function behind ``kr16-models import-urdf``; until the generator has
-    it, a URDF gets a ValueError saying so. The key of a URDF's entry is the URDF's own text
-    and these options, so a change of either rebuilds.
+    This is the URDF importer of ``kr16-models import-urdf``
+    (``<generator>.urdf.import_text(urdf_text, **options)``). The key of a URDF's entry is the
+    URDF's own text and these options, so a change of either rebuilds.
     """
     try:
         importer = generator("urdf")
@@ -209,7 +208,7 @@ def description_from_urdf(urdf_text: str, options: dict) -> str:
         raise ValueError("path: URDF files are not supported by this version of kr16-models; "
                          "write the arm as a TOML description (docs/description-format.md)"
                          ) from None
-    return importer.description_text(urdf_text, **options)
+    return importer.import_text(urdf_text, **options)
 
 
 def _robot_name(toml_text: str, where) -> str:
