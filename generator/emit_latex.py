@@ -788,10 +788,12 @@ def inverse_kinematics_steps(description) -> list:
     """([(title, [(lhs, rhs), ...]), ...], w): the closed-form inverse kinematics step by step,
     as the equation types it solves, and the wrist centre in frame n (empty for an arm
     without a spherical wrist)."""
-    from .inverse_kinematics import recognise
+    from .inverse_kinematics import InverseKinematics, recognise
 
     ik = recognise(description)[0]
-    if ik is None:  # numeric inverse kinematics only
+    if not isinstance(ik, InverseKinematics):
+        # Numeric inverse kinematics only, or the UR family's closed form (its derivation is
+        # written out in generator/inverse_kinematics.py, not in the document).
         return []
     shoulder, elbow = ik.shoulder, ik.elbow
     steps = [
