@@ -18,7 +18,7 @@
  *   in  gravity[3] (3, row-major, shared by a batch): gravity acceleration in frame 0 (m/s^2)
  *   in  base[16] (4x4, row-major, shared by a batch): world pose of frame 0 (4x4)
  *   in  tool[16] (4x4, row-major, shared by a batch): pose of the tool in frame n (4x4)
- *   out qdd[6] (6, row-major, per state): joint accelerations (rad/s^2 or m/s^2); NaN if M(q) is not positive definite
+ *   out qdd[6] (6, row-major, per state): joint accelerations (rad/s^2 or m/s^2); NaN if M(q) is singular or not positive definite
  */
 static inline void kr16_accel_one(const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, const double *restrict parameters, const double *restrict gravity, const double *restrict base, const double *restrict tool, double *restrict qdd)
 {

@@ -15,7 +15,7 @@
  *   in  qd[6] (6, row-major, per state): joint velocities (rad/s or m/s)
  *   in  tau[6] (6, row-major, per state): joint torques (N m or N)
  *   in  f_ext[6] (6, row-major, per state): wrench on the tool by the environment: force (N), moment about the tool point (N m), world frame; None for none
- *   out qdd[6] (6, row-major, per state): joint accelerations (rad/s^2 or m/s^2); NaN if M(q) is not positive definite
+ *   out qdd[6] (6, row-major, per state): joint accelerations (rad/s^2 or m/s^2); NaN if M(q) is singular or not positive definite
  */
 static inline void kr16_accel_nominal_one(const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, double *restrict qdd)
 {

@@ -4,16 +4,18 @@
 # (description sha256 371f36e167acff57ee2ae37a6ce56a10a8c8891368b00a12c0a9999f627dc5da).
 """Compiled kernels of the Universal Robots UR5 (generated; see METADATA)."""
 
+cimport cython
 cimport numpy as cnp
+from cpython.object cimport PyObject
 from cpython.pycapsule cimport PyCapsule_New
 
-from kr16_models._checks cimport as_shared, as_states, data, empty_output, same_count, zero_states
+from kr16_models._checks cimport as_shared, as_states, data, empty_output, output, same_count, zero_states
 from _ur5_kernels cimport *
 
 cnp.import_array()
 
 #: What the generator knew about the robot: DH table, limits, speeds, parameters.
-METADATA = "{\"base\": [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]], \"convention\": \"standard\", \"description_sha256\": \"371f36e167acff57ee2ae37a6ce56a10a8c8891368b00a12c0a9999f627dc5da\", \"gravity\": [0.0, 0.0, -9.81], \"inverse_kinematics\": \"closed form (UR family)\", \"joints\": [{\"a\": 0.0, \"alpha\": 1.5707963267948966, \"d\": 0.089159, \"max_accel\": 6.283185307179586, \"max_speed\": 3.141592653589793, \"name\": \"q1\", \"q_max\": 6.283185307179586, \"q_min\": -6.283185307179586, \"sign\": 1, \"theta\": 0.0, \"type\": \"revolute\"}, {\"a\": -0.425, \"alpha\": 0.0, \"d\": 0.0, \"max_accel\": 6.283185307179586, \"max_speed\": 3.141592653589793, \"name\": \"q2\", \"q_max\": 6.283185307179586, \"q_min\": -6.283185307179586, \"sign\": 1, \"theta\": 0.0, \"type\": \"revolute\"}, {\"a\": -0.39225, \"alpha\": 0.0, \"d\": 0.0, \"max_accel\": 6.283185307179586, \"max_speed\": 3.141592653589793, \"name\": \"q3\", \"q_max\": 6.283185307179586, \"q_min\": -6.283185307179586, \"sign\": 1, \"theta\": 0.0, \"type\": \"revolute\"}, {\"a\": 0.0, \"alpha\": 1.5707963267948966, \"d\": 0.10915, \"max_accel\": 6.283185307179586, \"max_speed\": 3.141592653589793, \"name\": \"q4\", \"q_max\": 6.283185307179586, \"q_min\": -6.283185307179586, \"sign\": 1, \"theta\": 0.0, \"type\": \"revolute\"}, {\"a\": 0.0, \"alpha\": -1.5707963267948966, \"d\": 0.09465, \"max_accel\": 6.283185307179586, \"max_speed\": 3.141592653589793, \"name\": \"q5\", \"q_max\": 6.283185307179586, \"q_min\": -6.283185307179586, \"sign\": 1, \"theta\": 0.0, \"type\": \"revolute\"}, {\"a\": 0.0, \"alpha\": 0.0, \"d\": 0.0823, \"max_accel\": 6.283185307179586, \"max_speed\": 3.141592653589793, \"name\": \"q6\", \"q_max\": 6.283185307179586, \"q_min\": -6.283185307179586, \"sign\": 1, \"theta\": 0.0, \"type\": \"revolute\"}], \"links\": [{\"Fc\": 0.0, \"Fv\": 0.0, \"Ia\": 0.0, \"M\": 3.7, \"MX\": 0.0, \"MY\": -0.094757, \"MZ\": 0.007141, \"XX\": 0.0061405089, \"XY\": 0.0, \"XZ\": 0.0, \"YY\": 0.00371378213, \"YZ\": 0.00018288101, \"ZZ\": 0.00612672677, \"gear_ratio\": 1.0}, {\"Fc\": 0.0, \"Fv\": 0.0, \"Ia\": 0.0, \"M\": 8.393, \"MX\": 1.7835125, \"MY\": 0.0, \"MZ\": 0.95143048, \"XX\": 0.116247159213, \"XY\": 0.0, \"XZ\": -0.202178977, \"YY\": 0.495243565463, \"YZ\": 0.0, \"ZZ\": 0.38738940625, \"gear_ratio\": 1.0}, {\"Fc\": 0.0, \"Fv\": 0.0, \"Ia\": 0.0, \"M\": 2.33, \"MX\": 0.3495, \"MY\": 0.0, \"MZ\": 0.061745, \"XX\": 0.0039662425, \"XY\": 0.0, \"XZ\": -0.00926175, \"YY\": 0.0563912425, \"YZ\": 0.0, \"ZZ\": 0.054755, \"gear_ratio\": 1.0}, {\"Fc\": 0.0, \"Fv\": 0.0, \"Ia\": 0.0, \"M\": 1.219, \"MX\": 0.0, \"MY\": -0.0021942, \"MZ\": 0.01991846, \"XX\": 0.0015484171964, \"XY\": 0.0, \"XZ\": 0.0, \"YY\": 0.0015444676364, \"YZ\": 3.5853228e-05, \"ZZ\": 0.00122294956, \"gear_ratio\": 1.0}, {\"Fc\": 0.0, \"Fv\": 0.0, \"Ia\": 0.0, \"M\": 1.219, \"MX\": 0.0, \"MY\": -0.0021942, \"MZ\": 0.01991846, \"XX\": 0.0015484171964, \"XY\": 0.0, \"XZ\": 0.0, \"YY\": 0.0015444676364, \"YZ\": 3.5853228e-05, \"ZZ\": 0.00122294956, \"gear_ratio\": 1.0}, {\"Fc\": 0.0, \"Fv\": 0.0, \"Ia\": 0.0, \"M\": 0.1897, \"MX\": 0.0, \"MY\": 0.0, \"MZ\": -0.0002198623, \"XX\": 0.000189954820406, \"XY\": 0.0, \"XZ\": 0.0, \"YY\": 0.000189954820406, \"YZ\": 0.0, \"ZZ\": 0.0001897, \"gear_ratio\": 1.0}], \"name\": \"ur5\", \"sources\": {\"accelerations\": \"PLACEHOLDERS: Universal Robots publishes no joint acceleration limits; 360 deg/s^2 on every joint, for kinematic checks only\", \"dynamics\": \"Masses and centres of mass (in the DH link frames) of roboticstoolbox-python's UR5 (roboticstoolbox/models/DH/UR5.py, \\\"mass data, no inertia available\\\"; Universal Robots' published centre-of-mass table), including its link-5 centre [0, -0.0018, 0.01634] as written. COMPLETION: the toolbox's links are point masses, which this description format rejects (the inertia about the centre of mass must be positive definite), so each link carries the inertia of a uniform solid sphere of radius 0.05 m about its centre of mass, I_G = (2/5) M (0.05 m)^2 E; XX..ZZ = I_G + M (|r|^2 E - r r^T), MX..MZ = M r. The toolbox's G = 1 and its defaults give Ia = 0, Fc = 0, Fv = 0, gear_ratio = 1: no drive data.\", \"geometry\": \"Universal Robots, \\\"DH parameters for calculations of kinematics and dynamics\\\" (universal-robots.com, articles/ur/application-installation/dh-parameters-for-calculations-of-kinematics-and-dynamics), UR5: d1 = 0.089159, a2 = -0.425, a3 = -0.39225, d4 = 0.10915, d5 = 0.09465, d6 = 0.0823 m, alpha = pi/2, 0, 0, pi/2, -pi/2, 0; the same table as the ur_description package of ROS-Industrial. (roboticstoolbox-python's UR5.py writes d1 = 0.089459.)\", \"limits\": \"UR5 technical specifications: every joint +-360 deg\", \"speeds\": \"UR5 technical specifications: every joint 180 deg/s\", \"tool\": \"none: frame 6 is UR's tool flange frame (tool0)\"}, \"title\": \"Universal Robots UR5\", \"tool\": [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]]}"
+METADATA = "{\"base\": [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]], \"convention\": \"standard\", \"description_sha256\": \"371f36e167acff57ee2ae37a6ce56a10a8c8891368b00a12c0a9999f627dc5da\", \"gravity\": [0.0, 0.0, -9.81], \"inverse_kinematics\": {\"kind\": \"closed form (UR family)\", \"reason\": \"six revolute joints, axes 2, 3 and 4 parallel (UR family): Paul's method in Hawkins's order, 8 branches\"}, \"joints\": [{\"a\": 0.0, \"alpha\": 1.5707963267948966, \"d\": 0.089159, \"max_accel\": 6.283185307179586, \"max_speed\": 3.141592653589793, \"name\": \"q1\", \"q_max\": 6.283185307179586, \"q_min\": -6.283185307179586, \"sign\": 1, \"theta\": 0.0, \"type\": \"revolute\"}, {\"a\": -0.425, \"alpha\": 0.0, \"d\": 0.0, \"max_accel\": 6.283185307179586, \"max_speed\": 3.141592653589793, \"name\": \"q2\", \"q_max\": 6.283185307179586, \"q_min\": -6.283185307179586, \"sign\": 1, \"theta\": 0.0, \"type\": \"revolute\"}, {\"a\": -0.39225, \"alpha\": 0.0, \"d\": 0.0, \"max_accel\": 6.283185307179586, \"max_speed\": 3.141592653589793, \"name\": \"q3\", \"q_max\": 6.283185307179586, \"q_min\": -6.283185307179586, \"sign\": 1, \"theta\": 0.0, \"type\": \"revolute\"}, {\"a\": 0.0, \"alpha\": 1.5707963267948966, \"d\": 0.10915, \"max_accel\": 6.283185307179586, \"max_speed\": 3.141592653589793, \"name\": \"q4\", \"q_max\": 6.283185307179586, \"q_min\": -6.283185307179586, \"sign\": 1, \"theta\": 0.0, \"type\": \"revolute\"}, {\"a\": 0.0, \"alpha\": -1.5707963267948966, \"d\": 0.09465, \"max_accel\": 6.283185307179586, \"max_speed\": 3.141592653589793, \"name\": \"q5\", \"q_max\": 6.283185307179586, \"q_min\": -6.283185307179586, \"sign\": 1, \"theta\": 0.0, \"type\": \"revolute\"}, {\"a\": 0.0, \"alpha\": 0.0, \"d\": 0.0823, \"max_accel\": 6.283185307179586, \"max_speed\": 3.141592653589793, \"name\": \"q6\", \"q_max\": 6.283185307179586, \"q_min\": -6.283185307179586, \"sign\": 1, \"theta\": 0.0, \"type\": \"revolute\"}], \"links\": [{\"Fc\": 0.0, \"Fv\": 0.0, \"Ia\": 0.0, \"M\": 3.7, \"MX\": 0.0, \"MY\": -0.094757, \"MZ\": 0.007141, \"XX\": 0.0061405089, \"XY\": 0.0, \"XZ\": 0.0, \"YY\": 0.00371378213, \"YZ\": 0.00018288101, \"ZZ\": 0.00612672677, \"gear_ratio\": 1.0}, {\"Fc\": 0.0, \"Fv\": 0.0, \"Ia\": 0.0, \"M\": 8.393, \"MX\": 1.7835125, \"MY\": 0.0, \"MZ\": 0.95143048, \"XX\": 0.116247159213, \"XY\": 0.0, \"XZ\": -0.202178977, \"YY\": 0.495243565463, \"YZ\": 0.0, \"ZZ\": 0.38738940625, \"gear_ratio\": 1.0}, {\"Fc\": 0.0, \"Fv\": 0.0, \"Ia\": 0.0, \"M\": 2.33, \"MX\": 0.3495, \"MY\": 0.0, \"MZ\": 0.061745, \"XX\": 0.0039662425, \"XY\": 0.0, \"XZ\": -0.00926175, \"YY\": 0.0563912425, \"YZ\": 0.0, \"ZZ\": 0.054755, \"gear_ratio\": 1.0}, {\"Fc\": 0.0, \"Fv\": 0.0, \"Ia\": 0.0, \"M\": 1.219, \"MX\": 0.0, \"MY\": -0.0021942, \"MZ\": 0.01991846, \"XX\": 0.0015484171964, \"XY\": 0.0, \"XZ\": 0.0, \"YY\": 0.0015444676364, \"YZ\": 3.5853228e-05, \"ZZ\": 0.00122294956, \"gear_ratio\": 1.0}, {\"Fc\": 0.0, \"Fv\": 0.0, \"Ia\": 0.0, \"M\": 1.219, \"MX\": 0.0, \"MY\": -0.0021942, \"MZ\": 0.01991846, \"XX\": 0.0015484171964, \"XY\": 0.0, \"XZ\": 0.0, \"YY\": 0.0015444676364, \"YZ\": 3.5853228e-05, \"ZZ\": 0.00122294956, \"gear_ratio\": 1.0}, {\"Fc\": 0.0, \"Fv\": 0.0, \"Ia\": 0.0, \"M\": 0.1897, \"MX\": 0.0, \"MY\": 0.0, \"MZ\": -0.0002198623, \"XX\": 0.000189954820406, \"XY\": 0.0, \"XZ\": 0.0, \"YY\": 0.000189954820406, \"YZ\": 0.0, \"ZZ\": 0.0001897, \"gear_ratio\": 1.0}], \"name\": \"ur5\", \"snapped_angles\": [], \"sources\": {\"accelerations\": \"PLACEHOLDERS: Universal Robots publishes no joint acceleration limits; 360 deg/s^2 on every joint, for kinematic checks only\", \"dynamics\": \"Masses and centres of mass (in the DH link frames) of roboticstoolbox-python's UR5 (roboticstoolbox/models/DH/UR5.py, \\\"mass data, no inertia available\\\"; Universal Robots' published centre-of-mass table), including its link-5 centre [0, -0.0018, 0.01634] as written. COMPLETION: the toolbox's links are point masses, which this description format rejects (the inertia about the centre of mass must be positive definite), so each link carries the inertia of a uniform solid sphere of radius 0.05 m about its centre of mass, I_G = (2/5) M (0.05 m)^2 E; XX..ZZ = I_G + M (|r|^2 E - r r^T), MX..MZ = M r. The toolbox's G = 1 and its defaults give Ia = 0, Fc = 0, Fv = 0, gear_ratio = 1: no drive data.\", \"geometry\": \"Universal Robots, \\\"DH parameters for calculations of kinematics and dynamics\\\" (universal-robots.com, articles/ur/application-installation/dh-parameters-for-calculations-of-kinematics-and-dynamics), UR5: d1 = 0.089159, a2 = -0.425, a3 = -0.39225, d4 = 0.10915, d5 = 0.09465, d6 = 0.0823 m, alpha = pi/2, 0, 0, pi/2, -pi/2, 0; the same table as the ur_description package of ROS-Industrial. (roboticstoolbox-python's UR5.py writes d1 = 0.089459.)\", \"limits\": \"UR5 technical specifications: every joint +-360 deg\", \"speeds\": \"UR5 technical specifications: every joint 180 deg/s\", \"tool\": \"none: frame 6 is UR's tool flange frame (tool0)\"}, \"title\": \"Universal Robots UR5\", \"tool\": [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]]}"
 #: Argument layout of every kernel.
 KERNELS = "{\"accel\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"tau\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"qdd\", \"shape\": [6]}]}, \"accel_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"tau\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}], \"outputs\": [{\"name\": \"qdd\", \"shape\": [6]}]}, \"coriolis\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}], \"outputs\": [{\"name\": \"C\", \"shape\": [6, 6]}]}, \"coriolis_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}], \"outputs\": [{\"name\": \"C\", \"shape\": [6, 6]}]}, \"energy\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"E\", \"shape\": [2]}]}, \"energy_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}], \"outputs\": [{\"name\": \"E\", \"shape\": [2]}]}, \"fkine\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"T\", \"shape\": [4, 4]}]}, \"fkine_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"T\", \"shape\": [4, 4]}]}, \"friction\": {\"inputs\": [{\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}, \"friction_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"qd\", \"size\": 6}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}, \"gravload\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"Q\", \"shape\": [6]}]}, \"gravload_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"Q\", \"shape\": [6]}]}, \"ikine\": {\"inputs\": [{\"batched\": true, \"name\": \"T\", \"size\": 16}, {\"batched\": true, \"name\": \"q_ref\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"solutions\", \"shape\": [8, 6]}, {\"name\": \"valid\", \"shape\": [8]}, {\"name\": \"status\", \"shape\": [8]}]}, \"ikine_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"T\", \"size\": 16}, {\"batched\": true, \"name\": \"q_ref\", \"size\": 6}], \"outputs\": [{\"name\": \"solutions\", \"shape\": [8, 6]}, {\"name\": \"valid\", \"shape\": [8]}, {\"name\": \"status\", \"shape\": [8]}]}, \"inertia\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}], \"outputs\": [{\"name\": \"M\", \"shape\": [6, 6]}]}, \"inertia_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"M\", \"shape\": [6, 6]}]}, \"jacob0\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacob0_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacob_analytic\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacob_analytic_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacobe\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacobe_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jdot_qd\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"a\", \"shape\": [6]}]}, \"jdot_qd_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}], \"outputs\": [{\"name\": \"a\", \"shape\": [6]}]}, \"link_frames\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}], \"outputs\": [{\"name\": \"frames\", \"shape\": [6, 4, 4]}]}, \"link_frames_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"frames\", \"shape\": [6, 4, 4]}]}, \"pose_rpy\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"x\", \"shape\": [6]}]}, \"pose_rpy_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"x\", \"shape\": [6]}]}, \"regressor\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"Y\", \"shape\": [6, 78]}]}, \"regressor_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}], \"outputs\": [{\"name\": \"Y\", \"shape\": [6, 78]}]}, \"rne\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}, \"rne_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}}"
 #: The single-state C kernels as function pointers, for C code written against this
@@ -55,26 +57,43 @@ CAPSULES = {
 }
 
 
-def fkine(q, base, tool):
+def fkine(q, base, tool, *, out=None):
     """World pose of the tool: T = base . 0T_n(q) . tool.
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    q : (6,) or (N, 6), joint positions (rad or m)
-    base : 16 numbers, world pose of frame 0 (4x4)
-    tool : 16 numbers, pose of the tool in frame n (4x4)
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    base : array_like, 16 numbers
+        World pose of frame 0 (4x4).
+    tool : array_like, 16 numbers
+        Pose of the tool in frame n (4x4).
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
 
     Returns
     -------
-    T : (4, 4) for one state, (N, 4, 4) for a batch; tool pose
+    T : ndarray, shape (4, 4) or (N, 4, 4)
+        Tool pose.
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
     cdef cnp.ndarray base_array = as_shared(base, 16, "base")
     cdef cnp.ndarray tool_array = as_shared(tool, 16, "tool")
+    cdef PyObject *inputs[3]
+    inputs[0] = <PyObject *> q_array
+    inputs[1] = <PyObject *> base_array
+    inputs[2] = <PyObject *> tool_array
     cdef cnp.npy_intp T_shape[3]
     T_shape[:] = [0, 4, 4]
-    cdef cnp.ndarray T_array = empty_output(count, 2, T_shape)
+    cdef cnp.ndarray T_array = output(out, count, 2, T_shape, inputs, 3, ("q", "base", "tool",))
     cdef double *q_data = data(q_array)
     cdef double *base_data = data(base_array)
     cdef double *tool_data = data(tool_array)
@@ -87,24 +106,39 @@ def fkine(q, base, tool):
     return T_array
 
 
-def link_frames(q, base):
+def link_frames(q, base, *, out=None):
     """World poses of the DH frames 1..n: base . 0T_i(q).
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    q : (6,) or (N, 6), joint positions (rad or m)
-    base : 16 numbers, world pose of frame 0 (4x4)
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    base : array_like, 16 numbers
+        World pose of frame 0 (4x4).
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
 
     Returns
     -------
-    frames : (6, 4, 4) for one state, (N, 6, 4, 4) for a batch; frame poses
+    frames : ndarray, shape (6, 4, 4) or (N, 6, 4, 4)
+        Frame poses.
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
     cdef cnp.ndarray base_array = as_shared(base, 16, "base")
+    cdef PyObject *inputs[2]
+    inputs[0] = <PyObject *> q_array
+    inputs[1] = <PyObject *> base_array
     cdef cnp.npy_intp frames_shape[4]
     frames_shape[:] = [0, 6, 4, 4]
-    cdef cnp.ndarray frames_array = empty_output(count, 3, frames_shape)
+    cdef cnp.ndarray frames_array = output(out, count, 3, frames_shape, inputs, 2, ("q", "base",))
     cdef double *q_data = data(q_array)
     cdef double *base_data = data(base_array)
     cdef double *frames_data = data(frames_array)
@@ -116,27 +150,45 @@ def link_frames(q, base):
     return frames_array
 
 
-def pose_rpy(q, base, tool):
+def pose_rpy(q, base, tool, *, out=None):
     """Operational coordinates x = (x, y, z, roll, pitch, yaw) of the tool,
+
     R = Rz(yaw) Ry(pitch) Rx(roll); at pitch = +-pi/2 roll is set to 0.
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    q : (6,) or (N, 6), joint positions (rad or m)
-    base : 16 numbers, world pose of frame 0 (4x4)
-    tool : 16 numbers, pose of the tool in frame n (4x4)
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    base : array_like, 16 numbers
+        World pose of frame 0 (4x4).
+    tool : array_like, 16 numbers
+        Pose of the tool in frame n (4x4).
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
 
     Returns
     -------
-    x : (6) for one state, (N, 6) for a batch; position (m), rpy (rad)
+    x : ndarray, shape (6) or (N, 6)
+        Position (m), rpy (rad).
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
     cdef cnp.ndarray base_array = as_shared(base, 16, "base")
     cdef cnp.ndarray tool_array = as_shared(tool, 16, "tool")
+    cdef PyObject *inputs[3]
+    inputs[0] = <PyObject *> q_array
+    inputs[1] = <PyObject *> base_array
+    inputs[2] = <PyObject *> tool_array
     cdef cnp.npy_intp x_shape[2]
     x_shape[:] = [0, 6]
-    cdef cnp.ndarray x_array = empty_output(count, 1, x_shape)
+    cdef cnp.ndarray x_array = output(out, count, 1, x_shape, inputs, 3, ("q", "base", "tool",))
     cdef double *q_data = data(q_array)
     cdef double *base_data = data(base_array)
     cdef double *tool_data = data(tool_array)
@@ -149,26 +201,43 @@ def pose_rpy(q, base, tool):
     return x_array
 
 
-def jacob0(q, base, tool):
+def jacob0(q, base, tool, *, out=None):
     """Geometric Jacobian in the world frame: [v; w] = J0(q) qd.
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    q : (6,) or (N, 6), joint positions (rad or m)
-    base : 16 numbers, world pose of frame 0 (4x4)
-    tool : 16 numbers, pose of the tool in frame n (4x4)
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    base : array_like, 16 numbers
+        World pose of frame 0 (4x4).
+    tool : array_like, 16 numbers
+        Pose of the tool in frame n (4x4).
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
 
     Returns
     -------
-    J : (6, 6) for one state, (N, 6, 6) for a batch; jacobian
+    J : ndarray, shape (6, 6) or (N, 6, 6)
+        Jacobian.
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
     cdef cnp.ndarray base_array = as_shared(base, 16, "base")
     cdef cnp.ndarray tool_array = as_shared(tool, 16, "tool")
+    cdef PyObject *inputs[3]
+    inputs[0] = <PyObject *> q_array
+    inputs[1] = <PyObject *> base_array
+    inputs[2] = <PyObject *> tool_array
     cdef cnp.npy_intp J_shape[3]
     J_shape[:] = [0, 6, 6]
-    cdef cnp.ndarray J_array = empty_output(count, 2, J_shape)
+    cdef cnp.ndarray J_array = output(out, count, 2, J_shape, inputs, 3, ("q", "base", "tool",))
     cdef double *q_data = data(q_array)
     cdef double *base_data = data(base_array)
     cdef double *tool_data = data(tool_array)
@@ -181,24 +250,39 @@ def jacob0(q, base, tool):
     return J_array
 
 
-def jacobe(q, tool):
+def jacobe(q, tool, *, out=None):
     """Geometric Jacobian in the tool frame: [v; w]_tool = Je(q) qd.
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    q : (6,) or (N, 6), joint positions (rad or m)
-    tool : 16 numbers, pose of the tool in frame n (4x4)
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    tool : array_like, 16 numbers
+        Pose of the tool in frame n (4x4).
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
 
     Returns
     -------
-    J : (6, 6) for one state, (N, 6, 6) for a batch; jacobian
+    J : ndarray, shape (6, 6) or (N, 6, 6)
+        Jacobian.
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
     cdef cnp.ndarray tool_array = as_shared(tool, 16, "tool")
+    cdef PyObject *inputs[2]
+    inputs[0] = <PyObject *> q_array
+    inputs[1] = <PyObject *> tool_array
     cdef cnp.npy_intp J_shape[3]
     J_shape[:] = [0, 6, 6]
-    cdef cnp.ndarray J_array = empty_output(count, 2, J_shape)
+    cdef cnp.ndarray J_array = output(out, count, 2, J_shape, inputs, 2, ("q", "tool",))
     cdef double *q_data = data(q_array)
     cdef double *tool_data = data(tool_array)
     cdef double *J_data = data(J_array)
@@ -210,27 +294,45 @@ def jacobe(q, tool):
     return J_array
 
 
-def jacob_analytic(q, base, tool):
+def jacob_analytic(q, base, tool, *, out=None):
     """Analytic Jacobian for (x, y, z, roll, pitch, yaw) rates: blockdiag(I, E^-1) J0;
+
     singular at pitch = +-pi/2.
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    q : (6,) or (N, 6), joint positions (rad or m)
-    base : 16 numbers, world pose of frame 0 (4x4)
-    tool : 16 numbers, pose of the tool in frame n (4x4)
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    base : array_like, 16 numbers
+        World pose of frame 0 (4x4).
+    tool : array_like, 16 numbers
+        Pose of the tool in frame n (4x4).
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
 
     Returns
     -------
-    J : (6, 6) for one state, (N, 6, 6) for a batch; jacobian
+    J : ndarray, shape (6, 6) or (N, 6, 6)
+        Jacobian.
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
     cdef cnp.ndarray base_array = as_shared(base, 16, "base")
     cdef cnp.ndarray tool_array = as_shared(tool, 16, "tool")
+    cdef PyObject *inputs[3]
+    inputs[0] = <PyObject *> q_array
+    inputs[1] = <PyObject *> base_array
+    inputs[2] = <PyObject *> tool_array
     cdef cnp.npy_intp J_shape[3]
     J_shape[:] = [0, 6, 6]
-    cdef cnp.ndarray J_array = empty_output(count, 2, J_shape)
+    cdef cnp.ndarray J_array = output(out, count, 2, J_shape, inputs, 3, ("q", "base", "tool",))
     cdef double *q_data = data(q_array)
     cdef double *base_data = data(base_array)
     cdef double *tool_data = data(tool_array)
@@ -243,19 +345,33 @@ def jacob_analytic(q, base, tool):
     return J_array
 
 
-def jdot_qd(q, qd, base, tool):
+def jdot_qd(q, qd, base, tool, *, out=None):
     """J0_dot(q, qd) qd in the world frame (tool acceleration at qdd = 0).
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    q : (6,) or (N, 6), joint positions (rad or m)
-    qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
-    base : 16 numbers, world pose of frame 0 (4x4)
-    tool : 16 numbers, pose of the tool in frame n (4x4)
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    qd : array_like, shape (6,) or (N, 6)
+        Joint velocities (rad/s or m/s).
+    base : array_like, 16 numbers
+        World pose of frame 0 (4x4).
+    tool : array_like, 16 numbers
+        Pose of the tool in frame n (4x4).
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
 
     Returns
     -------
-    a : (6) for one state, (N, 6) for a batch; linear (m/s^2) then angular (rad/s^2)
+    a : ndarray, shape (6) or (N, 6)
+        Linear (m/s^2) then angular (rad/s^2).
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
@@ -263,9 +379,14 @@ def jdot_qd(q, qd, base, tool):
     same_count(other, count, "qd", "q")
     cdef cnp.ndarray base_array = as_shared(base, 16, "base")
     cdef cnp.ndarray tool_array = as_shared(tool, 16, "tool")
+    cdef PyObject *inputs[4]
+    inputs[0] = <PyObject *> q_array
+    inputs[1] = <PyObject *> qd_array
+    inputs[2] = <PyObject *> base_array
+    inputs[3] = <PyObject *> tool_array
     cdef cnp.npy_intp a_shape[2]
     a_shape[:] = [0, 6]
-    cdef cnp.ndarray a_array = empty_output(count, 1, a_shape)
+    cdef cnp.ndarray a_array = output(out, count, 1, a_shape, inputs, 4, ("q", "qd", "base", "tool",))
     cdef double *q_data = data(q_array)
     cdef double *qd_data = data(qd_array)
     cdef double *base_data = data(base_array)
@@ -279,25 +400,41 @@ def jdot_qd(q, qd, base, tool):
     return a_array
 
 
-def inertia(q, parameters):
+def inertia(q, parameters, *, out=None):
     """Inertia matrix M(q) from the kinetic energy (Lagrange), rotor
+
     inertias Ia on the diagonal.
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    q : (6,) or (N, 6), joint positions (rad or m)
-    parameters : 78 numbers, dynamic parameters, per link XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc Fv
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    parameters : array_like, 78 numbers
+        Dynamic parameters, per link XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc Fv.
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
 
     Returns
     -------
-    M : (6, 6) for one state, (N, 6, 6) for a batch; inertia matrix
+    M : ndarray, shape (6, 6) or (N, 6, 6)
+        Inertia matrix.
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
     cdef cnp.ndarray parameters_array = as_shared(parameters, 78, "parameters")
+    cdef PyObject *inputs[2]
+    inputs[0] = <PyObject *> q_array
+    inputs[1] = <PyObject *> parameters_array
     cdef cnp.npy_intp M_shape[3]
     M_shape[:] = [0, 6, 6]
-    cdef cnp.ndarray M_array = empty_output(count, 2, M_shape)
+    cdef cnp.ndarray M_array = output(out, count, 2, M_shape, inputs, 2, ("q", "parameters",))
     cdef double *q_data = data(q_array)
     cdef double *parameters_data = data(parameters_array)
     cdef double *M_data = data(M_array)
@@ -309,28 +446,46 @@ def inertia(q, parameters):
     return M_array
 
 
-def coriolis(q, qd, parameters):
+def coriolis(q, qd, parameters, *, out=None):
     """Coriolis/centrifugal matrix C(q, qd) from the Christoffel symbols
+
     of M: C_ij = sum_k 1/2 (dM_ij/dq_k + dM_ik/dq_j - dM_jk/dq_i) qd_k.
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    q : (6,) or (N, 6), joint positions (rad or m)
-    qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
-    parameters : 78 numbers, dynamic parameters, per link XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc Fv
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    qd : array_like, shape (6,) or (N, 6)
+        Joint velocities (rad/s or m/s).
+    parameters : array_like, 78 numbers
+        Dynamic parameters, per link XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc Fv.
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
 
     Returns
     -------
-    C : (6, 6) for one state, (N, 6, 6) for a batch; Coriolis matrix
+    C : ndarray, shape (6, 6) or (N, 6, 6)
+        Coriolis matrix.
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
     cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
     same_count(other, count, "qd", "q")
     cdef cnp.ndarray parameters_array = as_shared(parameters, 78, "parameters")
+    cdef PyObject *inputs[3]
+    inputs[0] = <PyObject *> q_array
+    inputs[1] = <PyObject *> qd_array
+    inputs[2] = <PyObject *> parameters_array
     cdef cnp.npy_intp C_shape[3]
     C_shape[:] = [0, 6, 6]
-    cdef cnp.ndarray C_array = empty_output(count, 2, C_shape)
+    cdef cnp.ndarray C_array = output(out, count, 2, C_shape, inputs, 3, ("q", "qd", "parameters",))
     cdef double *q_data = data(q_array)
     cdef double *qd_data = data(qd_array)
     cdef double *parameters_data = data(parameters_array)
@@ -343,26 +498,43 @@ def coriolis(q, qd, parameters):
     return C_array
 
 
-def gravload(q, parameters, gravity):
+def gravload(q, parameters, gravity, *, out=None):
     """Gravity torques Q(q) = dU/dq.
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    q : (6,) or (N, 6), joint positions (rad or m)
-    parameters : 78 numbers, dynamic parameters, per link XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc Fv
-    gravity : 3 numbers, gravity acceleration in frame 0 (m/s^2)
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    parameters : array_like, 78 numbers
+        Dynamic parameters, per link XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc Fv.
+    gravity : array_like, 3 numbers
+        Gravity acceleration in frame 0 (m/s^2).
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
 
     Returns
     -------
-    Q : (6) for one state, (N, 6) for a batch; gravity torques
+    Q : ndarray, shape (6) or (N, 6)
+        Gravity torques.
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
     cdef cnp.ndarray parameters_array = as_shared(parameters, 78, "parameters")
     cdef cnp.ndarray gravity_array = as_shared(gravity, 3, "gravity")
+    cdef PyObject *inputs[3]
+    inputs[0] = <PyObject *> q_array
+    inputs[1] = <PyObject *> parameters_array
+    inputs[2] = <PyObject *> gravity_array
     cdef cnp.npy_intp Q_shape[2]
     Q_shape[:] = [0, 6]
-    cdef cnp.ndarray Q_array = empty_output(count, 1, Q_shape)
+    cdef cnp.ndarray Q_array = output(out, count, 1, Q_shape, inputs, 3, ("q", "parameters", "gravity",))
     cdef double *q_data = data(q_array)
     cdef double *parameters_data = data(parameters_array)
     cdef double *gravity_data = data(gravity_array)
@@ -375,24 +547,39 @@ def gravload(q, parameters, gravity):
     return Q_array
 
 
-def friction(qd, parameters):
+def friction(qd, parameters, *, out=None):
     """Friction torques Fc sign(qd) + Fv qd.
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
-    parameters : 78 numbers, dynamic parameters, per link XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc Fv
+    qd : array_like, shape (6,) or (N, 6)
+        Joint velocities (rad/s or m/s).
+    parameters : array_like, 78 numbers
+        Dynamic parameters, per link XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc Fv.
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
 
     Returns
     -------
-    tau : (6) for one state, (N, 6) for a batch; friction torques
+    tau : ndarray, shape (6) or (N, 6)
+        Friction torques.
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &count)
     cdef cnp.ndarray parameters_array = as_shared(parameters, 78, "parameters")
+    cdef PyObject *inputs[2]
+    inputs[0] = <PyObject *> qd_array
+    inputs[1] = <PyObject *> parameters_array
     cdef cnp.npy_intp tau_shape[2]
     tau_shape[:] = [0, 6]
-    cdef cnp.ndarray tau_array = empty_output(count, 1, tau_shape)
+    cdef cnp.ndarray tau_array = output(out, count, 1, tau_shape, inputs, 2, ("qd", "parameters",))
     cdef double *qd_data = data(qd_array)
     cdef double *parameters_data = data(parameters_array)
     cdef double *tau_data = data(tau_array)
@@ -404,24 +591,43 @@ def friction(qd, parameters):
     return tau_array
 
 
-def rne(q, qd, qdd, f_ext, parameters, gravity, base, tool):
+def rne(q, qd, qdd, f_ext, parameters, gravity, base, tool, *, out=None):
     """Inverse dynamics by recursive Newton-Euler:
+
     tau = M(q) qdd + C(q, qd) qd + Q(q) + Fc sign(qd) + Fv qd - J(q)^T f_ext.
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    q : (6,) or (N, 6), joint positions (rad or m)
-    qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
-    qdd : (6,) or (N, 6), joint accelerations (rad/s^2 or m/s^2)
-    f_ext : (6,) or (N, 6), wrench on the tool by the environment: force (N), moment about the tool point (N m), world frame; None for none
-    parameters : 78 numbers, dynamic parameters, per link XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc Fv
-    gravity : 3 numbers, gravity acceleration in frame 0 (m/s^2)
-    base : 16 numbers, world pose of frame 0 (4x4)
-    tool : 16 numbers, pose of the tool in frame n (4x4)
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    qd : array_like, shape (6,) or (N, 6)
+        Joint velocities (rad/s or m/s).
+    qdd : array_like, shape (6,) or (N, 6)
+        Joint accelerations (rad/s^2 or m/s^2).
+    f_ext : array_like, shape (6,) or (N, 6)
+        Wrench on the tool by the environment: force (N), moment about the tool point (N m), world frame; None for none.
+    parameters : array_like, 78 numbers
+        Dynamic parameters, per link XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc Fv.
+    gravity : array_like, 3 numbers
+        Gravity acceleration in frame 0 (m/s^2).
+    base : array_like, 16 numbers
+        World pose of frame 0 (4x4).
+    tool : array_like, 16 numbers
+        Pose of the tool in frame n (4x4).
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
 
     Returns
     -------
-    tau : (6) for one state, (N, 6) for a batch; joint torques
+    tau : ndarray, shape (6) or (N, 6)
+        Joint torques.
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
@@ -439,9 +645,18 @@ def rne(q, qd, qdd, f_ext, parameters, gravity, base, tool):
     cdef cnp.ndarray gravity_array = as_shared(gravity, 3, "gravity")
     cdef cnp.ndarray base_array = as_shared(base, 16, "base")
     cdef cnp.ndarray tool_array = as_shared(tool, 16, "tool")
+    cdef PyObject *inputs[8]
+    inputs[0] = <PyObject *> q_array
+    inputs[1] = <PyObject *> qd_array
+    inputs[2] = <PyObject *> qdd_array
+    inputs[3] = <PyObject *> f_ext_array
+    inputs[4] = <PyObject *> parameters_array
+    inputs[5] = <PyObject *> gravity_array
+    inputs[6] = <PyObject *> base_array
+    inputs[7] = <PyObject *> tool_array
     cdef cnp.npy_intp tau_shape[2]
     tau_shape[:] = [0, 6]
-    cdef cnp.ndarray tau_array = empty_output(count, 1, tau_shape)
+    cdef cnp.ndarray tau_array = output(out, count, 1, tau_shape, inputs, 8, ("q", "qd", "qdd", "f_ext", "parameters", "gravity", "base", "tool",))
     cdef double *q_data = data(q_array)
     cdef double *qd_data = data(qd_array)
     cdef double *qdd_data = data(qdd_array)
@@ -459,20 +674,35 @@ def rne(q, qd, qdd, f_ext, parameters, gravity, base, tool):
     return tau_array
 
 
-def regressor(q, qd, qdd, gravity):
+def regressor(q, qd, qdd, gravity, *, out=None):
     """Regressor Y(q, qd, qdd): tau = Y pi, linear in the parameters
+
     (no external wrench).
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    q : (6,) or (N, 6), joint positions (rad or m)
-    qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
-    qdd : (6,) or (N, 6), joint accelerations (rad/s^2 or m/s^2)
-    gravity : 3 numbers, gravity acceleration in frame 0 (m/s^2)
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    qd : array_like, shape (6,) or (N, 6)
+        Joint velocities (rad/s or m/s).
+    qdd : array_like, shape (6,) or (N, 6)
+        Joint accelerations (rad/s^2 or m/s^2).
+    gravity : array_like, 3 numbers
+        Gravity acceleration in frame 0 (m/s^2).
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
 
     Returns
     -------
-    Y : (6, 78) for one state, (N, 6, 78) for a batch; regressor
+    Y : ndarray, shape (6, 78) or (N, 6, 78)
+        Regressor.
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
@@ -481,9 +711,14 @@ def regressor(q, qd, qdd, gravity):
     cdef cnp.ndarray qdd_array = as_states(qdd, 6, "qdd", &other)
     same_count(other, count, "qdd", "q")
     cdef cnp.ndarray gravity_array = as_shared(gravity, 3, "gravity")
+    cdef PyObject *inputs[4]
+    inputs[0] = <PyObject *> q_array
+    inputs[1] = <PyObject *> qd_array
+    inputs[2] = <PyObject *> qdd_array
+    inputs[3] = <PyObject *> gravity_array
     cdef cnp.npy_intp Y_shape[3]
     Y_shape[:] = [0, 6, 78]
-    cdef cnp.ndarray Y_array = empty_output(count, 2, Y_shape)
+    cdef cnp.ndarray Y_array = output(out, count, 2, Y_shape, inputs, 4, ("q", "qd", "qdd", "gravity",))
     cdef double *q_data = data(q_array)
     cdef double *qd_data = data(qd_array)
     cdef double *qdd_data = data(qdd_array)
@@ -497,19 +732,33 @@ def regressor(q, qd, qdd, gravity):
     return Y_array
 
 
-def energy(q, qd, parameters, gravity):
+def energy(q, qd, parameters, gravity, *, out=None):
     """Kinetic energy 1/2 qd^T M qd and potential energy U(q).
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    q : (6,) or (N, 6), joint positions (rad or m)
-    qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
-    parameters : 78 numbers, dynamic parameters, per link XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc Fv
-    gravity : 3 numbers, gravity acceleration in frame 0 (m/s^2)
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    qd : array_like, shape (6,) or (N, 6)
+        Joint velocities (rad/s or m/s).
+    parameters : array_like, 78 numbers
+        Dynamic parameters, per link XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc Fv.
+    gravity : array_like, 3 numbers
+        Gravity acceleration in frame 0 (m/s^2).
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
 
     Returns
     -------
-    E : (2) for one state, (N, 2) for a batch; kinetic, potential (J)
+    E : ndarray, shape (2) or (N, 2)
+        Kinetic, potential (J).
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
@@ -517,9 +766,14 @@ def energy(q, qd, parameters, gravity):
     same_count(other, count, "qd", "q")
     cdef cnp.ndarray parameters_array = as_shared(parameters, 78, "parameters")
     cdef cnp.ndarray gravity_array = as_shared(gravity, 3, "gravity")
+    cdef PyObject *inputs[4]
+    inputs[0] = <PyObject *> q_array
+    inputs[1] = <PyObject *> qd_array
+    inputs[2] = <PyObject *> parameters_array
+    inputs[3] = <PyObject *> gravity_array
     cdef cnp.npy_intp E_shape[2]
     E_shape[:] = [0, 2]
-    cdef cnp.ndarray E_array = empty_output(count, 1, E_shape)
+    cdef cnp.ndarray E_array = output(out, count, 1, E_shape, inputs, 4, ("q", "qd", "parameters", "gravity",))
     cdef double *q_data = data(q_array)
     cdef double *qd_data = data(qd_array)
     cdef double *parameters_data = data(parameters_array)
@@ -535,6 +789,7 @@ def energy(q, qd, parameters, gravity):
 
 def ikine(T, q_ref, base, tool):
     """Every closed-form inverse kinematics solution of an arm with axes 2, 3, 4 parallel
+
     (the UR family; Paul's method in the order of Hawkins's UR5 solution): the joint
     values q with base . 0T_n(q) . tool = T, 8 branches b = 4 i1 + 2 i5 + i3 (shoulder,
     wrist, elbow root). valid[b] = 0 where the branch has no solution (then solutions[b]
@@ -542,18 +797,31 @@ def ikine(T, q_ref, base, tool):
     2: elbow down, 4: wrist down, sin q5 < 0). Wrist singularity (sin q5 = 0):
     q6 = q_ref[5] (+ pi on the second wrist root). Joint limits not applied.
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    T : (16,) or (N, 16), tool pose (4x4)
-    q_ref : (6,) or (N, 6), reference joint values for the singular branches (rad)
-    base : 16 numbers, world pose of frame 0 (4x4)
-    tool : 16 numbers, pose of the tool in frame n (4x4)
+    T : array_like, shape (16,) or (N, 16)
+        Tool pose (4x4).
+    q_ref : array_like, shape (6,) or (N, 6)
+        Reference joint values for the singular branches (rad).
+    base : array_like, 16 numbers
+        World pose of frame 0 (4x4).
+    tool : array_like, 16 numbers
+        Pose of the tool in frame n (4x4).
 
     Returns
     -------
-    solutions : (8, 6) for one state, (N, 8, 6) for a batch; joint values per branch (rad)
-    valid : (8) for one state, (N, 8) for a batch; 1.0 if reachable
-    status : (8) for one state, (N, 8) for a batch; configuration bits per branch (1 shoulder right, 2 elbow down, 4 wrist down; -1: no solution)
+    solutions : ndarray, shape (8, 6) or (N, 8, 6)
+        Joint values per branch (rad).
+    valid : ndarray, shape (8) or (N, 8)
+        1.0 if reachable.
+    status : ndarray, shape (8) or (N, 8)
+        Configuration bits per branch (1 shoulder right, 2 elbow down, 4 wrist down; -1: no solution).
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray T_array = as_states(T, 16, "T", &count)
@@ -585,24 +853,43 @@ def ikine(T, q_ref, base, tool):
     return solutions_array, valid_array, status_array
 
 
-def accel(q, qd, tau, f_ext, parameters, gravity, base, tool):
+def accel(q, qd, tau, f_ext, parameters, gravity, base, tool, *, out=None):
     """Forward dynamics: qdd = M(q)^-1 (tau - C(q, qd) qd - Q(q) - friction + J^T f_ext),
+
     by a Cholesky solve of M(q) qdd = tau - rne(q, qd, 0, f_ext).
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    q : (6,) or (N, 6), joint positions (rad or m)
-    qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
-    tau : (6,) or (N, 6), joint torques (N m or N)
-    f_ext : (6,) or (N, 6), wrench on the tool by the environment: force (N), moment about the tool point (N m), world frame; None for none
-    parameters : 78 numbers, dynamic parameters, per link XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc Fv
-    gravity : 3 numbers, gravity acceleration in frame 0 (m/s^2)
-    base : 16 numbers, world pose of frame 0 (4x4)
-    tool : 16 numbers, pose of the tool in frame n (4x4)
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    qd : array_like, shape (6,) or (N, 6)
+        Joint velocities (rad/s or m/s).
+    tau : array_like, shape (6,) or (N, 6)
+        Joint torques (N m or N).
+    f_ext : array_like, shape (6,) or (N, 6)
+        Wrench on the tool by the environment: force (N), moment about the tool point (N m), world frame; None for none.
+    parameters : array_like, 78 numbers
+        Dynamic parameters, per link XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc Fv.
+    gravity : array_like, 3 numbers
+        Gravity acceleration in frame 0 (m/s^2).
+    base : array_like, 16 numbers
+        World pose of frame 0 (4x4).
+    tool : array_like, 16 numbers
+        Pose of the tool in frame n (4x4).
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
 
     Returns
     -------
-    qdd : (6) for one state, (N, 6) for a batch; joint accelerations (rad/s^2 or m/s^2); NaN if M(q) is not positive definite
+    qdd : ndarray, shape (6) or (N, 6)
+        Joint accelerations (rad/s^2 or m/s^2); NaN if M(q) is singular or not positive definite.
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
@@ -620,9 +907,18 @@ def accel(q, qd, tau, f_ext, parameters, gravity, base, tool):
     cdef cnp.ndarray gravity_array = as_shared(gravity, 3, "gravity")
     cdef cnp.ndarray base_array = as_shared(base, 16, "base")
     cdef cnp.ndarray tool_array = as_shared(tool, 16, "tool")
+    cdef PyObject *inputs[8]
+    inputs[0] = <PyObject *> q_array
+    inputs[1] = <PyObject *> qd_array
+    inputs[2] = <PyObject *> tau_array
+    inputs[3] = <PyObject *> f_ext_array
+    inputs[4] = <PyObject *> parameters_array
+    inputs[5] = <PyObject *> gravity_array
+    inputs[6] = <PyObject *> base_array
+    inputs[7] = <PyObject *> tool_array
     cdef cnp.npy_intp qdd_shape[2]
     qdd_shape[:] = [0, 6]
-    cdef cnp.ndarray qdd_array = empty_output(count, 1, qdd_shape)
+    cdef cnp.ndarray qdd_array = output(out, count, 1, qdd_shape, inputs, 8, ("q", "qd", "tau", "f_ext", "parameters", "gravity", "base", "tool",))
     cdef double *q_data = data(q_array)
     cdef double *qd_data = data(qd_array)
     cdef double *tau_data = data(tau_array)
@@ -635,30 +931,44 @@ def accel(q, qd, tau, f_ext, parameters, gravity, base, tool):
     if count < 0:
         ur5_accel(q_data, qd_data, tau_data, f_ext_data, parameters_data, gravity_data, base_data, tool_data, qdd_data)
         if qdd_data[0] != qdd_data[0]:
-            raise ValueError('accel: M(q) is not positive definite at this state; check the dynamic parameters')
+            raise ValueError('accel: M(q) is singular (or not positive definite) at this state, so the accelerations are undefined: some joint moves no mass or inertia (a point mass on its axis, a massless link without rotor inertia Ia); give that link inertia or its joint a rotor inertia')
     elif count > 0:
         with nogil:
             ur5_accel_batch(count, q_data, qd_data, tau_data, f_ext_data, parameters_data, gravity_data, base_data, tool_data, qdd_data)
     return qdd_array
 
 
-def fkine_nominal(q):
+def fkine_nominal(q, *, out=None):
     """World pose of the tool: T = base . 0T_n(q) . tool.
+
     Specialised on the description's base, tool (compiled in).
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    q : (6,) or (N, 6), joint positions (rad or m)
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
 
     Returns
     -------
-    T : (4, 4) for one state, (N, 4, 4) for a batch; tool pose
+    T : ndarray, shape (4, 4) or (N, 4, 4)
+        Tool pose.
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+    cdef PyObject *inputs[1]
+    inputs[0] = <PyObject *> q_array
     cdef cnp.npy_intp T_shape[3]
     T_shape[:] = [0, 4, 4]
-    cdef cnp.ndarray T_array = empty_output(count, 2, T_shape)
+    cdef cnp.ndarray T_array = output(out, count, 2, T_shape, inputs, 1, ("q",))
     cdef double *q_data = data(q_array)
     cdef double *T_data = data(T_array)
     if count < 0:
@@ -669,23 +979,37 @@ def fkine_nominal(q):
     return T_array
 
 
-def link_frames_nominal(q):
+def link_frames_nominal(q, *, out=None):
     """World poses of the DH frames 1..n: base . 0T_i(q).
+
     Specialised on the description's base (compiled in).
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    q : (6,) or (N, 6), joint positions (rad or m)
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
 
     Returns
     -------
-    frames : (6, 4, 4) for one state, (N, 6, 4, 4) for a batch; frame poses
+    frames : ndarray, shape (6, 4, 4) or (N, 6, 4, 4)
+        Frame poses.
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+    cdef PyObject *inputs[1]
+    inputs[0] = <PyObject *> q_array
     cdef cnp.npy_intp frames_shape[4]
     frames_shape[:] = [0, 6, 4, 4]
-    cdef cnp.ndarray frames_array = empty_output(count, 3, frames_shape)
+    cdef cnp.ndarray frames_array = output(out, count, 3, frames_shape, inputs, 1, ("q",))
     cdef double *q_data = data(q_array)
     cdef double *frames_data = data(frames_array)
     if count < 0:
@@ -696,24 +1020,38 @@ def link_frames_nominal(q):
     return frames_array
 
 
-def pose_rpy_nominal(q):
+def pose_rpy_nominal(q, *, out=None):
     """Operational coordinates x = (x, y, z, roll, pitch, yaw) of the tool,
+
     R = Rz(yaw) Ry(pitch) Rx(roll); at pitch = +-pi/2 roll is set to 0.
     Specialised on the description's base, tool (compiled in).
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    q : (6,) or (N, 6), joint positions (rad or m)
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
 
     Returns
     -------
-    x : (6) for one state, (N, 6) for a batch; position (m), rpy (rad)
+    x : ndarray, shape (6) or (N, 6)
+        Position (m), rpy (rad).
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+    cdef PyObject *inputs[1]
+    inputs[0] = <PyObject *> q_array
     cdef cnp.npy_intp x_shape[2]
     x_shape[:] = [0, 6]
-    cdef cnp.ndarray x_array = empty_output(count, 1, x_shape)
+    cdef cnp.ndarray x_array = output(out, count, 1, x_shape, inputs, 1, ("q",))
     cdef double *q_data = data(q_array)
     cdef double *x_data = data(x_array)
     if count < 0:
@@ -724,23 +1062,37 @@ def pose_rpy_nominal(q):
     return x_array
 
 
-def jacob0_nominal(q):
+def jacob0_nominal(q, *, out=None):
     """Geometric Jacobian in the world frame: [v; w] = J0(q) qd.
+
     Specialised on the description's base, tool (compiled in).
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    q : (6,) or (N, 6), joint positions (rad or m)
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
 
     Returns
     -------
-    J : (6, 6) for one state, (N, 6, 6) for a batch; jacobian
+    J : ndarray, shape (6, 6) or (N, 6, 6)
+        Jacobian.
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+    cdef PyObject *inputs[1]
+    inputs[0] = <PyObject *> q_array
     cdef cnp.npy_intp J_shape[3]
     J_shape[:] = [0, 6, 6]
-    cdef cnp.ndarray J_array = empty_output(count, 2, J_shape)
+    cdef cnp.ndarray J_array = output(out, count, 2, J_shape, inputs, 1, ("q",))
     cdef double *q_data = data(q_array)
     cdef double *J_data = data(J_array)
     if count < 0:
@@ -751,23 +1103,37 @@ def jacob0_nominal(q):
     return J_array
 
 
-def jacobe_nominal(q):
+def jacobe_nominal(q, *, out=None):
     """Geometric Jacobian in the tool frame: [v; w]_tool = Je(q) qd.
+
     Specialised on the description's tool (compiled in).
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    q : (6,) or (N, 6), joint positions (rad or m)
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
 
     Returns
     -------
-    J : (6, 6) for one state, (N, 6, 6) for a batch; jacobian
+    J : ndarray, shape (6, 6) or (N, 6, 6)
+        Jacobian.
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+    cdef PyObject *inputs[1]
+    inputs[0] = <PyObject *> q_array
     cdef cnp.npy_intp J_shape[3]
     J_shape[:] = [0, 6, 6]
-    cdef cnp.ndarray J_array = empty_output(count, 2, J_shape)
+    cdef cnp.ndarray J_array = output(out, count, 2, J_shape, inputs, 1, ("q",))
     cdef double *q_data = data(q_array)
     cdef double *J_data = data(J_array)
     if count < 0:
@@ -778,24 +1144,38 @@ def jacobe_nominal(q):
     return J_array
 
 
-def jacob_analytic_nominal(q):
+def jacob_analytic_nominal(q, *, out=None):
     """Analytic Jacobian for (x, y, z, roll, pitch, yaw) rates: blockdiag(I, E^-1) J0;
+
     singular at pitch = +-pi/2.
     Specialised on the description's base, tool (compiled in).
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    q : (6,) or (N, 6), joint positions (rad or m)
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
 
     Returns
     -------
-    J : (6, 6) for one state, (N, 6, 6) for a batch; jacobian
+    J : ndarray, shape (6, 6) or (N, 6, 6)
+        Jacobian.
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+    cdef PyObject *inputs[1]
+    inputs[0] = <PyObject *> q_array
     cdef cnp.npy_intp J_shape[3]
     J_shape[:] = [0, 6, 6]
-    cdef cnp.ndarray J_array = empty_output(count, 2, J_shape)
+    cdef cnp.ndarray J_array = output(out, count, 2, J_shape, inputs, 1, ("q",))
     cdef double *q_data = data(q_array)
     cdef double *J_data = data(J_array)
     if count < 0:
@@ -806,26 +1186,42 @@ def jacob_analytic_nominal(q):
     return J_array
 
 
-def jdot_qd_nominal(q, qd):
+def jdot_qd_nominal(q, qd, *, out=None):
     """J0_dot(q, qd) qd in the world frame (tool acceleration at qdd = 0).
+
     Specialised on the description's base, tool (compiled in).
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    q : (6,) or (N, 6), joint positions (rad or m)
-    qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    qd : array_like, shape (6,) or (N, 6)
+        Joint velocities (rad/s or m/s).
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
 
     Returns
     -------
-    a : (6) for one state, (N, 6) for a batch; linear (m/s^2) then angular (rad/s^2)
+    a : ndarray, shape (6) or (N, 6)
+        Linear (m/s^2) then angular (rad/s^2).
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
     cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
     same_count(other, count, "qd", "q")
+    cdef PyObject *inputs[2]
+    inputs[0] = <PyObject *> q_array
+    inputs[1] = <PyObject *> qd_array
     cdef cnp.npy_intp a_shape[2]
     a_shape[:] = [0, 6]
-    cdef cnp.ndarray a_array = empty_output(count, 1, a_shape)
+    cdef cnp.ndarray a_array = output(out, count, 1, a_shape, inputs, 2, ("q", "qd",))
     cdef double *q_data = data(q_array)
     cdef double *qd_data = data(qd_array)
     cdef double *a_data = data(a_array)
@@ -837,24 +1233,38 @@ def jdot_qd_nominal(q, qd):
     return a_array
 
 
-def inertia_nominal(q):
+def inertia_nominal(q, *, out=None):
     """Inertia matrix M(q) from the kinetic energy (Lagrange), rotor
+
     inertias Ia on the diagonal.
     Specialised on the description's parameters (compiled in).
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    q : (6,) or (N, 6), joint positions (rad or m)
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
 
     Returns
     -------
-    M : (6, 6) for one state, (N, 6, 6) for a batch; inertia matrix
+    M : ndarray, shape (6, 6) or (N, 6, 6)
+        Inertia matrix.
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+    cdef PyObject *inputs[1]
+    inputs[0] = <PyObject *> q_array
     cdef cnp.npy_intp M_shape[3]
     M_shape[:] = [0, 6, 6]
-    cdef cnp.ndarray M_array = empty_output(count, 2, M_shape)
+    cdef cnp.ndarray M_array = output(out, count, 2, M_shape, inputs, 1, ("q",))
     cdef double *q_data = data(q_array)
     cdef double *M_data = data(M_array)
     if count < 0:
@@ -865,27 +1275,43 @@ def inertia_nominal(q):
     return M_array
 
 
-def coriolis_nominal(q, qd):
+def coriolis_nominal(q, qd, *, out=None):
     """Coriolis/centrifugal matrix C(q, qd) from the Christoffel symbols
+
     of M: C_ij = sum_k 1/2 (dM_ij/dq_k + dM_ik/dq_j - dM_jk/dq_i) qd_k.
     Specialised on the description's parameters (compiled in).
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    q : (6,) or (N, 6), joint positions (rad or m)
-    qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    qd : array_like, shape (6,) or (N, 6)
+        Joint velocities (rad/s or m/s).
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
 
     Returns
     -------
-    C : (6, 6) for one state, (N, 6, 6) for a batch; Coriolis matrix
+    C : ndarray, shape (6, 6) or (N, 6, 6)
+        Coriolis matrix.
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
     cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
     same_count(other, count, "qd", "q")
+    cdef PyObject *inputs[2]
+    inputs[0] = <PyObject *> q_array
+    inputs[1] = <PyObject *> qd_array
     cdef cnp.npy_intp C_shape[3]
     C_shape[:] = [0, 6, 6]
-    cdef cnp.ndarray C_array = empty_output(count, 2, C_shape)
+    cdef cnp.ndarray C_array = output(out, count, 2, C_shape, inputs, 2, ("q", "qd",))
     cdef double *q_data = data(q_array)
     cdef double *qd_data = data(qd_array)
     cdef double *C_data = data(C_array)
@@ -897,23 +1323,37 @@ def coriolis_nominal(q, qd):
     return C_array
 
 
-def gravload_nominal(q):
+def gravload_nominal(q, *, out=None):
     """Gravity torques Q(q) = dU/dq.
+
     Specialised on the description's parameters, gravity (compiled in).
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    q : (6,) or (N, 6), joint positions (rad or m)
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
 
     Returns
     -------
-    Q : (6) for one state, (N, 6) for a batch; gravity torques
+    Q : ndarray, shape (6) or (N, 6)
+        Gravity torques.
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+    cdef PyObject *inputs[1]
+    inputs[0] = <PyObject *> q_array
     cdef cnp.npy_intp Q_shape[2]
     Q_shape[:] = [0, 6]
-    cdef cnp.ndarray Q_array = empty_output(count, 1, Q_shape)
+    cdef cnp.ndarray Q_array = output(out, count, 1, Q_shape, inputs, 1, ("q",))
     cdef double *q_data = data(q_array)
     cdef double *Q_data = data(Q_array)
     if count < 0:
@@ -924,23 +1364,37 @@ def gravload_nominal(q):
     return Q_array
 
 
-def friction_nominal(qd):
+def friction_nominal(qd, *, out=None):
     """Friction torques Fc sign(qd) + Fv qd.
+
     Specialised on the description's parameters (compiled in).
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
+    qd : array_like, shape (6,) or (N, 6)
+        Joint velocities (rad/s or m/s).
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
 
     Returns
     -------
-    tau : (6) for one state, (N, 6) for a batch; friction torques
+    tau : ndarray, shape (6) or (N, 6)
+        Friction torques.
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &count)
+    cdef PyObject *inputs[1]
+    inputs[0] = <PyObject *> qd_array
     cdef cnp.npy_intp tau_shape[2]
     tau_shape[:] = [0, 6]
-    cdef cnp.ndarray tau_array = empty_output(count, 1, tau_shape)
+    cdef cnp.ndarray tau_array = output(out, count, 1, tau_shape, inputs, 1, ("qd",))
     cdef double *qd_data = data(qd_array)
     cdef double *tau_data = data(tau_array)
     if count < 0:
@@ -951,21 +1405,36 @@ def friction_nominal(qd):
     return tau_array
 
 
-def rne_nominal(q, qd, qdd, f_ext=None):
+def rne_nominal(q, qd, qdd, f_ext=None, *, out=None):
     """Inverse dynamics by recursive Newton-Euler:
+
     tau = M(q) qdd + C(q, qd) qd + Q(q) + Fc sign(qd) + Fv qd - J(q)^T f_ext.
     Specialised on the description's parameters, gravity, base, tool (compiled in).
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    q : (6,) or (N, 6), joint positions (rad or m)
-    qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
-    qdd : (6,) or (N, 6), joint accelerations (rad/s^2 or m/s^2)
-    f_ext : (6,) or (N, 6), wrench on the tool by the environment: force (N), moment about the tool point (N m), world frame; None for none
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    qd : array_like, shape (6,) or (N, 6)
+        Joint velocities (rad/s or m/s).
+    qdd : array_like, shape (6,) or (N, 6)
+        Joint accelerations (rad/s^2 or m/s^2).
+    f_ext : array_like, shape (6,) or (N, 6), optional
+        Wrench on the tool by the environment: force (N), moment about the tool point (N m), world frame; None for none.
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
 
     Returns
     -------
-    tau : (6) for one state, (N, 6) for a batch; joint torques
+    tau : ndarray, shape (6) or (N, 6)
+        Joint torques.
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
@@ -979,9 +1448,14 @@ def rne_nominal(q, qd, qdd, f_ext=None):
     else:
         f_ext_array = as_states(f_ext, 6, "f_ext", &other)
         same_count(other, count, "f_ext", "q")
+    cdef PyObject *inputs[4]
+    inputs[0] = <PyObject *> q_array
+    inputs[1] = <PyObject *> qd_array
+    inputs[2] = <PyObject *> qdd_array
+    inputs[3] = <PyObject *> f_ext_array
     cdef cnp.npy_intp tau_shape[2]
     tau_shape[:] = [0, 6]
-    cdef cnp.ndarray tau_array = empty_output(count, 1, tau_shape)
+    cdef cnp.ndarray tau_array = output(out, count, 1, tau_shape, inputs, 4, ("q", "qd", "qdd", "f_ext",))
     cdef double *q_data = data(q_array)
     cdef double *qd_data = data(qd_array)
     cdef double *qdd_data = data(qdd_array)
@@ -995,20 +1469,34 @@ def rne_nominal(q, qd, qdd, f_ext=None):
     return tau_array
 
 
-def regressor_nominal(q, qd, qdd):
+def regressor_nominal(q, qd, qdd, *, out=None):
     """Regressor Y(q, qd, qdd): tau = Y pi, linear in the parameters
+
     (no external wrench).
     Specialised on the description's gravity (compiled in).
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    q : (6,) or (N, 6), joint positions (rad or m)
-    qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
-    qdd : (6,) or (N, 6), joint accelerations (rad/s^2 or m/s^2)
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    qd : array_like, shape (6,) or (N, 6)
+        Joint velocities (rad/s or m/s).
+    qdd : array_like, shape (6,) or (N, 6)
+        Joint accelerations (rad/s^2 or m/s^2).
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
 
     Returns
     -------
-    Y : (6, 78) for one state, (N, 6, 78) for a batch; regressor
+    Y : ndarray, shape (6, 78) or (N, 6, 78)
+        Regressor.
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
@@ -1016,9 +1504,13 @@ def regressor_nominal(q, qd, qdd):
     same_count(other, count, "qd", "q")
     cdef cnp.ndarray qdd_array = as_states(qdd, 6, "qdd", &other)
     same_count(other, count, "qdd", "q")
+    cdef PyObject *inputs[3]
+    inputs[0] = <PyObject *> q_array
+    inputs[1] = <PyObject *> qd_array
+    inputs[2] = <PyObject *> qdd_array
     cdef cnp.npy_intp Y_shape[3]
     Y_shape[:] = [0, 6, 78]
-    cdef cnp.ndarray Y_array = empty_output(count, 2, Y_shape)
+    cdef cnp.ndarray Y_array = output(out, count, 2, Y_shape, inputs, 3, ("q", "qd", "qdd",))
     cdef double *q_data = data(q_array)
     cdef double *qd_data = data(qd_array)
     cdef double *qdd_data = data(qdd_array)
@@ -1031,26 +1523,42 @@ def regressor_nominal(q, qd, qdd):
     return Y_array
 
 
-def energy_nominal(q, qd):
+def energy_nominal(q, qd, *, out=None):
     """Kinetic energy 1/2 qd^T M qd and potential energy U(q).
+
     Specialised on the description's parameters, gravity (compiled in).
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    q : (6,) or (N, 6), joint positions (rad or m)
-    qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    qd : array_like, shape (6,) or (N, 6)
+        Joint velocities (rad/s or m/s).
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
 
     Returns
     -------
-    E : (2) for one state, (N, 2) for a batch; kinetic, potential (J)
+    E : ndarray, shape (2) or (N, 2)
+        Kinetic, potential (J).
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
     cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
     same_count(other, count, "qd", "q")
+    cdef PyObject *inputs[2]
+    inputs[0] = <PyObject *> q_array
+    inputs[1] = <PyObject *> qd_array
     cdef cnp.npy_intp E_shape[2]
     E_shape[:] = [0, 2]
-    cdef cnp.ndarray E_array = empty_output(count, 1, E_shape)
+    cdef cnp.ndarray E_array = output(out, count, 1, E_shape, inputs, 2, ("q", "qd",))
     cdef double *q_data = data(q_array)
     cdef double *qd_data = data(qd_array)
     cdef double *E_data = data(E_array)
@@ -1064,6 +1572,7 @@ def energy_nominal(q, qd):
 
 def ikine_nominal(T, q_ref):
     """Every closed-form inverse kinematics solution of an arm with axes 2, 3, 4 parallel
+
     (the UR family; Paul's method in the order of Hawkins's UR5 solution): the joint
     values q with base . 0T_n(q) . tool = T, 8 branches b = 4 i1 + 2 i5 + i3 (shoulder,
     wrist, elbow root). valid[b] = 0 where the branch has no solution (then solutions[b]
@@ -1072,16 +1581,27 @@ def ikine_nominal(T, q_ref):
     q6 = q_ref[5] (+ pi on the second wrist root). Joint limits not applied.
     Specialised on the description's base, tool (compiled in).
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    T : (16,) or (N, 16), tool pose (4x4)
-    q_ref : (6,) or (N, 6), reference joint values for the singular branches (rad)
+    T : array_like, shape (16,) or (N, 16)
+        Tool pose (4x4).
+    q_ref : array_like, shape (6,) or (N, 6)
+        Reference joint values for the singular branches (rad).
 
     Returns
     -------
-    solutions : (8, 6) for one state, (N, 8, 6) for a batch; joint values per branch (rad)
-    valid : (8) for one state, (N, 8) for a batch; 1.0 if reachable
-    status : (8) for one state, (N, 8) for a batch; configuration bits per branch (1 shoulder right, 2 elbow down, 4 wrist down; -1: no solution)
+    solutions : ndarray, shape (8, 6) or (N, 8, 6)
+        Joint values per branch (rad).
+    valid : ndarray, shape (8) or (N, 8)
+        1.0 if reachable.
+    status : ndarray, shape (8) or (N, 8)
+        Configuration bits per branch (1 shoulder right, 2 elbow down, 4 wrist down; -1: no solution).
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray T_array = as_states(T, 16, "T", &count)
@@ -1109,21 +1629,36 @@ def ikine_nominal(T, q_ref):
     return solutions_array, valid_array, status_array
 
 
-def accel_nominal(q, qd, tau, f_ext=None):
+def accel_nominal(q, qd, tau, f_ext=None, *, out=None):
     """Forward dynamics: qdd = M(q)^-1 (tau - C(q, qd) qd - Q(q) - friction + J^T f_ext),
+
     by a Cholesky solve of M(q) qdd = tau - rne(q, qd, 0, f_ext).
     Specialised on the description's parameters, gravity, base, tool (compiled in).
 
-    Parameters (float64; lists and other dtypes are converted)
+    Parameters
     ----------
-    q : (6,) or (N, 6), joint positions (rad or m)
-    qd : (6,) or (N, 6), joint velocities (rad/s or m/s)
-    tau : (6,) or (N, 6), joint torques (N m or N)
-    f_ext : (6,) or (N, 6), wrench on the tool by the environment: force (N), moment about the tool point (N m), world frame; None for none
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    qd : array_like, shape (6,) or (N, 6)
+        Joint velocities (rad/s or m/s).
+    tau : array_like, shape (6,) or (N, 6)
+        Joint torques (N m or N).
+    f_ext : array_like, shape (6,) or (N, 6), optional
+        Wrench on the tool by the environment: force (N), moment about the tool point (N m), world frame; None for none.
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
 
     Returns
     -------
-    qdd : (6) for one state, (N, 6) for a batch; joint accelerations (rad/s^2 or m/s^2); NaN if M(q) is not positive definite
+    qdd : ndarray, shape (6) or (N, 6)
+        Joint accelerations (rad/s^2 or m/s^2); NaN if M(q) is singular or not positive definite.
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
@@ -1137,9 +1672,14 @@ def accel_nominal(q, qd, tau, f_ext=None):
     else:
         f_ext_array = as_states(f_ext, 6, "f_ext", &other)
         same_count(other, count, "f_ext", "q")
+    cdef PyObject *inputs[4]
+    inputs[0] = <PyObject *> q_array
+    inputs[1] = <PyObject *> qd_array
+    inputs[2] = <PyObject *> tau_array
+    inputs[3] = <PyObject *> f_ext_array
     cdef cnp.npy_intp qdd_shape[2]
     qdd_shape[:] = [0, 6]
-    cdef cnp.ndarray qdd_array = empty_output(count, 1, qdd_shape)
+    cdef cnp.ndarray qdd_array = output(out, count, 1, qdd_shape, inputs, 4, ("q", "qd", "tau", "f_ext",))
     cdef double *q_data = data(q_array)
     cdef double *qd_data = data(qd_array)
     cdef double *tau_data = data(tau_array)
@@ -1148,8 +1688,804 @@ def accel_nominal(q, qd, tau, f_ext=None):
     if count < 0:
         ur5_accel_nominal(q_data, qd_data, tau_data, f_ext_data, qdd_data)
         if qdd_data[0] != qdd_data[0]:
-            raise ValueError('accel: M(q) is not positive definite at this state; check the dynamic parameters')
+            raise ValueError('accel: M(q) is singular (or not positive definite) at this state, so the accelerations are undefined: some joint moves no mass or inertia (a point mass on its axis, a massless link without rotor inertia Ia); give that link inertia or its joint a rotor inertia')
     elif count > 0:
         with nogil:
             ur5_accel_nominal_batch(count, q_data, qd_data, tau_data, f_ext_data, qdd_data)
     return qdd_array
+
+
+@cython.binding(False)
+@cython.final
+cdef class Bound:
+    """The general kernels with the shared inputs bound: each method takes the per-state
+    arguments (and ``out=``) of the module-level kernel of its name.
+
+    Parameters
+    ----------
+    base : 16 numbers, copied and checked here
+    tool : 16 numbers, copied and checked here
+    parameters : 78 numbers, copied and checked here
+    gravity : 3 numbers, copied and checked here
+    """
+
+    cdef cnp.ndarray base
+    cdef cnp.ndarray tool
+    cdef cnp.ndarray parameters
+    cdef cnp.ndarray gravity
+
+    def __init__(self, base, tool, parameters, gravity):
+        self.base = as_shared(base, 16, "base").copy()
+        self.tool = as_shared(tool, 16, "tool").copy()
+        self.parameters = as_shared(parameters, 78, "parameters").copy()
+        self.gravity = as_shared(gravity, 3, "gravity").copy()
+
+    def __reduce__(self):
+        return Bound, (self.base.copy(), self.tool.copy(), self.parameters.copy(), self.gravity.copy(), )
+
+    def fkine(self, q, *, out=None):
+        """World pose of the tool: T = base . 0T_n(q) . tool.
+
+        With the base, tool bound in this object.
+
+        Parameters
+        ----------
+        q : array_like, shape (6,) or (N, 6)
+            Joint positions (rad or m).
+        out : ndarray, optional
+            Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+            input: the result is written into it and it is returned.
+
+        Returns
+        -------
+        T : ndarray, shape (4, 4) or (N, 4, 4)
+            Tool pose.
+
+        Notes
+        -----
+        Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+        states stacks them along a first axis and returns one result per state; the
+        GIL is released while the batch runs.
+        """
+        cdef Py_ssize_t count, other
+        cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+        cdef cnp.ndarray base_array = self.base
+        cdef cnp.ndarray tool_array = self.tool
+        cdef PyObject *inputs[3]
+        inputs[0] = <PyObject *> q_array
+        inputs[1] = <PyObject *> base_array
+        inputs[2] = <PyObject *> tool_array
+        cdef cnp.npy_intp T_shape[3]
+        T_shape[:] = [0, 4, 4]
+        cdef cnp.ndarray T_array = output(out, count, 2, T_shape, inputs, 3, ("q", "base", "tool",))
+        cdef double *q_data = data(q_array)
+        cdef double *base_data = data(base_array)
+        cdef double *tool_data = data(tool_array)
+        cdef double *T_data = data(T_array)
+        if count < 0:
+            ur5_fkine(q_data, base_data, tool_data, T_data)
+        elif count > 0:
+            with nogil:
+                ur5_fkine_batch(count, q_data, base_data, tool_data, T_data)
+        return T_array
+
+    def link_frames(self, q, *, out=None):
+        """World poses of the DH frames 1..n: base . 0T_i(q).
+
+        With the base bound in this object.
+
+        Parameters
+        ----------
+        q : array_like, shape (6,) or (N, 6)
+            Joint positions (rad or m).
+        out : ndarray, optional
+            Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+            input: the result is written into it and it is returned.
+
+        Returns
+        -------
+        frames : ndarray, shape (6, 4, 4) or (N, 6, 4, 4)
+            Frame poses.
+
+        Notes
+        -----
+        Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+        states stacks them along a first axis and returns one result per state; the
+        GIL is released while the batch runs.
+        """
+        cdef Py_ssize_t count, other
+        cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+        cdef cnp.ndarray base_array = self.base
+        cdef PyObject *inputs[2]
+        inputs[0] = <PyObject *> q_array
+        inputs[1] = <PyObject *> base_array
+        cdef cnp.npy_intp frames_shape[4]
+        frames_shape[:] = [0, 6, 4, 4]
+        cdef cnp.ndarray frames_array = output(out, count, 3, frames_shape, inputs, 2, ("q", "base",))
+        cdef double *q_data = data(q_array)
+        cdef double *base_data = data(base_array)
+        cdef double *frames_data = data(frames_array)
+        if count < 0:
+            ur5_link_frames(q_data, base_data, frames_data)
+        elif count > 0:
+            with nogil:
+                ur5_link_frames_batch(count, q_data, base_data, frames_data)
+        return frames_array
+
+    def pose_rpy(self, q, *, out=None):
+        """Operational coordinates x = (x, y, z, roll, pitch, yaw) of the tool,
+
+        R = Rz(yaw) Ry(pitch) Rx(roll); at pitch = +-pi/2 roll is set to 0.
+        With the base, tool bound in this object.
+
+        Parameters
+        ----------
+        q : array_like, shape (6,) or (N, 6)
+            Joint positions (rad or m).
+        out : ndarray, optional
+            Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+            input: the result is written into it and it is returned.
+
+        Returns
+        -------
+        x : ndarray, shape (6) or (N, 6)
+            Position (m), rpy (rad).
+
+        Notes
+        -----
+        Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+        states stacks them along a first axis and returns one result per state; the
+        GIL is released while the batch runs.
+        """
+        cdef Py_ssize_t count, other
+        cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+        cdef cnp.ndarray base_array = self.base
+        cdef cnp.ndarray tool_array = self.tool
+        cdef PyObject *inputs[3]
+        inputs[0] = <PyObject *> q_array
+        inputs[1] = <PyObject *> base_array
+        inputs[2] = <PyObject *> tool_array
+        cdef cnp.npy_intp x_shape[2]
+        x_shape[:] = [0, 6]
+        cdef cnp.ndarray x_array = output(out, count, 1, x_shape, inputs, 3, ("q", "base", "tool",))
+        cdef double *q_data = data(q_array)
+        cdef double *base_data = data(base_array)
+        cdef double *tool_data = data(tool_array)
+        cdef double *x_data = data(x_array)
+        if count < 0:
+            ur5_pose_rpy(q_data, base_data, tool_data, x_data)
+        elif count > 0:
+            with nogil:
+                ur5_pose_rpy_batch(count, q_data, base_data, tool_data, x_data)
+        return x_array
+
+    def jacob0(self, q, *, out=None):
+        """Geometric Jacobian in the world frame: [v; w] = J0(q) qd.
+
+        With the base, tool bound in this object.
+
+        Parameters
+        ----------
+        q : array_like, shape (6,) or (N, 6)
+            Joint positions (rad or m).
+        out : ndarray, optional
+            Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+            input: the result is written into it and it is returned.
+
+        Returns
+        -------
+        J : ndarray, shape (6, 6) or (N, 6, 6)
+            Jacobian.
+
+        Notes
+        -----
+        Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+        states stacks them along a first axis and returns one result per state; the
+        GIL is released while the batch runs.
+        """
+        cdef Py_ssize_t count, other
+        cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+        cdef cnp.ndarray base_array = self.base
+        cdef cnp.ndarray tool_array = self.tool
+        cdef PyObject *inputs[3]
+        inputs[0] = <PyObject *> q_array
+        inputs[1] = <PyObject *> base_array
+        inputs[2] = <PyObject *> tool_array
+        cdef cnp.npy_intp J_shape[3]
+        J_shape[:] = [0, 6, 6]
+        cdef cnp.ndarray J_array = output(out, count, 2, J_shape, inputs, 3, ("q", "base", "tool",))
+        cdef double *q_data = data(q_array)
+        cdef double *base_data = data(base_array)
+        cdef double *tool_data = data(tool_array)
+        cdef double *J_data = data(J_array)
+        if count < 0:
+            ur5_jacob0(q_data, base_data, tool_data, J_data)
+        elif count > 0:
+            with nogil:
+                ur5_jacob0_batch(count, q_data, base_data, tool_data, J_data)
+        return J_array
+
+    def jacobe(self, q, *, out=None):
+        """Geometric Jacobian in the tool frame: [v; w]_tool = Je(q) qd.
+
+        With the tool bound in this object.
+
+        Parameters
+        ----------
+        q : array_like, shape (6,) or (N, 6)
+            Joint positions (rad or m).
+        out : ndarray, optional
+            Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+            input: the result is written into it and it is returned.
+
+        Returns
+        -------
+        J : ndarray, shape (6, 6) or (N, 6, 6)
+            Jacobian.
+
+        Notes
+        -----
+        Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+        states stacks them along a first axis and returns one result per state; the
+        GIL is released while the batch runs.
+        """
+        cdef Py_ssize_t count, other
+        cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+        cdef cnp.ndarray tool_array = self.tool
+        cdef PyObject *inputs[2]
+        inputs[0] = <PyObject *> q_array
+        inputs[1] = <PyObject *> tool_array
+        cdef cnp.npy_intp J_shape[3]
+        J_shape[:] = [0, 6, 6]
+        cdef cnp.ndarray J_array = output(out, count, 2, J_shape, inputs, 2, ("q", "tool",))
+        cdef double *q_data = data(q_array)
+        cdef double *tool_data = data(tool_array)
+        cdef double *J_data = data(J_array)
+        if count < 0:
+            ur5_jacobe(q_data, tool_data, J_data)
+        elif count > 0:
+            with nogil:
+                ur5_jacobe_batch(count, q_data, tool_data, J_data)
+        return J_array
+
+    def jacob_analytic(self, q, *, out=None):
+        """Analytic Jacobian for (x, y, z, roll, pitch, yaw) rates: blockdiag(I, E^-1) J0;
+
+        singular at pitch = +-pi/2.
+        With the base, tool bound in this object.
+
+        Parameters
+        ----------
+        q : array_like, shape (6,) or (N, 6)
+            Joint positions (rad or m).
+        out : ndarray, optional
+            Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+            input: the result is written into it and it is returned.
+
+        Returns
+        -------
+        J : ndarray, shape (6, 6) or (N, 6, 6)
+            Jacobian.
+
+        Notes
+        -----
+        Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+        states stacks them along a first axis and returns one result per state; the
+        GIL is released while the batch runs.
+        """
+        cdef Py_ssize_t count, other
+        cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+        cdef cnp.ndarray base_array = self.base
+        cdef cnp.ndarray tool_array = self.tool
+        cdef PyObject *inputs[3]
+        inputs[0] = <PyObject *> q_array
+        inputs[1] = <PyObject *> base_array
+        inputs[2] = <PyObject *> tool_array
+        cdef cnp.npy_intp J_shape[3]
+        J_shape[:] = [0, 6, 6]
+        cdef cnp.ndarray J_array = output(out, count, 2, J_shape, inputs, 3, ("q", "base", "tool",))
+        cdef double *q_data = data(q_array)
+        cdef double *base_data = data(base_array)
+        cdef double *tool_data = data(tool_array)
+        cdef double *J_data = data(J_array)
+        if count < 0:
+            ur5_jacob_analytic(q_data, base_data, tool_data, J_data)
+        elif count > 0:
+            with nogil:
+                ur5_jacob_analytic_batch(count, q_data, base_data, tool_data, J_data)
+        return J_array
+
+    def jdot_qd(self, q, qd, *, out=None):
+        """J0_dot(q, qd) qd in the world frame (tool acceleration at qdd = 0).
+
+        With the base, tool bound in this object.
+
+        Parameters
+        ----------
+        q : array_like, shape (6,) or (N, 6)
+            Joint positions (rad or m).
+        qd : array_like, shape (6,) or (N, 6)
+            Joint velocities (rad/s or m/s).
+        out : ndarray, optional
+            Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+            input: the result is written into it and it is returned.
+
+        Returns
+        -------
+        a : ndarray, shape (6) or (N, 6)
+            Linear (m/s^2) then angular (rad/s^2).
+
+        Notes
+        -----
+        Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+        states stacks them along a first axis and returns one result per state; the
+        GIL is released while the batch runs.
+        """
+        cdef Py_ssize_t count, other
+        cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+        cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
+        same_count(other, count, "qd", "q")
+        cdef cnp.ndarray base_array = self.base
+        cdef cnp.ndarray tool_array = self.tool
+        cdef PyObject *inputs[4]
+        inputs[0] = <PyObject *> q_array
+        inputs[1] = <PyObject *> qd_array
+        inputs[2] = <PyObject *> base_array
+        inputs[3] = <PyObject *> tool_array
+        cdef cnp.npy_intp a_shape[2]
+        a_shape[:] = [0, 6]
+        cdef cnp.ndarray a_array = output(out, count, 1, a_shape, inputs, 4, ("q", "qd", "base", "tool",))
+        cdef double *q_data = data(q_array)
+        cdef double *qd_data = data(qd_array)
+        cdef double *base_data = data(base_array)
+        cdef double *tool_data = data(tool_array)
+        cdef double *a_data = data(a_array)
+        if count < 0:
+            ur5_jdot_qd(q_data, qd_data, base_data, tool_data, a_data)
+        elif count > 0:
+            with nogil:
+                ur5_jdot_qd_batch(count, q_data, qd_data, base_data, tool_data, a_data)
+        return a_array
+
+    def inertia(self, q, *, out=None):
+        """Inertia matrix M(q) from the kinetic energy (Lagrange), rotor
+
+        inertias Ia on the diagonal.
+        With the parameters bound in this object.
+
+        Parameters
+        ----------
+        q : array_like, shape (6,) or (N, 6)
+            Joint positions (rad or m).
+        out : ndarray, optional
+            Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+            input: the result is written into it and it is returned.
+
+        Returns
+        -------
+        M : ndarray, shape (6, 6) or (N, 6, 6)
+            Inertia matrix.
+
+        Notes
+        -----
+        Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+        states stacks them along a first axis and returns one result per state; the
+        GIL is released while the batch runs.
+        """
+        cdef Py_ssize_t count, other
+        cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+        cdef cnp.ndarray parameters_array = self.parameters
+        cdef PyObject *inputs[2]
+        inputs[0] = <PyObject *> q_array
+        inputs[1] = <PyObject *> parameters_array
+        cdef cnp.npy_intp M_shape[3]
+        M_shape[:] = [0, 6, 6]
+        cdef cnp.ndarray M_array = output(out, count, 2, M_shape, inputs, 2, ("q", "parameters",))
+        cdef double *q_data = data(q_array)
+        cdef double *parameters_data = data(parameters_array)
+        cdef double *M_data = data(M_array)
+        if count < 0:
+            ur5_inertia(q_data, parameters_data, M_data)
+        elif count > 0:
+            with nogil:
+                ur5_inertia_batch(count, q_data, parameters_data, M_data)
+        return M_array
+
+    def coriolis(self, q, qd, *, out=None):
+        """Coriolis/centrifugal matrix C(q, qd) from the Christoffel symbols
+
+        of M: C_ij = sum_k 1/2 (dM_ij/dq_k + dM_ik/dq_j - dM_jk/dq_i) qd_k.
+        With the parameters bound in this object.
+
+        Parameters
+        ----------
+        q : array_like, shape (6,) or (N, 6)
+            Joint positions (rad or m).
+        qd : array_like, shape (6,) or (N, 6)
+            Joint velocities (rad/s or m/s).
+        out : ndarray, optional
+            Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+            input: the result is written into it and it is returned.
+
+        Returns
+        -------
+        C : ndarray, shape (6, 6) or (N, 6, 6)
+            Coriolis matrix.
+
+        Notes
+        -----
+        Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+        states stacks them along a first axis and returns one result per state; the
+        GIL is released while the batch runs.
+        """
+        cdef Py_ssize_t count, other
+        cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+        cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
+        same_count(other, count, "qd", "q")
+        cdef cnp.ndarray parameters_array = self.parameters
+        cdef PyObject *inputs[3]
+        inputs[0] = <PyObject *> q_array
+        inputs[1] = <PyObject *> qd_array
+        inputs[2] = <PyObject *> parameters_array
+        cdef cnp.npy_intp C_shape[3]
+        C_shape[:] = [0, 6, 6]
+        cdef cnp.ndarray C_array = output(out, count, 2, C_shape, inputs, 3, ("q", "qd", "parameters",))
+        cdef double *q_data = data(q_array)
+        cdef double *qd_data = data(qd_array)
+        cdef double *parameters_data = data(parameters_array)
+        cdef double *C_data = data(C_array)
+        if count < 0:
+            ur5_coriolis(q_data, qd_data, parameters_data, C_data)
+        elif count > 0:
+            with nogil:
+                ur5_coriolis_batch(count, q_data, qd_data, parameters_data, C_data)
+        return C_array
+
+    def gravload(self, q, *, out=None):
+        """Gravity torques Q(q) = dU/dq.
+
+        With the parameters, gravity bound in this object.
+
+        Parameters
+        ----------
+        q : array_like, shape (6,) or (N, 6)
+            Joint positions (rad or m).
+        out : ndarray, optional
+            Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+            input: the result is written into it and it is returned.
+
+        Returns
+        -------
+        Q : ndarray, shape (6) or (N, 6)
+            Gravity torques.
+
+        Notes
+        -----
+        Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+        states stacks them along a first axis and returns one result per state; the
+        GIL is released while the batch runs.
+        """
+        cdef Py_ssize_t count, other
+        cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+        cdef cnp.ndarray parameters_array = self.parameters
+        cdef cnp.ndarray gravity_array = self.gravity
+        cdef PyObject *inputs[3]
+        inputs[0] = <PyObject *> q_array
+        inputs[1] = <PyObject *> parameters_array
+        inputs[2] = <PyObject *> gravity_array
+        cdef cnp.npy_intp Q_shape[2]
+        Q_shape[:] = [0, 6]
+        cdef cnp.ndarray Q_array = output(out, count, 1, Q_shape, inputs, 3, ("q", "parameters", "gravity",))
+        cdef double *q_data = data(q_array)
+        cdef double *parameters_data = data(parameters_array)
+        cdef double *gravity_data = data(gravity_array)
+        cdef double *Q_data = data(Q_array)
+        if count < 0:
+            ur5_gravload(q_data, parameters_data, gravity_data, Q_data)
+        elif count > 0:
+            with nogil:
+                ur5_gravload_batch(count, q_data, parameters_data, gravity_data, Q_data)
+        return Q_array
+
+    def friction(self, qd, *, out=None):
+        """Friction torques Fc sign(qd) + Fv qd.
+
+        With the parameters bound in this object.
+
+        Parameters
+        ----------
+        qd : array_like, shape (6,) or (N, 6)
+            Joint velocities (rad/s or m/s).
+        out : ndarray, optional
+            Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+            input: the result is written into it and it is returned.
+
+        Returns
+        -------
+        tau : ndarray, shape (6) or (N, 6)
+            Friction torques.
+
+        Notes
+        -----
+        Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+        states stacks them along a first axis and returns one result per state; the
+        GIL is released while the batch runs.
+        """
+        cdef Py_ssize_t count, other
+        cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &count)
+        cdef cnp.ndarray parameters_array = self.parameters
+        cdef PyObject *inputs[2]
+        inputs[0] = <PyObject *> qd_array
+        inputs[1] = <PyObject *> parameters_array
+        cdef cnp.npy_intp tau_shape[2]
+        tau_shape[:] = [0, 6]
+        cdef cnp.ndarray tau_array = output(out, count, 1, tau_shape, inputs, 2, ("qd", "parameters",))
+        cdef double *qd_data = data(qd_array)
+        cdef double *parameters_data = data(parameters_array)
+        cdef double *tau_data = data(tau_array)
+        if count < 0:
+            ur5_friction(qd_data, parameters_data, tau_data)
+        elif count > 0:
+            with nogil:
+                ur5_friction_batch(count, qd_data, parameters_data, tau_data)
+        return tau_array
+
+    def rne(self, q, qd, qdd, f_ext=None, *, out=None):
+        """Inverse dynamics by recursive Newton-Euler:
+
+        tau = M(q) qdd + C(q, qd) qd + Q(q) + Fc sign(qd) + Fv qd - J(q)^T f_ext.
+        With the parameters, gravity, base, tool bound in this object.
+
+        Parameters
+        ----------
+        q : array_like, shape (6,) or (N, 6)
+            Joint positions (rad or m).
+        qd : array_like, shape (6,) or (N, 6)
+            Joint velocities (rad/s or m/s).
+        qdd : array_like, shape (6,) or (N, 6)
+            Joint accelerations (rad/s^2 or m/s^2).
+        f_ext : array_like, shape (6,) or (N, 6), optional
+            Wrench on the tool by the environment: force (N), moment about the tool point (N m), world frame; None for none.
+        out : ndarray, optional
+            Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+            input: the result is written into it and it is returned.
+
+        Returns
+        -------
+        tau : ndarray, shape (6) or (N, 6)
+            Joint torques.
+
+        Notes
+        -----
+        Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+        states stacks them along a first axis and returns one result per state; the
+        GIL is released while the batch runs.
+        """
+        cdef Py_ssize_t count, other
+        cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+        cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
+        same_count(other, count, "qd", "q")
+        cdef cnp.ndarray qdd_array = as_states(qdd, 6, "qdd", &other)
+        same_count(other, count, "qdd", "q")
+        cdef cnp.ndarray f_ext_array
+        if f_ext is None:
+            f_ext_array = zero_states(count, 6)
+        else:
+            f_ext_array = as_states(f_ext, 6, "f_ext", &other)
+            same_count(other, count, "f_ext", "q")
+        cdef cnp.ndarray parameters_array = self.parameters
+        cdef cnp.ndarray gravity_array = self.gravity
+        cdef cnp.ndarray base_array = self.base
+        cdef cnp.ndarray tool_array = self.tool
+        cdef PyObject *inputs[8]
+        inputs[0] = <PyObject *> q_array
+        inputs[1] = <PyObject *> qd_array
+        inputs[2] = <PyObject *> qdd_array
+        inputs[3] = <PyObject *> f_ext_array
+        inputs[4] = <PyObject *> parameters_array
+        inputs[5] = <PyObject *> gravity_array
+        inputs[6] = <PyObject *> base_array
+        inputs[7] = <PyObject *> tool_array
+        cdef cnp.npy_intp tau_shape[2]
+        tau_shape[:] = [0, 6]
+        cdef cnp.ndarray tau_array = output(out, count, 1, tau_shape, inputs, 8, ("q", "qd", "qdd", "f_ext", "parameters", "gravity", "base", "tool",))
+        cdef double *q_data = data(q_array)
+        cdef double *qd_data = data(qd_array)
+        cdef double *qdd_data = data(qdd_array)
+        cdef double *f_ext_data = data(f_ext_array)
+        cdef double *parameters_data = data(parameters_array)
+        cdef double *gravity_data = data(gravity_array)
+        cdef double *base_data = data(base_array)
+        cdef double *tool_data = data(tool_array)
+        cdef double *tau_data = data(tau_array)
+        if count < 0:
+            ur5_rne(q_data, qd_data, qdd_data, f_ext_data, parameters_data, gravity_data, base_data, tool_data, tau_data)
+        elif count > 0:
+            with nogil:
+                ur5_rne_batch(count, q_data, qd_data, qdd_data, f_ext_data, parameters_data, gravity_data, base_data, tool_data, tau_data)
+        return tau_array
+
+    def regressor(self, q, qd, qdd, *, out=None):
+        """Regressor Y(q, qd, qdd): tau = Y pi, linear in the parameters
+
+        (no external wrench).
+        With the gravity bound in this object.
+
+        Parameters
+        ----------
+        q : array_like, shape (6,) or (N, 6)
+            Joint positions (rad or m).
+        qd : array_like, shape (6,) or (N, 6)
+            Joint velocities (rad/s or m/s).
+        qdd : array_like, shape (6,) or (N, 6)
+            Joint accelerations (rad/s^2 or m/s^2).
+        out : ndarray, optional
+            Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+            input: the result is written into it and it is returned.
+
+        Returns
+        -------
+        Y : ndarray, shape (6, 78) or (N, 6, 78)
+            Regressor.
+
+        Notes
+        -----
+        Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+        states stacks them along a first axis and returns one result per state; the
+        GIL is released while the batch runs.
+        """
+        cdef Py_ssize_t count, other
+        cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+        cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
+        same_count(other, count, "qd", "q")
+        cdef cnp.ndarray qdd_array = as_states(qdd, 6, "qdd", &other)
+        same_count(other, count, "qdd", "q")
+        cdef cnp.ndarray gravity_array = self.gravity
+        cdef PyObject *inputs[4]
+        inputs[0] = <PyObject *> q_array
+        inputs[1] = <PyObject *> qd_array
+        inputs[2] = <PyObject *> qdd_array
+        inputs[3] = <PyObject *> gravity_array
+        cdef cnp.npy_intp Y_shape[3]
+        Y_shape[:] = [0, 6, 78]
+        cdef cnp.ndarray Y_array = output(out, count, 2, Y_shape, inputs, 4, ("q", "qd", "qdd", "gravity",))
+        cdef double *q_data = data(q_array)
+        cdef double *qd_data = data(qd_array)
+        cdef double *qdd_data = data(qdd_array)
+        cdef double *gravity_data = data(gravity_array)
+        cdef double *Y_data = data(Y_array)
+        if count < 0:
+            ur5_regressor(q_data, qd_data, qdd_data, gravity_data, Y_data)
+        elif count > 0:
+            with nogil:
+                ur5_regressor_batch(count, q_data, qd_data, qdd_data, gravity_data, Y_data)
+        return Y_array
+
+    def energy(self, q, qd, *, out=None):
+        """Kinetic energy 1/2 qd^T M qd and potential energy U(q).
+
+        With the parameters, gravity bound in this object.
+
+        Parameters
+        ----------
+        q : array_like, shape (6,) or (N, 6)
+            Joint positions (rad or m).
+        qd : array_like, shape (6,) or (N, 6)
+            Joint velocities (rad/s or m/s).
+        out : ndarray, optional
+            Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+            input: the result is written into it and it is returned.
+
+        Returns
+        -------
+        E : ndarray, shape (2) or (N, 2)
+            Kinetic, potential (J).
+
+        Notes
+        -----
+        Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+        states stacks them along a first axis and returns one result per state; the
+        GIL is released while the batch runs.
+        """
+        cdef Py_ssize_t count, other
+        cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+        cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
+        same_count(other, count, "qd", "q")
+        cdef cnp.ndarray parameters_array = self.parameters
+        cdef cnp.ndarray gravity_array = self.gravity
+        cdef PyObject *inputs[4]
+        inputs[0] = <PyObject *> q_array
+        inputs[1] = <PyObject *> qd_array
+        inputs[2] = <PyObject *> parameters_array
+        inputs[3] = <PyObject *> gravity_array
+        cdef cnp.npy_intp E_shape[2]
+        E_shape[:] = [0, 2]
+        cdef cnp.ndarray E_array = output(out, count, 1, E_shape, inputs, 4, ("q", "qd", "parameters", "gravity",))
+        cdef double *q_data = data(q_array)
+        cdef double *qd_data = data(qd_array)
+        cdef double *parameters_data = data(parameters_array)
+        cdef double *gravity_data = data(gravity_array)
+        cdef double *E_data = data(E_array)
+        if count < 0:
+            ur5_energy(q_data, qd_data, parameters_data, gravity_data, E_data)
+        elif count > 0:
+            with nogil:
+                ur5_energy_batch(count, q_data, qd_data, parameters_data, gravity_data, E_data)
+        return E_array
+
+    def accel(self, q, qd, tau, f_ext=None, *, out=None):
+        """Forward dynamics: qdd = M(q)^-1 (tau - C(q, qd) qd - Q(q) - friction + J^T f_ext),
+
+        by a Cholesky solve of M(q) qdd = tau - rne(q, qd, 0, f_ext).
+        With the parameters, gravity, base, tool bound in this object.
+
+        Parameters
+        ----------
+        q : array_like, shape (6,) or (N, 6)
+            Joint positions (rad or m).
+        qd : array_like, shape (6,) or (N, 6)
+            Joint velocities (rad/s or m/s).
+        tau : array_like, shape (6,) or (N, 6)
+            Joint torques (N m or N).
+        f_ext : array_like, shape (6,) or (N, 6), optional
+            Wrench on the tool by the environment: force (N), moment about the tool point (N m), world frame; None for none.
+        out : ndarray, optional
+            Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+            input: the result is written into it and it is returned.
+
+        Returns
+        -------
+        qdd : ndarray, shape (6) or (N, 6)
+            Joint accelerations (rad/s^2 or m/s^2); NaN if M(q) is singular or not positive definite.
+
+        Notes
+        -----
+        Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+        states stacks them along a first axis and returns one result per state; the
+        GIL is released while the batch runs.
+        """
+        cdef Py_ssize_t count, other
+        cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+        cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
+        same_count(other, count, "qd", "q")
+        cdef cnp.ndarray tau_array = as_states(tau, 6, "tau", &other)
+        same_count(other, count, "tau", "q")
+        cdef cnp.ndarray f_ext_array
+        if f_ext is None:
+            f_ext_array = zero_states(count, 6)
+        else:
+            f_ext_array = as_states(f_ext, 6, "f_ext", &other)
+            same_count(other, count, "f_ext", "q")
+        cdef cnp.ndarray parameters_array = self.parameters
+        cdef cnp.ndarray gravity_array = self.gravity
+        cdef cnp.ndarray base_array = self.base
+        cdef cnp.ndarray tool_array = self.tool
+        cdef PyObject *inputs[8]
+        inputs[0] = <PyObject *> q_array
+        inputs[1] = <PyObject *> qd_array
+        inputs[2] = <PyObject *> tau_array
+        inputs[3] = <PyObject *> f_ext_array
+        inputs[4] = <PyObject *> parameters_array
+        inputs[5] = <PyObject *> gravity_array
+        inputs[6] = <PyObject *> base_array
+        inputs[7] = <PyObject *> tool_array
+        cdef cnp.npy_intp qdd_shape[2]
+        qdd_shape[:] = [0, 6]
+        cdef cnp.ndarray qdd_array = output(out, count, 1, qdd_shape, inputs, 8, ("q", "qd", "tau", "f_ext", "parameters", "gravity", "base", "tool",))
+        cdef double *q_data = data(q_array)
+        cdef double *qd_data = data(qd_array)
+        cdef double *tau_data = data(tau_array)
+        cdef double *f_ext_data = data(f_ext_array)
+        cdef double *parameters_data = data(parameters_array)
+        cdef double *gravity_data = data(gravity_array)
+        cdef double *base_data = data(base_array)
+        cdef double *tool_data = data(tool_array)
+        cdef double *qdd_data = data(qdd_array)
+        if count < 0:
+            ur5_accel(q_data, qd_data, tau_data, f_ext_data, parameters_data, gravity_data, base_data, tool_data, qdd_data)
+            if qdd_data[0] != qdd_data[0]:
+                raise ValueError('accel: M(q) is singular (or not positive definite) at this state, so the accelerations are undefined: some joint moves no mass or inertia (a point mass on its axis, a massless link without rotor inertia Ia); give that link inertia or its joint a rotor inertia')
+        elif count > 0:
+            with nogil:
+                ur5_accel_batch(count, q_data, qd_data, tau_data, f_ext_data, parameters_data, gravity_data, base_data, tool_data, qdd_data)
+        return qdd_array
