@@ -170,7 +170,7 @@ def test_a_failing_step_closes_its_line():
 
 
 def test_bars_only_on_a_terminal():
-    pytest.importorskip("tqdm")
+    import tqdm  # noqa: F401  (the test extra has it; a missing one fails, never skips)
     log = io.StringIO()
     progress = Progress("kr16", stream=log)
     assert not progress.draws_bars

@@ -6,7 +6,7 @@ import re
 import numpy as np
 import pytest
 
-pytest.importorskip("matplotlib")
+import matplotlib  # noqa: F401  (the test extra has it: a missing one fails, never skips)
 
 from kr16_models import KR16
 from kr16_models import analysis, control, plots, workspace
@@ -219,7 +219,7 @@ def test_animation_frames_are_stamped_with_their_time(headless, kr16, motion, tm
         def isatty(self):
             return True
 
-    pytest.importorskip("tqdm")
+    import tqdm  # noqa: F401
     terminal = Terminal()
     plots.animate(kr16, motion.q, tmp_path / "stamped.gif", max_frames=4, t=motion.t,
                   progress=Progress("kr16", stream=terminal))

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-pytest.importorskip("matplotlib")
+import matplotlib  # noqa: F401  (the test extra has it: a missing one fails, never skips)
 
 from generator import cli
 from kr16_models import plots, study

@@ -229,7 +229,7 @@ def test_the_study_of_kr16_study_reports_the_comparison(tmp_path, monkeypatch, c
 
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
-    pytest.importorskip("matplotlib")
+    import matplotlib  # noqa: F401  (the test extra has it: a missing one fails)
     result = study.run_study("kr16_study", tmp_path, quick=True)
     report = (result.folder / "report.md").read_text()
     assert "## The study's printed numbers (chapter III)" in report

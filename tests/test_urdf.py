@@ -24,7 +24,7 @@ from generator.writer import write_robot
 from kr16_models import Robot
 from kr16_models.model import RobotModel
 
-pin = pytest.importorskip("pinocchio")
+import pinocchio as pin  # the test extra's `pin`: a missing one fails, never skips
 
 ROOT = Path(__file__).resolve().parent.parent
 DATA = Path(__file__).resolve().parent / "data"
