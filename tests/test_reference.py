@@ -192,8 +192,7 @@ def load_model(name):
     if name in SYNTHETIC:
         return RobotModel.from_metadata(synthetic_metadata(name.split("_")[1], rng)), False
     path = DESCRIPTIONS / f"{name}.toml"
-    if not path.exists():
-        pytest.skip(f"{path.name} is not there yet")
+    assert path.exists(), f"{path.name}: no such shipped description"
     metadata, from_file = description_metadata(path, rng)
     return RobotModel.from_metadata(metadata), from_file
 
@@ -300,8 +299,8 @@ def test_kr16_standard_and_modified_describe_the_same_arm(kr16_pair):
 
 def test_kr16_standard_and_modified_dynamics_agree(kr16_pair):
     standard, modified = kr16_pair
-    if not (standard.parameters_from_file and modified.parameters_from_file):
-        pytest.skip("kr16.toml and kr16_mdh.toml do not both have [[links]] yet")
+    assert standard.parameters_from_file and modified.parameters_from_file, \
+        "kr16.toml and kr16_mdh.toml both hold their [[links]]"
     for q, qd, qdd in standard.states():
         assert_close(dynamics.rne(modified.model, q, qd, qdd),
                      dynamics.rne(standard.model, q, qd, qdd), PRINTED_PARAMETERS_TOL,
