@@ -430,6 +430,7 @@ def cmd_import_urdf(args) -> int:
     import tempfile
     import tomllib
 
+    from .description import DescriptionError, load
     from .urdf import URDFError, import_urdf
 
     try:
@@ -442,7 +443,7 @@ def cmd_import_urdf(args) -> int:
     try:
         with os.fdopen(handle, "w", encoding="utf-8") as stream:
             stream.write(text)
-        loaded = descriptions.load(staging)  # the written description must load
+        loaded = load(staging)  # the written description must load
         os.replace(staging, output)
     except DescriptionError as error:
         os.unlink(staging)

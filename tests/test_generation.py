@@ -470,8 +470,9 @@ def test_small_arm_is_numeric_only_in_manifest_metadata_and_log(small_arm):
     assert json.loads(files["manifest.json"])["inverse_kinematics"]["kind"] == "numeric only"
     assert Models(description).metadata()["inverse_kinematics"]["kind"] == "numeric only"
     stream = io.StringIO()
-    Progress("arm3", stream=stream).note("inverse kinematics: numeric only")
-    assert stream.getvalue() == "[arm3] inverse kinematics: numeric only\n"
+    assert generate(description, Progress("arm3", stream=stream)) == files
+    log = stream.getvalue().splitlines()
+    assert any(line.startswith("[arm3] inverse kinematics: numeric only (") for line in log), log
 
 
 # (c) Atomic writes ---------------------------------------------------------------------------
