@@ -167,11 +167,13 @@ def test_kr16_urdf_has_closed_form_ik_with_the_shipped_solutions(built, name, rn
         T = shipped.fkine(q)
         mine, valid, _ = robot.ikine_all(T, q)
         theirs, valid_shipped, _ = shipped.ikine_all(T, q)
-        # The same solutions, in a branch order of each derivation's own.
+        # The same solutions, in a branch order of each derivation's own, each joint angle
+        # the same modulo 2 pi (each derivation's atan2 gives its own representative: the
+        # chain form's A4 and A6 turn about -x, the DH rows' about z with sign -1).
         assert valid.any() and valid.sum() == valid_shipped.sum()
         for solution in mine[valid]:
             np.testing.assert_allclose(robot.fkine(solution), T, rtol=0, atol=1e-9)
-        key = lambda s: tuple(np.round(s, 6))
+        key = lambda s: tuple(np.round(np.angle(np.exp(1j * s)), 6))
         assert sorted(map(key, mine[valid])) == sorted(map(key, theirs[valid_shipped]))
         best = robot.ikine(T, q)
         assert best.success and np.allclose(best.q, q, atol=1e-7)
