@@ -1,13 +1,16 @@
 """C99 emitter: one source file per kernel, one header per robot.
 
 Each kernel becomes a pure, reentrant function with ``const double *restrict`` inputs first and
-outputs last, plus a ``_batch`` variant that loops over ``count`` states in C (per-state inputs
-advance, shared inputs stay). Emitters return ``(filename, text)`` pairs; only the writer
-touches the disk.
+outputs last, plus a ``_batch`` variant over ``count`` states (per-state inputs advance, shared
+inputs stay). The batch evaluates four states per 256-bit vector where the build and the CPU
+allow it (:func:`vector_body`, under ``#if KERNEL_MATH_AVX2``) and loops over the single-state
+code otherwise, the portable C99 path. Emitters return ``(filename, text)`` pairs; only the
+writer touches the disk.
 """
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -228,13 +231,290 @@ def uses_math_header(code) -> bool:
     return any(sp.sympify(e).has(*GATHERED) for e in expressions)
 
 
-def _source(robot: str, code, banner: str, statements: list, notes=()) -> str:
+class NoVectorForm(NotImplementedError):
+    """A kernel holds an expression that :class:`VectorPrinter` has no lane-exact form of; its
+    batch then has the portable path only."""
+
+
+#: The C types of the four-state path, by the kind of a value: one per lane ("vector"), the
+#: outcome of a comparison per lane ("mask"), shared by the four states ("scalar"), a shared
+#: comparison ("flag", a double 0 or 1 as the scalar kernels hold it).
+_VECTOR_TYPES = {"vector": "kernel_v4", "mask": "kernel_m4", "scalar": "double", "flag": "double"}
+_BOOLEANS = (sp.core.relational.Relational, sp.And, sp.Or, sp.Not, sp.Xor,
+             sp.logic.boolalg.BooleanAtom)
+#: A placeholder of an argument in the scalar text of a call (see VectorPrinter._lanewise).
+_PLACEHOLDER = re.compile(r"@(\d+)@")
+_CALL = re.compile(r"^([A-Za-z_]\w*)\((.*)\)$", re.S)
+
+
+class _TemplatePrinter(KernelPrinter):
+    """The scalar printer with given subexpressions printed as placeholders ``@i@``: the text
+    a scalar kernel has for a call, with its arguments left open."""
+
+    def __init__(self, placeholders: dict):
+        super().__init__()
+        self.placeholders = placeholders
+
+    def _print(self, expr, **kwargs):
+        if expr in self.placeholders:
+            return f"@{self.placeholders[expr]}@"
+        return super()._print(expr, **kwargs)
+
+
+@dataclass(frozen=True)
+class _LanewiseCall:
+    """A C function called lane by lane on expressions (a node of :meth:`VectorPrinter._lanewise`)."""
+
+    function: str
+    arguments: tuple
+
+
+class VectorPrinter(KernelPrinter):
+    """The scalar printer's text, over four states at once.
+
+    Sums, products and integer powers print exactly as :class:`KernelPrinter` prints them: on
+    ``kernel_v4`` values, GCC's vector operators evaluate them in the same order and round
+    each lane as the scalar operation rounds it, a shared (scalar) operand being used in every
+    lane. What C writes as a scalar construct gets its lane form from kernel_math.h: ``sqrt``
+    (correctly rounded, as the scalar one), ``sign``, comparisons (masks), ``&&``, ``||``,
+    ``!`` (bitwise on masks), a conditional (both values computed, one chosen per lane by
+    ``kernel_v4_select``), and any other function of <math.h> called lane by lane, only on
+    the lanes whose branch uses it. A value that depends on no per-state input stays a scalar
+    ``double``, computed once for the four states. ``kinds`` maps each symbol to its kind
+    (:data:`_VECTOR_TYPES`); the caller adds a temporary's kind before printing its users.
+    """
+
+    def __init__(self, kinds: dict):
+        super().__init__()
+        self.kinds = kinds
+        self.mask = None  # the lanes the branch being printed is evaluated for; None: all
+        self._kind_of = {}
+
+    def kind(self, expr) -> str:
+        """"vector", "mask", "scalar" or "flag" (see :data:`_VECTOR_TYPES`)."""
+        if isinstance(expr, sp.Symbol):
+            return self.kinds.get(expr, "scalar")
+        if isinstance(expr, _LanewiseCall):
+            return "vector"
+        kind = self._kind_of.get(expr)
+        if kind is None:
+            lanes = any(self.kinds.get(s, "scalar") in ("vector", "mask")
+                        for s in expr.free_symbols)
+            if isinstance(expr, _BOOLEANS):
+                kind = "mask" if lanes else "flag"
+            else:
+                kind = "vector" if lanes else "scalar"
+            self._kind_of[expr] = kind
+        return kind
+
+    def vector(self, expr) -> str:
+        """``expr`` as a ``kernel_v4`` (a scalar broadcast to the four lanes)."""
+        text = self._print(expr)
+        return text if self.kind(expr) == "vector" else f"kernel_v4_set1({text})"
+
+    def mask_of(self, condition) -> str:
+        """A condition as a ``kernel_m4``."""
+        text = self._print(condition)
+        return text if self.kind(condition) == "mask" else f"kernel_m4_set1({text})"
+
+    def _print(self, expr, **kwargs):
+        if not isinstance(expr, sp.Basic) or self.kind(expr) in ("scalar", "flag"):
+            return super()._print(expr, **kwargs)
+        if isinstance(expr, (sp.Symbol, sp.Add, sp.Mul)):
+            return super()._print(expr, **kwargs)
+        if hasattr(expr, "_vector_ccode"):  # a function with its own C form and lane form
+            return expr._vector_ccode(self)
+        if isinstance(expr, sp.Pow):
+            return self._vector_pow(expr, **kwargs)
+        if isinstance(expr, sp.Piecewise):
+            return self._vector_piecewise(expr)
+        if isinstance(expr, sp.core.relational.Relational):
+            return f"({self._print(expr.lhs)} {expr.rel_op} {self._print(expr.rhs)})"
+        if isinstance(expr, (sp.And, sp.Or)):
+            operator = " & " if isinstance(expr, sp.And) else " | "
+            return "(" + operator.join(self.mask_of(a) for a in expr.args) + ")"
+        if isinstance(expr, sp.Not):
+            return f"(~{self.mask_of(expr.args[0])})"
+        if isinstance(expr, sp.sign):
+            return f"kernel_v4_sign({self.vector(expr.args[0])})"
+        if isinstance(expr, (sp.Function, sp.Max, sp.Min)):
+            return self._lanewise(expr)
+        raise NoVectorForm(f"no vector form of {type(expr).__name__}: {expr}")
+
+    def _vector_pow(self, expr, **kwargs):
+        base, exponent = expr.args
+        if exponent == sp.Rational(1, 2):
+            return f"kernel_v4_sqrt({self.vector(base)})"
+        if exponent == -sp.Rational(1, 2):
+            return f"(1.0/kernel_v4_sqrt({self.vector(base)}))"
+        if exponent.is_Integer and (1 < abs(int(exponent)) <= 4 or exponent == -1):
+            return super()._print(expr, **kwargs)  # products and one division, as scalar
+        raise NoVectorForm(f"no vector form of the power {expr}")
+
+    def _vector_piecewise(self, expr):
+        if expr.args[-1].cond != True:  # noqa: E712 - SymPy's true
+            super()._print_Piecewise(expr)  # raises the scalar printer's ValueError
+        return self._chain([(e, c) for e, c in expr.args[:-1]], expr.args[-1].expr)
+
+    def select(self, condition, when_true, when_false) -> str:
+        """``condition ? when_true : when_false`` lane by lane, each value computed for the
+        lanes that take it (see :meth:`lanewise`)."""
+        return self._chain([(when_true, condition)], when_false)
+
+    def _chain(self, pairs, otherwise) -> str:
+        """``c0 ? e0 : c1 ? e1 : ... : otherwise`` over ``pairs`` ``(e, c)``."""
+        outer = self.mask
+        conditions = [self.mask_of(c) for _, c in pairs]
+
+        def lanes(*masks):
+            masks = [m for m in (outer, *masks) if m is not None]
+            return f"({' & '.join(masks)})" if masks else None
+
+        def value(e, mask):
+            self.mask = mask
+            try:
+                return self.vector(e)
+            finally:
+                self.mask = outer
+
+        earlier = [f"~{c}" for c in conditions]
+        text = value(otherwise, lanes(*earlier))
+        for k in reversed(range(len(conditions))):
+            chosen = value(pairs[k][0], lanes(*earlier[:k], conditions[k]))
+            text = f"kernel_v4_select({conditions[k]}, {chosen}, {text})"
+        return text
+
+    def lanewise(self, function: str, arguments) -> str:
+        """The C function ``function`` of one or two arguments called lane by lane
+        (``kernel_v4_lanewise1/2``), on the lanes of the branch being printed only: a value
+        that a scalar kernel computes in one branch of a conditional is computed for the
+        states that take it, not for all four."""
+        if not 1 <= len(arguments) <= 2:
+            raise NoVectorForm(f"no lane-wise form of {function} of {len(arguments)} arguments")
+        return (f"kernel_v4_lanewise{len(arguments)}({function}, "
+                f"{self.mask or 'kernel_m4_set1(1)'}, "
+                f"{', '.join(self.vector(a) for a in arguments)})")
+
+    def _lanewise(self, expr):
+        """A call as the scalar kernel makes it, one lane at a time (:meth:`lanewise`): the
+        scalar text of the call, its arguments open, names the C functions and how they nest
+        (``fmax(a, fmax(b, c))`` for a Max of three)."""
+        template = _TemplatePrinter({a: i for i, a in enumerate(expr.args)}).doprint(expr)
+
+        def call(text):
+            text = text.strip()
+            placeholder = _PLACEHOLDER.fullmatch(text)
+            if placeholder:
+                return expr.args[int(placeholder.group(1))]
+            match = _CALL.match(text)
+            if not match:
+                raise NoVectorForm(f"no vector form of {expr} (printed {template})")
+            arguments, depth, start = [], 0, 0
+            inner = match.group(2)
+            for i, char in enumerate(inner):
+                depth += char == "("
+                depth -= char == ")"
+                if char == "," and depth == 0:
+                    arguments.append(inner[start:i])
+                    start = i + 1
+            arguments.append(inner[start:])
+            return _LanewiseCall(match.group(1), tuple(call(a) for a in arguments))
+
+        tree = call(template)
+        if not isinstance(tree, _LanewiseCall):
+            raise NoVectorForm(f"no vector form of {expr} (printed {template})")
+        return self._print(tree)
+
+    def _print__LanewiseCall(self, call):
+        return self.lanewise(call.function, call.arguments)
+
+
+def vector_body(code: Straightline, local=()) -> list:
+    """The statements of an optimised kernel over four consecutive states (a ``_four``
+    function): each per-state input entry gathered into a ``kernel_v4`` (lane i: state i),
+    shared inputs read as scalars, the temporaries of :func:`body` in the same order with the
+    same expressions (:class:`VectorPrinter`), each gathered call group one libmvec call per
+    call, and each output entry scattered back, except for the arrays named in ``local``,
+    written as ``kernel_v4`` arrays the caller declares. Raises :class:`NoVectorForm` for an
+    expression without a lane-exact form."""
+    inputs = {arg.name: arg for arg in code.kernel.inputs}
+    sizes = {arg.name: arg.size for arg in code.kernel.outputs}
+    kinds, lines = {}, []
+    for symbol, argument, index in code.reads:
+        if inputs[argument].batched:
+            kinds[symbol] = "vector"
+            lines.append(f"    const kernel_v4 {symbol} = kernel_v4_load({argument} + {index}, "
+                         f"{inputs[argument].size});")
+        else:
+            kinds[symbol] = "scalar"
+            lines.append(f"    const double {symbol} = {argument}[{index}];")
+    printer = VectorPrinter(kinds)
+    steps, writes = gathered_calls(code.trig + code.temporaries, code.writes)
+    for step in steps:
+        if isinstance(step, CallGroup):
+            function = step.function.__name__
+            lines.append(f"    kernel_v4 {step.name}[{len(step.results)}];")
+            for k, (result, arguments) in enumerate(zip(step.results, step.arguments)):
+                kinds[result] = "vector"
+                lines.append(f"    {step.name}[{k}] = kernel_v4_{function}("
+                             f"{', '.join(printer.vector(a) for a in arguments)});")
+        else:
+            symbol, expr = step
+            kinds[symbol] = printer.kind(expr)
+            lines.append(f"    const {_VECTOR_TYPES[kinds[symbol]]} {symbol} = "
+                         f"{printer.doprint(expr)};")
+    for argument, index, expr in writes:
+        if argument in local:
+            lines.append(f"    {argument}[{index}] = {printer.vector(expr)};")
+        else:
+            lines.append(f"    kernel_v4_store({argument} + {index}, {sizes[argument]}, "
+                         f"{printer.vector(expr)});")
+    return lines
+
+
+def _vector_source(robot: str, code, statements: list) -> list:
+    """The four-state function of a kernel and its batch over any count of states, under the
+    guard of the vector build (kernel_math.h)."""
+    kernel = code.kernel
+    name = c_name(robot, kernel.name)
+    arguments = signature(robot, code).split("(", 1)[1]
+    everything = kernel.inputs + kernel.outputs
+    batched = [a for a in everything if a.batched]
+    lines = ["#if KERNEL_MATH_AVX2", "/* Four consecutive states at once, one per lane of a "
+             "256-bit vector: the statements", f" * of {name}_one, lane by lane. */",
+             f"KERNEL_MATH_AVX2_ABI static inline void {name}_four({arguments}", "{"]
+    lines += statements
+    lines += ["}", "",
+              "/* Four states per call of the four-state function; the last count % 4 "
+              "states through it too,", " * padded with copies of the last state, so that "
+              "a state's result does not depend on", " * its place in the batch. */",
+              f"KERNEL_MATH_TARGET static void {name}_batch_four(size_t count, "
+              f"{arguments}", "{",
+              "    size_t k = 0;", "    for (; k + 4 <= count; k += 4)"]
+    advanced = [f"{a.name} + k * {a.size}" if a.batched else a.name for a in everything]
+    lines.append(f"        {name}_four({', '.join(advanced)});")
+    lines += ["    if (k < count) {"]
+    lines += [f"        double {a.name}_tail[4 * {a.size}];" for a in batched]
+    lines += [f"        kernel_pad_tail(count - k, {a.size}, {a.name} + k * {a.size}, "
+              f"{a.name}_tail);" for a in batched if a in kernel.inputs]
+    tail = [f"{a.name}_tail" if a.batched else a.name for a in everything]
+    lines.append(f"        {name}_four({', '.join(tail)});")
+    lines += [f"        kernel_copy((count - k) * {a.size}, {a.name}_tail, "
+              f"{a.name} + k * {a.size});" for a in batched if a in kernel.outputs]
+    lines += ["    }", "}", "#endif", ""]
+    return lines
+
+
+def _source(robot: str, code, banner: str, statements: list, notes=(),
+            vector_statements=None) -> str:
     """The text of one kernel's C file: the documented single-state function holding
-    ``statements``, its exported wrapper and the batch loop."""
+    ``statements``, its exported wrapper and the batch; with ``vector_statements`` (the body
+    of a four-state function), the batch runs them where kernel_math.h has its vector path,
+    and loops over the single-state function otherwise."""
     kernel = code.kernel
     name = c_name(robot, kernel.name)
     includes = [f'#include "{robot}.h"']
-    if uses_math_header(code):
+    if uses_math_header(code) or vector_statements is not None:
         includes.append(f'#include "{MATH_HEADER}"')
     lines = [banner, *includes, "", "#include <math.h>", "", "/*"]
     lines += [f" * {line}".rstrip() for line in kernel.doc.strip().splitlines()]
@@ -244,7 +524,14 @@ def _source(robot: str, code, banner: str, statements: list, notes=()) -> str:
     lines += statements
     lines += ["}", "", signature(robot, code), "{"]
     call = ", ".join(arg.name for arg in kernel.inputs + kernel.outputs)
-    lines += [f"    {name}_one({call});", "}", "", signature(robot, code, True), "{"]
+    lines += [f"    {name}_one({call});", "}", ""]
+    if vector_statements is not None:
+        lines += _vector_source(robot, code, vector_statements)
+    lines += [signature(robot, code, True), "{"]
+    if vector_statements is not None:
+        lines += ["#if KERNEL_MATH_AVX2", "    if (kernel_math_avx2_enabled) {",
+                  f"        {name}_batch_four(count, {call});", "        return;", "    }",
+                  "#endif"]
     advanced = [f"{arg.name} + k * {arg.size}" if arg.batched else arg.name
                 for arg in kernel.inputs + kernel.outputs]
     lines += ["    for (size_t k = 0; k < count; ++k) {",
@@ -252,10 +539,23 @@ def _source(robot: str, code, banner: str, statements: list, notes=()) -> str:
     return "\n".join(lines)
 
 
+def _vector_statements(code: Straightline, build):
+    """``build()``, the statements of a four-state function, or None (the batch has the
+    portable path only) when the kernel has a shared output or an expression without a
+    lane-exact form."""
+    if not all(arg.batched for arg in code.kernel.outputs):
+        return None
+    try:
+        return build()
+    except NoVectorForm:
+        return None
+
+
 def kernel_source(robot: str, code: Straightline, banner: str) -> tuple:
     """(filename, text) of one kernel's C source."""
     text = _source(robot, code, banner, body(code),
-                   [f"Operations after CSE: {code.operation_count}."])
+                   [f"Operations after CSE: {code.operation_count}."],
+                   _vector_statements(code, lambda: vector_body(code)))
     return f"{code.kernel.name}.c", text
 
 
@@ -343,4 +643,48 @@ def forward_dynamics_source(robot: str, code: ForwardDynamics, banner: str) -> t
         f"        qdd[i] = s / L[i * {n} + i];",
         "    }",
     ]
-    return f"{code.kernel.name}.c", _source(robot, code, banner, statements)
+    return f"{code.kernel.name}.c", _source(
+        robot, code, banner, statements,
+        vector_statements=_vector_statements(code, lambda: _forward_dynamics_four(code)))
+
+
+def _forward_dynamics_four(code: ForwardDynamics) -> list:
+    """The statements of :func:`forward_dynamics_source` over four states: the same Cholesky
+    solve, operation for operation, on ``kernel_v4`` values. A state whose M(q) is not
+    positive definite runs on (its lane computes NaN or garbage, which stays in its lane) and
+    gets NaN at the end, as the scalar kernel returns it early."""
+    n = code.n
+    statements = [f"    kernel_v4 L[{n * n}], h[{n}], x[{n}];",
+                  "    kernel_m4 singular = kernel_m4_set1(0);",
+                  "    /* M(q) into L, rne(q, qd, 0, f_ext) into h. */"]
+    statements += vector_body(code.terms, local=("L", "h"))
+    statements += [
+        f"    for (int i = 0; i < {n}; ++i) x[i] = kernel_v4_load(tau + i, {n}) - h[i];",
+        "    /* M = L L^T in place (lower triangle), then L y = b and L^T x = y. */",
+        f"    for (int j = 0; j < {n}; ++j) {{",
+        f"        kernel_v4 d = L[j * {n} + j];",
+        f"        for (int k = 0; k < j; ++k) d -= L[j * {n} + k] * L[j * {n} + k];",
+        "        singular |= ~(d > 0.0);",
+        "        d = kernel_v4_sqrt(d);",
+        f"        L[j * {n} + j] = d;",
+        f"        for (int i = j + 1; i < {n}; ++i) {{",
+        f"            kernel_v4 s = L[i * {n} + j];",
+        f"            for (int k = 0; k < j; ++k) s -= L[i * {n} + k] * L[j * {n} + k];",
+        f"            L[i * {n} + j] = s / d;",
+        "        }",
+        "    }",
+        f"    for (int i = 0; i < {n}; ++i) {{",
+        "        kernel_v4 s = x[i];",
+        f"        for (int k = 0; k < i; ++k) s -= L[i * {n} + k] * x[k];",
+        f"        x[i] = s / L[i * {n} + i];",
+        "    }",
+        f"    for (int i = {n} - 1; i >= 0; --i) {{",
+        "        kernel_v4 s = x[i];",
+        f"        for (int k = i + 1; k < {n}; ++k) s -= L[k * {n} + i] * x[k];",
+        f"        x[i] = s / L[i * {n} + i];",
+        "    }",
+        f"    for (int i = 0; i < {n}; ++i)",
+        f"        kernel_v4_store(qdd + i, {n}, kernel_v4_select(singular, kernel_v4_set1(NAN), "
+        "x[i]));",
+    ]
+    return statements

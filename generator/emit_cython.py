@@ -232,7 +232,16 @@ def pyx(robot: str, codes, metadata: dict, banner: str) -> tuple:
              "CAPSULES = {"]
     lines += [f'    "{code.kernel.name}": PyCapsule_New(<void *> {c_name(robot, code.kernel.name)}, '
               f'b"{_capsule_name(code.kernel)}", NULL),' for code in codes]
-    lines += ["}", ""]
+    lines += ["}", "",
+              'cdef extern from "kernel_math.h" nogil:', "    int kernel_math_lanes()", "", "",
+              "def batch_lanes():",
+              '    """States evaluated per vector by the batch kernels here: 4 where the build has '
+              "the vector",
+              "    path (x86-64 with libmvec) and the CPU AVX2, unless the environment variable",
+              "    KERNEL_MATH_PORTABLE (set before the module was imported) asks for the "
+              "portable path; else 1.",
+              '    """',
+              "    return kernel_math_lanes()", ""]
     for code in codes:
         lines += [""] + _wrapper(robot, code) + [""]
     lines += [""] + _bound_class(robot, codes)

@@ -76,7 +76,8 @@ class NotRecognised(ValueError):
 # the same C but are opaque to both.
 class _Opaque(sp.Function):
     """A real-valued function node printed as C and never rewritten by SymPy (``evalf`` gives
-    its value, for tests that evaluate expressions)."""
+    its value, for tests that evaluate expressions). ``_ccode`` is its C, ``_vector_ccode``
+    the same over four states (:class:`generator.emit_c.VectorPrinter`)."""
 
     is_real = True
 
@@ -102,6 +103,9 @@ class Select(_Opaque):
         condition, a, b = (printer._print(x) for x in self.args)
         return f"(({condition}) ? ({a}) : ({b}))"
 
+    def _vector_ccode(self, printer):
+        return printer.select(*self.args)
+
 
 class Sqrt(_Opaque):
     """sqrt(x) of a nonnegative x."""
@@ -111,6 +115,9 @@ class Sqrt(_Opaque):
 
     def _ccode(self, printer):
         return f"sqrt({printer._print(self.args[0])})"
+
+    def _vector_ccode(self, printer):
+        return f"kernel_v4_sqrt({printer.vector(self.args[0])})"
 
     def _eval_evalf(self, prec):
         return sp.sqrt(self.args[0])._eval_evalf(prec)
@@ -125,6 +132,9 @@ class NonNegative(_Opaque):
     def _ccode(self, printer):
         return f"fmax({printer._print(self.args[0])}, 0.0)"
 
+    def _vector_ccode(self, printer):
+        return printer.lanewise("fmax", (self.args[0], sp.Float(0.0)))
+
     def _eval_evalf(self, prec):
         return sp.Max(self.args[0], 0)._eval_evalf(prec)
 
@@ -136,6 +146,9 @@ class Reciprocal(_Opaque):
 
     def _ccode(self, printer):
         return f"(1.0/({printer._print(self.args[0])}))"
+
+    def _vector_ccode(self, printer):
+        return f"(1.0/({printer.vector(self.args[0])}))"
 
     def _eval_evalf(self, prec):
         return (1 / self.args[0])._eval_evalf(prec)
@@ -153,6 +166,9 @@ class ReferenceSin(_Opaque):
     def _ccode(self, printer):
         return f"sin({printer._print(self.args[0])})"
 
+    def _vector_ccode(self, printer):
+        return printer.lanewise("sin", self.args[:1])
+
     def _eval_evalf(self, prec):
         return sp.sin(self.args[0])._eval_evalf(prec)
 
@@ -168,6 +184,9 @@ class ReferenceCos(_Opaque):
 
     def _ccode(self, printer):
         return f"cos({printer._print(self.args[0])})"
+
+    def _vector_ccode(self, printer):
+        return printer.lanewise("cos", self.args[:1])
 
     def _eval_evalf(self, prec):
         return sp.cos(self.args[0])._eval_evalf(prec)

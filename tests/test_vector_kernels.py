@@ -1,0 +1,248 @@
+"""The batch kernels' vector path: four states per 256-bit vector, chosen at run time.
+
+On an x86-64 build with libmvec and a CPU with AVX2, every ``<robot>_<model>_batch`` evaluates
+four states at once (the ``_four`` functions of the generated C, kernel_math.h's ``kernel_v4``
+operations), the last ``N % 4`` states padded with copies of the last one. Its lane arithmetic
+is the scalar kernel's operation for operation, so that:
+
+* a batch equals a loop of single-state calls bit for bit (NaN where NaN), whatever a state's
+  place in the batch: checked on 10^5 + 3 random states (the tail included) for every batch
+  kernel of every compiled robot, against the single-state C kernels called in a C loop;
+* the vector path and the portable path (the environment variable KERNEL_MATH_PORTABLE=1, set
+  in a fresh interpreter: the scalar functions of <math.h>, one state at a time, as on a CPU
+  without AVX2) differ only by libmvec's sin, cos and atan2 (within 4 ulp of the scalar
+  ones), carried through each model: within :data:`PATH_RTOL` of the largest magnitude of
+  the same output in the same state (a normwise relative bound, so that an entry that
+  cancels to near zero, such as a structurally zero entry of a Jacobian, is measured against
+  the terms it is made of, not against its own rounding).
+
+The states include special values (+-1e300, huge angles, subnormals, a wrist at its
+singularity, poses out of reach), since lanes of one vector must not influence one another
+there either.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import importlib
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import C_COMPILERS, compile_c, compiled_robots, glibc_with_libmvec, random_rigid
+
+from kr16_models import Robot
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
+#: States of the batch-against-loop check: not a multiple of 4, so the tail is padded.
+STATES = 100_003
+#: States of the vector-against-portable check.
+PATH_STATES = 20_003
+#: Vector path against portable path, relative to the largest |value| of the output in the same
+#: state: libmvec's 4 ulp (9e-16 relative) carried through up to a few thousand operations, a
+#: Cholesky solve of M(q) (accel), and the inverse kinematics near its singularities, where a
+#: solution's angles are ill-conditioned (measured on the KR16: 8e-12; every other model
+#: within 1e-12).
+PATH_RTOL = 1e-11
+SEED = 20261216
+#: The environment variable that selects the portable path (read when a robot's module loads).
+PORTABLE = "KERNEL_MATH_PORTABLE"
+
+
+def module(robot: str):
+    """The compiled module of a robot (``kr16_models._<robot>``)."""
+    return importlib.import_module(f"kr16_models._{robot}")
+
+
+def layout(robot: str) -> dict:
+    """``{kernel: {"inputs": [...], "outputs": [...]}}`` of a robot's module."""
+    return json.loads(module(robot).KERNELS)
+
+
+def kernel_inputs(robot: str, kernel: str, count: int, seed: int = SEED) -> list:
+    """Inputs of one kernel for ``count`` states, in its argument order, the same in every
+    process for the same arguments: states within the joint limits and speed ranges, a
+    random base and tool, perturbed parameters, gravity in a random direction; about one state
+    in a hundred special (+-1e300, whose squares overflow, a joint angle of 1e6 rad, a
+    subnormal, q5 = 0 exactly, a pose out of reach or with an entry of 1e300; the wrappers
+    refuse NaN and inf)."""
+    arm = Robot(robot)
+    rng = np.random.default_rng([seed, sum(map(ord, robot + kernel))])
+    n = arm.n
+    low = np.where(np.isfinite(arm.q_min), arm.q_min, -np.pi)
+    high = np.where(np.isfinite(arm.q_max), arm.q_max, np.pi)
+
+    def joint_values(scale):
+        values = rng.uniform(-scale, scale, (count, n))
+        special = rng.choice(count, count // 100, replace=False)
+        values[special, rng.integers(0, n, special.size)] = rng.choice(
+            [1e300, -1e300, 1e6, 1e-310, 0.0], special.size)
+        return values
+
+    q = joint_values(1.0) * 0.5 * (high - low) + 0.5 * (high + low)
+    wrist = rng.choice(count, count // 100, replace=False)
+    q[wrist, min(4, n - 1)] = 0.0  # the wrist singularity, exactly
+    values = {"q": q, "qd": joint_values(3.0), "qdd": joint_values(10.0),
+              "tau": joint_values(100.0), "f_ext": joint_values(50.0),
+              "q_ref": rng.uniform(low, high, (count, n)),
+              "base": random_rigid(rng), "tool": random_rigid(rng),
+              "parameters": arm.parameters.ravel() * rng.uniform(0.95, 1.05),
+              "gravity": 9.81 * (lambda g: g / np.linalg.norm(g))(rng.normal(size=3))}
+    reachable = np.clip(rng.uniform(low, high, (count, n)), -1e3, 1e3)
+    poses = module(robot).fkine(reachable, values["base"], values["tool"]).copy()
+    far = rng.choice(count, count // 50, replace=False)
+    poses[far, :3, 3] *= 10.0  # out of reach
+    poses[rng.choice(count, count // 200, replace=False), 0, 0] = 1e300
+    values["T"] = poses
+    arguments = []
+    for argument in layout(robot)[kernel]["inputs"]:
+        value = np.ascontiguousarray(values[argument["name"]], dtype=float)
+        arguments.append(value.reshape(count, -1) if argument["batched"] else value.ravel())
+    return arguments
+
+
+def batch(robot: str, kernel: str, arguments) -> tuple:
+    """The module's batch call, its outputs as a tuple of (N, size) arrays."""
+    result = getattr(module(robot), kernel)(*arguments)
+    results = result if isinstance(result, tuple) else (result,)
+    return tuple(r.reshape(len(arguments[0]), -1) for r in results)
+
+
+def same_bits(a, b) -> np.ndarray:
+    """Entry by entry: the same 64 bits, or both NaN."""
+    return (a.view(np.uint64) == b.view(np.uint64)) | (np.isnan(a) & np.isnan(b))
+
+
+# A C loop over the single-state kernels ------------------------------------------------------
+def _loop_source(signatures) -> str:
+    """C functions ``loop_<inputs>_<outputs>(kernel, count, pointers, strides)`` that call a
+    single-state kernel (through the pointer its module's CAPSULES holds) on state after
+    state: what a batch must equal."""
+    lines = ["#include <stddef.h>", ""]
+    for inputs, outputs in sorted(signatures):
+        parameters = ["const double *"] * inputs + ["double *"] * outputs
+        name = f"loop_{inputs}_{outputs}"
+        lines += [f"typedef void (*{name}_kernel)({', '.join(parameters)});",
+                  f"void {name}({name}_kernel function, size_t count, double **pointers, "
+                  "const size_t *strides)", "{",
+                  "    for (size_t k = 0; k < count; ++k)",
+                  "        function(" + ", ".join(f"pointers[{i}] + k * strides[{i}]"
+                                                  for i in range(inputs + outputs)) + ");",
+                  "}", ""]
+    return "\n".join(lines)
+
+
+@pytest.fixture(scope="module")
+def single_state_loop(tmp_path_factory):
+    """``loop(robot, kernel, arguments)``: the outputs, as :func:`batch` returns them, of the
+    single-state kernel called in a C loop."""
+    signatures = {(len(k["inputs"]), len(k["outputs"]))
+                  for robot in compiled_robots() for k in layout(robot).values()}
+    folder = tmp_path_factory.mktemp("loop")
+    source = folder / "loop.c"
+    source.write_text(_loop_source(signatures))
+    library = folder / "loop.so"
+    compile_c(C_COMPILERS[0], [source], library, flags=["-shared", "-fPIC"])
+    compiled = ctypes.CDLL(str(library))
+    capsule_name = ctypes.pythonapi.PyCapsule_GetName
+    capsule_name.restype, capsule_name.argtypes = ctypes.c_char_p, [ctypes.py_object]
+    capsule_pointer = ctypes.pythonapi.PyCapsule_GetPointer
+    capsule_pointer.restype = ctypes.c_void_p
+    capsule_pointer.argtypes = [ctypes.py_object, ctypes.c_char_p]
+
+    def loop(robot, kernel, arguments):
+        described = layout(robot)[kernel]
+        count = len(arguments[0])
+        outputs = [np.full((count, int(np.prod(o["shape"]))), -7.0) for o in described["outputs"]]
+        arrays = list(arguments) + outputs
+        strides = [a.shape[1] if i["batched"] else 0
+                   for a, i in zip(arguments, described["inputs"])]
+        strides += [o.shape[1] for o in outputs]
+        capsule = module(robot).CAPSULES[kernel]
+        pointer = capsule_pointer(capsule, capsule_name(capsule))
+        function = getattr(compiled, f"loop_{len(arguments)}_{len(outputs)}")
+        function.restype = None
+        function(ctypes.c_void_p(pointer), ctypes.c_size_t(count),
+                 (ctypes.POINTER(ctypes.c_double) * len(arrays))(
+                     *(a.ctypes.data_as(ctypes.POINTER(ctypes.c_double)) for a in arrays)),
+                 (ctypes.c_size_t * len(strides))(*strides))
+        return tuple(outputs)
+
+    return loop
+
+
+CASES = [(robot, kernel) for robot in compiled_robots() for kernel in layout(robot)]
+
+
+def test_vector_path_runs_where_the_build_and_cpu_have_it():
+    """The batches really take four states per vector on an AVX2 CPU with a libmvec build
+    (otherwise the other tests of this file check the portable path against itself)."""
+    cpu = Path("/proc/cpuinfo")
+    avx2 = cpu.exists() and " avx2" in cpu.read_text()
+    expected = 4 if avx2 and glibc_with_libmvec() and not os.environ.get(PORTABLE) else 1
+    for robot in compiled_robots():
+        assert module(robot).batch_lanes() == expected, robot
+
+
+@pytest.mark.parametrize("robot, kernel", CASES, ids=[f"{r}-{k}" for r, k in CASES])
+def test_batch_equals_a_loop_of_single_state_calls(robot, kernel, single_state_loop):
+    arguments = kernel_inputs(robot, kernel, STATES)
+    batched = batch(robot, kernel, arguments)
+    looped = single_state_loop(robot, kernel, arguments)
+    names = [o["name"] for o in layout(robot)[kernel]["outputs"]]
+    for name, ours, expected in zip(names, batched, looped):
+        differ = ~same_bits(ours, expected)
+        states = np.flatnonzero(differ.any(axis=1))
+        assert states.size == 0, (f"{kernel}: {name} of {states.size} states differs from the "
+                                  f"single-state call, first state {states[:5]} "
+                                  f"(positions mod 4: {np.unique(states % 4)})")
+    # A state alone and the same state inside a batch, at each place of a vector.
+    for place in range(4):
+        alone = [a[STATES - 1:] if a.ndim == 2 else a for a in arguments]
+        inside = [np.concatenate([a[:place], a[STATES - 1:]]) if a.ndim == 2 else a
+                  for a in arguments]
+        for ours, expected in zip(batch(robot, kernel, inside), batch(robot, kernel, alone)):
+            assert same_bits(ours[place], expected[0]).all(), (kernel, place)
+
+
+def _portable_results(robot: str, folder: Path) -> None:
+    """In a fresh interpreter with KERNEL_MATH_PORTABLE=1: every kernel's batch on the states of
+    the vector-against-portable check, saved as ``<kernel>.<output>.npy`` in ``folder``."""
+    script = (
+        "import sys, numpy as np\n"
+        f"sys.path.insert(0, {str(HERE)!r})\n"
+        "import test_vector_kernels as t\n"
+        f"robot, folder = {robot!r}, {str(folder)!r}\n"
+        "assert t.module(robot).batch_lanes() == 1\n"
+        "for kernel, described in t.layout(robot).items():\n"
+        "    results = t.batch(robot, kernel, t.kernel_inputs(robot, kernel, t.PATH_STATES))\n"
+        "    for output, result in zip(described['outputs'], results):\n"
+        "        np.save(f\"{folder}/{kernel}.{output['name']}.npy\", result)\n")
+    environment = {**os.environ, PORTABLE: "1", "PYTHONPATH": str(ROOT)}
+    result = subprocess.run([sys.executable, "-c", script], cwd=ROOT, env=environment,
+                            capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+
+
+@pytest.mark.parametrize("robot", compiled_robots())
+def test_vector_path_agrees_with_the_portable_path(robot, tmp_path):
+    _portable_results(robot, tmp_path)
+    for kernel, described in layout(robot).items():
+        vector = batch(robot, kernel, kernel_inputs(robot, kernel, PATH_STATES))
+        for output, ours in zip(described["outputs"], vector):
+            portable = np.load(tmp_path / f"{kernel}.{output['name']}.npy")
+            assert np.array_equal(np.isnan(ours), np.isnan(portable)), (kernel, output["name"])
+            finite = np.isfinite(portable) & np.isfinite(ours)
+            assert np.array_equal(ours[~finite & ~np.isnan(ours)],
+                                  portable[~finite & ~np.isnan(portable)]), (kernel, output)
+            scale = np.where(finite, np.abs(portable), 0.0).max(axis=1, keepdims=True)
+            error = np.abs(np.where(finite, ours, 0.0) - np.where(finite, portable, 0.0))
+            worst = (error / np.where(scale > 0, scale, 1.0)).max()
+            assert worst <= PATH_RTOL, (f"{kernel}: {output['name']} differs by {worst:.1e} "
+                                        "of the output's largest value in a state")
