@@ -15,9 +15,11 @@ roboticstoolbox-python's ``ikine_LM`` on the same arm. See ``benchmarks/README.m
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import platform
 import statistics
+import subprocess
 import sys
 import time
 import timeit
@@ -133,6 +135,24 @@ OUT_FASTER_BY = 4.0
 BATCH_FASTER_BY = 6.0
 #: Agreement with Pinocchio's C++ loop required before its figures are printed (absolute).
 LOOP_AGREEMENT = 1e-9
+#: States per vector of the batch kernels' vector path (kernel_math.h, AVX2).
+LANES = 4
+#: Target of the four-states-per-vector batch against the same batch one state at a time (the
+#: single-state kernel in a loop, KERNEL_MATH_LANES=1), for the models Pinocchio does not have.
+LANES_FASTER_BY = 2.0
+#: The batch calls timed both ways: (label, statement, target or None).
+LANE_CASES = (
+    ("fkine", "robot.fkine(q, out=result)", None),
+    ("jacob0", "robot.jacob0(q, out=result)", None),
+    ("jacobe", "robot.jacobe(q, out=result)", None),
+    ("inertia", "robot.inertia(q, out=result)", None),
+    ("coriolis", "robot.coriolis(q, qd, out=result)", None),
+    ("gravload", "robot.gravload(q, out=result)", None),
+    ("rne", "robot.rne(q, qd, qdd, out=result)", None),
+    ("accel", "robot.accel(q, qd, tau, out=result)", None),
+    ("regressor", "robot.regressor(q, qd, qdd, out=result)", LANES_FASTER_BY),
+    ("ikine kernel", "kernel(T16, q, *shared)", LANES_FASTER_BY),
+)
 
 
 def folded(name: str) -> str:
@@ -299,6 +319,9 @@ def bench(case, robot, namespace, batches, pool, budget, repeats):
             print(f"  {f'{label}, N = {count}':<34}{ns:>10.0f}{ratio:>12.2f}   "
                   f">= {BATCH_FASTER_BY:g}x the C++ loop: {verdict(ratio >= BATCH_FASTER_BY)}; "
                   f"<= {case.max_ns:g} ns: {verdict(ns <= case.max_ns)}")
+            general_row = stmt == general or not specialised
+            if general_row and ratio < BATCH_FASTER_BY:
+                print(f"    {operations_per_cycle(robot, case.name, ns)}")
         print(f"  {f'Pinocchio C++ loop, N = {count}':<34}{loop_ns:>10.0f}")
     folded_names = [f"{name}_p" for name in names]
     loop = {**namespace, "states": list(zip(*(S * batches[PINOCCHIO_LOOP][n] for n in names)))}
@@ -319,6 +342,89 @@ def bench(case, robot, namespace, batches, pool, budget, repeats):
     print(f"Pinocchio timed: {case.pin}")
     if case.remark:
         print(f"note: {case.remark}")
+
+
+def clock_ghz():
+    """The CPU clock (GHz) that /proc/cpuinfo reports (Linux), else NaN."""
+    try:
+        with open("/proc/cpuinfo") as cpuinfo:
+            return next(float(line.split(":", 1)[1]) for line in cpuinfo
+                        if line.startswith("cpu MHz")) / 1e3
+    except (OSError, StopIteration, ValueError):
+        return float("nan")
+
+
+def operations_per_cycle(robot, kernel, ns):
+    """What a batch figure short of its target reaches: the general kernel's operations per
+    state (SymPy's count after CSE, from the manifest), the cycles per state at the reported
+    clock, and the operations per cycle, also per lane of a vector."""
+    manifest = Path(__file__).resolve().parents[1] / "generated" / robot.name / "manifest.json"
+    try:
+        operations = json.loads(manifest.read_text())["kernels"][kernel]["operations"]
+    except (OSError, KeyError, ValueError):
+        return f"operations per cycle: no manifest entry for {kernel} in {manifest}"
+    cycles = ns * clock_ghz()
+    return (f"{operations} operations per state in {cycles:.0f} cycles at {clock_ghz():.2f} "
+            f"GHz: {operations / cycles:.2f} per cycle, {operations / cycles / LANES:.2f} vector "
+            f"instructions of {LANES} lanes per cycle (AVX2 without FMA: lanes equal the scalar "
+            "kernel bit for bit; sin/cos calls and spills of the intermediates beside)")
+
+
+def lane_timings(budget, repeats, count=BATCH_SIZES[0]):
+    """Seconds per state of the :data:`LANE_CASES` batches, general kernels and specialised,
+    on ``count`` random states, and the batch lanes of this process
+    (``{"lanes": 4, "general fkine": s, "specialised fkine": s, ...}``)."""
+    robot = KR16()
+    general = KR16()
+    general.parameters = general.parameters * (1 + 4 * np.finfo(float).eps)
+    nanometre = np.eye(4)
+    nanometre[2, 3] = 1e-9
+    general.tool = nanometre
+    rng = np.random.default_rng(20261216)
+    values = states(robot, count, rng)
+    values["T16"] = robot.fkine(values["q"]).reshape(count, 16)
+    seconds = {"lanes": robot._kernels.batch_lanes()}
+    for kind, arm in (("general", general), ("specialised", robot)):
+        shared = (arm.base, arm.tool)
+        kernel = arm._kernels.ikine
+        if kind == "specialised" and "ikine" in arm.specialised:
+            kernel, shared = arm._kernels.ikine_nominal, ()
+        namespace = {**values, "robot": arm, "kernel": kernel, "shared": shared}
+        for label, stmt, _ in LANE_CASES:
+            if label != "ikine kernel":
+                namespace["result"] = eval(stmt.replace(", out=result", ""), namespace)
+            seconds[f"{kind} {label}"] = median_time(stmt, namespace, budget, repeats) / count
+    return seconds
+
+
+def bench_lanes(budget, repeats):
+    """The batches four states per vector against the same batches one state at a time (in a
+    child interpreter started with KERNEL_MATH_LANES=1: the single-state kernels in a loop, the
+    batch kernels as they were before the vector path)."""
+    count = BATCH_SIZES[0]
+    print(f"\n== batch kernels: {LANES} states per vector against one at a time, N = {count} ==")
+    here = lane_timings(budget, repeats, count)
+    script = (f"import sys, json; sys.path.insert(0, {str(Path(__file__).resolve().parent)!r})\n"
+              "import bench\n"
+              f"print(json.dumps(bench.lane_timings({budget!r}, {repeats!r}, {count!r})))\n")
+    child = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                           env={**os.environ, "KERNEL_MATH_LANES": "1"})
+    if child.returncode != 0:
+        print(f"the one-state-at-a-time run failed:\n{child.stderr}")
+        return
+    one = json.loads(child.stdout.strip().splitlines()[-1])
+    print(f"lanes here: {here['lanes']}, in the KERNEL_MATH_LANES=1 run: {one['lanes']}")
+    print(f"{'per state in a batch (ns)':<34}{'one/state':>10}{f'{LANES}/vector':>10}"
+          f"{'speed-up':>10}   target")
+    for kind in ("general", "specialised"):
+        for label, _, target in LANE_CASES:
+            key = f"{kind} {label}"
+            speed_up = one[key] / here[key]
+            line = (f"  {key:<32}{one[key] * 1e9:>10.0f}{here[key] * 1e9:>10.0f}"
+                    f"{speed_up:>10.2f}")
+            if target is not None:
+                line += f"   >= {target:g}x: {verdict(speed_up >= target)}"
+            print(line)
 
 
 def rtb_model(model):
@@ -478,11 +584,11 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="shorter loops, 5 repeats")
     parser.add_argument("--models", default=",".join([case.name for case in CASES] +
-                                                     ["ikine", "simulate"]),
+                                                     ["lanes", "ikine", "simulate"]),
                         help="comma-separated subset of: %(default)s")
     options = parser.parse_args(argv)
     selected = options.models.split(",")
-    unknown = set(selected) - {case.name for case in CASES} - {"ikine", "simulate"}
+    unknown = set(selected) - {case.name for case in CASES} - {"lanes", "ikine", "simulate"}
     if unknown:
         parser.error(f"unknown models: {', '.join(sorted(unknown))}")
     budget, repeats = (0.02, 5) if options.quick else (0.1, 7)
@@ -519,6 +625,8 @@ def main(argv=None):
         for case in CASES:
             if case.name in selected:
                 bench(case, robot, namespace, batches, pool, budget, repeats)
+    if "lanes" in selected:
+        bench_lanes(budget, repeats)
     if "ikine" in selected:
         bench_ikine(robot, rng, budget, repeats)
     if "simulate" in selected:

@@ -529,7 +529,7 @@ def _source(robot: str, code, banner: str, statements: list, notes=(),
         lines += _vector_source(robot, code, vector_statements)
     lines += [signature(robot, code, True), "{"]
     if vector_statements is not None:
-        lines += ["#if KERNEL_MATH_AVX2", "    if (kernel_math_avx2_enabled) {",
+        lines += ["#if KERNEL_MATH_AVX2", "    if (kernel_math_four_states) {",
                   f"        {name}_batch_four(count, {call});", "        return;", "    }",
                   "#endif"]
     advanced = [f"{arg.name} + k * {arg.size}" if arg.batched else arg.name

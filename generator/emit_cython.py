@@ -237,9 +237,12 @@ def pyx(robot: str, codes, metadata: dict, banner: str) -> tuple:
               "def batch_lanes():",
               '    """States evaluated per vector by the batch kernels here: 4 where the build has '
               "the vector",
-              "    path (x86-64 with libmvec) and the CPU AVX2, unless the environment variable",
-              "    KERNEL_MATH_PORTABLE (set before the module was imported) asks for the "
-              "portable path; else 1.",
+              "    path (x86-64 with libmvec) and the CPU AVX2, else 1. Set before the module is "
+              "imported,",
+              "    the environment variable KERNEL_MATH_PORTABLE=1 selects the portable path "
+              "(as without",
+              "    AVX2), KERNEL_MATH_LANES=1 one state at a time with the vector sin, cos and "
+              "atan2.",
               '    """',
               "    return kernel_math_lanes()", ""]
     for code in codes:

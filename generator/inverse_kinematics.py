@@ -124,16 +124,21 @@ class Sqrt(_Opaque):
 
 
 class NonNegative(_Opaque):
-    """max(x, 0): a discriminant clamped at zero, so that its square root is never NaN."""
+    """max(x, 0): a discriminant clamped at zero, so that its square root is never NaN (a NaN
+    discriminant gives 0 too)."""
 
     nargs = 1
     is_nonnegative = True
 
     def _ccode(self, printer):
-        return f"fmax({printer._print(self.args[0])}, 0.0)"
+        # Not fmax: for -0.0, C's fmax may return either zero (glibc's versions differ), and
+        # the sign reaches the atan2 downstream. This is +0.0 for -0.0 and for NaN.
+        x = printer._print(self.args[0])
+        return f"(({x} > 0.0) ? ({x}) : (0.0))"
 
     def _vector_ccode(self, printer):
-        return printer.lanewise("fmax", (self.args[0], sp.Float(0.0)))
+        x = printer.vector(self.args[0])
+        return f"kernel_v4_select(({x} > 0.0), {x}, kernel_v4_set1(0.0))"
 
     def _eval_evalf(self, prec):
         return sp.Max(self.args[0], 0)._eval_evalf(prec)

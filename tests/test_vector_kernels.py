@@ -8,6 +8,8 @@ is the scalar kernel's operation for operation, so that:
 * a batch equals a loop of single-state calls bit for bit (NaN where NaN), whatever a state's
   place in the batch: checked on 10^5 + 3 random states (the tail included) for every batch
   kernel of every compiled robot, against the single-state C kernels called in a C loop;
+* so does a batch in another interpreter started with KERNEL_MATH_LANES=1 (one state at a
+  time, through the single-state kernel);
 * the vector path and the portable path (the environment variable KERNEL_MATH_PORTABLE=1, set
   in a fresh interpreter: the scalar functions of <math.h>, one state at a time, as on a CPU
   without AVX2) differ only by libmvec's sin, cos and atan2 (within 4 ulp of the scalar
@@ -51,8 +53,9 @@ PATH_STATES = 20_003
 #: within 1e-12).
 PATH_RTOL = 1e-11
 SEED = 20261216
-#: The environment variable that selects the portable path (read when a robot's module loads).
-PORTABLE = "KERNEL_MATH_PORTABLE"
+#: The environment variables that select the portable path, and one state at a time with the
+#: vector sin, cos and atan2 (read when a robot's module loads).
+PORTABLE, LANES = "KERNEL_MATH_PORTABLE", "KERNEL_MATH_LANES"
 
 
 def module(robot: str):
@@ -185,7 +188,8 @@ def test_vector_path_runs_where_the_build_and_cpu_have_it():
     (otherwise the other tests of this file check the portable path against itself)."""
     cpu = Path("/proc/cpuinfo")
     avx2 = cpu.exists() and " avx2" in cpu.read_text()
-    expected = 4 if avx2 and glibc_with_libmvec() and not os.environ.get(PORTABLE) else 1
+    chosen = os.environ.get(PORTABLE) == "1" or os.environ.get(LANES) == "1"
+    expected = 4 if avx2 and glibc_with_libmvec() and not chosen else 1
     for robot in compiled_robots():
         assert module(robot).batch_lanes() == expected, robot
 
@@ -211,9 +215,10 @@ def test_batch_equals_a_loop_of_single_state_calls(robot, kernel, single_state_l
             assert same_bits(ours[place], expected[0]).all(), (kernel, place)
 
 
-def _portable_results(robot: str, folder: Path) -> None:
-    """In a fresh interpreter with KERNEL_MATH_PORTABLE=1: every kernel's batch on the states of
-    the vector-against-portable check, saved as ``<kernel>.<output>.npy`` in ``folder``."""
+def _results_in_a_fresh_interpreter(robot: str, folder: Path, variable: str) -> None:
+    """In a fresh interpreter with the environment variable ``variable`` set to 1: every
+    kernel's batch on the states of the path checks, saved as ``<kernel>.<output>.npy`` in
+    ``folder``; the batches there take one state at a time."""
     script = (
         "import sys, numpy as np\n"
         f"sys.path.insert(0, {str(HERE)!r})\n"
@@ -224,15 +229,27 @@ def _portable_results(robot: str, folder: Path) -> None:
         "    results = t.batch(robot, kernel, t.kernel_inputs(robot, kernel, t.PATH_STATES))\n"
         "    for output, result in zip(described['outputs'], results):\n"
         "        np.save(f\"{folder}/{kernel}.{output['name']}.npy\", result)\n")
-    environment = {**os.environ, PORTABLE: "1", "PYTHONPATH": str(ROOT)}
+    environment = {**os.environ, variable: "1", "PYTHONPATH": str(ROOT)}
     result = subprocess.run([sys.executable, "-c", script], cwd=ROOT, env=environment,
                             capture_output=True, text=True)
     assert result.returncode == 0, result.stderr
 
 
 @pytest.mark.parametrize("robot", compiled_robots())
+def test_vector_path_equals_the_single_state_loop_of_another_process(robot, tmp_path):
+    """KERNEL_MATH_LANES=1: the batches loop over the single-state kernel (sin, cos and atan2
+    still libmvec's), in another interpreter; the results are the vector path's, bit for bit."""
+    _results_in_a_fresh_interpreter(robot, tmp_path, LANES)
+    for kernel, described in layout(robot).items():
+        vector = batch(robot, kernel, kernel_inputs(robot, kernel, PATH_STATES))
+        for output, ours in zip(described["outputs"], vector):
+            looped = np.load(tmp_path / f"{kernel}.{output['name']}.npy")
+            assert same_bits(ours, looped).all(), (kernel, output["name"])
+
+
+@pytest.mark.parametrize("robot", compiled_robots())
 def test_vector_path_agrees_with_the_portable_path(robot, tmp_path):
-    _portable_results(robot, tmp_path)
+    _results_in_a_fresh_interpreter(robot, tmp_path, PORTABLE)
     for kernel, described in layout(robot).items():
         vector = batch(robot, kernel, kernel_inputs(robot, kernel, PATH_STATES))
         for output, ours in zip(described["outputs"], vector):

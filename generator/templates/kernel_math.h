@@ -15,9 +15,11 @@
  *
  * The same build gives the batch kernels their vector path: the kernel_v4_* helpers below
  * evaluate a kernel's statements for four states at once, one state per lane (see the
- * kernels' _four functions). Setting the environment variable KERNEL_MATH_PORTABLE to a
- * non-empty value other than 0 before the kernels are loaded selects the portable path instead
- * (the scalar functions of <math.h>, one state at a time), as on a CPU without AVX2. */
+ * kernels' _four functions). Two environment variables, read when the kernels are loaded,
+ * select other paths: KERNEL_MATH_PORTABLE=1 the portable one (the scalar functions of
+ * <math.h>, batches one state at a time), as on a CPU without AVX2; KERNEL_MATH_LANES=1
+ * batches one state at a time with the vector functions above (the single-state kernel in a
+ * loop). */
 #ifndef KERNEL_MATH_H
 #define KERNEL_MATH_H
 
@@ -66,17 +68,34 @@ KERNEL_MATH_TARGET static void kernel_atan2_avx2(int n, const double *y, const d
 
 #include <stdlib.h>
 
-/* 1 where the vector paths run: the CPU has AVX2 and KERNEL_MATH_PORTABLE does not ask for
- * the portable path. Set once, when the kernels are loaded (before any call), and only read
- * afterwards; every source file that includes this header has its copy. */
+/* 1 where the helpers above take libmvec's vector functions: the CPU has AVX2 and
+ * KERNEL_MATH_PORTABLE does not ask for the portable path; kernel_math_four_states: 1 where,
+ * besides, the batch kernels take four states per vector (KERNEL_MATH_LANES is not 1). Set
+ * once, when the kernels are loaded (before any call), and only read afterwards; every source
+ * file that includes this header has its copy. */
 static int kernel_math_avx2_enabled;
+static int kernel_math_four_states;
+
+/* Whether the environment variable `name` is set to `value`. */
+static int kernel_math_environment_is(const char *name, const char *value)
+{
+    const char *set = getenv(name);
+    int i;
+    if (set == NULL)
+        return 0;
+    for (i = 0; set[i] == value[i]; ++i)
+        if (set[i] == '\0')
+            return 1;
+    return 0;
+}
 
 __attribute__((constructor)) static void kernel_math_choose_path(void)
 {
-    const char *portable = getenv("KERNEL_MATH_PORTABLE");
     __builtin_cpu_init();
     kernel_math_avx2_enabled = __builtin_cpu_supports("avx2")
-        && !(portable != NULL && portable[0] != '\0' && !(portable[0] == '0' && portable[1] == '\0'));
+        && !kernel_math_environment_is("KERNEL_MATH_PORTABLE", "1");
+    kernel_math_four_states = kernel_math_avx2_enabled
+        && !kernel_math_environment_is("KERNEL_MATH_LANES", "1");
 }
 
 /* In each helper: the vector path where the build and the CPU allow it (which returns), else
@@ -102,7 +121,7 @@ typedef long long kernel_m4 __attribute__((vector_size(32)));
 /* The lanes of the batch kernels: 4 where the vector path runs, else 1. */
 static inline int kernel_math_lanes(void)
 {
-    return kernel_math_avx2_enabled ? 4 : 1;
+    return kernel_math_four_states ? 4 : 1;
 }
 
 /* Entry `offset` of four consecutive states of `stride` values each, and back. */
