@@ -7,7 +7,9 @@ Run from the repository root::
 For each model it prints the time per call from Python (kr16_models, Pinocchio on the same arm,
 the numpy reference; ours also with ``out=`` and beside the floor, a compiled call that parses
 the same arguments and does nothing), the time per state of kr16_models's batch call, and the speed-up of a
-batch split over two threads, each beside its target. The ``ikine`` section times the closed-form
+batch split over two threads, each beside its target, and, for a batch figure short of its
+target, the operations per cycle it reaches. The ``lanes`` section times the batches four states
+per vector against the same batches one state at a time. The ``ikine`` section times the closed-form
 inverse kinematics (all solutions) beside the numeric solver and, if it is installed,
 roboticstoolbox-python's ``ikine_LM`` on the same arm. See ``benchmarks/README.md``.
 """

@@ -463,12 +463,26 @@ def vector_body(code: Straightline, local=()) -> list:
             kinds[symbol] = printer.kind(expr)
             lines.append(f"    const {_VECTOR_TYPES[kinds[symbol]]} {symbol} = "
                          f"{printer.doprint(expr)};")
+    scattered = {}
     for argument, index, expr in writes:
         if argument in local:
             lines.append(f"    {argument}[{index}] = {printer.vector(expr)};")
         else:
-            lines.append(f"    kernel_v4_store({argument} + {index}, {sizes[argument]}, "
-                         f"{printer.vector(expr)});")
+            scattered.setdefault(argument, {})[index] = printer.vector(expr)
+    for argument, values in scattered.items():
+        # Four consecutive entries at a time transposed into four stores, one per state.
+        index = 0
+        while index < sizes[argument]:
+            group = [values.get(index + k) for k in range(4)]
+            if None not in group:
+                lines.append(f"    kernel_v4_store4({argument} + {index}, {sizes[argument]}, "
+                             f"{', '.join(group)});")
+                index += 4
+                continue
+            if group[0] is not None:
+                lines.append(f"    kernel_v4_store({argument} + {index}, {sizes[argument]}, "
+                             f"{group[0]});")
+            index += 1
     return lines
 
 

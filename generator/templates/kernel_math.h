@@ -139,6 +139,28 @@ KERNEL_MATH_AVX2_ABI static inline void kernel_v4_store(double *p, size_t stride
     p[3 * stride] = v[3];
 }
 
+/* Entries offset .. offset + 3 (the vectors a, b, c, d) of four consecutive states, stored
+ * state by state: a 4x4 transpose and four 256-bit stores instead of sixteen 64-bit ones. */
+KERNEL_MATH_AVX2_ABI static inline void kernel_v4_store4(double *p, size_t stride, kernel_v4 a,
+                                                         kernel_v4 b, kernel_v4 c, kernel_v4 d)
+{
+#if defined(__clang__)
+    kernel_v4_store(p, stride, a);
+    kernel_v4_store(p + 1, stride, b);
+    kernel_v4_store(p + 2, stride, c);
+    kernel_v4_store(p + 3, stride, d);
+#else
+    const kernel_m4 even = {0, 4, 2, 6}, odd = {1, 5, 3, 7}, low = {0, 1, 4, 5},
+                    high = {2, 3, 6, 7};
+    const kernel_v4 ab_even = __builtin_shuffle(a, b, even), ab_odd = __builtin_shuffle(a, b, odd);
+    const kernel_v4 cd_even = __builtin_shuffle(c, d, even), cd_odd = __builtin_shuffle(c, d, odd);
+    *(kernel_math_v4 *)p = __builtin_shuffle(ab_even, cd_even, low);
+    *(kernel_math_v4 *)(p + stride) = __builtin_shuffle(ab_odd, cd_odd, low);
+    *(kernel_math_v4 *)(p + 2 * stride) = __builtin_shuffle(ab_even, cd_even, high);
+    *(kernel_math_v4 *)(p + 3 * stride) = __builtin_shuffle(ab_odd, cd_odd, high);
+#endif
+}
+
 KERNEL_MATH_AVX2_ABI static inline kernel_v4 kernel_v4_set1(double x)
 {
     const kernel_v4 v = {x, x, x, x};
