@@ -196,8 +196,221 @@ void kr16_energy_nominal(const double *restrict q, const double *restrict qd, do
     kr16_energy_nominal_one(q, qd, E);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of kr16_energy_nominal_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void kr16_energy_nominal_four(const double *restrict q, const double *restrict qd, double *restrict E)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    const kernel_v4 qd1 = kernel_v4_load(qd + 0, 6);
+    const kernel_v4 qd2 = kernel_v4_load(qd + 1, 6);
+    const kernel_v4 qd3 = kernel_v4_load(qd + 2, 6);
+    const kernel_v4 qd4 = kernel_v4_load(qd + 3, 6);
+    const kernel_v4 qd5 = kernel_v4_load(qd + 4, 6);
+    const kernel_v4 qd6 = kernel_v4_load(qd + 5, 6);
+    const kernel_v4 t73 = 0.00116921*qd6;
+    kernel_v4 sin_0[7];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q3);
+    sin_0[3] = kernel_v4_sin(q4);
+    sin_0[4] = kernel_v4_sin(q5);
+    sin_0[5] = kernel_v4_sin(q6);
+    sin_0[6] = kernel_v4_sin(q2 + q3);
+    kernel_v4 cos_0[7];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q3);
+    cos_0[3] = kernel_v4_cos(q4);
+    cos_0[4] = kernel_v4_cos(q5);
+    cos_0[5] = kernel_v4_cos(q6);
+    cos_0[6] = kernel_v4_cos(q2 + q3);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s3 = sin_0[2];
+    const kernel_v4 s4 = sin_0[3];
+    const kernel_v4 s5 = sin_0[4];
+    const kernel_v4 s6 = sin_0[5];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c3 = cos_0[2];
+    const kernel_v4 c4 = cos_0[3];
+    const kernel_v4 c5 = cos_0[4];
+    const kernel_v4 c6 = cos_0[5];
+    const kernel_v4 s23 = sin_0[6];
+    const kernel_v4 c23 = cos_0[6];
+    const kernel_v4 t0 = s4*s5;
+    const kernel_v4 t1 = 0.00116921*t0;
+    const kernel_v4 t2 = c2*c3;
+    const kernel_v4 t3 = s2*s3;
+    const kernel_v4 t4 = t2 - t3;
+    const kernel_v4 t5 = c4*t4;
+    const kernel_v4 t6 = c2*s3;
+    const kernel_v4 t7 = c3*s2;
+    const kernel_v4 t8 = t6 + t7;
+    const kernel_v4 t9 = -t8;
+    const kernel_v4 t10 = -c5*t9 + s5*t5;
+    const kernel_v4 t11 = 0.026444156240000002*c6*c6;
+    const kernel_v4 t12 = 0.026444156240000002*s6*s6;
+    const kernel_v4 t13 = c3*c3;
+    const kernel_v4 t14 = 0.035*t13;
+    const kernel_v4 t15 = s3*s3;
+    const kernel_v4 t16 = t14 + 0.035*t15;
+    const kernel_v4 t17 = s5*t16;
+    const kernel_v4 t18 = c5*s4;
+    const kernel_v4 t19 = 0.158*t18;
+    const kernel_v4 t20 = 0.67*s4 + t19;
+    const kernel_v4 t21 = 0.158*c4;
+    const kernel_v4 t22 = 0.67*c4;
+    const kernel_v4 t23 = c5*t22 + t17;
+    const kernel_v4 t24 = t21 + t23;
+    const kernel_v4 t25 = c6*t24 - s6*t20;
+    const kernel_v4 t26 = 0.19239888*c6;
+    const kernel_v4 t27 = c6*t20 + s6*t24;
+    const kernel_v4 t28 = 0.19239888*s6;
+    const kernel_v4 t29 = -c4*s6 - c6*t18;
+    const kernel_v4 t30 = 0.0039548668*s6;
+    const kernel_v4 t31 = c4*c6 - s6*t18;
+    const kernel_v4 t32 = 0.0039548668*c6;
+    const kernel_v4 t33 = 0.0364953*c4 + t29*t30 - t31*t32;
+    const kernel_v4 t34 = 0.17729138*c4*c5 + 0.264614*t17 + t25*t26 + t27*t28 + t33;
+    const kernel_v4 t35 = 0.035*s3;
+    const kernel_v4 t36 = c2*c2;
+    const kernel_v4 t37 = s2*s2;
+    const kernel_v4 t38 = 0.68*t36 + 0.68*t37;
+    const kernel_v4 t39 = -t35 + t38;
+    const kernel_v4 t40 = s3*t39;
+    const kernel_v4 t41 = t14 - t40;
+    const kernel_v4 t42 = s5*t41;
+    const kernel_v4 t43 = c3*t39;
+    const kernel_v4 t44 = c3*t35 + t43;
+    const kernel_v4 t45 = t44 + 0.67;
+    const kernel_v4 t46 = s4*t45;
+    const kernel_v4 t47 = t19 + t46;
+    const kernel_v4 t48 = c4*t45;
+    const kernel_v4 t49 = c5*t48;
+    const kernel_v4 t50 = t42 + t49;
+    const kernel_v4 t51 = t21 + t50;
+    const kernel_v4 t52 = c6*t51 - s6*t47;
+    const kernel_v4 t53 = c6*t47 + s6*t51;
+    const kernel_v4 t54 = t26*t52 + t28*t53 + t33 + 0.264614*t42 + 0.264614*t49;
+    const kernel_v4 t55 = s4*t4;
+    const kernel_v4 t56 = c1*c1;
+    const kernel_v4 t57 = s1*s1;
+    const kernel_v4 t58 = 0.26*t56 + 0.26*t57;
+    const kernel_v4 t59 = 0.68*c2 + t58;
+    const kernel_v4 t60 = -0.035*c2*s3 - 0.035*c3*s2 + t59;
+    const kernel_v4 t61 = 0.67*s2*s3 - 0.67*t2 - t60;
+    const kernel_v4 t62 = s4*t61;
+    const kernel_v4 t63 = c5*t62;
+    const kernel_v4 t64 = s5*t9;
+    const kernel_v4 t65 = c5*t5 + t64;
+    const kernel_v4 t66 = c6*t55 + s6*t65;
+    const kernel_v4 t67 = c6*t65 - s6*t55;
+    const kernel_v4 t68 = 0.158*s4*t4 - t63;
+    const kernel_v4 t69 = c4*t61 - c5*t21*t4 - 0.158*t64;
+    const kernel_v4 t70 = c6*t69 + s6*t68;
+    const kernel_v4 t71 = c6*t68 - s6*t69;
+    const kernel_v4 t72 = t26*t71 + t28*t70 + t30*t67 - t32*t66 + 0.0364953*t55 - 0.264614*t63;
+    const kernel_v4 t74 = c5*c5;
+    const kernel_v4 t75 = s5*s5;
+    const kernel_v4 t76 = 0.17729138*s4;
+    const kernel_v4 t77 = s5*t26;
+    const kernel_v4 t78 = s5*t32;
+    const kernel_v4 t79 = s5*t30;
+    const kernel_v4 t80 = 0.02442549*s5*t18 + t29*t78 + t31*t79;
+    const kernel_v4 t81 = -0.056280000000000004*c4 + 0.19239888*s5*s6*t25 - s5*t76 - t27*t77 - t80;
+    const kernel_v4 t82 = 0.264614*t46;
+    const kernel_v4 t83 = 0.19239888*s5*s6*t52 - s5*t82 - 0.084*t48 - t53*t77 - t80;
+    const kernel_v4 t84 = 0.011691410000000001*t10;
+    const kernel_v4 t85 = c4*t61;
+    const kernel_v4 t86 = -c5*t84 + 0.084*s4*t61 + 0.19239888*s5*s6*t71 + 0.0361169*s5*t65 - 0.264614*s5*t85 - 0.0640006*t6 - t66*t79 - t67*t78 - 0.0640006*t7 - t70*t77;
+    const kernel_v4 t87 = t0*t73;
+    const kernel_v4 t88 = -c5*t16 + s5*t22;
+    const kernel_v4 t89 = -t16;
+    const kernel_v4 t90 = c4*c4;
+    const kernel_v4 t91 = s4*s4;
+    const kernel_v4 t92 = 0.0029400000000000003*t13;
+    const kernel_v4 t93 = c4*t23;
+    const kernel_v4 t94 = 0.0743692*t29;
+    const kernel_v4 t95 = c5*t91;
+    const kernel_v4 t96 = 0.0743692*t31;
+    const kernel_v4 t97 = 0.084*s4;
+    const kernel_v4 t98 = -0.06924631*t13 + 0.0019203*t29*t29 + 0.0019203*t31*t31 + 0.0361169*t74*t91 + 0.011691410000000001*t75*t91;
+    const kernel_v4 t99 = -t16*t97 + t98;
+    const kernel_v4 t100 = 2.24574*t46;
+    const kernel_v4 t101 = s4*(0.084*s3*t39 - t100 - t92);
+    const kernel_v4 t102 = -c5*t41 + s5*t48;
+    const kernel_v4 t103 = 5.91019*t102;
+    const kernel_v4 t104 = c4*t50;
+    const kernel_v4 t105 = 0.0371846*t29;
+    const kernel_v4 t106 = 4.45713*t50;
+    const kernel_v4 t107 = -t41;
+    const kernel_v4 t108 = t45*t90;
+    const kernel_v4 t109 = t45*t91;
+    const kernel_v4 t110 = 0.0371846*t31;
+    const kernel_v4 t111 = c3*s3;
+    const kernel_v4 t112 = c5*t109;
+    const kernel_v4 t113 = t101 + t103*t88 + 0.264614*t104 + t105*t27 + t105*t53 + t106*t23 + 45.0276*t107*t89 + 6.171135*t108 + 11.4031521*t109 - t110*t25 - t110*t52 - 0.13250404999999998*t111 + 0.264614*t112 - 0.034623155*t15 + 12.5625*t16*t41 + 1.45306*t25*t52 + 1.45306*t27*t53 + 0.989233*t40 - 3.78583*t43 - 0.6728955*t90 - 0.7010508000000001*t91 + 0.264614*t93 + 0.17729138*t95 + t99 + 1.51891;
+    const kernel_v4 t114 = 0.0371846*t67;
+    const kernel_v4 t115 = 0.555*t4;
+    const kernel_v4 t116 = 1.45306*t70;
+    const kernel_v4 t117 = 1.45306*t71;
+    const kernel_v4 t118 = -2.24574*t55 + 0.084*t6 + 0.084*t7;
+    const kernel_v4 t119 = 0.0371846*t66;
+    const kernel_v4 t120 = 0.264614*t55;
+    const kernel_v4 t121 = 0.084*t5;
+    const kernel_v4 t122 = s4*t5;
+    const kernel_v4 t123 = s5*t62;
+    const kernel_v4 t124 = -t0*t84 + t105*t70 - t110*t71 - 0.0361169*t18*t65 + 0.019425*t2 + 0.0019203*t29*t67 - 0.019425*t3 + 0.0019203*t31*t66 + 0.1575*t6 + 0.1575*t7;
+    const kernel_v4 t125 = 2.9862771*s4*t85 + t114*t27 + t115*t89 + t116*t27 + t117*t25 + t118*t22 - t119*t25 + t120*t23 + t121*t16 + 1.5328011000000001*t122 - 5.91019*t123*t88 + t124 - 4.45713*t23*t63 - t65*t76;
+    const kernel_v4 t126 = t45*t45;
+    const kernel_v4 t127 = -0.0625*c2 + 7.6225*s2*t38 - 2.75051*s2 + t100*t5 - t103*t123 - t106*t63 + t107*t115 + t114*t53 + t116*t53 + t117*t52 + t118*t48 - t119*t52 + t120*t50 + t121*t41 + 0.028155300000000105*t122 + t124 - 0.555*t44*t8 + 4.45713*t46*t85 - t65*t82;
+    const kernel_v4 t128 = t4*t4;
+    const kernel_v4 t129 = -t59;
+    const kernel_v4 t130 = 11.0021*c2;
+    const kernel_v4 t131 = 0.25*s2;
+    const kernel_v4 t132 = -t60;
+    const kernel_v4 t133 = t61*t61;
+    const kernel_v4 t134 = t133*t91;
+    const kernel_v4 t135 = t4*t61;
+    kernel_v4_store(E + 0, 2, (1.0/2.0)*qd1*(qd1*(c2*(8.00081*c2 - 0.085*s2) + s2*(-0.085*c2 + 2.10514*s2) + 0.011691410000000001*t10*t10 - t118*t62 + 0.803595*t128*t90 + 0.8317503*t128*t91 + 30.49*t129*t129 + t129*t130 - t129*t131 + t129*(t130 - t131) + 45.0276*t132*t132 + 3.78583*t132*t4 - 0.989233*t132*t8 + t132*(3.78583*c2*c3 - 3.78583*t3 - 0.989233*t6 - 0.989233*t7) + 17.01963*t133*t90 + 4.45713*t134*t74 + 5.91019*t134*t75 + 12.5625*t134 + 4.49148*t135*t90 + 2.24574*t135*t91 - 0.529228*t135*t95 + t4*(1.97265*c2*c3 - 1.97265*t3 - 0.038452*t6 - 0.038452*t7) - 9.262032*t56 - 9.262032*t57 + 100.317*t58*t58 + 0.084*t62*t9 + 0.0361169*t65*t65 - 0.529228*t65*t85 + 0.0019203*t66*t66 - 0.0743692*t66*t71 + 0.0019203*t67*t67 + 0.0743692*t67*t70 + 1.45306*t70*t70 + 1.45306*t71*t71 + t8*(-0.038452*t2 + 0.038452*t3 + 0.88413*t6 + 0.88413*t7) + 0.0640006*t9*t9 + 14.585709999999999) + qd2*t127 + qd3*t125 + qd4*t86 + qd5*t72 - t10*t73) + (1.0/2.0)*qd2*(qd1*t127 + qd2*(t101 + 5.91019*t102*t102 + 0.529228*t104 + 45.0276*t107*t107 - 4.49148*t108 - 2.24574*t109 - 0.26500809999999997*t111 + 0.529228*t112 + 12.5625*t126*t90 + 17.01963*t126*t91 - 14.962856*t36 - 14.962856*t37 + 30.49*t38*t38 + 1.978466*t40 + 12.5625*t41*t41 - t41*t97 - 7.57166*t43 + 45.0276*t44*t44 + 4.45713*t50*t50 + 1.45306*t52*t52 - t52*t96 + 1.45306*t53*t53 + t53*t94 + 0.8317503*t90 + 0.803595*t91 + t98 + 14.859770000000001) + qd3*t113 + qd4*t83 + qd5*t54 + t87) + (1.0/2.0)*qd3*(qd1*t125 + qd2*t113 + qd3*(s4*(-1.5046458*s4 - 0.0029400000000000003*t15 - t92) - 0.06924631*t15 + 12.5625*t16*t16 + 4.45713*t23*t23 + 1.45306*t25*t25 - t25*t96 + 1.45306*t27*t27 + t27*t94 + 5.91019*t88*t88 + 45.0276*t89*t89 + 3.46176495*t90 + 6.939061107*t91 + 0.529228*t93 + 0.35458276*t95 + t99 + 8.63371) + qd4*t81 + qd5*t34 + t87) + (1.0/2.0)*qd4*(c5*t73 + qd1*t86 + qd2*t83 + qd3*t81 + qd4*(t11*t75 + t12*t75 + 0.011691410000000001*t74 + 0.0361169*t75 + 0.8921005999999999)) + (1.0/2.0)*qd5*(qd1*t72 + qd2*t54 + qd3*t34 + qd5*(t11 + t12 + 0.8645953)) + (1.0/2.0)*qd6*(0.00116921*c5*qd4 - 0.00116921*qd1*t10 + qd2*t1 + qd3*t1 + 0.24126921*qd6));
+    kernel_v4_store(E + 1, 2, 2.4525*c2 - 4.4832963528*c23*c4*s5 + 0.8240400000000001*c23*s4 - 12.0984488415*c23 - 4.4832963528*c5*s23 - 519.059825532*s2 - 62.245747863000005*s23 + 1102.1870575575);
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void kr16_energy_nominal_batch_four(size_t count, const double *restrict q, const double *restrict qd, double *restrict E)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        kr16_energy_nominal_four(q + k * 6, qd + k * 6, E + k * 2);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double qd_tail[4 * 6];
+        double E_tail[4 * 2];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        kernel_pad_tail(count - k, 6, qd + k * 6, qd_tail);
+        kr16_energy_nominal_four(q_tail, qd_tail, E_tail);
+        kernel_copy((count - k) * 2, E_tail, E + k * 2);
+    }
+}
+#endif
+
 void kr16_energy_nominal_batch(size_t count, const double *restrict q, const double *restrict qd, double *restrict E)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        kr16_energy_nominal_batch_four(count, q, qd, E);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         kr16_energy_nominal_one(q + k * 6, qd + k * 6, E + k * 2);
     }

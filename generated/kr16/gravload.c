@@ -210,8 +210,228 @@ void kr16_gravload(const double *restrict q, const double *restrict parameters, 
     kr16_gravload_one(q, parameters, gravity, Q);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of kr16_gravload_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void kr16_gravload_four(const double *restrict q, const double *restrict parameters, const double *restrict gravity, double *restrict Q)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    const double MX1 = parameters[6];
+    const double MZ1 = parameters[8];
+    const double M1 = parameters[9];
+    const double MX2 = parameters[19];
+    const double MY2 = parameters[20];
+    const double MZ2 = parameters[21];
+    const double M2 = parameters[22];
+    const double MX3 = parameters[32];
+    const double MY3 = parameters[33];
+    const double MZ3 = parameters[34];
+    const double M3 = parameters[35];
+    const double MX4 = parameters[45];
+    const double MY4 = parameters[46];
+    const double MZ4 = parameters[47];
+    const double M4 = parameters[48];
+    const double MX5 = parameters[58];
+    const double MY5 = parameters[59];
+    const double MZ5 = parameters[60];
+    const double M5 = parameters[61];
+    const double MX6 = parameters[71];
+    const double MY6 = parameters[72];
+    const double MZ6 = parameters[73];
+    const double M6 = parameters[74];
+    const double gx = gravity[0];
+    const double gy = gravity[1];
+    const double gz = gravity[2];
+    kernel_v4 sin_0[6];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q4);
+    sin_0[3] = kernel_v4_sin(q5);
+    sin_0[4] = kernel_v4_sin(q6);
+    sin_0[5] = kernel_v4_sin(q2 + q3);
+    kernel_v4 cos_0[6];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q4);
+    cos_0[3] = kernel_v4_cos(q5);
+    cos_0[4] = kernel_v4_cos(q6);
+    cos_0[5] = kernel_v4_cos(q2 + q3);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s4 = sin_0[2];
+    const kernel_v4 s5 = sin_0[3];
+    const kernel_v4 s6 = sin_0[4];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c4 = cos_0[2];
+    const kernel_v4 c5 = cos_0[3];
+    const kernel_v4 c6 = cos_0[4];
+    const kernel_v4 s23 = sin_0[5];
+    const kernel_v4 c23 = cos_0[5];
+    const kernel_v4 t0 = 0.26*s1;
+    const kernel_v4 t1 = 0.26*c1;
+    const kernel_v4 t2 = MY2*s2;
+    const kernel_v4 t3 = MX2*c2;
+    const kernel_v4 t4 = 0.68*c2;
+    const kernel_v4 t5 = s1*t4 + t0;
+    const kernel_v4 t6 = c1*t4 + t1;
+    const kernel_v4 t7 = MX3*s23;
+    const kernel_v4 t8 = MZ3*c23;
+    const kernel_v4 t9 = -0.035*s1*s23 + t5;
+    const kernel_v4 t10 = -0.035*c1*s23 + t6;
+    const kernel_v4 t11 = MY4*c23;
+    const kernel_v4 t12 = c1*c4;
+    const kernel_v4 t13 = s1*s4;
+    const kernel_v4 t14 = s23*t13;
+    const kernel_v4 t15 = t12 + t14;
+    const kernel_v4 t16 = c1*s4;
+    const kernel_v4 t17 = c4*s1*s23 - t16;
+    const kernel_v4 t18 = 0.67*c23;
+    const kernel_v4 t19 = s1*t18 + t9;
+    const kernel_v4 t20 = -t19;
+    const kernel_v4 t21 = s23*t12 + t13;
+    const kernel_v4 t22 = c4*s1;
+    const kernel_v4 t23 = s23*t16;
+    const kernel_v4 t24 = -t22 + t23;
+    const kernel_v4 t25 = c1*t18 + t10;
+    const kernel_v4 t26 = -t25;
+    const kernel_v4 t27 = c23*s5;
+    const kernel_v4 t28 = c1*t27;
+    const kernel_v4 t29 = c5*t13;
+    const kernel_v4 t30 = c5*s23;
+    const kernel_v4 t31 = t12*t30;
+    const kernel_v4 t32 = t28 + t29 + t31;
+    const kernel_v4 t33 = s5*t13;
+    const kernel_v4 t34 = c23*c5;
+    const kernel_v4 t35 = c1*t34;
+    const kernel_v4 t36 = s23*s5;
+    const kernel_v4 t37 = t12*t36 + t33 - t35;
+    const kernel_v4 t38 = s1*t27;
+    const kernel_v4 t39 = c5*t16;
+    const kernel_v4 t40 = t22*t30;
+    const kernel_v4 t41 = t38 - t39 + t40;
+    const kernel_v4 t42 = s5*t16;
+    const kernel_v4 t43 = s1*t34;
+    const kernel_v4 t44 = -c4*s1*s23*s5 + t42 + t43;
+    const kernel_v4 t45 = -t44;
+    const kernel_v4 t46 = s6*t22;
+    const kernel_v4 t47 = c6*t12;
+    const kernel_v4 t48 = c6*t28 + c6*t29 - s6*t23 + t30*t47 + t46;
+    const kernel_v4 t49 = c6*t22;
+    const kernel_v4 t50 = s6*t12;
+    const kernel_v4 t51 = c6*t23 + s6*t28 + s6*t29 + t30*t50 - t49;
+    const kernel_v4 t52 = c6*t14 + s6*t38 - s6*t39 + t30*t46 + t47;
+    const kernel_v4 t53 = c23*c6*s1*s5 + c4*c5*c6*s1*s23 - c6*t39 - s6*t14 - t50;
+    const kernel_v4 t54 = s1*s2;
+    const kernel_v4 t55 = MY2*c2;
+    const kernel_v4 t56 = 0.68*t54;
+    const kernel_v4 t57 = c1*s2;
+    const kernel_v4 t58 = 0.68*t57;
+    const kernel_v4 t59 = -0.035*s23;
+    const kernel_v4 t60 = t4 + t59;
+    const kernel_v4 t61 = t7 - t8;
+    const kernel_v4 t62 = c23*s1;
+    const kernel_v4 t63 = 0.035*t62;
+    const kernel_v4 t64 = t56 + t63;
+    const kernel_v4 t65 = s1*s23;
+    const kernel_v4 t66 = MX3*t62 + MZ3*t65;
+    const kernel_v4 t67 = c1*c23;
+    const kernel_v4 t68 = 0.035*t67;
+    const kernel_v4 t69 = t58 + t68;
+    const kernel_v4 t70 = c1*s23;
+    const kernel_v4 t71 = MX3*t67 + MZ3*t70;
+    const kernel_v4 t72 = t18 + t60;
+    const kernel_v4 t73 = -t72;
+    const kernel_v4 t74 = s23*s4;
+    const kernel_v4 t75 = MX4*c4*s23 + MZ4*t74 + t11;
+    const kernel_v4 t76 = 0.67*t65;
+    const kernel_v4 t77 = t64 + t76;
+    const kernel_v4 t78 = MX4*c23;
+    const kernel_v4 t79 = c23*t13;
+    const kernel_v4 t80 = -MY4*t65 + MZ4*t79 + t22*t78;
+    const kernel_v4 t81 = 0.67*t70;
+    const kernel_v4 t82 = t69 + t81;
+    const kernel_v4 t83 = -t82;
+    const kernel_v4 t84 = c23*t16;
+    const kernel_v4 t85 = MY4*t70 - MZ4*t84 - t12*t78;
+    const kernel_v4 t86 = c4*t30;
+    const kernel_v4 t87 = c4*s23*s5 - t34;
+    const kernel_v4 t88 = MX5*(t27 + t86) + MY5*t74 + MZ5*t87;
+    const kernel_v4 t89 = s1*t36;
+    const kernel_v4 t90 = s1*t30;
+    const kernel_v4 t91 = t22*t27;
+    const kernel_v4 t92 = t90 + t91;
+    const kernel_v4 t93 = MX5*(t22*t34 - t89) + MY5*t79 + MZ5*t92;
+    const kernel_v4 t94 = c1*t30;
+    const kernel_v4 t95 = t12*t27;
+    const kernel_v4 t96 = -t94 - t95;
+    const kernel_v4 t97 = MX5*(c1*s23*s5 - t12*t34) - MY5*t84 + MZ5*t96;
+    const kernel_v4 t98 = 0.158*t34;
+    const kernel_v4 t99 = -0.158*c4*s23*s5 + t98;
+    const kernel_v4 t100 = c6*t27;
+    const kernel_v4 t101 = s6*t27;
+    const kernel_v4 t102 = MX6*(c6*t86 - s6*t74 + t100) + MY6*(c6*t74 + s6*t86 + t101) + MZ6*t87;
+    const kernel_v4 t103 = 0.158*t90 + 0.158*t91;
+    const kernel_v4 t104 = s6*t13;
+    const kernel_v4 t105 = c6*t13;
+    const kernel_v4 t106 = MX6*(c23*c4*c5*c6*s1 - c23*t104 - c6*t89) + MY6*(c23*t105 - s6*t89 + t34*t46) + MZ6*t92;
+    const kernel_v4 t107 = 0.158*t94 + 0.158*t95;
+    const kernel_v4 t108 = c6*t16;
+    const kernel_v4 t109 = MX6*(c1*c6*t36 + c23*s6*t16 - t34*t47) + MY6*(c1*s23*s5*s6 - c23*t108 - t34*t50) + MZ6*t96;
+    const kernel_v4 t110 = t18 + t59;
+    const kernel_v4 t111 = -t110;
+    const kernel_v4 t112 = t63 + t76;
+    const kernel_v4 t113 = t68 + t81;
+    const kernel_v4 t114 = -t113;
+    const kernel_v4 t115 = c23*s4;
+    const kernel_v4 t116 = c23*c4;
+    const kernel_v4 t117 = s4*t34;
+    const kernel_v4 t118 = s4*t27;
+    const kernel_v4 t119 = -t21;
+    const kernel_v4 t120 = s5*t22;
+    const kernel_v4 t121 = -t120 + t16*t36;
+    const kernel_v4 t122 = s5*t12;
+    const kernel_v4 t123 = -t122 - t13*t36;
+    const kernel_v4 t124 = 0.158*t36;
+    const kernel_v4 t125 = c4*t34;
+    const kernel_v4 t126 = s23*s5 - t125;
+    const kernel_v4 t127 = -t32;
+    kernel_v4_store4(Q + 0, 6, -gx*(-M1*t0 - MX1*s1 + MZ1*c1) - gx*(-M2*t5 + MZ2*c1 + s1*t2 - s1*t3) - gx*(-M3*t9 + MY3*c1 + s1*t7 - s1*t8) - gx*(M4*t20 + MX4*t17 + MZ4*t15 + s1*t11) - gx*(M5*t20 + MX5*t41 + MY5*t15 + MZ5*t45) - gx*(M6*(0.158*c4*s1*s23*s5 - t19 - 0.158*t42 - 0.158*t43) + MX6*t53 + MY6*t52 + MZ6*t45) - gy*(-M1*t1 - MX1*c1 - MZ1*s1) - gy*(-M2*t6 - MZ2*s1 + c1*t2 - c1*t3) - gy*(-M3*t10 - MY3*s1 + c1*t7 - c1*t8) - gy*(M4*t26 + MX4*t21 + MZ4*t24 + c1*t11) - gy*(M5*t26 + MX5*t32 + MY5*t24 + MZ5*t37) - gy*(M6*(0.158*c1*c4*s23*s5 + 0.158*s1*s4*s5 - t25 - 0.158*t35) + MX6*t48 + MY6*t51 + MZ6*t37), -gx*(-M3*t69 - t71) - gx*(M4*t83 + t85) - gx*(M5*t83 + t97) - gx*(M6*(-t107 - t82) + t109) - gx*(-M2*t58 - MX2*t57 - c1*t55) - gy*(M3*t64 + t66) - gy*(M4*t77 + t80) - gy*(M5*t77 + t93) - gy*(M6*(t103 + t77) + t106) - gy*(M2*t56 + MX2*t54 + s1*t55) - gz*(-M3*t60 + t61) - gz*(M4*t73 + t75) - gz*(M5*t73 + t88) - gz*(M6*(-t72 - t99) + t102) - gz*(-M2*t4 + MY2*s2 - t3), -gx*(-M3*t68 - t71) - gx*(M4*t114 + t85) - gx*(M5*t114 + t97) - gx*(M6*(-t107 - t113) + t109) - gy*(M3*t63 + t66) - gy*(M4*t112 + t80) - gy*(M5*t112 + t93) - gy*(M6*(t103 + t112) + t106) - gz*(0.035*M3*s23 + t61) - gz*(M4*t111 + t75) - gz*(M5*t111 + t88) - gz*(M6*(-t110 - t99) + t102), -gx*(MX4*t24 + MZ4*t119) - gx*(MX5*(-c5*t22 + t16*t30) + MY5*t119 + MZ5*t121) - gx*(M6*(-0.158*t120 + t124*t16) + MX6*(-c5*t49 + s23*t50 + t104 + t108*t30) + MY6*(c1*c5*s23*s4*s6 - c5*t46 - s23*t47 - t105) + MZ6*t121) - gy*(-MX4*t15 + MZ4*t17) - gy*(MX5*(-c5*t12 - t13*t30) + MY5*t17 + MZ5*t123) - gy*(M6*(-0.158*t122 - t124*t13) + MX6*(c1*s4*s6 - c5*t47 - s23*s6*t22 - t105*t30) + MY6*(c4*c6*s1*s23 - c5*t50 - t104*t30 - t108) + MZ6*t123) - gz*(MX4*t115 - MZ4*t116) - gz*(MX5*t117 - MY5*t116 + MZ5*t118) - gz*(0.158*M6*t118 + MX6*(c6*t117 + s6*t116) + MY6*(c23*c5*s4*s6 - c6*t116) + MZ6*t118));
+    kernel_v4_store(Q + 4, 6, -gx*(MX5*t37 + MZ5*t127) - gx*(M6*(-0.158*t28 - 0.158*t29 - 0.158*t31) + MX6*(c6*t33 - c6*t35 + t36*t47) + MY6*(s6*t33 - s6*t35 + t36*t50) + MZ6*t127) - gy*(MX5*t44 + MZ5*t41) - gy*(M6*(0.158*t38 - 0.158*t39 + 0.158*t40) + MX6*(c6*t42 + c6*t43 - t36*t49) + MY6*(s6*t42 + s6*t43 - t36*t46) + MZ6*t41) - gz*(MX5*(c4*t27 + t30) + MZ5*t126) - gz*(M6*(-c4*t98 + 0.158*s23*s5) + MX6*(c4*t100 + c6*t30) + MY6*(c4*t101 + s6*t30) + MZ6*t126));
+    kernel_v4_store(Q + 5, 6, -gx*(MX6*t51 - MY6*t48) - gy*(-MX6*t52 + MY6*t53) - gz*(MX6*(c6*t115 + s6*t125 - s6*t36) + MY6*(-c6*t125 + c6*t36 + s6*t115)));
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void kr16_gravload_batch_four(size_t count, const double *restrict q, const double *restrict parameters, const double *restrict gravity, double *restrict Q)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        kr16_gravload_four(q + k * 6, parameters, gravity, Q + k * 6);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double Q_tail[4 * 6];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        kr16_gravload_four(q_tail, parameters, gravity, Q_tail);
+        kernel_copy((count - k) * 6, Q_tail, Q + k * 6);
+    }
+}
+#endif
+
 void kr16_gravload_batch(size_t count, const double *restrict q, const double *restrict parameters, const double *restrict gravity, double *restrict Q)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        kr16_gravload_batch_four(count, q, parameters, gravity, Q);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         kr16_gravload_one(q + k * 6, parameters, gravity, Q + k * 6);
     }

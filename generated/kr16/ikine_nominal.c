@@ -60,7 +60,7 @@ static inline void kr16_ikine_nominal_one(const double *restrict T, const double
     const double t20 = 0.7352941176470589*t1 + 0.009025735294117647;
     const double t21 = 0.7352941176470589*t14 + t20;
     const double t22 = t0*t21;
-    const double t23 = sqrt(fmax(t16, 0.0));
+    const double t23 = sqrt(((t16 > 0.0) ? (t16) : (0.0)));
     const double t24 = 0.7352941176470589*t23;
     const double t25 = t13*t24;
     const double t26 = t22 - t25;
@@ -120,7 +120,7 @@ static inline void kr16_ikine_nominal_one(const double *restrict T, const double
     const double t93 = t92 >= -8.325512e-13;
     const double t95 = t20 + 0.7352941176470589*t90;
     const double t96 = t0*t95;
-    const double t97 = sqrt(fmax(t92, 0.0));
+    const double t97 = sqrt(((t92 > 0.0) ? (t92) : (0.0)));
     const double t98 = 0.7352941176470589*t97;
     const double t99 = t89*t98;
     const double t100 = t96 - t99;
@@ -276,8 +276,256 @@ void kr16_ikine_nominal(const double *restrict T, const double *restrict q_ref, 
     kr16_ikine_nominal_one(T, q_ref, solutions, valid, status);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of kr16_ikine_nominal_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void kr16_ikine_nominal_four(const double *restrict T, const double *restrict q_ref, double *restrict solutions, double *restrict valid, double *restrict status)
+{
+    const kernel_v4 T11 = kernel_v4_load(T + 0, 16);
+    const kernel_v4 T12 = kernel_v4_load(T + 1, 16);
+    const kernel_v4 T13 = kernel_v4_load(T + 2, 16);
+    const kernel_v4 T14 = kernel_v4_load(T + 3, 16);
+    const kernel_v4 T21 = kernel_v4_load(T + 4, 16);
+    const kernel_v4 T22 = kernel_v4_load(T + 5, 16);
+    const kernel_v4 T23 = kernel_v4_load(T + 6, 16);
+    const kernel_v4 T24 = kernel_v4_load(T + 7, 16);
+    const kernel_v4 T31 = kernel_v4_load(T + 8, 16);
+    const kernel_v4 T32 = kernel_v4_load(T + 9, 16);
+    const kernel_v4 T33 = kernel_v4_load(T + 10, 16);
+    const kernel_v4 T34 = kernel_v4_load(T + 11, 16);
+    const kernel_v4 q_ref1 = kernel_v4_load(q_ref + 0, 6);
+    const kernel_v4 q_ref4 = kernel_v4_load(q_ref + 3, 6);
+    const kernel_v4 t0 = 0.158*T33 - T34 + 0.675;
+    const kernel_v4 t1 = t0*t0;
+    const kernel_v4 t2 = -0.158*T13 + T14;
+    const kernel_v4 t3 = -0.158*T23 + T24;
+    const kernel_v4 t4 = t2*t2 + t3*t3;
+    const kernel_m4 t5 = (t4 < 1e-18);
+    const kernel_v4 t6 = -q_ref1;
+    const kernel_v4 t7 = (1.0/(kernel_v4_sqrt(t4)));
+    const kernel_v4 t8 = kernel_v4_select(t5, kernel_v4_lanewise1(cos, (t5), t6), t2*t7);
+    const kernel_v4 t9 = t2*t8;
+    const kernel_v4 t10 = kernel_v4_select(t5, kernel_v4_lanewise1(sin, (t5), t6), t3*t7);
+    const kernel_v4 t11 = t10*t3;
+    const kernel_v4 t12 = 1.0*t11 + 1.0*t9;
+    const kernel_v4 t13 = t12 - 0.26;
+    const kernel_v4 t14 = t13*t13;
+    const kernel_v4 t15 = t1 + t14;
+    const kernel_v4 t16 = (1.8249674365405195 - t15)*(t15 - 8.256345948047526e-05);
+    const kernel_m4 t17 = (t16 >= -8.325512e-13);
+    const kernel_v4 t20 = 0.7352941176470589*t1 + 0.009025735294117647;
+    const kernel_v4 t21 = 0.7352941176470589*t14 + t20;
+    const kernel_v4 t22 = t0*t21;
+    const kernel_v4 t23 = kernel_v4_sqrt(kernel_v4_select((t16 > 0.0), t16, kernel_v4_set1(0.0)));
+    const kernel_v4 t24 = 0.7352941176470589*t23;
+    const kernel_v4 t25 = t13*t24;
+    const kernel_v4 t26 = t22 - t25;
+    const kernel_v4 t27 = t13*t21;
+    const kernel_v4 t28 = t0*t24;
+    const kernel_v4 t29 = t27 + t28;
+    const kernel_v4 t33 = T13*t10 - T23*t8;
+    const kernel_v4 t34 = -t33;
+    const kernel_v4 t35 = t34*t34;
+    const kernel_v4 t36 = -t26;
+    const kernel_v4 t37 = 1.094467223156966*t23;
+    const kernel_v4 t38 = 0.0571736609111848*t1 - 0.05217239492297891;
+    const kernel_v4 t39 = 0.0571736609111848*t14 + t38;
+    const kernel_v4 t40 = -t37 + t39;
+    const kernel_v4 t41 = (1.0/(-t21*t21 - 0.5406574394463668*t23*t23));
+    const kernel_v4 t42 = -t29;
+    const kernel_v4 t43 = 0.0571736609111848*t23;
+    const kernel_v4 t44 = 1.094467223156966*t1 - 0.9987287028113105;
+    const kernel_v4 t45 = 1.094467223156966*t14 + t44;
+    const kernel_v4 t46 = t41*(t43 + t45);
+    const kernel_v4 t47 = t36*t40*t41 + t42*t46;
+    const kernel_v4 t48 = -t36*t46 + t40*t41*t42;
+    const kernel_v4 t49 = T13*t8;
+    const kernel_v4 t50 = T23*t10;
+    const kernel_v4 t51 = -T33*t47 + t48*t49 + t48*t50;
+    const kernel_v4 t52 = t35 + t51*t51;
+    const kernel_m4 t53 = (t52 < 1e-18);
+    const kernel_v4 t54 = -q_ref4;
+    const kernel_v4 t56 = (1.0/(kernel_v4_sqrt(t52)));
+    const kernel_v4 t57 = kernel_v4_select(t53, kernel_v4_lanewise1(sin, (t53), t54), t34*t56);
+    const kernel_v4 t58 = kernel_v4_select(t53, kernel_v4_lanewise1(cos, (t53), t54), t51*t56);
+    const kernel_v4 t60 = T11*t10 - T21*t8;
+    const kernel_v4 t61 = -t60;
+    const kernel_v4 t62 = t48*t8;
+    const kernel_v4 t63 = t10*t48;
+    const kernel_v4 t64 = T12*t10 - T22*t8;
+    const kernel_v4 t65 = -t64;
+    const kernel_v4 t68 = t22 + t25;
+    const kernel_v4 t69 = -t27 + t28;
+    const kernel_v4 t72 = -t68;
+    const kernel_v4 t73 = t37 + t39;
+    const kernel_v4 t74 = t41*(-t43 + t45);
+    const kernel_v4 t75 = t41*t72*t73 + t69*t74;
+    const kernel_v4 t76 = t41*t69*t73 - t72*t74;
+    const kernel_v4 t77 = -T33*t75 + t49*t76 + t50*t76;
+    const kernel_v4 t78 = t35 + t77*t77;
+    const kernel_m4 t79 = (t78 < 1e-18);
+    const kernel_v4 t81 = (1.0/(kernel_v4_sqrt(t78)));
+    const kernel_v4 t82 = kernel_v4_select(t79, kernel_v4_lanewise1(sin, (t79), t54), t34*t81);
+    const kernel_v4 t83 = kernel_v4_select(t79, kernel_v4_lanewise1(cos, (t79), t54), t77*t81);
+    const kernel_v4 t85 = t76*t8;
+    const kernel_v4 t86 = t10*t76;
+    const kernel_v4 t89 = -t12 - 0.26;
+    const kernel_v4 t90 = t89*t89;
+    const kernel_v4 t91 = t1 + t90;
+    const kernel_v4 t92 = (1.8249674365405195 - t91)*(t91 - 8.256345948047526e-05);
+    const kernel_m4 t93 = (t92 >= -8.325512e-13);
+    const kernel_v4 t95 = t20 + 0.7352941176470589*t90;
+    const kernel_v4 t96 = t0*t95;
+    const kernel_v4 t97 = kernel_v4_sqrt(kernel_v4_select((t92 > 0.0), t92, kernel_v4_set1(0.0)));
+    const kernel_v4 t98 = 0.7352941176470589*t97;
+    const kernel_v4 t99 = t89*t98;
+    const kernel_v4 t100 = t96 - t99;
+    const kernel_v4 t101 = t89*t95;
+    const kernel_v4 t102 = t0*t98;
+    const kernel_v4 t103 = t101 + t102;
+    const kernel_v4 t107 = t33*t33;
+    const kernel_v4 t108 = -t100;
+    const kernel_v4 t109 = 1.094467223156966*t97;
+    const kernel_v4 t110 = t38 + 0.0571736609111848*t90;
+    const kernel_v4 t111 = -t109 + t110;
+    const kernel_v4 t112 = (1.0/(-t95*t95 - 0.5406574394463668*t97*t97));
+    const kernel_v4 t113 = -t103;
+    const kernel_v4 t114 = 0.0571736609111848*t97;
+    const kernel_v4 t115 = t44 + 1.094467223156966*t90;
+    const kernel_v4 t116 = t112*(t114 + t115);
+    const kernel_v4 t117 = t108*t111*t112 + t113*t116;
+    const kernel_v4 t118 = -t108*t116 + t111*t112*t113;
+    const kernel_v4 t119 = -T33*t117 - t118*t49 - t118*t50;
+    const kernel_v4 t120 = t107 + t119*t119;
+    const kernel_m4 t121 = (t120 < 1e-18);
+    const kernel_v4 t123 = (1.0/(kernel_v4_sqrt(t120)));
+    const kernel_v4 t124 = kernel_v4_select(t121, kernel_v4_lanewise1(sin, (t121), t54), t123*t33);
+    const kernel_v4 t125 = kernel_v4_select(t121, kernel_v4_lanewise1(cos, (t121), t54), t119*t123);
+    const kernel_v4 t127 = t118*t8;
+    const kernel_v4 t128 = t10*t118;
+    const kernel_v4 t131 = t96 + t99;
+    const kernel_v4 t132 = -t101 + t102;
+    const kernel_v4 t135 = -t131;
+    const kernel_v4 t136 = t109 + t110;
+    const kernel_v4 t137 = t112*(-t114 + t115);
+    const kernel_v4 t138 = t112*t135*t136 + t132*t137;
+    const kernel_v4 t139 = t112*t132*t136 - t135*t137;
+    const kernel_v4 t140 = -T33*t138 - t139*t49 - t139*t50;
+    const kernel_v4 t141 = t107 + t140*t140;
+    const kernel_m4 t142 = (t141 < 1e-18);
+    const kernel_v4 t144 = (1.0/(kernel_v4_sqrt(t141)));
+    const kernel_v4 t145 = kernel_v4_select(t142, kernel_v4_lanewise1(sin, (t142), t54), t144*t33);
+    const kernel_v4 t146 = kernel_v4_select(t142, kernel_v4_lanewise1(cos, (t142), t54), t140*t144);
+    const kernel_v4 t148 = t139*t8;
+    const kernel_v4 t149 = t10*t139;
+    const kernel_v4 t152 = kernel_v4_select(t17, kernel_v4_set1(1.0), kernel_v4_set1(0.0));
+    const kernel_v4 t153 = kernel_v4_select(t93, kernel_v4_set1(1.0), kernel_v4_set1(0.0));
+    const kernel_v4 t154 = t11 + t9;
+    const kernel_v4 t155 = kernel_v4_select((t154 < 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0));
+    const kernel_v4 t156 = t155 + 2.0;
+    const kernel_v4 t157 = t155 + 2.0*kernel_v4_select((-t23 >= 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0));
+    const kernel_v4 t158 = kernel_v4_select((-t154 < 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0));
+    const kernel_v4 t159 = t158 + 2.0;
+    const kernel_v4 t160 = t158 + 2.0*kernel_v4_select((-t97 >= 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0));
+    kernel_v4 atan2_0[19];
+    atan2_0[0] = kernel_v4_atan2(t3, t2);
+    atan2_0[1] = kernel_v4_atan2(t26, t29);
+    atan2_0[2] = kernel_v4_atan2(t23, t15 - 0.912525);
+    atan2_0[3] = kernel_v4_atan2(t34, t51);
+    atan2_0[4] = kernel_v4_atan2(t34*t57 + t51*t58, T33*t48 + t47*t49 + t47*t50);
+    atan2_0[5] = kernel_v4_atan2(-t57*(T11*t62 + T21*t63 - T31*t47) + t58*t61, -t57*(T12*t62 + T22*t63 - T32*t47) + t58*t65);
+    atan2_0[6] = kernel_v4_atan2(t68, -t69);
+    atan2_0[7] = kernel_v4_atan2(t34, t77);
+    atan2_0[8] = kernel_v4_atan2(t34*t82 + t77*t83, T33*t76 + t49*t75 + t50*t75);
+    atan2_0[9] = kernel_v4_atan2(t61*t83 - t82*(T11*t85 + T21*t86 - T31*t75), t65*t83 - t82*(T12*t85 + T22*t86 - T32*t75));
+    atan2_0[10] = kernel_v4_atan2(t100, t103);
+    atan2_0[11] = kernel_v4_atan2(t97, t91 - 0.912525);
+    atan2_0[12] = kernel_v4_atan2(t33, t119);
+    atan2_0[13] = kernel_v4_atan2(t119*t125 + t124*t33, T33*t118 - t117*t49 - t117*t50);
+    atan2_0[14] = kernel_v4_atan2(-t124*(-T11*t127 - T21*t128 - T31*t117) + t125*t60, -t124*(-T12*t127 - T22*t128 - T32*t117) + t125*t64);
+    atan2_0[15] = kernel_v4_atan2(t131, -t132);
+    atan2_0[16] = kernel_v4_atan2(t33, t140);
+    atan2_0[17] = kernel_v4_atan2(t140*t146 + t145*t33, T33*t139 - t138*t49 - t138*t50);
+    atan2_0[18] = kernel_v4_atan2(-t145*(-T11*t148 - T21*t149 - T31*t138) + t146*t60, -t145*(-T12*t148 - T22*t149 - T32*t138) + t146*t64);
+    const kernel_v4 t18 = kernel_v4_select(t5, t6, atan2_0[0]);
+    const kernel_v4 t19 = kernel_v4_select(t17, -t18, kernel_v4_set1(NAN));
+    const kernel_v4 t30 = kernel_v4_select(t17, atan2_0[1], kernel_v4_set1(NAN));
+    const kernel_v4 t31 = atan2_0[2];
+    const kernel_v4 t32 = kernel_v4_select(t17, t31 - 0.0521913655871038, kernel_v4_set1(NAN));
+    const kernel_v4 t55 = kernel_v4_select(t53, t54, atan2_0[3]);
+    const kernel_v4 t59 = atan2_0[4];
+    const kernel_v4 t66 = atan2_0[5];
+    const kernel_v4 t67 = -t59;
+    const kernel_v4 t70 = kernel_v4_select(t17, atan2_0[6], kernel_v4_set1(NAN));
+    const kernel_v4 t71 = kernel_v4_select(t17, -t31 - 0.0521913655871038, kernel_v4_set1(NAN));
+    const kernel_v4 t80 = kernel_v4_select(t79, t54, atan2_0[7]);
+    const kernel_v4 t84 = atan2_0[8];
+    const kernel_v4 t87 = atan2_0[9];
+    const kernel_v4 t88 = -t84;
+    const kernel_v4 t94 = kernel_v4_select(t93, -t18 - 3.141592653589793, kernel_v4_set1(NAN));
+    const kernel_v4 t104 = kernel_v4_select(t93, atan2_0[10], kernel_v4_set1(NAN));
+    const kernel_v4 t105 = atan2_0[11];
+    const kernel_v4 t106 = kernel_v4_select(t93, t105 - 0.0521913655871038, kernel_v4_set1(NAN));
+    const kernel_v4 t122 = kernel_v4_select(t121, t54, atan2_0[12]);
+    const kernel_v4 t126 = atan2_0[13];
+    const kernel_v4 t129 = atan2_0[14];
+    const kernel_v4 t130 = -t126;
+    const kernel_v4 t133 = kernel_v4_select(t93, atan2_0[15], kernel_v4_set1(NAN));
+    const kernel_v4 t134 = kernel_v4_select(t93, -t105 - 0.0521913655871038, kernel_v4_set1(NAN));
+    const kernel_v4 t143 = kernel_v4_select(t142, t54, atan2_0[16]);
+    const kernel_v4 t147 = atan2_0[17];
+    const kernel_v4 t150 = atan2_0[18];
+    const kernel_v4 t151 = -t147;
+    kernel_v4_store4(solutions + 0, 48, t19, t30, t32, kernel_v4_select(t17, kernel_v4_select(t53, q_ref4, -t55), kernel_v4_set1(NAN)));
+    kernel_v4_store4(solutions + 4, 48, kernel_v4_select(t17, t59, kernel_v4_set1(NAN)), kernel_v4_select(t17, -t66, kernel_v4_set1(NAN)), t19, t30);
+    kernel_v4_store4(solutions + 8, 48, t32, kernel_v4_select(t17, -t55 - 3.141592653589793, kernel_v4_set1(NAN)), kernel_v4_select(t17, t67, kernel_v4_set1(NAN)), kernel_v4_select(t17, -t66 - 3.141592653589793, kernel_v4_set1(NAN)));
+    kernel_v4_store4(solutions + 12, 48, t19, t70, t71, kernel_v4_select(t17, kernel_v4_select(t79, q_ref4, -t80), kernel_v4_set1(NAN)));
+    kernel_v4_store4(solutions + 16, 48, kernel_v4_select(t17, t84, kernel_v4_set1(NAN)), kernel_v4_select(t17, -t87, kernel_v4_set1(NAN)), t19, t70);
+    kernel_v4_store4(solutions + 20, 48, t71, kernel_v4_select(t17, -t80 - 3.141592653589793, kernel_v4_set1(NAN)), kernel_v4_select(t17, t88, kernel_v4_set1(NAN)), kernel_v4_select(t17, -t87 - 3.141592653589793, kernel_v4_set1(NAN)));
+    kernel_v4_store4(solutions + 24, 48, t94, t104, t106, kernel_v4_select(t93, kernel_v4_select(t121, q_ref4, -t122), kernel_v4_set1(NAN)));
+    kernel_v4_store4(solutions + 28, 48, kernel_v4_select(t93, t126, kernel_v4_set1(NAN)), kernel_v4_select(t93, -t129, kernel_v4_set1(NAN)), t94, t104);
+    kernel_v4_store4(solutions + 32, 48, t106, kernel_v4_select(t93, -t122 - 3.141592653589793, kernel_v4_set1(NAN)), kernel_v4_select(t93, t130, kernel_v4_set1(NAN)), kernel_v4_select(t93, -t129 - 3.141592653589793, kernel_v4_set1(NAN)));
+    kernel_v4_store4(solutions + 36, 48, t94, t133, t134, kernel_v4_select(t93, kernel_v4_select(t142, q_ref4, -t143), kernel_v4_set1(NAN)));
+    kernel_v4_store4(solutions + 40, 48, kernel_v4_select(t93, t147, kernel_v4_set1(NAN)), kernel_v4_select(t93, -t150, kernel_v4_set1(NAN)), t94, t133);
+    kernel_v4_store4(solutions + 44, 48, t134, kernel_v4_select(t93, -t143 - 3.141592653589793, kernel_v4_set1(NAN)), kernel_v4_select(t93, t151, kernel_v4_set1(NAN)), kernel_v4_select(t93, -t150 - 3.141592653589793, kernel_v4_set1(NAN)));
+    kernel_v4_store4(valid + 0, 8, t152, t152, t152, t152);
+    kernel_v4_store4(valid + 4, 8, t153, t153, t153, t153);
+    kernel_v4_store4(status + 0, 8, kernel_v4_select(t17, t156 + 4.0*kernel_v4_select((t59 <= 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0)), kernel_v4_set1(-1.0)), kernel_v4_select(t17, t156 + 4.0*kernel_v4_select((t67 <= 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0)), kernel_v4_set1(-1.0)), kernel_v4_select(t17, t157 + 4.0*kernel_v4_select((t84 <= 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0)), kernel_v4_set1(-1.0)), kernel_v4_select(t17, t157 + 4.0*kernel_v4_select((t88 <= 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0)), kernel_v4_set1(-1.0)));
+    kernel_v4_store4(status + 4, 8, kernel_v4_select(t93, t159 + 4.0*kernel_v4_select((t126 <= 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0)), kernel_v4_set1(-1.0)), kernel_v4_select(t93, t159 + 4.0*kernel_v4_select((t130 <= 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0)), kernel_v4_set1(-1.0)), kernel_v4_select(t93, t160 + 4.0*kernel_v4_select((t147 <= 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0)), kernel_v4_set1(-1.0)), kernel_v4_select(t93, t160 + 4.0*kernel_v4_select((t151 <= 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0)), kernel_v4_set1(-1.0)));
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void kr16_ikine_nominal_batch_four(size_t count, const double *restrict T, const double *restrict q_ref, double *restrict solutions, double *restrict valid, double *restrict status)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        kr16_ikine_nominal_four(T + k * 16, q_ref + k * 6, solutions + k * 48, valid + k * 8, status + k * 8);
+    if (k < count) {
+        double T_tail[4 * 16];
+        double q_ref_tail[4 * 6];
+        double solutions_tail[4 * 48];
+        double valid_tail[4 * 8];
+        double status_tail[4 * 8];
+        kernel_pad_tail(count - k, 16, T + k * 16, T_tail);
+        kernel_pad_tail(count - k, 6, q_ref + k * 6, q_ref_tail);
+        kr16_ikine_nominal_four(T_tail, q_ref_tail, solutions_tail, valid_tail, status_tail);
+        kernel_copy((count - k) * 48, solutions_tail, solutions + k * 48);
+        kernel_copy((count - k) * 8, valid_tail, valid + k * 8);
+        kernel_copy((count - k) * 8, status_tail, status + k * 8);
+    }
+}
+#endif
+
 void kr16_ikine_nominal_batch(size_t count, const double *restrict T, const double *restrict q_ref, double *restrict solutions, double *restrict valid, double *restrict status)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        kr16_ikine_nominal_batch_four(count, T, q_ref, solutions, valid, status);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         kr16_ikine_nominal_one(T + k * 16, q_ref + k * 6, solutions + k * 48, valid + k * 8, status + k * 8);
     }

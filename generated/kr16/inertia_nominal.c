@@ -223,8 +223,217 @@ void kr16_inertia_nominal(const double *restrict q, double *restrict M)
     kr16_inertia_nominal_one(q, M);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of kr16_inertia_nominal_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void kr16_inertia_nominal_four(const double *restrict q, double *restrict M)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    kernel_v4 sin_0[6];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q3);
+    sin_0[3] = kernel_v4_sin(q4);
+    sin_0[4] = kernel_v4_sin(q5);
+    sin_0[5] = kernel_v4_sin(q6);
+    kernel_v4 cos_0[6];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q3);
+    cos_0[3] = kernel_v4_cos(q4);
+    cos_0[4] = kernel_v4_cos(q5);
+    cos_0[5] = kernel_v4_cos(q6);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s3 = sin_0[2];
+    const kernel_v4 s4 = sin_0[3];
+    const kernel_v4 s5 = sin_0[4];
+    const kernel_v4 s6 = sin_0[5];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c3 = cos_0[2];
+    const kernel_v4 c4 = cos_0[3];
+    const kernel_v4 c5 = cos_0[4];
+    const kernel_v4 c6 = cos_0[5];
+    const kernel_v4 t0 = c1*c1;
+    const kernel_v4 t1 = s1*s1;
+    const kernel_v4 t2 = c2*s3;
+    const kernel_v4 t3 = c3*s2;
+    const kernel_v4 t4 = t2 + t3;
+    const kernel_v4 t5 = -t4;
+    const kernel_v4 t6 = 0.26*t0 + 0.26*t1;
+    const kernel_v4 t7 = c4*c4;
+    const kernel_v4 t8 = c2*c3;
+    const kernel_v4 t9 = s2*s3;
+    const kernel_v4 t10 = t8 - t9;
+    const kernel_v4 t11 = t10*t10;
+    const kernel_v4 t12 = s4*s4;
+    const kernel_v4 t13 = 0.68*c2 + t6;
+    const kernel_v4 t14 = -t13;
+    const kernel_v4 t15 = 11.0021*c2;
+    const kernel_v4 t16 = 0.25*s2;
+    const kernel_v4 t17 = -0.035*c2*s3 - 0.035*c3*s2 + t13;
+    const kernel_v4 t18 = -t17;
+    const kernel_v4 t19 = s5*t5;
+    const kernel_v4 t20 = c4*t10;
+    const kernel_v4 t21 = c5*t20 + t19;
+    const kernel_v4 t22 = s5*t20;
+    const kernel_v4 t23 = -c5*t5 + t22;
+    const kernel_v4 t24 = 0.67*s2*s3 - t17 - 0.67*t8;
+    const kernel_v4 t25 = t24*t24;
+    const kernel_v4 t26 = t12*t25;
+    const kernel_v4 t27 = c5*c5;
+    const kernel_v4 t28 = s5*s5;
+    const kernel_v4 t29 = s4*t24;
+    const kernel_v4 t30 = t10*t24;
+    const kernel_v4 t31 = c5*t12;
+    const kernel_v4 t32 = s4*t10;
+    const kernel_v4 t33 = c6*t32 + s6*t21;
+    const kernel_v4 t34 = c6*t21 - s6*t32;
+    const kernel_v4 t35 = 0.084*t2 + 0.084*t3 - 2.24574*t32;
+    const kernel_v4 t36 = c4*t24;
+    const kernel_v4 t37 = c5*t29;
+    const kernel_v4 t38 = 0.158*s4*t10 - t37;
+    const kernel_v4 t39 = 0.158*c4;
+    const kernel_v4 t40 = c4*t24 - c5*t10*t39 - 0.158*t19;
+    const kernel_v4 t41 = c6*t40 + s6*t38;
+    const kernel_v4 t42 = c6*t38 - s6*t40;
+    const kernel_v4 t43 = c5*s4;
+    const kernel_v4 t44 = 0.158*t43;
+    const kernel_v4 t45 = 0.035*s3;
+    const kernel_v4 t46 = c2*c2;
+    const kernel_v4 t47 = s2*s2;
+    const kernel_v4 t48 = 0.68*t46 + 0.68*t47;
+    const kernel_v4 t49 = -t45 + t48;
+    const kernel_v4 t50 = c3*t49;
+    const kernel_v4 t51 = c3*t45 + t50;
+    const kernel_v4 t52 = t51 + 0.67;
+    const kernel_v4 t53 = s4*t52;
+    const kernel_v4 t54 = t44 + t53;
+    const kernel_v4 t55 = c4*t52;
+    const kernel_v4 t56 = c5*t55;
+    const kernel_v4 t57 = c3*c3;
+    const kernel_v4 t58 = 0.035*t57;
+    const kernel_v4 t59 = s3*t49;
+    const kernel_v4 t60 = t58 - t59;
+    const kernel_v4 t61 = s5*t60;
+    const kernel_v4 t62 = t56 + t61;
+    const kernel_v4 t63 = t39 + t62;
+    const kernel_v4 t64 = c6*t54 + s6*t63;
+    const kernel_v4 t65 = 0.0371846*t34;
+    const kernel_v4 t66 = -t60;
+    const kernel_v4 t67 = 0.555*t10;
+    const kernel_v4 t68 = 1.45306*t41;
+    const kernel_v4 t69 = c6*t63 - s6*t54;
+    const kernel_v4 t70 = 1.45306*t42;
+    const kernel_v4 t71 = 0.0371846*t33;
+    const kernel_v4 t72 = s4*t20;
+    const kernel_v4 t73 = 0.264614*t32;
+    const kernel_v4 t74 = 0.084*t20;
+    const kernel_v4 t75 = 0.264614*t53;
+    const kernel_v4 t76 = 2.24574*t53;
+    const kernel_v4 t77 = -c5*t60 + s5*t55;
+    const kernel_v4 t78 = 5.91019*t77;
+    const kernel_v4 t79 = s5*t29;
+    const kernel_v4 t80 = 4.45713*t62;
+    const kernel_v4 t81 = -c4*s6 - c6*t43;
+    const kernel_v4 t82 = 0.0371846*t81;
+    const kernel_v4 t83 = c4*c6 - s6*t43;
+    const kernel_v4 t84 = 0.0371846*t83;
+    const kernel_v4 t85 = 0.011691410000000001*t23;
+    const kernel_v4 t86 = s4*s5;
+    const kernel_v4 t87 = 0.1575*t2 - 0.0361169*t21*t43 + 0.1575*t3 + 0.0019203*t33*t83 + 0.0019203*t34*t81 + t41*t82 - t42*t84 + 0.019425*t8 - t85*t86 - 0.019425*t9;
+    const kernel_v4 t88 = -0.0625*c2 + 7.6225*s2*t48 - 2.75051*s2 + t20*t76 - t21*t75 + t35*t55 + 4.45713*t36*t53 - t37*t80 - 0.555*t4*t51 + t60*t74 + t62*t73 + t64*t65 + t64*t68 + t66*t67 + t69*t70 - t69*t71 + 0.028155300000000105*t72 - t78*t79 + t87;
+    const kernel_v4 t89 = 0.67*s4 + t44;
+    const kernel_v4 t90 = 0.67*c4;
+    const kernel_v4 t91 = s3*s3;
+    const kernel_v4 t92 = t58 + 0.035*t91;
+    const kernel_v4 t93 = s5*t92;
+    const kernel_v4 t94 = c5*t90 + t93;
+    const kernel_v4 t95 = t39 + t94;
+    const kernel_v4 t96 = c6*t89 + s6*t95;
+    const kernel_v4 t97 = -t92;
+    const kernel_v4 t98 = c6*t95 - s6*t89;
+    const kernel_v4 t99 = 0.17729138*s4;
+    const kernel_v4 t100 = -c5*t92 + s5*t90;
+    const kernel_v4 t101 = 2.9862771*s4*t36 - 5.91019*t100*t79 - t21*t99 + t35*t90 - 4.45713*t37*t94 + t65*t96 + t67*t97 + t68*t96 + t70*t98 - t71*t98 + 1.5328011000000001*t72 + t73*t94 + t74*t92 + t87;
+    const kernel_v4 t102 = 0.0039548668*s6;
+    const kernel_v4 t103 = s5*t102;
+    const kernel_v4 t104 = 0.0039548668*c6;
+    const kernel_v4 t105 = s5*t104;
+    const kernel_v4 t106 = 0.19239888*c6;
+    const kernel_v4 t107 = s5*t106;
+    const kernel_v4 t108 = -c5*t85 + 0.084*s4*t24 + 0.19239888*s5*s6*t42 + 0.0361169*s5*t21 - 0.264614*s5*t36 - t103*t33 - t105*t34 - t107*t41 - 0.0640006*t2 - 0.0640006*t3;
+    const kernel_v4 t109 = 0.19239888*s6;
+    const kernel_v4 t110 = t102*t34 - t104*t33 + t106*t42 + t109*t41 + 0.0364953*t32 - 0.264614*t37;
+    const kernel_v4 t111 = 0.00116921*c5*t5 - 0.00116921*t22;
+    const kernel_v4 t112 = 0.0029400000000000003*t57;
+    const kernel_v4 t113 = s4*(0.084*s3*t49 - t112 - t76);
+    const kernel_v4 t114 = t52*t52;
+    const kernel_v4 t115 = c4*t62;
+    const kernel_v4 t116 = 0.0743692*t81;
+    const kernel_v4 t117 = 0.0743692*t83;
+    const kernel_v4 t118 = t12*t52;
+    const kernel_v4 t119 = t52*t7;
+    const kernel_v4 t120 = 0.084*s4;
+    const kernel_v4 t121 = c3*s3;
+    const kernel_v4 t122 = c5*t118;
+    const kernel_v4 t123 = 0.0361169*t12*t27 + 0.011691410000000001*t12*t28 - 0.06924631*t57 + 0.0019203*t81*t81 + 0.0019203*t83*t83;
+    const kernel_v4 t124 = c4*t94;
+    const kernel_v4 t125 = -t120*t92 + t123;
+    const kernel_v4 t126 = t100*t78 + t113 + 0.264614*t115 + 11.4031521*t118 + 6.171135*t119 - 0.7010508000000001*t12 - 0.13250404999999998*t121 + 0.264614*t122 + 0.264614*t124 + t125 + 0.17729138*t31 - 3.78583*t50 + 0.989233*t59 + 12.5625*t60*t92 + t64*t82 + 1.45306*t64*t96 + 45.0276*t66*t97 - t69*t84 + 1.45306*t69*t98 - 0.6728955*t7 + t80*t94 + t82*t96 - t84*t98 - 0.034623155*t91 + 1.51891;
+    const kernel_v4 t127 = 0.02442549*s5*t43 + t103*t83 + t105*t81;
+    const kernel_v4 t128 = 0.19239888*s5*s6*t69 - s5*t75 - t107*t64 - t127 - 0.084*t55;
+    const kernel_v4 t129 = 0.0364953*c4 + t102*t81 - t104*t83;
+    const kernel_v4 t130 = t106*t69 + t109*t64 + t129 + 0.264614*t56 + 0.264614*t61;
+    const kernel_v4 t131 = 0.00116921*t86;
+    const kernel_v4 t132 = -0.056280000000000004*c4 + 0.19239888*s5*s6*t98 - s5*t99 - t107*t96 - t127;
+    const kernel_v4 t133 = 0.17729138*c4*c5 + t106*t98 + t109*t96 + t129 + 0.264614*t93;
+    const kernel_v4 t134 = 0.026444156240000002*c6*c6;
+    const kernel_v4 t135 = 0.026444156240000002*s6*s6;
+    const kernel_v4 t136 = 0.00116921*c5;
+    kernel_v4_store4(M + 0, 36, c2*(8.00081*c2 - 0.085*s2) + s2*(-0.085*c2 + 2.10514*s2) - 9.262032*t0 - 9.262032*t1 + 3.78583*t10*t18 + t10*(1.97265*c2*c3 - 0.038452*t2 - 0.038452*t3 - 1.97265*t9) + 0.8317503*t11*t12 + 0.803595*t11*t7 + 2.24574*t12*t30 + 30.49*t14*t14 + t14*t15 - t14*t16 + t14*(t15 - t16) + 45.0276*t18*t18 - 0.989233*t18*t4 + t18*(3.78583*c2*c3 - 0.989233*t2 - 0.989233*t3 - 3.78583*t9) + 0.0361169*t21*t21 - 0.529228*t21*t36 + 0.011691410000000001*t23*t23 + 17.01963*t25*t7 + 4.45713*t26*t27 + 5.91019*t26*t28 + 12.5625*t26 - t29*t35 + 0.084*t29*t5 - 0.529228*t30*t31 + 4.49148*t30*t7 + 0.0019203*t33*t33 - 0.0743692*t33*t42 + 0.0019203*t34*t34 + 0.0743692*t34*t41 + t4*(0.88413*t2 + 0.88413*t3 - 0.038452*t8 + 0.038452*t9) + 1.45306*t41*t41 + 1.45306*t42*t42 + 0.0640006*t5*t5 + 100.317*t6*t6 + 14.585709999999999, t88, t101, t108);
+    kernel_v4_store4(M + 4, 36, t110, t111, t88, t113 + 17.01963*t114*t12 + 12.5625*t114*t7 + 0.529228*t115 + t116*t64 - t117*t69 - 2.24574*t118 - 4.49148*t119 + 0.803595*t12 - t120*t60 - 0.26500809999999997*t121 + 0.529228*t122 + t123 - 14.962856*t46 - 14.962856*t47 + 30.49*t48*t48 - 7.57166*t50 + 45.0276*t51*t51 + 1.978466*t59 + 12.5625*t60*t60 + 4.45713*t62*t62 + 1.45306*t64*t64 + 45.0276*t66*t66 + 1.45306*t69*t69 + 0.8317503*t7 + 5.91019*t77*t77 + 14.859770000000001);
+    kernel_v4_store4(M + 8, 36, t126, t128, t130, t131);
+    kernel_v4_store4(M + 12, 36, t101, t126, s4*(-1.5046458*s4 - t112 - 0.0029400000000000003*t91) + 5.91019*t100*t100 + t116*t96 - t117*t98 + 6.939061107*t12 + 0.529228*t124 + t125 + 0.35458276*t31 + 3.46176495*t7 - 0.06924631*t91 + 12.5625*t92*t92 + 4.45713*t94*t94 + 1.45306*t96*t96 + 45.0276*t97*t97 + 1.45306*t98*t98 + 8.63371, t132);
+    kernel_v4_store4(M + 16, 36, t133, t131, t108, t128);
+    kernel_v4_store4(M + 20, 36, t132, t134*t28 + t135*t28 + 0.011691410000000001*t27 + 0.0361169*t28 + 0.8921005999999999, kernel_v4_set1(0.0), t136);
+    kernel_v4_store4(M + 24, 36, t110, t130, t133, kernel_v4_set1(0.0));
+    kernel_v4_store4(M + 28, 36, t134 + t135 + 0.8645953, kernel_v4_set1(0.0), t111, t131);
+    kernel_v4_store4(M + 32, 36, t131, t136, kernel_v4_set1(0.0), kernel_v4_set1(0.24126921));
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void kr16_inertia_nominal_batch_four(size_t count, const double *restrict q, double *restrict M)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        kr16_inertia_nominal_four(q + k * 6, M + k * 36);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double M_tail[4 * 36];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        kr16_inertia_nominal_four(q_tail, M_tail);
+        kernel_copy((count - k) * 36, M_tail, M + k * 36);
+    }
+}
+#endif
+
 void kr16_inertia_nominal_batch(size_t count, const double *restrict q, double *restrict M)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        kr16_inertia_nominal_batch_four(count, q, M);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         kr16_inertia_nominal_one(q + k * 6, M + k * 36);
     }

@@ -266,8 +266,260 @@ void kr16_jacob0(const double *restrict q, const double *restrict base, const do
     kr16_jacob0_one(q, base, tool, J);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of kr16_jacob0_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void kr16_jacob0_four(const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict J)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    const double base11 = base[0];
+    const double base12 = base[1];
+    const double base13 = base[2];
+    const double base21 = base[4];
+    const double base22 = base[5];
+    const double base23 = base[6];
+    const double base31 = base[8];
+    const double base32 = base[9];
+    const double base33 = base[10];
+    const double tool14 = tool[3];
+    const double tool24 = tool[7];
+    const double tool34 = tool[11];
+    kernel_v4 sin_0[6];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q4);
+    sin_0[3] = kernel_v4_sin(q5);
+    sin_0[4] = kernel_v4_sin(q6);
+    sin_0[5] = kernel_v4_sin(q2 + q3);
+    kernel_v4 cos_0[6];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q4);
+    cos_0[3] = kernel_v4_cos(q5);
+    cos_0[4] = kernel_v4_cos(q6);
+    cos_0[5] = kernel_v4_cos(q2 + q3);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s4 = sin_0[2];
+    const kernel_v4 s5 = sin_0[3];
+    const kernel_v4 s6 = sin_0[4];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c4 = cos_0[2];
+    const kernel_v4 c5 = cos_0[3];
+    const kernel_v4 c6 = cos_0[4];
+    const kernel_v4 s23 = sin_0[5];
+    const kernel_v4 c23 = cos_0[5];
+    const kernel_v4 t0 = 0.68*c2;
+    const kernel_v4 t1 = 0.67*c23;
+    const kernel_v4 t2 = 0.035*s23;
+    const kernel_v4 t3 = c1*c23;
+    const kernel_v4 t4 = c5*t3;
+    const kernel_v4 t5 = s4*s5;
+    const kernel_v4 t6 = s1*t5;
+    const kernel_v4 t7 = c4*s1;
+    const kernel_v4 t8 = s6*tool14;
+    const kernel_v4 t9 = t7*t8;
+    const kernel_v4 t10 = c1*c4;
+    const kernel_v4 t11 = s23*s5;
+    const kernel_v4 t12 = t10*t11;
+    const kernel_v4 t13 = c6*tool24;
+    const kernel_v4 t14 = c6*tool14;
+    const kernel_v4 t15 = s5*t3;
+    const kernel_v4 t16 = s6*tool24;
+    const kernel_v4 t17 = s23*s4;
+    const kernel_v4 t18 = c1*t17;
+    const kernel_v4 t19 = c5*s4;
+    const kernel_v4 t20 = s1*t14;
+    const kernel_v4 t21 = t16*t19;
+    const kernel_v4 t22 = c5*s23;
+    const kernel_v4 t23 = t10*t22;
+    const kernel_v4 t24 = -c1*t0 - c1*t1 + c1*t2 - 0.26*c1 + s1*t21 + t12*tool34 + 0.158*t12 + t13*t18 - t13*t7 + t14*t15 + t14*t23 + t15*t16 + t16*t23 - t18*t8 + t19*t20 - t4*tool34 - 0.158*t4 + t6*tool34 + 0.158*t6 + t9;
+    const kernel_v4 t25 = c1*t5;
+    const kernel_v4 t26 = c23*s1;
+    const kernel_v4 t27 = c5*t26;
+    const kernel_v4 t28 = s1*t17;
+    const kernel_v4 t29 = c1*c4*c6*tool24 - c1*t14*t19 - c1*t21 + c23*c6*s1*s5*tool14 + c23*s1*s5*s6*tool24 + c4*c5*c6*s1*s23*tool14 + c4*c5*s1*s23*s6*tool24 + c4*s1*s23*s5*tool34 + 0.158*c4*s1*s23*s5 + c6*s1*s23*s4*tool24 + 0.035*s1*s23 - s1*t0 - s1*t1 - 0.26*s1 - t10*t8 - t25*tool34 - 0.158*t25 - t27*tool34 - 0.158*t27 - t28*t8;
+    const kernel_v4 t30 = 0.68*s2;
+    const kernel_v4 t31 = 0.035*c23;
+    const kernel_v4 t32 = 0.67*s23;
+    const kernel_v4 t33 = s1*t22;
+    const kernel_v4 t34 = c23*s5;
+    const kernel_v4 t35 = t34*t7;
+    const kernel_v4 t36 = s4*t26;
+    const kernel_v4 t37 = c23*c5;
+    const kernel_v4 t38 = t37*t7;
+    const kernel_v4 t39 = -s1*t11*t16 + s1*t31 + s1*t32 - t11*t20 + t13*t36 + t14*t38 + t16*t38 + t33*tool34 + 0.158*t33 + t35*tool34 + 0.158*t35 - t36*t8;
+    const kernel_v4 t40 = s1*t30 + t39;
+    const kernel_v4 t41 = c1*t22;
+    const kernel_v4 t42 = t10*t34;
+    const kernel_v4 t43 = t10*t37;
+    const kernel_v4 t44 = -c1*c23*s4*s6*tool14 - c1*c6*s23*s5*tool14 - c1*s23*s5*s6*tool24 + c1*t31 + c1*t32 + s4*t13*t3 + t14*t43 + t16*t43 + t41*tool34 + 0.158*t41 + t42*tool34 + 0.158*t42;
+    const kernel_v4 t45 = -c1*t30 - t44;
+    const kernel_v4 t46 = c1*c1;
+    const kernel_v4 t47 = s1*s1;
+    const kernel_v4 t48 = 0.158*t46;
+    const kernel_v4 t49 = t37*t48;
+    const kernel_v4 t50 = t37*t47;
+    const kernel_v4 t51 = 0.158*t50;
+    const kernel_v4 t52 = c4*t11;
+    const kernel_v4 t53 = t47*t52;
+    const kernel_v4 t54 = t46*tool34;
+    const kernel_v4 t55 = t37*t54;
+    const kernel_v4 t56 = t50*tool34;
+    const kernel_v4 t57 = t14*t34;
+    const kernel_v4 t58 = t16*t34;
+    const kernel_v4 t59 = t13*t17;
+    const kernel_v4 t60 = t17*t8;
+    const kernel_v4 t61 = c4*t22;
+    const kernel_v4 t62 = t14*t46;
+    const kernel_v4 t63 = t16*t46;
+    const kernel_v4 t64 = t47*t61;
+    const kernel_v4 t65 = -t1*t46 - t1*t47 + t14*t64 + t16*t64 + t2*t46 + t2*t47 + t46*t57 + t46*t58 + t46*t59 - t46*t60 + t47*t57 + t47*t58 + t47*t59 - t47*t60 + t48*t52 - t49 - t51 + t52*t54 + t53*tool34 + 0.158*t53 - t55 - t56 + t61*t62 + t61*t63;
+    const kernel_v4 t66 = -t0*t46 - t0*t47 + t65;
+    const kernel_v4 t67 = -t44;
+    const kernel_v4 t68 = c23*s4;
+    const kernel_v4 t69 = s5*t68;
+    const kernel_v4 t70 = 0.158*s5;
+    const kernel_v4 t71 = t47*t68;
+    const kernel_v4 t72 = c23*c4;
+    const kernel_v4 t73 = t46*t8;
+    const kernel_v4 t74 = t47*t72;
+    const kernel_v4 t75 = s5*tool34;
+    const kernel_v4 t76 = t13*t46;
+    const kernel_v4 t77 = c5*t68;
+    const kernel_v4 t78 = c5*t71;
+    const kernel_v4 t79 = -t13*t74 + t14*t78 + t16*t78 + t48*t69 + t54*t69 + t62*t77 + t63*t77 + t70*t71 + t71*t75 + t72*t73 - t72*t76 + t74*t8;
+    const kernel_v4 t80 = t10*t13;
+    const kernel_v4 t81 = c23*c23;
+    const kernel_v4 t82 = t7*t70;
+    const kernel_v4 t83 = s23*s23;
+    const kernel_v4 t84 = t7*t75;
+    const kernel_v4 t85 = s1*s4;
+    const kernel_v4 t86 = t13*t81;
+    const kernel_v4 t87 = c5*t7;
+    const kernel_v4 t88 = t14*t81;
+    const kernel_v4 t89 = t16*t81;
+    const kernel_v4 t90 = t83*t87;
+    const kernel_v4 t91 = c1*c4*s23*s6*tool14 + c1*c5*c6*s23*s4*tool14 + c1*c5*s23*s4*s6*tool24 + c1*s23*s4*s5*tool34 + 0.158*c1*s23*s4*s5 + s1*s4*s6*t81*tool14 + s1*s4*s6*t83*tool14 - s23*t80 - t13*t83*t85 - t14*t90 - t16*t90 - t81*t82 - t81*t84 - t82*t83 - t83*t84 - t85*t86 - t87*t88 - t87*t89;
+    const kernel_v4 t92 = s4*t33;
+    const kernel_v4 t93 = t10*t70;
+    const kernel_v4 t94 = t10*t75;
+    const kernel_v4 t95 = c1*s4;
+    const kernel_v4 t96 = c5*t10;
+    const kernel_v4 t97 = t83*t96;
+    const kernel_v4 t98 = c1*s4*s6*t81*tool14 + c1*s4*s6*t83*tool14 + c4*c6*s1*s23*tool24 - s23*t9 - t13*t83*t95 - t14*t92 - t14*t97 - t16*t92 - t16*t97 - t28*t70 - t28*t75 - t81*t93 - t81*t94 - t83*t93 - t83*t94 - t86*t95 - t88*t96 - t89*t96;
+    const kernel_v4 t99 = t22*t7;
+    const kernel_v4 t100 = c1*t19;
+    const kernel_v4 t101 = 0.158*t100;
+    const kernel_v4 t102 = c4*c4;
+    const kernel_v4 t103 = s5*t26;
+    const kernel_v4 t104 = 0.158*t103;
+    const kernel_v4 t105 = s4*s4;
+    const kernel_v4 t106 = t103*tool34;
+    const kernel_v4 t107 = t11*t7;
+    const kernel_v4 t108 = t100*tool34;
+    const kernel_v4 t109 = t25*t83;
+    const kernel_v4 t110 = t14*t27;
+    const kernel_v4 t111 = t16*t27;
+    const kernel_v4 t112 = -t101*t81 - t101*t83 + t102*t104 + t102*t106 + t102*t110 + t102*t111 + t104*t105 + t105*t106 + t105*t110 + t105*t111 - t107*t14 - t107*t16 - t108*t81 - t108*t83 + t109*t14 + t109*t16 + t25*t88 + t25*t89 + t99*tool34 + 0.158*t99;
+    const kernel_v4 t113 = 0.158*t15;
+    const kernel_v4 t114 = s1*t19;
+    const kernel_v4 t115 = 0.158*t114;
+    const kernel_v4 t116 = t15*tool34;
+    const kernel_v4 t117 = t114*tool34;
+    const kernel_v4 t118 = t14*t4;
+    const kernel_v4 t119 = t16*t4;
+    const kernel_v4 t120 = c1*c4*c6*s23*s5*tool14 + c1*c4*s23*s5*s6*tool24 + c6*s1*s4*s5*t81*tool14 + c6*s1*s4*s5*t83*tool14 + s1*s4*s5*s6*t81*tool24 + s1*s4*s5*s6*t83*tool24 - t102*t113 - t102*t116 - t102*t118 - t102*t119 - t105*t113 - t105*t116 - t105*t118 - t105*t119 - t115*t81 - t115*t83 - t117*t81 - t117*t83 - t23*tool34 - 0.158*t23;
+    const kernel_v4 t121 = c4*t34;
+    const kernel_v4 t122 = t121*t47;
+    const kernel_v4 t123 = t11*t48;
+    const kernel_v4 t124 = t102*t11;
+    const kernel_v4 t125 = 0.158*t47;
+    const kernel_v4 t126 = t105*t11;
+    const kernel_v4 t127 = t47*tool34;
+    const kernel_v4 t128 = t22*t62;
+    const kernel_v4 t129 = t102*t22;
+    const kernel_v4 t130 = t105*t22;
+    const kernel_v4 t131 = t14*t47;
+    const kernel_v4 t132 = t16*t47;
+    const kernel_v4 t133 = -c4*t49 - c4*t51 - c4*t55 - c4*t56 + t102*t123 + t102*t128 + t105*t123 + t105*t128 + t121*t62 + t121*t63 + t122*t14 + t122*t16 + t124*t125 + t124*t127 + t124*t54 + t125*t126 + t126*t127 + t126*t54 + t129*t131 + t129*t132 + t129*t63 + t130*t131 + t130*t132 + t130*t63;
+    const kernel_v4 t134 = c4*t37;
+    const kernel_v4 t135 = c4*t50;
+    const kernel_v4 t136 = c5*c5;
+    const kernel_v4 t137 = t62*t68;
+    const kernel_v4 t138 = t63*t68;
+    const kernel_v4 t139 = s5*s5;
+    const kernel_v4 t140 = t14*t71;
+    const kernel_v4 t141 = t16*t71;
+    const kernel_v4 t142 = t13*t47;
+    const kernel_v4 t143 = t47*t8;
+    const kernel_v4 t144 = t124*t142 - t124*t143 - t124*t73 + t124*t76 + t126*t142 - t126*t143 - t126*t73 + t126*t76 - t13*t135 + t134*t73 - t134*t76 + t135*t8 + t136*t137 + t136*t138 + t136*t140 + t136*t141 + t137*t139 + t138*t139 + t139*t140 + t139*t141;
+    const kernel_v4 t145 = t13*t15;
+    const kernel_v4 t146 = t7*t88;
+    const kernel_v4 t147 = t136*t7;
+    const kernel_v4 t148 = t139*t7;
+    const kernel_v4 t149 = t14*t83;
+    const kernel_v4 t150 = t16*t83;
+    const kernel_v4 t151 = c1*c23*s5*s6*t102*tool14 + c1*c23*s5*s6*t105*tool14 + c1*c4*c5*s23*s6*tool14 + c1*c6*s23*s4*t136*tool14 + c1*c6*s23*s4*t139*tool14 + c1*s23*s4*s6*t136*tool24 + c1*s23*s4*s6*t139*tool24 + c5*s1*s4*s6*t81*tool14 + c5*s1*s4*s6*t83*tool14 - t102*t145 - t105*t145 - t114*t13*t83 - t114*t86 - t136*t146 - t139*t146 - t147*t149 - t147*t150 - t147*t89 - t148*t149 - t148*t150 - t148*t89 - t22*t80;
+    const kernel_v4 t152 = t103*t8;
+    const kernel_v4 t153 = t14*t28;
+    const kernel_v4 t154 = t16*t28;
+    const kernel_v4 t155 = t10*t88;
+    const kernel_v4 t156 = t10*t89;
+    const kernel_v4 t157 = t10*t149;
+    const kernel_v4 t158 = t10*t150;
+    const kernel_v4 t159 = c1*c5*s4*s6*t81*tool14 + c1*c5*s4*s6*t83*tool14 + c23*c6*s1*s5*t102*tool24 + c23*c6*s1*s5*t105*tool24 + c4*c5*c6*s1*s23*tool24 - t100*t13*t83 - t100*t86 - t102*t152 - t105*t152 - t136*t153 - t136*t154 - t136*t155 - t136*t156 - t136*t157 - t136*t158 - t139*t153 - t139*t154 - t139*t155 - t139*t156 - t139*t157 - t139*t158 - t22*t9;
+    const kernel_v4 t160 = base11*s1 + base12*c1;
+    const kernel_v4 t161 = t10 + t28;
+    const kernel_v4 t162 = c4*s1 - t18;
+    const kernel_v4 t163 = t121 + t22;
+    const kernel_v4 t164 = t12 - t4 + t6;
+    const kernel_v4 t165 = -t107 + t25 + t27;
+    const kernel_v4 t166 = base21*s1 + base22*c1;
+    const kernel_v4 t167 = base31*s1 + base32*c1;
+    kernel_v4_store4(J + 0, 36, base11*t29 + base12*t24, base11*t45 + base12*t40 + base13*t66, base11*t67 + base12*t39 + base13*t65, base11*t91 + base12*t98 + base13*t79);
+    kernel_v4_store4(J + 4, 36, base11*t120 + base12*t112 + base13*t133, base11*t151 + base12*t159 + base13*t144, base21*t29 + base22*t24, base21*t45 + base22*t40 + base23*t66);
+    kernel_v4_store4(J + 8, 36, base21*t67 + base22*t39 + base23*t65, base21*t91 + base22*t98 + base23*t79, base21*t120 + base22*t112 + base23*t133, base21*t151 + base22*t159 + base23*t144);
+    kernel_v4_store4(J + 12, 36, base31*t29 + base32*t24, base31*t45 + base32*t40 + base33*t66, base31*t67 + base32*t39 + base33*t65, base31*t91 + base32*t98 + base33*t79);
+    kernel_v4_store4(J + 16, 36, base31*t120 + base32*t112 + base33*t133, base31*t151 + base32*t159 + base33*t144, kernel_v4_set1(-base13), t160);
+    kernel_v4_store4(J + 20, 36, t160, -base11*t3 + base12*t26 + base13*s23, base11*t162 + base12*t161 - base13*t68, base11*t164 + base12*t165 + base13*t163);
+    kernel_v4_store4(J + 24, 36, kernel_v4_set1(-base23), t166, t166, -base21*t3 + base22*t26 + base23*s23);
+    kernel_v4_store4(J + 28, 36, base21*t162 + base22*t161 - base23*t68, base21*t164 + base22*t165 + base23*t163, kernel_v4_set1(-base33), t167);
+    kernel_v4_store4(J + 32, 36, t167, -base31*t3 + base32*t26 + base33*s23, base31*t162 + base32*t161 - base33*t68, base31*t164 + base32*t165 + base33*t163);
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void kr16_jacob0_batch_four(size_t count, const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict J)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        kr16_jacob0_four(q + k * 6, base, tool, J + k * 36);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double J_tail[4 * 36];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        kr16_jacob0_four(q_tail, base, tool, J_tail);
+        kernel_copy((count - k) * 36, J_tail, J + k * 36);
+    }
+}
+#endif
+
 void kr16_jacob0_batch(size_t count, const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict J)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        kr16_jacob0_batch_four(count, q, base, tool, J);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         kr16_jacob0_one(q + k * 6, base, tool, J + k * 36);
     }

@@ -241,8 +241,191 @@ void kr16_link_frames(const double *restrict q, const double *restrict base, dou
     kr16_link_frames_one(q, base, frames);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of kr16_link_frames_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void kr16_link_frames_four(const double *restrict q, const double *restrict base, double *restrict frames)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    const double base11 = base[0];
+    const double base12 = base[1];
+    const double base13 = base[2];
+    const double base14 = base[3];
+    const double base21 = base[4];
+    const double base22 = base[5];
+    const double base23 = base[6];
+    const double base24 = base[7];
+    const double base31 = base[8];
+    const double base32 = base[9];
+    const double base33 = base[10];
+    const double base34 = base[11];
+    kernel_v4 sin_0[6];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q4);
+    sin_0[3] = kernel_v4_sin(q5);
+    sin_0[4] = kernel_v4_sin(q6);
+    sin_0[5] = kernel_v4_sin(q2 + q3);
+    kernel_v4 cos_0[6];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q4);
+    cos_0[3] = kernel_v4_cos(q5);
+    cos_0[4] = kernel_v4_cos(q6);
+    cos_0[5] = kernel_v4_cos(q2 + q3);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s4 = sin_0[2];
+    const kernel_v4 s5 = sin_0[3];
+    const kernel_v4 s6 = sin_0[4];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c4 = cos_0[2];
+    const kernel_v4 c5 = cos_0[3];
+    const kernel_v4 c6 = cos_0[4];
+    const kernel_v4 s23 = sin_0[5];
+    const kernel_v4 c23 = cos_0[5];
+    const kernel_v4 t0 = base11*c1;
+    const kernel_v4 t1 = base12*s1;
+    const kernel_v4 t2 = base11*s1 + base12*c1;
+    const kernel_v4 t3 = base21*c1;
+    const kernel_v4 t4 = base22*s1;
+    const kernel_v4 t5 = base21*s1 + base22*c1;
+    const kernel_v4 t6 = base31*c1;
+    const kernel_v4 t7 = base32*s1;
+    const kernel_v4 t8 = base31*s1 + base32*c1;
+    const kernel_v4 t9 = 0.68*s2 - 0.675;
+    const kernel_v4 t10 = -t9;
+    const kernel_v4 t11 = 0.68*c2;
+    const kernel_v4 t12 = c1*t11 + 0.26*c1;
+    const kernel_v4 t13 = s1*t11 + 0.26*s1;
+    const kernel_v4 t14 = -t13;
+    const kernel_v4 t15 = base13*c23;
+    const kernel_v4 t16 = -base11*c1*c23 + base13*s23 + c23*t1;
+    const kernel_v4 t17 = 0.035*c23 + t9;
+    const kernel_v4 t18 = -t17;
+    const kernel_v4 t19 = -0.035*c1*s23 + t12;
+    const kernel_v4 t20 = -0.035*s1*s23 + t13;
+    const kernel_v4 t21 = -t20;
+    const kernel_v4 t22 = base23*c23;
+    const kernel_v4 t23 = -base21*c1*c23 + base23*s23 + c23*t4;
+    const kernel_v4 t24 = base33*c23;
+    const kernel_v4 t25 = -base31*c1*c23 + base33*s23 + c23*t7;
+    const kernel_v4 t26 = c1*s4;
+    const kernel_v4 t27 = c4*s1*s23 - t26;
+    const kernel_v4 t28 = s1*s4;
+    const kernel_v4 t29 = c1*c4;
+    const kernel_v4 t30 = -s23*t29 - t28;
+    const kernel_v4 t31 = s23*t28;
+    const kernel_v4 t32 = t29 + t31;
+    const kernel_v4 t33 = s23*t26;
+    const kernel_v4 t34 = c4*s1 - t33;
+    const kernel_v4 t35 = base11*t34 + base12*t32 - s4*t15;
+    const kernel_v4 t36 = 0.67*s23 + t17;
+    const kernel_v4 t37 = -t36;
+    const kernel_v4 t38 = 0.67*c23;
+    const kernel_v4 t39 = c1*t38 + t19;
+    const kernel_v4 t40 = s1*t38 + t20;
+    const kernel_v4 t41 = -t40;
+    const kernel_v4 t42 = base11*t39 + base12*t41 + base13*t37 + base14;
+    const kernel_v4 t43 = base21*t34 + base22*t32 - s4*t22;
+    const kernel_v4 t44 = base21*t39 + base22*t41 + base23*t37 + base24;
+    const kernel_v4 t45 = base31*t34 + base32*t32 - s4*t24;
+    const kernel_v4 t46 = base31*t39 + base32*t41 + base33*t37 + base34;
+    const kernel_v4 t47 = c23*c5;
+    const kernel_v4 t48 = c4*t47;
+    const kernel_v4 t49 = s23*s5 - t48;
+    const kernel_v4 t50 = c23*s5;
+    const kernel_v4 t51 = s1*t50;
+    const kernel_v4 t52 = c5*t26;
+    const kernel_v4 t53 = c4*s1;
+    const kernel_v4 t54 = c5*s23;
+    const kernel_v4 t55 = t51 - t52 + t53*t54;
+    const kernel_v4 t56 = c1*t50;
+    const kernel_v4 t57 = c5*t28;
+    const kernel_v4 t58 = -t29*t54 - t56 - t57;
+    const kernel_v4 t59 = c4*t50;
+    const kernel_v4 t60 = -t54 - t59;
+    const kernel_v4 t61 = s5*t28;
+    const kernel_v4 t62 = s23*s5;
+    const kernel_v4 t63 = t29*t62;
+    const kernel_v4 t64 = c1*c23*c5 - t61 - t63;
+    const kernel_v4 t65 = s5*t26;
+    const kernel_v4 t66 = s1*t47;
+    const kernel_v4 t67 = c4*s1*s23*s5 - t65 - t66;
+    const kernel_v4 t68 = base11*t64 + base12*t67 + base13*t60;
+    const kernel_v4 t69 = base21*t64 + base22*t67 + base23*t60;
+    const kernel_v4 t70 = base31*t64 + base32*t67 + base33*t60;
+    const kernel_v4 t71 = c23*s4;
+    const kernel_v4 t72 = -c6*t48 + c6*t62 + s6*t71;
+    const kernel_v4 t73 = s6*t29;
+    const kernel_v4 t74 = c23*c6*s1*s5 + c4*c5*c6*s1*s23 - c6*t52 - s6*t31 - t73;
+    const kernel_v4 t75 = s6*t53;
+    const kernel_v4 t76 = c6*t29;
+    const kernel_v4 t77 = c1*s23*s4*s6 - c6*t56 - c6*t57 - t54*t76 - t75;
+    const kernel_v4 t78 = -c6*t71 + s23*s5*s6 - s6*t48;
+    const kernel_v4 t79 = c6*t31 + s6*t51 - s6*t52 + t54*t75 + t76;
+    const kernel_v4 t80 = c4*c6*s1 - c6*t33 - s6*t56 - s6*t57 - t54*t73;
+    const kernel_v4 t81 = -t36 - 0.158*t54 - 0.158*t59;
+    const kernel_v4 t82 = 0.158*c1*t47 + t39 - 0.158*t61 - 0.158*t63;
+    const kernel_v4 t83 = 0.158*c4*s1*s23*s5 - t40 - 0.158*t65 - 0.158*t66;
+    kernel_v4_store4(frames + 0, 96, t0 - t1, kernel_v4_set1(-base13), t2, 0.675*base13 + base14 + 0.26*t0 - 0.26*t1);
+    kernel_v4_store4(frames + 4, 96, t3 - t4, kernel_v4_set1(-base23), t5, 0.675*base23 + base24 + 0.26*t3 - 0.26*t4);
+    kernel_v4_store4(frames + 8, 96, t6 - t7, kernel_v4_set1(-base33), t8, 0.675*base33 + base34 + 0.26*t6 - 0.26*t7);
+    kernel_v4_store4(frames + 12, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_store4(frames + 16, 96, base11*c1*c2 - base13*s2 - c2*t1, base12*s1*s2 - base13*c2 - s2*t0, t2, base11*t12 + base12*t14 + base13*t10 + base14);
+    kernel_v4_store4(frames + 20, 96, base21*c1*c2 - base23*s2 - c2*t4, base22*s1*s2 - base23*c2 - s2*t3, t5, base21*t12 + base22*t14 + base23*t10 + base24);
+    kernel_v4_store4(frames + 24, 96, base31*c1*c2 - base33*s2 - c2*t7, base32*s1*s2 - base33*c2 - s2*t6, t8, base31*t12 + base32*t14 + base33*t10 + base34);
+    kernel_v4_store4(frames + 28, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_store4(frames + 32, 96, base12*s1*s23 - s23*t0 - t15, t2, -t16, base11*t19 + base12*t21 + base13*t18 + base14);
+    kernel_v4_store4(frames + 36, 96, base22*s1*s23 - s23*t3 - t22, t5, -t23, base21*t19 + base22*t21 + base23*t18 + base24);
+    kernel_v4_store4(frames + 40, 96, base32*s1*s23 - s23*t6 - t24, t8, -t25, base31*t19 + base32*t21 + base33*t18 + base34);
+    kernel_v4_store4(frames + 44, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_store4(frames + 48, 96, base11*t30 + base12*t27 - c4*t15, t16, t35, t42);
+    kernel_v4_store4(frames + 52, 96, base21*t30 + base22*t27 - c4*t22, t23, t43, t44);
+    kernel_v4_store4(frames + 56, 96, base31*t30 + base32*t27 - c4*t24, t25, t45, t46);
+    kernel_v4_store4(frames + 60, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_store4(frames + 64, 96, base11*t58 + base12*t55 + base13*t49, t35, t68, t42);
+    kernel_v4_store4(frames + 68, 96, base21*t58 + base22*t55 + base23*t49, t43, t69, t44);
+    kernel_v4_store4(frames + 72, 96, base31*t58 + base32*t55 + base33*t49, t45, t70, t46);
+    kernel_v4_store4(frames + 76, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_store4(frames + 80, 96, base11*t77 + base12*t74 + base13*t72, base11*t80 + base12*t79 + base13*t78, t68, base11*t82 + base12*t83 + base13*t81 + base14);
+    kernel_v4_store4(frames + 84, 96, base21*t77 + base22*t74 + base23*t72, base21*t80 + base22*t79 + base23*t78, t69, base21*t82 + base22*t83 + base23*t81 + base24);
+    kernel_v4_store4(frames + 88, 96, base31*t77 + base32*t74 + base33*t72, base31*t80 + base32*t79 + base33*t78, t70, base31*t82 + base32*t83 + base33*t81 + base34);
+    kernel_v4_store4(frames + 92, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void kr16_link_frames_batch_four(size_t count, const double *restrict q, const double *restrict base, double *restrict frames)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        kr16_link_frames_four(q + k * 6, base, frames + k * 96);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double frames_tail[4 * 96];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        kr16_link_frames_four(q_tail, base, frames_tail);
+        kernel_copy((count - k) * 96, frames_tail, frames + k * 96);
+    }
+}
+#endif
+
 void kr16_link_frames_batch(size_t count, const double *restrict q, const double *restrict base, double *restrict frames)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        kr16_link_frames_batch_four(count, q, base, frames);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         kr16_link_frames_one(q + k * 6, base, frames + k * 96);
     }

@@ -145,8 +145,152 @@ void kr16_pose_rpy(const double *restrict q, const double *restrict base, const 
     kr16_pose_rpy_one(q, base, tool, x);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of kr16_pose_rpy_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void kr16_pose_rpy_four(const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict x)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    const double base11 = base[0];
+    const double base12 = base[1];
+    const double base13 = base[2];
+    const double base14 = base[3];
+    const double base21 = base[4];
+    const double base22 = base[5];
+    const double base23 = base[6];
+    const double base24 = base[7];
+    const double base31 = base[8];
+    const double base32 = base[9];
+    const double base33 = base[10];
+    const double base34 = base[11];
+    const double tool11 = tool[0];
+    const double tool12 = tool[1];
+    const double tool13 = tool[2];
+    const double tool14 = tool[3];
+    const double tool21 = tool[4];
+    const double tool22 = tool[5];
+    const double tool23 = tool[6];
+    const double tool24 = tool[7];
+    const double tool31 = tool[8];
+    const double tool32 = tool[9];
+    const double tool33 = tool[10];
+    const double tool34 = tool[11];
+    kernel_v4 sin_0[6];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q4);
+    sin_0[3] = kernel_v4_sin(q5);
+    sin_0[4] = kernel_v4_sin(q6);
+    sin_0[5] = kernel_v4_sin(q2 + q3);
+    kernel_v4 cos_0[6];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q4);
+    cos_0[3] = kernel_v4_cos(q5);
+    cos_0[4] = kernel_v4_cos(q6);
+    cos_0[5] = kernel_v4_cos(q2 + q3);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s4 = sin_0[2];
+    const kernel_v4 s5 = sin_0[3];
+    const kernel_v4 s6 = sin_0[4];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c4 = cos_0[2];
+    const kernel_v4 c5 = cos_0[3];
+    const kernel_v4 c6 = cos_0[4];
+    const kernel_v4 s23 = sin_0[5];
+    const kernel_v4 c23 = cos_0[5];
+    const kernel_v4 t0 = c5*s23;
+    const kernel_v4 t1 = c23*s5;
+    const kernel_v4 t2 = c4*t1;
+    const kernel_v4 t3 = -0.035*c23 - 0.68*s2 - 0.67*s23 - 0.158*t0 - 0.158*t2 + 0.675;
+    const kernel_v4 t4 = 0.68*c2;
+    const kernel_v4 t5 = 0.67*c23;
+    const kernel_v4 t6 = c23*c5;
+    const kernel_v4 t7 = s4*s5;
+    const kernel_v4 t8 = s1*t7;
+    const kernel_v4 t9 = s23*s5;
+    const kernel_v4 t10 = c1*c4*t9;
+    const kernel_v4 t11 = -0.035*c1*s23 + c1*t4 + c1*t5 + 0.158*c1*t6 + 0.26*c1 - 0.158*t10 - 0.158*t8;
+    const kernel_v4 t12 = c1*t7;
+    const kernel_v4 t13 = s1*t6;
+    const kernel_v4 t14 = 0.158*c4*s1*s23*s5 + 0.035*s1*s23 - s1*t4 - s1*t5 - 0.26*s1 - 0.158*t12 - 0.158*t13;
+    const kernel_v4 t15 = -t0 - t2;
+    const kernel_v4 t16 = c1*c23*c5 - t10 - t8;
+    const kernel_v4 t17 = c4*s1*s23*s5 - t12 - t13;
+    const kernel_v4 t18 = base11*t16 + base12*t17 + base13*t15;
+    const kernel_v4 t19 = c23*s4;
+    const kernel_v4 t20 = c4*s6;
+    const kernel_v4 t21 = -c6*t19 + s23*s5*s6 - t20*t6;
+    const kernel_v4 t22 = c4*c6;
+    const kernel_v4 t23 = c1*t22;
+    const kernel_v4 t24 = s6*t1;
+    const kernel_v4 t25 = s1*s4;
+    const kernel_v4 t26 = c6*s23;
+    const kernel_v4 t27 = c1*s4;
+    const kernel_v4 t28 = c5*s6;
+    const kernel_v4 t29 = s1*t20;
+    const kernel_v4 t30 = s1*t24 + t0*t29 + t23 + t25*t26 - t27*t28;
+    const kernel_v4 t31 = c1*t20;
+    const kernel_v4 t32 = -c1*t24 + c4*c6*s1 - t0*t31 - t25*t28 - t26*t27;
+    const kernel_v4 t33 = base11*t32 + base12*t30 + base13*t21;
+    const kernel_v4 t34 = c6*t9 + s6*t19 - t22*t6;
+    const kernel_v4 t35 = c5*c6;
+    const kernel_v4 t36 = c23*c6*s1*s5 + c4*c5*c6*s1*s23 - s23*s6*t25 - t27*t35 - t31;
+    const kernel_v4 t37 = -c1*c6*t1 + c1*s23*s4*s6 - t0*t23 - t25*t35 - t29;
+    const kernel_v4 t38 = base11*t37 + base12*t36 + base13*t34;
+    const kernel_v4 t39 = base21*t16 + base22*t17 + base23*t15;
+    const kernel_v4 t40 = base21*t32 + base22*t30 + base23*t21;
+    const kernel_v4 t41 = base21*t37 + base22*t36 + base23*t34;
+    const kernel_v4 t42 = base31*t16 + base32*t17 + base33*t15;
+    const kernel_v4 t43 = base31*t32 + base32*t30 + base33*t21;
+    const kernel_v4 t44 = base31*t37 + base32*t36 + base33*t34;
+    const kernel_v4 t45 = t18*tool31 + t33*tool21 + t38*tool11;
+    const kernel_v4 t46 = t39*tool31 + t40*tool21 + t41*tool11;
+    const kernel_v4 t47 = kernel_v4_sqrt(t45*t45 + t46*t46);
+    const kernel_m4 t48 = (t47 < 1e-12);
+    kernel_v4 atan2_0[4];
+    atan2_0[0] = kernel_v4_atan2(t42*tool32 + t43*tool22 + t44*tool12, t42*tool33 + t43*tool23 + t44*tool13);
+    atan2_0[1] = kernel_v4_atan2(-t42*tool31 - t43*tool21 - t44*tool11, t47);
+    atan2_0[2] = kernel_v4_atan2(t46, t45);
+    atan2_0[3] = kernel_v4_atan2(-t18*tool32 - t33*tool22 - t38*tool12, t39*tool32 + t40*tool22 + t41*tool12);
+    kernel_v4_store4(x + 0, 6, base11*t11 + base12*t14 + base13*t3 + base14 + t18*tool34 + t33*tool24 + t38*tool14, base21*t11 + base22*t14 + base23*t3 + base24 + t39*tool34 + t40*tool24 + t41*tool14, base31*t11 + base32*t14 + base33*t3 + base34 + t42*tool34 + t43*tool24 + t44*tool14, kernel_v4_select(t48, kernel_v4_set1(0.0), atan2_0[0]));
+    kernel_v4_store(x + 4, 6, atan2_0[1]);
+    kernel_v4_store(x + 5, 6, kernel_v4_select(t48, atan2_0[3], atan2_0[2]));
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void kr16_pose_rpy_batch_four(size_t count, const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict x)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        kr16_pose_rpy_four(q + k * 6, base, tool, x + k * 6);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double x_tail[4 * 6];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        kr16_pose_rpy_four(q_tail, base, tool, x_tail);
+        kernel_copy((count - k) * 6, x_tail, x + k * 6);
+    }
+}
+#endif
+
 void kr16_pose_rpy_batch(size_t count, const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict x)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        kr16_pose_rpy_batch_four(count, q, base, tool, x);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         kr16_pose_rpy_one(q + k * 6, base, tool, x + k * 6);
     }

@@ -255,8 +255,278 @@ void kr16_rne_nominal(const double *restrict q, const double *restrict qd, const
     kr16_rne_nominal_one(q, qd, qdd, f_ext, tau);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of kr16_rne_nominal_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void kr16_rne_nominal_four(const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict f_ext, double *restrict tau)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    const kernel_v4 qd1 = kernel_v4_load(qd + 0, 6);
+    const kernel_v4 qd2 = kernel_v4_load(qd + 1, 6);
+    const kernel_v4 qd3 = kernel_v4_load(qd + 2, 6);
+    const kernel_v4 qd4 = kernel_v4_load(qd + 3, 6);
+    const kernel_v4 qd5 = kernel_v4_load(qd + 4, 6);
+    const kernel_v4 qd6 = kernel_v4_load(qd + 5, 6);
+    const kernel_v4 qdd1 = kernel_v4_load(qdd + 0, 6);
+    const kernel_v4 qdd2 = kernel_v4_load(qdd + 1, 6);
+    const kernel_v4 qdd3 = kernel_v4_load(qdd + 2, 6);
+    const kernel_v4 qdd4 = kernel_v4_load(qdd + 3, 6);
+    const kernel_v4 qdd5 = kernel_v4_load(qdd + 4, 6);
+    const kernel_v4 qdd6 = kernel_v4_load(qdd + 5, 6);
+    const kernel_v4 fx = kernel_v4_load(f_ext + 0, 6);
+    const kernel_v4 fy = kernel_v4_load(f_ext + 1, 6);
+    const kernel_v4 fz = kernel_v4_load(f_ext + 2, 6);
+    const kernel_v4 mx = kernel_v4_load(f_ext + 3, 6);
+    const kernel_v4 my = kernel_v4_load(f_ext + 4, 6);
+    const kernel_v4 mz = kernel_v4_load(f_ext + 5, 6);
+    const kernel_v4 t0 = 0.26*qdd1;
+    const kernel_v4 t1 = qd1*qd1;
+    const kernel_v4 t17 = qdd2 + qdd3;
+    const kernel_v4 t20 = qd2 + qd3;
+    const kernel_v4 t23 = qd4*t20;
+    const kernel_v4 t49 = 0.035*t20;
+    const kernel_v4 t51 = 0.67*qd2 + 0.67*qd3;
+    const kernel_v4 t55 = 0.035*t17;
+    const kernel_v4 t56 = 0.035*t20*t20;
+    const kernel_v4 t57 = qd2*qd2;
+    const kernel_v4 t142 = 1.575966*t20;
+    const kernel_v4 t145 = 2.75051*qd2;
+    const kernel_v4 t161 = 0.13250404999999998*t20;
+    const kernel_v4 t165 = t20*t51;
+    const kernel_v4 t168 = 0.0625*qd2;
+    kernel_v4 sin_0[7];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q3);
+    sin_0[3] = kernel_v4_sin(q4);
+    sin_0[4] = kernel_v4_sin(q5);
+    sin_0[5] = kernel_v4_sin(q6);
+    sin_0[6] = kernel_v4_sin(q2 + q3);
+    kernel_v4 cos_0[7];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q3);
+    cos_0[3] = kernel_v4_cos(q4);
+    cos_0[4] = kernel_v4_cos(q5);
+    cos_0[5] = kernel_v4_cos(q6);
+    cos_0[6] = kernel_v4_cos(q2 + q3);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s3 = sin_0[2];
+    const kernel_v4 s4 = sin_0[3];
+    const kernel_v4 s5 = sin_0[4];
+    const kernel_v4 s6 = sin_0[5];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c3 = cos_0[2];
+    const kernel_v4 c4 = cos_0[3];
+    const kernel_v4 c5 = cos_0[4];
+    const kernel_v4 c6 = cos_0[5];
+    const kernel_v4 s23 = sin_0[6];
+    const kernel_v4 c23 = cos_0[6];
+    const kernel_v4 t2 = -0.26*c1*t1 - s1*t0;
+    const kernel_v4 t3 = -c1*t0 + 0.26*s1*t1;
+    const kernel_v4 t4 = c1*t3;
+    const kernel_v4 t5 = s1*t2;
+    const kernel_v4 t6 = s1*t3;
+    const kernel_v4 t7 = qdd1*s2;
+    const kernel_v4 t8 = c2*qdd1;
+    const kernel_v4 t9 = qd1*s2;
+    const kernel_v4 t10 = c2*qd1;
+    const kernel_v4 t11 = 0.25*qd2 - 7.6225*t10;
+    const kernel_v4 t12 = qd2*t9;
+    const kernel_v4 t13 = c3*t10;
+    const kernel_v4 t14 = s3*t9;
+    const kernel_v4 t15 = t13 - t14;
+    const kernel_v4 t16 = qd4*t15;
+    const kernel_v4 t18 = t16 + t17;
+    const kernel_v4 t19 = s4*t18;
+    const kernel_v4 t21 = c4*t15 - s4*t20;
+    const kernel_v4 t22 = t21*t21;
+    const kernel_v4 t24 = qd2*t10;
+    const kernel_v4 t25 = qd3*t10 + t24 + t7;
+    const kernel_v4 t26 = s3*t25;
+    const kernel_v4 t27 = c2*qdd1 - qd3*t9 - t12;
+    const kernel_v4 t28 = c3*t27 - t23 - t26;
+    const kernel_v4 t29 = c4*t28;
+    const kernel_v4 t30 = s3*t10;
+    const kernel_v4 t31 = c3*t9;
+    const kernel_v4 t32 = t30 + t31;
+    const kernel_v4 t33 = -qd4 + t32;
+    const kernel_v4 t34 = -t33;
+    const kernel_v4 t35 = c4*t20;
+    const kernel_v4 t36 = s4*t15;
+    const kernel_v4 t37 = 0.084*c2*qd1*s3 + 0.084*c3*qd1*s2 - 0.084*qd4 - 2.24574*t35 - 2.24574*t36;
+    const kernel_v4 t38 = t35 + t36;
+    const kernel_v4 t39 = qd5 + t38;
+    const kernel_v4 t40 = c5*t34 - s5*t21;
+    const kernel_v4 t41 = -t40;
+    const kernel_v4 t42 = t39*t41;
+    const kernel_v4 t43 = c3*t25;
+    const kernel_v4 t44 = s3*t27;
+    const kernel_v4 t45 = -qd5*t21 + qdd4 - t43 - t44;
+    const kernel_v4 t46 = s5*t45;
+    const kernel_v4 t47 = qd5*t34 - t19 + t29;
+    const kernel_v4 t48 = c5*t47;
+    const kernel_v4 t50 = c3*t27;
+    const kernel_v4 t52 = 1.36*t12 + t13*t49 - t14*t49 + 0.67*t23 + 0.67*t26 + t33*t51 + t4 + 0.035*t43 + 0.035*t44 + t5 - 0.67*t50 - 0.68*t8;
+    const kernel_v4 t53 = c4*t52;
+    const kernel_v4 t54 = 0.67*qd1*s2*s3 - 0.67*t13;
+    const kernel_v4 t58 = 0.68*s2;
+    const kernel_v4 t59 = 0.68*c2*qdd2 - t57*t58 - 9.81;
+    const kernel_v4 t60 = s2*t59;
+    const kernel_v4 t61 = 0.035*t30 + 0.035*t31;
+    const kernel_v4 t62 = 0.68*c2;
+    const kernel_v4 t63 = c1*t2 - qdd2*t58 - t1*t62 - t57*t62 - t6;
+    const kernel_v4 t64 = c2*t63;
+    const kernel_v4 t65 = -c3*t55 + s3*t56 + t10*t61 + t60 + t64;
+    const kernel_v4 t66 = s3*t65;
+    const kernel_v4 t67 = s2*t63;
+    const kernel_v4 t68 = c2*t59 - c3*t56 - s3*t55 - t61*t9 - t67;
+    const kernel_v4 t69 = c3*t68;
+    const kernel_v4 t70 = 0.67*qdd2 + 0.67*qdd3 + 0.67*t16 - t33*t54 - t66 + t69;
+    const kernel_v4 t71 = s4*t70;
+    const kernel_v4 t72 = c23*s4;
+    const kernel_v4 t73 = c4*s6;
+    const kernel_v4 t74 = c23*c5;
+    const kernel_v4 t75 = -c6*t72 + s23*s5*s6 - t73*t74;
+    const kernel_v4 t76 = c4*c6;
+    const kernel_v4 t77 = c1*t76;
+    const kernel_v4 t78 = c23*s5;
+    const kernel_v4 t79 = s6*t78;
+    const kernel_v4 t80 = s1*s4;
+    const kernel_v4 t81 = c6*s23;
+    const kernel_v4 t82 = c1*s4;
+    const kernel_v4 t83 = c5*s6;
+    const kernel_v4 t84 = c5*s23;
+    const kernel_v4 t85 = s1*t73;
+    const kernel_v4 t86 = s1*t79 + t77 + t80*t81 - t82*t83 + t84*t85;
+    const kernel_v4 t87 = c1*t73;
+    const kernel_v4 t88 = -c1*t79 + c4*c6*s1 - t80*t83 - t81*t82 - t84*t87;
+    const kernel_v4 t89 = c4*t18;
+    const kernel_v4 t90 = s5*t34;
+    const kernel_v4 t91 = c5*t21;
+    const kernel_v4 t92 = t90 + t91;
+    const kernel_v4 t93 = qd6*t92;
+    const kernel_v4 t94 = s4*t28;
+    const kernel_v4 t95 = qdd5 + t89 + t93 + t94;
+    const kernel_v4 t96 = 0.0371846*s6;
+    const kernel_v4 t97 = c6*t39 + s6*t92;
+    const kernel_v4 t98 = -qd6 - t40;
+    const kernel_v4 t99 = 0.0371846*t98;
+    const kernel_v4 t100 = qd6*t39;
+    const kernel_v4 t101 = -t100 + t46 + t48;
+    const kernel_v4 t102 = 0.158*qd5 + 0.158*t35 + 0.158*t36;
+    const kernel_v4 t103 = 0.158*t100 + t102*t98 - 0.158*t46 - 0.158*t48 + t53 + t71;
+    const kernel_v4 t104 = -0.158*t90 - 0.158*t91;
+    const kernel_v4 t105 = t15*t54;
+    const kernel_v4 t106 = c3*t65;
+    const kernel_v4 t107 = s3*t68;
+    const kernel_v4 t108 = -t105 - t106 - t107 + t20*t51;
+    const kernel_v4 t109 = s5*t108;
+    const kernel_v4 t110 = s4*t52;
+    const kernel_v4 t111 = c4*t70;
+    const kernel_v4 t112 = -t110 + t111;
+    const kernel_v4 t113 = c5*t112;
+    const kernel_v4 t114 = 0.158*qdd5 - t104*t98 + t109 + t113 + 0.158*t89 + 0.158*t93 + 0.158*t94;
+    const kernel_v4 t115 = 0.0371846*c6*t101 + 1.45306*c6*t103 - fx*t88 - fy*t86 - fz*t75 + 1.45306*s6*t114 - t95*t96 - t97*t99;
+    const kernel_v4 t116 = c6*t115;
+    const kernel_v4 t117 = s23*s5;
+    const kernel_v4 t118 = c6*t117 + s6*t72 - t74*t76;
+    const kernel_v4 t119 = c5*c6;
+    const kernel_v4 t120 = c23*c6*s1*s5 + c4*c5*c6*s1*s23 - s23*s6*t80 - t119*t82 - t87;
+    const kernel_v4 t121 = -c1*c6*t78 + c1*s23*s4*s6 - t119*t80 - t77*t84 - t85;
+    const kernel_v4 t122 = c6*t92 - s6*t39;
+    const kernel_v4 t123 = 1.45306*c6*t114 - 0.0371846*c6*t95 - fx*t121 - fy*t120 - fz*t118 - 1.45306*s6*t103 - t101*t96 - t122*t99;
+    const kernel_v4 t124 = s6*t123;
+    const kernel_v4 t125 = t116 - t124 - 2.24574*t19 + 0.084*t22 + 2.24574*t29 - t34*t37 + 0.264614*t42 - 0.264614*t46 - 0.264614*t48 + 17.01963*t53 + 17.01963*t71;
+    const kernel_v4 t126 = c4*t125;
+    const kernel_v4 t127 = -3.78583*t20 - 0.555*t30 - 0.555*t31;
+    const kernel_v4 t128 = t21*t34;
+    const kernel_v4 t129 = t21*t38;
+    const kernel_v4 t130 = -c4*t78 - t84;
+    const kernel_v4 t131 = s4*s5;
+    const kernel_v4 t132 = c1*c23*c5 - c1*c4*t117 - s1*t131;
+    const kernel_v4 t133 = -c1*t131 + c4*s1*s23*s5 - s1*t74;
+    const kernel_v4 t134 = -5.91019*c5*t108 - fx*t132 - fy*t133 - fz*t130 + 5.91019*s5*t112 - 1.45306*t102*t39 + 1.45306*t104*t92 + 0.0371846*t122*t122 - 0.264614*t39*t39 - 0.264614*t92*t92 + 0.0371846*t97*t97;
+    const kernel_v4 t135 = t41*t92;
+    const kernel_v4 t136 = s6*t115;
+    const kernel_v4 t137 = c6*t123;
+    const kernel_v4 t138 = 0.264614*qdd5 + 4.45713*t109 + 4.45713*t113 + 0.264614*t135 + t136 + t137 + 0.264614*t89 + 0.264614*t94;
+    const kernel_v4 t139 = c5*t138 - 0.084*qdd4 + s5*t134 - 12.5625*t110 + 12.5625*t111 + 2.24574*t128 - 0.084*t129 + 0.084*t43 + 0.084*t44 - 2.24574*t89 - 2.24574*t94;
+    const kernel_v4 t140 = s4*t139;
+    const kernel_v4 t141 = 0.555*t13 - 0.555*t14 + 0.989233*t20;
+    const kernel_v4 t143 = t126 + t127*t32 + t13*t142 - t14*t142 - t140 - t141*t15 - 3.78583*t26 + 0.586733*t43 + 0.586733*t44 + 3.78583*t50;
+    const kernel_v4 t144 = -0.25*qd2*t10 - t10*t11 + 91.701836*t12 + t143 - 0.25*t7 - 40.349868*t8 + t9*(-11.0021*qd2 + 7.6225*t9);
+    const kernel_v4 t146 = 2.10514*qd1*s2 - 0.085*t10 - t145;
+    const kernel_v4 t147 = 6.22606*qd2 - 0.0625*t10 - 2.75051*t9;
+    const kernel_v4 t148 = 1.97265*c2*c3*qd1 - 1.97265*t14 + 0.019425*t20 - 0.038452*t30 - 0.038452*t31;
+    const kernel_v4 t149 = 0.019425*t13 - 0.019425*t14 + 1.51891*t20 + 0.1575*t30 + 0.1575*t31;
+    const kernel_v4 t150 = 0.0019203*s6;
+    const kernel_v4 t151 = 0.00075109*t98;
+    const kernel_v4 t152 = 0.0019203*c6*t101 + 0.0371846*c6*t103 - mx*t121 - my*t120 - mz*t118 + 0.0371846*s6*t114 - t150*t95 - t151*t97;
+    const kernel_v4 t153 = -0.0371846*c6*t114 + 0.0019203*c6*t95 - mx*t88 - my*t86 - mz*t75 + 0.0371846*s6*t103 + t101*t150 + t122*t151;
+    const kernel_v4 t154 = c6*t152 + s6*t153 - 0.158*t116 + 0.158*t124 - 0.0259731*t42 + 0.0361169*t46 + 0.0361169*t48 - 0.264614*t53 - 0.264614*t71;
+    const kernel_v4 t155 = c5*t45;
+    const kernel_v4 t156 = mx*t132 + my*t133 + mz*t130;
+    const kernel_v4 t157 = -0.00116921*qdd6 + 0.011691410000000001*s5*t47 - 0.011691410000000001*t155 - t156 + 0.00037840000000000096*t39*t92;
+    const kernel_v4 t158 = -c5*t157 + s5*t154 + 0.084*t110 - 0.084*t111 + 0.008339999999999903*t129;
+    const kernel_v4 t159 = 0.67267844*c2*qdd1 + 0.913507445*c3*t25 + 0.034623155*qd1*s2*s3*t20 - 0.0640006*qdd4 + 0.038452*s3*t25 + 0.913507445*s3*t27 + 0.555*s3*t65 - 1.34535688*t12 - 0.034623155*t13*t20 - t148*t20 + t149*t15 - t158 + 0.1575*t17 - 0.989233*t4 - 0.989233*t5 - 0.038452*t50 - 0.555*t69;
+    const kernel_v4 t160 = 61.237536*t12 + t143 + 45.0276*t4 + 45.0276*t5 - 30.618768*t8;
+    const kernel_v4 t162 = -0.038452*t13 + 0.038452*t14 + 0.1575*t20 + 0.88413*t30 + 0.88413*t31;
+    const kernel_v4 t163 = c6*t153 - s6*t152 + 0.264614*t109 + 0.264614*t113 + 0.025594699999999998*t135 + 0.158*t136 + 0.158*t137;
+    const kernel_v4 t164 = 0.0364953*qdd5 + 2.24574*t110 - 2.24574*t111 - 0.7395944*t128 + t163 + 0.8317503*t89 + 0.8317503*t94;
+    const kernel_v4 t166 = c5*t154 + s5*t157 - 0.084*t105 - 0.084*t106 - 0.084*t107 + 0.084*t165 - 0.803595*t19 + 0.803595*t29 + 0.7312544000000001*t34*t38 + 2.24574*t53 + 2.24574*t71;
+    const kernel_v4 t167 = c4*t166 + s4*t164 + 0.555*t106 + 0.555*t107 + 5.1487288*t12 - 0.67*t126 + t13*t161 - t14*t161 + 0.67*t140 - t149*t32 + t162*t20 + 0.019425*t17 - 1.97265*t26 + 3.78583*t4 + 0.09405205*t43 + 0.09405205*t44 + 3.78583*t5 + 1.97265*t50 - 2.5743644*t8;
+    const kernel_v4 t169 = 8.00081*c2*qd1 - t168 - 0.085*t9;
+    const kernel_v4 t170 = c2*t59;
+    const kernel_v4 t171 = 3.78583*c2*c3*qd1 - 3.78583*t14 - 0.989233*t30 - 0.989233*t31;
+    const kernel_v4 t172 = c5*t134 - s5*t138 + 12.5625*t105 + 57.5901*t106 + 57.5901*t107 - t127*t20 + t15*t171 - 12.5625*t165 + 0.989233*t17 + 0.084*t19 + 2.24574*t22 - 0.555*t26 - 0.084*t29 - t37*t38 + 0.555*t50;
+    const kernel_v4 t173 = 45.0276*c3*t68 + c4*t139 + s4*t125 + t141*t20 - 3.78583*t17 - t171*t32 - 0.555*t43 - 0.555*t44 - 45.0276*t66;
+    const kernel_v4 t174 = c3*t173 + s3*t172;
+    const kernel_v4 t175 = 0.67*c4*t139 + c4*t164 + 0.67*s4*t125 - s4*t166 + 0.989233*t106 + 0.989233*t107 + t148*t32 - t15*t162 + 1.51891*t17 - 0.019425*t26 + 0.1575*t43 + 0.1575*t44 + 0.019425*t50 + 3.78583*t66 - 3.78583*t69;
+    kernel_v4_store4(tau + 0, 6, -0.771094*c1*t2 + c2*(c3*t167 + qd2*t146 - 0.0625*qdd2 + s3*t159 + 0.035*s3*t160 + 6.962046000000001*t12 - t147*t9 - 0.085*t24 + 11.0021*t4 + 11.0021*t5 - 7.6225*t60 - 7.6225*t64 - 0.085*t7 + 0.5193819999999992*t8) + 5.929*qd1 + 14.585709999999999*qdd1 + s2*(2.10514*c2*qd1*qd2 + c2*qd1*t147 + 0.08499999999999999*c2*qdd1 + 7.6225*c2*t59 + c3*t159 + 0.035*c3*t160 - qd2*t169 + 2.10514*qdd1*s2 - 2.75051*qdd2 - s3*t167 - 0.255*t12 - 0.25*t4 - 0.25*t5 - 7.6225*t67) + 17.8116*t4 + 17.8116*t5 + 0.771094*t6 - t62*(t144 + 75.5176*t4 + 75.5176*t5) - (0.26*c1*c1 + 0.26*s1*s1)*(17.8116*qdd1 + 0.771094*t1 + t144 + 175.8346*t4 + 175.8346*t5) + 23.1*kernel_v4_sign(qd1), -0.035*c3*(c3*t172 - s3*t173) + 5.929*qd2 + 13.34086*qdd2 - 0.035*s3*t174 - t10*t145 - t10*t146 + t168*t9 + t169*t9 - 11.0021*t170 + t175 + 0.25*t60 + 0.25*t64 + 11.0021*t67 - 2.75051*t7 - 0.0625*t8 + (0.68*c2*c2 + 0.68*s2*s2)*(qd2*t11 - 11.0021*qdd2 + 30.49*t170 + t174 + 7.6225*t24 - 30.49*t67 + 7.6225*t7 - t9*(11.0021*t10 - 0.25*t9)) + 23.1*kernel_v4_sign(qd2), 5.929*qd3 + 7.1148*qdd3 - t172*(0.035*c3*c3 + 0.035*s3*s3) + t175 + 23.1*kernel_v4_sign(qd3), 0.99372*qd4 + 0.8921005999999999*qdd4 + t158 - 0.0640006*t43 - 0.0640006*t44 + 4.55*kernel_v4_sign(qd4));
+    kernel_v4_store(tau + 4, 6, 0.99372*qd5 + 0.8645953*qdd5 + t163 + 0.0364953*t89 + 0.0364953*t94 + 4.55*kernel_v4_sign(qd5));
+    kernel_v4_store(tau + 5, 6, 0.28812*qd6 + 0.24126921*qdd6 - 0.00116921*s5*t47 + 0.00116921*t155 + t156 + 2.45*kernel_v4_sign(qd6));
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void kr16_rne_nominal_batch_four(size_t count, const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict f_ext, double *restrict tau)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        kr16_rne_nominal_four(q + k * 6, qd + k * 6, qdd + k * 6, f_ext + k * 6, tau + k * 6);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double qd_tail[4 * 6];
+        double qdd_tail[4 * 6];
+        double f_ext_tail[4 * 6];
+        double tau_tail[4 * 6];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        kernel_pad_tail(count - k, 6, qd + k * 6, qd_tail);
+        kernel_pad_tail(count - k, 6, qdd + k * 6, qdd_tail);
+        kernel_pad_tail(count - k, 6, f_ext + k * 6, f_ext_tail);
+        kr16_rne_nominal_four(q_tail, qd_tail, qdd_tail, f_ext_tail, tau_tail);
+        kernel_copy((count - k) * 6, tau_tail, tau + k * 6);
+    }
+}
+#endif
+
 void kr16_rne_nominal_batch(size_t count, const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict f_ext, double *restrict tau)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        kr16_rne_nominal_batch_four(count, q, qd, qdd, f_ext, tau);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         kr16_rne_nominal_one(q + k * 6, qd + k * 6, qdd + k * 6, f_ext + k * 6, tau + k * 6);
     }

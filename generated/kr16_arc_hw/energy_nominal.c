@@ -197,8 +197,222 @@ void kr16_arc_hw_energy_nominal(const double *restrict q, const double *restrict
     kr16_arc_hw_energy_nominal_one(q, qd, E);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of kr16_arc_hw_energy_nominal_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void kr16_arc_hw_energy_nominal_four(const double *restrict q, const double *restrict qd, double *restrict E)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    const kernel_v4 qd1 = kernel_v4_load(qd + 0, 6);
+    const kernel_v4 qd2 = kernel_v4_load(qd + 1, 6);
+    const kernel_v4 qd3 = kernel_v4_load(qd + 2, 6);
+    const kernel_v4 qd4 = kernel_v4_load(qd + 3, 6);
+    const kernel_v4 qd5 = kernel_v4_load(qd + 4, 6);
+    const kernel_v4 qd6 = kernel_v4_load(qd + 5, 6);
+    const kernel_v4 t75 = 0.00295355*qd6;
+    kernel_v4 sin_0[7];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q3);
+    sin_0[3] = kernel_v4_sin(q4);
+    sin_0[4] = kernel_v4_sin(q5);
+    sin_0[5] = kernel_v4_sin(q6);
+    sin_0[6] = kernel_v4_sin(q2 + q3);
+    kernel_v4 cos_0[7];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q3);
+    cos_0[3] = kernel_v4_cos(q4);
+    cos_0[4] = kernel_v4_cos(q5);
+    cos_0[5] = kernel_v4_cos(q6);
+    cos_0[6] = kernel_v4_cos(q2 + q3);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s3 = sin_0[2];
+    const kernel_v4 s4 = sin_0[3];
+    const kernel_v4 s5 = sin_0[4];
+    const kernel_v4 s6 = sin_0[5];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c3 = cos_0[2];
+    const kernel_v4 c4 = cos_0[3];
+    const kernel_v4 c5 = cos_0[4];
+    const kernel_v4 c6 = cos_0[5];
+    const kernel_v4 s23 = sin_0[6];
+    const kernel_v4 c23 = cos_0[6];
+    const kernel_v4 t0 = s4*s5;
+    const kernel_v4 t1 = 0.00295355*t0;
+    const kernel_v4 t2 = c2*c3;
+    const kernel_v4 t3 = s2*s3;
+    const kernel_v4 t4 = t2 - t3;
+    const kernel_v4 t5 = c4*t4;
+    const kernel_v4 t6 = c2*s3;
+    const kernel_v4 t7 = c3*s2;
+    const kernel_v4 t8 = t6 + t7;
+    const kernel_v4 t9 = -t8;
+    const kernel_v4 t10 = -c5*t9 + s5*t5;
+    const kernel_v4 t11 = 0.06696961*c6*c6;
+    const kernel_v4 t12 = 0.06696961*s6*s6;
+    const kernel_v4 t13 = c3*c3;
+    const kernel_v4 t14 = 0.17*t13;
+    const kernel_v4 t15 = s3*s3;
+    const kernel_v4 t16 = t14 + 0.17*t15;
+    const kernel_v4 t17 = -t16;
+    const kernel_v4 t18 = s5*t17;
+    const kernel_v4 t19 = c5*s4;
+    const kernel_v4 t20 = 0.2*t19;
+    const kernel_v4 t21 = 0.675*s4 + t20;
+    const kernel_v4 t22 = 0.2*c4;
+    const kernel_v4 t23 = 0.675*c4;
+    const kernel_v4 t24 = c5*t23 + t18;
+    const kernel_v4 t25 = t22 + t24;
+    const kernel_v4 t26 = c6*t25 - s6*t21;
+    const kernel_v4 t27 = 0.37285569999999996*c6;
+    const kernel_v4 t28 = c6*t21 + s6*t25;
+    const kernel_v4 t29 = 0.37285569999999996*s6;
+    const kernel_v4 t30 = -c4*s6 - c6*t19;
+    const kernel_v4 t31 = 0.00760153*s6;
+    const kernel_v4 t32 = c4*c6 - s6*t19;
+    const kernel_v4 t33 = 0.00760153*c6;
+    const kernel_v4 t34 = 0.0858172*c4 + t30*t31 - t32*t33;
+    const kernel_v4 t35 = 0.31880587499999996*c4*c5 + 0.472305*t18 + t26*t27 + t28*t29 + t34;
+    const kernel_v4 t36 = 0.17*s3;
+    const kernel_v4 t37 = c2*c2;
+    const kernel_v4 t38 = s2*s2;
+    const kernel_v4 t39 = 0.68*t37 + 0.68*t38;
+    const kernel_v4 t40 = t36 + t39;
+    const kernel_v4 t41 = s3*t40;
+    const kernel_v4 t42 = t14 + t41;
+    const kernel_v4 t43 = -t42;
+    const kernel_v4 t44 = s5*t43;
+    const kernel_v4 t45 = c3*t36;
+    const kernel_v4 t46 = c3*t40;
+    const kernel_v4 t47 = -t45 + t46 + 0.675;
+    const kernel_v4 t48 = s4*t47;
+    const kernel_v4 t49 = t20 + t48;
+    const kernel_v4 t50 = c4*t47;
+    const kernel_v4 t51 = c5*t50;
+    const kernel_v4 t52 = t44 + t51;
+    const kernel_v4 t53 = t22 + t52;
+    const kernel_v4 t54 = c6*t53 - s6*t49;
+    const kernel_v4 t55 = c6*t49 + s6*t53;
+    const kernel_v4 t56 = t27*t54 + t29*t55 + t34 + 0.472305*t44 + 0.472305*t51;
+    const kernel_v4 t57 = s4*t4;
+    const kernel_v4 t58 = c1*c1;
+    const kernel_v4 t59 = s1*s1;
+    const kernel_v4 t60 = 0.26*t58 + 0.26*t59;
+    const kernel_v4 t61 = 0.68*c2 + t60;
+    const kernel_v4 t62 = 0.17*t6 + t61 + 0.17*t7;
+    const kernel_v4 t63 = 0.675*s2*s3 - 0.675*t2 - t62;
+    const kernel_v4 t64 = s4*t63;
+    const kernel_v4 t65 = c5*t64;
+    const kernel_v4 t66 = s5*t9;
+    const kernel_v4 t67 = c5*t5 + t66;
+    const kernel_v4 t68 = c6*t57 + s6*t67;
+    const kernel_v4 t69 = c6*t67 - s6*t57;
+    const kernel_v4 t70 = 0.2*s4*t4 - t65;
+    const kernel_v4 t71 = c4*t63 - c5*t22*t4 - 0.2*t66;
+    const kernel_v4 t72 = c6*t71 + s6*t70;
+    const kernel_v4 t73 = c6*t70 - s6*t71;
+    const kernel_v4 t74 = t27*t73 + t29*t72 + t31*t69 - t33*t68 + 0.0858172*t57 - 0.472305*t65;
+    const kernel_v4 t76 = c5*c5;
+    const kernel_v4 t77 = s5*s5;
+    const kernel_v4 t78 = 0.31880587499999996*s4;
+    const kernel_v4 t79 = s5*t27;
+    const kernel_v4 t80 = s5*t33;
+    const kernel_v4 t81 = s5*t31;
+    const kernel_v4 t82 = 0.054398249999999995*s5*t19 + t30*t80 + t32*t81;
+    const kernel_v4 t83 = -0.06885*c4 + 0.37285569999999996*s5*s6*t26 - s5*t78 - t28*t79 - t82;
+    const kernel_v4 t84 = 0.472305*t48;
+    const kernel_v4 t85 = 0.37285569999999996*s5*s6*t54 - s5*t84 - 0.102*t50 - t55*t79 - t82;
+    const kernel_v4 t86 = 0.03016955*t10;
+    const kernel_v4 t87 = c4*t63;
+    const kernel_v4 t88 = -c5*t86 + 0.102*s4*t63 + 0.37285569999999996*s5*s6*t73 + 0.0845678*s5*t67 - 0.472305*s5*t87 - 0.118627*t6 - t68*t81 - t69*t80 - 0.118627*t7 - t72*t79;
+    const kernel_v4 t89 = t0*t75;
+    const kernel_v4 t90 = -c5*t17 + s5*t23;
+    const kernel_v4 t91 = c4*c4;
+    const kernel_v4 t92 = s4*s4;
+    const kernel_v4 t93 = 0.017339999999999998*t13;
+    const kernel_v4 t94 = c4*t24;
+    const kernel_v4 t95 = 0.1107326*t30;
+    const kernel_v4 t96 = c5*t92;
+    const kernel_v4 t97 = 0.1107326*t32;
+    const kernel_v4 t98 = 0.102*s4;
+    const kernel_v4 t99 = -1.4328858*t13 + 0.00347173*t30*t30 + 0.00347173*t32*t32 + 0.0845678*t76*t92 + 0.03016955*t77*t92;
+    const kernel_v4 t100 = -t17*t98 + t99;
+    const kernel_v4 t101 = 2.76482*t48;
+    const kernel_v4 t102 = s4*(-t101 + 0.102*t41 + t93);
+    const kernel_v4 t103 = c4*t52;
+    const kernel_v4 t104 = -c5*t43 + s5*t50;
+    const kernel_v4 t105 = 8.8458*t104;
+    const kernel_v4 t106 = 6.70469*t52;
+    const kernel_v4 t107 = 0.0553663*t30;
+    const kernel_v4 t108 = t47*t91;
+    const kernel_v4 t109 = c3*s3;
+    const kernel_v4 t110 = t47*t92;
+    const kernel_v4 t111 = 0.0553663*t32;
+    const kernel_v4 t112 = c5*t110;
+    const kernel_v4 t113 = t100 + t102 + 0.472305*t103 + t105*t90 + t106*t24 + t107*t28 + t107*t55 + 7.48735*t108 + 0.6777628*t109 + 14.77783575*t110 - t111*t26 - t111*t54 + 0.472305*t112 - 0.7164429*t15 + 51.7279*t16*t42 + 15.1884*t17*t43 + 2.14111*t26*t54 + 2.14111*t28*t55 - 4.21437*t41 - 3.98684*t46 - 0.7737363*t91 - 0.8470835*t92 + 0.472305*t94 + 0.31880587499999996*t96 + 2.42884;
+    const kernel_v4 t114 = 2.14111*t72;
+    const kernel_v4 t115 = 2.14111*t73;
+    const kernel_v4 t116 = 0.555*t4;
+    const kernel_v4 t117 = 0.0553663*t69;
+    const kernel_v4 t118 = -2.76482*t57 + 0.102*t6 + 0.102*t7;
+    const kernel_v4 t119 = 0.0553663*t68;
+    const kernel_v4 t120 = 0.472305*t57;
+    const kernel_v4 t121 = 0.102*t5;
+    const kernel_v4 t122 = s4*t5;
+    const kernel_v4 t123 = s5*t64;
+    const kernel_v4 t124 = -t0*t86 + t107*t72 - t111*t73 - 0.0845678*t19*t67 - 0.09435*t2 + 0.09435*t3 + 0.00347173*t30*t69 + 0.00347173*t32*t68 + 0.1575*t6 + 0.1575*t7;
+    const kernel_v4 t125 = 4.52566575*s4*t87 + t114*t28 + t115*t26 + t116*t16 + t117*t28 + t118*t23 - t119*t26 + t120*t24 + t121*t17 + 1.9396006999999997*t122 - 8.8458*t123*t90 + t124 - 6.70469*t24*t65 - t67*t78;
+    const kernel_v4 t126 = c3*t40 - t45;
+    const kernel_v4 t127 = t47*t47;
+    const kernel_v4 t128 = -0.0625*c2 + 7.49714*s2*t39 - 2.70509*s2 + t101*t5 - t105*t123 - t106*t65 + t114*t55 + t115*t54 + t116*t42 + t117*t55 + t118*t50 - t119*t54 + t120*t52 + t121*t43 + 0.07334719999999995*t122 + t124 - 0.555*t126*t8 + 6.70469*t48*t87 - t67*t84;
+    const kernel_v4 t129 = t4*t4;
+    const kernel_v4 t130 = -t61;
+    const kernel_v4 t131 = 10.8204*c2;
+    const kernel_v4 t132 = 0.25*s2;
+    const kernel_v4 t133 = -t62;
+    const kernel_v4 t134 = t63*t63;
+    const kernel_v4 t135 = t134*t92;
+    const kernel_v4 t136 = t4*t63;
+    kernel_v4_store(E + 0, 2, (1.0/2.0)*qd1*(qd1*(c2*(7.86762*c2 - 0.085*s2) + s2*(-0.085*c2 + 2.07085*s2) + 0.03016955*t10*t10 - t118*t64 + 1.01917*t129*t91 + 1.0925171999999999*t129*t92 + 29.9885*t130*t130 + t130*t131 - t130*t132 + t130*(t131 - t132) + 51.7279*t133*t133 + 3.98684*t133*t4 + 4.21437*t133*t8 + t133*(3.98684*t2 - 3.98684*t3 + 4.21437*t6 + 4.21437*t7) + 21.89309*t134*t91 + 6.70469*t135*t76 + 8.8458*t135*t77 + 15.1884*t135 + 5.52964*t136*t91 + 2.76482*t136*t92 - 0.94461*t136*t96 + t4*(2.1621*t2 - 2.1621*t3 + 0.193281*t6 + 0.193281*t7) - 9.173319999999999*t58 - 9.173319999999999*t59 + 99.2731*t60*t60 + 0.102*t64*t9 + 0.0845678*t67*t67 - 0.94461*t67*t87 + 0.00347173*t68*t68 - 0.1107326*t68*t73 + 0.00347173*t69*t69 + 0.1107326*t69*t72 + 2.14111*t72*t72 + 2.14111*t73*t73 + t8*(0.193281*t2 - 0.193281*t3 + 1.71315*t6 + 1.71315*t7) + 0.118627*t9*t9 + 11.7248) + qd2*t128 + qd3*t125 + qd4*t88 + qd5*t74 - t10*t75) + (1.0/2.0)*qd2*(qd1*t128 + qd2*(t102 + 0.94461*t103 + 8.8458*t104*t104 - 5.52964*t108 + 1.3555256*t109 - 2.76482*t110 + 0.94461*t112 + 51.7279*t126*t126 + 15.1884*t127*t91 + 21.89309*t127*t92 - 14.715743999999999*t37 - 14.715743999999999*t38 + 29.9885*t39*t39 - 8.42874*t41 + 51.7279*t42*t42 + 15.1884*t43*t43 - t43*t98 - 7.97368*t46 + 6.70469*t52*t52 + 2.14111*t54*t54 - t54*t97 + 2.14111*t55*t55 + t55*t95 + 1.0925171999999999*t91 + 1.01917*t92 + t99 + 12.871300000000002) + qd3*t113 + qd4*t85 + qd5*t56 + t89) + (1.0/2.0)*qd3*(qd1*t125 + qd2*t113 + qd3*(s4*(-1.8662534999999998*s4 + 0.017339999999999998*t15 + t93) + t100 - 1.4328858*t15 + 51.7279*t16*t16 + 15.1884*t17*t17 + 6.70469*t24*t24 + 2.14111*t26*t26 - t26*t97 + 2.14111*t28*t28 + t28*t95 + 8.8458*t90*t90 + 4.28022495*t91 + 9.12795563125*t92 + 0.94461*t94 + 0.6376117499999999*t96 + 6.9675400000000005) + qd4*t83 + qd5*t35 + t89) + (1.0/2.0)*qd4*(c5*t75 + qd1*t88 + qd2*t85 + qd3*t83 + qd4*(t11*t77 + t12*t77 + 0.03016955*t76 + 0.0845678*t77 + 0.774727)) + (1.0/2.0)*qd5*(qd1*t74 + qd2*t56 + qd3*t35 + qd5*(t11 + t12 + 1.0267172)) + (1.0/2.0)*qd6*(0.00295355*c5*qd4 - 0.00295355*qd1*t10 + qd2*t1 + qd3*t1 + 0.24305355*qd6));
+    kernel_v4_store(E + 1, 2, 2.4525*c2 - 8.291026467*c23*c4*s5 + 1.00062*c23*s4 + 85.00548447*c23 - 8.291026467*c5*s23 - 599.29297848*s2 - 92.91467925*s23 + 1175.023136475);
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void kr16_arc_hw_energy_nominal_batch_four(size_t count, const double *restrict q, const double *restrict qd, double *restrict E)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        kr16_arc_hw_energy_nominal_four(q + k * 6, qd + k * 6, E + k * 2);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double qd_tail[4 * 6];
+        double E_tail[4 * 2];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        kernel_pad_tail(count - k, 6, qd + k * 6, qd_tail);
+        kr16_arc_hw_energy_nominal_four(q_tail, qd_tail, E_tail);
+        kernel_copy((count - k) * 2, E_tail, E + k * 2);
+    }
+}
+#endif
+
 void kr16_arc_hw_energy_nominal_batch(size_t count, const double *restrict q, const double *restrict qd, double *restrict E)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        kr16_arc_hw_energy_nominal_batch_four(count, q, qd, E);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         kr16_arc_hw_energy_nominal_one(q + k * 6, qd + k * 6, E + k * 2);
     }

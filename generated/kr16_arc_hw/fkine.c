@@ -136,8 +136,145 @@ void kr16_arc_hw_fkine(const double *restrict q, const double *restrict base, co
     kr16_arc_hw_fkine_one(q, base, tool, T);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of kr16_arc_hw_fkine_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void kr16_arc_hw_fkine_four(const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict T)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    const double base11 = base[0];
+    const double base12 = base[1];
+    const double base13 = base[2];
+    const double base14 = base[3];
+    const double base21 = base[4];
+    const double base22 = base[5];
+    const double base23 = base[6];
+    const double base24 = base[7];
+    const double base31 = base[8];
+    const double base32 = base[9];
+    const double base33 = base[10];
+    const double base34 = base[11];
+    const double tool11 = tool[0];
+    const double tool12 = tool[1];
+    const double tool13 = tool[2];
+    const double tool14 = tool[3];
+    const double tool21 = tool[4];
+    const double tool22 = tool[5];
+    const double tool23 = tool[6];
+    const double tool24 = tool[7];
+    const double tool31 = tool[8];
+    const double tool32 = tool[9];
+    const double tool33 = tool[10];
+    const double tool34 = tool[11];
+    kernel_v4 sin_0[6];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q4);
+    sin_0[3] = kernel_v4_sin(q5);
+    sin_0[4] = kernel_v4_sin(q6);
+    sin_0[5] = kernel_v4_sin(q2 + q3);
+    kernel_v4 cos_0[6];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q4);
+    cos_0[3] = kernel_v4_cos(q5);
+    cos_0[4] = kernel_v4_cos(q6);
+    cos_0[5] = kernel_v4_cos(q2 + q3);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s4 = sin_0[2];
+    const kernel_v4 s5 = sin_0[3];
+    const kernel_v4 s6 = sin_0[4];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c4 = cos_0[2];
+    const kernel_v4 c5 = cos_0[3];
+    const kernel_v4 c6 = cos_0[4];
+    const kernel_v4 s23 = sin_0[5];
+    const kernel_v4 c23 = cos_0[5];
+    const kernel_v4 t0 = c5*s23;
+    const kernel_v4 t1 = c23*s5;
+    const kernel_v4 t2 = c4*t1;
+    const kernel_v4 t3 = -t0 - t2;
+    const kernel_v4 t4 = s4*s5;
+    const kernel_v4 t5 = s1*t4;
+    const kernel_v4 t6 = s23*s5;
+    const kernel_v4 t7 = c1*c4*t6;
+    const kernel_v4 t8 = c1*c23*c5 - t5 - t7;
+    const kernel_v4 t9 = c1*t4;
+    const kernel_v4 t10 = c23*c5;
+    const kernel_v4 t11 = s1*t10;
+    const kernel_v4 t12 = c4*s1*s23*s5 - t11 - t9;
+    const kernel_v4 t13 = base11*t8 + base12*t12 + base13*t3;
+    const kernel_v4 t14 = c23*s4;
+    const kernel_v4 t15 = c4*s6;
+    const kernel_v4 t16 = -c6*t14 + s23*s5*s6 - t10*t15;
+    const kernel_v4 t17 = c4*c6;
+    const kernel_v4 t18 = c1*t17;
+    const kernel_v4 t19 = s6*t1;
+    const kernel_v4 t20 = s1*s4;
+    const kernel_v4 t21 = c6*s23;
+    const kernel_v4 t22 = c1*s4;
+    const kernel_v4 t23 = c5*s6;
+    const kernel_v4 t24 = s1*t15;
+    const kernel_v4 t25 = s1*t19 + t0*t24 + t18 + t20*t21 - t22*t23;
+    const kernel_v4 t26 = c1*t15;
+    const kernel_v4 t27 = -c1*t19 + c4*c6*s1 - t0*t26 - t20*t23 - t21*t22;
+    const kernel_v4 t28 = base11*t27 + base12*t25 + base13*t16;
+    const kernel_v4 t29 = c6*t6 + s6*t14 - t10*t17;
+    const kernel_v4 t30 = c5*c6;
+    const kernel_v4 t31 = c23*c6*s1*s5 + c4*c5*c6*s1*s23 - s23*s6*t20 - t22*t30 - t26;
+    const kernel_v4 t32 = -c1*c6*t1 + c1*s23*s4*s6 - t0*t18 - t20*t30 - t24;
+    const kernel_v4 t33 = base11*t32 + base12*t31 + base13*t29;
+    const kernel_v4 t34 = 0.17*c23 - 0.68*s2 - 0.675*s23 - 0.2*t0 - 0.2*t2 + 0.675;
+    const kernel_v4 t35 = 0.68*c2;
+    const kernel_v4 t36 = 0.675*c23;
+    const kernel_v4 t37 = 0.17*s23;
+    const kernel_v4 t38 = 0.2*c1*t10 + c1*t35 + c1*t36 + c1*t37 + 0.26*c1 - 0.2*t5 - 0.2*t7;
+    const kernel_v4 t39 = 0.2*c4*s1*s23*s5 - s1*t35 - s1*t36 - s1*t37 - 0.26*s1 - 0.2*t11 - 0.2*t9;
+    const kernel_v4 t40 = base21*t8 + base22*t12 + base23*t3;
+    const kernel_v4 t41 = base21*t27 + base22*t25 + base23*t16;
+    const kernel_v4 t42 = base21*t32 + base22*t31 + base23*t29;
+    const kernel_v4 t43 = base31*t8 + base32*t12 + base33*t3;
+    const kernel_v4 t44 = base31*t27 + base32*t25 + base33*t16;
+    const kernel_v4 t45 = base31*t32 + base32*t31 + base33*t29;
+    kernel_v4_store4(T + 0, 16, t13*tool31 + t28*tool21 + t33*tool11, t13*tool32 + t28*tool22 + t33*tool12, t13*tool33 + t28*tool23 + t33*tool13, base11*t38 + base12*t39 + base13*t34 + base14 + t13*tool34 + t28*tool24 + t33*tool14);
+    kernel_v4_store4(T + 4, 16, t40*tool31 + t41*tool21 + t42*tool11, t40*tool32 + t41*tool22 + t42*tool12, t40*tool33 + t41*tool23 + t42*tool13, base21*t38 + base22*t39 + base23*t34 + base24 + t40*tool34 + t41*tool24 + t42*tool14);
+    kernel_v4_store4(T + 8, 16, t43*tool31 + t44*tool21 + t45*tool11, t43*tool32 + t44*tool22 + t45*tool12, t43*tool33 + t44*tool23 + t45*tool13, base31*t38 + base32*t39 + base33*t34 + base34 + t43*tool34 + t44*tool24 + t45*tool14);
+    kernel_v4_store4(T + 12, 16, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void kr16_arc_hw_fkine_batch_four(size_t count, const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict T)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        kr16_arc_hw_fkine_four(q + k * 6, base, tool, T + k * 16);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double T_tail[4 * 16];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        kr16_arc_hw_fkine_four(q_tail, base, tool, T_tail);
+        kernel_copy((count - k) * 16, T_tail, T + k * 16);
+    }
+}
+#endif
+
 void kr16_arc_hw_fkine_batch(size_t count, const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict T)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        kr16_arc_hw_fkine_batch_four(count, q, base, tool, T);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         kr16_arc_hw_fkine_one(q + k * 6, base, tool, T + k * 16);
     }

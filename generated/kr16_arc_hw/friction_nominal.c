@@ -2,6 +2,7 @@
  * DO NOT EDIT: regenerate with `kr16-models generate kr16_arc_hw` from kr16_arc_hw.toml
  * (description sha256 be33d34888c6d0face26045581135d25feac65f3f36b279b2d0c7ced0b025906). */
 #include "kr16_arc_hw.h"
+#include "kernel_math.h"
 
 #include <math.h>
 
@@ -34,8 +35,48 @@ void kr16_arc_hw_friction_nominal(const double *restrict qd, double *restrict ta
     kr16_arc_hw_friction_nominal_one(qd, tau);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of kr16_arc_hw_friction_nominal_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void kr16_arc_hw_friction_nominal_four(const double *restrict qd, double *restrict tau)
+{
+    const kernel_v4 qd1 = kernel_v4_load(qd + 0, 6);
+    const kernel_v4 qd2 = kernel_v4_load(qd + 1, 6);
+    const kernel_v4 qd3 = kernel_v4_load(qd + 2, 6);
+    const kernel_v4 qd4 = kernel_v4_load(qd + 3, 6);
+    const kernel_v4 qd5 = kernel_v4_load(qd + 4, 6);
+    const kernel_v4 qd6 = kernel_v4_load(qd + 5, 6);
+    kernel_v4_store4(tau + 0, 6, 3.6*qd1 + 18.0*kernel_v4_sign(qd1), 3.6*qd2 + 18.0*kernel_v4_sign(qd2), 3.78225*qd3 + 18.45*kernel_v4_sign(qd3), 0.78732*qd4 + 4.05*kernel_v4_sign(qd4));
+    kernel_v4_store(tau + 4, 6, 1.12908*qd5 + 4.85*kernel_v4_sign(qd5));
+    kernel_v4_store(tau + 5, 6, 0.28812*qd6 + 2.45*kernel_v4_sign(qd6));
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void kr16_arc_hw_friction_nominal_batch_four(size_t count, const double *restrict qd, double *restrict tau)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        kr16_arc_hw_friction_nominal_four(qd + k * 6, tau + k * 6);
+    if (k < count) {
+        double qd_tail[4 * 6];
+        double tau_tail[4 * 6];
+        kernel_pad_tail(count - k, 6, qd + k * 6, qd_tail);
+        kr16_arc_hw_friction_nominal_four(qd_tail, tau_tail);
+        kernel_copy((count - k) * 6, tau_tail, tau + k * 6);
+    }
+}
+#endif
+
 void kr16_arc_hw_friction_nominal_batch(size_t count, const double *restrict qd, double *restrict tau)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        kr16_arc_hw_friction_nominal_batch_four(count, qd, tau);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         kr16_arc_hw_friction_nominal_one(qd + k * 6, tau + k * 6);
     }

@@ -207,8 +207,225 @@ void kr16_arc_hw_gravload(const double *restrict q, const double *restrict param
     kr16_arc_hw_gravload_one(q, parameters, gravity, Q);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of kr16_arc_hw_gravload_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void kr16_arc_hw_gravload_four(const double *restrict q, const double *restrict parameters, const double *restrict gravity, double *restrict Q)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    const double MX1 = parameters[6];
+    const double MZ1 = parameters[8];
+    const double M1 = parameters[9];
+    const double MX2 = parameters[19];
+    const double MY2 = parameters[20];
+    const double MZ2 = parameters[21];
+    const double M2 = parameters[22];
+    const double MX3 = parameters[32];
+    const double MY3 = parameters[33];
+    const double MZ3 = parameters[34];
+    const double M3 = parameters[35];
+    const double MX4 = parameters[45];
+    const double MY4 = parameters[46];
+    const double MZ4 = parameters[47];
+    const double M4 = parameters[48];
+    const double MX5 = parameters[58];
+    const double MY5 = parameters[59];
+    const double MZ5 = parameters[60];
+    const double M5 = parameters[61];
+    const double MX6 = parameters[71];
+    const double MY6 = parameters[72];
+    const double MZ6 = parameters[73];
+    const double M6 = parameters[74];
+    const double gx = gravity[0];
+    const double gy = gravity[1];
+    const double gz = gravity[2];
+    kernel_v4 sin_0[6];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q4);
+    sin_0[3] = kernel_v4_sin(q5);
+    sin_0[4] = kernel_v4_sin(q6);
+    sin_0[5] = kernel_v4_sin(q2 + q3);
+    kernel_v4 cos_0[6];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q4);
+    cos_0[3] = kernel_v4_cos(q5);
+    cos_0[4] = kernel_v4_cos(q6);
+    cos_0[5] = kernel_v4_cos(q2 + q3);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s4 = sin_0[2];
+    const kernel_v4 s5 = sin_0[3];
+    const kernel_v4 s6 = sin_0[4];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c4 = cos_0[2];
+    const kernel_v4 c5 = cos_0[3];
+    const kernel_v4 c6 = cos_0[4];
+    const kernel_v4 s23 = sin_0[5];
+    const kernel_v4 c23 = cos_0[5];
+    const kernel_v4 t0 = 0.26*s1;
+    const kernel_v4 t1 = 0.26*c1;
+    const kernel_v4 t2 = MY2*s2;
+    const kernel_v4 t3 = MX2*c2;
+    const kernel_v4 t4 = 0.68*c2;
+    const kernel_v4 t5 = s1*t4 + t0;
+    const kernel_v4 t6 = c1*t4 + t1;
+    const kernel_v4 t7 = MX3*s23;
+    const kernel_v4 t8 = MZ3*c23;
+    const kernel_v4 t9 = 0.17*s23;
+    const kernel_v4 t10 = s1*t9 + t5;
+    const kernel_v4 t11 = c1*t9 + t6;
+    const kernel_v4 t12 = MY4*c23;
+    const kernel_v4 t13 = c1*c4;
+    const kernel_v4 t14 = s1*s4;
+    const kernel_v4 t15 = s23*t14;
+    const kernel_v4 t16 = t13 + t15;
+    const kernel_v4 t17 = c1*s4;
+    const kernel_v4 t18 = c4*s1*s23 - t17;
+    const kernel_v4 t19 = 0.675*c23;
+    const kernel_v4 t20 = s1*t19 + t10;
+    const kernel_v4 t21 = -t20;
+    const kernel_v4 t22 = s23*t13 + t14;
+    const kernel_v4 t23 = c4*s1;
+    const kernel_v4 t24 = s23*t17;
+    const kernel_v4 t25 = -t23 + t24;
+    const kernel_v4 t26 = c1*t19 + t11;
+    const kernel_v4 t27 = -t26;
+    const kernel_v4 t28 = c23*s5;
+    const kernel_v4 t29 = c1*t28;
+    const kernel_v4 t30 = c5*t14;
+    const kernel_v4 t31 = c5*s23;
+    const kernel_v4 t32 = t13*t31;
+    const kernel_v4 t33 = t29 + t30 + t32;
+    const kernel_v4 t34 = s5*t14;
+    const kernel_v4 t35 = c23*c5;
+    const kernel_v4 t36 = c1*t35;
+    const kernel_v4 t37 = s23*s5;
+    const kernel_v4 t38 = t13*t37 + t34 - t36;
+    const kernel_v4 t39 = s1*t28;
+    const kernel_v4 t40 = c5*t17;
+    const kernel_v4 t41 = t23*t31;
+    const kernel_v4 t42 = t39 - t40 + t41;
+    const kernel_v4 t43 = s5*t17;
+    const kernel_v4 t44 = s1*t35;
+    const kernel_v4 t45 = -c4*s1*s23*s5 + t43 + t44;
+    const kernel_v4 t46 = -t45;
+    const kernel_v4 t47 = s6*t23;
+    const kernel_v4 t48 = c6*t13;
+    const kernel_v4 t49 = c6*t29 + c6*t30 - s6*t24 + t31*t48 + t47;
+    const kernel_v4 t50 = c6*t23;
+    const kernel_v4 t51 = s6*t13;
+    const kernel_v4 t52 = c6*t24 + s6*t29 + s6*t30 + t31*t51 - t50;
+    const kernel_v4 t53 = c6*t15 + s6*t39 - s6*t40 + t31*t47 + t48;
+    const kernel_v4 t54 = c23*c6*s1*s5 + c4*c5*c6*s1*s23 - c6*t40 - s6*t15 - t51;
+    const kernel_v4 t55 = s1*s2;
+    const kernel_v4 t56 = MY2*c2;
+    const kernel_v4 t57 = 0.68*t55;
+    const kernel_v4 t58 = c1*s2;
+    const kernel_v4 t59 = 0.68*t58;
+    const kernel_v4 t60 = t4 + t9;
+    const kernel_v4 t61 = c23*s1;
+    const kernel_v4 t62 = 0.17*t61;
+    const kernel_v4 t63 = s1*s23;
+    const kernel_v4 t64 = MX3*t61 + MZ3*t63;
+    const kernel_v4 t65 = c1*c23;
+    const kernel_v4 t66 = 0.17*t65;
+    const kernel_v4 t67 = c1*s23;
+    const kernel_v4 t68 = MX3*t65 + MZ3*t67;
+    const kernel_v4 t69 = t19 + t60;
+    const kernel_v4 t70 = -t69;
+    const kernel_v4 t71 = s23*s4;
+    const kernel_v4 t72 = MX4*c4*s23 + MZ4*t71 + t12;
+    const kernel_v4 t73 = -t62 + 0.675*t63;
+    const kernel_v4 t74 = t57 + t73;
+    const kernel_v4 t75 = MX4*c23;
+    const kernel_v4 t76 = c23*t14;
+    const kernel_v4 t77 = -MY4*t63 + MZ4*t76 + t23*t75;
+    const kernel_v4 t78 = 0.675*t67;
+    const kernel_v4 t79 = -0.17*c1*c23 + t78;
+    const kernel_v4 t80 = t59 + t79;
+    const kernel_v4 t81 = -t80;
+    const kernel_v4 t82 = c23*t17;
+    const kernel_v4 t83 = MY4*t67 - MZ4*t82 - t13*t75;
+    const kernel_v4 t84 = c4*t31;
+    const kernel_v4 t85 = c4*s23*s5 - t35;
+    const kernel_v4 t86 = MX5*(t28 + t84) + MY5*t71 + MZ5*t85;
+    const kernel_v4 t87 = s1*t37;
+    const kernel_v4 t88 = s1*t31;
+    const kernel_v4 t89 = t23*t28;
+    const kernel_v4 t90 = t88 + t89;
+    const kernel_v4 t91 = MX5*(t23*t35 - t87) + MY5*t76 + MZ5*t90;
+    const kernel_v4 t92 = c1*t31;
+    const kernel_v4 t93 = t13*t28;
+    const kernel_v4 t94 = -t92 - t93;
+    const kernel_v4 t95 = MX5*(c1*s23*s5 - t13*t35) - MY5*t82 + MZ5*t94;
+    const kernel_v4 t96 = 0.2*t35;
+    const kernel_v4 t97 = -0.2*c4*s23*s5 + t96;
+    const kernel_v4 t98 = c6*t28;
+    const kernel_v4 t99 = s6*t28;
+    const kernel_v4 t100 = MX6*(c6*t84 - s6*t71 + t98) + MY6*(c6*t71 + s6*t84 + t99) + MZ6*t85;
+    const kernel_v4 t101 = 0.2*t88 + 0.2*t89;
+    const kernel_v4 t102 = s6*t14;
+    const kernel_v4 t103 = c6*t14;
+    const kernel_v4 t104 = MX6*(c23*c4*c5*c6*s1 - c23*t102 - c6*t87) + MY6*(c23*t103 - s6*t87 + t35*t47) + MZ6*t90;
+    const kernel_v4 t105 = 0.2*t92 + 0.2*t93;
+    const kernel_v4 t106 = c6*t17;
+    const kernel_v4 t107 = MX6*(c1*c6*t37 + c23*s6*t17 - t35*t48) + MY6*(c1*s23*s5*s6 - c23*t106 - t35*t51) + MZ6*t94;
+    const kernel_v4 t108 = t19 + t9;
+    const kernel_v4 t109 = -t108;
+    const kernel_v4 t110 = 0.675*s1*s23 - t62;
+    const kernel_v4 t111 = t66 - t78;
+    const kernel_v4 t112 = c23*s4;
+    const kernel_v4 t113 = c23*c4;
+    const kernel_v4 t114 = s4*t35;
+    const kernel_v4 t115 = s4*t28;
+    const kernel_v4 t116 = -t22;
+    const kernel_v4 t117 = s5*t23;
+    const kernel_v4 t118 = -t117 + t17*t37;
+    const kernel_v4 t119 = s5*t13;
+    const kernel_v4 t120 = -t119 - t14*t37;
+    const kernel_v4 t121 = 0.2*t37;
+    const kernel_v4 t122 = c4*t35;
+    const kernel_v4 t123 = s23*s5 - t122;
+    const kernel_v4 t124 = -t33;
+    kernel_v4_store4(Q + 0, 6, -gx*(-M1*t0 - MX1*s1 + MZ1*c1) - gx*(-M2*t5 + MZ2*c1 + s1*t2 - s1*t3) - gx*(-M3*t10 + MY3*c1 + s1*t7 - s1*t8) - gx*(M4*t21 + MX4*t18 + MZ4*t16 + s1*t12) - gx*(M5*t21 + MX5*t42 + MY5*t16 + MZ5*t46) - gx*(M6*(0.2*c4*s1*s23*s5 - t20 - 0.2*t43 - 0.2*t44) + MX6*t54 + MY6*t53 + MZ6*t46) - gy*(-M1*t1 - MX1*c1 - MZ1*s1) - gy*(-M2*t6 - MZ2*s1 + c1*t2 - c1*t3) - gy*(-M3*t11 - MY3*s1 + c1*t7 - c1*t8) - gy*(M4*t27 + MX4*t22 + MZ4*t25 + c1*t12) - gy*(M5*t27 + MX5*t33 + MY5*t25 + MZ5*t38) - gy*(M6*(0.2*c1*c4*s23*s5 + 0.2*s1*s4*s5 - t26 - 0.2*t36) + MX6*t49 + MY6*t52 + MZ6*t38), -gx*(M3*(-t59 + t66) - t68) - gx*(M4*t81 + t83) - gx*(M5*t81 + t95) - gx*(M6*(-t105 - t80) + t107) - gx*(-M2*t59 - MX2*t58 - c1*t56) - gy*(M3*(0.68*s1*s2 - t62) + t64) - gy*(M4*t74 + t77) - gy*(M5*t74 + t91) - gy*(M6*(t101 + t74) + t104) - gy*(M2*t57 + MX2*t55 + s1*t56) - gz*(M4*t70 + t72) - gz*(M5*t70 + t86) - gz*(M6*(-t69 - t97) + t100) - gz*(-M2*t4 + MY2*s2 - t3) - gz*(-M3*t60 + t7 - t8), -gx*(M4*t111 + t83) - gx*(M5*t111 + t95) - gx*(M6*(-t105 - t79) + t107) - gx*(0.17*M3*c1*c23 - t68) - gy*(-M3*t62 + t64) - gy*(M4*t110 + t77) - gy*(M5*t110 + t91) - gy*(M6*(t101 + t73) + t104) - gz*(M4*t109 + t72) - gz*(M5*t109 + t86) - gz*(M6*(-t108 - t97) + t100) - gz*(-M3*t9 + MX3*s23 - t8), -gx*(MX4*t25 + MZ4*t116) - gx*(MX5*(-c5*t23 + t17*t31) + MY5*t116 + MZ5*t118) - gx*(M6*(-0.2*t117 + t121*t17) + MX6*(-c5*t50 + s23*t51 + t102 + t106*t31) + MY6*(c1*c5*s23*s4*s6 - c5*t47 - s23*t48 - t103) + MZ6*t118) - gy*(-MX4*t16 + MZ4*t18) - gy*(MX5*(-c5*t13 - t14*t31) + MY5*t18 + MZ5*t120) - gy*(M6*(-0.2*t119 - t121*t14) + MX6*(c1*s4*s6 - c5*t48 - s23*s6*t23 - t103*t31) + MY6*(c4*c6*s1*s23 - c5*t51 - t102*t31 - t106) + MZ6*t120) - gz*(MX4*t112 - MZ4*t113) - gz*(MX5*t114 - MY5*t113 + MZ5*t115) - gz*(0.2*M6*t115 + MX6*(c6*t114 + s6*t113) + MY6*(c23*c5*s4*s6 - c6*t113) + MZ6*t115));
+    kernel_v4_store(Q + 4, 6, -gx*(MX5*t38 + MZ5*t124) - gx*(M6*(-0.2*t29 - 0.2*t30 - 0.2*t32) + MX6*(c6*t34 - c6*t36 + t37*t48) + MY6*(s6*t34 - s6*t36 + t37*t51) + MZ6*t124) - gy*(MX5*t45 + MZ5*t42) - gy*(M6*(0.2*t39 - 0.2*t40 + 0.2*t41) + MX6*(c6*t43 + c6*t44 - t37*t50) + MY6*(s6*t43 + s6*t44 - t37*t47) + MZ6*t42) - gz*(MX5*(c4*t28 + t31) + MZ5*t123) - gz*(M6*(-c4*t96 + 0.2*s23*s5) + MX6*(c4*t98 + c6*t31) + MY6*(c4*t99 + s6*t31) + MZ6*t123));
+    kernel_v4_store(Q + 5, 6, -gx*(MX6*t52 - MY6*t49) - gy*(-MX6*t53 + MY6*t54) - gz*(MX6*(c6*t112 + s6*t122 - s6*t37) + MY6*(-c6*t122 + c6*t37 + s6*t112)));
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void kr16_arc_hw_gravload_batch_four(size_t count, const double *restrict q, const double *restrict parameters, const double *restrict gravity, double *restrict Q)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        kr16_arc_hw_gravload_four(q + k * 6, parameters, gravity, Q + k * 6);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double Q_tail[4 * 6];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        kr16_arc_hw_gravload_four(q_tail, parameters, gravity, Q_tail);
+        kernel_copy((count - k) * 6, Q_tail, Q + k * 6);
+    }
+}
+#endif
+
 void kr16_arc_hw_gravload_batch(size_t count, const double *restrict q, const double *restrict parameters, const double *restrict gravity, double *restrict Q)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        kr16_arc_hw_gravload_batch_four(count, q, parameters, gravity, Q);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         kr16_arc_hw_gravload_one(q + k * 6, parameters, gravity, Q + k * 6);
     }

@@ -224,8 +224,218 @@ void kr16_arc_hw_inertia_nominal(const double *restrict q, double *restrict M)
     kr16_arc_hw_inertia_nominal_one(q, M);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of kr16_arc_hw_inertia_nominal_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void kr16_arc_hw_inertia_nominal_four(const double *restrict q, double *restrict M)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    kernel_v4 sin_0[6];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q3);
+    sin_0[3] = kernel_v4_sin(q4);
+    sin_0[4] = kernel_v4_sin(q5);
+    sin_0[5] = kernel_v4_sin(q6);
+    kernel_v4 cos_0[6];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q3);
+    cos_0[3] = kernel_v4_cos(q4);
+    cos_0[4] = kernel_v4_cos(q5);
+    cos_0[5] = kernel_v4_cos(q6);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s3 = sin_0[2];
+    const kernel_v4 s4 = sin_0[3];
+    const kernel_v4 s5 = sin_0[4];
+    const kernel_v4 s6 = sin_0[5];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c3 = cos_0[2];
+    const kernel_v4 c4 = cos_0[3];
+    const kernel_v4 c5 = cos_0[4];
+    const kernel_v4 c6 = cos_0[5];
+    const kernel_v4 t0 = c1*c1;
+    const kernel_v4 t1 = s1*s1;
+    const kernel_v4 t2 = c2*s3;
+    const kernel_v4 t3 = c3*s2;
+    const kernel_v4 t4 = t2 + t3;
+    const kernel_v4 t5 = -t4;
+    const kernel_v4 t6 = 0.26*t0 + 0.26*t1;
+    const kernel_v4 t7 = c4*c4;
+    const kernel_v4 t8 = c2*c3;
+    const kernel_v4 t9 = s2*s3;
+    const kernel_v4 t10 = t8 - t9;
+    const kernel_v4 t11 = t10*t10;
+    const kernel_v4 t12 = s4*s4;
+    const kernel_v4 t13 = 0.68*c2 + t6;
+    const kernel_v4 t14 = -t13;
+    const kernel_v4 t15 = 10.8204*c2;
+    const kernel_v4 t16 = 0.25*s2;
+    const kernel_v4 t17 = t13 + 0.17*t2 + 0.17*t3;
+    const kernel_v4 t18 = -t17;
+    const kernel_v4 t19 = s5*t5;
+    const kernel_v4 t20 = c4*t10;
+    const kernel_v4 t21 = c5*t20 + t19;
+    const kernel_v4 t22 = s5*t20;
+    const kernel_v4 t23 = -c5*t5 + t22;
+    const kernel_v4 t24 = 0.675*s2*s3 - t17 - 0.675*t8;
+    const kernel_v4 t25 = t24*t24;
+    const kernel_v4 t26 = t12*t25;
+    const kernel_v4 t27 = c5*c5;
+    const kernel_v4 t28 = s5*s5;
+    const kernel_v4 t29 = s4*t24;
+    const kernel_v4 t30 = t10*t24;
+    const kernel_v4 t31 = c5*t12;
+    const kernel_v4 t32 = s4*t10;
+    const kernel_v4 t33 = c6*t32 + s6*t21;
+    const kernel_v4 t34 = c6*t21 - s6*t32;
+    const kernel_v4 t35 = 0.102*t2 + 0.102*t3 - 2.76482*t32;
+    const kernel_v4 t36 = c4*t24;
+    const kernel_v4 t37 = c5*t29;
+    const kernel_v4 t38 = 0.2*s4*t10 - t37;
+    const kernel_v4 t39 = 0.2*c4;
+    const kernel_v4 t40 = c4*t24 - c5*t10*t39 - 0.2*t19;
+    const kernel_v4 t41 = c6*t40 + s6*t38;
+    const kernel_v4 t42 = c6*t38 - s6*t40;
+    const kernel_v4 t43 = c2*c2;
+    const kernel_v4 t44 = s2*s2;
+    const kernel_v4 t45 = 0.68*t43 + 0.68*t44;
+    const kernel_v4 t46 = c5*s4;
+    const kernel_v4 t47 = 0.2*t46;
+    const kernel_v4 t48 = 0.17*s3;
+    const kernel_v4 t49 = c3*t48;
+    const kernel_v4 t50 = t45 + t48;
+    const kernel_v4 t51 = c3*t50;
+    const kernel_v4 t52 = -t49 + t51 + 0.675;
+    const kernel_v4 t53 = s4*t52;
+    const kernel_v4 t54 = t47 + t53;
+    const kernel_v4 t55 = c4*t52;
+    const kernel_v4 t56 = c5*t55;
+    const kernel_v4 t57 = c3*c3;
+    const kernel_v4 t58 = 0.17*t57;
+    const kernel_v4 t59 = s3*t50;
+    const kernel_v4 t60 = t58 + t59;
+    const kernel_v4 t61 = -t60;
+    const kernel_v4 t62 = s5*t61;
+    const kernel_v4 t63 = t56 + t62;
+    const kernel_v4 t64 = t39 + t63;
+    const kernel_v4 t65 = c6*t54 + s6*t64;
+    const kernel_v4 t66 = 2.14111*t41;
+    const kernel_v4 t67 = c6*t64 - s6*t54;
+    const kernel_v4 t68 = 2.14111*t42;
+    const kernel_v4 t69 = 0.555*t10;
+    const kernel_v4 t70 = 0.0553663*t34;
+    const kernel_v4 t71 = c3*t50 - t49;
+    const kernel_v4 t72 = 0.0553663*t33;
+    const kernel_v4 t73 = s4*t20;
+    const kernel_v4 t74 = 0.472305*t32;
+    const kernel_v4 t75 = 0.102*t20;
+    const kernel_v4 t76 = 0.472305*t53;
+    const kernel_v4 t77 = 2.76482*t53;
+    const kernel_v4 t78 = -c5*t61 + s5*t55;
+    const kernel_v4 t79 = 8.8458*t78;
+    const kernel_v4 t80 = s5*t29;
+    const kernel_v4 t81 = 6.70469*t63;
+    const kernel_v4 t82 = c4*c6 - s6*t46;
+    const kernel_v4 t83 = -c4*s6 - c6*t46;
+    const kernel_v4 t84 = 0.0553663*t83;
+    const kernel_v4 t85 = 0.0553663*t82;
+    const kernel_v4 t86 = 0.03016955*t23;
+    const kernel_v4 t87 = s4*s5;
+    const kernel_v4 t88 = 0.1575*t2 - 0.0845678*t21*t46 + 0.1575*t3 + 0.00347173*t33*t82 + 0.00347173*t34*t83 + t41*t84 - t42*t85 - 0.09435*t8 - t86*t87 + 0.09435*t9;
+    const kernel_v4 t89 = -0.0625*c2 + 7.49714*s2*t45 - 2.70509*s2 + t20*t77 - t21*t76 + t35*t55 + 6.70469*t36*t53 - t37*t81 - 0.555*t4*t71 + t60*t69 + t61*t75 + t63*t74 + t65*t66 + t65*t70 + t67*t68 - t67*t72 + 0.07334719999999995*t73 - t79*t80 + t88;
+    const kernel_v4 t90 = 0.675*s4 + t47;
+    const kernel_v4 t91 = 0.675*c4;
+    const kernel_v4 t92 = s3*s3;
+    const kernel_v4 t93 = t58 + 0.17*t92;
+    const kernel_v4 t94 = -t93;
+    const kernel_v4 t95 = s5*t94;
+    const kernel_v4 t96 = c5*t91 + t95;
+    const kernel_v4 t97 = t39 + t96;
+    const kernel_v4 t98 = c6*t90 + s6*t97;
+    const kernel_v4 t99 = c6*t97 - s6*t90;
+    const kernel_v4 t100 = 0.31880587499999996*s4;
+    const kernel_v4 t101 = -c5*t94 + s5*t91;
+    const kernel_v4 t102 = 4.52566575*s4*t36 - t100*t21 - 8.8458*t101*t80 + t35*t91 - 6.70469*t37*t96 + t66*t98 + t68*t99 + t69*t93 + t70*t98 - t72*t99 + 1.9396006999999997*t73 + t74*t96 + t75*t94 + t88;
+    const kernel_v4 t103 = 0.00760153*s6;
+    const kernel_v4 t104 = s5*t103;
+    const kernel_v4 t105 = 0.00760153*c6;
+    const kernel_v4 t106 = s5*t105;
+    const kernel_v4 t107 = 0.37285569999999996*c6;
+    const kernel_v4 t108 = s5*t107;
+    const kernel_v4 t109 = -c5*t86 + 0.102*s4*t24 + 0.37285569999999996*s5*s6*t42 + 0.0845678*s5*t21 - 0.472305*s5*t36 - t104*t33 - t106*t34 - t108*t41 - 0.118627*t2 - 0.118627*t3;
+    const kernel_v4 t110 = 0.37285569999999996*s6;
+    const kernel_v4 t111 = t103*t34 - t105*t33 + t107*t42 + t110*t41 + 0.0858172*t32 - 0.472305*t37;
+    const kernel_v4 t112 = 0.00295355*c5*t5 - 0.00295355*t22;
+    const kernel_v4 t113 = 0.017339999999999998*t57;
+    const kernel_v4 t114 = s4*(t113 + 0.102*t59 - t77);
+    const kernel_v4 t115 = t52*t52;
+    const kernel_v4 t116 = c4*t63;
+    const kernel_v4 t117 = 0.1107326*t83;
+    const kernel_v4 t118 = c3*s3;
+    const kernel_v4 t119 = t12*t52;
+    const kernel_v4 t120 = t52*t7;
+    const kernel_v4 t121 = 0.102*s4;
+    const kernel_v4 t122 = 0.1107326*t82;
+    const kernel_v4 t123 = c5*t119;
+    const kernel_v4 t124 = 0.0845678*t12*t27 + 0.03016955*t12*t28 - 1.4328858*t57 + 0.00347173*t82*t82 + 0.00347173*t83*t83;
+    const kernel_v4 t125 = c4*t96;
+    const kernel_v4 t126 = -t121*t94 + t124;
+    const kernel_v4 t127 = t101*t79 + t114 + 0.472305*t116 + 0.6777628*t118 + 14.77783575*t119 - 0.8470835*t12 + 7.48735*t120 + 0.472305*t123 + 0.472305*t125 + t126 + 0.31880587499999996*t31 - 3.98684*t51 - 4.21437*t59 + 51.7279*t60*t93 + 15.1884*t61*t94 + t65*t84 + 2.14111*t65*t98 - t67*t85 + 2.14111*t67*t99 - 0.7737363*t7 + t81*t96 + t84*t98 - t85*t99 - 0.7164429*t92 + 2.42884;
+    const kernel_v4 t128 = 0.054398249999999995*s5*t46 + t104*t82 + t106*t83;
+    const kernel_v4 t129 = 0.37285569999999996*s5*s6*t67 - s5*t76 - t108*t65 - t128 - 0.102*t55;
+    const kernel_v4 t130 = 0.0858172*c4 + t103*t83 - t105*t82;
+    const kernel_v4 t131 = t107*t67 + t110*t65 + t130 + 0.472305*t56 + 0.472305*t62;
+    const kernel_v4 t132 = 0.00295355*t87;
+    const kernel_v4 t133 = -0.06885*c4 + 0.37285569999999996*s5*s6*t99 - s5*t100 - t108*t98 - t128;
+    const kernel_v4 t134 = 0.31880587499999996*c4*c5 + t107*t99 + t110*t98 + t130 + 0.472305*t95;
+    const kernel_v4 t135 = 0.06696961*c6*c6;
+    const kernel_v4 t136 = 0.06696961*s6*s6;
+    const kernel_v4 t137 = 0.00295355*c5;
+    kernel_v4_store4(M + 0, 36, c2*(7.86762*c2 - 0.085*s2) + s2*(-0.085*c2 + 2.07085*s2) - 9.173319999999999*t0 - 9.173319999999999*t1 + 3.98684*t10*t18 + t10*(0.193281*t2 + 0.193281*t3 + 2.1621*t8 - 2.1621*t9) + 1.0925171999999999*t11*t12 + 1.01917*t11*t7 + 2.76482*t12*t30 + 29.9885*t14*t14 + t14*t15 - t14*t16 + t14*(t15 - t16) + 51.7279*t18*t18 + 4.21437*t18*t4 + t18*(4.21437*t2 + 4.21437*t3 + 3.98684*t8 - 3.98684*t9) + 0.0845678*t21*t21 - 0.94461*t21*t36 + 0.03016955*t23*t23 + 21.89309*t25*t7 + 6.70469*t26*t27 + 8.8458*t26*t28 + 15.1884*t26 - t29*t35 + 0.102*t29*t5 - 0.94461*t30*t31 + 5.52964*t30*t7 + 0.00347173*t33*t33 - 0.1107326*t33*t42 + 0.00347173*t34*t34 + 0.1107326*t34*t41 + t4*(1.71315*t2 + 1.71315*t3 + 0.193281*t8 - 0.193281*t9) + 2.14111*t41*t41 + 2.14111*t42*t42 + 0.118627*t5*t5 + 99.2731*t6*t6 + 11.7248, t89, t102, t109);
+    kernel_v4_store4(M + 4, 36, t111, t112, t89, t114 + 21.89309*t115*t12 + 15.1884*t115*t7 + 0.94461*t116 + t117*t65 + 1.3555256*t118 - 2.76482*t119 + 1.01917*t12 - 5.52964*t120 - t121*t61 - t122*t67 + 0.94461*t123 + t124 - 14.715743999999999*t43 - 14.715743999999999*t44 + 29.9885*t45*t45 - 7.97368*t51 - 8.42874*t59 + 51.7279*t60*t60 + 15.1884*t61*t61 + 6.70469*t63*t63 + 2.14111*t65*t65 + 2.14111*t67*t67 + 1.0925171999999999*t7 + 51.7279*t71*t71 + 8.8458*t78*t78 + 12.871300000000002);
+    kernel_v4_store4(M + 8, 36, t127, t129, t131, t132);
+    kernel_v4_store4(M + 12, 36, t102, t127, s4*(-1.8662534999999998*s4 + t113 + 0.017339999999999998*t92) + 8.8458*t101*t101 + t117*t98 + 9.12795563125*t12 - t122*t99 + 0.94461*t125 + t126 + 0.6376117499999999*t31 + 4.28022495*t7 - 1.4328858*t92 + 51.7279*t93*t93 + 15.1884*t94*t94 + 6.70469*t96*t96 + 2.14111*t98*t98 + 2.14111*t99*t99 + 6.9675400000000005, t133);
+    kernel_v4_store4(M + 16, 36, t134, t132, t109, t129);
+    kernel_v4_store4(M + 20, 36, t133, t135*t28 + t136*t28 + 0.03016955*t27 + 0.0845678*t28 + 0.774727, kernel_v4_set1(0.0), t137);
+    kernel_v4_store4(M + 24, 36, t111, t131, t134, kernel_v4_set1(0.0));
+    kernel_v4_store4(M + 28, 36, t135 + t136 + 1.0267172, kernel_v4_set1(0.0), t112, t132);
+    kernel_v4_store4(M + 32, 36, t132, t137, kernel_v4_set1(0.0), kernel_v4_set1(0.24305355));
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void kr16_arc_hw_inertia_nominal_batch_four(size_t count, const double *restrict q, double *restrict M)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        kr16_arc_hw_inertia_nominal_four(q + k * 6, M + k * 36);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double M_tail[4 * 36];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        kr16_arc_hw_inertia_nominal_four(q_tail, M_tail);
+        kernel_copy((count - k) * 36, M_tail, M + k * 36);
+    }
+}
+#endif
+
 void kr16_arc_hw_inertia_nominal_batch(size_t count, const double *restrict q, double *restrict M)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        kr16_arc_hw_inertia_nominal_batch_four(count, q, M);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         kr16_arc_hw_inertia_nominal_one(q + k * 6, M + k * 36);
     }

@@ -265,8 +265,259 @@ void kr16_arc_hw_jacob0(const double *restrict q, const double *restrict base, c
     kr16_arc_hw_jacob0_one(q, base, tool, J);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of kr16_arc_hw_jacob0_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void kr16_arc_hw_jacob0_four(const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict J)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    const double base11 = base[0];
+    const double base12 = base[1];
+    const double base13 = base[2];
+    const double base21 = base[4];
+    const double base22 = base[5];
+    const double base23 = base[6];
+    const double base31 = base[8];
+    const double base32 = base[9];
+    const double base33 = base[10];
+    const double tool14 = tool[3];
+    const double tool24 = tool[7];
+    const double tool34 = tool[11];
+    kernel_v4 sin_0[6];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q4);
+    sin_0[3] = kernel_v4_sin(q5);
+    sin_0[4] = kernel_v4_sin(q6);
+    sin_0[5] = kernel_v4_sin(q2 + q3);
+    kernel_v4 cos_0[6];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q4);
+    cos_0[3] = kernel_v4_cos(q5);
+    cos_0[4] = kernel_v4_cos(q6);
+    cos_0[5] = kernel_v4_cos(q2 + q3);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s4 = sin_0[2];
+    const kernel_v4 s5 = sin_0[3];
+    const kernel_v4 s6 = sin_0[4];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c4 = cos_0[2];
+    const kernel_v4 c5 = cos_0[3];
+    const kernel_v4 c6 = cos_0[4];
+    const kernel_v4 s23 = sin_0[5];
+    const kernel_v4 c23 = cos_0[5];
+    const kernel_v4 t0 = 0.68*c2;
+    const kernel_v4 t1 = 0.675*c23;
+    const kernel_v4 t2 = 0.17*s23;
+    const kernel_v4 t3 = c1*c23;
+    const kernel_v4 t4 = c5*t3;
+    const kernel_v4 t5 = s4*s5;
+    const kernel_v4 t6 = s1*t5;
+    const kernel_v4 t7 = c4*s1;
+    const kernel_v4 t8 = s6*tool14;
+    const kernel_v4 t9 = t7*t8;
+    const kernel_v4 t10 = c1*c4;
+    const kernel_v4 t11 = s23*s5;
+    const kernel_v4 t12 = t10*t11;
+    const kernel_v4 t13 = c6*tool24;
+    const kernel_v4 t14 = c6*tool14;
+    const kernel_v4 t15 = s5*t3;
+    const kernel_v4 t16 = s6*tool24;
+    const kernel_v4 t17 = s23*s4;
+    const kernel_v4 t18 = c1*t17;
+    const kernel_v4 t19 = c5*s4;
+    const kernel_v4 t20 = s1*t14;
+    const kernel_v4 t21 = t16*t19;
+    const kernel_v4 t22 = c5*s23;
+    const kernel_v4 t23 = t10*t22;
+    const kernel_v4 t24 = -c1*t0 - c1*t1 - c1*t2 - 0.26*c1 + s1*t21 + t12*tool34 + 0.2*t12 + t13*t18 - t13*t7 + t14*t15 + t14*t23 + t15*t16 + t16*t23 - t18*t8 + t19*t20 - t4*tool34 - 0.2*t4 + t6*tool34 + 0.2*t6 + t9;
+    const kernel_v4 t25 = c1*t5;
+    const kernel_v4 t26 = c23*s1;
+    const kernel_v4 t27 = c5*t26;
+    const kernel_v4 t28 = s1*t17;
+    const kernel_v4 t29 = c1*c4*c6*tool24 - c1*t14*t19 - c1*t21 + c23*c6*s1*s5*tool14 + c23*s1*s5*s6*tool24 + c4*c5*c6*s1*s23*tool14 + c4*c5*s1*s23*s6*tool24 + c4*s1*s23*s5*tool34 + 0.2*c4*s1*s23*s5 + c6*s1*s23*s4*tool24 - s1*t0 - s1*t1 - s1*t2 - 0.26*s1 - t10*t8 - t25*tool34 - 0.2*t25 - t27*tool34 - 0.2*t27 - t28*t8;
+    const kernel_v4 t30 = 0.68*s2;
+    const kernel_v4 t31 = 0.675*s23;
+    const kernel_v4 t32 = s1*t22;
+    const kernel_v4 t33 = c23*s5;
+    const kernel_v4 t34 = t33*t7;
+    const kernel_v4 t35 = s4*t26;
+    const kernel_v4 t36 = c23*c5;
+    const kernel_v4 t37 = t36*t7;
+    const kernel_v4 t38 = -0.17*c23*s1 - s1*t11*t16 + s1*t31 - t11*t20 + t13*t35 + t14*t37 + t16*t37 + t32*tool34 + 0.2*t32 + t34*tool34 + 0.2*t34 - t35*t8;
+    const kernel_v4 t39 = s1*t30 + t38;
+    const kernel_v4 t40 = c1*t22;
+    const kernel_v4 t41 = t10*t33;
+    const kernel_v4 t42 = t10*t36;
+    const kernel_v4 t43 = -c1*c23*s4*s6*tool14 - 0.17*c1*c23 - c1*c6*s23*s5*tool14 - c1*s23*s5*s6*tool24 + c1*t31 + s4*t13*t3 + t14*t42 + t16*t42 + t40*tool34 + 0.2*t40 + t41*tool34 + 0.2*t41;
+    const kernel_v4 t44 = -c1*t30 - t43;
+    const kernel_v4 t45 = c1*c1;
+    const kernel_v4 t46 = s1*s1;
+    const kernel_v4 t47 = 0.2*t45;
+    const kernel_v4 t48 = t36*t47;
+    const kernel_v4 t49 = t36*t46;
+    const kernel_v4 t50 = 0.2*t49;
+    const kernel_v4 t51 = c4*t11;
+    const kernel_v4 t52 = t46*t51;
+    const kernel_v4 t53 = t45*tool34;
+    const kernel_v4 t54 = t36*t53;
+    const kernel_v4 t55 = t49*tool34;
+    const kernel_v4 t56 = t14*t33;
+    const kernel_v4 t57 = t16*t33;
+    const kernel_v4 t58 = t13*t17;
+    const kernel_v4 t59 = t17*t8;
+    const kernel_v4 t60 = c4*t22;
+    const kernel_v4 t61 = t14*t45;
+    const kernel_v4 t62 = t16*t45;
+    const kernel_v4 t63 = t46*t60;
+    const kernel_v4 t64 = -t1*t45 - t1*t46 + t14*t63 + t16*t63 - t2*t45 - t2*t46 + t45*t56 + t45*t57 + t45*t58 - t45*t59 + t46*t56 + t46*t57 + t46*t58 - t46*t59 + t47*t51 - t48 - t50 + t51*t53 + t52*tool34 + 0.2*t52 - t54 - t55 + t60*t61 + t60*t62;
+    const kernel_v4 t65 = -t0*t45 - t0*t46 + t64;
+    const kernel_v4 t66 = -t43;
+    const kernel_v4 t67 = c23*s4;
+    const kernel_v4 t68 = s5*t67;
+    const kernel_v4 t69 = 0.2*s5;
+    const kernel_v4 t70 = t46*t67;
+    const kernel_v4 t71 = c23*c4;
+    const kernel_v4 t72 = t45*t8;
+    const kernel_v4 t73 = t46*t71;
+    const kernel_v4 t74 = s5*tool34;
+    const kernel_v4 t75 = t13*t45;
+    const kernel_v4 t76 = c5*t67;
+    const kernel_v4 t77 = c5*t70;
+    const kernel_v4 t78 = -t13*t73 + t14*t77 + t16*t77 + t47*t68 + t53*t68 + t61*t76 + t62*t76 + t69*t70 + t70*t74 + t71*t72 - t71*t75 + t73*t8;
+    const kernel_v4 t79 = t10*t13;
+    const kernel_v4 t80 = c23*c23;
+    const kernel_v4 t81 = t69*t7;
+    const kernel_v4 t82 = s23*s23;
+    const kernel_v4 t83 = t7*t74;
+    const kernel_v4 t84 = s1*s4;
+    const kernel_v4 t85 = t13*t80;
+    const kernel_v4 t86 = c5*t7;
+    const kernel_v4 t87 = t14*t80;
+    const kernel_v4 t88 = t16*t80;
+    const kernel_v4 t89 = t82*t86;
+    const kernel_v4 t90 = c1*c4*s23*s6*tool14 + c1*c5*c6*s23*s4*tool14 + c1*c5*s23*s4*s6*tool24 + c1*s23*s4*s5*tool34 + 0.2*c1*s23*s4*s5 + s1*s4*s6*t80*tool14 + s1*s4*s6*t82*tool14 - s23*t79 - t13*t82*t84 - t14*t89 - t16*t89 - t80*t81 - t80*t83 - t81*t82 - t82*t83 - t84*t85 - t86*t87 - t86*t88;
+    const kernel_v4 t91 = s4*t32;
+    const kernel_v4 t92 = t10*t69;
+    const kernel_v4 t93 = t10*t74;
+    const kernel_v4 t94 = c1*s4;
+    const kernel_v4 t95 = c5*t10;
+    const kernel_v4 t96 = t82*t95;
+    const kernel_v4 t97 = c1*s4*s6*t80*tool14 + c1*s4*s6*t82*tool14 + c4*c6*s1*s23*tool24 - s23*t9 - t13*t82*t94 - t14*t91 - t14*t96 - t16*t91 - t16*t96 - t28*t69 - t28*t74 - t80*t92 - t80*t93 - t82*t92 - t82*t93 - t85*t94 - t87*t95 - t88*t95;
+    const kernel_v4 t98 = t22*t7;
+    const kernel_v4 t99 = c1*t19;
+    const kernel_v4 t100 = 0.2*t99;
+    const kernel_v4 t101 = c4*c4;
+    const kernel_v4 t102 = s5*t26;
+    const kernel_v4 t103 = 0.2*t102;
+    const kernel_v4 t104 = s4*s4;
+    const kernel_v4 t105 = t102*tool34;
+    const kernel_v4 t106 = t11*t7;
+    const kernel_v4 t107 = t99*tool34;
+    const kernel_v4 t108 = t25*t82;
+    const kernel_v4 t109 = t14*t27;
+    const kernel_v4 t110 = t16*t27;
+    const kernel_v4 t111 = -t100*t80 - t100*t82 + t101*t103 + t101*t105 + t101*t109 + t101*t110 + t103*t104 + t104*t105 + t104*t109 + t104*t110 - t106*t14 - t106*t16 - t107*t80 - t107*t82 + t108*t14 + t108*t16 + t25*t87 + t25*t88 + t98*tool34 + 0.2*t98;
+    const kernel_v4 t112 = 0.2*t15;
+    const kernel_v4 t113 = s1*t19;
+    const kernel_v4 t114 = 0.2*t113;
+    const kernel_v4 t115 = t15*tool34;
+    const kernel_v4 t116 = t113*tool34;
+    const kernel_v4 t117 = t14*t4;
+    const kernel_v4 t118 = t16*t4;
+    const kernel_v4 t119 = c1*c4*c6*s23*s5*tool14 + c1*c4*s23*s5*s6*tool24 + c6*s1*s4*s5*t80*tool14 + c6*s1*s4*s5*t82*tool14 + s1*s4*s5*s6*t80*tool24 + s1*s4*s5*s6*t82*tool24 - t101*t112 - t101*t115 - t101*t117 - t101*t118 - t104*t112 - t104*t115 - t104*t117 - t104*t118 - t114*t80 - t114*t82 - t116*t80 - t116*t82 - t23*tool34 - 0.2*t23;
+    const kernel_v4 t120 = c4*t33;
+    const kernel_v4 t121 = t120*t46;
+    const kernel_v4 t122 = t11*t47;
+    const kernel_v4 t123 = t101*t11;
+    const kernel_v4 t124 = 0.2*t46;
+    const kernel_v4 t125 = t104*t11;
+    const kernel_v4 t126 = t46*tool34;
+    const kernel_v4 t127 = t22*t61;
+    const kernel_v4 t128 = t101*t22;
+    const kernel_v4 t129 = t104*t22;
+    const kernel_v4 t130 = t14*t46;
+    const kernel_v4 t131 = t16*t46;
+    const kernel_v4 t132 = -c4*t48 - c4*t50 - c4*t54 - c4*t55 + t101*t122 + t101*t127 + t104*t122 + t104*t127 + t120*t61 + t120*t62 + t121*t14 + t121*t16 + t123*t124 + t123*t126 + t123*t53 + t124*t125 + t125*t126 + t125*t53 + t128*t130 + t128*t131 + t128*t62 + t129*t130 + t129*t131 + t129*t62;
+    const kernel_v4 t133 = c4*t36;
+    const kernel_v4 t134 = c4*t49;
+    const kernel_v4 t135 = c5*c5;
+    const kernel_v4 t136 = t61*t67;
+    const kernel_v4 t137 = t62*t67;
+    const kernel_v4 t138 = s5*s5;
+    const kernel_v4 t139 = t14*t70;
+    const kernel_v4 t140 = t16*t70;
+    const kernel_v4 t141 = t13*t46;
+    const kernel_v4 t142 = t46*t8;
+    const kernel_v4 t143 = t123*t141 - t123*t142 - t123*t72 + t123*t75 + t125*t141 - t125*t142 - t125*t72 + t125*t75 - t13*t134 + t133*t72 - t133*t75 + t134*t8 + t135*t136 + t135*t137 + t135*t139 + t135*t140 + t136*t138 + t137*t138 + t138*t139 + t138*t140;
+    const kernel_v4 t144 = t13*t15;
+    const kernel_v4 t145 = t7*t87;
+    const kernel_v4 t146 = t135*t7;
+    const kernel_v4 t147 = t138*t7;
+    const kernel_v4 t148 = t14*t82;
+    const kernel_v4 t149 = t16*t82;
+    const kernel_v4 t150 = c1*c23*s5*s6*t101*tool14 + c1*c23*s5*s6*t104*tool14 + c1*c4*c5*s23*s6*tool14 + c1*c6*s23*s4*t135*tool14 + c1*c6*s23*s4*t138*tool14 + c1*s23*s4*s6*t135*tool24 + c1*s23*s4*s6*t138*tool24 + c5*s1*s4*s6*t80*tool14 + c5*s1*s4*s6*t82*tool14 - t101*t144 - t104*t144 - t113*t13*t82 - t113*t85 - t135*t145 - t138*t145 - t146*t148 - t146*t149 - t146*t88 - t147*t148 - t147*t149 - t147*t88 - t22*t79;
+    const kernel_v4 t151 = t102*t8;
+    const kernel_v4 t152 = t14*t28;
+    const kernel_v4 t153 = t16*t28;
+    const kernel_v4 t154 = t10*t87;
+    const kernel_v4 t155 = t10*t88;
+    const kernel_v4 t156 = t10*t148;
+    const kernel_v4 t157 = t10*t149;
+    const kernel_v4 t158 = c1*c5*s4*s6*t80*tool14 + c1*c5*s4*s6*t82*tool14 + c23*c6*s1*s5*t101*tool24 + c23*c6*s1*s5*t104*tool24 + c4*c5*c6*s1*s23*tool24 - t101*t151 - t104*t151 - t13*t82*t99 - t135*t152 - t135*t153 - t135*t154 - t135*t155 - t135*t156 - t135*t157 - t138*t152 - t138*t153 - t138*t154 - t138*t155 - t138*t156 - t138*t157 - t22*t9 - t85*t99;
+    const kernel_v4 t159 = base11*s1 + base12*c1;
+    const kernel_v4 t160 = t10 + t28;
+    const kernel_v4 t161 = c4*s1 - t18;
+    const kernel_v4 t162 = t120 + t22;
+    const kernel_v4 t163 = t12 - t4 + t6;
+    const kernel_v4 t164 = -t106 + t25 + t27;
+    const kernel_v4 t165 = base21*s1 + base22*c1;
+    const kernel_v4 t166 = base31*s1 + base32*c1;
+    kernel_v4_store4(J + 0, 36, base11*t29 + base12*t24, base11*t44 + base12*t39 + base13*t65, base11*t66 + base12*t38 + base13*t64, base11*t90 + base12*t97 + base13*t78);
+    kernel_v4_store4(J + 4, 36, base11*t119 + base12*t111 + base13*t132, base11*t150 + base12*t158 + base13*t143, base21*t29 + base22*t24, base21*t44 + base22*t39 + base23*t65);
+    kernel_v4_store4(J + 8, 36, base21*t66 + base22*t38 + base23*t64, base21*t90 + base22*t97 + base23*t78, base21*t119 + base22*t111 + base23*t132, base21*t150 + base22*t158 + base23*t143);
+    kernel_v4_store4(J + 12, 36, base31*t29 + base32*t24, base31*t44 + base32*t39 + base33*t65, base31*t66 + base32*t38 + base33*t64, base31*t90 + base32*t97 + base33*t78);
+    kernel_v4_store4(J + 16, 36, base31*t119 + base32*t111 + base33*t132, base31*t150 + base32*t158 + base33*t143, kernel_v4_set1(-base13), t159);
+    kernel_v4_store4(J + 20, 36, t159, -base11*t3 + base12*t26 + base13*s23, base11*t161 + base12*t160 - base13*t67, base11*t163 + base12*t164 + base13*t162);
+    kernel_v4_store4(J + 24, 36, kernel_v4_set1(-base23), t165, t165, -base21*t3 + base22*t26 + base23*s23);
+    kernel_v4_store4(J + 28, 36, base21*t161 + base22*t160 - base23*t67, base21*t163 + base22*t164 + base23*t162, kernel_v4_set1(-base33), t166);
+    kernel_v4_store4(J + 32, 36, t166, -base31*t3 + base32*t26 + base33*s23, base31*t161 + base32*t160 - base33*t67, base31*t163 + base32*t164 + base33*t162);
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void kr16_arc_hw_jacob0_batch_four(size_t count, const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict J)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        kr16_arc_hw_jacob0_four(q + k * 6, base, tool, J + k * 36);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double J_tail[4 * 36];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        kr16_arc_hw_jacob0_four(q_tail, base, tool, J_tail);
+        kernel_copy((count - k) * 36, J_tail, J + k * 36);
+    }
+}
+#endif
+
 void kr16_arc_hw_jacob0_batch(size_t count, const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict J)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        kr16_arc_hw_jacob0_batch_four(count, q, base, tool, J);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         kr16_arc_hw_jacob0_one(q + k * 6, base, tool, J + k * 36);
     }

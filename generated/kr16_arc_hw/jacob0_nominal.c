@@ -127,8 +127,120 @@ void kr16_arc_hw_jacob0_nominal(const double *restrict q, double *restrict J)
     kr16_arc_hw_jacob0_nominal_one(q, J);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of kr16_arc_hw_jacob0_nominal_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void kr16_arc_hw_jacob0_nominal_four(const double *restrict q, double *restrict J)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    kernel_v4 sin_0[5];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q4);
+    sin_0[3] = kernel_v4_sin(q5);
+    sin_0[4] = kernel_v4_sin(q2 + q3);
+    kernel_v4 cos_0[5];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q4);
+    cos_0[3] = kernel_v4_cos(q5);
+    cos_0[4] = kernel_v4_cos(q2 + q3);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s4 = sin_0[2];
+    const kernel_v4 s5 = sin_0[3];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c4 = cos_0[2];
+    const kernel_v4 c5 = cos_0[3];
+    const kernel_v4 s23 = sin_0[4];
+    const kernel_v4 c23 = cos_0[4];
+    const kernel_v4 t0 = 0.68*c2;
+    const kernel_v4 t1 = c23*s1;
+    const kernel_v4 t2 = 0.17*s23;
+    const kernel_v4 t3 = s4*s5;
+    const kernel_v4 t4 = c1*t3;
+    const kernel_v4 t5 = c5*t1;
+    const kernel_v4 t6 = 0.68*s2;
+    const kernel_v4 t7 = 0.675*s23;
+    const kernel_v4 t8 = c5*s23;
+    const kernel_v4 t9 = 0.2*t8;
+    const kernel_v4 t10 = c4*s5;
+    const kernel_v4 t11 = c1*c23;
+    const kernel_v4 t12 = 0.2*t11;
+    const kernel_v4 t13 = -0.17*c1*c23 + c1*t7 + c1*t9 + t10*t12;
+    const kernel_v4 t14 = c23*c23;
+    const kernel_v4 t15 = c4*s1;
+    const kernel_v4 t16 = 0.2*s5;
+    const kernel_v4 t17 = t15*t16;
+    const kernel_v4 t18 = s23*s23;
+    const kernel_v4 t19 = c1*c4;
+    const kernel_v4 t20 = c4*c4;
+    const kernel_v4 t21 = s5*t12;
+    const kernel_v4 t22 = s4*s4;
+    const kernel_v4 t23 = 0.2*c5;
+    const kernel_v4 t24 = s4*t23;
+    const kernel_v4 t25 = s1*t24;
+    const kernel_v4 t26 = c5*t11;
+    const kernel_v4 t27 = c23*t17 + s1*t7 + s1*t9 - 0.17*t1;
+    const kernel_v4 t28 = s23*s4;
+    const kernel_v4 t29 = s1*t28;
+    const kernel_v4 t30 = t16*t19;
+    const kernel_v4 t31 = c1*t24;
+    const kernel_v4 t32 = t1*t16;
+    const kernel_v4 t33 = c1*c1;
+    const kernel_v4 t34 = s1*s1;
+    const kernel_v4 t35 = 0.675*c23;
+    const kernel_v4 t36 = c23*t23;
+    const kernel_v4 t37 = t33*t36;
+    const kernel_v4 t38 = t34*t36;
+    const kernel_v4 t39 = -0.2*c4*s23*s5*t33 - 0.2*c4*s23*s5*t34 + t2*t33 + t2*t34 + t33*t35 + t34*t35 + t37 + t38;
+    const kernel_v4 t40 = c23*s4;
+    const kernel_v4 t41 = t16*t40;
+    const kernel_v4 t42 = s23*s5;
+    const kernel_v4 t43 = 0.2*t33*t42;
+    const kernel_v4 t44 = 0.2*t34*t42;
+    kernel_v4_store4(J + 0, 36, 0.2*c4*s1*s23*s5 - s1*t0 - s1*t2 - 0.26*s1 - 0.675*t1 - 0.2*t4 - 0.2*t5, -c1*t6 - t13, -t13, 0.2*c1*s23*s4*s5 - t14*t17 - t17*t18);
+    kernel_v4_store4(J + 4, 36, -t14*t25 - t18*t25 - t19*t9 - t20*t21 - t21*t22, kernel_v4_set1(0.0), 0.2*c1*c4*s23*s5 - c1*t0 - c1*t2 - 0.26*c1 + 0.2*s1*s4*s5 - 0.675*t11 - 0.2*t26, s1*t6 + t27);
+    kernel_v4_store4(J + 8, 36, t27, -t14*t30 - t16*t29 - t18*t30, -t14*t31 + t15*t9 - t18*t31 + t20*t32 + t22*t32, kernel_v4_set1(0.0));
+    kernel_v4_store4(J + 12, 36, kernel_v4_set1(0.0), -t0*t33 - t0*t34 - t39, -t39, t33*t41 + t34*t41);
+    kernel_v4_store4(J + 16, 36, -c4*t37 - c4*t38 + t20*t43 + t20*t44 + t22*t43 + t22*t44, kernel_v4_set1(0.0), kernel_v4_set1(0.0), s1);
+    kernel_v4_store4(J + 20, 36, s1, -t11, -c1*t28 + c4*s1, s1*t3 + t19*t42 - t26);
+    kernel_v4_store4(J + 24, 36, kernel_v4_set1(0.0), c1, c1, t1);
+    kernel_v4_store4(J + 28, 36, t19 + t29, -t15*t42 + t4 + t5, kernel_v4_set1(-1.0), kernel_v4_set1(0.0));
+    kernel_v4_store4(J + 32, 36, kernel_v4_set1(0.0), s23, -t40, c23*t10 + t8);
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void kr16_arc_hw_jacob0_nominal_batch_four(size_t count, const double *restrict q, double *restrict J)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        kr16_arc_hw_jacob0_nominal_four(q + k * 6, J + k * 36);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double J_tail[4 * 36];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        kr16_arc_hw_jacob0_nominal_four(q_tail, J_tail);
+        kernel_copy((count - k) * 36, J_tail, J + k * 36);
+    }
+}
+#endif
+
 void kr16_arc_hw_jacob0_nominal_batch(size_t count, const double *restrict q, double *restrict J)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        kr16_arc_hw_jacob0_nominal_batch_four(count, q, J);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         kr16_arc_hw_jacob0_nominal_one(q + k * 6, J + k * 36);
     }

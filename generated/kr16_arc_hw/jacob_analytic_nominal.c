@@ -159,8 +159,153 @@ void kr16_arc_hw_jacob_analytic_nominal(const double *restrict q, double *restri
     kr16_arc_hw_jacob_analytic_nominal_one(q, J);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of kr16_arc_hw_jacob_analytic_nominal_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void kr16_arc_hw_jacob_analytic_nominal_four(const double *restrict q, double *restrict J)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    kernel_v4 sin_0[6];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q4);
+    sin_0[3] = kernel_v4_sin(q5);
+    sin_0[4] = kernel_v4_sin(q6);
+    sin_0[5] = kernel_v4_sin(q2 + q3);
+    kernel_v4 cos_0[6];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q4);
+    cos_0[3] = kernel_v4_cos(q5);
+    cos_0[4] = kernel_v4_cos(q6);
+    cos_0[5] = kernel_v4_cos(q2 + q3);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s4 = sin_0[2];
+    const kernel_v4 s5 = sin_0[3];
+    const kernel_v4 s6 = sin_0[4];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c4 = cos_0[2];
+    const kernel_v4 c5 = cos_0[3];
+    const kernel_v4 c6 = cos_0[4];
+    const kernel_v4 s23 = sin_0[5];
+    const kernel_v4 c23 = cos_0[5];
+    const kernel_v4 t0 = 0.68*c2;
+    const kernel_v4 t1 = 0.675*c23;
+    const kernel_v4 t2 = 0.17*s23;
+    const kernel_v4 t3 = s4*s5;
+    const kernel_v4 t4 = c1*t3;
+    const kernel_v4 t5 = c23*c5;
+    const kernel_v4 t6 = s1*t5;
+    const kernel_v4 t7 = 0.68*s2;
+    const kernel_v4 t8 = 0.675*s23;
+    const kernel_v4 t9 = c5*s23;
+    const kernel_v4 t10 = 0.2*t9;
+    const kernel_v4 t11 = c1*c4;
+    const kernel_v4 t12 = c23*s5;
+    const kernel_v4 t13 = 0.2*t12;
+    const kernel_v4 t14 = -0.17*c1*c23 + c1*t10 + c1*t8 + t11*t13;
+    const kernel_v4 t15 = c23*c23;
+    const kernel_v4 t16 = c4*s1;
+    const kernel_v4 t17 = 0.2*s5;
+    const kernel_v4 t18 = t16*t17;
+    const kernel_v4 t19 = s23*s23;
+    const kernel_v4 t20 = c4*c4;
+    const kernel_v4 t21 = c1*t13;
+    const kernel_v4 t22 = s4*s4;
+    const kernel_v4 t23 = c5*s4;
+    const kernel_v4 t24 = 0.2*t23;
+    const kernel_v4 t25 = s1*t24;
+    const kernel_v4 t26 = c1*t5;
+    const kernel_v4 t27 = -0.17*c23*s1 + s1*t10 + s1*t8 + t13*t16;
+    const kernel_v4 t28 = s23*s4;
+    const kernel_v4 t29 = s1*t28;
+    const kernel_v4 t30 = t11*t17;
+    const kernel_v4 t31 = c1*t24;
+    const kernel_v4 t32 = s1*t13;
+    const kernel_v4 t33 = c1*c1;
+    const kernel_v4 t34 = s1*s1;
+    const kernel_v4 t35 = 0.2*t5;
+    const kernel_v4 t36 = t33*t35;
+    const kernel_v4 t37 = t34*t35;
+    const kernel_v4 t38 = -0.2*c4*s23*s5*t33 - 0.2*c4*s23*s5*t34 + t1*t33 + t1*t34 + t2*t33 + t2*t34 + t36 + t37;
+    const kernel_v4 t39 = c23*s4;
+    const kernel_v4 t40 = t17*t39;
+    const kernel_v4 t41 = s23*s5;
+    const kernel_v4 t42 = 0.2*t41;
+    const kernel_v4 t43 = t33*t42;
+    const kernel_v4 t44 = t34*t42;
+    const kernel_v4 t45 = c6*t23;
+    const kernel_v4 t46 = -c1*t45 + c23*c6*s1*s5 + c4*c5*c6*s1*s23 - s6*t11 - s6*t29;
+    const kernel_v4 t47 = c6*s5;
+    const kernel_v4 t48 = -c1*c23*t47 + c1*s23*s4*s6 - c6*t11*t9 - s1*t45 - s6*t16;
+    const kernel_v4 t49 = t46*t46 + t48*t48;
+    const kernel_v4 t50 = (1.0/t49);
+    const kernel_v4 t51 = t46*t50;
+    const kernel_v4 t52 = c1*t51;
+    const kernel_v4 t53 = t48*t50;
+    const kernel_v4 t54 = s1*t53;
+    const kernel_v4 t55 = t52 + t54;
+    const kernel_v4 t56 = c1*c23;
+    const kernel_v4 t57 = t53*t56;
+    const kernel_v4 t58 = t11 + t29;
+    const kernel_v4 t59 = t51*t58;
+    const kernel_v4 t60 = -c1*t28 + c4*s1;
+    const kernel_v4 t61 = t53*t60;
+    const kernel_v4 t62 = -t16*t41 + t4 + t6;
+    const kernel_v4 t63 = t51*t62;
+    const kernel_v4 t64 = s1*t3 + t11*t41 - t26;
+    const kernel_v4 t65 = t53*t64;
+    const kernel_v4 t66 = (1.0/kernel_v4_sqrt(t49));
+    const kernel_v4 t67 = t48*t66;
+    const kernel_v4 t68 = t46*t66;
+    const kernel_v4 t69 = c1*t67 - s1*t68;
+    const kernel_v4 t70 = c23*s1;
+    const kernel_v4 t71 = -c4*c6*t5 + s23*t47 + s6*t39;
+    const kernel_v4 t72 = -t52*t71 - t54*t71;
+    kernel_v4_store4(J + 0, 36, 0.2*c4*s1*s23*s5 - s1*t0 - s1*t1 - s1*t2 - 0.26*s1 - 0.2*t4 - 0.2*t6, -c1*t7 - t14, -t14, 0.2*c1*s23*s4*s5 - t15*t18 - t18*t19);
+    kernel_v4_store4(J + 4, 36, -t10*t11 - t15*t25 - t19*t25 - t20*t21 - t21*t22, kernel_v4_set1(0.0), 0.2*c1*c4*s23*s5 - c1*t0 - c1*t1 - c1*t2 - 0.26*c1 + 0.2*s1*s4*s5 - 0.2*t26, s1*t7 + t27);
+    kernel_v4_store4(J + 8, 36, t27, -t15*t30 - t17*t29 - t19*t30, t10*t16 - t15*t31 - t19*t31 + t20*t32 + t22*t32, kernel_v4_set1(0.0));
+    kernel_v4_store4(J + 12, 36, kernel_v4_set1(0.0), -t0*t33 - t0*t34 - t38, -t38, t33*t40 + t34*t40);
+    kernel_v4_store4(J + 16, 36, -c4*t36 - c4*t37 + t20*t43 + t20*t44 + t22*t43 + t22*t44, kernel_v4_set1(0.0), kernel_v4_set1(0.0), t55);
+    kernel_v4_store4(J + 20, 36, t55, c23*s1*t46*t50 - t57, t59 + t61, t63 + t65);
+    kernel_v4_store4(J + 24, 36, kernel_v4_set1(0.0), t69, t69, t56*t68 + t67*t70);
+    kernel_v4_store4(J + 28, 36, t58*t67 - t60*t68, t48*t62*t66 - t64*t68, kernel_v4_set1(-1.0), t72);
+    kernel_v4_store4(J + 32, 36, t72, s23 - t51*t70*t71 + t57*t71, -t39 - t59*t71 - t61*t71, c4*t12 - t63*t71 - t65*t71 + t9);
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void kr16_arc_hw_jacob_analytic_nominal_batch_four(size_t count, const double *restrict q, double *restrict J)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        kr16_arc_hw_jacob_analytic_nominal_four(q + k * 6, J + k * 36);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double J_tail[4 * 36];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        kr16_arc_hw_jacob_analytic_nominal_four(q_tail, J_tail);
+        kernel_copy((count - k) * 36, J_tail, J + k * 36);
+    }
+}
+#endif
+
 void kr16_arc_hw_jacob_analytic_nominal_batch(size_t count, const double *restrict q, double *restrict J)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        kr16_arc_hw_jacob_analytic_nominal_batch_four(count, q, J);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         kr16_arc_hw_jacob_analytic_nominal_one(q + k * 6, J + k * 36);
     }

@@ -162,8 +162,180 @@ void kr16_arc_hw_jdot_qd_nominal(const double *restrict q, const double *restric
     kr16_arc_hw_jdot_qd_nominal_one(q, qd, a);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of kr16_arc_hw_jdot_qd_nominal_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void kr16_arc_hw_jdot_qd_nominal_four(const double *restrict q, const double *restrict qd, double *restrict a)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 qd1 = kernel_v4_load(qd + 0, 6);
+    const kernel_v4 qd2 = kernel_v4_load(qd + 1, 6);
+    const kernel_v4 qd3 = kernel_v4_load(qd + 2, 6);
+    const kernel_v4 qd4 = kernel_v4_load(qd + 3, 6);
+    const kernel_v4 qd5 = kernel_v4_load(qd + 4, 6);
+    const kernel_v4 qd6 = kernel_v4_load(qd + 5, 6);
+    const kernel_v4 t98 = qd5*qd6;
+    kernel_v4 sin_0[5];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q4);
+    sin_0[3] = kernel_v4_sin(q5);
+    sin_0[4] = kernel_v4_sin(q2 + q3);
+    kernel_v4 cos_0[5];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q4);
+    cos_0[3] = kernel_v4_cos(q5);
+    cos_0[4] = kernel_v4_cos(q2 + q3);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s4 = sin_0[2];
+    const kernel_v4 s5 = sin_0[3];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c4 = cos_0[2];
+    const kernel_v4 c5 = cos_0[3];
+    const kernel_v4 s23 = sin_0[4];
+    const kernel_v4 c23 = cos_0[4];
+    const kernel_v4 t0 = c1*qd2;
+    const kernel_v4 t1 = c23*s5;
+    const kernel_v4 t2 = s4*t1;
+    const kernel_v4 t3 = 0.2*t2;
+    const kernel_v4 t4 = c1*qd3;
+    const kernel_v4 t5 = c1*c4;
+    const kernel_v4 t6 = s5*t5;
+    const kernel_v4 t7 = 0.2*t6;
+    const kernel_v4 t8 = s1*s4;
+    const kernel_v4 t9 = s23*s5;
+    const kernel_v4 t10 = 0.2*t9;
+    const kernel_v4 t11 = t10*t8;
+    const kernel_v4 t12 = c23*c23;
+    const kernel_v4 t13 = s5*t8;
+    const kernel_v4 t14 = 0.2*t13;
+    const kernel_v4 t15 = s23*s23;
+    const kernel_v4 t16 = t10*t5 + t12*t14 + t14*t15;
+    const kernel_v4 t17 = c4*s1;
+    const kernel_v4 t18 = 0.2*c5;
+    const kernel_v4 t19 = t17*t18;
+    const kernel_v4 t20 = 0.2*c1*c5*s23*s4 - t12*t19 - t15*t19;
+    const kernel_v4 t21 = 0.17*c23;
+    const kernel_v4 t22 = 0.675*s23;
+    const kernel_v4 t23 = s1*s23;
+    const kernel_v4 t24 = c5*t23;
+    const kernel_v4 t25 = s5*t17;
+    const kernel_v4 t26 = 0.2*t25;
+    const kernel_v4 t27 = c23*t26 - s1*t21 + s1*t22 + 0.2*t24;
+    const kernel_v4 t28 = 0.675*c23;
+    const kernel_v4 t29 = 0.17*s23;
+    const kernel_v4 t30 = c23*c5;
+    const kernel_v4 t31 = 0.2*c1*t30;
+    const kernel_v4 t32 = -0.2*c1*c4*s23*s5 + c1*t28 + c1*t29 + t31;
+    const kernel_v4 t33 = -t32;
+    const kernel_v4 t34 = 0.2*t30;
+    const kernel_v4 t35 = t34*t5;
+    const kernel_v4 t36 = c4*c4;
+    const kernel_v4 t37 = c1*t10;
+    const kernel_v4 t38 = s4*s4;
+    const kernel_v4 t39 = c23*qd4;
+    const kernel_v4 t40 = c1*s4;
+    const kernel_v4 t41 = s5*t40;
+    const kernel_v4 t42 = 0.2*t41;
+    const kernel_v4 t43 = qd3*t33 + qd5*(-t35 + t36*t37 + t37*t38) + t39*t42;
+    const kernel_v4 t44 = 0.68*s2;
+    const kernel_v4 t45 = s1*t44 + t27;
+    const kernel_v4 t46 = 0.68*c2;
+    const kernel_v4 t47 = c1*t46 + t32;
+    const kernel_v4 t48 = 0.2*c1*s23*s5 - t35;
+    const kernel_v4 t49 = 0.2*c5*t40;
+    const kernel_v4 t50 = s1*t1;
+    const kernel_v4 t51 = 0.2*t50;
+    const kernel_v4 t52 = c5*s23*t17;
+    const kernel_v4 t53 = 0.2*t52;
+    const kernel_v4 t54 = 0.2*t1*t8;
+    const kernel_v4 t55 = t10*t40;
+    const kernel_v4 t56 = -t10*t17;
+    const kernel_v4 t57 = t12*t42 + t15*t42 + t56;
+    const kernel_v4 t58 = s23*t8;
+    const kernel_v4 t59 = t18*t5;
+    const kernel_v4 t60 = -t12*t59 - t15*t59 - t18*t58;
+    const kernel_v4 t61 = c1*s23;
+    const kernel_v4 t62 = c5*t61;
+    const kernel_v4 t63 = t1*t5;
+    const kernel_v4 t64 = -c1*t21 + c1*t22 + 0.2*t62 + 0.2*t63;
+    const kernel_v4 t65 = s1*t30;
+    const kernel_v4 t66 = 0.2*t65;
+    const kernel_v4 t67 = s1*t28 + s1*t29 + t56 + t66;
+    const kernel_v4 t68 = s1*t10;
+    const kernel_v4 t69 = qd3*t67 + qd5*(0.2*c23*c4*c5*s1 - t36*t68 - t38*t68) - t14*t39;
+    const kernel_v4 t70 = c1*t44 + t64;
+    const kernel_v4 t71 = s1*t46 + t67;
+    const kernel_v4 t72 = t17*t34 - t68;
+    const kernel_v4 t73 = c1*t1;
+    const kernel_v4 t74 = 0.2*t73;
+    const kernel_v4 t75 = c5*t8;
+    const kernel_v4 t76 = 0.2*t75;
+    const kernel_v4 t77 = s23*t5;
+    const kernel_v4 t78 = c5*t77;
+    const kernel_v4 t79 = 0.2*t78;
+    const kernel_v4 t80 = c1*c1;
+    const kernel_v4 t81 = s4*t10;
+    const kernel_v4 t82 = s1*s1;
+    const kernel_v4 t83 = -t80*t81 - t81*t82;
+    const kernel_v4 t84 = 0.2*t80;
+    const kernel_v4 t85 = t1*t84;
+    const kernel_v4 t86 = 0.2*t82;
+    const kernel_v4 t87 = t1*t86;
+    const kernel_v4 t88 = c4*t85 + c4*t87;
+    const kernel_v4 t89 = s4*t30;
+    const kernel_v4 t90 = t84*t89 + t86*t89;
+    const kernel_v4 t91 = c5*s23;
+    const kernel_v4 t92 = t84*t91;
+    const kernel_v4 t93 = t86*t91;
+    const kernel_v4 t94 = c4*t92 + c4*t93;
+    const kernel_v4 t95 = t85 + t87 + t94;
+    const kernel_v4 t96 = -t21*t80 - t21*t82 + t22*t80 + t22*t82 + t88 + t92 + t93;
+    const kernel_v4 t97 = qd3*t96 + qd4*t83 + qd5*(t36*t85 + t36*t87 + t38*t85 + t38*t87 + t94);
+    const kernel_v4 t99 = c23*qd5;
+    const kernel_v4 t100 = qd4*t61 + qd6*(t62 + t63) - t40*t99;
+    const kernel_v4 t101 = -qd4*t23 + qd6*(-c23*t25 - t24) + t8*t99;
+    const kernel_v4 t102 = qd5*s23*s4 + qd6*(-c4*t9 + t30) + t39;
+    kernel_v4_store4(a + 0, 6, qd1*(qd1*(-0.26*c1 + 0.2*s1*s4*s5 - t47) + qd2*t45 + qd3*t27 + qd4*(-t11 - t12*t7 - t15*t7) + qd5*(-t12*t49 - t15*t49 + t36*t51 + t38*t51 + t53)) + qd2*(qd1*t45 - qd2*t47 + t43) + qd3*(qd1*t27 + qd2*t33 + t43) + qd4*(qd1*(-t11 - t7) + qd4*t16 + qd5*t20 + t0*t3 + t3*t4) + qd5*(qd1*(-t49 + t51 + t53) + qd2*t48 + qd3*t48 + qd4*t20 + qd5*(t16 - t31*t36 - t31*t38)), qd1*(qd1*(0.26*s1 + t42 + t71) + qd2*t70 + qd3*t64 + qd4*(t12*t26 + t15*t26 - t55) + qd5*(t12*t76 + t15*t76 + t36*t74 + t38*t74 + t79)) + qd2*(qd1*t70 + qd2*t71 + t69) + qd3*(qd1*t64 + qd2*t67 + t69) + qd4*(qd1*(0.2*c4*s1*s5 - t55) - qd2*t54 - qd3*t54 + qd4*t57 + qd5*t60) + qd5*(qd1*(t74 + t76 + t79) + qd2*t72 + qd3*t72 + qd4*t60 + qd5*(t36*t66 + t38*t66 + t57)), qd2*(qd2*(t44*t80 + t44*t82 + t96) + t97) + qd3*(qd2*t96 + t97) + qd4*(qd2*t83 + qd3*t83 + qd4*t88 + qd5*t90) + qd5*(qd2*t95 + qd3*t95 + qd4*t90 + qd5*(t36*t92 + t36*t93 + t38*t92 + t38*t93 + t88)), qd1*(qd5*(t5 + t58) + qd6*(-t17*t9 + t41 + t65) + s1*t39 + t0 + t4) + qd2*t100 + qd3*t100 + qd4*(qd5*(-t77 - t8) + qd6*(c4*s1*s5 - t40*t9)) + t98*(t73 + t75 + t78));
+    kernel_v4_store(a + 4, 6, qd1*(c1*t39 - qd2*s1 - qd3*s1 + qd5*(s23*t40 - t17) + qd6*(c1*c23*c5 - t13 - t5*t9)) + qd2*t101 + qd3*t101 + qd4*(qd5*(c4*s1*s23 - t40) + qd6*(t6 + t8*t9)) + t98*(c1*c5*s4 - t50 - t52));
+    kernel_v4_store(a + 5, 6, qd2*t102 + qd3*t102 + qd4*(-c4*t99 - qd6*t2) + t98*(c4*t30 - t9));
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void kr16_arc_hw_jdot_qd_nominal_batch_four(size_t count, const double *restrict q, const double *restrict qd, double *restrict a)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        kr16_arc_hw_jdot_qd_nominal_four(q + k * 6, qd + k * 6, a + k * 6);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double qd_tail[4 * 6];
+        double a_tail[4 * 6];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        kernel_pad_tail(count - k, 6, qd + k * 6, qd_tail);
+        kr16_arc_hw_jdot_qd_nominal_four(q_tail, qd_tail, a_tail);
+        kernel_copy((count - k) * 6, a_tail, a + k * 6);
+    }
+}
+#endif
+
 void kr16_arc_hw_jdot_qd_nominal_batch(size_t count, const double *restrict q, const double *restrict qd, double *restrict a)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        kr16_arc_hw_jdot_qd_nominal_batch_four(count, q, qd, a);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         kr16_arc_hw_jdot_qd_nominal_one(q + k * 6, qd + k * 6, a + k * 6);
     }

@@ -242,8 +242,192 @@ void kr16_arc_hw_link_frames(const double *restrict q, const double *restrict ba
     kr16_arc_hw_link_frames_one(q, base, frames);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of kr16_arc_hw_link_frames_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void kr16_arc_hw_link_frames_four(const double *restrict q, const double *restrict base, double *restrict frames)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    const double base11 = base[0];
+    const double base12 = base[1];
+    const double base13 = base[2];
+    const double base14 = base[3];
+    const double base21 = base[4];
+    const double base22 = base[5];
+    const double base23 = base[6];
+    const double base24 = base[7];
+    const double base31 = base[8];
+    const double base32 = base[9];
+    const double base33 = base[10];
+    const double base34 = base[11];
+    kernel_v4 sin_0[6];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q4);
+    sin_0[3] = kernel_v4_sin(q5);
+    sin_0[4] = kernel_v4_sin(q6);
+    sin_0[5] = kernel_v4_sin(q2 + q3);
+    kernel_v4 cos_0[6];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q4);
+    cos_0[3] = kernel_v4_cos(q5);
+    cos_0[4] = kernel_v4_cos(q6);
+    cos_0[5] = kernel_v4_cos(q2 + q3);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s4 = sin_0[2];
+    const kernel_v4 s5 = sin_0[3];
+    const kernel_v4 s6 = sin_0[4];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c4 = cos_0[2];
+    const kernel_v4 c5 = cos_0[3];
+    const kernel_v4 c6 = cos_0[4];
+    const kernel_v4 s23 = sin_0[5];
+    const kernel_v4 c23 = cos_0[5];
+    const kernel_v4 t0 = base11*c1;
+    const kernel_v4 t1 = base12*s1;
+    const kernel_v4 t2 = base11*s1 + base12*c1;
+    const kernel_v4 t3 = base21*c1;
+    const kernel_v4 t4 = base22*s1;
+    const kernel_v4 t5 = base21*s1 + base22*c1;
+    const kernel_v4 t6 = base31*c1;
+    const kernel_v4 t7 = base32*s1;
+    const kernel_v4 t8 = base31*s1 + base32*c1;
+    const kernel_v4 t9 = 0.68*s2;
+    const kernel_v4 t10 = t9 - 0.675;
+    const kernel_v4 t11 = -t10;
+    const kernel_v4 t12 = 0.68*c2;
+    const kernel_v4 t13 = c1*t12 + 0.26*c1;
+    const kernel_v4 t14 = s1*t12 + 0.26*s1;
+    const kernel_v4 t15 = -t14;
+    const kernel_v4 t16 = base13*c23;
+    const kernel_v4 t17 = -base11*c1*c23 + base13*s23 + c23*t1;
+    const kernel_v4 t18 = 0.17*c23 - t9 + 0.675;
+    const kernel_v4 t19 = 0.17*s23;
+    const kernel_v4 t20 = c1*t19 + t13;
+    const kernel_v4 t21 = s1*t19 + t14;
+    const kernel_v4 t22 = -t21;
+    const kernel_v4 t23 = base23*c23;
+    const kernel_v4 t24 = -base21*c1*c23 + base23*s23 + c23*t4;
+    const kernel_v4 t25 = base33*c23;
+    const kernel_v4 t26 = -base31*c1*c23 + base33*s23 + c23*t7;
+    const kernel_v4 t27 = c1*s4;
+    const kernel_v4 t28 = c4*s1*s23 - t27;
+    const kernel_v4 t29 = s1*s4;
+    const kernel_v4 t30 = c1*c4;
+    const kernel_v4 t31 = -s23*t30 - t29;
+    const kernel_v4 t32 = s23*t29;
+    const kernel_v4 t33 = t30 + t32;
+    const kernel_v4 t34 = s23*t27;
+    const kernel_v4 t35 = c4*s1 - t34;
+    const kernel_v4 t36 = base11*t35 + base12*t33 - s4*t16;
+    const kernel_v4 t37 = 0.675*s23;
+    const kernel_v4 t38 = t18 - t37;
+    const kernel_v4 t39 = 0.675*c23;
+    const kernel_v4 t40 = c1*t39 + t20;
+    const kernel_v4 t41 = s1*t39 + t21;
+    const kernel_v4 t42 = -t41;
+    const kernel_v4 t43 = base11*t40 + base12*t42 + base13*t38 + base14;
+    const kernel_v4 t44 = base21*t35 + base22*t33 - s4*t23;
+    const kernel_v4 t45 = base21*t40 + base22*t42 + base23*t38 + base24;
+    const kernel_v4 t46 = base31*t35 + base32*t33 - s4*t25;
+    const kernel_v4 t47 = base31*t40 + base32*t42 + base33*t38 + base34;
+    const kernel_v4 t48 = c23*c5;
+    const kernel_v4 t49 = c4*t48;
+    const kernel_v4 t50 = s23*s5 - t49;
+    const kernel_v4 t51 = c23*s5;
+    const kernel_v4 t52 = s1*t51;
+    const kernel_v4 t53 = c5*t27;
+    const kernel_v4 t54 = c4*s1;
+    const kernel_v4 t55 = c5*s23;
+    const kernel_v4 t56 = t52 - t53 + t54*t55;
+    const kernel_v4 t57 = c1*t51;
+    const kernel_v4 t58 = c5*t29;
+    const kernel_v4 t59 = -t30*t55 - t57 - t58;
+    const kernel_v4 t60 = c4*t51;
+    const kernel_v4 t61 = -t55 - t60;
+    const kernel_v4 t62 = s5*t29;
+    const kernel_v4 t63 = s23*s5;
+    const kernel_v4 t64 = t30*t63;
+    const kernel_v4 t65 = c1*c23*c5 - t62 - t64;
+    const kernel_v4 t66 = s5*t27;
+    const kernel_v4 t67 = s1*t48;
+    const kernel_v4 t68 = c4*s1*s23*s5 - t66 - t67;
+    const kernel_v4 t69 = base11*t65 + base12*t68 + base13*t61;
+    const kernel_v4 t70 = base21*t65 + base22*t68 + base23*t61;
+    const kernel_v4 t71 = base31*t65 + base32*t68 + base33*t61;
+    const kernel_v4 t72 = c23*s4;
+    const kernel_v4 t73 = -c6*t49 + c6*t63 + s6*t72;
+    const kernel_v4 t74 = s6*t30;
+    const kernel_v4 t75 = c23*c6*s1*s5 + c4*c5*c6*s1*s23 - c6*t53 - s6*t32 - t74;
+    const kernel_v4 t76 = s6*t54;
+    const kernel_v4 t77 = c6*t30;
+    const kernel_v4 t78 = c1*s23*s4*s6 - c6*t57 - c6*t58 - t55*t77 - t76;
+    const kernel_v4 t79 = -c6*t72 + s23*s5*s6 - s6*t49;
+    const kernel_v4 t80 = c6*t32 + s6*t52 - s6*t53 + t55*t76 + t77;
+    const kernel_v4 t81 = c4*c6*s1 - c6*t34 - s6*t57 - s6*t58 - t55*t74;
+    const kernel_v4 t82 = 0.17*c23 - t10 - t37 - 0.2*t55 - 0.2*t60;
+    const kernel_v4 t83 = 0.2*c1*t48 + t40 - 0.2*t62 - 0.2*t64;
+    const kernel_v4 t84 = 0.2*c4*s1*s23*s5 - t41 - 0.2*t66 - 0.2*t67;
+    kernel_v4_store4(frames + 0, 96, t0 - t1, kernel_v4_set1(-base13), t2, 0.675*base13 + base14 + 0.26*t0 - 0.26*t1);
+    kernel_v4_store4(frames + 4, 96, t3 - t4, kernel_v4_set1(-base23), t5, 0.675*base23 + base24 + 0.26*t3 - 0.26*t4);
+    kernel_v4_store4(frames + 8, 96, t6 - t7, kernel_v4_set1(-base33), t8, 0.675*base33 + base34 + 0.26*t6 - 0.26*t7);
+    kernel_v4_store4(frames + 12, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_store4(frames + 16, 96, base11*c1*c2 - base13*s2 - c2*t1, base12*s1*s2 - base13*c2 - s2*t0, t2, base11*t13 + base12*t15 + base13*t11 + base14);
+    kernel_v4_store4(frames + 20, 96, base21*c1*c2 - base23*s2 - c2*t4, base22*s1*s2 - base23*c2 - s2*t3, t5, base21*t13 + base22*t15 + base23*t11 + base24);
+    kernel_v4_store4(frames + 24, 96, base31*c1*c2 - base33*s2 - c2*t7, base32*s1*s2 - base33*c2 - s2*t6, t8, base31*t13 + base32*t15 + base33*t11 + base34);
+    kernel_v4_store4(frames + 28, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_store4(frames + 32, 96, base12*s1*s23 - s23*t0 - t16, t2, -t17, base11*t20 + base12*t22 + base13*t18 + base14);
+    kernel_v4_store4(frames + 36, 96, base22*s1*s23 - s23*t3 - t23, t5, -t24, base21*t20 + base22*t22 + base23*t18 + base24);
+    kernel_v4_store4(frames + 40, 96, base32*s1*s23 - s23*t6 - t25, t8, -t26, base31*t20 + base32*t22 + base33*t18 + base34);
+    kernel_v4_store4(frames + 44, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_store4(frames + 48, 96, base11*t31 + base12*t28 - c4*t16, t17, t36, t43);
+    kernel_v4_store4(frames + 52, 96, base21*t31 + base22*t28 - c4*t23, t24, t44, t45);
+    kernel_v4_store4(frames + 56, 96, base31*t31 + base32*t28 - c4*t25, t26, t46, t47);
+    kernel_v4_store4(frames + 60, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_store4(frames + 64, 96, base11*t59 + base12*t56 + base13*t50, t36, t69, t43);
+    kernel_v4_store4(frames + 68, 96, base21*t59 + base22*t56 + base23*t50, t44, t70, t45);
+    kernel_v4_store4(frames + 72, 96, base31*t59 + base32*t56 + base33*t50, t46, t71, t47);
+    kernel_v4_store4(frames + 76, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_store4(frames + 80, 96, base11*t78 + base12*t75 + base13*t73, base11*t81 + base12*t80 + base13*t79, t69, base11*t83 + base12*t84 + base13*t82 + base14);
+    kernel_v4_store4(frames + 84, 96, base21*t78 + base22*t75 + base23*t73, base21*t81 + base22*t80 + base23*t79, t70, base21*t83 + base22*t84 + base23*t82 + base24);
+    kernel_v4_store4(frames + 88, 96, base31*t78 + base32*t75 + base33*t73, base31*t81 + base32*t80 + base33*t79, t71, base31*t83 + base32*t84 + base33*t82 + base34);
+    kernel_v4_store4(frames + 92, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void kr16_arc_hw_link_frames_batch_four(size_t count, const double *restrict q, const double *restrict base, double *restrict frames)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        kr16_arc_hw_link_frames_four(q + k * 6, base, frames + k * 96);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double frames_tail[4 * 96];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        kr16_arc_hw_link_frames_four(q_tail, base, frames_tail);
+        kernel_copy((count - k) * 96, frames_tail, frames + k * 96);
+    }
+}
+#endif
+
 void kr16_arc_hw_link_frames_batch(size_t count, const double *restrict q, const double *restrict base, double *restrict frames)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        kr16_arc_hw_link_frames_batch_four(count, q, base, frames);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         kr16_arc_hw_link_frames_one(q + k * 6, base, frames + k * 96);
     }

@@ -98,8 +98,106 @@ void kr16_arc_hw_pose_rpy_nominal(const double *restrict q, double *restrict x)
     kr16_arc_hw_pose_rpy_nominal_one(q, x);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of kr16_arc_hw_pose_rpy_nominal_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void kr16_arc_hw_pose_rpy_nominal_four(const double *restrict q, double *restrict x)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    kernel_v4 sin_0[6];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q4);
+    sin_0[3] = kernel_v4_sin(q5);
+    sin_0[4] = kernel_v4_sin(q6);
+    sin_0[5] = kernel_v4_sin(q2 + q3);
+    kernel_v4 cos_0[6];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q4);
+    cos_0[3] = kernel_v4_cos(q5);
+    cos_0[4] = kernel_v4_cos(q6);
+    cos_0[5] = kernel_v4_cos(q2 + q3);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s4 = sin_0[2];
+    const kernel_v4 s5 = sin_0[3];
+    const kernel_v4 s6 = sin_0[4];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c4 = cos_0[2];
+    const kernel_v4 c5 = cos_0[3];
+    const kernel_v4 c6 = cos_0[4];
+    const kernel_v4 s23 = sin_0[5];
+    const kernel_v4 c23 = cos_0[5];
+    const kernel_v4 t0 = 0.68*c2;
+    const kernel_v4 t1 = 0.675*c23;
+    const kernel_v4 t2 = 0.17*s23;
+    const kernel_v4 t3 = 0.2*c1;
+    const kernel_v4 t4 = c23*c5;
+    const kernel_v4 t5 = s4*s5;
+    const kernel_v4 t6 = 0.2*s1;
+    const kernel_v4 t7 = s23*s5;
+    const kernel_v4 t8 = c5*s23;
+    const kernel_v4 t9 = c23*s5;
+    const kernel_v4 t10 = c4*t9;
+    const kernel_v4 t11 = c4*s6;
+    const kernel_v4 t12 = c1*t11;
+    const kernel_v4 t13 = c1*s4;
+    const kernel_v4 t14 = c5*c6;
+    const kernel_v4 t15 = s1*s4;
+    const kernel_v4 t16 = c23*c6*s1*s5 + c4*c5*c6*s1*s23 - s23*s6*t15 - t12 - t13*t14;
+    const kernel_v4 t17 = s1*t11;
+    const kernel_v4 t18 = c4*c6;
+    const kernel_v4 t19 = c1*t18;
+    const kernel_v4 t20 = -c1*c6*t9 + c1*s23*s4*s6 - t14*t15 - t17 - t19*t8;
+    const kernel_v4 t21 = kernel_v4_sqrt(t16*t16 + t20*t20);
+    const kernel_m4 t22 = (t21 < 1e-12);
+    const kernel_v4 t23 = c23*s4;
+    const kernel_v4 t24 = s6*t9;
+    const kernel_v4 t25 = c6*s23;
+    const kernel_v4 t26 = c5*s6;
+    kernel_v4 atan2_0[4];
+    atan2_0[0] = kernel_v4_atan2(-c6*t23 + s23*s5*s6 - t11*t4, -t10 - t8);
+    atan2_0[1] = kernel_v4_atan2(c23*c4*c5*c6 - c6*t7 - s6*t23, t21);
+    atan2_0[2] = kernel_v4_atan2(t16, t20);
+    atan2_0[3] = kernel_v4_atan2(c1*t24 - s1*t18 + t12*t8 + t13*t25 + t15*t26, s1*t24 - t13*t26 + t15*t25 + t17*t8 + t19);
+    kernel_v4_store4(x + 0, 6, c1*t0 + c1*t1 + c1*t2 + 0.26*c1 - c4*t3*t7 + t3*t4 - t5*t6, 0.2*c4*s1*s23*s5 - s1*t0 - s1*t1 - s1*t2 - 0.26*s1 - t3*t5 - t4*t6, 0.17*c23 - 0.68*s2 - 0.675*s23 - 0.2*t10 - 0.2*t8 + 0.675, kernel_v4_select(t22, kernel_v4_set1(0.0), atan2_0[0]));
+    kernel_v4_store(x + 4, 6, atan2_0[1]);
+    kernel_v4_store(x + 5, 6, kernel_v4_select(t22, atan2_0[3], atan2_0[2]));
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void kr16_arc_hw_pose_rpy_nominal_batch_four(size_t count, const double *restrict q, double *restrict x)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        kr16_arc_hw_pose_rpy_nominal_four(q + k * 6, x + k * 6);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double x_tail[4 * 6];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        kr16_arc_hw_pose_rpy_nominal_four(q_tail, x_tail);
+        kernel_copy((count - k) * 6, x_tail, x + k * 6);
+    }
+}
+#endif
+
 void kr16_arc_hw_pose_rpy_nominal_batch(size_t count, const double *restrict q, double *restrict x)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        kr16_arc_hw_pose_rpy_nominal_batch_four(count, q, x);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         kr16_arc_hw_pose_rpy_nominal_one(q + k * 6, x + k * 6);
     }

@@ -170,8 +170,193 @@ void kr16_mdh_energy_nominal(const double *restrict q, const double *restrict qd
     kr16_mdh_energy_nominal_one(q, qd, E);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of kr16_mdh_energy_nominal_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void kr16_mdh_energy_nominal_four(const double *restrict q, const double *restrict qd, double *restrict E)
+{
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    const kernel_v4 qd1 = kernel_v4_load(qd + 0, 6);
+    const kernel_v4 qd2 = kernel_v4_load(qd + 1, 6);
+    const kernel_v4 qd3 = kernel_v4_load(qd + 2, 6);
+    const kernel_v4 qd4 = kernel_v4_load(qd + 3, 6);
+    const kernel_v4 qd5 = kernel_v4_load(qd + 4, 6);
+    const kernel_v4 qd6 = kernel_v4_load(qd + 5, 6);
+    kernel_v4 sin_0[6];
+    sin_0[0] = kernel_v4_sin(q2);
+    sin_0[1] = kernel_v4_sin(q3);
+    sin_0[2] = kernel_v4_sin(q4);
+    sin_0[3] = kernel_v4_sin(q5);
+    sin_0[4] = kernel_v4_sin(q6);
+    sin_0[5] = kernel_v4_sin(q2 + q3);
+    kernel_v4 cos_0[6];
+    cos_0[0] = kernel_v4_cos(q2);
+    cos_0[1] = kernel_v4_cos(q3);
+    cos_0[2] = kernel_v4_cos(q4);
+    cos_0[3] = kernel_v4_cos(q5);
+    cos_0[4] = kernel_v4_cos(q6);
+    cos_0[5] = kernel_v4_cos(q2 + q3);
+    const kernel_v4 s2 = sin_0[0];
+    const kernel_v4 s3 = sin_0[1];
+    const kernel_v4 s4 = sin_0[2];
+    const kernel_v4 s5 = sin_0[3];
+    const kernel_v4 s6 = sin_0[4];
+    const kernel_v4 c2 = cos_0[0];
+    const kernel_v4 c3 = cos_0[1];
+    const kernel_v4 c4 = cos_0[2];
+    const kernel_v4 c5 = cos_0[3];
+    const kernel_v4 c6 = cos_0[4];
+    const kernel_v4 s23 = sin_0[5];
+    const kernel_v4 c23 = cos_0[5];
+    const kernel_v4 t0 = 0.00116921*c5;
+    const kernel_v4 t1 = s4*s5;
+    const kernel_v4 t2 = 0.00116921*t1;
+    const kernel_v4 t3 = c2*s3;
+    const kernel_v4 t4 = c3*s2;
+    const kernel_v4 t5 = t3 + t4;
+    const kernel_v4 t6 = c2*c3;
+    const kernel_v4 t7 = s2*s3;
+    const kernel_v4 t8 = t6 - t7;
+    const kernel_v4 t9 = c4*t8;
+    const kernel_v4 t10 = c5*t5 + s5*t9;
+    const kernel_v4 t11 = 0.00116921*t10;
+    const kernel_v4 t12 = 0.026444*c6*c6;
+    const kernel_v4 t13 = 0.026444*s6*s6;
+    const kernel_v4 t14 = s4*s6;
+    const kernel_v4 t15 = 0.67*c4;
+    const kernel_v4 t16 = c5*t15 + 0.035*s5;
+    const kernel_v4 t17 = c6*t16 - 0.67*t14;
+    const kernel_v4 t18 = 0.192398*c6;
+    const kernel_v4 t19 = c6*s4;
+    const kernel_v4 t20 = s6*t16 + 0.67*t19;
+    const kernel_v4 t21 = 0.192398*s6;
+    const kernel_v4 t22 = c4*c6;
+    const kernel_v4 t23 = -c5*t14 + t22;
+    const kernel_v4 t24 = c4*s6;
+    const kernel_v4 t25 = -c5*t19 - t24;
+    const kernel_v4 t26 = 0.0364953*c4 + 0.026444*c6*t23 - 0.026444*s6*t25;
+    const kernel_v4 t27 = 0.17729138*c4*c5 + 0.00926149*s5 + t17*t18 + t20*t21 + t26;
+    const kernel_v4 t28 = 0.68*c3 + 0.67;
+    const kernel_v4 t29 = 0.68*s3 - 0.035;
+    const kernel_v4 t30 = s5*t29;
+    const kernel_v4 t31 = c4*t28;
+    const kernel_v4 t32 = c5*t31;
+    const kernel_v4 t33 = -t30 + t32;
+    const kernel_v4 t34 = c6*t33 - t14*t28;
+    const kernel_v4 t35 = s6*t33 + t19*t28;
+    const kernel_v4 t36 = t18*t34 + t21*t35 + t26 - 0.264614*t30 + 0.264614*t32;
+    const kernel_v4 t37 = s4*t8;
+    const kernel_v4 t38 = 0.68*c2 + 0.26;
+    const kernel_v4 t39 = 0.035*c2*s3 + 0.035*c3*s2 + 0.67*s2*s3 - t38 - 0.67*t6;
+    const kernel_v4 t40 = s4*t39;
+    const kernel_v4 t41 = c5*t40;
+    const kernel_v4 t42 = c5*t9 - s5*t5;
+    const kernel_v4 t43 = c6*t37 + s6*t42;
+    const kernel_v4 t44 = 0.026444*t43;
+    const kernel_v4 t45 = c6*t42 - s6*t37;
+    const kernel_v4 t46 = 0.026444*t45;
+    const kernel_v4 t47 = -s6*t41 + t22*t39;
+    const kernel_v4 t48 = 0.192398*t47;
+    const kernel_v4 t49 = -c6*t41 - t24*t39;
+    const kernel_v4 t50 = 0.192398*t49;
+    const kernel_v4 t51 = c6*t44 + c6*t50 - s6*t46 + s6*t48 + 0.0364953*t37 - 0.264614*t41;
+    const kernel_v4 t52 = c5*c5;
+    const kernel_v4 t53 = s5*s5;
+    const kernel_v4 t54 = 0.17729138*s4;
+    const kernel_v4 t55 = s5*t18;
+    const kernel_v4 t56 = 0.024425489999999998*c5*t1 - 0.026444*c6*s5*t25 - 0.026444*s5*s6*t23;
+    const kernel_v4 t57 = -0.056280000000000004*c4 + 0.192398*s5*s6*t17 - s5*t54 - t20*t55 - t56;
+    const kernel_v4 t58 = 0.264614*t28;
+    const kernel_v4 t59 = 0.192398*s5*s6*t34 - t1*t58 - 0.084*t31 - t35*t55 - t56;
+    const kernel_v4 t60 = 0.084*t40;
+    const kernel_v4 t61 = c4*t39;
+    const kernel_v4 t62 = 0.0361169*t42;
+    const kernel_v4 t63 = -t10;
+    const kernel_v4 t64 = 0.0105222*t63;
+    const kernel_v4 t65 = s5*s6;
+    const kernel_v4 t66 = c6*s5;
+    const kernel_v4 t67 = -c5*t11 + c5*t64 - 0.264614*s5*t61 + s5*t62 - 0.0640006*t3 - 0.0640006*t4 + t44*t65 + t46*t66 - t48*t66 + t50*t65 + t60;
+    const kernel_v4 t68 = qd6*t2;
+    const kernel_v4 t69 = -0.035*c5 + s5*t15;
+    const kernel_v4 t70 = -t69;
+    const kernel_v4 t71 = c4*c4;
+    const kernel_v4 t72 = s4*s4;
+    const kernel_v4 t73 = c4*t16;
+    const kernel_v4 t74 = t17*t23;
+    const kernel_v4 t75 = c5*t72;
+    const kernel_v4 t76 = t20*t25;
+    const kernel_v4 t77 = 0.026444*t23*t23 + 0.026444*t25*t25 + 0.0361169*t52*t72 + 0.011691410000000001*t53*t72;
+    const kernel_v4 t78 = -0.0029400000000000003*s4 + t77;
+    const kernel_v4 t79 = 2.24574*t28;
+    const kernel_v4 t80 = s4*t79;
+    const kernel_v4 t81 = s4*(0.057120000000000004*s3 - t80 - 0.0029400000000000003);
+    const kernel_v4 t82 = c4*t33;
+    const kernel_v4 t83 = t23*t34;
+    const kernel_v4 t84 = c5*t29 + s5*t31;
+    const kernel_v4 t85 = -t84;
+    const kernel_v4 t86 = 4.45713*t85;
+    const kernel_v4 t87 = 4.45713*t33;
+    const kernel_v4 t88 = 1.45306*t84;
+    const kernel_v4 t89 = t28*t71;
+    const kernel_v4 t90 = t25*t35;
+    const kernel_v4 t91 = -2.5743644*c3 - 0.69796594*s3 + t16*t87 + 1.45306*t17*t34 + 1.45306*t20*t35 + 11.4031521*t28*t72 + t58*t75 + t69*t88 + t70*t86 - 0.6728955*t71 - 0.7010508000000001*t72 + 0.264614*t73 + 0.192398*t74 + 0.17729138*t75 - 0.192398*t76 + t78 + t81 + 0.264614*t82 + 0.192398*t83 + 6.171135*t89 - 0.192398*t90 + 1.5202190624999998;
+    const kernel_v4 t92 = 0.192398*t43;
+    const kernel_v4 t93 = 1.45306*t49;
+    const kernel_v4 t94 = 1.45306*t47;
+    const kernel_v4 t95 = 0.084*t3 - 2.24574*t37 + 0.084*t4;
+    const kernel_v4 t96 = 0.192398*t45;
+    const kernel_v4 t97 = 0.264614*t37;
+    const kernel_v4 t98 = s4*t9;
+    const kernel_v4 t99 = 4.45713*t40;
+    const kernel_v4 t100 = s5*t40;
+    const kernel_v4 t101 = -c5*s4*t62 - t1*t11 + t1*t64 + t23*t44 + t23*t50 + t25*t46 - t25*t48 + 0.1575*t3 + 0.1575*t4;
+    const kernel_v4 t102 = 2.9862771*c4*t40 + s5*t70*t99 - 1.45306*t100*t69 + t101 + t15*t95 - 4.45713*t16*t41 + t16*t97 + t17*t92 + t17*t93 + t20*t94 - t20*t96 - t42*t54 + 0.0029400000000000003*t9 + 1.5328011000000001*t98;
+    const kernel_v4 t103 = t28*t28;
+    const kernel_v4 t104 = 0.084*t29;
+    const kernel_v4 t105 = 0.529228*t75;
+    const kernel_v4 t106 = -t5;
+    const kernel_v4 t107 = -0.0625*c2 + 0.3774*c3*t106 + 2.43279*s2 + 0.3774*s3*t8 - s4*t42*t58 + t100*t86 - t100*t88 + t101 - t104*t9 + t31*t95 + t31*t99 + t33*t97 + t34*t92 + t34*t93 + t35*t94 - t35*t96 - t41*t87 + t80*t9 + 0.028155300000000105*t98;
+    const kernel_v4 t108 = -t38;
+    const kernel_v4 t109 = t8*t8;
+    const kernel_v4 t110 = t39*t39;
+    const kernel_v4 t111 = t110*t72;
+    const kernel_v4 t112 = t39*t8;
+    kernel_v4_store(E + 0, 2, (1.0/2.0)*qd1*(qd1*(c2*(7.13659*c2 + 0.085*s2) + 5.060198*c2 + s2*(0.085*c2 + 2.10514*s2) + 0.13*s2 + 0.00116921*t10*t10 - t105*t112 - 0.586733*t106*t108 + t106*(0.094052*s2*s3 - 0.870043*t3 - 0.870043*t4 - 0.094052*t6) + 45.0276*t108*t108 + 3.78583*t108*t8 + t108*(0.586733*t3 + 0.586733*t4 + 3.78583*t6 - 3.78583*t7) + 0.803595*t109*t71 + 0.8317503*t109*t72 + 17.01963*t110*t71 + 4.45713*t111*t52 + 5.91019*t111*t53 + 12.5625*t111 + 4.49148*t112*t71 + 2.24574*t112*t72 - t40*t95 + 0.0361169*t42*t42 - 0.529228*t42*t61 + 0.026444*t43*t43 + 0.384796*t43*t49 + 0.026444*t45*t45 - 0.384796*t45*t47 + 1.45306*t47*t47 + 1.45306*t49*t49 + 0.0640006*t5*t5 - t5*t60 + 0.0105222*t63*t63 + t8*(0.094052*t3 + 0.094052*t4 + 1.97265*t6 - 1.97265*t7) + 14.166234) + qd2*t107 + qd3*t102 + qd4*t67 + qd5*t51 - qd6*t11) + (1.0/2.0)*qd2*(qd1*t107 + qd2*(20.82076224*c3*c3 - 5.1487288*c3 + 20.82076224*s3*s3 - 0.79795688*s3 + s4*t104 + 12.5625*t103*t71 + 17.01963*t103*t72 + t105*t28 + 12.5625*t29*t29 + 4.45713*t33*t33 + 1.45306*t34*t34 + 1.45306*t35*t35 + 0.8317503*t71 - t72*t79 + 0.803595*t72 + t77 + t81 + 0.529228*t82 + 0.384796*t83 + 1.45306*t84*t84 + 4.45713*t85*t85 - 4.49148*t89 - 0.384796*t90 + 13.98147) + qd3*t91 + qd4*t59 + qd5*t36 + t68) + (1.0/2.0)*qd3*(qd1*t102 + qd2*t91 + qd3*(s4*(-1.5046458*s4 - 0.0029400000000000003) + 4.45713*t16*t16 + 1.45306*t17*t17 + 1.45306*t20*t20 + 1.45306*t69*t69 + 4.45713*t70*t70 + 3.46176495*t71 + 6.939061107*t72 + 0.529228*t73 + 0.384796*t74 + 0.35458276*t75 - 0.384796*t76 + t78 + 8.6350190625) + qd4*t57 + qd5*t27 + t68) + (1.0/2.0)*qd4*(qd1*t67 + qd2*t59 + qd3*t57 + qd4*(t12*t53 + t13*t53 + 0.011691410000000001*t52 + 0.0361169*t53 + 0.8921005999999999) + qd6*t0) + (1.0/2.0)*qd5*(qd1*t51 + qd2*t36 + qd3*t27 + qd5*(t12 + t13 + 0.8645953)) + (1.0/2.0)*qd6*(-qd1*t11 + qd2*t2 + qd3*t2 + qd4*t0 + 0.24126921*qd6));
+    kernel_v4_store(E + 1, 2, 2.4525*c2 - 4.48328772*c23*c4*s5 + 0.8240400000000001*c23*s4 - 12.0984488415*c23 - 4.48328772*c5*s23 - 519.0603160320001*s2 - 62.245747863000005*s23 + 1102.1870575575);
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void kr16_mdh_energy_nominal_batch_four(size_t count, const double *restrict q, const double *restrict qd, double *restrict E)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        kr16_mdh_energy_nominal_four(q + k * 6, qd + k * 6, E + k * 2);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double qd_tail[4 * 6];
+        double E_tail[4 * 2];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        kernel_pad_tail(count - k, 6, qd + k * 6, qd_tail);
+        kr16_mdh_energy_nominal_four(q_tail, qd_tail, E_tail);
+        kernel_copy((count - k) * 2, E_tail, E + k * 2);
+    }
+}
+#endif
+
 void kr16_mdh_energy_nominal_batch(size_t count, const double *restrict q, const double *restrict qd, double *restrict E)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        kr16_mdh_energy_nominal_batch_four(count, q, qd, E);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         kr16_mdh_energy_nominal_one(q + k * 6, qd + k * 6, E + k * 2);
     }

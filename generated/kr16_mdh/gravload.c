@@ -178,8 +178,196 @@ void kr16_mdh_gravload(const double *restrict q, const double *restrict paramete
     kr16_mdh_gravload_one(q, parameters, gravity, Q);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of kr16_mdh_gravload_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void kr16_mdh_gravload_four(const double *restrict q, const double *restrict parameters, const double *restrict gravity, double *restrict Q)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    const double MX1 = parameters[6];
+    const double MY1 = parameters[7];
+    const double MX2 = parameters[19];
+    const double MY2 = parameters[20];
+    const double MZ2 = parameters[21];
+    const double M2 = parameters[22];
+    const double MX3 = parameters[32];
+    const double MY3 = parameters[33];
+    const double MZ3 = parameters[34];
+    const double M3 = parameters[35];
+    const double MX4 = parameters[45];
+    const double MY4 = parameters[46];
+    const double MZ4 = parameters[47];
+    const double M4 = parameters[48];
+    const double MX5 = parameters[58];
+    const double MY5 = parameters[59];
+    const double MZ5 = parameters[60];
+    const double M5 = parameters[61];
+    const double MX6 = parameters[71];
+    const double MY6 = parameters[72];
+    const double MZ6 = parameters[73];
+    const double M6 = parameters[74];
+    const double gx = gravity[0];
+    const double gy = gravity[1];
+    const double gz = gravity[2];
+    kernel_v4 sin_0[6];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q4);
+    sin_0[3] = kernel_v4_sin(q5);
+    sin_0[4] = kernel_v4_sin(q6);
+    sin_0[5] = kernel_v4_sin(q2 + q3);
+    kernel_v4 cos_0[6];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q4);
+    cos_0[3] = kernel_v4_cos(q5);
+    cos_0[4] = kernel_v4_cos(q6);
+    cos_0[5] = kernel_v4_cos(q2 + q3);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s4 = sin_0[2];
+    const kernel_v4 s5 = sin_0[3];
+    const kernel_v4 s6 = sin_0[4];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c4 = cos_0[2];
+    const kernel_v4 c5 = cos_0[3];
+    const kernel_v4 c6 = cos_0[4];
+    const kernel_v4 s23 = sin_0[5];
+    const kernel_v4 c23 = cos_0[5];
+    const kernel_v4 t0 = 0.26*s1;
+    const kernel_v4 t1 = MX2*c2;
+    const kernel_v4 t2 = 0.26*c1;
+    const kernel_v4 t3 = MX3*s23;
+    const kernel_v4 t4 = MY3*c23;
+    const kernel_v4 t5 = 0.68*c2;
+    const kernel_v4 t6 = s1*t5 + t0;
+    const kernel_v4 t7 = c1*t5 + t2;
+    const kernel_v4 t8 = MZ4*c23;
+    const kernel_v4 t9 = c1*c4;
+    const kernel_v4 t10 = s1*s4;
+    const kernel_v4 t11 = s23*t10;
+    const kernel_v4 t12 = t11 + t9;
+    const kernel_v4 t13 = c1*s4;
+    const kernel_v4 t14 = c4*s1*s23 - t13;
+    const kernel_v4 t15 = 0.67*c23;
+    const kernel_v4 t16 = 0.035*s1*s23 - s1*t15 - t6;
+    const kernel_v4 t17 = s23*t9 + t10;
+    const kernel_v4 t18 = c4*s1;
+    const kernel_v4 t19 = s23*t13;
+    const kernel_v4 t20 = -t18 + t19;
+    const kernel_v4 t21 = 0.035*c1*s23 - c1*t15 - t7;
+    const kernel_v4 t22 = c23*s5;
+    const kernel_v4 t23 = s1*t22;
+    const kernel_v4 t24 = c5*t13;
+    const kernel_v4 t25 = c5*s23;
+    const kernel_v4 t26 = t18*t25 + t23 - t24;
+    const kernel_v4 t27 = s5*t13;
+    const kernel_v4 t28 = c23*c5;
+    const kernel_v4 t29 = s1*t28;
+    const kernel_v4 t30 = s23*s5;
+    const kernel_v4 t31 = -t18*t30 + t27 + t29;
+    const kernel_v4 t32 = c1*t22;
+    const kernel_v4 t33 = c5*t10;
+    const kernel_v4 t34 = t25*t9 + t32 + t33;
+    const kernel_v4 t35 = s5*t10;
+    const kernel_v4 t36 = -c1*c23*c5 + t30*t9 + t35;
+    const kernel_v4 t37 = s6*t18;
+    const kernel_v4 t38 = c6*t9;
+    const kernel_v4 t39 = c6*t32 + c6*t33 - s6*t19 + t25*t38 + t37;
+    const kernel_v4 t40 = c6*t18;
+    const kernel_v4 t41 = s6*t9;
+    const kernel_v4 t42 = c6*t19 + s6*t32 + s6*t33 + t25*t41 - t40;
+    const kernel_v4 t43 = c6*t11 + s6*t23 - s6*t24 + t25*t37 + t38;
+    const kernel_v4 t44 = c23*c6*s1*s5 + c4*c5*c6*s1*s23 - c6*t24 - s6*t11 - t41;
+    const kernel_v4 t45 = s1*s2;
+    const kernel_v4 t46 = MY2*c2;
+    const kernel_v4 t47 = t3 + t4;
+    const kernel_v4 t48 = c1*s2;
+    const kernel_v4 t49 = 0.68*t48;
+    const kernel_v4 t50 = c1*c23;
+    const kernel_v4 t51 = MX3*t50 - MY3*c1*s23;
+    const kernel_v4 t52 = 0.68*t45;
+    const kernel_v4 t53 = c23*s1;
+    const kernel_v4 t54 = s1*s23;
+    const kernel_v4 t55 = MX3*t53 - MY3*t54;
+    const kernel_v4 t56 = -0.035*s23 + t15;
+    const kernel_v4 t57 = -t5 - t56;
+    const kernel_v4 t58 = s23*s4;
+    const kernel_v4 t59 = MX4*c4*s23 + MY4*t58 - t8;
+    const kernel_v4 t60 = 0.035*t53 + 0.67*t54;
+    const kernel_v4 t61 = t52 + t60;
+    const kernel_v4 t62 = MX4*c23;
+    const kernel_v4 t63 = c23*t10;
+    const kernel_v4 t64 = MY4*t63 + MZ4*t54 + t18*t62;
+    const kernel_v4 t65 = c1*s23;
+    const kernel_v4 t66 = 0.035*t50 + 0.67*t65;
+    const kernel_v4 t67 = -t49 - t66;
+    const kernel_v4 t68 = c23*t13;
+    const kernel_v4 t69 = MY4*t68 + MZ4*t65 + t62*t9;
+    const kernel_v4 t70 = c4*t25;
+    const kernel_v4 t71 = -c4*t30 + t28;
+    const kernel_v4 t72 = MX5*(t22 + t70) + MY5*t71 + MZ5*t58;
+    const kernel_v4 t73 = c1*t25 + t22*t9;
+    const kernel_v4 t74 = MX5*(c1*s23*s5 - t28*t9) + MY5*t73 - MZ5*t68;
+    const kernel_v4 t75 = s1*t30;
+    const kernel_v4 t76 = s1*t25 + t18*t22;
+    const kernel_v4 t77 = MX5*(t18*t28 - t75) - MY5*t76 + MZ5*t63;
+    const kernel_v4 t78 = c6*t22;
+    const kernel_v4 t79 = s6*t22;
+    const kernel_v4 t80 = MX6*(c6*t70 - s6*t58 + t78) + MY6*(c6*t58 + s6*t70 + t79) - MZ6*t71;
+    const kernel_v4 t81 = s6*t10;
+    const kernel_v4 t82 = c6*t10;
+    const kernel_v4 t83 = MX6*(c23*c4*c5*c6*s1 - c23*t81 - c6*t75) + MY6*(c23*t82 - s6*t75 + t28*t37) + MZ6*t76;
+    const kernel_v4 t84 = c6*t13;
+    const kernel_v4 t85 = MX6*(c1*c6*t30 + c23*s6*t13 - t28*t38) + MY6*(c1*s23*s5*s6 - c23*t84 - t28*t41) - MZ6*t73;
+    const kernel_v4 t86 = -t56;
+    const kernel_v4 t87 = -t66;
+    const kernel_v4 t88 = c23*s4;
+    const kernel_v4 t89 = c23*c4;
+    const kernel_v4 t90 = s4*t22;
+    const kernel_v4 t91 = -t17;
+    const kernel_v4 t92 = s5*t9 + t10*t30;
+    const kernel_v4 t93 = -c4*s1*s5 + t13*t30;
+    const kernel_v4 t94 = c4*t28;
+    const kernel_v4 t95 = -t30 + t94;
+    const kernel_v4 t96 = c1*t28;
+    kernel_v4_store4(Q + 0, 6, -gx*(-MX1*s1 + MY1*c1) - gx*(-M2*t0 + MY2*s1*s2 + MZ2*c1 - s1*t1) - gx*(-M3*t6 + MZ3*c1 + s1*t3 + s1*t4) - gx*(M4*t16 + MX4*t14 + MY4*t12 - s1*t8) - gx*(M5*t16 + MX5*t26 + MY5*t31 + MZ5*t12) - gx*(M6*t16 + MX6*t44 + MY6*t43 - MZ6*t31) - gy*(-MX1*c1 - MY1*s1) - gy*(-M2*t2 + MY2*c1*s2 - MZ2*s1 - c1*t1) - gy*(-M3*t7 - MZ3*s1 + c1*t3 + c1*t4) - gy*(M4*t21 + MX4*t17 + MY4*t20 - c1*t8) - gy*(M5*t21 + MX5*t34 - MY5*t36 + MZ5*t20) - gy*(M6*t21 + MX6*t39 + MY6*t42 + MZ6*t36), -gx*(-M3*t49 - t51) - gx*(M4*t67 - t69) - gx*(M5*t67 + t74) - gx*(M6*t67 + t85) - gx*(-MX2*t48 - c1*t46) - gy*(M3*t52 + t55) - gy*(M4*t61 + t64) - gy*(M5*t61 + t77) - gy*(M6*t61 + t83) - gy*(MX2*t45 + s1*t46) - gz*(-M3*t5 + t47) - gz*(M4*t57 + t59) - gz*(M5*t57 + t72) - gz*(M6*t57 + t80) - gz*(MY2*s2 - t1), gx*t51 - gx*(M4*t87 - t69) - gx*(M5*t87 + t74) - gx*(M6*t87 + t85) - gy*t55 - gy*(M4*t60 + t64) - gy*(M5*t60 + t77) - gy*(M6*t60 + t83) - gz*t47 - gz*(M4*t86 + t59) - gz*(M5*t86 + t72) - gz*(M6*t86 + t80), -gx*(MX4*t20 + MY4*t91) - gx*(MX5*(-c5*t18 + t13*t25) - MY5*t93 + MZ5*t91) - gx*(MX6*(-c5*t40 + s23*t41 + t25*t84 + t81) + MY6*(c1*c5*s23*s4*s6 - c5*t37 - s23*t38 - t82) + MZ6*t93) - gy*(-MX4*t12 + MY4*t14) - gy*(MX5*(-c5*t9 - t10*t25) + MY5*t92 + MZ5*t14) - gy*(MX6*(c1*s4*s6 - c5*t38 - s23*s6*t18 - t25*t82) + MY6*(c4*c6*s1*s23 - c5*t41 - t25*t81 - t84) - MZ6*t92) - gz*(MX4*t88 - MY4*t89) - gz*(MX6*(c6*s4*t28 + s6*t89) + MY6*(c23*c5*s4*s6 - c6*t89) + MZ6*t90) - gz*(MX5*c23*c5*s4 - MY5*t90 - MZ5*t89));
+    kernel_v4_store(Q + 4, 6, -gx*(MX5*t36 + MY5*t34) - gx*(MX6*(c6*t35 - c6*t96 + t30*t38) + MY6*(s6*t35 - s6*t96 + t30*t41) - MZ6*t34) - gy*(MX5*t31 - MY5*t26) - gy*(MX6*(c6*t27 + c6*t29 - t30*t40) + MY6*(s6*t27 + s6*t29 - t30*t37) + MZ6*t26) - gz*(MX5*(c4*t22 + t25) + MY5*t95) - gz*(MX6*(c4*t78 + c6*t25) + MY6*(c4*t79 + s6*t25) - MZ6*t95));
+    kernel_v4_store(Q + 5, 6, -gx*(MX6*t42 - MY6*t39) - gy*(-MX6*t43 + MY6*t44) - gz*(MX6*(c6*t88 - s6*t30 + s6*t94) + MY6*(c6*t30 - c6*t94 + s6*t88)));
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void kr16_mdh_gravload_batch_four(size_t count, const double *restrict q, const double *restrict parameters, const double *restrict gravity, double *restrict Q)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        kr16_mdh_gravload_four(q + k * 6, parameters, gravity, Q + k * 6);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double Q_tail[4 * 6];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        kr16_mdh_gravload_four(q_tail, parameters, gravity, Q_tail);
+        kernel_copy((count - k) * 6, Q_tail, Q + k * 6);
+    }
+}
+#endif
+
 void kr16_mdh_gravload_batch(size_t count, const double *restrict q, const double *restrict parameters, const double *restrict gravity, double *restrict Q)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        kr16_mdh_gravload_batch_four(count, q, parameters, gravity, Q);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         kr16_mdh_gravload_one(q + k * 6, parameters, gravity, Q + k * 6);
     }

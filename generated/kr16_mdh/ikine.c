@@ -95,7 +95,7 @@ static inline void kr16_mdh_ikine_one(const double *restrict T, const double *re
     const double t30 = 0.7352941176470589*t24 + 0.009025735294117647;
     const double t31 = 0.7352941176470589*t19 + t30;
     const double t32 = t23*t31;
-    const double t33 = sqrt(fmax(t26, 0.0));
+    const double t33 = sqrt(((t26 > 0.0) ? (t26) : (0.0)));
     const double t34 = 0.7352941176470589*t33;
     const double t35 = t18*t34;
     const double t36 = t32 + t35;
@@ -164,7 +164,7 @@ static inline void kr16_mdh_ikine_one(const double *restrict T, const double *re
     const double t112 = t111 >= -8.325512e-13;
     const double t114 = 0.7352941176470589*t109 + t30;
     const double t115 = t114*t23;
-    const double t116 = sqrt(fmax(t111, 0.0));
+    const double t116 = sqrt(((t111 > 0.0) ? (t111) : (0.0)));
     const double t117 = 0.7352941176470589*t116;
     const double t118 = t108*t117;
     const double t119 = t115 + t118;
@@ -319,8 +319,298 @@ void kr16_mdh_ikine(const double *restrict T, const double *restrict q_ref, cons
     kr16_mdh_ikine_one(T, q_ref, base, tool, solutions, valid, status);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of kr16_mdh_ikine_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void kr16_mdh_ikine_four(const double *restrict T, const double *restrict q_ref, const double *restrict base, const double *restrict tool, double *restrict solutions, double *restrict valid, double *restrict status)
+{
+    const kernel_v4 T11 = kernel_v4_load(T + 0, 16);
+    const kernel_v4 T12 = kernel_v4_load(T + 1, 16);
+    const kernel_v4 T13 = kernel_v4_load(T + 2, 16);
+    const kernel_v4 T14 = kernel_v4_load(T + 3, 16);
+    const kernel_v4 T21 = kernel_v4_load(T + 4, 16);
+    const kernel_v4 T22 = kernel_v4_load(T + 5, 16);
+    const kernel_v4 T23 = kernel_v4_load(T + 6, 16);
+    const kernel_v4 T24 = kernel_v4_load(T + 7, 16);
+    const kernel_v4 T31 = kernel_v4_load(T + 8, 16);
+    const kernel_v4 T32 = kernel_v4_load(T + 9, 16);
+    const kernel_v4 T33 = kernel_v4_load(T + 10, 16);
+    const kernel_v4 T34 = kernel_v4_load(T + 11, 16);
+    const kernel_v4 q_ref1 = kernel_v4_load(q_ref + 0, 6);
+    const kernel_v4 q_ref4 = kernel_v4_load(q_ref + 3, 6);
+    const double base11 = base[0];
+    const double base12 = base[1];
+    const double base13 = base[2];
+    const double base14 = base[3];
+    const double base21 = base[4];
+    const double base22 = base[5];
+    const double base23 = base[6];
+    const double base24 = base[7];
+    const double base31 = base[8];
+    const double base32 = base[9];
+    const double base33 = base[10];
+    const double base34 = base[11];
+    const double tool11 = tool[0];
+    const double tool12 = tool[1];
+    const double tool13 = tool[2];
+    const double tool14 = tool[3];
+    const double tool21 = tool[4];
+    const double tool22 = tool[5];
+    const double tool23 = tool[6];
+    const double tool24 = tool[7];
+    const double tool31 = tool[8];
+    const double tool32 = tool[9];
+    const double tool33 = tool[10];
+    const double tool34 = tool[11];
+    const kernel_v4 t0 = T11*base11 + T21*base21 + T31*base31;
+    const double t1 = -tool11*tool14 - tool21*tool24 - tool31*tool34;
+    const kernel_v4 t2 = T12*base11 + T22*base21 + T32*base31;
+    const double t3 = -tool12*tool14 - tool22*tool24 - tool32*tool34;
+    const kernel_v4 t4 = T13*base11 + T23*base21 + T33*base31;
+    const double t5 = -tool13*tool14 - tool23*tool24 - tool33*tool34;
+    const kernel_v4 t6 = T14*base11 + T24*base21 + T34*base31 - base11*base14 - base21*base24 - base31*base34 + t0*t1 + t2*t3 + t4*t5;
+    const kernel_v4 t7 = T11*base12 + T21*base22 + T31*base32;
+    const kernel_v4 t8 = T12*base12 + T22*base22 + T32*base32;
+    const kernel_v4 t9 = T13*base12 + T23*base22 + T33*base32;
+    const kernel_v4 t10 = T14*base12 + T24*base22 + T34*base32 - base12*base14 - base22*base24 - base32*base34 + t1*t7 + t3*t8 + t5*t9;
+    const kernel_v4 t11 = t10*t10 + t6*t6;
+    const kernel_m4 t12 = (t11 < 1e-18);
+    const kernel_v4 t13 = -q_ref1;
+    const kernel_v4 t14 = (1.0/(kernel_v4_sqrt(t11)));
+    const kernel_v4 t15 = kernel_v4_select(t12, kernel_v4_lanewise1(cos, (t12), t13), t14*t6);
+    const kernel_v4 t16 = kernel_v4_select(t12, kernel_v4_lanewise1(sin, (t12), t13), t10*t14);
+    const kernel_v4 t17 = t10*t16 + t15*t6;
+    const kernel_v4 t18 = t17 - 0.26;
+    const kernel_v4 t19 = t18*t18;
+    const kernel_v4 t20 = T11*base13 + T21*base23 + T31*base33;
+    const kernel_v4 t21 = T12*base13 + T22*base23 + T32*base33;
+    const kernel_v4 t22 = T13*base13 + T23*base23 + T33*base33;
+    const kernel_v4 t23 = T14*base13 + T24*base23 + T34*base33 - base13*base14 - base23*base24 - base33*base34 + t1*t20 + t21*t3 + t22*t5 - 0.675;
+    const kernel_v4 t24 = t23*t23;
+    const kernel_v4 t25 = t19 + t24;
+    const kernel_v4 t26 = (1.8249674365405195 - t25)*(t25 - 8.256345948047526e-05);
+    const kernel_m4 t27 = (t26 >= -8.325512e-13);
+    const kernel_v4 t30 = 0.7352941176470589*t24 + 0.009025735294117647;
+    const kernel_v4 t31 = 0.7352941176470589*t19 + t30;
+    const kernel_v4 t32 = t23*t31;
+    const kernel_v4 t33 = kernel_v4_sqrt(kernel_v4_select((t26 > 0.0), t26, kernel_v4_set1(0.0)));
+    const kernel_v4 t34 = 0.7352941176470589*t33;
+    const kernel_v4 t35 = t18*t34;
+    const kernel_v4 t36 = t32 + t35;
+    const kernel_v4 t37 = t18*t31;
+    const kernel_v4 t38 = t23*t34;
+    const kernel_v4 t39 = t37 - t38;
+    const kernel_v4 t43 = t0*tool31 + t2*tool32 + t4*tool33;
+    const kernel_v4 t44 = t7*tool31 + t8*tool32 + t9*tool33;
+    const kernel_v4 t45 = -t15*t44 + t16*t43;
+    const kernel_v4 t46 = -t45;
+    const kernel_v4 t47 = t46*t46;
+    const kernel_v4 t48 = t20*tool31 + t21*tool32 + t22*tool33;
+    const kernel_v4 t49 = 1.094467223156966*t33;
+    const kernel_v4 t50 = 0.0571736609111848*t24 - 0.05217239492297891;
+    const kernel_v4 t51 = 0.0571736609111848*t19 + t50;
+    const kernel_v4 t52 = (1.0/(-t31*t31 - 0.5406574394463668*t33*t33));
+    const kernel_v4 t53 = t52*(-t49 + t51);
+    const kernel_v4 t54 = -t39;
+    const kernel_v4 t55 = 0.0571736609111848*t33;
+    const kernel_v4 t56 = 1.094467223156966*t24 - 0.9987287028113105;
+    const kernel_v4 t57 = 1.094467223156966*t19 + t56;
+    const kernel_v4 t58 = t52*(t55 + t57);
+    const kernel_v4 t59 = t36*t53 + t54*t58;
+    const kernel_v4 t60 = -t36*t58 + t53*t54;
+    const kernel_v4 t61 = t15*t43;
+    const kernel_v4 t62 = t16*t44;
+    const kernel_v4 t63 = -t48*t59 + t60*t61 + t60*t62;
+    const kernel_v4 t64 = t47 + t63*t63;
+    const kernel_m4 t65 = (t64 < 1e-18);
+    const kernel_v4 t66 = -q_ref4;
+    const kernel_v4 t68 = (1.0/(kernel_v4_sqrt(t64)));
+    const kernel_v4 t69 = kernel_v4_select(t65, kernel_v4_lanewise1(sin, (t65), t66), t46*t68);
+    const kernel_v4 t70 = kernel_v4_select(t65, kernel_v4_lanewise1(cos, (t65), t66), t63*t68);
+    const kernel_v4 t72 = t0*tool11 + t2*tool12 + t4*tool13;
+    const kernel_v4 t73 = t7*tool11 + t8*tool12 + t9*tool13;
+    const kernel_v4 t74 = -t15*t73 + t16*t72;
+    const kernel_v4 t75 = -t74;
+    const kernel_v4 t76 = t20*tool11 + t21*tool12 + t22*tool13;
+    const kernel_v4 t77 = t15*t60;
+    const kernel_v4 t78 = t16*t60;
+    const kernel_v4 t79 = t0*tool21 + t2*tool22 + t4*tool23;
+    const kernel_v4 t80 = t7*tool21 + t8*tool22 + t9*tool23;
+    const kernel_v4 t81 = -t15*t80 + t16*t79;
+    const kernel_v4 t82 = -t81;
+    const kernel_v4 t83 = t20*tool21 + t21*tool22 + t22*tool23;
+    const kernel_v4 t86 = -t32 + t35;
+    const kernel_v4 t87 = t37 + t38;
+    const kernel_v4 t90 = -t86;
+    const kernel_v4 t91 = t52*(t49 + t51);
+    const kernel_v4 t92 = -t87;
+    const kernel_v4 t93 = t52*(-t55 + t57);
+    const kernel_v4 t94 = t90*t91 + t92*t93;
+    const kernel_v4 t95 = -t90*t93 + t91*t92;
+    const kernel_v4 t96 = -t48*t94 + t61*t95 + t62*t95;
+    const kernel_v4 t97 = t47 + t96*t96;
+    const kernel_m4 t98 = (t97 < 1e-18);
+    const kernel_v4 t100 = (1.0/(kernel_v4_sqrt(t97)));
+    const kernel_v4 t101 = kernel_v4_select(t98, kernel_v4_lanewise1(sin, (t98), t66), t100*t46);
+    const kernel_v4 t102 = kernel_v4_select(t98, kernel_v4_lanewise1(cos, (t98), t66), t100*t96);
+    const kernel_v4 t104 = t15*t95;
+    const kernel_v4 t105 = t16*t95;
+    const kernel_v4 t108 = -t17 - 0.26;
+    const kernel_v4 t109 = t108*t108;
+    const kernel_v4 t110 = t109 + t24;
+    const kernel_v4 t111 = (1.8249674365405195 - t110)*(t110 - 8.256345948047526e-05);
+    const kernel_m4 t112 = (t111 >= -8.325512e-13);
+    const kernel_v4 t114 = 0.7352941176470589*t109 + t30;
+    const kernel_v4 t115 = t114*t23;
+    const kernel_v4 t116 = kernel_v4_sqrt(kernel_v4_select((t111 > 0.0), t111, kernel_v4_set1(0.0)));
+    const kernel_v4 t117 = 0.7352941176470589*t116;
+    const kernel_v4 t118 = t108*t117;
+    const kernel_v4 t119 = t115 + t118;
+    const kernel_v4 t120 = t108*t114;
+    const kernel_v4 t121 = t117*t23;
+    const kernel_v4 t122 = t120 - t121;
+    const kernel_v4 t126 = t45*t45;
+    const kernel_v4 t127 = 1.094467223156966*t116;
+    const kernel_v4 t128 = 0.0571736609111848*t109 + t50;
+    const kernel_v4 t129 = (1.0/(-t114*t114 - 0.5406574394463668*t116*t116));
+    const kernel_v4 t130 = t129*(-t127 + t128);
+    const kernel_v4 t131 = -t122;
+    const kernel_v4 t132 = 0.0571736609111848*t116;
+    const kernel_v4 t133 = 1.094467223156966*t109 + t56;
+    const kernel_v4 t134 = t129*(t132 + t133);
+    const kernel_v4 t135 = t119*t130 + t131*t134;
+    const kernel_v4 t136 = -t119*t134 + t130*t131;
+    const kernel_v4 t137 = -t135*t48 - t136*t61 - t136*t62;
+    const kernel_v4 t138 = t126 + t137*t137;
+    const kernel_m4 t139 = (t138 < 1e-18);
+    const kernel_v4 t141 = (1.0/(kernel_v4_sqrt(t138)));
+    const kernel_v4 t142 = kernel_v4_select(t139, kernel_v4_lanewise1(sin, (t139), t66), t141*t45);
+    const kernel_v4 t143 = kernel_v4_select(t139, kernel_v4_lanewise1(cos, (t139), t66), t137*t141);
+    const kernel_v4 t145 = t136*t15;
+    const kernel_v4 t146 = t136*t16;
+    const kernel_v4 t149 = -t115 + t118;
+    const kernel_v4 t150 = t120 + t121;
+    const kernel_v4 t153 = -t149;
+    const kernel_v4 t154 = t129*(t127 + t128);
+    const kernel_v4 t155 = -t150;
+    const kernel_v4 t156 = t129*(-t132 + t133);
+    const kernel_v4 t157 = t153*t154 + t155*t156;
+    const kernel_v4 t158 = -t153*t156 + t154*t155;
+    const kernel_v4 t159 = -t157*t48 - t158*t61 - t158*t62;
+    const kernel_v4 t160 = t126 + t159*t159;
+    const kernel_m4 t161 = (t160 < 1e-18);
+    const kernel_v4 t163 = (1.0/(kernel_v4_sqrt(t160)));
+    const kernel_v4 t164 = kernel_v4_select(t161, kernel_v4_lanewise1(sin, (t161), t66), t163*t45);
+    const kernel_v4 t165 = kernel_v4_select(t161, kernel_v4_lanewise1(cos, (t161), t66), t159*t163);
+    const kernel_v4 t167 = t15*t158;
+    const kernel_v4 t168 = t158*t16;
+    const kernel_v4 t171 = kernel_v4_select(t27, kernel_v4_set1(1.0), kernel_v4_set1(0.0));
+    const kernel_v4 t172 = kernel_v4_select(t112, kernel_v4_set1(1.0), kernel_v4_set1(0.0));
+    const kernel_v4 t173 = kernel_v4_select((t17 < 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0));
+    const kernel_v4 t174 = t173 + 2.0;
+    const kernel_v4 t175 = t173 + 2.0*kernel_v4_select((-t33 >= 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0));
+    const kernel_v4 t176 = kernel_v4_select((-t17 < 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0));
+    const kernel_v4 t177 = t176 + 2.0;
+    const kernel_v4 t178 = t176 + 2.0*kernel_v4_select((-t116 >= 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0));
+    kernel_v4 atan2_0[19];
+    atan2_0[0] = kernel_v4_atan2(t10, t6);
+    atan2_0[1] = kernel_v4_atan2(-t36, t39);
+    atan2_0[2] = kernel_v4_atan2(t33, t25 - 0.912525);
+    atan2_0[3] = kernel_v4_atan2(t46, t63);
+    atan2_0[4] = kernel_v4_atan2(t46*t69 + t63*t70, t48*t60 + t59*t61 + t59*t62);
+    atan2_0[5] = kernel_v4_atan2(-t69*(-t59*t76 + t72*t77 + t73*t78) + t70*t75, -t69*(-t59*t83 + t77*t79 + t78*t80) + t70*t82);
+    atan2_0[6] = kernel_v4_atan2(t86, t87);
+    atan2_0[7] = kernel_v4_atan2(t46, t96);
+    atan2_0[8] = kernel_v4_atan2(t101*t46 + t102*t96, t48*t95 + t61*t94 + t62*t94);
+    atan2_0[9] = kernel_v4_atan2(-t101*(t104*t72 + t105*t73 - t76*t94) + t102*t75, -t101*(t104*t79 + t105*t80 - t83*t94) + t102*t82);
+    atan2_0[10] = kernel_v4_atan2(-t119, t122);
+    atan2_0[11] = kernel_v4_atan2(t116, t110 - 0.912525);
+    atan2_0[12] = kernel_v4_atan2(t45, t137);
+    atan2_0[13] = kernel_v4_atan2(t137*t143 + t142*t45, -t135*t61 - t135*t62 + t136*t48);
+    atan2_0[14] = kernel_v4_atan2(-t142*(-t135*t76 - t145*t72 - t146*t73) + t143*t74, -t142*(-t135*t83 - t145*t79 - t146*t80) + t143*t81);
+    atan2_0[15] = kernel_v4_atan2(t149, t150);
+    atan2_0[16] = kernel_v4_atan2(t45, t159);
+    atan2_0[17] = kernel_v4_atan2(t159*t165 + t164*t45, -t157*t61 - t157*t62 + t158*t48);
+    atan2_0[18] = kernel_v4_atan2(-t164*(-t157*t76 - t167*t72 - t168*t73) + t165*t74, -t164*(-t157*t83 - t167*t79 - t168*t80) + t165*t81);
+    const kernel_v4 t28 = kernel_v4_select(t12, t13, atan2_0[0]);
+    const kernel_v4 t29 = kernel_v4_select(t27, -t28, kernel_v4_set1(NAN));
+    const kernel_v4 t40 = kernel_v4_select(t27, atan2_0[1], kernel_v4_set1(NAN));
+    const kernel_v4 t41 = atan2_0[2];
+    const kernel_v4 t42 = kernel_v4_select(t27, t41 - 0.0521913655871038, kernel_v4_set1(NAN));
+    const kernel_v4 t67 = kernel_v4_select(t65, t66, atan2_0[3]);
+    const kernel_v4 t71 = atan2_0[4];
+    const kernel_v4 t84 = atan2_0[5];
+    const kernel_v4 t85 = -t71;
+    const kernel_v4 t88 = kernel_v4_select(t27, atan2_0[6], kernel_v4_set1(NAN));
+    const kernel_v4 t89 = kernel_v4_select(t27, -t41 - 0.0521913655871038, kernel_v4_set1(NAN));
+    const kernel_v4 t99 = kernel_v4_select(t98, t66, atan2_0[7]);
+    const kernel_v4 t103 = atan2_0[8];
+    const kernel_v4 t106 = atan2_0[9];
+    const kernel_v4 t107 = -t103;
+    const kernel_v4 t113 = kernel_v4_select(t112, -t28 - 3.141592653589793, kernel_v4_set1(NAN));
+    const kernel_v4 t123 = kernel_v4_select(t112, atan2_0[10], kernel_v4_set1(NAN));
+    const kernel_v4 t124 = atan2_0[11];
+    const kernel_v4 t125 = kernel_v4_select(t112, t124 - 0.0521913655871038, kernel_v4_set1(NAN));
+    const kernel_v4 t140 = kernel_v4_select(t139, t66, atan2_0[12]);
+    const kernel_v4 t144 = atan2_0[13];
+    const kernel_v4 t147 = atan2_0[14];
+    const kernel_v4 t148 = -t144;
+    const kernel_v4 t151 = kernel_v4_select(t112, atan2_0[15], kernel_v4_set1(NAN));
+    const kernel_v4 t152 = kernel_v4_select(t112, -t124 - 0.0521913655871038, kernel_v4_set1(NAN));
+    const kernel_v4 t162 = kernel_v4_select(t161, t66, atan2_0[16]);
+    const kernel_v4 t166 = atan2_0[17];
+    const kernel_v4 t169 = atan2_0[18];
+    const kernel_v4 t170 = -t166;
+    kernel_v4_store4(solutions + 0, 48, t29, t40, t42, kernel_v4_select(t27, kernel_v4_select(t65, q_ref4, -t67), kernel_v4_set1(NAN)));
+    kernel_v4_store4(solutions + 4, 48, kernel_v4_select(t27, t71, kernel_v4_set1(NAN)), kernel_v4_select(t27, -t84, kernel_v4_set1(NAN)), t29, t40);
+    kernel_v4_store4(solutions + 8, 48, t42, kernel_v4_select(t27, -t67 - 3.141592653589793, kernel_v4_set1(NAN)), kernel_v4_select(t27, t85, kernel_v4_set1(NAN)), kernel_v4_select(t27, -t84 - 3.141592653589793, kernel_v4_set1(NAN)));
+    kernel_v4_store4(solutions + 12, 48, t29, t88, t89, kernel_v4_select(t27, kernel_v4_select(t98, q_ref4, -t99), kernel_v4_set1(NAN)));
+    kernel_v4_store4(solutions + 16, 48, kernel_v4_select(t27, t103, kernel_v4_set1(NAN)), kernel_v4_select(t27, -t106, kernel_v4_set1(NAN)), t29, t88);
+    kernel_v4_store4(solutions + 20, 48, t89, kernel_v4_select(t27, -t99 - 3.141592653589793, kernel_v4_set1(NAN)), kernel_v4_select(t27, t107, kernel_v4_set1(NAN)), kernel_v4_select(t27, -t106 - 3.141592653589793, kernel_v4_set1(NAN)));
+    kernel_v4_store4(solutions + 24, 48, t113, t123, t125, kernel_v4_select(t112, kernel_v4_select(t139, q_ref4, -t140), kernel_v4_set1(NAN)));
+    kernel_v4_store4(solutions + 28, 48, kernel_v4_select(t112, t144, kernel_v4_set1(NAN)), kernel_v4_select(t112, -t147, kernel_v4_set1(NAN)), t113, t123);
+    kernel_v4_store4(solutions + 32, 48, t125, kernel_v4_select(t112, -t140 - 3.141592653589793, kernel_v4_set1(NAN)), kernel_v4_select(t112, t148, kernel_v4_set1(NAN)), kernel_v4_select(t112, -t147 - 3.141592653589793, kernel_v4_set1(NAN)));
+    kernel_v4_store4(solutions + 36, 48, t113, t151, t152, kernel_v4_select(t112, kernel_v4_select(t161, q_ref4, -t162), kernel_v4_set1(NAN)));
+    kernel_v4_store4(solutions + 40, 48, kernel_v4_select(t112, t166, kernel_v4_set1(NAN)), kernel_v4_select(t112, -t169, kernel_v4_set1(NAN)), t113, t151);
+    kernel_v4_store4(solutions + 44, 48, t152, kernel_v4_select(t112, -t162 - 3.141592653589793, kernel_v4_set1(NAN)), kernel_v4_select(t112, t170, kernel_v4_set1(NAN)), kernel_v4_select(t112, -t169 - 3.141592653589793, kernel_v4_set1(NAN)));
+    kernel_v4_store4(valid + 0, 8, t171, t171, t171, t171);
+    kernel_v4_store4(valid + 4, 8, t172, t172, t172, t172);
+    kernel_v4_store4(status + 0, 8, kernel_v4_select(t27, t174 + 4.0*kernel_v4_select((t71 <= 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0)), kernel_v4_set1(-1.0)), kernel_v4_select(t27, t174 + 4.0*kernel_v4_select((t85 <= 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0)), kernel_v4_set1(-1.0)), kernel_v4_select(t27, t175 + 4.0*kernel_v4_select((t103 <= 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0)), kernel_v4_set1(-1.0)), kernel_v4_select(t27, t175 + 4.0*kernel_v4_select((t107 <= 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0)), kernel_v4_set1(-1.0)));
+    kernel_v4_store4(status + 4, 8, kernel_v4_select(t112, t177 + 4.0*kernel_v4_select((t144 <= 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0)), kernel_v4_set1(-1.0)), kernel_v4_select(t112, t177 + 4.0*kernel_v4_select((t148 <= 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0)), kernel_v4_set1(-1.0)), kernel_v4_select(t112, t178 + 4.0*kernel_v4_select((t166 <= 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0)), kernel_v4_set1(-1.0)), kernel_v4_select(t112, t178 + 4.0*kernel_v4_select((t170 <= 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0)), kernel_v4_set1(-1.0)));
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void kr16_mdh_ikine_batch_four(size_t count, const double *restrict T, const double *restrict q_ref, const double *restrict base, const double *restrict tool, double *restrict solutions, double *restrict valid, double *restrict status)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        kr16_mdh_ikine_four(T + k * 16, q_ref + k * 6, base, tool, solutions + k * 48, valid + k * 8, status + k * 8);
+    if (k < count) {
+        double T_tail[4 * 16];
+        double q_ref_tail[4 * 6];
+        double solutions_tail[4 * 48];
+        double valid_tail[4 * 8];
+        double status_tail[4 * 8];
+        kernel_pad_tail(count - k, 16, T + k * 16, T_tail);
+        kernel_pad_tail(count - k, 6, q_ref + k * 6, q_ref_tail);
+        kr16_mdh_ikine_four(T_tail, q_ref_tail, base, tool, solutions_tail, valid_tail, status_tail);
+        kernel_copy((count - k) * 48, solutions_tail, solutions + k * 48);
+        kernel_copy((count - k) * 8, valid_tail, valid + k * 8);
+        kernel_copy((count - k) * 8, status_tail, status + k * 8);
+    }
+}
+#endif
+
 void kr16_mdh_ikine_batch(size_t count, const double *restrict T, const double *restrict q_ref, const double *restrict base, const double *restrict tool, double *restrict solutions, double *restrict valid, double *restrict status)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        kr16_mdh_ikine_batch_four(count, T, q_ref, base, tool, solutions, valid, status);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         kr16_mdh_ikine_one(T + k * 16, q_ref + k * 6, base, tool, solutions + k * 48, valid + k * 8, status + k * 8);
     }

@@ -58,7 +58,7 @@ static inline void kr16_mdh_ikine_nominal_one(const double *restrict T, const do
     const double t18 = 0.7352941176470589*t12 + 0.009025735294117647;
     const double t19 = 0.7352941176470589*t10 + t18;
     const double t20 = t11*t19;
-    const double t21 = sqrt(fmax(t14, 0.0));
+    const double t21 = sqrt(((t14 > 0.0) ? (t14) : (0.0)));
     const double t22 = 0.7352941176470589*t21;
     const double t23 = t22*t9;
     const double t24 = t20 + t23;
@@ -116,7 +116,7 @@ static inline void kr16_mdh_ikine_nominal_one(const double *restrict T, const do
     const double t89 = t88 >= -8.325512e-13;
     const double t91 = t18 + 0.7352941176470589*t86;
     const double t92 = t11*t91;
-    const double t93 = sqrt(fmax(t88, 0.0));
+    const double t93 = sqrt(((t88 > 0.0) ? (t88) : (0.0)));
     const double t94 = 0.7352941176470589*t93;
     const double t95 = t85*t94;
     const double t96 = t92 + t95;
@@ -269,8 +269,249 @@ void kr16_mdh_ikine_nominal(const double *restrict T, const double *restrict q_r
     kr16_mdh_ikine_nominal_one(T, q_ref, solutions, valid, status);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of kr16_mdh_ikine_nominal_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void kr16_mdh_ikine_nominal_four(const double *restrict T, const double *restrict q_ref, double *restrict solutions, double *restrict valid, double *restrict status)
+{
+    const kernel_v4 T11 = kernel_v4_load(T + 0, 16);
+    const kernel_v4 T12 = kernel_v4_load(T + 1, 16);
+    const kernel_v4 T13 = kernel_v4_load(T + 2, 16);
+    const kernel_v4 T14 = kernel_v4_load(T + 3, 16);
+    const kernel_v4 T21 = kernel_v4_load(T + 4, 16);
+    const kernel_v4 T22 = kernel_v4_load(T + 5, 16);
+    const kernel_v4 T23 = kernel_v4_load(T + 6, 16);
+    const kernel_v4 T24 = kernel_v4_load(T + 7, 16);
+    const kernel_v4 T31 = kernel_v4_load(T + 8, 16);
+    const kernel_v4 T32 = kernel_v4_load(T + 9, 16);
+    const kernel_v4 T33 = kernel_v4_load(T + 10, 16);
+    const kernel_v4 T34 = kernel_v4_load(T + 11, 16);
+    const kernel_v4 q_ref1 = kernel_v4_load(q_ref + 0, 6);
+    const kernel_v4 q_ref4 = kernel_v4_load(q_ref + 3, 6);
+    const kernel_v4 t0 = -0.158*T13 + T14;
+    const kernel_v4 t1 = -0.158*T23 + T24;
+    const kernel_v4 t2 = t0*t0 + t1*t1;
+    const kernel_m4 t3 = (t2 < 1e-18);
+    const kernel_v4 t4 = -q_ref1;
+    const kernel_v4 t5 = (1.0/(kernel_v4_sqrt(t2)));
+    const kernel_v4 t6 = kernel_v4_select(t3, kernel_v4_lanewise1(cos, (t3), t4), t0*t5);
+    const kernel_v4 t7 = kernel_v4_select(t3, kernel_v4_lanewise1(sin, (t3), t4), t1*t5);
+    const kernel_v4 t8 = t0*t6 + t1*t7;
+    const kernel_v4 t9 = t8 - 0.26;
+    const kernel_v4 t10 = t9*t9;
+    const kernel_v4 t11 = -0.158*T33 + T34 - 0.675;
+    const kernel_v4 t12 = t11*t11;
+    const kernel_v4 t13 = t10 + t12;
+    const kernel_v4 t14 = (1.8249674365405195 - t13)*(t13 - 8.256345948047526e-05);
+    const kernel_m4 t15 = (t14 >= -8.325512e-13);
+    const kernel_v4 t18 = 0.7352941176470589*t12 + 0.009025735294117647;
+    const kernel_v4 t19 = 0.7352941176470589*t10 + t18;
+    const kernel_v4 t20 = t11*t19;
+    const kernel_v4 t21 = kernel_v4_sqrt(kernel_v4_select((t14 > 0.0), t14, kernel_v4_set1(0.0)));
+    const kernel_v4 t22 = 0.7352941176470589*t21;
+    const kernel_v4 t23 = t22*t9;
+    const kernel_v4 t24 = t20 + t23;
+    const kernel_v4 t25 = t19*t9;
+    const kernel_v4 t26 = t11*t22;
+    const kernel_v4 t27 = -t25 + t26;
+    const kernel_v4 t31 = T13*t7 - T23*t6;
+    const kernel_v4 t32 = -t31;
+    const kernel_v4 t33 = t32*t32;
+    const kernel_v4 t34 = 1.094467223156966*t21;
+    const kernel_v4 t35 = 0.0571736609111848*t12 - 0.05217239492297891;
+    const kernel_v4 t36 = 0.0571736609111848*t10 + t35;
+    const kernel_v4 t37 = -t34 + t36;
+    const kernel_v4 t38 = (1.0/(-t19*t19 - 0.5406574394463668*t21*t21));
+    const kernel_v4 t39 = 0.0571736609111848*t21;
+    const kernel_v4 t40 = 1.094467223156966*t12 - 0.9987287028113105;
+    const kernel_v4 t41 = 1.094467223156966*t10 + t40;
+    const kernel_v4 t42 = t38*(t39 + t41);
+    const kernel_v4 t43 = t24*t37*t38 + t27*t42;
+    const kernel_v4 t44 = -t24*t42 + t27*t37*t38;
+    const kernel_v4 t45 = T13*t6;
+    const kernel_v4 t46 = T23*t7;
+    const kernel_v4 t47 = -T33*t43 + t44*t45 + t44*t46;
+    const kernel_v4 t48 = t33 + t47*t47;
+    const kernel_m4 t49 = (t48 < 1e-18);
+    const kernel_v4 t50 = -q_ref4;
+    const kernel_v4 t52 = (1.0/(kernel_v4_sqrt(t48)));
+    const kernel_v4 t53 = kernel_v4_select(t49, kernel_v4_lanewise1(sin, (t49), t50), t32*t52);
+    const kernel_v4 t54 = kernel_v4_select(t49, kernel_v4_lanewise1(cos, (t49), t50), t47*t52);
+    const kernel_v4 t56 = T11*t7 - T21*t6;
+    const kernel_v4 t57 = -t56;
+    const kernel_v4 t58 = t44*t6;
+    const kernel_v4 t59 = t44*t7;
+    const kernel_v4 t60 = T12*t7 - T22*t6;
+    const kernel_v4 t61 = -t60;
+    const kernel_v4 t64 = t20 - t23;
+    const kernel_v4 t65 = t25 + t26;
+    const kernel_v4 t68 = t34 + t36;
+    const kernel_v4 t69 = -t65;
+    const kernel_v4 t70 = t38*(-t39 + t41);
+    const kernel_v4 t71 = t38*t64*t68 + t69*t70;
+    const kernel_v4 t72 = t38*t68*t69 - t64*t70;
+    const kernel_v4 t73 = -T33*t71 + t45*t72 + t46*t72;
+    const kernel_v4 t74 = t33 + t73*t73;
+    const kernel_m4 t75 = (t74 < 1e-18);
+    const kernel_v4 t77 = (1.0/(kernel_v4_sqrt(t74)));
+    const kernel_v4 t78 = kernel_v4_select(t75, kernel_v4_lanewise1(sin, (t75), t50), t32*t77);
+    const kernel_v4 t79 = kernel_v4_select(t75, kernel_v4_lanewise1(cos, (t75), t50), t73*t77);
+    const kernel_v4 t81 = t6*t72;
+    const kernel_v4 t82 = t7*t72;
+    const kernel_v4 t85 = -t8 - 0.26;
+    const kernel_v4 t86 = t85*t85;
+    const kernel_v4 t87 = t12 + t86;
+    const kernel_v4 t88 = (1.8249674365405195 - t87)*(t87 - 8.256345948047526e-05);
+    const kernel_m4 t89 = (t88 >= -8.325512e-13);
+    const kernel_v4 t91 = t18 + 0.7352941176470589*t86;
+    const kernel_v4 t92 = t11*t91;
+    const kernel_v4 t93 = kernel_v4_sqrt(kernel_v4_select((t88 > 0.0), t88, kernel_v4_set1(0.0)));
+    const kernel_v4 t94 = 0.7352941176470589*t93;
+    const kernel_v4 t95 = t85*t94;
+    const kernel_v4 t96 = t92 + t95;
+    const kernel_v4 t97 = t85*t91;
+    const kernel_v4 t98 = t11*t94;
+    const kernel_v4 t99 = -t97 + t98;
+    const kernel_v4 t103 = t31*t31;
+    const kernel_v4 t104 = 1.094467223156966*t93;
+    const kernel_v4 t105 = t35 + 0.0571736609111848*t86;
+    const kernel_v4 t106 = -t104 + t105;
+    const kernel_v4 t107 = (1.0/(-t91*t91 - 0.5406574394463668*t93*t93));
+    const kernel_v4 t108 = 0.0571736609111848*t93;
+    const kernel_v4 t109 = t40 + 1.094467223156966*t86;
+    const kernel_v4 t110 = t107*(t108 + t109);
+    const kernel_v4 t111 = t106*t107*t96 + t110*t99;
+    const kernel_v4 t112 = t106*t107*t99 - t110*t96;
+    const kernel_v4 t113 = -T33*t111 - t112*t45 - t112*t46;
+    const kernel_v4 t114 = t103 + t113*t113;
+    const kernel_m4 t115 = (t114 < 1e-18);
+    const kernel_v4 t117 = (1.0/(kernel_v4_sqrt(t114)));
+    const kernel_v4 t118 = kernel_v4_select(t115, kernel_v4_lanewise1(sin, (t115), t50), t117*t31);
+    const kernel_v4 t119 = kernel_v4_select(t115, kernel_v4_lanewise1(cos, (t115), t50), t113*t117);
+    const kernel_v4 t121 = t112*t6;
+    const kernel_v4 t122 = t112*t7;
+    const kernel_v4 t125 = t92 - t95;
+    const kernel_v4 t126 = t97 + t98;
+    const kernel_v4 t129 = t104 + t105;
+    const kernel_v4 t130 = -t126;
+    const kernel_v4 t131 = t107*(-t108 + t109);
+    const kernel_v4 t132 = t107*t125*t129 + t130*t131;
+    const kernel_v4 t133 = t107*t129*t130 - t125*t131;
+    const kernel_v4 t134 = -T33*t132 - t133*t45 - t133*t46;
+    const kernel_v4 t135 = t103 + t134*t134;
+    const kernel_m4 t136 = (t135 < 1e-18);
+    const kernel_v4 t138 = (1.0/(kernel_v4_sqrt(t135)));
+    const kernel_v4 t139 = kernel_v4_select(t136, kernel_v4_lanewise1(sin, (t136), t50), t138*t31);
+    const kernel_v4 t140 = kernel_v4_select(t136, kernel_v4_lanewise1(cos, (t136), t50), t134*t138);
+    const kernel_v4 t142 = t133*t6;
+    const kernel_v4 t143 = t133*t7;
+    const kernel_v4 t146 = kernel_v4_select(t15, kernel_v4_set1(1.0), kernel_v4_set1(0.0));
+    const kernel_v4 t147 = kernel_v4_select(t89, kernel_v4_set1(1.0), kernel_v4_set1(0.0));
+    const kernel_v4 t148 = kernel_v4_select((t8 < 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0));
+    const kernel_v4 t149 = t148 + 2.0;
+    const kernel_v4 t150 = t148 + 2.0*kernel_v4_select((-t21 >= 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0));
+    const kernel_v4 t151 = kernel_v4_select((-t8 < 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0));
+    const kernel_v4 t152 = t151 + 2.0;
+    const kernel_v4 t153 = t151 + 2.0*kernel_v4_select((-t93 >= 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0));
+    kernel_v4 atan2_0[19];
+    atan2_0[0] = kernel_v4_atan2(t1, t0);
+    atan2_0[1] = kernel_v4_atan2(-t24, -t27);
+    atan2_0[2] = kernel_v4_atan2(t21, t13 - 0.912525);
+    atan2_0[3] = kernel_v4_atan2(t32, t47);
+    atan2_0[4] = kernel_v4_atan2(t32*t53 + t47*t54, T33*t44 + t43*t45 + t43*t46);
+    atan2_0[5] = kernel_v4_atan2(-t53*(T11*t58 + T21*t59 - T31*t43) + t54*t57, -t53*(T12*t58 + T22*t59 - T32*t43) + t54*t61);
+    atan2_0[6] = kernel_v4_atan2(-t64, t65);
+    atan2_0[7] = kernel_v4_atan2(t32, t73);
+    atan2_0[8] = kernel_v4_atan2(t32*t78 + t73*t79, T33*t72 + t45*t71 + t46*t71);
+    atan2_0[9] = kernel_v4_atan2(t57*t79 - t78*(T11*t81 + T21*t82 - T31*t71), t61*t79 - t78*(T12*t81 + T22*t82 - T32*t71));
+    atan2_0[10] = kernel_v4_atan2(-t96, -t99);
+    atan2_0[11] = kernel_v4_atan2(t93, t87 - 0.912525);
+    atan2_0[12] = kernel_v4_atan2(t31, t113);
+    atan2_0[13] = kernel_v4_atan2(t113*t119 + t118*t31, T33*t112 - t111*t45 - t111*t46);
+    atan2_0[14] = kernel_v4_atan2(-t118*(-T11*t121 - T21*t122 - T31*t111) + t119*t56, -t118*(-T12*t121 - T22*t122 - T32*t111) + t119*t60);
+    atan2_0[15] = kernel_v4_atan2(-t125, t126);
+    atan2_0[16] = kernel_v4_atan2(t31, t134);
+    atan2_0[17] = kernel_v4_atan2(t134*t140 + t139*t31, T33*t133 - t132*t45 - t132*t46);
+    atan2_0[18] = kernel_v4_atan2(-t139*(-T11*t142 - T21*t143 - T31*t132) + t140*t56, -t139*(-T12*t142 - T22*t143 - T32*t132) + t140*t60);
+    const kernel_v4 t16 = kernel_v4_select(t3, t4, atan2_0[0]);
+    const kernel_v4 t17 = kernel_v4_select(t15, -t16, kernel_v4_set1(NAN));
+    const kernel_v4 t28 = kernel_v4_select(t15, atan2_0[1], kernel_v4_set1(NAN));
+    const kernel_v4 t29 = atan2_0[2];
+    const kernel_v4 t30 = kernel_v4_select(t15, t29 - 0.0521913655871038, kernel_v4_set1(NAN));
+    const kernel_v4 t51 = kernel_v4_select(t49, t50, atan2_0[3]);
+    const kernel_v4 t55 = atan2_0[4];
+    const kernel_v4 t62 = atan2_0[5];
+    const kernel_v4 t63 = -t55;
+    const kernel_v4 t66 = kernel_v4_select(t15, atan2_0[6], kernel_v4_set1(NAN));
+    const kernel_v4 t67 = kernel_v4_select(t15, -t29 - 0.0521913655871038, kernel_v4_set1(NAN));
+    const kernel_v4 t76 = kernel_v4_select(t75, t50, atan2_0[7]);
+    const kernel_v4 t80 = atan2_0[8];
+    const kernel_v4 t83 = atan2_0[9];
+    const kernel_v4 t84 = -t80;
+    const kernel_v4 t90 = kernel_v4_select(t89, -t16 - 3.141592653589793, kernel_v4_set1(NAN));
+    const kernel_v4 t100 = kernel_v4_select(t89, atan2_0[10], kernel_v4_set1(NAN));
+    const kernel_v4 t101 = atan2_0[11];
+    const kernel_v4 t102 = kernel_v4_select(t89, t101 - 0.0521913655871038, kernel_v4_set1(NAN));
+    const kernel_v4 t116 = kernel_v4_select(t115, t50, atan2_0[12]);
+    const kernel_v4 t120 = atan2_0[13];
+    const kernel_v4 t123 = atan2_0[14];
+    const kernel_v4 t124 = -t120;
+    const kernel_v4 t127 = kernel_v4_select(t89, atan2_0[15], kernel_v4_set1(NAN));
+    const kernel_v4 t128 = kernel_v4_select(t89, -t101 - 0.0521913655871038, kernel_v4_set1(NAN));
+    const kernel_v4 t137 = kernel_v4_select(t136, t50, atan2_0[16]);
+    const kernel_v4 t141 = atan2_0[17];
+    const kernel_v4 t144 = atan2_0[18];
+    const kernel_v4 t145 = -t141;
+    kernel_v4_store4(solutions + 0, 48, t17, t28, t30, kernel_v4_select(t15, kernel_v4_select(t49, q_ref4, -t51), kernel_v4_set1(NAN)));
+    kernel_v4_store4(solutions + 4, 48, kernel_v4_select(t15, t55, kernel_v4_set1(NAN)), kernel_v4_select(t15, -t62, kernel_v4_set1(NAN)), t17, t28);
+    kernel_v4_store4(solutions + 8, 48, t30, kernel_v4_select(t15, -t51 - 3.141592653589793, kernel_v4_set1(NAN)), kernel_v4_select(t15, t63, kernel_v4_set1(NAN)), kernel_v4_select(t15, -t62 - 3.141592653589793, kernel_v4_set1(NAN)));
+    kernel_v4_store4(solutions + 12, 48, t17, t66, t67, kernel_v4_select(t15, kernel_v4_select(t75, q_ref4, -t76), kernel_v4_set1(NAN)));
+    kernel_v4_store4(solutions + 16, 48, kernel_v4_select(t15, t80, kernel_v4_set1(NAN)), kernel_v4_select(t15, -t83, kernel_v4_set1(NAN)), t17, t66);
+    kernel_v4_store4(solutions + 20, 48, t67, kernel_v4_select(t15, -t76 - 3.141592653589793, kernel_v4_set1(NAN)), kernel_v4_select(t15, t84, kernel_v4_set1(NAN)), kernel_v4_select(t15, -t83 - 3.141592653589793, kernel_v4_set1(NAN)));
+    kernel_v4_store4(solutions + 24, 48, t90, t100, t102, kernel_v4_select(t89, kernel_v4_select(t115, q_ref4, -t116), kernel_v4_set1(NAN)));
+    kernel_v4_store4(solutions + 28, 48, kernel_v4_select(t89, t120, kernel_v4_set1(NAN)), kernel_v4_select(t89, -t123, kernel_v4_set1(NAN)), t90, t100);
+    kernel_v4_store4(solutions + 32, 48, t102, kernel_v4_select(t89, -t116 - 3.141592653589793, kernel_v4_set1(NAN)), kernel_v4_select(t89, t124, kernel_v4_set1(NAN)), kernel_v4_select(t89, -t123 - 3.141592653589793, kernel_v4_set1(NAN)));
+    kernel_v4_store4(solutions + 36, 48, t90, t127, t128, kernel_v4_select(t89, kernel_v4_select(t136, q_ref4, -t137), kernel_v4_set1(NAN)));
+    kernel_v4_store4(solutions + 40, 48, kernel_v4_select(t89, t141, kernel_v4_set1(NAN)), kernel_v4_select(t89, -t144, kernel_v4_set1(NAN)), t90, t127);
+    kernel_v4_store4(solutions + 44, 48, t128, kernel_v4_select(t89, -t137 - 3.141592653589793, kernel_v4_set1(NAN)), kernel_v4_select(t89, t145, kernel_v4_set1(NAN)), kernel_v4_select(t89, -t144 - 3.141592653589793, kernel_v4_set1(NAN)));
+    kernel_v4_store4(valid + 0, 8, t146, t146, t146, t146);
+    kernel_v4_store4(valid + 4, 8, t147, t147, t147, t147);
+    kernel_v4_store4(status + 0, 8, kernel_v4_select(t15, t149 + 4.0*kernel_v4_select((t55 <= 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0)), kernel_v4_set1(-1.0)), kernel_v4_select(t15, t149 + 4.0*kernel_v4_select((t63 <= 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0)), kernel_v4_set1(-1.0)), kernel_v4_select(t15, t150 + 4.0*kernel_v4_select((t80 <= 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0)), kernel_v4_set1(-1.0)), kernel_v4_select(t15, t150 + 4.0*kernel_v4_select((t84 <= 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0)), kernel_v4_set1(-1.0)));
+    kernel_v4_store4(status + 4, 8, kernel_v4_select(t89, t152 + 4.0*kernel_v4_select((t120 <= 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0)), kernel_v4_set1(-1.0)), kernel_v4_select(t89, t152 + 4.0*kernel_v4_select((t124 <= 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0)), kernel_v4_set1(-1.0)), kernel_v4_select(t89, t153 + 4.0*kernel_v4_select((t141 <= 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0)), kernel_v4_set1(-1.0)), kernel_v4_select(t89, t153 + 4.0*kernel_v4_select((t145 <= 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0)), kernel_v4_set1(-1.0)));
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void kr16_mdh_ikine_nominal_batch_four(size_t count, const double *restrict T, const double *restrict q_ref, double *restrict solutions, double *restrict valid, double *restrict status)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        kr16_mdh_ikine_nominal_four(T + k * 16, q_ref + k * 6, solutions + k * 48, valid + k * 8, status + k * 8);
+    if (k < count) {
+        double T_tail[4 * 16];
+        double q_ref_tail[4 * 6];
+        double solutions_tail[4 * 48];
+        double valid_tail[4 * 8];
+        double status_tail[4 * 8];
+        kernel_pad_tail(count - k, 16, T + k * 16, T_tail);
+        kernel_pad_tail(count - k, 6, q_ref + k * 6, q_ref_tail);
+        kr16_mdh_ikine_nominal_four(T_tail, q_ref_tail, solutions_tail, valid_tail, status_tail);
+        kernel_copy((count - k) * 48, solutions_tail, solutions + k * 48);
+        kernel_copy((count - k) * 8, valid_tail, valid + k * 8);
+        kernel_copy((count - k) * 8, status_tail, status + k * 8);
+    }
+}
+#endif
+
 void kr16_mdh_ikine_nominal_batch(size_t count, const double *restrict T, const double *restrict q_ref, double *restrict solutions, double *restrict valid, double *restrict status)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        kr16_mdh_ikine_nominal_batch_four(count, T, q_ref, solutions, valid, status);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         kr16_mdh_ikine_nominal_one(T + k * 16, q_ref + k * 6, solutions + k * 48, valid + k * 8, status + k * 8);
     }

@@ -286,8 +286,278 @@ void kr16_mdh_inertia(const double *restrict q, const double *restrict parameter
     kr16_mdh_inertia_one(q, parameters, M);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of kr16_mdh_inertia_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void kr16_mdh_inertia_four(const double *restrict q, const double *restrict parameters, double *restrict M)
+{
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    const double ZZ1 = parameters[5];
+    const double Ia1 = parameters[10];
+    const double XX2 = parameters[13];
+    const double XY2 = parameters[14];
+    const double XZ2 = parameters[15];
+    const double YY2 = parameters[16];
+    const double YZ2 = parameters[17];
+    const double ZZ2 = parameters[18];
+    const double MX2 = parameters[19];
+    const double MY2 = parameters[20];
+    const double M2 = parameters[22];
+    const double Ia2 = parameters[23];
+    const double XX3 = parameters[26];
+    const double XY3 = parameters[27];
+    const double XZ3 = parameters[28];
+    const double YY3 = parameters[29];
+    const double YZ3 = parameters[30];
+    const double ZZ3 = parameters[31];
+    const double MX3 = parameters[32];
+    const double MY3 = parameters[33];
+    const double MZ3 = parameters[34];
+    const double M3 = parameters[35];
+    const double Ia3 = parameters[36];
+    const double XX4 = parameters[39];
+    const double XY4 = parameters[40];
+    const double XZ4 = parameters[41];
+    const double YY4 = parameters[42];
+    const double YZ4 = parameters[43];
+    const double ZZ4 = parameters[44];
+    const double MX4 = parameters[45];
+    const double MY4 = parameters[46];
+    const double MZ4 = parameters[47];
+    const double M4 = parameters[48];
+    const double Ia4 = parameters[49];
+    const double XX5 = parameters[52];
+    const double XY5 = parameters[53];
+    const double XZ5 = parameters[54];
+    const double YY5 = parameters[55];
+    const double YZ5 = parameters[56];
+    const double ZZ5 = parameters[57];
+    const double MX5 = parameters[58];
+    const double MY5 = parameters[59];
+    const double MZ5 = parameters[60];
+    const double M5 = parameters[61];
+    const double Ia5 = parameters[62];
+    const double XX6 = parameters[65];
+    const double XY6 = parameters[66];
+    const double XZ6 = parameters[67];
+    const double YY6 = parameters[68];
+    const double YZ6 = parameters[69];
+    const double ZZ6 = parameters[70];
+    const double MX6 = parameters[71];
+    const double MY6 = parameters[72];
+    const double MZ6 = parameters[73];
+    const double M6 = parameters[74];
+    const double Ia6 = parameters[75];
+    const double t85 = 0.035*MX4;
+    const double t86 = 0.035*MY4;
+    const double t121 = 0.67*MZ4;
+    kernel_v4 sin_0[5];
+    sin_0[0] = kernel_v4_sin(q2);
+    sin_0[1] = kernel_v4_sin(q3);
+    sin_0[2] = kernel_v4_sin(q4);
+    sin_0[3] = kernel_v4_sin(q5);
+    sin_0[4] = kernel_v4_sin(q6);
+    kernel_v4 cos_0[5];
+    cos_0[0] = kernel_v4_cos(q2);
+    cos_0[1] = kernel_v4_cos(q3);
+    cos_0[2] = kernel_v4_cos(q4);
+    cos_0[3] = kernel_v4_cos(q5);
+    cos_0[4] = kernel_v4_cos(q6);
+    const kernel_v4 s2 = sin_0[0];
+    const kernel_v4 s3 = sin_0[1];
+    const kernel_v4 s4 = sin_0[2];
+    const kernel_v4 s5 = sin_0[3];
+    const kernel_v4 s6 = sin_0[4];
+    const kernel_v4 c2 = cos_0[0];
+    const kernel_v4 c3 = cos_0[1];
+    const kernel_v4 c4 = cos_0[2];
+    const kernel_v4 c5 = cos_0[3];
+    const kernel_v4 c6 = cos_0[4];
+    const kernel_v4 t0 = 0.68*c2 + 0.26;
+    const kernel_v4 t1 = -t0;
+    const kernel_v4 t2 = c2*c3;
+    const kernel_v4 t3 = -s2*s3 + t2;
+    const kernel_v4 t4 = c2*s3 + c3*s2;
+    const kernel_v4 t5 = -t4;
+    const kernel_v4 t6 = MX3*t5;
+    const kernel_v4 t7 = c4*c4;
+    const kernel_v4 t8 = 0.035*c2*s3 + 0.035*c3*s2 + 0.67*s2*s3 - t0 - 0.67*t2;
+    const kernel_v4 t9 = MZ4*t3*t8;
+    const kernel_v4 t10 = s4*s4;
+    const kernel_v4 t11 = c4*t3;
+    const kernel_v4 t12 = s4*t3;
+    const kernel_v4 t13 = XZ4*t11 + YZ4*t12 + ZZ4*t4;
+    const kernel_v4 t14 = MX4*t4 - MZ4*t11;
+    const kernel_v4 t15 = c4*t8;
+    const kernel_v4 t16 = XY4*s4;
+    const kernel_v4 t17 = XX4*t11 + XZ4*t4 + t16*t3;
+    const kernel_v4 t18 = XY4*c4*t3 + YY4*t12 + YZ4*t4;
+    const kernel_v4 t19 = -MY4*t4 + MZ4*s4*t3;
+    const kernel_v4 t20 = s4*t8;
+    const kernel_v4 t21 = t8*t8;
+    const kernel_v4 t22 = t21*t7;
+    const kernel_v4 t23 = t10*t21;
+    const kernel_v4 t24 = MX4*c4;
+    const kernel_v4 t25 = MY4*s4;
+    const kernel_v4 t26 = t24*t8 + t25*t8;
+    const kernel_v4 t27 = s5*t20;
+    const kernel_v4 t28 = c5*t20;
+    const kernel_v4 t29 = MX5*t27 + MY5*t28;
+    const kernel_v4 t30 = -t29;
+    const kernel_v4 t31 = c5*t11 - s5*t4;
+    const kernel_v4 t32 = MX5*t12 - MZ5*t31;
+    const kernel_v4 t33 = c5*t4 + s5*t11;
+    const kernel_v4 t34 = -t33;
+    const kernel_v4 t35 = -MY5*t12 + MZ5*t34;
+    const kernel_v4 t36 = MX5*c4;
+    const kernel_v4 t37 = MZ5*t28 + t36*t8;
+    const kernel_v4 t38 = MY5*c4;
+    const kernel_v4 t39 = MZ5*s4*s5*t8 - t38*t8;
+    const kernel_v4 t40 = -MX5*t34 + MY5*t31;
+    const kernel_v4 t41 = XZ5*t31 + YZ5*t34 + ZZ5*t12;
+    const kernel_v4 t42 = s5*s5*t23;
+    const kernel_v4 t43 = XX5*t31 + XY5*t34 + XZ5*t12;
+    const kernel_v4 t44 = XY5*t31 + YY5*t34 + YZ5*t12;
+    const kernel_v4 t45 = c6*t12 + s6*t31;
+    const kernel_v4 t46 = c6*t31 - s6*t12;
+    const kernel_v4 t47 = -MX6*t45 + MY6*t46;
+    const kernel_v4 t48 = c4*c6;
+    const kernel_v4 t49 = -s6*t28 + t48*t8;
+    const kernel_v4 t50 = MY6*t27 + MZ6*t49;
+    const kernel_v4 t51 = MX6*t33 - MZ6*t46;
+    const kernel_v4 t52 = c4*s6;
+    const kernel_v4 t53 = -c6*t28 - t52*t8;
+    const kernel_v4 t54 = -MY6*t33 + MZ6*t45;
+    const kernel_v4 t55 = -MX6*t27 - MZ6*t53;
+    const kernel_v4 t56 = MX6*t49 - MY6*t53;
+    const kernel_v4 t57 = -t56;
+    const kernel_v4 t58 = XZ6*t46 + YZ6*t45 + ZZ6*t33;
+    const kernel_v4 t59 = XY6*t46 + YY6*t45 + YZ6*t33;
+    const kernel_v4 t60 = XX6*t46 + XY6*t45 + XZ6*t33;
+    const kernel_v4 t61 = 0.68*c3;
+    const kernel_v4 t62 = t61 + 0.67;
+    const kernel_v4 t63 = s4*t62;
+    const kernel_v4 t64 = 0.68*s3;
+    const kernel_v4 t65 = t64 - 0.035;
+    const kernel_v4 t66 = c4*t62;
+    const kernel_v4 t67 = c5*t66 - s5*t65;
+    const kernel_v4 t68 = c5*t65 + s5*t66;
+    const kernel_v4 t69 = -t68;
+    const kernel_v4 t70 = c6*t63 + s6*t67;
+    const kernel_v4 t71 = c6*t67 - s6*t63;
+    const kernel_v4 t72 = c5*s4;
+    const kernel_v4 t73 = -s6*t72 + t48;
+    const kernel_v4 t74 = -c6*t72 - t52;
+    const kernel_v4 t75 = s4*s5;
+    const kernel_v4 t76 = XZ3*t3 + YZ3*t5 + c4*t18 - c4*t30 + c4*t41 - s4*t17 - t37*t75 + t39*t72 - t43*t72 + t44*t75 - t50*t74 - t55*t73 + t57*t75 - t58*t75 + t59*t73 + t60*t74;
+    const kernel_v4 t77 = M5*(t15*t63 + t27*t69 - t28*t67) + M6*(-t27*t68 + t49*t70 + t53*t71) + MZ3*t3*t64 + MZ3*t5*t61 + XZ2*s2 + YZ2*c2 + t14*t63 + t19*t66 + t32*t69 + t35*t67 + t40*t63 + t47*t68 + t51*t70 + t54*t71 + t65*(-MX4*t12 + MY4*c4*t3) + t76;
+    const kernel_v4 t78 = 0.67*s4;
+    const kernel_v4 t79 = 0.67*c4;
+    const kernel_v4 t80 = -0.035*c5 + s5*t79;
+    const kernel_v4 t81 = -t80;
+    const kernel_v4 t82 = c5*t79 + 0.035*s5;
+    const kernel_v4 t83 = c6*t78 + s6*t82;
+    const kernel_v4 t84 = c6*t82 - s6*t78;
+    const kernel_v4 t87 = M5*(t15*t78 + t27*t81 - t28*t82) + M6*(-t27*t80 + t49*t83 + t53*t84) - t11*t86 + t12*t85 + t14*t78 + t19*t79 + t32*t81 + t35*t82 + t40*t78 + t47*t80 + t51*t83 + t54*t84 + t76;
+    const kernel_v4 t88 = c6*s5;
+    const kernel_v4 t89 = s5*s6;
+    const kernel_v4 t90 = -c5*t37 + c5*t44 + c5*t57 - c5*t58 + c6*s5*t60 + s5*s6*t59 - s5*t39 + s5*t43 - t13 - t26 - t50*t88 - t55*t89;
+    const kernel_v4 t91 = -c6*t55 + c6*t59 + s6*t50 - s6*t60 + t29 + t41;
+    const kernel_v4 t92 = -t56 - t58;
+    const kernel_v4 t93 = t62*t62;
+    const kernel_v4 t94 = t10*t93;
+    const kernel_v4 t95 = MZ5*t72 + t36;
+    const kernel_v4 t96 = -MX6*t73 + MY6*t74;
+    const kernel_v4 t97 = MY6*t75 + MZ6*t73;
+    const kernel_v4 t98 = -MX6*t75 - MZ6*t74;
+    const kernel_v4 t99 = MZ5*s4*s5 - t38;
+    const kernel_v4 t100 = MZ4*t62;
+    const kernel_v4 t101 = -MX5*t75 - MY5*t72;
+    const kernel_v4 t102 = -XZ5*t72 + YZ5*t75 + ZZ5*c4;
+    const kernel_v4 t103 = XY6*t74 + YY6*t73 - YZ6*t75;
+    const kernel_v4 t104 = XX6*t74 + XY6*t73 - XZ6*t75;
+    const kernel_v4 t105 = XY5*c5;
+    const kernel_v4 t106 = YY5*t75 + YZ5*c4 - s4*t105;
+    const kernel_v4 t107 = XY5*s5;
+    const kernel_v4 t108 = -XX5*t72 + XZ5*c4 + s4*t107;
+    const kernel_v4 t109 = XZ6*t74 + YZ6*t73 - ZZ6*t75;
+    const kernel_v4 t110 = ZZ3 + c4*t102 + c4*(YY4*c4 - t16) - s4*(-XX4*s4 + XY4*c4) + t103*t73 + t104*t74 + t106*t75 - t108*t72 - t109*t75;
+    const kernel_v4 t111 = MX5*t69 - MY5*t67;
+    const kernel_v4 t112 = MX6*t68 - MZ6*t71;
+    const kernel_v4 t113 = -MY6*t68 + MZ6*t70;
+    const kernel_v4 t114 = -MY5*t63 + MZ5*t69;
+    const kernel_v4 t115 = MX6*t70 - MY6*t71;
+    const kernel_v4 t116 = -t115;
+    const kernel_v4 t117 = MX5*t63 - MZ5*t67;
+    const kernel_v4 t118 = c4*t111 - c4*(MX4*t65 - MZ4*t66) + s4*(-MY4*t65 + MZ4*s4*t62) - t112*t73 - t113*t74 + t114*t72 + t116*t75 - t117*t75;
+    const kernel_v4 t119 = 0.67*t62;
+    const kernel_v4 t120 = t10*t119;
+    const kernel_v4 t122 = t10*t121 + t101*t78 + t110 + t121*t7 + 0.035*t24 + 0.035*t25 + t80*t96 + t81*t95 + t82*t99 + t83*t98 + t84*t97;
+    const kernel_v4 t123 = M4*(-0.0238*s3 + t119*t7 + t120 + 0.001225) + M5*(t120 + t67*t82 + t69*t81) + M6*(t68*t80 + t70*t83 + t71*t84) - MX3*t64 - MY3*t61 + t118 + t122;
+    const kernel_v4 t124 = -XZ4*s4 + YZ4*c4 - c5*t106 + c5*t109 - c6*s5*t104 - s5*s6*t103 - s5*t108;
+    const kernel_v4 t125 = -MX4*t63 + MY4*c4*t62 + c5*t116 - c5*t117 - s5*t114 - t112*t89 - t113*t88 - t124;
+    const kernel_v4 t126 = c6*t103 - s6*t104 + t102;
+    const kernel_v4 t127 = -c6*t112 + s6*t113 + t111 + t126;
+    const kernel_v4 t128 = -t109 - t115;
+    const kernel_v4 t129 = 0.4489*t10;
+    const kernel_v4 t130 = MX5*t81 - MY5*t82;
+    const kernel_v4 t131 = MX6*t80 - MZ6*t84;
+    const kernel_v4 t132 = -MY6*t80 + MZ6*t83;
+    const kernel_v4 t133 = -MY5*t78 + MZ5*t81;
+    const kernel_v4 t134 = MX6*t83 - MY6*t84;
+    const kernel_v4 t135 = -t134;
+    const kernel_v4 t136 = MX5*t78 - MZ5*t82;
+    const kernel_v4 t137 = -MX4*t78 + 0.67*MY4*c4 + c5*t135 - c5*t136 - s5*t133 - t124 - t131*t89 - t132*t88;
+    const kernel_v4 t138 = -c6*t131 + s6*t132 + t126 + t130;
+    const kernel_v4 t139 = -t109 - t134;
+    const kernel_v4 t140 = XZ6*t88 + YZ6*t89 - ZZ6*c5;
+    const kernel_v4 t141 = XY6*s6;
+    const kernel_v4 t142 = XX6*t88 - XZ6*c5 + s5*t141;
+    const kernel_v4 t143 = XY6*c6*s5 + YY6*t89 - YZ6*c5;
+    const kernel_v4 t144 = XZ5*s5 + YZ5*c5 + c6*t143 - s6*t142;
+    const kernel_v4 t145 = -t140;
+    const kernel_v4 t146 = XZ6*s6 - YZ6*c6;
+    kernel_v4_store4(M + 0, 36, Ia1 + 0.0676*M2 + M3*t1*t1 + M4*(t22 + t23) + M5*(c5*c5*t23 + t22 + t42) + M6*(t42 + t49*t49 + t53*t53) + 0.52*MX2*c2 - 0.52*MY2*s2 + MY3*t1*t3 + ZZ1 + c2*(XY2*s2 + YY2*c2) + s2*(XX2*s2 + XY2*c2) - t1*t6 + t1*(MY3*t3 - t6) - t10*t9 + t11*t17 + t12*t18 - t12*t30 + t12*t41 + t13*t4 + t14*t15 + t15*t40 - t19*t20 + t26*t4 + t27*t32 - t27*t47 - t28*t35 + t3*(XX3*t3 + XY3*t5) - t31*t39 + t31*t43 - t33*t57 + t33*t58 - t34*t37 + t34*t44 - t45*t55 + t45*t59 - t46*t50 + t46*t60 + t49*t51 + t5*(XY3*t3 + YY3*t5) + t53*t54 - t7*t9, t77, t87, t90);
+    kernel_v4_store4(M + 4, 36, t91, t92, t77, Ia2 + M3*(0.4624*c3*c3 + 0.4624*s3*s3) + M4*(t65*t65 + t7*t93 + t94) + M5*(t67*t67 + t69*t69 + t94) + M6*(t68*t68 + t70*t70 + t71*t71) - 1.36*MX3*s3 - 1.36*MY3*c3 + ZZ2 + t10*t100 + t100*t7 + t101*t63 + t110 + t118 + t65*(-t24 - t25) + t67*t99 + t68*t96 + t69*t95 + t70*t98 + t71*t97);
+    kernel_v4_store4(M + 8, 36, t123, t125, t127, t128);
+    kernel_v4_store4(M + 12, 36, t87, t123, Ia3 + M4*(t129 + 0.4489*t7 + 0.001225) + M5*(t129 + t81*t81 + t82*t82) + M6*(t80*t80 + t83*t83 + t84*t84) + c4*t130 - c4*(-MZ4*t79 - t85) + s4*(MZ4*t78 + t86) + t122 - t131*t73 - t132*t74 + t133*t72 + t135*t75 - t136*t75, t137);
+    kernel_v4_store4(M + 16, 36, t138, t139, t90, t125);
+    kernel_v4_store4(M + 20, 36, t137, Ia4 + ZZ4 - c5*t140 + c5*(YY5*c5 + t107) + s5*(XX5*s5 + t105) + t142*t88 + t143*t89, t144, t145);
+    kernel_v4_store4(M + 24, 36, t91, t127, t138, t144);
+    kernel_v4_store4(M + 28, 36, Ia5 + ZZ5 + c6*(YY6*c6 - t141) - s6*(-XX6*s6 + XY6*c6), t146, t92, t128);
+    kernel_v4_store4(M + 32, 36, t139, t145, t146, kernel_v4_set1(Ia6 + ZZ6));
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void kr16_mdh_inertia_batch_four(size_t count, const double *restrict q, const double *restrict parameters, double *restrict M)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        kr16_mdh_inertia_four(q + k * 6, parameters, M + k * 36);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double M_tail[4 * 36];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        kr16_mdh_inertia_four(q_tail, parameters, M_tail);
+        kernel_copy((count - k) * 36, M_tail, M + k * 36);
+    }
+}
+#endif
+
 void kr16_mdh_inertia_batch(size_t count, const double *restrict q, const double *restrict parameters, double *restrict M)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        kr16_mdh_inertia_batch_four(count, q, parameters, M);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         kr16_mdh_inertia_one(q + k * 6, parameters, M + k * 36);
     }

@@ -197,8 +197,189 @@ void kr16_mdh_inertia_nominal(const double *restrict q, double *restrict M)
     kr16_mdh_inertia_nominal_one(q, M);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of kr16_mdh_inertia_nominal_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void kr16_mdh_inertia_nominal_four(const double *restrict q, double *restrict M)
+{
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    kernel_v4 sin_0[5];
+    sin_0[0] = kernel_v4_sin(q2);
+    sin_0[1] = kernel_v4_sin(q3);
+    sin_0[2] = kernel_v4_sin(q4);
+    sin_0[3] = kernel_v4_sin(q5);
+    sin_0[4] = kernel_v4_sin(q6);
+    kernel_v4 cos_0[5];
+    cos_0[0] = kernel_v4_cos(q2);
+    cos_0[1] = kernel_v4_cos(q3);
+    cos_0[2] = kernel_v4_cos(q4);
+    cos_0[3] = kernel_v4_cos(q5);
+    cos_0[4] = kernel_v4_cos(q6);
+    const kernel_v4 s2 = sin_0[0];
+    const kernel_v4 s3 = sin_0[1];
+    const kernel_v4 s4 = sin_0[2];
+    const kernel_v4 s5 = sin_0[3];
+    const kernel_v4 s6 = sin_0[4];
+    const kernel_v4 c2 = cos_0[0];
+    const kernel_v4 c3 = cos_0[1];
+    const kernel_v4 c4 = cos_0[2];
+    const kernel_v4 c5 = cos_0[3];
+    const kernel_v4 c6 = cos_0[4];
+    const kernel_v4 t0 = 0.68*c2 + 0.26;
+    const kernel_v4 t1 = -t0;
+    const kernel_v4 t2 = c2*s3;
+    const kernel_v4 t3 = c3*s2;
+    const kernel_v4 t4 = t2 + t3;
+    const kernel_v4 t5 = c2*c3;
+    const kernel_v4 t6 = s2*s3;
+    const kernel_v4 t7 = t5 - t6;
+    const kernel_v4 t8 = c4*c4;
+    const kernel_v4 t9 = t7*t7;
+    const kernel_v4 t10 = s4*s4;
+    const kernel_v4 t11 = -t4;
+    const kernel_v4 t12 = 0.035*c2*s3 + 0.035*c3*s2 + 0.67*s2*s3 - t0 - 0.67*t5;
+    const kernel_v4 t13 = t12*t12;
+    const kernel_v4 t14 = t10*t13;
+    const kernel_v4 t15 = c5*t4;
+    const kernel_v4 t16 = c4*t7;
+    const kernel_v4 t17 = s5*t16;
+    const kernel_v4 t18 = t15 + t17;
+    const kernel_v4 t19 = c5*t16 - s5*t4;
+    const kernel_v4 t20 = -t18;
+    const kernel_v4 t21 = c5*c5;
+    const kernel_v4 t22 = s4*t12;
+    const kernel_v4 t23 = 0.084*t22;
+    const kernel_v4 t24 = s5*s5;
+    const kernel_v4 t25 = t12*t7;
+    const kernel_v4 t26 = c5*t10;
+    const kernel_v4 t27 = 0.529228*t26;
+    const kernel_v4 t28 = s4*t7;
+    const kernel_v4 t29 = 0.084*t2 - 2.24574*t28 + 0.084*t3;
+    const kernel_v4 t30 = c6*t28 + s6*t19;
+    const kernel_v4 t31 = c6*t19 - s6*t28;
+    const kernel_v4 t32 = c4*t12;
+    const kernel_v4 t33 = c4*c6;
+    const kernel_v4 t34 = c5*t22;
+    const kernel_v4 t35 = -s6*t34 + t12*t33;
+    const kernel_v4 t36 = c4*s6;
+    const kernel_v4 t37 = -c6*t34 - t12*t36;
+    const kernel_v4 t38 = 0.68*c3 + 0.67;
+    const kernel_v4 t39 = s4*s6;
+    const kernel_v4 t40 = 0.68*s3 - 0.035;
+    const kernel_v4 t41 = s5*t40;
+    const kernel_v4 t42 = c4*t38;
+    const kernel_v4 t43 = c5*t42;
+    const kernel_v4 t44 = -t41 + t43;
+    const kernel_v4 t45 = c6*t44 - t38*t39;
+    const kernel_v4 t46 = 0.192398*t30;
+    const kernel_v4 t47 = 1.45306*t37;
+    const kernel_v4 t48 = c6*s4;
+    const kernel_v4 t49 = s6*t44 + t38*t48;
+    const kernel_v4 t50 = 1.45306*t35;
+    const kernel_v4 t51 = 0.192398*t31;
+    const kernel_v4 t52 = s4*t16;
+    const kernel_v4 t53 = 0.264614*t28;
+    const kernel_v4 t54 = 0.264614*t38;
+    const kernel_v4 t55 = 0.084*t40;
+    const kernel_v4 t56 = 4.45713*t22;
+    const kernel_v4 t57 = c5*t40 + s5*t42;
+    const kernel_v4 t58 = -t57;
+    const kernel_v4 t59 = 4.45713*t58;
+    const kernel_v4 t60 = s5*t22;
+    const kernel_v4 t61 = 2.24574*t38;
+    const kernel_v4 t62 = s4*t61;
+    const kernel_v4 t63 = 4.45713*t44;
+    const kernel_v4 t64 = 1.45306*t57;
+    const kernel_v4 t65 = -c5*t39 + t33;
+    const kernel_v4 t66 = 0.192398*t37;
+    const kernel_v4 t67 = 0.026444*t30;
+    const kernel_v4 t68 = -c5*t48 - t36;
+    const kernel_v4 t69 = 0.026444*t31;
+    const kernel_v4 t70 = 0.192398*t35;
+    const kernel_v4 t71 = 0.0105222*t20;
+    const kernel_v4 t72 = s4*s5;
+    const kernel_v4 t73 = 0.00116921*t72;
+    const kernel_v4 t74 = 0.0361169*t19;
+    const kernel_v4 t75 = -c5*s4*t74 - t18*t73 + 0.1575*t2 + 0.1575*t3 + t65*t66 + t65*t67 + t68*t69 - t68*t70 + t71*t72;
+    const kernel_v4 t76 = -0.0625*c2 + 0.3774*c3*t11 + 2.43279*s2 + 0.3774*s3*t7 - s4*t19*t54 - t16*t55 + t16*t62 + t29*t42 - t34*t63 + t42*t56 + t44*t53 + t45*t46 + t45*t47 + t49*t50 - t49*t51 + 0.028155300000000105*t52 + t59*t60 - t60*t64 + t75;
+    const kernel_v4 t77 = 0.67*c4;
+    const kernel_v4 t78 = c5*t77 + 0.035*s5;
+    const kernel_v4 t79 = c6*t78 - 0.67*t39;
+    const kernel_v4 t80 = s6*t78 + 0.67*t48;
+    const kernel_v4 t81 = 0.17729138*s4;
+    const kernel_v4 t82 = -0.035*c5 + s5*t77;
+    const kernel_v4 t83 = -t82;
+    const kernel_v4 t84 = 2.9862771*c4*t22 + s5*t56*t83 + 0.0029400000000000003*t16 - t19*t81 + t29*t77 - 4.45713*t34*t78 + t46*t79 + t47*t79 + t50*t80 - t51*t80 + 1.5328011000000001*t52 + t53*t78 - 1.45306*t60*t82 + t75;
+    const kernel_v4 t85 = 0.00116921*c5;
+    const kernel_v4 t86 = s5*s6;
+    const kernel_v4 t87 = c6*s5;
+    const kernel_v4 t88 = c5*t71 - 0.264614*s5*t32 + s5*t74 - t18*t85 - 0.0640006*t2 + t23 - 0.0640006*t3 + t66*t86 + t67*t86 + t69*t87 - t70*t87;
+    const kernel_v4 t89 = c6*t66 + c6*t67 - s6*t69 + s6*t70 + 0.0364953*t28 - 0.264614*t34;
+    const kernel_v4 t90 = -0.00116921*t15 - 0.00116921*t17;
+    const kernel_v4 t91 = s4*(0.057120000000000004*s3 - t62 - 0.0029400000000000003);
+    const kernel_v4 t92 = t38*t38;
+    const kernel_v4 t93 = c4*t44;
+    const kernel_v4 t94 = t45*t65;
+    const kernel_v4 t95 = t49*t68;
+    const kernel_v4 t96 = t38*t8;
+    const kernel_v4 t97 = 0.0361169*t10*t21 + 0.011691410000000001*t10*t24 + 0.026444*t65*t65 + 0.026444*t68*t68;
+    const kernel_v4 t98 = c4*t78;
+    const kernel_v4 t99 = t65*t79;
+    const kernel_v4 t100 = t68*t80;
+    const kernel_v4 t101 = -0.0029400000000000003*s4 + t97;
+    const kernel_v4 t102 = -2.5743644*c3 - 0.69796594*s3 + 11.4031521*t10*t38 - 0.7010508000000001*t10 - 0.192398*t100 + t101 + t26*t54 + 0.17729138*t26 + 1.45306*t45*t79 + 1.45306*t49*t80 + t59*t83 + t63*t78 + t64*t82 - 0.6728955*t8 + t91 + 0.264614*t93 + 0.192398*t94 - 0.192398*t95 + 6.171135*t96 + 0.264614*t98 + 0.192398*t99 + 1.5202190624999998;
+    const kernel_v4 t103 = 0.192398*c6;
+    const kernel_v4 t104 = s5*t103;
+    const kernel_v4 t105 = 0.024425489999999998*c5*t72 - 0.026444*c6*s5*t68 - 0.026444*s5*s6*t65;
+    const kernel_v4 t106 = 0.192398*s5*s6*t45 - t104*t49 - t105 - 0.084*t42 - t54*t72;
+    const kernel_v4 t107 = 0.192398*s6;
+    const kernel_v4 t108 = 0.0364953*c4 + 0.026444*c6*t65 - 0.026444*s6*t68;
+    const kernel_v4 t109 = t103*t45 + t107*t49 + t108 - 0.264614*t41 + 0.264614*t43;
+    const kernel_v4 t110 = -0.056280000000000004*c4 + 0.192398*s5*s6*t79 - s5*t81 - t104*t80 - t105;
+    const kernel_v4 t111 = 0.17729138*c4*c5 + 0.00926149*s5 + t103*t79 + t107*t80 + t108;
+    const kernel_v4 t112 = 0.026444*c6*c6;
+    const kernel_v4 t113 = 0.026444*s6*s6;
+    kernel_v4_store4(M + 0, 36, c2*(7.13659*c2 + 0.085*s2) + 5.060198*c2 + s2*(0.085*c2 + 2.10514*s2) + 0.13*s2 + 45.0276*t1*t1 - 0.586733*t1*t11 + 3.78583*t1*t7 + t1*(0.586733*t2 + 0.586733*t3 + 3.78583*t5 - 3.78583*t6) + 2.24574*t10*t25 + 0.8317503*t10*t9 + t11*(0.094052*s2*s3 - 0.870043*t2 - 0.870043*t3 - 0.094052*t5) + 17.01963*t13*t8 + 4.45713*t14*t21 + 5.91019*t14*t24 + 12.5625*t14 + 0.00116921*t18*t18 + 0.0361169*t19*t19 - 0.529228*t19*t32 + 0.0105222*t20*t20 - t22*t29 - t23*t4 - t25*t27 + 4.49148*t25*t8 + 0.026444*t30*t30 + 0.384796*t30*t37 + 0.026444*t31*t31 - 0.384796*t31*t35 + 1.45306*t35*t35 + 1.45306*t37*t37 + 0.0640006*t4*t4 + t7*(0.094052*t2 + 0.094052*t3 + 1.97265*t5 - 1.97265*t6) + 0.803595*t8*t9 + 14.166234, t76, t84, t88);
+    kernel_v4_store4(M + 4, 36, t89, t90, t76, 20.82076224*c3*c3 - 5.1487288*c3 + 20.82076224*s3*s3 - 0.79795688*s3 + s4*t55 - t10*t61 + 17.01963*t10*t92 + 0.803595*t10 + t27*t38 + 12.5625*t40*t40 + 4.45713*t44*t44 + 1.45306*t45*t45 + 1.45306*t49*t49 + 1.45306*t57*t57 + 4.45713*t58*t58 + 12.5625*t8*t92 + 0.8317503*t8 + t91 + 0.529228*t93 + 0.384796*t94 - 0.384796*t95 - 4.49148*t96 + t97 + 13.98147);
+    kernel_v4_store4(M + 8, 36, t102, t106, t109, t73);
+    kernel_v4_store4(M + 12, 36, t84, t102, s4*(-1.5046458*s4 - 0.0029400000000000003) + 6.939061107*t10 - 0.384796*t100 + t101 + 0.35458276*t26 + 4.45713*t78*t78 + 1.45306*t79*t79 + 3.46176495*t8 + 1.45306*t80*t80 + 1.45306*t82*t82 + 4.45713*t83*t83 + 0.529228*t98 + 0.384796*t99 + 8.6350190625, t110);
+    kernel_v4_store4(M + 16, 36, t111, t73, t88, t106);
+    kernel_v4_store4(M + 20, 36, t110, t112*t24 + t113*t24 + 0.011691410000000001*t21 + 0.0361169*t24 + 0.8921005999999999, kernel_v4_set1(0.0), t85);
+    kernel_v4_store4(M + 24, 36, t89, t109, t111, kernel_v4_set1(0.0));
+    kernel_v4_store4(M + 28, 36, t112 + t113 + 0.8645953, kernel_v4_set1(0.0), t90, t73);
+    kernel_v4_store4(M + 32, 36, t73, t85, kernel_v4_set1(0.0), kernel_v4_set1(0.24126921));
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void kr16_mdh_inertia_nominal_batch_four(size_t count, const double *restrict q, double *restrict M)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        kr16_mdh_inertia_nominal_four(q + k * 6, M + k * 36);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double M_tail[4 * 36];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        kr16_mdh_inertia_nominal_four(q_tail, M_tail);
+        kernel_copy((count - k) * 36, M_tail, M + k * 36);
+    }
+}
+#endif
+
 void kr16_mdh_inertia_nominal_batch(size_t count, const double *restrict q, double *restrict M)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        kr16_mdh_inertia_nominal_batch_four(count, q, M);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         kr16_mdh_inertia_nominal_one(q + k * 6, M + k * 36);
     }

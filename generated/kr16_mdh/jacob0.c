@@ -252,8 +252,246 @@ void kr16_mdh_jacob0(const double *restrict q, const double *restrict base, cons
     kr16_mdh_jacob0_one(q, base, tool, J);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of kr16_mdh_jacob0_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void kr16_mdh_jacob0_four(const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict J)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    const double base11 = base[0];
+    const double base12 = base[1];
+    const double base13 = base[2];
+    const double base21 = base[4];
+    const double base22 = base[5];
+    const double base23 = base[6];
+    const double base31 = base[8];
+    const double base32 = base[9];
+    const double base33 = base[10];
+    const double tool14 = tool[3];
+    const double tool24 = tool[7];
+    const double tool34 = tool[11];
+    kernel_v4 sin_0[6];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q4);
+    sin_0[3] = kernel_v4_sin(q5);
+    sin_0[4] = kernel_v4_sin(q6);
+    sin_0[5] = kernel_v4_sin(q2 + q3);
+    kernel_v4 cos_0[6];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q4);
+    cos_0[3] = kernel_v4_cos(q5);
+    cos_0[4] = kernel_v4_cos(q6);
+    cos_0[5] = kernel_v4_cos(q2 + q3);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s4 = sin_0[2];
+    const kernel_v4 s5 = sin_0[3];
+    const kernel_v4 s6 = sin_0[4];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c4 = cos_0[2];
+    const kernel_v4 c5 = cos_0[3];
+    const kernel_v4 c6 = cos_0[4];
+    const kernel_v4 s23 = sin_0[5];
+    const kernel_v4 c23 = cos_0[5];
+    const kernel_v4 t0 = 0.68*c2;
+    const kernel_v4 t1 = 0.67*c23;
+    const kernel_v4 t2 = 0.035*s23;
+    const kernel_v4 t3 = c4*s1;
+    const kernel_v4 t4 = s6*tool14;
+    const kernel_v4 t5 = t3*t4;
+    const kernel_v4 t6 = s4*s5;
+    const kernel_v4 t7 = s1*t6;
+    const kernel_v4 t8 = c1*c23;
+    const kernel_v4 t9 = c5*t8;
+    const kernel_v4 t10 = c6*tool24;
+    const kernel_v4 t11 = c6*tool14;
+    const kernel_v4 t12 = s5*t8;
+    const kernel_v4 t13 = s6*tool24;
+    const kernel_v4 t14 = c1*c4;
+    const kernel_v4 t15 = s23*s5;
+    const kernel_v4 t16 = t14*t15;
+    const kernel_v4 t17 = s23*s4;
+    const kernel_v4 t18 = c1*t17;
+    const kernel_v4 t19 = c5*s4;
+    const kernel_v4 t20 = s1*t11;
+    const kernel_v4 t21 = t13*t19;
+    const kernel_v4 t22 = c5*s23;
+    const kernel_v4 t23 = t14*t22;
+    const kernel_v4 t24 = -c1*t0 - c1*t1 + c1*t2 - 0.26*c1 + s1*t21 + t10*t18 - t10*t3 + t11*t12 + t11*t23 + t12*t13 + t13*t23 + t16*tool34 - t18*t4 + t19*t20 + t5 + t7*tool34 - t9*tool34;
+    const kernel_v4 t25 = c1*t6;
+    const kernel_v4 t26 = c23*s1;
+    const kernel_v4 t27 = c5*t26;
+    const kernel_v4 t28 = s1*t17;
+    const kernel_v4 t29 = c1*c4*c6*tool24 - c1*t11*t19 - c1*t21 + c23*c6*s1*s5*tool14 + c23*s1*s5*s6*tool24 + c4*c5*c6*s1*s23*tool14 + c4*c5*s1*s23*s6*tool24 + c4*s1*s23*s5*tool34 + c6*s1*s23*s4*tool24 + 0.035*s1*s23 - s1*t0 - s1*t1 - 0.26*s1 - t14*t4 - t25*tool34 - t27*tool34 - t28*t4;
+    const kernel_v4 t30 = 0.68*s2;
+    const kernel_v4 t31 = 0.035*c23;
+    const kernel_v4 t32 = 0.67*s23;
+    const kernel_v4 t33 = t22*tool34;
+    const kernel_v4 t34 = c23*s5;
+    const kernel_v4 t35 = t34*tool34;
+    const kernel_v4 t36 = s4*t26;
+    const kernel_v4 t37 = c23*c5;
+    const kernel_v4 t38 = t3*t37;
+    const kernel_v4 t39 = -s1*t13*t15 + s1*t31 + s1*t32 + s1*t33 + t10*t36 + t11*t38 + t13*t38 - t15*t20 + t3*t35 - t36*t4;
+    const kernel_v4 t40 = s1*t30 + t39;
+    const kernel_v4 t41 = t14*t37;
+    const kernel_v4 t42 = -c1*c23*s4*s6*tool14 - c1*c6*s23*s5*tool14 - c1*s23*s5*s6*tool24 + c1*t31 + c1*t32 + c1*t33 + s4*t10*t8 + t11*t41 + t13*t41 + t14*t35;
+    const kernel_v4 t43 = -c1*t30 - t42;
+    const kernel_v4 t44 = c1*c1;
+    const kernel_v4 t45 = s1*s1;
+    const kernel_v4 t46 = t44*tool34;
+    const kernel_v4 t47 = t37*t46;
+    const kernel_v4 t48 = t45*tool34;
+    const kernel_v4 t49 = t37*t48;
+    const kernel_v4 t50 = t11*t34;
+    const kernel_v4 t51 = t13*t34;
+    const kernel_v4 t52 = c4*t15;
+    const kernel_v4 t53 = t10*t17;
+    const kernel_v4 t54 = t17*t4;
+    const kernel_v4 t55 = c4*t22;
+    const kernel_v4 t56 = t11*t44;
+    const kernel_v4 t57 = t13*t44;
+    const kernel_v4 t58 = t45*t55;
+    const kernel_v4 t59 = -t1*t44 - t1*t45 + t11*t58 + t13*t58 + t2*t44 + t2*t45 + t44*t50 + t44*t51 + t44*t53 - t44*t54 + t45*t50 + t45*t51 + t45*t53 - t45*t54 + t46*t52 - t47 + t48*t52 - t49 + t55*t56 + t55*t57;
+    const kernel_v4 t60 = -t0*t44 - t0*t45 + t59;
+    const kernel_v4 t61 = -t42;
+    const kernel_v4 t62 = c23*c4;
+    const kernel_v4 t63 = t4*t44;
+    const kernel_v4 t64 = c23*s4;
+    const kernel_v4 t65 = s5*t64;
+    const kernel_v4 t66 = t45*t62;
+    const kernel_v4 t67 = t10*t44;
+    const kernel_v4 t68 = c5*t64;
+    const kernel_v4 t69 = t45*t68;
+    const kernel_v4 t70 = -t10*t66 + t11*t69 + t13*t69 + t4*t66 + t46*t65 + t48*t65 + t56*t68 + t57*t68 + t62*t63 - t62*t67;
+    const kernel_v4 t71 = t10*t14;
+    const kernel_v4 t72 = c23*c23;
+    const kernel_v4 t73 = s5*tool34;
+    const kernel_v4 t74 = t3*t73;
+    const kernel_v4 t75 = s1*s4;
+    const kernel_v4 t76 = t10*t72;
+    const kernel_v4 t77 = s23*s23;
+    const kernel_v4 t78 = c5*t3;
+    const kernel_v4 t79 = t11*t72;
+    const kernel_v4 t80 = t13*t72;
+    const kernel_v4 t81 = t77*t78;
+    const kernel_v4 t82 = c1*c4*s23*s6*tool14 + c1*c5*c6*s23*s4*tool14 + c1*c5*s23*s4*s6*tool24 + c1*s23*s4*s5*tool34 + s1*s4*s6*t72*tool14 + s1*s4*s6*t77*tool14 - s23*t71 - t10*t75*t77 - t11*t81 - t13*t81 - t72*t74 - t74*t77 - t75*t76 - t78*t79 - t78*t80;
+    const kernel_v4 t83 = t13*t22;
+    const kernel_v4 t84 = t14*t73;
+    const kernel_v4 t85 = c1*s4;
+    const kernel_v4 t86 = c5*t14;
+    const kernel_v4 t87 = t77*t86;
+    const kernel_v4 t88 = c1*s4*s6*t72*tool14 + c1*s4*s6*t77*tool14 + c4*c6*s1*s23*tool24 - s23*t5 - s4*t20*t22 - t10*t77*t85 - t11*t87 - t13*t87 - t28*t73 - t72*t84 - t75*t83 - t76*t85 - t77*t84 - t79*t86 - t80*t86;
+    const kernel_v4 t89 = c4*c4;
+    const kernel_v4 t90 = s5*t26;
+    const kernel_v4 t91 = t90*tool34;
+    const kernel_v4 t92 = s4*s4;
+    const kernel_v4 t93 = t15*t3;
+    const kernel_v4 t94 = t19*tool34;
+    const kernel_v4 t95 = c1*t94;
+    const kernel_v4 t96 = t25*t77;
+    const kernel_v4 t97 = t11*t27;
+    const kernel_v4 t98 = t13*t27;
+    const kernel_v4 t99 = -t11*t93 + t11*t96 - t13*t93 + t13*t96 + t25*t79 + t25*t80 + t3*t33 - t72*t95 - t77*t95 + t89*t91 + t89*t97 + t89*t98 + t91*t92 + t92*t97 + t92*t98;
+    const kernel_v4 t100 = t12*tool34;
+    const kernel_v4 t101 = s1*t94;
+    const kernel_v4 t102 = t11*t9;
+    const kernel_v4 t103 = t13*t9;
+    const kernel_v4 t104 = c1*c4*c6*s23*s5*tool14 + c1*c4*s23*s5*s6*tool24 + c6*s1*s4*s5*t72*tool14 + c6*s1*s4*s5*t77*tool14 + s1*s4*s5*s6*t72*tool24 + s1*s4*s5*s6*t77*tool24 - t100*t89 - t100*t92 - t101*t72 - t101*t77 - t102*t89 - t102*t92 - t103*t89 - t103*t92 - t14*t33;
+    const kernel_v4 t105 = c4*t34;
+    const kernel_v4 t106 = t105*t45;
+    const kernel_v4 t107 = t15*t46;
+    const kernel_v4 t108 = t15*t48;
+    const kernel_v4 t109 = t22*t56;
+    const kernel_v4 t110 = t22*t89;
+    const kernel_v4 t111 = t22*t92;
+    const kernel_v4 t112 = t11*t45;
+    const kernel_v4 t113 = t45*t83;
+    const kernel_v4 t114 = -c4*t47 - c4*t49 + t105*t56 + t105*t57 + t106*t11 + t106*t13 + t107*t89 + t107*t92 + t108*t89 + t108*t92 + t109*t89 + t109*t92 + t110*t112 + t110*t57 + t111*t112 + t111*t57 + t113*t89 + t113*t92;
+    const kernel_v4 t115 = c4*t37;
+    const kernel_v4 t116 = t115*t45;
+    const kernel_v4 t117 = c5*c5;
+    const kernel_v4 t118 = t56*t64;
+    const kernel_v4 t119 = t57*t64;
+    const kernel_v4 t120 = s5*s5;
+    const kernel_v4 t121 = t15*t67;
+    const kernel_v4 t122 = t112*t64;
+    const kernel_v4 t123 = t13*t45*t64;
+    const kernel_v4 t124 = t15*t89;
+    const kernel_v4 t125 = t10*t45;
+    const kernel_v4 t126 = t15*t92;
+    const kernel_v4 t127 = t4*t45;
+    const kernel_v4 t128 = -t10*t116 + t115*t63 - t115*t67 + t116*t4 + t117*t118 + t117*t119 + t117*t122 + t117*t123 + t118*t120 + t119*t120 + t120*t122 + t120*t123 + t121*t89 + t121*t92 + t124*t125 - t124*t127 - t124*t63 + t125*t126 - t126*t127 - t126*t63;
+    const kernel_v4 t129 = t10*t12;
+    const kernel_v4 t130 = s1*t19;
+    const kernel_v4 t131 = t3*t79;
+    const kernel_v4 t132 = t117*t3;
+    const kernel_v4 t133 = t120*t3;
+    const kernel_v4 t134 = t11*t77;
+    const kernel_v4 t135 = t13*t77;
+    const kernel_v4 t136 = c1*c23*s5*s6*t89*tool14 + c1*c23*s5*s6*t92*tool14 + c1*c4*c5*s23*s6*tool14 + c1*c6*s23*s4*t117*tool14 + c1*c6*s23*s4*t120*tool14 + c1*s23*s4*s6*t117*tool24 + c1*s23*s4*s6*t120*tool24 + c5*s1*s4*s6*t72*tool14 + c5*s1*s4*s6*t77*tool14 - t10*t130*t77 - t117*t131 - t120*t131 - t129*t89 - t129*t92 - t130*t76 - t132*t134 - t132*t135 - t132*t80 - t133*t134 - t133*t135 - t133*t80 - t22*t71;
+    const kernel_v4 t137 = c1*t19;
+    const kernel_v4 t138 = t4*t90;
+    const kernel_v4 t139 = t11*t28;
+    const kernel_v4 t140 = t13*t28;
+    const kernel_v4 t141 = t14*t79;
+    const kernel_v4 t142 = t14*t80;
+    const kernel_v4 t143 = t134*t14;
+    const kernel_v4 t144 = t135*t14;
+    const kernel_v4 t145 = c1*c5*s4*s6*t72*tool14 + c1*c5*s4*s6*t77*tool14 + c23*c6*s1*s5*t89*tool24 + c23*c6*s1*s5*t92*tool24 + c4*c5*c6*s1*s23*tool24 - t10*t137*t77 - t117*t139 - t117*t140 - t117*t141 - t117*t142 - t117*t143 - t117*t144 - t120*t139 - t120*t140 - t120*t141 - t120*t142 - t120*t143 - t120*t144 - t137*t76 - t138*t89 - t138*t92 - t22*t5;
+    const kernel_v4 t146 = base11*s1 + base12*c1;
+    const kernel_v4 t147 = t14 + t28;
+    const kernel_v4 t148 = c4*s1 - t18;
+    const kernel_v4 t149 = t105 + t22;
+    const kernel_v4 t150 = t16 + t7 - t9;
+    const kernel_v4 t151 = t25 + t27 - t93;
+    const kernel_v4 t152 = base21*s1 + base22*c1;
+    const kernel_v4 t153 = base31*s1 + base32*c1;
+    kernel_v4_store4(J + 0, 36, base11*t29 + base12*t24, base11*t43 + base12*t40 + base13*t60, base11*t61 + base12*t39 + base13*t59, base11*t82 + base12*t88 + base13*t70);
+    kernel_v4_store4(J + 4, 36, base11*t104 + base12*t99 + base13*t114, base11*t136 + base12*t145 + base13*t128, base21*t29 + base22*t24, base21*t43 + base22*t40 + base23*t60);
+    kernel_v4_store4(J + 8, 36, base21*t61 + base22*t39 + base23*t59, base21*t82 + base22*t88 + base23*t70, base21*t104 + base22*t99 + base23*t114, base21*t136 + base22*t145 + base23*t128);
+    kernel_v4_store4(J + 12, 36, base31*t29 + base32*t24, base31*t43 + base32*t40 + base33*t60, base31*t61 + base32*t39 + base33*t59, base31*t82 + base32*t88 + base33*t70);
+    kernel_v4_store4(J + 16, 36, base31*t104 + base32*t99 + base33*t114, base31*t136 + base32*t145 + base33*t128, kernel_v4_set1(-base13), t146);
+    kernel_v4_store4(J + 20, 36, t146, -base11*t8 + base12*t26 + base13*s23, base11*t148 + base12*t147 - base13*t64, base11*t150 + base12*t151 + base13*t149);
+    kernel_v4_store4(J + 24, 36, kernel_v4_set1(-base23), t152, t152, -base21*t8 + base22*t26 + base23*s23);
+    kernel_v4_store4(J + 28, 36, base21*t148 + base22*t147 - base23*t64, base21*t150 + base22*t151 + base23*t149, kernel_v4_set1(-base33), t153);
+    kernel_v4_store4(J + 32, 36, t153, -base31*t8 + base32*t26 + base33*s23, base31*t148 + base32*t147 - base33*t64, base31*t150 + base32*t151 + base33*t149);
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void kr16_mdh_jacob0_batch_four(size_t count, const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict J)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        kr16_mdh_jacob0_four(q + k * 6, base, tool, J + k * 36);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double J_tail[4 * 36];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        kr16_mdh_jacob0_four(q_tail, base, tool, J_tail);
+        kernel_copy((count - k) * 36, J_tail, J + k * 36);
+    }
+}
+#endif
+
 void kr16_mdh_jacob0_batch(size_t count, const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict J)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        kr16_mdh_jacob0_batch_four(count, q, base, tool, J);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         kr16_mdh_jacob0_one(q + k * 6, base, tool, J + k * 36);
     }

@@ -126,8 +126,119 @@ void kr16_mdh_jacob0_nominal(const double *restrict q, double *restrict J)
     kr16_mdh_jacob0_nominal_one(q, J);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of kr16_mdh_jacob0_nominal_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void kr16_mdh_jacob0_nominal_four(const double *restrict q, double *restrict J)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    kernel_v4 sin_0[5];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q4);
+    sin_0[3] = kernel_v4_sin(q5);
+    sin_0[4] = kernel_v4_sin(q2 + q3);
+    kernel_v4 cos_0[5];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q4);
+    cos_0[3] = kernel_v4_cos(q5);
+    cos_0[4] = kernel_v4_cos(q2 + q3);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s4 = sin_0[2];
+    const kernel_v4 s5 = sin_0[3];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c4 = cos_0[2];
+    const kernel_v4 c5 = cos_0[3];
+    const kernel_v4 s23 = sin_0[4];
+    const kernel_v4 c23 = cos_0[4];
+    const kernel_v4 t0 = 0.68*c2;
+    const kernel_v4 t1 = c23*s1;
+    const kernel_v4 t2 = s4*s5;
+    const kernel_v4 t3 = c1*t2;
+    const kernel_v4 t4 = c5*t1;
+    const kernel_v4 t5 = 0.68*s2;
+    const kernel_v4 t6 = c1*c23;
+    const kernel_v4 t7 = 0.67*s23;
+    const kernel_v4 t8 = c5*s23;
+    const kernel_v4 t9 = 0.158*t8;
+    const kernel_v4 t10 = c4*s5;
+    const kernel_v4 t11 = 0.158*t6;
+    const kernel_v4 t12 = c1*t7 + c1*t9 + t10*t11 + 0.035*t6;
+    const kernel_v4 t13 = c23*c23;
+    const kernel_v4 t14 = c4*s1;
+    const kernel_v4 t15 = 0.158*s5;
+    const kernel_v4 t16 = t14*t15;
+    const kernel_v4 t17 = s23*s23;
+    const kernel_v4 t18 = c1*c4;
+    const kernel_v4 t19 = c4*c4;
+    const kernel_v4 t20 = s5*t11;
+    const kernel_v4 t21 = s4*s4;
+    const kernel_v4 t22 = 0.158*c5;
+    const kernel_v4 t23 = s4*t22;
+    const kernel_v4 t24 = s1*t23;
+    const kernel_v4 t25 = c5*t6;
+    const kernel_v4 t26 = c23*t16 + s1*t7 + s1*t9 + 0.035*t1;
+    const kernel_v4 t27 = s23*s4;
+    const kernel_v4 t28 = s1*t27;
+    const kernel_v4 t29 = t15*t18;
+    const kernel_v4 t30 = c1*t23;
+    const kernel_v4 t31 = t1*t15;
+    const kernel_v4 t32 = c1*c1;
+    const kernel_v4 t33 = s1*s1;
+    const kernel_v4 t34 = 0.67*c23;
+    const kernel_v4 t35 = c23*t22;
+    const kernel_v4 t36 = t32*t35;
+    const kernel_v4 t37 = t33*t35;
+    const kernel_v4 t38 = -0.158*c4*s23*s5*t32 - 0.158*c4*s23*s5*t33 - 0.035*s23*t32 - 0.035*s23*t33 + t32*t34 + t33*t34 + t36 + t37;
+    const kernel_v4 t39 = c23*s4;
+    const kernel_v4 t40 = t15*t39;
+    const kernel_v4 t41 = s23*s5;
+    const kernel_v4 t42 = 0.158*t32*t41;
+    const kernel_v4 t43 = 0.158*t33*t41;
+    kernel_v4_store4(J + 0, 36, 0.158*c4*s1*s23*s5 + 0.035*s1*s23 - s1*t0 - 0.26*s1 - 0.67*t1 - 0.158*t3 - 0.158*t4, -c1*t5 - t12, -t12, 0.158*c1*s23*s4*s5 - t13*t16 - t16*t17);
+    kernel_v4_store4(J + 4, 36, -t13*t24 - t17*t24 - t18*t9 - t19*t20 - t20*t21, kernel_v4_set1(0.0), 0.158*c1*c4*s23*s5 + 0.035*c1*s23 - c1*t0 - 0.26*c1 + 0.158*s1*s4*s5 - 0.158*t25 - 0.67*t6, s1*t5 + t26);
+    kernel_v4_store4(J + 8, 36, t26, -t13*t29 - t15*t28 - t17*t29, -t13*t30 + t14*t9 - t17*t30 + t19*t31 + t21*t31, kernel_v4_set1(0.0));
+    kernel_v4_store4(J + 12, 36, kernel_v4_set1(0.0), -t0*t32 - t0*t33 - t38, -t38, t32*t40 + t33*t40);
+    kernel_v4_store4(J + 16, 36, -c4*t36 - c4*t37 + t19*t42 + t19*t43 + t21*t42 + t21*t43, kernel_v4_set1(0.0), kernel_v4_set1(0.0), s1);
+    kernel_v4_store4(J + 20, 36, s1, -t6, -c1*t27 + c4*s1, s1*t2 + t18*t41 - t25);
+    kernel_v4_store4(J + 24, 36, kernel_v4_set1(0.0), c1, c1, t1);
+    kernel_v4_store4(J + 28, 36, t18 + t28, -t14*t41 + t3 + t4, kernel_v4_set1(-1.0), kernel_v4_set1(0.0));
+    kernel_v4_store4(J + 32, 36, kernel_v4_set1(0.0), s23, -t39, c23*t10 + t8);
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void kr16_mdh_jacob0_nominal_batch_four(size_t count, const double *restrict q, double *restrict J)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        kr16_mdh_jacob0_nominal_four(q + k * 6, J + k * 36);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double J_tail[4 * 36];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        kr16_mdh_jacob0_nominal_four(q_tail, J_tail);
+        kernel_copy((count - k) * 36, J_tail, J + k * 36);
+    }
+}
+#endif
+
 void kr16_mdh_jacob0_nominal_batch(size_t count, const double *restrict q, double *restrict J)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        kr16_mdh_jacob0_nominal_batch_four(count, q, J);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         kr16_mdh_jacob0_nominal_one(q + k * 6, J + k * 36);
     }

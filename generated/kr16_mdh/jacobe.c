@@ -294,8 +294,289 @@ void kr16_mdh_jacobe(const double *restrict q, const double *restrict tool, doub
     kr16_mdh_jacobe_one(q, tool, J);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of kr16_mdh_jacobe_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void kr16_mdh_jacobe_four(const double *restrict q, const double *restrict tool, double *restrict J)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    const double tool11 = tool[0];
+    const double tool12 = tool[1];
+    const double tool13 = tool[2];
+    const double tool14 = tool[3];
+    const double tool21 = tool[4];
+    const double tool22 = tool[5];
+    const double tool23 = tool[6];
+    const double tool24 = tool[7];
+    const double tool31 = tool[8];
+    const double tool32 = tool[9];
+    const double tool33 = tool[10];
+    const double tool34 = tool[11];
+    kernel_v4 sin_0[6];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q4);
+    sin_0[3] = kernel_v4_sin(q5);
+    sin_0[4] = kernel_v4_sin(q6);
+    sin_0[5] = kernel_v4_sin(q2 + q3);
+    kernel_v4 cos_0[6];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q4);
+    cos_0[3] = kernel_v4_cos(q5);
+    cos_0[4] = kernel_v4_cos(q6);
+    cos_0[5] = kernel_v4_cos(q2 + q3);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s4 = sin_0[2];
+    const kernel_v4 s5 = sin_0[3];
+    const kernel_v4 s6 = sin_0[4];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c4 = cos_0[2];
+    const kernel_v4 c5 = cos_0[3];
+    const kernel_v4 c6 = cos_0[4];
+    const kernel_v4 s23 = sin_0[5];
+    const kernel_v4 c23 = cos_0[5];
+    const kernel_v4 t0 = s4*s5;
+    const kernel_v4 t1 = c1*t0;
+    const kernel_v4 t2 = c23*c5;
+    const kernel_v4 t3 = s1*t2;
+    const kernel_v4 t4 = -c4*s1*s23*s5 + t1 + t3;
+    const kernel_v4 t5 = -t4;
+    const kernel_v4 t6 = c1*c4;
+    const kernel_v4 t7 = c6*t6;
+    const kernel_v4 t8 = c23*s5;
+    const kernel_v4 t9 = s1*t8;
+    const kernel_v4 t10 = s6*t9;
+    const kernel_v4 t11 = s23*s4;
+    const kernel_v4 t12 = s1*t11;
+    const kernel_v4 t13 = c6*t12;
+    const kernel_v4 t14 = c5*s4;
+    const kernel_v4 t15 = c1*s6;
+    const kernel_v4 t16 = t14*t15;
+    const kernel_v4 t17 = c5*s23;
+    const kernel_v4 t18 = c4*s1;
+    const kernel_v4 t19 = s6*t18;
+    const kernel_v4 t20 = t10 + t13 - t16 + t17*t19 + t7;
+    const kernel_v4 t21 = s6*t6;
+    const kernel_v4 t22 = c1*c6;
+    const kernel_v4 t23 = t14*t22;
+    const kernel_v4 t24 = s6*t12;
+    const kernel_v4 t25 = c23*c6*s1*s5 + c4*c5*c6*s1*s23 - t21 - t23 - t24;
+    const kernel_v4 t26 = t20*tool21 + t25*tool11 + t5*tool31;
+    const kernel_v4 t27 = 0.68*c2;
+    const kernel_v4 t28 = 0.67*c23;
+    const kernel_v4 t29 = 0.035*s23;
+    const kernel_v4 t30 = t19*tool14;
+    const kernel_v4 t31 = s1*t0;
+    const kernel_v4 t32 = t31*tool34;
+    const kernel_v4 t33 = c1*t2;
+    const kernel_v4 t34 = c6*t18;
+    const kernel_v4 t35 = t22*t8;
+    const kernel_v4 t36 = t15*t8;
+    const kernel_v4 t37 = s23*s5;
+    const kernel_v4 t38 = t37*t6;
+    const kernel_v4 t39 = c1*t11;
+    const kernel_v4 t40 = c6*t39;
+    const kernel_v4 t41 = s1*t14;
+    const kernel_v4 t42 = c6*t41;
+    const kernel_v4 t43 = s6*t41;
+    const kernel_v4 t44 = t17*t7;
+    const kernel_v4 t45 = t17*t21;
+    const kernel_v4 t46 = -c1*t27 - c1*t28 + c1*t29 - 0.26*c1 - s6*t39*tool14 + t30 + t32 - t33*tool34 - t34*tool24 + t35*tool14 + t36*tool24 + t38*tool34 + t40*tool24 + t42*tool14 + t43*tool24 + t44*tool14 + t45*tool24;
+    const kernel_v4 t47 = -c1*c23*c5 + t31 + t38;
+    const kernel_v4 t48 = -t47;
+    const kernel_v4 t49 = c1*s23*s4*s6 - t19 - t35 - t42 - t44;
+    const kernel_v4 t50 = c4*c6*s1 - t36 - t40 - t43 - t45;
+    const kernel_v4 t51 = t48*tool31 + t49*tool11 + t50*tool21;
+    const kernel_v4 t52 = c1*c4*c6*tool24 + c23*c6*s1*s5*tool14 + c23*s1*s5*s6*tool24 + c4*c5*c6*s1*s23*tool14 + c4*c5*s1*s23*s6*tool24 + c4*s1*s23*s5*tool34 + c6*s1*s23*s4*tool24 + 0.035*s1*s23 - s1*t27 - s1*t28 - 0.26*s1 - t1*tool34 - t16*tool24 - t21*tool14 - t23*tool14 - t24*tool14 - t3*tool34;
+    const kernel_v4 t53 = 0.68*s2;
+    const kernel_v4 t54 = 0.035*c23;
+    const kernel_v4 t55 = 0.67*s23;
+    const kernel_v4 t56 = t17*tool34;
+    const kernel_v4 t57 = t8*tool34;
+    const kernel_v4 t58 = c23*s4;
+    const kernel_v4 t59 = c6*t58;
+    const kernel_v4 t60 = s1*tool24;
+    const kernel_v4 t61 = s6*t58;
+    const kernel_v4 t62 = s1*tool14;
+    const kernel_v4 t63 = c6*t37;
+    const kernel_v4 t64 = s6*t37;
+    const kernel_v4 t65 = t2*tool14;
+    const kernel_v4 t66 = t2*tool24;
+    const kernel_v4 t67 = s1*t54 + s1*t55 + s1*t56 + t18*t57 + t19*t66 + t34*t65 + t59*t60 - t60*t64 - t61*t62 - t62*t63;
+    const kernel_v4 t68 = s1*t53 + t67;
+    const kernel_v4 t69 = -c1*c23*s4*s6*tool14 - c1*c6*s23*s5*tool14 - c1*s23*s5*s6*tool24 + c1*t54 + c1*t55 + c1*t56 + c1*t59*tool24 + t21*t66 + t57*t6 + t65*t7;
+    const kernel_v4 t70 = -c1*t53 - t69;
+    const kernel_v4 t71 = c4*t8;
+    const kernel_v4 t72 = t17 + t71;
+    const kernel_v4 t73 = -t72;
+    const kernel_v4 t74 = c4*t2;
+    const kernel_v4 t75 = c6*t74;
+    const kernel_v4 t76 = t61 + t63 - t75;
+    const kernel_v4 t77 = s6*t74;
+    const kernel_v4 t78 = s23*s5*s6 - t59 - t77;
+    const kernel_v4 t79 = t73*tool31 + t76*tool11 + t78*tool21;
+    const kernel_v4 t80 = c1*c1;
+    const kernel_v4 t81 = s1*s1;
+    const kernel_v4 t82 = t2*tool34;
+    const kernel_v4 t83 = t8*t80;
+    const kernel_v4 t84 = c6*tool14;
+    const kernel_v4 t85 = s6*tool24;
+    const kernel_v4 t86 = c4*t80;
+    const kernel_v4 t87 = t37*tool34;
+    const kernel_v4 t88 = t11*t80;
+    const kernel_v4 t89 = c6*tool24;
+    const kernel_v4 t90 = t8*t81;
+    const kernel_v4 t91 = c4*t81;
+    const kernel_v4 t92 = t11*t81;
+    const kernel_v4 t93 = s6*tool14;
+    const kernel_v4 t94 = t17*t84;
+    const kernel_v4 t95 = t17*t85;
+    const kernel_v4 t96 = -t28*t80 - t28*t81 + t29*t80 + t29*t81 - t80*t82 - t81*t82 + t83*t84 + t83*t85 + t84*t90 + t85*t90 + t86*t87 + t86*t94 + t86*t95 + t87*t91 + t88*t89 - t88*t93 + t89*t92 + t91*t94 + t91*t95 - t92*t93;
+    const kernel_v4 t97 = -t27*t80 - t27*t81 + t96;
+    const kernel_v4 t98 = -t69;
+    const kernel_v4 t99 = c23*t93;
+    const kernel_v4 t100 = t80*tool34;
+    const kernel_v4 t101 = c23*t0;
+    const kernel_v4 t102 = t81*tool34;
+    const kernel_v4 t103 = c23*t89;
+    const kernel_v4 t104 = s4*t2;
+    const kernel_v4 t105 = t80*t84;
+    const kernel_v4 t106 = t80*t85;
+    const kernel_v4 t107 = t104*t81;
+    const kernel_v4 t108 = t100*t101 + t101*t102 - t103*t86 - t103*t91 + t104*t105 + t104*t106 + t107*t84 + t107*t85 + t86*t99 + t91*t99;
+    const kernel_v4 t109 = s1*s4;
+    const kernel_v4 t110 = c23*c23;
+    const kernel_v4 t111 = s5*tool34;
+    const kernel_v4 t112 = t111*t6;
+    const kernel_v4 t113 = s4*t110;
+    const kernel_v4 t114 = t22*tool24;
+    const kernel_v4 t115 = s23*s23;
+    const kernel_v4 t116 = s4*t115;
+    const kernel_v4 t117 = c5*t110;
+    const kernel_v4 t118 = t7*tool14;
+    const kernel_v4 t119 = t21*tool24;
+    const kernel_v4 t120 = c5*t115;
+    const kernel_v4 t121 = c1*s4*s6*t110*tool14 + c1*s4*s6*t115*tool14 + c4*c6*s1*s23*tool24 - s23*t30 - s23*t32 - t109*t94 - t109*t95 - t110*t112 - t112*t115 - t113*t114 - t114*t116 - t117*t118 - t117*t119 - t118*t120 - t119*t120;
+    const kernel_v4 t122 = t7*tool24;
+    const kernel_v4 t123 = t111*t18;
+    const kernel_v4 t124 = s1*t89;
+    const kernel_v4 t125 = t34*tool14;
+    const kernel_v4 t126 = t19*tool24;
+    const kernel_v4 t127 = c1*c4*s23*s6*tool14 + c1*c5*c6*s23*s4*tool14 + c1*c5*s23*s4*s6*tool24 + c1*s23*s4*s5*tool34 + s1*s4*s6*t110*tool14 + s1*s4*s6*t115*tool14 - s23*t122 - t110*t123 - t113*t124 - t115*t123 - t116*t124 - t117*t125 - t117*t126 - t120*t125 - t120*t126;
+    const kernel_v4 t128 = c4*c4;
+    const kernel_v4 t129 = t9*tool34;
+    const kernel_v4 t130 = s4*s4;
+    const kernel_v4 t131 = t110*tool34;
+    const kernel_v4 t132 = c1*t14;
+    const kernel_v4 t133 = t115*tool34;
+    const kernel_v4 t134 = t1*t84;
+    const kernel_v4 t135 = t1*t85;
+    const kernel_v4 t136 = t3*t84;
+    const kernel_v4 t137 = t3*t85;
+    const kernel_v4 t138 = t110*t134 + t110*t135 + t115*t134 + t115*t135 - t125*t37 - t126*t37 + t128*t129 + t128*t136 + t128*t137 + t129*t130 + t130*t136 + t130*t137 - t131*t132 - t132*t133 + t18*t56;
+    const kernel_v4 t139 = c1*t57;
+    const kernel_v4 t140 = t33*t84;
+    const kernel_v4 t141 = t33*t85;
+    const kernel_v4 t142 = c1*c4*c6*s23*s5*tool14 + c1*c4*s23*s5*s6*tool24 + c6*s1*s4*s5*t110*tool14 + c6*s1*s4*s5*t115*tool14 + s1*s4*s5*s6*t110*tool24 + s1*s4*s5*s6*t115*tool24 - t128*t139 - t128*t140 - t128*t141 - t130*t139 - t130*t140 - t130*t141 - t131*t41 - t133*t41 - t56*t6;
+    const kernel_v4 t143 = t71*t81;
+    const kernel_v4 t144 = t80*t87;
+    const kernel_v4 t145 = t81*t87;
+    const kernel_v4 t146 = t80*t94;
+    const kernel_v4 t147 = t80*t95;
+    const kernel_v4 t148 = t81*t94;
+    const kernel_v4 t149 = t81*t95;
+    const kernel_v4 t150 = -t100*t74 - t102*t74 + t105*t71 + t106*t71 + t128*t144 + t128*t145 + t128*t146 + t128*t147 + t128*t148 + t128*t149 + t130*t144 + t130*t145 + t130*t146 + t130*t147 + t130*t148 + t130*t149 + t143*t84 + t143*t85;
+    const kernel_v4 t151 = t77*tool14;
+    const kernel_v4 t152 = t75*tool24;
+    const kernel_v4 t153 = t59*tool14;
+    const kernel_v4 t154 = c5*c5;
+    const kernel_v4 t155 = t154*t80;
+    const kernel_v4 t156 = t61*tool24;
+    const kernel_v4 t157 = s5*s5;
+    const kernel_v4 t158 = t153*t157;
+    const kernel_v4 t159 = t156*t157;
+    const kernel_v4 t160 = t63*tool24;
+    const kernel_v4 t161 = t128*t80;
+    const kernel_v4 t162 = t130*t160;
+    const kernel_v4 t163 = t154*t81;
+    const kernel_v4 t164 = t128*t81;
+    const kernel_v4 t165 = t64*tool14;
+    const kernel_v4 t166 = t130*t165;
+    const kernel_v4 t167 = t151*t80 + t151*t81 - t152*t80 - t152*t81 + t153*t155 + t153*t163 + t155*t156 + t156*t163 + t158*t80 + t158*t81 + t159*t80 + t159*t81 + t160*t161 + t160*t164 - t161*t165 + t162*t80 + t162*t81 - t164*t165 - t166*t80 - t166*t81;
+    const kernel_v4 t168 = t23*tool24;
+    const kernel_v4 t169 = t10*tool14;
+    const kernel_v4 t170 = t13*tool14;
+    const kernel_v4 t171 = t24*tool24;
+    const kernel_v4 t172 = t110*t118;
+    const kernel_v4 t173 = t110*t119;
+    const kernel_v4 t174 = t115*t118;
+    const kernel_v4 t175 = t115*t119;
+    const kernel_v4 t176 = c1*c5*s4*s6*t110*tool14 + c1*c5*s4*s6*t115*tool14 + c23*c6*s1*s5*t128*tool24 + c23*c6*s1*s5*t130*tool24 + c4*c5*c6*s1*s23*tool24 - t110*t168 - t115*t168 - t128*t169 - t130*t169 - t154*t170 - t154*t171 - t154*t172 - t154*t173 - t154*t174 - t154*t175 - t157*t170 - t157*t171 - t157*t172 - t157*t173 - t157*t174 - t157*t175 - t17*t30;
+    const kernel_v4 t177 = t35*tool24;
+    const kernel_v4 t178 = t42*tool24;
+    const kernel_v4 t179 = t110*t125;
+    const kernel_v4 t180 = t110*t126;
+    const kernel_v4 t181 = t115*t125;
+    const kernel_v4 t182 = t115*t126;
+    const kernel_v4 t183 = c1*c23*s5*s6*t128*tool14 + c1*c23*s5*s6*t130*tool14 + c1*c4*c5*s23*s6*tool14 + c1*c6*s23*s4*t154*tool14 + c1*c6*s23*s4*t157*tool14 + c1*s23*s4*s6*t154*tool24 + c1*s23*s4*s6*t157*tool24 + c5*s1*s4*s6*t110*tool14 + c5*s1*s4*s6*t115*tool14 - t110*t178 - t115*t178 - t122*t17 - t128*t177 - t130*t177 - t154*t179 - t154*t180 - t154*t181 - t154*t182 - t157*t179 - t157*t180 - t157*t181 - t157*t182;
+    const kernel_v4 t184 = t20*tool22 + t25*tool12 + t5*tool32;
+    const kernel_v4 t185 = t48*tool32 + t49*tool12 + t50*tool22;
+    const kernel_v4 t186 = t73*tool32 + t76*tool12 + t78*tool22;
+    const kernel_v4 t187 = t20*tool23 + t25*tool13 + t5*tool33;
+    const kernel_v4 t188 = t48*tool33 + t49*tool13 + t50*tool23;
+    const kernel_v4 t189 = t73*tool33 + t76*tool13 + t78*tool23;
+    const kernel_v4 t190 = c1*t26 + s1*t51;
+    const kernel_v4 t191 = c23*s1;
+    const kernel_v4 t192 = c1*c23;
+    const kernel_v4 t193 = t12 + t6;
+    const kernel_v4 t194 = c4*s1 - t39;
+    const kernel_v4 t195 = c1*t184 + s1*t185;
+    const kernel_v4 t196 = c1*t187 + s1*t188;
+    kernel_v4_store4(J + 0, 36, t26*t46 + t51*t52, t26*t68 + t51*t70 + t79*t97, t26*t67 + t51*t98 + t79*t96, t108*t79 + t121*t26 + t127*t51);
+    kernel_v4_store4(J + 4, 36, t138*t26 + t142*t51 + t150*t79, t167*t79 + t176*t26 + t183*t51, t184*t46 + t185*t52, t184*t68 + t185*t70 + t186*t97);
+    kernel_v4_store4(J + 8, 36, t184*t67 + t185*t98 + t186*t96, t108*t186 + t121*t184 + t127*t185, t138*t184 + t142*t185 + t150*t186, t167*t186 + t176*t184 + t183*t185);
+    kernel_v4_store4(J + 12, 36, t187*t46 + t188*t52, t187*t68 + t188*t70 + t189*t97, t187*t67 + t188*t98 + t189*t96, t108*t189 + t121*t187 + t127*t188);
+    kernel_v4_store4(J + 16, 36, t138*t187 + t142*t188 + t150*t189, t167*t189 + t176*t187 + t183*t188, -t79, t190);
+    kernel_v4_store4(J + 20, 36, t190, s23*t79 + t191*t26 - t192*t51, t193*t26 + t194*t51 - t58*t79, t26*t4 + t47*t51 + t72*t79);
+    kernel_v4_store4(J + 24, 36, -t186, t195, t195, s23*t186 + t184*t191 - t185*t192);
+    kernel_v4_store4(J + 28, 36, t184*t193 + t185*t194 - t186*t58, t184*t4 + t185*t47 + t186*t72, -t189, t196);
+    kernel_v4_store4(J + 32, 36, t196, s23*t189 + t187*t191 - t188*t192, t187*t193 + t188*t194 - t189*t58, t187*t4 + t188*t47 + t189*t72);
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void kr16_mdh_jacobe_batch_four(size_t count, const double *restrict q, const double *restrict tool, double *restrict J)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        kr16_mdh_jacobe_four(q + k * 6, tool, J + k * 36);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double J_tail[4 * 36];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        kr16_mdh_jacobe_four(q_tail, tool, J_tail);
+        kernel_copy((count - k) * 36, J_tail, J + k * 36);
+    }
+}
+#endif
+
 void kr16_mdh_jacobe_batch(size_t count, const double *restrict q, const double *restrict tool, double *restrict J)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        kr16_mdh_jacobe_batch_four(count, q, tool, J);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         kr16_mdh_jacobe_one(q + k * 6, tool, J + k * 36);
     }

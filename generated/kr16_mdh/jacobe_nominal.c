@@ -169,8 +169,164 @@ void kr16_mdh_jacobe_nominal(const double *restrict q, double *restrict J)
     kr16_mdh_jacobe_nominal_one(q, J);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of kr16_mdh_jacobe_nominal_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void kr16_mdh_jacobe_nominal_four(const double *restrict q, double *restrict J)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    kernel_v4 sin_0[6];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q4);
+    sin_0[3] = kernel_v4_sin(q5);
+    sin_0[4] = kernel_v4_sin(q6);
+    sin_0[5] = kernel_v4_sin(q2 + q3);
+    kernel_v4 cos_0[6];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q4);
+    cos_0[3] = kernel_v4_cos(q5);
+    cos_0[4] = kernel_v4_cos(q6);
+    cos_0[5] = kernel_v4_cos(q2 + q3);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s4 = sin_0[2];
+    const kernel_v4 s5 = sin_0[3];
+    const kernel_v4 s6 = sin_0[4];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c4 = cos_0[2];
+    const kernel_v4 c5 = cos_0[3];
+    const kernel_v4 c6 = cos_0[4];
+    const kernel_v4 s23 = sin_0[5];
+    const kernel_v4 c23 = cos_0[5];
+    const kernel_v4 t0 = 0.68*c2;
+    const kernel_v4 t1 = 0.67*c23;
+    const kernel_v4 t2 = c23*c5;
+    const kernel_v4 t3 = 0.158*c1*c4*s23*s5 + 0.035*c1*s23 - c1*t0 - c1*t1 - 0.158*c1*t2 - 0.26*c1 + 0.158*s1*s4*s5;
+    const kernel_v4 t4 = c1*c4;
+    const kernel_v4 t5 = s6*t4;
+    const kernel_v4 t6 = c5*s4;
+    const kernel_v4 t7 = c6*t6;
+    const kernel_v4 t8 = s23*s4;
+    const kernel_v4 t9 = s1*t8;
+    const kernel_v4 t10 = -c1*t7 + c23*c6*s1*s5 + c4*c5*c6*s1*s23 - s6*t9 - t5;
+    const kernel_v4 t11 = s4*s5;
+    const kernel_v4 t12 = c1*t11;
+    const kernel_v4 t13 = s1*t2;
+    const kernel_v4 t14 = 0.158*c4*s1*s23*s5 + 0.035*s1*s23 - s1*t0 - s1*t1 - 0.26*s1 - 0.158*t12 - 0.158*t13;
+    const kernel_v4 t15 = c4*s1;
+    const kernel_v4 t16 = s6*t15;
+    const kernel_v4 t17 = c23*s5;
+    const kernel_v4 t18 = c5*s23;
+    const kernel_v4 t19 = c6*t4;
+    const kernel_v4 t20 = -c1*c6*t17 + c1*s23*s4*s6 - s1*t7 - t16 - t18*t19;
+    const kernel_v4 t21 = 0.68*s2;
+    const kernel_v4 t22 = 0.035*c23;
+    const kernel_v4 t23 = 0.67*s23;
+    const kernel_v4 t24 = 0.158*t18;
+    const kernel_v4 t25 = 0.158*t17;
+    const kernel_v4 t26 = s1*t22 + s1*t23 + s1*t24 + t15*t25;
+    const kernel_v4 t27 = s1*t21 + t26;
+    const kernel_v4 t28 = c1*t22 + c1*t23 + c1*t24 + t25*t4;
+    const kernel_v4 t29 = -c1*t21 - t28;
+    const kernel_v4 t30 = c23*s4;
+    const kernel_v4 t31 = s23*s5;
+    const kernel_v4 t32 = c4*t2;
+    const kernel_v4 t33 = c6*t31 - c6*t32 + s6*t30;
+    const kernel_v4 t34 = c1*c1;
+    const kernel_v4 t35 = s1*s1;
+    const kernel_v4 t36 = 0.158*t2;
+    const kernel_v4 t37 = -0.158*c4*s23*s5*t34 - 0.158*c4*s23*s5*t35 - 0.035*s23*t34 - 0.035*s23*t35 + t1*t34 + t1*t35 + t34*t36 + t35*t36;
+    const kernel_v4 t38 = -t0*t34 - t0*t35 - t37;
+    const kernel_v4 t39 = -t28;
+    const kernel_v4 t40 = -t37;
+    const kernel_v4 t41 = 0.158*t34;
+    const kernel_v4 t42 = s5*t30;
+    const kernel_v4 t43 = 0.158*t35;
+    const kernel_v4 t44 = t41*t42 + t42*t43;
+    const kernel_v4 t45 = 0.158*s1;
+    const kernel_v4 t46 = c23*c23;
+    const kernel_v4 t47 = 0.158*s5;
+    const kernel_v4 t48 = t4*t47;
+    const kernel_v4 t49 = s23*s23;
+    const kernel_v4 t50 = -s4*t31*t45 - t46*t48 - t48*t49;
+    const kernel_v4 t51 = t15*t47;
+    const kernel_v4 t52 = 0.158*c1*s23*s4*s5 - t46*t51 - t49*t51;
+    const kernel_v4 t53 = 0.158*c1*t6;
+    const kernel_v4 t54 = c4*c4;
+    const kernel_v4 t55 = s1*t25;
+    const kernel_v4 t56 = s4*s4;
+    const kernel_v4 t57 = t15*t24 - t46*t53 - t49*t53 + t54*t55 + t55*t56;
+    const kernel_v4 t58 = c1*t25;
+    const kernel_v4 t59 = t45*t6;
+    const kernel_v4 t60 = -t24*t4 - t46*t59 - t49*t59 - t54*t58 - t56*t58;
+    const kernel_v4 t61 = t31*t41;
+    const kernel_v4 t62 = t31*t43;
+    const kernel_v4 t63 = -t32*t41 - t32*t43 + t54*t61 + t54*t62 + t56*t61 + t56*t62;
+    const kernel_v4 t64 = s6*t17;
+    const kernel_v4 t65 = s6*t6;
+    const kernel_v4 t66 = -c1*t65 + c6*t9 + s1*t64 + t16*t18 + t19;
+    const kernel_v4 t67 = c1*t8;
+    const kernel_v4 t68 = -c1*t64 + c4*c6*s1 - c6*t67 - s1*t65 - t18*t5;
+    const kernel_v4 t69 = c6*t30 - s23*s5*s6 + s6*t32;
+    const kernel_v4 t70 = -t69;
+    const kernel_v4 t71 = -c1*c23*c5 + s1*t11 + t31*t4;
+    const kernel_v4 t72 = -t71;
+    const kernel_v4 t73 = -c4*s1*s23*s5 + t12 + t13;
+    const kernel_v4 t74 = -t73;
+    const kernel_v4 t75 = c4*t17 + t18;
+    const kernel_v4 t76 = -t75;
+    const kernel_v4 t77 = c1*t10 + s1*t20;
+    const kernel_v4 t78 = c23*s1;
+    const kernel_v4 t79 = c1*c23;
+    const kernel_v4 t80 = t4 + t9;
+    const kernel_v4 t81 = c4*s1 - t67;
+    const kernel_v4 t82 = c1*t66 + s1*t68;
+    const kernel_v4 t83 = c1*t74 + s1*t72;
+    kernel_v4_store4(J + 0, 36, t10*t3 + t14*t20, t10*t27 + t20*t29 + t33*t38, t10*t26 + t20*t39 + t33*t40, t10*t50 + t20*t52 + t33*t44);
+    kernel_v4_store4(J + 4, 36, t10*t57 + t20*t60 + t33*t63, kernel_v4_set1(0.0), t14*t68 + t3*t66, t27*t66 + t29*t68 + t38*t70);
+    kernel_v4_store4(J + 8, 36, t26*t66 + t39*t68 + t40*t70, t44*t70 + t50*t66 + t52*t68, t57*t66 + t60*t68 + t63*t70, kernel_v4_set1(0.0));
+    kernel_v4_store4(J + 12, 36, t14*t72 + t3*t74, t27*t74 + t29*t72 + t38*t76, t26*t74 + t39*t72 + t40*t76, t44*t76 + t50*t74 + t52*t72);
+    kernel_v4_store4(J + 16, 36, t57*t74 + t60*t72 + t63*t76, kernel_v4_set1(0.0), -t33, t77);
+    kernel_v4_store4(J + 20, 36, t77, s23*t33 + t10*t78 - t20*t79, t10*t80 + t20*t81 - t30*t33, t10*t73 + t20*t71 + t33*t75);
+    kernel_v4_store4(J + 24, 36, t69, t82, t82, s23*t70 + t66*t78 - t68*t79);
+    kernel_v4_store4(J + 28, 36, -t30*t70 + t66*t80 + t68*t81, t66*t73 + t68*t71 + t70*t75, t75, t83);
+    kernel_v4_store4(J + 32, 36, t83, s23*t76 - t72*t79 + t74*t78, -t30*t76 + t72*t81 + t74*t80, t71*t72 + t73*t74 + t75*t76);
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void kr16_mdh_jacobe_nominal_batch_four(size_t count, const double *restrict q, double *restrict J)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        kr16_mdh_jacobe_nominal_four(q + k * 6, J + k * 36);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double J_tail[4 * 36];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        kr16_mdh_jacobe_nominal_four(q_tail, J_tail);
+        kernel_copy((count - k) * 36, J_tail, J + k * 36);
+    }
+}
+#endif
+
 void kr16_mdh_jacobe_nominal_batch(size_t count, const double *restrict q, double *restrict J)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        kr16_mdh_jacobe_nominal_batch_four(count, q, J);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         kr16_mdh_jacobe_nominal_one(q + k * 6, J + k * 36);
     }

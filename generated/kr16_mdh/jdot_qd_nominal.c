@@ -161,8 +161,179 @@ void kr16_mdh_jdot_qd_nominal(const double *restrict q, const double *restrict q
     kr16_mdh_jdot_qd_nominal_one(q, qd, a);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of kr16_mdh_jdot_qd_nominal_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void kr16_mdh_jdot_qd_nominal_four(const double *restrict q, const double *restrict qd, double *restrict a)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 qd1 = kernel_v4_load(qd + 0, 6);
+    const kernel_v4 qd2 = kernel_v4_load(qd + 1, 6);
+    const kernel_v4 qd3 = kernel_v4_load(qd + 2, 6);
+    const kernel_v4 qd4 = kernel_v4_load(qd + 3, 6);
+    const kernel_v4 qd5 = kernel_v4_load(qd + 4, 6);
+    const kernel_v4 qd6 = kernel_v4_load(qd + 5, 6);
+    const kernel_v4 t97 = qd5*qd6;
+    kernel_v4 sin_0[5];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q4);
+    sin_0[3] = kernel_v4_sin(q5);
+    sin_0[4] = kernel_v4_sin(q2 + q3);
+    kernel_v4 cos_0[5];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q4);
+    cos_0[3] = kernel_v4_cos(q5);
+    cos_0[4] = kernel_v4_cos(q2 + q3);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s4 = sin_0[2];
+    const kernel_v4 s5 = sin_0[3];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c4 = cos_0[2];
+    const kernel_v4 c5 = cos_0[3];
+    const kernel_v4 s23 = sin_0[4];
+    const kernel_v4 c23 = cos_0[4];
+    const kernel_v4 t0 = c1*qd2;
+    const kernel_v4 t1 = c23*s5;
+    const kernel_v4 t2 = s4*t1;
+    const kernel_v4 t3 = 0.158*t2;
+    const kernel_v4 t4 = c1*qd3;
+    const kernel_v4 t5 = c1*c4;
+    const kernel_v4 t6 = s5*t5;
+    const kernel_v4 t7 = 0.158*t6;
+    const kernel_v4 t8 = s1*s4;
+    const kernel_v4 t9 = s23*s5;
+    const kernel_v4 t10 = 0.158*t9;
+    const kernel_v4 t11 = t10*t8;
+    const kernel_v4 t12 = c23*c23;
+    const kernel_v4 t13 = s5*t8;
+    const kernel_v4 t14 = 0.158*t13;
+    const kernel_v4 t15 = s23*s23;
+    const kernel_v4 t16 = t10*t5 + t12*t14 + t14*t15;
+    const kernel_v4 t17 = c4*s1;
+    const kernel_v4 t18 = 0.158*c5;
+    const kernel_v4 t19 = t17*t18;
+    const kernel_v4 t20 = 0.158*c1*c5*s23*s4 - t12*t19 - t15*t19;
+    const kernel_v4 t21 = 0.035*c23;
+    const kernel_v4 t22 = 0.67*s23;
+    const kernel_v4 t23 = s1*s23;
+    const kernel_v4 t24 = c5*t23;
+    const kernel_v4 t25 = s5*t17;
+    const kernel_v4 t26 = 0.158*t25;
+    const kernel_v4 t27 = c23*t26 + s1*t21 + s1*t22 + 0.158*t24;
+    const kernel_v4 t28 = 0.67*c23;
+    const kernel_v4 t29 = c23*c5;
+    const kernel_v4 t30 = 0.158*c1*t29;
+    const kernel_v4 t31 = -0.158*c1*c4*s23*s5 - 0.035*c1*s23 + c1*t28 + t30;
+    const kernel_v4 t32 = -t31;
+    const kernel_v4 t33 = 0.158*t29;
+    const kernel_v4 t34 = t33*t5;
+    const kernel_v4 t35 = c4*c4;
+    const kernel_v4 t36 = c1*t10;
+    const kernel_v4 t37 = s4*s4;
+    const kernel_v4 t38 = c23*qd4;
+    const kernel_v4 t39 = c1*s4;
+    const kernel_v4 t40 = s5*t39;
+    const kernel_v4 t41 = 0.158*t40;
+    const kernel_v4 t42 = qd3*t32 + qd5*(-t34 + t35*t36 + t36*t37) + t38*t41;
+    const kernel_v4 t43 = 0.68*s2;
+    const kernel_v4 t44 = s1*t43 + t27;
+    const kernel_v4 t45 = 0.68*c2;
+    const kernel_v4 t46 = c1*t45 + t31;
+    const kernel_v4 t47 = 0.158*c1*s23*s5 - t34;
+    const kernel_v4 t48 = 0.158*c5*t39;
+    const kernel_v4 t49 = s1*t1;
+    const kernel_v4 t50 = 0.158*t49;
+    const kernel_v4 t51 = c5*s23*t17;
+    const kernel_v4 t52 = 0.158*t51;
+    const kernel_v4 t53 = 0.158*t1*t8;
+    const kernel_v4 t54 = t10*t39;
+    const kernel_v4 t55 = -t10*t17;
+    const kernel_v4 t56 = t12*t41 + t15*t41 + t55;
+    const kernel_v4 t57 = s23*t8;
+    const kernel_v4 t58 = t18*t5;
+    const kernel_v4 t59 = -t12*t58 - t15*t58 - t18*t57;
+    const kernel_v4 t60 = c1*s23;
+    const kernel_v4 t61 = c5*t60;
+    const kernel_v4 t62 = t1*t5;
+    const kernel_v4 t63 = c1*t21 + c1*t22 + 0.158*t61 + 0.158*t62;
+    const kernel_v4 t64 = s1*t29;
+    const kernel_v4 t65 = 0.158*t64;
+    const kernel_v4 t66 = -0.035*s1*s23 + s1*t28 + t55 + t65;
+    const kernel_v4 t67 = s1*t10;
+    const kernel_v4 t68 = qd3*t66 + qd5*(0.158*c23*c4*c5*s1 - t35*t67 - t37*t67) - t14*t38;
+    const kernel_v4 t69 = c1*t43 + t63;
+    const kernel_v4 t70 = s1*t45 + t66;
+    const kernel_v4 t71 = t17*t33 - t67;
+    const kernel_v4 t72 = c1*t1;
+    const kernel_v4 t73 = 0.158*t72;
+    const kernel_v4 t74 = c5*t8;
+    const kernel_v4 t75 = 0.158*t74;
+    const kernel_v4 t76 = s23*t5;
+    const kernel_v4 t77 = c5*t76;
+    const kernel_v4 t78 = 0.158*t77;
+    const kernel_v4 t79 = c1*c1;
+    const kernel_v4 t80 = s4*t10;
+    const kernel_v4 t81 = s1*s1;
+    const kernel_v4 t82 = -t79*t80 - t80*t81;
+    const kernel_v4 t83 = 0.158*t79;
+    const kernel_v4 t84 = t1*t83;
+    const kernel_v4 t85 = 0.158*t81;
+    const kernel_v4 t86 = t1*t85;
+    const kernel_v4 t87 = c4*t84 + c4*t86;
+    const kernel_v4 t88 = s4*t29;
+    const kernel_v4 t89 = t83*t88 + t85*t88;
+    const kernel_v4 t90 = c5*s23;
+    const kernel_v4 t91 = t83*t90;
+    const kernel_v4 t92 = t85*t90;
+    const kernel_v4 t93 = c4*t91 + c4*t92;
+    const kernel_v4 t94 = t84 + t86 + t93;
+    const kernel_v4 t95 = t21*t79 + t21*t81 + t22*t79 + t22*t81 + t87 + t91 + t92;
+    const kernel_v4 t96 = qd3*t95 + qd4*t82 + qd5*(t35*t84 + t35*t86 + t37*t84 + t37*t86 + t93);
+    const kernel_v4 t98 = c23*qd5;
+    const kernel_v4 t99 = qd4*t60 + qd6*(t61 + t62) - t39*t98;
+    const kernel_v4 t100 = -qd4*t23 + qd6*(-c23*t25 - t24) + t8*t98;
+    const kernel_v4 t101 = qd5*s23*s4 + qd6*(-c4*t9 + t29) + t38;
+    kernel_v4_store4(a + 0, 6, qd1*(qd1*(-0.26*c1 + 0.158*s1*s4*s5 - t46) + qd2*t44 + qd3*t27 + qd4*(-t11 - t12*t7 - t15*t7) + qd5*(-t12*t48 - t15*t48 + t35*t50 + t37*t50 + t52)) + qd2*(qd1*t44 - qd2*t46 + t42) + qd3*(qd1*t27 + qd2*t32 + t42) + qd4*(qd1*(-t11 - t7) + qd4*t16 + qd5*t20 + t0*t3 + t3*t4) + qd5*(qd1*(-t48 + t50 + t52) + qd2*t47 + qd3*t47 + qd4*t20 + qd5*(t16 - t30*t35 - t30*t37)), qd1*(qd1*(0.26*s1 + t41 + t70) + qd2*t69 + qd3*t63 + qd4*(t12*t26 + t15*t26 - t54) + qd5*(t12*t75 + t15*t75 + t35*t73 + t37*t73 + t78)) + qd2*(qd1*t69 + qd2*t70 + t68) + qd3*(qd1*t63 + qd2*t66 + t68) + qd4*(qd1*(0.158*c4*s1*s5 - t54) - qd2*t53 - qd3*t53 + qd4*t56 + qd5*t59) + qd5*(qd1*(t73 + t75 + t78) + qd2*t71 + qd3*t71 + qd4*t59 + qd5*(t35*t65 + t37*t65 + t56)), qd2*(qd2*(t43*t79 + t43*t81 + t95) + t96) + qd3*(qd2*t95 + t96) + qd4*(qd2*t82 + qd3*t82 + qd4*t87 + qd5*t89) + qd5*(qd2*t94 + qd3*t94 + qd4*t89 + qd5*(t35*t91 + t35*t92 + t37*t91 + t37*t92 + t87)), qd1*(qd5*(t5 + t57) + qd6*(-t17*t9 + t40 + t64) + s1*t38 + t0 + t4) + qd2*t99 + qd3*t99 + qd4*(qd5*(-t76 - t8) + qd6*(c4*s1*s5 - t39*t9)) + t97*(t72 + t74 + t77));
+    kernel_v4_store(a + 4, 6, qd1*(c1*t38 - qd2*s1 - qd3*s1 + qd5*(s23*t39 - t17) + qd6*(c1*c23*c5 - t13 - t5*t9)) + qd2*t100 + qd3*t100 + qd4*(qd5*(c4*s1*s23 - t39) + qd6*(t6 + t8*t9)) + t97*(c1*c5*s4 - t49 - t51));
+    kernel_v4_store(a + 5, 6, qd2*t101 + qd3*t101 + qd4*(-c4*t98 - qd6*t2) + t97*(c4*t29 - t9));
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void kr16_mdh_jdot_qd_nominal_batch_four(size_t count, const double *restrict q, const double *restrict qd, double *restrict a)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        kr16_mdh_jdot_qd_nominal_four(q + k * 6, qd + k * 6, a + k * 6);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double qd_tail[4 * 6];
+        double a_tail[4 * 6];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        kernel_pad_tail(count - k, 6, qd + k * 6, qd_tail);
+        kr16_mdh_jdot_qd_nominal_four(q_tail, qd_tail, a_tail);
+        kernel_copy((count - k) * 6, a_tail, a + k * 6);
+    }
+}
+#endif
+
 void kr16_mdh_jdot_qd_nominal_batch(size_t count, const double *restrict q, const double *restrict qd, double *restrict a)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        kr16_mdh_jdot_qd_nominal_batch_four(count, q, qd, a);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         kr16_mdh_jdot_qd_nominal_one(q + k * 6, qd + k * 6, a + k * 6);
     }

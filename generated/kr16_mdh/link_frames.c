@@ -229,8 +229,179 @@ void kr16_mdh_link_frames(const double *restrict q, const double *restrict base,
     kr16_mdh_link_frames_one(q, base, frames);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of kr16_mdh_link_frames_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void kr16_mdh_link_frames_four(const double *restrict q, const double *restrict base, double *restrict frames)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    const double base11 = base[0];
+    const double base12 = base[1];
+    const double base13 = base[2];
+    const double base14 = base[3];
+    const double base21 = base[4];
+    const double base22 = base[5];
+    const double base23 = base[6];
+    const double base24 = base[7];
+    const double base31 = base[8];
+    const double base32 = base[9];
+    const double base33 = base[10];
+    const double base34 = base[11];
+    const double t3 = 0.675*base13 + base14;
+    const double t7 = 0.675*base23 + base24;
+    const double t11 = 0.675*base33 + base34;
+    kernel_v4 sin_0[6];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q4);
+    sin_0[3] = kernel_v4_sin(q5);
+    sin_0[4] = kernel_v4_sin(q6);
+    sin_0[5] = kernel_v4_sin(q2 + q3);
+    kernel_v4 cos_0[6];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q4);
+    cos_0[3] = kernel_v4_cos(q5);
+    cos_0[4] = kernel_v4_cos(q6);
+    cos_0[5] = kernel_v4_cos(q2 + q3);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s4 = sin_0[2];
+    const kernel_v4 s5 = sin_0[3];
+    const kernel_v4 s6 = sin_0[4];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c4 = cos_0[2];
+    const kernel_v4 c5 = cos_0[3];
+    const kernel_v4 c6 = cos_0[4];
+    const kernel_v4 s23 = sin_0[5];
+    const kernel_v4 c23 = cos_0[5];
+    const kernel_v4 t0 = base11*c1;
+    const kernel_v4 t1 = base12*s1;
+    const kernel_v4 t2 = base11*s1 + base12*c1;
+    const kernel_v4 t4 = base21*c1;
+    const kernel_v4 t5 = base22*s1;
+    const kernel_v4 t6 = base21*s1 + base22*c1;
+    const kernel_v4 t8 = base31*c1;
+    const kernel_v4 t9 = base32*s1;
+    const kernel_v4 t10 = base31*s1 + base32*c1;
+    const kernel_v4 t12 = base13*c23;
+    const kernel_v4 t13 = base13*s23 - c23*t0 + c23*t1;
+    const kernel_v4 t14 = 0.68*s2 - 0.675;
+    const kernel_v4 t15 = -t14;
+    const kernel_v4 t16 = 0.68*c2;
+    const kernel_v4 t17 = c1*t16 + 0.26*c1;
+    const kernel_v4 t18 = s1*t16 + 0.26*s1;
+    const kernel_v4 t19 = -t18;
+    const kernel_v4 t20 = base23*c23;
+    const kernel_v4 t21 = base23*s23 - c23*t4 + c23*t5;
+    const kernel_v4 t22 = base33*c23;
+    const kernel_v4 t23 = base33*s23 - c23*t8 + c23*t9;
+    const kernel_v4 t24 = c1*s4;
+    const kernel_v4 t25 = c4*s1*s23 - t24;
+    const kernel_v4 t26 = s1*s4;
+    const kernel_v4 t27 = c1*c4;
+    const kernel_v4 t28 = -s23*t27 - t26;
+    const kernel_v4 t29 = s23*t26;
+    const kernel_v4 t30 = t27 + t29;
+    const kernel_v4 t31 = s23*t24;
+    const kernel_v4 t32 = c4*s1 - t31;
+    const kernel_v4 t33 = base11*t32 + base12*t30 - s4*t12;
+    const kernel_v4 t34 = -0.035*c23 - 0.67*s23 - t14;
+    const kernel_v4 t35 = 0.67*c23;
+    const kernel_v4 t36 = -0.035*c1*s23 + c1*t35 + t17;
+    const kernel_v4 t37 = 0.035*s1*s23 - s1*t35 - t18;
+    const kernel_v4 t38 = base11*t36 + base12*t37 + base13*t34 + base14;
+    const kernel_v4 t39 = base21*t32 + base22*t30 - s4*t20;
+    const kernel_v4 t40 = base21*t36 + base22*t37 + base23*t34 + base24;
+    const kernel_v4 t41 = base31*t32 + base32*t30 - s4*t22;
+    const kernel_v4 t42 = base31*t36 + base32*t37 + base33*t34 + base34;
+    const kernel_v4 t43 = c23*c5;
+    const kernel_v4 t44 = c4*t43;
+    const kernel_v4 t45 = s23*s5 - t44;
+    const kernel_v4 t46 = c23*s5;
+    const kernel_v4 t47 = s1*t46;
+    const kernel_v4 t48 = c5*t24;
+    const kernel_v4 t49 = c4*s1;
+    const kernel_v4 t50 = c5*s23;
+    const kernel_v4 t51 = t47 - t48 + t49*t50;
+    const kernel_v4 t52 = c1*t46;
+    const kernel_v4 t53 = c5*t26;
+    const kernel_v4 t54 = -t27*t50 - t52 - t53;
+    const kernel_v4 t55 = c4*t46 + t50;
+    const kernel_v4 t56 = s23*s5;
+    const kernel_v4 t57 = -c1*t43 + s5*t26 + t27*t56;
+    const kernel_v4 t58 = s1*t43 + s5*t24 - t49*t56;
+    const kernel_v4 t59 = c23*s4;
+    const kernel_v4 t60 = -c6*t44 + c6*t56 + s6*t59;
+    const kernel_v4 t61 = s6*t27;
+    const kernel_v4 t62 = c23*c6*s1*s5 + c4*c5*c6*s1*s23 - c6*t48 - s6*t29 - t61;
+    const kernel_v4 t63 = s6*t49;
+    const kernel_v4 t64 = c6*t27;
+    const kernel_v4 t65 = c1*s23*s4*s6 - c6*t52 - c6*t53 - t50*t64 - t63;
+    const kernel_v4 t66 = -c6*t59 + s23*s5*s6 - s6*t44;
+    const kernel_v4 t67 = c6*t29 + s6*t47 - s6*t48 + t50*t63 + t64;
+    const kernel_v4 t68 = c4*c6*s1 - c6*t31 - s6*t52 - s6*t53 - t50*t61;
+    const kernel_v4 t69 = -t55;
+    const kernel_v4 t70 = -t57;
+    const kernel_v4 t71 = -t58;
+    kernel_v4_store4(frames + 0, 96, t0 - t1, t2, kernel_v4_set1(base13), kernel_v4_set1(t3));
+    kernel_v4_store4(frames + 4, 96, t4 - t5, t6, kernel_v4_set1(base23), kernel_v4_set1(t7));
+    kernel_v4_store4(frames + 8, 96, t8 - t9, t10, kernel_v4_set1(base33), kernel_v4_set1(t11));
+    kernel_v4_store4(frames + 12, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_store4(frames + 16, 96, base11*c1*c2 - base13*s2 - c2*t1, base12*s1*s2 - base13*c2 - s2*t0, t2, 0.26*t0 - 0.26*t1 + t3);
+    kernel_v4_store4(frames + 20, 96, base21*c1*c2 - base23*s2 - c2*t5, base22*s1*s2 - base23*c2 - s2*t4, t6, 0.26*t4 - 0.26*t5 + t7);
+    kernel_v4_store4(frames + 24, 96, base31*c1*c2 - base33*s2 - c2*t9, base32*s1*s2 - base33*c2 - s2*t8, t10, t11 + 0.26*t8 - 0.26*t9);
+    kernel_v4_store4(frames + 28, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_store4(frames + 32, 96, base12*s1*s23 - s23*t0 - t12, t13, t2, base11*t17 + base12*t19 + base13*t15 + base14);
+    kernel_v4_store4(frames + 36, 96, base22*s1*s23 - s23*t4 - t20, t21, t6, base21*t17 + base22*t19 + base23*t15 + base24);
+    kernel_v4_store4(frames + 40, 96, base32*s1*s23 - s23*t8 - t22, t23, t10, base31*t17 + base32*t19 + base33*t15 + base34);
+    kernel_v4_store4(frames + 44, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_store4(frames + 48, 96, base11*t28 + base12*t25 - c4*t12, t33, -t13, t38);
+    kernel_v4_store4(frames + 52, 96, base21*t28 + base22*t25 - c4*t20, t39, -t21, t40);
+    kernel_v4_store4(frames + 56, 96, base31*t28 + base32*t25 - c4*t22, t41, -t23, t42);
+    kernel_v4_store4(frames + 60, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_store4(frames + 64, 96, base11*t54 + base12*t51 + base13*t45, base11*t57 + base12*t58 + base13*t55, t33, t38);
+    kernel_v4_store4(frames + 68, 96, base21*t54 + base22*t51 + base23*t45, base21*t57 + base22*t58 + base23*t55, t39, t40);
+    kernel_v4_store4(frames + 72, 96, base31*t54 + base32*t51 + base33*t45, base31*t57 + base32*t58 + base33*t55, t41, t42);
+    kernel_v4_store4(frames + 76, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_store4(frames + 80, 96, base11*t65 + base12*t62 + base13*t60, base11*t68 + base12*t67 + base13*t66, base11*t70 + base12*t71 + base13*t69, t38);
+    kernel_v4_store4(frames + 84, 96, base21*t65 + base22*t62 + base23*t60, base21*t68 + base22*t67 + base23*t66, base21*t70 + base22*t71 + base23*t69, t40);
+    kernel_v4_store4(frames + 88, 96, base31*t65 + base32*t62 + base33*t60, base31*t68 + base32*t67 + base33*t66, base31*t70 + base32*t71 + base33*t69, t42);
+    kernel_v4_store4(frames + 92, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void kr16_mdh_link_frames_batch_four(size_t count, const double *restrict q, const double *restrict base, double *restrict frames)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        kr16_mdh_link_frames_four(q + k * 6, base, frames + k * 96);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double frames_tail[4 * 96];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        kr16_mdh_link_frames_four(q_tail, base, frames_tail);
+        kernel_copy((count - k) * 96, frames_tail, frames + k * 96);
+    }
+}
+#endif
+
 void kr16_mdh_link_frames_batch(size_t count, const double *restrict q, const double *restrict base, double *restrict frames)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        kr16_mdh_link_frames_batch_four(count, q, base, frames);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         kr16_mdh_link_frames_one(q + k * 6, base, frames + k * 96);
     }

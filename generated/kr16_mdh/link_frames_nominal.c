@@ -181,8 +181,131 @@ void kr16_mdh_link_frames_nominal(const double *restrict q, double *restrict fra
     kr16_mdh_link_frames_nominal_one(q, frames);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of kr16_mdh_link_frames_nominal_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void kr16_mdh_link_frames_nominal_four(const double *restrict q, double *restrict frames)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    kernel_v4 sin_0[6];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q4);
+    sin_0[3] = kernel_v4_sin(q5);
+    sin_0[4] = kernel_v4_sin(q6);
+    sin_0[5] = kernel_v4_sin(q2 + q3);
+    kernel_v4 cos_0[6];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q4);
+    cos_0[3] = kernel_v4_cos(q5);
+    cos_0[4] = kernel_v4_cos(q6);
+    cos_0[5] = kernel_v4_cos(q2 + q3);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s4 = sin_0[2];
+    const kernel_v4 s5 = sin_0[3];
+    const kernel_v4 s6 = sin_0[4];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c4 = cos_0[2];
+    const kernel_v4 c5 = cos_0[3];
+    const kernel_v4 c6 = cos_0[4];
+    const kernel_v4 s23 = sin_0[5];
+    const kernel_v4 c23 = cos_0[5];
+    const kernel_v4 t0 = c1*c2;
+    const kernel_v4 t1 = 0.26*c1;
+    const kernel_v4 t2 = c2*s1;
+    const kernel_v4 t3 = 0.26*s1;
+    const kernel_v4 t4 = c1*s23;
+    const kernel_v4 t5 = c1*c23;
+    const kernel_v4 t6 = 0.68*t0 + t1;
+    const kernel_v4 t7 = s1*s23;
+    const kernel_v4 t8 = c23*s1;
+    const kernel_v4 t9 = 0.68*t2 + t3;
+    const kernel_v4 t10 = 0.68*s2 - 0.675;
+    const kernel_v4 t11 = s1*s4;
+    const kernel_v4 t12 = c4*t4;
+    const kernel_v4 t13 = s4*t4;
+    const kernel_v4 t14 = c4*s1 - t13;
+    const kernel_v4 t15 = -0.035*t4 + 0.67*t5 + t6;
+    const kernel_v4 t16 = c1*s4;
+    const kernel_v4 t17 = c1*c4;
+    const kernel_v4 t18 = s4*t7;
+    const kernel_v4 t19 = t17 + t18;
+    const kernel_v4 t20 = 0.035*s1*s23 - 0.67*t8 - t9;
+    const kernel_v4 t21 = c23*c4;
+    const kernel_v4 t22 = c23*s4;
+    const kernel_v4 t23 = -t22;
+    const kernel_v4 t24 = -0.035*c23 - 0.67*s23 - t10;
+    const kernel_v4 t25 = s5*t5;
+    const kernel_v4 t26 = c5*t11;
+    const kernel_v4 t27 = c5*t12;
+    const kernel_v4 t28 = -c5*t5 + s5*t11 + s5*t12;
+    const kernel_v4 t29 = s5*t8;
+    const kernel_v4 t30 = c5*t16;
+    const kernel_v4 t31 = c4*t7;
+    const kernel_v4 t32 = c5*t31;
+    const kernel_v4 t33 = c5*t8 + s5*t16 - s5*t31;
+    const kernel_v4 t34 = c5*t21;
+    const kernel_v4 t35 = c5*s23 + s5*t21;
+    kernel_v4_store4(frames + 0, 96, c1, s1, kernel_v4_set1(0.0), kernel_v4_set1(0.0));
+    kernel_v4_store4(frames + 4, 96, -s1, c1, kernel_v4_set1(0.0), kernel_v4_set1(0.0));
+    kernel_v4_store4(frames + 8, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.675));
+    kernel_v4_store4(frames + 12, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_store4(frames + 16, 96, t0, -c1*s2, s1, t1);
+    kernel_v4_store4(frames + 20, 96, -t2, s1*s2, c1, -t3);
+    kernel_v4_store4(frames + 24, 96, -s2, -c2, kernel_v4_set1(0.0), kernel_v4_set1(0.675));
+    kernel_v4_store4(frames + 28, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_store4(frames + 32, 96, -t4, -t5, s1, t6);
+    kernel_v4_store4(frames + 36, 96, t7, t8, c1, -t9);
+    kernel_v4_store4(frames + 40, 96, -c23, s23, kernel_v4_set1(0.0), -t10);
+    kernel_v4_store4(frames + 44, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_store4(frames + 48, 96, -t11 - t12, t14, t5, t15);
+    kernel_v4_store4(frames + 52, 96, c4*s1*s23 - t16, t19, -t8, t20);
+    kernel_v4_store4(frames + 56, 96, -t21, t23, -s23, t24);
+    kernel_v4_store4(frames + 60, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_store4(frames + 64, 96, -t25 - t26 - t27, t28, t14, t15);
+    kernel_v4_store4(frames + 68, 96, t29 - t30 + t32, t33, t19, t20);
+    kernel_v4_store4(frames + 72, 96, s23*s5 - t34, t35, t23, t24);
+    kernel_v4_store4(frames + 76, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_store4(frames + 80, 96, c1*s23*s4*s6 - c4*s1*s6 - c6*t25 - c6*t26 - c6*t27, c4*c6*s1 - c6*t13 - s6*t25 - s6*t26 - s6*t27, -t28, t15);
+    kernel_v4_store4(frames + 84, 96, c23*c6*s1*s5 + c4*c5*c6*s1*s23 - c6*t30 - s6*t17 - s6*t18, c6*t17 + c6*t18 + s6*t29 - s6*t30 + s6*t32, -t33, t20);
+    kernel_v4_store4(frames + 88, 96, c6*s23*s5 - c6*t34 + s6*t22, -c6*t22 + s23*s5*s6 - s6*t34, -t35, t24);
+    kernel_v4_store4(frames + 92, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void kr16_mdh_link_frames_nominal_batch_four(size_t count, const double *restrict q, double *restrict frames)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        kr16_mdh_link_frames_nominal_four(q + k * 6, frames + k * 96);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double frames_tail[4 * 96];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        kr16_mdh_link_frames_nominal_four(q_tail, frames_tail);
+        kernel_copy((count - k) * 96, frames_tail, frames + k * 96);
+    }
+}
+#endif
+
 void kr16_mdh_link_frames_nominal_batch(size_t count, const double *restrict q, double *restrict frames)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        kr16_mdh_link_frames_nominal_batch_four(count, q, frames);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         kr16_mdh_link_frames_nominal_one(q + k * 6, frames + k * 96);
     }

@@ -235,8 +235,258 @@ void kr16_mdh_rne_nominal(const double *restrict q, const double *restrict qd, c
     kr16_mdh_rne_nominal_one(q, qd, qdd, f_ext, tau);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of kr16_mdh_rne_nominal_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void kr16_mdh_rne_nominal_four(const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict f_ext, double *restrict tau)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    const kernel_v4 qd1 = kernel_v4_load(qd + 0, 6);
+    const kernel_v4 qd2 = kernel_v4_load(qd + 1, 6);
+    const kernel_v4 qd3 = kernel_v4_load(qd + 2, 6);
+    const kernel_v4 qd4 = kernel_v4_load(qd + 3, 6);
+    const kernel_v4 qd5 = kernel_v4_load(qd + 4, 6);
+    const kernel_v4 qd6 = kernel_v4_load(qd + 5, 6);
+    const kernel_v4 qdd1 = kernel_v4_load(qdd + 0, 6);
+    const kernel_v4 qdd2 = kernel_v4_load(qdd + 1, 6);
+    const kernel_v4 qdd3 = kernel_v4_load(qdd + 2, 6);
+    const kernel_v4 qdd4 = kernel_v4_load(qdd + 3, 6);
+    const kernel_v4 qdd5 = kernel_v4_load(qdd + 4, 6);
+    const kernel_v4 qdd6 = kernel_v4_load(qdd + 5, 6);
+    const kernel_v4 fx = kernel_v4_load(f_ext + 0, 6);
+    const kernel_v4 fy = kernel_v4_load(f_ext + 1, 6);
+    const kernel_v4 fz = kernel_v4_load(f_ext + 2, 6);
+    const kernel_v4 mx = kernel_v4_load(f_ext + 3, 6);
+    const kernel_v4 my = kernel_v4_load(f_ext + 4, 6);
+    const kernel_v4 mz = kernel_v4_load(f_ext + 5, 6);
+    const kernel_v4 t0 = 10.49097868*qdd1;
+    const kernel_v4 t22 = qd2 + qd3;
+    const kernel_v4 t27 = qdd2 + qdd3;
+    const kernel_v4 t48 = 0.035*qd2 + 0.035*qd3;
+    const kernel_v4 t49 = qd1*qd1;
+    const kernel_v4 t50 = 0.26*t49;
+    const kernel_v4 t51 = 0.68*t49;
+    const kernel_v4 t59 = 0.67*qd2 + 0.67*qd3;
+    const kernel_v4 t92 = t22*t59;
+    const kernel_v4 t129 = 1.98185*t49;
+    const kernel_v4 t130 = 0.0625*qd2;
+    const kernel_v4 t149 = 2.43279*qd2;
+    kernel_v4 sin_0[7];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q3);
+    sin_0[3] = kernel_v4_sin(q4);
+    sin_0[4] = kernel_v4_sin(q5);
+    sin_0[5] = kernel_v4_sin(q6);
+    sin_0[6] = kernel_v4_sin(q2 + q3);
+    kernel_v4 cos_0[7];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q3);
+    cos_0[3] = kernel_v4_cos(q4);
+    cos_0[4] = kernel_v4_cos(q5);
+    cos_0[5] = kernel_v4_cos(q6);
+    cos_0[6] = kernel_v4_cos(q2 + q3);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s3 = sin_0[2];
+    const kernel_v4 s4 = sin_0[3];
+    const kernel_v4 s5 = sin_0[4];
+    const kernel_v4 s6 = sin_0[5];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c3 = cos_0[2];
+    const kernel_v4 c4 = cos_0[3];
+    const kernel_v4 c5 = cos_0[4];
+    const kernel_v4 c6 = cos_0[5];
+    const kernel_v4 s23 = sin_0[6];
+    const kernel_v4 c23 = cos_0[6];
+    const kernel_v4 t1 = qdd1*s2;
+    const kernel_v4 t2 = c2*qd1;
+    const kernel_v4 t3 = qd2*t2;
+    const kernel_v4 t4 = qd1*s2;
+    const kernel_v4 t5 = qd2*t4;
+    const kernel_v4 t6 = t1 + t3;
+    const kernel_v4 t7 = c3*t6;
+    const kernel_v4 t8 = s3*t6;
+    const kernel_v4 t9 = c2*qdd1;
+    const kernel_v4 t10 = -t5 + t9;
+    const kernel_v4 t11 = c3*t10;
+    const kernel_v4 t12 = s3*t10;
+    const kernel_v4 t13 = c3*t2;
+    const kernel_v4 t14 = s3*t4;
+    const kernel_v4 t15 = t13 - t14;
+    const kernel_v4 t16 = qd3*t15;
+    const kernel_v4 t17 = s3*t2;
+    const kernel_v4 t18 = c3*t4;
+    const kernel_v4 t19 = t17 + t18;
+    const kernel_v4 t20 = -t19;
+    const kernel_v4 t21 = qd3*t20;
+    const kernel_v4 t23 = -0.555*t13 + 0.555*t14 + 0.586733*t22;
+    const kernel_v4 t24 = t15*t23;
+    const kernel_v4 t25 = -0.555*t17 - 0.555*t18 - 3.78583*t22;
+    const kernel_v4 t26 = t20*t25;
+    const kernel_v4 t28 = s4*t27;
+    const kernel_v4 t29 = c4*t22;
+    const kernel_v4 t30 = s4*t15;
+    const kernel_v4 t31 = t29 + t30;
+    const kernel_v4 t32 = qd4*t31;
+    const kernel_v4 t33 = c4*t15 - s4*t22;
+    const kernel_v4 t34 = t33*t33;
+    const kernel_v4 t35 = t11 + t21 - t8;
+    const kernel_v4 t36 = c4*t35;
+    const kernel_v4 t37 = -qdd4 + t12 + t16 + t7;
+    const kernel_v4 t38 = s5*t37;
+    const kernel_v4 t39 = -qd4 + t19;
+    const kernel_v4 t40 = c5*t39 + s5*t33;
+    const kernel_v4 t41 = -t40;
+    const kernel_v4 t42 = qd5*t41;
+    const kernel_v4 t43 = 0.084*c2*qd1*s3 + 0.084*c3*qd1*s2 - 0.084*qd4 - 2.24574*t29 - 2.24574*t30;
+    const kernel_v4 t44 = qd5 + t31;
+    const kernel_v4 t45 = t41*t44;
+    const kernel_v4 t46 = c4*t35 - t28 - t32;
+    const kernel_v4 t47 = c5*t46;
+    const kernel_v4 t52 = c2*s2*t51 - 9.81*c2 + 0.68*qdd2 + s2*t50;
+    const kernel_v4 t53 = c3*t52;
+    const kernel_v4 t54 = -c2*c2*t51 - c2*t50 - 0.68*qd2*qd2 - 9.81*s2;
+    const kernel_v4 t55 = s3*t54;
+    const kernel_v4 t56 = -0.67*t13 + 0.67*t14 + 0.035*t17 + 0.035*t18;
+    const kernel_v4 t57 = 0.67*qdd2 + 0.67*qdd3 + t20*t56 - t22*t48 + t53 - t55;
+    const kernel_v4 t58 = s4*t57;
+    const kernel_v4 t60 = -0.26*qdd1 - 0.67*t11 + 0.035*t12 + t15*t48 + 0.035*t16 - t20*t59 - 0.67*t21 + 1.36*t5 + 0.035*t7 + 0.67*t8 - 0.68*t9;
+    const kernel_v4 t61 = c4*t60;
+    const kernel_v4 t62 = c23*s4;
+    const kernel_v4 t63 = c4*s6;
+    const kernel_v4 t64 = c23*c5;
+    const kernel_v4 t65 = -c6*t62 + s23*s5*s6 - t63*t64;
+    const kernel_v4 t66 = c4*c6;
+    const kernel_v4 t67 = c1*t66;
+    const kernel_v4 t68 = c23*s5;
+    const kernel_v4 t69 = s6*t68;
+    const kernel_v4 t70 = s1*s4;
+    const kernel_v4 t71 = c6*s23;
+    const kernel_v4 t72 = c1*s4;
+    const kernel_v4 t73 = c5*s6;
+    const kernel_v4 t74 = c5*s23;
+    const kernel_v4 t75 = s1*t63;
+    const kernel_v4 t76 = s1*t69 + t67 + t70*t71 - t72*t73 + t74*t75;
+    const kernel_v4 t77 = c1*t63;
+    const kernel_v4 t78 = -c1*t69 + c4*c6*s1 - t70*t73 - t71*t72 - t74*t77;
+    const kernel_v4 t79 = c5*t33 - s5*t39;
+    const kernel_v4 t80 = c6*t44 + s6*t79;
+    const kernel_v4 t81 = 0.192398*t80;
+    const kernel_v4 t82 = c4*t27;
+    const kernel_v4 t83 = qd4*t33;
+    const kernel_v4 t84 = s4*t35;
+    const kernel_v4 t85 = qdd5 + t82 + t83 + t84;
+    const kernel_v4 t86 = 0.192398*s6;
+    const kernel_v4 t87 = -qd6 + t40;
+    const kernel_v4 t88 = -t38 + t42 + t47;
+    const kernel_v4 t89 = 0.192398*c6;
+    const kernel_v4 t90 = t58 + t61;
+    const kernel_v4 t91 = 1.45306*c6;
+    const kernel_v4 t93 = s3*t52;
+    const kernel_v4 t94 = c3*t54;
+    const kernel_v4 t95 = t15*t56;
+    const kernel_v4 t96 = -0.035*qdd2 - 0.035*qdd3 - t92 + t93 + t94 + t95;
+    const kernel_v4 t97 = s5*t96;
+    const kernel_v4 t98 = c4*t57;
+    const kernel_v4 t99 = s4*t60;
+    const kernel_v4 t100 = t98 - t99;
+    const kernel_v4 t101 = c5*t100;
+    const kernel_v4 t102 = t101 - t97;
+    const kernel_v4 t103 = 1.45306*s6;
+    const kernel_v4 t104 = -fx*t78 - fy*t76 - fz*t65 + qd6*t81 + t102*t103 + t81*t87 + t85*t86 - t88*t89 + t90*t91;
+    const kernel_v4 t105 = s23*s5;
+    const kernel_v4 t106 = c6*t105 + s6*t62 - t64*t66;
+    const kernel_v4 t107 = fz*t106;
+    const kernel_v4 t108 = c5*c6;
+    const kernel_v4 t109 = c23*c6*s1*s5 + c4*c5*c6*s1*s23 - s23*s6*t70 - t108*t72 - t77;
+    const kernel_v4 t110 = fy*t109;
+    const kernel_v4 t111 = -c1*c6*t68 + c1*s23*s4*s6 - t108*t70 - t67*t74 - t75;
+    const kernel_v4 t112 = fx*t111;
+    const kernel_v4 t113 = c6*t79 - s6*t44;
+    const kernel_v4 t114 = 0.192398*t113;
+    const kernel_v4 t115 = qd6*t114 + t102*t91 - t103*t90 - t107 - t110 - t112 + t114*t87 + t85*t89 + t86*t88;
+    const kernel_v4 t116 = c6*t104 - s6*t115 - 2.24574*t28 - 2.24574*t32 + 0.084*t34 + 2.24574*t36 + 0.264614*t38 + t39*t43 - 0.264614*t42 - 0.264614*t45 - 0.264614*t47 + 17.01963*t58 + 17.01963*t61;
+    const kernel_v4 t117 = c4*t116;
+    const kernel_v4 t118 = t33*t39;
+    const kernel_v4 t119 = t31*t33;
+    const kernel_v4 t120 = -c4*t68 - t74;
+    const kernel_v4 t121 = s4*s5;
+    const kernel_v4 t122 = c1*c23*c5 - c1*c4*t105 - s1*t121;
+    const kernel_v4 t123 = -c1*t121 + c4*s1*s23*s5 - s1*t64;
+    const kernel_v4 t124 = -5.91019*c5*t96 + fx*t122 + fy*t123 + fz*t120 - 5.91019*s5*t100 + 0.192398*t113*t113 + 0.264614*t44*t44 + 0.264614*t79*t79 + 0.192398*t80*t80;
+    const kernel_v4 t125 = t41*t79;
+    const kernel_v4 t126 = c6*t115 + 0.264614*qdd5 + s6*t104 + 4.45713*t101 - 0.264614*t125 + 0.264614*t82 + 0.264614*t83 + 0.264614*t84 - 4.45713*t97;
+    const kernel_v4 t127 = 0.084*c3*t6 + 12.5625*c4*t57 + c5*t126 + 0.084*qd3*t15 - 0.084*qdd4 + 0.084*s3*t10 - s5*t124 - 2.24574*t118 - 0.084*t119 - 2.24574*t82 - 2.24574*t83 - 2.24574*t84 - 12.5625*t99;
+    const kernel_v4 t128 = s4*t127;
+    const kernel_v4 t131 = -t130 + 7.13659*t2 + 0.085*t4;
+    const kernel_v4 t132 = 5.36184*qd2 - 0.0625*t2 + 2.43279*t4;
+    const kernel_v4 t133 = 1.97265*t13 - 1.97265*t14 + 0.094052*t17 + 0.094052*t18;
+    const kernel_v4 t134 = 0.1575*t17 + 0.1575*t18 + 1.50483*t22;
+    const kernel_v4 t135 = c5*t37;
+    const kernel_v4 t136 = qd5*t79;
+    const kernel_v4 t137 = s5*t46;
+    const kernel_v4 t138 = mx*t122 + my*t123 + mz*t120 + 0.00116921*qdd6 - 0.011691410000000001*t135 - 0.011691410000000001*t136 - 0.011691410000000001*t137 - 0.00037840000000000096*t44*t79;
+    const kernel_v4 t139 = 0.026444*c6*t88 + 0.158*fx*t78 + 0.158*fy*t76 + 0.158*fz*t65 - mx*t111 - my*t109 - mz*t106 - 0.026444*qd6*t80 - 0.026444*s6*t85 - t102*t86 - 0.02527479*t80*t87 - t89*t90;
+    const kernel_v4 t140 = 0.192398*c6*t102 + 0.026444*c6*t85 - mx*t78 - my*t76 - mz*t65 + 0.026444*qd6*t113 + 0.026444*s6*t88 - 0.158*t107 - 0.158*t110 - 0.158*t112 + 0.02527479*t113*t87 - t86*t90;
+    const kernel_v4 t141 = c6*t139 + s6*t140 - 0.0361169*t38 + 0.0361169*t42 + 0.0259731*t45 + 0.0361169*t47 - 0.264614*t58 - 0.264614*t61;
+    const kernel_v4 t142 = c5*t138 + s5*t141 + 0.008339999999999903*t119 - 0.084*t98 + 0.084*t99;
+    const kernel_v4 t143 = 0.15255058*qdd1 + 0.0640006*qdd4 - 0.094052*t11 - 0.035*t117 - 0.9340436*t12 + 0.035*t128 + t133*t22 - t134*t15 + t142 - 0.9340436*t16 - 0.094052*t21 - 0.1575*t27 - 0.79795688*t5 + 0.555*t53 - 0.555*t55 - 0.9340436*t7 + 0.094052*t8 + 0.39897844*t9;
+    const kernel_v4 t144 = 0.094052*qd1*s2*s3 - 0.094052*t13 - 0.870043*t17 - 0.870043*t18 - 0.1575*t22;
+    const kernel_v4 t145 = c6*t140 - s6*t139 + 0.264614*t101 - 0.025594699999999998*t125 - 0.264614*t97;
+    const kernel_v4 t146 = 0.0364953*qdd5 + 0.7395944*t118 + t145 + 0.8317503*t82 + 0.8317503*t83 + 0.8317503*t84 - 2.24574*t98 + 2.24574*t99;
+    const kernel_v4 t147 = 0.803595*c4*t35 + 2.24574*c4*t60 + c5*t141 + 0.0029400000000000003*qdd2 + 0.0029400000000000003*qdd3 + 2.24574*s4*t57 - s5*t138 + 0.084*t22*t59 - 0.803595*t28 - 0.7312544000000001*t31*t39 - 0.803595*t32 - 0.084*t93 - 0.084*t94 - 0.084*t95;
+    const kernel_v4 t148 = c4*t147 - 0.9843158*qdd1 + s4*t146 + 1.97265*t11 - 0.67*t117 + 0.094052*t12 + 0.67*t128 + t134*t20 - t144*t22 + 0.094052*t16 + 1.97265*t21 + 5.1487288*t5 + 0.094052*t7 - 1.97265*t8 - 2.5743644*t9 + 0.555*t93 + 0.555*t94;
+    const kernel_v4 t150 = t149 + 0.085*t2 + 2.10514*t4;
+    const kernel_v4 t151 = 3.78583*t13 - 3.78583*t14 + 0.586733*t17 + 0.586733*t18;
+    const kernel_v4 t152 = t31*t43;
+    const kernel_v4 t153 = c5*t124;
+    const kernel_v4 t154 = s5*t126;
+    const kernel_v4 t155 = 0.67*c4*t127 + c4*t146 + 0.67*s4*t116 - s4*t147 + 0.1575*t12 - t133*t20 + t144*t15 + 0.035*t152 + 0.035*t153 + 0.035*t154 + 0.1575*t16 + 1.50483*t27 - 0.0029400000000000003*t28 - 0.0029400000000000003*t32 - 0.0786009*t34 + 0.0029400000000000003*t36 - 3.78583*t53 + 3.78583*t55 + 0.1575*t7 + 0.4396875*t92 - 1.0264205*t93 - 1.0264205*t94 - 0.4396875*t95;
+    kernel_v4_store4(tau + 0, 6, c2*t0 + c2*(c2*t129 + c3*t148 + qd2*t150 - 0.0625*qdd2 + 74.776725*s2 - s3*t143 + t0 + 0.085*t1 - 2.5743644*t11 - 0.68*t117 - 0.39897844*t12 + 0.68*t128 - t132*t4 - 0.39897844*t16 - 2.5743644*t21 - 0.68*t24 + 0.68*t26 + 0.085*t3 - 48.77811448*t5 - 0.39897844*t7 + 2.5743644*t8 + 27.95735224*t9) + 5.929*qd1 + 17.21009976*qdd1 + s2*(-74.776725*c2 - c3*t143 - qd2*t131 + 0.065*qdd1 + 2.43279*qdd2 + s2*t129 - s3*t148 + 2.10514*t1 + t132*t2 + 2.10514*t3 - 0.085*t5 + 0.085*t9) + 0.065*t1 - 0.9843158*t11 - 0.26*t117 - 0.15255058*t12 + 0.26*t128 - 0.15255058*t16 + 0.26*t2*(0.25*qd2 - 7.6225*t2) - 0.9843158*t21 - 0.26*t24 + 0.26*t26 + 0.065*t3 - 0.26*t4*(9.73115*qd2 + 7.6225*t4) - 18.45185836*t5 - 0.15255058*t7 + 0.9843158*t8 + 23.1*kernel_v4_sign(qd1), -0.065*c2*t49 - 95.4625815*c2 + 0.68*c3*(45.0276*c3*t52 + c4*t127 + s4*t116 - 0.555*t12 + t151*t20 - 0.555*t16 - t22*t23 - 3.78583*t27 - 45.0276*t55 - 0.555*t7) + 5.929*qd2 + 12.4920290625*qdd2 + 0.0153890625*qdd3 + 2.530099*s2*t49 - 2.4525*s2 - 0.68*s3*(0.4396875*qdd2 + 0.4396875*qdd3 - 0.555*t11 - t15*t151 + t152 + t153 + t154 - 0.555*t21 + t22*t25 + 0.586733*t27 - 0.084*t28 - 0.084*t32 - 2.24574*t34 + 0.084*t36 + 0.555*t8 + 12.5625*t92 - 57.5901*t93 - 57.5901*t94 - 12.5625*t95) + 2.43279*t1 + t130*t4 + t131*t4 + t149*t2 - t150*t2 + t155 - 0.0625*t9 + 23.1*kernel_v4_sign(qd2), 5.929*qd3 + 0.0153890625*qdd2 + 7.1301890624999995*qdd3 + t155 + 23.1*kernel_v4_sign(qd3), 0.99372*qd4 + 0.8921005999999999*qdd4 - 0.0640006*t12 + t142 - 0.0640006*t16 - 0.0640006*t7 + 4.55*kernel_v4_sign(qd4));
+    kernel_v4_store(tau + 4, 6, 0.99372*qd5 + 0.8645953*qdd5 + t145 + 0.0364953*t82 + 0.0364953*t83 + 0.0364953*t84 + 4.55*kernel_v4_sign(qd5));
+    kernel_v4_store(tau + 5, 6, mx*t122 + my*t123 + mz*t120 + 0.28812*qd6 + 0.24126921*qdd6 - 0.00116921*t135 - 0.00116921*t136 - 0.00116921*t137 + 2.45*kernel_v4_sign(qd6));
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void kr16_mdh_rne_nominal_batch_four(size_t count, const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict f_ext, double *restrict tau)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        kr16_mdh_rne_nominal_four(q + k * 6, qd + k * 6, qdd + k * 6, f_ext + k * 6, tau + k * 6);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double qd_tail[4 * 6];
+        double qdd_tail[4 * 6];
+        double f_ext_tail[4 * 6];
+        double tau_tail[4 * 6];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        kernel_pad_tail(count - k, 6, qd + k * 6, qd_tail);
+        kernel_pad_tail(count - k, 6, qdd + k * 6, qdd_tail);
+        kernel_pad_tail(count - k, 6, f_ext + k * 6, f_ext_tail);
+        kr16_mdh_rne_nominal_four(q_tail, qd_tail, qdd_tail, f_ext_tail, tau_tail);
+        kernel_copy((count - k) * 6, tau_tail, tau + k * 6);
+    }
+}
+#endif
+
 void kr16_mdh_rne_nominal_batch(size_t count, const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict f_ext, double *restrict tau)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        kr16_mdh_rne_nominal_batch_four(count, q, qd, qdd, f_ext, tau);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         kr16_mdh_rne_nominal_one(q + k * 6, qd + k * 6, qdd + k * 6, f_ext + k * 6, tau + k * 6);
     }

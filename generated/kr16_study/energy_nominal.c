@@ -183,8 +183,208 @@ void kr16_study_energy_nominal(const double *restrict q, const double *restrict 
     kr16_study_energy_nominal_one(q, qd, E);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of kr16_study_energy_nominal_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void kr16_study_energy_nominal_four(const double *restrict q, const double *restrict qd, double *restrict E)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    const kernel_v4 qd1 = kernel_v4_load(qd + 0, 6);
+    const kernel_v4 qd2 = kernel_v4_load(qd + 1, 6);
+    const kernel_v4 qd3 = kernel_v4_load(qd + 2, 6);
+    const kernel_v4 qd4 = kernel_v4_load(qd + 3, 6);
+    const kernel_v4 qd5 = kernel_v4_load(qd + 4, 6);
+    const kernel_v4 qd6 = kernel_v4_load(qd + 5, 6);
+    kernel_v4 sin_0[7];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q3);
+    sin_0[3] = kernel_v4_sin(q4);
+    sin_0[4] = kernel_v4_sin(q5);
+    sin_0[5] = kernel_v4_sin(q6);
+    sin_0[6] = kernel_v4_sin(q2 + q3);
+    kernel_v4 cos_0[7];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q3);
+    cos_0[3] = kernel_v4_cos(q4);
+    cos_0[4] = kernel_v4_cos(q5);
+    cos_0[5] = kernel_v4_cos(q6);
+    cos_0[6] = kernel_v4_cos(q2 + q3);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s3 = sin_0[2];
+    const kernel_v4 s4 = sin_0[3];
+    const kernel_v4 s5 = sin_0[4];
+    const kernel_v4 s6 = sin_0[5];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c3 = cos_0[2];
+    const kernel_v4 c4 = cos_0[3];
+    const kernel_v4 c5 = cos_0[4];
+    const kernel_v4 c6 = cos_0[5];
+    const kernel_v4 s23 = sin_0[6];
+    const kernel_v4 c23 = cos_0[6];
+    const kernel_v4 t0 = 0.00116921*c5;
+    const kernel_v4 t1 = s4*s5;
+    const kernel_v4 t2 = 0.00116921*t1;
+    const kernel_v4 t3 = c2*c3;
+    const kernel_v4 t4 = -s2*s3 + t3;
+    const kernel_v4 t5 = -t4;
+    const kernel_v4 t6 = c2*s3;
+    const kernel_v4 t7 = c3*s2;
+    const kernel_v4 t8 = -t6 - t7;
+    const kernel_v4 t9 = c4*t8;
+    const kernel_v4 t10 = -c5*t5 + s5*t9;
+    const kernel_v4 t11 = -t10;
+    const kernel_v4 t12 = 0.00116921*t11;
+    const kernel_v4 t13 = 0.026444156240000002*c6*c6;
+    const kernel_v4 t14 = 0.026444156240000002*s6*s6;
+    const kernel_v4 t15 = 0.17729138*c5;
+    const kernel_v4 t16 = c5*s4;
+    const kernel_v4 t17 = c4*s6 + c6*t16;
+    const kernel_v4 t18 = 0.0039548668*s6;
+    const kernel_v4 t19 = t17*t18;
+    const kernel_v4 t20 = -c4*c6 + c5*s4*s6;
+    const kernel_v4 t21 = 0.0039548668*c6;
+    const kernel_v4 t22 = 0.158*c4;
+    const kernel_v4 t23 = 0.67*c4;
+    const kernel_v4 t24 = -c5*t23 - t22;
+    const kernel_v4 t25 = 0.158*t16;
+    const kernel_v4 t26 = 0.67*s4 + t25;
+    const kernel_v4 t27 = c6*t24 + s6*t26;
+    const kernel_v4 t28 = 0.19239888*c6;
+    const kernel_v4 t29 = -c6*t26 + s6*t24;
+    const kernel_v4 t30 = 0.19239888*s6;
+    const kernel_v4 t31 = c4*t15 + 0.0364953*c4 - t19 + t20*t21 - t27*t28 - t29*t30;
+    const kernel_v4 t32 = c2*c2;
+    const kernel_v4 t33 = s2*s2;
+    const kernel_v4 t34 = 0.68*t32 + 0.68*t33;
+    const kernel_v4 t35 = c3*t34;
+    const kernel_v4 t36 = s5*t35;
+    const kernel_v4 t37 = s3*t34;
+    const kernel_v4 t38 = t37 - 0.67;
+    const kernel_v4 t39 = c4*t38;
+    const kernel_v4 t40 = c5*t39;
+    const kernel_v4 t41 = s4*t38;
+    const kernel_v4 t42 = t25 - t41;
+    const kernel_v4 t43 = t36 + t40;
+    const kernel_v4 t44 = -t22 + t43;
+    const kernel_v4 t45 = c6*t44 + s6*t42;
+    const kernel_v4 t46 = -c6*t42 + s6*t44;
+    const kernel_v4 t47 = 0.0364953*c4 + 0.0039548668*c6*t20 - t19 - t28*t45 - t30*t46 - 0.264614*t36 - 0.264614*t40;
+    const kernel_v4 t48 = s4*t8;
+    const kernel_v4 t49 = c1*c1;
+    const kernel_v4 t50 = s1*s1;
+    const kernel_v4 t51 = 0.26*t49 + 0.26*t50;
+    const kernel_v4 t52 = 0.68*c2 + t51;
+    const kernel_v4 t53 = t52 - 0.67*t6 - 0.67*t7;
+    const kernel_v4 t54 = s4*t53;
+    const kernel_v4 t55 = c5*t54;
+    const kernel_v4 t56 = s5*t5;
+    const kernel_v4 t57 = c5*t9;
+    const kernel_v4 t58 = t56 + t57;
+    const kernel_v4 t59 = c6*t48 + s6*t58;
+    const kernel_v4 t60 = c6*t58 - s6*t48;
+    const kernel_v4 t61 = 0.158*t48 + t55;
+    const kernel_v4 t62 = c5*t8;
+    const kernel_v4 t63 = c4*t53;
+    const kernel_v4 t64 = t22*t62 + 0.158*t56 + t63;
+    const kernel_v4 t65 = c6*t61 + s6*t64;
+    const kernel_v4 t66 = -c6*t64 + s6*t61;
+    const kernel_v4 t67 = 0.0039548668*c6*t59 - t18*t60 - t28*t65 - t30*t66 - 0.0364953*t48 - 0.264614*t55;
+    const kernel_v4 t68 = c5*c5;
+    const kernel_v4 t69 = s5*s5;
+    const kernel_v4 t70 = 0.17729138*s4;
+    const kernel_v4 t71 = 0.024425489999999998*s5*t16;
+    const kernel_v4 t72 = s5*t30;
+    const kernel_v4 t73 = -0.056280000000000004*c4 + 0.0039548668*c6*s5*t17 + 0.19239888*c6*s5*t29 + 0.0039548668*s5*s6*t20 - s5*t70 - t27*t72 - t71;
+    const kernel_v4 t74 = s5*t21;
+    const kernel_v4 t75 = s5*t18;
+    const kernel_v4 t76 = 0.264614*t41;
+    const kernel_v4 t77 = s5*t28;
+    const kernel_v4 t78 = s5*t76 + t17*t74 + t20*t75 + 0.084*t39 - t45*t72 + t46*t77 - t71;
+    const kernel_v4 t79 = s2*s3;
+    const kernel_v4 t80 = 0.084*t54;
+    const kernel_v4 t81 = 0.0361169*t58;
+    const kernel_v4 t82 = 0.0105222*t10;
+    const kernel_v4 t83 = -c5*t12 + c5*t82 - 0.264614*s5*t63 - s5*t81 + 0.0640006*t3 + t59*t75 + t60*t74 - t65*t72 + t66*t77 - 0.0640006*t79 + t80;
+    const kernel_v4 t84 = qd6*t2;
+    const kernel_v4 t85 = s4*s4;
+    const kernel_v4 t86 = c4*c4;
+    const kernel_v4 t87 = 0.0743692*t17;
+    const kernel_v4 t88 = 0.35458276*c5;
+    const kernel_v4 t89 = 0.0743692*t20;
+    const kernel_v4 t90 = 0.0019203*t17*t17 + 0.0019203*t20*t20 + 0.0361169*t68*t85 + 0.011691410000000001*t69*t85;
+    const kernel_v4 t91 = 0.0371846*t17;
+    const kernel_v4 t92 = c4*t43;
+    const kernel_v4 t93 = 0.0371846*t20;
+    const kernel_v4 t94 = t38*t86;
+    const kernel_v4 t95 = t38*t85;
+    const kernel_v4 t96 = -c4*s5*t38 + c5*t35;
+    const kernel_v4 t97 = c4*s5;
+    const kernel_v4 t98 = c5*t95;
+    const kernel_v4 t99 = -t96;
+    const kernel_v4 t100 = 0.084*t35;
+    const kernel_v4 t101 = 2.24574*t41;
+    const kernel_v4 t102 = -s4*(-t100 - t101) + t90;
+    const kernel_v4 t103 = -2.9862771*c5*t92 + t102 + t15*t85 + t15*t86 + 1.45306*t27*t45 - t27*t93 + 1.45306*t29*t46 + t29*t91 + 0.989233*t35 + 3.78583*t37 - t45*t93 + t46*t91 - 0.7010508000000001*t85 - 0.6728955*t86 - 0.264614*t92 - 6.171135*t94 - 11.4031521*t95 + 0.9735502*t96*t97 - 2.9862771*t97*t99 - 0.264614*t98 + 1.51891;
+    const kernel_v4 t104 = 0.0371846*t60;
+    const kernel_v4 t105 = 1.45306*t65;
+    const kernel_v4 t106 = 1.45306*t66;
+    const kernel_v4 t107 = 0.0371846*t59;
+    const kernel_v4 t108 = 0.084*c2*c3 - 2.24574*t48 - 0.084*t79;
+    const kernel_v4 t109 = s4*t63;
+    const kernel_v4 t110 = 2.9862771*t109;
+    const kernel_v4 t111 = s4*t9;
+    const kernel_v4 t112 = -t1*t12 + t1*t82 + t16*t81 + 0.0019203*t17*t60 + 0.0019203*t20*t59 - 0.1575*t3 + 0.019425*t6 - t65*t93 + t66*t91 + 0.019425*t7 + 0.1575*t79;
+    const kernel_v4 t113 = t104*t29 + t105*t27 + t106*t29 - t107*t27 - t108*t23 - 3.9598273*t109*t69 - t110*t68 + t110 - 1.5328011000000001*t111 + t112 - t57*t70 + t58*t70;
+    const kernel_v4 t114 = t34*t34;
+    const kernel_v4 t115 = t38*t38;
+    const kernel_v4 t116 = s5*t54;
+    const kernel_v4 t117 = 0.0625*c2 - 7.6225*s2*t34 + 2.75051*s2 + t100*t9 + t101*t9 + t104*t46 + t105*t45 + t106*t46 - t107*t45 + t108*t39 - 0.028155300000000105*t111 + t112 - 1.45306*t116*t96 + 4.45713*t116*t99 - 0.555*t35*t8 - 0.555*t37*t4 - 4.45713*t41*t63 + 0.264614*t43*t48 + 4.45713*t43*t55 - t58*t76;
+    const kernel_v4 t118 = 11.0021*c2;
+    const kernel_v4 t119 = t8*t8;
+    const kernel_v4 t120 = t53*t53;
+    const kernel_v4 t121 = t120*t85;
+    const kernel_v4 t122 = t53*t8;
+    kernel_v4_store(E + 0, 2, (1.0/2.0)*qd1*(qd1*(-c2*(-8.00081*c2 + 0.085*s2) + 0.25*s2*t52 - s2*(0.085*c2 - 2.10514*s2) + 0.0105222*t10*t10 + t108*t54 + 0.00116921*t11*t11 - t118*t52 + 0.8317503*t119*t85 + 0.803595*t119*t86 + 17.01963*t120*t86 + 4.45713*t121*t68 + 5.91019*t121*t69 + 12.5625*t121 - 2.24574*t122*t85 - 4.49148*t122*t86 + 0.989233*t4*t52 + t4*(0.88413*t3 + 0.038452*t6 + 0.038452*t7 - 0.88413*t79) - 9.262032*t49 + 0.0640006*t5*t5 - t5*t80 - 9.262032*t50 + 100.317*t51*t51 + 75.5176*t52*t52 - 3.78583*t52*t8 + t52*(0.25*s2 - t118) + t52*(0.989233*t3 + 3.78583*t6 + 3.78583*t7 - 0.989233*t79) + 0.529228*t53*t62*t85 + 0.0361169*t58*t58 + 0.529228*t58*t63 + 0.0019203*t59*t59 - 0.0743692*t59*t65 + 0.0019203*t60*t60 + 0.0743692*t60*t66 + 1.45306*t65*t65 + 1.45306*t66*t66 + t8*(0.038452*s2*s3 - 0.038452*t3 - 1.97265*t6 - 1.97265*t7) + 14.585709999999999) + qd2*t117 + qd3*t113 + qd4*t83 + qd5*t67 - qd6*t12) + (1.0/2.0)*qd2*(qd1*t117 + qd2*(57.5901*c3*c3*t114 + 45.0276*s3*s3*t114 + s4*t100 + t102 + 30.49*t114 + 17.01963*t115*t85 + 12.5625*t115*t86 - 14.962856*t32 - 14.962856*t33 + 1.978466*t35 + 7.57166*t37 + 4.45713*t43*t43 + 1.45306*t45*t45 - t45*t89 + 1.45306*t46*t46 + t46*t87 + 0.803595*t85 + 0.8317503*t86 - 0.529228*t92 + 4.49148*t94 + 2.24574*t95 + 1.45306*t96*t96 - 0.529228*t98 + 4.45713*t99*t99 + 14.859770000000001) + qd3*t103 + qd4*t78 + qd5*t47 + t84) + (1.0/2.0)*qd3*(qd1*t113 + qd2*t103 + qd3*(1.45306*t27*t27 - t27*t89 + 1.45306*t29*t29 + t29*t87 + 2.000805657*t68*t86 + 2.6530842910000003*t69*t86 + t85*t88 + 5.434415307*t85 + t86*t88 + 3.46176495*t86 + t90 + 8.63371) + qd4*t73 + qd5*t31 + t84) + (1.0/2.0)*qd4*(qd1*t83 + qd2*t78 + qd3*t73 + qd4*(t13*t69 + t14*t69 + 0.011691410000000001*t68 + 0.0361169*t69 + 0.8921005999999999) + qd6*t0) + (1.0/2.0)*qd5*(qd1*t67 + qd2*t47 + qd3*t31 + qd5*(t13 + t14 + 0.8645953)) + (1.0/2.0)*qd6*(-qd1*t12 + qd2*t2 + qd3*t2 + qd4*t0 + 0.24126921*qd6));
+    kernel_v4_store(E + 1, 2, 2.4525*c2 - 4.4832963528*c23*c5 - 62.245747863000005*c23 + 4.4832963528*c4*s23*s5 - 519.059825532*s2 - 0.8240400000000001*s23*s4 - 9.70437573*s23 + 1102.1870575575);
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void kr16_study_energy_nominal_batch_four(size_t count, const double *restrict q, const double *restrict qd, double *restrict E)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        kr16_study_energy_nominal_four(q + k * 6, qd + k * 6, E + k * 2);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double qd_tail[4 * 6];
+        double E_tail[4 * 2];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        kernel_pad_tail(count - k, 6, qd + k * 6, qd_tail);
+        kr16_study_energy_nominal_four(q_tail, qd_tail, E_tail);
+        kernel_copy((count - k) * 2, E_tail, E + k * 2);
+    }
+}
+#endif
+
 void kr16_study_energy_nominal_batch(size_t count, const double *restrict q, const double *restrict qd, double *restrict E)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        kr16_study_energy_nominal_batch_four(count, q, qd, E);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         kr16_study_energy_nominal_one(q + k * 6, qd + k * 6, E + k * 2);
     }

@@ -89,8 +89,99 @@ void kr16_study_fkine_nominal(const double *restrict q, double *restrict T)
     kr16_study_fkine_nominal_one(q, T);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of kr16_study_fkine_nominal_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void kr16_study_fkine_nominal_four(const double *restrict q, double *restrict T)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    kernel_v4 sin_0[6];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q4);
+    sin_0[3] = kernel_v4_sin(q5);
+    sin_0[4] = kernel_v4_sin(q6);
+    sin_0[5] = kernel_v4_sin(q2 + q3);
+    kernel_v4 cos_0[6];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q4);
+    cos_0[3] = kernel_v4_cos(q5);
+    cos_0[4] = kernel_v4_cos(q6);
+    cos_0[5] = kernel_v4_cos(q2 + q3);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s4 = sin_0[2];
+    const kernel_v4 s5 = sin_0[3];
+    const kernel_v4 s6 = sin_0[4];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c4 = cos_0[2];
+    const kernel_v4 c5 = cos_0[3];
+    const kernel_v4 c6 = cos_0[4];
+    const kernel_v4 s23 = sin_0[5];
+    const kernel_v4 c23 = cos_0[5];
+    const kernel_v4 t0 = c4*s1;
+    const kernel_v4 t1 = s6*t0;
+    const kernel_v4 t2 = s4*s6;
+    const kernel_v4 t3 = c1*c23;
+    const kernel_v4 t4 = c1*s23;
+    const kernel_v4 t5 = s5*t4;
+    const kernel_v4 t6 = c6*s4;
+    const kernel_v4 t7 = c5*s1;
+    const kernel_v4 t8 = c6*t0;
+    const kernel_v4 t9 = c23*c5;
+    const kernel_v4 t10 = c1*c4;
+    const kernel_v4 t11 = s6*t10;
+    const kernel_v4 t12 = c5*t4;
+    const kernel_v4 t13 = c23*s5;
+    const kernel_v4 t14 = t10*t13;
+    const kernel_v4 t15 = s4*s5;
+    const kernel_v4 t16 = c1*c5;
+    const kernel_v4 t17 = c23*s1;
+    const kernel_v4 t18 = s1*s23;
+    const kernel_v4 t19 = s5*t18;
+    const kernel_v4 t20 = c1*t15;
+    const kernel_v4 t21 = c5*t18;
+    const kernel_v4 t22 = t0*t13;
+    const kernel_v4 t23 = c4*c5*s23;
+    kernel_v4_store4(T + 0, 16, c1*c23*c4*c5*c6 - c6*t5 - t1 - t2*t3 - t6*t7, -s6*t5 + t11*t9 - t2*t7 + t3*t6 + t8, s1*s4*s5 - t12 - t14, 0.68*c1*c2 + 0.26*c1 + 0.158*s1*t15 - 0.158*t12 - 0.158*t14 - 0.67*t4);
+    kernel_v4_store4(T + 4, 16, -c6*t19 + t11 + t16*t6 - t17*t2 + t8*t9, -c6*t10 - s6*t19 + t1*t9 + t16*t2 + t17*t6, -t20 - t21 - t22, 0.68*c2*s1 + 0.26*s1 - 0.67*t18 - 0.158*t20 - 0.158*t21 - 0.158*t22);
+    kernel_v4_store4(T + 8, 16, -c6*t13 - c6*t23 + s23*s4*s6, -c6*s23*s4 - s6*t13 - s6*t23, c4*s23*s5 - t9, -0.67*c23 + 0.158*c4*s23*s5 - 0.68*s2 - 0.158*t9 + 0.675);
+    kernel_v4_store4(T + 12, 16, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void kr16_study_fkine_nominal_batch_four(size_t count, const double *restrict q, double *restrict T)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        kr16_study_fkine_nominal_four(q + k * 6, T + k * 16);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double T_tail[4 * 16];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        kr16_study_fkine_nominal_four(q_tail, T_tail);
+        kernel_copy((count - k) * 16, T_tail, T + k * 16);
+    }
+}
+#endif
+
 void kr16_study_fkine_nominal_batch(size_t count, const double *restrict q, double *restrict T)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        kr16_study_fkine_nominal_batch_four(count, q, T);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         kr16_study_fkine_nominal_one(q + k * 6, T + k * 16);
     }

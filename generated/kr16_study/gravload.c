@@ -197,8 +197,215 @@ void kr16_study_gravload(const double *restrict q, const double *restrict parame
     kr16_study_gravload_one(q, parameters, gravity, Q);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of kr16_study_gravload_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void kr16_study_gravload_four(const double *restrict q, const double *restrict parameters, const double *restrict gravity, double *restrict Q)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    const double MX1 = parameters[6];
+    const double MZ1 = parameters[8];
+    const double M1 = parameters[9];
+    const double MX2 = parameters[19];
+    const double MY2 = parameters[20];
+    const double MZ2 = parameters[21];
+    const double M2 = parameters[22];
+    const double MX3 = parameters[32];
+    const double MY3 = parameters[33];
+    const double MZ3 = parameters[34];
+    const double M3 = parameters[35];
+    const double MX4 = parameters[45];
+    const double MY4 = parameters[46];
+    const double MZ4 = parameters[47];
+    const double M4 = parameters[48];
+    const double MX5 = parameters[58];
+    const double MY5 = parameters[59];
+    const double MZ5 = parameters[60];
+    const double M5 = parameters[61];
+    const double MX6 = parameters[71];
+    const double MY6 = parameters[72];
+    const double MZ6 = parameters[73];
+    const double M6 = parameters[74];
+    const double gx = gravity[0];
+    const double gy = gravity[1];
+    const double gz = gravity[2];
+    kernel_v4 sin_0[6];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q4);
+    sin_0[3] = kernel_v4_sin(q5);
+    sin_0[4] = kernel_v4_sin(q6);
+    sin_0[5] = kernel_v4_sin(q2 + q3);
+    kernel_v4 cos_0[6];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q4);
+    cos_0[3] = kernel_v4_cos(q5);
+    cos_0[4] = kernel_v4_cos(q6);
+    cos_0[5] = kernel_v4_cos(q2 + q3);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s4 = sin_0[2];
+    const kernel_v4 s5 = sin_0[3];
+    const kernel_v4 s6 = sin_0[4];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c4 = cos_0[2];
+    const kernel_v4 c5 = cos_0[3];
+    const kernel_v4 c6 = cos_0[4];
+    const kernel_v4 s23 = sin_0[5];
+    const kernel_v4 c23 = cos_0[5];
+    const kernel_v4 t0 = 0.26*c1;
+    const kernel_v4 t1 = 0.26*s1;
+    const kernel_v4 t2 = MX3*c23;
+    const kernel_v4 t3 = MZ3*s23;
+    const kernel_v4 t4 = 0.68*c2;
+    const kernel_v4 t5 = c1*t4 + t0;
+    const kernel_v4 t6 = MY2*s2;
+    const kernel_v4 t7 = MX2*c2;
+    const kernel_v4 t8 = s1*t4;
+    const kernel_v4 t9 = t1 + t8;
+    const kernel_v4 t10 = -t9;
+    const kernel_v4 t11 = MY4*s23;
+    const kernel_v4 t12 = c1*c4;
+    const kernel_v4 t13 = -c23*s1*s4 + t12;
+    const kernel_v4 t14 = -t13;
+    const kernel_v4 t15 = c1*s4;
+    const kernel_v4 t16 = c4*s1;
+    const kernel_v4 t17 = c23*t16;
+    const kernel_v4 t18 = -t15 - t17;
+    const kernel_v4 t19 = 0.67*s1*s23 - t9;
+    const kernel_v4 t20 = s1*s4;
+    const kernel_v4 t21 = c23*t12 - t20;
+    const kernel_v4 t22 = c23*t15;
+    const kernel_v4 t23 = -t16 - t22;
+    const kernel_v4 t24 = 0.67*s23;
+    const kernel_v4 t25 = -c1*t24 + t5;
+    const kernel_v4 t26 = c5*s23;
+    const kernel_v4 t27 = c1*t26;
+    const kernel_v4 t28 = s5*t20;
+    const kernel_v4 t29 = c23*s5;
+    const kernel_v4 t30 = t12*t29 + t27 - t28;
+    const kernel_v4 t31 = s23*s5;
+    const kernel_v4 t32 = c1*t31;
+    const kernel_v4 t33 = c5*t20;
+    const kernel_v4 t34 = -c1*c23*c4*c5 + t32 + t33;
+    const kernel_v4 t35 = -t34;
+    const kernel_v4 t36 = c5*t15;
+    const kernel_v4 t37 = c23*c5;
+    const kernel_v4 t38 = t16*t37;
+    const kernel_v4 t39 = -s1*s23*s5 + t36 + t38;
+    const kernel_v4 t40 = -t39;
+    const kernel_v4 t41 = s5*t15;
+    const kernel_v4 t42 = s1*t26;
+    const kernel_v4 t43 = t16*t29 + t41 + t42;
+    const kernel_v4 t44 = -t43;
+    const kernel_v4 t45 = 0.158*t29;
+    const kernel_v4 t46 = s6*t12;
+    const kernel_v4 t47 = c6*t16;
+    const kernel_v4 t48 = -c23*s1*s4*s6 - c6*s1*s23*s5 + c6*t36 + t37*t47 + t46;
+    const kernel_v4 t49 = s6*t16;
+    const kernel_v4 t50 = c1*c4*c6 - c23*c6*t20 + s1*s23*s5*s6 - s6*t36 - t37*t49;
+    const kernel_v4 t51 = -t30;
+    const kernel_v4 t52 = c6*t22 - s6*t32 - s6*t33 + t37*t46 + t47;
+    const kernel_v4 t53 = c1*c23*c4*c5*c6 - c6*t32 - c6*t33 - s6*t22 - t49;
+    const kernel_v4 t54 = t2 + t3;
+    const kernel_v4 t55 = c1*s2;
+    const kernel_v4 t56 = 0.68*t55;
+    const kernel_v4 t57 = MX3*s23;
+    const kernel_v4 t58 = -MZ3*c1*c23 + c1*t57;
+    const kernel_v4 t59 = s1*s2;
+    const kernel_v4 t60 = 0.68*t59;
+    const kernel_v4 t61 = -MZ3*c23*s1 + s1*t57;
+    const kernel_v4 t62 = MY2*c2;
+    const kernel_v4 t63 = 0.67*s23 - t4;
+    const kernel_v4 t64 = c23*s4;
+    const kernel_v4 t65 = -MX4*c23*c4 + MZ4*t64 + t11;
+    const kernel_v4 t66 = c1*c23;
+    const kernel_v4 t67 = MY4*t66;
+    const kernel_v4 t68 = s23*t15;
+    const kernel_v4 t69 = MX4*s23;
+    const kernel_v4 t70 = t12*t69;
+    const kernel_v4 t71 = 0.67*t66;
+    const kernel_v4 t72 = t56 + t71;
+    const kernel_v4 t73 = -t72;
+    const kernel_v4 t74 = c23*s1;
+    const kernel_v4 t75 = MY4*t74;
+    const kernel_v4 t76 = s23*t20;
+    const kernel_v4 t77 = t16*t69;
+    const kernel_v4 t78 = 0.67*t74;
+    const kernel_v4 t79 = t60 + t78;
+    const kernel_v4 t80 = -t79;
+    const kernel_v4 t81 = c4*t37;
+    const kernel_v4 t82 = c4*t29;
+    const kernel_v4 t83 = t26 + t82;
+    const kernel_v4 t84 = MX5*(s23*s5 - t81) + MY5*t64 - MZ5*t83;
+    const kernel_v4 t85 = c1*t29;
+    const kernel_v4 t86 = c1*t37;
+    const kernel_v4 t87 = -t12*t31 + t86;
+    const kernel_v4 t88 = MX5*(-t12*t26 - t85) + MY5*t68 + MZ5*t87;
+    const kernel_v4 t89 = s1*t29;
+    const kernel_v4 t90 = s1*t37;
+    const kernel_v4 t91 = -t16*t31 + t90;
+    const kernel_v4 t92 = MX5*(-t16*t26 - t89) + MY5*t76 + MZ5*t91;
+    const kernel_v4 t93 = 0.158*t26;
+    const kernel_v4 t94 = t24 + 0.158*t82 + t93;
+    const kernel_v4 t95 = MX6*(c6*t31 - c6*t81 + s6*t64) + MY6*(-c6*t64 + s23*s5*s6 - s6*t81) + MZ6*t83;
+    const kernel_v4 t96 = -0.158*c1*c4*s23*s5 + 0.158*t86;
+    const kernel_v4 t97 = c6*t12;
+    const kernel_v4 t98 = c6*t15;
+    const kernel_v4 t99 = MX6*(c1*s23*s4*s6 - c6*t85 - t26*t97) + MY6*(-s23*t98 - s6*t85 - t26*t46) - MZ6*t87;
+    const kernel_v4 t100 = -0.158*c4*s1*s23*s5 + 0.158*t90;
+    const kernel_v4 t101 = c6*t20;
+    const kernel_v4 t102 = MX6*(-c6*t89 + s1*s23*s4*s6 - t26*t47) + MY6*(-s23*t101 - s6*t89 - t26*t49) - MZ6*t91;
+    const kernel_v4 t103 = s23*s4;
+    const kernel_v4 t104 = c4*s23;
+    const kernel_v4 t105 = s4*t26;
+    const kernel_v4 t106 = s4*t31;
+    const kernel_v4 t107 = -t21;
+    const kernel_v4 t108 = s5*t12;
+    const kernel_v4 t109 = t108 - t20*t29;
+    const kernel_v4 t110 = s5*t16;
+    const kernel_v4 t111 = t110 + t15*t29;
+    const kernel_v4 t112 = s6*t15;
+    const kernel_v4 t113 = c4*t26;
+    const kernel_v4 t114 = t113 + t29;
+    kernel_v4_store4(Q + 0, 6, -gx*(-M1*t1 - MX1*s1 - MZ1*c1) - gx*(M2*t10 - MZ2*c1 + s1*t6 - s1*t7) - gx*(M3*t10 - MY3*c1 - s1*t2 - s1*t3) - gx*(M4*t19 + MX4*t18 + MZ4*t14 + s1*t11) - gx*(M5*t19 + MX5*t40 + MY5*t14 + MZ5*t44) - gx*(M6*(s1*t24 - t1 + t16*t45 + 0.158*t41 + 0.158*t42 - t8) - MX6*t48 + MY6*t50 + MZ6*t43) - gy*(M1*t0 + MX1*c1 - MZ1*s1) - gy*(M2*t5 - MZ2*s1 - c1*t6 + c1*t7) - gy*(M3*t5 - MY3*s1 + c1*t2 + c1*t3) - gy*(M4*t25 + MX4*t21 + MZ4*t23 - c1*t11) - gy*(M5*t25 + MX5*t35 + MY5*t23 + MZ5*t30) - gy*(M6*(-t12*t45 + t25 - 0.158*t27 + 0.158*t28) + MX6*t53 + MY6*t52 + MZ6*t51), -gx*(-M3*t56 - t58) - gx*(M5*t73 + t88) - gx*(M6*(-t72 - t96) + t99) - gx*(-M2*t56 - MX2*t55 - c1*t62) - gx*(M4*t73 + MZ4*t68 - t67 - t70) - gy*(-M3*t60 - t61) - gy*(M5*t80 + t92) - gy*(M6*(-t100 - t79) + t102) - gy*(-M2*t60 - MX2*t59 - s1*t62) - gy*(M4*t80 + MZ4*t76 - t75 - t77) - gz*(-M3*t4 - t54) - gz*(M4*t63 + t65) - gz*(M5*t63 + t84) - gz*(M6*(-t4 + t94) + t95) - gz*(-M2*t4 + MY2*s2 - t7), gx*t58 - gx*(-M5*t71 + t88) - gx*(M6*(-t71 - t96) + t99) - gx*(-M4*t71 + MZ4*c1*s23*s4 - t67 - t70) + gy*t61 - gy*(-M5*t78 + t92) - gy*(M6*(-t100 - t78) + t102) - gy*(-M4*t78 + MZ4*s1*s23*s4 - t75 - t77) + gz*t54 - gz*(M4*t24 + t65) - gz*(M5*t24 + t84) - gz*(M6*t94 + t95), -gx*(MX4*t23 + MZ4*t107) - gx*(MX5*(-c5*t16 - t15*t37) + MY5*t107 - MZ5*t111) - gx*(M6*(0.158*t110 + t15*t45) + MX6*(-c23*t46 - c5*t47 + s1*s4*s6 - t37*t98) + MY6*(c1*c23*c4*c6 - c5*t49 - t101 - t112*t37) + MZ6*t111) - gy*(MX4*t13 + MZ4*t18) - gy*(MX5*(c5*t12 - t20*t37) + MY5*t18 + MZ5*t109) - gy*(M6*(0.158*c23*s1*s4*s5 - 0.158*t108) + MX6*(c1*c4*c5*c6 - s6*t17 - t101*t37 - t112) + MY6*(c5*t46 + c6*t17 - s6*t20*t37 + t98) - MZ6*t109) - gz*(MX4*t103 + MZ4*t104) - gz*(MX5*t105 + MY5*t104 + MZ5*t106) - gz*(-0.158*M6*t106 + MX6*(c6*t105 + s6*t104) + MY6*(c5*s23*s4*s6 - c6*t104) - MZ6*t106));
+    kernel_v4_store(Q + 4, 6, -gx*(MX5*t51 + MZ5*t35) - gx*(M6*(-0.158*t12*t37 + 0.158*t32 + 0.158*t33) + MX6*(c6*s1*s4*s5 - c6*t27 - t29*t97) + MY6*(s1*s4*s5*s6 - s6*t27 - t29*t46) + MZ6*t34) - gy*(MX5*t44 + MZ5*t39) - gy*(M6*(0.158*s1*s23*s5 - 0.158*t36 - 0.158*t38) + MX6*(-c6*t41 - c6*t42 - t29*t47) + MY6*(-s6*t41 - s6*t42 - t29*t49) + MZ6*t40) - gz*(MX5*(c4*s23*s5 - t37) - MZ5*t114) - gz*(M6*(c4*t93 + t45) + MX6*(c4*c6*s23*s5 - c6*t37) + MY6*(c4*s23*s5*s6 - s6*t37) + MZ6*t114));
+    kernel_v4_store(Q + 5, 6, -gx*(-MX6*t52 + MY6*t53) - gy*(MX6*t50 + MY6*t48) - gz*(MX6*(c6*t103 + s6*t113 + s6*t29) + MY6*(-c6*t113 - c6*t29 + s23*s4*s6)));
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void kr16_study_gravload_batch_four(size_t count, const double *restrict q, const double *restrict parameters, const double *restrict gravity, double *restrict Q)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        kr16_study_gravload_four(q + k * 6, parameters, gravity, Q + k * 6);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double Q_tail[4 * 6];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        kr16_study_gravload_four(q_tail, parameters, gravity, Q_tail);
+        kernel_copy((count - k) * 6, Q_tail, Q + k * 6);
+    }
+}
+#endif
+
 void kr16_study_gravload_batch(size_t count, const double *restrict q, const double *restrict parameters, const double *restrict gravity, double *restrict Q)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        kr16_study_gravload_batch_four(count, q, parameters, gravity, Q);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         kr16_study_gravload_one(q + k * 6, parameters, gravity, Q + k * 6);
     }

@@ -105,7 +105,7 @@ static inline void kr16_study_ikine_one(const double *restrict T, const double *
     const double t40 = 0.7352941176470589*t34 + 0.009926470588235295;
     const double t41 = 0.7352941176470589*t26 + t40;
     const double t42 = t33*t41;
-    const double t43 = sqrt(fmax(t36, 0.0));
+    const double t43 = sqrt(((t36 > 0.0) ? (t36) : (0.0)));
     const double t44 = 0.7352941176470589*t43;
     const double t45 = t25*t44;
     const double t46 = -t42 + t45;
@@ -166,7 +166,7 @@ static inline void kr16_study_ikine_one(const double *restrict T, const double *
     const double t114 = t113 >= -8.3028544e-13;
     const double t116 = 0.7352941176470589*t111 + t40;
     const double t117 = t116*t33;
-    const double t118 = sqrt(fmax(t113, 0.0));
+    const double t118 = sqrt(((t113 > 0.0) ? (t113) : (0.0)));
     const double t119 = 0.7352941176470589*t118;
     const double t120 = t110*t119;
     const double t121 = -t117 + t120;
@@ -318,8 +318,297 @@ void kr16_study_ikine(const double *restrict T, const double *restrict q_ref, co
     kr16_study_ikine_one(T, q_ref, base, tool, solutions, valid, status);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of kr16_study_ikine_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void kr16_study_ikine_four(const double *restrict T, const double *restrict q_ref, const double *restrict base, const double *restrict tool, double *restrict solutions, double *restrict valid, double *restrict status)
+{
+    const kernel_v4 T11 = kernel_v4_load(T + 0, 16);
+    const kernel_v4 T12 = kernel_v4_load(T + 1, 16);
+    const kernel_v4 T13 = kernel_v4_load(T + 2, 16);
+    const kernel_v4 T14 = kernel_v4_load(T + 3, 16);
+    const kernel_v4 T21 = kernel_v4_load(T + 4, 16);
+    const kernel_v4 T22 = kernel_v4_load(T + 5, 16);
+    const kernel_v4 T23 = kernel_v4_load(T + 6, 16);
+    const kernel_v4 T24 = kernel_v4_load(T + 7, 16);
+    const kernel_v4 T31 = kernel_v4_load(T + 8, 16);
+    const kernel_v4 T32 = kernel_v4_load(T + 9, 16);
+    const kernel_v4 T33 = kernel_v4_load(T + 10, 16);
+    const kernel_v4 T34 = kernel_v4_load(T + 11, 16);
+    const kernel_v4 q_ref1 = kernel_v4_load(q_ref + 0, 6);
+    const kernel_v4 q_ref4 = kernel_v4_load(q_ref + 3, 6);
+    const double base11 = base[0];
+    const double base12 = base[1];
+    const double base13 = base[2];
+    const double base14 = base[3];
+    const double base21 = base[4];
+    const double base22 = base[5];
+    const double base23 = base[6];
+    const double base24 = base[7];
+    const double base31 = base[8];
+    const double base32 = base[9];
+    const double base33 = base[10];
+    const double base34 = base[11];
+    const double tool11 = tool[0];
+    const double tool12 = tool[1];
+    const double tool13 = tool[2];
+    const double tool14 = tool[3];
+    const double tool21 = tool[4];
+    const double tool22 = tool[5];
+    const double tool23 = tool[6];
+    const double tool24 = tool[7];
+    const double tool31 = tool[8];
+    const double tool32 = tool[9];
+    const double tool33 = tool[10];
+    const double tool34 = tool[11];
+    const kernel_v4 t0 = T11*base11 + T21*base21 + T31*base31;
+    const kernel_v4 t1 = t0*tool31;
+    const kernel_v4 t2 = T12*base11 + T22*base21 + T32*base31;
+    const kernel_v4 t3 = t2*tool32;
+    const kernel_v4 t4 = T13*base11 + T23*base21 + T33*base31;
+    const kernel_v4 t5 = t4*tool33;
+    const double t6 = -tool11*tool14 - tool21*tool24 - tool31*tool34;
+    const double t7 = -tool12*tool14 - tool22*tool24 - tool32*tool34;
+    const double t8 = -tool13*tool14 - tool23*tool24 - tool33*tool34;
+    const kernel_v4 t9 = T14*base11 + T24*base21 + T34*base31 - base11*base14 - base21*base24 - base31*base34 + t0*t6 - 0.158*t1 + t2*t7 - 0.158*t3 + t4*t8 - 0.158*t5;
+    const kernel_v4 t10 = T11*base12 + T21*base22 + T31*base32;
+    const kernel_v4 t11 = t10*tool31;
+    const kernel_v4 t12 = T12*base12 + T22*base22 + T32*base32;
+    const kernel_v4 t13 = t12*tool32;
+    const kernel_v4 t14 = T13*base12 + T23*base22 + T33*base32;
+    const kernel_v4 t15 = t14*tool33;
+    const kernel_v4 t16 = T14*base12 + T24*base22 + T34*base32 - base12*base14 - base22*base24 - base32*base34 + t10*t6 - 0.158*t11 + t12*t7 - 0.158*t13 + t14*t8 - 0.158*t15;
+    const kernel_v4 t17 = t16*t16 + t9*t9;
+    const kernel_m4 t18 = (t17 < 1e-18);
+    const kernel_v4 t19 = (1.0/(kernel_v4_sqrt(t17)));
+    const kernel_v4 t20 = kernel_v4_select(t18, kernel_v4_lanewise1(cos, (t18), q_ref1), t19*t9);
+    const kernel_v4 t21 = t20*t9;
+    const kernel_v4 t22 = kernel_v4_select(t18, kernel_v4_lanewise1(sin, (t18), q_ref1), t16*t19);
+    const kernel_v4 t23 = t16*t22;
+    const kernel_v4 t24 = 1.0*t21 + 1.0*t23;
+    const kernel_v4 t25 = t24 - 0.26;
+    const kernel_v4 t26 = t25*t25;
+    const kernel_v4 t27 = T11*base13 + T21*base23 + T31*base33;
+    const kernel_v4 t28 = t27*tool31;
+    const kernel_v4 t29 = T12*base13 + T22*base23 + T32*base33;
+    const kernel_v4 t30 = t29*tool32;
+    const kernel_v4 t31 = T13*base13 + T23*base23 + T33*base33;
+    const kernel_v4 t32 = t31*tool33;
+    const kernel_v4 t33 = -T14*base13 - T24*base23 - T34*base33 + base13*base14 + base23*base24 + base33*base34 - t27*t6 + 0.158*t28 - t29*t7 + 0.158*t30 - t31*t8 + 0.158*t32 + 0.675;
+    const kernel_v4 t34 = t33*t33;
+    const kernel_v4 t35 = t26 + t34;
+    const kernel_v4 t36 = (1.8225 - t35)*(t35 - 0.0001);
+    const kernel_m4 t37 = (t36 >= -8.3028544e-13);
+    const kernel_v4 t40 = 0.7352941176470589*t34 + 0.009926470588235295;
+    const kernel_v4 t41 = 0.7352941176470589*t26 + t40;
+    const kernel_v4 t42 = t33*t41;
+    const kernel_v4 t43 = kernel_v4_sqrt(kernel_v4_select((t36 > 0.0), t36, kernel_v4_set1(0.0)));
+    const kernel_v4 t44 = 0.7352941176470589*t43;
+    const kernel_v4 t45 = t25*t44;
+    const kernel_v4 t46 = -t42 + t45;
+    const kernel_v4 t47 = t25*t41;
+    const kernel_v4 t48 = t33*t44;
+    const kernel_v4 t49 = t47 + t48;
+    const kernel_v4 t53 = t1 + t3 + t5;
+    const kernel_v4 t54 = t11 + t13 + t15;
+    const kernel_v4 t55 = -t20*t54 + t22*t53;
+    const kernel_v4 t56 = -t55;
+    const kernel_v4 t57 = t56*t56;
+    const kernel_v4 t58 = t28 + t30 + t32;
+    const kernel_v4 t59 = -t49;
+    const kernel_v4 t60 = 1.0974539069359086*t34 - 1.0001097453906935;
+    const kernel_v4 t61 = (1.0/(-t41*t41 - 0.5406574394463668*t43*t43));
+    const kernel_v4 t62 = t61*(-1.0974539069359086*t26 - t60);
+    const kernel_v4 t63 = 1.0974539069359086*t43*t61;
+    const kernel_v4 t64 = t46*t63 + t59*t62;
+    const kernel_v4 t65 = -t46*t62 + t59*t63;
+    const kernel_v4 t66 = t20*t53;
+    const kernel_v4 t67 = t22*t54;
+    const kernel_v4 t68 = -t58*t64 + t65*t66 + t65*t67;
+    const kernel_v4 t69 = t57 + t68*t68;
+    const kernel_m4 t70 = (t69 < 1e-18);
+    const kernel_v4 t72 = (1.0/(kernel_v4_sqrt(t69)));
+    const kernel_v4 t73 = kernel_v4_select(t70, kernel_v4_lanewise1(sin, (t70), q_ref4), -t56*t72);
+    const kernel_v4 t74 = kernel_v4_select(t70, kernel_v4_lanewise1(cos, (t70), q_ref4), -t68*t72);
+    const kernel_v4 t76 = t0*tool11 + t2*tool12 + t4*tool13;
+    const kernel_v4 t77 = t10*tool11 + t12*tool12 + t14*tool13;
+    const kernel_v4 t78 = -t20*t77 + t22*t76;
+    const kernel_v4 t79 = -t78;
+    const kernel_v4 t80 = t27*tool11 + t29*tool12 + t31*tool13;
+    const kernel_v4 t81 = t20*t65;
+    const kernel_v4 t82 = t22*t65;
+    const kernel_v4 t83 = t0*tool21 + t2*tool22 + t4*tool23;
+    const kernel_v4 t84 = t10*tool21 + t12*tool22 + t14*tool23;
+    const kernel_v4 t85 = -t20*t84 + t22*t83;
+    const kernel_v4 t86 = -t85;
+    const kernel_v4 t87 = t27*tool21 + t29*tool22 + t31*tool23;
+    const kernel_v4 t90 = t42 + t45;
+    const kernel_v4 t91 = t47 - t48;
+    const kernel_v4 t94 = -t91;
+    const kernel_v4 t95 = -t90;
+    const kernel_v4 t96 = t62*t94 - t63*t95;
+    const kernel_v4 t97 = -t62*t95 - t63*t94;
+    const kernel_v4 t98 = -t58*t96 + t66*t97 + t67*t97;
+    const kernel_v4 t99 = t57 + t98*t98;
+    const kernel_m4 t100 = (t99 < 1e-18);
+    const kernel_v4 t102 = (1.0/(kernel_v4_sqrt(t99)));
+    const kernel_v4 t103 = kernel_v4_select(t100, kernel_v4_lanewise1(sin, (t100), q_ref4), -t102*t56);
+    const kernel_v4 t104 = kernel_v4_select(t100, kernel_v4_lanewise1(cos, (t100), q_ref4), -t102*t98);
+    const kernel_v4 t106 = t20*t97;
+    const kernel_v4 t107 = t22*t97;
+    const kernel_v4 t110 = -t24 - 0.26;
+    const kernel_v4 t111 = t110*t110;
+    const kernel_v4 t112 = t111 + t34;
+    const kernel_v4 t113 = (1.8225 - t112)*(t112 - 0.0001);
+    const kernel_m4 t114 = (t113 >= -8.3028544e-13);
+    const kernel_v4 t116 = 0.7352941176470589*t111 + t40;
+    const kernel_v4 t117 = t116*t33;
+    const kernel_v4 t118 = kernel_v4_sqrt(kernel_v4_select((t113 > 0.0), t113, kernel_v4_set1(0.0)));
+    const kernel_v4 t119 = 0.7352941176470589*t118;
+    const kernel_v4 t120 = t110*t119;
+    const kernel_v4 t121 = -t117 + t120;
+    const kernel_v4 t122 = t110*t116;
+    const kernel_v4 t123 = t119*t33;
+    const kernel_v4 t124 = t122 + t123;
+    const kernel_v4 t128 = t55*t55;
+    const kernel_v4 t129 = -t124;
+    const kernel_v4 t130 = (1.0/(-t116*t116 - 0.5406574394463668*t118*t118));
+    const kernel_v4 t131 = t130*(-1.0974539069359086*t111 - t60);
+    const kernel_v4 t132 = 1.0974539069359086*t118*t130;
+    const kernel_v4 t133 = t121*t132 + t129*t131;
+    const kernel_v4 t134 = -t121*t131 + t129*t132;
+    const kernel_v4 t135 = t133*t58 + t134*t66 + t134*t67;
+    const kernel_v4 t136 = -t135;
+    const kernel_v4 t137 = t128 + t136*t136;
+    const kernel_m4 t138 = (t137 < 1e-18);
+    const kernel_v4 t140 = (1.0/(kernel_v4_sqrt(t137)));
+    const kernel_v4 t141 = kernel_v4_select(t138, kernel_v4_lanewise1(sin, (t138), q_ref4), -t140*t55);
+    const kernel_v4 t142 = kernel_v4_select(t138, kernel_v4_lanewise1(cos, (t138), q_ref4), -t136*t140);
+    const kernel_v4 t144 = t134*t20;
+    const kernel_v4 t145 = t134*t22;
+    const kernel_v4 t148 = t117 + t120;
+    const kernel_v4 t149 = t122 - t123;
+    const kernel_v4 t152 = -t149;
+    const kernel_v4 t153 = -t148;
+    const kernel_v4 t154 = t131*t152 - t132*t153;
+    const kernel_v4 t155 = -t131*t153 - t132*t152;
+    const kernel_v4 t156 = t154*t58 + t155*t66 + t155*t67;
+    const kernel_v4 t157 = -t156;
+    const kernel_v4 t158 = t128 + t157*t157;
+    const kernel_m4 t159 = (t158 < 1e-18);
+    const kernel_v4 t161 = (1.0/(kernel_v4_sqrt(t158)));
+    const kernel_v4 t162 = kernel_v4_select(t159, kernel_v4_lanewise1(sin, (t159), q_ref4), -t161*t55);
+    const kernel_v4 t163 = kernel_v4_select(t159, kernel_v4_lanewise1(cos, (t159), q_ref4), -t157*t161);
+    const kernel_v4 t165 = t155*t20;
+    const kernel_v4 t166 = t155*t22;
+    const kernel_v4 t169 = kernel_v4_select(t37, kernel_v4_set1(1.0), kernel_v4_set1(0.0));
+    const kernel_v4 t170 = kernel_v4_select(t114, kernel_v4_set1(1.0), kernel_v4_set1(0.0));
+    const kernel_v4 t171 = t21 + t23;
+    const kernel_v4 t172 = kernel_v4_select((t171 < 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0));
+    const kernel_v4 t173 = t172 + 2.0;
+    const kernel_v4 t174 = t172 + 2.0*kernel_v4_select((-t43 >= 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0));
+    const kernel_v4 t175 = kernel_v4_select((-t171 < 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0));
+    const kernel_v4 t176 = t175 + 2.0;
+    const kernel_v4 t177 = t175 + 2.0*kernel_v4_select((-t118 >= 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0));
+    kernel_v4 atan2_0[19];
+    atan2_0[0] = kernel_v4_atan2(t16, t9);
+    atan2_0[1] = kernel_v4_atan2(-t46, t49);
+    atan2_0[2] = kernel_v4_atan2(t43, t35 - 0.9113);
+    atan2_0[3] = kernel_v4_atan2(t55, -t68);
+    atan2_0[4] = kernel_v4_atan2(-t56*t73 - t68*t74, -t58*t65 - t64*t66 - t64*t67);
+    atan2_0[5] = kernel_v4_atan2(-t73*(-t64*t80 + t76*t81 + t77*t82) + t74*t79, t73*(-t64*t87 + t81*t83 + t82*t84) - t74*t86);
+    atan2_0[6] = kernel_v4_atan2(t90, t91);
+    atan2_0[7] = kernel_v4_atan2(t55, -t98);
+    atan2_0[8] = kernel_v4_atan2(-t103*t56 - t104*t98, -t58*t97 - t66*t96 - t67*t96);
+    atan2_0[9] = kernel_v4_atan2(-t103*(t106*t76 + t107*t77 - t80*t96) + t104*t79, t103*(t106*t83 + t107*t84 - t87*t96) - t104*t86);
+    atan2_0[10] = kernel_v4_atan2(-t121, t124);
+    atan2_0[11] = kernel_v4_atan2(t118, t112 - 0.9113);
+    atan2_0[12] = kernel_v4_atan2(t56, t135);
+    atan2_0[13] = kernel_v4_atan2(-t136*t142 - t141*t55, t133*t66 + t133*t67 - t134*t58);
+    atan2_0[14] = kernel_v4_atan2(-t141*(-t133*t80 - t144*t76 - t145*t77) + t142*t78, t141*(-t133*t87 - t144*t83 - t145*t84) - t142*t85);
+    atan2_0[15] = kernel_v4_atan2(t148, t149);
+    atan2_0[16] = kernel_v4_atan2(t56, t156);
+    atan2_0[17] = kernel_v4_atan2(-t157*t163 - t162*t55, t154*t66 + t154*t67 - t155*t58);
+    atan2_0[18] = kernel_v4_atan2(-t162*(-t154*t80 - t165*t76 - t166*t77) + t163*t78, t162*(-t154*t87 - t165*t83 - t166*t84) - t163*t85);
+    const kernel_v4 t38 = kernel_v4_select(t18, q_ref1, atan2_0[0]);
+    const kernel_v4 t39 = kernel_v4_select(t37, t38, kernel_v4_set1(NAN));
+    const kernel_v4 t50 = kernel_v4_select(t37, atan2_0[1], kernel_v4_set1(NAN));
+    const kernel_v4 t51 = atan2_0[2];
+    const kernel_v4 t52 = kernel_v4_select(t37, t51 - 1.5707963267948966, kernel_v4_set1(NAN));
+    const kernel_v4 t71 = kernel_v4_select(t70, q_ref4, atan2_0[3]);
+    const kernel_v4 t75 = atan2_0[4];
+    const kernel_v4 t88 = atan2_0[5];
+    const kernel_v4 t89 = -t75;
+    const kernel_v4 t92 = kernel_v4_select(t37, atan2_0[6], kernel_v4_set1(NAN));
+    const kernel_v4 t93 = kernel_v4_select(t37, -t51 - 1.5707963267948966, kernel_v4_set1(NAN));
+    const kernel_v4 t101 = kernel_v4_select(t100, q_ref4, atan2_0[7]);
+    const kernel_v4 t105 = atan2_0[8];
+    const kernel_v4 t108 = atan2_0[9];
+    const kernel_v4 t109 = -t105;
+    const kernel_v4 t115 = kernel_v4_select(t114, t38 + 3.141592653589793, kernel_v4_set1(NAN));
+    const kernel_v4 t125 = kernel_v4_select(t114, atan2_0[10], kernel_v4_set1(NAN));
+    const kernel_v4 t126 = atan2_0[11];
+    const kernel_v4 t127 = kernel_v4_select(t114, t126 - 1.5707963267948966, kernel_v4_set1(NAN));
+    const kernel_v4 t139 = kernel_v4_select(t138, q_ref4, atan2_0[12]);
+    const kernel_v4 t143 = atan2_0[13];
+    const kernel_v4 t146 = atan2_0[14];
+    const kernel_v4 t147 = -t143;
+    const kernel_v4 t150 = kernel_v4_select(t114, atan2_0[15], kernel_v4_set1(NAN));
+    const kernel_v4 t151 = kernel_v4_select(t114, -t126 - 1.5707963267948966, kernel_v4_set1(NAN));
+    const kernel_v4 t160 = kernel_v4_select(t159, q_ref4, atan2_0[16]);
+    const kernel_v4 t164 = atan2_0[17];
+    const kernel_v4 t167 = atan2_0[18];
+    const kernel_v4 t168 = -t164;
+    kernel_v4_store4(solutions + 0, 48, t39, t50, t52, kernel_v4_select(t37, kernel_v4_select(t70, q_ref4, t71), kernel_v4_set1(NAN)));
+    kernel_v4_store4(solutions + 4, 48, kernel_v4_select(t37, t75, kernel_v4_set1(NAN)), kernel_v4_select(t37, t88, kernel_v4_set1(NAN)), t39, t50);
+    kernel_v4_store4(solutions + 8, 48, t52, kernel_v4_select(t37, t71 + 3.141592653589793, kernel_v4_set1(NAN)), kernel_v4_select(t37, t89, kernel_v4_set1(NAN)), kernel_v4_select(t37, t88 + 3.141592653589793, kernel_v4_set1(NAN)));
+    kernel_v4_store4(solutions + 12, 48, t39, t92, t93, kernel_v4_select(t37, kernel_v4_select(t100, q_ref4, t101), kernel_v4_set1(NAN)));
+    kernel_v4_store4(solutions + 16, 48, kernel_v4_select(t37, t105, kernel_v4_set1(NAN)), kernel_v4_select(t37, t108, kernel_v4_set1(NAN)), t39, t92);
+    kernel_v4_store4(solutions + 20, 48, t93, kernel_v4_select(t37, t101 + 3.141592653589793, kernel_v4_set1(NAN)), kernel_v4_select(t37, t109, kernel_v4_set1(NAN)), kernel_v4_select(t37, t108 + 3.141592653589793, kernel_v4_set1(NAN)));
+    kernel_v4_store4(solutions + 24, 48, t115, t125, t127, kernel_v4_select(t114, kernel_v4_select(t138, q_ref4, t139), kernel_v4_set1(NAN)));
+    kernel_v4_store4(solutions + 28, 48, kernel_v4_select(t114, t143, kernel_v4_set1(NAN)), kernel_v4_select(t114, t146, kernel_v4_set1(NAN)), t115, t125);
+    kernel_v4_store4(solutions + 32, 48, t127, kernel_v4_select(t114, t139 + 3.141592653589793, kernel_v4_set1(NAN)), kernel_v4_select(t114, t147, kernel_v4_set1(NAN)), kernel_v4_select(t114, t146 + 3.141592653589793, kernel_v4_set1(NAN)));
+    kernel_v4_store4(solutions + 36, 48, t115, t150, t151, kernel_v4_select(t114, kernel_v4_select(t159, q_ref4, t160), kernel_v4_set1(NAN)));
+    kernel_v4_store4(solutions + 40, 48, kernel_v4_select(t114, t164, kernel_v4_set1(NAN)), kernel_v4_select(t114, t167, kernel_v4_set1(NAN)), t115, t150);
+    kernel_v4_store4(solutions + 44, 48, t151, kernel_v4_select(t114, t160 + 3.141592653589793, kernel_v4_set1(NAN)), kernel_v4_select(t114, t168, kernel_v4_set1(NAN)), kernel_v4_select(t114, t167 + 3.141592653589793, kernel_v4_set1(NAN)));
+    kernel_v4_store4(valid + 0, 8, t169, t169, t169, t169);
+    kernel_v4_store4(valid + 4, 8, t170, t170, t170, t170);
+    kernel_v4_store4(status + 0, 8, kernel_v4_select(t37, t173 + 4.0*kernel_v4_select((t75 <= 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0)), kernel_v4_set1(-1.0)), kernel_v4_select(t37, t173 + 4.0*kernel_v4_select((t89 <= 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0)), kernel_v4_set1(-1.0)), kernel_v4_select(t37, t174 + 4.0*kernel_v4_select((t105 <= 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0)), kernel_v4_set1(-1.0)), kernel_v4_select(t37, t174 + 4.0*kernel_v4_select((t109 <= 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0)), kernel_v4_set1(-1.0)));
+    kernel_v4_store4(status + 4, 8, kernel_v4_select(t114, t176 + 4.0*kernel_v4_select((t143 <= 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0)), kernel_v4_set1(-1.0)), kernel_v4_select(t114, t176 + 4.0*kernel_v4_select((t147 <= 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0)), kernel_v4_set1(-1.0)), kernel_v4_select(t114, t177 + 4.0*kernel_v4_select((t164 <= 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0)), kernel_v4_set1(-1.0)), kernel_v4_select(t114, t177 + 4.0*kernel_v4_select((t168 <= 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0)), kernel_v4_set1(-1.0)));
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void kr16_study_ikine_batch_four(size_t count, const double *restrict T, const double *restrict q_ref, const double *restrict base, const double *restrict tool, double *restrict solutions, double *restrict valid, double *restrict status)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        kr16_study_ikine_four(T + k * 16, q_ref + k * 6, base, tool, solutions + k * 48, valid + k * 8, status + k * 8);
+    if (k < count) {
+        double T_tail[4 * 16];
+        double q_ref_tail[4 * 6];
+        double solutions_tail[4 * 48];
+        double valid_tail[4 * 8];
+        double status_tail[4 * 8];
+        kernel_pad_tail(count - k, 16, T + k * 16, T_tail);
+        kernel_pad_tail(count - k, 6, q_ref + k * 6, q_ref_tail);
+        kr16_study_ikine_four(T_tail, q_ref_tail, base, tool, solutions_tail, valid_tail, status_tail);
+        kernel_copy((count - k) * 48, solutions_tail, solutions + k * 48);
+        kernel_copy((count - k) * 8, valid_tail, valid + k * 8);
+        kernel_copy((count - k) * 8, status_tail, status + k * 8);
+    }
+}
+#endif
+
 void kr16_study_ikine_batch(size_t count, const double *restrict T, const double *restrict q_ref, const double *restrict base, const double *restrict tool, double *restrict solutions, double *restrict valid, double *restrict status)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        kr16_study_ikine_batch_four(count, T, q_ref, base, tool, solutions, valid, status);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         kr16_study_ikine_one(T + k * 16, q_ref + k * 6, base, tool, solutions + k * 48, valid + k * 8, status + k * 8);
     }

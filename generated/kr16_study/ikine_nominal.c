@@ -59,7 +59,7 @@ static inline void kr16_study_ikine_nominal_one(const double *restrict T, const 
     const double t19 = 0.7352941176470589*t1 + 0.009926470588235295;
     const double t20 = 0.7352941176470589*t13 + t19;
     const double t21 = t0*t20;
-    const double t22 = sqrt(fmax(t15, 0.0));
+    const double t22 = sqrt(((t15 > 0.0) ? (t15) : (0.0)));
     const double t23 = 0.7352941176470589*t22;
     const double t24 = t12*t23;
     const double t25 = t21 - t24;
@@ -112,7 +112,7 @@ static inline void kr16_study_ikine_nominal_one(const double *restrict T, const 
     const double t85 = t84 >= -8.3028544e-13;
     const double t87 = t19 + 0.7352941176470589*t82;
     const double t88 = t0*t87;
-    const double t89 = sqrt(fmax(t84, 0.0));
+    const double t89 = sqrt(((t84 > 0.0) ? (t84) : (0.0)));
     const double t90 = 0.7352941176470589*t89;
     const double t91 = t81*t90;
     const double t92 = t88 - t91;
@@ -265,8 +265,245 @@ void kr16_study_ikine_nominal(const double *restrict T, const double *restrict q
     kr16_study_ikine_nominal_one(T, q_ref, solutions, valid, status);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of kr16_study_ikine_nominal_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void kr16_study_ikine_nominal_four(const double *restrict T, const double *restrict q_ref, double *restrict solutions, double *restrict valid, double *restrict status)
+{
+    const kernel_v4 T11 = kernel_v4_load(T + 0, 16);
+    const kernel_v4 T12 = kernel_v4_load(T + 1, 16);
+    const kernel_v4 T13 = kernel_v4_load(T + 2, 16);
+    const kernel_v4 T14 = kernel_v4_load(T + 3, 16);
+    const kernel_v4 T21 = kernel_v4_load(T + 4, 16);
+    const kernel_v4 T22 = kernel_v4_load(T + 5, 16);
+    const kernel_v4 T23 = kernel_v4_load(T + 6, 16);
+    const kernel_v4 T24 = kernel_v4_load(T + 7, 16);
+    const kernel_v4 T31 = kernel_v4_load(T + 8, 16);
+    const kernel_v4 T32 = kernel_v4_load(T + 9, 16);
+    const kernel_v4 T33 = kernel_v4_load(T + 10, 16);
+    const kernel_v4 T34 = kernel_v4_load(T + 11, 16);
+    const kernel_v4 q_ref1 = kernel_v4_load(q_ref + 0, 6);
+    const kernel_v4 q_ref4 = kernel_v4_load(q_ref + 3, 6);
+    const kernel_v4 t0 = 0.158*T33 - T34 + 0.675;
+    const kernel_v4 t1 = t0*t0;
+    const kernel_v4 t2 = -0.158*T13 + T14;
+    const kernel_v4 t3 = -0.158*T23 + T24;
+    const kernel_v4 t4 = t2*t2 + t3*t3;
+    const kernel_m4 t5 = (t4 < 1e-18);
+    const kernel_v4 t6 = (1.0/(kernel_v4_sqrt(t4)));
+    const kernel_v4 t7 = kernel_v4_select(t5, kernel_v4_lanewise1(cos, (t5), q_ref1), t2*t6);
+    const kernel_v4 t8 = t2*t7;
+    const kernel_v4 t9 = kernel_v4_select(t5, kernel_v4_lanewise1(sin, (t5), q_ref1), t3*t6);
+    const kernel_v4 t10 = t3*t9;
+    const kernel_v4 t11 = 1.0*t10 + 1.0*t8;
+    const kernel_v4 t12 = t11 - 0.26;
+    const kernel_v4 t13 = t12*t12;
+    const kernel_v4 t14 = t1 + t13;
+    const kernel_v4 t15 = (1.8225 - t14)*(t14 - 0.0001);
+    const kernel_m4 t16 = (t15 >= -8.3028544e-13);
+    const kernel_v4 t19 = 0.7352941176470589*t1 + 0.009926470588235295;
+    const kernel_v4 t20 = 0.7352941176470589*t13 + t19;
+    const kernel_v4 t21 = t0*t20;
+    const kernel_v4 t22 = kernel_v4_sqrt(kernel_v4_select((t15 > 0.0), t15, kernel_v4_set1(0.0)));
+    const kernel_v4 t23 = 0.7352941176470589*t22;
+    const kernel_v4 t24 = t12*t23;
+    const kernel_v4 t25 = t21 - t24;
+    const kernel_v4 t26 = t12*t20;
+    const kernel_v4 t27 = t0*t23;
+    const kernel_v4 t28 = t26 + t27;
+    const kernel_v4 t32 = T13*t9 - T23*t7;
+    const kernel_v4 t33 = -t32;
+    const kernel_v4 t34 = t33*t33;
+    const kernel_v4 t35 = -t28;
+    const kernel_v4 t36 = 1.0974539069359086*t1 - 1.0001097453906935;
+    const kernel_v4 t37 = -1.0974539069359086*t13 - t36;
+    const kernel_v4 t38 = (1.0/(-t20*t20 - 0.5406574394463668*t22*t22));
+    const kernel_v4 t39 = t37*t38;
+    const kernel_v4 t40 = -t25;
+    const kernel_v4 t41 = 1.0974539069359086*t22*t38;
+    const kernel_v4 t42 = t35*t39 + t40*t41;
+    const kernel_v4 t43 = 1.0974539069359086*t22*t35*t38 - t39*t40;
+    const kernel_v4 t44 = T13*t7;
+    const kernel_v4 t45 = T23*t9;
+    const kernel_v4 t46 = -T33*t42 + t43*t44 + t43*t45;
+    const kernel_v4 t47 = t34 + t46*t46;
+    const kernel_m4 t48 = (t47 < 1e-18);
+    const kernel_v4 t50 = (1.0/(kernel_v4_sqrt(t47)));
+    const kernel_v4 t51 = kernel_v4_select(t48, kernel_v4_lanewise1(sin, (t48), q_ref4), -t33*t50);
+    const kernel_v4 t52 = kernel_v4_select(t48, kernel_v4_lanewise1(cos, (t48), q_ref4), -t46*t50);
+    const kernel_v4 t54 = T11*t9 - T21*t7;
+    const kernel_v4 t55 = -t54;
+    const kernel_v4 t56 = t43*t7;
+    const kernel_v4 t57 = t43*t9;
+    const kernel_v4 t58 = T12*t9 - T22*t7;
+    const kernel_v4 t59 = -t58;
+    const kernel_v4 t62 = t21 + t24;
+    const kernel_v4 t63 = -t26 + t27;
+    const kernel_v4 t66 = -t62;
+    const kernel_v4 t67 = t37*t38*t63 - t41*t66;
+    const kernel_v4 t68 = -t39*t66 - t41*t63;
+    const kernel_v4 t69 = -T33*t67 + t44*t68 + t45*t68;
+    const kernel_v4 t70 = t34 + t69*t69;
+    const kernel_m4 t71 = (t70 < 1e-18);
+    const kernel_v4 t73 = (1.0/(kernel_v4_sqrt(t70)));
+    const kernel_v4 t74 = kernel_v4_select(t71, kernel_v4_lanewise1(sin, (t71), q_ref4), -t33*t73);
+    const kernel_v4 t75 = kernel_v4_select(t71, kernel_v4_lanewise1(cos, (t71), q_ref4), -t69*t73);
+    const kernel_v4 t77 = t68*t7;
+    const kernel_v4 t78 = t68*t9;
+    const kernel_v4 t81 = -t11 - 0.26;
+    const kernel_v4 t82 = t81*t81;
+    const kernel_v4 t83 = t1 + t82;
+    const kernel_v4 t84 = (1.8225 - t83)*(t83 - 0.0001);
+    const kernel_m4 t85 = (t84 >= -8.3028544e-13);
+    const kernel_v4 t87 = t19 + 0.7352941176470589*t82;
+    const kernel_v4 t88 = t0*t87;
+    const kernel_v4 t89 = kernel_v4_sqrt(kernel_v4_select((t84 > 0.0), t84, kernel_v4_set1(0.0)));
+    const kernel_v4 t90 = 0.7352941176470589*t89;
+    const kernel_v4 t91 = t81*t90;
+    const kernel_v4 t92 = t88 - t91;
+    const kernel_v4 t93 = t81*t87;
+    const kernel_v4 t94 = t0*t90;
+    const kernel_v4 t95 = t93 + t94;
+    const kernel_v4 t99 = t32*t32;
+    const kernel_v4 t100 = -t95;
+    const kernel_v4 t101 = -t36 - 1.0974539069359086*t82;
+    const kernel_v4 t102 = (1.0/(-t87*t87 - 0.5406574394463668*t89*t89));
+    const kernel_v4 t103 = t101*t102;
+    const kernel_v4 t104 = -t92;
+    const kernel_v4 t105 = 1.0974539069359086*t102*t89;
+    const kernel_v4 t106 = t100*t103 + t104*t105;
+    const kernel_v4 t107 = 1.0974539069359086*t100*t102*t89 - t103*t104;
+    const kernel_v4 t108 = T33*t106 + t107*t44 + t107*t45;
+    const kernel_v4 t109 = -t108;
+    const kernel_v4 t110 = t109*t109 + t99;
+    const kernel_m4 t111 = (t110 < 1e-18);
+    const kernel_v4 t113 = (1.0/(kernel_v4_sqrt(t110)));
+    const kernel_v4 t114 = kernel_v4_select(t111, kernel_v4_lanewise1(sin, (t111), q_ref4), -t113*t32);
+    const kernel_v4 t115 = kernel_v4_select(t111, kernel_v4_lanewise1(cos, (t111), q_ref4), -t109*t113);
+    const kernel_v4 t117 = t107*t7;
+    const kernel_v4 t118 = t107*t9;
+    const kernel_v4 t121 = t88 + t91;
+    const kernel_v4 t122 = -t93 + t94;
+    const kernel_v4 t125 = -t121;
+    const kernel_v4 t126 = t101*t102*t122 - t105*t125;
+    const kernel_v4 t127 = -t103*t125 - t105*t122;
+    const kernel_v4 t128 = T33*t126 + t127*t44 + t127*t45;
+    const kernel_v4 t129 = -t128;
+    const kernel_v4 t130 = t129*t129 + t99;
+    const kernel_m4 t131 = (t130 < 1e-18);
+    const kernel_v4 t133 = (1.0/(kernel_v4_sqrt(t130)));
+    const kernel_v4 t134 = kernel_v4_select(t131, kernel_v4_lanewise1(sin, (t131), q_ref4), -t133*t32);
+    const kernel_v4 t135 = kernel_v4_select(t131, kernel_v4_lanewise1(cos, (t131), q_ref4), -t129*t133);
+    const kernel_v4 t137 = t127*t7;
+    const kernel_v4 t138 = t127*t9;
+    const kernel_v4 t141 = kernel_v4_select(t16, kernel_v4_set1(1.0), kernel_v4_set1(0.0));
+    const kernel_v4 t142 = kernel_v4_select(t85, kernel_v4_set1(1.0), kernel_v4_set1(0.0));
+    const kernel_v4 t143 = t10 + t8;
+    const kernel_v4 t144 = kernel_v4_select((t143 < 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0));
+    const kernel_v4 t145 = t144 + 2.0;
+    const kernel_v4 t146 = t144 + 2.0*kernel_v4_select((-t22 >= 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0));
+    const kernel_v4 t147 = kernel_v4_select((-t143 < 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0));
+    const kernel_v4 t148 = t147 + 2.0;
+    const kernel_v4 t149 = t147 + 2.0*kernel_v4_select((-t89 >= 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0));
+    kernel_v4 atan2_0[19];
+    atan2_0[0] = kernel_v4_atan2(t3, t2);
+    atan2_0[1] = kernel_v4_atan2(t25, t28);
+    atan2_0[2] = kernel_v4_atan2(t22, t14 - 0.9113);
+    atan2_0[3] = kernel_v4_atan2(t32, -t46);
+    atan2_0[4] = kernel_v4_atan2(-t33*t51 - t46*t52, -T33*t43 - t42*t44 - t42*t45);
+    atan2_0[5] = kernel_v4_atan2(-t51*(T11*t56 + T21*t57 - T31*t42) + t52*t55, t51*(T12*t56 + T22*t57 - T32*t42) - t52*t59);
+    atan2_0[6] = kernel_v4_atan2(t62, -t63);
+    atan2_0[7] = kernel_v4_atan2(t32, -t69);
+    atan2_0[8] = kernel_v4_atan2(-t33*t74 - t69*t75, -T33*t68 - t44*t67 - t45*t67);
+    atan2_0[9] = kernel_v4_atan2(t55*t75 - t74*(T11*t77 + T21*t78 - T31*t67), -t59*t75 + t74*(T12*t77 + T22*t78 - T32*t67));
+    atan2_0[10] = kernel_v4_atan2(t92, t95);
+    atan2_0[11] = kernel_v4_atan2(t89, t83 - 0.9113);
+    atan2_0[12] = kernel_v4_atan2(t33, t108);
+    atan2_0[13] = kernel_v4_atan2(-t109*t115 - t114*t32, -T33*t107 + t106*t44 + t106*t45);
+    atan2_0[14] = kernel_v4_atan2(-t114*(-T11*t117 - T21*t118 - T31*t106) + t115*t54, t114*(-T12*t117 - T22*t118 - T32*t106) - t115*t58);
+    atan2_0[15] = kernel_v4_atan2(t121, -t122);
+    atan2_0[16] = kernel_v4_atan2(t33, t128);
+    atan2_0[17] = kernel_v4_atan2(-t129*t135 - t134*t32, -T33*t127 + t126*t44 + t126*t45);
+    atan2_0[18] = kernel_v4_atan2(-t134*(-T11*t137 - T21*t138 - T31*t126) + t135*t54, t134*(-T12*t137 - T22*t138 - T32*t126) - t135*t58);
+    const kernel_v4 t17 = kernel_v4_select(t5, q_ref1, atan2_0[0]);
+    const kernel_v4 t18 = kernel_v4_select(t16, t17, kernel_v4_set1(NAN));
+    const kernel_v4 t29 = kernel_v4_select(t16, atan2_0[1], kernel_v4_set1(NAN));
+    const kernel_v4 t30 = atan2_0[2];
+    const kernel_v4 t31 = kernel_v4_select(t16, t30 - 1.5707963267948966, kernel_v4_set1(NAN));
+    const kernel_v4 t49 = kernel_v4_select(t48, q_ref4, atan2_0[3]);
+    const kernel_v4 t53 = atan2_0[4];
+    const kernel_v4 t60 = atan2_0[5];
+    const kernel_v4 t61 = -t53;
+    const kernel_v4 t64 = kernel_v4_select(t16, atan2_0[6], kernel_v4_set1(NAN));
+    const kernel_v4 t65 = kernel_v4_select(t16, -t30 - 1.5707963267948966, kernel_v4_set1(NAN));
+    const kernel_v4 t72 = kernel_v4_select(t71, q_ref4, atan2_0[7]);
+    const kernel_v4 t76 = atan2_0[8];
+    const kernel_v4 t79 = atan2_0[9];
+    const kernel_v4 t80 = -t76;
+    const kernel_v4 t86 = kernel_v4_select(t85, t17 + 3.141592653589793, kernel_v4_set1(NAN));
+    const kernel_v4 t96 = kernel_v4_select(t85, atan2_0[10], kernel_v4_set1(NAN));
+    const kernel_v4 t97 = atan2_0[11];
+    const kernel_v4 t98 = kernel_v4_select(t85, t97 - 1.5707963267948966, kernel_v4_set1(NAN));
+    const kernel_v4 t112 = kernel_v4_select(t111, q_ref4, atan2_0[12]);
+    const kernel_v4 t116 = atan2_0[13];
+    const kernel_v4 t119 = atan2_0[14];
+    const kernel_v4 t120 = -t116;
+    const kernel_v4 t123 = kernel_v4_select(t85, atan2_0[15], kernel_v4_set1(NAN));
+    const kernel_v4 t124 = kernel_v4_select(t85, -t97 - 1.5707963267948966, kernel_v4_set1(NAN));
+    const kernel_v4 t132 = kernel_v4_select(t131, q_ref4, atan2_0[16]);
+    const kernel_v4 t136 = atan2_0[17];
+    const kernel_v4 t139 = atan2_0[18];
+    const kernel_v4 t140 = -t136;
+    kernel_v4_store4(solutions + 0, 48, t18, t29, t31, kernel_v4_select(t16, kernel_v4_select(t48, q_ref4, t49), kernel_v4_set1(NAN)));
+    kernel_v4_store4(solutions + 4, 48, kernel_v4_select(t16, t53, kernel_v4_set1(NAN)), kernel_v4_select(t16, t60, kernel_v4_set1(NAN)), t18, t29);
+    kernel_v4_store4(solutions + 8, 48, t31, kernel_v4_select(t16, t49 + 3.141592653589793, kernel_v4_set1(NAN)), kernel_v4_select(t16, t61, kernel_v4_set1(NAN)), kernel_v4_select(t16, t60 + 3.141592653589793, kernel_v4_set1(NAN)));
+    kernel_v4_store4(solutions + 12, 48, t18, t64, t65, kernel_v4_select(t16, kernel_v4_select(t71, q_ref4, t72), kernel_v4_set1(NAN)));
+    kernel_v4_store4(solutions + 16, 48, kernel_v4_select(t16, t76, kernel_v4_set1(NAN)), kernel_v4_select(t16, t79, kernel_v4_set1(NAN)), t18, t64);
+    kernel_v4_store4(solutions + 20, 48, t65, kernel_v4_select(t16, t72 + 3.141592653589793, kernel_v4_set1(NAN)), kernel_v4_select(t16, t80, kernel_v4_set1(NAN)), kernel_v4_select(t16, t79 + 3.141592653589793, kernel_v4_set1(NAN)));
+    kernel_v4_store4(solutions + 24, 48, t86, t96, t98, kernel_v4_select(t85, kernel_v4_select(t111, q_ref4, t112), kernel_v4_set1(NAN)));
+    kernel_v4_store4(solutions + 28, 48, kernel_v4_select(t85, t116, kernel_v4_set1(NAN)), kernel_v4_select(t85, t119, kernel_v4_set1(NAN)), t86, t96);
+    kernel_v4_store4(solutions + 32, 48, t98, kernel_v4_select(t85, t112 + 3.141592653589793, kernel_v4_set1(NAN)), kernel_v4_select(t85, t120, kernel_v4_set1(NAN)), kernel_v4_select(t85, t119 + 3.141592653589793, kernel_v4_set1(NAN)));
+    kernel_v4_store4(solutions + 36, 48, t86, t123, t124, kernel_v4_select(t85, kernel_v4_select(t131, q_ref4, t132), kernel_v4_set1(NAN)));
+    kernel_v4_store4(solutions + 40, 48, kernel_v4_select(t85, t136, kernel_v4_set1(NAN)), kernel_v4_select(t85, t139, kernel_v4_set1(NAN)), t86, t123);
+    kernel_v4_store4(solutions + 44, 48, t124, kernel_v4_select(t85, t132 + 3.141592653589793, kernel_v4_set1(NAN)), kernel_v4_select(t85, t140, kernel_v4_set1(NAN)), kernel_v4_select(t85, t139 + 3.141592653589793, kernel_v4_set1(NAN)));
+    kernel_v4_store4(valid + 0, 8, t141, t141, t141, t141);
+    kernel_v4_store4(valid + 4, 8, t142, t142, t142, t142);
+    kernel_v4_store4(status + 0, 8, kernel_v4_select(t16, t145 + 4.0*kernel_v4_select((t53 <= 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0)), kernel_v4_set1(-1.0)), kernel_v4_select(t16, t145 + 4.0*kernel_v4_select((t61 <= 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0)), kernel_v4_set1(-1.0)), kernel_v4_select(t16, t146 + 4.0*kernel_v4_select((t76 <= 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0)), kernel_v4_set1(-1.0)), kernel_v4_select(t16, t146 + 4.0*kernel_v4_select((t80 <= 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0)), kernel_v4_set1(-1.0)));
+    kernel_v4_store4(status + 4, 8, kernel_v4_select(t85, t148 + 4.0*kernel_v4_select((t116 <= 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0)), kernel_v4_set1(-1.0)), kernel_v4_select(t85, t148 + 4.0*kernel_v4_select((t120 <= 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0)), kernel_v4_set1(-1.0)), kernel_v4_select(t85, t149 + 4.0*kernel_v4_select((t136 <= 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0)), kernel_v4_set1(-1.0)), kernel_v4_select(t85, t149 + 4.0*kernel_v4_select((t140 <= 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0)), kernel_v4_set1(-1.0)));
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void kr16_study_ikine_nominal_batch_four(size_t count, const double *restrict T, const double *restrict q_ref, double *restrict solutions, double *restrict valid, double *restrict status)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        kr16_study_ikine_nominal_four(T + k * 16, q_ref + k * 6, solutions + k * 48, valid + k * 8, status + k * 8);
+    if (k < count) {
+        double T_tail[4 * 16];
+        double q_ref_tail[4 * 6];
+        double solutions_tail[4 * 48];
+        double valid_tail[4 * 8];
+        double status_tail[4 * 8];
+        kernel_pad_tail(count - k, 16, T + k * 16, T_tail);
+        kernel_pad_tail(count - k, 6, q_ref + k * 6, q_ref_tail);
+        kr16_study_ikine_nominal_four(T_tail, q_ref_tail, solutions_tail, valid_tail, status_tail);
+        kernel_copy((count - k) * 48, solutions_tail, solutions + k * 48);
+        kernel_copy((count - k) * 8, valid_tail, valid + k * 8);
+        kernel_copy((count - k) * 8, status_tail, status + k * 8);
+    }
+}
+#endif
+
 void kr16_study_ikine_nominal_batch(size_t count, const double *restrict T, const double *restrict q_ref, double *restrict solutions, double *restrict valid, double *restrict status)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        kr16_study_ikine_nominal_batch_four(count, T, q_ref, solutions, valid, status);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         kr16_study_ikine_nominal_one(T + k * 16, q_ref + k * 6, solutions + k * 48, valid + k * 8, status + k * 8);
     }

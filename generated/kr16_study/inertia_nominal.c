@@ -209,8 +209,203 @@ void kr16_study_inertia_nominal(const double *restrict q, double *restrict M)
     kr16_study_inertia_nominal_one(q, M);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of kr16_study_inertia_nominal_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void kr16_study_inertia_nominal_four(const double *restrict q, double *restrict M)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    kernel_v4 sin_0[6];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q3);
+    sin_0[3] = kernel_v4_sin(q4);
+    sin_0[4] = kernel_v4_sin(q5);
+    sin_0[5] = kernel_v4_sin(q6);
+    kernel_v4 cos_0[6];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q3);
+    cos_0[3] = kernel_v4_cos(q4);
+    cos_0[4] = kernel_v4_cos(q5);
+    cos_0[5] = kernel_v4_cos(q6);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s3 = sin_0[2];
+    const kernel_v4 s4 = sin_0[3];
+    const kernel_v4 s5 = sin_0[4];
+    const kernel_v4 s6 = sin_0[5];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c3 = cos_0[2];
+    const kernel_v4 c4 = cos_0[3];
+    const kernel_v4 c5 = cos_0[4];
+    const kernel_v4 c6 = cos_0[5];
+    const kernel_v4 t0 = c1*c1;
+    const kernel_v4 t1 = s1*s1;
+    const kernel_v4 t2 = c2*c3;
+    const kernel_v4 t3 = -s2*s3 + t2;
+    const kernel_v4 t4 = -t3;
+    const kernel_v4 t5 = 0.26*t0 + 0.26*t1;
+    const kernel_v4 t6 = 0.68*c2 + t5;
+    const kernel_v4 t7 = 11.0021*c2;
+    const kernel_v4 t8 = c4*c4;
+    const kernel_v4 t9 = c2*s3;
+    const kernel_v4 t10 = c3*s2;
+    const kernel_v4 t11 = -t10 - t9;
+    const kernel_v4 t12 = t11*t11;
+    const kernel_v4 t13 = s4*s4;
+    const kernel_v4 t14 = s2*s3;
+    const kernel_v4 t15 = -0.67*t10 + t6 - 0.67*t9;
+    const kernel_v4 t16 = t15*t15;
+    const kernel_v4 t17 = t13*t16;
+    const kernel_v4 t18 = s5*t4;
+    const kernel_v4 t19 = c4*t11;
+    const kernel_v4 t20 = c5*t19;
+    const kernel_v4 t21 = t18 + t20;
+    const kernel_v4 t22 = s5*t19;
+    const kernel_v4 t23 = -c5*t4 + t22;
+    const kernel_v4 t24 = -t23;
+    const kernel_v4 t25 = c5*c5;
+    const kernel_v4 t26 = s5*s5;
+    const kernel_v4 t27 = s4*t15;
+    const kernel_v4 t28 = 0.084*t27;
+    const kernel_v4 t29 = t11*t15;
+    const kernel_v4 t30 = c5*t11;
+    const kernel_v4 t31 = s4*t11;
+    const kernel_v4 t32 = 0.084*c2*c3 - 0.084*t14 - 2.24574*t31;
+    const kernel_v4 t33 = c6*t31 + s6*t21;
+    const kernel_v4 t34 = c6*t21 - s6*t31;
+    const kernel_v4 t35 = c4*t15;
+    const kernel_v4 t36 = c5*t27;
+    const kernel_v4 t37 = 0.158*t31 + t36;
+    const kernel_v4 t38 = 0.158*c4;
+    const kernel_v4 t39 = 0.158*t18 + t30*t38 + t35;
+    const kernel_v4 t40 = c6*t37 + s6*t39;
+    const kernel_v4 t41 = -c6*t39 + s6*t37;
+    const kernel_v4 t42 = c5*s4;
+    const kernel_v4 t43 = 0.158*t42;
+    const kernel_v4 t44 = c2*c2;
+    const kernel_v4 t45 = s2*s2;
+    const kernel_v4 t46 = 0.68*t44 + 0.68*t45;
+    const kernel_v4 t47 = s3*t46;
+    const kernel_v4 t48 = t47 - 0.67;
+    const kernel_v4 t49 = s4*t48;
+    const kernel_v4 t50 = t43 - t49;
+    const kernel_v4 t51 = c3*t46;
+    const kernel_v4 t52 = s5*t51;
+    const kernel_v4 t53 = c4*t48;
+    const kernel_v4 t54 = c5*t53;
+    const kernel_v4 t55 = t52 + t54;
+    const kernel_v4 t56 = -t38 + t55;
+    const kernel_v4 t57 = -c6*t50 + s6*t56;
+    const kernel_v4 t58 = 0.0371846*t34;
+    const kernel_v4 t59 = c6*t56 + s6*t50;
+    const kernel_v4 t60 = 1.45306*t40;
+    const kernel_v4 t61 = 1.45306*t41;
+    const kernel_v4 t62 = 0.0371846*t33;
+    const kernel_v4 t63 = s4*t19;
+    const kernel_v4 t64 = 0.264614*t49;
+    const kernel_v4 t65 = -c4*s5*t48 + c5*t51;
+    const kernel_v4 t66 = -t65;
+    const kernel_v4 t67 = s5*t27;
+    const kernel_v4 t68 = 2.24574*t49;
+    const kernel_v4 t69 = 0.084*t51;
+    const kernel_v4 t70 = c4*s6 + c6*t42;
+    const kernel_v4 t71 = 0.0371846*t70;
+    const kernel_v4 t72 = -c4*c6 + c5*s4*s6;
+    const kernel_v4 t73 = 0.0371846*t72;
+    const kernel_v4 t74 = 0.0361169*t21;
+    const kernel_v4 t75 = 0.0105222*t23;
+    const kernel_v4 t76 = s4*s5;
+    const kernel_v4 t77 = 0.00116921*t76;
+    const kernel_v4 t78 = 0.019425*t10 + 0.1575*t14 - 0.1575*t2 - t24*t77 + 0.0019203*t33*t72 + 0.0019203*t34*t70 - t40*t73 + t41*t71 + t42*t74 + t75*t76 + 0.019425*t9;
+    const kernel_v4 t79 = 0.0625*c2 - 7.6225*s2*t46 + 2.75051*s2 - 0.555*t11*t51 + t19*t68 + t19*t69 - t21*t64 - 0.555*t3*t47 + 0.264614*t31*t55 + t32*t53 - 4.45713*t35*t49 + 4.45713*t36*t55 + t57*t58 + t57*t61 + t59*t60 - t59*t62 - 0.028155300000000105*t63 - 1.45306*t65*t67 + 4.45713*t66*t67 + t78;
+    const kernel_v4 t80 = 0.67*s4 + t43;
+    const kernel_v4 t81 = 0.67*c4;
+    const kernel_v4 t82 = -c5*t81 - t38;
+    const kernel_v4 t83 = -c6*t80 + s6*t82;
+    const kernel_v4 t84 = c6*t82 + s6*t80;
+    const kernel_v4 t85 = 0.17729138*s4;
+    const kernel_v4 t86 = s4*t35;
+    const kernel_v4 t87 = 2.9862771*t86;
+    const kernel_v4 t88 = -t20*t85 + t21*t85 - t25*t87 - 3.9598273*t26*t86 - t32*t81 + t58*t83 + t60*t84 + t61*t83 - t62*t84 - 1.5328011000000001*t63 + t78 + t87;
+    const kernel_v4 t89 = 0.00116921*c5;
+    const kernel_v4 t90 = 0.0039548668*s6;
+    const kernel_v4 t91 = s5*t90;
+    const kernel_v4 t92 = 0.0039548668*c6;
+    const kernel_v4 t93 = s5*t92;
+    const kernel_v4 t94 = 0.19239888*s6;
+    const kernel_v4 t95 = s5*t94;
+    const kernel_v4 t96 = 0.19239888*c6;
+    const kernel_v4 t97 = s5*t96;
+    const kernel_v4 t98 = c5*t75 - 0.264614*s5*t35 - s5*t74 - 0.0640006*t14 + 0.0640006*t2 - t24*t89 + t28 + t33*t91 + t34*t93 - t40*t95 + t41*t97;
+    const kernel_v4 t99 = 0.0039548668*c6*t33 - 0.0364953*t31 - t34*t90 - 0.264614*t36 - t40*t96 - t41*t94;
+    const kernel_v4 t100 = -0.00116921*c5*t4 + 0.00116921*t22;
+    const kernel_v4 t101 = t46*t46;
+    const kernel_v4 t102 = t48*t48;
+    const kernel_v4 t103 = 0.0743692*t70;
+    const kernel_v4 t104 = t13*t48;
+    const kernel_v4 t105 = t48*t8;
+    const kernel_v4 t106 = c4*t55;
+    const kernel_v4 t107 = 0.0743692*t72;
+    const kernel_v4 t108 = c5*t104;
+    const kernel_v4 t109 = 0.0361169*t13*t25 + 0.011691410000000001*t13*t26 + 0.0019203*t70*t70 + 0.0019203*t72*t72;
+    const kernel_v4 t110 = -s4*(-t68 - t69) + t109;
+    const kernel_v4 t111 = 0.17729138*c5;
+    const kernel_v4 t112 = c4*s5;
+    const kernel_v4 t113 = -2.9862771*c5*t106 - 11.4031521*t104 - 6.171135*t105 - 0.264614*t106 - 0.264614*t108 + t110 + t111*t13 + t111*t8 + 0.9735502*t112*t65 - 2.9862771*t112*t66 - 0.7010508000000001*t13 + 3.78583*t47 + 0.989233*t51 + t57*t71 + 1.45306*t57*t83 - t59*t73 + 1.45306*t59*t84 + t71*t83 - t73*t84 - 0.6728955*t8 + 1.51891;
+    const kernel_v4 t114 = 0.024425489999999998*s5*t42;
+    const kernel_v4 t115 = s5*t64 - t114 + 0.084*t53 + t57*t97 - t59*t95 + t70*t93 + t72*t91;
+    const kernel_v4 t116 = t70*t90;
+    const kernel_v4 t117 = 0.0364953*c4 + 0.0039548668*c6*t72 - t116 - 0.264614*t52 - 0.264614*t54 - t57*t94 - t59*t96;
+    const kernel_v4 t118 = 0.35458276*c5;
+    const kernel_v4 t119 = -0.056280000000000004*c4 + 0.0039548668*c6*s5*t70 + 0.19239888*c6*s5*t83 + 0.0039548668*s5*s6*t72 - s5*t85 - t114 - t84*t95;
+    const kernel_v4 t120 = c4*t111 + 0.0364953*c4 - t116 + t72*t92 - t83*t94 - t84*t96;
+    const kernel_v4 t121 = 0.026444156240000002*c6*c6;
+    const kernel_v4 t122 = 0.026444156240000002*s6*s6;
+    kernel_v4_store4(M + 0, 36, -c2*(-8.00081*c2 + 0.085*s2) + 0.25*s2*t6 - s2*(0.085*c2 - 2.10514*s2) - 9.262032*t0 - 9.262032*t1 - 3.78583*t11*t6 + t11*(0.038452*s2*s3 - 1.97265*t10 - 0.038452*t2 - 1.97265*t9) + 0.8317503*t12*t13 + 0.803595*t12*t8 + 0.529228*t13*t15*t30 - 2.24574*t13*t29 + 17.01963*t16*t8 + 4.45713*t17*t25 + 5.91019*t17*t26 + 12.5625*t17 + 0.0361169*t21*t21 + 0.529228*t21*t35 + 0.0105222*t23*t23 + 0.00116921*t24*t24 + t27*t32 - t28*t4 - 4.49148*t29*t8 + 0.989233*t3*t6 + t3*(0.038452*t10 - 0.88413*t14 + 0.88413*t2 + 0.038452*t9) + 0.0019203*t33*t33 - 0.0743692*t33*t40 + 0.0019203*t34*t34 + 0.0743692*t34*t41 + 0.0640006*t4*t4 + 1.45306*t40*t40 + 1.45306*t41*t41 + 100.317*t5*t5 + 75.5176*t6*t6 - t6*t7 + t6*(0.25*s2 - t7) + t6*(3.78583*t10 - 0.989233*t14 + 0.989233*t2 + 3.78583*t9) + 14.585709999999999, t79, t88, t98);
+    kernel_v4_store4(M + 4, 36, t99, t100, t79, 57.5901*c3*c3*t101 + 45.0276*s3*s3*t101 + s4*t69 + 30.49*t101 + 17.01963*t102*t13 + 12.5625*t102*t8 + t103*t57 + 2.24574*t104 + 4.49148*t105 - 0.529228*t106 - t107*t59 - 0.529228*t108 + t110 + 0.803595*t13 - 14.962856*t44 - 14.962856*t45 + 7.57166*t47 + 1.978466*t51 + 4.45713*t55*t55 + 1.45306*t57*t57 + 1.45306*t59*t59 + 1.45306*t65*t65 + 4.45713*t66*t66 + 0.8317503*t8 + 14.859770000000001);
+    kernel_v4_store4(M + 8, 36, t113, t115, t117, t77);
+    kernel_v4_store4(M + 12, 36, t88, t113, t103*t83 - t107*t84 + t109 + t118*t13 + t118*t8 + 5.434415307*t13 + 2.000805657*t25*t8 + 2.6530842910000003*t26*t8 + 3.46176495*t8 + 1.45306*t83*t83 + 1.45306*t84*t84 + 8.63371, t119);
+    kernel_v4_store4(M + 16, 36, t120, t77, t98, t115);
+    kernel_v4_store4(M + 20, 36, t119, t121*t26 + t122*t26 + 0.011691410000000001*t25 + 0.0361169*t26 + 0.8921005999999999, kernel_v4_set1(0.0), t89);
+    kernel_v4_store4(M + 24, 36, t99, t117, t120, kernel_v4_set1(0.0));
+    kernel_v4_store4(M + 28, 36, t121 + t122 + 0.8645953, kernel_v4_set1(0.0), t100, t77);
+    kernel_v4_store4(M + 32, 36, t77, t89, kernel_v4_set1(0.0), kernel_v4_set1(0.24126921));
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void kr16_study_inertia_nominal_batch_four(size_t count, const double *restrict q, double *restrict M)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        kr16_study_inertia_nominal_four(q + k * 6, M + k * 36);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double M_tail[4 * 36];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        kr16_study_inertia_nominal_four(q_tail, M_tail);
+        kernel_copy((count - k) * 36, M_tail, M + k * 36);
+    }
+}
+#endif
+
 void kr16_study_inertia_nominal_batch(size_t count, const double *restrict q, double *restrict M)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        kr16_study_inertia_nominal_batch_four(count, q, M);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         kr16_study_inertia_nominal_one(q + k * 6, M + k * 36);
     }

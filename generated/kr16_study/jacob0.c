@@ -270,8 +270,264 @@ void kr16_study_jacob0(const double *restrict q, const double *restrict base, co
     kr16_study_jacob0_one(q, base, tool, J);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of kr16_study_jacob0_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void kr16_study_jacob0_four(const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict J)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    const double base11 = base[0];
+    const double base12 = base[1];
+    const double base13 = base[2];
+    const double base21 = base[4];
+    const double base22 = base[5];
+    const double base23 = base[6];
+    const double base31 = base[8];
+    const double base32 = base[9];
+    const double base33 = base[10];
+    const double tool14 = tool[3];
+    const double tool24 = tool[7];
+    const double tool34 = tool[11];
+    kernel_v4 sin_0[6];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q4);
+    sin_0[3] = kernel_v4_sin(q5);
+    sin_0[4] = kernel_v4_sin(q6);
+    sin_0[5] = kernel_v4_sin(q2 + q3);
+    kernel_v4 cos_0[6];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q4);
+    cos_0[3] = kernel_v4_cos(q5);
+    cos_0[4] = kernel_v4_cos(q6);
+    cos_0[5] = kernel_v4_cos(q2 + q3);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s4 = sin_0[2];
+    const kernel_v4 s5 = sin_0[3];
+    const kernel_v4 s6 = sin_0[4];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c4 = cos_0[2];
+    const kernel_v4 c5 = cos_0[3];
+    const kernel_v4 c6 = cos_0[4];
+    const kernel_v4 s23 = sin_0[5];
+    const kernel_v4 c23 = cos_0[5];
+    const kernel_v4 t0 = 0.68*c2;
+    const kernel_v4 t1 = 0.67*s23;
+    const kernel_v4 t2 = s4*s5;
+    const kernel_v4 t3 = c1*t2;
+    const kernel_v4 t4 = s1*s23;
+    const kernel_v4 t5 = c5*t4;
+    const kernel_v4 t6 = c1*c4;
+    const kernel_v4 t7 = c6*tool24;
+    const kernel_v4 t8 = t6*t7;
+    const kernel_v4 t9 = c4*s1;
+    const kernel_v4 t10 = c23*s5;
+    const kernel_v4 t11 = t10*t9;
+    const kernel_v4 t12 = s6*tool14;
+    const kernel_v4 t13 = t12*t6;
+    const kernel_v4 t14 = c23*s4;
+    const kernel_v4 t15 = s1*t14;
+    const kernel_v4 t16 = s5*t4;
+    const kernel_v4 t17 = c6*tool14;
+    const kernel_v4 t18 = s6*tool24;
+    const kernel_v4 t19 = c5*s4;
+    const kernel_v4 t20 = c1*t17;
+    const kernel_v4 t21 = t18*t19;
+    const kernel_v4 t22 = c23*c5;
+    const kernel_v4 t23 = t22*t9;
+    const kernel_v4 t24 = -c1*t21 - s1*t0 + s1*t1 - 0.26*s1 + t11*tool34 + 0.158*t11 + t12*t15 - t13 - t15*t7 + t16*t17 + t16*t18 - t17*t23 - t18*t23 - t19*t20 + t3*tool34 + 0.158*t3 + t5*tool34 + 0.158*t5 + t8;
+    const kernel_v4 t25 = c1*s23;
+    const kernel_v4 t26 = c5*t25;
+    const kernel_v4 t27 = t12*t9;
+    const kernel_v4 t28 = t10*t6;
+    const kernel_v4 t29 = c1*t14;
+    const kernel_v4 t30 = s5*t25;
+    const kernel_v4 t31 = s1*t17;
+    const kernel_v4 t32 = 0.68*c1*c2 + c1*c23*c4*c5*c6*tool14 + c1*c23*c4*c5*s6*tool24 + c1*c23*c6*s4*tool24 - c1*t1 + 0.26*c1 + c4*c6*s1*tool24 + s1*s4*s5*tool34 + 0.158*s1*s4*s5 - s1*t21 - t12*t29 - t17*t30 - t18*t30 - t19*t31 - t26*tool34 - 0.158*t26 - t27 - t28*tool34 - 0.158*t28;
+    const kernel_v4 t33 = 0.68*s2;
+    const kernel_v4 t34 = 0.67*c23;
+    const kernel_v4 t35 = c1*t22;
+    const kernel_v4 t36 = t10*t18;
+    const kernel_v4 t37 = c5*s23;
+    const kernel_v4 t38 = t37*t6;
+    const kernel_v4 t39 = -c1*c4*s23*s5*tool34 - 0.158*c1*c4*s23*s5 - c1*s23*s4*s6*tool14 + c1*t34 + c1*t36 + s4*t25*t7 + t10*t20 + t17*t38 + t18*t38 + t35*tool34 + 0.158*t35;
+    const kernel_v4 t40 = -c1*t33 - t39;
+    const kernel_v4 t41 = s1*t22;
+    const kernel_v4 t42 = t37*t9;
+    const kernel_v4 t43 = -c4*s1*s23*s5*tool34 - 0.158*c4*s1*s23*s5 - s1*s23*s4*s6*tool14 + s1*t34 + s1*t36 + s4*t4*t7 + t10*t31 + t17*t42 + t18*t42 + t41*tool34 + 0.158*t41;
+    const kernel_v4 t44 = -s1*t33 - t43;
+    const kernel_v4 t45 = c1*c1;
+    const kernel_v4 t46 = s1*s1;
+    const kernel_v4 t47 = 0.158*t45;
+    const kernel_v4 t48 = t37*t47;
+    const kernel_v4 t49 = t37*t46;
+    const kernel_v4 t50 = 0.158*t49;
+    const kernel_v4 t51 = t45*tool34;
+    const kernel_v4 t52 = t37*t51;
+    const kernel_v4 t53 = t49*tool34;
+    const kernel_v4 t54 = c4*t10;
+    const kernel_v4 t55 = t46*t54;
+    const kernel_v4 t56 = t12*t14;
+    const kernel_v4 t57 = s23*s5;
+    const kernel_v4 t58 = t17*t57;
+    const kernel_v4 t59 = t18*t57;
+    const kernel_v4 t60 = t14*t7;
+    const kernel_v4 t61 = c4*t22;
+    const kernel_v4 t62 = t17*t45;
+    const kernel_v4 t63 = t18*t45;
+    const kernel_v4 t64 = t46*t61;
+    const kernel_v4 t65 = t1*t45 + t1*t46 - t17*t64 - t18*t64 + t45*t56 + t45*t58 + t45*t59 - t45*t60 + t46*t56 + t46*t58 + t46*t59 - t46*t60 + t47*t54 + t48 + t50 + t51*t54 + t52 + t53 + t55*tool34 + 0.158*t55 - t61*t62 - t61*t63;
+    const kernel_v4 t66 = -t0*t45 - t0*t46 + t65;
+    const kernel_v4 t67 = -t39;
+    const kernel_v4 t68 = -t43;
+    const kernel_v4 t69 = s23*s4;
+    const kernel_v4 t70 = s5*t69;
+    const kernel_v4 t71 = 0.158*s5;
+    const kernel_v4 t72 = t46*t69;
+    const kernel_v4 t73 = c4*s23;
+    const kernel_v4 t74 = t45*t7;
+    const kernel_v4 t75 = s5*tool34;
+    const kernel_v4 t76 = c4*s23*s6*t45*tool14 + c4*s23*s6*t46*tool14 + c5*c6*s23*s4*t45*tool14 + c5*c6*s23*s4*t46*tool14 + c5*s23*s4*s6*t45*tool24 + c5*s23*s4*s6*t46*tool24 - t46*t7*t73 - t47*t70 - t51*t70 - t71*t72 - t72*t75 - t73*t74;
+    const kernel_v4 t77 = t7*t9;
+    const kernel_v4 t78 = c23*c23;
+    const kernel_v4 t79 = t6*t71;
+    const kernel_v4 t80 = s23*s23;
+    const kernel_v4 t81 = t7*t78;
+    const kernel_v4 t82 = c1*s4;
+    const kernel_v4 t83 = t80*t82;
+    const kernel_v4 t84 = s4*t41;
+    const kernel_v4 t85 = t6*t75;
+    const kernel_v4 t86 = t12*t78;
+    const kernel_v4 t87 = t17*t78;
+    const kernel_v4 t88 = c5*t6;
+    const kernel_v4 t89 = t18*t78;
+    const kernel_v4 t90 = t80*t88;
+    const kernel_v4 t91 = -c23*t27 + c23*t77 - t12*t83 + t15*t71 + t15*t75 - t17*t84 + t17*t90 - t18*t84 + t18*t90 + t7*t83 - t78*t79 - t78*t85 - t79*t80 - t80*t85 + t81*t82 - t82*t86 + t87*t88 + t88*t89;
+    const kernel_v4 t92 = t71*t9;
+    const kernel_v4 t93 = t75*t9;
+    const kernel_v4 t94 = s1*s4;
+    const kernel_v4 t95 = t80*t94;
+    const kernel_v4 t96 = s4*t35;
+    const kernel_v4 t97 = c5*t9;
+    const kernel_v4 t98 = t80*t97;
+    const kernel_v4 t99 = -c23*t13 + c23*t8 + t12*t95 - t17*t96 - t17*t98 - t18*t96 - t18*t98 + t29*t71 + t29*t75 - t7*t95 + t78*t92 + t78*t93 + t80*t92 + t80*t93 - t81*t94 + t86*t94 - t87*t97 - t89*t97;
+    const kernel_v4 t100 = t22*t6;
+    const kernel_v4 t101 = c4*c4;
+    const kernel_v4 t102 = 0.158*t30;
+    const kernel_v4 t103 = s4*s4;
+    const kernel_v4 t104 = s1*t19;
+    const kernel_v4 t105 = 0.158*t104;
+    const kernel_v4 t106 = t30*tool34;
+    const kernel_v4 t107 = t104*tool34;
+    const kernel_v4 t108 = s1*t2;
+    const kernel_v4 t109 = t108*t80;
+    const kernel_v4 t110 = t17*t26;
+    const kernel_v4 t111 = t18*t26;
+    const kernel_v4 t112 = -t100*tool34 - 0.158*t100 + t101*t102 + t101*t106 - t101*t110 - t101*t111 + t102*t103 + t103*t106 - t103*t110 - t103*t111 + t105*t78 + t105*t80 + t107*t78 + t107*t80 + t108*t87 + t108*t89 + t109*t17 + t109*t18 - t17*t28 - t18*t28;
+    const kernel_v4 t113 = c1*t19;
+    const kernel_v4 t114 = 0.158*t113;
+    const kernel_v4 t115 = t113*tool34;
+    const kernel_v4 t116 = t3*t80;
+    const kernel_v4 t117 = t17*t5;
+    const kernel_v4 t118 = t18*t5;
+    const kernel_v4 t119 = s1*s23*s5*t101*tool34 + 0.158*s1*s23*s5*t101 + s1*s23*s5*t103*tool34 + 0.158*s1*s23*s5*t103 - t101*t117 - t101*t118 - t103*t117 - t103*t118 - t11*t17 - t11*t18 - t114*t78 - t114*t80 - t115*t78 - t115*t80 - t116*t17 - t116*t18 - t23*tool34 - 0.158*t23 - t3*t87 - t3*t89;
+    const kernel_v4 t120 = c4*t57;
+    const kernel_v4 t121 = t120*t46;
+    const kernel_v4 t122 = t10*t47;
+    const kernel_v4 t123 = t10*t101;
+    const kernel_v4 t124 = 0.158*t46;
+    const kernel_v4 t125 = t10*t103;
+    const kernel_v4 t126 = t46*tool34;
+    const kernel_v4 t127 = t22*t62;
+    const kernel_v4 t128 = t101*t22;
+    const kernel_v4 t129 = t103*t22;
+    const kernel_v4 t130 = t17*t46;
+    const kernel_v4 t131 = t18*t46;
+    const kernel_v4 t132 = c4*t48 + c4*t50 + c4*t52 + c4*t53 + t101*t122 - t101*t127 + t103*t122 - t103*t127 + t120*t62 + t120*t63 + t121*t17 + t121*t18 + t123*t124 + t123*t126 + t123*t51 + t124*t125 + t125*t126 + t125*t51 - t128*t130 - t128*t131 - t128*t63 - t129*t130 - t129*t131 - t129*t63;
+    const kernel_v4 t133 = t12*t45;
+    const kernel_v4 t134 = c4*t37;
+    const kernel_v4 t135 = c4*t49;
+    const kernel_v4 t136 = c5*c5;
+    const kernel_v4 t137 = t62*t69;
+    const kernel_v4 t138 = t63*t69;
+    const kernel_v4 t139 = s5*s5;
+    const kernel_v4 t140 = t12*t46;
+    const kernel_v4 t141 = t17*t72;
+    const kernel_v4 t142 = t18*t72;
+    const kernel_v4 t143 = t46*t7;
+    const kernel_v4 t144 = t12*t135 + t123*t133 + t123*t140 - t123*t143 - t123*t74 + t125*t133 + t125*t140 - t125*t143 - t125*t74 + t133*t134 - t134*t74 - t135*t7 + t136*t137 + t136*t138 + t136*t141 + t136*t142 + t137*t139 + t138*t139 + t139*t141 + t139*t142;
+    const kernel_v4 t145 = t113*t80;
+    const kernel_v4 t146 = t12*t16;
+    const kernel_v4 t147 = t15*t17;
+    const kernel_v4 t148 = t15*t18;
+    const kernel_v4 t149 = t16*t7;
+    const kernel_v4 t150 = t6*t87;
+    const kernel_v4 t151 = t6*t89;
+    const kernel_v4 t152 = t17*t80;
+    const kernel_v4 t153 = t152*t6;
+    const kernel_v4 t154 = t18*t80;
+    const kernel_v4 t155 = t154*t6;
+    const kernel_v4 t156 = t101*t146 - t101*t149 + t103*t146 - t103*t149 + t113*t81 - t113*t86 - t12*t145 - t136*t147 - t136*t148 + t136*t150 + t136*t151 + t136*t153 + t136*t155 - t139*t147 - t139*t148 + t139*t150 + t139*t151 + t139*t153 + t139*t155 + t145*t7 - t22*t27 + t22*t77;
+    const kernel_v4 t157 = t17*t29;
+    const kernel_v4 t158 = t18*t29;
+    const kernel_v4 t159 = t30*t7;
+    const kernel_v4 t160 = t87*t9;
+    const kernel_v4 t161 = t136*t9;
+    const kernel_v4 t162 = t139*t9;
+    const kernel_v4 t163 = c1*c23*c4*c5*c6*tool24 + c1*s23*s5*s6*t101*tool14 + c1*s23*s5*s6*t103*tool14 + c5*s1*s4*s6*t78*tool14 + c5*s1*s4*s6*t80*tool14 - t101*t159 - t103*t159 - t104*t7*t80 - t104*t81 - t13*t22 - t136*t157 - t136*t158 - t136*t160 - t139*t157 - t139*t158 - t139*t160 - t152*t161 - t152*t162 - t154*t161 - t154*t162 - t161*t89 - t162*t89;
+    const kernel_v4 t164 = -base11*s1 + base12*c1;
+    const kernel_v4 t165 = -t15 + t6;
+    const kernel_v4 t166 = -t29 - t9;
+    const kernel_v4 t167 = -t120 + t22;
+    const kernel_v4 t168 = t11 + t3 + t5;
+    const kernel_v4 t169 = -t108 + t26 + t28;
+    const kernel_v4 t170 = -base21*s1 + base22*c1;
+    const kernel_v4 t171 = -base31*s1 + base32*c1;
+    kernel_v4_store4(J + 0, 36, base11*t24 + base12*t32, base11*t40 + base12*t44 + base13*t66, base11*t67 + base12*t68 + base13*t65, base11*t99 + base12*t91 + base13*t76);
+    kernel_v4_store4(J + 4, 36, base11*t112 + base12*t119 + base13*t132, base11*t163 + base12*t156 + base13*t144, base21*t24 + base22*t32, base21*t40 + base22*t44 + base23*t66);
+    kernel_v4_store4(J + 8, 36, base21*t67 + base22*t68 + base23*t65, base21*t99 + base22*t91 + base23*t76, base21*t112 + base22*t119 + base23*t132, base21*t163 + base22*t156 + base23*t144);
+    kernel_v4_store4(J + 12, 36, base31*t24 + base32*t32, base31*t40 + base32*t44 + base33*t66, base31*t67 + base32*t68 + base33*t65, base31*t99 + base32*t91 + base33*t76);
+    kernel_v4_store4(J + 16, 36, base31*t112 + base32*t119 + base33*t132, base31*t163 + base32*t156 + base33*t144, kernel_v4_set1(base13), t164);
+    kernel_v4_store4(J + 20, 36, t164, base11*t25 + base12*t4 + base13*c23, base11*t166 + base12*t165 + base13*t69, base11*t169 + base12*t168 + base13*t167);
+    kernel_v4_store4(J + 24, 36, kernel_v4_set1(base23), t170, t170, base21*t25 + base22*t4 + base23*c23);
+    kernel_v4_store4(J + 28, 36, base21*t166 + base22*t165 + base23*t69, base21*t169 + base22*t168 + base23*t167, kernel_v4_set1(base33), t171);
+    kernel_v4_store4(J + 32, 36, t171, base31*t25 + base32*t4 + base33*c23, base31*t166 + base32*t165 + base33*t69, base31*t169 + base32*t168 + base33*t167);
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void kr16_study_jacob0_batch_four(size_t count, const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict J)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        kr16_study_jacob0_four(q + k * 6, base, tool, J + k * 36);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double J_tail[4 * 36];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        kr16_study_jacob0_four(q_tail, base, tool, J_tail);
+        kernel_copy((count - k) * 36, J_tail, J + k * 36);
+    }
+}
+#endif
+
 void kr16_study_jacob0_batch(size_t count, const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict J)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        kr16_study_jacob0_batch_four(count, q, base, tool, J);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         kr16_study_jacob0_one(q + k * 6, base, tool, J + k * 36);
     }

@@ -131,8 +131,124 @@ void kr16_study_jacob0_nominal(const double *restrict q, double *restrict J)
     kr16_study_jacob0_nominal_one(q, J);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of kr16_study_jacob0_nominal_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void kr16_study_jacob0_nominal_four(const double *restrict q, double *restrict J)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    kernel_v4 sin_0[5];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q4);
+    sin_0[3] = kernel_v4_sin(q5);
+    sin_0[4] = kernel_v4_sin(q2 + q3);
+    kernel_v4 cos_0[5];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q4);
+    cos_0[3] = kernel_v4_cos(q5);
+    cos_0[4] = kernel_v4_cos(q2 + q3);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s4 = sin_0[2];
+    const kernel_v4 s5 = sin_0[3];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c4 = cos_0[2];
+    const kernel_v4 c5 = cos_0[3];
+    const kernel_v4 s23 = sin_0[4];
+    const kernel_v4 c23 = cos_0[4];
+    const kernel_v4 t0 = 0.68*c2;
+    const kernel_v4 t1 = s1*s23;
+    const kernel_v4 t2 = s4*s5;
+    const kernel_v4 t3 = c1*t2;
+    const kernel_v4 t4 = c5*t1;
+    const kernel_v4 t5 = c4*s1;
+    const kernel_v4 t6 = c23*s5;
+    const kernel_v4 t7 = t5*t6;
+    const kernel_v4 t8 = 0.68*s2;
+    const kernel_v4 t9 = 0.67*c23;
+    const kernel_v4 t10 = c23*c5;
+    const kernel_v4 t11 = 0.158*t10;
+    const kernel_v4 t12 = -0.158*c1*c4*s23*s5 + c1*t11 + c1*t9;
+    const kernel_v4 t13 = c23*s4;
+    const kernel_v4 t14 = c1*t13;
+    const kernel_v4 t15 = 0.158*s5;
+    const kernel_v4 t16 = c23*c23;
+    const kernel_v4 t17 = t15*t5;
+    const kernel_v4 t18 = s23*s23;
+    const kernel_v4 t19 = c1*c4;
+    const kernel_v4 t20 = c4*c4;
+    const kernel_v4 t21 = c1*s23;
+    const kernel_v4 t22 = 0.158*s5*t21;
+    const kernel_v4 t23 = s4*s4;
+    const kernel_v4 t24 = 0.158*c5;
+    const kernel_v4 t25 = s4*t24;
+    const kernel_v4 t26 = s1*t25;
+    const kernel_v4 t27 = c5*t21;
+    const kernel_v4 t28 = s1*t2;
+    const kernel_v4 t29 = t19*t6;
+    const kernel_v4 t30 = -0.158*c4*s1*s23*s5 + s1*t11 + s1*t9;
+    const kernel_v4 t31 = t15*t19;
+    const kernel_v4 t32 = c1*t25;
+    const kernel_v4 t33 = c1*c1;
+    const kernel_v4 t34 = s1*s1;
+    const kernel_v4 t35 = 0.67*s23;
+    const kernel_v4 t36 = s23*t24;
+    const kernel_v4 t37 = t33*t36;
+    const kernel_v4 t38 = t34*t36;
+    const kernel_v4 t39 = 0.158*t33;
+    const kernel_v4 t40 = c4*s5;
+    const kernel_v4 t41 = c23*t40;
+    const kernel_v4 t42 = 0.158*t34;
+    const kernel_v4 t43 = t33*t35 + t34*t35 + t37 + t38 + t39*t41 + t41*t42;
+    const kernel_v4 t44 = s23*s4;
+    const kernel_v4 t45 = t15*t44;
+    const kernel_v4 t46 = t39*t6;
+    const kernel_v4 t47 = t42*t6;
+    const kernel_v4 t48 = -s1;
+    kernel_v4_store4(J + 0, 36, -s1*t0 - 0.26*s1 + 0.67*t1 + 0.158*t3 + 0.158*t4 + 0.158*t7, -c1*t8 - t12, -t12, t14*t15 + t16*t17 + t17*t18);
+    kernel_v4_store4(J + 4, 36, -t11*t19 + t16*t26 + t18*t26 + t20*t22 + t22*t23, kernel_v4_set1(0.0), c1*t0 + 0.26*c1 - 0.67*t21 - 0.158*t27 + 0.158*t28 - 0.158*t29, -s1*t8 - t30);
+    kernel_v4_store4(J + 8, 36, -t30, 0.158*c23*s1*s4*s5 - t16*t31 - t18*t31, 0.158*s1*s23*s5*t20 + 0.158*s1*s23*s5*t23 - t11*t5 - t16*t32 - t18*t32, kernel_v4_set1(0.0));
+    kernel_v4_store4(J + 12, 36, kernel_v4_set1(0.0), -t0*t33 - t0*t34 + t43, t43, -t33*t45 - t34*t45);
+    kernel_v4_store4(J + 16, 36, c4*t37 + c4*t38 + t20*t46 + t20*t47 + t23*t46 + t23*t47, kernel_v4_set1(0.0), kernel_v4_set1(0.0), t48);
+    kernel_v4_store4(J + 20, 36, t48, t21, -t14 - t5, t27 - t28 + t29);
+    kernel_v4_store4(J + 24, 36, kernel_v4_set1(0.0), c1, c1, t1);
+    kernel_v4_store4(J + 28, 36, -s1*t13 + t19, t3 + t4 + t7, kernel_v4_set1(1.0), kernel_v4_set1(0.0));
+    kernel_v4_store4(J + 32, 36, kernel_v4_set1(0.0), c23, t44, -s23*t40 + t10);
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void kr16_study_jacob0_nominal_batch_four(size_t count, const double *restrict q, double *restrict J)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        kr16_study_jacob0_nominal_four(q + k * 6, J + k * 36);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double J_tail[4 * 36];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        kr16_study_jacob0_nominal_four(q_tail, J_tail);
+        kernel_copy((count - k) * 36, J_tail, J + k * 36);
+    }
+}
+#endif
+
 void kr16_study_jacob0_nominal_batch(size_t count, const double *restrict q, double *restrict J)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        kr16_study_jacob0_nominal_batch_four(count, q, J);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         kr16_study_jacob0_nominal_one(q + k * 6, J + k * 36);
     }

@@ -160,8 +160,154 @@ void kr16_study_jacob_analytic_nominal(const double *restrict q, double *restric
     kr16_study_jacob_analytic_nominal_one(q, J);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of kr16_study_jacob_analytic_nominal_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void kr16_study_jacob_analytic_nominal_four(const double *restrict q, double *restrict J)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    kernel_v4 sin_0[6];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q4);
+    sin_0[3] = kernel_v4_sin(q5);
+    sin_0[4] = kernel_v4_sin(q6);
+    sin_0[5] = kernel_v4_sin(q2 + q3);
+    kernel_v4 cos_0[6];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q4);
+    cos_0[3] = kernel_v4_cos(q5);
+    cos_0[4] = kernel_v4_cos(q6);
+    cos_0[5] = kernel_v4_cos(q2 + q3);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s4 = sin_0[2];
+    const kernel_v4 s5 = sin_0[3];
+    const kernel_v4 s6 = sin_0[4];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c4 = cos_0[2];
+    const kernel_v4 c5 = cos_0[3];
+    const kernel_v4 c6 = cos_0[4];
+    const kernel_v4 s23 = sin_0[5];
+    const kernel_v4 c23 = cos_0[5];
+    const kernel_v4 t0 = 0.68*c2;
+    const kernel_v4 t1 = 0.67*s23;
+    const kernel_v4 t2 = s4*s5;
+    const kernel_v4 t3 = c1*t2;
+    const kernel_v4 t4 = c5*s23;
+    const kernel_v4 t5 = s1*t4;
+    const kernel_v4 t6 = c4*s1;
+    const kernel_v4 t7 = c23*s5;
+    const kernel_v4 t8 = t6*t7;
+    const kernel_v4 t9 = 0.68*s2;
+    const kernel_v4 t10 = 0.67*c23;
+    const kernel_v4 t11 = c23*c5;
+    const kernel_v4 t12 = 0.158*t11;
+    const kernel_v4 t13 = -0.158*c1*c4*s23*s5 + c1*t10 + c1*t12;
+    const kernel_v4 t14 = c23*s4;
+    const kernel_v4 t15 = c1*t14;
+    const kernel_v4 t16 = 0.158*s5;
+    const kernel_v4 t17 = c23*c23;
+    const kernel_v4 t18 = t16*t6;
+    const kernel_v4 t19 = s23*s23;
+    const kernel_v4 t20 = c1*c4;
+    const kernel_v4 t21 = c4*c4;
+    const kernel_v4 t22 = s23*s5;
+    const kernel_v4 t23 = 0.158*c1*t22;
+    const kernel_v4 t24 = s4*s4;
+    const kernel_v4 t25 = c5*s4;
+    const kernel_v4 t26 = 0.158*t25;
+    const kernel_v4 t27 = s1*t26;
+    const kernel_v4 t28 = c1*t4;
+    const kernel_v4 t29 = s1*t2;
+    const kernel_v4 t30 = t20*t7;
+    const kernel_v4 t31 = -0.158*c4*s1*s23*s5 + s1*t10 + s1*t12;
+    const kernel_v4 t32 = t16*t20;
+    const kernel_v4 t33 = c1*t26;
+    const kernel_v4 t34 = c1*c1;
+    const kernel_v4 t35 = s1*s1;
+    const kernel_v4 t36 = 0.158*t4;
+    const kernel_v4 t37 = t34*t36;
+    const kernel_v4 t38 = t35*t36;
+    const kernel_v4 t39 = 0.158*t7;
+    const kernel_v4 t40 = c4*t39;
+    const kernel_v4 t41 = t1*t34 + t1*t35 + t34*t40 + t35*t40 + t37 + t38;
+    const kernel_v4 t42 = s23*s4*t16;
+    const kernel_v4 t43 = t34*t39;
+    const kernel_v4 t44 = t35*t39;
+    const kernel_v4 t45 = c6*t25;
+    const kernel_v4 t46 = s1*t14;
+    const kernel_v4 t47 = c6*s5;
+    const kernel_v4 t48 = s23*t47;
+    const kernel_v4 t49 = c1*t45 + c6*t11*t6 - s1*t48 + s6*t20 - s6*t46;
+    const kernel_v4 t50 = c1*c23*c4*c5*c6 - c1*t48 - s1*t45 - s6*t15 - s6*t6;
+    const kernel_v4 t51 = t49*t49 + t50*t50;
+    const kernel_v4 t52 = (1.0/t51);
+    const kernel_v4 t53 = t49*t52;
+    const kernel_v4 t54 = c1*t53;
+    const kernel_v4 t55 = t50*t52;
+    const kernel_v4 t56 = -s1*t55 + t54;
+    const kernel_v4 t57 = s1*s23*t53;
+    const kernel_v4 t58 = c1*s23;
+    const kernel_v4 t59 = t55*t58;
+    const kernel_v4 t60 = t20 - t46;
+    const kernel_v4 t61 = t53*t60;
+    const kernel_v4 t62 = -t15 - t6;
+    const kernel_v4 t63 = t55*t62;
+    const kernel_v4 t64 = t3 + t5 + t8;
+    const kernel_v4 t65 = t53*t64;
+    const kernel_v4 t66 = t28 - t29 + t30;
+    const kernel_v4 t67 = t55*t66;
+    const kernel_v4 t68 = (1.0/kernel_v4_sqrt(t51));
+    const kernel_v4 t69 = t49*t68;
+    const kernel_v4 t70 = t50*t68;
+    const kernel_v4 t71 = c1*t70 + s1*t69;
+    const kernel_v4 t72 = -c23*t47 - c4*c6*t4 + s23*s4*s6;
+    const kernel_v4 t73 = s1*t50*t52*t72 - t54*t72;
+    kernel_v4_store4(J + 0, 36, -s1*t0 + s1*t1 - 0.26*s1 + 0.158*t3 + 0.158*t5 + 0.158*t8, -c1*t9 - t13, -t13, t15*t16 + t17*t18 + t18*t19);
+    kernel_v4_store4(J + 4, 36, -t12*t20 + t17*t27 + t19*t27 + t21*t23 + t23*t24, kernel_v4_set1(0.0), c1*t0 - c1*t1 + 0.26*c1 - 0.158*t28 + 0.158*t29 - 0.158*t30, -s1*t9 - t31);
+    kernel_v4_store4(J + 8, 36, -t31, 0.158*c23*s1*s4*s5 - t17*t32 - t19*t32, 0.158*s1*s23*s5*t21 + 0.158*s1*s23*s5*t24 - t12*t6 - t17*t33 - t19*t33, kernel_v4_set1(0.0));
+    kernel_v4_store4(J + 12, 36, kernel_v4_set1(0.0), -t0*t34 - t0*t35 + t41, t41, -t34*t42 - t35*t42);
+    kernel_v4_store4(J + 16, 36, c4*t37 + c4*t38 + t21*t43 + t21*t44 + t24*t43 + t24*t44, kernel_v4_set1(0.0), kernel_v4_set1(0.0), t56);
+    kernel_v4_store4(J + 20, 36, t56, t57 + t59, t61 + t63, t65 + t67);
+    kernel_v4_store4(J + 24, 36, kernel_v4_set1(0.0), t71, t71, s1*s23*t50*t68 - t58*t69);
+    kernel_v4_store4(J + 28, 36, t60*t70 - t62*t69, t64*t70 - t66*t69, kernel_v4_set1(1.0), t73);
+    kernel_v4_store4(J + 32, 36, t73, c23 - t57*t72 - t59*t72, s23*s4 - t61*t72 - t63*t72, c23*c5 - c4*t22 - t65*t72 - t67*t72);
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void kr16_study_jacob_analytic_nominal_batch_four(size_t count, const double *restrict q, double *restrict J)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        kr16_study_jacob_analytic_nominal_four(q + k * 6, J + k * 36);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double J_tail[4 * 36];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        kr16_study_jacob_analytic_nominal_four(q_tail, J_tail);
+        kernel_copy((count - k) * 36, J_tail, J + k * 36);
+    }
+}
+#endif
+
 void kr16_study_jacob_analytic_nominal_batch(size_t count, const double *restrict q, double *restrict J)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        kr16_study_jacob_analytic_nominal_batch_four(count, q, J);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         kr16_study_jacob_analytic_nominal_one(q + k * 6, J + k * 36);
     }

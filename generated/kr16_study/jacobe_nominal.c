@@ -170,8 +170,165 @@ void kr16_study_jacobe_nominal(const double *restrict q, double *restrict J)
     kr16_study_jacobe_nominal_one(q, J);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of kr16_study_jacobe_nominal_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void kr16_study_jacobe_nominal_four(const double *restrict q, double *restrict J)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    kernel_v4 sin_0[6];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q4);
+    sin_0[3] = kernel_v4_sin(q5);
+    sin_0[4] = kernel_v4_sin(q6);
+    sin_0[5] = kernel_v4_sin(q2 + q3);
+    kernel_v4 cos_0[6];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q4);
+    cos_0[3] = kernel_v4_cos(q5);
+    cos_0[4] = kernel_v4_cos(q6);
+    cos_0[5] = kernel_v4_cos(q2 + q3);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s4 = sin_0[2];
+    const kernel_v4 s5 = sin_0[3];
+    const kernel_v4 s6 = sin_0[4];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c4 = cos_0[2];
+    const kernel_v4 c5 = cos_0[3];
+    const kernel_v4 c6 = cos_0[4];
+    const kernel_v4 s23 = sin_0[5];
+    const kernel_v4 c23 = cos_0[5];
+    const kernel_v4 t0 = 0.68*c2;
+    const kernel_v4 t1 = 0.67*s23;
+    const kernel_v4 t2 = c5*s23;
+    const kernel_v4 t3 = c1*t2;
+    const kernel_v4 t4 = s4*s5;
+    const kernel_v4 t5 = c1*c4;
+    const kernel_v4 t6 = c23*s5;
+    const kernel_v4 t7 = t5*t6;
+    const kernel_v4 t8 = c1*t0 - c1*t1 + 0.26*c1 + 0.158*s1*t4 - 0.158*t3 - 0.158*t7;
+    const kernel_v4 t9 = s6*t5;
+    const kernel_v4 t10 = c1*c6;
+    const kernel_v4 t11 = c5*s4;
+    const kernel_v4 t12 = c23*s4;
+    const kernel_v4 t13 = s1*t12;
+    const kernel_v4 t14 = s23*s5;
+    const kernel_v4 t15 = c6*s1;
+    const kernel_v4 t16 = c23*c5;
+    const kernel_v4 t17 = c4*s1;
+    const kernel_v4 t18 = c6*t17;
+    const kernel_v4 t19 = -s6*t13 + t10*t11 - t14*t15 + t16*t18 + t9;
+    const kernel_v4 t20 = c1*t4;
+    const kernel_v4 t21 = s1*t2;
+    const kernel_v4 t22 = t17*t6;
+    const kernel_v4 t23 = -s1*t0 + s1*t1 - 0.26*s1 + 0.158*t20 + 0.158*t21 + 0.158*t22;
+    const kernel_v4 t24 = s6*t17;
+    const kernel_v4 t25 = c1*t12;
+    const kernel_v4 t26 = c1*c23*c4*c5*c6 - s6*t25 - t10*t14 - t11*t15 - t24;
+    const kernel_v4 t27 = 0.68*s2;
+    const kernel_v4 t28 = 0.67*c23;
+    const kernel_v4 t29 = 0.158*t16;
+    const kernel_v4 t30 = -0.158*c4*s1*s23*s5 + s1*t28 + s1*t29;
+    const kernel_v4 t31 = -s1*t27 - t30;
+    const kernel_v4 t32 = -0.158*c1*c4*s23*s5 + c1*t28 + c1*t29;
+    const kernel_v4 t33 = -c1*t27 - t32;
+    const kernel_v4 t34 = c4*t2;
+    const kernel_v4 t35 = -c6*t34 - c6*t6 + s23*s4*s6;
+    const kernel_v4 t36 = c1*c1;
+    const kernel_v4 t37 = s1*s1;
+    const kernel_v4 t38 = 0.158*t2;
+    const kernel_v4 t39 = 0.158*t36;
+    const kernel_v4 t40 = c4*t6;
+    const kernel_v4 t41 = 0.158*t37;
+    const kernel_v4 t42 = t1*t36 + t1*t37 + t36*t38 + t37*t38 + t39*t40 + t40*t41;
+    const kernel_v4 t43 = -t0*t36 - t0*t37 + t42;
+    const kernel_v4 t44 = -t30;
+    const kernel_v4 t45 = -t32;
+    const kernel_v4 t46 = s23*s4;
+    const kernel_v4 t47 = s5*t46;
+    const kernel_v4 t48 = -t39*t47 - t41*t47;
+    const kernel_v4 t49 = c23*c23;
+    const kernel_v4 t50 = 0.158*s5;
+    const kernel_v4 t51 = t5*t50;
+    const kernel_v4 t52 = s23*s23;
+    const kernel_v4 t53 = 0.158*c23*s1*s4*s5 - t49*t51 - t51*t52;
+    const kernel_v4 t54 = 0.158*c1;
+    const kernel_v4 t55 = t17*t50;
+    const kernel_v4 t56 = s4*t54*t6 + t49*t55 + t52*t55;
+    const kernel_v4 t57 = t11*t54;
+    const kernel_v4 t58 = c4*c4;
+    const kernel_v4 t59 = s4*s4;
+    const kernel_v4 t60 = 0.158*s1*s23*s5*t58 + 0.158*s1*s23*s5*t59 - t17*t29 - t49*t57 - t52*t57;
+    const kernel_v4 t61 = 0.158*c1*t14;
+    const kernel_v4 t62 = 0.158*s1*t11;
+    const kernel_v4 t63 = -t29*t5 + t49*t62 + t52*t62 + t58*t61 + t59*t61;
+    const kernel_v4 t64 = t39*t6;
+    const kernel_v4 t65 = t41*t6;
+    const kernel_v4 t66 = t34*t39 + t34*t41 + t58*t64 + t58*t65 + t59*t64 + t59*t65;
+    const kernel_v4 t67 = c1*s6;
+    const kernel_v4 t68 = s1*s6;
+    const kernel_v4 t69 = c6*t13 - c6*t5 + t11*t67 - t14*t68 + t16*t24;
+    const kernel_v4 t70 = c6*t25 - t11*t68 - t14*t67 + t16*t9 + t18;
+    const kernel_v4 t71 = -c6*t46 - s6*t34 - s6*t6;
+    const kernel_v4 t72 = -s1*s4*s5 + t3 + t7;
+    const kernel_v4 t73 = -t72;
+    const kernel_v4 t74 = t20 + t21 + t22;
+    const kernel_v4 t75 = -t74;
+    const kernel_v4 t76 = -c4*s23*s5 + t16;
+    const kernel_v4 t77 = -t76;
+    const kernel_v4 t78 = c1*t19 - s1*t26;
+    const kernel_v4 t79 = s1*s23;
+    const kernel_v4 t80 = c1*s23;
+    const kernel_v4 t81 = -t13 + t5;
+    const kernel_v4 t82 = -t17 - t25;
+    const kernel_v4 t83 = c1*t69 - s1*t70;
+    const kernel_v4 t84 = c1*t75 - s1*t73;
+    kernel_v4_store4(J + 0, 36, t19*t8 + t23*t26, t19*t31 + t26*t33 + t35*t43, t19*t44 + t26*t45 + t35*t42, t19*t53 + t26*t56 + t35*t48);
+    kernel_v4_store4(J + 4, 36, t19*t60 + t26*t63 + t35*t66, kernel_v4_set1(0.0), t23*t70 + t69*t8, t31*t69 + t33*t70 + t43*t71);
+    kernel_v4_store4(J + 8, 36, t42*t71 + t44*t69 + t45*t70, t48*t71 + t53*t69 + t56*t70, t60*t69 + t63*t70 + t66*t71, kernel_v4_set1(0.0));
+    kernel_v4_store4(J + 12, 36, t23*t73 + t75*t8, t31*t75 + t33*t73 + t43*t77, t42*t77 + t44*t75 + t45*t73, t48*t77 + t53*t75 + t56*t73);
+    kernel_v4_store4(J + 16, 36, t60*t75 + t63*t73 + t66*t77, kernel_v4_set1(0.0), t35, t78);
+    kernel_v4_store4(J + 20, 36, t78, c23*t35 + t19*t79 + t26*t80, t19*t81 + t26*t82 + t35*t46, t19*t74 + t26*t72 + t35*t76);
+    kernel_v4_store4(J + 24, 36, t71, t83, t83, c23*t71 + t69*t79 + t70*t80);
+    kernel_v4_store4(J + 28, 36, t46*t71 + t69*t81 + t70*t82, t69*t74 + t70*t72 + t71*t76, t77, t84);
+    kernel_v4_store4(J + 32, 36, t84, c23*t77 + t73*t80 + t75*t79, t46*t77 + t73*t82 + t75*t81, t72*t73 + t74*t75 + t76*t77);
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void kr16_study_jacobe_nominal_batch_four(size_t count, const double *restrict q, double *restrict J)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        kr16_study_jacobe_nominal_four(q + k * 6, J + k * 36);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double J_tail[4 * 36];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        kr16_study_jacobe_nominal_four(q_tail, J_tail);
+        kernel_copy((count - k) * 36, J_tail, J + k * 36);
+    }
+}
+#endif
+
 void kr16_study_jacobe_nominal_batch(size_t count, const double *restrict q, double *restrict J)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        kr16_study_jacobe_nominal_batch_four(count, q, J);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         kr16_study_jacobe_nominal_one(q + k * 6, J + k * 36);
     }

@@ -166,8 +166,184 @@ void kr16_study_jdot_qd_nominal(const double *restrict q, const double *restrict
     kr16_study_jdot_qd_nominal_one(q, qd, a);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of kr16_study_jdot_qd_nominal_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void kr16_study_jdot_qd_nominal_four(const double *restrict q, const double *restrict qd, double *restrict a)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 qd1 = kernel_v4_load(qd + 0, 6);
+    const kernel_v4 qd2 = kernel_v4_load(qd + 1, 6);
+    const kernel_v4 qd3 = kernel_v4_load(qd + 2, 6);
+    const kernel_v4 qd4 = kernel_v4_load(qd + 3, 6);
+    const kernel_v4 qd5 = kernel_v4_load(qd + 4, 6);
+    const kernel_v4 qd6 = kernel_v4_load(qd + 5, 6);
+    const kernel_v4 t102 = qd5*qd6;
+    kernel_v4 sin_0[5];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q4);
+    sin_0[3] = kernel_v4_sin(q5);
+    sin_0[4] = kernel_v4_sin(q2 + q3);
+    kernel_v4 cos_0[5];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q4);
+    cos_0[3] = kernel_v4_cos(q5);
+    cos_0[4] = kernel_v4_cos(q2 + q3);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s4 = sin_0[2];
+    const kernel_v4 s5 = sin_0[3];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c4 = cos_0[2];
+    const kernel_v4 c5 = cos_0[3];
+    const kernel_v4 s23 = sin_0[4];
+    const kernel_v4 c23 = cos_0[4];
+    const kernel_v4 t0 = c1*qd2;
+    const kernel_v4 t1 = s23*s5;
+    const kernel_v4 t2 = s4*t1;
+    const kernel_v4 t3 = 0.158*t2;
+    const kernel_v4 t4 = c1*qd3;
+    const kernel_v4 t5 = c1*c4;
+    const kernel_v4 t6 = s5*t5;
+    const kernel_v4 t7 = 0.158*t6;
+    const kernel_v4 t8 = s1*s4;
+    const kernel_v4 t9 = c23*s5;
+    const kernel_v4 t10 = 0.158*t9;
+    const kernel_v4 t11 = -t10*t8;
+    const kernel_v4 t12 = -0.158*c1*c23*c4*s5;
+    const kernel_v4 t13 = c23*c23;
+    const kernel_v4 t14 = s5*t8;
+    const kernel_v4 t15 = 0.158*t14;
+    const kernel_v4 t16 = t13*t15;
+    const kernel_v4 t17 = s23*s23;
+    const kernel_v4 t18 = t15*t17;
+    const kernel_v4 t19 = c1*s4;
+    const kernel_v4 t20 = c23*t19;
+    const kernel_v4 t21 = 0.158*c5;
+    const kernel_v4 t22 = c4*s1;
+    const kernel_v4 t23 = t21*t22;
+    const kernel_v4 t24 = t13*t23 + t17*t23 + t20*t21;
+    const kernel_v4 t25 = 0.67*c23;
+    const kernel_v4 t26 = c23*s1;
+    const kernel_v4 t27 = c5*t26;
+    const kernel_v4 t28 = s5*t22;
+    const kernel_v4 t29 = 0.158*t28;
+    const kernel_v4 t30 = s1*t25 - s23*t29 + 0.158*t27;
+    const kernel_v4 t31 = 0.67*s23;
+    const kernel_v4 t32 = c5*s23;
+    const kernel_v4 t33 = c1*t32;
+    const kernel_v4 t34 = 0.158*t33;
+    const kernel_v4 t35 = t10*t5;
+    const kernel_v4 t36 = c1*t31 + t34 + t35;
+    const kernel_v4 t37 = 0.158*t32;
+    const kernel_v4 t38 = t37*t5;
+    const kernel_v4 t39 = c4*c4;
+    const kernel_v4 t40 = c1*t10;
+    const kernel_v4 t41 = s4*s4;
+    const kernel_v4 t42 = qd4*s23;
+    const kernel_v4 t43 = s5*t19;
+    const kernel_v4 t44 = 0.158*t43;
+    const kernel_v4 t45 = qd3*t36 + qd5*(t38 + t39*t40 + t40*t41) - t42*t44;
+    const kernel_v4 t46 = 0.68*s2;
+    const kernel_v4 t47 = s1*t46 + t30;
+    const kernel_v4 t48 = 0.68*c2;
+    const kernel_v4 t49 = c1*t48;
+    const kernel_v4 t50 = t38 + t40;
+    const kernel_v4 t51 = c5*t19;
+    const kernel_v4 t52 = 0.158*t51;
+    const kernel_v4 t53 = s1*t1;
+    const kernel_v4 t54 = 0.158*t53;
+    const kernel_v4 t55 = c23*t22;
+    const kernel_v4 t56 = c5*t55;
+    const kernel_v4 t57 = 0.158*t56;
+    const kernel_v4 t58 = 0.158*t1*t8;
+    const kernel_v4 t59 = t10*t19;
+    const kernel_v4 t60 = t10*t22;
+    const kernel_v4 t61 = t13*t44 + t17*t44 + t60;
+    const kernel_v4 t62 = t21*t5;
+    const kernel_v4 t63 = 0.158*c23*c5*s1*s4 - t13*t62 - t17*t62;
+    const kernel_v4 t64 = c1*c23;
+    const kernel_v4 t65 = c5*t64;
+    const kernel_v4 t66 = -0.158*c1*c4*s23*s5 + c1*t25 + 0.158*t65;
+    const kernel_v4 t67 = -t66;
+    const kernel_v4 t68 = s1*t32;
+    const kernel_v4 t69 = 0.158*t68;
+    const kernel_v4 t70 = s1*t31 + t60 + t69;
+    const kernel_v4 t71 = t22*t37;
+    const kernel_v4 t72 = s1*t10;
+    const kernel_v4 t73 = qd3*t70 + qd5*(t39*t72 + t41*t72 + t71) - t15*t42;
+    const kernel_v4 t74 = -c1*t46 - t66;
+    const kernel_v4 t75 = -s1*t48 + t70;
+    const kernel_v4 t76 = t71 + t72;
+    const kernel_v4 t77 = c1*t1;
+    const kernel_v4 t78 = 0.158*t77;
+    const kernel_v4 t79 = c5*t8;
+    const kernel_v4 t80 = 0.158*t79;
+    const kernel_v4 t81 = c23*t5;
+    const kernel_v4 t82 = -0.158*c5*t81;
+    const kernel_v4 t83 = c1*c1;
+    const kernel_v4 t84 = s4*t10;
+    const kernel_v4 t85 = s1*s1;
+    const kernel_v4 t86 = -t83*t84 - t84*t85;
+    const kernel_v4 t87 = 0.158*t83;
+    const kernel_v4 t88 = t1*t87;
+    const kernel_v4 t89 = c4*t88;
+    const kernel_v4 t90 = 0.158*t85;
+    const kernel_v4 t91 = t1*t90;
+    const kernel_v4 t92 = c4*t91;
+    const kernel_v4 t93 = s4*t32;
+    const kernel_v4 t94 = -t87*t93 - t90*t93;
+    const kernel_v4 t95 = c23*c5;
+    const kernel_v4 t96 = t87*t95;
+    const kernel_v4 t97 = t90*t95;
+    const kernel_v4 t98 = c4*t96 + c4*t97 - t88 - t91;
+    const kernel_v4 t99 = -t89 - t92;
+    const kernel_v4 t100 = t25*t83 + t25*t85 + t96 + t97 + t99;
+    const kernel_v4 t101 = qd3*t100 + qd4*t86 + qd5*(0.158*c23*c4*c5*t83 + 0.158*c23*c4*c5*t85 - t39*t88 - t39*t91 - t41*t88 - t41*t91);
+    const kernel_v4 t103 = qd5*s23;
+    const kernel_v4 t104 = qd4*t64 + qd6*(-t1*t5 + t65) + t103*t19;
+    const kernel_v4 t105 = qd4*t26 + qd6*(-s23*t28 + t27) + t103*t8;
+    const kernel_v4 t106 = c23*qd5*s4 + qd6*(-c4*t9 - t32) - t42;
+    kernel_v4_store4(a + 0, 6, qd1*(qd1*(0.158*c1*c5*s23 + 0.67*c1*s23 - 0.26*c1 - t12 - t15 - t49) + qd2*t47 + qd3*t30 + qd4*(t11 + t13*t7 + t17*t7) + qd5*(t13*t52 + t17*t52 - t39*t54 - t41*t54 + t57)) + qd2*(qd1*t47 + qd2*(t36 - t49) + t45) + qd3*(qd1*t30 + qd2*t36 + t45) + qd4*(qd1*(t11 + t7) + qd4*(-t12 - t16 - t18) + qd5*t24 - t0*t3 - t3*t4) + qd5*(qd1*(t52 - t54 + t57) + qd2*t50 + qd3*t50 + qd4*t24 + qd5*(-t16 - t18 + t34*t39 + t34*t41 + t35)), qd1*(qd1*(-0.26*s1 + t44 + t75) + qd2*t74 + qd3*t67 + qd4*(t13*t29 + t17*t29 + t59) + qd5*(t13*t80 + t17*t80 + t39*t78 + t41*t78 + t82)) + qd2*(qd1*t74 + qd2*t75 + t73) + qd3*(qd1*t67 + qd2*t70 + t73) + qd4*(qd1*(t29 + t59) - qd2*t58 - qd3*t58 + qd4*t61 + qd5*t63) + qd5*(qd1*(t78 + t80 + t82) + qd2*t76 + qd3*t76 + qd4*t63 + qd5*(t39*t69 + t41*t69 + t61)), qd2*(qd2*(t100 + t46*t83 + t46*t85) + t101) + qd3*(qd2*t100 + t101) + qd4*(qd2*t86 + qd3*t86 + qd4*(-t89 - t92) + qd5*t94) + qd5*(qd2*t98 + qd3*t98 + qd4*t94 + qd5*(t39*t96 + t39*t97 + t41*t96 + t41*t97 + t99)), qd1*(qd5*(c23*s1*s4 - t5) + qd6*(-t22*t9 - t43 - t68) - s1*t42 - t0 - t4) + qd2*t104 + qd3*t104 + qd4*(qd5*(s1*s4 - t81) + qd6*(-t19*t9 - t28)) + t102*(c1*c23*c4*c5 - t77 - t79));
+    kernel_v4_store(a + 4, 6, qd1*(c1*t42 - qd2*s1 - qd3*s1 + qd5*(-t20 - t22) + qd6*(-t14 + t33 + t5*t9)) + qd2*t105 + qd3*t105 + qd4*(qd5*(-t19 - t55) + qd6*(t6 - t8*t9)) + t102*(t51 - t53 + t56));
+    kernel_v4_store(a + 5, 6, qd2*t106 + qd3*t106 + qd4*(c4*t103 + qd6*t2) + t102*(-c4*t32 - t9));
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void kr16_study_jdot_qd_nominal_batch_four(size_t count, const double *restrict q, const double *restrict qd, double *restrict a)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        kr16_study_jdot_qd_nominal_four(q + k * 6, qd + k * 6, a + k * 6);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double qd_tail[4 * 6];
+        double a_tail[4 * 6];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        kernel_pad_tail(count - k, 6, qd + k * 6, qd_tail);
+        kr16_study_jdot_qd_nominal_four(q_tail, qd_tail, a_tail);
+        kernel_copy((count - k) * 6, a_tail, a + k * 6);
+    }
+}
+#endif
+
 void kr16_study_jdot_qd_nominal_batch(size_t count, const double *restrict q, const double *restrict qd, double *restrict a)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        kr16_study_jdot_qd_nominal_batch_four(count, q, qd, a);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         kr16_study_jdot_qd_nominal_one(q + k * 6, qd + k * 6, a + k * 6);
     }

@@ -238,8 +238,188 @@ void kr16_study_link_frames(const double *restrict q, const double *restrict bas
     kr16_study_link_frames_one(q, base, frames);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of kr16_study_link_frames_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void kr16_study_link_frames_four(const double *restrict q, const double *restrict base, double *restrict frames)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    const double base11 = base[0];
+    const double base12 = base[1];
+    const double base13 = base[2];
+    const double base14 = base[3];
+    const double base21 = base[4];
+    const double base22 = base[5];
+    const double base23 = base[6];
+    const double base24 = base[7];
+    const double base31 = base[8];
+    const double base32 = base[9];
+    const double base33 = base[10];
+    const double base34 = base[11];
+    kernel_v4 sin_0[6];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q4);
+    sin_0[3] = kernel_v4_sin(q5);
+    sin_0[4] = kernel_v4_sin(q6);
+    sin_0[5] = kernel_v4_sin(q2 + q3);
+    kernel_v4 cos_0[6];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q4);
+    cos_0[3] = kernel_v4_cos(q5);
+    cos_0[4] = kernel_v4_cos(q6);
+    cos_0[5] = kernel_v4_cos(q2 + q3);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s4 = sin_0[2];
+    const kernel_v4 s5 = sin_0[3];
+    const kernel_v4 s6 = sin_0[4];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c4 = cos_0[2];
+    const kernel_v4 c5 = cos_0[3];
+    const kernel_v4 c6 = cos_0[4];
+    const kernel_v4 s23 = sin_0[5];
+    const kernel_v4 c23 = cos_0[5];
+    const kernel_v4 t0 = base11*c1;
+    const kernel_v4 t1 = base12*s1;
+    const kernel_v4 t2 = -base11*s1 + base12*c1;
+    const kernel_v4 t3 = base21*c1;
+    const kernel_v4 t4 = base22*s1;
+    const kernel_v4 t5 = -base21*s1 + base22*c1;
+    const kernel_v4 t6 = base31*c1;
+    const kernel_v4 t7 = base32*s1;
+    const kernel_v4 t8 = -base31*s1 + base32*c1;
+    const kernel_v4 t9 = 0.68*s2 - 0.675;
+    const kernel_v4 t10 = -t9;
+    const kernel_v4 t11 = 0.68*c2;
+    const kernel_v4 t12 = c1*t11 + 0.26*c1;
+    const kernel_v4 t13 = s1*t11 + 0.26*s1;
+    const kernel_v4 t14 = base11*t12 + base12*t13 + base13*t10 + base14;
+    const kernel_v4 t15 = base21*t12 + base22*t13 + base23*t10 + base24;
+    const kernel_v4 t16 = base31*t12 + base32*t13 + base33*t10 + base34;
+    const kernel_v4 t17 = base13*s23;
+    const kernel_v4 t18 = base13*c23 + s23*t0 + s23*t1;
+    const kernel_v4 t19 = base23*s23;
+    const kernel_v4 t20 = base23*c23 + s23*t3 + s23*t4;
+    const kernel_v4 t21 = base33*s23;
+    const kernel_v4 t22 = base33*c23 + s23*t6 + s23*t7;
+    const kernel_v4 t23 = c1*s4;
+    const kernel_v4 t24 = c4*s1;
+    const kernel_v4 t25 = c23*t24 + t23;
+    const kernel_v4 t26 = s1*s4;
+    const kernel_v4 t27 = c1*c4;
+    const kernel_v4 t28 = c23*t27 - t26;
+    const kernel_v4 t29 = c23*t26;
+    const kernel_v4 t30 = t27 - t29;
+    const kernel_v4 t31 = c23*t23;
+    const kernel_v4 t32 = -t24 - t31;
+    const kernel_v4 t33 = base11*t32 + base12*t30 + s4*t17;
+    const kernel_v4 t34 = 0.67*c23 + t9;
+    const kernel_v4 t35 = -t34;
+    const kernel_v4 t36 = 0.67*s23;
+    const kernel_v4 t37 = -c1*t36 + t12;
+    const kernel_v4 t38 = s1*t36;
+    const kernel_v4 t39 = t13 - t38;
+    const kernel_v4 t40 = base11*t37 + base12*t39 + base13*t35 + base14;
+    const kernel_v4 t41 = base21*t32 + base22*t30 + s4*t19;
+    const kernel_v4 t42 = base21*t37 + base22*t39 + base23*t35 + base24;
+    const kernel_v4 t43 = base31*t32 + base32*t30 + s4*t21;
+    const kernel_v4 t44 = base31*t37 + base32*t39 + base33*t35 + base34;
+    const kernel_v4 t45 = c23*s5;
+    const kernel_v4 t46 = c5*s23;
+    const kernel_v4 t47 = c4*t46;
+    const kernel_v4 t48 = -t45 - t47;
+    const kernel_v4 t49 = c5*t23;
+    const kernel_v4 t50 = s23*s5;
+    const kernel_v4 t51 = s1*t50;
+    const kernel_v4 t52 = c23*c5;
+    const kernel_v4 t53 = t24*t52 + t49 - t51;
+    const kernel_v4 t54 = c1*t50;
+    const kernel_v4 t55 = c5*t26;
+    const kernel_v4 t56 = c1*c23*c4*c5 - t54 - t55;
+    const kernel_v4 t57 = -c4*t50 + t52;
+    const kernel_v4 t58 = s5*t23;
+    const kernel_v4 t59 = s1*t46;
+    const kernel_v4 t60 = t24*t45;
+    const kernel_v4 t61 = t58 + t59 + t60;
+    const kernel_v4 t62 = c1*t46;
+    const kernel_v4 t63 = s5*t26;
+    const kernel_v4 t64 = t27*t45;
+    const kernel_v4 t65 = t62 - t63 + t64;
+    const kernel_v4 t66 = -c6*t45 - c6*t47 + s23*s4*s6;
+    const kernel_v4 t67 = s6*t27;
+    const kernel_v4 t68 = c6*t24;
+    const kernel_v4 t69 = c6*t49 - c6*t51 - s6*t29 + t52*t68 + t67;
+    const kernel_v4 t70 = s6*t24;
+    const kernel_v4 t71 = c1*c23*c4*c5*c6 - c6*t54 - c6*t55 - s6*t31 - t70;
+    const kernel_v4 t72 = -c6*s23*s4 - s6*t45 - s6*t47;
+    const kernel_v4 t73 = c6*t31 - s6*t54 - s6*t55 + t52*t67 + t68;
+    const kernel_v4 t74 = -c6*t27 + c6*t29 + s6*t49 - s6*t51 + t52*t70;
+    const kernel_v4 t75 = -t57;
+    const kernel_v4 t76 = -t65;
+    const kernel_v4 t77 = -t61;
+    const kernel_v4 t78 = 0.158*c4*s23*s5 - t34 - 0.158*t52;
+    const kernel_v4 t79 = t37 - 0.158*t62 + 0.158*t63 - 0.158*t64;
+    const kernel_v4 t80 = 0.68*c2*s1 + 0.26*s1 - t38 - 0.158*t58 - 0.158*t59 - 0.158*t60;
+    kernel_v4_store4(frames + 0, 96, t0 + t1, kernel_v4_set1(-base13), t2, 0.675*base13 + base14 + 0.26*t0 + 0.26*t1);
+    kernel_v4_store4(frames + 4, 96, t3 + t4, kernel_v4_set1(-base23), t5, 0.675*base23 + base24 + 0.26*t3 + 0.26*t4);
+    kernel_v4_store4(frames + 8, 96, t6 + t7, kernel_v4_set1(-base33), t8, 0.675*base33 + base34 + 0.26*t6 + 0.26*t7);
+    kernel_v4_store4(frames + 12, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_store4(frames + 16, 96, -base13*s2 + c2*t0 + c2*t1, -base13*c2 - s2*t0 - s2*t1, t2, t14);
+    kernel_v4_store4(frames + 20, 96, -base23*s2 + c2*t3 + c2*t4, -base23*c2 - s2*t3 - s2*t4, t5, t15);
+    kernel_v4_store4(frames + 24, 96, -base33*s2 + c2*t6 + c2*t7, -base33*c2 - s2*t6 - s2*t7, t8, t16);
+    kernel_v4_store4(frames + 28, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_store4(frames + 32, 96, c23*t0 + c23*t1 - t17, t2, t18, t14);
+    kernel_v4_store4(frames + 36, 96, c23*t3 + c23*t4 - t19, t5, t20, t15);
+    kernel_v4_store4(frames + 40, 96, c23*t6 + c23*t7 - t21, t8, t22, t16);
+    kernel_v4_store4(frames + 44, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_store4(frames + 48, 96, base11*t28 + base12*t25 - c4*t17, -t18, t33, t40);
+    kernel_v4_store4(frames + 52, 96, base21*t28 + base22*t25 - c4*t19, -t20, t41, t42);
+    kernel_v4_store4(frames + 56, 96, base31*t28 + base32*t25 - c4*t21, -t22, t43, t44);
+    kernel_v4_store4(frames + 60, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_store4(frames + 64, 96, base11*t56 + base12*t53 + base13*t48, t33, base11*t65 + base12*t61 + base13*t57, t40);
+    kernel_v4_store4(frames + 68, 96, base21*t56 + base22*t53 + base23*t48, t41, base21*t65 + base22*t61 + base23*t57, t42);
+    kernel_v4_store4(frames + 72, 96, base31*t56 + base32*t53 + base33*t48, t43, base31*t65 + base32*t61 + base33*t57, t44);
+    kernel_v4_store4(frames + 76, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_store4(frames + 80, 96, base11*t71 + base12*t69 + base13*t66, base11*t73 + base12*t74 + base13*t72, base11*t76 + base12*t77 + base13*t75, base11*t79 + base12*t80 + base13*t78 + base14);
+    kernel_v4_store4(frames + 84, 96, base21*t71 + base22*t69 + base23*t66, base21*t73 + base22*t74 + base23*t72, base21*t76 + base22*t77 + base23*t75, base21*t79 + base22*t80 + base23*t78 + base24);
+    kernel_v4_store4(frames + 88, 96, base31*t71 + base32*t69 + base33*t66, base31*t73 + base32*t74 + base33*t72, base31*t76 + base32*t77 + base33*t75, base31*t79 + base32*t80 + base33*t78 + base34);
+    kernel_v4_store4(frames + 92, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void kr16_study_link_frames_batch_four(size_t count, const double *restrict q, const double *restrict base, double *restrict frames)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        kr16_study_link_frames_four(q + k * 6, base, frames + k * 96);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double frames_tail[4 * 96];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        kr16_study_link_frames_four(q_tail, base, frames_tail);
+        kernel_copy((count - k) * 96, frames_tail, frames + k * 96);
+    }
+}
+#endif
+
 void kr16_study_link_frames_batch(size_t count, const double *restrict q, const double *restrict base, double *restrict frames)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        kr16_study_link_frames_batch_four(count, q, base, frames);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         kr16_study_link_frames_one(q + k * 6, base, frames + k * 96);
     }

@@ -146,8 +146,153 @@ void kr16_study_pose_rpy(const double *restrict q, const double *restrict base, 
     kr16_study_pose_rpy_one(q, base, tool, x);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of kr16_study_pose_rpy_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void kr16_study_pose_rpy_four(const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict x)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    const double base11 = base[0];
+    const double base12 = base[1];
+    const double base13 = base[2];
+    const double base14 = base[3];
+    const double base21 = base[4];
+    const double base22 = base[5];
+    const double base23 = base[6];
+    const double base24 = base[7];
+    const double base31 = base[8];
+    const double base32 = base[9];
+    const double base33 = base[10];
+    const double base34 = base[11];
+    const double tool11 = tool[0];
+    const double tool12 = tool[1];
+    const double tool13 = tool[2];
+    const double tool14 = tool[3];
+    const double tool21 = tool[4];
+    const double tool22 = tool[5];
+    const double tool23 = tool[6];
+    const double tool24 = tool[7];
+    const double tool31 = tool[8];
+    const double tool32 = tool[9];
+    const double tool33 = tool[10];
+    const double tool34 = tool[11];
+    kernel_v4 sin_0[6];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q4);
+    sin_0[3] = kernel_v4_sin(q5);
+    sin_0[4] = kernel_v4_sin(q6);
+    sin_0[5] = kernel_v4_sin(q2 + q3);
+    kernel_v4 cos_0[6];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q4);
+    cos_0[3] = kernel_v4_cos(q5);
+    cos_0[4] = kernel_v4_cos(q6);
+    cos_0[5] = kernel_v4_cos(q2 + q3);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s4 = sin_0[2];
+    const kernel_v4 s5 = sin_0[3];
+    const kernel_v4 s6 = sin_0[4];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c4 = cos_0[2];
+    const kernel_v4 c5 = cos_0[3];
+    const kernel_v4 c6 = cos_0[4];
+    const kernel_v4 s23 = sin_0[5];
+    const kernel_v4 c23 = cos_0[5];
+    const kernel_v4 t0 = c23*c5;
+    const kernel_v4 t1 = -0.67*c23 + 0.158*c4*s23*s5 - 0.68*s2 - 0.158*t0 + 0.675;
+    const kernel_v4 t2 = 0.67*s23;
+    const kernel_v4 t3 = c5*s23;
+    const kernel_v4 t4 = c1*t3;
+    const kernel_v4 t5 = s4*s5;
+    const kernel_v4 t6 = c23*s5;
+    const kernel_v4 t7 = c4*t6;
+    const kernel_v4 t8 = c1*t7;
+    const kernel_v4 t9 = 0.68*c1*c2 - c1*t2 + 0.26*c1 + 0.158*s1*t5 - 0.158*t4 - 0.158*t8;
+    const kernel_v4 t10 = c1*t5;
+    const kernel_v4 t11 = s1*t3;
+    const kernel_v4 t12 = s1*t7;
+    const kernel_v4 t13 = 0.68*c2*s1 - s1*t2 + 0.26*s1 - 0.158*t10 - 0.158*t11 - 0.158*t12;
+    const kernel_v4 t14 = c4*s23*s5 - t0;
+    const kernel_v4 t15 = s1*s4*s5 - t4 - t8;
+    const kernel_v4 t16 = -t10 - t11 - t12;
+    const kernel_v4 t17 = base11*t15 + base12*t16 + base13*t14;
+    const kernel_v4 t18 = c4*s6;
+    const kernel_v4 t19 = -c6*s23*s4 - s6*t6 - t18*t3;
+    const kernel_v4 t20 = c4*c6;
+    const kernel_v4 t21 = s1*t20;
+    const kernel_v4 t22 = c1*s4;
+    const kernel_v4 t23 = c23*c6;
+    const kernel_v4 t24 = s23*s5;
+    const kernel_v4 t25 = s6*t24;
+    const kernel_v4 t26 = s1*s4;
+    const kernel_v4 t27 = c5*s6;
+    const kernel_v4 t28 = c1*t18;
+    const kernel_v4 t29 = -c1*t25 + t0*t28 + t21 + t22*t23 - t26*t27;
+    const kernel_v4 t30 = s1*t18;
+    const kernel_v4 t31 = -c1*t20 - s1*t25 + t0*t30 + t22*t27 + t23*t26;
+    const kernel_v4 t32 = base11*t29 + base12*t31 + base13*t19;
+    const kernel_v4 t33 = -c6*t6 + s23*s4*s6 - t20*t3;
+    const kernel_v4 t34 = c5*c6;
+    const kernel_v4 t35 = c23*s6;
+    const kernel_v4 t36 = c6*t24;
+    const kernel_v4 t37 = -s1*t36 + t0*t21 + t22*t34 - t26*t35 + t28;
+    const kernel_v4 t38 = c1*c23*c4*c5*c6 - c1*t36 - t22*t35 - t26*t34 - t30;
+    const kernel_v4 t39 = base11*t38 + base12*t37 + base13*t33;
+    const kernel_v4 t40 = base21*t15 + base22*t16 + base23*t14;
+    const kernel_v4 t41 = base21*t29 + base22*t31 + base23*t19;
+    const kernel_v4 t42 = base21*t38 + base22*t37 + base23*t33;
+    const kernel_v4 t43 = base31*t15 + base32*t16 + base33*t14;
+    const kernel_v4 t44 = base31*t29 + base32*t31 + base33*t19;
+    const kernel_v4 t45 = base31*t38 + base32*t37 + base33*t33;
+    const kernel_v4 t46 = t17*tool31 + t32*tool21 + t39*tool11;
+    const kernel_v4 t47 = t40*tool31 + t41*tool21 + t42*tool11;
+    const kernel_v4 t48 = kernel_v4_sqrt(t46*t46 + t47*t47);
+    const kernel_m4 t49 = (t48 < 1e-12);
+    kernel_v4 atan2_0[4];
+    atan2_0[0] = kernel_v4_atan2(t43*tool32 + t44*tool22 + t45*tool12, t43*tool33 + t44*tool23 + t45*tool13);
+    atan2_0[1] = kernel_v4_atan2(-t43*tool31 - t44*tool21 - t45*tool11, t48);
+    atan2_0[2] = kernel_v4_atan2(t47, t46);
+    atan2_0[3] = kernel_v4_atan2(-t17*tool32 - t32*tool22 - t39*tool12, t40*tool32 + t41*tool22 + t42*tool12);
+    kernel_v4_store4(x + 0, 6, base11*t9 + base12*t13 + base13*t1 + base14 + t17*tool34 + t32*tool24 + t39*tool14, base21*t9 + base22*t13 + base23*t1 + base24 + t40*tool34 + t41*tool24 + t42*tool14, base31*t9 + base32*t13 + base33*t1 + base34 + t43*tool34 + t44*tool24 + t45*tool14, kernel_v4_select(t49, kernel_v4_set1(0.0), atan2_0[0]));
+    kernel_v4_store(x + 4, 6, atan2_0[1]);
+    kernel_v4_store(x + 5, 6, kernel_v4_select(t49, atan2_0[3], atan2_0[2]));
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void kr16_study_pose_rpy_batch_four(size_t count, const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict x)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        kr16_study_pose_rpy_four(q + k * 6, base, tool, x + k * 6);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double x_tail[4 * 6];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        kr16_study_pose_rpy_four(q_tail, base, tool, x_tail);
+        kernel_copy((count - k) * 6, x_tail, x + k * 6);
+    }
+}
+#endif
+
 void kr16_study_pose_rpy_batch(size_t count, const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict x)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        kr16_study_pose_rpy_batch_four(count, q, base, tool, x);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         kr16_study_pose_rpy_one(q + k * 6, base, tool, x + k * 6);
     }

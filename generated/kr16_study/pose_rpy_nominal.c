@@ -96,8 +96,104 @@ void kr16_study_pose_rpy_nominal(const double *restrict q, double *restrict x)
     kr16_study_pose_rpy_nominal_one(q, x);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of kr16_study_pose_rpy_nominal_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void kr16_study_pose_rpy_nominal_four(const double *restrict q, double *restrict x)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    kernel_v4 sin_0[6];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q4);
+    sin_0[3] = kernel_v4_sin(q5);
+    sin_0[4] = kernel_v4_sin(q6);
+    sin_0[5] = kernel_v4_sin(q2 + q3);
+    kernel_v4 cos_0[6];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q4);
+    cos_0[3] = kernel_v4_cos(q5);
+    cos_0[4] = kernel_v4_cos(q6);
+    cos_0[5] = kernel_v4_cos(q2 + q3);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s4 = sin_0[2];
+    const kernel_v4 s5 = sin_0[3];
+    const kernel_v4 s6 = sin_0[4];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c4 = cos_0[2];
+    const kernel_v4 c5 = cos_0[3];
+    const kernel_v4 c6 = cos_0[4];
+    const kernel_v4 s23 = sin_0[5];
+    const kernel_v4 c23 = cos_0[5];
+    const kernel_v4 t0 = 0.67*s23;
+    const kernel_v4 t1 = 0.158*c1;
+    const kernel_v4 t2 = c5*s23;
+    const kernel_v4 t3 = 0.158*s1;
+    const kernel_v4 t4 = s4*s5;
+    const kernel_v4 t5 = c23*s5;
+    const kernel_v4 t6 = c4*t5;
+    const kernel_v4 t7 = c23*c5;
+    const kernel_v4 t8 = c4*s6;
+    const kernel_v4 t9 = c1*t8;
+    const kernel_v4 t10 = c1*s4;
+    const kernel_v4 t11 = c5*c6;
+    const kernel_v4 t12 = c23*s6;
+    const kernel_v4 t13 = s1*s4;
+    const kernel_v4 t14 = s23*s5;
+    const kernel_v4 t15 = c6*t14;
+    const kernel_v4 t16 = c4*c6;
+    const kernel_v4 t17 = s1*t16;
+    const kernel_v4 t18 = -s1*t15 + t10*t11 - t12*t13 + t17*t7 + t9;
+    const kernel_v4 t19 = s1*t8;
+    const kernel_v4 t20 = c1*c23*c4*c5*c6 - c1*t15 - t10*t12 - t11*t13 - t19;
+    const kernel_v4 t21 = kernel_v4_sqrt(t18*t18 + t20*t20);
+    const kernel_m4 t22 = (t21 < 1e-12);
+    const kernel_v4 t23 = s23*s4;
+    const kernel_v4 t24 = c23*c6;
+    kernel_v4 atan2_0[4];
+    atan2_0[0] = kernel_v4_atan2(-c6*t23 - s6*t5 - t2*t8, c4*s23*s5 - t7);
+    atan2_0[1] = kernel_v4_atan2(c6*t5 - s6*t23 + t16*t2, t21);
+    atan2_0[2] = kernel_v4_atan2(t18, t20);
+    atan2_0[3] = kernel_v4_atan2(c1*s23*s5*s6 + c5*s1*s4*s6 - t10*t24 - t17 - t7*t9, -c1*t16 + c5*s6*t10 - s1*s6*t14 + t13*t24 + t19*t7);
+    kernel_v4_store4(x + 0, 6, 0.68*c1*c2 - c1*t0 + 0.26*c1 - t1*t2 - t1*t6 + t3*t4, 0.68*c2*s1 - s1*t0 + 0.26*s1 - t1*t4 - t2*t3 - t3*t6, -0.67*c23 + 0.158*c4*s23*s5 - 0.68*s2 - 0.158*t7 + 0.675, kernel_v4_select(t22, kernel_v4_set1(0.0), atan2_0[0]));
+    kernel_v4_store(x + 4, 6, atan2_0[1]);
+    kernel_v4_store(x + 5, 6, kernel_v4_select(t22, atan2_0[3], atan2_0[2]));
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void kr16_study_pose_rpy_nominal_batch_four(size_t count, const double *restrict q, double *restrict x)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        kr16_study_pose_rpy_nominal_four(q + k * 6, x + k * 6);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double x_tail[4 * 6];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        kr16_study_pose_rpy_nominal_four(q_tail, x_tail);
+        kernel_copy((count - k) * 6, x_tail, x + k * 6);
+    }
+}
+#endif
+
 void kr16_study_pose_rpy_nominal_batch(size_t count, const double *restrict q, double *restrict x)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        kr16_study_pose_rpy_nominal_batch_four(count, q, x);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         kr16_study_pose_rpy_nominal_one(q + k * 6, x + k * 6);
     }

@@ -255,8 +255,278 @@ void kr16_study_rne_nominal(const double *restrict q, const double *restrict qd,
     kr16_study_rne_nominal_one(q, qd, qdd, f_ext, tau);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of kr16_study_rne_nominal_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void kr16_study_rne_nominal_four(const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict f_ext, double *restrict tau)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    const kernel_v4 qd1 = kernel_v4_load(qd + 0, 6);
+    const kernel_v4 qd2 = kernel_v4_load(qd + 1, 6);
+    const kernel_v4 qd3 = kernel_v4_load(qd + 2, 6);
+    const kernel_v4 qd4 = kernel_v4_load(qd + 3, 6);
+    const kernel_v4 qd5 = kernel_v4_load(qd + 4, 6);
+    const kernel_v4 qd6 = kernel_v4_load(qd + 5, 6);
+    const kernel_v4 qdd1 = kernel_v4_load(qdd + 0, 6);
+    const kernel_v4 qdd2 = kernel_v4_load(qdd + 1, 6);
+    const kernel_v4 qdd3 = kernel_v4_load(qdd + 2, 6);
+    const kernel_v4 qdd4 = kernel_v4_load(qdd + 3, 6);
+    const kernel_v4 qdd5 = kernel_v4_load(qdd + 4, 6);
+    const kernel_v4 qdd6 = kernel_v4_load(qdd + 5, 6);
+    const kernel_v4 fx = kernel_v4_load(f_ext + 0, 6);
+    const kernel_v4 fy = kernel_v4_load(f_ext + 1, 6);
+    const kernel_v4 fz = kernel_v4_load(f_ext + 2, 6);
+    const kernel_v4 mx = kernel_v4_load(f_ext + 3, 6);
+    const kernel_v4 my = kernel_v4_load(f_ext + 4, 6);
+    const kernel_v4 mz = kernel_v4_load(f_ext + 5, 6);
+    const kernel_v4 t1 = qd1*qd1;
+    const kernel_v4 t13 = qdd2 + qdd3;
+    const kernel_v4 t16 = qd2 + qd3;
+    const kernel_v4 t19 = qd4*t16;
+    const kernel_v4 t49 = -0.67*qd2 - 0.67*qd3;
+    const kernel_v4 t52 = qd2*qd2;
+    const kernel_v4 t103 = t16*t49;
+    const kernel_v4 t142 = 0.25*qd2;
+    const kernel_v4 t145 = 2.75051*qd2;
+    const kernel_v4 t170 = 0.0625*qd2;
+    kernel_v4 sin_0[7];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q3);
+    sin_0[3] = kernel_v4_sin(q4);
+    sin_0[4] = kernel_v4_sin(q5);
+    sin_0[5] = kernel_v4_sin(q6);
+    sin_0[6] = kernel_v4_sin(q2 + q3);
+    kernel_v4 cos_0[7];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q3);
+    cos_0[3] = kernel_v4_cos(q4);
+    cos_0[4] = kernel_v4_cos(q5);
+    cos_0[5] = kernel_v4_cos(q6);
+    cos_0[6] = kernel_v4_cos(q2 + q3);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s3 = sin_0[2];
+    const kernel_v4 s4 = sin_0[3];
+    const kernel_v4 s5 = sin_0[4];
+    const kernel_v4 s6 = sin_0[5];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c3 = cos_0[2];
+    const kernel_v4 c4 = cos_0[3];
+    const kernel_v4 c5 = cos_0[4];
+    const kernel_v4 c6 = cos_0[5];
+    const kernel_v4 s23 = sin_0[6];
+    const kernel_v4 c23 = cos_0[6];
+    const kernel_v4 t0 = 0.26*s1;
+    const kernel_v4 t2 = 0.26*c1;
+    const kernel_v4 t3 = -qdd1*t0 - t1*t2;
+    const kernel_v4 t4 = qdd1*t2 - t0*t1;
+    const kernel_v4 t5 = c1*t4;
+    const kernel_v4 t6 = s1*t3;
+    const kernel_v4 t7 = qd1*s3;
+    const kernel_v4 t8 = c2*t7;
+    const kernel_v4 t9 = c3*qd1;
+    const kernel_v4 t10 = s2*t9;
+    const kernel_v4 t11 = -t10 - t8;
+    const kernel_v4 t12 = qd4*t11;
+    const kernel_v4 t14 = -t12 + t13;
+    const kernel_v4 t15 = s4*t14;
+    const kernel_v4 t17 = c4*t11 + s4*t16;
+    const kernel_v4 t18 = t17*t17;
+    const kernel_v4 t20 = c2*qdd1;
+    const kernel_v4 t21 = qd1*s2;
+    const kernel_v4 t22 = qd2*t21;
+    const kernel_v4 t23 = qd3*t21 - t20 + t22;
+    const kernel_v4 t24 = s3*t23;
+    const kernel_v4 t25 = qdd1*s2;
+    const kernel_v4 t26 = c2*qd1;
+    const kernel_v4 t27 = qd2*t26;
+    const kernel_v4 t28 = -qd3*t26 - t25 - t27;
+    const kernel_v4 t29 = c3*t28;
+    const kernel_v4 t30 = t19 + t24 + t29;
+    const kernel_v4 t31 = c4*t30;
+    const kernel_v4 t32 = c2*t9;
+    const kernel_v4 t33 = s2*t7;
+    const kernel_v4 t34 = t32 - t33;
+    const kernel_v4 t35 = qd4 + t34;
+    const kernel_v4 t36 = -t35;
+    const kernel_v4 t37 = c4*t16;
+    const kernel_v4 t38 = s4*t11;
+    const kernel_v4 t39 = 0.084*qd4 + 0.084*t32 - 0.084*t33 + 2.24574*t37 - 2.24574*t38;
+    const kernel_v4 t40 = t37 - t38;
+    const kernel_v4 t41 = qd5 + t40;
+    const kernel_v4 t42 = c5*t36;
+    const kernel_v4 t43 = s5*t17;
+    const kernel_v4 t44 = -t42 + t43;
+    const kernel_v4 t45 = 0.264614*t44;
+    const kernel_v4 t46 = s3*t28;
+    const kernel_v4 t47 = c3*t23 - qd5*t17 - qdd4 - t46;
+    const kernel_v4 t48 = qd5*t36 + t15 + t31;
+    const kernel_v4 t50 = 0.67*t19 + 0.68*t20 - 1.36*t22 + 0.67*t24 + 0.67*t29 + t35*t49 + t5 - t6;
+    const kernel_v4 t51 = -0.67*t10 - 0.67*t8;
+    const kernel_v4 t53 = 0.68*s2;
+    const kernel_v4 t54 = 0.68*c2*qdd2 - t52*t53 - 9.81;
+    const kernel_v4 t55 = s2*t54;
+    const kernel_v4 t56 = 0.68*c2;
+    const kernel_v4 t57 = c1*t3 - qdd2*t53 + s1*t4 - t1*t56 - t52*t56;
+    const kernel_v4 t58 = c2*t57;
+    const kernel_v4 t59 = t55 + t58;
+    const kernel_v4 t60 = c3*t59;
+    const kernel_v4 t61 = c2*t54;
+    const kernel_v4 t62 = s2*t57;
+    const kernel_v4 t63 = t61 - t62;
+    const kernel_v4 t64 = s3*t63;
+    const kernel_v4 t65 = -0.67*qdd2 - 0.67*qdd3 + 0.67*t12 - t35*t51 + t60 + t64;
+    const kernel_v4 t66 = s4*t65;
+    const kernel_v4 t67 = c23*s5;
+    const kernel_v4 t68 = c4*s6;
+    const kernel_v4 t69 = c5*s23;
+    const kernel_v4 t70 = -c6*s23*s4 - s6*t67 - t68*t69;
+    const kernel_v4 t71 = c4*c6;
+    const kernel_v4 t72 = s1*t71;
+    const kernel_v4 t73 = c1*s4;
+    const kernel_v4 t74 = c23*c6;
+    const kernel_v4 t75 = s23*s5;
+    const kernel_v4 t76 = s6*t75;
+    const kernel_v4 t77 = s1*s4;
+    const kernel_v4 t78 = c5*s6;
+    const kernel_v4 t79 = c23*c5;
+    const kernel_v4 t80 = c1*t68;
+    const kernel_v4 t81 = -c1*t76 + t72 + t73*t74 - t77*t78 + t79*t80;
+    const kernel_v4 t82 = s1*t68;
+    const kernel_v4 t83 = -c1*t71 - s1*t76 + t73*t78 + t74*t77 + t79*t82;
+    const kernel_v4 t84 = c4*t14;
+    const kernel_v4 t85 = s5*t36;
+    const kernel_v4 t86 = c5*t17;
+    const kernel_v4 t87 = t85 + t86;
+    const kernel_v4 t88 = qd6*t87;
+    const kernel_v4 t89 = s4*t30;
+    const kernel_v4 t90 = qdd5 + t84 - t88 - t89;
+    const kernel_v4 t91 = -c6*t41 + s6*t87;
+    const kernel_v4 t92 = qd6 - t42 + t43;
+    const kernel_v4 t93 = -t92;
+    const kernel_v4 t94 = 0.0371846*t93;
+    const kernel_v4 t95 = qd6*t41;
+    const kernel_v4 t96 = s5*t47;
+    const kernel_v4 t97 = c5*t48;
+    const kernel_v4 t98 = t95 + t96 + t97;
+    const kernel_v4 t99 = -0.158*qd5 + 0.158*s4*t11 - 0.158*t37;
+    const kernel_v4 t100 = c4*t50;
+    const kernel_v4 t101 = t100 - t66 + t92*t99 + 0.158*t95 + 0.158*t96 + 0.158*t97;
+    const kernel_v4 t102 = 0.158*t85 + 0.158*t86;
+    const kernel_v4 t104 = t11*t51;
+    const kernel_v4 t105 = c3*t63;
+    const kernel_v4 t106 = s3*t59;
+    const kernel_v4 t107 = t103 - t104 + t105 - t106;
+    const kernel_v4 t108 = s5*t107;
+    const kernel_v4 t109 = s4*t50;
+    const kernel_v4 t110 = c4*t65;
+    const kernel_v4 t111 = t109 + t110;
+    const kernel_v4 t112 = c5*t111;
+    const kernel_v4 t113 = -0.158*qdd5 - t102*t92 + t108 + t112 - 0.158*t84 + 0.158*t88 + 0.158*t89;
+    const kernel_v4 t114 = -1.45306*c6*t101 + 0.0371846*c6*t98 - fx*t81 - fy*t83 - fz*t70 + 1.45306*s6*t113 + 0.0371846*s6*t90 - t91*t94;
+    const kernel_v4 t115 = c6*t114;
+    const kernel_v4 t116 = -c6*t67 + s23*s4*s6 - t69*t71;
+    const kernel_v4 t117 = c5*c6;
+    const kernel_v4 t118 = c23*s6;
+    const kernel_v4 t119 = c6*t75;
+    const kernel_v4 t120 = -s1*t119 + t117*t73 - t118*t77 + t72*t79 + t80;
+    const kernel_v4 t121 = c1*c23*c4*c5*c6 - c1*t119 - t117*t77 - t118*t73 - t82;
+    const kernel_v4 t122 = c6*t87 + s6*t41;
+    const kernel_v4 t123 = 0.0371846*s6;
+    const kernel_v4 t124 = 1.45306*c6*t113 + 0.0371846*c6*t90 - fx*t121 - fy*t120 - fz*t116 + 1.45306*s6*t101 - t122*t94 - t123*t98;
+    const kernel_v4 t125 = 17.01963*c4*t50 + 0.264614*c5*t48 + 0.264614*s5*t47 + s6*t124 - t115 - 2.24574*t15 + 0.084*t18 - 2.24574*t31 - t36*t39 - t41*t45 - 17.01963*t66;
+    const kernel_v4 t126 = c4*t125;
+    const kernel_v4 t127 = c3*t23;
+    const kernel_v4 t128 = t17*t36;
+    const kernel_v4 t129 = t17*t40;
+    const kernel_v4 t130 = c4*s23*s5 - t79;
+    const kernel_v4 t131 = c4*t67;
+    const kernel_v4 t132 = -c1*t131 - c1*t69 + s1*s4*s5;
+    const kernel_v4 t133 = -c1*s4*s5 - s1*t131 - s1*t69;
+    const kernel_v4 t134 = -5.91019*c5*t107 + fx*t132 + fy*t133 + fz*t130 + 5.91019*s5*t111 + 1.45306*t102*t87 - 0.0371846*t122*t122 + 0.264614*t41*t41 - 1.45306*t41*t99 + 0.264614*t87*t87 - 0.0371846*t91*t91;
+    const kernel_v4 t135 = c6*t124;
+    const kernel_v4 t136 = s6*t114;
+    const kernel_v4 t137 = -0.264614*qdd5 + 4.45713*t108 + 4.45713*t112 + t135 + t136 - t45*t87 - 0.264614*t84 + 0.264614*t89;
+    const kernel_v4 t138 = c5*t137 + 0.084*qdd4 + s5*t134 + 12.5625*t109 + 12.5625*t110 - 0.084*t127 - 2.24574*t128 - 0.084*t129 + 0.084*t46 + 2.24574*t84 - 2.24574*t89;
+    const kernel_v4 t139 = s4*t138;
+    const kernel_v4 t140 = 3.78583*t16 - 0.555*t32 + 0.555*t33;
+    const kernel_v4 t141 = -0.555*t10 - 0.989233*t16 - 0.555*t8;
+    const kernel_v4 t143 = t142 + 7.6225*t26;
+    const kernel_v4 t144 = -t11*t141 + t126 - 0.989233*t127 + t139 + t140*t34 + t142*t26 + t143*t26 + 40.349868*t20 - t21*(-11.0021*qd2 - 7.6225*t21) - 91.701836*t22 - 3.78583*t24 + 0.25*t25 - 3.78583*t29 + 0.989233*t46;
+    const kernel_v4 t146 = 0.085*c2*qd1 - t145 - 2.10514*t21;
+    const kernel_v4 t147 = 6.22606*qd2 + 2.75051*t21 + 0.0625*t26;
+    const kernel_v4 t148 = 0.038452*qd1*s2*s3 - 1.97265*t10 - 0.019425*t16 - 0.038452*t32 - 1.97265*t8;
+    const kernel_v4 t149 = 0.019425*t10 + 1.51891*t16 - 0.1575*t32 + 0.1575*t33 + 0.019425*t8;
+    const kernel_v4 t150 = 0.008339999999999903*t129;
+    const kernel_v4 t151 = s5*t48;
+    const kernel_v4 t152 = c5*t47;
+    const kernel_v4 t153 = mx*t132 + my*t133 + mz*t130;
+    const kernel_v4 t154 = 0.00116921*qdd6 + 0.011691410000000001*t151 - 0.011691410000000001*t152 + t153 + 0.00037840000000000096*t41*t87;
+    const kernel_v4 t155 = 0.0371846*c6;
+    const kernel_v4 t156 = -0.0019203*c6*t90 - mx*t81 - my*t83 - mz*t70 + 0.0019203*s6*t98 - t101*t123 - t113*t155 + 0.00075109*t122*t93;
+    const kernel_v4 t157 = 0.0019203*c6*t98 - mx*t121 - my*t120 - mz*t116 + 0.0371846*s6*t113 + 0.0019203*s6*t90 - t101*t155 - 0.00075109*t91*t93;
+    const kernel_v4 t158 = c6*t157 + 0.158*s6*t124 + s6*t156 + 0.264614*t100 - 0.158*t115 - 0.0259731*t41*t44 - 0.264614*t66 + 0.0361169*t96 + 0.0361169*t97;
+    const kernel_v4 t159 = s5*t158;
+    const kernel_v4 t160 = 0.989233*c1*t4 + 0.67267844*c2*qdd1 + 0.084*c4*t65 + c5*t154 + 0.0640006*qdd4 + 0.9481305999999999*s3*t28 + 0.084*s4*t50 + t11*t149 - 0.9481305999999999*t127 - 0.1575*t13 - t148*t16 - t150 - t159 - 1.34535688*t22 - 0.038452*t24 - 0.038452*t29 - 0.989233*t6 - 0.555*t60 - 0.555*t64;
+    const kernel_v4 t161 = 0.038452*t10 - 0.1575*t16 + 0.88413*t32 - 0.88413*t33 + 0.038452*t8;
+    const kernel_v4 t162 = 0.264614*t108;
+    const kernel_v4 t163 = 0.264614*t112;
+    const kernel_v4 t164 = c6*t156;
+    const kernel_v4 t165 = 0.158*t135;
+    const kernel_v4 t166 = 0.158*t136;
+    const kernel_v4 t167 = 0.8317503*c4*t14 + 2.24574*c4*t65 + 0.0364953*qdd5 + 2.24574*s4*t50 + s6*t157 - 0.7395944*t128 - t162 - t163 - t164 - t165 - t166 + 0.025594699999999998*t44*t87 - 0.8317503*t89;
+    const kernel_v4 t168 = c5*t158 + s5*t154 - 2.24574*t100 + 0.084*t103 - 0.084*t104 + 0.084*t105 - 0.084*t106 + 0.803595*t15 + 0.803595*t31 + 0.7312544000000001*t36*t40 + 2.24574*t66;
+    const kernel_v4 t169 = c4*t168 - s4*t167 - 0.555*t105 + 0.555*t106 + 0.67*t126 + 0.038452*t127 - 0.019425*t13 + 0.67*t139 - t149*t34 + t16*t161 - 2.5743644*t20 + 5.1487288*t22 + 1.97265*t24 + 1.97265*t29 - 0.038452*t46 - 3.78583*t5 + 3.78583*t6;
+    const kernel_v4 t171 = 0.085*qd1*s2 - t170 - 8.00081*t26;
+    const kernel_v4 t172 = 3.78583*t10 + 0.989233*t32 - 0.989233*t33 + 3.78583*t8;
+    const kernel_v4 t173 = s4*t125;
+    const kernel_v4 t174 = c4*t138;
+    const kernel_v4 t175 = c4*t167 + s4*t168 + 0.989233*t105 - 0.989233*t106 - t11*t161 + 0.1575*t127 + 1.51891*t13 + t148*t34 + 0.67*t173 - 0.67*t174 - 0.019425*t24 - 0.019425*t29 - 0.1575*t46 + 3.78583*t60 + 3.78583*t64;
+    kernel_v4_store4(tau + 0, 6, 0.771094*c1*t3 - c2*(11.0021*c1*t4 + 0.085*c2*qd1*qd2 - c3*t160 + qd1*s2*t147 + qd2*t146 + 0.085*qdd1*s2 - 0.0625*qdd2 + s3*t169 - 0.5193819999999992*t20 - 6.962046000000001*t22 - 7.6225*t55 - 7.6225*t58 - 11.0021*t6) + 5.929*qd1 + 14.585709999999999*qdd1 + 0.771094*s1*t4 - s2*(7.6225*c2*t54 + c3*t169 + 0.255*qd1*qd2*s2 - qd2*t171 - 2.75051*qdd2 + 0.25*s1*t3 + s3*t160 - t147*t26 - 0.08499999999999999*t20 - 2.10514*t25 - 2.10514*t27 - 0.25*t5 - 7.6225*t62) - 17.8116*t5 + t56*(t144 + 75.5176*t5 - 75.5176*t6) + 17.8116*t6 + (0.26*c1*c1 + 0.26*s1*s1)*(-17.8116*qdd1 + 0.771094*t1 + t144 + 175.8346*t5 - 175.8346*t6) + 23.1*kernel_v4_sign(qd1), 5.929*qd2 + 13.34086*qdd2 + t145*t26 + t146*t26 - t170*t21 - t171*t21 + t175 + 0.0625*t20 + 2.75051*t25 + 0.25*t55 + 0.25*t58 - 11.0021*t61 + 11.0021*t62 + (0.68*c2*c2 + 0.68*s2*s2)*(30.49*c2*t54 - c3*(0.555*c3*t28 + c5*t134 + 0.555*s3*t23 + 57.5901*s3*t59 - s5*t137 - 12.5625*t103 - 57.5901*t105 + t11*t172 + 12.5625*t11*t51 - 0.989233*t13 - t140*t16 - 0.084*t15 - 2.24574*t18 - 0.084*t31 - t39*t40) + qd1*s2*(0.25*qd1*s2 - 11.0021*t26) + qd2*t143 - 11.0021*qdd2 + s3*(0.555*t127 + 3.78583*t13 + t141*t16 - t172*t34 - t173 + t174 - 0.555*t46 + 45.0276*t60 + 45.0276*t64) - 7.6225*t25 - 7.6225*t27 - 30.49*t62) + 23.1*kernel_v4_sign(qd2), 5.929*qd3 + 7.1148*qdd3 + t175 + 23.1*kernel_v4_sign(qd3), c5*t154 + 0.99372*qd4 + 0.8921005999999999*qdd4 + 0.084*t109 + 0.084*t110 - 0.0640006*t127 - t150 - t159 + 0.0640006*t46 + 4.55*kernel_v4_sign(qd4));
+    kernel_v4_store(tau + 4, 6, 0.99372*qd5 + 0.8645953*qdd5 + s6*t157 - t162 - t163 - t164 - t165 - t166 + 0.025594699999999998*t44*t87 + 0.0364953*t84 - 0.0364953*t89 + 4.55*kernel_v4_sign(qd5));
+    kernel_v4_store(tau + 5, 6, 0.28812*qd6 + 0.24126921*qdd6 + 0.00116921*t151 - 0.00116921*t152 + t153 + 2.45*kernel_v4_sign(qd6));
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void kr16_study_rne_nominal_batch_four(size_t count, const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict f_ext, double *restrict tau)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        kr16_study_rne_nominal_four(q + k * 6, qd + k * 6, qdd + k * 6, f_ext + k * 6, tau + k * 6);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double qd_tail[4 * 6];
+        double qdd_tail[4 * 6];
+        double f_ext_tail[4 * 6];
+        double tau_tail[4 * 6];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        kernel_pad_tail(count - k, 6, qd + k * 6, qd_tail);
+        kernel_pad_tail(count - k, 6, qdd + k * 6, qdd_tail);
+        kernel_pad_tail(count - k, 6, f_ext + k * 6, f_ext_tail);
+        kr16_study_rne_nominal_four(q_tail, qd_tail, qdd_tail, f_ext_tail, tau_tail);
+        kernel_copy((count - k) * 6, tau_tail, tau + k * 6);
+    }
+}
+#endif
+
 void kr16_study_rne_nominal_batch(size_t count, const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict f_ext, double *restrict tau)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        kr16_study_rne_nominal_batch_four(count, q, qd, qdd, f_ext, tau);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         kr16_study_rne_nominal_one(q + k * 6, qd + k * 6, qdd + k * 6, f_ext + k * 6, tau + k * 6);
     }

@@ -166,8 +166,189 @@ void puma560_energy_nominal(const double *restrict q, const double *restrict qd,
     puma560_energy_nominal_one(q, qd, E);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of puma560_energy_nominal_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void puma560_energy_nominal_four(const double *restrict q, const double *restrict qd, double *restrict E)
+{
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    const kernel_v4 qd1 = kernel_v4_load(qd + 0, 6);
+    const kernel_v4 qd2 = kernel_v4_load(qd + 1, 6);
+    const kernel_v4 qd3 = kernel_v4_load(qd + 2, 6);
+    const kernel_v4 qd4 = kernel_v4_load(qd + 3, 6);
+    const kernel_v4 qd5 = kernel_v4_load(qd + 4, 6);
+    const kernel_v4 qd6 = kernel_v4_load(qd + 5, 6);
+    const kernel_v4 t61 = 4e-05*qd6;
+    kernel_v4 sin_0[6];
+    sin_0[0] = kernel_v4_sin(q2);
+    sin_0[1] = kernel_v4_sin(q3);
+    sin_0[2] = kernel_v4_sin(q4);
+    sin_0[3] = kernel_v4_sin(q5);
+    sin_0[4] = kernel_v4_sin(q6);
+    sin_0[5] = kernel_v4_sin(q2 + q3);
+    kernel_v4 cos_0[6];
+    cos_0[0] = kernel_v4_cos(q2);
+    cos_0[1] = kernel_v4_cos(q3);
+    cos_0[2] = kernel_v4_cos(q4);
+    cos_0[3] = kernel_v4_cos(q5);
+    cos_0[4] = kernel_v4_cos(q6);
+    cos_0[5] = kernel_v4_cos(q2 + q3);
+    const kernel_v4 s2 = sin_0[0];
+    const kernel_v4 s3 = sin_0[1];
+    const kernel_v4 s4 = sin_0[2];
+    const kernel_v4 s5 = sin_0[3];
+    const kernel_v4 s6 = sin_0[4];
+    const kernel_v4 c2 = cos_0[0];
+    const kernel_v4 c3 = cos_0[1];
+    const kernel_v4 c4 = cos_0[2];
+    const kernel_v4 c5 = cos_0[3];
+    const kernel_v4 c6 = cos_0[4];
+    const kernel_v4 s23 = sin_0[5];
+    const kernel_v4 c23 = cos_0[5];
+    const kernel_v4 t0 = s4*s5;
+    const kernel_v4 t1 = 4e-05*t0;
+    const kernel_v4 t2 = c2*s3;
+    const kernel_v4 t3 = c3*s2;
+    const kernel_v4 t4 = t2 + t3;
+    const kernel_v4 t5 = c4*t4;
+    const kernel_v4 t6 = c2*c3;
+    const kernel_v4 t7 = s2*s3;
+    const kernel_v4 t8 = t6 - t7;
+    const kernel_v4 t9 = c5*t8 - s5*t5;
+    const kernel_v4 t10 = 0.00024216*c6*c6;
+    const kernel_v4 t11 = 0.00024216*s6*s6;
+    const kernel_v4 t12 = 0.4318*s4;
+    const kernel_v4 t13 = 0.4318*c4;
+    const kernel_v4 t14 = c3*c3;
+    const kernel_v4 t15 = s3*s3;
+    const kernel_v4 t16 = 0.0203*t15;
+    const kernel_v4 t17 = 0.0203*t14 + t16;
+    const kernel_v4 t18 = -c5*t13 + s5*t17;
+    const kernel_v4 t19 = c6*t18 + s6*t12;
+    const kernel_v4 t20 = 0.00288*c6;
+    const kernel_v4 t21 = c6*t12 - s6*t18;
+    const kernel_v4 t22 = -c4*c6 + c5*s4*s6;
+    const kernel_v4 t23 = c5*s4;
+    const kernel_v4 t24 = -c4*s6 - c6*t23;
+    const kernel_v4 t25 = 0.00024216*s6;
+    const kernel_v4 t26 = -0.0004*c4 + 0.00024216*c6*t22 + t24*t25;
+    const kernel_v4 t27 = 0.00288*s6*t21 - t19*t20 - t26;
+    const kernel_v4 t28 = 0.0203*c3;
+    const kernel_v4 t29 = c2*c2;
+    const kernel_v4 t30 = s2*s2;
+    const kernel_v4 t31 = 0.4318*t29 + 0.4318*t30;
+    const kernel_v4 t32 = t28 + t31;
+    const kernel_v4 t33 = s3*t28 - s3*t32;
+    const kernel_v4 t34 = -t33 - 0.4318;
+    const kernel_v4 t35 = s4*t34;
+    const kernel_v4 t36 = c3*t32;
+    const kernel_v4 t37 = t16 + t36;
+    const kernel_v4 t38 = c4*t34;
+    const kernel_v4 t39 = c5*t38 + s5*t37;
+    const kernel_v4 t40 = c6*t39 - s6*t35;
+    const kernel_v4 t41 = -c6*t35 - s6*t39;
+    const kernel_v4 t42 = 0.00288*s6*t41 - t20*t40 - t26;
+    const kernel_v4 t43 = s4*t4;
+    const kernel_v4 t44 = c5*t5 + s5*t8;
+    const kernel_v4 t45 = c6*t44 - s6*t43;
+    const kernel_v4 t46 = 0.00024216*t45;
+    const kernel_v4 t47 = -c6*t43 - s6*t44;
+    const kernel_v4 t48 = 0.00024216*t47;
+    const kernel_v4 t49 = 0.15005*t6 - 0.15005*t7;
+    const kernel_v4 t50 = 0.4318*c2;
+    const kernel_v4 t51 = 0.0203*t7;
+    const kernel_v4 t52 = 0.0203*c2*c3 + 0.4318*c2 - s3*t50 - 0.4318*t3 - t51;
+    const kernel_v4 t53 = c4*t52 - s4*t49;
+    const kernel_v4 t54 = -0.15005*t2 - 0.15005*t3;
+    const kernel_v4 t55 = c4*t49 + s4*t52;
+    const kernel_v4 t56 = c5*t55 + s5*t54;
+    const kernel_v4 t57 = c6*t56 + s6*t53;
+    const kernel_v4 t58 = 0.00288*t57;
+    const kernel_v4 t59 = c6*t53 - s6*t56;
+    const kernel_v4 t60 = -c6*t48 - c6*t58 + 0.0004*s4*t4 - s6*t46 + 0.00288*s6*t59;
+    const kernel_v4 t62 = c5*c5;
+    const kernel_v4 t63 = s5*s5;
+    const kernel_v4 t64 = s5*t20;
+    const kernel_v4 t65 = 0.00288*s5*s6;
+    const kernel_v4 t66 = -3.9999999999999996e-05*c5*s4*s5 - 0.00024216*c6*s5*t24 + s5*t22*t25;
+    const kernel_v4 t67 = -t19*t65 - t21*t64 - t66;
+    const kernel_v4 t68 = -t40*t65 - t41*t64 - t66;
+    const kernel_v4 t69 = 0.0003*t44;
+    const kernel_v4 t70 = 0.00033999999999999997*t9;
+    const kernel_v4 t71 = c6*s5;
+    const kernel_v4 t72 = s5*s6;
+    const kernel_v4 t73 = 0.00288*t59;
+    const kernel_v4 t74 = c5*t70 + s5*t69 + t46*t71 - t48*t72 - t58*t72 + 0.0013*t6 - 0.0013*t7 - t71*t73;
+    const kernel_v4 t75 = t0*t61;
+    const kernel_v4 t76 = c5*t17 + s5*t13;
+    const kernel_v4 t77 = c4*c4;
+    const kernel_v4 t78 = s4*s4;
+    const kernel_v4 t79 = t19*t22;
+    const kernel_v4 t80 = t21*t24;
+    const kernel_v4 t81 = -0.003956064*t15 + 0.00024216*t22*t22 + 0.00024216*t24*t24 + 0.0003*t62*t78 + 0.00033999999999999997*t63*t78;
+    const kernel_v4 t82 = c5*t37 - s5*t38;
+    const kernel_v4 t83 = t22*t40;
+    const kernel_v4 t84 = c3*s3;
+    const kernel_v4 t85 = s3*t32;
+    const kernel_v4 t86 = t24*t41;
+    const kernel_v4 t87 = -0.001978032*t14 + 5.62*t17*t37 + 0.34*t18*t39 + 0.09*t19*t40 + 0.09*t21*t41 - 0.369656*t34*t77 - 0.516468*t34*t78 - 0.09744*t36 + 0.43000000000000005*t76*t82 + 0.009223464*t77 + 0.008823464*t78 + 0.00288*t79 - 0.00288*t80 + t81 + 0.00288*t83 + 0.0068208*t84 - 0.336*t85 - 0.00288*t86 + 0.111498;
+    const kernel_v4 t88 = 0.09*t59;
+    const kernel_v4 t89 = 0.09*t57;
+    const kernel_v4 t90 = c5*t54 - s5*t55;
+    const kernel_v4 t91 = 0.43000000000000005*t90;
+    const kernel_v4 t92 = 0.34*t56;
+    const kernel_v4 t93 = 5.62*t54;
+    const kernel_v4 t94 = 0.00288*t47;
+    const kernel_v4 t95 = 0.06768*t4;
+    const kernel_v4 t96 = 0.00288*t45;
+    const kernel_v4 t97 = c4*t55;
+    const kernel_v4 t98 = -t53;
+    const kernel_v4 t99 = s4*t98;
+    const kernel_v4 t100 = t0*t70 + 0.015994772*t2 + t22*t48 + t22*t58 - t23*t69 + t24*t46 - t24*t73 + 0.015994772*t3 - 0.055154400000000006*t6 + 0.055154400000000006*t7;
+    const kernel_v4 t101 = 0.0004*s4*t5 + 0.146812*s4*t53 + t100 + t17*t93 - t17*t95 + t18*t92 + t19*t89 + t19*t94 + t21*t88 - t21*t96 + t76*t91 - 0.369656*t97 - 0.369656*t99;
+    const kernel_v4 t102 = -t33;
+    const kernel_v4 t103 = t34*t34;
+    const kernel_v4 t104 = 0.03116*t34;
+    const kernel_v4 t105 = 0.06768*t8;
+    const kernel_v4 t106 = -0.023751*c2 + 0.0004*c4*t43 - 3.9585*s2*t31 + 1.4401*s2 + t100 + t102*t105 + 4.8*t102*t49 - 0.34*t35*t53 + 0.82*t35*t98 + t37*t93 - t37*t95 + 0.82*t38*t55 + t39*t92 + t40*t89 + t40*t94 + t41*t88 - t41*t96 + t82*t91 - 0.01558*t97 - 0.01558*t99;
+    const kernel_v4 t107 = t4*t4;
+    const kernel_v4 t108 = t50 - t51 + 0.0203*t6;
+    kernel_v4_store(E + 0, 2, (1.0/2.0)*qd1*(qd1*(-0.04507992*c2*s2 + c2*(3.72246*c2 + 0.0379807*s2) + s2*(0.0379807*c2 + 1.02619*s2) + t105*t49 + 0.00209602*t107*t77 + 0.0024960200000000003*t107*t78 + 4.8*t108*t108 + t108*(0.09744*s2*s3 - 0.336*t2 - 0.336*t3 - 0.09744*t6) + 0.5109057599999998*t29 + t4*(0.0954743*t2 + 0.0954743*t3 + 0.0068208*t6 - 0.0068208*t7) - t4*(0.0068208*c2*c3 + 0.1450848*c2 - 0.010155384*t2 - 0.010155384*t3 - 0.0068208*t7) - 0.03116*t43*t55 + 0.0003*t44*t44 + 0.00024216*t45*t45 - 0.00576*t45*t59 + 0.00024216*t47*t47 + 0.00576*t47*t57 + 4.8*t49*t49 + 0.03116*t5*t98 - t50*(6.33012*c2 + 0.1044*s2) + 0.34*t53*t53 + 5.62*t54*t54 - t54*t95 + 0.82*t55*t55 + 0.34*t56*t56 + 0.09*t57*t57 + 0.09*t59*t59 + 0.0013*t8*t8 - t8*(0.042074592*c2 - 0.008177352*t6 + 0.008177352*t7) + t8*(0.0068208*t2 + 0.0068208*t3 + 0.0204323*t6 - 0.0204323*t7) + 0.00033999999999999997*t9*t9 + 0.43000000000000005*t90*t90 + 0.82*t98*t98 + 1.13403) + qd2*t106 + qd3*t101 + qd4*t74 + qd5*t60 + t61*t9) + (1.0/2.0)*qd2*(qd1*t106 + qd2*(4.8*t102*t102 + 0.82*t103*t77 + 1.16*t103*t78 - t104*t77 - t104*t78 - 5.466691632*t29 - 5.466691632*t30 + 17.4*t31*t31 - 0.19488*t36 + 5.62*t37*t37 + 0.34*t39*t39 + 0.09*t40*t40 + 0.09*t41*t41 + 0.0024960200000000003*t77 + 0.00209602*t78 + t81 + 0.43000000000000005*t82*t82 + 0.00576*t83 + 0.0136416*t84 - 0.672*t85 - 0.00576*t86 + 5.278828) + qd3*t87 + qd4*t68 + qd5*t42 + t75) + (1.0/2.0)*qd3*(qd1*t101 + qd2*t87 + qd3*(-0.003956064*t14 + 5.62*t17*t17 + 0.34*t18*t18 + 0.09*t19*t19 + 0.09*t21*t21 + 0.43000000000000005*t76*t76 + 0.1688409248*t77 + 0.2318343464*t78 + 0.00576*t79 - 0.00576*t80 + t81 + 0.688371) + qd4*t67 + qd5*t27 + t75) + (1.0/2.0)*qd4*(c5*t61 + qd1*t74 + qd2*t68 + qd3*t67 + qd4*(t10*t63 + t11*t63 + 0.00033999999999999997*t62 + 0.0003*t63 + 0.19209099999999998)) + (1.0/2.0)*qd5*(qd1*t60 + qd2*t42 + qd3*t27 + qd5*(t10 + t11 + 0.171106)) + (1.0/2.0)*qd6*(4e-05*c5*qd4 + 4e-05*qd1*t9 + qd2*t1 + qd3*t1 + 0.194105*qd6));
+    kernel_v4_store(E + 1, 2, 1.024164*c2 + 0.0282528*c23*c5 + 8.7439473*c23 - 0.0282528*c4*s23*s5 + 37.23473789999999*s2 + 0.24892874999999998*s23 + 161.141448735);
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void puma560_energy_nominal_batch_four(size_t count, const double *restrict q, const double *restrict qd, double *restrict E)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        puma560_energy_nominal_four(q + k * 6, qd + k * 6, E + k * 2);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double qd_tail[4 * 6];
+        double E_tail[4 * 2];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        kernel_pad_tail(count - k, 6, qd + k * 6, qd_tail);
+        puma560_energy_nominal_four(q_tail, qd_tail, E_tail);
+        kernel_copy((count - k) * 2, E_tail, E + k * 2);
+    }
+}
+#endif
+
 void puma560_energy_nominal_batch(size_t count, const double *restrict q, const double *restrict qd, double *restrict E)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        puma560_energy_nominal_batch_four(count, q, qd, E);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         puma560_energy_nominal_one(q + k * 6, qd + k * 6, E + k * 2);
     }

@@ -129,8 +129,138 @@ void puma560_fkine(const double *restrict q, const double *restrict base, const 
     puma560_fkine_one(q, base, tool, T);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of puma560_fkine_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void puma560_fkine_four(const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict T)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    const double base11 = base[0];
+    const double base12 = base[1];
+    const double base13 = base[2];
+    const double base14 = base[3];
+    const double base21 = base[4];
+    const double base22 = base[5];
+    const double base23 = base[6];
+    const double base24 = base[7];
+    const double base31 = base[8];
+    const double base32 = base[9];
+    const double base33 = base[10];
+    const double base34 = base[11];
+    const double tool11 = tool[0];
+    const double tool12 = tool[1];
+    const double tool13 = tool[2];
+    const double tool14 = tool[3];
+    const double tool21 = tool[4];
+    const double tool22 = tool[5];
+    const double tool23 = tool[6];
+    const double tool24 = tool[7];
+    const double tool31 = tool[8];
+    const double tool32 = tool[9];
+    const double tool33 = tool[10];
+    const double tool34 = tool[11];
+    kernel_v4 sin_0[6];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q4);
+    sin_0[3] = kernel_v4_sin(q5);
+    sin_0[4] = kernel_v4_sin(q6);
+    sin_0[5] = kernel_v4_sin(q2 + q3);
+    kernel_v4 cos_0[6];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q4);
+    cos_0[3] = kernel_v4_cos(q5);
+    cos_0[4] = kernel_v4_cos(q6);
+    cos_0[5] = kernel_v4_cos(q2 + q3);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s4 = sin_0[2];
+    const kernel_v4 s5 = sin_0[3];
+    const kernel_v4 s6 = sin_0[4];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c4 = cos_0[2];
+    const kernel_v4 c5 = cos_0[3];
+    const kernel_v4 c6 = cos_0[4];
+    const kernel_v4 s23 = sin_0[5];
+    const kernel_v4 c23 = cos_0[5];
+    const kernel_v4 t0 = c23*c5;
+    const kernel_v4 t1 = s23*s5;
+    const kernel_v4 t2 = -c4*t1 + t0;
+    const kernel_v4 t3 = c5*s23;
+    const kernel_v4 t4 = c23*s5;
+    const kernel_v4 t5 = c4*t4;
+    const kernel_v4 t6 = -c1*t3 - c1*t5 + s1*s4*s5;
+    const kernel_v4 t7 = -c1*s4*s5 - s1*t3 - s1*t5;
+    const kernel_v4 t8 = base11*t6 + base12*t7 + base13*t2;
+    const kernel_v4 t9 = s23*s4;
+    const kernel_v4 t10 = c4*c6;
+    const kernel_v4 t11 = c6*t4 - s6*t9 + t10*t3;
+    const kernel_v4 t12 = c4*s6;
+    const kernel_v4 t13 = c1*t12;
+    const kernel_v4 t14 = c1*s4;
+    const kernel_v4 t15 = c5*c6;
+    const kernel_v4 t16 = c23*s6;
+    const kernel_v4 t17 = s1*s4;
+    const kernel_v4 t18 = c6*t1;
+    const kernel_v4 t19 = s1*t10;
+    const kernel_v4 t20 = -s1*t18 + t0*t19 + t13 + t14*t15 - t16*t17;
+    const kernel_v4 t21 = s1*t12;
+    const kernel_v4 t22 = c1*c23*c4*c5*c6 - c1*t18 - t14*t16 - t15*t17 - t21;
+    const kernel_v4 t23 = base11*t22 + base12*t20 + base13*t11;
+    const kernel_v4 t24 = -c6*t9 - s6*t4 - t12*t3;
+    const kernel_v4 t25 = c23*c6;
+    const kernel_v4 t26 = c1*s23*s5*s6 + c5*s1*s4*s6 - t0*t13 - t14*t25 - t19;
+    const kernel_v4 t27 = c1*c4*c6 - c5*s6*t14 + s1*s23*s5*s6 - t0*t21 - t17*t25;
+    const kernel_v4 t28 = base11*t26 + base12*t27 + base13*t24;
+    const kernel_v4 t29 = 0.4318*c23 + 0.4318*s2 + 0.0203*s23 + 0.67183;
+    const kernel_v4 t30 = 0.4318*c1;
+    const kernel_v4 t31 = 0.0203*c1*c23 + c2*t30 + 0.15005*s1 - s23*t30;
+    const kernel_v4 t32 = -0.15005*c1 + 0.4318*c2*s1 + 0.0203*c23*s1 - 0.4318*s1*s23;
+    const kernel_v4 t33 = base21*t6 + base22*t7 + base23*t2;
+    const kernel_v4 t34 = base21*t22 + base22*t20 + base23*t11;
+    const kernel_v4 t35 = base21*t26 + base22*t27 + base23*t24;
+    const kernel_v4 t36 = base31*t6 + base32*t7 + base33*t2;
+    const kernel_v4 t37 = base31*t22 + base32*t20 + base33*t11;
+    const kernel_v4 t38 = base31*t26 + base32*t27 + base33*t24;
+    kernel_v4_store4(T + 0, 16, t23*tool11 + t28*tool21 + t8*tool31, t23*tool12 + t28*tool22 + t8*tool32, t23*tool13 + t28*tool23 + t8*tool33, base11*t31 + base12*t32 + base13*t29 + base14 + t23*tool14 + t28*tool24 + t8*tool34);
+    kernel_v4_store4(T + 4, 16, t33*tool31 + t34*tool11 + t35*tool21, t33*tool32 + t34*tool12 + t35*tool22, t33*tool33 + t34*tool13 + t35*tool23, base21*t31 + base22*t32 + base23*t29 + base24 + t33*tool34 + t34*tool14 + t35*tool24);
+    kernel_v4_store4(T + 8, 16, t36*tool31 + t37*tool11 + t38*tool21, t36*tool32 + t37*tool12 + t38*tool22, t36*tool33 + t37*tool13 + t38*tool23, base31*t31 + base32*t32 + base33*t29 + base34 + t36*tool34 + t37*tool14 + t38*tool24);
+    kernel_v4_store4(T + 12, 16, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void puma560_fkine_batch_four(size_t count, const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict T)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        puma560_fkine_four(q + k * 6, base, tool, T + k * 16);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double T_tail[4 * 16];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        puma560_fkine_four(q_tail, base, tool, T_tail);
+        kernel_copy((count - k) * 16, T_tail, T + k * 16);
+    }
+}
+#endif
+
 void puma560_fkine_batch(size_t count, const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict T)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        puma560_fkine_batch_four(count, q, base, tool, T);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         puma560_fkine_one(q + k * 6, base, tool, T + k * 16);
     }

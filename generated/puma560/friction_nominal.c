@@ -2,6 +2,7 @@
  * DO NOT EDIT: regenerate with `kr16-models generate puma560` from puma560.toml
  * (description sha256 44946025e14783f1957d8915fef69104eadb9049758956c0d53758b6cf3437c7). */
 #include "puma560.h"
+#include "kernel_math.h"
 
 #include <math.h>
 
@@ -34,8 +35,48 @@ void puma560_friction_nominal(const double *restrict qd, double *restrict tau)
     puma560_friction_nominal_one(qd, tau);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of puma560_friction_nominal_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void puma560_friction_nominal_four(const double *restrict qd, double *restrict tau)
+{
+    const kernel_v4 qd1 = kernel_v4_load(qd + 0, 6);
+    const kernel_v4 qd2 = kernel_v4_load(qd + 1, 6);
+    const kernel_v4 qd3 = kernel_v4_load(qd + 2, 6);
+    const kernel_v4 qd4 = kernel_v4_load(qd + 3, 6);
+    const kernel_v4 qd5 = kernel_v4_load(qd + 4, 6);
+    const kernel_v4 qd6 = kernel_v4_load(qd + 5, 6);
+    kernel_v4_store4(tau + 0, 6, 5.80182*qd1 + 25.9836*kernel_v4_sign(qd1), 9.49687*qd2 + 10.6198*kernel_v4_sign(qd2), 3.98043*qd3 + 6.3642*kernel_v4_sign(qd3), 0.411645*qd4 + 1.06831*kernel_v4_sign(qd4));
+    kernel_v4_store(tau + 4, 6, 0.427283*qd5 + 0.854445*kernel_v4_sign(qd5));
+    kernel_v4_store(tau + 5, 6, 0.215823*qd6 + 0.55444*kernel_v4_sign(qd6));
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void puma560_friction_nominal_batch_four(size_t count, const double *restrict qd, double *restrict tau)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        puma560_friction_nominal_four(qd + k * 6, tau + k * 6);
+    if (k < count) {
+        double qd_tail[4 * 6];
+        double tau_tail[4 * 6];
+        kernel_pad_tail(count - k, 6, qd + k * 6, qd_tail);
+        puma560_friction_nominal_four(qd_tail, tau_tail);
+        kernel_copy((count - k) * 6, tau_tail, tau + k * 6);
+    }
+}
+#endif
+
 void puma560_friction_nominal_batch(size_t count, const double *restrict qd, double *restrict tau)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        puma560_friction_nominal_batch_four(count, qd, tau);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         puma560_friction_nominal_one(qd + k * 6, tau + k * 6);
     }

@@ -186,8 +186,204 @@ void puma560_gravload(const double *restrict q, const double *restrict parameter
     puma560_gravload_one(q, parameters, gravity, Q);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of puma560_gravload_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void puma560_gravload_four(const double *restrict q, const double *restrict parameters, const double *restrict gravity, double *restrict Q)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    const double MX1 = parameters[6];
+    const double MZ1 = parameters[8];
+    const double MX2 = parameters[19];
+    const double MY2 = parameters[20];
+    const double MZ2 = parameters[21];
+    const double M2 = parameters[22];
+    const double MX3 = parameters[32];
+    const double MY3 = parameters[33];
+    const double MZ3 = parameters[34];
+    const double M3 = parameters[35];
+    const double MX4 = parameters[45];
+    const double MY4 = parameters[46];
+    const double MZ4 = parameters[47];
+    const double M4 = parameters[48];
+    const double MX5 = parameters[58];
+    const double MY5 = parameters[59];
+    const double MZ5 = parameters[60];
+    const double M5 = parameters[61];
+    const double MX6 = parameters[71];
+    const double MY6 = parameters[72];
+    const double MZ6 = parameters[73];
+    const double M6 = parameters[74];
+    const double gx = gravity[0];
+    const double gy = gravity[1];
+    const double gz = gravity[2];
+    kernel_v4 sin_0[6];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q4);
+    sin_0[3] = kernel_v4_sin(q5);
+    sin_0[4] = kernel_v4_sin(q6);
+    sin_0[5] = kernel_v4_sin(q2 + q3);
+    kernel_v4 cos_0[6];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q4);
+    cos_0[3] = kernel_v4_cos(q5);
+    cos_0[4] = kernel_v4_cos(q6);
+    cos_0[5] = kernel_v4_cos(q2 + q3);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s4 = sin_0[2];
+    const kernel_v4 s5 = sin_0[3];
+    const kernel_v4 s6 = sin_0[4];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c4 = cos_0[2];
+    const kernel_v4 c5 = cos_0[3];
+    const kernel_v4 c6 = cos_0[4];
+    const kernel_v4 s23 = sin_0[5];
+    const kernel_v4 c23 = cos_0[5];
+    const kernel_v4 t0 = MX2*c2;
+    const kernel_v4 t1 = 0.4318*c2;
+    const kernel_v4 t2 = s1*t1;
+    const kernel_v4 t3 = c1*t1;
+    const kernel_v4 t4 = MY2*s2;
+    const kernel_v4 t5 = MZ3*s23;
+    const kernel_v4 t6 = MX3*c23;
+    const kernel_v4 t7 = 0.0203*c23;
+    const kernel_v4 t8 = s1*t7;
+    const kernel_v4 t9 = c1*t7 + 0.15005*s1 + t3;
+    const kernel_v4 t10 = MY4*s23;
+    const kernel_v4 t11 = c4*s1;
+    const kernel_v4 t12 = c1*s4;
+    const kernel_v4 t13 = c23*t12;
+    const kernel_v4 t14 = t11 + t13;
+    const kernel_v4 t15 = s1*s4;
+    const kernel_v4 t16 = c1*c4;
+    const kernel_v4 t17 = c23*t16 - t15;
+    const kernel_v4 t18 = 0.4318*s23;
+    const kernel_v4 t19 = -c1*t18 + t9;
+    const kernel_v4 t20 = c23*t15;
+    const kernel_v4 t21 = t16 - t20;
+    const kernel_v4 t22 = c23*t11;
+    const kernel_v4 t23 = t12 + t22;
+    const kernel_v4 t24 = -t23;
+    const kernel_v4 t25 = 0.15005*c1 + s1*t18 - t2 - t8;
+    const kernel_v4 t26 = s5*t12;
+    const kernel_v4 t27 = c5*s23;
+    const kernel_v4 t28 = s1*t27;
+    const kernel_v4 t29 = c23*s5;
+    const kernel_v4 t30 = t11*t29 + t26 + t28;
+    const kernel_v4 t31 = c5*t12;
+    const kernel_v4 t32 = c23*c5;
+    const kernel_v4 t33 = s1*s23*s5 - t11*t32 - t31;
+    const kernel_v4 t34 = -t14;
+    const kernel_v4 t35 = s23*s5;
+    const kernel_v4 t36 = c1*t35;
+    const kernel_v4 t37 = c5*t15;
+    const kernel_v4 t38 = -c1*c23*c4*c5 + t36 + t37;
+    const kernel_v4 t39 = c1*t27;
+    const kernel_v4 t40 = s1*s4*s5 - t16*t29 - t39;
+    const kernel_v4 t41 = c6*t16;
+    const kernel_v4 t42 = s6*t11;
+    const kernel_v4 t43 = c6*t20 - s1*s6*t35 + s6*t31 + t32*t42 - t41;
+    const kernel_v4 t44 = s6*t16;
+    const kernel_v4 t45 = c6*t11;
+    const kernel_v4 t46 = c23*s1*s4*s6 + c6*s1*s23*s5 - c6*t31 - t32*t45 - t44;
+    const kernel_v4 t47 = c1*s23*s5*s6 + c5*s1*s4*s6 - c6*t13 - t32*t44 - t45;
+    const kernel_v4 t48 = -c1*c23*c4*c5*c6 + c6*t36 + c6*t37 + s6*t13 + t42;
+    const kernel_v4 t49 = c1*s2;
+    const kernel_v4 t50 = MY2*c2;
+    const kernel_v4 t51 = 0.4318*t49;
+    const kernel_v4 t52 = s1*s2;
+    const kernel_v4 t53 = 0.4318*t52;
+    const kernel_v4 t54 = t1 + t7;
+    const kernel_v4 t55 = -t5 + t6;
+    const kernel_v4 t56 = c1*s23;
+    const kernel_v4 t57 = 0.0203*t56;
+    const kernel_v4 t58 = t51 + t57;
+    const kernel_v4 t59 = c1*c23;
+    const kernel_v4 t60 = MX3*t56 + MZ3*t59;
+    const kernel_v4 t61 = s1*s23;
+    const kernel_v4 t62 = 0.0203*t61;
+    const kernel_v4 t63 = t53 + t62;
+    const kernel_v4 t64 = c23*s1;
+    const kernel_v4 t65 = MX3*t61 + MZ3*t64;
+    const kernel_v4 t66 = -t18;
+    const kernel_v4 t67 = t54 + t66;
+    const kernel_v4 t68 = c23*s4;
+    const kernel_v4 t69 = MX4*c23*c4 + MZ4*t68 - t10;
+    const kernel_v4 t70 = 0.4318*t59;
+    const kernel_v4 t71 = -t58 - t70;
+    const kernel_v4 t72 = MX4*s23;
+    const kernel_v4 t73 = s23*t12;
+    const kernel_v4 t74 = MY4*t59 + MZ4*t73 + t16*t72;
+    const kernel_v4 t75 = 0.4318*t64;
+    const kernel_v4 t76 = -t63 - t75;
+    const kernel_v4 t77 = s23*t15;
+    const kernel_v4 t78 = MY4*t64 + MZ4*t77 + t11*t72;
+    const kernel_v4 t79 = c4*t32;
+    const kernel_v4 t80 = -c4*t29 - t27;
+    const kernel_v4 t81 = MX5*(-t35 + t79) - MY5*t68 + MZ5*t80;
+    const kernel_v4 t82 = c1*t29;
+    const kernel_v4 t83 = c1*c4*s23*s5 - c1*t32;
+    const kernel_v4 t84 = MX5*(-t16*t27 - t82) + MY5*t73 + MZ5*t83;
+    const kernel_v4 t85 = s1*t29;
+    const kernel_v4 t86 = c4*s1*s23*s5 - s1*t32;
+    const kernel_v4 t87 = MX5*(-t11*t27 - t85) + MY5*t77 + MZ5*t86;
+    const kernel_v4 t88 = c6*t35;
+    const kernel_v4 t89 = MX6*(c23*c4*c5*c6 - s6*t68 - t88) + MY6*(-c6*t68 + s23*s5*s6 - s6*t79) + MZ6*t80;
+    const kernel_v4 t90 = c6*t12;
+    const kernel_v4 t91 = MX6*(c1*s23*s4*s6 - c6*t82 - t27*t41) + MY6*(s23*t90 + s6*t82 + t27*t44) + MZ6*t83;
+    const kernel_v4 t92 = c6*t15;
+    const kernel_v4 t93 = MX6*(-c6*t85 + s1*s23*s4*s6 - t27*t45) + MY6*(s23*t92 + s6*t85 + t27*t42) + MZ6*t86;
+    const kernel_v4 t94 = t66 + t7;
+    const kernel_v4 t95 = -t57 - t70;
+    const kernel_v4 t96 = -t62 - t75;
+    const kernel_v4 t97 = s23*s4;
+    const kernel_v4 t98 = c4*s23;
+    const kernel_v4 t99 = s4*t27;
+    const kernel_v4 t100 = s5*t11 + t12*t29;
+    const kernel_v4 t101 = c23*s1*s4*s5 - s5*t16;
+    const kernel_v4 t102 = s6*t12;
+    const kernel_v4 t103 = c4*t27;
+    const kernel_v4 t104 = -t103 - t29;
+    kernel_v4_store4(Q + 0, 6, -gx*(-MX1*s1 + MZ1*c1) - gx*(-M2*t2 + MY2*s1*s2 + MZ2*c1 - s1*t0) - gx*(M3*(0.15005*c1 - t2 - t8) - MY3*c1 + s1*t5 - s1*t6) - gx*(M4*t25 + MX4*t24 + MZ4*t21 + s1*t10) - gx*(M5*t25 + MX5*t33 - MY5*t21 + MZ5*t30) - gx*(M6*t25 + MX6*t46 + MY6*t43 + MZ6*t30) - gy*(MX1*c1 + MZ1*s1) - gy*(M2*t3 + MZ2*s1 + c1*t0 - c1*t4) - gy*(M3*t9 - MY3*s1 - c1*t5 + c1*t6) - gy*(M4*t19 + MX4*t17 + MZ4*t14 - c1*t10) - gy*(M5*t19 - MX5*t38 + MY5*t34 + MZ5*t40) - gy*(M6*t19 - MX6*t48 + MY6*t47 + MZ6*t40), -gx*(-M3*t58 - t60) - gx*(M4*t71 - t74) - gx*(M5*t71 + t84) - gx*(M6*t71 + t91) - gx*(-M2*t51 - MX2*t49 - c1*t50) - gy*(-M3*t63 - t65) - gy*(M4*t76 - t78) - gy*(M5*t76 + t87) - gy*(M6*t76 + t93) - gy*(-M2*t53 - MX2*t52 - s1*t50) - gz*(M3*t54 + t55) - gz*(M4*t67 + t69) - gz*(M5*t67 + t81) - gz*(M6*t67 + t89) - gz*(M2*t1 + t0 - t4), -gx*(-M3*t57 - t60) - gx*(M4*t95 - t74) - gx*(M5*t95 + t84) - gx*(M6*t95 + t91) - gy*(-M3*t62 - t65) - gy*(M4*t96 - t78) - gy*(M5*t96 + t87) - gy*(M6*t96 + t93) - gz*(M3*t7 + t55) - gz*(M4*t94 + t69) - gz*(M5*t94 + t81) - gz*(M6*t94 + t89), -gx*(MX4*t34 + MZ4*t17) - gx*(MX5*(-c5*t11 - t12*t32) - MY5*t17 + MZ5*t100) - gx*(MX6*(-c23*t44 - c5*t45 + s1*s4*s6 - t32*t90) + MY6*(-c23*t41 + c5*t42 + t102*t32 + t92) + MZ6*t100) - gy*(MX4*t21 + MZ4*t23) - gy*(MX5*(c5*t16 - t15*t32) + MY5*t24 + MZ5*t101) - gy*(MX6*(c1*c4*c5*c6 - s6*t22 - t102 - t32*t92) + MY6*(c23*c5*s1*s4*s6 - c5*t44 - c6*t22 - t90) + MZ6*t101) - gz*(-MX4*t97 + MZ4*c4*s23) - gz*(-MX5*t99 - MY5*t98 + MZ5*s23*s4*s5) - gz*(MX6*(-c6*t99 - s6*t98) + MY6*(c5*s23*s4*s6 - c6*t98) + MZ6*s4*t35));
+    kernel_v4_store(Q + 4, 6, -gx*(MX5*t40 + MZ5*t38) - gx*(MX6*(c6*s1*s4*s5 - c6*t39 - t29*t41) + MY6*(-s5*s6*t15 + s6*t39 + t29*t44) + MZ6*t38) - gy*(-MX5*t30 + MZ5*t33) - gy*(MX6*(-c6*t26 - c6*t28 - t29*t45) + MY6*(s6*t26 + s6*t28 + t29*t42) + MZ6*t33) - gz*(MX5*(-c4*t35 + t32) + MZ5*t104) - gz*(MX6*(-c4*t88 + c6*t32) + MY6*(c4*s23*s5*s6 - s6*t32) + MZ6*t104));
+    kernel_v4_store(Q + 5, 6, -gx*(MX6*t47 + MY6*t48) - gy*(-MX6*t43 + MY6*t46) - gz*(MX6*(-c6*t97 - s6*t103 - s6*t29) + MY6*(-c6*t103 - c6*t29 + s23*s4*s6)));
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void puma560_gravload_batch_four(size_t count, const double *restrict q, const double *restrict parameters, const double *restrict gravity, double *restrict Q)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        puma560_gravload_four(q + k * 6, parameters, gravity, Q + k * 6);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double Q_tail[4 * 6];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        puma560_gravload_four(q_tail, parameters, gravity, Q_tail);
+        kernel_copy((count - k) * 6, Q_tail, Q + k * 6);
+    }
+}
+#endif
+
 void puma560_gravload_batch(size_t count, const double *restrict q, const double *restrict parameters, const double *restrict gravity, double *restrict Q)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        puma560_gravload_batch_four(count, q, parameters, gravity, Q);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         puma560_gravload_one(q + k * 6, parameters, gravity, Q + k * 6);
     }

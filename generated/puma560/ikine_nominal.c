@@ -50,7 +50,7 @@ static inline void puma560_ikine_nominal_one(const double *restrict T, const dou
     const double t8 = cos(q_ref1);
     const double t9 = (1.0/(t2));
     const double t10 = 0.15005*T24;
-    const double t11 = sqrt(fmax(t3, 0.0));
+    const double t11 = sqrt(((t3 > 0.0) ? (t3) : (0.0)));
     const double t12 = T14*t11;
     const double t13 = -t10 - t12;
     const double t14 = ((t7) ? (t8) : (t13*t9));
@@ -67,7 +67,7 @@ static inline void puma560_ikine_nominal_one(const double *restrict T, const dou
     const double t26 = 1.1579434923575729*t6 - 0.0004771769337656318;
     const double t27 = 1.1579434923575729*t21 + t26;
     const double t28 = t27*t5;
-    const double t29 = sqrt(fmax(t23, 0.0));
+    const double t29 = sqrt(((t23 > 0.0) ? (t23) : (0.0)));
     const double t30 = 1.1579434923575729*t29;
     const double t31 = t20*t30;
     const double t32 = t28 - t31;
@@ -128,7 +128,7 @@ static inline void puma560_ikine_nominal_one(const double *restrict T, const dou
     const double t100 = t4 && t99 >= -1.393635983561168e-13;
     const double t102 = t26 + 1.1579434923575729*t97;
     const double t103 = t102*t5;
-    const double t104 = sqrt(fmax(t99, 0.0));
+    const double t104 = sqrt(((t99 > 0.0) ? (t99) : (0.0)));
     const double t105 = 1.1579434923575729*t104;
     const double t106 = t105*t96;
     const double t107 = t103 - t106;
@@ -288,8 +288,269 @@ void puma560_ikine_nominal(const double *restrict T, const double *restrict q_re
     puma560_ikine_nominal_one(T, q_ref, solutions, valid, status);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of puma560_ikine_nominal_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void puma560_ikine_nominal_four(const double *restrict T, const double *restrict q_ref, double *restrict solutions, double *restrict valid, double *restrict status)
+{
+    const kernel_v4 T11 = kernel_v4_load(T + 0, 16);
+    const kernel_v4 T12 = kernel_v4_load(T + 1, 16);
+    const kernel_v4 T13 = kernel_v4_load(T + 2, 16);
+    const kernel_v4 T14 = kernel_v4_load(T + 3, 16);
+    const kernel_v4 T21 = kernel_v4_load(T + 4, 16);
+    const kernel_v4 T22 = kernel_v4_load(T + 5, 16);
+    const kernel_v4 T23 = kernel_v4_load(T + 6, 16);
+    const kernel_v4 T24 = kernel_v4_load(T + 7, 16);
+    const kernel_v4 T31 = kernel_v4_load(T + 8, 16);
+    const kernel_v4 T32 = kernel_v4_load(T + 9, 16);
+    const kernel_v4 T33 = kernel_v4_load(T + 10, 16);
+    const kernel_v4 T34 = kernel_v4_load(T + 11, 16);
+    const kernel_v4 q_ref1 = kernel_v4_load(q_ref + 0, 6);
+    const kernel_v4 q_ref4 = kernel_v4_load(q_ref + 3, 6);
+    const kernel_v4 t0 = T14*T14;
+    const kernel_v4 t1 = T24*T24;
+    const kernel_v4 t2 = t0 + t1;
+    const kernel_v4 t3 = t2 - 0.0225150025;
+    const kernel_m4 t4 = (t3 >= -1e-12*t0 - 1e-12*t1);
+    const kernel_v4 t5 = T34 - 0.67183;
+    const kernel_v4 t6 = t5*t5;
+    const kernel_m4 t7 = (t2 < 1e-18);
+    const kernel_v4 t8 = kernel_v4_lanewise1(cos, kernel_m4_set1(1), q_ref1);
+    const kernel_v4 t9 = (1.0/(t2));
+    const kernel_v4 t10 = 0.15005*T24;
+    const kernel_v4 t11 = kernel_v4_sqrt(kernel_v4_select((t3 > 0.0), t3, kernel_v4_set1(0.0)));
+    const kernel_v4 t12 = T14*t11;
+    const kernel_v4 t13 = -t10 - t12;
+    const kernel_v4 t14 = kernel_v4_select(t7, t8, t13*t9);
+    const kernel_v4 t15 = kernel_v4_lanewise1(sin, kernel_m4_set1(1), q_ref1);
+    const kernel_v4 t16 = 0.15005*T14;
+    const kernel_v4 t17 = T24*t11;
+    const kernel_v4 t18 = t16 - t17;
+    const kernel_v4 t19 = kernel_v4_select(t7, t15, t18*t9);
+    const kernel_v4 t20 = T14*t14 + T24*t19;
+    const kernel_v4 t21 = t20*t20;
+    const kernel_v4 t22 = t21 + t6;
+    const kernel_v4 t23 = (0.746628912553453 - t22)*(t22 - 2.2744654706609995e-07);
+    const kernel_m4 t24 = (t4 & (t23 >= -1.393635983561168e-13));
+    const kernel_v4 t26 = 1.1579434923575729*t6 - 0.0004771769337656318;
+    const kernel_v4 t27 = 1.1579434923575729*t21 + t26;
+    const kernel_v4 t28 = t27*t5;
+    const kernel_v4 t29 = kernel_v4_sqrt(kernel_v4_select((t23 > 0.0), t23, kernel_v4_set1(0.0)));
+    const kernel_v4 t30 = 1.1579434923575729*t29;
+    const kernel_v4 t31 = t20*t30;
+    const kernel_v4 t32 = t28 - t31;
+    const kernel_v4 t33 = t20*t27;
+    const kernel_v4 t34 = t30*t5;
+    const kernel_v4 t35 = t33 + t34;
+    const kernel_v4 t39 = T13*t19 - T23*t14;
+    const kernel_v4 t40 = -t39;
+    const kernel_v4 t41 = t40*t40;
+    const kernel_v4 t42 = -t32;
+    const kernel_v4 t43 = 2.675752380095121*t29;
+    const kernel_v4 t44 = 0.12579382426107213*t6 - 0.046960667412677716;
+    const kernel_v4 t45 = 0.12579382426107213*t21 + t44;
+    const kernel_v4 t46 = t43 + t45;
+    const kernel_v4 t47 = (1.0/(-t27*t27 - 1.3408331314932527*t29*t29));
+    const kernel_v4 t48 = -t35;
+    const kernel_v4 t49 = 0.12579382426107213*t29;
+    const kernel_v4 t50 = 2.675752380095121*t6 - 0.9988973492016866;
+    const kernel_v4 t51 = 2.675752380095121*t21 + t50;
+    const kernel_v4 t52 = t47*(t49 - t51);
+    const kernel_v4 t53 = t42*t46*t47 + t48*t52;
+    const kernel_v4 t54 = -t42*t52 + t46*t47*t48;
+    const kernel_v4 t55 = T13*t14;
+    const kernel_v4 t56 = T23*t19;
+    const kernel_v4 t57 = T33*t53 + t54*t55 + t54*t56;
+    const kernel_v4 t58 = t41 + t57*t57;
+    const kernel_m4 t59 = (t58 < 1e-18);
+    const kernel_v4 t61 = (1.0/(kernel_v4_sqrt(t58)));
+    const kernel_v4 t62 = kernel_v4_select(t59, kernel_v4_lanewise1(sin, (t59), q_ref4), -t40*t61);
+    const kernel_v4 t63 = kernel_v4_select(t59, kernel_v4_lanewise1(cos, (t59), q_ref4), -t57*t61);
+    const kernel_v4 t65 = -T11*t19 + T21*t14;
+    const kernel_v4 t66 = t14*t54;
+    const kernel_v4 t67 = t19*t54;
+    const kernel_v4 t68 = -T12*t19 + T22*t14;
+    const kernel_v4 t71 = t28 + t31;
+    const kernel_v4 t72 = -t33 + t34;
+    const kernel_v4 t75 = -t71;
+    const kernel_v4 t76 = -t43 + t45;
+    const kernel_v4 t77 = t47*(-t49 - t51);
+    const kernel_v4 t78 = t47*t75*t76 + t72*t77;
+    const kernel_v4 t79 = t47*t72*t76 - t75*t77;
+    const kernel_v4 t80 = T33*t78 + t55*t79 + t56*t79;
+    const kernel_v4 t81 = t41 + t80*t80;
+    const kernel_m4 t82 = (t81 < 1e-18);
+    const kernel_v4 t84 = (1.0/(kernel_v4_sqrt(t81)));
+    const kernel_v4 t85 = kernel_v4_select(t82, kernel_v4_lanewise1(sin, (t82), q_ref4), -t40*t84);
+    const kernel_v4 t86 = kernel_v4_select(t82, kernel_v4_lanewise1(cos, (t82), q_ref4), -t80*t84);
+    const kernel_v4 t88 = t14*t79;
+    const kernel_v4 t89 = t19*t79;
+    const kernel_v4 t92 = -t10 + t12;
+    const kernel_v4 t93 = kernel_v4_select(t7, -t8, t9*t92);
+    const kernel_v4 t94 = t16 + t17;
+    const kernel_v4 t95 = kernel_v4_select(t7, -t15, t9*t94);
+    const kernel_v4 t96 = T14*t93 + T24*t95;
+    const kernel_v4 t97 = t96*t96;
+    const kernel_v4 t98 = t6 + t97;
+    const kernel_v4 t99 = (0.746628912553453 - t98)*(t98 - 2.2744654706609995e-07);
+    const kernel_m4 t100 = (t4 & (t99 >= -1.393635983561168e-13));
+    const kernel_v4 t102 = t26 + 1.1579434923575729*t97;
+    const kernel_v4 t103 = t102*t5;
+    const kernel_v4 t104 = kernel_v4_sqrt(kernel_v4_select((t99 > 0.0), t99, kernel_v4_set1(0.0)));
+    const kernel_v4 t105 = 1.1579434923575729*t104;
+    const kernel_v4 t106 = t105*t96;
+    const kernel_v4 t107 = t103 - t106;
+    const kernel_v4 t108 = t102*t96;
+    const kernel_v4 t109 = t105*t5;
+    const kernel_v4 t110 = t108 + t109;
+    const kernel_v4 t114 = T13*t95 - T23*t93;
+    const kernel_v4 t115 = -t114;
+    const kernel_v4 t116 = t115*t115;
+    const kernel_v4 t117 = -t107;
+    const kernel_v4 t118 = 2.675752380095121*t104;
+    const kernel_v4 t119 = t44 + 0.12579382426107213*t97;
+    const kernel_v4 t120 = t118 + t119;
+    const kernel_v4 t121 = (1.0/(-t102*t102 - 1.3408331314932527*t104*t104));
+    const kernel_v4 t122 = -t110;
+    const kernel_v4 t123 = 0.12579382426107213*t104;
+    const kernel_v4 t124 = t50 + 2.675752380095121*t97;
+    const kernel_v4 t125 = t121*(t123 - t124);
+    const kernel_v4 t126 = t117*t120*t121 + t122*t125;
+    const kernel_v4 t127 = -t117*t125 + t120*t121*t122;
+    const kernel_v4 t128 = T13*t93;
+    const kernel_v4 t129 = T23*t95;
+    const kernel_v4 t130 = T33*t126 + t127*t128 + t127*t129;
+    const kernel_v4 t131 = t116 + t130*t130;
+    const kernel_m4 t132 = (t131 < 1e-18);
+    const kernel_v4 t134 = (1.0/(kernel_v4_sqrt(t131)));
+    const kernel_v4 t135 = kernel_v4_select(t132, kernel_v4_lanewise1(sin, (t132), q_ref4), -t115*t134);
+    const kernel_v4 t136 = kernel_v4_select(t132, kernel_v4_lanewise1(cos, (t132), q_ref4), -t130*t134);
+    const kernel_v4 t138 = -T11*t95 + T21*t93;
+    const kernel_v4 t139 = t127*t93;
+    const kernel_v4 t140 = t127*t95;
+    const kernel_v4 t141 = -T12*t95 + T22*t93;
+    const kernel_v4 t144 = t103 + t106;
+    const kernel_v4 t145 = -t108 + t109;
+    const kernel_v4 t148 = -t144;
+    const kernel_v4 t149 = -t118 + t119;
+    const kernel_v4 t150 = t121*(-t123 - t124);
+    const kernel_v4 t151 = t121*t148*t149 + t145*t150;
+    const kernel_v4 t152 = t121*t145*t149 - t148*t150;
+    const kernel_v4 t153 = T33*t151 + t128*t152 + t129*t152;
+    const kernel_v4 t154 = t116 + t153*t153;
+    const kernel_m4 t155 = (t154 < 1e-18);
+    const kernel_v4 t157 = (1.0/(kernel_v4_sqrt(t154)));
+    const kernel_v4 t158 = kernel_v4_select(t155, kernel_v4_lanewise1(sin, (t155), q_ref4), -t115*t157);
+    const kernel_v4 t159 = kernel_v4_select(t155, kernel_v4_lanewise1(cos, (t155), q_ref4), -t153*t157);
+    const kernel_v4 t161 = t152*t93;
+    const kernel_v4 t162 = t152*t95;
+    const kernel_v4 t165 = kernel_v4_select(t24, kernel_v4_set1(1.0), kernel_v4_set1(0.0));
+    const kernel_v4 t166 = kernel_v4_select(t100, kernel_v4_set1(1.0), kernel_v4_set1(0.0));
+    const kernel_v4 t167 = kernel_v4_select((t20 < 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0));
+    const kernel_v4 t168 = t167 + 2.0;
+    const kernel_v4 t169 = t167 + 2.0*kernel_v4_select((-t29 >= 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0));
+    const kernel_v4 t170 = kernel_v4_select((t96 < 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0));
+    const kernel_v4 t171 = t170 + 2.0;
+    const kernel_v4 t172 = t170 + 2.0*kernel_v4_select((-t104 >= 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0));
+    kernel_v4 atan2_0[20];
+    atan2_0[0] = kernel_v4_atan2(t18, t13);
+    atan2_0[1] = kernel_v4_atan2(t32, t35);
+    atan2_0[2] = kernel_v4_atan2(t29, t22 - 0.37331457);
+    atan2_0[3] = kernel_v4_atan2(t39, -t57);
+    atan2_0[4] = kernel_v4_atan2(-t40*t62 - t57*t63, T33*t54 - t53*t55 - t53*t56);
+    atan2_0[5] = kernel_v4_atan2(-t62*(T11*t66 + T21*t67 + T31*t53) + t63*t65, -t62*(T12*t66 + T22*t67 + T32*t53) + t63*t68);
+    atan2_0[6] = kernel_v4_atan2(t71, -t72);
+    atan2_0[7] = kernel_v4_atan2(t39, -t80);
+    atan2_0[8] = kernel_v4_atan2(-t40*t85 - t80*t86, T33*t79 - t55*t78 - t56*t78);
+    atan2_0[9] = kernel_v4_atan2(t65*t86 - t85*(T11*t88 + T21*t89 + T31*t78), t68*t86 - t85*(T12*t88 + T22*t89 + T32*t78));
+    atan2_0[10] = kernel_v4_atan2(t94, t92);
+    atan2_0[11] = kernel_v4_atan2(t107, t110);
+    atan2_0[12] = kernel_v4_atan2(t104, t98 - 0.37331457);
+    atan2_0[13] = kernel_v4_atan2(t114, -t130);
+    atan2_0[14] = kernel_v4_atan2(-t115*t135 - t130*t136, T33*t127 - t126*t128 - t126*t129);
+    atan2_0[15] = kernel_v4_atan2(-t135*(T11*t139 + T21*t140 + T31*t126) + t136*t138, -t135*(T12*t139 + T22*t140 + T32*t126) + t136*t141);
+    atan2_0[16] = kernel_v4_atan2(t144, -t145);
+    atan2_0[17] = kernel_v4_atan2(t114, -t153);
+    atan2_0[18] = kernel_v4_atan2(-t115*t158 - t153*t159, T33*t152 - t128*t151 - t129*t151);
+    atan2_0[19] = kernel_v4_atan2(t138*t159 - t158*(T11*t161 + T21*t162 + T31*t151), t141*t159 - t158*(T12*t161 + T22*t162 + T32*t151));
+    const kernel_v4 t25 = kernel_v4_select(t24, kernel_v4_select(t7, q_ref1, atan2_0[0]), kernel_v4_set1(NAN));
+    const kernel_v4 t36 = kernel_v4_select(t24, atan2_0[1], kernel_v4_set1(NAN));
+    const kernel_v4 t37 = atan2_0[2];
+    const kernel_v4 t38 = kernel_v4_select(t24, t37 - 1.5238184104468135, kernel_v4_set1(NAN));
+    const kernel_v4 t60 = kernel_v4_select(t59, q_ref4, atan2_0[3]);
+    const kernel_v4 t64 = atan2_0[4];
+    const kernel_v4 t69 = atan2_0[5];
+    const kernel_v4 t70 = -t64;
+    const kernel_v4 t73 = kernel_v4_select(t24, atan2_0[6], kernel_v4_set1(NAN));
+    const kernel_v4 t74 = kernel_v4_select(t24, -t37 - 1.5238184104468135, kernel_v4_set1(NAN));
+    const kernel_v4 t83 = kernel_v4_select(t82, q_ref4, atan2_0[7]);
+    const kernel_v4 t87 = atan2_0[8];
+    const kernel_v4 t90 = atan2_0[9];
+    const kernel_v4 t91 = -t87;
+    const kernel_v4 t101 = kernel_v4_select(t100, kernel_v4_select(t7, q_ref1 + 3.141592653589793, atan2_0[10]), kernel_v4_set1(NAN));
+    const kernel_v4 t111 = kernel_v4_select(t100, atan2_0[11], kernel_v4_set1(NAN));
+    const kernel_v4 t112 = atan2_0[12];
+    const kernel_v4 t113 = kernel_v4_select(t100, t112 - 1.5238184104468135, kernel_v4_set1(NAN));
+    const kernel_v4 t133 = kernel_v4_select(t132, q_ref4, atan2_0[13]);
+    const kernel_v4 t137 = atan2_0[14];
+    const kernel_v4 t142 = atan2_0[15];
+    const kernel_v4 t143 = -t137;
+    const kernel_v4 t146 = kernel_v4_select(t100, atan2_0[16], kernel_v4_set1(NAN));
+    const kernel_v4 t147 = kernel_v4_select(t100, -t112 - 1.5238184104468135, kernel_v4_set1(NAN));
+    const kernel_v4 t156 = kernel_v4_select(t155, q_ref4, atan2_0[17]);
+    const kernel_v4 t160 = atan2_0[18];
+    const kernel_v4 t163 = atan2_0[19];
+    const kernel_v4 t164 = -t160;
+    kernel_v4_store4(solutions + 0, 48, t25, t36, t38, kernel_v4_select(t24, kernel_v4_select(t59, q_ref4, t60), kernel_v4_set1(NAN)));
+    kernel_v4_store4(solutions + 4, 48, kernel_v4_select(t24, t64, kernel_v4_set1(NAN)), kernel_v4_select(t24, t69, kernel_v4_set1(NAN)), t25, t36);
+    kernel_v4_store4(solutions + 8, 48, t38, kernel_v4_select(t24, t60 + 3.141592653589793, kernel_v4_set1(NAN)), kernel_v4_select(t24, t70, kernel_v4_set1(NAN)), kernel_v4_select(t24, t69 + 3.141592653589793, kernel_v4_set1(NAN)));
+    kernel_v4_store4(solutions + 12, 48, t25, t73, t74, kernel_v4_select(t24, kernel_v4_select(t82, q_ref4, t83), kernel_v4_set1(NAN)));
+    kernel_v4_store4(solutions + 16, 48, kernel_v4_select(t24, t87, kernel_v4_set1(NAN)), kernel_v4_select(t24, t90, kernel_v4_set1(NAN)), t25, t73);
+    kernel_v4_store4(solutions + 20, 48, t74, kernel_v4_select(t24, t83 + 3.141592653589793, kernel_v4_set1(NAN)), kernel_v4_select(t24, t91, kernel_v4_set1(NAN)), kernel_v4_select(t24, t90 + 3.141592653589793, kernel_v4_set1(NAN)));
+    kernel_v4_store4(solutions + 24, 48, t101, t111, t113, kernel_v4_select(t100, kernel_v4_select(t132, q_ref4, t133), kernel_v4_set1(NAN)));
+    kernel_v4_store4(solutions + 28, 48, kernel_v4_select(t100, t137, kernel_v4_set1(NAN)), kernel_v4_select(t100, t142, kernel_v4_set1(NAN)), t101, t111);
+    kernel_v4_store4(solutions + 32, 48, t113, kernel_v4_select(t100, t133 + 3.141592653589793, kernel_v4_set1(NAN)), kernel_v4_select(t100, t143, kernel_v4_set1(NAN)), kernel_v4_select(t100, t142 + 3.141592653589793, kernel_v4_set1(NAN)));
+    kernel_v4_store4(solutions + 36, 48, t101, t146, t147, kernel_v4_select(t100, kernel_v4_select(t155, q_ref4, t156), kernel_v4_set1(NAN)));
+    kernel_v4_store4(solutions + 40, 48, kernel_v4_select(t100, t160, kernel_v4_set1(NAN)), kernel_v4_select(t100, t163, kernel_v4_set1(NAN)), t101, t146);
+    kernel_v4_store4(solutions + 44, 48, t147, kernel_v4_select(t100, t156 + 3.141592653589793, kernel_v4_set1(NAN)), kernel_v4_select(t100, t164, kernel_v4_set1(NAN)), kernel_v4_select(t100, t163 + 3.141592653589793, kernel_v4_set1(NAN)));
+    kernel_v4_store4(valid + 0, 8, t165, t165, t165, t165);
+    kernel_v4_store4(valid + 4, 8, t166, t166, t166, t166);
+    kernel_v4_store4(status + 0, 8, kernel_v4_select(t24, t168 + 4.0*kernel_v4_select((t64 <= 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0)), kernel_v4_set1(-1.0)), kernel_v4_select(t24, t168 + 4.0*kernel_v4_select((t70 <= 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0)), kernel_v4_set1(-1.0)), kernel_v4_select(t24, t169 + 4.0*kernel_v4_select((t87 <= 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0)), kernel_v4_set1(-1.0)), kernel_v4_select(t24, t169 + 4.0*kernel_v4_select((t91 <= 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0)), kernel_v4_set1(-1.0)));
+    kernel_v4_store4(status + 4, 8, kernel_v4_select(t100, t171 + 4.0*kernel_v4_select((t137 <= 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0)), kernel_v4_set1(-1.0)), kernel_v4_select(t100, t171 + 4.0*kernel_v4_select((t143 <= 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0)), kernel_v4_set1(-1.0)), kernel_v4_select(t100, t172 + 4.0*kernel_v4_select((t160 <= 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0)), kernel_v4_set1(-1.0)), kernel_v4_select(t100, t172 + 4.0*kernel_v4_select((t164 <= 0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0)), kernel_v4_set1(-1.0)));
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void puma560_ikine_nominal_batch_four(size_t count, const double *restrict T, const double *restrict q_ref, double *restrict solutions, double *restrict valid, double *restrict status)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        puma560_ikine_nominal_four(T + k * 16, q_ref + k * 6, solutions + k * 48, valid + k * 8, status + k * 8);
+    if (k < count) {
+        double T_tail[4 * 16];
+        double q_ref_tail[4 * 6];
+        double solutions_tail[4 * 48];
+        double valid_tail[4 * 8];
+        double status_tail[4 * 8];
+        kernel_pad_tail(count - k, 16, T + k * 16, T_tail);
+        kernel_pad_tail(count - k, 6, q_ref + k * 6, q_ref_tail);
+        puma560_ikine_nominal_four(T_tail, q_ref_tail, solutions_tail, valid_tail, status_tail);
+        kernel_copy((count - k) * 48, solutions_tail, solutions + k * 48);
+        kernel_copy((count - k) * 8, valid_tail, valid + k * 8);
+        kernel_copy((count - k) * 8, status_tail, status + k * 8);
+    }
+}
+#endif
+
 void puma560_ikine_nominal_batch(size_t count, const double *restrict T, const double *restrict q_ref, double *restrict solutions, double *restrict valid, double *restrict status)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        puma560_ikine_nominal_batch_four(count, T, q_ref, solutions, valid, status);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         puma560_ikine_nominal_one(T + k * 16, q_ref + k * 6, solutions + k * 48, valid + k * 8, status + k * 8);
     }

@@ -303,8 +303,295 @@ void puma560_inertia(const double *restrict q, const double *restrict parameters
     puma560_inertia_one(q, parameters, M);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of puma560_inertia_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void puma560_inertia_four(const double *restrict q, const double *restrict parameters, double *restrict M)
+{
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    const double YY1 = parameters[3];
+    const double Ia1 = parameters[10];
+    const double XX2 = parameters[13];
+    const double XY2 = parameters[14];
+    const double XZ2 = parameters[15];
+    const double YY2 = parameters[16];
+    const double YZ2 = parameters[17];
+    const double ZZ2 = parameters[18];
+    const double MX2 = parameters[19];
+    const double MY2 = parameters[20];
+    const double MZ2 = parameters[21];
+    const double M2 = parameters[22];
+    const double Ia2 = parameters[23];
+    const double XX3 = parameters[26];
+    const double XY3 = parameters[27];
+    const double XZ3 = parameters[28];
+    const double YY3 = parameters[29];
+    const double YZ3 = parameters[30];
+    const double ZZ3 = parameters[31];
+    const double MX3 = parameters[32];
+    const double MY3 = parameters[33];
+    const double MZ3 = parameters[34];
+    const double M3 = parameters[35];
+    const double Ia3 = parameters[36];
+    const double XX4 = parameters[39];
+    const double XY4 = parameters[40];
+    const double XZ4 = parameters[41];
+    const double YY4 = parameters[42];
+    const double YZ4 = parameters[43];
+    const double ZZ4 = parameters[44];
+    const double MX4 = parameters[45];
+    const double MY4 = parameters[46];
+    const double MZ4 = parameters[47];
+    const double M4 = parameters[48];
+    const double Ia4 = parameters[49];
+    const double XX5 = parameters[52];
+    const double XY5 = parameters[53];
+    const double XZ5 = parameters[54];
+    const double YY5 = parameters[55];
+    const double YZ5 = parameters[56];
+    const double ZZ5 = parameters[57];
+    const double MX5 = parameters[58];
+    const double MY5 = parameters[59];
+    const double MZ5 = parameters[60];
+    const double M5 = parameters[61];
+    const double Ia5 = parameters[62];
+    const double XX6 = parameters[65];
+    const double XY6 = parameters[66];
+    const double XZ6 = parameters[67];
+    const double YY6 = parameters[68];
+    const double YZ6 = parameters[69];
+    const double ZZ6 = parameters[70];
+    const double MX6 = parameters[71];
+    const double MY6 = parameters[72];
+    const double MZ6 = parameters[73];
+    const double M6 = parameters[74];
+    const double Ia6 = parameters[75];
+    const double t134 = 0.4318*MY4;
+    kernel_v4 sin_0[5];
+    sin_0[0] = kernel_v4_sin(q2);
+    sin_0[1] = kernel_v4_sin(q3);
+    sin_0[2] = kernel_v4_sin(q4);
+    sin_0[3] = kernel_v4_sin(q5);
+    sin_0[4] = kernel_v4_sin(q6);
+    kernel_v4 cos_0[5];
+    cos_0[0] = kernel_v4_cos(q2);
+    cos_0[1] = kernel_v4_cos(q3);
+    cos_0[2] = kernel_v4_cos(q4);
+    cos_0[3] = kernel_v4_cos(q5);
+    cos_0[4] = kernel_v4_cos(q6);
+    const kernel_v4 s2 = sin_0[0];
+    const kernel_v4 s3 = sin_0[1];
+    const kernel_v4 s4 = sin_0[2];
+    const kernel_v4 s5 = sin_0[3];
+    const kernel_v4 s6 = sin_0[4];
+    const kernel_v4 c2 = cos_0[0];
+    const kernel_v4 c3 = cos_0[1];
+    const kernel_v4 c4 = cos_0[2];
+    const kernel_v4 c5 = cos_0[3];
+    const kernel_v4 c6 = cos_0[4];
+    const kernel_v4 t0 = 0.4318*c2;
+    const kernel_v4 t1 = c2*c2;
+    const kernel_v4 t2 = 0.4318*t1;
+    const kernel_v4 t3 = c2*s3;
+    const kernel_v4 t4 = c3*s2;
+    const kernel_v4 t5 = t3 + t4;
+    const kernel_v4 t6 = -0.15005*t3 - 0.15005*t4;
+    const kernel_v4 t7 = MY3*t6;
+    const kernel_v4 t8 = c2*c3;
+    const kernel_v4 t9 = s2*s3;
+    const kernel_v4 t10 = t8 - t9;
+    const kernel_v4 t11 = 0.15005*t8 - 0.15005*t9;
+    const kernel_v4 t12 = s4*t5;
+    const kernel_v4 t13 = c4*t5;
+    const kernel_v4 t14 = MX4*t12 - MZ4*t13;
+    const kernel_v4 t15 = 0.0203*t9;
+    const kernel_v4 t16 = t0 - t15 + 0.0203*t8;
+    const kernel_v4 t17 = t6*t6;
+    const kernel_v4 t18 = XY4*t13 + YY4*t10 + YZ4*t12;
+    const kernel_v4 t19 = XZ4*s4;
+    const kernel_v4 t20 = XX4*t13 + XY4*t10 + t19*t5;
+    const kernel_v4 t21 = XZ4*c4*t5 + YZ4*t10 + ZZ4*t12;
+    const kernel_v4 t22 = -MY4*t12 + MZ4*t10;
+    const kernel_v4 t23 = 0.0203*c2*c3 + 0.4318*c2 - s3*t0 - t15 - 0.4318*t4;
+    const kernel_v4 t24 = c4*t11 + s4*t23;
+    const kernel_v4 t25 = -MX4*t10 + MY4*c4*t5;
+    const kernel_v4 t26 = c4*t23 - s4*t11;
+    const kernel_v4 t27 = -t26;
+    const kernel_v4 t28 = -MX4*t6 + MY4*t24;
+    const kernel_v4 t29 = -MY4*t27 + MZ4*t6;
+    const kernel_v4 t30 = c5*t13 + s5*t10;
+    const kernel_v4 t31 = c5*t10 - s5*t13;
+    const kernel_v4 t32 = XY5*t30 - YY5*t12 + YZ5*t31;
+    const kernel_v4 t33 = MX4*t27;
+    const kernel_v4 t34 = MZ4*t24;
+    const kernel_v4 t35 = MX5*t12 + MY5*t30;
+    const kernel_v4 t36 = c5*t6 - s5*t24;
+    const kernel_v4 t37 = XX5*t30 - XY5*t12 + XZ5*t31;
+    const kernel_v4 t38 = MX5*t31 - MZ5*t30;
+    const kernel_v4 t39 = -MY5*t31 - MZ5*t12;
+    const kernel_v4 t40 = c5*t24 + s5*t6;
+    const kernel_v4 t41 = XZ5*t30 - YZ5*t12 + ZZ5*t31;
+    const kernel_v4 t42 = MZ5*t40;
+    const kernel_v4 t43 = MX5*t36 - t42;
+    const kernel_v4 t44 = -MX5*t26 + MY5*t40;
+    const kernel_v4 t45 = -MY5*t36 + MZ5*t26;
+    const kernel_v4 t46 = -c6*t12 - s6*t30;
+    const kernel_v4 t47 = c6*t30 - s6*t12;
+    const kernel_v4 t48 = -MX6*t46 + MY6*t47;
+    const kernel_v4 t49 = XZ6*t47 + YZ6*t46 + ZZ6*t31;
+    const kernel_v4 t50 = t36*t36;
+    const kernel_v4 t51 = XX6*t47 + XY6*t46 + XZ6*t31;
+    const kernel_v4 t52 = XY6*t47 + YY6*t46 + YZ6*t31;
+    const kernel_v4 t53 = MX6*t31 - MZ6*t47;
+    const kernel_v4 t54 = c6*t26 - s6*t40;
+    const kernel_v4 t55 = -MY6*t31 + MZ6*t46;
+    const kernel_v4 t56 = c6*t40 + s6*t26;
+    const kernel_v4 t57 = MX6*t36 - MZ6*t56;
+    const kernel_v4 t58 = -MY6*t36 + MZ6*t54;
+    const kernel_v4 t59 = MX6*t54 - MY6*t56;
+    const kernel_v4 t60 = -t59;
+    const kernel_v4 t61 = 0.0203*c3;
+    const kernel_v4 t62 = 0.4318*s2*s2 + t2;
+    const kernel_v4 t63 = t61 + t62;
+    const kernel_v4 t64 = s3*t61 - s3*t63;
+    const kernel_v4 t65 = -t64;
+    const kernel_v4 t66 = 0.0203*s3*s3;
+    const kernel_v4 t67 = c3*t63 + t66;
+    const kernel_v4 t68 = t6*t67;
+    const kernel_v4 t69 = -t64 - 0.4318;
+    const kernel_v4 t70 = c4*t69;
+    const kernel_v4 t71 = s4*t69;
+    const kernel_v4 t72 = c5*t70 + s5*t67;
+    const kernel_v4 t73 = c5*t67 - s5*t70;
+    const kernel_v4 t74 = t36*t73;
+    const kernel_v4 t75 = c6*t72 - s6*t71;
+    const kernel_v4 t76 = -c6*t71 - s6*t72;
+    const kernel_v4 t77 = MY3*t5;
+    const kernel_v4 t78 = -c4*c6 + c5*s4*s6;
+    const kernel_v4 t79 = c5*s4;
+    const kernel_v4 t80 = -c4*s6 - c6*t79;
+    const kernel_v4 t81 = s4*s5;
+    const kernel_v4 t82 = MX3*t6 - MZ3*t11 - XY3*t5 - YZ3*t10 + c4*t21 - c4*t28 - c4*t32 + c4*t43 - s4*t20 + s4*t29 - t37*t79 + t41*t81 - t44*t81 + t45*t79 + t49*t81 + t51*t80 + t52*t78 - t57*t78 - t58*t80 - t60*t81;
+    const kernel_v4 t83 = M3*(t11*t65 + t68) + M4*(t24*t70 + t27*t71 + t68) + M5*(-t26*t71 + t40*t72 + t74) + M6*(t54*t76 + t56*t75 + t74) - MY3*t10*t65 - MZ2*s2*t62 + XZ2*s2 + YZ2*c2 + t14*t67 + t22*t70 + t25*t71 + t35*t73 - t38*t71 + t39*t72 + t48*t73 + t53*t76 + t55*t75 + t67*t77 + t82;
+    const kernel_v4 t84 = 0.0203*c3*c3 + t66;
+    const kernel_v4 t85 = 0.4318*c4;
+    const kernel_v4 t86 = 0.4318*s4;
+    const kernel_v4 t87 = -c5*t85 + s5*t84;
+    const kernel_v4 t88 = c5*t84 + s5*t85;
+    const kernel_v4 t89 = t36*t88;
+    const kernel_v4 t90 = c6*t87 + s6*t86;
+    const kernel_v4 t91 = c6*t86 - s6*t87;
+    const kernel_v4 t92 = M3*t6*t84 + M4*(-t24*t85 - t27*t86 + t6*t84) + M5*(t26*t86 + t40*t87 + t89) + M6*(t54*t91 + t56*t90 + t89) + t14*t84 - t22*t85 - t25*t86 + t35*t88 + t38*t86 + t39*t87 + t48*t88 + t53*t91 + t55*t90 + t77*t84 + t82;
+    const kernel_v4 t93 = c6*s5;
+    const kernel_v4 t94 = s5*s6;
+    const kernel_v4 t95 = c5*t41 - c5*t44 + c5*t49 - c5*t60 + s5*t37 - s5*t45 + t18 - t33 + t34 + t51*t93 - t52*t94 + t57*t94 - t58*t93;
+    const kernel_v4 t96 = MX5*t36 - c6*t52 + c6*t57 - s6*t51 + s6*t58 - t32 - t42;
+    const kernel_v4 t97 = t49 + t59;
+    const kernel_v4 t98 = t67*t67;
+    const kernel_v4 t99 = c4*c4;
+    const kernel_v4 t100 = t69*t69;
+    const kernel_v4 t101 = s4*s4;
+    const kernel_v4 t102 = t100*t101;
+    const kernel_v4 t103 = t73*t73;
+    const kernel_v4 t104 = MX4*c4 + MZ4*s4;
+    const kernel_v4 t105 = MX5*c4 - MY5*t79;
+    const kernel_v4 t106 = -MX6*t78 + MY6*t80;
+    const kernel_v4 t107 = -MY6*t81 + MZ6*t78;
+    const kernel_v4 t108 = -MY5*t81 - MZ5*c4;
+    const kernel_v4 t109 = MX6*t81 - MZ6*t80;
+    const kernel_v4 t110 = MZ3*t65;
+    const kernel_v4 t111 = MX3*t67;
+    const kernel_v4 t112 = MY4*t69;
+    const kernel_v4 t113 = MX5*t81 + MZ5*t79;
+    const kernel_v4 t114 = XY6*t80 + YY6*t78 + YZ6*t81;
+    const kernel_v4 t115 = XX6*t80 + XY6*t78 + XZ6*t81;
+    const kernel_v4 t116 = XY5*t79 + YY5*c4 - YZ5*t81;
+    const kernel_v4 t117 = XZ6*t80 + YZ6*t78 + ZZ6*t81;
+    const kernel_v4 t118 = XZ5*c5;
+    const kernel_v4 t119 = -YZ5*c4 + ZZ5*s4*s5 - s4*t118;
+    const kernel_v4 t120 = -XX5*t79 - XY5*c4 + XZ5*s4*s5;
+    const kernel_v4 t121 = YY3 + c4*t116 + c4*(ZZ4*c4 - t19) - s4*(-XX4*s4 + XZ4*c4) + t114*t78 + t115*t80 + t117*t81 + t119*t81 - t120*t79;
+    const kernel_v4 t122 = MX5*t73 - MZ5*t72;
+    const kernel_v4 t123 = MX6*t73 - MZ6*t75;
+    const kernel_v4 t124 = -MY6*t73 + MZ6*t76;
+    const kernel_v4 t125 = -MY5*t73 - MZ5*t71;
+    const kernel_v4 t126 = MX5*t71 + MY5*t72;
+    const kernel_v4 t127 = MX6*t76 - MY6*t75;
+    const kernel_v4 t128 = -t127;
+    const kernel_v4 t129 = c4*t122 - c4*(-MX4*t67 + MY4*c4*t69) + s4*(-MY4*t71 + MZ4*t67) - t123*t78 - t124*t80 + t125*t79 - t126*t81 - t128*t81;
+    const kernel_v4 t130 = 0.4318*t69;
+    const kernel_v4 t131 = t101*t130;
+    const kernel_v4 t132 = t73*t88;
+    const kernel_v4 t133 = MX3*t84;
+    const kernel_v4 t135 = t101*t134 + t104*t84 + t105*t88 + t106*t88 + t107*t90 + t108*t87 + t109*t91 + t113*t86 + t121 + t134*t99;
+    const kernel_v4 t136 = M3*t67*t84 + M4*(-t130*t99 - t131 + t67*t84) + M5*(-t131 + t132 + t72*t87) + M6*(t132 + t75*t90 + t76*t91) - t110 + t111 + t129 + t133 + t135;
+    const kernel_v4 t137 = XY4*s4;
+    const kernel_v4 t138 = t114*t94;
+    const kernel_v4 t139 = -MX4*t71 + MZ4*c4*t69 + YZ4*c4 + c5*t117 + c5*t119 - c5*t126 - c5*t128 + c6*s5*t115 + s5*s6*t123 + s5*t120 - s5*t125 - t124*t93 - t137 - t138;
+    const kernel_v4 t140 = -c6*t114 - s6*t115 + t116;
+    const kernel_v4 t141 = c6*t123 + s6*t124 + t122 + t140;
+    const kernel_v4 t142 = t117 + t127;
+    const kernel_v4 t143 = t84*t84;
+    const kernel_v4 t144 = 0.18645124*t101;
+    const kernel_v4 t145 = t88*t88;
+    const kernel_v4 t146 = MX5*t88 - MZ5*t87;
+    const kernel_v4 t147 = MX6*t88 - MZ6*t90;
+    const kernel_v4 t148 = -MY6*t88 + MZ6*t91;
+    const kernel_v4 t149 = -MY5*t88 + 0.4318*MZ5*s4;
+    const kernel_v4 t150 = -MX5*t86 + MY5*t87;
+    const kernel_v4 t151 = MX6*t91 - MY6*t90;
+    const kernel_v4 t152 = -t151;
+    const kernel_v4 t153 = MX4*t86 - MZ4*t85 + YZ4*c4 + c5*t117 + c5*t119 - c5*t150 - c5*t152 + s5*t120 - s5*t149 + t115*t93 - t137 - t138 + t147*t94 - t148*t93;
+    const kernel_v4 t154 = c6*t147 + s6*t148 + t140 + t146;
+    const kernel_v4 t155 = t117 + t151;
+    const kernel_v4 t156 = XZ6*t93 - YZ6*t94 + ZZ6*c5;
+    const kernel_v4 t157 = XY6*s6;
+    const kernel_v4 t158 = XX6*t93 + XZ6*c5 - s5*t157;
+    const kernel_v4 t159 = XY6*c6;
+    const kernel_v4 t160 = -YY6*t94 + YZ6*c5 + s5*t159;
+    const kernel_v4 t161 = -XY5*s5 - YZ5*c5 - c6*t160 - s6*t158;
+    const kernel_v4 t162 = -XZ6*s6 - YZ6*c6;
+    kernel_v4_store4(M + 0, 36, Ia1 + 0.18645124*M2*t1 + M3*(t11*t11 + t16*t16 + t17) + M4*(t17 + t24*t24 + t27*t27) + M5*(t26*t26 + t40*t40 + t50) + M6*(t50 + t54*t54 + t56*t56) + MX2*t2 - MY2*s2*t0 - MY3*t10*t11 + YY1 + c2*(XY2*s2 + YY2*c2) + s2*(XX2*s2 + XY2*c2) - t0*(-MX2*c2 + MY2*s2) + t10*t18 - t10*(t33 - t34) - t10*(-MX3*t16 + MY3*t11) + t10*(XZ3*t5 + ZZ3*t10) + t12*t21 - t12*t28 - t12*t32 + t12*t43 + t13*t20 - t13*t29 + t14*t6 + t16*(MX3*t10 - MZ3*t5) + t22*t24 + t25*t27 + t26*t38 + t30*t37 - t30*t45 + t31*t41 - t31*t44 + t31*t49 - t31*t60 + t35*t36 + t36*t48 + t39*t40 + t46*t52 - t46*t57 + t47*t51 - t47*t58 + t5*t7 - t5*(MZ3*t16 - t7) + t5*(XX3*t5 + XZ3*t10) + t53*t54 + t55*t56, t83, t92, t95);
+    kernel_v4_store4(M + 4, 36, t96, t97, t83, Ia2 + M2*t62*t62 + M3*(t65*t65 + t98) + M4*(t100*t99 + t102 + t98) + M5*(t102 + t103 + t72*t72) + M6*(t103 + t75*t75 + t76*t76) + 2.0*MX2*t62 + ZZ2 - t101*t112 + t104*t67 + t105*t73 + t106*t73 + t107*t75 + t108*t72 + t109*t76 - 2.0*t110 + 2.0*t111 - t112*t99 - t113*t71 + t121 + t129);
+    kernel_v4_store4(M + 8, 36, t136, t139, t141, t142);
+    kernel_v4_store4(M + 12, 36, t92, t136, Ia3 + M3*t143 + M4*(t143 + t144 + 0.18645124*t99) + M5*(t144 + t145 + t87*t87) + M6*(t145 + t90*t90 + t91*t91) + c4*t146 - c4*(-MX4*t84 - MY4*t85) + s4*(MY4*t86 + MZ4*t84) + 2.0*t133 + t135 - t147*t78 - t148*t80 + t149*t79 - t150*t81 - t152*t81, t153);
+    kernel_v4_store4(M + 16, 36, t154, t155, t95, t139);
+    kernel_v4_store4(M + 20, 36, t153, Ia4 + YY4 + c5*t156 + c5*(XZ5*s5 + ZZ5*c5) + s5*(XX5*s5 + t118) + t158*t93 - t160*t94, t161, t156);
+    kernel_v4_store4(M + 24, 36, t96, t141, t154, t161);
+    kernel_v4_store4(M + 28, 36, Ia5 + YY5 - c6*(-YY6*c6 - t157) - s6*(-XX6*s6 - t159), t162, t97, t142);
+    kernel_v4_store4(M + 32, 36, t155, t156, t162, kernel_v4_set1(Ia6 + ZZ6));
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void puma560_inertia_batch_four(size_t count, const double *restrict q, const double *restrict parameters, double *restrict M)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        puma560_inertia_four(q + k * 6, parameters, M + k * 36);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double M_tail[4 * 36];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        puma560_inertia_four(q_tail, parameters, M_tail);
+        kernel_copy((count - k) * 36, M_tail, M + k * 36);
+    }
+}
+#endif
+
 void puma560_inertia_batch(size_t count, const double *restrict q, const double *restrict parameters, double *restrict M)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        puma560_inertia_batch_four(count, q, parameters, M);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         puma560_inertia_one(q + k * 6, parameters, M + k * 36);
     }

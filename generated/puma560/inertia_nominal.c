@@ -193,8 +193,185 @@ void puma560_inertia_nominal(const double *restrict q, double *restrict M)
     puma560_inertia_nominal_one(q, M);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of puma560_inertia_nominal_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void puma560_inertia_nominal_four(const double *restrict q, double *restrict M)
+{
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    kernel_v4 sin_0[5];
+    sin_0[0] = kernel_v4_sin(q2);
+    sin_0[1] = kernel_v4_sin(q3);
+    sin_0[2] = kernel_v4_sin(q4);
+    sin_0[3] = kernel_v4_sin(q5);
+    sin_0[4] = kernel_v4_sin(q6);
+    kernel_v4 cos_0[5];
+    cos_0[0] = kernel_v4_cos(q2);
+    cos_0[1] = kernel_v4_cos(q3);
+    cos_0[2] = kernel_v4_cos(q4);
+    cos_0[3] = kernel_v4_cos(q5);
+    cos_0[4] = kernel_v4_cos(q6);
+    const kernel_v4 s2 = sin_0[0];
+    const kernel_v4 s3 = sin_0[1];
+    const kernel_v4 s4 = sin_0[2];
+    const kernel_v4 s5 = sin_0[3];
+    const kernel_v4 s6 = sin_0[4];
+    const kernel_v4 c2 = cos_0[0];
+    const kernel_v4 c3 = cos_0[1];
+    const kernel_v4 c4 = cos_0[2];
+    const kernel_v4 c5 = cos_0[3];
+    const kernel_v4 c6 = cos_0[4];
+    const kernel_v4 t0 = c2*c2;
+    const kernel_v4 t1 = 0.4318*c2;
+    const kernel_v4 t2 = c2*c3;
+    const kernel_v4 t3 = s2*s3;
+    const kernel_v4 t4 = 0.15005*t2 - 0.15005*t3;
+    const kernel_v4 t5 = t2 - t3;
+    const kernel_v4 t6 = c2*s3;
+    const kernel_v4 t7 = c3*s2;
+    const kernel_v4 t8 = -0.15005*t6 - 0.15005*t7;
+    const kernel_v4 t9 = c4*c4;
+    const kernel_v4 t10 = t6 + t7;
+    const kernel_v4 t11 = t10*t10;
+    const kernel_v4 t12 = s4*s4;
+    const kernel_v4 t13 = 0.0203*t3;
+    const kernel_v4 t14 = t1 - t13 + 0.0203*t2;
+    const kernel_v4 t15 = 0.06768*t10;
+    const kernel_v4 t16 = 0.06768*t5;
+    const kernel_v4 t17 = c4*t10;
+    const kernel_v4 t18 = c5*t17 + s5*t5;
+    const kernel_v4 t19 = s5*t17;
+    const kernel_v4 t20 = c5*t5 - t19;
+    const kernel_v4 t21 = 0.0203*c2*c3 + 0.4318*c2 - s3*t1 - t13 - 0.4318*t7;
+    const kernel_v4 t22 = c4*t4 + s4*t21;
+    const kernel_v4 t23 = c4*t21 - s4*t4;
+    const kernel_v4 t24 = -t23;
+    const kernel_v4 t25 = s4*t10;
+    const kernel_v4 t26 = c6*t18 - s6*t25;
+    const kernel_v4 t27 = -c6*t25 - s6*t18;
+    const kernel_v4 t28 = c5*t22 + s5*t8;
+    const kernel_v4 t29 = c5*t8 - s5*t22;
+    const kernel_v4 t30 = c6*t28 + s6*t23;
+    const kernel_v4 t31 = c6*t23 - s6*t28;
+    const kernel_v4 t32 = 0.0203*c3;
+    const kernel_v4 t33 = s2*s2;
+    const kernel_v4 t34 = 0.4318*t0 + 0.4318*t33;
+    const kernel_v4 t35 = t32 + t34;
+    const kernel_v4 t36 = s3*t32 - s3*t35;
+    const kernel_v4 t37 = -t36 - 0.4318;
+    const kernel_v4 t38 = s4*t37;
+    const kernel_v4 t39 = s3*s3;
+    const kernel_v4 t40 = 0.0203*t39;
+    const kernel_v4 t41 = c3*t35;
+    const kernel_v4 t42 = t40 + t41;
+    const kernel_v4 t43 = c4*t37;
+    const kernel_v4 t44 = c5*t43 + s5*t42;
+    const kernel_v4 t45 = -c6*t38 - s6*t44;
+    const kernel_v4 t46 = 0.09*t31;
+    const kernel_v4 t47 = c6*t44 - s6*t38;
+    const kernel_v4 t48 = 0.09*t30;
+    const kernel_v4 t49 = c5*t42 - s5*t43;
+    const kernel_v4 t50 = 0.43000000000000005*t29;
+    const kernel_v4 t51 = -t36;
+    const kernel_v4 t52 = 0.34*t28;
+    const kernel_v4 t53 = 5.62*t8;
+    const kernel_v4 t54 = 0.00288*t27;
+    const kernel_v4 t55 = c4*t22;
+    const kernel_v4 t56 = s4*t24;
+    const kernel_v4 t57 = 0.00288*t26;
+    const kernel_v4 t58 = c5*s4;
+    const kernel_v4 t59 = -c4*s6 - c6*t58;
+    const kernel_v4 t60 = 0.00024216*t26;
+    const kernel_v4 t61 = -c4*c6 + c5*s4*s6;
+    const kernel_v4 t62 = 0.00024216*t27;
+    const kernel_v4 t63 = 0.00288*t30;
+    const kernel_v4 t64 = 0.00288*t31;
+    const kernel_v4 t65 = 0.00033999999999999997*t20;
+    const kernel_v4 t66 = s4*s5;
+    const kernel_v4 t67 = 0.0003*t18;
+    const kernel_v4 t68 = -0.055154400000000006*t2 + 0.055154400000000006*t3 - t58*t67 + t59*t60 - t59*t64 + 0.015994772*t6 + t61*t62 + t61*t63 + t65*t66 + 0.015994772*t7;
+    const kernel_v4 t69 = -0.023751*c2 + 0.0004*c4*t25 - 3.9585*s2*t34 + 1.4401*s2 - t15*t42 + t16*t51 + 0.82*t22*t43 - 0.34*t23*t38 + 0.82*t24*t38 + 4.8*t4*t51 + t42*t53 + t44*t52 + t45*t46 - t45*t57 + t47*t48 + t47*t54 + t49*t50 - 0.01558*t55 - 0.01558*t56 + t68;
+    const kernel_v4 t70 = 0.4318*s4;
+    const kernel_v4 t71 = 0.4318*c4;
+    const kernel_v4 t72 = c3*c3;
+    const kernel_v4 t73 = t40 + 0.0203*t72;
+    const kernel_v4 t74 = -c5*t71 + s5*t73;
+    const kernel_v4 t75 = c6*t70 - s6*t74;
+    const kernel_v4 t76 = c6*t74 + s6*t70;
+    const kernel_v4 t77 = c5*t73 + s5*t71;
+    const kernel_v4 t78 = 0.0004*s4*t17 + 0.146812*s4*t23 - t15*t73 + t46*t75 + t48*t76 + t50*t77 + t52*t74 + t53*t73 + t54*t76 - 0.369656*t55 - 0.369656*t56 - t57*t75 + t68;
+    const kernel_v4 t79 = c6*s5;
+    const kernel_v4 t80 = s5*s6;
+    const kernel_v4 t81 = c5*t65 + s5*t67 + 0.0013*t2 - 0.0013*t3 + t60*t79 - t62*t80 - t63*t80 - t64*t79;
+    const kernel_v4 t82 = -c6*t62 - c6*t63 + 0.0004*s4*t10 + 0.00288*s6*t31 - s6*t60;
+    const kernel_v4 t83 = 4e-05*c5*t5 - 4e-05*t19;
+    const kernel_v4 t84 = t37*t37;
+    const kernel_v4 t85 = t47*t61;
+    const kernel_v4 t86 = c3*s3;
+    const kernel_v4 t87 = 0.03116*t37;
+    const kernel_v4 t88 = s3*t35;
+    const kernel_v4 t89 = t45*t59;
+    const kernel_v4 t90 = c5*c5;
+    const kernel_v4 t91 = s5*s5;
+    const kernel_v4 t92 = 0.0003*t12*t90 + 0.00033999999999999997*t12*t91 - 0.003956064*t39 + 0.00024216*t59*t59 + 0.00024216*t61*t61;
+    const kernel_v4 t93 = t61*t76;
+    const kernel_v4 t94 = t59*t75;
+    const kernel_v4 t95 = -0.516468*t12*t37 + 0.008823464*t12 - 0.369656*t37*t9 - 0.09744*t41 + 5.62*t42*t73 + 0.34*t44*t74 + 0.09*t45*t75 + 0.09*t47*t76 + 0.43000000000000005*t49*t77 - 0.001978032*t72 + 0.00288*t85 + 0.0068208*t86 - 0.336*t88 - 0.00288*t89 + 0.009223464*t9 + t92 + 0.00288*t93 - 0.00288*t94 + 0.111498;
+    const kernel_v4 t96 = 0.00288*c6;
+    const kernel_v4 t97 = s5*t96;
+    const kernel_v4 t98 = 0.00288*s5*s6;
+    const kernel_v4 t99 = 0.00024216*s6;
+    const kernel_v4 t100 = -3.9999999999999996e-05*c5*s4*s5 - 0.00024216*c6*s5*t59 + s5*t61*t99;
+    const kernel_v4 t101 = -t100 - t45*t97 - t47*t98;
+    const kernel_v4 t102 = -0.0004*c4 + 0.00024216*c6*t61 + t59*t99;
+    const kernel_v4 t103 = 0.00288*s6*t45 - t102 - t47*t96;
+    const kernel_v4 t104 = 4e-05*t66;
+    const kernel_v4 t105 = -t100 - t75*t97 - t76*t98;
+    const kernel_v4 t106 = 0.00288*s6*t75 - t102 - t76*t96;
+    const kernel_v4 t107 = 0.00024216*c6*c6;
+    const kernel_v4 t108 = 0.00024216*s6*s6;
+    const kernel_v4 t109 = 4e-05*c5;
+    kernel_v4_store4(M + 0, 36, -0.04507992*c2*s2 + c2*(3.72246*c2 + 0.0379807*s2) + s2*(0.0379807*c2 + 1.02619*s2) + 0.5109057599999998*t0 - t1*(6.33012*c2 + 0.1044*s2) + t10*(0.0068208*t2 - 0.0068208*t3 + 0.0954743*t6 + 0.0954743*t7) - t10*(0.0068208*c2*c3 + 0.1450848*c2 - 0.0068208*t3 - 0.010155384*t6 - 0.010155384*t7) + 0.0024960200000000003*t11*t12 + 0.00209602*t11*t9 + 4.8*t14*t14 + t14*(0.09744*s2*s3 - 0.09744*t2 - 0.336*t6 - 0.336*t7) - t15*t8 + t16*t4 + 0.03116*t17*t24 + 0.0003*t18*t18 + 0.00033999999999999997*t20*t20 + 0.82*t22*t22 - 0.03116*t22*t25 + 0.34*t23*t23 + 0.82*t24*t24 + 0.00024216*t26*t26 - 0.00576*t26*t31 + 0.00024216*t27*t27 + 0.00576*t27*t30 + 0.34*t28*t28 + 0.43000000000000005*t29*t29 + 0.09*t30*t30 + 0.09*t31*t31 + 4.8*t4*t4 + 0.0013*t5*t5 - t5*(0.042074592*c2 - 0.008177352*t2 + 0.008177352*t3) + t5*(0.0204323*t2 - 0.0204323*t3 + 0.0068208*t6 + 0.0068208*t7) + 5.62*t8*t8 + 1.13403, t69, t78, t81);
+    kernel_v4_store4(M + 4, 36, t82, t83, t69, -5.466691632*t0 + 1.16*t12*t84 - t12*t87 + 0.00209602*t12 - 5.466691632*t33 + 17.4*t34*t34 - 0.19488*t41 + 5.62*t42*t42 + 0.34*t44*t44 + 0.09*t45*t45 + 0.09*t47*t47 + 0.43000000000000005*t49*t49 + 4.8*t51*t51 + 0.82*t84*t9 + 0.00576*t85 + 0.0136416*t86 - t87*t9 - 0.672*t88 - 0.00576*t89 + 0.0024960200000000003*t9 + t92 + 5.278828);
+    kernel_v4_store4(M + 8, 36, t95, t101, t103, t104);
+    kernel_v4_store4(M + 12, 36, t78, t95, 0.2318343464*t12 - 0.003956064*t72 + 5.62*t73*t73 + 0.34*t74*t74 + 0.09*t75*t75 + 0.09*t76*t76 + 0.43000000000000005*t77*t77 + 0.1688409248*t9 + t92 + 0.00576*t93 - 0.00576*t94 + 0.688371, t105);
+    kernel_v4_store4(M + 16, 36, t106, t104, t81, t101);
+    kernel_v4_store4(M + 20, 36, t105, t107*t91 + t108*t91 + 0.00033999999999999997*t90 + 0.0003*t91 + 0.19209099999999998, kernel_v4_set1(0.0), t109);
+    kernel_v4_store4(M + 24, 36, t82, t103, t106, kernel_v4_set1(0.0));
+    kernel_v4_store4(M + 28, 36, t107 + t108 + 0.171106, kernel_v4_set1(0.0), t83, t104);
+    kernel_v4_store4(M + 32, 36, t104, t109, kernel_v4_set1(0.0), kernel_v4_set1(0.194105));
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void puma560_inertia_nominal_batch_four(size_t count, const double *restrict q, double *restrict M)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        puma560_inertia_nominal_four(q + k * 6, M + k * 36);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double M_tail[4 * 36];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        puma560_inertia_nominal_four(q_tail, M_tail);
+        kernel_copy((count - k) * 36, M_tail, M + k * 36);
+    }
+}
+#endif
+
 void puma560_inertia_nominal_batch(size_t count, const double *restrict q, double *restrict M)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        puma560_inertia_nominal_batch_four(count, q, M);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         puma560_inertia_nominal_one(q + k * 6, M + k * 36);
     }

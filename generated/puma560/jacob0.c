@@ -239,8 +239,233 @@ void puma560_jacob0(const double *restrict q, const double *restrict base, const
     puma560_jacob0_one(q, base, tool, J);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of puma560_jacob0_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void puma560_jacob0_four(const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict J)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    const double base11 = base[0];
+    const double base12 = base[1];
+    const double base13 = base[2];
+    const double base21 = base[4];
+    const double base22 = base[5];
+    const double base23 = base[6];
+    const double base31 = base[8];
+    const double base32 = base[9];
+    const double base33 = base[10];
+    const double tool14 = tool[3];
+    const double tool24 = tool[7];
+    const double tool34 = tool[11];
+    kernel_v4 sin_0[6];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q4);
+    sin_0[3] = kernel_v4_sin(q5);
+    sin_0[4] = kernel_v4_sin(q6);
+    sin_0[5] = kernel_v4_sin(q2 + q3);
+    kernel_v4 cos_0[6];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q4);
+    cos_0[3] = kernel_v4_cos(q5);
+    cos_0[4] = kernel_v4_cos(q6);
+    cos_0[5] = kernel_v4_cos(q2 + q3);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s4 = sin_0[2];
+    const kernel_v4 s5 = sin_0[3];
+    const kernel_v4 s6 = sin_0[4];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c4 = cos_0[2];
+    const kernel_v4 c5 = cos_0[3];
+    const kernel_v4 c6 = cos_0[4];
+    const kernel_v4 s23 = sin_0[5];
+    const kernel_v4 c23 = cos_0[5];
+    const kernel_v4 t0 = 0.4318*s1;
+    const kernel_v4 t1 = s4*s5;
+    const kernel_v4 t2 = c1*t1;
+    const kernel_v4 t3 = s1*s23;
+    const kernel_v4 t4 = c5*t3;
+    const kernel_v4 t5 = c1*c4;
+    const kernel_v4 t6 = c6*tool24;
+    const kernel_v4 t7 = t5*t6;
+    const kernel_v4 t8 = s6*tool14;
+    const kernel_v4 t9 = t5*t8;
+    const kernel_v4 t10 = s6*tool24;
+    const kernel_v4 t11 = c5*s4;
+    const kernel_v4 t12 = c1*t11;
+    const kernel_v4 t13 = c4*s1;
+    const kernel_v4 t14 = c23*s5;
+    const kernel_v4 t15 = t13*t14;
+    const kernel_v4 t16 = c23*s4;
+    const kernel_v4 t17 = s1*t16;
+    const kernel_v4 t18 = c6*tool14;
+    const kernel_v4 t19 = s5*t3;
+    const kernel_v4 t20 = c23*c5;
+    const kernel_v4 t21 = t13*t20;
+    const kernel_v4 t22 = 0.15005*c1 - c2*t0 - 0.0203*c23*s1 + s23*t0 + t10*t12 - t10*t19 + t10*t21 - t12*t18 + t15*tool34 + t17*t6 + t17*t8 + t18*t19 - t18*t21 + t2*tool34 + t4*tool34 - t7 - t9;
+    const kernel_v4 t23 = 0.4318*c1;
+    const kernel_v4 t24 = c1*s23;
+    const kernel_v4 t25 = c5*t24;
+    const kernel_v4 t26 = t13*t6;
+    const kernel_v4 t27 = t13*t8;
+    const kernel_v4 t28 = t14*t5;
+    const kernel_v4 t29 = c1*t16;
+    const kernel_v4 t30 = s5*t24;
+    const kernel_v4 t31 = s1*t11;
+    const kernel_v4 t32 = 0.4318*c1*c2 + c1*c23*c4*c5*c6*tool14 + 0.0203*c1*c23 + c1*s23*s5*s6*tool24 + c5*s1*s4*s6*tool24 + s1*s4*s5*tool34 + 0.15005*s1 - s23*t23 - t10*t20*t5 - t18*t30 - t18*t31 - t25*tool34 - t26 - t27 - t28*tool34 - t29*t6 - t29*t8;
+    const kernel_v4 t33 = 0.0203*s23;
+    const kernel_v4 t34 = t20*tool34;
+    const kernel_v4 t35 = c5*s23;
+    const kernel_v4 t36 = -c1*c23*s5*s6*tool24 - c1*c4*c5*s23*s6*tool24 - c1*c4*s23*s5*tool34 - c1*c6*s23*s4*tool24 - c1*s23*s4*s6*tool14 + c1*t14*t18 + c1*t33 + c1*t34 + c23*t23 + t18*t35*t5;
+    const kernel_v4 t37 = -s2*t23 - t36;
+    const kernel_v4 t38 = -c23*s1*s5*s6*tool24 + c23*t0 - c4*c5*s1*s23*s6*tool24 - c4*s1*s23*s5*tool34 - c6*s1*s23*s4*tool24 - s1*s23*s4*s6*tool14 + s1*t14*t18 + s1*t33 + s1*t34 + t13*t18*t35;
+    const kernel_v4 t39 = -s2*t0 - t38;
+    const kernel_v4 t40 = c1*c1;
+    const kernel_v4 t41 = s1*s1;
+    const kernel_v4 t42 = 0.4318*s23;
+    const kernel_v4 t43 = t40*tool34;
+    const kernel_v4 t44 = t35*t43;
+    const kernel_v4 t45 = t41*tool34;
+    const kernel_v4 t46 = t35*t45;
+    const kernel_v4 t47 = c4*t14;
+    const kernel_v4 t48 = t16*t6;
+    const kernel_v4 t49 = t16*t8;
+    const kernel_v4 t50 = s23*s5;
+    const kernel_v4 t51 = t18*t50;
+    const kernel_v4 t52 = c4*t20;
+    const kernel_v4 t53 = t10*t40;
+    const kernel_v4 t54 = -c23*c4*c5*c6*t40*tool14 - c23*c4*c5*c6*t41*tool14 - 0.0203*c23*t40 - 0.0203*c23*t41 - s23*s5*s6*t40*tool24 - s23*s5*s6*t41*tool24 + t10*t41*t52 + t40*t42 + t40*t48 + t40*t49 + t40*t51 + t41*t42 + t41*t48 + t41*t49 + t41*t51 + t43*t47 + t44 + t45*t47 + t46 + t52*t53;
+    const kernel_v4 t55 = 0.4318*c2*t40 + 0.4318*c2*t41 - t54;
+    const kernel_v4 t56 = -t36;
+    const kernel_v4 t57 = -t38;
+    const kernel_v4 t58 = -t54;
+    const kernel_v4 t59 = c4*s23;
+    const kernel_v4 t60 = t40*t6;
+    const kernel_v4 t61 = t40*t8;
+    const kernel_v4 t62 = t41*t59;
+    const kernel_v4 t63 = t18*t40;
+    const kernel_v4 t64 = s23*s4;
+    const kernel_v4 t65 = c5*t64;
+    const kernel_v4 t66 = c5*s23*s4*s6*t40*tool24 + c5*s23*s4*s6*t41*tool24 + s23*s4*s5*t40*tool34 + s23*s4*s5*t41*tool34 - t18*t41*t65 - t59*t60 - t59*t61 - t6*t62 - t62*t8 - t63*t65;
+    const kernel_v4 t67 = s5*tool34;
+    const kernel_v4 t68 = c1*s4;
+    const kernel_v4 t69 = t20*t68;
+    const kernel_v4 t70 = c23*c23;
+    const kernel_v4 t71 = t13*t67;
+    const kernel_v4 t72 = s1*s4;
+    const kernel_v4 t73 = t6*t70;
+    const kernel_v4 t74 = t70*t8;
+    const kernel_v4 t75 = s23*s23;
+    const kernel_v4 t76 = t72*t75;
+    const kernel_v4 t77 = c5*t13;
+    const kernel_v4 t78 = t10*t70;
+    const kernel_v4 t79 = t75*t77;
+    const kernel_v4 t80 = t18*t70;
+    const kernel_v4 t81 = -c23*t7 - c23*t9 + t10*t69 + t10*t79 - t18*t69 - t18*t79 + t29*t67 + t6*t76 + t70*t71 + t71*t75 + t72*t73 + t72*t74 + t76*t8 + t77*t78 - t77*t80;
+    const kernel_v4 t82 = t5*t67;
+    const kernel_v4 t83 = t68*t75;
+    const kernel_v4 t84 = c5*t5;
+    const kernel_v4 t85 = c1*c4*c5*c6*t70*tool14 + c1*c4*c5*c6*t75*tool14 + c23*c5*s1*s4*s6*tool24 + c23*s1*s4*s5*tool34 - c23*t26 - c23*t27 - t10*t75*t84 - t18*t20*t72 - t6*t83 - t68*t73 - t68*t74 - t70*t82 - t75*t82 - t78*t84 - t8*t83;
+    const kernel_v4 t86 = c4*c4;
+    const kernel_v4 t87 = t30*tool34;
+    const kernel_v4 t88 = s4*s4;
+    const kernel_v4 t89 = t31*tool34;
+    const kernel_v4 t90 = t10*t25;
+    const kernel_v4 t91 = s1*t1;
+    const kernel_v4 t92 = t75*t91;
+    const kernel_v4 t93 = t18*t25;
+    const kernel_v4 t94 = t10*t28 - t10*t92 - t18*t28 + t18*t92 - t34*t5 + t70*t89 + t75*t89 - t78*t91 + t80*t91 + t86*t87 + t86*t90 - t86*t93 + t87*t88 + t88*t90 - t88*t93;
+    const kernel_v4 t95 = t12*tool34;
+    const kernel_v4 t96 = t18*t4;
+    const kernel_v4 t97 = c1*s4*s5*s6*t70*tool24 + c1*s4*s5*s6*t75*tool24 + c23*c4*s1*s5*s6*tool24 + c5*s1*s23*s6*t86*tool24 + c5*s1*s23*s6*t88*tool24 + s1*s23*s5*t86*tool34 + s1*s23*s5*t88*tool34 - t13*t34 - t15*t18 - t18*t2*t75 - t2*t80 - t70*t95 - t75*t95 - t86*t96 - t88*t96;
+    const kernel_v4 t98 = c4*t50;
+    const kernel_v4 t99 = t18*t41;
+    const kernel_v4 t100 = t14*t43;
+    const kernel_v4 t101 = t14*t45;
+    const kernel_v4 t102 = t20*t86;
+    const kernel_v4 t103 = t20*t88;
+    const kernel_v4 t104 = t10*t41;
+    const kernel_v4 t105 = c23*c5*c6*t40*t86*tool14 + c23*c5*c6*t40*t88*tool14 + c23*c5*c6*t41*t86*tool14 + c23*c5*c6*t41*t88*tool14 + c4*s23*s5*s6*t40*tool24 + c4*s23*s5*s6*t41*tool24 - c4*t44 - c4*t46 - t100*t86 - t100*t88 - t101*t86 - t101*t88 - t102*t104 - t102*t53 - t103*t104 - t103*t53 - t63*t98 - t98*t99;
+    const kernel_v4 t106 = c5*c5;
+    const kernel_v4 t107 = t10*t29;
+    const kernel_v4 t108 = s5*s5;
+    const kernel_v4 t109 = t30*t6;
+    const kernel_v4 t110 = t30*t8;
+    const kernel_v4 t111 = t31*t75;
+    const kernel_v4 t112 = t18*t29;
+    const kernel_v4 t113 = t13*t78;
+    const kernel_v4 t114 = t106*t13;
+    const kernel_v4 t115 = t10*t75;
+    const kernel_v4 t116 = t108*t13;
+    const kernel_v4 t117 = t18*t75;
+    const kernel_v4 t118 = t106*t107 - t106*t112 + t106*t113 + t107*t108 - t108*t112 + t108*t113 + t109*t86 + t109*t88 + t110*t86 + t110*t88 + t111*t6 + t111*t8 + t114*t115 - t114*t117 - t114*t80 + t115*t116 - t116*t117 - t116*t80 - t20*t7 - t20*t9 + t31*t73 + t31*t74;
+    const kernel_v4 t119 = t12*t75;
+    const kernel_v4 t120 = t17*t18;
+    const kernel_v4 t121 = t5*t78;
+    const kernel_v4 t122 = t115*t5;
+    const kernel_v4 t123 = c1*c4*c6*t106*t70*tool14 + c1*c4*c6*t106*t75*tool14 + c1*c4*c6*t108*t70*tool14 + c1*c4*c6*t108*t75*tool14 + c23*s1*s4*s6*t106*tool24 + c23*s1*s4*s6*t108*tool24 + c6*s1*s23*s5*t86*tool24 + c6*s1*s23*s5*t88*tool24 + s1*s23*s5*s6*t86*tool14 + s1*s23*s5*s6*t88*tool14 - t106*t120 - t106*t121 - t106*t122 - t108*t120 - t108*t121 - t108*t122 - t119*t6 - t119*t8 - t12*t73 - t12*t74 - t20*t26 - t20*t27;
+    const kernel_v4 t124 = c4*t35;
+    const kernel_v4 t125 = t41*t6;
+    const kernel_v4 t126 = t41*t8;
+    const kernel_v4 t127 = t14*t60;
+    const kernel_v4 t128 = t14*t86;
+    const kernel_v4 t129 = t14*t88;
+    const kernel_v4 t130 = t63*t64;
+    const kernel_v4 t131 = t64*t99;
+    const kernel_v4 t132 = s23*s4*s6*t106*t40*tool24 + s23*s4*s6*t106*t41*tool24 + s23*s4*s6*t108*t40*tool24 + s23*s4*s6*t108*t41*tool24 - t106*t130 - t106*t131 - t108*t130 - t108*t131 - t124*t125 - t124*t126 - t124*t60 - t124*t61 - t125*t128 - t125*t129 - t126*t128 - t126*t129 - t127*t86 - t127*t88 - t128*t61 - t129*t61;
+    const kernel_v4 t133 = base11*s1 - base12*c1;
+    const kernel_v4 t134 = t13 + t29;
+    const kernel_v4 t135 = c23*s1*s4 - t5;
+    const kernel_v4 t136 = t20 - t98;
+    const kernel_v4 t137 = s1*s4*s5 - t25 - t28;
+    const kernel_v4 t138 = -t15 - t2 - t4;
+    const kernel_v4 t139 = base21*s1 - base22*c1;
+    const kernel_v4 t140 = base31*s1 - base32*c1;
+    kernel_v4_store4(J + 0, 36, base11*t22 + base12*t32, base11*t37 + base12*t39 + base13*t55, base11*t56 + base12*t57 + base13*t58, base11*t81 + base12*t85 + base13*t66);
+    kernel_v4_store4(J + 4, 36, base11*t94 + base12*t97 + base13*t105, base11*t118 + base12*t123 + base13*t132, base21*t22 + base22*t32, base21*t37 + base22*t39 + base23*t55);
+    kernel_v4_store4(J + 8, 36, base21*t56 + base22*t57 + base23*t58, base21*t81 + base22*t85 + base23*t66, base21*t94 + base22*t97 + base23*t105, base21*t118 + base22*t123 + base23*t132);
+    kernel_v4_store4(J + 12, 36, base31*t22 + base32*t32, base31*t37 + base32*t39 + base33*t55, base31*t56 + base32*t57 + base33*t58, base31*t81 + base32*t85 + base33*t66);
+    kernel_v4_store4(J + 16, 36, base31*t94 + base32*t97 + base33*t105, base31*t118 + base32*t123 + base33*t132, kernel_v4_set1(base13), t133);
+    kernel_v4_store4(J + 20, 36, t133, -base11*t24 - base12*t3 + base13*c23, base11*t134 + base12*t135 + base13*t64, base11*t137 + base12*t138 + base13*t136);
+    kernel_v4_store4(J + 24, 36, kernel_v4_set1(base23), t139, t139, -base21*t24 - base22*t3 + base23*c23);
+    kernel_v4_store4(J + 28, 36, base21*t134 + base22*t135 + base23*t64, base21*t137 + base22*t138 + base23*t136, kernel_v4_set1(base33), t140);
+    kernel_v4_store4(J + 32, 36, t140, -base31*t24 - base32*t3 + base33*c23, base31*t134 + base32*t135 + base33*t64, base31*t137 + base32*t138 + base33*t136);
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void puma560_jacob0_batch_four(size_t count, const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict J)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        puma560_jacob0_four(q + k * 6, base, tool, J + k * 36);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double J_tail[4 * 36];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        puma560_jacob0_four(q_tail, base, tool, J_tail);
+        kernel_copy((count - k) * 36, J_tail, J + k * 36);
+    }
+}
+#endif
+
 void puma560_jacob0_batch(size_t count, const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict J)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        puma560_jacob0_batch_four(count, q, base, tool, J);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         puma560_jacob0_one(q + k * 6, base, tool, J + k * 36);
     }

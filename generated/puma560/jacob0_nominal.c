@@ -98,8 +98,91 @@ void puma560_jacob0_nominal(const double *restrict q, double *restrict J)
     puma560_jacob0_nominal_one(q, J);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of puma560_jacob0_nominal_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void puma560_jacob0_nominal_four(const double *restrict q, double *restrict J)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    kernel_v4 sin_0[5];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q4);
+    sin_0[3] = kernel_v4_sin(q5);
+    sin_0[4] = kernel_v4_sin(q2 + q3);
+    kernel_v4 cos_0[5];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q4);
+    cos_0[3] = kernel_v4_cos(q5);
+    cos_0[4] = kernel_v4_cos(q2 + q3);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s4 = sin_0[2];
+    const kernel_v4 s5 = sin_0[3];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c4 = cos_0[2];
+    const kernel_v4 c5 = cos_0[3];
+    const kernel_v4 s23 = sin_0[4];
+    const kernel_v4 c23 = cos_0[4];
+    const kernel_v4 t0 = 0.4318*c2;
+    const kernel_v4 t1 = 0.0203*c23;
+    const kernel_v4 t2 = s1*s23;
+    const kernel_v4 t3 = 0.4318*c1;
+    const kernel_v4 t4 = c1*s23;
+    const kernel_v4 t5 = c23*t3 + 0.0203*t4;
+    const kernel_v4 t6 = 0.4318*s1;
+    const kernel_v4 t7 = c23*t6 + 0.0203*t2;
+    const kernel_v4 t8 = c1*c1;
+    const kernel_v4 t9 = s1*s1;
+    const kernel_v4 t10 = 0.4318*s23;
+    const kernel_v4 t11 = t1*t8 + t1*t9 - t10*t8 - t10*t9;
+    const kernel_v4 t12 = c4*s1;
+    const kernel_v4 t13 = c1*c4;
+    const kernel_v4 t14 = c23*s5;
+    const kernel_v4 t15 = -c1;
+    kernel_v4_store4(J + 0, 36, 0.15005*c1 - s1*t0 - s1*t1 + 0.4318*t2, -s2*t3 - t5, -t5, kernel_v4_set1(0.0));
+    kernel_v4_store4(J + 4, 36, kernel_v4_set1(0.0), kernel_v4_set1(0.0), c1*t0 + c1*t1 + 0.15005*s1 - 0.4318*t4, -s2*t6 - t7);
+    kernel_v4_store4(J + 8, 36, -t7, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0));
+    kernel_v4_store4(J + 12, 36, kernel_v4_set1(0.0), t0*t8 + t0*t9 + t11, t11, kernel_v4_set1(0.0));
+    kernel_v4_store4(J + 16, 36, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), s1);
+    kernel_v4_store4(J + 20, 36, s1, -t4, c1*c23*s4 + t12, -c5*t4 + s1*s4*s5 - t13*t14);
+    kernel_v4_store4(J + 24, 36, kernel_v4_set1(0.0), t15, t15, -t2);
+    kernel_v4_store4(J + 28, 36, c23*s1*s4 - t13, -c1*s4*s5 - c5*t2 - t12*t14, kernel_v4_set1(1.0), kernel_v4_set1(0.0));
+    kernel_v4_store4(J + 32, 36, kernel_v4_set1(0.0), c23, s23*s4, c23*c5 - c4*s23*s5);
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void puma560_jacob0_nominal_batch_four(size_t count, const double *restrict q, double *restrict J)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        puma560_jacob0_nominal_four(q + k * 6, J + k * 36);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double J_tail[4 * 36];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        puma560_jacob0_nominal_four(q_tail, J_tail);
+        kernel_copy((count - k) * 36, J_tail, J + k * 36);
+    }
+}
+#endif
+
 void puma560_jacob0_nominal_batch(size_t count, const double *restrict q, double *restrict J)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        puma560_jacob0_nominal_batch_four(count, q, J);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         puma560_jacob0_nominal_one(q + k * 6, J + k * 36);
     }

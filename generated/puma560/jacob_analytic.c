@@ -305,8 +305,298 @@ void puma560_jacob_analytic(const double *restrict q, const double *restrict bas
     puma560_jacob_analytic_one(q, base, tool, J);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of puma560_jacob_analytic_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void puma560_jacob_analytic_four(const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict J)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    const double base11 = base[0];
+    const double base12 = base[1];
+    const double base13 = base[2];
+    const double base21 = base[4];
+    const double base22 = base[5];
+    const double base23 = base[6];
+    const double base31 = base[8];
+    const double base32 = base[9];
+    const double base33 = base[10];
+    const double tool11 = tool[0];
+    const double tool14 = tool[3];
+    const double tool21 = tool[4];
+    const double tool24 = tool[7];
+    const double tool31 = tool[8];
+    const double tool34 = tool[11];
+    kernel_v4 sin_0[6];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q4);
+    sin_0[3] = kernel_v4_sin(q5);
+    sin_0[4] = kernel_v4_sin(q6);
+    sin_0[5] = kernel_v4_sin(q2 + q3);
+    kernel_v4 cos_0[6];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q4);
+    cos_0[3] = kernel_v4_cos(q5);
+    cos_0[4] = kernel_v4_cos(q6);
+    cos_0[5] = kernel_v4_cos(q2 + q3);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s4 = sin_0[2];
+    const kernel_v4 s5 = sin_0[3];
+    const kernel_v4 s6 = sin_0[4];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c4 = cos_0[2];
+    const kernel_v4 c5 = cos_0[3];
+    const kernel_v4 c6 = cos_0[4];
+    const kernel_v4 s23 = sin_0[5];
+    const kernel_v4 c23 = cos_0[5];
+    const kernel_v4 t0 = 0.4318*s1;
+    const kernel_v4 t1 = s4*s5;
+    const kernel_v4 t2 = c1*t1;
+    const kernel_v4 t3 = c5*s23;
+    const kernel_v4 t4 = s1*t3;
+    const kernel_v4 t5 = c1*c4;
+    const kernel_v4 t6 = c6*t5;
+    const kernel_v4 t7 = t6*tool24;
+    const kernel_v4 t8 = s6*t5;
+    const kernel_v4 t9 = t8*tool14;
+    const kernel_v4 t10 = c5*s4;
+    const kernel_v4 t11 = s6*t10;
+    const kernel_v4 t12 = c1*t11;
+    const kernel_v4 t13 = c4*s1;
+    const kernel_v4 t14 = c23*s5;
+    const kernel_v4 t15 = t13*t14;
+    const kernel_v4 t16 = c23*s4;
+    const kernel_v4 t17 = s1*t16;
+    const kernel_v4 t18 = c6*t17;
+    const kernel_v4 t19 = s6*t17;
+    const kernel_v4 t20 = s23*s5;
+    const kernel_v4 t21 = c6*s1;
+    const kernel_v4 t22 = t20*t21;
+    const kernel_v4 t23 = c1*c6;
+    const kernel_v4 t24 = t10*t23;
+    const kernel_v4 t25 = s6*t20;
+    const kernel_v4 t26 = c23*c5;
+    const kernel_v4 t27 = s6*t13;
+    const kernel_v4 t28 = t26*t27;
+    const kernel_v4 t29 = c6*t13;
+    const kernel_v4 t30 = t26*t29;
+    const kernel_v4 t31 = 0.15005*c1 - c2*t0 - 0.0203*c23*s1 - s1*t25*tool24 + s23*t0 + t12*tool24 + t15*tool34 + t18*tool24 + t19*tool14 + t2*tool34 + t22*tool14 - t24*tool14 + t28*tool24 - t30*tool14 + t4*tool34 - t7 - t9;
+    const kernel_v4 t32 = 0.4318*c1;
+    const kernel_v4 t33 = c1*t3;
+    const kernel_v4 t34 = t29*tool24;
+    const kernel_v4 t35 = t27*tool14;
+    const kernel_v4 t36 = t14*t5;
+    const kernel_v4 t37 = c1*t16;
+    const kernel_v4 t38 = c6*t37;
+    const kernel_v4 t39 = s6*t37;
+    const kernel_v4 t40 = t20*t23;
+    const kernel_v4 t41 = t10*t21;
+    const kernel_v4 t42 = t26*t8;
+    const kernel_v4 t43 = 0.4318*c1*c2 + c1*c23*c4*c5*c6*tool14 + 0.0203*c1*c23 + c1*s23*s5*s6*tool24 + c5*s1*s4*s6*tool24 + s1*s4*s5*tool34 + 0.15005*s1 - s23*t32 - t33*tool34 - t34 - t35 - t36*tool34 - t38*tool24 - t39*tool14 - t40*tool14 - t41*tool14 - t42*tool24;
+    const kernel_v4 t44 = 0.0203*s23;
+    const kernel_v4 t45 = t26*tool34;
+    const kernel_v4 t46 = c6*t14;
+    const kernel_v4 t47 = c1*tool14;
+    const kernel_v4 t48 = t3*tool14;
+    const kernel_v4 t49 = -c1*c23*s5*s6*tool24 - c1*c4*c5*s23*s6*tool24 - c1*c4*s23*s5*tool34 - c1*c6*s23*s4*tool24 - c1*s23*s4*s6*tool14 + c1*t44 + c1*t45 + c23*t32 + t46*t47 + t48*t6;
+    const kernel_v4 t50 = -s2*t32 - t49;
+    const kernel_v4 t51 = s1*tool14;
+    const kernel_v4 t52 = -c23*s1*s5*s6*tool24 + c23*t0 - c4*c5*s1*s23*s6*tool24 - c4*s1*s23*s5*tool34 - c6*s1*s23*s4*tool24 - s1*s23*s4*s6*tool14 + s1*t44 + s1*t45 + t29*t48 + t46*t51;
+    const kernel_v4 t53 = -s2*t0 - t52;
+    const kernel_v4 t54 = c1*c1;
+    const kernel_v4 t55 = s1*s1;
+    const kernel_v4 t56 = 0.4318*s23;
+    const kernel_v4 t57 = t3*tool34;
+    const kernel_v4 t58 = t54*t57;
+    const kernel_v4 t59 = t55*t57;
+    const kernel_v4 t60 = t14*tool34;
+    const kernel_v4 t61 = c4*t54;
+    const kernel_v4 t62 = t16*t54;
+    const kernel_v4 t63 = c6*tool24;
+    const kernel_v4 t64 = s6*tool14;
+    const kernel_v4 t65 = c6*tool14;
+    const kernel_v4 t66 = t20*t65;
+    const kernel_v4 t67 = c4*t55;
+    const kernel_v4 t68 = t16*t55;
+    const kernel_v4 t69 = s6*t26;
+    const kernel_v4 t70 = t69*tool24;
+    const kernel_v4 t71 = -c23*c4*c5*c6*t54*tool14 - c23*c4*c5*c6*t55*tool14 - 0.0203*c23*t54 - 0.0203*c23*t55 - s23*s5*s6*t54*tool24 - s23*s5*s6*t55*tool24 + t54*t56 + t54*t66 + t55*t56 + t55*t66 + t58 + t59 + t60*t61 + t60*t67 + t61*t70 + t62*t63 + t62*t64 + t63*t68 + t64*t68 + t67*t70;
+    const kernel_v4 t72 = 0.4318*c2*t54 + 0.4318*c2*t55 - t71;
+    const kernel_v4 t73 = -t49;
+    const kernel_v4 t74 = -t52;
+    const kernel_v4 t75 = -t71;
+    const kernel_v4 t76 = s23*t63;
+    const kernel_v4 t77 = s23*t64;
+    const kernel_v4 t78 = s23*s4;
+    const kernel_v4 t79 = c6*t78;
+    const kernel_v4 t80 = t79*tool14;
+    const kernel_v4 t81 = c5*s23*s4*s6*t54*tool24 + c5*s23*s4*s6*t55*tool24 - c5*t54*t80 - c5*t55*t80 + s23*s4*s5*t54*tool34 + s23*s4*s5*t55*tool34 - t61*t76 - t61*t77 - t67*t76 - t67*t77;
+    const kernel_v4 t82 = c23*c23;
+    const kernel_v4 t83 = s5*tool34;
+    const kernel_v4 t84 = t13*t83;
+    const kernel_v4 t85 = s4*t82;
+    const kernel_v4 t86 = t21*tool24;
+    const kernel_v4 t87 = s6*t51;
+    const kernel_v4 t88 = s23*s23;
+    const kernel_v4 t89 = s4*t88;
+    const kernel_v4 t90 = s4*t26*tool14;
+    const kernel_v4 t91 = c5*t82;
+    const kernel_v4 t92 = t27*tool24;
+    const kernel_v4 t93 = c5*t88;
+    const kernel_v4 t94 = t29*tool14;
+    const kernel_v4 t95 = c1*s4*t60 + c1*s4*t69*tool24 - c23*t7 - c23*t9 - t23*t90 + t82*t84 + t84*t88 + t85*t86 + t85*t87 + t86*t89 + t87*t89 + t91*t92 - t91*t94 + t92*t93 - t93*t94;
+    const kernel_v4 t96 = t5*t83;
+    const kernel_v4 t97 = t23*tool24;
+    const kernel_v4 t98 = s6*t47;
+    const kernel_v4 t99 = t8*tool24;
+    const kernel_v4 t100 = c1*c4*c5*c6*t82*tool14 + c1*c4*c5*c6*t88*tool14 + c23*c5*s1*s4*s6*tool24 + c23*s1*s4*s5*tool34 - c23*t34 - c23*t35 - t21*t90 - t82*t96 - t85*t97 - t85*t98 - t88*t96 - t89*t97 - t89*t98 - t91*t99 - t93*t99;
+    const kernel_v4 t101 = c4*c4;
+    const kernel_v4 t102 = c1*t20*tool34;
+    const kernel_v4 t103 = s4*s4;
+    const kernel_v4 t104 = t10*tool34;
+    const kernel_v4 t105 = s1*t104;
+    const kernel_v4 t106 = t46*tool14;
+    const kernel_v4 t107 = t101*t33;
+    const kernel_v4 t108 = s6*tool24;
+    const kernel_v4 t109 = t103*t33;
+    const kernel_v4 t110 = s1*t1;
+    const kernel_v4 t111 = t110*t65;
+    const kernel_v4 t112 = t108*t110;
+    const kernel_v4 t113 = t101*t102 + t102*t103 + t105*t82 + t105*t88 - t106*t5 + t107*t108 - t107*t65 + t108*t109 - t109*t65 + t111*t82 + t111*t88 - t112*t82 - t112*t88 + t14*t99 - t45*t5;
+    const kernel_v4 t114 = c1*t104;
+    const kernel_v4 t115 = t2*t65;
+    const kernel_v4 t116 = t4*t65;
+    const kernel_v4 t117 = c1*s4*s5*s6*t82*tool24 + c1*s4*s5*s6*t88*tool24 + c23*c4*s1*s5*s6*tool24 + c5*s1*s23*s6*t101*tool24 + c5*s1*s23*s6*t103*tool24 + s1*s23*s5*t101*tool34 + s1*s23*s5*t103*tool34 - t101*t116 - t103*t116 - t106*t13 - t114*t82 - t114*t88 - t115*t82 - t115*t88 - t13*t45;
+    const kernel_v4 t118 = c4*t20;
+    const kernel_v4 t119 = t118*t65;
+    const kernel_v4 t120 = t54*t60;
+    const kernel_v4 t121 = t55*t60;
+    const kernel_v4 t122 = t54*t70;
+    const kernel_v4 t123 = t55*t70;
+    const kernel_v4 t124 = c23*c5*c6*t101*t54*tool14 + c23*c5*c6*t101*t55*tool14 + c23*c5*c6*t103*t54*tool14 + c23*c5*c6*t103*t55*tool14 + c4*s23*s5*s6*t54*tool24 + c4*s23*s5*s6*t55*tool24 - c4*t58 - c4*t59 - t101*t120 - t101*t121 - t101*t122 - t101*t123 - t103*t120 - t103*t121 - t103*t122 - t103*t123 - t119*t54 - t119*t55;
+    const kernel_v4 t125 = c5*c5;
+    const kernel_v4 t126 = t39*tool24;
+    const kernel_v4 t127 = s5*s5;
+    const kernel_v4 t128 = t40*tool24;
+    const kernel_v4 t129 = c1*t25*tool14;
+    const kernel_v4 t130 = t41*tool24;
+    const kernel_v4 t131 = s1*t11*tool14;
+    const kernel_v4 t132 = t38*tool14;
+    const kernel_v4 t133 = t82*t92;
+    const kernel_v4 t134 = t88*t92;
+    const kernel_v4 t135 = t82*t94;
+    const kernel_v4 t136 = t88*t94;
+    const kernel_v4 t137 = t101*t128 + t101*t129 + t103*t128 + t103*t129 + t125*t126 - t125*t132 + t125*t133 + t125*t134 - t125*t135 - t125*t136 + t126*t127 - t127*t132 + t127*t133 + t127*t134 - t127*t135 - t127*t136 + t130*t82 + t130*t88 + t131*t82 + t131*t88 - t26*t7 - t26*t9;
+    const kernel_v4 t138 = t24*tool24;
+    const kernel_v4 t139 = t12*tool14;
+    const kernel_v4 t140 = t18*tool14;
+    const kernel_v4 t141 = t82*t99;
+    const kernel_v4 t142 = t88*t99;
+    const kernel_v4 t143 = c1*c4*c6*t125*t82*tool14 + c1*c4*c6*t125*t88*tool14 + c1*c4*c6*t127*t82*tool14 + c1*c4*c6*t127*t88*tool14 + c23*s1*s4*s6*t125*tool24 + c23*s1*s4*s6*t127*tool24 + c6*s1*s23*s5*t101*tool24 + c6*s1*s23*s5*t103*tool24 + s1*s23*s5*s6*t101*tool14 + s1*s23*s5*s6*t103*tool14 - t125*t140 - t125*t141 - t125*t142 - t127*t140 - t127*t141 - t127*t142 - t138*t82 - t138*t88 - t139*t82 - t139*t88 - t26*t34 - t26*t35;
+    const kernel_v4 t144 = c4*t3;
+    const kernel_v4 t145 = c6*t144;
+    const kernel_v4 t146 = t145*tool24;
+    const kernel_v4 t147 = s6*t144;
+    const kernel_v4 t148 = t147*tool14;
+    const kernel_v4 t149 = t46*tool24;
+    const kernel_v4 t150 = t101*t54;
+    const kernel_v4 t151 = s6*t14;
+    const kernel_v4 t152 = t151*tool14;
+    const kernel_v4 t153 = t103*t149;
+    const kernel_v4 t154 = t103*t152;
+    const kernel_v4 t155 = t54*t80;
+    const kernel_v4 t156 = t101*t55;
+    const kernel_v4 t157 = t55*t80;
+    const kernel_v4 t158 = s23*s4*s6*t125*t54*tool24 + s23*s4*s6*t125*t55*tool24 + s23*s4*s6*t127*t54*tool24 + s23*s4*s6*t127*t55*tool24 - t125*t155 - t125*t157 - t127*t155 - t127*t157 - t146*t54 - t146*t55 - t148*t54 - t148*t55 - t149*t150 - t149*t156 - t150*t152 - t152*t156 - t153*t54 - t153*t55 - t154*t54 - t154*t55;
+    const kernel_v4 t159 = -t118 + t26;
+    const kernel_v4 t160 = s1*s4*s5 - t33 - t36;
+    const kernel_v4 t161 = -t15 - t2 - t4;
+    const kernel_v4 t162 = base11*t160 + base12*t161 + base13*t159;
+    const kernel_v4 t163 = -s6*t78 + t145 + t46;
+    const kernel_v4 t164 = -t19 - t22 + t24 + t30 + t8;
+    const kernel_v4 t165 = c1*c23*c4*c5*c6 - t27 - t39 - t40 - t41;
+    const kernel_v4 t166 = -t147 - t151 - t79;
+    const kernel_v4 t167 = c1*s23*s5*s6 + c5*s1*s4*s6 - t29 - t38 - t42;
+    const kernel_v4 t168 = c1*c4*c6 + s1*s23*s5*s6 - t12 - t18 - t28;
+    const kernel_v4 t169 = t162*tool31 + tool11*(base11*t165 + base12*t164 + base13*t163) + tool21*(base11*t167 + base12*t168 + base13*t166);
+    const kernel_v4 t170 = base21*t160 + base22*t161 + base23*t159;
+    const kernel_v4 t171 = t170*tool31 + tool11*(base21*t165 + base22*t164 + base23*t163) + tool21*(base21*t167 + base22*t168 + base23*t166);
+    const kernel_v4 t172 = t169*t169 + t171*t171;
+    const kernel_v4 t173 = (1.0/t172);
+    const kernel_v4 t174 = t169*t173;
+    const kernel_v4 t175 = base13*t174;
+    const kernel_v4 t176 = t171*t173;
+    const kernel_v4 t177 = base23*t176;
+    const kernel_v4 t178 = base11*s1 - base12*c1;
+    const kernel_v4 t179 = t174*t178;
+    const kernel_v4 t180 = base21*s1 - base22*c1;
+    const kernel_v4 t181 = t176*t180;
+    const kernel_v4 t182 = t179 + t181;
+    const kernel_v4 t183 = c1*s23;
+    const kernel_v4 t184 = s1*s23;
+    const kernel_v4 t185 = -base11*t183 - base12*t184 + base13*c23;
+    const kernel_v4 t186 = t174*t185;
+    const kernel_v4 t187 = -base21*t183 - base22*t184 + base23*c23;
+    const kernel_v4 t188 = t176*t187;
+    const kernel_v4 t189 = t13 + t37;
+    const kernel_v4 t190 = c23*s1*s4 - t5;
+    const kernel_v4 t191 = base11*t189 + base12*t190 + base13*t78;
+    const kernel_v4 t192 = t174*t191;
+    const kernel_v4 t193 = base21*t189 + base22*t190 + base23*t78;
+    const kernel_v4 t194 = t176*t193;
+    const kernel_v4 t195 = t162*t174;
+    const kernel_v4 t196 = t170*t176;
+    const kernel_v4 t197 = (1.0/kernel_v4_sqrt(t172));
+    const kernel_v4 t198 = t171*t197;
+    const kernel_v4 t199 = t169*t180*t197 - t178*t198;
+    const kernel_v4 t200 = base31*t160 + base32*t161 + base33*t159;
+    const kernel_v4 t201 = -t200*tool31 - tool11*(base31*t165 + base32*t164 + base33*t163) - tool21*(base31*t167 + base32*t168 + base33*t166);
+    const kernel_v4 t202 = base31*s1 - base32*c1 + t179*t201 + t181*t201;
+    kernel_v4_store4(J + 0, 36, base11*t31 + base12*t43, base11*t50 + base12*t53 + base13*t72, base11*t73 + base12*t74 + base13*t75, base11*t95 + base12*t100 + base13*t81);
+    kernel_v4_store4(J + 4, 36, base11*t113 + base12*t117 + base13*t124, base11*t137 + base12*t143 + base13*t158, base21*t31 + base22*t43, base21*t50 + base22*t53 + base23*t72);
+    kernel_v4_store4(J + 8, 36, base21*t73 + base22*t74 + base23*t75, base21*t95 + base22*t100 + base23*t81, base21*t113 + base22*t117 + base23*t124, base21*t137 + base22*t143 + base23*t158);
+    kernel_v4_store4(J + 12, 36, base31*t31 + base32*t43, base31*t50 + base32*t53 + base33*t72, base31*t73 + base32*t74 + base33*t75, base31*t95 + base32*t100 + base33*t81);
+    kernel_v4_store4(J + 16, 36, base31*t113 + base32*t117 + base33*t124, base31*t137 + base32*t143 + base33*t158, t175 + t177, t182);
+    kernel_v4_store4(J + 20, 36, t182, t186 + t188, t192 + t194, t195 + t196);
+    kernel_v4_store4(J + 24, 36, -base13*t198 + base23*t169*t197, t199, t199, t169*t187*t197 - t185*t198);
+    kernel_v4_store4(J + 28, 36, t169*t193*t197 - t191*t198, -t162*t198 + t169*t170*t197, base33 + t175*t201 + t177*t201, t202);
+    kernel_v4_store4(J + 32, 36, t202, -base31*t183 - base32*t184 + base33*c23 + t186*t201 + t188*t201, base31*t189 + base32*t190 + base33*t78 + t192*t201 + t194*t201, t195*t201 + t196*t201 + t200);
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void puma560_jacob_analytic_batch_four(size_t count, const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict J)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        puma560_jacob_analytic_four(q + k * 6, base, tool, J + k * 36);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double J_tail[4 * 36];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        puma560_jacob_analytic_four(q_tail, base, tool, J_tail);
+        kernel_copy((count - k) * 36, J_tail, J + k * 36);
+    }
+}
+#endif
+
 void puma560_jacob_analytic_batch(size_t count, const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict J)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        puma560_jacob_analytic_batch_four(count, q, base, tool, J);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         puma560_jacob_analytic_one(q + k * 6, base, tool, J + k * 36);
     }

@@ -132,8 +132,126 @@ void puma560_jacob_analytic_nominal(const double *restrict q, double *restrict J
     puma560_jacob_analytic_nominal_one(q, J);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of puma560_jacob_analytic_nominal_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void puma560_jacob_analytic_nominal_four(const double *restrict q, double *restrict J)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    kernel_v4 sin_0[6];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q4);
+    sin_0[3] = kernel_v4_sin(q5);
+    sin_0[4] = kernel_v4_sin(q6);
+    sin_0[5] = kernel_v4_sin(q2 + q3);
+    kernel_v4 cos_0[6];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q4);
+    cos_0[3] = kernel_v4_cos(q5);
+    cos_0[4] = kernel_v4_cos(q6);
+    cos_0[5] = kernel_v4_cos(q2 + q3);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s4 = sin_0[2];
+    const kernel_v4 s5 = sin_0[3];
+    const kernel_v4 s6 = sin_0[4];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c4 = cos_0[2];
+    const kernel_v4 c5 = cos_0[3];
+    const kernel_v4 c6 = cos_0[4];
+    const kernel_v4 s23 = sin_0[5];
+    const kernel_v4 c23 = cos_0[5];
+    const kernel_v4 t0 = 0.4318*s1;
+    const kernel_v4 t1 = 0.0203*c23;
+    const kernel_v4 t2 = 0.4318*c1;
+    const kernel_v4 t3 = 0.0203*s23;
+    const kernel_v4 t4 = c1*t3 + c23*t2;
+    const kernel_v4 t5 = c23*t0 + s1*t3;
+    const kernel_v4 t6 = c1*c1;
+    const kernel_v4 t7 = 0.4318*c2;
+    const kernel_v4 t8 = s1*s1;
+    const kernel_v4 t9 = 0.4318*s23;
+    const kernel_v4 t10 = t1*t6 + t1*t8 - t6*t9 - t8*t9;
+    const kernel_v4 t11 = c1*c4;
+    const kernel_v4 t12 = c5*c6*s4;
+    const kernel_v4 t13 = c23*s4;
+    const kernel_v4 t14 = c6*s5;
+    const kernel_v4 t15 = s23*t14;
+    const kernel_v4 t16 = c4*s1;
+    const kernel_v4 t17 = c1*t12 + c23*c5*c6*t16 - s1*s6*t13 - s1*t15 + s6*t11;
+    const kernel_v4 t18 = c1*t13;
+    const kernel_v4 t19 = c1*c23*c4*c5*c6 - c1*t15 - s1*t12 - s6*t16 - s6*t18;
+    const kernel_v4 t20 = t17*t17 + t19*t19;
+    const kernel_v4 t21 = (1.0/t20);
+    const kernel_v4 t22 = t17*t21;
+    const kernel_v4 t23 = c1*t22;
+    const kernel_v4 t24 = s1*t19*t21 - t23;
+    const kernel_v4 t25 = s1*s23;
+    const kernel_v4 t26 = t22*t25;
+    const kernel_v4 t27 = t19*t21;
+    const kernel_v4 t28 = c1*s23;
+    const kernel_v4 t29 = t27*t28;
+    const kernel_v4 t30 = c23*s1*s4 - t11;
+    const kernel_v4 t31 = t22*t30;
+    const kernel_v4 t32 = t16 + t18;
+    const kernel_v4 t33 = t27*t32;
+    const kernel_v4 t34 = c5*s23;
+    const kernel_v4 t35 = c23*s5;
+    const kernel_v4 t36 = -c1*s4*s5 - s1*t34 - t16*t35;
+    const kernel_v4 t37 = t22*t36;
+    const kernel_v4 t38 = -c1*t34 + s1*s4*s5 - t11*t35;
+    const kernel_v4 t39 = t27*t38;
+    const kernel_v4 t40 = (1.0/kernel_v4_sqrt(t20));
+    const kernel_v4 t41 = t17*t40;
+    const kernel_v4 t42 = t19*t40;
+    const kernel_v4 t43 = -c1*t42 - s1*t41;
+    const kernel_v4 t44 = c23*t14 + c4*c6*t34 - s23*s4*s6;
+    const kernel_v4 t45 = -s1*t27*t44 + t23*t44;
+    kernel_v4_store4(J + 0, 36, 0.15005*c1 - c2*t0 - s1*t1 + s23*t0, -s2*t2 - t4, -t4, kernel_v4_set1(0.0));
+    kernel_v4_store4(J + 4, 36, kernel_v4_set1(0.0), kernel_v4_set1(0.0), c1*t1 + c2*t2 + 0.15005*s1 - s23*t2, -s2*t0 - t5);
+    kernel_v4_store4(J + 8, 36, -t5, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0));
+    kernel_v4_store4(J + 12, 36, kernel_v4_set1(0.0), t10 + t6*t7 + t7*t8, t10, kernel_v4_set1(0.0));
+    kernel_v4_store4(J + 16, 36, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), t24);
+    kernel_v4_store4(J + 20, 36, t24, -t26 - t29, t31 + t33, t37 + t39);
+    kernel_v4_store4(J + 24, 36, kernel_v4_set1(0.0), t43, t43, -t25*t42 + t28*t41);
+    kernel_v4_store4(J + 28, 36, t30*t42 - t32*t41, t36*t42 - t38*t41, kernel_v4_set1(1.0), t45);
+    kernel_v4_store4(J + 32, 36, t45, c23 + t26*t44 + t29*t44, s23*s4 - t31*t44 - t33*t44, c23*c5 - c4*s23*s5 - t37*t44 - t39*t44);
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void puma560_jacob_analytic_nominal_batch_four(size_t count, const double *restrict q, double *restrict J)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        puma560_jacob_analytic_nominal_four(q + k * 6, J + k * 36);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double J_tail[4 * 36];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        puma560_jacob_analytic_nominal_four(q_tail, J_tail);
+        kernel_copy((count - k) * 36, J_tail, J + k * 36);
+    }
+}
+#endif
+
 void puma560_jacob_analytic_nominal_batch(size_t count, const double *restrict q, double *restrict J)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        puma560_jacob_analytic_nominal_batch_four(count, q, J);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         puma560_jacob_analytic_nominal_one(q + k * 6, J + k * 36);
     }

@@ -276,8 +276,271 @@ void puma560_jacobe(const double *restrict q, const double *restrict tool, doubl
     puma560_jacobe_one(q, tool, J);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of puma560_jacobe_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void puma560_jacobe_four(const double *restrict q, const double *restrict tool, double *restrict J)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    const double tool11 = tool[0];
+    const double tool12 = tool[1];
+    const double tool13 = tool[2];
+    const double tool14 = tool[3];
+    const double tool21 = tool[4];
+    const double tool22 = tool[5];
+    const double tool23 = tool[6];
+    const double tool24 = tool[7];
+    const double tool31 = tool[8];
+    const double tool32 = tool[9];
+    const double tool33 = tool[10];
+    const double tool34 = tool[11];
+    kernel_v4 sin_0[6];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q4);
+    sin_0[3] = kernel_v4_sin(q5);
+    sin_0[4] = kernel_v4_sin(q6);
+    sin_0[5] = kernel_v4_sin(q2 + q3);
+    kernel_v4 cos_0[6];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q4);
+    cos_0[3] = kernel_v4_cos(q5);
+    cos_0[4] = kernel_v4_cos(q6);
+    cos_0[5] = kernel_v4_cos(q2 + q3);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s4 = sin_0[2];
+    const kernel_v4 s5 = sin_0[3];
+    const kernel_v4 s6 = sin_0[4];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c4 = cos_0[2];
+    const kernel_v4 c5 = cos_0[3];
+    const kernel_v4 c6 = cos_0[4];
+    const kernel_v4 s23 = sin_0[5];
+    const kernel_v4 c23 = cos_0[5];
+    const kernel_v4 t0 = c5*s23;
+    const kernel_v4 t1 = c1*t0;
+    const kernel_v4 t2 = c1*c4;
+    const kernel_v4 t3 = c23*s5;
+    const kernel_v4 t4 = t2*t3;
+    const kernel_v4 t5 = s1*s4*s5 - t1 - t4;
+    const kernel_v4 t6 = c4*s1;
+    const kernel_v4 t7 = c6*t6;
+    const kernel_v4 t8 = c23*s4;
+    const kernel_v4 t9 = c1*t8;
+    const kernel_v4 t10 = c6*t9;
+    const kernel_v4 t11 = c23*c5;
+    const kernel_v4 t12 = s6*t2;
+    const kernel_v4 t13 = t11*t12;
+    const kernel_v4 t14 = c1*s23*s5*s6 + c5*s1*s4*s6 - t10 - t13 - t7;
+    const kernel_v4 t15 = s6*t6;
+    const kernel_v4 t16 = s6*t9;
+    const kernel_v4 t17 = s23*s5;
+    const kernel_v4 t18 = c1*c6;
+    const kernel_v4 t19 = t17*t18;
+    const kernel_v4 t20 = c5*s4;
+    const kernel_v4 t21 = s1*t20;
+    const kernel_v4 t22 = c6*t21;
+    const kernel_v4 t23 = c1*c23*c4*c5*c6 - t15 - t16 - t19 - t22;
+    const kernel_v4 t24 = t14*tool21 + t23*tool11 + t5*tool31;
+    const kernel_v4 t25 = 0.4318*s1;
+    const kernel_v4 t26 = s4*s5;
+    const kernel_v4 t27 = c1*t26;
+    const kernel_v4 t28 = t27*tool34;
+    const kernel_v4 t29 = s1*t0;
+    const kernel_v4 t30 = c6*t2;
+    const kernel_v4 t31 = t30*tool24;
+    const kernel_v4 t32 = t12*tool14;
+    const kernel_v4 t33 = c1*s6;
+    const kernel_v4 t34 = t20*t33;
+    const kernel_v4 t35 = t3*t6;
+    const kernel_v4 t36 = s1*t8;
+    const kernel_v4 t37 = c6*t36;
+    const kernel_v4 t38 = s6*t36;
+    const kernel_v4 t39 = s1*t17;
+    const kernel_v4 t40 = c6*t39;
+    const kernel_v4 t41 = t18*t20;
+    const kernel_v4 t42 = t11*t15;
+    const kernel_v4 t43 = t11*t7;
+    const kernel_v4 t44 = 0.15005*c1 - c2*t25 - 0.0203*c23*s1 + s23*t25 - s6*t39*tool24 + t28 + t29*tool34 - t31 - t32 + t34*tool24 + t35*tool34 + t37*tool24 + t38*tool14 + t40*tool14 - t41*tool14 + t42*tool24 - t43*tool14;
+    const kernel_v4 t45 = -t27 - t29 - t35;
+    const kernel_v4 t46 = t12 - t38 - t40 + t41 + t43;
+    const kernel_v4 t47 = c1*c4*c6 + s1*s23*s5*s6 - t34 - t37 - t42;
+    const kernel_v4 t48 = t45*tool31 + t46*tool11 + t47*tool21;
+    const kernel_v4 t49 = 0.4318*c1;
+    const kernel_v4 t50 = t7*tool24;
+    const kernel_v4 t51 = t15*tool14;
+    const kernel_v4 t52 = 0.4318*c1*c2 + c1*c23*c4*c5*c6*tool14 + 0.0203*c1*c23 + c1*s23*s5*s6*tool24 + c5*s1*s4*s6*tool24 + s1*s4*s5*tool34 + 0.15005*s1 - s23*t49 - t1*tool34 - t10*tool24 - t13*tool24 - t16*tool14 - t19*tool14 - t22*tool14 - t4*tool34 - t50 - t51;
+    const kernel_v4 t53 = 0.0203*s23;
+    const kernel_v4 t54 = t11*tool34;
+    const kernel_v4 t55 = c6*t3;
+    const kernel_v4 t56 = s1*tool14;
+    const kernel_v4 t57 = t0*tool14;
+    const kernel_v4 t58 = -c23*s1*s5*s6*tool24 + c23*t25 - c4*c5*s1*s23*s6*tool24 - c4*s1*s23*s5*tool34 - c6*s1*s23*s4*tool24 - s1*s23*s4*s6*tool14 + s1*t53 + s1*t54 + t55*t56 + t57*t7;
+    const kernel_v4 t59 = -s2*t25 - t58;
+    const kernel_v4 t60 = -c1*c23*s5*s6*tool24 - c1*c4*c5*s23*s6*tool24 - c1*c4*s23*s5*tool34 - c1*c6*s23*s4*tool24 - c1*s23*s4*s6*tool14 + c1*t53 + c1*t54 + c1*t55*tool14 + c23*t49 + t30*t57;
+    const kernel_v4 t61 = -s2*t49 - t60;
+    const kernel_v4 t62 = c4*t17;
+    const kernel_v4 t63 = t11 - t62;
+    const kernel_v4 t64 = s23*s4;
+    const kernel_v4 t65 = c4*t0;
+    const kernel_v4 t66 = c6*t65;
+    const kernel_v4 t67 = -s6*t64 + t55 + t66;
+    const kernel_v4 t68 = s6*t3;
+    const kernel_v4 t69 = c6*t64;
+    const kernel_v4 t70 = s6*t65;
+    const kernel_v4 t71 = -t68 - t69 - t70;
+    const kernel_v4 t72 = t63*tool31 + t67*tool11 + t71*tool21;
+    const kernel_v4 t73 = c1*c1;
+    const kernel_v4 t74 = s1*s1;
+    const kernel_v4 t75 = 0.4318*s23;
+    const kernel_v4 t76 = t0*tool34;
+    const kernel_v4 t77 = t73*tool34;
+    const kernel_v4 t78 = c4*t3;
+    const kernel_v4 t79 = t73*tool24;
+    const kernel_v4 t80 = c6*t8;
+    const kernel_v4 t81 = t73*tool14;
+    const kernel_v4 t82 = s6*t8;
+    const kernel_v4 t83 = c6*t17;
+    const kernel_v4 t84 = t74*tool34;
+    const kernel_v4 t85 = t74*tool24;
+    const kernel_v4 t86 = t74*tool14;
+    const kernel_v4 t87 = c4*s6*t11;
+    const kernel_v4 t88 = -c23*c4*c5*c6*t73*tool14 - c23*c4*c5*c6*t74*tool14 - 0.0203*c23*t73 - 0.0203*c23*t74 - s23*s5*s6*t73*tool24 - s23*s5*s6*t74*tool24 + t73*t75 + t73*t76 + t74*t75 + t74*t76 + t77*t78 + t78*t84 + t79*t80 + t79*t87 + t80*t85 + t81*t82 + t81*t83 + t82*t86 + t83*t86 + t85*t87;
+    const kernel_v4 t89 = 0.4318*c2*t73 + 0.4318*c2*t74 - t88;
+    const kernel_v4 t90 = -t58;
+    const kernel_v4 t91 = -t60;
+    const kernel_v4 t92 = -t88;
+    const kernel_v4 t93 = c4*s23;
+    const kernel_v4 t94 = c6*t93;
+    const kernel_v4 t95 = s6*t93;
+    const kernel_v4 t96 = c6*t81;
+    const kernel_v4 t97 = s4*t0;
+    const kernel_v4 t98 = c6*t86;
+    const kernel_v4 t99 = c5*s23*s4*s6*t73*tool24 + c5*s23*s4*s6*t74*tool24 + s23*s4*s5*t73*tool34 + s23*s4*s5*t74*tool34 - t79*t94 - t81*t95 - t85*t94 - t86*t95 - t96*t97 - t97*t98;
+    const kernel_v4 t100 = s4*t11;
+    const kernel_v4 t101 = c23*c23;
+    const kernel_v4 t102 = s5*tool34;
+    const kernel_v4 t103 = t102*t6;
+    const kernel_v4 t104 = s4*t101;
+    const kernel_v4 t105 = c6*s1*tool24;
+    const kernel_v4 t106 = s6*t56;
+    const kernel_v4 t107 = s23*s23;
+    const kernel_v4 t108 = s4*t107;
+    const kernel_v4 t109 = c5*t101;
+    const kernel_v4 t110 = t15*tool24;
+    const kernel_v4 t111 = c5*t107;
+    const kernel_v4 t112 = t7*tool14;
+    const kernel_v4 t113 = c23*t28 - c23*t31 - c23*t32 - t100*t18*tool14 + t100*t33*tool24 + t101*t103 + t103*t107 + t104*t105 + t104*t106 + t105*t108 + t106*t108 + t109*t110 - t109*t112 + t110*t111 - t111*t112;
+    const kernel_v4 t114 = t102*t2;
+    const kernel_v4 t115 = t18*tool24;
+    const kernel_v4 t116 = t33*tool14;
+    const kernel_v4 t117 = t12*tool24;
+    const kernel_v4 t118 = c1*c4*c5*c6*t101*tool14 + c1*c4*c5*c6*t107*tool14 + c23*c5*s1*s4*s6*tool24 + c23*s1*s4*s5*tool34 - c23*t50 - c23*t51 - c6*t100*t56 - t101*t114 - t104*t115 - t104*t116 - t107*t114 - t108*t115 - t108*t116 - t109*t117 - t111*t117;
+    const kernel_v4 t119 = c4*c4;
+    const kernel_v4 t120 = c1*t17*tool34;
+    const kernel_v4 t121 = s4*s4;
+    const kernel_v4 t122 = t101*tool34;
+    const kernel_v4 t123 = t107*tool34;
+    const kernel_v4 t124 = s6*tool24;
+    const kernel_v4 t125 = t1*t124;
+    const kernel_v4 t126 = s1*t26;
+    const kernel_v4 t127 = c6*tool14;
+    const kernel_v4 t128 = t126*t127;
+    const kernel_v4 t129 = t1*t127;
+    const kernel_v4 t130 = t124*t126;
+    const kernel_v4 t131 = t101*t128 - t101*t130 + t107*t128 - t107*t130 + t117*t3 + t119*t120 + t119*t125 - t119*t129 + t120*t121 + t121*t125 - t121*t129 + t122*t21 + t123*t21 - t2*t54 - t3*t30*tool14;
+    const kernel_v4 t132 = c1*t20;
+    const kernel_v4 t133 = t127*t29;
+    const kernel_v4 t134 = c1*s4*s5*s6*t101*tool24 + c1*s4*s5*s6*t107*tool24 + c23*c4*s1*s5*s6*tool24 + c5*s1*s23*s6*t119*tool24 + c5*s1*s23*s6*t121*tool24 + s1*s23*s5*t119*tool34 + s1*s23*s5*t121*tool34 - t101*t127*t27 - t107*t127*t27 - t112*t3 - t119*t133 - t121*t133 - t122*t132 - t123*t132 - t54*t6;
+    const kernel_v4 t135 = t3*t77;
+    const kernel_v4 t136 = t3*t84;
+    const kernel_v4 t137 = s6*t11*t79;
+    const kernel_v4 t138 = s6*t11*t85;
+    const kernel_v4 t139 = c23*c5*c6*t119*t73*tool14 + c23*c5*c6*t119*t74*tool14 + c23*c5*c6*t121*t73*tool14 + c23*c5*c6*t121*t74*tool14 + c4*s23*s5*s6*t73*tool24 + c4*s23*s5*s6*t74*tool24 - t119*t135 - t119*t136 - t119*t137 - t119*t138 - t121*t135 - t121*t136 - t121*t137 - t121*t138 - t62*t96 - t62*t98 - t65*t77 - t65*t84;
+    const kernel_v4 t140 = t55*t79;
+    const kernel_v4 t141 = t68*t81;
+    const kernel_v4 t142 = c5*c5;
+    const kernel_v4 t143 = t69*t81;
+    const kernel_v4 t144 = s5*s5;
+    const kernel_v4 t145 = t55*t85;
+    const kernel_v4 t146 = t68*t86;
+    const kernel_v4 t147 = t69*t86;
+    const kernel_v4 t148 = s23*s4*s6*t142*t73*tool24 + s23*s4*s6*t142*t74*tool24 + s23*s4*s6*t144*t73*tool24 + s23*s4*s6*t144*t74*tool24 - t119*t140 - t119*t141 - t119*t145 - t119*t146 - t121*t140 - t121*t141 - t121*t145 - t121*t146 - t142*t143 - t142*t147 - t143*t144 - t144*t147 - t66*t79 - t66*t85 - t70*t81 - t70*t86;
+    const kernel_v4 t149 = t16*tool24;
+    const kernel_v4 t150 = t19*tool24;
+    const kernel_v4 t151 = t17*t33*tool14;
+    const kernel_v4 t152 = t22*tool24;
+    const kernel_v4 t153 = s6*t21*tool14;
+    const kernel_v4 t154 = t10*tool14;
+    const kernel_v4 t155 = t101*t110;
+    const kernel_v4 t156 = t107*t110;
+    const kernel_v4 t157 = t101*t112;
+    const kernel_v4 t158 = t107*t112;
+    const kernel_v4 t159 = t101*t152 + t101*t153 + t107*t152 + t107*t153 - t11*t31 - t11*t32 + t119*t150 + t119*t151 + t121*t150 + t121*t151 + t142*t149 - t142*t154 + t142*t155 + t142*t156 - t142*t157 - t142*t158 + t144*t149 - t144*t154 + t144*t155 + t144*t156 - t144*t157 - t144*t158;
+    const kernel_v4 t160 = t41*tool24;
+    const kernel_v4 t161 = t34*tool14;
+    const kernel_v4 t162 = t37*tool14;
+    const kernel_v4 t163 = t101*t117;
+    const kernel_v4 t164 = t107*t117;
+    const kernel_v4 t165 = c1*c4*c6*t101*t142*tool14 + c1*c4*c6*t101*t144*tool14 + c1*c4*c6*t107*t142*tool14 + c1*c4*c6*t107*t144*tool14 + c23*s1*s4*s6*t142*tool24 + c23*s1*s4*s6*t144*tool24 + c6*s1*s23*s5*t119*tool24 + c6*s1*s23*s5*t121*tool24 + s1*s23*s5*s6*t119*tool14 + s1*s23*s5*s6*t121*tool14 - t101*t160 - t101*t161 - t107*t160 - t107*t161 - t11*t50 - t11*t51 - t142*t162 - t142*t163 - t142*t164 - t144*t162 - t144*t163 - t144*t164;
+    const kernel_v4 t166 = t14*tool22 + t23*tool12 + t5*tool32;
+    const kernel_v4 t167 = t45*tool32 + t46*tool12 + t47*tool22;
+    const kernel_v4 t168 = t63*tool32 + t67*tool12 + t71*tool22;
+    const kernel_v4 t169 = t14*tool23 + t23*tool13 + t5*tool33;
+    const kernel_v4 t170 = t45*tool33 + t46*tool13 + t47*tool23;
+    const kernel_v4 t171 = t63*tool33 + t67*tool13 + t71*tool23;
+    const kernel_v4 t172 = -c1*t48 + s1*t24;
+    const kernel_v4 t173 = s1*s23;
+    const kernel_v4 t174 = c1*s23;
+    const kernel_v4 t175 = c23*s1*s4 - t2;
+    const kernel_v4 t176 = t6 + t9;
+    const kernel_v4 t177 = -c1*t167 + s1*t166;
+    const kernel_v4 t178 = -c1*t170 + s1*t169;
+    kernel_v4_store4(J + 0, 36, t24*t44 + t48*t52, t24*t61 + t48*t59 + t72*t89, t24*t91 + t48*t90 + t72*t92, t113*t24 + t118*t48 + t72*t99);
+    kernel_v4_store4(J + 4, 36, t131*t24 + t134*t48 + t139*t72, t148*t72 + t159*t24 + t165*t48, t166*t44 + t167*t52, t166*t61 + t167*t59 + t168*t89);
+    kernel_v4_store4(J + 8, 36, t166*t91 + t167*t90 + t168*t92, t113*t166 + t118*t167 + t168*t99, t131*t166 + t134*t167 + t139*t168, t148*t168 + t159*t166 + t165*t167);
+    kernel_v4_store4(J + 12, 36, t169*t44 + t170*t52, t169*t61 + t170*t59 + t171*t89, t169*t91 + t170*t90 + t171*t92, t113*t169 + t118*t170 + t171*t99);
+    kernel_v4_store4(J + 16, 36, t131*t169 + t134*t170 + t139*t171, t148*t171 + t159*t169 + t165*t170, t72, t172);
+    kernel_v4_store4(J + 20, 36, t172, c23*t72 - t173*t48 - t174*t24, t175*t48 + t176*t24 + t64*t72, t24*t5 + t45*t48 + t63*t72);
+    kernel_v4_store4(J + 24, 36, t168, t177, t177, c23*t168 - t166*t174 - t167*t173);
+    kernel_v4_store4(J + 28, 36, t166*t176 + t167*t175 + t168*t64, t166*t5 + t167*t45 + t168*t63, t171, t178);
+    kernel_v4_store4(J + 32, 36, t178, c23*t171 - t169*t174 - t170*t173, t169*t176 + t170*t175 + t171*t64, t169*t5 + t170*t45 + t171*t63);
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void puma560_jacobe_batch_four(size_t count, const double *restrict q, const double *restrict tool, double *restrict J)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        puma560_jacobe_four(q + k * 6, tool, J + k * 36);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double J_tail[4 * 36];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        puma560_jacobe_four(q_tail, tool, J_tail);
+        kernel_copy((count - k) * 36, J_tail, J + k * 36);
+    }
+}
+#endif
+
 void puma560_jacobe_batch(size_t count, const double *restrict q, const double *restrict tool, double *restrict J)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        puma560_jacobe_batch_four(count, q, tool, J);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         puma560_jacobe_one(q + k * 6, tool, J + k * 36);
     }

@@ -136,8 +136,131 @@ void puma560_jacobe_nominal(const double *restrict q, double *restrict J)
     puma560_jacobe_nominal_one(q, J);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of puma560_jacobe_nominal_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void puma560_jacobe_nominal_four(const double *restrict q, double *restrict J)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    kernel_v4 sin_0[6];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q4);
+    sin_0[3] = kernel_v4_sin(q5);
+    sin_0[4] = kernel_v4_sin(q6);
+    sin_0[5] = kernel_v4_sin(q2 + q3);
+    kernel_v4 cos_0[6];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q4);
+    cos_0[3] = kernel_v4_cos(q5);
+    cos_0[4] = kernel_v4_cos(q6);
+    cos_0[5] = kernel_v4_cos(q2 + q3);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s4 = sin_0[2];
+    const kernel_v4 s5 = sin_0[3];
+    const kernel_v4 s6 = sin_0[4];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c4 = cos_0[2];
+    const kernel_v4 c5 = cos_0[3];
+    const kernel_v4 c6 = cos_0[4];
+    const kernel_v4 s23 = sin_0[5];
+    const kernel_v4 c23 = cos_0[5];
+    const kernel_v4 t0 = 0.4318*c1;
+    const kernel_v4 t1 = 0.0203*c23;
+    const kernel_v4 t2 = c1*t1 + c2*t0 + 0.15005*s1 - s23*t0;
+    const kernel_v4 t3 = c1*c4;
+    const kernel_v4 t4 = s6*t3;
+    const kernel_v4 t5 = c1*c6;
+    const kernel_v4 t6 = c5*s4;
+    const kernel_v4 t7 = c23*s4;
+    const kernel_v4 t8 = s1*t7;
+    const kernel_v4 t9 = s23*s5;
+    const kernel_v4 t10 = c6*s1;
+    const kernel_v4 t11 = c23*c5;
+    const kernel_v4 t12 = c4*s1;
+    const kernel_v4 t13 = c6*t12;
+    const kernel_v4 t14 = -s6*t8 - t10*t9 + t11*t13 + t4 + t5*t6;
+    const kernel_v4 t15 = 0.4318*s1;
+    const kernel_v4 t16 = 0.15005*c1 - c2*t15 - s1*t1 + s23*t15;
+    const kernel_v4 t17 = s6*t12;
+    const kernel_v4 t18 = c1*t7;
+    const kernel_v4 t19 = c1*c23*c4*c5*c6 - s6*t18 - t10*t6 - t17 - t5*t9;
+    const kernel_v4 t20 = 0.0203*s23;
+    const kernel_v4 t21 = c23*t15 + s1*t20;
+    const kernel_v4 t22 = -s2*t15 - t21;
+    const kernel_v4 t23 = c1*t20 + c23*t0;
+    const kernel_v4 t24 = -s2*t0 - t23;
+    const kernel_v4 t25 = c23*s5;
+    const kernel_v4 t26 = s23*s4;
+    const kernel_v4 t27 = c5*s23;
+    const kernel_v4 t28 = c4*t27;
+    const kernel_v4 t29 = c6*t25 + c6*t28 - s6*t26;
+    const kernel_v4 t30 = c1*c1;
+    const kernel_v4 t31 = 0.4318*c2;
+    const kernel_v4 t32 = s1*s1;
+    const kernel_v4 t33 = 0.4318*s23;
+    const kernel_v4 t34 = t1*t30 + t1*t32 - t30*t33 - t32*t33;
+    const kernel_v4 t35 = t30*t31 + t31*t32 + t34;
+    const kernel_v4 t36 = -t21;
+    const kernel_v4 t37 = -t23;
+    const kernel_v4 t38 = c1*s23*s5*s6 + c5*s1*s4*s6 - c6*t18 - t11*t4 - t13;
+    const kernel_v4 t39 = c1*c4*c6 - c1*s6*t6 - c6*t8 + s1*s23*s5*s6 - t11*t17;
+    const kernel_v4 t40 = -c6*t26 - s6*t25 - s6*t28;
+    const kernel_v4 t41 = -c1*t27 + s1*s4*s5 - t25*t3;
+    const kernel_v4 t42 = -c1*s4*s5 - s1*t27 - t12*t25;
+    const kernel_v4 t43 = -c4*t9 + t11;
+    const kernel_v4 t44 = -c1*t14 + s1*t19;
+    const kernel_v4 t45 = s1*s23;
+    const kernel_v4 t46 = c1*s23;
+    const kernel_v4 t47 = c23*s1*s4 - t3;
+    const kernel_v4 t48 = t12 + t18;
+    const kernel_v4 t49 = -c1*t39 + s1*t38;
+    const kernel_v4 t50 = -c1*t42 + s1*t41;
+    kernel_v4_store4(J + 0, 36, t14*t2 + t16*t19, t14*t22 + t19*t24 + t29*t35, t14*t36 + t19*t37 + t29*t34, kernel_v4_set1(0.0));
+    kernel_v4_store4(J + 4, 36, kernel_v4_set1(0.0), kernel_v4_set1(0.0), t16*t38 + t2*t39, t22*t39 + t24*t38 + t35*t40);
+    kernel_v4_store4(J + 8, 36, t34*t40 + t36*t39 + t37*t38, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0));
+    kernel_v4_store4(J + 12, 36, t16*t41 + t2*t42, t22*t42 + t24*t41 + t35*t43, t34*t43 + t36*t42 + t37*t41, kernel_v4_set1(0.0));
+    kernel_v4_store4(J + 16, 36, kernel_v4_set1(0.0), kernel_v4_set1(0.0), t29, t44);
+    kernel_v4_store4(J + 20, 36, t44, c23*t29 - t14*t45 - t19*t46, t14*t47 + t19*t48 + t26*t29, t14*t42 + t19*t41 + t29*t43);
+    kernel_v4_store4(J + 24, 36, t40, t49, t49, c23*t40 - t38*t46 - t39*t45);
+    kernel_v4_store4(J + 28, 36, t26*t40 + t38*t48 + t39*t47, t38*t41 + t39*t42 + t40*t43, t43, t50);
+    kernel_v4_store4(J + 32, 36, t50, c23*t43 - t41*t46 - t42*t45, t26*t43 + t41*t48 + t42*t47, t41*t41 + t42*t42 + t43*t43);
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void puma560_jacobe_nominal_batch_four(size_t count, const double *restrict q, double *restrict J)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        puma560_jacobe_nominal_four(q + k * 6, J + k * 36);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double J_tail[4 * 36];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        puma560_jacobe_nominal_four(q_tail, J_tail);
+        kernel_copy((count - k) * 36, J_tail, J + k * 36);
+    }
+}
+#endif
+
 void puma560_jacobe_nominal_batch(size_t count, const double *restrict q, double *restrict J)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        puma560_jacobe_nominal_batch_four(count, q, J);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         puma560_jacobe_nominal_one(q + k * 6, J + k * 36);
     }

@@ -101,8 +101,119 @@ void puma560_jdot_qd_nominal(const double *restrict q, const double *restrict qd
     puma560_jdot_qd_nominal_one(q, qd, a);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of puma560_jdot_qd_nominal_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void puma560_jdot_qd_nominal_four(const double *restrict q, const double *restrict qd, double *restrict a)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 qd1 = kernel_v4_load(qd + 0, 6);
+    const kernel_v4 qd2 = kernel_v4_load(qd + 1, 6);
+    const kernel_v4 qd3 = kernel_v4_load(qd + 2, 6);
+    const kernel_v4 qd4 = kernel_v4_load(qd + 3, 6);
+    const kernel_v4 qd5 = kernel_v4_load(qd + 4, 6);
+    const kernel_v4 qd6 = kernel_v4_load(qd + 5, 6);
+    const kernel_v4 t29 = qd5*qd6;
+    kernel_v4 sin_0[5];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q4);
+    sin_0[3] = kernel_v4_sin(q5);
+    sin_0[4] = kernel_v4_sin(q2 + q3);
+    kernel_v4 cos_0[5];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q4);
+    cos_0[3] = kernel_v4_cos(q5);
+    cos_0[4] = kernel_v4_cos(q2 + q3);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s4 = sin_0[2];
+    const kernel_v4 s5 = sin_0[3];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c4 = cos_0[2];
+    const kernel_v4 c5 = cos_0[3];
+    const kernel_v4 s23 = sin_0[4];
+    const kernel_v4 c23 = cos_0[4];
+    const kernel_v4 t0 = 0.4318*s1;
+    const kernel_v4 t1 = 0.0203*s23;
+    const kernel_v4 t2 = c23*t0 + s1*t1;
+    const kernel_v4 t3 = 0.0203*c23;
+    const kernel_v4 t4 = -0.4318*c1*s23 + c1*t3;
+    const kernel_v4 t5 = -t4;
+    const kernel_v4 t6 = qd3*t5;
+    const kernel_v4 t7 = s2*t0 + t2;
+    const kernel_v4 t8 = 0.4318*c1;
+    const kernel_v4 t9 = c2*t8 + t4;
+    const kernel_v4 t10 = c1*t1 + c23*t8;
+    const kernel_v4 t11 = -t10;
+    const kernel_v4 t12 = s1*t3;
+    const kernel_v4 t13 = -0.4318*s1*s23 + t12;
+    const kernel_v4 t14 = -t13;
+    const kernel_v4 t15 = qd3*t14;
+    const kernel_v4 t16 = -s2*t8 - t10;
+    const kernel_v4 t17 = c2*t0;
+    const kernel_v4 t18 = c1*c1;
+    const kernel_v4 t19 = 0.4318*c23;
+    const kernel_v4 t20 = s1*s1;
+    const kernel_v4 t21 = t1*t18 + t1*t20 + t18*t19 + t19*t20;
+    const kernel_v4 t22 = -t21;
+    const kernel_v4 t23 = qd3*t22;
+    const kernel_v4 t24 = 0.4318*s2;
+    const kernel_v4 t25 = s23*s5;
+    const kernel_v4 t26 = s1*s4;
+    const kernel_v4 t27 = c1*c4;
+    const kernel_v4 t28 = c23*t27;
+    const kernel_v4 t30 = c4*s1;
+    const kernel_v4 t31 = c1*s4;
+    const kernel_v4 t32 = c23*s5;
+    const kernel_v4 t33 = c1*c23;
+    const kernel_v4 t34 = qd5*s23;
+    const kernel_v4 t35 = -qd4*t33 + qd6*(c1*c4*s23*s5 - c5*t33) - t31*t34;
+    const kernel_v4 t36 = qd4*s23;
+    const kernel_v4 t37 = c5*s23;
+    const kernel_v4 t38 = c23*t30;
+    const kernel_v4 t39 = c23*s1;
+    const kernel_v4 t40 = -qd4*t39 + qd6*(c4*s1*s23*s5 - c5*t39) - t26*t34;
+    const kernel_v4 t41 = c23*qd5*s4 + qd6*(-c4*t32 - t37) - t36;
+    kernel_v4_store4(a + 0, 6, qd1*(qd1*(-0.15005*s1 - t9) + qd2*t7 + qd3*t2) + qd2*(qd1*t7 - qd2*t9 + t6) + qd3*(qd1*t2 + qd2*t5 + t6), qd1*(qd1*(0.15005*c1 + s23*t0 - t12 - t17) + qd2*t16 + qd3*t11) + qd2*(qd1*t16 + qd2*(-t13 - t17) + t15) + qd3*(qd1*t11 + qd2*t14 + t15), qd2*(qd2*(-t18*t24 - t20*t24 - t21) + t23) + qd3*(qd2*t22 + t23), qd1*(c1*qd2 + c1*qd3 + qd5*(-c23*t26 + t27) + qd6*(s1*t37 + s5*t31 + t30*t32) + s1*t36) + qd2*t35 + qd3*t35 + qd4*(qd5*(-t26 + t28) + qd6*(s5*t30 + t31*t32)) + t29*(c1*t25 + c5*t26 - c5*t28));
+    kernel_v4_store(a + 4, 6, qd1*(-c1*t36 + qd2*s1 + qd3*s1 + qd5*(c23*t31 + t30) + qd6*(-c1*t37 + s1*s4*s5 - t27*t32)) + qd2*t40 + qd3*t40 + qd4*(qd5*(t31 + t38) + qd6*(c23*s1*s4*s5 - s5*t27)) + t29*(-c5*t31 - c5*t38 + s1*s23*s5));
+    kernel_v4_store(a + 5, 6, qd2*t41 + qd3*t41 + qd4*(c4*t34 + qd6*s4*t25) + t29*(-c4*t37 - t32));
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void puma560_jdot_qd_nominal_batch_four(size_t count, const double *restrict q, const double *restrict qd, double *restrict a)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        puma560_jdot_qd_nominal_four(q + k * 6, qd + k * 6, a + k * 6);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double qd_tail[4 * 6];
+        double a_tail[4 * 6];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        kernel_pad_tail(count - k, 6, qd + k * 6, qd_tail);
+        puma560_jdot_qd_nominal_four(q_tail, qd_tail, a_tail);
+        kernel_copy((count - k) * 6, a_tail, a + k * 6);
+    }
+}
+#endif
+
 void puma560_jdot_qd_nominal_batch(size_t count, const double *restrict q, const double *restrict qd, double *restrict a)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        puma560_jdot_qd_nominal_batch_four(count, q, qd, a);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         puma560_jdot_qd_nominal_one(q + k * 6, qd + k * 6, a + k * 6);
     }

@@ -235,8 +235,185 @@ void puma560_link_frames(const double *restrict q, const double *restrict base, 
     puma560_link_frames_one(q, base, frames);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of puma560_link_frames_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void puma560_link_frames_four(const double *restrict q, const double *restrict base, double *restrict frames)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    const double base11 = base[0];
+    const double base12 = base[1];
+    const double base13 = base[2];
+    const double base14 = base[3];
+    const double base21 = base[4];
+    const double base22 = base[5];
+    const double base23 = base[6];
+    const double base24 = base[7];
+    const double base31 = base[8];
+    const double base32 = base[9];
+    const double base33 = base[10];
+    const double base34 = base[11];
+    kernel_v4 sin_0[6];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q4);
+    sin_0[3] = kernel_v4_sin(q5);
+    sin_0[4] = kernel_v4_sin(q6);
+    sin_0[5] = kernel_v4_sin(q2 + q3);
+    kernel_v4 cos_0[6];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q4);
+    cos_0[3] = kernel_v4_cos(q5);
+    cos_0[4] = kernel_v4_cos(q6);
+    cos_0[5] = kernel_v4_cos(q2 + q3);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s4 = sin_0[2];
+    const kernel_v4 s5 = sin_0[3];
+    const kernel_v4 s6 = sin_0[4];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c4 = cos_0[2];
+    const kernel_v4 c5 = cos_0[3];
+    const kernel_v4 c6 = cos_0[4];
+    const kernel_v4 s23 = sin_0[5];
+    const kernel_v4 c23 = cos_0[5];
+    const kernel_v4 t0 = base11*c1;
+    const kernel_v4 t1 = base12*s1;
+    const kernel_v4 t2 = base11*s1 - base12*c1;
+    const kernel_v4 t3 = base21*c1;
+    const kernel_v4 t4 = base22*s1;
+    const kernel_v4 t5 = base21*s1 - base22*c1;
+    const kernel_v4 t6 = base31*c1;
+    const kernel_v4 t7 = base32*s1;
+    const kernel_v4 t8 = base31*s1 - base32*c1;
+    const kernel_v4 t9 = c2*t0;
+    const kernel_v4 t10 = c2*t1;
+    const kernel_v4 t11 = 0.4318*s2 + 0.67183;
+    const kernel_v4 t12 = c2*t3;
+    const kernel_v4 t13 = c2*t4;
+    const kernel_v4 t14 = c2*t6;
+    const kernel_v4 t15 = c2*t7;
+    const kernel_v4 t16 = base13*s23;
+    const kernel_v4 t17 = base13*c23 - s23*t0 - s23*t1;
+    const kernel_v4 t18 = 0.0203*s23 + t11;
+    const kernel_v4 t19 = 0.4318*c2;
+    const kernel_v4 t20 = 0.0203*c23;
+    const kernel_v4 t21 = c1*t19 + c1*t20 + 0.15005*s1;
+    const kernel_v4 t22 = 0.15005*c1;
+    const kernel_v4 t23 = s1*t19 + s1*t20 - t22;
+    const kernel_v4 t24 = base23*s23;
+    const kernel_v4 t25 = base23*c23 - s23*t3 - s23*t4;
+    const kernel_v4 t26 = base33*s23;
+    const kernel_v4 t27 = base33*c23 - s23*t6 - s23*t7;
+    const kernel_v4 t28 = c1*s4;
+    const kernel_v4 t29 = c4*s1;
+    const kernel_v4 t30 = c23*t29 + t28;
+    const kernel_v4 t31 = s1*s4;
+    const kernel_v4 t32 = c1*c4;
+    const kernel_v4 t33 = c23*t32 - t31;
+    const kernel_v4 t34 = s4*t16;
+    const kernel_v4 t35 = c23*t28;
+    const kernel_v4 t36 = t29 + t35;
+    const kernel_v4 t37 = -c23*s1*s4 + t32;
+    const kernel_v4 t38 = -t37;
+    const kernel_v4 t39 = 0.4318*c23 + t18;
+    const kernel_v4 t40 = 0.4318*s23;
+    const kernel_v4 t41 = -c1*t40 + t21;
+    const kernel_v4 t42 = 0.4318*c2*s1 + 0.0203*c23*s1 - s1*t40 - t22;
+    const kernel_v4 t43 = base11*t41 + base12*t42 + base13*t39 + base14;
+    const kernel_v4 t44 = s4*t24;
+    const kernel_v4 t45 = base21*t41 + base22*t42 + base23*t39 + base24;
+    const kernel_v4 t46 = s4*t26;
+    const kernel_v4 t47 = base31*t41 + base32*t42 + base33*t39 + base34;
+    const kernel_v4 t48 = c23*s5;
+    const kernel_v4 t49 = c5*s23;
+    const kernel_v4 t50 = c4*t49;
+    const kernel_v4 t51 = t48 + t50;
+    const kernel_v4 t52 = c5*t28;
+    const kernel_v4 t53 = s23*s5;
+    const kernel_v4 t54 = s1*t53;
+    const kernel_v4 t55 = c23*c5;
+    const kernel_v4 t56 = t29*t55 + t52 - t54;
+    const kernel_v4 t57 = c1*t53;
+    const kernel_v4 t58 = c5*t31;
+    const kernel_v4 t59 = c1*c23*c4*c5 - t57 - t58;
+    const kernel_v4 t60 = -t36;
+    const kernel_v4 t61 = -c4*t53 + t55;
+    const kernel_v4 t62 = -c1*t49 + s1*s4*s5 - t32*t48;
+    const kernel_v4 t63 = -s1*t49 - s5*t28 - t29*t48;
+    const kernel_v4 t64 = base11*t62 + base12*t63 + base13*t61;
+    const kernel_v4 t65 = base21*t62 + base22*t63 + base23*t61;
+    const kernel_v4 t66 = base31*t62 + base32*t63 + base33*t61;
+    const kernel_v4 t67 = s23*s4;
+    const kernel_v4 t68 = c6*t48 + c6*t50 - s6*t67;
+    const kernel_v4 t69 = s6*t32;
+    const kernel_v4 t70 = c23*t31;
+    const kernel_v4 t71 = c6*t29;
+    const kernel_v4 t72 = c6*t52 - c6*t54 - s6*t70 + t55*t71 + t69;
+    const kernel_v4 t73 = s6*t29;
+    const kernel_v4 t74 = c1*c23*c4*c5*c6 - c6*t57 - c6*t58 - s6*t35 - t73;
+    const kernel_v4 t75 = -c6*t67 - s6*t48 - s6*t50;
+    const kernel_v4 t76 = c1*s23*s5*s6 + c5*s1*s4*s6 - c6*t35 - t55*t69 - t71;
+    const kernel_v4 t77 = c1*c4*c6 - c6*t70 + s1*s23*s5*s6 - s6*t52 - t55*t73;
+    kernel_v4_store4(frames + 0, 96, t0 + t1, kernel_v4_set1(base13), t2, kernel_v4_set1(0.67183*base13 + base14));
+    kernel_v4_store4(frames + 4, 96, t3 + t4, kernel_v4_set1(base23), t5, kernel_v4_set1(0.67183*base23 + base24));
+    kernel_v4_store4(frames + 8, 96, t6 + t7, kernel_v4_set1(base33), t8, kernel_v4_set1(0.67183*base33 + base34));
+    kernel_v4_store4(frames + 12, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_store4(frames + 16, 96, base13*s2 + t10 + t9, base13*c2 - s2*t0 - s2*t1, t2, base13*t11 + base14 + 0.4318*t10 + 0.4318*t9);
+    kernel_v4_store4(frames + 20, 96, base23*s2 + t12 + t13, base23*c2 - s2*t3 - s2*t4, t5, base23*t11 + base24 + 0.4318*t12 + 0.4318*t13);
+    kernel_v4_store4(frames + 24, 96, base33*s2 + t14 + t15, base33*c2 - s2*t6 - s2*t7, t8, base33*t11 + base34 + 0.4318*t14 + 0.4318*t15);
+    kernel_v4_store4(frames + 28, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_store4(frames + 32, 96, c23*t0 + c23*t1 + t16, -t2, t17, base11*t21 + base12*t23 + base13*t18 + base14);
+    kernel_v4_store4(frames + 36, 96, c23*t3 + c23*t4 + t24, -t5, t25, base21*t21 + base22*t23 + base23*t18 + base24);
+    kernel_v4_store4(frames + 40, 96, c23*t6 + c23*t7 + t26, -t8, t27, base31*t21 + base32*t23 + base33*t18 + base34);
+    kernel_v4_store4(frames + 44, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_store4(frames + 48, 96, base11*t33 + base12*t30 + c4*t16, t17, base11*t36 + base12*t38 + t34, t43);
+    kernel_v4_store4(frames + 52, 96, base21*t33 + base22*t30 + c4*t24, t25, base21*t36 + base22*t38 + t44, t45);
+    kernel_v4_store4(frames + 56, 96, base31*t33 + base32*t30 + c4*t26, t27, base31*t36 + base32*t38 + t46, t47);
+    kernel_v4_store4(frames + 60, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_store4(frames + 64, 96, base11*t59 + base12*t56 + base13*t51, base11*t60 + base12*t37 - t34, t64, t43);
+    kernel_v4_store4(frames + 68, 96, base21*t59 + base22*t56 + base23*t51, base21*t60 + base22*t37 - t44, t65, t45);
+    kernel_v4_store4(frames + 72, 96, base31*t59 + base32*t56 + base33*t51, base31*t60 + base32*t37 - t46, t66, t47);
+    kernel_v4_store4(frames + 76, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_store4(frames + 80, 96, base11*t74 + base12*t72 + base13*t68, base11*t76 + base12*t77 + base13*t75, t64, t43);
+    kernel_v4_store4(frames + 84, 96, base21*t74 + base22*t72 + base23*t68, base21*t76 + base22*t77 + base23*t75, t65, t45);
+    kernel_v4_store4(frames + 88, 96, base31*t74 + base32*t72 + base33*t68, base31*t76 + base32*t77 + base33*t75, t66, t47);
+    kernel_v4_store4(frames + 92, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void puma560_link_frames_batch_four(size_t count, const double *restrict q, const double *restrict base, double *restrict frames)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        puma560_link_frames_four(q + k * 6, base, frames + k * 96);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double frames_tail[4 * 96];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        puma560_link_frames_four(q_tail, base, frames_tail);
+        kernel_copy((count - k) * 96, frames_tail, frames + k * 96);
+    }
+}
+#endif
+
 void puma560_link_frames_batch(size_t count, const double *restrict q, const double *restrict base, double *restrict frames)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        puma560_link_frames_batch_four(count, q, base, frames);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         puma560_link_frames_one(q + k * 6, base, frames + k * 96);
     }

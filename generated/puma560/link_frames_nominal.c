@@ -185,8 +185,135 @@ void puma560_link_frames_nominal(const double *restrict q, double *restrict fram
     puma560_link_frames_nominal_one(q, frames);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of puma560_link_frames_nominal_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void puma560_link_frames_nominal_four(const double *restrict q, double *restrict frames)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    kernel_v4 sin_0[6];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q4);
+    sin_0[3] = kernel_v4_sin(q5);
+    sin_0[4] = kernel_v4_sin(q6);
+    sin_0[5] = kernel_v4_sin(q2 + q3);
+    kernel_v4 cos_0[6];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q4);
+    cos_0[3] = kernel_v4_cos(q5);
+    cos_0[4] = kernel_v4_cos(q6);
+    cos_0[5] = kernel_v4_cos(q2 + q3);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s4 = sin_0[2];
+    const kernel_v4 s5 = sin_0[3];
+    const kernel_v4 s6 = sin_0[4];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c4 = cos_0[2];
+    const kernel_v4 c5 = cos_0[3];
+    const kernel_v4 c6 = cos_0[4];
+    const kernel_v4 s23 = sin_0[5];
+    const kernel_v4 c23 = cos_0[5];
+    const kernel_v4 t0 = -c1;
+    const kernel_v4 t1 = c1*c2;
+    const kernel_v4 t2 = 0.4318*t1;
+    const kernel_v4 t3 = c2*s1;
+    const kernel_v4 t4 = 0.4318*t3;
+    const kernel_v4 t5 = 0.4318*s2 + 0.67183;
+    const kernel_v4 t6 = c1*c23;
+    const kernel_v4 t7 = c1*s23;
+    const kernel_v4 t8 = -t7;
+    const kernel_v4 t9 = 0.15005*s1 + t2 + 0.0203*t6;
+    const kernel_v4 t10 = c23*s1;
+    const kernel_v4 t11 = s1*s23;
+    const kernel_v4 t12 = -t11;
+    const kernel_v4 t13 = 0.15005*c1;
+    const kernel_v4 t14 = 0.0203*s23 + t5;
+    const kernel_v4 t15 = s1*s4;
+    const kernel_v4 t16 = c4*t6;
+    const kernel_v4 t17 = c4*s1;
+    const kernel_v4 t18 = s4*t6;
+    const kernel_v4 t19 = t17 + t18;
+    const kernel_v4 t20 = -0.4318*t7 + t9;
+    const kernel_v4 t21 = c1*s4;
+    const kernel_v4 t22 = c4*t10;
+    const kernel_v4 t23 = c1*c4;
+    const kernel_v4 t24 = -c23*s1*s4 + t23;
+    const kernel_v4 t25 = 0.4318*c2*s1 + 0.0203*c23*s1 - 0.4318*t11 - t13;
+    const kernel_v4 t26 = c4*s23;
+    const kernel_v4 t27 = s23*s4;
+    const kernel_v4 t28 = 0.4318*c23 + t14;
+    const kernel_v4 t29 = s5*t7;
+    const kernel_v4 t30 = c5*t15;
+    const kernel_v4 t31 = -c5*t7 + s1*s4*s5 - s5*t16;
+    const kernel_v4 t32 = c5*t21;
+    const kernel_v4 t33 = s5*t11;
+    const kernel_v4 t34 = c5*t22;
+    const kernel_v4 t35 = -c5*t11 - s5*t21 - s5*t22;
+    const kernel_v4 t36 = c23*s5;
+    const kernel_v4 t37 = c5*t26;
+    const kernel_v4 t38 = c23*c5 - s5*t26;
+    const kernel_v4 t39 = s4*t10;
+    kernel_v4_store4(frames + 0, 96, c1, kernel_v4_set1(0.0), s1, kernel_v4_set1(0.0));
+    kernel_v4_store4(frames + 4, 96, s1, kernel_v4_set1(0.0), t0, kernel_v4_set1(0.0));
+    kernel_v4_store4(frames + 8, 96, kernel_v4_set1(0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0), kernel_v4_set1(0.67183));
+    kernel_v4_store4(frames + 12, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_store4(frames + 16, 96, t1, -c1*s2, s1, t2);
+    kernel_v4_store4(frames + 20, 96, t3, -s1*s2, t0, t4);
+    kernel_v4_store4(frames + 24, 96, s2, c2, kernel_v4_set1(0.0), t5);
+    kernel_v4_store4(frames + 28, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_store4(frames + 32, 96, t6, -s1, t8, t9);
+    kernel_v4_store4(frames + 36, 96, t10, c1, t12, 0.0203*t10 - t13 + t4);
+    kernel_v4_store4(frames + 40, 96, s23, kernel_v4_set1(0.0), c23, t14);
+    kernel_v4_store4(frames + 44, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_store4(frames + 48, 96, -t15 + t16, t8, t19, t20);
+    kernel_v4_store4(frames + 52, 96, t21 + t22, t12, -t24, t25);
+    kernel_v4_store4(frames + 56, 96, t26, c23, t27, t28);
+    kernel_v4_store4(frames + 60, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_store4(frames + 64, 96, c1*c23*c4*c5 - t29 - t30, -t19, t31, t20);
+    kernel_v4_store4(frames + 68, 96, t32 - t33 + t34, t24, t35, t25);
+    kernel_v4_store4(frames + 72, 96, t36 + t37, -t27, t38, t28);
+    kernel_v4_store4(frames + 76, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_store4(frames + 80, 96, c1*c23*c4*c5*c6 - c6*t29 - c6*t30 - s6*t17 - s6*t18, c1*s23*s5*s6 + c5*s1*s4*s6 - c5*s6*t16 - c6*t17 - c6*t18, t31, t20);
+    kernel_v4_store4(frames + 84, 96, c6*t32 - c6*t33 + c6*t34 + s6*t23 - s6*t39, c1*c4*c6 - c6*t39 + s1*s23*s5*s6 - s6*t32 - s6*t34, t35, t25);
+    kernel_v4_store4(frames + 88, 96, c6*t36 + c6*t37 - s6*t27, -c6*t27 - s6*t36 - s6*t37, t38, t28);
+    kernel_v4_store4(frames + 92, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void puma560_link_frames_nominal_batch_four(size_t count, const double *restrict q, double *restrict frames)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        puma560_link_frames_nominal_four(q + k * 6, frames + k * 96);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double frames_tail[4 * 96];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        puma560_link_frames_nominal_four(q_tail, frames_tail);
+        kernel_copy((count - k) * 96, frames_tail, frames + k * 96);
+    }
+}
+#endif
+
 void puma560_link_frames_nominal_batch(size_t count, const double *restrict q, double *restrict frames)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        puma560_link_frames_nominal_batch_four(count, q, frames);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         puma560_link_frames_nominal_one(q + k * 6, frames + k * 96);
     }

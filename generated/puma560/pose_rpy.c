@@ -139,8 +139,146 @@ void puma560_pose_rpy(const double *restrict q, const double *restrict base, con
     puma560_pose_rpy_one(q, base, tool, x);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of puma560_pose_rpy_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void puma560_pose_rpy_four(const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict x)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    const double base11 = base[0];
+    const double base12 = base[1];
+    const double base13 = base[2];
+    const double base14 = base[3];
+    const double base21 = base[4];
+    const double base22 = base[5];
+    const double base23 = base[6];
+    const double base24 = base[7];
+    const double base31 = base[8];
+    const double base32 = base[9];
+    const double base33 = base[10];
+    const double base34 = base[11];
+    const double tool11 = tool[0];
+    const double tool12 = tool[1];
+    const double tool13 = tool[2];
+    const double tool14 = tool[3];
+    const double tool21 = tool[4];
+    const double tool22 = tool[5];
+    const double tool23 = tool[6];
+    const double tool24 = tool[7];
+    const double tool31 = tool[8];
+    const double tool32 = tool[9];
+    const double tool33 = tool[10];
+    const double tool34 = tool[11];
+    kernel_v4 sin_0[6];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q4);
+    sin_0[3] = kernel_v4_sin(q5);
+    sin_0[4] = kernel_v4_sin(q6);
+    sin_0[5] = kernel_v4_sin(q2 + q3);
+    kernel_v4 cos_0[6];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q4);
+    cos_0[3] = kernel_v4_cos(q5);
+    cos_0[4] = kernel_v4_cos(q6);
+    cos_0[5] = kernel_v4_cos(q2 + q3);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s4 = sin_0[2];
+    const kernel_v4 s5 = sin_0[3];
+    const kernel_v4 s6 = sin_0[4];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c4 = cos_0[2];
+    const kernel_v4 c5 = cos_0[3];
+    const kernel_v4 c6 = cos_0[4];
+    const kernel_v4 s23 = sin_0[5];
+    const kernel_v4 c23 = cos_0[5];
+    const kernel_v4 t0 = 0.4318*c23 + 0.4318*s2 + 0.0203*s23 + 0.67183;
+    const kernel_v4 t1 = 0.4318*c1;
+    const kernel_v4 t2 = 0.0203*c1*c23 + c2*t1 + 0.15005*s1 - s23*t1;
+    const kernel_v4 t3 = -0.15005*c1 + 0.4318*c2*s1 + 0.0203*c23*s1 - 0.4318*s1*s23;
+    const kernel_v4 t4 = c23*c5;
+    const kernel_v4 t5 = s23*s5;
+    const kernel_v4 t6 = -c4*t5 + t4;
+    const kernel_v4 t7 = c5*s23;
+    const kernel_v4 t8 = c23*s5;
+    const kernel_v4 t9 = c4*t8;
+    const kernel_v4 t10 = -c1*t7 - c1*t9 + s1*s4*s5;
+    const kernel_v4 t11 = -c1*s4*s5 - s1*t7 - s1*t9;
+    const kernel_v4 t12 = base11*t10 + base12*t11 + base13*t6;
+    const kernel_v4 t13 = s23*s4;
+    const kernel_v4 t14 = c4*c6;
+    const kernel_v4 t15 = c6*t8 - s6*t13 + t14*t7;
+    const kernel_v4 t16 = c4*s6;
+    const kernel_v4 t17 = c1*t16;
+    const kernel_v4 t18 = c1*s4;
+    const kernel_v4 t19 = c5*c6;
+    const kernel_v4 t20 = c23*s6;
+    const kernel_v4 t21 = s1*s4;
+    const kernel_v4 t22 = c6*t5;
+    const kernel_v4 t23 = s1*t14;
+    const kernel_v4 t24 = -s1*t22 + t17 + t18*t19 - t20*t21 + t23*t4;
+    const kernel_v4 t25 = s1*t16;
+    const kernel_v4 t26 = c1*c23*c4*c5*c6 - c1*t22 - t18*t20 - t19*t21 - t25;
+    const kernel_v4 t27 = base11*t26 + base12*t24 + base13*t15;
+    const kernel_v4 t28 = -c6*t13 - s6*t8 - t16*t7;
+    const kernel_v4 t29 = c23*c6;
+    const kernel_v4 t30 = c1*s23*s5*s6 + c5*s1*s4*s6 - t17*t4 - t18*t29 - t23;
+    const kernel_v4 t31 = c1*c4*c6 - c5*s6*t18 + s1*s23*s5*s6 - t21*t29 - t25*t4;
+    const kernel_v4 t32 = base11*t30 + base12*t31 + base13*t28;
+    const kernel_v4 t33 = base21*t10 + base22*t11 + base23*t6;
+    const kernel_v4 t34 = base21*t26 + base22*t24 + base23*t15;
+    const kernel_v4 t35 = base21*t30 + base22*t31 + base23*t28;
+    const kernel_v4 t36 = base31*t10 + base32*t11 + base33*t6;
+    const kernel_v4 t37 = base31*t26 + base32*t24 + base33*t15;
+    const kernel_v4 t38 = base31*t30 + base32*t31 + base33*t28;
+    const kernel_v4 t39 = t12*tool31 + t27*tool11 + t32*tool21;
+    const kernel_v4 t40 = t33*tool31 + t34*tool11 + t35*tool21;
+    const kernel_v4 t41 = kernel_v4_sqrt(t39*t39 + t40*t40);
+    const kernel_m4 t42 = (t41 < 1e-12);
+    kernel_v4 atan2_0[4];
+    atan2_0[0] = kernel_v4_atan2(t36*tool32 + t37*tool12 + t38*tool22, t36*tool33 + t37*tool13 + t38*tool23);
+    atan2_0[1] = kernel_v4_atan2(-t36*tool31 - t37*tool11 - t38*tool21, t41);
+    atan2_0[2] = kernel_v4_atan2(t40, t39);
+    atan2_0[3] = kernel_v4_atan2(-t12*tool32 - t27*tool12 - t32*tool22, t33*tool32 + t34*tool12 + t35*tool22);
+    kernel_v4_store4(x + 0, 6, base11*t2 + base12*t3 + base13*t0 + base14 + t12*tool34 + t27*tool14 + t32*tool24, base21*t2 + base22*t3 + base23*t0 + base24 + t33*tool34 + t34*tool14 + t35*tool24, base31*t2 + base32*t3 + base33*t0 + base34 + t36*tool34 + t37*tool14 + t38*tool24, kernel_v4_select(t42, kernel_v4_set1(0.0), atan2_0[0]));
+    kernel_v4_store(x + 4, 6, atan2_0[1]);
+    kernel_v4_store(x + 5, 6, kernel_v4_select(t42, atan2_0[3], atan2_0[2]));
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void puma560_pose_rpy_batch_four(size_t count, const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict x)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        puma560_pose_rpy_four(q + k * 6, base, tool, x + k * 6);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double x_tail[4 * 6];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        puma560_pose_rpy_four(q_tail, base, tool, x_tail);
+        kernel_copy((count - k) * 6, x_tail, x + k * 6);
+    }
+}
+#endif
+
 void puma560_pose_rpy_batch(size_t count, const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict x)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        puma560_pose_rpy_batch_four(count, q, base, tool, x);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         puma560_pose_rpy_one(q + k * 6, base, tool, x + k * 6);
     }

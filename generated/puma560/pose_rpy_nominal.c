@@ -92,8 +92,100 @@ void puma560_pose_rpy_nominal(const double *restrict q, double *restrict x)
     puma560_pose_rpy_nominal_one(q, x);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of puma560_pose_rpy_nominal_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void puma560_pose_rpy_nominal_four(const double *restrict q, double *restrict x)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    kernel_v4 sin_0[6];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q4);
+    sin_0[3] = kernel_v4_sin(q5);
+    sin_0[4] = kernel_v4_sin(q6);
+    sin_0[5] = kernel_v4_sin(q2 + q3);
+    kernel_v4 cos_0[6];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q4);
+    cos_0[3] = kernel_v4_cos(q5);
+    cos_0[4] = kernel_v4_cos(q6);
+    cos_0[5] = kernel_v4_cos(q2 + q3);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s4 = sin_0[2];
+    const kernel_v4 s5 = sin_0[3];
+    const kernel_v4 s6 = sin_0[4];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c4 = cos_0[2];
+    const kernel_v4 c5 = cos_0[3];
+    const kernel_v4 c6 = cos_0[4];
+    const kernel_v4 s23 = sin_0[5];
+    const kernel_v4 c23 = cos_0[5];
+    const kernel_v4 t0 = 0.4318*c1;
+    const kernel_v4 t1 = c4*s6;
+    const kernel_v4 t2 = c1*t1;
+    const kernel_v4 t3 = c1*s4;
+    const kernel_v4 t4 = c5*c6;
+    const kernel_v4 t5 = c23*s6;
+    const kernel_v4 t6 = s1*s4;
+    const kernel_v4 t7 = s23*s5;
+    const kernel_v4 t8 = c6*t7;
+    const kernel_v4 t9 = c23*c5;
+    const kernel_v4 t10 = c4*c6;
+    const kernel_v4 t11 = s1*t10;
+    const kernel_v4 t12 = -s1*t8 + t11*t9 + t2 + t3*t4 - t5*t6;
+    const kernel_v4 t13 = s1*t1;
+    const kernel_v4 t14 = c1*c23*c4*c5*c6 - c1*t8 - t13 - t3*t5 - t4*t6;
+    const kernel_v4 t15 = kernel_v4_sqrt(t12*t12 + t14*t14);
+    const kernel_m4 t16 = (t15 < 1e-12);
+    const kernel_v4 t17 = c23*s5;
+    const kernel_v4 t18 = c5*s23;
+    const kernel_v4 t19 = c23*c6;
+    const kernel_v4 t20 = c5*s6;
+    kernel_v4 atan2_0[4];
+    atan2_0[0] = kernel_v4_atan2(-c6*s23*s4 - s6*t17 - t1*t18, -c4*t7 + t9);
+    atan2_0[1] = kernel_v4_atan2(-c6*t17 + s23*s4*s6 - t10*t18, t15);
+    atan2_0[2] = kernel_v4_atan2(t12, t14);
+    atan2_0[3] = kernel_v4_atan2(-c1*s6*t7 + t11 + t19*t3 + t2*t9 - t20*t6, c1*c4*c6 + s1*s23*s5*s6 - t13*t9 - t19*t6 - t20*t3);
+    kernel_v4_store4(x + 0, 6, 0.0203*c1*c23 + c2*t0 + 0.15005*s1 - s23*t0, -0.15005*c1 + 0.4318*c2*s1 + 0.0203*c23*s1 - 0.4318*s1*s23, 0.4318*c23 + 0.4318*s2 + 0.0203*s23 + 0.67183, kernel_v4_select(t16, kernel_v4_set1(0.0), atan2_0[0]));
+    kernel_v4_store(x + 4, 6, atan2_0[1]);
+    kernel_v4_store(x + 5, 6, kernel_v4_select(t16, atan2_0[3], atan2_0[2]));
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void puma560_pose_rpy_nominal_batch_four(size_t count, const double *restrict q, double *restrict x)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        puma560_pose_rpy_nominal_four(q + k * 6, x + k * 6);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double x_tail[4 * 6];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        puma560_pose_rpy_nominal_four(q_tail, x_tail);
+        kernel_copy((count - k) * 6, x_tail, x + k * 6);
+    }
+}
+#endif
+
 void puma560_pose_rpy_nominal_batch(size_t count, const double *restrict q, double *restrict x)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        puma560_pose_rpy_nominal_batch_four(count, q, x);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         puma560_pose_rpy_nominal_one(q + k * 6, x + k * 6);
     }

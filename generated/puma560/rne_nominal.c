@@ -244,8 +244,267 @@ void puma560_rne_nominal(const double *restrict q, const double *restrict qd, co
     puma560_rne_nominal_one(q, qd, qdd, f_ext, tau);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of puma560_rne_nominal_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void puma560_rne_nominal_four(const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict f_ext, double *restrict tau)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    const kernel_v4 qd1 = kernel_v4_load(qd + 0, 6);
+    const kernel_v4 qd2 = kernel_v4_load(qd + 1, 6);
+    const kernel_v4 qd3 = kernel_v4_load(qd + 2, 6);
+    const kernel_v4 qd4 = kernel_v4_load(qd + 3, 6);
+    const kernel_v4 qd5 = kernel_v4_load(qd + 4, 6);
+    const kernel_v4 qd6 = kernel_v4_load(qd + 5, 6);
+    const kernel_v4 qdd1 = kernel_v4_load(qdd + 0, 6);
+    const kernel_v4 qdd2 = kernel_v4_load(qdd + 1, 6);
+    const kernel_v4 qdd3 = kernel_v4_load(qdd + 2, 6);
+    const kernel_v4 qdd4 = kernel_v4_load(qdd + 3, 6);
+    const kernel_v4 qdd5 = kernel_v4_load(qdd + 4, 6);
+    const kernel_v4 qdd6 = kernel_v4_load(qdd + 5, 6);
+    const kernel_v4 fx = kernel_v4_load(f_ext + 0, 6);
+    const kernel_v4 fy = kernel_v4_load(f_ext + 1, 6);
+    const kernel_v4 fz = kernel_v4_load(f_ext + 2, 6);
+    const kernel_v4 mx = kernel_v4_load(f_ext + 3, 6);
+    const kernel_v4 my = kernel_v4_load(f_ext + 4, 6);
+    const kernel_v4 mz = kernel_v4_load(f_ext + 5, 6);
+    const kernel_v4 t3 = 0.1044*qd2;
+    const kernel_v4 t11 = qdd2 + qdd3;
+    const kernel_v4 t14 = qd2 + qd3;
+    const kernel_v4 t15 = -t14;
+    const kernel_v4 t24 = qd4*t15;
+    const kernel_v4 t34 = 0.0203*t14;
+    const kernel_v4 t39 = -0.4318*qd2 - 0.4318*qd3;
+    const kernel_v4 t42 = 0.4318*qdd2;
+    const kernel_v4 t44 = qd2*qd2;
+    const kernel_v4 t91 = t15*t39;
+    const kernel_v4 t124 = 1.4401*qd2;
+    const kernel_v4 t127 = -t11;
+    const kernel_v4 t160 = 0.023751*qd2;
+    kernel_v4 sin_0[7];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q3);
+    sin_0[3] = kernel_v4_sin(q4);
+    sin_0[4] = kernel_v4_sin(q5);
+    sin_0[5] = kernel_v4_sin(q6);
+    sin_0[6] = kernel_v4_sin(q2 + q3);
+    kernel_v4 cos_0[7];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q3);
+    cos_0[3] = kernel_v4_cos(q4);
+    cos_0[4] = kernel_v4_cos(q5);
+    cos_0[5] = kernel_v4_cos(q6);
+    cos_0[6] = kernel_v4_cos(q2 + q3);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s3 = sin_0[2];
+    const kernel_v4 s4 = sin_0[3];
+    const kernel_v4 s5 = sin_0[4];
+    const kernel_v4 s6 = sin_0[5];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c3 = cos_0[2];
+    const kernel_v4 c4 = cos_0[3];
+    const kernel_v4 c5 = cos_0[4];
+    const kernel_v4 c6 = cos_0[5];
+    const kernel_v4 s23 = sin_0[6];
+    const kernel_v4 c23 = cos_0[6];
+    const kernel_v4 t0 = qdd1*s2;
+    const kernel_v4 t1 = c2*qdd1;
+    const kernel_v4 t2 = qd1*s2;
+    const kernel_v4 t4 = c2*qd1;
+    const kernel_v4 t5 = -t3 + 3.9585*t4;
+    const kernel_v4 t6 = qd2*t2;
+    const kernel_v4 t7 = s3*t4;
+    const kernel_v4 t8 = c3*t2;
+    const kernel_v4 t9 = t7 + t8;
+    const kernel_v4 t10 = qd4*t9;
+    const kernel_v4 t12 = -t10 - t11;
+    const kernel_v4 t13 = s4*t12;
+    const kernel_v4 t16 = c4*t15;
+    const kernel_v4 t17 = s4*t9;
+    const kernel_v4 t18 = -t16 + t17;
+    const kernel_v4 t19 = c3*t4;
+    const kernel_v4 t20 = s3*t2;
+    const kernel_v4 t21 = t19 - t20;
+    const kernel_v4 t22 = qd4 + t21;
+    const kernel_v4 t23 = 0.01558*t22;
+    const kernel_v4 t25 = qd2*t4;
+    const kernel_v4 t26 = qd3*t4;
+    const kernel_v4 t27 = t0 + t25 + t26;
+    const kernel_v4 t28 = c3*t27;
+    const kernel_v4 t29 = qd3*t2;
+    const kernel_v4 t30 = c2*qdd1 - t29 - t6;
+    const kernel_v4 t31 = s3*t30;
+    const kernel_v4 t32 = t24 + t28 + t31;
+    const kernel_v4 t33 = c4*t32;
+    const kernel_v4 t35 = c3*t34 - 0.15005*t2;
+    const kernel_v4 t36 = t2*t35;
+    const kernel_v4 t37 = -s3*t34 + 0.15005*t4;
+    const kernel_v4 t38 = s3*t27;
+    const kernel_v4 t40 = c2*qd1*t37 + 0.4318*c2*qdd1 + 0.0203*c3*t30 + t22*t39 - 0.4318*t24 - 0.4318*t28 - 0.4318*t31 - t36 - 0.0203*t38 - 0.8636*t6;
+    const kernel_v4 t41 = c4*t40;
+    const kernel_v4 t43 = -0.4318*t7 - 0.4318*t8;
+    const kernel_v4 t45 = c2*t42 - 0.4318*s2*t44 + 9.81;
+    const kernel_v4 t46 = s2*t45;
+    const kernel_v4 t47 = 0.0203*qd1*s2*s3 - 0.0203*t19;
+    const kernel_v4 t48 = 0.4318*c2;
+    const kernel_v4 t49 = -qd1*qd1*t48 - s2*t42 - t44*t48;
+    const kernel_v4 t50 = c2*t49;
+    const kernel_v4 t51 = -0.0203*s3*t11 + 0.15005*t1 - t14*t35 - 0.15005*t29 + t4*t47 + t46 + t50 - 0.15005*t6;
+    const kernel_v4 t52 = s2*t49;
+    const kernel_v4 t53 = c2*t45 + 0.0203*c3*t11 - 0.15005*t0 + t14*t37 - t2*t47 - 0.15005*t25 - 0.15005*t26 - t52;
+    const kernel_v4 t54 = c3*t51 - 0.4318*qdd3 + s3*t53 - 0.4318*t10 - t22*t43 - t42;
+    const kernel_v4 t55 = s4*t54;
+    const kernel_v4 t56 = c23*s5;
+    const kernel_v4 t57 = s23*s4;
+    const kernel_v4 t58 = c5*s23;
+    const kernel_v4 t59 = c4*c6;
+    const kernel_v4 t60 = c6*t56 - s6*t57 + t58*t59;
+    const kernel_v4 t61 = c4*s6;
+    const kernel_v4 t62 = c1*t61;
+    const kernel_v4 t63 = c1*s4;
+    const kernel_v4 t64 = c5*c6;
+    const kernel_v4 t65 = c23*s6;
+    const kernel_v4 t66 = s1*s4;
+    const kernel_v4 t67 = c6*s23*s5;
+    const kernel_v4 t68 = c23*c5;
+    const kernel_v4 t69 = s1*t59;
+    const kernel_v4 t70 = -s1*t67 + t62 + t63*t64 - t65*t66 + t68*t69;
+    const kernel_v4 t71 = s1*t61;
+    const kernel_v4 t72 = c1*c23*c4*c5*c6 - c1*t67 - t63*t65 - t64*t66 - t71;
+    const kernel_v4 t73 = -qd5 + t16 - t17;
+    const kernel_v4 t74 = c4*t9 + s4*t15;
+    const kernel_v4 t75 = c5*t74 + s5*t22;
+    const kernel_v4 t76 = c6*t75 + s6*t73;
+    const kernel_v4 t77 = c5*t22 - s5*t74;
+    const kernel_v4 t78 = qd6 + t77;
+    const kernel_v4 t79 = s4*t32;
+    const kernel_v4 t80 = c4*t12 - qd6*t75 - qdd5 - t79;
+    const kernel_v4 t81 = 0.00288*c6;
+    const kernel_v4 t82 = c3*t30;
+    const kernel_v4 t83 = -qd5*t74 + qdd4 - t38 + t82;
+    const kernel_v4 t84 = s5*t83;
+    const kernel_v4 t85 = qd5*t22 + t13 + t33;
+    const kernel_v4 t86 = c5*t85;
+    const kernel_v4 t87 = qd6*t73 + t84 + t86;
+    const kernel_v4 t88 = 0.00288*s6;
+    const kernel_v4 t89 = t41 - t55;
+    const kernel_v4 t90 = 0.09*s6;
+    const kernel_v4 t92 = c3*t53;
+    const kernel_v4 t93 = s3*t51;
+    const kernel_v4 t94 = t43*t9 - t91 + t92 - t93;
+    const kernel_v4 t95 = s5*t94;
+    const kernel_v4 t96 = s4*t40;
+    const kernel_v4 t97 = c4*t54;
+    const kernel_v4 t98 = t96 + t97;
+    const kernel_v4 t99 = c5*t98;
+    const kernel_v4 t100 = t95 + t99;
+    const kernel_v4 t101 = 0.09*c6*t100 - fx*t72 - fy*t70 - fz*t60 + 0.00288*t76*t78 + t80*t81 - t87*t88 + t89*t90;
+    const kernel_v4 t102 = -c6*t57 - s6*t56 - t58*t61;
+    const kernel_v4 t103 = c23*c6;
+    const kernel_v4 t104 = c1*s23*s5*s6 + c5*s1*s4*s6 - t103*t63 - t62*t68 - t69;
+    const kernel_v4 t105 = c1*c4*c6 - c5*s6*t63 + s1*s23*s5*s6 - t103*t66 - t68*t71;
+    const kernel_v4 t106 = c6*t73 - s6*t75;
+    const kernel_v4 t107 = 0.09*c6*t89 - fx*t104 - fy*t105 - fz*t102 - t100*t90 + 0.00288*t106*t78 - t80*t88 - t81*t87;
+    const kernel_v4 t108 = -c6*t107 - s6*t101 + 0.01558*t13 + t18*t23 + 0.01558*t33 - 1.16*t41 + 1.16*t55;
+    const kernel_v4 t109 = c4*t108;
+    const kernel_v4 t110 = 0.09744*t15 - 0.06768*t7 - 0.06768*t8;
+    const kernel_v4 t111 = c4*t12;
+    const kernel_v4 t112 = c4*s5;
+    const kernel_v4 t113 = -s23*t112 + t68;
+    const kernel_v4 t114 = c23*t112;
+    const kernel_v4 t115 = -c1*t114 - c1*t58 + s1*s4*s5;
+    const kernel_v4 t116 = -c1*s4*s5 - s1*t114 - s1*t58;
+    const kernel_v4 t117 = 0.43000000000000005*c5*t94 - fx*t115 - fy*t116 - fz*t113 - 0.43000000000000005*s5*t98 - 0.00288*t106*t106 - 0.00288*t76*t76;
+    const kernel_v4 t118 = c6*t101 - s6*t107 + 0.34*t95 + 0.34*t99;
+    const kernel_v4 t119 = c5*t118 - s5*t117 + 0.01558*t111 + t23*t74 - 0.01558*t79 + 0.82*t96 + 0.82*t97;
+    const kernel_v4 t120 = s4*t119;
+    const kernel_v4 t121 = 0.336*t15 + 0.06768*t19 - 0.06768*t20;
+    const kernel_v4 t122 = t37*t4;
+    const kernel_v4 t123 = t109 + t110*t9 - t120 - t121*t21 - 4.8*t122 + 0.336*t28 + 0.336*t31 + 4.8*t36 - 2.3852447794681098e-18*t38 + 2.3852447794681098e-18*t82;
+    const kernel_v4 t125 = t124 + 1.02619*t2 + 0.0379807*t4;
+    const kernel_v4 t126 = 2.84252*qd2 + 1.4401*t2 - 0.023751*t4;
+    const kernel_v4 t128 = 0.0047376*c2*c3*qd1 + 0.111498*t15 - 0.0047376*t20 - 0.0013739*t7 - 0.0013739*t8;
+    const kernel_v4 t129 = -0.0013739*t15 + 0.0068208*t19 - 0.0068208*t20 + 0.0954743*t7 + 0.0954743*t8;
+    const kernel_v4 t130 = c3*t51;
+    const kernel_v4 t131 = s3*t53;
+    const kernel_v4 t132 = mz*t113;
+    const kernel_v4 t133 = mx*t115;
+    const kernel_v4 t134 = my*t116;
+    const kernel_v4 t135 = s5*t85;
+    const kernel_v4 t136 = 0.00033999999999999997*c5*t83 + 4e-05*qdd6 - t132 - t133 - t134 - 0.00033999999999999997*t135 + 0.00010000000000000005*t73*t75;
+    const kernel_v4 t137 = 0.00020216*t78;
+    const kernel_v4 t138 = 0.00288*t89;
+    const kernel_v4 t139 = -c6*t138 + 0.00024216*c6*t87 - mx*t72 - my*t70 - mz*t60 + 0.00288*s6*t100 + 0.00024216*s6*t80 - t106*t137;
+    const kernel_v4 t140 = 0.00288*c6*t100 + 0.00024216*c6*t80 - mx*t104 - my*t105 - mz*t102 + s6*t138 - 0.00024216*s6*t87 + t137*t76;
+    const kernel_v4 t141 = c6*t139 - s6*t140 - 0.00010000000000000005*t73*t77 + 0.0003*t84 + 0.0003*t86;
+    const kernel_v4 t142 = c5*t136 + s5*t141;
+    const kernel_v4 t143 = 0.0013*qdd4 - 0.042074592*t1 - 0.09744*t122 + 0.0047376*t127 + t128*t9 - t129*t15 + 0.06768*t130 + 0.06768*t131 + t142 + 0.0068208*t28 + 0.0068208*t31 + 0.09744*t36 - 0.019754268*t38 + 0.084149184*t6 + 0.019754268*t82;
+    const kernel_v4 t144 = 0.09744*qd1*s2*s3 - 0.09744*t19 - 0.336*t7 - 0.336*t8;
+    const kernel_v4 t145 = 5.62*c3*t53 + c5*t117 + s5*t118 - t121*t15 + 0.09744*t127 + t144*t9 - 0.01558*t18*t18 - 0.06768*t28 - 0.06768*t31 + 0.82*t43*t9 - 0.01558*t74*t74 - 0.82*t91 - 5.62*t93;
+    const kernel_v4 t146 = s3*t145;
+    const kernel_v4 t147 = -0.042074592*t1 + 0.0203*t123 + 0.084149184*t6;
+    const kernel_v4 t148 = s4*t108;
+    const kernel_v4 t149 = c4*t119;
+    const kernel_v4 t150 = t110*t15 + 0.336*t127 + 4.8*t130 + 4.8*t131 - t144*t21 + t148 + t149 - 0.06768*t38 + 0.06768*t82;
+    const kernel_v4 t151 = c3*t150;
+    const kernel_v4 t152 = 0.0047376*t15 + 0.0204323*t19 - 0.0204323*t20 + 0.0068208*t7 + 0.0068208*t8;
+    const kernel_v4 t153 = 0.0007960200000000001*t22;
+    const kernel_v4 t154 = s6*t139;
+    const kernel_v4 t155 = c6*t140;
+    const kernel_v4 t156 = 0.0004*qdd5 + 0.0024960200000000003*s4*t32 - 0.0024960200000000003*t111 - t153*t74 - t154 - t155 - 0.01558*t96 - 0.01558*t97;
+    const kernel_v4 t157 = c5*t141 - s5*t136 + 0.00209602*t13 + t153*t18 + 0.00209602*t33 - 0.01558*t41 + 0.01558*t55;
+    const kernel_v4 t158 = c4*t157 + s4*t156 - 0.1450848*t1 + 0.4318*t109 - 0.4318*t120 - 0.336*t122 - 0.0013739*t127 - t128*t21 + t15*t152 + 0.0954743*t28 + 0.0954743*t31 + 0.336*t36 + 2.981555974335137e-19*t38 + 0.2901696*t6 - 2.981555974335137e-19*t82 - 0.06768*t92 + 0.06768*t93;
+    const kernel_v4 t159 = c2*t45;
+    const kernel_v4 t161 = -t160 + 0.0379807*t2 + 3.72246*t4;
+    const kernel_v4 t162 = c3*t145;
+    const kernel_v4 t163 = s3*t150;
+    const kernel_v4 t164 = c4*t156 - s4*t157 - 0.111498*t127 - t129*t21 - 0.336*t130 - 0.336*t131 - 0.4318*t148 - 0.4318*t149 + t152*t9 + 0.0013739*t28 + 0.0013739*t31 + 0.0047376*t38 - 0.0047376*t82 - 0.09744*t92 + 0.09744*t93;
+    kernel_v4_store4(tau + 0, 6, c2*(c3*t143 - c3*t147 + qd2*t125 - 0.023751*qdd2 + s3*t158 + 0.0379807*t0 + 0.989114184*t1 - t126*t2 - 0.15005*t146 + 0.15005*t151 + 0.0379807*t25 + 3.9585*t46 + 3.9585*t50 + 1.744231632*t6) + 5.80182*qd1 + 1.13403*qdd1 + s2*(c3*t158 - qd2*t161 + 1.4401*qdd2 - s3*t143 + s3*t147 + 1.02619*t0 - 0.007099220000000003*t1 + t126*t4 - 3.9585*t159 - 0.15005*t162 - 0.15005*t163 + 1.02619*t25 + 3.9585*t52 + 0.052179140000000006*t6) - t48*(0.1044*t0 - 3.255839999999999*t1 + t123 + t2*(-6.33012*qd2 - 3.9585*t2) + t3*t4 - t4*t5 + 12.8418*t6) + 25.9836*kernel_v4_sign(qd1), 0.0203*c3*(t162 + t163) + 9.49687*qd2 + 5.16733*qdd2 - 0.0203*s3*(-t146 + t151) + 1.4401*t0 - 0.023751*t1 + t124*t4 - t125*t4 - 6.33012*t159 + t160*t2 + t161*t2 + t164 - 0.1044*t46 - 0.1044*t50 + 6.33012*t52 + (0.4318*c2*c2 + 0.4318*s2*s2)*(17.4*c2*t45 + c3*t145 + qd2*t5 - 6.33012*qdd2 + s3*t150 - 3.9585*t0 - t2*(0.1044*t2 + 6.33012*t4) - 3.9585*t25 - 17.4*t52) + 10.6198*kernel_v4_sign(qd2), 3.98043*qd3 + 0.576873*qdd3 + t145*(0.0203*c3*c3 + 0.0203*s3*s3) + t164 + 6.3642*kernel_v4_sign(qd3), 0.411645*qd4 + 0.19209099999999998*qdd4 + t142 - 0.0013*t38 + 0.0013*t82 + 1.06831*kernel_v4_sign(qd4));
+    kernel_v4_store(tau + 4, 6, 0.427283*qd5 + 0.171106*qdd5 - 0.0004*t111 - t154 - t155 + 0.0004*t79 + 0.854445*kernel_v4_sign(qd5));
+    kernel_v4_store(tau + 5, 6, 4e-05*c5*t83 + 0.215823*qd6 + 0.194105*qdd6 - t132 - t133 - t134 - 4e-05*t135 + 0.55444*kernel_v4_sign(qd6));
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void puma560_rne_nominal_batch_four(size_t count, const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict f_ext, double *restrict tau)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        puma560_rne_nominal_four(q + k * 6, qd + k * 6, qdd + k * 6, f_ext + k * 6, tau + k * 6);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double qd_tail[4 * 6];
+        double qdd_tail[4 * 6];
+        double f_ext_tail[4 * 6];
+        double tau_tail[4 * 6];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        kernel_pad_tail(count - k, 6, qd + k * 6, qd_tail);
+        kernel_pad_tail(count - k, 6, qdd + k * 6, qdd_tail);
+        kernel_pad_tail(count - k, 6, f_ext + k * 6, f_ext_tail);
+        puma560_rne_nominal_four(q_tail, qd_tail, qdd_tail, f_ext_tail, tau_tail);
+        kernel_copy((count - k) * 6, tau_tail, tau + k * 6);
+    }
+}
+#endif
+
 void puma560_rne_nominal_batch(size_t count, const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict f_ext, double *restrict tau)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        puma560_rne_nominal_batch_four(count, q, qd, qdd, f_ext, tau);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         puma560_rne_nominal_one(q + k * 6, qd + k * 6, qdd + k * 6, f_ext + k * 6, tau + k * 6);
     }
