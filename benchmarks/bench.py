@@ -314,14 +314,19 @@ def bench(case, robot, namespace, batches, pool, budget, repeats):
     for count in BATCH_SIZES:
         batch = {**namespace, **{name: batches[count][name] for name in names}}
         loop_ns = namespace["loop_seconds"][count].get(case.name, float("nan")) * 1e9
-        for label, stmt in statements[:2 if specialised else 1]:
+        batch["result"] = np.empty_like(eval(ours, batch))
+        # Each batch with a new result (its pages touched first by the kernel) and, like
+        # Pinocchio's loop, into a preallocated one (out=).
+        rows = [(label, stmt) for pair in statements[:2 if specialised else 1]
+                for label, stmt in (pair, (f"{pair[0]}, out=", f"{pair[1][:-1]}, out=result)"))]
+        for label, stmt in rows:
             ns = median_time(stmt, batch, budget, repeats) / count * 1e9
             label = label.replace("kr16_models, ", "") if specialised else label
             ratio = loop_ns / ns
             print(f"  {f'{label}, N = {count}':<34}{ns:>10.0f}{ratio:>12.2f}   "
                   f">= {BATCH_FASTER_BY:g}x the C++ loop: {verdict(ratio >= BATCH_FASTER_BY)}; "
                   f"<= {case.max_ns:g} ns: {verdict(ns <= case.max_ns)}")
-            general_row = stmt == general or not specialised
+            general_row = stmt.startswith(general[:-1]) or not specialised
             if general_row and ratio < BATCH_FASTER_BY:
                 print(f"    {operations_per_cycle(robot, case.name, ns)}")
         print(f"  {f'Pinocchio C++ loop, N = {count}':<34}{loop_ns:>10.0f}")
