@@ -84,7 +84,8 @@ class NotRecognised(ValueError):
 # the same C but are opaque to both.
 class _Opaque(sp.Function):
     """A real-valued function node printed as C and never rewritten by SymPy (``evalf`` gives
-    its value, for tests that evaluate expressions)."""
+    its value, for tests that evaluate expressions). ``_ccode`` is its C, ``_vector_ccode``
+    the same over four states (:class:`generator.emit_c.VectorPrinter`)."""
 
     is_real = True
 
@@ -110,6 +111,9 @@ class Select(_Opaque):
         condition, a, b = (printer._print(x) for x in self.args)
         return f"(({condition}) ? ({a}) : ({b}))"
 
+    def _vector_ccode(self, printer):
+        return printer.select(*self.args)
+
 
 class Sqrt(_Opaque):
     """sqrt(x) of a nonnegative x."""
@@ -120,18 +124,29 @@ class Sqrt(_Opaque):
     def _ccode(self, printer):
         return f"sqrt({printer._print(self.args[0])})"
 
+    def _vector_ccode(self, printer):
+        return f"kernel_v4_sqrt({printer.vector(self.args[0])})"
+
     def _eval_evalf(self, prec):
         return sp.sqrt(self.args[0])._eval_evalf(prec)
 
 
 class NonNegative(_Opaque):
-    """max(x, 0): a discriminant clamped at zero, so that its square root is never NaN."""
+    """max(x, 0): a discriminant clamped at zero, so that its square root is never NaN (a NaN
+    discriminant gives 0 too)."""
 
     nargs = 1
     is_nonnegative = True
 
     def _ccode(self, printer):
-        return f"fmax({printer._print(self.args[0])}, 0.0)"
+        # Not fmax: for -0.0, C's fmax may return either zero (glibc's versions differ), and
+        # the sign reaches the atan2 downstream. This is +0.0 for -0.0 and for NaN.
+        x = printer._print(self.args[0])
+        return f"(({x} > 0.0) ? ({x}) : (0.0))"
+
+    def _vector_ccode(self, printer):
+        x = printer.vector(self.args[0])
+        return f"kernel_v4_select(({x} > 0.0), {x}, kernel_v4_set1(0.0))"
 
     def _eval_evalf(self, prec):
         return sp.Max(self.args[0], 0)._eval_evalf(prec)
@@ -144,6 +159,9 @@ class Reciprocal(_Opaque):
 
     def _ccode(self, printer):
         return f"(1.0/({printer._print(self.args[0])}))"
+
+    def _vector_ccode(self, printer):
+        return f"(1.0/({printer.vector(self.args[0])}))"
 
     def _eval_evalf(self, prec):
         return (1 / self.args[0])._eval_evalf(prec)
@@ -161,6 +179,9 @@ class ReferenceSin(_Opaque):
     def _ccode(self, printer):
         return f"sin({printer._print(self.args[0])})"
 
+    def _vector_ccode(self, printer):
+        return printer.lanewise("sin", self.args[:1])
+
     def _eval_evalf(self, prec):
         return sp.sin(self.args[0])._eval_evalf(prec)
 
@@ -176,6 +197,9 @@ class ReferenceCos(_Opaque):
 
     def _ccode(self, printer):
         return f"cos({printer._print(self.args[0])})"
+
+    def _vector_ccode(self, printer):
+        return printer.lanewise("cos", self.args[:1])
 
     def _eval_evalf(self, prec):
         return sp.cos(self.args[0])._eval_evalf(prec)
