@@ -46,9 +46,9 @@ KERNEL_MATH_AVX2_ABI static inline void puma560_friction_nominal_four(const doub
     const kernel_v4 qd4 = kernel_v4_load(qd + 3, 6);
     const kernel_v4 qd5 = kernel_v4_load(qd + 4, 6);
     const kernel_v4 qd6 = kernel_v4_load(qd + 5, 6);
-    kernel_v4_store4(tau + 0, 6, 5.80182*qd1 + 25.9836*kernel_v4_sign(qd1), 9.49687*qd2 + 10.6198*kernel_v4_sign(qd2), 3.98043*qd3 + 6.3642*kernel_v4_sign(qd3), 0.411645*qd4 + 1.06831*kernel_v4_sign(qd4));
-    kernel_v4_store(tau + 4, 6, 0.427283*qd5 + 0.854445*kernel_v4_sign(qd5));
-    kernel_v4_store(tau + 5, 6, 0.215823*qd6 + 0.55444*kernel_v4_sign(qd6));
+    kernel_v4_store4(tau + 0, 6, 5.8018217679508*qd1 + 25.9836065*kernel_v4_sign(qd1), 9.496868641825*qd2 + 10.6197775*kernel_v4_sign(qd2), 3.9804259903722*qd3 + 6.36419655*kernel_v4_sign(qd3), 0.411645229697152*qd4 + 1.06831142*kernel_v4_sign(qd4));
+    kernel_v4_store(tau + 4, 6, 0.4272830209354*qd5 + 0.85444524*kernel_v4_sign(qd5));
+    kernel_v4_store(tau + 5, 6, 0.2158232532732*qd6 + 0.55443978*kernel_v4_sign(qd6));
 }
 
 /* Four states per call of the four-state function; the last count % 4 states through it too,

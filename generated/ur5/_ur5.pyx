@@ -56,6 +56,18 @@ CAPSULES = {
     "accel_nominal": PyCapsule_New(<void *> ur5_accel_nominal, b"kr16_models.kernel.accel_nominal(q[6],qd[6],tau[6],f_ext[6])->(qdd[6])", NULL),
 }
 
+cdef extern from "kernel_math.h" nogil:
+    int kernel_math_lanes()
+
+
+def batch_lanes():
+    """States evaluated per vector by the batch kernels here: 4 where the build has the vector
+    path (x86-64 with libmvec) and the CPU AVX2, else 1. Set before the module is imported,
+    the environment variable KERNEL_MATH_PORTABLE=1 selects the portable path (as without
+    AVX2), KERNEL_MATH_LANES=1 one state at a time with the vector sin, cos and atan2.
+    """
+    return kernel_math_lanes()
+
 
 def fkine(q, base, tool, *, out=None):
     """World pose of the tool: T = base . 0T_n(q) . tool.

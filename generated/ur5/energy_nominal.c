@@ -212,8 +212,236 @@ void ur5_energy_nominal(const double *restrict q, const double *restrict qd, dou
     ur5_energy_nominal_one(q, qd, E);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of ur5_energy_nominal_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void ur5_energy_nominal_four(const double *restrict q, const double *restrict qd, double *restrict E)
+{
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    const kernel_v4 qd1 = kernel_v4_load(qd + 0, 6);
+    const kernel_v4 qd2 = kernel_v4_load(qd + 1, 6);
+    const kernel_v4 qd3 = kernel_v4_load(qd + 2, 6);
+    const kernel_v4 qd4 = kernel_v4_load(qd + 3, 6);
+    const kernel_v4 qd5 = kernel_v4_load(qd + 4, 6);
+    const kernel_v4 qd6 = kernel_v4_load(qd + 5, 6);
+    const kernel_v4 t0 = 0.0001897*qd6;
+    kernel_v4 sin_0[7];
+    sin_0[0] = kernel_v4_sin(q2);
+    sin_0[1] = kernel_v4_sin(q3);
+    sin_0[2] = kernel_v4_sin(q4);
+    sin_0[3] = kernel_v4_sin(q5);
+    sin_0[4] = kernel_v4_sin(q6);
+    sin_0[5] = kernel_v4_sin(q2 + q3);
+    sin_0[6] = kernel_v4_sin(q2 + q3 + q4);
+    kernel_v4 cos_0[6];
+    cos_0[0] = kernel_v4_cos(q2);
+    cos_0[1] = kernel_v4_cos(q3);
+    cos_0[2] = kernel_v4_cos(q4);
+    cos_0[3] = kernel_v4_cos(q5);
+    cos_0[4] = kernel_v4_cos(q6);
+    cos_0[5] = kernel_v4_cos(q2 + q3 + q4);
+    const kernel_v4 s2 = sin_0[0];
+    const kernel_v4 s3 = sin_0[1];
+    const kernel_v4 s4 = sin_0[2];
+    const kernel_v4 s5 = sin_0[3];
+    const kernel_v4 s6 = sin_0[4];
+    const kernel_v4 c2 = cos_0[0];
+    const kernel_v4 c3 = cos_0[1];
+    const kernel_v4 c4 = cos_0[2];
+    const kernel_v4 c5 = cos_0[3];
+    const kernel_v4 c6 = cos_0[4];
+    const kernel_v4 s23 = sin_0[5];
+    const kernel_v4 s234 = sin_0[6];
+    const kernel_v4 c234 = cos_0[5];
+    const kernel_v4 t1 = 0.0001897*c5;
+    const kernel_v4 t2 = c2*s3;
+    const kernel_v4 t3 = c3*s2;
+    const kernel_v4 t4 = t2 + t3;
+    const kernel_v4 t5 = c4*t4;
+    const kernel_v4 t6 = c2*c3;
+    const kernel_v4 t7 = s2*s3;
+    const kernel_v4 t8 = t6 - t7;
+    const kernel_v4 t9 = s4*t8;
+    const kernel_v4 t10 = t5 + t9;
+    const kernel_v4 t11 = s5*t10;
+    const kernel_v4 t12 = c6*c6;
+    const kernel_v4 t13 = s6*s6;
+    const kernel_v4 t14 = 0.09465*c5;
+    const kernel_v4 t15 = 0.0823*s5;
+    const kernel_v4 t16 = c6*t14 - s6*t15;
+    const kernel_v4 t17 = 0.0153924477*c6;
+    const kernel_v4 t18 = -c6*t15 - s6*t14;
+    const kernel_v4 t19 = -0.001921135467*c5 + 0.0153924477*s6*t18 - t16*t17;
+    const kernel_v4 t20 = 3.5853228e-05*c5;
+    const kernel_v4 t21 = c3*c3;
+    const kernel_v4 t22 = s3*s3;
+    const kernel_v4 t23 = 0.39225*t22;
+    const kernel_v4 t24 = -0.39225*t21 - t23;
+    const kernel_v4 t25 = s4*t24;
+    const kernel_v4 t26 = t25 + 0.09465;
+    const kernel_v4 t27 = c5*t26;
+    const kernel_v4 t28 = c4*t24;
+    const kernel_v4 t29 = -t15 + t28;
+    const kernel_v4 t30 = c6*t27 + s6*t29;
+    const kernel_v4 t31 = c6*t29 - s6*t27;
+    const kernel_v4 t32 = 0.0153924477*s6*t31 - t17*t30 - t20 - 0.01991846*t27;
+    const kernel_v4 t33 = 0.39225*c3;
+    const kernel_v4 t34 = c2*c2;
+    const kernel_v4 t35 = s2*s2;
+    const kernel_v4 t36 = 0.425*t34 + 0.425*t35;
+    const kernel_v4 t37 = -t33 - t36;
+    const kernel_v4 t38 = s3*t33 + s3*t37;
+    const kernel_v4 t39 = c4*t38;
+    const kernel_v4 t40 = c3*t37;
+    const kernel_v4 t41 = -t23 + t40;
+    const kernel_v4 t42 = s4*t41;
+    const kernel_v4 t43 = t39 + t42;
+    const kernel_v4 t44 = t43 + 0.09465;
+    const kernel_v4 t45 = c5*t44;
+    const kernel_v4 t46 = s4*t38;
+    const kernel_v4 t47 = c4*t41;
+    const kernel_v4 t48 = -t15 - t46 + t47;
+    const kernel_v4 t49 = c6*t45 + s6*t48;
+    const kernel_v4 t50 = c6*t48 - s6*t45;
+    const kernel_v4 t51 = 0.0153924477*s6*t50 - t17*t49 - t20 - 0.01991846*t45;
+    const kernel_v4 t52 = s4*t4;
+    const kernel_v4 t53 = 0.0015444676364*t52;
+    const kernel_v4 t54 = c4*t8;
+    const kernel_v4 t55 = 0.0015444676364*t54;
+    const kernel_v4 t56 = 3.5853228e-05*t11;
+    const kernel_v4 t57 = 0.10915*t6 - 0.10915*t7;
+    const kernel_v4 t58 = c4*t57;
+    const kernel_v4 t59 = -0.10915*t2 - 0.10915*t3;
+    const kernel_v4 t60 = s4*t59;
+    const kernel_v4 t61 = t58 + t60;
+    const kernel_v4 t62 = c5*t61;
+    const kernel_v4 t63 = 0.39225*t7;
+    const kernel_v4 t64 = 0.39225*c2*c3 + 0.425*c2 - 0.09465*t5 - t63 - 0.09465*t9;
+    const kernel_v4 t65 = s5*t64;
+    const kernel_v4 t66 = -s4*t4 + t54;
+    const kernel_v4 t67 = c5*t10;
+    const kernel_v4 t68 = c6*t67 + s6*t66;
+    const kernel_v4 t69 = c6*t66 - s6*t67;
+    const kernel_v4 t70 = s4*t57;
+    const kernel_v4 t71 = c4*t59;
+    const kernel_v4 t72 = -0.0823*t67 - t70 + t71;
+    const kernel_v4 t73 = t62 + t65;
+    const kernel_v4 t74 = -0.0823*t52 + 0.0823*t54 + t73;
+    const kernel_v4 t75 = c6*t74 + s6*t72;
+    const kernel_v4 t76 = c6*t72 - s6*t74;
+    const kernel_v4 t77 = -0.000171860153116*c6*t69 - 0.000171860153116*s6*t68 + 0.0153924477*s6*t76 - t17*t75 + t53 - t55 + t56 - 0.01991846*t62 - 0.01991846*t65;
+    const kernel_v4 t78 = c5*t0;
+    const kernel_v4 t79 = s5*s5;
+    const kernel_v4 t80 = c5*c5;
+    const kernel_v4 t81 = c6*s5;
+    const kernel_v4 t82 = 0.0004397246*t81;
+    const kernel_v4 t83 = s5*s6;
+    const kernel_v4 t84 = 0.0004397246*t83;
+    const kernel_v4 t85 = 0.000189954820406*t79;
+    const kernel_v4 t86 = t12*t85 + t13*t85;
+    const kernel_v4 t87 = t86 + 0.0015444676364;
+    const kernel_v4 t88 = 0.01991846*t28;
+    const kernel_v4 t89 = 0.0021942*t26;
+    const kernel_v4 t90 = s5*t89;
+    const kernel_v4 t91 = -s5*(t88 - t90);
+    const kernel_v4 t92 = 0.13333345500000002*t79;
+    const kernel_v4 t93 = t26*t80;
+    const kernel_v4 t94 = 0.0002198623*t81;
+    const kernel_v4 t95 = 0.0002198623*t83;
+    const kernel_v4 t96 = 0.01991846*t25 + t30*t95 + t31*t94;
+    const kernel_v4 t97 = t16*t95 + t18*t94 + 0.0017560982264*t79 + 0.0016203305900000001*t80 + t87;
+    const kernel_v4 t98 = 0.1897*t16*t30 + 0.1897*t18*t31 + t26*t92 + t91 + 0.11757255000000001*t93 + t96 + t97;
+    const kernel_v4 t99 = 0.1897*t50;
+    const kernel_v4 t100 = 0.1897*t49;
+    const kernel_v4 t101 = t44*t80;
+    const kernel_v4 t102 = 0.0021942*t44;
+    const kernel_v4 t103 = s5*t102;
+    const kernel_v4 t104 = -s5*(0.01991846*c4*t41 - t103 - 0.01991846*t46);
+    const kernel_v4 t105 = t104 + 0.01991846*t39 + 0.01991846*t42 + t49*t95 + t50*t94;
+    const kernel_v4 t106 = t100*t16 + 0.11757255000000001*t101 + t105 + t18*t99 + t44*t92 + t97;
+    const kernel_v4 t107 = 0.1897*t76;
+    const kernel_v4 t108 = 0.1897*t75;
+    const kernel_v4 t109 = 0.0002198623*t68;
+    const kernel_v4 t110 = 0.0021942*t11;
+    const kernel_v4 t111 = 0.01991846*c4*t8 - t110 - 0.01991846*t52;
+    const kernel_v4 t112 = c5*t73;
+    const kernel_v4 t113 = 0.0002198623*t69;
+    const kernel_v4 t114 = s5*t61;
+    const kernel_v4 t115 = c5*t64;
+    const kernel_v4 t116 = -t114 + t115;
+    const kernel_v4 t117 = s5*t116;
+    const kernel_v4 t118 = s5*t67;
+    const kernel_v4 t119 = 3.5853228e-05*t52 - 3.5853228e-05*t54;
+    const kernel_v4 t120 = -0.00122294956*t11 - t119;
+    const kernel_v4 t121 = -0.0021942*t114 + 0.0021942*t115 - 0.01991846*t70 + 0.01991846*t71;
+    const kernel_v4 t122 = c5*t120 - s5*t121 + t119 + 0.01991846*t58 + 0.01991846*t60 + 0.000189954820406*t68*t81 - 0.000189954820406*t69*t83 + t75*t95 + t76*t94;
+    const kernel_v4 t123 = t107*t18 + t108*t16 + t109*t18 + t111*t14 + 0.11757255000000001*t112 - t113*t16 - 0.13333345500000002*t117 + 0.0015663982264000002*t118 + t122;
+    const kernel_v4 t124 = t24*t24;
+    const kernel_v4 t125 = t26*t26;
+    const kernel_v4 t126 = 1.4087*t79;
+    const kernel_v4 t127 = 1.219*t80;
+    const kernel_v4 t128 = -0.27418275*t22 + 0.0015484171964*t79 + 0.0014126495600000001*t80 + t86;
+    const kernel_v4 t129 = -s5*t88 + t128 + t79*t89 + 0.0562994676364;
+    const kernel_v4 t130 = -t46 + t47;
+    const kernel_v4 t131 = 1.219*t28;
+    const kernel_v4 t132 = -t130;
+    const kernel_v4 t133 = t100*t30 + 1.219*t101*t26 + t102*t80 + t105 + t126*t26*t44 + t129 + t130*t131 - t131*t132 - 0.137091375*t21 + 2.33*t24*t41 + 1.219*t25*t43 + t31*t99 + 0.3495*t40 + t80*t89 + t96;
+    const kernel_v4 t134 = 0.061745*t4;
+    const kernel_v4 t135 = 0.0021942*t10;
+    const kernel_v4 t136 = -t66;
+    const kernel_v4 t137 = 0.0021942*t136;
+    const kernel_v4 t138 = -t70 + t71;
+    const kernel_v4 t139 = 1.219*t138;
+    const kernel_v4 t140 = 1.219*t112;
+    const kernel_v4 t141 = 1.219*t61;
+    const kernel_v4 t142 = 1.4087*t117;
+    const kernel_v4 t143 = -t138;
+    const kernel_v4 t144 = 1.219*t143;
+    const kernel_v4 t145 = 0.0021942*t112 + 0.0013587171964000002*t118 + t122 - 0.00926175*t2 - 0.00926175*t3;
+    const kernel_v4 t146 = t107*t31 + t108*t30 + t109*t31 + t111*t27 - t113*t30 - t134*t24 + t135*t28 + t137*t25 + t139*t28 + t140*t26 + t141*t25 - t142*t26 - t144*t28 + t145 - t67*t88 + t67*t90;
+    const kernel_v4 t147 = -t36;
+    const kernel_v4 t148 = t44*t44;
+    const kernel_v4 t149 = 0.01991846*t130;
+    const kernel_v4 t150 = -0.95143048*s2*t147 - 0.202178977*s2 + t103*t67 + t107*t50 + t108*t49 + t109*t50 + t111*t45 - t113*t49 + t130*t139 - t132*t135 + t132*t144 - t134*t41 + t137*t43 + t140*t44 + t141*t43 - t142*t44 + t145 - t149*t67 + 0.061745*t38*t8;
+    const kernel_v4 t151 = 0.425*c2 + 0.39225*t6 - t63;
+    const kernel_v4 t152 = t10*t10;
+    const kernel_v4 t153 = 0.0015484171964*t152;
+    kernel_v4_store(E + 0, 2, (1.0/2.0)*qd1*(qd1*(-0.01991846*t10*t151 - t10*(0.008465345499999999*c2 + 0.007813015934999999*t6 - 0.007813015934999999*t7 + 0.0021942*t70 - 0.0021942*t71) - t11*t120 - t110*t73 + t111*t73 + 1.4087*t116*t116 - 0.0021942*t116*t67 - t121*t67 - t135*t143 + 0.00122294956*t136*t136 + 0.0043884*t136*t61 + 1.219*t138*t138 - 0.01991846*t138*t67 + 1.219*t143*t143 + 3.5490000000000004*t151*t151 - 0.699*t151*t8 + 0.0001897*t152*t79 + t153*t80 + t153 + 0.4952435654630001*t34 + 0.116247159213*t35 + 0.0039662425*t4*t4 + 1.219*t61*t61 + 0.01991846*t66*t73 + t66*(-t53 + t55 - t56) + 0.000189954820406*t68*t68 + 0.0004397246*t68*t76 + 0.000189954820406*t69*t69 - 0.0004397246*t69*t75 + 1.219*t73*t73 + 0.1897*t75*t75 + 0.1897*t76*t76 + 0.0563912425*t8*t8 + 0.00371378213) + qd2*t150 + qd3*t146 + qd4*t123 + qd5*t77 - t0*t11) + (1.0/2.0)*qd2*(qd1*t150 + qd2*(-s5*t149 + 0.0043884*t101 + t102*t79 + t104 + t126*t148 + t127*t148 + t128 + 1.219*t130*t130 + 1.219*t132*t132 + 8.393*t147*t147 - 1.5159856250000001*t34 - 1.5159856250000001*t35 + 2.33*t38*t38 + 0.03983692*t39 + 0.699*t40 + 2.33*t41*t41 + 0.03983692*t42 + 1.219*t43*t43 + 0.1897*t49*t49 + t49*t84 + 0.1897*t50*t50 + t50*t82 + 0.4436888738864) + qd3*t133 + qd4*t106 + qd5*t51 + t78) + (1.0/2.0)*qd3*(qd1*t146 + qd2*t133 + qd3*(2.438*c4*c4*t124 + 1.219*s4*s4*t124 + 2.33*t124 + t125*t126 + t125*t127 + t129 - 0.27418275*t21 + 0.03983692*t25 + 0.1897*t30*t30 + t30*t84 + 0.1897*t31*t31 + t31*t82 + t91 + 0.0043884*t93) + qd4*t98 + qd5*t32 + t78) + (1.0/2.0)*qd4*(qd1*t123 + qd2*t106 + qd3*t98 + qd4*(0.1897*t16*t16 + t16*t84 + 0.1897*t18*t18 + t18*t82 + 0.014583790772150001*t79 + 0.0127485724475*t80 + t87) + qd5*t19 + t78) + (1.0/2.0)*qd5*(qd1*t77 + qd2*t51 + qd3*t32 + qd4*t19 + qd5*(0.001438658598826*t12 + 0.001438658598826*t13 + 0.0015444676364)) + (1.0/2.0)*qd6*(-0.0001897*qd1*t11 + qd2*t1 + qd3*t1 + qd4*t1 + t0));
+    kernel_v4_store(E + 1, 2, -1.5249263881500001*c234 - 38.16614835000001*s2 - 15.648498263250001*s23 - 0.346400004537*s234*s5 + 13.983825004353001);
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void ur5_energy_nominal_batch_four(size_t count, const double *restrict q, const double *restrict qd, double *restrict E)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        ur5_energy_nominal_four(q + k * 6, qd + k * 6, E + k * 2);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double qd_tail[4 * 6];
+        double E_tail[4 * 2];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        kernel_pad_tail(count - k, 6, qd + k * 6, qd_tail);
+        ur5_energy_nominal_four(q_tail, qd_tail, E_tail);
+        kernel_copy((count - k) * 2, E_tail, E + k * 2);
+    }
+}
+#endif
+
 void ur5_energy_nominal_batch(size_t count, const double *restrict q, const double *restrict qd, double *restrict E)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        ur5_energy_nominal_batch_four(count, q, qd, E);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         ur5_energy_nominal_one(q + k * 6, qd + k * 6, E + k * 2);
     }

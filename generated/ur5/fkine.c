@@ -122,8 +122,131 @@ void ur5_fkine(const double *restrict q, const double *restrict base, const doub
     ur5_fkine_one(q, base, tool, T);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of ur5_fkine_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void ur5_fkine_four(const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict T)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    const double base11 = base[0];
+    const double base12 = base[1];
+    const double base13 = base[2];
+    const double base14 = base[3];
+    const double base21 = base[4];
+    const double base22 = base[5];
+    const double base23 = base[6];
+    const double base24 = base[7];
+    const double base31 = base[8];
+    const double base32 = base[9];
+    const double base33 = base[10];
+    const double base34 = base[11];
+    const double tool11 = tool[0];
+    const double tool12 = tool[1];
+    const double tool13 = tool[2];
+    const double tool14 = tool[3];
+    const double tool21 = tool[4];
+    const double tool22 = tool[5];
+    const double tool23 = tool[6];
+    const double tool24 = tool[7];
+    const double tool31 = tool[8];
+    const double tool32 = tool[9];
+    const double tool33 = tool[10];
+    const double tool34 = tool[11];
+    kernel_v4 sin_0[6];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q5);
+    sin_0[3] = kernel_v4_sin(q6);
+    sin_0[4] = kernel_v4_sin(q2 + q3);
+    sin_0[5] = kernel_v4_sin(q2 + q3 + q4);
+    kernel_v4 cos_0[6];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q5);
+    cos_0[3] = kernel_v4_cos(q6);
+    cos_0[4] = kernel_v4_cos(q2 + q3);
+    cos_0[5] = kernel_v4_cos(q2 + q3 + q4);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s5 = sin_0[2];
+    const kernel_v4 s6 = sin_0[3];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c5 = cos_0[2];
+    const kernel_v4 c6 = cos_0[3];
+    const kernel_v4 s23 = sin_0[4];
+    const kernel_v4 c23 = cos_0[4];
+    const kernel_v4 s234 = sin_0[5];
+    const kernel_v4 c234 = cos_0[5];
+    const kernel_v4 t0 = s234*s5;
+    const kernel_v4 t1 = c234*s5;
+    const kernel_v4 t2 = c1*t1;
+    const kernel_v4 t3 = c5*s1 - t2;
+    const kernel_v4 t4 = c1*c5;
+    const kernel_v4 t5 = s1*t1;
+    const kernel_v4 t6 = -t4 - t5;
+    const kernel_v4 t7 = base11*t3 + base12*t6 - base13*t0;
+    const kernel_v4 t8 = c234*s6;
+    const kernel_v4 t9 = c6*s234;
+    const kernel_v4 t10 = c5*t9 + t8;
+    const kernel_v4 t11 = c6*s5;
+    const kernel_v4 t12 = s234*s6;
+    const kernel_v4 t13 = c234*c6;
+    const kernel_v4 t14 = -c1*t12 + s1*t11 + t13*t4;
+    const kernel_v4 t15 = -c1*t11 + c234*c5*c6*s1 - s1*t12;
+    const kernel_v4 t16 = base11*t14 + base12*t15 + base13*t10;
+    const kernel_v4 t17 = -c5*t12 + t13;
+    const kernel_v4 t18 = c1*s5*s6 - c5*s1*t8 - s1*t9;
+    const kernel_v4 t19 = -c1*t9 - s1*s5*s6 - t4*t8;
+    const kernel_v4 t20 = base11*t19 + base12*t18 + base13*t17;
+    const kernel_v4 t21 = -0.09465*c234 - 0.425*s2 - 0.39225*s23 - 0.0823*t0 + 0.089159;
+    const kernel_v4 t22 = 0.425*c2;
+    const kernel_v4 t23 = 0.39225*c23;
+    const kernel_v4 t24 = 0.09465*c1*s234 - c1*t22 - c1*t23 + 0.0823*c5*s1 + 0.10915*s1 - 0.0823*t2;
+    const kernel_v4 t25 = -0.10915*c1 + 0.09465*s1*s234 - s1*t22 - s1*t23 - 0.0823*t4 - 0.0823*t5;
+    const kernel_v4 t26 = base21*t3 + base22*t6 - base23*t0;
+    const kernel_v4 t27 = base21*t14 + base22*t15 + base23*t10;
+    const kernel_v4 t28 = base21*t19 + base22*t18 + base23*t17;
+    const kernel_v4 t29 = base31*t3 + base32*t6 - base33*t0;
+    const kernel_v4 t30 = base31*t14 + base32*t15 + base33*t10;
+    const kernel_v4 t31 = base31*t19 + base32*t18 + base33*t17;
+    kernel_v4_store4(T + 0, 16, t16*tool11 + t20*tool21 + t7*tool31, t16*tool12 + t20*tool22 + t7*tool32, t16*tool13 + t20*tool23 + t7*tool33, base11*t24 + base12*t25 + base13*t21 + base14 + t16*tool14 + t20*tool24 + t7*tool34);
+    kernel_v4_store4(T + 4, 16, t26*tool31 + t27*tool11 + t28*tool21, t26*tool32 + t27*tool12 + t28*tool22, t26*tool33 + t27*tool13 + t28*tool23, base21*t24 + base22*t25 + base23*t21 + base24 + t26*tool34 + t27*tool14 + t28*tool24);
+    kernel_v4_store4(T + 8, 16, t29*tool31 + t30*tool11 + t31*tool21, t29*tool32 + t30*tool12 + t31*tool22, t29*tool33 + t30*tool13 + t31*tool23, base31*t24 + base32*t25 + base33*t21 + base34 + t29*tool34 + t30*tool14 + t31*tool24);
+    kernel_v4_store4(T + 12, 16, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void ur5_fkine_batch_four(size_t count, const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict T)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        ur5_fkine_four(q + k * 6, base, tool, T + k * 16);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double T_tail[4 * 16];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        ur5_fkine_four(q_tail, base, tool, T_tail);
+        kernel_copy((count - k) * 16, T_tail, T + k * 16);
+    }
+}
+#endif
+
 void ur5_fkine_batch(size_t count, const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict T)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        ur5_fkine_batch_four(count, q, base, tool, T);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         ur5_fkine_one(q + k * 6, base, tool, T + k * 16);
     }

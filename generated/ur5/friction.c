@@ -2,6 +2,7 @@
  * DO NOT EDIT: regenerate with `kr16-models generate ur5` from ur5.toml
  * (description sha256 371f36e167acff57ee2ae37a6ce56a10a8c8891368b00a12c0a9999f627dc5da). */
 #include "ur5.h"
+#include "kernel_math.h"
 
 #include <math.h>
 
@@ -46,8 +47,60 @@ void ur5_friction(const double *restrict qd, const double *restrict parameters, 
     ur5_friction_one(qd, parameters, tau);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of ur5_friction_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void ur5_friction_four(const double *restrict qd, const double *restrict parameters, double *restrict tau)
+{
+    const kernel_v4 qd1 = kernel_v4_load(qd + 0, 6);
+    const kernel_v4 qd2 = kernel_v4_load(qd + 1, 6);
+    const kernel_v4 qd3 = kernel_v4_load(qd + 2, 6);
+    const kernel_v4 qd4 = kernel_v4_load(qd + 3, 6);
+    const kernel_v4 qd5 = kernel_v4_load(qd + 4, 6);
+    const kernel_v4 qd6 = kernel_v4_load(qd + 5, 6);
+    const double Fc1 = parameters[11];
+    const double Fv1 = parameters[12];
+    const double Fc2 = parameters[24];
+    const double Fv2 = parameters[25];
+    const double Fc3 = parameters[37];
+    const double Fv3 = parameters[38];
+    const double Fc4 = parameters[50];
+    const double Fv4 = parameters[51];
+    const double Fc5 = parameters[63];
+    const double Fv5 = parameters[64];
+    const double Fc6 = parameters[76];
+    const double Fv6 = parameters[77];
+    kernel_v4_store4(tau + 0, 6, Fc1*kernel_v4_sign(qd1) + Fv1*qd1, Fc2*kernel_v4_sign(qd2) + Fv2*qd2, Fc3*kernel_v4_sign(qd3) + Fv3*qd3, Fc4*kernel_v4_sign(qd4) + Fv4*qd4);
+    kernel_v4_store(tau + 4, 6, Fc5*kernel_v4_sign(qd5) + Fv5*qd5);
+    kernel_v4_store(tau + 5, 6, Fc6*kernel_v4_sign(qd6) + Fv6*qd6);
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void ur5_friction_batch_four(size_t count, const double *restrict qd, const double *restrict parameters, double *restrict tau)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        ur5_friction_four(qd + k * 6, parameters, tau + k * 6);
+    if (k < count) {
+        double qd_tail[4 * 6];
+        double tau_tail[4 * 6];
+        kernel_pad_tail(count - k, 6, qd + k * 6, qd_tail);
+        ur5_friction_four(qd_tail, parameters, tau_tail);
+        kernel_copy((count - k) * 6, tau_tail, tau + k * 6);
+    }
+}
+#endif
+
 void ur5_friction_batch(size_t count, const double *restrict qd, const double *restrict parameters, double *restrict tau)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        ur5_friction_batch_four(count, qd, parameters, tau);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         ur5_friction_one(qd + k * 6, parameters, tau + k * 6);
     }

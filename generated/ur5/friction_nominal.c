@@ -2,6 +2,7 @@
  * DO NOT EDIT: regenerate with `kr16-models generate ur5` from ur5.toml
  * (description sha256 371f36e167acff57ee2ae37a6ce56a10a8c8891368b00a12c0a9999f627dc5da). */
 #include "ur5.h"
+#include "kernel_math.h"
 
 #include <math.h>
 
@@ -28,8 +29,42 @@ void ur5_friction_nominal(const double *restrict qd, double *restrict tau)
     ur5_friction_nominal_one(qd, tau);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of ur5_friction_nominal_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void ur5_friction_nominal_four(const double *restrict qd, double *restrict tau)
+{
+    kernel_v4_store4(tau + 0, 6, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0));
+    kernel_v4_store(tau + 4, 6, kernel_v4_set1(0.0));
+    kernel_v4_store(tau + 5, 6, kernel_v4_set1(0.0));
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void ur5_friction_nominal_batch_four(size_t count, const double *restrict qd, double *restrict tau)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        ur5_friction_nominal_four(qd + k * 6, tau + k * 6);
+    if (k < count) {
+        double qd_tail[4 * 6];
+        double tau_tail[4 * 6];
+        kernel_pad_tail(count - k, 6, qd + k * 6, qd_tail);
+        ur5_friction_nominal_four(qd_tail, tau_tail);
+        kernel_copy((count - k) * 6, tau_tail, tau + k * 6);
+    }
+}
+#endif
+
 void ur5_friction_nominal_batch(size_t count, const double *restrict qd, double *restrict tau)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        ur5_friction_nominal_batch_four(count, qd, tau);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         ur5_friction_nominal_one(qd + k * 6, tau + k * 6);
     }

@@ -166,8 +166,184 @@ void ur5_gravload(const double *restrict q, const double *restrict parameters, c
     ur5_gravload_one(q, parameters, gravity, Q);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of ur5_gravload_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void ur5_gravload_four(const double *restrict q, const double *restrict parameters, const double *restrict gravity, double *restrict Q)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    const double MX1 = parameters[6];
+    const double MZ1 = parameters[8];
+    const double MX2 = parameters[19];
+    const double MY2 = parameters[20];
+    const double MZ2 = parameters[21];
+    const double M2 = parameters[22];
+    const double MX3 = parameters[32];
+    const double MY3 = parameters[33];
+    const double MZ3 = parameters[34];
+    const double M3 = parameters[35];
+    const double MX4 = parameters[45];
+    const double MY4 = parameters[46];
+    const double MZ4 = parameters[47];
+    const double M4 = parameters[48];
+    const double MX5 = parameters[58];
+    const double MY5 = parameters[59];
+    const double MZ5 = parameters[60];
+    const double M5 = parameters[61];
+    const double MX6 = parameters[71];
+    const double MY6 = parameters[72];
+    const double MZ6 = parameters[73];
+    const double M6 = parameters[74];
+    const double gx = gravity[0];
+    const double gy = gravity[1];
+    const double gz = gravity[2];
+    kernel_v4 sin_0[6];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q5);
+    sin_0[3] = kernel_v4_sin(q6);
+    sin_0[4] = kernel_v4_sin(q2 + q3);
+    sin_0[5] = kernel_v4_sin(q2 + q3 + q4);
+    kernel_v4 cos_0[6];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q5);
+    cos_0[3] = kernel_v4_cos(q6);
+    cos_0[4] = kernel_v4_cos(q2 + q3);
+    cos_0[5] = kernel_v4_cos(q2 + q3 + q4);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s5 = sin_0[2];
+    const kernel_v4 s6 = sin_0[3];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c5 = cos_0[2];
+    const kernel_v4 c6 = cos_0[3];
+    const kernel_v4 s23 = sin_0[4];
+    const kernel_v4 c23 = cos_0[4];
+    const kernel_v4 s234 = sin_0[5];
+    const kernel_v4 c234 = cos_0[5];
+    const kernel_v4 t0 = MY2*s2;
+    const kernel_v4 t1 = 0.425*c2;
+    const kernel_v4 t2 = s1*t1;
+    const kernel_v4 t3 = c1*t1;
+    const kernel_v4 t4 = MY3*s23;
+    const kernel_v4 t5 = MX3*c23;
+    const kernel_v4 t6 = 0.39225*c23;
+    const kernel_v4 t7 = s1*t6 + t2;
+    const kernel_v4 t8 = c1*t6 + t3;
+    const kernel_v4 t9 = MX4*c234;
+    const kernel_v4 t10 = MZ4*s234;
+    const kernel_v4 t11 = -0.10915*s1 + t8;
+    const kernel_v4 t12 = 0.10915*c1 + t7;
+    const kernel_v4 t13 = MY5*s234;
+    const kernel_v4 t14 = c1*c5;
+    const kernel_v4 t15 = s1*s5;
+    const kernel_v4 t16 = c234*t15;
+    const kernel_v4 t17 = t14 + t16;
+    const kernel_v4 t18 = c1*s5;
+    const kernel_v4 t19 = c5*s1;
+    const kernel_v4 t20 = c234*t19;
+    const kernel_v4 t21 = t18 - t20;
+    const kernel_v4 t22 = 0.09465*s234;
+    const kernel_v4 t23 = -s1*t22 + t12;
+    const kernel_v4 t24 = c234*t14 + t15;
+    const kernel_v4 t25 = c234*t18;
+    const kernel_v4 t26 = c5*s1 - t25;
+    const kernel_v4 t27 = -0.09465*c1*s234 + t11;
+    const kernel_v4 t28 = s234*s6;
+    const kernel_v4 t29 = c234*c6;
+    const kernel_v4 t30 = c6*t18 + s1*t28 - t19*t29;
+    const kernel_v4 t31 = c6*s234;
+    const kernel_v4 t32 = c234*s6;
+    const kernel_v4 t33 = s1*t31 - s6*t18 + t19*t32;
+    const kernel_v4 t34 = 0.0823*t14;
+    const kernel_v4 t35 = -c1*t28 + c6*t15 + t14*t29;
+    const kernel_v4 t36 = -c1*t31 - s6*t15 - t14*t32;
+    const kernel_v4 t37 = t1 + t6;
+    const kernel_v4 t38 = -t37;
+    const kernel_v4 t39 = t10 + t9;
+    const kernel_v4 t40 = c1*s2;
+    const kernel_v4 t41 = MY2*c2;
+    const kernel_v4 t42 = s1*s2;
+    const kernel_v4 t43 = c1*s23;
+    const kernel_v4 t44 = 0.39225*t43;
+    const kernel_v4 t45 = 0.425*t40 + t44;
+    const kernel_v4 t46 = c1*c234;
+    const kernel_v4 t47 = MX4*s234;
+    const kernel_v4 t48 = c1*t47;
+    const kernel_v4 t49 = MZ4*t46 - t48;
+    const kernel_v4 t50 = s1*s23;
+    const kernel_v4 t51 = 0.39225*t50;
+    const kernel_v4 t52 = 0.425*t42 + t51;
+    const kernel_v4 t53 = c234*s1;
+    const kernel_v4 t54 = s1*t47;
+    const kernel_v4 t55 = MZ4*t53 - t54;
+    const kernel_v4 t56 = MY3*c23;
+    const kernel_v4 t57 = MX3*t43 + c1*t56;
+    const kernel_v4 t58 = MX3*t50 + s1*t56;
+    const kernel_v4 t59 = -0.09465*s234;
+    const kernel_v4 t60 = c234*s5;
+    const kernel_v4 t61 = MX5*c234*c5 - MZ5*t60 - t13;
+    const kernel_v4 t62 = 0.09465*t46;
+    const kernel_v4 t63 = s234*t18;
+    const kernel_v4 t64 = MX5*s234;
+    const kernel_v4 t65 = -MY5*t46 + MZ5*t63 - t14*t64;
+    const kernel_v4 t66 = 0.09465*t53;
+    const kernel_v4 t67 = s234*t15;
+    const kernel_v4 t68 = -MY5*t53 + MZ5*t67 - t19*t64;
+    const kernel_v4 t69 = 0.0823*t60;
+    const kernel_v4 t70 = t59 + t69;
+    const kernel_v4 t71 = MX6*(c5*t29 - t28) + MY6*(-c5*t32 - t31) - MZ6*t60;
+    const kernel_v4 t72 = 0.0823*t18;
+    const kernel_v4 t73 = s234*t72;
+    const kernel_v4 t74 = t62 + t73;
+    const kernel_v4 t75 = MX6*(-c1*t32 - t14*t31) + MY6*(c1*c5*s234*s6 - c1*t29) + MZ6*t63;
+    const kernel_v4 t76 = 0.0823*t15;
+    const kernel_v4 t77 = s234*t76;
+    const kernel_v4 t78 = t66 + t77;
+    const kernel_v4 t79 = MX6*(-s1*t32 - t19*t31) + MY6*(c5*s1*s234*s6 - s1*t29) + MZ6*t67;
+    const kernel_v4 t80 = t59 + t6;
+    const kernel_v4 t81 = t44 + t62;
+    const kernel_v4 t82 = t51 + t66;
+    const kernel_v4 t83 = c5*s234;
+    const kernel_v4 t84 = -t24;
+    kernel_v4_store4(Q + 0, 6, -gx*(-MX1*s1 + MZ1*c1) - gx*(M2*t2 - MX2*c2*s1 + MZ2*c1 + s1*t0) - gx*(M3*t7 + MZ3*c1 + s1*t4 - s1*t5) - gx*(M4*t12 + MY4*c1 - s1*t10 - s1*t9) - gx*(M5*t23 + MX5*t21 + MZ5*t17 + s1*t13) - gx*(M6*(0.0823*t16 + t23 + t34) + MX6*t30 + MY6*t33 + MZ6*t17) - gy*(MX1*c1 + MZ1*s1) - gy*(-M2*t3 + MX2*c1*c2 + MZ2*s1 - c1*t0) - gy*(-M3*t8 + MZ3*s1 - c1*t4 + c1*t5) - gy*(-M4*t11 + MY4*s1 + c1*t10 + c1*t9) - gy*(-M5*t27 + MX5*t24 + MZ5*t26 - c1*t13) - gy*(M6*(0.0823*c5*s1 - 0.0823*t25 - t27) + MX6*t35 + MY6*t36 + MZ6*t26), -gx*(M3*t45 - t57) - gx*(M4*t45 + t49) - gx*(M5*(t45 + t62) + t65) - gx*(M6*(t45 + t74) + t75) - gx*(0.425*M2*c1*s2 - MX2*t40 - c1*t41) - gy*(M3*t52 - t58) - gy*(M4*t52 + t55) - gy*(M5*(t52 + t66) + t68) - gy*(M6*(t52 + t78) + t79) - gy*(0.425*M2*s1*s2 - MX2*t42 - s1*t41) - gz*(M4*t38 + t39) - gz*(M5*(-t37 - t59) + t61) - gz*(M6*(-t37 - t70) + t71) - gz*(-M2*t1 + MX2*c2 - t0) - gz*(M3*t38 - t4 + t5), -gx*(M4*t44 + t49) - gx*(M5*t81 + t65) - gx*(M6*(t73 + t81) + t75) - gx*(0.39225*M3*c1*s23 - t57) - gy*(M4*t51 + t55) - gy*(M5*t82 + t68) - gy*(M6*(t77 + t82) + t79) - gy*(0.39225*M3*s1*s23 - t58) - gz*(-M4*t6 + t39) - gz*(-M5*t80 + t61) - gz*(M6*(-t69 - t80) + t71) - gz*(-M3*t6 + MX3*c23 - t4), -gx*(M5*t62 + t65) - gx*(M6*t74 + t75) - gx*(MZ4*c1*c234 - t48) - gy*(M5*t66 + t68) - gy*(M6*t78 + t79) - gy*(MZ4*c234*s1 - t54) - gz*t39 - gz*(M5*t22 + t61) - gz*(-M6*t70 + t71));
+    kernel_v4_store(Q + 4, 6, -gx*(MX5*t26 + MZ5*t84) - gx*(M6*(-c234*t34 - t76) + MX6*(c5*c6*s1 - t18*t29) + MY6*(-s6*t19 + t18*t32) + MZ6*t84) - gy*(-MX5*t17 + MZ5*t21) - gy*(M6*(-0.0823*t20 + t72) + MX6*(-c6*t14 - t15*t29) + MY6*(s6*t14 + t15*t32) + MZ6*t21) - gz*(-MZ5*t83 - s5*t64) - gz*(-0.0823*M6*t83 - MX6*s5*t31 + MY6*s234*s5*s6 - MZ6*t83));
+    kernel_v4_store(Q + 5, 6, -gx*(MX6*t36 - MY6*t35) - gy*(-MX6*t33 + MY6*t30) - gz*(MX6*(-c5*t28 + t29) + MY6*(-c5*t31 - t32)));
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void ur5_gravload_batch_four(size_t count, const double *restrict q, const double *restrict parameters, const double *restrict gravity, double *restrict Q)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        ur5_gravload_four(q + k * 6, parameters, gravity, Q + k * 6);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double Q_tail[4 * 6];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        ur5_gravload_four(q_tail, parameters, gravity, Q_tail);
+        kernel_copy((count - k) * 6, Q_tail, Q + k * 6);
+    }
+}
+#endif
+
 void ur5_gravload_batch(size_t count, const double *restrict q, const double *restrict parameters, const double *restrict gravity, double *restrict Q)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        ur5_gravload_batch_four(count, q, parameters, gravity, Q);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         ur5_gravload_one(q + k * 6, parameters, gravity, Q + k * 6);
     }

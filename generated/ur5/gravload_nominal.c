@@ -49,8 +49,62 @@ void ur5_gravload_nominal(const double *restrict q, double *restrict Q)
     ur5_gravload_nominal_one(q, Q);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of ur5_gravload_nominal_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void ur5_gravload_nominal_four(const double *restrict q, double *restrict Q)
+{
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    kernel_v4 sin_0[2];
+    sin_0[0] = kernel_v4_sin(q5);
+    sin_0[1] = kernel_v4_sin(q2 + q3 + q4);
+    kernel_v4 cos_0[4];
+    cos_0[0] = kernel_v4_cos(q2);
+    cos_0[1] = kernel_v4_cos(q5);
+    cos_0[2] = kernel_v4_cos(q2 + q3);
+    cos_0[3] = kernel_v4_cos(q2 + q3 + q4);
+    const kernel_v4 s5 = sin_0[0];
+    const kernel_v4 c2 = cos_0[0];
+    const kernel_v4 c5 = cos_0[1];
+    const kernel_v4 c23 = cos_0[2];
+    const kernel_v4 s234 = sin_0[1];
+    const kernel_v4 c234 = cos_0[3];
+    const kernel_v4 t0 = 0.346400004537*c234*s5 - 1.5249263881500001*s234;
+    const kernel_v4 t1 = 15.648498263250001*c23 + t0;
+    kernel_v4_store4(Q + 0, 6, kernel_v4_set1(0.0), -38.16614835000001*c2 - t1, -t1, -t0);
+    kernel_v4_store(Q + 4, 6, -0.346400004537*c5*s234);
+    kernel_v4_store(Q + 5, 6, kernel_v4_set1(0.0));
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void ur5_gravload_nominal_batch_four(size_t count, const double *restrict q, double *restrict Q)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        ur5_gravload_nominal_four(q + k * 6, Q + k * 6);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double Q_tail[4 * 6];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        ur5_gravload_nominal_four(q_tail, Q_tail);
+        kernel_copy((count - k) * 6, Q_tail, Q + k * 6);
+    }
+}
+#endif
+
 void ur5_gravload_nominal_batch(size_t count, const double *restrict q, double *restrict Q)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        ur5_gravload_nominal_batch_four(count, q, Q);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         ur5_gravload_nominal_one(q + k * 6, Q + k * 6);
     }

@@ -236,8 +236,228 @@ void ur5_inertia_nominal(const double *restrict q, double *restrict M)
     ur5_inertia_nominal_one(q, M);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of ur5_inertia_nominal_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void ur5_inertia_nominal_four(const double *restrict q, double *restrict M)
+{
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    kernel_v4 sin_0[5];
+    sin_0[0] = kernel_v4_sin(q2);
+    sin_0[1] = kernel_v4_sin(q3);
+    sin_0[2] = kernel_v4_sin(q4);
+    sin_0[3] = kernel_v4_sin(q5);
+    sin_0[4] = kernel_v4_sin(q6);
+    kernel_v4 cos_0[5];
+    cos_0[0] = kernel_v4_cos(q2);
+    cos_0[1] = kernel_v4_cos(q3);
+    cos_0[2] = kernel_v4_cos(q4);
+    cos_0[3] = kernel_v4_cos(q5);
+    cos_0[4] = kernel_v4_cos(q6);
+    const kernel_v4 s2 = sin_0[0];
+    const kernel_v4 s3 = sin_0[1];
+    const kernel_v4 s4 = sin_0[2];
+    const kernel_v4 s5 = sin_0[3];
+    const kernel_v4 s6 = sin_0[4];
+    const kernel_v4 c2 = cos_0[0];
+    const kernel_v4 c3 = cos_0[1];
+    const kernel_v4 c4 = cos_0[2];
+    const kernel_v4 c5 = cos_0[3];
+    const kernel_v4 c6 = cos_0[4];
+    const kernel_v4 t0 = c2*c2;
+    const kernel_v4 t1 = s2*s2;
+    const kernel_v4 t2 = c2*s3;
+    const kernel_v4 t3 = c3*s2;
+    const kernel_v4 t4 = t2 + t3;
+    const kernel_v4 t5 = c2*c3;
+    const kernel_v4 t6 = s2*s3;
+    const kernel_v4 t7 = t5 - t6;
+    const kernel_v4 t8 = 0.39225*t6;
+    const kernel_v4 t9 = 0.425*c2 + 0.39225*t5 - t8;
+    const kernel_v4 t10 = c4*t4;
+    const kernel_v4 t11 = s4*t7;
+    const kernel_v4 t12 = t10 + t11;
+    const kernel_v4 t13 = t12*t12;
+    const kernel_v4 t14 = 0.0015484171964*t13;
+    const kernel_v4 t15 = 0.10915*t5 - 0.10915*t6;
+    const kernel_v4 t16 = c4*t15;
+    const kernel_v4 t17 = -0.10915*t2 - 0.10915*t3;
+    const kernel_v4 t18 = s4*t17;
+    const kernel_v4 t19 = t16 + t18;
+    const kernel_v4 t20 = c4*t7;
+    const kernel_v4 t21 = -s4*t4 + t20;
+    const kernel_v4 t22 = -t21;
+    const kernel_v4 t23 = c4*t17;
+    const kernel_v4 t24 = s4*t15;
+    const kernel_v4 t25 = t23 - t24;
+    const kernel_v4 t26 = -t25;
+    const kernel_v4 t27 = c5*c5;
+    const kernel_v4 t28 = s5*s5;
+    const kernel_v4 t29 = 0.0021942*t12;
+    const kernel_v4 t30 = c5*t12;
+    const kernel_v4 t31 = c6*t30 + s6*t21;
+    const kernel_v4 t32 = c6*t21 - s6*t30;
+    const kernel_v4 t33 = c5*t19;
+    const kernel_v4 t34 = 0.39225*c2*c3 + 0.425*c2 - 0.09465*t10 - 0.09465*t11 - t8;
+    const kernel_v4 t35 = s5*t34;
+    const kernel_v4 t36 = t33 + t35;
+    const kernel_v4 t37 = s5*t19;
+    const kernel_v4 t38 = c5*t34;
+    const kernel_v4 t39 = -t37 + t38;
+    const kernel_v4 t40 = s4*t4;
+    const kernel_v4 t41 = 0.0015444676364*t40;
+    const kernel_v4 t42 = 0.0015444676364*t20;
+    const kernel_v4 t43 = s5*t12;
+    const kernel_v4 t44 = 3.5853228e-05*t43;
+    const kernel_v4 t45 = -3.5853228e-05*t20 + 3.5853228e-05*t40;
+    const kernel_v4 t46 = -0.00122294956*t43 - t45;
+    const kernel_v4 t47 = 0.0021942*t43;
+    const kernel_v4 t48 = 0.01991846*c4*t7 - 0.01991846*t40 - t47;
+    const kernel_v4 t49 = 0.01991846*t23 - 0.01991846*t24 - 0.0021942*t37 + 0.0021942*t38;
+    const kernel_v4 t50 = t23 - t24 - 0.0823*t30;
+    const kernel_v4 t51 = 0.0823*t20 + t36 - 0.0823*t40;
+    const kernel_v4 t52 = c6*t51 + s6*t50;
+    const kernel_v4 t53 = c6*t50 - s6*t51;
+    const kernel_v4 t54 = 0.39225*c3;
+    const kernel_v4 t55 = 0.425*t0 + 0.425*t1;
+    const kernel_v4 t56 = -t54 - t55;
+    const kernel_v4 t57 = s3*t54 + s3*t56;
+    const kernel_v4 t58 = c4*t57;
+    const kernel_v4 t59 = s3*s3;
+    const kernel_v4 t60 = 0.39225*t59;
+    const kernel_v4 t61 = c3*t56;
+    const kernel_v4 t62 = -t60 + t61;
+    const kernel_v4 t63 = s4*t62;
+    const kernel_v4 t64 = t58 + t63;
+    const kernel_v4 t65 = 0.0021942*t22;
+    const kernel_v4 t66 = c4*t62;
+    const kernel_v4 t67 = s4*t57;
+    const kernel_v4 t68 = t66 - t67;
+    const kernel_v4 t69 = 1.219*t25;
+    const kernel_v4 t70 = 1.219*t19;
+    const kernel_v4 t71 = -t68;
+    const kernel_v4 t72 = 1.219*t26;
+    const kernel_v4 t73 = t64 + 0.09465;
+    const kernel_v4 t74 = c5*t73;
+    const kernel_v4 t75 = 0.0823*s5;
+    const kernel_v4 t76 = t66 - t67 - t75;
+    const kernel_v4 t77 = c6*t76 - s6*t74;
+    const kernel_v4 t78 = 0.1897*t53;
+    const kernel_v4 t79 = c6*t74 + s6*t76;
+    const kernel_v4 t80 = 0.1897*t52;
+    const kernel_v4 t81 = 0.0002198623*t31;
+    const kernel_v4 t82 = -t55;
+    const kernel_v4 t83 = 0.0002198623*t32;
+    const kernel_v4 t84 = 0.061745*t4;
+    const kernel_v4 t85 = c5*t36;
+    const kernel_v4 t86 = 1.219*t85;
+    const kernel_v4 t87 = 0.01991846*t68;
+    const kernel_v4 t88 = s5*t39;
+    const kernel_v4 t89 = 1.4087*t88;
+    const kernel_v4 t90 = 0.0021942*t73;
+    const kernel_v4 t91 = s5*t90;
+    const kernel_v4 t92 = s5*t30;
+    const kernel_v4 t93 = c6*s5;
+    const kernel_v4 t94 = 0.0002198623*t93;
+    const kernel_v4 t95 = s5*s6;
+    const kernel_v4 t96 = 0.0002198623*t95;
+    const kernel_v4 t97 = c5*t46 - s5*t49 + 0.01991846*t16 + 0.01991846*t18 + 0.000189954820406*t31*t93 - 0.000189954820406*t32*t95 + t45 + t52*t96 + t53*t94;
+    const kernel_v4 t98 = -0.00926175*t2 - 0.00926175*t3 + 0.0021942*t85 + 0.0013587171964000002*t92 + t97;
+    const kernel_v4 t99 = -0.95143048*s2*t82 - 0.202178977*s2 - t29*t71 - t30*t87 + t30*t91 + t48*t74 + 0.061745*t57*t7 - t62*t84 + t64*t65 + t64*t70 + t68*t69 + t71*t72 + t73*t86 - t73*t89 + t77*t78 + t77*t81 + t79*t80 - t79*t83 + t98;
+    const kernel_v4 t100 = c3*c3;
+    const kernel_v4 t101 = -0.39225*t100 - t60;
+    const kernel_v4 t102 = s4*t101;
+    const kernel_v4 t103 = t102 + 0.09465;
+    const kernel_v4 t104 = c5*t103;
+    const kernel_v4 t105 = c4*t101;
+    const kernel_v4 t106 = t105 - t75;
+    const kernel_v4 t107 = c6*t106 - s6*t104;
+    const kernel_v4 t108 = c6*t104 + s6*t106;
+    const kernel_v4 t109 = 0.0021942*t103;
+    const kernel_v4 t110 = s5*t109;
+    const kernel_v4 t111 = 0.01991846*t105;
+    const kernel_v4 t112 = -t101*t84 + t102*t65 + t102*t70 + t103*t86 - t103*t89 + t104*t48 + t105*t29 + t105*t69 - t105*t72 + t107*t78 + t107*t81 + t108*t80 - t108*t83 + t110*t30 - t111*t30 + t98;
+    const kernel_v4 t113 = 0.09465*c5;
+    const kernel_v4 t114 = -c6*t75 - s6*t113;
+    const kernel_v4 t115 = c6*t113 - s6*t75;
+    const kernel_v4 t116 = t113*t48 + t114*t78 + t114*t81 + t115*t80 - t115*t83 + 0.11757255000000001*t85 - 0.13333345500000002*t88 + 0.0015663982264000002*t92 + t97;
+    const kernel_v4 t117 = 0.0153924477*c6;
+    const kernel_v4 t118 = -0.000171860153116*c6*t32 - 0.000171860153116*s6*t31 + 0.0153924477*s6*t53 - t117*t52 - 0.01991846*t33 - 0.01991846*t35 + t41 - t42 + t44;
+    const kernel_v4 t119 = -0.0001897*t43;
+    const kernel_v4 t120 = -s5*(0.01991846*c4*t62 - 0.01991846*t67 - t91);
+    const kernel_v4 t121 = t73*t73;
+    const kernel_v4 t122 = 1.4087*t28;
+    const kernel_v4 t123 = t27*t73;
+    const kernel_v4 t124 = 1.219*t27;
+    const kernel_v4 t125 = 0.0004397246*t93;
+    const kernel_v4 t126 = 0.0004397246*t95;
+    const kernel_v4 t127 = c6*c6;
+    const kernel_v4 t128 = 0.000189954820406*t28;
+    const kernel_v4 t129 = s6*s6;
+    const kernel_v4 t130 = t127*t128 + t128*t129;
+    const kernel_v4 t131 = t130 + 0.0014126495600000001*t27 + 0.0015484171964*t28 - 0.27418275*t59;
+    const kernel_v4 t132 = 0.1897*t77;
+    const kernel_v4 t133 = 0.1897*t79;
+    const kernel_v4 t134 = 1.219*t105;
+    const kernel_v4 t135 = 0.01991846*t102 + t107*t94 + t108*t96;
+    const kernel_v4 t136 = t120 + 0.01991846*t58 + 0.01991846*t63 + t77*t94 + t79*t96;
+    const kernel_v4 t137 = -s5*t111 + t109*t28 + t131 + 0.0562994676364;
+    const kernel_v4 t138 = -0.137091375*t100 + 2.33*t101*t62 + 1.219*t102*t64 + t103*t122*t73 + 1.219*t103*t123 + t107*t132 + t108*t133 + t109*t27 + t134*t68 - t134*t71 + t135 + t136 + t137 + t27*t90 + 0.3495*t61;
+    const kernel_v4 t139 = 0.13333345500000002*t28;
+    const kernel_v4 t140 = t130 + 0.0015444676364;
+    const kernel_v4 t141 = t114*t94 + t115*t96 + t140 + 0.0016203305900000001*t27 + 0.0017560982264*t28;
+    const kernel_v4 t142 = t114*t132 + t115*t133 + 0.11757255000000001*t123 + t136 + t139*t73 + t141;
+    const kernel_v4 t143 = 3.5853228e-05*c5;
+    const kernel_v4 t144 = 0.0153924477*s6*t77 - t117*t79 - t143 - 0.01991846*t74;
+    const kernel_v4 t145 = 0.0001897*c5;
+    const kernel_v4 t146 = -s5*(-t110 + t111);
+    const kernel_v4 t147 = t101*t101;
+    const kernel_v4 t148 = t103*t103;
+    const kernel_v4 t149 = t103*t27;
+    const kernel_v4 t150 = t103*t139 + 0.1897*t107*t114 + 0.1897*t108*t115 + t135 + t141 + t146 + 0.11757255000000001*t149;
+    const kernel_v4 t151 = 0.0153924477*s6*t107 - 0.01991846*t104 - t108*t117 - t143;
+    const kernel_v4 t152 = -0.001921135467*c5 + 0.0153924477*s6*t114 - t115*t117;
+    kernel_v4_store4(M + 0, 36, 0.4952435654630001*t0 + 0.116247159213*t1 - 0.01991846*t12*t9 - t12*(0.008465345499999999*c2 - 0.0021942*t23 + 0.0021942*t24 + 0.007813015934999999*t5 - 0.007813015934999999*t6) + 0.0001897*t13*t28 + t14*t27 + t14 + 1.219*t19*t19 + 0.0043884*t19*t22 + 0.01991846*t21*t36 + t21*(-t41 + t42 - t44) + 0.00122294956*t22*t22 + 1.219*t25*t25 - 0.01991846*t25*t30 + 1.219*t26*t26 - t26*t29 - 0.0021942*t30*t39 - t30*t49 + 0.000189954820406*t31*t31 + 0.0004397246*t31*t53 + 0.000189954820406*t32*t32 - 0.0004397246*t32*t52 + 1.219*t36*t36 - t36*t47 + t36*t48 + 1.4087*t39*t39 + 0.0039662425*t4*t4 - t43*t46 + 0.1897*t52*t52 + 0.1897*t53*t53 + 0.0563912425*t7*t7 - 0.699*t7*t9 + 3.5490000000000004*t9*t9 + 0.00371378213, t99, t112, t116);
+    kernel_v4_store4(M + 4, 36, t118, t119, t99, -s5*t87 - 1.5159856250000001*t0 - 1.5159856250000001*t1 + t120 + t121*t122 + t121*t124 + 0.0043884*t123 + t125*t77 + t126*t79 + t131 + t28*t90 + 2.33*t57*t57 + 0.03983692*t58 + 0.699*t61 + 2.33*t62*t62 + 0.03983692*t63 + 1.219*t64*t64 + 1.219*t68*t68 + 1.219*t71*t71 + 0.1897*t77*t77 + 0.1897*t79*t79 + 8.393*t82*t82 + 0.4436888738864);
+    kernel_v4_store4(M + 8, 36, t138, t142, t144, t145);
+    kernel_v4_store4(M + 12, 36, t112, t138, 2.438*c4*c4*t147 + 1.219*s4*s4*t147 - 0.27418275*t100 + 0.03983692*t102 + 0.1897*t107*t107 + t107*t125 + 0.1897*t108*t108 + t108*t126 + t122*t148 + t124*t148 + t137 + t146 + 2.33*t147 + 0.0043884*t149, t150);
+    kernel_v4_store4(M + 16, 36, t151, t145, t116, t142);
+    kernel_v4_store4(M + 20, 36, t150, 0.1897*t114*t114 + t114*t125 + 0.1897*t115*t115 + t115*t126 + t140 + 0.0127485724475*t27 + 0.014583790772150001*t28, t152, t145);
+    kernel_v4_store4(M + 24, 36, t118, t144, t151, t152);
+    kernel_v4_store4(M + 28, 36, 0.001438658598826*t127 + 0.001438658598826*t129 + 0.0015444676364, kernel_v4_set1(0.0), t119, t145);
+    kernel_v4_store4(M + 32, 36, t145, t145, kernel_v4_set1(0.0), kernel_v4_set1(0.0001897));
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void ur5_inertia_nominal_batch_four(size_t count, const double *restrict q, double *restrict M)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        ur5_inertia_nominal_four(q + k * 6, M + k * 36);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double M_tail[4 * 36];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        ur5_inertia_nominal_four(q_tail, M_tail);
+        kernel_copy((count - k) * 36, M_tail, M + k * 36);
+    }
+}
+#endif
+
 void ur5_inertia_nominal_batch(size_t count, const double *restrict q, double *restrict M)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        ur5_inertia_nominal_batch_four(count, q, M);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         ur5_inertia_nominal_one(q + k * 6, M + k * 36);
     }

@@ -187,8 +187,181 @@ void ur5_jacob0(const double *restrict q, const double *restrict base, const dou
     ur5_jacob0_one(q, base, tool, J);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of ur5_jacob0_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void ur5_jacob0_four(const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict J)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    const double base11 = base[0];
+    const double base12 = base[1];
+    const double base13 = base[2];
+    const double base21 = base[4];
+    const double base22 = base[5];
+    const double base23 = base[6];
+    const double base31 = base[8];
+    const double base32 = base[9];
+    const double base33 = base[10];
+    const double tool14 = tool[3];
+    const double tool24 = tool[7];
+    const double tool34 = tool[11];
+    kernel_v4 sin_0[6];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q5);
+    sin_0[3] = kernel_v4_sin(q6);
+    sin_0[4] = kernel_v4_sin(q2 + q3);
+    sin_0[5] = kernel_v4_sin(q2 + q3 + q4);
+    kernel_v4 cos_0[6];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q5);
+    cos_0[3] = kernel_v4_cos(q6);
+    cos_0[4] = kernel_v4_cos(q2 + q3);
+    cos_0[5] = kernel_v4_cos(q2 + q3 + q4);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s5 = sin_0[2];
+    const kernel_v4 s6 = sin_0[3];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c5 = cos_0[2];
+    const kernel_v4 c6 = cos_0[3];
+    const kernel_v4 s23 = sin_0[4];
+    const kernel_v4 c23 = cos_0[4];
+    const kernel_v4 s234 = sin_0[5];
+    const kernel_v4 c234 = cos_0[5];
+    const kernel_v4 t0 = c1*c5;
+    const kernel_v4 t1 = 0.0823*t0;
+    const kernel_v4 t2 = 0.425*c2;
+    const kernel_v4 t3 = 0.39225*c23;
+    const kernel_v4 t4 = t0*tool34;
+    const kernel_v4 t5 = c234*s5;
+    const kernel_v4 t6 = s1*t5;
+    const kernel_v4 t7 = c1*s5;
+    const kernel_v4 t8 = c6*tool14;
+    const kernel_v4 t9 = s1*s234;
+    const kernel_v4 t10 = c6*tool24;
+    const kernel_v4 t11 = s6*tool14;
+    const kernel_v4 t12 = s6*tool24;
+    const kernel_v4 t13 = c5*s1;
+    const kernel_v4 t14 = c234*t13;
+    const kernel_v4 t15 = 0.10915*c1 - 0.09465*s1*s234 + s1*t2 + s1*t3 + t1 + t10*t9 + t11*t9 + t12*t14 - t12*t7 - t14*t8 + t4 + t6*tool34 + 0.0823*t6 + t7*t8;
+    const kernel_v4 t16 = c1*t5;
+    const kernel_v4 t17 = c1*s234;
+    const kernel_v4 t18 = s1*s5;
+    const kernel_v4 t19 = c234*t0;
+    const kernel_v4 t20 = c1*c234*c5*c6*tool14 + 0.09465*c1*s234 - c1*t2 - c1*t3 + c5*s1*tool34 + 0.0823*c5*s1 + c6*s1*s5*tool14 + 0.10915*s1 - t10*t17 - t11*t17 - t12*t18 - t12*t19 - t16*tool34 - 0.0823*t16;
+    const kernel_v4 t21 = 0.425*s2;
+    const kernel_v4 t22 = 0.39225*s23;
+    const kernel_v4 t23 = 0.09465*c234;
+    const kernel_v4 t24 = s5*t17;
+    const kernel_v4 t25 = c1*c234;
+    const kernel_v4 t26 = s234*t0;
+    const kernel_v4 t27 = c1*t23 - t10*t25 - t11*t25 + t12*t26 + t24*tool34 + 0.0823*t24 - t26*t8;
+    const kernel_v4 t28 = c1*t22 + t27;
+    const kernel_v4 t29 = c1*t21 + t28;
+    const kernel_v4 t30 = s5*t9;
+    const kernel_v4 t31 = c234*s1;
+    const kernel_v4 t32 = s234*t13;
+    const kernel_v4 t33 = s1*t23 - t10*t31 - t11*t31 + t12*t32 + t30*tool34 + 0.0823*t30 - t32*t8;
+    const kernel_v4 t34 = s1*t22 + t33;
+    const kernel_v4 t35 = s1*t21 + t34;
+    const kernel_v4 t36 = c1*c1;
+    const kernel_v4 t37 = s1*s1;
+    const kernel_v4 t38 = 0.0823*t5;
+    const kernel_v4 t39 = t5*tool34;
+    const kernel_v4 t40 = s234*t10;
+    const kernel_v4 t41 = t36*t40;
+    const kernel_v4 t42 = s234*t11;
+    const kernel_v4 t43 = t36*t42;
+    const kernel_v4 t44 = t37*t40;
+    const kernel_v4 t45 = t37*t42;
+    const kernel_v4 t46 = c234*c5;
+    const kernel_v4 t47 = t12*t36;
+    const kernel_v4 t48 = -c234*c5*c6*t36*tool14 - c234*c5*c6*t37*tool14 - 0.09465*s234*t36 - 0.09465*s234*t37 + t12*t37*t46 + t36*t38 + t36*t39 + t37*t38 + t37*t39 + t41 + t43 + t44 + t45 + t46*t47;
+    const kernel_v4 t49 = t3*t36 + t3*t37 + t48;
+    const kernel_v4 t50 = -t2*t36 - t2*t37 - t49;
+    const kernel_v4 t51 = -t49;
+    const kernel_v4 t52 = -t48;
+    const kernel_v4 t53 = c5*s234;
+    const kernel_v4 t54 = 0.0823*t53;
+    const kernel_v4 t55 = t53*tool34;
+    const kernel_v4 t56 = s234*s5;
+    const kernel_v4 t57 = s234*s5*s6*t36*tool24 + s234*s5*s6*t37*tool24 - t36*t54 - t36*t55 - t36*t56*t8 - t37*t54 - t37*t55 - t37*t56*t8;
+    const kernel_v4 t58 = c234*c234;
+    const kernel_v4 t59 = 0.0823*t7;
+    const kernel_v4 t60 = s234*s234;
+    const kernel_v4 t61 = t7*tool34;
+    const kernel_v4 t62 = t0*t12;
+    const kernel_v4 t63 = t0*t8;
+    const kernel_v4 t64 = -c234*t13*tool34 - 0.0823*c234*t13 + t12*t6 + t58*t59 + t58*t61 + t58*t62 - t58*t63 + t59*t60 - t6*t8 + t60*t61 + t60*t62 - t60*t63;
+    const kernel_v4 t65 = 0.0823*t18;
+    const kernel_v4 t66 = t18*tool34;
+    const kernel_v4 t67 = t12*t13;
+    const kernel_v4 t68 = c1*c234*s5*s6*tool24 - c234*t1 - c234*t4 + c5*c6*s1*t58*tool14 + c5*c6*s1*t60*tool14 - t16*t8 - t58*t65 - t58*t66 - t58*t67 - t60*t65 - t60*t66 - t60*t67;
+    const kernel_v4 t69 = t10*t7;
+    const kernel_v4 t70 = t11*t7;
+    const kernel_v4 t71 = c5*c5;
+    const kernel_v4 t72 = t12*t9;
+    const kernel_v4 t73 = s5*s5;
+    const kernel_v4 t74 = t8*t9;
+    const kernel_v4 t75 = -t10*t14 - t11*t14 + t58*t69 + t58*t70 + t60*t69 + t60*t70 + t71*t72 - t71*t74 + t72*t73 - t73*t74;
+    const kernel_v4 t76 = t17*t8;
+    const kernel_v4 t77 = t10*t18;
+    const kernel_v4 t78 = t11*t18;
+    const kernel_v4 t79 = c1*s234*s6*t71*tool24 + c1*s234*s6*t73*tool24 - t10*t19 - t11*t19 - t58*t77 - t58*t78 - t60*t77 - t60*t78 - t71*t76 - t73*t76;
+    const kernel_v4 t80 = c234*t71;
+    const kernel_v4 t81 = c234*t73;
+    const kernel_v4 t82 = t12*t37;
+    const kernel_v4 t83 = c234*c6*t36*t71*tool14 + c234*c6*t36*t73*tool14 + c234*c6*t37*t71*tool14 + c234*c6*t37*t73*tool14 - c5*t41 - c5*t43 - c5*t44 - c5*t45 - t47*t80 - t47*t81 - t80*t82 - t81*t82;
+    const kernel_v4 t84 = base11*s1 - base12*c1;
+    const kernel_v4 t85 = c5*s1 - t16;
+    const kernel_v4 t86 = -t0 - t6;
+    const kernel_v4 t87 = base21*s1 - base22*c1;
+    const kernel_v4 t88 = base31*s1 - base32*c1;
+    kernel_v4_store4(J + 0, 36, base11*t15 + base12*t20, base11*t29 + base12*t35 + base13*t50, base11*t28 + base12*t34 + base13*t51, base11*t27 + base12*t33 + base13*t52);
+    kernel_v4_store4(J + 4, 36, base11*t68 + base12*t64 + base13*t57, base11*t79 + base12*t75 + base13*t83, base21*t15 + base22*t20, base21*t29 + base22*t35 + base23*t50);
+    kernel_v4_store4(J + 8, 36, base21*t28 + base22*t34 + base23*t51, base21*t27 + base22*t33 + base23*t52, base21*t68 + base22*t64 + base23*t57, base21*t79 + base22*t75 + base23*t83);
+    kernel_v4_store4(J + 12, 36, base31*t15 + base32*t20, base31*t29 + base32*t35 + base33*t50, base31*t28 + base32*t34 + base33*t51, base31*t27 + base32*t33 + base33*t52);
+    kernel_v4_store4(J + 16, 36, base31*t68 + base32*t64 + base33*t57, base31*t79 + base32*t75 + base33*t83, kernel_v4_set1(base13), t84);
+    kernel_v4_store4(J + 20, 36, t84, t84, base11*t17 + base12*t9 - base13*c234, base11*t85 + base12*t86 - base13*t56);
+    kernel_v4_store4(J + 24, 36, kernel_v4_set1(base23), t87, t87, t87);
+    kernel_v4_store4(J + 28, 36, base21*t17 + base22*t9 - base23*c234, base21*t85 + base22*t86 - base23*t56, kernel_v4_set1(base33), t88);
+    kernel_v4_store4(J + 32, 36, t88, t88, base31*t17 + base32*t9 - base33*c234, base31*t85 + base32*t86 - base33*t56);
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void ur5_jacob0_batch_four(size_t count, const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict J)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        ur5_jacob0_four(q + k * 6, base, tool, J + k * 36);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double J_tail[4 * 36];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        ur5_jacob0_four(q_tail, base, tool, J_tail);
+        kernel_copy((count - k) * 36, J_tail, J + k * 36);
+    }
+}
+#endif
+
 void ur5_jacob0_batch(size_t count, const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict J)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        ur5_jacob0_batch_four(count, q, base, tool, J);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         ur5_jacob0_one(q + k * 6, base, tool, J + k * 36);
     }

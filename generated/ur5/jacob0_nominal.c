@@ -110,8 +110,103 @@ void ur5_jacob0_nominal(const double *restrict q, double *restrict J)
     ur5_jacob0_nominal_one(q, J);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of ur5_jacob0_nominal_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void ur5_jacob0_nominal_four(const double *restrict q, double *restrict J)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    kernel_v4 sin_0[5];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q5);
+    sin_0[3] = kernel_v4_sin(q2 + q3);
+    sin_0[4] = kernel_v4_sin(q2 + q3 + q4);
+    kernel_v4 cos_0[5];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q5);
+    cos_0[3] = kernel_v4_cos(q2 + q3);
+    cos_0[4] = kernel_v4_cos(q2 + q3 + q4);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s5 = sin_0[2];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c5 = cos_0[2];
+    const kernel_v4 s23 = sin_0[3];
+    const kernel_v4 c23 = cos_0[3];
+    const kernel_v4 s234 = sin_0[4];
+    const kernel_v4 c234 = cos_0[4];
+    const kernel_v4 t0 = c1*c5;
+    const kernel_v4 t1 = 0.0823*t0;
+    const kernel_v4 t2 = 0.425*c2;
+    const kernel_v4 t3 = 0.39225*c23;
+    const kernel_v4 t4 = s1*s234;
+    const kernel_v4 t5 = c234*s5;
+    const kernel_v4 t6 = s1*t5;
+    const kernel_v4 t7 = 0.425*s2;
+    const kernel_v4 t8 = 0.39225*s23;
+    const kernel_v4 t9 = 0.09465*c234;
+    const kernel_v4 t10 = c1*s234;
+    const kernel_v4 t11 = 0.0823*s5;
+    const kernel_v4 t12 = c1*t9 + t10*t11;
+    const kernel_v4 t13 = c1*t8 + t12;
+    const kernel_v4 t14 = c234*c234;
+    const kernel_v4 t15 = s1*t11;
+    const kernel_v4 t16 = s234*s234;
+    const kernel_v4 t17 = c1*t5;
+    const kernel_v4 t18 = s1*t9 + t11*t4;
+    const kernel_v4 t19 = s1*t8 + t18;
+    const kernel_v4 t20 = c1*t11;
+    const kernel_v4 t21 = c1*c1;
+    const kernel_v4 t22 = s1*s1;
+    const kernel_v4 t23 = 0.0823*t5;
+    const kernel_v4 t24 = -0.09465*s234*t21 - 0.09465*s234*t22 + t21*t23 + t22*t23;
+    const kernel_v4 t25 = t21*t3 + t22*t3 + t24;
+    const kernel_v4 t26 = 0.0823*c5*s234;
+    const kernel_v4 t27 = -c1;
+    kernel_v4_store4(J + 0, 36, 0.10915*c1 + s1*t2 + s1*t3 + t1 - 0.09465*t4 + 0.0823*t6, c1*t7 + t13, t13, t12);
+    kernel_v4_store4(J + 4, 36, -c234*t1 - t14*t15 - t15*t16, kernel_v4_set1(0.0), 0.09465*c1*s234 - c1*t2 - c1*t3 + 0.0823*c5*s1 + 0.10915*s1 - 0.0823*t17, s1*t7 + t19);
+    kernel_v4_store4(J + 8, 36, t19, t18, -0.0823*c234*c5*s1 + t14*t20 + t16*t20, kernel_v4_set1(0.0));
+    kernel_v4_store4(J + 12, 36, kernel_v4_set1(0.0), -t2*t21 - t2*t22 - t25, -t25, -t24);
+    kernel_v4_store4(J + 16, 36, -t21*t26 - t22*t26, kernel_v4_set1(0.0), kernel_v4_set1(0.0), s1);
+    kernel_v4_store4(J + 20, 36, s1, s1, t10, c5*s1 - t17);
+    kernel_v4_store4(J + 24, 36, kernel_v4_set1(0.0), t27, t27, t27);
+    kernel_v4_store4(J + 28, 36, t4, -t0 - t6, kernel_v4_set1(1.0), kernel_v4_set1(0.0));
+    kernel_v4_store4(J + 32, 36, kernel_v4_set1(0.0), kernel_v4_set1(0.0), -c234, -s234*s5);
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void ur5_jacob0_nominal_batch_four(size_t count, const double *restrict q, double *restrict J)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        ur5_jacob0_nominal_four(q + k * 6, J + k * 36);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double J_tail[4 * 36];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        ur5_jacob0_nominal_four(q_tail, J_tail);
+        kernel_copy((count - k) * 36, J_tail, J + k * 36);
+    }
+}
+#endif
+
 void ur5_jacob0_nominal_batch(size_t count, const double *restrict q, double *restrict J)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        ur5_jacob0_nominal_batch_four(count, q, J);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         ur5_jacob0_nominal_one(q + k * 6, J + k * 36);
     }

@@ -232,8 +232,225 @@ void ur5_jacob_analytic(const double *restrict q, const double *restrict base, c
     ur5_jacob_analytic_one(q, base, tool, J);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of ur5_jacob_analytic_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void ur5_jacob_analytic_four(const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict J)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    const double base11 = base[0];
+    const double base12 = base[1];
+    const double base13 = base[2];
+    const double base21 = base[4];
+    const double base22 = base[5];
+    const double base23 = base[6];
+    const double base31 = base[8];
+    const double base32 = base[9];
+    const double base33 = base[10];
+    const double tool11 = tool[0];
+    const double tool14 = tool[3];
+    const double tool21 = tool[4];
+    const double tool24 = tool[7];
+    const double tool31 = tool[8];
+    const double tool34 = tool[11];
+    kernel_v4 sin_0[6];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q5);
+    sin_0[3] = kernel_v4_sin(q6);
+    sin_0[4] = kernel_v4_sin(q2 + q3);
+    sin_0[5] = kernel_v4_sin(q2 + q3 + q4);
+    kernel_v4 cos_0[6];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q5);
+    cos_0[3] = kernel_v4_cos(q6);
+    cos_0[4] = kernel_v4_cos(q2 + q3);
+    cos_0[5] = kernel_v4_cos(q2 + q3 + q4);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s5 = sin_0[2];
+    const kernel_v4 s6 = sin_0[3];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c5 = cos_0[2];
+    const kernel_v4 c6 = cos_0[3];
+    const kernel_v4 s23 = sin_0[4];
+    const kernel_v4 c23 = cos_0[4];
+    const kernel_v4 s234 = sin_0[5];
+    const kernel_v4 c234 = cos_0[5];
+    const kernel_v4 t0 = c1*c5;
+    const kernel_v4 t1 = 0.0823*t0;
+    const kernel_v4 t2 = 0.425*c2;
+    const kernel_v4 t3 = 0.39225*c23;
+    const kernel_v4 t4 = t0*tool34;
+    const kernel_v4 t5 = c234*s5;
+    const kernel_v4 t6 = s1*t5;
+    const kernel_v4 t7 = c6*s5;
+    const kernel_v4 t8 = c1*t7;
+    const kernel_v4 t9 = c6*s234;
+    const kernel_v4 t10 = s1*t9;
+    const kernel_v4 t11 = s234*s6;
+    const kernel_v4 t12 = s1*t11;
+    const kernel_v4 t13 = s5*s6;
+    const kernel_v4 t14 = c1*t13;
+    const kernel_v4 t15 = c234*s6;
+    const kernel_v4 t16 = c5*s1;
+    const kernel_v4 t17 = t15*t16;
+    const kernel_v4 t18 = c234*c6;
+    const kernel_v4 t19 = 0.10915*c1 - 0.09465*s1*s234 + s1*t2 + s1*t3 + t1 + t10*tool24 + t12*tool14 - t14*tool24 - t16*t18*tool14 + t17*tool24 + t4 + t6*tool34 + 0.0823*t6 + t8*tool14;
+    const kernel_v4 t20 = c1*t5;
+    const kernel_v4 t21 = c1*t9;
+    const kernel_v4 t22 = c1*t11;
+    const kernel_v4 t23 = s1*t13;
+    const kernel_v4 t24 = t0*t15;
+    const kernel_v4 t25 = c1*c234*c5*c6*tool14 + 0.09465*c1*s234 - c1*t2 - c1*t3 + c5*s1*tool34 + 0.0823*c5*s1 + c6*s1*s5*tool14 + 0.10915*s1 - t20*tool34 - 0.0823*t20 - t21*tool24 - t22*tool14 - t23*tool24 - t24*tool24;
+    const kernel_v4 t26 = 0.425*s2;
+    const kernel_v4 t27 = 0.39225*s23;
+    const kernel_v4 t28 = 0.09465*c234;
+    const kernel_v4 t29 = s234*s5;
+    const kernel_v4 t30 = c1*t29;
+    const kernel_v4 t31 = t18*tool24;
+    const kernel_v4 t32 = t15*tool14;
+    const kernel_v4 t33 = t11*tool24;
+    const kernel_v4 t34 = t9*tool14;
+    const kernel_v4 t35 = c1*t28 - c1*t31 - c1*t32 + t0*t33 - t0*t34 + t30*tool34 + 0.0823*t30;
+    const kernel_v4 t36 = c1*t27 + t35;
+    const kernel_v4 t37 = c1*t26 + t36;
+    const kernel_v4 t38 = s1*t29;
+    const kernel_v4 t39 = s1*t28 - s1*t31 - s1*t32 + t16*t33 - t16*t34 + t38*tool34 + 0.0823*t38;
+    const kernel_v4 t40 = s1*t27 + t39;
+    const kernel_v4 t41 = s1*t26 + t40;
+    const kernel_v4 t42 = c1*c1;
+    const kernel_v4 t43 = s1*s1;
+    const kernel_v4 t44 = 0.0823*t5;
+    const kernel_v4 t45 = t5*tool34;
+    const kernel_v4 t46 = t9*tool24;
+    const kernel_v4 t47 = t11*tool14;
+    const kernel_v4 t48 = t15*tool24;
+    const kernel_v4 t49 = -c234*c5*c6*t42*tool14 - c234*c5*c6*t43*tool14 + c5*t42*t48 + c5*t43*t48 - 0.09465*s234*t42 - 0.09465*s234*t43 + t42*t44 + t42*t45 + t42*t46 + t42*t47 + t43*t44 + t43*t45 + t43*t46 + t43*t47;
+    const kernel_v4 t50 = t3*t42 + t3*t43 + t49;
+    const kernel_v4 t51 = -t2*t42 - t2*t43 - t50;
+    const kernel_v4 t52 = -t50;
+    const kernel_v4 t53 = -t49;
+    const kernel_v4 t54 = c5*s234;
+    const kernel_v4 t55 = 0.0823*t54;
+    const kernel_v4 t56 = t54*tool34;
+    const kernel_v4 t57 = t42*tool14;
+    const kernel_v4 t58 = s234*t7;
+    const kernel_v4 t59 = t43*tool14;
+    const kernel_v4 t60 = s234*s5*s6*t42*tool24 + s234*s5*s6*t43*tool24 - t42*t55 - t42*t56 - t43*t55 - t43*t56 - t57*t58 - t58*t59;
+    const kernel_v4 t61 = s1*s5;
+    const kernel_v4 t62 = c234*c234;
+    const kernel_v4 t63 = c1*s5;
+    const kernel_v4 t64 = 0.0823*t63;
+    const kernel_v4 t65 = s234*s234;
+    const kernel_v4 t66 = t63*tool34;
+    const kernel_v4 t67 = t18*tool14;
+    const kernel_v4 t68 = s6*tool24;
+    const kernel_v4 t69 = t0*t68;
+    const kernel_v4 t70 = c6*t0*tool14;
+    const kernel_v4 t71 = -c234*t16*tool34 - 0.0823*c234*t16 + t48*t61 - t61*t67 + t62*t64 + t62*t66 + t62*t69 - t62*t70 + t64*t65 + t65*t66 + t65*t69 - t65*t70;
+    const kernel_v4 t72 = 0.0823*t61;
+    const kernel_v4 t73 = t61*tool34;
+    const kernel_v4 t74 = c1*c234*s5*s6*tool24 - c234*t1 - c234*t4 + c5*c6*s1*t62*tool14 + c5*c6*s1*t65*tool14 - t16*t62*t68 - t16*t65*t68 - t62*t72 - t62*t73 - t63*t67 - t65*t72 - t65*t73;
+    const kernel_v4 t75 = t8*tool24;
+    const kernel_v4 t76 = t14*tool14;
+    const kernel_v4 t77 = c5*c5;
+    const kernel_v4 t78 = t12*tool24;
+    const kernel_v4 t79 = s5*s5;
+    const kernel_v4 t80 = t10*tool14;
+    const kernel_v4 t81 = -t16*t31 - t16*t32 + t62*t75 + t62*t76 + t65*t75 + t65*t76 + t77*t78 - t77*t80 + t78*t79 - t79*t80;
+    const kernel_v4 t82 = t21*tool14;
+    const kernel_v4 t83 = s1*t7;
+    const kernel_v4 t84 = t83*tool24;
+    const kernel_v4 t85 = t23*tool14;
+    const kernel_v4 t86 = c1*s234*s6*t77*tool24 + c1*s234*s6*t79*tool24 - t0*t31 - t0*t32 - t62*t84 - t62*t85 - t65*t84 - t65*t85 - t77*t82 - t79*t82;
+    const kernel_v4 t87 = c5*t9;
+    const kernel_v4 t88 = t87*tool24;
+    const kernel_v4 t89 = c5*t11;
+    const kernel_v4 t90 = t42*t48;
+    const kernel_v4 t91 = t43*t48;
+    const kernel_v4 t92 = c234*c6*t42*t77*tool14 + c234*c6*t42*t79*tool14 + c234*c6*t43*t77*tool14 + c234*c6*t43*t79*tool14 - t42*t88 - t43*t88 - t57*t89 - t59*t89 - t77*t90 - t77*t91 - t79*t90 - t79*t91;
+    const kernel_v4 t93 = c5*s1 - t20;
+    const kernel_v4 t94 = -t0 - t6;
+    const kernel_v4 t95 = base11*t93 + base12*t94 - base13*t29;
+    const kernel_v4 t96 = t15 + t87;
+    const kernel_v4 t97 = t0*t18 - t22 + t83;
+    const kernel_v4 t98 = c234*c5*c6*s1 - t12 - t8;
+    const kernel_v4 t99 = t18 - t89;
+    const kernel_v4 t100 = c1*s5*s6 - t10 - t17;
+    const kernel_v4 t101 = -t21 - t23 - t24;
+    const kernel_v4 t102 = t95*tool31 + tool11*(base11*t97 + base12*t98 + base13*t96) + tool21*(base11*t101 + base12*t100 + base13*t99);
+    const kernel_v4 t103 = base21*t93 + base22*t94 - base23*t29;
+    const kernel_v4 t104 = t103*tool31 + tool11*(base21*t97 + base22*t98 + base23*t96) + tool21*(base21*t101 + base22*t100 + base23*t99);
+    const kernel_v4 t105 = t102*t102 + t104*t104;
+    const kernel_v4 t106 = (1.0/t105);
+    const kernel_v4 t107 = t102*t106;
+    const kernel_v4 t108 = base13*t107;
+    const kernel_v4 t109 = t104*t106;
+    const kernel_v4 t110 = base23*t109;
+    const kernel_v4 t111 = base11*s1 - base12*c1;
+    const kernel_v4 t112 = t107*t111;
+    const kernel_v4 t113 = base21*s1 - base22*c1;
+    const kernel_v4 t114 = t109*t113;
+    const kernel_v4 t115 = t112 + t114;
+    const kernel_v4 t116 = c1*s234;
+    const kernel_v4 t117 = s1*s234;
+    const kernel_v4 t118 = base11*t116 + base12*t117 - base13*c234;
+    const kernel_v4 t119 = t107*t118;
+    const kernel_v4 t120 = base21*t116 + base22*t117 - base23*c234;
+    const kernel_v4 t121 = t109*t120;
+    const kernel_v4 t122 = t107*t95;
+    const kernel_v4 t123 = t103*t109;
+    const kernel_v4 t124 = (1.0/kernel_v4_sqrt(t105));
+    const kernel_v4 t125 = t104*t124;
+    const kernel_v4 t126 = t102*t113*t124 - t111*t125;
+    const kernel_v4 t127 = base31*t93 + base32*t94 - base33*t29;
+    const kernel_v4 t128 = -t127*tool31 - tool11*(base31*t97 + base32*t98 + base33*t96) - tool21*(base31*t101 + base32*t100 + base33*t99);
+    const kernel_v4 t129 = base31*s1 - base32*c1 + t112*t128 + t114*t128;
+    kernel_v4_store4(J + 0, 36, base11*t19 + base12*t25, base11*t37 + base12*t41 + base13*t51, base11*t36 + base12*t40 + base13*t52, base11*t35 + base12*t39 + base13*t53);
+    kernel_v4_store4(J + 4, 36, base11*t74 + base12*t71 + base13*t60, base11*t86 + base12*t81 + base13*t92, base21*t19 + base22*t25, base21*t37 + base22*t41 + base23*t51);
+    kernel_v4_store4(J + 8, 36, base21*t36 + base22*t40 + base23*t52, base21*t35 + base22*t39 + base23*t53, base21*t74 + base22*t71 + base23*t60, base21*t86 + base22*t81 + base23*t92);
+    kernel_v4_store4(J + 12, 36, base31*t19 + base32*t25, base31*t37 + base32*t41 + base33*t51, base31*t36 + base32*t40 + base33*t52, base31*t35 + base32*t39 + base33*t53);
+    kernel_v4_store4(J + 16, 36, base31*t74 + base32*t71 + base33*t60, base31*t86 + base32*t81 + base33*t92, t108 + t110, t115);
+    kernel_v4_store4(J + 20, 36, t115, t115, t119 + t121, t122 + t123);
+    kernel_v4_store4(J + 24, 36, -base13*t125 + base23*t102*t124, t126, t126, t126);
+    kernel_v4_store4(J + 28, 36, t102*t120*t124 - t118*t125, t102*t103*t124 - t125*t95, base33 + t108*t128 + t110*t128, t129);
+    kernel_v4_store4(J + 32, 36, t129, t129, base31*t116 + base32*t117 - base33*c234 + t119*t128 + t121*t128, t122*t128 + t123*t128 + t127);
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void ur5_jacob_analytic_batch_four(size_t count, const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict J)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        ur5_jacob_analytic_four(q + k * 6, base, tool, J + k * 36);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double J_tail[4 * 36];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        ur5_jacob_analytic_four(q_tail, base, tool, J_tail);
+        kernel_copy((count - k) * 36, J_tail, J + k * 36);
+    }
+}
+#endif
+
 void ur5_jacob_analytic_batch(size_t count, const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict J)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        ur5_jacob_analytic_batch_four(count, q, base, tool, J);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         ur5_jacob_analytic_one(q + k * 6, base, tool, J + k * 36);
     }

@@ -213,8 +213,208 @@ void ur5_jacobe(const double *restrict q, const double *restrict tool, double *r
     ur5_jacobe_one(q, tool, J);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of ur5_jacobe_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void ur5_jacobe_four(const double *restrict q, const double *restrict tool, double *restrict J)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    const double tool11 = tool[0];
+    const double tool12 = tool[1];
+    const double tool13 = tool[2];
+    const double tool14 = tool[3];
+    const double tool21 = tool[4];
+    const double tool22 = tool[5];
+    const double tool23 = tool[6];
+    const double tool24 = tool[7];
+    const double tool31 = tool[8];
+    const double tool32 = tool[9];
+    const double tool33 = tool[10];
+    const double tool34 = tool[11];
+    kernel_v4 sin_0[6];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q5);
+    sin_0[3] = kernel_v4_sin(q6);
+    sin_0[4] = kernel_v4_sin(q2 + q3);
+    sin_0[5] = kernel_v4_sin(q2 + q3 + q4);
+    kernel_v4 cos_0[6];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q5);
+    cos_0[3] = kernel_v4_cos(q6);
+    cos_0[4] = kernel_v4_cos(q2 + q3);
+    cos_0[5] = kernel_v4_cos(q2 + q3 + q4);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s5 = sin_0[2];
+    const kernel_v4 s6 = sin_0[3];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c5 = cos_0[2];
+    const kernel_v4 c6 = cos_0[3];
+    const kernel_v4 s23 = sin_0[4];
+    const kernel_v4 c23 = cos_0[4];
+    const kernel_v4 s234 = sin_0[5];
+    const kernel_v4 c234 = cos_0[5];
+    const kernel_v4 t0 = c1*s5;
+    const kernel_v4 t1 = c234*t0;
+    const kernel_v4 t2 = c5*s1 - t1;
+    const kernel_v4 t3 = s1*s5;
+    const kernel_v4 t4 = c6*t3;
+    const kernel_v4 t5 = c1*s234;
+    const kernel_v4 t6 = s6*t5;
+    const kernel_v4 t7 = c1*c5;
+    const kernel_v4 t8 = c234*c6;
+    const kernel_v4 t9 = t7*t8;
+    const kernel_v4 t10 = t4 - t6 + t9;
+    const kernel_v4 t11 = c6*t5;
+    const kernel_v4 t12 = s6*t3;
+    const kernel_v4 t13 = c234*s6;
+    const kernel_v4 t14 = t13*t7;
+    const kernel_v4 t15 = -t11 - t12 - t14;
+    const kernel_v4 t16 = t10*tool11 + t15*tool21 + t2*tool31;
+    const kernel_v4 t17 = 0.0823*t7;
+    const kernel_v4 t18 = 0.425*c2;
+    const kernel_v4 t19 = 0.39225*c23;
+    const kernel_v4 t20 = s1*s234;
+    const kernel_v4 t21 = t7*tool34;
+    const kernel_v4 t22 = c234*t3;
+    const kernel_v4 t23 = c6*t0;
+    const kernel_v4 t24 = c6*t20;
+    const kernel_v4 t25 = s6*t20;
+    const kernel_v4 t26 = s6*t0;
+    const kernel_v4 t27 = c5*s1;
+    const kernel_v4 t28 = t13*t27;
+    const kernel_v4 t29 = t27*t8;
+    const kernel_v4 t30 = 0.10915*c1 + s1*t18 + s1*t19 + t17 - 0.09465*t20 + t21 + t22*tool34 + 0.0823*t22 + t23*tool14 + t24*tool24 + t25*tool14 - t26*tool24 + t28*tool24 - t29*tool14;
+    const kernel_v4 t31 = -t22 - t7;
+    const kernel_v4 t32 = c234*c5*c6*s1 - t23 - t25;
+    const kernel_v4 t33 = c1*s5*s6 - t24 - t28;
+    const kernel_v4 t34 = t31*tool31 + t32*tool11 + t33*tool21;
+    const kernel_v4 t35 = c1*c234*c5*c6*tool14 + 0.09465*c1*s234 - c1*t18 - c1*t19 + c5*s1*tool34 + 0.0823*c5*s1 + c6*s1*s5*tool14 + 0.10915*s1 - t1*tool34 - 0.0823*t1 - t11*tool24 - t12*tool24 - t14*tool24 - t6*tool14;
+    const kernel_v4 t36 = 0.425*s2;
+    const kernel_v4 t37 = 0.39225*s23;
+    const kernel_v4 t38 = 0.09465*c234;
+    const kernel_v4 t39 = s5*t5;
+    const kernel_v4 t40 = t8*tool24;
+    const kernel_v4 t41 = t13*tool14;
+    const kernel_v4 t42 = s234*t7;
+    const kernel_v4 t43 = s6*tool24;
+    const kernel_v4 t44 = c6*tool14;
+    const kernel_v4 t45 = c1*t38 - c1*t40 - c1*t41 + t39*tool34 + 0.0823*t39 + t42*t43 - t42*t44;
+    const kernel_v4 t46 = c1*t37 + t45;
+    const kernel_v4 t47 = c1*t36 + t46;
+    const kernel_v4 t48 = s234*t3;
+    const kernel_v4 t49 = s234*t27;
+    const kernel_v4 t50 = s1*t38 - s1*t40 - s1*t41 + t43*t49 - t44*t49 + t48*tool34 + 0.0823*t48;
+    const kernel_v4 t51 = s1*t37 + t50;
+    const kernel_v4 t52 = s1*t36 + t51;
+    const kernel_v4 t53 = s234*s5;
+    const kernel_v4 t54 = c5*s234;
+    const kernel_v4 t55 = c6*t54;
+    const kernel_v4 t56 = t13 + t55;
+    const kernel_v4 t57 = s6*t54;
+    const kernel_v4 t58 = -t57 + t8;
+    const kernel_v4 t59 = -t53*tool31 + t56*tool11 + t58*tool21;
+    const kernel_v4 t60 = c1*c1;
+    const kernel_v4 t61 = s1*s1;
+    const kernel_v4 t62 = c234*s5;
+    const kernel_v4 t63 = 0.0823*t60;
+    const kernel_v4 t64 = t61*t62;
+    const kernel_v4 t65 = t60*tool34;
+    const kernel_v4 t66 = s234*t60;
+    const kernel_v4 t67 = c6*tool24;
+    const kernel_v4 t68 = s6*tool14;
+    const kernel_v4 t69 = s234*t61;
+    const kernel_v4 t70 = t13*tool24;
+    const kernel_v4 t71 = -c234*c5*c6*t60*tool14 - c234*c5*c6*t61*tool14 + c5*t60*t70 + c5*t61*t70 - 0.09465*s234*t60 - 0.09465*s234*t61 + t62*t63 + t62*t65 + t64*tool34 + 0.0823*t64 + t66*t67 + t66*t68 + t67*t69 + t68*t69;
+    const kernel_v4 t72 = t19*t60 + t19*t61 + t71;
+    const kernel_v4 t73 = -t18*t60 - t18*t61 - t72;
+    const kernel_v4 t74 = -t72;
+    const kernel_v4 t75 = -t71;
+    const kernel_v4 t76 = t54*t61;
+    const kernel_v4 t77 = t44*t53;
+    const kernel_v4 t78 = s234*s5*s6*t60*tool24 + s234*s5*s6*t61*tool24 - t54*t63 - t54*t65 - t60*t77 - t61*t77 - t76*tool34 - 0.0823*t76;
+    const kernel_v4 t79 = c234*c234;
+    const kernel_v4 t80 = 0.0823*t0;
+    const kernel_v4 t81 = s234*s234;
+    const kernel_v4 t82 = t0*tool34;
+    const kernel_v4 t83 = t8*tool14;
+    const kernel_v4 t84 = t43*t7;
+    const kernel_v4 t85 = t44*t7;
+    const kernel_v4 t86 = -c234*t27*tool34 - 0.0823*c234*t27 + t3*t70 - t3*t83 + t79*t80 + t79*t82 + t79*t84 - t79*t85 + t80*t81 + t81*t82 + t81*t84 - t81*t85;
+    const kernel_v4 t87 = 0.0823*t3;
+    const kernel_v4 t88 = t3*tool34;
+    const kernel_v4 t89 = t27*t43;
+    const kernel_v4 t90 = c1*c234*s5*s6*tool24 - c234*t17 - c234*t21 + c5*c6*s1*t79*tool14 + c5*c6*s1*t81*tool14 - t0*t83 - t79*t87 - t79*t88 - t79*t89 - t81*t87 - t81*t88 - t81*t89;
+    const kernel_v4 t91 = t23*tool24;
+    const kernel_v4 t92 = t26*tool14;
+    const kernel_v4 t93 = c5*c5;
+    const kernel_v4 t94 = t25*tool24;
+    const kernel_v4 t95 = s5*s5;
+    const kernel_v4 t96 = t24*tool14;
+    const kernel_v4 t97 = -t28*tool14 - t29*tool24 + t79*t91 + t79*t92 + t81*t91 + t81*t92 + t93*t94 - t93*t96 + t94*t95 - t95*t96;
+    const kernel_v4 t98 = t11*tool14;
+    const kernel_v4 t99 = t4*tool24;
+    const kernel_v4 t100 = t12*tool14;
+    const kernel_v4 t101 = c1*s234*s6*t93*tool24 + c1*s234*s6*t95*tool24 - t100*t79 - t100*t81 - t14*tool14 - t79*t99 - t81*t99 - t9*tool24 - t93*t98 - t95*t98;
+    const kernel_v4 t102 = t55*tool24;
+    const kernel_v4 t103 = t57*tool14;
+    const kernel_v4 t104 = t60*t70;
+    const kernel_v4 t105 = t61*t70;
+    const kernel_v4 t106 = c234*c6*t60*t93*tool14 + c234*c6*t60*t95*tool14 + c234*c6*t61*t93*tool14 + c234*c6*t61*t95*tool14 - t102*t60 - t102*t61 - t103*t60 - t103*t61 - t104*t93 - t104*t95 - t105*t93 - t105*t95;
+    const kernel_v4 t107 = t10*tool12 + t15*tool22 + t2*tool32;
+    const kernel_v4 t108 = t31*tool32 + t32*tool12 + t33*tool22;
+    const kernel_v4 t109 = -t53*tool32 + t56*tool12 + t58*tool22;
+    const kernel_v4 t110 = t10*tool13 + t15*tool23 + t2*tool33;
+    const kernel_v4 t111 = t31*tool33 + t32*tool13 + t33*tool23;
+    const kernel_v4 t112 = -t53*tool33 + t56*tool13 + t58*tool23;
+    const kernel_v4 t113 = -c1*t34 + s1*t16;
+    const kernel_v4 t114 = -c1*t108 + s1*t107;
+    const kernel_v4 t115 = -c1*t111 + s1*t110;
+    kernel_v4_store4(J + 0, 36, t16*t30 + t34*t35, t16*t47 + t34*t52 + t59*t73, t16*t46 + t34*t51 + t59*t74, t16*t45 + t34*t50 + t59*t75);
+    kernel_v4_store4(J + 4, 36, t16*t90 + t34*t86 + t59*t78, t101*t16 + t106*t59 + t34*t97, t107*t30 + t108*t35, t107*t47 + t108*t52 + t109*t73);
+    kernel_v4_store4(J + 8, 36, t107*t46 + t108*t51 + t109*t74, t107*t45 + t108*t50 + t109*t75, t107*t90 + t108*t86 + t109*t78, t101*t107 + t106*t109 + t108*t97);
+    kernel_v4_store4(J + 12, 36, t110*t30 + t111*t35, t110*t47 + t111*t52 + t112*t73, t110*t46 + t111*t51 + t112*t74, t110*t45 + t111*t50 + t112*t75);
+    kernel_v4_store4(J + 16, 36, t110*t90 + t111*t86 + t112*t78, t101*t110 + t106*t112 + t111*t97, t59, t113);
+    kernel_v4_store4(J + 20, 36, t113, t113, -c234*t59 + t16*t5 + t20*t34, t16*t2 + t31*t34 - t53*t59);
+    kernel_v4_store4(J + 24, 36, t109, t114, t114, t114);
+    kernel_v4_store4(J + 28, 36, -c234*t109 + t107*t5 + t108*t20, t107*t2 + t108*t31 - t109*t53, t112, t115);
+    kernel_v4_store4(J + 32, 36, t115, t115, -c234*t112 + t110*t5 + t111*t20, t110*t2 + t111*t31 - t112*t53);
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void ur5_jacobe_batch_four(size_t count, const double *restrict q, const double *restrict tool, double *restrict J)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        ur5_jacobe_four(q + k * 6, tool, J + k * 36);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double J_tail[4 * 36];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        ur5_jacobe_four(q_tail, tool, J_tail);
+        kernel_copy((count - k) * 36, J_tail, J + k * 36);
+    }
+}
+#endif
+
 void ur5_jacobe_batch(size_t count, const double *restrict q, const double *restrict tool, double *restrict J)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        ur5_jacobe_batch_four(count, q, tool, J);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         ur5_jacobe_one(q + k * 6, tool, J + k * 36);
     }

@@ -141,8 +141,136 @@ void ur5_jacobe_nominal(const double *restrict q, double *restrict J)
     ur5_jacobe_nominal_one(q, J);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of ur5_jacobe_nominal_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void ur5_jacobe_nominal_four(const double *restrict q, double *restrict J)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    kernel_v4 sin_0[6];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q5);
+    sin_0[3] = kernel_v4_sin(q6);
+    sin_0[4] = kernel_v4_sin(q2 + q3);
+    sin_0[5] = kernel_v4_sin(q2 + q3 + q4);
+    kernel_v4 cos_0[6];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q5);
+    cos_0[3] = kernel_v4_cos(q6);
+    cos_0[4] = kernel_v4_cos(q2 + q3);
+    cos_0[5] = kernel_v4_cos(q2 + q3 + q4);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s5 = sin_0[2];
+    const kernel_v4 s6 = sin_0[3];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c5 = cos_0[2];
+    const kernel_v4 c6 = cos_0[3];
+    const kernel_v4 s23 = sin_0[4];
+    const kernel_v4 c23 = cos_0[4];
+    const kernel_v4 s234 = sin_0[5];
+    const kernel_v4 c234 = cos_0[5];
+    const kernel_v4 t0 = c6*s5;
+    const kernel_v4 t1 = s234*s6;
+    const kernel_v4 t2 = c234*c6;
+    const kernel_v4 t3 = c1*c5;
+    const kernel_v4 t4 = -c1*t1 + s1*t0 + t2*t3;
+    const kernel_v4 t5 = 0.0823*t3;
+    const kernel_v4 t6 = 0.425*c2;
+    const kernel_v4 t7 = 0.39225*c23;
+    const kernel_v4 t8 = c234*s5;
+    const kernel_v4 t9 = s1*t8;
+    const kernel_v4 t10 = 0.10915*c1 - 0.09465*s1*s234 + s1*t6 + s1*t7 + t5 + 0.0823*t9;
+    const kernel_v4 t11 = -c1*t0 + c234*c5*c6*s1 - s1*t1;
+    const kernel_v4 t12 = c1*t8;
+    const kernel_v4 t13 = 0.09465*c1*s234 - c1*t6 - c1*t7 + 0.0823*c5*s1 + 0.10915*s1 - 0.0823*t12;
+    const kernel_v4 t14 = 0.425*s2;
+    const kernel_v4 t15 = 0.39225*s23;
+    const kernel_v4 t16 = 0.09465*c234;
+    const kernel_v4 t17 = s234*s5;
+    const kernel_v4 t18 = 0.0823*t17;
+    const kernel_v4 t19 = c1*t16 + c1*t18;
+    const kernel_v4 t20 = c1*t15 + t19;
+    const kernel_v4 t21 = c1*t14 + t20;
+    const kernel_v4 t22 = s1*t16 + s1*t18;
+    const kernel_v4 t23 = s1*t15 + t22;
+    const kernel_v4 t24 = s1*t14 + t23;
+    const kernel_v4 t25 = c234*s6;
+    const kernel_v4 t26 = c6*s234;
+    const kernel_v4 t27 = c5*t26 + t25;
+    const kernel_v4 t28 = c1*c1;
+    const kernel_v4 t29 = s1*s1;
+    const kernel_v4 t30 = 0.0823*t8;
+    const kernel_v4 t31 = -0.09465*s234*t28 - 0.09465*s234*t29 + t28*t30 + t29*t30;
+    const kernel_v4 t32 = t28*t7 + t29*t7 + t31;
+    const kernel_v4 t33 = -t28*t6 - t29*t6 - t32;
+    const kernel_v4 t34 = -t32;
+    const kernel_v4 t35 = -t31;
+    const kernel_v4 t36 = 0.0823*c5*s234;
+    const kernel_v4 t37 = -t28*t36 - t29*t36;
+    const kernel_v4 t38 = c234*c234;
+    const kernel_v4 t39 = 0.0823*s5;
+    const kernel_v4 t40 = s1*t39;
+    const kernel_v4 t41 = s234*s234;
+    const kernel_v4 t42 = -c234*t5 - t38*t40 - t40*t41;
+    const kernel_v4 t43 = c5*s1;
+    const kernel_v4 t44 = c1*t39;
+    const kernel_v4 t45 = -0.0823*c234*t43 + t38*t44 + t41*t44;
+    const kernel_v4 t46 = c1*s5*s6 - s1*t26 - t25*t43;
+    const kernel_v4 t47 = -c1*t26 - s1*s5*s6 - t25*t3;
+    const kernel_v4 t48 = -c5*t1 + t2;
+    const kernel_v4 t49 = c5*s1 - t12;
+    const kernel_v4 t50 = -t3 - t9;
+    const kernel_v4 t51 = -c1*t11 + s1*t4;
+    const kernel_v4 t52 = c1*s234;
+    const kernel_v4 t53 = s1*s234;
+    const kernel_v4 t54 = -c1*t46 + s1*t47;
+    const kernel_v4 t55 = -c1*t50 + s1*t49;
+    kernel_v4_store4(J + 0, 36, t10*t4 + t11*t13, t11*t24 + t21*t4 + t27*t33, t11*t23 + t20*t4 + t27*t34, t11*t22 + t19*t4 + t27*t35);
+    kernel_v4_store4(J + 4, 36, t11*t45 + t27*t37 + t4*t42, kernel_v4_set1(0.0), t10*t47 + t13*t46, t21*t47 + t24*t46 + t33*t48);
+    kernel_v4_store4(J + 8, 36, t20*t47 + t23*t46 + t34*t48, t19*t47 + t22*t46 + t35*t48, t37*t48 + t42*t47 + t45*t46, kernel_v4_set1(0.0));
+    kernel_v4_store4(J + 12, 36, t10*t49 + t13*t50, -t17*t33 + t21*t49 + t24*t50, -t17*t34 + t20*t49 + t23*t50, -t17*t35 + t19*t49 + t22*t50);
+    kernel_v4_store4(J + 16, 36, -t17*t37 + t42*t49 + t45*t50, kernel_v4_set1(0.0), t27, t51);
+    kernel_v4_store4(J + 20, 36, t51, t51, -c234*t27 + t11*t53 + t4*t52, t11*t50 - t17*t27 + t4*t49);
+    kernel_v4_store4(J + 24, 36, t48, t54, t54, t54);
+    kernel_v4_store4(J + 28, 36, -c234*t48 + t46*t53 + t47*t52, -t17*t48 + t46*t50 + t47*t49, -t17, t55);
+    kernel_v4_store4(J + 32, 36, t55, t55, c234*t17 + t49*t52 + t50*t53, s5*s5*t41 + t49*t49 + t50*t50);
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void ur5_jacobe_nominal_batch_four(size_t count, const double *restrict q, double *restrict J)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        ur5_jacobe_nominal_four(q + k * 6, J + k * 36);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double J_tail[4 * 36];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        ur5_jacobe_nominal_four(q_tail, J_tail);
+        kernel_copy((count - k) * 36, J_tail, J + k * 36);
+    }
+}
+#endif
+
 void ur5_jacobe_nominal_batch(size_t count, const double *restrict q, double *restrict J)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        ur5_jacobe_nominal_batch_four(count, q, J);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         ur5_jacobe_nominal_one(q + k * 6, J + k * 36);
     }

@@ -217,8 +217,236 @@ void ur5_jdot_qd(const double *restrict q, const double *restrict qd, const doub
     ur5_jdot_qd_one(q, qd, base, tool, a);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of ur5_jdot_qd_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void ur5_jdot_qd_four(const double *restrict q, const double *restrict qd, const double *restrict base, const double *restrict tool, double *restrict a)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    const kernel_v4 qd1 = kernel_v4_load(qd + 0, 6);
+    const kernel_v4 qd2 = kernel_v4_load(qd + 1, 6);
+    const kernel_v4 qd3 = kernel_v4_load(qd + 2, 6);
+    const kernel_v4 qd4 = kernel_v4_load(qd + 3, 6);
+    const kernel_v4 qd5 = kernel_v4_load(qd + 4, 6);
+    const kernel_v4 qd6 = kernel_v4_load(qd + 5, 6);
+    const double base11 = base[0];
+    const double base12 = base[1];
+    const double base13 = base[2];
+    const double base21 = base[4];
+    const double base22 = base[5];
+    const double base23 = base[6];
+    const double base31 = base[8];
+    const double base32 = base[9];
+    const double base33 = base[10];
+    const double tool14 = tool[3];
+    const double tool24 = tool[7];
+    const double tool34 = tool[11];
+    const kernel_v4 t138 = qd5*qd6;
+    kernel_v4 sin_0[6];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q5);
+    sin_0[3] = kernel_v4_sin(q6);
+    sin_0[4] = kernel_v4_sin(q2 + q3);
+    sin_0[5] = kernel_v4_sin(q2 + q3 + q4);
+    kernel_v4 cos_0[6];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q5);
+    cos_0[3] = kernel_v4_cos(q6);
+    cos_0[4] = kernel_v4_cos(q2 + q3);
+    cos_0[5] = kernel_v4_cos(q2 + q3 + q4);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s5 = sin_0[2];
+    const kernel_v4 s6 = sin_0[3];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c5 = cos_0[2];
+    const kernel_v4 c6 = cos_0[3];
+    const kernel_v4 s23 = sin_0[4];
+    const kernel_v4 c23 = cos_0[4];
+    const kernel_v4 s234 = sin_0[5];
+    const kernel_v4 c234 = cos_0[5];
+    const kernel_v4 t0 = 0.09465*c234;
+    const kernel_v4 t1 = s1*s5;
+    const kernel_v4 t2 = 0.0823*t1;
+    const kernel_v4 t3 = t1*tool34;
+    const kernel_v4 t4 = c5*s1;
+    const kernel_v4 t5 = s6*tool24;
+    const kernel_v4 t6 = t4*t5;
+    const kernel_v4 t7 = -c234*c6*s1*tool24 - c234*s1*s6*tool14 - c5*c6*s1*s234*tool14 + s1*t0 + s234*t2 + s234*t3 + s234*t6;
+    const kernel_v4 t8 = -t7;
+    const kernel_v4 t9 = 0.09465*s234;
+    const kernel_v4 t10 = c1*s5;
+    const kernel_v4 t11 = 0.0823*t10;
+    const kernel_v4 t12 = t10*tool34;
+    const kernel_v4 t13 = c1*s234;
+    const kernel_v4 t14 = c6*tool24;
+    const kernel_v4 t15 = t13*t14;
+    const kernel_v4 t16 = s6*tool14;
+    const kernel_v4 t17 = t13*t16;
+    const kernel_v4 t18 = c1*c5;
+    const kernel_v4 t19 = c234*t18;
+    const kernel_v4 t20 = c6*tool14;
+    const kernel_v4 t21 = t19*t20;
+    const kernel_v4 t22 = t19*t5 - t21;
+    const kernel_v4 t23 = -c1*t9 + c234*t11 + c234*t12 + t15 + t17 + t22;
+    const kernel_v4 t24 = 0.0823*t18;
+    const kernel_v4 t25 = t18*tool34;
+    const kernel_v4 t26 = t10*t20;
+    const kernel_v4 t27 = t10*t5;
+    const kernel_v4 t28 = s234*t24 + s234*t25 + s234*t26 - s234*t27;
+    const kernel_v4 t29 = c5*c5;
+    const kernel_v4 t30 = c1*c234;
+    const kernel_v4 t31 = t30*t5;
+    const kernel_v4 t32 = s5*s5;
+    const kernel_v4 t33 = t20*t30;
+    const kernel_v4 t34 = s234*t18;
+    const kernel_v4 t35 = t14*t34 + t16*t34;
+    const kernel_v4 t36 = qd4*t23 + qd5*t28 + qd6*(t29*t31 - t29*t33 + t31*t32 - t32*t33 + t35);
+    const kernel_v4 t37 = 0.39225*s23;
+    const kernel_v4 t38 = s1*t37 + t7;
+    const kernel_v4 t39 = -t38;
+    const kernel_v4 t40 = 0.39225*c23;
+    const kernel_v4 t41 = c1*t40 + t23;
+    const kernel_v4 t42 = qd3*t41 + t36;
+    const kernel_v4 t43 = 0.425*s2;
+    const kernel_v4 t44 = -s1*t43 - t38;
+    const kernel_v4 t45 = 0.425*c2;
+    const kernel_v4 t46 = c1*t45 + t41;
+    const kernel_v4 t47 = t31 - t33 + t35;
+    const kernel_v4 t48 = t10*t14;
+    const kernel_v4 t49 = t10*t16;
+    const kernel_v4 t50 = s1*s234;
+    const kernel_v4 t51 = t5*t50;
+    const kernel_v4 t52 = -c234*c5*c6*s1*tool24 - c234*c5*s1*s6*tool14;
+    const kernel_v4 t53 = c234*c234;
+    const kernel_v4 t54 = t14*t4;
+    const kernel_v4 t55 = t16*t4;
+    const kernel_v4 t56 = s234*s234;
+    const kernel_v4 t57 = c1*c234*c6*s5*tool24 + c1*c234*s5*s6*tool14 - t53*t54 - t53*t55 - t54*t56 - t55*t56;
+    const kernel_v4 t58 = t1*t5;
+    const kernel_v4 t59 = t1*t20;
+    const kernel_v4 t60 = t53*t59;
+    const kernel_v4 t61 = t56*t59;
+    const kernel_v4 t62 = 0.0823*t4;
+    const kernel_v4 t63 = t18*t20;
+    const kernel_v4 t64 = t4*tool34;
+    const kernel_v4 t65 = t18*t5;
+    const kernel_v4 t66 = c234*t1;
+    const kernel_v4 t67 = t5*t66;
+    const kernel_v4 t68 = qd1*(qd1*(-0.10915*s1 + t46 + t58 - t59 - t62 - t64) + qd2*t44 + qd3*t39 + qd4*t8 + qd5*(c1*c5*c6*t53*tool14 + c1*c5*c6*t56*tool14 + c234*c5*s1*tool34 + 0.0823*c234*c5*s1 + c234*c6*s1*s5*tool14 - t11*t53 - t11*t56 - t12*t53 - t12*t56 - t53*t65 - t56*t65 - t67) + qd6*(c6*s1*s234*t29*tool14 + c6*s1*s234*t32*tool14 - t29*t51 - t32*t51 - t48*t53 - t48*t56 - t49*t53 - t49*t56 - t52)) + qd2*(qd1*t44 + qd2*t46 + t42) + qd3*(qd1*t39 + qd2*t41 + t42) + qd4*(qd1*t8 + qd2*t23 + qd3*t23 + t36) + qd5*(qd1*(c234*t62 + c234*t64 - t11 - t12 + t20*t66 + t63 - t65 - t67) + qd2*t28 + qd3*t28 + qd4*t28 + qd5*(c1*c234*c5*s6*tool24 + c1*c234*s5*tool34 + 0.0823*c1*c234*s5 + s1*s5*s6*t53*tool24 + s1*s5*s6*t56*tool24 - t21 - t53*t62 - t53*t64 - t56*t62 - t56*t64 - t60 - t61) + qd6*t57) + qd6*(qd1*(c6*s1*s234*tool14 - t48 - t49 - t51 - t52) + qd2*t47 + qd3*t47 + qd4*t47 + qd5*t57 + qd6*(t15*t29 + t15*t32 + t17*t29 + t17*t32 + t22 + t53*t58 + t56*t58 - t60 - t61));
+    const kernel_v4 t69 = c1*t0 + s234*t11 + s234*t12 - s234*t63 + s234*t65 - t14*t30 - t16*t30;
+    const kernel_v4 t70 = t14*t50;
+    const kernel_v4 t71 = t16*t50;
+    const kernel_v4 t72 = c234*t4;
+    const kernel_v4 t73 = -t20*t72 + t5*t72;
+    const kernel_v4 t74 = c234*t2 + c234*t3 + t73;
+    const kernel_v4 t75 = -s1*t9 + t70 + t71 + t74;
+    const kernel_v4 t76 = -s234*t58 + s234*t59 + s234*t62 + s234*t64;
+    const kernel_v4 t77 = c234*s1;
+    const kernel_v4 t78 = t5*t77;
+    const kernel_v4 t79 = t20*t77;
+    const kernel_v4 t80 = s234*t54 + s234*t55;
+    const kernel_v4 t81 = qd4*t75 + qd5*t76 + qd6*(t29*t78 - t29*t79 + t32*t78 - t32*t79 + t80);
+    const kernel_v4 t82 = c1*t37 + t69;
+    const kernel_v4 t83 = s1*t40 + t75;
+    const kernel_v4 t84 = qd3*t83 + t81;
+    const kernel_v4 t85 = t78 - t79 + t80;
+    const kernel_v4 t86 = t13*t20;
+    const kernel_v4 t87 = t1*t14;
+    const kernel_v4 t88 = t1*t16;
+    const kernel_v4 t89 = t14*t19 + t16*t19;
+    const kernel_v4 t90 = t14*t18;
+    const kernel_v4 t91 = t16*t18;
+    const kernel_v4 t92 = t14*t66 + t16*t66 + t53*t90 + t53*t91 + t56*t90 + t56*t91;
+    const kernel_v4 t93 = t26*t53 + t26*t56 - t27*t53 - t27*t56;
+    const kernel_v4 t94 = c1*t43 + t82;
+    const kernel_v4 t95 = s1*t45 + t83;
+    const kernel_v4 t96 = c234*t10;
+    const kernel_v4 t97 = -c1*c234*s5*s6*tool24 + c234*t24 + c234*t25 + t20*t96;
+    const kernel_v4 t98 = qd1*(qd1*(0.10915*c1 + t24 + t25 + t26 - t27 + t95) + qd2*t94 + qd3*t82 + qd4*t69 + qd5*(c5*c6*s1*t53*tool14 + c5*c6*s1*t56*tool14 - t2*t53 - t2*t56 - t3*t53 - t3*t56 - t53*t6 - t56*t6 - t97) + qd6*(c1*s234*s6*t29*tool24 + c1*s234*s6*t32*tool24 - t29*t86 - t32*t86 - t53*t87 - t53*t88 - t56*t87 - t56*t88 - t89)) + qd2*(qd1*t94 + qd2*t95 + t84) + qd3*(qd1*t82 + qd2*t83 + t84) + qd4*(qd1*t69 + qd2*t75 + qd3*t75 + t81) + qd5*(qd1*(c5*c6*s1*tool14 - t2 - t3 - t6 - t97) + qd2*t76 + qd3*t76 + qd4*t76 + qd5*(t24*t53 + t24*t56 + t25*t53 + t25*t56 + t74 + t93) + qd6*t92) + qd6*(qd1*(c1*s234*s6*tool24 - t86 - t87 - t88 - t89) + qd2*t85 + qd3*t85 + qd4*t85 + qd5*t92 + qd6*(t29*t70 + t29*t71 + t32*t70 + t32*t71 + t73 + t93));
+    const kernel_v4 t99 = c1*c1;
+    const kernel_v4 t100 = s234*s5;
+    const kernel_v4 t101 = t100*t99;
+    const kernel_v4 t102 = s1*s1;
+    const kernel_v4 t103 = t100*t102;
+    const kernel_v4 t104 = t101*t14 + t101*t16 + t103*t14 + t103*t16;
+    const kernel_v4 t105 = 0.0823*t99;
+    const kernel_v4 t106 = t99*tool34;
+    const kernel_v4 t107 = s234*t5;
+    const kernel_v4 t108 = s234*t20;
+    const kernel_v4 t109 = t108*t99;
+    const kernel_v4 t110 = c5*t109;
+    const kernel_v4 t111 = t102*t108;
+    const kernel_v4 t112 = c5*t111;
+    const kernel_v4 t113 = c5*t102*t107 + c5*t107*t99 + t100*t105 + t100*t106 + t103*tool34 + 0.0823*t103 - t110 - t112;
+    const kernel_v4 t114 = c234*c5;
+    const kernel_v4 t115 = t102*t114;
+    const kernel_v4 t116 = c234*s5;
+    const kernel_v4 t117 = t116*t20;
+    const kernel_v4 t118 = c234*s5*s6*t102*tool24 + c234*s5*s6*t99*tool24 - t102*t117 - t105*t114 - t106*t114 - t115*tool34 - 0.0823*t115 - t117*t99;
+    const kernel_v4 t119 = c234*t14;
+    const kernel_v4 t120 = t119*t99;
+    const kernel_v4 t121 = t102*t119;
+    const kernel_v4 t122 = c234*t16;
+    const kernel_v4 t123 = t122*t99;
+    const kernel_v4 t124 = t102*t122;
+    const kernel_v4 t125 = c5*t120 + c5*t121 + c5*t123 + c5*t124;
+    const kernel_v4 t126 = s234*s6*t102*tool24 + s234*s6*t99*tool24 - t109 - t111 - t125;
+    const kernel_v4 t127 = t0*t102 + t0*t99 + t113 - t120 - t121 - t123 - t124;
+    const kernel_v4 t128 = qd4*t127 + qd5*t118 + qd6*(s234*s6*t102*t29*tool24 + s234*s6*t102*t32*tool24 + s234*s6*t29*t99*tool24 + s234*s6*t32*t99*tool24 - t109*t29 - t109*t32 - t111*t29 - t111*t32 - t125);
+    const kernel_v4 t129 = t102*t37 + t127 + t37*t99;
+    const kernel_v4 t130 = qd3*t129 + t128;
+    const kernel_v4 t131 = qd2*(qd2*(t102*t43 + t129 + t43*t99) + t130) + qd3*(qd2*t129 + t130) + qd4*(qd2*t127 + qd3*t127 + t128) + qd5*(qd2*t118 + qd3*t118 + qd4*t118 + qd5*t113 + qd6*t104) + qd6*(qd2*t126 + qd3*t126 + qd4*t126 + qd5*t104 + qd6*(c5*s234*s6*t102*tool24 + c5*s234*s6*t99*tool24 - t110 - t112 - t120*t29 - t120*t32 - t121*t29 - t121*t32 - t123*t29 - t123*t32 - t124*t29 - t124*t32));
+    const kernel_v4 t132 = qd5*s234;
+    const kernel_v4 t133 = qd5*s234 - qd6*t116;
+    const kernel_v4 t134 = -c5*qd6*t132 + qd2*t133 + qd3*t133 + qd4*t133;
+    const kernel_v4 t135 = c234*qd5;
+    const kernel_v4 t136 = qd6*s234;
+    const kernel_v4 t137 = s1*t135 + t1*t136;
+    const kernel_v4 t139 = qd1*(c1*t132 + qd2*s1 + qd3*s1 + qd4*s1 + qd6*(c5*s1 - t96)) + qd2*t137 + qd3*t137 + qd4*t137 + t138*(t10 - t72);
+    const kernel_v4 t140 = c1*t135 + t10*t136;
+    const kernel_v4 t141 = qd1*(c1*qd2 + c1*qd3 + c1*qd4 + qd6*(t18 + t66) - s1*t132) + qd2*t140 + qd3*t140 + qd4*t140 + t138*(-t1 - t19);
+    kernel_v4_store4(a + 0, 6, base11*t68 + base12*t98 + base13*t131, base21*t68 + base22*t98 + base23*t131, base31*t68 + base32*t98 + base33*t131, base11*t141 + base12*t139 + base13*t134);
+    kernel_v4_store(a + 4, 6, base21*t141 + base22*t139 + base23*t134);
+    kernel_v4_store(a + 5, 6, base31*t141 + base32*t139 + base33*t134);
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void ur5_jdot_qd_batch_four(size_t count, const double *restrict q, const double *restrict qd, const double *restrict base, const double *restrict tool, double *restrict a)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        ur5_jdot_qd_four(q + k * 6, qd + k * 6, base, tool, a + k * 6);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double qd_tail[4 * 6];
+        double a_tail[4 * 6];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        kernel_pad_tail(count - k, 6, qd + k * 6, qd_tail);
+        ur5_jdot_qd_four(q_tail, qd_tail, base, tool, a_tail);
+        kernel_copy((count - k) * 6, a_tail, a + k * 6);
+    }
+}
+#endif
+
 void ur5_jdot_qd_batch(size_t count, const double *restrict q, const double *restrict qd, const double *restrict base, const double *restrict tool, double *restrict a)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        ur5_jdot_qd_batch_four(count, q, qd, base, tool, a);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         ur5_jdot_qd_one(q + k * 6, qd + k * 6, base, tool, a + k * 6);
     }

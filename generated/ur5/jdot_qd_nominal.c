@@ -122,8 +122,140 @@ void ur5_jdot_qd_nominal(const double *restrict q, const double *restrict qd, do
     ur5_jdot_qd_nominal_one(q, qd, a);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of ur5_jdot_qd_nominal_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void ur5_jdot_qd_nominal_four(const double *restrict q, const double *restrict qd, double *restrict a)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 qd1 = kernel_v4_load(qd + 0, 6);
+    const kernel_v4 qd2 = kernel_v4_load(qd + 1, 6);
+    const kernel_v4 qd3 = kernel_v4_load(qd + 2, 6);
+    const kernel_v4 qd4 = kernel_v4_load(qd + 3, 6);
+    const kernel_v4 qd5 = kernel_v4_load(qd + 4, 6);
+    const kernel_v4 qd6 = kernel_v4_load(qd + 5, 6);
+    const kernel_v4 t60 = qd5*qd6;
+    kernel_v4 sin_0[5];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q5);
+    sin_0[3] = kernel_v4_sin(q2 + q3);
+    sin_0[4] = kernel_v4_sin(q2 + q3 + q4);
+    kernel_v4 cos_0[5];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q5);
+    cos_0[3] = kernel_v4_cos(q2 + q3);
+    cos_0[4] = kernel_v4_cos(q2 + q3 + q4);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s5 = sin_0[2];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c5 = cos_0[2];
+    const kernel_v4 s23 = sin_0[3];
+    const kernel_v4 c23 = cos_0[3];
+    const kernel_v4 s234 = sin_0[4];
+    const kernel_v4 c234 = cos_0[4];
+    const kernel_v4 t0 = c1*qd2;
+    const kernel_v4 t1 = 0.0823*c5*s234;
+    const kernel_v4 t2 = c1*qd3;
+    const kernel_v4 t3 = c1*qd4;
+    const kernel_v4 t4 = c1*s5;
+    const kernel_v4 t5 = 0.0823*t4;
+    const kernel_v4 t6 = -0.0823*c234*c5*s1;
+    const kernel_v4 t7 = c234*c234;
+    const kernel_v4 t8 = c5*s1;
+    const kernel_v4 t9 = 0.0823*t8;
+    const kernel_v4 t10 = s234*s234;
+    const kernel_v4 t11 = 0.09465*c234;
+    const kernel_v4 t12 = s1*s5;
+    const kernel_v4 t13 = 0.0823*t12;
+    const kernel_v4 t14 = s1*t11 + s234*t13;
+    const kernel_v4 t15 = -t14;
+    const kernel_v4 t16 = 0.09465*s234;
+    const kernel_v4 t17 = -c1*t16 + c234*t5;
+    const kernel_v4 t18 = qd5*s234;
+    const kernel_v4 t19 = c1*c5;
+    const kernel_v4 t20 = 0.0823*t19;
+    const kernel_v4 t21 = qd4*t17 + t18*t20;
+    const kernel_v4 t22 = 0.39225*s23;
+    const kernel_v4 t23 = s1*t22 + t14;
+    const kernel_v4 t24 = -t23;
+    const kernel_v4 t25 = 0.39225*c23;
+    const kernel_v4 t26 = c1*t25 + t17;
+    const kernel_v4 t27 = qd3*t26 + t21;
+    const kernel_v4 t28 = 0.425*s2;
+    const kernel_v4 t29 = -s1*t28 - t23;
+    const kernel_v4 t30 = 0.425*c2;
+    const kernel_v4 t31 = c1*t30 + t26;
+    const kernel_v4 t32 = qd2*s1;
+    const kernel_v4 t33 = qd3*s1;
+    const kernel_v4 t34 = qd4*s1;
+    const kernel_v4 t35 = c234*t20;
+    const kernel_v4 t36 = c234*t13;
+    const kernel_v4 t37 = c1*t11 + s234*t5;
+    const kernel_v4 t38 = -s1*t16 + t36;
+    const kernel_v4 t39 = qd4*t38 + t18*t9;
+    const kernel_v4 t40 = c1*t22 + t37;
+    const kernel_v4 t41 = s1*t25 + t38;
+    const kernel_v4 t42 = qd3*t41 + t39;
+    const kernel_v4 t43 = c1*t28 + t40;
+    const kernel_v4 t44 = s1*t30 + t41;
+    const kernel_v4 t45 = c1*c1;
+    const kernel_v4 t46 = 0.0823*t45;
+    const kernel_v4 t47 = c234*c5;
+    const kernel_v4 t48 = s1*s1;
+    const kernel_v4 t49 = 0.0823*t48;
+    const kernel_v4 t50 = -t46*t47 - t47*t49;
+    const kernel_v4 t51 = s234*s5;
+    const kernel_v4 t52 = t46*t51 + t49*t51;
+    const kernel_v4 t53 = t11*t45 + t11*t48 + t52;
+    const kernel_v4 t54 = qd4*t53 + qd5*t50;
+    const kernel_v4 t55 = t22*t45 + t22*t48 + t53;
+    const kernel_v4 t56 = qd3*t55 + t54;
+    const kernel_v4 t57 = c234*qd5;
+    const kernel_v4 t58 = qd6*s234;
+    const kernel_v4 t59 = c1*t57 + t4*t58;
+    const kernel_v4 t61 = s1*t57 + t12*t58;
+    const kernel_v4 t62 = -c234*qd6*s5 + qd5*s234;
+    kernel_v4_store4(a + 0, 6, qd1*(qd1*(-0.10915*s1 + t31 - t9) + qd2*t29 + qd3*t24 + qd4*t15 + qd5*(-t10*t5 - t5*t7 - t6)) + qd2*(qd1*t29 + qd2*t31 + t27) + qd3*(qd1*t24 + qd2*t26 + t27) + qd4*(qd1*t15 + qd2*t17 + qd3*t17 + t21) + qd5*(qd1*(-t5 - t6) + qd5*(0.0823*c1*c234*s5 - t10*t9 - t7*t9) + t0*t1 + t1*t2 + t1*t3), qd1*(qd1*(0.10915*c1 + t20 + t44) + qd2*t43 + qd3*t40 + qd4*t37 + qd5*(-t10*t13 - t13*t7 - t35)) + qd2*(qd1*t43 + qd2*t44 + t42) + qd3*(qd1*t40 + qd2*t41 + t42) + qd4*(qd1*t37 + qd2*t38 + qd3*t38 + t39) + qd5*(qd1*(-t13 - t35) + qd5*(t10*t20 + t20*t7 + t36) + t1*t32 + t1*t33 + t1*t34), qd2*(qd2*(t28*t45 + t28*t48 + t55) + t56) + qd3*(qd2*t55 + t56) + qd4*(qd2*t53 + qd3*t53 + t54) + qd5*(qd2*t50 + qd3*t50 + qd4*t50 + qd5*t52), qd1*(qd6*(c234*t12 + t19) - s1*t18 + t0 + t2 + t3) + qd2*t59 + qd3*t59 + qd4*t59 + t60*(-c234*t19 - t12));
+    kernel_v4_store(a + 4, 6, qd1*(c1*t18 + qd6*(-c234*t4 + c5*s1) + t32 + t33 + t34) + qd2*t61 + qd3*t61 + qd4*t61 + t60*(-c234*t8 + t4));
+    kernel_v4_store(a + 5, 6, -c5*qd6*t18 + qd2*t62 + qd3*t62 + qd4*t62);
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void ur5_jdot_qd_nominal_batch_four(size_t count, const double *restrict q, const double *restrict qd, double *restrict a)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        ur5_jdot_qd_nominal_four(q + k * 6, qd + k * 6, a + k * 6);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double qd_tail[4 * 6];
+        double a_tail[4 * 6];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        kernel_pad_tail(count - k, 6, qd + k * 6, qd_tail);
+        ur5_jdot_qd_nominal_four(q_tail, qd_tail, a_tail);
+        kernel_copy((count - k) * 6, a_tail, a + k * 6);
+    }
+}
+#endif
+
 void ur5_jdot_qd_nominal_batch(size_t count, const double *restrict q, const double *restrict qd, double *restrict a)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        ur5_jdot_qd_nominal_batch_four(count, q, qd, a);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         ur5_jdot_qd_nominal_one(q + k * 6, qd + k * 6, a + k * 6);
     }

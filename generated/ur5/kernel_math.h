@@ -14,7 +14,15 @@
  * Built with KERNEL_MATH_LIBMVEC defined (x86-64, glibc >= 2.35, linked with -lmvec) and run on
  * a CPU with AVX2, they take four values per call of glibc's vector functions (libmvec's
  * _ZGVdN4v_sin, _ZGVdN4v_cos, _ZGVdN4vv_atan2: within 4 ulp of the scalar functions);
- * otherwise they call the scalar functions of <math.h> value by value. */
+ * otherwise they call the scalar functions of <math.h> value by value.
+ *
+ * The same build gives the batch kernels their vector path: the kernel_v4_* helpers below
+ * evaluate a kernel's statements for four states at once, one state per lane (see the
+ * kernels' _four functions). Two environment variables, read when the kernels are loaded,
+ * select other paths: KERNEL_MATH_PORTABLE=1 the portable one (the scalar functions of
+ * <math.h>, batches one state at a time), as on a CPU without AVX2; KERNEL_MATH_LANES=1
+ * batches one state at a time with the vector functions above (the single-state kernel in a
+ * loop). */
 #ifndef KERNEL_MATH_H
 #define KERNEL_MATH_H
 
@@ -61,15 +69,202 @@ KERNEL_MATH_TARGET static void kernel_atan2_avx2(int n, const double *y, const d
                                                      *(const kernel_math_v4 *)(x + i));
 }
 
+#include <stdlib.h>
+
+/* 1 where the helpers above take libmvec's vector functions: the CPU has AVX2 and
+ * KERNEL_MATH_PORTABLE does not ask for the portable path; kernel_math_four_states: 1 where,
+ * besides, the batch kernels take four states per vector (KERNEL_MATH_LANES is not 1). Set
+ * once, when the kernels are loaded (before any call), and only read afterwards; every source
+ * file that includes this header has its copy. */
+static int kernel_math_avx2_enabled;
+static int kernel_math_four_states;
+
+/* Whether the environment variable `name` is set to `value`. */
+static int kernel_math_environment_is(const char *name, const char *value)
+{
+    const char *set = getenv(name);
+    int i;
+    if (set == NULL)
+        return 0;
+    for (i = 0; set[i] == value[i]; ++i)
+        if (set[i] == '\0')
+            return 1;
+    return 0;
+}
+
+__attribute__((constructor)) static void kernel_math_choose_path(void)
+{
+    __builtin_cpu_init();
+    kernel_math_avx2_enabled = __builtin_cpu_supports("avx2")
+        && !kernel_math_environment_is("KERNEL_MATH_PORTABLE", "1");
+    kernel_math_four_states = kernel_math_avx2_enabled
+        && !kernel_math_environment_is("KERNEL_MATH_LANES", "1");
+}
+
 /* In each helper: the vector path where the build and the CPU allow it (which returns), else
  * nothing, and the scalar loop that follows runs. */
 #define KERNEL_MATH_VECTOR(call)              \
-    if (__builtin_cpu_supports("avx2")) {     \
+    if (kernel_math_avx2_enabled) {           \
         call;                                 \
         return;                               \
     }
+
+/* Four states per vector: the types and operations of the batch kernels' vector path.
+ *
+ * A kernel_v4 holds one intermediate of four states (lane i: state i); a kernel_m4 the
+ * outcome of a comparison (all bits set where it holds). The arithmetic of the kernels is
+ * written with the operators of GCC's vector extension, which round each lane as the scalar
+ * operation rounds it (no contraction into fused multiply-adds: the build is ISO C, and the
+ * target is AVX2 without FMA), so each lane equals the scalar kernel on its state bit for
+ * bit. sqrt is correctly rounded in both; sin, cos and atan2 are libmvec's, as in the
+ * helpers above; any other function of <math.h> is called lane by lane. */
+typedef double kernel_v4 __attribute__((vector_size(32)));
+typedef long long kernel_m4 __attribute__((vector_size(32)));
+
+/* The lanes of the batch kernels: 4 where the vector path runs, else 1. */
+static inline int kernel_math_lanes(void)
+{
+    return kernel_math_four_states ? 4 : 1;
+}
+
+/* Entry `offset` of four consecutive states of `stride` values each, and back. */
+KERNEL_MATH_AVX2_ABI static inline kernel_v4 kernel_v4_load(const double *p, size_t stride)
+{
+    const kernel_v4 v = {p[0], p[stride], p[2 * stride], p[3 * stride]};
+    return v;
+}
+
+KERNEL_MATH_AVX2_ABI static inline void kernel_v4_store(double *p, size_t stride, kernel_v4 v)
+{
+    p[0] = v[0];
+    p[stride] = v[1];
+    p[2 * stride] = v[2];
+    p[3 * stride] = v[3];
+}
+
+/* Entries offset .. offset + 3 (the vectors a, b, c, d) of four consecutive states, stored
+ * state by state: a 4x4 transpose and four 256-bit stores instead of sixteen 64-bit ones. */
+KERNEL_MATH_AVX2_ABI static inline void kernel_v4_store4(double *p, size_t stride, kernel_v4 a,
+                                                         kernel_v4 b, kernel_v4 c, kernel_v4 d)
+{
+#if defined(__clang__)
+    kernel_v4_store(p, stride, a);
+    kernel_v4_store(p + 1, stride, b);
+    kernel_v4_store(p + 2, stride, c);
+    kernel_v4_store(p + 3, stride, d);
+#else
+    const kernel_m4 even = {0, 4, 2, 6}, odd = {1, 5, 3, 7}, low = {0, 1, 4, 5},
+                    high = {2, 3, 6, 7};
+    const kernel_v4 ab_even = __builtin_shuffle(a, b, even), ab_odd = __builtin_shuffle(a, b, odd);
+    const kernel_v4 cd_even = __builtin_shuffle(c, d, even), cd_odd = __builtin_shuffle(c, d, odd);
+    *(kernel_math_v4 *)p = __builtin_shuffle(ab_even, cd_even, low);
+    *(kernel_math_v4 *)(p + stride) = __builtin_shuffle(ab_odd, cd_odd, low);
+    *(kernel_math_v4 *)(p + 2 * stride) = __builtin_shuffle(ab_even, cd_even, high);
+    *(kernel_math_v4 *)(p + 3 * stride) = __builtin_shuffle(ab_odd, cd_odd, high);
+#endif
+}
+
+KERNEL_MATH_AVX2_ABI static inline kernel_v4 kernel_v4_set1(double x)
+{
+    const kernel_v4 v = {x, x, x, x};
+    return v;
+}
+
+KERNEL_MATH_AVX2_ABI static inline kernel_m4 kernel_m4_set1(int condition)
+{
+    const long long bits = condition ? -1 : 0;
+    const kernel_m4 m = {bits, bits, bits, bits};
+    return m;
+}
+
+/* Lane by lane: mask ? a : b. */
+KERNEL_MATH_AVX2_ABI static inline kernel_v4 kernel_v4_select(kernel_m4 mask, kernel_v4 a,
+                                                              kernel_v4 b)
+{
+    return (kernel_v4)((mask & (kernel_m4)a) | (~mask & (kernel_m4)b));
+}
+
+KERNEL_MATH_AVX2_ABI static inline kernel_v4 kernel_v4_sin(kernel_v4 x)
+{
+    return _ZGVdN4v_sin(x);
+}
+
+KERNEL_MATH_AVX2_ABI static inline kernel_v4 kernel_v4_cos(kernel_v4 x)
+{
+    return _ZGVdN4v_cos(x);
+}
+
+KERNEL_MATH_AVX2_ABI static inline kernel_v4 kernel_v4_atan2(kernel_v4 y, kernel_v4 x)
+{
+    return _ZGVdN4vv_atan2(y, x);
+}
+
+KERNEL_MATH_AVX2_ABI static inline kernel_v4 kernel_v4_sqrt(kernel_v4 x)
+{
+#if defined(__clang__)
+    const kernel_v4 r = {__builtin_sqrt(x[0]), __builtin_sqrt(x[1]), __builtin_sqrt(x[2]),
+                         __builtin_sqrt(x[3])};
+    return r;
+#else
+    return __builtin_ia32_sqrtpd256(x);
+#endif
+}
+
+/* sign(x) as the scalar kernels compute it, ((x) > 0) - ((x) < 0): 1, -1, or 0 (also for
+ * NaN). A true comparison is -1 in a kernel_m4, hence the order. */
+KERNEL_MATH_AVX2_ABI static inline kernel_v4 kernel_v4_sign(kernel_v4 x)
+{
+    return __builtin_convertvector((x < 0.0) - (x > 0.0), kernel_v4);
+}
+
+/* A function of <math.h> lane by lane, on the lanes of `mask` (the others are 0): the value
+ * of a branch is computed only for the states that take it, as the scalar kernel does. */
+KERNEL_MATH_AVX2_ABI static inline kernel_v4 kernel_v4_lanewise1(double (*function)(double),
+                                                                 kernel_m4 mask, kernel_v4 x)
+{
+    kernel_v4 r = {0.0, 0.0, 0.0, 0.0};
+    int i;
+    for (i = 0; i < KERNEL_MATH_LANES; ++i)
+        if (mask[i])
+            r[i] = function(x[i]);
+    return r;
+}
+
+KERNEL_MATH_AVX2_ABI static inline kernel_v4 kernel_v4_lanewise2(
+    double (*function)(double, double), kernel_m4 mask, kernel_v4 x, kernel_v4 y)
+{
+    kernel_v4 r = {0.0, 0.0, 0.0, 0.0};
+    int i;
+    for (i = 0; i < KERNEL_MATH_LANES; ++i)
+        if (mask[i])
+            r[i] = function(x[i], y[i]);
+    return r;
+}
+
+/* The last `count` (< 4) states of a batch, `stride` values each, padded to four states with
+ * copies of the last one: the vector path computes a tail as it computes any four states, so
+ * a state's result does not depend on its place in the batch. */
+static inline void kernel_pad_tail(size_t count, size_t stride, const double *from, double *to)
+{
+    size_t i;
+    for (i = 0; i < KERNEL_MATH_LANES * stride; ++i)
+        to[i] = from[i < count * stride ? i : (count - 1) * stride + i % stride];
+}
+
+static inline void kernel_copy(size_t values, const double *from, double *to)
+{
+    size_t i;
+    for (i = 0; i < values; ++i)
+        to[i] = from[i];
+}
 #else
 #define KERNEL_MATH_VECTOR(call)
+
+/* The lanes of the batch kernels: one state at a time in this build. */
+static inline int kernel_math_lanes(void)
+{
+    return 1;
+}
 #endif
 
 static inline void kernel_sin(int n, const double *restrict x, double *restrict r)

@@ -226,8 +226,176 @@ void ur5_link_frames(const double *restrict q, const double *restrict base, doub
     ur5_link_frames_one(q, base, frames);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of ur5_link_frames_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void ur5_link_frames_four(const double *restrict q, const double *restrict base, double *restrict frames)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    const double base11 = base[0];
+    const double base12 = base[1];
+    const double base13 = base[2];
+    const double base14 = base[3];
+    const double base21 = base[4];
+    const double base22 = base[5];
+    const double base23 = base[6];
+    const double base24 = base[7];
+    const double base31 = base[8];
+    const double base32 = base[9];
+    const double base33 = base[10];
+    const double base34 = base[11];
+    kernel_v4 sin_0[6];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q5);
+    sin_0[3] = kernel_v4_sin(q6);
+    sin_0[4] = kernel_v4_sin(q2 + q3);
+    sin_0[5] = kernel_v4_sin(q2 + q3 + q4);
+    kernel_v4 cos_0[6];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q5);
+    cos_0[3] = kernel_v4_cos(q6);
+    cos_0[4] = kernel_v4_cos(q2 + q3);
+    cos_0[5] = kernel_v4_cos(q2 + q3 + q4);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s5 = sin_0[2];
+    const kernel_v4 s6 = sin_0[3];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c5 = cos_0[2];
+    const kernel_v4 c6 = cos_0[3];
+    const kernel_v4 s23 = sin_0[4];
+    const kernel_v4 c23 = cos_0[4];
+    const kernel_v4 s234 = sin_0[5];
+    const kernel_v4 c234 = cos_0[5];
+    const kernel_v4 t0 = base11*c1;
+    const kernel_v4 t1 = base12*s1;
+    const kernel_v4 t2 = base11*s1 - base12*c1;
+    const kernel_v4 t3 = base21*c1;
+    const kernel_v4 t4 = base22*s1;
+    const kernel_v4 t5 = base21*s1 - base22*c1;
+    const kernel_v4 t6 = base31*c1;
+    const kernel_v4 t7 = base32*s1;
+    const kernel_v4 t8 = base31*s1 - base32*c1;
+    const kernel_v4 t9 = c2*t0;
+    const kernel_v4 t10 = c2*t1;
+    const kernel_v4 t11 = 0.425*s2 - 0.089159;
+    const kernel_v4 t12 = -t11;
+    const kernel_v4 t13 = c2*t3;
+    const kernel_v4 t14 = c2*t4;
+    const kernel_v4 t15 = c2*t6;
+    const kernel_v4 t16 = c2*t7;
+    const kernel_v4 t17 = 0.425*c2;
+    const kernel_v4 t18 = 0.39225*c23;
+    const kernel_v4 t19 = c1*t17 + c1*t18;
+    const kernel_v4 t20 = -t19;
+    const kernel_v4 t21 = s1*t17 + s1*t18;
+    const kernel_v4 t22 = -t21;
+    const kernel_v4 t23 = 0.39225*s23 + t11;
+    const kernel_v4 t24 = -t23;
+    const kernel_v4 t25 = base13*t24 + base14;
+    const kernel_v4 t26 = base23*t24 + base24;
+    const kernel_v4 t27 = base33*t24 + base34;
+    const kernel_v4 t28 = base13*s234;
+    const kernel_v4 t29 = -base13*c234 + s234*t0 + s234*t1;
+    const kernel_v4 t30 = -0.10915*s1 + t19;
+    const kernel_v4 t31 = -t30;
+    const kernel_v4 t32 = 0.10915*c1 + t21;
+    const kernel_v4 t33 = -t32;
+    const kernel_v4 t34 = base23*s234;
+    const kernel_v4 t35 = -base23*c234 + s234*t3 + s234*t4;
+    const kernel_v4 t36 = base33*s234;
+    const kernel_v4 t37 = -base33*c234 + s234*t6 + s234*t7;
+    const kernel_v4 t38 = s1*s5;
+    const kernel_v4 t39 = c1*c5;
+    const kernel_v4 t40 = c234*t39 + t38;
+    const kernel_v4 t41 = c1*s5;
+    const kernel_v4 t42 = c234*c5*s1 - t41;
+    const kernel_v4 t43 = c234*t41;
+    const kernel_v4 t44 = c5*s1 - t43;
+    const kernel_v4 t45 = c234*t38;
+    const kernel_v4 t46 = -t39 - t45;
+    const kernel_v4 t47 = base11*t44 + base12*t46 - s5*t28;
+    const kernel_v4 t48 = 0.09465*c234 + t23;
+    const kernel_v4 t49 = -t48;
+    const kernel_v4 t50 = -0.09465*c1*s234 + t30;
+    const kernel_v4 t51 = -t50;
+    const kernel_v4 t52 = -0.09465*s1*s234 + t32;
+    const kernel_v4 t53 = -t52;
+    const kernel_v4 t54 = base21*t44 + base22*t46 - s5*t34;
+    const kernel_v4 t55 = base31*t44 + base32*t46 - s5*t36;
+    const kernel_v4 t56 = c234*s6;
+    const kernel_v4 t57 = c6*s234;
+    const kernel_v4 t58 = c5*t57 + t56;
+    const kernel_v4 t59 = s234*s6;
+    const kernel_v4 t60 = c234*c6;
+    const kernel_v4 t61 = -c1*t59 + c6*t38 + t39*t60;
+    const kernel_v4 t62 = c234*c5*c6*s1 - c6*t41 - s1*t59;
+    const kernel_v4 t63 = -c5*t59 + t60;
+    const kernel_v4 t64 = c1*s5*s6 - c5*s1*t56 - s1*t57;
+    const kernel_v4 t65 = -c1*t57 - s6*t38 - t39*t56;
+    const kernel_v4 t66 = -0.0823*s234*s5 - t48;
+    const kernel_v4 t67 = 0.0823*c5*s1 - 0.0823*t43 - t50;
+    const kernel_v4 t68 = -0.0823*t39 - 0.0823*t45 - t52;
+    kernel_v4_store4(frames + 0, 96, t0 + t1, kernel_v4_set1(base13), t2, kernel_v4_set1(0.089159*base13 + base14));
+    kernel_v4_store4(frames + 4, 96, t3 + t4, kernel_v4_set1(base23), t5, kernel_v4_set1(0.089159*base23 + base24));
+    kernel_v4_store4(frames + 8, 96, t6 + t7, kernel_v4_set1(base33), t8, kernel_v4_set1(0.089159*base33 + base34));
+    kernel_v4_store4(frames + 12, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_store4(frames + 16, 96, base13*s2 + t10 + t9, base13*c2 - s2*t0 - s2*t1, t2, base13*t12 + base14 - 0.425*t10 - 0.425*t9);
+    kernel_v4_store4(frames + 20, 96, base23*s2 + t13 + t14, base23*c2 - s2*t3 - s2*t4, t5, base23*t12 + base24 - 0.425*t13 - 0.425*t14);
+    kernel_v4_store4(frames + 24, 96, base33*s2 + t15 + t16, base33*c2 - s2*t6 - s2*t7, t8, base33*t12 + base34 - 0.425*t15 - 0.425*t16);
+    kernel_v4_store4(frames + 28, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_store4(frames + 32, 96, base13*s23 + c23*t0 + c23*t1, base13*c23 - s23*t0 - s23*t1, t2, base11*t20 + base12*t22 + t25);
+    kernel_v4_store4(frames + 36, 96, base23*s23 + c23*t3 + c23*t4, base23*c23 - s23*t3 - s23*t4, t5, base21*t20 + base22*t22 + t26);
+    kernel_v4_store4(frames + 40, 96, base33*s23 + c23*t6 + c23*t7, base33*c23 - s23*t6 - s23*t7, t8, base31*t20 + base32*t22 + t27);
+    kernel_v4_store4(frames + 44, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_store4(frames + 48, 96, c234*t0 + c234*t1 + t28, t2, t29, base11*t31 + base12*t33 + t25);
+    kernel_v4_store4(frames + 52, 96, c234*t3 + c234*t4 + t34, t5, t35, base21*t31 + base22*t33 + t26);
+    kernel_v4_store4(frames + 56, 96, c234*t6 + c234*t7 + t36, t8, t37, base31*t31 + base32*t33 + t27);
+    kernel_v4_store4(frames + 60, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_store4(frames + 64, 96, base11*t40 + base12*t42 + c5*t28, -t29, t47, base11*t51 + base12*t53 + base13*t49 + base14);
+    kernel_v4_store4(frames + 68, 96, base21*t40 + base22*t42 + c5*t34, -t35, t54, base21*t51 + base22*t53 + base23*t49 + base24);
+    kernel_v4_store4(frames + 72, 96, base31*t40 + base32*t42 + c5*t36, -t37, t55, base31*t51 + base32*t53 + base33*t49 + base34);
+    kernel_v4_store4(frames + 76, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_store4(frames + 80, 96, base11*t61 + base12*t62 + base13*t58, base11*t65 + base12*t64 + base13*t63, t47, base11*t67 + base12*t68 + base13*t66 + base14);
+    kernel_v4_store4(frames + 84, 96, base21*t61 + base22*t62 + base23*t58, base21*t65 + base22*t64 + base23*t63, t54, base21*t67 + base22*t68 + base23*t66 + base24);
+    kernel_v4_store4(frames + 88, 96, base31*t61 + base32*t62 + base33*t58, base31*t65 + base32*t64 + base33*t63, t55, base31*t67 + base32*t68 + base33*t66 + base34);
+    kernel_v4_store4(frames + 92, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void ur5_link_frames_batch_four(size_t count, const double *restrict q, const double *restrict base, double *restrict frames)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        ur5_link_frames_four(q + k * 6, base, frames + k * 96);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double frames_tail[4 * 96];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        ur5_link_frames_four(q_tail, base, frames_tail);
+        kernel_copy((count - k) * 96, frames_tail, frames + k * 96);
+    }
+}
+#endif
+
 void ur5_link_frames_batch(size_t count, const double *restrict q, const double *restrict base, double *restrict frames)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        ur5_link_frames_batch_four(count, q, base, frames);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         ur5_link_frames_one(q + k * 6, base, frames + k * 96);
     }

@@ -177,8 +177,127 @@ void ur5_link_frames_nominal(const double *restrict q, double *restrict frames)
     ur5_link_frames_nominal_one(q, frames);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of ur5_link_frames_nominal_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void ur5_link_frames_nominal_four(const double *restrict q, double *restrict frames)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    kernel_v4 sin_0[6];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q5);
+    sin_0[3] = kernel_v4_sin(q6);
+    sin_0[4] = kernel_v4_sin(q2 + q3);
+    sin_0[5] = kernel_v4_sin(q2 + q3 + q4);
+    kernel_v4 cos_0[6];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q5);
+    cos_0[3] = kernel_v4_cos(q6);
+    cos_0[4] = kernel_v4_cos(q2 + q3);
+    cos_0[5] = kernel_v4_cos(q2 + q3 + q4);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s5 = sin_0[2];
+    const kernel_v4 s6 = sin_0[3];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c5 = cos_0[2];
+    const kernel_v4 c6 = cos_0[3];
+    const kernel_v4 s23 = sin_0[4];
+    const kernel_v4 c23 = cos_0[4];
+    const kernel_v4 s234 = sin_0[5];
+    const kernel_v4 c234 = cos_0[5];
+    const kernel_v4 t0 = -c1;
+    const kernel_v4 t1 = c1*c2;
+    const kernel_v4 t2 = 0.425*t1;
+    const kernel_v4 t3 = c2*s1;
+    const kernel_v4 t4 = 0.425*t3;
+    const kernel_v4 t5 = 0.425*s2 - 0.089159;
+    const kernel_v4 t6 = c1*c23;
+    const kernel_v4 t7 = t2 + 0.39225*t6;
+    const kernel_v4 t8 = c23*s1;
+    const kernel_v4 t9 = t4 + 0.39225*t8;
+    const kernel_v4 t10 = 0.39225*s23 + t5;
+    const kernel_v4 t11 = -t10;
+    const kernel_v4 t12 = c1*c234;
+    const kernel_v4 t13 = c1*s234;
+    const kernel_v4 t14 = -0.10915*s1 + t7;
+    const kernel_v4 t15 = c234*s1;
+    const kernel_v4 t16 = s1*s234;
+    const kernel_v4 t17 = 0.10915*c1 + t9;
+    const kernel_v4 t18 = s1*s5;
+    const kernel_v4 t19 = c5*t12;
+    const kernel_v4 t20 = s5*t12;
+    const kernel_v4 t21 = c5*s1 - t20;
+    const kernel_v4 t22 = -0.09465*c1*s234 + t14;
+    const kernel_v4 t23 = c1*s5;
+    const kernel_v4 t24 = c1*c5;
+    const kernel_v4 t25 = s5*t15;
+    const kernel_v4 t26 = -t24 - t25;
+    const kernel_v4 t27 = -0.09465*s1*s234 + t17;
+    const kernel_v4 t28 = c5*s234;
+    const kernel_v4 t29 = s234*s5;
+    const kernel_v4 t30 = -t29;
+    const kernel_v4 t31 = 0.09465*c234 + t10;
+    kernel_v4_store4(frames + 0, 96, c1, kernel_v4_set1(0.0), s1, kernel_v4_set1(0.0));
+    kernel_v4_store4(frames + 4, 96, s1, kernel_v4_set1(0.0), t0, kernel_v4_set1(0.0));
+    kernel_v4_store4(frames + 8, 96, kernel_v4_set1(0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0), kernel_v4_set1(0.089159));
+    kernel_v4_store4(frames + 12, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_store4(frames + 16, 96, t1, -c1*s2, s1, -t2);
+    kernel_v4_store4(frames + 20, 96, t3, -s1*s2, t0, -t4);
+    kernel_v4_store4(frames + 24, 96, s2, c2, kernel_v4_set1(0.0), -t5);
+    kernel_v4_store4(frames + 28, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_store4(frames + 32, 96, t6, -c1*s23, s1, -t7);
+    kernel_v4_store4(frames + 36, 96, t8, -s1*s23, t0, -t9);
+    kernel_v4_store4(frames + 40, 96, s23, c23, kernel_v4_set1(0.0), t11);
+    kernel_v4_store4(frames + 44, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_store4(frames + 48, 96, t12, s1, t13, -t14);
+    kernel_v4_store4(frames + 52, 96, t15, t0, t16, -t17);
+    kernel_v4_store4(frames + 56, 96, s234, kernel_v4_set1(0.0), -c234, t11);
+    kernel_v4_store4(frames + 60, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_store4(frames + 64, 96, t18 + t19, -t13, t21, -t22);
+    kernel_v4_store4(frames + 68, 96, c234*c5*s1 - t23, -t16, t26, -t27);
+    kernel_v4_store4(frames + 72, 96, t28, c234, t30, -t31);
+    kernel_v4_store4(frames + 76, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_store4(frames + 80, 96, c6*t18 + c6*t19 - s6*t13, -c6*t13 - s6*t18 - s6*t19, t21, 0.0823*c5*s1 - 0.0823*t20 - t22);
+    kernel_v4_store4(frames + 84, 96, c234*c5*c6*s1 - c6*t23 - s6*t16, c1*s5*s6 - c5*s6*t15 - c6*t16, t26, -0.0823*t24 - 0.0823*t25 - t27);
+    kernel_v4_store4(frames + 88, 96, c234*s6 + c6*t28, c234*c6 - s6*t28, t30, -0.0823*t29 - t31);
+    kernel_v4_store4(frames + 92, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void ur5_link_frames_nominal_batch_four(size_t count, const double *restrict q, double *restrict frames)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        ur5_link_frames_nominal_four(q + k * 6, frames + k * 96);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double frames_tail[4 * 96];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        ur5_link_frames_nominal_four(q_tail, frames_tail);
+        kernel_copy((count - k) * 96, frames_tail, frames + k * 96);
+    }
+}
+#endif
+
 void ur5_link_frames_nominal_batch(size_t count, const double *restrict q, double *restrict frames)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        ur5_link_frames_nominal_batch_four(count, q, frames);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         ur5_link_frames_nominal_one(q + k * 6, frames + k * 96);
     }

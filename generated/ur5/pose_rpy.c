@@ -132,8 +132,139 @@ void ur5_pose_rpy(const double *restrict q, const double *restrict base, const d
     ur5_pose_rpy_one(q, base, tool, x);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of ur5_pose_rpy_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void ur5_pose_rpy_four(const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict x)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    const double base11 = base[0];
+    const double base12 = base[1];
+    const double base13 = base[2];
+    const double base14 = base[3];
+    const double base21 = base[4];
+    const double base22 = base[5];
+    const double base23 = base[6];
+    const double base24 = base[7];
+    const double base31 = base[8];
+    const double base32 = base[9];
+    const double base33 = base[10];
+    const double base34 = base[11];
+    const double tool11 = tool[0];
+    const double tool12 = tool[1];
+    const double tool13 = tool[2];
+    const double tool14 = tool[3];
+    const double tool21 = tool[4];
+    const double tool22 = tool[5];
+    const double tool23 = tool[6];
+    const double tool24 = tool[7];
+    const double tool31 = tool[8];
+    const double tool32 = tool[9];
+    const double tool33 = tool[10];
+    const double tool34 = tool[11];
+    kernel_v4 sin_0[6];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q5);
+    sin_0[3] = kernel_v4_sin(q6);
+    sin_0[4] = kernel_v4_sin(q2 + q3);
+    sin_0[5] = kernel_v4_sin(q2 + q3 + q4);
+    kernel_v4 cos_0[6];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q5);
+    cos_0[3] = kernel_v4_cos(q6);
+    cos_0[4] = kernel_v4_cos(q2 + q3);
+    cos_0[5] = kernel_v4_cos(q2 + q3 + q4);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s5 = sin_0[2];
+    const kernel_v4 s6 = sin_0[3];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c5 = cos_0[2];
+    const kernel_v4 c6 = cos_0[3];
+    const kernel_v4 s23 = sin_0[4];
+    const kernel_v4 c23 = cos_0[4];
+    const kernel_v4 s234 = sin_0[5];
+    const kernel_v4 c234 = cos_0[5];
+    const kernel_v4 t0 = s234*s5;
+    const kernel_v4 t1 = -0.09465*c234 - 0.425*s2 - 0.39225*s23 - 0.0823*t0 + 0.089159;
+    const kernel_v4 t2 = 0.425*c2;
+    const kernel_v4 t3 = 0.39225*c23;
+    const kernel_v4 t4 = c234*s5;
+    const kernel_v4 t5 = c1*t4;
+    const kernel_v4 t6 = 0.09465*c1*s234 - c1*t2 - c1*t3 + 0.0823*c5*s1 + 0.10915*s1 - 0.0823*t5;
+    const kernel_v4 t7 = c1*c5;
+    const kernel_v4 t8 = s1*t4;
+    const kernel_v4 t9 = -0.10915*c1 + 0.09465*s1*s234 - s1*t2 - s1*t3 - 0.0823*t7 - 0.0823*t8;
+    const kernel_v4 t10 = c5*s1 - t5;
+    const kernel_v4 t11 = -t7 - t8;
+    const kernel_v4 t12 = base11*t10 + base12*t11 - base13*t0;
+    const kernel_v4 t13 = c234*s6;
+    const kernel_v4 t14 = c6*s234;
+    const kernel_v4 t15 = c5*t14 + t13;
+    const kernel_v4 t16 = c6*s5;
+    const kernel_v4 t17 = s234*s6;
+    const kernel_v4 t18 = c234*c6;
+    const kernel_v4 t19 = -c1*t17 + s1*t16 + t18*t7;
+    const kernel_v4 t20 = -c1*t16 + c234*c5*c6*s1 - s1*t17;
+    const kernel_v4 t21 = base11*t19 + base12*t20 + base13*t15;
+    const kernel_v4 t22 = -c5*t17 + t18;
+    const kernel_v4 t23 = c1*s5*s6 - c5*s1*t13 - s1*t14;
+    const kernel_v4 t24 = -c1*t14 - s1*s5*s6 - t13*t7;
+    const kernel_v4 t25 = base11*t24 + base12*t23 + base13*t22;
+    const kernel_v4 t26 = base21*t10 + base22*t11 - base23*t0;
+    const kernel_v4 t27 = base21*t19 + base22*t20 + base23*t15;
+    const kernel_v4 t28 = base21*t24 + base22*t23 + base23*t22;
+    const kernel_v4 t29 = base31*t10 + base32*t11 - base33*t0;
+    const kernel_v4 t30 = base31*t19 + base32*t20 + base33*t15;
+    const kernel_v4 t31 = base31*t24 + base32*t23 + base33*t22;
+    const kernel_v4 t32 = t12*tool31 + t21*tool11 + t25*tool21;
+    const kernel_v4 t33 = t26*tool31 + t27*tool11 + t28*tool21;
+    const kernel_v4 t34 = kernel_v4_sqrt(t32*t32 + t33*t33);
+    const kernel_m4 t35 = (t34 < 1e-12);
+    kernel_v4 atan2_0[4];
+    atan2_0[0] = kernel_v4_atan2(t29*tool32 + t30*tool12 + t31*tool22, t29*tool33 + t30*tool13 + t31*tool23);
+    atan2_0[1] = kernel_v4_atan2(-t29*tool31 - t30*tool11 - t31*tool21, t34);
+    atan2_0[2] = kernel_v4_atan2(t33, t32);
+    atan2_0[3] = kernel_v4_atan2(-t12*tool32 - t21*tool12 - t25*tool22, t26*tool32 + t27*tool12 + t28*tool22);
+    kernel_v4_store4(x + 0, 6, base11*t6 + base12*t9 + base13*t1 + base14 + t12*tool34 + t21*tool14 + t25*tool24, base21*t6 + base22*t9 + base23*t1 + base24 + t26*tool34 + t27*tool14 + t28*tool24, base31*t6 + base32*t9 + base33*t1 + base34 + t29*tool34 + t30*tool14 + t31*tool24, kernel_v4_select(t35, kernel_v4_set1(0.0), atan2_0[0]));
+    kernel_v4_store(x + 4, 6, atan2_0[1]);
+    kernel_v4_store(x + 5, 6, kernel_v4_select(t35, atan2_0[3], atan2_0[2]));
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void ur5_pose_rpy_batch_four(size_t count, const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict x)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        ur5_pose_rpy_four(q + k * 6, base, tool, x + k * 6);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double x_tail[4 * 6];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        ur5_pose_rpy_four(q_tail, base, tool, x_tail);
+        kernel_copy((count - k) * 6, x_tail, x + k * 6);
+    }
+}
+#endif
+
 void ur5_pose_rpy_batch(size_t count, const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict x)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        ur5_pose_rpy_batch_four(count, q, base, tool, x);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         ur5_pose_rpy_one(q + k * 6, base, tool, x + k * 6);
     }

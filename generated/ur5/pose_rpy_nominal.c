@@ -85,8 +85,93 @@ void ur5_pose_rpy_nominal(const double *restrict q, double *restrict x)
     ur5_pose_rpy_nominal_one(q, x);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of ur5_pose_rpy_nominal_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void ur5_pose_rpy_nominal_four(const double *restrict q, double *restrict x)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    kernel_v4 sin_0[6];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q5);
+    sin_0[3] = kernel_v4_sin(q6);
+    sin_0[4] = kernel_v4_sin(q2 + q3);
+    sin_0[5] = kernel_v4_sin(q2 + q3 + q4);
+    kernel_v4 cos_0[6];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q5);
+    cos_0[3] = kernel_v4_cos(q6);
+    cos_0[4] = kernel_v4_cos(q2 + q3);
+    cos_0[5] = kernel_v4_cos(q2 + q3 + q4);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s5 = sin_0[2];
+    const kernel_v4 s6 = sin_0[3];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c5 = cos_0[2];
+    const kernel_v4 c6 = cos_0[3];
+    const kernel_v4 s23 = sin_0[4];
+    const kernel_v4 c23 = cos_0[4];
+    const kernel_v4 s234 = sin_0[5];
+    const kernel_v4 c234 = cos_0[5];
+    const kernel_v4 t0 = 0.425*c2;
+    const kernel_v4 t1 = 0.39225*c23;
+    const kernel_v4 t2 = 0.0823*c234*s5;
+    const kernel_v4 t3 = s234*s5;
+    const kernel_v4 t4 = c6*s5;
+    const kernel_v4 t5 = s234*s6;
+    const kernel_v4 t6 = c234*c6;
+    const kernel_v4 t7 = c1*c5*t6 - c1*t5 + s1*t4;
+    const kernel_v4 t8 = -c1*t4 + c234*c5*c6*s1 - s1*t5;
+    const kernel_v4 t9 = kernel_v4_sqrt(t7*t7 + t8*t8);
+    const kernel_m4 t10 = (t9 < 1e-12);
+    const kernel_v4 t11 = c234*s6;
+    const kernel_v4 t12 = c6*s234;
+    const kernel_v4 t13 = c5*t11;
+    kernel_v4 atan2_0[4];
+    atan2_0[0] = kernel_v4_atan2(-c5*t5 + t6, -t3);
+    atan2_0[1] = kernel_v4_atan2(-c5*t12 - t11, t9);
+    atan2_0[2] = kernel_v4_atan2(t8, t7);
+    atan2_0[3] = kernel_v4_atan2(c1*t12 + c1*t13 + s1*s5*s6, c1*s5*s6 - s1*t12 - s1*t13);
+    kernel_v4_store4(x + 0, 6, 0.09465*c1*s234 - c1*t0 - c1*t1 - c1*t2 + 0.0823*c5*s1 + 0.10915*s1, -0.0823*c1*c5 - 0.10915*c1 + 0.09465*s1*s234 - s1*t0 - s1*t1 - s1*t2, -0.09465*c234 - 0.425*s2 - 0.39225*s23 - 0.0823*t3 + 0.089159, kernel_v4_select(t10, kernel_v4_set1(0.0), atan2_0[0]));
+    kernel_v4_store(x + 4, 6, atan2_0[1]);
+    kernel_v4_store(x + 5, 6, kernel_v4_select(t10, atan2_0[3], atan2_0[2]));
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void ur5_pose_rpy_nominal_batch_four(size_t count, const double *restrict q, double *restrict x)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        ur5_pose_rpy_nominal_four(q + k * 6, x + k * 6);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double x_tail[4 * 6];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        ur5_pose_rpy_nominal_four(q_tail, x_tail);
+        kernel_copy((count - k) * 6, x_tail, x + k * 6);
+    }
+}
+#endif
+
 void ur5_pose_rpy_nominal_batch(size_t count, const double *restrict q, double *restrict x)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        ur5_pose_rpy_nominal_batch_four(count, q, x);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         ur5_pose_rpy_nominal_one(q + k * 6, x + k * 6);
     }

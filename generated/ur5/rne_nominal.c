@@ -255,8 +255,278 @@ void ur5_rne_nominal(const double *restrict q, const double *restrict qd, const 
     ur5_rne_nominal_one(q, qd, qdd, f_ext, tau);
 }
 
+#if KERNEL_MATH_AVX2
+/* Four consecutive states at once, one per lane of a 256-bit vector: the statements
+ * of ur5_rne_nominal_one, lane by lane. */
+KERNEL_MATH_AVX2_ABI static inline void ur5_rne_nominal_four(const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict f_ext, double *restrict tau)
+{
+    const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
+    const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
+    const kernel_v4 q3 = kernel_v4_load(q + 2, 6);
+    const kernel_v4 q4 = kernel_v4_load(q + 3, 6);
+    const kernel_v4 q5 = kernel_v4_load(q + 4, 6);
+    const kernel_v4 q6 = kernel_v4_load(q + 5, 6);
+    const kernel_v4 qd1 = kernel_v4_load(qd + 0, 6);
+    const kernel_v4 qd2 = kernel_v4_load(qd + 1, 6);
+    const kernel_v4 qd3 = kernel_v4_load(qd + 2, 6);
+    const kernel_v4 qd4 = kernel_v4_load(qd + 3, 6);
+    const kernel_v4 qd5 = kernel_v4_load(qd + 4, 6);
+    const kernel_v4 qd6 = kernel_v4_load(qd + 5, 6);
+    const kernel_v4 qdd1 = kernel_v4_load(qdd + 0, 6);
+    const kernel_v4 qdd2 = kernel_v4_load(qdd + 1, 6);
+    const kernel_v4 qdd3 = kernel_v4_load(qdd + 2, 6);
+    const kernel_v4 qdd4 = kernel_v4_load(qdd + 3, 6);
+    const kernel_v4 qdd5 = kernel_v4_load(qdd + 4, 6);
+    const kernel_v4 qdd6 = kernel_v4_load(qdd + 5, 6);
+    const kernel_v4 fx = kernel_v4_load(f_ext + 0, 6);
+    const kernel_v4 fy = kernel_v4_load(f_ext + 1, 6);
+    const kernel_v4 fz = kernel_v4_load(f_ext + 2, 6);
+    const kernel_v4 mx = kernel_v4_load(f_ext + 3, 6);
+    const kernel_v4 my = kernel_v4_load(f_ext + 4, 6);
+    const kernel_v4 mz = kernel_v4_load(f_ext + 5, 6);
+    const kernel_v4 t1 = qd1*qd1;
+    const kernel_v4 t21 = qdd2 + qdd3;
+    const kernel_v4 t22 = qdd4 + t21;
+    const kernel_v4 t25 = qd2 + qd3;
+    const kernel_v4 t26 = qd4 + t25;
+    const kernel_v4 t41 = qd5*t26;
+    const kernel_v4 t57 = 0.39225*t25;
+    const kernel_v4 t61 = 0.09465*qd2 + 0.09465*qd3 + 0.09465*qd4;
+    const kernel_v4 t65 = 0.39225*t21;
+    const kernel_v4 t66 = t25*t25;
+    const kernel_v4 t68 = 0.425*qd2*qd2;
+    const kernel_v4 t123 = 1.3920952500000001*t25;
+    const kernel_v4 t131 = t26*t61;
+    const kernel_v4 t152 = 0.007813015934999999*t25;
+    const kernel_v4 t162 = 0.137091375*t25;
+    const kernel_v4 t167 = 0.202178977*qd2;
+    kernel_v4 sin_0[7];
+    sin_0[0] = kernel_v4_sin(q1);
+    sin_0[1] = kernel_v4_sin(q2);
+    sin_0[2] = kernel_v4_sin(q3);
+    sin_0[3] = kernel_v4_sin(q4);
+    sin_0[4] = kernel_v4_sin(q5);
+    sin_0[5] = kernel_v4_sin(q6);
+    sin_0[6] = kernel_v4_sin(q2 + q3 + q4);
+    kernel_v4 cos_0[7];
+    cos_0[0] = kernel_v4_cos(q1);
+    cos_0[1] = kernel_v4_cos(q2);
+    cos_0[2] = kernel_v4_cos(q3);
+    cos_0[3] = kernel_v4_cos(q4);
+    cos_0[4] = kernel_v4_cos(q5);
+    cos_0[5] = kernel_v4_cos(q6);
+    cos_0[6] = kernel_v4_cos(q2 + q3 + q4);
+    const kernel_v4 s1 = sin_0[0];
+    const kernel_v4 s2 = sin_0[1];
+    const kernel_v4 s3 = sin_0[2];
+    const kernel_v4 s4 = sin_0[3];
+    const kernel_v4 s5 = sin_0[4];
+    const kernel_v4 s6 = sin_0[5];
+    const kernel_v4 c1 = cos_0[0];
+    const kernel_v4 c2 = cos_0[1];
+    const kernel_v4 c3 = cos_0[2];
+    const kernel_v4 c4 = cos_0[3];
+    const kernel_v4 c5 = cos_0[4];
+    const kernel_v4 c6 = cos_0[5];
+    const kernel_v4 s234 = sin_0[6];
+    const kernel_v4 c234 = cos_0[6];
+    const kernel_v4 t0 = c2*c2;
+    const kernel_v4 t2 = qd1*s2;
+    const kernel_v4 t3 = qd2*t2;
+    const kernel_v4 t4 = c2*qd1;
+    const kernel_v4 t5 = c3*t4;
+    const kernel_v4 t6 = s3*t2;
+    const kernel_v4 t7 = t5 - t6;
+    const kernel_v4 t8 = t7*t7;
+    const kernel_v4 t9 = s3*t4;
+    const kernel_v4 t10 = c3*t2;
+    const kernel_v4 t11 = t10 + t9;
+    const kernel_v4 t12 = c4*t11;
+    const kernel_v4 t13 = s4*t7;
+    const kernel_v4 t14 = t12 + t13;
+    const kernel_v4 t15 = t14*t14;
+    const kernel_v4 t16 = c234*s5;
+    const kernel_v4 t17 = -c1*t16 + c5*s1;
+    const kernel_v4 t18 = c1*c5;
+    const kernel_v4 t19 = -s1*t16 - t18;
+    const kernel_v4 t20 = qd5*t14;
+    const kernel_v4 t23 = -t20 + t22;
+    const kernel_v4 t24 = s5*t23;
+    const kernel_v4 t27 = s5*t26;
+    const kernel_v4 t28 = c5*t14;
+    const kernel_v4 t29 = t27 + t28;
+    const kernel_v4 t30 = t29*t29;
+    const kernel_v4 t31 = s4*t11;
+    const kernel_v4 t32 = 0.0823*c4*t7 - 0.0823*qd5 - 0.0823*t31;
+    const kernel_v4 t33 = c4*t7;
+    const kernel_v4 t34 = qd5 + t31 - t33;
+    const kernel_v4 t35 = -t34;
+    const kernel_v4 t36 = -0.0823*t27 - 0.0823*t28;
+    const kernel_v4 t37 = c6*t29 + s6*t35;
+    const kernel_v4 t38 = c6*t35 - s6*t29;
+    const kernel_v4 t39 = s5*t14;
+    const kernel_v4 t40 = 0.01991846*c4*t7 + 0.0021942*c5*t26 - 0.01991846*qd5 - 0.01991846*t31 - 0.0021942*t39;
+    const kernel_v4 t42 = qd4*t7;
+    const kernel_v4 t43 = qdd1*s2;
+    const kernel_v4 t44 = qd2*t4;
+    const kernel_v4 t45 = qd3*t4 + t43 + t44;
+    const kernel_v4 t46 = c3*t45;
+    const kernel_v4 t47 = c2*qdd1 - qd3*t2 - t3;
+    const kernel_v4 t48 = s3*t47;
+    const kernel_v4 t49 = t42 + t46 + t48;
+    const kernel_v4 t50 = c4*t49;
+    const kernel_v4 t51 = qd4*t11;
+    const kernel_v4 t52 = s3*t45;
+    const kernel_v4 t53 = c3*t47 - t51 - t52;
+    const kernel_v4 t54 = s4*t53;
+    const kernel_v4 t55 = t41 + t50 + t54;
+    const kernel_v4 t56 = c5*t55;
+    const kernel_v4 t58 = 0.10915*t5 - 0.10915*t6;
+    const kernel_v4 t59 = t58*t7;
+    const kernel_v4 t60 = -0.10915*t10 - 0.10915*t9;
+    const kernel_v4 t62 = 0.425*c2*qdd1 + 0.39225*c3*t47 - t10*t57 + t11*t60 - 0.85*t3 + t34*t61 - 0.09465*t41 - 0.09465*t50 - 0.39225*t52 - 0.09465*t54 - t57*t9 - t59;
+    const kernel_v4 t63 = -0.09465*t12 - 0.09465*t13;
+    const kernel_v4 t64 = c3*t47;
+    const kernel_v4 t67 = 0.425*c2;
+    const kernel_v4 t69 = -qdd2*t67 + s2*t68 + 9.81;
+    const kernel_v4 t70 = s2*t69;
+    const kernel_v4 t71 = 0.39225*t5 - 0.39225*t6;
+    const kernel_v4 t72 = c2*t68 + 0.425*qdd2*s2 + t1*t67;
+    const kernel_v4 t73 = c2*t72;
+    const kernel_v4 t74 = 0.39225*c3*t66 + s3*t65 + t4*t71 + t70 + t73;
+    const kernel_v4 t75 = c3*t74;
+    const kernel_v4 t76 = s2*t72;
+    const kernel_v4 t77 = c2*t69 - c3*t65 + 0.39225*s3*t66 - t2*t71 - t76;
+    const kernel_v4 t78 = s3*t77;
+    const kernel_v4 t79 = -t26*t60 - 0.10915*t51 - 0.10915*t52 + 0.10915*t64 + t75 + t78;
+    const kernel_v4 t80 = c4*t79;
+    const kernel_v4 t81 = s3*t74;
+    const kernel_v4 t82 = c3*t77 + t26*t58 - 0.10915*t42 - 0.10915*t46 - 0.10915*t48 - t81;
+    const kernel_v4 t83 = s4*t82;
+    const kernel_v4 t84 = 0.09465*qdd2 + 0.09465*qdd3 + 0.09465*qdd4 - 0.09465*t20 - t34*t63 + t80 + t83;
+    const kernel_v4 t85 = 1.4087*c5*t62 - fx*t17 - fy*t19 + fz*s234*s5 - 1.4087*s5*t84 - 0.0021942*t24 + 0.1897*t29*t36 - 0.01991846*t30 - 0.1897*t32*t35 - t35*t40 + 0.0002198623*t37*t37 + 0.0002198623*t38*t38 - 0.0021942*t56;
+    const kernel_v4 t86 = c5*t23;
+    const kernel_v4 t87 = s4*t49;
+    const kernel_v4 t88 = c4*t53;
+    const kernel_v4 t89 = t29*t35;
+    const kernel_v4 t90 = c5*t26 - t39;
+    const kernel_v4 t91 = t29*t90;
+    const kernel_v4 t92 = s5*t55;
+    const kernel_v4 t93 = s5*t62;
+    const kernel_v4 t94 = c5*t84;
+    const kernel_v4 t95 = c234*s6;
+    const kernel_v4 t96 = c6*s234;
+    const kernel_v4 t97 = c5*t96 + t95;
+    const kernel_v4 t98 = c6*s5;
+    const kernel_v4 t99 = s234*s6;
+    const kernel_v4 t100 = c234*c6;
+    const kernel_v4 t101 = -c1*t99 + s1*t98 + t100*t18;
+    const kernel_v4 t102 = -c1*t98 + c234*c5*c6*s1 - s1*t99;
+    const kernel_v4 t103 = qd6 + t90;
+    const kernel_v4 t104 = 0.0002198623*t103;
+    const kernel_v4 t105 = qd6*t29;
+    const kernel_v4 t106 = c4*t53 - qdd5 - t105 - t87;
+    const kernel_v4 t107 = 0.0002198623*c6;
+    const kernel_v4 t108 = qd6*t35;
+    const kernel_v4 t109 = t108 + t24 + t56;
+    const kernel_v4 t110 = s4*t79;
+    const kernel_v4 t111 = c4*t82 + t103*t32 - 0.0823*t108 - t110 - t14*t63 - 0.0823*t24 + t26*t61 - 0.0823*t56;
+    const kernel_v4 t112 = 0.0823*c4*t53 + c5*t84 - 0.0823*qdd5 + s5*t62 - t103*t36 - 0.0823*t105 - 0.0823*t87;
+    const kernel_v4 t113 = 0.1897*c6*t112 - fx*t101 - fy*t102 - fz*t97 + 0.0002198623*s6*t109 + 0.1897*s6*t111 - t104*t37 - t106*t107;
+    const kernel_v4 t114 = c6*t113;
+    const kernel_v4 t115 = -c5*t99 + t100;
+    const kernel_v4 t116 = c1*s5*s6 - c5*s1*t95 - s1*t96;
+    const kernel_v4 t117 = -c1*t96 - s1*s5*s6 - t18*t95;
+    const kernel_v4 t118 = 0.0002198623*c6*t109 + 0.1897*c6*t111 - fx*t117 - fy*t116 - fz*t115 + 0.0002198623*s6*t106 - 0.1897*s6*t112 - t104*t38;
+    const kernel_v4 t119 = -0.01991846*qdd5 - s6*t118 + t114 + 0.0021942*t86 - 0.01991846*t87 + 0.01991846*t88 - 0.0021942*t89 + 0.01991846*t91 - 0.0021942*t92 + 1.219*t93 + 1.219*t94;
+    const kernel_v4 t120 = t31 - t33;
+    const kernel_v4 t121 = 0.01991846*t26 + 0.0021942*t31 - 0.0021942*t33;
+    const kernel_v4 t122 = -0.061745*t10 + 0.3495*t25 - 0.061745*t9;
+    const kernel_v4 t124 = -1.0425952500000002*c3*t47 - c5*t85 - s5*t119 + t10*t123 - t11*t122 - 1.219*t11*t60 - t120*t121 + t123*t9 - 0.0021942*t15 + 0.01991846*t50 + 1.0425952500000002*t52 + 0.01991846*t54 + 1.219*t59 + 0.061745*t8;
+    const kernel_v4 t125 = 0.38738940625*qd2 - 0.202178977*t2;
+    const kernel_v4 t126 = c2*t69;
+    const kernel_v4 t127 = 0.59164048125*c2*qdd1 - 0.39225*t124 - 1.1832809625*t3;
+    const kernel_v4 t128 = t25*t7;
+    const kernel_v4 t129 = -0.00926175*t10 + 0.054755*t25 - 0.00926175*t9;
+    const kernel_v4 t130 = c3*t77;
+    const kernel_v4 t132 = c4*t82;
+    const kernel_v4 t133 = s6*t113;
+    const kernel_v4 t134 = c6*t118;
+    const kernel_v4 t135 = 0.01991846*c5*t55 + 2.438*s4*t79 + 0.01991846*s5*t23 - t121*t26 - 1.219*t131 - 2.438*t132 - t133 - t134 + 1.219*t14*t63 - 0.01991846*t15 - 0.0021942*t30 - t40*t90 - 0.0021942*t50 - 0.0021942*t54;
+    const kernel_v4 t136 = c4*t135;
+    const kernel_v4 t137 = t14*t26;
+    const kernel_v4 t138 = t120*t14;
+    const kernel_v4 t139 = s5*t85;
+    const kernel_v4 t140 = c5*t119;
+    const kernel_v4 t141 = -0.0021942*t137 + 0.01991846*t138 - t139 + t140 + 0.01991846*t22 + 1.219*t80 + 1.219*t83 + 0.0021942*t87 - 0.0021942*t88;
+    const kernel_v4 t142 = s4*t141;
+    const kernel_v4 t143 = 3.5853228e-05*t31 - 3.5853228e-05*t33;
+    const kernel_v4 t144 = t143 + 0.0015444676364*t26;
+    const kernel_v4 t145 = 0.0002198623*s6;
+    const kernel_v4 t146 = 0.000189954820406*c6*t106 - mx*t117 - my*t116 - mz*t115 - 0.000189954820406*s6*t109 + 2.548204059999858e-07*t103*t37 - t107*t112 - t111*t145;
+    const kernel_v4 t147 = 0.000189954820406*c6*t109 + 0.0002198623*c6*t111 - mx*t101 - my*t102 - mz*t97 + 0.000189954820406*s6*t106 - 2.548204059999858e-07*t103*t38 - t112*t145;
+    const kernel_v4 t148 = 0.00122294956*c5*t26 - 3.5853228e-05*qd5 - t143 - 0.00122294956*t39;
+    const kernel_v4 t149 = c6*t146 - 0.0015444676364*qdd5 - 3.5853228e-05*s5*t55 - 0.0823*s6*t118 + s6*t147 + 0.0823*t114 - t148*t29 + 3.5853228e-05*t86 + 0.0015484171964*t91 + 0.01991846*t93 + 0.01991846*t94;
+    const kernel_v4 t150 = 0.0021942*c4*t79 + 0.0027674171964*s4*t49 + 0.0021942*s4*t82 - 0.0015484171964*t137 + t14*t144 - t149 + 3.5853228e-05*t22 - 0.0027674171964*t88;
+    const kernel_v4 t151 = c2*qdd1;
+    const kernel_v4 t153 = 3.5853228e-05*t26 + 0.00122294956*t31 - 0.00122294956*t33;
+    const kernel_v4 t154 = 0.0015444676364*c4*t7 + 3.5853228e-05*c5*t26 - 0.0015444676364*qd5 - 0.0015444676364*t31 - 3.5853228e-05*t39;
+    const kernel_v4 t155 = 3.5853228e-05*t88;
+    const kernel_v4 t156 = 3.5853228e-05*t87;
+    const kernel_v4 t157 = -mx*t17 - my*t19 + mz*s234*s5 + 0.0001897*qdd6;
+    const kernel_v4 t158 = -3.5853228e-05*qdd5 + t154*t29 + t155 - t156 + t157 + 0.0014126495600000001*t86 - 0.0015484171964*t89 - 0.0014126495600000001*t92 + 0.0021942*t93 + 0.0021942*t94;
+    const kernel_v4 t159 = 0.0015484171964*c5*t55 - 0.0021942*c5*t62 + c6*t147 + 0.01991846*s4*t79 + 0.0015484171964*s5*t23 + 0.0021942*s5*t84 - s6*t146 - 0.01991846*t131 - 0.01991846*t132 - 0.0823*t133 - 0.0823*t134 + 0.01991846*t14*t63 + t148*t35 - t154*t90;
+    const kernel_v4 t160 = c5*t159 - 0.09465*c5*t85 - 0.09465*s5*t119 - s5*t158 + t10*t152 - 0.01991846*t11*t60 - 0.0021942*t110 - t120*t144 + 0.0021942*t132 - 0.008465345499999999*t151 + t152*t9 + t153*t26 + 0.016930690999999998*t3 + 0.0015484171964*t50 + 0.007813015934999999*t52 + 0.0015484171964*t54 + 0.01991846*t59 - 0.007813015934999999*t64;
+    const kernel_v4 t161 = c4*t160 + s4*t150 - 0.0563912425*t128 + t129*t7 - 0.061745*t130 + 0.10915*t136 - 0.10915*t142 - 0.00926175*t21 + 0.0039662425*t46 + 0.0039662425*t48 + 0.061745*t81;
+    const kernel_v4 t163 = 0.0039662425*t10 - 0.00926175*t25 + 0.0039662425*t9;
+    const kernel_v4 t164 = s4*t135;
+    const kernel_v4 t165 = c4*t141;
+    const kernel_v4 t166 = -c4*t150 + s4*t160 + t10*t162 - t11*t129 - 0.1485375*t151 + t162*t9 + t163*t25 + 0.10915*t164 + 0.10915*t165 + 0.297075*t3 + 0.0807001325*t52 - 0.0807001325*t64 + 0.061745*t75 + 0.061745*t78;
+    const kernel_v4 t168 = -t167 + 0.116247159213*t2;
+    const kernel_v4 t169 = c2*s2*t1;
+    const kernel_v4 t170 = -t122*t25 + t164 + t165 - 0.061745*t52 + 0.061745*t64 + 2.33*t75 + 2.33*t78 - 0.3495*t8;
+    const kernel_v4 t171 = t11*t7;
+    const kernel_v4 t172 = 0.061745*t128 + 2.33*t130 - t136 + t142 + 0.3495*t171 + 0.3495*t21 - 0.061745*t46 - 0.061745*t48 - 2.33*t81;
+    const kernel_v4 t173 = c3*t172 + s3*t170;
+    const kernel_v4 t174 = c5*t158 + s5*t159 + 0.0015484171964*t138 - 0.09465*t139 - t14*t153 + 0.09465*t140 - t155 + t156 + 0.0015444676364*t22 + 0.01991846*t80 + 0.01991846*t83;
+    const kernel_v4 t175 = 0.3495*t130 - t163*t7 + 0.0563912425*t171 + t174 + 0.054755*t21 - 0.00926175*t46 - 0.00926175*t48 - 0.3495*t81;
+    kernel_v4_store4(tau + 0, 6, c2*(c3*t127 + c3*t166 + qd2*t168 + s3*t161 - t125*t2 - 0.262749247037*t151 + 1.020742059537*t3 + 0.95143048*t70 + 0.95143048*t73) + 0.00371378213*qdd1 + s2*(c2*qd1*t125 + c3*t161 + 0.116247159213*qdd1*s2 - 0.202178977*qdd2 + 0.95143048*s2*t72 - s3*t127 - s3*t166 - 0.95143048*t126 - 0.37899640625000003*t44) + t67*(3.2918375*c2*qdd1 + qd1*s2*(1.7835125*qd2 - 0.95143048*t2) - 0.95143048*t0*t1 - t124 - 8.3671875*t3), -0.39225*c3*t173 + 0.38738940625*qdd2 + 0.39225*s3*(c3*t170 - s3*t172) + 1.7835125*t126 - t167*t4 - t168*t4 + 0.495243565463*t169 + t175 - 0.202178977*t43 - 1.7835125*t76 + (-0.425*s2*s2 - 0.425*t0)*(1.7835125*qdd2 + 8.393*t126 + 1.7835125*t169 + t173 - 0.95143048*t43 - 8.393*t76), t172*(-0.39225*c3*c3 - 0.39225*s3*s3) + t175, t174);
+    kernel_v4_store(tau + 4, 6, 0.0015444676364*s4*t49 - t149 - 0.0015444676364*t88);
+    kernel_v4_store(tau + 5, 6, t157 + 0.0001897*t86 - 0.0001897*t92);
+}
+
+/* Four states per call of the four-state function; the last count % 4 states through it too,
+ * padded with copies of the last state, so that a state's result does not depend on
+ * its place in the batch. */
+KERNEL_MATH_TARGET static void ur5_rne_nominal_batch_four(size_t count, const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict f_ext, double *restrict tau)
+{
+    size_t k = 0;
+    for (; k + 4 <= count; k += 4)
+        ur5_rne_nominal_four(q + k * 6, qd + k * 6, qdd + k * 6, f_ext + k * 6, tau + k * 6);
+    if (k < count) {
+        double q_tail[4 * 6];
+        double qd_tail[4 * 6];
+        double qdd_tail[4 * 6];
+        double f_ext_tail[4 * 6];
+        double tau_tail[4 * 6];
+        kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
+        kernel_pad_tail(count - k, 6, qd + k * 6, qd_tail);
+        kernel_pad_tail(count - k, 6, qdd + k * 6, qdd_tail);
+        kernel_pad_tail(count - k, 6, f_ext + k * 6, f_ext_tail);
+        ur5_rne_nominal_four(q_tail, qd_tail, qdd_tail, f_ext_tail, tau_tail);
+        kernel_copy((count - k) * 6, tau_tail, tau + k * 6);
+    }
+}
+#endif
+
 void ur5_rne_nominal_batch(size_t count, const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict f_ext, double *restrict tau)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_four_states) {
+        ur5_rne_nominal_batch_four(count, q, qd, qdd, f_ext, tau);
+        return;
+    }
+#endif
     for (size_t k = 0; k < count; ++k) {
         ur5_rne_nominal_one(q + k * 6, qd + k * 6, qdd + k * 6, f_ext + k * 6, tau + k * 6);
     }
