@@ -50,7 +50,9 @@ PATH_STATES = 20_003
 #: state: libmvec's 4 ulp (9e-16 relative) carried through up to a few thousand operations, a
 #: Cholesky solve of M(q) (accel), and the inverse kinematics near its singularities, where a
 #: solution's angles are ill-conditioned (measured on the KR16: 8e-12; every other model
-#: within 1e-12).
+#: within 1e-12). Within 1e-3 of the wrist singularity the inverse kinematics' bound is
+#: multiplied by the wrist's conditioning (:func:`_wrist_conditioning`): the UR5 measured
+#: 3.8e-11 at |sin q5| = 4.9e-6, 1.8e-13 once divided by it (2.3e-12 at worst elsewhere).
 PATH_RTOL = 1e-11
 SEED = 20261216
 #: The environment variables that select the portable path, and one state at a time with the
@@ -260,6 +262,20 @@ def test_vector_path_agrees_with_the_portable_path(robot, tmp_path):
                                   portable[~finite & ~np.isnan(portable)]), (kernel, output)
             scale = np.where(finite, np.abs(portable), 0.0).max(axis=1, keepdims=True)
             error = np.abs(np.where(finite, ours, 0.0) - np.where(finite, portable, 0.0))
-            worst = (error / np.where(scale > 0, scale, 1.0)).max()
+            relative = error / np.where(scale > 0, scale, 1.0)
+            if kernel == "ikine" and output["name"] == "solutions":
+                relative = relative / _wrist_conditioning(portable)
+            worst = relative.max()
             assert worst <= PATH_RTOL, (f"{kernel}: {output['name']} differs by {worst:.1e} "
                                         "of the output's largest value in a state")
+
+
+def _wrist_conditioning(solutions):
+    """Per state (column), how much the wrist amplifies a rounding difference: the angles on
+    either side of the wrist (q4 and q6) are determined to within an error divided by
+    |sin q5|, so near the wrist singularity (|sin q5| -> 0) both paths' last-bit differences
+    in sin/cos grow by 1 / |sin q5|. 1 away from it (|sin q5| >= 1e-3 on every branch)."""
+    count = solutions.shape[0]
+    q5 = solutions.reshape(count, -1, 6)[:, :, 4]
+    wrist = np.nanmin(np.where(np.isfinite(q5), np.abs(np.sin(q5)), np.inf), axis=1)
+    return np.maximum(1.0, 1e-3 / np.maximum(wrist, 1e-300))[:, None]
