@@ -76,6 +76,7 @@ def manipulability(robot, q, method="yoshikawa", axes="all") -> np.ndarray:
     representation of manipulator dynamics and its application to arm design", ASME J. Dyn. Sys.
     Meas. Control 105(3), 1983. P. Corke, Robotics, Vision and Control, section 8.2.2.
     """
+    validation.robot(robot)
     validation.choice(method, "method", _METHODS)
     J = _jacobian(robot, q, axes)
     if method == "yoshikawa":
@@ -103,11 +104,13 @@ def singular_values(robot, q, axes="all") -> np.ndarray:
     along U's columns. The linear rows are in m/rad and the angular rows in rad/rad, so with
     ``axes="all"`` the values mix units (they are those of the study's table).
     """
+    validation.robot(robot)
     return np.linalg.svd(_jacobian(robot, q, axes), compute_uv=False)
 
 
 def condition_number(robot, q, axes="all") -> np.ndarray:
     """sigma_max / sigma_min of the world-frame Jacobian (inf at a singularity): () or (N,)."""
+    validation.robot(robot)
     sigma = singular_values(robot, q, axes)
     with np.errstate(divide="ignore"):
         return sigma[..., 0] / sigma[..., -1]
@@ -128,6 +131,7 @@ def joint_axes(robot, q):
     Standard DH: axis i is z_(i-1) through the origin of frame i-1 (frame 0 is the base);
     modified DH: axis i is z_i through the origin of frame i.
     """
+    validation.robot(robot)
     frames = robot.link_frames(_states(robot, q))
     if robot.model.convention == "modified":
         axes_frames = frames
@@ -158,6 +162,7 @@ def wrist_point(robot, q) -> np.ndarray:
     which DH frame happens to sit there (for the KR16 in standard DH it is the origin of frames
     4 and 5, ``link_frames(q)[..., 4, :3, 3]``, because a4 = a5 = d5 = 0).
     """
+    validation.robot(robot)
     points, directions = joint_axes(robot, q)
     return _closest_point(points[..., 3, :], directions[..., 3, :], points[..., 4, :], directions[..., 4, :])
 
@@ -199,6 +204,7 @@ def singularity_measures(robot, q) -> SingularityMeasures:
     hard-coded joint value (for the KR 16-2 the elbow is stretched at
     A3 = atan2(d4, a3) - pi/2 = -2.99 deg, from the DH table).
     """
+    validation.robot(robot)
     points, directions = joint_axes(robot, q)
     w = _closest_point(points[..., 3, :], directions[..., 3, :], points[..., 4, :], directions[..., 4, :])
     wrist = np.linalg.norm(np.cross(directions[..., 3, :], directions[..., 5, :]), axis=-1)
@@ -239,6 +245,7 @@ def singularities(robot, q, wrist_tol=np.radians(2.0), elbow_tol=np.radians(2.0)
     >>> singularities(KR16(), np.radians([0, -90, 90, 0, 0, 0]))  # home: A5 = 0
     ('wrist',)
     """
+    validation.robot(robot)
     wrist_tol = validation.real(wrist_tol, "wrist_tol", minimum=0.0, maximum=np.pi / 2)
     elbow_tol = validation.real(elbow_tol, "elbow_tol", minimum=0.0, maximum=np.pi / 2)
     shoulder_tol = validation.real(shoulder_tol, "shoulder_tol", minimum=0.0)
@@ -267,6 +274,7 @@ def static_torques(robot, q, wrench) -> np.ndarray:
     Virtual work: tau = J0(q)^T F. Gravity is not included (add ``robot.gravload(q)``); this is
     the same as ``rne(q, 0, 0, f_ext=-F) - gravload(q)``.
     """
+    validation.robot(robot)
     q = np.asarray(_states(robot, q))
     wrench = np.asarray(validation.array(wrench, "wrench", [(6,)] if q.ndim == 1 else
                                          [(6,), (q.shape[0], 6)]))
@@ -308,6 +316,7 @@ def gravity_share(robot, q, qd, qdd) -> GravityShare:
     -----
     tau = M(q) qdd + C(q, qd) qd + Q(q) + friction(qd): Q is ``gravload``, tau is ``rne``.
     """
+    validation.robot(robot)
     q = validation.batch(q, robot.n, "q")
     qd, qdd = (validation.batch(value, robot.n, name, q.shape[0], "q")
                for value, name in ((qd, "qd"), (qdd, "qdd")))
@@ -329,5 +338,6 @@ def joint_inertia(robot, q, joint=0) -> np.ndarray:
     (the study's M_11, axis A1) it changes with the reach of the arm, by a factor of several over
     the workspace, which is what makes a fixed-gain joint controller hard to tune.
     """
+    validation.robot(robot)
     joint = validation.integer(joint, "joint", minimum=0, maximum=robot.n - 1)
     return robot.inertia(_states(robot, q))[..., joint, joint]

@@ -79,8 +79,21 @@ def _setuptools():
     return setuptools, cythonize, numpy
 
 
+def _path(value, name) -> Path:
+    # This module is loaded by path from setup.py: its checks need nothing of the package.
+    if isinstance(value, (bytes, bytearray)) or not isinstance(value, (str, os.PathLike)):
+        raise TypeError(f"{name}: expected a path (str or os.PathLike), got "
+                        f"{type(value).__name__}")
+    return Path(value)
+
+
 def package_extensions(root: Path) -> list:
     """The package's own compiled modules, sources under ``root/kr16_models``."""
+    root = _path(root, "root")
+    missing = [name for name in PACKAGE_MODULES if not (root / "kr16_models" / f"{name}.pyx").is_file()]
+    if missing:
+        raise ValueError(f"root: {root} is not a source tree of kr16-models (no "
+                         f"kr16_models/{missing[0]}.pyx)")
     setuptools, _, numpy = _setuptools()
     return [setuptools.Extension(f"kr16_models.{name}", [f"kr16_models/{name}.pyx"],
                                  include_dirs=[numpy.get_include()],
@@ -90,7 +103,7 @@ def package_extensions(root: Path) -> list:
 
 def read_manifest(folder: Path) -> dict:
     """The manifest.json of a generated robot folder; ValueError naming the folder if absent."""
-    path = Path(folder) / "manifest.json"
+    path = _path(folder, "folder") / "manifest.json"
     try:
         manifest = json.loads(path.read_text(encoding="utf-8"))
     except OSError:
@@ -109,8 +122,11 @@ def robot_extension(folder, module_name: str, extension_source=None, root=None):
     ``module_name``; ``extension_source`` replaces the folder's ``_<robot>.pyx`` (the cache
     compiles a copy named after the module). A relative ``folder`` is taken from ``root``
     (default: the current folder) and stays relative in the sources, as an sdist needs."""
+    folder = _path(folder, "folder")
+    if not isinstance(module_name, str) or not all(part.isidentifier()
+                                                   for part in module_name.split(".")):
+        raise TypeError(f"module_name: expected a dotted module name, got {module_name!r:.80}")
     setuptools, _, numpy = _setuptools()
-    folder = Path(folder)
     manifest = read_manifest(Path(root or ".") / folder)
     sources = [str(extension_source or folder / manifest["extension"])]
     sources += [str(folder / source) for source in manifest["sources"]]
@@ -160,7 +176,8 @@ def check_toolchain(python_include=None) -> None:
         shown = command[0] if command else ""
         raise BuildError(f"no C compiler: `{shown}` was not found; install one "
                          "(Debian/Ubuntu: apt-get install build-essential) or set CC")
-    header = Path(python_include or sysconfig.get_paths()["include"]) / "Python.h"
+    include = sysconfig.get_paths()["include"] if python_include is None else python_include
+    header = _path(include, "python_include") / "Python.h"
     if not header.is_file():
         version = sysconfig.get_python_version()
         raise BuildError(f"no Python headers: {header} is missing; install them "

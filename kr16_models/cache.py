@@ -59,6 +59,7 @@ from functools import lru_cache
 from pathlib import Path
 
 from . import build as _build
+from . import validation
 from .build import EXTRA, INSTALL_EXTRA, BuildError
 
 #: The import name of the generator package: the one place the runtime names it.
@@ -92,6 +93,8 @@ def cache_dir() -> Path:
 def generator(module: str):
     """Import ``<generator package>.<module>``; :class:`BuildError` naming the ``generate``
     extra where SymPy is missing."""
+    if not validation.text(module, "module").isidentifier():
+        raise ValueError(f"module: expected a module of the generator, got {module!r:.80}")
     try:
         return importlib.import_module(f"{GENERATOR_PACKAGE}.{module}")
     except ModuleNotFoundError as error:
@@ -231,7 +234,7 @@ def read_description(path, **options) -> Description:
     ``options`` are the import options of a URDF (base and tip link, name); a TOML file takes
     none.
     """
-    path = Path(path)
+    path = validation.path(path, "path")
     form = FORMATS.get(path.suffix.lower())
     if form is None:
         raise ValueError(f"path: expected a description file ending in "
@@ -307,6 +310,8 @@ def load_description(description: Description, progress: bool = True, origin=Non
     """The compiled module of a description: imported from the cache, built into it first if
     needed (``origin``: the file it was read from, named in the errors of a build). Returns
     ``(module, entry folder)``."""
+    validation.instance(description, "description", Description)
+    progress = validation.flag(progress, "progress")
     key_inputs = description.key_inputs()
     prefix = f"_{description.robot}_{_digest({**key_inputs, **_import_target()})}_"
     problem = _buildable(needs_generator=True)
@@ -337,7 +342,8 @@ def load_generated(folder, progress: bool = True):
     """The compiled module of a generated robot folder (``kr16-models generate --output``):
     imported from the cache, compiled into it first if needed. Returns ``(module, entry
     folder)``."""
-    folder = Path(folder)
+    folder = validation.path(folder, "folder")
+    progress = validation.flag(progress, "progress")
     manifest = _build.read_manifest(folder)
     robot = manifest["robot"]
     key_inputs = {"format": "generated", "sha256": _generated_sha256(folder)}
@@ -361,6 +367,7 @@ def load_generated(folder, progress: bool = True):
 def find_built(robot: str):
     """The newest entry of a robot of that name that this interpreter can import:
     ``(module, entry folder)``, or None."""
+    validation.text(robot, "robot")
     target = _import_target()
     for folder in _entries(f"_{robot}_"):
         try:
@@ -374,6 +381,7 @@ def find_built(robot: str):
 
 def description_of(folder: Path) -> Description | None:
     """The description an entry was built from (None for a generated folder's entry)."""
+    folder = validation.existing_folder(folder, "folder")
     entry = _read_entry(folder)
     if entry.get("format") not in FORMATS.values():
         return None
@@ -386,6 +394,9 @@ def description_of(folder: Path) -> Description | None:
 
 def entry_folder(module_name: str) -> Path | None:
     """The published entry of a module name, or None."""
+    if not validation.text(module_name, "module_name").isidentifier():
+        raise ValueError(f"module_name: expected a module name (an identifier), got "
+                         f"{module_name!r:.80}")
     folder = cache_dir() / module_name
     return folder if (folder / _ENTRY).is_file() else None
 
@@ -494,6 +505,8 @@ def _lock(path: Path):
 def publish(staging: Path, target: Path) -> Path:
     """Rename a complete staging folder to its entry; if another process published the entry
     first, remove this staging folder (only it) and keep theirs. Returns the entry."""
+    staging = validation.existing_folder(staging, "staging")
+    target = validation.path(target, "target")
     try:
         os.rename(staging, target)
     except OSError:

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import validation
-from .ikine_numeric import pose_error
+from .ikine_numeric import _pose_error
 from .simulation import simulate
 from .trajectory import quaternion_to_rotation, quintic
 
@@ -92,6 +92,7 @@ def jdot_qd_analytic(robot, q, qd, rpy=None) -> np.ndarray:
     J_a = blockdiag(I, E^-1) J0, so x_ddot = J_a qdd + J_a_dot qd with
     J_a_dot qd = blockdiag(I, E^-1) (J0_dot qd - (0, E' phi')) (:func:`twist_to_rpy` at qdd = 0).
     """
+    validation.robot(robot)
     q = np.asarray(validation.vector(q, robot.n, "q"))
     qd = np.asarray(validation.vector(qd, robot.n, "qd"))
     rpy = robot.pose_rpy(q)[3:] if rpy is None else np.asarray(validation.vector(rpy, 3, "rpy"))
@@ -156,6 +157,7 @@ class JointReference:
     """
 
     def __init__(self, robot, q0, qf, duration):
+        validation.robot(robot)
         self.robot = robot
         self.q0 = np.asarray(validation.vector(q0, robot.n, "q0"))
         self.qf = np.asarray(validation.vector(qf, robot.n, "qf"))
@@ -181,7 +183,7 @@ class LineReference:
         self.T0 = np.asarray(validation.transforms(T0, "T0", batch=False))
         self.T1 = np.asarray(validation.transforms(T1, "T1", batch=False))
         self.duration = validation.positive(duration, "duration")
-        self.rotation = pose_error(self.T1, self.T0)[3:]  # theta u, world frame
+        self.rotation = _pose_error(self.T1, self.T0)[3:]  # theta u, world frame
 
     def __call__(self, t) -> Desired:
         s, sd, sdd = (v[0] for v in quintic(np.zeros(1), np.ones(1), self.duration, t))
@@ -242,12 +244,16 @@ class ComputedTorque:
     """
 
     def __init__(self, model, reference, omega=20.0, zeta=1.0):
+        validation.robot(model, "model")
         self.model, self.reference = model, _joint_reference(reference, "ComputedTorque")
         omega, zeta = _gains(omega=omega, zeta=zeta)
         self.kp, self.kd = omega**2, 2 * zeta * omega
 
     def command(self, t, q, qd) -> np.ndarray:
         """The commanded acceleration v (rad/s^2)."""
+        n = self.model.n
+        t = validation.real(t, "t")
+        q, qd = validation.vector(q, n, "q"), validation.vector(qd, n, "qd")
         d = self.reference(t)
         return d.qdd + self.kd * (d.qd - qd) + self.kp * (d.q - q)
 
@@ -278,6 +284,7 @@ class PDGravity:
     """
 
     def __init__(self, model, reference, omega=20.0, zeta=1.0):
+        validation.robot(model, "model")
         self.model, self.reference = model, _joint_reference(reference, "PDGravity")
         omega, zeta = _gains(omega=omega, zeta=zeta)
         scale = np.diag(model.inertia(reference(0.0).q))
@@ -315,6 +322,7 @@ class OperationalSpace:
     """
 
     def __init__(self, model, reference, omega=20.0, zeta=1.0, epsilon=0.04, damping_max=0.04):
+        validation.robot(model, "model")
         self.model, self.reference = model, _reference(reference)
         omega, zeta, epsilon, damping_max = _gains(omega=omega, zeta=zeta, epsilon=epsilon,
                                                    damping_max=damping_max)
@@ -364,6 +372,7 @@ class ResolvedRate:
     """
 
     def __init__(self, model, reference, gain=10.0, velocity_gain=40.0, epsilon=0.04, damping_max=0.04):
+        validation.robot(model, "model")
         self.model, self.reference = model, _reference(reference)
         gain, velocity_gain, epsilon, damping_max = _gains(
             gain=gain, velocity_gain=velocity_gain, epsilon=epsilon, damping_max=damping_max)
@@ -372,8 +381,10 @@ class ResolvedRate:
 
     def rate(self, t, q) -> np.ndarray:
         """The joint velocity q_r the Cartesian loop asks for (rad/s)."""
+        t = validation.real(t, "t")
+        q = validation.vector(q, self.model.n, "q")
         d = self.reference(t)
-        error = pose_error(d.T, self.model.fkine(q))
+        error = _pose_error(d.T, self.model.fkine(q))
         return damped_pinv(self.model.jacob0(q), self.epsilon, self.damping_max) @ (d.twist + self.gain * error)
 
     def __call__(self, t, q, qd):
@@ -434,6 +445,7 @@ def track(plant, law, reference, t, q0, qd0=None, name=None) -> Tracking:
     q0, qd0 : array_like, shape (n,)
         Initial state (qd0 zero by default).
     """
+    validation.robot(plant, "plant")
     if not callable(law):
         raise TypeError(f"law: expected a callable law(t, q, qd) -> tau, got "
                         f"{type(law).__name__}")
@@ -443,7 +455,7 @@ def track(plant, law, reference, t, q0, qd0=None, name=None) -> Tracking:
     T = plant.fkine(motion.q)
     desired = [reference(time) for time in t]
     position = np.array([np.linalg.norm(d.T[:3, 3] - Tk[:3, 3]) for d, Tk in zip(desired, T)])
-    orientation = np.array([np.linalg.norm(pose_error(d.T, Tk)[3:]) for d, Tk in zip(desired, T)])
+    orientation = np.array([np.linalg.norm(_pose_error(d.T, Tk)[3:]) for d, Tk in zip(desired, T)])
     joint = None
     if desired[0].q is not None:
         joint = np.array([d.q for d in desired]) - motion.q

@@ -55,8 +55,13 @@ import dask.array as da
 import numpy as np
 
 from . import identification as _identification
+from . import validation
 from . import workspace as _workspace
-from .progress import SILENT
+from .progress import SILENT, Progress
+
+#: Most tasks one workload is split into: beyond it the graph itself (a key and a chunk size per
+#: task) outgrows what a scheduler handles, and ``chunk`` should be larger.
+MAX_TASKS = 10**5
 
 # Lazy arrays ----------------------------------------------------------------------------------
 
@@ -129,6 +134,7 @@ class LazyRobot:
     """
 
     def __init__(self, robot):
+        validation.robot(robot)
         self.robot = robot
 
     @property
@@ -156,8 +162,12 @@ class LazyRobot:
         """``value`` as a dask array (N, *width) with one chunk across the trailing axes and,
         if given, the chunks ``rows`` along N."""
         width = self._width(name)
+        # Real numbers only: a dask array by its dtype (never computed), other values whole.
         if not _is_dask_array(value):
-            value = np.asarray(value, dtype=float)
+            value = np.asarray(validation.array(value, name))
+        elif np.dtype(value.dtype).kind not in validation.REAL_KINDS:
+            raise TypeError(f"{name}: expected real numbers, got a dask array of dtype "
+                            f"{value.dtype}")
         if value.ndim != 1 + len(width) or tuple(value.shape[1:]) != width:
             raise ValueError(f"{name}: expected a batch of shape (N, {', '.join(map(str, width))}) "
                              f"chunked along N, got shape {tuple(value.shape)}")
@@ -190,6 +200,8 @@ class LazyRobot:
         template, blocks, probe = [], [], []
         for position, (name, value) in enumerate(zip(names, values)):
             optional = specification[position].endswith("?")
+            if value is not None and not _is_dask_array(value):
+                value = np.asarray(validation.array(value, name))
             per_state = position == 0 or _is_dask_array(value) or (
                 value is not None and np.ndim(value) == 1 + len(self._width(name)))
             if not per_state:
@@ -197,7 +209,7 @@ class LazyRobot:
                     raise ValueError(f"{name}: expected a batch of shape (N, "
                                      f"{', '.join(map(str, self._width(name)))}), got "
                                      f"{np.shape(value)}")
-                constant = None if value is None else np.asarray(value, dtype=float)
+                constant = None if value is None else np.asarray(validation.array(value, name))
                 template.append(("value", constant))
                 probe.append(constant)
                 continue
@@ -284,6 +296,7 @@ def lazy(robot) -> LazyRobot:
     >>> bool((T.compute(scheduler="threads") == robot.fkine(q.compute())).all())
     True
     """
+    validation.robot(robot)
     return LazyRobot(robot)
 
 
@@ -304,12 +317,14 @@ def connected(client=None, scheduler=None):
     from distributed import Client, LocalCluster, default_client
 
     if client is not None:
+        validation.instance(client, "client", Client, "a distributed.Client")
         if scheduler is not None:
             raise ValueError(f"scheduler: give a client or a scheduler address, not both "
                              f"(got {scheduler!r})")
         yield client
         return
     if scheduler is not None:
+        validation.text(scheduler, "scheduler")
         with Client(scheduler) as own:
             yield own
         return
@@ -356,16 +371,20 @@ def _follow_tasks(futures, bar):
 
 
 def _chunk_sizes(samples, chunk, name="samples"):
-    samples, chunk = int(samples), int(chunk)
-    if samples < 1:
-        raise ValueError(f"{name}: expected a positive number of states, got {samples}")
-    if chunk < 1:
-        raise ValueError(f"chunk: expected a positive number of states per chunk, got {chunk}")
+    samples = validation.integer(samples, name, minimum=1)
+    chunk = validation.integer(chunk, "chunk", minimum=1)
+    tasks = -(-samples // chunk)
+    if tasks > MAX_TASKS:
+        raise ValueError(f"chunk: {samples} states in chunks of {chunk} make {tasks} tasks, more "
+                         f"than the {MAX_TASKS} of kr16_models.distributed.MAX_TASKS; take larger "
+                         "chunks")
     return (chunk,) * (samples // chunk) + ((samples % chunk,) if samples % chunk else ())
 
 
 def chunk_generator(seed: int, index: int) -> np.random.Generator:
     """The random generator of chunk ``index``: child ``index`` of ``SeedSequence(seed)``."""
+    seed = validation.integer(seed, "seed", minimum=0)
+    index = validation.integer(index, "index", minimum=0)
     return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(index,)))
 
 
@@ -378,9 +397,14 @@ def workspace_samples(robot, frame, index: int, size: int, seed: int = 0) -> np.
     A2 and A3 uniform within their limits (the wrist point's side section depends on nothing
     else), A1 and A4..A6 those of ``frame.q_rest``.
     """
+    validation.robot(robot)
+    validation.instance(frame, "frame", _workspace.SectionFrame)
+    size = validation.integer(size, "size", minimum=1)
+    validation.result_size(size, 8 * robot.n, "size", "the states")
+    rng = chunk_generator(seed, index)
     low, high = _workspace._ranges(robot)
     states = np.tile(frame.q_rest, (size, 1))
-    states[:, 1:3] = chunk_generator(seed, index).uniform(low[1:3], high[1:3], (size, 2))
+    states[:, 1:3] = rng.uniform(low[1:3], high[1:3], (size, 2))
     return states
 
 
@@ -457,6 +481,9 @@ def workspace(robot, samples=10**9, cell=0.005, chunk=2**19, seed=0, q_rest=None
         in one process (the cells of :func:`kr16_models.workspace.section_frame`), so the
         volume and envelope agree with the in-memory functions exactly.
     """
+    validation.robot(robot)
+    seed = validation.integer(seed, "seed", minimum=0)
+    validation.instance(progress, "progress", Progress)
     sizes = _chunk_sizes(samples, chunk)
     frame = _workspace.section_frame(robot, cell, q_rest)
     shape = frame.empty().shape
@@ -488,7 +515,11 @@ def dataset_chunk(robot, index: int, size: int, seed: int = 0, noise: float = 0.
     The states are drawn as :func:`kr16_models.identification.observation_states` draws them,
     then the noise, from :func:`chunk_generator` ``(seed, index)``.
     """
+    validation.robot(robot)
     rng = chunk_generator(seed, index)
+    noise = validation.real(noise, "noise", minimum=0.0)
+    size = validation.integer(size, "size", minimum=1)
+    validation.result_size(size, 8 * robot.n * 4, "size", "the chunk")
     q, qd, qdd = _identification.observation_states(robot.q_min, robot.q_max, robot.qd_max,
                                                     robot.qdd_max, size, rng)
     tau = robot.rne(q, qd, qdd)
@@ -505,9 +536,9 @@ def _dataset_block(payload, seed, noise, sizes, block_id=None):
 def dataset_arrays(robot, samples, chunk=2**16, seed=0, noise=0.0) -> dict:
     """A data set as lazy dask arrays ``{"q", "qd", "qdd", "tau"}``, (samples, n), chunked by
     ``chunk`` states, chunk ``k`` being :func:`dataset_chunk` ``(robot, k, ...)``."""
-    noise = float(noise)
-    if not (noise >= 0 and math.isfinite(noise)):
-        raise ValueError(f"noise: expected a finite standard deviation >= 0, got {noise}")
+    validation.robot(robot)
+    noise = validation.real(noise, "noise", minimum=0.0)
+    seed = validation.integer(seed, "seed", minimum=0)
     sizes = _chunk_sizes(samples, chunk)
     robot_node = _robot_node(robot)
     token = dask.base.tokenize(robot_node.key, samples, chunk, seed, noise)
@@ -546,17 +577,22 @@ def write_dataset(robot, path, samples, chunk=2**16, seed=0, noise=0.0, *, clien
     dask chunk) and that :func:`open_dataset` reads back lazily with the same chunks; Parquet
     is a table format (a column per joint and quantity, in row groups), heavier to depend on.
     """
+    validation.robot(robot)
     import zarr
 
+    path = validation.path(path, "path")
+    validation.instance(progress, "progress", Progress)
     arrays = dataset_arrays(robot, samples, chunk, seed, noise)
+    # One Zarr chunk per dask chunk (a chunk larger than the data set is the data set).
+    rows = arrays["q"].chunks[0][0]
     group = zarr.open_group(str(path), mode="w")
     group.attrs.update({
         "robot": robot.name, "title": robot.model.title, "samples": int(samples),
-        "chunk": int(chunk), "seed": int(seed), "noise": float(noise),
+        "chunk": int(rows), "seed": int(seed), "noise": float(noise),
         "distribution": DISTRIBUTION, "parameters": robot.parameters.tolist(),
         "gravity": robot.gravity.tolist(), "base": robot.base.tolist(),
         "tool": robot.tool.tolist()})
-    targets = [group.create_array(name, shape=array.shape, chunks=(int(chunk), robot.n),
+    targets = [group.create_array(name, shape=array.shape, chunks=(rows, robot.n),
                                   dtype="float64") for name, array in arrays.items()]
     stored = da.store(list(arrays.values()), targets, lock=False, compute=False)
     with connected(client, scheduler) as active:
@@ -570,6 +606,7 @@ def open_dataset(path) -> tuple:
     ``{"q", "qd", "qdd", "tau"}`` lazy dask arrays with the store's chunks."""
     import zarr
 
+    path = validation.path(path, "path")
     try:
         group = zarr.open_group(str(path), mode="r")
     except (FileNotFoundError, zarr.errors.GroupNotFoundError):
@@ -622,9 +659,16 @@ def identify(robot, q, qd, qdd, tau, base=None, *, chunk=2**13, client=None, sch
     Normal equations (W^T W beta = W^T y, summed over chunks) would be as parallel but square
     the condition number.
     """
+    validation.robot(robot)
     import scipy.linalg
 
-    base = base or _identification.base_parameters(robot)
+    if base is None:
+        base = _identification.base_parameters(robot)
+    elif not isinstance(base, _identification.BaseParameters) or \
+            len(base.names) != len(_identification.parameter_names(robot.n)):
+        raise TypeError(f"base: expected the BaseParameters of a {robot.n}-joint robot, got "
+                        f"{type(base).__name__}")
+    validation.instance(progress, "progress", Progress)
     lazy_robot = LazyRobot(robot)
     arrays = [lazy_robot._states(value, name) for value, name in
               zip((q, qd, qdd, tau), ("q", "qd", "qdd", "tau"))]
@@ -663,6 +707,8 @@ def identify_dataset(path, robot=None, *, chunk=2**13, client=None, scheduler=No
     from .robot import Robot
 
     arrays, attributes = open_dataset(path)
+    if robot is not None:
+        validation.robot(robot)
     if robot is None:
         robot = Robot(attributes["robot"])
         robot.gravity, robot.base = attributes["gravity"], attributes["base"]

@@ -62,11 +62,14 @@ class BaseParameters:
     def regrouped(self, row: int, threshold: float = REGROUPING_THRESHOLD) -> list:
         """``[(coefficient, name), ...]``: the standard parameters regrouped into base
         parameter ``row``, beyond its own (coefficients above ``threshold`` in size)."""
+        row = validation.integer(row, "row", minimum=0, maximum=self.rank - 1)
+        threshold = validation.real(threshold, "threshold", minimum=0.0)
         return [(float(k), self.names[dependent])
                 for k, dependent in zip(self.K[row], self.dependent) if abs(k) > threshold]
 
     def describe(self, threshold: float = REGROUPING_THRESHOLD) -> list:
         """One line per base parameter: ``ZZ2R = ZZ2 + Ia2 - 0.4624 M2 ...``."""
+        threshold = validation.real(threshold, "threshold", minimum=0.0)
         lines = []
         for row, index in enumerate(self.independent):
             terms = [self.names[index]]
@@ -78,7 +81,14 @@ class BaseParameters:
         return lines
 
 
+#: Most joints :func:`parameter_names` names: far beyond any arm (the generator takes 8), a
+#: bound so that a wrong ``n`` is refused instead of filling the memory with names.
+MAX_NAMED_JOINTS = 1000
+
+
 def parameter_names(n: int) -> tuple:
+    """The standard parameters of an ``n``-joint arm, link by link: ``XX1 ... Fv1 XX2 ...``."""
+    n = validation.integer(n, "n", minimum=1, maximum=MAX_NAMED_JOINTS)
     return tuple(f"{name}{j}" for j in range(1, n + 1) for name in PARAMETER_NAMES)
 
 
@@ -154,6 +164,7 @@ def base_parameters(robot, samples: int = 400, rng=0, tolerance: float = 1e-8) -
     tolerance : float
         Relative residual below which a column counts as dependent, in (0, 0.5].
     """
+    validation.robot(robot)
     samples = validation.integer(samples, "samples", minimum=PARAMETERS_PER_LINK)
     validation.result_size(samples, 8 * robot.n * PARAMETERS_PER_LINK * robot.n, "samples",
                            "the stacked regressor")
@@ -198,6 +209,7 @@ def identify(robot, q, qd, qdd, tau, base: BaseParameters | None = None) -> Fit:
     that the residual variance is defined. A motion that leaves a base parameter unexcited
     (the base regressor loses rank) is a ValueError too.
     """
+    validation.robot(robot)
     n = robot.n
     q = np.asarray(validation.batch(q, n, "q"))
     count = q.shape[0]

@@ -197,6 +197,7 @@ class _Limits:
 
 
 def _limits(robot) -> _Limits:
+    validation.robot(robot)
     cached = robot.__dict__.get("_ikine_limits")
     if cached is None:
         cached = robot.__dict__["_ikine_limits"] = _Limits(robot)
@@ -205,6 +206,7 @@ def _limits(robot) -> _Limits:
 
 def has_closed_form(robot) -> bool:
     """Whether the robot was generated with a closed-form ``ikine`` kernel."""
+    validation.robot(robot)
     return _limits(robot).solver is not None
 
 
@@ -267,7 +269,11 @@ def ikine_all(robot, T, q_ref=None) -> AllSolutions:
         If the arm has no closed form (use :func:`ikine`, which falls back to the numeric
         solver).
     """
-    limits = robot.__dict__.get("_ikine_limits") or _limits(robot)
+    try:
+        limits = robot.__dict__.get("_ikine_limits") or _limits(robot)
+    except AttributeError:  # not a Robot: say so (checked only then, off the fast path)
+        validation.robot(robot)
+        raise
     if limits.solver is None:
         raise NotImplementedError(f"robot: {robot.name} has no closed-form inverse kinematics "
                                   "(no spherical wrist); ikine() falls back to the numeric "
@@ -308,7 +314,11 @@ def ikine(robot, T, q_ref=None) -> IKSolution:
     >>> bool(solution.success), bool(np.allclose(solution.q, q)), solution.configuration
     (True, True, 2)
     """
-    limits = robot.__dict__.get("_ikine_limits") or _limits(robot)
+    try:
+        limits = robot.__dict__.get("_ikine_limits") or _limits(robot)
+    except AttributeError:  # not a Robot: say so (checked only then, off the fast path)
+        validation.robot(robot)
+        raise
     if limits.solver is None:
         return _numeric(robot, T, q_ref)
     q, branch, configuration, reachable = limits.for_robot(robot).nearest(T, q_ref, robot._base,
@@ -363,6 +373,7 @@ def ikine_path(robot, Ts, q0) -> IKSolution:
         Batch fields ((N, n), (N,)...). A pose without a solution gets a NaN row and the path
         continues from the last solved configuration.
     """
+    validation.robot(robot)
     poses = np.asarray(validation.transforms(validation.array(Ts, "Ts", [(None, 4, 4)]), "Ts"))
     previous = np.asarray(validation.vector(q0, robot.n, "q0"))
     limits = _limits(robot)

@@ -27,9 +27,16 @@ class NumericSolution:
 def pose_error(T_target, T) -> np.ndarray:
     """(p* - p, theta u) with R* R^T = exp(theta [u]x): the world-frame twist taking T to T*.
 
-    Both are rigid transforms (4, 4); they are not checked here (this is the inner loop of
-    :func:`ikine_lm` and of the controllers, whose poses come from ``fkine``).
+    Both must be rigid transforms (4, 4), checked as the robot's base and tool are.
     """
+    return _pose_error(np.asarray(validation.transforms(T_target, "T_target", batch=False)),
+                       np.asarray(validation.transforms(T, "T", batch=False)))
+
+
+def _pose_error(T_target, T) -> np.ndarray:
+    """:func:`pose_error` of two rigid transforms, unchecked: the inner loop of
+    :func:`ikine_lm` and of the controllers, whose poses are checked once or come from
+    ``fkine``."""
     R_err = T_target[:3, :3] @ T[:3, :3].T
     cos_theta = np.clip((np.trace(R_err) - 1) / 2, -1.0, 1.0)
     theta = np.arccos(cos_theta)
@@ -69,6 +76,7 @@ def ikine_lm(robot, T, q0=None, max_iterations=200, tol_position=1e-10, tol_rota
     damping : float
         Positive initial damping.
     """
+    validation.robot(robot)
     T = np.asarray(validation.transforms(T, "T", batch=False))
     max_iterations = validation.integer(max_iterations, "max_iterations", minimum=1,
                                         maximum=10**7)
@@ -82,7 +90,7 @@ def ikine_lm(robot, T, q0=None, max_iterations=200, tol_position=1e-10, tol_rota
         q = np.where(bounded, (np.where(bounded, low, 0) + np.where(bounded, high, 0)) / 2, 0.0)
     else:
         q = np.clip(np.asarray(validation.vector(q0, robot.n, "q0")), low, high)
-    error = pose_error(T, robot.fkine(q))
+    error = _pose_error(T, robot.fkine(q))
     cost = error @ error
     lam = damping
     iteration = 0
@@ -93,7 +101,7 @@ def ikine_lm(robot, T, q0=None, max_iterations=200, tol_position=1e-10, tol_rota
         A = J.T @ J
         step = np.linalg.solve(A + lam * np.diag(np.diag(A) + 1e-9), J.T @ error)
         candidate = np.clip(q + step, low, high)
-        candidate_error = pose_error(T, robot.fkine(candidate))
+        candidate_error = _pose_error(T, robot.fkine(candidate))
         candidate_cost = candidate_error @ candidate_error
         if candidate_cost < cost:
             q, error, cost = candidate, candidate_error, candidate_cost

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 from pathlib import Path
 
 MANIFEST = "manifest.json"
@@ -26,12 +27,29 @@ MANIFEST = "manifest.json"
 STAGING_MARK, BACKUP_SUFFIX = ".new-", ".old"
 
 
+def _robot(robot) -> str:
+    # This module is loaded by path from setup.py: its checks need nothing of the package.
+    if not isinstance(robot, str):
+        raise TypeError(f"robot: expected a robot's name (str), got {type(robot).__name__}")
+    if not (robot.isidentifier() or robot == "*"):  # "*": every robot, in a glob pattern
+        raise ValueError(f"robot: expected a robot's name (an identifier) or '*', got "
+                         f"{robot!r:.80}")
+    return robot
+
+
+def _folder(value, name) -> Path:
+    if isinstance(value, (bytes, bytearray)) or not isinstance(value, (str, os.PathLike)):
+        raise TypeError(f"{name}: expected a path (str or os.PathLike), got "
+                        f"{type(value).__name__}")
+    return Path(value)
+
+
 def staging_prefix(robot: str) -> str:
-    return f".{robot}{STAGING_MARK}"
+    return f".{_robot(robot)}{STAGING_MARK}"
 
 
 def backup_name(robot: str) -> str:
-    return f".{robot}{BACKUP_SUFFIX}"
+    return f".{_robot(robot)}{BACKUP_SUFFIX}"
 
 
 class LayoutError(RuntimeError):
@@ -41,7 +59,7 @@ class LayoutError(RuntimeError):
 def folder_problem(folder: Path) -> str | None:
     """Why ``folder`` is not a whole generated robot (a file missing or not the one its
     manifest lists), or None."""
-    manifest_path = Path(folder) / MANIFEST
+    manifest_path = _folder(folder, "folder") / MANIFEST
     try:
         manifest = json.loads(manifest_path.read_text(encoding="utf-8"))
         listed = manifest["files"]
@@ -63,7 +81,7 @@ def robot_folders(generated) -> dict:
     ``.<robot>.old``. Staging folders and other dot-entries are ignored. Raises
     :class:`LayoutError` naming the folder when one is not whole, or when its manifest names
     another robot."""
-    generated = Path(generated)
+    generated = _folder(generated, "generated")
     folders = {}
     if not generated.is_dir():
         return folders
@@ -87,7 +105,7 @@ def robot_folders(generated) -> dict:
 
 def leftovers(generated) -> list:
     """Staging folders and backups that interrupted generations left in ``generated``."""
-    generated = Path(generated)
+    generated = _folder(generated, "generated")
     if not generated.is_dir():
         return []
     return sorted(p for p in generated.iterdir()

@@ -114,7 +114,17 @@ class RobotModel:
     def from_metadata(cls, metadata) -> "RobotModel":
         """Build from the metadata the generator emits (a dict or its JSON text)."""
         if isinstance(metadata, str):
-            metadata = json.loads(metadata)
+            try:
+                metadata = json.loads(metadata)
+            except json.JSONDecodeError as error:
+                raise ValueError(f"metadata: not JSON ({error})") from None
+        if not isinstance(metadata, dict):
+            raise TypeError(f"metadata: expected the generator's metadata (a dict or its JSON "
+                            f"text), got {type(metadata).__name__}")
+        missing = [key for key in ("name", "title", "convention", "joints", "links", "base",
+                                   "tool", "gravity") if key not in metadata]
+        if missing:
+            raise ValueError(f"metadata: missing {', '.join(missing)}")
         joints = metadata["joints"]
         n = len(joints)
 

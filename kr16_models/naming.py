@@ -75,14 +75,28 @@ def capsule_name(kernel: str, inputs, outputs) -> str:
     that calls a kernel through its capsule asks for the name of the signature it will call
     with (PyCapsule_IsValid), so a capsule of another kernel, robot size or parameter count is
     refused instead of called."""
-    def listed(arguments):
+    if not isinstance(kernel, str) or not kernel.isidentifier():
+        raise TypeError(f"kernel: expected a kernel's name (an identifier), got {kernel!r:.80}")
+
+    def listed(arguments, label):
+        if not isinstance(arguments, (list, tuple)) or not all(
+                isinstance(pair, (list, tuple)) and len(pair) == 2 and isinstance(pair[0], str)
+                and pair[0].isidentifier() and isinstance(pair[1], int)
+                and not isinstance(pair[1], bool) and pair[1] >= 1 for pair in arguments):
+            raise TypeError(f"{label}: expected a list of (name, number of doubles) pairs, got "
+                            f"{arguments!r:.80}")
         return ",".join(f"{name}[{size}]" for name, size in arguments)
 
-    return f"kr16_models.kernel.{kernel}({listed(inputs)})->({listed(outputs)})"
+    return f"kr16_models.kernel.{kernel}({listed(inputs, 'inputs')})->({listed(outputs, 'outputs')})"
 
 
 def module_name(robot: str) -> str:
     """The compiled module of a shipped robot, inside the package: ``_<robot>``."""
+    if not isinstance(robot, str):
+        raise TypeError(f"robot: expected a robot's name (str), got {type(robot).__name__}")
+    if not ROBOT_NAME.match(robot):
+        raise ValueError(f"robot: expected a robot's name (a lowercase identifier), got "
+                         f"{robot!r:.80}")
     return f"_{robot}"
 
 

@@ -20,8 +20,20 @@ def real_array(value, name) -> np.ndarray:
     return np.array(validation.array(value, name, finite=False), dtype=float)
 
 
+#: Shapes of one link's row: its 10 inertial parameters, or the whole row of 13.
+ROW_SHAPES = [(10,), (PARAMETERS_PER_LINK,)]
+
+
+def _row(row) -> np.ndarray:
+    return validation.array(row, "row", ROW_SHAPES)
+
+
 def inertia_about_com(row) -> np.ndarray:
     """I_G = I_O - (|MS|^2 E - MS MS^T) / M for one link's parameter row (M > 0)."""
+    row = _row(row)
+    if not row[9] > 0:
+        raise ValueError(f"row: the inertia about the centre of mass needs a mass M > 0, got "
+                         f"{row[9]}")
     XX, XY, XZ, YY, YZ, ZZ, MX, MY, MZ, M = row[:10]
     I_O = np.array([[XX, XY, XZ], [XY, YY, YZ], [XZ, YZ, ZZ]])
     ms = np.array([MX, MY, MZ])
@@ -39,6 +51,7 @@ def consistency_problem(row) -> str | None:
     (the textbook 2R, roboticstoolbox's UR5 data): kinematics, inverse dynamics and gravity
     need nothing more, and the forward dynamics reports a singular M(q) where one results.
     """
+    row = _row(row)
     M = row[9]
     if M < 0:
         return f"mass M must be >= 0, got {M}"
@@ -71,6 +84,8 @@ def check(parameters, n: int, name: str = "parameters") -> np.ndarray:
     negative mass, rotor inertia or friction, inertia about the centre of mass not positive
     semi-definite or violating the triangle inequality.
     """
+    name = validation.text(name, "name")
+    n = validation.integer(n, "n", minimum=1)
     array = real_array(parameters, name)
     if array.size != n * PARAMETERS_PER_LINK:
         raise ValueError(f"{name}: expected {n} x {PARAMETERS_PER_LINK} = "
@@ -137,9 +152,8 @@ def load(path, n: int) -> np.ndarray:
     ``XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc Fv`` (the format of the robot descriptions)."""
     import tomllib
 
-    if not isinstance(path, (str, os.PathLike)):
-        raise TypeError(f"path: expected a file name (str or os.PathLike), got "
-                        f"{type(path).__name__}")
+    validation.path(path, "path")
+    n = validation.integer(n, "n", minimum=1)
     try:
         with open(path, "rb") as stream:
             data = tomllib.load(stream)
@@ -168,12 +182,13 @@ def load(path, n: int) -> np.ndarray:
 
 def save(path, parameters) -> None:
     """Write a parameter file that :func:`load` reads back exactly (repr of each float)."""
-    p = real_array(parameters, "parameters")
-    validation.check_finite(p, "parameters")
+    p = np.array(validation.array(parameters, "parameters",
+                                  [(None, PARAMETERS_PER_LINK), (None,)]))
     if p.size == 0 or p.size % PARAMETERS_PER_LINK:
         raise ValueError(f"parameters: expected n x {PARAMETERS_PER_LINK} numbers, got shape "
                          f"{p.shape}")
     p = p.reshape(-1, PARAMETERS_PER_LINK)
+    validation.path(path, "path")
     with open(path, "w", encoding="utf-8") as stream:
         for row in p:
             stream.write("[[links]]\n")

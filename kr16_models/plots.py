@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import validation
 from .analysis import wrist_point
 
 #: Colours of the x, y, z axes of a drawn frame.
@@ -55,9 +56,36 @@ def _pyplot():
 def save(figure, path, dpi=110) -> str:
     """Write ``figure`` to ``path`` (format from the suffix) and close it; returns the path."""
     plt = _pyplot()
+    from matplotlib.figure import Figure
+
+    validation.instance(figure, "figure", Figure, "a matplotlib Figure")
+    path = _output(path, "path")
+    dpi = validation.positive(dpi, "dpi")
     figure.savefig(path, dpi=dpi)
     plt.close(figure)
     return str(path)
+
+
+def _output(path, name):
+    """A path to write, in a folder that exists (checked before anything is drawn)."""
+    path = validation.path(path, name)
+    if not path.parent.is_dir():
+        raise ValueError(f"{name}: the folder {path.parent} does not exist")
+    return path
+
+
+def _times(t, name="t", count=None):
+    """Sample times (T,), T = ``count`` if given."""
+    t = np.asarray(validation.array(t, name, [(None,) if count is None else (count,)]))
+    return t
+
+
+def _series(value, name, count, width=None):
+    """One row per sample: (count, width), any width if None (at least one column)."""
+    value = np.asarray(validation.array(value, name, [(count, width)]))
+    if value.shape[1] == 0:
+        raise ValueError(f"{name}: expected at least one column, got shape {value.shape}")
+    return value
 
 
 def _joint_names(robot_or_count):
@@ -84,14 +112,22 @@ def plot_joints(t, q=None, qd=None, qdd=None, tau=None, joints=None, names=None,
         Joint labels (A1, A2, ... by default).
     """
     plt = _pyplot()
-    panels = [(value, label, scale) for value, label, scale in (
-        (q, "q (deg)", np.degrees(1.0)), (qd, "qd (deg/s)", np.degrees(1.0)),
-        (qdd, "qdd (deg/s$^2$)", np.degrees(1.0)), (tau, "tau (N m)", 1.0)) if value is not None]
-    if not panels:
-        raise ValueError("plot_joints: give at least one of q, qd, qdd, tau")
-    n = np.shape(panels[0][0])[1]
-    joints = range(n) if joints is None else joints
-    names = _joint_names(n) if names is None else names
+    t = _times(t)
+    given = [(name, value, label, scale) for name, value, label, scale in (
+        ("q", q, "q (deg)", np.degrees(1.0)), ("qd", qd, "qd (deg/s)", np.degrees(1.0)),
+        ("qdd", qdd, "qdd (deg/s$^2$)", np.degrees(1.0)), ("tau", tau, "tau (N m)", 1.0))
+        if value is not None]
+    if not given:
+        raise ValueError("q: give at least one of q, qd, qdd, tau")
+    # Each quantity one row per time, all with the joint count of the first one given.
+    n = _series(given[0][1], given[0][0], len(t)).shape[1]
+    panels = [(_series(value, name, len(t), n), label, scale)
+              for name, value, label, scale in given]
+    joints = range(n) if joints is None else [validation.integer(j, "joints", minimum=0,
+                                                                 maximum=n - 1) for j in joints]
+    names = _joint_names(n) if names is None else [validation.text(k, "names") for k in names]
+    if len(names) < n:
+        raise ValueError(f"names: expected {n} joint names, got {len(names)}")
     figure, axes = plt.subplots(len(panels), 1, sharex=True, figsize=(7, 2.2 * len(panels) + 0.8),
                                 squeeze=False)
     for ax, (value, label, scale) in zip(axes[:, 0], panels):
@@ -120,7 +156,10 @@ def plot_tool_path(robot, t, q, title=None):
     t : array_like, shape (T,)
     q : array_like, shape (T, n)
     """
+    validation.robot(robot)
     plt = _pyplot()
+    t = _times(t)
+    q = _series(q, "q", len(t), robot.n)
     p = robot.fkine(q)[:, :3, 3]
     figure = plt.figure(figsize=(11, 5))
     grid = figure.add_gridspec(1, 2, width_ratios=(1, 1))
@@ -167,12 +206,14 @@ def _cube(points, pad=0.08):
 # The arm in 3-D ------------------------------------------------------------------------------
 def _skeleton(robot, q):
     """Stick-figure vertices (K, 3) and frame poses (n + 1, 4, 4) of one state, world frame.
+    (``q``: checked, (n,)).
 
     Each link is drawn as its two DH displacements, so the figure follows the real offsets
     (the column, the shoulder offset, the elbow offset) instead of joining frame origins:
     standard DH o_(i-1) -> o_(i-1) + d_i z_(i-1) -> o_i; modified DH o_(i-1) -> o_(i-1) +
     a_(i-1) x_(i-1) -> o_i.
     """
+    q = np.asarray(validation.vector(q, robot.n, "q"))
     model = robot.model
     frames = np.concatenate([robot.base[None], robot.link_frames(q)], axis=0)
     prismatic = np.array([kind == "prismatic" for kind in model.joint_types])
@@ -216,6 +257,7 @@ class StickFigure:
 
     def __init__(self, ax, robot, q, frames="tool", shadow=True, color="tab:orange", label=None,
                  frame_length=None):
+        validation.robot(robot)
         if frames not in ("tool", "all", "none"):
             raise ValueError(f"frames: expected 'tool', 'all' or 'none', got {frames!r}")
         self.ax, self.robot, self.frames = ax, robot, frames
@@ -308,6 +350,7 @@ def plot_robot(robot, q, frames="all", shadow=True, title=None, ax=None):
     -------
     Figure
     """
+    validation.robot(robot)
     plt = _pyplot()
     if ax is None:
         figure = plt.figure(figsize=(6, 6))
@@ -331,6 +374,7 @@ VIEWS = {"perspective": (25, -60, None), "front (y-z)": (0, 0, "x"), "side (x-z)
 
 def plot_views(robot, q, title=None):
     """Several views of the same robot at one state (the study's III.8)."""
+    validation.robot(robot)
     plt = _pyplot()
     figure = plt.figure(figsize=(10, 9))
     for k, (name, (elevation, azimuth, along)) in enumerate(VIEWS.items()):
@@ -359,6 +403,12 @@ def plot_scene(robots, qs, labels=None, title=None):
     labels : sequence of str, optional
     """
     plt = _pyplot()
+    robots = [validation.robot(robot, "robots") for robot in
+              validation.instance(robots, "robots", (list, tuple), "a list of Robot")]
+    qs = [validation.vector(q, robot.n, "qs") for q, robot in
+          zip(validation.instance(qs, "qs", (list, tuple), "a list of states"), robots)]
+    if not robots or len(qs) != len(robots):
+        raise ValueError(f"qs: expected one state per robot ({len(robots)}), got {len(qs)}")
     figure = plt.figure(figsize=(8, 6))
     ax = figure.add_subplot(projection="3d")
     colours = ("tab:orange", "tab:blue", "tab:green", "tab:purple")
@@ -395,9 +445,16 @@ def animate(robot, q, path, fps=12, max_frames=48, title=None, t=None, progress=
     str
         The path written.
     """
+    validation.robot(robot)
     plt = _pyplot()
     from matplotlib.animation import FuncAnimation, PillowWriter
 
+    path = _output(path, "path")
+    fps = validation.integer(fps, "fps", minimum=1, maximum=MAX_FPS)
+    if progress is not None:
+        from .progress import Progress
+
+        validation.instance(progress, "progress", Progress)
     figure, draw, frames = animation_frames(robot, q, max_frames, title, t)
     animation = FuncAnimation(figure, draw, frames=frames, blit=False)
     bar = progress.bar(f"frames of {Path(path).name}", len(frames)) if progress else None
@@ -414,10 +471,14 @@ def animate(robot, q, path, fps=12, max_frames=48, title=None, t=None, progress=
 def animation_frames(robot, q, max_frames=48, title=None, t=None):
     """The figure of :func:`animate`, its ``draw(k)`` (the arm at state k, stamped with
     ``t[k]``) and the state indices of the frames."""
+    validation.robot(robot)
     plt = _pyplot()
-    q = np.asarray(q, dtype=float)
+    q = np.asarray(validation.batch(q, robot.n, "q"))
+    if len(q) == 0:
+        raise ValueError("q: expected at least one state, got shape (0, n)")
+    max_frames = validation.integer(max_frames, "max_frames", minimum=1, maximum=MAX_FRAMES)
     if t is not None:
-        t = np.asarray(t, dtype=float)
+        t = np.asarray(validation.array(t, "t"))
         if t.shape != (len(q),):
             raise ValueError(f"t: expected one time per state, shape ({len(q)},), got {t.shape}")
     frames = np.unique(np.linspace(0, len(q) - 1, min(max_frames, len(q))).round().astype(int))
@@ -455,10 +516,11 @@ def teach(robot, q=None):
         (degrees) moves joint j as dragging does. Under a non-interactive backend the window
         builds but does not open; call ``matplotlib.pyplot.show()`` to use it with a display.
     """
+    validation.robot(robot)
     plt = _pyplot()
     from matplotlib.widgets import Slider
 
-    q = np.zeros(robot.n) if q is None else np.array(q, dtype=float)
+    q = np.zeros(robot.n) if q is None else np.array(validation.vector(q, robot.n, "q"))
     figure = plt.figure(figsize=(9, 6))
     ax = figure.add_axes((0.0, 0.05, 0.6, 0.9), projection="3d")
     stick = StickFigure(ax, robot, q, frames="all")
@@ -505,6 +567,12 @@ def plot_workspace(cloud, section, top, title=None, max_points=20000):
         The cloud is subsampled evenly to at most this many points.
     """
     plt = _pyplot()
+    from .workspace import ArmSection, TopSection
+
+    cloud = np.asarray(validation.array(cloud, "cloud", [(None, 3)]))
+    validation.instance(section, "section", ArmSection)
+    validation.instance(top, "top", TopSection)
+    max_points = validation.integer(max_points, "max_points", minimum=1)
     figure = plt.figure(figsize=(16, 5.2))
     grid = figure.add_gridspec(1, 3, width_ratios=(1.35, 1, 1))
     ax = figure.add_subplot(grid[0], projection="3d")
@@ -561,6 +629,12 @@ def plot_measures(t, measures, title=None, ylabel=None, log=False):
         Logarithmic y axis.
     """
     plt = _pyplot()
+    t = _times(t)
+    validation.instance(measures, "measures", dict, "a dict of name -> values (T,)")
+    if not measures:
+        raise ValueError("measures: expected at least one measure")
+    measures = {validation.text(name, "measures"): _times(values, "measures", len(t))
+                for name, values in measures.items()}
     figure, ax = plt.subplots(figsize=(7, 3.8))
     for name, values in measures.items():
         ax.plot(t, values, label=name)
@@ -593,9 +667,12 @@ def plot_manipulability(t, q, robot, title=None):
     q : array_like, shape (T, n)
     robot : Robot
     """
+    validation.robot(robot)
     from . import analysis
 
     plt = _pyplot()
+    t = _times(t)
+    q = _series(q, "q", len(t), robot.n)
     measures = analysis.singularity_measures(robot, q)
     linear_rows = 3  # J0's rows that carry metres: three for a spatial arm
     panels = [
@@ -635,6 +712,12 @@ def plot_gravity_share(t, share, joints=(0, 1, 2), names=None, title=None):
     joints : sequence of int
     """
     plt = _pyplot()
+    from .analysis import GravityShare
+
+    validation.instance(share, "share", GravityShare)
+    t = _times(t, "t", len(share.tau))
+    joints = [validation.integer(j, "joints", minimum=0, maximum=share.tau.shape[1] - 1)
+              for j in joints]
     names = _joint_names(share.tau.shape[1]) if names is None else names
     figure, axes = plt.subplots(2, len(joints), figsize=(4 * len(joints), 6), sharex=True, squeeze=False)
     for column, j in enumerate(joints):
@@ -681,6 +764,11 @@ def plot_inertia(t, m11, q2_grid, q3_grid, m11_grid, title=None):
         M_11 at each grid point (kg m^2).
     """
     plt = _pyplot()
+    t = _times(t)
+    m11 = _times(m11, "m11", len(t))
+    q2_grid = _times(q2_grid, "q2_grid")
+    q3_grid = _times(q3_grid, "q3_grid")
+    m11_grid = validation.array(m11_grid, "m11_grid", [(len(q2_grid), len(q3_grid))])
     figure = plt.figure(figsize=(12, 4.5))
     left = figure.add_subplot(1, 2, 1)
     left.plot(t, m11)
@@ -709,6 +797,10 @@ def plot_tracking(results, title=None):
     results : sequence of Tracking
     """
     plt = _pyplot()
+    from .control import Tracking
+
+    results = [validation.instance(result, "results", Tracking) for result in
+               validation.instance(results, "results", (list, tuple), "a list of Tracking")]
     figure, (top, bottom) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
     # Logarithmic axes with a floor, so that an exact law's integration-level error stays visible.
     floor = 1e-9
@@ -728,6 +820,11 @@ def plot_tracking(results, title=None):
     return figure
 
 
+#: Most frames per second and frames of an animation (a GIF player shows no more; the bounds
+#: refuse a count typed for something else before any frame is drawn).
+MAX_FPS = 100
+MAX_FRAMES = 10_000
+
 #: Singular values below this are drawn as a marker on the axis floor ("about 0").
 SINGULAR_FLOOR = 1e-6
 
@@ -742,7 +839,9 @@ def plot_singular_values(labels, sigma, title=None):
     sigma : array_like, shape (P, k)
     """
     plt = _pyplot()
-    sigma = np.asarray(sigma, dtype=float)
+    labels = [validation.text(label, "labels") for label in
+              validation.instance(labels, "labels", (list, tuple), "a list of str")]
+    sigma = np.asarray(validation.array(sigma, "sigma", [(len(labels), None)]))
     figure, ax = plt.subplots(figsize=(8, 4.2))
     count = sigma.shape[1]
     width = 0.8 / count

@@ -20,6 +20,8 @@ import sys
 import time
 from contextlib import contextmanager
 
+from . import validation
+
 
 def _is_terminal(stream) -> bool:
     isatty = getattr(stream, "isatty", None)
@@ -64,6 +66,14 @@ class Progress:
 
     def __init__(self, label: str = "", enabled: bool = True, stream=None,
                  whole_lines: bool = False, bars: bool | None = None):
+        label = validation.text(label, "label")
+        enabled = validation.flag(enabled, "enabled")
+        whole_lines = validation.flag(whole_lines, "whole_lines")
+        if bars is not None:
+            bars = validation.flag(bars, "bars")
+        if stream is not None and not callable(getattr(stream, "write", None)):
+            raise TypeError(f"stream: expected a text stream (with write), got "
+                            f"{type(stream).__name__}")
         self.label, self.enabled, self.whole_lines = label, enabled, whole_lines
         self._stream, self._bars = stream, bars
         self._started: dict = {}
@@ -101,6 +111,7 @@ class Progress:
     # Steps ---------------------------------------------------------------------------------
     def begin(self, title: str) -> None:
         """A step starts: print its title (unless ``whole_lines``) and start its clock."""
+        validation.text(title, "title")
         self._started[title] = time.perf_counter()
         if not self.enabled or self.whole_lines:
             return
@@ -110,6 +121,9 @@ class Progress:
 
     def end(self, title: str) -> float:
         """The step ``title`` ends: print and return its duration (s)."""
+        validation.text(title, "title")
+        if title not in self._started:
+            raise ValueError(f"title: no step {title!r} has begun")
         seconds = time.perf_counter() - self._started.pop(title)
         if self.enabled:
             if self._open == title:
@@ -135,6 +149,7 @@ class Progress:
 
     def message(self, text: str) -> None:
         """One line of its own."""
+        validation.text(text, "text")
         if self.enabled:
             self._close_line()
             print(f"{self._prefix()}{text}", file=self.stream, flush=True)
@@ -143,6 +158,8 @@ class Progress:
     def bar(self, description: str, total: int):
         """A bar of ``total`` units: call ``update(k)`` as k more are done and ``close()`` at
         the end (or use it as a context manager). A no-op object when nothing is drawn."""
+        validation.text(description, "description")
+        validation.integer(total, "total", minimum=0)
         if not self.draws_bars:
             return _NoBar()
         from tqdm import tqdm
@@ -153,6 +170,9 @@ class Progress:
 
     def iterate(self, iterable, description: str, total: int | None = None):
         """``for item in progress.iterate(items, "what"):`` the loop with a bar."""
+        validation.text(description, "description")
+        if total is not None:
+            validation.integer(total, "total", minimum=0)
         if total is None:
             try:
                 total = len(iterable)

@@ -199,7 +199,7 @@ class Robot:
         if count is not None:
             count = validation.integer(count, "count", minimum=0)
             validation.result_size(count, 8 * self.n, "count", "the states")
-        rng = np.random.default_rng(rng)
+        rng = validation.random_generator(rng, "rng")
         low = np.where(np.isfinite(self.model.q_min), self.model.q_min, -np.pi)
         high = np.where(np.isfinite(self.model.q_max), self.model.q_max, np.pi)
         size = (self.n,) if count is None else (count, self.n)
@@ -434,6 +434,7 @@ class Robot:
         """
         from . import cache
 
+        progress = validation.flag(progress, "progress")
         description = cache.read_description(path, **import_options)
         kernels, _ = cache.load_description(description, progress, origin=path)
         robot = cls.__new__(cls)
@@ -475,8 +476,9 @@ class Robot:
 def _find_kernels(name):
     """The compiled module of the robot ``name`` and its source (see :class:`Robot`): shipped
     first, then the per-user cache."""
-    if not isinstance(name, str) or not name.isidentifier():
-        raise ValueError(f"robot: expected the name of a robot (an identifier), got {name!r}")
+    validation.text(name, "name")
+    if not name.isidentifier():
+        raise ValueError(f"name: expected the name of a robot (an identifier), got {name!r}")
     try:
         return importlib.import_module(f"kr16_models._{name}"), name
     except ModuleNotFoundError:
@@ -485,7 +487,7 @@ def _find_kernels(name):
 
     found = cache.find_built(name)
     if found is None:
-        raise ValueError(f"robot: no compiled robot named {name!r}; available: "
+        raise ValueError(f"name: no compiled robot named {name!r}; available: "
                          f"{', '.join(available())}; an arm of one's own loads with "
                          "Robot.from_description(path) or after `kr16-models build`")
     kernels, folder = found

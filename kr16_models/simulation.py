@@ -48,6 +48,7 @@ def simulate(robot, q0, qd0, t, torque=None, f_ext=None) -> Trajectory:
     -------
     Trajectory
     """
+    validation.robot(robot)
     n = robot.n
     t = np.asarray(validation.array(t, "t", [(None,)]))
     if t.size < 2 or np.any(np.diff(t) <= 0):

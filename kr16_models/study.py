@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import analysis, control, plots, thesis, trajectory, workspace
+from . import analysis, control, plots, thesis, trajectory, validation, workspace
 from .progress import SILENT, Progress
 from .robot import Robot
 from .simulation import simulate
@@ -100,8 +100,11 @@ def run_study(robot_name="kr16", folder=None, quick=False,
         any folder made.
     """
     plots.require_matplotlib()
+    robot_name = validation.text(robot_name, "robot_name")
+    folder = Path(f"study-{robot_name}") if folder is None else validation.path(folder, "folder")
+    quick = validation.flag(quick, "quick")
+    validation.instance(progress, "progress", Progress)
     robot = Robot(robot_name)
-    folder = Path(folder or f"study-{robot_name}")
     made = not folder.exists()
     folder.mkdir(parents=True, exist_ok=True)
     try:

@@ -32,7 +32,7 @@ from importlib import resources
 
 import numpy as np
 
-from . import analysis, trajectory
+from . import analysis, trajectory, validation
 from .reference import kinematics as reference
 from .robot import Robot
 from .verify import rigid_transform
@@ -134,7 +134,7 @@ def euler_zyz(R) -> np.ndarray:
     >>> np.round(euler_zyz(rigid_transform([0, 1, 0], 0.3, [0, 0, 0])[:3, :3]), 12) + 0.0
     array([0. , 0.3, 0. ])
     """
-    R = np.asarray(R, dtype=float)
+    R = np.asarray(validation.rotations(R, "R", batch=False))
     if abs(R[0, 2]) < 1e-12 and abs(R[1, 2]) < 1e-12:
         # theta = 0 or pi: only phi +- psi is defined; phi is set to 0.
         return np.array([0.0, np.arctan2(0.0, R[2, 2]), np.arctan2(R[1, 0], R[0, 0])])
@@ -177,12 +177,12 @@ def transforms() -> dict:
 
 def to_kuka(q) -> np.ndarray:
     """KUKA axis angles (rad) of the pose the study's joint vector ``q`` describes: (..., 6)."""
-    return AXIS_SIGN * np.asarray(q, dtype=float) + AXIS_OFFSET
+    return AXIS_SIGN * np.asarray(validation.states(q, 6, "q")) + AXIS_OFFSET
 
 
 def from_kuka(A) -> np.ndarray:
     """The study's joint vector of the KUKA axis angles ``A`` (rad): the inverse of :func:`to_kuka`."""
-    return (np.asarray(A, dtype=float) - AXIS_OFFSET) / AXIS_SIGN
+    return (np.asarray(validation.states(A, 6, "A")) - AXIS_OFFSET) / AXIS_SIGN
 
 
 @dataclass(frozen=True)
@@ -208,6 +208,11 @@ class Arm:
         return cls(robot, to_kuka, from_kuka, AXIS_SIGN.copy())
 
 
+#: Most random starts of :func:`fit_pose` (each a least-squares fit of a few milliseconds; the
+#: study's report takes 64).
+MAX_STARTS = 100_000
+
+
 def pose_of(name) -> np.ndarray:
     """The study's joint vector behind a printed quantity (a key of :data:`POSES`, or
     ``"jtraj_first"`` / ``"jtraj_tenth"``, the samples 1 and 10 of the jtraj qz -> qr)."""
@@ -215,7 +220,7 @@ def pose_of(name) -> np.ndarray:
         return POSES[name].copy()
     samples = {"jtraj_first": 0, "jtraj_tenth": 9}
     if name not in samples:
-        raise ValueError(f"pose: expected one of {sorted(POSES) + sorted(samples)}, got {name!r}")
+        raise ValueError(f"name: expected one of {sorted(POSES) + sorted(samples)}, got {name!r}")
     return trajectory.jtraj(POSES["zero"], POSES["ready"], TIME).q[samples[name]]
 
 
@@ -229,6 +234,8 @@ def compute(arm: Arm, key: str) -> tuple:
     robot_pose : ndarray, shape (6,)
         The joint vector ``arm.robot`` was evaluated at (its own coordinates, rad).
     """
+    validation.instance(arm, "arm", Arm)
+    key = validation.choice(key, "key", tuple(printed_values()))
     entry = printed_values()[key]
     if entry.pose is None:
         raise ValueError(f"key: {key!r} does not depend on a robot (see transforms())")
@@ -412,9 +419,7 @@ def fit_lengths(start=None) -> LengthFit:
     """
     model = Robot(STUDY_ROBOT).model
     x0 = (np.array([0.26, 0.68, 0.035, 0.0, 0.0, 0.0, 0.675, 0.0, -0.67, 0.0, -0.158])
-          if start is None else np.asarray(start, dtype=float))
-    if x0.shape != (11,):
-        raise ValueError(f"start: expected 11 lengths a1..a6, d1, d2 + d3, d4..d6, got shape {x0.shape}")
+          if start is None else np.asarray(validation.vector(start, 11, "start")))
     printed = printed_values()
 
     def residual(x):
@@ -457,8 +462,10 @@ def fit_pose(key="jacobn", mask_contradiction=True, starts=64, seed=20261216) ->
         A Jacobian in the tool frame does not depend on q1: its fits hold q1 at 0 and report
         it as NaN (not determined).
     """
-    if key not in ("jacob0", "jacobn", "jacobn_inverse"):
-        raise ValueError(f"key: expected 'jacob0', 'jacobn' or 'jacobn_inverse', got {key!r}")
+    key = validation.choice(key, "key", ("jacob0", "jacobn", "jacobn_inverse"))
+    mask_contradiction = validation.flag(mask_contradiction, "mask_contradiction")
+    starts = validation.integer(starts, "starts", minimum=0, maximum=MAX_STARTS)
+    seed = validation.integer(seed, "seed", minimum=0)
     robot = Robot(STUDY_ROBOT)
     target = printed_values()[key].value
     if mask_contradiction:
@@ -529,6 +536,7 @@ def frame_consistency():
 
 def unreproduced(pose_starts=64) -> list:
     """The printed values that no consistent model reproduces, each with what was tried."""
+    validation.integer(pose_starts, "pose_starts", minimum=0, maximum=MAX_STARTS)
     found = []
     for comparison in compare():
         bad = np.argwhere(np.abs(comparison.difference) > PRINTED_TOLERANCE)
@@ -582,6 +590,7 @@ def _side_by_side(columns) -> list:
 
 def report_lines(pose_starts=64) -> list:
     """The comparison as Markdown lines (the section ``kr16-models study kr16_study`` writes)."""
+    validation.integer(pose_starts, "pose_starts", minimum=0, maximum=MAX_STARTS)
     comparisons = compare()
     lines = ["## The study's printed numbers (chapter III)", "",
              f"Every number the study prints, as printed, beside `{STUDY_ROBOT}` (the study's model "

@@ -595,6 +595,7 @@ def ctraj_joints(robot, T0, T1, t, q_start, max_step=np.radians(10), **singulari
     branch it starts on; at a singularity the joint speeds needed for a constant tool speed grow
     without bound, which the ``speed`` and ``singularity`` events show.
     """
+    validation.robot(robot)
     t = _times(t)
     validation.result_size(t.size, 8 * (16 + 4 * robot.n), "t", "the path")
     q_start = np.asarray(validation.vector(q_start, robot.n, "q_start"))

@@ -26,6 +26,8 @@ from __future__ import annotations
 
 import numbers
 import operator
+import os
+from pathlib import Path
 
 import numpy as np
 
@@ -120,8 +122,12 @@ def _check_shape(shape, shapes, name):
         raise ValueError(f"{name}: expected shape {expected}, got {shape}")
 
 
-def check_finite(values: np.ndarray, name) -> None:
-    """ValueError naming the first non-finite entry (flat index), as the kernels do."""
+def check_finite(values, name) -> None:
+    """ValueError naming the first non-finite entry (flat index), as the kernels do (real
+    numbers only: anything else is the TypeError of :func:`array`)."""
+    if (not isinstance(values, np.ndarray) or isinstance(values, np.ma.MaskedArray)
+            or values.dtype.kind not in REAL_KINDS):
+        values = array(values, name, finite=False)
     if not np.isfinite(values).all():
         index = int(np.flatnonzero(~np.isfinite(values.ravel()))[0])
         raise ValueError(f"{name}: expected finite numbers, got {values.ravel()[index]} at "
@@ -209,8 +215,13 @@ def choice(value, name, options) -> str:
 def result_size(count, bytes_per_sample, name, what) -> int:
     """``count`` samples of ``bytes_per_sample`` bytes, refused above :data:`MAX_RESULT_BYTES`
     before anything is allocated. ``count`` may be a float (from a ratio like duration / dt)."""
-    if not np.isfinite(count):
+    if isinstance(count, (bool, np.bool_)) or not isinstance(count, numbers.Real):
+        raise TypeError(f"{name}: {what}: a sample count of {type(count).__name__}")
+    if not np.isfinite(count) or count < 0:
         raise ValueError(f"{name}: {what} would need {count} samples")
+    if isinstance(bytes_per_sample, bool) or not isinstance(bytes_per_sample, numbers.Integral) \
+            or bytes_per_sample < 1:
+        raise ValueError(f"{name}: {what}: a sample of {bytes_per_sample!r} bytes")
     needed = float(count) * bytes_per_sample
     if needed > MAX_RESULT_BYTES:
         raise ValueError(f"{name}: {what} would need {count:.4g} samples ({needed / 1024**3:.3g} "
@@ -222,6 +233,8 @@ def result_size(count, bytes_per_sample, name, what) -> int:
 def rotation_problem(R: np.ndarray, tolerance: float = RIGID_TOLERANCE):
     """Indices (over the leading axes) of the 3x3 blocks of ``R`` (..., 3, 3) that are not
     rotations: R R^T - I beyond ``tolerance`` (entry-wise) or det R <= 0."""
+    R = array(R, "R", [(3, 3), (None, 3, 3)])
+    tolerance = real(tolerance, "tolerance", minimum=0.0)
     gram = R @ np.swapaxes(R, -1, -2)
     orthonormal = np.all(np.abs(gram - np.eye(3)) <= tolerance, axis=(-2, -1))
     return ~(orthonormal & (np.linalg.det(R) > 0))
@@ -257,3 +270,88 @@ def transforms(value, name, batch=True):
         raise ValueError(f"{name}: expected a rigid transform (orthonormal rotation with "
                          f"determinant +1, last row 0 0 0 1), got {shown}")
     return T
+
+
+# Objects --------------------------------------------------------------------------------------
+
+
+def robot(value, name="robot"):
+    """A :class:`~kr16_models.robot.Robot` (a robot's name or model is not one: the error says
+    how to make it)."""
+    from .robot import Robot  # the Robot API needs the compiled modules: imported on use
+
+    if not isinstance(value, Robot):
+        hint = f"; make one with Robot({value!r})" if isinstance(value, str) else ""
+        raise TypeError(f"{name}: expected a kr16_models Robot, got {type(value).__name__}"
+                        f"{hint}")
+    return value
+
+
+def model(value, name="model"):
+    """A :class:`~kr16_models.model.RobotModel` (a Robot's is ``robot.model``)."""
+    from .model import RobotModel
+
+    if not isinstance(value, RobotModel):
+        hint = "; a Robot's model is robot.model" if hasattr(value, "model") else ""
+        raise TypeError(f"{name}: expected a RobotModel, got {type(value).__name__}{hint}")
+    return value
+
+
+def instance(value, name, kind, what=None):
+    """``value`` if it is an instance of ``kind`` (a class or a tuple of classes), else a
+    TypeError naming ``what`` it should be (the class's name by default)."""
+    if not isinstance(value, kind):
+        if what is None:
+            what = " or ".join(k.__name__ for k in (kind if isinstance(kind, tuple) else (kind,)))
+        raise TypeError(f"{name}: expected {what}, got {type(value).__name__}")
+    return value
+
+
+def text(value, name) -> str:
+    """A str."""
+    if not isinstance(value, str):
+        raise TypeError(f"{name}: expected a str, got {type(value).__name__} {value!r:.60}")
+    return value
+
+
+def flag(value, name) -> bool:
+    """A bool (or numpy bool): not 0/1, not a string, which would be read as true."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise TypeError(f"{name}: expected True or False, got {type(value).__name__} "
+                        f"{value!r:.60}")
+    return bool(value)
+
+
+def path(value, name) -> Path:
+    """A file system path (str or os.PathLike) as a Path."""
+    if isinstance(value, (bytes, bytearray)) or not isinstance(value, (str, os.PathLike)):
+        raise TypeError(f"{name}: expected a path (str or os.PathLike), got "
+                        f"{type(value).__name__}")
+    return Path(value)
+
+
+def existing_file(value, name) -> Path:
+    """A path that is a file."""
+    result = path(value, name)
+    if not result.is_file():
+        raise ValueError(f"{name}: {result} is not a file" if result.exists()
+                         else f"{name}: {result} does not exist")
+    return result
+
+
+def existing_folder(value, name) -> Path:
+    """A path that is a folder."""
+    result = path(value, name)
+    if not result.is_dir():
+        raise ValueError(f"{name}: {result} is not a folder" if result.exists()
+                         else f"{name}: {result} does not exist")
+    return result
+
+
+def random_generator(value, name="rng") -> np.random.Generator:
+    """What :func:`numpy.random.default_rng` takes: None, an integer seed (>= 0), a
+    SeedSequence or a Generator."""
+    if value is None or isinstance(value, (np.random.Generator, np.random.SeedSequence,
+                                           np.random.BitGenerator)):
+        return np.random.default_rng(value)
+    return np.random.default_rng(integer(value, name, minimum=0))

@@ -12,6 +12,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from . import validation
 from .reference import dynamics as refd
 from .reference import kinematics as refk
 from .robot import Robot, available
@@ -59,7 +60,12 @@ def _errors(robot: Robot, m, states: int, rng) -> dict:
 
 def rigid_transform(axis, angle, translation) -> np.ndarray:
     """A rigid transform: rotation about ``axis`` by ``angle`` (Rodrigues), then translation."""
-    axis = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
+    axis = np.asarray(validation.vector(axis, 3, "axis"))
+    if not np.linalg.norm(axis) > 0:
+        raise ValueError("axis: expected a non-zero direction, got [0, 0, 0]")
+    axis = axis / np.linalg.norm(axis)
+    angle = validation.real(angle, "angle")
+    translation = validation.vector(translation, 3, "translation")
     K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
     T = np.eye(4)
     T[:3, :3] = np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * K @ K
@@ -71,6 +77,7 @@ def with_other_constants(robot: Robot):
     """``robot`` on a tilted base with a tool and heavier links (inertial parameters x 1.2,
     rotor inertia and friction x 0.8: still physically consistent), and the model the
     reference needs for it."""
+    validation.robot(robot)
     parameters = robot.parameters
     parameters[:, :10] *= 1.2
     parameters[:, 10:] *= 0.8
@@ -86,9 +93,18 @@ def _as_described(name):
     return robot, robot.model
 
 
+#: Most random states :func:`verify` draws per robot (each model is compared with the numpy
+#: reference state by state, some ms each: 10^6 states is a night).
+MAX_STATES = 10**6
+
+
 def verify(robots=None, states: int = 1000, seed: int = 0) -> int:
     """Print the largest error per model and robot; return 0 if all are within BOUNDS."""
-    rng = np.random.default_rng(seed)
+    if robots is not None:
+        validation.instance(robots, "robots", (list, tuple), "a list of robot names")
+        robots = [validation.text(name, "robots") for name in robots]
+    states = validation.integer(states, "states", minimum=1, maximum=MAX_STATES)
+    rng = np.random.default_rng(validation.integer(seed, "seed", minimum=0))
     status = 0
     for name in robots or available():
         for label, (robot, m) in (

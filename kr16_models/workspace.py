@@ -50,6 +50,7 @@ def joint_grid(robot, step, joints=ARM_JOINTS, q_rest=None) -> np.ndarray:
     ndarray, shape (N, n)
         The study's nested loops ``for A1: for A2: for A3:`` flattened, the last joint fastest.
     """
+    validation.robot(robot)
     low, high = _ranges(robot)
     if isinstance(joints, (str, bytes)) or not hasattr(joints, "__len__") or not len(joints):
         raise TypeError(f"joints: expected a sequence of joint indices, got {joints!r}")
@@ -85,6 +86,7 @@ def wrist_cloud(robot, step=np.radians(5.0)) -> np.ndarray:
     step : float
         Grid spacing of each of A1..A3 (rad); 5 deg gives about 1.7e5 points for the KR16.
     """
+    validation.robot(robot)
     return _to_base(robot, wrist_point(robot, joint_grid(robot, step)))
 
 
@@ -171,6 +173,7 @@ class SectionFrame:
 
 def section_frame(robot, cell=0.01, q_rest=None) -> SectionFrame:
     """The cells and the joint step of :func:`arm_section` (see its Notes)."""
+    validation.robot(robot)
     cell = validation.positive(cell, "cell")
     q_rest = np.zeros(robot.n) if q_rest is None else np.array(
         validation.vector(q_rest, robot.n, "q_rest"), dtype=float)
@@ -195,15 +198,35 @@ def rasterise(robot, frame: SectionFrame, states, occupied=None) -> np.ndarray:
     A4..A6 must be those of ``frame.q_rest``; into ``occupied`` (bool, (nx, nz)) if given.
 
     Every state must fall inside the frame, which spans the reach of A2 and A3 within their
-    limits (IndexError otherwise).
+    limits (ValueError otherwise, naming the first state outside).
     """
-    occupied = frame.empty() if occupied is None else occupied
+    validation.robot(robot)
+    validation.instance(frame, "frame", SectionFrame)
+    states = np.asarray(validation.batch(states, robot.n, "states"))
+    rest = [j for j in range(robot.n) if j not in ARM_JOINTS[1:]]
+    moved = np.flatnonzero(np.any(states[:, rest] != frame.q_rest[rest], axis=1))
+    if moved.size:
+        raise ValueError(f"states: state {int(moved[0])} has A1 or the wrist axes away from "
+                         "frame.q_rest; only A2 and A3 move within a section frame")
+    shape = frame.empty().shape
+    if occupied is None:
+        occupied = frame.empty()
+    elif not (isinstance(occupied, np.ndarray) and occupied.dtype == bool
+              and occupied.shape == shape) or isinstance(occupied, np.ma.MaskedArray):
+        raise TypeError(f"occupied: expected the frame's bool array of shape {shape} "
+                        f"(frame.empty()), got {type(occupied).__name__} of shape "
+                        f"{getattr(occupied, 'shape', None)}")
     p = _to_base(robot, frame.wrist.fkine(states)[:, :3, 3])
     if np.max(np.abs(p[:, 1]), initial=0.0) > 1e-9:
         raise ValueError("robot: the wrist point leaves the plane of axis 1 at A1 = 0 "
                          "(lateral offset); arm_section needs a planar arm")
     ix = np.floor((p[:, 0] - frame.x_edges[0]) / frame.cell).astype(np.intp)
     iz = np.floor((p[:, 2] - frame.z_edges[0]) / frame.cell).astype(np.intp)
+    # A negative index would wrap to the far side of the grid: every cell is checked first.
+    outside = np.flatnonzero((ix < 0) | (ix >= shape[0]) | (iz < 0) | (iz >= shape[1]))
+    if outside.size:
+        raise ValueError(f"states: state {int(outside[0])} puts the wrist point outside the "
+                         "frame (A2 or A3 beyond the limits the frame was made for)")
     occupied[ix, iz] = True
     return occupied
 
@@ -227,6 +250,7 @@ def arm_section(robot, cell=0.01, q_rest=None, chunk=1_000_000) -> ArmSection:
     the wrist point can reach is hit. Raises ValueError if the arm plane does not contain axis 1
     (a lateral offset would make the swept solid depend on more than this section).
     """
+    validation.robot(robot)
     chunk = validation.integer(chunk, "chunk", minimum=1)
     frame = section_frame(robot, cell, q_rest)
     states = joint_grid(robot, frame.step, joints=(1, 2), q_rest=frame.q_rest)
@@ -238,6 +262,7 @@ def arm_section(robot, cell=0.01, q_rest=None, chunk=1_000_000) -> ArmSection:
 
 def axis1_sweep(robot) -> float:
     """Angle (rad) axis 1 can turn through, at most 2 pi (an endless A1 gives 2 pi)."""
+    validation.robot(robot)
     low, high = robot.q_min[0], robot.q_max[0]
     return 2 * np.pi if not (np.isfinite(low) and np.isfinite(high)) else min(high - low, 2 * np.pi)
 
@@ -253,6 +278,8 @@ def section_volume(section: ArmSection, sweep: float) -> float:
     reached from both sides therefore covers min(2 sweep, 2 pi), from one side
     min(sweep, 2 pi).
     """
+    validation.instance(section, "section", ArmSection)
+    sweep = validation.positive(sweep, "sweep")
     h = section.cell
     half = section.occupied.shape[0] // 2
     front = section.occupied[half:]
@@ -300,6 +327,8 @@ def working_volume(robot, cell=0.005, section=None) -> WorkspaceVolume:
     section : ArmSection, optional
         An already computed :func:`arm_section` (its cell size is used).
     """
+    validation.robot(robot)
+    cell = validation.positive(cell, "cell")
     if section is not None and not isinstance(section, ArmSection):
         raise TypeError(f"section: expected an ArmSection, got {type(section).__name__}")
     section = arm_section(robot, cell) if section is None else section
@@ -338,6 +367,7 @@ def top_section(robot, section: ArmSection) -> TopSection:
     has an occupied cell there; the front half-plane turns with A1 through the azimuths
     theta1(A1) = theta1_0 + s1 A1 (s1 the DH axis sign), the back one half a turn later.
     """
+    validation.robot(robot)
     if not isinstance(section, ArmSection):
         raise TypeError(f"section: expected an ArmSection, got {type(section).__name__}")
     model = robot.model
@@ -377,6 +407,7 @@ def reach_bound(robot) -> float:
     reached with the arm stretched horizontally. For the KR 16-2 (c = 0) this is the
     catalogue's 0.26 + 0.68 + sqrt(0.67^2 + 0.035^2) = 1.6109 m.
     """
+    validation.robot(robot)
     q = np.zeros(robot.n)
     points, directions = joint_axes(robot, q)
     w = wrist_point(robot, q)

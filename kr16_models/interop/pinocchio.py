@@ -35,6 +35,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import validation
+
 #: Name of the operational frame of the tool in the Pinocchio model.
 TOOL_FRAME = "tool"
 
@@ -111,10 +113,15 @@ def build_pinocchio_model(model, parameters=None):
     -----
     See the module docstring for the placement of the joints.
     """
+    validation.model(model)
     pin = _import_pinocchio()
-    parameters = model.parameters if parameters is None else np.asarray(parameters, float)
-    if parameters.shape != (model.n, 13):
-        raise ValueError(f"parameters: expected shape ({model.n}, 13), got {parameters.shape}")
+    if parameters is None:
+        parameters = model.parameters
+    else:  # Pinocchio refuses a non-physical inertia with a RuntimeError: checked first
+        from ..parameters import check
+
+        parameters = check(validation.array(parameters, "parameters", [(model.n, 13)]),
+                           model.n)
 
     pin_model = pin.Model()
     pin_model.name = model.name
@@ -150,6 +157,14 @@ def build_pinocchio_model(model, parameters=None):
     return pin_model
 
 
+def _arguments(pin_model, data, q):
+    """The model, its data and q (nq,), checked: Pinocchio's own errors name no argument."""
+    pin = _import_pinocchio()
+    validation.instance(pin_model, "pin_model", pin.Model, "a pinocchio.Model")
+    validation.instance(data, "data", pin.Data, "a pinocchio.Data (pin_model.createData())")
+    return pin, np.asarray(validation.vector(q, pin_model.nq, "q"))
+
+
 def pin_fkine(pin_model, data, q):
     """World pose of the tool frame computed by Pinocchio.
 
@@ -166,8 +181,8 @@ def pin_fkine(pin_model, data, q):
     -------
     T : ndarray, shape (4, 4)
     """
-    pin = _import_pinocchio()
-    pin.framesForwardKinematics(pin_model, data, np.asarray(q, dtype=float))
+    pin, q = _arguments(pin_model, data, q)
+    pin.framesForwardKinematics(pin_model, data, q)
     return data.oMf[pin_model.getFrameId(TOOL_FRAME)].homogeneous.copy()
 
 
@@ -184,8 +199,8 @@ def pin_link_frames(pin_model, data, q):
     -------
     T : ndarray, shape (n, 4, 4)
     """
-    pin = _import_pinocchio()
-    pin.framesForwardKinematics(pin_model, data, np.asarray(q, dtype=float))
+    pin, q = _arguments(pin_model, data, q)
+    pin.framesForwardKinematics(pin_model, data, q)
     return np.array([data.oMf[pin_model.getFrameId(f"link_{i + 1}")].homogeneous
                      for i in range(pin_model.nq)])
 
@@ -206,8 +221,8 @@ def pin_jacob0(pin_model, data, q):
         ``[v; omega]`` of the tool point in world axes: Pinocchio's ``LOCAL_WORLD_ALIGNED``
         frame Jacobian of ``"tool"``.
     """
-    pin = _import_pinocchio()
-    q = np.asarray(q, dtype=float)
+    pin, q = _arguments(pin_model, data, q)
+    q = q
     return pin.computeFrameJacobian(pin_model, data, q, pin_model.getFrameId(TOOL_FRAME),
                                     pin.ReferenceFrame.LOCAL_WORLD_ALIGNED).copy()
 
@@ -225,7 +240,7 @@ def pin_jacobe(pin_model, data, q):
     -------
     J : ndarray, shape (6, n)
     """
-    pin = _import_pinocchio()
-    q = np.asarray(q, dtype=float)
+    pin, q = _arguments(pin_model, data, q)
+    q = q
     return pin.computeFrameJacobian(pin_model, data, q, pin_model.getFrameId(TOOL_FRAME),
                                     pin.ReferenceFrame.LOCAL).copy()

@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import validation
 from .kinematics import _check_q, cross, link_frames, propagate_motion
 
 #: Step (rad or m) of the central finite differences of :func:`inertia` used by
@@ -50,10 +51,9 @@ CHRISTOFFEL_STEP = 1e-5
 
 
 def _parameters(model, parameters):
-    parameters = model.parameters if parameters is None else np.asarray(parameters, float)
-    if parameters.shape != (model.n, 13):
-        raise ValueError(f"parameters: expected shape ({model.n}, 13), got {parameters.shape}")
-    return parameters
+    if parameters is None:
+        return model.parameters
+    return validation.array(parameters, "parameters", [(model.n, 13)])
 
 
 def _inertia_tensor(row):
@@ -64,9 +64,7 @@ def _inertia_tensor(row):
 
 
 def _gravity_in_frame0(model, gravity):
-    gravity = model.gravity if gravity is None else np.asarray(gravity, dtype=float)
-    if gravity.shape != (3,):
-        raise ValueError(f"gravity: expected shape (3,), got {gravity.shape}")
+    gravity = model.gravity if gravity is None else validation.vector(gravity, 3, "gravity")
     return model.base[:3, :3].T @ gravity
 
 
@@ -123,6 +121,7 @@ def rne(model, q, qd, qdd, parameters=None, gravity=None, f_ext=None, friction=T
         \\tau_j \\mathrel{+}= I_{a,j} \\ddot q_j + F_{v,j} \\dot q_j
             + F_{c,j} \\operatorname{sign}(\\dot q_j)
     """
+    validation.model(model)
     parameters = _parameters(model, parameters)
     qd = _check_q(model, qd, "qd")
     qdd = _check_q(model, qdd, "qdd")
@@ -134,9 +133,7 @@ def rne(model, q, qd, qdd, parameters=None, gravity=None, f_ext=None, friction=T
     if f_ext is None:
         f_next, n_next = np.zeros(3), np.zeros(3)
     else:
-        f_ext = np.asarray(f_ext, dtype=float)
-        if f_ext.shape != (6,):
-            raise ValueError(f"f_ext: expected shape (6,), got {f_ext.shape}")
+        f_ext = validation.vector(f_ext, 6, "f_ext")
         f_next, n_next = -(R_base.T @ f_ext[:3]), -(R_base.T @ f_ext[3:])
     origin_next = (frames[-1] @ model.tool)[:3, 3]
 
@@ -186,6 +183,7 @@ def friction_torques(model, qd, parameters=None):
     -----
     .. math:: \\tau_f = F_v \\dot q + F_c \\operatorname{sign}(\\dot q)
     """
+    validation.model(model)
     parameters = _parameters(model, parameters)
     qd = _check_q(model, qd, "qd")
     return parameters[:, 12] * qd + parameters[:, 11] * np.sign(qd)
@@ -217,6 +215,7 @@ def inertia(model, q, parameters=None):
     Orin's method 1): :math:`M e_i = \\mathrm{rne}(q, 0, e_i) - \\mathrm{rne}(q, 0, 0)`, and the
     second term is zero without gravity.
     """
+    validation.model(model)
     n = model.n
     zero = np.zeros(n)
     no_gravity = np.zeros(3)
@@ -247,6 +246,7 @@ def coriolis_qd(model, q, qd, parameters=None):
     -----
     :math:`C \\dot q = \\mathrm{rne}(q, \\dot q, 0)` with gravity and friction off.
     """
+    validation.model(model)
     return rne(model, q, qd, np.zeros(model.n), parameters, np.zeros(3), friction=False)
 
 
@@ -271,6 +271,7 @@ def gravload(model, q, parameters=None, gravity=None):
     -----
     :math:`Q(q) = \\mathrm{rne}(q, 0, 0)` with friction off.
     """
+    validation.model(model)
     zero = np.zeros(model.n)
     return rne(model, q, zero, zero, parameters, gravity, friction=False)
 
@@ -303,8 +304,10 @@ def coriolis_matrix(model, q, qd, parameters=None, step=CHRISTOFFEL_STEP):
             + \\frac{\\partial M_{ki}}{\\partial q_j}
             - \\frac{\\partial M_{ij}}{\\partial q_k} \\right)
     """
+    validation.model(model)
     q = _check_q(model, q)
     qd = _check_q(model, qd, "qd")
+    step = validation.positive(step, "step")
     n = model.n
     dM = np.empty((n, n, n))        # dM[i] = dM/dq_i
     for i in range(n):
@@ -344,6 +347,7 @@ def accel(model, q, qd, tau, f_ext=None, parameters=None):
         M(q) \\ddot q = \\tau - h, \\qquad h = \\mathrm{rne}(q, \\dot q, 0, f_{ext})
             = C \\dot q + Q + F_v \\dot q + F_c \\operatorname{sign}(\\dot q) - J_0^T f_{ext}
     """
+    validation.model(model)
     tau = _check_q(model, tau, "tau")
     h = rne(model, q, qd, np.zeros(model.n), parameters, f_ext=f_ext)
     return np.linalg.solve(inertia(model, q, parameters), tau - h)
@@ -376,6 +380,7 @@ def kinetic_energy(model, q, qd, parameters=None):
     where :math:`v_j` is the velocity of :math:`O_j`; equal to
     :math:`\\tfrac12 \\dot q^T M \\dot q`.
     """
+    validation.model(model)
     parameters = _parameters(model, parameters)
     qd = _check_q(model, qd, "qd")
     motion = propagate_motion(model, q, qd, np.zeros(model.n))
@@ -412,8 +417,9 @@ def potential_energy(model, q, parameters=None, gravity=None):
 
     .. math:: U = -\\sum_j g \\cdot (m_j O_j + R_j MS_j)
     """
+    validation.model(model)
     parameters = _parameters(model, parameters)
-    gravity = model.gravity if gravity is None else np.asarray(gravity, dtype=float)
+    gravity = model.gravity if gravity is None else validation.vector(gravity, 3, "gravity")
     energy = 0.0
     for j, T in enumerate(link_frames(model, q)):
         first_moment = parameters[j, 9] * T[:3, 3] + T[:3, :3] @ parameters[j, 6:9]

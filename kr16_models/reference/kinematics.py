@@ -34,6 +34,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import validation
+
 #: Below this value of ``sqrt(r11^2 + r21^2)`` (= ``|cos(pitch)|``) :func:`rpy_from_rotation`
 #: treats the rotation as singular (pitch = +-pi/2) and sets roll to zero.
 RPY_SINGULAR_TOLERANCE = 1e-12
@@ -67,6 +69,7 @@ def _trans(x, y, z):
 
 def cross(u, v):
     """Cross product of two 3-vectors (``np.cross`` is ten times slower on tiny arrays)."""
+    u, v = validation.vector(u, 3, "u"), validation.vector(v, 3, "v")
     return np.array([u[1] * v[2] - u[2] * v[1],
                      u[2] * v[0] - u[0] * v[2],
                      u[0] * v[1] - u[1] * v[0]])
@@ -106,6 +109,9 @@ def dh_transform(convention, a, alpha, d, theta):
     >>> np.round(T[:3, 3], 12).tolist()
     [0.0, 1.0, 0.5]
     """
+    convention = validation.choice(convention, "convention", ("standard", "modified"))
+    a, alpha, d, theta = (validation.real(value, name) for value, name in
+                          ((a, "a"), (alpha, "alpha"), (d, "d"), (theta, "theta")))
     if convention == "standard":
         return _rot_z(theta) @ _trans(0.0, 0.0, d) @ _trans(a, 0.0, 0.0) @ _rot_x(alpha)
     if convention == "modified":
@@ -114,10 +120,7 @@ def dh_transform(convention, a, alpha, d, theta):
 
 
 def _check_q(model, q, name="q"):
-    q = np.asarray(q, dtype=float)
-    if q.shape != (model.n,):
-        raise ValueError(f"{name}: expected shape ({model.n},), got {q.shape}")
-    return q
+    return np.asarray(validation.vector(q, model.n, name))
 
 
 def joint_transforms(model, q):
@@ -139,6 +142,7 @@ def joint_transforms(model, q):
     Revolute joint: :math:`\\theta = \\theta_i + s_i q_i`; prismatic joint:
     :math:`d = d_i + s_i q_i`, where :math:`s_i` is ``model.sign[i]``.
     """
+    validation.model(model)
     q = _check_q(model, q)
     transforms = np.empty((model.n, 4, 4))
     for i in range(model.n):
@@ -171,6 +175,7 @@ def base_frames(model, q):
     -----
     .. math:: {}^0T_i = {}^0T_1 \\, {}^1T_2 \\cdots {}^{i-1}T_i
     """
+    validation.model(model)
     frames = np.empty((model.n + 1, 4, 4))
     frames[0] = np.eye(4)
     for i, T in enumerate(joint_transforms(model, q)):
@@ -192,6 +197,7 @@ def link_frames(model, q):
     T : ndarray, shape (n, 4, 4)
         ``T[i]`` is ``base @ T_0_(i+1)`` (0-based: the frame of link ``i+1``).
     """
+    validation.model(model)
     return model.base @ base_frames(model, q)[1:]
 
 
@@ -213,6 +219,7 @@ def fkine(model, q):
     -----
     .. math:: T = T_{base} \\, {}^0T_n(q) \\, T_{tool}
     """
+    validation.model(model)
     return model.base @ base_frames(model, q)[-1] @ model.tool
 
 
@@ -236,6 +243,8 @@ def joint_axes(model, frames):
         in the coordinates of ``frames``. Standard DH: frame ``i-1``; modified: frame ``i``.
         The axis sign of the controller is *not* applied.
     """
+    validation.model(model)
+    frames = validation.array(frames, "frames", [(model.n + 1, 4, 4)])
     offset = 0 if model.convention == "standard" else 1
     selected = frames[offset:offset + model.n]
     return selected[:, :3, 2].copy(), selected[:, :3, 3].copy()
@@ -266,6 +275,7 @@ def jacob0(model, q):
         \\text{ (revolute)}, \\qquad
         J_i = s_i \\begin{bmatrix} z_i \\\\ 0 \\end{bmatrix} \\text{ (prismatic)}
     """
+    validation.model(model)
     frames = model.base @ base_frames(model, q)
     tool_point = (frames[-1] @ model.tool)[:3, 3]
     axes, points = joint_axes(model, frames)
@@ -301,6 +311,7 @@ def jacobe(model, q):
 
     with :math:`R` the rotation of the tool in the world frame.
     """
+    validation.model(model)
     R = fkine(model, q)[:3, :3]
     J = jacob0(model, q)
     return np.vstack([R.T @ J[:3], R.T @ J[3:]])
@@ -342,7 +353,7 @@ def rpy_from_rotation(R):
     >>> np.round(np.degrees(rpy_from_rotation(R)), 9) + 0.0
     array([ 0.,  0., 90.])
     """
-    R = np.asarray(R, dtype=float)
+    R = np.asarray(validation.rotations(R, "R", batch=False))
     cos_pitch = np.hypot(R[0, 0], R[1, 0])
     pitch = np.arctan2(-R[2, 0], cos_pitch)
     if cos_pitch < RPY_SINGULAR_TOLERANCE:
@@ -375,7 +386,7 @@ def rpy_rate_matrix(rpy):
 
     singular (:math:`\\det E = c_p = 0`) at pitch = +-pi/2.
     """
-    _, pitch, yaw = rpy
+    _, pitch, yaw = validation.vector(rpy, 3, "rpy")
     cp, sp = np.cos(pitch), np.sin(pitch)
     cy, sy = np.cos(yaw), np.sin(yaw)
     return np.array([[cy * cp, -sy, 0.0],
@@ -406,6 +417,7 @@ def jacob_analytic(model, q):
 
     Undefined at pitch = +-pi/2 (``E`` singular; numpy raises ``LinAlgError`` there).
     """
+    validation.model(model)
     T = fkine(model, q)
     J = jacob0(model, q)
     E = rpy_rate_matrix(rpy_from_rotation(T[:3, :3]))
@@ -477,6 +489,7 @@ def propagate_motion(model, q, qd, qdd, base_acceleration=(0.0, 0.0, 0.0)):
     in modified DH (``O_i`` lies on the axis, so it is carried by link i-1). For a prismatic
     joint both are the same.
     """
+    validation.model(model)
     q = _check_q(model, q)
     qd = _check_q(model, qd, "qd")
     qdd = _check_q(model, qdd, "qdd")
@@ -486,7 +499,8 @@ def propagate_motion(model, q, qd, qdd, base_acceleration=(0.0, 0.0, 0.0)):
     omega, omega_dot = np.zeros((n, 3)), np.zeros((n, 3))
     velocity, acceleration = np.zeros((n, 3)), np.zeros((n, 3))
     w_prev, dw_prev = np.zeros(3), np.zeros(3)
-    v_prev, a_prev = np.zeros(3), np.asarray(base_acceleration, dtype=float)
+    v_prev = np.zeros(3)
+    a_prev = np.asarray(validation.vector(base_acceleration, 3, "base_acceleration"))
     for i in range(n):
         z = axes[i]
         rate, accel = model.sign[i] * qd[i], model.sign[i] * qdd[i]
@@ -538,6 +552,7 @@ def jdot_qd(model, q, qd):
 
     rotated from frame 0 to the world frame with the rotation of ``base``.
     """
+    validation.model(model)
     motion = propagate_motion(model, q, qd, np.zeros(model.n))
     r = (motion.frames[-1] @ model.tool)[:3, 3] - motion.frames[-1, :3, 3]
     w, dw = motion.omega[-1], motion.omega_dot[-1]
