@@ -9,8 +9,8 @@ import pytest
 from kr16_models import Robot
 from kr16_models import trajectory as tr
 from kr16_models.identification import base_parameters, identify
-from kr16_models.ikine import (ENDLESS_REFERENCE_BOUND, IK_TOLERANCE, ikine, ikine_all,
-                               ikine_path)
+from kr16_models.ikine import (ENDLESS_REFERENCE_BOUND, IK_TOLERANCE, INACCURATE, ikine,
+                               ikine_all, ikine_path)
 from kr16_models.ikine_numeric import ikine_lm
 from kr16_models.parameters import save
 from kr16_models.validation import RIGID_TOLERANCE
@@ -256,3 +256,92 @@ def test_masked_arrays_are_refused_by_the_kernels_too(kr16):
                  masked_array(np.eye(4))), lambda: tr.jtraj(q, q, [0.0, 1.0])):
         with pytest.raises(TypeError, match="masked arrays are not accepted"):
             call()
+
+
+# Every success is checked: a check that cannot pass gives no success -----------------------
+def _checked_against(robot, other):
+    """``robot`` whose inverse kinematics checks its solutions with ``other``'s forward
+    kinematics (same signature, another arm): no solution of ``robot`` passes that check."""
+    from kr16_models import ikine_select
+    from kr16_models.ikine import _limits
+
+    limits = _limits(robot)
+    capsules, foreign = robot._kernels.CAPSULES, other._kernels.CAPSULES
+    arrays = (limits.q_min, limits.q_max, limits.periodic, limits.weights, limits.middle)
+    limits.solver = ikine_select.Solver(capsules["ikine"], 8, *arrays, fkine=foreign["fkine"])
+    if limits.nominal is not None:
+        limits.nominal = ikine_select.Solver(capsules["ikine_nominal"], 8, *arrays, frames=False,
+                                             fkine=foreign["fkine_nominal"])
+    return robot
+
+
+def test_a_solution_that_fails_the_fk_check_is_never_a_success():
+    """The closed form's solutions checked against another arm's FK: every pose reachable for
+    the arm itself is reported INACCURATE, never solved, by ikine (one pose and a batch),
+    ikine_path, and ikine_all (no valid branch)."""
+    robot = _checked_against(Robot("kr16"), Robot("puma560"))
+    q = robot.random_q(20, rng=12)
+    T = robot.fkine(q)
+    one = ikine(robot, T[0], q[0])
+    assert not one.success and one.status == INACCURATE and np.isnan(one.q).all()
+    batch = ikine(robot, T, q)
+    assert not batch.success.any() and np.all(batch.status == INACCURATE)
+    path = ikine_path(robot, T, q[0])
+    assert not path.success.any() and np.all(path.status == INACCURATE)
+    assert not ikine_all(robot, T, q).valid.any()
+    # The same robot with its own FK check solves them all.
+    assert Robot("kr16").ikine(T, q).success.all()
+
+
+def test_the_numeric_fallback_succeeds_only_where_it_reproduces_the_pose():
+    """An arm without a closed form (the kr16 with its closed form switched off) solves by
+    ikine_lm: each success reproduces its pose, an unreachable pose is NOT_CONVERGED with NaN
+    q, in ikine and in ikine_path alike."""
+    from kr16_models.ikine import NOT_CONVERGED, _limits
+
+    robot = Robot("kr16")
+    limits = _limits(robot)
+    limits.solver = limits.nominal = None
+    q = robot.random_q(3, rng=13)
+    q[2] = q[0] + 0.03  # a path: the third pose near the first
+    T = robot.fkine(q)
+    T[1, 0, 3] += 5.0  # 5 m further: out of reach
+    solution = ikine(robot, T, q + 0.05)
+    assert solution.success.tolist() == [True, False, True]
+    assert solution.status[1] == NOT_CONVERGED and np.isnan(solution.q[1]).all()
+    assert np.abs(robot.fkine(solution.q[[0, 2]]) - T[[0, 2]]).max() <= 1e-9
+    path = ikine_path(robot, T, q[0] + 0.05)
+    assert path.success.tolist() == [True, False, True]
+    assert np.abs(robot.fkine(path.q[[0, 2]]) - T[[0, 2]]).max() <= 1e-9
+
+
+def test_the_lazy_inverse_kinematics_claims_what_the_robot_checks(kr16):
+    """lazy(robot).ikine computes robot.ikine chunk by chunk: the same successes, each
+    reproducing its pose."""
+    dask = pytest.importorskip("dask")
+    import dask.array as da
+
+    from kr16_models.distributed import lazy
+
+    q = kr16.random_q(40, rng=14)
+    T = kr16.fkine(q)
+    T[7, :3, 3] += 100.0
+    solution = dask.compute(*lazy(kr16).ikine(da.from_array(T, chunks=(10, 4, 4)), q),
+                            scheduler="synchronous")
+    expected = kr16.ikine(T, q)
+    np.testing.assert_array_equal(solution[1], expected.success)
+    assert not solution[1][7] and solution[1].sum() == 39
+    assert np.abs(kr16.fkine(solution[0][solution[1]]) - T[solution[1]]).max() <= IK_TOLERANCE
+
+
+def test_verify_reports_success_only_within_every_bound(monkeypatch, capsys):
+    """verify returns 0 only when every error is within its bound: a bound below the errors,
+    or an error that is NaN, makes it 1 and prints EXCEEDED."""
+    from kr16_models import verify
+
+    assert verify.verify(["kr16"], states=3) == 0
+    monkeypatch.setitem(verify.BOUNDS, "fkine", 0.0)
+    capsys.readouterr()
+    assert verify.verify(["kr16"], states=3) == 1
+    assert "EXCEEDED" in capsys.readouterr().out
+    assert verify._print_errors({"fkine": np.nan}) == 1
