@@ -460,6 +460,38 @@ def numeric_seconds(solve, poses, starts):
     return (time.perf_counter() - start) / len(poses), results
 
 
+def bench_ikine_check(robot, T, q, budget, repeats):
+    """What the forward-kinematics check of every returned solution costs: the solver
+    robot.ikine runs beside one of the same kernels that skips the check (``fkine`` not
+    given), one pose and a batch, timed alternately in the same process."""
+    import json
+
+    from kr16_models import ikine_select
+    from kr16_models.ikine import _limits
+
+    limits = _limits(robot)
+    checked = limits.for_robot(robot)
+    frames = checked is limits.solver
+    capsules = robot._kernels.CAPSULES
+    branches = json.loads(robot._kernels.KERNELS)["ikine"]["outputs"][1]["shape"][0]
+    unchecked = ikine_select.Solver(capsules["ikine" if frames else "ikine_nominal"], branches,
+                                    limits.q_min, limits.q_max, limits.periodic, limits.weights,
+                                    limits.middle, frames=frames)
+    count = max(BATCH_SIZES)
+    print("FK check of every returned solution (nearest valid, checked / unchecked solver):")
+    for label, poses, refs in (("one pose", T[0].copy(), q[0].copy()),
+                               (f"batch, N = {count}", T[:count], q[:count])):
+        per = 1 if poses.ndim == 2 else len(poses)
+        namespace = {"poses": poses, "refs": refs, "base": robot._base, "tool": robot._tool}
+        seconds = {}
+        for name, solver in (("checked", checked), ("unchecked", unchecked)):
+            seconds[name] = median_time("solver.nearest(poses, refs, base, tool)",
+                                        {**namespace, "solver": solver}, budget, repeats) / per
+        print(f"  {label:<38}{seconds['checked'] * 1e9:>10.0f} ns checked, "
+              f"{seconds['unchecked'] * 1e9:.0f} ns unchecked: "
+              f"ratio {seconds['checked'] / seconds['unchecked']:.2f}")
+
+
 def bench_ikine(robot, rng, budget, repeats):
     """Closed-form inverse kinematics: a check on random poses, then the timings per call and
     per pose in a batch beside their targets, and the numeric solvers on the same poses."""
@@ -500,6 +532,7 @@ def bench_ikine(robot, rng, budget, repeats):
             ns = median_time(stmt, batch, budget, repeats) / count * 1e9
             print(f"  {f'{label}, N = {count}':<38}{ns:>10.0f}   <= {IKINE_MAX_NS:g} ns: "
                   f"{verdict(ns <= IKINE_MAX_NS)}")
+    bench_ikine_check(robot, T, q, budget, repeats)
     # A path: the poses of a straight joint-space segment, each solved nearest the previous.
     path_q = q[0] + np.linspace(0.0, 1.0, PATH_POSES)[:, None] * (q[1] - q[0])
     path = {"ikine_path": ikine_path, "robot": robot, "Ts": robot.fkine(path_q), "q0": path_q[0]}
