@@ -87,6 +87,26 @@ def _path(value, name) -> Path:
     return Path(value)
 
 
+def _paths(value, name) -> list:
+    if isinstance(value, (str, bytes, os.PathLike)) or not isinstance(value, (list, tuple)):
+        raise TypeError(f"{name}: expected a list of paths, got {type(value).__name__}")
+    return [_path(item, name) for item in value]
+
+
+def _flag(value, name) -> bool:
+    if not isinstance(value, bool):
+        raise TypeError(f"{name}: expected True or False, got {type(value).__name__}")
+    return value
+
+
+def _extension(value, name):
+    setuptools, _, _ = _setuptools()
+    if not isinstance(value, setuptools.Extension):
+        raise TypeError(f"{name}: expected a setuptools Extension (package_extensions, "
+                        f"robot_extension), got {type(value).__name__}")
+    return value
+
+
 def package_extensions(root: Path) -> list:
     """The package's own compiled modules, sources under ``root/kr16_models``."""
     root = _path(root, "root")
@@ -138,6 +158,13 @@ def robot_extension(folder, module_name: str, extension_source=None, root=None):
 
 def cythonize_all(extensions, include_path, build_dir, quiet=False) -> list:
     """The extensions with their .pyx sources translated to C (``build_dir`` holds the C)."""
+    if not isinstance(extensions, (list, tuple)):
+        raise TypeError(f"extensions: expected a list of setuptools Extensions, got "
+                        f"{type(extensions).__name__}")
+    extensions = [_extension(extension, "extensions") for extension in extensions]
+    include_path = _paths(include_path, "include_path")
+    build_dir = _path(build_dir, "build_dir")
+    quiet = _flag(quiet, "quiet")
     _, cythonize, _ = _setuptools()
     return cythonize(extensions, include_path=[str(p) for p in include_path],
                      build_dir=str(build_dir), quiet=quiet,
@@ -209,8 +236,11 @@ def compile_extension(extension, output_dir: Path, work_dir: Path, include_path,
     import setuptools.errors
     from setuptools.command.build_ext import build_ext
 
+    extension = _extension(extension, "extension")
+    output_dir, work_dir = _path(output_dir, "output_dir"), _path(work_dir, "work_dir")
+    include_path = _paths(include_path, "include_path")
+    quiet = _flag(quiet, "quiet")
     check_toolchain()
-    work_dir = Path(work_dir)
     extensions = cythonize_all([extension], include_path, work_dir / "cython", quiet=quiet)
     distribution = setuptools.Distribution({"name": extension.name, "ext_modules": extensions})
     distribution.verbose = not quiet

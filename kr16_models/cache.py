@@ -206,6 +206,8 @@ def description_from_urdf(urdf_text: str, options: dict) -> str:
     it, a URDF gets a ValueError saying so. The key of a URDF's entry is the URDF's own text
     and these options, so a change of either rebuilds.
     """
+    validation.text(urdf_text, "urdf_text")
+    validation.instance(options, "options", dict, "a dict of import options")
     try:
         importer = generator("urdf")
     except ModuleNotFoundError:

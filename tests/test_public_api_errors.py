@@ -71,6 +71,7 @@ parameters.save(PARAMETER_FILE, ROBOT.parameters)
 DESCRIPTION_FILE = ROOT / "tests" / "data" / "two_link.toml"
 DESCRIPTION = cache.read_description(DESCRIPTION_FILE)
 GENERATED = ROOT / "generated"
+EXTENSION = __import__("setuptools").Extension("kr16_models._missing", [str(TMP / "missing.pyx")])
 ARM = thesis.Arm.study()
 CONTROLLER = control.ComputedTorque(ROBOT, REFERENCE)
 RESOLVED = control.ResolvedRate(ROBOT, control.LineReference(T, T2, 0.1))
@@ -777,6 +778,26 @@ SPECS = {
     "build.check_toolchain": S(build.check_toolchain, dict(python_include=None),
                                {"python_include": ("path", {"None"})},
                                documented=(build.BuildError,)),
+    # Translating and compiling (seconds to minutes): their bad arguments are swept on an
+    # Extension of a missing source, the good call is the build (tests/test_cache.py).
+    "build.cythonize_all": S(build.cythonize_all,
+                             dict(extensions=[EXTENSION], include_path=[ROOT],
+                                  build_dir=fresh_folder("cython-"), quiet=True),
+                             {"extensions": "object", "include_path": "object",
+                              "build_dir": ("path", {"missing"}), "quiet": "flag"},
+                             baseline=False),
+    "build.compile_extension": S(build.compile_extension,
+                                 dict(extension=EXTENSION, output_dir=fresh_folder("out-"),
+                                      work_dir=fresh_folder("work-"), include_path=[ROOT],
+                                      quiet=True),
+                                 {"extension": "object", "output_dir": ("path", {"missing"}),
+                                  "work_dir": ("path", {"missing"}), "include_path": "object",
+                                  "quiet": "flag"}, baseline=False),
+    # The URDF importer's hook: without the importer every good call is a ValueError saying so.
+    "cache.description_from_urdf": S(cache.description_from_urdf,
+                                     dict(urdf_text="<robot name='arm'/>", options={}),
+                                     {"urdf_text": "text", "options": ("object", {"dict"})},
+                                     baseline=False),
     "cache.generator": S(cache.generator, dict(module="numbers"), {"module": "text"}),
     "cache.read_description": S(cache.read_description, dict(path=DESCRIPTION_FILE),
                                 {"path": "path"}),
@@ -859,12 +880,6 @@ SPECS = {
 
 #: Public callables the sweep leaves out, and why (each rule of :func:`left_out` aside).
 LEFT_OUT = {
-    # Translating and compiling a whole extension (minutes): their arguments are the
-    # Extensions package_extensions and robot_extension make, which are swept.
-    "build.cythonize_all": "runs Cython on Extensions made by the swept functions",
-    "build.compile_extension": "runs the C compiler on Extensions made by the swept functions",
-    # The URDF importer's hook: without the importer every call is a ValueError saying so.
-    "cache.description_from_urdf": "the URDF importer's hook (tests/test_cache.py)",
     # The compiled inner object of ikine, ikine_all and ikine_path (swept through them); its
     # capsules and arrays are checked in tests/test_capsules.py.
     "ikine_select.Solver": "internal entry point, tests/test_capsules.py",
