@@ -1,10 +1,12 @@
 """Checks of the arguments of the public functions, shared by every module of the package.
 
 The compiled kernel methods of :class:`~kr16_models.robot.Robot` check their arrays in
-``_checks.pyx``; the Python modules (trajectories, analysis, identification, simulation, the
-numeric inverse kinematics, payloads and parameter files, control, workspace) check theirs here,
+``_checks.pyx``; every public function of the Python modules (trajectories, analysis,
+identification, simulation, inverse kinematics, payloads and parameter files, control,
+workspace, the numpy reference, Dask, plots, the study, the cache) checks its arguments here,
 with the same rules and the same wording, so that a bad argument gets a one-line
-:class:`ValueError` or :class:`TypeError` that starts with the argument's name:
+:class:`ValueError` or :class:`TypeError` that starts with the argument's name
+(``tests/test_public_api_errors.py`` sweeps them all with the kernel methods' case list):
 
 * numbers: real (integer or floating) dtypes only; complex, object, string and bool arrays are
   a TypeError (a bool is not a joint angle), ragged nested lists a ValueError;
@@ -14,7 +16,10 @@ with the same rules and the same wording, so that a bad argument gets a one-line
 * sizes (sample counts, grid sizes) are bounded before anything is allocated
   (:data:`MAX_RESULT_BYTES`);
 * durations, time steps and tolerances must be finite and positive (or non-negative where
-  documented).
+  documented);
+* objects: a robot is a :class:`~kr16_models.robot.Robot` (its name or its model is not one), the
+  reference takes a :class:`~kr16_models.model.RobotModel`; paths are str or os.PathLike, texts
+  str, flags bool (a string or 0/1 would be read as true), seeds non-negative integers.
 
 Lazy arrays (Dask and any other array-like that is not a numpy array but has ``shape`` and
 ``dtype``) are never computed here: their shape and dtype are checked from those attributes
