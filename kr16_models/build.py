@@ -110,7 +110,8 @@ def _extension(value, name):
 def package_extensions(root: Path) -> list:
     """The package's own compiled modules, sources under ``root/kr16_models``."""
     root = _path(root, "root")
-    missing = [name for name in PACKAGE_MODULES if not (root / "kr16_models" / f"{name}.pyx").is_file()]
+    missing = [name for name in PACKAGE_MODULES
+               if not (root / "kr16_models" / f"{name}.pyx").is_file()]
     if missing:
         raise ValueError(f"root: {root} is not a source tree of kr16-models (no "
                          f"kr16_models/{missing[0]}.pyx)")

@@ -87,7 +87,8 @@ def capsule_name(kernel: str, inputs, outputs) -> str:
                             f"{arguments!r:.80}")
         return ",".join(f"{name}[{size}]" for name, size in arguments)
 
-    return f"kr16_models.kernel.{kernel}({listed(inputs, 'inputs')})->({listed(outputs, 'outputs')})"
+    return (f"kr16_models.kernel.{kernel}({listed(inputs, 'inputs')})"
+            f"->({listed(outputs, 'outputs')})")
 
 
 def module_name(robot: str) -> str:

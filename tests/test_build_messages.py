@@ -67,7 +67,8 @@ def test_missing_python_headers_are_named_before_any_build(tree, tmp_path):
     include = tmp_path / "include"
     include.mkdir()
     prelude = ("import sysconfig\n_paths = sysconfig.get_paths\n"
-               f"sysconfig.get_paths = lambda *a, **k: {{**_paths(*a, **k), 'include': {str(include)!r}}}")
+               "sysconfig.get_paths = lambda *a, **k: "
+               f"{{**_paths(*a, **k), 'include': {str(include)!r}}}")
     result = run_setup(tree, ["build_ext", "--inplace"], dict(os.environ), prelude)
     assert result.returncode != 0
     assert HEADERS_MESSAGE in result.stderr
