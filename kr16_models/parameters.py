@@ -6,7 +6,6 @@ A parameter set is an array of shape (n, 13), one row per link, columns
 
 from __future__ import annotations
 
-
 import numpy as np
 
 from . import validation
