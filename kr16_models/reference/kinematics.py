@@ -34,6 +34,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import validation
+
 #: Below this value of ``sqrt(r11^2 + r21^2)`` (= ``|cos(pitch)|``) :func:`rpy_from_rotation`
 #: treats the rotation as singular (pitch = +-pi/2) and sets roll to zero.
 RPY_SINGULAR_TOLERANCE = 1e-12
@@ -67,6 +69,7 @@ def _trans(x, y, z):
 
 def cross(u, v):
     """Cross product of two 3-vectors (``np.cross`` is ten times slower on tiny arrays)."""
+    u, v = validation.vector(u, 3, "u"), validation.vector(v, 3, "v")
     return np.array([u[1] * v[2] - u[2] * v[1],
                      u[2] * v[0] - u[0] * v[2],
                      u[0] * v[1] - u[1] * v[0]])
@@ -106,6 +109,9 @@ def dh_transform(convention, a, alpha, d, theta):
     >>> np.round(T[:3, 3], 12).tolist()
     [0.0, 1.0, 0.5]
     """
+    convention = validation.choice(convention, "convention", ("standard", "modified"))
+    a, alpha, d, theta = (validation.real(value, name) for value, name in
+                          ((a, "a"), (alpha, "alpha"), (d, "d"), (theta, "theta")))
     if convention == "standard":
         return _rot_z(theta) @ _trans(0.0, 0.0, d) @ _trans(a, 0.0, 0.0) @ _rot_x(alpha)
     if convention == "modified":
@@ -114,10 +120,7 @@ def dh_transform(convention, a, alpha, d, theta):
 
 
 def _check_q(model, q, name="q"):
-    q = np.asarray(q, dtype=float)
-    if q.shape != (model.n,):
-        raise ValueError(f"{name}: expected shape ({model.n},), got {q.shape}")
-    return q
+    return np.asarray(validation.vector(q, model.n, name))
 
 
 def joint_transforms(model, q):
@@ -139,6 +142,7 @@ def joint_transforms(model, q):
     Revolute joint: :math:`\\theta = \\theta_i + s_i q_i`; prismatic joint:
     :math:`d = d_i + s_i q_i`, where :math:`s_i` is ``model.sign[i]``.
     """
+    validation.model(model)
     q = _check_q(model, q)
     transforms = np.empty((model.n, 4, 4))
     if model.convention == "chain":
@@ -209,6 +213,7 @@ def base_frames(model, q):
     -----
     .. math:: {}^0T_i = {}^0T_1 \\, {}^1T_2 \\cdots {}^{i-1}T_i
     """
+    validation.model(model)
     frames = np.empty((model.n + 1, 4, 4))
     frames[0] = np.eye(4)
     for i, T in enumerate(joint_transforms(model, q)):
@@ -230,6 +235,7 @@ def link_frames(model, q):
     T : ndarray, shape (n, 4, 4)
         ``T[i]`` is ``base @ T_0_(i+1)`` (0-based: the frame of link ``i+1``).
     """
+    validation.model(model)
     return model.base @ base_frames(model, q)[1:]
 
 
@@ -251,6 +257,7 @@ def fkine(model, q):
     -----
     .. math:: T = T_{base} \\, {}^0T_n(q) \\, T_{tool}
     """
+    validation.model(model)
     return model.base @ base_frames(model, q)[-1] @ model.tool
 
 
@@ -272,8 +279,11 @@ def joint_axes(model, frames):
     axes, points : ndarray, shape (n, 3)
         Unit axis ``z`` of the DH frame that joint ``i`` moves about, and that frame's origin,
         in the coordinates of ``frames``. Standard DH: frame ``i-1``; modified: frame ``i``;
-        chain form: the joint's own axis in frame ``i``. The axis sign of the controller is *not* applied.
+        chain form: the joint's own axis in frame ``i``. The axis sign of the controller is
+        *not* applied.
     """
+    validation.model(model)
+    frames = validation.array(frames, "frames", [(model.n + 1, 4, 4)])
     if model.convention == "chain":  # the joint's own axis in frame i, at O_i
         selected = frames[1:model.n + 1]
         axes = np.einsum("nij,nj->ni", selected[:, :3, :3], model.axes)
@@ -308,6 +318,7 @@ def jacob0(model, q):
         \\text{ (revolute)}, \\qquad
         J_i = s_i \\begin{bmatrix} z_i \\\\ 0 \\end{bmatrix} \\text{ (prismatic)}
     """
+    validation.model(model)
     frames = model.base @ base_frames(model, q)
     tool_point = (frames[-1] @ model.tool)[:3, 3]
     axes, points = joint_axes(model, frames)
@@ -343,6 +354,7 @@ def jacobe(model, q):
 
     with :math:`R` the rotation of the tool in the world frame.
     """
+    validation.model(model)
     R = fkine(model, q)[:3, :3]
     J = jacob0(model, q)
     return np.vstack([R.T @ J[:3], R.T @ J[3:]])
@@ -384,7 +396,7 @@ def rpy_from_rotation(R):
     >>> np.round(np.degrees(rpy_from_rotation(R)), 9) + 0.0
     array([ 0.,  0., 90.])
     """
-    R = np.asarray(R, dtype=float)
+    R = np.asarray(validation.rotations(R, "R", batch=False))
     cos_pitch = np.hypot(R[0, 0], R[1, 0])
     pitch = np.arctan2(-R[2, 0], cos_pitch)
     if cos_pitch < RPY_SINGULAR_TOLERANCE:
@@ -417,7 +429,7 @@ def rpy_rate_matrix(rpy):
 
     singular (:math:`\\det E = c_p = 0`) at pitch = +-pi/2.
     """
-    _, pitch, yaw = rpy
+    _, pitch, yaw = validation.vector(rpy, 3, "rpy")
     cp, sp = np.cos(pitch), np.sin(pitch)
     cy, sy = np.cos(yaw), np.sin(yaw)
     return np.array([[cy * cp, -sy, 0.0],
@@ -448,6 +460,7 @@ def jacob_analytic(model, q):
 
     Undefined at pitch = +-pi/2 (``E`` singular; numpy raises ``LinAlgError`` there).
     """
+    validation.model(model)
     T = fkine(model, q)
     J = jacob0(model, q)
     E = rpy_rate_matrix(rpy_from_rotation(T[:3, :3]))
@@ -519,6 +532,7 @@ def propagate_motion(model, q, qd, qdd, base_acceleration=(0.0, 0.0, 0.0)):
     in modified DH (``O_i`` lies on the axis, so it is carried by link i-1). For a prismatic
     joint both are the same.
     """
+    validation.model(model)
     q = _check_q(model, q)
     qd = _check_q(model, qd, "qd")
     qdd = _check_q(model, qdd, "qdd")
@@ -528,7 +542,8 @@ def propagate_motion(model, q, qd, qdd, base_acceleration=(0.0, 0.0, 0.0)):
     omega, omega_dot = np.zeros((n, 3)), np.zeros((n, 3))
     velocity, acceleration = np.zeros((n, 3)), np.zeros((n, 3))
     w_prev, dw_prev = np.zeros(3), np.zeros(3)
-    v_prev, a_prev = np.zeros(3), np.asarray(base_acceleration, dtype=float)
+    v_prev = np.zeros(3)
+    a_prev = np.asarray(validation.vector(base_acceleration, 3, "base_acceleration"))
     for i in range(n):
         z = axes[i]
         rate, accel = model.sign[i] * qd[i], model.sign[i] * qdd[i]
@@ -580,6 +595,7 @@ def jdot_qd(model, q, qd):
 
     rotated from frame 0 to the world frame with the rotation of ``base``.
     """
+    validation.model(model)
     motion = propagate_motion(model, q, qd, np.zeros(model.n))
     r = (motion.frames[-1] @ model.tool)[:3, 3] - motion.frames[-1, :3, 3]
     w, dw = motion.omega[-1], motion.omega_dot[-1]
