@@ -520,8 +520,8 @@ def dataset_chunk(robot, index: int, size: int, seed: int = 0, noise: float = 0.
     noise = validation.real(noise, "noise", minimum=0.0)
     size = validation.integer(size, "size", minimum=1)
     validation.result_size(size, 8 * robot.n * 4, "size", "the chunk")
-    q, qd, qdd = _identification.observation_states(robot.q_min, robot.q_max, robot.qd_max,
-                                                    robot.qdd_max, size, rng)
+    q, qd, qdd = _identification.observation_states(robot.q_min, robot.q_max,
+                                                    *_identification._scales(robot), size, rng)
     tau = robot.rne(q, qd, qdd)
     if noise:
         tau = tau + noise * rng.standard_normal(tau.shape)

@@ -128,21 +128,18 @@ def regroup(W, names, tolerance: float = 1e-8) -> BaseParameters:
     return BaseParameters(tuple(names), independent, dependent, K)
 
 
-def _unit_where_not_given(limits):
-    """Speed or acceleration limits with those not given (None in the metadata, NaN in the
-    model: a URDF has no acceleration limits) as 1, a unit scale; anything else unchanged."""
-    if isinstance(limits, (list, tuple)):
-        limits = [np.nan if x is None else x for x in limits]
-    array = np.asarray(limits)
-    if array.dtype.kind == "f":
-        return np.where(np.isnan(array), 1.0, array)
-    return limits
+def _scales(robot):
+    """``(qd_max, qdd_max)`` of ``robot`` with each limit its description leaves out (a URDF
+    has no acceleration limits) as 1, a unit scale: the regrouping does not depend on the
+    scale of the states."""
+    return tuple(np.where(np.isfinite(v), v, 1.0) for v in (robot.model.qd_max,
+                                                             robot.model.qdd_max))
 
 
 def observation_states(q_min, q_max, qd_max, qdd_max, samples: int = 400, rng=0):
     """Random (q, qd, qdd), (samples, n) each, within the limits (endless joints in
-    [-pi, pi]; a speed or acceleration limit not given, None or NaN, counts as 1): the states
-    on which the regrouping is found."""
+    [-pi, pi]): the states on which the regrouping is found. Speed and acceleration limits
+    must be given (:func:`_scales` makes those a description leaves out unit scales)."""
     samples = validation.integer(samples, "samples", minimum=1)
     q_min = np.asarray(validation.array(q_min, "q_min", [(None,)], finite=False))
     n = q_min.size
@@ -151,7 +148,7 @@ def observation_states(q_min, q_max, qd_max, qdd_max, samples: int = 400, rng=0)
         if np.any(np.isnan(bound)):
             raise ValueError(f"{name}: expected numbers or +-inf (endless), got nan")
     validation.result_size(samples, 3 * 8 * n, "samples", "the observation states")
-    qd_max, qdd_max = (np.asarray(validation.vector(_unit_where_not_given(v), n, name))
+    qd_max, qdd_max = (np.asarray(validation.vector(v, n, name))
                        for v, name in ((qd_max, "qd_max"), (qdd_max, "qdd_max")))
     rng = np.random.default_rng(rng)
     low, high = (np.nan_to_num(np.asarray(bound, dtype=float), nan=value, posinf=np.pi,
@@ -180,8 +177,7 @@ def base_parameters(robot, samples: int = 400, rng=0, tolerance: float = 1e-8) -
     samples = validation.integer(samples, "samples", minimum=PARAMETERS_PER_LINK)
     validation.result_size(samples, 8 * robot.n * PARAMETERS_PER_LINK * robot.n, "samples",
                            "the stacked regressor")
-    q, qd, qdd = observation_states(robot.q_min, robot.q_max, robot.qd_max, robot.qdd_max,
-                                    samples, rng)
+    q, qd, qdd = observation_states(robot.q_min, robot.q_max, *_scales(robot), samples, rng)
     W = robot.regressor(q, qd, qdd).reshape(-1, 13 * robot.n)
     return regroup(W, parameter_names(robot.n), tolerance)
 

@@ -153,13 +153,12 @@ def configuration_names(robot, configuration) -> tuple:
     >>> configuration_names(Robot("ur5"), 3)
     ('shoulder right', 'elbow down', 'wrist up')
     """
+    validation.robot(robot)
     bits = CONFIGURATION_BITS.get(robot.model.inverse_kinematics)
     if bits is None:
         raise ValueError(f"robot: {robot.name} has no closed-form configurations "
                          f"({robot.model.inverse_kinematics})")
-    code = int(configuration)
-    if code < 0 or code >= 8:
-        raise ValueError(f"configuration: expected a code in 0..7, got {configuration!r}")
+    code = validation.integer(configuration, "configuration", 0, 7)
     return tuple(when_set if code & bit else when_clear for bit, when_set, when_clear in bits)
 
 

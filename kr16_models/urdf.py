@@ -22,6 +22,8 @@ import xml.etree.ElementTree as ElementTree
 
 import numpy as np
 
+from . import validation
+
 
 def _rot_x(angle):
     c, s = math.cos(angle), math.sin(angle)
@@ -43,7 +45,7 @@ def _trans(x, y, z):
     return T
 
 
-def split_row(convention, joint_type, a, alpha, d, theta) -> tuple:
+def _split_row(convention, joint_type, a, alpha, d, theta) -> tuple:
     """``(B, A)``, the constant transforms before and after the motion of one DH row (4x4)."""
     if convention == "standard":
         if joint_type == "revolute":
@@ -54,7 +56,7 @@ def split_row(convention, joint_type, a, alpha, d, theta) -> tuple:
     raise ValueError(f"convention: expected 'standard', 'modified' or 'chain', got {convention!r}")
 
 
-def rpy(R) -> tuple:
+def _rpy(R) -> tuple:
     """Roll, pitch, yaw of R = Rz(yaw) Ry(pitch) Rx(roll) (roll = 0 at pitch = +-pi/2)."""
     cos_pitch = math.hypot(R[0, 0], R[1, 0])
     pitch = math.atan2(-R[2, 0], cos_pitch)
@@ -68,7 +70,7 @@ def _text(values) -> str:
 
 
 def _origin(parent, T):
-    ElementTree.SubElement(parent, "origin", xyz=_text(T[:3, 3]), rpy=_text(rpy(T[:3, :3])))
+    ElementTree.SubElement(parent, "origin", xyz=_text(T[:3, 3]), rpy=_text(_rpy(T[:3, :3])))
 
 
 def _inertial(link, row, pose):
@@ -91,9 +93,17 @@ def _inertial(link, row, pose):
          ("izz", (2, 2)))})
 
 
+def _parameters(model, parameters):
+    """The model, checked, and its parameters (the model's, or ``parameters`` of its shape)."""
+    validation.model(model)
+    if parameters is None:
+        return model.parameters
+    return validation.array(parameters, "parameters", [model.parameters.shape])
+
+
 def limitations(model, parameters=None) -> list:
     """What a URDF of ``model`` cannot hold, one sentence each."""
-    parameters = model.parameters if parameters is None else np.asarray(parameters, float)
+    parameters = _parameters(model, parameters)
     notes = []
     if np.any(parameters[:, 10]):
         notes.append("rotor inertia Ia (URDF has no armature): "
@@ -129,12 +139,10 @@ def to_urdf(model, parameters=None, base=None, tool=None) -> str:
     str
         The URDF document; its first comment lists what URDF cannot hold.
     """
+    parameters = _parameters(model, parameters)
     n = model.n
-    parameters = model.parameters if parameters is None else np.asarray(parameters, float)
-    if parameters.shape != (n, 13):
-        raise ValueError(f"parameters: expected shape ({n}, 13), got {parameters.shape}")
-    base = model.base if base is None else np.asarray(base, float)
-    tool = model.tool if tool is None else np.asarray(tool, float)
+    base = model.base if base is None else validation.transforms(base, "base", batch=False)
+    tool = model.tool if tool is None else validation.transforms(tool, "tool", batch=False)
     robot = ElementTree.Element("robot", name=model.name)
     robot.append(ElementTree.Comment(
         f" {model.title}, written by kr16_models. Not representable in URDF: "
@@ -151,7 +159,7 @@ def to_urdf(model, parameters=None, base=None, tool=None) -> str:
         if model.convention == "chain":
             before, after, axis = model.origins[i], np.eye(4), model.axes[i]
         else:
-            before, after = split_row(model.convention, joint_type, model.a[i],
+            before, after = _split_row(model.convention, joint_type, model.a[i],
                                       model.alpha[i], model.d[i], model.theta[i])
             axis = np.array([0.0, 0.0, float(model.sign[i])])
         child = f"link_{i + 1}"

@@ -40,7 +40,7 @@ import kr16_models
 from kr16_models import Robot, validation
 from kr16_models import analysis, build, cache, control, identification, ikine, ikine_numeric
 from kr16_models import layout, model, naming, parameters, progress, simulation, study, thesis
-from kr16_models import trajectory, verify, workspace
+from kr16_models import trajectory, urdf, verify, workspace
 from kr16_models.reference import dynamics as refd
 from kr16_models.reference import kinematics as refk
 
@@ -345,6 +345,10 @@ def _reference_specs():
             {"model": "model", "q": "array", "qd": "array", "step": "scalar"}),
         "reference.kinematics.cross": S(refk.cross, dict(u=np.ones(3), v=np.arange(3.0)),
                                         {"u": "array", "v": "array"}),
+        "reference.kinematics.chain_motion": S(
+            refk.chain_motion, dict(joint_type="revolute", axis=np.array([0.0, 0.6, 0.8]),
+                                    value=0.3),
+            {"joint_type": "choice", "axis": "array", "value": "real"}),
         "reference.kinematics.dh_transform": S(
             refk.dh_transform, dict(convention="standard", a=0.1, alpha=0.2, d=0.3, theta=0.4),
             {"convention": "choice", "a": "real", "alpha": "real", "d": "real", "theta": "real"}),
@@ -499,6 +503,15 @@ SPECS = {
                               "f_ext": ("array", {"None"})}),
     # inverse kinematics
     "ikine.has_closed_form": S(ikine.has_closed_form, dict(robot=ROBOT), {"robot": "robot"}),
+    "ikine.configuration_names": S(ikine.configuration_names, dict(robot=ROBOT, configuration=3),
+                                   {"robot": "robot", "configuration": "integer"}),
+    # URDF export
+    "urdf.to_urdf": S(urdf.to_urdf, dict(model=MODEL, parameters=ROBOT.parameters, base=T,
+                                         tool=T2),
+                      {"model": "model", "parameters": ("array", {"None"}),
+                       "base": ("array", {"None"}), "tool": ("array", {"None"})}),
+    "urdf.limitations": S(urdf.limitations, dict(model=MODEL, parameters=ROBOT.parameters),
+                          {"model": "model", "parameters": ("array", {"None"})}),
     "ikine.ikine": S(ikine.ikine, dict(robot=ROBOT, T=T, q_ref=Q),
                      {"robot": "robot", "T": "array", "q_ref": ("array", {"None"})}),
     "ikine.ikine_all": S(ikine.ikine_all, dict(robot=ROBOT, T=T, q_ref=Q),

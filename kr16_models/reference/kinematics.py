@@ -182,13 +182,16 @@ def chain_motion(joint_type, axis, value):
     -----
     .. math:: R = \\cos q\\, I + \\sin q\\, [u]_\\times + (1 - \\cos q)\\, u u^T
     """
-    u = np.asarray(axis, dtype=float)
+    joint_type = validation.choice(joint_type, "joint_type", ("revolute", "prismatic"))
+    u = validation.vector(axis, 3, "axis")
+    if abs(float(np.linalg.norm(u)) - 1.0) > 1e-9:
+        raise ValueError(f"axis: expected a unit vector, got {u.tolist()} "
+                         f"(norm {float(np.linalg.norm(u))!r})")
+    value = validation.real(value, "value")
     X = np.eye(4)
     if joint_type == "prismatic":
         X[:3, 3] = value * u
         return X
-    if joint_type != "revolute":
-        raise ValueError(f"joint_type: unknown joint type {joint_type!r}")
     c, s = np.cos(value), np.sin(value)
     cross_matrix = np.array([[0.0, -u[2], u[1]], [u[2], 0.0, -u[0]], [-u[1], u[0], 0.0]])
     X[:3, :3] = c * np.eye(3) + s * cross_matrix + (1.0 - c) * np.outer(u, u)
