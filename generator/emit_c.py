@@ -486,6 +486,15 @@ def vector_body(code: Straightline, local=()) -> list:
     return lines
 
 
+def _unused_inputs(kernel, statements: list) -> list:
+    """``(void)name;`` for each input the statements never read (the friction of an arm without
+    friction, a specialised kernel whose inputs all vanished), so that -Wunused-parameter stays
+    quiet and the signature stays the kernel's."""
+    body = "\n".join(statements)
+    return [f"    (void){a.name};  /* not read: every term it enters is zero */"
+            for a in kernel.inputs if not re.search(rf"\b{re.escape(a.name)}\b", body)]
+
+
 def _vector_source(robot: str, code, statements: list) -> list:
     """The four-state function of a kernel and its batch over any count of states, under the
     guard of the vector build (kernel_math.h)."""
@@ -497,7 +506,7 @@ def _vector_source(robot: str, code, statements: list) -> list:
     lines = ["#if KERNEL_MATH_AVX2", "/* Four consecutive states at once, one per lane of a "
              "256-bit vector: the statements", f" * of {name}_one, lane by lane. */",
              f"KERNEL_MATH_AVX2_ABI static inline void {name}_four({arguments}", "{"]
-    lines += statements
+    lines += _unused_inputs(kernel, statements) + statements
     lines += ["}", "",
               "/* Four states per call of the four-state function; the last count % 4 "
               "states through it too,", " * padded with copies of the last state, so that "
@@ -535,7 +544,7 @@ def _source(robot: str, code, banner: str, statements: list, notes=(),
     lines += [" *"] + _layout_comment(kernel.inputs, "in ") + _layout_comment(kernel.outputs, "out")
     lines += [f" * {note}" for note in notes] + [" */"]
     lines += [f"static inline void {name}_one(" + signature(robot, code).split("(", 1)[1], "{"]
-    lines += statements
+    lines += _unused_inputs(kernel, statements) + statements
     lines += ["}", "", signature(robot, code), "{"]
     call = ", ".join(arg.name for arg in kernel.inputs + kernel.outputs)
     lines += [f"    {name}_one({call});", "}", ""]
