@@ -16,6 +16,7 @@
  */
 static inline void ur5_friction_nominal_one(const double *restrict qd, double *restrict tau)
 {
+    (void)qd;  /* not read: every term it enters is zero */
     tau[0] = 0.0;
     tau[1] = 0.0;
     tau[2] = 0.0;
@@ -34,6 +35,7 @@ void ur5_friction_nominal(const double *restrict qd, double *restrict tau)
  * of ur5_friction_nominal_one, lane by lane. */
 KERNEL_MATH_AVX2_ABI static inline void ur5_friction_nominal_four(const double *restrict qd, double *restrict tau)
 {
+    (void)qd;  /* not read: every term it enters is zero */
     kernel_v4_store4(tau + 0, 6, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0));
     kernel_v4_store(tau + 4, 6, kernel_v4_set1(0.0));
     kernel_v4_store(tau + 5, 6, kernel_v4_set1(0.0));
