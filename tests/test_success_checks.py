@@ -221,8 +221,9 @@ def test_accel_says_what_overflowed(kr16):
     parameters[:, 10] = 0
     light.parameters = parameters
     # Not an overflow: M(q) = 0 is singular, and the message says which links to fix.
-    with pytest.raises(ValueError, match="^accel: M\\(q\\) is singular at this state"):
+    with pytest.raises(ValueError, match=r"^accel: M\(q\) is singular .*at this state") as info:
         light.accel(np.zeros(6), np.zeros(6), np.zeros(6))
+    assert "overflow" not in str(info.value) and "rotor inertia" in str(info.value)
 
 
 def test_within_limits_and_random_q(kr16):
