@@ -99,7 +99,7 @@ class Case:
     remark: str = ""
 
 
-NO_FRICTION = "Pinocchio has no joint friction; ours adds Fv qd + Fc sign(qd)"
+NO_FRICTION = "Pinocchio has no joint friction; ours adds friction_torque(qd)"
 #: Pinocchio's model has RZ joints, the axis signs S folded into its coordinates: its states
 #: are ``q_p = S q`` (and so on), its results mapped back in the checks (``S tau``, ``S M S``).
 CASES = (
@@ -124,11 +124,11 @@ CASES = (
     Case("gravload", "q", "pin.computeGeneralizedGravity(pm, pd, q_p)", "refd.gravload(model, q)",
          4.0, 390, check="S * pin.computeGeneralizedGravity(pm, pd, q_p)"),
     Case("rne", "q, qd, qdd", "pin.rnea(pm, pd, q_p, qd_p, qdd_p)", "refd.rne(model, q, qd, qdd)",
-         4.0, 600, check="S * pin.rnea(pm, pd, q_p, qd_p, qdd_p) + refd.friction(model, qd)",
+         4.0, 600, check="S * pin.rnea(pm, pd, q_p, qd_p, qdd_p) + refd.friction_torque(model, qd)",
          remark=f"{NO_FRICTION}: the check adds it to rnea, the timing does not"),
     Case("accel", "q, qd, tau", "pin.aba(pm, pd, q_p, qd_p, tau_p)", "refd.accel(model, q, qd, tau)",
          4.0, 1200,
-         check="S * pin.aba(pm, pd, q_p, qd_p, S * (tau - refd.friction(model, qd)))",
+         check="S * pin.aba(pm, pd, q_p, qd_p, S * (tau - refd.friction_torque(model, qd)))",
          remark=f"{NO_FRICTION}: the check gives aba tau - friction, the timing tau"),
 )
 #: Target per call from Python, with out=: Pinocchio's time / ours.

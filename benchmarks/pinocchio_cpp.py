@@ -45,8 +45,7 @@ def aligned_model(robot):
     ``(0, 0, s)`` is ``RZ`` at ``s q``).
     """
     model = robot.model
-    unaligned = build_pinocchio_model(_with_frames(robot),
-                                      robot.parameters.reshape(model.n, -1)[:, :13])
+    unaligned = build_pinocchio_model(_with_frames(robot), robot.parameters)
     aligned = pin.Model()
     aligned.name = unaligned.name
     for j in range(1, unaligned.njoints):
@@ -128,7 +127,7 @@ def run_loop(robot, q, qd, qdd, tau, repeats: int = 5, check: int = 10) -> tuple
     """
     model, S = aligned_model(robot)
     count, n = q.shape
-    friction = robot.friction(qd)
+    friction = robot.friction_torque(qd)
     folded = [S * q, S * qd, S * qdd, S * (tau - friction)]
     with tempfile.TemporaryDirectory() as folder:
         folder = Path(folder)

@@ -2,7 +2,7 @@
 
     python examples/identification.py
 
-The torques are linear in the 13 standard parameters per link, tau = Y(q, qd, qdd) pi; only
+The torques are linear in the 14 standard parameters per link, tau = Y(q, qd, qdd) pi; only
 the base parameters (independent combinations of them) can be identified. This example
 simulates torque measurements with noise along random exciting states, fits the base
 parameters by least squares and compares them with the true ones.
@@ -20,7 +20,7 @@ def main(samples: int = 400, noise_nm: float = 0.5, seed: int = 1) -> float:
     robot = KR16()
     rng = np.random.default_rng(seed)
     base = base_parameters(robot)
-    print(f"{robot.name}: {13 * robot.n} standard parameters, {base.rank} base parameters")
+    print(f"{robot.name}: {robot.parameters.size} standard parameters, {base.rank} base parameters")
 
     # Exciting states: random positions within the limits, speeds and accelerations up to
     # half the axis limits (a real experiment uses optimised periodic trajectories).

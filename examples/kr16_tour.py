@@ -35,12 +35,12 @@ def main() -> None:
     branches = robot.ikine_all(robot.fkine(q))
     print("valid branches:", int(np.count_nonzero(branches.valid)), "of", len(branches.valid))
 
-    # Dynamics: tau = M qdd + C qd + Q + friction (joint torques in N m).
+    # Dynamics: tau = M qdd + C qd + Q + friction_torque (joint torques in N m).
     qd = np.radians([30, -20, 40, 60, -50, 90])
     qdd = np.radians([100, 50, -80, 200, 100, -150])
     tau = robot.rne(q, qd, qdd)
     check = robot.inertia(q) @ qdd + robot.coriolis(q, qd) @ qd + robot.gravload(q) \
-        + robot.friction(qd)
+        + robot.friction_torque(qd)
     print("rne (N m):", tau)
     print("rne == M qdd + C qd + Q + F:", np.allclose(tau, check, atol=1e-9))
 

@@ -33,7 +33,11 @@ JOINT_TYPES = ("revolute", "prismatic")
 #: Joint types of the chain form: a continuous joint is a revolute joint without stops.
 CHAIN_JOINT_TYPES = ("revolute", "continuous", "prismatic")
 INERTIAL_NAMES = PARAMETER_NAMES[:10]  # XX .. M
-LINK_NAMES = INERTIAL_NAMES + ("Ia", "gear_ratio", "Fc", "Fv")
+#: The fields of a validated link (and of the manifest's links); a description may give ``Fc``
+#: instead of ``Fc_pos`` and ``Fc_neg`` (the same Coulomb friction in both directions).
+LINK_NAMES = INERTIAL_NAMES + ("Ia", "gear_ratio", "Fc_pos", "Fc_neg", "Fv")
+#: Coulomb friction fields of a description's link: one value, or one per direction.
+COULOMB_BOTH, COULOMB_DIRECTIONS = "Fc", ("Fc_pos", "Fc_neg")
 #: Most joints a description may have: the closed-form dynamics grow with n^3 or faster (the
 #: Christoffel symbols), and up to this many the generation is measured to finish in bounded
 #: time (benchmarks/generation.py).
@@ -79,7 +83,11 @@ class Joint:
 @dataclass(frozen=True)
 class Link:
     """Standard inertial parameters of one link (DH frame of the link, about its origin),
-    rotor inertia reflected to the joint, gear ratio and friction."""
+    rotor inertia reflected to the joint, gear ratio and friction.
+
+    Friction at the joint is ``Fc_pos H(qd) - Fc_neg H(-qd) + Fv qd`` (``H(x) = 1`` for
+    ``x > 0``, else 0): ``Fc_pos`` and ``Fc_neg`` are the Coulomb magnitudes for motion in the
+    positive and the negative direction (equal when the description gives one ``Fc``)."""
 
     XX: float
     XY: float
@@ -93,7 +101,8 @@ class Link:
     M: float
     Ia: float
     gear_ratio: float
-    Fc: float
+    Fc_pos: float
+    Fc_neg: float
     Fv: float
 
 
@@ -321,16 +330,38 @@ def _link(path, index, table) -> Link:
     if not isinstance(table, dict):
         raise DescriptionError(path, f"links[{index}]", "must be a table", table)
     r = _Reader(path, table, f"links[{index}].")
-    r.unknown(("name",) + LINK_NAMES)
-    values = {key: r.number(key) for key in INERTIAL_NAMES + ("Ia", "Fc", "Fv")}
-    for key in ("M", "Ia", "Fc", "Fv"):
+    r.unknown(("name", COULOMB_BOTH) + LINK_NAMES)
+    values = {key: r.number(key) for key in INERTIAL_NAMES + ("Ia", "Fv")}
+    values.update(_coulomb(r))
+    for key in ("M", "Ia") + COULOMB_DIRECTIONS + ("Fv",):
         if values[key] < 0:
-            r.error(key, "must be >= 0", values[key])
+            r.error(key if key in table else COULOMB_BOTH, "must be >= 0", values[key])
     values["gear_ratio"] = r.number("gear_ratio", positive=True)
     problem = consistency_problem([values[key] for key in INERTIAL_NAMES])
     if problem:
         raise DescriptionError(path, f"links[{index}]", problem)
     return Link(**values)
+
+
+def _coulomb(r: _Reader) -> dict:
+    """``{"Fc_pos": .., "Fc_neg": ..}`` from either ``Fc`` (both directions) or both
+    ``Fc_pos`` and ``Fc_neg``; anything else (a mix, or one direction alone) names the field."""
+    given = [key for key in COULOMB_DIRECTIONS if key in r.table]
+    if COULOMB_BOTH in r.table:
+        if given:
+            r.error(given[0], f"give either {COULOMB_BOTH} (both directions) or both "
+                    f"{' and '.join(COULOMB_DIRECTIONS)}, not {COULOMB_BOTH} and {given[0]}",
+                    r.table[given[0]])
+        value = r.number(COULOMB_BOTH)
+        return dict.fromkeys(COULOMB_DIRECTIONS, value)
+    if len(given) == 1:
+        other = [key for key in COULOMB_DIRECTIONS if key not in given][0]
+        r.error(other, f"missing field ({given[0]} is given: Coulomb friction per direction "
+                f"needs both {' and '.join(COULOMB_DIRECTIONS)}, or one {COULOMB_BOTH} for both)")
+    if not given:
+        r.error(COULOMB_BOTH, "missing field (Coulomb friction: Fc for both directions, or "
+                f"{' and '.join(COULOMB_DIRECTIONS)} per direction)")
+    return {key: r.number(key) for key in COULOMB_DIRECTIONS}
 
 
 # The chain form -------------------------------------------------------------------------------

@@ -3,8 +3,9 @@
 Both routes work on the standard inertial parameters of each link, expressed in its DH frame
 about the frame origin (Khalil and Dombre): the tensor entries XX..ZZ, the first moments
 MS = (MX, MY, MZ) = M * centre of mass, the mass M, plus the rotor inertia Ia reflected to the
-joint, and Coulomb and viscous friction Fc, Fv. All are symbols, so the emitted kernels take the
-parameter vector at run time and every model is linear in it.
+joint, and Coulomb friction Fc_pos, Fc_neg (one magnitude per direction of motion) and viscous
+friction Fv. All are symbols, so the emitted kernels take the parameter vector at run time and
+every model is linear in it.
 
 Velocities are propagated link by link in each link's own frame, so that every entry stays a
 short product of single-joint rotations:
@@ -30,6 +31,8 @@ from functools import cached_property
 
 import sympy as sp
 
+from kr16_models.model import PARAMETER_NAMES, PARAMETERS_PER_LINK
+
 from .kinematics import Kinematics, axis_vector, skew
 
 E_Z = sp.Matrix([0, 0, 1])
@@ -41,8 +44,14 @@ class LinkParameters:
     MS: sp.Matrix     # first moments
     M: sp.Symbol
     Ia: sp.Symbol
-    Fc: sp.Symbol
+    Fc_pos: sp.Symbol  # Coulomb friction magnitude while qd > 0
+    Fc_neg: sp.Symbol  # ... while qd < 0
     Fv: sp.Symbol
+
+
+def positive(x) -> sp.Expr:
+    """H(x): 1 for x > 0, 0 otherwise (so 0 at rest), the switch of Coulomb friction."""
+    return sp.Heaviside(x, 0)
 
 
 def _cross(a: sp.Matrix, b: sp.Matrix) -> sp.Matrix:
@@ -68,7 +77,7 @@ class Dynamics:
             J = sp.Matrix([[p["XX"], p["XY"], p["XZ"]], [p["XY"], p["YY"], p["YZ"]],
                            [p["XZ"], p["YZ"], p["ZZ"]]])
             links.append(LinkParameters(J, sp.Matrix([p["MX"], p["MY"], p["MZ"]]), p["M"],
-                                        p["Ia"], p["Fc"], p["Fv"]))
+                                        p["Ia"], p["Fc_pos"], p["Fc_neg"], p["Fv"]))
         return tuple(links)
 
     def _rotation_position(self, j: int):
@@ -171,8 +180,10 @@ class Dynamics:
 
     @cached_property
     def friction(self) -> sp.Matrix:
-        """Fc sign(qd) + Fv qd."""
-        return sp.Matrix([link.Fc * sp.sign(v) + link.Fv * v
+        """Fc_pos H(qd) - Fc_neg H(-qd) + Fv qd, H(x) = 1 for x > 0 and 0 otherwise: the torque
+        the drive supplies against friction (``Fc sign(qd) + Fv qd`` when
+        ``Fc_pos = Fc_neg = Fc``)."""
+        return sp.Matrix([link.Fc_pos * positive(v) - link.Fc_neg * positive(-v) + link.Fv * v
                           for link, v in zip(self.links, self.symbols.qd)])
 
     # Newton-Euler -----------------------------------------------------------------------
@@ -277,7 +288,7 @@ class Dynamics:
 
         tau is linear in pi, so column k is tau for the unit parameter vector e_k: the link's
         wrench for a unit inertial parameter, carried inward through the links below it; then
-        qdd_j, sign(qd_j) and qd_j for Ia_j, Fc_j and Fv_j.
+        qdd_j, H(qd_j), -H(-qd_j) and qd_j for Ia_j, Fc_pos_j, Fc_neg_j and Fv_j.
         """
         s = self.symbols
         n = self.n
@@ -294,8 +305,9 @@ class Dynamics:
                 wrenches[j] = self._link_wrench(motion[j], J, unit[6:9, 0], unit[9])
                 column = self._backward(wrenches, first=j)
                 for i in range(j + 1):
-                    Y[i, 13 * j + p] = column[i]
-            Y[j, 13 * j + 10] = s.qdd[j]
-            Y[j, 13 * j + 11] = sp.sign(s.qd[j])
-            Y[j, 13 * j + 12] = s.qd[j]
+                    Y[i, PARAMETERS_PER_LINK * j + p] = column[i]
+            drive = {"Ia": s.qdd[j], "Fc_pos": positive(s.qd[j]), "Fc_neg": -positive(-s.qd[j]),
+                     "Fv": s.qd[j]}
+            for name, entry in drive.items():
+                Y[j, PARAMETERS_PER_LINK * j + PARAMETER_NAMES.index(name)] = entry
         return Y

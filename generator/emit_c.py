@@ -44,6 +44,14 @@ class KernelPrinter(C99CodePrinter):
                 return super()._print(sp.Mul(factor, *rest, evaluate=False), **kwargs)
         return super()._print(expr, **kwargs)
 
+    def _print_Heaviside(self, expr):
+        # H(x) with H(0) = 0 (the Coulomb friction switch): a comparison, 1 or 0; H(-x) reads
+        # as x < 0.
+        argument = expr.args[0]
+        if argument.could_extract_minus_sign():
+            return f"(({self._print(-argument)}) < 0)"
+        return f"(({self._print(argument)}) > 0)"
+
     def _print_Float(self, expr):
         text = repr(float(expr))
         return text if ("." in text or "e" in text or "n" in text) else text + ".0"

@@ -1,11 +1,13 @@
 """LaTeX emitter: any equation of the models as a textbook prints it, and the whole document.
 
 Notation (Khalil and Dombre): ``C_1 = cos q_1``, ``S_{23} = sin(q_2 + q_3)``, ``\\dot q_i``,
-``\\ddot q_i``, the standard parameters ``XX_j .. M_j``, ``Ia_j``, ``Fc_j``, ``Fv_j``, gravity
-``g_x``. Long models (M, C, Q, the inverse dynamics) are printed as the same straight-line
-sequence the C kernels compute: named trigonometric values, then common subexpressions
-``t_k``, then the entries, so that every printed equation is short and the document is the
-model (tests parse it back and evaluate it against the compiled kernels).
+``\\ddot q_i``, the standard parameters ``XX_j .. M_j``, ``Ia_j``, the Coulomb friction ``Fc^+_j``
+and ``Fc^-_j`` (symbols ``Fcp_j``, ``Fcn_j``), ``Fv_j``, gravity ``g_x``, and ``H(x)`` (1 for
+``x > 0``, else 0) the switch of Coulomb friction. Long models (M, C, Q, the inverse
+dynamics) are printed as the same straight-line sequence the C kernels compute: named
+trigonometric values, then common subexpressions ``t_k``, then the entries, so that every
+printed equation is short and the document is the model (tests parse it back and evaluate
+it against the compiled kernels).
 
 Entries are addressed 1-based, as in the textbooks:
 
@@ -34,7 +36,10 @@ from . import __version__
 from .kernel import Straightline, name_trig, numpy_function, trig_name
 from .kinematics import rpy_rate_matrix
 from .simplification import BudgetExceeded, simplify_trig
-from .symbols import PARAMETER_NAMES
+from .symbols import PARAMETERS_PER_LINK, PARAMETER_SYMBOLS
+
+#: How the Coulomb friction parameters are printed: Fc+ and Fc- of the textbooks.
+_PARAMETER_LATEX = {"Fcp": "Fc^{+}", "Fcn": "Fc^{-}"}
 
 _NAME = re.compile(r"^([A-Za-z]+?)(\d+)$")
 
@@ -59,8 +64,8 @@ def symbol_latex(name: str) -> str | None:
         return f"{stem.upper()}_{{{index}}}"
     if stem == "t":
         return f"t_{{{index}}}"
-    if stem in PARAMETER_NAMES:
-        return f"{stem}_{{{index}}}"
+    if stem in PARAMETER_SYMBOLS:
+        return f"{_PARAMETER_LATEX.get(stem, stem)}_{{{index}}}"
     if stem in ("base", "tool"):
         return f"{'B' if stem == 'base' else 'E'}_{{{index}}}"
     return None
@@ -84,6 +89,9 @@ class ModelPrinter(LatexPrinter):
 
     def _print_sign(self, expr):
         return f"\\operatorname{{sign}}\\left({self._print(expr.args[0])}\\right)"
+
+    def _print_Heaviside(self, expr):
+        return f"H\\left({self._print(expr.args[0])}\\right)"
 
     def _print_Mul(self, expr):
         if expr.could_extract_minus_sign():
@@ -193,7 +201,7 @@ def entry_expression(models, entry: str, simplify: bool = False):
         "Gamma": (lambda i: christoffel_entry(models, *i), 3, (n, n, n), "\\Gamma"),
         "Q": (lambda i: dyn.gravity[i[0]], 1, (n,), "Q"),
         "F": (lambda i: dyn.friction[i[0]], 1, (n,), "F"),
-        "Y": (lambda i: dyn.regressor[i[0], i[1]], 2, (n, 13 * n), "Y"),
+        "Y": (lambda i: dyn.regressor[i[0], i[1]], 2, (n, PARAMETERS_PER_LINK * n), "Y"),
         "tau": (lambda i: torque_entry(models, i[0]), 1, (n,), "\\tau"),
     }
     if name == "IK":
@@ -230,7 +238,7 @@ def jacobian_entry(models, row: int, column: int):
 
 def torque_entry(models, i: int):
     """tau_i = (Y pi)_i without external wrench: Newton-Euler plus friction (the same sum as
-    the regressor row times the parameters, derived without the regressor's 13 n passes)."""
+    the regressor row times the parameters, derived without the regressor's passes)."""
     s, dyn = models.symbols, models.dynamics
     return dyn.newton_euler(s.qd, s.qdd, s.gravity)[i] + dyn.friction[i]
 
@@ -679,7 +687,9 @@ def document(models, codes: dict, banner: str) -> tuple:
            "Notation: $C_i = \\cos q_i$, $S_{ij} = \\sin(q_i + q_j)$; $\\dot q_i$, $\\ddot q_i$ "
            "joint velocities and accelerations; per link $j$ the standard parameters "
            "$XX_j \\ldots ZZ_j$ (inertia about the frame origin), $MX_j, MY_j, MZ_j$ (first "
-           "moments), $M_j$ (mass), $Ia_j$ (rotor inertia), $Fc_j, Fv_j$ (friction); $g$ the "
+           "moments), $M_j$ (mass), $Ia_j$ (rotor inertia), $Fc^{+}_j, Fc^{-}_j$ (Coulomb "
+           "friction while $\\dot q_j > 0$ and $\\dot q_j < 0$), $Fv_j$ (viscous friction), "
+           "$H(x) = 1$ for $x > 0$ and $0$ otherwise; $g$ the "
            "gravity in frame 0; $B$ and $E$ the base and tool transforms. Joint values are the "
            "controller's axis values: $\\theta_i = \\theta_i^0 + s_i q_i$. The long models are "
            "printed as the sequence the compiled kernels evaluate ($t_k$: common "
@@ -714,7 +724,8 @@ def document(models, codes: dict, banner: str) -> tuple:
             f"\\[ E = {latex(E)}, \\quad E^{{-1}} = {latex(sp.simplify(E.inv()))} \\]"]
     sections = [("inertia", "Inertia matrix $M(q)$ (Lagrange; $Ia_j$ on the diagonal)", "M"),
                 ("gravload", "Gravity torques $Q(q) = \\partial U / \\partial q$", "Q"),
-                ("friction", "Friction $F = Fc\\,\\operatorname{sign}(\\dot q) + Fv\\,\\dot q$", "F"),
+                ("friction", "Friction $F = Fc^{+} H(\\dot q) - Fc^{-} H(-\\dot q) + Fv\\,\\dot q$",
+                 "F"),
                 ("coriolis", "Coriolis matrix $C(q,\\dot q)$ (Christoffel symbols of $M$)", "C"),
                 ("rne", "Inverse dynamics (Newton-Euler, with $f_{ext}$ in the world frame)",
                  "\\tau")]
@@ -747,7 +758,8 @@ def base_parameters(description, regressor_code):
         [j.max_speed or 1.0 for j in joints], [j.max_accel or 1.0 for j in joints])
     gravity0 = np.array(description.gravity_in_frame0(), dtype=float).ravel()
     Y = numpy_function(regressor_code)(q, qd, qdd, gravity0)["Y"]
-    return regroup(Y.reshape(-1, 13 * description.n), parameter_names(description.n))
+    return regroup(Y.reshape(-1, PARAMETERS_PER_LINK * description.n),
+                   parameter_names(description.n))
 
 
 def base_parameter_lines(base) -> list:
@@ -761,7 +773,9 @@ def base_parameter_lines(base) -> list:
             k = float(f"{k:.{COEFFICIENT_DIGITS}g}")
             factor = "" if abs(k) == 1 else f"{abs(k)!r} "
             terms.append(f"{'-' if k < 0 else '+'} {factor}{symbol_latex(name)}")
-        label = head + ("^{R}" if len(terms) > 1 else "")
+        label = head
+        if len(terms) > 1:  # regrouped: R, after braces if the head has a superscript (Fc^{+})
+            label = (f"{{{head}}}" if "^" in head else head) + "^{R}"
         lines.append((label, " ".join(terms)))
     return lines
 
@@ -772,8 +786,8 @@ def _base_parameters_section(description, regressor_code) -> list:
               if not np.any(np.abs(base.K[:, column]) > REGROUPING_THRESHOLD)]
     g = ", ".join(repr(float(x)) for x in description.gravity)
     out = ["\\section{Base parameters}",
-           f"The torques depend on the ${13 * description.n}$ standard parameters only through "
-           f"these ${base.rank}$ base parameters (Gautier's numerical method: the columns of the "
+           f"The torques depend on the ${PARAMETERS_PER_LINK * description.n}$ standard "
+           f"parameters only through these ${base.rank}$ base parameters (Gautier's numerical method: the columns of the "
            "regressor $Y$, stacked over random states within the limits, taken in the standard "
            "order, and kept when independent of the ones kept before; $\\tau = Y_b \\beta$ "
            f"with $Y_b$ the kept columns). Gravity $({g})$ in the world frame. "

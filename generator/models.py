@@ -12,7 +12,7 @@ from functools import cached_property
 import sympy as sp
 from sympy.core.parameters import distribute
 
-from kr16_models.model import PARAMETER_NAMES
+from kr16_models.model import PARAMETER_NAMES, PARAMETERS_PER_LINK
 
 from .description import LINK_NAMES, Description
 from .kernel import Argument, Kernel
@@ -134,8 +134,8 @@ class Models:
 
     def _parameters(self):
         n = self.description.n
-        return Argument("parameters", self.symbols.parameters, (13 * n,), False,
-                        "dynamic parameters, per link XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc Fv")
+        return Argument("parameters", self.symbols.parameters, (PARAMETERS_PER_LINK * n,), False,
+                        "dynamic parameters, per link " + " ".join(PARAMETER_NAMES))
 
     def _gravity(self):
         return Argument("gravity", self.symbols.gravity, (3,), False,
@@ -162,15 +162,18 @@ class Models:
                    (Argument("C", _flat(dyn.coriolis), (n, n), True, "Coriolis matrix"),)),
             Kernel("gravload", "Gravity torques Q(q) = dU/dq.", (q, parameters, gravity),
                    (Argument("Q", tuple(dyn.gravity), (n,), True, "gravity torques"),)),
-            Kernel("friction", "Friction torques Fc sign(qd) + Fv qd.", (qd, parameters),
+            Kernel("friction", "Friction torques Fc_pos H(qd) - Fc_neg H(-qd) + Fv qd, H(x) = 1 for\n"
+                   "x > 0 and 0 otherwise: the torque the drives supply against friction.",
+                   (qd, parameters),
                    (Argument("tau", tuple(dyn.friction), (n,), True, "friction torques"),)),
             Kernel("rne", "Inverse dynamics by recursive Newton-Euler:\n"
-                   "tau = M(q) qdd + C(q, qd) qd + Q(q) + Fc sign(qd) + Fv qd - J(q)^T f_ext.",
+                   "tau = M(q) qdd + C(q, qd) qd + Q(q) + friction(qd) - J(q)^T f_ext.",
                    (q, qd, qdd, f_ext, parameters, gravity, base, tool),
                    (Argument("tau", tuple(dyn.inverse_dynamics), (n,), True, "joint torques"),)),
             Kernel("regressor", "Regressor Y(q, qd, qdd): tau = Y pi, linear in the parameters\n"
                    "(no external wrench).", (q, qd, qdd, gravity),
-                   (Argument("Y", _flat(dyn.regressor), (n, 13 * n), True, "regressor"),)),
+                   (Argument("Y", _flat(dyn.regressor), (n, PARAMETERS_PER_LINK * n), True,
+                             "regressor"),)),
             Kernel("energy", "Kinetic energy 1/2 qd^T M qd and potential energy U(q).",
                    (q, qd, parameters, gravity),
                    (Argument("E", (dyn.kinetic_energy, dyn.potential_energy), (2,), True,

@@ -8,7 +8,9 @@ from __future__ import annotations
 
 import sympy as sp
 
-from kr16_models.model import PARAMETER_NAMES  # the one definition of the layout
+# The one definition of the layout: column names and the stems of their symbols.
+from kr16_models.model import (PARAMETER_NAMES, PARAMETER_SYMBOLS,  # noqa: F401
+                               PARAMETERS_PER_LINK)
 
 
 def joint_symbols(prefix: str, n: int) -> tuple:
@@ -28,9 +30,10 @@ def matrix_symbols(prefix: str, rows: int = 3, cols: int = 4) -> sp.Matrix:
 
 
 def parameter_symbols(n: int) -> tuple:
-    """Per link ``XX1, XY1, ... Fv1, XX2, ...``: the layout of the parameter vector."""
-    return tuple(sp.Symbol(f"{name}{j}", real=True)
-                 for j in range(1, n + 1) for name in PARAMETER_NAMES)
+    """Per link ``XX1, XY1, ... Ia1, Fcp1, Fcn1, Fv1, XX2, ...``: the layout of the parameter
+    vector (``Fcp``, ``Fcn``: the Coulomb friction ``Fc_pos``, ``Fc_neg``)."""
+    return tuple(sp.Symbol(f"{stem}{j}", real=True)
+                 for j in range(1, n + 1) for stem in PARAMETER_SYMBOLS)
 
 
 class Symbols:
@@ -47,7 +50,7 @@ class Symbols:
         self.gravity = tuple(sp.Symbol(f"g{axis}", real=True) for axis in "xyz")
 
     def link_parameters(self, j: int) -> dict:
-        """The 13 parameter symbols of link ``j`` (1-based), by name."""
+        """The parameter symbols of link ``j`` (1-based), by name (:data:`PARAMETER_NAMES`)."""
         k = len(PARAMETER_NAMES)
         return dict(zip(PARAMETER_NAMES, self.parameters[(j - 1) * k:j * k]))
 

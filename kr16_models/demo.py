@@ -7,6 +7,7 @@ import time
 import numpy as np
 
 from .identification import base_parameters
+from .model import PARAMETER_NAMES
 from .robot import KR16
 from .simulation import simulate
 
@@ -31,7 +32,7 @@ def main() -> int:
 
     # The study's simulation: released at rest from the zero pose, zero torques, no friction.
     p = robot.parameters
-    p[:, 11:] = 0.0
+    p[:, PARAMETER_NAMES.index("Fc_pos"):] = 0.0  # Fc_pos, Fc_neg, Fv
     robot.parameters = p
     t = np.linspace(0.0, 1.0, 1001)
     start = time.perf_counter()
@@ -44,7 +45,7 @@ def main() -> int:
           f"(potential energy spent {E[0] - robot.energy(motion.q, motion.qd)[-1, 1]:.1f} J)")
 
     base = base_parameters(robot)
-    print(f"\nIdentifiable (base) parameters: {base.rank} of {13 * robot.n}; the first five:")
+    print(f"\nIdentifiable (base) parameters: {base.rank} of {robot.parameters.size}; the first five:")
     for line in base.describe()[:5]:
         print("  " + line)
     return 0

@@ -70,7 +70,7 @@ MAX_TASKS = 10**5
 BATCH_METHODS = {
     "fkine": ("q",), "link_frames": ("q",), "pose_rpy": ("q",), "jacob0": ("q",),
     "jacobe": ("q",), "jacob_analytic": ("q",), "jdot_qd": ("q", "qd"), "inertia": ("q",),
-    "coriolis": ("q", "qd"), "gravload": ("q",), "friction": ("qd",),
+    "coriolis": ("q", "qd"), "gravload": ("q",), "friction_torque": ("qd",),
     "rne": ("q", "qd", "qdd", "f_ext?"), "accel": ("q", "qd", "tau", "f_ext?"),
     "regressor": ("q", "qd", "qdd"), "energy": ("q", "qd"),
     "ikine": ("T", "q_ref?"), "ikine_all": ("T", "q_ref?"),

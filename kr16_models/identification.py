@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import validation
-from .model import PARAMETER_NAMES, PARAMETERS_PER_LINK
+from .model import PARAMETER_SYMBOLS, PARAMETERS_PER_LINK
 
 
 #: Regrouping coefficients at most this large are rounding left-overs of a zero.
@@ -28,11 +28,12 @@ class BaseParameters:
     Attributes
     ----------
     names : tuple of str
-        Names of the standard parameters (``XX1 .. Fv6``).
+        Names of the standard parameters, the symbols of the kernels (``XX1 .. Ia1, Fcp1,
+        Fcn1, Fv1, XX2 ..``: ``Fcp``, ``Fcn`` stand for ``Fc_pos``, ``Fc_neg``).
     independent, dependent : ndarray of int
         Indices of the base and regrouped standard parameters (the zero columns, which nothing
         identifies, are among the dependent ones with a zero row in K... and a zero column).
-    K : ndarray, shape (r, 13n - r)
+    K : ndarray, shape (r, 14n - r)
     """
 
     names: tuple
@@ -45,7 +46,7 @@ class BaseParameters:
         return len(self.independent)
 
     def project(self, parameters) -> np.ndarray:
-        """Base parameters beta (r,) of a standard parameter set ((n, 13) or (13n,))."""
+        """Base parameters beta (r,) of a standard parameter set ((n, 14) or (14n,))."""
         pi = np.asarray(validation.array(parameters, "parameters")).ravel()
         if pi.size != len(self.names):
             raise ValueError(f"parameters: expected {len(self.names)} numbers, got shape "
@@ -87,9 +88,10 @@ MAX_NAMED_JOINTS = 1000
 
 
 def parameter_names(n: int) -> tuple:
-    """The standard parameters of an ``n``-joint arm, link by link: ``XX1 ... Fv1 XX2 ...``."""
+    """``XX1 .. Fv1, XX2 ..``: the standard parameters of an n-joint arm by the names of their
+    symbols (:data:`~kr16_models.model.PARAMETER_SYMBOLS`), in the order of the vector."""
     n = validation.integer(n, "n", minimum=1, maximum=MAX_NAMED_JOINTS)
-    return tuple(f"{name}{j}" for j in range(1, n + 1) for name in PARAMETER_NAMES)
+    return tuple(f"{stem}{j}" for j in range(1, n + 1) for stem in PARAMETER_SYMBOLS)
 
 
 def regroup(W, names, tolerance: float = 1e-8) -> BaseParameters:
@@ -167,8 +169,8 @@ def base_parameters(robot, samples: int = 400, rng=0, tolerance: float = 1e-8) -
     ----------
     robot : Robot
     samples : int
-        Random states; their n torques each must at least match the 13 n standard parameters
-        (``samples >= 13``), so that the rank found is the model's and not the number of rows.
+        Random states; their n torques each must at least match the 14 n standard parameters
+        (``samples >= 14``), so that the rank found is the model's and not the number of rows.
     rng : seed or numpy Generator
     tolerance : float
         Relative residual below which a column counts as dependent, in (0, 0.5].
@@ -178,7 +180,7 @@ def base_parameters(robot, samples: int = 400, rng=0, tolerance: float = 1e-8) -
     validation.result_size(samples, 8 * robot.n * PARAMETERS_PER_LINK * robot.n, "samples",
                            "the stacked regressor")
     q, qd, qdd = observation_states(robot.q_min, robot.q_max, *_scales(robot), samples, rng)
-    W = robot.regressor(q, qd, qdd).reshape(-1, 13 * robot.n)
+    W = robot.regressor(q, qd, qdd).reshape(-1, PARAMETERS_PER_LINK * robot.n)
     return regroup(W, parameter_names(robot.n), tolerance)
 
 

@@ -21,6 +21,10 @@ Conventions
 * Dynamic parameters of link ``j`` are expressed in DH frame ``j`` about its origin, in the order
   of :data:`PARAMETER_NAMES` (Khalil and Dombre's standard parameters, then rotor inertia and
   friction); the tensor entries are ``XX = sum m (y^2 + z^2)``, ``XY = -sum m x y`` and so on.
+* Friction of joint ``j`` is ``Fc_pos H(qd) - Fc_neg H(-qd) + Fv qd`` with ``H(x) = 1`` for
+  ``x > 0`` and 0 otherwise: Coulomb magnitudes (>= 0) for each direction of motion, zero at
+  rest; ``Fc_pos = Fc_neg = Fc`` gives ``Fc sign(qd)``. It is the torque the drive supplies
+  against friction (the term of ``rne``), the negative of roboticstoolbox's ``Link.friction``.
 """
 
 from __future__ import annotations
@@ -30,9 +34,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-#: Standard dynamic parameters of one link, in the order used throughout the project.
-PARAMETER_NAMES = ("XX", "XY", "XZ", "YY", "YZ", "ZZ", "MX", "MY", "MZ", "M", "Ia", "Fc", "Fv")
+#: Standard dynamic parameters of one link, in the order used throughout the project: the
+#: columns of a parameter set, the fields of a description's ``[[links]]`` table.
+PARAMETER_NAMES = ("XX", "XY", "XZ", "YY", "YZ", "ZZ", "MX", "MY", "MZ", "M", "Ia",
+                   "Fc_pos", "Fc_neg", "Fv")
 PARAMETERS_PER_LINK = len(PARAMETER_NAMES)
+#: The same parameters as the stems of their symbols (``Fcp2`` is ``Fc_pos`` of link 2): the
+#: names in the C kernels, the equations (printed ``Fc^{+}_{2}``, ``Fc^{-}_{2}``) and the
+#: base parameters (:func:`kr16_models.identification.parameter_names`).
+PARAMETER_SYMBOLS = ("XX", "XY", "XZ", "YY", "YZ", "ZZ", "MX", "MY", "MZ", "M", "Ia",
+                     "Fcp", "Fcn", "Fv")
 
 
 def _array(values, shape, name):
@@ -66,7 +77,7 @@ class RobotModel:
         World-to-frame-0 and frame-n-to-tool transforms.
     gravity : ndarray, shape (3,)
         Gravity acceleration in the world frame (m/s^2).
-    parameters : ndarray, shape (n, 13)
+    parameters : ndarray, shape (n, 14)
         Default dynamic parameters, one row per link, columns :data:`PARAMETER_NAMES`.
     gear_ratio : ndarray, shape (n,)
     sources : dict

@@ -1,7 +1,7 @@
 """Dynamic parameter sets: physical-consistency checks, payloads, parameter files.
 
-A parameter set is an array of shape (n, 13), one row per link, columns
-``XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc Fv`` (see :mod:`kr16_models.model`).
+A parameter set is an array of shape (n, 14), one row per link, columns
+``XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc_pos Fc_neg Fv`` (see :mod:`kr16_models.model`).
 """
 
 from __future__ import annotations
@@ -76,7 +76,7 @@ def consistency_problem(row) -> str | None:
 
 
 def check(parameters, n: int, name: str = "parameters") -> np.ndarray:
-    """Validate a parameter set; return it as a C-contiguous (n, 13) float64 array.
+    """Validate a parameter set; return it as a C-contiguous (n, 14) float64 array.
 
     Raises ValueError naming the link and the parameter at fault: wrong length, non-finite,
     negative mass, rotor inertia or friction, inertia about the centre of mass not positive
@@ -93,7 +93,7 @@ def check(parameters, n: int, name: str = "parameters") -> np.ndarray:
         link, column = np.argwhere(~np.isfinite(array))[0]
         raise ValueError(f"{name}: link {link + 1} {PARAMETER_NAMES[column]} is not finite")
     for j, row in enumerate(array, start=1):
-        for column in ("M", "Ia", "Fc", "Fv"):
+        for column in ("M", "Ia", "Fc_pos", "Fc_neg", "Fv"):
             value = row[PARAMETER_NAMES.index(column)]
             if value < 0:
                 raise ValueError(f"{name}: link {j} {column} must be >= 0, got {value}")
@@ -108,7 +108,7 @@ def add_payload(parameters, tool, mass, com, inertia=None) -> np.ndarray:
 
     Parameters
     ----------
-    parameters : array_like, shape (n, 13)
+    parameters : array_like, shape (n, 14)
     tool : array_like, shape (4, 4)
         Pose of the tool frame in the last DH frame.
     mass : float
@@ -127,7 +127,8 @@ def add_payload(parameters, tool, mass, com, inertia=None) -> np.ndarray:
     p = np.array(validation.array(parameters, "parameters", [(None, PARAMETERS_PER_LINK)]),
                  dtype=float)
     if p.shape[0] == 0:
-        raise ValueError("parameters: expected at least one link, got shape (0, 13)")
+        raise ValueError("parameters: expected at least one link, got shape "
+                         f"(0, {PARAMETERS_PER_LINK})")
     mass = validation.real(mass, "mass", minimum=0.0)
     com = np.asarray(validation.vector(com, 3, "com"))
     I_G = np.zeros((3, 3)) if inertia is None else np.asarray(
@@ -147,7 +148,9 @@ def add_payload(parameters, tool, mass, com, inertia=None) -> np.ndarray:
 
 def load(path, n: int) -> np.ndarray:
     """Read a parameter file: TOML with one ``[[links]]`` table per link holding
-    ``XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc Fv`` (the format of the robot descriptions)."""
+    ``XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc_pos Fc_neg Fv`` (the format of the robot
+    descriptions): Coulomb friction as ``Fc_pos`` and ``Fc_neg``, or as one ``Fc`` for both
+    directions."""
     import tomllib
 
     validation.path(path, "path")
@@ -167,6 +170,7 @@ def load(path, n: int) -> np.ndarray:
     for j, link in enumerate(links):
         if not isinstance(link, dict):
             raise ValueError(f"{path}: links[{j}]: expected a table, got {link!r}")
+        link = _per_direction(link, f"{path}: links[{j}]")
         missing = [key for key in PARAMETER_NAMES if key not in link]
         if missing:
             raise ValueError(f"{path}: links[{j}]: missing {', '.join(missing)}")
@@ -176,6 +180,24 @@ def load(path, n: int) -> np.ndarray:
                 raise ValueError(f"{path}: links[{j}].{key}: expected a number, got {value!r}")
         rows.append([link[key] for key in PARAMETER_NAMES])
     return check(rows, n, str(path))
+
+
+def _per_direction(link: dict, where: str) -> dict:
+    """The table with ``Fc`` (the same Coulomb friction both ways) written as ``Fc_pos`` and
+    ``Fc_neg``; ValueError naming the field for ``Fc`` beside either of them, or for one of
+    them alone."""
+    given = [key for key in ("Fc_pos", "Fc_neg") if key in link]
+    if "Fc" in link:
+        if given:
+            raise ValueError(f"{where}.{given[0]}: give either Fc (both directions) or both "
+                             f"Fc_pos and Fc_neg, not Fc and {given[0]}")
+        link = dict(link)
+        link["Fc_pos"] = link["Fc_neg"] = link.pop("Fc")
+    elif len(given) == 1:
+        other = "Fc_neg" if given == ["Fc_pos"] else "Fc_pos"
+        raise ValueError(f"{where}.{other}: missing ({given[0]} is given: Coulomb friction per "
+                         "direction needs both Fc_pos and Fc_neg, or one Fc for both)")
+    return link
 
 
 def save(path, parameters) -> None:

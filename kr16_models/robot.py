@@ -101,10 +101,12 @@ class Robot:
             for name in sorted(layout) if name.endswith("_nominal")}
         self._select_kernels()
 
-    #: The methods that are a call of one kernel with the robot's constants.
-    _KERNEL_METHODS = ("fkine", "link_frames", "pose_rpy", "jacob0", "jacobe", "jacob_analytic",
-                       "jdot_qd", "inertia", "coriolis", "gravload", "friction", "rne",
-                       "regressor", "energy")
+    #: The methods that are a call of one kernel with the robot's constants: {method: kernel}.
+    _KERNEL_METHODS = {name: name for name in (
+        "fkine", "link_frames", "pose_rpy", "jacob0", "jacobe", "jacob_analytic", "jdot_qd",
+        "inertia", "coriolis", "gravload", "rne", "regressor", "energy")}
+    # The method says whose friction it is (see friction_torque); the kernel keeps its name.
+    _KERNEL_METHODS["friction_torque"] = "friction"
 
     def _select_kernels(self):
         """After any change of the parameters, base, tool or gravity.
@@ -127,13 +129,13 @@ class Robot:
                                       if kept.issuperset(constants))
         bound_class = getattr(self._kernels, "Bound", None)
         self._bound = None if bound_class is None else bound_class(**current)
-        for model in self._KERNEL_METHODS:
+        for method, model in self._KERNEL_METHODS.items():
             if model in self._specialised:
-                self.__dict__[model] = getattr(self._kernels, f"{model}_nominal")
+                self.__dict__[method] = getattr(self._kernels, f"{model}_nominal")
             elif hasattr(self._bound, model):
-                self.__dict__[model] = getattr(self._bound, model)
+                self.__dict__[method] = getattr(self._bound, model)
             else:
-                self.__dict__.pop(model, None)
+                self.__dict__.pop(method, None)
 
     @property
     def specialised(self) -> tuple:
@@ -233,7 +235,7 @@ class Robot:
 
     @property
     def parameters(self) -> np.ndarray:
-        """Dynamic parameters, shape (n, 13), columns :data:`PARAMETER_NAMES`; settable with
+        """Dynamic parameters, shape (n, 14), columns :data:`PARAMETER_NAMES`; settable with
         any physically consistent set (see :func:`kr16_models.parameters.check`)."""
         return self._parameters.reshape(self.n, PARAMETERS_PER_LINK).copy()
 
@@ -312,20 +314,38 @@ class Robot:
         """Gravity torques Q(q): (n,) or (N, n)."""
         return self._kernels.gravload(q, self._parameters, self._gravity0, out=out)
 
-    def friction(self, qd, *, out=None) -> np.ndarray:
-        """Friction torques Fc sign(qd) + Fv qd: (n,) or (N, n).
+    def friction_torque(self, qd, *, out=None) -> np.ndarray:
+        """Torque the drives supply against friction, ``Fc_pos H(qd) - Fc_neg H(-qd) + Fv qd``:
+        (n,) or (N, n).
 
-        The torque friction asks of the drives, with the sign of ``qd``: the term that enters
-        the dynamic model with a plus sign, ``rne = M qdd + C qd + Q + friction(qd)``. This is
-        the opposite sign of roboticstoolbox's ``Link.friction`` (the torque friction applies
-        to the joint, negative for ``qd > 0``): ``friction(qd)[j] == -links[j].friction(qd[j])``
-        for the same parameters.
-        Coulomb friction ``Fc`` is the same in both directions.
+        ``H(x)`` is 1 for ``x > 0`` and 0 otherwise, so the Coulomb part is ``+Fc_pos`` while a
+        joint moves in the positive direction, ``-Fc_neg`` while it moves in the negative one
+        and 0 at rest; with ``Fc_pos = Fc_neg = Fc`` it is ``Fc sign(qd)``. The result has the
+        sign of ``qd``: it is the term that enters the inverse dynamics with a plus sign,
+        ``rne = M qdd + C qd + Q + friction_torque(qd)``.
+
+        roboticstoolbox's ``friction(qd)`` is the torque friction applies *to* the joint, the
+        negative of this one: ``friction_torque(qd)[j] == -links[j].friction(qd[j])`` for the
+        same parameters (its ``Tc = [Tc+, Tc-]`` at the motor are ``Fc_pos = |G| Tc+`` and
+        ``Fc_neg = -|G| Tc-`` here). The different name keeps a roboticstoolbox habit
+        (``robot.friction``) from silently getting the opposite sign.
+
+        Parameters
+        ----------
+        qd : array_like, shape (n,) or (N, n)
+            Joint velocities (rad/s or m/s).
+        out : ndarray, optional
+            Where to write the result, of the result's shape.
+
+        Returns
+        -------
+        ndarray, shape (n,) or (N, n)
+            Friction torques (N m) or forces (N).
         """
         return self._kernels.friction(qd, self._parameters, out=out)
 
     def rne(self, q, qd, qdd, f_ext=None, *, out=None) -> np.ndarray:
-        """Inverse dynamics tau = M qdd + C qd + Q + friction - J0^T f_ext (Newton-Euler).
+        """Inverse dynamics tau = M qdd + C qd + Q + friction_torque - J0^T f_ext (Newton-Euler).
 
         ``f_ext``: wrench (fx, fy, fz, mx, my, mz) applied by the environment on the tool, in
         the world frame, moment about the tool point; (6,) or (N, 6); zero by default.
@@ -334,7 +354,8 @@ class Robot:
                                  self._base, self._tool, out=out)
 
     def accel(self, q, qd, tau, f_ext=None, *, out=None) -> np.ndarray:
-        """Forward dynamics qdd = M^-1 (tau - C qd - Q - friction + J0^T f_ext): (n,) or (N, n).
+        """Forward dynamics qdd = M^-1 (tau - C qd - Q - friction_torque + J0^T f_ext): (n,) or
+        (N, n).
 
         For a batch, a state whose accelerations are not finite (M(q) not positive definite,
         from non-physical parameters, or an intermediate that overflowed, from velocities or

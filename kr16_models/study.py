@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from . import analysis, control, plots, thesis, trajectory, validation, workspace
+from .model import PARAMETER_NAMES
 from .progress import SILENT, Progress
 from .robot import Robot
 from .simulation import simulate
@@ -68,7 +69,7 @@ def _frictionless(robot) -> Robot:
     """A copy of the robot without friction (the study's forward-dynamics demonstration)."""
     other = copy.copy(robot)
     p = robot.parameters
-    p[:, 11:] = 0.0
+    p[:, PARAMETER_NAMES.index("Fc_pos"):] = 0.0  # Fc_pos, Fc_neg, Fv
     other.parameters = p
     return other
 

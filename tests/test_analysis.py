@@ -136,7 +136,7 @@ def test_gravity_share_and_joint_inertia(kr16, rng):
     q, qd, qdd = kr16.random_q(30, rng), rng.normal(size=(30, 6)), rng.normal(size=(30, 6))
     share = analysis.gravity_share(kr16, q, qd, qdd)
     rest = np.einsum("nij,nj->ni", kr16.inertia(q), qdd) + np.einsum("nij,nj->ni", kr16.coriolis(q, qd), qd) \
-        + kr16.friction(qd)
+        + kr16.friction_torque(qd)
     np.testing.assert_allclose(share.tau - share.gravity, rest, atol=1e-9)
     static = analysis.gravity_share(kr16, q, np.zeros((30, 6)), np.zeros((30, 6)))
     np.testing.assert_allclose(static.share[:, 1:3], 1.0)  # at rest A2, A3 carry gravity only

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from kr16_models import PARAMETER_NAMES, Robot
+from kr16_models.model import PARAMETERS_PER_LINK
 from kr16_models.identification import base_parameters, identify
 from kr16_models.parameters import save
 
@@ -24,7 +25,7 @@ M_COL = PARAMETER_NAMES.index("M")
 METHODS = {
     "fkine": ("q",), "link_frames": ("q",), "pose_rpy": ("q",), "jacob0": ("q",),
     "jacobe": ("q",), "jacob_analytic": ("q",), "jdot_qd": ("q", "qd"),
-    "inertia": ("q",), "coriolis": ("q", "qd"), "gravload": ("q",), "friction": ("qd",),
+    "inertia": ("q",), "coriolis": ("q", "qd"), "gravload": ("q",), "friction_torque": ("qd",),
     "rne": ("q", "qd", "qdd"), "accel": ("q", "qd", "tau"), "regressor": ("q", "qd", "qdd"),
     "energy": ("q", "qd"),
 }
@@ -193,10 +194,10 @@ def fresh():
 
 def test_parameters_wrong_length(fresh):
     P = fresh.parameters
-    for value, shown in ((P.ravel()[:77], "(77,)"), (P[:, :12], "(6, 12)"),
-                         (np.zeros((7, 13)), "(7, 13)"), ([], "(0,)")):
+    for value, shown in ((P.ravel()[:83], "(83,)"), (P[:, :13], "(6, 13)"),
+                         (np.zeros((7, 14)), "(7, 14)"), ([], "(0,)")):
         expect_error(ValueError, lambda: setattr(fresh, "parameters", value), "parameters:",
-                     "78 numbers", shown)
+                     "84 numbers", shown)
     expect_error((ValueError, TypeError), lambda: setattr(fresh, "parameters", None),
                  "parameters:")
     np.testing.assert_array_equal(fresh.parameters, P)
@@ -205,7 +206,7 @@ def test_parameters_wrong_length(fresh):
 def test_parameters_not_numbers(fresh):
     P = fresh.parameters
     expect_error(TypeError, lambda: setattr(fresh, "parameters", "abc"), "parameters:", "str")
-    expect_error(TypeError, lambda: setattr(fresh, "parameters", [["x"] * 13] * 6),
+    expect_error(TypeError, lambda: setattr(fresh, "parameters", [["x"] * 14] * 6),
                  "parameters:")
     np.testing.assert_array_equal(fresh.parameters, P)
 
@@ -228,7 +229,8 @@ def test_parameters_complex_rejected(fresh):
 @pytest.mark.parametrize("link, column, value, fragments", [
     (2, "M", -1.0, ["link 3 M must be >= 0", "-1.0"]),
     (0, "Ia", -0.5, ["link 1 Ia must be >= 0", "-0.5"]),
-    (4, "Fc", -1.0, ["link 5 Fc must be >= 0"]),
+    (4, "Fc_pos", -1.0, ["link 5 Fc_pos must be >= 0"]),
+    (3, "Fc_neg", -0.1, ["link 4 Fc_neg must be >= 0"]),
     (1, "Fv", -2.0, ["link 2 Fv must be >= 0"]),
     (5, "ZZ", 0.005, ["link 6", "triangle inequality", "principal moments"]),
     (5, "XX", 0.0005, ["link 6", "not positive semi-definite", "principal moments"]),
@@ -347,7 +349,7 @@ def test_rigid_base_and_tool_accepted(fresh):
 
 # Valid but unusual arrays --------------------------------------------------------------------
 CHECKED = ["fkine", "jacob0", "jacob_analytic", "inertia", "coriolis", "gravload", "rne",
-           "accel", "regressor", "energy", "jdot_qd", "friction"]
+           "accel", "regressor", "energy", "jdot_qd", "friction_torque"]
 
 
 def variants(batch):
@@ -533,7 +535,7 @@ def test_save_then_load_parameters_round_trip(fresh, tmp_path):
     P = fresh.parameters
     for link in range(N):
         P = physical_change(P, link, rng.uniform(0.7, 1.4))
-    P[:, 10:] *= rng.uniform(0.5, 2, (N, 3))
+    P[:, 10:] *= rng.uniform(0.5, 2, (N, 4))  # Ia, Fc_pos, Fc_neg, Fv: one factor each
     fresh.parameters = P
     path = tmp_path / "identified.toml"
     save(path, fresh.parameters)
@@ -604,6 +606,30 @@ def test_identification_recovers_the_base_parameters(kr16, base):
     assert np.max(np.abs(other - true) / fit.standard_deviation) > 5  # detectably different
 
 
+def test_identification_recovers_coulomb_friction_per_direction(base):
+    """Noise-free torques of an arm whose Coulomb friction differs by direction: the fit gives
+    back every Fc_pos and Fc_neg (each a base parameter of its own, regrouped with nothing)."""
+    robot = Robot("kr16")
+    P = robot.parameters
+    fc_pos, fc_neg = PARAMETER_NAMES.index("Fc_pos"), PARAMETER_NAMES.index("Fc_neg")
+    P[:, fc_pos] *= np.linspace(0.5, 1.0, N)
+    P[:, fc_neg] *= np.linspace(1.6, 1.1, N)
+    robot.parameters = P
+    rng = np.random.default_rng(77)
+    q = robot.random_q(1500, rng)
+    qd = rng.uniform(-1, 1, q.shape) * robot.qd_max
+    qdd = rng.uniform(-1, 1, q.shape) * robot.qdd_max
+    fit = identify(robot, q, qd, qdd, robot.rne(q, qd, qdd), base)
+    assert fit.relative_error < 1e-10
+    for j in range(N):
+        for column, stem in ((fc_pos, "Fcp"), (fc_neg, "Fcn")):
+            index = PARAMETERS_PER_LINK * j + column
+            assert base.names[index] == f"{stem}{j + 1}"
+            row = list(base.independent).index(index)
+            assert base.regrouped(row) == []
+            np.testing.assert_allclose(fit.beta[row], P[j, column], rtol=1e-8)
+
+
 def test_identification_needs_enough_samples(kr16, base):
     q, qd, qdd = good_arguments(kr16, "rne", count=2)
     expect_error(ValueError, lambda: identify(kr16, q, qd, qdd, kr16.rne(q, qd, qdd), base),
@@ -613,7 +639,7 @@ def test_identification_needs_enough_samples(kr16, base):
 def test_describe_has_one_line_per_base_parameter(base):
     lines = base.describe()
     assert len(lines) == base.rank == len(base.independent)
-    assert 0 < base.rank < 13 * N
+    assert 0 < base.rank < PARAMETERS_PER_LINK * N
     heads = [line.split(" = ")[0] for line in lines]
     assert len(set(heads)) == len(heads)
     for line, index in zip(lines, base.independent):

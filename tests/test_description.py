@@ -157,6 +157,57 @@ def test_inertia_violates_triangle_inequality(tmp_path):
     assert_names(error, path, "links[5]", "triangle inequality", "principal moments")
 
 
+# Coulomb friction: one Fc, or Fc_pos and Fc_neg ------------------------------------------------
+def test_one_coulomb_value_means_both_directions():
+    link = load(KR16).links[3]
+    assert link.Fc_pos == link.Fc_neg == kr16_data()["links"][3]["Fc"] > 0
+
+
+def test_coulomb_friction_per_direction(tmp_path):
+    def edit(d):
+        link = d["links"][2]
+        del link["Fc"]
+        link.update(Fc_pos=12.5, Fc_neg=19.0)
+    link = load(edited(tmp_path, edit)).links[2]
+    assert (link.Fc_pos, link.Fc_neg) == (12.5, 19.0)
+
+
+@pytest.mark.parametrize("given, named", [("Fc_pos", "Fc_neg"), ("Fc_neg", "Fc_pos")])
+def test_one_direction_alone_is_refused(tmp_path, given, named):
+    def edit(d):
+        del d["links"][4]["Fc"]
+        d["links"][4][given] = 3.0
+    path = edited(tmp_path, edit)
+    error = load_error(path)
+    assert_names(error, path, f"links[4].{named}", "missing field", f"{given} is given",
+                 "Fc for both")
+
+
+@pytest.mark.parametrize("extra", ["Fc_pos", "Fc_neg"])
+def test_fc_beside_a_direction_is_refused(tmp_path, extra):
+    path = edited(tmp_path, lambda d: d["links"][1].update({extra: 4.0}))
+    error = load_error(path)
+    assert_names(error, path, f"links[1].{extra}", "either Fc", "not Fc and " + extra, "4.0")
+
+
+def test_no_coulomb_field_is_refused(tmp_path):
+    path = edited(tmp_path, lambda d: d["links"][0].pop("Fc"))
+    error = load_error(path)
+    assert_names(error, path, "links[0].Fc", "missing field", "Fc_pos and Fc_neg")
+
+
+@pytest.mark.parametrize("field, value", [("Fc", -1.0), ("Fc_neg", -0.25)])
+def test_negative_coulomb_friction(tmp_path, field, value):
+    def edit(d):
+        if field != "Fc":
+            d["links"][5].pop("Fc")
+            d["links"][5].update(Fc_pos=1.0)
+        d["links"][5][field] = value
+    path = edited(tmp_path, edit)
+    error = load_error(path)
+    assert_names(error, path, f"links[5].{field}", "must be >= 0", str(value))
+
+
 @pytest.mark.parametrize("sign", [0, 2, True, "1"])
 def test_bad_sign(tmp_path, sign):
     path = edited(tmp_path, lambda d: d["joints"][3].update(sign=sign))

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from conftest import FD_STEP
-from kr16_models import Robot
+from kr16_models import PARAMETER_NAMES, Robot
+from kr16_models.model import PARAMETERS_PER_LINK
 from kr16_models.reference import dynamics as ref
 from kr16_models.simulation import simulate
 
@@ -25,6 +26,29 @@ def states(robot, rng, count=DYNAMIC_STATES):
     qd = rng.uniform(-1, 1, q.shape) * robot.qd_max
     qdd = rng.uniform(-1, 1, q.shape) * robot.qdd_max
     return q, qd, qdd
+
+
+#: Columns of the Coulomb friction magnitudes, and the first of the friction columns.
+FC_POS, FC_NEG = PARAMETER_NAMES.index("Fc_pos"), PARAMETER_NAMES.index("Fc_neg")
+
+
+def asymmetric_friction(robot, rng):
+    """The robot's parameters with Coulomb friction that differs by direction on every joint
+    (Fc_pos from 0.3 to 1.5 times the shipped value, Fc_neg independently so)."""
+    p = robot.parameters
+    shipped = np.maximum(p[:, FC_POS], 1.0)
+    p[:, FC_POS] = shipped * rng.uniform(0.3, 1.5, robot.n)
+    p[:, FC_NEG] = shipped * rng.uniform(0.3, 1.5, robot.n)
+    assert np.all(np.abs(p[:, FC_POS] - p[:, FC_NEG]) > 1e-3 * shipped)
+    return p
+
+
+def velocities_of_both_signs_and_zero(robot, rng, count=300):
+    """Rates uniform in +-qd_max, with a third of the entries exactly zero (a joint at rest)."""
+    qd = rng.uniform(-1, 1, (count, robot.n)) * robot.qd_max
+    qd[rng.random(qd.shape) < 1 / 3] = 0.0
+    qd[0] = 0.0  # the whole arm at rest
+    return qd
 
 
 def test_inertia_gravity_and_rne_match_reference(robot, rng):
@@ -83,7 +107,7 @@ def test_rne_decomposes_into_the_lagrange_terms(robot, rng):
     """C qd = rne(q, qd, 0) - Q - friction;  Q = rne(q, 0, 0);  rne = M qdd + C qd + Q + F."""
     q, qd, qdd = states(robot, rng)
     zero = np.zeros_like(q)
-    Q, F = robot.gravload(q), robot.friction(qd)
+    Q, F = robot.gravload(q), robot.friction_torque(qd)
     Cqd = np.einsum("kij,kj->ki", robot.coriolis(q, qd), qd)
     assert_relative(robot.rne(q, zero, zero), Q, what="Q = rne(q, 0, 0)")
     assert_relative(robot.rne(q, qd, zero) - Q - F, Cqd, what="C qd")
@@ -102,7 +126,7 @@ def test_external_wrench_enters_through_the_jacobian(robot, rng):
 def test_regressor_is_linear_in_the_parameters(robot, rng):
     q, qd, qdd = states(robot, rng, 500)
     Y = robot.regressor(q, qd, qdd)
-    assert Y.shape == (len(q), robot.n, 13 * robot.n)
+    assert Y.shape == (len(q), robot.n, PARAMETERS_PER_LINK * robot.n)
     assert_relative(Y @ robot.parameters.ravel(), robot.rne(q, qd, qdd), what="Y pi")
     # and with another parameter set: the regressor does not depend on the parameters
     other = robot.parameters
@@ -112,11 +136,60 @@ def test_regressor_is_linear_in_the_parameters(robot, rng):
     assert_relative(Y @ other.ravel(), robot.rne(q, qd, qdd), what="Y pi'")
 
 
-def test_friction(robot, rng):
-    qd = rng.uniform(-1, 1, (100, robot.n))
+def test_regressor_with_friction_that_differs_by_direction(robot, rng):
+    """Y pi = rne with Fc_pos != Fc_neg, on rates of both signs and zero (the H(qd) and
+    -H(-qd) columns), and each Coulomb column is the switch of its own direction only."""
+    robot.parameters = asymmetric_friction(robot, rng)
+    q, _, qdd = states(robot, rng, 300)
+    qd = velocities_of_both_signs_and_zero(robot, rng, 300)
+    Y = robot.regressor(q, qd, qdd)
+    assert_relative(Y @ robot.parameters.ravel(), robot.rne(q, qd, qdd), what="Y pi")
+    for j in range(robot.n):
+        positive = Y[:, :, PARAMETERS_PER_LINK * j + FC_POS]
+        negative = Y[:, :, PARAMETERS_PER_LINK * j + FC_NEG]
+        expected = np.zeros_like(positive)
+        expected[:, j] = qd[:, j] > 0
+        np.testing.assert_array_equal(positive, expected)
+        expected[:, j] = -(qd[:, j] < 0).astype(float)
+        np.testing.assert_array_equal(negative, expected)
+
+
+def test_friction_torque(robot, rng):
+    """Fc_pos H(qd) - Fc_neg H(-qd) + Fv qd, the kernel against the reference (with the shipped
+    parameters and with Coulomb friction that differs by direction), exact at rest."""
+    qd = velocities_of_both_signs_and_zero(robot, rng)
+    for p in (robot.parameters, asymmetric_friction(robot, rng)):
+        robot.parameters = p
+        F = robot.friction_torque(qd)
+        for k in range(len(qd)):
+            np.testing.assert_allclose(F[k], ref.friction_torque(robot.model, qd[k], p),
+                                       rtol=1e-15, atol=0)
+        np.testing.assert_array_equal(F[qd == 0], 0.0)
+        # The Coulomb part alone: +Fc_pos moving in the positive direction, -Fc_neg in the other.
+        coulomb = F - p[:, PARAMETER_NAMES.index("Fv")] * qd
+        up, down = qd > 0, qd < 0
+        np.testing.assert_allclose(coulomb[up], np.broadcast_to(p[:, FC_POS], qd.shape)[up],
+                                   rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(coulomb[down], -np.broadcast_to(p[:, FC_NEG], qd.shape)[down],
+                                   rtol=1e-12, atol=1e-12)
+
+
+def test_equal_directions_are_sign_friction(robot, rng):
+    """Fc_pos = Fc_neg = Fc gives Fc sign(qd) + Fv qd (the single-Fc model)."""
     p = robot.parameters
-    np.testing.assert_allclose(robot.friction(qd), p[:, 11] * np.sign(qd) + p[:, 12] * qd,
-                               rtol=1e-15)
+    p[:, FC_NEG] = p[:, FC_POS]
+    robot.parameters = p
+    qd = velocities_of_both_signs_and_zero(robot, rng)
+    expected = p[:, FC_POS] * np.sign(qd) + p[:, PARAMETER_NAMES.index("Fv")] * qd
+    np.testing.assert_allclose(robot.friction_torque(qd), expected, rtol=1e-15, atol=0)
+
+
+def test_friction_has_no_roboticstoolbox_name(robot):
+    """``friction`` in roboticstoolbox is the opposite sign: the name is not offered at all,
+    so code written for it fails instead of getting the negative silently."""
+    assert not hasattr(robot, "friction")
+    with pytest.raises(AttributeError):
+        robot.friction(np.zeros(robot.n))
 
 
 @pytest.mark.parametrize("name", ["kr16", "kr16_arc_hw"])
@@ -124,7 +197,7 @@ def test_released_from_zero_pose_conserves_energy(name):
     """The study's case: released at rest from the zero pose, zero torques, no friction."""
     robot = Robot(name)
     p = robot.parameters
-    p[:, 11:] = 0.0
+    p[:, FC_POS:] = 0.0  # Fc_pos, Fc_neg, Fv
     robot.parameters = p
     t = np.linspace(0.0, 1.0, 2001)
     motion = simulate(robot, np.zeros(6), np.zeros(6), t)
@@ -138,12 +211,12 @@ def test_released_from_zero_pose_conserves_energy(name):
 def test_energy_balance_under_torques(robot, rng):
     """dE/dt = qd^T (tau - friction) along a simulated motion driven by a torque signal.
 
-    Viscous friction stays; Coulomb friction is switched off because its sign(qd) jump makes
+    Viscous friction stays; Coulomb friction is switched off because its jump at qd = 0 makes
     the differential equation discontinuous, and a fixed-step integrator then loses the order
     the comparison relies on.
     """
     p = robot.parameters
-    p[:, 11] = 0.0
+    p[:, [FC_POS, FC_NEG]] = 0.0
     robot.parameters = p
     t = np.linspace(0.0, 0.5, 1001)
     amplitude = 0.3 * np.abs(robot.gravload(np.zeros(robot.n))) + 5.0
@@ -154,7 +227,7 @@ def test_energy_balance_under_torques(robot, rng):
     q0 = robot.random_q(rng=rng) * 0.5
     motion = simulate(robot, q0, np.zeros(robot.n), t, torque)
     E = robot.energy(motion.q, motion.qd).sum(axis=1)
-    power = np.einsum("ki,ki->k", motion.qd, motion.tau - robot.friction(motion.qd))
+    power = np.einsum("ki,ki->k", motion.qd, motion.tau - robot.friction_torque(motion.qd))
     dE = np.gradient(E, t)
     assert np.abs(dE - power)[5:-5].max() <= 1e-4 * np.abs(power).max()
 
@@ -171,7 +244,7 @@ def test_pinocchio_agrees():
         data = model.createData()
         q, qd, qdd = states(robot, rng, 100)
         for k in range(len(q)):
-            friction = robot.friction(qd[k])
+            friction = robot.friction_torque(qd[k])
             assert_relative(robot.rne(q[k], qd[k], qdd[k]) - friction,
                             pin.rnea(model, data, q[k], qd[k], qdd[k]), what="rnea")
             M = pin.crba(model, data, q[k])

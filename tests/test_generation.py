@@ -221,7 +221,8 @@ def point_mass_parameters(symbols, convention, masses, lengths):
     subs = {}
     for j, (m, l) in enumerate(zip(masses, lengths), start=1):
         p = symbols.link_parameters(j)
-        for name in ("XX", "XY", "XZ", "YY", "YZ", "ZZ", "MX", "MY", "MZ", "Fc", "Fv"):
+        for name in ("XX", "XY", "XZ", "YY", "YZ", "ZZ", "MX", "MY", "MZ", "Fc_pos", "Fc_neg",
+                     "Fv"):
             subs[p[name]] = 0
         subs[p["M"]] = m
         if convention == "modified":
@@ -262,7 +263,8 @@ def test_planar_2r_point_mass_dynamics_textbook(tmp_path, key):
 @pytest.mark.parametrize("key", ["planar_std", "planar_mdh", "scara_rrp", "rpr"])
 def test_newton_euler_equals_lagrange_numerically(tmp_path, key):
     """For random physical parameters and states: rne = M qdd + C qd + Q + friction, and the
-    regressor times the parameters is rne (f_ext = 0)."""
+    regressor times the parameters is rne (f_ext = 0); Coulomb friction differs by direction
+    (Fc_pos, Fc_neg drawn apart) and rates take both signs."""
     models, subs = models_of(tmp_path, key)
     s, dyn = models.symbols, models.dynamics
     n = models.description.n
@@ -277,7 +279,7 @@ def test_newton_euler_equals_lagrange_numerically(tmp_path, key):
         I_G = A @ A.T + 0.1 * np.eye(3)
         I_O = I_G + m * (c @ c * np.eye(3) - np.outer(c, c))
         row = [I_O[0, 0], I_O[0, 1], I_O[0, 2], I_O[1, 1], I_O[1, 2], I_O[2, 2], *(m * c), m,
-               rng.uniform(0, 1), rng.uniform(0, 2), rng.uniform(0, 2)]
+               rng.uniform(0, 1), rng.uniform(0, 2), rng.uniform(2, 4), rng.uniform(0, 2)]
         values += row
     arguments = s.q + s.qd + s.qdd + s.parameters
 

@@ -18,7 +18,7 @@ import sympy as sp
 from sympy.parsing.latex import parse_latex  # noqa: E402
 
 from kr16_models import Robot  # noqa: E402
-from kr16_models.model import PARAMETER_NAMES  # noqa: E402
+from kr16_models.model import PARAMETER_NAMES, PARAMETERS_PER_LINK  # noqa: E402
 
 GENERATED = Path(__file__).resolve().parents[1] / "generated"
 LATEX_ATOL = 1e-9
@@ -26,15 +26,23 @@ LATEX_ATOL = 1e-9
 CORIOLIS_SAMPLE = ("C_{1,1}", "C_{2,3}", "C_{6,5}")
 #: How a continuation row of a broken equation opens.
 CONTINUATION = "&\\quad"
-_PARAMETER = re.compile(r"\b(" + "|".join(PARAMETER_NAMES) + r")_\{(\d+)\}")
+#: The parameters as the document prints them (the Coulomb friction as Fc^{+}, Fc^{-}).
+PRINTED_PARAMETERS = {"Fc^{+}": "Fc_pos", "Fc^{-}": "Fc_neg",
+                      **{name: name for name in PARAMETER_NAMES if not name.startswith("Fc")}}
+_PARAMETER = re.compile(r"\b(" + "|".join(map(re.escape, PRINTED_PARAMETERS)) + r")_\{(\d+)\}")
+
+
+def parameter_index(printed: str, link: str) -> int:
+    """Index in the parameter vector of a parameter printed ``printed`` of link ``link``."""
+    return (PARAMETERS_PER_LINK * (int(link) - 1)
+            + PARAMETER_NAMES.index(PRINTED_PARAMETERS[printed]))
 
 
 def _rename(latex: str) -> str:
     latex = re.sub(r"\\ddot\{q\}_\{(\d+)\}", r"a_{\1}", latex)
     latex = re.sub(r"\\dot\{q\}_\{(\d+)\}", r"v_{\1}", latex)
     latex = re.sub(r"g_\{([xyz])\}", lambda m: f"g_{{{'xyz'.index(m.group(1)) + 1}}}", latex)
-    return _PARAMETER.sub(
-        lambda m: f"p_{{{13 * (int(m.group(2)) - 1) + PARAMETER_NAMES.index(m.group(1))}}}", latex)
+    return _PARAMETER.sub(lambda m: f"p_{{{parameter_index(m.group(1), m.group(2))}}}", latex)
 
 
 def sections(text: str) -> dict:
@@ -204,7 +212,10 @@ def test_entries_are_addressed_as_in_the_textbooks():
     assert entry_latex(models, "M[6,6]", simplify=True) == "M_{6,6} = Ia_{6} + ZZ_{6}"
     pose = entry_latex(models, "T_0_6[3,4]")
     assert pose.startswith("{}^{0}T_{6}\\left[3,4\\right] = ") and "S_{23}" in pose
-    assert "Fc_{1} \\operatorname{sign}\\left(\\dot{q}_{1}\\right)" in entry_latex(models, "F[1]")
+    friction = entry_latex(models, "F[1]")  # Fc+ H(qd) - Fc- H(-qd) + Fv qd
+    for term in ("Fc^{+}_{1} H\\left(\\dot{q}_{1}\\right)",
+                 "- Fc^{-}_{1} H\\left(- \\dot{q}_{1}\\right)", "Fv_{1} \\dot{q}_{1}"):
+        assert term in friction, friction
     step = entry_latex(models, "IK[1]")
     assert "type 2" in step and "X = " in step
     assert entry_latex(models, "T_2_3", plain=True).startswith("{}^{2}T_{3} = Matrix(")
@@ -223,10 +234,11 @@ def test_exported_base_parameters_reproduce_the_torques(name):
     lines = sections((GENERATED / name / "equations.tex").read_text())["Base parameters"]
     kept, rows = [], []
     for lhs, rhs in lines:
-        stem, link = re.fullmatch(r"([A-Za-z]+)_\{(\d+)\}(?:\^\{R\})?", lhs).groups()
-        kept.append(13 * (int(link) - 1) + PARAMETER_NAMES.index(stem))
+        stem, link = re.fullmatch(r"\{?([A-Za-z]+(?:\^\{[+-]\})?)_\{(\d+)\}\}?(?:\^\{R\})?",
+                                  lhs).groups()
+        kept.append(parameter_index(stem, link))
         expr = parse_latex(_rename(rhs))
-        row = np.zeros(13 * robot.n)
+        row = np.zeros(PARAMETERS_PER_LINK * robot.n)
         for symbol in expr.free_symbols:  # beta_i is linear in the parameters
             row[int(re.fullmatch(r"p_\{(\d+)\}", symbol.name).group(1))] = float(expr.diff(symbol))
         rows.append(row)
@@ -238,7 +250,7 @@ def test_exported_base_parameters_reproduce_the_torques(name):
     qd, qdd = rng.uniform(-1, 1, (2,) + q.shape)
     Y = robot.regressor(q, qd, qdd)
     for _ in range(5):
-        pi = rng.uniform(-1, 1, 13 * robot.n)
+        pi = rng.uniform(-1, 1, PARAMETERS_PER_LINK * robot.n)
         tau = Y @ pi
         beta = regrouping @ pi
         np.testing.assert_allclose(Y[..., kept] @ beta, tau, rtol=0,

@@ -99,7 +99,7 @@ def _random_link(rng):
     inertia = inertia_com + mass * ((com @ com) * np.eye(3) - np.outer(com, com))
     values = [inertia[0, 0], inertia[0, 1], inertia[0, 2], inertia[1, 1], inertia[1, 2],
               inertia[2, 2], *(mass * com), mass, rng.uniform(0.0, 3.0),
-              rng.uniform(0.0, 20.0), rng.uniform(0.0, 10.0)]
+              rng.uniform(0.0, 20.0), rng.uniform(0.0, 20.0), rng.uniform(0.0, 10.0)]
     link = dict(zip(PARAMETER_NAMES, map(float, values)))
     link["gear_ratio"] = 1.0
     return link
@@ -134,7 +134,9 @@ def description_metadata(path, rng):
     links = description.get("links")
     from_file = bool(links)
     if from_file:
-        links = [{**{name: float(link.get(name, 0.0)) for name in PARAMETER_NAMES},
+        # One Fc is the Coulomb friction of both directions.
+        links = [{**{name: float(link.get(name, link.get("Fc", 0.0)) if name.startswith("Fc")
+                            else link.get(name, 0.0)) for name in PARAMETER_NAMES},
                   "gear_ratio": float(link.get("gear_ratio", 1.0))} for link in links]
     else:
         links = [_random_link(rng) for _ in joints]
@@ -436,9 +438,11 @@ def test_friction_and_gravity_arguments(case):
     for q, qd, qdd in case.states(20):
         with_friction = dynamics.rne(model, q, qd, qdd)
         without = dynamics.rne(model, q, qd, qdd, friction=False)
-        expected = model.parameters[:, 12] * qd + model.parameters[:, 11] * np.sign(qd)
+        Fc_pos, Fc_neg, Fv = model.parameters[:, 11:14].T
+        expected = Fv * qd + np.where(qd > 0, Fc_pos, 0.0) - np.where(qd < 0, Fc_neg, 0.0)
         assert_close(with_friction - without, expected, EXACT_TOL, "friction")
-        assert_close(dynamics.friction(model, qd), expected, EXACT_TOL, "friction()")
+        assert_close(dynamics.friction_torque(model, qd), expected, EXACT_TOL,
+                     "friction_torque()")
         scaled = dynamics.rne(model, q, qd, qdd, gravity=2 * model.gravity, friction=False)
         assert_close(scaled - without, dynamics.gravload(model, q), DYNAMICS_TOL,
                      "gravity is linear")
@@ -502,7 +506,7 @@ def test_accel_matches_aba_and_inverts_rne(case):
     for q, qd, qdd in case.states():
         tau = dynamics.rne(model, q, qd, qdd)
         assert_close(dynamics.accel(model, q, qd, tau), qdd, 1e-9, "accel(rne(qdd)) = qdd")
-        qdd_pin = pin.aba(pin_model, data, q, qd, tau - dynamics.friction(model, qd))
+        qdd_pin = pin.aba(pin_model, data, q, qd, tau - dynamics.friction_torque(model, qd))
         assert_close(dynamics.accel(model, q, qd, tau), qdd_pin, 1e-9, "accel vs aba")
 
 
@@ -527,7 +531,7 @@ def test_external_wrench(case):
         forces = _pinocchio_external_forces(case, q, f_ext)
         assert_close(tau, pin.rnea(pin_model, data, q, qd, qdd, forces), DYNAMICS_TOL,
                      "rne(f_ext) vs rnea(fext)")
-        qdd_ext = dynamics.accel(model, q, qd, tau + dynamics.friction(model, qd), f_ext=f_ext)
+        qdd_ext = dynamics.accel(model, q, qd, tau + dynamics.friction_torque(model, qd), f_ext=f_ext)
         assert_close(qdd_ext, qdd, 1e-9, "accel with f_ext")
 
 
@@ -548,7 +552,7 @@ def test_energy_balance_along_a_simulated_motion(case):
     """dE/dt = qd^T (tau - friction(qd)) with E = kinetic + potential, tau constant."""
     model = case.model
     for q, _, _ in case.states(N_TRAJECTORIES):
-        # Rates well away from zero, so that sign(qd) (Coulomb friction) stays constant.
+        # Rates well away from zero, so that the Coulomb friction does not switch.
         qd = case.rng.choice([-1.0, 1.0], model.n) * case.rng.uniform(0.3, 1.0, model.n) \
             * model.qd_max
         tau = dynamics.gravload(model, q) + case.rng.normal(size=model.n) * 20.0
@@ -560,7 +564,7 @@ def test_energy_balance_along_a_simulated_motion(case):
                   for s in states]
         energy_rate = (energy[0] - 8 * energy[1] + 8 * energy[3] - energy[4]) / (12 * ENERGY_DT)
         q_mid, qd_mid = states[2]
-        power = qd_mid @ (tau - dynamics.friction(model, qd_mid))
+        power = qd_mid @ (tau - dynamics.friction_torque(model, qd_mid))
         scale = max(1.0, float(np.abs(qd_mid * tau).sum()))
         assert abs(energy_rate - power) <= ENERGY_TOL * scale
 

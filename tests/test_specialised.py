@@ -127,7 +127,7 @@ def test_general_kernels_with_other_parameters_match_the_reference(robot, rng):
     """The path taken once the parameters and the base differ from the description's."""
     P = robot.parameters
     P[:, :10] *= rng.uniform(0.7, 1.4, (robot.n, 1))  # per link: stays physically consistent
-    P[:, 10:] *= rng.uniform(0.5, 2.0, (robot.n, 3))
+    P[:, 10:] *= rng.uniform(0.5, 2.0, (robot.n, 4))  # Ia, Fc_pos, Fc_neg, Fv apart
     robot.parameters = P
     robot.base = random_rigid(rng)
     assert not DYNAMICS & set(robot.specialised)

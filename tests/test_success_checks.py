@@ -175,9 +175,9 @@ def test_identify_refuses_a_motion_that_excites_nothing(kr16):
 def test_base_parameters_need_enough_samples(kr16):
     """samples=1 used to report rank 6 (the rows) instead of the model's rank."""
     full = base_parameters(kr16).rank
-    with pytest.raises(ValueError, match="^samples: expected an integer >= 13, got 1"):
+    with pytest.raises(ValueError, match="^samples: expected an integer >= 14, got 1"):
         base_parameters(kr16, samples=1)
-    assert base_parameters(kr16, samples=13).rank == full
+    assert base_parameters(kr16, samples=14).rank == full
     for tolerance in (-1e-8, 0.0, np.nan, 2.0):
         with pytest.raises(ValueError, match="^tolerance: "):
             base_parameters(kr16, tolerance=tolerance)

@@ -21,7 +21,8 @@ Two jobs, both reproducible from this one script:
 The output per link is Khalil and Dombre's standard parameter set, in DH frame ``j`` about its
 origin (``XX = sum m (y^2 + z^2)``, ``XY = -sum m x y``, ..., ``MX = M x_com``, ..., ``M``),
 plus the rotor inertia reflected to the joint ``Ia = N^2 J_motor``, the gear ratio ``N``, and
-Coulomb and viscous friction at the joint.
+Coulomb and viscous friction at the joint: one ``Fc`` for the KR16 estimates (the same in both
+directions), ``Fc_pos`` and ``Fc_neg`` for the PUMA 560 (Corke's values differ by direction).
 
 Usage
 -----
@@ -64,6 +65,11 @@ FIELDS = (
     ("gear_ratio", None),
     ("Fc", "N m, Coulomb friction"),
     ("Fv", "N m s/rad, viscous friction"),
+)
+#: Written instead of ``Fc`` for a link whose Coulomb friction differs by direction.
+COULOMB_PER_DIRECTION = (
+    ("Fc_pos", "N m, Coulomb friction while qd > 0"),
+    ("Fc_neg", "N m, Coulomb friction while qd < 0"),
 )
 
 SIGNIFICANT_DIGITS = 6
@@ -669,7 +675,8 @@ def consistency_problems(params, name=""):
     """Physical-consistency problems of one link, as messages (empty list: consistent).
 
     Checks: ``M > 0``; the inertia about the COM positive definite; each principal moment at most
-    the sum of the other two (triangle inequality); ``Ia``, ``Fc``, ``Fv`` not negative.
+    the sum of the other two (triangle inequality); ``Ia``, ``Fc`` (or ``Fc_pos``, ``Fc_neg``),
+    ``Fv`` not negative.
     """
     problems = []
     if not params["M"] > 0:
@@ -681,7 +688,7 @@ def consistency_problems(params, name=""):
         if moments[k] > moments.sum() - moments[k]:
             problems.append(f"{name}: principal moment {moments[k]:.6g} exceeds the sum of the "
                             f"other two (triangle inequality)")
-    for key in ("Ia", "Fc", "Fv"):
+    for key in ("Ia", "Fc", "Fc_pos", "Fc_neg", "Fv"):
         if key in params and params[key] < 0:
             problems.append(f"{name}: {key} negative")
     return problems
@@ -715,7 +722,8 @@ def links_block(links, comment, exact=False):
     Parameters
     ----------
     links : list of dict
-        One dict per link with every key of :data:`FIELDS`.
+        One dict per link with every key of :data:`FIELDS`, or with ``Fc_pos`` and ``Fc_neg``
+        (:data:`COULOMB_PER_DIRECTION`) in place of ``Fc``.
     comment : str
         Lines (without ``#``) to put under the marker.
     """
@@ -724,8 +732,10 @@ def links_block(links, comment, exact=False):
     for j, link in enumerate(links, start=1):
         lines += ["", "[[links]]", f'name = "link{j}"']
         for key, note in FIELDS:
-            entry = f"{key} = {format_number(link[key], exact)}"
-            lines.append(f"{entry:<23} # {note}" if note else entry)
+            fields = COULOMB_PER_DIRECTION if key == "Fc" and "Fc_pos" in link else ((key, note),)
+            for name, comment in fields:
+                entry = f"{name} = {format_number(link[name], exact)}"
+                lines.append(f"{entry:<23} # {comment}" if comment else entry)
     return "\n".join(lines) + "\n"
 
 
@@ -843,7 +853,10 @@ def corke_to_standard(link):
 
     ``MX..MZ = m r``; tensor about the frame origin ``I_com + m (|r|^2 E - r r^T)`` (entry-wise,
     ``XY`` the tensor entry); ``Ia = Jm G^2``; ``gear_ratio = |G|``; ``Fv = B G^2``;
-    ``Fc = |G| (|Tc+| + |Tc-|) / 2`` -- the toolbox's asymmetric Coulomb friction made symmetric.
+    ``Fc_pos = |G| Tc+`` and ``Fc_neg = -|G| Tc-``: roboticstoolbox's ``Link.friction`` adds
+    ``Tc+`` for a positive and ``Tc-`` (negative) for a negative joint velocity, scaled by
+    ``-|G|`` (the torque on the joint), the negative of the torque ``Fc_pos H(qd) -
+    Fc_neg H(-qd)`` the drive supplies here.
     """
     ixx, iyy, izz, ixy, iyz, ixz = link["I"]
     com_inertia = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]], dtype=float)
@@ -853,7 +866,7 @@ def corke_to_standard(link):
             "YY": inertia[1, 1], "YZ": inertia[1, 2], "ZZ": inertia[2, 2],
             "MX": m * r[0], "MY": m * r[1], "MZ": m * r[2], "M": m,
             "Ia": link["Jm"] * g * g, "gear_ratio": abs(g),
-            "Fc": abs(g) * (abs(link["Tc"][0]) + abs(link["Tc"][1])) / 2.0,
+            "Fc_pos": abs(g) * link["Tc"][0], "Fc_neg": -abs(g) * link["Tc"][1],
             "Fv": link["B"] * g * g}
 
 

@@ -37,6 +37,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import validation
+from ..model import PARAMETER_NAMES, PARAMETERS_PER_LINK
 
 #: Name of the operational frame of the tool in the Pinocchio model.
 TOOL_FRAME = "tool"
@@ -93,7 +94,7 @@ def build_pinocchio_model(model, parameters=None):
     Parameters
     ----------
     model : RobotModel
-    parameters : ndarray, shape (n, 13), optional
+    parameters : ndarray, shape (n, 14), optional
         Dynamic parameters (``XX .. Fv``); default ``model.parameters``. ``Ia`` becomes the
         armature, friction is ignored.
 
@@ -116,13 +117,8 @@ def build_pinocchio_model(model, parameters=None):
     """
     validation.model(model)
     pin = _import_pinocchio()
-    if parameters is None:
-        parameters = model.parameters
-    else:  # Pinocchio refuses a non-physical inertia with a RuntimeError: checked first
-        from ..parameters import check
-
-        parameters = check(validation.array(parameters, "parameters", [(model.n, 13)]),
-                           model.n)
+from .. import validation
+from ..model import PARAMETER_NAMES, PARAMETERS_PER_LINK
 
     pin_model = pin.Model()
     pin_model.name = model.name
@@ -151,7 +147,7 @@ def build_pinocchio_model(model, parameters=None):
 
     tool = after_previous * pin.SE3(np.asarray(model.tool, dtype=float))
     pin_model.addFrame(pin.Frame(TOOL_FRAME, parent, tool, pin.FrameType.OP_FRAME))
-    pin_model.armature = parameters[:, 10].astype(float)
+    pin_model.armature = parameters[:, PARAMETER_NAMES.index("Ia")].astype(float)
     pin_model.gravity = pin.Motion(np.asarray(model.gravity, dtype=float), np.zeros(3))
     finite = np.isfinite(model.q_min) & np.isfinite(model.q_max)
     lower, upper = pin_model.lowerPositionLimit.copy(), pin_model.upperPositionLimit.copy()

@@ -8,7 +8,10 @@ Model
 -----
 .. math::
     \\tau = M(q) \\ddot q + C(q, \\dot q) \\dot q + Q(q) + F_v \\dot q
-            + F_c \\operatorname{sign}(\\dot q) - J_0(q)^T f_{ext}
+            + F_c^+ H(\\dot q) - F_c^- H(-\\dot q) - J_0(q)^T f_{ext}
+
+with ``H(x) = 1`` for ``x > 0`` and 0 otherwise (Coulomb friction of magnitude ``F_c^+`` while
+a joint moves in the positive direction, ``F_c^-`` in the negative one, none at rest).
 
 * ``M`` includes the rotor inertia ``Ia`` on its diagonal (``Ia_i qdd_i`` at axis ``i``).
 * ``C`` is the Christoffel-symbol matrix (:func:`coriolis_matrix`), so ``Mdot - 2 C`` is
@@ -18,11 +21,12 @@ Model
 * ``f_ext = (f, n)``, shape (6,), is the wrench applied *by the environment on the tool*: a force
   ``f`` (N) through the tool point (the origin of the tool frame) and a moment ``n`` (N m),
   both in world coordinates. ``J_0`` is :func:`~kr16_models.reference.kinematics.jacob0`.
-* Dynamic parameters, one row per link (``model.parameters``, shape (n, 13)), in the order
-  ``XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc Fv``: the inertia tensor of link ``j`` about the origin
+* Dynamic parameters, one row per link (``model.parameters``, shape (n, 14)), in the order
+  ``XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc_pos Fc_neg Fv``: the inertia tensor of link ``j`` about the origin
   of DH frame ``j`` in frame ``j`` axes (``XY`` is the tensor entry ``-sum m x y``), the first
   moments ``MS = M * com`` (kg m) in frame ``j``, the mass (kg), the rotor inertia seen at the
-  axis (kg m^2 or kg), Coulomb (N m or N) and viscous (N m s/rad or N s/m) friction.
+  axis (kg m^2 or kg), the Coulomb friction magnitudes for positive and negative rates (N m or
+  N, >= 0) and viscous friction (N m s/rad or N s/m).
 * Sign convention: the DH variable of axis ``i`` is ``theta_i + sign_i q_i`` (or
   ``d_i + sign_i q_i``), so the torque of axis ``i`` is ``sign_i`` times the torque about the DH
   axis; rotor inertia and friction act on the axis value directly.
@@ -49,11 +53,15 @@ from .kinematics import _check_q, cross, link_frames, propagate_motion
 #: about 1e-10 relative for arms whose M varies on the scale of one radian.
 CHRISTOFFEL_STEP = 1e-5
 
+#: Columns of a parameter row: the ten inertial parameters XX .. M, then these.
+ROTOR_INERTIA, COULOMB_POSITIVE, COULOMB_NEGATIVE, VISCOUS = 10, 11, 12, 13
+COLUMNS = 14
+
 
 def _parameters(model, parameters):
     if parameters is None:
         return model.parameters
-    return validation.array(parameters, "parameters", [(model.n, 13)])
+    return validation.array(parameters, "parameters", [(model.n, COLUMNS)])
 
 
 def _inertia_tensor(row):
@@ -76,7 +84,7 @@ def rne(model, q, qd, qdd, parameters=None, gravity=None, f_ext=None, friction=T
     model : RobotModel
     q, qd, qdd : ndarray, shape (n,)
         Axis values (rad or m), rates (rad/s or m/s), accelerations (rad/s^2 or m/s^2).
-    parameters : ndarray, shape (n, 13), optional
+    parameters : ndarray, shape (n, 14), optional
         Dynamic parameters; default ``model.parameters``.
     gravity : ndarray, shape (3,), optional
         Gravity acceleration in the world frame (m/s^2); default ``model.gravity``. Pass zeros
@@ -85,7 +93,7 @@ def rne(model, q, qd, qdd, parameters=None, gravity=None, f_ext=None, friction=T
         Wrench ``(force, moment)`` applied by the environment on the tool at the tool point,
         in world coordinates (N, N m); default none.
     friction : bool
-        Add ``Fv qd + Fc sign(qd)`` (default ``True``).
+        Add :func:`friction_torques` (default ``True``).
 
     Returns
     -------
@@ -157,21 +165,22 @@ def rne(model, q, qd, qdd, parameters=None, gravity=None, f_ext=None, friction=T
             tau[j] = model.sign[j] * (f @ z)
         f_next, n_next, origin_next = f, moment, origin
 
-    tau += parameters[:, 10] * qdd
+    tau += parameters[:, ROTOR_INERTIA] * qdd
     if friction:
         tau += friction_torques(model, qd, parameters)
     return tau
 
 
 def friction_torques(model, qd, parameters=None):
-    """Joint friction ``Fv qd + Fc sign(qd)``.
+    """Joint friction ``Fv qd + Fc_pos H(qd) - Fc_neg H(-qd)``, the torque the drives supply
+    against it (roboticstoolbox's ``friction`` is its negative).
 
     Parameters
     ----------
     model : RobotModel
     qd : ndarray, shape (n,)
         Axis rates (rad/s or m/s).
-    parameters : ndarray, shape (n, 13), optional
+    parameters : ndarray, shape (n, 14), optional
         Default ``model.parameters``.
 
     Returns
@@ -181,16 +190,22 @@ def friction_torques(model, qd, parameters=None):
 
     Notes
     -----
-    .. math:: \\tau_f = F_v \\dot q + F_c \\operatorname{sign}(\\dot q)
+    .. math:: \\tau_f = F_v \\dot q + F_c^+ H(\\dot q) - F_c^- H(-\\dot q)
+
+    with ``H(x) = 1`` for ``x > 0`` and 0 otherwise: ``Fc sign(qd)`` when both magnitudes are
+    ``Fc``.
     """
     validation.model(model)
     parameters = _parameters(model, parameters)
     qd = _check_q(model, qd, "qd")
-    return parameters[:, 12] * qd + parameters[:, 11] * np.sign(qd)
+    moving_positive, moving_negative = qd > 0, qd < 0
+    return (parameters[:, VISCOUS] * qd + parameters[:, COULOMB_POSITIVE] * moving_positive
+            - parameters[:, COULOMB_NEGATIVE] * moving_negative)
 
 
-#: Public name following roboticstoolbox-python.
-friction = friction_torques
+#: The name of :meth:`kr16_models.Robot.friction_torque` (not roboticstoolbox's ``friction``,
+#: which is the negative).
+friction_torque = friction_torques
 
 
 def inertia(model, q, parameters=None):
@@ -201,7 +216,7 @@ def inertia(model, q, parameters=None):
     model : RobotModel
     q : ndarray, shape (n,)
         Axis values (rad or m).
-    parameters : ndarray, shape (n, 13), optional
+    parameters : ndarray, shape (n, 14), optional
         Default ``model.parameters``.
 
     Returns
@@ -235,7 +250,7 @@ def coriolis_qd(model, q, qd, parameters=None):
     model : RobotModel
     q, qd : ndarray, shape (n,)
         Axis values (rad or m) and rates (rad/s or m/s).
-    parameters : ndarray, shape (n, 13), optional
+    parameters : ndarray, shape (n, 14), optional
 
     Returns
     -------
@@ -258,7 +273,7 @@ def gravload(model, q, parameters=None, gravity=None):
     model : RobotModel
     q : ndarray, shape (n,)
         Axis values (rad or m).
-    parameters : ndarray, shape (n, 13), optional
+    parameters : ndarray, shape (n, 14), optional
     gravity : ndarray, shape (3,), optional
         World-frame gravity (m/s^2); default ``model.gravity``.
 
@@ -284,7 +299,7 @@ def coriolis_matrix(model, q, qd, parameters=None, step=CHRISTOFFEL_STEP):
     model : RobotModel
     q, qd : ndarray, shape (n,)
         Axis values (rad or m) and rates (rad/s or m/s).
-    parameters : ndarray, shape (n, 13), optional
+    parameters : ndarray, shape (n, 14), optional
     step : float
         Central finite-difference step for ``dM/dq`` (default :data:`CHRISTOFFEL_STEP`).
 
@@ -334,7 +349,7 @@ def accel(model, q, qd, tau, f_ext=None, parameters=None):
         Axis torques (N m or N).
     f_ext : ndarray, shape (6,), optional
         Wrench on the tool at the tool point, world coordinates (see :func:`rne`).
-    parameters : ndarray, shape (n, 13), optional
+    parameters : ndarray, shape (n, 14), optional
 
     Returns
     -------
@@ -361,7 +376,7 @@ def kinetic_energy(model, q, qd, parameters=None):
     model : RobotModel
     q, qd : ndarray, shape (n,)
         Axis values (rad or m) and rates (rad/s or m/s).
-    parameters : ndarray, shape (n, 13), optional
+    parameters : ndarray, shape (n, 14), optional
 
     Returns
     -------
@@ -384,7 +399,7 @@ def kinetic_energy(model, q, qd, parameters=None):
     parameters = _parameters(model, parameters)
     qd = _check_q(model, qd, "qd")
     motion = propagate_motion(model, q, qd, np.zeros(model.n))
-    energy = 0.5 * np.sum(parameters[:, 10] * qd ** 2)
+    energy = 0.5 * np.sum(parameters[:, ROTOR_INERTIA] * qd ** 2)
     for j in range(model.n):
         R = motion.frames[j + 1, :3, :3]
         J = R @ _inertia_tensor(parameters[j]) @ R.T
@@ -402,7 +417,7 @@ def potential_energy(model, q, parameters=None, gravity=None):
     model : RobotModel
     q : ndarray, shape (n,)
         Axis values (rad or m).
-    parameters : ndarray, shape (n, 13), optional
+    parameters : ndarray, shape (n, 14), optional
     gravity : ndarray, shape (3,), optional
         World-frame gravity (m/s^2); default ``model.gravity``.
 
