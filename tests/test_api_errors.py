@@ -570,6 +570,37 @@ def test_load_parameters_errors(fresh, tmp_path):
     np.testing.assert_array_equal(fresh.parameters, P)
 
 
+def test_parameter_file_coulomb_friction(fresh, tmp_path):
+    """A parameter file gives Coulomb friction as Fc (both directions) or as Fc_pos and
+    Fc_neg; one of them alone, or Fc beside one, is refused naming the link and the field."""
+    path = tmp_path / "p.toml"
+    save(path, fresh.parameters)
+    blocks = path.read_text().split("[[links]]\n")[1:]
+    first = blocks[1].splitlines()
+    fc_pos = next(line for line in first if line.startswith("Fc_pos = "))
+    fc_neg = next(line for line in first if line.startswith("Fc_neg = "))
+
+    def written(link_text):
+        return "".join("[[links]]\n" + (link_text if k == 1 else block)
+                       for k, block in enumerate(blocks))
+
+    one = written(blocks[1].replace(fc_neg + "\n", "").replace(fc_pos, "Fc = 7.5"))
+    (tmp_path / "one.toml").write_text(one)
+    fresh.load_parameters(tmp_path / "one.toml")
+    columns = [PARAMETER_NAMES.index("Fc_pos"), PARAMETER_NAMES.index("Fc_neg")]
+    np.testing.assert_array_equal(fresh.parameters[1, columns], [7.5, 7.5])
+    before = fresh.parameters
+    for name, text, fragments in (
+            ("alone.toml", written(blocks[1].replace(fc_neg + "\n", "")),
+             ["links[1].Fc_neg", "missing", "Fc_pos is given"]),
+            ("mixed.toml", written(blocks[1] + "Fc = 2.0\n"),
+             ["links[1].Fc_pos", "either Fc", "not Fc and Fc_pos"])):
+        (tmp_path / name).write_text(text)
+        expect_error(ValueError, lambda: fresh.load_parameters(tmp_path / name), name,
+                     *fragments)
+    np.testing.assert_array_equal(fresh.parameters, before)
+
+
 # Identification -----------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def base(kr16):

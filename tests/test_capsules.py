@@ -46,7 +46,7 @@ def test_rk4_runs_with_the_accel_capsule():
      r"kr16_models\.kernel\.fkine\("),
     (lambda r: {"capsule": 42}, r"capsule: expected the kernel .*got int"),
     (lambda r: {"parameters": r._parameters[:-1]}, r"capsule: expected the kernel .*"
-                                                   r"parameters\[77\]"),
+                                                   r"parameters\[83\]"),
     (lambda r: {"q0": np.zeros(5)}, r"q0: expected shape \(6,\), got \(5,\)"),
     (lambda r: {"gravity": np.zeros(2)}, r"gravity: expected shape \(3,\), got \(2,\)"),
     (lambda r: {"base": np.eye(3)}, r"base: expected shape \(16,\), got \(9,\)"),

@@ -31,7 +31,7 @@ def test_kr16_tour():
 
 def test_identification_predicts_unseen_torques():
     out = run_example("identification.py")
-    assert "base parameters: 52" in out
+    assert "base parameters: 58" in out
     # With 0.5 N m noise on 400 x 6 torques, the fit predicts fresh states to well under 1 %
     # of the largest torque (about 1000 N m), far below what a wrong regrouping would give.
     main = runpy.run_path(str(EXAMPLES / "identification.py"), run_name="example")["main"]

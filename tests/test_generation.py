@@ -314,7 +314,7 @@ def test_external_wrench_enters_as_minus_jacobian_transpose(tmp_path, key):
     rng = np.random.default_rng(8)
     subs = frame_subs(s, base=random_rigid(rng, 0.5), tool=random_rigid(rng, 0.5))
     subs.update(dict(zip(s.gravity, (0.0, 0.0, -9.81))))
-    values = np.tile([0.3, 0.0, 0.0, 0.4, 0.0, 0.5, 0.1, 0.0, 0.0, 1.0, 0.1, 0.0, 0.2], n)
+    values = np.tile([0.3, 0.0, 0.0, 0.4, 0.0, 0.5, 0.1, 0.0, 0.0, 1.0, 0.1, 0.0, 0.0, 0.2], n)
     subs.update(dict(zip(s.parameters, values)))
     arguments = s.q + s.qd + s.qdd + dyn.f_ext
     rne = sp.lambdify(arguments, dyn.inverse_dynamics.xreplace(subs), "numpy")

@@ -314,7 +314,7 @@ def _reference_specs():
     table = {
         "dynamics.rne": (refd.rne, ("q", "qd", "qdd"), ("parameters", "gravity", "f_ext")),
         "dynamics.friction_torques": (refd.friction_torques, ("qd",), ("parameters",)),
-        "dynamics.friction": (refd.friction, ("qd",), ("parameters",)),
+        "dynamics.friction_torque": (refd.friction_torque, ("qd",), ("parameters",)),
         "dynamics.inertia": (refd.inertia, ("q",), ("parameters",)),
         "dynamics.coriolis_qd": (refd.coriolis_qd, ("q", "qd"), ("parameters",)),
         "dynamics.gravload": (refd.gravload, ("q",), ("parameters", "gravity")),
@@ -482,7 +482,7 @@ SPECS = {
                                            {"q_min": ("array", {"inf", "-inf", "wrong length"}),
                                             "qd_max": "array", "samples": "integer"}),
     "identification.regroup": S(identification.regroup,
-                                dict(W=RNG.normal(size=(100, 78)),
+                                dict(W=RNG.normal(size=(100, 84)),
                                      names=identification.parameter_names(6), tolerance=1e-8),
                                 {"W": "array", "tolerance": "scalar"}),
     "identification.BaseParameters.project": S(BASE.project, dict(parameters=ROBOT.parameters),

@@ -11,7 +11,9 @@ from kr16_models.simulation import simulate
 def test_c_integration_equals_the_python_one(name, rng):
     robot = Robot(name)
     q0 = robot.random_q(rng=rng) * 0.5
-    qd0 = rng.uniform(-0.5, 0.5, robot.n)
+    # Fast enough that Coulomb friction does not hold the arm at once (the PUMA's, Corke's
+    # values per direction, about balances its gravity torques at such poses).
+    qd0 = rng.uniform(-1.0, 1.0, robot.n)
     t = np.linspace(0.0, 0.4, 401)
     free_c = simulate(robot, q0, qd0, t)
     free_py = simulate(robot, q0, qd0, t, lambda time, q, qd: np.zeros(robot.n))
