@@ -162,8 +162,8 @@ class Models:
                    (Argument("C", _flat(dyn.coriolis), (n, n), True, "Coriolis matrix"),)),
             Kernel("gravload", "Gravity torques Q(q) = dU/dq.", (q, parameters, gravity),
                    (Argument("Q", tuple(dyn.gravity), (n,), True, "gravity torques"),)),
-            Kernel("friction", "Friction torques Fc_pos H(qd) - Fc_neg H(-qd) + Fv qd, H(x) = 1 for\n"
-                   "x > 0 and 0 otherwise: the torque the drives supply against friction.",
+            Kernel("friction", "Friction torques, the torque the drives supply against friction:\n"
+                   "Fc_pos H(qd) - Fc_neg H(-qd) + Fv qd, H(x) = 1 for x > 0 and 0 otherwise.",
                    (qd, parameters),
                    (Argument("tau", tuple(dyn.friction), (n,), True, "friction torques"),)),
             Kernel("rne", "Inverse dynamics by recursive Newton-Euler:\n"
