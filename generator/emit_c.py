@@ -284,8 +284,8 @@ class VectorPrinter(KernelPrinter):
     ``kernel_v4`` values, GCC's vector operators evaluate them in the same order and round
     each lane as the scalar operation rounds it, a shared (scalar) operand being used in every
     lane. What C writes as a scalar construct gets its lane form from kernel_math.h: ``sqrt``
-    (correctly rounded, as the scalar one), ``sign``, comparisons (masks), ``&&``, ``||``,
-    ``!`` (bitwise on masks), a conditional (both values computed, one chosen per lane by
+    (correctly rounded, as the scalar one), ``sign``, the friction switch ``Heaviside``,
+    comparisons (masks), ``&&``, ``||``, ``!`` (bitwise on masks), a conditional (both values computed, one chosen per lane by
     ``kernel_v4_select``), and any other function of <math.h> called lane by lane, only on
     the lanes whose branch uses it. A value that depends on no per-state input stays a scalar
     ``double``, computed once for the four states. ``kinds`` maps each symbol to its kind
@@ -345,6 +345,11 @@ class VectorPrinter(KernelPrinter):
             return f"(~{self.mask_of(expr.args[0])})"
         if isinstance(expr, sp.sign):
             return f"kernel_v4_sign({self.vector(expr.args[0])})"
+        if isinstance(expr, sp.Heaviside):  # as the scalar printer writes it, x > 0 or x < 0
+            argument = expr.args[0]
+            if argument.could_extract_minus_sign():
+                return f"kernel_v4_negative({self.vector(-argument)})"
+            return f"kernel_v4_positive({self.vector(argument)})"
         if isinstance(expr, (sp.Function, sp.Max, sp.Min)):
             return self._lanewise(expr)
         raise NoVectorForm(f"no vector form of {type(expr).__name__}: {expr}")
