@@ -45,12 +45,13 @@ class KernelPrinter(C99CodePrinter):
         return super()._print(expr, **kwargs)
 
     def _print_Heaviside(self, expr):
-        # H(x) with H(0) = 0 (the Coulomb friction switch): a comparison, 1 or 0; H(-x) reads
-        # as x < 0.
+        # H(x) with H(0) = 0 (the Coulomb friction switch): 1.0 or 0.0; H(-x) reads as x < 0.
+        # A double, not C's int comparison, so that -H(-x) is -0.0 at rest as in the four-state
+        # path (kernel_v4_negative), bit for bit.
         argument = expr.args[0]
         if argument.could_extract_minus_sign():
-            return f"(({self._print(-argument)}) < 0)"
-        return f"(({self._print(argument)}) > 0)"
+            return f"(({self._print(-argument)}) < 0 ? 1.0 : 0.0)"
+        return f"(({self._print(argument)}) > 0 ? 1.0 : 0.0)"
 
     def _print_Float(self, expr):
         text = repr(float(expr))
@@ -345,7 +346,7 @@ class VectorPrinter(KernelPrinter):
             return f"(~{self.mask_of(expr.args[0])})"
         if isinstance(expr, sp.sign):
             return f"kernel_v4_sign({self.vector(expr.args[0])})"
-        if isinstance(expr, sp.Heaviside):  # as the scalar printer writes it, x > 0 or x < 0
+        if isinstance(expr, sp.Heaviside):  # as the scalar printer writes it: x > 0, x < 0
             argument = expr.args[0]
             if argument.could_extract_minus_sign():
                 return f"kernel_v4_negative({self.vector(-argument)})"
