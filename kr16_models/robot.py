@@ -391,7 +391,7 @@ class Robot:
                          f"{largest['f_ext']:.3g}: too large for double precision)") from None
 
     def regressor(self, q, qd, qdd, *, out=None) -> np.ndarray:
-        """Regressor Y(q, qd, qdd), tau = Y @ parameters.ravel(): (n, 13n) or (N, n, 13n)."""
+        """Regressor Y(q, qd, qdd), tau = Y @ parameters.ravel(): (n, 14n) or (N, n, 14n)."""
         return self._kernels.regressor(q, qd, qdd, self._gravity0, out=out)
 
     def energy(self, q, qd, *, out=None) -> np.ndarray:
