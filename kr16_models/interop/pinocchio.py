@@ -117,8 +117,13 @@ def build_pinocchio_model(model, parameters=None):
     """
     validation.model(model)
     pin = _import_pinocchio()
-from .. import validation
-from ..model import PARAMETER_NAMES, PARAMETERS_PER_LINK
+    if parameters is None:
+        parameters = model.parameters
+    else:  # Pinocchio refuses a non-physical inertia with a RuntimeError: checked first
+        from ..parameters import check
+
+        parameters = check(validation.array(parameters, "parameters",
+                                            [(model.n, PARAMETERS_PER_LINK)]), model.n)
 
     pin_model = pin.Model()
     pin_model.name = model.name
