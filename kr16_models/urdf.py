@@ -12,7 +12,8 @@ The tree is ``world`` -(fixed: base pose)- ``base_link`` (frame 0) -(joint 1)- `
 ``link_n`` -(fixed: A_n tool)- ``tool``. What URDF cannot hold is said in a comment at the top of
 the file and by :func:`limitations`: rotor inertia (URDF has no armature), Coulomb friction
 (written as ``<dynamics friction>``, which URDF defines as static friction, one value for both
-directions), acceleration limits, and the DH frames and their sign convention.
+directions: the mean of ``Fc_pos`` and ``Fc_neg`` where they differ), acceleration limits, and
+the DH frames and their sign convention.
 """
 
 from __future__ import annotations
@@ -23,6 +24,11 @@ import xml.etree.ElementTree as ElementTree
 import numpy as np
 
 from . import validation
+from .model import PARAMETER_NAMES, PARAMETERS_PER_LINK
+
+#: Columns of the parameters a URDF holds or says it cannot hold.
+IA, FC_POS, FC_NEG, FV = (PARAMETER_NAMES.index(name)
+                          for name in ("Ia", "Fc_pos", "Fc_neg", "Fv"))
 
 
 def _rot_x(angle):
@@ -105,12 +111,16 @@ def limitations(model, parameters=None) -> list:
     """What a URDF of ``model`` cannot hold, one sentence each."""
     parameters = _parameters(model, parameters)
     notes = []
-    if np.any(parameters[:, 10]):
+    if np.any(parameters[:, IA]):
         notes.append("rotor inertia Ia (URDF has no armature): "
-                     + " ".join(repr(float(x)) for x in parameters[:, 10]))
-    if np.any(parameters[:, 11]):
-        notes.append("Coulomb friction Fc is written as <dynamics friction>, which URDF "
+                     + " ".join(repr(float(x)) for x in parameters[:, IA]))
+    if np.any(parameters[:, [FC_POS, FC_NEG]]):
+        notes.append("Coulomb friction is written as <dynamics friction>, which URDF "
                      "defines as static friction (one value for both directions)")
+    differ = np.flatnonzero(parameters[:, FC_POS] != parameters[:, FC_NEG])
+    if differ.size:
+        notes.append("Coulomb friction per direction (Fc_pos, Fc_neg differ on joints "
+                     + " ".join(str(j + 1) for j in differ) + "): their mean is written")
     if np.any(np.isfinite(model.qdd_max)):
         notes.append("acceleration limits (URDF has none): "
                      + " ".join(repr(float(x)) for x in model.qdd_max))
@@ -128,9 +138,10 @@ def to_urdf(model, parameters=None, base=None, tool=None) -> str:
     Parameters
     ----------
     model : RobotModel
-    parameters : ndarray, shape (n, 13), optional
+    parameters : ndarray, shape (n, 14), optional
         Dynamic parameters (default ``model.parameters``); Ia is not written (see
-        :func:`limitations`), Fc and Fv become ``<dynamics friction damping>``.
+        :func:`limitations`), the mean of Fc_pos and Fc_neg and Fv become
+        ``<dynamics friction damping>``.
     base, tool : ndarray, shape (4, 4), optional
         World pose of frame 0 and tool pose in frame n (default the model's).
 
@@ -178,8 +189,9 @@ def to_urdf(model, parameters=None, base=None, tool=None) -> str:
             limit.update(lower=_text([model.q_min[i]]), upper=_text([model.q_max[i]]))
         limit["velocity"] = (_text([model.qd_max[i]]) if np.isfinite(model.qd_max[i]) else "0")
         ElementTree.SubElement(joint, "limit", **limit)
-        ElementTree.SubElement(joint, "dynamics", damping=_text([parameters[i, 12]]),
-                               friction=_text([parameters[i, 11]]))
+        coulomb = (parameters[i, FC_POS] + parameters[i, FC_NEG]) / 2
+        ElementTree.SubElement(joint, "dynamics", damping=_text([parameters[i, FV]]),
+                               friction=_text([coulomb]))
         after_previous, parent = after, child
     ElementTree.SubElement(robot, "link", name="tool")
     fixed = ElementTree.SubElement(robot, "joint", name=f"{parent}-tool", type="fixed")

@@ -194,8 +194,8 @@ def test_imported_arm_agrees_with_pinocchio(built, name, rng):
     qd, qdd = rng.normal(size=q.shape), rng.normal(size=q.shape)
     T, J, M = robot.fkine(q), robot.jacob0(q), robot.inertia(q)
     C, g = robot.coriolis(q, qd), robot.gravload(q)
-    tau = robot.rne(q, qd, qdd) - robot.friction(qd)
-    accel = robot.accel(q, qd, tau + robot.friction(qd))
+    tau = robot.rne(q, qd, qdd) - robot.friction_torque(qd)
+    accel = robot.accel(q, qd, tau + robot.friction_torque(qd))
     for k in range(STATES):
         x = _configuration(model, q[k])
         pin.framesForwardKinematics(model, data, x)
@@ -282,7 +282,7 @@ def test_chain_form_kernels_agree_with_the_numpy_reference_and_the_bridge(built,
         pin.framesForwardKinematics(model, data, x)
         frame = model.getFrameId(TOOL_FRAME)
         assert _relative(robot.fkine(q), data.oMf[frame].homogeneous) < PINOCCHIO_RTOL
-        assert _relative(robot.rne(q, qd, qdd) - robot.friction(qd),
+        assert _relative(robot.rne(q, qd, qdd) - robot.friction_torque(qd),
                          pin.rnea(model, data, x, qd, qdd)) < PINOCCHIO_RTOL
 
 
@@ -302,7 +302,8 @@ def test_import_maps_limits_friction_and_names(imported):
         assert mine.max_speed == pytest.approx(theirs.max_speed, abs=1e-12)
         assert mine.max_accel is None  # URDF has none
     for mine, theirs in zip(kr16.links, shipped.links):
-        assert (mine.Fc, mine.Fv, mine.Ia) == (theirs.Fc, theirs.Fv, 0.0)
+        assert (mine.Fc_pos, mine.Fc_neg, mine.Fv, mine.Ia) == (theirs.Fc_pos, theirs.Fc_neg,
+                                                                 theirs.Fv, 0.0)
     arm7 = load(imported["arm7_urdf"])
     assert arm7.name == "arm7_urdf" and arm7.joints[6].q_min is None  # continuous: endless
     assert all(j.name.isidentifier() for j in arm7.joints)
