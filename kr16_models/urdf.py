@@ -24,7 +24,7 @@ import xml.etree.ElementTree as ElementTree
 import numpy as np
 
 from . import validation
-from .model import PARAMETER_NAMES, PARAMETERS_PER_LINK
+from .model import PARAMETER_NAMES
 
 #: Columns of the parameters a URDF holds or says it cannot hold.
 IA, FC_POS, FC_NEG, FV = (PARAMETER_NAMES.index(name)
