@@ -10,7 +10,7 @@
  * Gravity torques Q(q) = dU/dq.
  *
  *   in  q[6] (6, row-major, per state): joint positions (rad or m)
- *   in  parameters[78] (78, row-major, shared by a batch): dynamic parameters, per link XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc Fv
+ *   in  parameters[84] (84, row-major, shared by a batch): dynamic parameters, per link XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc_pos Fc_neg Fv
  *   in  gravity[3] (3, row-major, shared by a batch): gravity acceleration in frame 0 (m/s^2)
  *   out Q[6] (6, row-major, per state): gravity torques
  * Operations after CSE: 774.
@@ -26,26 +26,26 @@ static inline void kr16_gravload_one(const double *restrict q, const double *res
     const double MX1 = parameters[6];
     const double MZ1 = parameters[8];
     const double M1 = parameters[9];
-    const double MX2 = parameters[19];
-    const double MY2 = parameters[20];
-    const double MZ2 = parameters[21];
-    const double M2 = parameters[22];
-    const double MX3 = parameters[32];
-    const double MY3 = parameters[33];
-    const double MZ3 = parameters[34];
-    const double M3 = parameters[35];
-    const double MX4 = parameters[45];
-    const double MY4 = parameters[46];
-    const double MZ4 = parameters[47];
-    const double M4 = parameters[48];
-    const double MX5 = parameters[58];
-    const double MY5 = parameters[59];
-    const double MZ5 = parameters[60];
-    const double M5 = parameters[61];
-    const double MX6 = parameters[71];
-    const double MY6 = parameters[72];
-    const double MZ6 = parameters[73];
-    const double M6 = parameters[74];
+    const double MX2 = parameters[20];
+    const double MY2 = parameters[21];
+    const double MZ2 = parameters[22];
+    const double M2 = parameters[23];
+    const double MX3 = parameters[34];
+    const double MY3 = parameters[35];
+    const double MZ3 = parameters[36];
+    const double M3 = parameters[37];
+    const double MX4 = parameters[48];
+    const double MY4 = parameters[49];
+    const double MZ4 = parameters[50];
+    const double M4 = parameters[51];
+    const double MX5 = parameters[62];
+    const double MY5 = parameters[63];
+    const double MZ5 = parameters[64];
+    const double M5 = parameters[65];
+    const double MX6 = parameters[76];
+    const double MY6 = parameters[77];
+    const double MZ6 = parameters[78];
+    const double M6 = parameters[79];
     const double gx = gravity[0];
     const double gy = gravity[1];
     const double gz = gravity[2];
@@ -224,26 +224,26 @@ KERNEL_MATH_AVX2_ABI static inline void kr16_gravload_four(const double *restric
     const double MX1 = parameters[6];
     const double MZ1 = parameters[8];
     const double M1 = parameters[9];
-    const double MX2 = parameters[19];
-    const double MY2 = parameters[20];
-    const double MZ2 = parameters[21];
-    const double M2 = parameters[22];
-    const double MX3 = parameters[32];
-    const double MY3 = parameters[33];
-    const double MZ3 = parameters[34];
-    const double M3 = parameters[35];
-    const double MX4 = parameters[45];
-    const double MY4 = parameters[46];
-    const double MZ4 = parameters[47];
-    const double M4 = parameters[48];
-    const double MX5 = parameters[58];
-    const double MY5 = parameters[59];
-    const double MZ5 = parameters[60];
-    const double M5 = parameters[61];
-    const double MX6 = parameters[71];
-    const double MY6 = parameters[72];
-    const double MZ6 = parameters[73];
-    const double M6 = parameters[74];
+    const double MX2 = parameters[20];
+    const double MY2 = parameters[21];
+    const double MZ2 = parameters[22];
+    const double M2 = parameters[23];
+    const double MX3 = parameters[34];
+    const double MY3 = parameters[35];
+    const double MZ3 = parameters[36];
+    const double M3 = parameters[37];
+    const double MX4 = parameters[48];
+    const double MY4 = parameters[49];
+    const double MZ4 = parameters[50];
+    const double M4 = parameters[51];
+    const double MX5 = parameters[62];
+    const double MY5 = parameters[63];
+    const double MZ5 = parameters[64];
+    const double M5 = parameters[65];
+    const double MX6 = parameters[76];
+    const double MY6 = parameters[77];
+    const double MZ6 = parameters[78];
+    const double M6 = parameters[79];
     const double gx = gravity[0];
     const double gy = gravity[1];
     const double gz = gravity[2];

@@ -7,12 +7,13 @@
 #include <math.h>
 
 /*
- * Friction torques Fc sign(qd) + Fv qd.
+ * Friction torques, the torque the drives supply against friction:
+ * Fc_pos H(qd) - Fc_neg H(-qd) + Fv qd, H(x) = 1 for x > 0 and 0 otherwise.
  *
  *   in  qd[6] (6, row-major, per state): joint velocities (rad/s or m/s)
- *   in  parameters[78] (78, row-major, shared by a batch): dynamic parameters, per link XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc Fv
+ *   in  parameters[84] (84, row-major, shared by a batch): dynamic parameters, per link XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc_pos Fc_neg Fv
  *   out tau[6] (6, row-major, per state): friction torques
- * Operations after CSE: 24.
+ * Operations after CSE: 48.
  */
 static inline void kr16_mdh_friction_one(const double *restrict qd, const double *restrict parameters, double *restrict tau)
 {
@@ -22,24 +23,30 @@ static inline void kr16_mdh_friction_one(const double *restrict qd, const double
     const double qd4 = qd[3];
     const double qd5 = qd[4];
     const double qd6 = qd[5];
-    const double Fc1 = parameters[11];
-    const double Fv1 = parameters[12];
-    const double Fc2 = parameters[24];
-    const double Fv2 = parameters[25];
-    const double Fc3 = parameters[37];
-    const double Fv3 = parameters[38];
-    const double Fc4 = parameters[50];
-    const double Fv4 = parameters[51];
-    const double Fc5 = parameters[63];
-    const double Fv5 = parameters[64];
-    const double Fc6 = parameters[76];
-    const double Fv6 = parameters[77];
-    tau[0] = Fc1*(((qd1) > 0) - ((qd1) < 0)) + Fv1*qd1;
-    tau[1] = Fc2*(((qd2) > 0) - ((qd2) < 0)) + Fv2*qd2;
-    tau[2] = Fc3*(((qd3) > 0) - ((qd3) < 0)) + Fv3*qd3;
-    tau[3] = Fc4*(((qd4) > 0) - ((qd4) < 0)) + Fv4*qd4;
-    tau[4] = Fc5*(((qd5) > 0) - ((qd5) < 0)) + Fv5*qd5;
-    tau[5] = Fc6*(((qd6) > 0) - ((qd6) < 0)) + Fv6*qd6;
+    const double Fcp1 = parameters[11];
+    const double Fcn1 = parameters[12];
+    const double Fv1 = parameters[13];
+    const double Fcp2 = parameters[25];
+    const double Fcn2 = parameters[26];
+    const double Fv2 = parameters[27];
+    const double Fcp3 = parameters[39];
+    const double Fcn3 = parameters[40];
+    const double Fv3 = parameters[41];
+    const double Fcp4 = parameters[53];
+    const double Fcn4 = parameters[54];
+    const double Fv4 = parameters[55];
+    const double Fcp5 = parameters[67];
+    const double Fcn5 = parameters[68];
+    const double Fv5 = parameters[69];
+    const double Fcp6 = parameters[81];
+    const double Fcn6 = parameters[82];
+    const double Fv6 = parameters[83];
+    tau[0] = -Fcn1*((qd1) < 0 ? 1.0 : 0.0) + Fcp1*((qd1) > 0 ? 1.0 : 0.0) + Fv1*qd1;
+    tau[1] = -Fcn2*((qd2) < 0 ? 1.0 : 0.0) + Fcp2*((qd2) > 0 ? 1.0 : 0.0) + Fv2*qd2;
+    tau[2] = -Fcn3*((qd3) < 0 ? 1.0 : 0.0) + Fcp3*((qd3) > 0 ? 1.0 : 0.0) + Fv3*qd3;
+    tau[3] = -Fcn4*((qd4) < 0 ? 1.0 : 0.0) + Fcp4*((qd4) > 0 ? 1.0 : 0.0) + Fv4*qd4;
+    tau[4] = -Fcn5*((qd5) < 0 ? 1.0 : 0.0) + Fcp5*((qd5) > 0 ? 1.0 : 0.0) + Fv5*qd5;
+    tau[5] = -Fcn6*((qd6) < 0 ? 1.0 : 0.0) + Fcp6*((qd6) > 0 ? 1.0 : 0.0) + Fv6*qd6;
 }
 
 void kr16_mdh_friction(const double *restrict qd, const double *restrict parameters, double *restrict tau)
@@ -58,21 +65,27 @@ KERNEL_MATH_AVX2_ABI static inline void kr16_mdh_friction_four(const double *res
     const kernel_v4 qd4 = kernel_v4_load(qd + 3, 6);
     const kernel_v4 qd5 = kernel_v4_load(qd + 4, 6);
     const kernel_v4 qd6 = kernel_v4_load(qd + 5, 6);
-    const double Fc1 = parameters[11];
-    const double Fv1 = parameters[12];
-    const double Fc2 = parameters[24];
-    const double Fv2 = parameters[25];
-    const double Fc3 = parameters[37];
-    const double Fv3 = parameters[38];
-    const double Fc4 = parameters[50];
-    const double Fv4 = parameters[51];
-    const double Fc5 = parameters[63];
-    const double Fv5 = parameters[64];
-    const double Fc6 = parameters[76];
-    const double Fv6 = parameters[77];
-    kernel_v4_store4(tau + 0, 6, Fc1*kernel_v4_sign(qd1) + Fv1*qd1, Fc2*kernel_v4_sign(qd2) + Fv2*qd2, Fc3*kernel_v4_sign(qd3) + Fv3*qd3, Fc4*kernel_v4_sign(qd4) + Fv4*qd4);
-    kernel_v4_store(tau + 4, 6, Fc5*kernel_v4_sign(qd5) + Fv5*qd5);
-    kernel_v4_store(tau + 5, 6, Fc6*kernel_v4_sign(qd6) + Fv6*qd6);
+    const double Fcp1 = parameters[11];
+    const double Fcn1 = parameters[12];
+    const double Fv1 = parameters[13];
+    const double Fcp2 = parameters[25];
+    const double Fcn2 = parameters[26];
+    const double Fv2 = parameters[27];
+    const double Fcp3 = parameters[39];
+    const double Fcn3 = parameters[40];
+    const double Fv3 = parameters[41];
+    const double Fcp4 = parameters[53];
+    const double Fcn4 = parameters[54];
+    const double Fv4 = parameters[55];
+    const double Fcp5 = parameters[67];
+    const double Fcn5 = parameters[68];
+    const double Fv5 = parameters[69];
+    const double Fcp6 = parameters[81];
+    const double Fcn6 = parameters[82];
+    const double Fv6 = parameters[83];
+    kernel_v4_store4(tau + 0, 6, -Fcn1*kernel_v4_negative(qd1) + Fcp1*kernel_v4_positive(qd1) + Fv1*qd1, -Fcn2*kernel_v4_negative(qd2) + Fcp2*kernel_v4_positive(qd2) + Fv2*qd2, -Fcn3*kernel_v4_negative(qd3) + Fcp3*kernel_v4_positive(qd3) + Fv3*qd3, -Fcn4*kernel_v4_negative(qd4) + Fcp4*kernel_v4_positive(qd4) + Fv4*qd4);
+    kernel_v4_store(tau + 4, 6, -Fcn5*kernel_v4_negative(qd5) + Fcp5*kernel_v4_positive(qd5) + Fv5*qd5);
+    kernel_v4_store(tau + 5, 6, -Fcn6*kernel_v4_negative(qd6) + Fcp6*kernel_v4_positive(qd6) + Fv6*qd6);
 }
 
 /* Four states per call of the four-state function; the last count % 4 states through it too,

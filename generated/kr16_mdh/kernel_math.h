@@ -217,6 +217,18 @@ KERNEL_MATH_AVX2_ABI static inline kernel_v4 kernel_v4_sign(kernel_v4 x)
     return __builtin_convertvector((x < 0.0) - (x > 0.0), kernel_v4);
 }
 
+/* The switch of Coulomb friction H(x) as the scalar kernels compute it, ((x) > 0 ? 1.0 : 0.0)
+ * (also 0.0 for NaN); and ((x) < 0 ? 1.0 : 0.0), their H(-x). A true comparison is -1. */
+KERNEL_MATH_AVX2_ABI static inline kernel_v4 kernel_v4_positive(kernel_v4 x)
+{
+    return __builtin_convertvector(-(x > 0.0), kernel_v4);
+}
+
+KERNEL_MATH_AVX2_ABI static inline kernel_v4 kernel_v4_negative(kernel_v4 x)
+{
+    return __builtin_convertvector(-(x < 0.0), kernel_v4);
+}
+
 /* A function of <math.h> lane by lane, on the lanes of `mask` (the others are 0): the value
  * of a branch is computed only for the states that take it, as the scalar kernel does. */
 KERNEL_MATH_AVX2_ABI static inline kernel_v4 kernel_v4_lanewise1(double (*function)(double),

@@ -15,9 +15,9 @@ from _kr16_study_kernels cimport *
 cnp.import_array()
 
 #: What the generator knew about the robot: DH table, limits, speeds, parameters.
-METADATA = "{\"base\": [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]], \"convention\": \"standard\", \"description_sha256\": \"7dccb02e80143e30e5eb4b74dcdbd06ff95f09381c086dd70b59baa54095d67f\", \"gravity\": [0.0, 0.0, -9.81], \"inverse_kinematics\": {\"kind\": \"closed form (spherical wrist)\", \"reason\": \"six revolute joints with a spherical wrist: Paul's method, decoupled at the wrist centre, 8 branches\"}, \"joints\": [{\"a\": 0.26, \"alpha\": -1.5707963267948966, \"d\": 0.675, \"max_accel\": 5.445427266222308, \"max_speed\": 2.722713633111154, \"name\": \"J1\", \"q_max\": 3.2288591161895095, \"q_min\": -3.2288591161895095, \"sign\": 1, \"theta\": 0.0, \"type\": \"revolute\"}, {\"a\": 0.68, \"alpha\": 0.0, \"d\": 0.0, \"max_accel\": 5.445427266222308, \"max_speed\": 2.722713633111154, \"name\": \"J2\", \"q_max\": 0.6108652381980153, \"q_min\": -2.705260340591211, \"sign\": 1, \"theta\": 0.0, \"type\": \"revolute\"}, {\"a\": 0.0, \"alpha\": 1.5707963267948966, \"d\": 0.0, \"max_accel\": 5.445427266222308, \"max_speed\": 2.722713633111154, \"name\": \"J3\", \"q_max\": 1.117010721276371, \"q_min\": -3.839724354387525, \"sign\": 1, \"theta\": 0.0, \"type\": \"revolute\"}, {\"a\": 0.0, \"alpha\": -1.5707963267948966, \"d\": -0.67, \"max_accel\": 11.519173063162574, \"max_speed\": 5.759586531581287, \"name\": \"J4\", \"q_max\": 6.1086523819801535, \"q_min\": -6.1086523819801535, \"sign\": 1, \"theta\": 0.0, \"type\": \"revolute\"}, {\"a\": 0.0, \"alpha\": 1.5707963267948966, \"d\": 0.0, \"max_accel\": 11.519173063162574, \"max_speed\": 5.759586531581287, \"name\": \"J5\", \"q_max\": 2.2689280275926285, \"q_min\": -2.2689280275926285, \"sign\": 1, \"theta\": 0.0, \"type\": \"revolute\"}, {\"a\": 0.0, \"alpha\": 3.141592653589793, \"d\": -0.158, \"max_accel\": 21.467549799530254, \"max_speed\": 10.733774899765127, \"name\": \"J6\", \"q_max\": 6.1086523819801535, \"q_min\": -6.1086523819801535, \"sign\": 1, \"theta\": 0.0, \"type\": \"revolute\"}], \"links\": [{\"Fc\": 23.1, \"Fv\": 5.929, \"Ia\": 7.1148, \"M\": 100.317, \"MX\": -17.8116, \"MY\": 18.804, \"MZ\": -0.771094, \"XX\": 8.34955, \"XY\": 4.70485, \"XZ\": -0.114, \"YY\": 7.47091, \"YZ\": 0.0525, \"ZZ\": 12.5792, \"gear_ratio\": 154.0}, {\"Fc\": 23.1, \"Fv\": 5.929, \"Ia\": 7.1148, \"M\": 30.49, \"MX\": -11.0021, \"MY\": -0.25, \"MZ\": -7.6225, \"XX\": 2.10514, \"XY\": -0.085, \"XZ\": -2.75051, \"YY\": 8.00081, \"YZ\": -0.0625, \"ZZ\": 6.22606, \"gear_ratio\": 154.0}, {\"Fc\": 23.1, \"Fv\": 5.929, \"Ia\": 7.1148, \"M\": 45.0276, \"MX\": 0.989233, \"MY\": 0.555, \"MZ\": 3.78583, \"XX\": 1.97265, \"XY\": -0.019425, \"XZ\": -0.038452, \"YY\": 1.51891, \"YZ\": -0.1575, \"ZZ\": 0.88413, \"gear_ratio\": 154.0}, {\"Fc\": 4.55, \"Fv\": 0.99372, \"Ia\": 0.8281, \"M\": 12.5625, \"MX\": 0.0, \"MY\": -2.24574, \"MZ\": -0.084, \"XX\": 0.803595, \"XY\": 0.0, \"XZ\": 0.0, \"YY\": 0.0640006, \"YZ\": 0.0, \"ZZ\": 0.795255, \"gear_ratio\": 91.0}, {\"Fc\": 4.55, \"Fv\": 0.99372, \"Ia\": 0.8281, \"M\": 4.45713, \"MX\": 0.0, \"MY\": 0.0, \"MZ\": -0.264614, \"XX\": 0.0361169, \"XY\": 0.0, \"XZ\": 0.0, \"YY\": 0.0364953, \"YZ\": 0.0, \"ZZ\": 0.0105222, \"gear_ratio\": 91.0}, {\"Fc\": 2.45, \"Fv\": 0.28812, \"Ia\": 0.2401, \"M\": 1.45306, \"MX\": 0.0, \"MY\": 0.0, \"MZ\": -0.0371846, \"XX\": 0.0019203, \"XY\": 0.0, \"XZ\": 0.0, \"YY\": 0.0019203, \"YZ\": 0.0, \"ZZ\": 0.00116921, \"gear_ratio\": 49.0}], \"name\": \"kr16_study\", \"snapped_angles\": [], \"sources\": {\"accelerations\": \"NOT FROM THE STUDY: the KR 16-2's software limits (roboticsapi), per axis\", \"dynamics\": \"ESTIMATES, not KUKA data and not the study's (it prints no dynamic value): the KR 16-2 estimates of kr16.toml (docs/dynamic-parameters.md), re-expressed in these link frames (each differs from kr16's by a rotation of pi about one axis) with the elbow offset dropped, so every link keeps its mass distribution about its own joint axes. tests/test_thesis.py checks that rne here equals the numpy reference's rne of kr16 without the elbow offset at the corresponding pose.\", \"geometry\": \"RECONSTRUCTED from the numbers printed in the study's chapter III (the study gives no DH table); every printed number is compared in kr16_models/thesis.py and tests/test_thesis.py. Lengths: the KR 16-2's (KR16.md: a1 = 0.26, a2 = 0.68, d1 = 0.675, d4 = 0.67, d6 = 0.158 m) without its 0.035 m elbow offset; fitted to the printed numbers they come out as these values to within the printed precision (kr16_models.thesis.fit_lengths). What fixes what: the zero-pose tool pose [1 0 0 0.94; 0 -1 0 0; 0 0 -1 -0.153] gives a1 + a2 = 0.94, d1 - d4 - d6 = -0.153, the forearm and the tool pointing down at q = 0, the tool's x and y axes, and no elbow offset (0.035 m would move x to 0.905 or 0.975); J0 and Jn (printed at the toolbox demonstration's pose (0.1, 0.75, -2.25, 0, 0.75, 0), which the text does not name) give the direction of every joint axis (column 1: q1 about +z; columns 2, 3, 5: +y turned by q1, so a positive q2 or q3 lowers the arm; column 4: the forearm axis pointing back from the wrist; column 6 of Jn: the last axis pointing from the tool back to the wrist) and the lengths a2, d4, d6 one by one; the tenth jtraj sample (x = 0.9297, z = -0.2712) then says the ready pose is (0, pi/2, -pi/2, 0, 0, 0) (the arm goes down on the way, so q2 grows), and the rank 4 and singular values at it confirm the arm stretched straight down with the wrist aligned. Undetermined: nothing of the kinematics beyond the 4 printed decimals (the DH table itself is one of several equivalent ones; the base height only enters through d1). One printed value is reproduced by no model: J0[4,6] = +0.6782 (docs/study.md).\", \"limits\": \"NOT FROM THE STUDY (it gives none): the KR 16-2's ranges (KR16.md) mapped to these coordinates, q1 = -A1, q3 = A3 - 90 deg. The study's ready pose (A2 = +90 deg) and its Jacobian pose (A2 = +43 deg) lie beyond the KR 16-2's A2 range (-155 .. 35 deg).\", \"speeds\": \"NOT FROM THE STUDY: the KR 16-2's (KR16.md), per axis\", \"tool\": \"frame 6 is the study's tool frame: at q = 0 x forward, y = -y0, z down, 0.158 m below the wrist point (the KR 16-2's flange distance). It is the KR 16-2's tool0 turned by pi about its z axis.\"}, \"title\": \"KR16 model of the study (reconstructed)\", \"tool\": [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]]}"
+METADATA = "{\"base\": [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]], \"convention\": \"standard\", \"description_sha256\": \"7dccb02e80143e30e5eb4b74dcdbd06ff95f09381c086dd70b59baa54095d67f\", \"gravity\": [0.0, 0.0, -9.81], \"inverse_kinematics\": {\"kind\": \"closed form (spherical wrist)\", \"reason\": \"six revolute joints with a spherical wrist: Paul's method, decoupled at the wrist centre, 8 branches\"}, \"joints\": [{\"a\": 0.26, \"alpha\": -1.5707963267948966, \"d\": 0.675, \"max_accel\": 5.445427266222308, \"max_speed\": 2.722713633111154, \"name\": \"J1\", \"q_max\": 3.2288591161895095, \"q_min\": -3.2288591161895095, \"sign\": 1, \"theta\": 0.0, \"type\": \"revolute\"}, {\"a\": 0.68, \"alpha\": 0.0, \"d\": 0.0, \"max_accel\": 5.445427266222308, \"max_speed\": 2.722713633111154, \"name\": \"J2\", \"q_max\": 0.6108652381980153, \"q_min\": -2.705260340591211, \"sign\": 1, \"theta\": 0.0, \"type\": \"revolute\"}, {\"a\": 0.0, \"alpha\": 1.5707963267948966, \"d\": 0.0, \"max_accel\": 5.445427266222308, \"max_speed\": 2.722713633111154, \"name\": \"J3\", \"q_max\": 1.117010721276371, \"q_min\": -3.839724354387525, \"sign\": 1, \"theta\": 0.0, \"type\": \"revolute\"}, {\"a\": 0.0, \"alpha\": -1.5707963267948966, \"d\": -0.67, \"max_accel\": 11.519173063162574, \"max_speed\": 5.759586531581287, \"name\": \"J4\", \"q_max\": 6.1086523819801535, \"q_min\": -6.1086523819801535, \"sign\": 1, \"theta\": 0.0, \"type\": \"revolute\"}, {\"a\": 0.0, \"alpha\": 1.5707963267948966, \"d\": 0.0, \"max_accel\": 11.519173063162574, \"max_speed\": 5.759586531581287, \"name\": \"J5\", \"q_max\": 2.2689280275926285, \"q_min\": -2.2689280275926285, \"sign\": 1, \"theta\": 0.0, \"type\": \"revolute\"}, {\"a\": 0.0, \"alpha\": 3.141592653589793, \"d\": -0.158, \"max_accel\": 21.467549799530254, \"max_speed\": 10.733774899765127, \"name\": \"J6\", \"q_max\": 6.1086523819801535, \"q_min\": -6.1086523819801535, \"sign\": 1, \"theta\": 0.0, \"type\": \"revolute\"}], \"links\": [{\"Fc_neg\": 23.1, \"Fc_pos\": 23.1, \"Fv\": 5.929, \"Ia\": 7.1148, \"M\": 100.317, \"MX\": -17.8116, \"MY\": 18.804, \"MZ\": -0.771094, \"XX\": 8.34955, \"XY\": 4.70485, \"XZ\": -0.114, \"YY\": 7.47091, \"YZ\": 0.0525, \"ZZ\": 12.5792, \"gear_ratio\": 154.0}, {\"Fc_neg\": 23.1, \"Fc_pos\": 23.1, \"Fv\": 5.929, \"Ia\": 7.1148, \"M\": 30.49, \"MX\": -11.0021, \"MY\": -0.25, \"MZ\": -7.6225, \"XX\": 2.10514, \"XY\": -0.085, \"XZ\": -2.75051, \"YY\": 8.00081, \"YZ\": -0.0625, \"ZZ\": 6.22606, \"gear_ratio\": 154.0}, {\"Fc_neg\": 23.1, \"Fc_pos\": 23.1, \"Fv\": 5.929, \"Ia\": 7.1148, \"M\": 45.0276, \"MX\": 0.989233, \"MY\": 0.555, \"MZ\": 3.78583, \"XX\": 1.97265, \"XY\": -0.019425, \"XZ\": -0.038452, \"YY\": 1.51891, \"YZ\": -0.1575, \"ZZ\": 0.88413, \"gear_ratio\": 154.0}, {\"Fc_neg\": 4.55, \"Fc_pos\": 4.55, \"Fv\": 0.99372, \"Ia\": 0.8281, \"M\": 12.5625, \"MX\": 0.0, \"MY\": -2.24574, \"MZ\": -0.084, \"XX\": 0.803595, \"XY\": 0.0, \"XZ\": 0.0, \"YY\": 0.0640006, \"YZ\": 0.0, \"ZZ\": 0.795255, \"gear_ratio\": 91.0}, {\"Fc_neg\": 4.55, \"Fc_pos\": 4.55, \"Fv\": 0.99372, \"Ia\": 0.8281, \"M\": 4.45713, \"MX\": 0.0, \"MY\": 0.0, \"MZ\": -0.264614, \"XX\": 0.0361169, \"XY\": 0.0, \"XZ\": 0.0, \"YY\": 0.0364953, \"YZ\": 0.0, \"ZZ\": 0.0105222, \"gear_ratio\": 91.0}, {\"Fc_neg\": 2.45, \"Fc_pos\": 2.45, \"Fv\": 0.28812, \"Ia\": 0.2401, \"M\": 1.45306, \"MX\": 0.0, \"MY\": 0.0, \"MZ\": -0.0371846, \"XX\": 0.0019203, \"XY\": 0.0, \"XZ\": 0.0, \"YY\": 0.0019203, \"YZ\": 0.0, \"ZZ\": 0.00116921, \"gear_ratio\": 49.0}], \"name\": \"kr16_study\", \"snapped_angles\": [], \"sources\": {\"accelerations\": \"NOT FROM THE STUDY: the KR 16-2's software limits (roboticsapi), per axis\", \"dynamics\": \"ESTIMATES, not KUKA data and not the study's (it prints no dynamic value): the KR 16-2 estimates of kr16.toml (docs/dynamic-parameters.md), re-expressed in these link frames (each differs from kr16's by a rotation of pi about one axis) with the elbow offset dropped, so every link keeps its mass distribution about its own joint axes. tests/test_thesis.py checks that rne here equals the numpy reference's rne of kr16 without the elbow offset at the corresponding pose.\", \"geometry\": \"RECONSTRUCTED from the numbers printed in the study's chapter III (the study gives no DH table); every printed number is compared in kr16_models/thesis.py and tests/test_thesis.py. Lengths: the KR 16-2's (KR16.md: a1 = 0.26, a2 = 0.68, d1 = 0.675, d4 = 0.67, d6 = 0.158 m) without its 0.035 m elbow offset; fitted to the printed numbers they come out as these values to within the printed precision (kr16_models.thesis.fit_lengths). What fixes what: the zero-pose tool pose [1 0 0 0.94; 0 -1 0 0; 0 0 -1 -0.153] gives a1 + a2 = 0.94, d1 - d4 - d6 = -0.153, the forearm and the tool pointing down at q = 0, the tool's x and y axes, and no elbow offset (0.035 m would move x to 0.905 or 0.975); J0 and Jn (printed at the toolbox demonstration's pose (0.1, 0.75, -2.25, 0, 0.75, 0), which the text does not name) give the direction of every joint axis (column 1: q1 about +z; columns 2, 3, 5: +y turned by q1, so a positive q2 or q3 lowers the arm; column 4: the forearm axis pointing back from the wrist; column 6 of Jn: the last axis pointing from the tool back to the wrist) and the lengths a2, d4, d6 one by one; the tenth jtraj sample (x = 0.9297, z = -0.2712) then says the ready pose is (0, pi/2, -pi/2, 0, 0, 0) (the arm goes down on the way, so q2 grows), and the rank 4 and singular values at it confirm the arm stretched straight down with the wrist aligned. Undetermined: nothing of the kinematics beyond the 4 printed decimals (the DH table itself is one of several equivalent ones; the base height only enters through d1). One printed value is reproduced by no model: J0[4,6] = +0.6782 (docs/study.md).\", \"limits\": \"NOT FROM THE STUDY (it gives none): the KR 16-2's ranges (KR16.md) mapped to these coordinates, q1 = -A1, q3 = A3 - 90 deg. The study's ready pose (A2 = +90 deg) and its Jacobian pose (A2 = +43 deg) lie beyond the KR 16-2's A2 range (-155 .. 35 deg).\", \"speeds\": \"NOT FROM THE STUDY: the KR 16-2's (KR16.md), per axis\", \"tool\": \"frame 6 is the study's tool frame: at q = 0 x forward, y = -y0, z down, 0.158 m below the wrist point (the KR 16-2's flange distance). It is the KR 16-2's tool0 turned by pi about its z axis.\"}, \"title\": \"KR16 model of the study (reconstructed)\", \"tool\": [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]]}"
 #: Argument layout of every kernel.
-KERNELS = "{\"accel\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"tau\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"qdd\", \"shape\": [6]}]}, \"accel_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"tau\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}], \"outputs\": [{\"name\": \"qdd\", \"shape\": [6]}]}, \"coriolis\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}], \"outputs\": [{\"name\": \"C\", \"shape\": [6, 6]}]}, \"coriolis_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}], \"outputs\": [{\"name\": \"C\", \"shape\": [6, 6]}]}, \"energy\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"E\", \"shape\": [2]}]}, \"energy_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}], \"outputs\": [{\"name\": \"E\", \"shape\": [2]}]}, \"fkine\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"T\", \"shape\": [4, 4]}]}, \"fkine_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"T\", \"shape\": [4, 4]}]}, \"friction\": {\"inputs\": [{\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}, \"friction_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"qd\", \"size\": 6}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}, \"gravload\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"Q\", \"shape\": [6]}]}, \"gravload_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"Q\", \"shape\": [6]}]}, \"ikine\": {\"inputs\": [{\"batched\": true, \"name\": \"T\", \"size\": 16}, {\"batched\": true, \"name\": \"q_ref\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"solutions\", \"shape\": [8, 6]}, {\"name\": \"valid\", \"shape\": [8]}, {\"name\": \"status\", \"shape\": [8]}]}, \"ikine_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"T\", \"size\": 16}, {\"batched\": true, \"name\": \"q_ref\", \"size\": 6}], \"outputs\": [{\"name\": \"solutions\", \"shape\": [8, 6]}, {\"name\": \"valid\", \"shape\": [8]}, {\"name\": \"status\", \"shape\": [8]}]}, \"inertia\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}], \"outputs\": [{\"name\": \"M\", \"shape\": [6, 6]}]}, \"inertia_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"M\", \"shape\": [6, 6]}]}, \"jacob0\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacob0_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacob_analytic\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacob_analytic_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacobe\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacobe_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jdot_qd\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"a\", \"shape\": [6]}]}, \"jdot_qd_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}], \"outputs\": [{\"name\": \"a\", \"shape\": [6]}]}, \"link_frames\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}], \"outputs\": [{\"name\": \"frames\", \"shape\": [6, 4, 4]}]}, \"link_frames_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"frames\", \"shape\": [6, 4, 4]}]}, \"pose_rpy\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"x\", \"shape\": [6]}]}, \"pose_rpy_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"x\", \"shape\": [6]}]}, \"regressor\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"Y\", \"shape\": [6, 78]}]}, \"regressor_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}], \"outputs\": [{\"name\": \"Y\", \"shape\": [6, 78]}]}, \"rne\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 78}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}, \"rne_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}}"
+KERNELS = "{\"accel\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"tau\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 84}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"qdd\", \"shape\": [6]}]}, \"accel_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"tau\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}], \"outputs\": [{\"name\": \"qdd\", \"shape\": [6]}]}, \"coriolis\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 84}], \"outputs\": [{\"name\": \"C\", \"shape\": [6, 6]}]}, \"coriolis_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}], \"outputs\": [{\"name\": \"C\", \"shape\": [6, 6]}]}, \"energy\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 84}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"E\", \"shape\": [2]}]}, \"energy_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}], \"outputs\": [{\"name\": \"E\", \"shape\": [2]}]}, \"fkine\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"T\", \"shape\": [4, 4]}]}, \"fkine_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"T\", \"shape\": [4, 4]}]}, \"friction\": {\"inputs\": [{\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 84}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}, \"friction_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"qd\", \"size\": 6}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}, \"gravload\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 84}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"Q\", \"shape\": [6]}]}, \"gravload_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"Q\", \"shape\": [6]}]}, \"ikine\": {\"inputs\": [{\"batched\": true, \"name\": \"T\", \"size\": 16}, {\"batched\": true, \"name\": \"q_ref\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"solutions\", \"shape\": [8, 6]}, {\"name\": \"valid\", \"shape\": [8]}, {\"name\": \"status\", \"shape\": [8]}]}, \"ikine_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"T\", \"size\": 16}, {\"batched\": true, \"name\": \"q_ref\", \"size\": 6}], \"outputs\": [{\"name\": \"solutions\", \"shape\": [8, 6]}, {\"name\": \"valid\", \"shape\": [8]}, {\"name\": \"status\", \"shape\": [8]}]}, \"inertia\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 84}], \"outputs\": [{\"name\": \"M\", \"shape\": [6, 6]}]}, \"inertia_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"M\", \"shape\": [6, 6]}]}, \"jacob0\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacob0_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacob_analytic\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacob_analytic_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacobe\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacobe_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jdot_qd\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"a\", \"shape\": [6]}]}, \"jdot_qd_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}], \"outputs\": [{\"name\": \"a\", \"shape\": [6]}]}, \"link_frames\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}], \"outputs\": [{\"name\": \"frames\", \"shape\": [6, 4, 4]}]}, \"link_frames_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"frames\", \"shape\": [6, 4, 4]}]}, \"pose_rpy\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"x\", \"shape\": [6]}]}, \"pose_rpy_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"x\", \"shape\": [6]}]}, \"regressor\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"Y\", \"shape\": [6, 84]}]}, \"regressor_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}], \"outputs\": [{\"name\": \"Y\", \"shape\": [6, 84]}]}, \"rne\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 84}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}, \"rne_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}}"
 #: The single-state C kernels as function pointers, for C code written against this
 #: module (kr16_models._integrate); arguments in the order of KERNELS, the capsule
 #: named by the signature (kr16_models.naming.capsule_name).
@@ -29,15 +29,15 @@ CAPSULES = {
     "jacobe": PyCapsule_New(<void *> kr16_study_jacobe, b"kr16_models.kernel.jacobe(q[6],tool[16])->(J[36])", NULL),
     "jacob_analytic": PyCapsule_New(<void *> kr16_study_jacob_analytic, b"kr16_models.kernel.jacob_analytic(q[6],base[16],tool[16])->(J[36])", NULL),
     "jdot_qd": PyCapsule_New(<void *> kr16_study_jdot_qd, b"kr16_models.kernel.jdot_qd(q[6],qd[6],base[16],tool[16])->(a[6])", NULL),
-    "inertia": PyCapsule_New(<void *> kr16_study_inertia, b"kr16_models.kernel.inertia(q[6],parameters[78])->(M[36])", NULL),
-    "coriolis": PyCapsule_New(<void *> kr16_study_coriolis, b"kr16_models.kernel.coriolis(q[6],qd[6],parameters[78])->(C[36])", NULL),
-    "gravload": PyCapsule_New(<void *> kr16_study_gravload, b"kr16_models.kernel.gravload(q[6],parameters[78],gravity[3])->(Q[6])", NULL),
-    "friction": PyCapsule_New(<void *> kr16_study_friction, b"kr16_models.kernel.friction(qd[6],parameters[78])->(tau[6])", NULL),
-    "rne": PyCapsule_New(<void *> kr16_study_rne, b"kr16_models.kernel.rne(q[6],qd[6],qdd[6],f_ext[6],parameters[78],gravity[3],base[16],tool[16])->(tau[6])", NULL),
-    "regressor": PyCapsule_New(<void *> kr16_study_regressor, b"kr16_models.kernel.regressor(q[6],qd[6],qdd[6],gravity[3])->(Y[468])", NULL),
-    "energy": PyCapsule_New(<void *> kr16_study_energy, b"kr16_models.kernel.energy(q[6],qd[6],parameters[78],gravity[3])->(E[2])", NULL),
+    "inertia": PyCapsule_New(<void *> kr16_study_inertia, b"kr16_models.kernel.inertia(q[6],parameters[84])->(M[36])", NULL),
+    "coriolis": PyCapsule_New(<void *> kr16_study_coriolis, b"kr16_models.kernel.coriolis(q[6],qd[6],parameters[84])->(C[36])", NULL),
+    "gravload": PyCapsule_New(<void *> kr16_study_gravload, b"kr16_models.kernel.gravload(q[6],parameters[84],gravity[3])->(Q[6])", NULL),
+    "friction": PyCapsule_New(<void *> kr16_study_friction, b"kr16_models.kernel.friction(qd[6],parameters[84])->(tau[6])", NULL),
+    "rne": PyCapsule_New(<void *> kr16_study_rne, b"kr16_models.kernel.rne(q[6],qd[6],qdd[6],f_ext[6],parameters[84],gravity[3],base[16],tool[16])->(tau[6])", NULL),
+    "regressor": PyCapsule_New(<void *> kr16_study_regressor, b"kr16_models.kernel.regressor(q[6],qd[6],qdd[6],gravity[3])->(Y[504])", NULL),
+    "energy": PyCapsule_New(<void *> kr16_study_energy, b"kr16_models.kernel.energy(q[6],qd[6],parameters[84],gravity[3])->(E[2])", NULL),
     "ikine": PyCapsule_New(<void *> kr16_study_ikine, b"kr16_models.kernel.ikine(T[16],q_ref[6],base[16],tool[16])->(solutions[48],valid[8],status[8])", NULL),
-    "accel": PyCapsule_New(<void *> kr16_study_accel, b"kr16_models.kernel.accel(q[6],qd[6],tau[6],f_ext[6],parameters[78],gravity[3],base[16],tool[16])->(qdd[6])", NULL),
+    "accel": PyCapsule_New(<void *> kr16_study_accel, b"kr16_models.kernel.accel(q[6],qd[6],tau[6],f_ext[6],parameters[84],gravity[3],base[16],tool[16])->(qdd[6])", NULL),
     "fkine_nominal": PyCapsule_New(<void *> kr16_study_fkine_nominal, b"kr16_models.kernel.fkine_nominal(q[6])->(T[16])", NULL),
     "link_frames_nominal": PyCapsule_New(<void *> kr16_study_link_frames_nominal, b"kr16_models.kernel.link_frames_nominal(q[6])->(frames[96])", NULL),
     "pose_rpy_nominal": PyCapsule_New(<void *> kr16_study_pose_rpy_nominal, b"kr16_models.kernel.pose_rpy_nominal(q[6])->(x[6])", NULL),
@@ -50,7 +50,7 @@ CAPSULES = {
     "gravload_nominal": PyCapsule_New(<void *> kr16_study_gravload_nominal, b"kr16_models.kernel.gravload_nominal(q[6])->(Q[6])", NULL),
     "friction_nominal": PyCapsule_New(<void *> kr16_study_friction_nominal, b"kr16_models.kernel.friction_nominal(qd[6])->(tau[6])", NULL),
     "rne_nominal": PyCapsule_New(<void *> kr16_study_rne_nominal, b"kr16_models.kernel.rne_nominal(q[6],qd[6],qdd[6],f_ext[6])->(tau[6])", NULL),
-    "regressor_nominal": PyCapsule_New(<void *> kr16_study_regressor_nominal, b"kr16_models.kernel.regressor_nominal(q[6],qd[6],qdd[6])->(Y[468])", NULL),
+    "regressor_nominal": PyCapsule_New(<void *> kr16_study_regressor_nominal, b"kr16_models.kernel.regressor_nominal(q[6],qd[6],qdd[6])->(Y[504])", NULL),
     "energy_nominal": PyCapsule_New(<void *> kr16_study_energy_nominal, b"kr16_models.kernel.energy_nominal(q[6],qd[6])->(E[2])", NULL),
     "ikine_nominal": PyCapsule_New(<void *> kr16_study_ikine_nominal, b"kr16_models.kernel.ikine_nominal(T[16],q_ref[6])->(solutions[48],valid[8],status[8])", NULL),
     "accel_nominal": PyCapsule_New(<void *> kr16_study_accel_nominal, b"kr16_models.kernel.accel_nominal(q[6],qd[6],tau[6],f_ext[6])->(qdd[6])", NULL),
@@ -421,8 +421,8 @@ def inertia(q, parameters, *, out=None):
     ----------
     q : array_like, shape (6,) or (N, 6)
         Joint positions (rad or m).
-    parameters : array_like, 78 numbers
-        Dynamic parameters, per link XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc Fv.
+    parameters : array_like, 84 numbers
+        Dynamic parameters, per link XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc_pos Fc_neg Fv.
     out : ndarray, optional
         Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
         input: the result is written into it and it is returned.
@@ -440,7 +440,7 @@ def inertia(q, parameters, *, out=None):
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
-    cdef cnp.ndarray parameters_array = as_shared(parameters, 78, "parameters")
+    cdef cnp.ndarray parameters_array = as_shared(parameters, 84, "parameters")
     cdef PyObject *inputs[2]
     inputs[0] = <PyObject *> q_array
     inputs[1] = <PyObject *> parameters_array
@@ -469,8 +469,8 @@ def coriolis(q, qd, parameters, *, out=None):
         Joint positions (rad or m).
     qd : array_like, shape (6,) or (N, 6)
         Joint velocities (rad/s or m/s).
-    parameters : array_like, 78 numbers
-        Dynamic parameters, per link XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc Fv.
+    parameters : array_like, 84 numbers
+        Dynamic parameters, per link XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc_pos Fc_neg Fv.
     out : ndarray, optional
         Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
         input: the result is written into it and it is returned.
@@ -490,7 +490,7 @@ def coriolis(q, qd, parameters, *, out=None):
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
     cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
     same_count(other, count, "qd", "q")
-    cdef cnp.ndarray parameters_array = as_shared(parameters, 78, "parameters")
+    cdef cnp.ndarray parameters_array = as_shared(parameters, 84, "parameters")
     cdef PyObject *inputs[3]
     inputs[0] = <PyObject *> q_array
     inputs[1] = <PyObject *> qd_array
@@ -517,8 +517,8 @@ def gravload(q, parameters, gravity, *, out=None):
     ----------
     q : array_like, shape (6,) or (N, 6)
         Joint positions (rad or m).
-    parameters : array_like, 78 numbers
-        Dynamic parameters, per link XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc Fv.
+    parameters : array_like, 84 numbers
+        Dynamic parameters, per link XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc_pos Fc_neg Fv.
     gravity : array_like, 3 numbers
         Gravity acceleration in frame 0 (m/s^2).
     out : ndarray, optional
@@ -538,7 +538,7 @@ def gravload(q, parameters, gravity, *, out=None):
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
-    cdef cnp.ndarray parameters_array = as_shared(parameters, 78, "parameters")
+    cdef cnp.ndarray parameters_array = as_shared(parameters, 84, "parameters")
     cdef cnp.ndarray gravity_array = as_shared(gravity, 3, "gravity")
     cdef PyObject *inputs[3]
     inputs[0] = <PyObject *> q_array
@@ -560,14 +560,16 @@ def gravload(q, parameters, gravity, *, out=None):
 
 
 def friction(qd, parameters, *, out=None):
-    """Friction torques Fc sign(qd) + Fv qd.
+    """Friction torques, the torque the drives supply against friction:
+
+    Fc_pos H(qd) - Fc_neg H(-qd) + Fv qd, H(x) = 1 for x > 0 and 0 otherwise.
 
     Parameters
     ----------
     qd : array_like, shape (6,) or (N, 6)
         Joint velocities (rad/s or m/s).
-    parameters : array_like, 78 numbers
-        Dynamic parameters, per link XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc Fv.
+    parameters : array_like, 84 numbers
+        Dynamic parameters, per link XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc_pos Fc_neg Fv.
     out : ndarray, optional
         Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
         input: the result is written into it and it is returned.
@@ -585,7 +587,7 @@ def friction(qd, parameters, *, out=None):
     """
     cdef Py_ssize_t count, other
     cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &count)
-    cdef cnp.ndarray parameters_array = as_shared(parameters, 78, "parameters")
+    cdef cnp.ndarray parameters_array = as_shared(parameters, 84, "parameters")
     cdef PyObject *inputs[2]
     inputs[0] = <PyObject *> qd_array
     inputs[1] = <PyObject *> parameters_array
@@ -606,7 +608,7 @@ def friction(qd, parameters, *, out=None):
 def rne(q, qd, qdd, f_ext, parameters, gravity, base, tool, *, out=None):
     """Inverse dynamics by recursive Newton-Euler:
 
-    tau = M(q) qdd + C(q, qd) qd + Q(q) + Fc sign(qd) + Fv qd - J(q)^T f_ext.
+    tau = M(q) qdd + C(q, qd) qd + Q(q) + friction(qd) - J(q)^T f_ext.
 
     Parameters
     ----------
@@ -618,8 +620,8 @@ def rne(q, qd, qdd, f_ext, parameters, gravity, base, tool, *, out=None):
         Joint accelerations (rad/s^2 or m/s^2).
     f_ext : array_like, shape (6,) or (N, 6)
         Wrench on the tool by the environment: force (N), moment about the tool point (N m), world frame; None for none.
-    parameters : array_like, 78 numbers
-        Dynamic parameters, per link XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc Fv.
+    parameters : array_like, 84 numbers
+        Dynamic parameters, per link XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc_pos Fc_neg Fv.
     gravity : array_like, 3 numbers
         Gravity acceleration in frame 0 (m/s^2).
     base : array_like, 16 numbers
@@ -653,7 +655,7 @@ def rne(q, qd, qdd, f_ext, parameters, gravity, base, tool, *, out=None):
     else:
         f_ext_array = as_states(f_ext, 6, "f_ext", &other)
         same_count(other, count, "f_ext", "q")
-    cdef cnp.ndarray parameters_array = as_shared(parameters, 78, "parameters")
+    cdef cnp.ndarray parameters_array = as_shared(parameters, 84, "parameters")
     cdef cnp.ndarray gravity_array = as_shared(gravity, 3, "gravity")
     cdef cnp.ndarray base_array = as_shared(base, 16, "base")
     cdef cnp.ndarray tool_array = as_shared(tool, 16, "tool")
@@ -707,7 +709,7 @@ def regressor(q, qd, qdd, gravity, *, out=None):
 
     Returns
     -------
-    Y : ndarray, shape (6, 78) or (N, 6, 78)
+    Y : ndarray, shape (6, 84) or (N, 6, 84)
         Regressor.
 
     Notes
@@ -729,7 +731,7 @@ def regressor(q, qd, qdd, gravity, *, out=None):
     inputs[2] = <PyObject *> qdd_array
     inputs[3] = <PyObject *> gravity_array
     cdef cnp.npy_intp Y_shape[3]
-    Y_shape[:] = [0, 6, 78]
+    Y_shape[:] = [0, 6, 84]
     cdef cnp.ndarray Y_array = output(out, count, 2, Y_shape, inputs, 4, ("q", "qd", "qdd", "gravity",))
     cdef double *q_data = data(q_array)
     cdef double *qd_data = data(qd_array)
@@ -753,8 +755,8 @@ def energy(q, qd, parameters, gravity, *, out=None):
         Joint positions (rad or m).
     qd : array_like, shape (6,) or (N, 6)
         Joint velocities (rad/s or m/s).
-    parameters : array_like, 78 numbers
-        Dynamic parameters, per link XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc Fv.
+    parameters : array_like, 84 numbers
+        Dynamic parameters, per link XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc_pos Fc_neg Fv.
     gravity : array_like, 3 numbers
         Gravity acceleration in frame 0 (m/s^2).
     out : ndarray, optional
@@ -776,7 +778,7 @@ def energy(q, qd, parameters, gravity, *, out=None):
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
     cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
     same_count(other, count, "qd", "q")
-    cdef cnp.ndarray parameters_array = as_shared(parameters, 78, "parameters")
+    cdef cnp.ndarray parameters_array = as_shared(parameters, 84, "parameters")
     cdef cnp.ndarray gravity_array = as_shared(gravity, 3, "gravity")
     cdef PyObject *inputs[4]
     inputs[0] = <PyObject *> q_array
@@ -880,8 +882,8 @@ def accel(q, qd, tau, f_ext, parameters, gravity, base, tool, *, out=None):
         Joint torques (N m or N).
     f_ext : array_like, shape (6,) or (N, 6)
         Wrench on the tool by the environment: force (N), moment about the tool point (N m), world frame; None for none.
-    parameters : array_like, 78 numbers
-        Dynamic parameters, per link XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc Fv.
+    parameters : array_like, 84 numbers
+        Dynamic parameters, per link XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc_pos Fc_neg Fv.
     gravity : array_like, 3 numbers
         Gravity acceleration in frame 0 (m/s^2).
     base : array_like, 16 numbers
@@ -915,7 +917,7 @@ def accel(q, qd, tau, f_ext, parameters, gravity, base, tool, *, out=None):
     else:
         f_ext_array = as_states(f_ext, 6, "f_ext", &other)
         same_count(other, count, "f_ext", "q")
-    cdef cnp.ndarray parameters_array = as_shared(parameters, 78, "parameters")
+    cdef cnp.ndarray parameters_array = as_shared(parameters, 84, "parameters")
     cdef cnp.ndarray gravity_array = as_shared(gravity, 3, "gravity")
     cdef cnp.ndarray base_array = as_shared(base, 16, "base")
     cdef cnp.ndarray tool_array = as_shared(tool, 16, "tool")
@@ -1377,8 +1379,9 @@ def gravload_nominal(q, *, out=None):
 
 
 def friction_nominal(qd, *, out=None):
-    """Friction torques Fc sign(qd) + Fv qd.
+    """Friction torques, the torque the drives supply against friction:
 
+    Fc_pos H(qd) - Fc_neg H(-qd) + Fv qd, H(x) = 1 for x > 0 and 0 otherwise.
     Specialised on the description's parameters (compiled in).
 
     Parameters
@@ -1420,7 +1423,7 @@ def friction_nominal(qd, *, out=None):
 def rne_nominal(q, qd, qdd, f_ext=None, *, out=None):
     """Inverse dynamics by recursive Newton-Euler:
 
-    tau = M(q) qdd + C(q, qd) qd + Q(q) + Fc sign(qd) + Fv qd - J(q)^T f_ext.
+    tau = M(q) qdd + C(q, qd) qd + Q(q) + friction(qd) - J(q)^T f_ext.
     Specialised on the description's parameters, gravity, base, tool (compiled in).
 
     Parameters
@@ -1501,7 +1504,7 @@ def regressor_nominal(q, qd, qdd, *, out=None):
 
     Returns
     -------
-    Y : ndarray, shape (6, 78) or (N, 6, 78)
+    Y : ndarray, shape (6, 84) or (N, 6, 84)
         Regressor.
 
     Notes
@@ -1521,7 +1524,7 @@ def regressor_nominal(q, qd, qdd, *, out=None):
     inputs[1] = <PyObject *> qd_array
     inputs[2] = <PyObject *> qdd_array
     cdef cnp.npy_intp Y_shape[3]
-    Y_shape[:] = [0, 6, 78]
+    Y_shape[:] = [0, 6, 84]
     cdef cnp.ndarray Y_array = output(out, count, 2, Y_shape, inputs, 3, ("q", "qd", "qdd",))
     cdef double *q_data = data(q_array)
     cdef double *qd_data = data(qd_array)
@@ -1717,7 +1720,7 @@ cdef class Bound:
     ----------
     base : 16 numbers, copied and checked here
     tool : 16 numbers, copied and checked here
-    parameters : 78 numbers, copied and checked here
+    parameters : 84 numbers, copied and checked here
     gravity : 3 numbers, copied and checked here
     """
 
@@ -1729,7 +1732,7 @@ cdef class Bound:
     def __init__(self, base, tool, parameters, gravity):
         self.base = as_shared(base, 16, "base").copy()
         self.tool = as_shared(tool, 16, "tool").copy()
-        self.parameters = as_shared(parameters, 78, "parameters").copy()
+        self.parameters = as_shared(parameters, 84, "parameters").copy()
         self.gravity = as_shared(gravity, 3, "gravity").copy()
 
     def __reduce__(self):
@@ -2200,8 +2203,9 @@ cdef class Bound:
         return Q_array
 
     def friction(self, qd, *, out=None):
-        """Friction torques Fc sign(qd) + Fv qd.
+        """Friction torques, the torque the drives supply against friction:
 
+        Fc_pos H(qd) - Fc_neg H(-qd) + Fv qd, H(x) = 1 for x > 0 and 0 otherwise.
         With the parameters bound in this object.
 
         Parameters
@@ -2245,7 +2249,7 @@ cdef class Bound:
     def rne(self, q, qd, qdd, f_ext=None, *, out=None):
         """Inverse dynamics by recursive Newton-Euler:
 
-        tau = M(q) qdd + C(q, qd) qd + Q(q) + Fc sign(qd) + Fv qd - J(q)^T f_ext.
+        tau = M(q) qdd + C(q, qd) qd + Q(q) + friction(qd) - J(q)^T f_ext.
         With the parameters, gravity, base, tool bound in this object.
 
         Parameters
@@ -2337,7 +2341,7 @@ cdef class Bound:
 
         Returns
         -------
-        Y : ndarray, shape (6, 78) or (N, 6, 78)
+        Y : ndarray, shape (6, 84) or (N, 6, 84)
             Regressor.
 
         Notes
@@ -2359,7 +2363,7 @@ cdef class Bound:
         inputs[2] = <PyObject *> qdd_array
         inputs[3] = <PyObject *> gravity_array
         cdef cnp.npy_intp Y_shape[3]
-        Y_shape[:] = [0, 6, 78]
+        Y_shape[:] = [0, 6, 84]
         cdef cnp.ndarray Y_array = output(out, count, 2, Y_shape, inputs, 4, ("q", "qd", "qdd", "gravity",))
         cdef double *q_data = data(q_array)
         cdef double *qd_data = data(qd_array)

@@ -7,12 +7,13 @@
 #include <math.h>
 
 /*
- * Friction torques Fc sign(qd) + Fv qd.
+ * Friction torques, the torque the drives supply against friction:
+ * Fc_pos H(qd) - Fc_neg H(-qd) + Fv qd, H(x) = 1 for x > 0 and 0 otherwise.
  * Specialised on the description's parameters (compiled in).
  *
  *   in  qd[6] (6, row-major, per state): joint velocities (rad/s or m/s)
  *   out tau[6] (6, row-major, per state): friction torques
- * Operations after CSE: 24.
+ * Operations after CSE: 48.
  */
 static inline void kr16_study_friction_nominal_one(const double *restrict qd, double *restrict tau)
 {
@@ -22,12 +23,12 @@ static inline void kr16_study_friction_nominal_one(const double *restrict qd, do
     const double qd4 = qd[3];
     const double qd5 = qd[4];
     const double qd6 = qd[5];
-    tau[0] = 5.929*qd1 + 23.1*(((qd1) > 0) - ((qd1) < 0));
-    tau[1] = 5.929*qd2 + 23.1*(((qd2) > 0) - ((qd2) < 0));
-    tau[2] = 5.929*qd3 + 23.1*(((qd3) > 0) - ((qd3) < 0));
-    tau[3] = 0.99372*qd4 + 4.55*(((qd4) > 0) - ((qd4) < 0));
-    tau[4] = 0.99372*qd5 + 4.55*(((qd5) > 0) - ((qd5) < 0));
-    tau[5] = 0.28812*qd6 + 2.45*(((qd6) > 0) - ((qd6) < 0));
+    tau[0] = 5.929*qd1 - 23.1*((qd1) < 0 ? 1.0 : 0.0) + 23.1*((qd1) > 0 ? 1.0 : 0.0);
+    tau[1] = 5.929*qd2 - 23.1*((qd2) < 0 ? 1.0 : 0.0) + 23.1*((qd2) > 0 ? 1.0 : 0.0);
+    tau[2] = 5.929*qd3 - 23.1*((qd3) < 0 ? 1.0 : 0.0) + 23.1*((qd3) > 0 ? 1.0 : 0.0);
+    tau[3] = 0.99372*qd4 - 4.55*((qd4) < 0 ? 1.0 : 0.0) + 4.55*((qd4) > 0 ? 1.0 : 0.0);
+    tau[4] = 0.99372*qd5 - 4.55*((qd5) < 0 ? 1.0 : 0.0) + 4.55*((qd5) > 0 ? 1.0 : 0.0);
+    tau[5] = 0.28812*qd6 - 2.45*((qd6) < 0 ? 1.0 : 0.0) + 2.45*((qd6) > 0 ? 1.0 : 0.0);
 }
 
 void kr16_study_friction_nominal(const double *restrict qd, double *restrict tau)
@@ -46,9 +47,9 @@ KERNEL_MATH_AVX2_ABI static inline void kr16_study_friction_nominal_four(const d
     const kernel_v4 qd4 = kernel_v4_load(qd + 3, 6);
     const kernel_v4 qd5 = kernel_v4_load(qd + 4, 6);
     const kernel_v4 qd6 = kernel_v4_load(qd + 5, 6);
-    kernel_v4_store4(tau + 0, 6, 5.929*qd1 + 23.1*kernel_v4_sign(qd1), 5.929*qd2 + 23.1*kernel_v4_sign(qd2), 5.929*qd3 + 23.1*kernel_v4_sign(qd3), 0.99372*qd4 + 4.55*kernel_v4_sign(qd4));
-    kernel_v4_store(tau + 4, 6, 0.99372*qd5 + 4.55*kernel_v4_sign(qd5));
-    kernel_v4_store(tau + 5, 6, 0.28812*qd6 + 2.45*kernel_v4_sign(qd6));
+    kernel_v4_store4(tau + 0, 6, 5.929*qd1 - 23.1*kernel_v4_negative(qd1) + 23.1*kernel_v4_positive(qd1), 5.929*qd2 - 23.1*kernel_v4_negative(qd2) + 23.1*kernel_v4_positive(qd2), 5.929*qd3 - 23.1*kernel_v4_negative(qd3) + 23.1*kernel_v4_positive(qd3), 0.99372*qd4 - 4.55*kernel_v4_negative(qd4) + 4.55*kernel_v4_positive(qd4));
+    kernel_v4_store(tau + 4, 6, 0.99372*qd5 - 4.55*kernel_v4_negative(qd5) + 4.55*kernel_v4_positive(qd5));
+    kernel_v4_store(tau + 5, 6, 0.28812*qd6 - 2.45*kernel_v4_negative(qd6) + 2.45*kernel_v4_positive(qd6));
 }
 
 /* Four states per call of the four-state function; the last count % 4 states through it too,

@@ -7,7 +7,8 @@
 #include <math.h>
 
 /*
- * Friction torques Fc sign(qd) + Fv qd.
+ * Friction torques, the torque the drives supply against friction:
+ * Fc_pos H(qd) - Fc_neg H(-qd) + Fv qd, H(x) = 1 for x > 0 and 0 otherwise.
  * Specialised on the description's parameters (compiled in).
  *
  *   in  qd[6] (6, row-major, per state): joint velocities (rad/s or m/s)

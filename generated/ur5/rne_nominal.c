@@ -8,7 +8,7 @@
 
 /*
  * Inverse dynamics by recursive Newton-Euler:
- * tau = M(q) qdd + C(q, qd) qd + Q(q) + Fc sign(qd) + Fv qd - J(q)^T f_ext.
+ * tau = M(q) qdd + C(q, qd) qd + Q(q) + friction(qd) - J(q)^T f_ext.
  * Specialised on the description's parameters, gravity, base, tool (compiled in).
  *
  *   in  q[6] (6, row-major, per state): joint positions (rad or m)
