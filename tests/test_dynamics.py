@@ -219,7 +219,12 @@ def test_energy_balance_under_torques(robot, rng):
     p[:, [FC_POS, FC_NEG]] = 0.0
     robot.parameters = p
     t = np.linspace(0.0, 0.5, 1001)
-    amplitude = 0.3 * np.abs(robot.gravload(np.zeros(robot.n))) + 5.0
+    # 5 N m on each joint, at most 30 rad/s^2 on a joint's own inertia (a light wrist, the
+    # UR5's 2e-4 kg m^2, would otherwise spin at thousands of rad/s, past what the fixed step
+    # resolves); the heavy arms (M_jj >= 0.17 kg m^2) get the full 5 N m.
+    zero = np.zeros(robot.n)
+    amplitude = (0.3 * np.abs(robot.gravload(zero))
+                 + np.minimum(5.0, 30.0 * np.diag(robot.inertia(zero))))
 
     def torque(time, q, qd):
         return amplitude * np.sin(2 * np.pi * 3 * time + np.arange(robot.n))
