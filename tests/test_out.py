@@ -21,7 +21,9 @@ from kr16_models import _checks
 
 #: The robot methods that return one array (each a call of one kernel; accel a method around
 #: its kernel, for its error messages).
-METHODS = Robot._KERNEL_METHODS + ("accel",)
+METHODS = tuple(Robot._KERNEL_METHODS) + ("accel",)
+#: The kernel behind each method (friction_torque's is ``friction``).
+KERNEL_OF = {**Robot._KERNEL_METHODS, "accel": "accel"}
 BATCH = 7
 
 
@@ -105,8 +107,9 @@ def test_the_general_path_is_the_compiled_kernel_bound_to_the_constants(robot, r
                 bound = robot.__dict__[method]
                 assert not isinstance(bound, (types.FunctionType, types.MethodType)), method
                 assert isinstance(bound.__self__, kernels.Bound), method
-            expected = getattr(kernels, method)(*(values[a["name"]]
-                                                  for a in layout[method]["inputs"]))
+            kernel = KERNEL_OF[method]
+            expected = getattr(kernels, kernel)(*(values[a["name"]]
+                                                  for a in layout[kernel]["inputs"]))
             assert same_bits(getattr(robot, method)(*arguments(method, values)), expected), method
 
 

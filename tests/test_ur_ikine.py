@@ -215,7 +215,7 @@ def test_configuration_bits_survive_the_representative(ur5):
 def test_configuration_names(ur5):
     assert configuration_names(ur5, 0) == ("shoulder left", "elbow up", "wrist up")
     assert configuration_names(ur5, 7) == ("shoulder right", "elbow down", "wrist down")
-    with pytest.raises(ValueError, match="configuration: expected a code in 0..7"):
+    with pytest.raises(ValueError, match="configuration: expected an integer <= 7"):
         configuration_names(ur5, 8)
 
 
