@@ -23,8 +23,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
-from generator.description import load  # noqa: E402
-from generator.pipeline import generate  # noqa: E402
+from kr16_models.generator.description import load  # noqa: E402
+from kr16_models.generator.pipeline import generate  # noqa: E402
 
 DATA = ROOT / "tests" / "data"
 #: Seconds allowed per arm, by number of joints.

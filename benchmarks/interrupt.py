@@ -23,7 +23,7 @@ ROOT = Path(__file__).resolve().parent.parent
 def one_run(after: float) -> tuple:
     with tempfile.TemporaryDirectory() as output:
         process = subprocess.Popen(
-            [sys.executable, "-m", "generator.cli", "generate", "kr16", "kr16_mdh", "--jobs", "2",
+            [sys.executable, "-m", "kr16_models.generator.cli", "generate", "kr16", "kr16_mdh", "--jobs", "2",
              "--output", output], cwd=ROOT, start_new_session=True,
             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
         time.sleep(after)

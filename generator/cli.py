@@ -39,7 +39,7 @@ from . import __version__
 DESCRIPTIONS_DIR = Path(__file__).resolve().parent / "descriptions"
 
 def _descriptions():
-    """generator.description, imported on first use: it needs SymPy (the `generate` extra),
+    """kr16_models.generator.description, imported on first use: it needs SymPy (the `generate` extra),
     which the commands that only read compiled robots (verify, study, demo, build of a
     generated folder) do without."""
     try:
@@ -53,7 +53,7 @@ def _descriptions():
 
 
 def _shipped() -> list:
-    """Names of the shipped descriptions, sorted (as generator.description.shipped)."""
+    """Names of the shipped descriptions, sorted (as kr16_models.generator.description.shipped)."""
     return sorted(path.stem for path in DESCRIPTIONS_DIR.glob("*.toml"))
 
 

@@ -111,7 +111,7 @@ class Frame:
     """A constant pose given as a translation (m) and roll-pitch-yaw angles (rad),
     R = Rz(yaw) Ry(pitch) Rx(roll).
 
-    Entries are SymPy numbers as :mod:`generator.numbers` reads them (exact where the text is
+    Entries are SymPy numbers as :mod:`kr16_models.generator.numbers` reads them (exact where the text is
     exact or snaps to a multiple of 15 degrees); plain floats are read by the same rules."""
 
     xyz: tuple
@@ -221,7 +221,7 @@ class _Reader:
 
     def angle(self, key, unit="rad", value=None, field=None):
         """An angle in radians (SymPy): a number, or (in radians) an exact multiple of pi as
-        text; snapped to a multiple of 15 degrees by the rule of :mod:`generator.numbers`."""
+        text; snapped to a multiple of 15 degrees by the rule of :mod:`kr16_models.generator.numbers`."""
         field = field or key
         value = self.get(key) if value is None else value
         if isinstance(value, str) and not isinstance(value, numbers.WrittenFloat):
@@ -388,7 +388,7 @@ def _angles(reader: _Reader, key: str) -> tuple:
     if not isinstance(value, list) or len(value) != 3:
         reader.error(key, "must be a list of 3 angles (rad, or multiples of pi such as "
                      "\"pi/2\")", value)
-    # Each angle read by the rule of generator.numbers, its snap recorded with the others; the
+    # Each angle read by the rule of kr16_models.generator.numbers, its snap recorded with the others; the
     # float of an exact multiple of 15 degrees reads back as that multiple (Frame.matrix).
     return tuple(float(reader.angle(key, "rad", x, f"{key}[{i}]")) for i, x in enumerate(value))
 

@@ -225,7 +225,7 @@ def entry_expression(models, entry: str, simplify: bool = False):
 
 def jacobian_entry(models, row: int, column: int):
     """J[row, column] of the tool point in frame 0 by the cross-product rule, for this entry
-    only (the whole Jacobian is derived and folded in :mod:`generator.kinematics`)."""
+    only (the whole Jacobian is derived and folded in :mod:`kr16_models.generator.kinematics`)."""
     kin = models.kinematics
     joint = models.description.joints[column]
     z, o = kin.axes[column]
@@ -257,9 +257,9 @@ def coriolis_entry(models, i: int, j: int):
 
 def simplified(expr, models, budget=None):
     """``expr`` expanded and collected by dynamic parameter, with S^2 + C^2 = 1 and the
-    angle sums applied to each coefficient (:func:`generator.simplification.simplify_trig`).
+    angle sums applied to each coefficient (:func:`kr16_models.generator.simplification.simplify_trig`).
 
-    Raises :class:`generator.simplification.BudgetExceeded` past the budget of term
+    Raises :class:`kr16_models.generator.simplification.BudgetExceeded` past the budget of term
     operations."""
     # The parameters absent from expr are skipped by simplify_trig (expr.free_symbols would
     # walk the whole tree of a Newton-Euler torque, whose subexpressions are shared).
@@ -272,7 +272,7 @@ def entry_latex(models, entry: str, simplify: bool = False, plain: bool = False)
     common subexpressions (``t_k``) unless ``simplify`` asks for the expanded, collected form.
 
     The Jacobian is always simplified. An entry too large for the simplification budget
-    (:data:`generator.simplification.SIMPLIFICATION_BUDGET`) is printed through common
+    (:data:`kr16_models.generator.simplification.SIMPLIFICATION_BUDGET`) is printed through common
     subexpressions, after a comment line that says so.
     """
     from .kernel import Argument, Kernel, optimise

@@ -85,7 +85,7 @@ class NotRecognised(ValueError):
 class _Opaque(sp.Function):
     """A real-valued function node printed as C and never rewritten by SymPy (``evalf`` gives
     its value, for tests that evaluate expressions). ``_ccode`` is its C, ``_vector_ccode``
-    the same over four states (:class:`generator.emit_c.VectorPrinter`)."""
+    the same over four states (:class:`kr16_models.generator.emit_c.VectorPrinter`)."""
 
     is_real = True
 

@@ -1,6 +1,6 @@
 """Symbolic forward kinematics (MGD), Jacobians and acceleration-level kinematics.
 
-Everything here is exact SymPy algebra on the DH rows of a :class:`~generator.description.
+Everything here is exact SymPy algebra on the DH rows of a :class:`~kr16_models.generator.description.
 Description`; trigonometric products of parallel axes are folded into functions of angle
 sums (``cos(q2 + q3)``) as each link is added, which keeps the chain in the compact form that
 Khalil and Dombre print.

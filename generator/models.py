@@ -80,7 +80,7 @@ class Models:
     @cached_property
     def inverse_kinematics(self) -> tuple:
         """(solver or None, kind, reason) of the inverse kinematics (see
-        :func:`~generator.inverse_kinematics.recognise`); replaced if composing it fails."""
+        :func:`~kr16_models.generator.inverse_kinematics.recognise`); replaced if composing it fails."""
         return recognise(self.description)
 
     # Inputs shared by every kernel of the same kind.

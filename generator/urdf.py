@@ -1,5 +1,5 @@
 """Import a URDF robot as a description in the chain form (a second way in, beside the TOML
-loader: the result is a description file that :func:`generator.description.load` reads).
+loader: the result is a description file that :func:`kr16_models.generator.description.load` reads).
 
 The serial chain from a base link to a tip link becomes one ``[[joints]]`` table per moving
 joint (revolute, continuous or prismatic), with the joint's ``<origin>`` and ``<axis>`` as
@@ -459,7 +459,7 @@ def _length(x: float) -> str:
 
 def _angle(x: float) -> str:
     """An angle in radians, as the shortest text of its double: the loader snaps it to a
-    multiple of 15 degrees by the rule of :mod:`generator.numbers` (a URDF's ``1.5708`` by its
+    multiple of 15 degrees by the rule of :mod:`kr16_models.generator.numbers` (a URDF's ``1.5708`` by its
     digits, a composed ``1.5707963267948968`` within 1e-12 rad) and reports each snap."""
     return repr(float(x)) if x != 0 else "0.0"
 

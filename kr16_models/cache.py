@@ -63,7 +63,7 @@ from . import validation
 from .build import EXTRA, INSTALL_EXTRA, BuildError
 
 #: The import name of the generator package: the one place the runtime names it.
-GENERATOR_PACKAGE = "generator"
+GENERATOR_PACKAGE = "kr16_models.generator"
 #: Overrides the cache folder.
 CACHE_VARIABLE = "KR16_MODELS_CACHE"
 #: The modules the generator needs beyond the runtime (the ``generate`` extra).

@@ -11,8 +11,8 @@ from pathlib import Path
 
 import pytest
 
-from generator import cli
-from generator import description as descriptions
+from kr16_models.generator import cli
+from kr16_models.generator import description as descriptions
 from kr16_models.progress import Progress
 from kr16_models.robot import available
 

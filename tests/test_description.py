@@ -2,7 +2,7 @@
 
 Each error case writes a modified copy of the shipped ``kr16.toml`` to ``tmp_path`` (read with
 tomllib, edited as data, written back with the tiny TOML writer below; invalid TOML is written as
-text) and checks the :class:`DescriptionError` raised by :func:`generator.description.load`.
+text) and checks the :class:`DescriptionError` raised by :func:`kr16_models.generator.description.load`.
 """
 
 import copy
@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 import sympy as sp
 
-from generator.description import DESCRIPTIONS_DIR, DescriptionError, load, shipped
+from kr16_models.generator.description import DESCRIPTIONS_DIR, DescriptionError, load, shipped
 
 ROOT = Path(__file__).resolve().parent.parent
 KR16 = DESCRIPTIONS_DIR / "kr16.toml"

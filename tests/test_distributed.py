@@ -259,7 +259,7 @@ def test_a_killed_worker_is_retried_to_the_same_result(client, robots, tmp_path)
 
 
 def test_command_line_on_a_running_scheduler(client, tmp_path, capsys):
-    from generator.cli import main
+    from kr16_models.generator.cli import main
 
     address = client.scheduler.address
     store = tmp_path / "set.zarr"

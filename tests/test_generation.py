@@ -3,7 +3,7 @@ output, and atomic writes of generated/<robot>/ (library and command line).
 
 Everything here uses small arms written to ``tmp_path`` (a planar 2R in standard and modified
 DH, a SCARA-like RRP and an RPR arm with a prismatic joint), except one test that checks the
-committed ``generated/kr16`` with ``python -m generator.cli check kr16`` (about 20 s).
+committed ``generated/kr16`` with ``python -m kr16_models.generator.cli check kr16`` (about 20 s).
 """
 
 import dataclasses
@@ -19,11 +19,11 @@ import numpy as np
 import pytest
 import sympy as sp
 
-import generator
-from generator.description import load
-from generator.models import Models
-from generator.pipeline import generate
-from generator.writer import differences, write_robot
+from kr16_models import generator
+from kr16_models.generator.description import load
+from kr16_models.generator.models import Models
+from kr16_models.generator.pipeline import generate
+from kr16_models.generator.writer import differences, write_robot
 from conftest import random_rigid
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -331,8 +331,8 @@ def test_external_wrench_enters_as_minus_jacobian_transpose(tmp_path, key):
 # (b) Reproducibility -------------------------------------------------------------------------
 HASH_SCRIPT = """
 import hashlib, json, sys
-from generator.description import load
-from generator.pipeline import generate
+from kr16_models.generator.description import load
+from kr16_models.generator.pipeline import generate
 files = generate(load(sys.argv[1]))
 print(hashlib.sha256(json.dumps(sorted(files.items())).encode()).hexdigest())
 """
@@ -363,7 +363,7 @@ def test_generate_is_deterministic_in_process(small_arm):
 
 
 def test_robots_generated_side_by_side_equal_one_by_one(small_arm, tmp_path):
-    from generator.pipeline import generate_all
+    from kr16_models.generator.pipeline import generate_all
 
     path, description, files = small_arm
     other = load(write_arm(tmp_path, "planar_mdh", name="arm2m"))
@@ -377,7 +377,7 @@ def test_generation_time_is_recorded_and_regeneration_is_byte_identical(tmp_path
     byte-identical (and its recorded time), and check ignores only that line."""
     path = write_arm(tmp_path, "planar_std", name="arm2")
     output = tmp_path / "out"
-    generate_command = ["-m", "generator.cli", "generate", str(path), "--output", str(output),
+    generate_command = ["-m", "kr16_models.generator.cli", "generate", str(path), "--output", str(output),
                         "--quiet"]
     assert run(generate_command).returncode == 0
     manifest = output / "arm2" / "manifest.json"
@@ -387,7 +387,7 @@ def test_generation_time_is_recorded_and_regeneration_is_byte_identical(tmp_path
     result = run(generate_command)
     assert result.returncode == 0 and "arm2: up to date" in result.stdout
     assert snapshot(output / "arm2") == before
-    check = ["-m", "generator.cli", "check", str(path), "--output", str(output), "--quiet"]
+    check = ["-m", "kr16_models.generator.cli", "check", str(path), "--output", str(output), "--quiet"]
     manifest.write_text(manifest.read_text().replace(f'"generation_seconds": {seconds}',
                                                      '"generation_seconds": 1234.5'))
     assert run(check).returncode == 0
@@ -466,7 +466,7 @@ def test_committed_manifests_say_which_inverse_kinematics(robot):
 
 
 def test_small_arm_is_numeric_only_in_manifest_metadata_and_log(small_arm):
-    from generator.pipeline import Progress
+    from kr16_models.generator.pipeline import Progress
 
     path, description, files = small_arm
     assert json.loads(files["manifest.json"])["inverse_kinematics"]["kind"] == "numeric only"
@@ -613,7 +613,7 @@ def test_write_robot_keeps_the_folder_permissions(tmp_path, small_arm):
 def test_cli_generate_bad_description_leaves_output_untouched(tmp_path):
     good = write_arm(tmp_path, "planar_std", name="arm2")
     output = tmp_path / "out"
-    result = run(["-m", "generator.cli", "generate", str(good), "--output", str(output),
+    result = run(["-m", "kr16_models.generator.cli", "generate", str(good), "--output", str(output),
                   "--quiet"])
     assert result.returncode == 0, result.stderr
     assert "arm2: written" in result.stdout
@@ -622,7 +622,7 @@ def test_cli_generate_bad_description_leaves_output_untouched(tmp_path):
     bad = tmp_path / "bad" / "arm2.toml"
     bad.parent.mkdir()
     bad.write_text(good.read_text().replace("a = 2", 'a = "abc"', 1))
-    result = run(["-m", "generator.cli", "generate", str(bad), "--output", str(output)])
+    result = run(["-m", "kr16_models.generator.cli", "generate", str(bad), "--output", str(output)])
     assert result.returncode != 0
     assert str(bad) in result.stderr and "joints[1].a" in result.stderr
     assert "'abc'" in result.stderr and "Traceback" not in result.stderr
@@ -633,7 +633,7 @@ def test_cli_generate_bad_description_leaves_output_untouched(tmp_path):
     changed = tmp_path / "changed" / "arm2.toml"
     changed.parent.mkdir()
     changed.write_text(good.read_text().replace('title = "arm2"', 'title = "Other"'))
-    result = run(["-m", "generator.cli", "generate", str(changed), str(bad), "--output",
+    result = run(["-m", "kr16_models.generator.cli", "generate", str(changed), str(bad), "--output",
                   str(output), "--quiet"])
     assert result.returncode != 0 and "joints[1].a" in result.stderr
     assert snapshot(output / "arm2") == before
@@ -644,7 +644,7 @@ def test_cli_check_reports_out_of_date(tmp_path):
     files = generate(load(path))
     output = tmp_path / "fresh"
     output.mkdir()
-    check = ["-m", "generator.cli", "check", str(path), "--output", str(output), "--quiet"]
+    check = ["-m", "kr16_models.generator.cli", "check", str(path), "--output", str(output), "--quiet"]
     result = run(check)
     assert result.returncode == 1, result.stdout + result.stderr
     assert "out of date" in result.stdout
@@ -661,6 +661,6 @@ def test_cli_check_reports_out_of_date(tmp_path):
 
 def test_cli_check_committed_kr16():
     """The committed generated/kr16 is what the generator produces (about 20 s)."""
-    result = run(["-m", "generator.cli", "check", "kr16", "--quiet"])
+    result = run(["-m", "kr16_models.generator.cli", "check", "kr16", "--quiet"])
     assert result.returncode == 0, result.stdout + result.stderr
     assert "kr16: up to date" in result.stdout

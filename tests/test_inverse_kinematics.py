@@ -11,14 +11,14 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from generator.description import load
-from generator.inverse_kinematics import (InverseKinematics, NotRecognised,
+from kr16_models.generator.description import load
+from kr16_models.generator.inverse_kinematics import (InverseKinematics, NotRecognised,
                                           ParallelAxesInverseKinematics, Type2, Type3, Type8,
                                           classify, classify_system, classify_type8,
                                           closed_form_solver, inverse_kinematic_kernels,
                                           inverse_kinematics_kind, parallel_axes,
                                           spherical_wrist)
-from generator.models import Models
+from kr16_models.generator.models import Models
 
 ROOT = Path(__file__).resolve().parent.parent
 x, y, X, Y, Z, Z1, Z2 = sp.symbols("x y X Y Z Z1 Z2", real=True)
@@ -177,11 +177,11 @@ def test_arm_without_a_closed_form_gets_no_kernel(tmp_path):
 
 HASH_SCRIPT = """
 import hashlib, sys
-from generator.description import load
-from generator.emit_c import kernel_source
-from generator.inverse_kinematics import inverse_kinematic_kernels
-from generator.kernel import optimise
-from generator.models import Models
+from kr16_models.generator.description import load
+from kr16_models.generator.emit_c import kernel_source
+from kr16_models.generator.inverse_kinematics import inverse_kinematic_kernels
+from kr16_models.generator.kernel import optimise
+from kr16_models.generator.models import Models
 models = Models(load(sys.argv[1]))
 code = optimise(inverse_kinematic_kernels(models)[0], models.symbols.q)
 print(hashlib.sha256(kernel_source("kr16", code, "")[1].encode()).hexdigest())
@@ -190,8 +190,8 @@ print(hashlib.sha256(kernel_source("kr16", code, "")[1].encode()).hexdigest())
 
 @pytest.mark.parametrize("name", ["kr16", "ur5"])
 def test_ikine_source_does_not_depend_on_hash_seed(name):
-    from generator.emit_c import kernel_source
-    from generator.kernel import optimise
+    from kr16_models.generator.emit_c import kernel_source
+    from kr16_models.generator.kernel import optimise
 
     models = Models(load(name))
     code = optimise(inverse_kinematic_kernels(models)[0], models.symbols.q)

@@ -19,7 +19,7 @@ import pytest
 import sympy as sp
 
 from conftest import C_COMPILERS, MATH_BUILDS, compile_c, glibc_with_libmvec
-from generator import emit_c
+from kr16_models.generator import emit_c
 
 ROOT = Path(__file__).resolve().parents[1]
 TEMPLATE = ROOT / "generator" / "templates" / emit_c.MATH_HEADER

@@ -204,9 +204,9 @@ def test_document_compiles_and_fits_the_page(name, tmp_path):
 
 
 def test_entries_are_addressed_as_in_the_textbooks():
-    from generator.description import load
-    from generator.emit_latex import EntryError, entry_latex
-    from generator.models import Models
+    from kr16_models.generator.description import load
+    from kr16_models.generator.emit_latex import EntryError, entry_latex
+    from kr16_models.generator.models import Models
 
     models = Models(load("kr16"))
     assert entry_latex(models, "M[6,6]", simplify=True) == "M_{6,6} = Ia_{6} + ZZ_{6}"

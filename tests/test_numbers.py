@@ -16,13 +16,13 @@ import pytest
 import sympy as sp
 from sympy.simplify.fu import TR10i
 
-from generator import numbers
-from generator.description import DescriptionError, load
-from generator.inverse_kinematics import CLOSED_FORM, NUMERIC_ONLY, recognise
-from generator.kernel import numpy_function, optimise
-from generator.kinematics import fold, time_derivative
-from generator.models import Models
-from generator.pipeline import generate
+from kr16_models.generator import numbers
+from kr16_models.generator.description import DescriptionError, load
+from kr16_models.generator.inverse_kinematics import CLOSED_FORM, NUMERIC_ONLY, recognise
+from kr16_models.generator.kernel import numpy_function, optimise
+from kr16_models.generator.kinematics import fold, time_derivative
+from kr16_models.generator.models import Models
+from kr16_models.generator.pipeline import generate
 from kr16_models import Robot
 from kr16_models.model import RobotModel
 from kr16_models.reference import dynamics as reference_dynamics
@@ -196,7 +196,7 @@ def test_time_derivative_is_the_sum_of_partial_derivatives():
 def test_large_arm_routes_equal_the_small_arm_routes(tmp_path, monkeypatch):
     """The Jacobian by differentiation equals the cross-product rule, and jdot_qd in one
     pass equals the sum over the joints."""
-    import generator.kinematics as kinematics
+    import kr16_models.generator.kinematics as kinematics
 
     description = load(_arm(tmp_path, THREE_R + [("prismatic", 0.1, 0.4, 0.2, 0.3, -1)]))
     small = Models(description).kinematics
@@ -308,7 +308,7 @@ def test_degenerate_wrist_arm_gets_the_numeric_solver(tmp_path):
 
 
 def test_a_failing_recogniser_means_numeric_inverse_kinematics(monkeypatch):
-    import generator.inverse_kinematics as inverse_kinematics
+    import kr16_models.generator.inverse_kinematics as inverse_kinematics
 
     def fails(description):
         raise ZeroDivisionError("division by zero")

@@ -26,6 +26,7 @@ _CHECK_ARM = textwrap.dedent("""
     from kr16_models import Robot, reference
     assert Path(kr16_models.__file__).resolve().is_relative_to(Path(sys.prefix).resolve())
     robot = Robot("two_link")
+    assert Robot.from_description(sys.argv[1]).n == 2  # the cache entry `build` made
     rng = np.random.default_rng(0)
     error = 0.0
     for q in robot.random_q(100, rng):
@@ -80,8 +81,12 @@ def test_the_wheel_installs_elsewhere_and_builds_an_arm_of_ones_own(tmp_path):
     with zipfile.ZipFile(wheel) as archive:
         names = set(archive.namelist())
         modules = [name for name in names if name.endswith((".so", ".pyd"))]
-        assert {"kr16_models/_checks.pxd", "generator/templates/kernel_math.h",
-                "generator/descriptions/kr16.toml", "kr16_models/build.py"} <= names
+        assert {"kr16_models/_checks.pxd", "kr16_models/generator/templates/kernel_math.h",
+                "kr16_models/generator/descriptions/kr16.toml", "kr16_models/generator/cli.py",
+                "kr16_models/build.py"} <= names
+        # One top-level name, the package's own: the generator lives inside it.
+        assert {name.split("/")[0] for name in names if ".dist-info/" not in name} == {
+            "kr16_models"}
         assert any(name.endswith(".dist-info/licenses/LICENSE") for name in names)
         # The package's own modules and one per shipped robot.
         assert sorted(Path(name).name.split(".")[0] for name in modules) == sorted(
@@ -107,11 +112,14 @@ def test_the_wheel_installs_elsewhere_and_builds_an_arm_of_ones_own(tmp_path):
                    check=False)
     assert refused.returncode == 2 and "kr16-models[generate]" in refused.stderr
 
-    # With the generate extra: generate, build into the cache, import, compare.
+    # With the generate extra: generate, build into the cache, import, compare. A user's own
+    # generator.py in the working folder (first on sys.path of `python -c`) is not the
+    # generator: it raises if anything imports it.
     _run([python, "-m", "pip", "install", "--quiet", f"{wheel}[generate]"], work, env)
+    (work / "generator.py").write_text("raise ImportError('the user generator.py was imported')\n")
     _run([command, "generate", str(TWO_LINK), "--output", "gen", "--quiet"], work, env)
     assert (work / "gen" / "two_link" / "manifest.json").is_file()
     _run([command, "build", "gen", "--quiet"], work, env)
-    checked = _run([python, "-c", _CHECK_ARM], work, env)
+    checked = _run([python, "-c", _CHECK_ARM, str(TWO_LINK)], work, env)
     joints, error = checked.stdout.split()
     assert joints == "2" and float(error) < 1e-12

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from generator.writer import write_robot
+from kr16_models.generator.writer import write_robot
 from kr16_models import layout
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -41,7 +41,7 @@ def _files(version: str) -> dict:
 _KILLER = textwrap.dedent("""
     import json, os, shutil, signal, sys, tempfile
     sys.path[:0] = [sys.argv[1]]
-    from generator import writer
+    from kr16_models.generator import writer
     target, files, k = sys.argv[2], json.loads(open(sys.argv[3]).read()), int(sys.argv[4])
     steps = [0]
     def counted(function):
@@ -124,14 +124,14 @@ def test_committed_generated_folder_is_what_the_build_compiles():
 
 
 def _cli(*args, env=None):
-    return subprocess.run([sys.executable, "-m", "generator.cli", *args], cwd=ROOT,
+    return subprocess.run([sys.executable, "-m", "kr16_models.generator.cli", *args], cwd=ROOT,
                           capture_output=True, text=True, timeout=600,
                           env=dict(os.environ, **(env or {})))
 
 
 def test_check_reports_leftovers(tmp_path):
-    from generator.description import load
-    from generator.pipeline import generate
+    from kr16_models.generator.description import load
+    from kr16_models.generator.pipeline import generate
     from test_generation import write_arm
 
     path = write_arm(tmp_path, "planar_std", name="arm2")
@@ -174,7 +174,7 @@ def test_a_live_writer_is_waited_for_and_its_staging_kept(tmp_path):
     """A second writer waits for the lock; the staging folder of the live one is not touched."""
     import threading
 
-    from generator.writer import robot_lock
+    from kr16_models.generator.writer import robot_lock
 
     generated = tmp_path / "generated"
     write_robot(generated / "arm", _files("old"))

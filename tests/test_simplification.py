@@ -5,7 +5,7 @@ import random
 import pytest
 import sympy as sp
 
-from generator.simplification import BudgetExceeded, simplify_trig
+from kr16_models.generator.simplification import BudgetExceeded, simplify_trig
 
 q1, q2, q3, q4 = sp.symbols("q1:5", real=True)
 JOINTS = (q1, q2, q3, q4)
@@ -55,9 +55,9 @@ def test_the_budget_is_an_operation_count():
 
 def test_entries_too_large_are_printed_through_shared_subexpressions():
     """The fallback of ``latex --simplify``: assignments that evaluate to the entry."""
-    from generator.description import load
-    from generator.emit_latex import shared_subexpressions
-    from generator.models import Models
+    from kr16_models.generator.description import load
+    from kr16_models.generator.emit_latex import shared_subexpressions
+    from kr16_models.generator.models import Models
 
     models = Models(load("puma560"))
     s = models.symbols

@@ -9,7 +9,7 @@ import pytest
 
 import matplotlib  # noqa: F401  (the test extra has it: a missing one fails, never skips)
 
-from generator import cli
+from kr16_models.generator import cli
 from kr16_models import plots, study
 from kr16_models.progress import Progress
 

@@ -19,10 +19,10 @@ from pathlib import Path
 
 import pytest
 
-from generator.description import DescriptionError, load, MAX_JOINTS
-from generator.emit_latex import unescape
-from generator.pipeline import generate
-from generator.writer import write_robot
+from kr16_models.generator.description import DescriptionError, load, MAX_JOINTS
+from kr16_models.generator.emit_latex import unescape
+from kr16_models.generator.pipeline import generate
+from kr16_models.generator.writer import write_robot
 from kr16_models.naming import MAX_NAME_LENGTH, runtime_modules
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -16,11 +16,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from generator.cli import main as cli
-from generator.description import load
-from generator.pipeline import generate_all
-from generator.urdf import URDFError, import_urdf
-from generator.writer import write_robot
+from kr16_models.generator.cli import main as cli
+from kr16_models.generator.description import load
+from kr16_models.generator.pipeline import generate_all
+from kr16_models.generator.urdf import URDFError, import_urdf
+from kr16_models.generator.writer import write_robot
 from kr16_models import Robot
 from kr16_models.model import RobotModel
 
@@ -256,7 +256,7 @@ def test_to_urdf_imports_back_to_the_same_arm(tmp_path, rng):
 
 
 def _metadata(description):
-    from generator.models import Models
+    from kr16_models.generator.models import Models
 
     return Models(description).metadata()
 
@@ -415,7 +415,7 @@ BAD_CHAIN = [("axis", "[0.0, 0.0, 0.0]", "joints[0].axis: must not be the zero v
 
 @pytest.mark.parametrize("field, value, message", BAD_CHAIN)
 def test_chain_form_errors_name_the_field(tmp_path, field, value, message):
-    from generator.description import DescriptionError
+    from kr16_models.generator.description import DescriptionError
 
     joint = dict(CHAIN_JOINT, **{field: value})
     lines = ['name = "bad"', 'title = "bad"', 'convention = "chain"', "gravity = [0.0, 0.0, -9.81]",
