@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import contextlib
 from dataclasses import dataclass
+from functools import cached_property
 
 import sympy as sp
 from sympy.core import sorting
@@ -62,9 +63,10 @@ class Straightline:
     temporaries: tuple  # (symbol, expression)
     writes: tuple       # (argument name, index, expression)
 
-    @property
+    @cached_property
     def operation_count(self) -> int:
-        """Floating-point operations (SymPy's count_ops over every assignment, trig included)."""
+        """Floating-point operations (SymPy's count_ops over every assignment, trig included),
+        counted once: the pipeline compares it and the manifest and the C banner print it."""
         expressions = [e for _, e in self.trig] + [e for _, e in self.temporaries]
         expressions += [e for _, _, e in self.writes]
         return int(sum(sp.count_ops(e) for e in expressions))
@@ -100,6 +102,29 @@ def _trig_atoms(expressions) -> set:
     return found
 
 
+def shared_replacer(mapping: dict):
+    """A function ``f`` with ``f(e) == e.xreplace(mapping)`` that visits each distinct
+    subexpression once over all the expressions it is given: ``xreplace`` walks the tree,
+    which repeats a subexpression shared between entries (or within one) at every use, and
+    rebuilds each copy. The result is built by the same constructors in the same order, so it
+    is the same expression."""
+    done = dict(mapping)
+
+    def visit(expr):
+        result = done.get(expr)
+        if result is None:
+            args = expr.args
+            if args:
+                new = tuple(visit(a) for a in args)
+                result = expr.func(*new) if new != args else expr
+            else:
+                result = expr
+            done[expr] = result
+        return result
+
+    return visit
+
+
 def name_trig(expressions, joint_symbols):
     """Replace every sin/cos in ``expressions`` by a named symbol; return (expressions, table)."""
     joint_index = {q: i + 1 for i, q in enumerate(joint_symbols)}
@@ -114,7 +139,7 @@ def name_trig(expressions, joint_symbols):
         symbol = sp.Symbol(name, real=True)
         mapping[atom] = symbol
         table.append((symbol, atom))
-    replaced = [e.xreplace(mapping) for e in expressions]
+    replaced = list(map(shared_replacer(mapping), expressions))
     return replaced, tuple(table)
 
 

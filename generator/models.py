@@ -15,7 +15,7 @@ from sympy.core.parameters import distribute
 from kr16_models.model import PARAMETER_NAMES, PARAMETERS_PER_LINK
 
 from .description import LINK_NAMES, Description
-from .kernel import Argument, Kernel
+from .kernel import Argument, Kernel, shared_replacer
 from .dynamics import Dynamics
 from .inverse_kinematics import inverse_kinematic_kernels, recognise
 from .kinematics import Kinematics
@@ -27,27 +27,15 @@ def _flat(matrix: sp.Matrix) -> tuple:
 
 
 def _substitution(values: dict):
-    """``expr.xreplace(values)`` visiting each distinct subexpression once (``xreplace`` walks
-    the tree, which grows exponentially with the depth of shared subexpressions: the composed
-    inverse kinematics), and without distributing a number over a sum (SymPy turns
+    """``expr.xreplace(values)`` visiting each distinct subexpression once
+    (:func:`~kr16_models.generator.kernel.shared_replacer`: the composed inverse kinematics
+    shares subexpressions deeply), and without distributing a number over a sum (SymPy turns
     ``0.68*(x + y)`` into ``0.68*x + 0.68*y``, which costs operations and common factors)."""
-    done = dict(values)
+    visit = shared_replacer(values)
 
     def substitute(expr):
         with distribute(False):
             return visit(expr)
-
-    def visit(expr):
-        result = done.get(expr)
-        if result is None:
-            args = expr.args
-            if args:
-                new = tuple(visit(a) for a in args)
-                result = expr.func(*new) if new != args else expr
-            else:
-                result = expr
-            done[expr] = result
-        return result
 
     return substitute
 
