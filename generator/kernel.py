@@ -16,6 +16,7 @@ from functools import cached_property
 
 import sympy as sp
 from sympy.core import sorting
+from sympy.simplify import cse_main
 
 
 @dataclass(frozen=True)
@@ -144,17 +145,27 @@ def name_trig(expressions, joint_symbols):
 
 
 @contextlib.contextmanager
-def _node_counts_once():
-    """Memoise SymPy's node count while a CSE runs.
+def _canonical_order_memoised():
+    """Make the canonical ordering of SymPy's CSE cost what the DAG costs, not the tree.
 
-    ``cse(order="canonical")`` sorts the arguments of every sum and product by
-    ``sympy.core.sorting._node_count``, which walks the tree each time: exponential in the depth
-    of shared subexpressions (the composed inverse kinematics: 45 million tree nodes over 700
-    distinct ones). The count is a pure function of the expression, so memoising it changes the
-    time and nothing else.
+    ``cse(order="canonical")`` orders the arguments of every sum and product with
+    ``sympy.core.sorting.ordered``: by node count (``_node_count``), ties broken by
+    ``default_sort_key``. Both walk the tree, which is exponential in the depth of shared
+    subexpressions (the composed inverse kinematics: 45 million tree nodes over 700 distinct
+    ones): the node count recurses at each use, and ``ordered`` groups the tied arguments in a
+    dict keyed by their sort keys, nested tuples as large as the tree, hashed anew each time
+    (a SymPy Float's hash is computed from its mpf value).
+
+    Here the node count is memoised and ``ordered`` (as CSE calls it, with its default keys)
+    is the stable sort on the key (node count, sort key), which is the order ``ordered``
+    defines: it sorts by node count, then sorts each tie by sort key, and leaves arguments of
+    equal keys in their given order. Tuples compare element by element and stop at the first
+    difference, so a sort key is rarely walked far. The order, hence the output, is the same;
+    only the time changes.
     """
-    original = getattr(sorting, "_node_count", None)
-    if original is None:  # another SymPy version: nothing to memoise
+    original_count = getattr(sorting, "_node_count", None)
+    original_ordered = getattr(cse_main, "ordered", None)
+    if original_count is None or original_ordered is None:  # another SymPy: nothing to patch
         yield
         return
     counts = {}
@@ -166,18 +177,28 @@ def _node_counts_once():
             counts[e] = count
         return count
 
+    def canonical_key(e):
+        return (node_count(e), sorting.default_sort_key(e))
+
+    def ordered(seq, keys=None, default=True, warn=False):
+        if keys is not None or not default or warn:
+            return original_ordered(seq, keys, default, warn)
+        return iter(sorted(seq, key=canonical_key))
+
     sorting._node_count = node_count
+    cse_main.ordered = ordered
     try:
         yield
     finally:
-        sorting._node_count = original
+        sorting._node_count = original_count
+        cse_main.ordered = original_ordered
 
 
 def optimise(kernel: Kernel, joint_symbols) -> Straightline:
     """Named trig intermediates, then one CSE over all outputs (canonical order)."""
     flat = [(arg.name, i, sp.sympify(e)) for arg in kernel.outputs for i, e in enumerate(arg.entries)]
     expressions, trig = name_trig([e for _, _, e in flat], joint_symbols)
-    with _node_counts_once():
+    with _canonical_order_memoised():
         temporaries, reduced = sp.cse(expressions, symbols=sp.numbered_symbols("t", real=True),
                                       order="canonical")
     writes = tuple((name, i, e) for (name, i, _), e in zip(flat, reduced))
