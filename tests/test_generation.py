@@ -18,9 +18,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 import sympy as sp
+from sympy.core.sorting import _node_count, ordered
+from sympy.simplify import cse_main
 
 from kr16_models import generator
 from kr16_models.generator.description import load
+from kr16_models.generator.kernel import _canonical_order_memoised
 from kr16_models.generator.models import Models
 from kr16_models.generator.pipeline import generate
 from kr16_models.generator.writer import differences, write_robot
@@ -664,3 +667,38 @@ def test_cli_check_committed_kr16():
     result = run(["-m", "kr16_models.generator.cli", "check", "kr16", "--quiet"])
     assert result.returncode == 0, result.stdout + result.stderr
     assert "kr16: up to date" in result.stdout
+
+
+# The canonical ordering of the CSE -----------------------------------------------------------
+def _tied_expressions(seed: int) -> list:
+    """Random expressions over few symbols and numbers, many of them with equal node counts
+    (ties that the sort key must break) and some equal outright (kept in their given order)."""
+    rng = np.random.default_rng(seed)
+    x, y, z = sp.symbols("x y z", real=True)
+    atoms = [x, y, z, sp.Integer(2), sp.Rational(1, 3), sp.Float(0.25), sp.pi]
+    out = []
+    for _ in range(60):
+        a, b, c = (atoms[i] for i in rng.integers(0, len(atoms), 3))
+        kind = rng.integers(0, 5)
+        out.append([a * b + c, sp.sin(a) * b, a + b, sp.cos(b + c) * a, (a - c) ** 2][kind])
+    return out
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_canonical_order_is_sympys_ordered(seed):
+    """The memoised ordering CSE runs under gives the order SymPy's own ``ordered`` gives,
+    ties and equal elements included (it only changes the time), and a CSE under it prints
+    the same temporaries and results."""
+    expressions = _tied_expressions(seed)
+    expected = list(ordered(expressions))
+    assert expected != expressions  # the order is not trivially the given one
+    counts = [_node_count(e) for e in set(expressions)]
+    assert len(set(counts)) < len(counts)  # distinct expressions tied on node count
+    with _canonical_order_memoised():
+        assert cse_main.ordered is not ordered
+        got = list(cse_main.ordered(expressions))
+        patched = sp.cse(expressions, order="canonical")
+    assert cse_main.ordered is ordered  # restored
+    assert [sp.srepr(e) for e in got] == [sp.srepr(e) for e in expected]
+    plain = sp.cse(expressions, order="canonical")
+    assert sp.srepr(patched) == sp.srepr(plain)
