@@ -36,6 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from kr16_models.naming import MAX_LABEL_LENGTH, robot_name_problem
+from kr16_models.urdf import rotation_rpy
 
 #: Joint types of the URDF specification.
 URDF_JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "planar")
@@ -86,15 +87,6 @@ def rpy_matrix(rpy) -> np.ndarray:
     return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
                      [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
                      [-sp, cp * sr, cp * cr]])
-
-
-def matrix_rpy(R) -> tuple:
-    """Roll, pitch, yaw of a rotation matrix (roll = 0 at pitch = +-pi/2)."""
-    cos_pitch = math.hypot(R[0, 0], R[1, 0])
-    pitch = math.atan2(-R[2, 0], cos_pitch)
-    if cos_pitch < 1e-12:
-        return 0.0, pitch, math.atan2(-R[0, 1], R[1, 1])
-    return math.atan2(R[2, 1], R[2, 2]), pitch, math.atan2(R[1, 0], R[0, 0])
 
 
 def transform(xyz, rpy) -> np.ndarray:
@@ -503,7 +495,7 @@ def description_text(imported: ImportedChain) -> str:
     if imported.dropped:
         lines.append("fixed_links = " + _toml_string(
             "fixed to the base, not part of the model: " + ", ".join(imported.dropped)))
-    tool_rpy = matrix_rpy(imported.tool[:3, :3])
+    tool_rpy = rotation_rpy(imported.tool[:3, :3])
     lines += ["", "[tool]", f"xyz = {_vector(imported.tool[:3, 3])}",
               f"rpy_deg = {_vector(tool_rpy, _degrees)}"]
     for item in imported.joints:
@@ -511,7 +503,7 @@ def description_text(imported: ImportedChain) -> str:
         if item.origin is None:
             xyz, rpy = joint.xyz, joint.rpy
         else:
-            xyz, rpy = item.origin[:3, 3], matrix_rpy(item.origin[:3, :3])
+            xyz, rpy = item.origin[:3, 3], rotation_rpy(item.origin[:3, :3])
         revolute = joint.type != "prismatic"
         lines += ["", "[[joints]]", f"name = {_toml_string(item.name)}",
                   f'type = "{joint.type}"', f"xyz = {_vector(xyz)}",
