@@ -17,7 +17,7 @@ from pathlib import Path
 import sympy as sp
 from sympy.printing.c import C99CodePrinter
 
-from .kernel import Argument, Kernel, Straightline, optimise
+from .kernel import Argument, Kernel, Straightline, optimise, shared_replacer
 
 
 #: Nodes that, when they hold no symbol, are printed as one numeric literal.
@@ -620,10 +620,10 @@ class ForwardDynamics:
         n = inertia.outputs[0].shape[0]
         self.n = n
         arguments = {a.name: a for a in rne.inputs}
-        at_rest = {s: 0 for s in arguments["qdd"].entries}
+        at_rest = shared_replacer({s: 0 for s in arguments["qdd"].entries})
         terms = Kernel("accel_terms", "", tuple(a for a in rne.inputs if a.name != "qdd"), (
             Argument("L", inertia.outputs[0].entries, (n, n), True, "M(q)"),
-            Argument("h", tuple(sp.sympify(e).xreplace(at_rest) for e in rne.outputs[0].entries),
+            Argument("h", tuple(at_rest(sp.sympify(e)) for e in rne.outputs[0].entries),
                      (n,), True, "rne(q, qd, 0, f_ext)")))
         self.terms = optimise(terms, joint_symbols)
         tau = Argument("tau", arguments["qdd"].entries, (n,), True, "joint torques (N m or N)")

@@ -56,7 +56,7 @@ from dataclasses import dataclass
 import sympy as sp
 
 from .description import Description
-from .kernel import Argument, Kernel
+from .kernel import Argument, Kernel, memoised_ordering
 from .kinematics import axis_vector, chain_transform, dh_transform, fold
 from .symbols import joint_symbols, matrix_symbols, transform_entries
 
@@ -207,11 +207,14 @@ class ReferenceCos(_Opaque):
 
 def _all(conditions):
     """The conjunction of conditions, unevaluated (evaluating it would query assumptions of
-    the whole composed expressions)."""
+    the whole composed expressions); And orders its conditions, by the memoised ordering."""
     conditions = [c for c in conditions if c is not sp.true]
     if not conditions:
         return sp.true
-    return conditions[0] if len(conditions) == 1 else sp.And(*conditions, evaluate=False)
+    if len(conditions) == 1:
+        return conditions[0]
+    with memoised_ordering():
+        return sp.And(*conditions, evaluate=False)
 
 
 def _substitute(expr, mapping):

@@ -16,6 +16,9 @@ from functools import cached_property
 
 import sympy as sp
 from sympy.core import sorting
+from sympy.core.basic import Basic
+from sympy.core import operations
+from sympy.logic import boolalg
 from sympy.simplify import cse_main
 
 
@@ -144,28 +147,33 @@ def name_trig(expressions, joint_symbols):
     return replaced, tuple(table)
 
 
+#: The modules whose ``ordered`` :func:`memoised_ordering` replaces: SymPy's CSE (the canonical
+#: order of sums and products) and the constructors of And and Or (their arguments' order).
+_ORDERING_MODULES = (cse_main, operations, boolalg)
+
+
 @contextlib.contextmanager
-def _canonical_order_memoised():
-    """Make the canonical ordering of SymPy's CSE cost what the DAG costs, not the tree.
+def memoised_ordering():
+    """Make SymPy's canonical ordering of arguments cost what the DAG costs, not the tree.
 
-    ``cse(order="canonical")`` orders the arguments of every sum and product with
-    ``sympy.core.sorting.ordered``: by node count (``_node_count``), ties broken by
-    ``default_sort_key``. Both walk the tree, which is exponential in the depth of shared
-    subexpressions (the composed inverse kinematics: 45 million tree nodes over 700 distinct
-    ones): the node count recurses at each use, and ``ordered`` groups the tied arguments in a
-    dict keyed by their sort keys, nested tuples as large as the tree, hashed anew each time
-    (a SymPy Float's hash is computed from its mpf value).
+    ``cse(order="canonical")`` orders the arguments of every sum and product, and And orders
+    its conditions, with ``sympy.core.sorting.ordered``: by node count (``_node_count``), ties
+    broken by ``default_sort_key``. Both walk the tree, which is exponential in the depth of
+    shared subexpressions (the composed inverse kinematics: 45 million tree nodes over 700
+    distinct ones): the node count recurses at each use, and ``ordered`` groups the tied
+    arguments in a dict keyed by their sort keys, nested tuples as large as the tree, hashed
+    anew each time (a SymPy Float's hash is computed from its mpf value).
 
-    Here the node count is memoised and ``ordered`` (as CSE calls it, with its default keys)
-    is the stable sort on the key (node count, sort key), which is the order ``ordered``
-    defines: it sorts by node count, then sorts each tie by sort key, and leaves arguments of
-    equal keys in their given order. Tuples compare element by element and stop at the first
-    difference, so a sort key is rarely walked far. The order, hence the output, is the same;
-    only the time changes.
+    Here the node count is memoised and ``ordered`` (called with its default keys) is the
+    stable sort on the key (node count, sort key), which is the order ``ordered`` defines: it
+    sorts by node count, then sorts each tie by sort key, and leaves arguments of equal keys in
+    their given order. Tuples compare element by element and stop at the first difference, so
+    a sort key is rarely walked far. The order, hence the output, is the same; only the time
+    changes.
     """
     original_count = getattr(sorting, "_node_count", None)
-    original_ordered = getattr(cse_main, "ordered", None)
-    if original_count is None or original_ordered is None:  # another SymPy: nothing to patch
+    originals = [getattr(module, "ordered", None) for module in _ORDERING_MODULES]
+    if original_count is None or None in originals:  # another SymPy: nothing to patch
         yield
         return
     counts = {}
@@ -178,27 +186,67 @@ def _canonical_order_memoised():
         return count
 
     def canonical_key(e):
-        return (node_count(e), sorting.default_sort_key(e))
+        return (sorting._nodes(e), sorting.default_sort_key(e))
 
     def ordered(seq, keys=None, default=True, warn=False):
         if keys is not None or not default or warn:
-            return original_ordered(seq, keys, default, warn)
+            return sorting.ordered(seq, keys, default, warn)
         return iter(sorted(seq, key=canonical_key))
 
     sorting._node_count = node_count
-    cse_main.ordered = ordered
+    for module in _ORDERING_MODULES:
+        module.ordered = ordered
     try:
         yield
     finally:
         sorting._node_count = original_count
-        cse_main.ordered = original_ordered
+        for module, original in zip(_ORDERING_MODULES, originals):
+            module.ordered = original
+
+
+@contextlib.contextmanager
+def memoised_free_symbols():
+    """Memoise ``Basic.free_symbols`` while the generator runs.
+
+    SymPy's assumptions (asked when a relational or a sum is built, as in the conditions of the
+    inverse kinematics once numbers are substituted) collect the free symbols of whole
+    expressions, a walk of the tree at every use of a shared subexpression: with a numeric
+    twist, 45 million calls and 170 s to specialise the UR5's ikine. The set is a pure function
+    of the expression, each call gets its own copy (callers may change it), and subclasses that
+    define their own (Symbol, Derivative, ...) keep them: only the time changes.
+    """
+    original = Basic.__dict__.get("free_symbols")
+    if not isinstance(original, property):  # another SymPy: nothing to memoise
+        yield
+        return
+    memo = {}
+
+    def free_symbols(self):
+        found = memo.get(self)
+        if found is None:
+            found = memo[self] = original.fget(self)
+        return set(found)
+
+    Basic.free_symbols = property(free_symbols, doc=original.__doc__)
+    try:
+        yield
+    finally:
+        Basic.free_symbols = original
+
+
+@contextlib.contextmanager
+def memoised_sympy():
+    """The generator's SymPy walks memoised (:func:`memoised_ordering`,
+    :func:`memoised_free_symbols`): the same results, in DAG rather than tree time."""
+    with memoised_ordering(), memoised_free_symbols():
+        yield
 
 
 def optimise(kernel: Kernel, joint_symbols) -> Straightline:
     """Named trig intermediates, then one CSE over all outputs (canonical order)."""
     flat = [(arg.name, i, sp.sympify(e)) for arg in kernel.outputs for i, e in enumerate(arg.entries)]
     expressions, trig = name_trig([e for _, _, e in flat], joint_symbols)
-    with _canonical_order_memoised():
+    with memoised_ordering():
         temporaries, reduced = sp.cse(expressions, symbols=sp.numbered_symbols("t", real=True),
                                       order="canonical")
     writes = tuple((name, i, e) for (name, i, _), e in zip(flat, reduced))

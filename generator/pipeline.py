@@ -17,7 +17,7 @@ from kr16_models.progress import Progress
 
 from . import __version__, emit_c, emit_cython, emit_latex
 from .description import Description
-from .kernel import optimise
+from .kernel import memoised_sympy, optimise
 from .models import Models
 
 
@@ -60,6 +60,11 @@ def worth_specialising(specialised, general) -> bool:
 
 def generate(description: Description, progress: Progress | None = None) -> dict:
     """Return {file name: text} of everything generated/<robot>/ holds, manifest included."""
+    with memoised_sympy():
+        return _generate(description, progress)
+
+
+def _generate(description: Description, progress: Progress | None) -> dict:
     progress = progress or Progress(description.name, enabled=False)
     robot = description.name
     models = Models(description)

@@ -23,7 +23,7 @@ from sympy.simplify import cse_main
 
 from kr16_models import generator
 from kr16_models.generator.description import load
-from kr16_models.generator.kernel import _canonical_order_memoised
+from kr16_models.generator.kernel import memoised_ordering
 from kr16_models.generator.models import Models
 from kr16_models.generator.pipeline import generate
 from kr16_models.generator.writer import differences, write_robot
@@ -687,18 +687,21 @@ def _tied_expressions(seed: int) -> list:
 @pytest.mark.parametrize("seed", range(5))
 def test_canonical_order_is_sympys_ordered(seed):
     """The memoised ordering CSE runs under gives the order SymPy's own ``ordered`` gives,
-    ties and equal elements included (it only changes the time), and a CSE under it prints
-    the same temporaries and results."""
+    ties and equal elements included (it only changes the time): a CSE under it prints the
+    same temporaries and results, and a conjunction the same conditions in the same order."""
     expressions = _tied_expressions(seed)
     expected = list(ordered(expressions))
     assert expected != expressions  # the order is not trivially the given one
     counts = [_node_count(e) for e in set(expressions)]
     assert len(set(counts)) < len(counts)  # distinct expressions tied on node count
-    with _canonical_order_memoised():
+    with memoised_ordering():
         assert cse_main.ordered is not ordered
         got = list(cse_main.ordered(expressions))
         patched = sp.cse(expressions, order="canonical")
+        conjunction = sp.And(*[sp.Gt(e, 0) for e in expressions], evaluate=False)
     assert cse_main.ordered is ordered  # restored
     assert [sp.srepr(e) for e in got] == [sp.srepr(e) for e in expected]
     plain = sp.cse(expressions, order="canonical")
     assert sp.srepr(patched) == sp.srepr(plain)
+    plain = sp.And(*[sp.Gt(e, 0) for e in expressions], evaluate=False)
+    assert sp.srepr(conjunction) == sp.srepr(plain)
