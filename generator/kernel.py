@@ -15,9 +15,8 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import sympy as sp
-from sympy.core import sorting
+from sympy.core import operations, sorting
 from sympy.core.basic import Basic
-from sympy.core import operations
 from sympy.logic import boolalg
 from sympy.simplify import cse_main
 
@@ -237,7 +236,9 @@ def memoised_free_symbols():
 @contextlib.contextmanager
 def memoised_sympy():
     """The generator's SymPy walks memoised (:func:`memoised_ordering`,
-    :func:`memoised_free_symbols`): the same results, in DAG rather than tree time."""
+    :func:`memoised_free_symbols`): the same results, in DAG rather than tree time. The
+    patches are process-wide while the context lasts (``generate`` runs in it), and undone on
+    leaving it, error or not."""
     with memoised_ordering(), memoised_free_symbols():
         yield
 

@@ -23,7 +23,7 @@ from sympy.simplify import cse_main
 
 from kr16_models import generator
 from kr16_models.generator.description import load
-from kr16_models.generator.kernel import memoised_ordering
+from kr16_models.generator.kernel import memoised_free_symbols, memoised_ordering
 from kr16_models.generator.models import Models
 from kr16_models.generator.pipeline import generate
 from kr16_models.generator.writer import differences, write_robot
@@ -705,3 +705,27 @@ def test_canonical_order_is_sympys_ordered(seed):
     assert sp.srepr(patched) == sp.srepr(plain)
     plain = sp.And(*[sp.Gt(e, 0) for e in expressions], evaluate=False)
     assert sp.srepr(conjunction) == sp.srepr(plain)
+
+
+def test_memoised_free_symbols_are_sympys():
+    """Under the memo, free_symbols gives SymPy's own sets (classes with their own, such as
+    Derivative and Piecewise, included), a fresh copy each time (a caller that changes it
+    changes nothing else), and the property is restored on leaving, even on an error."""
+    x, y, z = sp.symbols("x y z", real=True)
+    f = sp.Function("f")
+    shared = sp.sin(x * y) + z
+    expressions = [shared * shared.diff(x), sp.Derivative(f(x, y), x) + shared,
+                   sp.Piecewise((x, y > 0), (z, True)), sp.Integer(3)]
+    expected = [e.free_symbols for e in expressions]
+    original = sp.Basic.__dict__["free_symbols"]
+    with memoised_free_symbols():
+        assert sp.Basic.__dict__["free_symbols"] is not original
+        for _ in range(2):
+            got = [e.free_symbols for e in expressions]
+            assert got == expected
+            got[0].add(sp.Symbol("w"))  # the caller's copy only
+    assert sp.Basic.__dict__["free_symbols"] is original
+    with pytest.raises(RuntimeError):
+        with memoised_free_symbols():
+            raise RuntimeError
+    assert sp.Basic.__dict__["free_symbols"] is original
