@@ -36,7 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from kr16_models.naming import MAX_LABEL_LENGTH, robot_name_problem
-from kr16_models.urdf import rotation_rpy
+from kr16_models.urdf import _rotation_rpy
 
 #: Joint types of the URDF specification.
 URDF_JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "planar")
@@ -495,7 +495,7 @@ def description_text(imported: ImportedChain) -> str:
     if imported.dropped:
         lines.append("fixed_links = " + _toml_string(
             "fixed to the base, not part of the model: " + ", ".join(imported.dropped)))
-    tool_rpy = rotation_rpy(imported.tool[:3, :3])
+    tool_rpy = _rotation_rpy(imported.tool[:3, :3])
     lines += ["", "[tool]", f"xyz = {_vector(imported.tool[:3, 3])}",
               f"rpy_deg = {_vector(tool_rpy, _degrees)}"]
     for item in imported.joints:
@@ -503,7 +503,7 @@ def description_text(imported: ImportedChain) -> str:
         if item.origin is None:
             xyz, rpy = joint.xyz, joint.rpy
         else:
-            xyz, rpy = item.origin[:3, 3], rotation_rpy(item.origin[:3, :3])
+            xyz, rpy = item.origin[:3, 3], _rotation_rpy(item.origin[:3, :3])
         revolute = joint.type != "prismatic"
         lines += ["", "[[joints]]", f"name = {_toml_string(item.name)}",
                   f'type = "{joint.type}"', f"xyz = {_vector(xyz)}",

@@ -62,9 +62,9 @@ def _split_row(convention, joint_type, a, alpha, d, theta) -> tuple:
     raise ValueError(f"convention: expected 'standard', 'modified' or 'chain', got {convention!r}")
 
 
-def rotation_rpy(R) -> tuple:
+def _rotation_rpy(R) -> tuple:
     """Roll, pitch, yaw of R = Rz(yaw) Ry(pitch) Rx(roll), the URDF convention (roll = 0 at
-    pitch = +-pi/2); the URDF importer writes origins with it too."""
+    pitch = +-pi/2); internal, shared with the importer (kr16_models.generator.urdf)."""
     cos_pitch = math.hypot(R[0, 0], R[1, 0])
     pitch = math.atan2(-R[2, 0], cos_pitch)
     if cos_pitch < 1e-12:
@@ -77,7 +77,8 @@ def _text(values) -> str:
 
 
 def _origin(parent, T):
-    ElementTree.SubElement(parent, "origin", xyz=_text(T[:3, 3]), rpy=_text(rotation_rpy(T[:3, :3])))
+    ElementTree.SubElement(parent, "origin", xyz=_text(T[:3, 3]),
+                           rpy=_text(_rotation_rpy(T[:3, :3])))
 
 
 def _inertial(link, row, pose):
