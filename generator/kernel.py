@@ -168,11 +168,15 @@ def memoised_ordering():
     sorts by node count, then sorts each tie by sort key, and leaves arguments of equal keys in
     their given order. Tuples compare element by element and stop at the first difference, so
     a sort key is rarely walked far. The order, hence the output, is the same; only the time
-    changes.
+    changes. Entered again while it is active (``optimise`` inside ``generate``), it keeps the
+    memo it already has.
     """
     original_count = getattr(sorting, "_node_count", None)
     originals = [getattr(module, "ordered", None) for module in _ORDERING_MODULES]
     if original_count is None or None in originals:  # another SymPy: nothing to patch
+        yield
+        return
+    if getattr(cse_main.ordered, "memoised", False):  # already active: keep its memo
         yield
         return
     counts = {}
@@ -192,6 +196,7 @@ def memoised_ordering():
             return sorting.ordered(seq, keys, default, warn)
         return iter(sorted(seq, key=canonical_key))
 
+    ordered.memoised = True
     sorting._node_count = node_count
     for module in _ORDERING_MODULES:
         module.ordered = ordered

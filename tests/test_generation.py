@@ -696,6 +696,10 @@ def test_canonical_order_is_sympys_ordered(seed):
     assert len(set(counts)) < len(counts)  # distinct expressions tied on node count
     with memoised_ordering():
         assert cse_main.ordered is not ordered
+        active = cse_main.ordered
+        with memoised_ordering():  # entered again (optimise inside generate): the same memo
+            assert cse_main.ordered is active
+        assert cse_main.ordered is active  # still active after the inner exit
         got = list(cse_main.ordered(expressions))
         patched = sp.cse(expressions, order="canonical")
         conjunction = sp.And(*[sp.Gt(e, 0) for e in expressions], evaluate=False)
