@@ -17,6 +17,8 @@ from functools import cached_property
 import sympy as sp
 from sympy.core import operations, sorting
 from sympy.core.basic import Basic
+from sympy.core.expr import Expr
+from sympy.core.function import Derivative
 from sympy.logic import boolalg
 from sympy.simplify import cse_main
 
@@ -163,7 +165,7 @@ def memoised_ordering():
     arguments in a dict keyed by their sort keys, nested tuples as large as the tree, hashed
     anew each time (a SymPy Float's hash is computed from its mpf value).
 
-    Here the node count is memoised and ``ordered`` (called with its default keys) is the
+    Here the node count and the key are memoised, and ``ordered`` (called with its default keys) is the
     stable sort on the key (node count, sort key), which is the order ``ordered`` defines: it
     sorts by node count, then sorts each tie by sort key, and leaves arguments of equal keys in
     their given order. Tuples compare element by element and stop at the first difference, so
@@ -188,8 +190,15 @@ def memoised_ordering():
             counts[e] = count
         return count
 
+    keys = {}
+
     def canonical_key(e):
-        return (sorting._nodes(e), sorting.default_sort_key(e))
+        if not isinstance(e, Basic):
+            return (sorting._nodes(e), sorting.default_sort_key(e))
+        key = keys.get(e)
+        if key is None:
+            key = keys[e] = (sorting._nodes(e), sorting.default_sort_key(e))
+        return key
 
     def ordered(seq, keys=None, default=True, warn=False):
         if keys is not None or not default or warn:
@@ -239,12 +248,106 @@ def memoised_free_symbols():
 
 
 @contextlib.contextmanager
+def memoised_derivatives():
+    """Memoise ``expr.diff(x)`` by one symbol while the generator runs.
+
+    SymPy's ``Derivative`` evaluates ``d/dx`` of a node by its ``_eval_derivative``, which
+    differentiates the arguments by calling ``diff`` on each, then walks the whole result
+    (``replace``) to make any unevaluated ``Derivative`` in it canonical: at every level of
+    the recursion, so a derivative costs the tree times its depth, and a subexpression shared
+    by the entries of M(q) is differentiated again at each use. Here ``(expr, x)`` is looked
+    up first; on a miss the value is the one SymPy computes for a single symbol: zero when
+    ``x`` is not a free symbol, else ``_eval_derivative_n_times(x, 1)``, whose result SymPy's
+    walk returns unchanged when it holds no ``Derivative`` (checked over the DAG). Any other
+    call (several variables, options, a result holding a ``Derivative``) goes to SymPy as it
+    is. Only the time changes.
+    """
+    original = Expr.__dict__.get("diff")
+    if original is None:  # another SymPy: nothing to memoise
+        yield
+        return
+    memo, holds = {}, {}
+
+    def holds_derivative(e):
+        found = holds.get(e)
+        if found is None:
+            found = isinstance(e, Derivative) or any(map(holds_derivative, e.args))
+            holds[e] = found
+        return found
+
+    def single_symbol(symbols):
+        """x for ``diff(x)`` or ``diff((x, 1))`` (as a product differentiates its factors),
+        0 for ``diff((x, 0))``, None for any other call."""
+        if len(symbols) != 1:
+            return None
+        x = symbols[0]
+        if isinstance(x, tuple) and len(x) == 2 and x[1] in (0, 1):
+            x = x[0] if x[1] == 1 else 0
+        return x if x == 0 or isinstance(x, sp.Symbol) else None
+
+    def diff(self, *symbols, **assumptions):
+        x = single_symbol(symbols)
+        if assumptions or x is None or isinstance(self, Derivative):
+            return original(self, *symbols, **assumptions)
+        if x == 0:  # the zeroth derivative
+            return self
+        key = (self, x)
+        found = memo.get(key)
+        if found is None:
+            if x not in self.free_symbols:
+                found = sp.S.Zero
+            else:
+                found = self._eval_derivative_n_times(x, sp.S.One)
+                if found is None or holds_derivative(found):
+                    found = original(self, x)
+            memo[key] = found
+        return found
+
+    diff.__doc__ = original.__doc__
+    Expr.diff = diff
+    try:
+        yield
+    finally:
+        Expr.diff = original
+
+
+@contextlib.contextmanager
+def memoised_term_order():
+    """Memoise ``Expr.as_ordered_terms()`` (SymPy's default order, terms only) while the
+    generator runs: the printers order the terms of every sum they print (the scalar C, the
+    four-state C and the LaTeX print the same sums), and so does the sort key of a sum, which
+    the canonical ordering asks for. The order is a pure function of the sum; each caller gets
+    its own list. Only the time changes."""
+    original = Expr.__dict__.get("as_ordered_terms")
+    if original is None:  # another SymPy: nothing to memoise
+        yield
+        return
+    memo = {}
+
+    def as_ordered_terms(self, order=None, data=False):
+        if order is not None or data:
+            return original(self, order, data)
+        terms = memo.get(self)
+        if terms is None:
+            terms = memo[self] = tuple(original(self))
+        return list(terms)
+
+    as_ordered_terms.__doc__ = original.__doc__
+    Expr.as_ordered_terms = as_ordered_terms
+    try:
+        yield
+    finally:
+        Expr.as_ordered_terms = original
+
+
+@contextlib.contextmanager
 def memoised_sympy():
     """The generator's SymPy walks memoised (:func:`memoised_ordering`,
-    :func:`memoised_free_symbols`): the same results, in DAG rather than tree time. The
-    patches are process-wide while the context lasts (``generate`` runs in it), and undone on
-    leaving it, error or not."""
-    with memoised_ordering(), memoised_free_symbols():
+    :func:`memoised_free_symbols`, :func:`memoised_derivatives`, :func:`memoised_term_order`):
+    the same results, in DAG rather than tree time. The patches are process-wide while the
+    context lasts (``generate`` runs in it), and undone on leaving it, error or not."""
+    with memoised_ordering(), memoised_free_symbols(), memoised_derivatives(), \
+            memoised_term_order():
         yield
 
 

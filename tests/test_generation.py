@@ -23,7 +23,8 @@ from sympy.simplify import cse_main
 
 from kr16_models import generator
 from kr16_models.generator.description import load
-from kr16_models.generator.kernel import memoised_free_symbols, memoised_ordering
+from kr16_models.generator.kernel import (memoised_derivatives, memoised_free_symbols,
+                                          memoised_ordering, memoised_term_order)
 from kr16_models.generator.models import Models
 from kr16_models.generator.pipeline import generate
 from kr16_models.generator.writer import differences, write_robot
@@ -733,3 +734,56 @@ def test_memoised_free_symbols_are_sympys():
         with memoised_free_symbols():
             raise RuntimeError
     assert sp.Basic.__dict__["free_symbols"] is original
+
+
+def test_memoised_derivatives_are_sympys():
+    """Under the memo, ``diff`` by one symbol gives SymPy's own expression (the same tree,
+    compared by srepr) for sums, products, powers, sines and cosines sharing subexpressions,
+    by ``x``, ``(x, 1)`` and ``(x, 0)``; a call it does not cover (two variables, a function
+    without a derivative rule, so a result holding a Derivative) is SymPy's; ``diff`` is
+    restored on leaving, even on an error."""
+    q1, q2, q3, a, b = sp.symbols("q1 q2 q3 a b", real=True)
+    f = sp.Function("f")
+    shared = a * sp.cos(q1) * sp.sin(q2 + q3) - b * sp.sin(q1) ** 2
+    M = [shared * shared + sp.cos(q2) * shared, (shared + q3) ** 3 / (2 + sp.cos(q3)),
+         sp.Rational(1, 2) * (shared - sp.sin(q1 + q2)) * a * q2, sp.Integer(7), a * f(q1) * shared]
+    calls = [(q1,), (q2,), (q3,), ((q2, 1),), ((q1, 0),), (q1, q2), ((q1, 2),)]
+    expected = [[sp.srepr(e.diff(*call)) for call in calls] for e in M]
+    original = sp.Expr.__dict__["diff"]
+    with memoised_derivatives():
+        assert sp.Expr.__dict__["diff"] is not original
+        for _ in range(2):  # filled, then from the memo
+            got = [[sp.srepr(e.diff(*call)) for call in calls] for e in M]
+            assert got == expected
+        assert "Derivative" in got[4][0]  # f(q1) has no rule: SymPy's unevaluated derivative
+    assert sp.Expr.__dict__["diff"] is original
+    with pytest.raises(RuntimeError):
+        with memoised_derivatives():
+            raise RuntimeError
+    assert sp.Expr.__dict__["diff"] is original
+
+
+def test_memoised_term_order_is_sympys():
+    """Under the memo, the terms of a sum come in SymPy's own order (default order, and any
+    other asked for), the printers print the same text, each caller gets its own list, and
+    the method is restored on leaving, even on an error."""
+    expressions = [e for e in _tied_expressions(7) if e.is_Add]
+    expressions += [sp.Add(*_tied_expressions(8)), 2 - 3 * sp.Symbol("x", real=True)]
+    expected = [e.as_ordered_terms() for e in expressions]
+    lex = [e.as_ordered_terms(order="rev-lex") for e in expressions]
+    printed = [(sp.ccode(e), sp.latex(e), sp.default_sort_key(e)) for e in expressions]
+    original = sp.Expr.__dict__["as_ordered_terms"]
+    with memoised_term_order():
+        assert sp.Expr.__dict__["as_ordered_terms"] is not original
+        for _ in range(2):  # filled, then from the memo
+            got = [e.as_ordered_terms() for e in expressions]
+            assert got == expected
+            got[0].append(sp.Integer(5))  # the caller's list only
+            assert [e.as_ordered_terms(order="rev-lex") for e in expressions] == lex
+            assert [(sp.ccode(e), sp.latex(e), sp.default_sort_key(e))
+                    for e in expressions] == printed
+    assert sp.Expr.__dict__["as_ordered_terms"] is original
+    with pytest.raises(RuntimeError):
+        with memoised_term_order():
+            raise RuntimeError
+    assert sp.Expr.__dict__["as_ordered_terms"] is original
