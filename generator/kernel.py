@@ -313,31 +313,56 @@ def memoised_derivatives():
 
 @contextlib.contextmanager
 def memoised_term_order():
-    """Memoise ``Expr.as_ordered_terms()`` (SymPy's default order, terms only) while the
-    generator runs: the printers order the terms of every sum they print (the scalar C, the
-    four-state C and the LaTeX print the same sums), and so does the sort key of a sum, which
-    the canonical ordering asks for. The order is a pure function of the sum; each caller gets
-    its own list. Only the time changes."""
-    original = Expr.__dict__.get("as_ordered_terms")
-    if original is None:  # another SymPy: nothing to memoise
+    """Memoise SymPy's default order of terms and sort keys while the generator runs:
+    ``Expr.as_ordered_terms()`` and ``sort_key()`` (of ``Expr`` and ``Basic``, default order).
+
+    The printers order the terms of every sum they print (the scalar C, the four-state C and
+    the LaTeX print the same sums), and the canonical ordering of the CSE sorts the arguments
+    of every sum and product by their sort keys, which recurse through the whole tree below
+    them (SymPy's own cache holds the last thousand). Both are pure functions of the
+    expression; each caller of ``as_ordered_terms`` gets its own list, and a sort key is a
+    tuple. Subclasses that define their own sort key (symbols, numbers) keep it. Only the time
+    changes.
+    """
+    original_terms = Expr.__dict__.get("as_ordered_terms")
+    original_keys = {cls: cls.__dict__.get("sort_key") for cls in (Expr, Basic)}
+    if original_terms is None or None in original_keys.values():  # another SymPy
         yield
         return
-    memo = {}
+    terms_memo = {}
 
     def as_ordered_terms(self, order=None, data=False):
         if order is not None or data:
-            return original(self, order, data)
-        terms = memo.get(self)
+            return original_terms(self, order, data)
+        terms = terms_memo.get(self)
         if terms is None:
-            terms = memo[self] = tuple(original(self))
+            terms = terms_memo[self] = tuple(original_terms(self))
         return list(terms)
 
-    as_ordered_terms.__doc__ = original.__doc__
+    def memoised_key(original):
+        memo = {}
+
+        def sort_key(self, order=None):
+            if order is not None:
+                return original(self, order)
+            key = memo.get(self)
+            if key is None:
+                key = memo[self] = original(self)
+            return key
+
+        sort_key.__doc__ = original.__doc__
+        return sort_key
+
+    as_ordered_terms.__doc__ = original_terms.__doc__
     Expr.as_ordered_terms = as_ordered_terms
+    for cls, original in original_keys.items():
+        cls.sort_key = memoised_key(original)
     try:
         yield
     finally:
-        Expr.as_ordered_terms = original
+        Expr.as_ordered_terms = original_terms
+        for cls, original in original_keys.items():
+            cls.sort_key = original
 
 
 @contextlib.contextmanager

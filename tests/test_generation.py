@@ -765,16 +765,25 @@ def test_memoised_derivatives_are_sympys():
 
 def test_memoised_term_order_is_sympys():
     """Under the memo, the terms of a sum come in SymPy's own order (default order, and any
-    other asked for), the printers print the same text, each caller gets its own list, and
-    the method is restored on leaving, even on an error."""
+    other asked for), sort keys of expressions and conditions are SymPy's, the printers print
+    the same text, each caller gets its own list, and the methods are restored on leaving,
+    even on an error."""
     expressions = [e for e in _tied_expressions(7) if e.is_Add]
     expressions += [sp.Add(*_tied_expressions(8)), 2 - 3 * sp.Symbol("x", real=True)]
     expected = [e.as_ordered_terms() for e in expressions]
     lex = [e.as_ordered_terms(order="rev-lex") for e in expressions]
     printed = [(sp.ccode(e), sp.latex(e), sp.default_sort_key(e)) for e in expressions]
     original = sp.Expr.__dict__["as_ordered_terms"]
+    keys = [sp.Expr.__dict__["sort_key"], sp.Basic.__dict__["sort_key"]]
+    conditions = [sp.And(e > 0, e < 2) for e in expressions]
+    condition_keys = [c.sort_key() for c in conditions]
+    sort_keys = [e.sort_key() for e in expressions]
     with memoised_term_order():
         assert sp.Expr.__dict__["as_ordered_terms"] is not original
+        assert [sp.Expr.__dict__["sort_key"], sp.Basic.__dict__["sort_key"]] != keys
+        for _ in range(2):
+            assert [e.sort_key() for e in expressions] == sort_keys
+            assert [c.sort_key() for c in conditions] == condition_keys
         for _ in range(2):  # filled, then from the memo
             got = [e.as_ordered_terms() for e in expressions]
             assert got == expected
@@ -783,7 +792,9 @@ def test_memoised_term_order_is_sympys():
             assert [(sp.ccode(e), sp.latex(e), sp.default_sort_key(e))
                     for e in expressions] == printed
     assert sp.Expr.__dict__["as_ordered_terms"] is original
+    assert [sp.Expr.__dict__["sort_key"], sp.Basic.__dict__["sort_key"]] == keys
     with pytest.raises(RuntimeError):
         with memoised_term_order():
             raise RuntimeError
     assert sp.Expr.__dict__["as_ordered_terms"] is original
+    assert [sp.Expr.__dict__["sort_key"], sp.Basic.__dict__["sort_key"]] == keys
