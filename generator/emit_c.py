@@ -557,10 +557,26 @@ def _source(robot: str, code, banner: str, statements: list, notes=(),
     lines += [f" * {line}".rstrip() for line in kernel.doc.strip().splitlines()]
     lines += [" *"] + _layout_comment(kernel.inputs, "in ") + _layout_comment(kernel.outputs, "out")
     lines += [f" * {note}" for note in notes] + [" */"]
-    lines += [f"static inline void {name}_one(" + signature(robot, code).split("(", 1)[1], "{"]
-    lines += _unused_inputs(kernel, statements) + statements
-    lines += ["}", "", signature(robot, code), "{"]
+    arguments = signature(robot, code).split("(", 1)[1]
     call = ", ".join(arg.name for arg in kernel.inputs + kernel.outputs)
+    clone = MATH_HEADER in includes[-1]
+    # With the header, the single-state statements are compiled twice: as they are (the
+    # portable path) and for AVX2, taken where the CPU has it (kernel_math.h).
+    inline = "KERNEL_MATH_INLINE " if clone else ""
+    lines += [f"static inline {inline}void {name}_one(" + arguments, "{"]
+    lines += _unused_inputs(kernel, statements) + statements
+    lines += ["}", ""]
+    if clone:
+        lines += ["#if KERNEL_MATH_AVX2",
+                  f"/* The statements of {name}_one compiled for AVX2: the same operations "
+                  "in the same order,", " * each rounded as in the portable code (no FMA), "
+                  "so the same result bit for bit. */",
+                  f"KERNEL_MATH_TARGET static void {name}_one_avx2({arguments}", "{",
+                  f"    {name}_one({call});", "}", "#endif", ""]
+    lines += [signature(robot, code), "{"]
+    if clone:
+        lines += ["#if KERNEL_MATH_AVX2", "    if (kernel_math_avx2_enabled) {",
+                  f"        {name}_one_avx2({call});", "        return;", "    }", "#endif"]
     lines += [f"    {name}_one({call});", "}", ""]
     if vector_statements is not None:
         lines += _vector_source(robot, code, vector_statements)
@@ -572,7 +588,7 @@ def _source(robot: str, code, banner: str, statements: list, notes=(),
     advanced = [f"{arg.name} + k * {arg.size}" if arg.batched else arg.name
                 for arg in kernel.inputs + kernel.outputs]
     lines += ["    for (size_t k = 0; k < count; ++k) {",
-              f"        {name}_one({', '.join(advanced)});", "    }", "}", ""]
+              f"        {name}({', '.join(advanced)});", "    }", "}", ""]
     return "\n".join(lines)
 
 

@@ -16,7 +16,7 @@
  *   out C[36] (6x6, row-major, per state): Coriolis matrix
  * Operations after CSE: 4318.
  */
-static inline void kr16_coriolis_one(const double *restrict q, const double *restrict qd, const double *restrict parameters, double *restrict C)
+static inline KERNEL_MATH_INLINE void kr16_coriolis_one(const double *restrict q, const double *restrict qd, const double *restrict parameters, double *restrict C)
 {
     const double q1 = q[0];
     const double q2 = q[1];
@@ -1138,8 +1138,23 @@ static inline void kr16_coriolis_one(const double *restrict q, const double *res
     C[35] = 0.0;
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of kr16_coriolis_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void kr16_coriolis_one_avx2(const double *restrict q, const double *restrict qd, const double *restrict parameters, double *restrict C)
+{
+    kr16_coriolis_one(q, qd, parameters, C);
+}
+#endif
+
 void kr16_coriolis(const double *restrict q, const double *restrict qd, const double *restrict parameters, double *restrict C)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        kr16_coriolis_one_avx2(q, qd, parameters, C);
+        return;
+    }
+#endif
     kr16_coriolis_one(q, qd, parameters, C);
 }
 
@@ -2276,6 +2291,6 @@ void kr16_coriolis_batch(size_t count, const double *restrict q, const double *r
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        kr16_coriolis_one(q + k * 6, qd + k * 6, parameters, C + k * 36);
+        kr16_coriolis(q + k * 6, qd + k * 6, parameters, C + k * 36);
     }
 }

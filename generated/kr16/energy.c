@@ -16,7 +16,7 @@
  *   out E[2] (2, row-major, per state): kinetic, potential (J)
  * Operations after CSE: 1422.
  */
-static inline void kr16_energy_one(const double *restrict q, const double *restrict qd, const double *restrict parameters, const double *restrict gravity, double *restrict E)
+static inline KERNEL_MATH_INLINE void kr16_energy_one(const double *restrict q, const double *restrict qd, const double *restrict parameters, const double *restrict gravity, double *restrict E)
 {
     const double q1 = q[0];
     const double q2 = q[1];
@@ -353,8 +353,23 @@ static inline void kr16_energy_one(const double *restrict q, const double *restr
     E[1] = -gx*(M1*t194 + MX1*c1 + MZ1*s1) - gx*(M2*t198 + MZ2*s1 - c1*t184 + c1*t185) - gx*(M3*t204 - MX3*t203 + MY3*s1 + MZ3*t202) - gx*(M4*t220 + MX4*(-s23*t211 - t212) - MY4*t202 + MZ4*t219) - gx*(M5*t220 + MX5*(-s5*t202 - t209*t211 - t228) + MY5*t219 + MZ5*t227) - gx*(M6*(-c1*t15*t226 + 0.158*c5*t202 + t220 - 0.158*t225) + MX6*(c1*s23*s4*s6 - c6*t228 - t202*t3 - t209*t230 - t231) + MY6*(c4*c6*s1 - c6*t218 - s6*t228 - t202*t5 - t209*t232) + MZ6*t227) - gy*(-M1*t195 - MX1*s1 + MZ1*c1) - gy*(-M2*t199 + MZ2*c1 + s1*t184 - s1*t185) - gy*(-M3*t206 + MX3*s1*s23 + MY3*c1 - MZ3*t205) - gy*(M4*t217 + MX4*(c4*s1*s23 - t215) + MY4*t205 + MZ4*t214) - gy*(M5*t217 + MX5*(c4*s1*t209 + s5*t205 - t221) + MY5*t214 + MZ5*t224) - gy*(M6*(0.158*c4*s1*s23*s5 - t216 - 0.158*t222 - 0.158*t223) + MX6*(c23*c6*s1*s5 + c4*c5*c6*s1*s23 - c6*t221 - s6*t213 - t232) + MY6*(c6*t213 - s6*t221 + t205*t5 + t209*t231 + t230) + MZ6*t224) - gz*(0.675*M1 - MY1) - gz*(-M2*t196 - MX2*s2 - MY2*c2) - gz*(-M3*t197 - MX3*c23 - MZ3*s23) - gz*(M4*t201 + MY4*s23 - c23*t134 - c23*t144) - gz*(M5*t201 + MX5*(-c5*t208 + s23*s5) - MY5*t207 + MZ5*t210) - gz*(M6*(-c23*s5*t15 - t200 - 0.158*t209) + MX6*(c6*t226 + s6*t207 - t229*t25) + MY6*(-c6*t207 + s23*s5*s6 - t229*t27) + MZ6*t210);
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of kr16_energy_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void kr16_energy_one_avx2(const double *restrict q, const double *restrict qd, const double *restrict parameters, const double *restrict gravity, double *restrict E)
+{
+    kr16_energy_one(q, qd, parameters, gravity, E);
+}
+#endif
+
 void kr16_energy(const double *restrict q, const double *restrict qd, const double *restrict parameters, const double *restrict gravity, double *restrict E)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        kr16_energy_one_avx2(q, qd, parameters, gravity, E);
+        return;
+    }
+#endif
     kr16_energy_one(q, qd, parameters, gravity, E);
 }
 
@@ -735,6 +750,6 @@ void kr16_energy_batch(size_t count, const double *restrict q, const double *res
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        kr16_energy_one(q + k * 6, qd + k * 6, parameters, gravity, E + k * 2);
+        kr16_energy(q + k * 6, qd + k * 6, parameters, gravity, E + k * 2);
     }
 }

@@ -15,7 +15,7 @@
  *   out T[16] (4x4, row-major, per state): tool pose
  * Operations after CSE: 272.
  */
-static inline void kr16_fkine_one(const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict T)
+static inline KERNEL_MATH_INLINE void kr16_fkine_one(const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict T)
 {
     const double q1 = q[0];
     const double q2 = q[1];
@@ -130,8 +130,23 @@ static inline void kr16_fkine_one(const double *restrict q, const double *restri
     T[15] = 1.0;
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of kr16_fkine_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void kr16_fkine_one_avx2(const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict T)
+{
+    kr16_fkine_one(q, base, tool, T);
+}
+#endif
+
 void kr16_fkine(const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict T)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        kr16_fkine_one_avx2(q, base, tool, T);
+        return;
+    }
+#endif
     kr16_fkine_one(q, base, tool, T);
 }
 
@@ -274,6 +289,6 @@ void kr16_fkine_batch(size_t count, const double *restrict q, const double *rest
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        kr16_fkine_one(q + k * 6, base, tool, T + k * 16);
+        kr16_fkine(q + k * 6, base, tool, T + k * 16);
     }
 }

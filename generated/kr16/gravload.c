@@ -15,7 +15,7 @@
  *   out Q[6] (6, row-major, per state): gravity torques
  * Operations after CSE: 774.
  */
-static inline void kr16_gravload_one(const double *restrict q, const double *restrict parameters, const double *restrict gravity, double *restrict Q)
+static inline KERNEL_MATH_INLINE void kr16_gravload_one(const double *restrict q, const double *restrict parameters, const double *restrict gravity, double *restrict Q)
 {
     const double q1 = q[0];
     const double q2 = q[1];
@@ -205,8 +205,23 @@ static inline void kr16_gravload_one(const double *restrict q, const double *res
     Q[5] = -gx*(MX6*t51 - MY6*t48) - gy*(-MX6*t52 + MY6*t53) - gz*(MX6*(c6*t115 + s6*t125 - s6*t36) + MY6*(-c6*t125 + c6*t36 + s6*t115));
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of kr16_gravload_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void kr16_gravload_one_avx2(const double *restrict q, const double *restrict parameters, const double *restrict gravity, double *restrict Q)
+{
+    kr16_gravload_one(q, parameters, gravity, Q);
+}
+#endif
+
 void kr16_gravload(const double *restrict q, const double *restrict parameters, const double *restrict gravity, double *restrict Q)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        kr16_gravload_one_avx2(q, parameters, gravity, Q);
+        return;
+    }
+#endif
     kr16_gravload_one(q, parameters, gravity, Q);
 }
 
@@ -433,6 +448,6 @@ void kr16_gravload_batch(size_t count, const double *restrict q, const double *r
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        kr16_gravload_one(q + k * 6, parameters, gravity, Q + k * 6);
+        kr16_gravload(q + k * 6, parameters, gravity, Q + k * 6);
     }
 }

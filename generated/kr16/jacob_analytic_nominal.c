@@ -15,7 +15,7 @@
  *   out J[36] (6x6, row-major, per state): jacobian
  * Operations after CSE: 293.
  */
-static inline void kr16_jacob_analytic_nominal_one(const double *restrict q, double *restrict J)
+static inline KERNEL_MATH_INLINE void kr16_jacob_analytic_nominal_one(const double *restrict q, double *restrict J)
 {
     const double q1 = q[0];
     const double q2 = q[1];
@@ -154,8 +154,23 @@ static inline void kr16_jacob_analytic_nominal_one(const double *restrict q, dou
     J[35] = c4*t12 - t63*t71 - t65*t71 + t9;
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of kr16_jacob_analytic_nominal_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void kr16_jacob_analytic_nominal_one_avx2(const double *restrict q, double *restrict J)
+{
+    kr16_jacob_analytic_nominal_one(q, J);
+}
+#endif
+
 void kr16_jacob_analytic_nominal(const double *restrict q, double *restrict J)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        kr16_jacob_analytic_nominal_one_avx2(q, J);
+        return;
+    }
+#endif
     kr16_jacob_analytic_nominal_one(q, J);
 }
 
@@ -307,6 +322,6 @@ void kr16_jacob_analytic_nominal_batch(size_t count, const double *restrict q, d
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        kr16_jacob_analytic_nominal_one(q + k * 6, J + k * 36);
+        kr16_jacob_analytic_nominal(q + k * 6, J + k * 36);
     }
 }

@@ -15,7 +15,7 @@
  *   out a[6] (6, row-major, per state): linear (m/s^2) then angular (rad/s^2)
  * Operations after CSE: 499.
  */
-static inline void kr16_jdot_qd_nominal_one(const double *restrict q, const double *restrict qd, double *restrict a)
+static inline KERNEL_MATH_INLINE void kr16_jdot_qd_nominal_one(const double *restrict q, const double *restrict qd, double *restrict a)
 {
     const double q1 = q[0];
     const double q2 = q[1];
@@ -156,8 +156,23 @@ static inline void kr16_jdot_qd_nominal_one(const double *restrict q, const doub
     a[5] = qd2*t101 + qd3*t101 + qd4*(-c4*t98 - qd6*t2) + t97*(c4*t29 - t9);
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of kr16_jdot_qd_nominal_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void kr16_jdot_qd_nominal_one_avx2(const double *restrict q, const double *restrict qd, double *restrict a)
+{
+    kr16_jdot_qd_nominal_one(q, qd, a);
+}
+#endif
+
 void kr16_jdot_qd_nominal(const double *restrict q, const double *restrict qd, double *restrict a)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        kr16_jdot_qd_nominal_one_avx2(q, qd, a);
+        return;
+    }
+#endif
     kr16_jdot_qd_nominal_one(q, qd, a);
 }
 
@@ -335,6 +350,6 @@ void kr16_jdot_qd_nominal_batch(size_t count, const double *restrict q, const do
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        kr16_jdot_qd_nominal_one(q + k * 6, qd + k * 6, a + k * 6);
+        kr16_jdot_qd_nominal(q + k * 6, qd + k * 6, a + k * 6);
     }
 }

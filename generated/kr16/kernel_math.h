@@ -18,7 +18,8 @@
  *
  * The same build gives the batch kernels their vector path: the kernel_v4_* helpers below
  * evaluate a kernel's statements for four states at once, one state per lane (see the
- * kernels' _four functions). Two environment variables, read when the kernels are loaded,
+ * kernels' _four functions); and the single-state kernels an AVX2 compilation of their
+ * statements (the _one_avx2 functions), which rounds every operation as the portable one. Two environment variables, read when the kernels are loaded,
  * select other paths: KERNEL_MATH_PORTABLE=1 the portable one (the scalar functions of
  * <math.h>, batches one state at a time), as on a CPU without AVX2; KERNEL_MATH_LANES=1
  * batches one state at a time with the vector functions above (the single-state kernel in a
@@ -43,6 +44,9 @@ typedef double kernel_math_v4 __attribute__((vector_size(32), aligned(8), may_al
 /* AVX2 code whatever the flags of the build, run only where the CPU has AVX2. */
 #define KERNEL_MATH_AVX2_ABI __attribute__((target("avx2")))
 #define KERNEL_MATH_TARGET __attribute__((target("avx2"), noinline))
+/* A kernel's single-state statements, inlined both into its portable function and into its
+ * AVX2 one (KERNEL_MATH_TARGET), which the exported function calls where the CPU has AVX2. */
+#define KERNEL_MATH_INLINE __attribute__((always_inline))
 
 /* libmvec's AVX2 variants, as the vector function ABI names them. */
 KERNEL_MATH_AVX2_ABI kernel_math_v4 _ZGVdN4v_sin(kernel_math_v4 x);
@@ -271,6 +275,7 @@ static inline void kernel_copy(size_t values, const double *from, double *to)
 }
 #else
 #define KERNEL_MATH_VECTOR(call)
+#define KERNEL_MATH_INLINE
 
 /* The lanes of the batch kernels: one state at a time in this build. */
 static inline int kernel_math_lanes(void)

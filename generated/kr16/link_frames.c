@@ -14,7 +14,7 @@
  *   out frames[96] (6x4x4, row-major, per state): frame poses
  * Operations after CSE: 446.
  */
-static inline void kr16_link_frames_one(const double *restrict q, const double *restrict base, double *restrict frames)
+static inline KERNEL_MATH_INLINE void kr16_link_frames_one(const double *restrict q, const double *restrict base, double *restrict frames)
 {
     const double q1 = q[0];
     const double q2 = q[1];
@@ -236,8 +236,23 @@ static inline void kr16_link_frames_one(const double *restrict q, const double *
     frames[95] = 1.0;
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of kr16_link_frames_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void kr16_link_frames_one_avx2(const double *restrict q, const double *restrict base, double *restrict frames)
+{
+    kr16_link_frames_one(q, base, frames);
+}
+#endif
+
 void kr16_link_frames(const double *restrict q, const double *restrict base, double *restrict frames)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        kr16_link_frames_one_avx2(q, base, frames);
+        return;
+    }
+#endif
     kr16_link_frames_one(q, base, frames);
 }
 
@@ -427,6 +442,6 @@ void kr16_link_frames_batch(size_t count, const double *restrict q, const double
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        kr16_link_frames_one(q + k * 6, base, frames + k * 96);
+        kr16_link_frames(q + k * 6, base, frames + k * 96);
     }
 }

@@ -20,7 +20,7 @@
  *   in  tool[16] (4x4, row-major, shared by a batch): pose of the tool in frame n (4x4)
  *   out qdd[6] (6, row-major, per state): joint accelerations (rad/s^2 or m/s^2); NaN if M(q) is singular or not positive definite
  */
-static inline void kr16_arc_hw_accel_one(const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, const double *restrict parameters, const double *restrict gravity, const double *restrict base, const double *restrict tool, double *restrict qdd)
+static inline KERNEL_MATH_INLINE void kr16_arc_hw_accel_one(const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, const double *restrict parameters, const double *restrict gravity, const double *restrict base, const double *restrict tool, double *restrict qdd)
 {
     double L[36], h[6];
     /* M(q) into L, rne(q, qd, 0, f_ext) into h. */
@@ -632,8 +632,23 @@ static inline void kr16_arc_hw_accel_one(const double *restrict q, const double 
     }
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of kr16_arc_hw_accel_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void kr16_arc_hw_accel_one_avx2(const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, const double *restrict parameters, const double *restrict gravity, const double *restrict base, const double *restrict tool, double *restrict qdd)
+{
+    kr16_arc_hw_accel_one(q, qd, tau, f_ext, parameters, gravity, base, tool, qdd);
+}
+#endif
+
 void kr16_arc_hw_accel(const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, const double *restrict parameters, const double *restrict gravity, const double *restrict base, const double *restrict tool, double *restrict qdd)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        kr16_arc_hw_accel_one_avx2(q, qd, tau, f_ext, parameters, gravity, base, tool, qdd);
+        return;
+    }
+#endif
     kr16_arc_hw_accel_one(q, qd, tau, f_ext, parameters, gravity, base, tool, qdd);
 }
 
@@ -1293,6 +1308,6 @@ void kr16_arc_hw_accel_batch(size_t count, const double *restrict q, const doubl
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        kr16_arc_hw_accel_one(q + k * 6, qd + k * 6, tau + k * 6, f_ext + k * 6, parameters, gravity, base, tool, qdd + k * 6);
+        kr16_arc_hw_accel(q + k * 6, qd + k * 6, tau + k * 6, f_ext + k * 6, parameters, gravity, base, tool, qdd + k * 6);
     }
 }

@@ -16,7 +16,7 @@
  *   out E[2] (2, row-major, per state): kinetic, potential (J)
  * Operations after CSE: 1422.
  */
-static inline void kr16_arc_hw_energy_one(const double *restrict q, const double *restrict qd, const double *restrict parameters, const double *restrict gravity, double *restrict E)
+static inline KERNEL_MATH_INLINE void kr16_arc_hw_energy_one(const double *restrict q, const double *restrict qd, const double *restrict parameters, const double *restrict gravity, double *restrict E)
 {
     const double q1 = q[0];
     const double q2 = q[1];
@@ -358,8 +358,23 @@ static inline void kr16_arc_hw_energy_one(const double *restrict q, const double
     E[1] = -gx*(M1*t197 + MX1*c1 + MZ1*s1) - gx*(M2*t202 + MZ2*s1 - c1*t187 + c1*t188) - gx*(M3*t208 - MX3*t207 + MY3*s1 + MZ3*t206) - gx*(M4*t225 + MX4*(-s23*t216 - t217) - MY4*t206 + MZ4*t224) - gx*(M5*t225 + MX5*(-s5*t206 - t214*t216 - t233) + MY5*t224 + MZ5*t232) - gx*(M6*(-c1*t15*t231 + 0.2*c5*t206 + t225 - 0.2*t230) + MX6*(c1*s23*s4*s6 - c6*t233 - t206*t3 - t214*t235 - t236) + MY6*(c4*c6*s1 - c6*t223 - s6*t233 - t206*t5 - t214*t237) + MZ6*t232) - gy*(-M1*t198 - MX1*s1 + MZ1*c1) - gy*(-M2*t203 + MZ2*c1 + s1*t187 - s1*t188) - gy*(-M3*t211 + MX3*t209 + MY3*c1 - MZ3*t210) - gy*(M4*t222 + MX4*(c4*s1*s23 - t220) + MY4*t210 + MZ4*t219) - gy*(M5*t222 + MX5*(c4*s1*t214 + s5*t210 - t226) + MY5*t219 + MZ5*t229) - gy*(M6*(0.2*c4*s1*s23*s5 - t221 - 0.2*t227 - 0.2*t228) + MX6*(c23*c6*s1*s5 + c4*c5*c6*s1*s23 - c6*t226 - s6*t218 - t237) + MY6*(c6*t218 - s6*t226 + t210*t5 + t214*t236 + t235) + MZ6*t229) - gz*(0.675*M1 - MY1) - gz*(-M2*t200 - MX2*s2 - MY2*c2) - gz*(M3*t201 - MX3*c23 - MZ3*s23) - gz*(M4*t205 + MY4*s23 - c23*t138 - c23*t147) - gz*(M5*t205 + MX5*(-c5*t213 + s23*s5) - MY5*t212 + MZ5*t215) - gz*(M6*(-c23*s5*t15 + 0.17*c23 - t200 - t204 - 0.2*t214) + MX6*(c6*t231 + s6*t212 - t234*t26) + MY6*(-c6*t212 + s23*s5*s6 - t234*t28) + MZ6*t215);
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of kr16_arc_hw_energy_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void kr16_arc_hw_energy_one_avx2(const double *restrict q, const double *restrict qd, const double *restrict parameters, const double *restrict gravity, double *restrict E)
+{
+    kr16_arc_hw_energy_one(q, qd, parameters, gravity, E);
+}
+#endif
+
 void kr16_arc_hw_energy(const double *restrict q, const double *restrict qd, const double *restrict parameters, const double *restrict gravity, double *restrict E)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        kr16_arc_hw_energy_one_avx2(q, qd, parameters, gravity, E);
+        return;
+    }
+#endif
     kr16_arc_hw_energy_one(q, qd, parameters, gravity, E);
 }
 
@@ -745,6 +760,6 @@ void kr16_arc_hw_energy_batch(size_t count, const double *restrict q, const doub
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        kr16_arc_hw_energy_one(q + k * 6, qd + k * 6, parameters, gravity, E + k * 2);
+        kr16_arc_hw_energy(q + k * 6, qd + k * 6, parameters, gravity, E + k * 2);
     }
 }

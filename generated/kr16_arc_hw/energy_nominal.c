@@ -15,7 +15,7 @@
  *   out E[2] (2, row-major, per state): kinetic, potential (J)
  * Operations after CSE: 764.
  */
-static inline void kr16_arc_hw_energy_nominal_one(const double *restrict q, const double *restrict qd, double *restrict E)
+static inline KERNEL_MATH_INLINE void kr16_arc_hw_energy_nominal_one(const double *restrict q, const double *restrict qd, double *restrict E)
 {
     const double q1 = q[0];
     const double q2 = q[1];
@@ -192,8 +192,23 @@ static inline void kr16_arc_hw_energy_nominal_one(const double *restrict q, cons
     E[1] = 2.4525*c2 - 8.291026467*c23*c4*s5 + 1.00062*c23*s4 + 85.00548447*c23 - 8.291026467*c5*s23 - 599.29297848*s2 - 92.91467925*s23 + 1175.023136475;
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of kr16_arc_hw_energy_nominal_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void kr16_arc_hw_energy_nominal_one_avx2(const double *restrict q, const double *restrict qd, double *restrict E)
+{
+    kr16_arc_hw_energy_nominal_one(q, qd, E);
+}
+#endif
+
 void kr16_arc_hw_energy_nominal(const double *restrict q, const double *restrict qd, double *restrict E)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        kr16_arc_hw_energy_nominal_one_avx2(q, qd, E);
+        return;
+    }
+#endif
     kr16_arc_hw_energy_nominal_one(q, qd, E);
 }
 
@@ -414,6 +429,6 @@ void kr16_arc_hw_energy_nominal_batch(size_t count, const double *restrict q, co
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        kr16_arc_hw_energy_nominal_one(q + k * 6, qd + k * 6, E + k * 2);
+        kr16_arc_hw_energy_nominal(q + k * 6, qd + k * 6, E + k * 2);
     }
 }

@@ -15,7 +15,7 @@
  *   out tau[6] (6, row-major, per state): friction torques
  * Operations after CSE: 48.
  */
-static inline void kr16_arc_hw_friction_nominal_one(const double *restrict qd, double *restrict tau)
+static inline KERNEL_MATH_INLINE void kr16_arc_hw_friction_nominal_one(const double *restrict qd, double *restrict tau)
 {
     const double qd1 = qd[0];
     const double qd2 = qd[1];
@@ -31,8 +31,23 @@ static inline void kr16_arc_hw_friction_nominal_one(const double *restrict qd, d
     tau[5] = 0.28812*qd6 - 2.45*((qd6) < 0 ? 1.0 : 0.0) + 2.45*((qd6) > 0 ? 1.0 : 0.0);
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of kr16_arc_hw_friction_nominal_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void kr16_arc_hw_friction_nominal_one_avx2(const double *restrict qd, double *restrict tau)
+{
+    kr16_arc_hw_friction_nominal_one(qd, tau);
+}
+#endif
+
 void kr16_arc_hw_friction_nominal(const double *restrict qd, double *restrict tau)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        kr16_arc_hw_friction_nominal_one_avx2(qd, tau);
+        return;
+    }
+#endif
     kr16_arc_hw_friction_nominal_one(qd, tau);
 }
 
@@ -79,6 +94,6 @@ void kr16_arc_hw_friction_nominal_batch(size_t count, const double *restrict qd,
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        kr16_arc_hw_friction_nominal_one(qd + k * 6, tau + k * 6);
+        kr16_arc_hw_friction_nominal(qd + k * 6, tau + k * 6);
     }
 }

@@ -15,7 +15,7 @@
  *   out Q[6] (6, row-major, per state): gravity torques
  * Operations after CSE: 779.
  */
-static inline void kr16_arc_hw_gravload_one(const double *restrict q, const double *restrict parameters, const double *restrict gravity, double *restrict Q)
+static inline KERNEL_MATH_INLINE void kr16_arc_hw_gravload_one(const double *restrict q, const double *restrict parameters, const double *restrict gravity, double *restrict Q)
 {
     const double q1 = q[0];
     const double q2 = q[1];
@@ -202,8 +202,23 @@ static inline void kr16_arc_hw_gravload_one(const double *restrict q, const doub
     Q[5] = -gx*(MX6*t52 - MY6*t49) - gy*(-MX6*t53 + MY6*t54) - gz*(MX6*(c6*t112 + s6*t122 - s6*t37) + MY6*(-c6*t122 + c6*t37 + s6*t112));
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of kr16_arc_hw_gravload_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void kr16_arc_hw_gravload_one_avx2(const double *restrict q, const double *restrict parameters, const double *restrict gravity, double *restrict Q)
+{
+    kr16_arc_hw_gravload_one(q, parameters, gravity, Q);
+}
+#endif
+
 void kr16_arc_hw_gravload(const double *restrict q, const double *restrict parameters, const double *restrict gravity, double *restrict Q)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        kr16_arc_hw_gravload_one_avx2(q, parameters, gravity, Q);
+        return;
+    }
+#endif
     kr16_arc_hw_gravload_one(q, parameters, gravity, Q);
 }
 
@@ -427,6 +442,6 @@ void kr16_arc_hw_gravload_batch(size_t count, const double *restrict q, const do
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        kr16_arc_hw_gravload_one(q + k * 6, parameters, gravity, Q + k * 6);
+        kr16_arc_hw_gravload(q + k * 6, parameters, gravity, Q + k * 6);
     }
 }

@@ -15,7 +15,7 @@
  *   out M[36] (6x6, row-major, per state): inertia matrix
  * Operations after CSE: 670.
  */
-static inline void kr16_arc_hw_inertia_nominal_one(const double *restrict q, double *restrict M)
+static inline KERNEL_MATH_INLINE void kr16_arc_hw_inertia_nominal_one(const double *restrict q, double *restrict M)
 {
     const double q1 = q[0];
     const double q2 = q[1];
@@ -219,8 +219,23 @@ static inline void kr16_arc_hw_inertia_nominal_one(const double *restrict q, dou
     M[35] = 0.24305355;
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of kr16_arc_hw_inertia_nominal_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void kr16_arc_hw_inertia_nominal_one_avx2(const double *restrict q, double *restrict M)
+{
+    kr16_arc_hw_inertia_nominal_one(q, M);
+}
+#endif
+
 void kr16_arc_hw_inertia_nominal(const double *restrict q, double *restrict M)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        kr16_arc_hw_inertia_nominal_one_avx2(q, M);
+        return;
+    }
+#endif
     kr16_arc_hw_inertia_nominal_one(q, M);
 }
 
@@ -437,6 +452,6 @@ void kr16_arc_hw_inertia_nominal_batch(size_t count, const double *restrict q, d
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        kr16_arc_hw_inertia_nominal_one(q + k * 6, M + k * 36);
+        kr16_arc_hw_inertia_nominal(q + k * 6, M + k * 36);
     }
 }

@@ -16,7 +16,7 @@
  *   out x[6] (6, row-major, per state): position (m), rpy (rad)
  * Operations after CSE: 275.
  */
-static inline void kr16_arc_hw_pose_rpy_one(const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict x)
+static inline KERNEL_MATH_INLINE void kr16_arc_hw_pose_rpy_one(const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict x)
 {
     const double q1 = q[0];
     const double q2 = q[1];
@@ -141,8 +141,23 @@ static inline void kr16_arc_hw_pose_rpy_one(const double *restrict q, const doub
 ));
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of kr16_arc_hw_pose_rpy_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void kr16_arc_hw_pose_rpy_one_avx2(const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict x)
+{
+    kr16_arc_hw_pose_rpy_one(q, base, tool, x);
+}
+#endif
+
 void kr16_arc_hw_pose_rpy(const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict x)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        kr16_arc_hw_pose_rpy_one_avx2(q, base, tool, x);
+        return;
+    }
+#endif
     kr16_arc_hw_pose_rpy_one(q, base, tool, x);
 }
 
@@ -294,6 +309,6 @@ void kr16_arc_hw_pose_rpy_batch(size_t count, const double *restrict q, const do
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        kr16_arc_hw_pose_rpy_one(q + k * 6, base, tool, x + k * 6);
+        kr16_arc_hw_pose_rpy(q + k * 6, base, tool, x + k * 6);
     }
 }

@@ -16,7 +16,7 @@
  *   out E[2] (2, row-major, per state): kinetic, potential (J)
  * Operations after CSE: 1227.
  */
-static inline void kr16_mdh_energy_one(const double *restrict q, const double *restrict qd, const double *restrict parameters, const double *restrict gravity, double *restrict E)
+static inline KERNEL_MATH_INLINE void kr16_mdh_energy_one(const double *restrict q, const double *restrict qd, const double *restrict parameters, const double *restrict gravity, double *restrict E)
 {
     const double q1 = q[0];
     const double q2 = q[1];
@@ -302,8 +302,23 @@ static inline void kr16_mdh_energy_one(const double *restrict q, const double *r
     E[1] = -gx*(MX1*c1 + MY1*s1) - gx*(M2*t151 + MZ2*s1 + c1*t141 - c1*t142) - gx*(M3*t157 - MX3*t155 - MY3*t156 + MZ3*s1) - gx*(M4*t171 + MX4*(-s23*t163 - t164) + MY4*t170 + MZ4*t156) - gx*(M5*t171 + MX5*(-s5*t156 - t160*t163 - t178) + MY5*t177 + MZ5*t170) - gx*(M6*t171 + MX6*(c1*s23*s4*s6 - c6*t178 - t1*t156 - t160*t179 - t180) + MY6*(c4*c6*s1 - c6*t169 - s6*t178 - t156*t2 - t160*t181) - MZ6*t177) - gy*(-MX1*s1 + MY1*c1) - gy*(-M2*t152 + MY2*s1*s2 + MZ2*c1 - s1*t141) - gy*(-M3*t154 + MX3*s1*s23 + MY3*t153 + MZ3*c1) - gy*(M4*t168 + MX4*(c4*s1*s23 - t167) + MY4*t166 - MZ4*t153) - gy*(M5*t168 + MX5*(s5*t153 + t160*t175 - t174) + MY5*t176 + MZ5*t166) - gy*(M6*t168 + MX6*(c23*c6*s1*s5 + c4*c5*c6*s1*s23 - c6*t174 - s6*t165 - t181) + MY6*(c6*t165 - s6*t174 + t153*t2 + t160*t180 + t179) - MZ6*t176) - gz*(0.675*M1 + MZ1) - gz*(0.675*M2 - MX2*s2 - MY2*c2) - gz*(-M3*t150 - MX3*c23 + MY3*s23) - gz*(M4*t158 - MZ4*s23 - c23*t98 - c23*t99) - gz*(M5*t158 + MX5*(-c5*t161 + s23*s5) + MY5*t162 - MZ5*t159) - gz*(M6*t158 + MX6*(c6*t172 + s6*t159 - t12*t173) + MY6*(-c6*t159 + s23*s5*s6 - t15*t173) - MZ6*t162);
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of kr16_mdh_energy_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void kr16_mdh_energy_one_avx2(const double *restrict q, const double *restrict qd, const double *restrict parameters, const double *restrict gravity, double *restrict E)
+{
+    kr16_mdh_energy_one(q, qd, parameters, gravity, E);
+}
+#endif
+
 void kr16_mdh_energy(const double *restrict q, const double *restrict qd, const double *restrict parameters, const double *restrict gravity, double *restrict E)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        kr16_mdh_energy_one_avx2(q, qd, parameters, gravity, E);
+        return;
+    }
+#endif
     kr16_mdh_energy_one(q, qd, parameters, gravity, E);
 }
 
@@ -633,6 +648,6 @@ void kr16_mdh_energy_batch(size_t count, const double *restrict q, const double 
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        kr16_mdh_energy_one(q + k * 6, qd + k * 6, parameters, gravity, E + k * 2);
+        kr16_mdh_energy(q + k * 6, qd + k * 6, parameters, gravity, E + k * 2);
     }
 }

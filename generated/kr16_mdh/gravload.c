@@ -15,7 +15,7 @@
  *   out Q[6] (6, row-major, per state): gravity torques
  * Operations after CSE: 671.
  */
-static inline void kr16_mdh_gravload_one(const double *restrict q, const double *restrict parameters, const double *restrict gravity, double *restrict Q)
+static inline KERNEL_MATH_INLINE void kr16_mdh_gravload_one(const double *restrict q, const double *restrict parameters, const double *restrict gravity, double *restrict Q)
 {
     const double q1 = q[0];
     const double q2 = q[1];
@@ -173,8 +173,23 @@ static inline void kr16_mdh_gravload_one(const double *restrict q, const double 
     Q[5] = -gx*(MX6*t42 - MY6*t39) - gy*(-MX6*t43 + MY6*t44) - gz*(MX6*(c6*t88 - s6*t30 + s6*t94) + MY6*(c6*t30 - c6*t94 + s6*t88));
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of kr16_mdh_gravload_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void kr16_mdh_gravload_one_avx2(const double *restrict q, const double *restrict parameters, const double *restrict gravity, double *restrict Q)
+{
+    kr16_mdh_gravload_one(q, parameters, gravity, Q);
+}
+#endif
+
 void kr16_mdh_gravload(const double *restrict q, const double *restrict parameters, const double *restrict gravity, double *restrict Q)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        kr16_mdh_gravload_one_avx2(q, parameters, gravity, Q);
+        return;
+    }
+#endif
     kr16_mdh_gravload_one(q, parameters, gravity, Q);
 }
 
@@ -369,6 +384,6 @@ void kr16_mdh_gravload_batch(size_t count, const double *restrict q, const doubl
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        kr16_mdh_gravload_one(q + k * 6, parameters, gravity, Q + k * 6);
+        kr16_mdh_gravload(q + k * 6, parameters, gravity, Q + k * 6);
     }
 }

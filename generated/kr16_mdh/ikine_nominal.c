@@ -23,7 +23,7 @@
  *   out status[8] (8, row-major, per state): KUKA Status bits per branch (-1: no solution)
  * Operations after CSE: 494.
  */
-static inline void kr16_mdh_ikine_nominal_one(const double *restrict T, const double *restrict q_ref, double *restrict solutions, double *restrict valid, double *restrict status)
+static inline KERNEL_MATH_INLINE void kr16_mdh_ikine_nominal_one(const double *restrict T, const double *restrict q_ref, double *restrict solutions, double *restrict valid, double *restrict status)
 {
     const double T11 = T[0];
     const double T12 = T[1];
@@ -264,8 +264,23 @@ static inline void kr16_mdh_ikine_nominal_one(const double *restrict T, const do
     status[7] = ((t89) ? (t153 + 4.0*((t145 <= 0.0) ? (1.0) : (0.0))) : (-1.0));
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of kr16_mdh_ikine_nominal_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void kr16_mdh_ikine_nominal_one_avx2(const double *restrict T, const double *restrict q_ref, double *restrict solutions, double *restrict valid, double *restrict status)
+{
+    kr16_mdh_ikine_nominal_one(T, q_ref, solutions, valid, status);
+}
+#endif
+
 void kr16_mdh_ikine_nominal(const double *restrict T, const double *restrict q_ref, double *restrict solutions, double *restrict valid, double *restrict status)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        kr16_mdh_ikine_nominal_one_avx2(T, q_ref, solutions, valid, status);
+        return;
+    }
+#endif
     kr16_mdh_ikine_nominal_one(T, q_ref, solutions, valid, status);
 }
 
@@ -513,6 +528,6 @@ void kr16_mdh_ikine_nominal_batch(size_t count, const double *restrict T, const 
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        kr16_mdh_ikine_nominal_one(T + k * 16, q_ref + k * 6, solutions + k * 48, valid + k * 8, status + k * 8);
+        kr16_mdh_ikine_nominal(T + k * 16, q_ref + k * 6, solutions + k * 48, valid + k * 8, status + k * 8);
     }
 }

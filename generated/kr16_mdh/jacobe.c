@@ -14,7 +14,7 @@
  *   out J[36] (6x6, row-major, per state): jacobian
  * Operations after CSE: 993.
  */
-static inline void kr16_mdh_jacobe_one(const double *restrict q, const double *restrict tool, double *restrict J)
+static inline KERNEL_MATH_INLINE void kr16_mdh_jacobe_one(const double *restrict q, const double *restrict tool, double *restrict J)
 {
     const double q1 = q[0];
     const double q2 = q[1];
@@ -289,8 +289,23 @@ static inline void kr16_mdh_jacobe_one(const double *restrict q, const double *r
     J[35] = t187*t4 + t188*t47 + t189*t72;
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of kr16_mdh_jacobe_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void kr16_mdh_jacobe_one_avx2(const double *restrict q, const double *restrict tool, double *restrict J)
+{
+    kr16_mdh_jacobe_one(q, tool, J);
+}
+#endif
+
 void kr16_mdh_jacobe(const double *restrict q, const double *restrict tool, double *restrict J)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        kr16_mdh_jacobe_one_avx2(q, tool, J);
+        return;
+    }
+#endif
     kr16_mdh_jacobe_one(q, tool, J);
 }
 
@@ -578,6 +593,6 @@ void kr16_mdh_jacobe_batch(size_t count, const double *restrict q, const double 
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        kr16_mdh_jacobe_one(q + k * 6, tool, J + k * 36);
+        kr16_mdh_jacobe(q + k * 6, tool, J + k * 36);
     }
 }

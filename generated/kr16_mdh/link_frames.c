@@ -14,7 +14,7 @@
  *   out frames[96] (6x4x4, row-major, per state): frame poses
  * Operations after CSE: 394.
  */
-static inline void kr16_mdh_link_frames_one(const double *restrict q, const double *restrict base, double *restrict frames)
+static inline KERNEL_MATH_INLINE void kr16_mdh_link_frames_one(const double *restrict q, const double *restrict base, double *restrict frames)
 {
     const double q1 = q[0];
     const double q2 = q[1];
@@ -224,8 +224,23 @@ static inline void kr16_mdh_link_frames_one(const double *restrict q, const doub
     frames[95] = 1.0;
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of kr16_mdh_link_frames_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void kr16_mdh_link_frames_one_avx2(const double *restrict q, const double *restrict base, double *restrict frames)
+{
+    kr16_mdh_link_frames_one(q, base, frames);
+}
+#endif
+
 void kr16_mdh_link_frames(const double *restrict q, const double *restrict base, double *restrict frames)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        kr16_mdh_link_frames_one_avx2(q, base, frames);
+        return;
+    }
+#endif
     kr16_mdh_link_frames_one(q, base, frames);
 }
 
@@ -403,6 +418,6 @@ void kr16_mdh_link_frames_batch(size_t count, const double *restrict q, const do
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        kr16_mdh_link_frames_one(q + k * 6, base, frames + k * 96);
+        kr16_mdh_link_frames(q + k * 6, base, frames + k * 96);
     }
 }

@@ -18,7 +18,7 @@
  *   out tau[6] (6, row-major, per state): joint torques
  * Operations after CSE: 1027.
  */
-static inline void kr16_mdh_rne_nominal_one(const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict f_ext, double *restrict tau)
+static inline KERNEL_MATH_INLINE void kr16_mdh_rne_nominal_one(const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict f_ext, double *restrict tau)
 {
     const double q1 = q[0];
     const double q2 = q[1];
@@ -232,8 +232,23 @@ static inline void kr16_mdh_rne_nominal_one(const double *restrict q, const doub
     tau[5] = mx*t124 + my*t125 + mz*t122 + 0.28812*qd6 + 0.24126921*qdd6 - 0.00116921*t137 - 0.00116921*t138 - 0.00116921*t139 + 2.45*((qd6) > 0 ? 1.0 : 0.0) - 2.45*((t88) > 0 ? 1.0 : 0.0);
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of kr16_mdh_rne_nominal_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void kr16_mdh_rne_nominal_one_avx2(const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict f_ext, double *restrict tau)
+{
+    kr16_mdh_rne_nominal_one(q, qd, qdd, f_ext, tau);
+}
+#endif
+
 void kr16_mdh_rne_nominal(const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict f_ext, double *restrict tau)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        kr16_mdh_rne_nominal_one_avx2(q, qd, qdd, f_ext, tau);
+        return;
+    }
+#endif
     kr16_mdh_rne_nominal_one(q, qd, qdd, f_ext, tau);
 }
 
@@ -492,6 +507,6 @@ void kr16_mdh_rne_nominal_batch(size_t count, const double *restrict q, const do
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        kr16_mdh_rne_nominal_one(q + k * 6, qd + k * 6, qdd + k * 6, f_ext + k * 6, tau + k * 6);
+        kr16_mdh_rne_nominal(q + k * 6, qd + k * 6, qdd + k * 6, f_ext + k * 6, tau + k * 6);
     }
 }

@@ -17,7 +17,7 @@
  *   in  f_ext[6] (6, row-major, per state): wrench on the tool by the environment: force (N), moment about the tool point (N m), world frame; None for none
  *   out qdd[6] (6, row-major, per state): joint accelerations (rad/s^2 or m/s^2); NaN if M(q) is singular or not positive definite
  */
-static inline void kr16_study_accel_nominal_one(const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, double *restrict qdd)
+static inline KERNEL_MATH_INLINE void kr16_study_accel_nominal_one(const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, double *restrict qdd)
 {
     double L[36], h[6];
     /* M(q) into L, rne(q, qd, 0, f_ext) into h. */
@@ -442,8 +442,23 @@ static inline void kr16_study_accel_nominal_one(const double *restrict q, const 
     }
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of kr16_study_accel_nominal_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void kr16_study_accel_nominal_one_avx2(const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, double *restrict qdd)
+{
+    kr16_study_accel_nominal_one(q, qd, tau, f_ext, qdd);
+}
+#endif
+
 void kr16_study_accel_nominal(const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, double *restrict qdd)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        kr16_study_accel_nominal_one_avx2(q, qd, tau, f_ext, qdd);
+        return;
+    }
+#endif
     kr16_study_accel_nominal_one(q, qd, tau, f_ext, qdd);
 }
 
@@ -916,6 +931,6 @@ void kr16_study_accel_nominal_batch(size_t count, const double *restrict q, cons
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        kr16_study_accel_nominal_one(q + k * 6, qd + k * 6, tau + k * 6, f_ext + k * 6, qdd + k * 6);
+        kr16_study_accel_nominal(q + k * 6, qd + k * 6, tau + k * 6, f_ext + k * 6, qdd + k * 6);
     }
 }

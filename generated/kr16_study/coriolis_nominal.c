@@ -16,7 +16,7 @@
  *   out C[36] (6x6, row-major, per state): Coriolis matrix
  * Operations after CSE: 2255.
  */
-static inline void kr16_study_coriolis_nominal_one(const double *restrict q, const double *restrict qd, double *restrict C)
+static inline KERNEL_MATH_INLINE void kr16_study_coriolis_nominal_one(const double *restrict q, const double *restrict qd, double *restrict C)
 {
     const double q1 = q[0];
     const double q2 = q[1];
@@ -685,8 +685,23 @@ static inline void kr16_study_coriolis_nominal_one(const double *restrict q, con
     C[35] = 0.0;
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of kr16_study_coriolis_nominal_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void kr16_study_coriolis_nominal_one_avx2(const double *restrict q, const double *restrict qd, double *restrict C)
+{
+    kr16_study_coriolis_nominal_one(q, qd, C);
+}
+#endif
+
 void kr16_study_coriolis_nominal(const double *restrict q, const double *restrict qd, double *restrict C)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        kr16_study_coriolis_nominal_one_avx2(q, qd, C);
+        return;
+    }
+#endif
     kr16_study_coriolis_nominal_one(q, qd, C);
 }
 
@@ -1370,6 +1385,6 @@ void kr16_study_coriolis_nominal_batch(size_t count, const double *restrict q, c
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        kr16_study_coriolis_nominal_one(q + k * 6, qd + k * 6, C + k * 36);
+        kr16_study_coriolis_nominal(q + k * 6, qd + k * 6, C + k * 36);
     }
 }

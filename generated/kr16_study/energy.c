@@ -16,7 +16,7 @@
  *   out E[2] (2, row-major, per state): kinetic, potential (J)
  * Operations after CSE: 1373.
  */
-static inline void kr16_study_energy_one(const double *restrict q, const double *restrict qd, const double *restrict parameters, const double *restrict gravity, double *restrict E)
+static inline KERNEL_MATH_INLINE void kr16_study_energy_one(const double *restrict q, const double *restrict qd, const double *restrict parameters, const double *restrict gravity, double *restrict E)
 {
     const double q1 = q[0];
     const double q2 = q[1];
@@ -354,8 +354,23 @@ static inline void kr16_study_energy_one(const double *restrict q, const double 
     E[1] = -gx*(M1*t195 + MX1*c1 - MZ1*s1) - gx*(M2*t202 - MZ2*s1 + c1*t184 - c1*t186) - gx*(M3*t202 - MY3*s1 + MZ3*t201 + c1*t198) - gx*(M4*t220 + MX4*(c23*t212 - t213) - MY4*t201 + MZ4*t219) - gx*(M5*t220 + MX5*(c1*c23*c4*c5 - s5*t201 - t228) + MY5*t219 + MZ5*t227) - gx*(M6*(-c1*t230 + t220 - 0.158*t225 + 0.158*t226) + MX6*(c1*c23*c4*c5*c6 - c6*t228 - s6*t218 - t201*t3 - t233) + MY6*(c6*t218 - s6*t228 - t201*t6 + t206*t231 + t232) - MZ6*t227) - gy*(M1*t194 + MX1*s1 + MZ1*c1) - gy*(M2*t200 + MZ2*c1 + s1*t184 - s1*t186) - gy*(M3*t200 + MY3*c1 + MZ3*t199 + s1*t198) - gy*(M4*t217 + MX4*(c23*t211 + t210) - MY4*t199 + MZ4*t215) - gy*(M5*t217 + MX5*(-s5*t199 + t206*t211 + t224) + MY5*t215 + MZ5*t223) - gy*(M6*(0.68*c2*s1 - s1*t230 + 0.26*s1 - t216 - 0.158*t221 - 0.158*t222) + MX6*(c6*t224 - s6*t214 - t199*t3 + t206*t232 + t231) + MY6*(-c1*t25 + c6*t214 + s6*t224 - t199*t6 + t206*t233) - MZ6*t223) - gz*(0.675*M1 - MY1) - gz*(M2*t197 - MX2*s2 - MY2*c2) - gz*(M3*t197 - MX3*s23 + MZ3*c23) - gz*(M4*t204 - MY4*c23 + s23*t139 - s23*t181) - gz*(M5*t204 + MX5*(-c5*t207 - t209) + MY5*t205 + MZ5*t208) - gz*(M6*(0.158*c4*s23*s5 - t203 - 0.158*t206) + MX6*(-c6*t209 + s23*s4*s6 - t229*t25) + MY6*(-c6*t205 - s6*t209 - t229*t23) - MZ6*t208);
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of kr16_study_energy_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void kr16_study_energy_one_avx2(const double *restrict q, const double *restrict qd, const double *restrict parameters, const double *restrict gravity, double *restrict E)
+{
+    kr16_study_energy_one(q, qd, parameters, gravity, E);
+}
+#endif
+
 void kr16_study_energy(const double *restrict q, const double *restrict qd, const double *restrict parameters, const double *restrict gravity, double *restrict E)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        kr16_study_energy_one_avx2(q, qd, parameters, gravity, E);
+        return;
+    }
+#endif
     kr16_study_energy_one(q, qd, parameters, gravity, E);
 }
 
@@ -737,6 +752,6 @@ void kr16_study_energy_batch(size_t count, const double *restrict q, const doubl
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        kr16_study_energy_one(q + k * 6, qd + k * 6, parameters, gravity, E + k * 2);
+        kr16_study_energy(q + k * 6, qd + k * 6, parameters, gravity, E + k * 2);
     }
 }

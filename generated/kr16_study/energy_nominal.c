@@ -15,7 +15,7 @@
  *   out E[2] (2, row-major, per state): kinetic, potential (J)
  * Operations after CSE: 725.
  */
-static inline void kr16_study_energy_nominal_one(const double *restrict q, const double *restrict qd, double *restrict E)
+static inline KERNEL_MATH_INLINE void kr16_study_energy_nominal_one(const double *restrict q, const double *restrict qd, double *restrict E)
 {
     const double q1 = q[0];
     const double q2 = q[1];
@@ -178,8 +178,23 @@ static inline void kr16_study_energy_nominal_one(const double *restrict q, const
     E[1] = 2.4525*c2 - 4.4832963528*c23*c5 - 62.245747863000005*c23 + 4.4832963528*c4*s23*s5 - 519.059825532*s2 - 0.8240400000000001*s23*s4 - 9.70437573*s23 + 1102.1870575575;
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of kr16_study_energy_nominal_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void kr16_study_energy_nominal_one_avx2(const double *restrict q, const double *restrict qd, double *restrict E)
+{
+    kr16_study_energy_nominal_one(q, qd, E);
+}
+#endif
+
 void kr16_study_energy_nominal(const double *restrict q, const double *restrict qd, double *restrict E)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        kr16_study_energy_nominal_one_avx2(q, qd, E);
+        return;
+    }
+#endif
     kr16_study_energy_nominal_one(q, qd, E);
 }
 
@@ -386,6 +401,6 @@ void kr16_study_energy_nominal_batch(size_t count, const double *restrict q, con
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        kr16_study_energy_nominal_one(q + k * 6, qd + k * 6, E + k * 2);
+        kr16_study_energy_nominal(q + k * 6, qd + k * 6, E + k * 2);
     }
 }

@@ -15,7 +15,7 @@
  *   out Q[6] (6, row-major, per state): gravity torques
  * Operations after CSE: 785.
  */
-static inline void kr16_study_gravload_one(const double *restrict q, const double *restrict parameters, const double *restrict gravity, double *restrict Q)
+static inline KERNEL_MATH_INLINE void kr16_study_gravload_one(const double *restrict q, const double *restrict parameters, const double *restrict gravity, double *restrict Q)
 {
     const double q1 = q[0];
     const double q2 = q[1];
@@ -192,8 +192,23 @@ static inline void kr16_study_gravload_one(const double *restrict q, const doubl
     Q[5] = -gx*(-MX6*t52 + MY6*t53) - gy*(MX6*t50 + MY6*t48) - gz*(MX6*(c6*t103 + s6*t113 + s6*t29) + MY6*(-c6*t113 - c6*t29 + s23*s4*s6));
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of kr16_study_gravload_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void kr16_study_gravload_one_avx2(const double *restrict q, const double *restrict parameters, const double *restrict gravity, double *restrict Q)
+{
+    kr16_study_gravload_one(q, parameters, gravity, Q);
+}
+#endif
+
 void kr16_study_gravload(const double *restrict q, const double *restrict parameters, const double *restrict gravity, double *restrict Q)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        kr16_study_gravload_one_avx2(q, parameters, gravity, Q);
+        return;
+    }
+#endif
     kr16_study_gravload_one(q, parameters, gravity, Q);
 }
 
@@ -407,6 +422,6 @@ void kr16_study_gravload_batch(size_t count, const double *restrict q, const dou
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        kr16_study_gravload_one(q + k * 6, parameters, gravity, Q + k * 6);
+        kr16_study_gravload(q + k * 6, parameters, gravity, Q + k * 6);
     }
 }

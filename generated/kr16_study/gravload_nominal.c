@@ -14,7 +14,7 @@
  *   out Q[6] (6, row-major, per state): gravity torques
  * Operations after CSE: 45.
  */
-static inline void kr16_study_gravload_nominal_one(const double *restrict q, double *restrict Q)
+static inline KERNEL_MATH_INLINE void kr16_study_gravload_nominal_one(const double *restrict q, double *restrict Q)
 {
     const double q2 = q[1];
     const double q3 = q[2];
@@ -49,8 +49,23 @@ static inline void kr16_study_gravload_nominal_one(const double *restrict q, dou
     Q[5] = 0.0;
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of kr16_study_gravload_nominal_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void kr16_study_gravload_nominal_one_avx2(const double *restrict q, double *restrict Q)
+{
+    kr16_study_gravload_nominal_one(q, Q);
+}
+#endif
+
 void kr16_study_gravload_nominal(const double *restrict q, double *restrict Q)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        kr16_study_gravload_nominal_one_avx2(q, Q);
+        return;
+    }
+#endif
     kr16_study_gravload_nominal_one(q, Q);
 }
 
@@ -118,6 +133,6 @@ void kr16_study_gravload_nominal_batch(size_t count, const double *restrict q, d
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        kr16_study_gravload_nominal_one(q + k * 6, Q + k * 6);
+        kr16_study_gravload_nominal(q + k * 6, Q + k * 6);
     }
 }

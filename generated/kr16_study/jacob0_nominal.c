@@ -14,7 +14,7 @@
  *   out J[36] (6x6, row-major, per state): jacobian
  * Operations after CSE: 180.
  */
-static inline void kr16_study_jacob0_nominal_one(const double *restrict q, double *restrict J)
+static inline KERNEL_MATH_INLINE void kr16_study_jacob0_nominal_one(const double *restrict q, double *restrict J)
 {
     const double q1 = q[0];
     const double q2 = q[1];
@@ -126,8 +126,23 @@ static inline void kr16_study_jacob0_nominal_one(const double *restrict q, doubl
     J[35] = -s23*t40 + t10;
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of kr16_study_jacob0_nominal_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void kr16_study_jacob0_nominal_one_avx2(const double *restrict q, double *restrict J)
+{
+    kr16_study_jacob0_nominal_one(q, J);
+}
+#endif
+
 void kr16_study_jacob0_nominal(const double *restrict q, double *restrict J)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        kr16_study_jacob0_nominal_one_avx2(q, J);
+        return;
+    }
+#endif
     kr16_study_jacob0_nominal_one(q, J);
 }
 
@@ -250,6 +265,6 @@ void kr16_study_jacob0_nominal_batch(size_t count, const double *restrict q, dou
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        kr16_study_jacob0_nominal_one(q + k * 6, J + k * 36);
+        kr16_study_jacob0_nominal(q + k * 6, J + k * 36);
     }
 }

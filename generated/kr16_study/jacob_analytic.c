@@ -16,7 +16,7 @@
  *   out J[36] (6x6, row-major, per state): jacobian
  * Operations after CSE: 1101.
  */
-static inline void kr16_study_jacob_analytic_one(const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict J)
+static inline KERNEL_MATH_INLINE void kr16_study_jacob_analytic_one(const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict J)
 {
     const double q1 = q[0];
     const double q2 = q[1];
@@ -335,8 +335,23 @@ static inline void kr16_study_jacob_analytic_one(const double *restrict q, const
     J[35] = base31*t194 + base32*t196 + base33*t192 + t230*t236 + t232*t236;
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of kr16_study_jacob_analytic_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void kr16_study_jacob_analytic_one_avx2(const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict J)
+{
+    kr16_study_jacob_analytic_one(q, base, tool, J);
+}
+#endif
+
 void kr16_study_jacob_analytic(const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict J)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        kr16_study_jacob_analytic_one_avx2(q, base, tool, J);
+        return;
+    }
+#endif
     kr16_study_jacob_analytic_one(q, base, tool, J);
 }
 
@@ -668,6 +683,6 @@ void kr16_study_jacob_analytic_batch(size_t count, const double *restrict q, con
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        kr16_study_jacob_analytic_one(q + k * 6, base, tool, J + k * 36);
+        kr16_study_jacob_analytic(q + k * 6, base, tool, J + k * 36);
     }
 }

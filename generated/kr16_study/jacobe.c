@@ -14,7 +14,7 @@
  *   out J[36] (6x6, row-major, per state): jacobian
  * Operations after CSE: 1016.
  */
-static inline void kr16_study_jacobe_one(const double *restrict q, const double *restrict tool, double *restrict J)
+static inline KERNEL_MATH_INLINE void kr16_study_jacobe_one(const double *restrict q, const double *restrict tool, double *restrict J)
 {
     const double q1 = q[0];
     const double q2 = q[1];
@@ -308,8 +308,23 @@ static inline void kr16_study_jacobe_one(const double *restrict q, const double 
     J[35] = t206*t5 + t207*t50 + t208*t74;
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of kr16_study_jacobe_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void kr16_study_jacobe_one_avx2(const double *restrict q, const double *restrict tool, double *restrict J)
+{
+    kr16_study_jacobe_one(q, tool, J);
+}
+#endif
+
 void kr16_study_jacobe(const double *restrict q, const double *restrict tool, double *restrict J)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        kr16_study_jacobe_one_avx2(q, tool, J);
+        return;
+    }
+#endif
     kr16_study_jacobe_one(q, tool, J);
 }
 
@@ -616,6 +631,6 @@ void kr16_study_jacobe_batch(size_t count, const double *restrict q, const doubl
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        kr16_study_jacobe_one(q + k * 6, tool, J + k * 36);
+        kr16_study_jacobe(q + k * 6, tool, J + k * 36);
     }
 }

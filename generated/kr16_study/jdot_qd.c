@@ -16,7 +16,7 @@
  *   out a[6] (6, row-major, per state): linear (m/s^2) then angular (rad/s^2)
  * Operations after CSE: 2028.
  */
-static inline void kr16_study_jdot_qd_one(const double *restrict q, const double *restrict qd, const double *restrict base, const double *restrict tool, double *restrict a)
+static inline KERNEL_MATH_INLINE void kr16_study_jdot_qd_one(const double *restrict q, const double *restrict qd, const double *restrict base, const double *restrict tool, double *restrict a)
 {
     const double q1 = q[0];
     const double q2 = q[1];
@@ -389,8 +389,23 @@ static inline void kr16_study_jdot_qd_one(const double *restrict q, const double
     a[5] = base31*t318 + base32*t316 + base33*t314;
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of kr16_study_jdot_qd_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void kr16_study_jdot_qd_one_avx2(const double *restrict q, const double *restrict qd, const double *restrict base, const double *restrict tool, double *restrict a)
+{
+    kr16_study_jdot_qd_one(q, qd, base, tool, a);
+}
+#endif
+
 void kr16_study_jdot_qd(const double *restrict q, const double *restrict qd, const double *restrict base, const double *restrict tool, double *restrict a)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        kr16_study_jdot_qd_one_avx2(q, qd, base, tool, a);
+        return;
+    }
+#endif
     kr16_study_jdot_qd_one(q, qd, base, tool, a);
 }
 
@@ -802,6 +817,6 @@ void kr16_study_jdot_qd_batch(size_t count, const double *restrict q, const doub
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        kr16_study_jdot_qd_one(q + k * 6, qd + k * 6, base, tool, a + k * 6);
+        kr16_study_jdot_qd(q + k * 6, qd + k * 6, base, tool, a + k * 6);
     }
 }

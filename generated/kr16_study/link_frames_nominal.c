@@ -14,7 +14,7 @@
  *   out frames[96] (6x4x4, row-major, per state): frame poses
  * Operations after CSE: 171.
  */
-static inline void kr16_study_link_frames_nominal_one(const double *restrict q, double *restrict frames)
+static inline KERNEL_MATH_INLINE void kr16_study_link_frames_nominal_one(const double *restrict q, double *restrict frames)
 {
     const double q1 = q[0];
     const double q2 = q[1];
@@ -187,8 +187,23 @@ static inline void kr16_study_link_frames_nominal_one(const double *restrict q, 
     frames[95] = 1.0;
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of kr16_study_link_frames_nominal_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void kr16_study_link_frames_nominal_one_avx2(const double *restrict q, double *restrict frames)
+{
+    kr16_study_link_frames_nominal_one(q, frames);
+}
+#endif
+
 void kr16_study_link_frames_nominal(const double *restrict q, double *restrict frames)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        kr16_study_link_frames_nominal_one_avx2(q, frames);
+        return;
+    }
+#endif
     kr16_study_link_frames_nominal_one(q, frames);
 }
 
@@ -329,6 +344,6 @@ void kr16_study_link_frames_nominal_batch(size_t count, const double *restrict q
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        kr16_study_link_frames_nominal_one(q + k * 6, frames + k * 96);
+        kr16_study_link_frames_nominal(q + k * 6, frames + k * 96);
     }
 }

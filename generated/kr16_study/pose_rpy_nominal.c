@@ -15,7 +15,7 @@
  *   out x[6] (6, row-major, per state): position (m), rpy (rad)
  * Operations after CSE: 137.
  */
-static inline void kr16_study_pose_rpy_nominal_one(const double *restrict q, double *restrict x)
+static inline KERNEL_MATH_INLINE void kr16_study_pose_rpy_nominal_one(const double *restrict q, double *restrict x)
 {
     const double q1 = q[0];
     const double q2 = q[1];
@@ -91,8 +91,23 @@ static inline void kr16_study_pose_rpy_nominal_one(const double *restrict q, dou
 ));
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of kr16_study_pose_rpy_nominal_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void kr16_study_pose_rpy_nominal_one_avx2(const double *restrict q, double *restrict x)
+{
+    kr16_study_pose_rpy_nominal_one(q, x);
+}
+#endif
+
 void kr16_study_pose_rpy_nominal(const double *restrict q, double *restrict x)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        kr16_study_pose_rpy_nominal_one_avx2(q, x);
+        return;
+    }
+#endif
     kr16_study_pose_rpy_nominal_one(q, x);
 }
 
@@ -195,6 +210,6 @@ void kr16_study_pose_rpy_nominal_batch(size_t count, const double *restrict q, d
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        kr16_study_pose_rpy_nominal_one(q + k * 6, x + k * 6);
+        kr16_study_pose_rpy_nominal(q + k * 6, x + k * 6);
     }
 }

@@ -17,7 +17,7 @@
  *   out Y[504] (6x84, row-major, per state): regressor
  * Operations after CSE: 1560.
  */
-static inline void kr16_study_regressor_nominal_one(const double *restrict q, const double *restrict qd, const double *restrict qdd, double *restrict Y)
+static inline KERNEL_MATH_INLINE void kr16_study_regressor_nominal_one(const double *restrict q, const double *restrict qd, const double *restrict qdd, double *restrict Y)
 {
     const double q1 = q[0];
     const double q2 = q[1];
@@ -1032,8 +1032,23 @@ static inline void kr16_study_regressor_nominal_one(const double *restrict q, co
     Y[503] = qd6;
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of kr16_study_regressor_nominal_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void kr16_study_regressor_nominal_one_avx2(const double *restrict q, const double *restrict qd, const double *restrict qdd, double *restrict Y)
+{
+    kr16_study_regressor_nominal_one(q, qd, qdd, Y);
+}
+#endif
+
 void kr16_study_regressor_nominal(const double *restrict q, const double *restrict qd, const double *restrict qdd, double *restrict Y)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        kr16_study_regressor_nominal_one_avx2(q, qd, qdd, Y);
+        return;
+    }
+#endif
     kr16_study_regressor_nominal_one(q, qd, qdd, Y);
 }
 
@@ -1714,6 +1729,6 @@ void kr16_study_regressor_nominal_batch(size_t count, const double *restrict q, 
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        kr16_study_regressor_nominal_one(q + k * 6, qd + k * 6, qdd + k * 6, Y + k * 504);
+        kr16_study_regressor_nominal(q + k * 6, qd + k * 6, qdd + k * 6, Y + k * 504);
     }
 }

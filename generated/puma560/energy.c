@@ -16,7 +16,7 @@
  *   out E[2] (2, row-major, per state): kinetic, potential (J)
  * Operations after CSE: 1329.
  */
-static inline void puma560_energy_one(const double *restrict q, const double *restrict qd, const double *restrict parameters, const double *restrict gravity, double *restrict E)
+static inline KERNEL_MATH_INLINE void puma560_energy_one(const double *restrict q, const double *restrict qd, const double *restrict parameters, const double *restrict gravity, double *restrict E)
 {
     const double q1 = q[0];
     const double q2 = q[1];
@@ -323,8 +323,23 @@ static inline void puma560_energy_one(const double *restrict q, const double *re
     E[1] = -gx*(MX1*c1 + MZ1*s1) - gx*(M2*t171 + MZ2*s1 - c1*t163 + c1*t164) - gx*(M3*t179 + MX3*t177 - MY3*s1 - MZ3*t178) - gx*(M4*t191 + MX4*(c23*t190 - t189) - MY4*t178 + MZ4*t188) - gx*(M5*t191 + MX5*(c1*c23*c4*c5 - s5*t178 - t197) - MY5*t188 + MZ5*t198) - gx*(M6*t191 + MX6*(c1*c23*c4*c5*c6 - c6*t197 - s6*t187 - t1*t178 - t202) + MY6*(c1*s23*s5*s6 + c5*s1*s4*s6 - c6*t187 - t183*t199 - t201) + MZ6*t198) - gy*(MX1*s1 - MZ1*c1) - gy*(M2*t172 - MZ2*c1 - s1*t163 + s1*t164) - gy*(M3*(t172 + 0.0203*t174 - t176) + MX3*t174 + MY3*c1 - MZ3*t175) - gy*(M4*t193 + MX4*(c23*t185 + t186) - MY4*t175 - MZ4*t192) - gy*(M5*t193 + MX5*(-s5*t175 + t183*t185 + t195) + MY5*t192 + MZ5*t196) - gy*(M6*t193 + MX6*(c6*t195 - s6*t200 - t1*t175 + t183*t201 + t199) + MY6*(c1*c4*c6 - c6*t200 + s1*s23*s5*s6 - s6*t195 - t183*t202) + MZ6*t196) - gz*(0.67183*M1 + MY1) - gz*(M2*t169 + MX2*s2 + MY2*c2) - gz*(M3*t170 + MX3*s23 + MZ3*c23) - gz*(M4*t173 + MY4*c23 + s23*t116 + s23*t117) - gz*(M5*t173 + MX5*(c5*t182 + t181) - MY5*t180 + MZ5*t184) - gz*(M6*t173 + MX6*(c6*t181 - s6*t180 + t13*t194) + MY6*(-c6*t180 - s6*t181 - t15*t194) + MZ6*t184);
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of puma560_energy_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void puma560_energy_one_avx2(const double *restrict q, const double *restrict qd, const double *restrict parameters, const double *restrict gravity, double *restrict E)
+{
+    puma560_energy_one(q, qd, parameters, gravity, E);
+}
+#endif
+
 void puma560_energy(const double *restrict q, const double *restrict qd, const double *restrict parameters, const double *restrict gravity, double *restrict E)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        puma560_energy_one_avx2(q, qd, parameters, gravity, E);
+        return;
+    }
+#endif
     puma560_energy_one(q, qd, parameters, gravity, E);
 }
 
@@ -675,6 +690,6 @@ void puma560_energy_batch(size_t count, const double *restrict q, const double *
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        puma560_energy_one(q + k * 6, qd + k * 6, parameters, gravity, E + k * 2);
+        puma560_energy(q + k * 6, qd + k * 6, parameters, gravity, E + k * 2);
     }
 }

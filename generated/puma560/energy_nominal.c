@@ -15,7 +15,7 @@
  *   out E[2] (2, row-major, per state): kinetic, potential (J)
  * Operations after CSE: 694.
  */
-static inline void puma560_energy_nominal_one(const double *restrict q, const double *restrict qd, double *restrict E)
+static inline KERNEL_MATH_INLINE void puma560_energy_nominal_one(const double *restrict q, const double *restrict qd, double *restrict E)
 {
     const double q2 = q[1];
     const double q3 = q[2];
@@ -161,8 +161,23 @@ static inline void puma560_energy_nominal_one(const double *restrict q, const do
     E[1] = 1.024164*c2 + 0.0282528*c23*c5 + 8.7439473*c23 - 0.0282528*c4*s23*s5 + 37.23473789999999*s2 + 0.24892874999999998*s23 + 161.141448735;
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of puma560_energy_nominal_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void puma560_energy_nominal_one_avx2(const double *restrict q, const double *restrict qd, double *restrict E)
+{
+    puma560_energy_nominal_one(q, qd, E);
+}
+#endif
+
 void puma560_energy_nominal(const double *restrict q, const double *restrict qd, double *restrict E)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        puma560_energy_nominal_one_avx2(q, qd, E);
+        return;
+    }
+#endif
     puma560_energy_nominal_one(q, qd, E);
 }
 
@@ -350,6 +365,6 @@ void puma560_energy_nominal_batch(size_t count, const double *restrict q, const 
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        puma560_energy_nominal_one(q + k * 6, qd + k * 6, E + k * 2);
+        puma560_energy_nominal(q + k * 6, qd + k * 6, E + k * 2);
     }
 }

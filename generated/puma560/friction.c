@@ -15,7 +15,7 @@
  *   out tau[6] (6, row-major, per state): friction torques
  * Operations after CSE: 48.
  */
-static inline void puma560_friction_one(const double *restrict qd, const double *restrict parameters, double *restrict tau)
+static inline KERNEL_MATH_INLINE void puma560_friction_one(const double *restrict qd, const double *restrict parameters, double *restrict tau)
 {
     const double qd1 = qd[0];
     const double qd2 = qd[1];
@@ -49,8 +49,23 @@ static inline void puma560_friction_one(const double *restrict qd, const double 
     tau[5] = -Fcn6*((qd6) < 0 ? 1.0 : 0.0) + Fcp6*((qd6) > 0 ? 1.0 : 0.0) + Fv6*qd6;
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of puma560_friction_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void puma560_friction_one_avx2(const double *restrict qd, const double *restrict parameters, double *restrict tau)
+{
+    puma560_friction_one(qd, parameters, tau);
+}
+#endif
+
 void puma560_friction(const double *restrict qd, const double *restrict parameters, double *restrict tau)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        puma560_friction_one_avx2(qd, parameters, tau);
+        return;
+    }
+#endif
     puma560_friction_one(qd, parameters, tau);
 }
 
@@ -115,6 +130,6 @@ void puma560_friction_batch(size_t count, const double *restrict qd, const doubl
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        puma560_friction_one(qd + k * 6, parameters, tau + k * 6);
+        puma560_friction(qd + k * 6, parameters, tau + k * 6);
     }
 }

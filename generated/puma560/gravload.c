@@ -15,7 +15,7 @@
  *   out Q[6] (6, row-major, per state): gravity torques
  * Operations after CSE: 716.
  */
-static inline void puma560_gravload_one(const double *restrict q, const double *restrict parameters, const double *restrict gravity, double *restrict Q)
+static inline KERNEL_MATH_INLINE void puma560_gravload_one(const double *restrict q, const double *restrict parameters, const double *restrict gravity, double *restrict Q)
 {
     const double q1 = q[0];
     const double q2 = q[1];
@@ -181,8 +181,23 @@ static inline void puma560_gravload_one(const double *restrict q, const double *
     Q[5] = -gx*(MX6*t47 + MY6*t48) - gy*(-MX6*t43 + MY6*t46) - gz*(MX6*(-c6*t97 - s6*t103 - s6*t29) + MY6*(-c6*t103 - c6*t29 + s23*s4*s6));
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of puma560_gravload_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void puma560_gravload_one_avx2(const double *restrict q, const double *restrict parameters, const double *restrict gravity, double *restrict Q)
+{
+    puma560_gravload_one(q, parameters, gravity, Q);
+}
+#endif
+
 void puma560_gravload(const double *restrict q, const double *restrict parameters, const double *restrict gravity, double *restrict Q)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        puma560_gravload_one_avx2(q, parameters, gravity, Q);
+        return;
+    }
+#endif
     puma560_gravload_one(q, parameters, gravity, Q);
 }
 
@@ -385,6 +400,6 @@ void puma560_gravload_batch(size_t count, const double *restrict q, const double
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        puma560_gravload_one(q + k * 6, parameters, gravity, Q + k * 6);
+        puma560_gravload(q + k * 6, parameters, gravity, Q + k * 6);
     }
 }

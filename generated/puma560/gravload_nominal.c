@@ -14,7 +14,7 @@
  *   out Q[6] (6, row-major, per state): gravity torques
  * Operations after CSE: 30.
  */
-static inline void puma560_gravload_nominal_one(const double *restrict q, double *restrict Q)
+static inline KERNEL_MATH_INLINE void puma560_gravload_nominal_one(const double *restrict q, double *restrict Q)
 {
     const double q2 = q[1];
     const double q3 = q[2];
@@ -48,8 +48,23 @@ static inline void puma560_gravload_nominal_one(const double *restrict q, double
     Q[5] = 0.0;
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of puma560_gravload_nominal_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void puma560_gravload_nominal_one_avx2(const double *restrict q, double *restrict Q)
+{
+    puma560_gravload_nominal_one(q, Q);
+}
+#endif
+
 void puma560_gravload_nominal(const double *restrict q, double *restrict Q)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        puma560_gravload_nominal_one_avx2(q, Q);
+        return;
+    }
+#endif
     puma560_gravload_nominal_one(q, Q);
 }
 
@@ -116,6 +131,6 @@ void puma560_gravload_nominal_batch(size_t count, const double *restrict q, doub
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        puma560_gravload_nominal_one(q + k * 6, Q + k * 6);
+        puma560_gravload_nominal(q + k * 6, Q + k * 6);
     }
 }

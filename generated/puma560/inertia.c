@@ -15,7 +15,7 @@
  *   out M[36] (6x6, row-major, per state): inertia matrix
  * Operations after CSE: 961.
  */
-static inline void puma560_inertia_one(const double *restrict q, const double *restrict parameters, double *restrict M)
+static inline KERNEL_MATH_INLINE void puma560_inertia_one(const double *restrict q, const double *restrict parameters, double *restrict M)
 {
     const double q2 = q[1];
     const double q3 = q[2];
@@ -298,8 +298,23 @@ static inline void puma560_inertia_one(const double *restrict q, const double *r
     M[35] = Ia6 + ZZ6;
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of puma560_inertia_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void puma560_inertia_one_avx2(const double *restrict q, const double *restrict parameters, double *restrict M)
+{
+    puma560_inertia_one(q, parameters, M);
+}
+#endif
+
 void puma560_inertia(const double *restrict q, const double *restrict parameters, double *restrict M)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        puma560_inertia_one_avx2(q, parameters, M);
+        return;
+    }
+#endif
     puma560_inertia_one(q, parameters, M);
 }
 
@@ -593,6 +608,6 @@ void puma560_inertia_batch(size_t count, const double *restrict q, const double 
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        puma560_inertia_one(q + k * 6, parameters, M + k * 36);
+        puma560_inertia(q + k * 6, parameters, M + k * 36);
     }
 }

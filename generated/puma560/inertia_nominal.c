@@ -15,7 +15,7 @@
  *   out M[36] (6x6, row-major, per state): inertia matrix
  * Operations after CSE: 603.
  */
-static inline void puma560_inertia_nominal_one(const double *restrict q, double *restrict M)
+static inline KERNEL_MATH_INLINE void puma560_inertia_nominal_one(const double *restrict q, double *restrict M)
 {
     const double q2 = q[1];
     const double q3 = q[2];
@@ -188,8 +188,23 @@ static inline void puma560_inertia_nominal_one(const double *restrict q, double 
     M[35] = 0.194104505668;
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of puma560_inertia_nominal_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void puma560_inertia_nominal_one_avx2(const double *restrict q, double *restrict M)
+{
+    puma560_inertia_nominal_one(q, M);
+}
+#endif
+
 void puma560_inertia_nominal(const double *restrict q, double *restrict M)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        puma560_inertia_nominal_one_avx2(q, M);
+        return;
+    }
+#endif
     puma560_inertia_nominal_one(q, M);
 }
 
@@ -373,6 +388,6 @@ void puma560_inertia_nominal_batch(size_t count, const double *restrict q, doubl
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        puma560_inertia_nominal_one(q + k * 6, M + k * 36);
+        puma560_inertia_nominal(q + k * 6, M + k * 36);
     }
 }

@@ -15,7 +15,7 @@
  *   out J[36] (6x6, row-major, per state): jacobian
  * Operations after CSE: 932.
  */
-static inline void puma560_jacob0_one(const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict J)
+static inline KERNEL_MATH_INLINE void puma560_jacob0_one(const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict J)
 {
     const double q1 = q[0];
     const double q2 = q[1];
@@ -234,8 +234,23 @@ static inline void puma560_jacob0_one(const double *restrict q, const double *re
     J[35] = base31*t137 + base32*t138 + base33*t136;
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of puma560_jacob0_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void puma560_jacob0_one_avx2(const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict J)
+{
+    puma560_jacob0_one(q, base, tool, J);
+}
+#endif
+
 void puma560_jacob0(const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict J)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        puma560_jacob0_one_avx2(q, base, tool, J);
+        return;
+    }
+#endif
     puma560_jacob0_one(q, base, tool, J);
 }
 
@@ -467,6 +482,6 @@ void puma560_jacob0_batch(size_t count, const double *restrict q, const double *
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        puma560_jacob0_one(q + k * 6, base, tool, J + k * 36);
+        puma560_jacob0(q + k * 6, base, tool, J + k * 36);
     }
 }

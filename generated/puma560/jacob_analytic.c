@@ -16,7 +16,7 @@
  *   out J[36] (6x6, row-major, per state): jacobian
  * Operations after CSE: 1108.
  */
-static inline void puma560_jacob_analytic_one(const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict J)
+static inline KERNEL_MATH_INLINE void puma560_jacob_analytic_one(const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict J)
 {
     const double q1 = q[0];
     const double q2 = q[1];
@@ -300,8 +300,23 @@ static inline void puma560_jacob_analytic_one(const double *restrict q, const do
     J[35] = t195*t201 + t196*t201 + t200;
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of puma560_jacob_analytic_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void puma560_jacob_analytic_one_avx2(const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict J)
+{
+    puma560_jacob_analytic_one(q, base, tool, J);
+}
+#endif
+
 void puma560_jacob_analytic(const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict J)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        puma560_jacob_analytic_one_avx2(q, base, tool, J);
+        return;
+    }
+#endif
     puma560_jacob_analytic_one(q, base, tool, J);
 }
 
@@ -598,6 +613,6 @@ void puma560_jacob_analytic_batch(size_t count, const double *restrict q, const 
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        puma560_jacob_analytic_one(q + k * 6, base, tool, J + k * 36);
+        puma560_jacob_analytic(q + k * 6, base, tool, J + k * 36);
     }
 }

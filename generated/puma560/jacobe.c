@@ -14,7 +14,7 @@
  *   out J[36] (6x6, row-major, per state): jacobian
  * Operations after CSE: 1043.
  */
-static inline void puma560_jacobe_one(const double *restrict q, const double *restrict tool, double *restrict J)
+static inline KERNEL_MATH_INLINE void puma560_jacobe_one(const double *restrict q, const double *restrict tool, double *restrict J)
 {
     const double q1 = q[0];
     const double q2 = q[1];
@@ -271,8 +271,23 @@ static inline void puma560_jacobe_one(const double *restrict q, const double *re
     J[35] = t169*t5 + t170*t45 + t171*t63;
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of puma560_jacobe_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void puma560_jacobe_one_avx2(const double *restrict q, const double *restrict tool, double *restrict J)
+{
+    puma560_jacobe_one(q, tool, J);
+}
+#endif
+
 void puma560_jacobe(const double *restrict q, const double *restrict tool, double *restrict J)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        puma560_jacobe_one_avx2(q, tool, J);
+        return;
+    }
+#endif
     puma560_jacobe_one(q, tool, J);
 }
 
@@ -542,6 +557,6 @@ void puma560_jacobe_batch(size_t count, const double *restrict q, const double *
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        puma560_jacobe_one(q + k * 6, tool, J + k * 36);
+        puma560_jacobe(q + k * 6, tool, J + k * 36);
     }
 }

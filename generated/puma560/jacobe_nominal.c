@@ -14,7 +14,7 @@
  *   out J[36] (6x6, row-major, per state): jacobian
  * Operations after CSE: 247.
  */
-static inline void puma560_jacobe_nominal_one(const double *restrict q, double *restrict J)
+static inline KERNEL_MATH_INLINE void puma560_jacobe_nominal_one(const double *restrict q, double *restrict J)
 {
     const double q1 = q[0];
     const double q2 = q[1];
@@ -131,8 +131,23 @@ static inline void puma560_jacobe_nominal_one(const double *restrict q, double *
     J[35] = t41*t41 + t42*t42 + t43*t43;
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of puma560_jacobe_nominal_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void puma560_jacobe_nominal_one_avx2(const double *restrict q, double *restrict J)
+{
+    puma560_jacobe_nominal_one(q, J);
+}
+#endif
+
 void puma560_jacobe_nominal(const double *restrict q, double *restrict J)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        puma560_jacobe_nominal_one_avx2(q, J);
+        return;
+    }
+#endif
     puma560_jacobe_nominal_one(q, J);
 }
 
@@ -262,6 +277,6 @@ void puma560_jacobe_nominal_batch(size_t count, const double *restrict q, double
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        puma560_jacobe_nominal_one(q + k * 6, J + k * 36);
+        puma560_jacobe_nominal(q + k * 6, J + k * 36);
     }
 }

@@ -15,7 +15,7 @@
  *   out a[6] (6, row-major, per state): linear (m/s^2) then angular (rad/s^2)
  * Operations after CSE: 248.
  */
-static inline void puma560_jdot_qd_nominal_one(const double *restrict q, const double *restrict qd, double *restrict a)
+static inline KERNEL_MATH_INLINE void puma560_jdot_qd_nominal_one(const double *restrict q, const double *restrict qd, double *restrict a)
 {
     const double q1 = q[0];
     const double q2 = q[1];
@@ -96,8 +96,23 @@ static inline void puma560_jdot_qd_nominal_one(const double *restrict q, const d
     a[5] = qd2*t41 + qd3*t41 + qd4*(c4*t34 + qd6*s4*t25) + t29*(-c4*t37 - t32);
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of puma560_jdot_qd_nominal_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void puma560_jdot_qd_nominal_one_avx2(const double *restrict q, const double *restrict qd, double *restrict a)
+{
+    puma560_jdot_qd_nominal_one(q, qd, a);
+}
+#endif
+
 void puma560_jdot_qd_nominal(const double *restrict q, const double *restrict qd, double *restrict a)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        puma560_jdot_qd_nominal_one_avx2(q, qd, a);
+        return;
+    }
+#endif
     puma560_jdot_qd_nominal_one(q, qd, a);
 }
 
@@ -215,6 +230,6 @@ void puma560_jdot_qd_nominal_batch(size_t count, const double *restrict q, const
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        puma560_jdot_qd_nominal_one(q + k * 6, qd + k * 6, a + k * 6);
+        puma560_jdot_qd_nominal(q + k * 6, qd + k * 6, a + k * 6);
     }
 }

@@ -14,7 +14,7 @@
  *   out frames[96] (6x4x4, row-major, per state): frame poses
  * Operations after CSE: 392.
  */
-static inline void puma560_link_frames_one(const double *restrict q, const double *restrict base, double *restrict frames)
+static inline KERNEL_MATH_INLINE void puma560_link_frames_one(const double *restrict q, const double *restrict base, double *restrict frames)
 {
     const double q1 = q[0];
     const double q2 = q[1];
@@ -230,8 +230,23 @@ static inline void puma560_link_frames_one(const double *restrict q, const doubl
     frames[95] = 1.0;
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of puma560_link_frames_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void puma560_link_frames_one_avx2(const double *restrict q, const double *restrict base, double *restrict frames)
+{
+    puma560_link_frames_one(q, base, frames);
+}
+#endif
+
 void puma560_link_frames(const double *restrict q, const double *restrict base, double *restrict frames)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        puma560_link_frames_one_avx2(q, base, frames);
+        return;
+    }
+#endif
     puma560_link_frames_one(q, base, frames);
 }
 
@@ -415,6 +430,6 @@ void puma560_link_frames_batch(size_t count, const double *restrict q, const dou
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        puma560_link_frames_one(q + k * 6, base, frames + k * 96);
+        puma560_link_frames(q + k * 6, base, frames + k * 96);
     }
 }

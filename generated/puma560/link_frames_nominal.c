@@ -14,7 +14,7 @@
  *   out frames[96] (6x4x4, row-major, per state): frame poses
  * Operations after CSE: 161.
  */
-static inline void puma560_link_frames_nominal_one(const double *restrict q, double *restrict frames)
+static inline KERNEL_MATH_INLINE void puma560_link_frames_nominal_one(const double *restrict q, double *restrict frames)
 {
     const double q1 = q[0];
     const double q2 = q[1];
@@ -180,8 +180,23 @@ static inline void puma560_link_frames_nominal_one(const double *restrict q, dou
     frames[95] = 1.0;
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of puma560_link_frames_nominal_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void puma560_link_frames_nominal_one_avx2(const double *restrict q, double *restrict frames)
+{
+    puma560_link_frames_nominal_one(q, frames);
+}
+#endif
+
 void puma560_link_frames_nominal(const double *restrict q, double *restrict frames)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        puma560_link_frames_nominal_one_avx2(q, frames);
+        return;
+    }
+#endif
     puma560_link_frames_nominal_one(q, frames);
 }
 
@@ -315,6 +330,6 @@ void puma560_link_frames_nominal_batch(size_t count, const double *restrict q, d
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        puma560_link_frames_nominal_one(q + k * 6, frames + k * 96);
+        puma560_link_frames_nominal(q + k * 6, frames + k * 96);
     }
 }

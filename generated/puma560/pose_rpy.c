@@ -16,7 +16,7 @@
  *   out x[6] (6, row-major, per state): position (m), rpy (rad)
  * Operations after CSE: 256.
  */
-static inline void puma560_pose_rpy_one(const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict x)
+static inline KERNEL_MATH_INLINE void puma560_pose_rpy_one(const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict x)
 {
     const double q1 = q[0];
     const double q2 = q[1];
@@ -134,8 +134,23 @@ static inline void puma560_pose_rpy_one(const double *restrict q, const double *
 ));
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of puma560_pose_rpy_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void puma560_pose_rpy_one_avx2(const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict x)
+{
+    puma560_pose_rpy_one(q, base, tool, x);
+}
+#endif
+
 void puma560_pose_rpy(const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict x)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        puma560_pose_rpy_one_avx2(q, base, tool, x);
+        return;
+    }
+#endif
     puma560_pose_rpy_one(q, base, tool, x);
 }
 
@@ -280,6 +295,6 @@ void puma560_pose_rpy_batch(size_t count, const double *restrict q, const double
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        puma560_pose_rpy_one(q + k * 6, base, tool, x + k * 6);
+        puma560_pose_rpy(q + k * 6, base, tool, x + k * 6);
     }
 }

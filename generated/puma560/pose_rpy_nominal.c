@@ -15,7 +15,7 @@
  *   out x[6] (6, row-major, per state): position (m), rpy (rad)
  * Operations after CSE: 122.
  */
-static inline void puma560_pose_rpy_nominal_one(const double *restrict q, double *restrict x)
+static inline KERNEL_MATH_INLINE void puma560_pose_rpy_nominal_one(const double *restrict q, double *restrict x)
 {
     const double q1 = q[0];
     const double q2 = q[1];
@@ -87,8 +87,23 @@ static inline void puma560_pose_rpy_nominal_one(const double *restrict q, double
 ));
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of puma560_pose_rpy_nominal_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void puma560_pose_rpy_nominal_one_avx2(const double *restrict q, double *restrict x)
+{
+    puma560_pose_rpy_nominal_one(q, x);
+}
+#endif
+
 void puma560_pose_rpy_nominal(const double *restrict q, double *restrict x)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        puma560_pose_rpy_nominal_one_avx2(q, x);
+        return;
+    }
+#endif
     puma560_pose_rpy_nominal_one(q, x);
 }
 
@@ -187,6 +202,6 @@ void puma560_pose_rpy_nominal_batch(size_t count, const double *restrict q, doub
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        puma560_pose_rpy_nominal_one(q + k * 6, x + k * 6);
+        puma560_pose_rpy_nominal(q + k * 6, x + k * 6);
     }
 }

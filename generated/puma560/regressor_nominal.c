@@ -17,7 +17,7 @@
  *   out Y[504] (6x84, row-major, per state): regressor
  * Operations after CSE: 1815.
  */
-static inline void puma560_regressor_nominal_one(const double *restrict q, const double *restrict qd, const double *restrict qdd, double *restrict Y)
+static inline KERNEL_MATH_INLINE void puma560_regressor_nominal_one(const double *restrict q, const double *restrict qd, const double *restrict qdd, double *restrict Y)
 {
     const double q2 = q[1];
     const double q3 = q[2];
@@ -1114,8 +1114,23 @@ static inline void puma560_regressor_nominal_one(const double *restrict q, const
     Y[503] = qd6;
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of puma560_regressor_nominal_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void puma560_regressor_nominal_one_avx2(const double *restrict q, const double *restrict qd, const double *restrict qdd, double *restrict Y)
+{
+    puma560_regressor_nominal_one(q, qd, qdd, Y);
+}
+#endif
+
 void puma560_regressor_nominal(const double *restrict q, const double *restrict qd, const double *restrict qdd, double *restrict Y)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        puma560_regressor_nominal_one_avx2(q, qd, qdd, Y);
+        return;
+    }
+#endif
     puma560_regressor_nominal_one(q, qd, qdd, Y);
 }
 
@@ -1876,6 +1891,6 @@ void puma560_regressor_nominal_batch(size_t count, const double *restrict q, con
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        puma560_regressor_nominal_one(q + k * 6, qd + k * 6, qdd + k * 6, Y + k * 504);
+        puma560_regressor_nominal(q + k * 6, qd + k * 6, qdd + k * 6, Y + k * 504);
     }
 }

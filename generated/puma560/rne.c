@@ -21,7 +21,7 @@
  *   out tau[6] (6, row-major, per state): joint torques
  * Operations after CSE: 1091.
  */
-static inline void puma560_rne_one(const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict f_ext, const double *restrict parameters, const double *restrict gravity, const double *restrict base, const double *restrict tool, double *restrict tau)
+static inline KERNEL_MATH_INLINE void puma560_rne_one(const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict f_ext, const double *restrict parameters, const double *restrict gravity, const double *restrict base, const double *restrict tool, double *restrict tau)
 {
     const double q1 = q[0];
     const double q2 = q[1];
@@ -369,8 +369,23 @@ static inline void puma560_rne_one(const double *restrict q, const double *restr
     tau[5] = -Fcn6*((qd6) < 0 ? 1.0 : 0.0) + Fcp6*((qd6) > 0 ? 1.0 : 0.0) + Fv6*qd6 + Ia6*qdd6 + t169;
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of puma560_rne_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void puma560_rne_one_avx2(const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict f_ext, const double *restrict parameters, const double *restrict gravity, const double *restrict base, const double *restrict tool, double *restrict tau)
+{
+    puma560_rne_one(q, qd, qdd, f_ext, parameters, gravity, base, tool, tau);
+}
+#endif
+
 void puma560_rne(const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict f_ext, const double *restrict parameters, const double *restrict gravity, const double *restrict base, const double *restrict tool, double *restrict tau)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        puma560_rne_one_avx2(q, qd, qdd, f_ext, parameters, gravity, base, tool, tau);
+        return;
+    }
+#endif
     puma560_rne_one(q, qd, qdd, f_ext, parameters, gravity, base, tool, tau);
 }
 
@@ -763,6 +778,6 @@ void puma560_rne_batch(size_t count, const double *restrict q, const double *res
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        puma560_rne_one(q + k * 6, qd + k * 6, qdd + k * 6, f_ext + k * 6, parameters, gravity, base, tool, tau + k * 6);
+        puma560_rne(q + k * 6, qd + k * 6, qdd + k * 6, f_ext + k * 6, parameters, gravity, base, tool, tau + k * 6);
     }
 }

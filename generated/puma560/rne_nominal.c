@@ -18,7 +18,7 @@
  *   out tau[6] (6, row-major, per state): joint torques
  * Operations after CSE: 956.
  */
-static inline void puma560_rne_nominal_one(const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict f_ext, double *restrict tau)
+static inline KERNEL_MATH_INLINE void puma560_rne_nominal_one(const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict f_ext, double *restrict tau)
 {
     const double q1 = q[0];
     const double q2 = q[1];
@@ -244,8 +244,23 @@ static inline void puma560_rne_nominal_one(const double *restrict q, const doubl
     tau[5] = 4e-05*c5*t83 + 0.2158232532732*qd6 + 0.194104505668*qdd6 - 4e-05*t132 - t133 - 0.805203*((qd6) < 0 ? 1.0 : 0.0) + 0.30367656*((qd6) > 0 ? 1.0 : 0.0);
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of puma560_rne_nominal_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void puma560_rne_nominal_one_avx2(const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict f_ext, double *restrict tau)
+{
+    puma560_rne_nominal_one(q, qd, qdd, f_ext, tau);
+}
+#endif
+
 void puma560_rne_nominal(const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict f_ext, double *restrict tau)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        puma560_rne_nominal_one_avx2(q, qd, qdd, f_ext, tau);
+        return;
+    }
+#endif
     puma560_rne_nominal_one(q, qd, qdd, f_ext, tau);
 }
 
@@ -516,6 +531,6 @@ void puma560_rne_nominal_batch(size_t count, const double *restrict q, const dou
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        puma560_rne_nominal_one(q + k * 6, qd + k * 6, qdd + k * 6, f_ext + k * 6, tau + k * 6);
+        puma560_rne_nominal(q + k * 6, qd + k * 6, qdd + k * 6, f_ext + k * 6, tau + k * 6);
     }
 }

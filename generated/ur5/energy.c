@@ -16,7 +16,7 @@
  *   out E[2] (2, row-major, per state): kinetic, potential (J)
  * Operations after CSE: 1234.
  */
-static inline void ur5_energy_one(const double *restrict q, const double *restrict qd, const double *restrict parameters, const double *restrict gravity, double *restrict E)
+static inline KERNEL_MATH_INLINE void ur5_energy_one(const double *restrict q, const double *restrict qd, const double *restrict parameters, const double *restrict gravity, double *restrict E)
 {
     const double q1 = q[0];
     const double q2 = q[1];
@@ -330,8 +330,23 @@ static inline void ur5_energy_one(const double *restrict q, const double *restri
     E[1] = -gx*(MX1*c1 + MZ1*s1) - gx*(-M2*t184 + MX2*c1*c2 + MZ2*s1 - c1*t175) - gx*(-M3*t188 + MX3*t186 + MZ3*s1 - c1*t187) - gx*(-M4*t194 + MY4*s1 + MZ4*t193 + c1*t192) - gx*(-M5*t204 + MX5*(c234*t201 + t200) - MY5*t193 + MZ5*t203) - gx*(M6*(-c1*t207 + 0.0823*c5*s1 - t204) + MX6*(c6*t200 - s6*t193 + t199*t201) + MY6*(-c6*t193 - s6*t200 - t197*t201) + MZ6*t203) - gy*(MX1*s1 - MZ1*c1) - gy*(-M2*t185 + MX2*c2*s1 - MZ2*c1 - s1*t175) - gy*(-M3*t190 + MX3*t189 - MZ3*c1 - s1*t187) - gy*(-M4*t196 - MY4*c1 + MZ4*t195 + s1*t192) - gy*(-M5*t206 + MX5*(c234*c5*s1 - t202) - MY5*t195 + MZ5*t205) - gy*(M6*(-s1*t207 - 0.0823*t201 - t206) + MX6*(c234*c5*c6*s1 - c6*t202 - s6*t195) + MY6*(c1*s5*s6 - c5*s1*t197 - c6*t195) + MZ6*t205) - gz*(0.089159*M1 + MY1) - gz*(-M2*t181 + MX2*s2 + MY2*c2) - gz*(M3*t183 + MX3*s23 + MY3*c23) - gz*(M4*t183 + MX4*s234 - MZ4*c234) - gz*(-M5*t191 + MY5*c234 + s234*t150 - s234*t151) - gz*(M6*(-s234*t4 - t191) + MX6*(c6*t198 + t197) + MY6*(-s6*t198 + t199) - MZ6*s234*s5);
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of ur5_energy_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void ur5_energy_one_avx2(const double *restrict q, const double *restrict qd, const double *restrict parameters, const double *restrict gravity, double *restrict E)
+{
+    ur5_energy_one(q, qd, parameters, gravity, E);
+}
+#endif
+
 void ur5_energy(const double *restrict q, const double *restrict qd, const double *restrict parameters, const double *restrict gravity, double *restrict E)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        ur5_energy_one_avx2(q, qd, parameters, gravity, E);
+        return;
+    }
+#endif
     ur5_energy_one(q, qd, parameters, gravity, E);
 }
 
@@ -691,6 +706,6 @@ void ur5_energy_batch(size_t count, const double *restrict q, const double *rest
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        ur5_energy_one(q + k * 6, qd + k * 6, parameters, gravity, E + k * 2);
+        ur5_energy(q + k * 6, qd + k * 6, parameters, gravity, E + k * 2);
     }
 }

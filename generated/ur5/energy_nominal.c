@@ -15,7 +15,7 @@
  *   out E[2] (2, row-major, per state): kinetic, potential (J)
  * Operations after CSE: 742.
  */
-static inline void ur5_energy_nominal_one(const double *restrict q, const double *restrict qd, double *restrict E)
+static inline KERNEL_MATH_INLINE void ur5_energy_nominal_one(const double *restrict q, const double *restrict qd, double *restrict E)
 {
     const double q2 = q[1];
     const double q3 = q[2];
@@ -207,8 +207,23 @@ static inline void ur5_energy_nominal_one(const double *restrict q, const double
     E[1] = -1.5249263881500001*c234 - 38.16614835000001*s2 - 15.648498263250001*s23 - 0.346400004537*s234*s5 + 13.983825004353001;
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of ur5_energy_nominal_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void ur5_energy_nominal_one_avx2(const double *restrict q, const double *restrict qd, double *restrict E)
+{
+    ur5_energy_nominal_one(q, qd, E);
+}
+#endif
+
 void ur5_energy_nominal(const double *restrict q, const double *restrict qd, double *restrict E)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        ur5_energy_nominal_one_avx2(q, qd, E);
+        return;
+    }
+#endif
     ur5_energy_nominal_one(q, qd, E);
 }
 
@@ -443,6 +458,6 @@ void ur5_energy_nominal_batch(size_t count, const double *restrict q, const doub
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        ur5_energy_nominal_one(q + k * 6, qd + k * 6, E + k * 2);
+        ur5_energy_nominal(q + k * 6, qd + k * 6, E + k * 2);
     }
 }

@@ -14,7 +14,7 @@
  *   out T[16] (4x4, row-major, per state): tool pose
  * Operations after CSE: 98.
  */
-static inline void ur5_fkine_nominal_one(const double *restrict q, double *restrict T)
+static inline KERNEL_MATH_INLINE void ur5_fkine_nominal_one(const double *restrict q, double *restrict T)
 {
     const double q1 = q[0];
     const double q2 = q[1];
@@ -73,8 +73,23 @@ static inline void ur5_fkine_nominal_one(const double *restrict q, double *restr
     T[15] = 1.0;
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of ur5_fkine_nominal_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void ur5_fkine_nominal_one_avx2(const double *restrict q, double *restrict T)
+{
+    ur5_fkine_nominal_one(q, T);
+}
+#endif
+
 void ur5_fkine_nominal(const double *restrict q, double *restrict T)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        ur5_fkine_nominal_one_avx2(q, T);
+        return;
+    }
+#endif
     ur5_fkine_nominal_one(q, T);
 }
 
@@ -161,6 +176,6 @@ void ur5_fkine_nominal_batch(size_t count, const double *restrict q, double *res
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        ur5_fkine_nominal_one(q + k * 6, T + k * 16);
+        ur5_fkine_nominal(q + k * 6, T + k * 16);
     }
 }

@@ -15,7 +15,7 @@
  *   out tau[6] (6, row-major, per state): friction torques
  * Operations after CSE: 0.
  */
-static inline void ur5_friction_nominal_one(const double *restrict qd, double *restrict tau)
+static inline KERNEL_MATH_INLINE void ur5_friction_nominal_one(const double *restrict qd, double *restrict tau)
 {
     (void)qd;  /* not read: every term it enters is zero */
     tau[0] = 0.0;
@@ -26,8 +26,23 @@ static inline void ur5_friction_nominal_one(const double *restrict qd, double *r
     tau[5] = 0.0;
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of ur5_friction_nominal_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void ur5_friction_nominal_one_avx2(const double *restrict qd, double *restrict tau)
+{
+    ur5_friction_nominal_one(qd, tau);
+}
+#endif
+
 void ur5_friction_nominal(const double *restrict qd, double *restrict tau)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        ur5_friction_nominal_one_avx2(qd, tau);
+        return;
+    }
+#endif
     ur5_friction_nominal_one(qd, tau);
 }
 
@@ -69,6 +84,6 @@ void ur5_friction_nominal_batch(size_t count, const double *restrict qd, double 
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        ur5_friction_nominal_one(qd + k * 6, tau + k * 6);
+        ur5_friction_nominal(qd + k * 6, tau + k * 6);
     }
 }

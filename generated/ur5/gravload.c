@@ -15,7 +15,7 @@
  *   out Q[6] (6, row-major, per state): gravity torques
  * Operations after CSE: 556.
  */
-static inline void ur5_gravload_one(const double *restrict q, const double *restrict parameters, const double *restrict gravity, double *restrict Q)
+static inline KERNEL_MATH_INLINE void ur5_gravload_one(const double *restrict q, const double *restrict parameters, const double *restrict gravity, double *restrict Q)
 {
     const double q1 = q[0];
     const double q2 = q[1];
@@ -161,8 +161,23 @@ static inline void ur5_gravload_one(const double *restrict q, const double *rest
     Q[5] = -gx*(MX6*t36 - MY6*t35) - gy*(-MX6*t33 + MY6*t30) - gz*(MX6*(-c5*t28 + t29) + MY6*(-c5*t31 - t32));
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of ur5_gravload_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void ur5_gravload_one_avx2(const double *restrict q, const double *restrict parameters, const double *restrict gravity, double *restrict Q)
+{
+    ur5_gravload_one(q, parameters, gravity, Q);
+}
+#endif
+
 void ur5_gravload(const double *restrict q, const double *restrict parameters, const double *restrict gravity, double *restrict Q)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        ur5_gravload_one_avx2(q, parameters, gravity, Q);
+        return;
+    }
+#endif
     ur5_gravload_one(q, parameters, gravity, Q);
 }
 
@@ -345,6 +360,6 @@ void ur5_gravload_batch(size_t count, const double *restrict q, const double *re
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        ur5_gravload_one(q + k * 6, parameters, gravity, Q + k * 6);
+        ur5_gravload(q + k * 6, parameters, gravity, Q + k * 6);
     }
 }

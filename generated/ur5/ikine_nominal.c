@@ -23,7 +23,7 @@
  *   out status[8] (8, row-major, per state): configuration bits per branch (1 shoulder right, 2 elbow down, 4 wrist down; -1: no solution)
  * Operations after CSE: 825.
  */
-static inline void ur5_ikine_nominal_one(const double *restrict T, const double *restrict q_ref, double *restrict solutions, double *restrict valid, double *restrict status)
+static inline KERNEL_MATH_INLINE void ur5_ikine_nominal_one(const double *restrict T, const double *restrict q_ref, double *restrict solutions, double *restrict valid, double *restrict status)
 {
     const double T11 = T[0];
     const double T12 = T[1];
@@ -407,8 +407,23 @@ static inline void ur5_ikine_nominal_one(const double *restrict T, const double 
     status[7] = ((t244) ? (t294 + 2.0*((t292*(t275*t278*t296 - t276*t277*t296) < 0.0) ? (1.0) : (0.0))) : (-1.0));
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of ur5_ikine_nominal_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void ur5_ikine_nominal_one_avx2(const double *restrict T, const double *restrict q_ref, double *restrict solutions, double *restrict valid, double *restrict status)
+{
+    ur5_ikine_nominal_one(T, q_ref, solutions, valid, status);
+}
+#endif
+
 void ur5_ikine_nominal(const double *restrict T, const double *restrict q_ref, double *restrict solutions, double *restrict valid, double *restrict status)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        ur5_ikine_nominal_one_avx2(T, q_ref, solutions, valid, status);
+        return;
+    }
+#endif
     ur5_ikine_nominal_one(T, q_ref, solutions, valid, status);
 }
 
@@ -810,6 +825,6 @@ void ur5_ikine_nominal_batch(size_t count, const double *restrict T, const doubl
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        ur5_ikine_nominal_one(T + k * 16, q_ref + k * 6, solutions + k * 48, valid + k * 8, status + k * 8);
+        ur5_ikine_nominal(T + k * 16, q_ref + k * 6, solutions + k * 48, valid + k * 8, status + k * 8);
     }
 }

@@ -15,7 +15,7 @@
  *   out M[36] (6x6, row-major, per state): inertia matrix
  * Operations after CSE: 649.
  */
-static inline void ur5_inertia_nominal_one(const double *restrict q, double *restrict M)
+static inline KERNEL_MATH_INLINE void ur5_inertia_nominal_one(const double *restrict q, double *restrict M)
 {
     const double q2 = q[1];
     const double q3 = q[2];
@@ -231,8 +231,23 @@ static inline void ur5_inertia_nominal_one(const double *restrict q, double *res
     M[35] = 0.0001897;
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of ur5_inertia_nominal_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void ur5_inertia_nominal_one_avx2(const double *restrict q, double *restrict M)
+{
+    ur5_inertia_nominal_one(q, M);
+}
+#endif
+
 void ur5_inertia_nominal(const double *restrict q, double *restrict M)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        ur5_inertia_nominal_one_avx2(q, M);
+        return;
+    }
+#endif
     ur5_inertia_nominal_one(q, M);
 }
 
@@ -459,6 +474,6 @@ void ur5_inertia_nominal_batch(size_t count, const double *restrict q, double *r
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        ur5_inertia_nominal_one(q + k * 6, M + k * 36);
+        ur5_inertia_nominal(q + k * 6, M + k * 36);
     }
 }

@@ -15,7 +15,7 @@
  *   out J[36] (6x6, row-major, per state): jacobian
  * Operations after CSE: 507.
  */
-static inline void ur5_jacob0_one(const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict J)
+static inline KERNEL_MATH_INLINE void ur5_jacob0_one(const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict J)
 {
     const double q1 = q[0];
     const double q2 = q[1];
@@ -182,8 +182,23 @@ static inline void ur5_jacob0_one(const double *restrict q, const double *restri
     J[35] = base31*t85 + base32*t86 - base33*t56;
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of ur5_jacob0_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void ur5_jacob0_one_avx2(const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict J)
+{
+    ur5_jacob0_one(q, base, tool, J);
+}
+#endif
+
 void ur5_jacob0(const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict J)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        ur5_jacob0_one_avx2(q, base, tool, J);
+        return;
+    }
+#endif
     ur5_jacob0_one(q, base, tool, J);
 }
 
@@ -363,6 +378,6 @@ void ur5_jacob0_batch(size_t count, const double *restrict q, const double *rest
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        ur5_jacob0_one(q + k * 6, base, tool, J + k * 36);
+        ur5_jacob0(q + k * 6, base, tool, J + k * 36);
     }
 }

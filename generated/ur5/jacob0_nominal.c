@@ -14,7 +14,7 @@
  *   out J[36] (6x6, row-major, per state): jacobian
  * Operations after CSE: 120.
  */
-static inline void ur5_jacob0_nominal_one(const double *restrict q, double *restrict J)
+static inline KERNEL_MATH_INLINE void ur5_jacob0_nominal_one(const double *restrict q, double *restrict J)
 {
     const double q1 = q[0];
     const double q2 = q[1];
@@ -105,8 +105,23 @@ static inline void ur5_jacob0_nominal_one(const double *restrict q, double *rest
     J[35] = -s234*s5;
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of ur5_jacob0_nominal_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void ur5_jacob0_nominal_one_avx2(const double *restrict q, double *restrict J)
+{
+    ur5_jacob0_nominal_one(q, J);
+}
+#endif
+
 void ur5_jacob0_nominal(const double *restrict q, double *restrict J)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        ur5_jacob0_nominal_one_avx2(q, J);
+        return;
+    }
+#endif
     ur5_jacob0_nominal_one(q, J);
 }
 
@@ -208,6 +223,6 @@ void ur5_jacob0_nominal_batch(size_t count, const double *restrict q, double *re
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        ur5_jacob0_nominal_one(q + k * 6, J + k * 36);
+        ur5_jacob0_nominal(q + k * 6, J + k * 36);
     }
 }

@@ -16,7 +16,7 @@
  *   out J[36] (6x6, row-major, per state): jacobian
  * Operations after CSE: 642.
  */
-static inline void ur5_jacob_analytic_one(const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict J)
+static inline KERNEL_MATH_INLINE void ur5_jacob_analytic_one(const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict J)
 {
     const double q1 = q[0];
     const double q2 = q[1];
@@ -227,8 +227,23 @@ static inline void ur5_jacob_analytic_one(const double *restrict q, const double
     J[35] = t122*t128 + t123*t128 + t127;
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of ur5_jacob_analytic_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void ur5_jacob_analytic_one_avx2(const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict J)
+{
+    ur5_jacob_analytic_one(q, base, tool, J);
+}
+#endif
+
 void ur5_jacob_analytic(const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict J)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        ur5_jacob_analytic_one_avx2(q, base, tool, J);
+        return;
+    }
+#endif
     ur5_jacob_analytic_one(q, base, tool, J);
 }
 
@@ -452,6 +467,6 @@ void ur5_jacob_analytic_batch(size_t count, const double *restrict q, const doub
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        ur5_jacob_analytic_one(q + k * 6, base, tool, J + k * 36);
+        ur5_jacob_analytic(q + k * 6, base, tool, J + k * 36);
     }
 }

@@ -14,7 +14,7 @@
  *   out J[36] (6x6, row-major, per state): jacobian
  * Operations after CSE: 582.
  */
-static inline void ur5_jacobe_one(const double *restrict q, const double *restrict tool, double *restrict J)
+static inline KERNEL_MATH_INLINE void ur5_jacobe_one(const double *restrict q, const double *restrict tool, double *restrict J)
 {
     const double q1 = q[0];
     const double q2 = q[1];
@@ -208,8 +208,23 @@ static inline void ur5_jacobe_one(const double *restrict q, const double *restri
     J[35] = t110*t2 + t111*t31 - t112*t53;
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of ur5_jacobe_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void ur5_jacobe_one_avx2(const double *restrict q, const double *restrict tool, double *restrict J)
+{
+    ur5_jacobe_one(q, tool, J);
+}
+#endif
+
 void ur5_jacobe(const double *restrict q, const double *restrict tool, double *restrict J)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        ur5_jacobe_one_avx2(q, tool, J);
+        return;
+    }
+#endif
     ur5_jacobe_one(q, tool, J);
 }
 
@@ -416,6 +431,6 @@ void ur5_jacobe_batch(size_t count, const double *restrict q, const double *rest
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        ur5_jacobe_one(q + k * 6, tool, J + k * 36);
+        ur5_jacobe(q + k * 6, tool, J + k * 36);
     }
 }

@@ -14,7 +14,7 @@
  *   out J[36] (6x6, row-major, per state): jacobian
  * Operations after CSE: 265.
  */
-static inline void ur5_jacobe_nominal_one(const double *restrict q, double *restrict J)
+static inline KERNEL_MATH_INLINE void ur5_jacobe_nominal_one(const double *restrict q, double *restrict J)
 {
     const double q1 = q[0];
     const double q2 = q[1];
@@ -136,8 +136,23 @@ static inline void ur5_jacobe_nominal_one(const double *restrict q, double *rest
     J[35] = s5*s5*t41 + t49*t49 + t50*t50;
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of ur5_jacobe_nominal_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void ur5_jacobe_nominal_one_avx2(const double *restrict q, double *restrict J)
+{
+    ur5_jacobe_nominal_one(q, J);
+}
+#endif
+
 void ur5_jacobe_nominal(const double *restrict q, double *restrict J)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        ur5_jacobe_nominal_one_avx2(q, J);
+        return;
+    }
+#endif
     ur5_jacobe_nominal_one(q, J);
 }
 
@@ -272,6 +287,6 @@ void ur5_jacobe_nominal_batch(size_t count, const double *restrict q, double *re
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        ur5_jacobe_nominal_one(q + k * 6, J + k * 36);
+        ur5_jacobe_nominal(q + k * 6, J + k * 36);
     }
 }

@@ -16,7 +16,7 @@
  *   out a[6] (6, row-major, per state): linear (m/s^2) then angular (rad/s^2)
  * Operations after CSE: 881.
  */
-static inline void ur5_jdot_qd_one(const double *restrict q, const double *restrict qd, const double *restrict base, const double *restrict tool, double *restrict a)
+static inline KERNEL_MATH_INLINE void ur5_jdot_qd_one(const double *restrict q, const double *restrict qd, const double *restrict base, const double *restrict tool, double *restrict a)
 {
     const double q1 = q[0];
     const double q2 = q[1];
@@ -212,8 +212,23 @@ static inline void ur5_jdot_qd_one(const double *restrict q, const double *restr
     a[5] = base31*t141 + base32*t139 + base33*t134;
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of ur5_jdot_qd_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void ur5_jdot_qd_one_avx2(const double *restrict q, const double *restrict qd, const double *restrict base, const double *restrict tool, double *restrict a)
+{
+    ur5_jdot_qd_one(q, qd, base, tool, a);
+}
+#endif
+
 void ur5_jdot_qd(const double *restrict q, const double *restrict qd, const double *restrict base, const double *restrict tool, double *restrict a)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        ur5_jdot_qd_one_avx2(q, qd, base, tool, a);
+        return;
+    }
+#endif
     ur5_jdot_qd_one(q, qd, base, tool, a);
 }
 
@@ -448,6 +463,6 @@ void ur5_jdot_qd_batch(size_t count, const double *restrict q, const double *res
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        ur5_jdot_qd_one(q + k * 6, qd + k * 6, base, tool, a + k * 6);
+        ur5_jdot_qd(q + k * 6, qd + k * 6, base, tool, a + k * 6);
     }
 }

@@ -15,7 +15,7 @@
  *   out a[6] (6, row-major, per state): linear (m/s^2) then angular (rad/s^2)
  * Operations after CSE: 313.
  */
-static inline void ur5_jdot_qd_nominal_one(const double *restrict q, const double *restrict qd, double *restrict a)
+static inline KERNEL_MATH_INLINE void ur5_jdot_qd_nominal_one(const double *restrict q, const double *restrict qd, double *restrict a)
 {
     const double q1 = q[0];
     const double q2 = q[1];
@@ -117,8 +117,23 @@ static inline void ur5_jdot_qd_nominal_one(const double *restrict q, const doubl
     a[5] = -c5*qd6*t18 + qd2*t62 + qd3*t62 + qd4*t62;
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of ur5_jdot_qd_nominal_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void ur5_jdot_qd_nominal_one_avx2(const double *restrict q, const double *restrict qd, double *restrict a)
+{
+    ur5_jdot_qd_nominal_one(q, qd, a);
+}
+#endif
+
 void ur5_jdot_qd_nominal(const double *restrict q, const double *restrict qd, double *restrict a)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        ur5_jdot_qd_nominal_one_avx2(q, qd, a);
+        return;
+    }
+#endif
     ur5_jdot_qd_nominal_one(q, qd, a);
 }
 
@@ -257,6 +272,6 @@ void ur5_jdot_qd_nominal_batch(size_t count, const double *restrict q, const dou
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        ur5_jdot_qd_nominal_one(q + k * 6, qd + k * 6, a + k * 6);
+        ur5_jdot_qd_nominal(q + k * 6, qd + k * 6, a + k * 6);
     }
 }

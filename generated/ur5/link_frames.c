@@ -14,7 +14,7 @@
  *   out frames[96] (6x4x4, row-major, per state): frame poses
  * Operations after CSE: 373.
  */
-static inline void ur5_link_frames_one(const double *restrict q, const double *restrict base, double *restrict frames)
+static inline KERNEL_MATH_INLINE void ur5_link_frames_one(const double *restrict q, const double *restrict base, double *restrict frames)
 {
     const double q1 = q[0];
     const double q2 = q[1];
@@ -221,8 +221,23 @@ static inline void ur5_link_frames_one(const double *restrict q, const double *r
     frames[95] = 1.0;
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of ur5_link_frames_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void ur5_link_frames_one_avx2(const double *restrict q, const double *restrict base, double *restrict frames)
+{
+    ur5_link_frames_one(q, base, frames);
+}
+#endif
+
 void ur5_link_frames(const double *restrict q, const double *restrict base, double *restrict frames)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        ur5_link_frames_one_avx2(q, base, frames);
+        return;
+    }
+#endif
     ur5_link_frames_one(q, base, frames);
 }
 
@@ -397,6 +412,6 @@ void ur5_link_frames_batch(size_t count, const double *restrict q, const double 
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        ur5_link_frames_one(q + k * 6, base, frames + k * 96);
+        ur5_link_frames(q + k * 6, base, frames + k * 96);
     }
 }

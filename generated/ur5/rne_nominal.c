@@ -18,7 +18,7 @@
  *   out tau[6] (6, row-major, per state): joint torques
  * Operations after CSE: 960.
  */
-static inline void ur5_rne_nominal_one(const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict f_ext, double *restrict tau)
+static inline KERNEL_MATH_INLINE void ur5_rne_nominal_one(const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict f_ext, double *restrict tau)
 {
     const double q1 = q[0];
     const double q2 = q[1];
@@ -250,8 +250,23 @@ static inline void ur5_rne_nominal_one(const double *restrict q, const double *r
     tau[5] = t157 + 0.0001897*t86 - 0.0001897*t92;
 }
 
+#if KERNEL_MATH_AVX2
+/* The statements of ur5_rne_nominal_one compiled for AVX2: the same operations in the same order,
+ * each rounded as in the portable code (no FMA), so the same result bit for bit. */
+KERNEL_MATH_TARGET static void ur5_rne_nominal_one_avx2(const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict f_ext, double *restrict tau)
+{
+    ur5_rne_nominal_one(q, qd, qdd, f_ext, tau);
+}
+#endif
+
 void ur5_rne_nominal(const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict f_ext, double *restrict tau)
 {
+#if KERNEL_MATH_AVX2
+    if (kernel_math_avx2_enabled) {
+        ur5_rne_nominal_one_avx2(q, qd, qdd, f_ext, tau);
+        return;
+    }
+#endif
     ur5_rne_nominal_one(q, qd, qdd, f_ext, tau);
 }
 
@@ -528,6 +543,6 @@ void ur5_rne_nominal_batch(size_t count, const double *restrict q, const double 
     }
 #endif
     for (size_t k = 0; k < count; ++k) {
-        ur5_rne_nominal_one(q + k * 6, qd + k * 6, qdd + k * 6, f_ext + k * 6, tau + k * 6);
+        ur5_rne_nominal(q + k * 6, qd + k * 6, qdd + k * 6, f_ext + k * 6, tau + k * 6);
     }
 }
