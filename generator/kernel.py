@@ -165,8 +165,8 @@ def memoised_ordering():
     arguments in a dict keyed by their sort keys, nested tuples as large as the tree, hashed
     anew each time (a SymPy Float's hash is computed from its mpf value).
 
-    Here the node count and the key are memoised, and ``ordered`` (called with its default keys) is the
-    stable sort on the key (node count, sort key), which is the order ``ordered`` defines: it
+    Here the node count and the key are memoised, and ``ordered`` (called with its default
+    keys) is the stable sort on the key (node count, sort key), the order ``ordered`` defines: it
     sorts by node count, then sorts each tie by sort key, and leaves arguments of equal keys in
     their given order. Tuples compare element by element and stop at the first difference, so
     a sort key is rarely walked far. The order, hence the output, is the same; only the time
@@ -190,14 +190,14 @@ def memoised_ordering():
             counts[e] = count
         return count
 
-    keys = {}
+    canonical_keys = {}
 
     def canonical_key(e):
         if not isinstance(e, Basic):
             return (sorting._nodes(e), sorting.default_sort_key(e))
-        key = keys.get(e)
+        key = canonical_keys.get(e)
         if key is None:
-            key = keys[e] = (sorting._nodes(e), sorting.default_sort_key(e))
+            key = canonical_keys[e] = (sorting._nodes(e), sorting.default_sort_key(e))
         return key
 
     def ordered(seq, keys=None, default=True, warn=False):

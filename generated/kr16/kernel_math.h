@@ -19,9 +19,10 @@
  * The same build gives the batch kernels their vector path: the kernel_v4_* helpers below
  * evaluate a kernel's statements for four states at once, one state per lane (see the
  * kernels' _four functions); and the single-state kernels an AVX2 compilation of their
- * statements (the _one_avx2 functions), which rounds every operation as the portable one. Two environment variables, read when the kernels are loaded,
- * select other paths: KERNEL_MATH_PORTABLE=1 the portable one (the scalar functions of
- * <math.h>, batches one state at a time), as on a CPU without AVX2; KERNEL_MATH_LANES=1
+ * statements (the _one_avx2 functions), which rounds every operation as the portable one.
+ * Two environment variables, read when the kernels are loaded, select other paths:
+ * KERNEL_MATH_PORTABLE=1 the portable one (the scalar functions of <math.h>, the portable
+ * compilation, batches one state at a time), as on a CPU without AVX2; KERNEL_MATH_LANES=1
  * batches one state at a time with the vector functions above (the single-state kernel in a
  * loop). */
 #ifndef KERNEL_MATH_H
