@@ -551,7 +551,10 @@ def _source(robot: str, code, banner: str, statements: list, notes=(),
     kernel = code.kernel
     name = c_name(robot, kernel.name)
     includes = [f'#include "{robot}.h"']
-    if uses_math_header(code) or vector_statements is not None:
+    # With the header, the single-state statements are compiled twice: as they are (the
+    # portable path) and for AVX2, taken where the CPU has it (kernel_math.h).
+    clone = uses_math_header(code) or vector_statements is not None
+    if clone:
         includes.append(f'#include "{MATH_HEADER}"')
     lines = [banner, *includes, "", "#include <math.h>", "", "/*"]
     lines += [f" * {line}".rstrip() for line in kernel.doc.strip().splitlines()]
@@ -559,9 +562,6 @@ def _source(robot: str, code, banner: str, statements: list, notes=(),
     lines += [f" * {note}" for note in notes] + [" */"]
     arguments = signature(robot, code).split("(", 1)[1]
     call = ", ".join(arg.name for arg in kernel.inputs + kernel.outputs)
-    clone = MATH_HEADER in includes[-1]
-    # With the header, the single-state statements are compiled twice: as they are (the
-    # portable path) and for AVX2, taken where the CPU has it (kernel_math.h).
     inline = "KERNEL_MATH_INLINE " if clone else ""
     lines += [f"static inline {inline}void {name}_one(" + arguments, "{"]
     lines += _unused_inputs(kernel, statements) + statements
