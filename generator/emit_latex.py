@@ -33,7 +33,7 @@ from kr16_models.identification import (REGROUPING_THRESHOLD, observation_states
                                         parameter_names, regroup)
 
 from . import __version__
-from .kernel import Straightline, name_trig, numpy_function, trig_name
+from .kernel import Straightline, count_operations, name_trig, numpy_function, trig_name
 from .kinematics import rpy_rate_matrix
 from .simplification import BudgetExceeded, simplify_trig
 from .symbols import PARAMETERS_PER_LINK, PARAMETER_SYMBOLS
@@ -293,7 +293,7 @@ def entry_latex(models, entry: str, simplify: bool = False, plain: bool = False)
                     "printed through the subexpressions its derivation shares\n")
             lines = shared_subexpressions(expr, models.symbols.q) + [(label, None)]
             return note + _print_lines(lines, plain)
-    if simplify or name in ("T", "J") or sp.count_ops(expr) < 60:
+    if simplify or name in ("T", "J") or count_operations([expr]) < 60:
         body = named(expr, models.symbols.q)
         return f"{label} = {text(body) if plain else latex(body)}"
     kernel = Kernel("entry", entry, (), (Argument("out", (expr,), (1,), True, ""),))
@@ -343,7 +343,7 @@ def shared_subexpressions(expr, joint_symbols) -> list:
         if node.is_Atom:
             continue
         rebuilt = node.func(*[names.get(arg, arg) for arg in node.args])
-        if uses.get(node, 0) >= 2 and sp.count_ops(rebuilt) > 1:
+        if uses.get(node, 0) >= 2 and count_operations([rebuilt]) > 1:
             symbol = sp.Symbol(f"t{len(lines)}", real=True)
             lines.append((symbol, rebuilt))
             names[node] = symbol

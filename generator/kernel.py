@@ -15,12 +15,16 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import sympy as sp
+from sympy.concrete.summations import Sum
 from sympy.core import operations, sorting
 from sympy.core.basic import Basic
 from sympy.core.expr import Expr
 from sympy.core.function import Derivative
+from sympy.core.operations import LatticeOp
+from sympy.integrals.integrals import Integral
 from sympy.logic import boolalg
 from sympy.simplify import cse_main
+from sympy.simplify.radsimp import fraction
 
 
 @dataclass(frozen=True)
@@ -70,11 +74,123 @@ class Straightline:
 
     @cached_property
     def operation_count(self) -> int:
-        """Floating-point operations (SymPy's count_ops over every assignment, trig included),
-        counted once: the pipeline compares it and the manifest and the C banner print it."""
+        """Floating-point operations (SymPy's count_ops over every assignment, trig included,
+        by :func:`count_operations`), counted once: the pipeline compares it and the manifest
+        and the C banner print it."""
         expressions = [e for _, e in self.trig] + [e for _, e in self.temporaries]
         expressions += [e for _, _, e in self.writes]
-        return int(sum(sp.count_ops(e) for e in expressions))
+        return count_operations(expressions)
+
+
+def _has_denominator(term) -> bool:
+    """Whether SymPy's ``fraction`` may put ``term``, a factor of a product, in the
+    denominator (a negative or undetermined power, a fraction)."""
+    if term.is_commutative and (term.is_Pow or isinstance(term, sp.exp)):
+        exponent = term.as_base_exp()[1]
+        return not exponent.is_positive and (exponent.is_negative or exponent.is_Mul)
+    return term.is_Rational and not term.is_Integer
+
+
+def _negative_coefficient(a) -> bool:
+    """SymPy's ``_coeff_isneg``: the leading number of ``a`` is negative."""
+    if a.is_Mul:
+        a = a.args[0]
+    return a.is_Number and a.is_extended_negative
+
+
+def count_operations(expressions) -> int:
+    """``sum(sympy.count_ops(e) for e in expressions)``: the same number, in DAG time.
+
+    count_ops walks the tree and builds new expressions on its way: the negation of every
+    negative term and of every product with a negative number, and each product's numerator
+    and denominator (``fraction``); on the kernels of a numeric seven-joint arm that takes
+    half a minute. Here its rules are followed node by node without building anything, except
+    for a product with a denominator or with a second number (``Mul(-1, 2, x + y)``, which
+    SymPy builds when it does not distribute), which goes through SymPy's own operations as
+    there. What count_ops records for a node depends on the node alone (it adds up what it
+    records while walking), so it is memoised over the call, by identity (see
+    :func:`memoised_sympy`).
+    """
+    memo = {}
+
+    def count(a):
+        """Operations count_ops records for ``a`` taken from its stack, and below it."""
+        entry = memo.get(id(a))
+        if entry is None:
+            entry = memo[id(a)] = (a, _taken(a))
+        return entry[1]
+
+    def _taken(a):
+        if a.is_Rational:
+            return (a.p < 0) + (a.q != 1) if a is not sp.S.One else 0
+        if a.is_Mul:
+            if not _negative_coefficient(a):
+                return _product(a.args, lambda: a, pushed=False)
+            first = a.args[0]
+            if first is sp.S.NegativeOne:  # count_ops: a.as_two_terms()[1]
+                return 1 + _product(a.args[1:], lambda: a.as_two_terms()[1], pushed=False)
+            return 1 + _product((-first,) + a.args[1:], lambda: -a, pushed=False)
+        if a.is_Add:
+            total, negatives = len(a.args) - 1, 0
+            for term in a.args:
+                if _negative_coefficient(term):
+                    negatives += 1
+                    total += _negation(term)
+                else:
+                    total += count(term)
+            return total + (negatives == len(a.args))
+        return _rest(a)
+
+    def _negation(term):
+        """count(-term), for a term whose leading number is negative."""
+        if term.is_Number:
+            return count(-term)
+        first = term.args[0]
+        factors = term.args[1:] if first is sp.S.NegativeOne else (-first,) + term.args[1:]
+        return _product(factors, lambda: -term, pushed=True)
+
+    def _product(terms, build, pushed):
+        """What count_ops records, from its ``fraction`` on, for the product of ``terms``
+        (leading number not negative; ``build()`` makes it): taken from the stack if
+        ``pushed``, else where a negation left it."""
+        if any(map(_has_denominator, terms)) or any(t.is_Number for t in terms[1:]):
+            node = build()
+            if pushed:
+                return count(node)
+            numerator, denominator = fraction(node)
+            if numerator.is_Integer:
+                return 1 + (1 if numerator < 0 else 0) + count(denominator)
+            if denominator is not sp.S.One:
+                return (0 if denominator.is_Integer else count(denominator)) + 1 + count(numerator)
+            return _rest(node)
+        if len(terms) == 1:
+            return count(terms[0]) if pushed else _rest(terms[0])
+        return len(terms) - 1 + sum(map(count, terms))
+
+    def _rest(a):
+        """count_ops' rules after those for a number, a product and a sum."""
+        if a.is_Pow and a.exp is sp.S.NegativeOne:
+            return 1 + count(a.base)
+        if a is sp.S.Exp1:
+            return 1
+        if a.is_Pow and a.base is sp.S.Exp1:
+            return 1 + count(a.exp)
+        total = 0
+        if a.is_Mul or isinstance(a, LatticeOp):
+            total += len(a.args) - 1
+        elif a.args and (a.is_Pow or a.is_Function or isinstance(a, (Derivative, Integral, Sum))):
+            total += 1
+        if not a.is_Symbol:
+            total += sum(map(count, a.args))
+        return total
+
+    total = 0
+    for expression in map(sp.sympify, expressions):
+        if isinstance(expression, Expr) and not expression.is_Relational:
+            total += count(expression)
+        else:
+            total += sp.count_ops(expression)
+    return total
 
 
 def trig_name(function, argument, joint_index: dict, wide: bool):
@@ -96,11 +212,11 @@ def _trig_atoms(expressions) -> set:
     subexpression once: ``atoms`` walks the tree, which grows exponentially with the depth of
     shared subexpressions (the composed inverse kinematics)."""
     found, seen, stack = set(), set(), list(expressions)
-    while stack:
+    while stack:  # seen by identity: every node is alive, held by ``expressions``
         e = stack.pop()
-        if e in seen:
+        if id(e) in seen:
             continue
-        seen.add(e)
+        seen.add(id(e))
         if isinstance(e, (sp.sin, sp.cos)):
             found.add(e)
         stack.extend(e.args)
@@ -108,24 +224,27 @@ def _trig_atoms(expressions) -> set:
 
 
 def shared_replacer(mapping: dict):
-    """A function ``f`` with ``f(e) == e.xreplace(mapping)`` that visits each distinct
-    subexpression once over all the expressions it is given: ``xreplace`` walks the tree,
-    which repeats a subexpression shared between entries (or within one) at every use, and
-    rebuilds each copy. The result is built by the same constructors in the same order, so it
-    is the same expression."""
-    done = dict(mapping)
+    """A function ``f`` with ``f(e) == e.xreplace(mapping)`` that visits each node once over
+    all the expressions it is given: ``xreplace`` walks the tree, which repeats a
+    subexpression shared between entries (or within one) at every use, and rebuilds each copy.
+    The result is built by the same constructors in the same order, so it is the same
+    expression. Nodes are remembered by identity (see :func:`memoised_sympy`), the keys of
+    ``mapping`` are found by value."""
+    done = {}
 
     def visit(expr):
-        result = done.get(expr)
-        if result is None:
-            args = expr.args
-            if args:
-                new = tuple(visit(a) for a in args)
-                result = expr.func(*new) if new != args else expr
-            else:
-                result = expr
-            done[expr] = result
-        return result
+        entry = done.get(id(expr))
+        if entry is None:
+            result = mapping.get(expr)
+            if result is None:
+                args = expr.args
+                if args:
+                    new = tuple(visit(a) for a in args)
+                    result = expr.func(*new) if new != args else expr
+                else:
+                    result = expr
+            entry = done[id(expr)] = (expr, result)
+        return entry[1]
 
     return visit
 
@@ -184,21 +303,20 @@ def memoised_ordering():
     counts = {}
 
     def node_count(e):
-        count = counts.get(e)
-        if count is None:
-            count = 0.5 if e.is_Float else 1 + sum(map(node_count, e.args))
-            counts[e] = count
-        return count
+        entry = counts.get(id(e))
+        if entry is None:
+            entry = counts[id(e)] = (e, 0.5 if e.is_Float else 1 + sum(map(node_count, e.args)))
+        return entry[1]
 
     canonical_keys = {}
 
     def canonical_key(e):
         if not isinstance(e, Basic):
             return (sorting._nodes(e), sorting.default_sort_key(e))
-        key = canonical_keys.get(e)
-        if key is None:
-            key = canonical_keys[e] = (sorting._nodes(e), sorting.default_sort_key(e))
-        return key
+        entry = canonical_keys.get(id(e))
+        if entry is None:
+            entry = canonical_keys[id(e)] = (e, (sorting._nodes(e), sorting.default_sort_key(e)))
+        return entry[1]
 
     def ordered(seq, keys=None, default=True, warn=False):
         if keys is not None or not default or warn:
@@ -235,10 +353,10 @@ def memoised_free_symbols():
     memo = {}
 
     def free_symbols(self):
-        found = memo.get(self)
-        if found is None:
-            found = memo[self] = original.fget(self)
-        return set(found)
+        entry = memo.get(id(self))
+        if entry is None:
+            entry = memo[id(self)] = (self, original.fget(self))
+        return set(entry[1])
 
     Basic.free_symbols = property(free_symbols, doc=original.__doc__)
     try:
@@ -269,11 +387,11 @@ def memoised_derivatives():
     memo, holds = {}, {}
 
     def holds_derivative(e):
-        found = holds.get(e)
-        if found is None:
+        entry = holds.get(id(e))
+        if entry is None:
             found = isinstance(e, Derivative) or any(map(holds_derivative, e.args))
-            holds[e] = found
-        return found
+            entry = holds[id(e)] = (e, found)
+        return entry[1]
 
     def single_symbol(symbols):
         """x for ``diff(x)`` or ``diff((x, 1))`` (as a product differentiates its factors),
@@ -291,17 +409,17 @@ def memoised_derivatives():
             return original(self, *symbols, **assumptions)
         if x == 0:  # the zeroth derivative
             return self
-        key = (self, x)
-        found = memo.get(key)
-        if found is None:
+        key = (id(self), x)
+        entry = memo.get(key)
+        if entry is None:
             if x not in self.free_symbols:
                 found = sp.S.Zero
             else:
                 found = self._eval_derivative_n_times(x, sp.S.One)
                 if found is None or holds_derivative(found):
                     found = original(self, x)
-            memo[key] = found
-        return found
+            entry = memo[key] = (self, found)
+        return entry[1]
 
     diff.__doc__ = original.__doc__
     Expr.diff = diff
@@ -334,21 +452,24 @@ def memoised_term_order():
     def as_ordered_terms(self, order=None, data=False):
         if order is not None or data:
             return original_terms(self, order, data)
-        terms = terms_memo.get(self)
-        if terms is None:
-            terms = terms_memo[self] = tuple(original_terms(self))
-        return list(terms)
+        entry = terms_memo.get(id(self))
+        if entry is None:
+            entry = terms_memo[id(self)] = (self, tuple(original_terms(self)))
+        return list(entry[1])
 
     def memoised_key(original):
         memo = {}
+        # SymPy's own cache (cacheit) around it is skipped on a miss: it looks the expression
+        # up by value, which compares an equal copy (a node built again) to its leaves.
+        compute = getattr(original, "__wrapped__", original)
 
         def sort_key(self, order=None):
             if order is not None:
                 return original(self, order)
-            key = memo.get(self)
-            if key is None:
-                key = memo[self] = original(self)
-            return key
+            entry = memo.get(id(self))
+            if entry is None:
+                entry = memo[id(self)] = (self, compute(self))
+            return entry[1]
 
         sort_key.__doc__ = original.__doc__
         return sort_key
@@ -370,7 +491,14 @@ def memoised_sympy():
     """The generator's SymPy walks memoised (:func:`memoised_ordering`,
     :func:`memoised_free_symbols`, :func:`memoised_derivatives`, :func:`memoised_term_order`):
     the same results, in DAG rather than tree time. The patches are process-wide while the
-    context lasts (``generate`` runs in it), and undone on leaving it, error or not."""
+    context lasts (``generate`` runs in it), and undone on leaving it, error or not.
+
+    Every memo is keyed by the expression object (its ``id``, the object held beside its value
+    so that the id stays its own), not by its value: SymPy expressions compare by value, and
+    a lookup that meets an equal copy (a node built again once SymPy's cache of the last
+    thousand has dropped the first) compares the two down to their leaves, at every lookup.
+    With the numbers of a description substituted, that was three quarters of the CSE of the
+    regressor. A copy gets its own entry, with the same value, so only the time changes."""
     with memoised_ordering(), memoised_free_symbols(), memoised_derivatives(), \
             memoised_term_order():
         yield

@@ -9,6 +9,7 @@ committed ``generated/kr16`` with ``python -m kr16_models.generator.cli check kr
 import dataclasses
 import hashlib
 import io
+import itertools
 import json
 import os
 import subprocess
@@ -23,8 +24,10 @@ from sympy.simplify import cse_main
 
 from kr16_models import generator
 from kr16_models.generator.description import load
-from kr16_models.generator.kernel import (memoised_derivatives, memoised_free_symbols,
-                                          memoised_ordering, memoised_term_order)
+from kr16_models.generator.kernel import (count_operations, memoised_derivatives,
+                                          memoised_free_symbols, memoised_ordering,
+                                          memoised_sympy, memoised_term_order,
+                                          shared_replacer)
 from kr16_models.generator.models import Models
 from kr16_models.generator.pipeline import generate
 from kr16_models.generator.writer import differences, write_robot
@@ -798,3 +801,95 @@ def test_memoised_term_order_is_sympys():
             raise RuntimeError
     assert sp.Expr.__dict__["as_ordered_terms"] is original
     assert [sp.Expr.__dict__["sort_key"], sp.Basic.__dict__["sort_key"]] == keys
+
+
+def _random_expression(rng, depth, atoms):
+    """A random sum, product, power, negation or Heaviside switch of ``atoms``."""
+    if depth == 0 or rng.random() < 0.2:
+        return atoms[rng.integers(len(atoms))]
+    kind = rng.random()
+    if kind < 0.35:
+        return sp.Add(*[_random_expression(rng, depth - 1, atoms) for _ in range(rng.integers(2, 5))])
+    if kind < 0.7:
+        return sp.Mul(*[_random_expression(rng, depth - 1, atoms) for _ in range(rng.integers(2, 4))])
+    if kind < 0.8:
+        exponent = [-1, 2, -2, sp.Rational(1, 2), 3][rng.integers(5)]
+        return sp.Pow(_random_expression(rng, depth - 1, atoms), exponent)
+    if kind < 0.9:
+        return -_random_expression(rng, depth - 1, atoms)
+    argument = _random_expression(rng, depth - 1, atoms)
+    return sp.Heaviside(argument, 0) if argument.is_real else argument
+
+
+def test_count_operations_is_count_ops():
+    """count_operations gives SymPy's count_ops, summed: on the cases its rules single out
+    (negated terms and products, numerators and denominators, a rational times a sum kept
+    whole, Floats, functions, conditions) and on random expressions, with and without
+    SymPy distributing numbers over sums; a shared subexpression is counted at each use."""
+    from sympy.core.parameters import distribute
+
+    x, y, z, q = sp.symbols("x y z q", real=True)
+    with distribute(False):
+        whole = [sp.Mul(-2, x + y), sp.Mul(-1, x + y), sp.Mul(2, x - y),
+                 sp.Mul(-sp.Rational(1, 2), x - y), sp.Mul(-0.68, x - y),
+                 sp.Mul(sp.Rational(3, 2), x + y), sp.Mul(-2, x - y),
+                 sp.Mul(-3, sp.Mul(2, x - y, evaluate=False), evaluate=False)]
+        whole += [sp.Add(x, whole[-2]), sp.Add(y, whole[-1])]
+    cases = whole + [x + whole[0], y + whole[1], sp.Add(-x, -whole[0]), -x, -x - y, -x + y,
+                     x - y, x / y, -x / y, -1 / y, 2 / x, -2 / x, x ** -2, -x ** -2, x / 2,
+                     -x / 2, -3 * x / 2, sp.sqrt(x), 1 / sp.sqrt(x), -2.5 * sp.cos(x + y),
+                     sp.Float(-2.5), sp.Rational(-1, 3), sp.Integer(-4), sp.Integer(1),
+                     2 * sp.Heaviside(x, 0) - sp.Heaviside(-x, 0),
+                     sp.Piecewise((x, x > 0), (-y, True)), sp.atan2(-y, x) - 1, sp.exp(-x) * y,
+                     sp.E, sp.Max(x, y) + 1, x ** y, x ** (-2 * y), 1.0 * x, -1.0 * x,
+                     3 * x / (y * z ** 2), -x * y / (z + 1), sp.Abs(x - y), x > y]
+    for case in cases:
+        assert count_operations([case]) == sp.count_ops(case), sp.srepr(case)
+    rng = np.random.default_rng(3)
+    atoms = [x, y, z, sp.sin(q), sp.cos(q), sp.Integer(2), sp.Rational(1, 2), sp.Float(0.68),
+             sp.Integer(-1), sp.Rational(-3, 2), sp.Float(-1.25)]
+    for i in range(600):
+        with distribute(bool(i % 2)):
+            expression = _random_expression(rng, 3, atoms)
+        assert count_operations([expression]) == sp.count_ops(expression), sp.srepr(expression)
+    shared = sp.sin(q) * x + 2
+    assert count_operations([shared * y - shared, shared]) == \
+        sp.count_ops(shared * y - shared) + sp.count_ops(shared)
+
+
+def test_memos_are_by_identity_and_hold_their_objects():
+    """The memos key an expression by the object: an equal copy built apart (SymPy's cache
+    cleared in between) gets SymPy's values too, and an object dropped after its lookup is held
+    by the memo, so a new expression that could take its id never gets its values."""
+    from sympy.core.cache import clear_cache
+
+    x, y = sp.symbols("x y", real=True)
+
+    def build(i):  # a sum, and then alone the product in it
+        return sp.Add(sp.Mul(i + 2, sp.sin(x)), sp.Mul(y, sp.cos(x + y), i + 1), i * x * y)
+
+    def product(i):
+        return sp.Mul(y, sp.cos(x + y), i + 1)
+
+    lookups = [(memoised_term_order, lambda e: e.sort_key()),
+               (memoised_term_order, lambda e: e.as_ordered_terms()),
+               (memoised_free_symbols, lambda e: e.free_symbols),
+               (memoised_derivatives, lambda e: e.diff(x)),
+               (memoised_ordering, lambda e: _node_count(e)),
+               (memoised_ordering, lambda e: list(ordered([e, x * e]))),
+               (memoised_sympy, lambda e: count_operations([e]))]
+    for (memoised, value), build in itertools.product(lookups, (build, product)):
+        expected = [value(build(i)) for i in range(60)]
+        with memoised():
+            first = build(3)
+            clear_cache()
+            copy = build(3)
+            assert copy == first and copy is not first
+            assert value(first) == value(copy) == expected[3]
+            del first, copy
+            for i in range(60):  # each built, looked up and dropped, SymPy's cache with it
+                clear_cache()
+                assert value(build(i)) == expected[i]
+    replace = shared_replacer({sp.sin(x): y})
+    clear_cache()
+    assert replace(build(5)) == build(5).xreplace({sp.sin(x): y})
