@@ -29,14 +29,18 @@ from . import validation
 from .ikine_numeric import _pose_error
 from .simulation import simulate
 from .trajectory import quaternion_to_rotation, quintic
+from .urdf import _rotation_rpy
 
 
 # Orientation coordinates ---------------------------------------------------------------------
 def rpy_from_rotation(R) -> np.ndarray:
-    """(roll, pitch, yaw) of R = Rz(yaw) Ry(pitch) Rx(roll), the convention of ``pose_rpy``: (3,)."""
+    """(roll, pitch, yaw) of R = Rz(yaw) Ry(pitch) Rx(roll) as ``pose_rpy`` computes them: (3,).
+
+    At pitch = +-pi/2 (``sqrt(r11^2 + r21^2) < 1e-12``) only roll -+ yaw is defined: roll is
+    0 there and yaw = atan2(-r12, r22), as in the kernels and in URDF's convention.
+    """
     R = np.asarray(validation.rotations(R, "R", batch=False))
-    return np.array([np.arctan2(R[2, 1], R[2, 2]), np.arctan2(-R[2, 0], np.hypot(R[0, 0], R[1, 0])),
-                     np.arctan2(R[1, 0], R[0, 0])])
+    return np.array(_rotation_rpy(R))
 
 
 def rpy_rate_matrix(rpy):

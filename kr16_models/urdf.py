@@ -63,8 +63,10 @@ def _split_row(convention, joint_type, a, alpha, d, theta) -> tuple:
 
 
 def _rotation_rpy(R) -> tuple:
-    """Roll, pitch, yaw of R = Rz(yaw) Ry(pitch) Rx(roll), the URDF convention (roll = 0 at
-    pitch = +-pi/2); internal, shared with the importer (kr16_models.generator.urdf)."""
+    """Roll, pitch, yaw (floats) of R = Rz(yaw) Ry(pitch) Rx(roll), the URDF convention and
+    the kernels' (roll = 0 at pitch = +-pi/2); the runtime's one implementation, behind
+    :func:`kr16_models.control.rpy_from_rotation`, the URDF writer and the importer
+    (kr16_models.generator.urdf). The numpy reference has its own."""
     cos_pitch = math.hypot(R[0, 0], R[1, 0])
     pitch = math.atan2(-R[2, 0], cos_pitch)
     if cos_pitch < 1e-12:

@@ -44,6 +44,24 @@ def test_rpy_kinematics_match_the_analytic_jacobian(kr16, rng):
     np.testing.assert_allclose(control.rpy_from_rotation(kr16.fkine(q)[:3, :3]), kr16.pose_rpy(q)[3:], atol=1e-12)
 
 
+
+def test_rpy_from_rotation_at_pitch_90_degrees_is_pose_rpys(kr16):
+    """At pitch = 90 degrees (a tool turned so that the pose is singular at q = 0, to rounding)
+    rpy_from_rotation takes the kernels' branch: roll 0, and the same angles as pose_rpy."""
+    robot = copy.deepcopy(kr16)
+    robot.tool = np.eye(4)
+    q = np.zeros(6)
+    c, s = np.cos(0.3), np.sin(0.3)
+    target = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ np.array(
+        [[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])  # Rz(0.3) Ry(pi/2)
+    tool = np.eye(4)
+    tool[:3, :3] = robot.fkine(q)[:3, :3].T @ target
+    robot.tool = tool
+    rpy = control.rpy_from_rotation(robot.fkine(q)[:3, :3])
+    assert rpy[0] == 0.0
+    np.testing.assert_allclose(rpy, robot.pose_rpy(q)[3:], atol=1e-9)
+    np.testing.assert_allclose(rpy, [0.0, np.pi / 2, 0.3], atol=1e-7)
+
 def test_line_reference_is_the_slerp_line_and_its_derivatives(kr16):
     T0, T1 = kr16.fkine(Q_START), kr16.fkine(Q_END)
     ref = control.LineReference(T0, T1, 2.0)
