@@ -50,6 +50,8 @@ BATCH_SIZES = (10_000, 100_000)
 PINOCCHIO_LOOP = 10_000
 #: States of the threaded batch, split into 1 and 2 chunks.
 THREADED_BATCH = 200_000
+#: Target speed-up of 2 threads over 1 on the threaded batch.
+THREADS_FASTER_BY = 1.8
 #: Random states compared before timing.
 CHECK_STATES = 10
 #: Scale (N m) of the uniform random torques given to accel.
@@ -337,15 +339,29 @@ def bench(case, robot, namespace, batches, pool, budget, repeats):
     print(f"  {f'Pinocchio, Python loop, N = {PINOCCHIO_LOOP}':<34}"
           f"{seconds / PINOCCHIO_LOOP * 1e9:>10.0f}")
 
-    times = []
-    for chunks in (1, 2):
-        parts = list(zip(*(np.array_split(batches[THREADED_BATCH][n], chunks) for n in names)))
-        threaded = {"run_chunks": run_chunks, "pool": pool, "parts": parts,
-                    "method": getattr(robot, case.name)}
-        times.append(median_time("run_chunks(pool, method, parts)", threaded, budget, repeats))
-    print(f"threads, N = {THREADED_BATCH}: 1 chunk {times[0] / THREADED_BATCH * 1e9:.0f} ns/state,"
-          f" 2 chunks on 2 threads {times[1] / THREADED_BATCH * 1e9:.0f} ns/state, "
-          f"speed-up {times[0] / times[1]:.2f}x")
+    # Threads: each chunk with a new result, then each into its rows of one preallocated
+    # result (out=), which leaves out the first touch of the result's pages by the kernel.
+    method = getattr(robot, case.name)
+    whole = eval(ours, {**namespace, **{n: batches[THREADED_BATCH][n] for n in names}})
+    for label, into in (("", False), (", out=", True)):
+        times = []
+        for chunks in (1, 2):
+            columns = [np.array_split(batches[THREADED_BATCH][n], chunks) for n in names]
+            parts = list(zip(*columns))
+            call = method
+            if into:
+                outs = np.array_split(whole, chunks)
+                parts = [(part, out) for part, out in zip(parts, outs)]
+
+                def call(part, out):
+                    return method(*part, out=out)
+            threaded = {"run_chunks": run_chunks, "pool": pool, "parts": parts, "method": call}
+            times.append(median_time("run_chunks(pool, method, parts)", threaded, budget, repeats))
+        speed_up = times[0] / times[1]
+        print(f"threads{label}, N = {THREADED_BATCH}: 1 chunk "
+              f"{times[0] / THREADED_BATCH * 1e9:.0f} ns/state, 2 chunks on 2 threads "
+              f"{times[1] / THREADED_BATCH * 1e9:.0f} ns/state, speed-up {speed_up:.2f}x   "
+              f">= {THREADS_FASTER_BY:g}x: {verdict(speed_up >= THREADS_FASTER_BY)}")
     print(f"Pinocchio timed: {case.pin}")
     if case.remark:
         print(f"note: {case.remark}")

@@ -33,7 +33,7 @@ import sympy as sp
 
 from kr16_models.model import PARAMETER_NAMES, PARAMETERS_PER_LINK
 
-from .kinematics import Kinematics, axis_vector, skew
+from .kinematics import Kinematics, axis_vector, product, skew
 
 E_Z = sp.Matrix([0, 0, 1])
 
@@ -120,10 +120,10 @@ class Dynamics:
                 if standard:  # joint j turns about z_{j-1}: add it before moving to O_j
                     w = b_k + (angular if k == j else sp.zeros(3, 1))
                     v = a_k + _cross(w, P) + (linear if k == j else sp.zeros(3, 1))
-                    B_new[:, k], A_new[:, k] = R.T * w, R.T * v
+                    B_new[:, k], A_new[:, k] = product(R.T, w), product(R.T, v)
                 else:  # modified: move to O_j, then add the joint about z_j
-                    B_new[:, k] = R.T * b_k + (angular if k == j else sp.zeros(3, 1))
-                    A_new[:, k] = R.T * (a_k + _cross(b_k, P)) + (linear if k == j else sp.zeros(3, 1))
+                    B_new[:, k] = product(R.T, b_k) + (angular if k == j else sp.zeros(3, 1))
+                    A_new[:, k] = product(R.T, a_k + _cross(b_k, P)) + (linear if k == j else sp.zeros(3, 1))
             A, B = A_new, B_new
             result.append((A, B))
         return tuple(result)
@@ -135,7 +135,8 @@ class Dynamics:
         M = sp.zeros(n, n)
         for (A, B), link in zip(self.link_jacobians, self.links):
             S = skew(link.MS)
-            M += B.T * link.J * B + link.M * (A.T * A) + B.T * S * A - A.T * S * B
+            M += (product(product(B.T, link.J), B) + link.M * product(A.T, A)
+                  + product(product(B.T, S), A) - product(product(A.T, S), B))
         for i, link in enumerate(self.links):
             M[i, i] += link.Ia
         # Exact symmetry: build the lower triangle from the upper one.
@@ -164,7 +165,7 @@ class Dynamics:
         g = sp.Matrix(self.symbols.gravity)
         U = 0
         for T, link in zip(self.kinematics.chain, self.links):
-            U -= (g.T * (link.M * T[:3, 3] + T[:3, :3] * link.MS))[0]
+            U -= product(g.T, link.M * T[:3, 3] + product(T[:3, :3], link.MS))[0]
         return U
 
     @cached_property
@@ -176,7 +177,7 @@ class Dynamics:
     def kinetic_energy(self) -> sp.Expr:
         """E = 1/2 qd^T M(q) qd (rotor inertias included)."""
         qd = sp.Matrix(self.symbols.qd)
-        return (qd.T * self.inertia * qd)[0] / 2
+        return product(product(qd.T, self.inertia), qd)[0] / 2
 
     @cached_property
     def friction(self) -> sp.Matrix:
@@ -202,11 +203,11 @@ class Dynamics:
                 dw_new = dw + angular_a + _cross(w, angular_v)
                 dv_new = (dv + _cross(dw_new, P) + _cross(w_new, _cross(w_new, P))
                           + linear_a + 2 * _cross(w, linear_v))
-                w, dw, dv = R.T * w_new, R.T * dw_new, R.T * dv_new
+                w, dw, dv = product(R.T, w_new), product(R.T, dw_new), product(R.T, dv_new)
             else:  # modified: O_j is reached from link j-1, then joint j moves about z_j
-                dv = R.T * (dv + _cross(dw, P) + _cross(w, _cross(w, P)))
-                w_rot = R.T * w
-                dw = R.T * dw + angular_a + _cross(w_rot, angular_v)
+                dv = product(R.T, dv + _cross(dw, P) + _cross(w, _cross(w, P)))
+                w_rot = product(R.T, w)
+                dw = product(R.T, dw) + angular_a + _cross(w_rot, angular_v)
                 dv = dv + linear_a + 2 * _cross(w_rot, linear_v)
                 w = w_rot + angular_v
             motion.append((w, dw, dv))
@@ -217,7 +218,7 @@ class Dynamics:
         """Newton-Euler equations of one link about its frame origin, in its frame."""
         w, dw, dv = motion
         F = M * dv + _cross(dw, MS) + _cross(w, _cross(w, MS))
-        N = J * dw + _cross(w, J * w) + _cross(MS, dv)
+        N = product(J, dw) + _cross(w, product(J, w)) + _cross(MS, dv)
         return F, N
 
     def _backward(self, wrenches, tip=None, tool=None, first=None) -> list:
@@ -239,15 +240,15 @@ class Dynamics:
         for j in reversed(range(first + 1)):
             F, N = wrenches[j]
             # f, m: wrench on link j by link j-1, moment about O_j, in frame j.
-            f_child = R_next * f
-            f, m = F + f_child, N + R_next * m + _cross(P_next, f_child)
+            f_child = product(R_next, f)
+            f, m = F + f_child, N + product(R_next, m) + _cross(P_next, f_child)
             R, P = self._rotation_position(j)
             joint = self.description.joints[j]
             if standard:  # joint j acts at O_{j-1} along z_{j-1}
-                moment = m + _cross(R.T * P, f)
-                along = (R * (moment if joint.revolute else f))[2]
+                moment = m + _cross(product(R.T, P), f)
+                along = product(R, moment if joint.revolute else f)[2]
             elif self.description.convention == "chain":  # at O_j along its axis
-                along = (self._axis(j).T * (m if joint.revolute else f))[0]
+                along = product(self._axis(j).T, m if joint.revolute else f)[0]
             else:  # joint j acts at O_j along z_j
                 along = (m if joint.revolute else f)[2]
             torques[j] = joint.sign * along
@@ -270,10 +271,10 @@ class Dynamics:
         """tau = M qdd + C qd + Q + friction - J^T f_ext by Newton-Euler; f_ext in the world
         frame (force, moment about the tool point), rotated into frame n with base and tool."""
         s = self.symbols
-        R_world_n = s.base[:3, :3] * self.kinematics.chain[-1][:3, :3]
+        R_world_n = product(s.base[:3, :3], self.kinematics.chain[-1][:3, :3])
         f_world = sp.Matrix(self.f_ext[:3])
         m_world = sp.Matrix(self.f_ext[3:])
-        wrench = list(R_world_n.T * f_world) + list(R_world_n.T * m_world)
+        wrench = list(product(R_world_n.T, f_world)) + list(product(R_world_n.T, m_world))
         tau = self.newton_euler(s.qd, s.qdd, s.gravity, wrench, s.tool[:3, 3])
         return tau + self.friction
 

@@ -13,6 +13,7 @@ prismatic ``d = d_i + sign_i q_i``. Jacobians map the axis rates ``qd`` to the t
 
 from __future__ import annotations
 
+from collections import defaultdict
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -21,6 +22,31 @@ from sympy.simplify.fu import TR10i
 
 from .description import Description
 from .symbols import Symbols
+
+
+def product(A: sp.Matrix, B: sp.Matrix) -> sp.Matrix:
+    """``A * B``, the same matrix, without the question SymPy's product asks of every nonzero
+    entry: whether zero times it is zero (``0 * oo`` is nan), which builds ``0 * entry`` and so
+    asks whether the entry is finite, an assumption query through the whole expression. For the
+    Jacobian of a seven-joint arm with numeric twists that was 38 s. The entries here are
+    finite, and each is summed as SymPy sums it (``sdm_matmul_exraw``): the products of the
+    nonzero pairs, in the order of its sparse loop, added by one ``Add``."""
+    rows_b = {}
+    for k in range(B.rows):
+        row = {j: B[k, j] for j in range(B.cols) if B[k, j] is not sp.S.Zero}
+        if row:
+            rows_b[k] = row
+    nonzero_b = set(rows_b)
+    result = sp.zeros(A.rows, B.cols)
+    for i in range(A.rows):
+        row_a = {k: A[i, k] for k in range(A.cols) if A[i, k] is not sp.S.Zero}
+        terms = defaultdict(list)
+        for k in set(row_a) & nonzero_b:
+            for j, b in rows_b[k].items():
+                terms[j].append(row_a[k] * b)
+        for j, products in terms.items():
+            result[i, j] = sp.Add(*products)
+    return result
 
 
 def fold(expr: sp.Expr) -> sp.Expr:
@@ -218,12 +244,12 @@ class Kinematics:
 
     def world(self, T: sp.Matrix) -> sp.Matrix:
         """Base pose times a frame-0 transform."""
-        return self.symbols.base * T
+        return product(self.symbols.base, T)
 
     @cached_property
     def pose(self) -> sp.Matrix:
         """World pose of the tool: base ^0T_n tool."""
-        return self.symbols.base * self.chain[-1] * self.symbols.tool
+        return product(product(self.symbols.base, self.chain[-1]), self.symbols.tool)
 
     @cached_property
     def tool_point(self) -> sp.Matrix:
@@ -259,14 +285,14 @@ class Kinematics:
         """Geometric Jacobian in the world frame: blockdiag(R_base, R_base) J_frame0."""
         R = self.symbols.base[:3, :3]
         J = self.jacobian_frame0
-        return sp.Matrix.vstack(R * J[:3, :], R * J[3:, :])
+        return sp.Matrix.vstack(product(R, J[:3, :]), product(R, J[3:, :]))
 
     @cached_property
     def jacobe(self) -> sp.Matrix:
         """Geometric Jacobian in the tool frame: blockdiag(R^T, R^T) J_frame0, R = R_0n R_tool."""
-        R = (self.chain[-1][:3, :3] * self.symbols.tool[:3, :3]).T
+        R = product(self.chain[-1][:3, :3], self.symbols.tool[:3, :3]).T
         J = self.jacobian_frame0
-        return sp.Matrix.vstack(R * J[:3, :], R * J[3:, :])
+        return sp.Matrix.vstack(product(R, J[:3, :]), product(R, J[3:, :]))
 
     @cached_property
     def rpy(self) -> tuple:
@@ -279,7 +305,12 @@ class Kinematics:
         """
         R = self.pose[:3, :3]
         cos_pitch = sp.sqrt(R[0, 0] ** 2 + R[1, 0] ** 2)
-        singular = sp.StrictLessThan(cos_pitch, RPY_SINGULAR_COS)
+        # To decide an inequality SymPy asks the assumptions of cos_pitch - 1e-12 over the
+        # whole expression: 24 s for a seven-joint arm with numeric twists, which it cannot
+        # decide anyway (a square root of a sum of squares of trigonometric polynomials), so
+        # it gets the same unevaluated condition. It is asked only of a number (a rotation
+        # that does not move); elsewhere an undecided condition is one the kernel evaluates.
+        singular = sp.StrictLessThan(cos_pitch, RPY_SINGULAR_COS, evaluate=cos_pitch.is_number)
         pitch = sp.atan2(-R[2, 0], cos_pitch)
         yaw = sp.Piecewise((sp.atan2(-R[0, 1], R[1, 1]), singular), (sp.atan2(R[1, 0], R[0, 0]), True))
         roll = sp.Piecewise((sp.Integer(0), singular), (sp.atan2(R[2, 1], R[2, 2]), True))
@@ -302,7 +333,7 @@ class Kinematics:
             [cy * sp_ / cp, sy * sp_ / cp, 1],
         ])
         J = self.jacob0
-        return sp.Matrix.vstack(J[:3, :], E_inv * J[3:, :])
+        return sp.Matrix.vstack(J[:3, :], product(E_inv, J[3:, :]))
 
     @cached_property
     def jdot_qd(self) -> sp.Matrix:
@@ -314,7 +345,7 @@ class Kinematics:
         (:func:`time_derivative`), which is the same derivative in a fraction of the time.
         """
         q, qd = self.symbols.q, self.symbols.qd
-        Jqd = self.jacobian_frame0 * sp.Matrix(qd)
+        Jqd = product(self.jacobian_frame0, sp.Matrix(qd))
         if max(_terms(e) for e in Jqd) <= ONE_PASS_TERMS:
             derivative = sp.zeros(6, 1)
             for qk, qdk in zip(q, qd):
@@ -323,7 +354,7 @@ class Kinematics:
             rates, memo = dict(zip(q, qd)), {}
             derivative = Jqd.applyfunc(lambda e: time_derivative(e, rates, memo))
         R = self.symbols.base[:3, :3]
-        return sp.Matrix.vstack(R * derivative[:3, :], R * derivative[3:, :])
+        return sp.Matrix.vstack(product(R, derivative[:3, :]), product(R, derivative[3:, :]))
 
 
 def time_derivative(expr, rates: dict, memo: dict | None = None) -> sp.Expr:
