@@ -228,8 +228,9 @@ def shared_replacer(mapping: dict):
     all the expressions it is given: ``xreplace`` walks the tree, which repeats a
     subexpression shared between entries (or within one) at every use, and rebuilds each copy.
     The result is built by the same constructors in the same order, so it is the same
-    expression. Nodes are remembered by identity (see :func:`memoised_sympy`), the keys of
-    ``mapping`` are found by value."""
+    expression (for finite expressions: a product with a zero factor is zero at once). Nodes
+    are remembered by identity (see :func:`memoised_sympy`), the keys of ``mapping`` are
+    found by value."""
     done = {}
 
     def visit(expr):
@@ -240,7 +241,12 @@ def shared_replacer(mapping: dict):
                 args = expr.args
                 if args:
                     new = tuple(visit(a) for a in args)
-                    result = expr.func(*new) if new != args else expr
+                    if expr.is_Mul and any(a is sp.S.Zero for a in new):
+                        # What Mul makes of a zero factor when no factor is infinite, without
+                        # asking each whether it is (a query through the whole expression).
+                        result = sp.S.Zero
+                    else:
+                        result = expr.func(*new) if new != args else expr
                 else:
                     result = expr
             entry = done[id(expr)] = (expr, result)
@@ -486,6 +492,37 @@ def memoised_term_order():
             cls.sort_key = original
 
 
+#: The facts of a Float that SymPy's constructors ask (``Mul.flatten``: is the coefficient
+#: zero; sums and ``as_coeff_mul``: is a coefficient negative) and that Float does not fix for
+#: the class (it does finite, infinite, real), each decided by Float's own rule for it.
+_FLOAT_FACTS = ("zero", "negative", "positive", "extended_negative", "extended_positive")
+
+
+@contextlib.contextmanager
+def direct_float_facts():
+    """Answer the questions SymPy's constructors ask of a Float by Float's own rules.
+
+    Every product with a Float coefficient makes a new Float (the product of the coefficients),
+    and asks whether it is zero; every sum and ``as_coeff_mul`` asks whether a coefficient is
+    negative. SymPy's assumption system answers a first question on an object by copying its
+    default facts and deducing all the others (``_ask``): 110 s of the 470 s a seven-joint arm
+    with numeric twists took. Float decides each of :data:`_FLOAT_FACTS` by a rule of its own
+    (``_eval_is_zero``: its mpf is zero, ...), which is what ``_ask`` returns for it; here the
+    property calls the rule. Only the time changes.
+    """
+    names = [f"is_{fact}" for fact in _FLOAT_FACTS]
+    if any(name in sp.Float.__dict__ or not hasattr(sp.Float, f"_eval_{name}") for name in names):
+        yield  # another SymPy: nothing to patch
+        return
+    for name in names:
+        setattr(sp.Float, name, property(getattr(sp.Float, f"_eval_{name}")))
+    try:
+        yield
+    finally:
+        for name in names:
+            delattr(sp.Float, name)
+
+
 @contextlib.contextmanager
 def memoised_sympy():
     """The generator's SymPy walks memoised (:func:`memoised_ordering`,
@@ -500,7 +537,7 @@ def memoised_sympy():
     With the numbers of a description substituted, that was three quarters of the CSE of the
     regressor. A copy gets its own entry, with the same value, so only the time changes."""
     with memoised_ordering(), memoised_free_symbols(), memoised_derivatives(), \
-            memoised_term_order():
+            memoised_term_order(), direct_float_facts():
         yield
 
 

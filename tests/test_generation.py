@@ -24,10 +24,11 @@ from sympy.simplify import cse_main
 
 from kr16_models import generator
 from kr16_models.generator.description import load
-from kr16_models.generator.kernel import (count_operations, memoised_derivatives,
-                                          memoised_free_symbols, memoised_ordering,
-                                          memoised_sympy, memoised_term_order,
-                                          shared_replacer)
+from kr16_models.generator.kernel import (count_operations, direct_float_facts,
+                                          memoised_derivatives, memoised_free_symbols,
+                                          memoised_ordering, memoised_sympy,
+                                          memoised_term_order, shared_replacer)
+from kr16_models.generator.kinematics import product
 from kr16_models.generator.models import Models
 from kr16_models.generator.pipeline import generate
 from kr16_models.generator.writer import differences, write_robot
@@ -893,3 +894,38 @@ def test_memos_are_by_identity_and_hold_their_objects():
     replace = shared_replacer({sp.sin(x): y})
     clear_cache()
     assert replace(build(5)) == build(5).xreplace({sp.sin(x): y})
+
+
+def test_product_is_sympys_matrix_product():
+    """product(A, B) is A * B entry for entry, as SymPy builds it (srepr): zeros, Floats whose
+    terms share their symbols (summed in the same order), sums and rows or columns of zeros."""
+    rng = np.random.default_rng(11)
+    x, y, z = sp.symbols("x y z", real=True)
+    pool = [sp.S.Zero, sp.S.Zero, sp.Float(0.0), sp.Float(0.1), sp.Float(-0.3), sp.Integer(2),
+            x, 0.7 * x, -0.2 * x, x + y, sp.sin(z) * y, 0.5 * sp.cos(x) - y]
+    for _ in range(200):
+        m, k, n = rng.integers(1, 5, size=3)
+        A = sp.Matrix(m, k, [pool[i] for i in rng.integers(len(pool), size=m * k)])
+        B = sp.Matrix(k, n, [pool[i] for i in rng.integers(len(pool), size=k * n)])
+        expected, got = A * B, product(A, B)
+        assert got.shape == expected.shape
+        assert [sp.srepr(e) for e in got] == [sp.srepr(e) for e in expected]
+
+
+def test_direct_float_facts_are_sympys():
+    """Under direct_float_facts a Float's zero, sign and finiteness are what SymPy's assumptions
+    say, and the properties are SymPy's again on leaving, also after an error."""
+    floats = [sp.Float(v) for v in (0.0, -0.0, 2.5, -1e-300, 1e300, -7.25)]
+    floats.append(sp.Float("1e-40", 60))
+    facts = ["is_zero", "is_finite", "is_infinite", "is_negative", "is_positive",
+             "is_extended_negative", "is_extended_positive", "is_nonzero", "is_real"]
+    expected = [[getattr(sp.Float(f), fact) for fact in facts] for f in floats]
+    with direct_float_facts():
+        assert "is_zero" in sp.Float.__dict__
+        assert [[getattr(sp.Float(f), fact) for fact in facts] for f in floats] == expected
+    assert "is_zero" not in sp.Float.__dict__
+    with pytest.raises(RuntimeError):
+        with direct_float_facts():
+            raise RuntimeError
+    assert "is_zero" not in sp.Float.__dict__
+    assert [[getattr(sp.Float(f), fact) for fact in facts] for f in floats] == expected
