@@ -505,10 +505,11 @@ def direct_float_facts():
     Every product with a Float coefficient makes a new Float (the product of the coefficients),
     and asks whether it is zero; every sum and ``as_coeff_mul`` asks whether a coefficient is
     negative. SymPy's assumption system answers a first question on an object by copying its
-    default facts and deducing all the others (``_ask``): 110 s of the 470 s a seven-joint arm
-    with numeric twists took. Float decides each of :data:`_FLOAT_FACTS` by a rule of its own
-    (``_eval_is_zero``: its mpf is zero, ...), which is what ``_ask`` returns for it; here the
-    property calls the rule. Only the time changes.
+    default facts and deducing all the others (``_ask``): these questions on numbers took 84 s
+    of the 471 s a seven-joint arm with numeric twists took. Float decides each of
+    :data:`_FLOAT_FACTS` by a rule of its own (``_eval_is_zero``: its mpf is zero, ...),
+    which is what ``_ask`` returns for it; here the property calls the rule. Only the time
+    changes.
     """
     names = [f"is_{fact}" for fact in _FLOAT_FACTS]
     if any(name in sp.Float.__dict__ or not hasattr(sp.Float, f"_eval_{name}") for name in names):
