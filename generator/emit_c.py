@@ -217,9 +217,11 @@ def _group_lines(group: CallGroup) -> list:
     return lines
 
 
-def body(code: Straightline) -> list:
+def body(code: Straightline, printed: dict | None = None) -> list:
     """The statements of an optimised kernel: reads, named trig values, temporaries, writes,
-    with the calls of the :data:`GATHERED` functions gathered (:func:`gathered_calls`)."""
+    with the calls of the :data:`GATHERED` functions gathered (:func:`gathered_calls`). The
+    text of each temporary is recorded in ``printed`` (by the expression's id, beside the
+    expression) for :func:`vector_body`."""
     lines = [f"    const double {symbol} = {argument}[{index}];"
              for symbol, argument, index in code.reads]
     steps, writes = gathered_calls(code.trig + code.temporaries, code.writes)
@@ -227,7 +229,10 @@ def body(code: Straightline) -> list:
         if isinstance(step, CallGroup):
             lines += _group_lines(step)
         else:
-            lines.append(f"    const double {step[0]} = {ccode(step[1])};")
+            text = ccode(step[1])
+            if printed is not None:
+                printed[id(step[1])] = (step[1], text)
+            lines.append(f"    const double {step[0]} = {text};")
     lines += [f"    {argument}[{index}] = {ccode(expr)};" for argument, index, expr in writes]
     return lines
 
@@ -443,14 +448,30 @@ class VectorPrinter(KernelPrinter):
         return self.lanewise(call.function, call.arguments)
 
 
-def vector_body(code: Straightline, local=()) -> list:
+def _arithmetic(expr) -> bool:
+    """Whether :class:`VectorPrinter` prints ``expr`` as the scalar printer does: a tree of
+    symbols, numbers, sums, products and the integer powers both print as products (``x*x``,
+    ``1.0/x``), or a number (one literal)."""
+    if expr.is_Symbol or expr.is_Number:
+        return True
+    if expr.is_Add or expr.is_Mul:
+        return all(map(_arithmetic, expr.args))
+    exponent = expr.exp if expr.is_Pow else None
+    if exponent is not None and exponent.is_Integer and (
+            1 < abs(int(exponent)) <= 4 or exponent == -1):
+        return _arithmetic(expr.base)
+    return expr.is_number
+
+
+def vector_body(code: Straightline, local=(), printed: dict | None = None) -> list:
     """The statements of an optimised kernel over four consecutive states (a ``_four``
     function): each per-state input entry gathered into a ``kernel_v4`` (lane i: state i),
     shared inputs read as scalars, the temporaries of :func:`body` in the same order with the
     same expressions (:class:`VectorPrinter`), each gathered call group one libmvec call per
     call, and each output entry scattered back, except for the arrays named in ``local``,
-    written as ``kernel_v4`` arrays the caller declares. Raises :class:`NoVectorForm` for an
-    expression without a lane-exact form."""
+    written as ``kernel_v4`` arrays the caller declares. A temporary that :func:`body` printed
+    (``printed``) and that is arithmetic (:func:`_arithmetic`) keeps its scalar text. Raises
+    :class:`NoVectorForm` for an expression without a lane-exact form."""
     inputs = {arg.name: arg for arg in code.kernel.inputs}
     sizes = {arg.name: arg.size for arg in code.kernel.outputs}
     kinds, lines = {}, []
@@ -475,8 +496,9 @@ def vector_body(code: Straightline, local=()) -> list:
         else:
             symbol, expr = step
             kinds[symbol] = printer.kind(expr)
-            lines.append(f"    const {_VECTOR_TYPES[kinds[symbol]]} {symbol} = "
-                         f"{printer.doprint(expr)};")
+            scalar = (printed or {}).get(id(expr))
+            text = scalar[1] if scalar is not None and _arithmetic(expr) else printer.doprint(expr)
+            lines.append(f"    const {_VECTOR_TYPES[kinds[symbol]]} {symbol} = {text};")
     scattered = {}
     for argument, index, expr in writes:
         if argument in local:
@@ -606,9 +628,10 @@ def _vector_statements(code: Straightline, build):
 
 def kernel_source(robot: str, code: Straightline, banner: str) -> tuple:
     """(filename, text) of one kernel's C source."""
-    text = _source(robot, code, banner, body(code),
+    printed = {}
+    text = _source(robot, code, banner, body(code, printed),
                    [f"Operations after CSE: {code.operation_count}."],
-                   _vector_statements(code, lambda: vector_body(code)))
+                   _vector_statements(code, lambda: vector_body(code, printed=printed)))
     return f"{code.kernel.name}.c", text
 
 
@@ -668,7 +691,8 @@ class ForwardDynamics:
 def forward_dynamics_source(robot: str, code: ForwardDynamics, banner: str) -> tuple:
     n = code.n
     statements = [f"    double L[{n * n}], h[{n}];", "    /* M(q) into L, rne(q, qd, 0, f_ext) into h. */"]
-    statements += body(code.terms)
+    printed = {}
+    statements += body(code.terms, printed)
     statements += [
         f"    for (int i = 0; i < {n}; ++i) qdd[i] = tau[i] - h[i];",
         "    /* M = L L^T in place (lower triangle), then L y = b and L^T x = y. */",
@@ -700,10 +724,10 @@ def forward_dynamics_source(robot: str, code: ForwardDynamics, banner: str) -> t
     ]
     return f"{code.kernel.name}.c", _source(
         robot, code, banner, statements,
-        vector_statements=_vector_statements(code, lambda: _forward_dynamics_four(code)))
+        vector_statements=_vector_statements(code, lambda: _forward_dynamics_four(code, printed)))
 
 
-def _forward_dynamics_four(code: ForwardDynamics) -> list:
+def _forward_dynamics_four(code: ForwardDynamics, printed: dict | None = None) -> list:
     """The statements of :func:`forward_dynamics_source` over four states: the same Cholesky
     solve, operation for operation, on ``kernel_v4`` values. A state whose M(q) is not
     positive definite runs on (its lane computes NaN or garbage, which stays in its lane) and
@@ -712,7 +736,7 @@ def _forward_dynamics_four(code: ForwardDynamics) -> list:
     statements = [f"    kernel_v4 L[{n * n}], h[{n}], x[{n}];",
                   "    kernel_m4 singular = kernel_m4_set1(0);",
                   "    /* M(q) into L, rne(q, qd, 0, f_ext) into h. */"]
-    statements += vector_body(code.terms, local=("L", "h"))
+    statements += vector_body(code.terms, local=("L", "h"), printed=printed)
     statements += [
         f"    for (int i = 0; i < {n}; ++i) x[i] = kernel_v4_load(tau + i, {n}) - h[i];",
         "    /* M = L L^T in place (lower triangle), then L y = b and L^T x = y. */",

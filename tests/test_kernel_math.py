@@ -180,3 +180,30 @@ def test_gathered_calls_keep_dependencies_and_group_by_wave():
     for (_, _, original), (_, _, scheduled) in zip(writes, new_writes):
         assert float(scheduled.subs(values)) == pytest.approx(float(original.subs(reference)),
                                                               rel=1e-15)
+
+
+def test_vector_body_keeps_the_scalar_text_only_of_arithmetic():
+    """The four-state statements are the same whether or not the scalar text of the
+    temporaries is handed over from body(): arithmetic keeps it, and a square root, a switch,
+    a condition, a call or a power the vector path has its own form of is printed again
+    (kernel_v4_sqrt, kernel_v4_positive, kernel_v4_select, ...)."""
+    from kr16_models.generator.kernel import Argument, Kernel, optimise
+
+    x, y, p = sp.symbols("x y p", real=True)
+    q = sp.symbols("q1:3", real=True)
+    # Each used twice, so that the CSE makes it a temporary.
+    shared = [x * y + 2.5 * x ** 2 - y / 3, sp.sqrt(x ** 2 + y ** 2), sp.Heaviside(-y, 0),
+              1 / (x + y) ** 2 + p ** 3, sp.Piecewise((x, x > y), (y * p, True)),
+              sp.sqrt(2) / 2 * x * sp.cos(q[0]), sp.atan2(y, x) * x,
+              (x * y + 1) ** -1 * sp.sin(q[0] + q[1])]
+    outputs = [e * p for e in shared] + [e - x for e in shared]
+    kernel = Kernel("mixed", "", (Argument("s", (x, y) + q, (4,), True, ""),
+                                  Argument("c", (p,), (1,), False, "")),
+                    (Argument("out", tuple(outputs), (len(outputs),), True, ""),))
+    code = optimise(kernel, q)
+    printed = {}
+    scalar = emit_c.body(code, printed)
+    assert printed and any(not emit_c._arithmetic(e) for e, _ in printed.values())
+    assert emit_c.vector_body(code, printed=printed) == emit_c.vector_body(code)
+    assert any("kernel_v4_sqrt" in line for line in emit_c.vector_body(code, printed=printed))
+    assert len(scalar) > len(code.reads)
