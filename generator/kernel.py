@@ -278,6 +278,28 @@ def name_trig(expressions, joint_symbols):
 _ORDERING_MODULES = (cse_main, operations, boolalg)
 
 
+_ABSENT = object()
+
+
+@contextlib.contextmanager
+def _replaced(replacements):
+    """Set each ``(owner, name, value)`` while the context lasts; on leaving, error or not,
+    put back what each owner had (an attribute it did not have of its own is removed again,
+    so that it inherits as before)."""
+    originals = [(owner, name, owner.__dict__.get(name, _ABSENT))
+                 for owner, name, _ in replacements]
+    for owner, name, value in replacements:
+        setattr(owner, name, value)
+    try:
+        yield
+    finally:
+        for owner, name, original in reversed(originals):
+            if original is _ABSENT:
+                delattr(owner, name)
+            else:
+                setattr(owner, name, original)
+
+
 @contextlib.contextmanager
 def memoised_ordering():
     """Make SymPy's canonical ordering of arguments cost what the DAG costs, not the tree.
@@ -298,10 +320,9 @@ def memoised_ordering():
     changes. Entered again while it is active (``optimise`` inside ``generate``), it keeps the
     memo it already has.
     """
-    original_count = getattr(sorting, "_node_count", None)
-    originals = [getattr(module, "ordered", None) for module in _ORDERING_MODULES]
-    if original_count is None or None in originals:  # another SymPy: nothing to patch
-        yield
+    if not hasattr(sorting, "_node_count") or not all(
+            hasattr(module, "ordered") for module in _ORDERING_MODULES):
+        yield  # another SymPy: nothing to patch
         return
     if getattr(cse_main.ordered, "memoised", False):  # already active: keep its memo
         yield
@@ -330,15 +351,9 @@ def memoised_ordering():
         return iter(sorted(seq, key=canonical_key))
 
     ordered.memoised = True
-    sorting._node_count = node_count
-    for module in _ORDERING_MODULES:
-        module.ordered = ordered
-    try:
+    with _replaced([(sorting, "_node_count", node_count)]
+                   + [(module, "ordered", ordered) for module in _ORDERING_MODULES]):
         yield
-    finally:
-        sorting._node_count = original_count
-        for module, original in zip(_ORDERING_MODULES, originals):
-            module.ordered = original
 
 
 @contextlib.contextmanager
@@ -364,11 +379,8 @@ def memoised_free_symbols():
             entry = memo[id(self)] = (self, original.fget(self))
         return set(entry[1])
 
-    Basic.free_symbols = property(free_symbols, doc=original.__doc__)
-    try:
+    with _replaced([(Basic, "free_symbols", property(free_symbols, doc=original.__doc__))]):
         yield
-    finally:
-        Basic.free_symbols = original
 
 
 @contextlib.contextmanager
@@ -428,11 +440,8 @@ def memoised_derivatives():
         return entry[1]
 
     diff.__doc__ = original.__doc__
-    Expr.diff = diff
-    try:
+    with _replaced([(Expr, "diff", diff)]):
         yield
-    finally:
-        Expr.diff = original
 
 
 @contextlib.contextmanager
@@ -481,15 +490,10 @@ def memoised_term_order():
         return sort_key
 
     as_ordered_terms.__doc__ = original_terms.__doc__
-    Expr.as_ordered_terms = as_ordered_terms
-    for cls, original in original_keys.items():
-        cls.sort_key = memoised_key(original)
-    try:
+    with _replaced([(Expr, "as_ordered_terms", as_ordered_terms)]
+                   + [(cls, "sort_key", memoised_key(original))
+                      for cls, original in original_keys.items()]):
         yield
-    finally:
-        Expr.as_ordered_terms = original_terms
-        for cls, original in original_keys.items():
-            cls.sort_key = original
 
 
 #: The facts of a Float that SymPy's constructors ask (``Mul.flatten``: is the coefficient
@@ -515,21 +519,18 @@ def direct_float_facts():
     if any(name in sp.Float.__dict__ or not hasattr(sp.Float, f"_eval_{name}") for name in names):
         yield  # another SymPy: nothing to patch
         return
-    for name in names:
-        setattr(sp.Float, name, property(getattr(sp.Float, f"_eval_{name}")))
-    try:
+    with _replaced([(sp.Float, name, property(getattr(sp.Float, f"_eval_{name}")))
+                    for name in names]):
         yield
-    finally:
-        for name in names:
-            delattr(sp.Float, name)
 
 
 @contextlib.contextmanager
 def memoised_sympy():
     """The generator's SymPy walks memoised (:func:`memoised_ordering`,
-    :func:`memoised_free_symbols`, :func:`memoised_derivatives`, :func:`memoised_term_order`):
-    the same results, in DAG rather than tree time. The patches are process-wide while the
-    context lasts (``generate`` runs in it), and undone on leaving it, error or not.
+    :func:`memoised_free_symbols`, :func:`memoised_derivatives`, :func:`memoised_term_order`)
+    and a Float's facts decided directly (:func:`direct_float_facts`): the same results, in
+    DAG rather than tree time. The patches are process-wide while the context lasts
+    (``generate`` runs in it), and undone on leaving it, error or not (:func:`_replaced`).
 
     Every memo is keyed by the expression object (its ``id``, the object held beside its value
     so that the id stays its own), not by its value: SymPy expressions compare by value, and
