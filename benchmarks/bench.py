@@ -234,6 +234,13 @@ def run_chunks(pool, method, parts):
     return list(pool.map(lambda part: method(*part), parts))
 
 
+def writing_into(method):
+    """``call(arguments, out)``, which is ``method(*arguments, out=out)``."""
+    def call(arguments, out):
+        return method(*arguments, out=out)
+    return call
+
+
 def bench(case, robot, namespace, batches, pool, budget, repeats):
     """Check one model against Pinocchio and the reference, then time it and print its table.
 
@@ -350,11 +357,8 @@ def bench(case, robot, namespace, batches, pool, budget, repeats):
             parts = list(zip(*columns))
             call = method
             if into:
-                outs = np.array_split(whole, chunks)
-                parts = [(part, out) for part, out in zip(parts, outs)]
-
-                def call(part, out):
-                    return method(*part, out=out)
+                parts = list(zip(parts, np.array_split(whole, chunks)))
+                call = writing_into(method)
             threaded = {"run_chunks": run_chunks, "pool": pool, "parts": parts, "method": call}
             times.append(median_time("run_chunks(pool, method, parts)", threaded, budget, repeats))
         speed_up = times[0] / times[1]

@@ -123,7 +123,8 @@ class Dynamics:
                     B_new[:, k], A_new[:, k] = product(R.T, w), product(R.T, v)
                 else:  # modified: move to O_j, then add the joint about z_j
                     B_new[:, k] = product(R.T, b_k) + (angular if k == j else sp.zeros(3, 1))
-                    A_new[:, k] = product(R.T, a_k + _cross(b_k, P)) + (linear if k == j else sp.zeros(3, 1))
+                    A_new[:, k] = (product(R.T, a_k + _cross(b_k, P))
+                                   + (linear if k == j else sp.zeros(3, 1)))
             A, B = A_new, B_new
             result.append((A, B))
         return tuple(result)

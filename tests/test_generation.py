@@ -809,10 +809,10 @@ def _random_expression(rng, depth, atoms):
     if depth == 0 or rng.random() < 0.2:
         return atoms[rng.integers(len(atoms))]
     kind = rng.random()
-    if kind < 0.35:
-        return sp.Add(*[_random_expression(rng, depth - 1, atoms) for _ in range(rng.integers(2, 5))])
     if kind < 0.7:
-        return sp.Mul(*[_random_expression(rng, depth - 1, atoms) for _ in range(rng.integers(2, 4))])
+        count = rng.integers(2, 5) if kind < 0.35 else rng.integers(2, 4)
+        terms = [_random_expression(rng, depth - 1, atoms) for _ in range(count)]
+        return sp.Add(*terms) if kind < 0.35 else sp.Mul(*terms)
     if kind < 0.8:
         exponent = [-1, 2, -2, sp.Rational(1, 2), 3][rng.integers(5)]
         return sp.Pow(_random_expression(rng, depth - 1, atoms), exponent)
