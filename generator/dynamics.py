@@ -33,7 +33,7 @@ import sympy as sp
 
 from kr16_models.model import PARAMETER_NAMES, PARAMETERS_PER_LINK
 
-from .kinematics import Kinematics, axis_vector, product, skew
+from .kinematics import Kinematics, axis_vector, cross, product, skew
 
 E_Z = sp.Matrix([0, 0, 1])
 
@@ -52,11 +52,6 @@ class LinkParameters:
 def positive(x) -> sp.Expr:
     """H(x): 1 for x > 0, 0 otherwise (so 0 at rest), the switch of Coulomb friction."""
     return sp.Heaviside(x, 0)
-
-
-def _cross(a: sp.Matrix, b: sp.Matrix) -> sp.Matrix:
-    return sp.Matrix([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
-                      a[0] * b[1] - a[1] * b[0]])
 
 
 class Dynamics:
@@ -119,11 +114,11 @@ class Dynamics:
                 a_k, b_k = A[:, k], B[:, k]
                 if standard:  # joint j turns about z_{j-1}: add it before moving to O_j
                     w = b_k + (angular if k == j else sp.zeros(3, 1))
-                    v = a_k + _cross(w, P) + (linear if k == j else sp.zeros(3, 1))
+                    v = a_k + cross(w, P) + (linear if k == j else sp.zeros(3, 1))
                     B_new[:, k], A_new[:, k] = product(R.T, w), product(R.T, v)
                 else:  # modified: move to O_j, then add the joint about z_j
                     B_new[:, k] = product(R.T, b_k) + (angular if k == j else sp.zeros(3, 1))
-                    A_new[:, k] = (product(R.T, a_k + _cross(b_k, P))
+                    A_new[:, k] = (product(R.T, a_k + cross(b_k, P))
                                    + (linear if k == j else sp.zeros(3, 1)))
             A, B = A_new, B_new
             result.append((A, B))
@@ -201,15 +196,15 @@ class Dynamics:
             angular_a, linear_a = self._axis_terms(j, accelerations[j])
             if standard:  # joint j moves about z_{j-1}, then O_j is reached along P
                 w_new = w + angular_v
-                dw_new = dw + angular_a + _cross(w, angular_v)
-                dv_new = (dv + _cross(dw_new, P) + _cross(w_new, _cross(w_new, P))
-                          + linear_a + 2 * _cross(w, linear_v))
+                dw_new = dw + angular_a + cross(w, angular_v)
+                dv_new = (dv + cross(dw_new, P) + cross(w_new, cross(w_new, P))
+                          + linear_a + 2 * cross(w, linear_v))
                 w, dw, dv = product(R.T, w_new), product(R.T, dw_new), product(R.T, dv_new)
             else:  # modified: O_j is reached from link j-1, then joint j moves about z_j
-                dv = product(R.T, dv + _cross(dw, P) + _cross(w, _cross(w, P)))
+                dv = product(R.T, dv + cross(dw, P) + cross(w, cross(w, P)))
                 w_rot = product(R.T, w)
-                dw = product(R.T, dw) + angular_a + _cross(w_rot, angular_v)
-                dv = dv + linear_a + 2 * _cross(w_rot, linear_v)
+                dw = product(R.T, dw) + angular_a + cross(w_rot, angular_v)
+                dv = dv + linear_a + 2 * cross(w_rot, linear_v)
                 w = w_rot + angular_v
             motion.append((w, dw, dv))
         return motion
@@ -218,8 +213,8 @@ class Dynamics:
     def _link_wrench(motion, J, MS, M):
         """Newton-Euler equations of one link about its frame origin, in its frame."""
         w, dw, dv = motion
-        F = M * dv + _cross(dw, MS) + _cross(w, _cross(w, MS))
-        N = product(J, dw) + _cross(w, product(J, w)) + _cross(MS, dv)
+        F = M * dv + cross(dw, MS) + cross(w, cross(w, MS))
+        N = product(J, dw) + cross(w, product(J, w)) + cross(MS, dv)
         return F, N
 
     def _backward(self, wrenches, tip=None, tool=None, first=None) -> list:
@@ -242,11 +237,11 @@ class Dynamics:
             F, N = wrenches[j]
             # f, m: wrench on link j by link j-1, moment about O_j, in frame j.
             f_child = product(R_next, f)
-            f, m = F + f_child, N + product(R_next, m) + _cross(P_next, f_child)
+            f, m = F + f_child, N + product(R_next, m) + cross(P_next, f_child)
             R, P = self._rotation_position(j)
             joint = self.description.joints[j]
             if standard:  # joint j acts at O_{j-1} along z_{j-1}
-                moment = m + _cross(product(R.T, P), f)
+                moment = m + cross(product(R.T, P), f)
                 along = product(R, moment if joint.revolute else f)[2]
             elif self.description.convention == "chain":  # at O_j along its axis
                 along = product(self._axis(j).T, m if joint.revolute else f)[0]

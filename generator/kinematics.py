@@ -49,6 +49,22 @@ def product(A: sp.Matrix, B: sp.Matrix) -> sp.Matrix:
     return result
 
 
+def _times(x, y):
+    """``x * y``; zero at once when either is zero (as SymPy makes it for finite factors,
+    after asking the other whether it is finite: a query through the whole expression)."""
+    if x is sp.S.Zero or y is sp.S.Zero:
+        return sp.S.Zero
+    return x * y
+
+
+def cross(a: sp.Matrix, b: sp.Matrix) -> sp.Matrix:
+    """The cross product of two 3-vectors as a column, ``a.cross(b)``'s entries, without
+    SymPy's products by zero (:func:`_times`)."""
+    return sp.Matrix([_times(a[1], b[2]) - _times(a[2], b[1]),
+                      _times(a[2], b[0]) - _times(a[0], b[2]),
+                      _times(a[0], b[1]) - _times(a[1], b[0])])
+
+
 def fold(expr: sp.Expr) -> sp.Expr:
     """Expand, then fold products of sines and cosines into functions of angle sums.
 
@@ -274,7 +290,7 @@ class Kinematics:
         for joint, q, (z, o) in zip(self.description.joints, self.symbols.q, self.axes):
             angular = joint.sign * z if joint.revolute else sp.zeros(3, 1)
             if joint.revolute and _expanded_terms(z, p - o) <= CROSS_PRODUCT_TERMS:
-                linear = (joint.sign * z.cross(p - o)).applyfunc(fold)
+                linear = (joint.sign * cross(z, p - o)).applyfunc(fold)
             else:
                 linear = p.diff(q)
             columns.append(linear.col_join(angular))

@@ -28,7 +28,7 @@ from kr16_models.generator.kernel import (count_operations, direct_float_facts,
                                           memoised_derivatives, memoised_free_symbols,
                                           memoised_ordering, memoised_sympy,
                                           memoised_term_order, shared_replacer)
-from kr16_models.generator.kinematics import product
+from kr16_models.generator.kinematics import cross, product
 from kr16_models.generator.models import Models
 from kr16_models.generator.pipeline import generate
 from kr16_models.generator.writer import differences, write_robot
@@ -898,7 +898,8 @@ def test_memos_are_by_identity_and_hold_their_objects():
 
 def test_product_is_sympys_matrix_product():
     """product(A, B) is A * B entry for entry, as SymPy builds it (srepr): zeros, Floats whose
-    terms share their symbols (summed in the same order), sums and rows or columns of zeros."""
+    terms share their symbols (summed in the same order), sums and rows or columns of zeros;
+    and cross(a, b) is a.cross(b)."""
     rng = np.random.default_rng(11)
     x, y, z = sp.symbols("x y z", real=True)
     pool = [sp.S.Zero, sp.S.Zero, sp.Float(0.0), sp.Float(0.1), sp.Float(-0.3), sp.Integer(2),
@@ -910,6 +911,8 @@ def test_product_is_sympys_matrix_product():
         expected, got = A * B, product(A, B)
         assert got.shape == expected.shape
         assert [sp.srepr(e) for e in got] == [sp.srepr(e) for e in expected]
+        a, b = (sp.Matrix([pool[i] for i in rng.integers(len(pool), size=3)]) for _ in "ab")
+        assert [sp.srepr(e) for e in cross(a, b)] == [sp.srepr(e) for e in a.cross(b)]
 
 
 def test_direct_float_facts_are_sympys():
