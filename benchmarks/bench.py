@@ -347,7 +347,7 @@ def bench(case, robot, namespace, batches, pool, budget, repeats):
           f"{seconds / PINOCCHIO_LOOP * 1e9:>10.0f}")
 
     # Threads: each chunk with a new result, then each into its rows of one preallocated
-    # result (out=), which leaves out the first touch of the result's pages by the kernel.
+    # result (out=), which leaves out the first touch of the result's pages (page faults).
     method = getattr(robot, case.name)
     whole = eval(ours, {**namespace, **{n: batches[THREADED_BATCH][n] for n in names}})
     for label, into in (("", False), (", out=", True)):
