@@ -866,10 +866,10 @@ def test_memos_are_by_identity_and_hold_their_objects():
 
     x, y = sp.symbols("x y", real=True)
 
-    def build(i):  # a sum, and then alone the product in it
+    def sum_of(i):
         return sp.Add(sp.Mul(i + 2, sp.sin(x)), sp.Mul(y, sp.cos(x + y), i + 1), i * x * y)
 
-    def product(i):
+    def product_of(i):  # alone, the product in the sum
         return sp.Mul(y, sp.cos(x + y), i + 1)
 
     lookups = [(memoised_term_order, lambda e: e.sort_key()),
@@ -879,21 +879,21 @@ def test_memos_are_by_identity_and_hold_their_objects():
                (memoised_ordering, lambda e: _node_count(e)),
                (memoised_ordering, lambda e: list(ordered([e, x * e]))),
                (memoised_sympy, lambda e: count_operations([e]))]
-    for (memoised, value), build in itertools.product(lookups, (build, product)):
-        expected = [value(build(i)) for i in range(60)]
+    for (memoised, value), make in itertools.product(lookups, (sum_of, product_of)):
+        expected = [value(make(i)) for i in range(60)]
         with memoised():
-            first = build(3)
+            first = make(3)
             clear_cache()
-            copy = build(3)
+            copy = make(3)
             assert copy == first and copy is not first
             assert value(first) == value(copy) == expected[3]
             del first, copy
             for i in range(60):  # each built, looked up and dropped, SymPy's cache with it
                 clear_cache()
-                assert value(build(i)) == expected[i]
+                assert value(make(i)) == expected[i]
     replace = shared_replacer({sp.sin(x): y})
     clear_cache()
-    assert replace(build(5)) == build(5).xreplace({sp.sin(x): y})
+    assert replace(sum_of(5)) == sum_of(5).xreplace({sp.sin(x): y})
 
 
 def test_product_is_sympys_matrix_product():
