@@ -19,7 +19,7 @@ from sympy.concrete.summations import Sum
 from sympy.core import operations, sorting
 from sympy.core.basic import Basic
 from sympy.core.expr import Expr
-from sympy.core.function import Derivative
+from sympy.core.function import Derivative, _coeff_isneg
 from sympy.core.operations import LatticeOp
 from sympy.integrals.integrals import Integral
 from sympy.logic import boolalg
@@ -91,13 +91,6 @@ def _has_denominator(term) -> bool:
     return term.is_Rational and not term.is_Integer
 
 
-def _negative_coefficient(a) -> bool:
-    """SymPy's ``_coeff_isneg``: the leading number of ``a`` is negative."""
-    if a.is_Mul:
-        a = a.args[0]
-    return a.is_Number and a.is_extended_negative
-
-
 def count_operations(expressions) -> int:
     """``sum(sympy.count_ops(e) for e in expressions)``: the same number, in DAG time.
 
@@ -124,7 +117,7 @@ def count_operations(expressions) -> int:
         if a.is_Rational:
             return (a.p < 0) + (a.q != 1) if a is not sp.S.One else 0
         if a.is_Mul:
-            if not _negative_coefficient(a):
+            if not _coeff_isneg(a):
                 return _product(a.args, lambda: a, pushed=False)
             first = a.args[0]
             if first is sp.S.NegativeOne:  # count_ops: a.as_two_terms()[1]
@@ -133,7 +126,7 @@ def count_operations(expressions) -> int:
         if a.is_Add:
             total, negatives = len(a.args) - 1, 0
             for term in a.args:
-                if _negative_coefficient(term):
+                if _coeff_isneg(term):
                     negatives += 1
                     total += _negation(term)
                 else:
