@@ -170,6 +170,13 @@ class Dynamics:
         return sp.Matrix([self.potential_energy.diff(qi) for qi in self.symbols.q])
 
     @cached_property
+    def gravity_at_rest(self) -> sp.Matrix:
+        """Q(q) as the Newton-Euler torques at rest (qd = qdd = 0, no wrench): the same function
+        as :attr:`gravity`, in the recursion's products rather than in sums of angle terms."""
+        zero = [sp.Integer(0)] * self.n
+        return self.newton_euler(zero, zero, self.symbols.gravity)
+
+    @cached_property
     def kinetic_energy(self) -> sp.Expr:
         """E = 1/2 qd^T M(q) qd (rotor inertias included)."""
         qd = sp.Matrix(self.symbols.qd)

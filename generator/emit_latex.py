@@ -35,6 +35,7 @@ from kr16_models.identification import (REGROUPING_THRESHOLD, observation_states
 from . import __version__
 from .kernel import Straightline, count_operations, name_trig, numpy_function, trig_name
 from .kinematics import rpy_rate_matrix
+from .models import GRAVITY_AT_REST_DOC
 from .simplification import BudgetExceeded, simplify_trig
 from .symbols import PARAMETERS_PER_LINK, PARAMETER_SYMBOLS
 
@@ -723,7 +724,9 @@ def document(models, codes: dict, banner: str) -> tuple:
             "$J_a = \\operatorname{diag}(I_3, E^{-1}) J$ with $\\omega = E\\,(\\dot\\phi, \\dot\\theta, \\dot\\psi)^T$,",
             f"\\[ E = {latex(E)}, \\quad E^{{-1}} = {latex(sp.simplify(E.inv()))} \\]"]
     sections = [("inertia", "Inertia matrix $M(q)$ (Lagrange; $Ia_j$ on the diagonal)", "M"),
-                ("gravload", "Gravity torques $Q(q) = \\partial U / \\partial q$", "Q"),
+                ("gravload", "Gravity torques $Q(q) = \\partial U / \\partial q$" + (
+                    " (Newton-Euler at rest: $\\dot q = \\ddot q = 0$)"
+                    if codes["gravload"].kernel.doc == GRAVITY_AT_REST_DOC else ""), "Q"),
                 ("friction", "Friction $F = Fc^{+} H(\\dot q) - Fc^{-} H(-\\dot q) + Fv\\,\\dot q$",
                  "F"),
                 ("coriolis", "Coriolis matrix $C(q,\\dot q)$ (Christoffel symbols of $M$)", "C"),

@@ -11,7 +11,7 @@ result does not depend on PYTHONHASHSEED or on the machine.
 from __future__ import annotations
 
 import contextlib
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cached_property
 
 import sympy as sp
@@ -53,13 +53,35 @@ class Argument:
 @dataclass(frozen=True)
 class Kernel:
     """A model to emit. ``nan_error``, if set, is the ValueError a single-state call raises when
-    the kernel returns NaN (a batch keeps the NaN rows)."""
+    the kernel returns NaN (a batch keeps the NaN rows).
+
+    ``alternatives`` are other derivations of the same outputs (kernels of the same name,
+    inputs and output shapes, each with its own ``doc``); they are equal as functions, not as
+    expressions, and CSE does not find the one in the other. Which is shorter depends on the
+    arm and on whether the constants are symbols or numbers (the gravity torques: Newton-Euler
+    at rest for symbolic parameters, the derivative of the potential energy once the nominal
+    values fold it), so the pipeline emits, for the kernel and for its specialised variant each,
+    the derivation with the fewest operations (:func:`cheapest`).
+    """
 
     name: str
     doc: str
     inputs: tuple
     outputs: tuple
     nan_error: str = ""
+    alternatives: tuple = ()
+
+    def __post_init__(self):
+        for other in self.alternatives:
+            shapes = [(a.name, a.shape) for a in other.outputs]
+            if (other.name != self.name or other.inputs != self.inputs or other.alternatives
+                    or shapes != [(a.name, a.shape) for a in self.outputs]):
+                raise ValueError(f"kernel {self.name}: an alternative derivation must have its "
+                                 "name, inputs and output shapes, and no alternatives of its own")
+
+    def derivations(self) -> tuple:
+        """The kernel itself (its first derivation), then each alternative."""
+        return (replace(self, alternatives=()),) + self.alternatives
 
 
 @dataclass(frozen=True)
@@ -560,6 +582,13 @@ def optimise(kernel: Kernel, joint_symbols) -> Straightline:
     # Only keep the trig values that are used after CSE.
     trig = tuple((s, e) for s, e in trig if s in used)
     return Straightline(kernel, reads, trig, tuple(temporaries), writes)
+
+
+def cheapest(kernel: Kernel, joint_symbols) -> Straightline:
+    """:func:`optimise` of each derivation of ``kernel``; the one with the fewest operations
+    (the first of equals, so a kernel without alternatives is its own optimisation)."""
+    codes = [optimise(k, joint_symbols) for k in kernel.derivations()]
+    return min(codes, key=lambda code: code.operation_count)
 
 
 def numpy_function(code: Straightline):

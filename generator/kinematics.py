@@ -275,7 +275,18 @@ class Kinematics:
 
     @cached_property
     def jacobian_frame0(self) -> sp.Matrix:
-        """Geometric Jacobian of the tool point in frame 0.
+        """Geometric Jacobian of the tool point in frame 0 (:meth:`point_jacobian`)."""
+        return self.point_jacobian(self.tool_point)
+
+    @cached_property
+    def flange_jacobian(self) -> sp.Matrix:
+        """Geometric Jacobian of the origin of frame n in frame 0 (:meth:`point_jacobian`):
+        the Jacobian without the tool, from which :attr:`jacob0_from_flange` and
+        :attr:`jacobe_from_flange` move to the tool point."""
+        return self.point_jacobian(self.chain[-1][:3, 3])
+
+    def point_jacobian(self, p: sp.Matrix) -> sp.Matrix:
+        """Geometric Jacobian in frame 0 of the point ``p`` (frame-0 coordinates, fixed to link n).
 
         Column i: revolute ``[sign_i z x (p - o); sign_i z]``, prismatic ``[sign_i z; 0]`` (the
         cross-product rule). Written as sums of angle functions (``fold``), the product
@@ -285,7 +296,6 @@ class Kinematics:
         the folded ``p`` is already folded, so the linear rows are taken as that derivative
         when the product would be large (:data:`CROSS_PRODUCT_TERMS`).
         """
-        p = self.tool_point
         columns = []
         for joint, q, (z, o) in zip(self.description.joints, self.symbols.q, self.axes):
             angular = joint.sign * z if joint.revolute else sp.zeros(3, 1)
@@ -309,6 +319,35 @@ class Kinematics:
         R = product(self.chain[-1][:3, :3], self.symbols.tool[:3, :3]).T
         J = self.jacobian_frame0
         return sp.Matrix.vstack(product(R, J[:3, :]), product(R, J[3:, :]))
+
+    @cached_property
+    def jacob0_from_flange(self) -> sp.Matrix:
+        """:attr:`jacob0` as the flange's Jacobian moved to the tool point, in products:
+        ``v_tool = v_flange + w x (R_0n t)``, then blockdiag(R_base, R_base).
+
+        The same function as :attr:`jacob0`, whose tool point is folded into the angle sums
+        with the tool's offset ``t``: with ``t`` and the base as symbols this form keeps far
+        fewer operations; with their nominal values folded in, the other may be shorter
+        (:class:`~kr16_models.generator.kernel.Kernel`'s alternatives)."""
+        J = self.flange_jacobian
+        r = product(self.chain[-1][:3, :3], self.symbols.tool[:3, 3])
+        linear = sp.Matrix.hstack(*[J[:3, i] + cross(J[3:, i], r) for i in range(J.cols)])
+        R = self.symbols.base[:3, :3]
+        return sp.Matrix.vstack(product(R, linear), product(R, J[3:, :]))
+
+    @cached_property
+    def jacobe_from_flange(self) -> sp.Matrix:
+        """:attr:`jacobe` from the flange's Jacobian in frame n, in products: with
+        ``(v_n, w_n) = blockdiag(R_0n^T, R_0n^T) J_flange``, ``v = v_n + w_n x t``, then
+        blockdiag(R_tool^T, R_tool^T) (see :attr:`jacob0_from_flange`)."""
+        J = self.flange_jacobian
+        R_n = self.chain[-1][:3, :3].T
+        linear, angular = product(R_n, J[:3, :]), product(R_n, J[3:, :])
+        t = self.symbols.tool[:3, 3]
+        linear = sp.Matrix.hstack(*[linear[:, i] + cross(angular[:, i], t)
+                                    for i in range(J.cols)])
+        R = self.symbols.tool[:3, :3].T
+        return sp.Matrix.vstack(product(R, linear), product(R, angular))
 
     @cached_property
     def rpy(self) -> tuple:
@@ -339,17 +378,29 @@ class Kinematics:
         E^-1 is written with the entries of R (cos pitch = sqrt(r11^2 + r21^2), sin pitch = -r31,
         cos yaw = r11 / cos pitch, sin yaw = r21 / cos pitch); it is singular at pitch = +-pi/2.
         """
+        return self.analytic_jacobian(self.jacob0)
+
+    @cached_property
+    def jacob_analytic_from_flange(self) -> sp.Matrix:
+        """:attr:`jacob_analytic` from :attr:`jacob0_from_flange`."""
+        return self.analytic_jacobian(self.jacob0_from_flange)
+
+    def analytic_jacobian(self, J: sp.Matrix) -> sp.Matrix:
+        """blockdiag(I, E(phi)^-1) J for a geometric Jacobian J in the world frame."""
+        return sp.Matrix.vstack(J[:3, :], product(self._rpy_rate_inverse, J[3:, :]))
+
+    @cached_property
+    def _rpy_rate_inverse(self) -> sp.Matrix:
+        """E(phi)^-1 in the entries of the tool's world rotation (see :attr:`jacob_analytic`)."""
         R = self.pose[:3, :3]
         cp = sp.sqrt(R[0, 0] ** 2 + R[1, 0] ** 2)
         sp_, cy, sy = -R[2, 0], R[0, 0] / cp, R[1, 0] / cp
         # Inverse of E(phi) = [[cy cp, -sy, 0], [sy cp, cy, 0], [-sp, 0, 1]].
-        E_inv = sp.Matrix([
+        return sp.Matrix([
             [cy / cp, sy / cp, 0],
             [-sy, cy, 0],
             [cy * sp_ / cp, sy * sp_ / cp, 1],
         ])
-        J = self.jacob0
-        return sp.Matrix.vstack(J[:3, :], product(E_inv, J[3:, :]))
 
     @cached_property
     def jdot_qd(self) -> sp.Matrix:

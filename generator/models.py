@@ -56,6 +56,12 @@ def _joint_metadata(joint) -> dict:
     return row
 
 
+#: The doc of the gravity torques derived as the Newton-Euler torques at rest (the LaTeX
+#: document says so when that derivation is the one emitted).
+GRAVITY_AT_REST_DOC = ("Gravity torques Q(q) = dU/dq, as the Newton-Euler torques at rest\n"
+                       "(qd = qdd = 0).")
+
+
 class Models:
     """Symbolic models of one robot and the kernels emitted from them."""
 
@@ -92,6 +98,15 @@ class Models:
         k = self.kinematics
         q, qd, base, tool = self._q(), self._qd(), self._base(), self._tool()
         frames = sum((_flat(k.world(T)) for T in k.chain), ())
+
+        def jacobian(name, doc, inputs, folded, from_flange):
+            """The Jacobian with the tool point folded into the angle sums, and as an
+            alternative moved from the flange in products (see Kernel)."""
+            def kernel(J, how):
+                return Kernel(name, doc + how, inputs,
+                              (Argument("J", _flat(J), (6, n), True, "jacobian"),))
+            return replace(kernel(folded, ""), alternatives=(
+                kernel(from_flange, "\nThe flange's Jacobian, moved to the tool point."),))
         roll, pitch, yaw = k.rpy
         pose_xyz_rpy = tuple(k.pose[:3, 3]) + (roll, pitch, yaw)
         return [
@@ -103,14 +118,14 @@ class Models:
                    "Operational coordinates x = (x, y, z, roll, pitch, yaw) of the tool,\n"
                    "R = Rz(yaw) Ry(pitch) Rx(roll); at pitch = +-pi/2 roll is set to 0.",
                    (q, base, tool), (Argument("x", pose_xyz_rpy, (6,), True, "position (m), rpy (rad)"),)),
-            Kernel("jacob0", "Geometric Jacobian in the world frame: [v; w] = J0(q) qd.",
-                   (q, base, tool), (Argument("J", _flat(k.jacob0), (6, n), True, "jacobian"),)),
-            Kernel("jacobe", "Geometric Jacobian in the tool frame: [v; w]_tool = Je(q) qd.",
-                   (q, tool), (Argument("J", _flat(k.jacobe), (6, n), True, "jacobian"),)),
-            Kernel("jacob_analytic",
-                   "Analytic Jacobian for (x, y, z, roll, pitch, yaw) rates: blockdiag(I, E^-1) J0;\n"
-                   "singular at pitch = +-pi/2.",
-                   (q, base, tool), (Argument("J", _flat(k.jacob_analytic), (6, n), True, "jacobian"),)),
+            jacobian("jacob0", "Geometric Jacobian in the world frame: [v; w] = J0(q) qd.",
+                     (q, base, tool), k.jacob0, k.jacob0_from_flange),
+            jacobian("jacobe", "Geometric Jacobian in the tool frame: [v; w]_tool = Je(q) qd.",
+                     (q, tool), k.jacobe, k.jacobe_from_flange),
+            jacobian("jacob_analytic",
+                     "Analytic Jacobian for (x, y, z, roll, pitch, yaw) rates: blockdiag(I, E^-1) "
+                     "J0;\nsingular at pitch = +-pi/2.",
+                     (q, base, tool), k.jacob_analytic, k.jacob_analytic_from_flange),
             Kernel("jdot_qd", "J0_dot(q, qd) qd in the world frame (tool acceleration at qdd = 0).",
                    (q, qd, base, tool), (Argument("a", tuple(k.jdot_qd), (6,), True,
                                             "linear (m/s^2) then angular (rad/s^2)"),)),
@@ -149,7 +164,11 @@ class Models:
                    (q, qd, parameters),
                    (Argument("C", _flat(dyn.coriolis), (n, n), True, "Coriolis matrix"),)),
             Kernel("gravload", "Gravity torques Q(q) = dU/dq.", (q, parameters, gravity),
-                   (Argument("Q", tuple(dyn.gravity), (n,), True, "gravity torques"),)),
+                   (Argument("Q", tuple(dyn.gravity), (n,), True, "gravity torques"),),
+                   alternatives=(Kernel(
+                       "gravload", GRAVITY_AT_REST_DOC, (q, parameters, gravity),
+                       (Argument("Q", tuple(dyn.gravity_at_rest), (n,), True,
+                                 "gravity torques"),)),)),
             Kernel("friction", "Friction torques, the torque the drives supply against friction:\n"
                    "Fc_pos H(qd) - Fc_neg H(-qd) + Fv qd, H(x) = 1 for x > 0 and 0 otherwise.",
                    (qd, parameters),
@@ -206,11 +225,16 @@ class Models:
             return None
         substitute = _substitution(self.nominal_values())
         inputs = tuple(a for a in kernel.inputs if a.name not in constant)
-        outputs = tuple(replace(a, entries=tuple(substitute(sp.sympify(e)) for e in a.entries))
-                        for a in kernel.outputs)
-        doc = (kernel.doc.rstrip() + f"\nSpecialised on the description's {', '.join(constant)} "
-               "(compiled in).")
-        return Kernel(f"{kernel.name}_nominal", doc, inputs, outputs)
+
+        def specialise(derivation):
+            outputs = tuple(replace(a, entries=tuple(substitute(sp.sympify(e)) for e in a.entries))
+                            for a in derivation.outputs)
+            doc = (derivation.doc.rstrip() + "\nSpecialised on the description's "
+                   f"{', '.join(constant)} (compiled in).")
+            return Kernel(f"{kernel.name}_nominal", doc, inputs, outputs)
+
+        first, *others = map(specialise, kernel.derivations())
+        return replace(first, alternatives=tuple(others))
 
     @property
     def inverse_kinematics_kind(self) -> str:

@@ -17,7 +17,7 @@ from kr16_models.progress import Progress
 
 from . import __version__, emit_c, emit_cython, emit_latex
 from .description import Description
-from .kernel import memoised_sympy, optimise
+from .kernel import cheapest, memoised_sympy
 from .models import Models
 
 
@@ -77,7 +77,7 @@ def _generate(description: Description, progress: Progress | None) -> dict:
     codes = []
     for kernel in kernels:
         with progress.step(f"optimising {kernel.name}"):
-            codes.append(optimise(kernel, models.symbols.q))
+            codes.append(cheapest(kernel, models.symbols.q))
     by_name = {code.kernel.name: code for code in codes}
     kernel_by_name = {kernel.name: kernel for kernel in kernels}
     with progress.step("optimising accel (M and rne at qdd = 0 together)"):
@@ -89,7 +89,7 @@ def _generate(description: Description, progress: Progress | None) -> dict:
         if kernel is None:
             continue
         with progress.step(f"optimising {kernel.name}"):
-            code = optimise(kernel, models.symbols.q)
+            code = cheapest(kernel, models.symbols.q)
         kernel_by_name[kernel.name] = kernel
         if worth_specialising(code, general):
             specialised.append(code)

@@ -24,10 +24,10 @@ from sympy.simplify import cse_main
 
 from kr16_models import generator
 from kr16_models.generator.description import load
-from kr16_models.generator.kernel import (count_operations, direct_float_facts,
-                                          memoised_derivatives, memoised_free_symbols,
-                                          memoised_ordering, memoised_sympy,
-                                          memoised_term_order, shared_replacer)
+from kr16_models.generator.kernel import (Argument, Kernel, cheapest, count_operations,
+                                          direct_float_facts, memoised_derivatives,
+                                          memoised_free_symbols, memoised_ordering,
+                                          memoised_sympy, memoised_term_order, shared_replacer)
 from kr16_models.generator.kinematics import cross, product
 from kr16_models.generator.models import Models
 from kr16_models.generator.pipeline import generate
@@ -311,6 +311,66 @@ def test_newton_euler_equals_lagrange_numerically(tmp_path, key):
         np.testing.assert_allclose(Y @ np.array(values), rne, rtol=1e-10, atol=1e-10)
 
 
+
+
+@pytest.mark.parametrize("key", ["planar_std", "planar_mdh", "scara_rrp", "rpr"])
+def test_alternative_derivations_are_the_same_functions(tmp_path, key):
+    """Every alternative derivation of a kernel (and of its specialised variant) equals its
+    first derivation at random inputs: random parameters, gravity, base and tool, with a tool
+    offset so that moving the flange's Jacobian to the tool point is exercised."""
+    path = tmp_path / f"{key}.toml"
+    convention, joints, _ = ARMS[key]
+    path.write_text(arm_toml(key, convention, joints, (0.2, -0.1, 0.3)), encoding="utf-8")
+    models = Models(load(path))
+    rng = np.random.default_rng(3)
+    with_alternatives = [k for k in models.kernels() if k.alternatives]
+    assert {k.name for k in with_alternatives} == {"jacob0", "jacobe", "jacob_analytic",
+                                                  "gravload"}
+    for general in with_alternatives:
+        for kernel in (general, models.specialised(general)):
+            symbols = [e for a in kernel.inputs for e in a.entries if isinstance(e, sp.Symbol)]
+            values = {sym: rng.uniform(-1, 1) for sym in symbols}
+            for a in kernel.inputs:  # rigid base and tool, so that rotations are rotations
+                if a.name in ("base", "tool"):
+                    values.update(zip(a.entries[:12], random_rigid(rng).ravel()[:12]))
+            first, *others = kernel.derivations()
+            assert others, kernel.name
+            expected = np.array([float(sp.sympify(e).xreplace(values))
+                                 for a in first.outputs for e in a.entries])
+            for other in others:
+                got = np.array([float(sp.sympify(e).xreplace(values))
+                                for a in other.outputs for e in a.entries])
+                np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-12,
+                                           err_msg=f"{kernel.name}: {other.doc}")
+
+
+def test_cheapest_derivation_is_emitted_and_alternatives_must_match():
+    """The pipeline emits the derivation with the fewest operations (the first of equals); an
+    alternative with other inputs or output shapes is refused."""
+    x, y = sp.symbols("x y", real=True)
+    inputs = (Argument("x", (x, y), (2,), True, "x"),)
+
+    def kernel(entries, doc, alternatives=()):
+        return Kernel("k", doc, inputs, (Argument("out", entries, (2,), True, "out"),),
+                      alternatives=alternatives)
+
+    expanded = kernel((x * x + 2 * x * y + y * y, x * x - y * y), "expanded")
+    factored = kernel(((x + y) ** 2, (x + y) * (x - y)), "factored")
+    same = kernel((x * x + 2 * x * y + y * y, x * x - y * y), "same count")
+    chosen = cheapest(replace_alternatives(expanded, (factored,)), (x, y))
+    assert chosen.kernel.doc == "factored"
+    assert chosen.operation_count < cheapest(expanded, (x, y)).operation_count
+    assert cheapest(replace_alternatives(factored, (expanded,)), (x, y)).kernel.doc == "factored"
+    assert cheapest(replace_alternatives(expanded, (same,)), (x, y)).kernel.doc == "expanded"
+    with pytest.raises(ValueError, match="alternative derivation"):
+        kernel((x, y), "k", alternatives=(Kernel("k", "other inputs", (), factored.outputs),))
+    with pytest.raises(ValueError, match="alternative derivation"):
+        kernel((x, y), "k", alternatives=(Kernel(
+            "k", "other shape", inputs, (Argument("out", (x,), (1,), True, "out"),)),))
+
+
+def replace_alternatives(kernel, alternatives):
+    return dataclasses.replace(kernel, alternatives=alternatives)
 
 
 @pytest.mark.parametrize("key", ["planar_std", "planar_mdh", "scara_rrp", "rpr"])

@@ -215,6 +215,8 @@ def pose_rpy(q, base, tool, *, out=None):
 def jacob0(q, base, tool, *, out=None):
     """Geometric Jacobian in the world frame: [v; w] = J0(q) qd.
 
+    The flange's Jacobian, moved to the tool point.
+
     Parameters
     ----------
     q : array_like, shape (6,) or (N, 6)
@@ -264,6 +266,8 @@ def jacob0(q, base, tool, *, out=None):
 def jacobe(q, tool, *, out=None):
     """Geometric Jacobian in the tool frame: [v; w]_tool = Je(q) qd.
 
+    The flange's Jacobian, moved to the tool point.
+
     Parameters
     ----------
     q : array_like, shape (6,) or (N, 6)
@@ -309,6 +313,7 @@ def jacob_analytic(q, base, tool, *, out=None):
     """Analytic Jacobian for (x, y, z, roll, pitch, yaw) rates: blockdiag(I, E^-1) J0;
 
     singular at pitch = +-pi/2.
+    The flange's Jacobian, moved to the tool point.
 
     Parameters
     ----------
@@ -510,7 +515,9 @@ def coriolis(q, qd, parameters, *, out=None):
 
 
 def gravload(q, parameters, gravity, *, out=None):
-    """Gravity torques Q(q) = dU/dq.
+    """Gravity torques Q(q) = dU/dq, as the Newton-Euler torques at rest
+
+    (qd = qdd = 0).
 
     Parameters
     ----------
@@ -1812,6 +1819,7 @@ cdef class Bound:
     def jacob0(self, q, *, out=None):
         """Geometric Jacobian in the world frame: [v; w] = J0(q) qd.
 
+        The flange's Jacobian, moved to the tool point.
         With the base, tool bound in this object.
 
         Parameters
@@ -1858,6 +1866,7 @@ cdef class Bound:
     def jacobe(self, q, *, out=None):
         """Geometric Jacobian in the tool frame: [v; w]_tool = Je(q) qd.
 
+        The flange's Jacobian, moved to the tool point.
         With the tool bound in this object.
 
         Parameters
@@ -1902,6 +1911,7 @@ cdef class Bound:
         """Analytic Jacobian for (x, y, z, roll, pitch, yaw) rates: blockdiag(I, E^-1) J0;
 
         singular at pitch = +-pi/2.
+        The flange's Jacobian, moved to the tool point.
         With the base, tool bound in this object.
 
         Parameters
@@ -2092,8 +2102,9 @@ cdef class Bound:
         return C_array
 
     def gravload(self, q, *, out=None):
-        """Gravity torques Q(q) = dU/dq.
+        """Gravity torques Q(q) = dU/dq, as the Newton-Euler torques at rest
 
+        (qd = qdd = 0).
         With the parameters, gravity bound in this object.
 
         Parameters

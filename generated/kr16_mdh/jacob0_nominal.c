@@ -8,11 +8,12 @@
 
 /*
  * Geometric Jacobian in the world frame: [v; w] = J0(q) qd.
+ * The flange's Jacobian, moved to the tool point.
  * Specialised on the description's base, tool (compiled in).
  *
  *   in  q[6] (6, row-major, per state): joint positions (rad or m)
  *   out J[36] (6x6, row-major, per state): jacobian
- * Operations after CSE: 201.
+ * Operations after CSE: 161.
  */
 static inline KERNEL_MATH_INLINE void kr16_mdh_jacob0_nominal_one(const double *restrict q, double *restrict J)
 {
@@ -46,79 +47,63 @@ static inline KERNEL_MATH_INLINE void kr16_mdh_jacob0_nominal_one(const double *
     const double t4 = c5*t1;
     const double t5 = 0.68*s2;
     const double t6 = c1*c23;
-    const double t7 = 0.67*s23;
-    const double t8 = c5*s23;
-    const double t9 = 0.158*t8;
-    const double t10 = c4*s5;
-    const double t11 = 0.158*t6;
-    const double t12 = c1*t7 + c1*t9 + t10*t11 + 0.035*t6;
-    const double t13 = c23*c23;
-    const double t14 = c4*s1;
-    const double t15 = 0.158*s5;
-    const double t16 = t14*t15;
-    const double t17 = s23*s23;
-    const double t18 = c1*c4;
-    const double t19 = c4*c4;
-    const double t20 = s5*t11;
-    const double t21 = s4*s4;
-    const double t22 = 0.158*c5;
-    const double t23 = s4*t22;
-    const double t24 = s1*t23;
-    const double t25 = c5*t6;
-    const double t26 = c23*t16 + s1*t7 + s1*t9 + 0.035*t1;
-    const double t27 = s23*s4;
-    const double t28 = s1*t27;
-    const double t29 = t15*t18;
-    const double t30 = c1*t23;
-    const double t31 = t1*t15;
-    const double t32 = c1*c1;
-    const double t33 = s1*s1;
-    const double t34 = 0.67*c23;
-    const double t35 = c23*t22;
-    const double t36 = t32*t35;
-    const double t37 = t33*t35;
-    const double t38 = -0.158*c4*s23*s5*t32 - 0.158*c4*s23*s5*t33 - 0.035*s23*t32 - 0.035*s23*t33 + t32*t34 + t33*t34 + t36 + t37;
-    const double t39 = c23*s4;
-    const double t40 = t15*t39;
-    const double t41 = s23*s5;
-    const double t42 = 0.158*t32*t41;
-    const double t43 = 0.158*t33*t41;
+    const double t7 = c1*s23;
+    const double t8 = c23*c4*s5 + c5*s23;
+    const double t9 = -t8;
+    const double t10 = -0.158*c1*t9 + 0.035*t6 + 0.67*t7;
+    const double t11 = 0.158*t9;
+    const double t12 = -c4*s1*s23*s5 + t3 + t4;
+    const double t13 = -t12;
+    const double t14 = 0.158*t13;
+    const double t15 = c1*c4;
+    const double t16 = s1*s23;
+    const double t17 = s4*t16 + t15;
+    const double t18 = c23*s4;
+    const double t19 = -s1*t11 + 0.035*t1 + 0.67*t16;
+    const double t20 = -c1*c23*c5 + s1*t2 + s23*s5*t15;
+    const double t21 = -t20;
+    const double t22 = 0.158*t21;
+    const double t23 = c4*s1 - s4*t7;
+    const double t24 = c1*c1;
+    const double t25 = s1*s1;
+    const double t26 = 0.67*c23;
+    const double t27 = c1*t22 - 0.158*s1*t13 - 0.035*s23*t24 - 0.035*s23*t25 + t24*t26 + t25*t26;
     J[0] = 0.158*c4*s1*s23*s5 + 0.035*s1*s23 - s1*t0 - 0.26*s1 - 0.67*t1 - 0.158*t3 - 0.158*t4;
-    J[1] = -c1*t5 - t12;
-    J[2] = -t12;
-    J[3] = 0.158*c1*s23*s4*s5 - t13*t16 - t16*t17;
-    J[4] = -t13*t24 - t17*t24 - t18*t9 - t19*t20 - t20*t21;
-    J[5] = 0.0;
-    J[6] = 0.158*c1*c4*s23*s5 + 0.035*c1*s23 - c1*t0 - 0.26*c1 + 0.158*s1*s4*s5 - 0.158*t25 - 0.67*t6;
-    J[7] = s1*t5 + t26;
-    J[8] = t26;
-    J[9] = -t13*t29 - t15*t28 - t17*t29;
-    J[10] = -t13*t30 + t14*t9 - t17*t30 + t19*t31 + t21*t31;
-    J[11] = 0.0;
+    J[1] = -c1*t5 - t10;
+    J[2] = -t10;
+    J[3] = -s23*t14 + t1*t11;
+    J[4] = t11*t17 + t14*t18;
+    J[5] = t11*t12 - t14*t8;
+    J[6] = 0.158*c1*c4*s23*s5 + 0.035*c1*s23 - c1*t0 - 0.26*c1 - 0.158*c5*t6 + 0.158*s1*s4*s5 - 0.67*t6;
+    J[7] = s1*t5 + t19;
+    J[8] = t19;
+    J[9] = s23*t22 + t11*t6;
+    J[10] = -t11*t23 - t18*t22;
+    J[11] = -t11*t20 + 0.158*t21*t8;
     J[12] = 0.0;
-    J[13] = -t0*t32 - t0*t33 - t38;
-    J[14] = -t38;
-    J[15] = t32*t40 + t33*t40;
-    J[16] = -c4*t36 - c4*t37 + t19*t42 + t19*t43 + t21*t42 + t21*t43;
-    J[17] = 0.0;
+    J[13] = -t0*t24 - t0*t25 - t27;
+    J[14] = -t27;
+    J[15] = -t1*t22 - t14*t6;
+    J[16] = 0.158*t13*t23 - t17*t22;
+    J[17] = -t12*t22 + t14*t20;
     J[18] = 0.0;
     J[19] = s1;
     J[20] = s1;
     J[21] = -t6;
-    J[22] = -c1*t27 + c4*s1;
-    J[23] = s1*t2 + t18*t41 - t25;
+    J[22] = t23;
+    J[23] = t20;
     J[24] = 0.0;
     J[25] = c1;
     J[26] = c1;
     J[27] = t1;
-    J[28] = t18 + t28;
-    J[29] = -t14*t41 + t3 + t4;
+    J[28] = t17;
+    J[29] = t12;
     J[30] = -1.0;
     J[31] = 0.0;
     J[32] = 0.0;
     J[33] = s23;
-    J[34] = -t39;
-    J[35] = c23*t10 + t8;
+    J[34] = -t18;
+    J[35] = t8;
 }
 
 #if KERNEL_MATH_AVX2
@@ -180,52 +165,36 @@ KERNEL_MATH_AVX2_ABI static inline void kr16_mdh_jacob0_nominal_four(const doubl
     const kernel_v4 t4 = c5*t1;
     const kernel_v4 t5 = 0.68*s2;
     const kernel_v4 t6 = c1*c23;
-    const kernel_v4 t7 = 0.67*s23;
-    const kernel_v4 t8 = c5*s23;
-    const kernel_v4 t9 = 0.158*t8;
-    const kernel_v4 t10 = c4*s5;
-    const kernel_v4 t11 = 0.158*t6;
-    const kernel_v4 t12 = c1*t7 + c1*t9 + t10*t11 + 0.035*t6;
-    const kernel_v4 t13 = c23*c23;
-    const kernel_v4 t14 = c4*s1;
-    const kernel_v4 t15 = 0.158*s5;
-    const kernel_v4 t16 = t14*t15;
-    const kernel_v4 t17 = s23*s23;
-    const kernel_v4 t18 = c1*c4;
-    const kernel_v4 t19 = c4*c4;
-    const kernel_v4 t20 = s5*t11;
-    const kernel_v4 t21 = s4*s4;
-    const kernel_v4 t22 = 0.158*c5;
-    const kernel_v4 t23 = s4*t22;
-    const kernel_v4 t24 = s1*t23;
-    const kernel_v4 t25 = c5*t6;
-    const kernel_v4 t26 = c23*t16 + s1*t7 + s1*t9 + 0.035*t1;
-    const kernel_v4 t27 = s23*s4;
-    const kernel_v4 t28 = s1*t27;
-    const kernel_v4 t29 = t15*t18;
-    const kernel_v4 t30 = c1*t23;
-    const kernel_v4 t31 = t1*t15;
-    const kernel_v4 t32 = c1*c1;
-    const kernel_v4 t33 = s1*s1;
-    const kernel_v4 t34 = 0.67*c23;
-    const kernel_v4 t35 = c23*t22;
-    const kernel_v4 t36 = t32*t35;
-    const kernel_v4 t37 = t33*t35;
-    const kernel_v4 t38 = -0.158*c4*s23*s5*t32 - 0.158*c4*s23*s5*t33 - 0.035*s23*t32 - 0.035*s23*t33 + t32*t34 + t33*t34 + t36 + t37;
-    const kernel_v4 t39 = c23*s4;
-    const kernel_v4 t40 = t15*t39;
-    const kernel_v4 t41 = s23*s5;
-    const kernel_v4 t42 = 0.158*t32*t41;
-    const kernel_v4 t43 = 0.158*t33*t41;
-    kernel_v4_store4(J + 0, 36, 0.158*c4*s1*s23*s5 + 0.035*s1*s23 - s1*t0 - 0.26*s1 - 0.67*t1 - 0.158*t3 - 0.158*t4, -c1*t5 - t12, -t12, 0.158*c1*s23*s4*s5 - t13*t16 - t16*t17);
-    kernel_v4_store4(J + 4, 36, -t13*t24 - t17*t24 - t18*t9 - t19*t20 - t20*t21, kernel_v4_set1(0.0), 0.158*c1*c4*s23*s5 + 0.035*c1*s23 - c1*t0 - 0.26*c1 + 0.158*s1*s4*s5 - 0.158*t25 - 0.67*t6, s1*t5 + t26);
-    kernel_v4_store4(J + 8, 36, t26, -t13*t29 - t15*t28 - t17*t29, -t13*t30 + t14*t9 - t17*t30 + t19*t31 + t21*t31, kernel_v4_set1(0.0));
-    kernel_v4_store4(J + 12, 36, kernel_v4_set1(0.0), -t0*t32 - t0*t33 - t38, -t38, t32*t40 + t33*t40);
-    kernel_v4_store4(J + 16, 36, -c4*t36 - c4*t37 + t19*t42 + t19*t43 + t21*t42 + t21*t43, kernel_v4_set1(0.0), kernel_v4_set1(0.0), s1);
-    kernel_v4_store4(J + 20, 36, s1, -t6, -c1*t27 + c4*s1, s1*t2 + t18*t41 - t25);
+    const kernel_v4 t7 = c1*s23;
+    const kernel_v4 t8 = c23*c4*s5 + c5*s23;
+    const kernel_v4 t9 = -t8;
+    const kernel_v4 t10 = -0.158*c1*t9 + 0.035*t6 + 0.67*t7;
+    const kernel_v4 t11 = 0.158*t9;
+    const kernel_v4 t12 = -c4*s1*s23*s5 + t3 + t4;
+    const kernel_v4 t13 = -t12;
+    const kernel_v4 t14 = 0.158*t13;
+    const kernel_v4 t15 = c1*c4;
+    const kernel_v4 t16 = s1*s23;
+    const kernel_v4 t17 = s4*t16 + t15;
+    const kernel_v4 t18 = c23*s4;
+    const kernel_v4 t19 = -s1*t11 + 0.035*t1 + 0.67*t16;
+    const kernel_v4 t20 = -c1*c23*c5 + s1*t2 + s23*s5*t15;
+    const kernel_v4 t21 = -t20;
+    const kernel_v4 t22 = 0.158*t21;
+    const kernel_v4 t23 = c4*s1 - s4*t7;
+    const kernel_v4 t24 = c1*c1;
+    const kernel_v4 t25 = s1*s1;
+    const kernel_v4 t26 = 0.67*c23;
+    const kernel_v4 t27 = c1*t22 - 0.158*s1*t13 - 0.035*s23*t24 - 0.035*s23*t25 + t24*t26 + t25*t26;
+    kernel_v4_store4(J + 0, 36, 0.158*c4*s1*s23*s5 + 0.035*s1*s23 - s1*t0 - 0.26*s1 - 0.67*t1 - 0.158*t3 - 0.158*t4, -c1*t5 - t10, -t10, -s23*t14 + t1*t11);
+    kernel_v4_store4(J + 4, 36, t11*t17 + t14*t18, t11*t12 - t14*t8, 0.158*c1*c4*s23*s5 + 0.035*c1*s23 - c1*t0 - 0.26*c1 - 0.158*c5*t6 + 0.158*s1*s4*s5 - 0.67*t6, s1*t5 + t19);
+    kernel_v4_store4(J + 8, 36, t19, s23*t22 + t11*t6, -t11*t23 - t18*t22, -t11*t20 + 0.158*t21*t8);
+    kernel_v4_store4(J + 12, 36, kernel_v4_set1(0.0), -t0*t24 - t0*t25 - t27, -t27, -t1*t22 - t14*t6);
+    kernel_v4_store4(J + 16, 36, 0.158*t13*t23 - t17*t22, -t12*t22 + t14*t20, kernel_v4_set1(0.0), s1);
+    kernel_v4_store4(J + 20, 36, s1, -t6, t23, t20);
     kernel_v4_store4(J + 24, 36, kernel_v4_set1(0.0), c1, c1, t1);
-    kernel_v4_store4(J + 28, 36, t18 + t28, -t14*t41 + t3 + t4, kernel_v4_set1(-1.0), kernel_v4_set1(0.0));
-    kernel_v4_store4(J + 32, 36, kernel_v4_set1(0.0), s23, -t39, c23*t10 + t8);
+    kernel_v4_store4(J + 28, 36, t17, t12, kernel_v4_set1(-1.0), kernel_v4_set1(0.0));
+    kernel_v4_store4(J + 32, 36, kernel_v4_set1(0.0), s23, -t18, t8);
 }
 
 /* Four states per call of the four-state function; the last count % 4 states through it too,

@@ -216,6 +216,8 @@ def pose_rpy(q, base, tool, *, out=None):
 def jacob0(q, base, tool, *, out=None):
     """Geometric Jacobian in the world frame: [v; w] = J0(q) qd.
 
+    The flange's Jacobian, moved to the tool point.
+
     Parameters
     ----------
     q : array_like, shape (6,) or (N, 6)
@@ -265,6 +267,8 @@ def jacob0(q, base, tool, *, out=None):
 def jacobe(q, tool, *, out=None):
     """Geometric Jacobian in the tool frame: [v; w]_tool = Je(q) qd.
 
+    The flange's Jacobian, moved to the tool point.
+
     Parameters
     ----------
     q : array_like, shape (6,) or (N, 6)
@@ -310,6 +314,7 @@ def jacob_analytic(q, base, tool, *, out=None):
     """Analytic Jacobian for (x, y, z, roll, pitch, yaw) rates: blockdiag(I, E^-1) J0;
 
     singular at pitch = +-pi/2.
+    The flange's Jacobian, moved to the tool point.
 
     Parameters
     ----------
@@ -511,7 +516,9 @@ def coriolis(q, qd, parameters, *, out=None):
 
 
 def gravload(q, parameters, gravity, *, out=None):
-    """Gravity torques Q(q) = dU/dq.
+    """Gravity torques Q(q) = dU/dq, as the Newton-Euler torques at rest
+
+    (qd = qdd = 0).
 
     Parameters
     ----------
@@ -1877,6 +1884,7 @@ cdef class Bound:
     def jacob0(self, q, *, out=None):
         """Geometric Jacobian in the world frame: [v; w] = J0(q) qd.
 
+        The flange's Jacobian, moved to the tool point.
         With the base, tool bound in this object.
 
         Parameters
@@ -1923,6 +1931,7 @@ cdef class Bound:
     def jacobe(self, q, *, out=None):
         """Geometric Jacobian in the tool frame: [v; w]_tool = Je(q) qd.
 
+        The flange's Jacobian, moved to the tool point.
         With the tool bound in this object.
 
         Parameters
@@ -1967,6 +1976,7 @@ cdef class Bound:
         """Analytic Jacobian for (x, y, z, roll, pitch, yaw) rates: blockdiag(I, E^-1) J0;
 
         singular at pitch = +-pi/2.
+        The flange's Jacobian, moved to the tool point.
         With the base, tool bound in this object.
 
         Parameters
@@ -2157,8 +2167,9 @@ cdef class Bound:
         return C_array
 
     def gravload(self, q, *, out=None):
-        """Gravity torques Q(q) = dU/dq.
+        """Gravity torques Q(q) = dU/dq, as the Newton-Euler torques at rest
 
+        (qd = qdd = 0).
         With the parameters, gravity bound in this object.
 
         Parameters
