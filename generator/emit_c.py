@@ -115,8 +115,8 @@ _TEMPLATES = Path(__file__).resolve().parent / "templates"
 #: Lanes of one call of the vectorised functions: the emitter pads its arrays to a multiple.
 MATH_LANES = 4
 #: The functions whose calls a kernel gathers, in the order their groups are emitted, with the
-#: names of their argument arrays (the helper of MATH_HEADER is ``kernel_<function>``).
-GATHERED = {sp.sin: ("x",), sp.cos: ("x",), sp.atan2: ("y", "x")}
+#: helper of MATH_HEADER that evaluates MATH_LANES of them per call.
+GATHERED = {sp.sin: "kernel_sin4", sp.cos: "kernel_cos4", sp.atan2: "kernel_atan2_4"}
 
 
 def math_header(banner: str) -> tuple:
@@ -204,16 +204,20 @@ def gathered_calls(temporaries, writes) -> tuple:
 
 
 def _group_lines(group: CallGroup) -> list:
+    """The helper calls of one group, MATH_LANES values each, into its array: argument by
+    argument (``y0..y3, x0..x3`` for atan2), the unused ones of a last call zeros."""
     function, count = group.function.__name__, len(group.results)
     padded = -(-count // MATH_LANES) * MATH_LANES
-    arrays = [f"{group.name}_{argument}" for argument in GATHERED[group.function]]
-    lines = [f"    /* {count} {function} in one call (kernel_math.h; zeros pad the arrays to "
-             f"{MATH_LANES} lanes). */"]
-    lines += [f"    const double {array}[{padded}] = "
-              f"{{{', '.join(ccode(arguments[k]) for arguments in group.arguments)}}};"
-              for k, array in enumerate(arrays)]
-    lines += [f"    double {group.name}[{padded}];",
-              f"    kernel_{function}({count}, {', '.join(arrays)}, {group.name});"]
+    zero = (sp.Integer(0),) * len(group.arguments[0])
+    arguments = list(group.arguments) + [zero] * (padded - count)
+    lines = [f"    /* {count} {function}, {MATH_LANES} per call (kernel_math.h). */",
+             f"    double {group.name}[{padded}];"]
+    for start in range(0, padded, MATH_LANES):
+        calls = arguments[start:start + MATH_LANES]
+        values = [ccode(call[k]) for k in range(len(zero)) for call in calls]
+        target = group.name if start == 0 else f"{group.name} + {start}"
+        lines.append(f"    {GATHERED[group.function]}({min(count - start, MATH_LANES)}, "
+                     f"{', '.join(values)}, {target});")
     return lines
 
 

@@ -56,10 +56,17 @@ def kernel_math(request, tmp_path_factory):
     source = folder / "wrapper.c"
     source.write_text(
         f'#include "{TEMPLATE.name}"\n'
-        "void sin_n(int n, const double *x, double *r) { kernel_sin(n, x, r); }\n"
-        "void cos_n(int n, const double *x, double *r) { kernel_cos(n, x, r); }\n"
+        "#define COUNT(i) (n - (i) < 4 ? n - (i) : 4)\n"
+        "void sin_n(int n, const double *x, double *r)\n"
+        "{ for (int i = 0; i < n; i += 4) kernel_sin4(COUNT(i), x[i], x[i + 1], x[i + 2],\n"
+        "                                             x[i + 3], r + i); }\n"
+        "void cos_n(int n, const double *x, double *r)\n"
+        "{ for (int i = 0; i < n; i += 4) kernel_cos4(COUNT(i), x[i], x[i + 1], x[i + 2],\n"
+        "                                             x[i + 3], r + i); }\n"
         "void atan2_n(int n, const double *y, const double *x, double *r)\n"
-        "{ kernel_atan2(n, y, x, r); }\n")
+        "{ for (int i = 0; i < n; i += 4) kernel_atan2_4(COUNT(i), y[i], y[i + 1], y[i + 2],\n"
+        "                                                y[i + 3], x[i], x[i + 1], x[i + 2],\n"
+        "                                                x[i + 3], r + i); }\n")
     library = folder / "wrapper.so"
     compile_c(compiler, [source], library, [TEMPLATE.parent], libmvec, ["-shared", "-fPIC"])
     compiled = ctypes.CDLL(str(library))

@@ -171,11 +171,13 @@ static inline KERNEL_MATH_INLINE void kr16_ikine_nominal_one(const double *restr
     const double t158 = ((-t154 < 0.0) ? (1.0) : (0.0));
     const double t159 = t158 + 2.0;
     const double t160 = t158 + 2.0*((-t97 >= 0.0) ? (1.0) : (0.0));
-    /* 19 atan2 in one call (kernel_math.h; zeros pad the arrays to 4 lanes). */
-    const double atan2_0_y[20] = {t3, t26, t23, t34, t34*t57 + t51*t58, -t57*(T11*t62 + T21*t63 - T31*t47) + t58*t61, t68, t34, t34*t82 + t77*t83, t61*t83 - t82*(T11*t85 + T21*t86 - T31*t75), t100, t97, t33, t119*t125 + t124*t33, -t124*(-T11*t127 - T21*t128 - T31*t117) + t125*t60, t131, t33, t140*t146 + t145*t33, -t145*(-T11*t148 - T21*t149 - T31*t138) + t146*t60};
-    const double atan2_0_x[20] = {t2, t29, t15 - 0.912525, t51, T33*t48 + t47*t49 + t47*t50, -t57*(T12*t62 + T22*t63 - T32*t47) + t58*t65, -t69, t77, T33*t76 + t49*t75 + t50*t75, t65*t83 - t82*(T12*t85 + T22*t86 - T32*t75), t103, t91 - 0.912525, t119, T33*t118 - t117*t49 - t117*t50, -t124*(-T12*t127 - T22*t128 - T32*t117) + t125*t64, -t132, t140, T33*t139 - t138*t49 - t138*t50, -t145*(-T12*t148 - T22*t149 - T32*t138) + t146*t64};
+    /* 19 atan2, 4 per call (kernel_math.h). */
     double atan2_0[20];
-    kernel_atan2(19, atan2_0_y, atan2_0_x, atan2_0);
+    kernel_atan2_4(4, t3, t26, t23, t34, t2, t29, t15 - 0.912525, t51, atan2_0);
+    kernel_atan2_4(4, t34*t57 + t51*t58, -t57*(T11*t62 + T21*t63 - T31*t47) + t58*t61, t68, t34, T33*t48 + t47*t49 + t47*t50, -t57*(T12*t62 + T22*t63 - T32*t47) + t58*t65, -t69, t77, atan2_0 + 4);
+    kernel_atan2_4(4, t34*t82 + t77*t83, t61*t83 - t82*(T11*t85 + T21*t86 - T31*t75), t100, t97, T33*t76 + t49*t75 + t50*t75, t65*t83 - t82*(T12*t85 + T22*t86 - T32*t75), t103, t91 - 0.912525, atan2_0 + 8);
+    kernel_atan2_4(4, t33, t119*t125 + t124*t33, -t124*(-T11*t127 - T21*t128 - T31*t117) + t125*t60, t131, t119, T33*t118 - t117*t49 - t117*t50, -t124*(-T12*t127 - T22*t128 - T32*t117) + t125*t64, -t132, atan2_0 + 12);
+    kernel_atan2_4(3, t33, t140*t146 + t145*t33, -t145*(-T11*t148 - T21*t149 - T31*t138) + t146*t60, 0.0, t140, T33*t139 - t138*t49 - t138*t50, -t145*(-T12*t148 - T22*t149 - T32*t138) + t146*t64, 0.0, atan2_0 + 16);
     const double t18 = ((t5) ? (t6) : (atan2_0[0]));
     const double t19 = ((t17) ? (-t18) : (NAN));
     const double t30 = ((t17) ? (atan2_0[1]) : (NAN));

@@ -48,14 +48,14 @@ static inline KERNEL_MATH_INLINE void kr16_pose_rpy_one(const double *restrict q
     const double tool32 = tool[9];
     const double tool33 = tool[10];
     const double tool34 = tool[11];
-    /* 6 sin in one call (kernel_math.h; zeros pad the arrays to 4 lanes). */
-    const double sin_0_x[8] = {q1, q2, q4, q5, q6, q2 + q3};
+    /* 6 sin, 4 per call (kernel_math.h). */
     double sin_0[8];
-    kernel_sin(6, sin_0_x, sin_0);
-    /* 6 cos in one call (kernel_math.h; zeros pad the arrays to 4 lanes). */
-    const double cos_0_x[8] = {q1, q2, q4, q5, q6, q2 + q3};
+    kernel_sin4(4, q1, q2, q4, q5, sin_0);
+    kernel_sin4(2, q6, q2 + q3, 0.0, 0.0, sin_0 + 4);
+    /* 6 cos, 4 per call (kernel_math.h). */
     double cos_0[8];
-    kernel_cos(6, cos_0_x, cos_0);
+    kernel_cos4(4, q1, q2, q4, q5, cos_0);
+    kernel_cos4(2, q6, q2 + q3, 0.0, 0.0, cos_0 + 4);
     const double s1 = sin_0[0];
     const double s2 = sin_0[1];
     const double s4 = sin_0[2];
@@ -117,11 +117,9 @@ static inline KERNEL_MATH_INLINE void kr16_pose_rpy_one(const double *restrict q
     const double t46 = t39*tool31 + t40*tool21 + t41*tool11;
     const double t47 = sqrt(t45*t45 + t46*t46);
     const double t48 = t47 < 1e-12;
-    /* 4 atan2 in one call (kernel_math.h; zeros pad the arrays to 4 lanes). */
-    const double atan2_0_y[4] = {t42*tool32 + t43*tool22 + t44*tool12, -t42*tool31 - t43*tool21 - t44*tool11, t46, -t18*tool32 - t33*tool22 - t38*tool12};
-    const double atan2_0_x[4] = {t42*tool33 + t43*tool23 + t44*tool13, t47, t45, t39*tool32 + t40*tool22 + t41*tool12};
+    /* 4 atan2, 4 per call (kernel_math.h). */
     double atan2_0[4];
-    kernel_atan2(4, atan2_0_y, atan2_0_x, atan2_0);
+    kernel_atan2_4(4, t42*tool32 + t43*tool22 + t44*tool12, -t42*tool31 - t43*tool21 - t44*tool11, t46, -t18*tool32 - t33*tool22 - t38*tool12, t42*tool33 + t43*tool23 + t44*tool13, t47, t45, t39*tool32 + t40*tool22 + t41*tool12, atan2_0);
     x[0] = base11*t11 + base12*t14 + base13*t3 + base14 + t18*tool34 + t33*tool24 + t38*tool14;
     x[1] = base21*t11 + base22*t14 + base23*t3 + base24 + t39*tool34 + t40*tool24 + t41*tool14;
     x[2] = base31*t11 + base32*t14 + base33*t3 + base34 + t42*tool34 + t43*tool24 + t44*tool14;

@@ -23,14 +23,14 @@ static inline KERNEL_MATH_INLINE void kr16_pose_rpy_nominal_one(const double *re
     const double q4 = q[3];
     const double q5 = q[4];
     const double q6 = q[5];
-    /* 6 sin in one call (kernel_math.h; zeros pad the arrays to 4 lanes). */
-    const double sin_0_x[8] = {q1, q2, q4, q5, q6, q2 + q3};
+    /* 6 sin, 4 per call (kernel_math.h). */
     double sin_0[8];
-    kernel_sin(6, sin_0_x, sin_0);
-    /* 6 cos in one call (kernel_math.h; zeros pad the arrays to 4 lanes). */
-    const double cos_0_x[8] = {q1, q2, q4, q5, q6, q2 + q3};
+    kernel_sin4(4, q1, q2, q4, q5, sin_0);
+    kernel_sin4(2, q6, q2 + q3, 0.0, 0.0, sin_0 + 4);
+    /* 6 cos, 4 per call (kernel_math.h). */
     double cos_0[8];
-    kernel_cos(6, cos_0_x, cos_0);
+    kernel_cos4(4, q1, q2, q4, q5, cos_0);
+    kernel_cos4(2, q6, q2 + q3, 0.0, 0.0, cos_0 + 4);
     const double s1 = sin_0[0];
     const double s2 = sin_0[1];
     const double s4 = sin_0[2];
@@ -69,11 +69,9 @@ static inline KERNEL_MATH_INLINE void kr16_pose_rpy_nominal_one(const double *re
     const double t23 = s6*t8;
     const double t24 = c6*s23;
     const double t25 = c5*s6;
-    /* 4 atan2 in one call (kernel_math.h; zeros pad the arrays to 4 lanes). */
-    const double atan2_0_y[4] = {-c6*t22 + s23*s5*s6 - t10*t3, c23*c4*c5*c6 - c6*t6 - s6*t22, t15, c1*t23 - s1*t17 + t11*t7 + t12*t24 + t14*t25};
-    const double atan2_0_x[4] = {-t7 - t9, t20, t19, s1*t23 - t12*t25 + t14*t24 + t16*t7 + t18};
+    /* 4 atan2, 4 per call (kernel_math.h). */
     double atan2_0[4];
-    kernel_atan2(4, atan2_0_y, atan2_0_x, atan2_0);
+    kernel_atan2_4(4, -c6*t22 + s23*s5*s6 - t10*t3, c23*c4*c5*c6 - c6*t6 - s6*t22, t15, c1*t23 - s1*t17 + t11*t7 + t12*t24 + t14*t25, -t7 - t9, t20, t19, s1*t23 - t12*t25 + t14*t24 + t16*t7 + t18, atan2_0);
     x[0] = -0.035*c1*s23 + c1*t0 + c1*t1 + 0.26*c1 - c4*t2*t6 + t2*t3 - t4*t5;
     x[1] = 0.158*c4*s1*s23*s5 + 0.035*s1*s23 - s1*t0 - s1*t1 - 0.26*s1 - t2*t4 - t3*t5;
     x[2] = -0.035*c23 - 0.68*s2 - 0.67*s23 - 0.158*t7 - 0.158*t9 + 0.675;

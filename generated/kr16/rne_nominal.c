@@ -60,14 +60,14 @@ static inline KERNEL_MATH_INLINE void kr16_rne_nominal_one(const double *restric
     const double t162 = 0.13250404999999998*t20;
     const double t166 = t20*t52;
     const double t169 = 0.0625*qd2;
-    /* 7 sin in one call (kernel_math.h; zeros pad the arrays to 4 lanes). */
-    const double sin_0_x[8] = {q1, q2, q3, q4, q5, q6, q2 + q3};
+    /* 7 sin, 4 per call (kernel_math.h). */
     double sin_0[8];
-    kernel_sin(7, sin_0_x, sin_0);
-    /* 7 cos in one call (kernel_math.h; zeros pad the arrays to 4 lanes). */
-    const double cos_0_x[8] = {q1, q2, q3, q4, q5, q6, q2 + q3};
+    kernel_sin4(4, q1, q2, q3, q4, sin_0);
+    kernel_sin4(3, q5, q6, q2 + q3, 0.0, sin_0 + 4);
+    /* 7 cos, 4 per call (kernel_math.h). */
     double cos_0[8];
-    kernel_cos(7, cos_0_x, cos_0);
+    kernel_cos4(4, q1, q2, q3, q4, cos_0);
+    kernel_cos4(3, q5, q6, q2 + q3, 0.0, cos_0 + 4);
     const double s1 = sin_0[0];
     const double s2 = sin_0[1];
     const double s3 = sin_0[2];

@@ -228,11 +228,13 @@ static inline KERNEL_MATH_INLINE void kr16_arc_hw_ikine_one(const double *restri
     const double t190 = ((-t186 < 0.0) ? (1.0) : (0.0));
     const double t191 = t190 + 2.0;
     const double t192 = t190 + 2.0*((-t128 >= 0.0) ? (1.0) : (0.0));
-    /* 19 atan2 in one call (kernel_math.h; zeros pad the arrays to 4 lanes). */
-    const double atan2_0_y[20] = {t16, -t47, t44, t57, t57*t81 + t75*t82, -t81*(-t71*t88 + t84*t89 + t85*t90) + t82*t87, t98, t57, t108*t114 + t113*t57, -t113*(-t106*t88 + t116*t84 + t117*t85) + t114*t87, -t131, t128, t56, t150*t156 + t155*t56, -t155*(-t148*t88 - t158*t84 - t159*t85) + t156*t86, t162, t56, t172*t178 + t177*t56, -t177*(-t170*t88 - t180*t84 - t181*t85) + t178*t86};
-    const double atan2_0_x[20] = {t9, t50, t36 - 0.946925, t75, t59*t72 + t71*t73 + t71*t74, -t81*(-t71*t95 + t89*t91 + t90*t92) + t82*t94, t99, t108, t106*t73 + t106*t74 + t107*t59, -t113*(-t106*t95 + t116*t91 + t117*t92) + t114*t94, t134, t122 - 0.946925, t150, -t148*t73 - t148*t74 + t149*t59, -t155*(-t148*t95 - t158*t91 - t159*t92) + t156*t93, t163, t172, -t170*t73 - t170*t74 + t171*t59, -t177*(-t170*t95 - t180*t91 - t181*t92) + t178*t93};
+    /* 19 atan2, 4 per call (kernel_math.h). */
     double atan2_0[20];
-    kernel_atan2(19, atan2_0_y, atan2_0_x, atan2_0);
+    kernel_atan2_4(4, t16, -t47, t44, t57, t9, t50, t36 - 0.946925, t75, atan2_0);
+    kernel_atan2_4(4, t57*t81 + t75*t82, -t81*(-t71*t88 + t84*t89 + t85*t90) + t82*t87, t98, t57, t59*t72 + t71*t73 + t71*t74, -t81*(-t71*t95 + t89*t91 + t90*t92) + t82*t94, t99, t108, atan2_0 + 4);
+    kernel_atan2_4(4, t108*t114 + t113*t57, -t113*(-t106*t88 + t116*t84 + t117*t85) + t114*t87, -t131, t128, t106*t73 + t106*t74 + t107*t59, -t113*(-t106*t95 + t116*t91 + t117*t92) + t114*t94, t134, t122 - 0.946925, atan2_0 + 8);
+    kernel_atan2_4(4, t56, t150*t156 + t155*t56, -t155*(-t148*t88 - t158*t84 - t159*t85) + t156*t86, t162, t150, -t148*t73 - t148*t74 + t149*t59, -t155*(-t148*t95 - t158*t91 - t159*t92) + t156*t93, t163, atan2_0 + 12);
+    kernel_atan2_4(3, t56, t172*t178 + t177*t56, -t177*(-t170*t88 - t180*t84 - t181*t85) + t178*t86, 0.0, t172, -t170*t73 - t170*t74 + t171*t59, -t177*(-t170*t95 - t180*t91 - t181*t92) + t178*t93, 0.0, atan2_0 + 16);
     const double t39 = ((t18) ? (t19) : (atan2_0[0]));
     const double t40 = ((t38) ? (-t39) : (NAN));
     const double t51 = ((t38) ? (atan2_0[1]) : (NAN));

@@ -22,14 +22,14 @@ static inline KERNEL_MATH_INLINE void kr16_arc_hw_link_frames_nominal_one(const 
     const double q4 = q[3];
     const double q5 = q[4];
     const double q6 = q[5];
-    /* 6 sin in one call (kernel_math.h; zeros pad the arrays to 4 lanes). */
-    const double sin_0_x[8] = {q1, q2, q4, q5, q6, q2 + q3};
+    /* 6 sin, 4 per call (kernel_math.h). */
     double sin_0[8];
-    kernel_sin(6, sin_0_x, sin_0);
-    /* 6 cos in one call (kernel_math.h; zeros pad the arrays to 4 lanes). */
-    const double cos_0_x[8] = {q1, q2, q4, q5, q6, q2 + q3};
+    kernel_sin4(4, q1, q2, q4, q5, sin_0);
+    kernel_sin4(2, q6, q2 + q3, 0.0, 0.0, sin_0 + 4);
+    /* 6 cos, 4 per call (kernel_math.h). */
     double cos_0[8];
-    kernel_cos(6, cos_0_x, cos_0);
+    kernel_cos4(4, q1, q2, q4, q5, cos_0);
+    kernel_cos4(2, q6, q2 + q3, 0.0, 0.0, cos_0 + 4);
     const double s1 = sin_0[0];
     const double s2 = sin_0[1];
     const double s4 = sin_0[2];

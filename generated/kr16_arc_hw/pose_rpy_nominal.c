@@ -23,14 +23,14 @@ static inline KERNEL_MATH_INLINE void kr16_arc_hw_pose_rpy_nominal_one(const dou
     const double q4 = q[3];
     const double q5 = q[4];
     const double q6 = q[5];
-    /* 6 sin in one call (kernel_math.h; zeros pad the arrays to 4 lanes). */
-    const double sin_0_x[8] = {q1, q2, q4, q5, q6, q2 + q3};
+    /* 6 sin, 4 per call (kernel_math.h). */
     double sin_0[8];
-    kernel_sin(6, sin_0_x, sin_0);
-    /* 6 cos in one call (kernel_math.h; zeros pad the arrays to 4 lanes). */
-    const double cos_0_x[8] = {q1, q2, q4, q5, q6, q2 + q3};
+    kernel_sin4(4, q1, q2, q4, q5, sin_0);
+    kernel_sin4(2, q6, q2 + q3, 0.0, 0.0, sin_0 + 4);
+    /* 6 cos, 4 per call (kernel_math.h). */
     double cos_0[8];
-    kernel_cos(6, cos_0_x, cos_0);
+    kernel_cos4(4, q1, q2, q4, q5, cos_0);
+    kernel_cos4(2, q6, q2 + q3, 0.0, 0.0, cos_0 + 4);
     const double s1 = sin_0[0];
     const double s2 = sin_0[1];
     const double s4 = sin_0[2];
@@ -70,11 +70,9 @@ static inline KERNEL_MATH_INLINE void kr16_arc_hw_pose_rpy_nominal_one(const dou
     const double t24 = s6*t9;
     const double t25 = c6*s23;
     const double t26 = c5*s6;
-    /* 4 atan2 in one call (kernel_math.h; zeros pad the arrays to 4 lanes). */
-    const double atan2_0_y[4] = {-c6*t23 + s23*s5*s6 - t11*t4, c23*c4*c5*c6 - c6*t7 - s6*t23, t16, c1*t24 - s1*t18 + t12*t8 + t13*t25 + t15*t26};
-    const double atan2_0_x[4] = {-t10 - t8, t21, t20, s1*t24 - t13*t26 + t15*t25 + t17*t8 + t19};
+    /* 4 atan2, 4 per call (kernel_math.h). */
     double atan2_0[4];
-    kernel_atan2(4, atan2_0_y, atan2_0_x, atan2_0);
+    kernel_atan2_4(4, -c6*t23 + s23*s5*s6 - t11*t4, c23*c4*c5*c6 - c6*t7 - s6*t23, t16, c1*t24 - s1*t18 + t12*t8 + t13*t25 + t15*t26, -t10 - t8, t21, t20, s1*t24 - t13*t26 + t15*t25 + t17*t8 + t19, atan2_0);
     x[0] = c1*t0 + c1*t1 + c1*t2 + 0.26*c1 - c4*t3*t7 + t3*t4 - t5*t6;
     x[1] = 0.2*c4*s1*s23*s5 - s1*t0 - s1*t1 - s1*t2 - 0.26*s1 - t3*t5 - t4*t6;
     x[2] = 0.17*c23 - 0.68*s2 - 0.675*s23 - 0.2*t10 - 0.2*t8 + 0.675;

@@ -20,14 +20,12 @@ static inline KERNEL_MATH_INLINE void kr16_mdh_gravload_nominal_one(const double
     const double q3 = q[2];
     const double q4 = q[3];
     const double q5 = q[4];
-    /* 4 sin in one call (kernel_math.h; zeros pad the arrays to 4 lanes). */
-    const double sin_0_x[4] = {q2, q4, q5, q2 + q3};
+    /* 4 sin, 4 per call (kernel_math.h). */
     double sin_0[4];
-    kernel_sin(4, sin_0_x, sin_0);
-    /* 4 cos in one call (kernel_math.h; zeros pad the arrays to 4 lanes). */
-    const double cos_0_x[4] = {q2, q4, q5, q2 + q3};
+    kernel_sin4(4, q2, q4, q5, q2 + q3, sin_0);
+    /* 4 cos, 4 per call (kernel_math.h). */
     double cos_0[4];
-    kernel_cos(4, cos_0_x, cos_0);
+    kernel_cos4(4, q2, q4, q5, q2 + q3, cos_0);
     const double s2 = sin_0[0];
     const double s4 = sin_0[1];
     const double s5 = sin_0[2];

@@ -214,11 +214,13 @@ static inline KERNEL_MATH_INLINE void kr16_mdh_ikine_one(const double *restrict 
     const double t176 = ((-t17 < 0.0) ? (1.0) : (0.0));
     const double t177 = t176 + 2.0;
     const double t178 = t176 + 2.0*((-t116 >= 0.0) ? (1.0) : (0.0));
-    /* 19 atan2 in one call (kernel_math.h; zeros pad the arrays to 4 lanes). */
-    const double atan2_0_y[20] = {t10, -t36, t33, t46, t46*t69 + t63*t70, -t69*(-t59*t76 + t72*t77 + t73*t78) + t70*t75, t86, t46, t101*t46 + t102*t96, -t101*(t104*t72 + t105*t73 - t76*t94) + t102*t75, -t119, t116, t45, t137*t143 + t142*t45, -t142*(-t135*t76 - t145*t72 - t146*t73) + t143*t74, t149, t45, t159*t165 + t164*t45, -t164*(-t157*t76 - t167*t72 - t168*t73) + t165*t74};
-    const double atan2_0_x[20] = {t6, t39, t25 - 0.912525, t63, t48*t60 + t59*t61 + t59*t62, -t69*(-t59*t83 + t77*t79 + t78*t80) + t70*t82, t87, t96, t48*t95 + t61*t94 + t62*t94, -t101*(t104*t79 + t105*t80 - t83*t94) + t102*t82, t122, t110 - 0.912525, t137, -t135*t61 - t135*t62 + t136*t48, -t142*(-t135*t83 - t145*t79 - t146*t80) + t143*t81, t150, t159, -t157*t61 - t157*t62 + t158*t48, -t164*(-t157*t83 - t167*t79 - t168*t80) + t165*t81};
+    /* 19 atan2, 4 per call (kernel_math.h). */
     double atan2_0[20];
-    kernel_atan2(19, atan2_0_y, atan2_0_x, atan2_0);
+    kernel_atan2_4(4, t10, -t36, t33, t46, t6, t39, t25 - 0.912525, t63, atan2_0);
+    kernel_atan2_4(4, t46*t69 + t63*t70, -t69*(-t59*t76 + t72*t77 + t73*t78) + t70*t75, t86, t46, t48*t60 + t59*t61 + t59*t62, -t69*(-t59*t83 + t77*t79 + t78*t80) + t70*t82, t87, t96, atan2_0 + 4);
+    kernel_atan2_4(4, t101*t46 + t102*t96, -t101*(t104*t72 + t105*t73 - t76*t94) + t102*t75, -t119, t116, t48*t95 + t61*t94 + t62*t94, -t101*(t104*t79 + t105*t80 - t83*t94) + t102*t82, t122, t110 - 0.912525, atan2_0 + 8);
+    kernel_atan2_4(4, t45, t137*t143 + t142*t45, -t142*(-t135*t76 - t145*t72 - t146*t73) + t143*t74, t149, t137, -t135*t61 - t135*t62 + t136*t48, -t142*(-t135*t83 - t145*t79 - t146*t80) + t143*t81, t150, atan2_0 + 12);
+    kernel_atan2_4(3, t45, t159*t165 + t164*t45, -t164*(-t157*t76 - t167*t72 - t168*t73) + t165*t74, 0.0, t159, -t157*t61 - t157*t62 + t158*t48, -t164*(-t157*t83 - t167*t79 - t168*t80) + t165*t81, 0.0, atan2_0 + 16);
     const double t28 = ((t12) ? (t13) : (atan2_0[0]));
     const double t29 = ((t27) ? (-t28) : (NAN));
     const double t40 = ((t27) ? (atan2_0[1]) : (NAN));

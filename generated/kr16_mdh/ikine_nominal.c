@@ -164,11 +164,13 @@ static inline KERNEL_MATH_INLINE void kr16_mdh_ikine_nominal_one(const double *r
     const double t151 = ((-t8 < 0.0) ? (1.0) : (0.0));
     const double t152 = t151 + 2.0;
     const double t153 = t151 + 2.0*((-t93 >= 0.0) ? (1.0) : (0.0));
-    /* 19 atan2 in one call (kernel_math.h; zeros pad the arrays to 4 lanes). */
-    const double atan2_0_y[20] = {t1, -t24, t21, t32, t32*t53 + t47*t54, -t53*(T11*t58 + T21*t59 - T31*t43) + t54*t57, -t64, t32, t32*t78 + t73*t79, t57*t79 - t78*(T11*t81 + T21*t82 - T31*t71), -t96, t93, t31, t113*t119 + t118*t31, -t118*(-T11*t121 - T21*t122 - T31*t111) + t119*t56, -t125, t31, t134*t140 + t139*t31, -t139*(-T11*t142 - T21*t143 - T31*t132) + t140*t56};
-    const double atan2_0_x[20] = {t0, -t27, t13 - 0.912525, t47, T33*t44 + t43*t45 + t43*t46, -t53*(T12*t58 + T22*t59 - T32*t43) + t54*t61, t65, t73, T33*t72 + t45*t71 + t46*t71, t61*t79 - t78*(T12*t81 + T22*t82 - T32*t71), -t99, t87 - 0.912525, t113, T33*t112 - t111*t45 - t111*t46, -t118*(-T12*t121 - T22*t122 - T32*t111) + t119*t60, t126, t134, T33*t133 - t132*t45 - t132*t46, -t139*(-T12*t142 - T22*t143 - T32*t132) + t140*t60};
+    /* 19 atan2, 4 per call (kernel_math.h). */
     double atan2_0[20];
-    kernel_atan2(19, atan2_0_y, atan2_0_x, atan2_0);
+    kernel_atan2_4(4, t1, -t24, t21, t32, t0, -t27, t13 - 0.912525, t47, atan2_0);
+    kernel_atan2_4(4, t32*t53 + t47*t54, -t53*(T11*t58 + T21*t59 - T31*t43) + t54*t57, -t64, t32, T33*t44 + t43*t45 + t43*t46, -t53*(T12*t58 + T22*t59 - T32*t43) + t54*t61, t65, t73, atan2_0 + 4);
+    kernel_atan2_4(4, t32*t78 + t73*t79, t57*t79 - t78*(T11*t81 + T21*t82 - T31*t71), -t96, t93, T33*t72 + t45*t71 + t46*t71, t61*t79 - t78*(T12*t81 + T22*t82 - T32*t71), -t99, t87 - 0.912525, atan2_0 + 8);
+    kernel_atan2_4(4, t31, t113*t119 + t118*t31, -t118*(-T11*t121 - T21*t122 - T31*t111) + t119*t56, -t125, t113, T33*t112 - t111*t45 - t111*t46, -t118*(-T12*t121 - T22*t122 - T32*t111) + t119*t60, t126, atan2_0 + 12);
+    kernel_atan2_4(3, t31, t134*t140 + t139*t31, -t139*(-T11*t142 - T21*t143 - T31*t132) + t140*t56, 0.0, t134, T33*t133 - t132*t45 - t132*t46, -t139*(-T12*t142 - T22*t143 - T32*t132) + t140*t60, 0.0, atan2_0 + 16);
     const double t16 = ((t3) ? (t4) : (atan2_0[0]));
     const double t17 = ((t15) ? (-t16) : (NAN));
     const double t28 = ((t15) ? (atan2_0[1]) : (NAN));

@@ -48,14 +48,14 @@ static inline KERNEL_MATH_INLINE void kr16_mdh_pose_rpy_one(const double *restri
     const double tool32 = tool[9];
     const double tool33 = tool[10];
     const double tool34 = tool[11];
-    /* 6 sin in one call (kernel_math.h; zeros pad the arrays to 4 lanes). */
-    const double sin_0_x[8] = {q1, q2, q4, q5, q6, q2 + q3};
+    /* 6 sin, 4 per call (kernel_math.h). */
     double sin_0[8];
-    kernel_sin(6, sin_0_x, sin_0);
-    /* 6 cos in one call (kernel_math.h; zeros pad the arrays to 4 lanes). */
-    const double cos_0_x[8] = {q1, q2, q4, q5, q6, q2 + q3};
+    kernel_sin4(4, q1, q2, q4, q5, sin_0);
+    kernel_sin4(2, q6, q2 + q3, 0.0, 0.0, sin_0 + 4);
+    /* 6 cos, 4 per call (kernel_math.h). */
     double cos_0[8];
-    kernel_cos(6, cos_0_x, cos_0);
+    kernel_cos4(4, q1, q2, q4, q5, cos_0);
+    kernel_cos4(2, q6, q2 + q3, 0.0, 0.0, cos_0 + 4);
     const double s1 = sin_0[0];
     const double s2 = sin_0[1];
     const double s4 = sin_0[2];
@@ -112,11 +112,9 @@ static inline KERNEL_MATH_INLINE void kr16_mdh_pose_rpy_one(const double *restri
     const double t41 = t34*tool31 + t35*tool21 + t36*tool11;
     const double t42 = sqrt(t40*t40 + t41*t41);
     const double t43 = t42 < 1e-12;
-    /* 4 atan2 in one call (kernel_math.h; zeros pad the arrays to 4 lanes). */
-    const double atan2_0_y[4] = {t37*tool32 + t38*tool22 + t39*tool12, -t37*tool31 - t38*tool21 - t39*tool11, t41, -t13*tool32 - t28*tool22 - t33*tool12};
-    const double atan2_0_x[4] = {t37*tool33 + t38*tool23 + t39*tool13, t42, t40, t34*tool32 + t35*tool22 + t36*tool12};
+    /* 4 atan2, 4 per call (kernel_math.h). */
     double atan2_0[4];
-    kernel_atan2(4, atan2_0_y, atan2_0_x, atan2_0);
+    kernel_atan2_4(4, t37*tool32 + t38*tool22 + t39*tool12, -t37*tool31 - t38*tool21 - t39*tool11, t41, -t13*tool32 - t28*tool22 - t33*tool12, t37*tool33 + t38*tool23 + t39*tool13, t42, t40, t34*tool32 + t35*tool22 + t36*tool12, atan2_0);
     x[0] = base11*t3 + base12*t4 + base13*t0 + base14 + t13*tool34 + t28*tool24 + t33*tool14;
     x[1] = base21*t3 + base22*t4 + base23*t0 + base24 + t34*tool34 + t35*tool24 + t36*tool14;
     x[2] = base31*t3 + base32*t4 + base33*t0 + base34 + t37*tool34 + t38*tool24 + t39*tool14;

@@ -148,14 +148,14 @@ static inline KERNEL_MATH_INLINE void kr16_mdh_rne_one(const double *restrict q,
     const double t53 = 0.68*t52;
     const double t60 = 0.67*qd2 + 0.67*qd3;
     const double t75 = -qd6;
-    /* 7 sin in one call (kernel_math.h; zeros pad the arrays to 4 lanes). */
-    const double sin_0_x[8] = {q1, q2, q3, q4, q5, q6, q2 + q3};
+    /* 7 sin, 4 per call (kernel_math.h). */
     double sin_0[8];
-    kernel_sin(7, sin_0_x, sin_0);
-    /* 7 cos in one call (kernel_math.h; zeros pad the arrays to 4 lanes). */
-    const double cos_0_x[8] = {q1, q2, q3, q4, q5, q6, q2 + q3};
+    kernel_sin4(4, q1, q2, q3, q4, sin_0);
+    kernel_sin4(3, q5, q6, q2 + q3, 0.0, sin_0 + 4);
+    /* 7 cos, 4 per call (kernel_math.h). */
     double cos_0[8];
-    kernel_cos(7, cos_0_x, cos_0);
+    kernel_cos4(4, q1, q2, q3, q4, cos_0);
+    kernel_cos4(3, q5, q6, q2 + q3, 0.0, cos_0 + 4);
     const double s1 = sin_0[0];
     const double s2 = sin_0[1];
     const double s3 = sin_0[2];

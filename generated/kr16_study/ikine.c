@@ -213,11 +213,13 @@ static inline KERNEL_MATH_INLINE void kr16_study_ikine_one(const double *restric
     const double t175 = ((-t171 < 0.0) ? (1.0) : (0.0));
     const double t176 = t175 + 2.0;
     const double t177 = t175 + 2.0*((-t118 >= 0.0) ? (1.0) : (0.0));
-    /* 19 atan2 in one call (kernel_math.h; zeros pad the arrays to 4 lanes). */
-    const double atan2_0_y[20] = {t16, -t46, t43, t55, -t56*t73 - t68*t74, -t73*(-t64*t80 + t76*t81 + t77*t82) + t74*t79, t90, t55, -t103*t56 - t104*t98, -t103*(t106*t76 + t107*t77 - t80*t96) + t104*t79, -t121, t118, t56, -t136*t142 - t141*t55, -t141*(-t133*t80 - t144*t76 - t145*t77) + t142*t78, t148, t56, -t157*t163 - t162*t55, -t162*(-t154*t80 - t165*t76 - t166*t77) + t163*t78};
-    const double atan2_0_x[20] = {t9, t49, t35 - 0.9113, -t68, -t58*t65 - t64*t66 - t64*t67, t73*(-t64*t87 + t81*t83 + t82*t84) - t74*t86, t91, -t98, -t58*t97 - t66*t96 - t67*t96, t103*(t106*t83 + t107*t84 - t87*t96) - t104*t86, t124, t112 - 0.9113, t135, t133*t66 + t133*t67 - t134*t58, t141*(-t133*t87 - t144*t83 - t145*t84) - t142*t85, t149, t156, t154*t66 + t154*t67 - t155*t58, t162*(-t154*t87 - t165*t83 - t166*t84) - t163*t85};
+    /* 19 atan2, 4 per call (kernel_math.h). */
     double atan2_0[20];
-    kernel_atan2(19, atan2_0_y, atan2_0_x, atan2_0);
+    kernel_atan2_4(4, t16, -t46, t43, t55, t9, t49, t35 - 0.9113, -t68, atan2_0);
+    kernel_atan2_4(4, -t56*t73 - t68*t74, -t73*(-t64*t80 + t76*t81 + t77*t82) + t74*t79, t90, t55, -t58*t65 - t64*t66 - t64*t67, t73*(-t64*t87 + t81*t83 + t82*t84) - t74*t86, t91, -t98, atan2_0 + 4);
+    kernel_atan2_4(4, -t103*t56 - t104*t98, -t103*(t106*t76 + t107*t77 - t80*t96) + t104*t79, -t121, t118, -t58*t97 - t66*t96 - t67*t96, t103*(t106*t83 + t107*t84 - t87*t96) - t104*t86, t124, t112 - 0.9113, atan2_0 + 8);
+    kernel_atan2_4(4, t56, -t136*t142 - t141*t55, -t141*(-t133*t80 - t144*t76 - t145*t77) + t142*t78, t148, t135, t133*t66 + t133*t67 - t134*t58, t141*(-t133*t87 - t144*t83 - t145*t84) - t142*t85, t149, atan2_0 + 12);
+    kernel_atan2_4(3, t56, -t157*t163 - t162*t55, -t162*(-t154*t80 - t165*t76 - t166*t77) + t163*t78, 0.0, t156, t154*t66 + t154*t67 - t155*t58, t162*(-t154*t87 - t165*t83 - t166*t84) - t163*t85, 0.0, atan2_0 + 16);
     const double t38 = ((t18) ? (q_ref1) : (atan2_0[0]));
     const double t39 = ((t37) ? (t38) : (NAN));
     const double t50 = ((t37) ? (atan2_0[1]) : (NAN));

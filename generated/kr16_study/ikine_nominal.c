@@ -160,11 +160,13 @@ static inline KERNEL_MATH_INLINE void kr16_study_ikine_nominal_one(const double 
     const double t147 = ((-t143 < 0.0) ? (1.0) : (0.0));
     const double t148 = t147 + 2.0;
     const double t149 = t147 + 2.0*((-t89 >= 0.0) ? (1.0) : (0.0));
-    /* 19 atan2 in one call (kernel_math.h; zeros pad the arrays to 4 lanes). */
-    const double atan2_0_y[20] = {t3, t25, t22, t32, -t33*t51 - t46*t52, -t51*(T11*t56 + T21*t57 - T31*t42) + t52*t55, t62, t32, -t33*t74 - t69*t75, t55*t75 - t74*(T11*t77 + T21*t78 - T31*t67), t92, t89, t33, -t109*t115 - t114*t32, -t114*(-T11*t117 - T21*t118 - T31*t106) + t115*t54, t121, t33, -t129*t135 - t134*t32, -t134*(-T11*t137 - T21*t138 - T31*t126) + t135*t54};
-    const double atan2_0_x[20] = {t2, t28, t14 - 0.9113, -t46, -T33*t43 - t42*t44 - t42*t45, t51*(T12*t56 + T22*t57 - T32*t42) - t52*t59, -t63, -t69, -T33*t68 - t44*t67 - t45*t67, -t59*t75 + t74*(T12*t77 + T22*t78 - T32*t67), t95, t83 - 0.9113, t108, -T33*t107 + t106*t44 + t106*t45, t114*(-T12*t117 - T22*t118 - T32*t106) - t115*t58, -t122, t128, -T33*t127 + t126*t44 + t126*t45, t134*(-T12*t137 - T22*t138 - T32*t126) - t135*t58};
+    /* 19 atan2, 4 per call (kernel_math.h). */
     double atan2_0[20];
-    kernel_atan2(19, atan2_0_y, atan2_0_x, atan2_0);
+    kernel_atan2_4(4, t3, t25, t22, t32, t2, t28, t14 - 0.9113, -t46, atan2_0);
+    kernel_atan2_4(4, -t33*t51 - t46*t52, -t51*(T11*t56 + T21*t57 - T31*t42) + t52*t55, t62, t32, -T33*t43 - t42*t44 - t42*t45, t51*(T12*t56 + T22*t57 - T32*t42) - t52*t59, -t63, -t69, atan2_0 + 4);
+    kernel_atan2_4(4, -t33*t74 - t69*t75, t55*t75 - t74*(T11*t77 + T21*t78 - T31*t67), t92, t89, -T33*t68 - t44*t67 - t45*t67, -t59*t75 + t74*(T12*t77 + T22*t78 - T32*t67), t95, t83 - 0.9113, atan2_0 + 8);
+    kernel_atan2_4(4, t33, -t109*t115 - t114*t32, -t114*(-T11*t117 - T21*t118 - T31*t106) + t115*t54, t121, t108, -T33*t107 + t106*t44 + t106*t45, t114*(-T12*t117 - T22*t118 - T32*t106) - t115*t58, -t122, atan2_0 + 12);
+    kernel_atan2_4(3, t33, -t129*t135 - t134*t32, -t134*(-T11*t137 - T21*t138 - T31*t126) + t135*t54, 0.0, t128, -T33*t127 + t126*t44 + t126*t45, t134*(-T12*t137 - T22*t138 - T32*t126) - t135*t58, 0.0, atan2_0 + 16);
     const double t17 = ((t5) ? (q_ref1) : (atan2_0[0]));
     const double t18 = ((t16) ? (t17) : (NAN));
     const double t29 = ((t16) ? (atan2_0[1]) : (NAN));

@@ -48,14 +48,14 @@ static inline KERNEL_MATH_INLINE void kr16_study_pose_rpy_one(const double *rest
     const double tool32 = tool[9];
     const double tool33 = tool[10];
     const double tool34 = tool[11];
-    /* 6 sin in one call (kernel_math.h; zeros pad the arrays to 4 lanes). */
-    const double sin_0_x[8] = {q1, q2, q4, q5, q6, q2 + q3};
+    /* 6 sin, 4 per call (kernel_math.h). */
     double sin_0[8];
-    kernel_sin(6, sin_0_x, sin_0);
-    /* 6 cos in one call (kernel_math.h; zeros pad the arrays to 4 lanes). */
-    const double cos_0_x[8] = {q1, q2, q4, q5, q6, q2 + q3};
+    kernel_sin4(4, q1, q2, q4, q5, sin_0);
+    kernel_sin4(2, q6, q2 + q3, 0.0, 0.0, sin_0 + 4);
+    /* 6 cos, 4 per call (kernel_math.h). */
     double cos_0[8];
-    kernel_cos(6, cos_0_x, cos_0);
+    kernel_cos4(4, q1, q2, q4, q5, cos_0);
+    kernel_cos4(2, q6, q2 + q3, 0.0, 0.0, cos_0 + 4);
     const double s1 = sin_0[0];
     const double s2 = sin_0[1];
     const double s4 = sin_0[2];
@@ -118,11 +118,9 @@ static inline KERNEL_MATH_INLINE void kr16_study_pose_rpy_one(const double *rest
     const double t47 = t40*tool31 + t41*tool21 + t42*tool11;
     const double t48 = sqrt(t46*t46 + t47*t47);
     const double t49 = t48 < 1e-12;
-    /* 4 atan2 in one call (kernel_math.h; zeros pad the arrays to 4 lanes). */
-    const double atan2_0_y[4] = {t43*tool32 + t44*tool22 + t45*tool12, -t43*tool31 - t44*tool21 - t45*tool11, t47, -t17*tool32 - t32*tool22 - t39*tool12};
-    const double atan2_0_x[4] = {t43*tool33 + t44*tool23 + t45*tool13, t48, t46, t40*tool32 + t41*tool22 + t42*tool12};
+    /* 4 atan2, 4 per call (kernel_math.h). */
     double atan2_0[4];
-    kernel_atan2(4, atan2_0_y, atan2_0_x, atan2_0);
+    kernel_atan2_4(4, t43*tool32 + t44*tool22 + t45*tool12, -t43*tool31 - t44*tool21 - t45*tool11, t47, -t17*tool32 - t32*tool22 - t39*tool12, t43*tool33 + t44*tool23 + t45*tool13, t48, t46, t40*tool32 + t41*tool22 + t42*tool12, atan2_0);
     x[0] = base11*t9 + base12*t13 + base13*t1 + base14 + t17*tool34 + t32*tool24 + t39*tool14;
     x[1] = base21*t9 + base22*t13 + base23*t1 + base24 + t40*tool34 + t41*tool24 + t42*tool14;
     x[2] = base31*t9 + base32*t13 + base33*t1 + base34 + t43*tool34 + t44*tool24 + t45*tool14;

@@ -23,14 +23,14 @@ static inline KERNEL_MATH_INLINE void kr16_study_pose_rpy_nominal_one(const doub
     const double q4 = q[3];
     const double q5 = q[4];
     const double q6 = q[5];
-    /* 6 sin in one call (kernel_math.h; zeros pad the arrays to 4 lanes). */
-    const double sin_0_x[8] = {q1, q2, q4, q5, q6, q2 + q3};
+    /* 6 sin, 4 per call (kernel_math.h). */
     double sin_0[8];
-    kernel_sin(6, sin_0_x, sin_0);
-    /* 6 cos in one call (kernel_math.h; zeros pad the arrays to 4 lanes). */
-    const double cos_0_x[8] = {q1, q2, q4, q5, q6, q2 + q3};
+    kernel_sin4(4, q1, q2, q4, q5, sin_0);
+    kernel_sin4(2, q6, q2 + q3, 0.0, 0.0, sin_0 + 4);
+    /* 6 cos, 4 per call (kernel_math.h). */
     double cos_0[8];
-    kernel_cos(6, cos_0_x, cos_0);
+    kernel_cos4(4, q1, q2, q4, q5, cos_0);
+    kernel_cos4(2, q6, q2 + q3, 0.0, 0.0, cos_0 + 4);
     const double s1 = sin_0[0];
     const double s2 = sin_0[1];
     const double s4 = sin_0[2];
@@ -68,11 +68,9 @@ static inline KERNEL_MATH_INLINE void kr16_study_pose_rpy_nominal_one(const doub
     const double t22 = t21 < 1e-12;
     const double t23 = s23*s4;
     const double t24 = c23*c6;
-    /* 4 atan2 in one call (kernel_math.h; zeros pad the arrays to 4 lanes). */
-    const double atan2_0_y[4] = {-c6*t23 - s6*t5 - t2*t8, c6*t5 - s6*t23 + t16*t2, t18, c1*s23*s5*s6 + c5*s1*s4*s6 - t10*t24 - t17 - t7*t9};
-    const double atan2_0_x[4] = {c4*s23*s5 - t7, t21, t20, -c1*t16 + c5*s6*t10 - s1*s6*t14 + t13*t24 + t19*t7};
+    /* 4 atan2, 4 per call (kernel_math.h). */
     double atan2_0[4];
-    kernel_atan2(4, atan2_0_y, atan2_0_x, atan2_0);
+    kernel_atan2_4(4, -c6*t23 - s6*t5 - t2*t8, c6*t5 - s6*t23 + t16*t2, t18, c1*s23*s5*s6 + c5*s1*s4*s6 - t10*t24 - t17 - t7*t9, c4*s23*s5 - t7, t21, t20, -c1*t16 + c5*s6*t10 - s1*s6*t14 + t13*t24 + t19*t7, atan2_0);
     x[0] = 0.68*c1*c2 - c1*t0 + 0.26*c1 - t1*t2 - t1*t6 + t3*t4;
     x[1] = 0.68*c2*s1 - s1*t0 + 0.26*s1 - t1*t4 - t2*t3 - t3*t6;
     x[2] = -0.67*c23 + 0.158*c4*s23*s5 - 0.68*s2 - 0.158*t7 + 0.675;

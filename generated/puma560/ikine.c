@@ -249,11 +249,13 @@ static inline KERNEL_MATH_INLINE void puma560_ikine_one(const double *restrict T
     const double t210 = ((t135 < 0.0) ? (1.0) : (0.0));
     const double t211 = t210 + 2.0;
     const double t212 = t210 + 2.0*((-t143 >= 0.0) ? (1.0) : (0.0));
-    /* 20 atan2 in one call (kernel_math.h; zeros pad the arrays to 4 lanes). */
-    const double atan2_0_y[20] = {t42, -t61, t58, t70, -t71*t94 - t89*t95, -t94*(t100*t85 + t101*t97 + t102*t98) + t95*t99, t109, t70, -t119*t125 - t124*t71, -t124*(t100*t117 + t127*t97 + t128*t98) + t125*t99, t133, -t146, t143, t153, -t154*t174 - t169*t175, -t174*(t100*t165 + t178*t97 + t179*t98) + t175*t177, t183, t153, -t154*t198 - t193*t199, t177*t199 - t198*(t100*t191 + t201*t97 + t202*t98)};
-    const double atan2_0_x[20] = {t37, t64, t51 - 0.37331457, -t89, t73*t86 - t85*t87 - t85*t88, t105*t95 - t94*(t101*t103 + t102*t104 + t106*t85), t110, -t119, -t117*t87 - t117*t88 + t118*t73, t105*t125 - t124*(t103*t127 + t104*t128 + t106*t117), t131, t149, t137 - 0.37331457, -t169, -t165*t167 - t165*t168 + t166*t73, -t174*(t103*t178 + t104*t179 + t106*t165) + t175*t180, t184, -t193, -t167*t191 - t168*t191 + t192*t73, t180*t199 - t198*(t103*t201 + t104*t202 + t106*t191)};
+    /* 20 atan2, 4 per call (kernel_math.h). */
     double atan2_0[20];
-    kernel_atan2(20, atan2_0_y, atan2_0_x, atan2_0);
+    kernel_atan2_4(4, t42, -t61, t58, t70, t37, t64, t51 - 0.37331457, -t89, atan2_0);
+    kernel_atan2_4(4, -t71*t94 - t89*t95, -t94*(t100*t85 + t101*t97 + t102*t98) + t95*t99, t109, t70, t73*t86 - t85*t87 - t85*t88, t105*t95 - t94*(t101*t103 + t102*t104 + t106*t85), t110, -t119, atan2_0 + 4);
+    kernel_atan2_4(4, -t119*t125 - t124*t71, -t124*(t100*t117 + t127*t97 + t128*t98) + t125*t99, t133, -t146, -t117*t87 - t117*t88 + t118*t73, t105*t125 - t124*(t103*t127 + t104*t128 + t106*t117), t131, t149, atan2_0 + 8);
+    kernel_atan2_4(4, t143, t153, -t154*t174 - t169*t175, -t174*(t100*t165 + t178*t97 + t179*t98) + t175*t177, t137 - 0.37331457, -t169, -t165*t167 - t165*t168 + t166*t73, -t174*(t103*t178 + t104*t179 + t106*t165) + t175*t180, atan2_0 + 12);
+    kernel_atan2_4(4, t183, t153, -t154*t198 - t193*t199, t177*t199 - t198*(t100*t191 + t201*t97 + t202*t98), t184, -t193, -t167*t191 - t168*t191 + t192*t73, t180*t199 - t198*(t103*t201 + t104*t202 + t106*t191), atan2_0 + 16);
     const double t54 = ((t53) ? (((t31) ? (q_ref1) : (atan2_0[0]))) : (NAN));
     const double t65 = ((t53) ? (atan2_0[1]) : (NAN));
     const double t66 = atan2_0[2];

@@ -184,11 +184,13 @@ static inline KERNEL_MATH_INLINE void puma560_ikine_nominal_one(const double *re
     const double t170 = ((t96 < 0.0) ? (1.0) : (0.0));
     const double t171 = t170 + 2.0;
     const double t172 = t170 + 2.0*((-t104 >= 0.0) ? (1.0) : (0.0));
-    /* 20 atan2 in one call (kernel_math.h; zeros pad the arrays to 4 lanes). */
-    const double atan2_0_y[20] = {t18, t32, t29, t39, -t40*t62 - t57*t63, -t62*(T11*t66 + T21*t67 + T31*t53) + t63*t65, t71, t39, -t40*t85 - t80*t86, t65*t86 - t85*(T11*t88 + T21*t89 + T31*t78), t94, t107, t104, t114, -t115*t135 - t130*t136, -t135*(T11*t139 + T21*t140 + T31*t126) + t136*t138, t144, t114, -t115*t158 - t153*t159, t138*t159 - t158*(T11*t161 + T21*t162 + T31*t151)};
-    const double atan2_0_x[20] = {t13, t35, t22 - 0.37331457, -t57, T33*t54 - t53*t55 - t53*t56, -t62*(T12*t66 + T22*t67 + T32*t53) + t63*t68, -t72, -t80, T33*t79 - t55*t78 - t56*t78, t68*t86 - t85*(T12*t88 + T22*t89 + T32*t78), t92, t110, t98 - 0.37331457, -t130, T33*t127 - t126*t128 - t126*t129, -t135*(T12*t139 + T22*t140 + T32*t126) + t136*t141, -t145, -t153, T33*t152 - t128*t151 - t129*t151, t141*t159 - t158*(T12*t161 + T22*t162 + T32*t151)};
+    /* 20 atan2, 4 per call (kernel_math.h). */
     double atan2_0[20];
-    kernel_atan2(20, atan2_0_y, atan2_0_x, atan2_0);
+    kernel_atan2_4(4, t18, t32, t29, t39, t13, t35, t22 - 0.37331457, -t57, atan2_0);
+    kernel_atan2_4(4, -t40*t62 - t57*t63, -t62*(T11*t66 + T21*t67 + T31*t53) + t63*t65, t71, t39, T33*t54 - t53*t55 - t53*t56, -t62*(T12*t66 + T22*t67 + T32*t53) + t63*t68, -t72, -t80, atan2_0 + 4);
+    kernel_atan2_4(4, -t40*t85 - t80*t86, t65*t86 - t85*(T11*t88 + T21*t89 + T31*t78), t94, t107, T33*t79 - t55*t78 - t56*t78, t68*t86 - t85*(T12*t88 + T22*t89 + T32*t78), t92, t110, atan2_0 + 8);
+    kernel_atan2_4(4, t104, t114, -t115*t135 - t130*t136, -t135*(T11*t139 + T21*t140 + T31*t126) + t136*t138, t98 - 0.37331457, -t130, T33*t127 - t126*t128 - t126*t129, -t135*(T12*t139 + T22*t140 + T32*t126) + t136*t141, atan2_0 + 12);
+    kernel_atan2_4(4, t144, t114, -t115*t158 - t153*t159, t138*t159 - t158*(T11*t161 + T21*t162 + T31*t151), -t145, -t153, T33*t152 - t128*t151 - t129*t151, t141*t159 - t158*(T12*t161 + T22*t162 + T32*t151), atan2_0 + 16);
     const double t25 = ((t24) ? (((t7) ? (q_ref1) : (atan2_0[0]))) : (NAN));
     const double t36 = ((t24) ? (atan2_0[1]) : (NAN));
     const double t37 = atan2_0[2];

@@ -48,14 +48,14 @@ static inline KERNEL_MATH_INLINE void puma560_pose_rpy_one(const double *restric
     const double tool32 = tool[9];
     const double tool33 = tool[10];
     const double tool34 = tool[11];
-    /* 6 sin in one call (kernel_math.h; zeros pad the arrays to 4 lanes). */
-    const double sin_0_x[8] = {q1, q2, q4, q5, q6, q2 + q3};
+    /* 6 sin, 4 per call (kernel_math.h). */
     double sin_0[8];
-    kernel_sin(6, sin_0_x, sin_0);
-    /* 6 cos in one call (kernel_math.h; zeros pad the arrays to 4 lanes). */
-    const double cos_0_x[8] = {q1, q2, q4, q5, q6, q2 + q3};
+    kernel_sin4(4, q1, q2, q4, q5, sin_0);
+    kernel_sin4(2, q6, q2 + q3, 0.0, 0.0, sin_0 + 4);
+    /* 6 cos, 4 per call (kernel_math.h). */
     double cos_0[8];
-    kernel_cos(6, cos_0_x, cos_0);
+    kernel_cos4(4, q1, q2, q4, q5, cos_0);
+    kernel_cos4(2, q6, q2 + q3, 0.0, 0.0, cos_0 + 4);
     const double s1 = sin_0[0];
     const double s2 = sin_0[1];
     const double s4 = sin_0[2];
@@ -111,11 +111,9 @@ static inline KERNEL_MATH_INLINE void puma560_pose_rpy_one(const double *restric
     const double t40 = t33*tool31 + t34*tool11 + t35*tool21;
     const double t41 = sqrt(t39*t39 + t40*t40);
     const double t42 = t41 < 1e-12;
-    /* 4 atan2 in one call (kernel_math.h; zeros pad the arrays to 4 lanes). */
-    const double atan2_0_y[4] = {t36*tool32 + t37*tool12 + t38*tool22, -t36*tool31 - t37*tool11 - t38*tool21, t40, -t12*tool32 - t27*tool12 - t32*tool22};
-    const double atan2_0_x[4] = {t36*tool33 + t37*tool13 + t38*tool23, t41, t39, t33*tool32 + t34*tool12 + t35*tool22};
+    /* 4 atan2, 4 per call (kernel_math.h). */
     double atan2_0[4];
-    kernel_atan2(4, atan2_0_y, atan2_0_x, atan2_0);
+    kernel_atan2_4(4, t36*tool32 + t37*tool12 + t38*tool22, -t36*tool31 - t37*tool11 - t38*tool21, t40, -t12*tool32 - t27*tool12 - t32*tool22, t36*tool33 + t37*tool13 + t38*tool23, t41, t39, t33*tool32 + t34*tool12 + t35*tool22, atan2_0);
     x[0] = base11*t2 + base12*t3 + base13*t0 + base14 + t12*tool34 + t27*tool14 + t32*tool24;
     x[1] = base21*t2 + base22*t3 + base23*t0 + base24 + t33*tool34 + t34*tool14 + t35*tool24;
     x[2] = base31*t2 + base32*t3 + base33*t0 + base34 + t36*tool34 + t37*tool14 + t38*tool24;

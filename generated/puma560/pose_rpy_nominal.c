@@ -23,14 +23,14 @@ static inline KERNEL_MATH_INLINE void puma560_pose_rpy_nominal_one(const double 
     const double q4 = q[3];
     const double q5 = q[4];
     const double q6 = q[5];
-    /* 6 sin in one call (kernel_math.h; zeros pad the arrays to 4 lanes). */
-    const double sin_0_x[8] = {q1, q2, q4, q5, q6, q2 + q3};
+    /* 6 sin, 4 per call (kernel_math.h). */
     double sin_0[8];
-    kernel_sin(6, sin_0_x, sin_0);
-    /* 6 cos in one call (kernel_math.h; zeros pad the arrays to 4 lanes). */
-    const double cos_0_x[8] = {q1, q2, q4, q5, q6, q2 + q3};
+    kernel_sin4(4, q1, q2, q4, q5, sin_0);
+    kernel_sin4(2, q6, q2 + q3, 0.0, 0.0, sin_0 + 4);
+    /* 6 cos, 4 per call (kernel_math.h). */
     double cos_0[8];
-    kernel_cos(6, cos_0_x, cos_0);
+    kernel_cos4(4, q1, q2, q4, q5, cos_0);
+    kernel_cos4(2, q6, q2 + q3, 0.0, 0.0, cos_0 + 4);
     const double s1 = sin_0[0];
     const double s2 = sin_0[1];
     const double s4 = sin_0[2];
@@ -64,11 +64,9 @@ static inline KERNEL_MATH_INLINE void puma560_pose_rpy_nominal_one(const double 
     const double t18 = c5*s23;
     const double t19 = c23*c6;
     const double t20 = c5*s6;
-    /* 4 atan2 in one call (kernel_math.h; zeros pad the arrays to 4 lanes). */
-    const double atan2_0_y[4] = {-c6*s23*s4 - s6*t17 - t1*t18, -c6*t17 + s23*s4*s6 - t10*t18, t12, -c1*s6*t7 + t11 + t19*t3 + t2*t9 - t20*t6};
-    const double atan2_0_x[4] = {-c4*t7 + t9, t15, t14, c1*c4*c6 + s1*s23*s5*s6 - t13*t9 - t19*t6 - t20*t3};
+    /* 4 atan2, 4 per call (kernel_math.h). */
     double atan2_0[4];
-    kernel_atan2(4, atan2_0_y, atan2_0_x, atan2_0);
+    kernel_atan2_4(4, -c6*s23*s4 - s6*t17 - t1*t18, -c6*t17 + s23*s4*s6 - t10*t18, t12, -c1*s6*t7 + t11 + t19*t3 + t2*t9 - t20*t6, -c4*t7 + t9, t15, t14, c1*c4*c6 + s1*s23*s5*s6 - t13*t9 - t19*t6 - t20*t3, atan2_0);
     x[0] = 0.0203*c1*c23 + c2*t0 + 0.15005*s1 - s23*t0;
     x[1] = -0.15005*c1 + 0.4318*c2*s1 + 0.0203*c23*s1 - 0.4318*s1*s23;
     x[2] = 0.4318*c23 + 0.4318*s2 + 0.0203*s23 + 0.67183;

@@ -97,14 +97,14 @@ static inline KERNEL_MATH_INLINE void ur5_energy_one(const double *restrict q, c
     const double t71 = 0.1646*MZ6;
     const double t107 = 0.1893*MY5;
     const double t115 = 0.09465*MY5;
-    /* 8 sin in one call (kernel_math.h; zeros pad the arrays to 4 lanes). */
-    const double sin_0_x[8] = {q1, q2, q3, q4, q5, q6, q2 + q3, q2 + q3 + q4};
+    /* 8 sin, 4 per call (kernel_math.h). */
     double sin_0[8];
-    kernel_sin(8, sin_0_x, sin_0);
-    /* 8 cos in one call (kernel_math.h; zeros pad the arrays to 4 lanes). */
-    const double cos_0_x[8] = {q1, q2, q3, q4, q5, q6, q2 + q3, q2 + q3 + q4};
+    kernel_sin4(4, q1, q2, q3, q4, sin_0);
+    kernel_sin4(4, q5, q6, q2 + q3, q2 + q3 + q4, sin_0 + 4);
+    /* 8 cos, 4 per call (kernel_math.h). */
     double cos_0[8];
-    kernel_cos(8, cos_0_x, cos_0);
+    kernel_cos4(4, q1, q2, q3, q4, cos_0);
+    kernel_cos4(4, q5, q6, q2 + q3, q2 + q3 + q4, cos_0 + 4);
     const double s1 = sin_0[0];
     const double s2 = sin_0[1];
     const double s3 = sin_0[2];

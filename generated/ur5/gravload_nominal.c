@@ -20,14 +20,12 @@ static inline KERNEL_MATH_INLINE void ur5_gravload_nominal_one(const double *res
     const double q3 = q[2];
     const double q4 = q[3];
     const double q5 = q[4];
-    /* 2 sin in one call (kernel_math.h; zeros pad the arrays to 4 lanes). */
-    const double sin_0_x[4] = {q5, q2 + q3 + q4};
+    /* 2 sin, 4 per call (kernel_math.h). */
     double sin_0[4];
-    kernel_sin(2, sin_0_x, sin_0);
-    /* 4 cos in one call (kernel_math.h; zeros pad the arrays to 4 lanes). */
-    const double cos_0_x[4] = {q2, q5, q2 + q3, q2 + q3 + q4};
+    kernel_sin4(2, q5, q2 + q3 + q4, 0.0, 0.0, sin_0);
+    /* 4 cos, 4 per call (kernel_math.h). */
     double cos_0[4];
-    kernel_cos(4, cos_0_x, cos_0);
+    kernel_cos4(4, q2, q5, q2 + q3, q2 + q3 + q4, cos_0);
     const double s5 = sin_0[0];
     const double c2 = cos_0[0];
     const double c5 = cos_0[1];

@@ -398,11 +398,16 @@ static inline KERNEL_MATH_INLINE void ur5_ikine_one(const double *restrict T, co
     const double t349 = t347 + t348;
     const double t350 = ((0.10915*t347 + 0.10915*t348 > 0.0) ? (1.0) : (0.0));
     const double t351 = t350 + 4.0*((t280 < 0.0) ? (1.0) : (0.0));
-    /* 30 atan2 in one call (kernel_math.h; zeros pad the arrays to 4 lanes). */
-    const double atan2_0_y[32] = {t54, t121, t148, t76, t175, t72, -t76, t207, t253, t280, t218, t307, t214, -t218, t124, t129*t136 + t137*t140, t151, t129*t155 + t137*t156, t178, t183*t190 + t191*t194, t201, t183*t205 + t191*t206, t256, t261*t268 + t269*t272, t283, t261*t287 + t269*t288, t310, t315*t322 + t323*t326, t332, t315*t336 + t323*t337};
-    const double atan2_0_x[32] = {t65, 0.3344850625 - t114, t93, -t83, 0.3344850625 - t169, t93, t83, t209, 0.3344850625 - t246, t233, -t225, 0.3344850625 - t301, t233, t225, t127, t136*t143 + t140*t147, t152, t143*t155 + t147*t156, t181, t190*t195 + t194*t197, t202, t195*t205 + t197*t206, t259, t268*t275 + t272*t279, t284, t275*t287 + t279*t288, t313, t322*t327 + t326*t329, t333, t327*t336 + t329*t337};
+    /* 30 atan2, 4 per call (kernel_math.h). */
     double atan2_0[32];
-    kernel_atan2(30, atan2_0_y, atan2_0_x, atan2_0);
+    kernel_atan2_4(4, t54, t121, t148, t76, t65, 0.3344850625 - t114, t93, -t83, atan2_0);
+    kernel_atan2_4(4, t175, t72, -t76, t207, 0.3344850625 - t169, t93, t83, t209, atan2_0 + 4);
+    kernel_atan2_4(4, t253, t280, t218, t307, 0.3344850625 - t246, t233, -t225, 0.3344850625 - t301, atan2_0 + 8);
+    kernel_atan2_4(4, t214, -t218, t124, t129*t136 + t137*t140, t233, t225, t127, t136*t143 + t140*t147, atan2_0 + 12);
+    kernel_atan2_4(4, t151, t129*t155 + t137*t156, t178, t183*t190 + t191*t194, t152, t143*t155 + t147*t156, t181, t190*t195 + t194*t197, atan2_0 + 16);
+    kernel_atan2_4(4, t201, t183*t205 + t191*t206, t256, t261*t268 + t269*t272, t202, t195*t205 + t197*t206, t259, t268*t275 + t272*t279, atan2_0 + 20);
+    kernel_atan2_4(4, t283, t261*t287 + t269*t288, t310, t315*t322 + t323*t326, t284, t275*t287 + t279*t288, t313, t322*t327 + t326*t329, atan2_0 + 24);
+    kernel_atan2_4(2, t332, t315*t336 + t323*t337, 0.0, 0.0, t333, t327*t336 + t329*t337, 0.0, 0.0, atan2_0 + 28);
     const double t117 = ((t43) ? (q_ref1) : (atan2_0[0]));
     const double t118 = ((t116) ? (t117) : (NAN));
     const double t128 = atan2_0[1];

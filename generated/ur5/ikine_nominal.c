@@ -318,11 +318,16 @@ static inline KERNEL_MATH_INLINE void ur5_ikine_nominal_one(const double *restri
     const double t294 = ((0.10915*t290 + 0.10915*t291 > 0.0) ? (1.0) : (0.0));
     const double t295 = t294 + 4.0*((t221 < 0.0) ? (1.0) : (0.0));
     const double t296 = 0.16670625*t259;
-    /* 30 atan2 in one call (kernel_math.h; zeros pad the arrays to 4 lanes). */
-    const double atan2_0_y[32] = {t15, t64, t91, t29, t118, t25, -t29, t150, t194, t221, t161, t248, t157, -t161, t67, t72*t80 + t81*t83, t94, t72*t98 + t81*t99, t121, t126*t134 + t135*t137, t144, t126*t148 + t135*t149, t197, t202*t210 + t211*t213, t224, t202*t228 + t211*t229, t251, t256*t264 + t265*t267, t273, t256*t277 + t265*t278};
-    const double atan2_0_x[32] = {t20, 0.3344850625 - t57, t37, -t33, 0.3344850625 - t112, t37, t33, t152, 0.3344850625 - t187, t169, -t165, 0.3344850625 - t242, t169, t165, t70, t80*t86 + t83*t90, t95, t86*t98 + t90*t99, t124, t134*t138 + t137*t140, t145, t138*t148 + t140*t149, t200, t210*t216 + t213*t220, t225, t216*t228 + t220*t229, t254, t264*t268 + t267*t270, t274, t268*t277 + t270*t278};
+    /* 30 atan2, 4 per call (kernel_math.h). */
     double atan2_0[32];
-    kernel_atan2(30, atan2_0_y, atan2_0_x, atan2_0);
+    kernel_atan2_4(4, t15, t64, t91, t29, t20, 0.3344850625 - t57, t37, -t33, atan2_0);
+    kernel_atan2_4(4, t118, t25, -t29, t150, 0.3344850625 - t112, t37, t33, t152, atan2_0 + 4);
+    kernel_atan2_4(4, t194, t221, t161, t248, 0.3344850625 - t187, t169, -t165, 0.3344850625 - t242, atan2_0 + 8);
+    kernel_atan2_4(4, t157, -t161, t67, t72*t80 + t81*t83, t169, t165, t70, t80*t86 + t83*t90, atan2_0 + 12);
+    kernel_atan2_4(4, t94, t72*t98 + t81*t99, t121, t126*t134 + t135*t137, t95, t86*t98 + t90*t99, t124, t134*t138 + t137*t140, atan2_0 + 16);
+    kernel_atan2_4(4, t144, t126*t148 + t135*t149, t197, t202*t210 + t211*t213, t145, t138*t148 + t140*t149, t200, t210*t216 + t213*t220, atan2_0 + 20);
+    kernel_atan2_4(4, t224, t202*t228 + t211*t229, t251, t256*t264 + t265*t267, t225, t216*t228 + t220*t229, t254, t264*t268 + t267*t270, atan2_0 + 24);
+    kernel_atan2_4(2, t273, t256*t277 + t265*t278, 0.0, 0.0, t274, t268*t277 + t270*t278, 0.0, 0.0, atan2_0 + 28);
     const double t60 = ((t9) ? (q_ref1) : (atan2_0[0]));
     const double t61 = ((t59) ? (t60) : (NAN));
     const double t71 = atan2_0[1];

@@ -48,14 +48,14 @@ static inline KERNEL_MATH_INLINE void ur5_pose_rpy_one(const double *restrict q,
     const double tool32 = tool[9];
     const double tool33 = tool[10];
     const double tool34 = tool[11];
-    /* 6 sin in one call (kernel_math.h; zeros pad the arrays to 4 lanes). */
-    const double sin_0_x[8] = {q1, q2, q5, q6, q2 + q3, q2 + q3 + q4};
+    /* 6 sin, 4 per call (kernel_math.h). */
     double sin_0[8];
-    kernel_sin(6, sin_0_x, sin_0);
-    /* 6 cos in one call (kernel_math.h; zeros pad the arrays to 4 lanes). */
-    const double cos_0_x[8] = {q1, q2, q5, q6, q2 + q3, q2 + q3 + q4};
+    kernel_sin4(4, q1, q2, q5, q6, sin_0);
+    kernel_sin4(2, q2 + q3, q2 + q3 + q4, 0.0, 0.0, sin_0 + 4);
+    /* 6 cos, 4 per call (kernel_math.h). */
     double cos_0[8];
-    kernel_cos(6, cos_0_x, cos_0);
+    kernel_cos4(4, q1, q2, q5, q6, cos_0);
+    kernel_cos4(2, q2 + q3, q2 + q3 + q4, 0.0, 0.0, cos_0 + 4);
     const double s1 = sin_0[0];
     const double s2 = sin_0[1];
     const double s5 = sin_0[2];
@@ -104,11 +104,9 @@ static inline KERNEL_MATH_INLINE void ur5_pose_rpy_one(const double *restrict q,
     const double t33 = t26*tool31 + t27*tool11 + t28*tool21;
     const double t34 = sqrt(t32*t32 + t33*t33);
     const double t35 = t34 < 1e-12;
-    /* 4 atan2 in one call (kernel_math.h; zeros pad the arrays to 4 lanes). */
-    const double atan2_0_y[4] = {t29*tool32 + t30*tool12 + t31*tool22, -t29*tool31 - t30*tool11 - t31*tool21, t33, -t12*tool32 - t21*tool12 - t25*tool22};
-    const double atan2_0_x[4] = {t29*tool33 + t30*tool13 + t31*tool23, t34, t32, t26*tool32 + t27*tool12 + t28*tool22};
+    /* 4 atan2, 4 per call (kernel_math.h). */
     double atan2_0[4];
-    kernel_atan2(4, atan2_0_y, atan2_0_x, atan2_0);
+    kernel_atan2_4(4, t29*tool32 + t30*tool12 + t31*tool22, -t29*tool31 - t30*tool11 - t31*tool21, t33, -t12*tool32 - t21*tool12 - t25*tool22, t29*tool33 + t30*tool13 + t31*tool23, t34, t32, t26*tool32 + t27*tool12 + t28*tool22, atan2_0);
     x[0] = base11*t6 + base12*t9 + base13*t1 + base14 + t12*tool34 + t21*tool14 + t25*tool24;
     x[1] = base21*t6 + base22*t9 + base23*t1 + base24 + t26*tool34 + t27*tool14 + t28*tool24;
     x[2] = base31*t6 + base32*t9 + base33*t1 + base34 + t29*tool34 + t30*tool14 + t31*tool24;

@@ -23,14 +23,14 @@ static inline KERNEL_MATH_INLINE void ur5_pose_rpy_nominal_one(const double *res
     const double q4 = q[3];
     const double q5 = q[4];
     const double q6 = q[5];
-    /* 6 sin in one call (kernel_math.h; zeros pad the arrays to 4 lanes). */
-    const double sin_0_x[8] = {q1, q2, q5, q6, q2 + q3, q2 + q3 + q4};
+    /* 6 sin, 4 per call (kernel_math.h). */
     double sin_0[8];
-    kernel_sin(6, sin_0_x, sin_0);
-    /* 6 cos in one call (kernel_math.h; zeros pad the arrays to 4 lanes). */
-    const double cos_0_x[8] = {q1, q2, q5, q6, q2 + q3, q2 + q3 + q4};
+    kernel_sin4(4, q1, q2, q5, q6, sin_0);
+    kernel_sin4(2, q2 + q3, q2 + q3 + q4, 0.0, 0.0, sin_0 + 4);
+    /* 6 cos, 4 per call (kernel_math.h). */
     double cos_0[8];
-    kernel_cos(6, cos_0_x, cos_0);
+    kernel_cos4(4, q1, q2, q5, q6, cos_0);
+    kernel_cos4(2, q2 + q3, q2 + q3 + q4, 0.0, 0.0, cos_0 + 4);
     const double s1 = sin_0[0];
     const double s2 = sin_0[1];
     const double s5 = sin_0[2];
@@ -57,11 +57,9 @@ static inline KERNEL_MATH_INLINE void ur5_pose_rpy_nominal_one(const double *res
     const double t11 = c234*s6;
     const double t12 = c6*s234;
     const double t13 = c5*t11;
-    /* 4 atan2 in one call (kernel_math.h; zeros pad the arrays to 4 lanes). */
-    const double atan2_0_y[4] = {-c5*t5 + t6, -c5*t12 - t11, t8, c1*t12 + c1*t13 + s1*s5*s6};
-    const double atan2_0_x[4] = {-t3, t9, t7, c1*s5*s6 - s1*t12 - s1*t13};
+    /* 4 atan2, 4 per call (kernel_math.h). */
     double atan2_0[4];
-    kernel_atan2(4, atan2_0_y, atan2_0_x, atan2_0);
+    kernel_atan2_4(4, -c5*t5 + t6, -c5*t12 - t11, t8, c1*t12 + c1*t13 + s1*s5*s6, -t3, t9, t7, c1*s5*s6 - s1*t12 - s1*t13, atan2_0);
     x[0] = 0.09465*c1*s234 - c1*t0 - c1*t1 - c1*t2 + 0.0823*c5*s1 + 0.10915*s1;
     x[1] = -0.0823*c1*c5 - 0.10915*c1 + 0.09465*s1*s234 - s1*t0 - s1*t1 - s1*t2;
     x[2] = -0.09465*c234 - 0.425*s2 - 0.39225*s23 - 0.0823*t3 + 0.089159;

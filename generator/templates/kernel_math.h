@@ -1,13 +1,18 @@
-/* Elementary functions of the generated kernels, over several arguments at once.
+/* Elementary functions of the generated kernels, four arguments per call.
  * The generator copies it into every generated folder, after its banner, from
  * generator/templates/kernel_math.h.
  *
- *   kernel_sin(n, x, r):      r[i] = sin(x[i])
- *   kernel_cos(n, x, r):      r[i] = cos(x[i])
- *   kernel_atan2(n, y, x, r): r[i] = atan2(y[i], x[i])      for i < n.
+ *   kernel_sin4(n, a, b, c, d, r):  r[i] = sin of the i-th of a, b, c, d
+ *   kernel_cos4(n, a, b, c, d, r):  r[i] = cos of the i-th of a, b, c, d
+ *   kernel_atan2_4(n, y0, y1, y2, y3, x0, x1, x2, x3, r):  r[i] = atan2(y_i, x_i)
  *
- * A kernel gathers its calls of each function that do not depend on one another into one such
- * call: the sines and cosines of the joint angles, the 19 atan2 of the inverse kinematics.
+ * for i < n (1 <= n <= 4); the vector path writes all four entries of r, so r has four. A
+ * kernel gathers its calls of each function that do not depend on one another and makes them
+ * four at a time: the sines and cosines of the joint angles, the 19 atan2 of the inverse
+ * kinematics (the unused arguments of a last call are zeros: sin, cos and atan2 of zeros are
+ * finite). The arguments are passed in registers, so the vector of four is assembled there:
+ * an array of arguments written value by value and read back as one vector would wait for
+ * the store to reach the cache (a failed store-to-load forwarding) at every call.
  * Built with KERNEL_MATH_LIBMVEC defined (x86-64, glibc >= 2.35, linked with -lmvec) and run on
  * a CPU with AVX2, they take four values per call of glibc's vector functions (libmvec's
  * _ZGVdN4v_sin, _ZGVdN4v_cos, _ZGVdN4vv_atan2: within 4 ulp of the scalar functions);
@@ -27,9 +32,7 @@
 
 #include <math.h>
 
-/* The arrays hold n values rounded up to a multiple of this; the padding of the arguments is
- * read (the kernels pad with zeros: sin, cos and atan2 of zeros are finite), the padding of
- * the results written. */
+/* The values per call of the helpers (and the lanes of the batch kernels' vector path). */
 #define KERNEL_MATH_LANES 4
 
 #if defined(KERNEL_MATH_LIBMVEC) && defined(__x86_64__) && defined(__GNUC__)
@@ -51,24 +54,26 @@ KERNEL_MATH_AVX2_ABI kernel_math_v4 _ZGVdN4v_sin(kernel_math_v4 x);
 KERNEL_MATH_AVX2_ABI kernel_math_v4 _ZGVdN4v_cos(kernel_math_v4 x);
 KERNEL_MATH_AVX2_ABI kernel_math_v4 _ZGVdN4vv_atan2(kernel_math_v4 y, kernel_math_v4 x);
 
-KERNEL_MATH_TARGET static void kernel_sin_avx2(int n, const double *x, double *r)
+KERNEL_MATH_TARGET static void kernel_sin4_avx2(double a, double b, double c, double d,
+                                                double *r)
 {
-    for (int i = 0; i < n; i += KERNEL_MATH_LANES)
-        *(kernel_math_v4 *)(r + i) = _ZGVdN4v_sin(*(const kernel_math_v4 *)(x + i));
+    const kernel_math_v4 x = {a, b, c, d};
+    *(kernel_math_v4 *)r = _ZGVdN4v_sin(x);
 }
 
-KERNEL_MATH_TARGET static void kernel_cos_avx2(int n, const double *x, double *r)
+KERNEL_MATH_TARGET static void kernel_cos4_avx2(double a, double b, double c, double d,
+                                                double *r)
 {
-    for (int i = 0; i < n; i += KERNEL_MATH_LANES)
-        *(kernel_math_v4 *)(r + i) = _ZGVdN4v_cos(*(const kernel_math_v4 *)(x + i));
+    const kernel_math_v4 x = {a, b, c, d};
+    *(kernel_math_v4 *)r = _ZGVdN4v_cos(x);
 }
 
-KERNEL_MATH_TARGET static void kernel_atan2_avx2(int n, const double *y, const double *x,
-                                                 double *r)
+KERNEL_MATH_TARGET static void kernel_atan2_4_avx2(double y0, double y1, double y2, double y3,
+                                                   double x0, double x1, double x2, double x3,
+                                                   double *r)
 {
-    for (int i = 0; i < n; i += KERNEL_MATH_LANES)
-        *(kernel_math_v4 *)(r + i) = _ZGVdN4vv_atan2(*(const kernel_math_v4 *)(y + i),
-                                                     *(const kernel_math_v4 *)(x + i));
+    const kernel_math_v4 y = {y0, y1, y2, y3}, x = {x0, x1, x2, x3};
+    *(kernel_math_v4 *)r = _ZGVdN4vv_atan2(y, x);
 }
 
 #include <stdlib.h>
@@ -282,24 +287,29 @@ static inline int kernel_math_lanes(void)
 }
 #endif
 
-static inline void kernel_sin(int n, const double *restrict x, double *restrict r)
+static inline void kernel_sin4(int n, double a, double b, double c, double d,
+                               double *restrict r)
 {
-    KERNEL_MATH_VECTOR(kernel_sin_avx2(n, x, r))
+    KERNEL_MATH_VECTOR(kernel_sin4_avx2(a, b, c, d, r))
+    const double x[4] = {a, b, c, d};
     for (int i = 0; i < n; ++i)
         r[i] = sin(x[i]);
 }
 
-static inline void kernel_cos(int n, const double *restrict x, double *restrict r)
+static inline void kernel_cos4(int n, double a, double b, double c, double d,
+                               double *restrict r)
 {
-    KERNEL_MATH_VECTOR(kernel_cos_avx2(n, x, r))
+    KERNEL_MATH_VECTOR(kernel_cos4_avx2(a, b, c, d, r))
+    const double x[4] = {a, b, c, d};
     for (int i = 0; i < n; ++i)
         r[i] = cos(x[i]);
 }
 
-static inline void kernel_atan2(int n, const double *restrict y, const double *restrict x,
-                                double *restrict r)
+static inline void kernel_atan2_4(int n, double y0, double y1, double y2, double y3, double x0,
+                                  double x1, double x2, double x3, double *restrict r)
 {
-    KERNEL_MATH_VECTOR(kernel_atan2_avx2(n, y, x, r))
+    KERNEL_MATH_VECTOR(kernel_atan2_4_avx2(y0, y1, y2, y3, x0, x1, x2, x3, r))
+    const double y[4] = {y0, y1, y2, y3}, x[4] = {x0, x1, x2, x3};
     for (int i = 0; i < n; ++i)
         r[i] = atan2(y[i], x[i]);
 }
