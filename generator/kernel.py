@@ -61,7 +61,11 @@ class Kernel:
     arm and on whether the constants are symbols or numbers (the gravity torques: Newton-Euler
     at rest for symbolic parameters, the derivative of the potential energy once the nominal
     values fold it), so the pipeline emits, for the kernel and for its specialised variant each,
-    the derivation with the fewest operations (:func:`cheapest`).
+    the derivation with the fewest operations (:func:`cheapest`). ``specialised_derivations``,
+    if given, are the derivations the specialised variant is made of instead of the kernel's
+    own: the Jacobians with the tool point folded into the angle sums are never the shorter with
+    the tool as symbols, and their optimisation is the longer one on a large arm, but once the
+    tool is numbers they may be.
     """
 
     name: str
@@ -70,18 +74,20 @@ class Kernel:
     outputs: tuple
     nan_error: str = ""
     alternatives: tuple = ()
+    specialised_derivations: tuple = ()
 
     def __post_init__(self):
-        for other in self.alternatives:
+        for other in self.alternatives + self.specialised_derivations:
             shapes = [(a.name, a.shape) for a in other.outputs]
             if (other.name != self.name or other.inputs != self.inputs or other.alternatives
+                    or other.specialised_derivations
                     or shapes != [(a.name, a.shape) for a in self.outputs]):
                 raise ValueError(f"kernel {self.name}: an alternative derivation must have its "
                                  "name, inputs and output shapes, and no alternatives of its own")
 
     def derivations(self) -> tuple:
         """The kernel itself (its first derivation), then each alternative."""
-        return (replace(self, alternatives=()),) + self.alternatives
+        return (replace(self, alternatives=(), specialised_derivations=()),) + self.alternatives
 
 
 @dataclass(frozen=True)

@@ -165,7 +165,7 @@ CROSS_PRODUCT_TERMS = 100
 
 
 #: Largest ``J qd`` entry (in :func:`_terms`) whose derivative is summed over the joints; a
-#: larger one is differentiated in one pass (see ``jdot_qd``).
+#: larger one is differentiated in one pass (see ``jdot_qd_from_flange``).
 ONE_PASS_TERMS = 150
 
 
@@ -280,10 +280,11 @@ class Kinematics:
 
     @cached_property
     def flange_jacobian(self) -> sp.Matrix:
-        """Geometric Jacobian of the origin of frame n in frame 0 (:meth:`point_jacobian`):
-        the Jacobian without the tool, from which :attr:`jacob0_from_flange` and
-        :attr:`jacobe_from_flange` move to the tool point."""
-        return self.point_jacobian(self.chain[-1][:3, 3])
+        """Geometric Jacobian of the origin of frame n in frame 0: the tool point's
+        (:attr:`jacobian_frame0`) at a zero tool offset, the Jacobian without the tool from
+        which :attr:`jacob0_from_flange` and :attr:`jacobe_from_flange` move to the tool
+        point (a substitution, not a second derivation)."""
+        return self.jacobian_frame0.xreplace({t: sp.Integer(0) for t in self.symbols.tool[:3, 3]})
 
     def point_jacobian(self, p: sp.Matrix) -> sp.Matrix:
         """Geometric Jacobian in frame 0 of the point ``p`` (frame-0 coordinates, fixed to link n).
@@ -403,25 +404,58 @@ class Kinematics:
         ])
 
     @cached_property
-    def jdot_qd(self) -> sp.Matrix:
-        """J_dot(q, qd) qd in the world frame: ``sum_k d(J qd)/dq_k qd_k`` (tool acceleration
-        at qdd = 0: linear acceleration of the tool point, then angular acceleration).
+    def _tool_point_rates(self) -> sp.Matrix:
+        """J qd of the tool point in frame 0."""
+        return product(self.jacobian_frame0, sp.Matrix(self.symbols.qd))
 
-        Summed over k for the arms of the size the project ships; for a larger ``J qd`` (seven
-        joints, numeric twists: more than :data:`ONE_PASS_TERMS` terms) taken in one pass
-        (:func:`time_derivative`), which is the same derivative in a fraction of the time.
-        """
+    @cached_property
+    def jdot_qd_is_small(self) -> bool:
+        """Whether the tool point's ``J qd`` is of the size the project ships (at most
+        :data:`ONE_PASS_TERMS` terms per entry), so that :attr:`jdot_qd` is derived; for a
+        larger one (seven joints, numeric twists) that takes minutes, and only
+        :attr:`jdot_qd_from_flange` is."""
+        return max(_terms(e) for e in self._tool_point_rates) <= ONE_PASS_TERMS
+
+    @cached_property
+    def jdot_qd(self) -> sp.Matrix:
+        """J_dot(q, qd) qd in the world frame (tool acceleration at qdd = 0: linear
+        acceleration of the tool point, then angular acceleration) as
+        ``sum_k d(J qd)/dq_k qd_k`` of the tool point's ``J qd``, its tool offset folded into
+        the angle sums (for an arm whose ``J qd`` is small: :attr:`jdot_qd_is_small`)."""
         q, qd = self.symbols.q, self.symbols.qd
-        Jqd = product(self.jacobian_frame0, sp.Matrix(qd))
-        if max(_terms(e) for e in Jqd) <= ONE_PASS_TERMS:
-            derivative = sp.zeros(6, 1)
-            for qk, qdk in zip(q, qd):
-                derivative += Jqd.diff(qk) * qdk
-        else:
-            rates, memo = dict(zip(q, qd)), {}
-            derivative = Jqd.applyfunc(lambda e: time_derivative(e, rates, memo))
+        derivative = sp.zeros(6, 1)
+        for qk, qdk in zip(q, qd):
+            derivative += self._tool_point_rates.diff(qk) * qdk
         R = self.symbols.base[:3, :3]
         return sp.Matrix.vstack(product(R, derivative[:3, :]), product(R, derivative[3:, :]))
+
+    @cached_property
+    def jdot_qd_from_flange(self) -> sp.Matrix:
+        """:attr:`jdot_qd` from the flange's acceleration: with
+        ``(a_f, alpha) = d(J_flange qd)/dt = sum_k d(J_flange qd)/dq_k qd_k`` and
+        ``w = J_w qd``, the tool point ``o_n + r``, ``r = R_0n t``, accelerates by
+        ``a_f + alpha x r + w x (w x r)``; then blockdiag(R_base, R_base).
+
+        The flange's ``J qd`` has no tool terms, so its derivative is far shorter than the tool
+        point's (the KR16's general kernel 651 operations against 1935, its specialised one the
+        same 499). It is summed over the joints for the arms of the size the project ships; for a
+        larger ``J qd`` (seven joints, numeric twists: more than :data:`ONE_PASS_TERMS` terms)
+        taken in one pass (:func:`time_derivative`), the same derivative in a fraction of the
+        time."""
+        q, qd = self.symbols.q, self.symbols.qd
+        rates = product(self.flange_jacobian, sp.Matrix(qd))
+        if max(_terms(e) for e in rates) <= ONE_PASS_TERMS:
+            derivative = sp.zeros(6, 1)
+            for qk, qdk in zip(q, qd):
+                derivative += rates.diff(qk) * qdk
+        else:
+            memo = {}
+            derivative = rates.applyfunc(lambda e: time_derivative(e, dict(zip(q, qd)), memo))
+        w, alpha = rates[3:, :], derivative[3:, :]
+        r = product(self.chain[-1][:3, :3], self.symbols.tool[:3, 3])
+        linear = derivative[:3, :] + cross(alpha, r) + cross(w, cross(w, r))
+        R = self.symbols.base[:3, :3]
+        return sp.Matrix.vstack(product(R, linear), product(R, alpha))
 
 
 def time_derivative(expr, rates: dict, memo: dict | None = None) -> sp.Expr:

@@ -99,14 +99,21 @@ class Models:
         q, qd, base, tool = self._q(), self._qd(), self._base(), self._tool()
         frames = sum((_flat(k.world(T)) for T in k.chain), ())
 
-        def jacobian(name, doc, inputs, folded, from_flange):
-            """The Jacobian with the tool point folded into the angle sums, and as an
-            alternative moved from the flange in products (see Kernel)."""
-            def kernel(J, how):
-                return Kernel(name, doc + how, inputs,
-                              (Argument("J", _flat(J), (6, n), True, "jacobian"),))
-            return replace(kernel(folded, ""), alternatives=(
-                kernel(from_flange, "\nThe flange's Jacobian, moved to the tool point."),))
+        def kernel(name, doc, inputs, output, from_flange, folded=None, both=True):
+            """The model from the flange's, moved to the tool point in products; its specialised
+            variant from the model with the tool point folded into the angle sums, or from
+            whichever of the two is the shorter (``both``; the folded one of equals)."""
+            def derivation(entries, how):
+                return Kernel(name, doc + how, inputs, (replace(output, entries=_flat(entries)),))
+            flange = derivation(from_flange, "\nThe flange's, moved to the tool point.")
+            if folded is None:
+                return flange
+            folded = derivation(folded, "")
+            return replace(flange, specialised_derivations=(folded, flange) if both else (folded,))
+
+        J = Argument("J", (), (6, n), True, "jacobian")
+        a = Argument("a", (), (6,), True, "linear (m/s^2) then angular (rad/s^2)")
+
         roll, pitch, yaw = k.rpy
         pose_xyz_rpy = tuple(k.pose[:3, 3]) + (roll, pitch, yaw)
         return [
@@ -118,17 +125,23 @@ class Models:
                    "Operational coordinates x = (x, y, z, roll, pitch, yaw) of the tool,\n"
                    "R = Rz(yaw) Ry(pitch) Rx(roll); at pitch = +-pi/2 roll is set to 0.",
                    (q, base, tool), (Argument("x", pose_xyz_rpy, (6,), True, "position (m), rpy (rad)"),)),
-            jacobian("jacob0", "Geometric Jacobian in the world frame: [v; w] = J0(q) qd.",
-                     (q, base, tool), k.jacob0, k.jacob0_from_flange),
-            jacobian("jacobe", "Geometric Jacobian in the tool frame: [v; w]_tool = Je(q) qd.",
-                     (q, tool), k.jacobe, k.jacobe_from_flange),
-            jacobian("jacob_analytic",
-                     "Analytic Jacobian for (x, y, z, roll, pitch, yaw) rates: blockdiag(I, E^-1) "
-                     "J0;\nsingular at pitch = +-pi/2.",
-                     (q, base, tool), k.jacob_analytic, k.jacob_analytic_from_flange),
-            Kernel("jdot_qd", "J0_dot(q, qd) qd in the world frame (tool acceleration at qdd = 0).",
-                   (q, qd, base, tool), (Argument("a", tuple(k.jdot_qd), (6,), True,
-                                            "linear (m/s^2) then angular (rad/s^2)"),)),
+            kernel("jacob0", "Geometric Jacobian in the world frame: [v; w] = J0(q) qd.",
+                   (q, base, tool), J, k.jacob0_from_flange, k.jacob0),
+            kernel("jacobe", "Geometric Jacobian in the tool frame: [v; w]_tool = Je(q) qd.",
+                   (q, tool), J, k.jacobe_from_flange, k.jacobe),
+            kernel("jacob_analytic",
+                   "Analytic Jacobian for (x, y, z, roll, pitch, yaw) rates: blockdiag(I, E^-1) "
+                   "J0;\nsingular at pitch = +-pi/2.",
+                   (q, base, tool), J, k.jacob_analytic_from_flange, k.jacob_analytic),
+            # The tool point's J_dot qd, folded, is derived for the arms of the size the
+            # project ships only (Kinematics.jdot_qd_is_small), and is then their specialised
+            # variant: on kr16_mdh the flange's, though shorter (297 operations against 499),
+            # overflows differently on the portable and the vector math paths at states of
+            # speeds near 1e300 (w x (w x r) cancels to a residue of either sign), which
+            # tests/test_vector_kernels.py rejects.
+            kernel("jdot_qd", "J0_dot(q, qd) qd in the world frame (tool acceleration at qdd = 0).",
+                   (q, qd, base, tool), a, k.jdot_qd_from_flange,
+                   k.jdot_qd if k.jdot_qd_is_small else None, both=False),
         ]
 
     def _qdd(self):
@@ -233,7 +246,7 @@ class Models:
                    f"{', '.join(constant)} (compiled in).")
             return Kernel(f"{kernel.name}_nominal", doc, inputs, outputs)
 
-        first, *others = map(specialise, kernel.derivations())
+        first, *others = map(specialise, kernel.specialised_derivations or kernel.derivations())
         return replace(first, alternatives=tuple(others))
 
     @property

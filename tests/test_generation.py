@@ -316,24 +316,31 @@ def test_newton_euler_equals_lagrange_numerically(tmp_path, key):
 @pytest.mark.parametrize("key", ["planar_std", "planar_mdh", "scara_rrp", "rpr"])
 def test_alternative_derivations_are_the_same_functions(tmp_path, key):
     """Every alternative derivation of a kernel (and of its specialised variant) equals its
-    first derivation at random inputs: random parameters, gravity, base and tool, with a tool
-    offset so that moving the flange's Jacobian to the tool point is exercised."""
+    first derivation at random inputs: random states, parameters, gravity, base and tool, with
+    a tool offset so that moving the flange's Jacobian and acceleration to the tool point is
+    exercised."""
     path = tmp_path / f"{key}.toml"
     convention, joints, _ = ARMS[key]
     path.write_text(arm_toml(key, convention, joints, (0.2, -0.1, 0.3)), encoding="utf-8")
     models = Models(load(path))
     rng = np.random.default_rng(3)
-    with_alternatives = [k for k in models.kernels() if k.alternatives]
+    with_alternatives = [k for k in models.kernels()
+                         if k.alternatives or k.specialised_derivations]
     assert {k.name for k in with_alternatives} == {"jacob0", "jacobe", "jacob_analytic",
-                                                  "gravload"}
+                                                  "jdot_qd", "gravload"}
     for general in with_alternatives:
-        for kernel in (general, models.specialised(general)):
+        specialised = models.specialised(general)
+        for kernel, derivations in ((general, general.derivations()
+                                     + general.specialised_derivations),
+                                    (specialised, specialised.derivations())):
+            if len(derivations) == 1:  # a specialised variant of one derivation
+                continue
             symbols = [e for a in kernel.inputs for e in a.entries if isinstance(e, sp.Symbol)]
             values = {sym: rng.uniform(-1, 1) for sym in symbols}
             for a in kernel.inputs:  # rigid base and tool, so that rotations are rotations
                 if a.name in ("base", "tool"):
                     values.update(zip(a.entries[:12], random_rigid(rng).ravel()[:12]))
-            first, *others = kernel.derivations()
+            first, *others = derivations
             assert others, kernel.name
             expected = np.array([float(sp.sympify(e).xreplace(values))
                                  for a in first.outputs for e in a.entries])
@@ -345,8 +352,9 @@ def test_alternative_derivations_are_the_same_functions(tmp_path, key):
 
 
 def test_cheapest_derivation_is_emitted_and_alternatives_must_match():
-    """The pipeline emits the derivation with the fewest operations (the first of equals); an
-    alternative with other inputs or output shapes is refused."""
+    """The pipeline emits the derivation with the fewest operations (the first of equals), not
+    trying those of the specialised variant; an alternative with other inputs or output shapes
+    is refused."""
     x, y = sp.symbols("x y", real=True)
     inputs = (Argument("x", (x, y), (2,), True, "x"),)
 
@@ -362,6 +370,9 @@ def test_cheapest_derivation_is_emitted_and_alternatives_must_match():
     assert chosen.operation_count < cheapest(expanded, (x, y)).operation_count
     assert cheapest(replace_alternatives(factored, (expanded,)), (x, y)).kernel.doc == "factored"
     assert cheapest(replace_alternatives(expanded, (same,)), (x, y)).kernel.doc == "expanded"
+    # The derivations of the specialised variant are not tried for the kernel itself.
+    only_specialised = dataclasses.replace(expanded, specialised_derivations=(factored,))
+    assert cheapest(only_specialised, (x, y)).kernel.doc == "expanded"
     with pytest.raises(ValueError, match="alternative derivation"):
         kernel((x, y), "k", alternatives=(Kernel("k", "other inputs", (), factored.outputs),))
     with pytest.raises(ValueError, match="alternative derivation"):

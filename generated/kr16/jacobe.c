@@ -8,7 +8,7 @@
 
 /*
  * Geometric Jacobian in the tool frame: [v; w]_tool = Je(q) qd.
- * The flange's Jacobian, moved to the tool point.
+ * The flange's, moved to the tool point.
  *
  *   in  q[6] (6, row-major, per state): joint positions (rad or m)
  *   in  tool[16] (4x4, row-major, shared by a batch): pose of the tool in frame n (4x4)

@@ -215,7 +215,7 @@ def pose_rpy(q, base, tool, *, out=None):
 def jacob0(q, base, tool, *, out=None):
     """Geometric Jacobian in the world frame: [v; w] = J0(q) qd.
 
-    The flange's Jacobian, moved to the tool point.
+    The flange's, moved to the tool point.
 
     Parameters
     ----------
@@ -266,7 +266,7 @@ def jacob0(q, base, tool, *, out=None):
 def jacobe(q, tool, *, out=None):
     """Geometric Jacobian in the tool frame: [v; w]_tool = Je(q) qd.
 
-    The flange's Jacobian, moved to the tool point.
+    The flange's, moved to the tool point.
 
     Parameters
     ----------
@@ -313,7 +313,7 @@ def jacob_analytic(q, base, tool, *, out=None):
     """Analytic Jacobian for (x, y, z, roll, pitch, yaw) rates: blockdiag(I, E^-1) J0;
 
     singular at pitch = +-pi/2.
-    The flange's Jacobian, moved to the tool point.
+    The flange's, moved to the tool point.
 
     Parameters
     ----------
@@ -363,6 +363,8 @@ def jacob_analytic(q, base, tool, *, out=None):
 
 def jdot_qd(q, qd, base, tool, *, out=None):
     """J0_dot(q, qd) qd in the world frame (tool acceleration at qdd = 0).
+
+    The flange's, moved to the tool point.
 
     Parameters
     ----------
@@ -1819,7 +1821,7 @@ cdef class Bound:
     def jacob0(self, q, *, out=None):
         """Geometric Jacobian in the world frame: [v; w] = J0(q) qd.
 
-        The flange's Jacobian, moved to the tool point.
+        The flange's, moved to the tool point.
         With the base, tool bound in this object.
 
         Parameters
@@ -1866,7 +1868,7 @@ cdef class Bound:
     def jacobe(self, q, *, out=None):
         """Geometric Jacobian in the tool frame: [v; w]_tool = Je(q) qd.
 
-        The flange's Jacobian, moved to the tool point.
+        The flange's, moved to the tool point.
         With the tool bound in this object.
 
         Parameters
@@ -1911,7 +1913,7 @@ cdef class Bound:
         """Analytic Jacobian for (x, y, z, roll, pitch, yaw) rates: blockdiag(I, E^-1) J0;
 
         singular at pitch = +-pi/2.
-        The flange's Jacobian, moved to the tool point.
+        The flange's, moved to the tool point.
         With the base, tool bound in this object.
 
         Parameters
@@ -1958,6 +1960,7 @@ cdef class Bound:
     def jdot_qd(self, q, qd, *, out=None):
         """J0_dot(q, qd) qd in the world frame (tool acceleration at qdd = 0).
 
+        The flange's, moved to the tool point.
         With the base, tool bound in this object.
 
         Parameters

@@ -46,8 +46,6 @@ cdef extern from "kr16_mdh.h" nogil:
     void kr16_mdh_jacobe_nominal_batch(size_t count, const double *q, double *J)
     void kr16_mdh_jacob_analytic_nominal(const double *q, double *J)
     void kr16_mdh_jacob_analytic_nominal_batch(size_t count, const double *q, double *J)
-    void kr16_mdh_jdot_qd_nominal(const double *q, const double *qd, double *a)
-    void kr16_mdh_jdot_qd_nominal_batch(size_t count, const double *q, const double *qd, double *a)
     void kr16_mdh_inertia_nominal(const double *q, double *M)
     void kr16_mdh_inertia_nominal_batch(size_t count, const double *q, double *M)
     void kr16_mdh_coriolis_nominal(const double *q, const double *qd, double *C)

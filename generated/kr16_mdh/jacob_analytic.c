@@ -9,7 +9,7 @@
 /*
  * Analytic Jacobian for (x, y, z, roll, pitch, yaw) rates: blockdiag(I, E^-1) J0;
  * singular at pitch = +-pi/2.
- * The flange's Jacobian, moved to the tool point.
+ * The flange's, moved to the tool point.
  *
  *   in  q[6] (6, row-major, per state): joint positions (rad or m)
  *   in  base[16] (4x4, row-major, shared by a batch): world pose of frame 0 (4x4)

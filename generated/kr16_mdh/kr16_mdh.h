@@ -50,8 +50,6 @@ void kr16_mdh_jacobe_nominal(const double *restrict q, double *restrict J);
 void kr16_mdh_jacobe_nominal_batch(size_t count, const double *restrict q, double *restrict J);
 void kr16_mdh_jacob_analytic_nominal(const double *restrict q, double *restrict J);
 void kr16_mdh_jacob_analytic_nominal_batch(size_t count, const double *restrict q, double *restrict J);
-void kr16_mdh_jdot_qd_nominal(const double *restrict q, const double *restrict qd, double *restrict a);
-void kr16_mdh_jdot_qd_nominal_batch(size_t count, const double *restrict q, const double *restrict qd, double *restrict a);
 void kr16_mdh_inertia_nominal(const double *restrict q, double *restrict M);
 void kr16_mdh_inertia_nominal_batch(size_t count, const double *restrict q, double *restrict M);
 void kr16_mdh_coriolis_nominal(const double *restrict q, const double *restrict qd, double *restrict C);

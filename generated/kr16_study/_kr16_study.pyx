@@ -216,7 +216,7 @@ def pose_rpy(q, base, tool, *, out=None):
 def jacob0(q, base, tool, *, out=None):
     """Geometric Jacobian in the world frame: [v; w] = J0(q) qd.
 
-    The flange's Jacobian, moved to the tool point.
+    The flange's, moved to the tool point.
 
     Parameters
     ----------
@@ -267,7 +267,7 @@ def jacob0(q, base, tool, *, out=None):
 def jacobe(q, tool, *, out=None):
     """Geometric Jacobian in the tool frame: [v; w]_tool = Je(q) qd.
 
-    The flange's Jacobian, moved to the tool point.
+    The flange's, moved to the tool point.
 
     Parameters
     ----------
@@ -314,7 +314,7 @@ def jacob_analytic(q, base, tool, *, out=None):
     """Analytic Jacobian for (x, y, z, roll, pitch, yaw) rates: blockdiag(I, E^-1) J0;
 
     singular at pitch = +-pi/2.
-    The flange's Jacobian, moved to the tool point.
+    The flange's, moved to the tool point.
 
     Parameters
     ----------
@@ -364,6 +364,8 @@ def jacob_analytic(q, base, tool, *, out=None):
 
 def jdot_qd(q, qd, base, tool, *, out=None):
     """J0_dot(q, qd) qd in the world frame (tool acceleration at qdd = 0).
+
+    The flange's, moved to the tool point.
 
     Parameters
     ----------
@@ -1884,7 +1886,7 @@ cdef class Bound:
     def jacob0(self, q, *, out=None):
         """Geometric Jacobian in the world frame: [v; w] = J0(q) qd.
 
-        The flange's Jacobian, moved to the tool point.
+        The flange's, moved to the tool point.
         With the base, tool bound in this object.
 
         Parameters
@@ -1931,7 +1933,7 @@ cdef class Bound:
     def jacobe(self, q, *, out=None):
         """Geometric Jacobian in the tool frame: [v; w]_tool = Je(q) qd.
 
-        The flange's Jacobian, moved to the tool point.
+        The flange's, moved to the tool point.
         With the tool bound in this object.
 
         Parameters
@@ -1976,7 +1978,7 @@ cdef class Bound:
         """Analytic Jacobian for (x, y, z, roll, pitch, yaw) rates: blockdiag(I, E^-1) J0;
 
         singular at pitch = +-pi/2.
-        The flange's Jacobian, moved to the tool point.
+        The flange's, moved to the tool point.
         With the base, tool bound in this object.
 
         Parameters
@@ -2023,6 +2025,7 @@ cdef class Bound:
     def jdot_qd(self, q, qd, *, out=None):
         """J0_dot(q, qd) qd in the world frame (tool acceleration at qdd = 0).
 
+        The flange's, moved to the tool point.
         With the base, tool bound in this object.
 
         Parameters

@@ -8,7 +8,7 @@
 
 /*
  * Geometric Jacobian in the world frame: [v; w] = J0(q) qd.
- * The flange's Jacobian, moved to the tool point.
+ * The flange's, moved to the tool point.
  *
  *   in  q[6] (6, row-major, per state): joint positions (rad or m)
  *   in  base[16] (4x4, row-major, shared by a batch): world pose of frame 0 (4x4)
