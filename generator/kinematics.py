@@ -329,7 +329,7 @@ class Kinematics:
         The same function as :attr:`jacob0`, whose tool point is folded into the angle sums
         with the tool's offset ``t``: with ``t`` and the base as symbols this form keeps far
         fewer operations; with their nominal values folded in, the other may be shorter
-        (:class:`~kr16_models.generator.kernel.Kernel`'s alternatives)."""
+        (:class:`~kr16_models.generator.kernel.Kernel`'s ``specialised_derivations``)."""
         J = self.flange_jacobian
         r = product(self.chain[-1][:3, :3], self.symbols.tool[:3, 3])
         linear = sp.Matrix.hstack(*[J[:3, i] + cross(J[3:, i], r) for i in range(J.cols)])
@@ -437,11 +437,10 @@ class Kinematics:
         ``a_f + alpha x r + w x (w x r)``; then blockdiag(R_base, R_base).
 
         The flange's ``J qd`` has no tool terms, so its derivative is far shorter than the tool
-        point's (the KR16's general kernel 651 operations against 1935, its specialised one the
-        same 499). It is summed over the joints for the arms of the size the project ships; for a
-        larger ``J qd`` (seven joints, numeric twists: more than :data:`ONE_PASS_TERMS` terms)
-        taken in one pass (:func:`time_derivative`), the same derivative in a fraction of the
-        time."""
+        point's (the KR16's general kernel: 651 operations against 1935). It is summed over the
+        joints for the arms of the size the project ships; for a larger ``J qd`` (seven joints,
+        numeric twists: more than :data:`ONE_PASS_TERMS` terms) taken in one pass
+        (:func:`time_derivative`), the same derivative in a fraction of the time."""
         q, qd = self.symbols.q, self.symbols.qd
         rates = product(self.flange_jacobian, sp.Matrix(qd))
         if max(_terms(e) for e in rates) <= ONE_PASS_TERMS:
