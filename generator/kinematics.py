@@ -275,19 +275,7 @@ class Kinematics:
 
     @cached_property
     def jacobian_frame0(self) -> sp.Matrix:
-        """Geometric Jacobian of the tool point in frame 0 (:meth:`point_jacobian`)."""
-        return self.point_jacobian(self.tool_point)
-
-    @cached_property
-    def flange_jacobian(self) -> sp.Matrix:
-        """Geometric Jacobian of the origin of frame n in frame 0: the tool point's
-        (:attr:`jacobian_frame0`) at a zero tool offset, the Jacobian without the tool from
-        which :attr:`jacob0_from_flange` and :attr:`jacobe_from_flange` move to the tool
-        point (a substitution, not a second derivation)."""
-        return self.jacobian_frame0.xreplace({t: sp.Integer(0) for t in self.symbols.tool[:3, 3]})
-
-    def point_jacobian(self, p: sp.Matrix) -> sp.Matrix:
-        """Geometric Jacobian in frame 0 of the point ``p`` (frame-0 coordinates, fixed to link n).
+        """Geometric Jacobian of the tool point in frame 0.
 
         Column i: revolute ``[sign_i z x (p - o); sign_i z]``, prismatic ``[sign_i z; 0]`` (the
         cross-product rule). Written as sums of angle functions (``fold``), the product
@@ -297,6 +285,7 @@ class Kinematics:
         the folded ``p`` is already folded, so the linear rows are taken as that derivative
         when the product would be large (:data:`CROSS_PRODUCT_TERMS`).
         """
+        p = self.tool_point
         columns = []
         for joint, q, (z, o) in zip(self.description.joints, self.symbols.q, self.axes):
             angular = joint.sign * z if joint.revolute else sp.zeros(3, 1)
@@ -306,6 +295,14 @@ class Kinematics:
                 linear = p.diff(q)
             columns.append(linear.col_join(angular))
         return sp.Matrix.hstack(*columns)
+
+    @cached_property
+    def flange_jacobian(self) -> sp.Matrix:
+        """Geometric Jacobian of the origin of frame n in frame 0: the tool point's
+        (:attr:`jacobian_frame0`) at a zero tool offset, the Jacobian without the tool from
+        which :attr:`jacob0_from_flange` and :attr:`jacobe_from_flange` move to the tool
+        point (a substitution, not a second derivation)."""
+        return self.jacobian_frame0.xreplace({t: sp.Integer(0) for t in self.symbols.tool[:3, 3]})
 
     @cached_property
     def jacob0(self) -> sp.Matrix:
@@ -422,10 +419,7 @@ class Kinematics:
         acceleration of the tool point, then angular acceleration) as
         ``sum_k d(J qd)/dq_k qd_k`` of the tool point's ``J qd``, its tool offset folded into
         the angle sums (for an arm whose ``J qd`` is small: :attr:`jdot_qd_is_small`)."""
-        q, qd = self.symbols.q, self.symbols.qd
-        derivative = sp.zeros(6, 1)
-        for qk, qdk in zip(q, qd):
-            derivative += self._tool_point_rates.diff(qk) * qdk
+        derivative = self._rates_derivative(self._tool_point_rates)
         R = self.symbols.base[:3, :3]
         return sp.Matrix.vstack(product(R, derivative[:3, :]), product(R, derivative[3:, :]))
 
@@ -441,20 +435,26 @@ class Kinematics:
         joints for the arms of the size the project ships; for a larger ``J qd`` (seven joints,
         numeric twists: more than :data:`ONE_PASS_TERMS` terms) taken in one pass
         (:func:`time_derivative`), the same derivative in a fraction of the time."""
-        q, qd = self.symbols.q, self.symbols.qd
-        rates = product(self.flange_jacobian, sp.Matrix(qd))
-        if max(_terms(e) for e in rates) <= ONE_PASS_TERMS:
-            derivative = sp.zeros(6, 1)
-            for qk, qdk in zip(q, qd):
-                derivative += rates.diff(qk) * qdk
-        else:
-            memo = {}
-            derivative = rates.applyfunc(lambda e: time_derivative(e, dict(zip(q, qd)), memo))
+        rates = product(self.flange_jacobian, sp.Matrix(self.symbols.qd))
+        derivative = self._rates_derivative(rates)
         w, alpha = rates[3:, :], derivative[3:, :]
         r = product(self.chain[-1][:3, :3], self.symbols.tool[:3, 3])
         linear = derivative[:3, :] + cross(alpha, r) + cross(w, cross(w, r))
         R = self.symbols.base[:3, :3]
         return sp.Matrix.vstack(product(R, linear), product(R, alpha))
+
+    def _rates_derivative(self, rates: sp.Matrix) -> sp.Matrix:
+        """d(rates)/dt at qdd = 0 for rates = J qd: ``sum_k d(rates)/dq_k qd_k``, or for an
+        entry over :data:`ONE_PASS_TERMS` terms the same derivative in one pass
+        (:func:`time_derivative`)."""
+        q, qd = self.symbols.q, self.symbols.qd
+        if max(_terms(e) for e in rates) <= ONE_PASS_TERMS:
+            derivative = sp.zeros(rates.rows, 1)
+            for qk, qdk in zip(q, qd):
+                derivative += rates.diff(qk) * qdk
+            return derivative
+        memo = {}
+        return rates.applyfunc(lambda e: time_derivative(e, dict(zip(q, qd)), memo))
 
 
 def time_derivative(expr, rates: dict, memo: dict | None = None) -> sp.Expr:

@@ -365,11 +365,13 @@ def test_cheapest_derivation_is_emitted_and_alternatives_must_match():
     expanded = kernel((x * x + 2 * x * y + y * y, x * x - y * y), "expanded")
     factored = kernel(((x + y) ** 2, (x + y) * (x - y)), "factored")
     same = kernel((x * x + 2 * x * y + y * y, x * x - y * y), "same count")
-    chosen = cheapest(replace_alternatives(expanded, (factored,)), (x, y))
+    chosen = cheapest(dataclasses.replace(expanded, alternatives=(factored,)), (x, y))
     assert chosen.kernel.doc == "factored"
     assert chosen.operation_count < cheapest(expanded, (x, y)).operation_count
-    assert cheapest(replace_alternatives(factored, (expanded,)), (x, y)).kernel.doc == "factored"
-    assert cheapest(replace_alternatives(expanded, (same,)), (x, y)).kernel.doc == "expanded"
+    swapped = dataclasses.replace(factored, alternatives=(expanded,))
+    assert cheapest(swapped, (x, y)).kernel.doc == "factored"
+    tie = dataclasses.replace(expanded, alternatives=(same,))
+    assert cheapest(tie, (x, y)).kernel.doc == "expanded"
     # The derivations of the specialised variant are not tried for the kernel itself.
     only_specialised = dataclasses.replace(expanded, specialised_derivations=(factored,))
     assert cheapest(only_specialised, (x, y)).kernel.doc == "expanded"
@@ -378,10 +380,6 @@ def test_cheapest_derivation_is_emitted_and_alternatives_must_match():
     with pytest.raises(ValueError, match="alternative derivation"):
         kernel((x, y), "k", alternatives=(Kernel(
             "k", "other shape", inputs, (Argument("out", (x,), (1,), True, "out"),)),))
-
-
-def replace_alternatives(kernel, alternatives):
-    return dataclasses.replace(kernel, alternatives=alternatives)
 
 
 @pytest.mark.parametrize("key", ["planar_std", "planar_mdh", "scara_rrp", "rpr"])
