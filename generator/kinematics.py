@@ -3,7 +3,9 @@
 Everything here is exact SymPy algebra on the DH rows of a :class:`~kr16_models.generator.description.
 Description`; trigonometric products of parallel axes are folded into functions of angle
 sums (``cos(q2 + q3)``) as each link is added, which keeps the chain in the compact form that
-Khalil and Dombre print.
+Khalil and Dombre print. Folding expands the products first: where the expansion would be
+large (numeric twists, whose sines and cosines neither vanish nor combine), the chain is kept
+as the product of the link transforms from that link on (:func:`fold_if_small`).
 
 Conventions (see ``kr16_models/model.py``): standard DH ``T = Rz(theta) Tz(d) Tx(a) Rx(alpha)``,
 modified DH ``T = Rx(alpha) Tx(a) Rz(theta) Tz(d)``; revolute ``theta = theta_i + sign_i q_i``,
@@ -158,6 +160,18 @@ def skew(v) -> sp.Matrix:
     return sp.Matrix([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
 
 
+#: Largest number of terms (the bound of :func:`_terms`) of an entry of a product of folded
+#: factors (a link added to the chain, the tool point, a joint axis) for which the product is
+#: folded (:func:`fold_if_small`). Folding pays while the expansion is short: it merges the
+#: angle sums of parallel axes and drops the terms an exact twist zeroes. Past a few terms the
+#: products are shorter after CSE: the KR 16-2 folds its first five links (at most 4 terms)
+#: and multiplies in the sixth and the tool (fkine 272 -> 247 operations, jacob0 479 -> 450,
+#: no kernel longer than with every link folded); the Panda in modified DH folds four links
+#: (fkine 572 -> 309); with numeric twists it folds two, where folding all seven took
+#: minutes and gave fkine 6745 operations against 755 as products.
+FOLD_TERMS = 4
+
+
 #: Largest number of terms (an upper bound: products of the terms of the factors) of the expanded
 #: cross product ``z x (p - o)`` for which a Jacobian column is folded from it, as the shipped
 #: arms are; a larger column is the derivative of the tool point (see ``jacobian_frame0``).
@@ -181,6 +195,15 @@ def _terms(expr) -> int:
     if expr.is_Pow and expr.exp.is_Integer and expr.exp > 0:
         return _terms(expr.base) ** int(expr.exp)
     return 1
+
+
+def fold_if_small(matrix: sp.Matrix) -> sp.Matrix:
+    """``matrix`` folded entry by entry (:func:`fold`) when no entry expands to more than
+    :data:`FOLD_TERMS` terms, else ``matrix`` as it is: a product of folded factors, each
+    entry a short sum of products of the factors' entries, which the kernels' CSE shares."""
+    if max(map(_terms, matrix), default=0) <= FOLD_TERMS:
+        return matrix.applyfunc(fold)
+    return matrix
 
 
 def _expanded_terms(z, r) -> int:
@@ -237,10 +260,12 @@ class Kinematics:
 
     @cached_property
     def chain(self) -> tuple:
-        """^0T_i for i = 1..n, folded link by link."""
+        """^0T_i for i = 1..n, folded link by link while the folds stay small
+        (:func:`fold_if_small`); a link whose fold would be large and every link after it are
+        multiplied in as products."""
         frames, T = [], sp.eye(4)
         for transform in self.transforms:
-            T = (T * transform).applyfunc(fold)
+            T = fold_if_small(T * transform)
             frames.append(T)
         return tuple(frames)
 
@@ -250,7 +275,7 @@ class Kinematics:
         it (z_{i-1}, o_{i-1} in standard DH; z_i, o_i in modified DH; in the chain form the
         joint's own axis in frame i, and o_i)."""
         if self.description.convention == "chain":
-            return tuple(((F[:3, :3] * axis_vector(joint)).applyfunc(fold), F[:3, 3])
+            return tuple((fold_if_small(F[:3, :3] * axis_vector(joint)), F[:3, 3])
                          for joint, F in zip(self.description.joints, self.chain))
         if self.description.convention == "standard":
             frames = (sp.eye(4),) + self.chain[:-1]
@@ -271,7 +296,7 @@ class Kinematics:
     def tool_point(self) -> sp.Matrix:
         """Position of the tool point in frame 0."""
         T = self.chain[-1]
-        return (T[:3, 3] + T[:3, :3] * self.symbols.tool[:3, 3]).applyfunc(fold)
+        return fold_if_small(T[:3, 3] + T[:3, :3] * self.symbols.tool[:3, 3])
 
     @cached_property
     def jacobian_frame0(self) -> sp.Matrix:
@@ -357,17 +382,28 @@ class Kinematics:
         to 0 and yaw = atan2(-r12, r22).
         """
         R = self.pose[:3, :3]
-        cos_pitch = sp.sqrt(R[0, 0] ** 2 + R[1, 0] ** 2)
-        # To decide an inequality SymPy asks the assumptions of cos_pitch - 1e-12 over the
-        # whole expression: 24 s for a seven-joint arm with numeric twists, which it cannot
-        # decide anyway (a square root of a sum of squares of trigonometric polynomials), so
-        # it gets the same unevaluated condition. It is asked only of a number (a rotation
-        # that does not move); elsewhere an undecided condition is one the kernel evaluates.
-        singular = sp.StrictLessThan(cos_pitch, RPY_SINGULAR_COS, evaluate=cos_pitch.is_number)
-        pitch = sp.atan2(-R[2, 0], cos_pitch)
-        yaw = sp.Piecewise((sp.atan2(-R[0, 1], R[1, 1]), singular), (sp.atan2(R[1, 0], R[0, 0]), True))
-        roll = sp.Piecewise((sp.Integer(0), singular), (sp.atan2(R[2, 1], R[2, 2]), True))
+        cos_pitch = self._cos_pitch
+        # To simplify sqrt(x), atan2(y, x) or a Piecewise of conditions on them, SymPy asks
+        # the assumptions of the whole expression (is x positive, is the condition decided):
+        # 20 s for a seven-joint arm with numeric twists, which cannot be decided anyway for
+        # a pose that moves (sums of products of sines and cosines), so they are built as they
+        # are written. A pose that does not move is a number: then SymPy evaluates them.
+        moving = not cos_pitch.is_number
+        singular = sp.StrictLessThan(cos_pitch, RPY_SINGULAR_COS, evaluate=not moving)
+        pitch = sp.atan2(-R[2, 0], cos_pitch, evaluate=not moving)
+        yaw = sp.Piecewise((sp.atan2(-R[0, 1], R[1, 1]), singular),
+                           (sp.atan2(R[1, 0], R[0, 0]), True), evaluate=not moving)
+        roll = sp.Piecewise((sp.Integer(0), singular), (sp.atan2(R[2, 1], R[2, 2]), True),
+                            evaluate=not moving)
         return roll, pitch, yaw
+
+    @cached_property
+    def _cos_pitch(self) -> sp.Expr:
+        """cos(pitch) = sqrt(r11^2 + r21^2) of the tool's world rotation, the square root as
+        written (see :attr:`rpy`) unless the pose is a number."""
+        R = self.pose[:3, :3]
+        squares = R[0, 0] ** 2 + R[1, 0] ** 2
+        return sp.Pow(squares, sp.S.Half, evaluate=squares.is_number)
 
     @cached_property
     def jacob_analytic(self) -> sp.Matrix:
@@ -391,7 +427,7 @@ class Kinematics:
     def _rpy_rate_inverse(self) -> sp.Matrix:
         """E(phi)^-1 in the entries of the tool's world rotation (see :attr:`jacob_analytic`)."""
         R = self.pose[:3, :3]
-        cp = sp.sqrt(R[0, 0] ** 2 + R[1, 0] ** 2)
+        cp = self._cos_pitch
         sp_, cy, sy = -R[2, 0], R[0, 0] / cp, R[1, 0] / cp
         # Inverse of E(phi) = [[cy cp, -sy, 0], [sy cp, cy, 0], [-sp, 0, 1]].
         return sp.Matrix([

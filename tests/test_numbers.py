@@ -194,21 +194,64 @@ def test_time_derivative_is_the_sum_of_partial_derivatives():
 
 
 def test_large_arm_routes_equal_the_small_arm_routes(tmp_path, monkeypatch):
-    """The Jacobian by differentiation equals the cross-product rule, and jdot_qd in one
-    pass equals the sum over the joints."""
+    """The chain kept as products equals the folded chain, the Jacobian by differentiation
+    equals the cross-product rule, and jdot_qd in one pass equals the sum over the joints."""
     import kr16_models.generator.kinematics as kinematics
 
     description = load(_arm(tmp_path, THREE_R + [("prismatic", 0.1, 0.4, 0.2, 0.3, -1)]))
     small = Models(description).kinematics
+    assert all(e.is_Atom or e.func in (sp.Add, sp.Mul, sp.sin, sp.cos) for e in small.pose)
+    monkeypatch.setattr(kinematics, "FOLD_TERMS", 0)
     monkeypatch.setattr(kinematics, "CROSS_PRODUCT_TERMS", 0)
     monkeypatch.setattr(kinematics, "ONE_PASS_TERMS", 0)
     large = Models(description).kinematics
+    # Kept as products: the last link's rotation multiplies sums, which folding would expand.
+    assert any(a.is_Add for e in large.chain[-1][:3, :3] for a in sp.Add.make_args(e)
+               for a in sp.Mul.make_args(a))
     rng = np.random.default_rng(4)
-    for name in ("jacobian_frame0", "jdot_qd"):
+    for name in ("pose", "tool_point", "jacobian_frame0", "jdot_qd", "jdot_qd_from_flange"):
         a, b = getattr(small, name), getattr(large, name)
         values = {s: rng.uniform(-1, 1) for s in a.free_symbols | b.free_symbols}
         difference = (a - b).subs(values)
         assert max(abs(float(x)) for x in difference) < 1e-12, name
+
+
+def test_arm_kept_as_products_matches_the_reference(tmp_path, monkeypatch):
+    """Derived with no fold at all, an arm's kinematic kernels, gravity torques and inverse
+    dynamics (the numpy form of the straight-line code the C is printed from) equal the
+    reference."""
+    import kr16_models.generator.kinematics as kinematics
+
+    monkeypatch.setattr(kinematics, "FOLD_TERMS", 0)
+    description = load(_arm(tmp_path, THREE_R + [("prismatic", 0.1, 0.4, 0.2, 0.3, -1)]))
+    models = Models(description)
+    model = RobotModel.from_metadata(models.metadata())
+    kernels = {k.name: k for k in models.kernels()}
+    rng = np.random.default_rng(6)
+    q = rng.uniform(-1.5, 1.5, (20, 4))
+    qd = rng.uniform(-1, 1, (20, 4))
+    fkine = numpy_function(optimise(models.specialised(kernels["fkine"]), models.symbols.q))
+    np.testing.assert_allclose(fkine(q)["T"].reshape(-1, 4, 4),
+                               [reference_kinematics.fkine(model, x) for x in q],
+                               rtol=0, atol=KERNEL_ATOL)
+    jacob0 = numpy_function(optimise(models.specialised(kernels["jacob0"]), models.symbols.q))
+    np.testing.assert_allclose(jacob0(q)["J"].reshape(-1, 6, 4),
+                               [reference_kinematics.jacob0(model, x) for x in q],
+                               rtol=0, atol=KERNEL_ATOL)
+    jdot = numpy_function(optimise(models.specialised(kernels["jdot_qd"]), models.symbols.q))
+    np.testing.assert_allclose(jdot(q, qd)["a"].reshape(-1, 6),
+                               [reference_kinematics.jdot_qd(model, x, v) for x, v in zip(q, qd)],
+                               rtol=0, atol=KERNEL_ATOL)
+    # The energy's gradient (the first derivation of Q) and Newton-Euler with a wrench on the
+    # tool both go through the chain.
+    gravload = numpy_function(optimise(models.specialised(kernels["gravload"]), models.symbols.q))
+    np.testing.assert_allclose(gravload(q)["Q"], [reference_dynamics.gravload(model, x) for x in q],
+                               rtol=1e-11, atol=KERNEL_ATOL)
+    qdd, f_ext = rng.uniform(-1, 1, (20, 4)), rng.uniform(-5, 5, (20, 6))
+    rne = numpy_function(optimise(models.specialised(kernels["rne"]), models.symbols.q))
+    np.testing.assert_allclose(rne(q, qd, qdd, f_ext)["tau"],
+                               [reference_dynamics.rne(model, *x, f_ext=f) for *x, f in zip(q, qd, qdd, f_ext)],
+                               rtol=1e-11, atol=KERNEL_ATOL)
 
 
 # Emitted C: rotated frames and exact offsets ---------------------------------------------------

@@ -12,7 +12,7 @@
  *
  *   in  q[6] (6, row-major, per state): joint positions (rad or m)
  *   out T[16] (4x4, row-major, per state): tool pose
- * Operations after CSE: 146.
+ * Operations after CSE: 120.
  */
 static inline KERNEL_MATH_INLINE void kr16_fkine_nominal_one(const double *restrict q, double *restrict T)
 {
@@ -42,42 +42,38 @@ static inline KERNEL_MATH_INLINE void kr16_fkine_nominal_one(const double *restr
     const double c6 = cos_0[4];
     const double s23 = sin_0[5];
     const double c23 = cos_0[5];
-    const double t0 = c4*s1*s6;
-    const double t1 = c1*c23;
-    const double t2 = s5*t1;
-    const double t3 = c6*s4;
-    const double t4 = c5*s1;
+    const double t0 = c1*s23;
+    const double t1 = c4*s1 - s4*t0;
+    const double t2 = c1*c23;
+    const double t3 = s1*s4;
+    const double t4 = c1*c4;
     const double t5 = c5*s23;
-    const double t6 = c1*c4;
-    const double t7 = c6*t6;
-    const double t8 = s4*s6;
-    const double t9 = s6*t6;
-    const double t10 = s4*s5;
-    const double t11 = s1*t10;
-    const double t12 = s23*s5;
-    const double t13 = t12*t6;
-    const double t14 = 0.68*c2;
-    const double t15 = c1*c5;
-    const double t16 = s1*s23;
-    const double t17 = c23*s1;
-    const double t18 = c1*t10;
-    const double t19 = c5*t17;
-    const double t20 = c23*s4;
-    const double t21 = c23*c4;
-    const double t22 = c5*t21;
-    const double t23 = s5*t21;
-    T[0] = c1*s23*s4*s6 - c6*t2 - t0 - t3*t4 - t5*t7;
-    T[1] = -c1*s23*t3 + c4*c6*s1 - s6*t2 - t4*t8 - t5*t9;
-    T[2] = c1*c23*c5 - t11 - t13;
-    T[3] = -0.035*c1*s23 + c1*t14 + 0.26*c1 + 0.158*c5*t1 + 0.67*t1 - 0.158*t11 - 0.158*t13;
-    T[4] = c23*c6*s1*s5 + c4*c5*c6*s1*s23 - t15*t3 - t16*t8 - t9;
-    T[5] = s5*s6*t17 + t0*t5 - t15*t8 + t16*t3 + t7;
-    T[6] = c4*s1*s23*s5 - t18 - t19;
-    T[7] = 0.158*c4*s1*s23*s5 + 0.035*s1*s23 - s1*t14 - 0.26*s1 - 0.67*t17 - 0.158*t18 - 0.158*t19;
-    T[8] = c6*t12 - c6*t22 + s6*t20;
-    T[9] = -c6*t20 + s23*s5*s6 - s6*t22;
-    T[10] = -t23 - t5;
-    T[11] = -0.035*c23 - 0.68*s2 - 0.67*s23 - 0.158*t23 - 0.158*t5 + 0.675;
+    const double t6 = -c5*t3 - s5*t2 - t4*t5;
+    const double t7 = s5*t3;
+    const double t8 = s23*s5*t4;
+    const double t9 = 0.68*c2;
+    const double t10 = s23*t3 + t4;
+    const double t11 = c23*s1;
+    const double t12 = c1*s4;
+    const double t13 = c4*s1*t5 - c5*t12 + s5*t11;
+    const double t14 = s5*t12;
+    const double t15 = c5*t11;
+    const double t16 = c23*s4;
+    const double t17 = c23*c4;
+    const double t18 = -c5*t17 + s23*s5;
+    const double t19 = s5*t17;
+    T[0] = c6*t6 - s6*t1;
+    T[1] = c6*t1 + s6*t6;
+    T[2] = c1*c23*c5 - t7 - t8;
+    T[3] = c1*t9 + 0.26*c1 + 0.158*c5*t2 - 0.035*t0 + 0.67*t2 - 0.158*t7 - 0.158*t8;
+    T[4] = c6*t13 - s6*t10;
+    T[5] = c6*t10 + s6*t13;
+    T[6] = c4*s1*s23*s5 - t14 - t15;
+    T[7] = 0.158*c4*s1*s23*s5 + 0.035*s1*s23 - s1*t9 - 0.26*s1 - 0.67*t11 - 0.158*t14 - 0.158*t15;
+    T[8] = c6*t18 + s6*t16;
+    T[9] = -c6*t16 + s6*t18;
+    T[10] = -t19 - t5;
+    T[11] = -0.035*c23 - 0.68*s2 - 0.67*s23 - 0.158*t19 - 0.158*t5 + 0.675;
     T[12] = 0.0;
     T[13] = 0.0;
     T[14] = 0.0;
@@ -141,33 +137,29 @@ KERNEL_MATH_AVX2_ABI static inline void kr16_fkine_nominal_four(const double *re
     const kernel_v4 c6 = cos_0[4];
     const kernel_v4 s23 = sin_0[5];
     const kernel_v4 c23 = cos_0[5];
-    const kernel_v4 t0 = c4*s1*s6;
-    const kernel_v4 t1 = c1*c23;
-    const kernel_v4 t2 = s5*t1;
-    const kernel_v4 t3 = c6*s4;
-    const kernel_v4 t4 = c5*s1;
+    const kernel_v4 t0 = c1*s23;
+    const kernel_v4 t1 = c4*s1 - s4*t0;
+    const kernel_v4 t2 = c1*c23;
+    const kernel_v4 t3 = s1*s4;
+    const kernel_v4 t4 = c1*c4;
     const kernel_v4 t5 = c5*s23;
-    const kernel_v4 t6 = c1*c4;
-    const kernel_v4 t7 = c6*t6;
-    const kernel_v4 t8 = s4*s6;
-    const kernel_v4 t9 = s6*t6;
-    const kernel_v4 t10 = s4*s5;
-    const kernel_v4 t11 = s1*t10;
-    const kernel_v4 t12 = s23*s5;
-    const kernel_v4 t13 = t12*t6;
-    const kernel_v4 t14 = 0.68*c2;
-    const kernel_v4 t15 = c1*c5;
-    const kernel_v4 t16 = s1*s23;
-    const kernel_v4 t17 = c23*s1;
-    const kernel_v4 t18 = c1*t10;
-    const kernel_v4 t19 = c5*t17;
-    const kernel_v4 t20 = c23*s4;
-    const kernel_v4 t21 = c23*c4;
-    const kernel_v4 t22 = c5*t21;
-    const kernel_v4 t23 = s5*t21;
-    kernel_v4_store4(T + 0, 16, c1*s23*s4*s6 - c6*t2 - t0 - t3*t4 - t5*t7, -c1*s23*t3 + c4*c6*s1 - s6*t2 - t4*t8 - t5*t9, c1*c23*c5 - t11 - t13, -0.035*c1*s23 + c1*t14 + 0.26*c1 + 0.158*c5*t1 + 0.67*t1 - 0.158*t11 - 0.158*t13);
-    kernel_v4_store4(T + 4, 16, c23*c6*s1*s5 + c4*c5*c6*s1*s23 - t15*t3 - t16*t8 - t9, s5*s6*t17 + t0*t5 - t15*t8 + t16*t3 + t7, c4*s1*s23*s5 - t18 - t19, 0.158*c4*s1*s23*s5 + 0.035*s1*s23 - s1*t14 - 0.26*s1 - 0.67*t17 - 0.158*t18 - 0.158*t19);
-    kernel_v4_store4(T + 8, 16, c6*t12 - c6*t22 + s6*t20, -c6*t20 + s23*s5*s6 - s6*t22, -t23 - t5, -0.035*c23 - 0.68*s2 - 0.67*s23 - 0.158*t23 - 0.158*t5 + 0.675);
+    const kernel_v4 t6 = -c5*t3 - s5*t2 - t4*t5;
+    const kernel_v4 t7 = s5*t3;
+    const kernel_v4 t8 = s23*s5*t4;
+    const kernel_v4 t9 = 0.68*c2;
+    const kernel_v4 t10 = s23*t3 + t4;
+    const kernel_v4 t11 = c23*s1;
+    const kernel_v4 t12 = c1*s4;
+    const kernel_v4 t13 = c4*s1*t5 - c5*t12 + s5*t11;
+    const kernel_v4 t14 = s5*t12;
+    const kernel_v4 t15 = c5*t11;
+    const kernel_v4 t16 = c23*s4;
+    const kernel_v4 t17 = c23*c4;
+    const kernel_v4 t18 = -c5*t17 + s23*s5;
+    const kernel_v4 t19 = s5*t17;
+    kernel_v4_store4(T + 0, 16, c6*t6 - s6*t1, c6*t1 + s6*t6, c1*c23*c5 - t7 - t8, c1*t9 + 0.26*c1 + 0.158*c5*t2 - 0.035*t0 + 0.67*t2 - 0.158*t7 - 0.158*t8);
+    kernel_v4_store4(T + 4, 16, c6*t13 - s6*t10, c6*t10 + s6*t13, c4*s1*s23*s5 - t14 - t15, 0.158*c4*s1*s23*s5 + 0.035*s1*s23 - s1*t9 - 0.26*s1 - 0.67*t11 - 0.158*t14 - 0.158*t15);
+    kernel_v4_store4(T + 8, 16, c6*t18 + s6*t16, -c6*t16 + s6*t18, -t19 - t5, -0.035*c23 - 0.68*s2 - 0.67*s23 - 0.158*t19 - 0.158*t5 + 0.675);
     kernel_v4_store4(T + 12, 16, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
 }
 

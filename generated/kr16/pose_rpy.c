@@ -14,7 +14,7 @@
  *   in  base[16] (4x4, row-major, shared by a batch): world pose of frame 0 (4x4)
  *   in  tool[16] (4x4, row-major, shared by a batch): pose of the tool in frame n (4x4)
  *   out x[6] (6, row-major, per state): position (m), rpy (rad)
- * Operations after CSE: 276.
+ * Operations after CSE: 251.
  */
 static inline KERNEL_MATH_INLINE void kr16_pose_rpy_one(const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict x)
 {
@@ -77,8 +77,8 @@ static inline KERNEL_MATH_INLINE void kr16_pose_rpy_one(const double *restrict q
     const double t6 = c23*c5;
     const double t7 = s4*s5;
     const double t8 = s1*t7;
-    const double t9 = s23*s5;
-    const double t10 = c1*c4*t9;
+    const double t9 = c1*c4;
+    const double t10 = s23*s5*t9;
     const double t11 = -0.035*c1*s23 + c1*t4 + c1*t5 + 0.158*c1*t6 + 0.26*c1 - 0.158*t10 - 0.158*t8;
     const double t12 = c1*t7;
     const double t13 = s1*t6;
@@ -88,49 +88,45 @@ static inline KERNEL_MATH_INLINE void kr16_pose_rpy_one(const double *restrict q
     const double t17 = c4*s1*s23*s5 - t12 - t13;
     const double t18 = base11*t16 + base12*t17 + base13*t15;
     const double t19 = c23*s4;
-    const double t20 = c4*s6;
-    const double t21 = -c6*t19 + s23*s5*s6 - t20*t6;
-    const double t22 = c4*c6;
-    const double t23 = c1*t22;
-    const double t24 = s6*t1;
-    const double t25 = s1*s4;
-    const double t26 = c6*s23;
-    const double t27 = c1*s4;
-    const double t28 = c5*s6;
-    const double t29 = s1*t20;
-    const double t30 = s1*t24 + t0*t29 + t23 + t25*t26 - t27*t28;
-    const double t31 = c1*t20;
-    const double t32 = -c1*t24 + c4*c6*s1 - t0*t31 - t25*t28 - t26*t27;
-    const double t33 = base11*t32 + base12*t30 + base13*t21;
-    const double t34 = c6*t9 + s6*t19 - t22*t6;
-    const double t35 = c5*c6;
-    const double t36 = c23*c6*s1*s5 + c4*c5*c6*s1*s23 - s23*s6*t25 - t27*t35 - t31;
-    const double t37 = -c1*c6*t1 + c1*s23*s4*s6 - t0*t23 - t25*t35 - t29;
-    const double t38 = base11*t37 + base12*t36 + base13*t34;
-    const double t39 = base21*t16 + base22*t17 + base23*t15;
-    const double t40 = base21*t32 + base22*t30 + base23*t21;
-    const double t41 = base21*t37 + base22*t36 + base23*t34;
-    const double t42 = base31*t16 + base32*t17 + base33*t15;
-    const double t43 = base31*t32 + base32*t30 + base33*t21;
-    const double t44 = base31*t37 + base32*t36 + base33*t34;
-    const double t45 = t18*tool31 + t33*tool21 + t38*tool11;
-    const double t46 = t39*tool31 + t40*tool21 + t41*tool11;
-    const double t47 = sqrt(t45*t45 + t46*t46);
-    const double t48 = t47 < 1e-12;
+    const double t20 = -c4*t6 + s23*s5;
+    const double t21 = -c6*t19 + s6*t20;
+    const double t22 = s23*s4;
+    const double t23 = s1*t22 + t9;
+    const double t24 = c5*s4;
+    const double t25 = -c1*t24 + c4*s1*t0 + s1*t1;
+    const double t26 = c6*t23 + s6*t25;
+    const double t27 = -c1*t22 + c4*s1;
+    const double t28 = -c1*t1 - s1*t24 - t0*t9;
+    const double t29 = c6*t27 + s6*t28;
+    const double t30 = base11*t29 + base12*t26 + base13*t21;
+    const double t31 = c6*t20 + s6*t19;
+    const double t32 = c6*t25 - s6*t23;
+    const double t33 = c6*t28 - s6*t27;
+    const double t34 = base11*t33 + base12*t32 + base13*t31;
+    const double t35 = base21*t16 + base22*t17 + base23*t15;
+    const double t36 = base21*t29 + base22*t26 + base23*t21;
+    const double t37 = base21*t33 + base22*t32 + base23*t31;
+    const double t38 = base31*t16 + base32*t17 + base33*t15;
+    const double t39 = base31*t29 + base32*t26 + base33*t21;
+    const double t40 = base31*t33 + base32*t32 + base33*t31;
+    const double t41 = t18*tool31 + t30*tool21 + t34*tool11;
+    const double t42 = t35*tool31 + t36*tool21 + t37*tool11;
+    const double t43 = sqrt(t41*t41 + t42*t42);
+    const double t44 = t43 < 1e-12;
     /* 4 atan2, 4 per call (kernel_math.h). */
     double atan2_0[4];
-    kernel_atan2_4(4, t42*tool32 + t43*tool22 + t44*tool12, -t42*tool31 - t43*tool21 - t44*tool11, t46, -t18*tool32 - t33*tool22 - t38*tool12, t42*tool33 + t43*tool23 + t44*tool13, t47, t45, t39*tool32 + t40*tool22 + t41*tool12, atan2_0);
-    x[0] = base11*t11 + base12*t14 + base13*t3 + base14 + t18*tool34 + t33*tool24 + t38*tool14;
-    x[1] = base21*t11 + base22*t14 + base23*t3 + base24 + t39*tool34 + t40*tool24 + t41*tool14;
-    x[2] = base31*t11 + base32*t14 + base33*t3 + base34 + t42*tool34 + t43*tool24 + t44*tool14;
-    x[3] = ((t48) ? (
+    kernel_atan2_4(4, t38*tool32 + t39*tool22 + t40*tool12, -t38*tool31 - t39*tool21 - t40*tool11, t42, -t18*tool32 - t30*tool22 - t34*tool12, t38*tool33 + t39*tool23 + t40*tool13, t43, t41, t35*tool32 + t36*tool22 + t37*tool12, atan2_0);
+    x[0] = base11*t11 + base12*t14 + base13*t3 + base14 + t18*tool34 + t30*tool24 + t34*tool14;
+    x[1] = base21*t11 + base22*t14 + base23*t3 + base24 + t35*tool34 + t36*tool24 + t37*tool14;
+    x[2] = base31*t11 + base32*t14 + base33*t3 + base34 + t38*tool34 + t39*tool24 + t40*tool14;
+    x[3] = ((t44) ? (
    0.0
 )
 : (
    atan2_0[0]
 ));
     x[4] = atan2_0[1];
-    x[5] = ((t48) ? (
+    x[5] = ((t44) ? (
    atan2_0[3]
 )
 : (
@@ -228,8 +224,8 @@ KERNEL_MATH_AVX2_ABI static inline void kr16_pose_rpy_four(const double *restric
     const kernel_v4 t6 = c23*c5;
     const kernel_v4 t7 = s4*s5;
     const kernel_v4 t8 = s1*t7;
-    const kernel_v4 t9 = s23*s5;
-    const kernel_v4 t10 = c1*c4*t9;
+    const kernel_v4 t9 = c1*c4;
+    const kernel_v4 t10 = s23*s5*t9;
     const kernel_v4 t11 = -0.035*c1*s23 + c1*t4 + c1*t5 + 0.158*c1*t6 + 0.26*c1 - 0.158*t10 - 0.158*t8;
     const kernel_v4 t12 = c1*t7;
     const kernel_v4 t13 = s1*t6;
@@ -239,43 +235,39 @@ KERNEL_MATH_AVX2_ABI static inline void kr16_pose_rpy_four(const double *restric
     const kernel_v4 t17 = c4*s1*s23*s5 - t12 - t13;
     const kernel_v4 t18 = base11*t16 + base12*t17 + base13*t15;
     const kernel_v4 t19 = c23*s4;
-    const kernel_v4 t20 = c4*s6;
-    const kernel_v4 t21 = -c6*t19 + s23*s5*s6 - t20*t6;
-    const kernel_v4 t22 = c4*c6;
-    const kernel_v4 t23 = c1*t22;
-    const kernel_v4 t24 = s6*t1;
-    const kernel_v4 t25 = s1*s4;
-    const kernel_v4 t26 = c6*s23;
-    const kernel_v4 t27 = c1*s4;
-    const kernel_v4 t28 = c5*s6;
-    const kernel_v4 t29 = s1*t20;
-    const kernel_v4 t30 = s1*t24 + t0*t29 + t23 + t25*t26 - t27*t28;
-    const kernel_v4 t31 = c1*t20;
-    const kernel_v4 t32 = -c1*t24 + c4*c6*s1 - t0*t31 - t25*t28 - t26*t27;
-    const kernel_v4 t33 = base11*t32 + base12*t30 + base13*t21;
-    const kernel_v4 t34 = c6*t9 + s6*t19 - t22*t6;
-    const kernel_v4 t35 = c5*c6;
-    const kernel_v4 t36 = c23*c6*s1*s5 + c4*c5*c6*s1*s23 - s23*s6*t25 - t27*t35 - t31;
-    const kernel_v4 t37 = -c1*c6*t1 + c1*s23*s4*s6 - t0*t23 - t25*t35 - t29;
-    const kernel_v4 t38 = base11*t37 + base12*t36 + base13*t34;
-    const kernel_v4 t39 = base21*t16 + base22*t17 + base23*t15;
-    const kernel_v4 t40 = base21*t32 + base22*t30 + base23*t21;
-    const kernel_v4 t41 = base21*t37 + base22*t36 + base23*t34;
-    const kernel_v4 t42 = base31*t16 + base32*t17 + base33*t15;
-    const kernel_v4 t43 = base31*t32 + base32*t30 + base33*t21;
-    const kernel_v4 t44 = base31*t37 + base32*t36 + base33*t34;
-    const kernel_v4 t45 = t18*tool31 + t33*tool21 + t38*tool11;
-    const kernel_v4 t46 = t39*tool31 + t40*tool21 + t41*tool11;
-    const kernel_v4 t47 = kernel_v4_sqrt(t45*t45 + t46*t46);
-    const kernel_m4 t48 = (t47 < 1e-12);
+    const kernel_v4 t20 = -c4*t6 + s23*s5;
+    const kernel_v4 t21 = -c6*t19 + s6*t20;
+    const kernel_v4 t22 = s23*s4;
+    const kernel_v4 t23 = s1*t22 + t9;
+    const kernel_v4 t24 = c5*s4;
+    const kernel_v4 t25 = -c1*t24 + c4*s1*t0 + s1*t1;
+    const kernel_v4 t26 = c6*t23 + s6*t25;
+    const kernel_v4 t27 = -c1*t22 + c4*s1;
+    const kernel_v4 t28 = -c1*t1 - s1*t24 - t0*t9;
+    const kernel_v4 t29 = c6*t27 + s6*t28;
+    const kernel_v4 t30 = base11*t29 + base12*t26 + base13*t21;
+    const kernel_v4 t31 = c6*t20 + s6*t19;
+    const kernel_v4 t32 = c6*t25 - s6*t23;
+    const kernel_v4 t33 = c6*t28 - s6*t27;
+    const kernel_v4 t34 = base11*t33 + base12*t32 + base13*t31;
+    const kernel_v4 t35 = base21*t16 + base22*t17 + base23*t15;
+    const kernel_v4 t36 = base21*t29 + base22*t26 + base23*t21;
+    const kernel_v4 t37 = base21*t33 + base22*t32 + base23*t31;
+    const kernel_v4 t38 = base31*t16 + base32*t17 + base33*t15;
+    const kernel_v4 t39 = base31*t29 + base32*t26 + base33*t21;
+    const kernel_v4 t40 = base31*t33 + base32*t32 + base33*t31;
+    const kernel_v4 t41 = t18*tool31 + t30*tool21 + t34*tool11;
+    const kernel_v4 t42 = t35*tool31 + t36*tool21 + t37*tool11;
+    const kernel_v4 t43 = kernel_v4_sqrt(t41*t41 + t42*t42);
+    const kernel_m4 t44 = (t43 < 1e-12);
     kernel_v4 atan2_0[4];
-    atan2_0[0] = kernel_v4_atan2(t42*tool32 + t43*tool22 + t44*tool12, t42*tool33 + t43*tool23 + t44*tool13);
-    atan2_0[1] = kernel_v4_atan2(-t42*tool31 - t43*tool21 - t44*tool11, t47);
-    atan2_0[2] = kernel_v4_atan2(t46, t45);
-    atan2_0[3] = kernel_v4_atan2(-t18*tool32 - t33*tool22 - t38*tool12, t39*tool32 + t40*tool22 + t41*tool12);
-    kernel_v4_store4(x + 0, 6, base11*t11 + base12*t14 + base13*t3 + base14 + t18*tool34 + t33*tool24 + t38*tool14, base21*t11 + base22*t14 + base23*t3 + base24 + t39*tool34 + t40*tool24 + t41*tool14, base31*t11 + base32*t14 + base33*t3 + base34 + t42*tool34 + t43*tool24 + t44*tool14, kernel_v4_select(t48, kernel_v4_set1(0.0), atan2_0[0]));
+    atan2_0[0] = kernel_v4_atan2(t38*tool32 + t39*tool22 + t40*tool12, t38*tool33 + t39*tool23 + t40*tool13);
+    atan2_0[1] = kernel_v4_atan2(-t38*tool31 - t39*tool21 - t40*tool11, t43);
+    atan2_0[2] = kernel_v4_atan2(t42, t41);
+    atan2_0[3] = kernel_v4_atan2(-t18*tool32 - t30*tool22 - t34*tool12, t35*tool32 + t36*tool22 + t37*tool12);
+    kernel_v4_store4(x + 0, 6, base11*t11 + base12*t14 + base13*t3 + base14 + t18*tool34 + t30*tool24 + t34*tool14, base21*t11 + base22*t14 + base23*t3 + base24 + t35*tool34 + t36*tool24 + t37*tool14, base31*t11 + base32*t14 + base33*t3 + base34 + t38*tool34 + t39*tool24 + t40*tool14, kernel_v4_select(t44, kernel_v4_set1(0.0), atan2_0[0]));
     kernel_v4_store(x + 4, 6, atan2_0[1]);
-    kernel_v4_store(x + 5, 6, kernel_v4_select(t48, atan2_0[3], atan2_0[2]));
+    kernel_v4_store(x + 5, 6, kernel_v4_select(t44, atan2_0[3], atan2_0[2]));
 }
 
 /* Four states per call of the four-state function; the last count % 4 states through it too,

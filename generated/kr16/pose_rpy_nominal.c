@@ -13,7 +13,7 @@
  *
  *   in  q[6] (6, row-major, per state): joint positions (rad or m)
  *   out x[6] (6, row-major, per state): position (m), rpy (rad)
- * Operations after CSE: 147.
+ * Operations after CSE: 124.
  */
 static inline KERNEL_MATH_INLINE void kr16_pose_rpy_nominal_one(const double *restrict q, double *restrict x)
 {
@@ -45,44 +45,40 @@ static inline KERNEL_MATH_INLINE void kr16_pose_rpy_nominal_one(const double *re
     const double c23 = cos_0[5];
     const double t0 = 0.68*c2;
     const double t1 = 0.67*c23;
-    const double t2 = 0.158*c1;
-    const double t3 = c23*c5;
+    const double t2 = c23*c5;
+    const double t3 = 0.158*c1;
     const double t4 = s4*s5;
     const double t5 = 0.158*s1;
-    const double t6 = s23*s5;
+    const double t6 = c1*c4;
     const double t7 = c5*s23;
     const double t8 = c23*s5;
     const double t9 = c4*t8;
-    const double t10 = c4*s6;
-    const double t11 = c1*t10;
-    const double t12 = c1*s4;
-    const double t13 = c5*c6;
-    const double t14 = s1*s4;
-    const double t15 = c23*c6*s1*s5 + c4*c5*c6*s1*s23 - s23*s6*t14 - t11 - t12*t13;
-    const double t16 = s1*t10;
-    const double t17 = c4*c6;
-    const double t18 = c1*t17;
-    const double t19 = -c1*c6*t8 + c1*s23*s4*s6 - t13*t14 - t16 - t18*t7;
-    const double t20 = sqrt(t15*t15 + t19*t19);
-    const double t21 = t20 < 1e-12;
-    const double t22 = c23*s4;
-    const double t23 = s6*t8;
-    const double t24 = c6*s23;
-    const double t25 = c5*s6;
+    const double t10 = s23*s4;
+    const double t11 = s1*t10 + t6;
+    const double t12 = c5*s4;
+    const double t13 = -c1*t12 + c4*s1*t7 + s1*t8;
+    const double t14 = c6*t13 - s6*t11;
+    const double t15 = -c1*t10 + c4*s1;
+    const double t16 = -c1*t8 - s1*t12 - t6*t7;
+    const double t17 = c6*t16 - s6*t15;
+    const double t18 = sqrt(t14*t14 + t17*t17);
+    const double t19 = t18 < 1e-12;
+    const double t20 = c23*s4;
+    const double t21 = -c4*t2 + s23*s5;
     /* 4 atan2, 4 per call (kernel_math.h). */
     double atan2_0[4];
-    kernel_atan2_4(4, -c6*t22 + s23*s5*s6 - t10*t3, c23*c4*c5*c6 - c6*t6 - s6*t22, t15, c1*t23 - s1*t17 + t11*t7 + t12*t24 + t14*t25, -t7 - t9, t20, t19, s1*t23 - t12*t25 + t14*t24 + t16*t7 + t18, atan2_0);
-    x[0] = -0.035*c1*s23 + c1*t0 + c1*t1 + 0.26*c1 - c4*t2*t6 + t2*t3 - t4*t5;
-    x[1] = 0.158*c4*s1*s23*s5 + 0.035*s1*s23 - s1*t0 - s1*t1 - 0.26*s1 - t2*t4 - t3*t5;
+    kernel_atan2_4(4, -c6*t20 + s6*t21, -c6*t21 - s6*t20, t14, -c6*t15 - s6*t16, -t7 - t9, t18, t17, c6*t11 + s6*t13, atan2_0);
+    x[0] = -0.035*c1*s23 + c1*t0 + c1*t1 + 0.26*c1 - 0.158*s23*s5*t6 + t2*t3 - t4*t5;
+    x[1] = 0.158*c4*s1*s23*s5 + 0.035*s1*s23 - s1*t0 - s1*t1 - 0.26*s1 - t2*t5 - t3*t4;
     x[2] = -0.035*c23 - 0.68*s2 - 0.67*s23 - 0.158*t7 - 0.158*t9 + 0.675;
-    x[3] = ((t21) ? (
+    x[3] = ((t19) ? (
    0.0
 )
 : (
    atan2_0[0]
 ));
     x[4] = atan2_0[1];
-    x[5] = ((t21) ? (
+    x[5] = ((t19) ? (
    atan2_0[3]
 )
 : (
@@ -149,38 +145,34 @@ KERNEL_MATH_AVX2_ABI static inline void kr16_pose_rpy_nominal_four(const double 
     const kernel_v4 c23 = cos_0[5];
     const kernel_v4 t0 = 0.68*c2;
     const kernel_v4 t1 = 0.67*c23;
-    const kernel_v4 t2 = 0.158*c1;
-    const kernel_v4 t3 = c23*c5;
+    const kernel_v4 t2 = c23*c5;
+    const kernel_v4 t3 = 0.158*c1;
     const kernel_v4 t4 = s4*s5;
     const kernel_v4 t5 = 0.158*s1;
-    const kernel_v4 t6 = s23*s5;
+    const kernel_v4 t6 = c1*c4;
     const kernel_v4 t7 = c5*s23;
     const kernel_v4 t8 = c23*s5;
     const kernel_v4 t9 = c4*t8;
-    const kernel_v4 t10 = c4*s6;
-    const kernel_v4 t11 = c1*t10;
-    const kernel_v4 t12 = c1*s4;
-    const kernel_v4 t13 = c5*c6;
-    const kernel_v4 t14 = s1*s4;
-    const kernel_v4 t15 = c23*c6*s1*s5 + c4*c5*c6*s1*s23 - s23*s6*t14 - t11 - t12*t13;
-    const kernel_v4 t16 = s1*t10;
-    const kernel_v4 t17 = c4*c6;
-    const kernel_v4 t18 = c1*t17;
-    const kernel_v4 t19 = -c1*c6*t8 + c1*s23*s4*s6 - t13*t14 - t16 - t18*t7;
-    const kernel_v4 t20 = kernel_v4_sqrt(t15*t15 + t19*t19);
-    const kernel_m4 t21 = (t20 < 1e-12);
-    const kernel_v4 t22 = c23*s4;
-    const kernel_v4 t23 = s6*t8;
-    const kernel_v4 t24 = c6*s23;
-    const kernel_v4 t25 = c5*s6;
+    const kernel_v4 t10 = s23*s4;
+    const kernel_v4 t11 = s1*t10 + t6;
+    const kernel_v4 t12 = c5*s4;
+    const kernel_v4 t13 = -c1*t12 + c4*s1*t7 + s1*t8;
+    const kernel_v4 t14 = c6*t13 - s6*t11;
+    const kernel_v4 t15 = -c1*t10 + c4*s1;
+    const kernel_v4 t16 = -c1*t8 - s1*t12 - t6*t7;
+    const kernel_v4 t17 = c6*t16 - s6*t15;
+    const kernel_v4 t18 = kernel_v4_sqrt(t14*t14 + t17*t17);
+    const kernel_m4 t19 = (t18 < 1e-12);
+    const kernel_v4 t20 = c23*s4;
+    const kernel_v4 t21 = -c4*t2 + s23*s5;
     kernel_v4 atan2_0[4];
-    atan2_0[0] = kernel_v4_atan2(-c6*t22 + s23*s5*s6 - t10*t3, -t7 - t9);
-    atan2_0[1] = kernel_v4_atan2(c23*c4*c5*c6 - c6*t6 - s6*t22, t20);
-    atan2_0[2] = kernel_v4_atan2(t15, t19);
-    atan2_0[3] = kernel_v4_atan2(c1*t23 - s1*t17 + t11*t7 + t12*t24 + t14*t25, s1*t23 - t12*t25 + t14*t24 + t16*t7 + t18);
-    kernel_v4_store4(x + 0, 6, -0.035*c1*s23 + c1*t0 + c1*t1 + 0.26*c1 - c4*t2*t6 + t2*t3 - t4*t5, 0.158*c4*s1*s23*s5 + 0.035*s1*s23 - s1*t0 - s1*t1 - 0.26*s1 - t2*t4 - t3*t5, -0.035*c23 - 0.68*s2 - 0.67*s23 - 0.158*t7 - 0.158*t9 + 0.675, kernel_v4_select(t21, kernel_v4_set1(0.0), atan2_0[0]));
+    atan2_0[0] = kernel_v4_atan2(-c6*t20 + s6*t21, -t7 - t9);
+    atan2_0[1] = kernel_v4_atan2(-c6*t21 - s6*t20, t18);
+    atan2_0[2] = kernel_v4_atan2(t14, t17);
+    atan2_0[3] = kernel_v4_atan2(-c6*t15 - s6*t16, c6*t11 + s6*t13);
+    kernel_v4_store4(x + 0, 6, -0.035*c1*s23 + c1*t0 + c1*t1 + 0.26*c1 - 0.158*s23*s5*t6 + t2*t3 - t4*t5, 0.158*c4*s1*s23*s5 + 0.035*s1*s23 - s1*t0 - s1*t1 - 0.26*s1 - t2*t5 - t3*t4, -0.035*c23 - 0.68*s2 - 0.67*s23 - 0.158*t7 - 0.158*t9 + 0.675, kernel_v4_select(t19, kernel_v4_set1(0.0), atan2_0[0]));
     kernel_v4_store(x + 4, 6, atan2_0[1]);
-    kernel_v4_store(x + 5, 6, kernel_v4_select(t21, atan2_0[3], atan2_0[2]));
+    kernel_v4_store(x + 5, 6, kernel_v4_select(t19, atan2_0[3], atan2_0[2]));
 }
 
 /* Four states per call of the four-state function; the last count % 4 states through it too,

@@ -14,7 +14,7 @@
  *   in  base[16] (4x4, row-major, shared by a batch): world pose of frame 0 (4x4)
  *   in  tool[16] (4x4, row-major, shared by a batch): pose of the tool in frame n (4x4)
  *   out x[6] (6, row-major, per state): position (m), rpy (rad)
- * Operations after CSE: 275.
+ * Operations after CSE: 250.
  */
 static inline KERNEL_MATH_INLINE void kr16_arc_hw_pose_rpy_one(const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict x)
 {
@@ -78,8 +78,8 @@ static inline KERNEL_MATH_INLINE void kr16_arc_hw_pose_rpy_one(const double *res
     const double t7 = c23*c5;
     const double t8 = s4*s5;
     const double t9 = s1*t8;
-    const double t10 = s23*s5;
-    const double t11 = c1*c4*t10;
+    const double t10 = c1*c4;
+    const double t11 = s23*s5*t10;
     const double t12 = c1*t4 + c1*t5 + c1*t6 + 0.2*c1*t7 + 0.26*c1 - 0.2*t11 - 0.2*t9;
     const double t13 = c1*t8;
     const double t14 = s1*t7;
@@ -89,49 +89,45 @@ static inline KERNEL_MATH_INLINE void kr16_arc_hw_pose_rpy_one(const double *res
     const double t18 = c4*s1*s23*s5 - t13 - t14;
     const double t19 = base11*t17 + base12*t18 + base13*t16;
     const double t20 = c23*s4;
-    const double t21 = c4*s6;
-    const double t22 = -c6*t20 + s23*s5*s6 - t21*t7;
-    const double t23 = c4*c6;
-    const double t24 = c1*t23;
-    const double t25 = s6*t1;
-    const double t26 = s1*s4;
-    const double t27 = c6*s23;
-    const double t28 = c1*s4;
-    const double t29 = c5*s6;
-    const double t30 = s1*t21;
-    const double t31 = s1*t25 + t0*t30 + t24 + t26*t27 - t28*t29;
-    const double t32 = c1*t21;
-    const double t33 = -c1*t25 + c4*c6*s1 - t0*t32 - t26*t29 - t27*t28;
-    const double t34 = base11*t33 + base12*t31 + base13*t22;
-    const double t35 = c6*t10 + s6*t20 - t23*t7;
-    const double t36 = c5*c6;
-    const double t37 = c23*c6*s1*s5 + c4*c5*c6*s1*s23 - s23*s6*t26 - t28*t36 - t32;
-    const double t38 = -c1*c6*t1 + c1*s23*s4*s6 - t0*t24 - t26*t36 - t30;
-    const double t39 = base11*t38 + base12*t37 + base13*t35;
-    const double t40 = base21*t17 + base22*t18 + base23*t16;
-    const double t41 = base21*t33 + base22*t31 + base23*t22;
-    const double t42 = base21*t38 + base22*t37 + base23*t35;
-    const double t43 = base31*t17 + base32*t18 + base33*t16;
-    const double t44 = base31*t33 + base32*t31 + base33*t22;
-    const double t45 = base31*t38 + base32*t37 + base33*t35;
-    const double t46 = t19*tool31 + t34*tool21 + t39*tool11;
-    const double t47 = t40*tool31 + t41*tool21 + t42*tool11;
-    const double t48 = sqrt(t46*t46 + t47*t47);
-    const double t49 = t48 < 1e-12;
+    const double t21 = -c4*t7 + s23*s5;
+    const double t22 = -c6*t20 + s6*t21;
+    const double t23 = s23*s4;
+    const double t24 = s1*t23 + t10;
+    const double t25 = c5*s4;
+    const double t26 = -c1*t25 + c4*s1*t0 + s1*t1;
+    const double t27 = c6*t24 + s6*t26;
+    const double t28 = -c1*t23 + c4*s1;
+    const double t29 = -c1*t1 - s1*t25 - t0*t10;
+    const double t30 = c6*t28 + s6*t29;
+    const double t31 = base11*t30 + base12*t27 + base13*t22;
+    const double t32 = c6*t21 + s6*t20;
+    const double t33 = c6*t26 - s6*t24;
+    const double t34 = c6*t29 - s6*t28;
+    const double t35 = base11*t34 + base12*t33 + base13*t32;
+    const double t36 = base21*t17 + base22*t18 + base23*t16;
+    const double t37 = base21*t30 + base22*t27 + base23*t22;
+    const double t38 = base21*t34 + base22*t33 + base23*t32;
+    const double t39 = base31*t17 + base32*t18 + base33*t16;
+    const double t40 = base31*t30 + base32*t27 + base33*t22;
+    const double t41 = base31*t34 + base32*t33 + base33*t32;
+    const double t42 = t19*tool31 + t31*tool21 + t35*tool11;
+    const double t43 = t36*tool31 + t37*tool21 + t38*tool11;
+    const double t44 = sqrt(t42*t42 + t43*t43);
+    const double t45 = t44 < 1e-12;
     /* 4 atan2, 4 per call (kernel_math.h). */
     double atan2_0[4];
-    kernel_atan2_4(4, t43*tool32 + t44*tool22 + t45*tool12, -t43*tool31 - t44*tool21 - t45*tool11, t47, -t19*tool32 - t34*tool22 - t39*tool12, t43*tool33 + t44*tool23 + t45*tool13, t48, t46, t40*tool32 + t41*tool22 + t42*tool12, atan2_0);
-    x[0] = base11*t12 + base12*t15 + base13*t3 + base14 + t19*tool34 + t34*tool24 + t39*tool14;
-    x[1] = base21*t12 + base22*t15 + base23*t3 + base24 + t40*tool34 + t41*tool24 + t42*tool14;
-    x[2] = base31*t12 + base32*t15 + base33*t3 + base34 + t43*tool34 + t44*tool24 + t45*tool14;
-    x[3] = ((t49) ? (
+    kernel_atan2_4(4, t39*tool32 + t40*tool22 + t41*tool12, -t39*tool31 - t40*tool21 - t41*tool11, t43, -t19*tool32 - t31*tool22 - t35*tool12, t39*tool33 + t40*tool23 + t41*tool13, t44, t42, t36*tool32 + t37*tool22 + t38*tool12, atan2_0);
+    x[0] = base11*t12 + base12*t15 + base13*t3 + base14 + t19*tool34 + t31*tool24 + t35*tool14;
+    x[1] = base21*t12 + base22*t15 + base23*t3 + base24 + t36*tool34 + t37*tool24 + t38*tool14;
+    x[2] = base31*t12 + base32*t15 + base33*t3 + base34 + t39*tool34 + t40*tool24 + t41*tool14;
+    x[3] = ((t45) ? (
    0.0
 )
 : (
    atan2_0[0]
 ));
     x[4] = atan2_0[1];
-    x[5] = ((t49) ? (
+    x[5] = ((t45) ? (
    atan2_0[3]
 )
 : (
@@ -230,8 +226,8 @@ KERNEL_MATH_AVX2_ABI static inline void kr16_arc_hw_pose_rpy_four(const double *
     const kernel_v4 t7 = c23*c5;
     const kernel_v4 t8 = s4*s5;
     const kernel_v4 t9 = s1*t8;
-    const kernel_v4 t10 = s23*s5;
-    const kernel_v4 t11 = c1*c4*t10;
+    const kernel_v4 t10 = c1*c4;
+    const kernel_v4 t11 = s23*s5*t10;
     const kernel_v4 t12 = c1*t4 + c1*t5 + c1*t6 + 0.2*c1*t7 + 0.26*c1 - 0.2*t11 - 0.2*t9;
     const kernel_v4 t13 = c1*t8;
     const kernel_v4 t14 = s1*t7;
@@ -241,43 +237,39 @@ KERNEL_MATH_AVX2_ABI static inline void kr16_arc_hw_pose_rpy_four(const double *
     const kernel_v4 t18 = c4*s1*s23*s5 - t13 - t14;
     const kernel_v4 t19 = base11*t17 + base12*t18 + base13*t16;
     const kernel_v4 t20 = c23*s4;
-    const kernel_v4 t21 = c4*s6;
-    const kernel_v4 t22 = -c6*t20 + s23*s5*s6 - t21*t7;
-    const kernel_v4 t23 = c4*c6;
-    const kernel_v4 t24 = c1*t23;
-    const kernel_v4 t25 = s6*t1;
-    const kernel_v4 t26 = s1*s4;
-    const kernel_v4 t27 = c6*s23;
-    const kernel_v4 t28 = c1*s4;
-    const kernel_v4 t29 = c5*s6;
-    const kernel_v4 t30 = s1*t21;
-    const kernel_v4 t31 = s1*t25 + t0*t30 + t24 + t26*t27 - t28*t29;
-    const kernel_v4 t32 = c1*t21;
-    const kernel_v4 t33 = -c1*t25 + c4*c6*s1 - t0*t32 - t26*t29 - t27*t28;
-    const kernel_v4 t34 = base11*t33 + base12*t31 + base13*t22;
-    const kernel_v4 t35 = c6*t10 + s6*t20 - t23*t7;
-    const kernel_v4 t36 = c5*c6;
-    const kernel_v4 t37 = c23*c6*s1*s5 + c4*c5*c6*s1*s23 - s23*s6*t26 - t28*t36 - t32;
-    const kernel_v4 t38 = -c1*c6*t1 + c1*s23*s4*s6 - t0*t24 - t26*t36 - t30;
-    const kernel_v4 t39 = base11*t38 + base12*t37 + base13*t35;
-    const kernel_v4 t40 = base21*t17 + base22*t18 + base23*t16;
-    const kernel_v4 t41 = base21*t33 + base22*t31 + base23*t22;
-    const kernel_v4 t42 = base21*t38 + base22*t37 + base23*t35;
-    const kernel_v4 t43 = base31*t17 + base32*t18 + base33*t16;
-    const kernel_v4 t44 = base31*t33 + base32*t31 + base33*t22;
-    const kernel_v4 t45 = base31*t38 + base32*t37 + base33*t35;
-    const kernel_v4 t46 = t19*tool31 + t34*tool21 + t39*tool11;
-    const kernel_v4 t47 = t40*tool31 + t41*tool21 + t42*tool11;
-    const kernel_v4 t48 = kernel_v4_sqrt(t46*t46 + t47*t47);
-    const kernel_m4 t49 = (t48 < 1e-12);
+    const kernel_v4 t21 = -c4*t7 + s23*s5;
+    const kernel_v4 t22 = -c6*t20 + s6*t21;
+    const kernel_v4 t23 = s23*s4;
+    const kernel_v4 t24 = s1*t23 + t10;
+    const kernel_v4 t25 = c5*s4;
+    const kernel_v4 t26 = -c1*t25 + c4*s1*t0 + s1*t1;
+    const kernel_v4 t27 = c6*t24 + s6*t26;
+    const kernel_v4 t28 = -c1*t23 + c4*s1;
+    const kernel_v4 t29 = -c1*t1 - s1*t25 - t0*t10;
+    const kernel_v4 t30 = c6*t28 + s6*t29;
+    const kernel_v4 t31 = base11*t30 + base12*t27 + base13*t22;
+    const kernel_v4 t32 = c6*t21 + s6*t20;
+    const kernel_v4 t33 = c6*t26 - s6*t24;
+    const kernel_v4 t34 = c6*t29 - s6*t28;
+    const kernel_v4 t35 = base11*t34 + base12*t33 + base13*t32;
+    const kernel_v4 t36 = base21*t17 + base22*t18 + base23*t16;
+    const kernel_v4 t37 = base21*t30 + base22*t27 + base23*t22;
+    const kernel_v4 t38 = base21*t34 + base22*t33 + base23*t32;
+    const kernel_v4 t39 = base31*t17 + base32*t18 + base33*t16;
+    const kernel_v4 t40 = base31*t30 + base32*t27 + base33*t22;
+    const kernel_v4 t41 = base31*t34 + base32*t33 + base33*t32;
+    const kernel_v4 t42 = t19*tool31 + t31*tool21 + t35*tool11;
+    const kernel_v4 t43 = t36*tool31 + t37*tool21 + t38*tool11;
+    const kernel_v4 t44 = kernel_v4_sqrt(t42*t42 + t43*t43);
+    const kernel_m4 t45 = (t44 < 1e-12);
     kernel_v4 atan2_0[4];
-    atan2_0[0] = kernel_v4_atan2(t43*tool32 + t44*tool22 + t45*tool12, t43*tool33 + t44*tool23 + t45*tool13);
-    atan2_0[1] = kernel_v4_atan2(-t43*tool31 - t44*tool21 - t45*tool11, t48);
-    atan2_0[2] = kernel_v4_atan2(t47, t46);
-    atan2_0[3] = kernel_v4_atan2(-t19*tool32 - t34*tool22 - t39*tool12, t40*tool32 + t41*tool22 + t42*tool12);
-    kernel_v4_store4(x + 0, 6, base11*t12 + base12*t15 + base13*t3 + base14 + t19*tool34 + t34*tool24 + t39*tool14, base21*t12 + base22*t15 + base23*t3 + base24 + t40*tool34 + t41*tool24 + t42*tool14, base31*t12 + base32*t15 + base33*t3 + base34 + t43*tool34 + t44*tool24 + t45*tool14, kernel_v4_select(t49, kernel_v4_set1(0.0), atan2_0[0]));
+    atan2_0[0] = kernel_v4_atan2(t39*tool32 + t40*tool22 + t41*tool12, t39*tool33 + t40*tool23 + t41*tool13);
+    atan2_0[1] = kernel_v4_atan2(-t39*tool31 - t40*tool21 - t41*tool11, t44);
+    atan2_0[2] = kernel_v4_atan2(t43, t42);
+    atan2_0[3] = kernel_v4_atan2(-t19*tool32 - t31*tool22 - t35*tool12, t36*tool32 + t37*tool22 + t38*tool12);
+    kernel_v4_store4(x + 0, 6, base11*t12 + base12*t15 + base13*t3 + base14 + t19*tool34 + t31*tool24 + t35*tool14, base21*t12 + base22*t15 + base23*t3 + base24 + t36*tool34 + t37*tool24 + t38*tool14, base31*t12 + base32*t15 + base33*t3 + base34 + t39*tool34 + t40*tool24 + t41*tool14, kernel_v4_select(t45, kernel_v4_set1(0.0), atan2_0[0]));
     kernel_v4_store(x + 4, 6, atan2_0[1]);
-    kernel_v4_store(x + 5, 6, kernel_v4_select(t49, atan2_0[3], atan2_0[2]));
+    kernel_v4_store(x + 5, 6, kernel_v4_select(t45, atan2_0[3], atan2_0[2]));
 }
 
 /* Four states per call of the four-state function; the last count % 4 states through it too,

@@ -13,7 +13,7 @@
  *
  *   in  q[6] (6, row-major, per state): joint positions (rad or m)
  *   out x[6] (6, row-major, per state): position (m), rpy (rad)
- * Operations after CSE: 146.
+ * Operations after CSE: 123.
  */
 static inline KERNEL_MATH_INLINE void kr16_arc_hw_pose_rpy_nominal_one(const double *restrict q, double *restrict x)
 {
@@ -46,44 +46,40 @@ static inline KERNEL_MATH_INLINE void kr16_arc_hw_pose_rpy_nominal_one(const dou
     const double t0 = 0.68*c2;
     const double t1 = 0.675*c23;
     const double t2 = 0.17*s23;
-    const double t3 = 0.2*c1;
-    const double t4 = c23*c5;
+    const double t3 = c23*c5;
+    const double t4 = 0.2*c1;
     const double t5 = s4*s5;
     const double t6 = 0.2*s1;
-    const double t7 = s23*s5;
+    const double t7 = c1*c4;
     const double t8 = c5*s23;
     const double t9 = c23*s5;
     const double t10 = c4*t9;
-    const double t11 = c4*s6;
-    const double t12 = c1*t11;
-    const double t13 = c1*s4;
-    const double t14 = c5*c6;
-    const double t15 = s1*s4;
-    const double t16 = c23*c6*s1*s5 + c4*c5*c6*s1*s23 - s23*s6*t15 - t12 - t13*t14;
-    const double t17 = s1*t11;
-    const double t18 = c4*c6;
-    const double t19 = c1*t18;
-    const double t20 = -c1*c6*t9 + c1*s23*s4*s6 - t14*t15 - t17 - t19*t8;
-    const double t21 = sqrt(t16*t16 + t20*t20);
-    const double t22 = t21 < 1e-12;
-    const double t23 = c23*s4;
-    const double t24 = s6*t9;
-    const double t25 = c6*s23;
-    const double t26 = c5*s6;
+    const double t11 = s23*s4;
+    const double t12 = s1*t11 + t7;
+    const double t13 = c5*s4;
+    const double t14 = -c1*t13 + c4*s1*t8 + s1*t9;
+    const double t15 = c6*t14 - s6*t12;
+    const double t16 = -c1*t11 + c4*s1;
+    const double t17 = -c1*t9 - s1*t13 - t7*t8;
+    const double t18 = c6*t17 - s6*t16;
+    const double t19 = sqrt(t15*t15 + t18*t18);
+    const double t20 = t19 < 1e-12;
+    const double t21 = c23*s4;
+    const double t22 = -c4*t3 + s23*s5;
     /* 4 atan2, 4 per call (kernel_math.h). */
     double atan2_0[4];
-    kernel_atan2_4(4, -c6*t23 + s23*s5*s6 - t11*t4, c23*c4*c5*c6 - c6*t7 - s6*t23, t16, c1*t24 - s1*t18 + t12*t8 + t13*t25 + t15*t26, -t10 - t8, t21, t20, s1*t24 - t13*t26 + t15*t25 + t17*t8 + t19, atan2_0);
-    x[0] = c1*t0 + c1*t1 + c1*t2 + 0.26*c1 - c4*t3*t7 + t3*t4 - t5*t6;
-    x[1] = 0.2*c4*s1*s23*s5 - s1*t0 - s1*t1 - s1*t2 - 0.26*s1 - t3*t5 - t4*t6;
+    kernel_atan2_4(4, -c6*t21 + s6*t22, -c6*t22 - s6*t21, t15, -c6*t16 - s6*t17, -t10 - t8, t19, t18, c6*t12 + s6*t14, atan2_0);
+    x[0] = c1*t0 + c1*t1 + c1*t2 + 0.26*c1 - 0.2*s23*s5*t7 + t3*t4 - t5*t6;
+    x[1] = 0.2*c4*s1*s23*s5 - s1*t0 - s1*t1 - s1*t2 - 0.26*s1 - t3*t6 - t4*t5;
     x[2] = 0.17*c23 - 0.68*s2 - 0.675*s23 - 0.2*t10 - 0.2*t8 + 0.675;
-    x[3] = ((t22) ? (
+    x[3] = ((t20) ? (
    0.0
 )
 : (
    atan2_0[0]
 ));
     x[4] = atan2_0[1];
-    x[5] = ((t22) ? (
+    x[5] = ((t20) ? (
    atan2_0[3]
 )
 : (
@@ -151,38 +147,34 @@ KERNEL_MATH_AVX2_ABI static inline void kr16_arc_hw_pose_rpy_nominal_four(const 
     const kernel_v4 t0 = 0.68*c2;
     const kernel_v4 t1 = 0.675*c23;
     const kernel_v4 t2 = 0.17*s23;
-    const kernel_v4 t3 = 0.2*c1;
-    const kernel_v4 t4 = c23*c5;
+    const kernel_v4 t3 = c23*c5;
+    const kernel_v4 t4 = 0.2*c1;
     const kernel_v4 t5 = s4*s5;
     const kernel_v4 t6 = 0.2*s1;
-    const kernel_v4 t7 = s23*s5;
+    const kernel_v4 t7 = c1*c4;
     const kernel_v4 t8 = c5*s23;
     const kernel_v4 t9 = c23*s5;
     const kernel_v4 t10 = c4*t9;
-    const kernel_v4 t11 = c4*s6;
-    const kernel_v4 t12 = c1*t11;
-    const kernel_v4 t13 = c1*s4;
-    const kernel_v4 t14 = c5*c6;
-    const kernel_v4 t15 = s1*s4;
-    const kernel_v4 t16 = c23*c6*s1*s5 + c4*c5*c6*s1*s23 - s23*s6*t15 - t12 - t13*t14;
-    const kernel_v4 t17 = s1*t11;
-    const kernel_v4 t18 = c4*c6;
-    const kernel_v4 t19 = c1*t18;
-    const kernel_v4 t20 = -c1*c6*t9 + c1*s23*s4*s6 - t14*t15 - t17 - t19*t8;
-    const kernel_v4 t21 = kernel_v4_sqrt(t16*t16 + t20*t20);
-    const kernel_m4 t22 = (t21 < 1e-12);
-    const kernel_v4 t23 = c23*s4;
-    const kernel_v4 t24 = s6*t9;
-    const kernel_v4 t25 = c6*s23;
-    const kernel_v4 t26 = c5*s6;
+    const kernel_v4 t11 = s23*s4;
+    const kernel_v4 t12 = s1*t11 + t7;
+    const kernel_v4 t13 = c5*s4;
+    const kernel_v4 t14 = -c1*t13 + c4*s1*t8 + s1*t9;
+    const kernel_v4 t15 = c6*t14 - s6*t12;
+    const kernel_v4 t16 = -c1*t11 + c4*s1;
+    const kernel_v4 t17 = -c1*t9 - s1*t13 - t7*t8;
+    const kernel_v4 t18 = c6*t17 - s6*t16;
+    const kernel_v4 t19 = kernel_v4_sqrt(t15*t15 + t18*t18);
+    const kernel_m4 t20 = (t19 < 1e-12);
+    const kernel_v4 t21 = c23*s4;
+    const kernel_v4 t22 = -c4*t3 + s23*s5;
     kernel_v4 atan2_0[4];
-    atan2_0[0] = kernel_v4_atan2(-c6*t23 + s23*s5*s6 - t11*t4, -t10 - t8);
-    atan2_0[1] = kernel_v4_atan2(c23*c4*c5*c6 - c6*t7 - s6*t23, t21);
-    atan2_0[2] = kernel_v4_atan2(t16, t20);
-    atan2_0[3] = kernel_v4_atan2(c1*t24 - s1*t18 + t12*t8 + t13*t25 + t15*t26, s1*t24 - t13*t26 + t15*t25 + t17*t8 + t19);
-    kernel_v4_store4(x + 0, 6, c1*t0 + c1*t1 + c1*t2 + 0.26*c1 - c4*t3*t7 + t3*t4 - t5*t6, 0.2*c4*s1*s23*s5 - s1*t0 - s1*t1 - s1*t2 - 0.26*s1 - t3*t5 - t4*t6, 0.17*c23 - 0.68*s2 - 0.675*s23 - 0.2*t10 - 0.2*t8 + 0.675, kernel_v4_select(t22, kernel_v4_set1(0.0), atan2_0[0]));
+    atan2_0[0] = kernel_v4_atan2(-c6*t21 + s6*t22, -t10 - t8);
+    atan2_0[1] = kernel_v4_atan2(-c6*t22 - s6*t21, t19);
+    atan2_0[2] = kernel_v4_atan2(t15, t18);
+    atan2_0[3] = kernel_v4_atan2(-c6*t16 - s6*t17, c6*t12 + s6*t14);
+    kernel_v4_store4(x + 0, 6, c1*t0 + c1*t1 + c1*t2 + 0.26*c1 - 0.2*s23*s5*t7 + t3*t4 - t5*t6, 0.2*c4*s1*s23*s5 - s1*t0 - s1*t1 - s1*t2 - 0.26*s1 - t3*t6 - t4*t5, 0.17*c23 - 0.68*s2 - 0.675*s23 - 0.2*t10 - 0.2*t8 + 0.675, kernel_v4_select(t20, kernel_v4_set1(0.0), atan2_0[0]));
     kernel_v4_store(x + 4, 6, atan2_0[1]);
-    kernel_v4_store(x + 5, 6, kernel_v4_select(t22, atan2_0[3], atan2_0[2]));
+    kernel_v4_store(x + 5, 6, kernel_v4_select(t20, atan2_0[3], atan2_0[2]));
 }
 
 /* Four states per call of the four-state function; the last count % 4 states through it too,

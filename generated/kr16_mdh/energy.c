@@ -14,7 +14,7 @@
  *   in  parameters[84] (84, row-major, shared by a batch): dynamic parameters, per link XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc_pos Fc_neg Fv
  *   in  gravity[3] (3, row-major, shared by a batch): gravity acceleration in frame 0 (m/s^2)
  *   out E[2] (2, row-major, per state): kinetic, potential (J)
- * Operations after CSE: 1227.
+ * Operations after CSE: 1189.
  */
 static inline KERNEL_MATH_INLINE void kr16_mdh_energy_one(const double *restrict q, const double *restrict qd, const double *restrict parameters, const double *restrict gravity, double *restrict E)
 {
@@ -279,27 +279,22 @@ static inline KERNEL_MATH_INLINE void kr16_mdh_energy_one(const double *restrict
     const double t160 = c5*s23;
     const double t161 = c23*c4;
     const double t162 = s5*t161 + t160;
-    const double t163 = c1*c4;
-    const double t164 = s1*s4;
-    const double t165 = s23*t164;
-    const double t166 = t163 + t165;
+    const double t163 = -c5*t161 + s23*s5;
+    const double t164 = c1*c4;
+    const double t165 = s1*s4;
+    const double t166 = s23*t165 + t164;
     const double t167 = c1*s4;
     const double t168 = 0.035*s1*s23 - 0.67*t153 - t154;
-    const double t169 = s23*t167;
-    const double t170 = c4*s1 - t169;
-    const double t171 = -0.035*t155 + 0.67*t156 + t157;
-    const double t172 = s23*s5;
-    const double t173 = c23*c5;
-    const double t174 = c5*t167;
-    const double t175 = c4*s1;
-    const double t176 = c5*t153 + s5*t167 - t172*t175;
-    const double t177 = -c5*t156 + s5*t164 + t163*t172;
-    const double t178 = c5*t164;
-    const double t179 = c1*t12;
-    const double t180 = s1*t15;
-    const double t181 = c1*t15;
+    const double t169 = c4*s1 - s23*t167;
+    const double t170 = -0.035*t155 + 0.67*t156 + t157;
+    const double t171 = c4*s1;
+    const double t172 = -c5*t167 + s5*t153 + t160*t171;
+    const double t173 = s23*s5;
+    const double t174 = c5*t153 + s5*t167 - t171*t173;
+    const double t175 = -c5*t156 + s5*t165 + t164*t173;
+    const double t176 = -c5*t165 - s5*t156 - t160*t164;
     E[0] = (1.0/2.0)*qd1*(qd1*(Ia1 + 0.0676*M2 + M3*t143*t143 + M4*(t147 + t148) + M5*(c5*c5*t148 + t147 + t149) + M6*(t149 + t36*t36 + t37*t37) + MY3*t143*t40 + ZZ1 + c2*(XY2*s2 + YY2*c2) + s2*(XX2*s2 + XY2*c2) + t100*t39 + t101*t39 - t103*t145 - t104*t145 + t122*t129 + t122*t130 + t123*t70 - t124*t35 - t125*t70 + t126*t36 + t127*t37 - t128*t34 + t131*(XY3*t40 + YY3*t131) + t132*t43 - t133*t43 + t134*t41 + 0.52*t141 - 0.52*t142 - t143*t144 + t143*(MY3*t40 - t144) + t40*(XX3*t40 + XY3*t131) + t42*t47 - t42*t95 + t43*t76 - t44*t94 + t44*t97 + t45*t69 - t45*t72 - t46*t71 + t46*t73 - t75*t92 + t75*t96) + qd2*t140 + qd3*t136 + qd4*t102 + qd5*t77 + qd6*t48) + (1.0/2.0)*qd2*(qd1*t140 + qd2*(Ia2 + M3*(0.4624*c3*c3 + 0.4624*s3*s3) + M4*(t103*t137 + t138 + t23*t23) + M5*(t138 + t25*t25 + t66*t66) + M6*(t26*t26 + t27*t27 + t63*t63) - 1.36*MX3*s3 - 1.36*MY3*c3 + ZZ2 + t103*t139 + t104*t139 + t108*t66 + t109*t25 + t110*t63 + t111*t27 + t112*t26 + t114*t21 + t116 + t120 + t23*(-t98 - t99)) + qd3*t121 + qd4*t90 + qd5*t68 + qd6*t29) + (1.0/2.0)*qd3*(qd1*t136 + qd2*t121 + qd3*(Ia3 + M4*(0.4489*t103 + t105 + 0.001225) + M5*(t105 + t56*t56 + t7*t7) + M6*(t53*t53 + t8*t8 + t9*t9) + c4*t57 - c4*(-MZ4*t6 - t107) + s4*(MZ4*t5 + t106) - t11*t80 + t11*t82 + t117 + t13*t81 - t14*t55 - t16*t54) + qd4*t86 + qd5*t62 + qd6*t18) + (1.0/2.0)*qd4*(qd1*t102 + qd2*t90 + qd3*t86 + qd4*(Ia4 + ZZ4 - c5*t3 + c5*(YY5*c5 + t78) + s5*(XX5*s5 + t79) + t1*t51 + t2*t50) + qd5*t52 + qd6*t4) + (1.0/2.0)*qd5*(qd1*t77 + qd2*t68 + qd3*t62 + qd4*t52 + qd5*(Ia5 + ZZ5 + c6*(YY6*c6 - t49) - s6*(-XX6*s6 + XY6*c6)) + qd6*t0) + (1.0/2.0)*qd6*(qd1*t48 + qd2*t29 + qd3*t18 + qd4*t4 + qd5*t0 + qd6*(Ia6 + ZZ6));
-    E[1] = -gx*(MX1*c1 + MY1*s1) - gx*(M2*t151 + MZ2*s1 + c1*t141 - c1*t142) - gx*(M3*t157 - MX3*t155 - MY3*t156 + MZ3*s1) - gx*(M4*t171 + MX4*(-s23*t163 - t164) + MY4*t170 + MZ4*t156) - gx*(M5*t171 + MX5*(-s5*t156 - t160*t163 - t178) + MY5*t177 + MZ5*t170) - gx*(M6*t171 + MX6*(c1*s23*s4*s6 - c6*t178 - t1*t156 - t160*t179 - t180) + MY6*(c4*c6*s1 - c6*t169 - s6*t178 - t156*t2 - t160*t181) - MZ6*t177) - gy*(-MX1*s1 + MY1*c1) - gy*(-M2*t152 + MY2*s1*s2 + MZ2*c1 - s1*t141) - gy*(-M3*t154 + MX3*s1*s23 + MY3*t153 + MZ3*c1) - gy*(M4*t168 + MX4*(c4*s1*s23 - t167) + MY4*t166 - MZ4*t153) - gy*(M5*t168 + MX5*(s5*t153 + t160*t175 - t174) + MY5*t176 + MZ5*t166) - gy*(M6*t168 + MX6*(c23*c6*s1*s5 + c4*c5*c6*s1*s23 - c6*t174 - s6*t165 - t181) + MY6*(c6*t165 - s6*t174 + t153*t2 + t160*t180 + t179) - MZ6*t176) - gz*(0.675*M1 + MZ1) - gz*(0.675*M2 - MX2*s2 - MY2*c2) - gz*(-M3*t150 - MX3*c23 + MY3*s23) - gz*(M4*t158 - MZ4*s23 - c23*t98 - c23*t99) - gz*(M5*t158 + MX5*(-c5*t161 + s23*s5) + MY5*t162 - MZ5*t159) - gz*(M6*t158 + MX6*(c6*t172 + s6*t159 - t12*t173) + MY6*(-c6*t159 + s23*s5*s6 - t15*t173) - MZ6*t162);
+    E[1] = -gx*(MX1*c1 + MY1*s1) - gx*(M2*t151 + MZ2*s1 + c1*t141 - c1*t142) - gx*(M3*t157 - MX3*t155 - MY3*t156 + MZ3*s1) - gx*(M4*t170 + MX4*(-s23*t164 - t165) + MY4*t169 + MZ4*t156) - gx*(M5*t170 + MX5*t176 + MY5*t175 + MZ5*t169) - gx*(M6*t170 + MX6*(c6*t176 - s6*t169) + MY6*(c6*t169 + s6*t176) - MZ6*t175) - gy*(-MX1*s1 + MY1*c1) - gy*(-M2*t152 + MY2*s1*s2 + MZ2*c1 - s1*t141) - gy*(-M3*t154 + MX3*s1*s23 + MY3*t153 + MZ3*c1) - gy*(M4*t168 + MX4*(c4*s1*s23 - t167) + MY4*t166 - MZ4*t153) - gy*(M5*t168 + MX5*t172 + MY5*t174 + MZ5*t166) - gy*(M6*t168 + MX6*(c6*t172 - s6*t166) + MY6*(c6*t166 + s6*t172) - MZ6*t174) - gz*(0.675*M1 + MZ1) - gz*(0.675*M2 - MX2*s2 - MY2*c2) - gz*(-M3*t150 - MX3*c23 + MY3*s23) - gz*(M4*t158 - MZ4*s23 - c23*t98 - c23*t99) - gz*(M5*t158 + MX5*t163 + MY5*t162 - MZ5*t159) - gz*(M6*t158 + MX6*(c6*t163 + s6*t159) + MY6*(-c6*t159 + s6*t163) - MZ6*t162);
 }
 
 #if KERNEL_MATH_AVX2
@@ -596,27 +591,22 @@ KERNEL_MATH_AVX2_ABI static inline void kr16_mdh_energy_four(const double *restr
     const kernel_v4 t160 = c5*s23;
     const kernel_v4 t161 = c23*c4;
     const kernel_v4 t162 = s5*t161 + t160;
-    const kernel_v4 t163 = c1*c4;
-    const kernel_v4 t164 = s1*s4;
-    const kernel_v4 t165 = s23*t164;
-    const kernel_v4 t166 = t163 + t165;
+    const kernel_v4 t163 = -c5*t161 + s23*s5;
+    const kernel_v4 t164 = c1*c4;
+    const kernel_v4 t165 = s1*s4;
+    const kernel_v4 t166 = s23*t165 + t164;
     const kernel_v4 t167 = c1*s4;
     const kernel_v4 t168 = 0.035*s1*s23 - 0.67*t153 - t154;
-    const kernel_v4 t169 = s23*t167;
-    const kernel_v4 t170 = c4*s1 - t169;
-    const kernel_v4 t171 = -0.035*t155 + 0.67*t156 + t157;
-    const kernel_v4 t172 = s23*s5;
-    const kernel_v4 t173 = c23*c5;
-    const kernel_v4 t174 = c5*t167;
-    const kernel_v4 t175 = c4*s1;
-    const kernel_v4 t176 = c5*t153 + s5*t167 - t172*t175;
-    const kernel_v4 t177 = -c5*t156 + s5*t164 + t163*t172;
-    const kernel_v4 t178 = c5*t164;
-    const kernel_v4 t179 = c1*t12;
-    const kernel_v4 t180 = s1*t15;
-    const kernel_v4 t181 = c1*t15;
+    const kernel_v4 t169 = c4*s1 - s23*t167;
+    const kernel_v4 t170 = -0.035*t155 + 0.67*t156 + t157;
+    const kernel_v4 t171 = c4*s1;
+    const kernel_v4 t172 = -c5*t167 + s5*t153 + t160*t171;
+    const kernel_v4 t173 = s23*s5;
+    const kernel_v4 t174 = c5*t153 + s5*t167 - t171*t173;
+    const kernel_v4 t175 = -c5*t156 + s5*t165 + t164*t173;
+    const kernel_v4 t176 = -c5*t165 - s5*t156 - t160*t164;
     kernel_v4_store(E + 0, 2, (1.0/2.0)*qd1*(qd1*(Ia1 + 0.0676*M2 + M3*t143*t143 + M4*(t147 + t148) + M5*(c5*c5*t148 + t147 + t149) + M6*(t149 + t36*t36 + t37*t37) + MY3*t143*t40 + ZZ1 + c2*(XY2*s2 + YY2*c2) + s2*(XX2*s2 + XY2*c2) + t100*t39 + t101*t39 - t103*t145 - t104*t145 + t122*t129 + t122*t130 + t123*t70 - t124*t35 - t125*t70 + t126*t36 + t127*t37 - t128*t34 + t131*(XY3*t40 + YY3*t131) + t132*t43 - t133*t43 + t134*t41 + 0.52*t141 - 0.52*t142 - t143*t144 + t143*(MY3*t40 - t144) + t40*(XX3*t40 + XY3*t131) + t42*t47 - t42*t95 + t43*t76 - t44*t94 + t44*t97 + t45*t69 - t45*t72 - t46*t71 + t46*t73 - t75*t92 + t75*t96) + qd2*t140 + qd3*t136 + qd4*t102 + qd5*t77 + qd6*t48) + (1.0/2.0)*qd2*(qd1*t140 + qd2*(Ia2 + M3*(0.4624*c3*c3 + 0.4624*s3*s3) + M4*(t103*t137 + t138 + t23*t23) + M5*(t138 + t25*t25 + t66*t66) + M6*(t26*t26 + t27*t27 + t63*t63) - 1.36*MX3*s3 - 1.36*MY3*c3 + ZZ2 + t103*t139 + t104*t139 + t108*t66 + t109*t25 + t110*t63 + t111*t27 + t112*t26 + t114*t21 + t116 + t120 + t23*(-t98 - t99)) + qd3*t121 + qd4*t90 + qd5*t68 + qd6*t29) + (1.0/2.0)*qd3*(qd1*t136 + qd2*t121 + qd3*(Ia3 + M4*(0.4489*t103 + t105 + 0.001225) + M5*(t105 + t56*t56 + t7*t7) + M6*(t53*t53 + t8*t8 + t9*t9) + c4*t57 - c4*(-MZ4*t6 - t107) + s4*(MZ4*t5 + t106) - t11*t80 + t11*t82 + t117 + t13*t81 - t14*t55 - t16*t54) + qd4*t86 + qd5*t62 + qd6*t18) + (1.0/2.0)*qd4*(qd1*t102 + qd2*t90 + qd3*t86 + qd4*(Ia4 + ZZ4 - c5*t3 + c5*(YY5*c5 + t78) + s5*(XX5*s5 + t79) + t1*t51 + t2*t50) + qd5*t52 + qd6*t4) + (1.0/2.0)*qd5*(qd1*t77 + qd2*t68 + qd3*t62 + qd4*t52 + qd5*(Ia5 + ZZ5 + c6*(YY6*c6 - t49) - s6*(-XX6*s6 + XY6*c6)) + qd6*t0) + (1.0/2.0)*qd6*(qd1*t48 + qd2*t29 + qd3*t18 + qd4*t4 + qd5*t0 + qd6*(Ia6 + ZZ6)));
-    kernel_v4_store(E + 1, 2, -gx*(MX1*c1 + MY1*s1) - gx*(M2*t151 + MZ2*s1 + c1*t141 - c1*t142) - gx*(M3*t157 - MX3*t155 - MY3*t156 + MZ3*s1) - gx*(M4*t171 + MX4*(-s23*t163 - t164) + MY4*t170 + MZ4*t156) - gx*(M5*t171 + MX5*(-s5*t156 - t160*t163 - t178) + MY5*t177 + MZ5*t170) - gx*(M6*t171 + MX6*(c1*s23*s4*s6 - c6*t178 - t1*t156 - t160*t179 - t180) + MY6*(c4*c6*s1 - c6*t169 - s6*t178 - t156*t2 - t160*t181) - MZ6*t177) - gy*(-MX1*s1 + MY1*c1) - gy*(-M2*t152 + MY2*s1*s2 + MZ2*c1 - s1*t141) - gy*(-M3*t154 + MX3*s1*s23 + MY3*t153 + MZ3*c1) - gy*(M4*t168 + MX4*(c4*s1*s23 - t167) + MY4*t166 - MZ4*t153) - gy*(M5*t168 + MX5*(s5*t153 + t160*t175 - t174) + MY5*t176 + MZ5*t166) - gy*(M6*t168 + MX6*(c23*c6*s1*s5 + c4*c5*c6*s1*s23 - c6*t174 - s6*t165 - t181) + MY6*(c6*t165 - s6*t174 + t153*t2 + t160*t180 + t179) - MZ6*t176) - gz*(0.675*M1 + MZ1) - gz*(0.675*M2 - MX2*s2 - MY2*c2) - gz*(-M3*t150 - MX3*c23 + MY3*s23) - gz*(M4*t158 - MZ4*s23 - c23*t98 - c23*t99) - gz*(M5*t158 + MX5*(-c5*t161 + s23*s5) + MY5*t162 - MZ5*t159) - gz*(M6*t158 + MX6*(c6*t172 + s6*t159 - t12*t173) + MY6*(-c6*t159 + s23*s5*s6 - t15*t173) - MZ6*t162));
+    kernel_v4_store(E + 1, 2, -gx*(MX1*c1 + MY1*s1) - gx*(M2*t151 + MZ2*s1 + c1*t141 - c1*t142) - gx*(M3*t157 - MX3*t155 - MY3*t156 + MZ3*s1) - gx*(M4*t170 + MX4*(-s23*t164 - t165) + MY4*t169 + MZ4*t156) - gx*(M5*t170 + MX5*t176 + MY5*t175 + MZ5*t169) - gx*(M6*t170 + MX6*(c6*t176 - s6*t169) + MY6*(c6*t169 + s6*t176) - MZ6*t175) - gy*(-MX1*s1 + MY1*c1) - gy*(-M2*t152 + MY2*s1*s2 + MZ2*c1 - s1*t141) - gy*(-M3*t154 + MX3*s1*s23 + MY3*t153 + MZ3*c1) - gy*(M4*t168 + MX4*(c4*s1*s23 - t167) + MY4*t166 - MZ4*t153) - gy*(M5*t168 + MX5*t172 + MY5*t174 + MZ5*t166) - gy*(M6*t168 + MX6*(c6*t172 - s6*t166) + MY6*(c6*t166 + s6*t172) - MZ6*t174) - gz*(0.675*M1 + MZ1) - gz*(0.675*M2 - MX2*s2 - MY2*c2) - gz*(-M3*t150 - MX3*c23 + MY3*s23) - gz*(M4*t158 - MZ4*s23 - c23*t98 - c23*t99) - gz*(M5*t158 + MX5*t163 + MY5*t162 - MZ5*t159) - gz*(M6*t158 + MX6*(c6*t163 + s6*t159) + MY6*(-c6*t159 + s6*t163) - MZ6*t162));
 }
 
 /* Four states per call of the four-state function; the last count % 4 states through it too,

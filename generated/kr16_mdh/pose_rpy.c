@@ -14,7 +14,7 @@
  *   in  base[16] (4x4, row-major, shared by a batch): world pose of frame 0 (4x4)
  *   in  tool[16] (4x4, row-major, shared by a batch): pose of the tool in frame n (4x4)
  *   out x[6] (6, row-major, per state): position (m), rpy (rad)
- * Operations after CSE: 256.
+ * Operations after CSE: 231.
  */
 static inline KERNEL_MATH_INLINE void kr16_mdh_pose_rpy_one(const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict x)
 {
@@ -77,55 +77,51 @@ static inline KERNEL_MATH_INLINE void kr16_mdh_pose_rpy_one(const double *restri
     const double t6 = c23*s5;
     const double t7 = -c4*t6 - t5;
     const double t8 = s4*s5;
-    const double t9 = s23*s5;
-    const double t10 = c1*c23*c5 - c1*c4*t9 - s1*t8;
+    const double t9 = c1*c4;
+    const double t10 = c1*c23*c5 - s1*t8 - s23*s5*t9;
     const double t11 = c23*c5;
     const double t12 = -c1*t8 + c4*s1*s23*s5 - s1*t11;
     const double t13 = base11*t10 + base12*t12 + base13*t7;
     const double t14 = c23*s4;
-    const double t15 = c4*s6;
-    const double t16 = -c6*t14 + s23*s5*s6 - t11*t15;
-    const double t17 = c4*c6;
-    const double t18 = c1*t17;
-    const double t19 = s6*t6;
-    const double t20 = s1*s4;
-    const double t21 = c6*s23;
-    const double t22 = c1*s4;
-    const double t23 = c5*s6;
-    const double t24 = s1*t15;
-    const double t25 = s1*t19 + t18 + t20*t21 - t22*t23 + t24*t5;
-    const double t26 = c1*t15;
-    const double t27 = -c1*t19 + c4*c6*s1 - t20*t23 - t21*t22 - t26*t5;
-    const double t28 = base11*t27 + base12*t25 + base13*t16;
-    const double t29 = c6*t9 + s6*t14 - t11*t17;
-    const double t30 = c5*c6;
-    const double t31 = c23*c6*s1*s5 + c4*c5*c6*s1*s23 - s23*s6*t20 - t22*t30 - t26;
-    const double t32 = -c1*c6*t6 + c1*s23*s4*s6 - t18*t5 - t20*t30 - t24;
-    const double t33 = base11*t32 + base12*t31 + base13*t29;
-    const double t34 = base21*t10 + base22*t12 + base23*t7;
-    const double t35 = base21*t27 + base22*t25 + base23*t16;
-    const double t36 = base21*t32 + base22*t31 + base23*t29;
-    const double t37 = base31*t10 + base32*t12 + base33*t7;
-    const double t38 = base31*t27 + base32*t25 + base33*t16;
-    const double t39 = base31*t32 + base32*t31 + base33*t29;
-    const double t40 = t13*tool31 + t28*tool21 + t33*tool11;
-    const double t41 = t34*tool31 + t35*tool21 + t36*tool11;
-    const double t42 = sqrt(t40*t40 + t41*t41);
-    const double t43 = t42 < 1e-12;
+    const double t15 = -c4*t11 + s23*s5;
+    const double t16 = -c6*t14 + s6*t15;
+    const double t17 = s23*s4;
+    const double t18 = s1*t17 + t9;
+    const double t19 = c5*s4;
+    const double t20 = -c1*t19 + c4*s1*t5 + s1*t6;
+    const double t21 = c6*t18 + s6*t20;
+    const double t22 = -c1*t17 + c4*s1;
+    const double t23 = -c1*t6 - s1*t19 - t5*t9;
+    const double t24 = c6*t22 + s6*t23;
+    const double t25 = base11*t24 + base12*t21 + base13*t16;
+    const double t26 = c6*t15 + s6*t14;
+    const double t27 = c6*t20 - s6*t18;
+    const double t28 = c6*t23 - s6*t22;
+    const double t29 = base11*t28 + base12*t27 + base13*t26;
+    const double t30 = base21*t10 + base22*t12 + base23*t7;
+    const double t31 = base21*t24 + base22*t21 + base23*t16;
+    const double t32 = base21*t28 + base22*t27 + base23*t26;
+    const double t33 = base31*t10 + base32*t12 + base33*t7;
+    const double t34 = base31*t24 + base32*t21 + base33*t16;
+    const double t35 = base31*t28 + base32*t27 + base33*t26;
+    const double t36 = t13*tool31 + t25*tool21 + t29*tool11;
+    const double t37 = t30*tool31 + t31*tool21 + t32*tool11;
+    const double t38 = sqrt(t36*t36 + t37*t37);
+    const double t39 = t38 < 1e-12;
     /* 4 atan2, 4 per call (kernel_math.h). */
     double atan2_0[4];
-    kernel_atan2_4(4, t37*tool32 + t38*tool22 + t39*tool12, -t37*tool31 - t38*tool21 - t39*tool11, t41, -t13*tool32 - t28*tool22 - t33*tool12, t37*tool33 + t38*tool23 + t39*tool13, t42, t40, t34*tool32 + t35*tool22 + t36*tool12, atan2_0);
-    x[0] = base11*t3 + base12*t4 + base13*t0 + base14 + t13*tool34 + t28*tool24 + t33*tool14;
-    x[1] = base21*t3 + base22*t4 + base23*t0 + base24 + t34*tool34 + t35*tool24 + t36*tool14;
-    x[2] = base31*t3 + base32*t4 + base33*t0 + base34 + t37*tool34 + t38*tool24 + t39*tool14;
-    x[3] = ((t43) ? (
+    kernel_atan2_4(4, t33*tool32 + t34*tool22 + t35*tool12, -t33*tool31 - t34*tool21 - t35*tool11, t37, -t13*tool32 - t25*tool22 - t29*tool12, t33*tool33 + t34*tool23 + t35*tool13, t38, t36, t30*tool32 + t31*tool22 + t32*tool12, atan2_0);
+    x[0] = base11*t3 + base12*t4 + base13*t0 + base14 + t13*tool34 + t25*tool24 + t29*tool14;
+    x[1] = base21*t3 + base22*t4 + base23*t0 + base24 + t30*tool34 + t31*tool24 + t32*tool14;
+    x[2] = base31*t3 + base32*t4 + base33*t0 + base34 + t33*tool34 + t34*tool24 + t35*tool14;
+    x[3] = ((t39) ? (
    0.0
 )
 : (
    atan2_0[0]
 ));
     x[4] = atan2_0[1];
-    x[5] = ((t43) ? (
+    x[5] = ((t39) ? (
    atan2_0[3]
 )
 : (
@@ -223,49 +219,45 @@ KERNEL_MATH_AVX2_ABI static inline void kr16_mdh_pose_rpy_four(const double *res
     const kernel_v4 t6 = c23*s5;
     const kernel_v4 t7 = -c4*t6 - t5;
     const kernel_v4 t8 = s4*s5;
-    const kernel_v4 t9 = s23*s5;
-    const kernel_v4 t10 = c1*c23*c5 - c1*c4*t9 - s1*t8;
+    const kernel_v4 t9 = c1*c4;
+    const kernel_v4 t10 = c1*c23*c5 - s1*t8 - s23*s5*t9;
     const kernel_v4 t11 = c23*c5;
     const kernel_v4 t12 = -c1*t8 + c4*s1*s23*s5 - s1*t11;
     const kernel_v4 t13 = base11*t10 + base12*t12 + base13*t7;
     const kernel_v4 t14 = c23*s4;
-    const kernel_v4 t15 = c4*s6;
-    const kernel_v4 t16 = -c6*t14 + s23*s5*s6 - t11*t15;
-    const kernel_v4 t17 = c4*c6;
-    const kernel_v4 t18 = c1*t17;
-    const kernel_v4 t19 = s6*t6;
-    const kernel_v4 t20 = s1*s4;
-    const kernel_v4 t21 = c6*s23;
-    const kernel_v4 t22 = c1*s4;
-    const kernel_v4 t23 = c5*s6;
-    const kernel_v4 t24 = s1*t15;
-    const kernel_v4 t25 = s1*t19 + t18 + t20*t21 - t22*t23 + t24*t5;
-    const kernel_v4 t26 = c1*t15;
-    const kernel_v4 t27 = -c1*t19 + c4*c6*s1 - t20*t23 - t21*t22 - t26*t5;
-    const kernel_v4 t28 = base11*t27 + base12*t25 + base13*t16;
-    const kernel_v4 t29 = c6*t9 + s6*t14 - t11*t17;
-    const kernel_v4 t30 = c5*c6;
-    const kernel_v4 t31 = c23*c6*s1*s5 + c4*c5*c6*s1*s23 - s23*s6*t20 - t22*t30 - t26;
-    const kernel_v4 t32 = -c1*c6*t6 + c1*s23*s4*s6 - t18*t5 - t20*t30 - t24;
-    const kernel_v4 t33 = base11*t32 + base12*t31 + base13*t29;
-    const kernel_v4 t34 = base21*t10 + base22*t12 + base23*t7;
-    const kernel_v4 t35 = base21*t27 + base22*t25 + base23*t16;
-    const kernel_v4 t36 = base21*t32 + base22*t31 + base23*t29;
-    const kernel_v4 t37 = base31*t10 + base32*t12 + base33*t7;
-    const kernel_v4 t38 = base31*t27 + base32*t25 + base33*t16;
-    const kernel_v4 t39 = base31*t32 + base32*t31 + base33*t29;
-    const kernel_v4 t40 = t13*tool31 + t28*tool21 + t33*tool11;
-    const kernel_v4 t41 = t34*tool31 + t35*tool21 + t36*tool11;
-    const kernel_v4 t42 = kernel_v4_sqrt(t40*t40 + t41*t41);
-    const kernel_m4 t43 = (t42 < 1e-12);
+    const kernel_v4 t15 = -c4*t11 + s23*s5;
+    const kernel_v4 t16 = -c6*t14 + s6*t15;
+    const kernel_v4 t17 = s23*s4;
+    const kernel_v4 t18 = s1*t17 + t9;
+    const kernel_v4 t19 = c5*s4;
+    const kernel_v4 t20 = -c1*t19 + c4*s1*t5 + s1*t6;
+    const kernel_v4 t21 = c6*t18 + s6*t20;
+    const kernel_v4 t22 = -c1*t17 + c4*s1;
+    const kernel_v4 t23 = -c1*t6 - s1*t19 - t5*t9;
+    const kernel_v4 t24 = c6*t22 + s6*t23;
+    const kernel_v4 t25 = base11*t24 + base12*t21 + base13*t16;
+    const kernel_v4 t26 = c6*t15 + s6*t14;
+    const kernel_v4 t27 = c6*t20 - s6*t18;
+    const kernel_v4 t28 = c6*t23 - s6*t22;
+    const kernel_v4 t29 = base11*t28 + base12*t27 + base13*t26;
+    const kernel_v4 t30 = base21*t10 + base22*t12 + base23*t7;
+    const kernel_v4 t31 = base21*t24 + base22*t21 + base23*t16;
+    const kernel_v4 t32 = base21*t28 + base22*t27 + base23*t26;
+    const kernel_v4 t33 = base31*t10 + base32*t12 + base33*t7;
+    const kernel_v4 t34 = base31*t24 + base32*t21 + base33*t16;
+    const kernel_v4 t35 = base31*t28 + base32*t27 + base33*t26;
+    const kernel_v4 t36 = t13*tool31 + t25*tool21 + t29*tool11;
+    const kernel_v4 t37 = t30*tool31 + t31*tool21 + t32*tool11;
+    const kernel_v4 t38 = kernel_v4_sqrt(t36*t36 + t37*t37);
+    const kernel_m4 t39 = (t38 < 1e-12);
     kernel_v4 atan2_0[4];
-    atan2_0[0] = kernel_v4_atan2(t37*tool32 + t38*tool22 + t39*tool12, t37*tool33 + t38*tool23 + t39*tool13);
-    atan2_0[1] = kernel_v4_atan2(-t37*tool31 - t38*tool21 - t39*tool11, t42);
-    atan2_0[2] = kernel_v4_atan2(t41, t40);
-    atan2_0[3] = kernel_v4_atan2(-t13*tool32 - t28*tool22 - t33*tool12, t34*tool32 + t35*tool22 + t36*tool12);
-    kernel_v4_store4(x + 0, 6, base11*t3 + base12*t4 + base13*t0 + base14 + t13*tool34 + t28*tool24 + t33*tool14, base21*t3 + base22*t4 + base23*t0 + base24 + t34*tool34 + t35*tool24 + t36*tool14, base31*t3 + base32*t4 + base33*t0 + base34 + t37*tool34 + t38*tool24 + t39*tool14, kernel_v4_select(t43, kernel_v4_set1(0.0), atan2_0[0]));
+    atan2_0[0] = kernel_v4_atan2(t33*tool32 + t34*tool22 + t35*tool12, t33*tool33 + t34*tool23 + t35*tool13);
+    atan2_0[1] = kernel_v4_atan2(-t33*tool31 - t34*tool21 - t35*tool11, t38);
+    atan2_0[2] = kernel_v4_atan2(t37, t36);
+    atan2_0[3] = kernel_v4_atan2(-t13*tool32 - t25*tool22 - t29*tool12, t30*tool32 + t31*tool22 + t32*tool12);
+    kernel_v4_store4(x + 0, 6, base11*t3 + base12*t4 + base13*t0 + base14 + t13*tool34 + t25*tool24 + t29*tool14, base21*t3 + base22*t4 + base23*t0 + base24 + t30*tool34 + t31*tool24 + t32*tool14, base31*t3 + base32*t4 + base33*t0 + base34 + t33*tool34 + t34*tool24 + t35*tool14, kernel_v4_select(t39, kernel_v4_set1(0.0), atan2_0[0]));
     kernel_v4_store(x + 4, 6, atan2_0[1]);
-    kernel_v4_store(x + 5, 6, kernel_v4_select(t43, atan2_0[3], atan2_0[2]));
+    kernel_v4_store(x + 5, 6, kernel_v4_select(t39, atan2_0[3], atan2_0[2]));
 }
 
 /* Four states per call of the four-state function; the last count % 4 states through it too,

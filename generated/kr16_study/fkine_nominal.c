@@ -12,7 +12,7 @@
  *
  *   in  q[6] (6, row-major, per state): joint positions (rad or m)
  *   out T[16] (4x4, row-major, per state): tool pose
- * Operations after CSE: 133.
+ * Operations after CSE: 112.
  */
 static inline KERNEL_MATH_INLINE void kr16_study_fkine_nominal_one(const double *restrict q, double *restrict T)
 {
@@ -43,41 +43,36 @@ static inline KERNEL_MATH_INLINE void kr16_study_fkine_nominal_one(const double 
     const double s23 = sin_0[5];
     const double c23 = cos_0[5];
     const double t0 = c4*s1;
-    const double t1 = s6*t0;
-    const double t2 = s4*s6;
-    const double t3 = c1*c23;
-    const double t4 = c1*s23;
-    const double t5 = s5*t4;
-    const double t6 = c6*s4;
-    const double t7 = c5*s1;
-    const double t8 = c6*t0;
-    const double t9 = c23*c5;
-    const double t10 = c1*c4;
-    const double t11 = s6*t10;
-    const double t12 = c5*t4;
-    const double t13 = c23*s5;
-    const double t14 = t10*t13;
-    const double t15 = s4*s5;
-    const double t16 = c1*c5;
-    const double t17 = c23*s1;
-    const double t18 = s1*s23;
-    const double t19 = s5*t18;
-    const double t20 = c1*t15;
-    const double t21 = c5*t18;
-    const double t22 = t0*t13;
-    const double t23 = c4*c5*s23;
-    T[0] = c1*c23*c4*c5*c6 - c6*t5 - t1 - t2*t3 - t6*t7;
-    T[1] = -s6*t5 + t11*t9 - t2*t7 + t3*t6 + t8;
-    T[2] = s1*s4*s5 - t12 - t14;
-    T[3] = 0.68*c1*c2 + 0.26*c1 + 0.158*s1*t15 - 0.158*t12 - 0.158*t14 - 0.67*t4;
-    T[4] = -c6*t19 + t11 + t16*t6 - t17*t2 + t8*t9;
-    T[5] = -c6*t10 - s6*t19 + t1*t9 + t16*t2 + t17*t6;
-    T[6] = -t20 - t21 - t22;
-    T[7] = 0.68*c2*s1 + 0.26*s1 - 0.67*t18 - 0.158*t20 - 0.158*t21 - 0.158*t22;
-    T[8] = -c6*t13 - c6*t23 + s23*s4*s6;
-    T[9] = -c6*s23*s4 - s6*t13 - s6*t23;
-    T[10] = c4*s23*s5 - t9;
-    T[11] = -0.67*c23 + 0.158*c4*s23*s5 - 0.68*s2 - 0.158*t9 + 0.675;
+    const double t1 = c1*s4;
+    const double t2 = -c23*t1 - t0;
+    const double t3 = c1*s23;
+    const double t4 = s1*s4;
+    const double t5 = c1*c23*c4*c5 - c5*t4 - s5*t3;
+    const double t6 = c5*t3;
+    const double t7 = c1*c4;
+    const double t8 = c23*s5;
+    const double t9 = t7*t8;
+    const double t10 = -c23*t4 + t7;
+    const double t11 = s1*s23;
+    const double t12 = c23*c5;
+    const double t13 = c5*t1 - s5*t11 + t0*t12;
+    const double t14 = s5*t1;
+    const double t15 = c5*t11;
+    const double t16 = t0*t8;
+    const double t17 = s23*s4;
+    const double t18 = -c4*c5*s23 - t8;
+    T[0] = c6*t5 + s6*t2;
+    T[1] = -c6*t2 + s6*t5;
+    T[2] = s1*s4*s5 - t6 - t9;
+    T[3] = 0.68*c1*c2 + 0.26*c1 + 0.158*s5*t4 - 0.67*t3 - 0.158*t6 - 0.158*t9;
+    T[4] = c6*t13 + s6*t10;
+    T[5] = -c6*t10 + s6*t13;
+    T[6] = -t14 - t15 - t16;
+    T[7] = 0.68*c2*s1 + 0.26*s1 - 0.67*t11 - 0.158*t14 - 0.158*t15 - 0.158*t16;
+    T[8] = c6*t18 + s6*t17;
+    T[9] = -c6*t17 + s6*t18;
+    T[10] = c4*s23*s5 - t12;
+    T[11] = -0.67*c23 + 0.158*c4*s23*s5 - 0.68*s2 - 0.158*t12 + 0.675;
     T[12] = 0.0;
     T[13] = 0.0;
     T[14] = 0.0;
@@ -142,32 +137,27 @@ KERNEL_MATH_AVX2_ABI static inline void kr16_study_fkine_nominal_four(const doub
     const kernel_v4 s23 = sin_0[5];
     const kernel_v4 c23 = cos_0[5];
     const kernel_v4 t0 = c4*s1;
-    const kernel_v4 t1 = s6*t0;
-    const kernel_v4 t2 = s4*s6;
-    const kernel_v4 t3 = c1*c23;
-    const kernel_v4 t4 = c1*s23;
-    const kernel_v4 t5 = s5*t4;
-    const kernel_v4 t6 = c6*s4;
-    const kernel_v4 t7 = c5*s1;
-    const kernel_v4 t8 = c6*t0;
-    const kernel_v4 t9 = c23*c5;
-    const kernel_v4 t10 = c1*c4;
-    const kernel_v4 t11 = s6*t10;
-    const kernel_v4 t12 = c5*t4;
-    const kernel_v4 t13 = c23*s5;
-    const kernel_v4 t14 = t10*t13;
-    const kernel_v4 t15 = s4*s5;
-    const kernel_v4 t16 = c1*c5;
-    const kernel_v4 t17 = c23*s1;
-    const kernel_v4 t18 = s1*s23;
-    const kernel_v4 t19 = s5*t18;
-    const kernel_v4 t20 = c1*t15;
-    const kernel_v4 t21 = c5*t18;
-    const kernel_v4 t22 = t0*t13;
-    const kernel_v4 t23 = c4*c5*s23;
-    kernel_v4_store4(T + 0, 16, c1*c23*c4*c5*c6 - c6*t5 - t1 - t2*t3 - t6*t7, -s6*t5 + t11*t9 - t2*t7 + t3*t6 + t8, s1*s4*s5 - t12 - t14, 0.68*c1*c2 + 0.26*c1 + 0.158*s1*t15 - 0.158*t12 - 0.158*t14 - 0.67*t4);
-    kernel_v4_store4(T + 4, 16, -c6*t19 + t11 + t16*t6 - t17*t2 + t8*t9, -c6*t10 - s6*t19 + t1*t9 + t16*t2 + t17*t6, -t20 - t21 - t22, 0.68*c2*s1 + 0.26*s1 - 0.67*t18 - 0.158*t20 - 0.158*t21 - 0.158*t22);
-    kernel_v4_store4(T + 8, 16, -c6*t13 - c6*t23 + s23*s4*s6, -c6*s23*s4 - s6*t13 - s6*t23, c4*s23*s5 - t9, -0.67*c23 + 0.158*c4*s23*s5 - 0.68*s2 - 0.158*t9 + 0.675);
+    const kernel_v4 t1 = c1*s4;
+    const kernel_v4 t2 = -c23*t1 - t0;
+    const kernel_v4 t3 = c1*s23;
+    const kernel_v4 t4 = s1*s4;
+    const kernel_v4 t5 = c1*c23*c4*c5 - c5*t4 - s5*t3;
+    const kernel_v4 t6 = c5*t3;
+    const kernel_v4 t7 = c1*c4;
+    const kernel_v4 t8 = c23*s5;
+    const kernel_v4 t9 = t7*t8;
+    const kernel_v4 t10 = -c23*t4 + t7;
+    const kernel_v4 t11 = s1*s23;
+    const kernel_v4 t12 = c23*c5;
+    const kernel_v4 t13 = c5*t1 - s5*t11 + t0*t12;
+    const kernel_v4 t14 = s5*t1;
+    const kernel_v4 t15 = c5*t11;
+    const kernel_v4 t16 = t0*t8;
+    const kernel_v4 t17 = s23*s4;
+    const kernel_v4 t18 = -c4*c5*s23 - t8;
+    kernel_v4_store4(T + 0, 16, c6*t5 + s6*t2, -c6*t2 + s6*t5, s1*s4*s5 - t6 - t9, 0.68*c1*c2 + 0.26*c1 + 0.158*s5*t4 - 0.67*t3 - 0.158*t6 - 0.158*t9);
+    kernel_v4_store4(T + 4, 16, c6*t13 + s6*t10, -c6*t10 + s6*t13, -t14 - t15 - t16, 0.68*c2*s1 + 0.26*s1 - 0.67*t11 - 0.158*t14 - 0.158*t15 - 0.158*t16);
+    kernel_v4_store4(T + 8, 16, c6*t18 + s6*t17, -c6*t17 + s6*t18, c4*s23*s5 - t12, -0.67*c23 + 0.158*c4*s23*s5 - 0.68*s2 - 0.158*t12 + 0.675);
     kernel_v4_store4(T + 12, 16, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
 }
 

@@ -14,7 +14,7 @@
  *   in  base[16] (4x4, row-major, shared by a batch): world pose of frame 0 (4x4)
  *   in  tool[16] (4x4, row-major, shared by a batch): pose of the tool in frame n (4x4)
  *   out x[6] (6, row-major, per state): position (m), rpy (rad)
- * Operations after CSE: 263.
+ * Operations after CSE: 243.
  */
 static inline KERNEL_MATH_INLINE void kr16_study_pose_rpy_one(const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict x)
 {
@@ -74,64 +74,60 @@ static inline KERNEL_MATH_INLINE void kr16_study_pose_rpy_one(const double *rest
     const double t3 = c5*s23;
     const double t4 = c1*t3;
     const double t5 = s4*s5;
-    const double t6 = c23*s5;
-    const double t7 = c4*t6;
-    const double t8 = c1*t7;
+    const double t6 = c1*c4;
+    const double t7 = c23*s5;
+    const double t8 = t6*t7;
     const double t9 = 0.68*c1*c2 - c1*t2 + 0.26*c1 + 0.158*s1*t5 - 0.158*t4 - 0.158*t8;
     const double t10 = c1*t5;
     const double t11 = s1*t3;
-    const double t12 = s1*t7;
-    const double t13 = 0.68*c2*s1 - s1*t2 + 0.26*s1 - 0.158*t10 - 0.158*t11 - 0.158*t12;
-    const double t14 = c4*s23*s5 - t0;
-    const double t15 = s1*s4*s5 - t4 - t8;
-    const double t16 = -t10 - t11 - t12;
-    const double t17 = base11*t15 + base12*t16 + base13*t14;
-    const double t18 = c4*s6;
-    const double t19 = -c6*s23*s4 - s6*t6 - t18*t3;
-    const double t20 = c4*c6;
-    const double t21 = s1*t20;
-    const double t22 = c1*s4;
-    const double t23 = c23*c6;
-    const double t24 = s23*s5;
-    const double t25 = s6*t24;
-    const double t26 = s1*s4;
-    const double t27 = c5*s6;
-    const double t28 = c1*t18;
-    const double t29 = -c1*t25 + t0*t28 + t21 + t22*t23 - t26*t27;
-    const double t30 = s1*t18;
-    const double t31 = -c1*t20 - s1*t25 + t0*t30 + t22*t27 + t23*t26;
-    const double t32 = base11*t29 + base12*t31 + base13*t19;
-    const double t33 = -c6*t6 + s23*s4*s6 - t20*t3;
-    const double t34 = c5*c6;
-    const double t35 = c23*s6;
-    const double t36 = c6*t24;
-    const double t37 = -s1*t36 + t0*t21 + t22*t34 - t26*t35 + t28;
-    const double t38 = c1*c23*c4*c5*c6 - c1*t36 - t22*t35 - t26*t34 - t30;
-    const double t39 = base11*t38 + base12*t37 + base13*t33;
-    const double t40 = base21*t15 + base22*t16 + base23*t14;
-    const double t41 = base21*t29 + base22*t31 + base23*t19;
-    const double t42 = base21*t38 + base22*t37 + base23*t33;
-    const double t43 = base31*t15 + base32*t16 + base33*t14;
-    const double t44 = base31*t29 + base32*t31 + base33*t19;
-    const double t45 = base31*t38 + base32*t37 + base33*t33;
-    const double t46 = t17*tool31 + t32*tool21 + t39*tool11;
-    const double t47 = t40*tool31 + t41*tool21 + t42*tool11;
-    const double t48 = sqrt(t46*t46 + t47*t47);
-    const double t49 = t48 < 1e-12;
+    const double t12 = c4*s1;
+    const double t13 = t12*t7;
+    const double t14 = 0.68*c2*s1 - s1*t2 + 0.26*s1 - 0.158*t10 - 0.158*t11 - 0.158*t13;
+    const double t15 = c4*s23*s5 - t0;
+    const double t16 = s1*s4*s5 - t4 - t8;
+    const double t17 = -t10 - t11 - t13;
+    const double t18 = base11*t16 + base12*t17 + base13*t15;
+    const double t19 = s23*s4;
+    const double t20 = -c4*t3 - t7;
+    const double t21 = c6*t20 + s6*t19;
+    const double t22 = c23*s4;
+    const double t23 = -s1*t22 + t6;
+    const double t24 = c5*s4;
+    const double t25 = s23*s5;
+    const double t26 = c1*t24 - s1*t25 + t0*t12;
+    const double t27 = c6*t26 + s6*t23;
+    const double t28 = -c1*t22 - t12;
+    const double t29 = c1*c23*c4*c5 - c1*t25 - s1*t24;
+    const double t30 = c6*t29 + s6*t28;
+    const double t31 = base11*t30 + base12*t27 + base13*t21;
+    const double t32 = -c6*t19 + s6*t20;
+    const double t33 = -c6*t23 + s6*t26;
+    const double t34 = -c6*t28 + s6*t29;
+    const double t35 = base11*t34 + base12*t33 + base13*t32;
+    const double t36 = base21*t16 + base22*t17 + base23*t15;
+    const double t37 = base21*t30 + base22*t27 + base23*t21;
+    const double t38 = base21*t34 + base22*t33 + base23*t32;
+    const double t39 = base31*t16 + base32*t17 + base33*t15;
+    const double t40 = base31*t30 + base32*t27 + base33*t21;
+    const double t41 = base31*t34 + base32*t33 + base33*t32;
+    const double t42 = t18*tool31 + t31*tool11 + t35*tool21;
+    const double t43 = t36*tool31 + t37*tool11 + t38*tool21;
+    const double t44 = sqrt(t42*t42 + t43*t43);
+    const double t45 = t44 < 1e-12;
     /* 4 atan2, 4 per call (kernel_math.h). */
     double atan2_0[4];
-    kernel_atan2_4(4, t43*tool32 + t44*tool22 + t45*tool12, -t43*tool31 - t44*tool21 - t45*tool11, t47, -t17*tool32 - t32*tool22 - t39*tool12, t43*tool33 + t44*tool23 + t45*tool13, t48, t46, t40*tool32 + t41*tool22 + t42*tool12, atan2_0);
-    x[0] = base11*t9 + base12*t13 + base13*t1 + base14 + t17*tool34 + t32*tool24 + t39*tool14;
-    x[1] = base21*t9 + base22*t13 + base23*t1 + base24 + t40*tool34 + t41*tool24 + t42*tool14;
-    x[2] = base31*t9 + base32*t13 + base33*t1 + base34 + t43*tool34 + t44*tool24 + t45*tool14;
-    x[3] = ((t49) ? (
+    kernel_atan2_4(4, t39*tool32 + t40*tool12 + t41*tool22, -t39*tool31 - t40*tool11 - t41*tool21, t43, -t18*tool32 - t31*tool12 - t35*tool22, t39*tool33 + t40*tool13 + t41*tool23, t44, t42, t36*tool32 + t37*tool12 + t38*tool22, atan2_0);
+    x[0] = base11*t9 + base12*t14 + base13*t1 + base14 + t18*tool34 + t31*tool14 + t35*tool24;
+    x[1] = base21*t9 + base22*t14 + base23*t1 + base24 + t36*tool34 + t37*tool14 + t38*tool24;
+    x[2] = base31*t9 + base32*t14 + base33*t1 + base34 + t39*tool34 + t40*tool14 + t41*tool24;
+    x[3] = ((t45) ? (
    0.0
 )
 : (
    atan2_0[0]
 ));
     x[4] = atan2_0[1];
-    x[5] = ((t49) ? (
+    x[5] = ((t45) ? (
    atan2_0[3]
 )
 : (
@@ -226,58 +222,54 @@ KERNEL_MATH_AVX2_ABI static inline void kr16_study_pose_rpy_four(const double *r
     const kernel_v4 t3 = c5*s23;
     const kernel_v4 t4 = c1*t3;
     const kernel_v4 t5 = s4*s5;
-    const kernel_v4 t6 = c23*s5;
-    const kernel_v4 t7 = c4*t6;
-    const kernel_v4 t8 = c1*t7;
+    const kernel_v4 t6 = c1*c4;
+    const kernel_v4 t7 = c23*s5;
+    const kernel_v4 t8 = t6*t7;
     const kernel_v4 t9 = 0.68*c1*c2 - c1*t2 + 0.26*c1 + 0.158*s1*t5 - 0.158*t4 - 0.158*t8;
     const kernel_v4 t10 = c1*t5;
     const kernel_v4 t11 = s1*t3;
-    const kernel_v4 t12 = s1*t7;
-    const kernel_v4 t13 = 0.68*c2*s1 - s1*t2 + 0.26*s1 - 0.158*t10 - 0.158*t11 - 0.158*t12;
-    const kernel_v4 t14 = c4*s23*s5 - t0;
-    const kernel_v4 t15 = s1*s4*s5 - t4 - t8;
-    const kernel_v4 t16 = -t10 - t11 - t12;
-    const kernel_v4 t17 = base11*t15 + base12*t16 + base13*t14;
-    const kernel_v4 t18 = c4*s6;
-    const kernel_v4 t19 = -c6*s23*s4 - s6*t6 - t18*t3;
-    const kernel_v4 t20 = c4*c6;
-    const kernel_v4 t21 = s1*t20;
-    const kernel_v4 t22 = c1*s4;
-    const kernel_v4 t23 = c23*c6;
-    const kernel_v4 t24 = s23*s5;
-    const kernel_v4 t25 = s6*t24;
-    const kernel_v4 t26 = s1*s4;
-    const kernel_v4 t27 = c5*s6;
-    const kernel_v4 t28 = c1*t18;
-    const kernel_v4 t29 = -c1*t25 + t0*t28 + t21 + t22*t23 - t26*t27;
-    const kernel_v4 t30 = s1*t18;
-    const kernel_v4 t31 = -c1*t20 - s1*t25 + t0*t30 + t22*t27 + t23*t26;
-    const kernel_v4 t32 = base11*t29 + base12*t31 + base13*t19;
-    const kernel_v4 t33 = -c6*t6 + s23*s4*s6 - t20*t3;
-    const kernel_v4 t34 = c5*c6;
-    const kernel_v4 t35 = c23*s6;
-    const kernel_v4 t36 = c6*t24;
-    const kernel_v4 t37 = -s1*t36 + t0*t21 + t22*t34 - t26*t35 + t28;
-    const kernel_v4 t38 = c1*c23*c4*c5*c6 - c1*t36 - t22*t35 - t26*t34 - t30;
-    const kernel_v4 t39 = base11*t38 + base12*t37 + base13*t33;
-    const kernel_v4 t40 = base21*t15 + base22*t16 + base23*t14;
-    const kernel_v4 t41 = base21*t29 + base22*t31 + base23*t19;
-    const kernel_v4 t42 = base21*t38 + base22*t37 + base23*t33;
-    const kernel_v4 t43 = base31*t15 + base32*t16 + base33*t14;
-    const kernel_v4 t44 = base31*t29 + base32*t31 + base33*t19;
-    const kernel_v4 t45 = base31*t38 + base32*t37 + base33*t33;
-    const kernel_v4 t46 = t17*tool31 + t32*tool21 + t39*tool11;
-    const kernel_v4 t47 = t40*tool31 + t41*tool21 + t42*tool11;
-    const kernel_v4 t48 = kernel_v4_sqrt(t46*t46 + t47*t47);
-    const kernel_m4 t49 = (t48 < 1e-12);
+    const kernel_v4 t12 = c4*s1;
+    const kernel_v4 t13 = t12*t7;
+    const kernel_v4 t14 = 0.68*c2*s1 - s1*t2 + 0.26*s1 - 0.158*t10 - 0.158*t11 - 0.158*t13;
+    const kernel_v4 t15 = c4*s23*s5 - t0;
+    const kernel_v4 t16 = s1*s4*s5 - t4 - t8;
+    const kernel_v4 t17 = -t10 - t11 - t13;
+    const kernel_v4 t18 = base11*t16 + base12*t17 + base13*t15;
+    const kernel_v4 t19 = s23*s4;
+    const kernel_v4 t20 = -c4*t3 - t7;
+    const kernel_v4 t21 = c6*t20 + s6*t19;
+    const kernel_v4 t22 = c23*s4;
+    const kernel_v4 t23 = -s1*t22 + t6;
+    const kernel_v4 t24 = c5*s4;
+    const kernel_v4 t25 = s23*s5;
+    const kernel_v4 t26 = c1*t24 - s1*t25 + t0*t12;
+    const kernel_v4 t27 = c6*t26 + s6*t23;
+    const kernel_v4 t28 = -c1*t22 - t12;
+    const kernel_v4 t29 = c1*c23*c4*c5 - c1*t25 - s1*t24;
+    const kernel_v4 t30 = c6*t29 + s6*t28;
+    const kernel_v4 t31 = base11*t30 + base12*t27 + base13*t21;
+    const kernel_v4 t32 = -c6*t19 + s6*t20;
+    const kernel_v4 t33 = -c6*t23 + s6*t26;
+    const kernel_v4 t34 = -c6*t28 + s6*t29;
+    const kernel_v4 t35 = base11*t34 + base12*t33 + base13*t32;
+    const kernel_v4 t36 = base21*t16 + base22*t17 + base23*t15;
+    const kernel_v4 t37 = base21*t30 + base22*t27 + base23*t21;
+    const kernel_v4 t38 = base21*t34 + base22*t33 + base23*t32;
+    const kernel_v4 t39 = base31*t16 + base32*t17 + base33*t15;
+    const kernel_v4 t40 = base31*t30 + base32*t27 + base33*t21;
+    const kernel_v4 t41 = base31*t34 + base32*t33 + base33*t32;
+    const kernel_v4 t42 = t18*tool31 + t31*tool11 + t35*tool21;
+    const kernel_v4 t43 = t36*tool31 + t37*tool11 + t38*tool21;
+    const kernel_v4 t44 = kernel_v4_sqrt(t42*t42 + t43*t43);
+    const kernel_m4 t45 = (t44 < 1e-12);
     kernel_v4 atan2_0[4];
-    atan2_0[0] = kernel_v4_atan2(t43*tool32 + t44*tool22 + t45*tool12, t43*tool33 + t44*tool23 + t45*tool13);
-    atan2_0[1] = kernel_v4_atan2(-t43*tool31 - t44*tool21 - t45*tool11, t48);
-    atan2_0[2] = kernel_v4_atan2(t47, t46);
-    atan2_0[3] = kernel_v4_atan2(-t17*tool32 - t32*tool22 - t39*tool12, t40*tool32 + t41*tool22 + t42*tool12);
-    kernel_v4_store4(x + 0, 6, base11*t9 + base12*t13 + base13*t1 + base14 + t17*tool34 + t32*tool24 + t39*tool14, base21*t9 + base22*t13 + base23*t1 + base24 + t40*tool34 + t41*tool24 + t42*tool14, base31*t9 + base32*t13 + base33*t1 + base34 + t43*tool34 + t44*tool24 + t45*tool14, kernel_v4_select(t49, kernel_v4_set1(0.0), atan2_0[0]));
+    atan2_0[0] = kernel_v4_atan2(t39*tool32 + t40*tool12 + t41*tool22, t39*tool33 + t40*tool13 + t41*tool23);
+    atan2_0[1] = kernel_v4_atan2(-t39*tool31 - t40*tool11 - t41*tool21, t44);
+    atan2_0[2] = kernel_v4_atan2(t43, t42);
+    atan2_0[3] = kernel_v4_atan2(-t18*tool32 - t31*tool12 - t35*tool22, t36*tool32 + t37*tool12 + t38*tool22);
+    kernel_v4_store4(x + 0, 6, base11*t9 + base12*t14 + base13*t1 + base14 + t18*tool34 + t31*tool14 + t35*tool24, base21*t9 + base22*t14 + base23*t1 + base24 + t36*tool34 + t37*tool14 + t38*tool24, base31*t9 + base32*t14 + base33*t1 + base34 + t39*tool34 + t40*tool14 + t41*tool24, kernel_v4_select(t45, kernel_v4_set1(0.0), atan2_0[0]));
     kernel_v4_store(x + 4, 6, atan2_0[1]);
-    kernel_v4_store(x + 5, 6, kernel_v4_select(t49, atan2_0[3], atan2_0[2]));
+    kernel_v4_store(x + 5, 6, kernel_v4_select(t45, atan2_0[3], atan2_0[2]));
 }
 
 /* Four states per call of the four-state function; the last count % 4 states through it too,

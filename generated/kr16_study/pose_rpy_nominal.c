@@ -13,7 +13,7 @@
  *
  *   in  q[6] (6, row-major, per state): joint positions (rad or m)
  *   out x[6] (6, row-major, per state): position (m), rpy (rad)
- * Operations after CSE: 137.
+ * Operations after CSE: 116.
  */
 static inline KERNEL_MATH_INLINE void kr16_study_pose_rpy_nominal_one(const double *restrict q, double *restrict x)
 {
@@ -44,44 +44,42 @@ static inline KERNEL_MATH_INLINE void kr16_study_pose_rpy_nominal_one(const doub
     const double s23 = sin_0[5];
     const double c23 = cos_0[5];
     const double t0 = 0.67*s23;
-    const double t1 = 0.158*c1;
-    const double t2 = c5*s23;
+    const double t1 = c5*s23;
+    const double t2 = 0.158*c1;
     const double t3 = 0.158*s1;
     const double t4 = s4*s5;
-    const double t5 = c23*s5;
-    const double t6 = c4*t5;
-    const double t7 = c23*c5;
-    const double t8 = c4*s6;
-    const double t9 = c1*t8;
-    const double t10 = c1*s4;
-    const double t11 = c5*c6;
-    const double t12 = c23*s6;
-    const double t13 = s1*s4;
-    const double t14 = s23*s5;
-    const double t15 = c6*t14;
-    const double t16 = c4*c6;
-    const double t17 = s1*t16;
-    const double t18 = -s1*t15 + t10*t11 - t12*t13 + t17*t7 + t9;
-    const double t19 = s1*t8;
-    const double t20 = c1*c23*c4*c5*c6 - c1*t15 - t10*t12 - t11*t13 - t19;
-    const double t21 = sqrt(t18*t18 + t20*t20);
-    const double t22 = t21 < 1e-12;
-    const double t23 = s23*s4;
-    const double t24 = c23*c6;
+    const double t5 = c1*c4;
+    const double t6 = c23*s5;
+    const double t7 = 0.158*t6;
+    const double t8 = c4*s1;
+    const double t9 = c23*c5;
+    const double t10 = c23*s4;
+    const double t11 = -s1*t10 + t5;
+    const double t12 = c5*s4;
+    const double t13 = s23*s5;
+    const double t14 = c1*t12 - s1*t13 + t8*t9;
+    const double t15 = c6*t14 + s6*t11;
+    const double t16 = -c1*t10 - t8;
+    const double t17 = c1*c23*c4*c5 - c1*t13 - s1*t12;
+    const double t18 = c6*t17 + s6*t16;
+    const double t19 = sqrt(t15*t15 + t18*t18);
+    const double t20 = t19 < 1e-12;
+    const double t21 = s23*s4;
+    const double t22 = -c4*t1 - t6;
     /* 4 atan2, 4 per call (kernel_math.h). */
     double atan2_0[4];
-    kernel_atan2_4(4, -c6*t23 - s6*t5 - t2*t8, c6*t5 - s6*t23 + t16*t2, t18, c1*s23*s5*s6 + c5*s1*s4*s6 - t10*t24 - t17 - t7*t9, c4*s23*s5 - t7, t21, t20, -c1*t16 + c5*s6*t10 - s1*s6*t14 + t13*t24 + t19*t7, atan2_0);
-    x[0] = 0.68*c1*c2 - c1*t0 + 0.26*c1 - t1*t2 - t1*t6 + t3*t4;
-    x[1] = 0.68*c2*s1 - s1*t0 + 0.26*s1 - t1*t4 - t2*t3 - t3*t6;
-    x[2] = -0.67*c23 + 0.158*c4*s23*s5 - 0.68*s2 - 0.158*t7 + 0.675;
-    x[3] = ((t22) ? (
+    kernel_atan2_4(4, -c6*t21 + s6*t22, -c6*t22 - s6*t21, t15, c6*t16 - s6*t17, c4*s23*s5 - t9, t19, t18, -c6*t11 + s6*t14, atan2_0);
+    x[0] = 0.68*c1*c2 - c1*t0 + 0.26*c1 - t1*t2 + t3*t4 - t5*t7;
+    x[1] = 0.68*c2*s1 - s1*t0 + 0.26*s1 - t1*t3 - t2*t4 - t7*t8;
+    x[2] = -0.67*c23 + 0.158*c4*s23*s5 - 0.68*s2 - 0.158*t9 + 0.675;
+    x[3] = ((t20) ? (
    0.0
 )
 : (
    atan2_0[0]
 ));
     x[4] = atan2_0[1];
-    x[5] = ((t22) ? (
+    x[5] = ((t20) ? (
    atan2_0[3]
 )
 : (
@@ -147,38 +145,36 @@ KERNEL_MATH_AVX2_ABI static inline void kr16_study_pose_rpy_nominal_four(const d
     const kernel_v4 s23 = sin_0[5];
     const kernel_v4 c23 = cos_0[5];
     const kernel_v4 t0 = 0.67*s23;
-    const kernel_v4 t1 = 0.158*c1;
-    const kernel_v4 t2 = c5*s23;
+    const kernel_v4 t1 = c5*s23;
+    const kernel_v4 t2 = 0.158*c1;
     const kernel_v4 t3 = 0.158*s1;
     const kernel_v4 t4 = s4*s5;
-    const kernel_v4 t5 = c23*s5;
-    const kernel_v4 t6 = c4*t5;
-    const kernel_v4 t7 = c23*c5;
-    const kernel_v4 t8 = c4*s6;
-    const kernel_v4 t9 = c1*t8;
-    const kernel_v4 t10 = c1*s4;
-    const kernel_v4 t11 = c5*c6;
-    const kernel_v4 t12 = c23*s6;
-    const kernel_v4 t13 = s1*s4;
-    const kernel_v4 t14 = s23*s5;
-    const kernel_v4 t15 = c6*t14;
-    const kernel_v4 t16 = c4*c6;
-    const kernel_v4 t17 = s1*t16;
-    const kernel_v4 t18 = -s1*t15 + t10*t11 - t12*t13 + t17*t7 + t9;
-    const kernel_v4 t19 = s1*t8;
-    const kernel_v4 t20 = c1*c23*c4*c5*c6 - c1*t15 - t10*t12 - t11*t13 - t19;
-    const kernel_v4 t21 = kernel_v4_sqrt(t18*t18 + t20*t20);
-    const kernel_m4 t22 = (t21 < 1e-12);
-    const kernel_v4 t23 = s23*s4;
-    const kernel_v4 t24 = c23*c6;
+    const kernel_v4 t5 = c1*c4;
+    const kernel_v4 t6 = c23*s5;
+    const kernel_v4 t7 = 0.158*t6;
+    const kernel_v4 t8 = c4*s1;
+    const kernel_v4 t9 = c23*c5;
+    const kernel_v4 t10 = c23*s4;
+    const kernel_v4 t11 = -s1*t10 + t5;
+    const kernel_v4 t12 = c5*s4;
+    const kernel_v4 t13 = s23*s5;
+    const kernel_v4 t14 = c1*t12 - s1*t13 + t8*t9;
+    const kernel_v4 t15 = c6*t14 + s6*t11;
+    const kernel_v4 t16 = -c1*t10 - t8;
+    const kernel_v4 t17 = c1*c23*c4*c5 - c1*t13 - s1*t12;
+    const kernel_v4 t18 = c6*t17 + s6*t16;
+    const kernel_v4 t19 = kernel_v4_sqrt(t15*t15 + t18*t18);
+    const kernel_m4 t20 = (t19 < 1e-12);
+    const kernel_v4 t21 = s23*s4;
+    const kernel_v4 t22 = -c4*t1 - t6;
     kernel_v4 atan2_0[4];
-    atan2_0[0] = kernel_v4_atan2(-c6*t23 - s6*t5 - t2*t8, c4*s23*s5 - t7);
-    atan2_0[1] = kernel_v4_atan2(c6*t5 - s6*t23 + t16*t2, t21);
-    atan2_0[2] = kernel_v4_atan2(t18, t20);
-    atan2_0[3] = kernel_v4_atan2(c1*s23*s5*s6 + c5*s1*s4*s6 - t10*t24 - t17 - t7*t9, -c1*t16 + c5*s6*t10 - s1*s6*t14 + t13*t24 + t19*t7);
-    kernel_v4_store4(x + 0, 6, 0.68*c1*c2 - c1*t0 + 0.26*c1 - t1*t2 - t1*t6 + t3*t4, 0.68*c2*s1 - s1*t0 + 0.26*s1 - t1*t4 - t2*t3 - t3*t6, -0.67*c23 + 0.158*c4*s23*s5 - 0.68*s2 - 0.158*t7 + 0.675, kernel_v4_select(t22, kernel_v4_set1(0.0), atan2_0[0]));
+    atan2_0[0] = kernel_v4_atan2(-c6*t21 + s6*t22, c4*s23*s5 - t9);
+    atan2_0[1] = kernel_v4_atan2(-c6*t22 - s6*t21, t19);
+    atan2_0[2] = kernel_v4_atan2(t15, t18);
+    atan2_0[3] = kernel_v4_atan2(c6*t16 - s6*t17, -c6*t11 + s6*t14);
+    kernel_v4_store4(x + 0, 6, 0.68*c1*c2 - c1*t0 + 0.26*c1 - t1*t2 + t3*t4 - t5*t7, 0.68*c2*s1 - s1*t0 + 0.26*s1 - t1*t3 - t2*t4 - t7*t8, -0.67*c23 + 0.158*c4*s23*s5 - 0.68*s2 - 0.158*t9 + 0.675, kernel_v4_select(t20, kernel_v4_set1(0.0), atan2_0[0]));
     kernel_v4_store(x + 4, 6, atan2_0[1]);
-    kernel_v4_store(x + 5, 6, kernel_v4_select(t22, atan2_0[3], atan2_0[2]));
+    kernel_v4_store(x + 5, 6, kernel_v4_select(t20, atan2_0[3], atan2_0[2]));
 }
 
 /* Four states per call of the four-state function; the last count % 4 states through it too,

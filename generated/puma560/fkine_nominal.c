@@ -12,7 +12,7 @@
  *
  *   in  q[6] (6, row-major, per state): joint positions (rad or m)
  *   out T[16] (4x4, row-major, per state): tool pose
- * Operations after CSE: 127.
+ * Operations after CSE: 100.
  */
 static inline KERNEL_MATH_INLINE void puma560_fkine_nominal_one(const double *restrict q, double *restrict T)
 {
@@ -43,33 +43,32 @@ static inline KERNEL_MATH_INLINE void puma560_fkine_nominal_one(const double *re
     const double s23 = sin_0[5];
     const double c23 = cos_0[5];
     const double t0 = c4*s1;
-    const double t1 = s6*t0;
-    const double t2 = s4*s6;
-    const double t3 = c1*c23;
-    const double t4 = c1*s23;
-    const double t5 = c6*s4;
-    const double t6 = c6*t0;
-    const double t7 = c23*c5;
-    const double t8 = c1*c4;
-    const double t9 = s6*t8;
-    const double t10 = c23*s5;
-    const double t11 = c1*c5;
-    const double t12 = c23*s1;
-    const double t13 = s1*s23;
-    const double t14 = s23*s4;
-    const double t15 = c4*s23;
-    const double t16 = c5*t15;
-    T[0] = c1*c23*c4*c5*c6 - c5*s1*t5 - c6*s5*t4 - t1 - t2*t3;
-    T[1] = c1*s23*s5*s6 + c5*s1*s4*s6 - t3*t5 - t6 - t7*t9;
-    T[2] = -c5*t4 + s1*s4*s5 - t10*t8;
-    T[3] = 0.4318*c1*c2 + 0.0203*c1*c23 + 0.15005*s1 - 0.4318*t4;
-    T[4] = -c6*s5*t13 + t11*t5 - t12*t2 + t6*t7 + t9;
-    T[5] = c1*c4*c6 + s1*s23*s5*s6 - t1*t7 - t11*t2 - t12*t5;
-    T[6] = -c1*s4*s5 - c5*t13 - t0*t10;
-    T[7] = -0.15005*c1 + 0.4318*c2*s1 + 0.0203*c23*s1 - 0.4318*t13;
-    T[8] = c6*t10 + c6*t16 - s6*t14;
-    T[9] = -c6*t14 - s6*t10 - s6*t16;
-    T[10] = -s5*t15 + t7;
+    const double t1 = c1*c23;
+    const double t2 = -s4*t1 - t0;
+    const double t3 = c1*s23;
+    const double t4 = s1*s4;
+    const double t5 = c1*c23*c4*c5 - c5*t4 - s5*t3;
+    const double t6 = c1*c4;
+    const double t7 = c23*s5;
+    const double t8 = -c23*t4 + t6;
+    const double t9 = c1*s4;
+    const double t10 = s1*s23;
+    const double t11 = c23*c5;
+    const double t12 = c5*t9 - s5*t10 + t0*t11;
+    const double t13 = s23*s4;
+    const double t14 = c4*s23;
+    const double t15 = c5*t14 + t7;
+    T[0] = c6*t5 + s6*t2;
+    T[1] = c6*t2 - s6*t5;
+    T[2] = -c5*t3 + s1*s4*s5 - t6*t7;
+    T[3] = 0.4318*c1*c2 + 0.15005*s1 + 0.0203*t1 - 0.4318*t3;
+    T[4] = c6*t12 + s6*t8;
+    T[5] = c6*t8 - s6*t12;
+    T[6] = -c5*t10 - s5*t9 - t0*t7;
+    T[7] = -0.15005*c1 + 0.4318*c2*s1 + 0.0203*c23*s1 - 0.4318*t10;
+    T[8] = c6*t15 - s6*t13;
+    T[9] = -c6*t13 - s6*t15;
+    T[10] = -s5*t14 + t11;
     T[11] = 0.4318*c23 + 0.4318*s2 + 0.0203*s23 + 0.67183;
     T[12] = 0.0;
     T[13] = 0.0;
@@ -135,25 +134,24 @@ KERNEL_MATH_AVX2_ABI static inline void puma560_fkine_nominal_four(const double 
     const kernel_v4 s23 = sin_0[5];
     const kernel_v4 c23 = cos_0[5];
     const kernel_v4 t0 = c4*s1;
-    const kernel_v4 t1 = s6*t0;
-    const kernel_v4 t2 = s4*s6;
-    const kernel_v4 t3 = c1*c23;
-    const kernel_v4 t4 = c1*s23;
-    const kernel_v4 t5 = c6*s4;
-    const kernel_v4 t6 = c6*t0;
-    const kernel_v4 t7 = c23*c5;
-    const kernel_v4 t8 = c1*c4;
-    const kernel_v4 t9 = s6*t8;
-    const kernel_v4 t10 = c23*s5;
-    const kernel_v4 t11 = c1*c5;
-    const kernel_v4 t12 = c23*s1;
-    const kernel_v4 t13 = s1*s23;
-    const kernel_v4 t14 = s23*s4;
-    const kernel_v4 t15 = c4*s23;
-    const kernel_v4 t16 = c5*t15;
-    kernel_v4_store4(T + 0, 16, c1*c23*c4*c5*c6 - c5*s1*t5 - c6*s5*t4 - t1 - t2*t3, c1*s23*s5*s6 + c5*s1*s4*s6 - t3*t5 - t6 - t7*t9, -c5*t4 + s1*s4*s5 - t10*t8, 0.4318*c1*c2 + 0.0203*c1*c23 + 0.15005*s1 - 0.4318*t4);
-    kernel_v4_store4(T + 4, 16, -c6*s5*t13 + t11*t5 - t12*t2 + t6*t7 + t9, c1*c4*c6 + s1*s23*s5*s6 - t1*t7 - t11*t2 - t12*t5, -c1*s4*s5 - c5*t13 - t0*t10, -0.15005*c1 + 0.4318*c2*s1 + 0.0203*c23*s1 - 0.4318*t13);
-    kernel_v4_store4(T + 8, 16, c6*t10 + c6*t16 - s6*t14, -c6*t14 - s6*t10 - s6*t16, -s5*t15 + t7, 0.4318*c23 + 0.4318*s2 + 0.0203*s23 + 0.67183);
+    const kernel_v4 t1 = c1*c23;
+    const kernel_v4 t2 = -s4*t1 - t0;
+    const kernel_v4 t3 = c1*s23;
+    const kernel_v4 t4 = s1*s4;
+    const kernel_v4 t5 = c1*c23*c4*c5 - c5*t4 - s5*t3;
+    const kernel_v4 t6 = c1*c4;
+    const kernel_v4 t7 = c23*s5;
+    const kernel_v4 t8 = -c23*t4 + t6;
+    const kernel_v4 t9 = c1*s4;
+    const kernel_v4 t10 = s1*s23;
+    const kernel_v4 t11 = c23*c5;
+    const kernel_v4 t12 = c5*t9 - s5*t10 + t0*t11;
+    const kernel_v4 t13 = s23*s4;
+    const kernel_v4 t14 = c4*s23;
+    const kernel_v4 t15 = c5*t14 + t7;
+    kernel_v4_store4(T + 0, 16, c6*t5 + s6*t2, c6*t2 - s6*t5, -c5*t3 + s1*s4*s5 - t6*t7, 0.4318*c1*c2 + 0.15005*s1 + 0.0203*t1 - 0.4318*t3);
+    kernel_v4_store4(T + 4, 16, c6*t12 + s6*t8, c6*t8 - s6*t12, -c5*t10 - s5*t9 - t0*t7, -0.15005*c1 + 0.4318*c2*s1 + 0.0203*c23*s1 - 0.4318*t10);
+    kernel_v4_store4(T + 8, 16, c6*t15 - s6*t13, -c6*t13 - s6*t15, -s5*t14 + t11, 0.4318*c23 + 0.4318*s2 + 0.0203*s23 + 0.67183);
     kernel_v4_store4(T + 12, 16, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
 }
 

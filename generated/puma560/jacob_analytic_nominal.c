@@ -13,7 +13,7 @@
  *
  *   in  q[6] (6, row-major, per state): joint positions (rad or m)
  *   out J[36] (6x6, row-major, per state): jacobian
- * Operations after CSE: 180.
+ * Operations after CSE: 172.
  */
 static inline KERNEL_MATH_INLINE void puma560_jacob_analytic_nominal_one(const double *restrict q, double *restrict J)
 {
@@ -55,14 +55,14 @@ static inline KERNEL_MATH_INLINE void puma560_jacob_analytic_nominal_one(const d
     const double t9 = 0.4318*s23;
     const double t10 = t1*t6 + t1*t8 - t6*t9 - t8*t9;
     const double t11 = c1*c4;
-    const double t12 = c5*c6*s4;
-    const double t13 = c23*s4;
-    const double t14 = c6*s5;
-    const double t15 = s23*t14;
+    const double t12 = c23*s4;
+    const double t13 = -s1*t12 + t11;
+    const double t14 = c5*s4;
+    const double t15 = s23*s5;
     const double t16 = c4*s1;
-    const double t17 = c1*t12 + c23*c5*c6*t16 - s1*s6*t13 - s1*t15 + s6*t11;
-    const double t18 = c1*t13;
-    const double t19 = c1*c23*c4*c5*c6 - c1*t15 - s1*t12 - s6*t16 - s6*t18;
+    const double t17 = c6*(c1*t14 + c23*c5*t16 - s1*t15) + s6*t13;
+    const double t18 = c1*t12 + t16;
+    const double t19 = c6*(c1*c23*c4*c5 - c1*t15 - s1*t14) - s6*t18;
     const double t20 = t17*t17 + t19*t19;
     const double t21 = (1.0/t20);
     const double t22 = t17*t21;
@@ -73,22 +73,21 @@ static inline KERNEL_MATH_INLINE void puma560_jacob_analytic_nominal_one(const d
     const double t27 = t19*t21;
     const double t28 = c1*s23;
     const double t29 = t27*t28;
-    const double t30 = c23*s1*s4 - t11;
+    const double t30 = -t13;
     const double t31 = t22*t30;
-    const double t32 = t16 + t18;
-    const double t33 = t27*t32;
-    const double t34 = c5*s23;
-    const double t35 = c23*s5;
-    const double t36 = -c1*s4*s5 - s1*t34 - t16*t35;
-    const double t37 = t22*t36;
-    const double t38 = -c1*t34 + s1*s4*s5 - t11*t35;
-    const double t39 = t27*t38;
-    const double t40 = (1.0/sqrt(t20));
-    const double t41 = t17*t40;
-    const double t42 = t19*t40;
-    const double t43 = -c1*t42 - s1*t41;
-    const double t44 = c23*t14 + c4*c6*t34 - s23*s4*s6;
-    const double t45 = -s1*t27*t44 + t23*t44;
+    const double t32 = t18*t27;
+    const double t33 = c5*s23;
+    const double t34 = c23*s5;
+    const double t35 = -c1*s4*s5 - s1*t33 - t16*t34;
+    const double t36 = t22*t35;
+    const double t37 = -c1*t33 + s1*s4*s5 - t11*t34;
+    const double t38 = t27*t37;
+    const double t39 = (1.0/sqrt(t20));
+    const double t40 = t17*t39;
+    const double t41 = t19*t39;
+    const double t42 = -c1*t41 - s1*t40;
+    const double t43 = c6*(c4*t33 + t34) - s23*s4*s6;
+    const double t44 = -s1*t27*t43 + t23*t43;
     J[0] = 0.15005*c1 - c2*t0 - s1*t1 + s23*t0;
     J[1] = -s2*t2 - t4;
     J[2] = -t4;
@@ -111,20 +110,20 @@ static inline KERNEL_MATH_INLINE void puma560_jacob_analytic_nominal_one(const d
     J[19] = t24;
     J[20] = t24;
     J[21] = -t26 - t29;
-    J[22] = t31 + t33;
-    J[23] = t37 + t39;
+    J[22] = t31 + t32;
+    J[23] = t36 + t38;
     J[24] = 0.0;
-    J[25] = t43;
-    J[26] = t43;
-    J[27] = -t25*t42 + t28*t41;
-    J[28] = t30*t42 - t32*t41;
-    J[29] = t36*t42 - t38*t41;
+    J[25] = t42;
+    J[26] = t42;
+    J[27] = -t25*t41 + t28*t40;
+    J[28] = -t18*t40 + t30*t41;
+    J[29] = t19*t35*t39 - t37*t40;
     J[30] = 1.0;
-    J[31] = t45;
-    J[32] = t45;
-    J[33] = c23 + t26*t44 + t29*t44;
-    J[34] = s23*s4 - t31*t44 - t33*t44;
-    J[35] = c23*c5 - c4*s23*s5 - t37*t44 - t39*t44;
+    J[31] = t44;
+    J[32] = t44;
+    J[33] = c23 + t26*t43 + t29*t43;
+    J[34] = s23*s4 - t31*t43 - t32*t43;
+    J[35] = c23*c5 - c4*t15 - t36*t43 - t38*t43;
 }
 
 #if KERNEL_MATH_AVX2
@@ -196,14 +195,14 @@ KERNEL_MATH_AVX2_ABI static inline void puma560_jacob_analytic_nominal_four(cons
     const kernel_v4 t9 = 0.4318*s23;
     const kernel_v4 t10 = t1*t6 + t1*t8 - t6*t9 - t8*t9;
     const kernel_v4 t11 = c1*c4;
-    const kernel_v4 t12 = c5*c6*s4;
-    const kernel_v4 t13 = c23*s4;
-    const kernel_v4 t14 = c6*s5;
-    const kernel_v4 t15 = s23*t14;
+    const kernel_v4 t12 = c23*s4;
+    const kernel_v4 t13 = -s1*t12 + t11;
+    const kernel_v4 t14 = c5*s4;
+    const kernel_v4 t15 = s23*s5;
     const kernel_v4 t16 = c4*s1;
-    const kernel_v4 t17 = c1*t12 + c23*c5*c6*t16 - s1*s6*t13 - s1*t15 + s6*t11;
-    const kernel_v4 t18 = c1*t13;
-    const kernel_v4 t19 = c1*c23*c4*c5*c6 - c1*t15 - s1*t12 - s6*t16 - s6*t18;
+    const kernel_v4 t17 = c6*(c1*t14 + c23*c5*t16 - s1*t15) + s6*t13;
+    const kernel_v4 t18 = c1*t12 + t16;
+    const kernel_v4 t19 = c6*(c1*c23*c4*c5 - c1*t15 - s1*t14) - s6*t18;
     const kernel_v4 t20 = t17*t17 + t19*t19;
     const kernel_v4 t21 = (1.0/t20);
     const kernel_v4 t22 = t17*t21;
@@ -214,31 +213,30 @@ KERNEL_MATH_AVX2_ABI static inline void puma560_jacob_analytic_nominal_four(cons
     const kernel_v4 t27 = t19*t21;
     const kernel_v4 t28 = c1*s23;
     const kernel_v4 t29 = t27*t28;
-    const kernel_v4 t30 = c23*s1*s4 - t11;
+    const kernel_v4 t30 = -t13;
     const kernel_v4 t31 = t22*t30;
-    const kernel_v4 t32 = t16 + t18;
-    const kernel_v4 t33 = t27*t32;
-    const kernel_v4 t34 = c5*s23;
-    const kernel_v4 t35 = c23*s5;
-    const kernel_v4 t36 = -c1*s4*s5 - s1*t34 - t16*t35;
-    const kernel_v4 t37 = t22*t36;
-    const kernel_v4 t38 = -c1*t34 + s1*s4*s5 - t11*t35;
-    const kernel_v4 t39 = t27*t38;
-    const kernel_v4 t40 = (1.0/kernel_v4_sqrt(t20));
-    const kernel_v4 t41 = t17*t40;
-    const kernel_v4 t42 = t19*t40;
-    const kernel_v4 t43 = -c1*t42 - s1*t41;
-    const kernel_v4 t44 = c23*t14 + c4*c6*t34 - s23*s4*s6;
-    const kernel_v4 t45 = -s1*t27*t44 + t23*t44;
+    const kernel_v4 t32 = t18*t27;
+    const kernel_v4 t33 = c5*s23;
+    const kernel_v4 t34 = c23*s5;
+    const kernel_v4 t35 = -c1*s4*s5 - s1*t33 - t16*t34;
+    const kernel_v4 t36 = t22*t35;
+    const kernel_v4 t37 = -c1*t33 + s1*s4*s5 - t11*t34;
+    const kernel_v4 t38 = t27*t37;
+    const kernel_v4 t39 = (1.0/kernel_v4_sqrt(t20));
+    const kernel_v4 t40 = t17*t39;
+    const kernel_v4 t41 = t19*t39;
+    const kernel_v4 t42 = -c1*t41 - s1*t40;
+    const kernel_v4 t43 = c6*(c4*t33 + t34) - s23*s4*s6;
+    const kernel_v4 t44 = -s1*t27*t43 + t23*t43;
     kernel_v4_store4(J + 0, 36, 0.15005*c1 - c2*t0 - s1*t1 + s23*t0, -s2*t2 - t4, -t4, kernel_v4_set1(0.0));
     kernel_v4_store4(J + 4, 36, kernel_v4_set1(0.0), kernel_v4_set1(0.0), c1*t1 + c2*t2 + 0.15005*s1 - s23*t2, -s2*t0 - t5);
     kernel_v4_store4(J + 8, 36, -t5, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0));
     kernel_v4_store4(J + 12, 36, kernel_v4_set1(0.0), t10 + t6*t7 + t7*t8, t10, kernel_v4_set1(0.0));
     kernel_v4_store4(J + 16, 36, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), t24);
-    kernel_v4_store4(J + 20, 36, t24, -t26 - t29, t31 + t33, t37 + t39);
-    kernel_v4_store4(J + 24, 36, kernel_v4_set1(0.0), t43, t43, -t25*t42 + t28*t41);
-    kernel_v4_store4(J + 28, 36, t30*t42 - t32*t41, t36*t42 - t38*t41, kernel_v4_set1(1.0), t45);
-    kernel_v4_store4(J + 32, 36, t45, c23 + t26*t44 + t29*t44, s23*s4 - t31*t44 - t33*t44, c23*c5 - c4*s23*s5 - t37*t44 - t39*t44);
+    kernel_v4_store4(J + 20, 36, t24, -t26 - t29, t31 + t32, t36 + t38);
+    kernel_v4_store4(J + 24, 36, kernel_v4_set1(0.0), t42, t42, -t25*t41 + t28*t40);
+    kernel_v4_store4(J + 28, 36, -t18*t40 + t30*t41, t19*t35*t39 - t37*t40, kernel_v4_set1(1.0), t44);
+    kernel_v4_store4(J + 32, 36, t44, c23 + t26*t43 + t29*t43, s23*s4 - t31*t43 - t32*t43, c23*c5 - c4*t15 - t36*t43 - t38*t43);
 }
 
 /* Four states per call of the four-state function; the last count % 4 states through it too,

@@ -14,7 +14,7 @@
  *   in  base[16] (4x4, row-major, shared by a batch): world pose of frame 0 (4x4)
  *   in  tool[16] (4x4, row-major, shared by a batch): pose of the tool in frame n (4x4)
  *   out x[6] (6, row-major, per state): position (m), rpy (rad)
- * Operations after CSE: 256.
+ * Operations after CSE: 231.
  */
 static inline KERNEL_MATH_INLINE void puma560_pose_rpy_one(const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict x)
 {
@@ -76,55 +76,52 @@ static inline KERNEL_MATH_INLINE void puma560_pose_rpy_one(const double *restric
     const double t5 = s23*s5;
     const double t6 = -c4*t5 + t4;
     const double t7 = c5*s23;
-    const double t8 = c23*s5;
-    const double t9 = c4*t8;
-    const double t10 = -c1*t7 - c1*t9 + s1*s4*s5;
-    const double t11 = -c1*s4*s5 - s1*t7 - s1*t9;
-    const double t12 = base11*t10 + base12*t11 + base13*t6;
-    const double t13 = s23*s4;
-    const double t14 = c4*c6;
-    const double t15 = c6*t8 - s6*t13 + t14*t7;
-    const double t16 = c4*s6;
-    const double t17 = c1*t16;
-    const double t18 = c1*s4;
-    const double t19 = c5*c6;
-    const double t20 = c23*s6;
-    const double t21 = s1*s4;
-    const double t22 = c6*t5;
-    const double t23 = s1*t14;
-    const double t24 = -s1*t22 + t17 + t18*t19 - t20*t21 + t23*t4;
-    const double t25 = s1*t16;
-    const double t26 = c1*c23*c4*c5*c6 - c1*t22 - t18*t20 - t19*t21 - t25;
-    const double t27 = base11*t26 + base12*t24 + base13*t15;
-    const double t28 = -c6*t13 - s6*t8 - t16*t7;
-    const double t29 = c23*c6;
-    const double t30 = c1*s23*s5*s6 + c5*s1*s4*s6 - t17*t4 - t18*t29 - t23;
-    const double t31 = c1*c4*c6 - c5*s6*t18 + s1*s23*s5*s6 - t21*t29 - t25*t4;
-    const double t32 = base11*t30 + base12*t31 + base13*t28;
-    const double t33 = base21*t10 + base22*t11 + base23*t6;
-    const double t34 = base21*t26 + base22*t24 + base23*t15;
-    const double t35 = base21*t30 + base22*t31 + base23*t28;
-    const double t36 = base31*t10 + base32*t11 + base33*t6;
-    const double t37 = base31*t26 + base32*t24 + base33*t15;
-    const double t38 = base31*t30 + base32*t31 + base33*t28;
-    const double t39 = t12*tool31 + t27*tool11 + t32*tool21;
-    const double t40 = t33*tool31 + t34*tool11 + t35*tool21;
-    const double t41 = sqrt(t39*t39 + t40*t40);
-    const double t42 = t41 < 1e-12;
+    const double t8 = c1*c4;
+    const double t9 = c23*s5;
+    const double t10 = -c1*t7 + s1*s4*s5 - t8*t9;
+    const double t11 = c4*s1;
+    const double t12 = -c1*s4*s5 - s1*t7 - t11*t9;
+    const double t13 = base11*t10 + base12*t12 + base13*t6;
+    const double t14 = s23*s4;
+    const double t15 = c4*t7 + t9;
+    const double t16 = c6*t15 - s6*t14;
+    const double t17 = c23*s4;
+    const double t18 = -s1*t17 + t8;
+    const double t19 = c5*s4;
+    const double t20 = c1*t19 - s1*t5 + t11*t4;
+    const double t21 = c6*t20 + s6*t18;
+    const double t22 = -c1*t17 - t11;
+    const double t23 = c1*c23*c4*c5 - c1*t5 - s1*t19;
+    const double t24 = c6*t23 + s6*t22;
+    const double t25 = base11*t24 + base12*t21 + base13*t16;
+    const double t26 = -c6*t14 - s6*t15;
+    const double t27 = c6*t18 - s6*t20;
+    const double t28 = c6*t22 - s6*t23;
+    const double t29 = base11*t28 + base12*t27 + base13*t26;
+    const double t30 = base21*t10 + base22*t12 + base23*t6;
+    const double t31 = base21*t24 + base22*t21 + base23*t16;
+    const double t32 = base21*t28 + base22*t27 + base23*t26;
+    const double t33 = base31*t10 + base32*t12 + base33*t6;
+    const double t34 = base31*t24 + base32*t21 + base33*t16;
+    const double t35 = base31*t28 + base32*t27 + base33*t26;
+    const double t36 = t13*tool31 + t25*tool11 + t29*tool21;
+    const double t37 = t30*tool31 + t31*tool11 + t32*tool21;
+    const double t38 = sqrt(t36*t36 + t37*t37);
+    const double t39 = t38 < 1e-12;
     /* 4 atan2, 4 per call (kernel_math.h). */
     double atan2_0[4];
-    kernel_atan2_4(4, t36*tool32 + t37*tool12 + t38*tool22, -t36*tool31 - t37*tool11 - t38*tool21, t40, -t12*tool32 - t27*tool12 - t32*tool22, t36*tool33 + t37*tool13 + t38*tool23, t41, t39, t33*tool32 + t34*tool12 + t35*tool22, atan2_0);
-    x[0] = base11*t2 + base12*t3 + base13*t0 + base14 + t12*tool34 + t27*tool14 + t32*tool24;
-    x[1] = base21*t2 + base22*t3 + base23*t0 + base24 + t33*tool34 + t34*tool14 + t35*tool24;
-    x[2] = base31*t2 + base32*t3 + base33*t0 + base34 + t36*tool34 + t37*tool14 + t38*tool24;
-    x[3] = ((t42) ? (
+    kernel_atan2_4(4, t33*tool32 + t34*tool12 + t35*tool22, -t33*tool31 - t34*tool11 - t35*tool21, t37, -t13*tool32 - t25*tool12 - t29*tool22, t33*tool33 + t34*tool13 + t35*tool23, t38, t36, t30*tool32 + t31*tool12 + t32*tool22, atan2_0);
+    x[0] = base11*t2 + base12*t3 + base13*t0 + base14 + t13*tool34 + t25*tool14 + t29*tool24;
+    x[1] = base21*t2 + base22*t3 + base23*t0 + base24 + t30*tool34 + t31*tool14 + t32*tool24;
+    x[2] = base31*t2 + base32*t3 + base33*t0 + base34 + t33*tool34 + t34*tool14 + t35*tool24;
+    x[3] = ((t39) ? (
    0.0
 )
 : (
    atan2_0[0]
 ));
     x[4] = atan2_0[1];
-    x[5] = ((t42) ? (
+    x[5] = ((t39) ? (
    atan2_0[3]
 )
 : (
@@ -221,49 +218,46 @@ KERNEL_MATH_AVX2_ABI static inline void puma560_pose_rpy_four(const double *rest
     const kernel_v4 t5 = s23*s5;
     const kernel_v4 t6 = -c4*t5 + t4;
     const kernel_v4 t7 = c5*s23;
-    const kernel_v4 t8 = c23*s5;
-    const kernel_v4 t9 = c4*t8;
-    const kernel_v4 t10 = -c1*t7 - c1*t9 + s1*s4*s5;
-    const kernel_v4 t11 = -c1*s4*s5 - s1*t7 - s1*t9;
-    const kernel_v4 t12 = base11*t10 + base12*t11 + base13*t6;
-    const kernel_v4 t13 = s23*s4;
-    const kernel_v4 t14 = c4*c6;
-    const kernel_v4 t15 = c6*t8 - s6*t13 + t14*t7;
-    const kernel_v4 t16 = c4*s6;
-    const kernel_v4 t17 = c1*t16;
-    const kernel_v4 t18 = c1*s4;
-    const kernel_v4 t19 = c5*c6;
-    const kernel_v4 t20 = c23*s6;
-    const kernel_v4 t21 = s1*s4;
-    const kernel_v4 t22 = c6*t5;
-    const kernel_v4 t23 = s1*t14;
-    const kernel_v4 t24 = -s1*t22 + t17 + t18*t19 - t20*t21 + t23*t4;
-    const kernel_v4 t25 = s1*t16;
-    const kernel_v4 t26 = c1*c23*c4*c5*c6 - c1*t22 - t18*t20 - t19*t21 - t25;
-    const kernel_v4 t27 = base11*t26 + base12*t24 + base13*t15;
-    const kernel_v4 t28 = -c6*t13 - s6*t8 - t16*t7;
-    const kernel_v4 t29 = c23*c6;
-    const kernel_v4 t30 = c1*s23*s5*s6 + c5*s1*s4*s6 - t17*t4 - t18*t29 - t23;
-    const kernel_v4 t31 = c1*c4*c6 - c5*s6*t18 + s1*s23*s5*s6 - t21*t29 - t25*t4;
-    const kernel_v4 t32 = base11*t30 + base12*t31 + base13*t28;
-    const kernel_v4 t33 = base21*t10 + base22*t11 + base23*t6;
-    const kernel_v4 t34 = base21*t26 + base22*t24 + base23*t15;
-    const kernel_v4 t35 = base21*t30 + base22*t31 + base23*t28;
-    const kernel_v4 t36 = base31*t10 + base32*t11 + base33*t6;
-    const kernel_v4 t37 = base31*t26 + base32*t24 + base33*t15;
-    const kernel_v4 t38 = base31*t30 + base32*t31 + base33*t28;
-    const kernel_v4 t39 = t12*tool31 + t27*tool11 + t32*tool21;
-    const kernel_v4 t40 = t33*tool31 + t34*tool11 + t35*tool21;
-    const kernel_v4 t41 = kernel_v4_sqrt(t39*t39 + t40*t40);
-    const kernel_m4 t42 = (t41 < 1e-12);
+    const kernel_v4 t8 = c1*c4;
+    const kernel_v4 t9 = c23*s5;
+    const kernel_v4 t10 = -c1*t7 + s1*s4*s5 - t8*t9;
+    const kernel_v4 t11 = c4*s1;
+    const kernel_v4 t12 = -c1*s4*s5 - s1*t7 - t11*t9;
+    const kernel_v4 t13 = base11*t10 + base12*t12 + base13*t6;
+    const kernel_v4 t14 = s23*s4;
+    const kernel_v4 t15 = c4*t7 + t9;
+    const kernel_v4 t16 = c6*t15 - s6*t14;
+    const kernel_v4 t17 = c23*s4;
+    const kernel_v4 t18 = -s1*t17 + t8;
+    const kernel_v4 t19 = c5*s4;
+    const kernel_v4 t20 = c1*t19 - s1*t5 + t11*t4;
+    const kernel_v4 t21 = c6*t20 + s6*t18;
+    const kernel_v4 t22 = -c1*t17 - t11;
+    const kernel_v4 t23 = c1*c23*c4*c5 - c1*t5 - s1*t19;
+    const kernel_v4 t24 = c6*t23 + s6*t22;
+    const kernel_v4 t25 = base11*t24 + base12*t21 + base13*t16;
+    const kernel_v4 t26 = -c6*t14 - s6*t15;
+    const kernel_v4 t27 = c6*t18 - s6*t20;
+    const kernel_v4 t28 = c6*t22 - s6*t23;
+    const kernel_v4 t29 = base11*t28 + base12*t27 + base13*t26;
+    const kernel_v4 t30 = base21*t10 + base22*t12 + base23*t6;
+    const kernel_v4 t31 = base21*t24 + base22*t21 + base23*t16;
+    const kernel_v4 t32 = base21*t28 + base22*t27 + base23*t26;
+    const kernel_v4 t33 = base31*t10 + base32*t12 + base33*t6;
+    const kernel_v4 t34 = base31*t24 + base32*t21 + base33*t16;
+    const kernel_v4 t35 = base31*t28 + base32*t27 + base33*t26;
+    const kernel_v4 t36 = t13*tool31 + t25*tool11 + t29*tool21;
+    const kernel_v4 t37 = t30*tool31 + t31*tool11 + t32*tool21;
+    const kernel_v4 t38 = kernel_v4_sqrt(t36*t36 + t37*t37);
+    const kernel_m4 t39 = (t38 < 1e-12);
     kernel_v4 atan2_0[4];
-    atan2_0[0] = kernel_v4_atan2(t36*tool32 + t37*tool12 + t38*tool22, t36*tool33 + t37*tool13 + t38*tool23);
-    atan2_0[1] = kernel_v4_atan2(-t36*tool31 - t37*tool11 - t38*tool21, t41);
-    atan2_0[2] = kernel_v4_atan2(t40, t39);
-    atan2_0[3] = kernel_v4_atan2(-t12*tool32 - t27*tool12 - t32*tool22, t33*tool32 + t34*tool12 + t35*tool22);
-    kernel_v4_store4(x + 0, 6, base11*t2 + base12*t3 + base13*t0 + base14 + t12*tool34 + t27*tool14 + t32*tool24, base21*t2 + base22*t3 + base23*t0 + base24 + t33*tool34 + t34*tool14 + t35*tool24, base31*t2 + base32*t3 + base33*t0 + base34 + t36*tool34 + t37*tool14 + t38*tool24, kernel_v4_select(t42, kernel_v4_set1(0.0), atan2_0[0]));
+    atan2_0[0] = kernel_v4_atan2(t33*tool32 + t34*tool12 + t35*tool22, t33*tool33 + t34*tool13 + t35*tool23);
+    atan2_0[1] = kernel_v4_atan2(-t33*tool31 - t34*tool11 - t35*tool21, t38);
+    atan2_0[2] = kernel_v4_atan2(t37, t36);
+    atan2_0[3] = kernel_v4_atan2(-t13*tool32 - t25*tool12 - t29*tool22, t30*tool32 + t31*tool12 + t32*tool22);
+    kernel_v4_store4(x + 0, 6, base11*t2 + base12*t3 + base13*t0 + base14 + t13*tool34 + t25*tool14 + t29*tool24, base21*t2 + base22*t3 + base23*t0 + base24 + t30*tool34 + t31*tool14 + t32*tool24, base31*t2 + base32*t3 + base33*t0 + base34 + t33*tool34 + t34*tool14 + t35*tool24, kernel_v4_select(t39, kernel_v4_set1(0.0), atan2_0[0]));
     kernel_v4_store(x + 4, 6, atan2_0[1]);
-    kernel_v4_store(x + 5, 6, kernel_v4_select(t42, atan2_0[3], atan2_0[2]));
+    kernel_v4_store(x + 5, 6, kernel_v4_select(t39, atan2_0[3], atan2_0[2]));
 }
 
 /* Four states per call of the four-state function; the last count % 4 states through it too,

@@ -13,7 +13,7 @@
  *
  *   in  q[6] (6, row-major, per state): joint positions (rad or m)
  *   out x[6] (6, row-major, per state): position (m), rpy (rad)
- * Operations after CSE: 122.
+ * Operations after CSE: 101.
  */
 static inline KERNEL_MATH_INLINE void puma560_pose_rpy_nominal_one(const double *restrict q, double *restrict x)
 {
@@ -44,40 +44,34 @@ static inline KERNEL_MATH_INLINE void puma560_pose_rpy_nominal_one(const double 
     const double s23 = sin_0[5];
     const double c23 = cos_0[5];
     const double t0 = 0.4318*c1;
-    const double t1 = c4*s6;
-    const double t2 = c1*t1;
-    const double t3 = c1*s4;
-    const double t4 = c5*c6;
-    const double t5 = c23*s6;
-    const double t6 = s1*s4;
-    const double t7 = s23*s5;
-    const double t8 = c6*t7;
-    const double t9 = c23*c5;
-    const double t10 = c4*c6;
-    const double t11 = s1*t10;
-    const double t12 = -s1*t8 + t11*t9 + t2 + t3*t4 - t5*t6;
-    const double t13 = s1*t1;
-    const double t14 = c1*c23*c4*c5*c6 - c1*t8 - t13 - t3*t5 - t4*t6;
-    const double t15 = sqrt(t12*t12 + t14*t14);
-    const double t16 = t15 < 1e-12;
-    const double t17 = c23*s5;
-    const double t18 = c5*s23;
-    const double t19 = c23*c6;
-    const double t20 = c5*s6;
+    const double t1 = c23*s4;
+    const double t2 = c1*c4 - s1*t1;
+    const double t3 = c5*s4;
+    const double t4 = s23*s5;
+    const double t5 = c4*s1;
+    const double t6 = c23*c5;
+    const double t7 = c1*t3 - s1*t4 + t5*t6;
+    const double t8 = c6*t7 + s6*t2;
+    const double t9 = -c1*t1 - t5;
+    const double t10 = c1*c23*c4*c5 - c1*t4 - s1*t3;
+    const double t11 = c6*t10 + s6*t9;
+    const double t12 = sqrt(t11*t11 + t8*t8);
+    const double t13 = t12 < 1e-12;
+    const double t14 = c23*s5 + c4*c5*s23;
     /* 4 atan2, 4 per call (kernel_math.h). */
     double atan2_0[4];
-    kernel_atan2_4(4, -c6*s23*s4 - s6*t17 - t1*t18, -c6*t17 + s23*s4*s6 - t10*t18, t12, -c1*s6*t7 + t11 + t19*t3 + t2*t9 - t20*t6, -c4*t7 + t9, t15, t14, c1*c4*c6 + s1*s23*s5*s6 - t13*t9 - t19*t6 - t20*t3, atan2_0);
+    kernel_atan2_4(4, -c6*s23*s4 - s6*t14, -c6*t14 + s23*s4*s6, t8, -c6*t9 + s6*t10, -c4*t4 + t6, t12, t11, c6*t2 - s6*t7, atan2_0);
     x[0] = 0.0203*c1*c23 + c2*t0 + 0.15005*s1 - s23*t0;
     x[1] = -0.15005*c1 + 0.4318*c2*s1 + 0.0203*c23*s1 - 0.4318*s1*s23;
     x[2] = 0.4318*c23 + 0.4318*s2 + 0.0203*s23 + 0.67183;
-    x[3] = ((t16) ? (
+    x[3] = ((t13) ? (
    0.0
 )
 : (
    atan2_0[0]
 ));
     x[4] = atan2_0[1];
-    x[5] = ((t16) ? (
+    x[5] = ((t13) ? (
    atan2_0[3]
 )
 : (
@@ -143,34 +137,28 @@ KERNEL_MATH_AVX2_ABI static inline void puma560_pose_rpy_nominal_four(const doub
     const kernel_v4 s23 = sin_0[5];
     const kernel_v4 c23 = cos_0[5];
     const kernel_v4 t0 = 0.4318*c1;
-    const kernel_v4 t1 = c4*s6;
-    const kernel_v4 t2 = c1*t1;
-    const kernel_v4 t3 = c1*s4;
-    const kernel_v4 t4 = c5*c6;
-    const kernel_v4 t5 = c23*s6;
-    const kernel_v4 t6 = s1*s4;
-    const kernel_v4 t7 = s23*s5;
-    const kernel_v4 t8 = c6*t7;
-    const kernel_v4 t9 = c23*c5;
-    const kernel_v4 t10 = c4*c6;
-    const kernel_v4 t11 = s1*t10;
-    const kernel_v4 t12 = -s1*t8 + t11*t9 + t2 + t3*t4 - t5*t6;
-    const kernel_v4 t13 = s1*t1;
-    const kernel_v4 t14 = c1*c23*c4*c5*c6 - c1*t8 - t13 - t3*t5 - t4*t6;
-    const kernel_v4 t15 = kernel_v4_sqrt(t12*t12 + t14*t14);
-    const kernel_m4 t16 = (t15 < 1e-12);
-    const kernel_v4 t17 = c23*s5;
-    const kernel_v4 t18 = c5*s23;
-    const kernel_v4 t19 = c23*c6;
-    const kernel_v4 t20 = c5*s6;
+    const kernel_v4 t1 = c23*s4;
+    const kernel_v4 t2 = c1*c4 - s1*t1;
+    const kernel_v4 t3 = c5*s4;
+    const kernel_v4 t4 = s23*s5;
+    const kernel_v4 t5 = c4*s1;
+    const kernel_v4 t6 = c23*c5;
+    const kernel_v4 t7 = c1*t3 - s1*t4 + t5*t6;
+    const kernel_v4 t8 = c6*t7 + s6*t2;
+    const kernel_v4 t9 = -c1*t1 - t5;
+    const kernel_v4 t10 = c1*c23*c4*c5 - c1*t4 - s1*t3;
+    const kernel_v4 t11 = c6*t10 + s6*t9;
+    const kernel_v4 t12 = kernel_v4_sqrt(t11*t11 + t8*t8);
+    const kernel_m4 t13 = (t12 < 1e-12);
+    const kernel_v4 t14 = c23*s5 + c4*c5*s23;
     kernel_v4 atan2_0[4];
-    atan2_0[0] = kernel_v4_atan2(-c6*s23*s4 - s6*t17 - t1*t18, -c4*t7 + t9);
-    atan2_0[1] = kernel_v4_atan2(-c6*t17 + s23*s4*s6 - t10*t18, t15);
-    atan2_0[2] = kernel_v4_atan2(t12, t14);
-    atan2_0[3] = kernel_v4_atan2(-c1*s6*t7 + t11 + t19*t3 + t2*t9 - t20*t6, c1*c4*c6 + s1*s23*s5*s6 - t13*t9 - t19*t6 - t20*t3);
-    kernel_v4_store4(x + 0, 6, 0.0203*c1*c23 + c2*t0 + 0.15005*s1 - s23*t0, -0.15005*c1 + 0.4318*c2*s1 + 0.0203*c23*s1 - 0.4318*s1*s23, 0.4318*c23 + 0.4318*s2 + 0.0203*s23 + 0.67183, kernel_v4_select(t16, kernel_v4_set1(0.0), atan2_0[0]));
+    atan2_0[0] = kernel_v4_atan2(-c6*s23*s4 - s6*t14, -c4*t4 + t6);
+    atan2_0[1] = kernel_v4_atan2(-c6*t14 + s23*s4*s6, t12);
+    atan2_0[2] = kernel_v4_atan2(t8, t11);
+    atan2_0[3] = kernel_v4_atan2(-c6*t9 + s6*t10, c6*t2 - s6*t7);
+    kernel_v4_store4(x + 0, 6, 0.0203*c1*c23 + c2*t0 + 0.15005*s1 - s23*t0, -0.15005*c1 + 0.4318*c2*s1 + 0.0203*c23*s1 - 0.4318*s1*s23, 0.4318*c23 + 0.4318*s2 + 0.0203*s23 + 0.67183, kernel_v4_select(t13, kernel_v4_set1(0.0), atan2_0[0]));
     kernel_v4_store(x + 4, 6, atan2_0[1]);
-    kernel_v4_store(x + 5, 6, kernel_v4_select(t16, atan2_0[3], atan2_0[2]));
+    kernel_v4_store(x + 5, 6, kernel_v4_select(t13, atan2_0[3], atan2_0[2]));
 }
 
 /* Four states per call of the four-state function; the last count % 4 states through it too,

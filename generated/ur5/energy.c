@@ -14,7 +14,7 @@
  *   in  parameters[84] (84, row-major, shared by a batch): dynamic parameters, per link XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc_pos Fc_neg Fv
  *   in  gravity[3] (3, row-major, shared by a batch): gravity acceleration in frame 0 (m/s^2)
  *   out E[2] (2, row-major, per state): kinetic, potential (J)
- * Operations after CSE: 1234.
+ * Operations after CSE: 1223.
  */
 static inline KERNEL_MATH_INLINE void ur5_energy_one(const double *restrict q, const double *restrict qd, const double *restrict parameters, const double *restrict gravity, double *restrict E)
 {
@@ -315,19 +315,19 @@ static inline KERNEL_MATH_INLINE void ur5_energy_one(const double *restrict q, c
     const double t194 = -0.10915*s1 + t188;
     const double t195 = s1*s234;
     const double t196 = 0.10915*c1 + t190;
-    const double t197 = c234*s6;
-    const double t198 = c5*s234;
-    const double t199 = c234*c6;
-    const double t200 = s1*s5;
-    const double t201 = c1*c5;
-    const double t202 = c1*s5;
-    const double t203 = -c234*t202 + c5*s1;
-    const double t204 = -0.09465*c1*s234 + t194;
-    const double t205 = -c234*t200 - t201;
+    const double t197 = c5*s234;
+    const double t198 = s1*s5;
+    const double t199 = c1*c5;
+    const double t200 = c234*t199 + t198;
+    const double t201 = c1*s5;
+    const double t202 = -c234*t201 + c5*s1;
+    const double t203 = -0.09465*c1*s234 + t194;
+    const double t204 = c234*c5*s1 - t201;
+    const double t205 = -c234*t198 - t199;
     const double t206 = -0.09465*s1*s234 + t196;
     const double t207 = c234*t4;
     E[0] = (1.0/2.0)*qd1*(qd1*(Ia1 + 0.180625*M2*t24 + M3*t177 + M4*(t139*t139 + t177 + t56*t56) + M5*(t138*t138 + t180 + t59*t59) + M6*(t180 + t61*t61 + t62*t62) - MX2*t25 + MY3*t176*t48 - MY4*t135*t56 + YY1 + c2*(XY2*s2 + YY2*c2) + s2*(XX2*s2 + XY2*c2) - t102*t65 + t132*t59 + t133*t92 + t134*t92 - t135*(-MX4*t176 + MY4*t56) + t135*(XZ4*t52 + ZZ4*t135) - t136*t64 + t137*t53 + t138*t162 + t140*t64 + t141*t64 - t142*t53 + t174*t175 + t174*(-MX2*c2 + MY2*s2) - t176*t178 + t176*(MX4*t135 - MZ4*t52) + t176*(MY3*t48 - t178) + t179*t52 + t48*(XX3*t48 + XY3*t50) + t50*(XY3*t48 + YY3*t50) - t52*(MZ4*t176 - t179) + t52*(XX4*t52 + XZ4*t135) + t61*t98 + t62*t99 - t64*t68 + t65*(-t100 + t101 + t95) - t66*t94 + t66*t97 - t67*t93 + t67*t96) + qd2*t173 + qd3*t167 + qd4*t144 + qd5*t103 + qd6*t69) + (1.0/2.0)*qd2*(qd1*t173 + qd2*(Ia2 + M2*t168*t168 + M3*(t28*t28 + t29*t29) + M4*(t126*t126 + t30*t30) + M5*(t104*t169 + t125*t125 + t170) + M6*(t170 + t36*t36 + t37*t37) + 2.0*MX2*t168 + ZZ2 - t104*t171 - t105*t171 - t108*t88 + 2.0*t124 + t125*t152 - 2.0*t127 + t128 + t154 + 2.0*t158 - 2.0*t159 + t36*t81 + t37*t80) + qd3*t160 + qd4*t130 + qd5*t91 + qd6*t39) + (1.0/2.0)*qd3*(qd1*t167 + qd2*t160 + qd3*(Ia3 + M3*t145 + M4*(s4*s4*t145 + t146) + M5*(t104*t147 + t146 + t148) + M6*(t148 + t19*t19 + t20*t20) + 2.0*t117 + 2.0*t118 + t120 + 2.0*t149 + t155) + qd4*t121 + qd5*t87 + qd6*t22) + (1.0/2.0)*qd4*(qd1*t144 + qd2*t130 + qd3*t121 + qd4*(Ia4 + M5*(0.0089586225*t104 + t106) + M6*(t106 + t5*t5 + t6*t6) + c5*t7 - t104*t107 - t105*t107 + t112 + t76*t9 - t77*t8) + qd5*t83 + qd6*t11) + (1.0/2.0)*qd5*(qd1*t103 + qd2*t91 + qd3*t87 + qd4*t83 + qd5*(Ia5 + M6*(0.00677329*t70 + 0.00677329*t72) + YY5 - c6*(-YY6*c6 - t73) - s6*(-XX6*s6 - t74) + t70*t71 + t71*t72) + qd6*t2) + (1.0/2.0)*qd6*(qd1*t69 + qd2*t39 + qd3*t22 + qd4*t11 + qd5*t2 + qd6*(Ia6 + ZZ6));
-    E[1] = -gx*(MX1*c1 + MZ1*s1) - gx*(-M2*t184 + MX2*c1*c2 + MZ2*s1 - c1*t175) - gx*(-M3*t188 + MX3*t186 + MZ3*s1 - c1*t187) - gx*(-M4*t194 + MY4*s1 + MZ4*t193 + c1*t192) - gx*(-M5*t204 + MX5*(c234*t201 + t200) - MY5*t193 + MZ5*t203) - gx*(M6*(-c1*t207 + 0.0823*c5*s1 - t204) + MX6*(c6*t200 - s6*t193 + t199*t201) + MY6*(-c6*t193 - s6*t200 - t197*t201) + MZ6*t203) - gy*(MX1*s1 - MZ1*c1) - gy*(-M2*t185 + MX2*c2*s1 - MZ2*c1 - s1*t175) - gy*(-M3*t190 + MX3*t189 - MZ3*c1 - s1*t187) - gy*(-M4*t196 - MY4*c1 + MZ4*t195 + s1*t192) - gy*(-M5*t206 + MX5*(c234*c5*s1 - t202) - MY5*t195 + MZ5*t205) - gy*(M6*(-s1*t207 - 0.0823*t201 - t206) + MX6*(c234*c5*c6*s1 - c6*t202 - s6*t195) + MY6*(c1*s5*s6 - c5*s1*t197 - c6*t195) + MZ6*t205) - gz*(0.089159*M1 + MY1) - gz*(-M2*t181 + MX2*s2 + MY2*c2) - gz*(M3*t183 + MX3*s23 + MY3*c23) - gz*(M4*t183 + MX4*s234 - MZ4*c234) - gz*(-M5*t191 + MY5*c234 + s234*t150 - s234*t151) - gz*(M6*(-s234*t4 - t191) + MX6*(c6*t198 + t197) + MY6*(-s6*t198 + t199) - MZ6*s234*s5);
+    E[1] = -gx*(MX1*c1 + MZ1*s1) - gx*(-M2*t184 + MX2*c1*c2 + MZ2*s1 - c1*t175) - gx*(-M3*t188 + MX3*t186 + MZ3*s1 - c1*t187) - gx*(-M4*t194 + MY4*s1 + MZ4*t193 + c1*t192) - gx*(-M5*t203 + MX5*t200 - MY5*t193 + MZ5*t202) - gx*(M6*(-c1*t207 + 0.0823*c5*s1 - t203) + MX6*(c6*t200 - s6*t193) + MY6*(-c6*t193 - s6*t200) + MZ6*t202) - gy*(MX1*s1 - MZ1*c1) - gy*(-M2*t185 + MX2*c2*s1 - MZ2*c1 - s1*t175) - gy*(-M3*t190 + MX3*t189 - MZ3*c1 - s1*t187) - gy*(-M4*t196 - MY4*c1 + MZ4*t195 + s1*t192) - gy*(-M5*t206 + MX5*t204 - MY5*t195 + MZ5*t205) - gy*(M6*(-s1*t207 - 0.0823*t199 - t206) + MX6*(c6*t204 - s6*t195) + MY6*(-c6*t195 - s6*t204) + MZ6*t205) - gz*(0.089159*M1 + MY1) - gz*(-M2*t181 + MX2*s2 + MY2*c2) - gz*(M3*t183 + MX3*s23 + MY3*c23) - gz*(M4*t183 + MX4*s234 - MZ4*c234) - gz*(-M5*t191 + MY5*c234 + s234*t150 - s234*t151) - gz*(M6*(-s234*t4 - t191) + MX6*(c234*s6 + c6*t197) + MY6*(c234*c6 - s6*t197) - MZ6*s234*s5);
 }
 
 #if KERNEL_MATH_AVX2
@@ -662,19 +662,19 @@ KERNEL_MATH_AVX2_ABI static inline void ur5_energy_four(const double *restrict q
     const kernel_v4 t194 = -0.10915*s1 + t188;
     const kernel_v4 t195 = s1*s234;
     const kernel_v4 t196 = 0.10915*c1 + t190;
-    const kernel_v4 t197 = c234*s6;
-    const kernel_v4 t198 = c5*s234;
-    const kernel_v4 t199 = c234*c6;
-    const kernel_v4 t200 = s1*s5;
-    const kernel_v4 t201 = c1*c5;
-    const kernel_v4 t202 = c1*s5;
-    const kernel_v4 t203 = -c234*t202 + c5*s1;
-    const kernel_v4 t204 = -0.09465*c1*s234 + t194;
-    const kernel_v4 t205 = -c234*t200 - t201;
+    const kernel_v4 t197 = c5*s234;
+    const kernel_v4 t198 = s1*s5;
+    const kernel_v4 t199 = c1*c5;
+    const kernel_v4 t200 = c234*t199 + t198;
+    const kernel_v4 t201 = c1*s5;
+    const kernel_v4 t202 = -c234*t201 + c5*s1;
+    const kernel_v4 t203 = -0.09465*c1*s234 + t194;
+    const kernel_v4 t204 = c234*c5*s1 - t201;
+    const kernel_v4 t205 = -c234*t198 - t199;
     const kernel_v4 t206 = -0.09465*s1*s234 + t196;
     const kernel_v4 t207 = c234*t4;
     kernel_v4_store(E + 0, 2, (1.0/2.0)*qd1*(qd1*(Ia1 + 0.180625*M2*t24 + M3*t177 + M4*(t139*t139 + t177 + t56*t56) + M5*(t138*t138 + t180 + t59*t59) + M6*(t180 + t61*t61 + t62*t62) - MX2*t25 + MY3*t176*t48 - MY4*t135*t56 + YY1 + c2*(XY2*s2 + YY2*c2) + s2*(XX2*s2 + XY2*c2) - t102*t65 + t132*t59 + t133*t92 + t134*t92 - t135*(-MX4*t176 + MY4*t56) + t135*(XZ4*t52 + ZZ4*t135) - t136*t64 + t137*t53 + t138*t162 + t140*t64 + t141*t64 - t142*t53 + t174*t175 + t174*(-MX2*c2 + MY2*s2) - t176*t178 + t176*(MX4*t135 - MZ4*t52) + t176*(MY3*t48 - t178) + t179*t52 + t48*(XX3*t48 + XY3*t50) + t50*(XY3*t48 + YY3*t50) - t52*(MZ4*t176 - t179) + t52*(XX4*t52 + XZ4*t135) + t61*t98 + t62*t99 - t64*t68 + t65*(-t100 + t101 + t95) - t66*t94 + t66*t97 - t67*t93 + t67*t96) + qd2*t173 + qd3*t167 + qd4*t144 + qd5*t103 + qd6*t69) + (1.0/2.0)*qd2*(qd1*t173 + qd2*(Ia2 + M2*t168*t168 + M3*(t28*t28 + t29*t29) + M4*(t126*t126 + t30*t30) + M5*(t104*t169 + t125*t125 + t170) + M6*(t170 + t36*t36 + t37*t37) + 2.0*MX2*t168 + ZZ2 - t104*t171 - t105*t171 - t108*t88 + 2.0*t124 + t125*t152 - 2.0*t127 + t128 + t154 + 2.0*t158 - 2.0*t159 + t36*t81 + t37*t80) + qd3*t160 + qd4*t130 + qd5*t91 + qd6*t39) + (1.0/2.0)*qd3*(qd1*t167 + qd2*t160 + qd3*(Ia3 + M3*t145 + M4*(s4*s4*t145 + t146) + M5*(t104*t147 + t146 + t148) + M6*(t148 + t19*t19 + t20*t20) + 2.0*t117 + 2.0*t118 + t120 + 2.0*t149 + t155) + qd4*t121 + qd5*t87 + qd6*t22) + (1.0/2.0)*qd4*(qd1*t144 + qd2*t130 + qd3*t121 + qd4*(Ia4 + M5*(0.0089586225*t104 + t106) + M6*(t106 + t5*t5 + t6*t6) + c5*t7 - t104*t107 - t105*t107 + t112 + t76*t9 - t77*t8) + qd5*t83 + qd6*t11) + (1.0/2.0)*qd5*(qd1*t103 + qd2*t91 + qd3*t87 + qd4*t83 + qd5*(Ia5 + M6*(0.00677329*t70 + 0.00677329*t72) + YY5 - c6*(-YY6*c6 - t73) - s6*(-XX6*s6 - t74) + t70*t71 + t71*t72) + qd6*t2) + (1.0/2.0)*qd6*(qd1*t69 + qd2*t39 + qd3*t22 + qd4*t11 + qd5*t2 + qd6*(Ia6 + ZZ6)));
-    kernel_v4_store(E + 1, 2, -gx*(MX1*c1 + MZ1*s1) - gx*(-M2*t184 + MX2*c1*c2 + MZ2*s1 - c1*t175) - gx*(-M3*t188 + MX3*t186 + MZ3*s1 - c1*t187) - gx*(-M4*t194 + MY4*s1 + MZ4*t193 + c1*t192) - gx*(-M5*t204 + MX5*(c234*t201 + t200) - MY5*t193 + MZ5*t203) - gx*(M6*(-c1*t207 + 0.0823*c5*s1 - t204) + MX6*(c6*t200 - s6*t193 + t199*t201) + MY6*(-c6*t193 - s6*t200 - t197*t201) + MZ6*t203) - gy*(MX1*s1 - MZ1*c1) - gy*(-M2*t185 + MX2*c2*s1 - MZ2*c1 - s1*t175) - gy*(-M3*t190 + MX3*t189 - MZ3*c1 - s1*t187) - gy*(-M4*t196 - MY4*c1 + MZ4*t195 + s1*t192) - gy*(-M5*t206 + MX5*(c234*c5*s1 - t202) - MY5*t195 + MZ5*t205) - gy*(M6*(-s1*t207 - 0.0823*t201 - t206) + MX6*(c234*c5*c6*s1 - c6*t202 - s6*t195) + MY6*(c1*s5*s6 - c5*s1*t197 - c6*t195) + MZ6*t205) - gz*(0.089159*M1 + MY1) - gz*(-M2*t181 + MX2*s2 + MY2*c2) - gz*(M3*t183 + MX3*s23 + MY3*c23) - gz*(M4*t183 + MX4*s234 - MZ4*c234) - gz*(-M5*t191 + MY5*c234 + s234*t150 - s234*t151) - gz*(M6*(-s234*t4 - t191) + MX6*(c6*t198 + t197) + MY6*(-s6*t198 + t199) - MZ6*s234*s5));
+    kernel_v4_store(E + 1, 2, -gx*(MX1*c1 + MZ1*s1) - gx*(-M2*t184 + MX2*c1*c2 + MZ2*s1 - c1*t175) - gx*(-M3*t188 + MX3*t186 + MZ3*s1 - c1*t187) - gx*(-M4*t194 + MY4*s1 + MZ4*t193 + c1*t192) - gx*(-M5*t203 + MX5*t200 - MY5*t193 + MZ5*t202) - gx*(M6*(-c1*t207 + 0.0823*c5*s1 - t203) + MX6*(c6*t200 - s6*t193) + MY6*(-c6*t193 - s6*t200) + MZ6*t202) - gy*(MX1*s1 - MZ1*c1) - gy*(-M2*t185 + MX2*c2*s1 - MZ2*c1 - s1*t175) - gy*(-M3*t190 + MX3*t189 - MZ3*c1 - s1*t187) - gy*(-M4*t196 - MY4*c1 + MZ4*t195 + s1*t192) - gy*(-M5*t206 + MX5*t204 - MY5*t195 + MZ5*t205) - gy*(M6*(-s1*t207 - 0.0823*t199 - t206) + MX6*(c6*t204 - s6*t195) + MY6*(-c6*t195 - s6*t204) + MZ6*t205) - gz*(0.089159*M1 + MY1) - gz*(-M2*t181 + MX2*s2 + MY2*c2) - gz*(M3*t183 + MX3*s23 + MY3*c23) - gz*(M4*t183 + MX4*s234 - MZ4*c234) - gz*(-M5*t191 + MY5*c234 + s234*t150 - s234*t151) - gz*(M6*(-s234*t4 - t191) + MX6*(c234*s6 + c6*t197) + MY6*(c234*c6 - s6*t197) - MZ6*s234*s5));
 }
 
 /* Four states per call of the four-state function; the last count % 4 states through it too,

@@ -12,7 +12,7 @@
  *
  *   in  q[6] (6, row-major, per state): joint positions (rad or m)
  *   out T[16] (4x4, row-major, per state): tool pose
- * Operations after CSE: 98.
+ * Operations after CSE: 92.
  */
 static inline KERNEL_MATH_INLINE void ur5_fkine_nominal_one(const double *restrict q, double *restrict T)
 {
@@ -42,29 +42,29 @@ static inline KERNEL_MATH_INLINE void ur5_fkine_nominal_one(const double *restri
     const double c23 = cos_0[4];
     const double s234 = sin_0[5];
     const double c234 = cos_0[5];
-    const double t0 = s1*s5;
-    const double t1 = c1*s234;
+    const double t0 = c1*s234;
+    const double t1 = s1*s5;
     const double t2 = c1*c5;
-    const double t3 = c234*c6;
-    const double t4 = c234*s6;
-    const double t5 = c1*s5;
-    const double t6 = c234*t5;
-    const double t7 = 0.425*c2;
-    const double t8 = 0.39225*c23;
-    const double t9 = s1*s234;
-    const double t10 = c234*t0;
+    const double t3 = c234*t2 + t1;
+    const double t4 = c1*s5;
+    const double t5 = c234*t4;
+    const double t6 = 0.425*c2;
+    const double t7 = 0.39225*c23;
+    const double t8 = s1*s234;
+    const double t9 = c234*c5*s1 - t4;
+    const double t10 = c234*t1;
     const double t11 = c5*s234;
     const double t12 = s234*s5;
-    T[0] = c6*t0 - s6*t1 + t2*t3;
-    T[1] = -c6*t1 - s6*t0 - t2*t4;
-    T[2] = c5*s1 - t6;
-    T[3] = 0.09465*c1*s234 - c1*t7 - c1*t8 + 0.0823*c5*s1 + 0.10915*s1 - 0.0823*t6;
-    T[4] = c234*c5*c6*s1 - c6*t5 - s6*t9;
-    T[5] = c1*s5*s6 - c5*s1*t4 - c6*t9;
+    T[0] = c6*t3 - s6*t0;
+    T[1] = -c6*t0 - s6*t3;
+    T[2] = c5*s1 - t5;
+    T[3] = 0.09465*c1*s234 - c1*t6 - c1*t7 + 0.0823*c5*s1 + 0.10915*s1 - 0.0823*t5;
+    T[4] = c6*t9 - s6*t8;
+    T[5] = -c6*t8 - s6*t9;
     T[6] = -t10 - t2;
-    T[7] = -0.10915*c1 + 0.09465*s1*s234 - s1*t7 - s1*t8 - 0.0823*t10 - 0.0823*t2;
-    T[8] = c6*t11 + t4;
-    T[9] = -s6*t11 + t3;
+    T[7] = -0.10915*c1 + 0.09465*s1*s234 - s1*t6 - s1*t7 - 0.0823*t10 - 0.0823*t2;
+    T[8] = c234*s6 + c6*t11;
+    T[9] = c234*c6 - s6*t11;
     T[10] = -t12;
     T[11] = -0.09465*c234 - 0.425*s2 - 0.39225*s23 - 0.0823*t12 + 0.089159;
     T[12] = 0.0;
@@ -130,22 +130,22 @@ KERNEL_MATH_AVX2_ABI static inline void ur5_fkine_nominal_four(const double *res
     const kernel_v4 c23 = cos_0[4];
     const kernel_v4 s234 = sin_0[5];
     const kernel_v4 c234 = cos_0[5];
-    const kernel_v4 t0 = s1*s5;
-    const kernel_v4 t1 = c1*s234;
+    const kernel_v4 t0 = c1*s234;
+    const kernel_v4 t1 = s1*s5;
     const kernel_v4 t2 = c1*c5;
-    const kernel_v4 t3 = c234*c6;
-    const kernel_v4 t4 = c234*s6;
-    const kernel_v4 t5 = c1*s5;
-    const kernel_v4 t6 = c234*t5;
-    const kernel_v4 t7 = 0.425*c2;
-    const kernel_v4 t8 = 0.39225*c23;
-    const kernel_v4 t9 = s1*s234;
-    const kernel_v4 t10 = c234*t0;
+    const kernel_v4 t3 = c234*t2 + t1;
+    const kernel_v4 t4 = c1*s5;
+    const kernel_v4 t5 = c234*t4;
+    const kernel_v4 t6 = 0.425*c2;
+    const kernel_v4 t7 = 0.39225*c23;
+    const kernel_v4 t8 = s1*s234;
+    const kernel_v4 t9 = c234*c5*s1 - t4;
+    const kernel_v4 t10 = c234*t1;
     const kernel_v4 t11 = c5*s234;
     const kernel_v4 t12 = s234*s5;
-    kernel_v4_store4(T + 0, 16, c6*t0 - s6*t1 + t2*t3, -c6*t1 - s6*t0 - t2*t4, c5*s1 - t6, 0.09465*c1*s234 - c1*t7 - c1*t8 + 0.0823*c5*s1 + 0.10915*s1 - 0.0823*t6);
-    kernel_v4_store4(T + 4, 16, c234*c5*c6*s1 - c6*t5 - s6*t9, c1*s5*s6 - c5*s1*t4 - c6*t9, -t10 - t2, -0.10915*c1 + 0.09465*s1*s234 - s1*t7 - s1*t8 - 0.0823*t10 - 0.0823*t2);
-    kernel_v4_store4(T + 8, 16, c6*t11 + t4, -s6*t11 + t3, -t12, -0.09465*c234 - 0.425*s2 - 0.39225*s23 - 0.0823*t12 + 0.089159);
+    kernel_v4_store4(T + 0, 16, c6*t3 - s6*t0, -c6*t0 - s6*t3, c5*s1 - t5, 0.09465*c1*s234 - c1*t6 - c1*t7 + 0.0823*c5*s1 + 0.10915*s1 - 0.0823*t5);
+    kernel_v4_store4(T + 4, 16, c6*t9 - s6*t8, -c6*t8 - s6*t9, -t10 - t2, -0.10915*c1 + 0.09465*s1*s234 - s1*t6 - s1*t7 - 0.0823*t10 - 0.0823*t2);
+    kernel_v4_store4(T + 8, 16, c234*s6 + c6*t11, c234*c6 - s6*t11, -t12, -0.09465*c234 - 0.425*s2 - 0.39225*s23 - 0.0823*t12 + 0.089159);
     kernel_v4_store4(T + 12, 16, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
 }
 

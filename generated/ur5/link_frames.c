@@ -12,7 +12,7 @@
  *   in  q[6] (6, row-major, per state): joint positions (rad or m)
  *   in  base[16] (4x4, row-major, shared by a batch): world pose of frame 0 (4x4)
  *   out frames[96] (6x4x4, row-major, per state): frame poses
- * Operations after CSE: 373.
+ * Operations after CSE: 362.
  */
 static inline KERNEL_MATH_INLINE void ur5_link_frames_one(const double *restrict q, const double *restrict base, double *restrict frames)
 {
@@ -110,19 +110,17 @@ static inline KERNEL_MATH_INLINE void ur5_link_frames_one(const double *restrict
     const double t53 = -t52;
     const double t54 = base21*t44 + base22*t46 - s5*t34;
     const double t55 = base31*t44 + base32*t46 - s5*t36;
-    const double t56 = c234*s6;
-    const double t57 = c6*s234;
-    const double t58 = c5*t57 + t56;
-    const double t59 = s234*s6;
-    const double t60 = c234*c6;
-    const double t61 = -c1*t59 + c6*t38 + t39*t60;
-    const double t62 = c234*c5*c6*s1 - c6*t41 - s1*t59;
-    const double t63 = -c5*t59 + t60;
-    const double t64 = c1*s5*s6 - c5*s1*t56 - s1*t57;
-    const double t65 = -c1*t57 - s6*t38 - t39*t56;
-    const double t66 = -0.0823*s234*s5 - t48;
-    const double t67 = 0.0823*c5*s1 - 0.0823*t43 - t50;
-    const double t68 = -0.0823*t39 - 0.0823*t45 - t52;
+    const double t56 = c6*s234;
+    const double t57 = c234*s6 + c5*t56;
+    const double t58 = s234*s6;
+    const double t59 = -c1*t58 + c6*t40;
+    const double t60 = c6*t42 - s1*t58;
+    const double t61 = c234*c6 - c5*t58;
+    const double t62 = -c1*t56 - s6*t40;
+    const double t63 = -s1*t56 - s6*t42;
+    const double t64 = -0.0823*s234*s5 - t48;
+    const double t65 = 0.0823*c5*s1 - 0.0823*t43 - t50;
+    const double t66 = -0.0823*t39 - 0.0823*t45 - t52;
     frames[0] = t0 + t1;
     frames[1] = base13;
     frames[2] = t2;
@@ -203,18 +201,18 @@ static inline KERNEL_MATH_INLINE void ur5_link_frames_one(const double *restrict
     frames[77] = 0.0;
     frames[78] = 0.0;
     frames[79] = 1.0;
-    frames[80] = base11*t61 + base12*t62 + base13*t58;
-    frames[81] = base11*t65 + base12*t64 + base13*t63;
+    frames[80] = base11*t59 + base12*t60 + base13*t57;
+    frames[81] = base11*t62 + base12*t63 + base13*t61;
     frames[82] = t47;
-    frames[83] = base11*t67 + base12*t68 + base13*t66 + base14;
-    frames[84] = base21*t61 + base22*t62 + base23*t58;
-    frames[85] = base21*t65 + base22*t64 + base23*t63;
+    frames[83] = base11*t65 + base12*t66 + base13*t64 + base14;
+    frames[84] = base21*t59 + base22*t60 + base23*t57;
+    frames[85] = base21*t62 + base22*t63 + base23*t61;
     frames[86] = t54;
-    frames[87] = base21*t67 + base22*t68 + base23*t66 + base24;
-    frames[88] = base31*t61 + base32*t62 + base33*t58;
-    frames[89] = base31*t65 + base32*t64 + base33*t63;
+    frames[87] = base21*t65 + base22*t66 + base23*t64 + base24;
+    frames[88] = base31*t59 + base32*t60 + base33*t57;
+    frames[89] = base31*t62 + base32*t63 + base33*t61;
     frames[90] = t55;
-    frames[91] = base31*t67 + base32*t68 + base33*t66 + base34;
+    frames[91] = base31*t65 + base32*t66 + base33*t64 + base34;
     frames[92] = 0.0;
     frames[93] = 0.0;
     frames[94] = 0.0;
@@ -346,19 +344,17 @@ KERNEL_MATH_AVX2_ABI static inline void ur5_link_frames_four(const double *restr
     const kernel_v4 t53 = -t52;
     const kernel_v4 t54 = base21*t44 + base22*t46 - s5*t34;
     const kernel_v4 t55 = base31*t44 + base32*t46 - s5*t36;
-    const kernel_v4 t56 = c234*s6;
-    const kernel_v4 t57 = c6*s234;
-    const kernel_v4 t58 = c5*t57 + t56;
-    const kernel_v4 t59 = s234*s6;
-    const kernel_v4 t60 = c234*c6;
-    const kernel_v4 t61 = -c1*t59 + c6*t38 + t39*t60;
-    const kernel_v4 t62 = c234*c5*c6*s1 - c6*t41 - s1*t59;
-    const kernel_v4 t63 = -c5*t59 + t60;
-    const kernel_v4 t64 = c1*s5*s6 - c5*s1*t56 - s1*t57;
-    const kernel_v4 t65 = -c1*t57 - s6*t38 - t39*t56;
-    const kernel_v4 t66 = -0.0823*s234*s5 - t48;
-    const kernel_v4 t67 = 0.0823*c5*s1 - 0.0823*t43 - t50;
-    const kernel_v4 t68 = -0.0823*t39 - 0.0823*t45 - t52;
+    const kernel_v4 t56 = c6*s234;
+    const kernel_v4 t57 = c234*s6 + c5*t56;
+    const kernel_v4 t58 = s234*s6;
+    const kernel_v4 t59 = -c1*t58 + c6*t40;
+    const kernel_v4 t60 = c6*t42 - s1*t58;
+    const kernel_v4 t61 = c234*c6 - c5*t58;
+    const kernel_v4 t62 = -c1*t56 - s6*t40;
+    const kernel_v4 t63 = -s1*t56 - s6*t42;
+    const kernel_v4 t64 = -0.0823*s234*s5 - t48;
+    const kernel_v4 t65 = 0.0823*c5*s1 - 0.0823*t43 - t50;
+    const kernel_v4 t66 = -0.0823*t39 - 0.0823*t45 - t52;
     kernel_v4_store4(frames + 0, 96, t0 + t1, kernel_v4_set1(base13), t2, kernel_v4_set1(0.089159*base13 + base14));
     kernel_v4_store4(frames + 4, 96, t3 + t4, kernel_v4_set1(base23), t5, kernel_v4_set1(0.089159*base23 + base24));
     kernel_v4_store4(frames + 8, 96, t6 + t7, kernel_v4_set1(base33), t8, kernel_v4_set1(0.089159*base33 + base34));
@@ -379,9 +375,9 @@ KERNEL_MATH_AVX2_ABI static inline void ur5_link_frames_four(const double *restr
     kernel_v4_store4(frames + 68, 96, base21*t40 + base22*t42 + c5*t34, -t35, t54, base21*t51 + base22*t53 + base23*t49 + base24);
     kernel_v4_store4(frames + 72, 96, base31*t40 + base32*t42 + c5*t36, -t37, t55, base31*t51 + base32*t53 + base33*t49 + base34);
     kernel_v4_store4(frames + 76, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
-    kernel_v4_store4(frames + 80, 96, base11*t61 + base12*t62 + base13*t58, base11*t65 + base12*t64 + base13*t63, t47, base11*t67 + base12*t68 + base13*t66 + base14);
-    kernel_v4_store4(frames + 84, 96, base21*t61 + base22*t62 + base23*t58, base21*t65 + base22*t64 + base23*t63, t54, base21*t67 + base22*t68 + base23*t66 + base24);
-    kernel_v4_store4(frames + 88, 96, base31*t61 + base32*t62 + base33*t58, base31*t65 + base32*t64 + base33*t63, t55, base31*t67 + base32*t68 + base33*t66 + base34);
+    kernel_v4_store4(frames + 80, 96, base11*t59 + base12*t60 + base13*t57, base11*t62 + base12*t63 + base13*t61, t47, base11*t65 + base12*t66 + base13*t64 + base14);
+    kernel_v4_store4(frames + 84, 96, base21*t59 + base22*t60 + base23*t57, base21*t62 + base22*t63 + base23*t61, t54, base21*t65 + base22*t66 + base23*t64 + base24);
+    kernel_v4_store4(frames + 88, 96, base31*t59 + base32*t60 + base33*t57, base31*t62 + base32*t63 + base33*t61, t55, base31*t65 + base32*t66 + base33*t64 + base34);
     kernel_v4_store4(frames + 92, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
 }
 

@@ -12,7 +12,7 @@
  *
  *   in  q[6] (6, row-major, per state): joint positions (rad or m)
  *   out frames[96] (6x4x4, row-major, per state): frame poses
- * Operations after CSE: 132.
+ * Operations after CSE: 121.
  */
 static inline KERNEL_MATH_INLINE void ur5_link_frames_nominal_one(const double *restrict q, double *restrict frames)
 {
@@ -60,20 +60,19 @@ static inline KERNEL_MATH_INLINE void ur5_link_frames_nominal_one(const double *
     const double t15 = c234*s1;
     const double t16 = s1*s234;
     const double t17 = 0.10915*c1 + t9;
-    const double t18 = s1*s5;
-    const double t19 = c5*t12;
-    const double t20 = s5*t12;
-    const double t21 = c5*s1 - t20;
-    const double t22 = -0.09465*c1*s234 + t14;
-    const double t23 = c1*s5;
-    const double t24 = c1*c5;
-    const double t25 = s5*t15;
-    const double t26 = -t24 - t25;
-    const double t27 = -0.09465*s1*s234 + t17;
-    const double t28 = c5*s234;
-    const double t29 = s234*s5;
-    const double t30 = -t29;
-    const double t31 = 0.09465*c234 + t10;
+    const double t18 = c5*t12 + s1*s5;
+    const double t19 = s5*t12;
+    const double t20 = c5*s1 - t19;
+    const double t21 = -0.09465*c1*s234 + t14;
+    const double t22 = -c1*s5 + c234*c5*s1;
+    const double t23 = c1*c5;
+    const double t24 = s5*t15;
+    const double t25 = -t23 - t24;
+    const double t26 = -0.09465*s1*s234 + t17;
+    const double t27 = c5*s234;
+    const double t28 = s234*s5;
+    const double t29 = -t28;
+    const double t30 = 0.09465*c234 + t10;
     frames[0] = c1;
     frames[1] = 0.0;
     frames[2] = s1;
@@ -138,34 +137,34 @@ static inline KERNEL_MATH_INLINE void ur5_link_frames_nominal_one(const double *
     frames[61] = 0.0;
     frames[62] = 0.0;
     frames[63] = 1.0;
-    frames[64] = t18 + t19;
+    frames[64] = t18;
     frames[65] = -t13;
-    frames[66] = t21;
-    frames[67] = -t22;
-    frames[68] = c234*c5*s1 - t23;
+    frames[66] = t20;
+    frames[67] = -t21;
+    frames[68] = t22;
     frames[69] = -t16;
-    frames[70] = t26;
-    frames[71] = -t27;
-    frames[72] = t28;
+    frames[70] = t25;
+    frames[71] = -t26;
+    frames[72] = t27;
     frames[73] = c234;
-    frames[74] = t30;
-    frames[75] = -t31;
+    frames[74] = t29;
+    frames[75] = -t30;
     frames[76] = 0.0;
     frames[77] = 0.0;
     frames[78] = 0.0;
     frames[79] = 1.0;
-    frames[80] = c6*t18 + c6*t19 - s6*t13;
-    frames[81] = -c6*t13 - s6*t18 - s6*t19;
-    frames[82] = t21;
-    frames[83] = 0.0823*c5*s1 - 0.0823*t20 - t22;
-    frames[84] = c234*c5*c6*s1 - c6*t23 - s6*t16;
-    frames[85] = c1*s5*s6 - c5*s6*t15 - c6*t16;
-    frames[86] = t26;
-    frames[87] = -0.0823*t24 - 0.0823*t25 - t27;
-    frames[88] = c234*s6 + c6*t28;
-    frames[89] = c234*c6 - s6*t28;
-    frames[90] = t30;
-    frames[91] = -0.0823*t29 - t31;
+    frames[80] = c6*t18 - s6*t13;
+    frames[81] = -c6*t13 - s6*t18;
+    frames[82] = t20;
+    frames[83] = 0.0823*c5*s1 - 0.0823*t19 - t21;
+    frames[84] = c6*t22 - s6*t16;
+    frames[85] = -c6*t16 - s6*t22;
+    frames[86] = t25;
+    frames[87] = -0.0823*t23 - 0.0823*t24 - t26;
+    frames[88] = c234*s6 + c6*t27;
+    frames[89] = c234*c6 - s6*t27;
+    frames[90] = t29;
+    frames[91] = -0.0823*t28 - t30;
     frames[92] = 0.0;
     frames[93] = 0.0;
     frames[94] = 0.0;
@@ -247,20 +246,19 @@ KERNEL_MATH_AVX2_ABI static inline void ur5_link_frames_nominal_four(const doubl
     const kernel_v4 t15 = c234*s1;
     const kernel_v4 t16 = s1*s234;
     const kernel_v4 t17 = 0.10915*c1 + t9;
-    const kernel_v4 t18 = s1*s5;
-    const kernel_v4 t19 = c5*t12;
-    const kernel_v4 t20 = s5*t12;
-    const kernel_v4 t21 = c5*s1 - t20;
-    const kernel_v4 t22 = -0.09465*c1*s234 + t14;
-    const kernel_v4 t23 = c1*s5;
-    const kernel_v4 t24 = c1*c5;
-    const kernel_v4 t25 = s5*t15;
-    const kernel_v4 t26 = -t24 - t25;
-    const kernel_v4 t27 = -0.09465*s1*s234 + t17;
-    const kernel_v4 t28 = c5*s234;
-    const kernel_v4 t29 = s234*s5;
-    const kernel_v4 t30 = -t29;
-    const kernel_v4 t31 = 0.09465*c234 + t10;
+    const kernel_v4 t18 = c5*t12 + s1*s5;
+    const kernel_v4 t19 = s5*t12;
+    const kernel_v4 t20 = c5*s1 - t19;
+    const kernel_v4 t21 = -0.09465*c1*s234 + t14;
+    const kernel_v4 t22 = -c1*s5 + c234*c5*s1;
+    const kernel_v4 t23 = c1*c5;
+    const kernel_v4 t24 = s5*t15;
+    const kernel_v4 t25 = -t23 - t24;
+    const kernel_v4 t26 = -0.09465*s1*s234 + t17;
+    const kernel_v4 t27 = c5*s234;
+    const kernel_v4 t28 = s234*s5;
+    const kernel_v4 t29 = -t28;
+    const kernel_v4 t30 = 0.09465*c234 + t10;
     kernel_v4_store4(frames + 0, 96, c1, kernel_v4_set1(0.0), s1, kernel_v4_set1(0.0));
     kernel_v4_store4(frames + 4, 96, s1, kernel_v4_set1(0.0), t0, kernel_v4_set1(0.0));
     kernel_v4_store4(frames + 8, 96, kernel_v4_set1(0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0), kernel_v4_set1(0.089159));
@@ -277,13 +275,13 @@ KERNEL_MATH_AVX2_ABI static inline void ur5_link_frames_nominal_four(const doubl
     kernel_v4_store4(frames + 52, 96, t15, t0, t16, -t17);
     kernel_v4_store4(frames + 56, 96, s234, kernel_v4_set1(0.0), -c234, t11);
     kernel_v4_store4(frames + 60, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
-    kernel_v4_store4(frames + 64, 96, t18 + t19, -t13, t21, -t22);
-    kernel_v4_store4(frames + 68, 96, c234*c5*s1 - t23, -t16, t26, -t27);
-    kernel_v4_store4(frames + 72, 96, t28, c234, t30, -t31);
+    kernel_v4_store4(frames + 64, 96, t18, -t13, t20, -t21);
+    kernel_v4_store4(frames + 68, 96, t22, -t16, t25, -t26);
+    kernel_v4_store4(frames + 72, 96, t27, c234, t29, -t30);
     kernel_v4_store4(frames + 76, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
-    kernel_v4_store4(frames + 80, 96, c6*t18 + c6*t19 - s6*t13, -c6*t13 - s6*t18 - s6*t19, t21, 0.0823*c5*s1 - 0.0823*t20 - t22);
-    kernel_v4_store4(frames + 84, 96, c234*c5*c6*s1 - c6*t23 - s6*t16, c1*s5*s6 - c5*s6*t15 - c6*t16, t26, -0.0823*t24 - 0.0823*t25 - t27);
-    kernel_v4_store4(frames + 88, 96, c234*s6 + c6*t28, c234*c6 - s6*t28, t30, -0.0823*t29 - t31);
+    kernel_v4_store4(frames + 80, 96, c6*t18 - s6*t13, -c6*t13 - s6*t18, t20, 0.0823*c5*s1 - 0.0823*t19 - t21);
+    kernel_v4_store4(frames + 84, 96, c6*t22 - s6*t16, -c6*t16 - s6*t22, t25, -0.0823*t23 - 0.0823*t24 - t26);
+    kernel_v4_store4(frames + 88, 96, c234*s6 + c6*t27, c234*c6 - s6*t27, t29, -0.0823*t28 - t30);
     kernel_v4_store4(frames + 92, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
 }
 

@@ -14,7 +14,7 @@
  *   in  base[16] (4x4, row-major, shared by a batch): world pose of frame 0 (4x4)
  *   in  tool[16] (4x4, row-major, shared by a batch): pose of the tool in frame n (4x4)
  *   out x[6] (6, row-major, per state): position (m), rpy (rad)
- * Operations after CSE: 227.
+ * Operations after CSE: 220.
  */
 static inline KERNEL_MATH_INLINE void ur5_pose_rpy_one(const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict x)
 {
@@ -72,44 +72,44 @@ static inline KERNEL_MATH_INLINE void ur5_pose_rpy_one(const double *restrict q,
     const double t1 = -0.09465*c234 - 0.425*s2 - 0.39225*s23 - 0.0823*t0 + 0.089159;
     const double t2 = 0.425*c2;
     const double t3 = 0.39225*c23;
-    const double t4 = c234*s5;
-    const double t5 = c1*t4;
+    const double t4 = c1*s5;
+    const double t5 = c234*t4;
     const double t6 = 0.09465*c1*s234 - c1*t2 - c1*t3 + 0.0823*c5*s1 + 0.10915*s1 - 0.0823*t5;
     const double t7 = c1*c5;
-    const double t8 = s1*t4;
-    const double t9 = -0.10915*c1 + 0.09465*s1*s234 - s1*t2 - s1*t3 - 0.0823*t7 - 0.0823*t8;
-    const double t10 = c5*s1 - t5;
-    const double t11 = -t7 - t8;
-    const double t12 = base11*t10 + base12*t11 - base13*t0;
-    const double t13 = c234*s6;
+    const double t8 = s1*s5;
+    const double t9 = c234*t8;
+    const double t10 = -0.10915*c1 + 0.09465*s1*s234 - s1*t2 - s1*t3 - 0.0823*t7 - 0.0823*t9;
+    const double t11 = c5*s1 - t5;
+    const double t12 = -t7 - t9;
+    const double t13 = base11*t11 + base12*t12 - base13*t0;
     const double t14 = c6*s234;
-    const double t15 = c5*t14 + t13;
-    const double t16 = c6*s5;
-    const double t17 = s234*s6;
-    const double t18 = c234*c6;
-    const double t19 = -c1*t17 + s1*t16 + t18*t7;
-    const double t20 = -c1*t16 + c234*c5*c6*s1 - s1*t17;
-    const double t21 = base11*t19 + base12*t20 + base13*t15;
-    const double t22 = -c5*t17 + t18;
-    const double t23 = c1*s5*s6 - c5*s1*t13 - s1*t14;
-    const double t24 = -c1*t14 - s1*s5*s6 - t13*t7;
-    const double t25 = base11*t24 + base12*t23 + base13*t22;
-    const double t26 = base21*t10 + base22*t11 - base23*t0;
-    const double t27 = base21*t19 + base22*t20 + base23*t15;
-    const double t28 = base21*t24 + base22*t23 + base23*t22;
-    const double t29 = base31*t10 + base32*t11 - base33*t0;
-    const double t30 = base31*t19 + base32*t20 + base33*t15;
-    const double t31 = base31*t24 + base32*t23 + base33*t22;
-    const double t32 = t12*tool31 + t21*tool11 + t25*tool21;
+    const double t15 = c234*s6 + c5*t14;
+    const double t16 = s234*s6;
+    const double t17 = c234*t7 + t8;
+    const double t18 = -c1*t16 + c6*t17;
+    const double t19 = c234*c5*s1 - t4;
+    const double t20 = c6*t19 - s1*t16;
+    const double t21 = base11*t18 + base12*t20 + base13*t15;
+    const double t22 = c234*c6 - c5*t16;
+    const double t23 = -c1*t14 - s6*t17;
+    const double t24 = -s1*t14 - s6*t19;
+    const double t25 = base11*t23 + base12*t24 + base13*t22;
+    const double t26 = base21*t11 + base22*t12 - base23*t0;
+    const double t27 = base21*t18 + base22*t20 + base23*t15;
+    const double t28 = base21*t23 + base22*t24 + base23*t22;
+    const double t29 = base31*t11 + base32*t12 - base33*t0;
+    const double t30 = base31*t18 + base32*t20 + base33*t15;
+    const double t31 = base31*t23 + base32*t24 + base33*t22;
+    const double t32 = t13*tool31 + t21*tool11 + t25*tool21;
     const double t33 = t26*tool31 + t27*tool11 + t28*tool21;
     const double t34 = sqrt(t32*t32 + t33*t33);
     const double t35 = t34 < 1e-12;
     /* 4 atan2, 4 per call (kernel_math.h). */
     double atan2_0[4];
-    kernel_atan2_4(4, t29*tool32 + t30*tool12 + t31*tool22, -t29*tool31 - t30*tool11 - t31*tool21, t33, -t12*tool32 - t21*tool12 - t25*tool22, t29*tool33 + t30*tool13 + t31*tool23, t34, t32, t26*tool32 + t27*tool12 + t28*tool22, atan2_0);
-    x[0] = base11*t6 + base12*t9 + base13*t1 + base14 + t12*tool34 + t21*tool14 + t25*tool24;
-    x[1] = base21*t6 + base22*t9 + base23*t1 + base24 + t26*tool34 + t27*tool14 + t28*tool24;
-    x[2] = base31*t6 + base32*t9 + base33*t1 + base34 + t29*tool34 + t30*tool14 + t31*tool24;
+    kernel_atan2_4(4, t29*tool32 + t30*tool12 + t31*tool22, -t29*tool31 - t30*tool11 - t31*tool21, t33, -t13*tool32 - t21*tool12 - t25*tool22, t29*tool33 + t30*tool13 + t31*tool23, t34, t32, t26*tool32 + t27*tool12 + t28*tool22, atan2_0);
+    x[0] = base11*t6 + base12*t10 + base13*t1 + base14 + t13*tool34 + t21*tool14 + t25*tool24;
+    x[1] = base21*t6 + base22*t10 + base23*t1 + base24 + t26*tool34 + t27*tool14 + t28*tool24;
+    x[2] = base31*t6 + base32*t10 + base33*t1 + base34 + t29*tool34 + t30*tool14 + t31*tool24;
     x[3] = ((t35) ? (
    0.0
 )
@@ -210,35 +210,35 @@ KERNEL_MATH_AVX2_ABI static inline void ur5_pose_rpy_four(const double *restrict
     const kernel_v4 t1 = -0.09465*c234 - 0.425*s2 - 0.39225*s23 - 0.0823*t0 + 0.089159;
     const kernel_v4 t2 = 0.425*c2;
     const kernel_v4 t3 = 0.39225*c23;
-    const kernel_v4 t4 = c234*s5;
-    const kernel_v4 t5 = c1*t4;
+    const kernel_v4 t4 = c1*s5;
+    const kernel_v4 t5 = c234*t4;
     const kernel_v4 t6 = 0.09465*c1*s234 - c1*t2 - c1*t3 + 0.0823*c5*s1 + 0.10915*s1 - 0.0823*t5;
     const kernel_v4 t7 = c1*c5;
-    const kernel_v4 t8 = s1*t4;
-    const kernel_v4 t9 = -0.10915*c1 + 0.09465*s1*s234 - s1*t2 - s1*t3 - 0.0823*t7 - 0.0823*t8;
-    const kernel_v4 t10 = c5*s1 - t5;
-    const kernel_v4 t11 = -t7 - t8;
-    const kernel_v4 t12 = base11*t10 + base12*t11 - base13*t0;
-    const kernel_v4 t13 = c234*s6;
+    const kernel_v4 t8 = s1*s5;
+    const kernel_v4 t9 = c234*t8;
+    const kernel_v4 t10 = -0.10915*c1 + 0.09465*s1*s234 - s1*t2 - s1*t3 - 0.0823*t7 - 0.0823*t9;
+    const kernel_v4 t11 = c5*s1 - t5;
+    const kernel_v4 t12 = -t7 - t9;
+    const kernel_v4 t13 = base11*t11 + base12*t12 - base13*t0;
     const kernel_v4 t14 = c6*s234;
-    const kernel_v4 t15 = c5*t14 + t13;
-    const kernel_v4 t16 = c6*s5;
-    const kernel_v4 t17 = s234*s6;
-    const kernel_v4 t18 = c234*c6;
-    const kernel_v4 t19 = -c1*t17 + s1*t16 + t18*t7;
-    const kernel_v4 t20 = -c1*t16 + c234*c5*c6*s1 - s1*t17;
-    const kernel_v4 t21 = base11*t19 + base12*t20 + base13*t15;
-    const kernel_v4 t22 = -c5*t17 + t18;
-    const kernel_v4 t23 = c1*s5*s6 - c5*s1*t13 - s1*t14;
-    const kernel_v4 t24 = -c1*t14 - s1*s5*s6 - t13*t7;
-    const kernel_v4 t25 = base11*t24 + base12*t23 + base13*t22;
-    const kernel_v4 t26 = base21*t10 + base22*t11 - base23*t0;
-    const kernel_v4 t27 = base21*t19 + base22*t20 + base23*t15;
-    const kernel_v4 t28 = base21*t24 + base22*t23 + base23*t22;
-    const kernel_v4 t29 = base31*t10 + base32*t11 - base33*t0;
-    const kernel_v4 t30 = base31*t19 + base32*t20 + base33*t15;
-    const kernel_v4 t31 = base31*t24 + base32*t23 + base33*t22;
-    const kernel_v4 t32 = t12*tool31 + t21*tool11 + t25*tool21;
+    const kernel_v4 t15 = c234*s6 + c5*t14;
+    const kernel_v4 t16 = s234*s6;
+    const kernel_v4 t17 = c234*t7 + t8;
+    const kernel_v4 t18 = -c1*t16 + c6*t17;
+    const kernel_v4 t19 = c234*c5*s1 - t4;
+    const kernel_v4 t20 = c6*t19 - s1*t16;
+    const kernel_v4 t21 = base11*t18 + base12*t20 + base13*t15;
+    const kernel_v4 t22 = c234*c6 - c5*t16;
+    const kernel_v4 t23 = -c1*t14 - s6*t17;
+    const kernel_v4 t24 = -s1*t14 - s6*t19;
+    const kernel_v4 t25 = base11*t23 + base12*t24 + base13*t22;
+    const kernel_v4 t26 = base21*t11 + base22*t12 - base23*t0;
+    const kernel_v4 t27 = base21*t18 + base22*t20 + base23*t15;
+    const kernel_v4 t28 = base21*t23 + base22*t24 + base23*t22;
+    const kernel_v4 t29 = base31*t11 + base32*t12 - base33*t0;
+    const kernel_v4 t30 = base31*t18 + base32*t20 + base33*t15;
+    const kernel_v4 t31 = base31*t23 + base32*t24 + base33*t22;
+    const kernel_v4 t32 = t13*tool31 + t21*tool11 + t25*tool21;
     const kernel_v4 t33 = t26*tool31 + t27*tool11 + t28*tool21;
     const kernel_v4 t34 = kernel_v4_sqrt(t32*t32 + t33*t33);
     const kernel_m4 t35 = (t34 < 1e-12);
@@ -246,8 +246,8 @@ KERNEL_MATH_AVX2_ABI static inline void ur5_pose_rpy_four(const double *restrict
     atan2_0[0] = kernel_v4_atan2(t29*tool32 + t30*tool12 + t31*tool22, t29*tool33 + t30*tool13 + t31*tool23);
     atan2_0[1] = kernel_v4_atan2(-t29*tool31 - t30*tool11 - t31*tool21, t34);
     atan2_0[2] = kernel_v4_atan2(t33, t32);
-    atan2_0[3] = kernel_v4_atan2(-t12*tool32 - t21*tool12 - t25*tool22, t26*tool32 + t27*tool12 + t28*tool22);
-    kernel_v4_store4(x + 0, 6, base11*t6 + base12*t9 + base13*t1 + base14 + t12*tool34 + t21*tool14 + t25*tool24, base21*t6 + base22*t9 + base23*t1 + base24 + t26*tool34 + t27*tool14 + t28*tool24, base31*t6 + base32*t9 + base33*t1 + base34 + t29*tool34 + t30*tool14 + t31*tool24, kernel_v4_select(t35, kernel_v4_set1(0.0), atan2_0[0]));
+    atan2_0[3] = kernel_v4_atan2(-t13*tool32 - t21*tool12 - t25*tool22, t26*tool32 + t27*tool12 + t28*tool22);
+    kernel_v4_store4(x + 0, 6, base11*t6 + base12*t10 + base13*t1 + base14 + t13*tool34 + t21*tool14 + t25*tool24, base21*t6 + base22*t10 + base23*t1 + base24 + t26*tool34 + t27*tool14 + t28*tool24, base31*t6 + base32*t10 + base33*t1 + base34 + t29*tool34 + t30*tool14 + t31*tool24, kernel_v4_select(t35, kernel_v4_set1(0.0), atan2_0[0]));
     kernel_v4_store(x + 4, 6, atan2_0[1]);
     kernel_v4_store(x + 5, 6, kernel_v4_select(t35, atan2_0[3], atan2_0[2]));
 }

@@ -13,7 +13,7 @@
  *
  *   in  q[6] (6, row-major, per state): joint positions (rad or m)
  *   out x[6] (6, row-major, per state): position (m), rpy (rad)
- * Operations after CSE: 106.
+ * Operations after CSE: 99.
  */
 static inline KERNEL_MATH_INLINE void ur5_pose_rpy_nominal_one(const double *restrict q, double *restrict x)
 {
@@ -45,32 +45,32 @@ static inline KERNEL_MATH_INLINE void ur5_pose_rpy_nominal_one(const double *res
     const double c234 = cos_0[5];
     const double t0 = 0.425*c2;
     const double t1 = 0.39225*c23;
-    const double t2 = 0.0823*c234*s5;
-    const double t3 = s234*s5;
-    const double t4 = c6*s5;
-    const double t5 = s234*s6;
-    const double t6 = c234*c6;
-    const double t7 = c1*c5*t6 - c1*t5 + s1*t4;
-    const double t8 = -c1*t4 + c234*c5*c6*s1 - s1*t5;
-    const double t9 = sqrt(t7*t7 + t8*t8);
-    const double t10 = t9 < 1e-12;
-    const double t11 = c234*s6;
-    const double t12 = c6*s234;
-    const double t13 = c5*t11;
+    const double t2 = c1*s5;
+    const double t3 = 0.0823*c234;
+    const double t4 = s1*s5;
+    const double t5 = s234*s5;
+    const double t6 = s234*s6;
+    const double t7 = c1*c234*c5 + t4;
+    const double t8 = -c1*t6 + c6*t7;
+    const double t9 = c234*c5*s1 - t2;
+    const double t10 = c6*t9 - s1*t6;
+    const double t11 = sqrt(t10*t10 + t8*t8);
+    const double t12 = t11 < 1e-12;
+    const double t13 = c6*s234;
     /* 4 atan2, 4 per call (kernel_math.h). */
     double atan2_0[4];
-    kernel_atan2_4(4, -c5*t5 + t6, -c5*t12 - t11, t8, c1*t12 + c1*t13 + s1*s5*s6, -t3, t9, t7, c1*s5*s6 - s1*t12 - s1*t13, atan2_0);
-    x[0] = 0.09465*c1*s234 - c1*t0 - c1*t1 - c1*t2 + 0.0823*c5*s1 + 0.10915*s1;
-    x[1] = -0.0823*c1*c5 - 0.10915*c1 + 0.09465*s1*s234 - s1*t0 - s1*t1 - s1*t2;
-    x[2] = -0.09465*c234 - 0.425*s2 - 0.39225*s23 - 0.0823*t3 + 0.089159;
-    x[3] = ((t10) ? (
+    kernel_atan2_4(4, c234*c6 - c5*t6, -c234*s6 - c5*t13, t10, c1*t13 + s6*t7, -t5, t11, t8, -s1*t13 - s6*t9, atan2_0);
+    x[0] = 0.09465*c1*s234 - c1*t0 - c1*t1 + 0.0823*c5*s1 + 0.10915*s1 - t2*t3;
+    x[1] = -0.0823*c1*c5 - 0.10915*c1 + 0.09465*s1*s234 - s1*t0 - s1*t1 - t3*t4;
+    x[2] = -0.09465*c234 - 0.425*s2 - 0.39225*s23 - 0.0823*t5 + 0.089159;
+    x[3] = ((t12) ? (
    0.0
 )
 : (
    atan2_0[0]
 ));
     x[4] = atan2_0[1];
-    x[5] = ((t10) ? (
+    x[5] = ((t12) ? (
    atan2_0[3]
 )
 : (
@@ -137,26 +137,26 @@ KERNEL_MATH_AVX2_ABI static inline void ur5_pose_rpy_nominal_four(const double *
     const kernel_v4 c234 = cos_0[5];
     const kernel_v4 t0 = 0.425*c2;
     const kernel_v4 t1 = 0.39225*c23;
-    const kernel_v4 t2 = 0.0823*c234*s5;
-    const kernel_v4 t3 = s234*s5;
-    const kernel_v4 t4 = c6*s5;
-    const kernel_v4 t5 = s234*s6;
-    const kernel_v4 t6 = c234*c6;
-    const kernel_v4 t7 = c1*c5*t6 - c1*t5 + s1*t4;
-    const kernel_v4 t8 = -c1*t4 + c234*c5*c6*s1 - s1*t5;
-    const kernel_v4 t9 = kernel_v4_sqrt(t7*t7 + t8*t8);
-    const kernel_m4 t10 = (t9 < 1e-12);
-    const kernel_v4 t11 = c234*s6;
-    const kernel_v4 t12 = c6*s234;
-    const kernel_v4 t13 = c5*t11;
+    const kernel_v4 t2 = c1*s5;
+    const kernel_v4 t3 = 0.0823*c234;
+    const kernel_v4 t4 = s1*s5;
+    const kernel_v4 t5 = s234*s5;
+    const kernel_v4 t6 = s234*s6;
+    const kernel_v4 t7 = c1*c234*c5 + t4;
+    const kernel_v4 t8 = -c1*t6 + c6*t7;
+    const kernel_v4 t9 = c234*c5*s1 - t2;
+    const kernel_v4 t10 = c6*t9 - s1*t6;
+    const kernel_v4 t11 = kernel_v4_sqrt(t10*t10 + t8*t8);
+    const kernel_m4 t12 = (t11 < 1e-12);
+    const kernel_v4 t13 = c6*s234;
     kernel_v4 atan2_0[4];
-    atan2_0[0] = kernel_v4_atan2(-c5*t5 + t6, -t3);
-    atan2_0[1] = kernel_v4_atan2(-c5*t12 - t11, t9);
-    atan2_0[2] = kernel_v4_atan2(t8, t7);
-    atan2_0[3] = kernel_v4_atan2(c1*t12 + c1*t13 + s1*s5*s6, c1*s5*s6 - s1*t12 - s1*t13);
-    kernel_v4_store4(x + 0, 6, 0.09465*c1*s234 - c1*t0 - c1*t1 - c1*t2 + 0.0823*c5*s1 + 0.10915*s1, -0.0823*c1*c5 - 0.10915*c1 + 0.09465*s1*s234 - s1*t0 - s1*t1 - s1*t2, -0.09465*c234 - 0.425*s2 - 0.39225*s23 - 0.0823*t3 + 0.089159, kernel_v4_select(t10, kernel_v4_set1(0.0), atan2_0[0]));
+    atan2_0[0] = kernel_v4_atan2(c234*c6 - c5*t6, -t5);
+    atan2_0[1] = kernel_v4_atan2(-c234*s6 - c5*t13, t11);
+    atan2_0[2] = kernel_v4_atan2(t10, t8);
+    atan2_0[3] = kernel_v4_atan2(c1*t13 + s6*t7, -s1*t13 - s6*t9);
+    kernel_v4_store4(x + 0, 6, 0.09465*c1*s234 - c1*t0 - c1*t1 + 0.0823*c5*s1 + 0.10915*s1 - t2*t3, -0.0823*c1*c5 - 0.10915*c1 + 0.09465*s1*s234 - s1*t0 - s1*t1 - t3*t4, -0.09465*c234 - 0.425*s2 - 0.39225*s23 - 0.0823*t5 + 0.089159, kernel_v4_select(t12, kernel_v4_set1(0.0), atan2_0[0]));
     kernel_v4_store(x + 4, 6, atan2_0[1]);
-    kernel_v4_store(x + 5, 6, kernel_v4_select(t10, atan2_0[3], atan2_0[2]));
+    kernel_v4_store(x + 5, 6, kernel_v4_select(t12, atan2_0[3], atan2_0[2]));
 }
 
 /* Four states per call of the four-state function; the last count % 4 states through it too,
