@@ -13,7 +13,9 @@ short product of single-joint rotations:
 * ``omega_j = B_j qd`` and ``V_j = A_j qd`` (angular velocity of link j and linear velocity of
   its frame origin, in frame j) give the kinetic energy
   ``E_j = 1/2 (omega^T J_j omega + M_j V^T V + 2 MS_j . (V x omega))``, hence
-  ``M = sum_j B^T J B + M_j A^T A + B^T S(MS) A - A^T S(MS) B`` (+ Ia on the diagonal);
+  ``M = sum_j B^T J B + M_j A^T A + B^T S(MS) A - A^T S(MS) B`` (+ Ia on the diagonal); the
+  same M, in about half the operations, by the composite rigid body algorithm (the inertia of
+  the links a joint moves, carried down the chain), which the kernels and C use;
 * ``C_ij = sum_k Gamma_ijk qd_k`` with the Christoffel symbols
   ``Gamma_ijk = 1/2 (dM_ij/dq_k + dM_ik/dq_j - dM_jk/dq_i)``, so that ``M_dot - 2C`` is
   skew-symmetric;
@@ -47,6 +49,22 @@ class LinkParameters:
     Fc_pos: sp.Symbol  # Coulomb friction magnitude while qd > 0
     Fc_neg: sp.Symbol  # ... while qd < 0
     Fv: sp.Symbol
+
+
+def body_inertia_to_parent(R, P, J, MS, M) -> tuple:
+    """A rigid body's (J, MS, M) about the origin of a frame, in its axes, as (J', MS', M) about
+    the origin of the parent frame in the parent's axes, the frame being at ``P`` turned by
+    ``R`` in the parent: with ``g = R MS``, ``MS' = g + M P`` and ``J' = R J R^T + M (|P|^2 I -
+    P P^T) + 2 (P . g) I - P g^T - g P^T`` (``J = sum m (|r|^2 I - r r^T)`` with ``r' = P +
+    R r``)."""
+    g = product(R, MS)
+    rotated = product(product(R, J), R.T)
+    squared, along = product(P.T, P)[0], product(P.T, g)[0]
+    # |P|^2 - P_a^2 is the sum of the other two squares (SymPy's sum cancels the third).
+    shifted = sp.Matrix(3, 3, lambda a, b: (
+        rotated[a, b] + M * ((squared if a == b else 0) - P[a] * P[b])
+        + (2 * along if a == b else 0) - P[a] * g[b] - g[a] * P[b]))
+    return shifted, g + M * P, M
 
 
 def positive(x) -> sp.Expr:
@@ -126,7 +144,57 @@ class Dynamics:
 
     @cached_property
     def inertia(self) -> sp.Matrix:
-        """M(q), symmetric, rotor inertias on the diagonal."""
+        """M(q) by the composite rigid body algorithm, symmetric, rotor inertias on the diagonal.
+
+        The links j..n moving with joint j form one rigid body, of inertia ``W_j = I_j +
+        X_{j+1}(W_{j+1})`` in frame j (:func:`body_inertia_to_parent`). Moving joint j at unit
+        rate, that body has the momentum ``F_j`` (angular about the axis frame's origin, then
+        linear): ``(W u, u x MS)`` for a revolute axis u, ``(MS x u, M u)`` for a prismatic one.
+        ``M_ij`` (i <= j) is that momentum carried to the frame of axis i (``n' = R n + P x R f``,
+        ``f' = R f``) and projected on the axis: its angular part for a revolute joint, linear for
+        a prismatic one. The same matrix as :attr:`inertia_lagrange` (Walker and Orin's method 3,
+        Featherstone's CRBA), in products of the link transforms rather than sums over the
+        links of their Jacobians' products: about half the operations.
+        """
+        n, joints = self.n, self.description.joints
+        standard = self.description.convention == "standard"
+        bodies = [None] * n
+        for j in reversed(range(n)):
+            link = self.links[j]
+            body = (link.J, link.MS, link.M)
+            if j + 1 < n:
+                carried = body_inertia_to_parent(*self._rotation_position(j + 1), *bodies[j + 1])
+                body = tuple(a + b for a, b in zip(body, carried))
+            bodies[j] = body
+        # The frame of axis j: frame j-1 in standard DH (the joint turns about z_{j-1}), frame j
+        # otherwise (modified DH and the chain form).
+        if standard:
+            bodies = [body_inertia_to_parent(*self._rotation_position(j), *body)
+                      for j, body in enumerate(bodies)]
+
+        axes = [joint.sign * self._axis(j) for j, joint in enumerate(joints)]
+
+        def projected(i, angular, linear):
+            return product(axes[i].T, angular if joints[i].revolute else linear)[0]
+
+        M = sp.zeros(n, n)
+        for j in range(n):
+            J, MS, mass = bodies[j]
+            u = axes[j]
+            angular, linear = (product(J, u), cross(u, MS)) if joints[j].revolute else \
+                (cross(MS, u), mass * u)
+            M[j, j] = projected(j, angular, linear) + self.links[j].Ia
+            for i in reversed(range(j)):
+                R, P = self._rotation_position(i if standard else i + 1)
+                linear = product(R, linear)
+                angular = product(R, angular) + cross(P, linear)
+                M[i, j] = M[j, i] = projected(i, angular, linear)
+        return M
+
+    @cached_property
+    def inertia_lagrange(self) -> sp.Matrix:
+        """M(q) from the kinetic energy, summed over the links (see the module's docstring):
+        the same matrix as :attr:`inertia`, symmetric, rotor inertias on the diagonal."""
         n = self.n
         M = sp.zeros(n, n)
         for (A, B), link in zip(self.link_jacobians, self.links):

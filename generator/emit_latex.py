@@ -35,7 +35,7 @@ from kr16_models.identification import (REGROUPING_THRESHOLD, observation_states
 from . import __version__
 from .kernel import Straightline, count_operations, name_trig, numpy_function, trig_name
 from .kinematics import rpy_rate_matrix
-from .models import GRAVITY_AT_REST_DOC
+from .models import GRAVITY_AT_REST_DOC, INERTIA_LAGRANGE_DOC
 from .simplification import BudgetExceeded, simplify_trig
 from .symbols import PARAMETERS_PER_LINK, PARAMETER_SYMBOLS
 
@@ -723,7 +723,9 @@ def document(models, codes: dict, banner: str) -> tuple:
             "$R = R_z(\\psi) R_y(\\theta) R_x(\\phi)$, singular at $\\theta = \\pm\\pi/2$): "
             "$J_a = \\operatorname{diag}(I_3, E^{-1}) J$ with $\\omega = E\\,(\\dot\\phi, \\dot\\theta, \\dot\\psi)^T$,",
             f"\\[ E = {latex(E)}, \\quad E^{{-1}} = {latex(sp.simplify(E.inv()))} \\]"]
-    sections = [("inertia", "Inertia matrix $M(q)$ (Lagrange; $Ia_j$ on the diagonal)", "M"),
+    method = ("Lagrange" if codes["inertia"].kernel.doc == INERTIA_LAGRANGE_DOC
+              else "composite rigid body algorithm")
+    sections = [("inertia", f"Inertia matrix $M(q)$ ({method}; $Ia_j$ on the diagonal)", "M"),
                 ("gravload", "Gravity torques $Q(q) = \\partial U / \\partial q$" + (
                     " (Newton-Euler at rest: $\\dot q = \\ddot q = 0$)"
                     if codes["gravload"].kernel.doc == GRAVITY_AT_REST_DOC else ""), "Q"),

@@ -572,6 +572,7 @@ def optimise(kernel: Kernel, joint_symbols) -> Straightline:
         temporaries, reduced = sp.cse(expressions, symbols=sp.numbered_symbols("t", real=True),
                                       order="canonical")
     writes = tuple((name, i, e) for (name, i, _), e in zip(flat, reduced))
+    temporaries = _needed(temporaries, writes)
     used = set()
     for _, e in trig:
         used |= e.free_symbols
@@ -588,6 +589,21 @@ def optimise(kernel: Kernel, joint_symbols) -> Straightline:
     # Only keep the trig values that are used after CSE.
     trig = tuple((s, e) for s, e in trig if s in used)
     return Straightline(kernel, reads, trig, tuple(temporaries), writes)
+
+
+def _needed(temporaries, writes) -> tuple:
+    """The temporaries that the writes use, directly or through other temporaries, in their
+    order: SymPy's CSE can leave one whose every use it later folded into another (one in
+    each of the KR 16-2's Coriolis kernels, which the C compiler reported unused)."""
+    needed = set()
+    for _, _, e in writes:
+        needed |= e.free_symbols
+    kept = []
+    for symbol, e in reversed(temporaries):
+        if symbol in needed:
+            kept.append((symbol, e))
+            needed |= e.free_symbols
+    return tuple(reversed(kept))
 
 
 def cheapest(kernel: Kernel, joint_symbols) -> Straightline:

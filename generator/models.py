@@ -58,6 +58,8 @@ def _joint_metadata(joint) -> dict:
 
 #: The doc of the gravity torques derived as the Newton-Euler torques at rest (the LaTeX
 #: document says so when that derivation is the one emitted).
+INERTIA_LAGRANGE_DOC = ("Inertia matrix M(q) from the kinetic energy (Lagrange), rotor\n"
+                        "inertias Ia on the diagonal.")
 GRAVITY_AT_REST_DOC = ("Gravity torques Q(q) = dU/dq, as the Newton-Euler torques at rest\n"
                        "(qd = qdd = 0).")
 
@@ -169,9 +171,13 @@ class Models:
         parameters, gravity, f_ext = self._parameters(), self._gravity(), self._f_ext()
         base, tool = self._base(), self._tool()
         return [
-            Kernel("inertia", "Inertia matrix M(q) from the kinetic energy (Lagrange), rotor\n"
+            Kernel("inertia", "Inertia matrix M(q) by the composite rigid body algorithm, rotor\n"
                    "inertias Ia on the diagonal.", (q, parameters),
-                   (Argument("M", _flat(dyn.inertia), (n, n), True, "inertia matrix"),)),
+                   (Argument("M", _flat(dyn.inertia), (n, n), True, "inertia matrix"),),
+                   alternatives=(Kernel(
+                       "inertia", INERTIA_LAGRANGE_DOC, (q, parameters),
+                       (Argument("M", _flat(dyn.inertia_lagrange), (n, n), True,
+                                 "inertia matrix"),)),)),
             Kernel("coriolis", "Coriolis/centrifugal matrix C(q, qd) from the Christoffel symbols\n"
                    "of M: C_ij = sum_k 1/2 (dM_ij/dq_k + dM_ik/dq_j - dM_jk/dq_i) qd_k.",
                    (q, qd, parameters),

@@ -80,21 +80,22 @@ def _generate(description: Description, progress: Progress | None) -> dict:
             codes.append(cheapest(kernel, models.symbols.q))
     by_name = {code.kernel.name: code for code in codes}
     kernel_by_name = {kernel.name: kernel for kernel in kernels}
+    # accel takes the derivation of M that the inertia kernel emits (the shorter).
     with progress.step("optimising accel (M and rne at qdd = 0 together)"):
-        accel = emit_c.ForwardDynamics(kernel_by_name["inertia"], kernel_by_name["rne"],
+        accel = emit_c.ForwardDynamics(by_name["inertia"].kernel, kernel_by_name["rne"],
                                        models.symbols.q)
-    specialised, specialised_accel = [], None
+    specialised, specialised_accel, chosen = [], None, {}
     for general in list(codes):
         kernel = models.specialised(kernel_by_name[general.kernel.name])
         if kernel is None:
             continue
         with progress.step(f"optimising {kernel.name}"):
             code = cheapest(kernel, models.symbols.q)
-        kernel_by_name[kernel.name] = kernel
+        kernel_by_name[kernel.name], chosen[kernel.name] = kernel, code
         if worth_specialising(code, general):
             specialised.append(code)
     with progress.step("optimising accel_nominal"):
-        candidate = emit_c.ForwardDynamics(kernel_by_name["inertia_nominal"],
+        candidate = emit_c.ForwardDynamics(chosen["inertia_nominal"].kernel,
                                            kernel_by_name["rne_nominal"], models.symbols.q)
     if worth_specialising(candidate, accel):
         specialised_accel = candidate

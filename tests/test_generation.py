@@ -327,7 +327,7 @@ def test_alternative_derivations_are_the_same_functions(tmp_path, key):
     with_alternatives = [k for k in models.kernels()
                          if k.alternatives or k.specialised_derivations]
     assert {k.name for k in with_alternatives} == {"jacob0", "jacobe", "jacob_analytic",
-                                                  "jdot_qd", "gravload"}
+                                                  "jdot_qd", "inertia", "gravload"}
     for general in with_alternatives:
         specialised = models.specialised(general)
         for kernel, derivations in ((general, general.derivations()

@@ -419,7 +419,7 @@ def jdot_qd(q, qd, base, tool, *, out=None):
 
 
 def inertia(q, parameters, *, out=None):
-    """Inertia matrix M(q) from the kinetic energy (Lagrange), rotor
+    """Inertia matrix M(q) by the composite rigid body algorithm, rotor
 
     inertias Ia on the diagonal.
 
@@ -1212,7 +1212,7 @@ def jacob_analytic_nominal(q, *, out=None):
 
 
 def inertia_nominal(q, *, out=None):
-    """Inertia matrix M(q) from the kinetic energy (Lagrange), rotor
+    """Inertia matrix M(q) by the composite rigid body algorithm, rotor
 
     inertias Ia on the diagonal.
     Specialised on the description's parameters (compiled in).
@@ -2031,7 +2031,7 @@ cdef class Bound:
         return a_array
 
     def inertia(self, q, *, out=None):
-        """Inertia matrix M(q) from the kinetic energy (Lagrange), rotor
+        """Inertia matrix M(q) by the composite rigid body algorithm, rotor
 
         inertias Ia on the diagonal.
         With the parameters bound in this object.

@@ -420,7 +420,7 @@ def jdot_qd(q, qd, base, tool, *, out=None):
 
 
 def inertia(q, parameters, *, out=None):
-    """Inertia matrix M(q) from the kinetic energy (Lagrange), rotor
+    """Inertia matrix M(q) by the composite rigid body algorithm, rotor
 
     inertias Ia on the diagonal.
 
@@ -1257,7 +1257,7 @@ def jdot_qd_nominal(q, qd, *, out=None):
 
 
 def inertia_nominal(q, *, out=None):
-    """Inertia matrix M(q) from the kinetic energy (Lagrange), rotor
+    """Inertia matrix M(q) by the composite rigid body algorithm, rotor
 
     inertias Ia on the diagonal.
     Specialised on the description's parameters (compiled in).
@@ -2076,7 +2076,7 @@ cdef class Bound:
         return a_array
 
     def inertia(self, q, *, out=None):
-        """Inertia matrix M(q) from the kinetic energy (Lagrange), rotor
+        """Inertia matrix M(q) by the composite rigid body algorithm, rotor
 
         inertias Ia on the diagonal.
         With the parameters bound in this object.
