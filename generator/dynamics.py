@@ -1,4 +1,5 @@
-"""Symbolic dynamic models: Lagrange (M, C, Q, energies) and recursive Newton-Euler (tau).
+"""Symbolic dynamic models: Lagrange (M, C, Q, energies), the composite rigid body algorithm
+(M) and recursive Newton-Euler (tau, Q).
 
 Both routes work on the standard inertial parameters of each link, expressed in its DH frame
 about the frame origin (Khalil and Dombre): the tensor entries XX..ZZ, the first moments

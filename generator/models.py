@@ -56,10 +56,12 @@ def _joint_metadata(joint) -> dict:
     return row
 
 
-#: The doc of the gravity torques derived as the Newton-Euler torques at rest (the LaTeX
-#: document says so when that derivation is the one emitted).
+#: The doc of the inertia matrix summed from the links' kinetic energies (the LaTeX document
+#: names the method of the derivation emitted).
 INERTIA_LAGRANGE_DOC = ("Inertia matrix M(q) from the kinetic energy (Lagrange), rotor\n"
                         "inertias Ia on the diagonal.")
+#: The doc of the gravity torques derived as the Newton-Euler torques at rest (the LaTeX
+#: document says so when that derivation is the one emitted).
 GRAVITY_AT_REST_DOC = ("Gravity torques Q(q) = dU/dq, as the Newton-Euler torques at rest\n"
                        "(qd = qdd = 0).")
 

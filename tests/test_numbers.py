@@ -227,31 +227,35 @@ def test_arm_kept_as_products_matches_the_reference(tmp_path, monkeypatch):
     models = Models(description)
     model = RobotModel.from_metadata(models.metadata())
     kernels = {k.name: k for k in models.kernels()}
+
+    def emitted(name):  # the specialised variant's code, first derivation
+        return numpy_function(optimise(models.specialised(kernels[name]), models.symbols.q))
+
     rng = np.random.default_rng(6)
     q = rng.uniform(-1.5, 1.5, (20, 4))
     qd = rng.uniform(-1, 1, (20, 4))
-    fkine = numpy_function(optimise(models.specialised(kernels["fkine"]), models.symbols.q))
+    fkine = emitted("fkine")
     np.testing.assert_allclose(fkine(q)["T"].reshape(-1, 4, 4),
                                [reference_kinematics.fkine(model, x) for x in q],
                                rtol=0, atol=KERNEL_ATOL)
-    jacob0 = numpy_function(optimise(models.specialised(kernels["jacob0"]), models.symbols.q))
+    jacob0 = emitted("jacob0")
     np.testing.assert_allclose(jacob0(q)["J"].reshape(-1, 6, 4),
                                [reference_kinematics.jacob0(model, x) for x in q],
                                rtol=0, atol=KERNEL_ATOL)
-    jdot = numpy_function(optimise(models.specialised(kernels["jdot_qd"]), models.symbols.q))
+    jdot = emitted("jdot_qd")
     np.testing.assert_allclose(jdot(q, qd)["a"].reshape(-1, 6),
                                [reference_kinematics.jdot_qd(model, x, v) for x, v in zip(q, qd)],
                                rtol=0, atol=KERNEL_ATOL)
     # The energy's gradient (the first derivation of Q) and Newton-Euler with a wrench on the
     # tool both go through the chain.
-    gravload = numpy_function(optimise(models.specialised(kernels["gravload"]), models.symbols.q))
+    gravload = emitted("gravload")
     np.testing.assert_allclose(gravload(q)["Q"], [reference_dynamics.gravload(model, x) for x in q],
                                rtol=1e-11, atol=KERNEL_ATOL)
     qdd, f_ext = rng.uniform(-1, 1, (20, 4)), rng.uniform(-5, 5, (20, 6))
-    rne = numpy_function(optimise(models.specialised(kernels["rne"]), models.symbols.q))
-    np.testing.assert_allclose(rne(q, qd, qdd, f_ext)["tau"],
-                               [reference_dynamics.rne(model, *x, f_ext=f) for *x, f in zip(q, qd, qdd, f_ext)],
-                               rtol=1e-11, atol=KERNEL_ATOL)
+    rne = emitted("rne")
+    expected = [reference_dynamics.rne(model, *x, f_ext=f) for *x, f in zip(q, qd, qdd, f_ext)]
+    np.testing.assert_allclose(rne(q, qd, qdd, f_ext)["tau"], expected, rtol=1e-11,
+                               atol=KERNEL_ATOL)
 
 
 # Emitted C: rotated frames and exact offsets ---------------------------------------------------
