@@ -198,16 +198,19 @@ def test_large_arm_routes_equal_the_small_arm_routes(tmp_path, monkeypatch):
     equals the cross-product rule, and jdot_qd in one pass equals the sum over the joints."""
     import kr16_models.generator.kinematics as kinematics
 
+    def sum_in_a_product(T):  # a product kept unexpanded: a factor of a term is a sum
+        return any(a.is_Add for e in T[:3, :3] for term in sp.Add.make_args(e)
+                   for a in sp.Mul.make_args(term))
+
     description = load(_arm(tmp_path, THREE_R + [("prismatic", 0.1, 0.4, 0.2, 0.3, -1)]))
+    monkeypatch.setattr(kinematics, "FOLD_TERMS", 10 ** 6)  # every link folded
     small = Models(description).kinematics
-    assert all(e.is_Atom or e.func in (sp.Add, sp.Mul, sp.sin, sp.cos) for e in small.pose)
+    assert not any(map(sum_in_a_product, small.chain))
     monkeypatch.setattr(kinematics, "FOLD_TERMS", 0)
     monkeypatch.setattr(kinematics, "CROSS_PRODUCT_TERMS", 0)
     monkeypatch.setattr(kinematics, "ONE_PASS_TERMS", 0)
     large = Models(description).kinematics
-    # Kept as products: the last link's rotation multiplies sums, which folding would expand.
-    assert any(a.is_Add for e in large.chain[-1][:3, :3] for a in sp.Add.make_args(e)
-               for a in sp.Mul.make_args(a))
+    assert sum_in_a_product(large.chain[-1])
     rng = np.random.default_rng(4)
     for name in ("pose", "tool_point", "jacobian_frame0", "jdot_qd", "jdot_qd_from_flange"):
         a, b = getattr(small, name), getattr(large, name)
