@@ -59,11 +59,11 @@ cdef int _check_finite(cnp.ndarray array, str name) except -1:
     return 0
 
 
-cdef cnp.ndarray as_states(object value, Py_ssize_t width, str name, Py_ssize_t *count):
-    """One state (width,) or a batch (N, width) as a C-contiguous float64 array.
-
-    ``count`` receives -1 for one state, N for a batch.
-    """
+cdef cnp.ndarray checked_states(object value, Py_ssize_t width, str name, Py_ssize_t *count):
+    """One state (width,) or a batch (N, width) as a C-contiguous float64 array of finite
+    numbers, converted where it must be, or the error that names what is wrong; ``count``
+    receives -1 for one state, N for a batch. The wrappers call it through ``as_states``
+    (_checks.pxd), which takes a single state that needs no conversion without a call."""
     cdef cnp.ndarray array = _as_float_array(value, name)
     cdef int nd = cnp.PyArray_NDIM(array)
     if nd == 1 and cnp.PyArray_DIM(array, 0) == width:
@@ -142,21 +142,10 @@ cdef cnp.ndarray empty_output(Py_ssize_t count, int nd, cnp.npy_intp *shape):
     return cnp.PyArray_EMPTY(nd + 1, shape, cnp.NPY_DOUBLE, 0)
 
 
-cdef cnp.ndarray output(object out, Py_ssize_t count, int nd, cnp.npy_intp *shape,
-                        PyObject **inputs, Py_ssize_t input_count, tuple names):
-    """The array a kernel writes its result into: a new one (``out`` None, see
-    :func:`empty_output`) or ``out`` itself once checked.
-
-    ``out`` must be a float64 ndarray (native byte order) of exactly the result's shape,
-    ``shape[1:nd + 1]`` for one state (count < 0) or ``(count,) + shape[1:nd + 1]`` for a
-    batch, C-contiguous, aligned, writeable, and must not share memory with any of the
-    ``input_count`` converted inputs (C-contiguous arrays, named by ``names``): the kernels
-    read their inputs while they write, so an overlap would corrupt the result. The cheap
-    checks come first; the overlap test compares address ranges, which for C-contiguous arrays
-    is what ``numpy.may_share_memory`` does.
-    """
-    if out is None:
-        return empty_output(count, nd, shape)
+cdef int out_error(object out, Py_ssize_t count, int nd, cnp.npy_intp *shape,
+                   PyObject **inputs, Py_ssize_t input_count, tuple names) except -1:
+    """Raise the error of an ``out`` that ``output`` (_checks.pxd) did not accept: the checks
+    of ``output`` in its order, the first that fails named (the cheap checks first)."""
     if not cnp.PyArray_Check(out):
         raise TypeError(f"out: expected a float64 numpy array, got {type(out).__name__}")
     cdef cnp.ndarray array = <cnp.ndarray> out
@@ -193,7 +182,16 @@ cdef cnp.ndarray output(object out, Py_ssize_t count, int nd, cnp.npy_intp *shap
                 + cnp.PyArray_NBYTES(source) and input_start < end):
             raise ValueError(f"out: shares memory with the input {names[k]}; "
                              f"give a separate array")
-    return array
+    raise AssertionError("out_error: called on an out that passes every check")
+
+
+cdef object overflow_error(str message, tuple names, tuple arrays):
+    """The ValueError of a single-state call whose kernel succeeded but whose result is not
+    finite: ``message``, then the largest magnitude of each per-state input."""
+    largest = ", ".join(f"|{name}| {float(np.max(np.abs(array))):.3g}"
+                        for name, array in zip(names, arrays))
+    return ValueError(f"{message}: an input is too large for double precision (largest "
+                      f"{largest})")
 
 
 cdef int _wrong_shape(cnp.ndarray array, cnp.npy_intp *expected, int nd) except -1:
