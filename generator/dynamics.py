@@ -351,6 +351,13 @@ class Dynamics:
         return tau + self.friction
 
     @cached_property
+    def inverse_dynamics_no_wrench(self) -> sp.Matrix:
+        """tau = M qdd + C qd + Q + friction by Newton-Euler, no wrench on the tool: the
+        inverse dynamics at f_ext = 0, which reads neither base nor tool."""
+        s = self.symbols
+        return self.newton_euler(s.qd, s.qdd, s.gravity) + self.friction
+
+    @cached_property
     def f_ext(self) -> tuple:
         return tuple(sp.Symbol(f"f{c}", real=True) for c in ("x", "y", "z")) + \
             tuple(sp.Symbol(f"m{c}", real=True) for c in ("x", "y", "z"))

@@ -96,7 +96,14 @@ def signature(robot: str, code: Straightline, batch: bool = False) -> str:
     name = c_name(robot, kernel.name)
     if batch:
         return f"void {name}_batch(size_t count, {', '.join(arguments)})"
-    return f"void {name}({', '.join(arguments)})"
+    return f"{return_type(kernel)} {name}({', '.join(arguments)})"
+
+
+def return_type(kernel) -> str:
+    """The C type a single-state function returns: ``int`` (0, or nonzero where the state has no
+    result) for a kernel that can fail (``failure_error``), else ``void``. Batches return
+    nothing: a state without a result gets NaN in its row."""
+    return "int" if kernel.failure_error else "void"
 
 
 def _layout_comment(arguments, direction) -> list:
@@ -589,7 +596,11 @@ def _source(robot: str, code, banner: str, statements: list, notes=(),
     arguments = signature(robot, code).split("(", 1)[1]
     call = ", ".join(arg.name for arg in kernel.inputs + kernel.outputs)
     inline = "KERNEL_MATH_INLINE " if clone else ""
-    lines += [f"static inline {inline}void {name}_one(" + arguments, "{"]
+    # A kernel that can fail returns its status from each single-state function (its
+    # statements end in return).
+    returned = return_type(kernel)
+    give = "return " if returned != "void" else ""
+    lines += [f"static inline {inline}{returned} {name}_one(" + arguments, "{"]
     lines += _unused_inputs(kernel, statements) + statements
     lines += ["}", ""]
     if clone:
@@ -597,13 +608,16 @@ def _source(robot: str, code, banner: str, statements: list, notes=(),
                   f"/* The statements of {name}_one compiled for AVX2: the same operations "
                   "in the same order,", " * each rounded as in the portable code (no FMA), "
                   "so the same result bit for bit. */",
-                  f"KERNEL_MATH_TARGET static void {name}_one_avx2({arguments}", "{",
-                  f"    {name}_one({call});", "}", "#endif", ""]
+                  f"KERNEL_MATH_TARGET static {returned} {name}_one_avx2({arguments}", "{",
+                  f"    {give}{name}_one({call});", "}", "#endif", ""]
     lines += [signature(robot, code), "{"]
-    if clone:
+    if clone and give:
+        lines += ["#if KERNEL_MATH_AVX2", "    if (kernel_math_avx2_enabled)",
+                  f"        return {name}_one_avx2({call});", "#endif"]
+    elif clone:
         lines += ["#if KERNEL_MATH_AVX2", "    if (kernel_math_avx2_enabled) {",
                   f"        {name}_one_avx2({call});", "        return;", "    }", "#endif"]
-    lines += [f"    {name}_one({call});", "}", ""]
+    lines += [f"    {give}{name}_one({call});", "}", ""]
     if vector_statements is not None:
         lines += _vector_source(robot, code, vector_statements)
     lines += [signature(robot, code, True), "{"]
@@ -659,15 +673,18 @@ class ForwardDynamics:
     """
 
     def __init__(self, inertia: Kernel, rne: Kernel, joint_symbols):
-        name = rne.name.replace("rne", "accel", 1)  # accel, or accel_nominal from rne_nominal
+        # accel from rne, accel_nominal from rne_nominal, accel_no_wrench from rne_no_wrench
+        name = rne.name.replace("rne", "accel", 1)
         n = inertia.outputs[0].shape[0]
         self.n = n
         arguments = {a.name: a for a in rne.inputs}
         at_rest = shared_replacer({s: 0 for s in arguments["qdd"].entries})
+        wrench = "f_ext" in arguments
+        self.bias = "rne(q, qd, 0, f_ext)" if wrench else "rne(q, qd, 0)"
         terms = Kernel("accel_terms", "", tuple(a for a in rne.inputs if a.name != "qdd"), (
             Argument("L", inertia.outputs[0].entries, (n, n), True, "M(q)"),
             Argument("h", tuple(at_rest(sp.sympify(e)) for e in rne.outputs[0].entries),
-                     (n,), True, "rne(q, qd, 0, f_ext)")))
+                     (n,), True, self.bias)))
         self.terms = optimise(terms, joint_symbols)
         tau = Argument("tau", arguments["qdd"].entries, (n,), True, "joint torques (N m or N)")
         inputs = tuple(tau if a.name == "qdd" else a for a in rne.inputs)
@@ -675,14 +692,20 @@ class ForwardDynamics:
                             "joint accelerations (rad/s^2 or m/s^2); NaN if M(q) is singular "
                             "or not positive definite"),)
         self.kernel = Kernel(
-            name, "Forward dynamics: qdd = M(q)^-1 (tau - C(q, qd) qd - Q(q) - friction + "
-            "J^T f_ext),\nby a Cholesky solve of M(q) qdd = tau - rne(q, qd, 0, f_ext)." +
+            name, ("Forward dynamics: qdd = M(q)^-1 (tau - C(q, qd) qd - Q(q) - friction + "
+                   "J^T f_ext),\nby a Cholesky solve of M(q) qdd = tau - rne(q, qd, 0, f_ext)."
+                   if wrench else
+                   "Forward dynamics without a wrench on the tool: qdd = M(q)^-1 (tau - C(q, qd) "
+                   "qd - Q(q) - friction),\nby a Cholesky solve of M(q) qdd = tau - "
+                   "rne(q, qd, 0) (what accel computes when f_ext is left out).") +
             "".join("\n" + line for line in rne.doc.splitlines() if line.startswith("Specialised")),
-            inputs, outputs,
-            nan_error="accel: M(q) is singular (or not positive definite) at this state, so the "
-                      "accelerations are undefined: some joint moves no mass or inertia (a "
-                      "point mass on its axis, a massless link without rotor inertia Ia); give "
-                      "that link inertia or its joint a rotor inertia")
+            inputs, outputs, left_out=rne.left_out.replace("rne", "accel", 1),
+            failure_error="accel: M(q) is singular (or not positive definite) at this state, so "
+                          "the accelerations are undefined: some joint moves no mass or inertia "
+                          "(a point mass on its axis, a massless link without rotor inertia Ia); "
+                          "give that link inertia or its joint a rotor inertia",
+            overflow_error="accel: the accelerations overflow to a non-finite value at this state, "
+                           "M(q) being positive definite")
 
     @property
     def operation_count(self) -> int:
@@ -694,7 +717,7 @@ class ForwardDynamics:
 
 def forward_dynamics_source(robot: str, code: ForwardDynamics, banner: str) -> tuple:
     n = code.n
-    statements = [f"    double L[{n * n}], h[{n}];", "    /* M(q) into L, rne(q, qd, 0, f_ext) into h. */"]
+    statements = [f"    double L[{n * n}], h[{n}];", f"    /* M(q) into L, {code.bias} into h. */"]
     printed = {}
     statements += body(code.terms, printed)
     statements += [
@@ -705,7 +728,7 @@ def forward_dynamics_source(robot: str, code: ForwardDynamics, banner: str) -> t
         f"        for (int k = 0; k < j; ++k) d -= L[j * {n} + k] * L[j * {n} + k];",
         "        if (!(d > 0.0)) {",
         f"            for (int i = 0; i < {n}; ++i) qdd[i] = NAN;",
-        "            return;",
+        "            return 1;",
         "        }",
         "        d = sqrt(d);",
         f"        L[j * {n} + j] = d;",
@@ -725,6 +748,7 @@ def forward_dynamics_source(robot: str, code: ForwardDynamics, banner: str) -> t
         f"        for (int k = i + 1; k < {n}; ++k) s -= L[k * {n} + i] * qdd[k];",
         f"        qdd[i] = s / L[i * {n} + i];",
         "    }",
+        "    return 0;",
     ]
     return f"{code.kernel.name}.c", _source(
         robot, code, banner, statements,
@@ -739,7 +763,7 @@ def _forward_dynamics_four(code: ForwardDynamics, printed: dict | None = None) -
     n = code.n
     statements = [f"    kernel_v4 L[{n * n}], h[{n}], x[{n}];",
                   "    kernel_m4 singular = kernel_m4_set1(0);",
-                  "    /* M(q) into L, rne(q, qd, 0, f_ext) into h. */"]
+                  f"    /* M(q) into L, {code.bias} into h. */"]
     statements += vector_body(code.terms, local=("L", "h"), printed=printed)
     statements += [
         f"    for (int i = 0; i < {n}; ++i) x[i] = kernel_v4_load(tau + i, {n}) - h[i];",

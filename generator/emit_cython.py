@@ -13,7 +13,7 @@ import math
 
 from kr16_models.naming import capsule_name
 
-from .emit_c import c_name
+from .emit_c import c_name, return_type
 
 _DIRECTIVES = ("# cython: language_level=3, boundscheck=False, wraparound=False, "
                "initializedcheck=False, cdivision=True")
@@ -50,7 +50,8 @@ def pxd(robot: str, codes, banner: str) -> tuple:
     lines = [banner, f'cdef extern from "{robot}.h" nogil:']
     for code in codes:
         kernel = code.kernel
-        lines.append(f"    void {c_name(robot, kernel.name)}({_c_arguments(kernel, True)})")
+        lines.append(f"    {return_type(kernel)} {c_name(robot, kernel.name)}"
+                     f"({_c_arguments(kernel, True)})")
         lines.append(f"    void {c_name(robot, kernel.name)}_batch(size_t count, "
                      f"{_c_arguments(kernel, True)})")
     return f"_{robot}_kernels.pxd", "\n".join(lines) + "\n"
@@ -96,11 +97,34 @@ def _docstring(kernel, doc: list, arguments, trailing: int, note: str = "") -> l
     return lines
 
 
-def _wrapper(robot: str, code, bound: bool = False) -> list:
+def _left_out(code, emitted: dict):
+    """The emitted code a call of ``code`` runs when its optional per-state input is left out
+    (``Kernel.left_out``), or None where that kernel was not emitted. It must read a subset of
+    ``code``'s inputs, the optional one aside, and write the same outputs."""
+    kernel = code.kernel
+    other = emitted.get(kernel.left_out) if kernel.left_out else None
+    if other is None:
+        return None
+    optional = {a.name for a in kernel.inputs if a.optional and a.batched}
+    own = {a.name: a.size for a in kernel.inputs if a.name not in optional}
+    if (len(optional) != 1 or bool(other.kernel.failure_error) != bool(kernel.failure_error)
+            or any(own.get(a.name) != a.size for a in other.kernel.inputs)
+            or [(a.name, a.shape) for a in other.kernel.outputs]
+            != [(a.name, a.shape) for a in kernel.outputs]):
+        raise ValueError(f"kernel {kernel.name}: {kernel.left_out} must read a subset of its "
+                         "inputs without its one optional input, write its outputs and fail "
+                         "where it can fail")
+    return other
+
+
+def _wrapper(robot: str, code, bound: bool = False, emitted: dict | None = None) -> list:
     """The ``def`` of one kernel: module-level (every input an argument), or with ``bound`` a
     method of ``Bound`` (the shared inputs taken from the instance, checked when it was made).
-    A kernel with one output takes ``out=`` (keyword only)."""
+    A kernel with one output takes ``out=`` (keyword only). Where ``emitted`` (every code of
+    the module by name) holds the kernel its call without the optional input runs
+    (:func:`_left_out`), that call runs it."""
     kernel = code.kernel
+    other = _left_out(code, emitted or {})
     states = [a for a in kernel.inputs if a.batched]
     shared = [a for a in kernel.inputs if not a.batched]
     arguments = states if bound else kernel.inputs
@@ -128,7 +152,10 @@ def _wrapper(robot: str, code, bound: bool = False) -> list:
         if a.optional and a.name != first:
             lines.append(f"    cdef cnp.ndarray {a.name}_array")
             lines.append(f"    if {a.name} is None:")
-            lines.append(f"        {a.name}_array = zero_states(count, {a.size})")
+            if other is None:
+                lines.append(f"        {a.name}_array = zero_states(count, {a.size})")
+            else:  # shared zeros, never read: the kernel without this input runs
+                lines.append(f"        {a.name}_array = zero_states(-1, {a.size})")
             lines.append("    else:")
             lines += [f"        {line}" for line in check]
         else:
@@ -154,16 +181,41 @@ def _wrapper(robot: str, code, bound: bool = False) -> list:
                          f"{len(a.shape)}, {a.name}_shape)")
     for a in kernel.inputs + kernel.outputs:
         lines.append(f"    cdef double *{a.name}_data = data({a.name}_array)")
-    call = ", ".join(f"{a.name}_data" for a in kernel.inputs + kernel.outputs)
+    # (C function, arguments) of each call: the kernel's, and first the one without the
+    # optional input where that kernel was emitted.
+    runs = [(c_name(robot, kernel.name), ", ".join(
+        f"{a.name}_data" for a in kernel.inputs + kernel.outputs))]
+    if other is not None:
+        optional = next(a.name for a in kernel.inputs if a.optional and a.batched)
+        runs.insert(0, (c_name(robot, other.kernel.name), ", ".join(
+            f"{a.name}_data" for a in other.kernel.inputs + other.kernel.outputs)))
+        lines.append(f"    cdef bint left_out = {optional} is None")
+    if kernel.failure_error:
+        lines.append("    cdef int failed")
+
+    def chosen(indent, statement):
+        """``statement(function, arguments)`` of the call this state runs, at ``indent``."""
+        if len(runs) == 1:
+            return [indent + statement(*runs[0])]
+        return [f"{indent}if left_out:", f"{indent}    {statement(*runs[0])}",
+                f"{indent}else:", f"{indent}    {statement(*runs[1])}"]
+
     lines.append("    if count < 0:")
-    lines.append(f"        {c_name(robot, kernel.name)}({call})")
-    if kernel.nan_error:
-        out = kernel.outputs[0].name
-        lines.append(f"        if {out}_data[0] != {out}_data[0]:")
-        lines.append(f"            raise ValueError({kernel.nan_error!r})")
+    if kernel.failure_error:
+        out = kernel.outputs[0]
+        state_names = "".join(f'"{a.name}", ' for a in states)
+        arrays = "".join(f"{a.name}_array, " for a in states)
+        lines += chosen("        ", lambda function, arguments: f"failed = {function}({arguments})")
+        lines.append("        if failed:")
+        lines.append(f"            raise ValueError({kernel.failure_error!r})")
+        lines.append(f"        if not all_finite({out.name}_data, {out.size}):")
+        lines.append(f"            raise overflow_error({kernel.overflow_error!r}, "
+                     f"({state_names.rstrip()}), ({arrays.rstrip()}))")
+    else:
+        lines += chosen("        ", lambda function, arguments: f"{function}({arguments})")
     lines.append("    elif count > 0:")
     lines.append("        with nogil:")
-    lines.append(f"            {c_name(robot, kernel.name)}_batch(count, {call})")
+    lines += chosen("            ", lambda function, arguments: f"{function}_batch(count, {arguments})")
     results = ", ".join(f"{a.name}_array" for a in kernel.outputs)
     lines.append(f"    return {results}")
     return lines
@@ -176,6 +228,7 @@ def _bound_class(robot: str, codes) -> list:
     the specialised kernels: no Python function between the caller and the kernel."""
     general = [code for code in codes if len(code.kernel.outputs) == 1
                and not code.kernel.name.endswith("_nominal")]
+    emitted = {code.kernel.name: code for code in codes}
     sizes = {}
     for code in general:
         for a in code.kernel.inputs:
@@ -197,7 +250,8 @@ def _bound_class(robot: str, codes) -> list:
     lines += ["", "    def __reduce__(self):",
               f"        return Bound, ({''.join(f'self.{name}.copy(), ' for name in sizes)})", ""]
     for code in general:
-        lines += [f"    {line}" if line else "" for line in _wrapper(robot, code, bound=True)]
+        lines += [f"    {line}" if line else ""
+                  for line in _wrapper(robot, code, bound=True, emitted=emitted)]
         lines.append("")
     return lines
 
@@ -217,8 +271,8 @@ def pyx(robot: str, codes, metadata: dict, banner: str) -> tuple:
              'see METADATA)."""', "",
              "cimport cython", "cimport numpy as cnp", "from cpython.object cimport PyObject",
              "from cpython.pycapsule cimport PyCapsule_New", "",
-             "from kr16_models._checks cimport as_shared, as_states, data, empty_output, output, "
-             "same_count, zero_states",
+             "from kr16_models._checks cimport all_finite, as_shared, as_states, data, "
+             "empty_output, output, overflow_error, same_count, zero_states",
              f"from _{robot}_kernels cimport *", "", "cnp.import_array()", "",
              "#: What the generator knew about the robot: DH table, limits, speeds, parameters.",
              # The JSON text is ASCII (ensure_ascii); as a JSON string it is also a Python
@@ -245,7 +299,8 @@ def pyx(robot: str, codes, metadata: dict, banner: str) -> tuple:
               "atan2.",
               '    """',
               "    return kernel_math_lanes()", ""]
+    emitted = {code.kernel.name: code for code in codes}
     for code in codes:
-        lines += [""] + _wrapper(robot, code) + [""]
+        lines += [""] + _wrapper(robot, code, emitted=emitted) + [""]
     lines += [""] + _bound_class(robot, codes)
     return f"_{robot}.pyx", "\n".join(lines)

@@ -52,8 +52,12 @@ class Argument:
 
 @dataclass(frozen=True)
 class Kernel:
-    """A model to emit. ``nan_error``, if set, is the ValueError a single-state call raises when
-    the kernel returns NaN (a batch keeps the NaN rows).
+    """A model to emit. A kernel with a ``failure_error`` may find that a state has no result
+    (forward dynamics: M(q) not positive definite): its single-state C function then writes NaN
+    and returns nonzero, and a single-state call from Python raises ValueError with that text;
+    ``overflow_error`` opens the ValueError it raises instead when the C function succeeded but
+    a result is not finite (an intermediate overflowed), which goes on to name the largest
+    magnitude of each per-state input. A batch keeps the rows as the kernel wrote them.
 
     ``alternatives`` are other derivations of the same outputs (kernels of the same name,
     inputs and output shapes, each with its own ``doc``); they are equal as functions, not as
@@ -66,13 +70,21 @@ class Kernel:
     own: the Jacobians with the tool point folded into the angle sums are never the shorter with
     the tool as symbols, and their optimisation is the longer one on a large arm, but once the
     tool is numbers they may be.
+
+    ``left_out``, if set, names the kernel a call runs when it leaves this kernel's optional
+    per-state input out (None): the same outputs with that input zero, without the inputs
+    they then no longer read (rne without a wrench on the tool needs neither base nor tool),
+    so with fewer operations. Where that kernel was emitted, the wrapper calls it; otherwise
+    it passes zeros to this one.
     """
 
     name: str
     doc: str
     inputs: tuple
     outputs: tuple
-    nan_error: str = ""
+    failure_error: str = ""
+    overflow_error: str = ""
+    left_out: str = ""
     alternatives: tuple = ()
     specialised_derivations: tuple = ()
 

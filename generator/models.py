@@ -197,7 +197,13 @@ class Models:
             Kernel("rne", "Inverse dynamics by recursive Newton-Euler:\n"
                    "tau = M(q) qdd + C(q, qd) qd + Q(q) + friction(qd) - J(q)^T f_ext.",
                    (q, qd, qdd, f_ext, parameters, gravity, base, tool),
-                   (Argument("tau", tuple(dyn.inverse_dynamics), (n,), True, "joint torques"),)),
+                   (Argument("tau", tuple(dyn.inverse_dynamics), (n,), True, "joint torques"),),
+                   left_out="rne_no_wrench"),
+            Kernel("rne_no_wrench", "Inverse dynamics by recursive Newton-Euler, no wrench on the "
+                   "tool:\ntau = M(q) qdd + C(q, qd) qd + Q(q) + friction(qd) (what rne computes "
+                   "when f_ext is left out).", (q, qd, qdd, parameters, gravity),
+                   (Argument("tau", tuple(dyn.inverse_dynamics_no_wrench), (n,), True,
+                             "joint torques"),)),
             Kernel("regressor", "Regressor Y(q, qd, qdd): tau = Y pi, linear in the parameters\n"
                    "(no external wrench).", (q, qd, qdd, gravity),
                    (Argument("Y", _flat(dyn.regressor), (n, PARAMETERS_PER_LINK * n), True,
@@ -252,7 +258,8 @@ class Models:
                             for a in derivation.outputs)
             doc = (derivation.doc.rstrip() + "\nSpecialised on the description's "
                    f"{', '.join(constant)} (compiled in).")
-            return Kernel(f"{kernel.name}_nominal", doc, inputs, outputs)
+            return Kernel(f"{kernel.name}_nominal", doc, inputs, outputs,
+                          left_out=kernel.left_out and f"{kernel.left_out}_nominal")
 
         first, *others = map(specialise, kernel.specialised_derivations or kernel.derivations())
         return replace(first, alternatives=tuple(others))

@@ -80,11 +80,19 @@ def _generate(description: Description, progress: Progress | None) -> dict:
             codes.append(cheapest(kernel, models.symbols.q))
     by_name = {code.kernel.name: code for code in codes}
     kernel_by_name = {kernel.name: kernel for kernel in kernels}
+
+    def forward_dynamics(inertia, rne: str):
+        """accel from M and the inverse dynamics ``rne`` at qdd = 0; with its variant for the
+        call without f_ext (from rne_no_wrench), if rne has one."""
+        name = rne.replace("rne", "accel", 1)
+        with progress.step(f"optimising {name} (M and {rne} at qdd = 0 together)"):
+            code = emit_c.ForwardDynamics(inertia, kernel_by_name[rne], models.symbols.q)
+        left_out = kernel_by_name[rne].left_out
+        return code, (forward_dynamics(inertia, left_out)[0] if left_out else None)
+
     # accel takes the derivation of M that the inertia kernel emits (the shorter).
-    with progress.step("optimising accel (M and rne at qdd = 0 together)"):
-        accel = emit_c.ForwardDynamics(by_name["inertia"].kernel, kernel_by_name["rne"],
-                                       models.symbols.q)
-    specialised, specialised_accel, chosen = [], None, {}
+    accel, accel_left_out = forward_dynamics(by_name["inertia"].kernel, "rne")
+    specialised, specialised_accel, chosen = [], [], {}
     for general in list(codes):
         kernel = models.specialised(kernel_by_name[general.kernel.name])
         if kernel is None:
@@ -94,19 +102,28 @@ def _generate(description: Description, progress: Progress | None) -> dict:
         kernel_by_name[kernel.name], chosen[kernel.name] = kernel, code
         if worth_specialising(code, general):
             specialised.append(code)
-    with progress.step("optimising accel_nominal"):
-        candidate = emit_c.ForwardDynamics(chosen["inertia_nominal"].kernel,
-                                           kernel_by_name["rne_nominal"], models.symbols.q)
+    # A specialised kernel's call without its optional input runs the specialised kernel made
+    # for that call where it is the shorter, even if the general one is shorter still: the
+    # specialised call has no parameters to pass to the general one.
+    emitted = {code.kernel.name for code in specialised}
+    for code in list(specialised):
+        other = chosen.get(code.kernel.left_out)
+        if (other is not None and other.kernel.name not in emitted
+                and other.operation_count <= code.operation_count):
+            specialised.append(other)
+    candidate, candidate_left_out = forward_dynamics(chosen["inertia_nominal"].kernel,
+                                                     "rne_nominal")
     if worth_specialising(candidate, accel):
-        specialised_accel = candidate
+        specialised_accel.append(candidate)
+        if (candidate_left_out is not None
+                and candidate_left_out.operation_count <= candidate.operation_count):
+            specialised_accel.append(candidate_left_out)
+    general_accel = [accel] + ([accel_left_out] if accel_left_out is not None else [])
     c_banner, hash_banner = banner(description, "/*"), banner(description, "#")
     files = dict(emit_c.kernel_source(robot, code, c_banner) for code in codes + specialised)
-    files.update([emit_c.forward_dynamics_source(robot, accel, c_banner)])
-    codes.append(accel)
-    codes += specialised
-    if specialised_accel is not None:
-        files.update([emit_c.forward_dynamics_source(robot, specialised_accel, c_banner)])
-        codes.append(specialised_accel)
+    files.update(emit_c.forward_dynamics_source(robot, code, c_banner)
+                 for code in general_accel + specialised_accel)
+    codes += general_accel + specialised + specialised_accel
     files.update([emit_c.math_header(c_banner),
                   emit_latex.document(models, by_name, banner(description, "%")),
                   emit_c.header(robot, codes, c_banner),

@@ -16,10 +16,11 @@ from libc.math cimport isfinite
 
 cnp.import_array()
 
-ctypedef void (*accel_kernel)(const double *q, const double *qd, const double *tau,
-                              const double *f_ext, const double *parameters,
-                              const double *gravity, const double *base, const double *tool,
-                              double *qdd) noexcept nogil
+# Returns nonzero where M(q) is not positive definite (qdd is NaN then); _steps checks qdd.
+ctypedef int (*accel_kernel)(const double *q, const double *qd, const double *tau,
+                             const double *f_ext, const double *parameters,
+                             const double *gravity, const double *base, const double *tool,
+                             double *qdd) noexcept nogil
 
 
 cdef Py_ssize_t _steps(accel_kernel accel, Py_ssize_t n, const double *t, Py_ssize_t count,

@@ -104,7 +104,7 @@ class Robot:
     #: The methods that are a call of one kernel with the robot's constants: {method: kernel}.
     _KERNEL_METHODS = {name: name for name in (
         "fkine", "link_frames", "pose_rpy", "jacob0", "jacobe", "jacob_analytic", "jdot_qd",
-        "inertia", "coriolis", "gravload", "rne", "regressor", "energy")}
+        "inertia", "coriolis", "gravload", "rne", "accel", "regressor", "energy")}
     # The method says whose friction it is (see friction_torque); the kernel keeps its name.
     _KERNEL_METHODS["friction_torque"] = "friction"
 
@@ -118,8 +118,7 @@ class Robot:
         constants it compiled in (parameters, gravity in frame 0, base, tool); otherwise the
         method of a ``Bound`` object holding the robot's current constants (checked once, here)
         calls the general kernel. The class's methods document them and call the general
-        kernels where a module has no ``Bound``. ``accel`` stays a method, so that it can say
-        why a state has no finite accelerations, and calls the same compiled functions.
+        kernels where a module has no ``Bound``.
         """
         current = {"parameters": self._parameters, "gravity": self._gravity0,
                    "base": self._base, "tool": self._tool}
@@ -362,33 +361,8 @@ class Robot:
         torques too large for double precision) gets NaN accelerations; for one state it
         raises ValueError saying which of the two it is.
         """
-        try:
-            if "accel" in self._specialised:
-                return self._kernels.accel_nominal(q, qd, tau, f_ext, out=out)
-            if self._bound is not None:
-                return self._bound.accel(q, qd, tau, f_ext, out=out)
-            return self._kernels.accel(q, qd, tau, f_ext, self._parameters, self._gravity0,
-                                       self._base, self._tool, out=out)
-        except ValueError as error:
-            if not str(error).startswith("accel: M(q)"):
-                raise
-            self._diagnose_accel(q, qd, tau, f_ext)
-            raise
-
-    def _diagnose_accel(self, q, qd, tau, f_ext):
-        """The kernel found no finite qdd for one state: if M(q) is positive definite, say
-        that an intermediate overflowed instead of blaming M."""
-        M = self.inertia(q)
-        try:
-            np.linalg.cholesky(M)
-        except np.linalg.LinAlgError:
-            return
-        largest = {name: float(np.max(np.abs(value))) for name, value in
-                   (("qd", qd), ("tau", tau), ("f_ext", np.zeros(6) if f_ext is None else f_ext))}
-        raise ValueError("accel: the accelerations overflow to a non-finite value at this state "
-                         "(M(q) is positive definite; largest |qd| "
-                         f"{largest['qd']:.3g}, |tau| {largest['tau']:.3g}, |f_ext| "
-                         f"{largest['f_ext']:.3g}: too large for double precision)") from None
+        return self._kernels.accel(q, qd, tau, f_ext, self._parameters, self._gravity0,
+                                   self._base, self._tool, out=out)
 
     def regressor(self, q, qd, qdd, *, out=None) -> np.ndarray:
         """Regressor Y(q, qd, qdd), tau = Y @ parameters.ravel(): (n, 14n) or (N, n, 14n)."""

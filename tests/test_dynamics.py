@@ -1,5 +1,7 @@
 """Compiled dynamic kernels against the numpy reference, Pinocchio, and the model's properties."""
 
+import json
+
 import numpy as np
 import pytest
 
@@ -63,6 +65,41 @@ def test_inertia_gravity_and_rne_match_reference(robot, rng):
         assert_relative(Cqd[k], ref.coriolis_qd(robot.model, q[k], qd[k]), what="C qd")
         assert_relative(tau[k], ref.rne(robot.model, q[k], qd[k], qdd[k], f_ext=f_ext[k]),
                         what="rne")
+
+
+@pytest.mark.parametrize("model", ["rne", "accel"])
+def test_a_call_without_a_wrench_runs_the_kernel_derived_without_one(robot, rng, model):
+    """f_ext left out: rne and accel run the kernels derived at f_ext = 0 (rne_no_wrench,
+    accel_no_wrench, which read neither base nor tool), specialised while the robot keeps its
+    constants and general once they change. Their results are those with a zero wrench
+    passed, and the reference's; one state gives the row of the batch, bit for bit."""
+    q, qd, qdd = states(robot, rng, 200)
+    x = qdd if model == "rne" else robot.rne(q, qd, qdd)  # accelerations, or torques
+    changed = Robot(robot.name)
+    changed.parameters = changed.parameters * rng.uniform(0.9, 1.1, (robot.n, 1))  # per link
+    changed.tool = changed.tool @ np.array([[0, -1, 0, 0.01], [1, 0, 0, 0.02], [0, 0, 1, 0.03],
+                                            [0, 0, 0, 1.0]])
+    layout = json.loads(robot._kernels.KERNELS)
+    kernels = robot._kernels
+    assert f"{model}_no_wrench" in layout
+    reference = ref.rne if model == "rne" else ref.accel
+    for arm in (robot, changed):
+        if model in arm.specialised and f"{model}_no_wrench_nominal" in layout:
+            expected = getattr(kernels, f"{model}_no_wrench_nominal")(q, qd, x)
+        elif model in arm.specialised:  # no shorter kernel was emitted: zeros passed
+            expected = getattr(kernels, f"{model}_nominal")(q, qd, x, np.zeros((len(q), 6)))
+        else:
+            expected = getattr(kernels, f"{model}_no_wrench")(q, qd, x, arm.parameters.ravel(),
+                                                              arm._gravity0)
+        result = getattr(arm, model)(q, qd, x)
+        assert np.array_equal(result, expected)
+        assert_relative(result, getattr(arm, model)(q, qd, x, np.zeros((len(q), 6))),
+                        rtol=1e-12, what=f"{model} without f_ext against f_ext = 0")
+        for k in range(0, len(q), 25):
+            assert np.array_equal(getattr(arm, model)(q[k], qd[k], x[k]), result[k])
+            assert_relative(result[k], reference(arm.model, q[k], qd[k], x[k],
+                                                 parameters=arm.parameters), what=model)
+    assert model not in changed.specialised
 
 
 def test_accel_matches_reference_and_inverts_rne(robot, rng):

@@ -20,7 +20,7 @@
  *   in  tool[16] (4x4, row-major, shared by a batch): pose of the tool in frame n (4x4)
  *   out qdd[6] (6, row-major, per state): joint accelerations (rad/s^2 or m/s^2); NaN if M(q) is singular or not positive definite
  */
-static inline KERNEL_MATH_INLINE void kr16_arc_hw_accel_one(const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, const double *restrict parameters, const double *restrict gravity, const double *restrict base, const double *restrict tool, double *restrict qdd)
+static inline KERNEL_MATH_INLINE int kr16_arc_hw_accel_one(const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, const double *restrict parameters, const double *restrict gravity, const double *restrict base, const double *restrict tool, double *restrict qdd)
 {
     double L[36], h[6];
     /* M(q) into L, rne(q, qd, 0, f_ext) into h. */
@@ -563,7 +563,7 @@ static inline KERNEL_MATH_INLINE void kr16_arc_hw_accel_one(const double *restri
         for (int k = 0; k < j; ++k) d -= L[j * 6 + k] * L[j * 6 + k];
         if (!(d > 0.0)) {
             for (int i = 0; i < 6; ++i) qdd[i] = NAN;
-            return;
+            return 1;
         }
         d = sqrt(d);
         L[j * 6 + j] = d;
@@ -583,26 +583,25 @@ static inline KERNEL_MATH_INLINE void kr16_arc_hw_accel_one(const double *restri
         for (int k = i + 1; k < 6; ++k) s -= L[k * 6 + i] * qdd[k];
         qdd[i] = s / L[i * 6 + i];
     }
+    return 0;
 }
 
 #if KERNEL_MATH_AVX2
 /* The statements of kr16_arc_hw_accel_one compiled for AVX2: the same operations in the same order,
  * each rounded as in the portable code (no FMA), so the same result bit for bit. */
-KERNEL_MATH_TARGET static void kr16_arc_hw_accel_one_avx2(const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, const double *restrict parameters, const double *restrict gravity, const double *restrict base, const double *restrict tool, double *restrict qdd)
+KERNEL_MATH_TARGET static int kr16_arc_hw_accel_one_avx2(const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, const double *restrict parameters, const double *restrict gravity, const double *restrict base, const double *restrict tool, double *restrict qdd)
 {
-    kr16_arc_hw_accel_one(q, qd, tau, f_ext, parameters, gravity, base, tool, qdd);
+    return kr16_arc_hw_accel_one(q, qd, tau, f_ext, parameters, gravity, base, tool, qdd);
 }
 #endif
 
-void kr16_arc_hw_accel(const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, const double *restrict parameters, const double *restrict gravity, const double *restrict base, const double *restrict tool, double *restrict qdd)
+int kr16_arc_hw_accel(const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, const double *restrict parameters, const double *restrict gravity, const double *restrict base, const double *restrict tool, double *restrict qdd)
 {
 #if KERNEL_MATH_AVX2
-    if (kernel_math_avx2_enabled) {
-        kr16_arc_hw_accel_one_avx2(q, qd, tau, f_ext, parameters, gravity, base, tool, qdd);
-        return;
-    }
+    if (kernel_math_avx2_enabled)
+        return kr16_arc_hw_accel_one_avx2(q, qd, tau, f_ext, parameters, gravity, base, tool, qdd);
 #endif
-    kr16_arc_hw_accel_one(q, qd, tau, f_ext, parameters, gravity, base, tool, qdd);
+    return kr16_arc_hw_accel_one(q, qd, tau, f_ext, parameters, gravity, base, tool, qdd);
 }
 
 #if KERNEL_MATH_AVX2

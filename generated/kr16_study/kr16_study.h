@@ -30,14 +30,18 @@ void kr16_study_friction(const double *restrict qd, const double *restrict param
 void kr16_study_friction_batch(size_t count, const double *restrict qd, const double *restrict parameters, double *restrict tau);
 void kr16_study_rne(const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict f_ext, const double *restrict parameters, const double *restrict gravity, const double *restrict base, const double *restrict tool, double *restrict tau);
 void kr16_study_rne_batch(size_t count, const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict f_ext, const double *restrict parameters, const double *restrict gravity, const double *restrict base, const double *restrict tool, double *restrict tau);
+void kr16_study_rne_no_wrench(const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict parameters, const double *restrict gravity, double *restrict tau);
+void kr16_study_rne_no_wrench_batch(size_t count, const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict parameters, const double *restrict gravity, double *restrict tau);
 void kr16_study_regressor(const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict gravity, double *restrict Y);
 void kr16_study_regressor_batch(size_t count, const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict gravity, double *restrict Y);
 void kr16_study_energy(const double *restrict q, const double *restrict qd, const double *restrict parameters, const double *restrict gravity, double *restrict E);
 void kr16_study_energy_batch(size_t count, const double *restrict q, const double *restrict qd, const double *restrict parameters, const double *restrict gravity, double *restrict E);
 void kr16_study_ikine(const double *restrict T, const double *restrict q_ref, const double *restrict base, const double *restrict tool, double *restrict solutions, double *restrict valid, double *restrict status);
 void kr16_study_ikine_batch(size_t count, const double *restrict T, const double *restrict q_ref, const double *restrict base, const double *restrict tool, double *restrict solutions, double *restrict valid, double *restrict status);
-void kr16_study_accel(const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, const double *restrict parameters, const double *restrict gravity, const double *restrict base, const double *restrict tool, double *restrict qdd);
+int kr16_study_accel(const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, const double *restrict parameters, const double *restrict gravity, const double *restrict base, const double *restrict tool, double *restrict qdd);
 void kr16_study_accel_batch(size_t count, const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, const double *restrict parameters, const double *restrict gravity, const double *restrict base, const double *restrict tool, double *restrict qdd);
+int kr16_study_accel_no_wrench(const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict parameters, const double *restrict gravity, double *restrict qdd);
+void kr16_study_accel_no_wrench_batch(size_t count, const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict parameters, const double *restrict gravity, double *restrict qdd);
 void kr16_study_fkine_nominal(const double *restrict q, double *restrict T);
 void kr16_study_fkine_nominal_batch(size_t count, const double *restrict q, double *restrict T);
 void kr16_study_link_frames_nominal(const double *restrict q, double *restrict frames);
@@ -68,7 +72,11 @@ void kr16_study_energy_nominal(const double *restrict q, const double *restrict 
 void kr16_study_energy_nominal_batch(size_t count, const double *restrict q, const double *restrict qd, double *restrict E);
 void kr16_study_ikine_nominal(const double *restrict T, const double *restrict q_ref, double *restrict solutions, double *restrict valid, double *restrict status);
 void kr16_study_ikine_nominal_batch(size_t count, const double *restrict T, const double *restrict q_ref, double *restrict solutions, double *restrict valid, double *restrict status);
-void kr16_study_accel_nominal(const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, double *restrict qdd);
+void kr16_study_rne_no_wrench_nominal(const double *restrict q, const double *restrict qd, const double *restrict qdd, double *restrict tau);
+void kr16_study_rne_no_wrench_nominal_batch(size_t count, const double *restrict q, const double *restrict qd, const double *restrict qdd, double *restrict tau);
+int kr16_study_accel_nominal(const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, double *restrict qdd);
 void kr16_study_accel_nominal_batch(size_t count, const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, double *restrict qdd);
+int kr16_study_accel_no_wrench_nominal(const double *restrict q, const double *restrict qd, const double *restrict tau, double *restrict qdd);
+void kr16_study_accel_no_wrench_nominal_batch(size_t count, const double *restrict q, const double *restrict qd, const double *restrict tau, double *restrict qdd);
 
 #endif /* KR16_STUDY_KERNELS_H */

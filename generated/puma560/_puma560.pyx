@@ -9,7 +9,7 @@ cimport numpy as cnp
 from cpython.object cimport PyObject
 from cpython.pycapsule cimport PyCapsule_New
 
-from kr16_models._checks cimport as_shared, as_states, data, empty_output, output, same_count, zero_states
+from kr16_models._checks cimport all_finite, as_shared, as_states, data, empty_output, output, overflow_error, same_count, zero_states
 from _puma560_kernels cimport *
 
 cnp.import_array()
@@ -17,7 +17,7 @@ cnp.import_array()
 #: What the generator knew about the robot: DH table, limits, speeds, parameters.
 METADATA = "{\"base\": [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]], \"convention\": \"standard\", \"description_sha256\": \"023abc3a8dbd2b15df1de6b5b645a548a36d8e6848475af82f71a7b768e17ac4\", \"gravity\": [0.0, 0.0, -9.81], \"inverse_kinematics\": {\"kind\": \"closed form (spherical wrist)\", \"reason\": \"six revolute joints with a spherical wrist: Paul's method, decoupled at the wrist centre, 8 branches\"}, \"joints\": [{\"a\": 0.0, \"alpha\": 1.5707963267948966, \"d\": 0.67183, \"max_accel\": 6.283185307179586, \"max_speed\": 3.141592653589793, \"name\": \"q1\", \"q_max\": 2.792526803190927, \"q_min\": -2.792526803190927, \"sign\": 1, \"theta\": 0.0, \"type\": \"revolute\"}, {\"a\": 0.4318, \"alpha\": 0.0, \"d\": 0.0, \"max_accel\": 6.283185307179586, \"max_speed\": 3.141592653589793, \"name\": \"q2\", \"q_max\": 3.9269908169872414, \"q_min\": -0.7853981633974483, \"sign\": 1, \"theta\": 0.0, \"type\": \"revolute\"}, {\"a\": 0.0203, \"alpha\": -1.5707963267948966, \"d\": 0.15005, \"max_accel\": 6.283185307179586, \"max_speed\": 3.141592653589793, \"name\": \"q3\", \"q_max\": 0.7853981633974483, \"q_min\": -3.9269908169872414, \"sign\": 1, \"theta\": 0.0, \"type\": \"revolute\"}, {\"a\": 0.0, \"alpha\": 1.5707963267948966, \"d\": 0.4318, \"max_accel\": 6.283185307179586, \"max_speed\": 3.141592653589793, \"name\": \"q4\", \"q_max\": 2.9670597283903604, \"q_min\": -1.9198621771937625, \"sign\": 1, \"theta\": 0.0, \"type\": \"revolute\"}, {\"a\": 0.0, \"alpha\": -1.5707963267948966, \"d\": 0.0, \"max_accel\": 6.283185307179586, \"max_speed\": 3.141592653589793, \"name\": \"q5\", \"q_max\": 1.7453292519943295, \"q_min\": -1.7453292519943295, \"sign\": 1, \"theta\": 0.0, \"type\": \"revolute\"}, {\"a\": 0.0, \"alpha\": 0.0, \"d\": 0.0, \"max_accel\": 6.283185307179586, \"max_speed\": 3.141592653589793, \"name\": \"q6\", \"q_max\": 4.642575810304916, \"q_min\": -4.642575810304916, \"sign\": 1, \"theta\": 0.0, \"type\": \"revolute\"}], \"links\": [{\"Fc_neg\": 27.2358285, \"Fc_pos\": 24.7313845, \"Fv\": 5.8018217679508, \"Ia\": 0.784029968642, \"M\": 1.0, \"MX\": 0.0, \"MY\": 0.0, \"MZ\": 0.0, \"XX\": 0.35, \"XY\": 0.0, \"XZ\": 0.0, \"YY\": 0.35, \"YZ\": 0.0, \"ZZ\": 0.35, \"gear_ratio\": 62.6111}, {\"Fc_neg\": 7.654865, \"Fc_pos\": 13.58469, \"Fv\": 9.496868641825, \"Ia\": 2.324814845, \"M\": 17.4, \"MX\": -6.33012, \"MY\": 0.1044, \"MZ\": 3.9585, \"XX\": 1.02618515, \"XY\": 0.03798072, \"XZ\": 1.4401023, \"YY\": 3.722456406, \"YZ\": -0.023751, \"ZZ\": 2.842524056, \"gear_ratio\": 107.815}, {\"Fc_neg\": 5.6391615, \"Fc_pos\": 7.0892316, \"Fv\": 3.9804259903722, \"Ia\": 0.576873331938, \"M\": 4.8, \"MX\": -0.09744, \"MY\": -0.06768, \"MZ\": 0.336, \"XX\": 0.095474288, \"XY\": -0.001373904, \"XZ\": 0.0068208, \"YY\": 0.111498032, \"YZ\": 0.0047376, \"ZZ\": 0.02043232, \"gear_ratio\": 53.7063}, {\"Fc_neg\": 1.28501516, \"Fc_pos\": 0.85160768, \"Fv\": 0.411645229697152, \"Ia\": 0.19079062612368, \"M\": 0.82, \"MX\": 0.0, \"MY\": 0.01558, \"MZ\": 0.0, \"XX\": 0.00209602, \"XY\": 0.0, \"XZ\": 0.0, \"YY\": 0.0013, \"YZ\": 0.0, \"ZZ\": 0.00209602, \"gear_ratio\": 76.0364}, {\"Fc_neg\": 1.0428835, \"Fc_pos\": 0.66600698, \"Fv\": 0.4272830209354, \"Ia\": 0.170706291657, \"M\": 0.34, \"MX\": 0.0, \"MY\": 0.0, \"MZ\": 0.0, \"XX\": 0.0003, \"XY\": 0.0, \"XZ\": 0.0, \"YY\": 0.0004, \"YZ\": 0.0, \"ZZ\": 0.0003, \"gear_ratio\": 71.923}, {\"Fc_neg\": 0.805203, \"Fc_pos\": 0.30367656, \"Fv\": 0.2158232532732, \"Ia\": 0.194064505668, \"M\": 0.09, \"MX\": 0.0, \"MY\": 0.0, \"MZ\": 0.00288, \"XX\": 0.00024216, \"XY\": 0.0, \"XZ\": 0.0, \"YY\": 0.00024216, \"YZ\": 0.0, \"ZZ\": 4e-05, \"gear_ratio\": 76.686}], \"name\": \"puma560\", \"snapped_angles\": [], \"sources\": {\"accelerations\": \"PLACEHOLDERS: Corke gives no acceleration limits; 360 deg/s^2 on every joint, for kinematic checks only\", \"dynamics\": \"Corke's parameters from Puma560.py (m, r, I about the COM in [Ixx Iyy Izz Ixy Iyz Ixz] order, Jm, G, B, Tc = [Tc+ Tc-], motor-referred) converted by tools/estimate_dynamics.py --puma: MX..MZ = m r; XX..ZZ = I + m (|r|^2 E - r r^T); Ia = Jm G^2; gear_ratio = |G|; Fv = B G^2; Fc_pos = |G| Tc+ and Fc_neg = -|G| Tc- (the toolbox's Coulomb friction per direction of the joint velocity; its friction() is the negative of friction_torque() here). Corke's set is not physically consistent (link1: m = 0 with I = diag(0, 0.35, 0); link3: Iyy > Ixx + Izz), so two COMPLETIONS that change no joint torque are applied: link1 Ixx = Izz = 0.35 and m = 1 kg at its origin, which is fixed in space (only Iyy, about the joint-1 axis, enters the dynamics); 0.005 kg m^2 moved from link2 (Ixx, Iyy) to link3 (Ixx, Izz), a massless tensor symmetric about the joint-3 axis, whose kinetic energy is the same on either link. The toolbox's rne, inertia, coriolis and gravload are reproduced exactly; `--puma --raw` gives the verbatim conversion. The toolbox's rne includes Ia and friction; its gravload and coriolis include neither.\", \"geometry\": \"roboticstoolbox-python 1.5.0 (PyPI), roboticstoolbox/models/DH/Puma560.py, which cites Corke and Armstrong-Helouvry, \\\"A search for consensus among model parameters reported for the PUMA 560 robot\\\", ICRA 1994. d1 = 26.45 inch = 0.67183 m is the pedestal (mounting surface to shoulder axis) that the Python model includes and the MATLAB mdl_puma560 does not; no joint offsets, no flipped joints.\", \"limits\": \"Puma560.py qlim (Wang and Chen, IEEE Trans. RA 7(4) 1991), as released in 1.5.0; some development versions of the file carried other limits for q2..q4 (-110..110, -135..135, -266..266 deg)\", \"speeds\": \"PLACEHOLDERS: Corke gives no speed limits; 180 deg/s on every joint, for kinematic checks only\", \"tool\": \"none: frame 6 is the toolbox's end-effector frame\"}, \"title\": \"Unimation PUMA 560 (Corke)\", \"tool\": [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]]}"
 #: Argument layout of every kernel.
-KERNELS = "{\"accel\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"tau\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 84}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"qdd\", \"shape\": [6]}]}, \"accel_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"tau\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}], \"outputs\": [{\"name\": \"qdd\", \"shape\": [6]}]}, \"coriolis\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 84}], \"outputs\": [{\"name\": \"C\", \"shape\": [6, 6]}]}, \"coriolis_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}], \"outputs\": [{\"name\": \"C\", \"shape\": [6, 6]}]}, \"energy\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 84}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"E\", \"shape\": [2]}]}, \"energy_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}], \"outputs\": [{\"name\": \"E\", \"shape\": [2]}]}, \"fkine\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"T\", \"shape\": [4, 4]}]}, \"fkine_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"T\", \"shape\": [4, 4]}]}, \"friction\": {\"inputs\": [{\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 84}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}, \"friction_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"qd\", \"size\": 6}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}, \"gravload\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 84}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"Q\", \"shape\": [6]}]}, \"gravload_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"Q\", \"shape\": [6]}]}, \"ikine\": {\"inputs\": [{\"batched\": true, \"name\": \"T\", \"size\": 16}, {\"batched\": true, \"name\": \"q_ref\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"solutions\", \"shape\": [8, 6]}, {\"name\": \"valid\", \"shape\": [8]}, {\"name\": \"status\", \"shape\": [8]}]}, \"ikine_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"T\", \"size\": 16}, {\"batched\": true, \"name\": \"q_ref\", \"size\": 6}], \"outputs\": [{\"name\": \"solutions\", \"shape\": [8, 6]}, {\"name\": \"valid\", \"shape\": [8]}, {\"name\": \"status\", \"shape\": [8]}]}, \"inertia\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 84}], \"outputs\": [{\"name\": \"M\", \"shape\": [6, 6]}]}, \"inertia_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"M\", \"shape\": [6, 6]}]}, \"jacob0\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacob0_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacob_analytic\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacob_analytic_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacobe\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacobe_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jdot_qd\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"a\", \"shape\": [6]}]}, \"jdot_qd_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}], \"outputs\": [{\"name\": \"a\", \"shape\": [6]}]}, \"link_frames\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}], \"outputs\": [{\"name\": \"frames\", \"shape\": [6, 4, 4]}]}, \"link_frames_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"frames\", \"shape\": [6, 4, 4]}]}, \"pose_rpy\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"x\", \"shape\": [6]}]}, \"pose_rpy_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"x\", \"shape\": [6]}]}, \"regressor\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"Y\", \"shape\": [6, 84]}]}, \"regressor_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}], \"outputs\": [{\"name\": \"Y\", \"shape\": [6, 84]}]}, \"rne\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 84}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}, \"rne_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}}"
+KERNELS = "{\"accel\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"tau\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 84}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"qdd\", \"shape\": [6]}]}, \"accel_no_wrench\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"tau\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 84}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"qdd\", \"shape\": [6]}]}, \"accel_no_wrench_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"tau\", \"size\": 6}], \"outputs\": [{\"name\": \"qdd\", \"shape\": [6]}]}, \"accel_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"tau\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}], \"outputs\": [{\"name\": \"qdd\", \"shape\": [6]}]}, \"coriolis\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 84}], \"outputs\": [{\"name\": \"C\", \"shape\": [6, 6]}]}, \"coriolis_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}], \"outputs\": [{\"name\": \"C\", \"shape\": [6, 6]}]}, \"energy\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 84}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"E\", \"shape\": [2]}]}, \"energy_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}], \"outputs\": [{\"name\": \"E\", \"shape\": [2]}]}, \"fkine\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"T\", \"shape\": [4, 4]}]}, \"fkine_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"T\", \"shape\": [4, 4]}]}, \"friction\": {\"inputs\": [{\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 84}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}, \"friction_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"qd\", \"size\": 6}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}, \"gravload\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 84}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"Q\", \"shape\": [6]}]}, \"gravload_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"Q\", \"shape\": [6]}]}, \"ikine\": {\"inputs\": [{\"batched\": true, \"name\": \"T\", \"size\": 16}, {\"batched\": true, \"name\": \"q_ref\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"solutions\", \"shape\": [8, 6]}, {\"name\": \"valid\", \"shape\": [8]}, {\"name\": \"status\", \"shape\": [8]}]}, \"ikine_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"T\", \"size\": 16}, {\"batched\": true, \"name\": \"q_ref\", \"size\": 6}], \"outputs\": [{\"name\": \"solutions\", \"shape\": [8, 6]}, {\"name\": \"valid\", \"shape\": [8]}, {\"name\": \"status\", \"shape\": [8]}]}, \"inertia\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 84}], \"outputs\": [{\"name\": \"M\", \"shape\": [6, 6]}]}, \"inertia_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"M\", \"shape\": [6, 6]}]}, \"jacob0\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacob0_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacob_analytic\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacob_analytic_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacobe\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacobe_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jdot_qd\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"a\", \"shape\": [6]}]}, \"jdot_qd_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}], \"outputs\": [{\"name\": \"a\", \"shape\": [6]}]}, \"link_frames\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}], \"outputs\": [{\"name\": \"frames\", \"shape\": [6, 4, 4]}]}, \"link_frames_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"frames\", \"shape\": [6, 4, 4]}]}, \"pose_rpy\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"x\", \"shape\": [6]}]}, \"pose_rpy_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"x\", \"shape\": [6]}]}, \"regressor\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"Y\", \"shape\": [6, 84]}]}, \"regressor_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}], \"outputs\": [{\"name\": \"Y\", \"shape\": [6, 84]}]}, \"rne\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 84}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}, \"rne_no_wrench\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 84}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}, \"rne_no_wrench_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}, \"rne_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}}"
 #: The single-state C kernels as function pointers, for C code written against this
 #: module (kr16_models._integrate); arguments in the order of KERNELS, the capsule
 #: named by the signature (kr16_models.naming.capsule_name).
@@ -34,10 +34,12 @@ CAPSULES = {
     "gravload": PyCapsule_New(<void *> puma560_gravload, b"kr16_models.kernel.gravload(q[6],parameters[84],gravity[3])->(Q[6])", NULL),
     "friction": PyCapsule_New(<void *> puma560_friction, b"kr16_models.kernel.friction(qd[6],parameters[84])->(tau[6])", NULL),
     "rne": PyCapsule_New(<void *> puma560_rne, b"kr16_models.kernel.rne(q[6],qd[6],qdd[6],f_ext[6],parameters[84],gravity[3],base[16],tool[16])->(tau[6])", NULL),
+    "rne_no_wrench": PyCapsule_New(<void *> puma560_rne_no_wrench, b"kr16_models.kernel.rne_no_wrench(q[6],qd[6],qdd[6],parameters[84],gravity[3])->(tau[6])", NULL),
     "regressor": PyCapsule_New(<void *> puma560_regressor, b"kr16_models.kernel.regressor(q[6],qd[6],qdd[6],gravity[3])->(Y[504])", NULL),
     "energy": PyCapsule_New(<void *> puma560_energy, b"kr16_models.kernel.energy(q[6],qd[6],parameters[84],gravity[3])->(E[2])", NULL),
     "ikine": PyCapsule_New(<void *> puma560_ikine, b"kr16_models.kernel.ikine(T[16],q_ref[6],base[16],tool[16])->(solutions[48],valid[8],status[8])", NULL),
     "accel": PyCapsule_New(<void *> puma560_accel, b"kr16_models.kernel.accel(q[6],qd[6],tau[6],f_ext[6],parameters[84],gravity[3],base[16],tool[16])->(qdd[6])", NULL),
+    "accel_no_wrench": PyCapsule_New(<void *> puma560_accel_no_wrench, b"kr16_models.kernel.accel_no_wrench(q[6],qd[6],tau[6],parameters[84],gravity[3])->(qdd[6])", NULL),
     "fkine_nominal": PyCapsule_New(<void *> puma560_fkine_nominal, b"kr16_models.kernel.fkine_nominal(q[6])->(T[16])", NULL),
     "link_frames_nominal": PyCapsule_New(<void *> puma560_link_frames_nominal, b"kr16_models.kernel.link_frames_nominal(q[6])->(frames[96])", NULL),
     "pose_rpy_nominal": PyCapsule_New(<void *> puma560_pose_rpy_nominal, b"kr16_models.kernel.pose_rpy_nominal(q[6])->(x[6])", NULL),
@@ -50,10 +52,12 @@ CAPSULES = {
     "gravload_nominal": PyCapsule_New(<void *> puma560_gravload_nominal, b"kr16_models.kernel.gravload_nominal(q[6])->(Q[6])", NULL),
     "friction_nominal": PyCapsule_New(<void *> puma560_friction_nominal, b"kr16_models.kernel.friction_nominal(qd[6])->(tau[6])", NULL),
     "rne_nominal": PyCapsule_New(<void *> puma560_rne_nominal, b"kr16_models.kernel.rne_nominal(q[6],qd[6],qdd[6],f_ext[6])->(tau[6])", NULL),
+    "rne_no_wrench_nominal": PyCapsule_New(<void *> puma560_rne_no_wrench_nominal, b"kr16_models.kernel.rne_no_wrench_nominal(q[6],qd[6],qdd[6])->(tau[6])", NULL),
     "regressor_nominal": PyCapsule_New(<void *> puma560_regressor_nominal, b"kr16_models.kernel.regressor_nominal(q[6],qd[6],qdd[6])->(Y[504])", NULL),
     "energy_nominal": PyCapsule_New(<void *> puma560_energy_nominal, b"kr16_models.kernel.energy_nominal(q[6],qd[6])->(E[2])", NULL),
     "ikine_nominal": PyCapsule_New(<void *> puma560_ikine_nominal, b"kr16_models.kernel.ikine_nominal(T[16],q_ref[6])->(solutions[48],valid[8],status[8])", NULL),
     "accel_nominal": PyCapsule_New(<void *> puma560_accel_nominal, b"kr16_models.kernel.accel_nominal(q[6],qd[6],tau[6],f_ext[6])->(qdd[6])", NULL),
+    "accel_no_wrench_nominal": PyCapsule_New(<void *> puma560_accel_no_wrench_nominal, b"kr16_models.kernel.accel_no_wrench_nominal(q[6],qd[6],tau[6])->(qdd[6])", NULL),
 }
 
 cdef extern from "kernel_math.h" nogil:
@@ -660,7 +664,7 @@ def rne(q, qd, qdd, f_ext, parameters, gravity, base, tool, *, out=None):
     same_count(other, count, "qdd", "q")
     cdef cnp.ndarray f_ext_array
     if f_ext is None:
-        f_ext_array = zero_states(count, 6)
+        f_ext_array = zero_states(-1, 6)
     else:
         f_ext_array = as_states(f_ext, 6, "f_ext", &other)
         same_count(other, count, "f_ext", "q")
@@ -689,11 +693,81 @@ def rne(q, qd, qdd, f_ext, parameters, gravity, base, tool, *, out=None):
     cdef double *base_data = data(base_array)
     cdef double *tool_data = data(tool_array)
     cdef double *tau_data = data(tau_array)
+    cdef bint left_out = f_ext is None
     if count < 0:
-        puma560_rne(q_data, qd_data, qdd_data, f_ext_data, parameters_data, gravity_data, base_data, tool_data, tau_data)
+        if left_out:
+            puma560_rne_no_wrench(q_data, qd_data, qdd_data, parameters_data, gravity_data, tau_data)
+        else:
+            puma560_rne(q_data, qd_data, qdd_data, f_ext_data, parameters_data, gravity_data, base_data, tool_data, tau_data)
     elif count > 0:
         with nogil:
-            puma560_rne_batch(count, q_data, qd_data, qdd_data, f_ext_data, parameters_data, gravity_data, base_data, tool_data, tau_data)
+            if left_out:
+                puma560_rne_no_wrench_batch(count, q_data, qd_data, qdd_data, parameters_data, gravity_data, tau_data)
+            else:
+                puma560_rne_batch(count, q_data, qd_data, qdd_data, f_ext_data, parameters_data, gravity_data, base_data, tool_data, tau_data)
+    return tau_array
+
+
+def rne_no_wrench(q, qd, qdd, parameters, gravity, *, out=None):
+    """Inverse dynamics by recursive Newton-Euler, no wrench on the tool:
+
+    tau = M(q) qdd + C(q, qd) qd + Q(q) + friction(qd) (what rne computes when f_ext is left out).
+
+    Parameters
+    ----------
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    qd : array_like, shape (6,) or (N, 6)
+        Joint velocities (rad/s or m/s).
+    qdd : array_like, shape (6,) or (N, 6)
+        Joint accelerations (rad/s^2 or m/s^2).
+    parameters : array_like, 84 numbers
+        Dynamic parameters, per link XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc_pos Fc_neg Fv.
+    gravity : array_like, 3 numbers
+        Gravity acceleration in frame 0 (m/s^2).
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
+
+    Returns
+    -------
+    tau : ndarray, shape (6) or (N, 6)
+        Joint torques.
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
+    """
+    cdef Py_ssize_t count, other
+    cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+    cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
+    same_count(other, count, "qd", "q")
+    cdef cnp.ndarray qdd_array = as_states(qdd, 6, "qdd", &other)
+    same_count(other, count, "qdd", "q")
+    cdef cnp.ndarray parameters_array = as_shared(parameters, 84, "parameters")
+    cdef cnp.ndarray gravity_array = as_shared(gravity, 3, "gravity")
+    cdef PyObject *inputs[5]
+    inputs[0] = <PyObject *> q_array
+    inputs[1] = <PyObject *> qd_array
+    inputs[2] = <PyObject *> qdd_array
+    inputs[3] = <PyObject *> parameters_array
+    inputs[4] = <PyObject *> gravity_array
+    cdef cnp.npy_intp tau_shape[2]
+    tau_shape[:] = [0, 6]
+    cdef cnp.ndarray tau_array = output(out, count, 1, tau_shape, inputs, 5, ("q", "qd", "qdd", "parameters", "gravity",))
+    cdef double *q_data = data(q_array)
+    cdef double *qd_data = data(qd_array)
+    cdef double *qdd_data = data(qdd_array)
+    cdef double *parameters_data = data(parameters_array)
+    cdef double *gravity_data = data(gravity_array)
+    cdef double *tau_data = data(tau_array)
+    if count < 0:
+        puma560_rne_no_wrench(q_data, qd_data, qdd_data, parameters_data, gravity_data, tau_data)
+    elif count > 0:
+        with nogil:
+            puma560_rne_no_wrench_batch(count, q_data, qd_data, qdd_data, parameters_data, gravity_data, tau_data)
     return tau_array
 
 
@@ -922,7 +996,7 @@ def accel(q, qd, tau, f_ext, parameters, gravity, base, tool, *, out=None):
     same_count(other, count, "tau", "q")
     cdef cnp.ndarray f_ext_array
     if f_ext is None:
-        f_ext_array = zero_states(count, 6)
+        f_ext_array = zero_states(-1, 6)
     else:
         f_ext_array = as_states(f_ext, 6, "f_ext", &other)
         same_count(other, count, "f_ext", "q")
@@ -951,13 +1025,91 @@ def accel(q, qd, tau, f_ext, parameters, gravity, base, tool, *, out=None):
     cdef double *base_data = data(base_array)
     cdef double *tool_data = data(tool_array)
     cdef double *qdd_data = data(qdd_array)
+    cdef bint left_out = f_ext is None
+    cdef int failed
     if count < 0:
-        puma560_accel(q_data, qd_data, tau_data, f_ext_data, parameters_data, gravity_data, base_data, tool_data, qdd_data)
-        if qdd_data[0] != qdd_data[0]:
+        if left_out:
+            failed = puma560_accel_no_wrench(q_data, qd_data, tau_data, parameters_data, gravity_data, qdd_data)
+        else:
+            failed = puma560_accel(q_data, qd_data, tau_data, f_ext_data, parameters_data, gravity_data, base_data, tool_data, qdd_data)
+        if failed:
             raise ValueError('accel: M(q) is singular (or not positive definite) at this state, so the accelerations are undefined: some joint moves no mass or inertia (a point mass on its axis, a massless link without rotor inertia Ia); give that link inertia or its joint a rotor inertia')
+        if not all_finite(qdd_data, 6):
+            raise overflow_error('accel: the accelerations overflow to a non-finite value at this state, M(q) being positive definite', ("q", "qd", "tau", "f_ext",), (q_array, qd_array, tau_array, f_ext_array,))
     elif count > 0:
         with nogil:
-            puma560_accel_batch(count, q_data, qd_data, tau_data, f_ext_data, parameters_data, gravity_data, base_data, tool_data, qdd_data)
+            if left_out:
+                puma560_accel_no_wrench_batch(count, q_data, qd_data, tau_data, parameters_data, gravity_data, qdd_data)
+            else:
+                puma560_accel_batch(count, q_data, qd_data, tau_data, f_ext_data, parameters_data, gravity_data, base_data, tool_data, qdd_data)
+    return qdd_array
+
+
+def accel_no_wrench(q, qd, tau, parameters, gravity, *, out=None):
+    """Forward dynamics without a wrench on the tool: qdd = M(q)^-1 (tau - C(q, qd) qd - Q(q) - friction),
+
+    by a Cholesky solve of M(q) qdd = tau - rne(q, qd, 0) (what accel computes when f_ext is left out).
+
+    Parameters
+    ----------
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    qd : array_like, shape (6,) or (N, 6)
+        Joint velocities (rad/s or m/s).
+    tau : array_like, shape (6,) or (N, 6)
+        Joint torques (N m or N).
+    parameters : array_like, 84 numbers
+        Dynamic parameters, per link XX XY XZ YY YZ ZZ MX MY MZ M Ia Fc_pos Fc_neg Fv.
+    gravity : array_like, 3 numbers
+        Gravity acceleration in frame 0 (m/s^2).
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
+
+    Returns
+    -------
+    qdd : ndarray, shape (6) or (N, 6)
+        Joint accelerations (rad/s^2 or m/s^2); NaN if M(q) is singular or not positive definite.
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
+    """
+    cdef Py_ssize_t count, other
+    cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+    cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
+    same_count(other, count, "qd", "q")
+    cdef cnp.ndarray tau_array = as_states(tau, 6, "tau", &other)
+    same_count(other, count, "tau", "q")
+    cdef cnp.ndarray parameters_array = as_shared(parameters, 84, "parameters")
+    cdef cnp.ndarray gravity_array = as_shared(gravity, 3, "gravity")
+    cdef PyObject *inputs[5]
+    inputs[0] = <PyObject *> q_array
+    inputs[1] = <PyObject *> qd_array
+    inputs[2] = <PyObject *> tau_array
+    inputs[3] = <PyObject *> parameters_array
+    inputs[4] = <PyObject *> gravity_array
+    cdef cnp.npy_intp qdd_shape[2]
+    qdd_shape[:] = [0, 6]
+    cdef cnp.ndarray qdd_array = output(out, count, 1, qdd_shape, inputs, 5, ("q", "qd", "tau", "parameters", "gravity",))
+    cdef double *q_data = data(q_array)
+    cdef double *qd_data = data(qd_array)
+    cdef double *tau_data = data(tau_array)
+    cdef double *parameters_data = data(parameters_array)
+    cdef double *gravity_data = data(gravity_array)
+    cdef double *qdd_data = data(qdd_array)
+    cdef int failed
+    if count < 0:
+        failed = puma560_accel_no_wrench(q_data, qd_data, tau_data, parameters_data, gravity_data, qdd_data)
+        if failed:
+            raise ValueError('accel: M(q) is singular (or not positive definite) at this state, so the accelerations are undefined: some joint moves no mass or inertia (a point mass on its axis, a massless link without rotor inertia Ia); give that link inertia or its joint a rotor inertia')
+        if not all_finite(qdd_data, 6):
+            raise overflow_error('accel: the accelerations overflow to a non-finite value at this state, M(q) being positive definite', ("q", "qd", "tau",), (q_array, qd_array, tau_array,))
+    elif count > 0:
+        with nogil:
+            puma560_accel_no_wrench_batch(count, q_data, qd_data, tau_data, parameters_data, gravity_data, qdd_data)
     return qdd_array
 
 
@@ -1468,7 +1620,7 @@ def rne_nominal(q, qd, qdd, f_ext=None, *, out=None):
     same_count(other, count, "qdd", "q")
     cdef cnp.ndarray f_ext_array
     if f_ext is None:
-        f_ext_array = zero_states(count, 6)
+        f_ext_array = zero_states(-1, 6)
     else:
         f_ext_array = as_states(f_ext, 6, "f_ext", &other)
         same_count(other, count, "f_ext", "q")
@@ -1485,11 +1637,72 @@ def rne_nominal(q, qd, qdd, f_ext=None, *, out=None):
     cdef double *qdd_data = data(qdd_array)
     cdef double *f_ext_data = data(f_ext_array)
     cdef double *tau_data = data(tau_array)
+    cdef bint left_out = f_ext is None
     if count < 0:
-        puma560_rne_nominal(q_data, qd_data, qdd_data, f_ext_data, tau_data)
+        if left_out:
+            puma560_rne_no_wrench_nominal(q_data, qd_data, qdd_data, tau_data)
+        else:
+            puma560_rne_nominal(q_data, qd_data, qdd_data, f_ext_data, tau_data)
     elif count > 0:
         with nogil:
-            puma560_rne_nominal_batch(count, q_data, qd_data, qdd_data, f_ext_data, tau_data)
+            if left_out:
+                puma560_rne_no_wrench_nominal_batch(count, q_data, qd_data, qdd_data, tau_data)
+            else:
+                puma560_rne_nominal_batch(count, q_data, qd_data, qdd_data, f_ext_data, tau_data)
+    return tau_array
+
+
+def rne_no_wrench_nominal(q, qd, qdd, *, out=None):
+    """Inverse dynamics by recursive Newton-Euler, no wrench on the tool:
+
+    tau = M(q) qdd + C(q, qd) qd + Q(q) + friction(qd) (what rne computes when f_ext is left out).
+    Specialised on the description's parameters, gravity (compiled in).
+
+    Parameters
+    ----------
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    qd : array_like, shape (6,) or (N, 6)
+        Joint velocities (rad/s or m/s).
+    qdd : array_like, shape (6,) or (N, 6)
+        Joint accelerations (rad/s^2 or m/s^2).
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
+
+    Returns
+    -------
+    tau : ndarray, shape (6) or (N, 6)
+        Joint torques.
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
+    """
+    cdef Py_ssize_t count, other
+    cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+    cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
+    same_count(other, count, "qd", "q")
+    cdef cnp.ndarray qdd_array = as_states(qdd, 6, "qdd", &other)
+    same_count(other, count, "qdd", "q")
+    cdef PyObject *inputs[3]
+    inputs[0] = <PyObject *> q_array
+    inputs[1] = <PyObject *> qd_array
+    inputs[2] = <PyObject *> qdd_array
+    cdef cnp.npy_intp tau_shape[2]
+    tau_shape[:] = [0, 6]
+    cdef cnp.ndarray tau_array = output(out, count, 1, tau_shape, inputs, 3, ("q", "qd", "qdd",))
+    cdef double *q_data = data(q_array)
+    cdef double *qd_data = data(qd_array)
+    cdef double *qdd_data = data(qdd_array)
+    cdef double *tau_data = data(tau_array)
+    if count < 0:
+        puma560_rne_no_wrench_nominal(q_data, qd_data, qdd_data, tau_data)
+    elif count > 0:
+        with nogil:
+            puma560_rne_no_wrench_nominal_batch(count, q_data, qd_data, qdd_data, tau_data)
     return tau_array
 
 
@@ -1692,7 +1905,7 @@ def accel_nominal(q, qd, tau, f_ext=None, *, out=None):
     same_count(other, count, "tau", "q")
     cdef cnp.ndarray f_ext_array
     if f_ext is None:
-        f_ext_array = zero_states(count, 6)
+        f_ext_array = zero_states(-1, 6)
     else:
         f_ext_array = as_states(f_ext, 6, "f_ext", &other)
         same_count(other, count, "f_ext", "q")
@@ -1709,13 +1922,82 @@ def accel_nominal(q, qd, tau, f_ext=None, *, out=None):
     cdef double *tau_data = data(tau_array)
     cdef double *f_ext_data = data(f_ext_array)
     cdef double *qdd_data = data(qdd_array)
+    cdef bint left_out = f_ext is None
+    cdef int failed
     if count < 0:
-        puma560_accel_nominal(q_data, qd_data, tau_data, f_ext_data, qdd_data)
-        if qdd_data[0] != qdd_data[0]:
+        if left_out:
+            failed = puma560_accel_no_wrench_nominal(q_data, qd_data, tau_data, qdd_data)
+        else:
+            failed = puma560_accel_nominal(q_data, qd_data, tau_data, f_ext_data, qdd_data)
+        if failed:
             raise ValueError('accel: M(q) is singular (or not positive definite) at this state, so the accelerations are undefined: some joint moves no mass or inertia (a point mass on its axis, a massless link without rotor inertia Ia); give that link inertia or its joint a rotor inertia')
+        if not all_finite(qdd_data, 6):
+            raise overflow_error('accel: the accelerations overflow to a non-finite value at this state, M(q) being positive definite', ("q", "qd", "tau", "f_ext",), (q_array, qd_array, tau_array, f_ext_array,))
     elif count > 0:
         with nogil:
-            puma560_accel_nominal_batch(count, q_data, qd_data, tau_data, f_ext_data, qdd_data)
+            if left_out:
+                puma560_accel_no_wrench_nominal_batch(count, q_data, qd_data, tau_data, qdd_data)
+            else:
+                puma560_accel_nominal_batch(count, q_data, qd_data, tau_data, f_ext_data, qdd_data)
+    return qdd_array
+
+
+def accel_no_wrench_nominal(q, qd, tau, *, out=None):
+    """Forward dynamics without a wrench on the tool: qdd = M(q)^-1 (tau - C(q, qd) qd - Q(q) - friction),
+
+    by a Cholesky solve of M(q) qdd = tau - rne(q, qd, 0) (what accel computes when f_ext is left out).
+    Specialised on the description's parameters, gravity (compiled in).
+
+    Parameters
+    ----------
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    qd : array_like, shape (6,) or (N, 6)
+        Joint velocities (rad/s or m/s).
+    tau : array_like, shape (6,) or (N, 6)
+        Joint torques (N m or N).
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
+
+    Returns
+    -------
+    qdd : ndarray, shape (6) or (N, 6)
+        Joint accelerations (rad/s^2 or m/s^2); NaN if M(q) is singular or not positive definite.
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
+    """
+    cdef Py_ssize_t count, other
+    cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+    cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
+    same_count(other, count, "qd", "q")
+    cdef cnp.ndarray tau_array = as_states(tau, 6, "tau", &other)
+    same_count(other, count, "tau", "q")
+    cdef PyObject *inputs[3]
+    inputs[0] = <PyObject *> q_array
+    inputs[1] = <PyObject *> qd_array
+    inputs[2] = <PyObject *> tau_array
+    cdef cnp.npy_intp qdd_shape[2]
+    qdd_shape[:] = [0, 6]
+    cdef cnp.ndarray qdd_array = output(out, count, 1, qdd_shape, inputs, 3, ("q", "qd", "tau",))
+    cdef double *q_data = data(q_array)
+    cdef double *qd_data = data(qd_array)
+    cdef double *tau_data = data(tau_array)
+    cdef double *qdd_data = data(qdd_array)
+    cdef int failed
+    if count < 0:
+        failed = puma560_accel_no_wrench_nominal(q_data, qd_data, tau_data, qdd_data)
+        if failed:
+            raise ValueError('accel: M(q) is singular (or not positive definite) at this state, so the accelerations are undefined: some joint moves no mass or inertia (a point mass on its axis, a massless link without rotor inertia Ia); give that link inertia or its joint a rotor inertia')
+        if not all_finite(qdd_data, 6):
+            raise overflow_error('accel: the accelerations overflow to a non-finite value at this state, M(q) being positive definite', ("q", "qd", "tau",), (q_array, qd_array, tau_array,))
+    elif count > 0:
+        with nogil:
+            puma560_accel_no_wrench_nominal_batch(count, q_data, qd_data, tau_data, qdd_data)
     return qdd_array
 
 
@@ -2299,7 +2581,7 @@ cdef class Bound:
         same_count(other, count, "qdd", "q")
         cdef cnp.ndarray f_ext_array
         if f_ext is None:
-            f_ext_array = zero_states(count, 6)
+            f_ext_array = zero_states(-1, 6)
         else:
             f_ext_array = as_states(f_ext, 6, "f_ext", &other)
             same_count(other, count, "f_ext", "q")
@@ -2328,11 +2610,77 @@ cdef class Bound:
         cdef double *base_data = data(base_array)
         cdef double *tool_data = data(tool_array)
         cdef double *tau_data = data(tau_array)
+        cdef bint left_out = f_ext is None
         if count < 0:
-            puma560_rne(q_data, qd_data, qdd_data, f_ext_data, parameters_data, gravity_data, base_data, tool_data, tau_data)
+            if left_out:
+                puma560_rne_no_wrench(q_data, qd_data, qdd_data, parameters_data, gravity_data, tau_data)
+            else:
+                puma560_rne(q_data, qd_data, qdd_data, f_ext_data, parameters_data, gravity_data, base_data, tool_data, tau_data)
         elif count > 0:
             with nogil:
-                puma560_rne_batch(count, q_data, qd_data, qdd_data, f_ext_data, parameters_data, gravity_data, base_data, tool_data, tau_data)
+                if left_out:
+                    puma560_rne_no_wrench_batch(count, q_data, qd_data, qdd_data, parameters_data, gravity_data, tau_data)
+                else:
+                    puma560_rne_batch(count, q_data, qd_data, qdd_data, f_ext_data, parameters_data, gravity_data, base_data, tool_data, tau_data)
+        return tau_array
+
+    def rne_no_wrench(self, q, qd, qdd, *, out=None):
+        """Inverse dynamics by recursive Newton-Euler, no wrench on the tool:
+
+        tau = M(q) qdd + C(q, qd) qd + Q(q) + friction(qd) (what rne computes when f_ext is left out).
+        With the parameters, gravity bound in this object.
+
+        Parameters
+        ----------
+        q : array_like, shape (6,) or (N, 6)
+            Joint positions (rad or m).
+        qd : array_like, shape (6,) or (N, 6)
+            Joint velocities (rad/s or m/s).
+        qdd : array_like, shape (6,) or (N, 6)
+            Joint accelerations (rad/s^2 or m/s^2).
+        out : ndarray, optional
+            Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+            input: the result is written into it and it is returned.
+
+        Returns
+        -------
+        tau : ndarray, shape (6) or (N, 6)
+            Joint torques.
+
+        Notes
+        -----
+        Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+        states stacks them along a first axis and returns one result per state; the
+        GIL is released while the batch runs.
+        """
+        cdef Py_ssize_t count, other
+        cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+        cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
+        same_count(other, count, "qd", "q")
+        cdef cnp.ndarray qdd_array = as_states(qdd, 6, "qdd", &other)
+        same_count(other, count, "qdd", "q")
+        cdef cnp.ndarray parameters_array = self.parameters
+        cdef cnp.ndarray gravity_array = self.gravity
+        cdef PyObject *inputs[5]
+        inputs[0] = <PyObject *> q_array
+        inputs[1] = <PyObject *> qd_array
+        inputs[2] = <PyObject *> qdd_array
+        inputs[3] = <PyObject *> parameters_array
+        inputs[4] = <PyObject *> gravity_array
+        cdef cnp.npy_intp tau_shape[2]
+        tau_shape[:] = [0, 6]
+        cdef cnp.ndarray tau_array = output(out, count, 1, tau_shape, inputs, 5, ("q", "qd", "qdd", "parameters", "gravity",))
+        cdef double *q_data = data(q_array)
+        cdef double *qd_data = data(qd_array)
+        cdef double *qdd_data = data(qdd_array)
+        cdef double *parameters_data = data(parameters_array)
+        cdef double *gravity_data = data(gravity_array)
+        cdef double *tau_data = data(tau_array)
+        if count < 0:
+            puma560_rne_no_wrench(q_data, qd_data, qdd_data, parameters_data, gravity_data, tau_data)
+        elif count > 0:
+            with nogil:
+                puma560_rne_no_wrench_batch(count, q_data, qd_data, qdd_data, parameters_data, gravity_data, tau_data)
         return tau_array
 
     def regressor(self, q, qd, qdd, *, out=None):
@@ -2482,7 +2830,7 @@ cdef class Bound:
         same_count(other, count, "tau", "q")
         cdef cnp.ndarray f_ext_array
         if f_ext is None:
-            f_ext_array = zero_states(count, 6)
+            f_ext_array = zero_states(-1, 6)
         else:
             f_ext_array = as_states(f_ext, 6, "f_ext", &other)
             same_count(other, count, "f_ext", "q")
@@ -2511,11 +2859,85 @@ cdef class Bound:
         cdef double *base_data = data(base_array)
         cdef double *tool_data = data(tool_array)
         cdef double *qdd_data = data(qdd_array)
+        cdef bint left_out = f_ext is None
+        cdef int failed
         if count < 0:
-            puma560_accel(q_data, qd_data, tau_data, f_ext_data, parameters_data, gravity_data, base_data, tool_data, qdd_data)
-            if qdd_data[0] != qdd_data[0]:
+            if left_out:
+                failed = puma560_accel_no_wrench(q_data, qd_data, tau_data, parameters_data, gravity_data, qdd_data)
+            else:
+                failed = puma560_accel(q_data, qd_data, tau_data, f_ext_data, parameters_data, gravity_data, base_data, tool_data, qdd_data)
+            if failed:
                 raise ValueError('accel: M(q) is singular (or not positive definite) at this state, so the accelerations are undefined: some joint moves no mass or inertia (a point mass on its axis, a massless link without rotor inertia Ia); give that link inertia or its joint a rotor inertia')
+            if not all_finite(qdd_data, 6):
+                raise overflow_error('accel: the accelerations overflow to a non-finite value at this state, M(q) being positive definite', ("q", "qd", "tau", "f_ext",), (q_array, qd_array, tau_array, f_ext_array,))
         elif count > 0:
             with nogil:
-                puma560_accel_batch(count, q_data, qd_data, tau_data, f_ext_data, parameters_data, gravity_data, base_data, tool_data, qdd_data)
+                if left_out:
+                    puma560_accel_no_wrench_batch(count, q_data, qd_data, tau_data, parameters_data, gravity_data, qdd_data)
+                else:
+                    puma560_accel_batch(count, q_data, qd_data, tau_data, f_ext_data, parameters_data, gravity_data, base_data, tool_data, qdd_data)
+        return qdd_array
+
+    def accel_no_wrench(self, q, qd, tau, *, out=None):
+        """Forward dynamics without a wrench on the tool: qdd = M(q)^-1 (tau - C(q, qd) qd - Q(q) - friction),
+
+        by a Cholesky solve of M(q) qdd = tau - rne(q, qd, 0) (what accel computes when f_ext is left out).
+        With the parameters, gravity bound in this object.
+
+        Parameters
+        ----------
+        q : array_like, shape (6,) or (N, 6)
+            Joint positions (rad or m).
+        qd : array_like, shape (6,) or (N, 6)
+            Joint velocities (rad/s or m/s).
+        tau : array_like, shape (6,) or (N, 6)
+            Joint torques (N m or N).
+        out : ndarray, optional
+            Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+            input: the result is written into it and it is returned.
+
+        Returns
+        -------
+        qdd : ndarray, shape (6) or (N, 6)
+            Joint accelerations (rad/s^2 or m/s^2); NaN if M(q) is singular or not positive definite.
+
+        Notes
+        -----
+        Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+        states stacks them along a first axis and returns one result per state; the
+        GIL is released while the batch runs.
+        """
+        cdef Py_ssize_t count, other
+        cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+        cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
+        same_count(other, count, "qd", "q")
+        cdef cnp.ndarray tau_array = as_states(tau, 6, "tau", &other)
+        same_count(other, count, "tau", "q")
+        cdef cnp.ndarray parameters_array = self.parameters
+        cdef cnp.ndarray gravity_array = self.gravity
+        cdef PyObject *inputs[5]
+        inputs[0] = <PyObject *> q_array
+        inputs[1] = <PyObject *> qd_array
+        inputs[2] = <PyObject *> tau_array
+        inputs[3] = <PyObject *> parameters_array
+        inputs[4] = <PyObject *> gravity_array
+        cdef cnp.npy_intp qdd_shape[2]
+        qdd_shape[:] = [0, 6]
+        cdef cnp.ndarray qdd_array = output(out, count, 1, qdd_shape, inputs, 5, ("q", "qd", "tau", "parameters", "gravity",))
+        cdef double *q_data = data(q_array)
+        cdef double *qd_data = data(qd_array)
+        cdef double *tau_data = data(tau_array)
+        cdef double *parameters_data = data(parameters_array)
+        cdef double *gravity_data = data(gravity_array)
+        cdef double *qdd_data = data(qdd_array)
+        cdef int failed
+        if count < 0:
+            failed = puma560_accel_no_wrench(q_data, qd_data, tau_data, parameters_data, gravity_data, qdd_data)
+            if failed:
+                raise ValueError('accel: M(q) is singular (or not positive definite) at this state, so the accelerations are undefined: some joint moves no mass or inertia (a point mass on its axis, a massless link without rotor inertia Ia); give that link inertia or its joint a rotor inertia')
+            if not all_finite(qdd_data, 6):
+                raise overflow_error('accel: the accelerations overflow to a non-finite value at this state, M(q) being positive definite', ("q", "qd", "tau",), (q_array, qd_array, tau_array,))
+        elif count > 0:
+            with nogil:
+                puma560_accel_no_wrench_batch(count, q_data, qd_data, tau_data, parameters_data, gravity_data, qdd_data)
         return qdd_array

@@ -17,7 +17,7 @@
  *   in  f_ext[6] (6, row-major, per state): wrench on the tool by the environment: force (N), moment about the tool point (N m), world frame; None for none
  *   out qdd[6] (6, row-major, per state): joint accelerations (rad/s^2 or m/s^2); NaN if M(q) is singular or not positive definite
  */
-static inline KERNEL_MATH_INLINE void puma560_accel_nominal_one(const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, double *restrict qdd)
+static inline KERNEL_MATH_INLINE int puma560_accel_nominal_one(const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, double *restrict qdd)
 {
     double L[36], h[6];
     /* M(q) into L, rne(q, qd, 0, f_ext) into h. */
@@ -350,7 +350,7 @@ static inline KERNEL_MATH_INLINE void puma560_accel_nominal_one(const double *re
         for (int k = 0; k < j; ++k) d -= L[j * 6 + k] * L[j * 6 + k];
         if (!(d > 0.0)) {
             for (int i = 0; i < 6; ++i) qdd[i] = NAN;
-            return;
+            return 1;
         }
         d = sqrt(d);
         L[j * 6 + j] = d;
@@ -370,26 +370,25 @@ static inline KERNEL_MATH_INLINE void puma560_accel_nominal_one(const double *re
         for (int k = i + 1; k < 6; ++k) s -= L[k * 6 + i] * qdd[k];
         qdd[i] = s / L[i * 6 + i];
     }
+    return 0;
 }
 
 #if KERNEL_MATH_AVX2
 /* The statements of puma560_accel_nominal_one compiled for AVX2: the same operations in the same order,
  * each rounded as in the portable code (no FMA), so the same result bit for bit. */
-KERNEL_MATH_TARGET static void puma560_accel_nominal_one_avx2(const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, double *restrict qdd)
+KERNEL_MATH_TARGET static int puma560_accel_nominal_one_avx2(const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, double *restrict qdd)
 {
-    puma560_accel_nominal_one(q, qd, tau, f_ext, qdd);
+    return puma560_accel_nominal_one(q, qd, tau, f_ext, qdd);
 }
 #endif
 
-void puma560_accel_nominal(const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, double *restrict qdd)
+int puma560_accel_nominal(const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, double *restrict qdd)
 {
 #if KERNEL_MATH_AVX2
-    if (kernel_math_avx2_enabled) {
-        puma560_accel_nominal_one_avx2(q, qd, tau, f_ext, qdd);
-        return;
-    }
+    if (kernel_math_avx2_enabled)
+        return puma560_accel_nominal_one_avx2(q, qd, tau, f_ext, qdd);
 #endif
-    puma560_accel_nominal_one(q, qd, tau, f_ext, qdd);
+    return puma560_accel_nominal_one(q, qd, tau, f_ext, qdd);
 }
 
 #if KERNEL_MATH_AVX2

@@ -30,14 +30,18 @@ void puma560_friction(const double *restrict qd, const double *restrict paramete
 void puma560_friction_batch(size_t count, const double *restrict qd, const double *restrict parameters, double *restrict tau);
 void puma560_rne(const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict f_ext, const double *restrict parameters, const double *restrict gravity, const double *restrict base, const double *restrict tool, double *restrict tau);
 void puma560_rne_batch(size_t count, const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict f_ext, const double *restrict parameters, const double *restrict gravity, const double *restrict base, const double *restrict tool, double *restrict tau);
+void puma560_rne_no_wrench(const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict parameters, const double *restrict gravity, double *restrict tau);
+void puma560_rne_no_wrench_batch(size_t count, const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict parameters, const double *restrict gravity, double *restrict tau);
 void puma560_regressor(const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict gravity, double *restrict Y);
 void puma560_regressor_batch(size_t count, const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict gravity, double *restrict Y);
 void puma560_energy(const double *restrict q, const double *restrict qd, const double *restrict parameters, const double *restrict gravity, double *restrict E);
 void puma560_energy_batch(size_t count, const double *restrict q, const double *restrict qd, const double *restrict parameters, const double *restrict gravity, double *restrict E);
 void puma560_ikine(const double *restrict T, const double *restrict q_ref, const double *restrict base, const double *restrict tool, double *restrict solutions, double *restrict valid, double *restrict status);
 void puma560_ikine_batch(size_t count, const double *restrict T, const double *restrict q_ref, const double *restrict base, const double *restrict tool, double *restrict solutions, double *restrict valid, double *restrict status);
-void puma560_accel(const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, const double *restrict parameters, const double *restrict gravity, const double *restrict base, const double *restrict tool, double *restrict qdd);
+int puma560_accel(const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, const double *restrict parameters, const double *restrict gravity, const double *restrict base, const double *restrict tool, double *restrict qdd);
 void puma560_accel_batch(size_t count, const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, const double *restrict parameters, const double *restrict gravity, const double *restrict base, const double *restrict tool, double *restrict qdd);
+int puma560_accel_no_wrench(const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict parameters, const double *restrict gravity, double *restrict qdd);
+void puma560_accel_no_wrench_batch(size_t count, const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict parameters, const double *restrict gravity, double *restrict qdd);
 void puma560_fkine_nominal(const double *restrict q, double *restrict T);
 void puma560_fkine_nominal_batch(size_t count, const double *restrict q, double *restrict T);
 void puma560_link_frames_nominal(const double *restrict q, double *restrict frames);
@@ -62,13 +66,17 @@ void puma560_friction_nominal(const double *restrict qd, double *restrict tau);
 void puma560_friction_nominal_batch(size_t count, const double *restrict qd, double *restrict tau);
 void puma560_rne_nominal(const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict f_ext, double *restrict tau);
 void puma560_rne_nominal_batch(size_t count, const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict f_ext, double *restrict tau);
+void puma560_rne_no_wrench_nominal(const double *restrict q, const double *restrict qd, const double *restrict qdd, double *restrict tau);
+void puma560_rne_no_wrench_nominal_batch(size_t count, const double *restrict q, const double *restrict qd, const double *restrict qdd, double *restrict tau);
 void puma560_regressor_nominal(const double *restrict q, const double *restrict qd, const double *restrict qdd, double *restrict Y);
 void puma560_regressor_nominal_batch(size_t count, const double *restrict q, const double *restrict qd, const double *restrict qdd, double *restrict Y);
 void puma560_energy_nominal(const double *restrict q, const double *restrict qd, double *restrict E);
 void puma560_energy_nominal_batch(size_t count, const double *restrict q, const double *restrict qd, double *restrict E);
 void puma560_ikine_nominal(const double *restrict T, const double *restrict q_ref, double *restrict solutions, double *restrict valid, double *restrict status);
 void puma560_ikine_nominal_batch(size_t count, const double *restrict T, const double *restrict q_ref, double *restrict solutions, double *restrict valid, double *restrict status);
-void puma560_accel_nominal(const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, double *restrict qdd);
+int puma560_accel_nominal(const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, double *restrict qdd);
 void puma560_accel_nominal_batch(size_t count, const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, double *restrict qdd);
+int puma560_accel_no_wrench_nominal(const double *restrict q, const double *restrict qd, const double *restrict tau, double *restrict qdd);
+void puma560_accel_no_wrench_nominal_batch(size_t count, const double *restrict q, const double *restrict qd, const double *restrict tau, double *restrict qdd);
 
 #endif /* PUMA560_KERNELS_H */

@@ -30,14 +30,18 @@ void ur5_friction(const double *restrict qd, const double *restrict parameters, 
 void ur5_friction_batch(size_t count, const double *restrict qd, const double *restrict parameters, double *restrict tau);
 void ur5_rne(const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict f_ext, const double *restrict parameters, const double *restrict gravity, const double *restrict base, const double *restrict tool, double *restrict tau);
 void ur5_rne_batch(size_t count, const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict f_ext, const double *restrict parameters, const double *restrict gravity, const double *restrict base, const double *restrict tool, double *restrict tau);
+void ur5_rne_no_wrench(const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict parameters, const double *restrict gravity, double *restrict tau);
+void ur5_rne_no_wrench_batch(size_t count, const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict parameters, const double *restrict gravity, double *restrict tau);
 void ur5_regressor(const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict gravity, double *restrict Y);
 void ur5_regressor_batch(size_t count, const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict gravity, double *restrict Y);
 void ur5_energy(const double *restrict q, const double *restrict qd, const double *restrict parameters, const double *restrict gravity, double *restrict E);
 void ur5_energy_batch(size_t count, const double *restrict q, const double *restrict qd, const double *restrict parameters, const double *restrict gravity, double *restrict E);
 void ur5_ikine(const double *restrict T, const double *restrict q_ref, const double *restrict base, const double *restrict tool, double *restrict solutions, double *restrict valid, double *restrict status);
 void ur5_ikine_batch(size_t count, const double *restrict T, const double *restrict q_ref, const double *restrict base, const double *restrict tool, double *restrict solutions, double *restrict valid, double *restrict status);
-void ur5_accel(const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, const double *restrict parameters, const double *restrict gravity, const double *restrict base, const double *restrict tool, double *restrict qdd);
+int ur5_accel(const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, const double *restrict parameters, const double *restrict gravity, const double *restrict base, const double *restrict tool, double *restrict qdd);
 void ur5_accel_batch(size_t count, const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, const double *restrict parameters, const double *restrict gravity, const double *restrict base, const double *restrict tool, double *restrict qdd);
+int ur5_accel_no_wrench(const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict parameters, const double *restrict gravity, double *restrict qdd);
+void ur5_accel_no_wrench_batch(size_t count, const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict parameters, const double *restrict gravity, double *restrict qdd);
 void ur5_fkine_nominal(const double *restrict q, double *restrict T);
 void ur5_fkine_nominal_batch(size_t count, const double *restrict q, double *restrict T);
 void ur5_link_frames_nominal(const double *restrict q, double *restrict frames);
@@ -62,13 +66,17 @@ void ur5_friction_nominal(const double *restrict qd, double *restrict tau);
 void ur5_friction_nominal_batch(size_t count, const double *restrict qd, double *restrict tau);
 void ur5_rne_nominal(const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict f_ext, double *restrict tau);
 void ur5_rne_nominal_batch(size_t count, const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict f_ext, double *restrict tau);
+void ur5_rne_no_wrench_nominal(const double *restrict q, const double *restrict qd, const double *restrict qdd, double *restrict tau);
+void ur5_rne_no_wrench_nominal_batch(size_t count, const double *restrict q, const double *restrict qd, const double *restrict qdd, double *restrict tau);
 void ur5_regressor_nominal(const double *restrict q, const double *restrict qd, const double *restrict qdd, double *restrict Y);
 void ur5_regressor_nominal_batch(size_t count, const double *restrict q, const double *restrict qd, const double *restrict qdd, double *restrict Y);
 void ur5_energy_nominal(const double *restrict q, const double *restrict qd, double *restrict E);
 void ur5_energy_nominal_batch(size_t count, const double *restrict q, const double *restrict qd, double *restrict E);
 void ur5_ikine_nominal(const double *restrict T, const double *restrict q_ref, double *restrict solutions, double *restrict valid, double *restrict status);
 void ur5_ikine_nominal_batch(size_t count, const double *restrict T, const double *restrict q_ref, double *restrict solutions, double *restrict valid, double *restrict status);
-void ur5_accel_nominal(const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, double *restrict qdd);
+int ur5_accel_nominal(const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, double *restrict qdd);
 void ur5_accel_nominal_batch(size_t count, const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, double *restrict qdd);
+int ur5_accel_no_wrench_nominal(const double *restrict q, const double *restrict qd, const double *restrict tau, double *restrict qdd);
+void ur5_accel_no_wrench_nominal_batch(size_t count, const double *restrict q, const double *restrict qd, const double *restrict tau, double *restrict qdd);
 
 #endif /* UR5_KERNELS_H */
