@@ -474,6 +474,21 @@ def _arithmetic(expr) -> bool:
     return expr.is_number
 
 
+#: Outputs of at least this many doubles per state (and a multiple of 4, so that every row of
+#: an aligned result is aligned) are written with streaming stores by a batch large enough
+#: (kernel_math.h's kernel_math_streams): the regressor and the link frames, whose batches are
+#: store-bound (the KR16's regressor: 270 ns per state with its 4 KB per state in the caches,
+#: 440 ns at 10^4 states, 270 again streamed). A Jacobian or M (36 doubles) measured no
+#: faster streamed at 10^5 states, and a result written around the caches is slower to read.
+STREAMED_SIZE = 64
+
+
+def streamed(kernel) -> list:
+    """The outputs of ``kernel`` that its batch may write with streaming stores."""
+    return [a for a in kernel.outputs
+            if a.batched and a.size >= STREAMED_SIZE and a.size % 4 == 0]
+
+
 def vector_body(code: Straightline, local=(), printed: dict | None = None) -> list:
     """The statements of an optimised kernel over four consecutive states (a ``_four``
     function): each per-state input entry gathered into a ``kernel_v4`` (lane i: state i),
@@ -510,7 +525,7 @@ def vector_body(code: Straightline, local=(), printed: dict | None = None) -> li
             scalar = (printed or {}).get(id(expr))
             text = scalar[1] if scalar is not None and _arithmetic(expr) else printer.doprint(expr)
             lines.append(f"    const {_VECTOR_TYPES[kinds[symbol]]} {symbol} = {text};")
-    scattered = {}
+    scattered, streaming = {}, {a.name for a in streamed(code.kernel)} - set(local)
     for argument, index, expr in writes:
         if argument in local:
             lines.append(f"    {argument}[{index}] = {printer.vector(expr)};")
@@ -522,8 +537,12 @@ def vector_body(code: Straightline, local=(), printed: dict | None = None) -> li
         while index < sizes[argument]:
             group = [values.get(index + k) for k in range(4)]
             if None not in group:
-                lines.append(f"    kernel_v4_store4({argument} + {index}, {sizes[argument]}, "
-                             f"{', '.join(group)});")
+                stored = f"{argument} + {index}, {sizes[argument]}, {', '.join(group)});"
+                # Aligned where the batch streams (``stream``): rows of 4k doubles, entry 4j.
+                if argument in streaming and index % 4 == 0:
+                    lines.append(f"    kernel_v4_put4(stream, {stored}")
+                else:
+                    lines.append(f"    kernel_v4_store4({stored}")
                 index += 4
                 continue
             if group[0] is not None:
@@ -550,9 +569,13 @@ def _vector_source(robot: str, code, statements: list) -> list:
     arguments = signature(robot, code).split("(", 1)[1]
     everything = kernel.inputs + kernel.outputs
     batched = [a for a in everything if a.batched]
+    # A kernel with a large output takes ``stream``: whether its stores of that output stream.
+    large = streamed(kernel)
+    flag = [", int stream"] if large else [""]
     lines = ["#if KERNEL_MATH_AVX2", "/* Four consecutive states at once, one per lane of a "
              "256-bit vector: the statements", f" * of {name}_one, lane by lane. */",
-             f"KERNEL_MATH_AVX2_ABI static inline void {name}_four({arguments}", "{"]
+             f"KERNEL_MATH_AVX2_ABI static inline void {name}_four({arguments[:-1]}{flag[0]})",
+             "{"]
     lines += _unused_inputs(kernel, statements) + statements
     lines += ["}", "",
               "/* Four states per call of the four-state function; the last count % 4 "
@@ -560,15 +583,23 @@ def _vector_source(robot: str, code, statements: list) -> list:
               "a state's result does not depend on", " * its place in the batch. */",
               f"KERNEL_MATH_TARGET static void {name}_batch_four(size_t count, "
               f"{arguments}", "{",
-              "    size_t k = 0;", "    for (; k + 4 <= count; k += 4)"]
+              "    size_t k = 0;"]
+    if large:
+        lines.append("    /* A result too large for the caches is written around them (the "
+                     "same values). */")
+        lines.append("    const int stream = " + " && ".join(
+            f"kernel_math_streams({a.name}, count * {a.size})" for a in large) + ";")
+    lines.append("    for (; k + 4 <= count; k += 4)")
     advanced = [f"{a.name} + k * {a.size}" if a.batched else a.name for a in everything]
-    lines.append(f"        {name}_four({', '.join(advanced)});")
+    lines.append(f"        {name}_four({', '.join(advanced + (['stream'] if large else []))});")
+    if large:
+        lines += ["    if (stream)", "        kernel_math_stream_fence();"]
     lines += ["    if (k < count) {"]
     lines += [f"        double {a.name}_tail[4 * {a.size}];" for a in batched]
     lines += [f"        kernel_pad_tail(count - k, {a.size}, {a.name} + k * {a.size}, "
               f"{a.name}_tail);" for a in batched if a in kernel.inputs]
     tail = [f"{a.name}_tail" if a.batched else a.name for a in everything]
-    lines.append(f"        {name}_four({', '.join(tail)});")
+    lines.append(f"        {name}_four({', '.join(tail + (['0'] if large else []))});")
     lines += [f"        kernel_copy((count - k) * {a.size}, {a.name}_tail, "
               f"{a.name} + k * {a.size});" for a in batched if a in kernel.outputs]
     lines += ["    }", "}", "#endif", ""]

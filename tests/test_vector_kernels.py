@@ -217,6 +217,33 @@ def test_batch_equals_a_loop_of_single_state_calls(robot, kernel, single_state_l
             assert same_bits(ours[place], expected[0]).all(), (kernel, place)
 
 
+#: States of a regressor batch larger than kernel_math.h's KERNEL_MATH_STREAM_BYTES (8 MiB:
+#: 2081 states of a 6-joint arm), not a multiple of 4.
+STREAMED_STATES = 2603
+
+
+@pytest.mark.parametrize("kernel", ["regressor", "regressor_nominal"])
+def test_a_batch_too_large_for_the_caches_stores_the_same_bits(kernel, single_state_loop):
+    """A batch whose result outgrows the caches writes it with streaming stores where it is
+    16-byte aligned, with ordinary stores where it is not (out= one double off): the same bits
+    either way, the single-state loop's, the padded tail included."""
+    robot = "kr16"
+    arguments = kernel_inputs(robot, kernel, STREAMED_STATES)
+    (expected,) = single_state_loop(robot, kernel, arguments)
+    shape = (STREAMED_STATES, *layout(robot)[kernel]["outputs"][0]["shape"])
+    size = expected.size
+    assert size * 8 >= 8 << 20
+    buffer = np.empty(size + 2)
+    first = (-buffer.ctypes.data % 16) // 8  # the first 16-byte aligned double
+    for offset in (first, first + 1):
+        out = buffer[offset:offset + size].reshape(shape)
+        out[...] = -7.0
+        result = getattr(module(robot), kernel)(*arguments, out=out)
+        assert result is out and (out.ctypes.data % 16 == 0) == (offset == first)
+        assert same_bits(out.reshape(STREAMED_STATES, -1), expected).all(), offset
+    assert same_bits(batch(robot, kernel, arguments)[0], expected).all()
+
+
 def _results_in_a_fresh_interpreter(robot: str, folder: Path, variable: str) -> None:
     """In a fresh interpreter with the environment variable ``variable`` set to 1: every
     kernel's batch on the states of the path checks, saved as ``<kernel>.<output>.npy`` in

@@ -248,7 +248,7 @@ void kr16_arc_hw_link_frames(const double *restrict q, const double *restrict ba
 #if KERNEL_MATH_AVX2
 /* Four consecutive states at once, one per lane of a 256-bit vector: the statements
  * of kr16_arc_hw_link_frames_one, lane by lane. */
-KERNEL_MATH_AVX2_ABI static inline void kr16_arc_hw_link_frames_four(const double *restrict q, const double *restrict base, double *restrict frames)
+KERNEL_MATH_AVX2_ABI static inline void kr16_arc_hw_link_frames_four(const double *restrict q, const double *restrict base, double *restrict frames, int stream)
 {
     const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
     const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
@@ -367,30 +367,30 @@ KERNEL_MATH_AVX2_ABI static inline void kr16_arc_hw_link_frames_four(const doubl
     const kernel_v4 t70 = 0.17*c23 - t10 - t35 - 0.2*t49 - 0.2*t52;
     const kernel_v4 t71 = 0.2*c1*t46 + t38 - 0.2*t54 - 0.2*t55;
     const kernel_v4 t72 = 0.2*c4*s1*s23*s5 - t39 - 0.2*t57 - 0.2*t58;
-    kernel_v4_store4(frames + 0, 96, t0 - t1, kernel_v4_set1(-base13), t2, 0.675*base13 + base14 + 0.26*t0 - 0.26*t1);
-    kernel_v4_store4(frames + 4, 96, t3 - t4, kernel_v4_set1(-base23), t5, 0.675*base23 + base24 + 0.26*t3 - 0.26*t4);
-    kernel_v4_store4(frames + 8, 96, t6 - t7, kernel_v4_set1(-base33), t8, 0.675*base33 + base34 + 0.26*t6 - 0.26*t7);
-    kernel_v4_store4(frames + 12, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
-    kernel_v4_store4(frames + 16, 96, base11*c1*c2 - base13*s2 - c2*t1, base12*s1*s2 - base13*c2 - s2*t0, t2, base11*t13 + base12*t15 + base13*t11 + base14);
-    kernel_v4_store4(frames + 20, 96, base21*c1*c2 - base23*s2 - c2*t4, base22*s1*s2 - base23*c2 - s2*t3, t5, base21*t13 + base22*t15 + base23*t11 + base24);
-    kernel_v4_store4(frames + 24, 96, base31*c1*c2 - base33*s2 - c2*t7, base32*s1*s2 - base33*c2 - s2*t6, t8, base31*t13 + base32*t15 + base33*t11 + base34);
-    kernel_v4_store4(frames + 28, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
-    kernel_v4_store4(frames + 32, 96, base12*s1*s23 - s23*t0 - t16, t2, -t17, base11*t20 + base12*t22 + base13*t18 + base14);
-    kernel_v4_store4(frames + 36, 96, base22*s1*s23 - s23*t3 - t23, t5, -t24, base21*t20 + base22*t22 + base23*t18 + base24);
-    kernel_v4_store4(frames + 40, 96, base32*s1*s23 - s23*t6 - t25, t8, -t26, base31*t20 + base32*t22 + base33*t18 + base34);
-    kernel_v4_store4(frames + 44, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
-    kernel_v4_store4(frames + 48, 96, base11*t31 + base12*t28 - c4*t16, t17, t34, t41);
-    kernel_v4_store4(frames + 52, 96, base21*t31 + base22*t28 - c4*t23, t24, t42, t43);
-    kernel_v4_store4(frames + 56, 96, base31*t31 + base32*t28 - c4*t25, t26, t44, t45);
-    kernel_v4_store4(frames + 60, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
-    kernel_v4_store4(frames + 64, 96, base11*t51 + base12*t50 + base13*t47, t34, t60, t41);
-    kernel_v4_store4(frames + 68, 96, base21*t51 + base22*t50 + base23*t47, t42, t61, t43);
-    kernel_v4_store4(frames + 72, 96, base31*t51 + base32*t50 + base33*t47, t44, t62, t45);
-    kernel_v4_store4(frames + 76, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
-    kernel_v4_store4(frames + 80, 96, base11*t66 + base12*t65 + base13*t64, base11*t69 + base12*t68 + base13*t67, t60, base11*t71 + base12*t72 + base13*t70 + base14);
-    kernel_v4_store4(frames + 84, 96, base21*t66 + base22*t65 + base23*t64, base21*t69 + base22*t68 + base23*t67, t61, base21*t71 + base22*t72 + base23*t70 + base24);
-    kernel_v4_store4(frames + 88, 96, base31*t66 + base32*t65 + base33*t64, base31*t69 + base32*t68 + base33*t67, t62, base31*t71 + base32*t72 + base33*t70 + base34);
-    kernel_v4_store4(frames + 92, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_put4(stream, frames + 0, 96, t0 - t1, kernel_v4_set1(-base13), t2, 0.675*base13 + base14 + 0.26*t0 - 0.26*t1);
+    kernel_v4_put4(stream, frames + 4, 96, t3 - t4, kernel_v4_set1(-base23), t5, 0.675*base23 + base24 + 0.26*t3 - 0.26*t4);
+    kernel_v4_put4(stream, frames + 8, 96, t6 - t7, kernel_v4_set1(-base33), t8, 0.675*base33 + base34 + 0.26*t6 - 0.26*t7);
+    kernel_v4_put4(stream, frames + 12, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_put4(stream, frames + 16, 96, base11*c1*c2 - base13*s2 - c2*t1, base12*s1*s2 - base13*c2 - s2*t0, t2, base11*t13 + base12*t15 + base13*t11 + base14);
+    kernel_v4_put4(stream, frames + 20, 96, base21*c1*c2 - base23*s2 - c2*t4, base22*s1*s2 - base23*c2 - s2*t3, t5, base21*t13 + base22*t15 + base23*t11 + base24);
+    kernel_v4_put4(stream, frames + 24, 96, base31*c1*c2 - base33*s2 - c2*t7, base32*s1*s2 - base33*c2 - s2*t6, t8, base31*t13 + base32*t15 + base33*t11 + base34);
+    kernel_v4_put4(stream, frames + 28, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_put4(stream, frames + 32, 96, base12*s1*s23 - s23*t0 - t16, t2, -t17, base11*t20 + base12*t22 + base13*t18 + base14);
+    kernel_v4_put4(stream, frames + 36, 96, base22*s1*s23 - s23*t3 - t23, t5, -t24, base21*t20 + base22*t22 + base23*t18 + base24);
+    kernel_v4_put4(stream, frames + 40, 96, base32*s1*s23 - s23*t6 - t25, t8, -t26, base31*t20 + base32*t22 + base33*t18 + base34);
+    kernel_v4_put4(stream, frames + 44, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_put4(stream, frames + 48, 96, base11*t31 + base12*t28 - c4*t16, t17, t34, t41);
+    kernel_v4_put4(stream, frames + 52, 96, base21*t31 + base22*t28 - c4*t23, t24, t42, t43);
+    kernel_v4_put4(stream, frames + 56, 96, base31*t31 + base32*t28 - c4*t25, t26, t44, t45);
+    kernel_v4_put4(stream, frames + 60, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_put4(stream, frames + 64, 96, base11*t51 + base12*t50 + base13*t47, t34, t60, t41);
+    kernel_v4_put4(stream, frames + 68, 96, base21*t51 + base22*t50 + base23*t47, t42, t61, t43);
+    kernel_v4_put4(stream, frames + 72, 96, base31*t51 + base32*t50 + base33*t47, t44, t62, t45);
+    kernel_v4_put4(stream, frames + 76, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_put4(stream, frames + 80, 96, base11*t66 + base12*t65 + base13*t64, base11*t69 + base12*t68 + base13*t67, t60, base11*t71 + base12*t72 + base13*t70 + base14);
+    kernel_v4_put4(stream, frames + 84, 96, base21*t66 + base22*t65 + base23*t64, base21*t69 + base22*t68 + base23*t67, t61, base21*t71 + base22*t72 + base23*t70 + base24);
+    kernel_v4_put4(stream, frames + 88, 96, base31*t66 + base32*t65 + base33*t64, base31*t69 + base32*t68 + base33*t67, t62, base31*t71 + base32*t72 + base33*t70 + base34);
+    kernel_v4_put4(stream, frames + 92, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
 }
 
 /* Four states per call of the four-state function; the last count % 4 states through it too,
@@ -399,13 +399,17 @@ KERNEL_MATH_AVX2_ABI static inline void kr16_arc_hw_link_frames_four(const doubl
 KERNEL_MATH_TARGET static void kr16_arc_hw_link_frames_batch_four(size_t count, const double *restrict q, const double *restrict base, double *restrict frames)
 {
     size_t k = 0;
+    /* A result too large for the caches is written around them (the same values). */
+    const int stream = kernel_math_streams(frames, count * 96);
     for (; k + 4 <= count; k += 4)
-        kr16_arc_hw_link_frames_four(q + k * 6, base, frames + k * 96);
+        kr16_arc_hw_link_frames_four(q + k * 6, base, frames + k * 96, stream);
+    if (stream)
+        kernel_math_stream_fence();
     if (k < count) {
         double q_tail[4 * 6];
         double frames_tail[4 * 96];
         kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
-        kr16_arc_hw_link_frames_four(q_tail, base, frames_tail);
+        kr16_arc_hw_link_frames_four(q_tail, base, frames_tail, 0);
         kernel_copy((count - k) * 96, frames_tail, frames + k * 96);
     }
 }

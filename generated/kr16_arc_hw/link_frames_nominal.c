@@ -203,7 +203,7 @@ void kr16_arc_hw_link_frames_nominal(const double *restrict q, double *restrict 
 #if KERNEL_MATH_AVX2
 /* Four consecutive states at once, one per lane of a 256-bit vector: the statements
  * of kr16_arc_hw_link_frames_nominal_one, lane by lane. */
-KERNEL_MATH_AVX2_ABI static inline void kr16_arc_hw_link_frames_nominal_four(const double *restrict q, double *restrict frames)
+KERNEL_MATH_AVX2_ABI static inline void kr16_arc_hw_link_frames_nominal_four(const double *restrict q, double *restrict frames, int stream)
 {
     const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
     const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
@@ -277,30 +277,30 @@ KERNEL_MATH_AVX2_ABI static inline void kr16_arc_hw_link_frames_nominal_four(con
     const kernel_v4 t37 = c5*s23;
     const kernel_v4 t38 = s5*t23;
     const kernel_v4 t39 = -t37 - t38;
-    kernel_v4_store4(frames + 0, 96, c1, kernel_v4_set1(0.0), s1, t0);
-    kernel_v4_store4(frames + 4, 96, -s1, kernel_v4_set1(0.0), c1, -t1);
-    kernel_v4_store4(frames + 8, 96, kernel_v4_set1(0.0), kernel_v4_set1(-1.0), kernel_v4_set1(0.0), kernel_v4_set1(0.675));
-    kernel_v4_store4(frames + 12, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
-    kernel_v4_store4(frames + 16, 96, t2, -c1*s2, s1, t3);
-    kernel_v4_store4(frames + 20, 96, -t4, s1*s2, c1, -t5);
-    kernel_v4_store4(frames + 24, 96, -s2, -c2, kernel_v4_set1(0.0), -t7);
-    kernel_v4_store4(frames + 28, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
-    kernel_v4_store4(frames + 32, 96, -t8, s1, t9, t10);
-    kernel_v4_store4(frames + 36, 96, t11, c1, -t12, -t13);
-    kernel_v4_store4(frames + 40, 96, -c23, kernel_v4_set1(0.0), -s23, t14);
-    kernel_v4_store4(frames + 44, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
-    kernel_v4_store4(frames + 48, 96, -t15 - t16, -t9, t17, t18);
-    kernel_v4_store4(frames + 52, 96, c4*s1*s23 - t19, t12, t20, t22);
-    kernel_v4_store4(frames + 56, 96, -t23, s23, t25, t27);
-    kernel_v4_store4(frames + 60, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
-    kernel_v4_store4(frames + 64, 96, t28, t17, t31, t18);
-    kernel_v4_store4(frames + 68, 96, t32, t20, t35, t22);
-    kernel_v4_store4(frames + 72, 96, t36, t25, t39, t27);
-    kernel_v4_store4(frames + 76, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
-    kernel_v4_store4(frames + 80, 96, c6*t28 - s6*t17, c6*t17 + s6*t28, t31, 0.2*c5*t9 + t18 - 0.2*t29 - 0.2*t30);
-    kernel_v4_store4(frames + 84, 96, c6*t32 - s6*t20, c6*t20 + s6*t32, t35, 0.2*c4*s1*s23*s5 - t21 - 0.2*t33 - 0.2*t34);
-    kernel_v4_store4(frames + 88, 96, c6*t36 + s6*t24, -c6*t24 + s6*t36, t39, 0.17*c23 - t26 - 0.2*t37 - 0.2*t38 - t7);
-    kernel_v4_store4(frames + 92, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_put4(stream, frames + 0, 96, c1, kernel_v4_set1(0.0), s1, t0);
+    kernel_v4_put4(stream, frames + 4, 96, -s1, kernel_v4_set1(0.0), c1, -t1);
+    kernel_v4_put4(stream, frames + 8, 96, kernel_v4_set1(0.0), kernel_v4_set1(-1.0), kernel_v4_set1(0.0), kernel_v4_set1(0.675));
+    kernel_v4_put4(stream, frames + 12, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_put4(stream, frames + 16, 96, t2, -c1*s2, s1, t3);
+    kernel_v4_put4(stream, frames + 20, 96, -t4, s1*s2, c1, -t5);
+    kernel_v4_put4(stream, frames + 24, 96, -s2, -c2, kernel_v4_set1(0.0), -t7);
+    kernel_v4_put4(stream, frames + 28, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_put4(stream, frames + 32, 96, -t8, s1, t9, t10);
+    kernel_v4_put4(stream, frames + 36, 96, t11, c1, -t12, -t13);
+    kernel_v4_put4(stream, frames + 40, 96, -c23, kernel_v4_set1(0.0), -s23, t14);
+    kernel_v4_put4(stream, frames + 44, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_put4(stream, frames + 48, 96, -t15 - t16, -t9, t17, t18);
+    kernel_v4_put4(stream, frames + 52, 96, c4*s1*s23 - t19, t12, t20, t22);
+    kernel_v4_put4(stream, frames + 56, 96, -t23, s23, t25, t27);
+    kernel_v4_put4(stream, frames + 60, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_put4(stream, frames + 64, 96, t28, t17, t31, t18);
+    kernel_v4_put4(stream, frames + 68, 96, t32, t20, t35, t22);
+    kernel_v4_put4(stream, frames + 72, 96, t36, t25, t39, t27);
+    kernel_v4_put4(stream, frames + 76, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_put4(stream, frames + 80, 96, c6*t28 - s6*t17, c6*t17 + s6*t28, t31, 0.2*c5*t9 + t18 - 0.2*t29 - 0.2*t30);
+    kernel_v4_put4(stream, frames + 84, 96, c6*t32 - s6*t20, c6*t20 + s6*t32, t35, 0.2*c4*s1*s23*s5 - t21 - 0.2*t33 - 0.2*t34);
+    kernel_v4_put4(stream, frames + 88, 96, c6*t36 + s6*t24, -c6*t24 + s6*t36, t39, 0.17*c23 - t26 - 0.2*t37 - 0.2*t38 - t7);
+    kernel_v4_put4(stream, frames + 92, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
 }
 
 /* Four states per call of the four-state function; the last count % 4 states through it too,
@@ -309,13 +309,17 @@ KERNEL_MATH_AVX2_ABI static inline void kr16_arc_hw_link_frames_nominal_four(con
 KERNEL_MATH_TARGET static void kr16_arc_hw_link_frames_nominal_batch_four(size_t count, const double *restrict q, double *restrict frames)
 {
     size_t k = 0;
+    /* A result too large for the caches is written around them (the same values). */
+    const int stream = kernel_math_streams(frames, count * 96);
     for (; k + 4 <= count; k += 4)
-        kr16_arc_hw_link_frames_nominal_four(q + k * 6, frames + k * 96);
+        kr16_arc_hw_link_frames_nominal_four(q + k * 6, frames + k * 96, stream);
+    if (stream)
+        kernel_math_stream_fence();
     if (k < count) {
         double q_tail[4 * 6];
         double frames_tail[4 * 96];
         kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
-        kr16_arc_hw_link_frames_nominal_four(q_tail, frames_tail);
+        kr16_arc_hw_link_frames_nominal_four(q_tail, frames_tail, 0);
         kernel_copy((count - k) * 96, frames_tail, frames + k * 96);
     }
 }

@@ -237,7 +237,7 @@ void kr16_mdh_link_frames(const double *restrict q, const double *restrict base,
 #if KERNEL_MATH_AVX2
 /* Four consecutive states at once, one per lane of a 256-bit vector: the statements
  * of kr16_mdh_link_frames_one, lane by lane. */
-KERNEL_MATH_AVX2_ABI static inline void kr16_mdh_link_frames_four(const double *restrict q, const double *restrict base, double *restrict frames)
+KERNEL_MATH_AVX2_ABI static inline void kr16_mdh_link_frames_four(const double *restrict q, const double *restrict base, double *restrict frames, int stream)
 {
     const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
     const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
@@ -345,30 +345,30 @@ KERNEL_MATH_AVX2_ABI static inline void kr16_mdh_link_frames_four(const double *
     const kernel_v4 t59 = -t48;
     const kernel_v4 t60 = -t50;
     const kernel_v4 t61 = -t51;
-    kernel_v4_store4(frames + 0, 96, t0 - t1, t2, kernel_v4_set1(base13), kernel_v4_set1(t3));
-    kernel_v4_store4(frames + 4, 96, t4 - t5, t6, kernel_v4_set1(base23), kernel_v4_set1(t7));
-    kernel_v4_store4(frames + 8, 96, t8 - t9, t10, kernel_v4_set1(base33), kernel_v4_set1(t11));
-    kernel_v4_store4(frames + 12, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
-    kernel_v4_store4(frames + 16, 96, base11*c1*c2 - base13*s2 - c2*t1, base12*s1*s2 - base13*c2 - s2*t0, t2, 0.26*t0 - 0.26*t1 + t3);
-    kernel_v4_store4(frames + 20, 96, base21*c1*c2 - base23*s2 - c2*t5, base22*s1*s2 - base23*c2 - s2*t4, t6, 0.26*t4 - 0.26*t5 + t7);
-    kernel_v4_store4(frames + 24, 96, base31*c1*c2 - base33*s2 - c2*t9, base32*s1*s2 - base33*c2 - s2*t8, t10, t11 + 0.26*t8 - 0.26*t9);
-    kernel_v4_store4(frames + 28, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
-    kernel_v4_store4(frames + 32, 96, base12*s1*s23 - s23*t0 - t12, t13, t2, base11*t17 + base12*t19 + base13*t15 + base14);
-    kernel_v4_store4(frames + 36, 96, base22*s1*s23 - s23*t4 - t20, t21, t6, base21*t17 + base22*t19 + base23*t15 + base24);
-    kernel_v4_store4(frames + 40, 96, base32*s1*s23 - s23*t8 - t22, t23, t10, base31*t17 + base32*t19 + base33*t15 + base34);
-    kernel_v4_store4(frames + 44, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
-    kernel_v4_store4(frames + 48, 96, base11*t28 + base12*t25 - c4*t12, t31, -t13, t36);
-    kernel_v4_store4(frames + 52, 96, base21*t28 + base22*t25 - c4*t20, t37, -t21, t38);
-    kernel_v4_store4(frames + 56, 96, base31*t28 + base32*t25 - c4*t22, t39, -t23, t40);
-    kernel_v4_store4(frames + 60, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
-    kernel_v4_store4(frames + 64, 96, base11*t47 + base12*t46 + base13*t42, base11*t50 + base12*t51 + base13*t48, t31, t36);
-    kernel_v4_store4(frames + 68, 96, base21*t47 + base22*t46 + base23*t42, base21*t50 + base22*t51 + base23*t48, t37, t38);
-    kernel_v4_store4(frames + 72, 96, base31*t47 + base32*t46 + base33*t42, base31*t50 + base32*t51 + base33*t48, t39, t40);
-    kernel_v4_store4(frames + 76, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
-    kernel_v4_store4(frames + 80, 96, base11*t55 + base12*t54 + base13*t53, base11*t58 + base12*t57 + base13*t56, base11*t60 + base12*t61 + base13*t59, t36);
-    kernel_v4_store4(frames + 84, 96, base21*t55 + base22*t54 + base23*t53, base21*t58 + base22*t57 + base23*t56, base21*t60 + base22*t61 + base23*t59, t38);
-    kernel_v4_store4(frames + 88, 96, base31*t55 + base32*t54 + base33*t53, base31*t58 + base32*t57 + base33*t56, base31*t60 + base32*t61 + base33*t59, t40);
-    kernel_v4_store4(frames + 92, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_put4(stream, frames + 0, 96, t0 - t1, t2, kernel_v4_set1(base13), kernel_v4_set1(t3));
+    kernel_v4_put4(stream, frames + 4, 96, t4 - t5, t6, kernel_v4_set1(base23), kernel_v4_set1(t7));
+    kernel_v4_put4(stream, frames + 8, 96, t8 - t9, t10, kernel_v4_set1(base33), kernel_v4_set1(t11));
+    kernel_v4_put4(stream, frames + 12, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_put4(stream, frames + 16, 96, base11*c1*c2 - base13*s2 - c2*t1, base12*s1*s2 - base13*c2 - s2*t0, t2, 0.26*t0 - 0.26*t1 + t3);
+    kernel_v4_put4(stream, frames + 20, 96, base21*c1*c2 - base23*s2 - c2*t5, base22*s1*s2 - base23*c2 - s2*t4, t6, 0.26*t4 - 0.26*t5 + t7);
+    kernel_v4_put4(stream, frames + 24, 96, base31*c1*c2 - base33*s2 - c2*t9, base32*s1*s2 - base33*c2 - s2*t8, t10, t11 + 0.26*t8 - 0.26*t9);
+    kernel_v4_put4(stream, frames + 28, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_put4(stream, frames + 32, 96, base12*s1*s23 - s23*t0 - t12, t13, t2, base11*t17 + base12*t19 + base13*t15 + base14);
+    kernel_v4_put4(stream, frames + 36, 96, base22*s1*s23 - s23*t4 - t20, t21, t6, base21*t17 + base22*t19 + base23*t15 + base24);
+    kernel_v4_put4(stream, frames + 40, 96, base32*s1*s23 - s23*t8 - t22, t23, t10, base31*t17 + base32*t19 + base33*t15 + base34);
+    kernel_v4_put4(stream, frames + 44, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_put4(stream, frames + 48, 96, base11*t28 + base12*t25 - c4*t12, t31, -t13, t36);
+    kernel_v4_put4(stream, frames + 52, 96, base21*t28 + base22*t25 - c4*t20, t37, -t21, t38);
+    kernel_v4_put4(stream, frames + 56, 96, base31*t28 + base32*t25 - c4*t22, t39, -t23, t40);
+    kernel_v4_put4(stream, frames + 60, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_put4(stream, frames + 64, 96, base11*t47 + base12*t46 + base13*t42, base11*t50 + base12*t51 + base13*t48, t31, t36);
+    kernel_v4_put4(stream, frames + 68, 96, base21*t47 + base22*t46 + base23*t42, base21*t50 + base22*t51 + base23*t48, t37, t38);
+    kernel_v4_put4(stream, frames + 72, 96, base31*t47 + base32*t46 + base33*t42, base31*t50 + base32*t51 + base33*t48, t39, t40);
+    kernel_v4_put4(stream, frames + 76, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_put4(stream, frames + 80, 96, base11*t55 + base12*t54 + base13*t53, base11*t58 + base12*t57 + base13*t56, base11*t60 + base12*t61 + base13*t59, t36);
+    kernel_v4_put4(stream, frames + 84, 96, base21*t55 + base22*t54 + base23*t53, base21*t58 + base22*t57 + base23*t56, base21*t60 + base22*t61 + base23*t59, t38);
+    kernel_v4_put4(stream, frames + 88, 96, base31*t55 + base32*t54 + base33*t53, base31*t58 + base32*t57 + base33*t56, base31*t60 + base32*t61 + base33*t59, t40);
+    kernel_v4_put4(stream, frames + 92, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
 }
 
 /* Four states per call of the four-state function; the last count % 4 states through it too,
@@ -377,13 +377,17 @@ KERNEL_MATH_AVX2_ABI static inline void kr16_mdh_link_frames_four(const double *
 KERNEL_MATH_TARGET static void kr16_mdh_link_frames_batch_four(size_t count, const double *restrict q, const double *restrict base, double *restrict frames)
 {
     size_t k = 0;
+    /* A result too large for the caches is written around them (the same values). */
+    const int stream = kernel_math_streams(frames, count * 96);
     for (; k + 4 <= count; k += 4)
-        kr16_mdh_link_frames_four(q + k * 6, base, frames + k * 96);
+        kr16_mdh_link_frames_four(q + k * 6, base, frames + k * 96, stream);
+    if (stream)
+        kernel_math_stream_fence();
     if (k < count) {
         double q_tail[4 * 6];
         double frames_tail[4 * 96];
         kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
-        kr16_mdh_link_frames_four(q_tail, base, frames_tail);
+        kr16_mdh_link_frames_four(q_tail, base, frames_tail, 0);
         kernel_copy((count - k) * 96, frames_tail, frames + k * 96);
     }
 }

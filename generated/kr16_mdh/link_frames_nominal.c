@@ -192,7 +192,7 @@ void kr16_mdh_link_frames_nominal(const double *restrict q, double *restrict fra
 #if KERNEL_MATH_AVX2
 /* Four consecutive states at once, one per lane of a 256-bit vector: the statements
  * of kr16_mdh_link_frames_nominal_one, lane by lane. */
-KERNEL_MATH_AVX2_ABI static inline void kr16_mdh_link_frames_nominal_four(const double *restrict q, double *restrict frames)
+KERNEL_MATH_AVX2_ABI static inline void kr16_mdh_link_frames_nominal_four(const double *restrict q, double *restrict frames, int stream)
 {
     const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
     const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
@@ -255,30 +255,30 @@ KERNEL_MATH_AVX2_ABI static inline void kr16_mdh_link_frames_nominal_four(const 
     const kernel_v4 t26 = c5*t8 + s5*t15 - s5*t24;
     const kernel_v4 t27 = -c5*t18 + s23*s5;
     const kernel_v4 t28 = c5*s23 + s5*t18;
-    kernel_v4_store4(frames + 0, 96, c1, s1, kernel_v4_set1(0.0), kernel_v4_set1(0.0));
-    kernel_v4_store4(frames + 4, 96, -s1, c1, kernel_v4_set1(0.0), kernel_v4_set1(0.0));
-    kernel_v4_store4(frames + 8, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.675));
-    kernel_v4_store4(frames + 12, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
-    kernel_v4_store4(frames + 16, 96, t0, -c1*s2, s1, t1);
-    kernel_v4_store4(frames + 20, 96, -t2, s1*s2, c1, -t3);
-    kernel_v4_store4(frames + 24, 96, -s2, -c2, kernel_v4_set1(0.0), kernel_v4_set1(0.675));
-    kernel_v4_store4(frames + 28, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
-    kernel_v4_store4(frames + 32, 96, -t4, -t5, s1, t6);
-    kernel_v4_store4(frames + 36, 96, t7, t8, c1, -t9);
-    kernel_v4_store4(frames + 40, 96, -c23, s23, kernel_v4_set1(0.0), -t10);
-    kernel_v4_store4(frames + 44, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
-    kernel_v4_store4(frames + 48, 96, -t11 - t12, t13, t5, t14);
-    kernel_v4_store4(frames + 52, 96, c4*s1*s23 - t15, t16, -t8, t17);
-    kernel_v4_store4(frames + 56, 96, -t18, t20, -s23, t21);
-    kernel_v4_store4(frames + 60, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
-    kernel_v4_store4(frames + 64, 96, t22, t23, t13, t14);
-    kernel_v4_store4(frames + 68, 96, t25, t26, t16, t17);
-    kernel_v4_store4(frames + 72, 96, t27, t28, t20, t21);
-    kernel_v4_store4(frames + 76, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
-    kernel_v4_store4(frames + 80, 96, c6*t22 - s6*t13, c6*t13 + s6*t22, -t23, t14);
-    kernel_v4_store4(frames + 84, 96, c6*t25 - s6*t16, c6*t16 + s6*t25, -t26, t17);
-    kernel_v4_store4(frames + 88, 96, c6*t27 + s6*t19, -c6*t19 + s6*t27, -t28, t21);
-    kernel_v4_store4(frames + 92, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_put4(stream, frames + 0, 96, c1, s1, kernel_v4_set1(0.0), kernel_v4_set1(0.0));
+    kernel_v4_put4(stream, frames + 4, 96, -s1, c1, kernel_v4_set1(0.0), kernel_v4_set1(0.0));
+    kernel_v4_put4(stream, frames + 8, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.675));
+    kernel_v4_put4(stream, frames + 12, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_put4(stream, frames + 16, 96, t0, -c1*s2, s1, t1);
+    kernel_v4_put4(stream, frames + 20, 96, -t2, s1*s2, c1, -t3);
+    kernel_v4_put4(stream, frames + 24, 96, -s2, -c2, kernel_v4_set1(0.0), kernel_v4_set1(0.675));
+    kernel_v4_put4(stream, frames + 28, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_put4(stream, frames + 32, 96, -t4, -t5, s1, t6);
+    kernel_v4_put4(stream, frames + 36, 96, t7, t8, c1, -t9);
+    kernel_v4_put4(stream, frames + 40, 96, -c23, s23, kernel_v4_set1(0.0), -t10);
+    kernel_v4_put4(stream, frames + 44, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_put4(stream, frames + 48, 96, -t11 - t12, t13, t5, t14);
+    kernel_v4_put4(stream, frames + 52, 96, c4*s1*s23 - t15, t16, -t8, t17);
+    kernel_v4_put4(stream, frames + 56, 96, -t18, t20, -s23, t21);
+    kernel_v4_put4(stream, frames + 60, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_put4(stream, frames + 64, 96, t22, t23, t13, t14);
+    kernel_v4_put4(stream, frames + 68, 96, t25, t26, t16, t17);
+    kernel_v4_put4(stream, frames + 72, 96, t27, t28, t20, t21);
+    kernel_v4_put4(stream, frames + 76, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_put4(stream, frames + 80, 96, c6*t22 - s6*t13, c6*t13 + s6*t22, -t23, t14);
+    kernel_v4_put4(stream, frames + 84, 96, c6*t25 - s6*t16, c6*t16 + s6*t25, -t26, t17);
+    kernel_v4_put4(stream, frames + 88, 96, c6*t27 + s6*t19, -c6*t19 + s6*t27, -t28, t21);
+    kernel_v4_put4(stream, frames + 92, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
 }
 
 /* Four states per call of the four-state function; the last count % 4 states through it too,
@@ -287,13 +287,17 @@ KERNEL_MATH_AVX2_ABI static inline void kr16_mdh_link_frames_nominal_four(const 
 KERNEL_MATH_TARGET static void kr16_mdh_link_frames_nominal_batch_four(size_t count, const double *restrict q, double *restrict frames)
 {
     size_t k = 0;
+    /* A result too large for the caches is written around them (the same values). */
+    const int stream = kernel_math_streams(frames, count * 96);
     for (; k + 4 <= count; k += 4)
-        kr16_mdh_link_frames_nominal_four(q + k * 6, frames + k * 96);
+        kr16_mdh_link_frames_nominal_four(q + k * 6, frames + k * 96, stream);
+    if (stream)
+        kernel_math_stream_fence();
     if (k < count) {
         double q_tail[4 * 6];
         double frames_tail[4 * 96];
         kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
-        kr16_mdh_link_frames_nominal_four(q_tail, frames_tail);
+        kr16_mdh_link_frames_nominal_four(q_tail, frames_tail, 0);
         kernel_copy((count - k) * 96, frames_tail, frames + k * 96);
     }
 }

@@ -174,6 +174,72 @@ KERNEL_MATH_AVX2_ABI static inline void kernel_v4_store4(double *p, size_t strid
 #endif
 }
 
+#if !defined(__clang__)
+/* The four doubles of `v` at p .. p + 3 (16-byte aligned) by two non-temporal 16-byte stores:
+ * a large result from numpy's allocator is 16-byte aligned, not always 32. */
+typedef double kernel_math_v2 __attribute__((vector_size(16)));
+
+KERNEL_MATH_AVX2_ABI static inline void kernel_stream2(double *p, kernel_v4 v)
+{
+    const kernel_math_v2 low = {v[0], v[1]}, high = {v[2], v[3]};
+    __builtin_ia32_movntpd(p, low);
+    __builtin_ia32_movntpd(p + 2, high);
+}
+#endif
+
+/* kernel_v4_store4 with non-temporal stores, which write the lines around the caches instead
+ * of reading each into them first: for a batch whose result outgrows the caches (a regressor
+ * of 10^4 states is 40 MB), that read is half the memory traffic. `p` and `stride` must keep
+ * every store 16-byte aligned; the batch calls it only then (see kernel_math_streams), and
+ * ends with kernel_math_stream_fence. The values stored are those of kernel_v4_store4. */
+KERNEL_MATH_AVX2_ABI static inline void kernel_v4_stream4(double *p, size_t stride, kernel_v4 a,
+                                                          kernel_v4 b, kernel_v4 c, kernel_v4 d)
+{
+#if defined(__clang__)
+    kernel_v4_store4(p, stride, a, b, c, d);
+#else
+    const kernel_m4 even = {0, 4, 2, 6}, odd = {1, 5, 3, 7}, low = {0, 1, 4, 5},
+                    high = {2, 3, 6, 7};
+    const kernel_v4 ab_even = __builtin_shuffle(a, b, even), ab_odd = __builtin_shuffle(a, b, odd);
+    const kernel_v4 cd_even = __builtin_shuffle(c, d, even), cd_odd = __builtin_shuffle(c, d, odd);
+    kernel_stream2(p, __builtin_shuffle(ab_even, cd_even, low));
+    kernel_stream2(p + stride, __builtin_shuffle(ab_odd, cd_odd, low));
+    kernel_stream2(p + 2 * stride, __builtin_shuffle(ab_even, cd_even, high));
+    kernel_stream2(p + 3 * stride, __builtin_shuffle(ab_odd, cd_odd, high));
+#endif
+}
+
+/* kernel_v4_stream4 where `stream` is set, else kernel_v4_store4. */
+KERNEL_MATH_AVX2_ABI static inline void kernel_v4_put4(int stream, double *p, size_t stride,
+                                                       kernel_v4 a, kernel_v4 b, kernel_v4 c,
+                                                       kernel_v4 d)
+{
+    if (stream)
+        kernel_v4_stream4(p, stride, a, b, c, d);
+    else
+        kernel_v4_store4(p, stride, a, b, c, d);
+}
+
+/* Results of at least this many bytes per batch are streamed where they can be: about the
+ * size of the last-level cache of one core's share, above which the result would not stay in
+ * the caches for its reader anyway. */
+#define KERNEL_MATH_STREAM_BYTES ((size_t)8 << 20)
+
+/* Whether a batch writes an output of `values` doubles (a multiple of 4 per state) at `p`
+ * with streaming stores: large enough, and 16-byte aligned. */
+static inline int kernel_math_streams(const double *p, size_t values)
+{
+    return values * sizeof(double) >= KERNEL_MATH_STREAM_BYTES
+        && ((size_t)p & 15) == 0;
+}
+
+/* Orders the streaming stores of a batch before whatever the caller does next (another thread
+ * reading the result). */
+KERNEL_MATH_AVX2_ABI static inline void kernel_math_stream_fence(void)
+{
+    __builtin_ia32_sfence();
+}
+
 KERNEL_MATH_AVX2_ABI static inline kernel_v4 kernel_v4_set1(double x)
 {
     const kernel_v4 v = {x, x, x, x};

@@ -247,7 +247,7 @@ void kr16_study_link_frames(const double *restrict q, const double *restrict bas
 #if KERNEL_MATH_AVX2
 /* Four consecutive states at once, one per lane of a 256-bit vector: the statements
  * of kr16_study_link_frames_one, lane by lane. */
-KERNEL_MATH_AVX2_ABI static inline void kr16_study_link_frames_four(const double *restrict q, const double *restrict base, double *restrict frames)
+KERNEL_MATH_AVX2_ABI static inline void kr16_study_link_frames_four(const double *restrict q, const double *restrict base, double *restrict frames, int stream)
 {
     const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
     const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
@@ -365,30 +365,30 @@ KERNEL_MATH_AVX2_ABI static inline void kr16_study_link_frames_four(const double
     const kernel_v4 t69 = 0.158*c4*s23*s5 - t32 - 0.158*t47;
     const kernel_v4 t70 = t35 - 0.158*t55 + 0.158*t56 - 0.158*t57;
     const kernel_v4 t71 = 0.68*c2*s1 + 0.26*s1 - t36 - 0.158*t51 - 0.158*t52 - 0.158*t53;
-    kernel_v4_store4(frames + 0, 96, t0 + t1, kernel_v4_set1(-base13), t2, 0.675*base13 + base14 + 0.26*t0 + 0.26*t1);
-    kernel_v4_store4(frames + 4, 96, t3 + t4, kernel_v4_set1(-base23), t5, 0.675*base23 + base24 + 0.26*t3 + 0.26*t4);
-    kernel_v4_store4(frames + 8, 96, t6 + t7, kernel_v4_set1(-base33), t8, 0.675*base33 + base34 + 0.26*t6 + 0.26*t7);
-    kernel_v4_store4(frames + 12, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
-    kernel_v4_store4(frames + 16, 96, -base13*s2 + c2*t0 + c2*t1, -base13*c2 - s2*t0 - s2*t1, t2, t14);
-    kernel_v4_store4(frames + 20, 96, -base23*s2 + c2*t3 + c2*t4, -base23*c2 - s2*t3 - s2*t4, t5, t15);
-    kernel_v4_store4(frames + 24, 96, -base33*s2 + c2*t6 + c2*t7, -base33*c2 - s2*t6 - s2*t7, t8, t16);
-    kernel_v4_store4(frames + 28, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
-    kernel_v4_store4(frames + 32, 96, c23*t0 + c23*t1 - t17, t2, t18, t14);
-    kernel_v4_store4(frames + 36, 96, c23*t3 + c23*t4 - t19, t5, t20, t15);
-    kernel_v4_store4(frames + 40, 96, c23*t6 + c23*t7 - t21, t8, t22, t16);
-    kernel_v4_store4(frames + 44, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
-    kernel_v4_store4(frames + 48, 96, base11*t28 + base12*t25 - c4*t17, -t18, t31, t38);
-    kernel_v4_store4(frames + 52, 96, base21*t28 + base22*t25 - c4*t19, -t20, t39, t40);
-    kernel_v4_store4(frames + 56, 96, base31*t28 + base32*t25 - c4*t21, -t22, t41, t42);
-    kernel_v4_store4(frames + 60, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
-    kernel_v4_store4(frames + 64, 96, base11*t49 + base12*t48 + base13*t45, t31, base11*t58 + base12*t54 + base13*t50, t38);
-    kernel_v4_store4(frames + 68, 96, base21*t49 + base22*t48 + base23*t45, t39, base21*t58 + base22*t54 + base23*t50, t40);
-    kernel_v4_store4(frames + 72, 96, base31*t49 + base32*t48 + base33*t45, t41, base31*t58 + base32*t54 + base33*t50, t42);
-    kernel_v4_store4(frames + 76, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
-    kernel_v4_store4(frames + 80, 96, base11*t62 + base12*t61 + base13*t60, base11*t65 + base12*t64 + base13*t63, base11*t67 + base12*t68 + base13*t66, base11*t70 + base12*t71 + base13*t69 + base14);
-    kernel_v4_store4(frames + 84, 96, base21*t62 + base22*t61 + base23*t60, base21*t65 + base22*t64 + base23*t63, base21*t67 + base22*t68 + base23*t66, base21*t70 + base22*t71 + base23*t69 + base24);
-    kernel_v4_store4(frames + 88, 96, base31*t62 + base32*t61 + base33*t60, base31*t65 + base32*t64 + base33*t63, base31*t67 + base32*t68 + base33*t66, base31*t70 + base32*t71 + base33*t69 + base34);
-    kernel_v4_store4(frames + 92, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_put4(stream, frames + 0, 96, t0 + t1, kernel_v4_set1(-base13), t2, 0.675*base13 + base14 + 0.26*t0 + 0.26*t1);
+    kernel_v4_put4(stream, frames + 4, 96, t3 + t4, kernel_v4_set1(-base23), t5, 0.675*base23 + base24 + 0.26*t3 + 0.26*t4);
+    kernel_v4_put4(stream, frames + 8, 96, t6 + t7, kernel_v4_set1(-base33), t8, 0.675*base33 + base34 + 0.26*t6 + 0.26*t7);
+    kernel_v4_put4(stream, frames + 12, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_put4(stream, frames + 16, 96, -base13*s2 + c2*t0 + c2*t1, -base13*c2 - s2*t0 - s2*t1, t2, t14);
+    kernel_v4_put4(stream, frames + 20, 96, -base23*s2 + c2*t3 + c2*t4, -base23*c2 - s2*t3 - s2*t4, t5, t15);
+    kernel_v4_put4(stream, frames + 24, 96, -base33*s2 + c2*t6 + c2*t7, -base33*c2 - s2*t6 - s2*t7, t8, t16);
+    kernel_v4_put4(stream, frames + 28, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_put4(stream, frames + 32, 96, c23*t0 + c23*t1 - t17, t2, t18, t14);
+    kernel_v4_put4(stream, frames + 36, 96, c23*t3 + c23*t4 - t19, t5, t20, t15);
+    kernel_v4_put4(stream, frames + 40, 96, c23*t6 + c23*t7 - t21, t8, t22, t16);
+    kernel_v4_put4(stream, frames + 44, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_put4(stream, frames + 48, 96, base11*t28 + base12*t25 - c4*t17, -t18, t31, t38);
+    kernel_v4_put4(stream, frames + 52, 96, base21*t28 + base22*t25 - c4*t19, -t20, t39, t40);
+    kernel_v4_put4(stream, frames + 56, 96, base31*t28 + base32*t25 - c4*t21, -t22, t41, t42);
+    kernel_v4_put4(stream, frames + 60, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_put4(stream, frames + 64, 96, base11*t49 + base12*t48 + base13*t45, t31, base11*t58 + base12*t54 + base13*t50, t38);
+    kernel_v4_put4(stream, frames + 68, 96, base21*t49 + base22*t48 + base23*t45, t39, base21*t58 + base22*t54 + base23*t50, t40);
+    kernel_v4_put4(stream, frames + 72, 96, base31*t49 + base32*t48 + base33*t45, t41, base31*t58 + base32*t54 + base33*t50, t42);
+    kernel_v4_put4(stream, frames + 76, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_put4(stream, frames + 80, 96, base11*t62 + base12*t61 + base13*t60, base11*t65 + base12*t64 + base13*t63, base11*t67 + base12*t68 + base13*t66, base11*t70 + base12*t71 + base13*t69 + base14);
+    kernel_v4_put4(stream, frames + 84, 96, base21*t62 + base22*t61 + base23*t60, base21*t65 + base22*t64 + base23*t63, base21*t67 + base22*t68 + base23*t66, base21*t70 + base22*t71 + base23*t69 + base24);
+    kernel_v4_put4(stream, frames + 88, 96, base31*t62 + base32*t61 + base33*t60, base31*t65 + base32*t64 + base33*t63, base31*t67 + base32*t68 + base33*t66, base31*t70 + base32*t71 + base33*t69 + base34);
+    kernel_v4_put4(stream, frames + 92, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
 }
 
 /* Four states per call of the four-state function; the last count % 4 states through it too,
@@ -397,13 +397,17 @@ KERNEL_MATH_AVX2_ABI static inline void kr16_study_link_frames_four(const double
 KERNEL_MATH_TARGET static void kr16_study_link_frames_batch_four(size_t count, const double *restrict q, const double *restrict base, double *restrict frames)
 {
     size_t k = 0;
+    /* A result too large for the caches is written around them (the same values). */
+    const int stream = kernel_math_streams(frames, count * 96);
     for (; k + 4 <= count; k += 4)
-        kr16_study_link_frames_four(q + k * 6, base, frames + k * 96);
+        kr16_study_link_frames_four(q + k * 6, base, frames + k * 96, stream);
+    if (stream)
+        kernel_math_stream_fence();
     if (k < count) {
         double q_tail[4 * 6];
         double frames_tail[4 * 96];
         kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
-        kr16_study_link_frames_four(q_tail, base, frames_tail);
+        kr16_study_link_frames_four(q_tail, base, frames_tail, 0);
         kernel_copy((count - k) * 96, frames_tail, frames + k * 96);
     }
 }

@@ -202,7 +202,7 @@ void kr16_study_link_frames_nominal(const double *restrict q, double *restrict f
 #if KERNEL_MATH_AVX2
 /* Four consecutive states at once, one per lane of a 256-bit vector: the statements
  * of kr16_study_link_frames_nominal_one, lane by lane. */
-KERNEL_MATH_AVX2_ABI static inline void kr16_study_link_frames_nominal_four(const double *restrict q, double *restrict frames)
+KERNEL_MATH_AVX2_ABI static inline void kr16_study_link_frames_nominal_four(const double *restrict q, double *restrict frames, int stream)
 {
     const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
     const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
@@ -275,30 +275,30 @@ KERNEL_MATH_AVX2_ABI static inline void kr16_study_link_frames_nominal_four(cons
     const kernel_v4 t36 = -c23*s5 - c5*t22;
     const kernel_v4 t37 = c23*c5;
     const kernel_v4 t38 = -s5*t22 + t37;
-    kernel_v4_store4(frames + 0, 96, c1, kernel_v4_set1(0.0), t0, t1);
-    kernel_v4_store4(frames + 4, 96, s1, kernel_v4_set1(0.0), c1, t2);
-    kernel_v4_store4(frames + 8, 96, kernel_v4_set1(0.0), kernel_v4_set1(-1.0), kernel_v4_set1(0.0), kernel_v4_set1(0.675));
-    kernel_v4_store4(frames + 12, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
-    kernel_v4_store4(frames + 16, 96, t3, -c1*s2, t0, t4);
-    kernel_v4_store4(frames + 20, 96, t5, -s1*s2, c1, t6);
-    kernel_v4_store4(frames + 24, 96, -s2, -c2, kernel_v4_set1(0.0), t8);
-    kernel_v4_store4(frames + 28, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
-    kernel_v4_store4(frames + 32, 96, t9, t0, t10, t4);
-    kernel_v4_store4(frames + 36, 96, t11, c1, t12, t6);
-    kernel_v4_store4(frames + 40, 96, -s23, kernel_v4_set1(0.0), c23, t8);
-    kernel_v4_store4(frames + 44, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
-    kernel_v4_store4(frames + 48, 96, -t13 + t14, -t10, t15, t16);
-    kernel_v4_store4(frames + 52, 96, t17 + t18, -t12, t19, t21);
-    kernel_v4_store4(frames + 56, 96, -t22, -c23, t23, t25);
-    kernel_v4_store4(frames + 60, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
-    kernel_v4_store4(frames + 64, 96, t26, t15, t30, t16);
-    kernel_v4_store4(frames + 68, 96, t31, t19, t35, t21);
-    kernel_v4_store4(frames + 72, 96, t36, t23, t38, t25);
-    kernel_v4_store4(frames + 76, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
-    kernel_v4_store4(frames + 80, 96, c6*t26 + s6*t15, -c6*t15 + s6*t26, -t30, t16 - 0.158*t27 + 0.158*t28 - 0.158*t29);
-    kernel_v4_store4(frames + 84, 96, c6*t31 + s6*t19, -c6*t19 + s6*t31, -t35, 0.68*c2*s1 + 0.26*s1 - t20 - 0.158*t32 - 0.158*t33 - 0.158*t34);
-    kernel_v4_store4(frames + 88, 96, c6*t36 + s6*t23, -c6*t23 + s6*t36, -t38, 0.158*c4*s23*s5 - t24 - 0.158*t37);
-    kernel_v4_store4(frames + 92, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_put4(stream, frames + 0, 96, c1, kernel_v4_set1(0.0), t0, t1);
+    kernel_v4_put4(stream, frames + 4, 96, s1, kernel_v4_set1(0.0), c1, t2);
+    kernel_v4_put4(stream, frames + 8, 96, kernel_v4_set1(0.0), kernel_v4_set1(-1.0), kernel_v4_set1(0.0), kernel_v4_set1(0.675));
+    kernel_v4_put4(stream, frames + 12, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_put4(stream, frames + 16, 96, t3, -c1*s2, t0, t4);
+    kernel_v4_put4(stream, frames + 20, 96, t5, -s1*s2, c1, t6);
+    kernel_v4_put4(stream, frames + 24, 96, -s2, -c2, kernel_v4_set1(0.0), t8);
+    kernel_v4_put4(stream, frames + 28, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_put4(stream, frames + 32, 96, t9, t0, t10, t4);
+    kernel_v4_put4(stream, frames + 36, 96, t11, c1, t12, t6);
+    kernel_v4_put4(stream, frames + 40, 96, -s23, kernel_v4_set1(0.0), c23, t8);
+    kernel_v4_put4(stream, frames + 44, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_put4(stream, frames + 48, 96, -t13 + t14, -t10, t15, t16);
+    kernel_v4_put4(stream, frames + 52, 96, t17 + t18, -t12, t19, t21);
+    kernel_v4_put4(stream, frames + 56, 96, -t22, -c23, t23, t25);
+    kernel_v4_put4(stream, frames + 60, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_put4(stream, frames + 64, 96, t26, t15, t30, t16);
+    kernel_v4_put4(stream, frames + 68, 96, t31, t19, t35, t21);
+    kernel_v4_put4(stream, frames + 72, 96, t36, t23, t38, t25);
+    kernel_v4_put4(stream, frames + 76, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_put4(stream, frames + 80, 96, c6*t26 + s6*t15, -c6*t15 + s6*t26, -t30, t16 - 0.158*t27 + 0.158*t28 - 0.158*t29);
+    kernel_v4_put4(stream, frames + 84, 96, c6*t31 + s6*t19, -c6*t19 + s6*t31, -t35, 0.68*c2*s1 + 0.26*s1 - t20 - 0.158*t32 - 0.158*t33 - 0.158*t34);
+    kernel_v4_put4(stream, frames + 88, 96, c6*t36 + s6*t23, -c6*t23 + s6*t36, -t38, 0.158*c4*s23*s5 - t24 - 0.158*t37);
+    kernel_v4_put4(stream, frames + 92, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
 }
 
 /* Four states per call of the four-state function; the last count % 4 states through it too,
@@ -307,13 +307,17 @@ KERNEL_MATH_AVX2_ABI static inline void kr16_study_link_frames_nominal_four(cons
 KERNEL_MATH_TARGET static void kr16_study_link_frames_nominal_batch_four(size_t count, const double *restrict q, double *restrict frames)
 {
     size_t k = 0;
+    /* A result too large for the caches is written around them (the same values). */
+    const int stream = kernel_math_streams(frames, count * 96);
     for (; k + 4 <= count; k += 4)
-        kr16_study_link_frames_nominal_four(q + k * 6, frames + k * 96);
+        kr16_study_link_frames_nominal_four(q + k * 6, frames + k * 96, stream);
+    if (stream)
+        kernel_math_stream_fence();
     if (k < count) {
         double q_tail[4 * 6];
         double frames_tail[4 * 96];
         kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
-        kr16_study_link_frames_nominal_four(q_tail, frames_tail);
+        kr16_study_link_frames_nominal_four(q_tail, frames_tail, 0);
         kernel_copy((count - k) * 96, frames_tail, frames + k * 96);
     }
 }

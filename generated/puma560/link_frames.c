@@ -243,7 +243,7 @@ void puma560_link_frames(const double *restrict q, const double *restrict base, 
 #if KERNEL_MATH_AVX2
 /* Four consecutive states at once, one per lane of a 256-bit vector: the statements
  * of puma560_link_frames_one, lane by lane. */
-KERNEL_MATH_AVX2_ABI static inline void puma560_link_frames_four(const double *restrict q, const double *restrict base, double *restrict frames)
+KERNEL_MATH_AVX2_ABI static inline void puma560_link_frames_four(const double *restrict q, const double *restrict base, double *restrict frames, int stream)
 {
     const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
     const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
@@ -357,30 +357,30 @@ KERNEL_MATH_AVX2_ABI static inline void puma560_link_frames_four(const double *r
     const kernel_v4 t65 = -c6*t61 - s6*t49;
     const kernel_v4 t66 = c6*t36 - s6*t52;
     const kernel_v4 t67 = c6*t54 - s6*t53;
-    kernel_v4_store4(frames + 0, 96, t0 + t1, kernel_v4_set1(base13), t2, kernel_v4_set1(0.67183*base13 + base14));
-    kernel_v4_store4(frames + 4, 96, t3 + t4, kernel_v4_set1(base23), t5, kernel_v4_set1(0.67183*base23 + base24));
-    kernel_v4_store4(frames + 8, 96, t6 + t7, kernel_v4_set1(base33), t8, kernel_v4_set1(0.67183*base33 + base34));
-    kernel_v4_store4(frames + 12, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
-    kernel_v4_store4(frames + 16, 96, base13*s2 + t10 + t9, base13*c2 - s2*t0 - s2*t1, t2, base13*t11 + base14 + 0.4318*t10 + 0.4318*t9);
-    kernel_v4_store4(frames + 20, 96, base23*s2 + t12 + t13, base23*c2 - s2*t3 - s2*t4, t5, base23*t11 + base24 + 0.4318*t12 + 0.4318*t13);
-    kernel_v4_store4(frames + 24, 96, base33*s2 + t14 + t15, base33*c2 - s2*t6 - s2*t7, t8, base33*t11 + base34 + 0.4318*t14 + 0.4318*t15);
-    kernel_v4_store4(frames + 28, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
-    kernel_v4_store4(frames + 32, 96, c23*t0 + c23*t1 + t16, -t2, t17, base11*t21 + base12*t23 + base13*t18 + base14);
-    kernel_v4_store4(frames + 36, 96, c23*t3 + c23*t4 + t24, -t5, t25, base21*t21 + base22*t23 + base23*t18 + base24);
-    kernel_v4_store4(frames + 40, 96, c23*t6 + c23*t7 + t26, -t8, t27, base31*t21 + base32*t23 + base33*t18 + base34);
-    kernel_v4_store4(frames + 44, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
-    kernel_v4_store4(frames + 48, 96, base11*t33 + base12*t30 + c4*t16, t17, base11*t35 + base12*t37 + t34, t42);
-    kernel_v4_store4(frames + 52, 96, base21*t33 + base22*t30 + c4*t24, t25, base21*t35 + base22*t37 + t43, t44);
-    kernel_v4_store4(frames + 56, 96, base31*t33 + base32*t30 + c4*t26, t27, base31*t35 + base32*t37 + t45, t46);
-    kernel_v4_store4(frames + 60, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
-    kernel_v4_store4(frames + 64, 96, base11*t53 + base12*t52 + base13*t49, base11*t54 + base12*t36 - t34, t58, t42);
-    kernel_v4_store4(frames + 68, 96, base21*t53 + base22*t52 + base23*t49, base21*t54 + base22*t36 - t43, t59, t44);
-    kernel_v4_store4(frames + 72, 96, base31*t53 + base32*t52 + base33*t49, base31*t54 + base32*t36 - t45, t60, t46);
-    kernel_v4_store4(frames + 76, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
-    kernel_v4_store4(frames + 80, 96, base11*t64 + base12*t63 + base13*t62, base11*t67 + base12*t66 + base13*t65, t58, t42);
-    kernel_v4_store4(frames + 84, 96, base21*t64 + base22*t63 + base23*t62, base21*t67 + base22*t66 + base23*t65, t59, t44);
-    kernel_v4_store4(frames + 88, 96, base31*t64 + base32*t63 + base33*t62, base31*t67 + base32*t66 + base33*t65, t60, t46);
-    kernel_v4_store4(frames + 92, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_put4(stream, frames + 0, 96, t0 + t1, kernel_v4_set1(base13), t2, kernel_v4_set1(0.67183*base13 + base14));
+    kernel_v4_put4(stream, frames + 4, 96, t3 + t4, kernel_v4_set1(base23), t5, kernel_v4_set1(0.67183*base23 + base24));
+    kernel_v4_put4(stream, frames + 8, 96, t6 + t7, kernel_v4_set1(base33), t8, kernel_v4_set1(0.67183*base33 + base34));
+    kernel_v4_put4(stream, frames + 12, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_put4(stream, frames + 16, 96, base13*s2 + t10 + t9, base13*c2 - s2*t0 - s2*t1, t2, base13*t11 + base14 + 0.4318*t10 + 0.4318*t9);
+    kernel_v4_put4(stream, frames + 20, 96, base23*s2 + t12 + t13, base23*c2 - s2*t3 - s2*t4, t5, base23*t11 + base24 + 0.4318*t12 + 0.4318*t13);
+    kernel_v4_put4(stream, frames + 24, 96, base33*s2 + t14 + t15, base33*c2 - s2*t6 - s2*t7, t8, base33*t11 + base34 + 0.4318*t14 + 0.4318*t15);
+    kernel_v4_put4(stream, frames + 28, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_put4(stream, frames + 32, 96, c23*t0 + c23*t1 + t16, -t2, t17, base11*t21 + base12*t23 + base13*t18 + base14);
+    kernel_v4_put4(stream, frames + 36, 96, c23*t3 + c23*t4 + t24, -t5, t25, base21*t21 + base22*t23 + base23*t18 + base24);
+    kernel_v4_put4(stream, frames + 40, 96, c23*t6 + c23*t7 + t26, -t8, t27, base31*t21 + base32*t23 + base33*t18 + base34);
+    kernel_v4_put4(stream, frames + 44, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_put4(stream, frames + 48, 96, base11*t33 + base12*t30 + c4*t16, t17, base11*t35 + base12*t37 + t34, t42);
+    kernel_v4_put4(stream, frames + 52, 96, base21*t33 + base22*t30 + c4*t24, t25, base21*t35 + base22*t37 + t43, t44);
+    kernel_v4_put4(stream, frames + 56, 96, base31*t33 + base32*t30 + c4*t26, t27, base31*t35 + base32*t37 + t45, t46);
+    kernel_v4_put4(stream, frames + 60, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_put4(stream, frames + 64, 96, base11*t53 + base12*t52 + base13*t49, base11*t54 + base12*t36 - t34, t58, t42);
+    kernel_v4_put4(stream, frames + 68, 96, base21*t53 + base22*t52 + base23*t49, base21*t54 + base22*t36 - t43, t59, t44);
+    kernel_v4_put4(stream, frames + 72, 96, base31*t53 + base32*t52 + base33*t49, base31*t54 + base32*t36 - t45, t60, t46);
+    kernel_v4_put4(stream, frames + 76, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_put4(stream, frames + 80, 96, base11*t64 + base12*t63 + base13*t62, base11*t67 + base12*t66 + base13*t65, t58, t42);
+    kernel_v4_put4(stream, frames + 84, 96, base21*t64 + base22*t63 + base23*t62, base21*t67 + base22*t66 + base23*t65, t59, t44);
+    kernel_v4_put4(stream, frames + 88, 96, base31*t64 + base32*t63 + base33*t62, base31*t67 + base32*t66 + base33*t65, t60, t46);
+    kernel_v4_put4(stream, frames + 92, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
 }
 
 /* Four states per call of the four-state function; the last count % 4 states through it too,
@@ -389,13 +389,17 @@ KERNEL_MATH_AVX2_ABI static inline void puma560_link_frames_four(const double *r
 KERNEL_MATH_TARGET static void puma560_link_frames_batch_four(size_t count, const double *restrict q, const double *restrict base, double *restrict frames)
 {
     size_t k = 0;
+    /* A result too large for the caches is written around them (the same values). */
+    const int stream = kernel_math_streams(frames, count * 96);
     for (; k + 4 <= count; k += 4)
-        puma560_link_frames_four(q + k * 6, base, frames + k * 96);
+        puma560_link_frames_four(q + k * 6, base, frames + k * 96, stream);
+    if (stream)
+        kernel_math_stream_fence();
     if (k < count) {
         double q_tail[4 * 6];
         double frames_tail[4 * 96];
         kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
-        puma560_link_frames_four(q_tail, base, frames_tail);
+        puma560_link_frames_four(q_tail, base, frames_tail, 0);
         kernel_copy((count - k) * 96, frames_tail, frames + k * 96);
     }
 }

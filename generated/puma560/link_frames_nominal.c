@@ -196,7 +196,7 @@ void puma560_link_frames_nominal(const double *restrict q, double *restrict fram
 #if KERNEL_MATH_AVX2
 /* Four consecutive states at once, one per lane of a 256-bit vector: the statements
  * of puma560_link_frames_nominal_one, lane by lane. */
-KERNEL_MATH_AVX2_ABI static inline void puma560_link_frames_nominal_four(const double *restrict q, double *restrict frames)
+KERNEL_MATH_AVX2_ABI static inline void puma560_link_frames_nominal_four(const double *restrict q, double *restrict frames, int stream)
 {
     const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
     const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
@@ -263,30 +263,30 @@ KERNEL_MATH_AVX2_ABI static inline void puma560_link_frames_nominal_four(const d
     const kernel_v4 t30 = -c5*t11 - s5*t19 - s5*t20;
     const kernel_v4 t31 = c23*s5 + c5*t23;
     const kernel_v4 t32 = c23*c5 - s5*t23;
-    kernel_v4_store4(frames + 0, 96, c1, kernel_v4_set1(0.0), s1, kernel_v4_set1(0.0));
-    kernel_v4_store4(frames + 4, 96, s1, kernel_v4_set1(0.0), t0, kernel_v4_set1(0.0));
-    kernel_v4_store4(frames + 8, 96, kernel_v4_set1(0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0), kernel_v4_set1(0.67183));
-    kernel_v4_store4(frames + 12, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
-    kernel_v4_store4(frames + 16, 96, t1, -c1*s2, s1, t2);
-    kernel_v4_store4(frames + 20, 96, t3, -s1*s2, t0, t4);
-    kernel_v4_store4(frames + 24, 96, s2, c2, kernel_v4_set1(0.0), t5);
-    kernel_v4_store4(frames + 28, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
-    kernel_v4_store4(frames + 32, 96, t6, -s1, t8, t9);
-    kernel_v4_store4(frames + 36, 96, t10, c1, t12, 0.0203*t10 - t13 + t4);
-    kernel_v4_store4(frames + 40, 96, s23, kernel_v4_set1(0.0), c23, t14);
-    kernel_v4_store4(frames + 44, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
-    kernel_v4_store4(frames + 48, 96, -t15 + t16, t8, t17, t18);
-    kernel_v4_store4(frames + 52, 96, t19 + t20, t12, -t21, t22);
-    kernel_v4_store4(frames + 56, 96, t23, c23, t24, t25);
-    kernel_v4_store4(frames + 60, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
-    kernel_v4_store4(frames + 64, 96, t26, t27, t28, t18);
-    kernel_v4_store4(frames + 68, 96, t29, t21, t30, t22);
-    kernel_v4_store4(frames + 72, 96, t31, -t24, t32, t25);
-    kernel_v4_store4(frames + 76, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
-    kernel_v4_store4(frames + 80, 96, c6*t26 + s6*t27, c6*t27 - s6*t26, t28, t18);
-    kernel_v4_store4(frames + 84, 96, c6*t29 + s6*t21, c6*t21 - s6*t29, t30, t22);
-    kernel_v4_store4(frames + 88, 96, c6*t31 - s6*t24, -c6*t24 - s6*t31, t32, t25);
-    kernel_v4_store4(frames + 92, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_put4(stream, frames + 0, 96, c1, kernel_v4_set1(0.0), s1, kernel_v4_set1(0.0));
+    kernel_v4_put4(stream, frames + 4, 96, s1, kernel_v4_set1(0.0), t0, kernel_v4_set1(0.0));
+    kernel_v4_put4(stream, frames + 8, 96, kernel_v4_set1(0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0), kernel_v4_set1(0.67183));
+    kernel_v4_put4(stream, frames + 12, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_put4(stream, frames + 16, 96, t1, -c1*s2, s1, t2);
+    kernel_v4_put4(stream, frames + 20, 96, t3, -s1*s2, t0, t4);
+    kernel_v4_put4(stream, frames + 24, 96, s2, c2, kernel_v4_set1(0.0), t5);
+    kernel_v4_put4(stream, frames + 28, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_put4(stream, frames + 32, 96, t6, -s1, t8, t9);
+    kernel_v4_put4(stream, frames + 36, 96, t10, c1, t12, 0.0203*t10 - t13 + t4);
+    kernel_v4_put4(stream, frames + 40, 96, s23, kernel_v4_set1(0.0), c23, t14);
+    kernel_v4_put4(stream, frames + 44, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_put4(stream, frames + 48, 96, -t15 + t16, t8, t17, t18);
+    kernel_v4_put4(stream, frames + 52, 96, t19 + t20, t12, -t21, t22);
+    kernel_v4_put4(stream, frames + 56, 96, t23, c23, t24, t25);
+    kernel_v4_put4(stream, frames + 60, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_put4(stream, frames + 64, 96, t26, t27, t28, t18);
+    kernel_v4_put4(stream, frames + 68, 96, t29, t21, t30, t22);
+    kernel_v4_put4(stream, frames + 72, 96, t31, -t24, t32, t25);
+    kernel_v4_put4(stream, frames + 76, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_put4(stream, frames + 80, 96, c6*t26 + s6*t27, c6*t27 - s6*t26, t28, t18);
+    kernel_v4_put4(stream, frames + 84, 96, c6*t29 + s6*t21, c6*t21 - s6*t29, t30, t22);
+    kernel_v4_put4(stream, frames + 88, 96, c6*t31 - s6*t24, -c6*t24 - s6*t31, t32, t25);
+    kernel_v4_put4(stream, frames + 92, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
 }
 
 /* Four states per call of the four-state function; the last count % 4 states through it too,
@@ -295,13 +295,17 @@ KERNEL_MATH_AVX2_ABI static inline void puma560_link_frames_nominal_four(const d
 KERNEL_MATH_TARGET static void puma560_link_frames_nominal_batch_four(size_t count, const double *restrict q, double *restrict frames)
 {
     size_t k = 0;
+    /* A result too large for the caches is written around them (the same values). */
+    const int stream = kernel_math_streams(frames, count * 96);
     for (; k + 4 <= count; k += 4)
-        puma560_link_frames_nominal_four(q + k * 6, frames + k * 96);
+        puma560_link_frames_nominal_four(q + k * 6, frames + k * 96, stream);
+    if (stream)
+        kernel_math_stream_fence();
     if (k < count) {
         double q_tail[4 * 6];
         double frames_tail[4 * 96];
         kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
-        puma560_link_frames_nominal_four(q_tail, frames_tail);
+        puma560_link_frames_nominal_four(q_tail, frames_tail, 0);
         kernel_copy((count - k) * 96, frames_tail, frames + k * 96);
     }
 }

@@ -242,7 +242,7 @@ void ur5_link_frames(const double *restrict q, const double *restrict base, doub
 #if KERNEL_MATH_AVX2
 /* Four consecutive states at once, one per lane of a 256-bit vector: the statements
  * of ur5_link_frames_one, lane by lane. */
-KERNEL_MATH_AVX2_ABI static inline void ur5_link_frames_four(const double *restrict q, const double *restrict base, double *restrict frames)
+KERNEL_MATH_AVX2_ABI static inline void ur5_link_frames_four(const double *restrict q, const double *restrict base, double *restrict frames, int stream)
 {
     const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
     const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
@@ -355,30 +355,30 @@ KERNEL_MATH_AVX2_ABI static inline void ur5_link_frames_four(const double *restr
     const kernel_v4 t64 = -0.0823*s234*s5 - t48;
     const kernel_v4 t65 = 0.0823*c5*s1 - 0.0823*t43 - t50;
     const kernel_v4 t66 = -0.0823*t39 - 0.0823*t45 - t52;
-    kernel_v4_store4(frames + 0, 96, t0 + t1, kernel_v4_set1(base13), t2, kernel_v4_set1(0.089159*base13 + base14));
-    kernel_v4_store4(frames + 4, 96, t3 + t4, kernel_v4_set1(base23), t5, kernel_v4_set1(0.089159*base23 + base24));
-    kernel_v4_store4(frames + 8, 96, t6 + t7, kernel_v4_set1(base33), t8, kernel_v4_set1(0.089159*base33 + base34));
-    kernel_v4_store4(frames + 12, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
-    kernel_v4_store4(frames + 16, 96, base13*s2 + t10 + t9, base13*c2 - s2*t0 - s2*t1, t2, base13*t12 + base14 - 0.425*t10 - 0.425*t9);
-    kernel_v4_store4(frames + 20, 96, base23*s2 + t13 + t14, base23*c2 - s2*t3 - s2*t4, t5, base23*t12 + base24 - 0.425*t13 - 0.425*t14);
-    kernel_v4_store4(frames + 24, 96, base33*s2 + t15 + t16, base33*c2 - s2*t6 - s2*t7, t8, base33*t12 + base34 - 0.425*t15 - 0.425*t16);
-    kernel_v4_store4(frames + 28, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
-    kernel_v4_store4(frames + 32, 96, base13*s23 + c23*t0 + c23*t1, base13*c23 - s23*t0 - s23*t1, t2, base11*t20 + base12*t22 + t25);
-    kernel_v4_store4(frames + 36, 96, base23*s23 + c23*t3 + c23*t4, base23*c23 - s23*t3 - s23*t4, t5, base21*t20 + base22*t22 + t26);
-    kernel_v4_store4(frames + 40, 96, base33*s23 + c23*t6 + c23*t7, base33*c23 - s23*t6 - s23*t7, t8, base31*t20 + base32*t22 + t27);
-    kernel_v4_store4(frames + 44, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
-    kernel_v4_store4(frames + 48, 96, c234*t0 + c234*t1 + t28, t2, t29, base11*t31 + base12*t33 + t25);
-    kernel_v4_store4(frames + 52, 96, c234*t3 + c234*t4 + t34, t5, t35, base21*t31 + base22*t33 + t26);
-    kernel_v4_store4(frames + 56, 96, c234*t6 + c234*t7 + t36, t8, t37, base31*t31 + base32*t33 + t27);
-    kernel_v4_store4(frames + 60, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
-    kernel_v4_store4(frames + 64, 96, base11*t40 + base12*t42 + c5*t28, -t29, t47, base11*t51 + base12*t53 + base13*t49 + base14);
-    kernel_v4_store4(frames + 68, 96, base21*t40 + base22*t42 + c5*t34, -t35, t54, base21*t51 + base22*t53 + base23*t49 + base24);
-    kernel_v4_store4(frames + 72, 96, base31*t40 + base32*t42 + c5*t36, -t37, t55, base31*t51 + base32*t53 + base33*t49 + base34);
-    kernel_v4_store4(frames + 76, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
-    kernel_v4_store4(frames + 80, 96, base11*t59 + base12*t60 + base13*t57, base11*t62 + base12*t63 + base13*t61, t47, base11*t65 + base12*t66 + base13*t64 + base14);
-    kernel_v4_store4(frames + 84, 96, base21*t59 + base22*t60 + base23*t57, base21*t62 + base22*t63 + base23*t61, t54, base21*t65 + base22*t66 + base23*t64 + base24);
-    kernel_v4_store4(frames + 88, 96, base31*t59 + base32*t60 + base33*t57, base31*t62 + base32*t63 + base33*t61, t55, base31*t65 + base32*t66 + base33*t64 + base34);
-    kernel_v4_store4(frames + 92, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_put4(stream, frames + 0, 96, t0 + t1, kernel_v4_set1(base13), t2, kernel_v4_set1(0.089159*base13 + base14));
+    kernel_v4_put4(stream, frames + 4, 96, t3 + t4, kernel_v4_set1(base23), t5, kernel_v4_set1(0.089159*base23 + base24));
+    kernel_v4_put4(stream, frames + 8, 96, t6 + t7, kernel_v4_set1(base33), t8, kernel_v4_set1(0.089159*base33 + base34));
+    kernel_v4_put4(stream, frames + 12, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_put4(stream, frames + 16, 96, base13*s2 + t10 + t9, base13*c2 - s2*t0 - s2*t1, t2, base13*t12 + base14 - 0.425*t10 - 0.425*t9);
+    kernel_v4_put4(stream, frames + 20, 96, base23*s2 + t13 + t14, base23*c2 - s2*t3 - s2*t4, t5, base23*t12 + base24 - 0.425*t13 - 0.425*t14);
+    kernel_v4_put4(stream, frames + 24, 96, base33*s2 + t15 + t16, base33*c2 - s2*t6 - s2*t7, t8, base33*t12 + base34 - 0.425*t15 - 0.425*t16);
+    kernel_v4_put4(stream, frames + 28, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_put4(stream, frames + 32, 96, base13*s23 + c23*t0 + c23*t1, base13*c23 - s23*t0 - s23*t1, t2, base11*t20 + base12*t22 + t25);
+    kernel_v4_put4(stream, frames + 36, 96, base23*s23 + c23*t3 + c23*t4, base23*c23 - s23*t3 - s23*t4, t5, base21*t20 + base22*t22 + t26);
+    kernel_v4_put4(stream, frames + 40, 96, base33*s23 + c23*t6 + c23*t7, base33*c23 - s23*t6 - s23*t7, t8, base31*t20 + base32*t22 + t27);
+    kernel_v4_put4(stream, frames + 44, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_put4(stream, frames + 48, 96, c234*t0 + c234*t1 + t28, t2, t29, base11*t31 + base12*t33 + t25);
+    kernel_v4_put4(stream, frames + 52, 96, c234*t3 + c234*t4 + t34, t5, t35, base21*t31 + base22*t33 + t26);
+    kernel_v4_put4(stream, frames + 56, 96, c234*t6 + c234*t7 + t36, t8, t37, base31*t31 + base32*t33 + t27);
+    kernel_v4_put4(stream, frames + 60, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_put4(stream, frames + 64, 96, base11*t40 + base12*t42 + c5*t28, -t29, t47, base11*t51 + base12*t53 + base13*t49 + base14);
+    kernel_v4_put4(stream, frames + 68, 96, base21*t40 + base22*t42 + c5*t34, -t35, t54, base21*t51 + base22*t53 + base23*t49 + base24);
+    kernel_v4_put4(stream, frames + 72, 96, base31*t40 + base32*t42 + c5*t36, -t37, t55, base31*t51 + base32*t53 + base33*t49 + base34);
+    kernel_v4_put4(stream, frames + 76, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_put4(stream, frames + 80, 96, base11*t59 + base12*t60 + base13*t57, base11*t62 + base12*t63 + base13*t61, t47, base11*t65 + base12*t66 + base13*t64 + base14);
+    kernel_v4_put4(stream, frames + 84, 96, base21*t59 + base22*t60 + base23*t57, base21*t62 + base22*t63 + base23*t61, t54, base21*t65 + base22*t66 + base23*t64 + base24);
+    kernel_v4_put4(stream, frames + 88, 96, base31*t59 + base32*t60 + base33*t57, base31*t62 + base32*t63 + base33*t61, t55, base31*t65 + base32*t66 + base33*t64 + base34);
+    kernel_v4_put4(stream, frames + 92, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
 }
 
 /* Four states per call of the four-state function; the last count % 4 states through it too,
@@ -387,13 +387,17 @@ KERNEL_MATH_AVX2_ABI static inline void ur5_link_frames_four(const double *restr
 KERNEL_MATH_TARGET static void ur5_link_frames_batch_four(size_t count, const double *restrict q, const double *restrict base, double *restrict frames)
 {
     size_t k = 0;
+    /* A result too large for the caches is written around them (the same values). */
+    const int stream = kernel_math_streams(frames, count * 96);
     for (; k + 4 <= count; k += 4)
-        ur5_link_frames_four(q + k * 6, base, frames + k * 96);
+        ur5_link_frames_four(q + k * 6, base, frames + k * 96, stream);
+    if (stream)
+        kernel_math_stream_fence();
     if (k < count) {
         double q_tail[4 * 6];
         double frames_tail[4 * 96];
         kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
-        ur5_link_frames_four(q_tail, base, frames_tail);
+        ur5_link_frames_four(q_tail, base, frames_tail, 0);
         kernel_copy((count - k) * 96, frames_tail, frames + k * 96);
     }
 }

@@ -194,7 +194,7 @@ void ur5_link_frames_nominal(const double *restrict q, double *restrict frames)
 #if KERNEL_MATH_AVX2
 /* Four consecutive states at once, one per lane of a 256-bit vector: the statements
  * of ur5_link_frames_nominal_one, lane by lane. */
-KERNEL_MATH_AVX2_ABI static inline void ur5_link_frames_nominal_four(const double *restrict q, double *restrict frames)
+KERNEL_MATH_AVX2_ABI static inline void ur5_link_frames_nominal_four(const double *restrict q, double *restrict frames, int stream)
 {
     const kernel_v4 q1 = kernel_v4_load(q + 0, 6);
     const kernel_v4 q2 = kernel_v4_load(q + 1, 6);
@@ -259,30 +259,30 @@ KERNEL_MATH_AVX2_ABI static inline void ur5_link_frames_nominal_four(const doubl
     const kernel_v4 t28 = s234*s5;
     const kernel_v4 t29 = -t28;
     const kernel_v4 t30 = 0.09465*c234 + t10;
-    kernel_v4_store4(frames + 0, 96, c1, kernel_v4_set1(0.0), s1, kernel_v4_set1(0.0));
-    kernel_v4_store4(frames + 4, 96, s1, kernel_v4_set1(0.0), t0, kernel_v4_set1(0.0));
-    kernel_v4_store4(frames + 8, 96, kernel_v4_set1(0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0), kernel_v4_set1(0.089159));
-    kernel_v4_store4(frames + 12, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
-    kernel_v4_store4(frames + 16, 96, t1, -c1*s2, s1, -t2);
-    kernel_v4_store4(frames + 20, 96, t3, -s1*s2, t0, -t4);
-    kernel_v4_store4(frames + 24, 96, s2, c2, kernel_v4_set1(0.0), -t5);
-    kernel_v4_store4(frames + 28, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
-    kernel_v4_store4(frames + 32, 96, t6, -c1*s23, s1, -t7);
-    kernel_v4_store4(frames + 36, 96, t8, -s1*s23, t0, -t9);
-    kernel_v4_store4(frames + 40, 96, s23, c23, kernel_v4_set1(0.0), t11);
-    kernel_v4_store4(frames + 44, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
-    kernel_v4_store4(frames + 48, 96, t12, s1, t13, -t14);
-    kernel_v4_store4(frames + 52, 96, t15, t0, t16, -t17);
-    kernel_v4_store4(frames + 56, 96, s234, kernel_v4_set1(0.0), -c234, t11);
-    kernel_v4_store4(frames + 60, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
-    kernel_v4_store4(frames + 64, 96, t18, -t13, t20, -t21);
-    kernel_v4_store4(frames + 68, 96, t22, -t16, t25, -t26);
-    kernel_v4_store4(frames + 72, 96, t27, c234, t29, -t30);
-    kernel_v4_store4(frames + 76, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
-    kernel_v4_store4(frames + 80, 96, c6*t18 - s6*t13, -c6*t13 - s6*t18, t20, 0.0823*c5*s1 - 0.0823*t19 - t21);
-    kernel_v4_store4(frames + 84, 96, c6*t22 - s6*t16, -c6*t16 - s6*t22, t25, -0.0823*t23 - 0.0823*t24 - t26);
-    kernel_v4_store4(frames + 88, 96, c234*s6 + c6*t27, c234*c6 - s6*t27, t29, -0.0823*t28 - t30);
-    kernel_v4_store4(frames + 92, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_put4(stream, frames + 0, 96, c1, kernel_v4_set1(0.0), s1, kernel_v4_set1(0.0));
+    kernel_v4_put4(stream, frames + 4, 96, s1, kernel_v4_set1(0.0), t0, kernel_v4_set1(0.0));
+    kernel_v4_put4(stream, frames + 8, 96, kernel_v4_set1(0.0), kernel_v4_set1(1.0), kernel_v4_set1(0.0), kernel_v4_set1(0.089159));
+    kernel_v4_put4(stream, frames + 12, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_put4(stream, frames + 16, 96, t1, -c1*s2, s1, -t2);
+    kernel_v4_put4(stream, frames + 20, 96, t3, -s1*s2, t0, -t4);
+    kernel_v4_put4(stream, frames + 24, 96, s2, c2, kernel_v4_set1(0.0), -t5);
+    kernel_v4_put4(stream, frames + 28, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_put4(stream, frames + 32, 96, t6, -c1*s23, s1, -t7);
+    kernel_v4_put4(stream, frames + 36, 96, t8, -s1*s23, t0, -t9);
+    kernel_v4_put4(stream, frames + 40, 96, s23, c23, kernel_v4_set1(0.0), t11);
+    kernel_v4_put4(stream, frames + 44, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_put4(stream, frames + 48, 96, t12, s1, t13, -t14);
+    kernel_v4_put4(stream, frames + 52, 96, t15, t0, t16, -t17);
+    kernel_v4_put4(stream, frames + 56, 96, s234, kernel_v4_set1(0.0), -c234, t11);
+    kernel_v4_put4(stream, frames + 60, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_put4(stream, frames + 64, 96, t18, -t13, t20, -t21);
+    kernel_v4_put4(stream, frames + 68, 96, t22, -t16, t25, -t26);
+    kernel_v4_put4(stream, frames + 72, 96, t27, c234, t29, -t30);
+    kernel_v4_put4(stream, frames + 76, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
+    kernel_v4_put4(stream, frames + 80, 96, c6*t18 - s6*t13, -c6*t13 - s6*t18, t20, 0.0823*c5*s1 - 0.0823*t19 - t21);
+    kernel_v4_put4(stream, frames + 84, 96, c6*t22 - s6*t16, -c6*t16 - s6*t22, t25, -0.0823*t23 - 0.0823*t24 - t26);
+    kernel_v4_put4(stream, frames + 88, 96, c234*s6 + c6*t27, c234*c6 - s6*t27, t29, -0.0823*t28 - t30);
+    kernel_v4_put4(stream, frames + 92, 96, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
 }
 
 /* Four states per call of the four-state function; the last count % 4 states through it too,
@@ -291,13 +291,17 @@ KERNEL_MATH_AVX2_ABI static inline void ur5_link_frames_nominal_four(const doubl
 KERNEL_MATH_TARGET static void ur5_link_frames_nominal_batch_four(size_t count, const double *restrict q, double *restrict frames)
 {
     size_t k = 0;
+    /* A result too large for the caches is written around them (the same values). */
+    const int stream = kernel_math_streams(frames, count * 96);
     for (; k + 4 <= count; k += 4)
-        ur5_link_frames_nominal_four(q + k * 6, frames + k * 96);
+        ur5_link_frames_nominal_four(q + k * 6, frames + k * 96, stream);
+    if (stream)
+        kernel_math_stream_fence();
     if (k < count) {
         double q_tail[4 * 6];
         double frames_tail[4 * 96];
         kernel_pad_tail(count - k, 6, q + k * 6, q_tail);
-        ur5_link_frames_nominal_four(q_tail, frames_tail);
+        ur5_link_frames_nominal_four(q_tail, frames_tail, 0);
         kernel_copy((count - k) * 96, frames_tail, frames + k * 96);
     }
 }
