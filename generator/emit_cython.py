@@ -165,7 +165,9 @@ def _wrapper(robot: str, code, bound: bool = False, emitted: dict | None = None)
         value = f"self.{a.name}" if bound else f'as_shared({a.name}, {a.size}, "{a.name}")'
         lines.append(f"    cdef cnp.ndarray {a.name}_array = {value}")
     if single:
-        inputs = kernel.inputs
+        # The arrays out must not overlap: the caller's. A Bound's shared inputs are its own
+        # copies, which no caller holds.
+        inputs = states if bound else kernel.inputs
         lines.append(f"    cdef PyObject *inputs[{len(inputs)}]")
         lines += [f"    inputs[{i}] = <PyObject *> {a.name}_array" for i, a in enumerate(inputs)]
         names = "".join(f'"{a.name}", ' for a in inputs)

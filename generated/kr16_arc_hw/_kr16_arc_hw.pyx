@@ -1930,13 +1930,11 @@ cdef class Bound:
         cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
         cdef cnp.ndarray base_array = self.base
         cdef cnp.ndarray tool_array = self.tool
-        cdef PyObject *inputs[3]
+        cdef PyObject *inputs[1]
         inputs[0] = <PyObject *> q_array
-        inputs[1] = <PyObject *> base_array
-        inputs[2] = <PyObject *> tool_array
         cdef cnp.npy_intp T_shape[3]
         T_shape[:] = [0, 4, 4]
-        cdef cnp.ndarray T_array = output(out, count, 2, T_shape, inputs, 3, ("q", "base", "tool",))
+        cdef cnp.ndarray T_array = output(out, count, 2, T_shape, inputs, 1, ("q",))
         cdef double *q_data = data(q_array)
         cdef double *base_data = data(base_array)
         cdef double *tool_data = data(tool_array)
@@ -1975,12 +1973,11 @@ cdef class Bound:
         cdef Py_ssize_t count, other
         cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
         cdef cnp.ndarray base_array = self.base
-        cdef PyObject *inputs[2]
+        cdef PyObject *inputs[1]
         inputs[0] = <PyObject *> q_array
-        inputs[1] = <PyObject *> base_array
         cdef cnp.npy_intp frames_shape[4]
         frames_shape[:] = [0, 6, 4, 4]
-        cdef cnp.ndarray frames_array = output(out, count, 3, frames_shape, inputs, 2, ("q", "base",))
+        cdef cnp.ndarray frames_array = output(out, count, 3, frames_shape, inputs, 1, ("q",))
         cdef double *q_data = data(q_array)
         cdef double *base_data = data(base_array)
         cdef double *frames_data = data(frames_array)
@@ -2020,13 +2017,11 @@ cdef class Bound:
         cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
         cdef cnp.ndarray base_array = self.base
         cdef cnp.ndarray tool_array = self.tool
-        cdef PyObject *inputs[3]
+        cdef PyObject *inputs[1]
         inputs[0] = <PyObject *> q_array
-        inputs[1] = <PyObject *> base_array
-        inputs[2] = <PyObject *> tool_array
         cdef cnp.npy_intp x_shape[2]
         x_shape[:] = [0, 6]
-        cdef cnp.ndarray x_array = output(out, count, 1, x_shape, inputs, 3, ("q", "base", "tool",))
+        cdef cnp.ndarray x_array = output(out, count, 1, x_shape, inputs, 1, ("q",))
         cdef double *q_data = data(q_array)
         cdef double *base_data = data(base_array)
         cdef double *tool_data = data(tool_array)
@@ -2067,13 +2062,11 @@ cdef class Bound:
         cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
         cdef cnp.ndarray base_array = self.base
         cdef cnp.ndarray tool_array = self.tool
-        cdef PyObject *inputs[3]
+        cdef PyObject *inputs[1]
         inputs[0] = <PyObject *> q_array
-        inputs[1] = <PyObject *> base_array
-        inputs[2] = <PyObject *> tool_array
         cdef cnp.npy_intp J_shape[3]
         J_shape[:] = [0, 6, 6]
-        cdef cnp.ndarray J_array = output(out, count, 2, J_shape, inputs, 3, ("q", "base", "tool",))
+        cdef cnp.ndarray J_array = output(out, count, 2, J_shape, inputs, 1, ("q",))
         cdef double *q_data = data(q_array)
         cdef double *base_data = data(base_array)
         cdef double *tool_data = data(tool_array)
@@ -2113,12 +2106,11 @@ cdef class Bound:
         cdef Py_ssize_t count, other
         cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
         cdef cnp.ndarray tool_array = self.tool
-        cdef PyObject *inputs[2]
+        cdef PyObject *inputs[1]
         inputs[0] = <PyObject *> q_array
-        inputs[1] = <PyObject *> tool_array
         cdef cnp.npy_intp J_shape[3]
         J_shape[:] = [0, 6, 6]
-        cdef cnp.ndarray J_array = output(out, count, 2, J_shape, inputs, 2, ("q", "tool",))
+        cdef cnp.ndarray J_array = output(out, count, 2, J_shape, inputs, 1, ("q",))
         cdef double *q_data = data(q_array)
         cdef double *tool_data = data(tool_array)
         cdef double *J_data = data(J_array)
@@ -2159,13 +2151,11 @@ cdef class Bound:
         cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
         cdef cnp.ndarray base_array = self.base
         cdef cnp.ndarray tool_array = self.tool
-        cdef PyObject *inputs[3]
+        cdef PyObject *inputs[1]
         inputs[0] = <PyObject *> q_array
-        inputs[1] = <PyObject *> base_array
-        inputs[2] = <PyObject *> tool_array
         cdef cnp.npy_intp J_shape[3]
         J_shape[:] = [0, 6, 6]
-        cdef cnp.ndarray J_array = output(out, count, 2, J_shape, inputs, 3, ("q", "base", "tool",))
+        cdef cnp.ndarray J_array = output(out, count, 2, J_shape, inputs, 1, ("q",))
         cdef double *q_data = data(q_array)
         cdef double *base_data = data(base_array)
         cdef double *tool_data = data(tool_array)
@@ -2210,14 +2200,12 @@ cdef class Bound:
         same_count(other, count, "qd", "q")
         cdef cnp.ndarray base_array = self.base
         cdef cnp.ndarray tool_array = self.tool
-        cdef PyObject *inputs[4]
+        cdef PyObject *inputs[2]
         inputs[0] = <PyObject *> q_array
         inputs[1] = <PyObject *> qd_array
-        inputs[2] = <PyObject *> base_array
-        inputs[3] = <PyObject *> tool_array
         cdef cnp.npy_intp a_shape[2]
         a_shape[:] = [0, 6]
-        cdef cnp.ndarray a_array = output(out, count, 1, a_shape, inputs, 4, ("q", "qd", "base", "tool",))
+        cdef cnp.ndarray a_array = output(out, count, 1, a_shape, inputs, 2, ("q", "qd",))
         cdef double *q_data = data(q_array)
         cdef double *qd_data = data(qd_array)
         cdef double *base_data = data(base_array)
@@ -2258,12 +2246,11 @@ cdef class Bound:
         cdef Py_ssize_t count, other
         cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
         cdef cnp.ndarray parameters_array = self.parameters
-        cdef PyObject *inputs[2]
+        cdef PyObject *inputs[1]
         inputs[0] = <PyObject *> q_array
-        inputs[1] = <PyObject *> parameters_array
         cdef cnp.npy_intp M_shape[3]
         M_shape[:] = [0, 6, 6]
-        cdef cnp.ndarray M_array = output(out, count, 2, M_shape, inputs, 2, ("q", "parameters",))
+        cdef cnp.ndarray M_array = output(out, count, 2, M_shape, inputs, 1, ("q",))
         cdef double *q_data = data(q_array)
         cdef double *parameters_data = data(parameters_array)
         cdef double *M_data = data(M_array)
@@ -2306,13 +2293,12 @@ cdef class Bound:
         cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
         same_count(other, count, "qd", "q")
         cdef cnp.ndarray parameters_array = self.parameters
-        cdef PyObject *inputs[3]
+        cdef PyObject *inputs[2]
         inputs[0] = <PyObject *> q_array
         inputs[1] = <PyObject *> qd_array
-        inputs[2] = <PyObject *> parameters_array
         cdef cnp.npy_intp C_shape[3]
         C_shape[:] = [0, 6, 6]
-        cdef cnp.ndarray C_array = output(out, count, 2, C_shape, inputs, 3, ("q", "qd", "parameters",))
+        cdef cnp.ndarray C_array = output(out, count, 2, C_shape, inputs, 2, ("q", "qd",))
         cdef double *q_data = data(q_array)
         cdef double *qd_data = data(qd_array)
         cdef double *parameters_data = data(parameters_array)
@@ -2353,13 +2339,11 @@ cdef class Bound:
         cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
         cdef cnp.ndarray parameters_array = self.parameters
         cdef cnp.ndarray gravity_array = self.gravity
-        cdef PyObject *inputs[3]
+        cdef PyObject *inputs[1]
         inputs[0] = <PyObject *> q_array
-        inputs[1] = <PyObject *> parameters_array
-        inputs[2] = <PyObject *> gravity_array
         cdef cnp.npy_intp Q_shape[2]
         Q_shape[:] = [0, 6]
-        cdef cnp.ndarray Q_array = output(out, count, 1, Q_shape, inputs, 3, ("q", "parameters", "gravity",))
+        cdef cnp.ndarray Q_array = output(out, count, 1, Q_shape, inputs, 1, ("q",))
         cdef double *q_data = data(q_array)
         cdef double *parameters_data = data(parameters_array)
         cdef double *gravity_data = data(gravity_array)
@@ -2399,12 +2383,11 @@ cdef class Bound:
         cdef Py_ssize_t count, other
         cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &count)
         cdef cnp.ndarray parameters_array = self.parameters
-        cdef PyObject *inputs[2]
+        cdef PyObject *inputs[1]
         inputs[0] = <PyObject *> qd_array
-        inputs[1] = <PyObject *> parameters_array
         cdef cnp.npy_intp tau_shape[2]
         tau_shape[:] = [0, 6]
-        cdef cnp.ndarray tau_array = output(out, count, 1, tau_shape, inputs, 2, ("qd", "parameters",))
+        cdef cnp.ndarray tau_array = output(out, count, 1, tau_shape, inputs, 1, ("qd",))
         cdef double *qd_data = data(qd_array)
         cdef double *parameters_data = data(parameters_array)
         cdef double *tau_data = data(tau_array)
@@ -2462,18 +2445,14 @@ cdef class Bound:
         cdef cnp.ndarray gravity_array = self.gravity
         cdef cnp.ndarray base_array = self.base
         cdef cnp.ndarray tool_array = self.tool
-        cdef PyObject *inputs[8]
+        cdef PyObject *inputs[4]
         inputs[0] = <PyObject *> q_array
         inputs[1] = <PyObject *> qd_array
         inputs[2] = <PyObject *> qdd_array
         inputs[3] = <PyObject *> f_ext_array
-        inputs[4] = <PyObject *> parameters_array
-        inputs[5] = <PyObject *> gravity_array
-        inputs[6] = <PyObject *> base_array
-        inputs[7] = <PyObject *> tool_array
         cdef cnp.npy_intp tau_shape[2]
         tau_shape[:] = [0, 6]
-        cdef cnp.ndarray tau_array = output(out, count, 1, tau_shape, inputs, 8, ("q", "qd", "qdd", "f_ext", "parameters", "gravity", "base", "tool",))
+        cdef cnp.ndarray tau_array = output(out, count, 1, tau_shape, inputs, 4, ("q", "qd", "qdd", "f_ext",))
         cdef double *q_data = data(q_array)
         cdef double *qd_data = data(qd_array)
         cdef double *qdd_data = data(qdd_array)
@@ -2534,15 +2513,13 @@ cdef class Bound:
         same_count(other, count, "qdd", "q")
         cdef cnp.ndarray parameters_array = self.parameters
         cdef cnp.ndarray gravity_array = self.gravity
-        cdef PyObject *inputs[5]
+        cdef PyObject *inputs[3]
         inputs[0] = <PyObject *> q_array
         inputs[1] = <PyObject *> qd_array
         inputs[2] = <PyObject *> qdd_array
-        inputs[3] = <PyObject *> parameters_array
-        inputs[4] = <PyObject *> gravity_array
         cdef cnp.npy_intp tau_shape[2]
         tau_shape[:] = [0, 6]
-        cdef cnp.ndarray tau_array = output(out, count, 1, tau_shape, inputs, 5, ("q", "qd", "qdd", "parameters", "gravity",))
+        cdef cnp.ndarray tau_array = output(out, count, 1, tau_shape, inputs, 3, ("q", "qd", "qdd",))
         cdef double *q_data = data(q_array)
         cdef double *qd_data = data(qd_array)
         cdef double *qdd_data = data(qdd_array)
@@ -2592,14 +2569,13 @@ cdef class Bound:
         cdef cnp.ndarray qdd_array = as_states(qdd, 6, "qdd", &other)
         same_count(other, count, "qdd", "q")
         cdef cnp.ndarray gravity_array = self.gravity
-        cdef PyObject *inputs[4]
+        cdef PyObject *inputs[3]
         inputs[0] = <PyObject *> q_array
         inputs[1] = <PyObject *> qd_array
         inputs[2] = <PyObject *> qdd_array
-        inputs[3] = <PyObject *> gravity_array
         cdef cnp.npy_intp Y_shape[3]
         Y_shape[:] = [0, 6, 84]
-        cdef cnp.ndarray Y_array = output(out, count, 2, Y_shape, inputs, 4, ("q", "qd", "qdd", "gravity",))
+        cdef cnp.ndarray Y_array = output(out, count, 2, Y_shape, inputs, 3, ("q", "qd", "qdd",))
         cdef double *q_data = data(q_array)
         cdef double *qd_data = data(qd_array)
         cdef double *qdd_data = data(qdd_array)
@@ -2644,14 +2620,12 @@ cdef class Bound:
         same_count(other, count, "qd", "q")
         cdef cnp.ndarray parameters_array = self.parameters
         cdef cnp.ndarray gravity_array = self.gravity
-        cdef PyObject *inputs[4]
+        cdef PyObject *inputs[2]
         inputs[0] = <PyObject *> q_array
         inputs[1] = <PyObject *> qd_array
-        inputs[2] = <PyObject *> parameters_array
-        inputs[3] = <PyObject *> gravity_array
         cdef cnp.npy_intp E_shape[2]
         E_shape[:] = [0, 2]
-        cdef cnp.ndarray E_array = output(out, count, 1, E_shape, inputs, 4, ("q", "qd", "parameters", "gravity",))
+        cdef cnp.ndarray E_array = output(out, count, 1, E_shape, inputs, 2, ("q", "qd",))
         cdef double *q_data = data(q_array)
         cdef double *qd_data = data(qd_array)
         cdef double *parameters_data = data(parameters_array)
@@ -2711,18 +2685,14 @@ cdef class Bound:
         cdef cnp.ndarray gravity_array = self.gravity
         cdef cnp.ndarray base_array = self.base
         cdef cnp.ndarray tool_array = self.tool
-        cdef PyObject *inputs[8]
+        cdef PyObject *inputs[4]
         inputs[0] = <PyObject *> q_array
         inputs[1] = <PyObject *> qd_array
         inputs[2] = <PyObject *> tau_array
         inputs[3] = <PyObject *> f_ext_array
-        inputs[4] = <PyObject *> parameters_array
-        inputs[5] = <PyObject *> gravity_array
-        inputs[6] = <PyObject *> base_array
-        inputs[7] = <PyObject *> tool_array
         cdef cnp.npy_intp qdd_shape[2]
         qdd_shape[:] = [0, 6]
-        cdef cnp.ndarray qdd_array = output(out, count, 1, qdd_shape, inputs, 8, ("q", "qd", "tau", "f_ext", "parameters", "gravity", "base", "tool",))
+        cdef cnp.ndarray qdd_array = output(out, count, 1, qdd_shape, inputs, 4, ("q", "qd", "tau", "f_ext",))
         cdef double *q_data = data(q_array)
         cdef double *qd_data = data(qd_array)
         cdef double *tau_data = data(tau_array)
@@ -2788,15 +2758,13 @@ cdef class Bound:
         same_count(other, count, "tau", "q")
         cdef cnp.ndarray parameters_array = self.parameters
         cdef cnp.ndarray gravity_array = self.gravity
-        cdef PyObject *inputs[5]
+        cdef PyObject *inputs[3]
         inputs[0] = <PyObject *> q_array
         inputs[1] = <PyObject *> qd_array
         inputs[2] = <PyObject *> tau_array
-        inputs[3] = <PyObject *> parameters_array
-        inputs[4] = <PyObject *> gravity_array
         cdef cnp.npy_intp qdd_shape[2]
         qdd_shape[:] = [0, 6]
-        cdef cnp.ndarray qdd_array = output(out, count, 1, qdd_shape, inputs, 5, ("q", "qd", "tau", "parameters", "gravity",))
+        cdef cnp.ndarray qdd_array = output(out, count, 1, qdd_shape, inputs, 3, ("q", "qd", "tau",))
         cdef double *q_data = data(q_array)
         cdef double *qd_data = data(qd_array)
         cdef double *tau_data = data(tau_array)
