@@ -571,10 +571,10 @@ def _vector_source(robot: str, code, statements: list) -> list:
     batched = [a for a in everything if a.batched]
     # A kernel with a large output takes ``stream``: whether its stores of that output stream.
     large = streamed(kernel)
-    flag = [", int stream"] if large else [""]
+    flag = ", int stream" if large else ""
     lines = ["#if KERNEL_MATH_AVX2", "/* Four consecutive states at once, one per lane of a "
              "256-bit vector: the statements", f" * of {name}_one, lane by lane. */",
-             f"KERNEL_MATH_AVX2_ABI static inline void {name}_four({arguments[:-1]}{flag[0]})",
+             f"KERNEL_MATH_AVX2_ABI static inline void {name}_four({arguments[:-1]}{flag})",
              "{"]
     lines += _unused_inputs(kernel, statements) + statements
     lines += ["}", "",
