@@ -17,7 +17,7 @@ from pathlib import Path
 import sympy as sp
 from sympy.printing.c import C99CodePrinter
 
-from .kernel import Argument, Kernel, Straightline, optimise, shared_replacer
+from .kernel import Argument, Kernel, Straightline, optimise, shared_replacer, substituted
 
 
 #: Nodes that, when they hold no symbol, are printed as one numeric literal.
@@ -703,7 +703,12 @@ class ForwardDynamics:
     the Cython wrappers and the manifest treat it like any other.
     """
 
-    def __init__(self, inertia: Kernel, rne: Kernel, joint_symbols):
+    def __init__(self, inertia: Kernel, rne: Kernel, joint_symbols,
+                 general: ForwardDynamics | None = None, values: dict | None = None):
+        """``general``, for a specialised variant (``rne`` the specialised inverse dynamics,
+        ``values`` its constants): the general kernel, whose terms with the numbers put in
+        (:func:`~kr16_models.generator.kernel.substituted`) are taken where they are the
+        shorter."""
         # accel from rne, accel_nominal from rne_nominal, accel_no_wrench from rne_no_wrench
         name = rne.name.replace("rne", "accel", 1)
         n = inertia.outputs[0].shape[0]
@@ -717,6 +722,10 @@ class ForwardDynamics:
             Argument("h", tuple(at_rest(sp.sympify(e)) for e in rne.outputs[0].entries),
                      (n,), True, self.bias)))
         self.terms = optimise(terms, joint_symbols)
+        if general is not None:
+            other = substituted(general.terms, terms, values)
+            if other.operation_count < self.terms.operation_count:
+                self.terms = other
         tau = Argument("tau", arguments["qdd"].entries, (n,), True, "joint torques (N m or N)")
         inputs = tuple(tau if a.name == "qdd" else a for a in rne.inputs)
         outputs = (Argument("qdd", arguments["qdd"].entries, (n,), True,

@@ -20,6 +20,7 @@ from sympy.core import operations, sorting
 from sympy.core.basic import Basic
 from sympy.core.expr import Expr
 from sympy.core.function import Derivative, _coeff_isneg
+from sympy.core.parameters import distribute
 from sympy.core.operations import LatticeOp
 from sympy.integrals.integrals import Integral
 from sympy.logic import boolalg
@@ -584,13 +585,22 @@ def optimise(kernel: Kernel, joint_symbols) -> Straightline:
         temporaries, reduced = sp.cse(expressions, symbols=sp.numbered_symbols("t", real=True),
                                       order="canonical")
     writes = tuple((name, i, e) for (name, i, _), e in zip(flat, reduced))
+    return _straightline(kernel, trig, temporaries, writes)
+
+
+def _straightline(kernel: Kernel, trig, temporaries, writes) -> Straightline:
+    """The straight-line code of ``kernel`` from its named trig values, temporaries (in order)
+    and output writes: the temporaries and trig values the writes need, and the reads of the
+    inputs they use; ValueError for a symbol that is none of these."""
     temporaries = _needed(temporaries, writes)
     used = set()
-    for _, e in trig:
-        used |= e.free_symbols
     for _, e in temporaries:
         used |= e.free_symbols
     for _, _, e in writes:
+        used |= e.free_symbols
+    # Only the trig values used after CSE (or once numbers removed their terms), and what they read.
+    trig = tuple((s, e) for s, e in trig if s in used)
+    for _, e in trig:
         used |= e.free_symbols
     readable = {entry for arg in kernel.inputs for entry in arg.entries}
     unknown = sorted(map(str, used - readable - {s for s, _ in trig} - {s for s, _ in temporaries}))
@@ -598,8 +608,6 @@ def optimise(kernel: Kernel, joint_symbols) -> Straightline:
         raise ValueError(f"kernel {kernel.name}: symbols {unknown} are not among its inputs")
     reads = tuple((entry, arg.name, i) for arg in kernel.inputs for i, entry in enumerate(arg.entries)
                   if isinstance(entry, sp.Symbol) and entry in used)
-    # Only keep the trig values that are used after CSE.
-    trig = tuple((s, e) for s, e in trig if s in used)
     return Straightline(kernel, reads, trig, tuple(temporaries), writes)
 
 
@@ -616,6 +624,27 @@ def _needed(temporaries, writes) -> tuple:
             kept.append((symbol, e))
             needed |= e.free_symbols
     return tuple(reversed(kept))
+
+
+def substituted(code: Straightline, kernel: Kernel, values: dict) -> Straightline:
+    """The straight-line code of ``kernel``, the variant of ``code.kernel`` with the constants
+    ``values`` ({symbol: number}) compiled in, as ``code`` with them substituted statement by
+    statement: the general kernel's common subexpressions kept, so never more operations than
+    ``code`` (a product of numbers folds, a product by zero vanishes). A temporary that becomes
+    a number or a symbol is substituted into the statements after it. SymPy does not
+    distribute a number over a sum meanwhile (``0.68*(x + y)`` stays a product)."""
+    mapping = dict(values)
+    visit = shared_replacer(mapping)
+    temporaries = []
+    with distribute(False):
+        for symbol, e in code.temporaries:
+            value = visit(e)
+            if value.is_Atom:  # a number or a symbol: written where it is used
+                mapping[symbol] = value
+            else:
+                temporaries.append((symbol, value))
+        writes = tuple((name, i, visit(e)) for name, i, e in code.writes)
+    return _straightline(kernel, code.trig, temporaries, writes)
 
 
 def cheapest(kernel: Kernel, joint_symbols) -> Straightline:

@@ -17,7 +17,7 @@ from kr16_models.progress import Progress
 
 from . import __version__, emit_c, emit_cython, emit_latex
 from .description import Description
-from .kernel import cheapest, memoised_sympy
+from .kernel import cheapest, memoised_sympy, substituted
 from .models import Models
 
 
@@ -80,15 +80,19 @@ def _generate(description: Description, progress: Progress | None) -> dict:
             codes.append(cheapest(kernel, models.symbols.q))
     by_name = {code.kernel.name: code for code in codes}
     kernel_by_name = {kernel.name: kernel for kernel in kernels}
+    nominal = models.nominal_values()
 
-    def forward_dynamics(inertia, rne: str):
+    def forward_dynamics(inertia, rne: str, general=(None, None)):
         """accel from M and the inverse dynamics ``rne`` at qdd = 0; with its variant for the
-        call without f_ext (from rne_no_wrench), if rne has one."""
+        call without f_ext (from rne_no_wrench), if rne has one. For the specialised ones,
+        ``general`` holds the general two (see emit_c.ForwardDynamics)."""
         name = rne.replace("rne", "accel", 1)
         with progress.step(f"optimising {name} (M and {rne} at qdd = 0 together)"):
-            code = emit_c.ForwardDynamics(inertia, kernel_by_name[rne], models.symbols.q)
+            code = emit_c.ForwardDynamics(inertia, kernel_by_name[rne], models.symbols.q,
+                                          general[0], nominal)
         left_out = kernel_by_name[rne].left_out
-        return code, (forward_dynamics(inertia, left_out)[0] if left_out else None)
+        return code, (forward_dynamics(inertia, left_out, (general[1], None))[0]
+                      if left_out else None)
 
     # accel takes the derivation of M that the inertia kernel emits (the shorter).
     accel, accel_left_out = forward_dynamics(by_name["inertia"].kernel, "rne")
@@ -99,6 +103,10 @@ def _generate(description: Description, progress: Progress | None) -> dict:
             continue
         with progress.step(f"optimising {kernel.name}"):
             code = cheapest(kernel, models.symbols.q)
+            # Its own CSE, or the general kernel's straight-line code with the numbers put in,
+            # whichever is shorter (the first of equals).
+            code = min((code, substituted(general, kernel, nominal)),
+                       key=lambda c: c.operation_count)
         kernel_by_name[kernel.name], chosen[kernel.name] = kernel, code
         if worth_specialising(code, general):
             specialised.append(code)
@@ -112,7 +120,7 @@ def _generate(description: Description, progress: Progress | None) -> dict:
                 and other.operation_count <= code.operation_count):
             specialised.append(other)
     candidate, candidate_left_out = forward_dynamics(chosen["inertia_nominal"].kernel,
-                                                     "rne_nominal")
+                                                     "rne_nominal", (accel, accel_left_out))
     if worth_specialising(candidate, accel):
         specialised_accel.append(candidate)
         if (candidate_left_out is not None

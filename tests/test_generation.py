@@ -27,7 +27,8 @@ from kr16_models.generator.description import load
 from kr16_models.generator.kernel import (Argument, Kernel, cheapest, count_operations,
                                           direct_float_facts, memoised_derivatives,
                                           memoised_free_symbols, memoised_ordering,
-                                          memoised_sympy, memoised_term_order, shared_replacer)
+                                          memoised_sympy, memoised_term_order, numpy_function,
+                                          shared_replacer, substituted)
 from kr16_models.generator.kinematics import cross, product
 from kr16_models.generator.models import Models
 from kr16_models.generator.pipeline import generate
@@ -349,6 +350,37 @@ def test_alternative_derivations_are_the_same_functions(tmp_path, key):
                                 for a in other.outputs for e in a.entries])
                 np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-12,
                                            err_msg=f"{kernel.name}: {other.doc}")
+
+
+@pytest.mark.parametrize("key", ["planar_std", "scara_rrp", "rpr"])
+def test_general_code_with_the_numbers_put_in_computes_the_specialised_kernel(tmp_path, key):
+    """``substituted``: the general kernel's straight-line code with the description's
+    constants put in computes what the specialised kernel's own CSE computes, at random states,
+    in no more operations than the general code; a temporary that folds to a number is gone."""
+    path = tmp_path / f"{key}.toml"
+    convention, joints, _ = ARMS[key]
+    path.write_text(arm_toml(key, convention, joints, (0.2, -0.1, 0.3)), encoding="utf-8")
+    models = Models(load(path))
+    rng = np.random.default_rng(5)
+    values, q = models.nominal_values(), models.symbols.q
+    checked = set()
+    with memoised_sympy():
+        for general in models.kernels():
+            specialised = models.specialised(general)
+            if specialised is None:
+                continue
+            code = cheapest(general, q)
+            put_in = substituted(code, specialised, values)
+            assert put_in.operation_count <= code.operation_count, general.name
+            assert not any(e.is_Number for _, e in put_in.temporaries), general.name
+            own = cheapest(specialised, q)
+            inputs = [rng.uniform(-1, 1, (50, a.size)) for a in specialised.inputs]
+            expected = numpy_function(own)(*inputs)
+            for name, value in numpy_function(put_in)(*inputs).items():
+                scale = max(1.0, float(np.max(np.abs(expected[name]))))
+                assert np.max(np.abs(value - expected[name])) <= 1e-12 * scale, general.name
+            checked.add(general.name)
+    assert {"fkine", "jacob0", "inertia", "rne", "rne_no_wrench", "regressor"} <= checked
 
 
 def test_cheapest_derivation_is_emitted_and_alternatives_must_match():

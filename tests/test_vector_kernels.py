@@ -16,7 +16,9 @@ is the scalar kernel's operation for operation, so that:
   ones), carried through each model: within :data:`PATH_RTOL` of the largest magnitude of
   the same output in the same state (a normwise relative bound, so that an entry that
   cancels to near zero, such as a structurally zero entry of a Jacobian, is measured against
-  the terms it is made of, not against its own rounding).
+  the terms it is made of, not against its own rounding), NaN and infinities in the same
+  entries; the states with an input of 1e300, whose squares overflow, are left out of this
+  comparison (one rounding of sin or cos decides what their overflowing terms come to).
 
 The states include special values (+-1e300, huge angles, subnormals, a wrist at its
 singularity, poses out of reach), since lanes of one vector must not influence one another
@@ -280,9 +282,21 @@ def test_vector_path_equals_the_single_state_loop_of_another_process(robot, tmp_
 def test_vector_path_agrees_with_the_portable_path(robot, tmp_path):
     _results_in_a_fresh_interpreter(robot, tmp_path, PORTABLE)
     for kernel, described in layout(robot).items():
-        vector = batch(robot, kernel, kernel_inputs(robot, kernel, PATH_STATES))
+        arguments = kernel_inputs(robot, kernel, PATH_STATES)
+        vector = batch(robot, kernel, arguments)
+        # A state with an input of 1e300, whose square overflows, has no result to compare:
+        # whether an entry overflows, ends as inf or NaN, or comes out finite from two
+        # overflowing terms that cancel, turns on single roundings of sin or cos (the UR5's
+        # specialised rne at qd5 = 1e300: 1.8e281 in one path, -9.8e281 in the other, the
+        # rest NaN in both). The batch-against-loop tests above keep those states (lanes
+        # must not influence one another there either); this one compares the others.
+        kept = np.ones(PATH_STATES, dtype=bool)
+        for argument in arguments:
+            if argument.ndim == 2:
+                kept &= ~(np.abs(argument) >= 1e300).any(axis=1)
         for output, ours in zip(described["outputs"], vector):
-            portable = np.load(tmp_path / f"{kernel}.{output['name']}.npy")
+            portable = np.load(tmp_path / f"{kernel}.{output['name']}.npy")[kept]
+            ours = ours[kept]
             assert np.array_equal(np.isnan(ours), np.isnan(portable)), (kernel, output["name"])
             finite = np.isfinite(portable) & np.isfinite(ours)
             assert np.array_equal(ours[~finite & ~np.isnan(ours)],

@@ -52,10 +52,10 @@ CAPSULES = {
     "gravload_nominal": PyCapsule_New(<void *> kr16_gravload_nominal, b"kr16_models.kernel.gravload_nominal(q[6])->(Q[6])", NULL),
     "friction_nominal": PyCapsule_New(<void *> kr16_friction_nominal, b"kr16_models.kernel.friction_nominal(qd[6])->(tau[6])", NULL),
     "rne_nominal": PyCapsule_New(<void *> kr16_rne_nominal, b"kr16_models.kernel.rne_nominal(q[6],qd[6],qdd[6],f_ext[6])->(tau[6])", NULL),
+    "rne_no_wrench_nominal": PyCapsule_New(<void *> kr16_rne_no_wrench_nominal, b"kr16_models.kernel.rne_no_wrench_nominal(q[6],qd[6],qdd[6])->(tau[6])", NULL),
     "regressor_nominal": PyCapsule_New(<void *> kr16_regressor_nominal, b"kr16_models.kernel.regressor_nominal(q[6],qd[6],qdd[6])->(Y[504])", NULL),
     "energy_nominal": PyCapsule_New(<void *> kr16_energy_nominal, b"kr16_models.kernel.energy_nominal(q[6],qd[6])->(E[2])", NULL),
     "ikine_nominal": PyCapsule_New(<void *> kr16_ikine_nominal, b"kr16_models.kernel.ikine_nominal(T[16],q_ref[6])->(solutions[48],valid[8],status[8])", NULL),
-    "rne_no_wrench_nominal": PyCapsule_New(<void *> kr16_rne_no_wrench_nominal, b"kr16_models.kernel.rne_no_wrench_nominal(q[6],qd[6],qdd[6])->(tau[6])", NULL),
     "accel_nominal": PyCapsule_New(<void *> kr16_accel_nominal, b"kr16_models.kernel.accel_nominal(q[6],qd[6],tau[6],f_ext[6])->(qdd[6])", NULL),
     "accel_no_wrench_nominal": PyCapsule_New(<void *> kr16_accel_no_wrench_nominal, b"kr16_models.kernel.accel_no_wrench_nominal(q[6],qd[6],tau[6])->(qdd[6])", NULL),
 }
@@ -1652,6 +1652,60 @@ def rne_nominal(q, qd, qdd, f_ext=None, *, out=None):
     return tau_array
 
 
+def rne_no_wrench_nominal(q, qd, qdd, *, out=None):
+    """Inverse dynamics by recursive Newton-Euler, no wrench on the tool:
+
+    tau = M(q) qdd + C(q, qd) qd + Q(q) + friction(qd) (what rne computes when f_ext is left out).
+    Specialised on the description's parameters, gravity (compiled in).
+
+    Parameters
+    ----------
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    qd : array_like, shape (6,) or (N, 6)
+        Joint velocities (rad/s or m/s).
+    qdd : array_like, shape (6,) or (N, 6)
+        Joint accelerations (rad/s^2 or m/s^2).
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
+
+    Returns
+    -------
+    tau : ndarray, shape (6) or (N, 6)
+        Joint torques.
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
+    """
+    cdef Py_ssize_t count, other
+    cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+    cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
+    same_count(other, count, "qd", "q")
+    cdef cnp.ndarray qdd_array = as_states(qdd, 6, "qdd", &other)
+    same_count(other, count, "qdd", "q")
+    cdef PyObject *inputs[3]
+    inputs[0] = <PyObject *> q_array
+    inputs[1] = <PyObject *> qd_array
+    inputs[2] = <PyObject *> qdd_array
+    cdef cnp.npy_intp tau_shape[2]
+    tau_shape[:] = [0, 6]
+    cdef cnp.ndarray tau_array = output(out, count, 1, tau_shape, inputs, 3, ("q", "qd", "qdd",))
+    cdef double *q_data = data(q_array)
+    cdef double *qd_data = data(qd_array)
+    cdef double *qdd_data = data(qdd_array)
+    cdef double *tau_data = data(tau_array)
+    if count < 0:
+        kr16_rne_no_wrench_nominal(q_data, qd_data, qdd_data, tau_data)
+    elif count > 0:
+        with nogil:
+            kr16_rne_no_wrench_nominal_batch(count, q_data, qd_data, qdd_data, tau_data)
+    return tau_array
+
+
 def regressor_nominal(q, qd, qdd, *, out=None):
     """Regressor Y(q, qd, qdd): tau = Y pi, linear in the parameters
 
@@ -1810,60 +1864,6 @@ def ikine_nominal(T, q_ref):
         with nogil:
             kr16_ikine_nominal_batch(count, T_data, q_ref_data, solutions_data, valid_data, status_data)
     return solutions_array, valid_array, status_array
-
-
-def rne_no_wrench_nominal(q, qd, qdd, *, out=None):
-    """Inverse dynamics by recursive Newton-Euler, no wrench on the tool:
-
-    tau = M(q) qdd + C(q, qd) qd + Q(q) + friction(qd) (what rne computes when f_ext is left out).
-    Specialised on the description's parameters, gravity (compiled in).
-
-    Parameters
-    ----------
-    q : array_like, shape (6,) or (N, 6)
-        Joint positions (rad or m).
-    qd : array_like, shape (6,) or (N, 6)
-        Joint velocities (rad/s or m/s).
-    qdd : array_like, shape (6,) or (N, 6)
-        Joint accelerations (rad/s^2 or m/s^2).
-    out : ndarray, optional
-        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
-        input: the result is written into it and it is returned.
-
-    Returns
-    -------
-    tau : ndarray, shape (6) or (N, 6)
-        Joint torques.
-
-    Notes
-    -----
-    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
-    states stacks them along a first axis and returns one result per state; the
-    GIL is released while the batch runs.
-    """
-    cdef Py_ssize_t count, other
-    cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
-    cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
-    same_count(other, count, "qd", "q")
-    cdef cnp.ndarray qdd_array = as_states(qdd, 6, "qdd", &other)
-    same_count(other, count, "qdd", "q")
-    cdef PyObject *inputs[3]
-    inputs[0] = <PyObject *> q_array
-    inputs[1] = <PyObject *> qd_array
-    inputs[2] = <PyObject *> qdd_array
-    cdef cnp.npy_intp tau_shape[2]
-    tau_shape[:] = [0, 6]
-    cdef cnp.ndarray tau_array = output(out, count, 1, tau_shape, inputs, 3, ("q", "qd", "qdd",))
-    cdef double *q_data = data(q_array)
-    cdef double *qd_data = data(qd_array)
-    cdef double *qdd_data = data(qdd_array)
-    cdef double *tau_data = data(tau_array)
-    if count < 0:
-        kr16_rne_no_wrench_nominal(q_data, qd_data, qdd_data, tau_data)
-    elif count > 0:
-        with nogil:
-            kr16_rne_no_wrench_nominal_batch(count, q_data, qd_data, qdd_data, tau_data)
-    return tau_array
 
 
 def accel_nominal(q, qd, tau, f_ext=None, *, out=None):

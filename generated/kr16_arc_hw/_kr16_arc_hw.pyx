@@ -17,7 +17,7 @@ cnp.import_array()
 #: What the generator knew about the robot: DH table, limits, speeds, parameters.
 METADATA = "{\"base\": [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]], \"convention\": \"standard\", \"description_sha256\": \"be33d34888c6d0face26045581135d25feac65f3f36b279b2d0c7ced0b025906\", \"gravity\": [0.0, 0.0, -9.81], \"inverse_kinematics\": {\"kind\": \"closed form (spherical wrist)\", \"reason\": \"six revolute joints with a spherical wrist: Paul's method, decoupled at the wrist centre, 8 branches\"}, \"joints\": [{\"a\": 0.26, \"alpha\": -1.5707963267948966, \"d\": 0.675, \"max_accel\": 5.445427266222308, \"max_speed\": 3.490658503988659, \"name\": \"A1\", \"q_max\": 3.2288591161895095, \"q_min\": -3.2288591161895095, \"sign\": -1, \"theta\": 0.0, \"type\": \"revolute\"}, {\"a\": 0.68, \"alpha\": 0.0, \"d\": 0.0, \"max_accel\": 5.445427266222308, \"max_speed\": 3.490658503988659, \"name\": \"A2\", \"q_max\": 0.6108652381980153, \"q_min\": -2.705260340591211, \"sign\": 1, \"theta\": 0.0, \"type\": \"revolute\"}, {\"a\": -0.17, \"alpha\": 1.5707963267948966, \"d\": 0.0, \"max_accel\": 5.445427266222308, \"max_speed\": 3.4033920413889427, \"name\": \"A3\", \"q_max\": 2.6878070480712677, \"q_min\": -2.0943951023931953, \"sign\": 1, \"theta\": 1.5707963267948966, \"type\": \"revolute\"}, {\"a\": 0.0, \"alpha\": -1.5707963267948966, \"d\": 0.675, \"max_accel\": 11.519173063162574, \"max_speed\": 6.457718232379019, \"name\": \"A4\", \"q_max\": 2.8797932657906435, \"q_min\": -2.8797932657906435, \"sign\": -1, \"theta\": 0.0, \"type\": \"revolute\"}, {\"a\": 0.0, \"alpha\": 1.5707963267948966, \"d\": 0.0, \"max_accel\": 11.519173063162574, \"max_speed\": 5.410520681182422, \"name\": \"A5\", \"q_max\": 2.2689280275926285, \"q_min\": -2.2689280275926285, \"sign\": 1, \"theta\": 0.0, \"type\": \"revolute\"}, {\"a\": 0.0, \"alpha\": 0.0, \"d\": 0.2, \"max_accel\": 21.467549799530254, \"max_speed\": 10.64650843716541, \"name\": \"A6\", \"q_max\": null, \"q_min\": null, \"sign\": -1, \"theta\": 0.0, \"type\": \"revolute\"}], \"links\": [{\"Fc_neg\": 18.0, \"Fc_pos\": 18.0, \"Fv\": 3.6, \"Ia\": 4.32, \"M\": 99.2731, \"MX\": -17.641, \"MY\": 18.6129, \"MZ\": -0.755057, \"XX\": 8.26908, \"XY\": 4.66296, \"XZ\": -0.114, \"YY\": 7.4048, \"YZ\": 0.0525, \"ZZ\": 12.4596, \"gear_ratio\": 120.0}, {\"Fc_neg\": 18.0, \"Fc_pos\": 18.0, \"Fv\": 3.6, \"Ia\": 4.32, \"M\": 29.9885, \"MX\": -10.8204, \"MY\": -0.25, \"MZ\": -7.49714, \"XX\": 2.07085, \"XY\": -0.085, \"XZ\": -2.70509, \"YY\": 7.86762, \"YZ\": -0.0625, \"ZZ\": 6.12246, \"gear_ratio\": 120.0}, {\"Fc_neg\": 18.45, \"Fc_pos\": 18.45, \"Fv\": 3.78225, \"Ia\": 4.5387, \"M\": 51.7279, \"MX\": 4.21437, \"MY\": 0.555, \"MZ\": -3.98684, \"XX\": 2.1621, \"XY\": -0.09435, \"XZ\": 0.193281, \"YY\": 2.42884, \"YZ\": 0.1575, \"ZZ\": 1.71315, \"gear_ratio\": 123.0}, {\"Fc_neg\": 4.05, \"Fc_pos\": 4.05, \"Fv\": 0.78732, \"Ia\": 0.6561, \"M\": 15.1884, \"MX\": 0.0, \"MY\": 2.76482, \"MZ\": -0.102, \"XX\": 1.01917, \"XY\": 0.0, \"XZ\": 0.0, \"YY\": 0.118627, \"YZ\": 0.0, \"ZZ\": 1.0067, \"gear_ratio\": 81.0}, {\"Fc_neg\": 4.85, \"Fc_pos\": 4.85, \"Fv\": 1.12908, \"Ia\": 0.9409, \"M\": 6.70469, \"MX\": 0.0, \"MY\": 0.0, \"MZ\": 0.472305, \"XX\": 0.0845678, \"XY\": 0.0, \"XZ\": 0.0, \"YY\": 0.0858172, \"YZ\": 0.0, \"ZZ\": 0.027216, \"gear_ratio\": 97.0}, {\"Fc_neg\": 2.45, \"Fc_pos\": 2.45, \"Fv\": 0.28812, \"Ia\": 0.2401, \"M\": 2.14111, \"MX\": 0.0, \"MY\": 0.0, \"MZ\": -0.0553663, \"XX\": 0.00347173, \"XY\": 0.0, \"XZ\": 0.0, \"YY\": 0.00347173, \"YZ\": 0.0, \"ZZ\": 0.00295355, \"gear_ratio\": 49.0}], \"name\": \"kr16_arc_hw\", \"snapped_angles\": [], \"sources\": {\"accelerations\": \"ESTIMATE: not in the data sheet; the KR 16-2 software limits (roboticsapi) are used\", \"dynamics\": \"ESTIMATES, not KUKA data: KUKA publishes no link masses or inertias. Built from the geometry with simple solids scaled to a total mass of 245 kg (data sheet); see docs/dynamic-parameters.md and tools/estimate_dynamics.py.\", \"geometry\": \"BEST AVAILABLE ESTIMATE: the only public source is the ARTE education toolbox, robots/KUKA/KR16_arc_HW/parameters.m (standard DH d = (0.675, 0, 0, -0.675, 0, -0.2), a = (0.26, 0.68, 0.17, 0, 0, 0), theta2 offset -pi/2). Re-expressed here with KUKA's axis directions and zero pose (the same frame pattern as the KR 16-2): at the home pose (0, -90, 90, 0, 0, 0) deg the wrist point is 0.17 m above the elbow axis and 0.675 m in front of it, as in ARTE. Reach at the wrist point 0.94 + sqrt(0.675^2 + 0.17^2) = 1.636 m (catalogue: 1636 mm).\", \"limits\": \"data sheet tables of the study (KR 16 arc HW, KR C2): A1 +-185, A2 +35/-155, A3 +154/-120, A4 +-165, A5 +-130 deg, A6 endless\", \"speeds\": \"data sheet tables of the study: 200, 200, 195, 370, 310, 610 deg/s\", \"tool\": \"frame 6 is the mounting flange, z out of the flange, 0.2 m from the wrist point (ARTE's d6)\"}, \"title\": \"KUKA KR 16 arc HW\", \"tool\": [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]]}"
 #: Argument layout of every kernel.
-KERNELS = "{\"accel\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"tau\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 84}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"qdd\", \"shape\": [6]}]}, \"accel_no_wrench\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"tau\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 84}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"qdd\", \"shape\": [6]}]}, \"accel_no_wrench_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"tau\", \"size\": 6}], \"outputs\": [{\"name\": \"qdd\", \"shape\": [6]}]}, \"accel_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"tau\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}], \"outputs\": [{\"name\": \"qdd\", \"shape\": [6]}]}, \"coriolis\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 84}], \"outputs\": [{\"name\": \"C\", \"shape\": [6, 6]}]}, \"coriolis_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}], \"outputs\": [{\"name\": \"C\", \"shape\": [6, 6]}]}, \"energy\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 84}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"E\", \"shape\": [2]}]}, \"energy_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}], \"outputs\": [{\"name\": \"E\", \"shape\": [2]}]}, \"fkine\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"T\", \"shape\": [4, 4]}]}, \"fkine_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"T\", \"shape\": [4, 4]}]}, \"friction\": {\"inputs\": [{\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 84}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}, \"friction_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"qd\", \"size\": 6}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}, \"gravload\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 84}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"Q\", \"shape\": [6]}]}, \"gravload_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"Q\", \"shape\": [6]}]}, \"ikine\": {\"inputs\": [{\"batched\": true, \"name\": \"T\", \"size\": 16}, {\"batched\": true, \"name\": \"q_ref\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"solutions\", \"shape\": [8, 6]}, {\"name\": \"valid\", \"shape\": [8]}, {\"name\": \"status\", \"shape\": [8]}]}, \"ikine_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"T\", \"size\": 16}, {\"batched\": true, \"name\": \"q_ref\", \"size\": 6}], \"outputs\": [{\"name\": \"solutions\", \"shape\": [8, 6]}, {\"name\": \"valid\", \"shape\": [8]}, {\"name\": \"status\", \"shape\": [8]}]}, \"inertia\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 84}], \"outputs\": [{\"name\": \"M\", \"shape\": [6, 6]}]}, \"inertia_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"M\", \"shape\": [6, 6]}]}, \"jacob0\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacob0_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacob_analytic\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacob_analytic_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacobe\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacobe_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jdot_qd\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"a\", \"shape\": [6]}]}, \"jdot_qd_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}], \"outputs\": [{\"name\": \"a\", \"shape\": [6]}]}, \"link_frames\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}], \"outputs\": [{\"name\": \"frames\", \"shape\": [6, 4, 4]}]}, \"link_frames_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"frames\", \"shape\": [6, 4, 4]}]}, \"pose_rpy\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"x\", \"shape\": [6]}]}, \"pose_rpy_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"x\", \"shape\": [6]}]}, \"regressor\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"Y\", \"shape\": [6, 84]}]}, \"regressor_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}], \"outputs\": [{\"name\": \"Y\", \"shape\": [6, 84]}]}, \"rne\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 84}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}, \"rne_no_wrench\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 84}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}}"
+KERNELS = "{\"accel\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"tau\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 84}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"qdd\", \"shape\": [6]}]}, \"accel_no_wrench\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"tau\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 84}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"qdd\", \"shape\": [6]}]}, \"accel_no_wrench_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"tau\", \"size\": 6}], \"outputs\": [{\"name\": \"qdd\", \"shape\": [6]}]}, \"accel_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"tau\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}], \"outputs\": [{\"name\": \"qdd\", \"shape\": [6]}]}, \"coriolis\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 84}], \"outputs\": [{\"name\": \"C\", \"shape\": [6, 6]}]}, \"coriolis_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}], \"outputs\": [{\"name\": \"C\", \"shape\": [6, 6]}]}, \"energy\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 84}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"E\", \"shape\": [2]}]}, \"energy_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}], \"outputs\": [{\"name\": \"E\", \"shape\": [2]}]}, \"fkine\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"T\", \"shape\": [4, 4]}]}, \"fkine_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"T\", \"shape\": [4, 4]}]}, \"friction\": {\"inputs\": [{\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 84}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}, \"friction_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"qd\", \"size\": 6}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}, \"gravload\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 84}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"Q\", \"shape\": [6]}]}, \"gravload_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"Q\", \"shape\": [6]}]}, \"ikine\": {\"inputs\": [{\"batched\": true, \"name\": \"T\", \"size\": 16}, {\"batched\": true, \"name\": \"q_ref\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"solutions\", \"shape\": [8, 6]}, {\"name\": \"valid\", \"shape\": [8]}, {\"name\": \"status\", \"shape\": [8]}]}, \"ikine_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"T\", \"size\": 16}, {\"batched\": true, \"name\": \"q_ref\", \"size\": 6}], \"outputs\": [{\"name\": \"solutions\", \"shape\": [8, 6]}, {\"name\": \"valid\", \"shape\": [8]}, {\"name\": \"status\", \"shape\": [8]}]}, \"inertia\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 84}], \"outputs\": [{\"name\": \"M\", \"shape\": [6, 6]}]}, \"inertia_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"M\", \"shape\": [6, 6]}]}, \"jacob0\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacob0_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacob_analytic\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacob_analytic_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacobe\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacobe_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jdot_qd\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"a\", \"shape\": [6]}]}, \"jdot_qd_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}], \"outputs\": [{\"name\": \"a\", \"shape\": [6]}]}, \"link_frames\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}], \"outputs\": [{\"name\": \"frames\", \"shape\": [6, 4, 4]}]}, \"link_frames_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"frames\", \"shape\": [6, 4, 4]}]}, \"pose_rpy\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"x\", \"shape\": [6]}]}, \"pose_rpy_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"x\", \"shape\": [6]}]}, \"regressor\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"Y\", \"shape\": [6, 84]}]}, \"regressor_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}], \"outputs\": [{\"name\": \"Y\", \"shape\": [6, 84]}]}, \"rne\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 84}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}, \"rne_no_wrench\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 84}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}, \"rne_no_wrench_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}, \"rne_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}}"
 #: The single-state C kernels as function pointers, for C code written against this
 #: module (kr16_models._integrate); arguments in the order of KERNELS, the capsule
 #: named by the signature (kr16_models.naming.capsule_name).
@@ -51,6 +51,8 @@ CAPSULES = {
     "coriolis_nominal": PyCapsule_New(<void *> kr16_arc_hw_coriolis_nominal, b"kr16_models.kernel.coriolis_nominal(q[6],qd[6])->(C[36])", NULL),
     "gravload_nominal": PyCapsule_New(<void *> kr16_arc_hw_gravload_nominal, b"kr16_models.kernel.gravload_nominal(q[6])->(Q[6])", NULL),
     "friction_nominal": PyCapsule_New(<void *> kr16_arc_hw_friction_nominal, b"kr16_models.kernel.friction_nominal(qd[6])->(tau[6])", NULL),
+    "rne_nominal": PyCapsule_New(<void *> kr16_arc_hw_rne_nominal, b"kr16_models.kernel.rne_nominal(q[6],qd[6],qdd[6],f_ext[6])->(tau[6])", NULL),
+    "rne_no_wrench_nominal": PyCapsule_New(<void *> kr16_arc_hw_rne_no_wrench_nominal, b"kr16_models.kernel.rne_no_wrench_nominal(q[6],qd[6],qdd[6])->(tau[6])", NULL),
     "regressor_nominal": PyCapsule_New(<void *> kr16_arc_hw_regressor_nominal, b"kr16_models.kernel.regressor_nominal(q[6],qd[6],qdd[6])->(Y[504])", NULL),
     "energy_nominal": PyCapsule_New(<void *> kr16_arc_hw_energy_nominal, b"kr16_models.kernel.energy_nominal(q[6],qd[6])->(E[2])", NULL),
     "ikine_nominal": PyCapsule_New(<void *> kr16_arc_hw_ikine_nominal, b"kr16_models.kernel.ikine_nominal(T[16],q_ref[6])->(solutions[48],valid[8],status[8])", NULL),
@@ -1576,6 +1578,131 @@ def friction_nominal(qd, *, out=None):
     elif count > 0:
         with nogil:
             kr16_arc_hw_friction_nominal_batch(count, qd_data, tau_data)
+    return tau_array
+
+
+def rne_nominal(q, qd, qdd, f_ext=None, *, out=None):
+    """Inverse dynamics by recursive Newton-Euler:
+
+    tau = M(q) qdd + C(q, qd) qd + Q(q) + friction(qd) - J(q)^T f_ext.
+    Specialised on the description's parameters, gravity, base, tool (compiled in).
+
+    Parameters
+    ----------
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    qd : array_like, shape (6,) or (N, 6)
+        Joint velocities (rad/s or m/s).
+    qdd : array_like, shape (6,) or (N, 6)
+        Joint accelerations (rad/s^2 or m/s^2).
+    f_ext : array_like, shape (6,) or (N, 6), optional
+        Wrench on the tool by the environment: force (N), moment about the tool point (N m), world frame; None for none.
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
+
+    Returns
+    -------
+    tau : ndarray, shape (6) or (N, 6)
+        Joint torques.
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
+    """
+    cdef Py_ssize_t count, other
+    cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+    cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
+    same_count(other, count, "qd", "q")
+    cdef cnp.ndarray qdd_array = as_states(qdd, 6, "qdd", &other)
+    same_count(other, count, "qdd", "q")
+    cdef cnp.ndarray f_ext_array
+    if f_ext is None:
+        f_ext_array = zero_states(-1, 6)
+    else:
+        f_ext_array = as_states(f_ext, 6, "f_ext", &other)
+        same_count(other, count, "f_ext", "q")
+    cdef PyObject *inputs[4]
+    inputs[0] = <PyObject *> q_array
+    inputs[1] = <PyObject *> qd_array
+    inputs[2] = <PyObject *> qdd_array
+    inputs[3] = <PyObject *> f_ext_array
+    cdef cnp.npy_intp tau_shape[2]
+    tau_shape[:] = [0, 6]
+    cdef cnp.ndarray tau_array = output(out, count, 1, tau_shape, inputs, 4, ("q", "qd", "qdd", "f_ext",))
+    cdef double *q_data = data(q_array)
+    cdef double *qd_data = data(qd_array)
+    cdef double *qdd_data = data(qdd_array)
+    cdef double *f_ext_data = data(f_ext_array)
+    cdef double *tau_data = data(tau_array)
+    cdef bint left_out = f_ext is None
+    if count < 0:
+        if left_out:
+            kr16_arc_hw_rne_no_wrench_nominal(q_data, qd_data, qdd_data, tau_data)
+        else:
+            kr16_arc_hw_rne_nominal(q_data, qd_data, qdd_data, f_ext_data, tau_data)
+    elif count > 0:
+        with nogil:
+            if left_out:
+                kr16_arc_hw_rne_no_wrench_nominal_batch(count, q_data, qd_data, qdd_data, tau_data)
+            else:
+                kr16_arc_hw_rne_nominal_batch(count, q_data, qd_data, qdd_data, f_ext_data, tau_data)
+    return tau_array
+
+
+def rne_no_wrench_nominal(q, qd, qdd, *, out=None):
+    """Inverse dynamics by recursive Newton-Euler, no wrench on the tool:
+
+    tau = M(q) qdd + C(q, qd) qd + Q(q) + friction(qd) (what rne computes when f_ext is left out).
+    Specialised on the description's parameters, gravity (compiled in).
+
+    Parameters
+    ----------
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    qd : array_like, shape (6,) or (N, 6)
+        Joint velocities (rad/s or m/s).
+    qdd : array_like, shape (6,) or (N, 6)
+        Joint accelerations (rad/s^2 or m/s^2).
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
+
+    Returns
+    -------
+    tau : ndarray, shape (6) or (N, 6)
+        Joint torques.
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
+    """
+    cdef Py_ssize_t count, other
+    cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+    cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
+    same_count(other, count, "qd", "q")
+    cdef cnp.ndarray qdd_array = as_states(qdd, 6, "qdd", &other)
+    same_count(other, count, "qdd", "q")
+    cdef PyObject *inputs[3]
+    inputs[0] = <PyObject *> q_array
+    inputs[1] = <PyObject *> qd_array
+    inputs[2] = <PyObject *> qdd_array
+    cdef cnp.npy_intp tau_shape[2]
+    tau_shape[:] = [0, 6]
+    cdef cnp.ndarray tau_array = output(out, count, 1, tau_shape, inputs, 3, ("q", "qd", "qdd",))
+    cdef double *q_data = data(q_array)
+    cdef double *qd_data = data(qd_array)
+    cdef double *qdd_data = data(qdd_array)
+    cdef double *tau_data = data(tau_array)
+    if count < 0:
+        kr16_arc_hw_rne_no_wrench_nominal(q_data, qd_data, qdd_data, tau_data)
+    elif count > 0:
+        with nogil:
+            kr16_arc_hw_rne_no_wrench_nominal_batch(count, q_data, qd_data, qdd_data, tau_data)
     return tau_array
 
 

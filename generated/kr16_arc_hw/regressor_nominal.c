@@ -15,7 +15,7 @@
  *   in  qd[6] (6, row-major, per state): joint velocities (rad/s or m/s)
  *   in  qdd[6] (6, row-major, per state): joint accelerations (rad/s^2 or m/s^2)
  *   out Y[504] (6x84, row-major, per state): regressor
- * Operations after CSE: 1797.
+ * Operations after CSE: 1796.
  */
 static inline KERNEL_MATH_INLINE void kr16_arc_hw_regressor_nominal_one(const double *restrict q, const double *restrict qd, const double *restrict qdd, double *restrict Y)
 {
@@ -97,7 +97,7 @@ static inline KERNEL_MATH_INLINE void kr16_arc_hw_regressor_nominal_one(const do
     const double t28 = -0.68*t14 + 1.36*t15 + t5;
     const double t29 = -t23 - t25;
     const double t30 = 0.68*s2;
-    const double t31 = 0.68*c2*qdd2 - t20*t30 - 9.81;
+    const double t31 = qdd2*t27 - t20*t30 - 9.81;
     const double t32 = c1*t4 - qdd2*t30 - 0.68*t17 - t20*t27 - t6;
     const double t33 = c2*t32 + s2*t31;
     const double t34 = c2*t31 - s2*t32;
@@ -1199,7 +1199,7 @@ KERNEL_MATH_AVX2_ABI static inline void kr16_arc_hw_regressor_nominal_four(const
     const kernel_v4 t28 = -0.68*t14 + 1.36*t15 + t5;
     const kernel_v4 t29 = -t23 - t25;
     const kernel_v4 t30 = 0.68*s2;
-    const kernel_v4 t31 = 0.68*c2*qdd2 - t20*t30 - 9.81;
+    const kernel_v4 t31 = qdd2*t27 - t20*t30 - 9.81;
     const kernel_v4 t32 = c1*t4 - qdd2*t30 - 0.68*t17 - t20*t27 - t6;
     const kernel_v4 t33 = c2*t32 + s2*t31;
     const kernel_v4 t34 = c2*t31 - s2*t32;

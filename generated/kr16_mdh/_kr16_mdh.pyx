@@ -17,7 +17,7 @@ cnp.import_array()
 #: What the generator knew about the robot: DH table, limits, speeds, parameters.
 METADATA = "{\"base\": [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]], \"convention\": \"modified\", \"description_sha256\": \"c98af84b635fa07376a727f9ed7a3a455d217c1da557deca230c9f007356201e\", \"gravity\": [0.0, 0.0, -9.81], \"inverse_kinematics\": {\"kind\": \"closed form (spherical wrist)\", \"reason\": \"six revolute joints with a spherical wrist: Paul's method, decoupled at the wrist centre, 8 branches\"}, \"joints\": [{\"a\": 0.0, \"alpha\": 0.0, \"d\": 0.675, \"max_accel\": 5.445427266222308, \"max_speed\": 2.722713633111154, \"name\": \"A1\", \"q_max\": 3.2288591161895095, \"q_min\": -3.2288591161895095, \"sign\": -1, \"theta\": 0.0, \"type\": \"revolute\"}, {\"a\": 0.26, \"alpha\": -1.5707963267948966, \"d\": 0.0, \"max_accel\": 5.445427266222308, \"max_speed\": 2.722713633111154, \"name\": \"A2\", \"q_max\": 0.6108652381980153, \"q_min\": -2.705260340591211, \"sign\": 1, \"theta\": 0.0, \"type\": \"revolute\"}, {\"a\": 0.68, \"alpha\": 0.0, \"d\": 0.0, \"max_accel\": 5.445427266222308, \"max_speed\": 2.722713633111154, \"name\": \"A3\", \"q_max\": 2.6878070480712677, \"q_min\": -2.2689280275926285, \"sign\": 1, \"theta\": 1.5707963267948966, \"type\": \"revolute\"}, {\"a\": 0.035, \"alpha\": 1.5707963267948966, \"d\": 0.67, \"max_accel\": 11.519173063162574, \"max_speed\": 5.759586531581287, \"name\": \"A4\", \"q_max\": 6.1086523819801535, \"q_min\": -6.1086523819801535, \"sign\": -1, \"theta\": 0.0, \"type\": \"revolute\"}, {\"a\": 0.0, \"alpha\": -1.5707963267948966, \"d\": 0.0, \"max_accel\": 11.519173063162574, \"max_speed\": 5.759586531581287, \"name\": \"A5\", \"q_max\": 2.2689280275926285, \"q_min\": -2.2689280275926285, \"sign\": 1, \"theta\": 0.0, \"type\": \"revolute\"}, {\"a\": 0.0, \"alpha\": 1.5707963267948966, \"d\": 0.0, \"max_accel\": 21.467549799530254, \"max_speed\": 10.733774899765127, \"name\": \"A6\", \"q_max\": 6.1086523819801535, \"q_min\": -6.1086523819801535, \"sign\": -1, \"theta\": 0.0, \"type\": \"revolute\"}], \"links\": [{\"Fc_neg\": 23.1, \"Fc_pos\": 23.1, \"Fv\": 5.929, \"Ia\": 7.1148, \"M\": 100.317, \"MX\": 8.27083, \"MY\": -0.771094, \"MZ\": -18.804, \"XX\": 8.34955, \"XY\": 0.0864844, \"XZ\": 0.184196, \"YY\": 10.0986, \"YZ\": -0.0525, \"ZZ\": 4.99031, \"gear_ratio\": 154.0}, {\"Fc_neg\": 23.1, \"Fc_pos\": 23.1, \"Fv\": 5.929, \"Ia\": 7.1148, \"M\": 30.49, \"MX\": 9.73115, \"MY\": -0.25, \"MZ\": -7.6225, \"XX\": 2.10514, \"XY\": 0.085, \"XZ\": 2.43279, \"YY\": 7.13659, \"YZ\": -0.0625, \"ZZ\": 5.36184, \"gear_ratio\": 154.0}, {\"Fc_neg\": 23.1, \"Fc_pos\": 23.1, \"Fv\": 5.929, \"Ia\": 7.1148, \"M\": 45.0276, \"MX\": 0.586733, \"MY\": 3.78583, \"MZ\": 0.555, \"XX\": 1.97265, \"XY\": -0.094052, \"XZ\": 0.0, \"YY\": 0.870043, \"YZ\": -0.1575, \"ZZ\": 1.50483, \"gear_ratio\": 154.0}, {\"Fc_neg\": 4.55, \"Fc_pos\": 4.55, \"Fv\": 0.99372, \"Ia\": 0.8281, \"M\": 12.5625, \"MX\": 0.0, \"MY\": -0.084, \"MZ\": -2.24574, \"XX\": 0.803595, \"XY\": 0.0, \"XZ\": 0.0, \"YY\": 0.795255, \"YZ\": 0.0, \"ZZ\": 0.0640006, \"gear_ratio\": 91.0}, {\"Fc_neg\": 4.55, \"Fc_pos\": 4.55, \"Fv\": 0.99372, \"Ia\": 0.8281, \"M\": 4.45713, \"MX\": 0.0, \"MY\": -0.264614, \"MZ\": 0.0, \"XX\": 0.0361169, \"XY\": 0.0, \"XZ\": 0.0, \"YY\": 0.0105222, \"YZ\": 0.0, \"ZZ\": 0.0364953, \"gear_ratio\": 91.0}, {\"Fc_neg\": 2.45, \"Fc_pos\": 2.45, \"Fv\": 0.28812, \"Ia\": 0.2401, \"M\": 1.45306, \"MX\": 0.0, \"MY\": 0.0, \"MZ\": 0.192398, \"XX\": 0.026444, \"XY\": 0.0, \"XZ\": 0.0, \"YY\": 0.026444, \"YZ\": 0.0, \"ZZ\": 0.00116921, \"gear_ratio\": 49.0}], \"name\": \"kr16_mdh\", \"snapped_angles\": [], \"sources\": {\"accelerations\": \"roboticsapi/kuka-kr-api software limits for the KR 16-2\", \"dynamics\": \"ESTIMATES, not KUKA data: KUKA publishes no link masses or inertias. Built from the geometry with simple solids scaled to a total mass of 235 kg; see docs/dynamic-parameters.md and tools/estimate_dynamics.py. Replace them with a payload, a parameter file or identification.\", \"geometry\": \"ROS-Industrial kuka_experimental, kuka_kr16_support/urdf/kr16_2_macro.xacro (joint origins and axes), cross-checked with roboticsapi/kuka-kr-api Kr16_2.java; the DH rows below reproduce that joint chain; the modified rows are checked against kr16.toml (tests/test_kr16_facts.py)\", \"limits\": \"kr16_2_macro.xacro (whose notes say they follow the KUKA data sheet)\", \"speeds\": \"kr16_2_macro.xacro (KUKA data sheet)\", \"tool\": \"frame 6 sits at the wrist point; the tool transform (0.158 m along z6) gives ROS-Industrial's tool0\"}, \"title\": \"KUKA KR 16-2 (modified DH)\", \"tool\": [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.158], [0.0, 0.0, 0.0, 1.0]]}"
 #: Argument layout of every kernel.
-KERNELS = "{\"accel\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"tau\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 84}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"qdd\", \"shape\": [6]}]}, \"accel_no_wrench\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"tau\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 84}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"qdd\", \"shape\": [6]}]}, \"accel_no_wrench_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"tau\", \"size\": 6}], \"outputs\": [{\"name\": \"qdd\", \"shape\": [6]}]}, \"accel_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"tau\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}], \"outputs\": [{\"name\": \"qdd\", \"shape\": [6]}]}, \"coriolis\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 84}], \"outputs\": [{\"name\": \"C\", \"shape\": [6, 6]}]}, \"coriolis_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}], \"outputs\": [{\"name\": \"C\", \"shape\": [6, 6]}]}, \"energy\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 84}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"E\", \"shape\": [2]}]}, \"energy_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}], \"outputs\": [{\"name\": \"E\", \"shape\": [2]}]}, \"fkine\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"T\", \"shape\": [4, 4]}]}, \"fkine_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"T\", \"shape\": [4, 4]}]}, \"friction\": {\"inputs\": [{\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 84}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}, \"friction_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"qd\", \"size\": 6}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}, \"gravload\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 84}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"Q\", \"shape\": [6]}]}, \"gravload_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"Q\", \"shape\": [6]}]}, \"ikine\": {\"inputs\": [{\"batched\": true, \"name\": \"T\", \"size\": 16}, {\"batched\": true, \"name\": \"q_ref\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"solutions\", \"shape\": [8, 6]}, {\"name\": \"valid\", \"shape\": [8]}, {\"name\": \"status\", \"shape\": [8]}]}, \"ikine_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"T\", \"size\": 16}, {\"batched\": true, \"name\": \"q_ref\", \"size\": 6}], \"outputs\": [{\"name\": \"solutions\", \"shape\": [8, 6]}, {\"name\": \"valid\", \"shape\": [8]}, {\"name\": \"status\", \"shape\": [8]}]}, \"inertia\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 84}], \"outputs\": [{\"name\": \"M\", \"shape\": [6, 6]}]}, \"inertia_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"M\", \"shape\": [6, 6]}]}, \"jacob0\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacob0_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacob_analytic\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacob_analytic_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacobe\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacobe_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jdot_qd\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"a\", \"shape\": [6]}]}, \"link_frames\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}], \"outputs\": [{\"name\": \"frames\", \"shape\": [6, 4, 4]}]}, \"link_frames_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"frames\", \"shape\": [6, 4, 4]}]}, \"pose_rpy\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"x\", \"shape\": [6]}]}, \"pose_rpy_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"x\", \"shape\": [6]}]}, \"regressor\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"Y\", \"shape\": [6, 84]}]}, \"regressor_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}], \"outputs\": [{\"name\": \"Y\", \"shape\": [6, 84]}]}, \"rne\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 84}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}, \"rne_no_wrench\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 84}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}, \"rne_no_wrench_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}, \"rne_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}}"
+KERNELS = "{\"accel\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"tau\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 84}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"qdd\", \"shape\": [6]}]}, \"accel_no_wrench\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"tau\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 84}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"qdd\", \"shape\": [6]}]}, \"accel_no_wrench_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"tau\", \"size\": 6}], \"outputs\": [{\"name\": \"qdd\", \"shape\": [6]}]}, \"accel_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"tau\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}], \"outputs\": [{\"name\": \"qdd\", \"shape\": [6]}]}, \"coriolis\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 84}], \"outputs\": [{\"name\": \"C\", \"shape\": [6, 6]}]}, \"coriolis_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}], \"outputs\": [{\"name\": \"C\", \"shape\": [6, 6]}]}, \"energy\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 84}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"E\", \"shape\": [2]}]}, \"energy_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}], \"outputs\": [{\"name\": \"E\", \"shape\": [2]}]}, \"fkine\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"T\", \"shape\": [4, 4]}]}, \"fkine_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"T\", \"shape\": [4, 4]}]}, \"friction\": {\"inputs\": [{\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 84}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}, \"friction_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"qd\", \"size\": 6}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}, \"gravload\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 84}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"Q\", \"shape\": [6]}]}, \"gravload_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"Q\", \"shape\": [6]}]}, \"ikine\": {\"inputs\": [{\"batched\": true, \"name\": \"T\", \"size\": 16}, {\"batched\": true, \"name\": \"q_ref\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"solutions\", \"shape\": [8, 6]}, {\"name\": \"valid\", \"shape\": [8]}, {\"name\": \"status\", \"shape\": [8]}]}, \"ikine_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"T\", \"size\": 16}, {\"batched\": true, \"name\": \"q_ref\", \"size\": 6}], \"outputs\": [{\"name\": \"solutions\", \"shape\": [8, 6]}, {\"name\": \"valid\", \"shape\": [8]}, {\"name\": \"status\", \"shape\": [8]}]}, \"inertia\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 84}], \"outputs\": [{\"name\": \"M\", \"shape\": [6, 6]}]}, \"inertia_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"M\", \"shape\": [6, 6]}]}, \"jacob0\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacob0_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacob_analytic\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacob_analytic_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacobe\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jacobe_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"J\", \"shape\": [6, 6]}]}, \"jdot_qd\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"a\", \"shape\": [6]}]}, \"jdot_qd_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}], \"outputs\": [{\"name\": \"a\", \"shape\": [6]}]}, \"link_frames\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}], \"outputs\": [{\"name\": \"frames\", \"shape\": [6, 4, 4]}]}, \"link_frames_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"frames\", \"shape\": [6, 4, 4]}]}, \"pose_rpy\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"x\", \"shape\": [6]}]}, \"pose_rpy_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}], \"outputs\": [{\"name\": \"x\", \"shape\": [6]}]}, \"regressor\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"Y\", \"shape\": [6, 84]}]}, \"regressor_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}], \"outputs\": [{\"name\": \"Y\", \"shape\": [6, 84]}]}, \"rne\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 84}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}, {\"batched\": false, \"name\": \"base\", \"size\": 16}, {\"batched\": false, \"name\": \"tool\", \"size\": 16}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}, \"rne_no_wrench\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}, {\"batched\": false, \"name\": \"parameters\", \"size\": 84}, {\"batched\": false, \"name\": \"gravity\", \"size\": 3}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}, \"rne_no_wrench_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}, \"rne_nominal\": {\"inputs\": [{\"batched\": true, \"name\": \"q\", \"size\": 6}, {\"batched\": true, \"name\": \"qd\", \"size\": 6}, {\"batched\": true, \"name\": \"qdd\", \"size\": 6}, {\"batched\": true, \"name\": \"f_ext\", \"size\": 6}], \"outputs\": [{\"name\": \"tau\", \"shape\": [6]}]}}"
 #: The single-state C kernels as function pointers, for C code written against this
 #: module (kr16_models._integrate); arguments in the order of KERNELS, the capsule
 #: named by the signature (kr16_models.naming.capsule_name).
@@ -46,15 +46,16 @@ CAPSULES = {
     "jacob0_nominal": PyCapsule_New(<void *> kr16_mdh_jacob0_nominal, b"kr16_models.kernel.jacob0_nominal(q[6])->(J[36])", NULL),
     "jacobe_nominal": PyCapsule_New(<void *> kr16_mdh_jacobe_nominal, b"kr16_models.kernel.jacobe_nominal(q[6])->(J[36])", NULL),
     "jacob_analytic_nominal": PyCapsule_New(<void *> kr16_mdh_jacob_analytic_nominal, b"kr16_models.kernel.jacob_analytic_nominal(q[6])->(J[36])", NULL),
+    "jdot_qd_nominal": PyCapsule_New(<void *> kr16_mdh_jdot_qd_nominal, b"kr16_models.kernel.jdot_qd_nominal(q[6],qd[6])->(a[6])", NULL),
     "inertia_nominal": PyCapsule_New(<void *> kr16_mdh_inertia_nominal, b"kr16_models.kernel.inertia_nominal(q[6])->(M[36])", NULL),
     "coriolis_nominal": PyCapsule_New(<void *> kr16_mdh_coriolis_nominal, b"kr16_models.kernel.coriolis_nominal(q[6],qd[6])->(C[36])", NULL),
     "gravload_nominal": PyCapsule_New(<void *> kr16_mdh_gravload_nominal, b"kr16_models.kernel.gravload_nominal(q[6])->(Q[6])", NULL),
     "friction_nominal": PyCapsule_New(<void *> kr16_mdh_friction_nominal, b"kr16_models.kernel.friction_nominal(qd[6])->(tau[6])", NULL),
     "rne_nominal": PyCapsule_New(<void *> kr16_mdh_rne_nominal, b"kr16_models.kernel.rne_nominal(q[6],qd[6],qdd[6],f_ext[6])->(tau[6])", NULL),
+    "rne_no_wrench_nominal": PyCapsule_New(<void *> kr16_mdh_rne_no_wrench_nominal, b"kr16_models.kernel.rne_no_wrench_nominal(q[6],qd[6],qdd[6])->(tau[6])", NULL),
     "regressor_nominal": PyCapsule_New(<void *> kr16_mdh_regressor_nominal, b"kr16_models.kernel.regressor_nominal(q[6],qd[6],qdd[6])->(Y[504])", NULL),
     "energy_nominal": PyCapsule_New(<void *> kr16_mdh_energy_nominal, b"kr16_models.kernel.energy_nominal(q[6],qd[6])->(E[2])", NULL),
     "ikine_nominal": PyCapsule_New(<void *> kr16_mdh_ikine_nominal, b"kr16_models.kernel.ikine_nominal(T[16],q_ref[6])->(solutions[48],valid[8],status[8])", NULL),
-    "rne_no_wrench_nominal": PyCapsule_New(<void *> kr16_mdh_rne_no_wrench_nominal, b"kr16_models.kernel.rne_no_wrench_nominal(q[6],qd[6],qdd[6])->(tau[6])", NULL),
     "accel_nominal": PyCapsule_New(<void *> kr16_mdh_accel_nominal, b"kr16_models.kernel.accel_nominal(q[6],qd[6],tau[6],f_ext[6])->(qdd[6])", NULL),
     "accel_no_wrench_nominal": PyCapsule_New(<void *> kr16_mdh_accel_no_wrench_nominal, b"kr16_models.kernel.accel_no_wrench_nominal(q[6],qd[6],tau[6])->(qdd[6])", NULL),
 }
@@ -1239,7 +1240,6 @@ def pose_rpy_nominal(q, *, out=None):
 def jacob0_nominal(q, *, out=None):
     """Geometric Jacobian in the world frame: [v; w] = J0(q) qd.
 
-    The flange's, moved to the tool point.
     Specialised on the description's base, tool (compiled in).
 
     Parameters
@@ -1281,7 +1281,6 @@ def jacob0_nominal(q, *, out=None):
 def jacobe_nominal(q, *, out=None):
     """Geometric Jacobian in the tool frame: [v; w]_tool = Je(q) qd.
 
-    The flange's, moved to the tool point.
     Specialised on the description's tool (compiled in).
 
     Parameters
@@ -1324,7 +1323,6 @@ def jacob_analytic_nominal(q, *, out=None):
     """Analytic Jacobian for (x, y, z, roll, pitch, yaw) rates: blockdiag(I, E^-1) J0;
 
     singular at pitch = +-pi/2.
-    The flange's, moved to the tool point.
     Specialised on the description's base, tool (compiled in).
 
     Parameters
@@ -1361,6 +1359,53 @@ def jacob_analytic_nominal(q, *, out=None):
         with nogil:
             kr16_mdh_jacob_analytic_nominal_batch(count, q_data, J_data)
     return J_array
+
+
+def jdot_qd_nominal(q, qd, *, out=None):
+    """J0_dot(q, qd) qd in the world frame (tool acceleration at qdd = 0).
+
+    Specialised on the description's base, tool (compiled in).
+
+    Parameters
+    ----------
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    qd : array_like, shape (6,) or (N, 6)
+        Joint velocities (rad/s or m/s).
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
+
+    Returns
+    -------
+    a : ndarray, shape (6) or (N, 6)
+        Linear (m/s^2) then angular (rad/s^2).
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
+    """
+    cdef Py_ssize_t count, other
+    cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+    cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
+    same_count(other, count, "qd", "q")
+    cdef PyObject *inputs[2]
+    inputs[0] = <PyObject *> q_array
+    inputs[1] = <PyObject *> qd_array
+    cdef cnp.npy_intp a_shape[2]
+    a_shape[:] = [0, 6]
+    cdef cnp.ndarray a_array = output(out, count, 1, a_shape, inputs, 2, ("q", "qd",))
+    cdef double *q_data = data(q_array)
+    cdef double *qd_data = data(qd_array)
+    cdef double *a_data = data(a_array)
+    if count < 0:
+        kr16_mdh_jdot_qd_nominal(q_data, qd_data, a_data)
+    elif count > 0:
+        with nogil:
+            kr16_mdh_jdot_qd_nominal_batch(count, q_data, qd_data, a_data)
+    return a_array
 
 
 def inertia_nominal(q, *, out=None):
@@ -1607,6 +1652,60 @@ def rne_nominal(q, qd, qdd, f_ext=None, *, out=None):
     return tau_array
 
 
+def rne_no_wrench_nominal(q, qd, qdd, *, out=None):
+    """Inverse dynamics by recursive Newton-Euler, no wrench on the tool:
+
+    tau = M(q) qdd + C(q, qd) qd + Q(q) + friction(qd) (what rne computes when f_ext is left out).
+    Specialised on the description's parameters, gravity (compiled in).
+
+    Parameters
+    ----------
+    q : array_like, shape (6,) or (N, 6)
+        Joint positions (rad or m).
+    qd : array_like, shape (6,) or (N, 6)
+        Joint velocities (rad/s or m/s).
+    qdd : array_like, shape (6,) or (N, 6)
+        Joint accelerations (rad/s^2 or m/s^2).
+    out : ndarray, optional
+        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
+        input: the result is written into it and it is returned.
+
+    Returns
+    -------
+    tau : ndarray, shape (6) or (N, 6)
+        Joint torques.
+
+    Notes
+    -----
+    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
+    states stacks them along a first axis and returns one result per state; the
+    GIL is released while the batch runs.
+    """
+    cdef Py_ssize_t count, other
+    cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+    cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
+    same_count(other, count, "qd", "q")
+    cdef cnp.ndarray qdd_array = as_states(qdd, 6, "qdd", &other)
+    same_count(other, count, "qdd", "q")
+    cdef PyObject *inputs[3]
+    inputs[0] = <PyObject *> q_array
+    inputs[1] = <PyObject *> qd_array
+    inputs[2] = <PyObject *> qdd_array
+    cdef cnp.npy_intp tau_shape[2]
+    tau_shape[:] = [0, 6]
+    cdef cnp.ndarray tau_array = output(out, count, 1, tau_shape, inputs, 3, ("q", "qd", "qdd",))
+    cdef double *q_data = data(q_array)
+    cdef double *qd_data = data(qd_array)
+    cdef double *qdd_data = data(qdd_array)
+    cdef double *tau_data = data(tau_array)
+    if count < 0:
+        kr16_mdh_rne_no_wrench_nominal(q_data, qd_data, qdd_data, tau_data)
+    elif count > 0:
+        with nogil:
+            kr16_mdh_rne_no_wrench_nominal_batch(count, q_data, qd_data, qdd_data, tau_data)
+    return tau_array
+
+
 def regressor_nominal(q, qd, qdd, *, out=None):
     """Regressor Y(q, qd, qdd): tau = Y pi, linear in the parameters
 
@@ -1765,60 +1864,6 @@ def ikine_nominal(T, q_ref):
         with nogil:
             kr16_mdh_ikine_nominal_batch(count, T_data, q_ref_data, solutions_data, valid_data, status_data)
     return solutions_array, valid_array, status_array
-
-
-def rne_no_wrench_nominal(q, qd, qdd, *, out=None):
-    """Inverse dynamics by recursive Newton-Euler, no wrench on the tool:
-
-    tau = M(q) qdd + C(q, qd) qd + Q(q) + friction(qd) (what rne computes when f_ext is left out).
-    Specialised on the description's parameters, gravity (compiled in).
-
-    Parameters
-    ----------
-    q : array_like, shape (6,) or (N, 6)
-        Joint positions (rad or m).
-    qd : array_like, shape (6,) or (N, 6)
-        Joint velocities (rad/s or m/s).
-    qdd : array_like, shape (6,) or (N, 6)
-        Joint accelerations (rad/s^2 or m/s^2).
-    out : ndarray, optional
-        Float64, C-contiguous, writeable, of the result's shape and sharing no memory with an
-        input: the result is written into it and it is returned.
-
-    Returns
-    -------
-    tau : ndarray, shape (6) or (N, 6)
-        Joint torques.
-
-    Notes
-    -----
-    Inputs are read as float64 (lists and other dtypes are converted). A batch of N
-    states stacks them along a first axis and returns one result per state; the
-    GIL is released while the batch runs.
-    """
-    cdef Py_ssize_t count, other
-    cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
-    cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
-    same_count(other, count, "qd", "q")
-    cdef cnp.ndarray qdd_array = as_states(qdd, 6, "qdd", &other)
-    same_count(other, count, "qdd", "q")
-    cdef PyObject *inputs[3]
-    inputs[0] = <PyObject *> q_array
-    inputs[1] = <PyObject *> qd_array
-    inputs[2] = <PyObject *> qdd_array
-    cdef cnp.npy_intp tau_shape[2]
-    tau_shape[:] = [0, 6]
-    cdef cnp.ndarray tau_array = output(out, count, 1, tau_shape, inputs, 3, ("q", "qd", "qdd",))
-    cdef double *q_data = data(q_array)
-    cdef double *qd_data = data(qd_array)
-    cdef double *qdd_data = data(qdd_array)
-    cdef double *tau_data = data(tau_array)
-    if count < 0:
-        kr16_mdh_rne_no_wrench_nominal(q_data, qd_data, qdd_data, tau_data)
-    elif count > 0:
-        with nogil:
-            kr16_mdh_rne_no_wrench_nominal_batch(count, q_data, qd_data, qdd_data, tau_data)
-    return tau_array
 
 
 def accel_nominal(q, qd, tau, f_ext=None, *, out=None):

@@ -13,7 +13,7 @@
  *
  *   in  q[6] (6, row-major, per state): joint positions (rad or m)
  *   out x[6] (6, row-major, per state): position (m), rpy (rad)
- * Operations after CSE: 124.
+ * Operations after CSE: 121.
  */
 static inline KERNEL_MATH_INLINE void kr16_mdh_pose_rpy_nominal_one(const double *restrict q, double *restrict x)
 {
@@ -43,46 +43,53 @@ static inline KERNEL_MATH_INLINE void kr16_mdh_pose_rpy_nominal_one(const double
     const double c6 = cos_0[4];
     const double s23 = sin_0[5];
     const double c23 = cos_0[5];
-    const double t0 = 0.68*c2;
-    const double t1 = 0.67*c23;
-    const double t2 = c23*c5;
-    const double t3 = 0.158*c1;
-    const double t4 = s4*s5;
-    const double t5 = 0.158*s1;
-    const double t6 = c1*c4;
-    const double t7 = c5*s23;
-    const double t8 = c23*s5;
-    const double t9 = c4*t8;
-    const double t10 = s23*s4;
-    const double t11 = s1*t10 + t6;
-    const double t12 = c5*s4;
-    const double t13 = -c1*t12 + c4*s1*t7 + s1*t8;
-    const double t14 = c6*t13 - s6*t11;
-    const double t15 = -c1*t10 + c4*s1;
-    const double t16 = -c1*t8 - s1*t12 - t6*t7;
-    const double t17 = c6*t16 - s6*t15;
-    const double t18 = sqrt(t14*t14 + t17*t17);
-    const double t19 = t18 < 1e-12;
-    const double t20 = c23*s4;
-    const double t21 = -c4*t2 + s23*s5;
+    const double t0 = -0.035*c23 - 0.68*s2 - 0.67*s23 + 0.675;
+    const double t1 = 0.68*c2;
+    const double t2 = 0.67*c23;
+    const double t3 = -0.035*c1*s23 + c1*t1 + c1*t2 + 0.26*c1;
+    const double t4 = 0.035*s1*s23 - s1*t1 - s1*t2 - 0.26*s1;
+    const double t5 = c5*s23;
+    const double t6 = c23*s5;
+    const double t7 = -c4*t6 - t5;
+    const double t8 = s4*s5;
+    const double t9 = c1*c4;
+    const double t10 = c1*c23*c5 - s1*t8 - s23*s5*t9;
+    const double t11 = c23*c5;
+    const double t12 = -c1*t8 + c4*s1*s23*s5 - s1*t11;
+    const double t14 = c23*s4;
+    const double t15 = -c4*t11 + s23*s5;
+    const double t16 = -c6*t14 + s6*t15;
+    const double t17 = s23*s4;
+    const double t18 = s1*t17 + t9;
+    const double t19 = c5*s4;
+    const double t20 = -c1*t19 + c4*s1*t5 + s1*t6;
+    const double t21 = c6*t18 + s6*t20;
+    const double t22 = -c1*t17 + c4*s1;
+    const double t23 = -c1*t6 - s1*t19 - t5*t9;
+    const double t24 = c6*t22 + s6*t23;
+    const double t26 = c6*t15 + s6*t14;
+    const double t27 = c6*t20 - s6*t18;
+    const double t28 = c6*t23 - s6*t22;
+    const double t38 = sqrt(t27*t27 + t28*t28);
+    const double t39 = t38 < 1e-12;
     /* 4 atan2, 4 per call (kernel_math.h). */
     double atan2_0[4];
-    kernel_atan2_4(4, -c6*t20 + s6*t21, -c6*t21 - s6*t20, t14, -c6*t15 - s6*t16, -t7 - t9, t18, t17, c6*t11 + s6*t13, atan2_0);
-    x[0] = -0.035*c1*s23 + c1*t0 + c1*t1 + 0.26*c1 - 0.158*s23*s5*t6 + t2*t3 - t4*t5;
-    x[1] = 0.158*c4*s1*s23*s5 + 0.035*s1*s23 - s1*t0 - s1*t1 - 0.26*s1 - t2*t5 - t3*t4;
-    x[2] = -0.035*c23 - 0.68*s2 - 0.67*s23 - 0.158*t7 - 0.158*t9 + 0.675;
-    x[3] = ((t19) ? (
+    kernel_atan2_4(4, t16, -t26, -t24, t27, t7, t38, t21, t28, atan2_0);
+    x[0] = 0.158*t10 + t3;
+    x[1] = 0.158*t12 + t4;
+    x[2] = t0 + 0.158*t7;
+    x[3] = ((t39) ? (
    0.0
 )
 : (
    atan2_0[0]
 ));
     x[4] = atan2_0[1];
-    x[5] = ((t19) ? (
-   atan2_0[3]
+    x[5] = ((t39) ? (
+   atan2_0[2]
 )
 : (
-   atan2_0[2]
+   atan2_0[3]
 ));
 }
 
@@ -143,36 +150,43 @@ KERNEL_MATH_AVX2_ABI static inline void kr16_mdh_pose_rpy_nominal_four(const dou
     const kernel_v4 c6 = cos_0[4];
     const kernel_v4 s23 = sin_0[5];
     const kernel_v4 c23 = cos_0[5];
-    const kernel_v4 t0 = 0.68*c2;
-    const kernel_v4 t1 = 0.67*c23;
-    const kernel_v4 t2 = c23*c5;
-    const kernel_v4 t3 = 0.158*c1;
-    const kernel_v4 t4 = s4*s5;
-    const kernel_v4 t5 = 0.158*s1;
-    const kernel_v4 t6 = c1*c4;
-    const kernel_v4 t7 = c5*s23;
-    const kernel_v4 t8 = c23*s5;
-    const kernel_v4 t9 = c4*t8;
-    const kernel_v4 t10 = s23*s4;
-    const kernel_v4 t11 = s1*t10 + t6;
-    const kernel_v4 t12 = c5*s4;
-    const kernel_v4 t13 = -c1*t12 + c4*s1*t7 + s1*t8;
-    const kernel_v4 t14 = c6*t13 - s6*t11;
-    const kernel_v4 t15 = -c1*t10 + c4*s1;
-    const kernel_v4 t16 = -c1*t8 - s1*t12 - t6*t7;
-    const kernel_v4 t17 = c6*t16 - s6*t15;
-    const kernel_v4 t18 = kernel_v4_sqrt(t14*t14 + t17*t17);
-    const kernel_m4 t19 = (t18 < 1e-12);
-    const kernel_v4 t20 = c23*s4;
-    const kernel_v4 t21 = -c4*t2 + s23*s5;
+    const kernel_v4 t0 = -0.035*c23 - 0.68*s2 - 0.67*s23 + 0.675;
+    const kernel_v4 t1 = 0.68*c2;
+    const kernel_v4 t2 = 0.67*c23;
+    const kernel_v4 t3 = -0.035*c1*s23 + c1*t1 + c1*t2 + 0.26*c1;
+    const kernel_v4 t4 = 0.035*s1*s23 - s1*t1 - s1*t2 - 0.26*s1;
+    const kernel_v4 t5 = c5*s23;
+    const kernel_v4 t6 = c23*s5;
+    const kernel_v4 t7 = -c4*t6 - t5;
+    const kernel_v4 t8 = s4*s5;
+    const kernel_v4 t9 = c1*c4;
+    const kernel_v4 t10 = c1*c23*c5 - s1*t8 - s23*s5*t9;
+    const kernel_v4 t11 = c23*c5;
+    const kernel_v4 t12 = -c1*t8 + c4*s1*s23*s5 - s1*t11;
+    const kernel_v4 t14 = c23*s4;
+    const kernel_v4 t15 = -c4*t11 + s23*s5;
+    const kernel_v4 t16 = -c6*t14 + s6*t15;
+    const kernel_v4 t17 = s23*s4;
+    const kernel_v4 t18 = s1*t17 + t9;
+    const kernel_v4 t19 = c5*s4;
+    const kernel_v4 t20 = -c1*t19 + c4*s1*t5 + s1*t6;
+    const kernel_v4 t21 = c6*t18 + s6*t20;
+    const kernel_v4 t22 = -c1*t17 + c4*s1;
+    const kernel_v4 t23 = -c1*t6 - s1*t19 - t5*t9;
+    const kernel_v4 t24 = c6*t22 + s6*t23;
+    const kernel_v4 t26 = c6*t15 + s6*t14;
+    const kernel_v4 t27 = c6*t20 - s6*t18;
+    const kernel_v4 t28 = c6*t23 - s6*t22;
+    const kernel_v4 t38 = kernel_v4_sqrt(t27*t27 + t28*t28);
+    const kernel_m4 t39 = (t38 < 1e-12);
     kernel_v4 atan2_0[4];
-    atan2_0[0] = kernel_v4_atan2(-c6*t20 + s6*t21, -t7 - t9);
-    atan2_0[1] = kernel_v4_atan2(-c6*t21 - s6*t20, t18);
-    atan2_0[2] = kernel_v4_atan2(t14, t17);
-    atan2_0[3] = kernel_v4_atan2(-c6*t15 - s6*t16, c6*t11 + s6*t13);
-    kernel_v4_store4(x + 0, 6, -0.035*c1*s23 + c1*t0 + c1*t1 + 0.26*c1 - 0.158*s23*s5*t6 + t2*t3 - t4*t5, 0.158*c4*s1*s23*s5 + 0.035*s1*s23 - s1*t0 - s1*t1 - 0.26*s1 - t2*t5 - t3*t4, -0.035*c23 - 0.68*s2 - 0.67*s23 - 0.158*t7 - 0.158*t9 + 0.675, kernel_v4_select(t19, kernel_v4_set1(0.0), atan2_0[0]));
+    atan2_0[0] = kernel_v4_atan2(t16, t7);
+    atan2_0[1] = kernel_v4_atan2(-t26, t38);
+    atan2_0[2] = kernel_v4_atan2(-t24, t21);
+    atan2_0[3] = kernel_v4_atan2(t27, t28);
+    kernel_v4_store4(x + 0, 6, 0.158*t10 + t3, 0.158*t12 + t4, t0 + 0.158*t7, kernel_v4_select(t39, kernel_v4_set1(0.0), atan2_0[0]));
     kernel_v4_store(x + 4, 6, atan2_0[1]);
-    kernel_v4_store(x + 5, 6, kernel_v4_select(t19, atan2_0[3], atan2_0[2]));
+    kernel_v4_store(x + 5, 6, kernel_v4_select(t39, atan2_0[2], atan2_0[3]));
 }
 
 /* Four states per call of the four-state function; the last count % 4 states through it too,

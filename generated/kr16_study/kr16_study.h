@@ -66,14 +66,14 @@ void kr16_study_friction_nominal(const double *restrict qd, double *restrict tau
 void kr16_study_friction_nominal_batch(size_t count, const double *restrict qd, double *restrict tau);
 void kr16_study_rne_nominal(const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict f_ext, double *restrict tau);
 void kr16_study_rne_nominal_batch(size_t count, const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict f_ext, double *restrict tau);
+void kr16_study_rne_no_wrench_nominal(const double *restrict q, const double *restrict qd, const double *restrict qdd, double *restrict tau);
+void kr16_study_rne_no_wrench_nominal_batch(size_t count, const double *restrict q, const double *restrict qd, const double *restrict qdd, double *restrict tau);
 void kr16_study_regressor_nominal(const double *restrict q, const double *restrict qd, const double *restrict qdd, double *restrict Y);
 void kr16_study_regressor_nominal_batch(size_t count, const double *restrict q, const double *restrict qd, const double *restrict qdd, double *restrict Y);
 void kr16_study_energy_nominal(const double *restrict q, const double *restrict qd, double *restrict E);
 void kr16_study_energy_nominal_batch(size_t count, const double *restrict q, const double *restrict qd, double *restrict E);
 void kr16_study_ikine_nominal(const double *restrict T, const double *restrict q_ref, double *restrict solutions, double *restrict valid, double *restrict status);
 void kr16_study_ikine_nominal_batch(size_t count, const double *restrict T, const double *restrict q_ref, double *restrict solutions, double *restrict valid, double *restrict status);
-void kr16_study_rne_no_wrench_nominal(const double *restrict q, const double *restrict qd, const double *restrict qdd, double *restrict tau);
-void kr16_study_rne_no_wrench_nominal_batch(size_t count, const double *restrict q, const double *restrict qd, const double *restrict qdd, double *restrict tau);
 int kr16_study_accel_nominal(const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, double *restrict qdd);
 void kr16_study_accel_nominal_batch(size_t count, const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, double *restrict qdd);
 int kr16_study_accel_no_wrench_nominal(const double *restrict q, const double *restrict qd, const double *restrict tau, double *restrict qdd);

@@ -12,7 +12,7 @@
  *
  *   in  q[6] (6, row-major, per state): joint positions (rad or m)
  *   out T[16] (4x4, row-major, per state): tool pose
- * Operations after CSE: 92.
+ * Operations after CSE: 91.
  */
 static inline KERNEL_MATH_INLINE void ur5_fkine_nominal_one(const double *restrict q, double *restrict T)
 {
@@ -42,31 +42,42 @@ static inline KERNEL_MATH_INLINE void ur5_fkine_nominal_one(const double *restri
     const double c23 = cos_0[4];
     const double s234 = sin_0[5];
     const double c234 = cos_0[5];
-    const double t0 = c1*s234;
-    const double t1 = s1*s5;
-    const double t2 = c1*c5;
-    const double t3 = c234*t2 + t1;
-    const double t4 = c1*s5;
-    const double t5 = c234*t4;
-    const double t6 = 0.425*c2;
-    const double t7 = 0.39225*c23;
-    const double t8 = s1*s234;
-    const double t9 = c234*c5*s1 - t4;
-    const double t10 = c234*t1;
-    const double t11 = c5*s234;
-    const double t12 = s234*s5;
-    T[0] = c6*t3 - s6*t0;
-    T[1] = -c6*t0 - s6*t3;
-    T[2] = c5*s1 - t5;
-    T[3] = 0.09465*c1*s234 - c1*t6 - c1*t7 + 0.0823*c5*s1 + 0.10915*s1 - 0.0823*t5;
-    T[4] = c6*t9 - s6*t8;
-    T[5] = -c6*t8 - s6*t9;
-    T[6] = -t10 - t2;
-    T[7] = -0.10915*c1 + 0.09465*s1*s234 - s1*t6 - s1*t7 - 0.0823*t10 - 0.0823*t2;
-    T[8] = c234*s6 + c6*t11;
-    T[9] = c234*c6 - s6*t11;
-    T[10] = -t12;
-    T[11] = -0.09465*c234 - 0.425*s2 - 0.39225*s23 - 0.0823*t12 + 0.089159;
+    const double t0 = s234*s5;
+    const double t1 = c1*s5;
+    const double t2 = c234*t1;
+    const double t3 = c5*s1 - t2;
+    const double t4 = c1*c5;
+    const double t5 = s1*s5;
+    const double t6 = c234*t5;
+    const double t7 = -t4 - t6;
+    const double t9 = c6*s234;
+    const double t10 = c234*s6 + c5*t9;
+    const double t11 = s234*s6;
+    const double t12 = c234*t4 + t5;
+    const double t13 = -c1*t11 + c6*t12;
+    const double t14 = c234*c5*s1 - t1;
+    const double t15 = c6*t14 - s1*t11;
+    const double t17 = c234*c6 - c5*t11;
+    const double t18 = -c1*t9 - s6*t12;
+    const double t19 = -s1*t9 - s6*t14;
+    const double t21 = -0.09465*c234 - 0.425*s2 - 0.39225*s23 - 0.0823*t0 + 0.089159;
+    const double t22 = 0.425*c2;
+    const double t23 = 0.39225*c23;
+    const double t24 = 0.09465*c1*s234 - c1*t22 - c1*t23 + 0.0823*c5*s1 + 0.10915*s1 - 0.0823*t2;
+    const double t25 = -0.10915*c1 + 0.09465*s1*s234 - s1*t22 - s1*t23 - 0.0823*t4 - 0.0823*t6;
+    const double t29 = -t0;
+    T[0] = t13;
+    T[1] = t18;
+    T[2] = t3;
+    T[3] = t24;
+    T[4] = t15;
+    T[5] = t19;
+    T[6] = t7;
+    T[7] = t25;
+    T[8] = t10;
+    T[9] = t17;
+    T[10] = t29;
+    T[11] = t21;
     T[12] = 0.0;
     T[13] = 0.0;
     T[14] = 0.0;
@@ -130,22 +141,33 @@ KERNEL_MATH_AVX2_ABI static inline void ur5_fkine_nominal_four(const double *res
     const kernel_v4 c23 = cos_0[4];
     const kernel_v4 s234 = sin_0[5];
     const kernel_v4 c234 = cos_0[5];
-    const kernel_v4 t0 = c1*s234;
-    const kernel_v4 t1 = s1*s5;
-    const kernel_v4 t2 = c1*c5;
-    const kernel_v4 t3 = c234*t2 + t1;
-    const kernel_v4 t4 = c1*s5;
-    const kernel_v4 t5 = c234*t4;
-    const kernel_v4 t6 = 0.425*c2;
-    const kernel_v4 t7 = 0.39225*c23;
-    const kernel_v4 t8 = s1*s234;
-    const kernel_v4 t9 = c234*c5*s1 - t4;
-    const kernel_v4 t10 = c234*t1;
-    const kernel_v4 t11 = c5*s234;
-    const kernel_v4 t12 = s234*s5;
-    kernel_v4_store4(T + 0, 16, c6*t3 - s6*t0, -c6*t0 - s6*t3, c5*s1 - t5, 0.09465*c1*s234 - c1*t6 - c1*t7 + 0.0823*c5*s1 + 0.10915*s1 - 0.0823*t5);
-    kernel_v4_store4(T + 4, 16, c6*t9 - s6*t8, -c6*t8 - s6*t9, -t10 - t2, -0.10915*c1 + 0.09465*s1*s234 - s1*t6 - s1*t7 - 0.0823*t10 - 0.0823*t2);
-    kernel_v4_store4(T + 8, 16, c234*s6 + c6*t11, c234*c6 - s6*t11, -t12, -0.09465*c234 - 0.425*s2 - 0.39225*s23 - 0.0823*t12 + 0.089159);
+    const kernel_v4 t0 = s234*s5;
+    const kernel_v4 t1 = c1*s5;
+    const kernel_v4 t2 = c234*t1;
+    const kernel_v4 t3 = c5*s1 - t2;
+    const kernel_v4 t4 = c1*c5;
+    const kernel_v4 t5 = s1*s5;
+    const kernel_v4 t6 = c234*t5;
+    const kernel_v4 t7 = -t4 - t6;
+    const kernel_v4 t9 = c6*s234;
+    const kernel_v4 t10 = c234*s6 + c5*t9;
+    const kernel_v4 t11 = s234*s6;
+    const kernel_v4 t12 = c234*t4 + t5;
+    const kernel_v4 t13 = -c1*t11 + c6*t12;
+    const kernel_v4 t14 = c234*c5*s1 - t1;
+    const kernel_v4 t15 = c6*t14 - s1*t11;
+    const kernel_v4 t17 = c234*c6 - c5*t11;
+    const kernel_v4 t18 = -c1*t9 - s6*t12;
+    const kernel_v4 t19 = -s1*t9 - s6*t14;
+    const kernel_v4 t21 = -0.09465*c234 - 0.425*s2 - 0.39225*s23 - 0.0823*t0 + 0.089159;
+    const kernel_v4 t22 = 0.425*c2;
+    const kernel_v4 t23 = 0.39225*c23;
+    const kernel_v4 t24 = 0.09465*c1*s234 - c1*t22 - c1*t23 + 0.0823*c5*s1 + 0.10915*s1 - 0.0823*t2;
+    const kernel_v4 t25 = -0.10915*c1 + 0.09465*s1*s234 - s1*t22 - s1*t23 - 0.0823*t4 - 0.0823*t6;
+    const kernel_v4 t29 = -t0;
+    kernel_v4_store4(T + 0, 16, t13, t18, t3, t24);
+    kernel_v4_store4(T + 4, 16, t15, t19, t7, t25);
+    kernel_v4_store4(T + 8, 16, t10, t17, t29, t21);
     kernel_v4_store4(T + 12, 16, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(1.0));
 }
 
