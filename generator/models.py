@@ -40,6 +40,11 @@ def _substitution(values: dict):
     return substitute
 
 
+def _specialised_doc(doc: str, constant) -> str:
+    """The doc of a derivation specialised on the description's ``constant`` inputs."""
+    return doc.rstrip() + f"\nSpecialised on the description's {', '.join(constant)} (compiled in)."
+
+
 def _joint_metadata(joint) -> dict:
     """One joint as the runtime reads it: its DH row, or in the chain form its origin (pose in
     the parent link frame, 4x4) and axis, with the DH fields null."""
@@ -256,13 +261,23 @@ class Models:
         def specialise(derivation):
             outputs = tuple(replace(a, entries=tuple(substitute(sp.sympify(e)) for e in a.entries))
                             for a in derivation.outputs)
-            doc = (derivation.doc.rstrip() + "\nSpecialised on the description's "
-                   f"{', '.join(constant)} (compiled in).")
-            return Kernel(f"{kernel.name}_nominal", doc, inputs, outputs,
+            return Kernel(f"{kernel.name}_nominal", _specialised_doc(derivation.doc, constant),
+                          inputs, outputs,
                           left_out=kernel.left_out and f"{kernel.left_out}_nominal")
 
         first, *others = map(specialise, kernel.specialised_derivations or kernel.derivations())
         return replace(first, alternatives=tuple(others))
+
+    @staticmethod
+    def specialised_as(specialised: Kernel, derivation: Kernel) -> Kernel:
+        """``specialised`` (a kernel's specialised variant, from :meth:`specialised`) as the
+        specialisation of ``derivation``, one derivation of the general kernel: its doc says
+        which (the code substituted into the general kernel's straight-line code is that
+        derivation's)."""
+        constant = [a.name for a in derivation.inputs
+                    if a.name not in {b.name for b in specialised.inputs}]
+        return replace(specialised, doc=_specialised_doc(derivation.doc, constant),
+                       alternatives=(), specialised_derivations=())
 
     @property
     def inverse_kinematics_kind(self) -> str:

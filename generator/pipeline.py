@@ -105,8 +105,8 @@ def _generate(description: Description, progress: Progress | None) -> dict:
             code = cheapest(kernel, models.symbols.q)
             # Its own CSE, or the general kernel's straight-line code with the numbers put in,
             # whichever is shorter (the first of equals).
-            code = min((code, substituted(general, kernel, nominal)),
-                       key=lambda c: c.operation_count)
+            put_in = substituted(general, models.specialised_as(kernel, general.kernel), nominal)
+            code = min((code, put_in), key=lambda c: c.operation_count)
         kernel_by_name[kernel.name], chosen[kernel.name] = kernel, code
         if worth_specialising(code, general):
             specialised.append(code)

@@ -1240,6 +1240,7 @@ def pose_rpy_nominal(q, *, out=None):
 def jacob0_nominal(q, *, out=None):
     """Geometric Jacobian in the world frame: [v; w] = J0(q) qd.
 
+    The flange's, moved to the tool point.
     Specialised on the description's base, tool (compiled in).
 
     Parameters
@@ -1281,6 +1282,7 @@ def jacob0_nominal(q, *, out=None):
 def jacobe_nominal(q, *, out=None):
     """Geometric Jacobian in the tool frame: [v; w]_tool = Je(q) qd.
 
+    The flange's, moved to the tool point.
     Specialised on the description's tool (compiled in).
 
     Parameters
@@ -1323,6 +1325,7 @@ def jacob_analytic_nominal(q, *, out=None):
     """Analytic Jacobian for (x, y, z, roll, pitch, yaw) rates: blockdiag(I, E^-1) J0;
 
     singular at pitch = +-pi/2.
+    The flange's, moved to the tool point.
     Specialised on the description's base, tool (compiled in).
 
     Parameters
@@ -1364,6 +1367,7 @@ def jacob_analytic_nominal(q, *, out=None):
 def jdot_qd_nominal(q, qd, *, out=None):
     """J0_dot(q, qd) qd in the world frame (tool acceleration at qdd = 0).
 
+    The flange's, moved to the tool point.
     Specialised on the description's base, tool (compiled in).
 
     Parameters

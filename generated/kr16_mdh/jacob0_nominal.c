@@ -8,6 +8,7 @@
 
 /*
  * Geometric Jacobian in the world frame: [v; w] = J0(q) qd.
+ * The flange's, moved to the tool point.
  * Specialised on the description's base, tool (compiled in).
  *
  *   in  q[6] (6, row-major, per state): joint positions (rad or m)

@@ -9,6 +9,7 @@
 /*
  * Analytic Jacobian for (x, y, z, roll, pitch, yaw) rates: blockdiag(I, E^-1) J0;
  * singular at pitch = +-pi/2.
+ * The flange's, moved to the tool point.
  * Specialised on the description's base, tool (compiled in).
  *
  *   in  q[6] (6, row-major, per state): joint positions (rad or m)

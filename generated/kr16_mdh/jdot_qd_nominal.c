@@ -8,6 +8,7 @@
 
 /*
  * J0_dot(q, qd) qd in the world frame (tool acceleration at qdd = 0).
+ * The flange's, moved to the tool point.
  * Specialised on the description's base, tool (compiled in).
  *
  *   in  q[6] (6, row-major, per state): joint positions (rad or m)

@@ -1364,6 +1364,7 @@ def jacob_analytic_nominal(q, *, out=None):
 def jdot_qd_nominal(q, qd, *, out=None):
     """J0_dot(q, qd) qd in the world frame (tool acceleration at qdd = 0).
 
+    The flange's, moved to the tool point.
     Specialised on the description's base, tool (compiled in).
 
     Parameters
