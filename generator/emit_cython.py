@@ -260,13 +260,15 @@ def _bound_class(robot: str, codes) -> list:
 
 def _capsule_name(kernel) -> str:
     return capsule_name(kernel.name, [(a.name, a.size) for a in kernel.inputs],
-                        [(a.name, math.prod(a.shape)) for a in kernel.outputs])
+                        [(a.name, math.prod(a.shape)) for a in kernel.outputs],
+                        return_type(kernel))
 
 
 def pyx(robot: str, codes, metadata: dict, banner: str) -> tuple:
     kernels = {code.kernel.name: {
         "inputs": [{"name": a.name, "size": a.size, "batched": a.batched} for a in code.kernel.inputs],
         "outputs": [{"name": a.name, "shape": list(a.shape)} for a in code.kernel.outputs],
+        "returns": return_type(code.kernel),
     } for code in codes}
     lines = [_DIRECTIVES, banner,
              f'"""Compiled kernels of the {python_string_body(metadata["title"])} (generated; '

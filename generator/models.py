@@ -226,7 +226,18 @@ class Models:
     def nominal_values(self) -> dict:
         """{symbol: number}: the description's dynamic parameters, its gravity in frame 0 and
         its base and tool transforms (integers exact, so that a zero removes the terms it
-        multiplies and a one the product)."""
+        multiplies and a one the product). A new dict at each call, built once."""
+        return dict(self._nominal)
+
+    @cached_property
+    def _nominal_substitution(self):
+        """The substitution of :meth:`nominal_values`, one for every kernel: a subexpression
+        that several kernels share (the kinematics under M, C and the inverse dynamics) is
+        substituted once."""
+        return _substitution(self._nominal)
+
+    @cached_property
+    def _nominal(self) -> dict:
         d = self.description
 
         def number(x):
@@ -255,7 +266,7 @@ class Models:
         constant = [a.name for a in kernel.inputs if a.name in self.CONSTANT_INPUTS]
         if not constant:
             return None
-        substitute = _substitution(self.nominal_values())
+        substitute = self._nominal_substitution
         inputs = tuple(a for a in kernel.inputs if a.name not in constant)
 
         def specialise(derivation):

@@ -99,4 +99,5 @@ cdef inline cnp.ndarray output(object out, Py_ssize_t count, int nd, cnp.npy_int
 
 cdef inline double *data(cnp.ndarray array) noexcept:
     return <double *> cnp.PyArray_DATA(array)
-cdef void *kernel_pointer(object capsule, str kernel, list inputs, list outputs) except NULL
+cdef void *kernel_pointer(object capsule, str kernel, list inputs, list outputs,
+                          str returns=*) except NULL

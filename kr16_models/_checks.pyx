@@ -53,10 +53,11 @@ cdef cnp.ndarray _as_float_array(object value, str name):
 cdef int _check_finite(cnp.ndarray array, str name) except -1:
     cdef const double *values = <const double *> cnp.PyArray_DATA(array)
     cdef Py_ssize_t i, size = cnp.PyArray_SIZE(array)
-    for i in range(size):
+    if all_finite(values, size):
+        return 0
+    for i in range(size):  # the first value that is not, for the message
         if not isfinite(values[i]):
             raise ValueError(f"{name}: expected finite numbers, got {values[i]} at flat index {i}")
-    return 0
 
 
 cdef cnp.ndarray checked_states(object value, Py_ssize_t width, str name, Py_ssize_t *count):
@@ -205,12 +206,14 @@ def no_op(a, b=None, c=None, d=None, *, out=None):
     return out
 
 
-cdef void *kernel_pointer(object capsule, str kernel, list inputs, list outputs) except NULL:
+cdef void *kernel_pointer(object capsule, str kernel, list inputs, list outputs,
+                          str returns="void") except NULL:
     """The C function in ``capsule`` if it is the kernel ``kernel`` with exactly the signature
     ``inputs`` -> ``outputs`` (``(name, number of doubles)``, the sizes the caller will read
-    and write), else ValueError: a capsule of another kernel, robot or parameter count is
-    never called."""
-    expected = capsule_name(kernel, inputs, outputs).encode()
+    and write) returning ``returns`` (see :func:`kr16_models.naming.capsule_name`), else
+    ValueError: a capsule of another kernel, robot, parameter count or return type is never
+    called."""
+    expected = capsule_name(kernel, inputs, outputs, returns).encode()
     if PyCapsule_IsValid(capsule, expected):
         return PyCapsule_GetPointer(capsule, expected)
     if PyCapsule_CheckExact(capsule) and PyCapsule_GetName(capsule) != NULL:

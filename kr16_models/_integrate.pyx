@@ -105,7 +105,7 @@ def rk4(object capsule, q0, qd0, t, tau, f_ext, parameters, gravity, base, tool)
     cdef accel_kernel accel = <accel_kernel> kernel_pointer(
         capsule, "accel", [("q", n), ("qd", n), ("tau", n), ("f_ext", 6),
                            ("parameters", parameters_.shape[0]), ("gravity", 3), ("base", 16),
-                           ("tool", 16)], [("qdd", n)])
+                           ("tool", 16)], [("qdd", n)], "int")
     Q, QD = np.zeros((count, n)), np.zeros((count, n))
     QDD = np.full((count, n), np.nan)
     Q[0], QD[0] = q0, qd0

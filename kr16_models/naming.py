@@ -68,15 +68,24 @@ def runtime_modules() -> frozenset:
     return frozenset(names)
 
 
-def capsule_name(kernel: str, inputs, outputs) -> str:
+#: What a single-state C kernel returns: nothing, or an ``int`` status (0: the state has a
+#: result; nonzero: it has none, as M(q) singular for ``accel``).
+RETURN_TYPES = ("void", "int")
+
+
+def capsule_name(kernel: str, inputs, outputs, returns: str = "void") -> str:
     """The name of the capsule that holds a kernel's C function: the kernel's name and its
-    signature, ``kr16_models.kernel.accel(q[6],qd[6],...)->(qdd[6])`` (``inputs`` and
-    ``outputs``: ``(name, number of doubles)`` in the order of the C arguments). Compiled code
-    that calls a kernel through its capsule asks for the name of the signature it will call
-    with (PyCapsule_IsValid), so a capsule of another kernel, robot size or parameter count is
-    refused instead of called."""
+    signature, ``kr16_models.kernel.fkine(q[6],...)->(T[16])`` (``inputs`` and ``outputs``:
+    ``(name, number of doubles)`` in the order of the C arguments), followed by ``:int`` for a
+    function that returns an ``int`` status (``returns``, one of :data:`RETURN_TYPES`):
+    ``kr16_models.kernel.accel(q[6],qd[6],...)->(qdd[6]):int``. Compiled code that calls a
+    kernel through its capsule asks for the name of the signature it will call with
+    (PyCapsule_IsValid), so a capsule of another kernel, robot size, parameter count or return
+    type is refused instead of called."""
     if not isinstance(kernel, str) or not kernel.isidentifier():
         raise TypeError(f"kernel: expected a kernel's name (an identifier), got {kernel!r:.80}")
+    if not isinstance(returns, str) or returns not in RETURN_TYPES:
+        raise ValueError(f"returns: expected one of {RETURN_TYPES}, got {returns!r:.80}")
 
     def listed(arguments, label):
         if not isinstance(arguments, (list, tuple)) or not all(
@@ -88,7 +97,7 @@ def capsule_name(kernel: str, inputs, outputs) -> str:
         return ",".join(f"{name}[{size}]" for name, size in arguments)
 
     return (f"kr16_models.kernel.{kernel}({listed(inputs, 'inputs')})"
-            f"->({listed(outputs, 'outputs')})")
+            f"->({listed(outputs, 'outputs')})" + ("" if returns == "void" else f":{returns}"))
 
 
 def module_name(robot: str) -> str:

@@ -766,8 +766,10 @@ SPECS = {
                                      {"value": ("object", {"None", "integer"})}),
     # naming and layout
     "naming.capsule_name": S(naming.capsule_name,
-                             dict(kernel="fkine", inputs=[("q", 6)], outputs=[("T", 16)]),
-                             {"kernel": "text", "inputs": "object", "outputs": "object"}),
+                             dict(kernel="fkine", inputs=[("q", 6)], outputs=[("T", 16)],
+                                  returns="void"),
+                             {"kernel": "text", "inputs": "object", "outputs": "object",
+                              "returns": "choice"}),
     "naming.module_name": S(naming.module_name, dict(robot="kr16"), {"robot": "text"}),
     "naming.robot_name_problem": S(naming.robot_name_problem, dict(name="kr16"),
                                    {"name": "text"}, problem=True),

@@ -128,14 +128,16 @@ def same_bits(a, b) -> np.ndarray:
 
 # A C loop over the single-state kernels ------------------------------------------------------
 def _loop_source(signatures) -> str:
-    """C functions ``loop_<inputs>_<outputs>(kernel, count, pointers, strides)`` that call a
+    """C functions ``loop_<returns>_<inputs>_<outputs>(kernel, count, pointers, strides)`` that call a
     single-state kernel (through the pointer its module's CAPSULES holds) on state after
     state: what a batch must equal."""
     lines = ["#include <stddef.h>", ""]
-    for inputs, outputs in sorted(signatures):
+    for returns, inputs, outputs in sorted(signatures):
         parameters = ["const double *"] * inputs + ["double *"] * outputs
-        name = f"loop_{inputs}_{outputs}"
-        lines += [f"typedef void (*{name}_kernel)({', '.join(parameters)});",
+        name = f"loop_{returns}_{inputs}_{outputs}"
+        # A kernel's status (accel: M(q) singular) is not read: the row then holds NaN, as
+        # in the batch.
+        lines += [f"typedef {returns} (*{name}_kernel)({', '.join(parameters)});",
                   f"void {name}({name}_kernel function, size_t count, double **pointers, "
                   "const size_t *strides)", "{",
                   "    for (size_t k = 0; k < count; ++k)",
@@ -149,7 +151,7 @@ def _loop_source(signatures) -> str:
 def single_state_loop(tmp_path_factory):
     """``loop(robot, kernel, arguments)``: the outputs, as :func:`batch` returns them, of the
     single-state kernel called in a C loop."""
-    signatures = {(len(k["inputs"]), len(k["outputs"]))
+    signatures = {(k["returns"], len(k["inputs"]), len(k["outputs"]))
                   for robot in compiled_robots() for k in layout(robot).values()}
     folder = tmp_path_factory.mktemp("loop")
     source = folder / "loop.c"
@@ -173,7 +175,7 @@ def single_state_loop(tmp_path_factory):
         strides += [o.shape[1] for o in outputs]
         capsule = module(robot).CAPSULES[kernel]
         pointer = capsule_pointer(capsule, capsule_name(capsule))
-        function = getattr(compiled, f"loop_{len(arguments)}_{len(outputs)}")
+        function = getattr(compiled, f"loop_{described['returns']}_{len(arguments)}_{len(outputs)}")
         function.restype = None
         function(ctypes.c_void_p(pointer), ctypes.c_size_t(count),
                  (ctypes.POINTER(ctypes.c_double) * len(arrays))(
