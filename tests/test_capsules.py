@@ -21,9 +21,10 @@ def test_every_capsule_is_named_by_its_signature(name):
     for kernel, arguments in layout.items():
         # Forward dynamics alone can fail (M(q) singular): its C function returns a status.
         assert arguments["returns"] == ("int" if kernel.startswith("accel") else "void"), kernel
-        expected = capsule_name(kernel, [(a["name"], a["size"]) for a in arguments["inputs"]],
-                                [(a["name"], int(np.prod(a["shape"]))) for a in arguments["outputs"]],
-                                arguments["returns"])
+        expected = capsule_name(
+            kernel, [(a["name"], a["size"]) for a in arguments["inputs"]],
+            [(a["name"], int(np.prod(a["shape"]))) for a in arguments["outputs"]],
+            arguments["returns"])
         assert f"{expected}\"" in repr(module.CAPSULES[kernel]).replace("'", '"'), kernel
         assert expected.endswith(":int") == (arguments["returns"] == "int"), kernel
 

@@ -128,9 +128,9 @@ def same_bits(a, b) -> np.ndarray:
 
 # A C loop over the single-state kernels ------------------------------------------------------
 def _loop_source(signatures) -> str:
-    """C functions ``loop_<returns>_<inputs>_<outputs>(kernel, count, pointers, strides)`` that call a
-    single-state kernel (through the pointer its module's CAPSULES holds) on state after
-    state: what a batch must equal."""
+    """C functions ``loop_<returns>_<inputs>_<outputs>(kernel, count, pointers, strides)``
+    that call a single-state kernel (through the pointer its module's CAPSULES holds) on state
+    after state: what a batch must equal."""
     lines = ["#include <stddef.h>", ""]
     for returns, inputs, outputs in sorted(signatures):
         parameters = ["const double *"] * inputs + ["double *"] * outputs
