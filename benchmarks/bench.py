@@ -185,12 +185,45 @@ def median_time(stmt, namespace, budget, repeats):
     float
         Seconds per execution.
     """
-    timer = timeit.Timer(stmt, timer=time.perf_counter, globals=namespace)
-    number = 1
-    while (elapsed := timer.timeit(number)) < budget / 8:      # also the warm-up
-        number *= 2
-    number = max(1, round(number * budget / elapsed))
-    return statistics.median(timer.repeat(repeats, number)) / number
+    return median_times({None: stmt}, namespace, budget, repeats)[None]
+
+
+def median_times(statements, namespace, budget, repeats):
+    """Median time of one execution of each statement, the statements timed in turn.
+
+    Each timed loop of one statement is followed by one of the next, round after round, so
+    that a change of the machine's speed while they run (another tenant of a shared machine)
+    weighs on all of them alike, and their ratios, which the tables report, stay fair.
+
+    Parameters
+    ----------
+    statements : dict
+        ``{label: Python statement}``, each run by :class:`timeit.Timer` with
+        ``time.perf_counter``.
+    namespace : dict
+        Their global names.
+    budget : float
+        Least duration (s) of one timed loop; the number of executions per loop follows.
+    repeats : int
+        Timed loops of each statement (rounds); the median is returned.
+
+    Returns
+    -------
+    dict
+        ``{label: seconds per execution}``.
+    """
+    timers, numbers = {}, {}
+    for label, stmt in statements.items():
+        timer = timers[label] = timeit.Timer(stmt, timer=time.perf_counter, globals=namespace)
+        number = 1
+        while (elapsed := timer.timeit(number)) < budget / 8:      # also the warm-up
+            number *= 2
+        numbers[label] = max(1, round(number * budget / elapsed))
+    loops = {label: [] for label in statements}
+    for _ in range(repeats):
+        for label, timer in timers.items():
+            loops[label].append(timer.timeit(numbers[label]) / numbers[label])
+    return {label: statistics.median(times) for label, times in loops.items()}
 
 
 def states(robot, count, rng):
@@ -299,8 +332,8 @@ def bench(case, robot, namespace, batches, pool, budget, repeats):
     single = {**namespace, **with_folded({name: checked[name][0].copy() for name in names})}
     single["result"] = np.empty_like(eval(ours, single))
     single["no_op"] = no_op
-    seconds = {label: median_time(stmt, single, budget, repeats)
-               for label, stmt in statements + with_out + [floor] + pinocchio}
+    seconds = median_times(dict(statements + with_out + [floor] + pinocchio), single, budget,
+                           repeats)
     ratio = seconds["Pinocchio"] / seconds[ours_label]
     met = ratio > 1.0 if case.faster_by == 1.0 else ratio >= case.faster_by
     target = ("faster than Pinocchio" if case.faster_by == 1.0
@@ -351,7 +384,7 @@ def bench(case, robot, namespace, batches, pool, budget, repeats):
     method = getattr(robot, case.name)
     whole = eval(ours, {**namespace, **{n: batches[THREADED_BATCH][n] for n in names}})
     for label, into in (("", False), (", out=", True)):
-        times = []
+        threaded = {"run_chunks": run_chunks, "pool": pool}
         for chunks in (1, 2):
             columns = [np.array_split(batches[THREADED_BATCH][n], chunks) for n in names]
             parts = list(zip(*columns))
@@ -359,8 +392,10 @@ def bench(case, robot, namespace, batches, pool, budget, repeats):
             if into:
                 parts = list(zip(parts, np.array_split(whole, chunks)))
                 call = writing_into(method)
-            threaded = {"run_chunks": run_chunks, "pool": pool, "parts": parts, "method": call}
-            times.append(median_time("run_chunks(pool, method, parts)", threaded, budget, repeats))
+            threaded[f"parts{chunks}"], threaded[f"method{chunks}"] = parts, call
+        # One chunk and two timed in turn (median_times).
+        times = list(median_times({chunks: f"run_chunks(pool, method{chunks}, parts{chunks})"
+                                   for chunks in (1, 2)}, threaded, budget, repeats).values())
         speed_up = times[0] / times[1]
         print(f"threads{label}, N = {THREADED_BATCH}: 1 chunk "
               f"{times[0] / THREADED_BATCH * 1e9:.0f} ns/state, 2 chunks on 2 threads "
@@ -680,7 +715,8 @@ def main(argv=None):
     print(f"versions: Python {platform.python_version()}, numpy {np.__version__}, "
           f"pinocchio {pin.__version__}, kr16_models {kr16_models.__version__}")
     print(f"robot: {robot!r}; timing: median of {repeats} loops of >= {budget * 1e3:g} ms "
-          f"(time.perf_counter), after warm-up")
+          f"(time.perf_counter), after warm-up; the per-call statements of a model, and one and "
+          f"two threads, timed in turn")
     with ThreadPoolExecutor(max_workers=2) as pool:
         for case in CASES:
             if case.name in selected:
