@@ -462,19 +462,25 @@ def lane_timings(budget, repeats, count=BATCH_SIZES[0]):
 def bench_lanes(budget, repeats):
     """The batches four states per vector against the same batches one state at a time (in a
     child interpreter started with KERNEL_MATH_LANES=1: the single-state kernels in a loop, the
-    batch kernels as they were before the vector path)."""
+    batch kernels as they were before the vector path). The two sides are timed in turn, one
+    loop of each batch per round and a child per round, and each figure is the median over the
+    rounds, so that the machine's speed changing meanwhile weighs on both alike."""
     count = BATCH_SIZES[0]
     print(f"\n== batch kernels: {LANES} states per vector against one at a time, N = {count} ==")
-    here = lane_timings(budget, repeats, count)
     script = (f"import sys, json; sys.path.insert(0, {str(Path(__file__).resolve().parent)!r})\n"
               "import bench\n"
-              f"print(json.dumps(bench.lane_timings({budget!r}, {repeats!r}, {count!r})))\n")
-    child = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
-                           env={**os.environ, "KERNEL_MATH_LANES": "1"})
-    if child.returncode != 0:
-        print(f"the one-state-at-a-time run failed:\n{child.stderr}")
-        return
-    one = json.loads(child.stdout.strip().splitlines()[-1])
+              f"print(json.dumps(bench.lane_timings({budget!r}, 1, {count!r})))\n")
+    rounds_here, rounds_one = [], []
+    for _ in range(repeats):
+        rounds_here.append(lane_timings(budget, 1, count))
+        child = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                               env={**os.environ, "KERNEL_MATH_LANES": "1"})
+        if child.returncode != 0:
+            print(f"the one-state-at-a-time run failed:\n{child.stderr}")
+            return
+        rounds_one.append(json.loads(child.stdout.strip().splitlines()[-1]))
+    here, one = ({key: statistics.median(r[key] for r in rounds) for key in rounds[0]}
+                 for rounds in (rounds_here, rounds_one))
     print(f"lanes here: {here['lanes']}, in the KERNEL_MATH_LANES=1 run: {one['lanes']}")
     print(f"{'per state in a batch (ns)':<34}{'one/state':>10}{f'{LANES}/vector':>10}"
           f"{'speed-up':>10}   target")
@@ -715,8 +721,8 @@ def main(argv=None):
     print(f"versions: Python {platform.python_version()}, numpy {np.__version__}, "
           f"pinocchio {pin.__version__}, kr16_models {kr16_models.__version__}")
     print(f"robot: {robot!r}; timing: median of {repeats} loops of >= {budget * 1e3:g} ms "
-          f"(time.perf_counter), after warm-up; the per-call statements of a model, and one and "
-          f"two threads, timed in turn")
+          f"(time.perf_counter), after warm-up; timed in turn: the per-call statements of a "
+          f"model, one and two threads, the two sides of the lanes section")
     with ThreadPoolExecutor(max_workers=2) as pool:
         for case in CASES:
             if case.name in selected:
