@@ -72,6 +72,28 @@ def layout(robot: str) -> dict:
     return json.loads(module(robot).KERNELS)
 
 
+def shoulder_singular(arm):
+    """(q2, q3) that put the wrist centre on axis 1 (the inverse kinematics then takes q1 from
+    q_ref), within the joint limits; None where none was found (an arm with a shoulder offset,
+    or not of the KR16's kind)."""
+    from test_ikine import wrist_on_axis1
+
+    if arm.model.inverse_kinematics != "closed form (spherical wrist)":
+        return None
+    rng = np.random.default_rng(SEED)
+    for _ in range(20):
+        q = wrist_on_axis1(arm, arm.random_q(rng=rng))
+        if q is None or not arm.within_limits(q):
+            continue
+        q_ref = q.copy()
+        q_ref[0] = q[0] + 0.5
+        solutions, valid, _ = arm.ikine_all(arm.fkine(q), q_ref)
+        offset = np.abs(np.angle(np.exp(1j * (solutions[valid, 0] - q_ref[0]))))
+        if valid.any() and np.all((offset < 1e-9) | (np.abs(offset - np.pi) < 1e-9)):
+            return q[1:3]
+    return None
+
+
 def kernel_inputs(robot: str, kernel: str, count: int, seed: int = SEED) -> list:
     """Inputs of one kernel for ``count`` states, in its argument order, the same in every
     process for the same arguments: states within the joint limits and speed ranges, a
@@ -102,6 +124,13 @@ def kernel_inputs(robot: str, kernel: str, count: int, seed: int = SEED) -> list
               "parameters": arm.parameters.ravel() * rng.uniform(0.95, 1.05),
               "gravity": 9.81 * (lambda g: g / np.linalg.norm(g))(rng.normal(size=3))}
     reachable = np.clip(rng.uniform(low, high, (count, n)), -1e3, 1e3)
+    # Poses at the wrist singularity (q5 = 0 exactly) and with the wrist centre on axis 1
+    # (q2, q3 of the shoulder singularity where the arm has one): the inverse kinematics
+    # takes its singular branches there, lane by lane in the vector path.
+    reachable[rng.choice(count, count // 100, replace=False), min(4, n - 1)] = 0.0
+    shoulder = shoulder_singular(arm)
+    if shoulder is not None:
+        reachable[np.ix_(rng.choice(count, count // 100, replace=False), [1, 2])] = shoulder
     poses = module(robot).fkine(reachable, values["base"], values["tool"]).copy()
     far = rng.choice(count, count // 50, replace=False)
     poses[far, :3, 3] *= 10.0  # out of reach

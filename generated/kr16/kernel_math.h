@@ -305,13 +305,23 @@ KERNEL_MATH_AVX2_ABI static inline kernel_v4 kernel_v4_negative(kernel_v4 x)
     return __builtin_convertvector(-(x < 0.0), kernel_v4);
 }
 
+/* Whether any lane of `mask` is set (one vptest). */
+KERNEL_MATH_AVX2_ABI static inline int kernel_m4_any(kernel_m4 mask)
+{
+    return !__builtin_ia32_ptestz256(mask, mask);
+}
+
 /* A function of <math.h> lane by lane, on the lanes of `mask` (the others are 0): the value
- * of a branch is computed only for the states that take it, as the scalar kernel does. */
+ * of a branch is computed only for the states that take it, as the scalar kernel does. Such a
+ * branch is the rare one (a singular pose), so no lane taking it costs one test, and the
+ * calls stay off the path the four states usually take. */
 KERNEL_MATH_AVX2_ABI static inline kernel_v4 kernel_v4_lanewise1(double (*function)(double),
                                                                  kernel_m4 mask, kernel_v4 x)
 {
     kernel_v4 r = {0.0, 0.0, 0.0, 0.0};
     int i;
+    if (__builtin_expect(!kernel_m4_any(mask), 1))
+        return r;
     for (i = 0; i < KERNEL_MATH_LANES; ++i)
         if (mask[i])
             r[i] = function(x[i]);
@@ -323,6 +333,8 @@ KERNEL_MATH_AVX2_ABI static inline kernel_v4 kernel_v4_lanewise2(
 {
     kernel_v4 r = {0.0, 0.0, 0.0, 0.0};
     int i;
+    if (__builtin_expect(!kernel_m4_any(mask), 1))
+        return r;
     for (i = 0; i < KERNEL_MATH_LANES; ++i)
         if (mask[i])
             r[i] = function(x[i], y[i]);
