@@ -19,12 +19,46 @@ cdef object overflow_error(str message, tuple names, tuple arrays)
 # The checks of a single-state call, inlined into each wrapper (_checks.pyx has the rest) ----
 
 
+cdef extern from *:
+    """
+    /* Whether the `size` doubles at `values` are all finite. x - x is +0 for a finite x and
+     * NaN for an infinite or NaN one, so a sum of such differences is 0 exactly when every x
+     * is finite: blocks of up to 512 values are summed in eight independent sums, which the
+     * compiler packs into vectors (no test and branch per value), and the first block that
+     * holds a value that is not finite returns. A batch of states is checked about three times
+     * faster than by a test per value. The rest (fewer than 8, as one state of 6 joints) is
+     * tested value by value. The build has no -ffast-math, which would fold x - x to 0. */
+    static inline int kr16_models_all_finite(const double *values, Py_ssize_t size)
+    {
+        Py_ssize_t i = 0;
+        while (size - i >= 8) {
+            Py_ssize_t blocks = (size - i) / 8;
+            Py_ssize_t end = i + (blocks < 64 ? blocks : 64) * 8;
+            double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0, s4 = 0.0, s5 = 0.0, s6 = 0.0, s7 = 0.0;
+            for (; i < end; i += 8) {
+                s0 += values[i] - values[i];
+                s1 += values[i + 1] - values[i + 1];
+                s2 += values[i + 2] - values[i + 2];
+                s3 += values[i + 3] - values[i + 3];
+                s4 += values[i + 4] - values[i + 4];
+                s5 += values[i + 5] - values[i + 5];
+                s6 += values[i + 6] - values[i + 6];
+                s7 += values[i + 7] - values[i + 7];
+            }
+            if (!(((s0 + s1) + (s2 + s3)) + ((s4 + s5) + (s6 + s7)) == 0.0))
+                return 0;
+        }
+        for (; i < size; ++i)
+            if (!isfinite(values[i]))
+                return 0;
+        return 1;
+    }
+    """
+    bint kr16_models_all_finite(const double *values, Py_ssize_t size) noexcept nogil
+
+
 cdef inline bint all_finite(const double *values, Py_ssize_t size) noexcept nogil:
-    cdef Py_ssize_t i
-    for i in range(size):
-        if not isfinite(values[i]):
-            return False
-    return True
+    return kr16_models_all_finite(values, size)
 
 
 cdef inline cnp.ndarray as_states(object value, Py_ssize_t width, str name, Py_ssize_t *count):

@@ -99,6 +99,32 @@ def test_bad_state_argument(kr16, method, position, name, case):
     assert message.startswith(f"{name}: "), f"argument not named first: {message!r}"
 
 
+#: Flat positions in a batch of 200 states of 6 (1200 values) at which a value that is not
+#: finite is placed: the first and last of the 512-value blocks that the check sums, either
+#: side of their boundaries, and in the tail of fewer than 8 values after the last block.
+BATCH_POSITIONS = (0, 1, 7, 8, 511, 512, 513, 1023, 1024, 1191, 1192, 1195, 1199)
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf, -np.nan], ids=["nan", "inf", "-inf",
+                                                                          "-nan"])
+def test_not_finite_found_anywhere_in_a_batch(kr16, bad):
+    """A value that is not finite is refused wherever it is in a large batch, named by its
+    flat index, whatever the extreme finite values around it (the largest double, the
+    smallest subnormal, -0.0), which are accepted."""
+    rng = np.random.default_rng(7)
+    q = rng.uniform(-1, 1, (200, 6))
+    q.flat[[2, 600, 1197]] = [np.finfo(float).max, -np.finfo(float).max, 5e-324]
+    q.flat[[3, 9]] = [-0.0, -5e-324]
+    kr16.gravload(q)  # extreme but finite: accepted
+    for position in BATCH_POSITIONS:
+        bad_q = q.copy()
+        bad_q.flat[position] = bad
+        expect_error(ValueError, lambda: kr16.gravload(bad_q), "q: expected finite numbers",
+                     f"at flat index {position}")
+        expect_error(ValueError, lambda: kr16.rne(q, q, bad_q), "qdd: expected finite numbers",
+                     f"at flat index {position}")
+
+
 def test_scalar_is_reported_as_a_scalar(kr16):
     """q = 0.5 received: the message must say shape (), not the (1,) that
     np.ascontiguousarray makes of a 0-d array inside _checks.pyx."""
