@@ -267,6 +267,24 @@ def run_chunks(pool, method, parts):
     return list(pool.map(lambda part: method(*part), parts))
 
 
+def memory_threads(pool, budget, repeats):
+    """Print the speed-up of two threads over one on a loop that only moves memory: numpy
+    multiplying in place, by 1.0, as many doubles as the fkine batch of the threads figures
+    writes (``THREADED_BATCH`` 4x4 results), split in two chunks as those batches are. The
+    part of a batch's time that goes to moving memory speeds up no more than this loop does,
+    so a batch whose time is mostly that can fall short of the target for this reason."""
+    values = np.ones(THREADED_BATCH * 16)
+    namespace = {"run_chunks": run_chunks, "pool": pool,
+                 "scale": lambda part: np.multiply(part, 1.0, out=part),
+                 "parts1": [(values,)], "parts2": [(half,) for half in np.array_split(values, 2)]}
+    times = median_times({chunks: f"run_chunks(pool, scale, parts{chunks})" for chunks in (1, 2)},
+                         namespace, budget, repeats)
+    print(f"threads on memory alone (numpy, x *= 1.0 in place over {values.nbytes / 1e6:.1f} MB, "
+          f"the doubles of {THREADED_BATCH} 4x4 results): 1 chunk {times[1] * 1e3:.2f} ms, "
+          f"2 chunks on 2 threads {times[2] * 1e3:.2f} ms, speed-up {times[1] / times[2]:.2f}x "
+          f"(the most this machine's memory gives a batch that moves as many bytes)")
+
+
 def writing_into(method):
     """``call(arguments, out)``, which is ``method(*arguments, out=out)``."""
     def call(arguments, out):
@@ -724,6 +742,8 @@ def main(argv=None):
           f"(time.perf_counter), after warm-up; timed in turn: the per-call statements of a "
           f"model, one and two threads, the two sides of the lanes section")
     with ThreadPoolExecutor(max_workers=2) as pool:
+        if any(case.name in selected for case in CASES):
+            memory_threads(pool, budget, repeats)
         for case in CASES:
             if case.name in selected:
                 bench(case, robot, namespace, batches, pool, budget, repeats)
