@@ -78,6 +78,16 @@ cdef inline cnp.ndarray as_states(object value, Py_ssize_t width, str name, Py_s
     return checked_states(value, width, name, count)
 
 
+cdef inline Py_ssize_t double_bytes(cnp.ndarray array) noexcept:
+    """The bytes of a float64 array, from its shape read in place (numpy's PyArray_NBYTES
+    calls a function of numpy's C API for the product of the dimensions)."""
+    cdef Py_ssize_t size = sizeof(double)
+    cdef int i
+    for i in range(cnp.PyArray_NDIM(array)):
+        size *= cnp.PyArray_DIM(array, i)
+    return size
+
+
 cdef inline cnp.ndarray output(object out, Py_ssize_t count, int nd, cnp.npy_intp *shape,
                                PyObject **inputs, Py_ssize_t input_count, tuple names):
     """The array a kernel writes its result into: a new one (``out`` None, see
@@ -101,6 +111,7 @@ cdef inline cnp.ndarray output(object out, Py_ssize_t count, int nd, cnp.npy_int
     cdef char *start
     cdef char *end
     cdef char *input_start
+    cdef char *input_end
     cdef cnp.ndarray source
     cdef Py_ssize_t k
     if fits:
@@ -118,12 +129,12 @@ cdef inline cnp.ndarray output(object out, Py_ssize_t count, int nd, cnp.npy_int
                 and cnp.PyArray_ISALIGNED(array))
         if fits:
             start = <char *> cnp.PyArray_DATA(array)
-            end = start + cnp.PyArray_NBYTES(array)
+            end = start + double_bytes(array)
             for k in range(input_count):
                 source = <cnp.ndarray> inputs[k]
                 input_start = <char *> cnp.PyArray_DATA(source)
-                if (start < end and cnp.PyArray_NBYTES(source) > 0
-                        and start < input_start + cnp.PyArray_NBYTES(source)
+                input_end = input_start + double_bytes(source)
+                if (start < end and input_start < input_end and start < input_end
                         and input_start < end):
                     fits = False
                     break
