@@ -71,6 +71,15 @@ cdef inline bint _is_rigid(const double *T) noexcept nogil:
             + T[2] * (T[4] * T[9] - T[5] * T[8])) > 0.0
 
 
+cdef inline bint _is_frame(cnp.ndarray frame) noexcept:
+    """A (4, 4) C-contiguous, aligned, native float64 array: what the C reads 16 doubles of
+    (read from the array struct: no Python call on the path of every pose)."""
+    return (frame is not None and cnp.PyArray_TYPE(frame) == cnp.NPY_DOUBLE
+            and cnp.PyArray_ISNOTSWAPPED(frame)
+            and cnp.PyArray_NDIM(frame) == 2 and cnp.PyArray_DIM(frame, 0) == 4
+            and cnp.PyArray_DIM(frame, 1) == 4 and cnp.PyArray_ISCARRAY_RO(frame))
+
+
 cdef int _check_rigid(cnp.ndarray poses, Py_ssize_t count) except -1:
     """ValueError naming the first pose of T that is not a rigid transform."""
     cdef const double *T = <const double *> cnp.PyArray_DATA(poses)
@@ -302,12 +311,12 @@ cdef class Solver:
     cdef int _check_frames(self, cnp.ndarray base, cnp.ndarray tool) except -1:
         """The C reads 16 doubles of each: float64, C-contiguous, (4, 4) (the Robot keeps them
         so; anything else is refused rather than read out of bounds)."""
-        cdef object frame
-        for name, frame in (("base", base), ("tool", tool)):
-            if (frame.dtype != np.float64 or np.shape(frame) != (4, 4)
-                    or not frame.flags.c_contiguous):
-                raise ValueError(f"{name}: expected a C-contiguous float64 (4, 4) array, got "
-                                 f"{frame.dtype} {np.shape(frame)}")
+        if not (_is_frame(base) and _is_frame(tool)):
+            for name, frame in (("base", base), ("tool", tool)):
+                if not _is_frame(frame):
+                    raise ValueError(f"{name}: expected a C-contiguous float64 (4, 4) array, "
+                                     f"got {getattr(frame, 'dtype', type(frame).__name__)} "
+                                     f"{np.shape(frame)}")
         return 0
 
     cdef inline void _solve(self, const double *T, const double *ref, const double *base,

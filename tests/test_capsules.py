@@ -88,7 +88,8 @@ def test_solver_refuses_a_capsule_of_another_signature():
 
 
 @pytest.mark.parametrize("base", [np.eye(3), np.eye(4, dtype=np.float32), np.eye(8)[:4, :4],
-                                  np.asfortranarray(np.eye(4))[:, ::-1]])
+                                  np.asfortranarray(np.eye(4))[:, ::-1], np.eye(4).astype(">f8"),
+                                  np.eye(4)[None], None])
 def test_solver_refuses_frames_it_would_misread(base):
     robot = Robot("kr16")
     solver = ikine_select.Solver(robot._kernels.CAPSULES["ikine"], 8, *_solver_arguments(robot))
