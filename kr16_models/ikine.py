@@ -184,6 +184,11 @@ class IKSolution(NamedTuple):
     configuration: object
 
 
+#: What the compiled solver builds for ikine (ikine_select.Solver.solution): the result type
+#: and its status codes.
+_RESULT = (IKSolution, SOLVED, UNREACHABLE, OUTSIDE_LIMITS, INACCURATE)
+
+
 class AllSolutions(NamedTuple):
     """Every branch of the closed form, after the joint limits.
 
@@ -251,11 +256,12 @@ class _Limits:
             # follows A5's representative; the UR family's bits are periodic.
             a5_bit = model.inverse_kinematics != UR_FAMILY
             self.solver = ikine_select.Solver(capsules["ikine"], branches, *limits,
-                                              fkine=capsules["fkine"], a5_bit=a5_bit)
+                                              fkine=capsules["fkine"], a5_bit=a5_bit,
+                                              result=_RESULT)
             if "ikine_nominal" in capsules:  # the description's base and tool compiled in
                 self.nominal = ikine_select.Solver(capsules["ikine_nominal"], branches, *limits,
                                                    frames=False, fkine=capsules["fkine_nominal"],
-                                                   a5_bit=a5_bit)
+                                                   a5_bit=a5_bit, result=_RESULT)
 
     def for_robot(self, robot):
         """The solver for the robot's current base and tool."""
@@ -270,6 +276,17 @@ def _limits(robot) -> _Limits:
     if cached is None:
         cached = robot.__dict__["_ikine_limits"] = _Limits(robot)
     return cached
+
+
+def _bound(robot):
+    """The compiled solver of ``robot`` bound to its current base and tool
+    (:class:`kr16_models.ikine_select.Bound`: ``solution(T, q_ref=None)`` as :func:`ikine`,
+    ``all(T, q_ref=None)`` as :func:`ikine_all`), or None for an arm without a closed form.
+    :meth:`Robot.ikine <kr16_models.robot.Robot.ikine>` calls it."""
+    limits = robot.__dict__.get("_ikine_limits") or _limits(robot)
+    if limits.solver is None:
+        return None
+    return ikine_select.Bound(limits.for_robot(robot), robot._base, robot._tool, AllSolutions)
 
 
 def has_closed_form(robot) -> bool:
@@ -389,23 +406,9 @@ def ikine(robot, T, q_ref=None) -> IKSolution:
         raise
     if limits.solver is None:
         return _numeric(robot, T, q_ref)
-    q, branch, configuration, reachable = limits.for_robot(robot).nearest(T, q_ref, robot._base,
-                                                                          robot._tool)
-    if q.ndim == 1:  # one pose: what a controller calls, about a microsecond in all
-        if branch >= 0:
-            return tuple.__new__(IKSolution, (q, True, SOLVED, configuration))
-        code = INACCURATE if reachable == 2 else OUTSIDE_LIMITS if reachable else UNREACHABLE
-        return tuple.__new__(IKSolution, (q, False, code, -1))
-    return _batch_solution(q, branch, configuration, reachable)
-
-
-def _batch_solution(q, branch, configuration, reachable) -> IKSolution:
-    """The IKSolution of a batch from :meth:`ikine_select.Solver.nearest`."""
-    solved = branch >= 0
-    code = np.where(solved, SOLVED, np.where(reachable == 2, INACCURATE,
-                                             np.where(reachable > 0, OUTSIDE_LIMITS,
-                                                      UNREACHABLE)))
-    return IKSolution(q, solved, code, configuration)
+    # One call into compiled code, which builds the IKSolution (one pose: what a controller
+    # calls, about a microsecond in all).
+    return limits.for_robot(robot).solution(T, q_ref, robot._base, robot._tool)
 
 
 def _numeric(robot, T, q_ref) -> IKSolution:
@@ -446,8 +449,8 @@ def ikine_path(robot, Ts, q0) -> IKSolution:
     previous = np.asarray(validation.vector(q0, robot.n, "q0"))
     limits = _limits(robot)
     if limits.solver is not None:  # the closed form, the whole path in one compiled loop
-        return _batch_solution(*limits.for_robot(robot).nearest(poses, previous, robot._base,
-                                                                robot._tool, follow=True))
+        return limits.for_robot(robot).solution(poses, previous, robot._base, robot._tool,
+                                                follow=True)
     count = len(poses)
     q = np.full((count, robot.n), np.nan)
     success = np.zeros(count, dtype=bool)

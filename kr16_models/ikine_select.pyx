@@ -194,6 +194,24 @@ cdef Py_ssize_t _nearest_within_limits(Py_ssize_t branches, Py_ssize_t n, double
     return best
 
 
+cdef extern from *:
+    """
+    /* A tuple of subtype `type` holding `items`: what tuple.__new__(type, items) makes, by
+     * tuple's own constructor, without the lookup and call of the Python-level method. */
+    static PyObject *kr16_models_tuple_of_type(PyObject *type, PyObject *items)
+    {
+        PyObject *arguments = PyTuple_Pack(1, items);
+        PyObject *result;
+        if (arguments == NULL)
+            return NULL;
+        result = PyTuple_Type.tp_new((PyTypeObject *) type, arguments, NULL);
+        Py_DECREF(arguments);
+        return result;
+    }
+    """
+    object tuple_of_type "kr16_models_tuple_of_type"(object type, object items)
+
+
 cdef inline double *_data(cnp.ndarray array):
     return <double *> cnp.PyArray_DATA(array)
 
@@ -239,16 +257,26 @@ cdef class Solver:
     cdef bint frames, any_endless, verify, a5_bit
     cdef Py_ssize_t n, branches
     cdef cnp.ndarray q_min, q_max, periodic, weights, middle, endless
+    cdef object result
+    cdef cnp.int64_t solved, unreachable, outside_limits, inaccurate
 
     def __init__(self, capsule, Py_ssize_t branches, q_min, q_max, periodic, weights, middle,
-                 bint frames=True, fkine=None, bint a5_bit=False):
+                 bint frames=True, fkine=None, bint a5_bit=False, result=None):
         """q_min, q_max, weights, middle: (n,) float64; periodic (n,) uint8; frames: whether
         the kernel takes the base and tool poses; fkine: the capsule of ``fkine`` (or
         ``fkine_nominal`` with ``frames=False``) every returned solution is checked with
         (:mod:`kr16_models.ikine` always passes it; without it, the kernel's answer is
-        returned unchecked); a5_bit: see the class."""
+        returned unchecked); a5_bit: see the class; result: what :meth:`solution` returns,
+        ``(cls, solved, unreachable, outside_limits, inaccurate)``: a tuple subclass of the
+        four fields (q, success, status, configuration), such as
+        :class:`kr16_models.ikine.IKSolution`, and the status codes it reports."""
         self.frames = frames
         self.a5_bit = a5_bit
+        if result is not None:
+            cls, self.solved, self.unreachable, self.outside_limits, self.inaccurate = result
+            if not (isinstance(cls, type) and issubclass(cls, tuple)):  # tuple_of_type
+                raise TypeError(f"result: expected a tuple subclass first, got {cls!r}")
+            self.result = cls
         self.n = np.shape(q_min)[0] if np.ndim(q_min) == 1 else -1
         if self.n < 1 or branches < 1 or branches > MAX_BRANCHES or self.n > MAX_JOINTS:
             raise ValueError(f"ikine: {branches} branches of {self.n} joints: expected 1 to "
@@ -372,6 +400,21 @@ cdef class Solver:
         float64 (4, 4), as the Robot keeps them (checked). ``follow``: a path, each
         pose solved nearest the last solved pose's solution, the first nearest q_ref (then one
         configuration); base and tool are checked."""
+        return self._nearest(T, q_ref, base, tool, follow, False)
+
+    def solution(self, T, q_ref, cnp.ndarray base, cnp.ndarray tool, bint follow=False):
+        """:meth:`nearest` as the ``result`` given to the constructor: ``cls(q, success,
+        status, configuration)``, success ``branch >= 0``, status the code of ``solved``,
+        ``inaccurate`` (a branch failed the FK check and none passed), ``outside_limits``
+        (a real branch, none within the limits) or ``unreachable``, configuration -1 where
+        not solved; Python scalars for one pose, (N,) arrays (bool, int64, int64) for a
+        batch. Built here, so that one pose costs a single call from Python."""
+        if self.result is None:
+            raise ValueError("solution: this Solver was made without result=")
+        return self._nearest(T, q_ref, base, tool, follow, True)
+
+    cdef object _nearest(self, T, q_ref, cnp.ndarray base, cnp.ndarray tool, bint follow,
+                         bint as_result):
         self._check_frames(base, tool)
         cdef Py_ssize_t count, stride, k, n = self.n
         cdef cnp.ndarray poses = as_matrices(T, 4, 4, "T", "transform", &count)
@@ -403,45 +446,82 @@ cdef class Solver:
         cdef const double *r = _data(ref)
         cdef const double *B = _data(base)
         cdef const double *E = _data(tool)
-        cdef const double *w = _data(self.weights)
-        cdef const double *low = _data(self.q_min)
-        cdef const double *high = _data(self.q_max)
-        cdef const unsigned char *p = <const unsigned char *> cnp.PyArray_DATA(self.periodic)
         cdef double *best = _data(q)
+        cdef const double *limits[3]
+        limits[0], limits[1], limits[2] = _data(self.q_min), _data(self.q_max), _data(self.weights)
+        cdef const unsigned char *p = <const unsigned char *> cnp.PyArray_DATA(self.periodic)
+        if single:  # one pose: a few hundred ns, not worth releasing the GIL for
+            self._nearest_poses(1, T_data, r, stride, B, E, limits, p, follow, best, b, c, out)
+        else:
+            with nogil:
+                self._nearest_poses(poses_count, T_data, r, stride, B, E, limits, p, follow,
+                                    best, b, c, out)
+        if not as_result:
+            if single:
+                return q, one_branch, one_code, one_reachable
+            return q, branch, codes, reachable
+        if single:
+            return tuple_of_type(self.result, (q, one_branch >= 0,
+                                               self._status(one_branch, one_reachable),
+                                               one_code))
+        cdef cnp.ndarray success = cnp.PyArray_EMPTY(1, shape, cnp.NPY_BOOL, 0)
+        cdef cnp.ndarray status = cnp.PyArray_EMPTY(1, shape, cnp.NPY_INT64, 0)
+        cdef unsigned char *ok = <unsigned char *> cnp.PyArray_DATA(success)
+        cdef cnp.int64_t *code = <cnp.int64_t *> cnp.PyArray_DATA(status)
+        for k in range(poses_count):
+            ok[k] = b[k] >= 0
+            code[k] = self._status(b[k], out[k])
+        return tuple_of_type(self.result, (q, success, status, codes))
+
+    cdef inline cnp.int64_t _status(self, cnp.int64_t branch, unsigned char reachable) noexcept:
+        """The status code of one pose's result (see :meth:`solution`)."""
+        if branch >= 0:
+            return self.solved
+        if reachable == 2:
+            return self.inaccurate
+        return self.outside_limits if reachable else self.unreachable
+
+    cdef void _nearest_poses(self, Py_ssize_t poses_count, const double *T_data,
+                             const double *r, Py_ssize_t stride, const double *B,
+                             const double *E, const double **limits,
+                             const unsigned char *p, bint follow, double *best,
+                             cnp.int64_t *b, cnp.int64_t *c, unsigned char *out) noexcept nogil:
+        """The loop of :meth:`nearest` over ``poses_count`` poses (see there), writing each
+        pose's q into ``best`` and its branch, configuration and reachable into b, c, out;
+        ``limits``: q_min, q_max, weights; ``p``: periodic."""
+        cdef Py_ssize_t k, j, n = self.n
+        cdef const double *low = limits[0]
+        cdef const double *high = limits[1]
+        cdef const double *w = limits[2]
         cdef double solutions[MAX_BRANCHES * MAX_JOINTS]
         cdef double valid[MAX_BRANCHES]
         cdef double status[MAX_BRANCHES]
         cdef double reduced[MAX_JOINTS]
         cdef double turns[MAX_JOINTS]
-        cdef Py_ssize_t j
         cdef bint inaccurate
         cdef const double *reference
-        with nogil:
-            for k in range(poses_count):
-                reference = self._reduce(r + stride * k, reduced, turns)
-                self._solve(T_data + 16 * k, reference, B, E, solutions, valid, status)
-                inaccurate = False
-                while True:
-                    b[k] = _nearest_within_limits(self.branches, n, solutions, valid, status,
-                                                  reference, low, high, p, w, self.a5_bit,
-                                                  out + k)
-                    if b[k] < 0 or self._reproduces(solutions + n * b[k], turns,
-                                                    T_data + 16 * k, B, E):
-                        break
-                    valid[b[k]] = 0.0  # a rounding failure of the closed form: never returned
-                    inaccurate = True
-                if b[k] < 0 and inaccurate:
-                    out[k] = 2
-                elif inaccurate:
-                    out[k] = 1
-                c[k] = -1 if b[k] < 0 else <cnp.int64_t> status[b[k]]
-                for j in range(n):
-                    best[n * k + j] = NAN if b[k] < 0 else solutions[n * b[k] + j]
-                if follow and b[k] >= 0:
-                    r = best + n * k  # the next pose's reference (stride 0)
-        if single:
-            return q, one_branch, one_code, one_reachable
-        return q, branch, codes, reachable
+        for k in range(poses_count):
+            reference = self._reduce(r + stride * k, reduced, turns)
+            self._solve(T_data + 16 * k, reference, B, E, solutions, valid, status)
+            inaccurate = False
+            while True:
+                b[k] = _nearest_within_limits(self.branches, n, solutions, valid, status,
+                                              reference, low, high, p, w, self.a5_bit,
+                                              out + k)
+                if b[k] < 0 or self._reproduces(solutions + n * b[k], turns,
+                                                T_data + 16 * k, B, E):
+                    break
+                valid[b[k]] = 0.0  # a rounding failure of the closed form: never returned
+                inaccurate = True
+            if b[k] < 0 and inaccurate:
+                out[k] = 2
+            elif inaccurate:
+                out[k] = 1
+            c[k] = -1 if b[k] < 0 else <cnp.int64_t> status[b[k]]
+            for j in range(n):
+                best[n * k + j] = NAN if b[k] < 0 else solutions[n * b[k] + j]
+            if follow and b[k] >= 0:
+                r = best + n * k  # the next pose's reference (stride 0)
 
     def all(self, T, q_ref, cnp.ndarray base, cnp.ndarray tool):
         """Every branch after the joint limits for one pose (4, 4) or a batch (N, 4, 4):
@@ -449,8 +529,11 @@ cdef class Solver:
         for a batch, as documented in :class:`kr16_models.ikine.AllSolutions` (NaN rows and
         configuration -1 where a branch has no solution); a branch is valid only if its FK
         reproduces the pose within IK_TOLERANCE. Arguments as for :meth:`nearest`."""
+        return self._all(T, q_ref, base, tool)
+
+    cdef tuple _all(self, T, q_ref, cnp.ndarray base, cnp.ndarray tool):
         self._check_frames(base, tool)
-        cdef Py_ssize_t count, stride, k, i, n = self.n, m = self.branches
+        cdef Py_ssize_t count, stride, n = self.n, m = self.branches
         cdef cnp.ndarray poses = as_matrices(T, 4, 4, "T", "transform", &count)
         _check_rigid(poses, count)
         cdef cnp.ndarray ref = self._reference(q_ref, count, &stride)
@@ -472,22 +555,67 @@ cdef class Solver:
         cdef const double *low = _data(self.q_min)
         cdef const double *high = _data(self.q_max)
         cdef const unsigned char *p = <const unsigned char *> cnp.PyArray_DATA(self.periodic)
+        if single:  # one pose: not worth releasing the GIL for
+            self._all_poses(1, T_data, r, stride, B, E, low, high, p, s, f, c)
+        else:
+            with nogil:
+                self._all_poses(poses_count, T_data, r, stride, B, E, low, high, p, s, f, c)
+        return solutions, flags, codes
+
+    cdef void _all_poses(self, Py_ssize_t poses_count, const double *T_data, const double *r,
+                         Py_ssize_t stride, const double *B, const double *E,
+                         const double *low, const double *high, const unsigned char *p,
+                         double *s, unsigned char *f, cnp.int64_t *c) noexcept nogil:
+        """The loop of :meth:`all` over ``poses_count`` poses (see there): each pose's
+        branches into ``s``, their validity into ``f`` and their configuration into ``c``."""
+        cdef Py_ssize_t k, i, n = self.n, m = self.branches
         cdef double valid[MAX_BRANCHES]
         cdef double status[MAX_BRANCHES]
         cdef double reduced[MAX_JOINTS]
         cdef double turns[MAX_JOINTS]
         cdef const double *reference
         cdef unsigned char reachable
-        with nogil:
-            for k in range(poses_count):
-                reference = self._reduce(r + stride * k, reduced, turns)
-                self._solve(T_data + 16 * k, reference, B, E, s + m * n * k, valid, status)
-                _limits(m, n, s + m * n * k, valid, status, reference, low, high, p,
-                        self.a5_bit, &reachable)
-                for i in range(m):
-                    if valid[i] != 0.0 and not self._reproduces(s + m * n * k + n * i, turns,
-                                                                 T_data + 16 * k, B, E):
-                        valid[i] = 0.0
-                    f[m * k + i] = valid[i] != 0.0
-                    c[m * k + i] = <cnp.int64_t> status[i]
-        return solutions, flags, codes
+        for k in range(poses_count):
+            reference = self._reduce(r + stride * k, reduced, turns)
+            self._solve(T_data + 16 * k, reference, B, E, s + m * n * k, valid, status)
+            _limits(m, n, s + m * n * k, valid, status, reference, low, high, p, self.a5_bit,
+                    &reachable)
+            for i in range(m):
+                if valid[i] != 0.0 and not self._reproduces(s + m * n * k + n * i, turns,
+                                                             T_data + 16 * k, B, E):
+                    valid[i] = 0.0
+                f[m * k + i] = valid[i] != 0.0
+                c[m * k + i] = <cnp.int64_t> status[i]
+
+
+cdef class Bound:
+    """A :class:`Solver` with a robot's base and tool, checked once here:
+    :meth:`solution` and :meth:`all` take only the poses and the reference, so that a
+    :class:`~kr16_models.robot.Robot` can call them as its ``ikine`` and ``ikine_all`` with no
+    Python function in between (it makes a new one when its base or tool changes).
+    ``all_result``: the tuple subclass :meth:`all` returns (``AllSolutions``)."""
+
+    cdef Solver solver
+    cdef cnp.ndarray base, tool
+    cdef object all_result
+
+    def __init__(self, Solver solver not None, cnp.ndarray base, cnp.ndarray tool,
+                 all_result):
+        solver._check_frames(base, tool)
+        if solver.result is None:
+            raise ValueError("solver: made without result=")
+        if not (isinstance(all_result, type) and issubclass(all_result, tuple)):
+            raise TypeError(f"all_result: expected a tuple subclass, got {all_result!r}")
+        self.solver, self.base, self.tool, self.all_result = solver, base, tool, all_result
+
+    def solution(self, T, q_ref=None):
+        """The valid solution nearest ``q_ref`` for the pose(s) ``T``, as
+        :func:`kr16_models.ikine.ikine` returns it (:meth:`Solver.solution` with this
+        object's base and tool)."""
+        return self.solver._nearest(T, q_ref, self.base, self.tool, False, True)
+
+    def all(self, T, q_ref=None):
+        """Every solution within the joint limits for the pose(s) ``T``, as
+        :func:`kr16_models.ikine.ikine_all` returns it (:meth:`Solver.all` with this object's
+        base and tool)."""
+        return tuple_of_type(self.all_result, self.solver._all(T, q_ref, self.base, self.tool))

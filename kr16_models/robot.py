@@ -135,6 +135,9 @@ class Robot:
                 self.__dict__[method] = getattr(self._bound, model)
             else:
                 self.__dict__.pop(method, None)
+        # The inverse kinematics bound to the old base and tool, if made: made again on use.
+        self.__dict__.pop("ikine", None)
+        self.__dict__.pop("ikine_all", None)
 
     @property
     def specialised(self) -> tuple:
@@ -378,13 +381,33 @@ class Robot:
         joint limits; the numeric solver for an arm without one): an
         :class:`~kr16_models.ikine.IKSolution` ``(q, success, status, configuration)``; T is
         (4, 4) or (N, 4, 4). See :func:`kr16_models.ikine.ikine`."""
-        return _inverse_kinematics.ikine(self, T, q_ref)
+        bound = self._bound_ikine()
+        if bound is None:
+            return _inverse_kinematics.ikine(self, T, q_ref)
+        return bound.solution(T, q_ref)
 
     def ikine_all(self, T, q_ref=None):
         """Every closed-form solution within the joint limits: ``(solutions, valid,
         configuration)``, (8, n), (8,), (8,) or with a leading N. See
         :func:`kr16_models.ikine.ikine_all`."""
-        return _inverse_kinematics.ikine_all(self, T, q_ref)
+        bound = self._bound_ikine()
+        if bound is None:
+            return _inverse_kinematics.ikine_all(self, T, q_ref)  # says there is no closed form
+        return bound.all(T, q_ref)
+
+    def _bound_ikine(self):
+        """The closed-form solver bound to the current base and tool
+        (``kr16_models.ikine._bound``; None for an arm without one). Made on the first
+        call of ``ikine`` or ``ikine_all``, and set on the instance as those two methods (where
+        the class keeps Robot's), so that the next calls run compiled code only, as the kernel
+        methods do; :meth:`_select_kernels` drops them when a constant changes."""
+        bound = _inverse_kinematics._bound(self)
+        if bound is not None:
+            if type(self).ikine is Robot.ikine:
+                self.__dict__["ikine"] = bound.solution
+            if type(self).ikine_all is Robot.ikine_all:
+                self.__dict__["ikine_all"] = bound.all
+        return bound
 
     def ikine_lm(self, T, q0=None):
         """Numeric inverse kinematics (Levenberg-Marquardt on the compiled Jacobian, within
@@ -440,7 +463,8 @@ class Robot:
     #: Attributes made from the compiled module (not carried by pickling, made again).
     #: The inverse kinematics' solver (``_ikine_limits``) is made again on first use.
     _DERIVED = frozenset({"_kernels", "_source", "model", "_nominal", "_constants_of",
-                          "_specialised", "_bound", "_ikine_limits", *_KERNEL_METHODS})
+                          "_specialised", "_bound", "_ikine_limits", "ikine", "ikine_all",
+                          *_KERNEL_METHODS})
 
     def __reduce__(self):
         """Pickle as where the module comes from (a shipped robot's name, an arm's
@@ -457,9 +481,13 @@ class Robot:
         other = type(self).__new__(type(self))
         memo[id(self)] = other
         for key, value in self.__dict__.items():
+            if key in ("ikine", "ikine_all"):
+                continue  # bound to this robot's base and tool: made again on first use
             # The compiled module and its functions are shared, never copied; so is the Bound
-            # (its constants are its own copies, never changed).
-            shared = key in ("_kernels", "_bound") or key in self._KERNEL_METHODS
+            # (its constants are its own copies, never changed), and the inverse kinematics'
+            # solvers (the module's kernels and the joint limits, which never change).
+            shared = (key in ("_kernels", "_bound", "_ikine_limits")
+                      or key in self._KERNEL_METHODS)
             other.__dict__[key] = value if shared else copy.deepcopy(value, memo)
         return other
 

@@ -98,3 +98,26 @@ def test_solver_refuses_frames_it_would_misread(base):
         solver.nearest(T, None, base, np.eye(4))
     with pytest.raises(ValueError, match=r"tool: expected a C-contiguous float64 \(4, 4\) array"):
         solver.all(T, None, np.eye(4), base)
+    from kr16_models.ikine import _RESULT, AllSolutions
+
+    solver = ikine_select.Solver(robot._kernels.CAPSULES["ikine"], 8, *_solver_arguments(robot),
+                                 result=_RESULT)
+    with pytest.raises(ValueError, match=r"base: expected a C-contiguous float64 \(4, 4\) array"):
+        ikine_select.Bound(solver, base, np.eye(4), AllSolutions)
+
+
+def test_bound_solver_refuses_what_it_cannot_build():
+    robot = Robot("kr16")
+    capsule = robot._kernels.CAPSULES["ikine"]
+    plain = ikine_select.Solver(capsule, 8, *_solver_arguments(robot))
+    with pytest.raises(ValueError, match="solution: this Solver was made without result="):
+        plain.solution(robot.fkine(np.zeros(6)), None, np.eye(4), np.eye(4))
+    with pytest.raises(ValueError, match="solver: made without result="):
+        ikine_select.Bound(plain, np.eye(4), np.eye(4), tuple)
+    with pytest.raises(TypeError, match="result: expected a tuple subclass first"):
+        ikine_select.Solver(capsule, 8, *_solver_arguments(robot), result=(list, 0, 1, 2, 4))
+    from kr16_models.ikine import _RESULT
+
+    solver = ikine_select.Solver(capsule, 8, *_solver_arguments(robot), result=_RESULT)
+    with pytest.raises(TypeError, match="all_result: expected a tuple subclass"):
+        ikine_select.Bound(solver, np.eye(4), np.eye(4), dict)

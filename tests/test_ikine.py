@@ -6,6 +6,7 @@ Every pose here comes from ``fkine`` of joint values: no hand-written KUKA numbe
 """
 
 import copy
+import pickle
 import types
 
 import numpy as np
@@ -114,6 +115,57 @@ def test_solutions_with_random_base_and_tool(robot, rng):
     assert fk_error(robot, solutions, valid, T) <= FK_ATOL
     distance = np.abs(wrap(solutions - q[:, None, :])).max(axis=2)
     assert np.any(valid & (distance <= RECOVERY_ATOL), axis=1).all()
+
+
+def test_a_changed_base_or_tool_is_used_from_the_next_call(robot, rng):
+    """robot.ikine and robot.ikine_all are compiled and bound to the base and tool after their
+    first call; a new base or tool (or the description's again) is used from the next call,
+    and the methods equal the module functions, which read the robot's frames every call."""
+    q = robot.random_q(50, rng)
+    for base, tool in ((random_rigid(rng), random_rigid(rng, 0.1)),
+                       (random_rigid(rng), random_rigid(rng, 0.1)),
+                       (robot.model.base, robot.model.tool)):
+        robot.ikine(robot.fkine(q[0]), q[0])  # binds the frames of the moment
+        robot.base, robot.tool = base, tool
+        T = robot.fkine(q)
+        for k in (0, 1):
+            solution = robot.ikine(T[k], q[k])
+            assert solution.success
+            np.testing.assert_allclose(robot.fkine(solution.q), T[k], rtol=0, atol=FK_ATOL)
+            expected = ikine(robot, T[k], q[k])
+            np.testing.assert_array_equal(solution.q, expected.q)
+            assert solution[1:] == expected[1:]
+        batch, expected = robot.ikine(T, q), ikine(robot, T, q)
+        for got, want in zip(batch, expected):
+            np.testing.assert_array_equal(got, want)
+        every, expected = robot.ikine_all(T, q), ikine_all(robot, T, q)
+        assert type(every).__name__ == "AllSolutions"
+        for got, want in zip(every, expected):
+            np.testing.assert_array_equal(got, want)
+        assert fk_error(robot, every.solutions, every.valid, T) <= FK_ATOL
+
+
+def test_a_subclass_keeps_its_own_ikine():
+    """A Robot subclass that defines ikine keeps it after the first call (the compiled method
+    set on the instance is Robot's own ikine only); a deep copy or a pickled robot makes its own
+    on first use."""
+    class Counting(Robot):
+        calls = 0
+
+        def ikine(self, T, q_ref=None):
+            type(self).calls += 1
+            return super().ikine(T, q_ref)
+
+    robot = Counting("kr16")
+    T = robot.fkine(np.zeros(6))
+    for _ in range(3):
+        assert robot.ikine(T, np.zeros(6)).success
+    assert Counting.calls == 3
+    plain = Robot("kr16")
+    plain.ikine(T)
+    assert "ikine" in vars(plain)
+    for clone in (copy.deepcopy(plain), pickle.loads(pickle.dumps(plain))):
+        assert "ikine" not in vars(clone) and clone.ikine(T).success
 
 
 def test_one_pose_is_the_batch_of_one(robot, rng):

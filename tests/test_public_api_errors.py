@@ -899,6 +899,9 @@ LEFT_OUT = {
     # The compiled inner object of ikine, ikine_all and ikine_path (swept through them); its
     # capsules and arrays are checked in tests/test_capsules.py.
     "ikine_select.Solver": "internal entry point, tests/test_capsules.py",
+    # The Solver bound to a robot's base and tool: Robot.ikine and Robot.ikine_all once called
+    # (swept through them); its frames and result types are checked in tests/test_capsules.py.
+    "ikine_select.Bound": "internal entry point, tests/test_capsules.py",
     # Always a TypeError: a path is sequential, each pose from the previous solution.
     "distributed.LazyRobot.ikine_path": "always a TypeError saying why a path is not chunked",
     # A predicate: every value is valid input to it.

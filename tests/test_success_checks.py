@@ -264,15 +264,16 @@ def _checked_against(robot, other):
     """``robot`` whose inverse kinematics checks its solutions with ``other``'s forward
     kinematics (same signature, another arm): no solution of ``robot`` passes that check."""
     from kr16_models import ikine_select
-    from kr16_models.ikine import _limits
+    from kr16_models.ikine import _RESULT, _limits
 
     limits = _limits(robot)
     capsules, foreign = robot._kernels.CAPSULES, other._kernels.CAPSULES
     arrays = (limits.q_min, limits.q_max, limits.periodic, limits.weights, limits.middle)
-    limits.solver = ikine_select.Solver(capsules["ikine"], 8, *arrays, fkine=foreign["fkine"])
+    limits.solver = ikine_select.Solver(capsules["ikine"], 8, *arrays, fkine=foreign["fkine"],
+                                        result=_RESULT)
     if limits.nominal is not None:
         limits.nominal = ikine_select.Solver(capsules["ikine_nominal"], 8, *arrays, frames=False,
-                                             fkine=foreign["fkine_nominal"])
+                                             fkine=foreign["fkine_nominal"], result=_RESULT)
     return robot
 
 
