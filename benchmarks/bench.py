@@ -546,26 +546,29 @@ def bench_ikine_check(robot, T, q, budget, repeats):
     import json
 
     from kr16_models import ikine_select
-    from kr16_models.ikine import _limits
+    from kr16_models.ikine import UR_FAMILY, _limits
 
     limits = _limits(robot)
     checked = limits.for_robot(robot)
     frames = checked is limits.solver
-    capsules = robot._kernels.CAPSULES
+    kernel = "ikine" if frames else "ikine_nominal"
     branches = json.loads(robot._kernels.KERNELS)["ikine"]["outputs"][1]["shape"][0]
-    unchecked = ikine_select.Solver(capsules["ikine" if frames else "ikine_nominal"], branches,
-                                    limits.q_min, limits.q_max, limits.periodic, limits.weights,
-                                    limits.middle, frames=frames)
+    # The same solver but the check: same kernel and batch kernel, same A5 bit.
+    unchecked = ikine_select.Solver(
+        robot._kernels.CAPSULES[kernel], branches, limits.q_min, limits.q_max, limits.periodic,
+        limits.weights, limits.middle, frames=frames,
+        a5_bit=robot.model.inverse_kinematics != UR_FAMILY,
+        batch=getattr(robot._kernels, "BATCH_CAPSULES", {}).get(kernel))
     count = max(BATCH_SIZES)
     print("FK check of every returned solution (nearest valid, checked / unchecked solver):")
     for label, poses, refs in (("one pose", T[0].copy(), q[0].copy()),
                                (f"batch, N = {count}", T[:count], q[:count])):
         per = 1 if poses.ndim == 2 else len(poses)
-        namespace = {"poses": poses, "refs": refs, "base": robot._base, "tool": robot._tool}
-        seconds = {}
-        for name, solver in (("checked", checked), ("unchecked", unchecked)):
-            seconds[name] = median_time("solver.nearest(poses, refs, base, tool)",
-                                        {**namespace, "solver": solver}, budget, repeats) / per
+        namespace = {"poses": poses, "refs": refs, "base": robot._base, "tool": robot._tool,
+                     "checked": checked, "unchecked": unchecked}
+        seconds = {name: value / per for name, value in median_times(
+            {name: f"{name}.nearest(poses, refs, base, tool)" for name in ("checked", "unchecked")},
+            namespace, budget, repeats).items()}
         print(f"  {label:<38}{seconds['checked'] * 1e9:>10.0f} ns checked, "
               f"{seconds['unchecked'] * 1e9:.0f} ns unchecked: "
               f"ratio {seconds['checked'] / seconds['unchecked']:.2f}")

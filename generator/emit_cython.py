@@ -11,7 +11,7 @@ from __future__ import annotations
 import json
 import math
 
-from kr16_models.naming import capsule_name
+from kr16_models.naming import batch_capsule_name, capsule_name
 
 from .emit_c import c_name, return_type
 
@@ -264,6 +264,11 @@ def _capsule_name(kernel) -> str:
                         return_type(kernel))
 
 
+def _batch_capsule_name(kernel) -> str:
+    return batch_capsule_name(kernel.name, [(a.name, a.size, a.batched) for a in kernel.inputs],
+                              [(a.name, math.prod(a.shape)) for a in kernel.outputs])
+
+
 def pyx(robot: str, codes, metadata: dict, banner: str) -> tuple:
     kernels = {code.kernel.name: {
         "inputs": [{"name": a.name, "size": a.size, "batched": a.batched} for a in code.kernel.inputs],
@@ -290,6 +295,14 @@ def pyx(robot: str, codes, metadata: dict, banner: str) -> tuple:
              "CAPSULES = {"]
     lines += [f'    "{code.kernel.name}": PyCapsule_New(<void *> {c_name(robot, code.kernel.name)}, '
               f'b"{_capsule_name(code.kernel)}", NULL),' for code in codes]
+    lines += ["}",
+              "#: The batch C kernels likewise (count states, per-state arguments one after the",
+              "#: other; kr16_models.naming.batch_capsule_name), for C code that runs a kernel on",
+              "#: many states at once (kr16_models.ikine_select).",
+              "BATCH_CAPSULES = {"]
+    lines += [f'    "{code.kernel.name}": PyCapsule_New(<void *> '
+              f'{c_name(robot, code.kernel.name)}_batch, '
+              f'b"{_batch_capsule_name(code.kernel)}", NULL),' for code in codes]
     lines += ["}", "",
               'cdef extern from "kernel_math.h" nogil:', "    int kernel_math_lanes()", "", "",
               "def batch_lanes():",

@@ -146,3 +146,5 @@ cdef inline double *data(cnp.ndarray array) noexcept:
     return <double *> cnp.PyArray_DATA(array)
 cdef void *kernel_pointer(object capsule, str kernel, list inputs, list outputs,
                           str returns=*) except NULL
+cdef void *batch_kernel_pointer(object capsule, str kernel, list inputs,
+                                list outputs) except NULL

@@ -17,7 +17,7 @@ from cpython.pycapsule cimport (PyCapsule_CheckExact, PyCapsule_GetName, PyCapsu
                                 PyCapsule_IsValid)
 from libc.math cimport isfinite
 
-from kr16_models.naming import capsule_name
+from kr16_models.naming import batch_capsule_name, capsule_name
 
 cnp.import_array()
 
@@ -213,7 +213,21 @@ cdef void *kernel_pointer(object capsule, str kernel, list inputs, list outputs,
     and write) returning ``returns`` (see :func:`kr16_models.naming.capsule_name`), else
     ValueError: a capsule of another kernel, robot, parameter count or return type is never
     called."""
-    expected = capsule_name(kernel, inputs, outputs, returns).encode()
+    return _pointer(capsule, capsule_name(kernel, inputs, outputs, returns).encode())
+
+
+cdef void *batch_kernel_pointer(object capsule, str kernel, list inputs,
+                                list outputs) except NULL:
+    """The batch C function in ``capsule`` if it is the batch kernel ``kernel`` with exactly
+    the signature ``inputs`` (``(name, number of doubles, per state)``) -> ``outputs`` (see
+    :func:`kr16_models.naming.batch_capsule_name`), else ValueError, as
+    :func:`kernel_pointer`."""
+    return _pointer(capsule, batch_capsule_name(kernel, inputs, outputs).encode())
+
+
+cdef void *_pointer(object capsule, bytes expected) except NULL:
+    """The pointer in ``capsule`` if it is named ``expected``, else the ValueError of
+    :func:`kernel_pointer`."""
     if PyCapsule_IsValid(capsule, expected):
         return PyCapsule_GetPointer(capsule, expected)
     if PyCapsule_CheckExact(capsule) and PyCapsule_GetName(capsule) != NULL:

@@ -255,13 +255,17 @@ class _Limits:
             # Every returned solution is checked with the FK of the same frames. KUKA's A5 bit
             # follows A5's representative; the UR family's bits are periodic.
             a5_bit = model.inverse_kinematics != UR_FAMILY
+            # The batch kernels solve the poses of a batch four per vector (a module built
+            # without BATCH_CAPSULES: pose by pose).
+            batches = getattr(robot._kernels, "BATCH_CAPSULES", {})
             self.solver = ikine_select.Solver(capsules["ikine"], branches, *limits,
                                               fkine=capsules["fkine"], a5_bit=a5_bit,
-                                              result=_RESULT)
+                                              result=_RESULT, batch=batches.get("ikine"))
             if "ikine_nominal" in capsules:  # the description's base and tool compiled in
                 self.nominal = ikine_select.Solver(capsules["ikine_nominal"], branches, *limits,
                                                    frames=False, fkine=capsules["fkine_nominal"],
-                                                   a5_bit=a5_bit, result=_RESULT)
+                                                   a5_bit=a5_bit, result=_RESULT,
+                                                   batch=batches.get("ikine_nominal"))
 
     def for_robot(self, robot):
         """The solver for the robot's current base and tool."""

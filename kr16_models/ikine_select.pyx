@@ -6,9 +6,11 @@ every branch with its joint values in (-pi, pi] or so, regardless of the joint l
 module moves each revolute joint value by a multiple of 2 pi to the representative nearest the
 reference within the limits, drops branches that have none, and picks the nearest branch.
 :class:`Solver` calls the kernel itself, through the function pointer its module exports
-(``CAPSULES["ikine"]``), pose by pose into scratch memory, with the GIL released for a batch:
-one call per request checks the poses and the reference once and allocates only the results,
-which keeps the per-call cost of ``ikine`` low and a batch free of intermediate arrays.
+(``CAPSULES["ikine"]``; for a batch, its batch function in ``BATCH_CAPSULES``, CHUNK poses per
+call), into scratch memory, with the GIL released for a batch: one call per request checks
+the poses and the reference once and allocates only the results, which keeps the per-call
+cost of ``ikine`` low and a batch free of intermediate arrays. :class:`Bound` holds a Solver
+with a robot's base and tool: the ``ikine`` and ``ikine_all`` of a Robot once called.
 """
 
 import numpy as np
@@ -16,7 +18,8 @@ import numpy as np
 cimport numpy as cnp
 from libc.math cimport INFINITY, NAN, ceil, fabs, floor, fmod
 
-from kr16_models._checks cimport as_matrices, as_states, kernel_pointer, same_count
+from kr16_models._checks cimport (as_matrices, as_states, batch_kernel_pointer, kernel_pointer,
+                                  same_count)
 from kr16_models.validation import RIGID_TOLERANCE
 
 cnp.import_array()
@@ -229,10 +232,20 @@ ctypedef void (*fkine_kernel)(const double *q, const double *base, const double 
                               double *T) noexcept nogil
 ctypedef void (*fkine_nominal_kernel)(const double *q, double *T) noexcept nogil
 
-# Room for one pose's kernel outputs (the KR16: 8 branches of 6 joints).
+# The batch kernels of ikine and ikine_nominal: count poses, one after the other.
+ctypedef void (*ikine_batch_kernel)(size_t count, const double *T, const double *q_ref,
+                                    const double *base, const double *tool, double *solutions,
+                                    double *valid, double *status) noexcept nogil
+ctypedef void (*ikine_nominal_batch_kernel)(size_t count, const double *T, const double *q_ref,
+                                            double *solutions, double *valid,
+                                            double *status) noexcept nogil
+
+# Room for one pose's kernel outputs (the KR16: 8 branches of 6 joints), and the poses a batch
+# gives the batch kernel per call (four per vector where it has the vector path).
 cdef enum:
     MAX_BRANCHES = 8
     MAX_JOINTS = 16
+    CHUNK = 16
 
 
 cdef class Solver:
@@ -252,6 +265,9 @@ cdef class Solver:
 
     cdef ikine_kernel kernel
     cdef ikine_nominal_kernel nominal
+    cdef ikine_batch_kernel batch_kernel
+    cdef ikine_nominal_batch_kernel batch_nominal
+    cdef bint has_batch
     cdef fkine_kernel forward
     cdef fkine_nominal_kernel forward_nominal
     cdef bint frames, any_endless, verify, a5_bit
@@ -261,7 +277,7 @@ cdef class Solver:
     cdef cnp.int64_t solved, unreachable, outside_limits, inaccurate
 
     def __init__(self, capsule, Py_ssize_t branches, q_min, q_max, periodic, weights, middle,
-                 bint frames=True, fkine=None, bint a5_bit=False, result=None):
+                 bint frames=True, fkine=None, bint a5_bit=False, result=None, batch=None):
         """q_min, q_max, weights, middle: (n,) float64; periodic (n,) uint8; frames: whether
         the kernel takes the base and tool poses; fkine: the capsule of ``fkine`` (or
         ``fkine_nominal`` with ``frames=False``) every returned solution is checked with
@@ -269,7 +285,10 @@ cdef class Solver:
         returned unchecked); a5_bit: see the class; result: what :meth:`solution` returns,
         ``(cls, solved, unreachable, outside_limits, inaccurate)``: a tuple subclass of the
         four fields (q, success, status, configuration), such as
-        :class:`kr16_models.ikine.IKSolution`, and the status codes it reports."""
+        :class:`kr16_models.ikine.IKSolution`, and the status codes it reports; batch: the
+        capsule of the same kernel's batch function (``BATCH_CAPSULES["ikine"]`` or
+        ``"ikine_nominal"``), which then solves the poses of a batch CHUNK at a time (four per
+        vector where the module has the vector path; the same results as pose by pose)."""
         self.frames = frames
         self.a5_bit = a5_bit
         if result is not None:
@@ -300,6 +319,14 @@ cdef class Solver:
             [("T", 16), ("q_ref", self.n)] + frames_in, outputs)
         self.kernel = <ikine_kernel> pointer
         self.nominal = <ikine_nominal_kernel> pointer
+        self.has_batch = batch is not None
+        if self.has_batch:
+            pointer = batch_kernel_pointer(
+                batch, "ikine" if frames else "ikine_nominal",
+                [("T", 16, True), ("q_ref", self.n, True)]
+                + [(name, size, False) for name, size in frames_in], outputs)
+            self.batch_kernel = <ikine_batch_kernel> pointer
+            self.batch_nominal = <ikine_nominal_batch_kernel> pointer
         cdef void *forward = NULL
         self.verify = fkine is not None
         if self.verify:
@@ -489,39 +516,79 @@ cdef class Solver:
         """The loop of :meth:`nearest` over ``poses_count`` poses (see there), writing each
         pose's q into ``best`` and its branch, configuration and reachable into b, c, out;
         ``limits``: q_min, q_max, weights; ``p``: periodic."""
-        cdef Py_ssize_t k, j, n = self.n
-        cdef const double *low = limits[0]
-        cdef const double *high = limits[1]
-        cdef const double *w = limits[2]
-        cdef double solutions[MAX_BRANCHES * MAX_JOINTS]
-        cdef double valid[MAX_BRANCHES]
-        cdef double status[MAX_BRANCHES]
-        cdef double reduced[MAX_JOINTS]
-        cdef double turns[MAX_JOINTS]
-        cdef bint inaccurate
+        cdef Py_ssize_t k, i, size, n = self.n, m = self.branches
+        cdef double solutions[CHUNK * MAX_BRANCHES * MAX_JOINTS]
+        cdef double valid[CHUNK * MAX_BRANCHES]
+        cdef double status[CHUNK * MAX_BRANCHES]
+        cdef double references[CHUNK * MAX_JOINTS]
+        cdef double turns[CHUNK * MAX_JOINTS]
         cdef const double *reference
+        if self.has_batch and not follow and poses_count >= 4:
+            k = 0
+            while k < poses_count:
+                size = min(<Py_ssize_t> CHUNK, poses_count - k)
+                self._references(size, r + stride * k, stride, references, turns)
+                self._solve_batch(size, T_data + 16 * k, references, B, E, solutions, valid,
+                                  status)
+                for i in range(size):
+                    self._select(solutions + m * n * i, valid + m * i, status + m * i,
+                                 references + n * i, turns + n * i, T_data + 16 * (k + i), B, E,
+                                 limits, p, best + n * (k + i), b + k + i, c + k + i,
+                                 out + k + i)
+                k += size
+            return
         for k in range(poses_count):
-            reference = self._reduce(r + stride * k, reduced, turns)
+            reference = self._reduce(r + stride * k, references, turns)
             self._solve(T_data + 16 * k, reference, B, E, solutions, valid, status)
-            inaccurate = False
-            while True:
-                b[k] = _nearest_within_limits(self.branches, n, solutions, valid, status,
-                                              reference, low, high, p, w, self.a5_bit,
-                                              out + k)
-                if b[k] < 0 or self._reproduces(solutions + n * b[k], turns,
-                                                T_data + 16 * k, B, E):
-                    break
-                valid[b[k]] = 0.0  # a rounding failure of the closed form: never returned
-                inaccurate = True
-            if b[k] < 0 and inaccurate:
-                out[k] = 2
-            elif inaccurate:
-                out[k] = 1
-            c[k] = -1 if b[k] < 0 else <cnp.int64_t> status[b[k]]
-            for j in range(n):
-                best[n * k + j] = NAN if b[k] < 0 else solutions[n * b[k] + j]
+            self._select(solutions, valid, status, reference, turns, T_data + 16 * k, B, E,
+                         limits, p, best + n * k, b + k, c + k, out + k)
             if follow and b[k] >= 0:
                 r = best + n * k  # the next pose's reference (stride 0)
+
+    cdef inline void _select(self, double *solutions, double *valid, double *status,
+                             const double *reference, const double *turns, const double *T,
+                             const double *B, const double *E, const double **limits,
+                             const unsigned char *p, double *best, cnp.int64_t *b,
+                             cnp.int64_t *c, unsigned char *out) noexcept nogil:
+        """One pose of :meth:`nearest` after the kernel: the branch nearest ``reference``
+        within the limits whose FK reproduces T into ``b`` (-1 if none), its configuration into
+        ``c``, reachable into ``out``, its joint values (or NaN) into ``best``."""
+        cdef Py_ssize_t j, n = self.n
+        cdef bint inaccurate = False
+        while True:
+            b[0] = _nearest_within_limits(self.branches, n, solutions, valid, status, reference,
+                                          limits[0], limits[1], p, limits[2], self.a5_bit, out)
+            if b[0] < 0 or self._reproduces(solutions + n * b[0], turns, T, B, E):
+                break
+            valid[b[0]] = 0.0  # a rounding failure of the closed form: never returned
+            inaccurate = True
+        if b[0] < 0 and inaccurate:
+            out[0] = 2
+        elif inaccurate:
+            out[0] = 1
+        c[0] = -1 if b[0] < 0 else <cnp.int64_t> status[b[0]]
+        for j in range(n):
+            best[j] = NAN if b[0] < 0 else solutions[n * b[0] + j]
+
+    cdef inline void _references(self, Py_ssize_t size, const double *r, Py_ssize_t stride,
+                                 double *references, double *turns) noexcept nogil:
+        """The references of ``size`` poses, one after the other, as the kernel and the
+        selection see them (:meth:`_reduce`), and their turns."""
+        cdef Py_ssize_t i, j, n = self.n
+        cdef const double *reference
+        for i in range(size):
+            reference = self._reduce(r + stride * i, references + n * i, turns + n * i)
+            if reference != references + n * i:
+                for j in range(n):
+                    references[n * i + j] = reference[j]
+
+    cdef inline void _solve_batch(self, Py_ssize_t size, const double *T, const double *ref,
+                                  const double *base, const double *tool, double *solutions,
+                                  double *valid, double *status) noexcept nogil:
+        if self.frames:
+            self.batch_kernel(size, T, ref, base, tool, solutions, valid, status)
+        else:
+            self.batch_nominal(size, T, ref, solutions, valid, status)
 
     def all(self, T, q_ref, cnp.ndarray base, cnp.ndarray tool):
         """Every branch after the joint limits for one pose (4, 4) or a batch (N, 4, 4):
@@ -568,24 +635,49 @@ cdef class Solver:
                          double *s, unsigned char *f, cnp.int64_t *c) noexcept nogil:
         """The loop of :meth:`all` over ``poses_count`` poses (see there): each pose's
         branches into ``s``, their validity into ``f`` and their configuration into ``c``."""
-        cdef Py_ssize_t k, i, n = self.n, m = self.branches
-        cdef double valid[MAX_BRANCHES]
-        cdef double status[MAX_BRANCHES]
-        cdef double reduced[MAX_JOINTS]
-        cdef double turns[MAX_JOINTS]
+        cdef Py_ssize_t k, i, size, n = self.n, m = self.branches
+        cdef double valid[CHUNK * MAX_BRANCHES]
+        cdef double status[CHUNK * MAX_BRANCHES]
+        cdef double references[CHUNK * MAX_JOINTS]
+        cdef double turns[CHUNK * MAX_JOINTS]
         cdef const double *reference
-        cdef unsigned char reachable
+        if self.has_batch and poses_count >= 4:
+            k = 0
+            while k < poses_count:
+                size = min(<Py_ssize_t> CHUNK, poses_count - k)
+                self._references(size, r + stride * k, stride, references, turns)
+                self._solve_batch(size, T_data + 16 * k, references, B, E, s + m * n * k, valid,
+                                  status)
+                for i in range(size):
+                    self._limit_and_check(s + m * n * (k + i), valid + m * i, status + m * i,
+                                          references + n * i, turns + n * i,
+                                          T_data + 16 * (k + i), B, E, low, high, p,
+                                          f + m * (k + i), c + m * (k + i))
+                k += size
+            return
         for k in range(poses_count):
-            reference = self._reduce(r + stride * k, reduced, turns)
+            reference = self._reduce(r + stride * k, references, turns)
             self._solve(T_data + 16 * k, reference, B, E, s + m * n * k, valid, status)
-            _limits(m, n, s + m * n * k, valid, status, reference, low, high, p, self.a5_bit,
-                    &reachable)
-            for i in range(m):
-                if valid[i] != 0.0 and not self._reproduces(s + m * n * k + n * i, turns,
-                                                             T_data + 16 * k, B, E):
-                    valid[i] = 0.0
-                f[m * k + i] = valid[i] != 0.0
-                c[m * k + i] = <cnp.int64_t> status[i]
+            self._limit_and_check(s + m * n * k, valid, status, reference, turns, T_data + 16 * k,
+                                  B, E, low, high, p, f + m * k, c + m * k)
+
+    cdef inline void _limit_and_check(self, double *s, double *valid, double *status,
+                                      const double *reference, const double *turns,
+                                      const double *T, const double *B, const double *E,
+                                      const double *low, const double *high,
+                                      const unsigned char *p, unsigned char *f,
+                                      cnp.int64_t *c) noexcept nogil:
+        """One pose of :meth:`all` after the kernel: its branches ``s`` after the joint
+        limits, each valid only if its FK reproduces T, the flags into ``f``, the
+        configurations into ``c``."""
+        cdef Py_ssize_t i, n = self.n, m = self.branches
+        cdef unsigned char reachable
+        _limits(m, n, s, valid, status, reference, low, high, p, self.a5_bit, &reachable)
+        for i in range(m):
+            if valid[i] != 0.0 and not self._reproduces(s + n * i, turns, T, B, E):
+                valid[i] = 0.0
+            f[i] = valid[i] != 0.0
+            c[i] = <cnp.int64_t> status[i]
 
 
 cdef class Bound:

@@ -100,6 +100,37 @@ def capsule_name(kernel: str, inputs, outputs, returns: str = "void") -> str:
             f"->({listed(outputs, 'outputs')})" + ("" if returns == "void" else f":{returns}"))
 
 
+def batch_capsule_name(kernel: str, inputs, outputs) -> str:
+    """The name of the capsule that holds a kernel's batch C function, ``void
+    <robot>_<kernel>_batch(size_t count, inputs..., outputs...)``: its signature with the
+    per-state arguments sized ``[count,<doubles per state>]``, ``kr16_models.batch.ikine(count,
+    T[count,16],q_ref[count,6],base[16],tool[16])->(solutions[count,48],valid[count,8],
+    status[count,8])``. ``inputs``: ``(name, number of doubles, per state)`` in the order of
+    the C arguments; ``outputs``: ``(name, number of doubles per state)``. As for
+    :func:`capsule_name`, compiled code asks for the name of the signature it will call with."""
+    if not isinstance(kernel, str) or not kernel.isidentifier():
+        raise TypeError(f"kernel: expected a kernel's name (an identifier), got {kernel!r:.80}")
+
+    def valid(name, size):
+        return (isinstance(name, str) and name.isidentifier() and isinstance(size, int)
+                and not isinstance(size, bool) and size >= 1)
+
+    if not isinstance(inputs, (list, tuple)) or not all(
+            isinstance(item, (list, tuple)) and len(item) == 3 and valid(*item[:2])
+            and isinstance(item[2], bool) for item in inputs):
+        raise TypeError(f"inputs: expected a list of (name, number of doubles, per state) "
+                        f"triples, got {inputs!r:.80}")
+    if not isinstance(outputs, (list, tuple)) or not all(
+            isinstance(item, (list, tuple)) and len(item) == 2 and valid(*item)
+            for item in outputs):
+        raise TypeError(f"outputs: expected a list of (name, number of doubles) pairs, got "
+                        f"{outputs!r:.80}")
+    listed = ",".join(f"{name}[count,{size}]" if per_state else f"{name}[{size}]"
+                      for name, size, per_state in inputs)
+    written = ",".join(f"{name}[count,{size}]" for name, size in outputs)
+    return f"kr16_models.batch.{kernel}(count,{listed})->({written})"
+
+
 def module_name(robot: str) -> str:
     """The compiled module of a shipped robot, inside the package: ``_<robot>``."""
     if not isinstance(robot, str):

@@ -9,7 +9,7 @@ import pytest
 
 from kr16_models import Robot, ikine_select
 from kr16_models import _integrate
-from kr16_models.naming import capsule_name
+from kr16_models.naming import batch_capsule_name, capsule_name
 from conftest import compiled_robots
 
 
@@ -27,6 +27,52 @@ def test_every_capsule_is_named_by_its_signature(name):
             arguments["returns"])
         assert f"{expected}\"" in repr(module.CAPSULES[kernel]).replace("'", '"'), kernel
         assert expected.endswith(":int") == (arguments["returns"] == "int"), kernel
+
+
+@pytest.mark.parametrize("name", compiled_robots())
+def test_every_batch_capsule_is_named_by_its_signature(name):
+    """BATCH_CAPSULES: each batch kernel named by its signature, the per-state arguments sized
+    [count,...] and the shared ones as they are."""
+    module = Robot(name)._kernels
+    layout = json.loads(module.KERNELS)
+    assert set(module.BATCH_CAPSULES) == set(layout)
+    for kernel, arguments in layout.items():
+        expected = batch_capsule_name(
+            kernel, [(a["name"], a["size"], a["batched"]) for a in arguments["inputs"]],
+            [(a["name"], int(np.prod(a["shape"]))) for a in arguments["outputs"]])
+        assert f"{expected}\"" in repr(module.BATCH_CAPSULES[kernel]).replace("'", '"'), kernel
+        assert expected.startswith(f"kr16_models.batch.{kernel}(count,")
+        for a in arguments["inputs"]:
+            size = f"[count,{a['size']}]" if a["batched"] else f"[{a['size']}]"
+            assert f"{a['name']}{size}" in expected, (kernel, a["name"])
+
+
+def test_batch_capsule_name_refuses_what_is_not_a_signature():
+    assert (batch_capsule_name("fkine", [("q", 6, True), ("base", 16, False)], [("T", 16)])
+            == "kr16_models.batch.fkine(count,q[count,6],base[16])->(T[count,16])")
+    with pytest.raises(TypeError, match="kernel: expected a kernel's name"):
+        batch_capsule_name("a b", [("q", 6, True)], [("T", 16)])
+    with pytest.raises(TypeError, match="inputs: expected a list of .name, number of doubles, "
+                                        "per state. triples"):
+        batch_capsule_name("fkine", [("q", 6)], [("T", 16)])
+    with pytest.raises(TypeError, match="inputs"):
+        batch_capsule_name("fkine", [("q", 0, True)], [("T", 16)])
+    with pytest.raises(TypeError, match="outputs: expected a list of .name, number of doubles. "
+                                        "pairs"):
+        batch_capsule_name("fkine", [("q", 6, True)], [("T", 16, True)])
+
+
+def test_solver_refuses_a_batch_capsule_of_another_signature():
+    robot = Robot("kr16")
+    capsules, batches = robot._kernels.CAPSULES, robot._kernels.BATCH_CAPSULES
+    with pytest.raises(ValueError, match=r"capsule: expected the kernel kr16_models\.batch\."
+                                         r"ikine\(count,T\[count,16\],q_ref\[count,6\],"
+                                         r"base\[16\],tool\[16\]\)"):
+        ikine_select.Solver(capsules["ikine"], 8, *_solver_arguments(robot),
+                            batch=batches["ikine_nominal"])
+    with pytest.raises(ValueError, match=r"kr16_models\.batch\.ikine_nominal"):
+        ikine_select.Solver(capsules["ikine_nominal"], 8, *_solver_arguments(robot),
+                            frames=False, batch=capsules["ikine_nominal"])  # single-state one
 
 
 def _rk4_arguments(robot, **changes):

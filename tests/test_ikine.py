@@ -145,6 +145,46 @@ def test_a_changed_base_or_tool_is_used_from_the_next_call(robot, rng):
         assert fk_error(robot, every.solutions, every.valid, T) <= FK_ATOL
 
 
+@pytest.mark.parametrize("count", [4, 5, 16, 17, 37])
+def test_batches_solved_by_the_batch_kernel_equal_pose_by_pose(robot, rng, count):
+    """The solver gives a batch to the batch kernel CHUNK poses at a time (four per vector);
+    its results are those of the same solver without the batch kernel, pose by pose, bit for
+    bit: one reference for all poses or one per pose, unreachable poses among them, with the
+    robot's frames and with the description's compiled in."""
+    from kr16_models import ikine_select
+    from kr16_models.ikine import _RESULT, _limits
+
+    robot.base = random_rigid(rng)
+    robot.tool = random_rigid(rng, 0.1)
+    limits = _limits(robot)
+    capsules, batches = robot._kernels.CAPSULES, robot._kernels.BATCH_CAPSULES
+    arrays = (limits.q_min, limits.q_max, limits.periodic, limits.weights, limits.middle)
+    a5_bit = robot.model.inverse_kinematics == SPHERICAL_WRIST
+    q = robot.random_q(count, rng)
+    T = robot.fkine(q)
+    T[1, :3, 3] += 10.0  # out of reach
+    frames = (robot._base, robot._tool)
+    for kernel, fkine, frame_args in (("ikine", "fkine", frames),
+                                      ("ikine_nominal", "fkine_nominal", None)):
+        if kernel not in capsules:
+            continue
+        if frame_args is None:  # the description's base and tool
+            robot.base, robot.tool = robot.model.base, robot.model.tool
+            T = robot.fkine(q)
+            T[1, :3, 3] += 10.0
+            frame_args = (robot._base, robot._tool)
+        solvers = [ikine_select.Solver(capsules[kernel], BRANCHES, *arrays,
+                                       frames=kernel == "ikine", fkine=capsules[fkine],
+                                       a5_bit=a5_bit, result=_RESULT, batch=batch)
+                   for batch in (batches[kernel], None)]
+        for q_ref in (q + 0.1, q[0]):
+            results = [(solver.nearest(T, q_ref, *frame_args), solver.all(T, q_ref, *frame_args))
+                       for solver in solvers]
+            for got, want in zip(*[sum(result, ()) for result in results]):
+                np.testing.assert_array_equal(got, want)
+            assert results[0][0][1][0] >= 0 and results[0][0][1][1] == -1
+
+
 def test_a_subclass_keeps_its_own_ikine():
     """A Robot subclass that defines ikine keeps it after the first call (the compiled method
     set on the instance is Robot's own ikine only); a deep copy or a pickled robot makes its own

@@ -59,6 +59,47 @@ CAPSULES = {
     "accel_nominal": PyCapsule_New(<void *> puma560_accel_nominal, b"kr16_models.kernel.accel_nominal(q[6],qd[6],tau[6],f_ext[6])->(qdd[6]):int", NULL),
     "accel_no_wrench_nominal": PyCapsule_New(<void *> puma560_accel_no_wrench_nominal, b"kr16_models.kernel.accel_no_wrench_nominal(q[6],qd[6],tau[6])->(qdd[6]):int", NULL),
 }
+#: The batch C kernels likewise (count states, per-state arguments one after the
+#: other; kr16_models.naming.batch_capsule_name), for C code that runs a kernel on
+#: many states at once (kr16_models.ikine_select).
+BATCH_CAPSULES = {
+    "fkine": PyCapsule_New(<void *> puma560_fkine_batch, b"kr16_models.batch.fkine(count,q[count,6],base[16],tool[16])->(T[count,16])", NULL),
+    "link_frames": PyCapsule_New(<void *> puma560_link_frames_batch, b"kr16_models.batch.link_frames(count,q[count,6],base[16])->(frames[count,96])", NULL),
+    "pose_rpy": PyCapsule_New(<void *> puma560_pose_rpy_batch, b"kr16_models.batch.pose_rpy(count,q[count,6],base[16],tool[16])->(x[count,6])", NULL),
+    "jacob0": PyCapsule_New(<void *> puma560_jacob0_batch, b"kr16_models.batch.jacob0(count,q[count,6],base[16],tool[16])->(J[count,36])", NULL),
+    "jacobe": PyCapsule_New(<void *> puma560_jacobe_batch, b"kr16_models.batch.jacobe(count,q[count,6],tool[16])->(J[count,36])", NULL),
+    "jacob_analytic": PyCapsule_New(<void *> puma560_jacob_analytic_batch, b"kr16_models.batch.jacob_analytic(count,q[count,6],base[16],tool[16])->(J[count,36])", NULL),
+    "jdot_qd": PyCapsule_New(<void *> puma560_jdot_qd_batch, b"kr16_models.batch.jdot_qd(count,q[count,6],qd[count,6],base[16],tool[16])->(a[count,6])", NULL),
+    "inertia": PyCapsule_New(<void *> puma560_inertia_batch, b"kr16_models.batch.inertia(count,q[count,6],parameters[84])->(M[count,36])", NULL),
+    "coriolis": PyCapsule_New(<void *> puma560_coriolis_batch, b"kr16_models.batch.coriolis(count,q[count,6],qd[count,6],parameters[84])->(C[count,36])", NULL),
+    "gravload": PyCapsule_New(<void *> puma560_gravload_batch, b"kr16_models.batch.gravload(count,q[count,6],parameters[84],gravity[3])->(Q[count,6])", NULL),
+    "friction": PyCapsule_New(<void *> puma560_friction_batch, b"kr16_models.batch.friction(count,qd[count,6],parameters[84])->(tau[count,6])", NULL),
+    "rne": PyCapsule_New(<void *> puma560_rne_batch, b"kr16_models.batch.rne(count,q[count,6],qd[count,6],qdd[count,6],f_ext[count,6],parameters[84],gravity[3],base[16],tool[16])->(tau[count,6])", NULL),
+    "rne_no_wrench": PyCapsule_New(<void *> puma560_rne_no_wrench_batch, b"kr16_models.batch.rne_no_wrench(count,q[count,6],qd[count,6],qdd[count,6],parameters[84],gravity[3])->(tau[count,6])", NULL),
+    "regressor": PyCapsule_New(<void *> puma560_regressor_batch, b"kr16_models.batch.regressor(count,q[count,6],qd[count,6],qdd[count,6],gravity[3])->(Y[count,504])", NULL),
+    "energy": PyCapsule_New(<void *> puma560_energy_batch, b"kr16_models.batch.energy(count,q[count,6],qd[count,6],parameters[84],gravity[3])->(E[count,2])", NULL),
+    "ikine": PyCapsule_New(<void *> puma560_ikine_batch, b"kr16_models.batch.ikine(count,T[count,16],q_ref[count,6],base[16],tool[16])->(solutions[count,48],valid[count,8],status[count,8])", NULL),
+    "accel": PyCapsule_New(<void *> puma560_accel_batch, b"kr16_models.batch.accel(count,q[count,6],qd[count,6],tau[count,6],f_ext[count,6],parameters[84],gravity[3],base[16],tool[16])->(qdd[count,6])", NULL),
+    "accel_no_wrench": PyCapsule_New(<void *> puma560_accel_no_wrench_batch, b"kr16_models.batch.accel_no_wrench(count,q[count,6],qd[count,6],tau[count,6],parameters[84],gravity[3])->(qdd[count,6])", NULL),
+    "fkine_nominal": PyCapsule_New(<void *> puma560_fkine_nominal_batch, b"kr16_models.batch.fkine_nominal(count,q[count,6])->(T[count,16])", NULL),
+    "link_frames_nominal": PyCapsule_New(<void *> puma560_link_frames_nominal_batch, b"kr16_models.batch.link_frames_nominal(count,q[count,6])->(frames[count,96])", NULL),
+    "pose_rpy_nominal": PyCapsule_New(<void *> puma560_pose_rpy_nominal_batch, b"kr16_models.batch.pose_rpy_nominal(count,q[count,6])->(x[count,6])", NULL),
+    "jacob0_nominal": PyCapsule_New(<void *> puma560_jacob0_nominal_batch, b"kr16_models.batch.jacob0_nominal(count,q[count,6])->(J[count,36])", NULL),
+    "jacobe_nominal": PyCapsule_New(<void *> puma560_jacobe_nominal_batch, b"kr16_models.batch.jacobe_nominal(count,q[count,6])->(J[count,36])", NULL),
+    "jacob_analytic_nominal": PyCapsule_New(<void *> puma560_jacob_analytic_nominal_batch, b"kr16_models.batch.jacob_analytic_nominal(count,q[count,6])->(J[count,36])", NULL),
+    "jdot_qd_nominal": PyCapsule_New(<void *> puma560_jdot_qd_nominal_batch, b"kr16_models.batch.jdot_qd_nominal(count,q[count,6],qd[count,6])->(a[count,6])", NULL),
+    "inertia_nominal": PyCapsule_New(<void *> puma560_inertia_nominal_batch, b"kr16_models.batch.inertia_nominal(count,q[count,6])->(M[count,36])", NULL),
+    "coriolis_nominal": PyCapsule_New(<void *> puma560_coriolis_nominal_batch, b"kr16_models.batch.coriolis_nominal(count,q[count,6],qd[count,6])->(C[count,36])", NULL),
+    "gravload_nominal": PyCapsule_New(<void *> puma560_gravload_nominal_batch, b"kr16_models.batch.gravload_nominal(count,q[count,6])->(Q[count,6])", NULL),
+    "friction_nominal": PyCapsule_New(<void *> puma560_friction_nominal_batch, b"kr16_models.batch.friction_nominal(count,qd[count,6])->(tau[count,6])", NULL),
+    "rne_nominal": PyCapsule_New(<void *> puma560_rne_nominal_batch, b"kr16_models.batch.rne_nominal(count,q[count,6],qd[count,6],qdd[count,6],f_ext[count,6])->(tau[count,6])", NULL),
+    "rne_no_wrench_nominal": PyCapsule_New(<void *> puma560_rne_no_wrench_nominal_batch, b"kr16_models.batch.rne_no_wrench_nominal(count,q[count,6],qd[count,6],qdd[count,6])->(tau[count,6])", NULL),
+    "regressor_nominal": PyCapsule_New(<void *> puma560_regressor_nominal_batch, b"kr16_models.batch.regressor_nominal(count,q[count,6],qd[count,6],qdd[count,6])->(Y[count,504])", NULL),
+    "energy_nominal": PyCapsule_New(<void *> puma560_energy_nominal_batch, b"kr16_models.batch.energy_nominal(count,q[count,6],qd[count,6])->(E[count,2])", NULL),
+    "ikine_nominal": PyCapsule_New(<void *> puma560_ikine_nominal_batch, b"kr16_models.batch.ikine_nominal(count,T[count,16],q_ref[count,6])->(solutions[count,48],valid[count,8],status[count,8])", NULL),
+    "accel_nominal": PyCapsule_New(<void *> puma560_accel_nominal_batch, b"kr16_models.batch.accel_nominal(count,q[count,6],qd[count,6],tau[count,6],f_ext[count,6])->(qdd[count,6])", NULL),
+    "accel_no_wrench_nominal": PyCapsule_New(<void *> puma560_accel_no_wrench_nominal_batch, b"kr16_models.batch.accel_no_wrench_nominal(count,q[count,6],qd[count,6],tau[count,6])->(qdd[count,6])", NULL),
+}
 
 cdef extern from "kernel_math.h" nogil:
     int kernel_math_lanes()
