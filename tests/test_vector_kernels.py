@@ -325,9 +325,15 @@ def test_vector_path_agrees_with_the_portable_path(robot, tmp_path):
         for argument in arguments:
             if argument.ndim == 2:
                 kept &= ~(np.abs(argument) >= 1e300).any(axis=1)
+        solutions = {}
         for output, ours in zip(described["outputs"], vector):
             portable = np.load(tmp_path / f"{kernel}.{output['name']}.npy")[kept]
             ours = ours[kept]
+            if kernel == "ikine" and output["name"] == "solutions":
+                solutions = {"ours": ours, "portable": portable}
+            if kernel == "ikine" and output["name"] == "status" and solutions:
+                ours, portable = _without_undetermined_bits(ours, portable, solutions,
+                                                            arguments[1][kept])
             assert np.array_equal(np.isnan(ours), np.isnan(portable)), (kernel, output["name"])
             finite = np.isfinite(portable) & np.isfinite(ours)
             assert np.array_equal(ours[~finite & ~np.isnan(ours)],
@@ -340,6 +346,38 @@ def test_vector_path_agrees_with_the_portable_path(robot, tmp_path):
             worst = relative.max()
             assert worst <= PATH_RTOL, (f"{kernel}: {output['name']} differs by {worst:.1e} "
                                         "of the output's largest value in a state")
+
+
+def _without_undetermined_bits(ours, portable, solutions, q_ref):
+    """The configuration bits of both paths without those that rounding decides at the two
+    singularities the inputs hold exactly (:func:`kernel_inputs`):
+
+    - bit 4 (KUKA's A5 <= 0, the UR family's wrist down: both follow the sign of q5), on a
+      branch whose q5 is within rounding of 0 in either path (|q5| at most PATH_RTOL of the
+      state's largest joint value): at the wrist singularity itself (q5 = 0 exactly in the
+      configuration the pose came from) the sign of the computed q5 is rounding noise, of
+      either sign in either path;
+    - bit 1 (KUKA's wrist centre behind axis 1), in a state where every branch takes A1 from
+      q_ref (the shoulder singularity: the wrist centre on axis 1, at a distance that is
+      rounding noise, whose sign that bit follows).
+
+    Every other bit, and these bits everywhere else, stay."""
+    count = ours.shape[0]
+    q = {side: solutions[side].reshape(count, -1, 6) for side in ("ours", "portable")}
+    scale = np.nanmax(np.abs(solutions["portable"]).reshape(count, -1), axis=1, initial=0.0)
+    wrist = (np.nanmax(np.abs(np.stack([q[side][:, :, 4] for side in q])), axis=0, initial=0.0)
+             <= PATH_RTOL * scale[:, None])
+    offset = np.abs(np.angle(np.exp(1j * (q["portable"][:, :, 0] - q_ref[:, None, 0]))))
+    from_reference = (offset <= 1e-12) | (np.abs(offset - np.pi) <= 1e-12)
+    solved = np.isfinite(q["portable"][:, :, 0])
+    shoulder = (np.all(from_reference | ~solved, axis=1) & solved.any(axis=1))[:, None]
+
+    def cleared(status):
+        bits = np.where(status >= 0, status, 0).astype(np.int64)
+        drop = np.where(wrist, bits & 4, 0) + np.where(shoulder, bits & 1, 0)
+        return np.where(status >= 0, status - drop, status)
+
+    return cleared(ours), cleared(portable)
 
 
 def _wrist_conditioning(solutions):
