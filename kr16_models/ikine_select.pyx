@@ -681,10 +681,12 @@ cdef class Solver:
 
 
 cdef class Bound:
-    """A :class:`Solver` with a robot's base and tool, checked once here:
-    :meth:`solution` and :meth:`all` take only the poses and the reference, so that a
-    :class:`~kr16_models.robot.Robot` can call them as its ``ikine`` and ``ikine_all`` with no
-    Python function in between (it makes a new one when its base or tool changes).
+    """A :class:`Solver` with a robot's base and tool (checked here, so that a frame the C
+    would misread fails when the object is made; each call checks them again, in compiled
+    code, as the Solver's own methods do): :meth:`solution` and :meth:`all` take only the
+    poses and the reference, so that a :class:`~kr16_models.robot.Robot` can call them as its
+    ``ikine`` and ``ikine_all`` with no Python function in between (it makes a new one when
+    its base or tool changes).
     ``all_result``: the tuple subclass :meth:`all` returns (``AllSolutions``)."""
 
     cdef Solver solver

@@ -73,6 +73,28 @@ def runtime_modules() -> frozenset:
 RETURN_TYPES = ("void", "int")
 
 
+def _checked_kernel(kernel) -> str:
+    """A kernel's name as a capsule names it: an identifier, else TypeError."""
+    if not isinstance(kernel, str) or not kernel.isidentifier():
+        raise TypeError(f"kernel: expected a kernel's name (an identifier), got {kernel!r:.80}")
+    return kernel
+
+
+def _checked_arguments(arguments, label: str, per_state: bool = False):
+    """``arguments`` if it is a list of ``(name, number of doubles)`` pairs (an identifier and
+    an int >= 1), or with ``per_state`` of ``(name, number of doubles, per state)`` triples,
+    else TypeError naming ``label``."""
+    width, what = ((3, "(name, number of doubles, per state) triples") if per_state
+                   else (2, "(name, number of doubles) pairs"))
+    if not isinstance(arguments, (list, tuple)) or not all(
+            isinstance(item, (list, tuple)) and len(item) == width
+            and isinstance(item[0], str) and item[0].isidentifier()
+            and isinstance(item[1], int) and not isinstance(item[1], bool) and item[1] >= 1
+            and (not per_state or isinstance(item[2], bool)) for item in arguments):
+        raise TypeError(f"{label}: expected a list of {what}, got {arguments!r:.80}")
+    return arguments
+
+
 def capsule_name(kernel: str, inputs, outputs, returns: str = "void") -> str:
     """The name of the capsule that holds a kernel's C function: the kernel's name and its
     signature, ``kr16_models.kernel.fkine(q[6],...)->(T[16])`` (``inputs`` and ``outputs``:
@@ -82,19 +104,12 @@ def capsule_name(kernel: str, inputs, outputs, returns: str = "void") -> str:
     kernel through its capsule asks for the name of the signature it will call with
     (PyCapsule_IsValid), so a capsule of another kernel, robot size, parameter count or return
     type is refused instead of called."""
-    if not isinstance(kernel, str) or not kernel.isidentifier():
-        raise TypeError(f"kernel: expected a kernel's name (an identifier), got {kernel!r:.80}")
+    _checked_kernel(kernel)
     if not isinstance(returns, str) or returns not in RETURN_TYPES:
         raise ValueError(f"returns: expected one of {RETURN_TYPES}, got {returns!r:.80}")
 
     def listed(arguments, label):
-        if not isinstance(arguments, (list, tuple)) or not all(
-                isinstance(pair, (list, tuple)) and len(pair) == 2 and isinstance(pair[0], str)
-                and pair[0].isidentifier() and isinstance(pair[1], int)
-                and not isinstance(pair[1], bool) and pair[1] >= 1 for pair in arguments):
-            raise TypeError(f"{label}: expected a list of (name, number of doubles) pairs, got "
-                            f"{arguments!r:.80}")
-        return ",".join(f"{name}[{size}]" for name, size in arguments)
+        return ",".join(f"{name}[{size}]" for name, size in _checked_arguments(arguments, label))
 
     return (f"kr16_models.kernel.{kernel}({listed(inputs, 'inputs')})"
             f"->({listed(outputs, 'outputs')})" + ("" if returns == "void" else f":{returns}"))
@@ -108,26 +123,11 @@ def batch_capsule_name(kernel: str, inputs, outputs) -> str:
     status[count,8])``. ``inputs``: ``(name, number of doubles, per state)`` in the order of
     the C arguments; ``outputs``: ``(name, number of doubles per state)``. As for
     :func:`capsule_name`, compiled code asks for the name of the signature it will call with."""
-    if not isinstance(kernel, str) or not kernel.isidentifier():
-        raise TypeError(f"kernel: expected a kernel's name (an identifier), got {kernel!r:.80}")
-
-    def valid(name, size):
-        return (isinstance(name, str) and name.isidentifier() and isinstance(size, int)
-                and not isinstance(size, bool) and size >= 1)
-
-    if not isinstance(inputs, (list, tuple)) or not all(
-            isinstance(item, (list, tuple)) and len(item) == 3 and valid(*item[:2])
-            and isinstance(item[2], bool) for item in inputs):
-        raise TypeError(f"inputs: expected a list of (name, number of doubles, per state) "
-                        f"triples, got {inputs!r:.80}")
-    if not isinstance(outputs, (list, tuple)) or not all(
-            isinstance(item, (list, tuple)) and len(item) == 2 and valid(*item)
-            for item in outputs):
-        raise TypeError(f"outputs: expected a list of (name, number of doubles) pairs, got "
-                        f"{outputs!r:.80}")
+    _checked_kernel(kernel)
     listed = ",".join(f"{name}[count,{size}]" if per_state else f"{name}[{size}]"
-                      for name, size, per_state in inputs)
-    written = ",".join(f"{name}[count,{size}]" for name, size in outputs)
+                      for name, size, per_state in _checked_arguments(inputs, "inputs", True))
+    written = ",".join(f"{name}[count,{size}]"
+                       for name, size in _checked_arguments(outputs, "outputs"))
     return f"kr16_models.batch.{kernel}(count,{listed})->({written})"
 
 
