@@ -574,6 +574,27 @@ def bench_ikine_check(robot, T, q, budget, repeats):
               f"ratio {seconds['checked'] / seconds['unchecked']:.2f}")
 
 
+def bench_ikine_limits(robot, T, q, budget, repeats):
+    """robot.ikine_all over a batch with the joint limits four branches per vector against one
+    value at a time (``ikine_select._four_lanes``), timed in turn; the two give the same bits
+    (tests/test_ikine.py)."""
+    from kr16_models import ikine_select
+    if not ikine_select._four_lanes():
+        print("joint limits four branches per vector: not available here (no AVX2, or "
+              "KERNEL_MATH_PORTABLE=1)")
+        return
+    count = BATCH_SIZES[0]
+    namespace = {"robot": robot, "T": T[:count], "q_ref": q[:count], "lanes": ikine_select._four_lanes}
+    try:
+        seconds = median_times({four: f"lanes({four}); robot.ikine_all(T, q_ref)"
+                                for four in (True, False)}, namespace, budget, repeats)
+    finally:
+        ikine_select._four_lanes(True)
+    print(f"joint limits of robot.ikine_all, N = {count} (four branches per vector / one value "
+          f"at a time):\n  {'per pose':<38}{seconds[True] / count * 1e9:>10.0f} ns four, "
+          f"{seconds[False] / count * 1e9:.0f} ns one: ratio {seconds[False] / seconds[True]:.2f}")
+
+
 def bench_ikine(robot, rng, budget, repeats):
     """Closed-form inverse kinematics: a check on random poses, then the timings per call and
     per pose in a batch beside their targets, and the numeric solvers on the same poses."""
@@ -615,6 +636,7 @@ def bench_ikine(robot, rng, budget, repeats):
             print(f"  {f'{label}, N = {count}':<38}{ns:>10.0f}   <= {IKINE_MAX_NS:g} ns: "
                   f"{verdict(ns <= IKINE_MAX_NS)}")
     bench_ikine_check(robot, T, q, budget, repeats)
+    bench_ikine_limits(robot, T, q, budget, repeats)
     # A path: the poses of a straight joint-space segment, each solved nearest the previous.
     path_q = q[0] + np.linspace(0.0, 1.0, PATH_POSES)[:, None] * (q[1] - q[0])
     path = {"ikine_path": ikine_path, "robot": robot, "Ts": robot.fkine(path_q), "q0": path_q[0]}

@@ -10,7 +10,9 @@ reference within the limits, drops branches that have none, and picks the neares
 call), into scratch memory, with the GIL released for a batch: one call per request checks
 the poses and the reference once and allocates only the results, which keeps the per-call
 cost of ``ikine`` low and a batch free of intermediate arrays. :class:`Bound` holds a Solver
-with a robot's base and tool: the ``ikine`` and ``ikine_all`` of a Robot once called.
+with a robot's base and tool: the ``ikine`` and ``ikine_all`` of a Robot once called. The joint
+limits of ``all`` move four branches per vector where the CPU has AVX2 (the same values bit for
+bit as the scalar code, which runs elsewhere).
 """
 
 import numpy as np
@@ -136,29 +138,239 @@ cdef inline void _nearest_reference(double *q, double ref, bint periodic) noexce
         q[0] += TWO_PI * floor((ref - q[0]) * _INVERSE_TWO_PI + 0.5)
 
 
+cdef extern from *:
+    """
+    /* The joint limits of one pose's branches four branches per vector: each joint value
+     * moved as _representative and _nearest_reference move it, written with the operators of
+     * GCC's vector extension, which round each lane as the scalar operation rounds it (no
+     * fused multiply-add: the target is AVX2 without FMA, and the build is ISO C), floor and
+     * ceil exact (vroundpd), comparisons ordered (false with a NaN) as the scalar ones, and
+     * every choice a per-lane select: a lane equals the scalar code bit for bit. The scalar
+     * code branches on each value (within the limits? near the reference?), which a CPU
+     * predicts badly on the branches of a pose; here both ways are computed and one chosen.
+     * Only the lanes of branches the kernel solved (valid != 0) are read back; bad[b] = 1
+     * where one of branch b's joints has no representative within its limits. Where the CPU
+     * has no AVX2 (or KERNEL_MATH_PORTABLE=1, as for the kernels), the scalar code runs:
+     * kr16_models_limits_four_available() is 0 and kr16_models_limits_four is not called. */
+    #include <stdlib.h>
+    #include <string.h>
+    #if defined(__GNUC__) && defined(__x86_64__)
+    typedef double kr16_models_v4 __attribute__((vector_size(32)));
+    typedef long long kr16_models_m4 __attribute__((vector_size(32)));
+    #define KR16_MODELS_AVX2 __attribute__((target("avx2")))
+
+    KR16_MODELS_AVX2 static inline kr16_models_v4 kr16_models_select(
+        kr16_models_m4 mask, kr16_models_v4 yes, kr16_models_v4 no)
+    {
+        return (kr16_models_v4) ((mask & (kr16_models_m4) yes) | (~mask & (kr16_models_m4) no));
+    }
+
+    KR16_MODELS_AVX2 static inline kr16_models_v4 kr16_models_splat(double x)
+    {
+        return (kr16_models_v4) {x, x, x, x};
+    }
+
+    KR16_MODELS_AVX2 static void kr16_models_limits_four(
+        Py_ssize_t branches, Py_ssize_t n, double *solutions, const double *valid,
+        const double *ref, const double *q_min, const double *q_max,
+        const unsigned char *periodic, double two_pi, double inverse_two_pi, double pi,
+        double tolerance, unsigned char *bad)
+    {
+        const kr16_models_m4 magnitude = {~(1LL << 63), ~(1LL << 63), ~(1LL << 63),
+                                          ~(1LL << 63)};
+        const kr16_models_v4 turn = kr16_models_splat(two_pi);
+        const kr16_models_v4 inverse = kr16_models_splat(inverse_two_pi);
+        const kr16_models_v4 half = kr16_models_splat(0.5), half_turn = kr16_models_splat(pi);
+        Py_ssize_t g, i, j;
+        for (g = 0; g < branches; g += 4) {
+            const Py_ssize_t lanes = branches - g < 4 ? branches - g : 4;
+            kr16_models_m4 used, failed = {0, 0, 0, 0};
+            for (i = 0; i < 4; ++i)
+                used[i] = (i < lanes && valid[g + i] != 0.0) ? -1 : 0;
+            for (i = 0; i < lanes; ++i)
+                bad[g + i] = 0;
+            if (!(used[0] | used[1] | used[2] | used[3]))
+                continue;  /* no branch of the four was solved: nothing to move */
+            for (j = 0; j < n; ++j) {
+                kr16_models_v4 x = {0.0, 0.0, 0.0, 0.0}, value;
+                kr16_models_m4 ok;
+                const kr16_models_v4 r = kr16_models_splat(ref[j]);
+                const kr16_models_v4 low = kr16_models_splat(q_min[j]);
+                const kr16_models_v4 high = kr16_models_splat(q_max[j]);
+                const kr16_models_v4 lowest = low - kr16_models_splat(tolerance);
+                const kr16_models_v4 highest = high + kr16_models_splat(tolerance);
+                if (lanes == 4) {
+                    x = (kr16_models_v4) {solutions[g * n + j], solutions[(g + 1) * n + j],
+                                          solutions[(g + 2) * n + j],
+                                          solutions[(g + 3) * n + j]};
+                } else {
+                    for (i = 0; i < lanes; ++i)
+                        x[i] = solutions[(g + i) * n + j];
+                }
+                if (!periodic[j]) {
+                    /* Within the limits (with the tolerance): put on them; else left. */
+                    kr16_models_v4 clamped = kr16_models_select(low > x, low, x);
+                    clamped = kr16_models_select(high < clamped, high, clamped);
+                    ok = ~((x < lowest) | (x > highest));
+                    value = kr16_models_select(ok, clamped, x);
+                } else {
+                    /* x itself where it is within the limits and either within pi of the
+                     * reference or the only representative within them; else the one
+                     * nearest the reference, stepped inside the limit it lies beyond. */
+                    const kr16_models_m4 keep = (low <= x) & (x <= high) & (
+                        ((kr16_models_v4) ((kr16_models_m4) (x - r) & magnitude) <= half_turn)
+                        | ((x - turn < lowest) & (x + turn > highest)));
+                    const kr16_models_v4 nearest = x + turn * __builtin_ia32_roundpd256(
+                        (r - x) * inverse + half, 0x9);
+                    const kr16_models_v4 up = nearest + turn * __builtin_ia32_roundpd256(
+                        (lowest - nearest) * inverse, 0xA);
+                    const kr16_models_v4 down = nearest - turn * __builtin_ia32_roundpd256(
+                        (nearest - highest) * inverse, 0xA);
+                    const kr16_models_v4 stepped = kr16_models_select(
+                        nearest < lowest, up, kr16_models_select(nearest > highest, down,
+                                                                 nearest));
+                    const kr16_models_m4 inside = ~((stepped < lowest) | (stepped > highest));
+                    kr16_models_v4 clamped = kr16_models_select(low > stepped, low, stepped);
+                    clamped = kr16_models_select(high < clamped, high, clamped);
+                    value = kr16_models_select(keep, x, kr16_models_select(inside, clamped,
+                                                                           nearest));
+                    ok = keep | inside;
+                }
+                /* A branch the kernel did not solve keeps its values (the same bits). */
+                value = kr16_models_select(used, value, x);
+                failed |= used & ~ok;
+                if (lanes == 4) {
+                    solutions[g * n + j] = value[0];
+                    solutions[(g + 1) * n + j] = value[1];
+                    solutions[(g + 2) * n + j] = value[2];
+                    solutions[(g + 3) * n + j] = value[3];
+                } else {
+                    for (i = 0; i < lanes; ++i)
+                        solutions[(g + i) * n + j] = value[i];
+                }
+            }
+            for (i = 0; i < lanes; ++i)
+                bad[g + i] = failed[i] != 0;
+        }
+    }
+
+    static int kr16_models_limits_four_available(void)
+    {
+        const char *portable = getenv("KERNEL_MATH_PORTABLE");
+        __builtin_cpu_init();
+        return __builtin_cpu_supports("avx2") && !(portable && strcmp(portable, "1") == 0);
+    }
+    #else
+    static void kr16_models_limits_four(
+        Py_ssize_t branches, Py_ssize_t n, double *solutions, const double *valid,
+        const double *ref, const double *q_min, const double *q_max,
+        const unsigned char *periodic, double two_pi, double inverse_two_pi, double pi,
+        double tolerance, unsigned char *bad)
+    {
+        abort();  /* never called: kr16_models_limits_four_available() is 0 */
+    }
+
+    static int kr16_models_limits_four_available(void)
+    {
+        return 0;
+    }
+    #endif
+    """
+    void _limits_four "kr16_models_limits_four"(
+        Py_ssize_t branches, Py_ssize_t n, double *solutions, const double *valid,
+        const double *ref, const double *q_min, const double *q_max,
+        const unsigned char *periodic, double two_pi, double inverse_two_pi, double pi,
+        double tolerance, unsigned char *bad) noexcept nogil
+    bint _limits_four_available "kr16_models_limits_four_available"() noexcept nogil
+
+
+#: Whether the joint limits of ikine_all run four branches per vector (see _limits): where
+#: the CPU has AVX2 and KERNEL_MATH_PORTABLE=1 is not set.
+cdef bint _FOUR_LANES_AVAILABLE = _limits_four_available()
+cdef bint _FOUR_LANES = _FOUR_LANES_AVAILABLE
+
+
+def _four_lanes(enabled=None):
+    """Whether the solvers' joint limits run four branches per vector; ``enabled`` (a bool)
+    sets it first, for the tests and the benchmark, which compare the two paths (True only
+    where the path is available: ValueError otherwise)."""
+    global _FOUR_LANES
+    if enabled is not None:
+        if enabled and not _FOUR_LANES_AVAILABLE:
+            raise ValueError("enabled: the four-lane path needs a CPU with AVX2 (and "
+                             "KERNEL_MATH_PORTABLE not set to 1)")
+        _FOUR_LANES = bool(enabled)
+    return bool(_FOUR_LANES)
+
+
 cdef void _limits(Py_ssize_t branches, Py_ssize_t n, double *solutions, double *valid,
                   double *status, const double *ref, const double *q_min, const double *q_max,
                   const unsigned char *periodic, bint a5_bit,
-                  unsigned char *reachable) noexcept nogil:
+                  unsigned char *reachable, bint four_lanes) noexcept nogil:
     """Every branch of one pose after the joint limits, in place: its joints moved to their
     representatives, valid = 0 if one has none (that joint then the value nearest ref, beyond
     its limits, so the branch keeps the angles that solve the pose); reachable: the pose had
     a real branch. A branch without a solution (valid = 0 from the kernel) is left as it is
-    (NaN). a5_bit: the status has KUKA's A5 bit, updated to the representative of A5."""
+    (NaN). a5_bit: the status has KUKA's A5 bit, updated to the representative of A5.
+    ``four_lanes``: four branches per vector (where the CPU has AVX2; the same values bit for
+    bit), else one value at a time."""
     cdef Py_ssize_t b, j
     cdef double *q
+    cdef unsigned char bad[MAX_BRANCHES]
+    four_lanes = four_lanes and branches <= MAX_BRANCHES
+    if four_lanes:
+        _limits_four(branches, n, solutions, valid, ref, q_min, q_max, periodic, TWO_PI,
+                     _INVERSE_TWO_PI, 3.141592653589793, _TOLERANCE, bad)
     reachable[0] = 0
     for b in range(branches):
         if valid[b] == 0.0:
             continue
         reachable[0] = 1
         q = solutions + b * n
-        for j in range(n):
-            if not _representative(q + j, ref[j], q_min[j], q_max[j], periodic[j]):
-                _nearest_reference(q + j, ref[j], periodic[j])
+        if four_lanes:
+            if bad[b]:
                 valid[b] = 0.0
+        else:
+            for j in range(n):
+                if not _representative(q + j, ref[j], q_min[j], q_max[j], periodic[j]):
+                    _nearest_reference(q + j, ref[j], periodic[j])
+                    valid[b] = 0.0
         if a5_bit:
             _a5_bit(q, n, status + b)
+
+
+def _limits_paths(solutions, valid, status, ref, q_min, q_max, periodic, bint a5_bit):
+    """The joint limits of one pose's branches (:func:`_limits`) both ways, for the tests:
+    ``(scalar, four)``, each ``(solutions, valid, status, reachable)`` computed on copies of
+    the inputs, (branches, n), (branches,), (branches,), with ref, q_min, q_max, periodic (n,);
+    ``four`` is None where the four-lane path is not available (no AVX2, or
+    KERNEL_MATH_PORTABLE=1)."""
+    solutions = np.array(solutions, dtype=np.float64, order="C", ndmin=2)
+    cdef Py_ssize_t branches = solutions.shape[0], n = solutions.shape[1]
+    if branches > MAX_BRANCHES or n > MAX_JOINTS:
+        raise ValueError(f"solutions: at most {MAX_BRANCHES} branches of {MAX_JOINTS} joints, "
+                         f"got shape {solutions.shape}")
+    arrays = [np.array(a, dtype=np.float64, order="C") for a in (valid, status)]
+    joints = [np.array(a, dtype=np.float64, order="C") for a in (ref, q_min, q_max)]
+    cdef cnp.ndarray flags = np.array(periodic, dtype=np.uint8, order="C")
+    for name, array, size in (("valid", arrays[0], branches), ("status", arrays[1], branches),
+                              ("ref", joints[0], n), ("q_min", joints[1], n),
+                              ("q_max", joints[2], n), ("periodic", flags, n)):
+        if array.shape != (size,):
+            raise ValueError(f"{name}: expected shape ({size},), got {array.shape}")
+    results = []
+    cdef unsigned char reachable
+    cdef cnp.ndarray s, v, st
+    for four in (False, True):
+        if four and not _FOUR_LANES_AVAILABLE:
+            results.append(None)
+            continue
+        s, v, st = solutions.copy(), arrays[0].copy(), arrays[1].copy()
+        _limits(branches, n, _data(s), _data(v), _data(st), _data(joints[0]), _data(joints[1]),
+                _data(joints[2]), <const unsigned char *> cnp.PyArray_DATA(flags), a5_bit,
+                &reachable, four)
+        results.append((s, v, st, reachable))
+    return tuple(results)
 
 
 cdef Py_ssize_t _nearest_within_limits(Py_ssize_t branches, Py_ssize_t n, double *solutions,
@@ -672,7 +884,8 @@ cdef class Solver:
         configurations into ``c``."""
         cdef Py_ssize_t i, n = self.n, m = self.branches
         cdef unsigned char reachable
-        _limits(m, n, s, valid, status, reference, low, high, p, self.a5_bit, &reachable)
+        _limits(m, n, s, valid, status, reference, low, high, p, self.a5_bit, &reachable,
+                _FOUR_LANES)
         for i in range(m):
             if valid[i] != 0.0 and not self._reproduces(s + n * i, turns, T, B, E):
                 valid[i] = 0.0

@@ -6,6 +6,7 @@ Every pose here comes from ``fkine`` of joint values: no hand-written KUKA numbe
 """
 
 import copy
+import os
 import pickle
 import types
 
@@ -15,6 +16,7 @@ from scipy.optimize import brentq, minimize_scalar
 
 from conftest import compiled_robots, random_rigid, wrap
 from kr16_models import Robot
+from kr16_models.ikine_select import LIMIT_TOLERANCE
 from kr16_models.ikine import (BRANCHES, NOT_CONVERGED, OUTSIDE_LIMITS, SOLVED, SPHERICAL_WRIST,
                                UNREACHABLE, UR_FAMILY, has_closed_form, ikine, ikine_all,
                                ikine_path)
@@ -608,3 +610,115 @@ def test_bad_reference_is_named():
         robot.ikine_all(np.tile(np.eye(4), (3, 1, 1)), np.zeros((2, 6)))
     with pytest.raises(ValueError, match="q_ref"):
         ikine_all(robot, np.eye(4), [0, 0, 0, np.nan, 0, 0])
+
+
+# The joint limits four branches per vector ---------------------------------------------------
+def avx2_here() -> bool:
+    """The CPU has AVX2 (Linux x86-64: the flags of /proc/cpuinfo)."""
+    try:
+        with open("/proc/cpuinfo", encoding="ascii", errors="replace") as cpuinfo:
+            return any(line.startswith("flags") and " avx2" in line for line in cpuinfo)
+    except OSError:
+        return False
+
+
+def nearest_representative(q, ref, low, high, periodic, tolerance=LIMIT_TOLERANCE):
+    """The rule of the joint limits, written from its definition: a revolute joint's value
+    q + 2 pi k within [low - tol, high + tol] nearest ref (then put on the limits), a
+    prismatic one q itself if within them; (value, found). Not the compiled arithmetic: a
+    reference to compare with at rounding level."""
+    lowest, highest = low - tolerance, high + tolerance
+    if not periodic:
+        return min(max(q, low), high), lowest <= q <= highest
+    k_low = np.ceil((lowest - q) / (2 * np.pi)) if np.isfinite(lowest) else -np.inf
+    k_high = np.floor((highest - q) / (2 * np.pi)) if np.isfinite(highest) else np.inf
+    if k_low > k_high:
+        return q, False
+    k = min(max(np.round((ref - q) / (2 * np.pi)), k_low), k_high)
+    return min(max(q + 2 * np.pi * k, low), high), True
+
+
+def limits_inputs(rng, branches, n):
+    """One pose's kernel outputs and the limits, drawn to reach every case of the rule: values
+    within and beyond the limits by a few turns, on a limit and a tolerance beyond it, exactly
+    pi from the reference, ranges narrower and wider than a turn, endless and prismatic joints,
+    branches the kernel did not solve (NaN rows, valid 0)."""
+    low = rng.uniform(-7.0, 1.0, n)
+    high = low + rng.choice([0.5, 3.0, 2 * np.pi - 1e-3, 2 * np.pi, 8.0, 13.0], n)
+    endless = rng.random(n) < 0.15
+    low[endless], high[endless] = -np.inf, np.inf
+    periodic = (rng.random(n) < 0.85) | endless
+    ref = rng.uniform(-9.0, 9.0, n)
+    q = rng.uniform(-np.pi, np.pi, (branches, n)) + 2 * np.pi * rng.integers(-2, 3, (branches, n))
+    finite = np.isfinite(low)
+    special = rng.random((branches, n))
+    on = special < 0.1
+    q[on] = np.broadcast_to(np.where(finite, low, 0.0), q.shape)[on]
+    beyond = (special >= 0.1) & (special < 0.15)
+    q[beyond] = np.broadcast_to(np.where(finite, high + LIMIT_TOLERANCE * 0.5, 1.0), q.shape)[beyond]
+    half_turn = (special >= 0.15) & (special < 0.2)
+    q[half_turn] = np.broadcast_to(ref + np.pi, q.shape)[half_turn]
+    valid = (rng.random(branches) < 0.7).astype(float)
+    q[valid == 0.0] = np.nan
+    status = rng.integers(0, 8, branches).astype(float)
+    return q, valid, status, ref, low, high, periodic
+
+
+def test_joint_limits_four_branches_per_vector_equal_one_at_a_time(rng):
+    """The four-lane joint limits give every value, validity and status bit for bit as the
+    scalar code, on every case of the rule and every number of branches and joints; the
+    scalar code agrees with the rule's definition at rounding level."""
+    from kr16_models import ikine_select
+    if avx2_here() and os.environ.get("KERNEL_MATH_PORTABLE") != "1":
+        assert ikine_select._four_lanes() and ikine_select._limits_paths(
+            *limits_inputs(rng, 8, 6), True)[1] is not None
+    checked = 0
+    for _ in range(3000):
+        branches, n = int(rng.integers(1, 9)), int(rng.integers(1, 8))
+        q, valid, status, ref, low, high, periodic = limits_inputs(rng, branches, n)
+        scalar, four = ikine_select._limits_paths(q, valid, status, ref, low, high, periodic,
+                                                  n > 4)
+        if four is not None:
+            for got, expected in zip(four[:3], scalar[:3]):
+                assert got.tobytes() == expected.tobytes()
+            assert four[3] == scalar[3]
+        solutions, flags, _, reachable = scalar
+        assert reachable == int(valid.any())
+        for b in np.nonzero(valid)[0]:
+            found = [nearest_representative(q[b, j], ref[j], low[j], high[j], periodic[j])
+                     for j in range(n)]
+            assert (flags[b] != 0.0) == all(ok for _, ok in found)
+            for j, (value, ok) in enumerate(found):
+                if ok and abs(abs(q[b, j] - ref[j]) % (2 * np.pi) - np.pi) > 1e-6:
+                    # (a value pi from the reference has two nearest representatives)
+                    assert abs(solutions[b, j] - value) <= 1e-12 * max(1.0, abs(value))
+                    checked += 1
+        assert np.isnan(solutions[valid == 0.0]).all()
+    assert checked > 10_000
+
+
+def test_ikine_all_is_the_same_with_the_joint_limits_four_branches_per_vector(robot, rng):
+    """Through the solver: every branch, validity and configuration of ikine_all, and the
+    nearest solution of ikine, are the same bits with the four-lane joint limits as with the
+    scalar ones, on poses within and beyond the limits and references a turn off."""
+    from kr16_models import ikine_select
+    if not ikine_select._four_lanes():
+        assert not avx2_here() or os.environ.get("KERNEL_MATH_PORTABLE") == "1"
+        return
+    q = robot.random_q(3000, rng)
+    q[::3] += rng.uniform(-0.5, 0.5, q[::3].shape)          # some beyond the limits
+    T = robot.fkine(q)
+    refs = q + 2 * np.pi * rng.integers(-1, 2, q.shape) + rng.normal(0.0, 0.3, q.shape)
+    refs = np.clip(refs, robot.q_min - 6.0, robot.q_max + 6.0)  # within a turn of the range
+    results = {}
+    try:
+        for four in (True, False):
+            ikine_select._four_lanes(four)
+            results[four] = (robot.ikine_all(T, refs), robot.ikine_all(T[7], refs[7]),
+                             robot.ikine(T, refs), robot.ikine(T[7], refs[7]))
+    finally:
+        ikine_select._four_lanes(True)
+    for got, expected in zip(results[True], results[False]):
+        for a, b in zip(got, expected):
+            assert np.asarray(a).tobytes() == np.asarray(b).tobytes()
+    assert results[True][0].valid.any() and not results[True][0].valid.all()
