@@ -255,17 +255,20 @@ class _Limits:
             # Every returned solution is checked with the FK of the same frames. KUKA's A5 bit
             # follows A5's representative; the UR family's bits are periodic.
             a5_bit = model.inverse_kinematics != UR_FAMILY
-            # The batch kernels solve the poses of a batch four per vector (a module built
-            # without BATCH_CAPSULES: pose by pose).
+            # The batch kernels solve the poses of a batch four per vector, and check the
+            # branches of ikine_all four per vector (a module built without BATCH_CAPSULES:
+            # pose by pose, branch by branch).
             batches = getattr(robot._kernels, "BATCH_CAPSULES", {})
             self.solver = ikine_select.Solver(capsules["ikine"], branches, *limits,
                                               fkine=capsules["fkine"], a5_bit=a5_bit,
-                                              result=_RESULT, batch=batches.get("ikine"))
+                                              result=_RESULT, batch=batches.get("ikine"),
+                                              fkine_batch=batches.get("fkine"))
             if "ikine_nominal" in capsules:  # the description's base and tool compiled in
                 self.nominal = ikine_select.Solver(capsules["ikine_nominal"], branches, *limits,
                                                    frames=False, fkine=capsules["fkine_nominal"],
                                                    a5_bit=a5_bit, result=_RESULT,
-                                                   batch=batches.get("ikine_nominal"))
+                                                   batch=batches.get("ikine_nominal"),
+                                                   fkine_batch=batches.get("fkine_nominal"))
 
     def for_robot(self, robot):
         """The solver for the robot's current base and tool."""

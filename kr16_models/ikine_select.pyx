@@ -443,6 +443,11 @@ ctypedef void (*ikine_nominal_kernel)(const double *T, const double *q_ref, doub
 ctypedef void (*fkine_kernel)(const double *q, const double *base, const double *tool,
                               double *T) noexcept nogil
 ctypedef void (*fkine_nominal_kernel)(const double *q, double *T) noexcept nogil
+# Their batch functions: count states, one after the other (the FK check of ikine_all).
+ctypedef void (*fkine_batch_kernel)(size_t count, const double *q, const double *base,
+                                    const double *tool, double *T) noexcept nogil
+ctypedef void (*fkine_nominal_batch_kernel)(size_t count, const double *q,
+                                            double *T) noexcept nogil
 
 # The batch kernels of ikine and ikine_nominal: count poses, one after the other.
 ctypedef void (*ikine_batch_kernel)(size_t count, const double *T, const double *q_ref,
@@ -482,14 +487,17 @@ cdef class Solver:
     cdef bint has_batch
     cdef fkine_kernel forward
     cdef fkine_nominal_kernel forward_nominal
-    cdef bint frames, any_endless, verify, a5_bit
+    cdef fkine_batch_kernel forward_batch
+    cdef fkine_nominal_batch_kernel forward_nominal_batch
+    cdef bint frames, any_endless, verify, a5_bit, has_forward_batch
     cdef Py_ssize_t n, branches
     cdef cnp.ndarray q_min, q_max, periodic, weights, middle, endless
     cdef object result
     cdef cnp.int64_t solved, unreachable, outside_limits, inaccurate
 
     def __init__(self, capsule, Py_ssize_t branches, q_min, q_max, periodic, weights, middle,
-                 bint frames=True, fkine=None, bint a5_bit=False, result=None, batch=None):
+                 bint frames=True, fkine=None, bint a5_bit=False, result=None, batch=None,
+                 fkine_batch=None):
         """q_min, q_max, weights, middle: (n,) float64; periodic (n,) uint8; frames: whether
         the kernel takes the base and tool poses; fkine: the capsule of ``fkine`` (or
         ``fkine_nominal`` with ``frames=False``) every returned solution is checked with
@@ -500,7 +508,10 @@ cdef class Solver:
         :class:`kr16_models.ikine.IKSolution`, and the status codes it reports; batch: the
         capsule of the same kernel's batch function (``BATCH_CAPSULES["ikine"]`` or
         ``"ikine_nominal"``), which then solves the poses of a batch CHUNK at a time (four per
-        vector where the module has the vector path; the same results as pose by pose)."""
+        vector where the module has the vector path; the same results as pose by pose);
+        fkine_batch: the batch function of the fkine kernel (``BATCH_CAPSULES["fkine"]`` or
+        ``"fkine_nominal"``, with fkine), which then checks the branches of :meth:`all` a
+        pose, or CHUNK poses, per call (the same values as state by state)."""
         self.frames = frames
         self.a5_bit = a5_bit
         if result is not None:
@@ -546,6 +557,16 @@ cdef class Solver:
                                      [("q", self.n)] + frames_in, [("T", 16)])
         self.forward = <fkine_kernel> forward
         self.forward_nominal = <fkine_nominal_kernel> forward
+        self.has_forward_batch = fkine_batch is not None
+        if self.has_forward_batch:
+            if not self.verify:
+                raise ValueError("fkine_batch: given without fkine")
+            forward = batch_kernel_pointer(
+                fkine_batch, "fkine" if frames else "fkine_nominal",
+                [("q", self.n, True)] + [(name, size, False) for name, size in frames_in],
+                [("T", 16)])
+            self.forward_batch = <fkine_batch_kernel> forward
+            self.forward_nominal_batch = <fkine_nominal_batch_kernel> forward
         self.endless = np.ascontiguousarray(
             (self.periodic != 0) & ~np.isfinite(self.q_min) & ~np.isfinite(self.q_max),
             dtype=np.uint8)
@@ -847,50 +868,86 @@ cdef class Solver:
                          double *s, unsigned char *f, cnp.int64_t *c) noexcept nogil:
         """The loop of :meth:`all` over ``poses_count`` poses (see there): each pose's
         branches into ``s``, their validity into ``f`` and their configuration into ``c``."""
-        cdef Py_ssize_t k, i, size, n = self.n, m = self.branches
+        cdef Py_ssize_t k, i, b, size, n = self.n, m = self.branches
         cdef double valid[CHUNK * MAX_BRANCHES]
         cdef double status[CHUNK * MAX_BRANCHES]
         cdef double references[CHUNK * MAX_JOINTS]
         cdef double turns[CHUNK * MAX_JOINTS]
         cdef const double *reference
-        if self.has_batch and poses_count >= 4:
-            k = 0
-            while k < poses_count:
+        cdef bint batch = self.has_batch and poses_count >= 4
+        k = 0
+        while k < poses_count:
+            if batch:
                 size = min(<Py_ssize_t> CHUNK, poses_count - k)
                 self._references(size, r + stride * k, stride, references, turns)
                 self._solve_batch(size, T_data + 16 * k, references, B, E, s + m * n * k, valid,
                                   status)
-                for i in range(size):
-                    self._limit_and_check(s + m * n * (k + i), valid + m * i, status + m * i,
-                                          references + n * i, turns + n * i,
-                                          T_data + 16 * (k + i), B, E, low, high, p,
-                                          f + m * (k + i), c + m * (k + i))
-                k += size
-            return
-        for k in range(poses_count):
-            reference = self._reduce(r + stride * k, references, turns)
-            self._solve(T_data + 16 * k, reference, B, E, s + m * n * k, valid, status)
-            self._limit_and_check(s + m * n * k, valid, status, reference, turns, T_data + 16 * k,
-                                  B, E, low, high, p, f + m * k, c + m * k)
+                reference = references
+            else:
+                size = 1
+                reference = self._reduce(r + stride * k, references, turns)
+                self._solve(T_data + 16 * k, reference, B, E, s + m * n * k, valid, status)
+            for i in range(size):
+                self._limit(s + m * n * (k + i), valid + m * i, status + m * i,
+                            reference + n * i, turns + n * i, low, high, p)
+            self._check(size, s + m * n * k, valid, T_data + 16 * k, B, E)
+            for i in range(size * m):
+                f[m * k + i] = valid[i] != 0.0
+                c[m * k + i] = <cnp.int64_t> status[i]
+            k += size
 
-    cdef inline void _limit_and_check(self, double *s, double *valid, double *status,
-                                      const double *reference, const double *turns,
-                                      const double *T, const double *B, const double *E,
-                                      const double *low, const double *high,
-                                      const unsigned char *p, unsigned char *f,
-                                      cnp.int64_t *c) noexcept nogil:
-        """One pose of :meth:`all` after the kernel: its branches ``s`` after the joint
-        limits, each valid only if its FK reproduces T, the flags into ``f``, the
-        configurations into ``c``."""
-        cdef Py_ssize_t i, n = self.n, m = self.branches
+    cdef inline void _limit(self, double *s, double *valid, double *status,
+                            const double *reference, const double *turns, const double *low,
+                            const double *high, const unsigned char *p) noexcept nogil:
+        """One pose of :meth:`all` after the kernel: its branches ``s`` after the joint limits
+        (:func:`_limits`), the reference's turns added to the valid ones (endless joints)."""
+        cdef Py_ssize_t b, j, n = self.n, m = self.branches
         cdef unsigned char reachable
         _limits(m, n, s, valid, status, reference, low, high, p, self.a5_bit, &reachable,
                 _FOUR_LANES)
-        for i in range(m):
-            if valid[i] != 0.0 and not self._reproduces(s + n * i, turns, T, B, E):
-                valid[i] = 0.0
-            f[i] = valid[i] != 0.0
-            c[i] = <cnp.int64_t> status[i]
+        if self.any_endless:
+            for b in range(m):
+                if valid[b] != 0.0:
+                    for j in range(n):
+                        s[n * b + j] += turns[j]
+
+    cdef void _check(self, Py_ssize_t size, const double *s, double *valid, const double *T,
+                     const double *B, const double *E) noexcept nogil:
+        """The FK check of :meth:`all` on ``size`` poses (T, 16 each) after the limits: a valid
+        branch whose FK does not reproduce its pose within IK_TOLERANCE (rotation and position
+        entries) becomes invalid. The valid branches of the poses are checked together, by one
+        call of the batch fkine kernel where the solver has it (the same values as one call
+        per branch: the batch kernels equal their single-state kernels bit for bit)."""
+        cdef Py_ssize_t i, b, count = 0, n = self.n, m = self.branches
+        cdef double q[CHUNK * MAX_BRANCHES * MAX_JOINTS]
+        cdef double poses[CHUNK * MAX_BRANCHES * 16]
+        cdef Py_ssize_t owner[CHUNK * MAX_BRANCHES]
+        if not self.verify:
+            return
+        for b in range(size * m):
+            if valid[b] != 0.0:
+                for i in range(n):
+                    q[n * count + i] = s[n * b + i]
+                owner[count] = b
+                count += 1
+        if count == 0:
+            return
+        if self.has_forward_batch:
+            if self.frames:
+                self.forward_batch(count, q, B, E, poses)
+            else:
+                self.forward_nominal_batch(count, q, poses)
+        else:
+            for b in range(count):
+                if self.frames:
+                    self.forward(q + n * b, B, E, poses + 16 * b)
+                else:
+                    self.forward_nominal(q + n * b, poses + 16 * b)
+        for b in range(count):
+            for i in range(12):
+                if not fabs(poses[16 * b + i] - T[16 * (owner[b] // m) + i]) <= _IK_TOLERANCE:
+                    valid[owner[b]] = 0.0
+                    break
 
 
 cdef class Bound:

@@ -167,3 +167,21 @@ def test_bound_solver_refuses_what_it_cannot_build():
     solver = ikine_select.Solver(capsule, 8, *_solver_arguments(robot), result=_RESULT)
     with pytest.raises(TypeError, match="all_result: expected a tuple subclass"):
         ikine_select.Bound(solver, np.eye(4), np.eye(4), dict)
+
+
+def test_solver_refuses_a_batch_fkine_it_cannot_use():
+    robot = Robot("kr16")
+    capsules, batches = robot._kernels.CAPSULES, robot._kernels.BATCH_CAPSULES
+    with pytest.raises(ValueError, match="fkine_batch: given without fkine"):
+        ikine_select.Solver(capsules["ikine"], 8, *_solver_arguments(robot),
+                            fkine_batch=batches["fkine"])
+    with pytest.raises(ValueError, match=r"capsule: expected the kernel kr16_models\.batch\."
+                                         r"fkine\(count,q\[count,6\],base\[16\],tool\[16\]\)"
+                                         r"->\(T\[count,16\]\), got the capsule "
+                                         r"kr16_models\.batch\.fkine_nominal"):
+        ikine_select.Solver(capsules["ikine"], 8, *_solver_arguments(robot),
+                            fkine=capsules["fkine"], fkine_batch=batches["fkine_nominal"])
+    with pytest.raises(ValueError, match=r"kr16_models\.batch\.fkine_nominal"):
+        ikine_select.Solver(capsules["ikine_nominal"], 8, *_solver_arguments(robot),
+                            frames=False, fkine=capsules["fkine_nominal"],
+                            fkine_batch=capsules["fkine_nominal"])  # the single-state one

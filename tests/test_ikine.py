@@ -149,8 +149,9 @@ def test_a_changed_base_or_tool_is_used_from_the_next_call(robot, rng):
 
 @pytest.mark.parametrize("count", [4, 5, 16, 17, 37])
 def test_batches_solved_by_the_batch_kernel_equal_pose_by_pose(robot, rng, count):
-    """The solver gives a batch to the batch kernel CHUNK poses at a time (four per vector);
-    its results are those of the same solver without the batch kernel, pose by pose, bit for
+    """The solver gives a batch to the batch kernel CHUNK poses at a time (four per vector),
+    and the branches of ikine_all to the batch fkine kernel for their FK check; its results
+    are those of the same solver without either, pose by pose and branch by branch, bit for
     bit: one reference for all poses or one per pose, unreachable poses among them, with the
     robot's frames and with the description's compiled in."""
     from kr16_models import ikine_select
@@ -175,16 +176,26 @@ def test_batches_solved_by_the_batch_kernel_equal_pose_by_pose(robot, rng, count
             T = robot.fkine(q)
             T[1, :3, 3] += 10.0
             frame_args = (robot._base, robot._tool)
+        # The batch kernel with the FK check of ikine_all by the batch fkine kernel, the batch
+        # kernel alone, and neither (pose by pose, branch by branch: the reference).
         solvers = [ikine_select.Solver(capsules[kernel], BRANCHES, *arrays,
                                        frames=kernel == "ikine", fkine=capsules[fkine],
-                                       a5_bit=a5_bit, result=_RESULT, batch=batch)
-                   for batch in (batches[kernel], None)]
+                                       a5_bit=a5_bit, result=_RESULT, batch=batch,
+                                       fkine_batch=fkine_batch)
+                   for batch, fkine_batch in ((batches[kernel], batches[fkine]),
+                                              (batches[kernel], None), (None, None))]
         for q_ref in (q + 0.1, q[0]):
             results = [(solver.nearest(T, q_ref, *frame_args), solver.all(T, q_ref, *frame_args))
                        for solver in solvers]
-            for got, want in zip(*[sum(result, ()) for result in results]):
-                np.testing.assert_array_equal(got, want)
+            for result in results[:-1]:
+                for got, want in zip(sum(result, ()), sum(results[-1], ())):
+                    assert np.asarray(got).tobytes() == np.asarray(want).tobytes()
             assert results[0][0][1][0] >= 0 and results[0][0][1][1] == -1
+        # One pose: its branches checked by one call of the batch fkine kernel.
+        one = [solver.all(T[0], q[0], *frame_args) for solver in solvers]
+        for result in one[:-1]:
+            for got, want in zip(result, one[-1]):
+                assert got.tobytes() == want.tobytes()
 
 
 def test_a_subclass_keeps_its_own_ikine():

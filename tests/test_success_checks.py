@@ -260,28 +260,36 @@ def test_masked_arrays_are_refused_by_the_kernels_too(kr16):
 
 
 # Every success is checked: a check that cannot pass gives no success -----------------------
-def _checked_against(robot, other):
+def _checked_against(robot, other, batched=False):
     """``robot`` whose inverse kinematics checks its solutions with ``other``'s forward
-    kinematics (same signature, another arm): no solution of ``robot`` passes that check."""
+    kinematics (same signature, another arm): no solution of ``robot`` passes that check.
+    ``batched``: ikine_all checks with the batch fkine kernel (and solves with the batch ikine
+    kernel), as the robot's own solver does."""
     from kr16_models import ikine_select
     from kr16_models.ikine import _RESULT, _limits
 
     limits = _limits(robot)
     capsules, foreign = robot._kernels.CAPSULES, other._kernels.CAPSULES
+    batches = robot._kernels.BATCH_CAPSULES if batched else {}
+    foreign_batches = other._kernels.BATCH_CAPSULES if batched else {}
     arrays = (limits.q_min, limits.q_max, limits.periodic, limits.weights, limits.middle)
     limits.solver = ikine_select.Solver(capsules["ikine"], 8, *arrays, fkine=foreign["fkine"],
-                                        result=_RESULT)
+                                        result=_RESULT, batch=batches.get("ikine"),
+                                        fkine_batch=foreign_batches.get("fkine"))
     if limits.nominal is not None:
-        limits.nominal = ikine_select.Solver(capsules["ikine_nominal"], 8, *arrays, frames=False,
-                                             fkine=foreign["fkine_nominal"], result=_RESULT)
+        limits.nominal = ikine_select.Solver(
+            capsules["ikine_nominal"], 8, *arrays, frames=False, fkine=foreign["fkine_nominal"],
+            result=_RESULT, batch=batches.get("ikine_nominal"),
+            fkine_batch=foreign_batches.get("fkine_nominal"))
     return robot
 
 
-def test_a_solution_that_fails_the_fk_check_is_never_a_success():
+@pytest.mark.parametrize("batched", [False, True])
+def test_a_solution_that_fails_the_fk_check_is_never_a_success(batched):
     """The closed form's solutions checked against another arm's FK: every pose reachable for
     the arm itself is reported INACCURATE, never solved, by ikine (one pose and a batch),
-    ikine_path, and ikine_all (no valid branch)."""
-    robot = _checked_against(Robot("kr16"), Robot("puma560"))
+    ikine_path, and ikine_all (no valid branch), with the batch kernels or without."""
+    robot = _checked_against(Robot("kr16"), Robot("puma560"), batched)
     q = robot.random_q(20, rng=12)
     T = robot.fkine(q)
     one = ikine(robot, T[0], q[0])
