@@ -541,37 +541,29 @@ def numeric_seconds(solve, poses, starts):
 
 def bench_ikine_check(robot, T, q, budget, repeats):
     """What the forward-kinematics check of every returned solution costs: the solver
-    robot.ikine runs beside one of the same kernels that skips the check (``fkine`` not
-    given), one pose and a batch, timed alternately in the same process."""
-    import json
-
-    from kr16_models import ikine_select
-    from kr16_models.ikine import UR_FAMILY, _limits
+    robot.ikine and robot.ikine_all run beside one of the same kernels that skips the check
+    (``_Limits.make_solver(check=False)``), nearest and all, one pose and a batch, timed
+    alternately in the same process."""
+    from kr16_models.ikine import _limits
 
     limits = _limits(robot)
     checked = limits.for_robot(robot)
-    frames = checked is limits.solver
-    kernel = "ikine" if frames else "ikine_nominal"
-    branches = json.loads(robot._kernels.KERNELS)["ikine"]["outputs"][1]["shape"][0]
     # The same solver but the check: same kernel and batch kernel, same A5 bit.
-    unchecked = ikine_select.Solver(
-        robot._kernels.CAPSULES[kernel], branches, limits.q_min, limits.q_max, limits.periodic,
-        limits.weights, limits.middle, frames=frames,
-        a5_bit=robot.model.inverse_kinematics != UR_FAMILY,
-        batch=getattr(robot._kernels, "BATCH_CAPSULES", {}).get(kernel))
+    unchecked = limits.make_solver(frames=checked is limits.solver, check=False)
     count = max(BATCH_SIZES)
-    print("FK check of every returned solution (nearest valid, checked / unchecked solver):")
-    for label, poses, refs in (("one pose", T[0].copy(), q[0].copy()),
-                               (f"batch, N = {count}", T[:count], q[:count])):
-        per = 1 if poses.ndim == 2 else len(poses)
-        namespace = {"poses": poses, "refs": refs, "base": robot._base, "tool": robot._tool,
-                     "checked": checked, "unchecked": unchecked}
-        seconds = {name: value / per for name, value in median_times(
-            {name: f"{name}.nearest(poses, refs, base, tool)" for name in ("checked", "unchecked")},
-            namespace, budget, repeats).items()}
-        print(f"  {label:<38}{seconds['checked'] * 1e9:>10.0f} ns checked, "
-              f"{seconds['unchecked'] * 1e9:.0f} ns unchecked: "
-              f"ratio {seconds['checked'] / seconds['unchecked']:.2f}")
+    print("FK check of every returned solution (checked / unchecked solver):")
+    for method in ("nearest", "all"):
+        for label, poses, refs in (("one pose", T[0].copy(), q[0].copy()),
+                                   (f"batch, N = {count}", T[:count], q[:count])):
+            per = 1 if poses.ndim == 2 else len(poses)
+            namespace = {"poses": poses, "refs": refs, "base": robot._base, "tool": robot._tool,
+                         "checked": checked, "unchecked": unchecked}
+            seconds = {name: value / per for name, value in median_times(
+                {name: f"{name}.{method}(poses, refs, base, tool)"
+                 for name in ("checked", "unchecked")}, namespace, budget, repeats).items()}
+            print(f"  {f'{method}, {label}':<38}{seconds['checked'] * 1e9:>10.0f} ns checked, "
+                  f"{seconds['unchecked'] * 1e9:.0f} ns unchecked: "
+                  f"ratio {seconds['checked'] / seconds['unchecked']:.2f}")
 
 
 def bench_ikine_limits(robot, T, q, budget, repeats):

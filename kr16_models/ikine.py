@@ -230,7 +230,8 @@ class AllSolutions(NamedTuple):
 class _Limits:
     """Per-robot arrays of the selection, built once per robot object."""
 
-    __slots__ = ("solver", "nominal", "n", "q_min", "q_max", "periodic", "weights", "middle")
+    __slots__ = ("solver", "nominal", "n", "q_min", "q_max", "periodic", "weights", "middle",
+                 "_kernels", "_a5_bit")
 
     def __init__(self, robot):
         model = robot.model
@@ -246,29 +247,34 @@ class _Limits:
         middle = np.where(bounded, (np.where(bounded, self.q_min, 0.0)
                                     + np.where(bounded, self.q_max, 0.0)) / 2, 0.0)
         self.middle = np.ascontiguousarray(middle)
-        self.solver = self.nominal = None
+        # KUKA's A5 bit follows A5's representative; the UR family's bits are periodic.
+        self._kernels, self._a5_bit = robot._kernels, model.inverse_kinematics != UR_FAMILY
         capsules = getattr(robot._kernels, "CAPSULES", {})
+        self.solver = self.nominal = None
         if "ikine" in capsules:
-            layout = json.loads(robot._kernels.KERNELS)["ikine"]
-            branches = layout["outputs"][1]["shape"][0]  # valid: one flag per branch
-            limits = (self.q_min, self.q_max, self.periodic, self.weights, self.middle)
-            # Every returned solution is checked with the FK of the same frames. KUKA's A5 bit
-            # follows A5's representative; the UR family's bits are periodic.
-            a5_bit = model.inverse_kinematics != UR_FAMILY
-            # The batch kernels solve the poses of a batch four per vector, and check the
-            # branches of ikine_all four per vector (a module built without BATCH_CAPSULES:
-            # pose by pose, branch by branch).
-            batches = getattr(robot._kernels, "BATCH_CAPSULES", {})
-            self.solver = ikine_select.Solver(capsules["ikine"], branches, *limits,
-                                              fkine=capsules["fkine"], a5_bit=a5_bit,
-                                              result=_RESULT, batch=batches.get("ikine"),
-                                              fkine_batch=batches.get("fkine"))
+            self.solver = self.make_solver()
             if "ikine_nominal" in capsules:  # the description's base and tool compiled in
-                self.nominal = ikine_select.Solver(capsules["ikine_nominal"], branches, *limits,
-                                                   frames=False, fkine=capsules["fkine_nominal"],
-                                                   a5_bit=a5_bit, result=_RESULT,
-                                                   batch=batches.get("ikine_nominal"),
-                                                   fkine_batch=batches.get("fkine_nominal"))
+                self.nominal = self.make_solver(frames=False)
+
+    def make_solver(self, frames=True, check=True, batches=True):
+        """A :class:`~kr16_models.ikine_select.Solver` of the robot's closed form: the kernel
+        that takes the base and tool (``frames``) or ``ikine_nominal``; every returned solution
+        checked with the FK of the same frames (``check``); the batch kernels of the module's
+        ``BATCH_CAPSULES`` (``batches``) solving the poses of a batch four per vector and
+        checking the branches of ikine_all four per vector (without them, or in a module built
+        without BATCH_CAPSULES: pose by pose, branch by branch, the same results). The
+        robot's solvers are ``make_solver()`` and ``make_solver(frames=False)``; the benchmark
+        compares them with the others."""
+        kernel, fkine = ("ikine", "fkine") if frames else ("ikine_nominal", "fkine_nominal")
+        capsules = self._kernels.CAPSULES
+        batch = getattr(self._kernels, "BATCH_CAPSULES", {}) if batches else {}
+        layout = json.loads(self._kernels.KERNELS)["ikine"]
+        branches = layout["outputs"][1]["shape"][0]  # valid: one flag per branch
+        return ikine_select.Solver(
+            capsules[kernel], branches, self.q_min, self.q_max, self.periodic, self.weights,
+            self.middle, frames=frames, fkine=capsules[fkine] if check else None,
+            a5_bit=self._a5_bit, result=_RESULT, batch=batch.get(kernel),
+            fkine_batch=batch.get(fkine) if check else None)
 
     def for_robot(self, robot):
         """The solver for the robot's current base and tool."""
