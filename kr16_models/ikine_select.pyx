@@ -492,6 +492,12 @@ cdef class Solver:
     cdef bint frames, any_endless, verify, a5_bit, has_forward_batch
     cdef Py_ssize_t n, branches
     cdef cnp.ndarray q_min, q_max, periodic, weights, middle, endless
+    # Their data, read by the loops without the GIL (the arrays are the solver's own, never
+    # replaced): q_min, q_max, weights, periodic.
+    cdef const double *low
+    cdef const double *high
+    cdef const double *weight
+    cdef const unsigned char *revolute
     cdef object result
     cdef cnp.int64_t solved, unreachable, outside_limits, inaccurate
 
@@ -533,6 +539,8 @@ cdef class Solver:
                             ("middle", self.middle)):
             if np.shape(limit) != (self.n,):
                 raise ValueError(f"{name}: expected shape ({self.n},), got {np.shape(limit)}")
+        self.low, self.high, self.weight = _data(self.q_min), _data(self.q_max), _data(self.weights)
+        self.revolute = <const unsigned char *> cnp.PyArray_DATA(self.periodic)
         # The kernel writes branches x n solutions and reads 16-double poses: only a capsule of
         # exactly that signature is called.
         outputs = [("solutions", branches * self.n), ("valid", branches), ("status", branches)]
@@ -584,12 +592,12 @@ cdef class Solver:
         if q_ref is None:
             return ref
         cdef const double *r = _data(ref)
-        cdef const double *low = _data(self.q_min)
-        cdef const double *high = _data(self.q_max)
-        cdef const unsigned char *p = <const unsigned char *> cnp.PyArray_DATA(self.periodic)
+        cdef const double *low = self.low
+        cdef const double *high = self.high
         for k in range(1 if other < 0 else other):
             for j in range(n):
-                if p[j] and (r[n * k + j] < low[j] - TWO_PI or r[n * k + j] > high[j] + TWO_PI):
+                if self.revolute[j] and (r[n * k + j] < low[j] - TWO_PI
+                                         or r[n * k + j] > high[j] + TWO_PI):
                     where = "" if other < 0 else f"state {k}, "
                     raise ValueError(
                         f"q_ref: {where}joint {j + 1} is {r[n * k + j]!r} rad, more than a turn "
@@ -707,15 +715,12 @@ cdef class Solver:
         cdef const double *B = _data(base)
         cdef const double *E = _data(tool)
         cdef double *best = _data(q)
-        cdef const double *limits[3]
-        limits[0], limits[1], limits[2] = _data(self.q_min), _data(self.q_max), _data(self.weights)
-        cdef const unsigned char *p = <const unsigned char *> cnp.PyArray_DATA(self.periodic)
         if single:  # one pose: a few hundred ns, not worth releasing the GIL for
-            self._nearest_poses(1, T_data, r, stride, B, E, limits, p, follow, best, b, c, out)
+            self._nearest_poses(1, T_data, r, stride, B, E, follow, best, b, c, out)
         else:
             with nogil:
-                self._nearest_poses(poses_count, T_data, r, stride, B, E, limits, p, follow,
-                                    best, b, c, out)
+                self._nearest_poses(poses_count, T_data, r, stride, B, E, follow, best, b, c,
+                                    out)
         if not as_result:
             if single:
                 return q, one_branch, one_code, one_reachable
@@ -743,12 +748,10 @@ cdef class Solver:
 
     cdef void _nearest_poses(self, Py_ssize_t poses_count, const double *T_data,
                              const double *r, Py_ssize_t stride, const double *B,
-                             const double *E, const double **limits,
-                             const unsigned char *p, bint follow, double *best,
+                             const double *E, bint follow, double *best,
                              cnp.int64_t *b, cnp.int64_t *c, unsigned char *out) noexcept nogil:
         """The loop of :meth:`nearest` over ``poses_count`` poses (see there), writing each
-        pose's q into ``best`` and its branch, configuration and reachable into b, c, out;
-        ``limits``: q_min, q_max, weights; ``p``: periodic."""
+        pose's q into ``best`` and its branch, configuration and reachable into b, c, out."""
         cdef Py_ssize_t k, i, size, n = self.n, m = self.branches
         cdef double solutions[CHUNK * MAX_BRANCHES * MAX_JOINTS]
         cdef double valid[CHUNK * MAX_BRANCHES]
@@ -766,22 +769,20 @@ cdef class Solver:
                 for i in range(size):
                     self._select(solutions + m * n * i, valid + m * i, status + m * i,
                                  references + n * i, turns + n * i, T_data + 16 * (k + i), B, E,
-                                 limits, p, best + n * (k + i), b + k + i, c + k + i,
-                                 out + k + i)
+                                 best + n * (k + i), b + k + i, c + k + i, out + k + i)
                 k += size
             return
         for k in range(poses_count):
             reference = self._reduce(r + stride * k, references, turns)
             self._solve(T_data + 16 * k, reference, B, E, solutions, valid, status)
             self._select(solutions, valid, status, reference, turns, T_data + 16 * k, B, E,
-                         limits, p, best + n * k, b + k, c + k, out + k)
+                         best + n * k, b + k, c + k, out + k)
             if follow and b[k] >= 0:
                 r = best + n * k  # the next pose's reference (stride 0)
 
     cdef inline void _select(self, double *solutions, double *valid, double *status,
                              const double *reference, const double *turns, const double *T,
-                             const double *B, const double *E, const double **limits,
-                             const unsigned char *p, double *best, cnp.int64_t *b,
+                             const double *B, const double *E, double *best, cnp.int64_t *b,
                              cnp.int64_t *c, unsigned char *out) noexcept nogil:
         """One pose of :meth:`nearest` after the kernel: the branch nearest ``reference``
         within the limits whose FK reproduces T into ``b`` (-1 if none), its configuration into
@@ -790,7 +791,8 @@ cdef class Solver:
         cdef bint inaccurate = False
         while True:
             b[0] = _nearest_within_limits(self.branches, n, solutions, valid, status, reference,
-                                          limits[0], limits[1], p, limits[2], self.a5_bit, out)
+                                          self.low, self.high, self.revolute, self.weight,
+                                          self.a5_bit, out)
             if b[0] < 0 or self._reproduces(solutions + n * b[0], turns, T, B, E):
                 break
             valid[b[0]] = 0.0  # a rounding failure of the closed form: never returned
@@ -852,20 +854,16 @@ cdef class Solver:
         cdef double *s = _data(solutions)
         cdef unsigned char *f = <unsigned char *> cnp.PyArray_DATA(flags)
         cdef cnp.int64_t *c = <cnp.int64_t *> cnp.PyArray_DATA(codes)
-        cdef const double *low = _data(self.q_min)
-        cdef const double *high = _data(self.q_max)
-        cdef const unsigned char *p = <const unsigned char *> cnp.PyArray_DATA(self.periodic)
         if single:  # one pose: not worth releasing the GIL for
-            self._all_poses(1, T_data, r, stride, B, E, low, high, p, s, f, c)
+            self._all_poses(1, T_data, r, stride, B, E, s, f, c)
         else:
             with nogil:
-                self._all_poses(poses_count, T_data, r, stride, B, E, low, high, p, s, f, c)
+                self._all_poses(poses_count, T_data, r, stride, B, E, s, f, c)
         return solutions, flags, codes
 
     cdef void _all_poses(self, Py_ssize_t poses_count, const double *T_data, const double *r,
-                         Py_ssize_t stride, const double *B, const double *E,
-                         const double *low, const double *high, const unsigned char *p,
-                         double *s, unsigned char *f, cnp.int64_t *c) noexcept nogil:
+                         Py_ssize_t stride, const double *B, const double *E, double *s,
+                         unsigned char *f, cnp.int64_t *c) noexcept nogil:
         """The loop of :meth:`all` over ``poses_count`` poses (see there): each pose's
         branches into ``s``, their validity into ``f`` and their configuration into ``c``."""
         cdef Py_ssize_t k, i, b, size, n = self.n, m = self.branches
@@ -889,7 +887,7 @@ cdef class Solver:
                 self._solve(T_data + 16 * k, reference, B, E, s + m * n * k, valid, status)
             for i in range(size):
                 self._limit(s + m * n * (k + i), valid + m * i, status + m * i,
-                            reference + n * i, turns + n * i, low, high, p)
+                            reference + n * i, turns + n * i)
             self._check(size, s + m * n * k, valid, T_data + 16 * k, B, E)
             for i in range(size * m):
                 f[m * k + i] = valid[i] != 0.0
@@ -897,14 +895,13 @@ cdef class Solver:
             k += size
 
     cdef inline void _limit(self, double *s, double *valid, double *status,
-                            const double *reference, const double *turns, const double *low,
-                            const double *high, const unsigned char *p) noexcept nogil:
+                            const double *reference, const double *turns) noexcept nogil:
         """One pose of :meth:`all` after the kernel: its branches ``s`` after the joint limits
         (:func:`_limits`), the reference's turns added to the valid ones (endless joints)."""
         cdef Py_ssize_t b, j, n = self.n, m = self.branches
         cdef unsigned char reachable
-        _limits(m, n, s, valid, status, reference, low, high, p, self.a5_bit, &reachable,
-                _FOUR_LANES)
+        _limits(m, n, s, valid, status, reference, self.low, self.high, self.revolute,
+                self.a5_bit, &reachable, _FOUR_LANES)
         if self.any_endless:
             for b in range(m):
                 if valid[b] != 0.0:
