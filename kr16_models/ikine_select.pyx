@@ -145,10 +145,10 @@ cdef extern from *:
      * GCC's vector extension, which round each lane as the scalar operation rounds it (no
      * fused multiply-add: the target is AVX2 without FMA, and the build is ISO C), floor and
      * ceil exact (vroundpd), comparisons ordered (false with a NaN) as the scalar ones, and
-     * every choice a per-lane select: a lane equals the scalar code bit for bit. The scalar
-     * code branches on each value (within the limits? near the reference?), which a CPU
-     * predicts badly on the branches of a pose; here both ways are computed and one chosen.
-     * Only the lanes of branches the kernel solved (valid != 0) are read back; bad[b] = 1
+     * every choice a per-lane select: a lane equals the scalar code bit for bit. Where the
+     * scalar code branches on each value (within the limits? near the reference?), both ways
+     * are computed here and one chosen per lane. Only the lanes of branches the kernel solved
+     * (valid != 0) take the new values; the others are written back as read. bad[b] = 1
      * where one of branch b's joints has no representative within its limits. Where the CPU
      * has no AVX2 (or KERNEL_MATH_PORTABLE=1, as for the kernels), the scalar code runs:
      * kr16_models_limits_four_available() is 0 and kr16_models_limits_four is not called. */
