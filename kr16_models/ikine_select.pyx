@@ -427,6 +427,16 @@ cdef extern from *:
     object tuple_of_type "kr16_models_tuple_of_type"(object type, object items)
 
 
+cdef inline bint _matches(const double *pose, const double *T) noexcept nogil:
+    """fkine(q) = T within IK_TOLERANCE: the rotation and position entries of the two 4x4
+    row-major poses."""
+    cdef Py_ssize_t i
+    for i in range(12):
+        if not fabs(pose[i] - T[i]) <= _IK_TOLERANCE:
+            return False
+    return True
+
+
 cdef inline double *_data(cnp.ndarray array):
     return <double *> cnp.PyArray_DATA(array)
 
@@ -638,25 +648,25 @@ cdef class Solver:
                 reduced[j], turns[j] = ref[j], 0.0
         return reduced
 
-    cdef inline bint _reproduces(self, double *q, const double *turns, const double *T,
-                                 const double *base, const double *tool) noexcept nogil:
-        """Add the reference's turns to q (endless joints), then whether fkine(q) = T within
-        IK_TOLERANCE (rotation and position entries)."""
+    cdef inline bint _verified(self, const double *q, const double *T, const double *base,
+                               const double *tool) noexcept nogil:
+        """Whether fkine(q) = T within IK_TOLERANCE (rotation and position entries); True for
+        a solver made without fkine."""
         cdef double pose[16]
-        cdef Py_ssize_t i
-        if self.any_endless:
-            for i in range(self.n):
-                q[i] += turns[i]
         if not self.verify:
             return True
         if self.frames:
             self.forward(q, base, tool, pose)
         else:
             self.forward_nominal(q, pose)
-        for i in range(12):
-            if not fabs(pose[i] - T[i]) <= _IK_TOLERANCE:
-                return False
-        return True
+        return _matches(pose, T)
+
+    cdef inline void _add_turns(self, double *q, const double *turns) noexcept nogil:
+        """The reference's turns added to a solution q (endless joints; nothing otherwise)."""
+        cdef Py_ssize_t i
+        if self.any_endless:
+            for i in range(self.n):
+                q[i] += turns[i]
 
     def nearest(self, T, q_ref, cnp.ndarray base, cnp.ndarray tool, bint follow=False):
         """The valid branch nearest q_ref (None: the middle of the ranges) for one pose
@@ -758,6 +768,7 @@ cdef class Solver:
         cdef double status[CHUNK * MAX_BRANCHES]
         cdef double references[CHUNK * MAX_JOINTS]
         cdef double turns[CHUNK * MAX_JOINTS]
+        cdef bint passed[CHUNK]
         cdef const double *reference
         if self.has_batch and not follow and poses_count >= 4:
             k = 0
@@ -766,34 +777,87 @@ cdef class Solver:
                 self._references(size, r + stride * k, stride, references, turns)
                 self._solve_batch(size, T_data + 16 * k, references, B, E, solutions, valid,
                                   status)
+                if self.has_forward_batch:
+                    # Each pose's nearest branch within the limits, the candidates of the
+                    # chunk checked by one call of the batch fkine kernel, then the selection
+                    # goes on from there (another branch only where the check failed).
+                    for i in range(size):
+                        b[k + i] = self._nearest_branch(solutions + m * n * i, valid + m * i,
+                                                        status + m * i, references + n * i,
+                                                        turns + n * i, out + k + i)
+                    self._check_nearest(size, solutions, b + k, T_data + 16 * k, B, E, passed)
                 for i in range(size):
                     self._select(solutions + m * n * i, valid + m * i, status + m * i,
                                  references + n * i, turns + n * i, T_data + 16 * (k + i), B, E,
-                                 best + n * (k + i), b + k + i, c + k + i, out + k + i)
+                                 best + n * (k + i), b + k + i, c + k + i, out + k + i,
+                                 self.has_forward_batch, passed[i])
                 k += size
             return
         for k in range(poses_count):
             reference = self._reduce(r + stride * k, references, turns)
             self._solve(T_data + 16 * k, reference, B, E, solutions, valid, status)
             self._select(solutions, valid, status, reference, turns, T_data + 16 * k, B, E,
-                         best + n * k, b + k, c + k, out + k)
+                         best + n * k, b + k, c + k, out + k, False, False)
             if follow and b[k] >= 0:
                 r = best + n * k  # the next pose's reference (stride 0)
+
+    cdef inline cnp.int64_t _nearest_branch(self, double *solutions, const double *valid,
+                                            double *status, const double *reference,
+                                            const double *turns,
+                                            unsigned char *out) noexcept nogil:
+        """The valid branch nearest ``reference`` within the limits (-1 if none), its joints
+        moved to their representatives and the reference's turns added; reachable into
+        ``out``."""
+        cdef cnp.int64_t branch = _nearest_within_limits(
+            self.branches, self.n, solutions, valid, status, reference, self.low, self.high,
+            self.revolute, self.weight, self.a5_bit, out)
+        if branch >= 0:
+            self._add_turns(solutions + self.n * branch, turns)
+        return branch
+
+    cdef void _check_nearest(self, Py_ssize_t size, const double *solutions,
+                             const cnp.int64_t *b, const double *T, const double *B,
+                             const double *E, bint *passed) noexcept nogil:
+        """The FK check of ``size`` poses' candidates (branch b[i] of pose i, -1: none) by one
+        call of the batch fkine kernel: passed[i] whether it reproduces T[i]."""
+        cdef Py_ssize_t i, j, count = 0, n = self.n, m = self.branches
+        cdef double q[CHUNK * MAX_JOINTS]
+        cdef double poses[CHUNK * 16]
+        cdef Py_ssize_t owner[CHUNK]
+        for i in range(size):
+            passed[i] = b[i] < 0
+            if b[i] >= 0:
+                for j in range(n):
+                    q[n * count + j] = solutions[m * n * i + n * b[i] + j]
+                owner[count] = i
+                count += 1
+        if count == 0:
+            return
+        if self.frames:
+            self.forward_batch(count, q, B, E, poses)
+        else:
+            self.forward_nominal_batch(count, q, poses)
+        for i in range(count):
+            passed[owner[i]] = _matches(poses + 16 * i, T + 16 * owner[i])
 
     cdef inline void _select(self, double *solutions, double *valid, double *status,
                              const double *reference, const double *turns, const double *T,
                              const double *B, const double *E, double *best, cnp.int64_t *b,
-                             cnp.int64_t *c, unsigned char *out) noexcept nogil:
+                             cnp.int64_t *c, unsigned char *out, bint checked,
+                             bint passed) noexcept nogil:
         """One pose of :meth:`nearest` after the kernel: the branch nearest ``reference``
         within the limits whose FK reproduces T into ``b`` (-1 if none), its configuration into
-        ``c``, reachable into ``out``, its joint values (or NaN) into ``best``."""
+        ``c``, reachable into ``out``, its joint values (or NaN) into ``best``. ``checked``:
+        the first candidate is b[0] already (:meth:`_nearest_branch`), and ``passed`` says
+        whether it passed the FK check (:meth:`_check_nearest`)."""
         cdef Py_ssize_t j, n = self.n
         cdef bint inaccurate = False
         while True:
-            b[0] = _nearest_within_limits(self.branches, n, solutions, valid, status, reference,
-                                          self.low, self.high, self.revolute, self.weight,
-                                          self.a5_bit, out)
-            if b[0] < 0 or self._reproduces(solutions + n * b[0], turns, T, B, E):
+            if not checked:
+                b[0] = self._nearest_branch(solutions, valid, status, reference, turns, out)
+                passed = b[0] < 0 or self._verified(solutions + n * b[0], T, B, E)
+            checked = False
+            if passed:
                 break
             valid[b[0]] = 0.0  # a rounding failure of the closed form: never returned
             inaccurate = True
@@ -941,10 +1005,8 @@ cdef class Solver:
                 else:
                     self.forward_nominal(q + n * b, poses + 16 * b)
         for b in range(count):
-            for i in range(12):
-                if not fabs(poses[16 * b + i] - T[16 * (owner[b] // m) + i]) <= _IK_TOLERANCE:
-                    valid[owner[b]] = 0.0
-                    break
+            if not _matches(poses + 16 * b, T + 16 * (owner[b] // m)):
+                valid[owner[b]] = 0.0
 
 
 cdef class Bound:
