@@ -527,7 +527,8 @@ cdef class Solver:
         vector where the module has the vector path; the same results as pose by pose);
         fkine_batch: the batch function of the fkine kernel (``BATCH_CAPSULES["fkine"]`` or
         ``"fkine_nominal"``, with fkine), which then checks the branches of :meth:`all` a
-        pose, or CHUNK poses, per call (the same values as state by state)."""
+        pose, or CHUNK poses, per call, and the first candidates of CHUNK poses of
+        :meth:`nearest` (with batch) per call (the same values as state by state)."""
         self.frames = frames
         self.a5_bit = a5_bit
         if result is not None:
