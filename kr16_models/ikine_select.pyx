@@ -771,36 +771,39 @@ cdef class Solver:
         cdef double turns[CHUNK * MAX_JOINTS]
         cdef bint passed[CHUNK]
         cdef const double *reference
-        if self.has_batch and not follow and poses_count >= 4:
-            k = 0
-            while k < poses_count:
+        # A path (follow) needs each pose's reference from the last solution: pose by pose.
+        cdef bint batch = self.has_batch and not follow and poses_count >= 4
+        # The first candidates of a chunk checked together (see _check_nearest).
+        cdef bint together = batch and self.has_forward_batch
+        k = 0
+        while k < poses_count:
+            if batch:
                 size = min(<Py_ssize_t> CHUNK, poses_count - k)
                 self._references(size, r + stride * k, stride, references, turns)
                 self._solve_batch(size, T_data + 16 * k, references, B, E, solutions, valid,
                                   status)
-                if self.has_forward_batch:
-                    # Each pose's nearest branch within the limits, the candidates of the
-                    # chunk checked by one call of the batch fkine kernel, then the selection
-                    # goes on from there (another branch only where the check failed).
-                    for i in range(size):
-                        b[k + i] = self._nearest_branch(solutions + m * n * i, valid + m * i,
-                                                        status + m * i, references + n * i,
-                                                        turns + n * i, out + k + i)
-                    self._check_nearest(size, solutions, b + k, T_data + 16 * k, B, E, passed)
+                reference = references
+            else:
+                size = 1
+                reference = self._reduce(r + stride * k, references, turns)
+                self._solve(T_data + 16 * k, reference, B, E, solutions, valid, status)
+            if together:
+                # Each pose's nearest branch within the limits, checked by one call of the
+                # batch fkine kernel; the selection goes on from there (another branch only
+                # where the check failed).
                 for i in range(size):
-                    self._select(solutions + m * n * i, valid + m * i, status + m * i,
-                                 references + n * i, turns + n * i, T_data + 16 * (k + i), B, E,
-                                 best + n * (k + i), b + k + i, c + k + i, out + k + i,
-                                 self.has_forward_batch, passed[i])
-                k += size
-            return
-        for k in range(poses_count):
-            reference = self._reduce(r + stride * k, references, turns)
-            self._solve(T_data + 16 * k, reference, B, E, solutions, valid, status)
-            self._select(solutions, valid, status, reference, turns, T_data + 16 * k, B, E,
-                         best + n * k, b + k, c + k, out + k, False, False)
+                    b[k + i] = self._nearest_branch(solutions + m * n * i, valid + m * i,
+                                                    status + m * i, reference + n * i,
+                                                    turns + n * i, out + k + i)
+                self._check_nearest(size, solutions, b + k, T_data + 16 * k, B, E, passed)
+            for i in range(size):
+                self._select(solutions + m * n * i, valid + m * i, status + m * i,
+                             reference + n * i, turns + n * i, T_data + 16 * (k + i), B, E,
+                             best + n * (k + i), b + k + i, c + k + i, out + k + i,
+                             together, together and passed[i])
             if follow and b[k] >= 0:
                 r = best + n * k  # the next pose's reference (stride 0)
+            k += size
 
     cdef inline cnp.int64_t _nearest_branch(self, double *solutions, const double *valid,
                                             double *status, const double *reference,
@@ -832,14 +835,28 @@ cdef class Solver:
                     q[n * count + j] = solutions[m * n * i + n * b[i] + j]
                 owner[count] = i
                 count += 1
-        if count == 0:
-            return
-        if self.frames:
-            self.forward_batch(count, q, B, E, poses)
-        else:
-            self.forward_nominal_batch(count, q, poses)
+        self._forward(count, q, B, E, poses)
         for i in range(count):
             passed[owner[i]] = _matches(poses + 16 * i, T + 16 * owner[i])
+
+    cdef inline void _forward(self, Py_ssize_t count, const double *q, const double *B,
+                              const double *E, double *poses) noexcept nogil:
+        """fkine of ``count`` states q (n each) into ``poses`` (16 each): one call of the batch
+        fkine kernel where the solver has it, else one call per state (the same values)."""
+        cdef Py_ssize_t i
+        if count == 0:
+            return
+        if self.has_forward_batch:
+            if self.frames:
+                self.forward_batch(count, q, B, E, poses)
+            else:
+                self.forward_nominal_batch(count, q, poses)
+            return
+        for i in range(count):
+            if self.frames:
+                self.forward(q + self.n * i, B, E, poses + 16 * i)
+            else:
+                self.forward_nominal(q + self.n * i, poses + 16 * i)
 
     cdef inline void _select(self, double *solutions, double *valid, double *status,
                              const double *reference, const double *turns, const double *T,
@@ -931,7 +948,7 @@ cdef class Solver:
                          unsigned char *f, cnp.int64_t *c) noexcept nogil:
         """The loop of :meth:`all` over ``poses_count`` poses (see there): each pose's
         branches into ``s``, their validity into ``f`` and their configuration into ``c``."""
-        cdef Py_ssize_t k, i, b, size, n = self.n, m = self.branches
+        cdef Py_ssize_t k, i, size, n = self.n, m = self.branches
         cdef double valid[CHUNK * MAX_BRANCHES]
         cdef double status[CHUNK * MAX_BRANCHES]
         cdef double references[CHUNK * MAX_JOINTS]
@@ -963,15 +980,13 @@ cdef class Solver:
                             const double *reference, const double *turns) noexcept nogil:
         """One pose of :meth:`all` after the kernel: its branches ``s`` after the joint limits
         (:func:`_limits`), the reference's turns added to the valid ones (endless joints)."""
-        cdef Py_ssize_t b, j, n = self.n, m = self.branches
+        cdef Py_ssize_t b, n = self.n
         cdef unsigned char reachable
-        _limits(m, n, s, valid, status, reference, self.low, self.high, self.revolute,
-                self.a5_bit, &reachable, _FOUR_LANES)
-        if self.any_endless:
-            for b in range(m):
-                if valid[b] != 0.0:
-                    for j in range(n):
-                        s[n * b + j] += turns[j]
+        _limits(self.branches, n, s, valid, status, reference, self.low, self.high,
+                self.revolute, self.a5_bit, &reachable, _FOUR_LANES)
+        for b in range(self.branches):
+            if valid[b] != 0.0:
+                self._add_turns(s + n * b, turns)
 
     cdef void _check(self, Py_ssize_t size, const double *s, double *valid, const double *T,
                      const double *B, const double *E) noexcept nogil:
@@ -992,19 +1007,7 @@ cdef class Solver:
                     q[n * count + i] = s[n * b + i]
                 owner[count] = b
                 count += 1
-        if count == 0:
-            return
-        if self.has_forward_batch:
-            if self.frames:
-                self.forward_batch(count, q, B, E, poses)
-            else:
-                self.forward_nominal_batch(count, q, poses)
-        else:
-            for b in range(count):
-                if self.frames:
-                    self.forward(q + n * b, B, E, poses + 16 * b)
-                else:
-                    self.forward_nominal(q + n * b, poses + 16 * b)
+        self._forward(count, q, B, E, poses)
         for b in range(count):
             if not _matches(poses + 16 * b, T + 16 * (owner[b] // m)):
                 valid[owner[b]] = 0.0
