@@ -66,6 +66,15 @@ def glibc_with_libmvec() -> bool:
     return tuple(int(part) for part in version.split(".")[:2]) >= (2, 35)
 
 
+def cpu_has_avx2() -> bool:
+    """The CPU has AVX2 (Linux: the flags of /proc/cpuinfo; False where there is none)."""
+    try:
+        with open("/proc/cpuinfo", encoding="ascii", errors="replace") as cpuinfo:
+            return any(line.startswith("flags") and " avx2" in line for line in cpuinfo)
+    except OSError:
+        return False
+
+
 #: The ways kernel_math.h is built on this machine: plain C, and with libmvec where setup.py
 #: links it.
 MATH_BUILDS = ["scalar"] + (["libmvec"] if glibc_with_libmvec() else [])

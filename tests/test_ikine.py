@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq, minimize_scalar
 
-from conftest import compiled_robots, random_rigid, wrap
+from conftest import compiled_robots, cpu_has_avx2, random_rigid, wrap
 from kr16_models import Robot
 from kr16_models.ikine_select import LIMIT_TOLERANCE
 from kr16_models.ikine import (BRANCHES, NOT_CONVERGED, OUTSIDE_LIMITS, SOLVED, SPHERICAL_WRIST,
@@ -624,15 +624,6 @@ def test_bad_reference_is_named():
 
 
 # The joint limits four branches per vector ---------------------------------------------------
-def avx2_here() -> bool:
-    """The CPU has AVX2 (Linux x86-64: the flags of /proc/cpuinfo)."""
-    try:
-        with open("/proc/cpuinfo", encoding="ascii", errors="replace") as cpuinfo:
-            return any(line.startswith("flags") and " avx2" in line for line in cpuinfo)
-    except OSError:
-        return False
-
-
 def nearest_representative(q, ref, low, high, periodic, tolerance=LIMIT_TOLERANCE):
     """The rule of the joint limits, written from its definition: a revolute joint's value
     q + 2 pi k within [low - tol, high + tol] nearest ref (then put on the limits), a
@@ -680,7 +671,7 @@ def test_joint_limits_four_branches_per_vector_equal_one_at_a_time(rng):
     scalar code, on every case of the rule and every number of branches and joints; the
     scalar code agrees with the rule's definition at rounding level."""
     from kr16_models import ikine_select
-    if avx2_here() and os.environ.get("KERNEL_MATH_PORTABLE") != "1":
+    if cpu_has_avx2() and os.environ.get("KERNEL_MATH_PORTABLE") != "1":
         assert ikine_select._four_lanes() and ikine_select._limits_paths(
             *limits_inputs(rng, 8, 6), True)[1] is not None
     checked = 0
@@ -714,7 +705,7 @@ def test_ikine_all_is_the_same_with_the_joint_limits_four_branches_per_vector(ro
     scalar ones, on poses within and beyond the limits and references a turn off."""
     from kr16_models import ikine_select
     if not ikine_select._four_lanes():
-        assert not avx2_here() or os.environ.get("KERNEL_MATH_PORTABLE") == "1"
+        assert not cpu_has_avx2() or os.environ.get("KERNEL_MATH_PORTABLE") == "1"
         return
     q = robot.random_q(3000, rng)
     q[::3] += rng.uniform(-0.5, 0.5, q[::3].shape)          # some beyond the limits

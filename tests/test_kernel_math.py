@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from conftest import C_COMPILERS, MATH_BUILDS, compile_c, glibc_with_libmvec
+from conftest import C_COMPILERS, MATH_BUILDS, compile_c, cpu_has_avx2, glibc_with_libmvec
 from kr16_models.generator import emit_c
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -38,11 +38,6 @@ def _extension_maps_libmvec() -> bool:
     result = subprocess.run([sys.executable, "-c", script], cwd=ROOT, capture_output=True,
                             text=True, check=True)
     return result.stdout.strip() == "True"
-
-
-def _cpu_has_avx2() -> bool:
-    cpuinfo = Path("/proc/cpuinfo")
-    return cpuinfo.exists() and " avx2" in cpuinfo.read_text()
 
 
 @pytest.fixture(scope="module", params=[(build, compiler) for compiler in C_COMPILERS
@@ -90,7 +85,7 @@ def kernel_math(request, tmp_path_factory):
         return call
 
     helpers = {"sin": helper("sin", 1), "cos": helper("cos", 1), "atan2": helper("atan2", 2)}
-    helpers["vector"] = libmvec and _cpu_has_avx2()
+    helpers["vector"] = libmvec and cpu_has_avx2()
     return helpers
 
 

@@ -38,7 +38,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import C_COMPILERS, compile_c, compiled_robots, glibc_with_libmvec, random_rigid
+from conftest import (C_COMPILERS, compile_c, compiled_robots, cpu_has_avx2,
+                      glibc_with_libmvec, random_rigid)
 
 from kr16_models import Robot
 
@@ -221,10 +222,8 @@ CASES = [(robot, kernel) for robot in compiled_robots() for kernel in layout(rob
 def test_vector_path_runs_where_the_build_and_cpu_have_it():
     """The batches really take four states per vector on an AVX2 CPU with a libmvec build
     (otherwise the other tests of this file check the portable path against itself)."""
-    cpu = Path("/proc/cpuinfo")
-    avx2 = cpu.exists() and " avx2" in cpu.read_text()
     chosen = os.environ.get(PORTABLE) == "1" or os.environ.get(LANES) == "1"
-    expected = 4 if avx2 and glibc_with_libmvec() and not chosen else 1
+    expected = 4 if cpu_has_avx2() and glibc_with_libmvec() and not chosen else 1
     for robot in compiled_robots():
         assert module(robot).batch_lanes() == expected, robot
 
