@@ -289,21 +289,81 @@ def shared_replacer(mapping: dict):
     return visit
 
 
+#: While :func:`shared_trig_names` is active: {joint symbols: {id(node): (node, node with
+#: its sin and cos named)}} for the nodes under which every sin and cos has a textbook name.
+_TRIG_NAMED = None
+
+
+@contextlib.contextmanager
+def shared_trig_names():
+    """Let :func:`name_trig` remember, over every kernel it names while the context lasts, the
+    nodes it rebuilt: the kernels of a robot share most of their subexpressions (the
+    kinematics under the Jacobians, M under the forward dynamics, each derivation of a kernel
+    and its alternatives), and each rebuilt them anew. Only nodes under which every sin and
+    cos gets a textbook name (``c23``, which depends on the angle alone) are shared; a
+    numbered one (``c_0``) is numbered kernel by kernel. The same expressions result, built
+    once; and the CSE of each kernel then meets the same objects, which the memos of
+    :func:`memoised_sympy` know already."""
+    global _TRIG_NAMED
+    if _TRIG_NAMED is not None:  # already active: keep its memo
+        yield
+        return
+    _TRIG_NAMED = {}
+    try:
+        yield
+    finally:
+        _TRIG_NAMED = None
+
+
+def _trig_replacer(mapping: dict, numbered: set, shared: dict | None):
+    """:func:`shared_replacer` of ``mapping`` (trig atoms to their symbols), whose results for
+    nodes without an atom of ``numbered`` below them are also kept in, and taken from,
+    ``shared`` (by identity, each node held beside its result)."""
+    done = {}  # id -> (node, result, whether no numbered atom is below it)
+
+    def visit(expr):
+        entry = done.get(id(expr))
+        if entry is None:
+            if shared is not None and id(expr) in shared:
+                entry = done[id(expr)] = (expr, shared[id(expr)][1], True)
+                return entry[1]
+            result = mapping.get(expr)
+            pure = expr not in numbered
+            if result is None:
+                args = expr.args
+                if args:
+                    new = tuple(map(visit, args))
+                    pure = all(done[id(a)][2] for a in args)
+                    if expr.is_Mul and any(a is sp.S.Zero for a in new):
+                        result = sp.S.Zero  # as shared_replacer
+                    else:
+                        result = expr.func(*new) if new != args else expr
+                else:
+                    result = expr
+            entry = done[id(expr)] = (expr, result, pure)
+            if pure and shared is not None:
+                shared[id(expr)] = (expr, result)
+        return entry[1]
+
+    return visit
+
+
 def name_trig(expressions, joint_symbols):
     """Replace every sin/cos in ``expressions`` by a named symbol; return (expressions, table)."""
     joint_index = {q: i + 1 for i, q in enumerate(joint_symbols)}
     wide = len(joint_symbols) >= 10
     atoms = _trig_atoms(expressions)
-    table, mapping, numbered = [], {}, 0
+    table, mapping, numbered = [], {}, set()
     for atom in sorted(atoms, key=lambda a: (sp.count_ops(a.args[0]), sp.default_sort_key(a))):
         name = trig_name(atom.func, atom.args[0], joint_index, wide)
         if name is None:
-            name = f"{'c' if atom.func is sp.cos else 's'}_{numbered}"
-            numbered += 1
+            name = f"{'c' if atom.func is sp.cos else 's'}_{len(numbered)}"
+            numbered.add(atom)
         symbol = sp.Symbol(name, real=True)
         mapping[atom] = symbol
         table.append((symbol, atom))
-    replaced = list(map(shared_replacer(mapping), expressions))
+    shared = None if _TRIG_NAMED is None else _TRIG_NAMED.setdefault(tuple(joint_symbols), {})
+    replaced = list(map(_trig_replacer(mapping, numbered, shared), expressions))
     return replaced, tuple(table)
 
 
@@ -455,6 +515,20 @@ def memoised_derivatives():
             x = x[0] if x[1] == 1 else 0
         return x if x == 0 or isinstance(x, sp.Symbol) else None
 
+    def product_rule(product, x):
+        """What ``Mul._eval_derivative_n_times(x, 1)`` returns, the sum over the factors of
+        the product with that factor differentiated, without building the products of a
+        factor whose derivative is zero: SymPy builds each, and a product with a zero
+        coefficient asks every other factor whether it is finite (a query through the whole
+        factor, built anew in each derivative). Zero, as SymPy makes it of finite factors."""
+        args = product.args
+        terms = []
+        for i, factor in enumerate(args):
+            d = factor.diff(x)
+            if d is not sp.S.Zero:
+                terms.append(sp.Mul(*args[:i], d, *args[i + 1:]))
+        return sp.Add(*terms)
+
     def diff(self, *symbols, **assumptions):
         x = single_symbol(symbols)
         if assumptions or x is None or isinstance(self, Derivative):
@@ -467,7 +541,8 @@ def memoised_derivatives():
             if x not in self.free_symbols:
                 found = sp.S.Zero
             else:
-                found = self._eval_derivative_n_times(x, sp.S.One)
+                found = (product_rule(self, x) if self.is_Mul and self.is_commutative
+                         else self._eval_derivative_n_times(x, sp.S.One))
                 if found is None or holds_derivative(found):
                     found = original(self, x)
             entry = memo[key] = (self, found)
@@ -559,6 +634,37 @@ def direct_float_facts():
 
 
 @contextlib.contextmanager
+def memoised_minus_sign():
+    """Memoise ``could_extract_minus_sign()`` of sums and products while the generator runs.
+
+    The CSE asks it of every distinct subexpression (``opt_cse``: a negated sum is a
+    candidate common subexpression); a sum answers by asking each of its terms, a product by
+    building its own negation to compare with itself, and a sum with as many negative terms as
+    positive ones by building its negation and both sort keys. Every kernel's CSE asks again
+    of the subexpressions the kernels share. It is a pure function of the expression. Only the
+    time changes."""
+    originals = {cls: cls.__dict__.get("could_extract_minus_sign") for cls in (sp.Add, sp.Mul)}
+    if None in originals.values():  # another SymPy: nothing to memoise
+        yield
+        return
+    memo = {}
+
+    def memoised(original):
+        def could_extract_minus_sign(self):
+            entry = memo.get(id(self))
+            if entry is None:
+                entry = memo[id(self)] = (self, original(self))
+            return entry[1]
+
+        could_extract_minus_sign.__doc__ = original.__doc__
+        return could_extract_minus_sign
+
+    with _replaced([(cls, "could_extract_minus_sign", memoised(original))
+                    for cls, original in originals.items()]):
+        yield
+
+
+@contextlib.contextmanager
 def memoised_sympy():
     """The generator's SymPy walks memoised (:func:`memoised_ordering`,
     :func:`memoised_free_symbols`, :func:`memoised_derivatives`, :func:`memoised_term_order`)
@@ -573,7 +679,8 @@ def memoised_sympy():
     With the numbers of a description substituted, that was three quarters of the CSE of the
     regressor. A copy gets its own entry, with the same value, so only the time changes."""
     with memoised_ordering(), memoised_free_symbols(), memoised_derivatives(), \
-            memoised_term_order(), direct_float_facts():
+            memoised_term_order(), memoised_minus_sign(), direct_float_facts(), \
+            shared_trig_names():
         yield
 
 

@@ -26,9 +26,10 @@ from kr16_models import generator
 from kr16_models.generator.description import load
 from kr16_models.generator.kernel import (Argument, Kernel, cheapest, count_operations,
                                           direct_float_facts, memoised_derivatives,
-                                          memoised_free_symbols, memoised_ordering,
-                                          memoised_sympy, memoised_term_order, numpy_function,
-                                          shared_replacer, substituted)
+                                          memoised_free_symbols, memoised_minus_sign,
+                                          memoised_ordering, memoised_sympy, memoised_term_order,
+                                          name_trig, numpy_function, shared_replacer,
+                                          shared_trig_names, substituted)
 from kr16_models.generator.kinematics import cross, product
 from kr16_models.generator.models import Models
 from kr16_models.generator.pipeline import generate
@@ -861,6 +862,15 @@ def test_memoised_derivatives_are_sympys():
             got = [[sp.srepr(e.diff(*call)) for call in calls] for e in M]
             assert got == expected
         assert "Derivative" in got[4][0]  # f(q1) has no rule: SymPy's unevaluated derivative
+    # Products of factors of which some are constant (the product rule's zero terms), numbers
+    # of every kind among them, in random sums, products and powers.
+    rng = np.random.default_rng(5)
+    atoms = [q1, q2, a, b, sp.sin(q1), sp.cos(q1 + q2), sp.Integer(2), sp.Rational(-3, 2),
+             sp.Float(0.68), sp.Float(-1.25), sp.sin(a) * b]
+    cases = [_random_expression(rng, 3, atoms) for _ in range(300)]
+    expected = [sp.srepr(e.diff(q1)) for e in cases]
+    with memoised_derivatives():
+        assert [sp.srepr(e.diff(q1)) for e in cases] == expected
     assert sp.Expr.__dict__["diff"] is original
     with pytest.raises(RuntimeError):
         with memoised_derivatives():
@@ -959,6 +969,62 @@ def test_count_operations_is_count_ops():
         sp.count_ops(shared * y - shared) + sp.count_ops(shared)
 
 
+def test_memoised_minus_sign_is_sympys():
+    """Under the memo, sums and products say whether a minus sign can be extracted as SymPy
+    does (sums with more, fewer and as many negative terms as positive ones, numbers of every
+    kind, random expressions, each asked twice), and the methods are restored on leaving,
+    even on an error."""
+    x, y, z = sp.symbols("x y z", real=True)
+    rng = np.random.default_rng(8)
+    atoms = [x, y, z, sp.sin(x), sp.Integer(-1), sp.Rational(1, 2), sp.Float(-0.68),
+             sp.Float(1.25), -x, -2 * y]
+    cases = [x - y, y - x, -x - y + z, x - 1, 1 - x, 3 - sp.sqrt(2), sp.sqrt(2) - 3,
+             -x * y, 2.5 * x * z, sp.Float(-0.5) * (x - y)]
+    cases += [_random_expression(rng, 3, atoms) for _ in range(400)]
+    cases = [e for e in cases if e.is_Add or e.is_Mul]
+    expected = [e.could_extract_minus_sign() for e in cases]
+    assert True in expected and False in expected
+    originals = {cls: cls.__dict__["could_extract_minus_sign"] for cls in (sp.Add, sp.Mul)}
+    with memoised_minus_sign():
+        assert all(cls.__dict__["could_extract_minus_sign"] is not f
+                   for cls, f in originals.items())
+        for _ in range(2):  # filled, then from the memo
+            assert [e.could_extract_minus_sign() for e in cases] == expected
+    with pytest.raises(RuntimeError):
+        with memoised_minus_sign():
+            raise RuntimeError
+    assert all(cls.__dict__["could_extract_minus_sign"] is f for cls, f in originals.items())
+
+
+def test_shared_trig_names_are_name_trigs_own():
+    """With the rebuilt nodes shared between calls, name_trig names every sin and cos as it
+    does call by call: textbook names (``c1``, ``s23``) shared, and a numbered one (``s_0``,
+    an angle that is not a sum of joint variables) numbered in each call's own order, so
+    that a subexpression holding it, met again in a call that numbers it otherwise, gets that
+    call's name; the memo is dropped on leaving, even on an error."""
+    q1, q2, x = sp.symbols("q1 q2 x", real=True)
+    joints = (q1, q2)
+    shared = x * sp.sin(q1 + 0.3) + sp.cos(q1) * sp.sin(q1 + q2)
+    calls = [[shared, shared * sp.cos(q2)],
+             [sp.sin(x) * x + shared, shared ** 2],  # s_0 of the first is s_1 here
+             [shared - sp.cos(q1 + 0.5), sp.cos(q1) * x],
+             [shared * sp.sin(q2 + 0.1)]]
+    expected = [name_trig(expressions, joints) for expressions in calls]
+    assert expected[0][1][0] == (sp.Symbol("c1", real=True), sp.cos(q1))
+    assert sp.Symbol("s_1", real=True) in expected[1][0][1].free_symbols
+    with shared_trig_names():
+        for _ in range(2):  # filled, then from the memo
+            got = [name_trig(expressions, joints) for expressions in calls]
+            assert [(list(map(sp.srepr, e)), t) for e, t in got] == \
+                [(list(map(sp.srepr, e)), t) for e, t in expected]
+        with shared_trig_names():  # entered again: the same memo
+            assert name_trig(calls[1], joints) == expected[1]
+    with pytest.raises(RuntimeError):
+        with shared_trig_names():
+            raise RuntimeError
+    assert name_trig(calls[1], joints) == expected[1]
+
+
 def test_memos_are_by_identity_and_hold_their_objects():
     """The memos key an expression by the object: an equal copy built apart (SymPy's cache
     cleared in between) gets SymPy's values too, and an object dropped after its lookup is held
@@ -977,6 +1043,7 @@ def test_memos_are_by_identity_and_hold_their_objects():
                (memoised_term_order, lambda e: e.as_ordered_terms()),
                (memoised_free_symbols, lambda e: e.free_symbols),
                (memoised_derivatives, lambda e: e.diff(x)),
+               (memoised_minus_sign, lambda e: e.could_extract_minus_sign()),
                (memoised_ordering, lambda e: _node_count(e)),
                (memoised_ordering, lambda e: list(ordered([e, x * e]))),
                (memoised_sympy, lambda e: count_operations([e]))]
