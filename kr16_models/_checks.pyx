@@ -50,10 +50,24 @@ cdef cnp.ndarray _as_float_array(object value, str name):
     return np.asarray(array, dtype=np.float64, order="C")
 
 
+#: Values from which an input is checked for finite numbers with the GIL released: a batch's
+#: check reads the whole input (about 0.5 ms for 10^5 states of 6 joints), and, with the GIL
+#: held, a batch split over threads would have its chunks' checks run one after another
+#: before their kernels run side by side. Below it (a few microseconds) the check keeps it.
+cdef enum:
+    UNLOCKED_CHECK = 16384
+
+
 cdef int _check_finite(cnp.ndarray array, str name) except -1:
     cdef const double *values = <const double *> cnp.PyArray_DATA(array)
     cdef Py_ssize_t i, size = cnp.PyArray_SIZE(array)
-    if all_finite(values, size):
+    cdef bint finite
+    if size < UNLOCKED_CHECK:
+        finite = all_finite(values, size)
+    else:
+        with nogil:
+            finite = all_finite(values, size)
+    if finite:
         return 0
     for i in range(size):  # the first value that is not, for the message
         if not isfinite(values[i]):

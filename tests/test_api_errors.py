@@ -125,6 +125,27 @@ def test_not_finite_found_anywhere_in_a_batch(kr16, bad):
                      f"at flat index {position}")
 
 
+#: Flat positions in a batch of 3000 states of 6 (18000 values, more than the 16384 from which
+#: _checks.pyx checks an input with the GIL released): the ends, either side of the threshold
+#: and of a 512-value block, and the tail after the last block.
+LARGE_BATCH_POSITIONS = (0, 511, 512, 16383, 16384, 17919, 17920, 17999)
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf], ids=["nan", "inf"])
+def test_not_finite_found_anywhere_in_a_large_batch(kr16, bad):
+    """The check of a batch large enough to run with the GIL released refuses a value that is
+    not finite wherever it is, named by its flat index, and accepts the batch without it."""
+    q = np.random.default_rng(8).uniform(-1, 1, (3000, 6))
+    assert np.array_equal(kr16.gravload(q), np.array([kr16.gravload(state) for state in q]))
+    for position in LARGE_BATCH_POSITIONS:
+        bad_q = q.copy()
+        bad_q.flat[position] = bad
+        expect_error(ValueError, lambda: kr16.gravload(bad_q), "q: expected finite numbers",
+                     f"at flat index {position}")
+        expect_error(ValueError, lambda: kr16.accel(q, q, bad_q), "tau: expected finite numbers",
+                     f"at flat index {position}")
+
+
 def test_scalar_is_reported_as_a_scalar(kr16):
     """q = 0.5 received: the message must say shape (), not the (1,) that
     np.ascontiguousarray makes of a 0-d array inside _checks.pyx."""
