@@ -165,17 +165,11 @@ def skew(v) -> sp.Matrix:
 #: folded (:func:`fold_if_small`). Folding pays while the expansion is short: it merges the
 #: angle sums of parallel axes and drops the terms an exact twist zeroes. Past a few terms the
 #: products are shorter after CSE: the KR 16-2 folds its first five links (at most 4 terms)
-#: and multiplies in the sixth and the tool (fkine 272 -> 247 operations, jacob0 479 -> 450,
+#: and multiplies in the sixth and the tool (fkine 272 -> 247 operations, jacob0 419 -> 388,
 #: no kernel longer than with every link folded); the Panda in modified DH folds four links
 #: (fkine 572 -> 309); with numeric twists it folds two, where folding all seven took
 #: minutes and gave fkine 6745 operations against 755 as products.
 FOLD_TERMS = 4
-
-
-#: Largest number of terms (an upper bound: products of the terms of the factors) of the expanded
-#: cross product ``z x (p - o)`` for which a Jacobian column is folded from it, as the shipped
-#: arms are; a larger column is the derivative of the tool point (see ``jacobian_frame0``).
-CROSS_PRODUCT_TERMS = 100
 
 
 #: Largest ``J qd`` entry (in :func:`_terms`) whose derivative is summed over the joints; a
@@ -204,13 +198,6 @@ def fold_if_small(matrix: sp.Matrix) -> sp.Matrix:
     if max(map(_terms, matrix), default=0) <= FOLD_TERMS:
         return matrix.applyfunc(fold)
     return matrix
-
-
-def _expanded_terms(z, r) -> int:
-    """The upper bound of :func:`_terms` for the largest entry of ``z x r``."""
-    return max(_terms(z[1]) * _terms(r[2]) + _terms(z[2]) * _terms(r[1]),
-               _terms(z[2]) * _terms(r[0]) + _terms(z[0]) * _terms(r[2]),
-               _terms(z[0]) * _terms(r[1]) + _terms(z[1]) * _terms(r[0]))
 
 
 #: Below this value of cos(pitch) the roll-pitch-yaw extraction takes its singular branch.
@@ -302,23 +289,20 @@ class Kinematics:
     def jacobian_frame0(self) -> sp.Matrix:
         """Geometric Jacobian of the tool point in frame 0.
 
-        Column i: revolute ``[sign_i z x (p - o); sign_i z]``, prismatic ``[sign_i z; 0]`` (the
-        cross-product rule). Written as sums of angle functions (``fold``), the product
-        ``z x (p - o)`` expands to many terms before they fold again; for an arm of seven joints
-        or numeric twists that takes minutes. It equals ``dp/dq_i`` (p depends on q_i through
-        ``theta_i = theta + sign_i q_i`` or ``d_i = d + sign_i q_i``), and the derivative of
-        the folded ``p`` is already folded, so the linear rows are taken as that derivative
-        when the product would be large (:data:`CROSS_PRODUCT_TERMS`).
+        Column i: ``[dp/dq_i; sign_i z]`` for a revolute joint, ``[dp/dq_i; 0]`` for a
+        prismatic one, p the tool point (:attr:`tool_point`). p depends on q_i through
+        ``theta_i = theta + sign_i q_i`` or ``d_i = d + sign_i q_i``, so ``dp/dq_i`` is the
+        cross-product rule's ``sign_i z x (p - o)`` (revolute) or ``sign_i z`` (prismatic);
+        the derivative of the folded p is already folded, where the cross product must be
+        expanded and folded again (for an arm of seven joints or numeric twists, minutes),
+        and it is the shorter after CSE on every shipped arm (the KR 16-2's jacob0 388
+        operations against 450 by the cross product, jdot_qd 507 against 616).
         """
         p = self.tool_point
         columns = []
-        for joint, q, (z, o) in zip(self.description.joints, self.symbols.q, self.axes):
+        for joint, q, (z, _) in zip(self.description.joints, self.symbols.q, self.axes):
             angular = joint.sign * z if joint.revolute else sp.zeros(3, 1)
-            if joint.revolute and _expanded_terms(z, p - o) <= CROSS_PRODUCT_TERMS:
-                linear = (joint.sign * cross(z, p - o)).applyfunc(fold)
-            else:
-                linear = p.diff(q)
-            columns.append(linear.col_join(angular))
+            columns.append(p.diff(q).col_join(angular))
         return sp.Matrix.hstack(*columns)
 
     @cached_property

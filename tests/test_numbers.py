@@ -194,8 +194,9 @@ def test_time_derivative_is_the_sum_of_partial_derivatives():
 
 
 def test_large_arm_routes_equal_the_small_arm_routes(tmp_path, monkeypatch):
-    """The chain kept as products equals the folded chain, the Jacobian by differentiation
-    equals the cross-product rule, and jdot_qd in one pass equals the sum over the joints."""
+    """The chain kept as products equals the folded chain, the Jacobian (the derivative of the
+    tool point) equals the cross-product rule ``[s_i z_i x (p - o_i); s_i z_i]`` built here
+    from the frames, either way, and jdot_qd in one pass equals the sum over the joints."""
     import kr16_models.generator.kinematics as kinematics
 
     def sum_in_a_product(T):  # a product kept unexpanded: a factor of a term is a sum
@@ -207,7 +208,6 @@ def test_large_arm_routes_equal_the_small_arm_routes(tmp_path, monkeypatch):
     small = Models(description).kinematics
     assert not any(map(sum_in_a_product, small.chain))
     monkeypatch.setattr(kinematics, "FOLD_TERMS", 0)
-    monkeypatch.setattr(kinematics, "CROSS_PRODUCT_TERMS", 0)
     monkeypatch.setattr(kinematics, "ONE_PASS_TERMS", 0)
     large = Models(description).kinematics
     assert sum_in_a_product(large.chain[-1])
@@ -217,6 +217,18 @@ def test_large_arm_routes_equal_the_small_arm_routes(tmp_path, monkeypatch):
         values = {s: rng.uniform(-1, 1) for s in a.free_symbols | b.free_symbols}
         difference = (a - b).subs(values)
         assert max(abs(float(x)) for x in difference) < 1e-12, name
+    for k in (small, large):
+        p = k.tool_point
+        columns = []
+        for joint, (z, o) in zip(description.joints, k.axes):
+            z = joint.sign * z
+            columns.append(z.cross(p - o).col_join(z) if joint.revolute
+                           else z.col_join(sp.zeros(3, 1)))
+        rule = sp.Matrix.hstack(*columns)
+        values = {s: sp.Float(rng.uniform(-1, 1))
+                  for s in rule.free_symbols | k.jacobian_frame0.free_symbols}
+        difference = (k.jacobian_frame0 - rule).xreplace(values)
+        assert max(abs(float(x)) for x in difference) < 1e-12
 
 
 def test_arm_kept_as_products_matches_the_reference(tmp_path, monkeypatch):

@@ -1322,6 +1322,7 @@ def jacob0_nominal(q, *, out=None):
 def jacobe_nominal(q, *, out=None):
     """Geometric Jacobian in the tool frame: [v; w]_tool = Je(q) qd.
 
+    The flange's, moved to the tool point.
     Specialised on the description's tool (compiled in).
 
     Parameters
@@ -1405,7 +1406,6 @@ def jacob_analytic_nominal(q, *, out=None):
 def jdot_qd_nominal(q, qd, *, out=None):
     """J0_dot(q, qd) qd in the world frame (tool acceleration at qdd = 0).
 
-    The flange's, moved to the tool point.
     Specialised on the description's base, tool (compiled in).
 
     Parameters

@@ -1364,6 +1364,7 @@ def jacob_analytic_nominal(q, *, out=None):
     """Analytic Jacobian for (x, y, z, roll, pitch, yaw) rates: blockdiag(I, E^-1) J0;
 
     singular at pitch = +-pi/2.
+    The flange's, moved to the tool point.
     Specialised on the description's base, tool (compiled in).
 
     Parameters

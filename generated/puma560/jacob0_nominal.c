@@ -12,7 +12,7 @@
  *
  *   in  q[6] (6, row-major, per state): joint positions (rad or m)
  *   out J[36] (6x6, row-major, per state): jacobian
- * Operations after CSE: 90.
+ * Operations after CSE: 79.
  */
 static inline KERNEL_MATH_INLINE void puma560_jacob0_nominal_one(const double *restrict q, double *restrict J)
 {
@@ -41,35 +41,33 @@ static inline KERNEL_MATH_INLINE void puma560_jacob0_nominal_one(const double *r
     const double c23 = cos_0[4];
     const double t0 = 0.4318*c2;
     const double t1 = 0.0203*c23;
-    const double t2 = s1*s23;
+    const double t2 = 0.4318*s23;
     const double t3 = 0.4318*c1;
     const double t4 = c1*s23;
     const double t5 = c23*t3 + 0.0203*t4;
     const double t6 = 0.4318*s1;
-    const double t7 = c23*t6 + 0.0203*t2;
-    const double t8 = c1*c1;
-    const double t9 = s1*s1;
-    const double t10 = 0.4318*s23;
-    const double t11 = t1*t8 + t1*t9 - t10*t8 - t10*t9;
-    const double t12 = c4*s1;
-    const double t13 = c1*c4;
-    const double t14 = c23*s5;
-    const double t15 = -c1;
-    J[0] = 0.15005*c1 - s1*t0 - s1*t1 + 0.4318*t2;
+    const double t7 = s1*s23;
+    const double t8 = c23*t6 + 0.0203*t7;
+    const double t9 = t1 - t2;
+    const double t10 = c4*s1;
+    const double t11 = c1*c4;
+    const double t12 = c23*s5;
+    const double t13 = -c1;
+    J[0] = 0.15005*c1 - s1*t0 - s1*t1 + s1*t2;
     J[1] = -s2*t3 - t5;
     J[2] = -t5;
     J[3] = 0.0;
     J[4] = 0.0;
     J[5] = 0.0;
-    J[6] = c1*t0 + c1*t1 + 0.15005*s1 - 0.4318*t4;
-    J[7] = -s2*t6 - t7;
-    J[8] = -t7;
+    J[6] = c1*t0 + c1*t1 - c1*t2 + 0.15005*s1;
+    J[7] = -s2*t6 - t8;
+    J[8] = -t8;
     J[9] = 0.0;
     J[10] = 0.0;
     J[11] = 0.0;
     J[12] = 0.0;
-    J[13] = t0*t8 + t0*t9 + t11;
-    J[14] = t11;
+    J[13] = t0 + t9;
+    J[14] = t9;
     J[15] = 0.0;
     J[16] = 0.0;
     J[17] = 0.0;
@@ -77,14 +75,14 @@ static inline KERNEL_MATH_INLINE void puma560_jacob0_nominal_one(const double *r
     J[19] = s1;
     J[20] = s1;
     J[21] = -t4;
-    J[22] = c1*c23*s4 + t12;
-    J[23] = -c5*t4 + s1*s4*s5 - t13*t14;
+    J[22] = c1*c23*s4 + t10;
+    J[23] = -c5*t4 + s1*s4*s5 - t11*t12;
     J[24] = 0.0;
-    J[25] = t15;
-    J[26] = t15;
-    J[27] = -t2;
-    J[28] = c23*s1*s4 - t13;
-    J[29] = -c1*s4*s5 - c5*t2 - t12*t14;
+    J[25] = t13;
+    J[26] = t13;
+    J[27] = -t7;
+    J[28] = c23*s1*s4 - t11;
+    J[29] = -c1*s4*s5 - c5*t7 - t10*t12;
     J[30] = 1.0;
     J[31] = 0.0;
     J[32] = 0.0;
@@ -147,28 +145,26 @@ KERNEL_MATH_AVX2_ABI static inline void puma560_jacob0_nominal_four(const double
     const kernel_v4 c23 = cos_0[4];
     const kernel_v4 t0 = 0.4318*c2;
     const kernel_v4 t1 = 0.0203*c23;
-    const kernel_v4 t2 = s1*s23;
+    const kernel_v4 t2 = 0.4318*s23;
     const kernel_v4 t3 = 0.4318*c1;
     const kernel_v4 t4 = c1*s23;
     const kernel_v4 t5 = c23*t3 + 0.0203*t4;
     const kernel_v4 t6 = 0.4318*s1;
-    const kernel_v4 t7 = c23*t6 + 0.0203*t2;
-    const kernel_v4 t8 = c1*c1;
-    const kernel_v4 t9 = s1*s1;
-    const kernel_v4 t10 = 0.4318*s23;
-    const kernel_v4 t11 = t1*t8 + t1*t9 - t10*t8 - t10*t9;
-    const kernel_v4 t12 = c4*s1;
-    const kernel_v4 t13 = c1*c4;
-    const kernel_v4 t14 = c23*s5;
-    const kernel_v4 t15 = -c1;
-    kernel_v4_store4(J + 0, 36, 0.15005*c1 - s1*t0 - s1*t1 + 0.4318*t2, -s2*t3 - t5, -t5, kernel_v4_set1(0.0));
-    kernel_v4_store4(J + 4, 36, kernel_v4_set1(0.0), kernel_v4_set1(0.0), c1*t0 + c1*t1 + 0.15005*s1 - 0.4318*t4, -s2*t6 - t7);
-    kernel_v4_store4(J + 8, 36, -t7, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0));
-    kernel_v4_store4(J + 12, 36, kernel_v4_set1(0.0), t0*t8 + t0*t9 + t11, t11, kernel_v4_set1(0.0));
+    const kernel_v4 t7 = s1*s23;
+    const kernel_v4 t8 = c23*t6 + 0.0203*t7;
+    const kernel_v4 t9 = t1 - t2;
+    const kernel_v4 t10 = c4*s1;
+    const kernel_v4 t11 = c1*c4;
+    const kernel_v4 t12 = c23*s5;
+    const kernel_v4 t13 = -c1;
+    kernel_v4_store4(J + 0, 36, 0.15005*c1 - s1*t0 - s1*t1 + s1*t2, -s2*t3 - t5, -t5, kernel_v4_set1(0.0));
+    kernel_v4_store4(J + 4, 36, kernel_v4_set1(0.0), kernel_v4_set1(0.0), c1*t0 + c1*t1 - c1*t2 + 0.15005*s1, -s2*t6 - t8);
+    kernel_v4_store4(J + 8, 36, -t8, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0));
+    kernel_v4_store4(J + 12, 36, kernel_v4_set1(0.0), t0 + t9, t9, kernel_v4_set1(0.0));
     kernel_v4_store4(J + 16, 36, kernel_v4_set1(0.0), kernel_v4_set1(0.0), kernel_v4_set1(0.0), s1);
-    kernel_v4_store4(J + 20, 36, s1, -t4, c1*c23*s4 + t12, -c5*t4 + s1*s4*s5 - t13*t14);
-    kernel_v4_store4(J + 24, 36, kernel_v4_set1(0.0), t15, t15, -t2);
-    kernel_v4_store4(J + 28, 36, c23*s1*s4 - t13, -c1*s4*s5 - c5*t2 - t12*t14, kernel_v4_set1(1.0), kernel_v4_set1(0.0));
+    kernel_v4_store4(J + 20, 36, s1, -t4, c1*c23*s4 + t10, -c5*t4 + s1*s4*s5 - t11*t12);
+    kernel_v4_store4(J + 24, 36, kernel_v4_set1(0.0), t13, t13, -t7);
+    kernel_v4_store4(J + 28, 36, c23*s1*s4 - t11, -c1*s4*s5 - c5*t7 - t10*t12, kernel_v4_set1(1.0), kernel_v4_set1(0.0));
     kernel_v4_store4(J + 32, 36, kernel_v4_set1(0.0), c23, s23*s4, c23*c5 - c4*s23*s5);
 }
 

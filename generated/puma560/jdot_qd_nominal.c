@@ -13,7 +13,7 @@
  *   in  q[6] (6, row-major, per state): joint positions (rad or m)
  *   in  qd[6] (6, row-major, per state): joint velocities (rad/s or m/s)
  *   out a[6] (6, row-major, per state): linear (m/s^2) then angular (rad/s^2)
- * Operations after CSE: 248.
+ * Operations after CSE: 237.
  */
 static inline KERNEL_MATH_INLINE void puma560_jdot_qd_nominal_one(const double *restrict q, const double *restrict qd, double *restrict a)
 {
@@ -28,7 +28,7 @@ static inline KERNEL_MATH_INLINE void puma560_jdot_qd_nominal_one(const double *
     const double qd4 = qd[3];
     const double qd5 = qd[4];
     const double qd6 = qd[5];
-    const double t29 = qd5*qd6;
+    const double t26 = qd5*qd6;
     /* 5 sin, 4 per call (kernel_math.h). */
     double sin_0[8];
     kernel_sin4(4, q1, q2, q4, q5, sin_0);
@@ -47,53 +47,50 @@ static inline KERNEL_MATH_INLINE void puma560_jdot_qd_nominal_one(const double *
     const double c5 = cos_0[3];
     const double s23 = sin_0[4];
     const double c23 = cos_0[4];
-    const double t0 = 0.4318*s1;
+    const double t0 = 0.4318*c23;
     const double t1 = 0.0203*s23;
-    const double t2 = c23*t0 + s1*t1;
+    const double t2 = s1*t0 + s1*t1;
     const double t3 = 0.0203*c23;
     const double t4 = -0.4318*c1*s23 + c1*t3;
     const double t5 = -t4;
     const double t6 = qd3*t5;
-    const double t7 = s2*t0 + t2;
-    const double t8 = 0.4318*c1;
-    const double t9 = c2*t8 + t4;
-    const double t10 = c1*t1 + c23*t8;
+    const double t7 = 0.4318*s2;
+    const double t8 = s1*t7 + t2;
+    const double t9 = 0.4318*c1*c2 + t4;
+    const double t10 = c1*t0 + c1*t1;
     const double t11 = -t10;
     const double t12 = s1*t3;
     const double t13 = -0.4318*s1*s23 + t12;
     const double t14 = -t13;
     const double t15 = qd3*t14;
-    const double t16 = -s2*t8 - t10;
-    const double t17 = c2*t0;
-    const double t18 = c1*c1;
-    const double t19 = 0.4318*c23;
-    const double t20 = s1*s1;
-    const double t21 = t1*t18 + t1*t20 + t18*t19 + t19*t20;
-    const double t22 = -t21;
-    const double t23 = qd3*t22;
-    const double t24 = 0.4318*s2;
-    const double t25 = s23*s5;
-    const double t26 = s1*s4;
-    const double t27 = c1*c4;
-    const double t28 = c23*t27;
-    const double t30 = c4*s1;
-    const double t31 = c1*s4;
-    const double t32 = c23*s5;
-    const double t33 = c1*c23;
-    const double t34 = qd5*s23;
-    const double t35 = -qd4*t33 + qd6*(c1*c4*s23*s5 - c5*t33) - t31*t34;
-    const double t36 = qd4*s23;
-    const double t37 = c5*s23;
-    const double t38 = c23*t30;
-    const double t39 = c23*s1;
-    const double t40 = -qd4*t39 + qd6*(c4*s1*s23*s5 - c5*t39) - t26*t34;
-    const double t41 = c23*qd5*s4 + qd6*(-c4*t32 - t37) - t36;
-    a[0] = qd1*(qd1*(-0.15005*s1 - t9) + qd2*t7 + qd3*t2) + qd2*(qd1*t7 - qd2*t9 + t6) + qd3*(qd1*t2 + qd2*t5 + t6);
-    a[1] = qd1*(qd1*(0.15005*c1 + s23*t0 - t12 - t17) + qd2*t16 + qd3*t11) + qd2*(qd1*t16 + qd2*(-t13 - t17) + t15) + qd3*(qd1*t11 + qd2*t14 + t15);
-    a[2] = qd2*(qd2*(-t18*t24 - t20*t24 - t21) + t23) + qd3*(qd2*t22 + t23);
-    a[3] = qd1*(c1*qd2 + c1*qd3 + qd5*(-c23*t26 + t27) + qd6*(s1*t37 + s5*t31 + t30*t32) + s1*t36) + qd2*t35 + qd3*t35 + qd4*(qd5*(-t26 + t28) + qd6*(s5*t30 + t31*t32)) + t29*(c1*t25 + c5*t26 - c5*t28);
-    a[4] = qd1*(-c1*t36 + qd2*s1 + qd3*s1 + qd5*(c23*t31 + t30) + qd6*(-c1*t37 + s1*s4*s5 - t27*t32)) + qd2*t40 + qd3*t40 + qd4*(qd5*(t31 + t38) + qd6*(c23*s1*s4*s5 - s5*t27)) + t29*(-c5*t31 - c5*t38 + s1*s23*s5);
-    a[5] = qd2*t41 + qd3*t41 + qd4*(c4*t34 + qd6*s4*t25) + t29*(-c4*t37 - t32);
+    const double t16 = -c1*t7 - t10;
+    const double t17 = 0.4318*s1;
+    const double t18 = c2*t17;
+    const double t19 = t0 + t1;
+    const double t20 = -t19;
+    const double t21 = qd3*t20;
+    const double t22 = s23*s5;
+    const double t23 = s1*s4;
+    const double t24 = c1*c4;
+    const double t25 = c23*t24;
+    const double t27 = c4*s1;
+    const double t28 = c1*s4;
+    const double t29 = c23*s5;
+    const double t30 = c1*c23;
+    const double t31 = qd5*s23;
+    const double t32 = -qd4*t30 + qd6*(c1*c4*s23*s5 - c5*t30) - t28*t31;
+    const double t33 = qd4*s23;
+    const double t34 = c5*s23;
+    const double t35 = c23*t27;
+    const double t36 = c23*s1;
+    const double t37 = -qd4*t36 + qd6*(c4*s1*s23*s5 - c5*t36) - t23*t31;
+    const double t38 = c23*qd5*s4 + qd6*(-c4*t29 - t34) - t33;
+    a[0] = qd1*(qd1*(-0.15005*s1 - t9) + qd2*t8 + qd3*t2) + qd2*(qd1*t8 - qd2*t9 + t6) + qd3*(qd1*t2 + qd2*t5 + t6);
+    a[1] = qd1*(qd1*(0.15005*c1 + s23*t17 - t12 - t18) + qd2*t16 + qd3*t11) + qd2*(qd1*t16 + qd2*(-t13 - t18) + t15) + qd3*(qd1*t11 + qd2*t14 + t15);
+    a[2] = qd2*(qd2*(-t19 - t7) + t21) + qd3*(qd2*t20 + t21);
+    a[3] = qd1*(c1*qd2 + c1*qd3 + qd5*(-c23*t23 + t24) + qd6*(s1*t34 + s5*t28 + t27*t29) + s1*t33) + qd2*t32 + qd3*t32 + qd4*(qd5*(-t23 + t25) + qd6*(s5*t27 + t28*t29)) + t26*(c1*t22 + c5*t23 - c5*t25);
+    a[4] = qd1*(-c1*t33 + qd2*s1 + qd3*s1 + qd5*(c23*t28 + t27) + qd6*(-c1*t34 + s1*s4*s5 - t24*t29)) + qd2*t37 + qd3*t37 + qd4*(qd5*(t28 + t35) + qd6*(c23*s1*s4*s5 - s5*t24)) + t26*(-c5*t28 - c5*t35 + s1*s23*s5);
+    a[5] = qd2*t38 + qd3*t38 + qd4*(c4*t31 + qd6*s4*t22) + t26*(-c4*t34 - t29);
 }
 
 #if KERNEL_MATH_AVX2
@@ -132,7 +129,7 @@ KERNEL_MATH_AVX2_ABI static inline void puma560_jdot_qd_nominal_four(const doubl
     const kernel_v4 qd4 = kernel_v4_load(qd + 3, 6);
     const kernel_v4 qd5 = kernel_v4_load(qd + 4, 6);
     const kernel_v4 qd6 = kernel_v4_load(qd + 5, 6);
-    const kernel_v4 t29 = qd5*qd6;
+    const kernel_v4 t26 = qd5*qd6;
     kernel_v4 sin_0[5];
     sin_0[0] = kernel_v4_sin(q1);
     sin_0[1] = kernel_v4_sin(q2);
@@ -155,50 +152,47 @@ KERNEL_MATH_AVX2_ABI static inline void puma560_jdot_qd_nominal_four(const doubl
     const kernel_v4 c5 = cos_0[3];
     const kernel_v4 s23 = sin_0[4];
     const kernel_v4 c23 = cos_0[4];
-    const kernel_v4 t0 = 0.4318*s1;
+    const kernel_v4 t0 = 0.4318*c23;
     const kernel_v4 t1 = 0.0203*s23;
-    const kernel_v4 t2 = c23*t0 + s1*t1;
+    const kernel_v4 t2 = s1*t0 + s1*t1;
     const kernel_v4 t3 = 0.0203*c23;
     const kernel_v4 t4 = -0.4318*c1*s23 + c1*t3;
     const kernel_v4 t5 = -t4;
     const kernel_v4 t6 = qd3*t5;
-    const kernel_v4 t7 = s2*t0 + t2;
-    const kernel_v4 t8 = 0.4318*c1;
-    const kernel_v4 t9 = c2*t8 + t4;
-    const kernel_v4 t10 = c1*t1 + c23*t8;
+    const kernel_v4 t7 = 0.4318*s2;
+    const kernel_v4 t8 = s1*t7 + t2;
+    const kernel_v4 t9 = 0.4318*c1*c2 + t4;
+    const kernel_v4 t10 = c1*t0 + c1*t1;
     const kernel_v4 t11 = -t10;
     const kernel_v4 t12 = s1*t3;
     const kernel_v4 t13 = -0.4318*s1*s23 + t12;
     const kernel_v4 t14 = -t13;
     const kernel_v4 t15 = qd3*t14;
-    const kernel_v4 t16 = -s2*t8 - t10;
-    const kernel_v4 t17 = c2*t0;
-    const kernel_v4 t18 = c1*c1;
-    const kernel_v4 t19 = 0.4318*c23;
-    const kernel_v4 t20 = s1*s1;
-    const kernel_v4 t21 = t1*t18 + t1*t20 + t18*t19 + t19*t20;
-    const kernel_v4 t22 = -t21;
-    const kernel_v4 t23 = qd3*t22;
-    const kernel_v4 t24 = 0.4318*s2;
-    const kernel_v4 t25 = s23*s5;
-    const kernel_v4 t26 = s1*s4;
-    const kernel_v4 t27 = c1*c4;
-    const kernel_v4 t28 = c23*t27;
-    const kernel_v4 t30 = c4*s1;
-    const kernel_v4 t31 = c1*s4;
-    const kernel_v4 t32 = c23*s5;
-    const kernel_v4 t33 = c1*c23;
-    const kernel_v4 t34 = qd5*s23;
-    const kernel_v4 t35 = -qd4*t33 + qd6*(c1*c4*s23*s5 - c5*t33) - t31*t34;
-    const kernel_v4 t36 = qd4*s23;
-    const kernel_v4 t37 = c5*s23;
-    const kernel_v4 t38 = c23*t30;
-    const kernel_v4 t39 = c23*s1;
-    const kernel_v4 t40 = -qd4*t39 + qd6*(c4*s1*s23*s5 - c5*t39) - t26*t34;
-    const kernel_v4 t41 = c23*qd5*s4 + qd6*(-c4*t32 - t37) - t36;
-    kernel_v4_store4(a + 0, 6, qd1*(qd1*(-0.15005*s1 - t9) + qd2*t7 + qd3*t2) + qd2*(qd1*t7 - qd2*t9 + t6) + qd3*(qd1*t2 + qd2*t5 + t6), qd1*(qd1*(0.15005*c1 + s23*t0 - t12 - t17) + qd2*t16 + qd3*t11) + qd2*(qd1*t16 + qd2*(-t13 - t17) + t15) + qd3*(qd1*t11 + qd2*t14 + t15), qd2*(qd2*(-t18*t24 - t20*t24 - t21) + t23) + qd3*(qd2*t22 + t23), qd1*(c1*qd2 + c1*qd3 + qd5*(-c23*t26 + t27) + qd6*(s1*t37 + s5*t31 + t30*t32) + s1*t36) + qd2*t35 + qd3*t35 + qd4*(qd5*(-t26 + t28) + qd6*(s5*t30 + t31*t32)) + t29*(c1*t25 + c5*t26 - c5*t28));
-    kernel_v4_store(a + 4, 6, qd1*(-c1*t36 + qd2*s1 + qd3*s1 + qd5*(c23*t31 + t30) + qd6*(-c1*t37 + s1*s4*s5 - t27*t32)) + qd2*t40 + qd3*t40 + qd4*(qd5*(t31 + t38) + qd6*(c23*s1*s4*s5 - s5*t27)) + t29*(-c5*t31 - c5*t38 + s1*s23*s5));
-    kernel_v4_store(a + 5, 6, qd2*t41 + qd3*t41 + qd4*(c4*t34 + qd6*s4*t25) + t29*(-c4*t37 - t32));
+    const kernel_v4 t16 = -c1*t7 - t10;
+    const kernel_v4 t17 = 0.4318*s1;
+    const kernel_v4 t18 = c2*t17;
+    const kernel_v4 t19 = t0 + t1;
+    const kernel_v4 t20 = -t19;
+    const kernel_v4 t21 = qd3*t20;
+    const kernel_v4 t22 = s23*s5;
+    const kernel_v4 t23 = s1*s4;
+    const kernel_v4 t24 = c1*c4;
+    const kernel_v4 t25 = c23*t24;
+    const kernel_v4 t27 = c4*s1;
+    const kernel_v4 t28 = c1*s4;
+    const kernel_v4 t29 = c23*s5;
+    const kernel_v4 t30 = c1*c23;
+    const kernel_v4 t31 = qd5*s23;
+    const kernel_v4 t32 = -qd4*t30 + qd6*(c1*c4*s23*s5 - c5*t30) - t28*t31;
+    const kernel_v4 t33 = qd4*s23;
+    const kernel_v4 t34 = c5*s23;
+    const kernel_v4 t35 = c23*t27;
+    const kernel_v4 t36 = c23*s1;
+    const kernel_v4 t37 = -qd4*t36 + qd6*(c4*s1*s23*s5 - c5*t36) - t23*t31;
+    const kernel_v4 t38 = c23*qd5*s4 + qd6*(-c4*t29 - t34) - t33;
+    kernel_v4_store4(a + 0, 6, qd1*(qd1*(-0.15005*s1 - t9) + qd2*t8 + qd3*t2) + qd2*(qd1*t8 - qd2*t9 + t6) + qd3*(qd1*t2 + qd2*t5 + t6), qd1*(qd1*(0.15005*c1 + s23*t17 - t12 - t18) + qd2*t16 + qd3*t11) + qd2*(qd1*t16 + qd2*(-t13 - t18) + t15) + qd3*(qd1*t11 + qd2*t14 + t15), qd2*(qd2*(-t19 - t7) + t21) + qd3*(qd2*t20 + t21), qd1*(c1*qd2 + c1*qd3 + qd5*(-c23*t23 + t24) + qd6*(s1*t34 + s5*t28 + t27*t29) + s1*t33) + qd2*t32 + qd3*t32 + qd4*(qd5*(-t23 + t25) + qd6*(s5*t27 + t28*t29)) + t26*(c1*t22 + c5*t23 - c5*t25));
+    kernel_v4_store(a + 4, 6, qd1*(-c1*t33 + qd2*s1 + qd3*s1 + qd5*(c23*t28 + t27) + qd6*(-c1*t34 + s1*s4*s5 - t24*t29)) + qd2*t37 + qd3*t37 + qd4*(qd5*(t28 + t35) + qd6*(c23*s1*s4*s5 - s5*t24)) + t26*(-c5*t28 - c5*t35 + s1*s23*s5));
+    kernel_v4_store(a + 5, 6, qd2*t38 + qd3*t38 + qd4*(c4*t31 + qd6*s4*t22) + t26*(-c4*t34 - t29));
 }
 
 /* Four states per call of the four-state function; the last count % 4 states through it too,

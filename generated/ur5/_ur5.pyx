@@ -1281,6 +1281,7 @@ def pose_rpy_nominal(q, *, out=None):
 def jacob0_nominal(q, *, out=None):
     """Geometric Jacobian in the world frame: [v; w] = J0(q) qd.
 
+    The flange's, moved to the tool point.
     Specialised on the description's base, tool (compiled in).
 
     Parameters
@@ -1364,6 +1365,7 @@ def jacob_analytic_nominal(q, *, out=None):
     """Analytic Jacobian for (x, y, z, roll, pitch, yaw) rates: blockdiag(I, E^-1) J0;
 
     singular at pitch = +-pi/2.
+    The flange's, moved to the tool point.
     Specialised on the description's base, tool (compiled in).
 
     Parameters

@@ -8,11 +8,12 @@
 
 /*
  * Geometric Jacobian in the world frame: [v; w] = J0(q) qd.
+ * The flange's, moved to the tool point.
  * Specialised on the description's base, tool (compiled in).
  *
  *   in  q[6] (6, row-major, per state): joint positions (rad or m)
  *   out J[36] (6x6, row-major, per state): jacobian
- * Operations after CSE: 120.
+ * Operations after CSE: 92.
  */
 static inline KERNEL_MATH_INLINE void ur5_jacob0_nominal_one(const double *restrict q, double *restrict J)
 {
@@ -39,70 +40,77 @@ static inline KERNEL_MATH_INLINE void ur5_jacob0_nominal_one(const double *restr
     const double c23 = cos_0[3];
     const double s234 = sin_0[4];
     const double c234 = cos_0[4];
-    const double t0 = c1*c5;
-    const double t1 = 0.0823*t0;
+    const double t0 = 0.09465*s234;
+    const double t1 = c5*s1;
     const double t2 = 0.425*c2;
     const double t3 = 0.39225*c23;
-    const double t4 = s1*s234;
-    const double t5 = c234*s5;
-    const double t6 = s1*t5;
-    const double t7 = 0.425*s2;
-    const double t8 = 0.39225*s23;
-    const double t9 = 0.09465*c234;
-    const double t10 = c1*s234;
-    const double t11 = 0.0823*s5;
-    const double t12 = c1*t9 + t10*t11;
-    const double t13 = c1*t8 + t12;
-    const double t14 = c234*c234;
-    const double t15 = s1*t11;
-    const double t16 = s234*s234;
-    const double t17 = c1*t5;
-    const double t18 = s1*t9 + t11*t4;
-    const double t19 = s1*t8 + t18;
-    const double t20 = c1*t11;
-    const double t21 = c1*c1;
-    const double t22 = s1*s1;
-    const double t23 = 0.0823*t5;
-    const double t24 = -0.09465*s234*t21 - 0.09465*s234*t22 + t21*t23 + t22*t23;
-    const double t25 = t21*t3 + t22*t3 + t24;
-    const double t26 = 0.0823*c5*s234;
-    const double t27 = -c1;
-    J[0] = 0.10915*c1 + s1*t2 + s1*t3 + t1 - 0.09465*t4 + 0.0823*t6;
-    J[1] = c1*t7 + t13;
-    J[2] = t13;
-    J[3] = t12;
-    J[4] = -c234*t1 - t14*t15 - t15*t16;
+    const double t4 = c1*s5;
+    const double t5 = c234*t4;
+    const double t6 = c5*s1 - t5;
+    const double t7 = c1*s234;
+    const double t8 = s1*s5;
+    const double t9 = c1*c5;
+    const double t12 = c1*t0 - c1*t2 - c1*t3 + 0.10915*s1 + 0.0823*t1 - 0.0823*t5;
+    const double t13 = 0.0823*t9;
+    const double t14 = c234*t8;
+    const double t15 = -t14 - t9;
+    const double t17 = s1*s234;
+    const double t21 = 0.10915*c1 - s1*t0 + s1*t2 + s1*t3 + t13 + 0.0823*t14;
+    const double t22 = 0.425*s2;
+    const double t23 = 0.39225*s23;
+    const double t24 = 0.09465*c234;
+    const double t25 = s234*s5;
+    const double t26 = c5*s234;
+    const double t29 = c1*t24 + 0.0823*s234*t4;
+    const double t30 = c1*t23 + t29;
+    const double t31 = c1*t22 + t30;
+    const double t32 = 0.0823*t8;
+    const double t33 = s1*t24 + s234*t32;
+    const double t34 = s1*t23 + t33;
+    const double t35 = s1*t22 + t34;
+    const double t37 = -0.0823*c234*s5 + t0;
+    const double t38 = -t3 + t37;
+    const double t39 = -t2 + t38;
+    const double t40 = 0.0823*c1*s5 - 0.0823*c234*t1;
+    const double t41 = -c234*t13 - t32;
+    const double t42 = -0.0823*t26;
+    const double t47 = -c1;
+    J[0] = t21;
+    J[1] = t31;
+    J[2] = t30;
+    J[3] = t29;
+    J[4] = t41;
     J[5] = 0.0;
-    J[6] = 0.09465*c1*s234 - c1*t2 - c1*t3 + 0.0823*c5*s1 + 0.10915*s1 - 0.0823*t17;
-    J[7] = s1*t7 + t19;
-    J[8] = t19;
-    J[9] = t18;
-    J[10] = -0.0823*c234*c5*s1 + t14*t20 + t16*t20;
+    J[6] = t12;
+    J[7] = t35;
+    J[8] = t34;
+    J[9] = t33;
+    J[10] = t40;
     J[11] = 0.0;
     J[12] = 0.0;
-    J[13] = -t2*t21 - t2*t22 - t25;
-    J[14] = -t25;
-    J[15] = -t24;
-    J[16] = -t21*t26 - t22*t26;
+    J[13] = t39;
+    J[14] = t38;
+    J[15] = t37;
+    J[16] = t42;
     J[17] = 0.0;
     J[18] = 0.0;
     J[19] = s1;
     J[20] = s1;
     J[21] = s1;
-    J[22] = t10;
-    J[23] = c5*s1 - t17;
+    J[22] = t7;
+    J[23] = t6;
     J[24] = 0.0;
-    J[25] = t27;
-    J[26] = t27;
-    J[27] = t27;
-    J[28] = t4;
-    J[29] = -t0 - t6;
+    J[25] = t47;
+    J[26] = t47;
+    J[27] = t47;
+    J[28] = t17;
+    J[29] = t15;
     J[30] = 1.0;
     J[31] = 0.0;
     J[32] = 0.0;
     J[33] = 0.0;
     J[34] = -c234;
-    J[35] = -s234*s5;
+    J[35] = -t25;
 }
 
 #if KERNEL_MATH_AVX2
@@ -157,43 +165,50 @@ KERNEL_MATH_AVX2_ABI static inline void ur5_jacob0_nominal_four(const double *re
     const kernel_v4 c23 = cos_0[3];
     const kernel_v4 s234 = sin_0[4];
     const kernel_v4 c234 = cos_0[4];
-    const kernel_v4 t0 = c1*c5;
-    const kernel_v4 t1 = 0.0823*t0;
+    const kernel_v4 t0 = 0.09465*s234;
+    const kernel_v4 t1 = c5*s1;
     const kernel_v4 t2 = 0.425*c2;
     const kernel_v4 t3 = 0.39225*c23;
-    const kernel_v4 t4 = s1*s234;
-    const kernel_v4 t5 = c234*s5;
-    const kernel_v4 t6 = s1*t5;
-    const kernel_v4 t7 = 0.425*s2;
-    const kernel_v4 t8 = 0.39225*s23;
-    const kernel_v4 t9 = 0.09465*c234;
-    const kernel_v4 t10 = c1*s234;
-    const kernel_v4 t11 = 0.0823*s5;
-    const kernel_v4 t12 = c1*t9 + t10*t11;
-    const kernel_v4 t13 = c1*t8 + t12;
-    const kernel_v4 t14 = c234*c234;
-    const kernel_v4 t15 = s1*t11;
-    const kernel_v4 t16 = s234*s234;
-    const kernel_v4 t17 = c1*t5;
-    const kernel_v4 t18 = s1*t9 + t11*t4;
-    const kernel_v4 t19 = s1*t8 + t18;
-    const kernel_v4 t20 = c1*t11;
-    const kernel_v4 t21 = c1*c1;
-    const kernel_v4 t22 = s1*s1;
-    const kernel_v4 t23 = 0.0823*t5;
-    const kernel_v4 t24 = -0.09465*s234*t21 - 0.09465*s234*t22 + t21*t23 + t22*t23;
-    const kernel_v4 t25 = t21*t3 + t22*t3 + t24;
-    const kernel_v4 t26 = 0.0823*c5*s234;
-    const kernel_v4 t27 = -c1;
-    kernel_v4_store4(J + 0, 36, 0.10915*c1 + s1*t2 + s1*t3 + t1 - 0.09465*t4 + 0.0823*t6, c1*t7 + t13, t13, t12);
-    kernel_v4_store4(J + 4, 36, -c234*t1 - t14*t15 - t15*t16, kernel_v4_set1(0.0), 0.09465*c1*s234 - c1*t2 - c1*t3 + 0.0823*c5*s1 + 0.10915*s1 - 0.0823*t17, s1*t7 + t19);
-    kernel_v4_store4(J + 8, 36, t19, t18, -0.0823*c234*c5*s1 + t14*t20 + t16*t20, kernel_v4_set1(0.0));
-    kernel_v4_store4(J + 12, 36, kernel_v4_set1(0.0), -t2*t21 - t2*t22 - t25, -t25, -t24);
-    kernel_v4_store4(J + 16, 36, -t21*t26 - t22*t26, kernel_v4_set1(0.0), kernel_v4_set1(0.0), s1);
-    kernel_v4_store4(J + 20, 36, s1, s1, t10, c5*s1 - t17);
-    kernel_v4_store4(J + 24, 36, kernel_v4_set1(0.0), t27, t27, t27);
-    kernel_v4_store4(J + 28, 36, t4, -t0 - t6, kernel_v4_set1(1.0), kernel_v4_set1(0.0));
-    kernel_v4_store4(J + 32, 36, kernel_v4_set1(0.0), kernel_v4_set1(0.0), -c234, -s234*s5);
+    const kernel_v4 t4 = c1*s5;
+    const kernel_v4 t5 = c234*t4;
+    const kernel_v4 t6 = c5*s1 - t5;
+    const kernel_v4 t7 = c1*s234;
+    const kernel_v4 t8 = s1*s5;
+    const kernel_v4 t9 = c1*c5;
+    const kernel_v4 t12 = c1*t0 - c1*t2 - c1*t3 + 0.10915*s1 + 0.0823*t1 - 0.0823*t5;
+    const kernel_v4 t13 = 0.0823*t9;
+    const kernel_v4 t14 = c234*t8;
+    const kernel_v4 t15 = -t14 - t9;
+    const kernel_v4 t17 = s1*s234;
+    const kernel_v4 t21 = 0.10915*c1 - s1*t0 + s1*t2 + s1*t3 + t13 + 0.0823*t14;
+    const kernel_v4 t22 = 0.425*s2;
+    const kernel_v4 t23 = 0.39225*s23;
+    const kernel_v4 t24 = 0.09465*c234;
+    const kernel_v4 t25 = s234*s5;
+    const kernel_v4 t26 = c5*s234;
+    const kernel_v4 t29 = c1*t24 + 0.0823*s234*t4;
+    const kernel_v4 t30 = c1*t23 + t29;
+    const kernel_v4 t31 = c1*t22 + t30;
+    const kernel_v4 t32 = 0.0823*t8;
+    const kernel_v4 t33 = s1*t24 + s234*t32;
+    const kernel_v4 t34 = s1*t23 + t33;
+    const kernel_v4 t35 = s1*t22 + t34;
+    const kernel_v4 t37 = -0.0823*c234*s5 + t0;
+    const kernel_v4 t38 = -t3 + t37;
+    const kernel_v4 t39 = -t2 + t38;
+    const kernel_v4 t40 = 0.0823*c1*s5 - 0.0823*c234*t1;
+    const kernel_v4 t41 = -c234*t13 - t32;
+    const kernel_v4 t42 = -0.0823*t26;
+    const kernel_v4 t47 = -c1;
+    kernel_v4_store4(J + 0, 36, t21, t31, t30, t29);
+    kernel_v4_store4(J + 4, 36, t41, kernel_v4_set1(0.0), t12, t35);
+    kernel_v4_store4(J + 8, 36, t34, t33, t40, kernel_v4_set1(0.0));
+    kernel_v4_store4(J + 12, 36, kernel_v4_set1(0.0), t39, t38, t37);
+    kernel_v4_store4(J + 16, 36, t42, kernel_v4_set1(0.0), kernel_v4_set1(0.0), s1);
+    kernel_v4_store4(J + 20, 36, s1, s1, t7, t6);
+    kernel_v4_store4(J + 24, 36, kernel_v4_set1(0.0), t47, t47, t47);
+    kernel_v4_store4(J + 28, 36, t17, t15, kernel_v4_set1(1.0), kernel_v4_set1(0.0));
+    kernel_v4_store4(J + 32, 36, kernel_v4_set1(0.0), kernel_v4_set1(0.0), -c234, -t25);
 }
 
 /* Four states per call of the four-state function; the last count % 4 states through it too,
