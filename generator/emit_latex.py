@@ -206,7 +206,7 @@ def entry_expression(models, entry: str, simplify: bool = False):
         "tau": (lambda i: torque_entry(models, i[0]), 1, (n,), "\\tau"),
     }
     if name == "IK":
-        found = inverse_kinematics_steps(models.description)
+        found = inverse_kinematics_steps(models)
         if not found:
             raise EntryError(f"{entry}: {models.description.name} has no closed-form inverse "
                              "kinematics (no spherical wrist)")
@@ -740,7 +740,7 @@ def document(models, codes: dict, banner: str) -> tuple:
         out += [f"\\section{{{title}}}"]
         out += _align(straightline_latex(code, matrix_label(symbol, shape)))
     out += _base_parameters_section(d, codes["regressor"])
-    out += _inverse_kinematics_section(d)
+    out += _inverse_kinematics_section(models)
     out += ["\\end{document}", ""]
     if any("\\codepoint{" in line for line in out):
         out.insert(2, _CODEPOINT_MACRO)  # after the banner and the preamble
@@ -803,13 +803,13 @@ def _base_parameters_section(description, regressor_code) -> list:
     return out
 
 
-def inverse_kinematics_steps(description) -> list:
+def inverse_kinematics_steps(models) -> list:
     """([(title, [(lhs, rhs), ...]), ...], w): the closed-form inverse kinematics step by step,
     as the equation types it solves, and the wrist centre in frame n (empty for an arm
     without a spherical wrist)."""
-    from .inverse_kinematics import InverseKinematics, recognise
+    from .inverse_kinematics import InverseKinematics
 
-    ik = recognise(description)[0]
+    ik = models.recognised[0]
     if not isinstance(ik, InverseKinematics):
         # Numeric inverse kinematics only, or the UR family's closed form (its derivation is
         # written out in generator/inverse_kinematics.py, not in the document).
@@ -836,9 +836,9 @@ def inverse_kinematics_steps(description) -> list:
     return [(title, lines) for title, lines in steps], ik.wrist_in_frame6
 
 
-def _inverse_kinematics_section(description) -> list:
+def _inverse_kinematics_section(models) -> list:
     """The closed-form inverse kinematics section of the document."""
-    found = inverse_kinematics_steps(description)
+    found = inverse_kinematics_steps(models)
     if not found:
         return []
     steps, w = found

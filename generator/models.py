@@ -81,10 +81,17 @@ class Models:
         self.dynamics = Dynamics(self.kinematics)
 
     @cached_property
-    def inverse_kinematics(self) -> tuple:
-        """(solver or None, kind, reason) of the inverse kinematics (see
-        :func:`~kr16_models.generator.inverse_kinematics.recognise`); replaced if composing it fails."""
+    def recognised(self) -> tuple:
+        """(solver or None, kind, reason): what
+        :func:`~kr16_models.generator.inverse_kinematics.recognise` finds for the arm, derived
+        once for the kernels and the document's steps."""
         return recognise(self.description)
+
+    @cached_property
+    def inverse_kinematics(self) -> tuple:
+        """(solver or None, kind, reason) of the inverse kinematics emitted: :attr:`recognised`,
+        replaced if composing it fails."""
+        return self.recognised
 
     # Inputs shared by every kernel of the same kind.
     def _q(self):
