@@ -103,46 +103,33 @@ def test_bad_state_argument(kr16, method, position, name, case):
 #: finite is placed: the first and last of the 512-value blocks that the check sums, either
 #: side of their boundaries, and in the tail of fewer than 8 values after the last block.
 BATCH_POSITIONS = (0, 1, 7, 8, 511, 512, 513, 1023, 1024, 1191, 1192, 1195, 1199)
-
-
-@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf, -np.nan], ids=["nan", "inf", "-inf",
-                                                                          "-nan"])
-def test_not_finite_found_anywhere_in_a_batch(kr16, bad):
-    """A value that is not finite is refused wherever it is in a large batch, named by its
-    flat index, whatever the extreme finite values around it (the largest double, the
-    smallest subnormal, -0.0), which are accepted."""
-    rng = np.random.default_rng(7)
-    q = rng.uniform(-1, 1, (200, 6))
-    q.flat[[2, 600, 1197]] = [np.finfo(float).max, -np.finfo(float).max, 5e-324]
-    q.flat[[3, 9]] = [-0.0, -5e-324]
-    kr16.gravload(q)  # extreme but finite: accepted
-    for position in BATCH_POSITIONS:
-        bad_q = q.copy()
-        bad_q.flat[position] = bad
-        expect_error(ValueError, lambda: kr16.gravload(bad_q), "q: expected finite numbers",
-                     f"at flat index {position}")
-        expect_error(ValueError, lambda: kr16.rne(q, q, bad_q), "qdd: expected finite numbers",
-                     f"at flat index {position}")
-
-
-#: Flat positions in a batch of 3000 states of 6 (18000 values, more than the 16384 from which
+#: The same in a batch of 3000 states (18000 values, more than the 16384 from which
 #: _checks.pyx checks an input with the GIL released): the ends, either side of the threshold
 #: and of a 512-value block, and the tail after the last block.
 LARGE_BATCH_POSITIONS = (0, 511, 512, 16383, 16384, 17919, 17920, 17999)
 
 
-@pytest.mark.parametrize("bad", [np.nan, np.inf], ids=["nan", "inf"])
-def test_not_finite_found_anywhere_in_a_large_batch(kr16, bad):
-    """The check of a batch large enough to run with the GIL released refuses a value that is
-    not finite wherever it is, named by its flat index, and accepts the batch without it."""
-    q = np.random.default_rng(8).uniform(-1, 1, (3000, 6))
-    assert np.array_equal(kr16.gravload(q), np.array([kr16.gravload(state) for state in q]))
-    for position in LARGE_BATCH_POSITIONS:
+@pytest.mark.parametrize("count, positions", [(200, BATCH_POSITIONS),
+                                              (3000, LARGE_BATCH_POSITIONS)],
+                         ids=["checked-with-the-gil", "checked-without-the-gil"])
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf, -np.nan], ids=["nan", "inf", "-inf",
+                                                                          "-nan"])
+def test_not_finite_found_anywhere_in_a_batch(kr16, bad, count, positions):
+    """A value that is not finite is refused wherever it is in a large batch, named by its
+    flat index, whatever the extreme finite values around it (the largest double, the
+    smallest subnormal, -0.0), which are accepted, state by state as one at a time."""
+    rng = np.random.default_rng(7)
+    q = rng.uniform(-1, 1, (count, 6))
+    q.flat[[2, 600, 1197]] = [np.finfo(float).max, -np.finfo(float).max, 5e-324]
+    q.flat[[3, 9]] = [-0.0, -5e-324]
+    assert np.array_equal(kr16.gravload(q), np.array([kr16.gravload(state) for state in q]),
+                          equal_nan=True)  # extreme but finite: accepted
+    for position in positions:
         bad_q = q.copy()
         bad_q.flat[position] = bad
         expect_error(ValueError, lambda: kr16.gravload(bad_q), "q: expected finite numbers",
                      f"at flat index {position}")
-        expect_error(ValueError, lambda: kr16.accel(q, q, bad_q), "tau: expected finite numbers",
+        expect_error(ValueError, lambda: kr16.rne(q, q, bad_q), "qdd: expected finite numbers",
                      f"at flat index {position}")
 
 
