@@ -667,9 +667,11 @@ def memoised_minus_sign():
 @contextlib.contextmanager
 def memoised_sympy():
     """The generator's SymPy walks memoised (:func:`memoised_ordering`,
-    :func:`memoised_free_symbols`, :func:`memoised_derivatives`, :func:`memoised_term_order`)
-    and a Float's facts decided directly (:func:`direct_float_facts`): the same results, in
-    DAG rather than tree time. The patches are process-wide while the context lasts
+    :func:`memoised_free_symbols`, :func:`memoised_derivatives`, :func:`memoised_term_order`,
+    :func:`memoised_minus_sign`), a Float's facts decided directly (:func:`direct_float_facts`)
+    and the nodes :func:`name_trig` rebuilds shared between kernels
+    (:func:`shared_trig_names`): the same results, in DAG rather than tree time, each
+    computed once. The patches are process-wide while the context lasts
     (``generate`` runs in it), and undone on leaving it, error or not (:func:`_replaced`).
 
     Every memo is keyed by the expression object (its ``id``, the object held beside its value
