@@ -20,6 +20,7 @@ Entries are addressed 1-based, as in the textbooks:
 
 from __future__ import annotations
 
+import functools
 import math
 import re
 import unicodedata
@@ -644,6 +645,16 @@ def _display(lhs: str, matrix) -> list:
                    for r in range(rows) for c in range(columns)])
 
 
+@functools.lru_cache(maxsize=None)
+def _rpy_rates_display() -> str:
+    """The display of the roll-pitch-yaw rate matrix E and its inverse, the same for every
+    robot (made once per process): E^-1 by LU (Gaussian elimination, SymPy's default,
+    simplifies to the same matrix in four times the time)."""
+    roll, pitch, yaw = sp.symbols("phi theta psi", real=True)
+    E = rpy_rate_matrix(roll, pitch, yaw)
+    return f"\\[ E = {latex(E)}, \\quad E^{{-1}} = {latex(sp.simplify(E.inv(method='LU')))} \\]"
+
+
 def _document_entry(expr, models):
     """An entry of the pose or the Jacobian as the document prints it: simplified
     (:func:`simplified`) unless that is over the budget, with named sines and cosines."""
@@ -717,12 +728,10 @@ def document(models, codes: dict, banner: str) -> tuple:
     J = kin.jacobian_frame0
     out += _align([(f"J_{{{r + 1},{c + 1}}}", _document_entry(J[r, c], models))
                    for c in range(n) for r in range(6) if J[r, c] != 0])
-    roll, pitch, yaw = sp.symbols("phi theta psi", real=True)
-    E = rpy_rate_matrix(roll, pitch, yaw)
     out += ["Analytic Jacobian of $x = (p, \\phi, \\theta, \\psi)$ (roll, pitch, yaw; "
             "$R = R_z(\\psi) R_y(\\theta) R_x(\\phi)$, singular at $\\theta = \\pm\\pi/2$): "
             "$J_a = \\operatorname{diag}(I_3, E^{-1}) J$ with $\\omega = E\\,(\\dot\\phi, \\dot\\theta, \\dot\\psi)^T$,",
-            f"\\[ E = {latex(E)}, \\quad E^{{-1}} = {latex(sp.simplify(E.inv()))} \\]"]
+            _rpy_rates_display()]
     method = ("Lagrange" if codes["inertia"].kernel.doc == INERTIA_LAGRANGE_DOC
               else "composite rigid body algorithm")
     sections = [("inertia", f"Inertia matrix $M(q)$ ({method}; $Ia_j$ on the diagonal)", "M"),
