@@ -649,7 +649,7 @@ def _display(lhs: str, matrix) -> list:
 def _rpy_rates_display() -> str:
     """The display of the roll-pitch-yaw rate matrix E and its inverse, the same for every
     robot (made once per process): E^-1 by LU (Gaussian elimination, SymPy's default,
-    simplifies to the same matrix in four times the time)."""
+    simplifies to the same matrix in three times the time)."""
     roll, pitch, yaw = sp.symbols("phi theta psi", real=True)
     E = rpy_rate_matrix(roll, pitch, yaw)
     return f"\\[ E = {latex(E)}, \\quad E^{{-1}} = {latex(sp.simplify(E.inv(method='LU')))} \\]"
