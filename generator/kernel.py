@@ -257,24 +257,33 @@ def _trig_atoms(expressions) -> set:
     return found
 
 
-def shared_replacer(mapping: dict):
+def shared_replacer(mapping: dict, shared: dict | None = None, private=frozenset()):
     """A function ``f`` with ``f(e) == e.xreplace(mapping)`` that visits each node once over
     all the expressions it is given: ``xreplace`` walks the tree, which repeats a
     subexpression shared between entries (or within one) at every use, and rebuilds each copy.
     The result is built by the same constructors in the same order, so it is the same
     expression (for finite expressions: a product with a zero factor is zero at once). Nodes
     are remembered by identity (see :func:`memoised_sympy`), the keys of ``mapping`` are
-    found by value."""
-    done = {}
+    found by value.
+
+    ``shared``, if given, is a memo of the same kind kept by the caller across replacers whose
+    mappings agree but on the keys in ``private``: the results of nodes with no key of
+    ``private`` below them are taken from it and kept in it (:func:`name_trig`)."""
+    done = {}  # id -> (node, result, whether no key of ``private`` is below it)
 
     def visit(expr):
         entry = done.get(id(expr))
         if entry is None:
+            if shared is not None and id(expr) in shared:
+                entry = done[id(expr)] = (expr, shared[id(expr)][1], True)
+                return entry[1]
             result = mapping.get(expr)
+            common = not private or expr not in private
             if result is None:
                 args = expr.args
                 if args:
                     new = tuple(visit(a) for a in args)
+                    common = all(done[id(a)][2] for a in args)
                     if expr.is_Mul and any(a is sp.S.Zero for a in new):
                         # What Mul makes of a zero factor when no factor is infinite, without
                         # asking each whether it is (a query through the whole expression).
@@ -283,7 +292,9 @@ def shared_replacer(mapping: dict):
                         result = expr.func(*new) if new != args else expr
                 else:
                     result = expr
-            entry = done[id(expr)] = (expr, result)
+            entry = done[id(expr)] = (expr, result, common)
+            if common and shared is not None:
+                shared[id(expr)] = (expr, result)
         return entry[1]
 
     return visit
@@ -315,39 +326,6 @@ def shared_trig_names():
         _TRIG_NAMED = None
 
 
-def _trig_replacer(mapping: dict, numbered: set, shared: dict | None):
-    """:func:`shared_replacer` of ``mapping`` (trig atoms to their symbols), whose results for
-    nodes without an atom of ``numbered`` below them are also kept in, and taken from,
-    ``shared`` (by identity, each node held beside its result)."""
-    done = {}  # id -> (node, result, whether no numbered atom is below it)
-
-    def visit(expr):
-        entry = done.get(id(expr))
-        if entry is None:
-            if shared is not None and id(expr) in shared:
-                entry = done[id(expr)] = (expr, shared[id(expr)][1], True)
-                return entry[1]
-            result = mapping.get(expr)
-            pure = expr not in numbered
-            if result is None:
-                args = expr.args
-                if args:
-                    new = tuple(map(visit, args))
-                    pure = all(done[id(a)][2] for a in args)
-                    if expr.is_Mul and any(a is sp.S.Zero for a in new):
-                        result = sp.S.Zero  # as shared_replacer
-                    else:
-                        result = expr.func(*new) if new != args else expr
-                else:
-                    result = expr
-            entry = done[id(expr)] = (expr, result, pure)
-            if pure and shared is not None:
-                shared[id(expr)] = (expr, result)
-        return entry[1]
-
-    return visit
-
-
 def name_trig(expressions, joint_symbols):
     """Replace every sin/cos in ``expressions`` by a named symbol; return (expressions, table)."""
     joint_index = {q: i + 1 for i, q in enumerate(joint_symbols)}
@@ -363,7 +341,7 @@ def name_trig(expressions, joint_symbols):
         mapping[atom] = symbol
         table.append((symbol, atom))
     shared = None if _TRIG_NAMED is None else _TRIG_NAMED.setdefault(tuple(joint_symbols), {})
-    replaced = list(map(_trig_replacer(mapping, numbered, shared), expressions))
+    replaced = list(map(shared_replacer(mapping, shared, numbered), expressions))
     return replaced, tuple(table)
 
 
