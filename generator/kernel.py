@@ -612,6 +612,62 @@ def direct_float_facts():
 
 
 @contextlib.contextmanager
+def direct_number_methods():
+    """Three methods of SymPy's numbers answered without the detour SymPy takes, the same
+    values: ``complex()`` of a Float or an Integer, and a Float's hash and equality.
+
+    ``as_ordered_terms`` (the printers and the canonical sort keys of the CSE order every
+    sum) takes ``complex()`` of every term's coefficient; SymPy's ``Expr.__complex__``
+    evaluates the number again (``evalf``, a new Float), splits it into real and imaginary
+    parts, and converts each: 5% of a KR 16-2's generation. For a Float, evalf keeps its mpf
+    and rounds it once to 53 bits, as ``float()`` does, and the imaginary part is 0.0:
+    ``complex(float(x))`` is the same number, the sign of a zero included. An Integer of at
+    most 2**53 in magnitude is a double exactly. (A Rational p/q keeps SymPy's method: evalf
+    rounds it to 57 bits, then to 53, which can differ from the nearest double by one unit.)
+    A Float hashes by ``float(self)`` (a rounding of its mpf) at every dictionary lookup,
+    which the CSE and SymPy's cache do many times per number: the value is kept in the slot
+    ``Basic`` keeps its own hash in (``_mhash``; a Float's value never changes). A Float
+    compares with a Float through ``Basic.__eq__``, which compares their
+    ``_hashable_content()``, (mpf, precision), after checks that hold for two Floats: here
+    the two pairs are compared directly."""
+    methods = [(sp.Float, "__hash__"), (sp.Float, "__eq__")]
+    if (any(name not in cls.__dict__ for cls, name in methods)
+            or "__complex__" not in Expr.__dict__
+            or any("__complex__" in cls.__dict__ for cls in (sp.Float, sp.Integer))
+            or "_mhash" not in Basic.__slots__):
+        yield  # another SymPy: nothing to patch
+        return
+    float_hash, float_eq = sp.Float.__dict__["__hash__"], sp.Float.__dict__["__eq__"]
+    expr_complex = Expr.__dict__["__complex__"]
+    Float, exact = sp.Float, 2 ** 53
+
+    def float_complex(self):
+        return complex(float(self))
+
+    def integer_complex(self):
+        p = self.p
+        return complex(float(p)) if -exact <= p <= exact else expr_complex(self)
+
+    def __hash__(self):
+        value = self._mhash
+        if value is None:
+            value = self._mhash = float_hash(self)
+        return value
+
+    def __eq__(self, other):
+        if type(other) is Float:
+            return self._mpf_ == other._mpf_ and self._prec == other._prec
+        return float_eq(self, other)
+
+    float_complex.__doc__ = integer_complex.__doc__ = expr_complex.__doc__
+    __hash__.__doc__, __eq__.__doc__ = float_hash.__doc__, float_eq.__doc__
+    with _replaced([(sp.Float, "__complex__", float_complex),
+                    (sp.Integer, "__complex__", integer_complex),
+                    (sp.Float, "__hash__", __hash__), (sp.Float, "__eq__", __eq__)]):
+        yield
+
+
+@contextlib.contextmanager
 def memoised_minus_sign():
     """Memoise ``could_extract_minus_sign()`` of sums and products while the generator runs.
 
@@ -646,9 +702,10 @@ def memoised_minus_sign():
 def memoised_sympy():
     """The generator's SymPy walks memoised (:func:`memoised_ordering`,
     :func:`memoised_free_symbols`, :func:`memoised_derivatives`, :func:`memoised_term_order`,
-    :func:`memoised_minus_sign`), a Float's facts decided directly (:func:`direct_float_facts`)
-    and the nodes :func:`name_trig` rebuilds shared between kernels
-    (:func:`shared_trig_names`): the same results, in DAG rather than tree time, each
+    :func:`memoised_minus_sign`), a Float's facts decided directly (:func:`direct_float_facts`),
+    the complex value of Floats and Integers and a Float's hash and equality computed directly
+    (:func:`direct_number_methods`), and the nodes :func:`name_trig` rebuilds shared between
+    kernels (:func:`shared_trig_names`): the same results, in DAG rather than tree time, each
     computed once. The patches are process-wide while the context lasts
     (``generate`` runs in it), and undone on leaving it, error or not (:func:`_replaced`).
 
@@ -660,6 +717,7 @@ def memoised_sympy():
     regressor. A copy gets its own entry, with the same value, so only the time changes."""
     with memoised_ordering(), memoised_free_symbols(), memoised_derivatives(), \
             memoised_term_order(), memoised_minus_sign(), direct_float_facts(), \
+            direct_number_methods(), \
             shared_trig_names():
         yield
 

@@ -25,7 +25,8 @@ from sympy.simplify import cse_main
 from kr16_models import generator
 from kr16_models.generator.description import load
 from kr16_models.generator.kernel import (Argument, Kernel, cheapest, count_operations,
-                                          direct_float_facts, memoised_derivatives,
+                                          direct_float_facts, direct_number_methods,
+                                          memoised_derivatives,
                                           memoised_free_symbols, memoised_minus_sign,
                                           memoised_ordering, memoised_sympy, memoised_term_order,
                                           name_trig, numpy_function, shared_replacer,
@@ -1081,6 +1082,53 @@ def test_product_is_sympys_matrix_product():
         assert [sp.srepr(e) for e in got] == [sp.srepr(e) for e in expected]
         a, b = (sp.Matrix([pool[i] for i in rng.integers(len(pool), size=3)]) for _ in "ab")
         assert [sp.srepr(e) for e in cross(a, b)] == [sp.srepr(e) for e in a.cross(b)]
+
+
+def test_direct_number_methods_are_sympys():
+    """Under direct_number_methods, complex() of Floats (of every size and precision, signed
+    zeros, infinities and nan), Integers (either side of 2**53) and Rationals, a Float's hash
+    and its equality with every kind of number give what SymPy gives, bit for bit, and the
+    sums they order come out in SymPy's order; the methods are SymPy's again on leaving, also
+    after an error."""
+    rng = np.random.default_rng(11)
+    floats = [sp.Float(v) for v in (0.0, -0.0, 2.5, -1e-300, 1e300, -7.25, 0.1, float("inf"),
+                                    float("-inf"), float("nan"), 5e-324)]
+    floats += [sp.Float("0.1", 30), sp.Float("1e-40", 60), sp.Float(1, 3), sp.Float(2.5, 100)]
+    floats += [sp.Float(v) for v in rng.normal(0.0, 1e3, 200)]
+    floats += [sp.Float(str(v), int(d)) for v, d in zip(rng.normal(0.0, 1.0, 100),
+                                                        rng.integers(5, 60, 100))]
+    rationals = [sp.Integer(0), sp.Integer(-3), sp.Integer(2) ** 80 + 1, sp.Integer(2) ** 53,
+                 -sp.Integer(2) ** 53 - 1, sp.Integer(2) ** 54 + 1, sp.Rational(1, 3),
+                 sp.Rational(-2, 7), sp.Rational(10 ** 30 + 7, 3 ** 40), sp.S.Half]
+    rationals += [sp.Rational(int(p), int(q)) for p, q in zip(rng.integers(-10 ** 9, 10 ** 9, 200),
+                                                              rng.integers(1, 10 ** 9, 200))]
+    rationals += [sp.Integer(int(p)) for p in rng.integers(-2 ** 62, 2 ** 62, 100)]
+    others = [sp.S.NaN, sp.S.Infinity, sp.S.NegativeInfinity, sp.pi, 2.5, 0, "x"]
+    x, y = sp.symbols("x y", real=True)
+    sums = [c * x + d * y + e for c, d, e in zip(floats[:60], rationals[:60], floats[60:120])]
+
+    def bits(z):
+        return (np.float64(z.real).tobytes(), np.float64(z.imag).tobytes())
+
+    def observed():
+        return ([bits(complex(n)) for n in floats + rationals],
+                [hash(f) for f in floats],
+                [[f == g for g in floats + rationals + others] for f in floats[:40]],
+                [f != floats[0] for f in floats],
+                [[sp.srepr(t) for t in e.as_ordered_terms()] for e in sums])
+
+    expected = observed()
+    assert len(set(expected[1])) > 300
+    with direct_number_methods():
+        assert "__complex__" in sp.Float.__dict__ and "__complex__" in sp.Integer.__dict__
+        for _ in range(2):  # the hash computed, then kept
+            assert observed() == expected
+        assert sp.Float(0.5) == sp.Float(0.5) and sp.Float(0.5) != sp.Float(0.5, 30)
+    with pytest.raises(RuntimeError):
+        with direct_number_methods():
+            raise RuntimeError
+    assert "__complex__" not in sp.Float.__dict__ and "__complex__" not in sp.Integer.__dict__
+    assert observed() == expected
 
 
 def test_direct_float_facts_are_sympys():
