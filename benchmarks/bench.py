@@ -42,6 +42,7 @@ from kr16_models.interop.pinocchio import TOOL_FRAME, build_pinocchio_model, pin
 from kr16_models.reference import dynamics as refd  # noqa: E402
 from kr16_models.reference import kinematics as refk  # noqa: E402
 from kr16_models.simulation import simulate  # noqa: E402
+from libmvec_floor import atan2_call_seconds, atan2_calls_per_state  # noqa: E402
 from pinocchio_cpp import aligned_model, run_loop  # noqa: E402
 
 #: Batch sizes of the per-state timing of kr16_models's batch call.
@@ -488,7 +489,7 @@ def bench_lanes(budget, repeats):
     script = (f"import sys, json; sys.path.insert(0, {str(Path(__file__).resolve().parent)!r})\n"
               "import bench\n"
               f"print(json.dumps(bench.lane_timings({budget!r}, 1, {count!r})))\n")
-    rounds_here, rounds_one = [], []
+    rounds_here, rounds_one, rounds_atan2 = [], [], []
     for _ in range(repeats):
         rounds_here.append(lane_timings(budget, 1, count))
         child = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
@@ -497,6 +498,8 @@ def bench_lanes(budget, repeats):
             print(f"the one-state-at-a-time run failed:\n{child.stderr}")
             return
         rounds_one.append(json.loads(child.stdout.strip().splitlines()[-1]))
+        if rounds_here[-1]["lanes"] == LANES:
+            rounds_atan2.append(atan2_call_seconds())
     here, one = ({key: statistics.median(r[key] for r in rounds) for key in rounds[0]}
                  for rounds in (rounds_here, rounds_one))
     print(f"lanes here: {here['lanes']}, in the KERNEL_MATH_LANES=1 run: {one['lanes']}")
@@ -511,6 +514,36 @@ def bench_lanes(budget, repeats):
             if target is not None:
                 line += f"   >= {target:g}x: {verdict(speed_up >= target)}"
             print(line)
+    if rounds_atan2:
+        print_atan2_floor(statistics.median(rounds_atan2), one, here)
+
+
+def print_atan2_floor(call, one, here):
+    """The part of the ikine kernel's batch that the vector lanes leave as it is: libmvec's
+    four-lane atan2, ``call`` seconds per call (timed alone, median over the rounds of the
+    lanes section), times the calls per state of each side (from the kernels' C sources), and
+    the speed-up of the rest. ``one`` and ``here``: the lanes section's seconds per state."""
+    robot = KR16()
+    folder = Path(__file__).resolve().parents[1] / "generated" / robot.name
+    print(f"  the ikine kernel's atan2: libmvec's four-lane call, {call * 1e9:.1f} ns timed alone, "
+          f"the same calls per state on both sides (four values of one state, or one value of "
+          f"four states):")
+    for kind, name in (("general", "ikine"),
+                       ("specialised", "ikine_nominal" if "ikine" in robot.specialised
+                        else "ikine")):
+        source = folder / f"{name}.c"
+        if not source.exists():
+            print(f"    {kind}: no generated source {source}")
+            continue
+        calls_one, calls_here = atan2_calls_per_state(source, LANES)
+        key = f"{kind} ikine kernel"
+        floor_one, floor_here = calls_one * call, calls_here * call
+        rest_one, rest_here = one[key] - floor_one, here[key] - floor_here
+        rest = f"{rest_one / rest_here:.2f}x" if rest_here > 0 else "n/a (atan2 is all of it)"
+        print(f"    {kind} ({name}.c): {calls_one:g} / {calls_here:g} calls per state, "
+              f"{floor_one * 1e9:.0f} / {floor_here * 1e9:.0f} ns of the {one[key] * 1e9:.0f} / "
+              f"{here[key] * 1e9:.0f} ns per state; the rest {rest_one * 1e9:.0f} -> "
+              f"{rest_here * 1e9:.0f} ns, {rest}")
 
 
 def rtb_model(model):
