@@ -77,7 +77,8 @@ def test_the_wheel_installs_elsewhere_and_builds_an_arm_of_ones_own(tmp_path):
         assert {f"generated/{robot}/manifest.json", f"generated/{robot}/kernel_math.h",
                 f"generated/{robot}/_{robot}.pyx", f"generated/{robot}/_{robot}_kernels.pxd"} <= names
     assert {"LICENSE", "kr16_models/_checks.pxd", "kr16_models/_checks.pyx",
-            "tests/data/two_link.toml"} <= names
+            "tests/data/two_link.toml", "benchmarks/bench.py", "benchmarks/pinocchio_loop.cpp",
+            "benchmarks/atan2_calls.c"} <= names
     with zipfile.ZipFile(wheel) as archive:
         names = set(archive.namelist())
         modules = [name for name in names if name.endswith((".so", ".pyd"))]
