@@ -7,8 +7,7 @@ of the kernel's time is the same on both sides of the lanes comparison, and boun
 speed-up. This module measures it.
 
 * :func:`atan2_binary`: ``atan2_calls.c`` compiled with ``-O2`` (AVX2 by its function
-  attribute), linked with libmvec, cached in ``build/bench/`` by a hash of the source and the
-  command.
+  attribute), linked with libmvec, cached in ``build/bench/`` (:func:`compiled.cached_binary`).
 * :func:`atan2_call_seconds`: best seconds per call of the binary's loop of independent calls.
 * :func:`atan2_calls_per_state`: the calls per state of a generated kernel, one state at a time
   and four states per vector, read from its C source.
@@ -16,16 +15,15 @@ speed-up. This module measures it.
 
 from __future__ import annotations
 
-import hashlib
 import re
-import shlex
 import shutil
 import subprocess
 from pathlib import Path
 
+from compiled import cached_binary
+
 HERE = Path(__file__).resolve().parent
 SOURCE = HERE / "atan2_calls.c"
-BUILD = HERE.parent / "build" / "bench"
 #: The comment the C emitter writes above each group of gathered atan2 of a one-state kernel.
 _GROUP = re.compile(r"/\* (\d+) atan2, (\d+) per call \(kernel_math\.h\)\. \*/")
 
@@ -37,16 +35,7 @@ def atan2_binary() -> Path:
         raise RuntimeError("the atan2 loop needs a C compiler (gcc)")
     command = [compiler, "-O2", "-std=c11", "-D_POSIX_C_SOURCE=200112L", str(SOURCE),
                "-lmvec", "-lm"]
-    key = hashlib.sha256(SOURCE.read_bytes() + " ".join(command).encode()).hexdigest()[:16]
-    binary = BUILD / f"atan2_calls-{key}"
-    if not binary.exists():
-        BUILD.mkdir(parents=True, exist_ok=True)
-        staging = binary.with_suffix(".tmp")
-        result = subprocess.run(command + ["-o", str(staging)], capture_output=True, text=True)
-        if result.returncode:
-            raise RuntimeError(f"{shlex.join(command)}\n{result.stderr[-3000:]}")
-        staging.replace(binary)
-    return binary
+    return cached_binary("atan2_calls", SOURCE, command)
 
 
 def atan2_call_seconds(calls: int = 2500, repeats: int = 20) -> float:

@@ -14,8 +14,6 @@
 
 from __future__ import annotations
 
-import hashlib
-import shlex
 import shutil
 import subprocess
 import tempfile
@@ -24,11 +22,11 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from compiled import cached_binary
 from kr16_models.interop.pinocchio import TOOL_FRAME, build_pinocchio_model
 
 HERE = Path(__file__).resolve().parent
 SOURCE = HERE / "pinocchio_loop.cpp"
-BUILD = HERE.parent / "build" / "bench"
 #: The algorithms of the loop, in the order it prints and checks them.
 ALGORITHMS = ("fkine", "jacob0", "jacobe", "inertia", "coriolis", "gravload", "rne", "accel")
 #: Pinocchio's Boost.MPL limits, as its CMake config sets them (its joint variant needs them).
@@ -93,16 +91,7 @@ def loop_binary() -> Path:
     command = [compiler, "-O3", "-march=native", "-std=c++17", "-DNDEBUG",
                *[f"-D{d}" for d in DEFINES], *[f"-I{p}" for p in includes], str(SOURCE),
                f"-L{lib}", f"-Wl,-rpath,{lib}", "-lboost_serialization"]
-    key = hashlib.sha256(SOURCE.read_bytes() + " ".join(command).encode()).hexdigest()[:16]
-    binary = BUILD / f"pinocchio_loop-{key}"
-    if not binary.exists():
-        BUILD.mkdir(parents=True, exist_ok=True)
-        staging = binary.with_suffix(".tmp")
-        result = subprocess.run(command + ["-o", str(staging)], capture_output=True, text=True)
-        if result.returncode:
-            raise RuntimeError(f"{shlex.join(command)}\n{result.stderr[-3000:]}")
-        staging.replace(binary)
-    return binary
+    return cached_binary("pinocchio_loop", SOURCE, command)
 
 
 def _sizes(n: int) -> dict:
