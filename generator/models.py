@@ -151,10 +151,11 @@ class Models:
                    (q, base, tool), J, k.jacob_analytic_from_flange, k.jacob_analytic),
             # The tool point's J_dot qd, folded, is derived for the arms of the size the
             # project ships only (Kinematics.jdot_qd_is_small), and is then their specialised
-            # variant: on kr16_mdh the flange's, though shorter (282 operations against 367),
-            # overflows differently on the portable and the vector math paths at states of
-            # speeds near 1e300 (w x (w x r) cancels to a residue of either sign), which
-            # tests/test_vector_kernels.py rejects.
+            # variant: on kr16_mdh the flange's own CSE, though shorter (282 operations against
+            # 367), overflows differently on the portable and the vector math paths at states
+            # of speeds near 1e300 (w x (w x r) cancels to a residue of either sign), which
+            # tests/test_vector_kernels.py rejects. (What kr16_mdh ships is the general
+            # kernel's code with the numbers put in, also 282 operations, which passes.)
             kernel("jdot_qd", "J0_dot(q, qd) qd in the world frame (tool acceleration at qdd = 0).",
                    (q, qd, base, tool), a, k.jdot_qd_from_flange,
                    k.jdot_qd if k.jdot_qd_is_small else None, both=False),
