@@ -39,9 +39,8 @@ def atan2_binary() -> Path:
 
 
 def atan2_call_seconds(calls: int = 2500, repeats: int = 20) -> float:
-    """Best seconds per four-lane atan2 call over ``repeats`` passes of ``calls`` calls (the
-    kernel's own count per 10^4 states is of this order, so the arguments stay in the caches
-    as the kernel's do)."""
+    """Best seconds per four-lane atan2 call over ``repeats`` passes of ``calls`` calls: an
+    in-cache figure (2500 calls' arguments and results, 240 KB, fit a core's L2 cache)."""
     result = subprocess.run([str(atan2_binary()), str(calls), str(repeats)],
                             capture_output=True, text=True, check=True)
     return float(result.stdout.split()[0])
