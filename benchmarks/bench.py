@@ -32,8 +32,10 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-# The extensions are built in place: import the package from this checkout.
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+#: The checkout: the package is imported from it (its extensions built in place), and the
+#: operation counts and atan2 calls are read from its generated/ sources.
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
 import kr16_models  # noqa: E402
 from kr16_models import KR16  # noqa: E402
 from kr16_models._checks import no_op  # noqa: E402
@@ -439,7 +441,7 @@ def operations_per_cycle(robot, kernel, ns):
     """What a batch figure short of its target reaches: the general kernel's operations per
     state (SymPy's count after CSE, from the manifest), the cycles per state at the reported
     clock, and the operations per cycle, also per lane of a vector."""
-    manifest = Path(__file__).resolve().parents[1] / "generated" / robot.name / "manifest.json"
+    manifest = ROOT / "generated" / robot.name / "manifest.json"
     try:
         operations = json.loads(manifest.read_text())["kernels"][kernel]["operations"]
     except (OSError, KeyError, ValueError):
@@ -524,7 +526,7 @@ def print_atan2_floor(call, one, here):
     lanes section), times the calls per state of each side (from the kernels' C sources), and
     the speed-up of the rest. ``one`` and ``here``: the lanes section's seconds per state."""
     robot = KR16()
-    folder = Path(__file__).resolve().parents[1] / "generated" / robot.name
+    folder = ROOT / "generated" / robot.name
     print(f"  the ikine kernel's atan2: libmvec's four-lane call, {call * 1e9:.1f} ns timed alone, "
           f"the same calls per state on both sides (four values of one state, or one value of "
           f"four states):")
