@@ -51,8 +51,10 @@ def atan2_calls_per_state(source: Path, lanes: int = 4) -> tuple:
     kernel whose C source is ``source``. One state at a time, each group of ``k`` gathered
     values takes ``ceil(k / lanes)`` calls; four states per vector, each value one call for
     ``lanes`` states. ``(0, 0)`` for a kernel without atan2."""
-    groups = [(int(count), int(per_call))
-              for count, per_call in _GROUP.findall(source.read_text(encoding="utf-8"))]
+    text = source.read_text(encoding="utf-8")
+    groups = [(int(count), int(per_call)) for count, per_call in _GROUP.findall(text)]
+    if not groups and "kernel_atan2_4(" in text:
+        raise ValueError(f"{source}: atan2 calls without the emitter's group comment")
     if any(per_call != lanes for _, per_call in groups):
         raise ValueError(f"{source}: atan2 gathered other than {lanes} per call")
     one = sum(-(-count // lanes) for count, _ in groups)
