@@ -16,6 +16,7 @@ from pathlib import Path
 
 import sympy as sp
 from sympy.printing.c import C99CodePrinter
+from sympy.printing.codeprinter import PrintMethodNotImplementedError
 
 from .kernel import Argument, Kernel, Straightline, optimise, shared_replacer, substituted
 
@@ -43,6 +44,27 @@ class KernelPrinter(C99CodePrinter):
                 factor = sp.Float(sp.N(sp.Mul(*numeric), 30), 30)
                 return super()._print(sp.Mul(factor, *rest, evaluate=False), **kwargs)
         return super()._print(expr, **kwargs)
+
+    def text(self, expr) -> str:
+        """``doprint(expr)``, the C text of one expression, without the passes of ``doprint``
+        that change nothing for the generator's expressions: sympify (already a SymPy
+        expression), the removal of ``re(UnevaluatedExpr(x))`` (a walk of the whole
+        expression; an ``re`` has no C form, so an expression that prints has none),
+        declarations of number constants (the constants print as literals) and the
+        indentation of the lines (one line, not indented). Where one of these could matter
+        (not a SymPy expression, a function without a C form, a text of several lines,
+        anything left in ``_not_supported`` or ``_number_symbols``), it is ``doprint``'s
+        text, or error. A quarter of the C printing's time."""
+        if not isinstance(expr, sp.Basic):
+            return self.doprint(expr)
+        self._not_supported, self._number_symbols = set(), set()
+        try:
+            text = self._print(expr)
+        except PrintMethodNotImplementedError:
+            return self.doprint(expr)
+        if "\n" in text or self._not_supported or self._number_symbols:
+            return self.doprint(expr)
+        return text.lstrip(" \t")
 
     def _print_Heaviside(self, expr):
         # H(x) with H(0) = 0 (the Coulomb friction switch): 1.0 or 0.0; H(-x) reads as x < 0.
@@ -82,7 +104,7 @@ _PRINTER = KernelPrinter()
 
 
 def ccode(expr) -> str:
-    return _PRINTER.doprint(expr)
+    return _PRINTER.text(expr)
 
 
 def c_name(robot: str, kernel: str) -> str:
@@ -429,7 +451,7 @@ class VectorPrinter(KernelPrinter):
         """A call as the scalar kernel makes it, one lane at a time (:meth:`lanewise`): the
         scalar text of the call, its arguments open, names the C functions and how they nest
         (``fmax(a, fmax(b, c))`` for a Max of three)."""
-        template = _TemplatePrinter({a: i for i, a in enumerate(expr.args)}).doprint(expr)
+        template = _TemplatePrinter({a: i for i, a in enumerate(expr.args)}).text(expr)
 
         def call(text):
             text = text.strip()
@@ -523,7 +545,7 @@ def vector_body(code: Straightline, local=(), printed: dict | None = None) -> li
             symbol, expr = step
             kinds[symbol] = printer.kind(expr)
             scalar = (printed or {}).get(id(expr))
-            text = scalar[1] if scalar is not None and _arithmetic(expr) else printer.doprint(expr)
+            text = scalar[1] if scalar is not None and _arithmetic(expr) else printer.text(expr)
             lines.append(f"    const {_VECTOR_TYPES[kinds[symbol]]} {symbol} = {text};")
     scattered, streaming = {}, {a.name for a in streamed(code.kernel)} - set(local)
     for argument, index, expr in writes:

@@ -668,6 +668,58 @@ def direct_number_methods():
 
 
 @contextlib.contextmanager
+def class_precedence():
+    """SymPy's ``precedence(item)`` with its lookup done once per class.
+
+    The printers ask the precedence of every node they print, some twice (a sum of its terms,
+    ``parenthesize`` of its argument); each call asks the item for a ``precedence`` attribute,
+    then walks its class's MRO for the first class name with a rule, a function (numbers,
+    products: by sign) or a value: about a sixth of the time the C printer takes. Which rule that
+    walk finds depends on the class alone, unless an instance has a ``precedence`` of its
+    own; so for a class whose instances have no ``__dict__`` (SymPy's numbers, symbols, sums,
+    products, powers) the rule is found once, and the rule itself still decides each item.
+    Any other item (a function application, a class, a non-SymPy object) takes SymPy's
+    ``precedence``. The modules of the printers the generator uses, and SymPy's own
+    precedence module (whose ``precedence_traditional`` calls it), see this function while
+    the context lasts. Only the time changes."""
+    from sympy.printing import c, codeprinter, latex, str as str_printer
+    from sympy.printing import precedence as module
+
+    if not hasattr(module, "PRECEDENCE_FUNCTIONS") or not hasattr(module, "PRECEDENCE_VALUES"):
+        yield  # another SymPy: nothing to patch
+        return
+    original = module.precedence
+    users = [m for m in (module, str_printer, codeprinter, c, latex)
+             if m.__dict__.get("precedence") is original]
+    functions, values, atom = (module.PRECEDENCE_FUNCTIONS, module.PRECEDENCE_VALUES,
+                               module.PRECEDENCE["Atom"])
+    rules = {}
+
+    def rule_of(cls):
+        if cls.__dictoffset__ != 0 or issubclass(cls, type):
+            return original  # an instance may hold its own precedence, or it is a class
+        if hasattr(cls, "precedence"):
+            return original  # SymPy asks the item: the same answer, by SymPy
+        for base in cls.__mro__:
+            if base.__name__ in functions:
+                return functions[base.__name__]
+            if base.__name__ in values:
+                value = values[base.__name__]
+                return lambda item: value
+        return lambda item: atom
+
+    def precedence(item):
+        rule = rules.get(type(item))
+        if rule is None:
+            rule = rules[type(item)] = rule_of(type(item))
+        return rule(item)
+
+    precedence.__doc__ = original.__doc__
+    with _replaced([(m, "precedence", precedence) for m in users]):
+        yield
+
+
+@contextlib.contextmanager
 def memoised_minus_sign():
     """Memoise ``could_extract_minus_sign()`` of sums and products while the generator runs.
 
@@ -704,7 +756,8 @@ def memoised_sympy():
     :func:`memoised_free_symbols`, :func:`memoised_derivatives`, :func:`memoised_term_order`,
     :func:`memoised_minus_sign`), a Float's facts decided directly (:func:`direct_float_facts`),
     the complex value of Floats and Integers and a Float's hash and equality computed directly
-    (:func:`direct_number_methods`), and the nodes :func:`name_trig` rebuilds shared between
+    (:func:`direct_number_methods`), the printers' precedence rule found once per class
+    (:func:`class_precedence`), and the nodes :func:`name_trig` rebuilds shared between
     kernels (:func:`shared_trig_names`): the same results, in DAG rather than tree time, each
     computed once. The patches are process-wide while the context lasts
     (``generate`` runs in it), and undone on leaving it, error or not (:func:`_replaced`).
@@ -717,7 +770,7 @@ def memoised_sympy():
     regressor. A copy gets its own entry, with the same value, so only the time changes."""
     with memoised_ordering(), memoised_free_symbols(), memoised_derivatives(), \
             memoised_term_order(), memoised_minus_sign(), direct_float_facts(), \
-            direct_number_methods(), \
+            direct_number_methods(), class_precedence(), \
             shared_trig_names():
         yield
 

@@ -24,8 +24,10 @@ from sympy.simplify import cse_main
 
 from kr16_models import generator
 from kr16_models.generator.description import load
+from kr16_models.generator.emit_c import KernelPrinter
 from kr16_models.generator.kernel import (Argument, Kernel, cheapest, count_operations,
-                                          direct_float_facts, direct_number_methods,
+                                          class_precedence, direct_float_facts,
+                                          direct_number_methods,
                                           memoised_derivatives,
                                           memoised_free_symbols, memoised_minus_sign,
                                           memoised_ordering, memoised_sympy, memoised_term_order,
@@ -1129,6 +1131,85 @@ def test_direct_number_methods_are_sympys():
             raise RuntimeError
     assert "__complex__" not in sp.Float.__dict__ and "__complex__" not in sp.Integer.__dict__
     assert observed() == expected
+
+
+def _printed_expressions():
+    """Expressions of every kind the printers meet, and some they never do: numbers of each
+    sign and type, sums, products with negative and fractional coefficients, powers, functions,
+    conditionals, relationals and logic, an unevaluated product."""
+    x, y, z = sp.symbols("x y z", real=True)
+    f = sp.Function("f")
+    numbers = [sp.Integer(3), sp.Integer(-3), sp.Rational(2, 7), sp.Rational(-2, 7), sp.Float(0.25),
+               sp.Float(-0.25), sp.S.Zero, sp.S.One, sp.S.NegativeOne, sp.S.Half, sp.pi,
+               sp.sqrt(2), -sp.sqrt(2) / 2, sp.S.Infinity, sp.S.NegativeInfinity]
+    expressions = numbers + [x, -x, x + y, x - y, -x - y, 2 * x, -2 * x, x / y, -x / (y * z),
+                             x ** 2, x ** -2, (x + y) ** 3, 1 / (x + y), sp.sqrt(x + y),
+                             1 / sp.sqrt(x), x ** sp.Rational(3, 2), sp.Float(-0.68) * (x + y),
+                             sp.Mul(sp.Float(0.68), x + y, evaluate=False), sp.sin(x) * sp.cos(y),
+                             -sp.sin(x + y), sp.atan2(x, -y), f(x) + 1, sp.Abs(x) - y,
+                             sp.Piecewise((x, x > 0), (-y, True)), sp.Heaviside(-x) * y,
+                             sp.sign(x) * -3, x < y, sp.And(x < y, y > 0), sp.Not(x > 0),
+                             sp.Max(x, y), sp.exp(-x) / 2, sp.Matrix([[x, -y]])]
+    expressions += [a * b for a, b in itertools.product(numbers[:10], [x, x + y, x * y])]
+    return expressions
+
+
+def test_class_precedence_is_sympys():
+    """Under class_precedence every item has the precedence SymPy gives it (SymPy's numbers,
+    symbols, sums, products, powers, functions, relationals, classes, Python objects), and the C
+    and LaTeX printers print the same text; SymPy's function is back on leaving, also after an
+    error."""
+    from sympy.printing import precedence as module
+    from sympy.printing import str as str_printer
+
+    items = _printed_expressions() + [sp.Add, sp.Symbol, 3, -2.5, "x", None, (1, 2)]
+    items += [a for e in _printed_expressions() if isinstance(e, sp.Basic) for a in e.args]
+
+    def c_text(e):
+        try:
+            return KernelPrinter().doprint(e)
+        except Exception as error:  # no C form (f(x), a matrix): the same error each time
+            return type(error).__name__
+
+    def observed():
+        return ([module.precedence(e) for e in items],
+                [module.precedence_traditional(e) for e in items],
+                [c_text(e) for e in items if isinstance(e, sp.Basic)],
+                [sp.latex(e) for e in items if isinstance(e, sp.Basic)])
+
+    original = module.precedence
+    expected = observed()
+    assert set(expected[0]) >= {module.PRECEDENCE[k] for k in ("Add", "Mul", "Pow", "Atom")}
+    with class_precedence():
+        assert module.precedence is not original and str_printer.precedence is module.precedence
+        for _ in range(2):  # the rules found, then kept
+            assert observed() == expected
+    assert module.precedence is original and str_printer.precedence is original
+    with pytest.raises(RuntimeError):
+        with class_precedence():
+            raise RuntimeError
+    assert module.precedence is original and observed() == expected
+
+
+def test_kernel_printer_text_is_doprint():
+    """KernelPrinter.text, the C printer's shortcut, prints what doprint prints (conditionals
+    of several lines, constants, Python numbers), and fails where doprint fails."""
+    printer = KernelPrinter()
+    items = [e for e in _printed_expressions() if not isinstance(e, sp.Matrix)]
+    items += [0.5, 2, sp.Piecewise((sp.Symbol("x"), sp.Symbol("x") > 1), (0, True)) + 1]
+    printable = 0
+    for e in items:
+        try:
+            expected = printer.doprint(e)
+        except Exception as error:  # what doprint raises, text raises
+            with pytest.raises(type(error)):
+                printer.text(e)
+            continue
+        printable += 1
+        assert printer.text(e) == expected, e
+    assert printable > 60
+    with pytest.raises(Exception, match="re"):
+        printer.text(sp.re(sp.Symbol("w")))
 
 
 def test_direct_float_facts_are_sympys():
