@@ -30,12 +30,15 @@ def _substitution(values: dict):
     """``expr.xreplace(values)`` visiting each distinct subexpression once
     (:func:`~kr16_models.generator.kernel.shared_replacer`: the composed inverse kinematics
     shares subexpressions deeply), and without distributing a number over a sum (SymPy turns
-    ``0.68*(x + y)`` into ``0.68*x + 0.68*y``, which costs operations and common factors)."""
+    ``0.68*(x + y)`` into ``0.68*x + 0.68*y``, which costs operations and common factors).
+    The function substitutes a sequence of expressions in one ``distribute(False)``: SymPy
+    clears its whole cache each time that parameter changes, so switching it around each
+    expression (the 504 entries of a regressor) threw the cache away twice per entry."""
     visit = shared_replacer(values)
 
-    def substitute(expr):
+    def substitute(expressions) -> tuple:
         with distribute(False):
-            return visit(expr)
+            return tuple(visit(sp.sympify(e)) for e in expressions)
 
     return substitute
 
@@ -278,8 +281,7 @@ class Models:
         inputs = tuple(a for a in kernel.inputs if a.name not in constant)
 
         def specialise(derivation):
-            outputs = tuple(replace(a, entries=tuple(substitute(sp.sympify(e)) for e in a.entries))
-                            for a in derivation.outputs)
+            outputs = tuple(replace(a, entries=substitute(a.entries)) for a in derivation.outputs)
             return Kernel(f"{kernel.name}_nominal", _specialised_doc(derivation.doc, constant),
                           inputs, outputs,
                           left_out=kernel.left_out and f"{kernel.left_out}_nominal")
