@@ -33,7 +33,7 @@ from pathlib import Path
 
 from kr16_models.build import INSTALL_EXTRA, BuildError
 
-from . import __version__
+from . import __version__, set_sympy_cache_size
 
 #: The shipped descriptions (read without the generator, which needs SymPy).
 DESCRIPTIONS_DIR = Path(__file__).resolve().parent / "descriptions"
@@ -572,6 +572,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     """Run one subcommand; user errors are one line on stderr and exit status 2."""
+    if "sympy" not in sys.modules:  # the commands import SymPy when they need it
+        set_sympy_cache_size(os.environ)
     args = None
     try:
         args = build_parser().parse_args(argv)

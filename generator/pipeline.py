@@ -15,7 +15,7 @@ import sympy as sp
 # The command line's one way of reporting steps (the study's too): pure Python.
 from kr16_models.progress import Progress
 
-from . import __version__, emit_c, emit_cython, emit_latex
+from . import __version__, emit_c, emit_cython, emit_latex, set_sympy_cache_size
 from .description import Description
 from .kernel import cheapest, memoised_sympy, substituted
 from .models import Models
@@ -177,7 +177,14 @@ def generate_all(descriptions, progress: bool = True, jobs: int | None = None) -
     jobs = min(jobs or os.cpu_count() or 1, len(descriptions))
     if jobs <= 1:
         return [_timed(d, Progress(d.name, progress)) for d in descriptions]
-    pool = get_context("spawn").Pool(jobs)
+    # The workers import SymPy afresh: they get the generator's cache size (see
+    # set_sympy_cache_size), and this process's environment is left as it was.
+    added = set_sympy_cache_size(os.environ)
+    try:
+        pool = get_context("spawn").Pool(jobs)
+    finally:
+        if added:
+            del os.environ["SYMPY_CACHE_SIZE"]
     try:
         pending = [pool.apply_async(_generate_in_worker, (d.path, progress)) for d in descriptions]
         results = [result.get() for result in pending]

@@ -480,9 +480,40 @@ def test_robots_generated_side_by_side_equal_one_by_one(small_arm, tmp_path):
 
     path, description, files = small_arm
     other = load(write_arm(tmp_path, "planar_mdh", name="arm2m"))
+    before = os.environ.get("SYMPY_CACHE_SIZE")
     results = generate_all([description, other], progress=False, jobs=2)
     assert [files for files, _ in results] == [files, generate(other)]
     assert all(seconds > 0 for _, seconds in results)
+    assert os.environ.get("SYMPY_CACHE_SIZE") == before  # set for the workers only
+
+
+@pytest.mark.parametrize("given", [None, "500"])
+def test_the_command_line_gives_sympy_the_generators_cache_size(tmp_path, given):
+    """The command line asks SymPy, imported after it starts, for the generator's cache size
+    (kr16_models.generator.SYMPY_CACHE_SIZE), which its worker processes inherit; a size the
+    user set is kept; the output is the same as in a process with SymPy's default cache."""
+    from kr16_models.generator import SYMPY_CACHE_SIZE
+
+    path = write_arm(tmp_path, "planar_std", name="arm2")
+    script = ("import sys, os\n"
+              "from kr16_models.generator.cli import main\n"
+              f"code = main(['generate', {str(path)!r}, '--output', {str(tmp_path / 'out')!r}, "
+              "'--quiet'])\n"
+              "import sympy.core.cache as cache\n"
+              "print(code, cache.SYMPY_CACHE_SIZE, os.environ['SYMPY_CACHE_SIZE'])\n")
+    env = {key: value for key, value in os.environ.items() if key != "SYMPY_CACHE_SIZE"}
+    if given is not None:
+        env["SYMPY_CACHE_SIZE"] = given
+    result = subprocess.run([sys.executable, "-c", script], cwd=ROOT, env=env, text=True,
+                            capture_output=True, timeout=600)
+    assert result.returncode == 0, result.stderr
+    expected = given or SYMPY_CACHE_SIZE
+    assert result.stdout.splitlines()[-1].split() == ["0", expected, expected]
+    written = {p.name: p.read_text() for p in (tmp_path / "out" / "arm2").iterdir()
+               if p.name != "manifest.json"}
+    files = generate(load(path))
+    assert written == {name: text for name, text in files.items() if name in written}
+    assert set(written) == set(files) - {"manifest.json"}
 
 
 def test_generation_time_is_recorded_and_regeneration_is_byte_identical(tmp_path):
