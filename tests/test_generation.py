@@ -20,6 +20,7 @@ import numpy as np
 import pytest
 import sympy as sp
 from sympy.core.sorting import _node_count, ordered
+from sympy.printing.codeprinter import PrintMethodNotImplementedError
 from sympy.simplify import cse_main
 
 from kr16_models import generator
@@ -1239,8 +1240,8 @@ def test_kernel_printer_text_is_doprint():
         printable += 1
         assert printer.text(e) == expected, e
     assert printable > 60
-    with pytest.raises(Exception, match="re"):
-        printer.text(sp.re(sp.Symbol("w")))
+    with pytest.raises(PrintMethodNotImplementedError, match=r"Unsupported by .*: re\b"):
+        printer.text(sp.re(sp.Symbol("w")))  # no C form, as doprint says
 
 
 def test_direct_float_facts_are_sympys():
