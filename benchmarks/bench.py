@@ -142,9 +142,10 @@ OUT_FASTER_BY = 4.0
 BATCH_FASTER_BY = 6.0
 #: Agreement with Pinocchio's C++ loop required before its figures are printed (absolute).
 LOOP_AGREEMENT = 1e-9
-#: States per vector of the batch kernels' vector path (kernel_math.h, AVX2).
+#: States per vector of the four-lane vector path (kernel_math.h, AVX2), whose libmvec atan2
+#: the lanes section times alone; a CPU with AVX-512 takes eight per vector.
 LANES = 4
-#: Target of the four-states-per-vector batch against the same batch one state at a time (the
+#: Target of the vector path's batch against the same batch one state at a time (the
 #: single-state kernel in a loop, KERNEL_MATH_LANES=1), for the models Pinocchio does not have.
 LANES_FASTER_BY = 2.0
 #: The batch calls timed both ways: (label, statement, target or None).
@@ -447,9 +448,10 @@ def operations_per_cycle(robot, kernel, ns):
     except (OSError, KeyError, ValueError):
         return f"operations per cycle: no manifest entry for {kernel} in {manifest}"
     cycles = ns * clock_ghz()
+    lanes = robot._kernels.batch_lanes()
     return (f"{operations} operations per state in {cycles:.0f} cycles at {clock_ghz():.2f} "
-            f"GHz: {operations / cycles:.2f} per cycle, {operations / cycles / LANES:.2f} vector "
-            f"instructions of {LANES} lanes per cycle (AVX2 without FMA: lanes equal the scalar "
+            f"GHz: {operations / cycles:.2f} per cycle, {operations / cycles / lanes:.2f} vector "
+            f"instructions of {lanes} lanes per cycle (no FMA: lanes equal the scalar "
             "kernel bit for bit; sin/cos calls and spills of the intermediates beside)")
 
 
@@ -481,43 +483,60 @@ def lane_timings(budget, repeats, count=BATCH_SIZES[0]):
 
 
 def bench_lanes(budget, repeats):
-    """The batches four states per vector against the same batches one state at a time (in a
-    child interpreter started with KERNEL_MATH_LANES=1: the single-state kernels in a loop, the
-    batch kernels as they were before the vector path). The two sides are timed in turn, one
-    loop of each batch per round and a child per round, and each figure is the median over the
-    rounds, so that the machine's speed changing meanwhile weighs on both alike."""
+    """The batches at this process's width (8 states per vector with AVX-512, 4 with AVX2)
+    against the same batches one state at a time (in a child interpreter started with
+    KERNEL_MATH_LANES=1: the single-state kernels in a loop, the batch kernels as they were
+    before the vector path), and, where this process takes eight, at four per vector (a child
+    with KERNEL_MATH_LANES=4). The sides are timed in turn, one loop of each batch per round
+    and a child per round, and each figure is the median over the rounds, so that the
+    machine's speed changing meanwhile weighs on all alike."""
     count = BATCH_SIZES[0]
-    print(f"\n== batch kernels: {LANES} states per vector against one at a time, N = {count} ==")
+    width = KR16()._kernels.batch_lanes()
+    print(f"\n== batch kernels: {width} states per vector against one at a time, N = {count} ==")
     script = (f"import sys, json; sys.path.insert(0, {str(Path(__file__).resolve().parent)!r})\n"
               "import bench\n"
               f"print(json.dumps(bench.lane_timings({budget!r}, 1, {count!r})))\n")
-    rounds_here, rounds_one, rounds_atan2 = [], [], []
+    children = ["1"] + (["4"] if width > LANES else [])
+    rounds_here, rounds_atan2 = [], []
+    rounds = {lanes: [] for lanes in children}
     for _ in range(repeats):
         rounds_here.append(lane_timings(budget, 1, count))
-        child = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
-                               env={**os.environ, "KERNEL_MATH_LANES": "1"})
-        if child.returncode != 0:
-            print(f"the one-state-at-a-time run failed:\n{child.stderr}")
-            return
-        rounds_one.append(json.loads(child.stdout.strip().splitlines()[-1]))
-        if rounds_here[-1]["lanes"] == LANES:
+        for lanes in children:
+            child = subprocess.run([sys.executable, "-c", script], capture_output=True,
+                                   text=True, env={**os.environ, "KERNEL_MATH_LANES": lanes})
+            if child.returncode != 0:
+                print(f"the KERNEL_MATH_LANES={lanes} run failed:\n{child.stderr}")
+                return
+            rounds[lanes].append(json.loads(child.stdout.strip().splitlines()[-1]))
+        if width == LANES:
             rounds_atan2.append(atan2_call_seconds())
-    here, one = ({key: statistics.median(r[key] for r in rounds) for key in rounds[0]}
-                 for rounds in (rounds_here, rounds_one))
-    print(f"lanes here: {here['lanes']}, in the KERNEL_MATH_LANES=1 run: {one['lanes']}")
-    print(f"{'per state in a batch (ns)':<34}{'one/state':>10}{f'{LANES}/vector':>10}"
-          f"{'speed-up':>10}   target")
+
+    def median(runs):
+        return {key: statistics.median(r[key] for r in runs) for key in runs[0]}
+
+    here, one = median(rounds_here), median(rounds["1"])
+    four = median(rounds["4"]) if "4" in rounds else None
+    print(f"lanes here: {here['lanes']}, in the KERNEL_MATH_LANES=1 run: {one['lanes']}"
+          + (f", in the KERNEL_MATH_LANES=4 run: {four['lanes']}" if four else ""))
+    print(f"{'per state in a batch (ns)':<34}{'one/state':>10}"
+          + (f"{'4/vector':>10}" if four else "") + f"{f'{width}/vector':>10}"
+          + f"{'speed-up':>10}" + (f"{f'{width} vs 4':>10}" if four else "") + "   target")
     for kind in ("general", "specialised"):
         for label, _, target in LANE_CASES:
             key = f"{kind} {label}"
             speed_up = one[key] / here[key]
-            line = (f"  {key:<32}{one[key] * 1e9:>10.0f}{here[key] * 1e9:>10.0f}"
-                    f"{speed_up:>10.2f}")
+            line = (f"  {key:<32}{one[key] * 1e9:>10.0f}"
+                    + (f"{four[key] * 1e9:>10.0f}" if four else "")
+                    + f"{here[key] * 1e9:>10.0f}{speed_up:>10.2f}"
+                    + (f"{four[key] / here[key]:>10.2f}" if four else ""))
             if target is not None:
                 line += f"   >= {target:g}x: {verdict(speed_up >= target)}"
             print(line)
     if rounds_atan2:
         print_atan2_floor(statistics.median(rounds_atan2), one, here)
+    else:
+        print(f"  (the four-lane atan2 floor of the ikine kernel is shown where the batches "
+              f"take {LANES} states per vector)")
 
 
 def print_atan2_floor(call, one, here):

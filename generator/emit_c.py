@@ -2,9 +2,10 @@
 
 Each kernel becomes a pure, reentrant function with ``const double *restrict`` inputs first and
 outputs last, plus a ``_batch`` variant over ``count`` states (per-state inputs advance, shared
-inputs stay). The batch evaluates four states per 256-bit vector where the build and the CPU
-allow it (:func:`vector_body`, under ``#if KERNEL_MATH_AVX2``) and loops over the single-state
-code otherwise, the portable C99 path. Emitters return ``(filename, text)`` pairs; only the
+inputs stay). The batch evaluates eight states per 512-bit vector where the build and the CPU
+allow it (AVX-512), four per 256-bit vector with AVX2 (:func:`vector_body`, compiled once per
+width under ``#if KERNEL_MATH_AVX2``), and loops over the single-state code otherwise, the
+portable C99 path. Emitters return ``(filename, text)`` pairs; only the
 writer touches the disk.
 """
 
@@ -68,8 +69,8 @@ class KernelPrinter(C99CodePrinter):
 
     def _print_Heaviside(self, expr):
         # H(x) with H(0) = 0 (the Coulomb friction switch): 1.0 or 0.0; H(-x) reads as x < 0.
-        # A double, not C's int comparison, so that -H(-x) is -0.0 at rest as in the four-state
-        # path (kernel_v4_negative), bit for bit.
+        # A double, not C's int comparison, so that -H(-x) is -0.0 at rest as in the vector
+        # path (kernel_vec_negative), bit for bit.
         argument = expr.args[0]
         if argument.could_extract_minus_sign():
             return f"(({self._print(-argument)}) < 0 ? 1.0 : 0.0)"
@@ -283,10 +284,10 @@ class NoVectorForm(NotImplementedError):
     batch then has the portable path only."""
 
 
-#: The C types of the four-state path, by the kind of a value: one per lane ("vector"), the
-#: outcome of a comparison per lane ("mask"), shared by the four states ("scalar"), a shared
+#: The C types of the vector path, by the kind of a value: one per lane ("vector"), the
+#: outcome of a comparison per lane ("mask"), shared by the states ("scalar"), a shared
 #: comparison ("flag", a double 0 or 1 as the scalar kernels hold it).
-_VECTOR_TYPES = {"vector": "kernel_v4", "mask": "kernel_m4", "scalar": "double", "flag": "double"}
+_VECTOR_TYPES = {"vector": "kernel_vec", "mask": "kernel_mask", "scalar": "double", "flag": "double"}
 _BOOLEANS = (sp.core.relational.Relational, sp.And, sp.Or, sp.Not, sp.Xor,
              sp.logic.boolalg.BooleanAtom)
 #: A placeholder of an argument in the scalar text of a call (see VectorPrinter._lanewise).
@@ -317,17 +318,17 @@ class _LanewiseCall:
 
 
 class VectorPrinter(KernelPrinter):
-    """The scalar printer's text, over four states at once.
+    """The scalar printer's text, over the states of a vector at once.
 
     Sums, products and integer powers print exactly as :class:`KernelPrinter` prints them: on
-    ``kernel_v4`` values, GCC's vector operators evaluate them in the same order and round
+    ``kernel_vec`` values, GCC's vector operators evaluate them in the same order and round
     each lane as the scalar operation rounds it, a shared (scalar) operand being used in every
     lane. What C writes as a scalar construct gets its lane form from kernel_math.h: ``sqrt``
     (correctly rounded, as the scalar one), ``sign``, the friction switch ``Heaviside``,
     comparisons (masks), ``&&``, ``||``, ``!`` (bitwise on masks), a conditional (both values computed, one chosen per lane by
-    ``kernel_v4_select``), and any other function of <math.h> called lane by lane, only on
+    ``kernel_vec_select``), and any other function of <math.h> called lane by lane, only on
     the lanes whose branch uses it. A value that depends on no per-state input stays a scalar
-    ``double``, computed once for the four states. ``kinds`` maps each symbol to its kind
+    ``double``, computed once for all the states. ``kinds`` maps each symbol to its kind
     (:data:`_VECTOR_TYPES`); the caller adds a temporary's kind before printing its users.
     """
 
@@ -355,14 +356,14 @@ class VectorPrinter(KernelPrinter):
         return kind
 
     def vector(self, expr) -> str:
-        """``expr`` as a ``kernel_v4`` (a scalar broadcast to the four lanes)."""
+        """``expr`` as a ``kernel_vec`` (a scalar broadcast to every lane)."""
         text = self._print(expr)
-        return text if self.kind(expr) == "vector" else f"kernel_v4_set1({text})"
+        return text if self.kind(expr) == "vector" else f"kernel_vec_set1({text})"
 
     def mask_of(self, condition) -> str:
-        """A condition as a ``kernel_m4``."""
+        """A condition as a ``kernel_mask``."""
         text = self._print(condition)
-        return text if self.kind(condition) == "mask" else f"kernel_m4_set1({text})"
+        return text if self.kind(condition) == "mask" else f"kernel_mask_set1({text})"
 
     def _print(self, expr, **kwargs):
         if not isinstance(expr, sp.Basic) or self.kind(expr) in ("scalar", "flag"):
@@ -383,12 +384,12 @@ class VectorPrinter(KernelPrinter):
         if isinstance(expr, sp.Not):
             return f"(~{self.mask_of(expr.args[0])})"
         if isinstance(expr, sp.sign):
-            return f"kernel_v4_sign({self.vector(expr.args[0])})"
+            return f"kernel_vec_sign({self.vector(expr.args[0])})"
         if isinstance(expr, sp.Heaviside):  # as the scalar printer writes it: x > 0, x < 0
             argument = expr.args[0]
             if argument.could_extract_minus_sign():
-                return f"kernel_v4_negative({self.vector(-argument)})"
-            return f"kernel_v4_positive({self.vector(argument)})"
+                return f"kernel_vec_negative({self.vector(-argument)})"
+            return f"kernel_vec_positive({self.vector(argument)})"
         if isinstance(expr, (sp.Function, sp.Max, sp.Min)):
             return self._lanewise(expr)
         raise NoVectorForm(f"no vector form of {type(expr).__name__}: {expr}")
@@ -396,9 +397,9 @@ class VectorPrinter(KernelPrinter):
     def _vector_pow(self, expr, **kwargs):
         base, exponent = expr.args
         if exponent == sp.Rational(1, 2):
-            return f"kernel_v4_sqrt({self.vector(base)})"
+            return f"kernel_vec_sqrt({self.vector(base)})"
         if exponent == -sp.Rational(1, 2):
-            return f"(1.0/kernel_v4_sqrt({self.vector(base)}))"
+            return f"(1.0/kernel_vec_sqrt({self.vector(base)}))"
         if exponent.is_Integer and (1 < abs(int(exponent)) <= 4 or exponent == -1):
             return super()._print(expr, **kwargs)  # products and one division, as scalar
         raise NoVectorForm(f"no vector form of the power {expr}")
@@ -433,18 +434,18 @@ class VectorPrinter(KernelPrinter):
         text = value(otherwise, lanes(*earlier))
         for k in reversed(range(len(conditions))):
             chosen = value(pairs[k][0], lanes(*earlier[:k], conditions[k]))
-            text = f"kernel_v4_select({conditions[k]}, {chosen}, {text})"
+            text = f"kernel_vec_select({conditions[k]}, {chosen}, {text})"
         return text
 
     def lanewise(self, function: str, arguments) -> str:
         """The C function ``function`` of one or two arguments called lane by lane
-        (``kernel_v4_lanewise1/2``), on the lanes of the branch being printed only: a value
+        (``kernel_vec_lanewise1/2``), on the lanes of the branch being printed only: a value
         that a scalar kernel computes in one branch of a conditional is computed for the
-        states that take it, not for all four."""
+        states that take it, not for all of them."""
         if not 1 <= len(arguments) <= 2:
             raise NoVectorForm(f"no lane-wise form of {function} of {len(arguments)} arguments")
-        return (f"kernel_v4_lanewise{len(arguments)}({function}, "
-                f"{self.mask or 'kernel_m4_set1(1)'}, "
+        return (f"kernel_vec_lanewise{len(arguments)}({function}, "
+                f"{self.mask or 'kernel_mask_set1(1)'}, "
                 f"{', '.join(self.vector(a) for a in arguments)})")
 
     def _lanewise(self, expr):
@@ -512,12 +513,13 @@ def streamed(kernel) -> list:
 
 
 def vector_body(code: Straightline, local=(), printed: dict | None = None) -> list:
-    """The statements of an optimised kernel over four consecutive states (a ``_four``
-    function): each per-state input entry gathered into a ``kernel_v4`` (lane i: state i),
+    """The statements of an optimised kernel over the consecutive states of a vector (a
+    ``_lanes4`` or ``_lanes8`` function, written once with kernel_math.h's generic names): each
+    per-state input entry gathered into a ``kernel_vec`` (lane i: state i),
     shared inputs read as scalars, the temporaries of :func:`body` in the same order with the
     same expressions (:class:`VectorPrinter`), each gathered call group one libmvec call per
     call, and each output entry scattered back, except for the arrays named in ``local``,
-    written as ``kernel_v4`` arrays the caller declares. A temporary that :func:`body` printed
+    written as ``kernel_vec`` arrays the caller declares. A temporary that :func:`body` printed
     (``printed``) and that is arithmetic (:func:`_arithmetic`) keeps its scalar text. Raises
     :class:`NoVectorForm` for an expression without a lane-exact form."""
     inputs = {arg.name: arg for arg in code.kernel.inputs}
@@ -526,7 +528,7 @@ def vector_body(code: Straightline, local=(), printed: dict | None = None) -> li
     for symbol, argument, index in code.reads:
         if inputs[argument].batched:
             kinds[symbol] = "vector"
-            lines.append(f"    const kernel_v4 {symbol} = kernel_v4_load({argument} + {index}, "
+            lines.append(f"    const kernel_vec {symbol} = kernel_vec_load({argument} + {index}, "
                          f"{inputs[argument].size});")
         else:
             kinds[symbol] = "scalar"
@@ -536,10 +538,10 @@ def vector_body(code: Straightline, local=(), printed: dict | None = None) -> li
     for step in steps:
         if isinstance(step, CallGroup):
             function = step.function.__name__
-            lines.append(f"    kernel_v4 {step.name}[{len(step.results)}];")
+            lines.append(f"    kernel_vec {step.name}[{len(step.results)}];")
             for k, (result, arguments) in enumerate(zip(step.results, step.arguments)):
                 kinds[result] = "vector"
-                lines.append(f"    {step.name}[{k}] = kernel_v4_{function}("
+                lines.append(f"    {step.name}[{k}] = kernel_vec_{function}("
                              f"{', '.join(printer.vector(a) for a in arguments)});")
         else:
             symbol, expr = step
@@ -562,13 +564,13 @@ def vector_body(code: Straightline, local=(), printed: dict | None = None) -> li
                 stored = f"{argument} + {index}, {sizes[argument]}, {', '.join(group)});"
                 # Aligned where the batch streams (``stream``): rows of 4k doubles, entry 4j.
                 if argument in streaming and index % 4 == 0:
-                    lines.append(f"    kernel_v4_put4(stream, {stored}")
+                    lines.append(f"    kernel_vec_put4(stream, {stored}")
                 else:
-                    lines.append(f"    kernel_v4_store4({stored}")
+                    lines.append(f"    kernel_vec_store4({stored}")
                 index += 4
                 continue
             if group[0] is not None:
-                lines.append(f"    kernel_v4_store({argument} + {index}, {sizes[argument]}, "
+                lines.append(f"    kernel_vec_store({argument} + {index}, {sizes[argument]}, "
                              f"{group[0]});")
             index += 1
     return lines
@@ -583,9 +585,17 @@ def _unused_inputs(kernel, statements: list) -> list:
             for a in kernel.inputs if not re.search(rf"\b{re.escape(a.name)}\b", body)]
 
 
+#: The states per vector of the batch kernels' vector path: each kernel's vector section is
+#: compiled once per width (kernel_math.h's kernel_v8 with AVX-512, kernel_v4 with AVX2), and
+#: the batch takes the widest the CPU has.
+VECTOR_WIDTHS = (8, 4)
+
+
 def _vector_source(robot: str, code, statements: list) -> list:
-    """The four-state function of a kernel and its batch over any count of states, under the
-    guard of the vector build (kernel_math.h)."""
+    """The vector section of a kernel's C file: its function over the states of one vector
+    and its batch over any count of states, written once with kernel_math.h's generic names
+    (``kernel_vec``, ``KERNEL_VEC_NAME``...), which the file compiles once per width of
+    :data:`VECTOR_WIDTHS` (see :func:`_source`)."""
     kernel = code.kernel
     name = c_name(robot, kernel.name)
     arguments = signature(robot, code).split("(", 1)[1]
@@ -594,16 +604,17 @@ def _vector_source(robot: str, code, statements: list) -> list:
     # A kernel with a large output takes ``stream``: whether its stores of that output stream.
     large = streamed(kernel)
     flag = ", int stream" if large else ""
-    lines = ["#if KERNEL_MATH_AVX2", "/* Four consecutive states at once, one per lane of a "
-             "256-bit vector: the statements", f" * of {name}_one, lane by lane. */",
-             f"KERNEL_MATH_AVX2_ABI static inline void {name}_four({arguments[:-1]}{flag})",
+    lines = ["/* KERNEL_VEC_WIDTH consecutive states at once, one per lane of a vector: the "
+             "statements", f" * of {name}_one, lane by lane. */",
+             f"KERNEL_VEC_ABI static inline void KERNEL_VEC_NAME({name})({arguments[:-1]}{flag})",
              "{"]
     lines += _unused_inputs(kernel, statements) + statements
     lines += ["}", "",
-              "/* Four states per call of the four-state function; the last count % 4 "
-              "states through it too,", " * padded with copies of the last state, so that "
-              "a state's result does not depend on", " * its place in the batch. */",
-              f"KERNEL_MATH_TARGET static void {name}_batch_four(size_t count, "
+              "/* KERNEL_VEC_WIDTH states per call of the function above; the last "
+              "count % KERNEL_VEC_WIDTH states", " * through it too, padded with copies of "
+              "the last state, so that a state's result does not", " * depend on its place "
+              "in the batch. */",
+              f"KERNEL_VEC_TARGET static void KERNEL_VEC_NAME({name}_batch)(size_t count, "
               f"{arguments}", "{",
               "    size_t k = 0;"]
     if large:
@@ -611,29 +622,46 @@ def _vector_source(robot: str, code, statements: list) -> list:
                      "same values). */")
         lines.append("    const int stream = " + " && ".join(
             f"kernel_math_streams({a.name}, count * {a.size})" for a in large) + ";")
-    lines.append("    for (; k + 4 <= count; k += 4)")
+    lines.append("    for (; k + KERNEL_VEC_WIDTH <= count; k += KERNEL_VEC_WIDTH)")
     advanced = [f"{a.name} + k * {a.size}" if a.batched else a.name for a in everything]
-    lines.append(f"        {name}_four({', '.join(advanced + (['stream'] if large else []))});")
+    lines.append(f"        KERNEL_VEC_NAME({name})"
+                 f"({', '.join(advanced + (['stream'] if large else []))});")
     if large:
         lines += ["    if (stream)", "        kernel_math_stream_fence();"]
     lines += ["    if (k < count) {"]
-    lines += [f"        double {a.name}_tail[4 * {a.size}];" for a in batched]
-    lines += [f"        kernel_pad_tail(count - k, {a.size}, {a.name} + k * {a.size}, "
-              f"{a.name}_tail);" for a in batched if a in kernel.inputs]
+    lines += [f"        double {a.name}_tail[KERNEL_VEC_WIDTH * {a.size}];" for a in batched]
+    lines += [f"        kernel_pad_tail(KERNEL_VEC_WIDTH, count - k, {a.size}, "
+              f"{a.name} + k * {a.size}, {a.name}_tail);" for a in batched if a in kernel.inputs]
     tail = [f"{a.name}_tail" if a.batched else a.name for a in everything]
-    lines.append(f"        {name}_four({', '.join(tail + (['0'] if large else []))});")
+    lines.append(f"        KERNEL_VEC_NAME({name})"
+                 f"({', '.join(tail + (['0'] if large else []))});")
     lines += [f"        kernel_copy((count - k) * {a.size}, {a.name}_tail, "
               f"{a.name} + k * {a.size});" for a in batched if a in kernel.outputs]
-    lines += ["    }", "}", "#endif", ""]
+    lines += ["    }", "}"]
     return lines
+
+
+def _vector_passes(filename: str) -> list:
+    """The lines that compile the vector section of ``filename`` (the file itself, which
+    includes itself) once per width of :data:`VECTOR_WIDTHS`."""
+    lines = ["#if KERNEL_MATH_AVX2",
+             "/* The batch's vector path: the section of this file after its #else, compiled "
+             "once per width", " * (kernel_math.h: 8 states per vector with AVX-512, 4 with "
+             "AVX2). */"]
+    for width in VECTOR_WIDTHS:
+        lines += [f"#define KERNEL_VEC_WIDTH {width}", f'#include "{filename}"',
+                  "#undef KERNEL_VEC_WIDTH"]
+    return lines + ["#endif", ""]
 
 
 def _source(robot: str, code, banner: str, statements: list, notes=(),
             vector_statements=None) -> str:
     """The text of one kernel's C file: the documented single-state function holding
     ``statements``, its exported wrapper and the batch; with ``vector_statements`` (the body
-    of a four-state function), the batch runs them where kernel_math.h has its vector path,
-    and loops over the single-state function otherwise."""
+    of a function over the states of one vector, :func:`_vector_source`), the batch runs them
+    where kernel_math.h has its vector path, at the widest width the CPU has, and loops over
+    the single-state function otherwise. A file with a vector section includes itself, once
+    per width, the section alone compiled then (``KERNEL_VEC_WIDTH`` defined)."""
     kernel = code.kernel
     name = c_name(robot, kernel.name)
     includes = [f'#include "{robot}.h"']
@@ -642,7 +670,9 @@ def _source(robot: str, code, banner: str, statements: list, notes=(),
     clone = uses_math_header(code) or vector_statements is not None
     if clone:
         includes.append(f'#include "{MATH_HEADER}"')
-    lines = [banner, *includes, "", "#include <math.h>", "", "/*"]
+    vector = vector_statements is not None
+    lines = [banner] + (["#ifndef KERNEL_VEC_WIDTH"] if vector else [])
+    lines += [*includes, "", "#include <math.h>", "", "/*"]
     lines += [f" * {line}".rstrip() for line in kernel.doc.strip().splitlines()]
     lines += [" *"] + _layout_comment(kernel.inputs, "in ") + _layout_comment(kernel.outputs, "out")
     lines += [f" * {note}" for note in notes] + [" */"]
@@ -671,22 +701,29 @@ def _source(robot: str, code, banner: str, statements: list, notes=(),
         lines += ["#if KERNEL_MATH_AVX2", "    if (kernel_math_avx2_enabled) {",
                   f"        {name}_one_avx2({call});", "        return;", "    }", "#endif"]
     lines += [f"    {give}{name}_one({call});", "}", ""]
-    if vector_statements is not None:
-        lines += _vector_source(robot, code, vector_statements)
+    if vector:
+        lines += _vector_passes(f"{kernel.name}.c")
     lines += [signature(robot, code, True), "{"]
-    if vector_statements is not None:
-        lines += ["#if KERNEL_MATH_AVX2", "    if (kernel_math_four_states) {",
-                  f"        {name}_batch_four(count, {call});", "        return;", "    }",
-                  "#endif"]
+    if vector:
+        lines.append("#if KERNEL_MATH_AVX2")
+        for width in VECTOR_WIDTHS:
+            lines += [f"    if (kernel_math_width == {width}) {{",
+                      f"        {name}_batch_lanes{width}(count, {call});", "        return;",
+                      "    }"]
+        lines.append("#endif")
     advanced = [f"{arg.name} + k * {arg.size}" if arg.batched else arg.name
                 for arg in kernel.inputs + kernel.outputs]
     lines += ["    for (size_t k = 0; k < count; ++k) {",
               f"        {name}({', '.join(advanced)});", "    }", "}", ""]
+    if vector:
+        lines += ["#else /* KERNEL_VEC_WIDTH: the vector section */",
+                  *_vector_source(robot, code, vector_statements),
+                  "#endif /* KERNEL_VEC_WIDTH */", ""]
     return "\n".join(lines)
 
 
 def _vector_statements(code: Straightline, build):
-    """``build()``, the statements of a four-state function, or None (the batch has the
+    """``build()``, the statements of a vector function, or None (the batch has the
     portable path only) when the kernel has a shared output or an expression without a
     lane-exact form."""
     if not all(arg.batched for arg in code.kernel.outputs):
@@ -814,46 +851,46 @@ def forward_dynamics_source(robot: str, code: ForwardDynamics, banner: str) -> t
     ]
     return f"{code.kernel.name}.c", _source(
         robot, code, banner, statements,
-        vector_statements=_vector_statements(code, lambda: _forward_dynamics_four(code, printed)))
+        vector_statements=_vector_statements(code, lambda: _forward_dynamics_vector(code, printed)))
 
 
-def _forward_dynamics_four(code: ForwardDynamics, printed: dict | None = None) -> list:
-    """The statements of :func:`forward_dynamics_source` over four states: the same Cholesky
-    solve, operation for operation, on ``kernel_v4`` values. A state whose M(q) is not
+def _forward_dynamics_vector(code: ForwardDynamics, printed: dict | None = None) -> list:
+    """The statements of :func:`forward_dynamics_source` over the states of a vector: the same
+    Cholesky solve, operation for operation, on ``kernel_vec`` values. A state whose M(q) is not
     positive definite runs on (its lane computes NaN or garbage, which stays in its lane) and
     gets NaN at the end, as the scalar kernel returns it early."""
     n = code.n
-    statements = [f"    kernel_v4 L[{n * n}], h[{n}], x[{n}];",
-                  "    kernel_m4 singular = kernel_m4_set1(0);",
+    statements = [f"    kernel_vec L[{n * n}], h[{n}], x[{n}];",
+                  "    kernel_mask singular = kernel_mask_set1(0);",
                   f"    /* M(q) into L, {code.bias} into h. */"]
     statements += vector_body(code.terms, local=("L", "h"), printed=printed)
     statements += [
-        f"    for (int i = 0; i < {n}; ++i) x[i] = kernel_v4_load(tau + i, {n}) - h[i];",
+        f"    for (int i = 0; i < {n}; ++i) x[i] = kernel_vec_load(tau + i, {n}) - h[i];",
         "    /* M = L L^T in place (lower triangle), then L y = b and L^T x = y. */",
         f"    for (int j = 0; j < {n}; ++j) {{",
-        f"        kernel_v4 d = L[j * {n} + j];",
+        f"        kernel_vec d = L[j * {n} + j];",
         f"        for (int k = 0; k < j; ++k) d -= L[j * {n} + k] * L[j * {n} + k];",
         "        singular |= ~(d > 0.0);",
-        "        d = kernel_v4_sqrt(d);",
+        "        d = kernel_vec_sqrt(d);",
         f"        L[j * {n} + j] = d;",
         f"        for (int i = j + 1; i < {n}; ++i) {{",
-        f"            kernel_v4 s = L[i * {n} + j];",
+        f"            kernel_vec s = L[i * {n} + j];",
         f"            for (int k = 0; k < j; ++k) s -= L[i * {n} + k] * L[j * {n} + k];",
         f"            L[i * {n} + j] = s / d;",
         "        }",
         "    }",
         f"    for (int i = 0; i < {n}; ++i) {{",
-        "        kernel_v4 s = x[i];",
+        "        kernel_vec s = x[i];",
         f"        for (int k = 0; k < i; ++k) s -= L[i * {n} + k] * x[k];",
         f"        x[i] = s / L[i * {n} + i];",
         "    }",
         f"    for (int i = {n} - 1; i >= 0; --i) {{",
-        "        kernel_v4 s = x[i];",
+        "        kernel_vec s = x[i];",
         f"        for (int k = i + 1; k < {n}; ++k) s -= L[k * {n} + i] * x[k];",
         f"        x[i] = s / L[i * {n} + i];",
         "    }",
         f"    for (int i = 0; i < {n}; ++i)",
-        f"        kernel_v4_store(qdd + i, {n}, kernel_v4_select(singular, kernel_v4_set1(NAN), "
+        f"        kernel_vec_store(qdd + i, {n}, kernel_vec_select(singular, kernel_vec_set1(NAN), "
         "x[i]));",
     ]
     return statements

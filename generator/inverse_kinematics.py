@@ -85,7 +85,7 @@ class NotRecognised(ValueError):
 class _Opaque(sp.Function):
     """A real-valued function node printed as C and never rewritten by SymPy (``evalf`` gives
     its value, for tests that evaluate expressions). ``_ccode`` is its C, ``_vector_ccode``
-    the same over four states (:class:`kr16_models.generator.emit_c.VectorPrinter`)."""
+    the same over the states of a vector (:class:`kr16_models.generator.emit_c.VectorPrinter`)."""
 
     is_real = True
 
@@ -125,7 +125,7 @@ class Sqrt(_Opaque):
         return f"sqrt({printer._print(self.args[0])})"
 
     def _vector_ccode(self, printer):
-        return f"kernel_v4_sqrt({printer.vector(self.args[0])})"
+        return f"kernel_vec_sqrt({printer.vector(self.args[0])})"
 
     def _eval_evalf(self, prec):
         return sp.sqrt(self.args[0])._eval_evalf(prec)
@@ -146,7 +146,7 @@ class NonNegative(_Opaque):
 
     def _vector_ccode(self, printer):
         x = printer.vector(self.args[0])
-        return f"kernel_v4_select(({x} > 0.0), {x}, kernel_v4_set1(0.0))"
+        return f"kernel_vec_select(({x} > 0.0), {x}, kernel_vec_set1(0.0))"
 
     def _eval_evalf(self, prec):
         return sp.Max(self.args[0], 0)._eval_evalf(prec)

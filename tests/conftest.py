@@ -66,13 +66,27 @@ def glibc_with_libmvec() -> bool:
     return tuple(int(part) for part in version.split(".")[:2]) >= (2, 35)
 
 
-def cpu_has_avx2() -> bool:
-    """The CPU has AVX2 (Linux: the flags of /proc/cpuinfo; False where there is none)."""
+def cpu_flags() -> set:
+    """The CPU's feature flags (Linux: the first flags line of /proc/cpuinfo; empty where
+    there is none)."""
     try:
         with open("/proc/cpuinfo", encoding="ascii", errors="replace") as cpuinfo:
-            return any(line.startswith("flags") and " avx2" in line for line in cpuinfo)
+            for line in cpuinfo:
+                if line.startswith("flags"):
+                    return set(line.split(":", 1)[1].split())
     except OSError:
-        return False
+        pass
+    return set()
+
+
+def cpu_has_avx2() -> bool:
+    """The CPU has AVX2."""
+    return "avx2" in cpu_flags()
+
+
+def cpu_has_avx512() -> bool:
+    """The CPU has the AVX-512 subsets the eight-state batch kernels are compiled for (F, DQ)."""
+    return {"avx512f", "avx512dq"} <= cpu_flags()
 
 
 #: The ways kernel_math.h is built on this machine: plain C, and with libmvec where setup.py

@@ -185,10 +185,10 @@ def test_gathered_calls_keep_dependencies_and_group_by_wave():
 
 
 def test_vector_body_keeps_the_scalar_text_only_of_arithmetic():
-    """The four-state statements are the same whether or not the scalar text of the
+    """The vector statements are the same whether or not the scalar text of the
     temporaries is handed over from body(): arithmetic keeps it, and a square root, a switch,
     a condition, a call or a power the vector path has its own form of is printed again
-    (kernel_v4_sqrt, kernel_v4_positive, kernel_v4_select, ...)."""
+    (kernel_vec_sqrt, kernel_vec_positive, kernel_vec_select, ...)."""
     from kr16_models.generator.kernel import Argument, Kernel, optimise
 
     x, y, p = sp.symbols("x y p", real=True)
@@ -207,5 +207,5 @@ def test_vector_body_keeps_the_scalar_text_only_of_arithmetic():
     scalar = emit_c.body(code, printed)
     assert printed and any(not emit_c._arithmetic(e) for e, _ in printed.values())
     assert emit_c.vector_body(code, printed=printed) == emit_c.vector_body(code)
-    assert any("kernel_v4_sqrt" in line for line in emit_c.vector_body(code, printed=printed))
+    assert any("kernel_vec_sqrt" in line for line in emit_c.vector_body(code, printed=printed))
     assert len(scalar) > len(code.reads)

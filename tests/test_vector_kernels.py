@@ -1,15 +1,18 @@
-"""The batch kernels' vector path: four states per 256-bit vector, chosen at run time.
+"""The batch kernels' vector path: eight states per 512-bit vector (AVX-512) or four per
+256-bit vector (AVX2), chosen at run time.
 
 On an x86-64 build with libmvec and a CPU with AVX2, every ``<robot>_<model>_batch`` evaluates
-four states at once (the ``_four`` functions of the generated C, kernel_math.h's ``kernel_v4``
-operations), the last ``N % 4`` states padded with copies of the last one. Its lane arithmetic
-is the scalar kernel's operation for operation, so that:
+the states of a vector at once (the ``_lanes8`` and ``_lanes4`` functions of the generated C,
+kernel_math.h's ``kernel_v8`` and ``kernel_v4`` operations), eight where the CPU has AVX-512,
+the last ``N % width`` states padded with copies of the last one. Its lane arithmetic is the
+scalar kernel's operation for operation, so that:
 
 * a batch equals a loop of single-state calls bit for bit (NaN where NaN), whatever a state's
   place in the batch: checked on 10^5 + 3 random states (the tail included) for every batch
   kernel of every compiled robot, against the single-state C kernels called in a C loop;
 * so does a batch in another interpreter started with KERNEL_MATH_LANES=1 (one state at a
-  time, through the single-state kernel);
+  time, through the single-state kernel), and one started with KERNEL_MATH_LANES=4 (four
+  states per vector on a CPU with AVX-512 too);
 * the vector path and the portable path (the environment variable KERNEL_MATH_PORTABLE=1, set
   in a fresh interpreter: the scalar functions of <math.h>, one state at a time, as on a CPU
   without AVX2) differ only by libmvec's sin, cos and atan2 (within 4 ulp of the scalar
@@ -38,14 +41,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import (C_COMPILERS, compile_c, compiled_robots, cpu_has_avx2,
+from conftest import (C_COMPILERS, compile_c, compiled_robots, cpu_has_avx2, cpu_has_avx512,
                       glibc_with_libmvec, random_rigid)
 
 from kr16_models import Robot
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
-#: States of the batch-against-loop check: not a multiple of 4, so the tail is padded.
+#: States of the batch-against-loop check: not a multiple of 4 or 8, so the tail is padded.
 STATES = 100_003
 #: States of the vector-against-portable check.
 PATH_STATES = 20_003
@@ -219,13 +222,23 @@ def single_state_loop(tmp_path_factory):
 CASES = [(robot, kernel) for robot in compiled_robots() for kernel in layout(robot)]
 
 
+def widest() -> int:
+    """The states per vector the batches take here: 8 on a CPU with AVX-512, 4 with AVX2, with
+    a libmvec build; 1 otherwise (also where the environment chose the portable path or one
+    state at a time), 4 where it chose four."""
+    if os.environ.get(PORTABLE) == "1" or os.environ.get(LANES) == "1":
+        return 1
+    if not (cpu_has_avx2() and glibc_with_libmvec()):
+        return 1
+    return 8 if cpu_has_avx512() and os.environ.get(LANES) != "4" else 4
+
+
 def test_vector_path_runs_where_the_build_and_cpu_have_it():
-    """The batches really take four states per vector on an AVX2 CPU with a libmvec build
-    (otherwise the other tests of this file check the portable path against itself)."""
-    chosen = os.environ.get(PORTABLE) == "1" or os.environ.get(LANES) == "1"
-    expected = 4 if cpu_has_avx2() and glibc_with_libmvec() and not chosen else 1
+    """The batches really take eight states per vector on an AVX-512 CPU, four on an AVX2 one,
+    with a libmvec build (otherwise the other tests of this file check the portable path
+    against itself)."""
     for robot in compiled_robots():
-        assert module(robot).batch_lanes() == expected, robot
+        assert module(robot).batch_lanes() == widest(), robot
 
 
 @pytest.mark.parametrize("robot, kernel", CASES, ids=[f"{r}-{k}" for r, k in CASES])
@@ -239,9 +252,9 @@ def test_batch_equals_a_loop_of_single_state_calls(robot, kernel, single_state_l
         states = np.flatnonzero(differ.any(axis=1))
         assert states.size == 0, (f"{kernel}: {name} of {states.size} states differs from the "
                                   f"single-state call, first state {states[:5]} "
-                                  f"(positions mod 4: {np.unique(states % 4)})")
+                                  f"(positions mod 8: {np.unique(states % 8)})")
     # A state alone and the same state inside a batch, at each place of a vector.
-    for place in range(4):
+    for place in range(max(widest(), 4)):
         alone = [a[STATES - 1:] if a.ndim == 2 else a for a in arguments]
         inside = [np.concatenate([a[:place], a[STATES - 1:]]) if a.ndim == 2 else a
                   for a in arguments]
@@ -276,31 +289,36 @@ def test_a_batch_too_large_for_the_caches_stores_the_same_bits(kernel, single_st
     assert same_bits(batch(robot, kernel, arguments)[0], expected).all()
 
 
-def _results_in_a_fresh_interpreter(robot: str, folder: Path, variable: str) -> None:
-    """In a fresh interpreter with the environment variable ``variable`` set to 1: every
-    kernel's batch on the states of the path checks, saved as ``<kernel>.<output>.npy`` in
-    ``folder``; the batches there take one state at a time."""
+def _results_in_a_fresh_interpreter(robot: str, folder: Path, variable: str, value: str = "1",
+                                     lanes: int = 1) -> None:
+    """In a fresh interpreter with the environment variable ``variable`` set to ``value``:
+    every kernel's batch on the states of the path checks, saved as
+    ``<kernel>.<output>.npy`` in ``folder``; the batches there take ``lanes`` states per
+    vector."""
     script = (
         "import sys, numpy as np\n"
         f"sys.path.insert(0, {str(HERE)!r})\n"
         "import test_vector_kernels as t\n"
         f"robot, folder = {robot!r}, {str(folder)!r}\n"
-        "assert t.module(robot).batch_lanes() == 1\n"
+        f"assert t.module(robot).batch_lanes() == {lanes}, t.module(robot).batch_lanes()\n"
         "for kernel, described in t.layout(robot).items():\n"
         "    results = t.batch(robot, kernel, t.kernel_inputs(robot, kernel, t.PATH_STATES))\n"
         "    for output, result in zip(described['outputs'], results):\n"
         "        np.save(f\"{folder}/{kernel}.{output['name']}.npy\", result)\n")
-    environment = {**os.environ, variable: "1", "PYTHONPATH": str(ROOT)}
+    environment = {**os.environ, variable: value, "PYTHONPATH": str(ROOT)}
     result = subprocess.run([sys.executable, "-c", script], cwd=ROOT, env=environment,
                             capture_output=True, text=True)
     assert result.returncode == 0, result.stderr
 
 
+@pytest.mark.parametrize("lanes", ["1", "4"])
 @pytest.mark.parametrize("robot", compiled_robots())
-def test_vector_path_equals_the_single_state_loop_of_another_process(robot, tmp_path):
+def test_vector_path_equals_another_width_in_another_process(robot, lanes, tmp_path):
     """KERNEL_MATH_LANES=1: the batches loop over the single-state kernel (sin, cos and atan2
-    still libmvec's), in another interpreter; the results are the vector path's, bit for bit."""
-    _results_in_a_fresh_interpreter(robot, tmp_path, LANES)
+    still libmvec's); KERNEL_MATH_LANES=4: four states per vector, where this process takes
+    eight on a CPU with AVX-512 (libmvec's eight-lane functions here, its four-lane ones
+    there). In another interpreter; the results are this process's, bit for bit."""
+    _results_in_a_fresh_interpreter(robot, tmp_path, LANES, lanes, min(int(lanes), widest()))
     for kernel, described in layout(robot).items():
         vector = batch(robot, kernel, kernel_inputs(robot, kernel, PATH_STATES))
         for output, ours in zip(described["outputs"], vector):

@@ -106,10 +106,11 @@ cdef extern from "kernel_math.h" nogil:
 
 
 def batch_lanes():
-    """States evaluated per vector by the batch kernels here: 4 where the build has the vector
-    path (x86-64 with libmvec) and the CPU AVX2, else 1. Set before the module is imported,
-    the environment variable KERNEL_MATH_PORTABLE=1 selects the portable path (as without
-    AVX2), KERNEL_MATH_LANES=1 one state at a time with the vector sin, cos and atan2.
+    """States evaluated per vector by the batch kernels here: where the build has the vector
+    path (x86-64 with libmvec), 8 on a CPU with AVX-512, 4 on one with AVX2; else 1. Set before
+    the module is imported, the environment variable KERNEL_MATH_PORTABLE=1 selects the portable
+    path (as without AVX2), KERNEL_MATH_LANES=1 one state at a time with the vector sin, cos and
+    atan2, KERNEL_MATH_LANES=4 four states per vector where the CPU has AVX-512.
     """
     return kernel_math_lanes()
 

@@ -19,20 +19,22 @@
  * otherwise they call the scalar functions of <math.h> value by value.
  *
  * The same build gives the batch kernels their vector path: the kernel_v4_* helpers below
- * evaluate a kernel's statements for four states at once, one state per lane (see the
- * kernels' _four functions); and the single-state kernels an AVX2 compilation of their
- * statements (the _one_avx2 functions), which rounds every operation as the portable one.
- * Two environment variables, read when the kernels are loaded, select other paths:
- * KERNEL_MATH_PORTABLE=1 the portable one (the scalar functions of <math.h>, the portable
- * compilation, batches one state at a time), as on a CPU without AVX2; KERNEL_MATH_LANES=1
- * batches one state at a time with the vector functions above (the single-state kernel in a
- * loop). */
+ * evaluate a kernel's statements for four states at once, one state per lane, and the
+ * kernel_v8_* helpers for eight, on a CPU with AVX-512 (see the generic names kernel_vec_*
+ * and the kernels' _lanes4 and _lanes8 functions); and the single-state kernels an AVX2
+ * compilation of their statements (the _one_avx2 functions), which rounds every operation as
+ * the portable one. Two environment variables, read when the kernels are loaded, select
+ * other paths: KERNEL_MATH_PORTABLE=1 the portable one (the scalar functions of <math.h>, the
+ * portable compilation, batches one state at a time), as on a CPU without AVX2;
+ * KERNEL_MATH_LANES=1 batches one state at a time with the vector functions above (the
+ * single-state kernel in a loop), KERNEL_MATH_LANES=4 four states per vector on a CPU with
+ * AVX-512 too. */
 #ifndef KERNEL_MATH_H
 #define KERNEL_MATH_H
 
 #include <math.h>
 
-/* The values per call of the helpers (and the lanes of the batch kernels' vector path). */
+/* The values per call of the helpers. */
 #define KERNEL_MATH_LANES 4
 
 #if defined(KERNEL_MATH_LIBMVEC) && defined(__x86_64__) && defined(__GNUC__)
@@ -42,9 +44,16 @@
  * that header in every kernel); read from and written to double arrays, any alignment. */
 typedef double kernel_math_v4 __attribute__((vector_size(32), aligned(8), may_alias));
 
-/* AVX2 code whatever the flags of the build, run only where the CPU has AVX2. */
+/* AVX2 code whatever the flags of the build, run only where the CPU has AVX2; AVX-512 code
+ * (the F and DQ subsets: 512-bit arithmetic, comparisons and conversions of 64-bit lanes) only
+ * where it has AVX-512. Per width of the batch kernels' vector path, KERNEL_MATH_ABI_<width> for
+ * inlined helpers and KERNEL_MATH_TARGET_<width> for the functions the batches call. */
 #define KERNEL_MATH_AVX2_ABI __attribute__((target("avx2")))
 #define KERNEL_MATH_TARGET __attribute__((target("avx2"), noinline))
+#define KERNEL_MATH_ABI_4 KERNEL_MATH_AVX2_ABI
+#define KERNEL_MATH_TARGET_4 KERNEL_MATH_TARGET
+#define KERNEL_MATH_ABI_8 __attribute__((target("avx512f,avx512dq")))
+#define KERNEL_MATH_TARGET_8 __attribute__((target("avx512f,avx512dq"), noinline))
 /* A kernel's single-state statements, inlined both into its portable function and into its
  * AVX2 one (KERNEL_MATH_TARGET), which the exported function calls where the CPU has AVX2. */
 #define KERNEL_MATH_INLINE __attribute__((always_inline))
@@ -79,12 +88,13 @@ KERNEL_MATH_TARGET static void kernel_atan2_4_avx2(double y0, double y1, double 
 #include <stdlib.h>
 
 /* 1 where the helpers above take libmvec's vector functions: the CPU has AVX2 and
- * KERNEL_MATH_PORTABLE does not ask for the portable path; kernel_math_four_states: 1 where,
- * besides, the batch kernels take four states per vector (KERNEL_MATH_LANES is not 1). Set
- * once, when the kernels are loaded (before any call), and only read afterwards; every source
- * file that includes this header has its copy. */
+ * KERNEL_MATH_PORTABLE does not ask for the portable path; kernel_math_width: the states per
+ * vector of the batch kernels, 8 where besides the CPU has AVX-512 (F and DQ), 4 where it has
+ * AVX2 only or KERNEL_MATH_LANES=4 asks for four, 1 (one state at a time) without the vector
+ * functions or with KERNEL_MATH_LANES=1. Set once, when the kernels are loaded (before any
+ * call), and only read afterwards; every source file that includes this header has its copy. */
 static int kernel_math_avx2_enabled;
-static int kernel_math_four_states;
+static int kernel_math_width;
 
 /* Whether the environment variable `name` is set to `value`. */
 static int kernel_math_environment_is(const char *name, const char *value)
@@ -104,8 +114,11 @@ __attribute__((constructor)) static void kernel_math_choose_path(void)
     __builtin_cpu_init();
     kernel_math_avx2_enabled = __builtin_cpu_supports("avx2")
         && !kernel_math_environment_is("KERNEL_MATH_PORTABLE", "1");
-    kernel_math_four_states = kernel_math_avx2_enabled
-        && !kernel_math_environment_is("KERNEL_MATH_LANES", "1");
+    kernel_math_width = !kernel_math_avx2_enabled ? 1
+        : kernel_math_environment_is("KERNEL_MATH_LANES", "1") ? 1
+        : kernel_math_environment_is("KERNEL_MATH_LANES", "4") ? 4
+        : __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq") ? 8
+        : 4;
 }
 
 /* In each helper: the vector path where the build and the CPU allow it (which returns), else
@@ -128,10 +141,10 @@ __attribute__((constructor)) static void kernel_math_choose_path(void)
 typedef double kernel_v4 __attribute__((vector_size(32)));
 typedef long long kernel_m4 __attribute__((vector_size(32)));
 
-/* The lanes of the batch kernels: 4 where the vector path runs, else 1. */
+/* The lanes of the batch kernels: 8 or 4 where the vector path runs, else 1. */
 static inline int kernel_math_lanes(void)
 {
-    return kernel_math_four_states ? 4 : 1;
+    return kernel_math_width;
 }
 
 /* Entry `offset` of four consecutive states of `stride` values each, and back. */
@@ -319,7 +332,7 @@ KERNEL_MATH_AVX2_ABI static inline kernel_v4 kernel_v4_lanewise1(double (*functi
     int i;
     if (__builtin_expect(!kernel_m4_any(mask), 1))
         return r;
-    for (i = 0; i < KERNEL_MATH_LANES; ++i)
+    for (i = 0; i < 4; ++i)
         if (mask[i])
             r[i] = function(x[i]);
     return r;
@@ -332,19 +345,198 @@ KERNEL_MATH_AVX2_ABI static inline kernel_v4 kernel_v4_lanewise2(
     int i;
     if (__builtin_expect(!kernel_m4_any(mask), 1))
         return r;
-    for (i = 0; i < KERNEL_MATH_LANES; ++i)
+    for (i = 0; i < 4; ++i)
         if (mask[i])
             r[i] = function(x[i], y[i]);
     return r;
 }
 
-/* The last `count` (< 4) states of a batch, `stride` values each, padded to four states with
- * copies of the last one: the vector path computes a tail as it computes any four states, so
- * a state's result does not depend on its place in the batch. */
-static inline void kernel_pad_tail(size_t count, size_t stride, const double *from, double *to)
+/* Eight states per vector: the operations of kernel_v4 on 512-bit vectors, for a CPU with
+ * AVX-512, with the same rounding (each lane as the scalar operation; libmvec's _ZGVeN8v_sin,
+ * _ZGVeN8v_cos and _ZGVeN8vv_atan2, whose values are those of its four-lane functions on the
+ * CPUs measured: the tests compare a batch with the single-state calls bit for bit). The
+ * stores go through the four-state ones, on each half. */
+typedef double kernel_v8 __attribute__((vector_size(64)));
+typedef long long kernel_m8 __attribute__((vector_size(64)));
+
+KERNEL_MATH_ABI_8 kernel_v8 _ZGVeN8v_sin(kernel_v8 x);
+KERNEL_MATH_ABI_8 kernel_v8 _ZGVeN8v_cos(kernel_v8 x);
+KERNEL_MATH_ABI_8 kernel_v8 _ZGVeN8vv_atan2(kernel_v8 y, kernel_v8 x);
+
+/* The states 0-3 (low) and 4-7 (high) of an eight-state vector, and the vector of two halves. */
+KERNEL_MATH_ABI_8 static inline kernel_v4 kernel_v8_low(kernel_v8 v)
+{
+    const kernel_v4 r = {v[0], v[1], v[2], v[3]};
+    return r;
+}
+
+KERNEL_MATH_ABI_8 static inline kernel_v4 kernel_v8_high(kernel_v8 v)
+{
+    const kernel_v4 r = {v[4], v[5], v[6], v[7]};
+    return r;
+}
+
+KERNEL_MATH_ABI_8 static inline kernel_v8 kernel_v8_join(kernel_v4 low, kernel_v4 high)
+{
+    const kernel_v8 r = {low[0], low[1], low[2], low[3], high[0], high[1], high[2], high[3]};
+    return r;
+}
+
+KERNEL_MATH_ABI_8 static inline kernel_v8 kernel_v8_load(const double *p, size_t stride)
+{
+    const kernel_v8 v = {p[0], p[stride], p[2 * stride], p[3 * stride],
+                         p[4 * stride], p[5 * stride], p[6 * stride], p[7 * stride]};
+    return v;
+}
+
+KERNEL_MATH_ABI_8 static inline void kernel_v8_store(double *p, size_t stride, kernel_v8 v)
+{
+    kernel_v4_store(p, stride, kernel_v8_low(v));
+    kernel_v4_store(p + 4 * stride, stride, kernel_v8_high(v));
+}
+
+KERNEL_MATH_ABI_8 static inline void kernel_v8_store4(double *p, size_t stride, kernel_v8 a,
+                                                     kernel_v8 b, kernel_v8 c, kernel_v8 d)
+{
+    kernel_v4_store4(p, stride, kernel_v8_low(a), kernel_v8_low(b), kernel_v8_low(c),
+                     kernel_v8_low(d));
+    kernel_v4_store4(p + 4 * stride, stride, kernel_v8_high(a), kernel_v8_high(b),
+                     kernel_v8_high(c), kernel_v8_high(d));
+}
+
+KERNEL_MATH_ABI_8 static inline void kernel_v8_put4(int stream, double *p, size_t stride,
+                                                   kernel_v8 a, kernel_v8 b, kernel_v8 c,
+                                                   kernel_v8 d)
+{
+    kernel_v4_put4(stream, p, stride, kernel_v8_low(a), kernel_v8_low(b), kernel_v8_low(c),
+                   kernel_v8_low(d));
+    kernel_v4_put4(stream, p + 4 * stride, stride, kernel_v8_high(a), kernel_v8_high(b),
+                   kernel_v8_high(c), kernel_v8_high(d));
+}
+
+KERNEL_MATH_ABI_8 static inline kernel_v8 kernel_v8_set1(double x)
+{
+    const kernel_v8 v = {x, x, x, x, x, x, x, x};
+    return v;
+}
+
+KERNEL_MATH_ABI_8 static inline kernel_m8 kernel_m8_set1(int condition)
+{
+    const long long bits = condition ? -1 : 0;
+    const kernel_m8 m = {bits, bits, bits, bits, bits, bits, bits, bits};
+    return m;
+}
+
+KERNEL_MATH_ABI_8 static inline kernel_v8 kernel_v8_select(kernel_m8 mask, kernel_v8 a,
+                                                          kernel_v8 b)
+{
+    return (kernel_v8)((mask & (kernel_m8)a) | (~mask & (kernel_m8)b));
+}
+
+KERNEL_MATH_ABI_8 static inline kernel_v8 kernel_v8_sin(kernel_v8 x)
+{
+    return _ZGVeN8v_sin(x);
+}
+
+KERNEL_MATH_ABI_8 static inline kernel_v8 kernel_v8_cos(kernel_v8 x)
+{
+    return _ZGVeN8v_cos(x);
+}
+
+KERNEL_MATH_ABI_8 static inline kernel_v8 kernel_v8_atan2(kernel_v8 y, kernel_v8 x)
+{
+    return _ZGVeN8vv_atan2(y, x);
+}
+
+KERNEL_MATH_ABI_8 static inline kernel_v8 kernel_v8_sqrt(kernel_v8 x)
+{
+    return kernel_v8_join(kernel_v4_sqrt(kernel_v8_low(x)), kernel_v4_sqrt(kernel_v8_high(x)));
+}
+
+KERNEL_MATH_ABI_8 static inline kernel_v8 kernel_v8_sign(kernel_v8 x)
+{
+    return __builtin_convertvector((x < 0.0) - (x > 0.0), kernel_v8);
+}
+
+KERNEL_MATH_ABI_8 static inline kernel_v8 kernel_v8_positive(kernel_v8 x)
+{
+    return __builtin_convertvector(-(x > 0.0), kernel_v8);
+}
+
+KERNEL_MATH_ABI_8 static inline kernel_v8 kernel_v8_negative(kernel_v8 x)
+{
+    return __builtin_convertvector(-(x < 0.0), kernel_v8);
+}
+
+KERNEL_MATH_ABI_8 static inline int kernel_m8_any(kernel_m8 mask)
+{
+    const kernel_m4 low = {mask[0], mask[1], mask[2], mask[3]},
+                    high = {mask[4], mask[5], mask[6], mask[7]};
+    return kernel_m4_any(low | high);
+}
+
+KERNEL_MATH_ABI_8 static inline kernel_v8 kernel_v8_lanewise1(double (*function)(double),
+                                                             kernel_m8 mask, kernel_v8 x)
+{
+    kernel_v8 r = kernel_v8_set1(0.0);
+    int i;
+    if (__builtin_expect(!kernel_m8_any(mask), 1))
+        return r;
+    for (i = 0; i < 8; ++i)
+        if (mask[i])
+            r[i] = function(x[i]);
+    return r;
+}
+
+KERNEL_MATH_ABI_8 static inline kernel_v8 kernel_v8_lanewise2(
+    double (*function)(double, double), kernel_m8 mask, kernel_v8 x, kernel_v8 y)
+{
+    kernel_v8 r = kernel_v8_set1(0.0);
+    int i;
+    if (__builtin_expect(!kernel_m8_any(mask), 1))
+        return r;
+    for (i = 0; i < 8; ++i)
+        if (mask[i])
+            r[i] = function(x[i], y[i]);
+    return r;
+}
+
+/* The generic names of a kernel's vector path, written once in its source and compiled once
+ * per width: with KERNEL_VEC_WIDTH defined as 4 or 8 where they are used, kernel_vec is
+ * kernel_v4 or kernel_v8, kernel_vec_load kernel_v4_load or kernel_v8_load, and so on;
+ * KERNEL_VEC_NAME(f) is f_lanes4 or f_lanes8. */
+#define KERNEL_VEC_PASTE_(prefix, width, suffix) prefix##width##suffix
+#define KERNEL_VEC_PASTE(prefix, width, suffix) KERNEL_VEC_PASTE_(prefix, width, suffix)
+#define KERNEL_VEC_NAME(name) KERNEL_VEC_PASTE(name, _lanes, KERNEL_VEC_WIDTH)
+#define KERNEL_VEC_ABI KERNEL_VEC_PASTE(KERNEL_MATH_ABI_, KERNEL_VEC_WIDTH, )
+#define KERNEL_VEC_TARGET KERNEL_VEC_PASTE(KERNEL_MATH_TARGET_, KERNEL_VEC_WIDTH, )
+#define kernel_vec KERNEL_VEC_PASTE(kernel_v, KERNEL_VEC_WIDTH, )
+#define kernel_mask KERNEL_VEC_PASTE(kernel_m, KERNEL_VEC_WIDTH, )
+#define kernel_vec_load KERNEL_VEC_PASTE(kernel_v, KERNEL_VEC_WIDTH, _load)
+#define kernel_vec_store KERNEL_VEC_PASTE(kernel_v, KERNEL_VEC_WIDTH, _store)
+#define kernel_vec_store4 KERNEL_VEC_PASTE(kernel_v, KERNEL_VEC_WIDTH, _store4)
+#define kernel_vec_put4 KERNEL_VEC_PASTE(kernel_v, KERNEL_VEC_WIDTH, _put4)
+#define kernel_vec_set1 KERNEL_VEC_PASTE(kernel_v, KERNEL_VEC_WIDTH, _set1)
+#define kernel_vec_select KERNEL_VEC_PASTE(kernel_v, KERNEL_VEC_WIDTH, _select)
+#define kernel_vec_sin KERNEL_VEC_PASTE(kernel_v, KERNEL_VEC_WIDTH, _sin)
+#define kernel_vec_cos KERNEL_VEC_PASTE(kernel_v, KERNEL_VEC_WIDTH, _cos)
+#define kernel_vec_atan2 KERNEL_VEC_PASTE(kernel_v, KERNEL_VEC_WIDTH, _atan2)
+#define kernel_vec_sqrt KERNEL_VEC_PASTE(kernel_v, KERNEL_VEC_WIDTH, _sqrt)
+#define kernel_vec_sign KERNEL_VEC_PASTE(kernel_v, KERNEL_VEC_WIDTH, _sign)
+#define kernel_vec_positive KERNEL_VEC_PASTE(kernel_v, KERNEL_VEC_WIDTH, _positive)
+#define kernel_vec_negative KERNEL_VEC_PASTE(kernel_v, KERNEL_VEC_WIDTH, _negative)
+#define kernel_vec_lanewise1 KERNEL_VEC_PASTE(kernel_v, KERNEL_VEC_WIDTH, _lanewise1)
+#define kernel_vec_lanewise2 KERNEL_VEC_PASTE(kernel_v, KERNEL_VEC_WIDTH, _lanewise2)
+#define kernel_mask_set1 KERNEL_VEC_PASTE(kernel_m, KERNEL_VEC_WIDTH, _set1)
+
+/* The last `count` (< lanes) states of a batch, `stride` values each, padded to `lanes`
+ * states with copies of the last one: the vector path computes a tail as it computes any
+ * states, so a state's result does not depend on its place in the batch. */
+static inline void kernel_pad_tail(size_t lanes, size_t count, size_t stride,
+                                   const double *from, double *to)
 {
     size_t i;
-    for (i = 0; i < KERNEL_MATH_LANES * stride; ++i)
+    for (i = 0; i < lanes * stride; ++i)
         to[i] = from[i < count * stride ? i : (count - 1) * stride + i % stride];
 }
 
