@@ -8,8 +8,9 @@ For each model it prints the time per call from Python (kr16_models, Pinocchio o
 the numpy reference; ours also with ``out=`` and beside the floor, a compiled call that parses
 the same arguments and does nothing), the time per state of kr16_models's batch call, and the speed-up of a
 batch split over two threads, each beside its target, and, for a batch figure short of its
-target, the operations per cycle it reaches. The ``lanes`` section times the batches four states
-per vector against the same batches one state at a time. The ``ikine`` section times the closed-form
+target, the operations per cycle it reaches. The ``lanes`` section times the batches at the
+CPU's width (eight states per vector with AVX-512, four with AVX2) against the same batches one
+state at a time, and against four per vector where the CPU takes eight. The ``ikine`` section times the closed-form
 inverse kinematics (all solutions) beside the numeric solver and, if it is installed,
 roboticstoolbox-python's ``ikine_LM`` on the same arm. See ``benchmarks/README.md``.
 """
