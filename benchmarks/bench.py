@@ -253,13 +253,20 @@ def states(robot, count, rng):
 
 
 def machine():
-    """CPU model name (Linux), else ``platform.processor()``."""
+    """CPU model name and the vector extensions the kernels use (Linux: /proc/cpuinfo), else
+    ``platform.processor()``."""
     try:
         with open("/proc/cpuinfo") as cpuinfo:
-            return next(line.split(":", 1)[1].strip() for line in cpuinfo
-                        if line.startswith("model name"))
+            lines = cpuinfo.readlines()
+        name = next(line.split(":", 1)[1].strip() for line in lines
+                    if line.startswith("model name"))
     except (OSError, StopIteration):
         return platform.processor() or "unknown CPU"
+    flags = next((set(line.split(":", 1)[1].split()) for line in lines
+                  if line.startswith("flags")), set())
+    vector = ("AVX-512 (F, DQ)" if {"avx512f", "avx512dq"} <= flags
+              else "AVX2, no AVX-512" if "avx2" in flags else "no AVX2")
+    return f"{name} ({vector})"
 
 
 def verdict(met):
