@@ -34,7 +34,19 @@ class KernelPrinter(C99CodePrinter):
     the double nearest its value: C99 defines no ``M_PI``, and a literal costs no operation.
     """
 
+    def __init__(self, settings=None):
+        super().__init__(settings)
+        self._symbols = {}  # the text of each symbol printed so far (its name, as SymPy's)
+
     def _print(self, expr, **kwargs):
+        if expr.__class__ is sp.Symbol:
+            # The most printed node: its text is SymPy's, found once (the printer's lookup of
+            # a method by class, the reserved words and dereference checks at every use were
+            # a tenth of the C printing).
+            text = self._symbols.get(expr)
+            if text is None:
+                text = self._symbols[expr] = super()._print(expr, **kwargs)
+            return text
         if isinstance(expr, _NUMERIC_NODES) and expr.is_number:
             return self._print_Float(sp.Float(sp.N(expr, 30), 30))
         if isinstance(expr, sp.Mul):

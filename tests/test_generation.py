@@ -1244,6 +1244,23 @@ def test_kernel_printer_text_is_doprint():
         printer.text(sp.re(sp.Symbol("w")))  # no C form, as doprint says
 
 
+def test_kernel_printer_prints_each_symbol_as_sympy_does():
+    """The C printer keeps the text of each symbol it printed; that text is SymPy's C99
+    printer's, also for a C keyword (SymPy appends its suffix) and a dereferenced symbol, and
+    the same at every use, alone or inside an expression."""
+    from sympy.printing.c import C99CodePrinter
+
+    x, keyword, pointer = sp.Symbol("x1"), sp.Symbol("double"), sp.Symbol("p")
+    for settings in (None, {"dereference": {pointer}}):
+        ours, sympys = KernelPrinter(settings), C99CodePrinter(settings)
+        for _ in range(2):
+            for symbol in (x, keyword, pointer):
+                assert ours.text(symbol) == sympys.doprint(symbol), (symbol, settings)
+            assert ours.text(keyword * x + pointer) == sympys.doprint(keyword * x + pointer)
+        assert set(ours._symbols) == {x, keyword, pointer}
+    assert KernelPrinter().text(keyword) == "double_"
+
+
 def test_direct_float_facts_are_sympys():
     """Under direct_float_facts a Float's zero, sign and finiteness are what SymPy's assumptions
     say, and the properties are SymPy's again on leaving, also after an error."""
