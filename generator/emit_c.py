@@ -299,7 +299,8 @@ class NoVectorForm(NotImplementedError):
 #: The C types of the vector path, by the kind of a value: one per lane ("vector"), the
 #: outcome of a comparison per lane ("mask"), shared by the states ("scalar"), a shared
 #: comparison ("flag", a double 0 or 1 as the scalar kernels hold it).
-_VECTOR_TYPES = {"vector": "kernel_vec", "mask": "kernel_mask", "scalar": "double", "flag": "double"}
+_VECTOR_TYPES = {"vector": "kernel_vec", "mask": "kernel_mask", "scalar": "double",
+                 "flag": "double"}
 _BOOLEANS = (sp.core.relational.Relational, sp.And, sp.Or, sp.Not, sp.Xor,
              sp.logic.boolalg.BooleanAtom)
 #: A placeholder of an argument in the scalar text of a call (see VectorPrinter._lanewise).

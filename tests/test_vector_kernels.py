@@ -262,6 +262,46 @@ def test_batch_equals_a_loop_of_single_state_calls(robot, kernel, single_state_l
             assert same_bits(ours[place], expected[0]).all(), (kernel, place)
 
 
+#: General kernels, many sums of products each, whose batches the GNU C build below checks.
+GNU_KERNELS = ("inertia", "coriolis", "rne")
+#: States of that check: not a multiple of 4 or 8.
+GNU_STATES = 2003
+
+
+@pytest.mark.skipif(not glibc_with_libmvec(), reason="the vector path needs libmvec (glibc >= 2.35)")
+@pytest.mark.parametrize("compiler", C_COMPILERS)
+def test_a_gnu_c_build_with_contraction_allowed_fuses_nothing(compiler, tmp_path):
+    """Built as GNU C with contraction of multiply and add allowed (-std=gnu11
+    -ffp-contract=fast, what GCC's default dialect does where the target has FMA, as the
+    AVX-512 path's has), a batch still equals its single-state calls bit for bit: kernel_math.h
+    turns contraction off for the kernels. The KR16's general M, C and rne, on states of the
+    path checks, called through ctypes."""
+    folder = ROOT / "generated" / "kr16"
+    library = tmp_path / "kernels.so"
+    compile_c(compiler, [folder / f"{kernel}.c" for kernel in GNU_KERNELS], library, [folder],
+              libmvec=True, flags=["-std=gnu11", "-ffp-contract=fast", "-O3", "-shared",
+                                   "-fPIC"])
+    compiled = ctypes.CDLL(str(library))
+    pointer = ctypes.POINTER(ctypes.c_double)
+    for kernel in GNU_KERNELS:
+        described = layout("kr16")[kernel]
+        arguments = kernel_inputs("kr16", kernel, GNU_STATES)
+        (output,) = described["outputs"]
+        size = int(np.prod(output["shape"]))
+        batched = np.full((GNU_STATES, size), -7.0)
+        compiled[f"kr16_{kernel}_batch"](
+            ctypes.c_size_t(GNU_STATES), *(a.ctypes.data_as(pointer) for a in arguments),
+            batched.ctypes.data_as(pointer))
+        single = np.full((GNU_STATES, size), -7.0)
+        function = compiled[f"kr16_{kernel}"]
+        for k in range(GNU_STATES):
+            function(*((a[k] if a.ndim == 2 else a).ctypes.data_as(pointer) for a in arguments),
+                     single[k].ctypes.data_as(pointer))
+        differ = ~same_bits(batched, single)
+        assert not differ.any(), (f"{kernel}: {np.flatnonzero(differ.any(axis=1)).size} of "
+                                  f"{GNU_STATES} states differ from the single-state calls")
+
+
 #: States of a regressor batch larger than kernel_math.h's KERNEL_MATH_STREAM_BYTES (8 MiB:
 #: 2081 states of a 6-joint arm), not a multiple of 4.
 STREAMED_STATES = 2603

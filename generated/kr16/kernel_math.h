@@ -35,6 +35,17 @@
 #ifndef KERNEL_MATH_H
 #define KERNEL_MATH_H
 
+/* Every path rounds each operation as written: no multiply and add fused into one (FMA),
+ * whatever the dialect or the flags of the build. GNU C (GCC's default dialect) fuses them
+ * where the target has FMA, as the AVX-512 functions below do, and clang does in any dialect;
+ * a batch would then differ from the single-state calls in the last bits. So the kernels
+ * that include this header are compiled with contraction off, as GCC compiles ISO C. */
+#if defined(__clang__)
+#pragma STDC FP_CONTRACT OFF
+#elif defined(__GNUC__)
+#pragma GCC optimize("fp-contract=off")
+#endif
+
 #include <math.h>
 
 /* The values per call of the helpers. */
@@ -137,10 +148,10 @@ __attribute__((constructor)) static void kernel_math_choose_path(void)
  * A kernel_v4 holds one intermediate of four states (lane i: state i); a kernel_m4 the
  * outcome of a comparison (all bits set where it holds). The arithmetic of the kernels is
  * written with the operators of GCC's vector extension, which round each lane as the scalar
- * operation rounds it (no contraction into fused multiply-adds: the build is ISO C, and the
- * target is AVX2 without FMA), so each lane equals the scalar kernel on its state bit for
- * bit. sqrt is correctly rounded in both; sin, cos and atan2 are libmvec's, as in the
- * helpers above; any other function of <math.h> is called lane by lane. */
+ * operation rounds it (no contraction into fused multiply-adds: see the top of this file),
+ * so each lane equals the scalar kernel on its state bit for bit. sqrt is correctly rounded
+ * in both; sin, cos and atan2 are libmvec's, as in the helpers above; any other function of
+ * <math.h> is called lane by lane. */
 typedef double kernel_v4 __attribute__((vector_size(32)));
 typedef long long kernel_m4 __attribute__((vector_size(32)));
 
