@@ -271,11 +271,11 @@ GNU_STATES = 2003
 @pytest.mark.skipif(not glibc_with_libmvec(), reason="the vector path needs libmvec (glibc >= 2.35)")
 @pytest.mark.parametrize("compiler", C_COMPILERS)
 def test_a_gnu_c_build_with_contraction_allowed_fuses_nothing(compiler, tmp_path):
-    """Built as GNU C with contraction of multiply and add allowed (-std=gnu11
-    -ffp-contract=fast, what GCC's default dialect does where the target has FMA, as the
-    AVX-512 path's has), a batch still equals its single-state calls bit for bit: kernel_math.h
-    turns contraction off for the kernels. The KR16's general M, C and rne, on states of the
-    path checks, called through ctypes."""
+    """Built as GNU C with multiply and add allowed to fuse (-std=gnu11 -ffp-contract=fast;
+    GCC's default dialect fuses them wherever the target has FMA, as the AVX-512 path's
+    target has), a batch still equals its single-state calls bit for bit: kernel_math.h turns
+    contraction off for the kernels (without it, every state of M differed). The KR16's
+    general M, C and rne, on states of the path checks, called through ctypes."""
     folder = ROOT / "generated" / "kr16"
     library = tmp_path / "kernels.so"
     compile_c(compiler, [folder / f"{kernel}.c" for kernel in GNU_KERNELS], library, [folder],
