@@ -120,6 +120,12 @@ def ccode(expr) -> str:
     return _PRINTER.text(expr)
 
 
+def source_name(kernel) -> str:
+    """The name of a kernel's C file (which its vector section includes again, once per
+    width)."""
+    return f"{kernel.name}.c"
+
+
 def c_name(robot: str, kernel: str) -> str:
     return f"{robot}_{kernel}"
 
@@ -715,7 +721,7 @@ def _source(robot: str, code, banner: str, statements: list, notes=(),
                   f"        {name}_one_avx2({call});", "        return;", "    }", "#endif"]
     lines += [f"    {give}{name}_one({call});", "}", ""]
     if vector:
-        lines += _vector_passes(f"{kernel.name}.c")
+        lines += _vector_passes(source_name(kernel))
     lines += [signature(robot, code, True), "{"]
     if vector:
         lines.append("#if KERNEL_MATH_AVX2")
@@ -753,7 +759,7 @@ def kernel_source(robot: str, code: Straightline, banner: str) -> tuple:
     text = _source(robot, code, banner, body(code, printed),
                    [f"Operations after CSE: {code.operation_count}."],
                    _vector_statements(code, lambda: vector_body(code, printed=printed)))
-    return f"{code.kernel.name}.c", text
+    return source_name(code.kernel), text
 
 
 def header(robot: str, codes, banner: str) -> tuple:
@@ -862,7 +868,7 @@ def forward_dynamics_source(robot: str, code: ForwardDynamics, banner: str) -> t
         "    }",
         "    return 0;",
     ]
-    return f"{code.kernel.name}.c", _source(
+    return source_name(code.kernel), _source(
         robot, code, banner, statements,
         vector_statements=_vector_statements(code, lambda: _forward_dynamics_vector(code, printed)))
 
