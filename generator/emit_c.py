@@ -686,10 +686,10 @@ def _source(robot: str, code, banner: str, statements: list, notes=(),
     includes = [f'#include "{robot}.h"']
     # With the header, the single-state statements are compiled twice: as they are (the
     # portable path) and for AVX2, taken where the CPU has it (kernel_math.h).
-    clone = uses_math_header(code) or vector_statements is not None
+    vector = vector_statements is not None
+    clone = uses_math_header(code) or vector
     if clone:
         includes.append(f'#include "{MATH_HEADER}"')
-    vector = vector_statements is not None
     lines = [banner] + (["#ifndef KERNEL_VEC_WIDTH"] if vector else [])
     lines += [*includes, "", "#include <math.h>", "", "/*"]
     lines += [f" * {line}".rstrip() for line in kernel.doc.strip().splitlines()]
