@@ -776,7 +776,8 @@ class ForwardDynamics:
     """The forward-dynamics kernel: qdd = M(q)^-1 (tau - rne(q, qd, 0, f_ext)).
 
     M and the torques at qdd = 0 go through one CSE, so that they share their trigonometric
-    values and subexpressions; a Cholesky factorisation of M then solves for qdd in C. It has
+    values and subexpressions; an L D L^T factorisation of M then solves for qdd in C
+    (:func:`_ldl_solve`). It has
     the interface of an optimised kernel (``kernel``, ``operation_count``) so that the header,
     the Cython wrappers and the manifest treat it like any other.
     """
@@ -811,10 +812,10 @@ class ForwardDynamics:
                             "or not positive definite"),)
         self.kernel = Kernel(
             name, ("Forward dynamics: qdd = M(q)^-1 (tau - C(q, qd) qd - Q(q) - friction + "
-                   "J^T f_ext),\nby a Cholesky solve of M(q) qdd = tau - rne(q, qd, 0, f_ext)."
+                   "J^T f_ext),\nby an L D L^T solve of M(q) qdd = tau - rne(q, qd, 0, f_ext)."
                    if wrench else
                    "Forward dynamics without a wrench on the tool: qdd = M(q)^-1 (tau - C(q, qd) "
-                   "qd - Q(q) - friction),\nby a Cholesky solve of M(q) qdd = tau - "
+                   "qd - Q(q) - friction),\nby an L D L^T solve of M(q) qdd = tau - "
                    "rne(q, qd, 0) (what accel computes when f_ext is left out).") +
             "".join("\n" + line for line in rne.doc.splitlines() if line.startswith("Specialised")),
             inputs, outputs, left_out=rne.left_out.replace("rne", "accel", 1),
@@ -828,9 +829,55 @@ class ForwardDynamics:
     @property
     def operation_count(self) -> int:
         n = self.n
-        cholesky = n * (n + 1) * (2 * n + 1) // 6 + n * n  # multiply-adds, divisions, sqrt
-        substitutions = 2 * n * n
-        return self.terms.operation_count + cholesky + substitutions + n
+        # L D L^T: (i + 1)^2 multiplications, subtractions and one division in row i;
+        # then n (n - 1) multiply-subtracts each way and n products by 1/D (_ldl_solve).
+        factorisation = n * (n + 1) * (2 * n + 1) // 6
+        substitutions = 2 * n * n - n
+        return self.terms.operation_count + factorisation + substitutions + n
+
+
+def _ldl_solve(n: int, value: str, x: str) -> list:
+    """The statements that solve M x = b for ``x`` (holding b on entry) with M in ``L`` (row
+    major, its lower triangle read), values of C type ``value`` (``double``, or ``kernel_vec``
+    for the vector path, operation for operation the same): M = L D L^T, L unit lower
+    triangular, computed row by row in place below the diagonal with 1/D on the diagonal;
+    then L y = b, z = D^-1 y and L^T x = z. No square root, and one division per row, off the
+    substitutions: the sqrt and the division of each row of a Cholesky factorisation, and
+    the division of each row of both substitutions, were a chain of long-latency operations
+    that set the time of a single state. M is positive definite exactly when every pivot D
+    is positive: the scalar kernel returns 1 with NaN in ``x`` at the first that is not, the
+    vector path records the lane in ``singular`` and runs on."""
+    scalar = value == "double"
+    not_positive = ([
+        "        if (!(d > 0.0)) {",
+        f"            for (int k = 0; k < {n}; ++k) {x}[k] = NAN;",
+        "            return 1;",
+        "        }",
+    ] if scalar else ["        singular |= ~(d > 0.0);"])
+    return [
+        "    /* M = L D L^T in place (L below the diagonal, 1/D on it; row[j] = L[i][j] D[j]), */",
+        "    /* then L y = b, z = D^-1 y and L^T x = z. */",
+        f"    for (int i = 0; i < {n}; ++i) {{",
+        f"        {value} row[{n}];",
+        "        for (int j = 0; j < i; ++j) {",
+        f"            {value} s = L[i * {n} + j];",
+        f"            for (int k = 0; k < j; ++k) s -= row[k] * L[j * {n} + k];",
+        "            row[j] = s;",
+        f"            L[i * {n} + j] = s * L[j * {n} + j];",
+        "        }",
+        f"        {value} d = L[i * {n} + i];",
+        f"        for (int k = 0; k < i; ++k) d -= row[k] * L[i * {n} + k];",
+        *not_positive,
+        f"        L[i * {n} + i] = 1.0 / d;",
+        "    }",
+        f"    for (int i = 1; i < {n}; ++i)",
+        f"        for (int k = 0; k < i; ++k) {x}[i] -= L[i * {n} + k] * {x}[k];",
+        f"    for (int i = {n} - 1; i >= 0; --i) {{",
+        f"        {value} s = {x}[i] * L[i * {n} + i];",
+        f"        for (int k = i + 1; k < {n}; ++k) s -= L[k * {n} + i] * {x}[k];",
+        f"        {x}[i] = s;",
+        "    }",
+    ]
 
 
 def forward_dynamics_source(robot: str, code: ForwardDynamics, banner: str) -> tuple:
@@ -840,32 +887,7 @@ def forward_dynamics_source(robot: str, code: ForwardDynamics, banner: str) -> t
     statements += body(code.terms, printed)
     statements += [
         f"    for (int i = 0; i < {n}; ++i) qdd[i] = tau[i] - h[i];",
-        "    /* M = L L^T in place (lower triangle), then L y = b and L^T x = y. */",
-        f"    for (int j = 0; j < {n}; ++j) {{",
-        f"        double d = L[j * {n} + j];",
-        f"        for (int k = 0; k < j; ++k) d -= L[j * {n} + k] * L[j * {n} + k];",
-        "        if (!(d > 0.0)) {",
-        f"            for (int i = 0; i < {n}; ++i) qdd[i] = NAN;",
-        "            return 1;",
-        "        }",
-        "        d = sqrt(d);",
-        f"        L[j * {n} + j] = d;",
-        f"        for (int i = j + 1; i < {n}; ++i) {{",
-        f"            double s = L[i * {n} + j];",
-        f"            for (int k = 0; k < j; ++k) s -= L[i * {n} + k] * L[j * {n} + k];",
-        f"            L[i * {n} + j] = s / d;",
-        "        }",
-        "    }",
-        f"    for (int i = 0; i < {n}; ++i) {{",
-        "        double s = qdd[i];",
-        f"        for (int k = 0; k < i; ++k) s -= L[i * {n} + k] * qdd[k];",
-        f"        qdd[i] = s / L[i * {n} + i];",
-        "    }",
-        f"    for (int i = {n} - 1; i >= 0; --i) {{",
-        "        double s = qdd[i];",
-        f"        for (int k = i + 1; k < {n}; ++k) s -= L[k * {n} + i] * qdd[k];",
-        f"        qdd[i] = s / L[i * {n} + i];",
-        "    }",
+        *_ldl_solve(n, "double", "qdd"),
         "    return 0;",
     ]
     return source_name(code.kernel), _source(
@@ -875,7 +897,7 @@ def forward_dynamics_source(robot: str, code: ForwardDynamics, banner: str) -> t
 
 def _forward_dynamics_vector(code: ForwardDynamics, printed: dict | None = None) -> list:
     """The statements of :func:`forward_dynamics_source` over the states of a vector: the same
-    Cholesky solve, operation for operation, on ``kernel_vec`` values. A state whose M(q) is not
+    L D L^T solve (:func:`_ldl_solve`), operation for operation, on ``kernel_vec`` values. A state whose M(q) is not
     positive definite runs on (its lane computes NaN or garbage, which stays in its lane) and
     gets NaN at the end, as the scalar kernel returns it early."""
     n = code.n
@@ -885,29 +907,7 @@ def _forward_dynamics_vector(code: ForwardDynamics, printed: dict | None = None)
     statements += vector_body(code.terms, local=("L", "h"), printed=printed)
     statements += [
         f"    for (int i = 0; i < {n}; ++i) x[i] = kernel_vec_load(tau + i, {n}) - h[i];",
-        "    /* M = L L^T in place (lower triangle), then L y = b and L^T x = y. */",
-        f"    for (int j = 0; j < {n}; ++j) {{",
-        f"        kernel_vec d = L[j * {n} + j];",
-        f"        for (int k = 0; k < j; ++k) d -= L[j * {n} + k] * L[j * {n} + k];",
-        "        singular |= ~(d > 0.0);",
-        "        d = kernel_vec_sqrt(d);",
-        f"        L[j * {n} + j] = d;",
-        f"        for (int i = j + 1; i < {n}; ++i) {{",
-        f"            kernel_vec s = L[i * {n} + j];",
-        f"            for (int k = 0; k < j; ++k) s -= L[i * {n} + k] * L[j * {n} + k];",
-        f"            L[i * {n} + j] = s / d;",
-        "        }",
-        "    }",
-        f"    for (int i = 0; i < {n}; ++i) {{",
-        "        kernel_vec s = x[i];",
-        f"        for (int k = 0; k < i; ++k) s -= L[i * {n} + k] * x[k];",
-        f"        x[i] = s / L[i * {n} + i];",
-        "    }",
-        f"    for (int i = {n} - 1; i >= 0; --i) {{",
-        "        kernel_vec s = x[i];",
-        f"        for (int k = i + 1; k < {n}; ++k) s -= L[k * {n} + i] * x[k];",
-        f"        x[i] = s / L[i * {n} + i];",
-        "    }",
+        *_ldl_solve(n, "kernel_vec", "x"),
         f"    for (int i = 0; i < {n}; ++i)",
         f"        kernel_vec_store(qdd + i, {n}, kernel_vec_select(singular, kernel_vec_set1(NAN), "
         "x[i]));",

@@ -54,7 +54,7 @@ STATES = 100_003
 PATH_STATES = 20_003
 #: Vector path against portable path, relative to the largest |value| of the output in the same
 #: state: libmvec's 4 ulp (9e-16 relative) carried through up to a few thousand operations, a
-#: Cholesky solve of M(q) (accel), and the inverse kinematics near its singularities, where a
+#: L D L^T solve of M(q) (accel), and the inverse kinematics near its singularities, where a
 #: solution's angles are ill-conditioned (measured on the KR16: 8e-12; every other model
 #: within 1e-12). Within 1e-3 of the wrist singularity the inverse kinematics' bound is
 #: multiplied by the wrist's conditioning (:func:`_wrist_conditioning`): the UR5 measured

@@ -9,7 +9,7 @@
 
 /*
  * Forward dynamics without a wrench on the tool: qdd = M(q)^-1 (tau - C(q, qd) qd - Q(q) - friction),
- * by a Cholesky solve of M(q) qdd = tau - rne(q, qd, 0) (what accel computes when f_ext is left out).
+ * by an L D L^T solve of M(q) qdd = tau - rne(q, qd, 0) (what accel computes when f_ext is left out).
  * Specialised on the description's parameters, gravity (compiled in).
  *
  *   in  q[6] (6, row-major, per state): joint positions (rad or m)
@@ -359,31 +359,30 @@ static inline KERNEL_MATH_INLINE int kr16_arc_hw_accel_no_wrench_nominal_one(con
     h[4] = 1.12908*qd5 + t296 - 4.85*((qd5) < 0 ? 1.0 : 0.0) + 4.85*((qd5) > 0 ? 1.0 : 0.0);
     h[5] = 0.28812*qd6 - t289 - 2.45*((qd6) < 0 ? 1.0 : 0.0) + 2.45*((qd6) > 0 ? 1.0 : 0.0);
     for (int i = 0; i < 6; ++i) qdd[i] = tau[i] - h[i];
-    /* M = L L^T in place (lower triangle), then L y = b and L^T x = y. */
-    for (int j = 0; j < 6; ++j) {
-        double d = L[j * 6 + j];
-        for (int k = 0; k < j; ++k) d -= L[j * 6 + k] * L[j * 6 + k];
+    /* M = L D L^T in place (L below the diagonal, 1/D on it; row[j] = L[i][j] D[j]), */
+    /* then L y = b, z = D^-1 y and L^T x = z. */
+    for (int i = 0; i < 6; ++i) {
+        double row[6];
+        for (int j = 0; j < i; ++j) {
+            double s = L[i * 6 + j];
+            for (int k = 0; k < j; ++k) s -= row[k] * L[j * 6 + k];
+            row[j] = s;
+            L[i * 6 + j] = s * L[j * 6 + j];
+        }
+        double d = L[i * 6 + i];
+        for (int k = 0; k < i; ++k) d -= row[k] * L[i * 6 + k];
         if (!(d > 0.0)) {
-            for (int i = 0; i < 6; ++i) qdd[i] = NAN;
+            for (int k = 0; k < 6; ++k) qdd[k] = NAN;
             return 1;
         }
-        d = sqrt(d);
-        L[j * 6 + j] = d;
-        for (int i = j + 1; i < 6; ++i) {
-            double s = L[i * 6 + j];
-            for (int k = 0; k < j; ++k) s -= L[i * 6 + k] * L[j * 6 + k];
-            L[i * 6 + j] = s / d;
-        }
+        L[i * 6 + i] = 1.0 / d;
     }
-    for (int i = 0; i < 6; ++i) {
-        double s = qdd[i];
-        for (int k = 0; k < i; ++k) s -= L[i * 6 + k] * qdd[k];
-        qdd[i] = s / L[i * 6 + i];
-    }
+    for (int i = 1; i < 6; ++i)
+        for (int k = 0; k < i; ++k) qdd[i] -= L[i * 6 + k] * qdd[k];
     for (int i = 6 - 1; i >= 0; --i) {
-        double s = qdd[i];
+        double s = qdd[i] * L[i * 6 + i];
         for (int k = i + 1; k < 6; ++k) s -= L[k * 6 + i] * qdd[k];
-        qdd[i] = s / L[i * 6 + i];
+        qdd[i] = s;
     }
     return 0;
 }
@@ -786,28 +785,27 @@ KERNEL_VEC_ABI static inline void KERNEL_VEC_NAME(kr16_arc_hw_accel_no_wrench_no
     h[4] = 1.12908*qd5 + t296 - 4.85*kernel_vec_negative(qd5) + 4.85*kernel_vec_positive(qd5);
     h[5] = 0.28812*qd6 - t289 - 2.45*kernel_vec_negative(qd6) + 2.45*kernel_vec_positive(qd6);
     for (int i = 0; i < 6; ++i) x[i] = kernel_vec_load(tau + i, 6) - h[i];
-    /* M = L L^T in place (lower triangle), then L y = b and L^T x = y. */
-    for (int j = 0; j < 6; ++j) {
-        kernel_vec d = L[j * 6 + j];
-        for (int k = 0; k < j; ++k) d -= L[j * 6 + k] * L[j * 6 + k];
-        singular |= ~(d > 0.0);
-        d = kernel_vec_sqrt(d);
-        L[j * 6 + j] = d;
-        for (int i = j + 1; i < 6; ++i) {
-            kernel_vec s = L[i * 6 + j];
-            for (int k = 0; k < j; ++k) s -= L[i * 6 + k] * L[j * 6 + k];
-            L[i * 6 + j] = s / d;
-        }
-    }
+    /* M = L D L^T in place (L below the diagonal, 1/D on it; row[j] = L[i][j] D[j]), */
+    /* then L y = b, z = D^-1 y and L^T x = z. */
     for (int i = 0; i < 6; ++i) {
-        kernel_vec s = x[i];
-        for (int k = 0; k < i; ++k) s -= L[i * 6 + k] * x[k];
-        x[i] = s / L[i * 6 + i];
+        kernel_vec row[6];
+        for (int j = 0; j < i; ++j) {
+            kernel_vec s = L[i * 6 + j];
+            for (int k = 0; k < j; ++k) s -= row[k] * L[j * 6 + k];
+            row[j] = s;
+            L[i * 6 + j] = s * L[j * 6 + j];
+        }
+        kernel_vec d = L[i * 6 + i];
+        for (int k = 0; k < i; ++k) d -= row[k] * L[i * 6 + k];
+        singular |= ~(d > 0.0);
+        L[i * 6 + i] = 1.0 / d;
     }
+    for (int i = 1; i < 6; ++i)
+        for (int k = 0; k < i; ++k) x[i] -= L[i * 6 + k] * x[k];
     for (int i = 6 - 1; i >= 0; --i) {
-        kernel_vec s = x[i];
+        kernel_vec s = x[i] * L[i * 6 + i];
         for (int k = i + 1; k < 6; ++k) s -= L[k * 6 + i] * x[k];
-        x[i] = s / L[i * 6 + i];
+        x[i] = s;
     }
     for (int i = 0; i < 6; ++i)
         kernel_vec_store(qdd + i, 6, kernel_vec_select(singular, kernel_vec_set1(NAN), x[i]));

@@ -995,7 +995,7 @@ def ikine(T, q_ref, base, tool):
 def accel(q, qd, tau, f_ext, parameters, gravity, base, tool, *, out=None):
     """Forward dynamics: qdd = M(q)^-1 (tau - C(q, qd) qd - Q(q) - friction + J^T f_ext),
 
-    by a Cholesky solve of M(q) qdd = tau - rne(q, qd, 0, f_ext).
+    by an L D L^T solve of M(q) qdd = tau - rne(q, qd, 0, f_ext).
 
     Parameters
     ----------
@@ -1090,7 +1090,7 @@ def accel(q, qd, tau, f_ext, parameters, gravity, base, tool, *, out=None):
 def accel_no_wrench(q, qd, tau, parameters, gravity, *, out=None):
     """Forward dynamics without a wrench on the tool: qdd = M(q)^-1 (tau - C(q, qd) qd - Q(q) - friction),
 
-    by a Cholesky solve of M(q) qdd = tau - rne(q, qd, 0) (what accel computes when f_ext is left out).
+    by an L D L^T solve of M(q) qdd = tau - rne(q, qd, 0) (what accel computes when f_ext is left out).
 
     Parameters
     ----------
@@ -1912,7 +1912,7 @@ def ikine_nominal(T, q_ref):
 def accel_nominal(q, qd, tau, f_ext=None, *, out=None):
     """Forward dynamics: qdd = M(q)^-1 (tau - C(q, qd) qd - Q(q) - friction + J^T f_ext),
 
-    by a Cholesky solve of M(q) qdd = tau - rne(q, qd, 0, f_ext).
+    by an L D L^T solve of M(q) qdd = tau - rne(q, qd, 0, f_ext).
     Specialised on the description's parameters, gravity, base, tool (compiled in).
 
     Parameters
@@ -1988,7 +1988,7 @@ def accel_nominal(q, qd, tau, f_ext=None, *, out=None):
 def accel_no_wrench_nominal(q, qd, tau, *, out=None):
     """Forward dynamics without a wrench on the tool: qdd = M(q)^-1 (tau - C(q, qd) qd - Q(q) - friction),
 
-    by a Cholesky solve of M(q) qdd = tau - rne(q, qd, 0) (what accel computes when f_ext is left out).
+    by an L D L^T solve of M(q) qdd = tau - rne(q, qd, 0) (what accel computes when f_ext is left out).
     Specialised on the description's parameters, gravity (compiled in).
 
     Parameters
@@ -2811,7 +2811,7 @@ cdef class Bound:
     def accel(self, q, qd, tau, f_ext=None, *, out=None):
         """Forward dynamics: qdd = M(q)^-1 (tau - C(q, qd) qd - Q(q) - friction + J^T f_ext),
 
-        by a Cholesky solve of M(q) qdd = tau - rne(q, qd, 0, f_ext).
+        by an L D L^T solve of M(q) qdd = tau - rne(q, qd, 0, f_ext).
         With the parameters, gravity, base, tool bound in this object.
 
         Parameters
@@ -2894,7 +2894,7 @@ cdef class Bound:
     def accel_no_wrench(self, q, qd, tau, *, out=None):
         """Forward dynamics without a wrench on the tool: qdd = M(q)^-1 (tau - C(q, qd) qd - Q(q) - friction),
 
-        by a Cholesky solve of M(q) qdd = tau - rne(q, qd, 0) (what accel computes when f_ext is left out).
+        by an L D L^T solve of M(q) qdd = tau - rne(q, qd, 0) (what accel computes when f_ext is left out).
         With the parameters, gravity bound in this object.
 
         Parameters
