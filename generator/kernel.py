@@ -16,7 +16,9 @@ from functools import cached_property
 
 import sympy as sp
 from sympy.concrete.summations import Sum
-from sympy.core import operations, sorting
+from sympy.core import function as core_function, operations, sorting
+from sympy.core.add import _addsort
+from sympy.core.mul import _mulsort
 from sympy.core.basic import Basic
 from sympy.core.expr import Expr
 from sympy.core.function import Derivative, _coeff_isneg
@@ -257,6 +259,49 @@ def _trig_atoms(expressions) -> set:
     return found
 
 
+def _canonical_rebuild(cls, new):
+    """``cls(*new)`` for a sum or product (``cls`` Add or Mul) whose arguments ``new`` are
+    those of a canonical instance with some replaced, where that is only a new instance of
+    ``new`` in the canonical order; else None (the caller calls the constructor).
+
+    The constructor's ``flatten`` combines like terms (the same term with other coefficients),
+    powers of one base, numbers and numeric powers, splices nested sums or products,
+    distributes a number over a sum of two arguments, and sorts the rest (``Basic.compare``),
+    the number first. When no two arguments of ``new`` share a term (a base), none but a
+    leading one is a number, none is of ``cls`` nor a numeric power nor an order term nor
+    infinite, and the pair (number, sum) is not what results, there is nothing to combine:
+    ``flatten`` returns ``new`` in that order, and so does this, at the cost of the sort and
+    the checks (rebuilding the nodes of a tree with some leaves replaced, as naming the sines
+    and cosines does, was spent mostly in ``flatten``)."""
+    if not all(isinstance(a, Basic) for a in new):
+        return None  # a Python number put in (a mapping to 0): sympified by the constructor
+    number = new[0] if new[0].is_Number else None
+    rest = list(new[1:]) if number is not None else list(new)
+    if number is not None and not number.is_finite:
+        return None
+    seen = set()
+    mul = cls is sp.Mul
+    for a in rest:
+        if (a.is_Atom and not a.is_Symbol) or a.__class__ is cls or a.is_Order \
+                or not a.is_commutative:
+            return None  # a number, I, oo, pi: the constructor folds or places it
+        if a.is_Pow and a.base.is_Number:
+            return None
+        # The part a like term or power would share: a product's term without its number, a
+        # power's base (x and x**2 combine in a product).
+        key = (a.as_base_exp()[0] if mul else a.as_coeff_Mul()[1])
+        if key in seen or (mul and key.is_Number):
+            return None
+        seen.add(key)
+    if mul and number is not None and len(rest) == 1 and rest[0].is_Add:
+        return None  # 2 * (x + y) is distributed (or not, per sympy's ``distribute``)
+    if number is not None and (number.is_zero or number is sp.S.One):
+        return None  # 0 * x, 0 + x, 1 * x: the number goes (or all does)
+    (_mulsort if mul else _addsort)(rest)
+    obj = cls._from_args(([number] if number is not None else []) + rest, True)
+    return cls._exec_constructor_postprocessors(obj)
+
+
 def shared_replacer(mapping: dict, shared: dict | None = None, private=frozenset()):
     """A function ``f`` with ``f(e) == e.xreplace(mapping)`` that visits each node once over
     all the expressions it is given: ``xreplace`` walks the tree, which repeats a
@@ -288,8 +333,14 @@ def shared_replacer(mapping: dict, shared: dict | None = None, private=frozenset
                         # What Mul makes of a zero factor when no factor is infinite, without
                         # asking each whether it is (a query through the whole expression).
                         result = sp.S.Zero
+                    elif new == args:
+                        result = expr
                     else:
-                        result = expr.func(*new) if new != args else expr
+                        result = None
+                        if expr.__class__ is sp.Add or expr.__class__ is sp.Mul:
+                            result = _canonical_rebuild(expr.__class__, new)
+                        if result is None:
+                            result = expr.func(*new)
                 else:
                     result = expr
             entry = done[id(expr)] = (expr, result, common)
@@ -346,8 +397,10 @@ def name_trig(expressions, joint_symbols):
 
 
 #: The modules whose ``ordered`` :func:`memoised_ordering` replaces: SymPy's CSE (the canonical
-#: order of sums and products) and the constructors of And and Or (their arguments' order).
-_ORDERING_MODULES = (cse_main, operations, boolalg)
+#: order of sums and products), the constructors of And and Or (their arguments' order) and of
+#: functions (the order of the numbers of arguments a function takes: each Heaviside built
+#: again ordered its (1, 2), the ints sympified for their sort keys each time).
+_ORDERING_MODULES = (cse_main, operations, boolalg, core_function)
 
 
 _ABSENT = object()
@@ -407,10 +460,15 @@ def memoised_ordering():
             entry = counts[id(e)] = (e, 0.5 if e.is_Float else 1 + sum(map(node_count, e.args)))
         return entry[1]
 
-    canonical_keys = {}
+    canonical_keys, int_keys = {}, {}
 
     def canonical_key(e):
         if not isinstance(e, Basic):
+            if e.__class__ is int:  # by value (an int's id is not its own); True is not 1
+                key = int_keys.get(e)
+                if key is None:
+                    key = int_keys[e] = (sorting._nodes(e), sorting.default_sort_key(e))
+                return key
             return (sorting._nodes(e), sorting.default_sort_key(e))
         entry = canonical_keys.get(id(e))
         if entry is None:
@@ -443,15 +501,80 @@ def memoised_free_symbols():
     if not isinstance(original, property):  # another SymPy: nothing to memoise
         yield
         return
+    memo, basic_rule = {}, {}
+
+    def takes_basic_rule(cls) -> bool:
+        # Found in the classes' dicts (the metaclass of functions has a free_symbols of its
+        # own, which ``cls.free_symbols`` would find first).
+        found = basic_rule.get(cls)
+        if found is None:
+            owner = next(c for c in cls.__mro__ if "free_symbols" in c.__dict__)
+            found = basic_rule[cls] = owner is Basic
+        return found
+
+    def frozen(e):
+        """The free symbols of ``e``: for a class that takes Basic's rule (the union over the
+        arguments), memoised as a frozenset, so that the union over a node's arguments reads
+        theirs without copying them; else the set of the class's own rule."""
+        if not takes_basic_rule(e.__class__):
+            return e.free_symbols
+        entry = memo.get(id(e))
+        if entry is None:
+            entry = memo[id(e)] = (e, frozenset().union(*map(frozen, e.args)))
+        return entry[1]
+
+    memoised = property(lambda self: set(frozen(self)), doc=original.__doc__)
+    with _replaced([(Basic, "free_symbols", memoised)]):
+        yield
+
+
+@contextlib.contextmanager
+def memoised_is_number():
+    """Memoise ``Expr.is_number`` (whether every argument is a number, a walk of the whole
+    expression at each call) while the generator runs: SymPy's ordering of the terms of a sum
+    asks it of every factor of every term, and the C printer of every node it prints. The
+    answer is a pure function of the expression; classes with their own rule (numbers,
+    symbols, ...) keep it: only the time changes."""
+    original = Expr.__dict__.get("is_number")
+    if not isinstance(original, property):  # another SymPy: nothing to memoise
+        yield
+        return
     memo = {}
 
-    def free_symbols(self):
+    def is_number(self):
         entry = memo.get(id(self))
         if entry is None:
-            entry = memo[id(self)] = (self, original.fget(self))
-        return set(entry[1])
+            entry = memo[id(self)] = (self, all(a.is_number for a in self.args))
+        return entry[1]
 
-    with _replaced([(Basic, "free_symbols", property(free_symbols, doc=original.__doc__))]):
+    with _replaced([(Expr, "is_number", property(is_number, doc=original.__doc__))]):
+        yield
+
+
+@contextlib.contextmanager
+def shared_finite_sets():
+    """``FiniteSet`` of Python ints made once per tuple of ints while the generator runs: SymPy
+    builds one for the ``nargs`` of every function it creates (each Heaviside of the friction
+    terms built again, FiniteSet(1, 2): its elements sympified and sorted by their infimum,
+    a few percent of a generation). The set is immutable, so the instances of a function
+    share one equal set; any other FiniteSet is built as SymPy builds it."""
+    from sympy.sets.sets import FiniteSet
+
+    original = FiniteSet.__dict__.get("__new__")
+    if not isinstance(original, staticmethod):  # another SymPy: nothing to share
+        yield
+        return
+    build, made = original.__func__, {}
+
+    def finite_set(cls, *args, **kwargs):
+        if cls is not FiniteSet or kwargs or not all(a.__class__ is int for a in args):
+            return build(cls, *args, **kwargs)
+        found = made.get(args)
+        if found is None:
+            found = made[args] = build(cls, *args)
+        return found
+
+    with _replaced([(FiniteSet, "__new__", staticmethod(finite_set))]):
         yield
 
 
@@ -668,6 +791,38 @@ def direct_number_methods():
 
 
 @contextlib.contextmanager
+def class_iterable():
+    """SymPy's ``iterable(item)`` decided once per class for the CSE's SymPy nodes.
+
+    The CSE asks it of every node it visits, in each of its three walks; for a SymPy
+    expression it looks for an ``_iterable`` attribute, then calls ``iter`` and catches the
+    TypeError: a few percent of a generation. What it answers for an object of a class whose
+    instances have no ``__dict__`` (no ``_iterable`` of their own) depends on the class alone:
+    ``iter`` looks up ``__iter__`` on the type, as does the test on the excluded types. So for
+    such a SymPy object, with the default exclusions, the answer is found once per class; any
+    other item takes SymPy's ``iterable``. Only the time changes."""
+    original = cse_main.__dict__.get("iterable")
+    if original is None or original.__defaults__ is None:
+        yield  # another SymPy: nothing to patch
+        return
+    default_exclude, = original.__defaults__
+    answers = {}
+
+    def iterable(i, exclude=default_exclude):
+        cls = i.__class__
+        if exclude is not default_exclude or not isinstance(i, Basic) or cls.__dictoffset__:
+            return original(i, exclude)
+        answer = answers.get(cls)
+        if answer is None:
+            answer = answers[cls] = original(i)
+        return answer
+
+    iterable.__doc__ = original.__doc__
+    with _replaced([(cse_main, "iterable", iterable)]):
+        yield
+
+
+@contextlib.contextmanager
 def class_precedence():
     """SymPy's ``precedence(item)`` with its lookup done once per class.
 
@@ -756,10 +911,13 @@ def memoised_sympy():
     :func:`memoised_free_symbols`, :func:`memoised_derivatives`, :func:`memoised_term_order`,
     :func:`memoised_minus_sign`), a Float's facts decided directly (:func:`direct_float_facts`),
     the complex value of Floats and Integers and a Float's hash and equality computed directly
-    (:func:`direct_number_methods`), the printers' precedence rule found once per class
-    (:func:`class_precedence`), and the nodes :func:`name_trig` rebuilds shared between
-    kernels (:func:`shared_trig_names`): the same results, in DAG rather than tree time, each
-    computed once. The patches are process-wide while the context lasts
+    (:func:`direct_number_methods`), the printers' precedence rule and the CSE's ``iterable``
+    found once per class (:func:`class_precedence`, :func:`class_iterable`), ``is_number``
+    memoised (:func:`memoised_is_number`), one ``FiniteSet`` per tuple of ints (the numbers of
+    arguments of a function, :func:`shared_finite_sets`), and the nodes :func:`name_trig`
+    rebuilds shared between kernels (:func:`shared_trig_names`), each rebuilt sum and product
+    made without ``flatten`` where it has nothing to combine (:func:`_canonical_rebuild`):
+    the same results, in DAG rather than tree time, each computed once. The patches are process-wide while the context lasts
     (``generate`` runs in it), and undone on leaving it, error or not (:func:`_replaced`).
 
     Every memo is keyed by the expression object (its ``id``, the object held beside its value
@@ -770,8 +928,8 @@ def memoised_sympy():
     regressor. A copy gets its own entry, with the same value, so only the time changes."""
     with memoised_ordering(), memoised_free_symbols(), memoised_derivatives(), \
             memoised_term_order(), memoised_minus_sign(), direct_float_facts(), \
-            direct_number_methods(), class_precedence(), \
-            shared_trig_names():
+            direct_number_methods(), class_precedence(), class_iterable(), \
+            memoised_is_number(), shared_finite_sets(), shared_trig_names():
         yield
 
 

@@ -10,6 +10,7 @@ import dataclasses
 import hashlib
 import io
 import itertools
+import inspect
 import json
 import os
 import subprocess
@@ -19,6 +20,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import sympy as sp
+from sympy.core.parameters import distribute
 from sympy.core.sorting import _node_count, ordered
 from sympy.printing.codeprinter import PrintMethodNotImplementedError
 from sympy.simplify import cse_main
@@ -27,13 +29,14 @@ from kr16_models import generator
 from kr16_models.generator.description import load
 from kr16_models.generator.emit_c import KernelPrinter
 from kr16_models.generator.kernel import (Argument, Kernel, cheapest, count_operations,
-                                          class_precedence, direct_float_facts,
+                                          class_iterable, class_precedence, direct_float_facts,
                                           direct_number_methods,
                                           memoised_derivatives,
-                                          memoised_free_symbols, memoised_minus_sign,
+                                          memoised_free_symbols, memoised_is_number,
+                                          memoised_minus_sign,
                                           memoised_ordering, memoised_sympy, memoised_term_order,
                                           name_trig, numpy_function, shared_replacer,
-                                          shared_trig_names, substituted)
+                                          shared_finite_sets, shared_trig_names, substituted)
 from kr16_models.generator.kinematics import cross, product
 from kr16_models.generator.models import Models
 from kr16_models.generator.pipeline import generate
@@ -1077,6 +1080,7 @@ def test_memos_are_by_identity_and_hold_their_objects():
     lookups = [(memoised_term_order, lambda e: e.sort_key()),
                (memoised_term_order, lambda e: e.as_ordered_terms()),
                (memoised_free_symbols, lambda e: e.free_symbols),
+               (memoised_is_number, lambda e: e.is_number),
                (memoised_derivatives, lambda e: e.diff(x)),
                (memoised_minus_sign, lambda e: e.could_extract_minus_sign()),
                (memoised_ordering, lambda e: _node_count(e)),
@@ -1097,6 +1101,123 @@ def test_memos_are_by_identity_and_hold_their_objects():
     replace = shared_replacer({sp.sin(x): y})
     clear_cache()
     assert replace(sum_of(5)) == sum_of(5).xreplace({sp.sin(x): y})
+
+
+def _rebuild_pool():
+    """Arguments of sums and products, and what to replace in them: like terms, powers of one
+    base, numbers in every place (the identities, a Float one, infinities, I), numeric powers,
+    nested sums and products, functions."""
+    x, y, z = sp.symbols("x y z", real=True)
+    leaves = [x, y, z, 2 * x, -x, x * y, 0.5 * x * y, x ** 2, 1 / x, sp.sqrt(x), sp.sin(x),
+              sp.cos(y), sp.exp(x), sp.exp(y), sp.Heaviside(z), x + y, 2 * x + 1, -y + 0.25 * z,
+              sp.S.Zero, sp.S.One, sp.S.NegativeOne, sp.Integer(2), sp.Float(0.5), sp.Float(1.0),
+              sp.Float(0.0), sp.Rational(1, 3), sp.sqrt(2), sp.pi, sp.I, sp.oo, sp.Pow(2, x),
+              sp.sin(x) ** 2, sp.cos(y) * sp.sin(x)]
+    mappings = [{sp.sin(x): sp.Symbol("s1", real=True), sp.cos(y): sp.Symbol("c2", real=True)},
+                {x: sp.Float(0.158), y: sp.S.Zero}, {x: sp.S.One, z: sp.Float(-2.0)},
+                {x: y}, {x: y + z}, {y: 2 * x * z}, {sp.sin(x): sp.S.Zero},
+                {x: sp.Symbol("t0", real=True), z: sp.Rational(3, 2)}, {x: 0}]
+    return leaves, mappings
+
+
+def test_canonical_rebuild_is_sympys_constructor():
+    """Where _canonical_rebuild makes a sum or product itself, it is what Add or Mul makes of the
+    same arguments, argument for argument in the same order (srepr); it declines (None) where
+    the constructor would combine, fold or distribute, and it does build many."""
+    from kr16_models.generator.kernel import _canonical_rebuild
+
+    rng = np.random.default_rng(5)
+    leaves, _ = _rebuild_pool()
+    built = 0
+    for _ in range(4000):
+        cls = (sp.Add, sp.Mul)[rng.integers(2)]
+        args = tuple(leaves[i] for i in rng.integers(len(leaves), size=rng.integers(2, 5)))
+        if rng.integers(2):  # as the arguments of a canonical node come: that node's own
+            node = cls(*args)
+            if node.__class__ is not cls:
+                continue
+            args = node.args
+        for distributing in (True, False):
+            with distribute(distributing):
+                fast = _canonical_rebuild(cls, args)
+                if fast is not None:
+                    built += 1
+                    assert sp.srepr(fast) == sp.srepr(cls(*args)), (cls, args)
+    assert built > 1000
+
+
+def test_shared_replacer_is_xreplace_built_by_sympys_constructors():
+    """shared_replacer rebuilds each node as SymPy's constructors build it from the replaced
+    arguments (srepr of xreplace, with and without distributing numbers over sums), for
+    replacements that keep the terms apart (trig names) and ones that merge or fold them."""
+    rng = np.random.default_rng(7)
+    leaves, mappings = _rebuild_pool()
+    # Finite under every mapping (no 1/x: shared_replacer takes a zero factor as zero).
+    finite = [e for e in leaves if e not in (sp.oo, sp.I) and not e.has(sp.Pow(leaves[0], -1))]
+    for _ in range(300):
+        terms = [sp.Mul(*(finite[i] for i in rng.integers(len(finite), size=rng.integers(1, 4))))
+                 for _ in range(rng.integers(1, 5))]
+        expr = sp.Add(*terms) * finite[rng.integers(len(finite))] + terms[0] ** 2
+        for mapping in mappings:
+            for distributing in (True, False):
+                with distribute(distributing):
+                    assert (sp.srepr(shared_replacer(mapping)(expr))
+                            == sp.srepr(expr.xreplace(mapping))), (expr, mapping)
+
+
+def test_class_iterable_is_sympys():
+    """Under class_iterable the CSE's iterable gives SymPy's answer for SymPy's nodes, its
+    containers, matrices, and Python objects, with and without exclusions; SymPy's function is
+    back on leaving, also after an error."""
+    from sympy.simplify import cse_main
+
+    x, y = sp.symbols("x y")
+    items = [x, x + y, x * y, sp.sin(x), sp.Integer(3), sp.Float(0.5), sp.Tuple(x, y),
+             sp.Dict({x: y}), sp.FiniteSet(1, 2), sp.ImmutableMatrix([[x, y]]), sp.Eq(x, y),
+             sp.Piecewise((x, x > 0), (y, True)), [x], (x,), {x}, {x: 1}, "x", 3, None,
+             (i for i in range(2)), sp.Add, sp.Lambda(x, x + 1)]
+    original = cse_main.iterable
+
+    def answers():
+        return [(original(i), original(i, exclude=None), original(i, exclude=(sp.Tuple,)))
+                for i in items]
+
+    expected = answers()
+    with class_iterable():
+        assert cse_main.iterable is not original
+        for _ in range(2):  # found, then remembered
+            got = [(cse_main.iterable(i), cse_main.iterable(i, exclude=None),
+                    cse_main.iterable(i, exclude=(sp.Tuple,))) for i in items]
+            assert [g for g, i in zip(got, items) if not inspect.isgenerator(i)] == \
+                [e for e, i in zip(expected, items) if not inspect.isgenerator(i)]
+    assert cse_main.iterable is original
+    with pytest.raises(RuntimeError):
+        with class_iterable():
+            raise RuntimeError
+    assert cse_main.iterable is original
+
+
+def test_shared_finite_sets_are_sympys():
+    """Under shared_finite_sets a FiniteSet of Python ints is SymPy's (elements, order, type)
+    and made once per tuple, so that two functions share their nargs; a set of anything else
+    is SymPy's, built each time; SymPy's constructor is back on leaving, also after an error."""
+    from sympy.sets.sets import FiniteSet
+
+    x = sp.Symbol("x")
+    original = FiniteSet.__dict__["__new__"]
+    cases = [(1, 2), (2, 1), (3,), (0, 5, 2), (x, 1), (sp.Integer(1), 2), (True, 2), (1.5, 2)]
+    expected = [sp.srepr(FiniteSet(*c)) for c in cases]
+    with shared_finite_sets():
+        assert [sp.srepr(FiniteSet(*c)) for c in cases] == expected
+        assert FiniteSet(1, 2) is FiniteSet(1, 2)
+        assert FiniteSet(x, 1) is not FiniteSet(x, 1)
+        assert sp.Heaviside(x + 1).nargs is sp.Heaviside(x + 2).nargs
+        assert sp.Heaviside(x + 1).nargs == FiniteSet(1, 2)
+    assert FiniteSet.__dict__["__new__"] is original
+    with pytest.raises(RuntimeError):
+        with shared_finite_sets():
+            raise RuntimeError
+    assert FiniteSet.__dict__["__new__"] is original
 
 
 def test_product_is_sympys_matrix_product():
