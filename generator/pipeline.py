@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+import gc
 import hashlib
 import json
 import os
@@ -58,9 +60,34 @@ def worth_specialising(specialised, general) -> bool:
     return specialised.operation_count <= general.operation_count
 
 
+#: The first threshold of Python's cyclic garbage collector while a robot is generated: a
+#: collection of the youngest objects after this many more allocations than deallocations
+#: (Python's default is 700), the older generations every 10 and 100 of those, as by default.
+COLLECTION_THRESHOLD = 50_000
+
+
+@contextlib.contextmanager
+def fewer_collections():
+    """The cyclic garbage collector run at :data:`COLLECTION_THRESHOLD` while the context
+    lasts, its thresholds restored on leaving, error or not.
+
+    SymPy's expressions hold no reference cycles, so reference counting frees them; the
+    collector only walks them. A generation allocates millions of nodes and keeps most of
+    them (the memos, the models): at Python's default threshold the KR 16-2 went through 1087
+    collections of the youngest objects, 99 of the middle generation and 8 of the whole heap,
+    1.65 of its 7.7 s (timed with gc.callbacks); at 50000, 14, 1 and none, about 6% of the
+    time, for 149 MB of peak memory instead of 145."""
+    thresholds = gc.get_threshold()
+    gc.set_threshold(COLLECTION_THRESHOLD, *thresholds[1:])
+    try:
+        yield
+    finally:
+        gc.set_threshold(*thresholds)
+
+
 def generate(description: Description, progress: Progress | None = None) -> dict:
     """Return {file name: text} of everything generated/<robot>/ holds, manifest included."""
-    with memoised_sympy():
+    with memoised_sympy(), fewer_collections():
         return _generate(description, progress)
 
 

@@ -1220,6 +1220,33 @@ def test_shared_finite_sets_are_sympys():
     assert FiniteSet.__dict__["__new__"] is original
 
 
+def test_fewer_collections_sets_and_restores_the_collector_thresholds():
+    """Inside fewer_collections the first threshold is COLLECTION_THRESHOLD, the others kept;
+    on leaving, the thresholds are what they were, also after an error; generate runs in it."""
+    import gc
+
+    from kr16_models.generator import pipeline
+
+    before = gc.get_threshold()
+    with pipeline.fewer_collections():
+        assert gc.get_threshold() == (pipeline.COLLECTION_THRESHOLD, *before[1:])
+        assert pipeline.COLLECTION_THRESHOLD > before[0]
+    assert gc.get_threshold() == before
+    with pytest.raises(RuntimeError):
+        with pipeline.fewer_collections():
+            raise RuntimeError
+    assert gc.get_threshold() == before
+    seen = []
+    real = pipeline._generate
+    try:
+        pipeline._generate = lambda description, progress: seen.append(gc.get_threshold())
+        pipeline.generate(None)
+    finally:
+        pipeline._generate = real
+    assert seen == [(pipeline.COLLECTION_THRESHOLD, *before[1:])]
+    assert gc.get_threshold() == before
+
+
 def test_product_is_sympys_matrix_product():
     """product(A, B) is A * B entry for entry, as SymPy builds it (srepr): zeros, Floats whose
     terms share their symbols (summed in the same order), sums and rows or columns of zeros;
