@@ -269,23 +269,41 @@ def _group_lines(group: CallGroup) -> list:
     return lines
 
 
-def body(code: Straightline, printed: dict | None = None) -> list:
+class Printed:
+    """What :func:`body` printed of a kernel, for :func:`vector_body`: its statements with
+    the calls gathered (:func:`gathered_calls`, once for both) and the text of each
+    expression it printed, by the expression's id, beside the expression."""
+
+    def __init__(self):
+        self.gathered = None
+        self.texts = {}
+
+    def steps(self, code: Straightline) -> tuple:
+        if self.gathered is None:
+            self.gathered = gathered_calls(code.trig + code.temporaries, code.writes)
+        return self.gathered
+
+    def text(self, expr) -> str:
+        """``ccode(expr)``, recorded."""
+        text = ccode(expr)
+        self.texts[id(expr)] = (expr, text)
+        return text
+
+
+def body(code: Straightline, printed: Printed | None = None) -> list:
     """The statements of an optimised kernel: reads, named trig values, temporaries, writes,
-    with the calls of the :data:`GATHERED` functions gathered (:func:`gathered_calls`). The
-    text of each temporary is recorded in ``printed`` (by the expression's id, beside the
-    expression) for :func:`vector_body`."""
+    with the calls of the :data:`GATHERED` functions gathered (:func:`gathered_calls`). What
+    it prints is recorded in ``printed`` for :func:`vector_body`."""
+    printed = printed or Printed()
     lines = [f"    const double {symbol} = {argument}[{index}];"
              for symbol, argument, index in code.reads]
-    steps, writes = gathered_calls(code.trig + code.temporaries, code.writes)
+    steps, writes = printed.steps(code)
     for step in steps:
         if isinstance(step, CallGroup):
             lines += _group_lines(step)
         else:
-            text = ccode(step[1])
-            if printed is not None:
-                printed[id(step[1])] = (step[1], text)
-            lines.append(f"    const double {step[0]} = {text};")
-    lines += [f"    {argument}[{index}] = {ccode(expr)};" for argument, index, expr in writes]
+            lines.append(f"    const double {step[0]} = {printed.text(step[1])};")
+    lines += [f"    {argument}[{index}] = {printed.text(expr)};" for argument, index, expr in writes]
     return lines
 
 
@@ -531,16 +549,16 @@ def streamed(kernel) -> list:
             if a.batched and a.size >= STREAMED_SIZE and a.size % 4 == 0]
 
 
-def vector_body(code: Straightline, local=(), printed: dict | None = None) -> list:
+def vector_body(code: Straightline, local=(), printed: Printed | None = None) -> list:
     """The statements of an optimised kernel over the consecutive states of a vector (a
     ``_lanes4`` or ``_lanes8`` function, written once with kernel_math.h's generic names): each
     per-state input entry gathered into a ``kernel_vec`` (lane i: state i),
     shared inputs read as scalars, the temporaries of :func:`body` in the same order with the
     same expressions (:class:`VectorPrinter`), each gathered call group one libmvec call per
     call, and each output entry scattered back, except for the arrays named in ``local``,
-    written as ``kernel_vec`` arrays the caller declares. A temporary that :func:`body` printed
-    (``printed``) and that is arithmetic (:func:`_arithmetic`) keeps its scalar text. Raises
-    :class:`NoVectorForm` for an expression without a lane-exact form."""
+    written as ``kernel_vec`` arrays the caller declares. A temporary or an output that
+    :func:`body` printed (``printed``) and that is arithmetic (:func:`_arithmetic`) keeps its
+    scalar text. Raises :class:`NoVectorForm` for an expression without a lane-exact form."""
     inputs = {arg.name: arg for arg in code.kernel.inputs}
     sizes = {arg.name: arg.size for arg in code.kernel.outputs}
     kinds, lines = {}, []
@@ -553,7 +571,20 @@ def vector_body(code: Straightline, local=(), printed: dict | None = None) -> li
             kinds[symbol] = "scalar"
             lines.append(f"    const double {symbol} = {argument}[{index}];")
     printer = VectorPrinter(kinds)
-    steps, writes = gathered_calls(code.trig + code.temporaries, code.writes)
+    printed = printed or Printed()
+
+    def scalar_text(expr):
+        """The text body() printed of ``expr`` where the vector path prints the same."""
+        found = printed.texts.get(id(expr))
+        return found[1] if found is not None and _arithmetic(expr) else None
+
+    def vector(expr):  # printer.vector, from the scalar text where there is one
+        text = scalar_text(expr)
+        if text is None:
+            return printer.vector(expr)
+        return text if printer.kind(expr) == "vector" else f"kernel_vec_set1({text})"
+
+    steps, writes = printed.steps(code)
     for step in steps:
         if isinstance(step, CallGroup):
             function = step.function.__name__
@@ -565,15 +596,15 @@ def vector_body(code: Straightline, local=(), printed: dict | None = None) -> li
         else:
             symbol, expr = step
             kinds[symbol] = printer.kind(expr)
-            scalar = (printed or {}).get(id(expr))
-            text = scalar[1] if scalar is not None and _arithmetic(expr) else printer.text(expr)
+            text = scalar_text(expr)
+            text = printer.text(expr) if text is None else text
             lines.append(f"    const {_VECTOR_TYPES[kinds[symbol]]} {symbol} = {text};")
     scattered, streaming = {}, {a.name for a in streamed(code.kernel)} - set(local)
     for argument, index, expr in writes:
         if argument in local:
-            lines.append(f"    {argument}[{index}] = {printer.vector(expr)};")
+            lines.append(f"    {argument}[{index}] = {vector(expr)};")
         else:
-            scattered.setdefault(argument, {})[index] = printer.vector(expr)
+            scattered.setdefault(argument, {})[index] = vector(expr)
     for argument, values in scattered.items():
         # Four consecutive entries at a time transposed into four stores, one per state.
         index = 0
@@ -755,7 +786,7 @@ def _vector_statements(code: Straightline, build):
 
 def kernel_source(robot: str, code: Straightline, banner: str) -> tuple:
     """(filename, text) of one kernel's C source."""
-    printed = {}
+    printed = Printed()
     text = _source(robot, code, banner, body(code, printed),
                    [f"Operations after CSE: {code.operation_count}."],
                    _vector_statements(code, lambda: vector_body(code, printed=printed)))
@@ -883,7 +914,7 @@ def _ldl_solve(n: int, value: str, x: str) -> list:
 def forward_dynamics_source(robot: str, code: ForwardDynamics, banner: str) -> tuple:
     n = code.n
     statements = [f"    double L[{n * n}], h[{n}];", f"    /* M(q) into L, {code.bias} into h. */"]
-    printed = {}
+    printed = Printed()
     statements += body(code.terms, printed)
     statements += [
         f"    for (int i = 0; i < {n}; ++i) qdd[i] = tau[i] - h[i];",
@@ -895,7 +926,7 @@ def forward_dynamics_source(robot: str, code: ForwardDynamics, banner: str) -> t
         vector_statements=_vector_statements(code, lambda: _forward_dynamics_vector(code, printed)))
 
 
-def _forward_dynamics_vector(code: ForwardDynamics, printed: dict | None = None) -> list:
+def _forward_dynamics_vector(code: ForwardDynamics, printed: Printed | None = None) -> list:
     """The statements of :func:`forward_dynamics_source` over the states of a vector: the same
     L D L^T solve (:func:`_ldl_solve`), operation for operation, on ``kernel_vec`` values. A state whose M(q) is not
     positive definite runs on (its lane computes NaN or garbage, which stays in its lane) and

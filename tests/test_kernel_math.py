@@ -186,7 +186,8 @@ def test_gathered_calls_keep_dependencies_and_group_by_wave():
 
 def test_vector_body_keeps_the_scalar_text_only_of_arithmetic():
     """The vector statements are the same whether or not the scalar text of the
-    temporaries is handed over from body(): arithmetic keeps it, and a square root, a switch,
+    temporaries and outputs and the gathered calls are handed over from body(): arithmetic
+    keeps its text (broadcast where it is shared by the lanes), and a square root, a switch,
     a condition, a call or a power the vector path has its own form of is printed again
     (kernel_vec_sqrt, kernel_vec_positive, kernel_vec_select, ...)."""
     from kr16_models.generator.kernel import Argument, Kernel, optimise
@@ -198,14 +199,18 @@ def test_vector_body_keeps_the_scalar_text_only_of_arithmetic():
               1 / (x + y) ** 2 + p ** 3, sp.Piecewise((x, x > y), (y * p, True)),
               sp.sqrt(2) / 2 * x * sp.cos(q[0]), sp.atan2(y, x) * x,
               (x * y + 1) ** -1 * sp.sin(q[0] + q[1])]
-    outputs = [e * p for e in shared] + [e - x for e in shared]
+    outputs = [e * p for e in shared] + [e - x for e in shared] + [p * p + 1, x * y * p]
     kernel = Kernel("mixed", "", (Argument("s", (x, y) + q, (4,), True, ""),
                                   Argument("c", (p,), (1,), False, "")),
                     (Argument("out", tuple(outputs), (len(outputs),), True, ""),))
     code = optimise(kernel, q)
-    printed = {}
+    printed = emit_c.Printed()
     scalar = emit_c.body(code, printed)
-    assert printed and any(not emit_c._arithmetic(e) for e, _ in printed.values())
+    texts = printed.texts.values()
+    assert any(not emit_c._arithmetic(e) for e, _ in texts)
+    written = {id(e) for *_, e in printed.gathered[1]}
+    assert any(emit_c._arithmetic(e) and id(e) in written for e, _ in texts)
     assert emit_c.vector_body(code, printed=printed) == emit_c.vector_body(code)
+    assert any("kernel_vec_set1(" in line for line in emit_c.vector_body(code, printed=printed))
     assert any("kernel_vec_sqrt" in line for line in emit_c.vector_body(code, printed=printed))
     assert len(scalar) > len(code.reads)
