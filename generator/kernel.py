@@ -832,8 +832,9 @@ def class_precedence():
     products: by sign) or a value: about a sixth of the time the C printer takes. Which rule that
     walk finds depends on the class alone, unless an instance has a ``precedence`` of its
     own; so for a class whose instances have no ``__dict__`` (SymPy's numbers, symbols, sums,
-    products, powers) the rule is found once, and the rule itself still decides each item.
-    Any other item (a function application, a class, a non-SymPy object) takes SymPy's
+    products, powers) the rule is found once, and the rule itself decides each item, once per
+    SymPy object (a rule is a function of the item: a product's of its sign, which walks its
+    arguments). Any other item (a function application, a class, a non-SymPy object) takes SymPy's
     ``precedence``. The modules of the printers the generator uses, and SymPy's own
     precedence module (whose ``precedence_traditional`` calls it), see this function while
     the context lasts. Only the time changes."""
@@ -848,7 +849,17 @@ def class_precedence():
              if m.__dict__.get("precedence") is original]
     functions, values, atom = (module.PRECEDENCE_FUNCTIONS, module.PRECEDENCE_VALUES,
                                module.PRECEDENCE["Atom"])
-    rules = {}
+    rules, answers = {}, {}
+
+    def remembered(rule):
+        """``rule`` (a product's: by its sign) decided once per expression object: the
+        printers ask it of a product at each level that parenthesises it."""
+        def decided(item):
+            entry = answers.get(id(item))
+            if entry is None:
+                entry = answers[id(item)] = (item, rule(item))
+            return entry[1]
+        return decided
 
     def rule_of(cls):
         if cls.__dictoffset__ != 0 or issubclass(cls, type):
@@ -857,7 +868,8 @@ def class_precedence():
             return original  # SymPy asks the item: the same answer, by SymPy
         for base in cls.__mro__:
             if base.__name__ in functions:
-                return functions[base.__name__]
+                rule = functions[base.__name__]
+                return remembered(rule) if issubclass(cls, Basic) else rule
             if base.__name__ in values:
                 value = values[base.__name__]
                 return lambda item: value
