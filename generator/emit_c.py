@@ -275,11 +275,13 @@ class Printed:
     expression it printed, by the expression's id, beside the expression."""
 
     def __init__(self):
-        self.gathered = None
+        self.code, self.gathered = None, None
         self.texts = {}
 
     def steps(self, code: Straightline) -> tuple:
-        if self.gathered is None:
+        """``gathered_calls`` of ``code``, gathered once (again for another code)."""
+        if code is not self.code:
+            self.code = code
             self.gathered = gathered_calls(code.trig + code.temporaries, code.writes)
         return self.gathered
 
