@@ -834,8 +834,8 @@ def class_precedence():
     own; so for a class whose instances have no ``__dict__`` (SymPy's numbers, symbols, sums,
     products, powers) the rule is found once, and the rule itself decides each item, once per
     SymPy object (a rule is a function of the item: a product's of its sign, which walks its
-    arguments). Any other item (a function application, a class, a non-SymPy object) takes SymPy's
-    ``precedence``. The modules of the printers the generator uses, and SymPy's own
+    arguments). Any other item (a function application, a class, a non-SymPy object) takes
+    SymPy's ``precedence``. The modules of the printers the generator uses, and SymPy's own
     precedence module (whose ``precedence_traditional`` calls it), see this function while
     the context lasts. Only the time changes."""
     from sympy.printing import c, codeprinter, latex, str as str_printer
@@ -929,8 +929,9 @@ def memoised_sympy():
     arguments of a function, :func:`shared_finite_sets`), and the nodes :func:`name_trig`
     rebuilds shared between kernels (:func:`shared_trig_names`), each rebuilt sum and product
     made without ``flatten`` where it has nothing to combine (:func:`_canonical_rebuild`):
-    the same results, in DAG rather than tree time, each computed once. The patches are process-wide while the context lasts
-    (``generate`` runs in it), and undone on leaving it, error or not (:func:`_replaced`).
+    the same results, in DAG rather than tree time, each computed once. The patches are
+    process-wide while the context lasts (``generate`` runs in it), and undone on leaving
+    it, error or not (:func:`_replaced`).
 
     Every memo is keyed by the expression object (its ``id``, the object held beside its value
     so that the id stays its own), not by its value: SymPy expressions compare by value, and
