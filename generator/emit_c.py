@@ -810,8 +810,7 @@ class ForwardDynamics:
 
     M and the torques at qdd = 0 go through one CSE, so that they share their trigonometric
     values and subexpressions; an L D L^T factorisation of M then solves for qdd in C
-    (:func:`_ldl_solve`). It has
-    the interface of an optimised kernel (``kernel``, ``operation_count``) so that the header,
+    (:func:`_ldl_solve`). It has the interface of an optimised kernel (``kernel``, ``operation_count``) so that the header,
     the Cython wrappers and the manifest treat it like any other.
     """
 
@@ -930,9 +929,9 @@ def forward_dynamics_source(robot: str, code: ForwardDynamics, banner: str) -> t
 
 def _forward_dynamics_vector(code: ForwardDynamics, printed: Printed | None = None) -> list:
     """The statements of :func:`forward_dynamics_source` over the states of a vector: the same
-    L D L^T solve (:func:`_ldl_solve`), operation for operation, on ``kernel_vec`` values. A state whose M(q) is not
-    positive definite runs on (its lane computes NaN or garbage, which stays in its lane) and
-    gets NaN at the end, as the scalar kernel returns it early."""
+    L D L^T solve (:func:`_ldl_solve`), operation for operation, on ``kernel_vec`` values. A
+    state whose M(q) is not positive definite runs on (its lane computes NaN or garbage, which
+    stays in its lane) and gets NaN at the end, as the scalar kernel returns it early."""
     n = code.n
     statements = [f"    kernel_vec L[{n * n}], h[{n}], x[{n}];",
                   "    kernel_mask singular = kernel_mask_set1(0);",
