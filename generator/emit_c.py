@@ -810,8 +810,9 @@ class ForwardDynamics:
 
     M and the torques at qdd = 0 go through one CSE, so that they share their trigonometric
     values and subexpressions; an L D L^T factorisation of M then solves for qdd in C
-    (:func:`_ldl_solve`). It has the interface of an optimised kernel (``kernel``, ``operation_count``) so that the header,
-    the Cython wrappers and the manifest treat it like any other.
+    (:func:`_ldl_solve`). It has the interface of an optimised kernel (``kernel``,
+    ``operation_count``) so that the header, the Cython wrappers and the manifest treat it
+    like any other.
     """
 
     def __init__(self, inertia: Kernel, rne: Kernel, joint_symbols,
