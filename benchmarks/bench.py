@@ -382,7 +382,7 @@ def bench(case, robot, namespace, batches, pool, budget, repeats):
               f"{verdict(ratio >= OUT_FASTER_BY)}; above the floor by "
               f"{(seconds[label] - seconds[floor[0]]) * 1e9:.0f} ns")
 
-    print(f"{'per state in a batch':<36}{'ns':>10}{'C++ / ours':>12}   target")
+    print(f"{'per state in a batch':<46}{'ns':>10}{'C++ / ours':>12}   target")
     for count in BATCH_SIZES:
         batch = {**namespace, **{name: batches[count][name] for name in names}}
         loop_ns = namespace["loop_seconds"][count].get(case.name, float("nan")) * 1e9
@@ -395,18 +395,18 @@ def bench(case, robot, namespace, batches, pool, budget, repeats):
             ns = median_time(stmt, batch, budget, repeats) / count * 1e9
             label = label.replace("kr16_models, ", "") if specialised else label
             ratio = loop_ns / ns
-            print(f"  {f'{label}, N = {count}':<34}{ns:>10.0f}{ratio:>12.2f}   "
+            print(f"  {f'{label}, N = {count}':<44}{ns:>10.0f}{ratio:>12.2f}   "
                   f">= {BATCH_FASTER_BY:g}x the C++ loop: {verdict(ratio >= BATCH_FASTER_BY)}; "
                   f"<= {case.max_ns:g} ns: {verdict(ns <= case.max_ns)}")
             general_row = stmt.startswith(general[:-1]) or not specialised
             if general_row and ratio < BATCH_FASTER_BY:
                 print(f"    {operations_per_cycle(robot, case.name, ns)}")
-        print(f"  {f'Pinocchio C++ loop, N = {count}':<34}{loop_ns:>10.0f}")
+        print(f"  {f'Pinocchio C++ loop, N = {count}':<44}{loop_ns:>10.0f}")
     folded_names = [f"{name}_p" for name in names]
     loop = {**namespace, "states": list(zip(*(S * batches[PINOCCHIO_LOOP][n] for n in names)))}
     seconds = median_time(f"for {', '.join(folded_names)}, in states: {case.pin}", loop, budget,
                           repeats)
-    print(f"  {f'Pinocchio, Python loop, N = {PINOCCHIO_LOOP}':<34}"
+    print(f"  {f'Pinocchio, Python loop, N = {PINOCCHIO_LOOP}':<44}"
           f"{seconds / PINOCCHIO_LOOP * 1e9:>10.0f}")
 
     # Threads: each chunk with a new result, then each into its rows of one preallocated
@@ -674,20 +674,20 @@ def bench_ikine(robot, rng, budget, repeats):
     calls += (
              ("robot.ikine_all (joint limits)", "robot.ikine_all(T, q_ref)"),
              ("robot.ikine (nearest valid)", "robot.ikine(T, q_ref)"))
-    print(f"{'per call from Python':<40}{'µs':>10}   target")
+    print(f"{'per call from Python':<48}{'µs':>10}   target")
     for label, stmt in calls:
         seconds = median_time(stmt, single, budget, repeats)
-        print(f"  {label:<38}{seconds * 1e6:>10.3f}   <= {IKINE_MAX_US:g} µs: "
+        print(f"  {label:<46}{seconds * 1e6:>10.3f}   <= {IKINE_MAX_US:g} µs: "
               f"{verdict(seconds * 1e6 <= IKINE_MAX_US)}")
 
-    print(f"{'per pose in a batch':<40}{'ns':>10}")
+    print(f"{'per pose in a batch':<48}{'ns':>10}")
     for count in BATCH_SIZES:
         batch = {"kernel": kernel, "nominal": nominal, "robot": robot, "T": T[:count],
                  "T16": T[:count].reshape(count, 16), "q_ref": q[:count], "base": base,
                  "tool": tool}
         for label, stmt in calls:
             ns = median_time(stmt, batch, budget, repeats) / count * 1e9
-            print(f"  {f'{label}, N = {count}':<38}{ns:>10.0f}   <= {IKINE_MAX_NS:g} ns: "
+            print(f"  {f'{label}, N = {count}':<46}{ns:>10.0f}   <= {IKINE_MAX_NS:g} ns: "
                   f"{verdict(ns <= IKINE_MAX_NS)}")
     bench_ikine_check(robot, T, q, budget, repeats)
     bench_ikine_limits(robot, T, q, budget, repeats)
@@ -695,7 +695,7 @@ def bench_ikine(robot, rng, budget, repeats):
     path_q = q[0] + np.linspace(0.0, 1.0, PATH_POSES)[:, None] * (q[1] - q[0])
     path = {"ikine_path": ikine_path, "robot": robot, "Ts": robot.fkine(path_q), "q0": path_q[0]}
     ns = median_time("ikine_path(robot, Ts, q0)", path, budget, repeats) / PATH_POSES * 1e9
-    print(f"  {f'ikine_path, N = {PATH_POSES} in order':<38}{ns:>10.0f}   each pose nearest the "
+    print(f"  {f'ikine_path, N = {PATH_POSES} in order':<46}{ns:>10.0f}   each pose nearest the "
           "previous solution")
 
     poses = T[:NUMERIC_POSES]
