@@ -863,7 +863,8 @@ class ForwardDynamics:
     def operation_count(self) -> int:
         n = self.n
         # L D L^T: (i + 1)^2 multiplications, subtractions and one division in row i;
-        # then n (n - 1) multiply-subtracts each way and n products by 1/D (_ldl_solve).
+        # then n (n - 1) / 2 multiply-subtracts (two operations each) each way and n products
+        # by 1/D (_ldl_solve); and the n subtractions of tau - h.
         factorisation = n * (n + 1) * (2 * n + 1) // 6
         substitutions = 2 * n * n - n
         return self.terms.operation_count + factorisation + substitutions + n
