@@ -544,7 +544,7 @@ def memoised_is_number():
     def is_number(self):
         entry = memo.get(id(self))
         if entry is None:
-            entry = memo[id(self)] = (self, all(a.is_number for a in self.args))
+            entry = memo[id(self)] = (self, original.fget(self))
         return entry[1]
 
     with _replaced([(Expr, "is_number", property(is_number, doc=original.__doc__))]):
