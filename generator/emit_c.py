@@ -870,7 +870,7 @@ class ForwardDynamics:
         return self.terms.operation_count + factorisation + substitutions + n
 
 
-def _ldl_solve(n: int, value: str, x: str) -> list:
+def _ldl_solve(n: int, value: str, x: str, failed: str = "") -> list:
     """The statements that solve M x = b for ``x`` (holding b on entry) with M in ``L`` (row
     major, its lower triangle read), values of C type ``value`` (``double``, or ``kernel_vec``
     for the vector path, operation for operation the same): M = L D L^T, L unit lower
@@ -879,12 +879,12 @@ def _ldl_solve(n: int, value: str, x: str) -> list:
     substitutions: the sqrt and the division of each row of a Cholesky factorisation, and
     the division of each row of both substitutions, were a chain of long-latency operations
     that set the time of a single state. M is positive definite exactly when every pivot D
-    is positive: the scalar kernel returns 1 with NaN in ``x`` at the first that is not, the
-    vector path records the lane in ``singular`` and runs on."""
+    is positive: the scalar kernel returns 1 with NaN in the output ``failed`` at the first
+    that is not, the vector path records the lane in ``singular`` and runs on."""
     scalar = value == "double"
     not_positive = ([
         "        if (!(d > 0.0)) {",
-        f"            for (int k = 0; k < {n}; ++k) {x}[k] = NAN;",
+        f"            for (int k = 0; k < {n}; ++k) {failed}[k] = NAN;",
         "            return 1;",
         "        }",
     ] if scalar else ["        singular |= ~(d > 0.0);"])
@@ -916,12 +916,19 @@ def _ldl_solve(n: int, value: str, x: str) -> list:
 
 def forward_dynamics_source(robot: str, code: ForwardDynamics, banner: str) -> tuple:
     n = code.n
-    statements = [f"    double L[{n * n}], h[{n}];", f"    /* M(q) into L, {code.bias} into h. */"]
+    # The solve works in x, on the stack with L and h, and qdd is written once at the end: a
+    # solve in qdd itself, its stores to the caller's array between loads from L, ran 272 to
+    # 357 ns for the KR 16-2's general accel_no_wrench as the address of qdd moved through
+    # 4 KB against the stack (loads taken to depend on stores with the same low 12 address
+    # bits, a false dependence), and 256 to 275 ns in x (gcc -O3, a C loop over offsets).
+    statements = [f"    double L[{n * n}], h[{n}], x[{n}];",
+                  f"    /* M(q) into L, {code.bias} into h. */"]
     printed = Printed()
     statements += body(code.terms, printed)
     statements += [
-        f"    for (int i = 0; i < {n}; ++i) qdd[i] = tau[i] - h[i];",
-        *_ldl_solve(n, "double", "qdd"),
+        f"    for (int i = 0; i < {n}; ++i) x[i] = tau[i] - h[i];",
+        *_ldl_solve(n, "double", "x", failed="qdd"),
+        f"    for (int i = 0; i < {n}; ++i) qdd[i] = x[i];",
         "    return 0;",
     ]
     return source_name(code.kernel), _source(

@@ -117,19 +117,39 @@ def _left_out(code, emitted: dict):
     return other
 
 
-def _wrapper(robot: str, code, bound: bool = False, emitted: dict | None = None) -> list:
+def left_out_targets(codes) -> set:
+    """Names of the emitted kernels that another emitted kernel runs when its optional input
+    is left out (``Kernel.left_out``): their checks and calls are one ``cdef`` function, which
+    both wrappers call (:func:`_wrapper`)."""
+    names = {code.kernel.name for code in codes}
+    return {code.kernel.left_out for code in codes
+            if code.kernel.left_out and code.kernel.left_out in names}
+
+
+def _arguments(kernel, bound: bool) -> list:
+    """The inputs a wrapper of ``kernel`` takes as arguments: all of them, or with ``bound``
+    the per-state ones (``Bound`` holds the others)."""
+    return [a for a in kernel.inputs if a.batched] if bound else list(kernel.inputs)
+
+
+def _wrapper(robot: str, code, bound: bool = False, emitted: dict | None = None,
+             targets=frozenset()) -> list:
     """The ``def`` of one kernel: module-level (every input an argument), or with ``bound`` a
     method of ``Bound`` (the shared inputs taken from the instance, checked when it was made).
-    A kernel with one output takes ``out=`` (keyword only). Where ``emitted`` (every code of
-    the module by name) holds the kernel its call without the optional input runs
-    (:func:`_left_out`), that call runs it."""
+    A kernel with one output takes ``out=`` (keyword only).
+
+    Where ``emitted`` (every code of the module by name) holds the kernel its call without the
+    optional input runs (:func:`_left_out`), that call goes straight to that kernel's ``cdef``
+    function (module-level: after checking the shared inputs that kernel does not read, as a
+    call with the input checks all its arguments), before anything is converted: then it
+    costs what a call of that kernel's own wrapper costs (a Bound's rne without f_ext took
+    25 ns more, in 217 ns, when it converted and passed everything itself). A kernel named in
+    ``targets`` (:func:`left_out_targets`) has its checks and calls in a ``cdef`` function,
+    ``_<name>``, which its ``def`` calls."""
     kernel = code.kernel
     other = _left_out(code, emitted or {})
-    states = [a for a in kernel.inputs if a.batched]
-    shared = [a for a in kernel.inputs if not a.batched]
-    arguments = states if bound else kernel.inputs
+    arguments = _arguments(kernel, bound)
     single = len(kernel.outputs) == 1
-    first = states[0].name
     doc = kernel.doc.strip().splitlines()
     # Optional inputs at the end of the list may be left out.
     trailing = len(arguments)
@@ -139,23 +159,64 @@ def _wrapper(robot: str, code, bound: bool = False, emitted: dict | None = None)
     parameters += [a.name if i < trailing else f"{a.name}=None" for i, a in enumerate(arguments)]
     if single:
         parameters += ["*", "out=None"]
+    shared = [a for a in kernel.inputs if not a.batched]
     note = ("With the " + ", ".join(a.name for a in shared) + " bound in this object."
             if bound and shared else "")
     lines = [f"def {kernel.name}({', '.join(parameters)}):"] + \
         _docstring(kernel, doc, arguments, trailing, note)
-    lines.append("    cdef Py_ssize_t count, other")
+    required = None
+    if other is not None:
+        required = next(a.name for a in kernel.inputs if a.optional and a.batched)
+        read = {a.name for a in other.kernel.inputs}
+        lines.append(f"    if {required} is None:")
+        if not bound:
+            lines += [f'        as_shared({a.name}, {a.size}, "{a.name}")'
+                      for a in shared if a.name not in read]
+        lines.append(f"        return {_delegation(other.kernel, bound)}")
+    if kernel.name not in targets:
+        return lines + _body(robot, code, bound, required)
+    lines.append(f"    return {_delegation(kernel, bound)}")
+    helper = ["cdef object " + _helper_signature(kernel, bound) + ":"]
+    return helper + _body(robot, code, bound, required) + ["", ""] + lines
+
+
+def _helper_signature(kernel, bound: bool) -> str:
+    """``_<name>(...)``: the cdef function of a left-out target, module-level or a ``Bound``
+    method, with the wrapper's arguments and ``out`` (one output)."""
+    names = (["self"] if bound else []) + [a.name for a in _arguments(kernel, bound)]
+    if len(kernel.outputs) == 1:
+        names.append("out")
+    return f"_{kernel.name}({', '.join(names)})"
+
+
+def _delegation(kernel, bound: bool) -> str:
+    """The call of ``kernel``'s cdef function (:func:`_helper_signature`) from a wrapper."""
+    names = [a.name for a in _arguments(kernel, bound)]
+    if len(kernel.outputs) == 1:
+        names.append("out")
+    return f"{'self.' if bound else ''}_{kernel.name}({', '.join(names)})"
+
+
+def _body(robot: str, code, bound: bool, required: str | None) -> list:
+    """The statements of a wrapper after its signature: the inputs converted and checked, the
+    outputs made or ``out`` checked, the kernel called. The optional per-state input named
+    ``required`` is known not to be None here (its call without it has gone elsewhere);
+    another one left out is read as zeros."""
+    kernel = code.kernel
+    states = [a for a in kernel.inputs if a.batched]
+    shared = [a for a in kernel.inputs if not a.batched]
+    single = len(kernel.outputs) == 1
+    first = states[0].name
+    lines = ["    cdef Py_ssize_t count, other"]
     for a in states:
         target = "count" if a.name == first else "other"
         check = [f'{a.name}_array = as_states({a.name}, {a.size}, "{a.name}", &{target})']
         if a.name != first:
             check.append(f'same_count(other, count, "{a.name}", "{first}")')
-        if a.optional and a.name != first:
+        if a.optional and a.name != first and a.name != required:
             lines.append(f"    cdef cnp.ndarray {a.name}_array")
             lines.append(f"    if {a.name} is None:")
-            if other is None:
-                lines.append(f"        {a.name}_array = zero_states(count, {a.size})")
-            else:  # shared zeros, never read: the kernel without this input runs
-                lines.append(f"        {a.name}_array = zero_states(-1, {a.size})")
+            lines.append(f"        {a.name}_array = zero_states(count, {a.size})")
             lines.append("    else:")
             lines += [f"        {line}" for line in check]
         else:
@@ -183,41 +244,23 @@ def _wrapper(robot: str, code, bound: bool = False, emitted: dict | None = None)
                          f"{len(a.shape)}, {a.name}_shape)")
     for a in kernel.inputs + kernel.outputs:
         lines.append(f"    cdef double *{a.name}_data = data({a.name}_array)")
-    # (C function, arguments) of each call: the kernel's, and first the one without the
-    # optional input where that kernel was emitted.
-    runs = [(c_name(robot, kernel.name), ", ".join(
-        f"{a.name}_data" for a in kernel.inputs + kernel.outputs))]
-    if other is not None:
-        optional = next(a.name for a in kernel.inputs if a.optional and a.batched)
-        runs.insert(0, (c_name(robot, other.kernel.name), ", ".join(
-            f"{a.name}_data" for a in other.kernel.inputs + other.kernel.outputs)))
-        lines.append(f"    cdef bint left_out = {optional} is None")
-    if kernel.failure_error:
-        lines.append("    cdef int failed")
-
-    def chosen(indent, statement):
-        """``statement(function, arguments)`` of the call this state runs, at ``indent``."""
-        if len(runs) == 1:
-            return [indent + statement(*runs[0])]
-        return [f"{indent}if left_out:", f"{indent}    {statement(*runs[0])}",
-                f"{indent}else:", f"{indent}    {statement(*runs[1])}"]
-
+    function = c_name(robot, kernel.name)
+    arguments = ", ".join(f"{a.name}_data" for a in kernel.inputs + kernel.outputs)
     lines.append("    if count < 0:")
     if kernel.failure_error:
         out = kernel.outputs[0]
         state_names = "".join(f'"{a.name}", ' for a in states)
         arrays = "".join(f"{a.name}_array, " for a in states)
-        lines += chosen("        ", lambda function, arguments: f"failed = {function}({arguments})")
-        lines.append("        if failed:")
+        lines.append(f"        if {function}({arguments}):")
         lines.append(f"            raise ValueError({kernel.failure_error!r})")
         lines.append(f"        if not all_finite({out.name}_data, {out.size}):")
         lines.append(f"            raise overflow_error({kernel.overflow_error!r}, "
                      f"({state_names.rstrip()}), ({arrays.rstrip()}))")
     else:
-        lines += chosen("        ", lambda function, arguments: f"{function}({arguments})")
+        lines.append(f"        {function}({arguments})")
     lines.append("    elif count > 0:")
     lines.append("        with nogil:")
-    lines += chosen("            ", lambda function, arguments: f"{function}_batch(count, {arguments})")
+    lines.append(f"            {function}_batch(count, {arguments})")
     results = ", ".join(f"{a.name}_array" for a in kernel.outputs)
     lines.append(f"    return {results}")
     return lines
@@ -230,7 +273,7 @@ def _bound_class(robot: str, codes) -> list:
     the specialised kernels: no Python function between the caller and the kernel."""
     general = [code for code in codes if len(code.kernel.outputs) == 1
                and not code.kernel.name.endswith("_nominal")]
-    emitted = {code.kernel.name: code for code in codes}
+    emitted = {code.kernel.name: code for code in general}
     sizes = {}
     for code in general:
         for a in code.kernel.inputs:
@@ -251,9 +294,10 @@ def _bound_class(robot: str, codes) -> list:
               for name, size in sizes.items()]
     lines += ["", "    def __reduce__(self):",
               f"        return Bound, ({''.join(f'self.{name}.copy(), ' for name in sizes)})", ""]
+    targets = left_out_targets(general)
     for code in general:
         lines += [f"    {line}" if line else ""
-                  for line in _wrapper(robot, code, bound=True, emitted=emitted)]
+                  for line in _wrapper(robot, code, True, emitted, targets)]
         lines.append("")
     return lines
 
@@ -318,7 +362,8 @@ def pyx(robot: str, codes, metadata: dict, banner: str) -> tuple:
               '    """',
               "    return kernel_math_lanes()", ""]
     emitted = {code.kernel.name: code for code in codes}
+    targets = left_out_targets(codes)
     for code in codes:
-        lines += [""] + _wrapper(robot, code, emitted=emitted) + [""]
+        lines += [""] + _wrapper(robot, code, False, emitted, targets) + [""]
     lines += [""] + _bound_class(robot, codes)
     return f"_{robot}.pyx", "\n".join(lines)

@@ -20,7 +20,7 @@
  */
 static inline KERNEL_MATH_INLINE int kr16_arc_hw_accel_nominal_one(const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, double *restrict qdd)
 {
-    double L[36], h[6];
+    double L[36], h[6], x[6];
     /* M(q) into L, rne(q, qd, 0, f_ext) into h. */
     const double q1 = q[0];
     const double q2 = q[1];
@@ -397,7 +397,7 @@ static inline KERNEL_MATH_INLINE int kr16_arc_hw_accel_nominal_one(const double 
     h[3] = 0.78732*qd4 + t340 + 4.05*((qd4) > 0 ? 1.0 : 0.0) - 4.05*((t188) > 0 ? 1.0 : 0.0);
     h[4] = 1.12908*qd5 + t344 - 4.85*((qd5) < 0 ? 1.0 : 0.0) + 4.85*((qd5) > 0 ? 1.0 : 0.0);
     h[5] = 0.28812*qd6 + t325 + t326 + t327 - t328 - t330 + t331 - 2.45*((qd6) < 0 ? 1.0 : 0.0) + 2.45*((qd6) > 0 ? 1.0 : 0.0);
-    for (int i = 0; i < 6; ++i) qdd[i] = tau[i] - h[i];
+    for (int i = 0; i < 6; ++i) x[i] = tau[i] - h[i];
     /* M = L D L^T in place (L below the diagonal, 1/D on it; row[j] = L[i][j] D[j]), */
     /* then L y = b, z = D^-1 y and L^T x = z. */
     for (int i = 0; i < 6; ++i) {
@@ -417,12 +417,13 @@ static inline KERNEL_MATH_INLINE int kr16_arc_hw_accel_nominal_one(const double 
         L[i * 6 + i] = 1.0 / d;
     }
     for (int i = 1; i < 6; ++i)
-        for (int k = 0; k < i; ++k) qdd[i] -= L[i * 6 + k] * qdd[k];
+        for (int k = 0; k < i; ++k) x[i] -= L[i * 6 + k] * x[k];
     for (int i = 6 - 1; i >= 0; --i) {
-        double s = qdd[i] * L[i * 6 + i];
-        for (int k = i + 1; k < 6; ++k) s -= L[k * 6 + i] * qdd[k];
-        qdd[i] = s;
+        double s = x[i] * L[i * 6 + i];
+        for (int k = i + 1; k < 6; ++k) s -= L[k * 6 + i] * x[k];
+        x[i] = s;
     }
+    for (int i = 0; i < 6; ++i) qdd[i] = x[i];
     return 0;
 }
 

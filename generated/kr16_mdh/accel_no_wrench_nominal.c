@@ -19,7 +19,7 @@
  */
 static inline KERNEL_MATH_INLINE int kr16_mdh_accel_no_wrench_nominal_one(const double *restrict q, const double *restrict qd, const double *restrict tau, double *restrict qdd)
 {
-    double L[36], h[6];
+    double L[36], h[6], x[6];
     /* M(q) into L, rne(q, qd, 0) into h. */
     const double q2 = q[1];
     const double q3 = q[2];
@@ -299,7 +299,7 @@ static inline KERNEL_MATH_INLINE int kr16_mdh_accel_no_wrench_nominal_one(const 
     h[3] = c5*t224 + 0.99372*qd4 + s5*t229 + t149*t215 - 0.084*t189 - t210 - t217 + 4.55*((qd4) > 0 ? 1.0 : 0.0) - 4.55*((t147) > 0 ? 1.0 : 0.0);
     h[4] = 0.99372*qd5 + t235 - 4.55*((qd5) < 0 ? 1.0 : 0.0) + 4.55*((qd5) > 0 ? 1.0 : 0.0);
     h[5] = 0.28812*qd6 - t223 + 2.45*((qd6) > 0 ? 1.0 : 0.0) - 2.45*((t179) > 0 ? 1.0 : 0.0);
-    for (int i = 0; i < 6; ++i) qdd[i] = tau[i] - h[i];
+    for (int i = 0; i < 6; ++i) x[i] = tau[i] - h[i];
     /* M = L D L^T in place (L below the diagonal, 1/D on it; row[j] = L[i][j] D[j]), */
     /* then L y = b, z = D^-1 y and L^T x = z. */
     for (int i = 0; i < 6; ++i) {
@@ -319,12 +319,13 @@ static inline KERNEL_MATH_INLINE int kr16_mdh_accel_no_wrench_nominal_one(const 
         L[i * 6 + i] = 1.0 / d;
     }
     for (int i = 1; i < 6; ++i)
-        for (int k = 0; k < i; ++k) qdd[i] -= L[i * 6 + k] * qdd[k];
+        for (int k = 0; k < i; ++k) x[i] -= L[i * 6 + k] * x[k];
     for (int i = 6 - 1; i >= 0; --i) {
-        double s = qdd[i] * L[i * 6 + i];
-        for (int k = i + 1; k < 6; ++k) s -= L[k * 6 + i] * qdd[k];
-        qdd[i] = s;
+        double s = x[i] * L[i * 6 + i];
+        for (int k = i + 1; k < 6; ++k) s -= L[k * 6 + i] * x[k];
+        x[i] = s;
     }
+    for (int i = 0; i < 6; ++i) qdd[i] = x[i];
     return 0;
 }
 

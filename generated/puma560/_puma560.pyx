@@ -698,18 +698,18 @@ def rne(q, qd, qdd, f_ext, parameters, gravity, base, tool, *, out=None):
     states stacks them along a first axis and returns one result per state; the
     GIL is released while the batch runs.
     """
+    if f_ext is None:
+        as_shared(base, 16, "base")
+        as_shared(tool, 16, "tool")
+        return _rne_no_wrench(q, qd, qdd, parameters, gravity, out)
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
     cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
     same_count(other, count, "qd", "q")
     cdef cnp.ndarray qdd_array = as_states(qdd, 6, "qdd", &other)
     same_count(other, count, "qdd", "q")
-    cdef cnp.ndarray f_ext_array
-    if f_ext is None:
-        f_ext_array = zero_states(-1, 6)
-    else:
-        f_ext_array = as_states(f_ext, 6, "f_ext", &other)
-        same_count(other, count, "f_ext", "q")
+    cdef cnp.ndarray f_ext_array = as_states(f_ext, 6, "f_ext", &other)
+    same_count(other, count, "f_ext", "q")
     cdef cnp.ndarray parameters_array = as_shared(parameters, 84, "parameters")
     cdef cnp.ndarray gravity_array = as_shared(gravity, 3, "gravity")
     cdef cnp.ndarray base_array = as_shared(base, 16, "base")
@@ -735,18 +735,43 @@ def rne(q, qd, qdd, f_ext, parameters, gravity, base, tool, *, out=None):
     cdef double *base_data = data(base_array)
     cdef double *tool_data = data(tool_array)
     cdef double *tau_data = data(tau_array)
-    cdef bint left_out = f_ext is None
     if count < 0:
-        if left_out:
-            puma560_rne_no_wrench(q_data, qd_data, qdd_data, parameters_data, gravity_data, tau_data)
-        else:
-            puma560_rne(q_data, qd_data, qdd_data, f_ext_data, parameters_data, gravity_data, base_data, tool_data, tau_data)
+        puma560_rne(q_data, qd_data, qdd_data, f_ext_data, parameters_data, gravity_data, base_data, tool_data, tau_data)
     elif count > 0:
         with nogil:
-            if left_out:
-                puma560_rne_no_wrench_batch(count, q_data, qd_data, qdd_data, parameters_data, gravity_data, tau_data)
-            else:
-                puma560_rne_batch(count, q_data, qd_data, qdd_data, f_ext_data, parameters_data, gravity_data, base_data, tool_data, tau_data)
+            puma560_rne_batch(count, q_data, qd_data, qdd_data, f_ext_data, parameters_data, gravity_data, base_data, tool_data, tau_data)
+    return tau_array
+
+
+cdef object _rne_no_wrench(q, qd, qdd, parameters, gravity, out):
+    cdef Py_ssize_t count, other
+    cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+    cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
+    same_count(other, count, "qd", "q")
+    cdef cnp.ndarray qdd_array = as_states(qdd, 6, "qdd", &other)
+    same_count(other, count, "qdd", "q")
+    cdef cnp.ndarray parameters_array = as_shared(parameters, 84, "parameters")
+    cdef cnp.ndarray gravity_array = as_shared(gravity, 3, "gravity")
+    cdef PyObject *inputs[5]
+    inputs[0] = <PyObject *> q_array
+    inputs[1] = <PyObject *> qd_array
+    inputs[2] = <PyObject *> qdd_array
+    inputs[3] = <PyObject *> parameters_array
+    inputs[4] = <PyObject *> gravity_array
+    cdef cnp.npy_intp tau_shape[2]
+    tau_shape[:] = [0, 6]
+    cdef cnp.ndarray tau_array = output(out, count, 1, tau_shape, inputs, 5, ("q", "qd", "qdd", "parameters", "gravity",))
+    cdef double *q_data = data(q_array)
+    cdef double *qd_data = data(qd_array)
+    cdef double *qdd_data = data(qdd_array)
+    cdef double *parameters_data = data(parameters_array)
+    cdef double *gravity_data = data(gravity_array)
+    cdef double *tau_data = data(tau_array)
+    if count < 0:
+        puma560_rne_no_wrench(q_data, qd_data, qdd_data, parameters_data, gravity_data, tau_data)
+    elif count > 0:
+        with nogil:
+            puma560_rne_no_wrench_batch(count, q_data, qd_data, qdd_data, parameters_data, gravity_data, tau_data)
     return tau_array
 
 
@@ -782,35 +807,7 @@ def rne_no_wrench(q, qd, qdd, parameters, gravity, *, out=None):
     states stacks them along a first axis and returns one result per state; the
     GIL is released while the batch runs.
     """
-    cdef Py_ssize_t count, other
-    cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
-    cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
-    same_count(other, count, "qd", "q")
-    cdef cnp.ndarray qdd_array = as_states(qdd, 6, "qdd", &other)
-    same_count(other, count, "qdd", "q")
-    cdef cnp.ndarray parameters_array = as_shared(parameters, 84, "parameters")
-    cdef cnp.ndarray gravity_array = as_shared(gravity, 3, "gravity")
-    cdef PyObject *inputs[5]
-    inputs[0] = <PyObject *> q_array
-    inputs[1] = <PyObject *> qd_array
-    inputs[2] = <PyObject *> qdd_array
-    inputs[3] = <PyObject *> parameters_array
-    inputs[4] = <PyObject *> gravity_array
-    cdef cnp.npy_intp tau_shape[2]
-    tau_shape[:] = [0, 6]
-    cdef cnp.ndarray tau_array = output(out, count, 1, tau_shape, inputs, 5, ("q", "qd", "qdd", "parameters", "gravity",))
-    cdef double *q_data = data(q_array)
-    cdef double *qd_data = data(qd_array)
-    cdef double *qdd_data = data(qdd_array)
-    cdef double *parameters_data = data(parameters_array)
-    cdef double *gravity_data = data(gravity_array)
-    cdef double *tau_data = data(tau_array)
-    if count < 0:
-        puma560_rne_no_wrench(q_data, qd_data, qdd_data, parameters_data, gravity_data, tau_data)
-    elif count > 0:
-        with nogil:
-            puma560_rne_no_wrench_batch(count, q_data, qd_data, qdd_data, parameters_data, gravity_data, tau_data)
-    return tau_array
+    return _rne_no_wrench(q, qd, qdd, parameters, gravity, out)
 
 
 def regressor(q, qd, qdd, gravity, *, out=None):
@@ -1030,18 +1027,18 @@ def accel(q, qd, tau, f_ext, parameters, gravity, base, tool, *, out=None):
     states stacks them along a first axis and returns one result per state; the
     GIL is released while the batch runs.
     """
+    if f_ext is None:
+        as_shared(base, 16, "base")
+        as_shared(tool, 16, "tool")
+        return _accel_no_wrench(q, qd, tau, parameters, gravity, out)
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
     cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
     same_count(other, count, "qd", "q")
     cdef cnp.ndarray tau_array = as_states(tau, 6, "tau", &other)
     same_count(other, count, "tau", "q")
-    cdef cnp.ndarray f_ext_array
-    if f_ext is None:
-        f_ext_array = zero_states(-1, 6)
-    else:
-        f_ext_array = as_states(f_ext, 6, "f_ext", &other)
-        same_count(other, count, "f_ext", "q")
+    cdef cnp.ndarray f_ext_array = as_states(f_ext, 6, "f_ext", &other)
+    same_count(other, count, "f_ext", "q")
     cdef cnp.ndarray parameters_array = as_shared(parameters, 84, "parameters")
     cdef cnp.ndarray gravity_array = as_shared(gravity, 3, "gravity")
     cdef cnp.ndarray base_array = as_shared(base, 16, "base")
@@ -1067,23 +1064,49 @@ def accel(q, qd, tau, f_ext, parameters, gravity, base, tool, *, out=None):
     cdef double *base_data = data(base_array)
     cdef double *tool_data = data(tool_array)
     cdef double *qdd_data = data(qdd_array)
-    cdef bint left_out = f_ext is None
-    cdef int failed
     if count < 0:
-        if left_out:
-            failed = puma560_accel_no_wrench(q_data, qd_data, tau_data, parameters_data, gravity_data, qdd_data)
-        else:
-            failed = puma560_accel(q_data, qd_data, tau_data, f_ext_data, parameters_data, gravity_data, base_data, tool_data, qdd_data)
-        if failed:
+        if puma560_accel(q_data, qd_data, tau_data, f_ext_data, parameters_data, gravity_data, base_data, tool_data, qdd_data):
             raise ValueError('accel: M(q) is singular (or not positive definite) at this state, so the accelerations are undefined: some joint moves no mass or inertia (a point mass on its axis, a massless link without rotor inertia Ia); give that link inertia or its joint a rotor inertia')
         if not all_finite(qdd_data, 6):
             raise overflow_error('accel: the accelerations overflow to a non-finite value at this state, M(q) being positive definite', ("q", "qd", "tau", "f_ext",), (q_array, qd_array, tau_array, f_ext_array,))
     elif count > 0:
         with nogil:
-            if left_out:
-                puma560_accel_no_wrench_batch(count, q_data, qd_data, tau_data, parameters_data, gravity_data, qdd_data)
-            else:
-                puma560_accel_batch(count, q_data, qd_data, tau_data, f_ext_data, parameters_data, gravity_data, base_data, tool_data, qdd_data)
+            puma560_accel_batch(count, q_data, qd_data, tau_data, f_ext_data, parameters_data, gravity_data, base_data, tool_data, qdd_data)
+    return qdd_array
+
+
+cdef object _accel_no_wrench(q, qd, tau, parameters, gravity, out):
+    cdef Py_ssize_t count, other
+    cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+    cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
+    same_count(other, count, "qd", "q")
+    cdef cnp.ndarray tau_array = as_states(tau, 6, "tau", &other)
+    same_count(other, count, "tau", "q")
+    cdef cnp.ndarray parameters_array = as_shared(parameters, 84, "parameters")
+    cdef cnp.ndarray gravity_array = as_shared(gravity, 3, "gravity")
+    cdef PyObject *inputs[5]
+    inputs[0] = <PyObject *> q_array
+    inputs[1] = <PyObject *> qd_array
+    inputs[2] = <PyObject *> tau_array
+    inputs[3] = <PyObject *> parameters_array
+    inputs[4] = <PyObject *> gravity_array
+    cdef cnp.npy_intp qdd_shape[2]
+    qdd_shape[:] = [0, 6]
+    cdef cnp.ndarray qdd_array = output(out, count, 1, qdd_shape, inputs, 5, ("q", "qd", "tau", "parameters", "gravity",))
+    cdef double *q_data = data(q_array)
+    cdef double *qd_data = data(qd_array)
+    cdef double *tau_data = data(tau_array)
+    cdef double *parameters_data = data(parameters_array)
+    cdef double *gravity_data = data(gravity_array)
+    cdef double *qdd_data = data(qdd_array)
+    if count < 0:
+        if puma560_accel_no_wrench(q_data, qd_data, tau_data, parameters_data, gravity_data, qdd_data):
+            raise ValueError('accel: M(q) is singular (or not positive definite) at this state, so the accelerations are undefined: some joint moves no mass or inertia (a point mass on its axis, a massless link without rotor inertia Ia); give that link inertia or its joint a rotor inertia')
+        if not all_finite(qdd_data, 6):
+            raise overflow_error('accel: the accelerations overflow to a non-finite value at this state, M(q) being positive definite', ("q", "qd", "tau",), (q_array, qd_array, tau_array,))
+    elif count > 0:
+        with nogil:
+            puma560_accel_no_wrench_batch(count, q_data, qd_data, tau_data, parameters_data, gravity_data, qdd_data)
     return qdd_array
 
 
@@ -1119,40 +1142,7 @@ def accel_no_wrench(q, qd, tau, parameters, gravity, *, out=None):
     states stacks them along a first axis and returns one result per state; the
     GIL is released while the batch runs.
     """
-    cdef Py_ssize_t count, other
-    cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
-    cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
-    same_count(other, count, "qd", "q")
-    cdef cnp.ndarray tau_array = as_states(tau, 6, "tau", &other)
-    same_count(other, count, "tau", "q")
-    cdef cnp.ndarray parameters_array = as_shared(parameters, 84, "parameters")
-    cdef cnp.ndarray gravity_array = as_shared(gravity, 3, "gravity")
-    cdef PyObject *inputs[5]
-    inputs[0] = <PyObject *> q_array
-    inputs[1] = <PyObject *> qd_array
-    inputs[2] = <PyObject *> tau_array
-    inputs[3] = <PyObject *> parameters_array
-    inputs[4] = <PyObject *> gravity_array
-    cdef cnp.npy_intp qdd_shape[2]
-    qdd_shape[:] = [0, 6]
-    cdef cnp.ndarray qdd_array = output(out, count, 1, qdd_shape, inputs, 5, ("q", "qd", "tau", "parameters", "gravity",))
-    cdef double *q_data = data(q_array)
-    cdef double *qd_data = data(qd_array)
-    cdef double *tau_data = data(tau_array)
-    cdef double *parameters_data = data(parameters_array)
-    cdef double *gravity_data = data(gravity_array)
-    cdef double *qdd_data = data(qdd_array)
-    cdef int failed
-    if count < 0:
-        failed = puma560_accel_no_wrench(q_data, qd_data, tau_data, parameters_data, gravity_data, qdd_data)
-        if failed:
-            raise ValueError('accel: M(q) is singular (or not positive definite) at this state, so the accelerations are undefined: some joint moves no mass or inertia (a point mass on its axis, a massless link without rotor inertia Ia); give that link inertia or its joint a rotor inertia')
-        if not all_finite(qdd_data, 6):
-            raise overflow_error('accel: the accelerations overflow to a non-finite value at this state, M(q) being positive definite', ("q", "qd", "tau",), (q_array, qd_array, tau_array,))
-    elif count > 0:
-        with nogil:
-            puma560_accel_no_wrench_batch(count, q_data, qd_data, tau_data, parameters_data, gravity_data, qdd_data)
-    return qdd_array
+    return _accel_no_wrench(q, qd, tau, parameters, gravity, out)
 
 
 def fkine_nominal(q, *, out=None):
@@ -1655,18 +1645,16 @@ def rne_nominal(q, qd, qdd, f_ext=None, *, out=None):
     states stacks them along a first axis and returns one result per state; the
     GIL is released while the batch runs.
     """
+    if f_ext is None:
+        return _rne_no_wrench_nominal(q, qd, qdd, out)
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
     cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
     same_count(other, count, "qd", "q")
     cdef cnp.ndarray qdd_array = as_states(qdd, 6, "qdd", &other)
     same_count(other, count, "qdd", "q")
-    cdef cnp.ndarray f_ext_array
-    if f_ext is None:
-        f_ext_array = zero_states(-1, 6)
-    else:
-        f_ext_array = as_states(f_ext, 6, "f_ext", &other)
-        same_count(other, count, "f_ext", "q")
+    cdef cnp.ndarray f_ext_array = as_states(f_ext, 6, "f_ext", &other)
+    same_count(other, count, "f_ext", "q")
     cdef PyObject *inputs[4]
     inputs[0] = <PyObject *> q_array
     inputs[1] = <PyObject *> qd_array
@@ -1680,18 +1668,37 @@ def rne_nominal(q, qd, qdd, f_ext=None, *, out=None):
     cdef double *qdd_data = data(qdd_array)
     cdef double *f_ext_data = data(f_ext_array)
     cdef double *tau_data = data(tau_array)
-    cdef bint left_out = f_ext is None
     if count < 0:
-        if left_out:
-            puma560_rne_no_wrench_nominal(q_data, qd_data, qdd_data, tau_data)
-        else:
-            puma560_rne_nominal(q_data, qd_data, qdd_data, f_ext_data, tau_data)
+        puma560_rne_nominal(q_data, qd_data, qdd_data, f_ext_data, tau_data)
     elif count > 0:
         with nogil:
-            if left_out:
-                puma560_rne_no_wrench_nominal_batch(count, q_data, qd_data, qdd_data, tau_data)
-            else:
-                puma560_rne_nominal_batch(count, q_data, qd_data, qdd_data, f_ext_data, tau_data)
+            puma560_rne_nominal_batch(count, q_data, qd_data, qdd_data, f_ext_data, tau_data)
+    return tau_array
+
+
+cdef object _rne_no_wrench_nominal(q, qd, qdd, out):
+    cdef Py_ssize_t count, other
+    cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+    cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
+    same_count(other, count, "qd", "q")
+    cdef cnp.ndarray qdd_array = as_states(qdd, 6, "qdd", &other)
+    same_count(other, count, "qdd", "q")
+    cdef PyObject *inputs[3]
+    inputs[0] = <PyObject *> q_array
+    inputs[1] = <PyObject *> qd_array
+    inputs[2] = <PyObject *> qdd_array
+    cdef cnp.npy_intp tau_shape[2]
+    tau_shape[:] = [0, 6]
+    cdef cnp.ndarray tau_array = output(out, count, 1, tau_shape, inputs, 3, ("q", "qd", "qdd",))
+    cdef double *q_data = data(q_array)
+    cdef double *qd_data = data(qd_array)
+    cdef double *qdd_data = data(qdd_array)
+    cdef double *tau_data = data(tau_array)
+    if count < 0:
+        puma560_rne_no_wrench_nominal(q_data, qd_data, qdd_data, tau_data)
+    elif count > 0:
+        with nogil:
+            puma560_rne_no_wrench_nominal_batch(count, q_data, qd_data, qdd_data, tau_data)
     return tau_array
 
 
@@ -1724,29 +1731,7 @@ def rne_no_wrench_nominal(q, qd, qdd, *, out=None):
     states stacks them along a first axis and returns one result per state; the
     GIL is released while the batch runs.
     """
-    cdef Py_ssize_t count, other
-    cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
-    cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
-    same_count(other, count, "qd", "q")
-    cdef cnp.ndarray qdd_array = as_states(qdd, 6, "qdd", &other)
-    same_count(other, count, "qdd", "q")
-    cdef PyObject *inputs[3]
-    inputs[0] = <PyObject *> q_array
-    inputs[1] = <PyObject *> qd_array
-    inputs[2] = <PyObject *> qdd_array
-    cdef cnp.npy_intp tau_shape[2]
-    tau_shape[:] = [0, 6]
-    cdef cnp.ndarray tau_array = output(out, count, 1, tau_shape, inputs, 3, ("q", "qd", "qdd",))
-    cdef double *q_data = data(q_array)
-    cdef double *qd_data = data(qd_array)
-    cdef double *qdd_data = data(qdd_array)
-    cdef double *tau_data = data(tau_array)
-    if count < 0:
-        puma560_rne_no_wrench_nominal(q_data, qd_data, qdd_data, tau_data)
-    elif count > 0:
-        with nogil:
-            puma560_rne_no_wrench_nominal_batch(count, q_data, qd_data, qdd_data, tau_data)
-    return tau_array
+    return _rne_no_wrench_nominal(q, qd, qdd, out)
 
 
 def regressor_nominal(q, qd, qdd, *, out=None):
@@ -1940,18 +1925,16 @@ def accel_nominal(q, qd, tau, f_ext=None, *, out=None):
     states stacks them along a first axis and returns one result per state; the
     GIL is released while the batch runs.
     """
+    if f_ext is None:
+        return _accel_no_wrench_nominal(q, qd, tau, out)
     cdef Py_ssize_t count, other
     cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
     cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
     same_count(other, count, "qd", "q")
     cdef cnp.ndarray tau_array = as_states(tau, 6, "tau", &other)
     same_count(other, count, "tau", "q")
-    cdef cnp.ndarray f_ext_array
-    if f_ext is None:
-        f_ext_array = zero_states(-1, 6)
-    else:
-        f_ext_array = as_states(f_ext, 6, "f_ext", &other)
-        same_count(other, count, "f_ext", "q")
+    cdef cnp.ndarray f_ext_array = as_states(f_ext, 6, "f_ext", &other)
+    same_count(other, count, "f_ext", "q")
     cdef PyObject *inputs[4]
     inputs[0] = <PyObject *> q_array
     inputs[1] = <PyObject *> qd_array
@@ -1965,23 +1948,43 @@ def accel_nominal(q, qd, tau, f_ext=None, *, out=None):
     cdef double *tau_data = data(tau_array)
     cdef double *f_ext_data = data(f_ext_array)
     cdef double *qdd_data = data(qdd_array)
-    cdef bint left_out = f_ext is None
-    cdef int failed
     if count < 0:
-        if left_out:
-            failed = puma560_accel_no_wrench_nominal(q_data, qd_data, tau_data, qdd_data)
-        else:
-            failed = puma560_accel_nominal(q_data, qd_data, tau_data, f_ext_data, qdd_data)
-        if failed:
+        if puma560_accel_nominal(q_data, qd_data, tau_data, f_ext_data, qdd_data):
             raise ValueError('accel: M(q) is singular (or not positive definite) at this state, so the accelerations are undefined: some joint moves no mass or inertia (a point mass on its axis, a massless link without rotor inertia Ia); give that link inertia or its joint a rotor inertia')
         if not all_finite(qdd_data, 6):
             raise overflow_error('accel: the accelerations overflow to a non-finite value at this state, M(q) being positive definite', ("q", "qd", "tau", "f_ext",), (q_array, qd_array, tau_array, f_ext_array,))
     elif count > 0:
         with nogil:
-            if left_out:
-                puma560_accel_no_wrench_nominal_batch(count, q_data, qd_data, tau_data, qdd_data)
-            else:
-                puma560_accel_nominal_batch(count, q_data, qd_data, tau_data, f_ext_data, qdd_data)
+            puma560_accel_nominal_batch(count, q_data, qd_data, tau_data, f_ext_data, qdd_data)
+    return qdd_array
+
+
+cdef object _accel_no_wrench_nominal(q, qd, tau, out):
+    cdef Py_ssize_t count, other
+    cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+    cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
+    same_count(other, count, "qd", "q")
+    cdef cnp.ndarray tau_array = as_states(tau, 6, "tau", &other)
+    same_count(other, count, "tau", "q")
+    cdef PyObject *inputs[3]
+    inputs[0] = <PyObject *> q_array
+    inputs[1] = <PyObject *> qd_array
+    inputs[2] = <PyObject *> tau_array
+    cdef cnp.npy_intp qdd_shape[2]
+    qdd_shape[:] = [0, 6]
+    cdef cnp.ndarray qdd_array = output(out, count, 1, qdd_shape, inputs, 3, ("q", "qd", "tau",))
+    cdef double *q_data = data(q_array)
+    cdef double *qd_data = data(qd_array)
+    cdef double *tau_data = data(tau_array)
+    cdef double *qdd_data = data(qdd_array)
+    if count < 0:
+        if puma560_accel_no_wrench_nominal(q_data, qd_data, tau_data, qdd_data):
+            raise ValueError('accel: M(q) is singular (or not positive definite) at this state, so the accelerations are undefined: some joint moves no mass or inertia (a point mass on its axis, a massless link without rotor inertia Ia); give that link inertia or its joint a rotor inertia')
+        if not all_finite(qdd_data, 6):
+            raise overflow_error('accel: the accelerations overflow to a non-finite value at this state, M(q) being positive definite', ("q", "qd", "tau",), (q_array, qd_array, tau_array,))
+    elif count > 0:
+        with nogil:
+            puma560_accel_no_wrench_nominal_batch(count, q_data, qd_data, tau_data, qdd_data)
     return qdd_array
 
 
@@ -2014,34 +2017,7 @@ def accel_no_wrench_nominal(q, qd, tau, *, out=None):
     states stacks them along a first axis and returns one result per state; the
     GIL is released while the batch runs.
     """
-    cdef Py_ssize_t count, other
-    cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
-    cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
-    same_count(other, count, "qd", "q")
-    cdef cnp.ndarray tau_array = as_states(tau, 6, "tau", &other)
-    same_count(other, count, "tau", "q")
-    cdef PyObject *inputs[3]
-    inputs[0] = <PyObject *> q_array
-    inputs[1] = <PyObject *> qd_array
-    inputs[2] = <PyObject *> tau_array
-    cdef cnp.npy_intp qdd_shape[2]
-    qdd_shape[:] = [0, 6]
-    cdef cnp.ndarray qdd_array = output(out, count, 1, qdd_shape, inputs, 3, ("q", "qd", "tau",))
-    cdef double *q_data = data(q_array)
-    cdef double *qd_data = data(qd_array)
-    cdef double *tau_data = data(tau_array)
-    cdef double *qdd_data = data(qdd_array)
-    cdef int failed
-    if count < 0:
-        failed = puma560_accel_no_wrench_nominal(q_data, qd_data, tau_data, qdd_data)
-        if failed:
-            raise ValueError('accel: M(q) is singular (or not positive definite) at this state, so the accelerations are undefined: some joint moves no mass or inertia (a point mass on its axis, a massless link without rotor inertia Ia); give that link inertia or its joint a rotor inertia')
-        if not all_finite(qdd_data, 6):
-            raise overflow_error('accel: the accelerations overflow to a non-finite value at this state, M(q) being positive definite', ("q", "qd", "tau",), (q_array, qd_array, tau_array,))
-    elif count > 0:
-        with nogil:
-            puma560_accel_no_wrench_nominal_batch(count, q_data, qd_data, tau_data, qdd_data)
-    return qdd_array
+    return _accel_no_wrench_nominal(q, qd, tau, out)
 
 
 @cython.binding(False)
@@ -2599,18 +2575,16 @@ cdef class Bound:
         states stacks them along a first axis and returns one result per state; the
         GIL is released while the batch runs.
         """
+        if f_ext is None:
+            return self._rne_no_wrench(q, qd, qdd, out)
         cdef Py_ssize_t count, other
         cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
         cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
         same_count(other, count, "qd", "q")
         cdef cnp.ndarray qdd_array = as_states(qdd, 6, "qdd", &other)
         same_count(other, count, "qdd", "q")
-        cdef cnp.ndarray f_ext_array
-        if f_ext is None:
-            f_ext_array = zero_states(-1, 6)
-        else:
-            f_ext_array = as_states(f_ext, 6, "f_ext", &other)
-            same_count(other, count, "f_ext", "q")
+        cdef cnp.ndarray f_ext_array = as_states(f_ext, 6, "f_ext", &other)
+        same_count(other, count, "f_ext", "q")
         cdef cnp.ndarray parameters_array = self.parameters
         cdef cnp.ndarray gravity_array = self.gravity
         cdef cnp.ndarray base_array = self.base
@@ -2632,19 +2606,42 @@ cdef class Bound:
         cdef double *base_data = data(base_array)
         cdef double *tool_data = data(tool_array)
         cdef double *tau_data = data(tau_array)
-        cdef bint left_out = f_ext is None
         if count < 0:
-            if left_out:
-                puma560_rne_no_wrench(q_data, qd_data, qdd_data, parameters_data, gravity_data, tau_data)
-            else:
-                puma560_rne(q_data, qd_data, qdd_data, f_ext_data, parameters_data, gravity_data, base_data, tool_data, tau_data)
+            puma560_rne(q_data, qd_data, qdd_data, f_ext_data, parameters_data, gravity_data, base_data, tool_data, tau_data)
         elif count > 0:
             with nogil:
-                if left_out:
-                    puma560_rne_no_wrench_batch(count, q_data, qd_data, qdd_data, parameters_data, gravity_data, tau_data)
-                else:
-                    puma560_rne_batch(count, q_data, qd_data, qdd_data, f_ext_data, parameters_data, gravity_data, base_data, tool_data, tau_data)
+                puma560_rne_batch(count, q_data, qd_data, qdd_data, f_ext_data, parameters_data, gravity_data, base_data, tool_data, tau_data)
         return tau_array
+
+    cdef object _rne_no_wrench(self, q, qd, qdd, out):
+        cdef Py_ssize_t count, other
+        cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+        cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
+        same_count(other, count, "qd", "q")
+        cdef cnp.ndarray qdd_array = as_states(qdd, 6, "qdd", &other)
+        same_count(other, count, "qdd", "q")
+        cdef cnp.ndarray parameters_array = self.parameters
+        cdef cnp.ndarray gravity_array = self.gravity
+        cdef PyObject *inputs[3]
+        inputs[0] = <PyObject *> q_array
+        inputs[1] = <PyObject *> qd_array
+        inputs[2] = <PyObject *> qdd_array
+        cdef cnp.npy_intp tau_shape[2]
+        tau_shape[:] = [0, 6]
+        cdef cnp.ndarray tau_array = output(out, count, 1, tau_shape, inputs, 3, ("q", "qd", "qdd",))
+        cdef double *q_data = data(q_array)
+        cdef double *qd_data = data(qd_array)
+        cdef double *qdd_data = data(qdd_array)
+        cdef double *parameters_data = data(parameters_array)
+        cdef double *gravity_data = data(gravity_array)
+        cdef double *tau_data = data(tau_array)
+        if count < 0:
+            puma560_rne_no_wrench(q_data, qd_data, qdd_data, parameters_data, gravity_data, tau_data)
+        elif count > 0:
+            with nogil:
+                puma560_rne_no_wrench_batch(count, q_data, qd_data, qdd_data, parameters_data, gravity_data, tau_data)
+        return tau_array
+
 
     def rne_no_wrench(self, q, qd, qdd, *, out=None):
         """Inverse dynamics by recursive Newton-Euler, no wrench on the tool:
@@ -2675,33 +2672,7 @@ cdef class Bound:
         states stacks them along a first axis and returns one result per state; the
         GIL is released while the batch runs.
         """
-        cdef Py_ssize_t count, other
-        cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
-        cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
-        same_count(other, count, "qd", "q")
-        cdef cnp.ndarray qdd_array = as_states(qdd, 6, "qdd", &other)
-        same_count(other, count, "qdd", "q")
-        cdef cnp.ndarray parameters_array = self.parameters
-        cdef cnp.ndarray gravity_array = self.gravity
-        cdef PyObject *inputs[3]
-        inputs[0] = <PyObject *> q_array
-        inputs[1] = <PyObject *> qd_array
-        inputs[2] = <PyObject *> qdd_array
-        cdef cnp.npy_intp tau_shape[2]
-        tau_shape[:] = [0, 6]
-        cdef cnp.ndarray tau_array = output(out, count, 1, tau_shape, inputs, 3, ("q", "qd", "qdd",))
-        cdef double *q_data = data(q_array)
-        cdef double *qd_data = data(qd_array)
-        cdef double *qdd_data = data(qdd_array)
-        cdef double *parameters_data = data(parameters_array)
-        cdef double *gravity_data = data(gravity_array)
-        cdef double *tau_data = data(tau_array)
-        if count < 0:
-            puma560_rne_no_wrench(q_data, qd_data, qdd_data, parameters_data, gravity_data, tau_data)
-        elif count > 0:
-            with nogil:
-                puma560_rne_no_wrench_batch(count, q_data, qd_data, qdd_data, parameters_data, gravity_data, tau_data)
-        return tau_array
+        return self._rne_no_wrench(q, qd, qdd, out)
 
     def regressor(self, q, qd, qdd, *, out=None):
         """Regressor Y(q, qd, qdd): tau = Y pi, linear in the parameters
@@ -2839,18 +2810,16 @@ cdef class Bound:
         states stacks them along a first axis and returns one result per state; the
         GIL is released while the batch runs.
         """
+        if f_ext is None:
+            return self._accel_no_wrench(q, qd, tau, out)
         cdef Py_ssize_t count, other
         cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
         cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
         same_count(other, count, "qd", "q")
         cdef cnp.ndarray tau_array = as_states(tau, 6, "tau", &other)
         same_count(other, count, "tau", "q")
-        cdef cnp.ndarray f_ext_array
-        if f_ext is None:
-            f_ext_array = zero_states(-1, 6)
-        else:
-            f_ext_array = as_states(f_ext, 6, "f_ext", &other)
-            same_count(other, count, "f_ext", "q")
+        cdef cnp.ndarray f_ext_array = as_states(f_ext, 6, "f_ext", &other)
+        same_count(other, count, "f_ext", "q")
         cdef cnp.ndarray parameters_array = self.parameters
         cdef cnp.ndarray gravity_array = self.gravity
         cdef cnp.ndarray base_array = self.base
@@ -2872,24 +2841,48 @@ cdef class Bound:
         cdef double *base_data = data(base_array)
         cdef double *tool_data = data(tool_array)
         cdef double *qdd_data = data(qdd_array)
-        cdef bint left_out = f_ext is None
-        cdef int failed
         if count < 0:
-            if left_out:
-                failed = puma560_accel_no_wrench(q_data, qd_data, tau_data, parameters_data, gravity_data, qdd_data)
-            else:
-                failed = puma560_accel(q_data, qd_data, tau_data, f_ext_data, parameters_data, gravity_data, base_data, tool_data, qdd_data)
-            if failed:
+            if puma560_accel(q_data, qd_data, tau_data, f_ext_data, parameters_data, gravity_data, base_data, tool_data, qdd_data):
                 raise ValueError('accel: M(q) is singular (or not positive definite) at this state, so the accelerations are undefined: some joint moves no mass or inertia (a point mass on its axis, a massless link without rotor inertia Ia); give that link inertia or its joint a rotor inertia')
             if not all_finite(qdd_data, 6):
                 raise overflow_error('accel: the accelerations overflow to a non-finite value at this state, M(q) being positive definite', ("q", "qd", "tau", "f_ext",), (q_array, qd_array, tau_array, f_ext_array,))
         elif count > 0:
             with nogil:
-                if left_out:
-                    puma560_accel_no_wrench_batch(count, q_data, qd_data, tau_data, parameters_data, gravity_data, qdd_data)
-                else:
-                    puma560_accel_batch(count, q_data, qd_data, tau_data, f_ext_data, parameters_data, gravity_data, base_data, tool_data, qdd_data)
+                puma560_accel_batch(count, q_data, qd_data, tau_data, f_ext_data, parameters_data, gravity_data, base_data, tool_data, qdd_data)
         return qdd_array
+
+    cdef object _accel_no_wrench(self, q, qd, tau, out):
+        cdef Py_ssize_t count, other
+        cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
+        cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
+        same_count(other, count, "qd", "q")
+        cdef cnp.ndarray tau_array = as_states(tau, 6, "tau", &other)
+        same_count(other, count, "tau", "q")
+        cdef cnp.ndarray parameters_array = self.parameters
+        cdef cnp.ndarray gravity_array = self.gravity
+        cdef PyObject *inputs[3]
+        inputs[0] = <PyObject *> q_array
+        inputs[1] = <PyObject *> qd_array
+        inputs[2] = <PyObject *> tau_array
+        cdef cnp.npy_intp qdd_shape[2]
+        qdd_shape[:] = [0, 6]
+        cdef cnp.ndarray qdd_array = output(out, count, 1, qdd_shape, inputs, 3, ("q", "qd", "tau",))
+        cdef double *q_data = data(q_array)
+        cdef double *qd_data = data(qd_array)
+        cdef double *tau_data = data(tau_array)
+        cdef double *parameters_data = data(parameters_array)
+        cdef double *gravity_data = data(gravity_array)
+        cdef double *qdd_data = data(qdd_array)
+        if count < 0:
+            if puma560_accel_no_wrench(q_data, qd_data, tau_data, parameters_data, gravity_data, qdd_data):
+                raise ValueError('accel: M(q) is singular (or not positive definite) at this state, so the accelerations are undefined: some joint moves no mass or inertia (a point mass on its axis, a massless link without rotor inertia Ia); give that link inertia or its joint a rotor inertia')
+            if not all_finite(qdd_data, 6):
+                raise overflow_error('accel: the accelerations overflow to a non-finite value at this state, M(q) being positive definite', ("q", "qd", "tau",), (q_array, qd_array, tau_array,))
+        elif count > 0:
+            with nogil:
+                puma560_accel_no_wrench_batch(count, q_data, qd_data, tau_data, parameters_data, gravity_data, qdd_data)
+        return qdd_array
+
 
     def accel_no_wrench(self, q, qd, tau, *, out=None):
         """Forward dynamics without a wrench on the tool: qdd = M(q)^-1 (tau - C(q, qd) qd - Q(q) - friction),
@@ -2920,35 +2913,4 @@ cdef class Bound:
         states stacks them along a first axis and returns one result per state; the
         GIL is released while the batch runs.
         """
-        cdef Py_ssize_t count, other
-        cdef cnp.ndarray q_array = as_states(q, 6, "q", &count)
-        cdef cnp.ndarray qd_array = as_states(qd, 6, "qd", &other)
-        same_count(other, count, "qd", "q")
-        cdef cnp.ndarray tau_array = as_states(tau, 6, "tau", &other)
-        same_count(other, count, "tau", "q")
-        cdef cnp.ndarray parameters_array = self.parameters
-        cdef cnp.ndarray gravity_array = self.gravity
-        cdef PyObject *inputs[3]
-        inputs[0] = <PyObject *> q_array
-        inputs[1] = <PyObject *> qd_array
-        inputs[2] = <PyObject *> tau_array
-        cdef cnp.npy_intp qdd_shape[2]
-        qdd_shape[:] = [0, 6]
-        cdef cnp.ndarray qdd_array = output(out, count, 1, qdd_shape, inputs, 3, ("q", "qd", "tau",))
-        cdef double *q_data = data(q_array)
-        cdef double *qd_data = data(qd_array)
-        cdef double *tau_data = data(tau_array)
-        cdef double *parameters_data = data(parameters_array)
-        cdef double *gravity_data = data(gravity_array)
-        cdef double *qdd_data = data(qdd_array)
-        cdef int failed
-        if count < 0:
-            failed = puma560_accel_no_wrench(q_data, qd_data, tau_data, parameters_data, gravity_data, qdd_data)
-            if failed:
-                raise ValueError('accel: M(q) is singular (or not positive definite) at this state, so the accelerations are undefined: some joint moves no mass or inertia (a point mass on its axis, a massless link without rotor inertia Ia); give that link inertia or its joint a rotor inertia')
-            if not all_finite(qdd_data, 6):
-                raise overflow_error('accel: the accelerations overflow to a non-finite value at this state, M(q) being positive definite', ("q", "qd", "tau",), (q_array, qd_array, tau_array,))
-        elif count > 0:
-            with nogil:
-                puma560_accel_no_wrench_batch(count, q_data, qd_data, tau_data, parameters_data, gravity_data, qdd_data)
-        return qdd_array
+        return self._accel_no_wrench(q, qd, tau, out)

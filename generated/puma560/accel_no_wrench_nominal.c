@@ -19,7 +19,7 @@
  */
 static inline KERNEL_MATH_INLINE int puma560_accel_no_wrench_nominal_one(const double *restrict q, const double *restrict qd, const double *restrict tau, double *restrict qdd)
 {
-    double L[36], h[6];
+    double L[36], h[6], x[6];
     /* M(q) into L, rne(q, qd, 0) into h. */
     const double q2 = q[1];
     const double q3 = q[2];
@@ -313,7 +313,7 @@ static inline KERNEL_MATH_INLINE int puma560_accel_no_wrench_nominal_one(const d
     h[3] = 0.411645229697152*qd4 - 0.0013*t116 + 0.0013*t178 + t197 - 1.28501516*((qd4) < 0 ? 1.0 : 0.0) + 0.85160768*((qd4) > 0 ? 1.0 : 0.0);
     h[4] = 0.4272830209354*qd5 + 0.0004*t137 + 0.0004*t138 - t209 - t210 - 1.0428835*((qd5) < 0 ? 1.0 : 0.0) + 0.66600698*((qd5) > 0 ? 1.0 : 0.0);
     h[5] = 0.2158232532732*qd6 + t147*t70 - 4e-05*t187 - 0.805203*((qd6) < 0 ? 1.0 : 0.0) + 0.30367656*((qd6) > 0 ? 1.0 : 0.0);
-    for (int i = 0; i < 6; ++i) qdd[i] = tau[i] - h[i];
+    for (int i = 0; i < 6; ++i) x[i] = tau[i] - h[i];
     /* M = L D L^T in place (L below the diagonal, 1/D on it; row[j] = L[i][j] D[j]), */
     /* then L y = b, z = D^-1 y and L^T x = z. */
     for (int i = 0; i < 6; ++i) {
@@ -333,12 +333,13 @@ static inline KERNEL_MATH_INLINE int puma560_accel_no_wrench_nominal_one(const d
         L[i * 6 + i] = 1.0 / d;
     }
     for (int i = 1; i < 6; ++i)
-        for (int k = 0; k < i; ++k) qdd[i] -= L[i * 6 + k] * qdd[k];
+        for (int k = 0; k < i; ++k) x[i] -= L[i * 6 + k] * x[k];
     for (int i = 6 - 1; i >= 0; --i) {
-        double s = qdd[i] * L[i * 6 + i];
-        for (int k = i + 1; k < 6; ++k) s -= L[k * 6 + i] * qdd[k];
-        qdd[i] = s;
+        double s = x[i] * L[i * 6 + i];
+        for (int k = i + 1; k < 6; ++k) s -= L[k * 6 + i] * x[k];
+        x[i] = s;
     }
+    for (int i = 0; i < 6; ++i) qdd[i] = x[i];
     return 0;
 }
 

@@ -23,7 +23,7 @@
  */
 static inline KERNEL_MATH_INLINE int ur5_accel_one(const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, const double *restrict parameters, const double *restrict gravity, const double *restrict base, const double *restrict tool, double *restrict qdd)
 {
-    double L[36], h[6];
+    double L[36], h[6], x[6];
     /* M(q) into L, rne(q, qd, 0, f_ext) into h. */
     const double q1 = q[0];
     const double q2 = q[1];
@@ -550,7 +550,7 @@ static inline KERNEL_MATH_INLINE int ur5_accel_one(const double *restrict q, con
     h[3] = -Fcn4*((qd4) < 0 ? 1.0 : 0.0) + Fcp4*((qd4) > 0 ? 1.0 : 0.0) + Fv4*qd4 + t349;
     h[4] = -Fcn5*((qd5) < 0 ? 1.0 : 0.0) + Fcp5*((qd5) > 0 ? 1.0 : 0.0) + Fv5*qd5 - t329;
     h[5] = -Fcn6*((qd6) < 0 ? 1.0 : 0.0) + Fcp6*((qd6) > 0 ? 1.0 : 0.0) + Fv6*qd6 + t333;
-    for (int i = 0; i < 6; ++i) qdd[i] = tau[i] - h[i];
+    for (int i = 0; i < 6; ++i) x[i] = tau[i] - h[i];
     /* M = L D L^T in place (L below the diagonal, 1/D on it; row[j] = L[i][j] D[j]), */
     /* then L y = b, z = D^-1 y and L^T x = z. */
     for (int i = 0; i < 6; ++i) {
@@ -570,12 +570,13 @@ static inline KERNEL_MATH_INLINE int ur5_accel_one(const double *restrict q, con
         L[i * 6 + i] = 1.0 / d;
     }
     for (int i = 1; i < 6; ++i)
-        for (int k = 0; k < i; ++k) qdd[i] -= L[i * 6 + k] * qdd[k];
+        for (int k = 0; k < i; ++k) x[i] -= L[i * 6 + k] * x[k];
     for (int i = 6 - 1; i >= 0; --i) {
-        double s = qdd[i] * L[i * 6 + i];
-        for (int k = i + 1; k < 6; ++k) s -= L[k * 6 + i] * qdd[k];
-        qdd[i] = s;
+        double s = x[i] * L[i * 6 + i];
+        for (int k = i + 1; k < 6; ++k) s -= L[k * 6 + i] * x[k];
+        x[i] = s;
     }
+    for (int i = 0; i < 6; ++i) qdd[i] = x[i];
     return 0;
 }
 

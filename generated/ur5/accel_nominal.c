@@ -20,7 +20,7 @@
  */
 static inline KERNEL_MATH_INLINE int ur5_accel_nominal_one(const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, double *restrict qdd)
 {
-    double L[36], h[6];
+    double L[36], h[6], x[6];
     /* M(q) into L, rne(q, qd, 0, f_ext) into h. */
     const double q1 = q[0];
     const double q2 = q[1];
@@ -392,7 +392,7 @@ static inline KERNEL_MATH_INLINE int ur5_accel_nominal_one(const double *restric
     h[3] = t349;
     h[4] = -t329;
     h[5] = t333;
-    for (int i = 0; i < 6; ++i) qdd[i] = tau[i] - h[i];
+    for (int i = 0; i < 6; ++i) x[i] = tau[i] - h[i];
     /* M = L D L^T in place (L below the diagonal, 1/D on it; row[j] = L[i][j] D[j]), */
     /* then L y = b, z = D^-1 y and L^T x = z. */
     for (int i = 0; i < 6; ++i) {
@@ -412,12 +412,13 @@ static inline KERNEL_MATH_INLINE int ur5_accel_nominal_one(const double *restric
         L[i * 6 + i] = 1.0 / d;
     }
     for (int i = 1; i < 6; ++i)
-        for (int k = 0; k < i; ++k) qdd[i] -= L[i * 6 + k] * qdd[k];
+        for (int k = 0; k < i; ++k) x[i] -= L[i * 6 + k] * x[k];
     for (int i = 6 - 1; i >= 0; --i) {
-        double s = qdd[i] * L[i * 6 + i];
-        for (int k = i + 1; k < 6; ++k) s -= L[k * 6 + i] * qdd[k];
-        qdd[i] = s;
+        double s = x[i] * L[i * 6 + i];
+        for (int k = i + 1; k < 6; ++k) s -= L[k * 6 + i] * x[k];
+        x[i] = s;
     }
+    for (int i = 0; i < 6; ++i) qdd[i] = x[i];
     return 0;
 }
 
