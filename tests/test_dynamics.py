@@ -102,6 +102,29 @@ def test_a_call_without_a_wrench_runs_the_kernel_derived_without_one(robot, rng,
     assert model not in changed.specialised
 
 
+@pytest.mark.parametrize("model", ["rne", "accel"])
+def test_a_module_level_call_without_a_wrench_checks_base_and_tool(robot, rng, model):
+    """Module level, the general rne and accel called with f_ext None run the no-wrench
+    kernel, which reads neither base nor tool: both are checked all the same (an error naming
+    the one at fault), and the result, into ``out`` or not, is the no-wrench kernel's."""
+    q, qd, qdd = states(robot, rng, 1)
+    q, qd, qdd = q[0], qd[0], qdd[0]
+    x = qdd if model == "rne" else robot.rne(q, qd, qdd)
+    kernels = robot._kernels
+    function = getattr(kernels, model)
+    shared = (robot.parameters.ravel(), robot._gravity0)
+    expected = getattr(kernels, f"{model}_no_wrench")(q, qd, x, *shared)
+    out = np.full(robot.n, np.nan)
+    assert function(q, qd, x, None, *shared, robot._base, robot._tool, out=out) is out
+    assert np.array_equal(out, expected)
+    with pytest.raises(ValueError, match=r"^base: expected 16 numbers, got shape \(3, 3\)"):
+        function(q, qd, x, None, *shared, np.eye(3), robot._tool)
+    not_finite = robot._tool.copy()
+    not_finite[0, 2] = np.nan
+    with pytest.raises(ValueError, match="^tool: expected finite numbers"):
+        function(q, qd, x, None, *shared, robot._base, not_finite)
+
+
 def test_accel_matches_reference_and_inverts_rne(robot, rng):
     q, qd, qdd = states(robot, rng)
     tau = robot.rne(q, qd, qdd)
