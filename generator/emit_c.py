@@ -297,7 +297,7 @@ def body(code: Straightline, printed: Printed | None = None) -> list:
     with the calls of the :data:`GATHERED` functions gathered (:func:`gathered_calls`). What
     it prints is recorded in ``printed`` for :func:`vector_body`."""
     printed = printed or Printed()
-    lines = [f"    const double {symbol} = {argument}[{index}];"
+    lines = [f"    const double {symbol} = kernel_read({argument}[{index}]);"
              for symbol, argument, index in code.reads]
     steps, writes = printed.steps(code)
     for step in steps:
@@ -571,7 +571,7 @@ def vector_body(code: Straightline, local=(), printed: Printed | None = None) ->
                          f"{inputs[argument].size});")
         else:
             kinds[symbol] = "scalar"
-            lines.append(f"    const double {symbol} = {argument}[{index}];")
+            lines.append(f"    const double {symbol} = kernel_read({argument}[{index}]);")
     printer = VectorPrinter(kinds)
     printed = printed or Printed()
 

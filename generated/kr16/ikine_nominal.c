@@ -26,20 +26,20 @@
  */
 static inline KERNEL_MATH_INLINE void kr16_ikine_nominal_one(const double *restrict T, const double *restrict q_ref, double *restrict solutions, double *restrict valid, double *restrict status)
 {
-    const double T11 = T[0];
-    const double T12 = T[1];
-    const double T13 = T[2];
-    const double T14 = T[3];
-    const double T21 = T[4];
-    const double T22 = T[5];
-    const double T23 = T[6];
-    const double T24 = T[7];
-    const double T31 = T[8];
-    const double T32 = T[9];
-    const double T33 = T[10];
-    const double T34 = T[11];
-    const double q_ref1 = q_ref[0];
-    const double q_ref4 = q_ref[3];
+    const double T11 = kernel_read(T[0]);
+    const double T12 = kernel_read(T[1]);
+    const double T13 = kernel_read(T[2]);
+    const double T14 = kernel_read(T[3]);
+    const double T21 = kernel_read(T[4]);
+    const double T22 = kernel_read(T[5]);
+    const double T23 = kernel_read(T[6]);
+    const double T24 = kernel_read(T[7]);
+    const double T31 = kernel_read(T[8]);
+    const double T32 = kernel_read(T[9]);
+    const double T33 = kernel_read(T[10]);
+    const double T34 = kernel_read(T[11]);
+    const double q_ref1 = kernel_read(q_ref[0]);
+    const double q_ref4 = kernel_read(q_ref[3]);
     const double t9 = -0.158*T13 + T14;
     const double t16 = -0.158*T23 + T24;
     const double t17 = t16*t16 + t9*t9;

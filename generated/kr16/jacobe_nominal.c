@@ -17,12 +17,12 @@
  */
 static inline KERNEL_MATH_INLINE void kr16_jacobe_nominal_one(const double *restrict q, double *restrict J)
 {
-    const double q1 = q[0];
-    const double q2 = q[1];
-    const double q3 = q[2];
-    const double q4 = q[3];
-    const double q5 = q[4];
-    const double q6 = q[5];
+    const double q1 = kernel_read(q[0]);
+    const double q2 = kernel_read(q[1]);
+    const double q3 = kernel_read(q[2]);
+    const double q4 = kernel_read(q[3]);
+    const double q5 = kernel_read(q[4]);
+    const double q6 = kernel_read(q[5]);
     /* 6 sin, 4 per call (kernel_math.h). */
     double sin_0[8];
     kernel_sin4(4, q1, q2, q4, q5, sin_0);

@@ -21,17 +21,17 @@ static inline KERNEL_MATH_INLINE int kr16_mdh_accel_no_wrench_nominal_one(const 
 {
     double L[36], h[6], x[6];
     /* M(q) into L, rne(q, qd, 0) into h. */
-    const double q2 = q[1];
-    const double q3 = q[2];
-    const double q4 = q[3];
-    const double q5 = q[4];
-    const double q6 = q[5];
-    const double qd1 = qd[0];
-    const double qd2 = qd[1];
-    const double qd3 = qd[2];
-    const double qd4 = qd[3];
-    const double qd5 = qd[4];
-    const double qd6 = qd[5];
+    const double q2 = kernel_read(q[1]);
+    const double q3 = kernel_read(q[2]);
+    const double q4 = kernel_read(q[3]);
+    const double q5 = kernel_read(q[4]);
+    const double q6 = kernel_read(q[5]);
+    const double qd1 = kernel_read(qd[0]);
+    const double qd2 = kernel_read(qd[1]);
+    const double qd3 = kernel_read(qd[2]);
+    const double qd4 = kernel_read(qd[3]);
+    const double qd5 = kernel_read(qd[4]);
+    const double qd6 = kernel_read(qd[5]);
     const double t120 = 9.73115*qd2;
     const double t123 = -0.25*qd2;
     const double t143 = qd2 + qd3;

@@ -18,17 +18,17 @@
  */
 static inline KERNEL_MATH_INLINE void kr16_mdh_energy_nominal_one(const double *restrict q, const double *restrict qd, double *restrict E)
 {
-    const double q2 = q[1];
-    const double q3 = q[2];
-    const double q4 = q[3];
-    const double q5 = q[4];
-    const double q6 = q[5];
-    const double qd1 = qd[0];
-    const double qd2 = qd[1];
-    const double qd3 = qd[2];
-    const double qd4 = qd[3];
-    const double qd5 = qd[4];
-    const double qd6 = qd[5];
+    const double q2 = kernel_read(q[1]);
+    const double q3 = kernel_read(q[2]);
+    const double q4 = kernel_read(q[3]);
+    const double q5 = kernel_read(q[4]);
+    const double q6 = kernel_read(q[5]);
+    const double qd1 = kernel_read(qd[0]);
+    const double qd2 = kernel_read(qd[1]);
+    const double qd3 = kernel_read(qd[2]);
+    const double qd4 = kernel_read(qd[3]);
+    const double qd5 = kernel_read(qd[4]);
+    const double qd6 = kernel_read(qd[5]);
     /* 6 sin, 4 per call (kernel_math.h). */
     double sin_0[8];
     kernel_sin4(4, q2, q3, q4, q5, sin_0);

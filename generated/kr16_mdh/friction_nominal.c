@@ -18,12 +18,12 @@
  */
 static inline KERNEL_MATH_INLINE void kr16_mdh_friction_nominal_one(const double *restrict qd, double *restrict tau)
 {
-    const double qd1 = qd[0];
-    const double qd2 = qd[1];
-    const double qd3 = qd[2];
-    const double qd4 = qd[3];
-    const double qd5 = qd[4];
-    const double qd6 = qd[5];
+    const double qd1 = kernel_read(qd[0]);
+    const double qd2 = kernel_read(qd[1]);
+    const double qd3 = kernel_read(qd[2]);
+    const double qd4 = kernel_read(qd[3]);
+    const double qd5 = kernel_read(qd[4]);
+    const double qd6 = kernel_read(qd[5]);
     tau[0] = 5.929*qd1 - 23.1*((qd1) < 0 ? 1.0 : 0.0) + 23.1*((qd1) > 0 ? 1.0 : 0.0);
     tau[1] = 5.929*qd2 - 23.1*((qd2) < 0 ? 1.0 : 0.0) + 23.1*((qd2) > 0 ? 1.0 : 0.0);
     tau[2] = 5.929*qd3 - 23.1*((qd3) < 0 ? 1.0 : 0.0) + 23.1*((qd3) > 0 ? 1.0 : 0.0);

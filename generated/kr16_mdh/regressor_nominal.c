@@ -20,23 +20,23 @@
  */
 static inline KERNEL_MATH_INLINE void kr16_mdh_regressor_nominal_one(const double *restrict q, const double *restrict qd, const double *restrict qdd, double *restrict Y)
 {
-    const double q2 = q[1];
-    const double q3 = q[2];
-    const double q4 = q[3];
-    const double q5 = q[4];
-    const double q6 = q[5];
-    const double qd1 = qd[0];
-    const double qd2 = qd[1];
-    const double qd3 = qd[2];
-    const double qd4 = qd[3];
-    const double qd5 = qd[4];
-    const double qd6 = qd[5];
-    const double qdd1 = qdd[0];
-    const double qdd2 = qdd[1];
-    const double qdd3 = qdd[2];
-    const double qdd4 = qdd[3];
-    const double qdd5 = qdd[4];
-    const double qdd6 = qdd[5];
+    const double q2 = kernel_read(q[1]);
+    const double q3 = kernel_read(q[2]);
+    const double q4 = kernel_read(q[3]);
+    const double q5 = kernel_read(q[4]);
+    const double q6 = kernel_read(q[5]);
+    const double qd1 = kernel_read(qd[0]);
+    const double qd2 = kernel_read(qd[1]);
+    const double qd3 = kernel_read(qd[2]);
+    const double qd4 = kernel_read(qd[3]);
+    const double qd5 = kernel_read(qd[4]);
+    const double qd6 = kernel_read(qd[5]);
+    const double qdd1 = kernel_read(qdd[0]);
+    const double qdd2 = kernel_read(qdd[1]);
+    const double qdd3 = kernel_read(qdd[2]);
+    const double qdd4 = kernel_read(qdd[3]);
+    const double qdd5 = kernel_read(qdd[4]);
+    const double qdd6 = kernel_read(qdd[5]);
     const double t0 = qd1*qd2;
     const double t7 = qd1*qd1;
     const double t10 = qd2*qd2;

@@ -18,12 +18,12 @@
  */
 static inline KERNEL_MATH_INLINE void puma560_friction_nominal_one(const double *restrict qd, double *restrict tau)
 {
-    const double qd1 = qd[0];
-    const double qd2 = qd[1];
-    const double qd3 = qd[2];
-    const double qd4 = qd[3];
-    const double qd5 = qd[4];
-    const double qd6 = qd[5];
+    const double qd1 = kernel_read(qd[0]);
+    const double qd2 = kernel_read(qd[1]);
+    const double qd3 = kernel_read(qd[2]);
+    const double qd4 = kernel_read(qd[3]);
+    const double qd5 = kernel_read(qd[4]);
+    const double qd6 = kernel_read(qd[5]);
     tau[0] = 5.8018217679508*qd1 - 27.2358285*((qd1) < 0 ? 1.0 : 0.0) + 24.7313845*((qd1) > 0 ? 1.0 : 0.0);
     tau[1] = 9.496868641825*qd2 - 7.654865*((qd2) < 0 ? 1.0 : 0.0) + 13.58469*((qd2) > 0 ? 1.0 : 0.0);
     tau[2] = 3.9804259903722*qd3 - 5.6391615*((qd3) < 0 ? 1.0 : 0.0) + 7.0892316*((qd3) > 0 ? 1.0 : 0.0);

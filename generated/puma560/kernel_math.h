@@ -48,6 +48,37 @@
 
 #include <math.h>
 
+/* One input value of a kernel, read once into a register of the kernel: every kernel reads
+ * its inputs so (`const double q1 = kernel_read(q[0]);`). Knowing that an input array does
+ * not change during the call, the compiler would otherwise reload a value it has no register
+ * left for from the caller's array rather than keep it in the kernel's stack frame; those
+ * loads, among the frame's own stores, are taken to depend on any store with the same low 12
+ * address bits (a false dependence, "4K aliasing"), so the time of a call depended on where
+ * the caller's arrays lay against the stack: the KR 16-2's general coriolis took 217 to 420 ns
+ * over 64 stack depths, its inertia 93 to 171 ns, and 216 to 229 and 93 to 104 ns with its
+ * inputs read so (gcc -O3, a C loop). The empty assembly statement claims to change the value
+ * in its register, which ends what the compiler knows of where it came from; it emits no
+ * instruction and leaves the value as it is. A plain read where GNU C's register constraints
+ * for floating point are not known. */
+#if defined(__GNUC__) && defined(__x86_64__)
+static inline double kernel_read(double x)
+{
+    __asm__("" : "+x"(x));
+    return x;
+}
+#elif defined(__GNUC__) && defined(__aarch64__)
+static inline double kernel_read(double x)
+{
+    __asm__("" : "+w"(x));
+    return x;
+}
+#else
+static inline double kernel_read(double x)
+{
+    return x;
+}
+#endif
+
 /* The values per call of the helpers. */
 #define KERNEL_MATH_LANES 4
 

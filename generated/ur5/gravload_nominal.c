@@ -17,10 +17,10 @@
  */
 static inline KERNEL_MATH_INLINE void ur5_gravload_nominal_one(const double *restrict q, double *restrict Q)
 {
-    const double q2 = q[1];
-    const double q3 = q[2];
-    const double q4 = q[3];
-    const double q5 = q[4];
+    const double q2 = kernel_read(q[1]);
+    const double q3 = kernel_read(q[2]);
+    const double q4 = kernel_read(q[3]);
+    const double q5 = kernel_read(q[4]);
     /* 2 sin, 4 per call (kernel_math.h). */
     double sin_0[4];
     kernel_sin4(2, q5, q2 + q3 + q4, 0.0, 0.0, sin_0);

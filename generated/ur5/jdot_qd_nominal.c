@@ -18,17 +18,17 @@
  */
 static inline KERNEL_MATH_INLINE void ur5_jdot_qd_nominal_one(const double *restrict q, const double *restrict qd, double *restrict a)
 {
-    const double q1 = q[0];
-    const double q2 = q[1];
-    const double q3 = q[2];
-    const double q4 = q[3];
-    const double q5 = q[4];
-    const double qd1 = qd[0];
-    const double qd2 = qd[1];
-    const double qd3 = qd[2];
-    const double qd4 = qd[3];
-    const double qd5 = qd[4];
-    const double qd6 = qd[5];
+    const double q1 = kernel_read(q[0]);
+    const double q2 = kernel_read(q[1]);
+    const double q3 = kernel_read(q[2]);
+    const double q4 = kernel_read(q[3]);
+    const double q5 = kernel_read(q[4]);
+    const double qd1 = kernel_read(qd[0]);
+    const double qd2 = kernel_read(qd[1]);
+    const double qd3 = kernel_read(qd[2]);
+    const double qd4 = kernel_read(qd[3]);
+    const double qd5 = kernel_read(qd[4]);
+    const double qd6 = kernel_read(qd[5]);
     const double t54 = qd5*qd6;
     /* 5 sin, 4 per call (kernel_math.h). */
     double sin_0[8];
