@@ -143,7 +143,8 @@ def _wrapper(robot: str, code, bound: bool = False, emitted: dict | None = None,
     function (module-level: after checking the shared inputs that kernel does not read, as a
     call with the input checks all its arguments), before anything is converted: then it
     costs what a call of that kernel's own wrapper costs (a Bound's rne without f_ext took
-    25 ns more, in 217 ns, when it converted and passed everything itself). A kernel named in
+    217 ns, against 190 ns for its rne_no_wrench, when it converted and passed everything
+    itself). A kernel named in
     ``targets`` (:func:`left_out_targets`) has its checks and calls in a ``cdef`` function,
     ``_<name>``, which its ``def`` calls."""
     kernel = code.kernel
