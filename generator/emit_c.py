@@ -870,7 +870,7 @@ class ForwardDynamics:
         return self.terms.operation_count + factorisation + substitutions + n
 
 
-def _ldl_solve(n: int, value: str, x: str, failed: str = "") -> list:
+def _ldl_solve(n: int, value: str, x: str, failed: str | None = None) -> list:
     """The statements that solve M x = b for ``x`` (holding b on entry) with M in ``L`` (row
     major, its lower triangle read), values of C type ``value`` (``double``, or ``kernel_vec``
     for the vector path, operation for operation the same): M = L D L^T, L unit lower
@@ -879,12 +879,13 @@ def _ldl_solve(n: int, value: str, x: str, failed: str = "") -> list:
     substitutions: the sqrt and the division of each row of a Cholesky factorisation, and
     the division of each row of both substitutions, were a chain of long-latency operations
     that set the time of a single state. M is positive definite exactly when every pivot D
-    is positive: the scalar kernel returns 1 with NaN in the output ``failed`` at the first
-    that is not, the vector path records the lane in ``singular`` and runs on."""
+    is positive: the scalar kernel returns 1 with NaN in the array ``failed`` (default
+    ``x``) at the first that is not, the vector path records the lane in ``singular`` and
+    runs on."""
     scalar = value == "double"
     not_positive = ([
         "        if (!(d > 0.0)) {",
-        f"            for (int k = 0; k < {n}; ++k) {failed}[k] = NAN;",
+        f"            for (int k = 0; k < {n}; ++k) {failed or x}[k] = NAN;",
         "            return 1;",
         "        }",
     ] if scalar else ["        singular |= ~(d > 0.0);"])

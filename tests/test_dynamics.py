@@ -106,7 +106,7 @@ def test_a_call_without_a_wrench_runs_the_kernel_derived_without_one(robot, rng,
 def test_a_module_level_call_without_a_wrench_checks_base_and_tool(robot, rng, model):
     """Module level, the general rne and accel called with f_ext None run the no-wrench
     kernel, which reads neither base nor tool: both are checked all the same (an error naming
-    the one at fault), and the result, into ``out`` or not, is the no-wrench kernel's."""
+    the one at fault), and the result, written into ``out``, is the no-wrench kernel's."""
     q, qd, qdd = states(robot, rng, 1)
     q, qd, qdd = q[0], qd[0], qdd[0]
     x = qdd if model == "rne" else robot.rne(q, qd, qdd)
