@@ -58,23 +58,17 @@
  * instruction and leaves the value as it is. A plain read where GNU C's register constraints
  * for floating point are not known. */
 #if defined(__GNUC__) && defined(__x86_64__)
-static inline double kernel_read(double x)
-{
-    __asm__("" : "+x"(x));
-    return x;
-}
+#define KERNEL_MATH_FLOAT_REGISTER "+x"
 #elif defined(__GNUC__) && defined(__aarch64__)
-static inline double kernel_read(double x)
-{
-    __asm__("" : "+w"(x));
-    return x;
-}
-#else
-static inline double kernel_read(double x)
-{
-    return x;
-}
+#define KERNEL_MATH_FLOAT_REGISTER "+w"
 #endif
+static inline double kernel_read(double x)
+{
+#ifdef KERNEL_MATH_FLOAT_REGISTER
+    __asm__("" : KERNEL_MATH_FLOAT_REGISTER(x));
+#endif
+    return x;
+}
 
 /* The values per call of the helpers. */
 #define KERNEL_MATH_LANES 4
