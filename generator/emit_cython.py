@@ -181,21 +181,24 @@ def _wrapper(robot: str, code, bound: bool = False, emitted: dict | None = None,
     return helper + _body(robot, code, bound, required) + ["", ""] + lines
 
 
-def _helper_signature(kernel, bound: bool) -> str:
-    """``_<name>(...)``: the cdef function of a left-out target, module-level or a ``Bound``
-    method, with the wrapper's arguments and ``out`` (one output)."""
-    names = (["self"] if bound else []) + [a.name for a in _arguments(kernel, bound)]
+def _passed(kernel, bound: bool) -> str:
+    """What a wrapper passes to ``kernel``'s cdef function: its arguments, and ``out`` for
+    one output."""
+    names = [a.name for a in _arguments(kernel, bound)]
     if len(kernel.outputs) == 1:
         names.append("out")
-    return f"_{kernel.name}({', '.join(names)})"
+    return ", ".join(names)
+
+
+def _helper_signature(kernel, bound: bool) -> str:
+    """``_<name>(...)``: the cdef function of a left-out target, module-level or a ``Bound``
+    method, taking what the wrappers pass (:func:`_passed`)."""
+    return f"_{kernel.name}({'self, ' if bound else ''}{_passed(kernel, bound)})"
 
 
 def _delegation(kernel, bound: bool) -> str:
     """The call of ``kernel``'s cdef function (:func:`_helper_signature`) from a wrapper."""
-    names = [a.name for a in _arguments(kernel, bound)]
-    if len(kernel.outputs) == 1:
-        names.append("out")
-    return f"{'self.' if bound else ''}_{kernel.name}({', '.join(names)})"
+    return f"{'self.' if bound else ''}_{kernel.name}({_passed(kernel, bound)})"
 
 
 def _body(robot: str, code, bound: bool, required: str | None) -> list:
