@@ -674,10 +674,25 @@ def _vector_source(robot: str, code, statements: list) -> list:
                      "same values). */")
         lines.append("    const int stream = " + " && ".join(
             f"kernel_math_streams({a.name}, count * {a.size})" for a in large) + ";")
-    lines.append("    for (; k + KERNEL_VEC_WIDTH <= count; k += KERNEL_VEC_WIDTH)")
+    # The other outputs go through the caches; a large batch asks for their lines ahead.
+    ahead = [a for a in kernel.outputs if a.batched and a not in large]
+    if ahead:
+        lines.append("    /* A result larger than the caches: its lines asked for ahead of the "
+                     "stores. */")
+        lines.append(f"    const int ahead = kernel_math_writes_ahead(count * "
+                     f"{sum(a.size for a in ahead)});")
+    lines.append("    for (; k + KERNEL_VEC_WIDTH <= count; k += KERNEL_VEC_WIDTH)"
+                 + (" {" if ahead else ""))
+    if ahead:
+        lines.append("        if (ahead) {")
+        lines += [f"            kernel_prefetch_ahead({a.name} + k * {a.size}, KERNEL_VEC_WIDTH "
+                  f"* {a.size}, {a.name} + count * {a.size});" for a in ahead]
+        lines.append("        }")
     advanced = [f"{a.name} + k * {a.size}" if a.batched else a.name for a in everything]
     lines.append(f"        KERNEL_VEC_NAME({name})"
                  f"({', '.join(advanced + (['stream'] if large else []))});")
+    if ahead:
+        lines.append("    }")
     if large:
         lines += ["    if (stream)", "        kernel_math_stream_fence();"]
     lines += ["    if (k < count) {"]

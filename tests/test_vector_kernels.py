@@ -9,7 +9,8 @@ scalar kernel's operation for operation, so that:
 
 * a batch equals a loop of single-state calls bit for bit (NaN where NaN), whatever a state's
   place in the batch: checked on 10^5 + 3 random states (the tail included) for every batch
-  kernel of every compiled robot, against the single-state C kernels called in a C loop;
+  kernel of every compiled robot, against the single-state C kernels called in a C loop, and
+  on batches whose result outgrows the caches (streamed, or asked for ahead of the stores);
 * so does a batch in another interpreter started with KERNEL_MATH_LANES=1 (one state at a
   time, through the single-state kernel), and one started with KERNEL_MATH_LANES=4 (four
   states per vector on a CPU with AVX-512 too);
@@ -327,6 +328,31 @@ def test_a_batch_too_large_for_the_caches_stores_the_same_bits(kernel, single_st
         assert result is out and (out.ctypes.data % 16 == 0) == (offset == first)
         assert same_bits(out.reshape(STREAMED_STATES, -1), expected).all(), offset
     assert same_bits(batch(robot, kernel, arguments)[0], expected).all()
+
+
+#: States of a batch whose result, written through the caches, is larger than kernel_math.h's
+#: KERNEL_MATH_STREAM_BYTES at 6 doubles per state (from 174763 states), so that the batch asks
+#: for the result's lines ahead of its stores (kernel_prefetch_ahead); not a multiple of 8.
+AHEAD_STATES = 180_005
+
+
+@pytest.mark.parametrize("kernel", ["gravload", "rne_no_wrench_nominal"])
+def test_a_batch_that_asks_for_its_result_ahead_stores_the_same_bits(kernel, single_state_loop):
+    """A batch large enough to ask the caches for its result's lines ahead of its stores (up
+    to the result's end) stores the single-state loop's bits, into an aligned out= and one a
+    double off, whose last row ends the buffer."""
+    robot = "kr16"
+    arguments = kernel_inputs(robot, kernel, AHEAD_STATES)
+    (expected,) = single_state_loop(robot, kernel, arguments)
+    shape = (AHEAD_STATES, *layout(robot)[kernel]["outputs"][0]["shape"])
+    size = expected.size
+    assert size * 8 >= 8 << 20
+    for offset in (0, 1):
+        buffer = np.empty(size + offset)
+        out = buffer[offset:].reshape(shape)
+        out[...] = -7.0
+        assert getattr(module(robot), kernel)(*arguments, out=out) is out
+        assert same_bits(out.reshape(AHEAD_STATES, -1), expected).all(), offset
 
 
 def _results_in_a_fresh_interpreter(robot: str, folder: Path, variable: str, value: str = "1",

@@ -291,8 +291,14 @@ KERNEL_VEC_ABI static inline void KERNEL_VEC_NAME(kr16_gravload)(const double *r
 KERNEL_VEC_TARGET static void KERNEL_VEC_NAME(kr16_gravload_batch)(size_t count, const double *restrict q, const double *restrict parameters, const double *restrict gravity, double *restrict Q)
 {
     size_t k = 0;
-    for (; k + KERNEL_VEC_WIDTH <= count; k += KERNEL_VEC_WIDTH)
+    /* A result larger than the caches: its lines asked for ahead of the stores. */
+    const int ahead = kernel_math_writes_ahead(count * 6);
+    for (; k + KERNEL_VEC_WIDTH <= count; k += KERNEL_VEC_WIDTH) {
+        if (ahead) {
+            kernel_prefetch_ahead(Q + k * 6, KERNEL_VEC_WIDTH * 6, Q + count * 6);
+        }
         KERNEL_VEC_NAME(kr16_gravload)(q + k * 6, parameters, gravity, Q + k * 6);
+    }
     if (k < count) {
         double q_tail[KERNEL_VEC_WIDTH * 6];
         double Q_tail[KERNEL_VEC_WIDTH * 6];

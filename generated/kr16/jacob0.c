@@ -335,8 +335,14 @@ KERNEL_VEC_ABI static inline void KERNEL_VEC_NAME(kr16_jacob0)(const double *res
 KERNEL_VEC_TARGET static void KERNEL_VEC_NAME(kr16_jacob0_batch)(size_t count, const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict J)
 {
     size_t k = 0;
-    for (; k + KERNEL_VEC_WIDTH <= count; k += KERNEL_VEC_WIDTH)
+    /* A result larger than the caches: its lines asked for ahead of the stores. */
+    const int ahead = kernel_math_writes_ahead(count * 36);
+    for (; k + KERNEL_VEC_WIDTH <= count; k += KERNEL_VEC_WIDTH) {
+        if (ahead) {
+            kernel_prefetch_ahead(J + k * 36, KERNEL_VEC_WIDTH * 36, J + count * 36);
+        }
         KERNEL_VEC_NAME(kr16_jacob0)(q + k * 6, base, tool, J + k * 36);
+    }
     if (k < count) {
         double q_tail[KERNEL_VEC_WIDTH * 6];
         double J_tail[KERNEL_VEC_WIDTH * 36];

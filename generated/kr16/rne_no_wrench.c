@@ -685,8 +685,14 @@ KERNEL_VEC_ABI static inline void KERNEL_VEC_NAME(kr16_rne_no_wrench)(const doub
 KERNEL_VEC_TARGET static void KERNEL_VEC_NAME(kr16_rne_no_wrench_batch)(size_t count, const double *restrict q, const double *restrict qd, const double *restrict qdd, const double *restrict parameters, const double *restrict gravity, double *restrict tau)
 {
     size_t k = 0;
-    for (; k + KERNEL_VEC_WIDTH <= count; k += KERNEL_VEC_WIDTH)
+    /* A result larger than the caches: its lines asked for ahead of the stores. */
+    const int ahead = kernel_math_writes_ahead(count * 6);
+    for (; k + KERNEL_VEC_WIDTH <= count; k += KERNEL_VEC_WIDTH) {
+        if (ahead) {
+            kernel_prefetch_ahead(tau + k * 6, KERNEL_VEC_WIDTH * 6, tau + count * 6);
+        }
         KERNEL_VEC_NAME(kr16_rne_no_wrench)(q + k * 6, qd + k * 6, qdd + k * 6, parameters, gravity, tau + k * 6);
+    }
     if (k < count) {
         double q_tail[KERNEL_VEC_WIDTH * 6];
         double qd_tail[KERNEL_VEC_WIDTH * 6];

@@ -1214,8 +1214,14 @@ KERNEL_VEC_ABI static inline void KERNEL_VEC_NAME(kr16_arc_hw_accel)(const doubl
 KERNEL_VEC_TARGET static void KERNEL_VEC_NAME(kr16_arc_hw_accel_batch)(size_t count, const double *restrict q, const double *restrict qd, const double *restrict tau, const double *restrict f_ext, const double *restrict parameters, const double *restrict gravity, const double *restrict base, const double *restrict tool, double *restrict qdd)
 {
     size_t k = 0;
-    for (; k + KERNEL_VEC_WIDTH <= count; k += KERNEL_VEC_WIDTH)
+    /* A result larger than the caches: its lines asked for ahead of the stores. */
+    const int ahead = kernel_math_writes_ahead(count * 6);
+    for (; k + KERNEL_VEC_WIDTH <= count; k += KERNEL_VEC_WIDTH) {
+        if (ahead) {
+            kernel_prefetch_ahead(qdd + k * 6, KERNEL_VEC_WIDTH * 6, qdd + count * 6);
+        }
         KERNEL_VEC_NAME(kr16_arc_hw_accel)(q + k * 6, qd + k * 6, tau + k * 6, f_ext + k * 6, parameters, gravity, base, tool, qdd + k * 6);
+    }
     if (k < count) {
         double q_tail[KERNEL_VEC_WIDTH * 6];
         double qd_tail[KERNEL_VEC_WIDTH * 6];

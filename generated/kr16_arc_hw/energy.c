@@ -668,8 +668,14 @@ KERNEL_VEC_ABI static inline void KERNEL_VEC_NAME(kr16_arc_hw_energy)(const doub
 KERNEL_VEC_TARGET static void KERNEL_VEC_NAME(kr16_arc_hw_energy_batch)(size_t count, const double *restrict q, const double *restrict qd, const double *restrict parameters, const double *restrict gravity, double *restrict E)
 {
     size_t k = 0;
-    for (; k + KERNEL_VEC_WIDTH <= count; k += KERNEL_VEC_WIDTH)
+    /* A result larger than the caches: its lines asked for ahead of the stores. */
+    const int ahead = kernel_math_writes_ahead(count * 2);
+    for (; k + KERNEL_VEC_WIDTH <= count; k += KERNEL_VEC_WIDTH) {
+        if (ahead) {
+            kernel_prefetch_ahead(E + k * 2, KERNEL_VEC_WIDTH * 2, E + count * 2);
+        }
         KERNEL_VEC_NAME(kr16_arc_hw_energy)(q + k * 6, qd + k * 6, parameters, gravity, E + k * 2);
+    }
     if (k < count) {
         double q_tail[KERNEL_VEC_WIDTH * 6];
         double qd_tail[KERNEL_VEC_WIDTH * 6];

@@ -212,8 +212,14 @@ KERNEL_VEC_ABI static inline void KERNEL_VEC_NAME(kr16_arc_hw_pose_rpy_nominal)(
 KERNEL_VEC_TARGET static void KERNEL_VEC_NAME(kr16_arc_hw_pose_rpy_nominal_batch)(size_t count, const double *restrict q, double *restrict x)
 {
     size_t k = 0;
-    for (; k + KERNEL_VEC_WIDTH <= count; k += KERNEL_VEC_WIDTH)
+    /* A result larger than the caches: its lines asked for ahead of the stores. */
+    const int ahead = kernel_math_writes_ahead(count * 6);
+    for (; k + KERNEL_VEC_WIDTH <= count; k += KERNEL_VEC_WIDTH) {
+        if (ahead) {
+            kernel_prefetch_ahead(x + k * 6, KERNEL_VEC_WIDTH * 6, x + count * 6);
+        }
         KERNEL_VEC_NAME(kr16_arc_hw_pose_rpy_nominal)(q + k * 6, x + k * 6);
+    }
     if (k < count) {
         double q_tail[KERNEL_VEC_WIDTH * 6];
         double x_tail[KERNEL_VEC_WIDTH * 6];

@@ -212,8 +212,14 @@ KERNEL_VEC_ABI static inline void KERNEL_VEC_NAME(kr16_mdh_fkine_nominal)(const 
 KERNEL_VEC_TARGET static void KERNEL_VEC_NAME(kr16_mdh_fkine_nominal_batch)(size_t count, const double *restrict q, double *restrict T)
 {
     size_t k = 0;
-    for (; k + KERNEL_VEC_WIDTH <= count; k += KERNEL_VEC_WIDTH)
+    /* A result larger than the caches: its lines asked for ahead of the stores. */
+    const int ahead = kernel_math_writes_ahead(count * 16);
+    for (; k + KERNEL_VEC_WIDTH <= count; k += KERNEL_VEC_WIDTH) {
+        if (ahead) {
+            kernel_prefetch_ahead(T + k * 16, KERNEL_VEC_WIDTH * 16, T + count * 16);
+        }
         KERNEL_VEC_NAME(kr16_mdh_fkine_nominal)(q + k * 6, T + k * 16);
+    }
     if (k < count) {
         double q_tail[KERNEL_VEC_WIDTH * 6];
         double T_tail[KERNEL_VEC_WIDTH * 16];

@@ -631,8 +631,16 @@ KERNEL_VEC_ABI static inline void KERNEL_VEC_NAME(kr16_mdh_ikine)(const double *
 KERNEL_VEC_TARGET static void KERNEL_VEC_NAME(kr16_mdh_ikine_batch)(size_t count, const double *restrict T, const double *restrict q_ref, const double *restrict base, const double *restrict tool, double *restrict solutions, double *restrict valid, double *restrict status)
 {
     size_t k = 0;
-    for (; k + KERNEL_VEC_WIDTH <= count; k += KERNEL_VEC_WIDTH)
+    /* A result larger than the caches: its lines asked for ahead of the stores. */
+    const int ahead = kernel_math_writes_ahead(count * 64);
+    for (; k + KERNEL_VEC_WIDTH <= count; k += KERNEL_VEC_WIDTH) {
+        if (ahead) {
+            kernel_prefetch_ahead(solutions + k * 48, KERNEL_VEC_WIDTH * 48, solutions + count * 48);
+            kernel_prefetch_ahead(valid + k * 8, KERNEL_VEC_WIDTH * 8, valid + count * 8);
+            kernel_prefetch_ahead(status + k * 8, KERNEL_VEC_WIDTH * 8, status + count * 8);
+        }
         KERNEL_VEC_NAME(kr16_mdh_ikine)(T + k * 16, q_ref + k * 6, base, tool, solutions + k * 48, valid + k * 8, status + k * 8);
+    }
     if (k < count) {
         double T_tail[KERNEL_VEC_WIDTH * 16];
         double q_ref_tail[KERNEL_VEC_WIDTH * 6];

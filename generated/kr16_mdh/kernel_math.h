@@ -124,6 +124,7 @@ KERNEL_MATH_TARGET static void kernel_atan2_4_avx2(double y0, double y1, double 
     *(kernel_math_v4 *)r = _ZGVdN4vv_atan2(y, x);
 }
 
+#include <stdint.h>
 #include <stdlib.h>
 
 /* 1 where the helpers above take libmvec's vector functions: the CPU has AVX2 and
@@ -280,6 +281,34 @@ static inline int kernel_math_streams(const double *p, size_t values)
 {
     return values * sizeof(double) >= KERNEL_MATH_STREAM_BYTES
         && ((size_t)p & 15) == 0;
+}
+
+/* How far ahead (bytes) of its stores a batch asks for the lines of a large result that it
+ * writes through the caches (kernel_prefetch_ahead). */
+#define KERNEL_MATH_WRITE_AHEAD 4096
+
+/* Whether a batch writing `values` doubles through the caches asks for their lines ahead of
+ * its stores: as large as a result that would stream (KERNEL_MATH_STREAM_BYTES). Each vector
+ * of states stores into rows of several states at once (kernel_v4_store4), and where those
+ * lines are not in the caches the stores wait for them: the KR 16-2's M at 2 x 10^5 states
+ * took 26-34 ns per state against 18-21 ns at 10^4; asked for 4 KB ahead, 19-22 ns at both
+ * (C loop, 8 lanes). Below the threshold the requests would cost about 3% for nothing. */
+static inline int kernel_math_writes_ahead(size_t values)
+{
+    return values * sizeof(double) >= KERNEL_MATH_STREAM_BYTES;
+}
+
+/* Asks the caches, for writing, for the lines of the `values` doubles from `p` moved
+ * KERNEL_MATH_WRITE_AHEAD bytes on, those that lie before `end` (one past the result's last
+ * double). A request is a hint: it changes no value, and the addresses are computed as
+ * integers, so none points past `end`. */
+static inline void kernel_prefetch_ahead(const double *p, size_t values, const double *end)
+{
+    const uintptr_t last = (uintptr_t)(p + values) + KERNEL_MATH_WRITE_AHEAD;
+    const uintptr_t stop = last < (uintptr_t)end ? last : (uintptr_t)end;
+    uintptr_t line = ((uintptr_t)p + KERNEL_MATH_WRITE_AHEAD) & ~(uintptr_t)63;
+    for (; line < stop; line += 64)
+        __builtin_prefetch((const void *)line, 1, 3);
 }
 
 /* Orders the streaming stores of a batch before whatever the caller does next (another thread

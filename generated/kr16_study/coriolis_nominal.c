@@ -657,8 +657,14 @@ KERNEL_VEC_ABI static inline void KERNEL_VEC_NAME(kr16_study_coriolis_nominal)(c
 KERNEL_VEC_TARGET static void KERNEL_VEC_NAME(kr16_study_coriolis_nominal_batch)(size_t count, const double *restrict q, const double *restrict qd, double *restrict C)
 {
     size_t k = 0;
-    for (; k + KERNEL_VEC_WIDTH <= count; k += KERNEL_VEC_WIDTH)
+    /* A result larger than the caches: its lines asked for ahead of the stores. */
+    const int ahead = kernel_math_writes_ahead(count * 36);
+    for (; k + KERNEL_VEC_WIDTH <= count; k += KERNEL_VEC_WIDTH) {
+        if (ahead) {
+            kernel_prefetch_ahead(C + k * 36, KERNEL_VEC_WIDTH * 36, C + count * 36);
+        }
         KERNEL_VEC_NAME(kr16_study_coriolis_nominal)(q + k * 6, qd + k * 6, C + k * 36);
+    }
     if (k < count) {
         double q_tail[KERNEL_VEC_WIDTH * 6];
         double qd_tail[KERNEL_VEC_WIDTH * 6];

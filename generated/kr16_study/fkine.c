@@ -291,8 +291,14 @@ KERNEL_VEC_ABI static inline void KERNEL_VEC_NAME(kr16_study_fkine)(const double
 KERNEL_VEC_TARGET static void KERNEL_VEC_NAME(kr16_study_fkine_batch)(size_t count, const double *restrict q, const double *restrict base, const double *restrict tool, double *restrict T)
 {
     size_t k = 0;
-    for (; k + KERNEL_VEC_WIDTH <= count; k += KERNEL_VEC_WIDTH)
+    /* A result larger than the caches: its lines asked for ahead of the stores. */
+    const int ahead = kernel_math_writes_ahead(count * 16);
+    for (; k + KERNEL_VEC_WIDTH <= count; k += KERNEL_VEC_WIDTH) {
+        if (ahead) {
+            kernel_prefetch_ahead(T + k * 16, KERNEL_VEC_WIDTH * 16, T + count * 16);
+        }
         KERNEL_VEC_NAME(kr16_study_fkine)(q + k * 6, base, tool, T + k * 16);
+    }
     if (k < count) {
         double q_tail[KERNEL_VEC_WIDTH * 6];
         double T_tail[KERNEL_VEC_WIDTH * 16];

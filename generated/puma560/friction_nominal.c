@@ -102,8 +102,14 @@ KERNEL_VEC_ABI static inline void KERNEL_VEC_NAME(puma560_friction_nominal)(cons
 KERNEL_VEC_TARGET static void KERNEL_VEC_NAME(puma560_friction_nominal_batch)(size_t count, const double *restrict qd, double *restrict tau)
 {
     size_t k = 0;
-    for (; k + KERNEL_VEC_WIDTH <= count; k += KERNEL_VEC_WIDTH)
+    /* A result larger than the caches: its lines asked for ahead of the stores. */
+    const int ahead = kernel_math_writes_ahead(count * 6);
+    for (; k + KERNEL_VEC_WIDTH <= count; k += KERNEL_VEC_WIDTH) {
+        if (ahead) {
+            kernel_prefetch_ahead(tau + k * 6, KERNEL_VEC_WIDTH * 6, tau + count * 6);
+        }
         KERNEL_VEC_NAME(puma560_friction_nominal)(qd + k * 6, tau + k * 6);
+    }
     if (k < count) {
         double qd_tail[KERNEL_VEC_WIDTH * 6];
         double tau_tail[KERNEL_VEC_WIDTH * 6];

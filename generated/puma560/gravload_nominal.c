@@ -137,8 +137,14 @@ KERNEL_VEC_ABI static inline void KERNEL_VEC_NAME(puma560_gravload_nominal)(cons
 KERNEL_VEC_TARGET static void KERNEL_VEC_NAME(puma560_gravload_nominal_batch)(size_t count, const double *restrict q, double *restrict Q)
 {
     size_t k = 0;
-    for (; k + KERNEL_VEC_WIDTH <= count; k += KERNEL_VEC_WIDTH)
+    /* A result larger than the caches: its lines asked for ahead of the stores. */
+    const int ahead = kernel_math_writes_ahead(count * 6);
+    for (; k + KERNEL_VEC_WIDTH <= count; k += KERNEL_VEC_WIDTH) {
+        if (ahead) {
+            kernel_prefetch_ahead(Q + k * 6, KERNEL_VEC_WIDTH * 6, Q + count * 6);
+        }
         KERNEL_VEC_NAME(puma560_gravload_nominal)(q + k * 6, Q + k * 6);
+    }
     if (k < count) {
         double q_tail[KERNEL_VEC_WIDTH * 6];
         double Q_tail[KERNEL_VEC_WIDTH * 6];
