@@ -279,28 +279,30 @@ def run_chunks(pool, method, parts):
     return list(pool.map(lambda part: method(*part), parts))
 
 
-def memory_threads(pool, budget, repeats):
-    """Print the speed-up of two threads over one on a loop that only moves memory: numpy
-    multiplying in place, by 1.0, as many doubles as the fkine batch of the threads figures
-    writes (``THREADED_BATCH`` 4x4 results), split in two chunks as those batches are. The
-    part of a batch's time that goes to moving memory speeds up no more than this loop does,
-    so a batch whose time is mostly that can fall short of the target for this reason."""
-    values = np.ones(THREADED_BATCH * 16)
-    namespace = {"run_chunks": run_chunks, "pool": pool,
-                 "scale": lambda part: np.multiply(part, 1.0, out=part),
-                 "parts1": [(values,)], "parts2": [(half,) for half in np.array_split(values, 2)]}
-    times = median_times({chunks: f"run_chunks(pool, scale, parts{chunks})" for chunks in (1, 2)},
-                         namespace, budget, repeats)
-    print(f"threads on memory alone (numpy, x *= 1.0 in place over {values.nbytes / 1e6:.1f} MB, "
-          f"the doubles of {THREADED_BATCH} 4x4 results): 1 chunk {times[1] * 1e3:.2f} ms, "
-          f"2 chunks on 2 threads {times[2] * 1e3:.2f} ms, speed-up {times[1] / times[2]:.2f}x "
-          f"(the most this machine's memory gives a batch that moves as many bytes)")
-
-
 def writing_into(method):
     """``call(arguments, out)``, which is ``method(*arguments, out=out)``."""
     def call(arguments, out):
         return method(*arguments, out=out)
+    return call
+
+
+def moving_memory(result_tail, into):
+    """The memory traffic of a batch chunk and nothing else: ``call(*arguments)`` (or
+    ``call(arguments, out)`` with ``into``) reads every input array once (its sum) and writes
+    a result of the batch's shape (``result_tail``: the shape of one state's result), a new
+    one (``np.full``, which allocates as the batch does: the same page faults) or ``out``
+    (``out.fill``). Timed split as the batch is, it gives the speed-up that this machine's
+    memory allows a batch moving those bytes."""
+    if into:
+        def call(arguments, out):
+            for array in arguments:
+                array.sum()
+            out.fill(1.0)
+    else:
+        def call(*arguments):
+            for array in arguments:
+                array.sum()
+            return np.full((len(arguments[0]), *result_tail), 1.0)
     return call
 
 
@@ -414,23 +416,28 @@ def bench(case, robot, namespace, batches, pool, budget, repeats):
     method = getattr(robot, case.name)
     whole = eval(ours, {**namespace, **{n: batches[THREADED_BATCH][n] for n in names}})
     for label, into in (("", False), (", out=", True)):
-        threaded = {"run_chunks": run_chunks, "pool": pool}
+        threaded = {"run_chunks": run_chunks, "pool": pool,
+                    "batch": writing_into(method) if into else method,
+                    "memory": moving_memory(whole.shape[1:], into)}
         for chunks in (1, 2):
             columns = [np.array_split(batches[THREADED_BATCH][n], chunks) for n in names]
             parts = list(zip(*columns))
-            call = method
             if into:
                 parts = list(zip(parts, np.array_split(whole, chunks)))
-                call = writing_into(method)
-            threaded[f"parts{chunks}"], threaded[f"method{chunks}"] = parts, call
-        # One chunk and two timed in turn (median_times).
-        times = list(median_times({chunks: f"run_chunks(pool, method{chunks}, parts{chunks})"
-                                   for chunks in (1, 2)}, threaded, budget, repeats).values())
-        speed_up = times[0] / times[1]
+            threaded[f"parts{chunks}"] = parts
+        # The batch and its memory traffic alone, one chunk and two, timed in turn.
+        times = median_times({(call, chunks): f"run_chunks(pool, {call}, parts{chunks})"
+                              for call in ("batch", "memory") for chunks in (1, 2)},
+                             threaded, budget, repeats)
+        speed_up = times["batch", 1] / times["batch", 2]
+        memory = times["memory", 1] / times["memory", 2]
         print(f"threads{label}, N = {THREADED_BATCH}: 1 chunk "
-              f"{times[0] / THREADED_BATCH * 1e9:.0f} ns/state, 2 chunks on 2 threads "
-              f"{times[1] / THREADED_BATCH * 1e9:.0f} ns/state, speed-up {speed_up:.2f}x   "
+              f"{times['batch', 1] / THREADED_BATCH * 1e9:.1f} ns/state, 2 chunks on 2 threads "
+              f"{times['batch', 2] / THREADED_BATCH * 1e9:.1f} ns/state, speed-up {speed_up:.2f}x   "
               f">= {THREADS_FASTER_BY:g}x: {verdict(speed_up >= THREADS_FASTER_BY)}")
+        print(f"  its memory traffic alone (inputs read, result written{label}): 1 chunk "
+              f"{times['memory', 1] / THREADED_BATCH * 1e9:.1f} ns/state, 2 chunks "
+              f"{times['memory', 2] / THREADED_BATCH * 1e9:.1f} ns/state, speed-up {memory:.2f}x")
     print(f"Pinocchio timed: {case.pin}")
     if case.remark:
         print(f"note: {case.remark}")
@@ -821,8 +828,6 @@ def main(argv=None):
           f"(time.perf_counter), after warm-up; timed in turn: the per-call statements of a "
           f"model, one and two threads, the two sides of the lanes section")
     with ThreadPoolExecutor(max_workers=2) as pool:
-        if any(case.name in selected for case in CASES):
-            memory_threads(pool, budget, repeats)
         for case in CASES:
             if case.name in selected:
                 bench(case, robot, namespace, batches, pool, budget, repeats)
