@@ -290,9 +290,11 @@ static inline int kernel_math_streams(const double *p, size_t values)
 /* Whether a batch writing `values` doubles through the caches asks for their lines ahead of
  * its stores: as large as a result that would stream (KERNEL_MATH_STREAM_BYTES). Each vector
  * of states stores into rows of several states at once (kernel_v4_store4), and where those
- * lines are not in the caches the stores wait for them: the KR 16-2's M at 2 x 10^5 states
- * took 26-34 ns per state against 18-21 ns at 10^4; asked for 4 KB ahead, 19-22 ns at both
- * (C loop, 8 lanes). Below the threshold the requests would cost about 3% for nothing. */
+ * lines are not in the caches the stores wait for them. The KR 16-2's specialised kernels,
+ * ns per state at 10^4 / 2 x 10^5 states without the requests, then with them (C loop, 8
+ * lanes, the two timed in turn, two runs): jacob0 14-16 / 42-43, then 14-16 / 20; M 21-24 /
+ * 43-49, then 21-24 / 26-27; C 27-37 / 54-77, then 27-37 / 32-55. Below the threshold the
+ * requests would cost about 3% for nothing (M at 10^4). */
 static inline int kernel_math_writes_ahead(size_t values)
 {
     return values * sizeof(double) >= KERNEL_MATH_STREAM_BYTES;
