@@ -306,6 +306,32 @@ def moving_memory(result_tail, into):
     return call
 
 
+#: States per np.sin pass over COMPUTE_VALUES doubles in :func:`computing_alone`.
+STATES_PER_PASS = 2000
+#: Doubles of the array that :func:`computing_alone` passes over (256 KB: in a core's L2).
+COMPUTE_VALUES = 32768
+
+
+def computing_alone(into):
+    """Arithmetic and nothing else, as much per chunk as the chunk has states: ``call`` takes
+    a chunk's arguments as the batch does (with ``out`` if ``into``) and only counts its states,
+    then runs ``np.sin`` over a private array held in the core's L2 (``COMPUTE_VALUES``
+    doubles) once per ``STATES_PER_PASS`` states. numpy releases the GIL in the pass. Timed
+    split as the batch is, it gives the speed-up this machine's two CPUs give work that moves
+    no memory: what the other tenants of a shared machine leave of the second CPU."""
+    def passes(arguments):
+        values = np.linspace(0.0, 1.0, COMPUTE_VALUES)
+        for _ in range(max(1, len(arguments[0]) // STATES_PER_PASS)):
+            np.sin(values, out=values)
+    if into:
+        def call(arguments, out):
+            passes(arguments)
+    else:
+        def call(*arguments):
+            passes(arguments)
+    return call
+
+
 def bench(case, robot, namespace, batches, pool, budget, repeats):
     """Check one model against Pinocchio and the reference, then time it and print its table.
 
@@ -418,19 +444,22 @@ def bench(case, robot, namespace, batches, pool, budget, repeats):
     for label, into in (("", False), (", out=", True)):
         threaded = {"run_chunks": run_chunks, "pool": pool,
                     "batch": writing_into(method) if into else method,
-                    "memory": moving_memory(whole.shape[1:], into)}
+                    "memory": moving_memory(whole.shape[1:], into),
+                    "compute": computing_alone(into)}
         for chunks in (1, 2):
             columns = [np.array_split(batches[THREADED_BATCH][n], chunks) for n in names]
             parts = list(zip(*columns))
             if into:
                 parts = list(zip(parts, np.array_split(whole, chunks)))
             threaded[f"parts{chunks}"] = parts
-        # The batch and its memory traffic alone, one chunk and two, timed in turn.
+        # The batch, its memory traffic alone and arithmetic alone, one chunk and two, timed
+        # in turn.
         times = median_times({(call, chunks): f"run_chunks(pool, {call}, parts{chunks})"
-                              for call in ("batch", "memory") for chunks in (1, 2)},
+                              for call in ("batch", "memory", "compute") for chunks in (1, 2)},
                              threaded, budget, repeats)
         speed_up = times["batch", 1] / times["batch", 2]
         memory = times["memory", 1] / times["memory", 2]
+        compute = times["compute", 1] / times["compute", 2]
         print(f"threads{label}, N = {THREADED_BATCH}: 1 chunk "
               f"{times['batch', 1] / THREADED_BATCH * 1e9:.1f} ns/state, 2 chunks on 2 threads "
               f"{times['batch', 2] / THREADED_BATCH * 1e9:.1f} ns/state, speed-up {speed_up:.2f}x   "
@@ -438,6 +467,8 @@ def bench(case, robot, namespace, batches, pool, budget, repeats):
         print(f"  its memory traffic alone (inputs read, result written{label}): 1 chunk "
               f"{times['memory', 1] / THREADED_BATCH * 1e9:.1f} ns/state, 2 chunks "
               f"{times['memory', 2] / THREADED_BATCH * 1e9:.1f} ns/state, speed-up {memory:.2f}x")
+        print(f"  arithmetic alone (np.sin in the L2, as much per chunk as it has states): "
+              f"speed-up {compute:.2f}x")
     print(f"Pinocchio timed: {case.pin}")
     if case.remark:
         print(f"note: {case.remark}")
