@@ -679,7 +679,7 @@ def _vector_source(robot: str, code, statements: list) -> list:
     if ahead:
         lines.append("    /* A result larger than the caches: its lines asked for ahead of the "
                      "stores. */")
-        lines.append(f"    const int ahead = kernel_math_writes_ahead(count * "
+        lines.append(f"    const int ahead = kernel_math_outgrows_caches(count * "
                      f"{sum(a.size for a in ahead)});")
     lines.append("    for (; k + KERNEL_VEC_WIDTH <= count; k += KERNEL_VEC_WIDTH)"
                  + (" {" if ahead else ""))

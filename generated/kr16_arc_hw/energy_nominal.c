@@ -338,7 +338,7 @@ KERNEL_VEC_TARGET static void KERNEL_VEC_NAME(kr16_arc_hw_energy_nominal_batch)(
 {
     size_t k = 0;
     /* A result larger than the caches: its lines asked for ahead of the stores. */
-    const int ahead = kernel_math_writes_ahead(count * 2);
+    const int ahead = kernel_math_outgrows_caches(count * 2);
     for (; k + KERNEL_VEC_WIDTH <= count; k += KERNEL_VEC_WIDTH) {
         if (ahead) {
             kernel_prefetch_ahead(E + k * 2, KERNEL_VEC_WIDTH * 2, E + count * 2);

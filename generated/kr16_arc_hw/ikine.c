@@ -660,7 +660,7 @@ KERNEL_VEC_TARGET static void KERNEL_VEC_NAME(kr16_arc_hw_ikine_batch)(size_t co
 {
     size_t k = 0;
     /* A result larger than the caches: its lines asked for ahead of the stores. */
-    const int ahead = kernel_math_writes_ahead(count * 64);
+    const int ahead = kernel_math_outgrows_caches(count * 64);
     for (; k + KERNEL_VEC_WIDTH <= count; k += KERNEL_VEC_WIDTH) {
         if (ahead) {
             kernel_prefetch_ahead(solutions + k * 48, KERNEL_VEC_WIDTH * 48, solutions + count * 48);

@@ -699,7 +699,7 @@ KERNEL_VEC_TARGET static void KERNEL_VEC_NAME(kr16_mdh_accel_no_wrench_nominal_b
 {
     size_t k = 0;
     /* A result larger than the caches: its lines asked for ahead of the stores. */
-    const int ahead = kernel_math_writes_ahead(count * 6);
+    const int ahead = kernel_math_outgrows_caches(count * 6);
     for (; k + KERNEL_VEC_WIDTH <= count; k += KERNEL_VEC_WIDTH) {
         if (ahead) {
             kernel_prefetch_ahead(qdd + k * 6, KERNEL_VEC_WIDTH * 6, qdd + count * 6);

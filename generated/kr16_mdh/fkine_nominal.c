@@ -213,7 +213,7 @@ KERNEL_VEC_TARGET static void KERNEL_VEC_NAME(kr16_mdh_fkine_nominal_batch)(size
 {
     size_t k = 0;
     /* A result larger than the caches: its lines asked for ahead of the stores. */
-    const int ahead = kernel_math_writes_ahead(count * 16);
+    const int ahead = kernel_math_outgrows_caches(count * 16);
     for (; k + KERNEL_VEC_WIDTH <= count; k += KERNEL_VEC_WIDTH) {
         if (ahead) {
             kernel_prefetch_ahead(T + k * 16, KERNEL_VEC_WIDTH * 16, T + count * 16);

@@ -595,7 +595,7 @@ KERNEL_VEC_TARGET static void KERNEL_VEC_NAME(puma560_inertia_batch)(size_t coun
 {
     size_t k = 0;
     /* A result larger than the caches: its lines asked for ahead of the stores. */
-    const int ahead = kernel_math_writes_ahead(count * 36);
+    const int ahead = kernel_math_outgrows_caches(count * 36);
     for (; k + KERNEL_VEC_WIDTH <= count; k += KERNEL_VEC_WIDTH) {
         if (ahead) {
             kernel_prefetch_ahead(M + k * 36, KERNEL_VEC_WIDTH * 36, M + count * 36);

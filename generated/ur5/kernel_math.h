@@ -275,35 +275,36 @@ KERNEL_MATH_AVX2_ABI static inline void kernel_v4_put4(int stream, double *p, si
  * the caches for its reader anyway. */
 #define KERNEL_MATH_STREAM_BYTES ((size_t)8 << 20)
 
+/* Whether a batch's result of `values` doubles outgrows the caches
+ * (KERNEL_MATH_STREAM_BYTES): it streams where it can (kernel_math_streams), and is asked for
+ * ahead of its stores where it goes through the caches (kernel_prefetch_ahead). */
+static inline int kernel_math_outgrows_caches(size_t values)
+{
+    return values * sizeof(double) >= KERNEL_MATH_STREAM_BYTES;
+}
+
 /* Whether a batch writes an output of `values` doubles (a multiple of 4 per state) at `p`
  * with streaming stores: large enough, and 16-byte aligned. */
 static inline int kernel_math_streams(const double *p, size_t values)
 {
-    return values * sizeof(double) >= KERNEL_MATH_STREAM_BYTES
-        && ((size_t)p & 15) == 0;
+    return kernel_math_outgrows_caches(values) && ((size_t)p & 15) == 0;
 }
 
 /* How far ahead (bytes) of its stores a batch asks for the lines of a large result that it
  * writes through the caches (kernel_prefetch_ahead). */
 #define KERNEL_MATH_WRITE_AHEAD 4096
 
-/* Whether a batch writing `values` doubles through the caches asks for their lines ahead of
- * its stores: as large as a result that would stream (KERNEL_MATH_STREAM_BYTES). Each vector
- * of states stores into rows of several states at once (kernel_v4_store4), and where those
- * lines are not in the caches the stores wait for them. The KR 16-2's specialised kernels,
- * ns per state at 10^4 / 2 x 10^5 states without the requests, then with them (C loop, 8
- * lanes, the two timed in turn, two runs): jacob0 14-16 / 42-43, then 14-16 / 20; M 21-24 /
- * 43-49, then 21-24 / 26-27; C 27-37 / 54-77, then 27-37 / 32-55. Below the threshold the
- * requests would cost about 3% for nothing (M at 10^4). */
-static inline int kernel_math_writes_ahead(size_t values)
-{
-    return values * sizeof(double) >= KERNEL_MATH_STREAM_BYTES;
-}
-
 /* Asks the caches, for writing, for the lines of the `values` doubles from `p` moved
  * KERNEL_MATH_WRITE_AHEAD bytes on, those that lie before `end` (one past the result's last
  * double). A request is a hint: it changes no value, and the addresses are computed as
- * integers, so none points past `end`. */
+ * integers, so none points past `end`. A batch whose result goes through the caches and
+ * outgrows them (kernel_math_outgrows_caches) asks so before each vector of states: each
+ * vector stores into rows of several states at once (kernel_v4_store4), and where those lines
+ * are not in the caches the stores wait for them. The KR 16-2's specialised kernels, ns per
+ * state at 10^4 / 2 x 10^5 states without the requests, then with them (C loop, 8 lanes, the
+ * two timed in turn, two runs): jacob0 14-16 / 42-43, then 14-16 / 20; M 21-24 / 43-49, then
+ * 21-24 / 26-27; C 27-37 / 54-77, then 27-37 / 32-55. Below the threshold the requests would
+ * cost about 3% for nothing (M at 10^4). */
 static inline void kernel_prefetch_ahead(const double *p, size_t values, const double *end)
 {
     const uintptr_t last = (uintptr_t)(p + values) + KERNEL_MATH_WRITE_AHEAD;

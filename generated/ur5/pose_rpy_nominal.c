@@ -195,7 +195,7 @@ KERNEL_VEC_TARGET static void KERNEL_VEC_NAME(ur5_pose_rpy_nominal_batch)(size_t
 {
     size_t k = 0;
     /* A result larger than the caches: its lines asked for ahead of the stores. */
-    const int ahead = kernel_math_writes_ahead(count * 6);
+    const int ahead = kernel_math_outgrows_caches(count * 6);
     for (; k + KERNEL_VEC_WIDTH <= count; k += KERNEL_VEC_WIDTH) {
         if (ahead) {
             kernel_prefetch_ahead(x + k * 6, KERNEL_VEC_WIDTH * 6, x + count * 6);
