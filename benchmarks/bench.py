@@ -286,24 +286,28 @@ def writing_into(method):
     return call
 
 
-def moving_memory(result_tail, into):
-    """The memory traffic of a batch chunk and nothing else: ``call(*arguments)`` (or
-    ``call(arguments, out)`` with ``into``) reads every input array once (its sum) and writes
-    a result of the batch's shape (``result_tail``: the shape of one state's result), a new
-    one (``np.full``, which allocates as the batch does: the same page faults) or ``out``
-    (``out.fill``). Timed split as the batch is, it gives the speed-up that this machine's
-    memory allows a batch moving those bytes."""
+def chunk_call(work, into):
+    """``work(arguments, out)`` called as the threads rows call a batch chunk: ``call(*arguments)``
+    (``out`` None), or ``call(arguments, out)`` with ``into``."""
     if into:
-        def call(arguments, out):
-            for array in arguments:
-                array.sum()
-            out.fill(1.0)
-    else:
-        def call(*arguments):
-            for array in arguments:
-                array.sum()
+        return work
+    return lambda *arguments: work(arguments, None)
+
+
+def moving_memory(result_tail, into):
+    """The memory traffic of a batch chunk and nothing else, called as :func:`chunk_call`
+    makes it: it reads every input array once (its sum) and writes a result of the batch's
+    shape (``result_tail``: the shape of one state's result), a new one (``np.full``, which
+    allocates as the batch does: the same page faults) or ``out`` (``out.fill``). Timed split
+    as the batch is, it gives the speed-up that this machine's memory allows a batch moving
+    those bytes."""
+    def work(arguments, out):
+        for array in arguments:
+            array.sum()
+        if out is None:
             return np.full((len(arguments[0]), *result_tail), 1.0)
-    return call
+        out.fill(1.0)
+    return chunk_call(work, into)
 
 
 #: States per np.sin pass over COMPUTE_VALUES doubles in :func:`computing_alone`.
@@ -313,23 +317,17 @@ COMPUTE_VALUES = 32768
 
 
 def computing_alone(into):
-    """Arithmetic and nothing else, as much per chunk as the chunk has states: ``call`` takes
-    a chunk's arguments as the batch does (with ``out`` if ``into``) and only counts its states,
-    then runs ``np.sin`` over a private array held in the core's L2 (``COMPUTE_VALUES``
-    doubles) once per ``STATES_PER_PASS`` states. numpy releases the GIL in the pass. Timed
-    split as the batch is, it gives the speed-up this machine's two CPUs give work that moves
-    no memory: what the other tenants of a shared machine leave of the second CPU."""
-    def passes(arguments):
+    """Arithmetic and nothing else, as much per chunk as the chunk has states, called as
+    :func:`chunk_call` makes it: it only counts the chunk's states, then runs ``np.sin`` over
+    a private array held in the core's L2 (``COMPUTE_VALUES`` doubles) once per
+    ``STATES_PER_PASS`` states. numpy releases the GIL in the pass. Timed split as the batch
+    is, it gives the speed-up this machine's two CPUs give work that moves no memory: what the
+    other tenants of a shared machine leave of the second CPU."""
+    def work(arguments, out):
         values = np.linspace(0.0, 1.0, COMPUTE_VALUES)
         for _ in range(max(1, len(arguments[0]) // STATES_PER_PASS)):
             np.sin(values, out=values)
-    if into:
-        def call(arguments, out):
-            passes(arguments)
-    else:
-        def call(*arguments):
-            passes(arguments)
-    return call
+    return chunk_call(work, into)
 
 
 def bench(case, robot, namespace, batches, pool, budget, repeats):
