@@ -15,6 +15,7 @@ from dataclasses import dataclass, replace
 from functools import cached_property
 
 import sympy as sp
+from sympy.calculus.accumulationbounds import AccumBounds
 from sympy.concrete.summations import Sum
 from sympy.core import function as core_function, operations, sorting
 from sympy.core.add import _addsort
@@ -259,47 +260,111 @@ def _trig_atoms(expressions) -> set:
     return found
 
 
-def _canonical_rebuild(cls, new):
-    """``cls(*new)`` for a sum or product (``cls`` Add or Mul) whose arguments ``new`` are
-    those of a canonical instance with some replaced, where that is only a new instance of
-    ``new`` in the canonical order; else None (the caller calls the constructor).
+def _nothing_to_combine(cls, args):
+    """The arguments of ``cls(*args)`` (``cls`` Add or Mul) as its ``flatten`` returns them,
+    where that is only ``args`` in the canonical order; else None (``flatten`` has something
+    to do).
 
-    The constructor's ``flatten`` combines like terms (the same term with other coefficients),
-    powers of one base, numbers and numeric powers, splices nested sums or products,
-    distributes a number over a sum of two arguments, and sorts the rest (``Basic.compare``),
-    the number first. When no two arguments of ``new`` share a term (a base), none but a
-    leading one is a number, none is of ``cls`` nor a numeric power nor an order term nor
-    infinite, and the pair (number, sum) is not what results, there is nothing to combine:
-    ``flatten`` returns ``new`` in that order, and so does this, at the cost of the sort and
-    the checks (rebuilding the nodes of a tree with some leaves replaced, as naming the sines
-    and cosines does, was spent mostly in ``flatten``)."""
-    if not all(isinstance(a, Basic) for a in new):
-        return None  # a Python number put in (a mapping to 0): sympified by the constructor
-    number = new[0] if new[0].is_Number else None
-    rest = list(new[1:]) if number is not None else list(new)
-    if number is not None and not number.is_finite:
-        return None
+    ``flatten`` combines like terms (the same term with other coefficients), powers of one
+    base, numbers and numeric powers, splices nested sums or products, distributes a number
+    over a sum of two arguments, builds each power of a product again (``Pow(base, exp)``,
+    which evaluates an unevaluated one), and sorts the rest (``Basic.compare``), the number
+    first. When no two arguments share a term (a base), none but a leading one is a number,
+    none is of ``cls`` nor a numeric power nor an order term nor infinite nor an interval
+    (``AccumBounds``), each power of a product has a number or a symbol for exponent and is
+    what ``Pow`` makes of its base and exponent, each term of a sum is what ``Add.flatten``
+    puts back (:func:`_term_kept`), and the pair (number, sum) is not what results, there is
+    nothing to combine: ``flatten`` returns ``args`` in that order, and so does this, at the
+    cost of the sort and the checks. Where the answer is None, only ``flatten`` knows; None is
+    always safe."""
+    if len(args) < 2 or not all(isinstance(a, Expr) for a in args):
+        return None  # a Python number (sympified by the constructor), a relational
+    number = args[0] if args[0].is_Number else None
+    rest = list(args[1:]) if number is not None else list(args)
+    if number is not None and (not number.is_finite or number.is_zero or number is sp.S.One):
+        return None  # 0 * x, 0 + x, 1 * x: the number goes (or all does); oo, nan
     seen = set()
     mul = cls is sp.Mul
     for a in rest:
         if (a.is_Atom and not a.is_Symbol) or a.__class__ is cls or a.is_Order \
-                or not a.is_commutative:
+                or not a.is_commutative or isinstance(a, AccumBounds):
             return None  # a number, I, oo, pi: the constructor folds or places it
         if a.is_Pow and a.base.is_Number:
             return None
         # The part a like term or power would share: a product's term without its number, a
         # power's base (x and x**2 combine in a product).
-        key = (a.as_base_exp()[0] if mul else a.as_coeff_Mul()[1])
+        if mul:
+            key, exponent = a.as_base_exp()
+            if (a.is_Pow or exponent is not sp.S.One) and not (
+                    a.is_Pow and exponent.is_Atom and sp.Pow(key, exponent) == a):
+                return None  # exp(x), x**(y + z), an unevaluated power: flatten decides
+        else:
+            coefficient, key = a.as_coeff_Mul()
+            if not (key is a if coefficient is sp.S.One else _term_kept(a, coefficient, key)):
+                return None  # a term flatten rebuilds otherwise (1*x, 2*(x*y), 0*x)
         if key in seen or (mul and key.is_Number):
             return None
         seen.add(key)
     if mul and number is not None and len(rest) == 1 and rest[0].is_Add:
         return None  # 2 * (x + y) is distributed (or not, per sympy's ``distribute``)
-    if number is not None and (number.is_zero or number is sp.S.One):
-        return None  # 0 * x, 0 + x, 1 * x: the number goes (or all does)
     (_mulsort if mul else _addsort)(rest)
-    obj = cls._from_args(([number] if number is not None else []) + rest, True)
-    return cls._exec_constructor_postprocessors(obj)
+    return ([number] if number is not None else []) + rest
+
+
+def _term_kept(term, coefficient, rest) -> bool:
+    """Whether ``Add.flatten`` puts the product ``term`` (``coefficient * rest``, a number
+    other than 1 times the rest, as ``as_coeff_Mul`` splits it) back as it is: it joins the
+    number to a product's arguments (``term`` itself where that product has two or more), to a
+    sum unevaluated, and builds ``Mul(coefficient, rest)`` of anything else."""
+    if coefficient.is_zero or not coefficient.is_finite:
+        return False
+    if rest.is_Mul:
+        return len(term.args) > 2  # not a product nested in a product
+    return rest.is_Add or _nothing_to_combine(sp.Mul, (coefficient, rest)) is not None
+
+
+def _canonical_rebuild(cls, new):
+    """``cls(*new)`` for a sum or product (``cls`` Add or Mul) where its ``flatten`` has
+    nothing to combine (:func:`_nothing_to_combine`), built without SymPy's cache and
+    ``flatten``; else None (the caller calls the constructor). Rebuilding the nodes of a tree
+    with some leaves replaced, as naming the sines and cosines does, was spent mostly in
+    ``flatten``."""
+    ordered_args = _nothing_to_combine(cls, new)
+    if ordered_args is None:
+        return None
+    return cls._exec_constructor_postprocessors(cls._from_args(ordered_args, True))
+
+
+@contextlib.contextmanager
+def direct_flatten():
+    """``Add.flatten`` and ``Mul.flatten`` return the arguments in the canonical order at once
+    where there is nothing to combine (:func:`_nothing_to_combine`), as ``flatten`` itself
+    would after its walk, and run as SymPy's otherwise. The constructor around them (SymPy's
+    cache, the removal of 0 or 1, the postprocessors) is unchanged, so every sum and product
+    is the same expression; only the time changes. Rebuilding an expression with some
+    arguments replaced, as the CSE does for every node it keeps, builds mostly such sums and
+    products: ``flatten`` was a fifth of a KR 16-2's generation."""
+    originals = {cls: cls.__dict__.get("flatten") for cls in (sp.Add, sp.Mul)}
+    if not all(isinstance(original, classmethod) for original in originals.values()):
+        yield  # another SymPy: nothing to patch
+        return
+
+    def direct(cls, original):
+        function = original.__func__
+
+        def flatten(klass, seq):
+            if klass is cls:
+                ordered_args = _nothing_to_combine(cls, seq)
+                if ordered_args is not None:
+                    return ordered_args, [], None
+            return function(klass, seq)
+
+        flatten.__doc__ = function.__doc__
+        return classmethod(flatten)
+
+    with _replaced([(cls, "flatten", direct(cls, original))
+                    for cls, original in originals.items()]):
+        yield
 
 
 def shared_replacer(mapping: dict, shared: dict | None = None, private=frozenset()):
@@ -927,8 +992,9 @@ def memoised_sympy():
     found once per class (:func:`class_precedence`, :func:`class_iterable`), ``is_number``
     memoised (:func:`memoised_is_number`), one ``FiniteSet`` per tuple of ints (the numbers of
     arguments of a function, :func:`shared_finite_sets`), and the nodes :func:`name_trig`
-    rebuilds shared between kernels (:func:`shared_trig_names`), each rebuilt sum and product
-    made without ``flatten`` where it has nothing to combine (:func:`_canonical_rebuild`):
+    rebuilds shared between kernels (:func:`shared_trig_names`), and every sum and product
+    built without ``flatten``'s walk where it has nothing to combine (:func:`direct_flatten`;
+    those :func:`name_trig` rebuilds also without SymPy's cache, :func:`_canonical_rebuild`):
     the same results, in DAG rather than tree time, each computed once. The patches are
     process-wide while the context lasts (``generate`` runs in it), and undone on leaving
     it, error or not (:func:`_replaced`).
@@ -942,7 +1008,7 @@ def memoised_sympy():
     with memoised_ordering(), memoised_free_symbols(), memoised_derivatives(), \
             memoised_term_order(), memoised_minus_sign(), direct_float_facts(), \
             direct_number_methods(), class_precedence(), class_iterable(), \
-            memoised_is_number(), shared_finite_sets(), shared_trig_names():
+            memoised_is_number(), shared_finite_sets(), shared_trig_names(), direct_flatten():
         yield
 
 

@@ -1146,6 +1146,64 @@ def test_canonical_rebuild_is_sympys_constructor():
     assert built > 1000
 
 
+def test_direct_flatten_builds_what_sympys_constructors_build():
+    """Under direct_flatten every sum and product is what SymPy's Add and Mul build of the same
+    arguments, argument for argument in the same order (srepr, SymPy's cache cleared before
+    each so that neither side returns the other's node), with and without distributing numbers
+    over sums: for arguments as a canonical node holds them and for arbitrary ones, among them
+    unevaluated powers (which flatten evaluates), an interval and an order term. The direct
+    path does serve many of them, and SymPy's flatten is back on leaving, also after an
+    error."""
+    from sympy.calculus.accumulationbounds import AccumBounds
+    from sympy.core.cache import clear_cache
+
+    from kr16_models.generator.kernel import _nothing_to_combine, direct_flatten
+
+    x, y, _ = sp.symbols("x y z", real=True)
+    leaves, _ = _rebuild_pool()
+    leaves += [sp.Pow(x ** 2, 3, evaluate=False), sp.Pow(x, 0, evaluate=False),
+               sp.Pow(x * y, 2, evaluate=False), sp.Pow(sp.sin(x), 1, evaluate=False),
+               sp.Pow(x, y), sp.Pow(x, y + 1), AccumBounds(-1, 1), sp.Order(x), sp.zoo]
+    originals = {cls: cls.__dict__["flatten"] for cls in (sp.Add, sp.Mul)}
+    rng = np.random.default_rng(11)
+    direct = 0
+    for _ in range(3000):
+        cls = (sp.Add, sp.Mul)[rng.integers(2)]
+        args = tuple(leaves[i] for i in rng.integers(len(leaves), size=rng.integers(2, 5)))
+        if rng.integers(2):
+            clear_cache()
+            try:
+                node = cls(*args)
+            except (TypeError, ValueError, NotImplementedError):
+                continue  # an order term SymPy cannot combine with the others
+            if node.__class__ is not cls:
+                continue
+            args = node.args
+        for distributing in (True, False):
+            with distribute(distributing):
+                clear_cache()
+                try:
+                    expected = sp.srepr(cls(*args))
+                except (TypeError, ValueError, NotImplementedError) as error:
+                    expected = type(error)
+                with direct_flatten():
+                    clear_cache()
+                    try:
+                        got = sp.srepr(cls(*args))
+                    except (TypeError, ValueError, NotImplementedError) as error:
+                        got = type(error)
+                    direct += _nothing_to_combine(cls, [a for a in args
+                                                        if a is not cls.identity]) is not None
+                assert got == expected, (cls, args, distributing)
+    assert direct > 1000
+    assert all(cls.__dict__["flatten"] is original for cls, original in originals.items())
+    with pytest.raises(RuntimeError):
+        with direct_flatten():
+            assert sp.Mul.__dict__["flatten"] is not originals[sp.Mul]
+            raise RuntimeError
+    assert all(cls.__dict__["flatten"] is original for cls, original in originals.items())
+
+
 def test_shared_replacer_is_xreplace_built_by_sympys_constructors():
     """shared_replacer rebuilds each node as SymPy's constructors build it from the replaced
     arguments (srepr of xreplace, with and without distributing numbers over sums), for
