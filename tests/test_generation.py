@@ -1120,6 +1120,28 @@ def _rebuild_pool():
     return leaves, mappings
 
 
+def _drawn_arguments(rng, leaves, count):
+    """``count`` draws of (Add or Mul, 2 to 4 arguments from ``leaves``); every other draw, on
+    average, the arguments as a canonical node of the drawn ones holds them (draws whose node
+    is no sum or product, or that SymPy cannot build, are left out). SymPy's cache is cleared
+    before each node is built."""
+    from sympy.core.cache import clear_cache
+
+    for _ in range(count):
+        cls = (sp.Add, sp.Mul)[rng.integers(2)]
+        args = tuple(leaves[i] for i in rng.integers(len(leaves), size=rng.integers(2, 5)))
+        if rng.integers(2):
+            clear_cache()
+            try:
+                node = cls(*args)
+            except (TypeError, ValueError, NotImplementedError):
+                continue  # an order term SymPy cannot combine with the others
+            if node.__class__ is not cls:
+                continue
+            args = node.args
+        yield cls, args
+
+
 def test_canonical_rebuild_is_sympys_constructor():
     """Where _canonical_rebuild makes a sum or product itself, it is what Add or Mul makes of the
     same arguments, argument for argument in the same order (srepr); it declines (None) where
@@ -1129,14 +1151,7 @@ def test_canonical_rebuild_is_sympys_constructor():
     rng = np.random.default_rng(5)
     leaves, _ = _rebuild_pool()
     built = 0
-    for _ in range(4000):
-        cls = (sp.Add, sp.Mul)[rng.integers(2)]
-        args = tuple(leaves[i] for i in rng.integers(len(leaves), size=rng.integers(2, 5)))
-        if rng.integers(2):  # as the arguments of a canonical node come: that node's own
-            node = cls(*args)
-            if node.__class__ is not cls:
-                continue
-            args = node.args
+    for cls, args in _drawn_arguments(rng, leaves, 4000):
         for distributing in (True, False):
             with distribute(distributing):
                 fast = _canonical_rebuild(cls, args)
@@ -1167,18 +1182,7 @@ def test_direct_flatten_builds_what_sympys_constructors_build():
     originals = {cls: cls.__dict__["flatten"] for cls in (sp.Add, sp.Mul)}
     rng = np.random.default_rng(11)
     direct = 0
-    for _ in range(3000):
-        cls = (sp.Add, sp.Mul)[rng.integers(2)]
-        args = tuple(leaves[i] for i in rng.integers(len(leaves), size=rng.integers(2, 5)))
-        if rng.integers(2):
-            clear_cache()
-            try:
-                node = cls(*args)
-            except (TypeError, ValueError, NotImplementedError):
-                continue  # an order term SymPy cannot combine with the others
-            if node.__class__ is not cls:
-                continue
-            args = node.args
+    for cls, args in _drawn_arguments(rng, leaves, 3000):
         for distributing in (True, False):
             with distribute(distributing):
                 clear_cache()
