@@ -12,7 +12,9 @@ target, the operations per cycle it reaches. The ``lanes`` section times the bat
 CPU's width (eight states per vector with AVX-512, four with AVX2) against the same batches one
 state at a time, and against four per vector where the CPU takes eight. The ``ikine`` section times the closed-form
 inverse kinematics (all solutions) beside the numeric solver and, if it is installed,
-roboticstoolbox-python's ``ikine_LM`` on the same arm. See ``benchmarks/README.md``.
+roboticstoolbox-python's ``ikine_LM`` on the same arm. With ``--avx2``, on a CPU with AVX-512,
+both sides run as on a CPU with AVX2 and no AVX-512 (:func:`avx2_environment`, and Pinocchio's
+loop compiled without AVX-512). See ``benchmarks/README.md``.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ import argparse
 import json
 import os
 import platform
+import shutil
 import statistics
 import subprocess
 import sys
@@ -46,7 +49,7 @@ from kr16_models.reference import dynamics as refd  # noqa: E402
 from kr16_models.reference import kinematics as refk  # noqa: E402
 from kr16_models.simulation import simulate  # noqa: E402
 from libmvec_floor import atan2_call_seconds, atan2_calls_per_state  # noqa: E402
-from pinocchio_cpp import aligned_model, run_loop  # noqa: E402
+from pinocchio_cpp import aligned_model, loop_binary, run_loop  # noqa: E402
 
 #: Batch sizes of the per-state timing of kr16_models's batch call.
 BATCH_SIZES = (10_000, 100_000)
@@ -58,6 +61,9 @@ THREADED_BATCH = 200_000
 THREADS_FASTER_BY = 1.8
 #: Random states compared before timing.
 CHECK_STATES = 10
+#: glibc's tunable that takes AVX-512 out of the CPU features its functions dispatch on
+#: (memcpy and the string functions; which of libmvec's variants serves a call).
+GLIBC_WITHOUT_AVX512 = "glibc.cpu.hwcaps=-AVX512F,-AVX512DQ,-AVX512BW,-AVX512VL,-AVX512CD"
 #: Scale (N m) of the uniform random torques given to accel.
 TAU_SCALE = 100.0
 #: Inverse kinematics targets: all solutions per pose in a batch (ns), per call from Python (µs).
@@ -250,6 +256,38 @@ def states(robot, count, rng):
             "qd": rng.uniform(-1, 1, shape) * robot.qd_max,
             "qdd": rng.uniform(-1, 1, shape) * robot.qdd_max,
             "tau": rng.uniform(-TAU_SCALE, TAU_SCALE, shape)}
+
+
+def avx2_environment():
+    """The variables under which this process and its children run as on a CPU with AVX2 and
+    no AVX-512 (``--avx2``): the batch kernels four states per vector (KERNEL_MATH_LANES=4),
+    glibc's dispatch without AVX-512 (GLIBC_TUNABLES) and numpy's without its AVX-512 targets
+    (NPY_DISABLE_CPU_FEATURES), each added to what the environment already asks."""
+    try:
+        from numpy._core._multiarray_umath import __cpu_dispatch__
+    except ImportError:  # numpy 1.x
+        from numpy.core._multiarray_umath import __cpu_dispatch__
+
+    def joined(name, separator, words):
+        present = os.environ.get(name, "").split(separator)
+        return separator.join(filter(None, present + [w for w in words if w not in present]))
+
+    numpy_avx512 = [target for target in __cpu_dispatch__
+                    if "AVX512" in target or target == "X86_V4"]
+    return {"KERNEL_MATH_LANES": "4",
+            "GLIBC_TUNABLES": joined("GLIBC_TUNABLES", ":", [GLIBC_WITHOUT_AVX512]),
+            "NPY_DISABLE_CPU_FEATURES": joined("NPY_DISABLE_CPU_FEATURES", " ", numpy_avx512)}
+
+
+def zmm_instructions(binary):
+    """How many instructions of ``binary`` use a 512-bit register (``objdump -d``), or None
+    without objdump."""
+    objdump = shutil.which("objdump")
+    if objdump is None:
+        return None
+    listing = subprocess.run([objdump, "-d", "--no-show-raw-insn", str(binary)],
+                             capture_output=True, text=True, check=True).stdout
+    return sum("%zmm" in line for line in listing.splitlines())
 
 
 def machine():
@@ -794,14 +832,14 @@ def bench_simulate(robot, budget, repeats):
         print(f"  {label:<34}{seconds * 1e6:>10.2f}{seconds / first:>10.1f}")
 
 
-def pinocchio_loop(robot, batch, repeats):
-    """Best seconds per state of Pinocchio's compiled loop on these states, after checking that
-    it agrees with ``robot`` (the general kernels: Pinocchio takes every constant at run time)
-    on the first of them."""
+def pinocchio_loop(robot, batch, repeats, avx512=True):
+    """Best seconds per state of Pinocchio's compiled loop (with AVX-512 instructions or
+    without, ``avx512``) on these states, after checking that it agrees with ``robot`` (the
+    general kernels: Pinocchio takes every constant at run time) on the first of them."""
     names = {"fkine": "q", "jacob0": "q", "jacobe": "q", "inertia": "q", "coriolis": "q, qd",
              "gravload": "q", "rne": "q, qd, qdd", "accel": "q, qd, tau"}
     seconds, results = run_loop(robot, batch["q"], batch["qd"], batch["qdd"], batch["tau"],
-                                repeats=repeats, check=CHECK_STATES)
+                                repeats=repeats, check=CHECK_STATES, avx512=avx512)
     count = len(batch["q"])
     for name, args in names.items():
         ours = getattr(robot, name)(*(batch[a.strip()][:CHECK_STATES] for a in args.split(",")))
@@ -820,14 +858,33 @@ def main(argv=None):
     parser.add_argument("--models", default=",".join([case.name for case in CASES] +
                                                      ["lanes", "ikine", "simulate"]),
                         help="comma-separated subset of: %(default)s")
-    options = parser.parse_args(argv)
+    parser.add_argument("--avx2", action="store_true",
+                        help="on a CPU with AVX-512, run both sides as on one with AVX2 only: "
+                             "our batches four states per vector, glibc and numpy without "
+                             "AVX-512, Pinocchio's loop compiled with -mno-avx512f")
+    arguments = sys.argv[1:] if argv is None else list(argv)
+    options = parser.parse_args(arguments)
     selected = options.models.split(",")
     unknown = set(selected) - {case.name for case in CASES} - {"lanes", "ikine", "simulate"}
     if unknown:
         parser.error(f"unknown models: {', '.join(sorted(unknown))}")
     budget, repeats = (0.02, 5) if options.quick else (0.1, 7)
+    if options.avx2:
+        environment = avx2_environment()
+        if any(os.environ.get(name) != value for name, value in environment.items()):
+            # The kernels, glibc and numpy read these once, when they are loaded: start anew.
+            sys.stdout.flush()
+            os.execve(sys.executable, [sys.executable, str(Path(__file__).resolve()), *arguments],
+                      {**os.environ, **environment})
 
     robot = KR16()
+    if options.avx2:
+        lanes = robot._kernels.batch_lanes()
+        zmm = zmm_instructions(loop_binary(avx512=False))
+        if lanes != LANES or zmm:
+            raise SystemExit(f"--avx2: the batches take {lanes} states per vector (not {LANES}) "
+                             f"or Pinocchio's loop has {zmm} instructions on 512-bit registers; "
+                             f"this CPU cannot stand in for one with AVX2 only")
     # The same robot with its constants a hair off (parameters 4 ulps, tool 1 nm), so that it
     # runs the general kernels, which take them at run time.
     general = KR16()
@@ -846,11 +903,18 @@ def main(argv=None):
     rng = np.random.default_rng(20261214)
     batches = {count: states(robot, count, rng)
                for count in {CHECK_STATES, PINOCCHIO_LOOP, THREADED_BATCH, *BATCH_SIZES}}
-    namespace["loop_seconds"] = {count: pinocchio_loop(general, batches[count], repeats)
+    namespace["loop_seconds"] = {count: pinocchio_loop(general, batches[count], repeats,
+                                                       avx512=not options.avx2)
                                  for count in BATCH_SIZES}
 
     print(f"machine: {platform.platform()}, {machine()}, {os.cpu_count()} CPUs, "
           f"load average {os.getloadavg()[0]:.2f} (other work skews the figures)")
+    if options.avx2:
+        print(f"run as a CPU with AVX2 and no AVX-512 (--avx2): "
+              f"{', '.join(f'{name}={value}' for name, value in avx2_environment().items())}; "
+              f"Pinocchio's loop compiled with -mno-avx512f, "
+              + ("not checked for 512-bit registers (no objdump)" if zmm is None
+                 else "no instruction on a 512-bit register in it (objdump)"))
     print(f"versions: Python {platform.python_version()}, numpy {np.__version__}, "
           f"pinocchio {pin.__version__}, kr16_models {kr16_models.__version__}")
     print(f"robot: {robot!r}; timing: median of {repeats} loops of >= {budget * 1e3:g} ms "

@@ -7,7 +7,8 @@
   ``J = J_pin S``.
 * :func:`loop_binary`: ``pinocchio_loop.cpp`` compiled with ``-O3 -march=native`` against the
   headers of the ``pin`` wheel (Eigen from ``cmeel-eigen``, in the ``bench`` extra), cached in
-  ``build/bench/`` by a hash of the source and the command.
+  ``build/bench/`` by a hash of the source and the command; with ``avx512=False``, also
+  ``-mno-avx512f``: this CPU's instructions without AVX-512 (the loop as on an AVX2 CPU).
 * :func:`run_loop`: the loop on given states: best seconds per state of each algorithm, and the
   results of the first states mapped back to the robot's convention for the agreement check.
 """
@@ -79,8 +80,10 @@ def _include_dirs() -> tuple:
     return [prefix / "include", prefix / "include" / "eigen3"], prefix / "lib"
 
 
-def loop_binary() -> Path:
-    """The compiled loop (built once per source and command, into build/bench/)."""
+def loop_binary(avx512: bool = True) -> Path:
+    """The compiled loop (built once per source and command, into build/bench/); without
+    AVX-512 instructions if ``avx512`` is false (``-mno-avx512f``, which leaves out every
+    AVX-512 extension)."""
     compiler = shutil.which("g++") or shutil.which("c++") or shutil.which("clang++")
     if compiler is None:
         raise RuntimeError("the Pinocchio C++ loop needs a C++ compiler (g++ or clang++)")
@@ -88,7 +91,8 @@ def loop_binary() -> Path:
     if not (includes[1] / "Eigen").is_dir():
         raise RuntimeError("Eigen's headers are missing: pip install cmeel-eigen "
                            "(kr16-models[bench])")
-    command = [compiler, "-O3", "-march=native", "-std=c++17", "-DNDEBUG",
+    command = [compiler, "-O3", "-march=native", *([] if avx512 else ["-mno-avx512f"]),
+               "-std=c++17", "-DNDEBUG",
                *[f"-D{d}" for d in DEFINES], *[f"-I{p}" for p in includes], str(SOURCE),
                f"-L{lib}", f"-Wl,-rpath,{lib}", "-lboost_serialization"]
     return cached_binary("pinocchio_loop", SOURCE, command)
@@ -99,8 +103,10 @@ def _sizes(n: int) -> dict:
             "coriolis": (n, n), "gravload": (n,), "rne": (n,), "accel": (n,)}
 
 
-def run_loop(robot, q, qd, qdd, tau, repeats: int = 5, check: int = 10) -> tuple:
-    """Run the compiled loop on the states (each (N, n)) with the robot's current constants.
+def run_loop(robot, q, qd, qdd, tau, repeats: int = 5, check: int = 10,
+             avx512: bool = True) -> tuple:
+    """Run the compiled loop (:func:`loop_binary` with ``avx512``) on the states (each (N, n))
+    with the robot's current constants.
 
     Pinocchio has no joint friction: its aba is given ``tau - friction(qd)`` so that it solves
     the same problem as ``robot.accel(q, qd, tau)``, and the check adds the friction to its
@@ -123,7 +129,7 @@ def run_loop(robot, q, qd, qdd, tau, repeats: int = 5, check: int = 10) -> tuple
         model.saveToText(str(folder / "model.txt"))
         np.concatenate([np.ascontiguousarray(x, dtype=np.float64).ravel()
                         for x in folded]).tofile(folder / "states.bin")
-        result = subprocess.run([str(loop_binary()), str(folder / "model.txt"),
+        result = subprocess.run([str(loop_binary(avx512)), str(folder / "model.txt"),
                                  str(folder / "states.bin"), str(count), str(repeats), str(check),
                                  str(folder / "check.bin"), TOOL_FRAME],
                                 capture_output=True, text=True, check=True)
