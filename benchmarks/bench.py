@@ -20,6 +20,7 @@ loop compiled without AVX-512). See ``benchmarks/README.md``.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import platform
@@ -49,7 +50,7 @@ from kr16_models.reference import dynamics as refd  # noqa: E402
 from kr16_models.reference import kinematics as refk  # noqa: E402
 from kr16_models.simulation import simulate  # noqa: E402
 from libmvec_floor import atan2_call_seconds, atan2_calls_per_state  # noqa: E402
-from pinocchio_cpp import aligned_model, loop_binary, run_loop  # noqa: E402
+from pinocchio_cpp import PinocchioLoop, aligned_model, loop_binary  # noqa: E402
 
 #: Batch sizes of the per-state timing of kr16_models's batch call.
 BATCH_SIZES = (10_000, 100_000)
@@ -200,7 +201,21 @@ def median_time(stmt, namespace, budget, repeats):
 
 
 def median_times(statements, namespace, budget, repeats):
-    """Median time of one execution of each statement, the statements timed in turn.
+    """Median time of one execution of each statement, the statements timed in turn
+    (:func:`times_in_turn`).
+
+    Returns
+    -------
+    dict
+        ``{label: seconds per execution}``.
+    """
+    return {label: statistics.median(times)
+            for label, times in times_in_turn(statements, namespace, budget, repeats).items()}
+
+
+def times_in_turn(statements, namespace, budget, repeats, measured=None):
+    """The time of one execution of each statement in each of ``repeats`` rounds, the
+    statements timed in turn.
 
     Each timed loop of one statement is followed by one of the next, round after round, so
     that a change of the machine's speed while they run (another tenant of a shared machine)
@@ -216,13 +231,18 @@ def median_times(statements, namespace, budget, repeats):
     budget : float
         Least duration (s) of one timed loop; the number of executions per loop follows.
     repeats : int
-        Timed loops of each statement (rounds); the median is returned.
+        Timed loops of each statement (rounds).
+    measured : dict, optional
+        ``{label: function(budget)}``: work that times itself (a compiled loop in another
+        process), one call per round after the statements, returning its seconds per
+        execution.
 
     Returns
     -------
     dict
-        ``{label: seconds per execution}``.
+        ``{label: [seconds per execution, one per round]}``, the statements' labels first.
     """
+    measured = measured or {}
     timers, numbers = {}, {}
     for label, stmt in statements.items():
         timer = timers[label] = timeit.Timer(stmt, timer=time.perf_counter, globals=namespace)
@@ -230,11 +250,15 @@ def median_times(statements, namespace, budget, repeats):
         while (elapsed := timer.timeit(number)) < budget / 8:      # also the warm-up
             number *= 2
         numbers[label] = max(1, round(number * budget / elapsed))
-    loops = {label: [] for label in statements}
+    for work in measured.values():                                 # its warm-up
+        work(budget / 8)
+    loops = {label: [] for label in [*statements, *measured]}
     for _ in range(repeats):
         for label, timer in timers.items():
             loops[label].append(timer.timeit(numbers[label]) / numbers[label])
-    return {label: statistics.median(times) for label, times in loops.items()}
+        for label, work in measured.items():
+            loops[label].append(work(budget))
+    return loops
 
 
 def states(robot, count, rng):
@@ -449,14 +473,20 @@ def bench(case, robot, namespace, batches, pool, budget, repeats):
     print(f"{'per state in a batch':<46}{'ns':>10}{'C++ / ours':>12}   target")
     for count in BATCH_SIZES:
         batch = {**namespace, **{name: batches[count][name] for name in names}}
-        loop_ns = namespace["loop_seconds"][count].get(case.name, float("nan")) * 1e9
         batch["result"] = np.empty_like(eval(ours, batch))
         # Each batch with a new result (its pages touched first by the kernel) and, like
-        # Pinocchio's loop, into a preallocated one (out=).
-        rows = [(label, stmt) for pair in statements[:2 if specialised else 1]
-                for label, stmt in (pair, (f"{pair[0]}, out=", f"{pair[1][:-1]}, out=result)"))]
-        for label, stmt in rows:
-            ns = median_time(stmt, batch, budget, repeats) / count * 1e9
+        # Pinocchio's loop, into a preallocated one (out=). Pinocchio's C++ loop on the same
+        # states is timed in turn with them, one loop each per round: ours the median of the
+        # rounds, Pinocchio's its fastest pass over the states in any round (at its best).
+        rows = {label: stmt for pair in statements[:2 if specialised else 1]
+                for label, stmt in (pair, (f"{pair[0]}, out=", f"{pair[1][:-1]}, out=result)"))}
+        loop = namespace["loops"][count]
+        rounds = times_in_turn(rows, batch, budget, repeats, {
+            "Pinocchio C++ loop": lambda seconds: loop.seconds_per_state(case.name, seconds)})
+        loop_ns = min(rounds.pop("Pinocchio C++ loop")) * 1e9
+        for label, times in rounds.items():
+            ns = statistics.median(times) / count * 1e9
+            stmt = rows[label]
             label = label.replace("kr16_models, ", "") if specialised else label
             ratio = loop_ns / ns
             print(f"  {f'{label}, N = {count}':<44}{ns:>10.0f}{ratio:>12.2f}   "
@@ -832,23 +862,25 @@ def bench_simulate(robot, budget, repeats):
         print(f"  {label:<34}{seconds * 1e6:>10.2f}{seconds / first:>10.1f}")
 
 
-def pinocchio_loop(robot, batch, repeats, avx512=True):
-    """Best seconds per state of Pinocchio's compiled loop (with AVX-512 instructions or
-    without, ``avx512``) on these states, after checking that it agrees with ``robot`` (the
-    general kernels: Pinocchio takes every constant at run time) on the first of them."""
+def pinocchio_loop(robot, batch, avx512=True):
+    """Pinocchio's compiled loop (with AVX-512 instructions or without, ``avx512``) started on
+    these states (:class:`pinocchio_cpp.PinocchioLoop`), after checking that it agrees with
+    ``robot`` (the general kernels: Pinocchio takes every constant at run time) on the first
+    of them."""
     names = {"fkine": "q", "jacob0": "q", "jacobe": "q", "inertia": "q", "coriolis": "q, qd",
              "gravload": "q", "rne": "q, qd, qdd", "accel": "q, qd, tau"}
-    seconds, results = run_loop(robot, batch["q"], batch["qd"], batch["qdd"], batch["tau"],
-                                repeats=repeats, check=CHECK_STATES, avx512=avx512)
+    loop = PinocchioLoop(robot, batch["q"], batch["qd"], batch["qdd"], batch["tau"],
+                         check=CHECK_STATES, avx512=avx512)
     count = len(batch["q"])
     for name, args in names.items():
         ours = getattr(robot, name)(*(batch[a.strip()][:CHECK_STATES] for a in args.split(",")))
-        error = np.abs(ours - results[name]).max()
+        error = np.abs(ours - loop.results[name]).max()
         if not error <= LOOP_AGREEMENT * max(1.0, np.abs(ours).max()):
+            loop.close()
             raise SystemExit(f"Pinocchio's C++ loop disagrees on {name}: max error {error:.1e}")
     print(f"Pinocchio C++ loop, N = {count}: agrees on every algorithm within "
           f"{LOOP_AGREEMENT:g} (relative to the largest entry) on {CHECK_STATES} states")
-    return seconds
+    return loop
 
 
 def main(argv=None):
@@ -878,6 +910,7 @@ def main(argv=None):
                       {**os.environ, **environment})
 
     robot = KR16()
+    zmm = None
     if options.avx2:
         lanes = robot._kernels.batch_lanes()
         zmm = zmm_instructions(loop_binary(avx512=False))
@@ -903,33 +936,34 @@ def main(argv=None):
     rng = np.random.default_rng(20261214)
     batches = {count: states(robot, count, rng)
                for count in {CHECK_STATES, PINOCCHIO_LOOP, THREADED_BATCH, *BATCH_SIZES}}
-    namespace["loop_seconds"] = {count: pinocchio_loop(general, batches[count], repeats,
-                                                       avx512=not options.avx2)
-                                 for count in BATCH_SIZES}
-
-    print(f"machine: {platform.platform()}, {machine()}, {os.cpu_count()} CPUs, "
-          f"load average {os.getloadavg()[0]:.2f} (other work skews the figures)")
-    if options.avx2:
-        print(f"run as a CPU with AVX2 and no AVX-512 (--avx2): "
-              f"{', '.join(f'{name}={value}' for name, value in avx2_environment().items())}; "
-              f"Pinocchio's loop compiled with -mno-avx512f, "
-              + ("not checked for 512-bit registers (no objdump)" if zmm is None
-                 else "no instruction on a 512-bit register in it (objdump)"))
-    print(f"versions: Python {platform.python_version()}, numpy {np.__version__}, "
-          f"pinocchio {pin.__version__}, kr16_models {kr16_models.__version__}")
-    print(f"robot: {robot!r}; timing: median of {repeats} loops of >= {budget * 1e3:g} ms "
-          f"(time.perf_counter), after warm-up; timed in turn: the per-call statements of a "
-          f"model, one and two threads, the two sides of the lanes section")
-    with ThreadPoolExecutor(max_workers=2) as pool:
-        for case in CASES:
-            if case.name in selected:
-                bench(case, robot, namespace, batches, pool, budget, repeats)
-    if "lanes" in selected:
-        bench_lanes(budget, repeats)
-    if "ikine" in selected:
-        bench_ikine(robot, rng, budget, repeats)
-    if "simulate" in selected:
-        bench_simulate(robot, budget, repeats)
+    with contextlib.ExitStack() as stack:
+        namespace["loops"] = {count: stack.enter_context(
+                                  pinocchio_loop(general, batches[count], avx512=not options.avx2))
+                              for count in BATCH_SIZES}
+        print(f"machine: {platform.platform()}, {machine()}, {os.cpu_count()} CPUs, "
+              f"load average {os.getloadavg()[0]:.2f} (other work skews the figures)")
+        if options.avx2:
+            print(f"run as a CPU with AVX2 and no AVX-512 (--avx2): "
+                  f"{', '.join(f'{name}={value}' for name, value in avx2_environment().items())}; "
+                  f"Pinocchio's loop compiled with -mno-avx512f, "
+                  + ("not checked for 512-bit registers (no objdump)" if zmm is None
+                     else "no instruction on a 512-bit register in it (objdump)"))
+        print(f"versions: Python {platform.python_version()}, numpy {np.__version__}, "
+              f"pinocchio {pin.__version__}, kr16_models {kr16_models.__version__}")
+        print(f"robot: {robot!r}; timing: median of {repeats} loops of >= {budget * 1e3:g} ms "
+              f"(time.perf_counter), after warm-up; timed in turn: the per-call statements of a "
+              f"model, the batches of one N with Pinocchio's C++ loop, one and two threads, "
+              f"the two sides of the lanes section")
+        with ThreadPoolExecutor(max_workers=2) as pool:
+            for case in CASES:
+                if case.name in selected:
+                    bench(case, robot, namespace, batches, pool, budget, repeats)
+        if "lanes" in selected:
+            bench_lanes(budget, repeats)
+        if "ikine" in selected:
+            bench_ikine(robot, rng, budget, repeats)
+        if "simulate" in selected:
+            bench_simulate(robot, budget, repeats)
 
 
 if __name__ == "__main__":

@@ -9,8 +9,9 @@
   headers of the ``pin`` wheel (Eigen from ``cmeel-eigen``, in the ``bench`` extra), cached in
   ``build/bench/`` by a hash of the source and the command; with ``avx512=False``, also
   ``-mno-avx512f``: this CPU's instructions without AVX-512 (the loop as on an AVX2 CPU).
-* :func:`run_loop`: the loop on given states: best seconds per state of each algorithm, and the
-  results of the first states mapped back to the robot's convention for the agreement check.
+* :class:`PinocchioLoop`: the loop started on given states: the results of the first states
+  mapped back to the robot's convention for the agreement check, then one timed loop of an
+  algorithm at a time (seconds per state), for timing in turn with our batches.
 """
 
 from __future__ import annotations
@@ -103,52 +104,88 @@ def _sizes(n: int) -> dict:
             "coriolis": (n, n), "gravload": (n,), "rne": (n,), "accel": (n,)}
 
 
-def run_loop(robot, q, qd, qdd, tau, repeats: int = 5, check: int = 10,
-             avx512: bool = True) -> tuple:
-    """Run the compiled loop (:func:`loop_binary` with ``avx512``) on the states (each (N, n))
-    with the robot's current constants.
+class PinocchioLoop:
+    """The compiled loop (:func:`loop_binary` with ``avx512``) running on the states (each
+    (N, n)) with the robot's current constants, kept running to time one loop at a time.
 
     Pinocchio has no joint friction: its aba is given ``tau - friction(qd)`` so that it solves
     the same problem as ``robot.accel(q, qd, tau)``, and the check adds the friction to its
     rnea.
 
-    Returns
-    -------
-    seconds : dict
-        Best seconds per state of each algorithm.
+    Attributes
+    ----------
     results : dict
         ``{algorithm: (check,) + shape}`` for the first ``check`` states, in the robot's
         convention (signs mapped back).
+
+    Use it as a context manager, or call :meth:`close`.
     """
-    model, S = aligned_model(robot)
-    count, n = q.shape
-    friction = robot.friction_torque(qd)
-    folded = [S * q, S * qd, S * qdd, S * (tau - friction)]
-    with tempfile.TemporaryDirectory() as folder:
-        folder = Path(folder)
+
+    def __init__(self, robot, q, qd, qdd, tau, check: int = 10, avx512: bool = True):
+        model, S = aligned_model(robot)
+        self.count, n = q.shape
+        friction = robot.friction_torque(qd)
+        folded = [S * q, S * qd, S * qdd, S * (tau - friction)]
+        self._folder = tempfile.TemporaryDirectory()
+        folder = Path(self._folder.name)
         model.saveToText(str(folder / "model.txt"))
         np.concatenate([np.ascontiguousarray(x, dtype=np.float64).ravel()
                         for x in folded]).tofile(folder / "states.bin")
-        result = subprocess.run([str(loop_binary(avx512)), str(folder / "model.txt"),
-                                 str(folder / "states.bin"), str(count), str(repeats), str(check),
-                                 str(folder / "check.bin"), TOOL_FRAME],
-                                capture_output=True, text=True, check=True)
+        self._errors = open(folder / "stderr.txt", "w+")
+        self._process = subprocess.Popen(
+            [str(loop_binary(avx512)), str(folder / "model.txt"), str(folder / "states.bin"),
+             str(self.count), str(check), str(folder / "check.bin"), TOOL_FRAME],
+            stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self._errors, text=True)
+        if self._answer() != "ready":
+            self.close()
+            raise RuntimeError(f"Pinocchio's C++ loop did not start: {self._stderr()}")
         values = np.fromfile(folder / "check.bin")
-    seconds = {name: float(value) for name, value in
-               (line.split() for line in result.stdout.splitlines())}
-    results, offset = {}, 0
-    for name in ALGORITHMS:
-        shape = _sizes(n)[name]
-        size = check * int(np.prod(shape))
-        block = values[offset:offset + size].reshape((check,) + shape)
-        offset += size
-        if name in ("jacob0", "jacobe"):
-            block = block * S
-        elif name in ("inertia", "coriolis"):
-            block = S[:, None] * block * S
-        elif name in ("gravload", "accel"):
-            block = S * block
-        elif name == "rne":
-            block = S * block + friction[:check]
-        results[name] = block
-    return seconds, results
+        self.results, offset = {}, 0
+        for name in ALGORITHMS:
+            shape = _sizes(n)[name]
+            size = check * int(np.prod(shape))
+            block = values[offset:offset + size].reshape((check,) + shape)
+            offset += size
+            if name in ("jacob0", "jacobe"):
+                block = block * S
+            elif name in ("inertia", "coriolis"):
+                block = S[:, None] * block * S
+            elif name in ("gravload", "accel"):
+                block = S * block
+            elif name == "rne":
+                block = S * block + friction[:check]
+            self.results[name] = block
+
+    def _answer(self) -> str:
+        return self._process.stdout.readline().strip()
+
+    def _stderr(self) -> str:
+        self._errors.seek(0)
+        return self._errors.read()[-2000:] or "(nothing on its standard error)"
+
+    def seconds_per_state(self, algorithm: str, budget: float) -> float:
+        """One timed loop of ``algorithm`` (one of :data:`ALGORITHMS`): passes over the N
+        states until ``budget`` seconds have gone by; the seconds per state of the fastest."""
+        self._process.stdin.write(f"{algorithm} {budget!r}\n")
+        self._process.stdin.flush()
+        answer = self._answer()
+        try:
+            return float(answer)
+        except ValueError:
+            raise RuntimeError(f"Pinocchio's C++ loop failed on {algorithm}: "
+                               f"{self._stderr()}") from None
+
+    def close(self):
+        """End the loop's process and remove its files."""
+        if self._process.stdin and not self._process.stdin.closed:
+            self._process.stdin.close()
+        self._process.wait()
+        self._process.stdout.close()
+        self._errors.close()
+        self._folder.cleanup()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc_info):
+        self.close()
