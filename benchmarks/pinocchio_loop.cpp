@@ -67,8 +67,8 @@ int main(int argc, char **argv) {
         return std::vector<double>(r.data(), r.data() + r.size());
     };
     // One algorithm: its results on the first `check` states, and a pass over all of them.
-    // `run` is a template argument of the pass, so the pass calls the algorithm directly (one
-    // indirect call per pass, none per state).
+    // The pass holds `run` (a lambda) by value and calls it directly: one indirect call per
+    // pass, through std::function, none per state.
     struct Algorithm {
         std::string name;
         std::function<void()> pass;
