@@ -567,31 +567,65 @@ def operations_per_cycle(robot, kernel, ns):
             "kernel bit for bit; sin/cos calls and spills of the intermediates beside)")
 
 
-def lane_timings(budget, repeats, count=BATCH_SIZES[0]):
-    """Seconds per state of the :data:`LANE_CASES` batches, general kernels and specialised,
-    on ``count`` random states, and the batch lanes of this process
-    (``{"lanes": 4, "general fkine": s, "specialised fkine": s, ...}``)."""
-    robot = KR16()
+def off_nominal():
+    """The KR16 with its constants a hair off (parameters 4 ulps, tool 1 nm), so that it runs
+    the general kernels, which take them at run time."""
     general = KR16()
     general.parameters = general.parameters * (1 + 4 * np.finfo(float).eps)
     nanometre = np.eye(4)
     nanometre[2, 3] = 1e-9
     general.tool = nanometre
-    rng = np.random.default_rng(20261216)
-    values = states(robot, count, rng)
-    values["T16"] = robot.fkine(values["q"]).reshape(count, 16)
-    seconds = {"lanes": robot._kernels.batch_lanes()}
-    for kind, arm in (("general", general), ("specialised", robot)):
-        shared = (arm.base, arm.tool)
-        kernel = arm._kernels.ikine
-        if kind == "specialised" and "ikine" in arm.specialised:
-            kernel, shared = arm._kernels.ikine_nominal, ()
-        namespace = {**values, "robot": arm, "kernel": kernel, "shared": shared}
-        for label, stmt, _ in LANE_CASES:
-            if label != "ikine kernel":
-                namespace["result"] = eval(stmt.replace(", out=result", ""), namespace)
-            seconds[f"{kind} {label}"] = median_time(stmt, namespace, budget, repeats) / count
-    return seconds
+    return general
+
+
+class LaneBatches:
+    """The :data:`LANE_CASES` batches, general kernels and specialised, on ``count`` random
+    states (the same in every process: a fixed seed), each timed one loop at a time.
+
+    ``lanes``: the states per vector of this process's batches. The keys are
+    ``"general fkine"``, ``"specialised fkine"``, ...
+    """
+
+    def __init__(self, count=BATCH_SIZES[0]):
+        robot = KR16()
+        self.count, self.lanes = count, robot._kernels.batch_lanes()
+        values = states(robot, count, np.random.default_rng(20261216))
+        values["T16"] = robot.fkine(values["q"]).reshape(count, 16)
+        self.timers, self.numbers = {}, {}
+        for kind, arm in (("general", off_nominal()), ("specialised", robot)):
+            shared = (arm.base, arm.tool)
+            kernel = arm._kernels.ikine
+            if kind == "specialised" and "ikine" in arm.specialised:
+                kernel, shared = arm._kernels.ikine_nominal, ()
+            for label, stmt, _ in LANE_CASES:
+                namespace = {**values, "robot": arm, "kernel": kernel, "shared": shared}
+                if label != "ikine kernel":
+                    namespace["result"] = eval(stmt.replace(", out=result", ""), namespace)
+                self.timers[f"{kind} {label}"] = timeit.Timer(stmt, timer=time.perf_counter,
+                                                              globals=namespace)
+
+    def seconds_per_state(self, key, budget):
+        """One timed loop of the batch ``key`` lasting at least ``budget`` seconds (the number
+        of calls per loop set at its first loop, which is also its warm-up); the seconds per
+        state."""
+        timer = self.timers[key]
+        if key not in self.numbers:
+            number = 1
+            while (elapsed := timer.timeit(number)) < budget / 8:
+                number *= 2
+            self.numbers[key] = max(1, round(number * budget / elapsed))
+        number = self.numbers[key]
+        return timer.timeit(number) / number / self.count
+
+
+def serve_lanes(count):
+    """:class:`LaneBatches` in a child interpreter: prints its lanes, then, for each line
+    ``<key>\t<budget>`` of its standard input, the seconds per state of one timed loop."""
+    batches = LaneBatches(count)
+    print(batches.lanes, flush=True)
+    for line in sys.stdin:
+        key, budget = line.rstrip("\n").split("\t")
+        print(repr(batches.seconds_per_state(key, float(budget))), flush=True)
 
 
 def bench_lanes(budget, repeats):
@@ -599,37 +633,52 @@ def bench_lanes(budget, repeats):
     against the same batches one state at a time (in a child interpreter started with
     KERNEL_MATH_LANES=1: the single-state kernels in a loop, the batch kernels as they were
     before the vector path), and, where this process takes eight, at four per vector (a child
-    with KERNEL_MATH_LANES=4). The sides are timed in turn, one loop of each batch per round
-    and a child per round, and each figure is the median over the rounds, so that the
-    machine's speed changing meanwhile weighs on all alike."""
+    with KERNEL_MATH_LANES=4). The children stay running (:func:`serve_lanes`), and each batch
+    is timed in turn on every side, one loop each per round, so that the machine's speed
+    changing meanwhile weighs on all alike; each figure is the median over the rounds."""
     count = BATCH_SIZES[0]
-    width = KR16()._kernels.batch_lanes()
+    here = LaneBatches(count)
+    width = here.lanes
     print(f"\n== batch kernels: {width} states per vector against one at a time, N = {count} ==")
-    script = (f"import sys, json; sys.path.insert(0, {str(Path(__file__).resolve().parent)!r})\n"
-              "import bench\n"
-              f"print(json.dumps(bench.lane_timings({budget!r}, 1, {count!r})))\n")
-    children = ["1"] + (["4"] if width > LANES else [])
-    rounds_here, rounds_atan2 = [], []
-    rounds = {lanes: [] for lanes in children}
-    for _ in range(repeats):
-        rounds_here.append(lane_timings(budget, 1, count))
-        for lanes in children:
-            child = subprocess.run([sys.executable, "-c", script], capture_output=True,
-                                   text=True, env={**os.environ, "KERNEL_MATH_LANES": lanes})
-            if child.returncode != 0:
-                print(f"the KERNEL_MATH_LANES={lanes} run failed:\n{child.stderr}")
+    script = (f"import sys; sys.path.insert(0, {str(Path(__file__).resolve().parent)!r})\n"
+              f"import bench\nbench.serve_lanes({count!r})\n")
+    children = {}
+    try:
+        for lanes in ["1"] + (["4"] if width > LANES else []):
+            child = children[lanes] = subprocess.Popen(
+                [sys.executable, "-c", script], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                text=True, env={**os.environ, "KERNEL_MATH_LANES": lanes})
+            started = child.stdout.readline().strip()
+            if started != lanes:
+                print(f"the KERNEL_MATH_LANES={lanes} child did not start with {lanes} lanes "
+                      f"(it answered {started!r})")
                 return
-            rounds[lanes].append(json.loads(child.stdout.strip().splitlines()[-1]))
-        if width == LANES:
-            rounds_atan2.append(atan2_call_seconds())
 
-    def median(runs):
-        return {key: statistics.median(r[key] for r in runs) for key in runs[0]}
+        def child_loop(child, key):
+            child.stdin.write(f"{key}\t{budget!r}\n")
+            child.stdin.flush()
+            return float(child.stdout.readline())
 
-    here, one = median(rounds_here), median(rounds["1"])
-    four = median(rounds["4"]) if "4" in rounds else None
-    print(f"lanes here: {here['lanes']}, in the KERNEL_MATH_LANES=1 run: {one['lanes']}"
-          + (f", in the KERNEL_MATH_LANES=4 run: {four['lanes']}" if four else ""))
+        keys = list(here.timers)
+        rounds = {side: {key: [] for key in keys} for side in ["here", *children]}
+        rounds_atan2 = []
+        for _ in range(repeats):
+            for key in keys:
+                rounds["here"][key].append(here.seconds_per_state(key, budget))
+                for lanes, child in children.items():
+                    rounds[lanes][key].append(child_loop(child, key))
+            if width == LANES:
+                rounds_atan2.append(atan2_call_seconds())
+    finally:
+        for child in children.values():
+            child.stdin.close()
+            child.wait()
+
+    median = {side: {key: statistics.median(times) for key, times in side_rounds.items()}
+              for side, side_rounds in rounds.items()}
+    here, one, four = median["here"], median["1"], median.get("4")
+    print(f"lanes here: {width}, in the KERNEL_MATH_LANES=1 child: 1"
+          + (", in the KERNEL_MATH_LANES=4 child: 4" if four else ""))
     print(f"{'per state in a batch (ns)':<34}{'one/state':>10}"
           + (f"{'4/vector':>10}" if four else "") + f"{f'{width}/vector':>10}"
           + f"{'speed-up':>10}" + (f"{f'{width} vs 4':>10}" if four else "") + "   target")
@@ -918,13 +967,7 @@ def main(argv=None):
             raise SystemExit(f"--avx2: the batches take {lanes} states per vector (not {LANES}) "
                              f"or Pinocchio's loop has {zmm} instructions on 512-bit registers; "
                              f"this CPU cannot stand in for one with AVX2 only")
-    # The same robot with its constants a hair off (parameters 4 ulps, tool 1 nm), so that it
-    # runs the general kernels, which take them at run time.
-    general = KR16()
-    general.parameters = general.parameters * (1 + 4 * np.finfo(float).eps)
-    nanometre = np.eye(4)
-    nanometre[2, 3] = 1e-9
-    general.tool = nanometre
+    general = off_nominal()
     pm, S = aligned_model(robot)
     pmu = build_pinocchio_model(robot.model)
     assert pm.getFrameId(TOOL_FRAME) == pmu.getFrameId(TOOL_FRAME)
