@@ -654,10 +654,16 @@ def bench_lanes(budget, repeats):
                       f"(it answered {started!r})")
                 return
 
-        def child_loop(child, key):
+        def child_loop(lanes, key):
+            child = children[lanes]
             child.stdin.write(f"{key}\t{budget!r}\n")
             child.stdin.flush()
-            return float(child.stdout.readline())
+            answer = child.stdout.readline()
+            try:
+                return float(answer)
+            except ValueError:
+                raise RuntimeError(f"the KERNEL_MATH_LANES={lanes} child failed on {key} "
+                                   f"(its error above)") from None
 
         keys = list(here.timers)
         rounds = {side: {key: [] for key in keys} for side in ["here", *children]}
@@ -665,8 +671,8 @@ def bench_lanes(budget, repeats):
         for _ in range(repeats):
             for key in keys:
                 rounds["here"][key].append(here.seconds_per_state(key, budget))
-                for lanes, child in children.items():
-                    rounds[lanes][key].append(child_loop(child, key))
+                for lanes in children:
+                    rounds[lanes][key].append(child_loop(lanes, key))
             if width == LANES:
                 rounds_atan2.append(atan2_call_seconds())
     finally:
