@@ -13,6 +13,7 @@
 // Built by benchmarks/pinocchio_cpp.py with -O3 -march=native against the headers of the `pin`
 // wheel and Eigen from `cmeel-eigen`:
 //   pinocchio_loop MODEL.txt STATES.bin N CHECK CHECK_OUT.bin TOOL_FRAME
+
 #include <pinocchio/algorithm/aba.hpp>
 #include <pinocchio/algorithm/crba.hpp>
 #include <pinocchio/algorithm/frames.hpp>
@@ -80,32 +81,34 @@ int main(int argc, char **argv) {
             const std::vector<double> values = result();
             out.write(reinterpret_cast<const char *>(values.data()), values.size() * sizeof(double));
         }
-        algorithms.push_back({name, [run, count] { for (long k = 0; k < count; ++k) run(k); }});
+        algorithms.push_back({name, [run, count] {
+                                  for (long k = 0; k < count; ++k) run(k);
+                              }});
     };
 
     add("fkine",
-            [&](long k) { pinocchio::forwardKinematics(model, data, q(k));
-                          pinocchio::updateFramePlacement(model, data, tool); },
-            [&] { return flat(data.oMf[tool].toHomogeneousMatrix()); });
+        [&](long k) { pinocchio::forwardKinematics(model, data, q(k));
+                      pinocchio::updateFramePlacement(model, data, tool); },
+        [&] { return flat(data.oMf[tool].toHomogeneousMatrix()); });
     add("jacob0",
-            [&](long k) { pinocchio::computeFrameJacobian(model, data, q(k), tool,
-                                                          pinocchio::LOCAL_WORLD_ALIGNED, J); },
-            [&] { return flat(J); });
+        [&](long k) { pinocchio::computeFrameJacobian(model, data, q(k), tool,
+                                                      pinocchio::LOCAL_WORLD_ALIGNED, J); },
+        [&] { return flat(J); });
     add("jacobe",
-            [&](long k) { pinocchio::computeFrameJacobian(model, data, q(k), tool, pinocchio::LOCAL, J); },
-            [&] { return flat(J); });
+        [&](long k) { pinocchio::computeFrameJacobian(model, data, q(k), tool, pinocchio::LOCAL, J); },
+        [&] { return flat(J); });
     add("inertia", [&](long k) { pinocchio::crba(model, data, q(k)); },
-            [&] { Eigen::MatrixXd M = data.M;  // crba fills the upper triangle
-                  M.triangularView<Eigen::StrictlyLower>() = M.transpose();
-                  return flat(M); });
+        [&] { Eigen::MatrixXd M = data.M;  // crba fills the upper triangle
+              M.triangularView<Eigen::StrictlyLower>() = M.transpose();
+              return flat(M); });
     add("coriolis", [&](long k) { pinocchio::computeCoriolisMatrix(model, data, q(k), v(k)); },
-            [&] { return flat(data.C); });
+        [&] { return flat(data.C); });
     add("gravload", [&](long k) { pinocchio::computeGeneralizedGravity(model, data, q(k)); },
-            [&] { return flat(data.g); });
+        [&] { return flat(data.g); });
     add("rne", [&](long k) { pinocchio::rnea(model, data, q(k), v(k), a(k)); },
-            [&] { return flat(data.tau); });
+        [&] { return flat(data.tau); });
     add("accel", [&](long k) { pinocchio::aba(model, data, q(k), v(k), tau(k)); },
-            [&] { return flat(data.ddq); });
+        [&] { return flat(data.ddq); });
     out.close();
     std::printf("ready\n");
     std::fflush(stdout);
