@@ -213,6 +213,15 @@ def median_times(statements, namespace, budget, repeats):
             for label, times in times_in_turn(statements, namespace, budget, repeats).items()}
 
 
+def calls_per_loop(timer, budget):
+    """The number of executions of ``timer``'s statement that last about ``budget`` seconds,
+    found by doubling from one until they last an eighth of it (also the warm-up)."""
+    number = 1
+    while (elapsed := timer.timeit(number)) < budget / 8:
+        number *= 2
+    return max(1, round(number * budget / elapsed))
+
+
 def times_in_turn(statements, namespace, budget, repeats, measured=None):
     """The time of one execution of each statement in each of ``repeats`` rounds, the
     statements timed in turn.
@@ -246,10 +255,7 @@ def times_in_turn(statements, namespace, budget, repeats, measured=None):
     timers, numbers = {}, {}
     for label, stmt in statements.items():
         timer = timers[label] = timeit.Timer(stmt, timer=time.perf_counter, globals=namespace)
-        number = 1
-        while (elapsed := timer.timeit(number)) < budget / 8:      # also the warm-up
-            number *= 2
-        numbers[label] = max(1, round(number * budget / elapsed))
+        numbers[label] = calls_per_loop(timer, budget)
     for work in measured.values():                                 # its warm-up
         work(budget / 8)
     loops = {label: [] for label in [*statements, *measured]}
@@ -610,10 +616,7 @@ class LaneBatches:
         state."""
         timer = self.timers[key]
         if key not in self.numbers:
-            number = 1
-            while (elapsed := timer.timeit(number)) < budget / 8:
-                number *= 2
-            self.numbers[key] = max(1, round(number * budget / elapsed))
+            self.numbers[key] = calls_per_loop(timer, budget)
         number = self.numbers[key]
         return timer.timeit(number) / number / self.count
 
